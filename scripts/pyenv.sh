@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Create (once) the Python venv used by the cross-check scripts, and print its python.
+# Usage: PY=$(bash scripts/pyenv.sh)
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+venv="${TORSE_VENV:-$here/../target/pyenv}"
+stamp="$venv/.installed"
+if [ ! -f "$stamp" ] || [ "$here/requirements.txt" -nt "$stamp" ]; then
+  python3 -m venv "$venv" >&2
+  "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt" >&2
+  touch "$stamp"
+fi
+echo "$venv/bin/python"

@@ -1,0 +1,77 @@
+//! Typed errors. Each variant carries what a user needs to fix the input.
+use std::path::PathBuf;
+
+/// Result alias for torse.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Errors raised by torse.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A spline space is malformed (knots not sorted, too few knots, bad degree).
+    #[error("invalid spline space: {0}")]
+    InvalidSpace(String),
+    /// A parameter lies outside the knot range.
+    #[error("parameter {t} outside the knot range [{lo}, {hi}]")]
+    ParameterOutOfRange {
+        /// the parameter
+        t: f64,
+        /// knot range start
+        lo: f64,
+        /// knot range end
+        hi: f64,
+    },
+    /// Coefficient arrays do not match the spline space.
+    #[error("{what}: expected {expected} coefficients, got {got}")]
+    DimensionMismatch {
+        /// which array
+        what: &'static str,
+        /// expected length
+        expected: usize,
+        /// actual length
+        got: usize,
+    },
+    /// A non-finite number (NaN or infinity) in input data.
+    #[error("non-finite value in {0}")]
+    NonFinite(String),
+    /// A measure concentrated on a line: d_μ is not a metric (Lemma 4).
+    #[error("degenerate region for plane {plane}: {reason} (Lemma 4: the measure must not lie on a line)")]
+    DegenerateRegion {
+        /// index of the plane (or data item) whose measure is degenerate
+        plane: usize,
+        /// what is degenerate
+        reason: String,
+    },
+    /// The surface is not developable within the given tolerance.
+    #[error("not developable within {tolerance}: worst deviation {deviation} at {location}")]
+    NotDevelopable {
+        /// requested tolerance
+        tolerance: f64,
+        /// worst deviation found
+        deviation: f64,
+        /// where the worst deviation is
+        location: String,
+    },
+    /// A linear system could not be solved (singular or not positive definite).
+    #[error("singular system: {0}")]
+    Singular(String),
+    /// A geometric configuration that the representation cannot hold.
+    #[error("unsupported geometry: {0}")]
+    Geometry(String),
+    /// An input file could not be read.
+    #[error("{path}: {reason}")]
+    Input {
+        /// the file
+        path: PathBuf,
+        /// what is wrong, with position where known
+        reason: String,
+    },
+    /// An output file could not be written.
+    #[error("{path}: {reason}")]
+    Output {
+        /// the file
+        path: PathBuf,
+        /// what went wrong
+        reason: String,
+    },
+}
