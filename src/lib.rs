@@ -30,5 +30,6 @@ pub mod metric;
 pub mod patch;
 pub mod tolerance;
 
+pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};
 pub use error::{Error, Result};
 pub use patch::RuledPatch;

@@ -1,1 +1,416 @@
-//! (in progress)
+//! DXF export of a [`FlatPattern`], for laser, plasma and water-jet cutting.
+//!
+//! The file is ASCII DXF, version R2000 (AC1015), written with the `dxf` crate:
+//!
+//! | layer | colour | content |
+//! |---|---|---|
+//! | `OUTLINE` | 7 (white/black) | each piece's outline and each hole, as a closed `LWPOLYLINE` |
+//! | `BEND` | 1 (red), line type `DASHED` (6 mm dashes) | bend lines as `LINE` (with [`DxfOptions::bend_layer`]) |
+//! | `LABEL` | 3 (green) | piece labels as `TEXT` (with [`DxfOptions::labels`]) |
+//!
+//! Holes are on `OUTLINE` too, since CAM software cuts what is on that layer.
+//! Outlines are written counter-clockwise and holes clockwise (reversed where
+//! the input runs the other way), so the signed areas of all polylines of a
+//! piece add up to [`FlatPiece::area`].
+//!
+//! The header carries the unit: `$INSUNITS` (4 mm, 6 m, 1 inch, 0 unitless) and
+//! `$MEASUREMENT` (0 imperial for inches, 1 metric otherwise).
+//!
+//! Precision: the `dxf` crate formats reals with 12 fixed decimals, which
+//! rounds coordinates (absolute error up to 5e-13, so a 0.1 mm part in metres
+//! would lose relative accuracy). This writer rewrites every polyline vertex and
+//! bend-line end point with the shortest decimal that reads back to the same
+//! `f64`, so vertex coordinates in the file are bit-exact.
+//!
+//! The outline polygons are written as given: sampling curved edges (the
+//! chord tolerance) is the caller's business.
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use crate::io::svg::{check_finite, label_anchor};
+use crate::mesh::LengthUnit;
+use crate::pattern::{FlatPattern, FlatPiece};
+use ::dxf::entities::{Entity, EntityType, Line, LwPolyline, Text};
+use ::dxf::enums::{AcadVersion, DrawingUnits, HorizontalTextJustification, Units, VerticalTextJustification};
+use ::dxf::tables::{Layer, LineType};
+use ::dxf::{Color, Drawing, LwPolylineVertex, Point};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+/// Layer of outlines and holes (what gets cut).
+pub const LAYER_OUTLINE: &str = "OUTLINE";
+/// Layer of bend lines.
+pub const LAYER_BEND: &str = "BEND";
+/// Layer of piece labels.
+pub const LAYER_LABEL: &str = "LABEL";
+
+/// What to write besides the cut outlines.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DxfOptions {
+    /// write bend lines as `LINE` entities on layer `BEND`; default `true`
+    pub bend_layer: bool,
+    /// write piece labels as `TEXT` entities on layer `LABEL`; default `true`
+    pub labels: bool,
+}
+
+impl Default for DxfOptions {
+    fn default() -> Self {
+        DxfOptions { bend_layer: true, labels: true }
+    }
+}
+
+/// Write `pattern` as DXF (R2000, ASCII) to `path`, atomically.
+///
+/// # Errors
+/// As [`dxf_bytes`], and [`Error::Output`] naming the file when it cannot be written.
+pub fn write_dxf(path: &Path, pattern: &FlatPattern, opts: &DxfOptions) -> Result<()> {
+    let bytes = dxf_bytes(pattern, opts).map_err(|e| match e {
+        Error::Output { path: p, reason } if p.as_os_str().is_empty() => Error::Output { path: path.to_path_buf(), reason },
+        e => e,
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Render `pattern` as the bytes of an ASCII DXF file (R2000).
+///
+/// # Errors
+/// [`Error::NonFinite`] for a NaN or infinite coordinate; [`Error::Geometry`]
+/// for an outline or hole with fewer than 3 points; [`Error::Output`] (with an
+/// empty path) if the `dxf` crate fails to serialise the drawing.
+pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
+    check_finite(pattern)?;
+    for (i, piece) in pattern.pieces.iter().enumerate() {
+        if piece.outline.len() < 3 {
+            return Err(Error::Geometry(format!(
+                "flat pattern piece {i}: outline has {} points, a closed outline needs at least 3",
+                piece.outline.len()
+            )));
+        }
+        if let Some(j) = piece.holes.iter().position(|h| h.len() < 3) {
+            return Err(Error::Geometry(format!(
+                "flat pattern piece {i}: hole {j} has {} points, a closed loop needs at least 3",
+                piece.holes[j].len()
+            )));
+        }
+    }
+
+    let mut drawing = Drawing::new();
+    set_header(&mut drawing, pattern);
+    add_tables(&mut drawing, opts, dash_length(pattern));
+
+    // coordinates in the order the crate writes them, to restore full precision afterwards
+    let mut exact: VecDeque<(u16, f64)> = VecDeque::new();
+    let text_height = 0.02 * extent(pattern);
+    for piece in &pattern.pieces {
+        add_ring(&mut drawing, &mut exact, &piece.outline, true);
+        for h in &piece.holes {
+            add_ring(&mut drawing, &mut exact, h, false);
+        }
+        if opts.bend_layer {
+            for b in &piece.bend_lines {
+                let mut e = Entity::new(EntityType::Line(Line::new(
+                    Point::new(b[0][0], b[0][1], 0.0),
+                    Point::new(b[1][0], b[1][1], 0.0),
+                )));
+                e.common.layer = LAYER_BEND.to_string();
+                drawing.add_entity(e);
+                exact.extend([(10, b[0][0]), (20, b[0][1]), (11, b[1][0]), (21, b[1][1])]);
+            }
+        }
+        if opts.labels {
+            add_label(&mut drawing, piece, text_height);
+        }
+    }
+
+    let mut buf: Vec<u8> = Vec::new();
+    drawing
+        .save(&mut buf)
+        .map_err(|e| Error::Output { path: PathBuf::new(), reason: format!("DXF serialisation failed: {e}") })?;
+    // Should the crate's output ever not be in the expected shape, keep it as
+    // written (12 decimals) rather than risk a corrupt file.
+    Ok(restore_precision(&buf, exact).unwrap_or(buf))
+}
+
+fn set_header(drawing: &mut Drawing, pattern: &FlatPattern) {
+    let h = &mut drawing.header;
+    h.version = AcadVersion::R2000;
+    let (ins, measurement) = match pattern.unit {
+        LengthUnit::Millimetre => (Units::Millimeters, DrawingUnits::Metric),
+        LengthUnit::Metre => (Units::Meters, DrawingUnits::Metric),
+        LengthUnit::Inch => (Units::Inches, DrawingUnits::English),
+        LengthUnit::Unitless => (Units::Unitless, DrawingUnits::Metric),
+    };
+    h.default_drawing_units = ins;
+    h.drawing_units = measurement;
+    if let Some((lo, hi)) = pattern_bbox(pattern) {
+        h.minimum_drawing_extents = Point::new(lo[0], lo[1], 0.0);
+        h.maximum_drawing_extents = Point::new(hi[0], hi[1], 0.0);
+    }
+}
+
+/// Dash length of the `DASHED` line type: 6 mm on paper at true size, or 2 %
+/// of the pattern's size when the unit is not physical.
+fn dash_length(pattern: &FlatPattern) -> f64 {
+    match pattern.unit {
+        LengthUnit::Millimetre => 6.0,
+        LengthUnit::Metre => 0.006,
+        LengthUnit::Inch => 0.25,
+        LengthUnit::Unitless => 0.02 * extent(pattern),
+    }
+}
+
+fn add_tables(drawing: &mut Drawing, opts: &DxfOptions, dash: f64) {
+    let layer = |name: &str, color: u8, line_type: &str| Layer {
+        name: name.to_string(),
+        color: Color::from_index(color),
+        line_type_name: line_type.to_string(),
+        ..Default::default()
+    };
+    drawing.add_layer(layer(LAYER_OUTLINE, 7, "CONTINUOUS"));
+    if opts.bend_layer {
+        // a simple dash-space pattern, in drawing units ($LTSCALE stays 1)
+        drawing.add_line_type(LineType {
+            name: "DASHED".to_string(),
+            description: "Dashed __ __ __".to_string(),
+            element_count: 2,
+            total_pattern_length: 1.5 * dash,
+            dash_dot_space_lengths: vec![dash, -0.5 * dash],
+            complex_line_type_element_types: vec![0, 0],
+            shape_numbers: vec![0, 0],
+            ..Default::default()
+        });
+        drawing.add_layer(layer(LAYER_BEND, 1, "DASHED"));
+    }
+    if opts.labels {
+        drawing.add_layer(layer(LAYER_LABEL, 3, "CONTINUOUS"));
+    }
+}
+
+/// Add one closed ring; `ccw` is the orientation wanted in the file.
+fn add_ring(drawing: &mut Drawing, exact: &mut VecDeque<(u16, f64)>, ring: &[[f64; 2]], ccw: bool) {
+    let mut pts: Vec<[f64; 2]> = ring.to_vec();
+    if (signed_area(&pts) > 0.0) != ccw {
+        pts.reverse();
+    }
+    let mut poly = LwPolyline::default();
+    poly.set_is_closed(true);
+    poly.vertices = pts.iter().map(|p| LwPolylineVertex { x: p[0], y: p[1], ..Default::default() }).collect();
+    let mut e = Entity::new(EntityType::LwPolyline(poly));
+    e.common.layer = LAYER_OUTLINE.to_string();
+    drawing.add_entity(e);
+    for p in &pts {
+        exact.extend([(10, p[0]), (20, p[1])]);
+    }
+}
+
+fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
+    if piece.label.is_empty() {
+        return;
+    }
+    let Some((at, run)) = label_anchor(piece) else { return };
+    let chars = piece.label.chars().count().max(1) as f64;
+    let height = text_height.min(run / (0.8 * chars));
+    if !(height > 0.0 && height.is_finite()) {
+        return;
+    }
+    let location = Point::new(at[0], at[1], 0.0);
+    let text = Text {
+        location: location.clone(),
+        second_alignment_point: location,
+        text_height: height,
+        value: piece.label.replace(['\r', '\n'], " "),
+        horizontal_text_justification: HorizontalTextJustification::Center,
+        vertical_text_justification: VerticalTextJustification::Middle,
+        ..Default::default()
+    };
+    let mut e = Entity::new(EntityType::Text(text));
+    e.common.layer = LAYER_LABEL.to_string();
+    drawing.add_entity(e);
+}
+
+fn signed_area(p: &[[f64; 2]]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum::<f64>()
+        * 0.5
+}
+
+fn pattern_bbox(pattern: &FlatPattern) -> Option<([f64; 2], [f64; 2])> {
+    let mut r: Option<([f64; 2], [f64; 2])> = None;
+    for p in pattern.pieces.iter().flat_map(|p| p.outline.iter().chain(p.bend_lines.iter().flatten())) {
+        r = Some(match r {
+            None => (*p, *p),
+            Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+        });
+    }
+    r
+}
+
+fn extent(pattern: &FlatPattern) -> f64 {
+    match pattern_bbox(pattern) {
+        Some((lo, hi)) if hi[0] - lo[0] > 0.0 || hi[1] - lo[1] > 0.0 => (hi[0] - lo[0]).max(hi[1] - lo[1]),
+        _ => 1.0,
+    }
+}
+
+/// The shortest decimal that reads back as `v`, always with a decimal point
+/// (`None` when that would be unreasonably long for a DXF line).
+fn full_precision(v: f64) -> Option<String> {
+    let mut s = if v == 0.0 { "0".to_string() } else { format!("{v}") };
+    if !s.contains('.') {
+        s.push_str(".0");
+    }
+    (s.len() <= 40).then_some(s)
+}
+
+/// Rewrite the coordinate values of `LWPOLYLINE` and `LINE` entities in the
+/// ENTITIES section of ASCII DXF `buf` with the exact values in `exact`, given
+/// in the order they occur. `None` when the file does not have the expected
+/// shape (the caller then keeps the crate's output as is).
+fn restore_precision(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<u8>> {
+    let text = std::str::from_utf8(buf).ok()?;
+    let body = text.strip_suffix("\r\n")?;
+    let lines: Vec<&str> = body.split("\r\n").collect();
+    if !lines.len().is_multiple_of(2) {
+        return None;
+    }
+    let mut out = String::with_capacity(buf.len() + buf.len() / 8);
+    let (mut in_entities, mut prev_section, mut entity) = (false, false, "");
+    for pair in lines.chunks_exact(2) {
+        let (code_s, value) = (pair[0], pair[1]);
+        let code: i32 = code_s.trim().parse().ok()?;
+        let mut new_value: Option<String> = None;
+        if code == 0 {
+            entity = value;
+            if value == "ENDSEC" {
+                in_entities = false;
+            }
+            prev_section = value == "SECTION";
+        } else {
+            if code == 2 && prev_section {
+                in_entities = value == "ENTITIES";
+            }
+            prev_section = false;
+            if in_entities && matches!(entity, "LWPOLYLINE" | "LINE") && matches!(code, 10 | 20 | 11 | 21) {
+                let (want_code, v) = exact.pop_front()?;
+                let written: f64 = value.trim().parse().ok()?;
+                if i32::from(want_code) != code || (written - v).abs() > 1e-9 * v.abs().max(1.0) {
+                    return None;
+                }
+                new_value = full_precision(v);
+            }
+        }
+        out.push_str(code_s);
+        out.push_str("\r\n");
+        out.push_str(new_value.as_deref().unwrap_or(value));
+        out.push_str("\r\n");
+    }
+    exact.is_empty().then(|| out.into_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pattern() -> FlatPattern {
+        let n = 37;
+        let hole: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                [0.3 + 0.1 * a.cos(), 0.2 + 0.1 * a.sin()]
+            })
+            .collect(); // counter-clockwise on purpose: the writer reverses it
+        FlatPattern {
+            pieces: vec![FlatPiece {
+                outline: vec![[0.0, 0.0], [0.7, 0.0], [1.0 / 3.0, 0.4], [0.0, 0.4]],
+                holes: vec![hole],
+                bend_lines: vec![[[0.1, 0.0], [std::f64::consts::FRAC_1_SQRT_2 / 7.0, 0.4]]],
+                label: "P1 Ä<1>".to_string(),
+            }],
+            unit: LengthUnit::Metre,
+        }
+    }
+
+    #[test]
+    fn coordinates_read_back_bit_exact() -> Result<()> {
+        let p = pattern();
+        let bytes = dxf_bytes(&p, &DxfOptions::default())?;
+        let d = Drawing::load(&mut bytes.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        assert_eq!(d.header.version, AcadVersion::R2000);
+        assert_eq!(d.header.default_drawing_units, Units::Meters);
+        let mut polys = vec![];
+        let mut lines = vec![];
+        let mut texts = vec![];
+        for e in d.entities() {
+            match &e.specific {
+                EntityType::LwPolyline(pl) => {
+                    assert_eq!(e.common.layer, LAYER_OUTLINE);
+                    assert!(pl.is_closed());
+                    polys.push(pl.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>());
+                }
+                EntityType::Line(l) => {
+                    assert_eq!(e.common.layer, LAYER_BEND);
+                    lines.push([[l.p1.x, l.p1.y], [l.p2.x, l.p2.y]]);
+                }
+                EntityType::Text(t) => {
+                    assert_eq!(e.common.layer, LAYER_LABEL);
+                    texts.push(t.value.clone());
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(polys.len(), 2);
+        let bits = |v: &[[f64; 2]]| v.iter().map(|p| (p[0].to_bits(), p[1].to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(&polys[0]), bits(&p.pieces[0].outline));
+        let mut hole = p.pieces[0].holes[0].clone();
+        hole.reverse();
+        assert_eq!(bits(&polys[1]), bits(&hole));
+        assert!(signed_area(&polys[1]) < 0.0);
+        assert_eq!(bits(&lines[0]), bits(&p.pieces[0].bend_lines[0]));
+        let total: f64 = polys.iter().map(|r| signed_area(r)).sum();
+        assert!((total - p.pieces[0].area()).abs() <= 1e-15 * p.pieces[0].area());
+        assert_eq!(texts, vec!["P1 Ä<1>".to_string()]);
+        Ok(())
+    }
+
+    #[test]
+    fn crate_alone_rounds_to_12_decimals() {
+        // the reason for `restore_precision`
+        let mut d = Drawing::new();
+        d.header.version = AcadVersion::R2000;
+        let v = 1.0 / 3.0 * 1e-3;
+        d.add_entity(Entity::new(EntityType::Line(Line::new(Point::new(v, 0.0, 0.0), Point::origin()))));
+        let mut buf = vec![];
+        assert!(d.save(&mut buf).is_ok());
+        let s = String::from_utf8_lossy(&buf);
+        assert!(s.contains("\r\n0.000333333333\r\n"));
+        assert!(!s.contains(&format!("{v}")));
+    }
+
+    #[test]
+    fn options_and_units() -> Result<()> {
+        let mut p = pattern();
+        p.unit = LengthUnit::Inch;
+        let s = String::from_utf8(dxf_bytes(&p, &DxfOptions { bend_layer: false, labels: false })?)
+            .map_err(|e| Error::Geometry(e.to_string()))?;
+        assert!(s.contains("$ACADVER\r\n  1\r\nAC1015\r\n"));
+        assert!(s.contains("$INSUNITS\r\n 70\r\n     1\r\n"));
+        assert!(s.contains("$MEASUREMENT\r\n 70\r\n     0\r\n"));
+        assert!(!s.contains("\r\nLINE\r\n") && !s.contains("\r\nTEXT\r\n"));
+        assert!(!s.contains("\r\nBEND\r\n") && !s.contains("\r\nLABEL\r\n"));
+        Ok(())
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let mut p = pattern();
+        p.pieces[0].outline.truncate(2);
+        assert!(matches!(dxf_bytes(&p, &DxfOptions::default()), Err(Error::Geometry(_))));
+        let mut p = pattern();
+        p.pieces[0].bend_lines[0][1][0] = f64::INFINITY;
+        assert!(matches!(dxf_bytes(&p, &DxfOptions::default()), Err(Error::NonFinite(_))));
+    }
+}

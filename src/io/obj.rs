@@ -1,1 +1,890 @@
-//! (in progress)
+//! Wavefront OBJ reader.
+//!
+//! A line-based reader written for this crate rather than a wrapper around a
+//! general OBJ loader, because the importer must
+//! * name the line of every problem (bad number, NaN/infinite coordinate,
+//!   index 0, index out of range, face with fewer than three corners),
+//! * check counts against [`ImportLimits`] before the data grows,
+//! * triangulate polygons correctly: a face with more than three corners is
+//!   split by ear clipping in its best-fit plane (Newell normal), which is
+//!   right for non-convex polygons where a fan is not,
+//! * skip `l` (line) and `p` (point) elements instead of turning them into
+//!   degenerate triangles.
+//!
+//! What is read: `v`, `vt`, `vn`, `f` (and the old `fo`), `o` and `g`. Every
+//! object/group name becomes a part ([`Mesh::part_names`]); faces before the
+//! first `o`/`g` go to a part called `default`, and a name that comes back later
+//! reuses its part. Materials (`mtllib`, `usemtl`) are not loaded at all, so a
+//! missing `.mtl` file is harmless. Free-form geometry, `s` and other statements
+//! are ignored. Trailing `#` comments and `\` line continuations are honoured.
+//! A fourth `v` value (the rational weight `w`) and vertex colours are ignored.
+//!
+//! Vertices: the mesh keeps the OBJ vertices that some face uses, in file order
+//! (unused vertices are dropped), so the connectivity of the file is preserved.
+//! Texture coordinates and normals are kept only when *every* face corner has
+//! one and each vertex always gets the same value; when a vertex carries
+//! different `vt` (a UV seam) or `vn` (faceted normals) values in different
+//! faces, the attribute is dropped (`None`) rather than splitting vertices, since
+//! the surface analysis needs the connectivity more than the attribute. Normals
+//! are normalised; a zero normal drops them as well.
+//!
+//! Zero-area triangles written as such in the file are kept.
+use super::limits::ImportLimits;
+use crate::error::{Error, Result};
+use crate::mesh::{ImportedMesh, LengthUnit, Mesh};
+use std::collections::HashMap;
+use std::io::BufRead;
+use std::path::Path;
+
+const MISSING: u32 = u32::MAX;
+
+/// Read an OBJ file into a triangle mesh (unit [`LengthUnit::Unitless`]).
+///
+/// See the module documentation for what is read and how polygons are split.
+///
+/// # Errors
+/// [`Error::Input`] naming the file, and the line where one is to blame, when the
+/// file cannot be read, exceeds `limits`, holds malformed or non-finite numbers,
+/// invalid indices or degenerate polygons, or has no faces.
+pub fn read_obj(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
+    let bytes = limits.read_file(path, path, "")?;
+    let mesh = read_obj_from(&bytes[..], path, limits)?;
+    Ok(ImportedMesh {
+        path: path.to_path_buf(),
+        mesh,
+        unit: LengthUnit::Unitless,
+    })
+}
+
+/// Read OBJ text from `reader` into a triangle mesh.
+///
+/// `name_for_errors` is the path reported in errors. At most
+/// [`ImportLimits::max_file_bytes`] bytes are read.
+///
+/// # Errors
+/// As [`read_obj`].
+pub fn read_obj_from<R: BufRead>(
+    reader: R,
+    name_for_errors: &Path,
+    limits: &ImportLimits,
+) -> Result<Mesh> {
+    let raw = parse(reader, name_for_errors, limits)?;
+    build_mesh(raw, name_for_errors)
+}
+
+/// Everything read from the file, before triangulation.
+#[derive(Default)]
+struct RawObj {
+    positions: Vec<[f64; 3]>,
+    texcoords: Vec<[f64; 2]>,
+    normals: Vec<[f64; 3]>,
+    /// per face corner: position index (0-based, not yet range-checked)
+    corner_v: Vec<u32>,
+    /// per face corner: texture coordinate index or MISSING
+    corner_vt: Vec<u32>,
+    /// per face corner: normal index or MISSING
+    corner_vn: Vec<u32>,
+    /// start of each face in the corner arrays (one extra entry at the end)
+    face_start: Vec<usize>,
+    /// line number of each face
+    face_line: Vec<usize>,
+    /// part of each face
+    face_part: Vec<u32>,
+    part_names: Vec<String>,
+    ignored_elements: usize,
+}
+
+fn input_err(path: &Path, reason: String) -> Error {
+    Error::Input {
+        path: path.to_path_buf(),
+        reason,
+    }
+}
+
+/// Parser state while reading the file.
+struct Parser<'a> {
+    path: &'a Path,
+    limits: &'a ImportLimits,
+    raw: RawObj,
+    part_index: HashMap<String, u32>,
+    current_part: String,
+    current_part_id: Option<u32>,
+    triangle_count: u64,
+}
+
+fn parse<R: BufRead>(reader: R, path: &Path, limits: &ImportLimits) -> Result<RawObj> {
+    let mut reader = reader.take(limits.max_file_bytes.saturating_add(1));
+    let mut parser = Parser {
+        path,
+        limits,
+        raw: RawObj {
+            face_start: vec![0],
+            ..RawObj::default()
+        },
+        part_index: HashMap::new(),
+        current_part: String::from("default"),
+        current_part_id: None,
+        triangle_count: 0,
+    };
+    let mut total_bytes: u64 = 0;
+    let mut line_no: usize = 0;
+    let mut buf: Vec<u8> = Vec::new();
+    let mut logical = String::new();
+    let mut logical_start = 0usize;
+
+    loop {
+        buf.clear();
+        let n = reader
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| input_err(path, format!("line {}: read failed: {e}", line_no + 1)))?;
+        if n == 0 {
+            if !logical.is_empty() {
+                // the last line ended with a continuation mark
+                parser.statement(&logical, logical_start)?;
+            }
+            break;
+        }
+        line_no += 1;
+        total_bytes += n as u64;
+        if total_bytes > limits.max_file_bytes {
+            return Err(input_err(
+                path,
+                format!(
+                    "line {line_no}: input exceeds the import limit of {} bytes",
+                    limits.max_file_bytes
+                ),
+            ));
+        }
+        if buf.contains(&0) {
+            return Err(input_err(
+                path,
+                format!("line {line_no}: binary data (NUL byte), not OBJ text"),
+            ));
+        }
+        let text = String::from_utf8_lossy(&buf);
+        let text = text.trim_end_matches(['\n', '\r']);
+        if logical.is_empty() {
+            logical_start = line_no;
+        }
+        if let Some(stripped) = text.strip_suffix('\\') {
+            logical.push_str(stripped);
+            logical.push(' ');
+            continue;
+        }
+        logical.push_str(text);
+        parser.statement(&logical, logical_start)?;
+        logical.clear();
+    }
+    Ok(parser.raw)
+}
+
+impl Parser<'_> {
+    fn err(&self, line: usize, msg: String) -> Error {
+        input_err(self.path, format!("line {line}: {msg}"))
+    }
+
+    /// Handle one logical line.
+    fn statement(&mut self, text: &str, line: usize) -> Result<()> {
+        let (path, limits) = (self.path, self.limits);
+        let text = match text.find('#') {
+            Some(i) => &text[..i],
+            None => text,
+        };
+        let mut words = text.split_whitespace();
+        let Some(keyword) = words.next() else {
+            return Ok(());
+        };
+        let raw = &mut self.raw;
+        match keyword {
+            "v" => {
+                let p = parse_floats::<3>(&mut words, 3, "vertex", line, path)?;
+                limits.check_vertices(
+                    path,
+                    &format!("line {line}"),
+                    raw.positions.len() as u64 + 1,
+                )?;
+                if raw.positions.len() >= MISSING as usize {
+                    return Err(
+                        self.err(line, String::from("too many vertices for 32-bit indices"))
+                    );
+                }
+                raw.positions.push(p);
+            }
+            "vt" => {
+                let t = parse_floats::<2>(&mut words, 1, "texture coordinate", line, path)?;
+                limits.check_vertices(
+                    path,
+                    &format!("line {line}"),
+                    raw.texcoords.len() as u64 + 1,
+                )?;
+                raw.texcoords.push(t);
+            }
+            "vn" => {
+                let nrm = parse_floats::<3>(&mut words, 3, "normal", line, path)?;
+                limits.check_vertices(
+                    path,
+                    &format!("line {line}"),
+                    raw.normals.len() as u64 + 1,
+                )?;
+                raw.normals.push(nrm);
+            }
+            "f" | "fo" => {
+                let first = raw.corner_v.len();
+                for w in words {
+                    let mut parts = w.split('/');
+                    let v = parts.next().filter(|s| !s.is_empty());
+                    let vt = parts.next().filter(|s| !s.is_empty());
+                    let vn = parts.next().filter(|s| !s.is_empty());
+                    let Some(v) = v else {
+                        return Err(input_err(
+                            path,
+                            format!("line {line}: face corner '{w}' has no vertex index"),
+                        ));
+                    };
+                    if parts.next().is_some() {
+                        return Err(input_err(
+                            path,
+                            format!("line {line}: face corner '{w}' has more than three indices"),
+                        ));
+                    }
+                    raw.corner_v
+                        .push(resolve_index(v, raw.positions.len(), "vertex", line, path)?);
+                    raw.corner_vt.push(match vt {
+                        Some(s) => {
+                            resolve_index(s, raw.texcoords.len(), "texture coordinate", line, path)?
+                        }
+                        None => MISSING,
+                    });
+                    raw.corner_vn.push(match vn {
+                        Some(s) => resolve_index(s, raw.normals.len(), "normal", line, path)?,
+                        None => MISSING,
+                    });
+                }
+                let corners = raw.corner_v.len() - first;
+                if corners < 3 {
+                    return Err(self.err(
+                        line,
+                        format!("face with {corners} vertices (a face needs at least 3)"),
+                    ));
+                }
+                self.triangle_count += corners as u64 - 2;
+                limits.check_triangles(path, &format!("line {line}"), self.triangle_count)?;
+                let part = match self.current_part_id {
+                    Some(p) => p,
+                    None => {
+                        let id = match self.part_index.get(&self.current_part) {
+                            Some(&id) => id,
+                            None => {
+                                let id = raw.part_names.len() as u32;
+                                raw.part_names.push(self.current_part.clone());
+                                self.part_index.insert(self.current_part.clone(), id);
+                                id
+                            }
+                        };
+                        self.current_part_id = Some(id);
+                        id
+                    }
+                };
+                raw.face_start.push(raw.corner_v.len());
+                raw.face_line.push(line);
+                raw.face_part.push(part);
+            }
+            "o" | "g" => {
+                let name = words.collect::<Vec<_>>().join(" ");
+                self.current_part = if !name.is_empty() {
+                    name
+                } else if keyword == "o" {
+                    String::from("unnamed object")
+                } else {
+                    String::from("unnamed group")
+                };
+                self.current_part_id = None;
+            }
+            "l" | "p" => raw.ignored_elements += 1,
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// Parse up to `N` numbers (at least `required`), ignore any further values.
+fn parse_floats<const N: usize>(
+    words: &mut std::str::SplitWhitespace<'_>,
+    required: usize,
+    what: &str,
+    line: usize,
+    path: &Path,
+) -> Result<[f64; N]> {
+    let mut out = [0.0; N];
+    for (k, slot) in out.iter_mut().enumerate() {
+        let Some(w) = words.next() else {
+            if k < required {
+                return Err(input_err(
+                    path,
+                    format!(
+                        "line {line}: {what} needs {required} numbers, found {k} (truncated line?)"
+                    ),
+                ));
+            }
+            break;
+        };
+        let x: f64 = w.parse().map_err(|_| {
+            input_err(
+                path,
+                format!("line {line}: {what} value '{w}' is not a number"),
+            )
+        })?;
+        if !x.is_finite() {
+            return Err(input_err(
+                path,
+                format!("line {line}: non-finite {what} value '{w}' (NaN or infinity)"),
+            ));
+        }
+        *slot = x;
+    }
+    Ok(out)
+}
+
+/// Turn an OBJ index (1-based, or negative = relative to the end) into a 0-based one.
+fn resolve_index(
+    s: &str,
+    defined_so_far: usize,
+    what: &str,
+    line: usize,
+    path: &Path,
+) -> Result<u32> {
+    let err = |msg: String| input_err(path, format!("line {line}: {msg}"));
+    let i: i64 = s
+        .parse()
+        .map_err(|_| err(format!("{what} index '{s}' is not an integer")))?;
+    let zero_based = match i {
+        0 => {
+            return Err(err(format!(
+                "{what} index 0 is invalid (OBJ indices start at 1)"
+            )))
+        }
+        i if i > 0 => i - 1,
+        i => {
+            let r = defined_so_far as i64 + i;
+            if r < 0 {
+                return Err(err(format!(
+                    "relative {what} index {i} out of range ({defined_so_far} defined so far)"
+                )));
+            }
+            r
+        }
+    };
+    if zero_based >= MISSING as i64 {
+        return Err(err(format!("{what} index {i} out of range")));
+    }
+    Ok(zero_based as u32)
+}
+
+fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
+    let face_count = raw.face_line.len();
+    if face_count == 0 {
+        return Err(input_err(
+            path,
+            format!(
+                "no faces ({} vertices, {} line/point elements ignored)",
+                raw.positions.len(),
+                raw.ignored_elements
+            ),
+        ));
+    }
+    let corners = |f: usize| raw.face_start[f]..raw.face_start[f + 1];
+
+    // Range checks (absolute indices may refer forward, so they are checked at the end).
+    let npos = raw.positions.len();
+    let mut used = vec![false; npos];
+    for f in 0..face_count {
+        for c in corners(f) {
+            let line = raw.face_line[f];
+            let v = raw.corner_v[c] as usize;
+            if v >= npos {
+                return Err(input_err(
+                    path,
+                    format!(
+                        "line {line}: vertex index {} out of range ({npos} vertices in the file)",
+                        v + 1
+                    ),
+                ));
+            }
+            used[v] = true;
+            let vt = raw.corner_vt[c];
+            if vt != MISSING && vt as usize >= raw.texcoords.len() {
+                return Err(input_err(
+                    path,
+                    format!(
+                        "line {line}: texture coordinate index {} out of range ({} in the file)",
+                        vt as u64 + 1,
+                        raw.texcoords.len()
+                    ),
+                ));
+            }
+            let vn = raw.corner_vn[c];
+            if vn != MISSING && vn as usize >= raw.normals.len() {
+                return Err(input_err(
+                    path,
+                    format!(
+                        "line {line}: normal index {} out of range ({} in the file)",
+                        vn as u64 + 1,
+                        raw.normals.len()
+                    ),
+                ));
+            }
+        }
+    }
+
+    // Keep used vertices in file order.
+    let mut new_index = vec![MISSING; npos];
+    let mut positions = Vec::new();
+    for (i, p) in raw.positions.iter().enumerate() {
+        if used[i] {
+            new_index[i] = positions.len() as u32;
+            positions.push(*p);
+        }
+    }
+    let uvs = per_vertex(
+        &raw.corner_v,
+        &raw.corner_vt,
+        &raw.texcoords,
+        &new_index,
+        positions.len(),
+    );
+    let normals = per_vertex(
+        &raw.corner_v,
+        &raw.corner_vn,
+        &raw.normals,
+        &new_index,
+        positions.len(),
+    )
+    .and_then(|ns| ns.into_iter().map(normalized).collect::<Option<Vec<_>>>());
+
+    // Triangulate.
+    let mut triangles = Vec::new();
+    let mut part_of_triangle = Vec::new();
+    let mut local = Vec::new();
+    let mut pts = Vec::new();
+    for f in 0..face_count {
+        let ids = &raw.corner_v[corners(f)];
+        pts.clear();
+        pts.extend(ids.iter().map(|&v| raw.positions[v as usize]));
+        local.clear();
+        triangulate_polygon(&pts, &mut local).map_err(|why| {
+            input_err(
+                path,
+                format!("line {}: {}-sided face: {why}", raw.face_line[f], ids.len()),
+            )
+        })?;
+        for t in &local {
+            triangles.push([
+                new_index[ids[t[0]] as usize],
+                new_index[ids[t[1]] as usize],
+                new_index[ids[t[2]] as usize],
+            ]);
+            part_of_triangle.push(raw.face_part[f]);
+        }
+    }
+    Ok(Mesh {
+        positions,
+        triangles,
+        normals,
+        uvs,
+        part_of_triangle,
+        part_names: raw.part_names,
+    })
+}
+
+/// Per-vertex attribute when every corner has one and every vertex a single value.
+fn per_vertex<const N: usize>(
+    corner_v: &[u32],
+    corner_a: &[u32],
+    values: &[[f64; N]],
+    new_index: &[u32],
+    count: usize,
+) -> Option<Vec<[f64; N]>> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut out: Vec<Option<[f64; N]>> = vec![None; count];
+    for (&v, &a) in corner_v.iter().zip(corner_a) {
+        let value = *values.get(a as usize)?; // MISSING is out of range: no attribute
+        let slot = out.get_mut(*new_index.get(v as usize)? as usize)?;
+        match slot {
+            Some(old) if *old != value => return None,
+            _ => *slot = Some(value),
+        }
+    }
+    out.into_iter().collect()
+}
+
+fn normalized(n: [f64; 3]) -> Option<[f64; 3]> {
+    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    (len > 0.0 && len.is_finite()).then(|| [n[0] / len, n[1] / len, n[2] / len])
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Newell's normal of a polygon: twice its vector area; its direction is the
+/// best-fit plane normal, oriented by the polygon's winding.
+pub(crate) fn newell_normal(pts: &[[f64; 3]]) -> [f64; 3] {
+    let mut n = [0.0; 3];
+    let Some(&origin) = pts.first() else { return n };
+    for i in 0..pts.len() {
+        let a = sub(pts[i], origin);
+        let b = sub(pts[(i + 1) % pts.len()], origin);
+        let c = cross3(a, b);
+        n[0] += c[0];
+        n[1] += c[1];
+        n[2] += c[2];
+    }
+    n
+}
+
+fn cross2(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Split a polygon into triangles (indices into `pts`) by ear clipping in its
+/// best-fit plane. Triangles keep the polygon's winding. On a convex polygon the
+/// result is the fan from the first corner.
+///
+/// # Errors
+/// A short description when the polygon has (numerically) zero area or no ear
+/// can be found (for example a self-intersecting polygon).
+pub(crate) fn triangulate_polygon(
+    pts: &[[f64; 3]],
+    out: &mut Vec<[usize; 3]>,
+) -> std::result::Result<(), String> {
+    let n = pts.len();
+    if n < 3 {
+        return Err(format!("{n} corners, need at least 3"));
+    }
+    if n == 3 {
+        out.push([0, 1, 2]);
+        return Ok(());
+    }
+    let normal = newell_normal(pts);
+    let area2 = dot(normal, normal).sqrt();
+    let mut lo = pts[0];
+    let mut hi = pts[0];
+    for p in pts {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = dot(sub(hi, lo), sub(hi, lo)).sqrt();
+    if !(area2 > 1e-12 * extent * extent) || !area2.is_finite() {
+        return Err(String::from(
+            "degenerate polygon (zero area: corners coincide or are collinear)",
+        ));
+    }
+    // Orthonormal basis (u, v) of the plane with u × v = n / |n|.
+    let nz = [normal[0] / area2, normal[1] / area2, normal[2] / area2];
+    let helper = if nz[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let u0 = cross3(helper, nz);
+    let ul = dot(u0, u0).sqrt();
+    let u = [u0[0] / ul, u0[1] / ul, u0[2] / ul];
+    let v = cross3(nz, u);
+    let p2: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|&p| {
+            let d = sub(p, pts[0]);
+            [dot(d, u), dot(d, v)]
+        })
+        .collect();
+    // Positive area in this basis by construction of the Newell normal.
+    let eps = 1e-12 * extent * extent;
+    let mut idx: Vec<usize> = (0..n).collect();
+    let mut reflex: Vec<usize> = Vec::new();
+    while idx.len() > 3 {
+        let m = idx.len();
+        let corner = |i: usize| (idx[(i + m - 1) % m], idx[i], idx[(i + 1) % m]);
+        reflex.clear();
+        for i in 0..m {
+            let (a, b, c) = corner(i);
+            if cross2(p2[a], p2[b], p2[c]) <= eps {
+                reflex.push(b);
+            }
+        }
+        let mut ear = None;
+        // Start at position 1 so that a convex polygon gives the fan from corner 0.
+        for k in 0..m {
+            let i = (k + 1) % m;
+            let (a, b, c) = corner(i);
+            if cross2(p2[a], p2[b], p2[c]) <= eps {
+                continue;
+            }
+            let blocked = reflex.iter().any(|&r| {
+                if r == a || r == b || r == c {
+                    return false;
+                }
+                let q = p2[r];
+                if q == p2[a] || q == p2[b] || q == p2[c] {
+                    return false;
+                }
+                cross2(p2[a], p2[b], q) >= -eps
+                    && cross2(p2[b], p2[c], q) >= -eps
+                    && cross2(p2[c], p2[a], q) >= -eps
+            });
+            if !blocked {
+                ear = Some(i);
+                break;
+            }
+        }
+        if ear.is_none() {
+            // No proper ear: remove a flat (collinear or repeated) corner with a
+            // zero-area triangle, which keeps the polygon's area and its vertices.
+            ear = (0..m).find(|&i| {
+                let (a, b, c) = corner(i);
+                cross2(p2[a], p2[b], p2[c]).abs() <= eps
+            });
+        }
+        let Some(i) = ear else {
+            return Err(String::from(
+                "polygon cannot be triangulated (self-intersecting?)",
+            ));
+        };
+        let (a, b, c) = corner(i);
+        out.push([a, b, c]);
+        idx.remove(i);
+    }
+    out.push([idx[0], idx[1], idx[2]]);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type TestResult = std::result::Result<(), Box<dyn std::error::Error>>;
+
+    fn tri_area(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
+        let n = cross3(sub(b, a), sub(c, a));
+        0.5 * dot(n, n).sqrt()
+    }
+
+    fn read(text: &str) -> Result<Mesh> {
+        read_obj_from(
+            text.as_bytes(),
+            Path::new("t.obj"),
+            &ImportLimits::default(),
+        )
+    }
+
+    fn message<T>(r: Result<T>) -> String {
+        match r {
+            Ok(_) => String::from("<no error>"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn convex_quad_is_fan() -> TestResult {
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
+        let mut out = Vec::new();
+        triangulate_polygon(&pts, &mut out)?;
+        assert_eq!(out, vec![[0, 1, 2], [0, 2, 3]]);
+        Ok(())
+    }
+
+    #[test]
+    fn non_convex_area_is_preserved() -> TestResult {
+        // L shape (area 3), tilted out of the xy plane, wound clockwise too.
+        let l2 = [
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 2.0],
+            [0.0, 2.0],
+        ];
+        for reverse in [false, true] {
+            for start in 0..6 {
+                let mut pts: Vec<[f64; 3]> = (0..6)
+                    .map(|k| {
+                        let [x, y] = l2[(k + start) % 6];
+                        [x, 0.6 * y, 0.8 * y + 5.0]
+                    })
+                    .collect();
+                if reverse {
+                    pts.reverse();
+                }
+                let mut out = Vec::new();
+                triangulate_polygon(&pts, &mut out)?;
+                assert_eq!(out.len(), 4);
+                let area: f64 = out
+                    .iter()
+                    .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
+                    .sum();
+                assert!(
+                    (area - 3.0).abs() < 1e-12,
+                    "area {area} start {start} rev {reverse}"
+                );
+                // winding agrees with the polygon
+                let n = newell_normal(&pts);
+                for t in &out {
+                    let tn = cross3(sub(pts[t[1]], pts[t[0]]), sub(pts[t[2]], pts[t[0]]));
+                    assert!(dot(tn, n) > 0.0);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn collinear_corner_kept() -> TestResult {
+        // square with an extra vertex in the middle of one side
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [0.0, 2.0, 0.0],
+        ];
+        let mut out = Vec::new();
+        triangulate_polygon(&pts, &mut out)?;
+        assert_eq!(out.len(), 3);
+        let area: f64 = out
+            .iter()
+            .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
+            .sum();
+        assert!((area - 4.0).abs() < 1e-12);
+        let mut seen: Vec<usize> = out.iter().flatten().copied().collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen, vec![0, 1, 2, 3, 4]);
+        Ok(())
+    }
+
+    #[test]
+    fn degenerate_polygon_rejected() {
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+        ];
+        let mut out = Vec::new();
+        assert!(triangulate_polygon(&pts, &mut out).is_err());
+        let e = message(read("v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3 4\n"));
+        assert!(e.contains("line 5") && e.contains("degenerate"), "{e}");
+    }
+
+    #[test]
+    fn parts_and_attributes() -> TestResult {
+        let m = read(
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 9 9 9\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+             f 1/1 2/2 3/3\ng b\nf 1/1 3/3 4/4\ng default\nf 4/4 3/3 -4/2 # comment\nl 1 2\n",
+        )?;
+        assert_eq!(m.positions.len(), 4, "unused vertex 5 dropped");
+        assert_eq!(m.triangles.len(), 3);
+        assert_eq!(m.part_names, vec!["default", "b"]);
+        assert_eq!(m.part_of_triangle, vec![0, 1, 0]);
+        assert_eq!(m.uvs.as_ref().map(Vec::len), Some(4));
+        assert!(m.normals.is_none());
+        Ok(())
+    }
+
+    #[test]
+    fn seam_drops_uvs() -> TestResult {
+        let m = read("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 5 5\nf 1/1 2/2 3/3\nf 1/4 3/3 2/2\n")?;
+        assert!(m.uvs.is_none());
+        Ok(())
+    }
+
+    #[test]
+    fn errors_name_lines() {
+        let cases = [
+            ("v 0 0 0\nv 1 0 nan\n", "line 2"),
+            ("v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n", "non-finite"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "index 0"),
+            (
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 4\n",
+                "line 5: vertex index 4 out of range",
+            ),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 -4 2\n", "relative"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "face with 2 vertices"),
+            ("v 0 0 0\nv 1 0\n", "line 2: vertex needs 3 numbers"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
+            ("", "no faces"),
+            (
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/0 2 3\n",
+                "texture coordinate index 0",
+            ),
+            (
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5 2/5 3/5\n",
+                "texture coordinate index 5 out of range",
+            ),
+            ("v 0 0 0\n\0\0\n", "NUL"),
+        ];
+        for (text, phrase) in cases {
+            let e = message(read(text));
+            assert!(e.contains("t.obj") && e.contains(phrase), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn limits_apply() {
+        let l = ImportLimits {
+            max_vertices: 2,
+            ..ImportLimits::default()
+        };
+        let e = message(read_obj_from(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(),
+            Path::new("t.obj"),
+            &l,
+        ));
+        assert!(e.contains("line 3") && e.contains("limit"), "{e}");
+        let l = ImportLimits {
+            max_triangles: 1,
+            ..ImportLimits::default()
+        };
+        let e = message(read_obj_from(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n".as_bytes(),
+            Path::new("t.obj"),
+            &l,
+        ));
+        assert!(e.contains("line 5") && e.contains("limit"), "{e}");
+        let l = ImportLimits {
+            max_file_bytes: 10,
+            ..ImportLimits::default()
+        };
+        let e = message(read_obj_from(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(),
+            Path::new("t.obj"),
+            &l,
+        ));
+        assert!(e.contains("limit"), "{e}");
+    }
+
+    #[test]
+    fn continuation_and_forward_reference() -> TestResult {
+        let m = read("f 1 2 \\\n 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n")?;
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+        Ok(())
+    }
+}

@@ -1,1 +1,1716 @@
-//! (in progress)
+//! STEP AP214 (`AUTOMOTIVE_DESIGN`) writer: ruled B-spline patches and planar
+//! polygons as bounded `ADVANCED_FACE`s of one open shell.
+//!
+//! The topology (vertices, edges, loops, faces, one open shell) is built with
+//! truck-topology and written by truck-stepio's writer; its geometry types are
+//! wrapped so that every real is written with round-trip precision and every knot
+//! vector exactly as given. The text truck-stepio produces is then corrected
+//! entity by entity (parsed by record, never by line number):
+//!
+//! * a clean header: `FILE_NAME` with real author and organisation lists, an ISO 8601
+//!   time stamp, and `FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'))`,
+//!   which matches the `automotive_design` application protocol truck writes;
+//! * `ADVANCED_FACE` with `FACE_OUTER_BOUND` instead of `FACE_SURFACE`/`FACE_BOUND`;
+//! * `MANIFOLD_SURFACE_SHAPE_REPRESENTATION` instead of
+//!   `ADVANCED_BREP_SHAPE_REPRESENTATION`, which may only hold solids;
+//! * the length unit that was asked for instead of a fixed millimetre, and the
+//!   uncertainty as a typed `LENGTH_MEASURE`;
+//! * each edge of a ruled face carries its exact parameter-space curve
+//!   (`SURFACE_CURVE` with `PCURVE`s), so a reader never has to project.
+//!
+//! The edges of a ruled face are exact: a boundary segment `(s(λ), t(λ))` that is
+//! a straight line in the parameter domain maps to `S(s(λ), t(λ))`, which is a
+//! B-spline of degree k (s constant), a straight line (t constant, a ruling) or
+//! of degree k + 1 with every interior knot one multiplicity higher (both vary).
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use crate::mesh::LengthUnit;
+use crate::patch::RuledPatch;
+use std::collections::BTreeMap;
+use std::fmt::{self, Formatter, Write as _};
+use std::path::Path;
+use truck_modeling::{
+    BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, Plane,
+    Point3, Surface, Vector3,
+};
+use truck_stepio::out::{
+    CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel,
+    StepSurface,
+};
+
+/// One face of the model to write.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepFace {
+    /// The whole ruled patch `S(s, t)`, `s ∈ [0, 1]`, `t` over its knot range,
+    /// bounded by `C_a`, `C_b` and the two end rulings.
+    Ruled {
+        /// the patch
+        patch: RuledPatch,
+        /// face name written into the STEP file
+        name: String,
+    },
+    /// A ruled patch trimmed to a closed polygon in its `(s, t)` parameter domain.
+    ///
+    /// The polygon is given without repeating its first point; either orientation
+    /// is accepted (it is made counter-clockwise in `(s, t)`, i.e. the face normal is
+    /// `S_s × S_t`). It must be simple and lie in `[0, 1] × [t_min, t_max]`.
+    RuledTrimmed {
+        /// the patch
+        patch: RuledPatch,
+        /// outer boundary as a closed polygon in `(s, t)`
+        boundary_st: Vec<[f64; 2]>,
+        /// face name written into the STEP file
+        name: String,
+    },
+    /// A closed planar polygon (first point not repeated). Its normal follows the
+    /// right-hand rule of the point order.
+    Planar {
+        /// polygon corners
+        outline: Vec<[f64; 3]>,
+        /// face name written into the STEP file
+        name: String,
+    },
+}
+
+impl StepFace {
+    /// The name written for the face.
+    pub fn name(&self) -> &str {
+        match self {
+            StepFace::Ruled { name, .. }
+            | StepFace::RuledTrimmed { name, .. }
+            | StepFace::Planar { name, .. } => name,
+        }
+    }
+}
+
+/// The STEP file schema line written by [`step_string`] (AP214, `automotive_design`).
+pub const FILE_SCHEMA: &str = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }";
+
+/// Write `faces` as a STEP AP214 file at `path`, atomically.
+///
+/// The file label (`FILE_NAME` and product name) is the file name of `path`.
+/// [`LengthUnit::Unitless`] is written as millimetre.
+///
+/// # Errors
+/// [`Error::Geometry`] (or another typed error) when a face is malformed, see
+/// [`step_string`]; [`Error::Output`] naming the file when it cannot be written.
+pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<()> {
+    let label = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let text = step_string(faces, unit, &label)?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// The complete STEP AP214 text (ISO 10303-21) of `faces` in one open shell.
+///
+/// `file_label` is written as the `FILE_NAME` name and as the product name.
+/// Coordinates are written in `unit`; [`LengthUnit::Unitless`] is written as
+/// millimetre (`SI_UNIT(.MILLI.,.METRE.)`), since STEP has no unitless length.
+/// The time stamp is the current UTC time, or `SOURCE_DATE_EPOCH` when that is set,
+/// for reproducible output.
+///
+/// Vertices closer than 1e-9 of the model size are merged, and an edge that
+/// a neighbouring face has with the same geometry is shared between the two faces.
+///
+/// # Errors
+/// * [`Error::Geometry`] for no faces, a malformed patch (knots not clamped or not
+///   sorted, pole rows of different lengths), a degenerate or non-planar polygon, or
+///   a trim polygon that is not simple or leaves the parameter domain;
+/// * [`Error::NonFinite`] for NaN or infinite input.
+pub fn step_string(faces: &[StepFace], unit: LengthUnit, file_label: &str) -> Result<String> {
+    step_string_at(faces, unit, file_label, timestamp_seconds())
+}
+
+fn step_string_at(faces: &[StepFace], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
+    if faces.is_empty() {
+        return Err(Error::Geometry("STEP output needs at least one face".into()));
+    }
+    let model = build_model(faces)?;
+    let raw = truck_text(&model)?;
+    let data = rewrite(&raw, &model, faces, unit, file_label)?;
+    Ok(format!("ISO-10303-21;\n{}DATA;\n{data}ENDSEC;\nEND-ISO-10303-21;\n", header(file_label, unix_seconds)))
+}
+
+// ---------------------------------------------------------------------------
+// header and small text helpers
+
+fn header(file_label: &str, unix_seconds: i64) -> String {
+    let version = env!("CARGO_PKG_VERSION");
+    format!(
+        "HEADER;\nFILE_DESCRIPTION(('torse developable surface model'),'2;1');\n\
+FILE_NAME('{name}','{time}',('torse'),('torse'),'torse {version}','torse','');\n\
+FILE_SCHEMA(('{FILE_SCHEMA}'));\nENDSEC;\n",
+        name = step_escape(file_label),
+        time = iso8601_utc(unix_seconds),
+    )
+}
+
+fn timestamp_seconds() -> i64 {
+    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH").ok().and_then(|v| v.trim().parse::<i64>().ok()) {
+        return s;
+    }
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| i64::try_from(d.as_secs()).unwrap_or(0))
+        .unwrap_or(0)
+}
+
+/// `YYYY-MM-DDTHH:MM:SSZ` for seconds since 1970-01-01 UTC (proleptic Gregorian).
+fn iso8601_utc(secs: i64) -> String {
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    // civil-from-days (H. Hinnant)
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem / 60 % 60, rem % 60)
+}
+
+/// A STEP string literal body: `'` doubled, `\` doubled, non-ASCII and control
+/// characters as `\X2\…\X0\` (UTF-16 code units).
+fn step_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut wide: Vec<u16> = Vec::new();
+    let flush = |wide: &mut Vec<u16>, out: &mut String| {
+        if !wide.is_empty() {
+            out.push_str("\\X2\\");
+            for u in wide.iter() {
+                let _ = write!(out, "{u:04X}");
+            }
+            out.push_str("\\X0\\");
+            wide.clear();
+        }
+    };
+    for c in s.chars() {
+        if c.is_ascii() && !c.is_ascii_control() {
+            flush(&mut wide, &mut out);
+            match c {
+                '\'' => out.push_str("''"),
+                '\\' => out.push_str("\\\\"),
+                _ => out.push(c),
+            }
+        } else {
+            let mut buf = [0u16; 2];
+            wide.extend_from_slice(c.encode_utf16(&mut buf));
+        }
+    }
+    flush(&mut wide, &mut out);
+    out
+}
+
+/// A STEP real with round-trip precision (`1.0`, `0.1`, `1.0E-7`, `-2.5E20`).
+fn real(x: f64) -> String {
+    if x == 0.0 {
+        return "0.0".into();
+    }
+    let s = format!("{x:?}");
+    match s.split_once('e') {
+        Some((m, e)) if m.contains('.') => format!("{m}E{e}"),
+        Some((m, e)) => format!("{m}.0E{e}"),
+        None => s,
+    }
+}
+
+fn reals(xs: &[f64]) -> String {
+    let v: Vec<String> = xs.iter().map(|&x| real(x)).collect();
+    format!("({})", v.join(", "))
+}
+
+fn refs(ids: impl IntoIterator<Item = usize>) -> String {
+    let v: Vec<String> = ids.into_iter().map(|i| format!("#{i}")).collect();
+    format!("({})", v.join(", "))
+}
+
+fn logical(b: Option<bool>) -> &'static str {
+    match b {
+        Some(true) => ".T.",
+        Some(false) => ".F.",
+        None => ".U.",
+    }
+}
+
+/// Distinct knots and multiplicities, exact comparison (no tolerance merging).
+fn knots_mults(knots: &[f64]) -> (Vec<f64>, Vec<usize>) {
+    let mut k: Vec<f64> = Vec::new();
+    let mut m: Vec<usize> = Vec::new();
+    for &x in knots {
+        match k.last() {
+            Some(&last) if last == x => {
+                if let Some(c) = m.last_mut() {
+                    *c += 1;
+                }
+            }
+            _ => {
+                k.push(x);
+                m.push(1);
+            }
+        }
+    }
+    (k, m)
+}
+
+fn p3(p: Point3) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+fn pt(a: [f64; 3]) -> Point3 {
+    Point3::new(a[0], a[1], a[2])
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm(sub(a, b))
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+// ---------------------------------------------------------------------------
+// geometry wrappers written by truck-stepio's shell writer
+
+/// A vertex point, written with round-trip precision.
+#[derive(Clone, Copy, Debug)]
+struct StepPoint([f64; 3]);
+
+impl DisplayByStep for StepPoint {
+    fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+        writeln!(f, "#{idx} = CARTESIAN_POINT('', {});", reals(&self.0))
+    }
+}
+
+impl StepLength for StepPoint {
+    fn step_length(&self) -> usize {
+        1
+    }
+}
+
+/// An edge curve (a truck-modeling curve: `Line` or `BSplineCurve`) with the index
+/// of the edge it belongs to.
+#[derive(Clone, Debug)]
+struct EdgeCurve {
+    edge: usize,
+    curve: Curve,
+}
+
+fn fmt_bspline_curve(c: &BSplineCurve<Point3>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+    let poles = c.control_points();
+    let (k, m) = knots_mults(c.knot_vec());
+    let closed = match (poles.first(), poles.last()) {
+        (Some(a), Some(b)) => a == b,
+        _ => false,
+    };
+    writeln!(
+        f,
+        "#{idx} = B_SPLINE_CURVE_WITH_KNOTS('', {deg}, {pts}, .UNSPECIFIED., {closed}, .U., {mults}, {knots}, .UNSPECIFIED.);",
+        deg = c.degree(),
+        pts = refs(idx + 1..=idx + poles.len()),
+        closed = logical(Some(closed)),
+        mults = format!("({})", m.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")),
+        knots = reals(&k),
+    )?;
+    for (i, p) in poles.iter().enumerate() {
+        DisplayByStep::fmt(&StepPoint(p3(*p)), idx + 1 + i, f)?;
+    }
+    Ok(())
+}
+
+impl DisplayByStep for EdgeCurve {
+    fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+        match &self.curve {
+            Curve::Line(Line(a, b)) => {
+                let d = *b - *a;
+                let len = d.magnitude();
+                if len == 0.0 {
+                    return Err(fmt::Error);
+                }
+                let u = d / len;
+                writeln!(f, "#{idx} = LINE('', #{}, #{});", idx + 1, idx + 2)?;
+                DisplayByStep::fmt(&StepPoint(p3(*a)), idx + 1, f)?;
+                writeln!(f, "#{} = VECTOR('', #{}, {});", idx + 2, idx + 3, real(len))?;
+                writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&[u.x, u.y, u.z]))
+            }
+            Curve::BSplineCurve(c) => fmt_bspline_curve(c, idx, f),
+            _ => Err(fmt::Error),
+        }
+    }
+}
+
+impl StepLength for EdgeCurve {
+    fn step_length(&self) -> usize {
+        match &self.curve {
+            Curve::Line(_) => 4,
+            Curve::BSplineCurve(c) => 1 + c.control_points().len(),
+            _ => 1,
+        }
+    }
+}
+
+impl StepCurve for EdgeCurve {}
+
+/// A face surface (a truck-modeling surface: `Plane` or `BSplineSurface`).
+#[derive(Clone, Debug)]
+struct FaceSurface(Surface);
+
+impl DisplayByStep for FaceSurface {
+    fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+        match &self.0 {
+            Surface::Plane(p) => {
+                let n = p.normal();
+                let x = p.u_axis().normalize();
+                writeln!(f, "#{idx} = PLANE('', #{});", idx + 1)?;
+                writeln!(f, "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});", idx + 1, idx + 2, idx + 3, idx + 4)?;
+                DisplayByStep::fmt(&StepPoint(p3(p.origin())), idx + 2, f)?;
+                writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&[n.x, n.y, n.z]))?;
+                writeln!(f, "#{} = DIRECTION('', {});", idx + 4, reals(&[x.x, x.y, x.z]))
+            }
+            Surface::BSplineSurface(s) => {
+                let rows = s.control_points();
+                let (uk, um) = knots_mults(s.uknot_vec());
+                let (vk, vm) = knots_mults(s.vknot_vec());
+                let mut next = idx + 1;
+                let lists: Vec<String> = rows
+                    .iter()
+                    .map(|row| {
+                        let r = refs(next..next + row.len());
+                        next += row.len();
+                        r
+                    })
+                    .collect();
+                let ints = |m: &[usize]| format!("({})", m.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "));
+                let v_closed = rows.iter().all(|row| row.first() == row.last());
+                writeln!(
+                    f,
+                    "#{idx} = B_SPLINE_SURFACE_WITH_KNOTS('', {ud}, {vd}, ({lists}), .UNSPECIFIED., .F., {vc}, .U., {um}, {vm}, {uk}, {vk}, .UNSPECIFIED.);",
+                    ud = s.udegree(),
+                    vd = s.vdegree(),
+                    lists = lists.join(", "),
+                    vc = logical(Some(v_closed)),
+                    um = ints(&um),
+                    vm = ints(&vm),
+                    uk = reals(&uk),
+                    vk = reals(&vk),
+                )?;
+                let mut i = idx + 1;
+                for row in rows {
+                    for p in row {
+                        DisplayByStep::fmt(&StepPoint(p3(*p)), i, f)?;
+                        i += 1;
+                    }
+                }
+                Ok(())
+            }
+            _ => Err(fmt::Error),
+        }
+    }
+}
+
+impl StepLength for FaceSurface {
+    fn step_length(&self) -> usize {
+        match &self.0 {
+            Surface::Plane(_) => 5,
+            Surface::BSplineSurface(s) => 1 + s.control_points().iter().map(Vec::len).sum::<usize>(),
+            _ => 1,
+        }
+    }
+}
+
+impl StepSurface for FaceSurface {}
+
+// ---------------------------------------------------------------------------
+// B-spline helpers (t-direction of a patch)
+
+/// Index `i` with `knots[i] <= t < knots[i + 1]` among the valid spans; the last
+/// span for `t` at (or past) the end.
+fn find_span(deg: usize, knots: &[f64], t: f64) -> usize {
+    let n = knots.len() - deg - 1;
+    if t >= knots[n] {
+        let mut i = n - 1;
+        while i > deg && knots[i] == knots[n] {
+            i -= 1;
+        }
+        return i;
+    }
+    if t <= knots[deg] {
+        let mut i = deg;
+        while i + 1 < n && knots[i + 1] <= t {
+            i += 1;
+        }
+        return i;
+    }
+    let (mut lo, mut hi) = (deg, n);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if t < knots[mid] {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
+
+/// The `deg + 1` non-zero basis functions on `span` at `t` (Cox–de Boor).
+fn basis(deg: usize, knots: &[f64], span: usize, t: f64) -> Vec<f64> {
+    let mut n = vec![0.0; deg + 1];
+    let mut left = vec![0.0; deg + 1];
+    let mut right = vec![0.0; deg + 1];
+    n[0] = 1.0;
+    for j in 1..=deg {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let den = right[r + 1] + left[j - r];
+            let tmp = if den == 0.0 { 0.0 } else { n[r] / den };
+            n[r] = saved + right[r + 1] * tmp;
+            saved = left[j - r] * tmp;
+        }
+        n[j] = saved;
+    }
+    n
+}
+
+fn eval_curve(deg: usize, knots: &[f64], poles: &[[f64; 3]], t: f64) -> [f64; 3] {
+    let span = find_span(deg, knots, t);
+    let b = basis(deg, knots, span, t);
+    let mut p = [0.0; 3];
+    for (j, w) in b.iter().enumerate() {
+        for (k, pk) in p.iter_mut().enumerate() {
+            *pk += w * poles[span - deg + j][k];
+        }
+    }
+    p
+}
+
+fn eval_patch(patch: &RuledPatch, s: f64, t: f64) -> [f64; 3] {
+    let a = eval_curve(patch.degree, &patch.knots, &patch.poles_a, t);
+    let b = eval_curve(patch.degree, &patch.knots, &patch.poles_b, t);
+    [0, 1, 2].map(|k| (1.0 - s) * a[k] + s * b[k])
+}
+
+/// Control points of the spline of degree `deg` on `knots` that interpolates `f` at
+/// the Greville abscissae; exact (to rounding) when `f` lies in that spline space.
+fn interpolate(deg: usize, knots: &[f64], f: impl Fn(f64) -> [f64; 3]) -> Result<Vec<[f64; 3]>> {
+    let n = knots.len() - deg - 1;
+    let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let mut rhs = nalgebra::DMatrix::<f64>::zeros(n, 3);
+    for i in 0..n {
+        let xi = knots[i + 1..=i + deg].iter().sum::<f64>() / deg as f64;
+        let span = find_span(deg, knots, xi);
+        for (j, w) in basis(deg, knots, span, xi).into_iter().enumerate() {
+            a[(i, span - deg + j)] = w;
+        }
+        let v = f(xi);
+        for k in 0..3 {
+            rhs[(i, k)] = v[k];
+        }
+    }
+    let x = a
+        .lu()
+        .solve(&rhs)
+        .ok_or_else(|| Error::Geometry("edge curve construction: singular collocation system".into()))?;
+    Ok((0..n).map(|i| [x[(i, 0)], x[(i, 1)], x[(i, 2)]]).collect())
+}
+
+// ---------------------------------------------------------------------------
+// validation
+
+fn check_finite(what: &str, xs: impl IntoIterator<Item = f64>) -> Result<()> {
+    if xs.into_iter().all(f64::is_finite) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite(what.into()))
+    }
+}
+
+fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
+    let k = patch.degree;
+    let n = patch.poles_a.len();
+    let bad = |m: String| Err(Error::Geometry(format!("ruled face '{name}': {m}")));
+    if k == 0 {
+        return bad("degree must be at least 1".into());
+    }
+    if patch.poles_b.len() != n {
+        return bad(format!("C_a has {n} poles but C_b has {}", patch.poles_b.len()));
+    }
+    if n < k + 1 {
+        return bad(format!("{n} poles are too few for degree {k}"));
+    }
+    if patch.knots.len() != n + k + 1 {
+        return bad(format!("{} knots for {n} poles of degree {k}, expected {}", patch.knots.len(), n + k + 1));
+    }
+    check_finite(&format!("ruled face '{name}' knots"), patch.knots.iter().copied())?;
+    check_finite(
+        &format!("ruled face '{name}' poles"),
+        patch.poles_a.iter().chain(&patch.poles_b).flatten().copied(),
+    )?;
+    if patch.knots.windows(2).any(|w| w[1] < w[0]) {
+        return bad("knots are not sorted".into());
+    }
+    let kn = &patch.knots;
+    let (lo, hi) = (kn[k], kn[n]);
+    if kn[..=k].iter().any(|&x| x != lo) || kn[n..].iter().any(|&x| x != hi) {
+        return bad(format!("knot vector is not clamped (end knots need multiplicity {})", k + 1));
+    }
+    if hi <= lo {
+        return bad("knot range is empty".into());
+    }
+    let (_, mults) = knots_mults(&kn[k..=n]);
+    if mults.len() > 2 && mults[1..mults.len() - 1].iter().any(|&m| m > k) {
+        return bad(format!("an interior knot has multiplicity above the degree {k}"));
+    }
+    Ok(())
+}
+
+/// Signed area of a 2D polygon (positive counter-clockwise).
+fn signed_area(p: &[[f64; 2]]) -> f64 {
+    let n = p.len();
+    (0..n).map(|i| {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        a[0] * b[1] - b[0] * a[1]
+    })
+    .sum::<f64>()
+        / 2.0
+}
+
+fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+    let on_seg = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1])
+    };
+    let (d1, d2, d3, d4) = (orient(c, d, a), orient(c, d, b), orient(a, b, c), orient(a, b, d));
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+        return true;
+    }
+    (d1 == 0.0 && on_seg(c, d, a))
+        || (d2 == 0.0 && on_seg(c, d, b))
+        || (d3 == 0.0 && on_seg(a, b, c))
+        || (d4 == 0.0 && on_seg(a, b, d))
+}
+
+/// Check, clamp into the domain and orient counter-clockwise a trim polygon.
+fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result<Vec<[f64; 2]>> {
+    let bad = |m: String| Err(Error::Geometry(format!("trimmed face '{name}': {m}")));
+    check_finite(&format!("trimmed face '{name}' boundary"), boundary.iter().flatten().copied())?;
+    if boundary.len() < 3 {
+        return bad(format!("boundary needs at least 3 points, got {}", boundary.len()));
+    }
+    let k = patch.degree;
+    let (lo, hi) = (patch.knots[k], patch.knots[patch.knots.len() - k - 1]);
+    let (es, et) = (1e-9, 1e-9 * (hi - lo));
+    let mut pts = Vec::with_capacity(boundary.len());
+    for (i, &[s, t]) in boundary.iter().enumerate() {
+        if s < -es || s > 1.0 + es || t < lo - et || t > hi + et {
+            return bad(format!("point {i} ({s}, {t}) lies outside the domain [0, 1] x [{lo}, {hi}]"));
+        }
+        pts.push([s.clamp(0.0, 1.0), t.clamp(lo, hi)]);
+    }
+    // snap nearly constant-t segments onto exact rulings
+    let n = pts.len();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        if pts[i][1] != pts[j][1] && (pts[i][1] - pts[j][1]).abs() <= 1e-12 * (hi - lo) {
+            pts[j][1] = pts[i][1];
+        }
+    }
+    for i in 0..n {
+        let j = (i + 1) % n;
+        if pts[i] == pts[j] {
+            return bad(format!("points {i} and {j} coincide"));
+        }
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            if segments_intersect(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n]) {
+                return bad(format!("boundary segments {i} and {j} intersect"));
+            }
+        }
+    }
+    let area = signed_area(&pts);
+    if area.abs() <= 1e-14 * (hi - lo) {
+        return bad("boundary encloses no area".into());
+    }
+    if area < 0.0 {
+        pts.reverse();
+    }
+    Ok(pts)
+}
+
+// ---------------------------------------------------------------------------
+// model: vertices, edges with their pcurves, faces
+
+#[derive(Clone, Debug)]
+enum EdgeGeom {
+    /// straight segment from the front to the back vertex, parameter [0, 1]
+    Straight,
+    /// B-spline curve (front vertex at the start)
+    Spline { degree: usize, knots: Vec<f64>, poles: Vec<[f64; 3]> },
+}
+
+/// A parameter-space curve of an edge on one ruled face: the line from `a` to `b`
+/// in `(s, t)` over the edge curve's parameter range `range`.
+#[derive(Clone, Copy, Debug)]
+struct PCurve {
+    face: usize,
+    range: (f64, f64),
+    a: [f64; 2],
+    b: [f64; 2],
+}
+
+#[derive(Clone, Debug)]
+struct EdgeRec {
+    v: (usize, usize),
+    geom: EdgeGeom,
+    /// faces using the edge (in order)
+    faces: Vec<usize>,
+    pcurves: Vec<PCurve>,
+}
+
+#[derive(Clone, Debug)]
+struct FaceRec {
+    surface: Surface,
+    /// (edge index, traversed from front to back)
+    loop_: Vec<(usize, bool)>,
+}
+
+#[derive(Clone, Debug)]
+struct Model {
+    tol: f64,
+    edges: Vec<EdgeRec>,
+    /// the shell compressed by truck-topology (the order truck-stepio writes)
+    shell: truck_topology::compress::CompressedShell<StepPoint, EdgeCurve, FaceSurface>,
+}
+
+/// One boundary segment of a face before it becomes (or joins) an edge: geometry in
+/// its canonical direction, from `front` to `back`.
+struct Segment {
+    front: [f64; 3],
+    back: [f64; 3],
+    geom: EdgeGeom,
+    /// the loop runs along the canonical direction
+    forward: bool,
+    /// parameter range of the canonical curve and its parameter-space end points
+    pcurve: Option<((f64, f64), [f64; 2], [f64; 2])>,
+}
+
+struct Builder {
+    tol: f64,
+    points: Vec<[f64; 3]>,
+    edges: Vec<EdgeRec>,
+    faces: Vec<FaceRec>,
+}
+
+impl Builder {
+    fn vertex(&mut self, p: [f64; 3]) -> usize {
+        if let Some(i) = self.points.iter().position(|q| dist(*q, p) <= self.tol) {
+            return i;
+        }
+        self.points.push(p);
+        self.points.len() - 1
+    }
+
+    /// An existing edge of another face with the same geometry: (index, same direction).
+    fn find_shared(&self, v: (usize, usize), geom: &EdgeGeom, face: usize) -> Option<(usize, bool)> {
+        let same_knots = |a: &[f64], b: &[f64], rev: bool| {
+            if a.len() != b.len() {
+                return false;
+            }
+            let (a0, a1) = (a[0], a[a.len() - 1]);
+            let (b0, b1) = (b[0], b[b.len() - 1]);
+            (0..a.len()).all(|i| {
+                let x = (a[i] - a0) / (a1 - a0);
+                let j = if rev { b.len() - 1 - i } else { i };
+                let y = if rev { (b1 - b[j]) / (b1 - b0) } else { (b[j] - b0) / (b1 - b0) };
+                (x - y).abs() <= 1e-12
+            })
+        };
+        self.edges.iter().enumerate().find_map(|(i, e)| {
+            if e.faces.len() != 1 || e.faces[0] == face {
+                return None;
+            }
+            let fwd = e.v == v;
+            let rev = e.v == (v.1, v.0);
+            if !fwd && !rev {
+                return None;
+            }
+            match (&e.geom, geom) {
+                (EdgeGeom::Straight, EdgeGeom::Straight) => Some((i, fwd)),
+                (
+                    EdgeGeom::Spline { degree: d1, knots: k1, poles: p1 },
+                    EdgeGeom::Spline { degree: d2, knots: k2, poles: p2 },
+                ) if d1 == d2 && p1.len() == p2.len() => {
+                    let n = p1.len();
+                    let try_dir = |r: bool| {
+                        same_knots(k1, k2, r)
+                            && (0..n).all(|j| dist(p1[j], p2[if r { n - 1 - j } else { j }]) <= self.tol)
+                    };
+                    if fwd && try_dir(false) {
+                        Some((i, true))
+                    } else if rev && try_dir(true) {
+                        Some((i, false))
+                    } else {
+                        None
+                    }
+                }
+                _ => None,
+            }
+        })
+    }
+
+    fn add_face(&mut self, name: &str, surface: Surface, segments: Vec<Segment>) -> Result<()> {
+        let face = self.faces.len();
+        let mut loop_ = Vec::with_capacity(segments.len());
+        for seg in segments {
+            let v = (self.vertex(seg.front), self.vertex(seg.back));
+            let degenerate = match &seg.geom {
+                EdgeGeom::Straight => v.0 == v.1,
+                EdgeGeom::Spline { poles, .. } => {
+                    v.0 == v.1 && poles.iter().all(|p| dist(*p, self.points[v.0]) <= self.tol)
+                }
+            };
+            if degenerate {
+                continue;
+            }
+            let (index, same) = match self.find_shared(v, &seg.geom, face) {
+                Some(found) => found,
+                None => {
+                    self.edges.push(EdgeRec { v, geom: seg.geom, faces: Vec::new(), pcurves: Vec::new() });
+                    (self.edges.len() - 1, true)
+                }
+            };
+            let edge = &mut self.edges[index];
+            edge.faces.push(face);
+            if let Some((_, a, b)) = seg.pcurve {
+                let range = match &edge.geom {
+                    EdgeGeom::Straight => (0.0, 1.0),
+                    EdgeGeom::Spline { knots, .. } => (knots[0], knots[knots.len() - 1]),
+                };
+                let (a, b) = if same { (a, b) } else { (b, a) };
+                edge.pcurves.push(PCurve { face, range, a, b });
+            }
+            loop_.push((index, seg.forward == same));
+        }
+        if loop_.len() < 2 && !loop_.iter().any(|&(e, _)| self.edges[e].v.0 == self.edges[e].v.1) {
+            return Err(Error::Geometry(format!("face '{name}' collapses to fewer than two edges")));
+        }
+        // the loop must close
+        let ends = |&(e, fwd): &(usize, bool)| {
+            let v = self.edges[e].v;
+            if fwd {
+                v
+            } else {
+                (v.1, v.0)
+            }
+        };
+        for i in 0..loop_.len() {
+            let (_, b) = ends(&loop_[i]);
+            let (a, _) = ends(&loop_[(i + 1) % loop_.len()]);
+            if a != b {
+                return Err(Error::Geometry(format!("face '{name}': boundary does not close at edge {i}")));
+            }
+        }
+        self.faces.push(FaceRec { surface, loop_ });
+        Ok(())
+    }
+}
+
+/// The boundary segments of a ruled face trimmed by the counter-clockwise polygon `st`.
+fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
+    let k = patch.degree;
+    let kn = &patch.knots;
+    let (lo, hi) = (kn[k], kn[kn.len() - k - 1]);
+    let n = st.len();
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let (p, q) = (st[i], st[(i + 1) % n]);
+        if p[1] == q[1] {
+            // a ruling: straight, parameter [0, 1] from p to q
+            out.push(Segment {
+                front: eval_patch(patch, p[0], p[1]),
+                back: eval_patch(patch, q[0], q[1]),
+                geom: EdgeGeom::Straight,
+                forward: true,
+                pcurve: Some(((0.0, 1.0), p, q)),
+            });
+            continue;
+        }
+        // canonical direction: increasing t, parameter t
+        let forward = p[1] < q[1];
+        let (a, b) = if forward { (p, q) } else { (q, p) };
+        let (ta, tb) = (a[1], b[1]);
+        let span = (hi - lo) * 1e-12;
+        let interior: Vec<f64> = kn.iter().copied().filter(|&u| u > ta + span && u < tb - span).collect();
+        let (degree, knots, poles) = if a[0] == b[0] {
+            let s = a[0];
+            let mut knots = vec![ta; k + 1];
+            knots.extend_from_slice(&interior);
+            knots.extend(std::iter::repeat(tb).take(k + 1));
+            let poles = if ta == lo && tb == hi {
+                patch
+                    .poles_a
+                    .iter()
+                    .zip(&patch.poles_b)
+                    .map(|(pa, pb)| {
+                        if s == 0.0 {
+                            *pa
+                        } else if s == 1.0 {
+                            *pb
+                        } else {
+                            [0, 1, 2].map(|c| (1.0 - s) * pa[c] + s * pb[c])
+                        }
+                    })
+                    .collect()
+            } else {
+                interpolate(k, &knots, |t| eval_patch(patch, s, t))?
+            };
+            (k, knots, poles)
+        } else {
+            let (k1, mults) = knots_mults(&interior);
+            let mut knots = vec![ta; k + 2];
+            for (x, m) in k1.iter().zip(&mults) {
+                knots.extend(std::iter::repeat(*x).take(m + 1));
+            }
+            knots.extend(std::iter::repeat(tb).take(k + 2));
+            let (sa, sb) = (a[0], b[0]);
+            let s_of = |t: f64| sa + (sb - sa) * (t - ta) / (tb - ta);
+            let poles = interpolate(k + 1, &knots, |t| eval_patch(patch, s_of(t), t))?;
+            (k + 1, knots, poles)
+        };
+        out.push(Segment {
+            front: eval_patch(patch, a[0], a[1]),
+            back: eval_patch(patch, b[0], b[1]),
+            geom: EdgeGeom::Spline { degree, knots, poles },
+            forward,
+            pcurve: Some(((ta, tb), a, b)),
+        });
+    }
+    Ok(out)
+}
+
+fn ruled_surface(patch: &RuledPatch) -> Surface {
+    let rows = vec![
+        patch.poles_a.iter().map(|p| pt(*p)).collect::<Vec<_>>(),
+        patch.poles_b.iter().map(|p| pt(*p)).collect::<Vec<_>>(),
+    ];
+    // validated beforehand: clamped sorted knots, rows of equal length
+    Surface::BSplineSurface(BSplineSurface::new_unchecked(
+        (KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]), KnotVec::from(patch.knots.clone())),
+        rows,
+    ))
+}
+
+/// The plane and edges of a planar polygon face.
+fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>)> {
+    let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
+    check_finite(&format!("planar face '{name}' outline"), outline.iter().flatten().copied())?;
+    let n = outline.len();
+    if n < 3 {
+        return bad(format!("outline needs at least 3 points, got {n}"));
+    }
+    // Newell normal
+    let mut nrm = [0.0; 3];
+    for i in 0..n {
+        let (a, b) = (outline[i], outline[(i + 1) % n]);
+        nrm[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        nrm[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        nrm[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    let len = norm(nrm);
+    if len <= 1e-12 * scale * scale {
+        return bad("outline encloses no area".into());
+    }
+    let nrm = nrm.map(|x| x / len);
+    let origin = outline[0];
+    for (i, p) in outline.iter().enumerate() {
+        let d = dot(sub(*p, origin), nrm).abs();
+        if d > 1e-6 * scale {
+            return bad(format!("point {i} is {d} off the plane of the outline"));
+        }
+    }
+    let first = sub(outline[1], outline[0]);
+    let xdir = sub(first, nrm.map(|c| c * dot(first, nrm)));
+    let xl = norm(xdir);
+    if xl == 0.0 {
+        return bad("points 0 and 1 coincide".into());
+    }
+    let x = xdir.map(|c| c / xl);
+    let y = cross(nrm, x);
+    let o = pt(origin);
+    let plane = Plane::new(o, o + Vector3::new(x[0], x[1], x[2]), o + Vector3::new(y[0], y[1], y[2]));
+    let segments = (0..n)
+        .map(|i| Segment {
+            front: outline[i],
+            back: outline[(i + 1) % n],
+            geom: EdgeGeom::Straight,
+            forward: true,
+            pcurve: None,
+        })
+        .collect();
+    Ok((Surface::Plane(plane), segments))
+}
+
+fn model_scale(faces: &[StepFace]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let mut add = |p: &[f64; 3]| {
+        for k in 0..3 {
+            if p[k].is_finite() {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    };
+    for f in faces {
+        match f {
+            StepFace::Ruled { patch, .. } | StepFace::RuledTrimmed { patch, .. } => {
+                patch.poles_a.iter().chain(&patch.poles_b).for_each(&mut add)
+            }
+            StepFace::Planar { outline, .. } => outline.iter().for_each(&mut add),
+        }
+    }
+    let d = norm(sub(hi, lo));
+    if d.is_finite() && d > 0.0 {
+        d
+    } else {
+        1.0
+    }
+}
+
+fn build_model(faces: &[StepFace]) -> Result<Model> {
+    let scale = model_scale(faces);
+    let mut b = Builder { tol: 1e-9 * scale, points: Vec::new(), edges: Vec::new(), faces: Vec::new() };
+    for (i, f) in faces.iter().enumerate() {
+        match f {
+            StepFace::Ruled { patch, name } => {
+                validate_patch(patch, name)?;
+                let k = patch.degree;
+                let (lo, hi) = (patch.knots[k], patch.knots[patch.knots.len() - k - 1]);
+                let rect = [[0.0, lo], [1.0, lo], [1.0, hi], [0.0, hi]];
+                let segs = ruled_segments(patch, &rect)?;
+                b.add_face(name, ruled_surface(patch), segs)?;
+            }
+            StepFace::RuledTrimmed { patch, boundary_st, name } => {
+                validate_patch(patch, name)?;
+                let st = prepare_trim(patch, boundary_st, name)?;
+                let segs = ruled_segments(patch, &st)?;
+                b.add_face(name, ruled_surface(patch), segs)?;
+            }
+            StepFace::Planar { outline, name } => {
+                let (surface, segs) = planar_face(outline, name, scale)?;
+                b.add_face(name, surface, segs)?;
+            }
+        }
+        debug_assert_eq!(b.faces.len(), i + 1);
+    }
+    let Builder { tol, points, edges, faces: face_recs } = b;
+    // truck topology
+    let vertices: Vec<truck_topology::Vertex<StepPoint>> =
+        points.iter().map(|p| truck_topology::Vertex::new(StepPoint(*p))).collect();
+    let tedges: Vec<truck_topology::Edge<StepPoint, EdgeCurve>> = edges
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let curve = match &e.geom {
+                EdgeGeom::Straight if e.pcurves.is_empty() => Curve::Line(Line(pt(points[e.v.0]), pt(points[e.v.1]))),
+                EdgeGeom::Straight => Curve::BSplineCurve(BSplineCurve::new_unchecked(
+                    KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
+                    vec![pt(points[e.v.0]), pt(points[e.v.1])],
+                )),
+                EdgeGeom::Spline { knots, poles, .. } => Curve::BSplineCurve(BSplineCurve::new_unchecked(
+                    KnotVec::from(knots.clone()),
+                    poles.iter().map(|p| pt(*p)).collect(),
+                )),
+            };
+            // front == back is allowed for closed curves (checked in add_face)
+            truck_topology::Edge::new_unchecked(&vertices[e.v.0], &vertices[e.v.1], EdgeCurve { edge: i, curve })
+        })
+        .collect();
+    let tfaces: Vec<truck_topology::Face<StepPoint, EdgeCurve, FaceSurface>> = face_recs
+        .iter()
+        .map(|f| {
+            let wire: truck_topology::Wire<StepPoint, EdgeCurve> = f
+                .loop_
+                .iter()
+                .map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() })
+                .collect();
+            truck_topology::Face::new_unchecked(vec![wire], FaceSurface(f.surface.clone()))
+        })
+        .collect();
+    let shell: truck_topology::Shell<StepPoint, EdgeCurve, FaceSurface> = tfaces.into_iter().collect();
+    let shell = shell.compress();
+    Ok(Model { tol, edges, shell })
+}
+
+fn truck_text(model: &Model) -> Result<String> {
+    let header = StepHeaderDescriptor {
+        file_name: String::new(),
+        time_stamp: String::new(),
+        authors: Vec::new(),
+        organization: Vec::new(),
+        organization_system: String::new(),
+        authorization: String::new(),
+    };
+    let display = CompleteStepDisplay::new(StepModel::from(&model.shell), header);
+    let mut s = String::new();
+    write!(s, "{display}").map_err(|_| Error::Geometry("the STEP writer rejected the model".into()))?;
+    Ok(s)
+}
+
+// ---------------------------------------------------------------------------
+// entity-level rewriting of the truck-stepio text
+
+fn internal(m: impl Into<String>) -> Error {
+    Error::Geometry(format!("STEP writer: unexpected output structure ({})", m.into()))
+}
+
+/// The `#id = body` records of the DATA section, in file order.
+fn parse_data(text: &str) -> Result<BTreeMap<usize, String>> {
+    let start = text.find("\nDATA;").ok_or_else(|| internal("no DATA section"))? + "\nDATA;".len();
+    let bytes = text.as_bytes();
+    let mut out = BTreeMap::new();
+    let mut i = start;
+    loop {
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i >= bytes.len() {
+            return Err(internal("DATA section not closed"));
+        }
+        if text[i..].starts_with("ENDSEC;") {
+            break;
+        }
+        // one statement up to ';' outside strings
+        let st = i;
+        let mut in_str = false;
+        while i < bytes.len() {
+            let c = bytes[i];
+            if in_str {
+                if c == b'\'' {
+                    if bytes.get(i + 1) == Some(&b'\'') {
+                        i += 1;
+                    } else {
+                        in_str = false;
+                    }
+                }
+            } else if c == b'\'' {
+                in_str = true;
+            } else if c == b';' {
+                break;
+            }
+            i += 1;
+        }
+        if i >= bytes.len() {
+            return Err(internal("unterminated record"));
+        }
+        let stmt = &text[st..i];
+        i += 1;
+        let (lhs, rhs) = stmt.split_once('=').ok_or_else(|| internal(format!("record without '=': {stmt}")))?;
+        let id = lhs
+            .trim()
+            .strip_prefix('#')
+            .and_then(|x| x.parse::<usize>().ok())
+            .ok_or_else(|| internal(format!("bad record id: {lhs}")))?;
+        if out.insert(id, rhs.trim().to_string()).is_some() {
+            return Err(internal(format!("duplicate record #{id}")));
+        }
+    }
+    Ok(out)
+}
+
+/// Split a parameter list body at top-level commas.
+fn split_top(s: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut depth = 0i32;
+    let mut in_str = false;
+    let mut cur = String::new();
+    let mut chars = s.chars().peekable();
+    while let Some(c) = chars.next() {
+        if in_str {
+            cur.push(c);
+            if c == '\'' {
+                if chars.peek() == Some(&'\'') {
+                    cur.push('\'');
+                    chars.next();
+                } else {
+                    in_str = false;
+                }
+            }
+            continue;
+        }
+        match c {
+            '\'' => {
+                in_str = true;
+                cur.push(c);
+            }
+            '(' => {
+                depth += 1;
+                cur.push(c);
+            }
+            ')' => {
+                depth -= 1;
+                cur.push(c);
+            }
+            ',' if depth == 0 => out.push(std::mem::take(&mut cur).trim().to_string()),
+            _ => cur.push(c),
+        }
+    }
+    if !cur.trim().is_empty() || !out.is_empty() {
+        out.push(cur.trim().to_string());
+    }
+    out
+}
+
+/// `NAME(args)` of a simple record.
+fn simple(body: &str) -> Option<(&str, Vec<String>)> {
+    let open = body.find('(')?;
+    let name = body[..open].trim();
+    if name.is_empty() || !body.ends_with(')') {
+        return None;
+    }
+    Some((name, split_top(&body[open + 1..body.len() - 1])))
+}
+
+/// The `NAME(args)` parts of a complex record `( A(..) B(..) )`.
+fn complex_parts(body: &str) -> Option<Vec<(String, String)>> {
+    let inner = body.trim().strip_prefix('(')?.strip_suffix(')')?;
+    let mut parts = Vec::new();
+    let mut rest = inner.trim();
+    while !rest.is_empty() {
+        let open = rest.find('(')?;
+        let name = rest[..open].trim().to_string();
+        let mut depth = 0;
+        let mut in_str = false;
+        let mut end = None;
+        let b = rest.as_bytes();
+        let mut i = open;
+        while i < b.len() {
+            let c = b[i];
+            if in_str {
+                if c == b'\'' {
+                    if b.get(i + 1) == Some(&b'\'') {
+                        i += 1;
+                    } else {
+                        in_str = false;
+                    }
+                }
+            } else if c == b'\'' {
+                in_str = true;
+            } else if c == b'(' {
+                depth += 1;
+            } else if c == b')' {
+                depth -= 1;
+                if depth == 0 {
+                    end = Some(i);
+                    break;
+                }
+            }
+            i += 1;
+        }
+        let end = end?;
+        parts.push((name, rest[open + 1..end].to_string()));
+        rest = rest[end + 1..].trim();
+    }
+    Some(parts)
+}
+
+fn get_ref(arg: &str) -> Result<usize> {
+    arg.trim()
+        .strip_prefix('#')
+        .and_then(|x| x.parse().ok())
+        .ok_or_else(|| internal(format!("expected a reference, got '{arg}'")))
+}
+
+fn get_refs(arg: &str) -> Result<Vec<usize>> {
+    let inner = arg
+        .trim()
+        .strip_prefix('(')
+        .and_then(|x| x.strip_suffix(')'))
+        .ok_or_else(|| internal(format!("expected a list, got '{arg}'")))?;
+    split_top(inner).iter().map(|a| get_ref(a)).collect()
+}
+
+struct Records {
+    map: BTreeMap<usize, String>,
+    next: usize,
+}
+
+impl Records {
+    fn body(&self, id: usize) -> Result<&str> {
+        self.map.get(&id).map(String::as_str).ok_or_else(|| internal(format!("missing #{id}")))
+    }
+    fn simple(&self, id: usize, expect: &str) -> Result<Vec<String>> {
+        let body = self.body(id)?;
+        match simple(body) {
+            Some((name, args)) if name == expect => Ok(args),
+            _ => Err(internal(format!("#{id} is not {expect}: {body}"))),
+        }
+    }
+    fn find_unique(&self, name: &str) -> Result<(usize, Vec<String>)> {
+        let mut found = self.map.iter().filter_map(|(id, b)| match simple(b) {
+            Some((n, args)) if n == name => Some((*id, args)),
+            _ => None,
+        });
+        let first = found.next().ok_or_else(|| internal(format!("no {name}")))?;
+        if found.next().is_some() {
+            return Err(internal(format!("more than one {name}")));
+        }
+        Ok(first)
+    }
+    fn set(&mut self, id: usize, body: String) {
+        self.map.insert(id, body);
+    }
+    fn add(&mut self, body: String) -> usize {
+        let id = self.next;
+        self.next += 1;
+        self.map.insert(id, body);
+        id
+    }
+    /// Reserve an id for a record written later with [`Records::set`].
+    fn reserve(&mut self) -> usize {
+        let id = self.next;
+        self.next += 1;
+        id
+    }
+}
+
+/// Length unit body and, for inch, the records it refers to.
+fn length_unit(recs: &mut Records, id: usize, unit: LengthUnit) {
+    const MM: &str = "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )";
+    match unit {
+        LengthUnit::Millimetre | LengthUnit::Unitless => recs.set(id, MM.into()),
+        LengthUnit::Metre => recs.set(id, "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) )".into()),
+        LengthUnit::Inch => {
+            let mm = recs.add(MM.into());
+            let measure = recs.add(format!("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4), #{mm})"));
+            let dims = recs.add("DIMENSIONAL_EXPONENTS(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)".into());
+            recs.set(id, format!("( CONVERSION_BASED_UNIT('INCH', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"));
+        }
+    }
+}
+
+/// Millimetres per model unit.
+fn mm_per_unit(unit: LengthUnit) -> f64 {
+    match unit {
+        LengthUnit::Millimetre | LengthUnit::Unitless => 1.0,
+        LengthUnit::Metre => 1000.0,
+        LengthUnit::Inch => 25.4,
+    }
+}
+
+fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label: &str) -> Result<String> {
+    let map = parse_data(raw)?;
+    let next = map.keys().next_back().map_or(1, |m| m + 1);
+    let mut recs = Records { map, next };
+    let label_s = step_escape(label);
+
+    // product
+    let (product, args) = recs.find_unique("PRODUCT")?;
+    let ctx_list = args.get(3).ok_or_else(|| internal("PRODUCT arguments"))?.clone();
+    recs.set(product, format!("PRODUCT('{label_s}', '{label_s}', '', {ctx_list})"));
+    recs.add(format!("PRODUCT_RELATED_PRODUCT_CATEGORY('part', $, (#{product}))"));
+
+    // shape representation: a surface model belongs in a manifold surface shape representation
+    let (rep, args) = recs.find_unique("ADVANCED_BREP_SHAPE_REPRESENTATION")?;
+    if args.len() != 3 {
+        return Err(internal("ADVANCED_BREP_SHAPE_REPRESENTATION arguments"));
+    }
+    let items = get_refs(&args[1])?;
+    let ctx = get_ref(&args[2])?;
+    let [sbsm] = items[..] else { return Err(internal("expected one representation item")) };
+    let origin = recs.add("CARTESIAN_POINT('', (0.0, 0.0, 0.0))".into());
+    let zdir = recs.add("DIRECTION('', (0.0, 0.0, 1.0))".into());
+    let xdir = recs.add("DIRECTION('', (1.0, 0.0, 0.0))".into());
+    let axis = recs.add(format!("AXIS2_PLACEMENT_3D('', #{origin}, #{zdir}, #{xdir})"));
+    recs.set(rep, format!("MANIFOLD_SURFACE_SHAPE_REPRESENTATION('{label_s}', (#{axis}, #{sbsm}), #{ctx})"));
+
+    // units and uncertainty
+    let parts = complex_parts(recs.body(ctx)?).ok_or_else(|| internal("representation context"))?;
+    let units = parts
+        .iter()
+        .find(|(n, _)| n == "GLOBAL_UNIT_ASSIGNED_CONTEXT")
+        .ok_or_else(|| internal("no unit context"))
+        .and_then(|(_, a)| get_refs(a))?;
+    let uncert = parts
+        .iter()
+        .find(|(n, _)| n == "GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT")
+        .ok_or_else(|| internal("no uncertainty context"))
+        .and_then(|(_, a)| get_refs(a))?;
+    let len_unit = units
+        .iter()
+        .copied()
+        .find(|&u| recs.body(u).is_ok_and(|b| b.contains("LENGTH_UNIT()")))
+        .ok_or_else(|| internal("no length unit"))?;
+    length_unit(&mut recs, len_unit, unit);
+    let mm = mm_per_unit(unit);
+    let uncertainty = (1e-6 / mm).max(model.tol);
+    for u in uncert {
+        recs.simple(u, "UNCERTAINTY_MEASURE_WITH_UNIT")?;
+        recs.set(
+            u,
+            format!(
+                "UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({}), #{len_unit}, 'distance_accuracy_value', 'confusion accuracy')",
+                real(uncertainty)
+            ),
+        );
+    }
+
+    // topology: shell -> faces -> loops -> edges
+    let sb = recs.simple(sbsm, "SHELL_BASED_SURFACE_MODEL")?;
+    let shells = get_refs(sb.get(1).ok_or_else(|| internal("surface model arguments"))?)?;
+    let [shell] = shells[..] else { return Err(internal("expected one shell")) };
+    let sh = recs.simple(shell, "OPEN_SHELL")?;
+    let face_ids = get_refs(sh.get(1).ok_or_else(|| internal("shell arguments"))?)?;
+    if face_ids.len() != model.shell.faces.len() || face_ids.len() != faces.len() {
+        return Err(internal("face count"));
+    }
+    let mut surface_of_face = Vec::with_capacity(faces.len());
+    // edge index (ours) -> EDGE_CURVE id
+    let mut edge_curve_of: BTreeMap<usize, usize> = BTreeMap::new();
+    for (fi, &fid) in face_ids.iter().enumerate() {
+        let a = recs.simple(fid, "FACE_SURFACE")?;
+        if a.len() != 4 {
+            return Err(internal("FACE_SURFACE arguments"));
+        }
+        let bounds = get_refs(&a[1])?;
+        let surf = get_ref(&a[2])?;
+        surface_of_face.push(surf);
+        let cface = &model.shell.faces[fi];
+        if bounds.len() != cface.boundaries.len() || bounds.len() != 1 {
+            return Err(internal("face bounds"));
+        }
+        let fb = recs.simple(bounds[0], "FACE_BOUND")?;
+        if fb.len() != 3 {
+            return Err(internal("FACE_BOUND arguments"));
+        }
+        recs.set(bounds[0], format!("FACE_OUTER_BOUND('', {}, {})", fb[1], fb[2]));
+        let el = recs.simple(get_ref(&fb[1])?, "EDGE_LOOP")?;
+        let oes = get_refs(el.get(1).ok_or_else(|| internal("EDGE_LOOP arguments"))?)?;
+        if oes.len() != cface.boundaries[0].len() {
+            return Err(internal("loop length"));
+        }
+        for (oe, ce) in oes.iter().zip(&cface.boundaries[0]) {
+            let o = recs.simple(*oe, "ORIENTED_EDGE")?;
+            let ec = get_ref(o.get(3).ok_or_else(|| internal("ORIENTED_EDGE arguments"))?)?;
+            let ours = model.shell.edges.get(ce.index).ok_or_else(|| internal("edge index"))?.curve.edge;
+            if let Some(prev) = edge_curve_of.insert(ours, ec) {
+                if prev != ec {
+                    return Err(internal("edge mapped twice"));
+                }
+            }
+        }
+        recs.set(
+            fid,
+            format!("ADVANCED_FACE('{}', {}, #{surf}, {})", step_escape(faces[fi].name()), a[1], a[3]),
+        );
+    }
+
+    // exact parameter-space curves of the edges of ruled faces
+    let mut ctx2d = None;
+    for (ei, edge) in model.edges.iter().enumerate() {
+        if edge.pcurves.is_empty() {
+            continue;
+        }
+        let ec = *edge_curve_of.get(&ei).ok_or_else(|| internal("edge not written"))?;
+        let a = recs.simple(ec, "EDGE_CURVE")?;
+        if a.len() != 5 {
+            return Err(internal("EDGE_CURVE arguments"));
+        }
+        let curve3d = get_ref(&a[3])?;
+        let ctx2 = match ctx2d {
+            Some(c) => c,
+            None => {
+                let c = recs.add(
+                    "( GEOMETRIC_REPRESENTATION_CONTEXT(2) PARAMETRIC_REPRESENTATION_CONTEXT() REPRESENTATION_CONTEXT('2D SPACE', '') )"
+                        .into(),
+                );
+                ctx2d = Some(c);
+                c
+            }
+        };
+        let mut pcs = Vec::new();
+        for pc in &edge.pcurves {
+            let surf = *surface_of_face.get(pc.face).ok_or_else(|| internal("pcurve face"))?;
+            let pcurve = recs.reserve();
+            let rep = recs.reserve();
+            let line = recs.reserve();
+            let p0 = recs.add(format!("CARTESIAN_POINT('', {})", reals(&pc.a)));
+            let p1 = recs.add(format!("CARTESIAN_POINT('', {})", reals(&pc.b)));
+            recs.set(pcurve, format!("PCURVE('', #{surf}, #{rep})"));
+            recs.set(rep, format!("DEFINITIONAL_REPRESENTATION('', (#{line}), #{ctx2})"));
+            recs.set(
+                line,
+                format!(
+                    "B_SPLINE_CURVE_WITH_KNOTS('', 1, (#{p0}, #{p1}), .POLYLINE_FORM., .F., .F., (2, 2), {}, .UNSPECIFIED.)",
+                    reals(&[pc.range.0, pc.range.1])
+                ),
+            );
+            pcs.push(pcurve);
+        }
+        let sc = recs.add(format!("SURFACE_CURVE('', #{curve3d}, {}, .CURVE_3D.)", refs(pcs)));
+        recs.set(ec, format!("EDGE_CURVE('', {}, {}, #{sc}, {})", a[1], a[2], a[4]));
+    }
+
+    // checks on what is left of truck-stepio's vocabulary
+    if recs.map.values().any(|b| {
+        simple(b).is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "FACE_BOUND" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
+    }) {
+        return Err(internal("unconverted face records"));
+    }
+    let mut out = String::new();
+    for (id, body) in &recs.map {
+        let _ = writeln!(out, "#{id} = {body};");
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use truck_stepio::r#in::ruststep;
+
+    fn patch() -> RuledPatch {
+        let poles_a: Vec<[f64; 3]> = (0..6).map(|i| [0.0, i as f64, (i as f64 * 0.7).sin()]).collect();
+        let poles_b: Vec<[f64; 3]> = (0..6).map(|i| [2.0, i as f64 * 1.1, 0.3 + (i as f64 * 0.5).cos()]).collect();
+        RuledPatch { degree: 3, knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0], poles_a, poles_b }
+    }
+
+    fn faces() -> Vec<StepFace> {
+        vec![
+            StepFace::Ruled { patch: patch(), name: "ruled 'A'".into() },
+            StepFace::Planar {
+                outline: vec![[0.0, 0.0, -3.0], [4.0, 0.0, -3.0], [4.0, 5.0, -3.0], [0.0, 5.0, -3.0]],
+                name: "floor".into(),
+            },
+        ]
+    }
+
+    fn records(text: &str) -> Vec<(usize, String)> {
+        parse_data(text).map(|m| m.into_iter().collect()).unwrap_or_default()
+    }
+
+    fn names(text: &str) -> Vec<String> {
+        records(text).into_iter().filter_map(|(_, b)| simple(&b).map(|(n, _)| n.to_string())).collect()
+    }
+
+    #[test]
+    fn raw_truck_output_has_the_known_defects() {
+        // what the post-processing repairs: documents truck-stepio 0.3's text
+        let model = build_model(&faces()).unwrap();
+        let raw = truck_text(&model).unwrap();
+        assert!(raw.contains("FILE_NAME('', '', (('')), (('')), 'truck', '', '')"), "{raw}");
+        assert!(raw.contains("FILE_SCHEMA(('ISO-10303-042'))"));
+        assert!(raw.contains("FACE_SURFACE("));
+        assert!(raw.contains("SI_UNIT(.MILLI.,.METRE.)"));
+        assert!(raw.contains("ADVANCED_BREP_SHAPE_REPRESENTATION"));
+    }
+
+    #[test]
+    fn header_is_clean() {
+        let s = step_string_at(&faces(), LengthUnit::Millimetre, "part.step", 1_700_000_000).unwrap();
+        assert!(s.starts_with("ISO-10303-21;\nHEADER;\n"));
+        assert!(s.contains("FILE_NAME('part.step','2023-11-14T22:13:20Z',('torse'),('torse'),'torse "), "{s}");
+        assert!(s.contains("FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));"));
+        assert!(s.contains("'automotive_design'"));
+        assert!(!s.contains("('')"));
+        assert!(!s.contains("ISO-10303-042"));
+        assert!(s.ends_with("ENDSEC;\nEND-ISO-10303-21;\n"));
+    }
+
+    #[test]
+    fn faces_are_advanced() {
+        let s = step_string_at(&faces(), LengthUnit::Millimetre, "x", 0).unwrap();
+        let n = names(&s);
+        assert_eq!(n.iter().filter(|x| *x == "ADVANCED_FACE").count(), 2);
+        assert!(!n.iter().any(|x| x == "FACE_SURFACE" || x == "FACE_BOUND"));
+        assert_eq!(n.iter().filter(|x| *x == "FACE_OUTER_BOUND").count(), 2);
+        assert!(n.iter().any(|x| x == "MANIFOLD_SURFACE_SHAPE_REPRESENTATION"));
+        assert!(!n.iter().any(|x| x == "ADVANCED_BREP_SHAPE_REPRESENTATION"));
+        assert!(s.contains("ADVANCED_FACE('ruled ''A''', "));
+        assert!(s.contains("ADVANCED_FACE('floor', "));
+        // four edges of the ruled face carry pcurves, the planar ones do not
+        assert_eq!(n.iter().filter(|x| *x == "SURFACE_CURVE").count(), 4);
+        assert_eq!(n.iter().filter(|x| *x == "PCURVE").count(), 4);
+        assert_eq!(n.iter().filter(|x| *x == "LINE").count(), 4);
+    }
+
+    #[test]
+    fn units() {
+        let mm = step_string_at(&faces(), LengthUnit::Millimetre, "x", 0).unwrap();
+        assert!(mm.contains("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )"));
+        let un = step_string_at(&faces(), LengthUnit::Unitless, "x", 0).unwrap();
+        assert!(un.contains("SI_UNIT(.MILLI.,.METRE.)"));
+        let m = step_string_at(&faces(), LengthUnit::Metre, "x", 0).unwrap();
+        assert!(m.contains("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) )"));
+        assert!(!m.contains(".MILLI."));
+        let inch = step_string_at(&faces(), LengthUnit::Inch, "x", 0).unwrap();
+        assert!(inch.contains("CONVERSION_BASED_UNIT('INCH', #"));
+        assert!(inch.contains("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4), #"));
+        assert!(inch.contains("DIMENSIONAL_EXPONENTS(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)"));
+        for s in [&mm, &m, &inch] {
+            assert!(s.contains("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE("));
+            // exactly one length unit in the context
+            let n = names(s);
+            assert_eq!(n.iter().filter(|x| *x == "UNCERTAINTY_MEASURE_WITH_UNIT").count(), 1);
+        }
+    }
+
+    #[test]
+    fn parses_with_ruststep_and_references_resolve() {
+        for unit in [LengthUnit::Millimetre, LengthUnit::Metre, LengthUnit::Inch] {
+            // ruststep 0.4 cannot tokenize a doubled quote inside a string, which STEP allows
+            let mut fs = faces();
+            fs[0] = StepFace::Ruled { patch: patch(), name: "ruled A".into() };
+            let p = patch();
+            fs.push(StepFace::RuledTrimmed {
+                patch: p,
+                boundary_st: vec![[0.1, 0.05], [0.9, 0.2], [0.6, 0.9], [0.2, 0.9]],
+                name: "trim".into(),
+            });
+            let s = step_string_at(&fs, unit, "x", 0).unwrap();
+            ruststep::parser::parse(&s).unwrap_or_else(|e| panic!("{e}\n{s}"));
+            let recs = records(&s);
+            let ids: std::collections::BTreeSet<usize> = recs.iter().map(|r| r.0).collect();
+            for (id, body) in &recs {
+                let mut rest = body.as_str();
+                while let Some(p) = rest.find('#') {
+                    let digits: String = rest[p + 1..].chars().take_while(char::is_ascii_digit).collect();
+                    if !digits.is_empty() && !body.contains("'Context #") {
+                        let r: usize = digits.parse().unwrap();
+                        assert!(ids.contains(&r), "#{id} refers to missing #{r}");
+                    }
+                    rest = &rest[p + 1..];
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn poles_and_knots_exact() {
+        let mut p = patch();
+        p.poles_a[2] = [0.001_234_567_890_123_4, 1e-17, 123_456_789.123_456_78];
+        p.knots = vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.400_000_000_1, 1.0, 1.0, 1.0, 1.0];
+        let s = step_string_at(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x", 0).unwrap();
+        assert!(s.contains("(0.0012345678901234, 1.0E-17, 123456789.12345678)"), "{s}");
+        assert!(s.contains("(0.0, 0.4, 0.4000000001, 1.0)"));
+    }
+
+    #[test]
+    fn reals_are_step_reals() {
+        assert_eq!(real(1.0), "1.0");
+        assert_eq!(real(-0.0), "0.0");
+        assert_eq!(real(1e-7), "1.0E-7");
+        assert_eq!(real(-2.5e20), "-2.5E20");
+        assert_eq!(real(0.1), "0.1");
+        assert_eq!(step_escape("a'b\\c"), "a''b\\\\c");
+        assert_eq!(step_escape("Maß"), "Ma\\X2\\00DF\\X0\\");
+        assert_eq!(iso8601_utc(0), "1970-01-01T00:00:00Z");
+        assert_eq!(iso8601_utc(951_782_400), "2000-02-29T00:00:00Z");
+    }
+
+    #[test]
+    fn trimmed_edges_are_exact() {
+        let p = patch();
+        let st = prepare_trim(&p, &[[0.1, 0.05], [0.9, 0.2], [0.9, 0.8], [0.3, 0.8], [0.3, 0.5]], "t").unwrap();
+        let segs = ruled_segments(&p, &st).unwrap();
+        for seg in &segs {
+            let Some(((a, b), pa, pb)) = seg.pcurve else { panic!() };
+            for i in 0..=20 {
+                let u = a + (b - a) * i as f64 / 20.0;
+                let l = (u - a) / (b - a);
+                let (s, t) = (pa[0] + l * (pb[0] - pa[0]), pa[1] + l * (pb[1] - pa[1]));
+                let want = eval_patch(&p, s, t);
+                let got = match &seg.geom {
+                    EdgeGeom::Straight => [0, 1, 2].map(|k| seg.front[k] + l * (seg.back[k] - seg.front[k])),
+                    EdgeGeom::Spline { degree, knots, poles } => eval_curve(*degree, knots, poles, u),
+                };
+                assert!(dist(want, got) < 1e-12, "{want:?} vs {got:?}");
+            }
+        }
+        // the slanted segment has degree k + 1
+        assert!(segs.iter().any(|s| matches!(&s.geom, EdgeGeom::Spline { degree: 4, .. })));
+    }
+
+    #[test]
+    fn untrimmed_boundary_is_the_input() {
+        let p = patch();
+        let rect = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let segs = ruled_segments(&p, &rect).unwrap();
+        let spl: Vec<_> = segs
+            .iter()
+            .filter_map(|s| match &s.geom {
+                EdgeGeom::Spline { knots, poles, .. } => Some((knots.clone(), poles.clone())),
+                EdgeGeom::Straight => None,
+            })
+            .collect();
+        assert_eq!(spl.len(), 2);
+        assert_eq!(spl[0], (p.knots.clone(), p.poles_b.clone()));
+        assert_eq!(spl[1], (p.knots.clone(), p.poles_a.clone()));
+    }
+
+    #[test]
+    fn neighbours_share_edges_and_cones_collapse() {
+        let p = patch();
+        let mut q = patch();
+        q.poles_a = p.poles_b.clone();
+        q.poles_b = p.poles_b.iter().map(|x| [x[0] + 1.0, x[1], x[2] - 0.5]).collect();
+        let m = build_model(&[
+            StepFace::Ruled { patch: p.clone(), name: "a".into() },
+            StepFace::Ruled { patch: q, name: "b".into() },
+        ])
+        .unwrap();
+        assert_eq!(m.edges.len(), 7);
+        assert_eq!(m.edges.iter().filter(|e| e.pcurves.len() == 2).count(), 1);
+        assert_eq!(m.shell.edges.len(), 7);
+        // a cone: C_b is one point
+        let mut c = patch();
+        c.poles_b = vec![[5.0, 5.0, 5.0]; 6];
+        let m = build_model(&[StepFace::Ruled { patch: c, name: "cone".into() }]).unwrap();
+        assert_eq!(m.shell.faces[0].boundaries[0].len(), 3);
+        assert!(step_string_at(
+            &[StepFace::Ruled { patch: patch(), name: "c".into() }],
+            LengthUnit::Millimetre,
+            "x",
+            0
+        )
+        .is_ok());
+    }
+
+    #[test]
+    fn bad_input_is_a_typed_error() {
+        let mut p = patch();
+        p.knots[5] = 0.1;
+        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        let mut p = patch();
+        p.poles_a[0][1] = f64::NAN;
+        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::NonFinite(_))));
+        assert!(matches!(step_string(&[], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        let bow = StepFace::RuledTrimmed {
+            patch: patch(),
+            boundary_st: vec![[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]],
+            name: "bow".into(),
+        };
+        assert!(matches!(step_string(&[bow], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        let off = StepFace::Planar { outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]], name: "p".into() };
+        assert!(matches!(step_string(&[off], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+    }
+}

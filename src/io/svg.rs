@@ -1,1 +1,450 @@
-//! (in progress)
+//! SVG export of a [`FlatPattern`], for checking a development by eye and for
+//! printing templates at true size.
+//!
+//! Each piece is one filled `<path>` (outline plus holes, `fill-rule="evenodd"`),
+//! bend lines are dashed, labels sit inside their piece and a scale bar with a
+//! round length (1-2-5 series) and the unit is drawn below the pieces.
+//!
+//! The pattern's y axis points up while SVG's points down: every y coordinate is
+//! negated on output, so the picture reads the right way round (not mirrored).
+//! When the unit is a physical one (mm, m, inch) the `width`/`height` attributes
+//! carry that unit (metres are written as millimetres), so printing at 100 %
+//! gives true size. Coordinates are written with full `f64` precision
+//! (shortest round-trip form); the outline polygon is written as given, its
+//! chord tolerance is the caller's business.
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use crate::mesh::LengthUnit;
+use crate::pattern::{FlatPattern, FlatPiece};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// What to draw besides the piece outlines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SvgOptions {
+    /// draw bend lines (dashed); default `true`
+    pub bend_lines: bool,
+    /// draw piece labels; default `true`
+    pub labels: bool,
+    /// draw a scale bar with a round length and the unit; default `true`
+    pub scale_bar: bool,
+    /// empty border around the drawing, as a fraction of the larger side of the
+    /// pattern's bounding box; default `0.05`
+    pub margin: f64,
+}
+
+impl Default for SvgOptions {
+    fn default() -> Self {
+        SvgOptions { bend_lines: true, labels: true, scale_bar: true, margin: 0.05 }
+    }
+}
+
+/// Render `pattern` as a self-contained SVG document.
+///
+/// Rings (outlines, holes) or bend lines holding a non-finite coordinate cannot
+/// be drawn and are left out, with an XML comment saying so; [`write_svg`]
+/// refuses such patterns instead.
+pub fn svg_string(pattern: &FlatPattern, opts: &SvgOptions) -> String {
+    let mut out = String::new();
+    // Writing into a String cannot fail; `render` only returns fmt::Result
+    // so that `write!` can be used with `?`.
+    if render(&mut out, pattern, opts).is_err() {
+        out.clear();
+    }
+    out
+}
+
+/// Write `pattern` as SVG to `path`, atomically.
+///
+/// # Errors
+/// [`Error::NonFinite`] when a coordinate is NaN or infinite;
+/// [`Error::Output`] when the file cannot be written.
+pub fn write_svg(path: &Path, pattern: &FlatPattern, opts: &SvgOptions) -> Result<()> {
+    check_finite(pattern)?;
+    write_atomic(path, svg_string(pattern, opts).as_bytes())
+}
+
+/// Fail with [`Error::NonFinite`] naming the first piece holding a NaN or infinite coordinate.
+pub(crate) fn check_finite(pattern: &FlatPattern) -> Result<()> {
+    for (i, piece) in pattern.pieces.iter().enumerate() {
+        if !ring_finite(&piece.outline) {
+            return Err(Error::NonFinite(format!("flat pattern piece {i} outline")));
+        }
+        for (j, h) in piece.holes.iter().enumerate() {
+            if !ring_finite(h) {
+                return Err(Error::NonFinite(format!("flat pattern piece {i} hole {j}")));
+            }
+        }
+        for (j, b) in piece.bend_lines.iter().enumerate() {
+            if !ring_finite(b) {
+                return Err(Error::NonFinite(format!("flat pattern piece {i} bend line {j}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn ring_finite(p: &[[f64; 2]]) -> bool {
+    p.iter().all(|q| q[0].is_finite() && q[1].is_finite())
+}
+
+/// Millimetres per model unit, `None` when the unit is not physical.
+fn mm_per_unit(unit: LengthUnit) -> Option<f64> {
+    match unit {
+        LengthUnit::Millimetre => Some(1.0),
+        LengthUnit::Metre => Some(1000.0),
+        LengthUnit::Inch => Some(25.4),
+        LengthUnit::Unitless => None,
+    }
+}
+
+/// Largest length of the 1-2-5 series (…, 0.5, 1, 2, 5, 10, 20, …) not above `target`.
+pub(crate) fn nice_length(target: f64) -> f64 {
+    if !(target.is_finite() && target > 0.0) {
+        return 1.0;
+    }
+    let k = target.log10().floor() as i32;
+    let mut best = 0.0;
+    for kk in [k - 2, k - 1, k, k + 1] {
+        for m in [1.0, 2.0, 5.0] {
+            // m·10^kk, correctly rounded: divide by the (exact) power for negative exponents
+            let v = if kk >= 0 { m * 10f64.powi(kk) } else { m / 10f64.powi(-kk) };
+            if v <= target * (1.0 + 1e-12) && v > best {
+                best = v;
+            }
+        }
+    }
+    best
+}
+
+/// A number in SVG/XML: full precision (shortest form that reads back exactly).
+fn num(v: f64) -> String {
+    if v == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Escape text for XML content and attribute values; drops characters XML 1.0 forbids.
+pub(crate) fn xml_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&apos;"),
+            '\n' | '\r' | '\t' => o.push(' '),
+            c if (c as u32) < 0x20 || c == '\u{FFFE}' || c == '\u{FFFF}' => {}
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// A point inside the piece (outside its holes) where a label can sit, and
+/// the width of the free horizontal run through it (a bound for the text size).
+///
+/// Scans a few horizontal lines across the outline's bounding box and takes the
+/// middle of the most central interior run at least 60 % as wide as the widest.
+/// `None` for an empty or degenerate outline.
+pub(crate) fn label_anchor(piece: &FlatPiece) -> Option<([f64; 2], f64)> {
+    let (lo, hi) = bbox(piece.outline.iter().copied())?;
+    let h = hi[1] - lo[1];
+    if h <= 0.0 {
+        return None;
+    }
+    // candidate runs, most central scan line first
+    let mut runs: Vec<([f64; 2], f64)> = Vec::new();
+    for f in [0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9] {
+        let y = lo[1] + f * h;
+        let mut xs: Vec<f64> = Vec::new();
+        for ring in std::iter::once(&piece.outline).chain(piece.holes.iter()) {
+            let n = ring.len();
+            for i in 0..n {
+                let (a, b) = (ring[i], ring[(i + 1) % n]);
+                if (a[1] > y) != (b[1] > y) {
+                    xs.push(a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+                }
+            }
+        }
+        xs.retain(|x| x.is_finite());
+        xs.sort_by(f64::total_cmp);
+        for pair in xs.chunks_exact(2) {
+            runs.push(([0.5 * (pair[0] + pair[1]), y], pair[1] - pair[0]));
+        }
+    }
+    // the most central run that is not much narrower than the widest one
+    let widest = runs.iter().map(|r| r.1).fold(0.0, f64::max);
+    if widest <= 0.0 {
+        return None;
+    }
+    runs.into_iter().find(|r| r.1 >= 0.6 * widest)
+}
+
+/// Bounding box of finite points.
+fn bbox(pts: impl Iterator<Item = [f64; 2]>) -> Option<([f64; 2], [f64; 2])> {
+    let mut r: Option<([f64; 2], [f64; 2])> = None;
+    for p in pts.filter(|p| p[0].is_finite() && p[1].is_finite()) {
+        r = Some(match r {
+            None => (p, p),
+            Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+        });
+    }
+    r
+}
+
+fn ring_path(d: &mut String, ring: &[[f64; 2]]) -> std::fmt::Result {
+    for (i, p) in ring.iter().enumerate() {
+        write!(d, "{}{} {} ", if i == 0 { "M" } else { "L" }, num(p[0]), num(-p[1]))?;
+    }
+    d.push('Z');
+    Ok(())
+}
+
+fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fmt::Result {
+    let unit = pattern.unit;
+    let all = pattern.pieces.iter().flat_map(|p| {
+        p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied())
+    });
+    let (lo, hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
+    let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+    let mut ext = w.max(h);
+    if !(ext.is_finite() && ext > 0.0) {
+        ext = 1.0;
+    }
+    let margin = if opts.margin.is_finite() && opts.margin >= 0.0 { opts.margin * ext } else { 0.05 * ext };
+    let font = 0.025 * ext;
+    let mut stroke = 0.001 * ext;
+    if let Some(k) = mm_per_unit(unit) {
+        // at least 0.1 mm on paper, so a print at true size shows the lines
+        stroke = stroke.max(0.1 / k);
+    }
+
+    // viewBox in SVG coordinates (X = x, Y = -y)
+    let vx = lo[0] - margin;
+    let vy = -hi[1] - margin;
+    let vw = w + 2.0 * margin;
+    let bar_y = -lo[1] + margin + 0.5 * font;
+    let bottom = if opts.scale_bar { bar_y + font + margin } else { -lo[1] + margin };
+    let vh = bottom - vy;
+    let (vw, vh) = (if vw > 0.0 { vw } else { 1.0 }, if vh > 0.0 { vh } else { 1.0 });
+
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\" standalone=\"no\"?>\n");
+    write!(out, "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\"")?;
+    match unit {
+        LengthUnit::Millimetre => write!(out, " width=\"{}mm\" height=\"{}mm\"", num(vw), num(vh))?,
+        LengthUnit::Inch => write!(out, " width=\"{}in\" height=\"{}in\"", num(vw), num(vh))?,
+        LengthUnit::Metre => write!(out, " width=\"{}mm\" height=\"{}mm\"", num(vw * 1000.0), num(vh * 1000.0))?,
+        LengthUnit::Unitless => {}
+    }
+    writeln!(out, " viewBox=\"{} {} {} {}\">", num(vx), num(vy), num(vw), num(vh))?;
+    writeln!(out, "<title>flat pattern ({} pieces, unit {})</title>", pattern.pieces.len(), unit.short_name())?;
+
+    writeln!(
+        out,
+        "<g id=\"pieces\" fill=\"#dbe6f2\" fill-rule=\"evenodd\" stroke=\"#000000\" stroke-width=\"{}\" stroke-linejoin=\"round\">",
+        num(stroke)
+    )?;
+    for (i, piece) in pattern.pieces.iter().enumerate() {
+        let mut d = String::new();
+        for ring in std::iter::once(&piece.outline).chain(piece.holes.iter()) {
+            if ring.len() < 2 || !ring_finite(ring) {
+                if !ring.is_empty() {
+                    writeln!(out, "<!-- piece {i}: a ring with a non-finite coordinate or under 2 points is left out -->")?;
+                }
+                continue;
+            }
+            if !d.is_empty() {
+                d.push(' ');
+            }
+            ring_path(&mut d, ring)?;
+        }
+        if !d.is_empty() {
+            writeln!(out, "<path id=\"piece-{i}\" fill-rule=\"evenodd\" d=\"{d}\"/>")?;
+        }
+    }
+    out.push_str("</g>\n");
+
+    if opts.bend_lines && pattern.pieces.iter().any(|p| !p.bend_lines.is_empty()) {
+        writeln!(
+            out,
+            "<g id=\"bend-lines\" fill=\"none\" stroke=\"#d01010\" stroke-width=\"{}\" stroke-dasharray=\"{} {}\">",
+            num(stroke),
+            num(12.0 * stroke),
+            num(6.0 * stroke)
+        )?;
+        for piece in &pattern.pieces {
+            for b in &piece.bend_lines {
+                if !ring_finite(b) {
+                    out.push_str("<!-- a bend line with a non-finite coordinate is left out -->\n");
+                    continue;
+                }
+                writeln!(
+                    out,
+                    "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/>",
+                    num(b[0][0]),
+                    num(-b[0][1]),
+                    num(b[1][0]),
+                    num(-b[1][1])
+                )?;
+            }
+        }
+        out.push_str("</g>\n");
+    }
+
+    if opts.labels && pattern.pieces.iter().any(|p| !p.label.is_empty()) {
+        writeln!(
+            out,
+            "<g id=\"labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">"
+        )?;
+        for piece in &pattern.pieces {
+            if piece.label.is_empty() || !ring_finite(&piece.outline) {
+                continue;
+            }
+            if let Some((p, run)) = label_anchor(piece) {
+                let chars = piece.label.chars().count().max(1) as f64;
+                let size = font.min(run / (0.7 * chars));
+                writeln!(
+                    out,
+                    "<text x=\"{}\" y=\"{}\" font-size=\"{}\">{}</text>",
+                    num(p[0]),
+                    num(-p[1]),
+                    num(size),
+                    xml_escape(&piece.label)
+                )?;
+            }
+        }
+        out.push_str("</g>\n");
+    }
+
+    if opts.scale_bar {
+        let len = nice_length(if w > 0.0 { 0.25 * w } else { 0.25 * ext });
+        let x0 = lo[0];
+        let t = 0.25 * font;
+        let unit_name = match unit {
+            LengthUnit::Unitless => "units",
+            u => u.short_name(),
+        };
+        writeln!(out, "<g id=\"scale-bar\" fill=\"#000000\" stroke=\"none\" font-family=\"sans-serif\">")?;
+        writeln!(
+            out,
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>",
+            num(x0),
+            num(bar_y - 0.5 * t),
+            num(len),
+            num(t)
+        )?;
+        for x in [x0, x0 + len] {
+            writeln!(
+                out,
+                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>",
+                num(x - 0.5 * stroke),
+                num(bar_y - 0.5 * font),
+                num(stroke),
+                num(font)
+            )?;
+        }
+        writeln!(
+            out,
+            "<text x=\"{}\" y=\"{}\" font-size=\"{}\" dominant-baseline=\"central\">{} {}</text>",
+            num(x0 + len + 0.5 * font),
+            num(bar_y),
+            num(font),
+            num(len),
+            unit_name
+        )?;
+        out.push_str("</g>\n");
+    }
+    out.push_str("</svg>\n");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(s: f64, label: &str) -> FlatPiece {
+        FlatPiece {
+            outline: vec![[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]],
+            holes: vec![],
+            bend_lines: vec![[[0.0, 0.5 * s], [s, 0.5 * s]]],
+            label: label.to_string(),
+        }
+    }
+
+    #[test]
+    fn nice_lengths_follow_1_2_5() {
+        assert_eq!(nice_length(30.0), 20.0);
+        assert_eq!(nice_length(49.9), 20.0);
+        assert_eq!(nice_length(50.0), 50.0);
+        assert_eq!(nice_length(99.0), 50.0);
+        assert_eq!(nice_length(100.0), 100.0);
+        assert_eq!(nice_length(0.07), 0.05);
+        assert_eq!(nice_length(0.3), 0.2);
+        assert_eq!(nice_length(1.0), 1.0);
+        assert_eq!(nice_length(1e-7), 1e-7);
+    }
+
+    #[test]
+    fn escapes_labels() {
+        assert_eq!(xml_escape("a<b & \"c\"\u{1}"), "a&lt;b &amp; &quot;c&quot;");
+        let p = FlatPattern { pieces: vec![square(10.0, "<&>")], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(s.contains("&lt;&amp;&gt;"));
+        assert!(!s.contains("<&>"));
+    }
+
+    #[test]
+    fn y_is_flipped_and_units_are_physical() {
+        let p = FlatPattern { pieces: vec![square(10.0, "A")], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(s.contains("M0 0 L10 0 L10 -10 L0 -10 Z"), "{s}");
+        assert!(s.contains("width=\"11mm\""), "{s}");
+        assert!(s.contains(">2 mm</text>"), "{s}");
+        let p = FlatPattern { pieces: vec![square(0.01, "A")], unit: LengthUnit::Metre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(s.contains("width=\"11mm\""), "{s}");
+        let p = FlatPattern { pieces: vec![square(10.0, "A")], unit: LengthUnit::Unitless };
+        let s = svg_string(&p, &SvgOptions::default());
+        let svg_tag = s.lines().find(|l| l.starts_with("<svg")).unwrap_or_default();
+        assert!(!svg_tag.contains("width=") && svg_tag.contains("viewBox="), "{s}");
+        assert!(s.contains("2 units"), "{s}");
+    }
+
+    #[test]
+    fn label_sits_inside_an_annulus() {
+        let n = 64;
+        let ring = |r: f64, rev: bool| -> Vec<[f64; 2]> {
+            let mut v: Vec<[f64; 2]> = (0..n)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    [r * a.cos(), r * a.sin()]
+                })
+                .collect();
+            if rev {
+                v.reverse();
+            }
+            v
+        };
+        let piece = FlatPiece { outline: ring(10.0, false), holes: vec![ring(5.0, true)], ..Default::default() };
+        let (p, run) = label_anchor(&piece).unwrap_or(([0.0, 0.0], 0.0));
+        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        assert!(r > 5.0 && r < 10.0 && run > 0.0, "{p:?}");
+    }
+
+    #[test]
+    fn empty_and_nonfinite_patterns_still_render() {
+        let p = FlatPattern { pieces: vec![], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(s.starts_with("<?xml") && s.trim_end().ends_with("</svg>"));
+        let mut bad = square(1.0, "x");
+        bad.outline[1][0] = f64::NAN;
+        let p = FlatPattern { pieces: vec![bad], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(!s.contains("NaN"));
+        assert!(matches!(check_finite(&p), Err(Error::NonFinite(_))));
+    }
+}
