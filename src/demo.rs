@@ -1,1 +1,165 @@
-//! (in progress)
+//! The built-in example behind `torse demo`: a conical duct piece.
+//!
+//! The surface is a type-(3) developable with `u₀ ≡ 0`, so every tangent plane passes
+//! through the origin and the surface is exactly a cone with apex at the origin
+//! (`x = −u₀''/u₁'' = 0`). Its axis is the x axis and `u₁` interpolates
+//! `tan θ · √(1 + t²)` (the circular cone of half-angle θ) at the Greville abscissae,
+//! so its sections are close to circles; the part between `x = a` and `x = b` is
+//! the duct piece.
+use crate::bspline::SplineSpace;
+use crate::dual::DevelopableType3;
+use crate::error::{Error, Result};
+use crate::patch::RuledPatch;
+
+/// Parameters of the demo duct.
+#[derive(Clone, Debug)]
+pub struct DuctSpec {
+    /// half-angle of the cone, radians
+    pub half_angle: f64,
+    /// y-slope range of the tangent planes (the swept angle is 2·atan(t_max))
+    pub t_range: (f64, f64),
+    /// the slab x ∈ [a, b] along the axis (model units, mm)
+    pub slab: (f64, f64),
+    /// spline degree
+    pub degree: usize,
+    /// number of control planes
+    pub control_planes: usize,
+}
+
+impl Default for DuctSpec {
+    fn default() -> Self {
+        Self { half_angle: 20f64.to_radians(), t_range: (-1.0, 1.0), slab: (40.0, 100.0), degree: 3, control_planes: 8 }
+    }
+}
+
+/// The demo cone as a type-(3) surface.
+///
+/// # Errors
+/// [`Error::InvalidSpace`] for a degree/count combination that has no space;
+/// [`Error::Singular`] if the interpolation system is singular.
+pub fn conical_duct(spec: &DuctSpec) -> Result<DevelopableType3> {
+    let (t0, t1) = spec.t_range;
+    let sp = SplineSpace::uniform(spec.degree, spec.control_planes, t0, t1)?;
+    let g = sp.greville();
+    let n = sp.dim();
+    let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let tan = spec.half_angle.tan();
+    let rhs = nalgebra::DVector::from_iterator(n, g.iter().map(|t| tan * (1.0 + t * t).sqrt()));
+    for (i, &t) in g.iter().enumerate() {
+        let (first, b) = sp.basis_ders(t, 0);
+        for (j, v) in b[0].iter().enumerate() {
+            m[(i, first + j)] = *v;
+        }
+    }
+    let u1 = m.lu().solve(&rhs).ok_or_else(|| Error::Singular("demo interpolation".into()))?;
+    DevelopableType3::try_new(sp, vec![0.0; n], u1.iter().copied().collect())
+}
+
+/// The demo's tensor-product patch between the planes of `spec.slab`.
+///
+/// # Errors
+/// As [`conical_duct`] and [`DevelopableType3::to_patch`].
+pub fn duct_patch(spec: &DuctSpec) -> Result<(DevelopableType3, RuledPatch)> {
+    let s = conical_duct(spec)?;
+    let p = s.to_patch(spec.slab.0, spec.slab.1)?;
+    Ok((s, p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dual::Type3Class;
+
+    #[test]
+    fn demo_is_a_cone_with_apex_at_origin_and_nearly_circular_sections() {
+        let spec = DuctSpec::default();
+        let (s, p) = duct_patch(&spec).unwrap();
+        match s.classify(1e-12) {
+            Type3Class::Cone { apex } => assert!(apex.iter().all(|v| v.abs() < 1e-12)),
+            other => panic!("{other:?}"),
+        }
+        // radius at x = 100 should be 100·tan 20° within the interpolation error
+        let r = 100.0 * spec.half_angle.tan();
+        for i in 0..=20 {
+            let t = -1.0 + i as f64 / 10.0;
+            let q = p.eval(1.0, t);
+            let rr = q[1].hypot(q[2]);
+            assert!((rr - r).abs() < 1e-2 * r, "radius {rr} vs {r}");
+        }
+    }
+}
+
+/// What `torse demo` wrote and measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DemoSummary {
+    /// files written
+    pub files: Vec<std::path::PathBuf>,
+    /// degree (1, k) of the patch
+    pub degree: (usize, usize),
+    /// number of poles per row
+    pub poles_per_row: usize,
+    /// the surface's class
+    pub class: String,
+    /// area of the patch by quadrature (mm²)
+    pub area: f64,
+    /// largest distance of a patch point from the tangent plane and generator of the
+    /// same t (exactness check, mm)
+    pub max_exactness_residual: f64,
+}
+
+impl std::fmt::Display for DemoSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "torse demo: conical duct piece ({})", self.class)?;
+        writeln!(f, "  patch degree ({}, {}), {} poles per row", self.degree.0, self.degree.1, self.poles_per_row)?;
+        writeln!(f, "  area {:.6} mm², exactness residual {:.3e} mm", self.area, self.max_exactness_residual)?;
+        for p in &self.files {
+            writeln!(f, "  wrote {}", p.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs the demo: builds the duct, converts it to its (1,k) patch, checks the
+/// conversion, and writes `surface.step` (plus `summary.json`) into `outdir`.
+///
+/// # Errors
+/// [`Error::Output`] when the folder cannot be created or written.
+pub fn run(outdir: &std::path::Path) -> Result<DemoSummary> {
+    use crate::dual::PlaneCurve;
+    let spec = DuctSpec::default();
+    let (surf, patch) = duct_patch(&spec)?;
+    std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+    let mut resid = 0.0f64;
+    let (t0, t1) = surf.space().domain();
+    for i in 0..=200 {
+        let t = t0 + (t1 - t0) * i as f64 / 200.0;
+        let u = surf.tangent_plane(t);
+        let nn = (u[1] * u[1] + u[2] * u[2] + u[3] * u[3]).sqrt();
+        for s in [0.0, 0.5, 1.0] {
+            let p = patch.eval(s, t);
+            resid = resid.max((u[0] + u[1] * p[0] + u[2] * p[1] + u[3] * p[2]).abs() / nn);
+            let q = surf.point(t, spec.slab.0 + s * (spec.slab.1 - spec.slab.0));
+            resid = resid.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
+        }
+    }
+    let step = outdir.join("surface.step");
+    crate::io::step_out::write_step(
+        &step,
+        &[crate::io::step_out::StepFace::Ruled { patch: patch.clone(), name: "conical duct".into() }],
+        crate::mesh::LengthUnit::Millimetre,
+    )?;
+    let (area, _) = patch.area_adaptive(1e-12);
+    let mut summary = DemoSummary {
+        files: vec![step],
+        degree: (1, patch.degree),
+        poles_per_row: patch.poles_a.len(),
+        class: format!("{:?}", surf.classify(1e-12)),
+        area,
+        max_exactness_residual: resid,
+    };
+    let json_path = outdir.join("summary.json");
+    summary.files.push(json_path.clone());
+    let json = serde_json::to_vec_pretty(&summary).map_err(|e| Error::Output { path: json_path.clone(), reason: e.to_string() })?;
+    crate::io::atomic::write_atomic(&json_path, &json)?;
+    Ok(summary)
+}

@@ -23,6 +23,7 @@ pub mod bspline;
 pub mod demo;
 pub mod dual;
 pub mod error;
+pub mod fit;
 pub mod io;
 pub mod mesh;
 pub mod pattern;

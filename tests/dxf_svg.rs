@@ -84,6 +84,7 @@ fn dxf_reads_in_ezdxf_with_exact_areas() {
 
     assert_eq!(r["ok"], true, "{r:#}");
     assert_eq!(r["audit_errors"].as_array().map(Vec::len), Some(0), "{r:#}");
+    assert_eq!(r["audit_fixes"].as_array().map(Vec::len), Some(0), "{r:#}");
     let version = r["dxfversion"].as_str().expect("dxfversion");
     assert!(version.len() == 6 && version >= "AC1015", "version {version}");
     assert_eq!(r["insunits"], 4);

@@ -479,7 +479,8 @@ mod tests {
                 prop_assert!(ang <= 1e-12, "v-line direction off by {ang}");
                 // Gaussian curvature from the patch's own derivatives: det(S_s, S_t, S_st) = 0
                 let det = dot3(&d[1], &cross3(&d[2], &d[3]));
-                let scale = norm3(&d[1]) * norm3(&d[2]) * norm3(&d[3]);
+                // rounding in S_st is relative to |S_t| (same poles), so scale by the larger
+                let scale = norm3(&d[1]) * norm3(&d[2]) * norm3(&d[3]).max(norm3(&d[2]));
                 prop_assert!(det.abs() <= 1e-11 * scale.max(1e-300), "det {det} vs {scale}");
                 // K = −det²/W⁴ with W = |S_s × S_t|; det/scale ≤ 1e-11 bounds it
                 let kg = patch.gaussian_curvature(0.5, t);

@@ -22,6 +22,9 @@
 //! bend-line end point with the shortest decimal that reads back to the same
 //! `f64`, so vertex coordinates in the file are bit-exact.
 //!
+//! The crate also leaves the symbol-table heads without a handle; the same
+//! post-processing pass adds them, so ezdxf's audit finds nothing to fix.
+//!
 //! The outline polygons are written as given: sampling curved edges (the
 //! chord tolerance) is the caller's business.
 use crate::error::{Error, Result};
@@ -127,7 +130,7 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
         .map_err(|e| Error::Output { path: PathBuf::new(), reason: format!("DXF serialisation failed: {e}") })?;
     // Should the crate's output ever not be in the expected shape, keep it as
     // written (12 decimals) rather than risk a corrupt file.
-    Ok(restore_precision(&buf, exact).unwrap_or(buf))
+    Ok(post_process(&buf, exact).unwrap_or(buf))
 }
 
 fn set_header(drawing: &mut Drawing, pattern: &FlatPattern) {
@@ -167,15 +170,16 @@ fn add_tables(drawing: &mut Drawing, opts: &DxfOptions, dash: f64) {
     };
     drawing.add_layer(layer(LAYER_OUTLINE, 7, "CONTINUOUS"));
     if opts.bend_layer {
-        // a simple dash-space pattern, in drawing units ($LTSCALE stays 1)
+        // A simple dash-space pattern, in drawing units ($LTSCALE stays 1). The
+        // per-element codes 74/75 are left out: the crate would write them
+        // grouped after all the 49s instead of interleaved; without them the
+        // record has the plain R12 form every reader accepts.
         drawing.add_line_type(LineType {
             name: "DASHED".to_string(),
             description: "Dashed __ __ __".to_string(),
             element_count: 2,
             total_pattern_length: 1.5 * dash,
             dash_dot_space_lengths: vec![dash, -0.5 * dash],
-            complex_line_type_element_types: vec![0, 0],
-            shape_numbers: vec![0, 0],
             ..Default::default()
         });
         drawing.add_layer(layer(LAYER_BEND, 1, "DASHED"));
@@ -266,34 +270,48 @@ fn full_precision(v: f64) -> Option<String> {
     (s.len() <= 40).then_some(s)
 }
 
-/// Rewrite the coordinate values of `LWPOLYLINE` and `LINE` entities in the
-/// ENTITIES section of ASCII DXF `buf` with the exact values in `exact`, given
-/// in the order they occur. `None` when the file does not have the expected
-/// shape (the caller then keeps the crate's output as is).
-fn restore_precision(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<u8>> {
+/// Post-process the crate's ASCII DXF `buf`:
+///
+/// * rewrite the coordinate values of `LWPOLYLINE` and `LINE` entities in the
+///   ENTITIES section with the exact values in `exact` (given in file order);
+/// * give each symbol-table head (`0 TABLE`) a handle and a null owner, which
+///   the crate leaves out (ezdxf's audit would otherwise report "invalid table
+///   head handle" fixes), taking fresh handles from `$HANDSEED` and bumping it.
+///
+/// `None` when the file does not have the expected shape (the caller then keeps
+/// the crate's output as is).
+fn post_process(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<u8>> {
     let text = std::str::from_utf8(buf).ok()?;
     let body = text.strip_suffix("\r\n")?;
     let lines: Vec<&str> = body.split("\r\n").collect();
     if !lines.len().is_multiple_of(2) {
         return None;
     }
+    let pairs: Vec<(i32, &str, &str)> =
+        lines.chunks_exact(2).map(|p| p[0].trim().parse().ok().map(|c| (c, p[0], p[1]))).collect::<Option<_>>()?;
+
+    // fresh handles for the table heads
+    let seed_at = pairs.iter().position(|&(c, _, v)| c == 9 && v == "$HANDSEED")? + 1;
+    let seed = u64::from_str_radix(pairs.get(seed_at)?.2.trim(), 16).ok()?;
+    let n_tables = pairs.iter().filter(|&&(c, _, v)| c == 0 && v == "TABLE").count() as u64;
+    let mut next_handle = seed;
+
     let mut out = String::with_capacity(buf.len() + buf.len() / 8);
-    let (mut in_entities, mut prev_section, mut entity) = (false, false, "");
-    for pair in lines.chunks_exact(2) {
-        let (code_s, value) = (pair[0], pair[1]);
-        let code: i32 = code_s.trim().parse().ok()?;
+    let (mut in_entities, mut prev, mut entity) = (false, (-1, ""), "");
+    for (idx, &(code, code_s, value)) in pairs.iter().enumerate() {
         let mut new_value: Option<String> = None;
+        if idx == seed_at {
+            new_value = Some(format!("{:X}", seed + n_tables));
+        }
         if code == 0 {
             entity = value;
             if value == "ENDSEC" {
                 in_entities = false;
             }
-            prev_section = value == "SECTION";
         } else {
-            if code == 2 && prev_section {
+            if code == 2 && prev == (0, "SECTION") {
                 in_entities = value == "ENTITIES";
             }
-            prev_section = false;
             if in_entities && matches!(entity, "LWPOLYLINE" | "LINE") && matches!(code, 10 | 20 | 11 | 21) {
                 let (want_code, v) = exact.pop_front()?;
                 let written: f64 = value.trim().parse().ok()?;
@@ -307,8 +325,13 @@ fn restore_precision(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<
         out.push_str("\r\n");
         out.push_str(new_value.as_deref().unwrap_or(value));
         out.push_str("\r\n");
+        if code == 2 && prev == (0, "TABLE") {
+            out.push_str(&format!("  5\r\n{next_handle:X}\r\n330\r\n0\r\n"));
+            next_handle += 1;
+        }
+        prev = (code, value);
     }
-    exact.is_empty().then(|| out.into_bytes())
+    (exact.is_empty() && next_handle == seed + n_tables).then(|| out.into_bytes())
 }
 
 #[cfg(test)]
@@ -378,7 +401,7 @@ mod tests {
 
     #[test]
     fn crate_alone_rounds_to_12_decimals() {
-        // the reason for `restore_precision`
+        // the reason for `post_process`
         let mut d = Drawing::new();
         d.header.version = AcadVersion::R2000;
         let v = 1.0 / 3.0 * 1e-3;

@@ -37,7 +37,7 @@ use json::accessor::{ComponentType, Type};
 use json::mesh::{Mode, Semantic};
 use json::validation::Checked;
 use std::borrow::Cow;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 /// Read a `.gltf` or `.glb` file into a triangle mesh (unit [`LengthUnit::Metre`]).
 ///
@@ -97,9 +97,17 @@ pub fn read_gltf_slice(
         };
         ctx.err(format!("invalid glTF JSON{hint}: {e}"))
     })?;
+    for (i, ext) in root.extensions_required.iter().enumerate() {
+        if GEOMETRY_EXTENSIONS_UNSUPPORTED.contains(&ext.as_str()) {
+            return Err(ctx.err(format!(
+                "extensionsRequired[{i}]: {ext} (compressed geometry) is not supported"
+            )));
+        }
+    }
     let instances = walk_scene(&ctx, &root)?;
     let mut buffers = Buffers {
         slots: vec![None; root.buffers.len()],
+        owned_bytes: 0,
     };
     for inst in &instances {
         let mesh = root.meshes.get(inst.mesh).ok_or_else(|| {
@@ -120,6 +128,15 @@ pub fn read_gltf_slice(
     }
     build_mesh(&ctx, &root, &instances, &buffers)
 }
+
+/// Required extensions without which the geometry cannot be read. Other
+/// extensions (materials, texture transforms, lights, vendor extensions) do not
+/// change the triangles and are ignored.
+const GEOMETRY_EXTENSIONS_UNSUPPORTED: &[&str] = &[
+    "KHR_draco_mesh_compression",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
+];
 
 struct Ctx<'a> {
     path: &'a Path,
@@ -219,6 +236,8 @@ fn split_glb<'b>(ctx: &Ctx<'_>, bytes: &'b [u8]) -> Result<(&'b [u8], Option<&'b
 
 struct Buffers<'b> {
     slots: Vec<Option<Cow<'b, [u8]>>>,
+    /// bytes held by owned (decoded or read) buffers so far
+    owned_bytes: u64,
 }
 
 impl<'b> Buffers<'b> {
@@ -249,7 +268,7 @@ impl<'b> Buffers<'b> {
                     )))
                 }
             },
-            Some(uri) if uri.len() >= 5 && uri[..5].eq_ignore_ascii_case("data:") => (
+            Some(uri) if is_data_uri(uri) => (
                 Cow::Owned(decode_data_uri(ctx, index, uri)?),
                 String::from("data: URI"),
             ),
@@ -262,6 +281,15 @@ impl<'b> Buffers<'b> {
                 )
             }
         };
+        if let Cow::Owned(v) = &data {
+            self.owned_bytes += v.len() as u64;
+            if self.owned_bytes > ctx.limits.max_file_bytes {
+                return Err(ctx.err(format!(
+                    "buffers[{index}]: buffer data in total exceeds the import limit of {} bytes",
+                    ctx.limits.max_file_bytes
+                )));
+            }
+        }
         if (data.len() as u64) < declared {
             return Err(ctx.err(format!(
                 "buffers[{index}]: byteLength is {declared} but only {} bytes are available ({source})",
@@ -373,12 +401,21 @@ pub(crate) fn base64_decode(s: &str) -> std::result::Result<Vec<u8>, usize> {
     Ok(out)
 }
 
+/// `data:` URI (scheme compared without regard to case).
+fn is_data_uri(uri: &str) -> bool {
+    uri.as_bytes()
+        .get(..5)
+        .is_some_and(|b| b.eq_ignore_ascii_case(b"data:"))
+}
+
 fn decode_data_uri(ctx: &Ctx<'_>, index: usize, uri: &str) -> Result<Vec<u8>> {
-    let rest = &uri[5..];
+    // the first five bytes are ASCII ("data:"), so byte 5 is a character boundary
+    let rest = uri.get(5..).unwrap_or_default();
     let Some((header, payload)) = rest.split_once(',') else {
         return Err(ctx.err(format!("buffers[{index}]: data: URI has no ',' separator")));
     };
-    let is_base64 = header.len() >= 7 && header[header.len() - 7..].eq_ignore_ascii_case(";base64");
+    let hb = header.as_bytes();
+    let is_base64 = hb.len() >= 7 && hb[hb.len() - 7..].eq_ignore_ascii_case(b";base64");
     if is_base64 {
         base64_decode(payload).map_err(|pos| {
             ctx.err(format!(
@@ -460,13 +497,6 @@ fn resolve_uri(ctx: &Ctx<'_>, index: usize, uri: &str, base_dir: Option<&Path>) 
     for p in &parts {
         joined.push(p);
     }
-    if joined
-        .components()
-        .any(|c| matches!(c, Component::RootDir | Component::Prefix(_)))
-        && !base_dir.is_absolute()
-    {
-        return Err(refuse("absolute path"));
-    }
     let canon_base = base_dir.canonicalize().map_err(|e| {
         ctx.err(format!(
             "buffers[{index}]: model folder {}: {e}",
@@ -519,7 +549,8 @@ fn node_matrix(node: &json::Node) -> Option<Mat4> {
         .map_or([0.0, 0.0, 0.0, 1.0], |q| q.0)
         .map(f64::from);
     let qn = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    if !(qn > 0.0) || !qn.is_finite() || t.iter().chain(&s).any(|v| !v.is_finite()) {
+    let usable = qn > 0.0 && qn.is_finite() && t.iter().chain(&s).all(|v| v.is_finite());
+    if !usable {
         return None;
     }
     let [x, y, z, w] = q.map(|v| v / qn);
@@ -888,7 +919,12 @@ fn layout<'d>(
             check_run(ctx, &who, count, elem, stride, offset, bytes.len())?;
             (bytes, stride)
         }
-        None => (&[][..], elem),
+        None if acc.sparse.is_some() => (&[][..], elem), // zeros, then the sparse values
+        None => {
+            return Err(ctx.err(format!(
+                "{who}: no bufferView and no sparse data (an all-zero accessor is not geometry)"
+            )))
+        }
     };
     let count =
         usize::try_from(count).map_err(|_| ctx.err(format!("{who}: count {count} too large")))?;
@@ -1016,8 +1052,8 @@ fn apply_sparse<const N: usize>(
                 l.count
             ))
         })?;
-        for c in 0..l.components.min(N) {
-            slot[c] = read_component(
+        for (c, value) in slot.iter_mut().enumerate().take(l.components) {
+            *value = read_component(
                 vbytes,
                 voff + k * elem + c * csize,
                 l.component,
@@ -1455,5 +1491,94 @@ mod tests {
             }
         }
         Ok(())
+    }
+
+    fn b64(data: &[u8]) -> String {
+        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut s = String::new();
+        for ch in data.chunks(3) {
+            let n = ch.iter().fold(0u32, |acc, &b| acc << 8 | u32::from(b)) << (8 * (3 - ch.len()));
+            for k in 0..=ch.len() {
+                s.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn sparse_accessor_without_buffer_view() -> TestResult {
+        // three zero vertices; sparse sets vertex 1 to (1,0,0) and vertex 2 to (0,1,0)
+        let mut bin: Vec<u8> = Vec::new();
+        for i in [1u16, 2] {
+            bin.extend(i.to_le_bytes());
+        }
+        for v in [1f32, 0., 0., 0., 1., 0.] {
+            bin.extend(v.to_le_bytes());
+        }
+        let text = format!(
+            r#"{{"asset":{{"version":"2.0"}},"nodes":[{{"mesh":0}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+            "accessors":[{{"componentType":5126,"count":3,"type":"VEC3",
+              "sparse":{{"count":2,"indices":{{"bufferView":0,"componentType":5123}},"values":{{"bufferView":1}}}}}}],
+            "bufferViews":[{{"buffer":0,"byteLength":4}},{{"buffer":0,"byteOffset":4,"byteLength":24}}],
+            "buffers":[{{"byteLength":28,"uri":"data:application/octet-stream;base64,{}"}}]}}"#,
+            b64(&bin)
+        );
+        let m = read_gltf_slice(
+            text.as_bytes(),
+            Path::new("sparse.gltf"),
+            None,
+            &ImportLimits::default(),
+        )?;
+        assert_eq!(
+            m.positions,
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+        );
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+        // a sparse index past the count is an error naming the accessor
+        let bad = text.replacen("\"count\":3", "\"count\":2", 1);
+        let e = match read_gltf_slice(
+            bad.as_bytes(),
+            Path::new("sparse.gltf"),
+            None,
+            &ImportLimits::default(),
+        ) {
+            Ok(_) => String::new(),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains("accessors[0]") && e.contains("sparse index 2 at element 1"),
+            "{e}"
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn odd_uris_do_not_panic() {
+        let ctx = Ctx {
+            path: Path::new("u.gltf"),
+            limits: &ImportLimits::default(),
+        };
+        for uri in [
+            "dat\u{e9}x",
+            "data\u{e9}",
+            "data:;base6\u{e9},AA",
+            "data:\u{e9}\u{e9}\u{e9}\u{e9};base64,AA",
+            "data:",
+            "%",
+            "%zz",
+            "a%00b",
+            "\u{e9}:x",
+        ] {
+            let _ = is_data_uri(uri);
+            if is_data_uri(uri) {
+                let _ = decode_data_uri(&ctx, 0, uri);
+            }
+            let _ = uri_scheme(uri);
+            let r = resolve_uri(&ctx, 0, uri, Some(Path::new(".")));
+            if uri.contains('%') {
+                assert!(r.is_err(), "{uri}");
+            }
+        }
     }
 }

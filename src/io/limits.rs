@@ -96,6 +96,11 @@ impl ImportLimits {
             path: report_path.to_path_buf(),
             reason,
         };
+        // Check the kind before opening: opening a FIFO or a device could block.
+        let kind = std::fs::metadata(file).map_err(|e| err(format!("{what}cannot open: {e}")))?;
+        if !kind.is_file() {
+            return Err(err(format!("{what}not a regular file")));
+        }
         let f = std::fs::File::open(file).map_err(|e| err(format!("{what}cannot open: {e}")))?;
         let meta = f
             .metadata()

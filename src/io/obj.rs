@@ -558,13 +558,79 @@ fn cross2(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
+/// First pair of edges (edge `i` joins corners `i` and `i + 1`) that cross
+/// properly. Edges that only touch, or overlap along a line (bridges to holes),
+/// do not count.
+fn crossing_edges(p: &[[f64; 2]], eps: f64) -> Option<(usize, usize)> {
+    let n = p.len();
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        let (lo_x, hi_x) = (a[0].min(b[0]), a[0].max(b[0]));
+        let (lo_y, hi_y) = (a[1].min(b[1]), a[1].max(b[1]));
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue; // neighbours through the closing corner
+            }
+            let (c, d) = (p[j], p[(j + 1) % n]);
+            if c[0].max(d[0]) < lo_x
+                || c[0].min(d[0]) > hi_x
+                || c[1].max(d[1]) < lo_y
+                || c[1].min(d[1]) > hi_y
+            {
+                continue;
+            }
+            let (o1, o2) = (cross2(a, b, c), cross2(a, b, d));
+            let (o3, o4) = (cross2(c, d, a), cross2(c, d, b));
+            let opposite = |x: f64, y: f64| (x > eps && y < -eps) || (x < -eps && y > eps);
+            if opposite(o1, o2) && opposite(o3, o4) {
+                return Some((i, j));
+            }
+        }
+    }
+    None
+}
+
+/// Whether the closed polygon's edge directions turn by a total of one full turn.
+fn turns_once(p: &[[f64; 2]]) -> bool {
+    let n = p.len();
+    let dirs: Vec<f64> = (0..n)
+        .filter_map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            (d != [0.0, 0.0]).then(|| d[1].atan2(d[0]))
+        })
+        .collect();
+    let m = dirs.len();
+    let total: f64 = (0..m)
+        .map(|i| {
+            let mut t = dirs[(i + 1) % m] - dirs[i];
+            while t > std::f64::consts::PI {
+                t -= std::f64::consts::TAU;
+            }
+            while t <= -std::f64::consts::PI {
+                t += std::f64::consts::TAU;
+            }
+            t
+        })
+        .sum();
+    (total - std::f64::consts::TAU).abs() < 1e-6
+}
+
+/// Largest non-convex polygon that is triangulated (the self-intersection test
+/// and ear clipping cost quadratic time in the number of corners). Convex
+/// polygons of any size are fanned.
+pub(crate) const MAX_NONCONVEX_CORNERS: usize = 5_000;
+
 /// Split a polygon into triangles (indices into `pts`) by ear clipping in its
-/// best-fit plane. Triangles keep the polygon's winding. On a convex polygon the
-/// result is the fan from the first corner.
+/// best-fit plane (the plane normal to its Newell normal). Triangles keep the
+/// polygon's winding. A convex polygon gives the fan from its first corner.
+///
+/// Corners that are collinear with their neighbours (or repeated) are kept, as
+/// zero-area triangles, so the polygon's vertices all stay connected.
 ///
 /// # Errors
-/// A short description when the polygon has (numerically) zero area or no ear
-/// can be found (for example a self-intersecting polygon).
+/// A short description when the polygon has (numerically) zero area, is too
+/// large, or has no ear (for example because it intersects itself).
 pub(crate) fn triangulate_polygon(
     pts: &[[f64; 3]],
     out: &mut Vec<[usize; 3]>,
@@ -588,12 +654,14 @@ pub(crate) fn triangulate_polygon(
         }
     }
     let extent = dot(sub(hi, lo), sub(hi, lo)).sqrt();
-    if !(area2 > 1e-12 * extent * extent) || !area2.is_finite() {
+    let has_area = area2 > 1e-12 * extent * extent && area2.is_finite();
+    if !has_area {
         return Err(String::from(
             "degenerate polygon (zero area: corners coincide or are collinear)",
         ));
     }
-    // Orthonormal basis (u, v) of the plane with u × v = n / |n|.
+    // Orthonormal basis (u, v) of the plane with u × v = n / |n|: the polygon is
+    // counter-clockwise (positive area) in these coordinates.
     let nz = [normal[0] / area2, normal[1] / area2, normal[2] / area2];
     let helper = if nz[0].abs() < 0.9 {
         [1.0, 0.0, 0.0]
@@ -611,30 +679,43 @@ pub(crate) fn triangulate_polygon(
             [dot(d, u), dot(d, v)]
         })
         .collect();
-    // Positive area in this basis by construction of the Newell normal.
     let eps = 1e-12 * extent * extent;
-    let mut idx: Vec<usize> = (0..n).collect();
-    let mut reflex: Vec<usize> = Vec::new();
-    while idx.len() > 3 {
-        let m = idx.len();
-        let corner = |i: usize| (idx[(i + m - 1) % m], idx[i], idx[(i + 1) % m]);
-        reflex.clear();
-        for i in 0..m {
-            let (a, b, c) = corner(i);
-            if cross2(p2[a], p2[b], p2[c]) <= eps {
-                reflex.push(b);
-            }
-        }
-        let mut ear = None;
-        // Start at position 1 so that a convex polygon gives the fan from corner 0.
-        for k in 0..m {
-            let i = (k + 1) % m;
-            let (a, b, c) = corner(i);
-            if cross2(p2[a], p2[b], p2[c]) <= eps {
-                continue;
-            }
-            let blocked = reflex.iter().any(|&r| {
-                if r == a || r == b || r == c {
+    let turn = |a: usize, b: usize, c: usize| cross2(p2[a], p2[b], p2[c]);
+
+    // Convex (no right turn, and the boundary turns once around, which rules out
+    // star polygons such as the pentagram): the fan from corner 0.
+    if (0..n).all(|i| turn((i + n - 1) % n, i, (i + 1) % n) >= -eps) && turns_once(&p2) {
+        out.extend((1..n - 1).map(|i| [0, i, i + 1]));
+        return Ok(());
+    }
+    if n > MAX_NONCONVEX_CORNERS {
+        return Err(format!(
+            "non-convex polygon with more than {MAX_NONCONVEX_CORNERS} corners is not triangulated"
+        ));
+    }
+
+    if let Some((i, j)) = crossing_edges(&p2, eps) {
+        return Err(format!(
+            "polygon intersects itself (its edges {} and {} cross)",
+            i + 1,
+            j + 1
+        ));
+    }
+
+    // Ear clipping on a circular doubly linked list.
+    let mut prev: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
+    let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+    let mut reflex: Vec<bool> = (0..n).map(|i| turn(prev[i], i, next[i]) <= eps).collect();
+    let mut reflex_list: Vec<usize> = (0..n).filter(|&i| reflex[i]).collect();
+    let mut removed = vec![false; n];
+    let mut remaining = n;
+    let mut cur = 1;
+    let mut misses = 0;
+    while remaining > 3 {
+        let (a, b, c) = (prev[cur], cur, next[cur]);
+        let is_ear = !reflex[b]
+            && !reflex_list.iter().any(|&r| {
+                if removed[r] || !reflex[r] || r == a || r == b || r == c {
                     return false;
                 }
                 let q = p2[r];
@@ -645,29 +726,62 @@ pub(crate) fn triangulate_polygon(
                     && cross2(p2[b], p2[c], q) >= -eps
                     && cross2(p2[c], p2[a], q) >= -eps
             });
-            if !blocked {
-                ear = Some(i);
-                break;
+        let clip = if is_ear {
+            Some(b)
+        } else if misses >= remaining {
+            // A full turn without an ear: remove a flat (collinear or repeated)
+            // corner with a zero-area triangle, which keeps area and vertices.
+            let mut k = cur;
+            let mut found = None;
+            for _ in 0..remaining {
+                if turn(prev[k], k, next[k]).abs() <= eps {
+                    found = Some(k);
+                    break;
+                }
+                k = next[k];
+            }
+            match found {
+                Some(k) => Some(k),
+                None => {
+                    return Err(String::from(
+                        "polygon cannot be triangulated (self-intersecting?)",
+                    ))
+                }
+            }
+        } else {
+            None
+        };
+        match clip {
+            Some(b) => {
+                let (a, c) = (prev[b], next[b]);
+                out.push([a, b, c]);
+                removed[b] = true;
+                next[a] = c;
+                prev[c] = a;
+                remaining -= 1;
+                for x in [a, c] {
+                    reflex[x] = turn(prev[x], x, next[x]) <= eps;
+                }
+                if reflex_list.len() > 32 && reflex_list.len() > 2 * remaining {
+                    reflex_list.retain(|&r| !removed[r] && reflex[r]);
+                }
+                // Newly reflex corners (possible only through flat corners) must be tested too.
+                for x in [a, c] {
+                    if reflex[x] && !reflex_list.contains(&x) {
+                        reflex_list.push(x);
+                    }
+                }
+                cur = c;
+                misses = 0;
+            }
+            None => {
+                cur = next[cur];
+                misses += 1;
             }
         }
-        if ear.is_none() {
-            // No proper ear: remove a flat (collinear or repeated) corner with a
-            // zero-area triangle, which keeps the polygon's area and its vertices.
-            ear = (0..m).find(|&i| {
-                let (a, b, c) = corner(i);
-                cross2(p2[a], p2[b], p2[c]).abs() <= eps
-            });
-        }
-        let Some(i) = ear else {
-            return Err(String::from(
-                "polygon cannot be triangulated (self-intersecting?)",
-            ));
-        };
-        let (a, b, c) = corner(i);
-        out.push([a, b, c]);
-        idx.remove(i);
     }
-    out.push([idx[0], idx[1], idx[2]]);
+    let a = prev[cur];
+    out.push([a, cur, next[cur]]);
     Ok(())
 }
 
@@ -752,6 +866,48 @@ mod tests {
                 }
             }
         }
+        Ok(())
+    }
+
+    #[test]
+    fn pentagram_is_not_fanned() {
+        // all left turns, but it winds twice: not convex, and self-intersecting
+        let pts: Vec<[f64; 3]> = (0..5)
+            .map(|k| {
+                let a = std::f64::consts::TAU * (2 * k) as f64 / 5.0;
+                [a.cos(), a.sin(), 0.0]
+            })
+            .collect();
+        let mut out = Vec::new();
+        assert!(triangulate_polygon(&pts, &mut out).is_err(), "{out:?}");
+    }
+
+    #[test]
+    fn keyhole_polygon_with_bridge() -> TestResult {
+        // a 4×4 square with a 2×2 hole, joined by a bridge edge walked twice
+        let pts: Vec<[f64; 3]> = [
+            [0.0, 0.0],
+            [4.0, 0.0],
+            [4.0, 4.0],
+            [0.0, 4.0],
+            [0.0, 0.0],
+            [1.0, 1.0],
+            [1.0, 3.0],
+            [3.0, 3.0],
+            [3.0, 1.0],
+            [1.0, 1.0],
+        ]
+        .iter()
+        .map(|&[x, y]| [x, y, 0.0])
+        .collect();
+        let mut out = Vec::new();
+        triangulate_polygon(&pts, &mut out)?;
+        assert_eq!(out.len(), 8);
+        let area: f64 = out
+            .iter()
+            .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
+            .sum();
+        assert!((area - 12.0).abs() < 1e-12, "{area}: {out:?}");
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! STEP AP214 (`AUTOMOTIVE_DESIGN`) writer: ruled B-spline patches and planar
-//! polygons as bounded `ADVANCED_FACE`s of one open shell.
+//! polygons as bounded `ADVANCED_FACE`s of one shell-based surface model.
 //!
-//! The topology (vertices, edges, loops, faces, one open shell) is built with
+//! The topology (vertices, edges, loops, faces, shell) is built with
 //! truck-topology and written by truck-stepio's writer; its geometry types are
 //! wrapped so that every real is written with round-trip precision and every knot
 //! vector exactly as given. The text truck-stepio produces is then corrected
@@ -16,7 +16,13 @@
 //! * the length unit that was asked for instead of a fixed millimetre, and the
 //!   uncertainty as a typed `LENGTH_MEASURE`;
 //! * each edge of a ruled face carries its exact parameter-space curve
-//!   (`SURFACE_CURVE` with `PCURVE`s), so a reader never has to project.
+//!   (`SURFACE_CURVE` with `PCURVE`s, `SEAM_CURVE` where a closed patch meets
+//!   itself), so a reader never has to project;
+//! * one `OPEN_SHELL` per connected set of faces (an open shell is a connected face
+//!   set; readers split a disconnected one and warn).
+//!
+//! Straight edges are `LINE`s, except those of ruled faces, which are degree-1
+//! B-splines so that their parameter matches the `PCURVE`s.
 //!
 //! The edges of a ruled face are exact: a boundary segment `(s(λ), t(λ))` that is
 //! a straight line in the parameter domain maps to `S(s(λ), t(λ))`, which is a
@@ -26,16 +32,12 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::mesh::LengthUnit;
 use crate::patch::RuledPatch;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::{self, Formatter, Write as _};
 use std::path::Path;
-use truck_modeling::{
-    BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, Plane,
-    Point3, Surface, Vector3,
-};
+use truck_modeling::{BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, Plane, Point3, Surface, Vector3};
 use truck_stepio::out::{
-    CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel,
-    StepSurface,
+    CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel, StepSurface,
 };
 
 /// One face of the model to write.
@@ -76,9 +78,7 @@ impl StepFace {
     /// The name written for the face.
     pub fn name(&self) -> &str {
         match self {
-            StepFace::Ruled { name, .. }
-            | StepFace::RuledTrimmed { name, .. }
-            | StepFace::Planar { name, .. } => name,
+            StepFace::Ruled { name, .. } | StepFace::RuledTrimmed { name, .. } | StepFace::Planar { name, .. } => name,
         }
     }
 }
@@ -95,12 +95,15 @@ pub const FILE_SCHEMA: &str = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }";
 /// [`Error::Geometry`] (or another typed error) when a face is malformed, see
 /// [`step_string`]; [`Error::Output`] naming the file when it cannot be written.
 pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<()> {
-    let label = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let label = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let text = step_string(faces, unit, &label)?;
     write_atomic(path, text.as_bytes())
 }
 
-/// The complete STEP AP214 text (ISO 10303-21) of `faces` in one open shell.
+/// The complete STEP AP214 text (ISO 10303-21) of `faces` as one surface model.
 ///
 /// `file_label` is written as the `FILE_NAME` name and as the product name.
 /// Coordinates are written in `unit`; [`LengthUnit::Unitless`] is written as
@@ -127,7 +130,10 @@ fn step_string_at(faces: &[StepFace], unit: LengthUnit, file_label: &str, unix_s
     let model = build_model(faces)?;
     let raw = truck_text(&model)?;
     let data = rewrite(&raw, &model, faces, unit, file_label)?;
-    Ok(format!("ISO-10303-21;\n{}DATA;\n{data}ENDSEC;\nEND-ISO-10303-21;\n", header(file_label, unix_seconds)))
+    Ok(format!(
+        "ISO-10303-21;\n{}DATA;\n{data}ENDSEC;\nEND-ISO-10303-21;\n",
+        header(file_label, unix_seconds)
+    ))
 }
 
 // ---------------------------------------------------------------------------
@@ -145,7 +151,10 @@ FILE_SCHEMA(('{FILE_SCHEMA}'));\nENDSEC;\n",
 }
 
 fn timestamp_seconds() -> i64 {
-    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH").ok().and_then(|v| v.trim().parse::<i64>().ok()) {
+    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|v| v.trim().parse::<i64>().ok())
+    {
         return s;
     }
     std::time::SystemTime::now()
@@ -168,7 +177,12 @@ fn iso8601_utc(secs: i64) -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem / 60 % 60, rem % 60)
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
 }
 
 /// A STEP string literal body: `'` doubled, `\` doubled, non-ASCII and control
@@ -226,6 +240,11 @@ fn refs(ids: impl IntoIterator<Item = usize>) -> String {
     format!("({})", v.join(", "))
 }
 
+fn ints(xs: &[usize]) -> String {
+    let v: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
+    format!("({})", v.join(", "))
+}
+
 fn logical(b: Option<bool>) -> &'static str {
     match b {
         Some(true) => ".T.",
@@ -275,7 +294,11 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -322,7 +345,7 @@ fn fmt_bspline_curve(c: &BSplineCurve<Point3>, idx: usize, f: &mut Formatter<'_>
         deg = c.degree(),
         pts = refs(idx + 1..=idx + poles.len()),
         closed = logical(Some(closed)),
-        mults = format!("({})", m.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")),
+        mults = ints(&m),
         knots = reals(&k),
     )?;
     for (i, p) in poles.iter().enumerate() {
@@ -375,7 +398,14 @@ impl DisplayByStep for FaceSurface {
                 let n = p.normal();
                 let x = p.u_axis().normalize();
                 writeln!(f, "#{idx} = PLANE('', #{});", idx + 1)?;
-                writeln!(f, "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});", idx + 1, idx + 2, idx + 3, idx + 4)?;
+                writeln!(
+                    f,
+                    "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});",
+                    idx + 1,
+                    idx + 2,
+                    idx + 3,
+                    idx + 4
+                )?;
                 DisplayByStep::fmt(&StepPoint(p3(p.origin())), idx + 2, f)?;
                 writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&[n.x, n.y, n.z]))?;
                 writeln!(f, "#{} = DIRECTION('', {});", idx + 4, reals(&[x.x, x.y, x.z]))
@@ -393,7 +423,6 @@ impl DisplayByStep for FaceSurface {
                         r
                     })
                     .collect();
-                let ints = |m: &[usize]| format!("({})", m.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "));
                 let v_closed = rows.iter().all(|row| row.first() == row.last());
                 writeln!(
                     f,
@@ -554,7 +583,11 @@ fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
         return bad(format!("{n} poles are too few for degree {k}"));
     }
     if patch.knots.len() != n + k + 1 {
-        return bad(format!("{} knots for {n} poles of degree {k}, expected {}", patch.knots.len(), n + k + 1));
+        return bad(format!(
+            "{} knots for {n} poles of degree {k}, expected {}",
+            patch.knots.len(),
+            n + k + 1
+        ));
     }
     check_finite(&format!("ruled face '{name}' knots"), patch.knots.iter().copied())?;
     check_finite(
@@ -567,7 +600,10 @@ fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
     let kn = &patch.knots;
     let (lo, hi) = (kn[k], kn[n]);
     if kn[..=k].iter().any(|&x| x != lo) || kn[n..].iter().any(|&x| x != hi) {
-        return bad(format!("knot vector is not clamped (end knots need multiplicity {})", k + 1));
+        return bad(format!(
+            "knot vector is not clamped (end knots need multiplicity {})",
+            k + 1
+        ));
     }
     if hi <= lo {
         return bad("knot range is empty".into());
@@ -582,11 +618,12 @@ fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
 /// Signed area of a 2D polygon (positive counter-clockwise).
 fn signed_area(p: &[[f64; 2]]) -> f64 {
     let n = p.len();
-    (0..n).map(|i| {
-        let (a, b) = (p[i], p[(i + 1) % n]);
-        a[0] * b[1] - b[0] * a[1]
-    })
-    .sum::<f64>()
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
         / 2.0
 }
 
@@ -608,7 +645,10 @@ fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> boo
 /// Check, clamp into the domain and orient counter-clockwise a trim polygon.
 fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result<Vec<[f64; 2]>> {
     let bad = |m: String| Err(Error::Geometry(format!("trimmed face '{name}': {m}")));
-    check_finite(&format!("trimmed face '{name}' boundary"), boundary.iter().flatten().copied())?;
+    check_finite(
+        &format!("trimmed face '{name}' boundary"),
+        boundary.iter().flatten().copied(),
+    )?;
     if boundary.len() < 3 {
         return bad(format!("boundary needs at least 3 points, got {}", boundary.len()));
     }
@@ -618,7 +658,9 @@ fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result
     let mut pts = Vec::with_capacity(boundary.len());
     for (i, &[s, t]) in boundary.iter().enumerate() {
         if s < -es || s > 1.0 + es || t < lo - et || t > hi + et {
-            return bad(format!("point {i} ({s}, {t}) lies outside the domain [0, 1] x [{lo}, {hi}]"));
+            return bad(format!(
+                "point {i} ({s}, {t}) lies outside the domain [0, 1] x [{lo}, {hi}]"
+            ));
         }
         pts.push([s.clamp(0.0, 1.0), t.clamp(lo, hi)]);
     }
@@ -634,6 +676,14 @@ fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result
         let j = (i + 1) % n;
         if pts[i] == pts[j] {
             return bad(format!("points {i} and {j} coincide"));
+        }
+    }
+    for i in 0..n {
+        // the boundary must not fold back on itself at a corner
+        let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+        let (u, w) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+        if u[0] * w[1] - u[1] * w[0] == 0.0 && u[0] * w[0] + u[1] * w[1] < 0.0 {
+            return bad(format!("boundary folds back at point {i}"));
         }
     }
     for i in 0..n {
@@ -664,7 +714,11 @@ enum EdgeGeom {
     /// straight segment from the front to the back vertex, parameter [0, 1]
     Straight,
     /// B-spline curve (front vertex at the start)
-    Spline { degree: usize, knots: Vec<f64>, poles: Vec<[f64; 3]> },
+    Spline {
+        degree: usize,
+        knots: Vec<f64>,
+        poles: Vec<[f64; 3]>,
+    },
 }
 
 /// A parameter-space curve of an edge on one ruled face: the line from `a` to `b`
@@ -709,8 +763,8 @@ struct Segment {
     geom: EdgeGeom,
     /// the loop runs along the canonical direction
     forward: bool,
-    /// parameter range of the canonical curve and its parameter-space end points
-    pcurve: Option<((f64, f64), [f64; 2], [f64; 2])>,
+    /// parameter-space end points (front, back) on a ruled face
+    pcurve: Option<[[f64; 2]; 2]>,
 }
 
 struct Builder {
@@ -718,15 +772,57 @@ struct Builder {
     points: Vec<[f64; 3]>,
     edges: Vec<EdgeRec>,
     faces: Vec<FaceRec>,
+    /// vertices by grid cell of size 2 tol
+    grid: HashMap<[i64; 3], Vec<usize>>,
+    /// edges by unordered vertex pair
+    by_pair: HashMap<(usize, usize), Vec<usize>>,
 }
 
 impl Builder {
+    fn new(tol: f64) -> Self {
+        Builder {
+            tol,
+            points: Vec::new(),
+            edges: Vec::new(),
+            faces: Vec::new(),
+            grid: HashMap::new(),
+            by_pair: HashMap::new(),
+        }
+    }
+
+    fn cell(&self, p: [f64; 3]) -> [i64; 3] {
+        // saturating casts: far-away coordinates share cells, which is only slower
+        p.map(|x| (x / (2.0 * self.tol)).floor() as i64)
+    }
+
+    /// The vertex at `p`: an existing one within the tolerance, or a new one.
     fn vertex(&mut self, p: [f64; 3]) -> usize {
-        if let Some(i) = self.points.iter().position(|q| dist(*q, p) <= self.tol) {
+        let c = self.cell(p);
+        let mut best: Option<(f64, usize)> = None;
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let key = [
+                        c[0].saturating_add(dx),
+                        c[1].saturating_add(dy),
+                        c[2].saturating_add(dz),
+                    ];
+                    for &i in self.grid.get(&key).into_iter().flatten() {
+                        let d = dist(self.points[i], p);
+                        if d <= self.tol && best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
+                            best = Some((d, i));
+                        }
+                    }
+                }
+            }
+        }
+        if let Some((_, i)) = best {
             return i;
         }
         self.points.push(p);
-        self.points.len() - 1
+        let i = self.points.len() - 1;
+        self.grid.entry(c).or_default().push(i);
+        i
     }
 
     /// An existing edge of another face with the same geometry: (index, same direction).
@@ -740,14 +836,23 @@ impl Builder {
             (0..a.len()).all(|i| {
                 let x = (a[i] - a0) / (a1 - a0);
                 let j = if rev { b.len() - 1 - i } else { i };
-                let y = if rev { (b1 - b[j]) / (b1 - b0) } else { (b[j] - b0) / (b1 - b0) };
+                let y = if rev {
+                    (b1 - b[j]) / (b1 - b0)
+                } else {
+                    (b[j] - b0) / (b1 - b0)
+                };
                 (x - y).abs() <= 1e-12
             })
         };
-        self.edges.iter().enumerate().find_map(|(i, e)| {
-            if e.faces.len() != 1 || e.faces[0] == face {
+        let key = (v.0.min(v.1), v.0.max(v.1));
+        self.by_pair.get(&key).into_iter().flatten().find_map(|&i| {
+            let e = &self.edges[i];
+            if e.faces.len() != 1 {
                 return None;
             }
+            // within one face only a straight seam (the ruling where a closed patch
+            // meets itself) is shared
+            let seam = e.faces[0] == face;
             let fwd = e.v == v;
             let rev = e.v == (v.1, v.0);
             if !fwd && !rev {
@@ -755,9 +860,18 @@ impl Builder {
             }
             match (&e.geom, geom) {
                 (EdgeGeom::Straight, EdgeGeom::Straight) => Some((i, fwd)),
+                _ if seam => None,
                 (
-                    EdgeGeom::Spline { degree: d1, knots: k1, poles: p1 },
-                    EdgeGeom::Spline { degree: d2, knots: k2, poles: p2 },
+                    EdgeGeom::Spline {
+                        degree: d1,
+                        knots: k1,
+                        poles: p1,
+                    },
+                    EdgeGeom::Spline {
+                        degree: d2,
+                        knots: k2,
+                        poles: p2,
+                    },
                 ) if d1 == d2 && p1.len() == p2.len() => {
                     let n = p1.len();
                     let try_dir = |r: bool| {
@@ -794,13 +908,20 @@ impl Builder {
             let (index, same) = match self.find_shared(v, &seg.geom, face) {
                 Some(found) => found,
                 None => {
-                    self.edges.push(EdgeRec { v, geom: seg.geom, faces: Vec::new(), pcurves: Vec::new() });
+                    let key = (v.0.min(v.1), v.0.max(v.1));
+                    self.by_pair.entry(key).or_default().push(self.edges.len());
+                    self.edges.push(EdgeRec {
+                        v,
+                        geom: seg.geom,
+                        faces: Vec::new(),
+                        pcurves: Vec::new(),
+                    });
                     (self.edges.len() - 1, true)
                 }
             };
             let edge = &mut self.edges[index];
             edge.faces.push(face);
-            if let Some((_, a, b)) = seg.pcurve {
+            if let Some([a, b]) = seg.pcurve {
                 let range = match &edge.geom {
                     EdgeGeom::Straight => (0.0, 1.0),
                     EdgeGeom::Spline { knots, .. } => (knots[0], knots[knots.len() - 1]),
@@ -811,7 +932,9 @@ impl Builder {
             loop_.push((index, seg.forward == same));
         }
         if loop_.len() < 2 && !loop_.iter().any(|&(e, _)| self.edges[e].v.0 == self.edges[e].v.1) {
-            return Err(Error::Geometry(format!("face '{name}' collapses to fewer than two edges")));
+            return Err(Error::Geometry(format!(
+                "face '{name}' collapses to fewer than two edges"
+            )));
         }
         // the loop must close
         let ends = |&(e, fwd): &(usize, bool)| {
@@ -826,7 +949,9 @@ impl Builder {
             let (_, b) = ends(&loop_[i]);
             let (a, _) = ends(&loop_[(i + 1) % loop_.len()]);
             if a != b {
-                return Err(Error::Geometry(format!("face '{name}': boundary does not close at edge {i}")));
+                return Err(Error::Geometry(format!(
+                    "face '{name}': boundary does not close at edge {i}"
+                )));
             }
         }
         self.faces.push(FaceRec { surface, loop_ });
@@ -850,7 +975,7 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
                 back: eval_patch(patch, q[0], q[1]),
                 geom: EdgeGeom::Straight,
                 forward: true,
-                pcurve: Some(((0.0, 1.0), p, q)),
+                pcurve: Some([p, q]),
             });
             continue;
         }
@@ -864,7 +989,7 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
             let s = a[0];
             let mut knots = vec![ta; k + 1];
             knots.extend_from_slice(&interior);
-            knots.extend(std::iter::repeat(tb).take(k + 1));
+            knots.extend(std::iter::repeat_n(tb, k + 1));
             let poles = if ta == lo && tb == hi {
                 patch
                     .poles_a
@@ -888,9 +1013,9 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
             let (k1, mults) = knots_mults(&interior);
             let mut knots = vec![ta; k + 2];
             for (x, m) in k1.iter().zip(&mults) {
-                knots.extend(std::iter::repeat(*x).take(m + 1));
+                knots.extend(std::iter::repeat_n(*x, m + 1));
             }
-            knots.extend(std::iter::repeat(tb).take(k + 2));
+            knots.extend(std::iter::repeat_n(tb, k + 2));
             let (sa, sb) = (a[0], b[0]);
             let s_of = |t: f64| sa + (sb - sa) * (t - ta) / (tb - ta);
             let poles = interpolate(k + 1, &knots, |t| eval_patch(patch, s_of(t), t))?;
@@ -901,7 +1026,7 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
             back: eval_patch(patch, b[0], b[1]),
             geom: EdgeGeom::Spline { degree, knots, poles },
             forward,
-            pcurve: Some(((ta, tb), a, b)),
+            pcurve: Some([a, b]),
         });
     }
     Ok(out)
@@ -914,7 +1039,10 @@ fn ruled_surface(patch: &RuledPatch) -> Surface {
     ];
     // validated beforehand: clamped sorted knots, rows of equal length
     Surface::BSplineSurface(BSplineSurface::new_unchecked(
-        (KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]), KnotVec::from(patch.knots.clone())),
+        (
+            KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
+            KnotVec::from(patch.knots.clone()),
+        ),
         rows,
     ))
 }
@@ -922,7 +1050,10 @@ fn ruled_surface(patch: &RuledPatch) -> Surface {
 /// The plane and edges of a planar polygon face.
 fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
-    check_finite(&format!("planar face '{name}' outline"), outline.iter().flatten().copied())?;
+    check_finite(
+        &format!("planar face '{name}' outline"),
+        outline.iter().flatten().copied(),
+    )?;
     let n = outline.len();
     if n < 3 {
         return bad(format!("outline needs at least 3 points, got {n}"));
@@ -956,7 +1087,11 @@ fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface,
     let x = xdir.map(|c| c / xl);
     let y = cross(nrm, x);
     let o = pt(origin);
-    let plane = Plane::new(o, o + Vector3::new(x[0], x[1], x[2]), o + Vector3::new(y[0], y[1], y[2]));
+    let plane = Plane::new(
+        o,
+        o + Vector3::new(x[0], x[1], x[2]),
+        o + Vector3::new(y[0], y[1], y[2]),
+    );
     let segments = (0..n)
         .map(|i| Segment {
             front: outline[i],
@@ -998,7 +1133,7 @@ fn model_scale(faces: &[StepFace]) -> f64 {
 
 fn build_model(faces: &[StepFace]) -> Result<Model> {
     let scale = model_scale(faces);
-    let mut b = Builder { tol: 1e-9 * scale, points: Vec::new(), edges: Vec::new(), faces: Vec::new() };
+    let mut b = Builder::new(1e-9 * scale);
     for (i, f) in faces.iter().enumerate() {
         match f {
             StepFace::Ruled { patch, name } => {
@@ -1009,7 +1144,11 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 let segs = ruled_segments(patch, &rect)?;
                 b.add_face(name, ruled_surface(patch), segs)?;
             }
-            StepFace::RuledTrimmed { patch, boundary_st, name } => {
+            StepFace::RuledTrimmed {
+                patch,
+                boundary_st,
+                name,
+            } => {
                 validate_patch(patch, name)?;
                 let st = prepare_trim(patch, boundary_st, name)?;
                 let segs = ruled_segments(patch, &st)?;
@@ -1022,10 +1161,18 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
         }
         debug_assert_eq!(b.faces.len(), i + 1);
     }
-    let Builder { tol, points, edges, faces: face_recs } = b;
+    let Builder {
+        tol,
+        points,
+        edges,
+        faces: face_recs,
+        ..
+    } = b;
     // truck topology
-    let vertices: Vec<truck_topology::Vertex<StepPoint>> =
-        points.iter().map(|p| truck_topology::Vertex::new(StepPoint(*p))).collect();
+    let vertices: Vec<truck_topology::Vertex<StepPoint>> = points
+        .iter()
+        .map(|p| truck_topology::Vertex::new(StepPoint(*p)))
+        .collect();
     let tedges: Vec<truck_topology::Edge<StepPoint, EdgeCurve>> = edges
         .iter()
         .enumerate()
@@ -1124,7 +1271,9 @@ fn parse_data(text: &str) -> Result<BTreeMap<usize, String>> {
         }
         let stmt = &text[st..i];
         i += 1;
-        let (lhs, rhs) = stmt.split_once('=').ok_or_else(|| internal(format!("record without '=': {stmt}")))?;
+        let (lhs, rhs) = stmt
+            .split_once('=')
+            .ok_or_else(|| internal(format!("record without '=': {stmt}")))?;
         let id = lhs
             .trim()
             .strip_prefix('#')
@@ -1256,7 +1405,10 @@ struct Records {
 
 impl Records {
     fn body(&self, id: usize) -> Result<&str> {
-        self.map.get(&id).map(String::as_str).ok_or_else(|| internal(format!("missing #{id}")))
+        self.map
+            .get(&id)
+            .map(String::as_str)
+            .ok_or_else(|| internal(format!("missing #{id}")))
     }
     fn simple(&self, id: usize, expect: &str) -> Result<Vec<String>> {
         let body = self.body(id)?;
@@ -1303,7 +1455,10 @@ fn length_unit(recs: &mut Records, id: usize, unit: LengthUnit) {
             let mm = recs.add(MM.into());
             let measure = recs.add(format!("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4), #{mm})"));
             let dims = recs.add("DIMENSIONAL_EXPONENTS(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)".into());
-            recs.set(id, format!("( CONVERSION_BASED_UNIT('INCH', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"));
+            recs.set(
+                id,
+                format!("( CONVERSION_BASED_UNIT('INCH', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"),
+            );
         }
     }
 }
@@ -1315,6 +1470,32 @@ fn mm_per_unit(unit: LengthUnit) -> f64 {
         LengthUnit::Metre => 1000.0,
         LengthUnit::Inch => 25.4,
     }
+}
+
+/// Faces grouped by shared edges, each group in face order, groups by first face.
+fn components(n: usize, edges: &[EdgeRec]) -> Vec<Vec<usize>> {
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for e in edges {
+        for w in e.faces.windows(2) {
+            let (a, b) = (root(&mut parent, w[0]), root(&mut parent, w[1]));
+            if a != b {
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut groups: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for f in 0..n {
+        let r = root(&mut parent, f);
+        groups.entry(r).or_default().push(f);
+    }
+    groups.into_values().collect()
 }
 
 fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label: &str) -> Result<String> {
@@ -1336,12 +1517,17 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     }
     let items = get_refs(&args[1])?;
     let ctx = get_ref(&args[2])?;
-    let [sbsm] = items[..] else { return Err(internal("expected one representation item")) };
+    let [sbsm] = items[..] else {
+        return Err(internal("expected one representation item"));
+    };
     let origin = recs.add("CARTESIAN_POINT('', (0.0, 0.0, 0.0))".into());
     let zdir = recs.add("DIRECTION('', (0.0, 0.0, 1.0))".into());
     let xdir = recs.add("DIRECTION('', (1.0, 0.0, 0.0))".into());
     let axis = recs.add(format!("AXIS2_PLACEMENT_3D('', #{origin}, #{zdir}, #{xdir})"));
-    recs.set(rep, format!("MANIFOLD_SURFACE_SHAPE_REPRESENTATION('{label_s}', (#{axis}, #{sbsm}), #{ctx})"));
+    recs.set(
+        rep,
+        format!("MANIFOLD_SURFACE_SHAPE_REPRESENTATION('{label_s}', (#{axis}, #{sbsm}), #{ctx})"),
+    );
 
     // units and uncertainty
     let parts = complex_parts(recs.body(ctx)?).ok_or_else(|| internal("representation context"))?;
@@ -1377,7 +1563,9 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     // topology: shell -> faces -> loops -> edges
     let sb = recs.simple(sbsm, "SHELL_BASED_SURFACE_MODEL")?;
     let shells = get_refs(sb.get(1).ok_or_else(|| internal("surface model arguments"))?)?;
-    let [shell] = shells[..] else { return Err(internal("expected one shell")) };
+    let [shell] = shells[..] else {
+        return Err(internal("expected one shell"));
+    };
     let sh = recs.simple(shell, "OPEN_SHELL")?;
     let face_ids = get_refs(sh.get(1).ok_or_else(|| internal("shell arguments"))?)?;
     if face_ids.len() != model.shell.faces.len() || face_ids.len() != faces.len() {
@@ -1411,7 +1599,13 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
         for (oe, ce) in oes.iter().zip(&cface.boundaries[0]) {
             let o = recs.simple(*oe, "ORIENTED_EDGE")?;
             let ec = get_ref(o.get(3).ok_or_else(|| internal("ORIENTED_EDGE arguments"))?)?;
-            let ours = model.shell.edges.get(ce.index).ok_or_else(|| internal("edge index"))?.curve.edge;
+            let ours = model
+                .shell
+                .edges
+                .get(ce.index)
+                .ok_or_else(|| internal("edge index"))?
+                .curve
+                .edge;
             if let Some(prev) = edge_curve_of.insert(ours, ec) {
                 if prev != ec {
                     return Err(internal("edge mapped twice"));
@@ -1420,7 +1614,12 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
         }
         recs.set(
             fid,
-            format!("ADVANCED_FACE('{}', {}, #{surf}, {})", step_escape(faces[fi].name()), a[1], a[3]),
+            format!(
+                "ADVANCED_FACE('{}', {}, #{surf}, {})",
+                step_escape(faces[fi].name()),
+                a[1],
+                a[3]
+            ),
         );
     }
 
@@ -1466,13 +1665,30 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
             );
             pcs.push(pcurve);
         }
-        let sc = recs.add(format!("SURFACE_CURVE('', #{curve3d}, {}, .CURVE_3D.)", refs(pcs)));
+        let seam = edge.pcurves.len() == 2 && edge.pcurves[0].face == edge.pcurves[1].face;
+        let kind = if seam { "SEAM_CURVE" } else { "SURFACE_CURVE" };
+        let sc = recs.add(format!("{kind}('', #{curve3d}, {}, .CURVE_3D.)", refs(pcs)));
         recs.set(ec, format!("EDGE_CURVE('', {}, {}, #{sc}, {})", a[1], a[2], a[4]));
+    }
+
+    // one open shell per connected set of faces (an OPEN_SHELL is a connected face set)
+    let comps = components(faces.len(), &model.edges);
+    if comps.len() > 1 {
+        let mut shell_ids = vec![shell];
+        recs.set(
+            shell,
+            format!("OPEN_SHELL('', {})", refs(comps[0].iter().map(|&f| face_ids[f]))),
+        );
+        for comp in &comps[1..] {
+            shell_ids.push(recs.add(format!("OPEN_SHELL('', {})", refs(comp.iter().map(|&f| face_ids[f])))));
+        }
+        recs.set(sbsm, format!("SHELL_BASED_SURFACE_MODEL('', {})", refs(shell_ids)));
     }
 
     // checks on what is left of truck-stepio's vocabulary
     if recs.map.values().any(|b| {
-        simple(b).is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "FACE_BOUND" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
+        simple(b)
+            .is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "FACE_BOUND" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
     }) {
         return Err(internal("unconverted face records"));
     }
@@ -1490,13 +1706,23 @@ mod tests {
 
     fn patch() -> RuledPatch {
         let poles_a: Vec<[f64; 3]> = (0..6).map(|i| [0.0, i as f64, (i as f64 * 0.7).sin()]).collect();
-        let poles_b: Vec<[f64; 3]> = (0..6).map(|i| [2.0, i as f64 * 1.1, 0.3 + (i as f64 * 0.5).cos()]).collect();
-        RuledPatch { degree: 3, knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0], poles_a, poles_b }
+        let poles_b: Vec<[f64; 3]> = (0..6)
+            .map(|i| [2.0, i as f64 * 1.1, 0.3 + (i as f64 * 0.5).cos()])
+            .collect();
+        RuledPatch {
+            degree: 3,
+            knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0],
+            poles_a,
+            poles_b,
+        }
     }
 
     fn faces() -> Vec<StepFace> {
         vec![
-            StepFace::Ruled { patch: patch(), name: "ruled 'A'".into() },
+            StepFace::Ruled {
+                patch: patch(),
+                name: "ruled 'A'".into(),
+            },
             StepFace::Planar {
                 outline: vec![[0.0, 0.0, -3.0], [4.0, 0.0, -3.0], [4.0, 5.0, -3.0], [0.0, 5.0, -3.0]],
                 name: "floor".into(),
@@ -1509,7 +1735,10 @@ mod tests {
     }
 
     fn names(text: &str) -> Vec<String> {
-        records(text).into_iter().filter_map(|(_, b)| simple(&b).map(|(n, _)| n.to_string())).collect()
+        records(text)
+            .into_iter()
+            .filter_map(|(_, b)| simple(&b).map(|(n, _)| n.to_string()))
+            .collect()
     }
 
     #[test]
@@ -1517,7 +1746,10 @@ mod tests {
         // what the post-processing repairs: documents truck-stepio 0.3's text
         let model = build_model(&faces()).unwrap();
         let raw = truck_text(&model).unwrap();
-        assert!(raw.contains("FILE_NAME('', '', (('')), (('')), 'truck', '', '')"), "{raw}");
+        assert!(
+            raw.contains("FILE_NAME('', '', (('')), (('')), 'truck', '', '')"),
+            "{raw}"
+        );
         assert!(raw.contains("FILE_SCHEMA(('ISO-10303-042'))"));
         assert!(raw.contains("FACE_SURFACE("));
         assert!(raw.contains("SI_UNIT(.MILLI.,.METRE.)"));
@@ -1528,7 +1760,10 @@ mod tests {
     fn header_is_clean() {
         let s = step_string_at(&faces(), LengthUnit::Millimetre, "part.step", 1_700_000_000).unwrap();
         assert!(s.starts_with("ISO-10303-21;\nHEADER;\n"));
-        assert!(s.contains("FILE_NAME('part.step','2023-11-14T22:13:20Z',('torse'),('torse'),'torse "), "{s}");
+        assert!(
+            s.contains("FILE_NAME('part.step','2023-11-14T22:13:20Z',('torse'),('torse'),'torse "),
+            "{s}"
+        );
         assert!(s.contains("FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));"));
         assert!(s.contains("'automotive_design'"));
         assert!(!s.contains("('')"));
@@ -1579,7 +1814,10 @@ mod tests {
         for unit in [LengthUnit::Millimetre, LengthUnit::Metre, LengthUnit::Inch] {
             // ruststep 0.4 cannot tokenize a doubled quote inside a string, which STEP allows
             let mut fs = faces();
-            fs[0] = StepFace::Ruled { patch: patch(), name: "ruled A".into() };
+            fs[0] = StepFace::Ruled {
+                patch: patch(),
+                name: "ruled A".into(),
+            };
             let p = patch();
             fs.push(StepFace::RuledTrimmed {
                 patch: p,
@@ -1609,7 +1847,16 @@ mod tests {
         let mut p = patch();
         p.poles_a[2] = [0.001_234_567_890_123_4, 1e-17, 123_456_789.123_456_78];
         p.knots = vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.400_000_000_1, 1.0, 1.0, 1.0, 1.0];
-        let s = step_string_at(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x", 0).unwrap();
+        let s = step_string_at(
+            &[StepFace::Ruled {
+                patch: p,
+                name: "x".into(),
+            }],
+            LengthUnit::Metre,
+            "x",
+            0,
+        )
+        .unwrap();
         assert!(s.contains("(0.0012345678901234, 1.0E-17, 123456789.12345678)"), "{s}");
         assert!(s.contains("(0.0, 0.4, 0.4000000001, 1.0)"));
     }
@@ -1633,7 +1880,11 @@ mod tests {
         let st = prepare_trim(&p, &[[0.1, 0.05], [0.9, 0.2], [0.9, 0.8], [0.3, 0.8], [0.3, 0.5]], "t").unwrap();
         let segs = ruled_segments(&p, &st).unwrap();
         for seg in &segs {
-            let Some(((a, b), pa, pb)) = seg.pcurve else { panic!() };
+            let Some([pa, pb]) = seg.pcurve else { panic!() };
+            let (a, b) = match &seg.geom {
+                EdgeGeom::Straight => (0.0, 1.0),
+                EdgeGeom::Spline { knots, .. } => (knots[0], knots[knots.len() - 1]),
+            };
             for i in 0..=20 {
                 let u = a + (b - a) * i as f64 / 20.0;
                 let l = (u - a) / (b - a);
@@ -1647,7 +1898,9 @@ mod tests {
             }
         }
         // the slanted segment has degree k + 1
-        assert!(segs.iter().any(|s| matches!(&s.geom, EdgeGeom::Spline { degree: 4, .. })));
+        assert!(segs
+            .iter()
+            .any(|s| matches!(&s.geom, EdgeGeom::Spline { degree: 4, .. })));
     }
 
     #[test]
@@ -1674,8 +1927,14 @@ mod tests {
         q.poles_a = p.poles_b.clone();
         q.poles_b = p.poles_b.iter().map(|x| [x[0] + 1.0, x[1], x[2] - 0.5]).collect();
         let m = build_model(&[
-            StepFace::Ruled { patch: p.clone(), name: "a".into() },
-            StepFace::Ruled { patch: q, name: "b".into() },
+            StepFace::Ruled {
+                patch: p.clone(),
+                name: "a".into(),
+            },
+            StepFace::Ruled {
+                patch: q,
+                name: "b".into(),
+            },
         ])
         .unwrap();
         assert_eq!(m.edges.len(), 7);
@@ -1684,10 +1943,17 @@ mod tests {
         // a cone: C_b is one point
         let mut c = patch();
         c.poles_b = vec![[5.0, 5.0, 5.0]; 6];
-        let m = build_model(&[StepFace::Ruled { patch: c, name: "cone".into() }]).unwrap();
+        let m = build_model(&[StepFace::Ruled {
+            patch: c,
+            name: "cone".into(),
+        }])
+        .unwrap();
         assert_eq!(m.shell.faces[0].boundaries[0].len(), 3);
         assert!(step_string_at(
-            &[StepFace::Ruled { patch: patch(), name: "c".into() }],
+            &[StepFace::Ruled {
+                patch: patch(),
+                name: "c".into()
+            }],
             LengthUnit::Millimetre,
             "x",
             0
@@ -1696,21 +1962,98 @@ mod tests {
     }
 
     #[test]
+    fn large_outlines_are_fast() {
+        // a 5000-gon: vertex merging and edge sharing must not be quadratic
+        let n = 5_000;
+        let outline: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                [a.cos(), a.sin(), 0.0]
+            })
+            .collect();
+        let start = std::time::Instant::now();
+        let s = step_string_at(
+            &[StepFace::Planar {
+                outline,
+                name: "disc".into(),
+            }],
+            LengthUnit::Millimetre,
+            "x",
+            0,
+        )
+        .unwrap();
+        assert!(start.elapsed().as_secs_f64() < 20.0);
+        assert_eq!(names(&s).iter().filter(|x| *x == "EDGE_CURVE").count(), n);
+    }
+
+    #[test]
     fn bad_input_is_a_typed_error() {
         let mut p = patch();
         p.knots[5] = 0.1;
-        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        assert!(matches!(
+            step_string(
+                &[StepFace::Ruled {
+                    patch: p,
+                    name: "x".into()
+                }],
+                LengthUnit::Metre,
+                "x"
+            ),
+            Err(Error::Geometry(_))
+        ));
         let mut p = patch();
         p.poles_a[0][1] = f64::NAN;
-        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::NonFinite(_))));
-        assert!(matches!(step_string(&[], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        assert!(matches!(
+            step_string(
+                &[StepFace::Ruled {
+                    patch: p,
+                    name: "x".into()
+                }],
+                LengthUnit::Metre,
+                "x"
+            ),
+            Err(Error::NonFinite(_))
+        ));
+        assert!(matches!(
+            step_string(&[], LengthUnit::Metre, "x"),
+            Err(Error::Geometry(_))
+        ));
         let bow = StepFace::RuledTrimmed {
             patch: patch(),
             boundary_st: vec![[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]],
             name: "bow".into(),
         };
-        assert!(matches!(step_string(&[bow], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
-        let off = StepFace::Planar { outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]], name: "p".into() };
-        assert!(matches!(step_string(&[off], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        assert!(matches!(
+            step_string(&[bow], LengthUnit::Metre, "x"),
+            Err(Error::Geometry(_))
+        ));
+        let spike = StepFace::RuledTrimmed {
+            patch: patch(),
+            boundary_st: vec![[0.1, 0.1], [0.5, 0.1], [0.3, 0.1], [0.3, 0.5]],
+            name: "spike".into(),
+        };
+        let err = step_string(&[spike], LengthUnit::Metre, "x");
+        assert!(
+            matches!(&err, Err(Error::Geometry(m)) if m.contains("folds back")),
+            "{err:?}"
+        );
+        let outside = StepFace::RuledTrimmed {
+            patch: patch(),
+            boundary_st: vec![[0.1, 0.1], [1.5, 0.1], [0.3, 0.5]],
+            name: "outside".into(),
+        };
+        let err = step_string(&[outside], LengthUnit::Metre, "x");
+        assert!(
+            matches!(&err, Err(Error::Geometry(m)) if m.contains("outside")),
+            "{err:?}"
+        );
+        let off = StepFace::Planar {
+            outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]],
+            name: "p".into(),
+        };
+        assert!(matches!(
+            step_string(&[off], LengthUnit::Metre, "x"),
+            Err(Error::Geometry(_))
+        ));
     }
 }

@@ -1,1 +1,556 @@
-//! (in progress)
+//! STEP (ISO 10303-21) B-rep reader: exact surface types plus bounded samples of
+//! every trimmed face.
+//!
+//! [`read_step`] returns a [`CadModel`]: for each face of each solid occurrence its
+//! surface type with parameters ([`SurfaceKind`]), samples inside the trim with
+//! exact unit normals ([`FaceSamples`]), the boundary loops in 3D and the faces it
+//! shares an edge with. It reads AP203 / AP214 / AP242 B-rep files as written by
+//! OpenCASCADE (FreeCAD), SolidWorks, Rhino and zoo.dev.
+//!
+//! # How it differs from `truck-stepio`
+//! The file is parsed and walked here, not through `truck_stepio::r#in::Table`, because
+//! truck-stepio 0.3 (on ruststep 0.4), on the files in `fixtures/step/`:
+//! * drops an entity it cannot convert and still returns `Ok`: a face on an
+//!   `OFFSET_SURFACE` (not in its surface table) disappears from the shell, and an
+//!   `AXIS2_PLACEMENT_3D('$', …)` or `TRIMMED_CURVE($, …)` with an unset name makes
+//!   the edges built on it vanish (only a line on stderr);
+//! * ignores assembly placements, so every part of an assembly lands at the origin;
+//! * ignores the representation context's length unit;
+//! * cannot tokenize a header with a nested description list
+//!   (`FILE_DESCRIPTION((('…')),'2;1')`, zoo.dev/KittyCAD files);
+//! * resolves references by recursion, so a reference cycle overflows the stack.
+//!
+//! Here every face referenced by a shell is either returned or reported: an entity
+//! that cannot be converted is an [`Error::Input`] naming the face and the entity
+//! (or, with [`StepReadOptions::skip_unreadable_faces`], a note in
+//! [`CadModel::notes`]). Placements of `NEXT_ASSEMBLY_USAGE_OCCURRENCE` /
+//! `CONTEXT_DEPENDENT_SHAPE_REPRESENTATION` / `ITEM_DEFINED_TRANSFORMATION` and of
+//! `MAPPED_ITEM`s are applied, one [`CadFace`] per face per occurrence. The length
+//! unit of the representation context becomes [`CadModel::unit`]; coordinates stay
+//! in that unit (a unit without a [`LengthUnit`] variant, such as centimetres, is
+//! converted to millimetres, with a note).
+//!
+//! # Sampling
+//! Surfaces are evaluated directly from their STEP definition (no tessellator, so a
+//! closed rational B-spline surface is as safe as a plane): a grid over the face's
+//! trimmed parameter range, classified against the boundary loops mapped into the
+//! parameter plane, with the grid cells inside the trim split into two triangles
+//! (cells with three corners inside give one). Cells crossed by the trim are not
+//! clipped, so the triangles cover slightly less than the face; the covered share is
+//! reported in the notes.
+//!
+//! # Robustness
+//! The parser is iterative and bounded by [`StepLimits`] (file size, entity count,
+//! parenthesis nesting); recursive conversions (curves of curves, offset surfaces,
+//! units, assemblies) detect reference cycles and stop at
+//! [`StepLimits::max_reference_depth`]. Truncated files, garbage, dangling
+//! references and cycles give an [`Error::Input`] that names the file, the entity
+//! `#id` and the line. As a last resort the whole read runs under
+//! [`std::panic::catch_unwind`], so a bug reached by a malformed file becomes an
+//! error instead of a crash (the panic message is still printed by the default hook).
+use crate::error::{Error, Result};
+use crate::mesh::{LengthUnit, Mesh};
+use std::collections::HashMap;
+use std::io::Read;
+use std::path::Path;
+use std::rc::Rc;
+
+mod assembly;
+mod build;
+mod geom;
+mod parse;
+mod sample;
+mod topo;
+
+use assembly::Affine;
+use geom::{scale, unit, Surface, V3};
+
+/// Resource limits for reading a STEP file from an untrusted source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct StepLimits {
+    /// Largest file read, in bytes. Default 1 GiB.
+    pub max_file_bytes: u64,
+    /// Largest number of entity instances (also bounds the number of faces and of
+    /// solid occurrences an assembly may expand to). Default 20 million.
+    pub max_entities: usize,
+    /// Deepest parenthesis nesting inside an entity instance. Default 32.
+    pub max_nesting: usize,
+    /// Longest chain of references followed by a recursive conversion (curve of a
+    /// curve, offset of an offset, unit of a unit, assembly levels). Default 64.
+    pub max_reference_depth: usize,
+}
+
+impl Default for StepLimits {
+    fn default() -> Self {
+        StepLimits { max_file_bytes: 1 << 30, max_entities: 20_000_000, max_nesting: 32, max_reference_depth: 64 }
+    }
+}
+
+/// Options of [`read_step`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepReadOptions {
+    /// Target number of samples per face (the grid is sized so that about this many
+    /// grid points fall inside the trim). Default 2000.
+    pub samples_per_face: usize,
+    /// Resource limits.
+    pub limits: StepLimits,
+    /// When true, a face that cannot be read (unsupported surface or curve type,
+    /// malformed trim) is left out and named in [`CadModel::notes`]; when false
+    /// (the default) it is an error.
+    pub skip_unreadable_faces: bool,
+}
+
+impl Default for StepReadOptions {
+    fn default() -> Self {
+        StepReadOptions { samples_per_face: 2000, limits: StepLimits::default(), skip_unreadable_faces: false }
+    }
+}
+
+/// A B-rep model read from a STEP file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CadModel {
+    /// Length unit of the coordinates (the file's own unit).
+    pub unit: LengthUnit,
+    /// All faces of all solid occurrences, solid by solid.
+    pub faces: Vec<CadFace>,
+    /// What the reader noticed: originating system, unit decisions, assembly
+    /// structure, skipped faces, sampling coverage.
+    pub notes: Vec<String>,
+}
+
+/// One face of one solid occurrence, in model coordinates.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CadFace {
+    /// Entity id of the face in the file, e.g. `"#123"` (the ADVANCED_FACE or
+    /// FACE_SURFACE). A part placed twice by an assembly gives two faces with the
+    /// same id and different [`CadFace::solid`].
+    pub id: String,
+    /// Index of the solid occurrence the face belongs to (0-based, in file order).
+    pub solid: usize,
+    /// The surface type and its parameters, in model coordinates.
+    pub kind: SurfaceKind,
+    /// Samples inside the trim.
+    pub samples: FaceSamples,
+    /// Closed boundary loops sampled along the edges, outer loop first; the last
+    /// point connects back to the first (it is not repeated). Loops run with the
+    /// face on their left when seen from the side the normals point to. Vertex
+    /// loops (a sphere pole, a cone apex) have no curve and are not listed.
+    pub boundary: Vec<Vec<[f64; 3]>>,
+    /// Indices into [`CadModel::faces`] of the faces of the same occurrence that
+    /// share an edge with this one (sorted, without this face).
+    pub neighbours: Vec<usize>,
+}
+
+/// Surface type of a face, with its parameters in model coordinates.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum SurfaceKind {
+    /// `PLANE`
+    Plane {
+        /// a point of the plane (the placement's location)
+        origin: [f64; 3],
+        /// unit normal, oriented as the face (pointing to the side the face's normals point to)
+        normal: [f64; 3],
+    },
+    /// `CYLINDRICAL_SURFACE`
+    Cylinder {
+        /// a point of the axis (the placement's location)
+        origin: [f64; 3],
+        /// unit axis direction
+        axis: [f64; 3],
+        /// radius
+        radius: f64,
+    },
+    /// `CONICAL_SURFACE`
+    Cone {
+        /// the point of the axis where the radius is `radius`
+        origin: [f64; 3],
+        /// unit axis direction; the radius grows along it (for a positive semi-angle)
+        axis: [f64; 3],
+        /// radius at `origin`
+        radius: f64,
+        /// half opening angle in radians
+        semi_angle: f64,
+    },
+    /// B-spline surface (`B_SPLINE_SURFACE_WITH_KNOTS`, Bezier, uniform, quasi-uniform,
+    /// rational or not)
+    BSpline {
+        /// degree along u
+        degree_u: usize,
+        /// degree along v
+        degree_v: usize,
+        /// whether the weights differ (a rational surface with equal weights is polynomial)
+        rational: bool,
+        /// `Some(0)` when the u degree is 1, else `Some(1)` when the v degree is 1:
+        /// the parameter along which the iso-curves are straight lines
+        ruled_direction: Option<u8>,
+    },
+    /// `SURFACE_OF_LINEAR_EXTRUSION` (a general cylinder)
+    LinearExtrusion {
+        /// unit extrusion direction
+        direction: [f64; 3],
+    },
+    /// `SPHERICAL_SURFACE`
+    Sphere {
+        /// centre
+        center: [f64; 3],
+        /// radius
+        radius: f64,
+    },
+    /// `TOROIDAL_SURFACE` / `DEGENERATE_TOROIDAL_SURFACE`
+    Torus {
+        /// centre
+        center: [f64; 3],
+        /// unit axis
+        axis: [f64; 3],
+        /// distance from the axis to the tube centre
+        major_radius: f64,
+        /// tube radius
+        minor_radius: f64,
+    },
+    /// Any other surface that could still be sampled (`SURFACE_OF_REVOLUTION`, an
+    /// `OFFSET_SURFACE` of a B-spline, …); the string names the STEP type.
+    Other(String),
+}
+
+/// Samples of a face.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FaceSamples {
+    /// sample points (model units)
+    pub points: Vec<[f64; 3]>,
+    /// exact unit normals of the surface at the points, oriented as the face
+    /// (outwards for a solid)
+    pub normals: Vec<[f64; 3]>,
+    /// surface parameters of the points (ISO 10303-42 parameterisation; for planes,
+    /// coordinates in an in-plane frame aligned with the face's principal direction)
+    pub uv: Vec<[f64; 2]>,
+    /// triangles of grid cells inside the trim, indexing `points`, wound
+    /// counter-clockwise seen from the side the normals point to
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl FaceSamples {
+    /// Total area of the triangles.
+    pub fn area(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let (a, b, c) = (self.points[t[0] as usize], self.points[t[1] as usize], self.points[t[2] as usize]);
+                0.5 * geom::norm(geom::cross(geom::sub(b, a), geom::sub(c, a)))
+            })
+            .sum()
+    }
+}
+
+impl CadModel {
+    /// Axis-aligned bounding box `(min, max)` of all sample and boundary points;
+    /// `None` for a model without points.
+    pub fn bbox(&self) -> Option<([f64; 3], [f64; 3])> {
+        let mut it = self.faces.iter().flat_map(|f| f.samples.points.iter().chain(f.boundary.iter().flatten()));
+        let first = *it.next()?;
+        let (mut lo, mut hi) = (first, first);
+        for p in it {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        Some((lo, hi))
+    }
+
+    /// All face samples as one triangle mesh; part `i` is face `i` (named by its id
+    /// and solid occurrence).
+    pub fn to_mesh(&self) -> Mesh {
+        let mut m = Mesh::default();
+        let mut normals = Vec::new();
+        let mut uvs = Vec::new();
+        for (fi, f) in self.faces.iter().enumerate() {
+            let base = m.positions.len() as u32;
+            m.positions.extend_from_slice(&f.samples.points);
+            normals.extend_from_slice(&f.samples.normals);
+            uvs.extend_from_slice(&f.samples.uv);
+            for t in &f.samples.triangles {
+                m.triangles.push([t[0] + base, t[1] + base, t[2] + base]);
+                m.part_of_triangle.push(fi as u32);
+            }
+            m.part_names.push(format!("{} (solid {})", f.id, f.solid));
+        }
+        m.normals = Some(normals);
+        m.uvs = Some(uvs);
+        m
+    }
+}
+
+/// Reads a STEP file.
+///
+/// # Errors
+/// [`Error::Input`] naming the file and, where it applies, the entity (`#id`, type,
+/// line): unreadable or oversized file, not a Part 21 file, truncated or malformed
+/// syntax, dangling references, reference cycles, nesting beyond the limits,
+/// unsupported or malformed geometry of a face (unless
+/// [`StepReadOptions::skip_unreadable_faces`]), or a file without B-rep faces.
+pub fn read_step(path: &Path, opts: &StepReadOptions) -> Result<CadModel> {
+    let err = |reason: String| Error::Input { path: path.to_path_buf(), reason };
+    let f = std::fs::File::open(path).map_err(|e| err(format!("cannot open: {e}")))?;
+    let meta = f.metadata().map_err(|e| err(format!("cannot read metadata: {e}")))?;
+    if !meta.is_file() {
+        return Err(err("not a regular file".to_string()));
+    }
+    let max = opts.limits.max_file_bytes;
+    if meta.len() > max {
+        return Err(err(format!("file of {} bytes exceeds the limit of {max} bytes", meta.len())));
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    f.take(max.saturating_add(1)).read_to_end(&mut bytes).map_err(|e| err(format!("read failed: {e}")))?;
+    if bytes.len() as u64 > max {
+        return Err(err(format!("file exceeds the limit of {max} bytes")));
+    }
+    read_step_bytes(&bytes, path, opts)
+}
+
+/// Reads STEP data already in memory; `path` is only used in messages.
+///
+/// # Errors
+/// As [`read_step`].
+pub fn read_step_bytes(bytes: &[u8], path: &Path, opts: &StepReadOptions) -> Result<CadModel> {
+    let err = |reason: String| Error::Input { path: path.to_path_buf(), reason };
+    if bytes.len() as u64 > opts.limits.max_file_bytes {
+        return Err(err(format!("data of {} bytes exceeds the limit of {} bytes", bytes.len(), opts.limits.max_file_bytes)));
+    }
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_inner(bytes, opts)));
+    match run {
+        Ok(Ok(m)) => Ok(m),
+        Ok(Err(reason)) => Err(err(reason)),
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            Err(err(format!("internal error while reading the STEP data ({msg}); the file is probably malformed")))
+        }
+    }
+}
+
+fn header_notes(file: &parse::StepFile, notes: &mut Vec<String>) {
+    for r in &file.header {
+        match r.name.as_str() {
+            "FILE_NAME" => {
+                let s = |i: usize| match r.params.get(i) {
+                    Some(parse::Param::Str(s)) if !s.trim().is_empty() => Some(s.trim().to_string()),
+                    _ => None,
+                };
+                let parts: Vec<String> =
+                    [(5, "originating system"), (4, "preprocessor")].iter().filter_map(|&(i, what)| s(i).map(|v| format!("{what} '{v}'"))).collect();
+                if !parts.is_empty() {
+                    notes.push(format!("written by {}", parts.join(", ")));
+                }
+            }
+            "FILE_SCHEMA" => {
+                if let Some(parse::Param::List(l)) = r.params.first() {
+                    let names: Vec<&str> = l.iter().filter_map(|p| if let parse::Param::Str(s) = p { Some(s.as_str()) } else { None }).collect();
+                    if !names.is_empty() {
+                        notes.push(format!("schema {}", names.join(", ")));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+fn kind_of(surface: &Surface, surface_type: &str, w: &Affine, normal_sign: f64) -> SurfaceKind {
+    let s = w.scale_factor();
+    let dir = |v: V3| unit(w.apply_vec(v)).unwrap_or(v);
+    match surface {
+        Surface::Plane { f } => SurfaceKind::Plane { origin: w.apply(f.o), normal: dir(scale(f.z, normal_sign)) },
+        Surface::Cylinder { f, r } => SurfaceKind::Cylinder { origin: w.apply(f.o), axis: dir(f.z), radius: r * s },
+        Surface::Cone { f, r, semi_angle, .. } => {
+            SurfaceKind::Cone { origin: w.apply(f.o), axis: dir(f.z), radius: r * s, semi_angle: *semi_angle }
+        }
+        Surface::Sphere { f, r } => SurfaceKind::Sphere { center: w.apply(f.o), radius: r * s },
+        Surface::Torus { f, big, small } => {
+            SurfaceKind::Torus { center: w.apply(f.o), axis: dir(f.z), major_radius: big * s, minor_radius: small * s }
+        }
+        Surface::BSpline(b) => SurfaceKind::BSpline {
+            degree_u: b.pu,
+            degree_v: b.pv,
+            rational: b.rational,
+            ruled_direction: if b.pu == 1 {
+                Some(0)
+            } else if b.pv == 1 {
+                Some(1)
+            } else {
+                None
+            },
+        },
+        Surface::Extrusion { d, .. } => SurfaceKind::LinearExtrusion { direction: dir(*d) },
+        Surface::Revolution { .. } => SurfaceKind::Other("SURFACE_OF_REVOLUTION".to_string()),
+        Surface::Offset { base, dist } => {
+            let d = *dist;
+            match base.as_ref() {
+                Surface::Plane { f } => SurfaceKind::Plane {
+                    origin: w.apply(geom::axpy(f.o, d, f.z)),
+                    normal: dir(scale(f.z, normal_sign)),
+                },
+                Surface::Cylinder { f, r } if r + d > 0.0 => {
+                    SurfaceKind::Cylinder { origin: w.apply(f.o), axis: dir(f.z), radius: (r + d) * s }
+                }
+                Surface::Sphere { f, r } if r + d > 0.0 => SurfaceKind::Sphere { center: w.apply(f.o), radius: (r + d) * s },
+                Surface::Cone { f, r, semi_angle, .. } if r + d / semi_angle.cos() >= 0.0 => SurfaceKind::Cone {
+                    origin: w.apply(f.o),
+                    axis: dir(f.z),
+                    radius: (r + d / semi_angle.cos()) * s,
+                    semi_angle: *semi_angle,
+                },
+                Surface::Torus { f, big, small } if small + d > 0.0 => SurfaceKind::Torus {
+                    center: w.apply(f.o),
+                    axis: dir(f.z),
+                    major_radius: big * s,
+                    minor_radius: (small + d) * s,
+                },
+                Surface::Extrusion { d: e, .. } => SurfaceKind::LinearExtrusion { direction: dir(*e) },
+                _ => SurfaceKind::Other(surface_type.to_string()),
+            }
+        }
+    }
+}
+
+fn kind_label(k: &SurfaceKind) -> &'static str {
+    match k {
+        SurfaceKind::Plane { .. } => "plane",
+        SurfaceKind::Cylinder { .. } => "cylinder",
+        SurfaceKind::Cone { .. } => "cone",
+        SurfaceKind::BSpline { .. } => "B-spline",
+        SurfaceKind::LinearExtrusion { .. } => "linear extrusion",
+        SurfaceKind::Sphere { .. } => "sphere",
+        SurfaceKind::Torus { .. } => "torus",
+        SurfaceKind::Other(_) => "other",
+    }
+}
+
+fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadModel, String> {
+    let file = parse::parse(bytes, opts.limits)?;
+    let rd = build::Reader::new(&file, opts.limits);
+    let mut notes = Vec::new();
+    header_notes(&file, &mut notes);
+    let st = assembly::structure(&rd)?;
+    notes.extend(st.notes.iter().cloned());
+    if st.instances.is_empty() {
+        return Err("no B-rep solid or shell found (the file may hold only wireframe, tessellated or product data)".to_string());
+    }
+    let target = opts.samples_per_face.max(4);
+    let topo = topo::Topo::new(&rd);
+    // faces of each solid entity, read once and placed per occurrence
+    let mut local: HashMap<(u64, u64), Rc<Vec<topo::LocalFace>>> = HashMap::new();
+    let mut faces: Vec<CadFace> = Vec::new();
+    let mut referenced = 0usize;
+    let mut skipped = 0usize;
+    let (mut sampled_area, mut estimated_area) = (0.0, 0.0);
+    let mut poor: Vec<(String, f64)> = Vec::new();
+    let mut kinds: std::collections::BTreeMap<&'static str, usize> = std::collections::BTreeMap::new();
+    let multi = st.instances.len() > 1;
+    for (si, inst) in st.instances.iter().enumerate() {
+        rd.angle_factor.set(inst.angle_factor);
+        let key = (inst.solid, inst.angle_factor.to_bits());
+        let lf = match local.get(&key) {
+            Some(v) => Rc::clone(v),
+            None => {
+                let face_refs = topo.solid_faces(inst.solid)?;
+                let mut v = Vec::with_capacity(face_refs.len());
+                for (f, ori) in face_refs {
+                    referenced += 1;
+                    match topo.face(f, ori, inst.solid, target) {
+                        Ok(face) => v.push(face),
+                        Err(e) if opts.skip_unreadable_faces => {
+                            skipped += 1;
+                            notes.push(format!("skipped: {e}"));
+                        }
+                        Err(e) => return Err(e),
+                    }
+                }
+                let rc = Rc::new(v);
+                local.insert(key, Rc::clone(&rc));
+                rc
+            }
+        };
+        if multi {
+            notes.push(format!("solid {si}: {}", inst.path));
+        }
+        let w = inst.world;
+        let flip = w.det() < 0.0;
+        let base = faces.len();
+        let mut by_edge: HashMap<u64, Vec<usize>> = HashMap::new();
+        for (k, f) in lf.iter().enumerate() {
+            for &e in &f.edges {
+                by_edge.entry(e).or_default().push(base + k);
+            }
+        }
+        for (k, f) in lf.iter().enumerate() {
+            let mut nb: Vec<usize> = f.edges.iter().flat_map(|e| by_edge.get(e).into_iter().flatten().copied()).filter(|&j| j != base + k).collect();
+            nb.sort_unstable();
+            nb.dedup();
+            let s = &f.samples;
+            let points: Vec<[f64; 3]> = s.points.iter().map(|&p| w.apply(p)).collect();
+            let normals: Vec<[f64; 3]> = s.normals.iter().map(|&n| unit(w.apply_vec(n)).unwrap_or(n)).collect();
+            let triangles: Vec<[u32; 3]> = if flip { s.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect() } else { s.triangles.clone() };
+            let boundary: Vec<Vec<[f64; 3]>> = f
+                .boundary
+                .iter()
+                .map(|l| {
+                    let mut out: Vec<[f64; 3]> = l.iter().map(|&p| w.apply(p)).collect();
+                    if flip {
+                        out.reverse();
+                    }
+                    out
+                })
+                .collect();
+            let kind = kind_of(&f.surface, &f.surface_type, &w, f.normal_sign);
+            *kinds.entry(kind_label(&kind)).or_insert(0) += 1;
+            let area_scale = w.scale_factor().powi(2);
+            sampled_area += s.sampled_area * area_scale;
+            estimated_area += s.estimated_area * area_scale;
+            if s.estimated_area > 0.0 {
+                let c = s.sampled_area / s.estimated_area;
+                if c < 0.9 {
+                    poor.push((format!("#{} (solid {si})", f.id), c));
+                }
+            } else {
+                poor.push((format!("#{} (solid {si})", f.id), 0.0));
+            }
+            faces.push(CadFace {
+                id: format!("#{}", f.id),
+                solid: si,
+                kind,
+                samples: FaceSamples { points, normals, uv: s.uv.clone(), triangles },
+                boundary,
+                neighbours: nb,
+            });
+        }
+    }
+    let kind_list: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    notes.push(format!(
+        "{} faces in {} solid occurrence(s) ({}); {} face references read from the shells{}",
+        faces.len(),
+        st.instances.len(),
+        kind_list.join(", "),
+        referenced,
+        if skipped > 0 { format!(", {skipped} skipped") } else { String::new() }
+    ));
+    if estimated_area > 0.0 {
+        notes.push(format!(
+            "sampling: the triangles cover {:.2} % of the estimated trimmed area ({} faces below 90 %{})",
+            100.0 * sampled_area / estimated_area,
+            poor.len(),
+            if poor.is_empty() {
+                String::new()
+            } else {
+                let shown: Vec<String> = poor.iter().take(10).map(|(id, c)| format!("{id} {:.0} %", 100.0 * c)).collect();
+                format!(": {}{}", shown.join(", "), if poor.len() > 10 { ", …" } else { "" })
+            }
+        ));
+    }
+    if faces.is_empty() {
+        return Err("no face could be read".to_string());
+    }
+    Ok(CadModel { unit: st.unit, faces, notes })
+}

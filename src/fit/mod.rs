@@ -1,0 +1,656 @@
+//! Fitting developable surfaces in the dual form (paper §4.2–4.3, MATH.md §4).
+//!
+//! Every fit here minimises a quadratic form in the control coefficients of
+//! `u₀, u₁` (type 3), so its minimiser solves a linear system whose matrix is
+//! block-banded with band k + 1 ([`banded`]). Cost is linear in the number of data
+//! items plus O(n k²) for the solve.
+//!
+//! - F1 (eq. 9): given planes `Vᵢ` with measures μᵢ: `Σ d_μᵢ(Vᵢ, U(vᵢ))²`.
+//! - F2 (eq. 10): a given developable `V(t)`: `∫ d_μ(t)(V(t), U(t))² dt` ([`f2`]).
+//! - F3 (eq. 13): F1 plus generator terms `λᵢ δ_I(gᵢ, g(vᵢ))²` (eq. 11) and data
+//!   points with the plane residual and the point-to-generator residual (eq. 12).
+//!
+//! All surfaces produced are developable by construction; the fits only decide how
+//! well they follow the data, and [`FitReport`] says how well, in model units.
+pub mod banded;
+pub mod f2;
+pub mod type2;
+
+use crate::bspline::SplineSpace;
+use crate::dual::DevelopableType3;
+use crate::error::{Error, Result};
+use crate::metric::PlaneMetric;
+use banded::BandedSym;
+
+/// A given tangent plane `z = v₀ + v₁x + t·y` with its measure (the F1 data item).
+///
+/// For type (3) the parameter of a plane is its own y-slope `t`, so no parameter
+/// search is needed (MATH.md §4).
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneDatum {
+    /// y-slope, which is the parameter
+    pub t: f64,
+    /// `(v₀, v₁)`
+    pub plane: [f64; 2],
+    /// the measure μᵢ (only its `(1, x)` block is used)
+    pub metric: PlaneMetric,
+    /// weight (multiplies the measure)
+    pub weight: f64,
+}
+
+/// A given ruling, projected to `z = 0` as `h₀ + h₁x + y = 0`, at parameter `t`,
+/// with the 2×2 moment matrix of its x-interval or point masses (eq. 11).
+#[derive(Clone, Copy, Debug)]
+pub struct GeneratorDatum {
+    /// parameter
+    pub t: f64,
+    /// `(h₀, h₁)`
+    pub line: [f64; 2],
+    /// `∫ (1, x)ᵀ(1, x) dx` over the interval, see [`crate::metric::interval_moments`]
+    pub moments: [[f64; 2]; 2],
+    /// weight λᵢ
+    pub weight: f64,
+}
+
+/// A data point `P` with its parameter `t` (eq. 12): the plane residual
+/// `p₃ − u₀(t) − u₁(t)p₁ − t p₂` and the point-to-generator residual
+/// `u₀'(t) + u₁'(t)p₁ + p₂`, each with its weight.
+#[derive(Clone, Copy, Debug)]
+pub struct PointDatum {
+    /// the point (local frame)
+    pub p: [f64; 3],
+    /// its parameter (the y-slope of its tangent plane), updated by parameter correction
+    pub t: f64,
+    /// weight of the plane residual
+    pub w_plane: f64,
+    /// weight of the generator residual
+    pub w_generator: f64,
+}
+
+/// Data for a type-(3) fit; any of the three kinds may be empty.
+#[derive(Clone, Debug, Default)]
+pub struct FitData {
+    /// F1 plane terms
+    pub planes: Vec<PlaneDatum>,
+    /// eq. (11) generator terms
+    pub generators: Vec<GeneratorDatum>,
+    /// eq. (12) point terms
+    pub points: Vec<PointDatum>,
+}
+
+/// Where to put interior knots.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum KnotPlacement {
+    /// uniformly over the parameter range
+    Uniform,
+    /// at quantiles of the data parameters (equal data count per span)
+    DataDensity,
+}
+
+/// Regularisation by `∫ (u₀''² + u₁''²) dt`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Smoothing {
+    /// none: exact data are reproduced exactly, sparse data may be singular
+    Off,
+    /// none when the data determine the fit; otherwise a small weight (1e-8 of the
+    /// data term's scale), reported in [`FitReport::smoothing_used`]
+    Auto,
+    /// this weight relative to the data term's scale
+    Relative(f64),
+}
+
+/// Options of a type-(3) fit. `Default` is degree 3, 8 control planes, uniform knots.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// spline degree k (≥ 2)
+    pub degree: usize,
+    /// number of control planes n + 1
+    pub control_planes: usize,
+    /// knot placement
+    pub knots: KnotPlacement,
+    /// parameter range; `None` takes the data's range
+    pub t_range: Option<(f64, f64)>,
+    /// smoothing term
+    pub smoothing: Smoothing,
+    /// multiply each plane's weight by `sin² γᵢ = 1/(1 + v₁² + t²)` (vertical to normal distances)
+    pub sin2_weights: bool,
+    /// control coefficients held fixed: `(index, (u₀ᵢ, u₁ᵢ))` (joins with G0/G1 continuity)
+    pub fixed: Vec<(usize, [f64; 2])>,
+    /// passes of parameter correction for point data (replace each t by its foot parameter)
+    pub correction_passes: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            degree: 3,
+            control_planes: 8,
+            knots: KnotPlacement::Uniform,
+            t_range: None,
+            smoothing: Smoothing::Auto,
+            sin2_weights: false,
+            fixed: Vec::new(),
+            correction_passes: 0,
+        }
+    }
+}
+
+impl FitOptions {
+    /// Sets the degree.
+    pub fn with_degree(mut self, k: usize) -> Self {
+        self.degree = k;
+        self
+    }
+    /// Sets the number of control planes.
+    pub fn with_control_planes(mut self, n: usize) -> Self {
+        self.control_planes = n;
+        self
+    }
+    /// Sets the smoothing mode.
+    pub fn with_smoothing(mut self, s: Smoothing) -> Self {
+        self.smoothing = s;
+        self
+    }
+    /// Sets the parameter range.
+    pub fn with_t_range(mut self, lo: f64, hi: f64) -> Self {
+        self.t_range = Some((lo, hi));
+        self
+    }
+    /// Sets the number of parameter-correction passes.
+    pub fn with_correction_passes(mut self, n: usize) -> Self {
+        self.correction_passes = n;
+        self
+    }
+}
+
+/// Euclidean deviations of data points from a surface (model units).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DeviationStats {
+    /// largest point-to-surface distance
+    pub max: f64,
+    /// root mean square distance
+    pub rms: f64,
+    /// index of the worst point
+    pub worst: usize,
+    /// number of points measured
+    pub count: usize,
+}
+
+/// The result of a fit.
+#[derive(Clone, Debug)]
+pub struct FitReport {
+    /// the fitted surface (local frame)
+    pub surface: DevelopableType3,
+    /// value of the objective (F1/F3 with weights) at the solution
+    pub objective: f64,
+    /// point-to-surface distances of the point data (zero count when there are none)
+    pub deviation: DeviationStats,
+    /// largest tangent-plane distance d_μ over the plane data, per unit mass
+    pub plane_deviation: f64,
+    /// smoothing weight actually used (absolute)
+    pub smoothing_used: f64,
+    /// parameter-correction passes run
+    pub passes: usize,
+    /// the point data with their final parameters
+    pub points: Vec<PointDatum>,
+}
+
+/// Builds the spline space for the options and data.
+///
+/// # Errors
+/// [`Error::InvalidSpace`], [`Error::NonFinite`], or [`Error::Geometry`] for no data.
+pub fn choose_space(data: &FitData, opts: &FitOptions) -> Result<SplineSpace> {
+    let ts: Vec<f64> = data
+        .planes
+        .iter()
+        .map(|p| p.t)
+        .chain(data.generators.iter().map(|g| g.t))
+        .chain(data.points.iter().map(|p| p.t))
+        .collect();
+    if ts.iter().any(|t| !t.is_finite()) {
+        return Err(Error::NonFinite("data parameters".into()));
+    }
+    let (lo, hi) = match opts.t_range {
+        Some(r) => r,
+        None => {
+            if ts.is_empty() {
+                return Err(Error::Geometry("no data to fit".into()));
+            }
+            ts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| (a.min(t), b.max(t)))
+        }
+    };
+    if !(hi > lo) {
+        return Err(Error::Geometry(format!("parameter range [{lo}, {hi}] is empty: all data have the same slope (a single plane?)")));
+    }
+    if opts.degree < 2 {
+        return Err(Error::InvalidSpace("type-(3) fits need degree at least 2".into()));
+    }
+    match opts.knots {
+        KnotPlacement::Uniform => SplineSpace::uniform(opts.degree, opts.control_planes, lo, hi),
+        KnotPlacement::DataDensity => {
+            let interior = opts.control_planes.saturating_sub(opts.degree + 1);
+            let mut sorted: Vec<f64> = ts.into_iter().filter(|t| *t > lo && *t < hi).collect();
+            sorted.sort_by(f64::total_cmp);
+            if sorted.len() < interior + 1 {
+                return SplineSpace::uniform(opts.degree, opts.control_planes, lo, hi);
+            }
+            let mut knots: Vec<f64> = (1..=interior).map(|i| sorted[i * sorted.len() / (interior + 1)]).collect();
+            // keep knots simple and apart: blend with uniform positions
+            for (i, k) in knots.iter_mut().enumerate() {
+                let u = lo + (hi - lo) * (i + 1) as f64 / (interior + 1) as f64;
+                *k = 0.8 * *k + 0.2 * u;
+            }
+            SplineSpace::from_interior(opts.degree, lo, hi, &knots)
+        }
+    }
+}
+
+/// Assembles and solves the normal equations of F3 (F1 when only planes are given)
+/// in a fixed space. Unknowns interleaved: `x[2i] = u₀ᵢ`, `x[2i+1] = u₁ᵢ`.
+fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Result<(DevelopableType3, f64, f64)> {
+    let n = space.dim();
+    let k = space.degree();
+    let mut a = BandedSym::zeros(2 * n, 2 * k + 1);
+    let mut rhs = vec![0.0; 2 * n];
+    let mut c0 = 0.0; // constant term of the objective
+    // plane terms (F1)
+    for (i, pd) in data.planes.iter().enumerate() {
+        space.check_param(pd.t)?;
+        if pd.plane.iter().any(|v| !v.is_finite()) || !pd.weight.is_finite() {
+            return Err(Error::NonFinite(format!("plane datum {i}")));
+        }
+        let mut w = pd.weight;
+        if opts.sin2_weights {
+            w /= 1.0 + pd.plane[1] * pd.plane[1] + pd.t * pd.t;
+        }
+        let m = pd.metric.block_1x();
+        let (first, b) = space.basis_ders(pd.t, 0);
+        let nb = &b[0];
+        let mv = [m[0][0] * pd.plane[0] + m[0][1] * pd.plane[1], m[1][0] * pd.plane[0] + m[1][1] * pd.plane[1]];
+        for (jj, nj) in nb.iter().enumerate() {
+            let j = first + jj;
+            for q in 0..2 {
+                rhs[2 * j + q] += w * nj * mv[q];
+            }
+            for (ll, nl) in nb.iter().enumerate() {
+                let l = first + ll;
+                for q in 0..2 {
+                    for r in 0..2 {
+                        if 2 * j + q >= 2 * l + r {
+                            a.add(2 * j + q, 2 * l + r, w * nj * nl * m[q][r]);
+                        }
+                    }
+                }
+            }
+        }
+        c0 += w * (pd.plane[0] * mv[0] + pd.plane[1] * mv[1]);
+    }
+    // generator terms (eq. 11): same form on the derivatives
+    for (i, gd) in data.generators.iter().enumerate() {
+        space.check_param(gd.t)?;
+        if gd.line.iter().any(|v| !v.is_finite()) || !gd.weight.is_finite() {
+            return Err(Error::NonFinite(format!("generator datum {i}")));
+        }
+        let w = gd.weight;
+        let m = gd.moments;
+        let (first, b) = space.basis_ders(gd.t, 1);
+        let nb = &b[1];
+        let mv = [m[0][0] * gd.line[0] + m[0][1] * gd.line[1], m[1][0] * gd.line[0] + m[1][1] * gd.line[1]];
+        for (jj, nj) in nb.iter().enumerate() {
+            let j = first + jj;
+            for q in 0..2 {
+                rhs[2 * j + q] += w * nj * mv[q];
+            }
+            for (ll, nl) in nb.iter().enumerate() {
+                let l = first + ll;
+                for q in 0..2 {
+                    for r in 0..2 {
+                        if 2 * j + q >= 2 * l + r {
+                            a.add(2 * j + q, 2 * l + r, w * nj * nl * m[q][r]);
+                        }
+                    }
+                }
+            }
+        }
+        c0 += w * (gd.line[0] * mv[0] + gd.line[1] * mv[1]);
+    }
+    // point terms (eq. 12): two linear residuals per point
+    for (i, pd) in data.points.iter().enumerate() {
+        if pd.p.iter().any(|v| !v.is_finite()) || !pd.t.is_finite() {
+            return Err(Error::NonFinite(format!("data point {i}")));
+        }
+        space.check_param(pd.t)?;
+        let t = pd.t.clamp(space.domain().0, space.domain().1);
+        let (first, b) = space.basis_ders(t, 1);
+        let p1 = pd.p[0];
+        // residual rows: value row (N_j, N_j p1) target p3 − t p2; derivative row (N'_j, N'_j p1) target −p2
+        for (row, target, w) in [(&b[0], pd.p[2] - t * pd.p[1], pd.w_plane), (&b[1], -pd.p[1], pd.w_generator)] {
+            if w == 0.0 {
+                continue;
+            }
+            let coef = |jj: usize, q: usize| if q == 0 { row[jj] } else { row[jj] * p1 };
+            for jj in 0..=k {
+                for q in 0..2 {
+                    let gi = 2 * (first + jj) + q;
+                    let ci = coef(jj, q);
+                    rhs[gi] += w * ci * target;
+                    for ll in 0..=k {
+                        for r in 0..2 {
+                            let gl = 2 * (first + ll) + r;
+                            if gi >= gl {
+                                a.add(gi, gl, w * ci * coef(ll, r));
+                            }
+                        }
+                    }
+                }
+            }
+            c0 += w * target * target;
+        }
+    }
+    // smoothing: λ ∫ (u₀''² + u₁''²) dt, exact Gauss quadrature (degree 2k − 4 per span)
+    let data_scale = a.max_diag();
+    if data_scale == 0.0 {
+        return Err(Error::Geometry("the data carry no weight".into()));
+    }
+    let add_smoothing = |a: &mut BandedSym, lam: f64| {
+        let (xg, wg) = crate::bspline::gauss_legendre(k.max(2));
+        for i in space.spans() {
+            let (t0, t1) = (space.knots()[i], space.knots()[i + 1]);
+            for (x, wq) in xg.iter().zip(&wg) {
+                let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
+                let (first, b) = space.basis_ders(t, 2);
+                let w = lam * wq * 0.5 * (t1 - t0);
+                for jj in 0..=k {
+                    for ll in 0..=jj {
+                        let v = w * b[2][jj] * b[2][ll];
+                        for q in 0..2 {
+                            a.add(2 * (first + jj) + q, 2 * (first + ll) + q, v);
+                        }
+                    }
+                }
+            }
+        }
+    };
+    // the smoothing operator's own scale, to make relative weights meaningful
+    let (t0, t1) = space.domain();
+    let smooth_scale = data_scale * (t1 - t0).powi(3) / (n as f64).powi(3);
+    let mut lambda = match opts.smoothing {
+        Smoothing::Relative(r) => r * smooth_scale,
+        _ => 0.0,
+    };
+    let solve_with = |lambda: f64| -> Result<(Vec<f64>, f64, BandedSym, Vec<f64>)> {
+        let mut aa = a.clone();
+        let mut bb = rhs.clone();
+        if lambda > 0.0 {
+            add_smoothing(&mut aa, lambda);
+        }
+        let a_obj = aa.clone();
+        for &(idx, v) in &opts.fixed {
+            if idx >= n {
+                return Err(Error::DimensionMismatch { what: "fixed control plane index", expected: n, got: idx });
+            }
+            aa.fix(&mut bb, 2 * idx, v[0]);
+            aa.fix(&mut bb, 2 * idx + 1, v[1]);
+        }
+        let (x, ratio) = aa.solve(&bb)?;
+        Ok((x, ratio, a_obj, bb))
+    };
+    let (x, a_obj) = match solve_with(lambda) {
+        Ok((x, ratio, a_obj, _)) if !(opts.smoothing == Smoothing::Auto && ratio < 1e-13) => (x, a_obj),
+        Ok(_) | Err(Error::Singular(_)) if opts.smoothing == Smoothing::Auto => {
+            lambda = 1e-8 * smooth_scale;
+            let (x, _, a_obj, _) = solve_with(lambda)?;
+            (x, a_obj)
+        }
+        Err(e) => return Err(e),
+        Ok(_) => unreachable!("guard above covers the remaining case"),
+    };
+    let u0 = (0..n).map(|i| x[2 * i]).collect();
+    let u1 = (0..n).map(|i| x[2 * i + 1]).collect();
+    let _ = (a_obj, c0);
+    let surf = DevelopableType3::try_new(space.clone(), u0, u1)?;
+    let obj = objective(&surf, data, opts.sin2_weights, lambda);
+    Ok((surf, obj, lambda))
+}
+
+/// The F3 objective (eq. 13, with the point terms of eq. 12 and the smoothing term)
+/// evaluated directly from residuals, so small values are not lost to cancellation.
+pub fn objective(surf: &DevelopableType3, data: &FitData, sin2_weights: bool, smoothing: f64) -> f64 {
+    let mut f = 0.0;
+    for pd in &data.planes {
+        let (a, b) = surf.ders(pd.t);
+        let mut w = pd.weight;
+        if sin2_weights {
+            w /= 1.0 + pd.plane[1] * pd.plane[1] + pd.t * pd.t;
+        }
+        f += w * pd.metric.distance2([a[0], b[0], 0.0], [pd.plane[0], pd.plane[1], 0.0]);
+    }
+    for gd in &data.generators {
+        let (a, b) = surf.ders(gd.t);
+        let d = [gd.line[0] - a[1], gd.line[1] - b[1]];
+        let m = gd.moments;
+        f += gd.weight * (d[0] * d[0] * m[0][0] + 2.0 * d[0] * d[1] * m[0][1] + d[1] * d[1] * m[1][1]);
+    }
+    for pd in &data.points {
+        let (a, b) = surf.ders(pd.t);
+        let rp = pd.p[2] - a[0] - b[0] * pd.p[0] - pd.t * pd.p[1];
+        let rg = a[1] + b[1] * pd.p[0] + pd.p[1];
+        f += pd.w_plane * rp * rp + pd.w_generator * rg * rg;
+    }
+    if smoothing > 0.0 {
+        let sp = surf.space();
+        let (xg, wg) = crate::bspline::gauss_legendre(sp.degree().max(2));
+        for i in sp.spans() {
+            let (t0, t1) = (sp.knots()[i], sp.knots()[i + 1]);
+            for (x, wq) in xg.iter().zip(&wg) {
+                let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
+                let (a, b) = surf.ders(t);
+                f += smoothing * wq * 0.5 * (t1 - t0) * (a[2] * a[2] + b[2] * b[2]);
+            }
+        }
+    }
+    f
+}
+
+/// Fits a type-(3) developable to planes, generators and points (F1/F3), with the
+/// requested passes of parameter correction for the points.
+///
+/// # Errors
+/// [`Error::NonFinite`] for NaN data, [`Error::ParameterOutOfRange`] for plane or
+/// generator parameters outside `t_range`, [`Error::Singular`] when the data do not
+/// determine the surface and smoothing is off, [`Error::InvalidSpace`].
+pub fn fit_type3(data: &FitData, opts: &FitOptions) -> Result<FitReport> {
+    let space = choose_space(data, opts)?;
+    fit_type3_in(data, &space, opts)
+}
+
+/// As [`fit_type3`] in a given spline space.
+///
+/// # Errors
+/// As [`fit_type3`].
+pub fn fit_type3_in(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Result<FitReport> {
+    if data.planes.is_empty() && !data.points.is_empty() {
+        // Lemma 4 on the points themselves: collinear samples carry no surface
+        let xy: Vec<[f64; 2]> = data.points.iter().map(|p| [p.p[0], p.p[1]]).collect();
+        PlaneMetric::point_masses(&xy, None).check(0).map_err(|e| match e {
+            Error::DegenerateRegion { reason, .. } => {
+                Error::DegenerateRegion { plane: 0, reason: format!("all {} data points: {reason}", xy.len()) }
+            }
+            other => other,
+        })?;
+    }
+    let mut work = data.clone();
+    let (mut surf, mut obj, mut lam) = solve_in_space(&work, space, opts)?;
+    let mut passes = 0;
+    for _ in 0..opts.correction_passes {
+        let mut moved = 0.0f64;
+        let (lo, hi) = space.domain();
+        for p in work.points.iter_mut() {
+            let (t, _) = foot_point(&surf, &p.p, p.t);
+            let t = t.clamp(lo, hi);
+            moved = moved.max((t - p.t).abs());
+            p.t = t;
+        }
+        let r = solve_in_space(&work, space, opts)?;
+        surf = r.0;
+        obj = r.1;
+        lam = r.2;
+        passes += 1;
+        // stopping rule: parameters moved less than 1e-10 of the range
+        if moved <= 1e-10 * (hi - lo) {
+            break;
+        }
+    }
+    let deviation = point_deviations(&surf, &work.points);
+    let plane_deviation = data
+        .planes
+        .iter()
+        .map(|pd| {
+            let (a, b) = surf.ders(pd.t);
+            let d = pd.metric.distance2([a[0], b[0], pd.t], [pd.plane[0], pd.plane[1], pd.t]);
+            (d / pd.metric.mass().max(1e-300)).sqrt()
+        })
+        .fold(0.0, f64::max);
+    Ok(FitReport { surface: surf, objective: obj, deviation, plane_deviation, smoothing_used: lam, passes, points: work.points })
+}
+
+/// Foot point of `p` on the (untrimmed) surface: the parameter `t` whose ruling is
+/// nearest, found from `F(t) = m(t)·(p − X₀(t)) = 0`, where `m = r × n` is the
+/// in-surface direction normal to the ruling (the normal is constant along a
+/// ruling, so at the foot `p − X` is normal). Returns `(t, distance)`.
+///
+/// The distance returned is always the distance to an actual point of the surface
+/// (a root's ruling, or the ruling at `t_guess`), so it never underestimates; it is
+/// the true distance when the nearest ruling is the root found near `t_guess`.
+pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, f64) {
+    use crate::dual::{cross3, dot3, norm3, sub3};
+    let (lo, hi) = surf.space().domain();
+    let f = |t: f64| -> f64 {
+        let r = surf.ruling_direction(t);
+        let n = surf.normal(t);
+        let m = cross3(&r, &n);
+        let x0 = surf.point(t, p[0]);
+        dot3(&m, &sub3(p, &x0)) / norm3(&m)
+    };
+    let newton = |t0: f64| -> Option<f64> {
+        let mut t = t0.clamp(lo, hi);
+        let h = 1e-7 * (hi - lo);
+        let mut ft = f(t);
+        for _ in 0..40 {
+            if ft.abs() <= 1e-13 * (1.0 + norm3(p)) {
+                return Some(t);
+            }
+            let (ta, tb) = ((t - h).max(lo), (t + h).min(hi));
+            let d = (f(tb) - f(ta)) / (tb - ta);
+            if !(d.abs() > 0.0) {
+                return None;
+            }
+            let mut step = -ft / d;
+            let mut tn = (t + step).clamp(lo, hi);
+            let mut fnew = f(tn);
+            let mut tries = 0;
+            while fnew.abs() > ft.abs() && tries < 30 {
+                step *= 0.5;
+                tn = (t + step).clamp(lo, hi);
+                fnew = f(tn);
+                tries += 1;
+            }
+            if fnew.abs() > ft.abs() {
+                return None;
+            }
+            let done = (tn - t).abs() <= 1e-15 * (hi - lo);
+            t = tn;
+            ft = fnew;
+            if done {
+                break;
+            }
+        }
+        (ft.abs() <= 1e-9 * (1.0 + norm3(p))).then_some(t)
+    };
+    let g = t_guess.clamp(lo, hi);
+    // the ruling at the guess bounds the distance from above
+    let best = (g, exact_distance(surf, p, g));
+    let span = hi - lo;
+    // Newton from the guess; only when it fails, from a few starts around it
+    for start in [g, g - 0.01 * span, g + 0.01 * span, g - 0.05 * span, g + 0.05 * span] {
+        if let Some(t) = newton(start) {
+            let d = exact_distance(surf, p, t);
+            if d <= best.1 {
+                return (t, d);
+            }
+        }
+    }
+    best
+}
+
+/// Distance from `p` to the ruling line at parameter `t` (x unbounded).
+fn exact_distance(surf: &DevelopableType3, p: &[f64; 3], t: f64) -> f64 {
+    use crate::dual::{cross3, norm3, sub3};
+    let r = surf.ruling_direction(t);
+    let x0 = surf.point(t, 0.0);
+    norm3(&cross3(&sub3(p, &x0), &r)) / norm3(&r)
+}
+
+/// Point-to-surface distances of the points (their `t` is the starting guess).
+pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> DeviationStats {
+    let mut st = DeviationStats { count: points.len(), ..Default::default() };
+    let mut ss = 0.0;
+    for (i, p) in points.iter().enumerate() {
+        let (_, d) = foot_point(surf, &p.p, p.t);
+        ss += d * d;
+        if d > st.max {
+            st.max = d;
+            st.worst = i;
+        }
+    }
+    if !points.is_empty() {
+        st.rms = (ss / points.len() as f64).sqrt();
+    }
+    st
+}
+
+/// Options of the adaptive fit: refine until the Euclidean tolerance is met.
+#[derive(Clone, Debug)]
+pub struct AdaptiveOptions {
+    /// the base options (degree, weights, ...); `control_planes` is the start count
+    pub base: FitOptions,
+    /// required max point-to-surface distance (model units)
+    pub tolerance: f64,
+    /// give up beyond this many control planes
+    pub max_control_planes: usize,
+}
+
+/// Fits with doubling numbers of knot spans until the max point deviation is within
+/// `tolerance`.
+///
+/// # Errors
+/// [`Error::NotDevelopable`] when the tolerance is not met at `max_control_planes`
+/// (carrying the best deviation reached), or any error of [`fit_type3`].
+pub fn fit_type3_adaptive(data: &FitData, opts: &AdaptiveOptions) -> Result<FitReport> {
+    let mut o = opts.base.clone();
+    let mut best: Option<FitReport> = None;
+    loop {
+        let r = fit_type3(data, &o)?;
+        let dev = r.deviation.max;
+        if dev <= opts.tolerance {
+            return Ok(r);
+        }
+        if best.as_ref().is_none_or(|b| dev < b.deviation.max) {
+            best = Some(r);
+        }
+        let spans = o.control_planes - o.degree;
+        let next = o.degree + 2 * spans;
+        if next > opts.max_control_planes || next > data.points.len().max(data.planes.len()) {
+            let b = best.ok_or_else(|| Error::Geometry("no fit".into()))?;
+            return Err(Error::NotDevelopable {
+                tolerance: opts.tolerance,
+                deviation: b.deviation.max,
+                location: format!("data point {} with {} control planes", b.deviation.worst, b.surface.space().dim()),
+            });
+        }
+        o.control_planes = next;
+    }
+}
+
+#[cfg(test)]
+mod tests;

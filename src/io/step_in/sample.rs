@@ -1,0 +1,616 @@
+//! Sampling a trimmed face: boundary loops are mapped into the surface's parameter
+//! plane, a grid over the trimmed parameter range is classified by ray crossings,
+//! and the grid cells inside the trim are triangulated.
+//!
+//! Periodic directions (cylinders, cones, spheres, tori, closed B-splines) are
+//! handled by unwrapping each loop by continuity; a loop that winds once around the
+//! period (a rim circle without a seam edge) is recognised by its net winding and the
+//! face's orientation decides which side of it is inside. At singular points (cone
+//! apex, sphere poles) the undetermined coordinate is taken from the neighbours, and
+//! where that is ambiguous the alternative whose orientation matches the face is used.
+use super::geom::{cross, dist, norm, sub, Frame, Surface, V3};
+
+/// Points of one loop, in order, with the face interior on the left when seen from
+/// the side the surface normal points to (for a face with `same_sense`).
+pub(crate) struct LoopIn {
+    pub pts: Vec<V3>,
+    pub outer: bool,
+}
+
+/// Samples of one face (in the representation's coordinates).
+#[derive(Debug, Default)]
+pub(crate) struct Sampled {
+    pub points: Vec<V3>,
+    pub normals: Vec<V3>,
+    pub uv: Vec<[f64; 2]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// area of the triangles
+    pub sampled_area: f64,
+    /// estimate of the trimmed face area (full cells + sub-sampled boundary cells)
+    pub estimated_area: f64,
+    /// the uv images of the loops (in the order given)
+    pub loops_uv: Vec<Vec<[f64; 2]>>,
+}
+
+/// Largest number of grid nodes per face, whatever the requested density.
+const MAX_NODES: usize = 4_000_000;
+
+fn shoelace(pts: &[[f64; 2]], close_shift: [f64; 2]) -> f64 {
+    let n = pts.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let mut a = 0.0;
+    for i in 0..n {
+        let p = pts[i];
+        let q = if i + 1 < n { pts[i + 1] } else { [pts[0][0] + close_shift[0], pts[0][1] + close_shift[1]] };
+        a += p[0] * q[1] - q[0] * p[1];
+    }
+    0.5 * a
+}
+
+/// Representative of `x` (period `p`) nearest to `target`.
+fn nearest_rep(x: f64, target: f64, p: f64) -> f64 {
+    x + p * ((target - x) / p).round()
+}
+
+/// The loop mapped to (u, v), with its net winding in periods along u and v.
+fn loop_uv(
+    surf: &Surface,
+    pts: &[V3],
+    periods: [Option<f64>; 2],
+    sing_tol: f64,
+    prefer_sign: Option<f64>,
+) -> Result<(Vec<[f64; 2]>, [i64; 2]), String> {
+    let n = pts.len();
+    if n == 0 {
+        return Ok((Vec::new(), [0, 0]));
+    }
+    // raw projections and singular flags
+    let mut raw: Vec<[f64; 2]> = Vec::with_capacity(n);
+    let mut sing: Vec<[bool; 2]> = Vec::with_capacity(n);
+    let mut hint: Option<[f64; 2]> = None;
+    for &p in pts {
+        let uv = surf.project(p, hint);
+        if !(uv[0].is_finite() && uv[1].is_finite()) {
+            return Err("a boundary point could not be mapped to the surface parameters".to_string());
+        }
+        let (_, su, sv) = surf.d1(uv[0], uv[1]);
+        sing.push([norm(su) < sing_tol, norm(sv) < sing_tol]);
+        raw.push(uv);
+        hint = Some(uv);
+    }
+    // start at a point regular in both directions when there is one
+    let start = (0..n).find(|&i| !sing[i][0] && !sing[i][1]).unwrap_or(0);
+    raw.rotate_left(start);
+    sing.rotate_left(start);
+
+    // decision points: (direction, index) of the first regular point after a singular
+    // run, index n standing for the closure back to point 0
+    let mut decisions: Vec<(usize, usize)> = Vec::new();
+    for d in 0..2 {
+        if periods[d].is_none() {
+            continue;
+        }
+        let mut in_run = false;
+        for (i, s) in sing.iter().enumerate() {
+            if s[d] {
+                in_run = true;
+            } else {
+                if in_run && i > 0 {
+                    decisions.push((d, i));
+                }
+                in_run = false;
+            }
+        }
+        if in_run {
+            decisions.push((d, n));
+        }
+    }
+    let m = decisions.len().min(4);
+    let mut best: Option<(Vec<[f64; 2]>, [i64; 2], f64)> = None;
+    let mut candidates: Vec<(Vec<[f64; 2]>, [i64; 2], f64)> = Vec::new();
+    for mask in 0..(1usize << m) {
+        // unwrapped coordinate per direction: (values for 0..n, value of the closing copy of point 0)
+        let mut coord = [vec![0.0; n], vec![0.0; n]];
+        let mut end = [0.0; 2];
+        let mut wraps = [0i64; 2];
+        for d in 0..2 {
+            match periods[d] {
+                None => {
+                    let mut prev = raw[0][d];
+                    for i in 0..n {
+                        if sing[i][d] {
+                            coord[d][i] = prev;
+                        } else {
+                            coord[d][i] = raw[i][d];
+                            prev = raw[i][d];
+                        }
+                    }
+                    end[d] = raw[0][d];
+                }
+                Some(p) => {
+                    let mut prev = raw[0][d];
+                    for i in 0..=n {
+                        let x = if i < n { raw[i][d] } else { raw[0][d] };
+                        if i < n && sing[i][d] {
+                            coord[d][i] = prev;
+                            continue;
+                        }
+                        let mut val = if i == 0 { x } else { nearest_rep(x, prev, p) };
+                        if let Some(k) = decisions.iter().position(|&(dd, ii)| dd == d && ii == i) {
+                            if k < m && mask & (1 << k) != 0 {
+                                val = if val <= prev { val + p } else { val - p };
+                            }
+                        }
+                        if i < n {
+                            coord[d][i] = val;
+                        } else {
+                            end[d] = val;
+                        }
+                        prev = val;
+                    }
+                    wraps[d] = ((end[d] - coord[d][0]) / p).round() as i64;
+                }
+            }
+        }
+        // vertices: singular points are doubled (coordinate of the previous and of the
+        // next regular point in the undetermined direction)
+        let next_regular = |d: usize, i: usize| -> f64 {
+            let mut j = i + 1;
+            while j < n && sing[j][d] {
+                j += 1;
+            }
+            if j < n {
+                coord[d][j]
+            } else {
+                end[d]
+            }
+        };
+        let mut verts: Vec<[f64; 2]> = Vec::with_capacity(n + 4);
+        for i in 0..n {
+            let [su, sv] = sing[i];
+            if !su && !sv {
+                verts.push([coord[0][i], coord[1][i]]);
+            } else {
+                let first = [coord[0][i], coord[1][i]];
+                let second = [
+                    if su { next_regular(0, i) } else { coord[0][i] },
+                    if sv { next_regular(1, i) } else { coord[1][i] },
+                ];
+                verts.push(first);
+                if dist2(first, second) > 0.0 {
+                    verts.push(second);
+                }
+            }
+        }
+        let shift = [
+            periods[0].map_or(0.0, |p| wraps[0] as f64 * p),
+            periods[1].map_or(0.0, |p| wraps[1] as f64 * p),
+        ];
+        let area = shoelace(&verts, shift);
+        if mask == 0 {
+            best = Some((verts.clone(), wraps, area));
+        }
+        candidates.push((verts, wraps, area));
+    }
+    let Some(default) = best else {
+        return Err("internal: no loop candidate".to_string());
+    };
+    if candidates.len() == 1 {
+        return Ok((default.0, default.1));
+    }
+    if let Some(sign) = prefer_sign {
+        let mut pick: Option<&(Vec<[f64; 2]>, [i64; 2], f64)> = None;
+        for c in &candidates {
+            if c.1 == [0, 0] && c.2 * sign > 0.0 && pick.is_none_or(|b| c.2.abs() > b.2.abs()) {
+                pick = Some(c);
+            }
+        }
+        if pick.is_none() {
+            pick = candidates.iter().find(|c| c.1 != [0, 0]);
+        }
+        if let Some(c) = pick {
+            return Ok((c.0.clone(), c.1));
+        }
+    }
+    Ok((default.0, default.1))
+}
+
+fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+}
+
+/// Classification of parameter points against the trim: crossings of vertical
+/// lines (constant `a`) with the loops, counted upwards along `b`.
+struct Trim {
+    /// `a = v, b = u` when true
+    transposed: bool,
+    pa: Option<f64>,
+    segs: Vec<([f64; 2], [f64; 2])>,
+    virt: Vec<f64>,
+    a0: f64,
+    a1: f64,
+    b0: f64,
+    b1: f64,
+}
+
+impl Trim {
+    fn crossings(&self, a: f64) -> Vec<f64> {
+        let mut out = self.virt.clone();
+        for (p, q) in &self.segs {
+            let (lo, hi) = (p[0].min(q[0]), p[0].max(q[0]));
+            if hi <= lo {
+                continue;
+            }
+            let (k0, k1) = match self.pa {
+                Some(per) => {
+                    let k0 = ((lo - a) / per).floor();
+                    let k1 = ((hi - a) / per).ceil();
+                    // a segment spanning more than a few periods is not a trim edge
+                    if !(k0.is_finite() && k1.is_finite()) || k1 - k0 > 4.0 {
+                        continue;
+                    }
+                    (k0 as i64, k1 as i64)
+                }
+                None => (0, 0),
+            };
+            for k in k0..=k1 {
+                let x = a + k as f64 * self.pa.unwrap_or(0.0);
+                if (p[0] <= x) != (q[0] <= x) {
+                    let t = (x - p[0]) / (q[0] - p[0]);
+                    out.push(p[1] + t * (q[1] - p[1]));
+                }
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
+    fn to_uv(&self, a: f64, b: f64) -> [f64; 2] {
+        if self.transposed {
+            [b, a]
+        } else {
+            [a, b]
+        }
+    }
+}
+
+/// Whether `b` is inside given the sorted crossings of its column (points within
+/// `eps` of a crossing count as inside).
+fn inside(col: &[f64], b: f64, eps: f64) -> bool {
+    let idx = col.partition_point(|&c| c < b - eps);
+    if idx < col.len() && col[idx] <= b + eps {
+        return true;
+    }
+    (col.len() - idx) % 2 == 1
+}
+
+/// Sets up the classification for the loops of a face.
+fn build_trim(
+    surf: &Surface,
+    loops: &[(Vec<[f64; 2]>, [i64; 2], bool)],
+    sense: f64,
+) -> Result<Trim, String> {
+    let periods = surf.periods();
+    let dom = surf.domain();
+    let wrap_u = loops.iter().any(|l| l.1[0] != 0);
+    let wrap_v = loops.iter().any(|l| l.1[1] != 0);
+    let nonempty: Vec<&(Vec<[f64; 2]>, [i64; 2], bool)> = loops.iter().filter(|l| l.0.len() >= 2).collect();
+    if nonempty.is_empty() || (wrap_u && wrap_v) {
+        // whole parameter domain (closed surfaces bounded only by vertex loops)
+        let [[u0, u1], [v0, v1]] = dom;
+        if !(u0.is_finite() && u1.is_finite() && v0.is_finite() && v1.is_finite()) {
+            return Err(if nonempty.is_empty() {
+                "the face has no edge loop and its surface is unbounded".to_string()
+            } else {
+                "the face's loops wind around both periods of the surface".to_string()
+            });
+        }
+        return Ok(Trim { transposed: false, pa: None, segs: Vec::new(), virt: vec![v1], a0: u0, a1: u1, b0: v0, b1: v1 });
+    }
+    let transposed = wrap_v && !wrap_u;
+    let (ia, ib) = if transposed { (1, 0) } else { (0, 1) };
+    let pa = periods[ia];
+    let pb = periods[ib];
+    let s_eff = if transposed { -sense } else { sense };
+    // loops in (a, b), with their winding along a
+    let mut ab: Vec<(Vec<[f64; 2]>, i64, bool)> = nonempty
+        .iter()
+        .map(|(pts, w, outer)| (pts.iter().map(|p| [p[ia], p[ib]]).collect(), w[ia], *outer))
+        .collect();
+    let wrapping: Vec<usize> = (0..ab.len()).filter(|&i| ab[i].1 != 0).collect();
+    let mut virt = Vec::new();
+    let (mut b_lo, mut b_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    if wrapping.is_empty() {
+        // bring holes into the period copy of the outer loop
+        let outer = (0..ab.len())
+            .find(|&i| ab[i].2)
+            .or_else(|| {
+                (0..ab.len()).max_by(|&i, &j| shoelace(&ab[i].0, [0.0, 0.0]).abs().total_cmp(&shoelace(&ab[j].0, [0.0, 0.0]).abs()))
+            })
+            .unwrap_or(0);
+        let centre = |pts: &[[f64; 2]], d: usize| -> f64 {
+            let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[d]), h.max(p[d])));
+            0.5 * (lo + hi)
+        };
+        let oc = [centre(&ab[outer].0, 0), centre(&ab[outer].0, 1)];
+        for (i, l) in ab.iter_mut().enumerate() {
+            if i == outer {
+                continue;
+            }
+            for (d, per) in [(0usize, pa), (1usize, pb)] {
+                if let Some(p) = per {
+                    let c = centre(&l.0, d);
+                    let shift = p * ((oc[d] - c) / p).round();
+                    if shift != 0.0 {
+                        for q in l.0.iter_mut() {
+                            q[d] += shift;
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        let bdom = dom[ib];
+        let mean_b = |pts: &[[f64; 2]]| pts.iter().map(|p| p[1]).sum::<f64>() / pts.len().max(1) as f64;
+        let mut order = wrapping.clone();
+        order.sort_by(|&i, &j| mean_b(&ab[i].0).total_cmp(&mean_b(&ab[j].0)));
+        let top = order[order.len() - 1];
+        let above = (ab[top].1 as f64) * s_eff > 0.0;
+        if order.len() % 2 == 1 {
+            if pb.is_some() {
+                return Err("a single loop winds around a surface that is closed in both directions".to_string());
+            }
+            if above {
+                if !bdom[1].is_finite() {
+                    return Err("the face is unbounded (a loop around an open surface with the inside away from all loops)".to_string());
+                }
+                virt.push(bdom[1]);
+                b_hi = bdom[1];
+            } else {
+                if !bdom[0].is_finite() {
+                    return Err("the face is unbounded (a loop around an open surface with the inside away from all loops)".to_string());
+                }
+                b_lo = bdom[0];
+            }
+        } else if above {
+            match pb {
+                Some(p) => {
+                    let bottom = order[0];
+                    for q in ab[bottom].0.iter_mut() {
+                        q[1] += p;
+                    }
+                }
+                None => {
+                    if !(bdom[0].is_finite() && bdom[1].is_finite()) {
+                        return Err("the face's loops are oriented inconsistently".to_string());
+                    }
+                    virt.push(bdom[1]);
+                    b_hi = bdom[1];
+                    b_lo = bdom[0];
+                }
+            }
+        }
+    }
+    let mut segs = Vec::new();
+    let (mut a0, mut a1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (pts, w, _) in &ab {
+        let shift = pa.map_or(0.0, |p| *w as f64 * p);
+        for i in 0..pts.len() {
+            let p = pts[i];
+            let q = if i + 1 < pts.len() { pts[i + 1] } else { [pts[0][0] + shift, pts[0][1]] };
+            segs.push((p, q));
+            a0 = a0.min(p[0]);
+            a1 = a1.max(p[0]);
+            b_lo = b_lo.min(p[1]);
+            b_hi = b_hi.max(p[1]);
+        }
+    }
+    if !wrapping.is_empty() {
+        if let Some(p) = pa {
+            a1 = a0 + p;
+        }
+    }
+    if !(a1 > a0 && b_hi > b_lo && a0.is_finite() && a1.is_finite() && b_lo.is_finite() && b_hi.is_finite()) {
+        return Err("the trimming loops enclose no area in the surface parameters".to_string());
+    }
+    Ok(Trim { transposed, pa, segs, virt, a0, a1, b0: b_lo, b1: b_hi })
+}
+
+/// Polyline length of the surface along `a` at fixed `b` (or along `b`).
+fn iso_length(surf: &Surface, t: &Trim, along_a: bool, at: f64) -> f64 {
+    let n = 24;
+    let mut len = 0.0;
+    let mut prev: Option<V3> = None;
+    for i in 0..=n {
+        let s = i as f64 / n as f64;
+        let (a, b) = if along_a { (t.a0 + (t.a1 - t.a0) * s, at) } else { (at, t.b0 + (t.b1 - t.b0) * s) };
+        let uv = t.to_uv(a, b);
+        let p = surf.eval(uv[0], uv[1]);
+        if let Some(q) = prev {
+            len += dist(p, q);
+        }
+        prev = Some(p);
+    }
+    len
+}
+
+fn tri_area(a: V3, b: V3, c: V3) -> f64 {
+    0.5 * norm(cross(sub(b, a), sub(c, a)))
+}
+
+/// Samples a face.
+///
+/// `sense` is +1 when the face normal is the surface normal (same_sense) and -1
+/// otherwise; it relates the loop orientation to the inside. `normal_sign` is the
+/// sign applied to the output normals (and triangle winding).
+pub(crate) fn sample_face(
+    surf: &Surface,
+    loops: &[LoopIn],
+    sense: f64,
+    normal_sign: f64,
+    target: usize,
+) -> Result<Sampled, String> {
+    let periods = surf.periods();
+    // scale for singularity detection
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for l in loops {
+        for p in &l.pts {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let diag = if lo[0].is_finite() { dist(lo, hi) } else { 1.0 };
+    let sing_tol = 1e-7 * diag.max(1e-9);
+    let edge_loops = loops.iter().filter(|l| l.pts.len() >= 2).count();
+    let mut uv_loops = Vec::with_capacity(loops.len());
+    for l in loops {
+        let prefer = if l.outer || edge_loops == 1 { Some(sense) } else { None };
+        let (uv, w) = loop_uv(surf, &l.pts, periods, sing_tol, prefer)?;
+        uv_loops.push((uv, w, l.outer));
+    }
+    let trim = build_trim(surf, &uv_loops, sense)?;
+    let eps_b = 1e-7 * (trim.b1 - trim.b0);
+    let nudge = 1e-7 * (trim.a1 - trim.a0);
+    let col_at = |a: f64| trim.crossings(a.clamp(trim.a0 + nudge, trim.a1 - nudge));
+
+    // inside fraction from a coarse grid
+    let coarse = 24;
+    let mut inside_count = 0usize;
+    for i in 0..=coarse {
+        let a = trim.a0 + (trim.a1 - trim.a0) * i as f64 / coarse as f64;
+        let col = col_at(a);
+        for j in 0..=coarse {
+            let b = trim.b0 + (trim.b1 - trim.b0) * j as f64 / coarse as f64;
+            if inside(&col, b, eps_b) {
+                inside_count += 1;
+            }
+        }
+    }
+    let frac = (inside_count as f64 / ((coarse + 1) * (coarse + 1)) as f64).max(0.02);
+    // grid aspect from 3D lengths
+    let mid_b = 0.5 * (trim.b0 + trim.b1);
+    let mid_a = 0.5 * (trim.a0 + trim.a1);
+    let la = [trim.b0, mid_b, trim.b1].iter().map(|&b| iso_length(surf, &trim, true, b)).fold(0.0, f64::max);
+    let lb = [trim.a0, mid_a, trim.a1].iter().map(|&a| iso_length(surf, &trim, false, a)).fold(0.0, f64::max);
+    let aspect = if la > 0.0 && lb > 0.0 { (la / lb).clamp(1e-3, 1e3) } else { 1.0 };
+    let total = ((target.max(4) as f64) / frac).min(MAX_NODES as f64);
+    let na = ((total * aspect).sqrt().round() as usize).clamp(1, MAX_NODES);
+    let nb = ((total / aspect).sqrt().round() as usize).clamp(1, MAX_NODES);
+    let (na, nb) = if (na + 1).saturating_mul(nb + 1) > MAX_NODES {
+        let f = ((MAX_NODES as f64) / ((na + 1) * (nb + 1)) as f64).sqrt();
+        (((na as f64) * f).max(1.0) as usize, ((nb as f64) * f).max(1.0) as usize)
+    } else {
+        (na, nb)
+    };
+    let da = (trim.a1 - trim.a0) / na as f64;
+    let db = (trim.b1 - trim.b0) / nb as f64;
+
+    let mut out = Sampled::default();
+    let mut node_index = vec![u32::MAX; (na + 1) * (nb + 1)];
+    let mut node_point = vec![[0.0; 3]; (na + 1) * (nb + 1)];
+    for i in 0..=na {
+        let a = trim.a0 + da * i as f64;
+        let col = col_at(a);
+        for j in 0..=nb {
+            let b = trim.b0 + db * j as f64;
+            let uv = trim.to_uv(a, b);
+            let p = surf.eval(uv[0], uv[1]);
+            node_point[i * (nb + 1) + j] = p;
+            if inside(&col, b, eps_b) {
+                if out.points.len() >= u32::MAX as usize {
+                    return Err("too many samples".to_string());
+                }
+                node_index[i * (nb + 1) + j] = out.points.len() as u32;
+                out.points.push(p);
+                let n = surf.normal(uv[0], uv[1]);
+                out.normals.push([n[0] * normal_sign, n[1] * normal_sign, n[2] * normal_sign]);
+                out.uv.push(uv);
+            }
+        }
+    }
+    // triangles; winding so that the triangle normal agrees with the output normals
+    let uv_ccw_wanted = normal_sign > 0.0;
+    let sub_n = 4usize;
+    let sub_cols: Vec<Vec<f64>> = (0..na * sub_n).map(|k| col_at(trim.a0 + da * (k as f64 + 0.5) / sub_n as f64)).collect();
+    let mut push_tri = |out: &mut Sampled, t: [usize; 3]| {
+        let ids = [node_index[t[0]], node_index[t[1]], node_index[t[2]]];
+        let (pa, pb, pc) = (node_point[t[0]], node_point[t[1]], node_point[t[2]]);
+        let area = tri_area(pa, pb, pc);
+        if area <= 1e-300 {
+            return;
+        }
+        let (ua, ub, uc) = (out.uv[ids[0] as usize], out.uv[ids[1] as usize], out.uv[ids[2] as usize]);
+        let orient = (ub[0] - ua[0]) * (uc[1] - ua[1]) - (uc[0] - ua[0]) * (ub[1] - ua[1]);
+        let tri = if (orient > 0.0) == uv_ccw_wanted { ids } else { [ids[0], ids[2], ids[1]] };
+        out.triangles.push(tri);
+        out.sampled_area += area;
+    };
+    for i in 0..na {
+        for j in 0..nb {
+            let c = [i * (nb + 1) + j, (i + 1) * (nb + 1) + j, (i + 1) * (nb + 1) + j + 1, i * (nb + 1) + j + 1];
+            let ins: Vec<bool> = c.iter().map(|&k| node_index[k] != u32::MAX).collect();
+            let count = ins.iter().filter(|&&x| x).count();
+            let cell_area = tri_area(node_point[c[0]], node_point[c[1]], node_point[c[2]])
+                + tri_area(node_point[c[0]], node_point[c[2]], node_point[c[3]]);
+            if count == 4 {
+                push_tri(&mut out, [c[0], c[1], c[2]]);
+                push_tri(&mut out, [c[0], c[2], c[3]]);
+                out.estimated_area += cell_area;
+                continue;
+            }
+            if count == 3 {
+                let tri: Vec<usize> = (0..4).filter(|&k| ins[k]).map(|k| c[k]).collect();
+                push_tri(&mut out, [tri[0], tri[1], tri[2]]);
+            }
+            // estimate the inside part of a boundary cell by sub-sampling
+            let mut hits = 0usize;
+            for si in 0..sub_n {
+                let col = &sub_cols[i * sub_n + si];
+                for sj in 0..sub_n {
+                    let b = trim.b0 + db * (j as f64 + (sj as f64 + 0.5) / sub_n as f64);
+                    if inside(col, b, 0.0) {
+                        hits += 1;
+                    }
+                }
+            }
+            out.estimated_area += cell_area * hits as f64 / (sub_n * sub_n) as f64;
+        }
+    }
+    out.loops_uv = uv_loops.into_iter().map(|l| l.0).collect();
+    Ok(out)
+}
+
+/// A plane frame whose x axis follows the principal direction of the boundary
+/// points, so that long thin faces get a grid aligned with them.
+pub(crate) fn aligned_plane(f: Frame, pts: &[V3]) -> Frame {
+    if pts.len() < 3 {
+        return f;
+    }
+    let loc: Vec<[f64; 2]> = pts.iter().map(|&p| {
+        let l = f.local(p);
+        [l[0], l[1]]
+    }).collect();
+    let n = loc.len() as f64;
+    let mx = loc.iter().map(|p| p[0]).sum::<f64>() / n;
+    let my = loc.iter().map(|p| p[1]).sum::<f64>() / n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in &loc {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    if !theta.is_finite() {
+        return f;
+    }
+    let (s, c) = theta.sin_cos();
+    let x = [c * f.x[0] + s * f.y[0], c * f.x[1] + s * f.y[1], c * f.x[2] + s * f.y[2]];
+    let y = cross(f.z, x);
+    Frame { o: f.o, x, y, z: f.z }
+}
