@@ -791,6 +791,32 @@ fn limits_are_enforced() {
 }
 
 #[test]
+fn total_buffer_bytes_are_limited() {
+    // two buffers that both read the same 1000-byte file
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = triangle_bin();
+    bin.resize(1000, 0);
+    std::fs::write(dir.path().join("tri.bin"), &bin).unwrap();
+    let text = triangle_gltf("tri.bin", r#"[{"mesh": 0}]"#, "[0]")
+        .replace(
+            r#"{"buffer": 0, "byteOffset": 72, "byteLength": 6}"#,
+            r#"{"buffer": 1, "byteOffset": 72, "byteLength": 6}"#,
+        )
+        .replace(
+            r#""buffers": [{"byteLength": 78, "uri": "tri.bin"}]"#,
+            r#""buffers": [{"byteLength": 78, "uri": "tri.bin"}, {"byteLength": 78, "uri": "tri.bin"}]"#,
+        );
+    assert!(text.contains("\"buffer\": 1"));
+    let path = dir.path().join("two.gltf");
+    std::fs::write(&path, &text).unwrap();
+    assert!(read_gltf(&path, &limits()).is_ok());
+    let l = ImportLimits { max_file_bytes: 1600, ..ImportLimits::default() };
+    assert!(text.len() < 1600);
+    let e = message(read_gltf(&path, &l));
+    assert!(e.contains("two.gltf") && e.contains("buffers[1]") && e.contains("in total"), "{e}");
+}
+
+#[test]
 fn deep_node_nesting_is_bounded() {
     let dir = tempfile::tempdir().unwrap();
     let data = triangle_bin();

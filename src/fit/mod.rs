@@ -247,7 +247,26 @@ pub fn choose_space(data: &FitData, opts: &FitOptions) -> Result<SplineSpace> {
 
 /// Assembles and solves the normal equations of F3 (F1 when only planes are given)
 /// in a fixed space. Unknowns interleaved: `x[2i] = u₀ᵢ`, `x[2i+1] = u₁ᵢ`.
-fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Result<(DevelopableType3, f64, f64)> {
+/// The normal equations `A x = b` of a fit (data terms only): minimising the
+/// objective is minimising `xᵀAx − 2bᵀx + c₀` with interleaved unknowns
+/// `x[2i] = u₀ᵢ`, `x[2i+1] = u₁ᵢ`. Exposed for constrained fits (§4.4).
+#[derive(Clone, Debug)]
+pub struct NormalEquations {
+    /// the block-banded matrix A (half-bandwidth 2k + 1)
+    pub a: BandedSym,
+    /// the right-hand side b
+    pub rhs: Vec<f64>,
+    /// the constant c₀
+    pub c0: f64,
+    /// scale of a unit smoothing weight relative to the data term (see [`Smoothing::Relative`])
+    pub smooth_scale: f64,
+}
+
+/// Assembles the data terms of F3 (F1 with planes only) in `space`.
+///
+/// # Errors
+/// [`Error::NonFinite`], [`Error::ParameterOutOfRange`], [`Error::Geometry`] for data without weight.
+pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Result<NormalEquations> {
     let n = space.dim();
     let k = space.degree();
     let mut a = BandedSym::zeros(2 * n, 2 * k + 1);
@@ -347,37 +366,57 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
             c0 += w * target * target;
         }
     }
-    // smoothing: λ ∫ (u₀''² + u₁''²) dt, exact Gauss quadrature (degree 2k − 4 per span)
     let data_scale = a.max_diag();
     if data_scale == 0.0 {
         return Err(Error::Geometry("the data carry no weight".into()));
     }
-    let add_smoothing = |a: &mut BandedSym, lam: f64| {
-        let (xg, wg) = crate::bspline::gauss_legendre(k.max(2));
-        for i in space.spans() {
-            let (t0, t1) = (space.knots()[i], space.knots()[i + 1]);
-            for (x, wq) in xg.iter().zip(&wg) {
-                let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
-                let (first, b) = space.basis_ders(t, 2);
-                let w = lam * wq * 0.5 * (t1 - t0);
-                for jj in 0..=k {
-                    for ll in 0..=jj {
-                        let v = w * b[2][jj] * b[2][ll];
-                        for q in 0..2 {
-                            a.add(2 * (first + jj) + q, 2 * (first + ll) + q, v);
-                        }
+    let (t0, t1) = space.domain();
+    let smooth_scale = data_scale * (t1 - t0).powi(3) / (n as f64).powi(3);
+    Ok(NormalEquations { a, rhs, c0, smooth_scale })
+}
+
+/// Adds `λ ∫ (u₀''² + u₁''²) dt` to `a`, by Gauss quadrature exact for the
+/// polynomial integrand (degree 2k − 4 per span).
+pub fn add_smoothing(a: &mut BandedSym, space: &SplineSpace, lam: f64) {
+    let k = space.degree();
+    let (xg, wg) = crate::bspline::gauss_legendre(k.max(2));
+    for i in space.spans() {
+        let (t0, t1) = (space.knots()[i], space.knots()[i + 1]);
+        for (x, wq) in xg.iter().zip(&wg) {
+            let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
+            let (first, b) = space.basis_ders(t, 2);
+            let w = lam * wq * 0.5 * (t1 - t0);
+            for jj in 0..=k {
+                for ll in 0..=jj {
+                    let v = w * b[2][jj] * b[2][ll];
+                    for q in 0..2 {
+                        a.add(2 * (first + jj) + q, 2 * (first + ll) + q, v);
                     }
                 }
             }
         }
-    };
-    // the smoothing operator's own scale, to make relative weights meaningful
-    let (t0, t1) = space.domain();
-    let smooth_scale = data_scale * (t1 - t0).powi(3) / (n as f64).powi(3);
-    let mut lambda = match opts.smoothing {
-        Smoothing::Relative(r) => r * smooth_scale,
+    }
+}
+
+/// The smoothing weight (absolute) that the options ask for; `Auto` starts at zero.
+pub fn smoothing_weight(opts: &FitOptions, ne: &NormalEquations) -> f64 {
+    match opts.smoothing {
+        Smoothing::Relative(r) => r * ne.smooth_scale,
         _ => 0.0,
-    };
+    }
+}
+
+/// Weight used by `Smoothing::Auto` when the data alone do not determine the fit.
+pub fn auto_smoothing_weight(ne: &NormalEquations) -> f64 {
+    1e-8 * ne.smooth_scale
+}
+
+fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Result<(DevelopableType3, f64, f64)> {
+    let n = space.dim();
+    let ne = assemble(data, space, opts)?;
+    let NormalEquations { a, rhs, .. } = ne.clone();
+    let add_smoothing = |a: &mut BandedSym, lam: f64| add_smoothing(a, space, lam);
+    let mut lambda = smoothing_weight(opts, &ne);
     let solve_with = |lambda: f64| -> Result<(Vec<f64>, f64, BandedSym, Vec<f64>)> {
         let mut aa = a.clone();
         let mut bb = rhs.clone();
@@ -398,7 +437,7 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
     let (x, a_obj) = match solve_with(lambda) {
         Ok((x, ratio, a_obj, _)) if !(opts.smoothing == Smoothing::Auto && ratio < 1e-13) => (x, a_obj),
         Ok(_) | Err(Error::Singular(_)) if opts.smoothing == Smoothing::Auto => {
-            lambda = 1e-8 * smooth_scale;
+            lambda = auto_smoothing_weight(&ne);
             let (x, _, a_obj, _) = solve_with(lambda)?;
             (x, a_obj)
         }
@@ -407,7 +446,7 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
     };
     let u0 = (0..n).map(|i| x[2 * i]).collect();
     let u1 = (0..n).map(|i| x[2 * i + 1]).collect();
-    let _ = (a_obj, c0);
+    let _ = a_obj;
     let surf = DevelopableType3::try_new(space.clone(), u0, u1)?;
     let obj = objective(&surf, data, opts.sin2_weights, lambda);
     Ok((surf, obj, lambda))

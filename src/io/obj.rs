@@ -6,8 +6,10 @@
 //!   index 0, index out of range, face with fewer than three corners),
 //! * check counts against [`ImportLimits`] before the data grows,
 //! * triangulate polygons correctly: a face with more than three corners is
-//!   split by ear clipping in its best-fit plane (Newell normal), which is
-//!   right for non-convex polygons where a fan is not,
+//!   projected to its best-fit plane (normal to its Newell normal); a convex one
+//!   is fanned from its first corner, a non-convex one (up to 5000 corners) is
+//!   split by ear clipping, which is right where a fan is not; polygons with zero
+//!   area or crossing edges are refused with the line number,
 //! * skip `l` (line) and `p` (point) elements instead of turning them into
 //!   degenerate triangles.
 //!
@@ -28,6 +30,7 @@
 //! the surface analysis needs the connectivity more than the attribute. Normals
 //! are normalised; a zero normal drops them as well.
 //!
+//! Vertices are not welded: coincident `v` entries stay distinct vertices.
 //! Zero-area triangles written as such in the file are kept.
 use super::limits::ImportLimits;
 use crate::error::{Error, Result};
@@ -198,11 +201,13 @@ impl Parser<'_> {
         match keyword {
             "v" => {
                 let p = parse_floats::<3>(&mut words, 3, "vertex", line, path)?;
-                limits.check_vertices(
-                    path,
-                    &format!("line {line}"),
-                    raw.positions.len() as u64 + 1,
-                )?;
+                if raw.positions.len() >= limits.max_vertices {
+                    limits.check_vertices(
+                        path,
+                        &format!("line {line}"),
+                        raw.positions.len() as u64 + 1,
+                    )?;
+                }
                 if raw.positions.len() >= MISSING as usize {
                     return Err(
                         self.err(line, String::from("too many vertices for 32-bit indices"))
@@ -212,20 +217,24 @@ impl Parser<'_> {
             }
             "vt" => {
                 let t = parse_floats::<2>(&mut words, 1, "texture coordinate", line, path)?;
-                limits.check_vertices(
-                    path,
-                    &format!("line {line}"),
-                    raw.texcoords.len() as u64 + 1,
-                )?;
+                if raw.texcoords.len() >= limits.max_vertices {
+                    limits.check_vertices(
+                        path,
+                        &format!("line {line}"),
+                        raw.texcoords.len() as u64 + 1,
+                    )?;
+                }
                 raw.texcoords.push(t);
             }
             "vn" => {
                 let nrm = parse_floats::<3>(&mut words, 3, "normal", line, path)?;
-                limits.check_vertices(
-                    path,
-                    &format!("line {line}"),
-                    raw.normals.len() as u64 + 1,
-                )?;
+                if raw.normals.len() >= limits.max_vertices {
+                    limits.check_vertices(
+                        path,
+                        &format!("line {line}"),
+                        raw.normals.len() as u64 + 1,
+                    )?;
+                }
                 raw.normals.push(nrm);
             }
             "f" | "fo" => {
@@ -268,7 +277,9 @@ impl Parser<'_> {
                     ));
                 }
                 self.triangle_count += corners as u64 - 2;
-                limits.check_triangles(path, &format!("line {line}"), self.triangle_count)?;
+                if self.triangle_count > limits.max_triangles as u64 {
+                    limits.check_triangles(path, &format!("line {line}"), self.triangle_count)?;
+                }
                 let part = match self.current_part_id {
                     Some(p) => p,
                     None => {

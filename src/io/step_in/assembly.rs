@@ -139,6 +139,11 @@ pub(crate) fn is_solid_item(name: &str) -> bool {
     )
 }
 
+/// Shape representations (not the relationship entities whose names end alike).
+fn is_rep_name(name: &str) -> bool {
+    name.ends_with("SHAPE_REPRESENTATION") && name != "CONTEXT_DEPENDENT_SHAPE_REPRESENTATION"
+}
+
 fn find(parent: &mut HashMap<u64, u64>, x: u64) -> u64 {
     let mut r = x;
     let mut steps = 0usize;
@@ -285,7 +290,7 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
     for &id in &ids {
         let e = &rd.file.entities[&id];
         let rec = if e.complex {
-            if !e.records.iter().any(|r| r.name.ends_with("SHAPE_REPRESENTATION")) {
+            if !e.records.iter().any(|r| is_rep_name(&r.name)) {
                 continue;
             }
             match rd.part(id, "REPRESENTATION") {
@@ -294,7 +299,7 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
             }
         } else {
             match e.records.first() {
-                Some(r) if r.name.ends_with("SHAPE_REPRESENTATION") => match rd.part(id, &r.name) {
+                Some(r) if is_rep_name(&r.name) => match rd.part(id, &r.name) {
                     Some(a) => a,
                     None => continue,
                 },

@@ -69,9 +69,6 @@ impl<'a> Args<'a> {
     pub(crate) fn ctx(&self) -> String {
         format!("#{} ({}, line {})", self.id, self.name, self.line)
     }
-    pub(crate) fn len(&self) -> usize {
-        self.p.len()
-    }
     pub(crate) fn get(&self, i: usize, what: &str) -> R<&'a Param> {
         self.p.get(i).ok_or_else(|| {
             format!("{}: attribute {} ({what}) is missing (the record has {} attributes)", self.ctx(), i + 1 + self.off, self.p.len() + self.off)
@@ -121,12 +118,6 @@ impl<'a> Args<'a> {
             Some(Param::Enum(e)) if e == "T" || e == "TRUE" => true,
             Some(Param::Enum(e)) if e == "F" || e == "FALSE" => false,
             _ => default,
-        }
-    }
-    pub(crate) fn enumeration(&self, i: usize, what: &str) -> R<&'a str> {
-        match self.get(i, what)? {
-            Param::Enum(e) => Ok(e.as_str()),
-            _ => Err(self.bad(i, what, "an enumeration")),
         }
     }
     pub(crate) fn list(&self, i: usize, what: &str) -> R<&'a [Param]> {

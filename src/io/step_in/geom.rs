@@ -4,7 +4,7 @@
 //! Every evaluation is a closed formula or a bounded loop; closest-point projections
 //! run a fixed number of Gauss–Newton steps from a bounded set of seeds.
 use std::cell::OnceCell;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, TAU};
 
 pub(crate) type V3 = [f64; 3];
 
@@ -886,13 +886,6 @@ pub(crate) fn bspline_closed(b: &BsSurface, dir: usize) -> bool {
     size > 0.0 && gap <= 1e-7 * size
 }
 
-/// Angle in `[0, 2π)`.
-pub(crate) fn wrap_angle(a: f64) -> f64 {
-    a.rem_euclid(TAU)
-}
-
-/// `π`, re-exported for the sampling code.
-pub(crate) const HALF_TURN: f64 = PI;
 
 #[cfg(test)]
 mod tests {

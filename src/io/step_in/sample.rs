@@ -276,14 +276,84 @@ impl Trim {
     }
 }
 
-/// Whether `b` is inside given the sorted crossings of its column (points within
-/// `eps` of a crossing count as inside).
-fn inside(col: &[f64], b: f64, eps: f64) -> bool {
-    let idx = col.partition_point(|&c| c < b - eps);
-    if idx < col.len() && col[idx] <= b + eps {
-        return true;
+/// Inside intervals along a column from its sorted crossings (a point is inside when
+/// an odd number of crossings lies above it), clipped to `[b0, b1]`.
+fn intervals(col: &[f64], b0: f64, b1: f64) -> Vec<(f64, f64)> {
+    let m = col.len();
+    let mut out = Vec::new();
+    for k in 0..=m {
+        if (m - k) % 2 == 0 {
+            continue;
+        }
+        let lo = if k == 0 { b0 } else { col[k - 1].max(b0) };
+        let hi = if k == m { b1 } else { col[k].min(b1) };
+        if hi >= lo {
+            out.push((lo, hi));
+        }
     }
-    (col.len() - idx) % 2 == 1
+    out
+}
+
+/// Union of two sorted interval lists (intervals closer than `eps` are joined).
+fn merge(a: Vec<(f64, f64)>, b: Vec<(f64, f64)>, eps: f64) -> Vec<(f64, f64)> {
+    let mut all = a;
+    all.extend(b);
+    all.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(all.len());
+    for iv in all {
+        match out.last_mut() {
+            Some(last) if iv.0 <= last.1 + eps => last.1 = last.1.max(iv.1),
+            _ => out.push(iv),
+        }
+    }
+    out
+}
+
+/// Whether `b` lies in one of the intervals (within `eps`).
+fn in_intervals(col: &[(f64, f64)], b: f64, eps: f64) -> bool {
+    let idx = col.partition_point(|iv| iv.1 < b - eps);
+    idx < col.len() && col[idx].0 <= b + eps
+}
+
+/// Grid columns: uniform, with columns moved onto the `a` of boundary segments that
+/// run along the columns (straight trims such as cylinder rulings), so that cells end
+/// exactly there.
+fn column_positions(t: &Trim, na: usize) -> Vec<f64> {
+    let span = t.a1 - t.a0;
+    let da = span / na as f64;
+    let mut cols: Vec<f64> = (0..=na).map(|i| t.a0 + da * i as f64).collect();
+    let bspan = t.b1 - t.b0;
+    let mut feats: Vec<f64> = Vec::new();
+    for (p, q) in &t.segs {
+        if (p[0] - q[0]).abs() <= 1e-9 * span && (p[1] - q[1]).abs() >= 0.02 * bspan {
+            let mut a = p[0];
+            if let Some(per) = t.pa {
+                a = t.a0 + (a - t.a0).rem_euclid(per);
+                if (a - t.a1).abs() <= 1e-9 * span || a - t.a0 <= 1e-9 * span {
+                    continue;
+                }
+            }
+            if a > t.a0 + 1e-9 * span && a < t.a1 - 1e-9 * span {
+                feats.push(a);
+            }
+        }
+        if feats.len() > 4 * na + 64 {
+            return cols;
+        }
+    }
+    feats.sort_by(f64::total_cmp);
+    feats.dedup_by(|x, y| (*x - *y).abs() <= 1e-7 * span);
+    for f in feats {
+        let i = (((f - t.a0) / da).round() as usize).min(na);
+        if i > 0 && i < na && (cols[i] - f).abs() < 0.3 * da && (cols[i] - t.a0 - da * i as f64).abs() <= 1e-12 * span {
+            cols[i] = f;
+        } else if !cols.iter().any(|&c| (c - f).abs() <= 1e-7 * span) {
+            cols.push(f);
+        }
+    }
+    cols.sort_by(f64::total_cmp);
+    cols.dedup_by(|x, y| (*x - *y).abs() <= 1e-9 * span);
+    cols
 }
 
 /// Sets up the classification for the loops of a face.
@@ -475,8 +545,14 @@ pub(crate) fn sample_face(
     }
     let trim = build_trim(surf, &uv_loops, sense)?;
     let eps_b = 1e-7 * (trim.b1 - trim.b0);
-    let nudge = 1e-7 * (trim.a1 - trim.a0);
-    let col_at = |a: f64| trim.crossings(a.clamp(trim.a0 + nudge, trim.a1 - nudge));
+    let delta = 1e-7 * (trim.a1 - trim.a0);
+    // inside intervals of a column: union of the two sides of the line, so that
+    // points on a boundary running along the column count as inside
+    let col_at = |a: f64| -> Vec<(f64, f64)> {
+        let left = intervals(&trim.crossings((a - delta).max(trim.a0 + delta)), trim.b0, trim.b1);
+        let right = intervals(&trim.crossings((a + delta).min(trim.a1 - delta)), trim.b0, trim.b1);
+        merge(left, right, eps_b)
+    };
 
     // inside fraction from a coarse grid
     let coarse = 24;
@@ -486,7 +562,7 @@ pub(crate) fn sample_face(
         let col = col_at(a);
         for j in 0..=coarse {
             let b = trim.b0 + (trim.b1 - trim.b0) * j as f64 / coarse as f64;
-            if inside(&col, b, eps_b) {
+            if in_intervals(&col, b, eps_b) {
                 inside_count += 1;
             }
         }
@@ -507,37 +583,73 @@ pub(crate) fn sample_face(
     } else {
         (na, nb)
     };
-    let da = (trim.a1 - trim.a0) / na as f64;
+    let cols = column_positions(&trim, na);
+    let na = cols.len() - 1;
     let db = (trim.b1 - trim.b0) / nb as f64;
+    let rows: Vec<f64> = (0..=nb).map(|j| trim.b0 + db * j as f64).collect();
+
+    // node classification and snapping onto the trim along each column
+    let stride = nb + 1;
+    let mut inside_orig = vec![false; (na + 1) * stride];
+    let mut node_b: Vec<f64> = Vec::with_capacity((na + 1) * stride);
+    let mut use_node = vec![false; (na + 1) * stride];
+    for (i, &a) in cols.iter().enumerate() {
+        let col = col_at(a);
+        for (j, &b) in rows.iter().enumerate() {
+            let ins = in_intervals(&col, b, eps_b);
+            inside_orig[i * stride + j] = ins;
+            use_node[i * stride + j] = ins;
+            node_b.push(b);
+        }
+        for &(lo, hi) in &col {
+            let first_in = rows.partition_point(|&r| r < lo - eps_b);
+            let end_in = rows.partition_point(|&r| r <= hi + eps_b);
+            if first_in > 0 && (first_in == end_in || rows[first_in] > lo + eps_b) {
+                let k = i * stride + first_in - 1;
+                if !use_node[k] {
+                    use_node[k] = true;
+                    node_b[k] = lo;
+                }
+            }
+            if end_in <= nb && (end_in == first_in || rows[end_in - 1] < hi - eps_b) {
+                let k = i * stride + end_in;
+                if !use_node[k] {
+                    use_node[k] = true;
+                    node_b[k] = hi;
+                }
+            }
+        }
+    }
 
     let mut out = Sampled::default();
-    let mut node_index = vec![u32::MAX; (na + 1) * (nb + 1)];
-    let mut node_point = vec![[0.0; 3]; (na + 1) * (nb + 1)];
-    for i in 0..=na {
-        let a = trim.a0 + da * i as f64;
-        let col = col_at(a);
-        for j in 0..=nb {
-            let b = trim.b0 + db * j as f64;
-            let uv = trim.to_uv(a, b);
-            let p = surf.eval(uv[0], uv[1]);
-            node_point[i * (nb + 1) + j] = p;
-            if inside(&col, b, eps_b) {
-                if out.points.len() >= u32::MAX as usize {
-                    return Err("too many samples".to_string());
-                }
-                node_index[i * (nb + 1) + j] = out.points.len() as u32;
-                out.points.push(p);
-                let n = surf.normal(uv[0], uv[1]);
-                out.normals.push([n[0] * normal_sign, n[1] * normal_sign, n[2] * normal_sign]);
-                out.uv.push(uv);
+    let mut node_index = vec![u32::MAX; (na + 1) * stride];
+    let mut node_point = vec![[0.0; 3]; (na + 1) * stride];
+    let mut orig_point = vec![[0.0; 3]; (na + 1) * stride];
+    for (i, &a) in cols.iter().enumerate() {
+        for (j, &b) in rows.iter().enumerate() {
+            let k = i * stride + j;
+            let uv0 = trim.to_uv(a, b);
+            orig_point[k] = surf.eval(uv0[0], uv0[1]);
+            if !use_node[k] {
+                continue;
             }
+            let uv = trim.to_uv(a, node_b[k]);
+            let p = if node_b[k] == b { orig_point[k] } else { surf.eval(uv[0], uv[1]) };
+            node_point[k] = p;
+            if out.points.len() >= u32::MAX as usize {
+                return Err("too many samples".to_string());
+            }
+            node_index[k] = out.points.len() as u32;
+            out.points.push(p);
+            let n = surf.normal(uv[0], uv[1]);
+            out.normals.push([n[0] * normal_sign, n[1] * normal_sign, n[2] * normal_sign]);
+            out.uv.push(uv);
         }
     }
     // triangles; winding so that the triangle normal agrees with the output normals
     let uv_ccw_wanted = normal_sign > 0.0;
     let sub_n = 4usize;
-    let sub_cols: Vec<Vec<f64>> = (0..na * sub_n).map(|k| col_at(trim.a0 + da * (k as f64 + 0.5) / sub_n as f64)).collect();
-    let mut push_tri = |out: &mut Sampled, t: [usize; 3]| {
+    let push_tri = |out: &mut Sampled, t: [usize; 3]| {
         let ids = [node_index[t[0]], node_index[t[1]], node_index[t[2]]];
         let (pa, pb, pc) = (node_point[t[0]], node_point[t[1]], node_point[t[2]]);
         let area = tri_area(pa, pb, pc);
@@ -551,29 +663,32 @@ pub(crate) fn sample_face(
         out.sampled_area += area;
     };
     for i in 0..na {
+        let sub_cols: Vec<Vec<(f64, f64)>> = (0..sub_n)
+            .map(|m| col_at(cols[i] + (cols[i + 1] - cols[i]) * (m as f64 + 0.5) / sub_n as f64))
+            .collect();
         for j in 0..nb {
-            let c = [i * (nb + 1) + j, (i + 1) * (nb + 1) + j, (i + 1) * (nb + 1) + j + 1, i * (nb + 1) + j + 1];
-            let ins: Vec<bool> = c.iter().map(|&k| node_index[k] != u32::MAX).collect();
-            let count = ins.iter().filter(|&&x| x).count();
-            let cell_area = tri_area(node_point[c[0]], node_point[c[1]], node_point[c[2]])
-                + tri_area(node_point[c[0]], node_point[c[2]], node_point[c[3]]);
+            let c = [i * stride + j, (i + 1) * stride + j, (i + 1) * stride + j + 1, i * stride + j + 1];
+            let used: Vec<bool> = c.iter().map(|&k| use_node[k]).collect();
+            let count = used.iter().filter(|&&x| x).count();
             if count == 4 {
                 push_tri(&mut out, [c[0], c[1], c[2]]);
                 push_tri(&mut out, [c[0], c[2], c[3]]);
+            } else if count == 3 {
+                let tri: Vec<usize> = (0..4).filter(|&k| used[k]).map(|k| c[k]).collect();
+                push_tri(&mut out, [tri[0], tri[1], tri[2]]);
+            }
+            // trimmed area estimate on the undeformed grid
+            let cell_area = tri_area(orig_point[c[0]], orig_point[c[1]], orig_point[c[2]])
+                + tri_area(orig_point[c[0]], orig_point[c[2]], orig_point[c[3]]);
+            if c.iter().all(|&k| inside_orig[k]) {
                 out.estimated_area += cell_area;
                 continue;
             }
-            if count == 3 {
-                let tri: Vec<usize> = (0..4).filter(|&k| ins[k]).map(|k| c[k]).collect();
-                push_tri(&mut out, [tri[0], tri[1], tri[2]]);
-            }
-            // estimate the inside part of a boundary cell by sub-sampling
             let mut hits = 0usize;
-            for si in 0..sub_n {
-                let col = &sub_cols[i * sub_n + si];
+            for col in &sub_cols {
                 for sj in 0..sub_n {
-                    let b = trim.b0 + db * (j as f64 + (sj as f64 + 0.5) / sub_n as f64);
-                    if inside(col, b, 0.0) {
+                    let b = rows[j] + db * (sj as f64 + 0.5) / sub_n as f64;
+                    if in_intervals(col, b, 0.0) {
                         hits += 1;
                     }
                 }

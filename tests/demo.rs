@@ -1,0 +1,47 @@
+//! `torse demo` end to end: the STEP it writes is read back by OpenCASCADE with the
+//! same surface (one B-spline face, degree (1, k), the same poles) and the area torse
+//! computes by quadrature.
+mod common;
+use torse::demo::{duct_patch, DuctSpec};
+
+#[test]
+fn demo_step_reads_back_in_opencascade_with_the_same_surface() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let (code, stdout, stderr) = common::torse(&["demo", "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("surface.step"), "{stdout}");
+    let report = common::occ_check(&out.join("surface.step"));
+    assert_eq!(report["ok"], true, "{report}");
+    assert!(common::fails(&report).is_empty(), "{report}");
+    let faces = report["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), 1);
+    let f = &faces[0];
+    assert_eq!(f["type"], "BSplineSurface");
+    let (_, patch) = duct_patch(&DuctSpec::default()).unwrap();
+    let degs = [f["u_degree"].as_u64().unwrap(), f["v_degree"].as_u64().unwrap()];
+    assert!(degs == [1, patch.degree as u64] || degs == [patch.degree as u64, 1], "{degs:?}");
+    // same poles (as a set; OpenCASCADE may order u/v either way)
+    let poles: Vec<[f64; 3]> = f["poles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let v: Vec<f64> = p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    assert_eq!(poles.len(), 2 * patch.poles_a.len());
+    for q in patch.poles_a.iter().chain(&patch.poles_b) {
+        let d = poles.iter().map(|p| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt()).fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-12 * patch.size(), "pole {q:?} missing ({d})");
+    }
+    // area: OpenCASCADE against torse's adaptive quadrature
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let ours = summary["area"].as_f64().unwrap();
+    let occ = f["area"].as_f64().unwrap();
+    assert!((ours - occ).abs() <= 1e-9 * ours, "area {ours} vs OpenCASCADE {occ}");
+    assert!(summary["max_exactness_residual"].as_f64().unwrap() < 1e-12 * patch.size());
+    // the patch is developable: OpenCASCADE's own Gaussian curvature is zero
+    assert!(f["gaussian_curvature_max_abs"].as_f64().unwrap() < 1e-12);
+}
