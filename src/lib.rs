@@ -18,17 +18,26 @@
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 #![warn(missing_docs)]
+// Numeric kernels index several arrays with one loop variable (basis rows, moment
+// matrices); index loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+// `!(x > 0.0)` is deliberate: it is true for NaN, which must fail the same checks.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bspline;
 pub mod demo;
+pub mod develop;
 pub mod dual;
 pub mod error;
+pub mod estimate;
 pub mod fit;
 pub mod io;
 pub mod mesh;
 pub mod pattern;
 pub mod metric;
+pub mod mra;
 pub mod patch;
+pub mod segment;
 pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};

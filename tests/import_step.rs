@@ -1,23 +1,704 @@
-use std::path::Path;
-use torse::io::step_in::*;
+//! STEP import: surface kinds, sampling accuracy, placements, units and bad input.
+//!
+//! Reference values marked "OpenCASCADE" were obtained by reading the same files with
+//! OpenCASCADE 7 (`STEPControl_Reader`, `BRepBndLib`, `BRepGProp`, via
+//! `scripts/occ_check.py`), an independent STEP reader.
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use torse::io::step_in::{read_step, read_step_bytes, CadFace, CadModel, StepLimits, StepReadOptions, SurfaceKind};
+use torse::mesh::LengthUnit;
+use torse::Error;
 
-#[test]
-fn explore() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/step");
-    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().map_or(false, |e| e.eq_ignore_ascii_case("step"))).collect();
-    names.sort();
-    for p in names {
-        let t = std::time::Instant::now();
-        match read_step(&p, &StepReadOptions::default()) {
-            Ok(m) => {
-                println!("== {} {:?} faces {} in {:?}", p.display(), m.unit, m.faces.len(), t.elapsed());
-                for n in &m.notes { if !n.starts_with("solid ") { println!("   note: {n}"); } }
-                println!("   bbox {:?} total_area {:.6}", m.bbox(), m.faces.iter().map(|f| f.samples.area()).sum::<f64>());
-                for f in m.faces.iter().take(4) {
-                    println!("   {} s{} {:?} pts {} tris {} area {:.4} loops {} nb {:?}", f.id, f.solid, f.kind, f.samples.points.len(), f.samples.triangles.len(), f.samples.area(), f.boundary.len(), f.neighbours);
-                }
-            }
-            Err(e) => println!("== {} ERROR {e}", p.display()),
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/step").join(name)
+}
+
+fn read(name: &str) -> CadModel {
+    match read_step(&fixture(name), &StepReadOptions::default()) {
+        Ok(m) => m,
+        Err(e) => panic!("{name}: {e}"),
+    }
+}
+
+fn read_err(path: &Path, opts: &StepReadOptions) -> String {
+    match read_step(path, opts) {
+        Ok(m) => panic!("{}: expected an error, got {} faces", path.display(), m.faces.len()),
+        Err(e) => {
+            assert!(matches!(e, Error::Input { .. }), "not an Input error: {e:?}");
+            e.to_string()
         }
     }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+/// Distance of `p` from the line through `o` with unit direction `d`.
+fn axis_distance(p: [f64; 3], o: [f64; 3], d: [f64; 3]) -> f64 {
+    let v = sub(p, o);
+    norm(cross(v, d))
+}
+
+fn count_kind(m: &CadModel, pred: fn(&SurfaceKind) -> bool) -> usize {
+    m.faces.iter().filter(|f| pred(&f.kind)).count()
+}
+fn is_plane(k: &SurfaceKind) -> bool {
+    matches!(k, SurfaceKind::Plane { .. })
+}
+fn is_cylinder(k: &SurfaceKind) -> bool {
+    matches!(k, SurfaceKind::Cylinder { .. })
+}
+
+/// Largest gap between consecutive distinct values of the first parameter.
+fn max_u_step(f: &CadFace) -> f64 {
+    let mut us: Vec<f64> = f.samples.uv.iter().map(|p| p[0]).collect();
+    us.sort_by(f64::total_cmp);
+    us.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    us.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
+}
+
+/// Distance from a sample point to the face's surface, for the analytic kinds.
+fn surface_distance(k: &SurfaceKind, p: [f64; 3]) -> Option<f64> {
+    match k {
+        SurfaceKind::Plane { origin, normal } => Some(dot(sub(p, *origin), *normal).abs()),
+        SurfaceKind::Cylinder { origin, axis, radius } => Some((axis_distance(p, *origin, *axis) - radius).abs()),
+        SurfaceKind::Cone { origin, axis, radius, semi_angle } => {
+            let z = dot(sub(p, *origin), *axis);
+            let rho = axis_distance(p, *origin, *axis);
+            Some(((rho - (radius + z * semi_angle.tan())) * semi_angle.cos()).abs())
+        }
+        SurfaceKind::Sphere { center, radius } => Some((norm(sub(p, *center)) - radius).abs()),
+        SurfaceKind::Torus { center, axis, major_radius, minor_radius } => {
+            let z = dot(sub(p, *center), *axis);
+            let rho = axis_distance(p, *center, *axis);
+            Some(((rho - major_radius).hypot(z) - minor_radius).abs())
+        }
+        _ => None,
+    }
+}
+
+/// Checks every face of a model: valid indices, unit normals, triangles wound with
+/// the normals, points on the analytic surface, symmetric neighbours.
+fn check_consistency(name: &str, m: &CadModel) {
+    let (lo, hi) = match m.bbox() {
+        Some(b) => b,
+        None => panic!("{name}: empty model"),
+    };
+    let size = norm(sub(hi, lo));
+    for (i, f) in m.faces.iter().enumerate() {
+        let s = &f.samples;
+        assert_eq!(s.points.len(), s.normals.len(), "{name} {}", f.id);
+        assert_eq!(s.points.len(), s.uv.len(), "{name} {}", f.id);
+        assert!(!s.triangles.is_empty(), "{name} {}: no triangles", f.id);
+        for n in &s.normals {
+            assert!((norm(*n) - 1.0).abs() < 1e-9, "{name} {}: normal {n:?} is not unit", f.id);
+        }
+        for t in &s.triangles {
+            for &k in t {
+                assert!((k as usize) < s.points.len(), "{name} {}: bad index", f.id);
+            }
+            let (a, b, c) = (s.points[t[0] as usize], s.points[t[1] as usize], s.points[t[2] as usize]);
+            let tn = cross(sub(b, a), sub(c, a));
+            let sn = [
+                s.normals[t[0] as usize][0] + s.normals[t[1] as usize][0] + s.normals[t[2] as usize][0],
+                s.normals[t[0] as usize][1] + s.normals[t[1] as usize][1] + s.normals[t[2] as usize][1],
+                s.normals[t[0] as usize][2] + s.normals[t[1] as usize][2] + s.normals[t[2] as usize][2],
+            ];
+            assert!(dot(tn, sn) >= 0.0, "{name} {}: triangle wound against the normals", f.id);
+        }
+        // samples are evaluated on the surface; boundary points come from the edge
+        // curves, which a CAD system only keeps within its tolerance of the surface
+        // (sliced_cylinder.step: 0.01 cm)
+        for p in &s.points {
+            if let Some(d) = surface_distance(&f.kind, *p) {
+                assert!(d <= 1e-9 * size.max(1.0), "{name} {} ({:?}): sample {p:?} is {d} off the surface", f.id, f.kind);
+            }
+        }
+        for p in f.boundary.iter().flatten() {
+            if let Some(d) = surface_distance(&f.kind, *p) {
+                assert!(d <= 1e-4 * size.max(1.0), "{name} {} ({:?}): boundary point {p:?} is {d} off the surface", f.id, f.kind);
+            }
+        }
+        if let SurfaceKind::Plane { normal, .. } = f.kind {
+            for n in &s.normals {
+                assert!(dot(*n, normal) > 1.0 - 1e-9, "{name} {}: plane normal not oriented as the face", f.id);
+            }
+        }
+        for &j in &f.neighbours {
+            assert_ne!(i, j);
+            assert!(m.faces[j].neighbours.contains(&i), "{name}: neighbours of {} and {} are not symmetric", f.id, m.faces[j].id);
+            assert_eq!(m.faces[j].solid, f.solid);
+        }
+    }
+}
+
+/// Signed volume enclosed by the triangles of one solid (positive when they face outwards).
+fn signed_volume(m: &CadModel, solid: usize) -> f64 {
+    let mut v = 0.0;
+    for f in m.faces.iter().filter(|f| f.solid == solid) {
+        for t in &f.samples.triangles {
+            let (a, b, c) = (f.samples.points[t[0] as usize], f.samples.points[t[1] as usize], f.samples.points[t[2] as usize]);
+            v += dot(a, cross(b, c)) / 6.0;
+        }
+    }
+    v
+}
+
+fn total_area(m: &CadModel) -> f64 {
+    m.faces.iter().map(|f| f.samples.area()).sum()
+}
+
+const ALL_READABLE: &[&str] = &[
+    "occt-cylinder.step",
+    "occt-cone.step",
+    "occt-sphere.step",
+    "occt-torus.step",
+    "featuretype.STEP",
+    "box_sides.STEP",
+    "base_interface_AP203.STEP",
+    "sheet-metal-bracket.step",
+    "pipe-with-bend.step",
+    "sliced_cylinder.step",
+    "revolved_sphere.step",
+    "offset_surface.step",
+    "metre_cylinder.step",
+    "bspline_cylinder.step",
+    "bspline_cylinder_noseam.step",
+    "cone_degrees.step",
+    "mapped_assembly.step",
+];
+
+#[test]
+fn every_fixture_is_consistent_and_outward() {
+    for name in ALL_READABLE {
+        let m = read(name);
+        check_consistency(name, &m);
+        let solids = m.faces.iter().map(|f| f.solid).max().map_or(0, |s| s + 1);
+        for s in 0..solids {
+            assert!(signed_volume(&m, s) > 0.0, "{name}: solid {s} is not oriented outwards");
+        }
+        assert!(m.notes.iter().any(|n| n.contains("sampling: the triangles cover")), "{name}: no coverage note");
+    }
+}
+
+/// Gap 1 of truck-stepio: faces must never disappear. Without instancing, the faces
+/// returned are exactly the ADVANCED_FACE instances of the file.
+#[test]
+fn no_face_is_dropped() {
+    for name in ALL_READABLE {
+        if *name == "box_sides.STEP" || *name == "mapped_assembly.step" {
+            continue; // assemblies place parts more than once
+        }
+        let text = match std::fs::read_to_string(fixture(name)) {
+            Ok(t) => t,
+            Err(e) => panic!("{name}: {e}"),
+        };
+        let in_file = text.matches("ADVANCED_FACE").count();
+        let m = read(name);
+        assert_eq!(m.faces.len(), in_file, "{name}");
+        let mut ids: Vec<&str> = m.faces.iter().map(|f| f.id.as_str()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), in_file, "{name}: face ids not distinct");
+    }
+}
+
+#[test]
+fn occt_cylinder() {
+    let m = read("occt-cylinder.step");
+    assert_eq!(m.unit, LengthUnit::Millimetre);
+    assert_eq!(m.faces.len(), 3);
+    assert_eq!(count_kind(&m, is_plane), 2);
+    let cyl: Vec<&CadFace> = m.faces.iter().filter(|f| is_cylinder(&f.kind)).collect();
+    assert_eq!(cyl.len(), 1);
+    let c = cyl[0];
+    let SurfaceKind::Cylinder { origin, axis, radius } = c.kind else { unreachable!() };
+    assert!((radius - 2.0).abs() < 1e-12, "radius {radius}");
+    assert!((dot(axis, [0.0, 0.0, 1.0]).abs() - 1.0).abs() < 1e-12);
+    // The triangles are inscribed in the cylinder: over an angular step Δ a chord
+    // spans r·2 sin(Δ/2) instead of r·Δ, so the sampled area lies in
+    // [A·(1 − Δ²/24), A] with A = 2π·r·h (the cells tile the whole face).
+    let exact = 2.0 * PI * 2.0 * 10.0;
+    let du = max_u_step(c);
+    let area = c.samples.area();
+    assert!(du > 0.0 && du < 0.2, "angular step {du}");
+    let lower = exact * (1.0 - du * du / 24.0) - 1e-9;
+    assert!(area <= exact + 1e-9 && area >= lower, "area {area} outside [{lower}, {exact}] (Δ = {du})");
+    for (p, n) in c.samples.points.iter().zip(&c.samples.normals) {
+        assert!((norm(*n) - 1.0).abs() < 1e-12);
+        assert!(dot(*n, axis).abs() < 1e-12, "normal {n:?} not perpendicular to the axis");
+        // outwards: along the radial direction of the point
+        let v = sub(*p, origin);
+        let radial = sub(v, [axis[0] * dot(v, axis), axis[1] * dot(v, axis), axis[2] * dot(v, axis)]);
+        assert!(dot(radial, *n) > 0.0);
+        assert!((axis_distance(*p, origin, axis) - 2.0).abs() < 1e-12);
+    }
+    assert!(c.samples.points.len() >= 1500 && c.samples.points.len() <= 4000, "{} samples", c.samples.points.len());
+    // the two discs: 4π each; the grid loses only slivers at the rim
+    for f in m.faces.iter().filter(|f| is_plane(&f.kind)) {
+        let a = f.samples.area();
+        assert!(a <= 4.0 * PI * (1.0 + 1e-9) && a > 0.97 * 4.0 * PI, "disc area {a}");
+        assert_eq!(f.neighbours.len(), 1);
+    }
+    assert_eq!(c.neighbours.len(), 2);
+    assert_eq!(c.boundary.len(), 1);
+}
+
+#[test]
+fn occt_cone() {
+    let m = read("occt-cone.step");
+    assert_eq!(m.faces.len(), 3);
+    let cones: Vec<&CadFace> = m.faces.iter().filter(|f| matches!(f.kind, SurfaceKind::Cone { .. })).collect();
+    assert_eq!(cones.len(), 1);
+    let SurfaceKind::Cone { radius, semi_angle, .. } = cones[0].kind else { unreachable!() };
+    assert!((semi_angle - 0.19740).abs() < 1e-5, "semi-angle {semi_angle}");
+    assert!((radius - 2.0).abs() < 1e-12);
+    // lateral area of the frustum r 2 → 4, h 10: π (r1 + r2) · slant height. A grid
+    // cell between two rulings Δ apart is a planar trapezoid whose parallel sides are
+    // chords (factor sin(Δ/2)/(Δ/2) ≥ 1 − Δ²/24) and whose height is the slant height
+    // shortened by at most a factor 1 − sin²α·Δ²/8.
+    let exact = PI * 6.0 * (100.0f64 + 4.0).sqrt();
+    let du = max_u_step(cones[0]);
+    let area = cones[0].samples.area();
+    let bound = du * du / 24.0 + semi_angle.sin().powi(2) * du * du / 8.0;
+    assert!(area <= exact + 1e-9 && area >= exact * (1.0 - bound) - 1e-9, "area {area} vs {exact} (Δ = {du})");
+    // the same cone with its semi-angle written in degrees
+    let d = read("cone_degrees.step");
+    let Some(SurfaceKind::Cone { semi_angle: deg_read, .. }) = d.faces.iter().map(|f| f.kind.clone()).find(|k| matches!(k, SurfaceKind::Cone { .. })) else {
+        panic!("no cone in cone_degrees.step")
+    };
+    assert!((deg_read - 0.2f64.atan()).abs() < 1e-12, "{deg_read}");
+}
+
+#[test]
+fn featuretype_has_one_ruled_bspline() {
+    let m = read("featuretype.STEP");
+    assert_eq!(m.unit, LengthUnit::Inch);
+    assert_eq!(m.faces.len(), 96);
+    assert_eq!(count_kind(&m, is_plane), 49);
+    assert_eq!(count_kind(&m, is_cylinder), 46);
+    let bs: Vec<&CadFace> = m.faces.iter().filter(|f| matches!(f.kind, SurfaceKind::BSpline { .. })).collect();
+    assert_eq!(bs.len(), 1);
+    let SurfaceKind::BSpline { degree_u, degree_v, ruled_direction, .. } = bs[0].kind else { unreachable!() };
+    assert!((degree_u, degree_v) == (3, 1) || (degree_u, degree_v) == (1, 3), "degrees {degree_u} {degree_v}");
+    assert_eq!(ruled_direction, Some(if degree_u == 1 { 0 } else { 1 }));
+    // the face is a spline profile extruded 0.1875 in along z: its samples span that
+    // height and its normals are horizontal
+    let zs: Vec<f64> = bs[0].samples.points.iter().map(|p| p[2]).collect();
+    let (zlo, zhi) = zs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &z| (l.min(z), h.max(z)));
+    assert!((zhi - zlo - 0.1875).abs() < 1e-9, "height {}", zhi - zlo);
+    for n in &bs[0].samples.normals {
+        assert!(n[2].abs() < 1e-9, "normal {n:?}");
+    }
+    assert!(bs[0].samples.points.len() > 1000);
+    // total area: OpenCASCADE gives 53.837079 in²; the grid covers slightly less
+    let a = total_area(&m);
+    assert!(a <= 53.837079 * (1.0 + 1e-6) && a > 0.98 * 53.837079, "area {a}");
+}
+
+#[test]
+fn box_sides_assembly_placements() {
+    let m = read("box_sides.STEP");
+    assert_eq!(m.unit, LengthUnit::Inch);
+    // 6 parts (310 ADVANCED_FACEs) placed by 10 NEXT_ASSEMBLY_USAGE_OCCURRENCEs:
+    // 417 faces in 10 occurrences (OpenCASCADE: 417 faces, 10 solids)
+    let mut ids: Vec<&str> = m.faces.iter().map(|f| f.id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), 310);
+    assert_eq!(m.faces.len(), 417);
+    let solids = m.faces.iter().map(|f| f.solid).max().map_or(0, |s| s + 1);
+    assert_eq!(solids, 10);
+    assert_eq!(count_kind(&m, is_plane), 390);
+    assert_eq!(count_kind(&m, is_cylinder), 27);
+    // bounding box of the placed assembly, from OpenCASCADE (mm / 25.4)
+    let Some((lo, hi)) = m.bbox() else { panic!("empty") };
+    let occ_lo = [-18.44637 / 25.4, 46.71843 / 25.4, 112.56542 / 25.4];
+    let occ_hi = [165.70363 / 25.4, 161.01843 / 25.4, 207.81542 / 25.4];
+    for k in 0..3 {
+        assert!((lo[k] - occ_lo[k]).abs() < 1e-4, "min {lo:?} vs {occ_lo:?}");
+        assert!((hi[k] - occ_hi[k]).abs() < 1e-4, "max {hi:?} vs {occ_hi:?}");
+    }
+    // the occurrences are spread out, not stacked at the origin
+    let mut centres: Vec<[f64; 3]> = Vec::new();
+    for s in 0..solids {
+        let pts: Vec<[f64; 3]> = m.faces.iter().filter(|f| f.solid == s).flat_map(|f| f.samples.points.iter().copied()).collect();
+        let n = pts.len() as f64;
+        centres.push([pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n, pts.iter().map(|p| p[2]).sum::<f64>() / n]);
+    }
+    for i in 0..centres.len() {
+        for j in 0..i {
+            assert!(norm(sub(centres[i], centres[j])) > 0.05, "occurrences {i} and {j} coincide");
+        }
+    }
+    // total area: OpenCASCADE 293.770702 in²
+    let a = total_area(&m);
+    assert!(a <= 293.770702 * (1.0 + 1e-6) && a > 0.98 * 293.770702, "area {a}");
+}
+
+#[test]
+fn bracket_in_metres() {
+    let m = read("sheet-metal-bracket.step");
+    assert_eq!(m.unit, LengthUnit::Metre);
+    assert_eq!(m.faces.len(), 42);
+    assert_eq!(count_kind(&m, is_plane), 26);
+    assert_eq!(count_kind(&m, is_cylinder), 16);
+    assert_eq!(m.faces.iter().map(|f| f.solid).max(), Some(2));
+    // coordinates stay in metres: the bracket is about 0.23 m long
+    let Some((lo, hi)) = m.bbox() else { panic!("empty") };
+    let d = norm(sub(hi, lo));
+    assert!(d > 0.1 && d < 1.0, "diagonal {d}");
+    // bends of radius 0.08 in (0.002032 m) plus the 0.090 in stock
+    assert!(m.faces.iter().any(|f| matches!(f.kind, SurfaceKind::Cylinder { radius, .. } if (radius - 0.002032).abs() < 1e-9)));
+    // OpenCASCADE: 0.097989 m²
+    let a = total_area(&m);
+    assert!(a <= 0.097989 * (1.0 + 1e-5) && a > 0.98 * 0.097989, "area {a}");
+}
+
+#[test]
+fn metre_fixture_keeps_its_unit() {
+    let m = read("metre_cylinder.step");
+    assert_eq!(m.unit, LengthUnit::Metre);
+    let Some(SurfaceKind::Cylinder { radius, .. }) = m.faces.iter().map(|f| f.kind.clone()).find(|k| is_cylinder(k)) else { panic!("no cylinder") };
+    assert!((radius - 0.02).abs() < 1e-15, "radius {radius} (must not be scaled)");
+    let Some((_, hi)) = m.bbox() else { panic!("empty") };
+    assert!((hi[2] - 0.1).abs() < 1e-12);
+}
+
+#[test]
+fn centimetre_file_is_converted_to_millimetres() {
+    let m = read("sliced_cylinder.step");
+    assert_eq!(m.unit, LengthUnit::Millimetre);
+    assert!(m.notes.iter().any(|n| n.contains("centimetre")), "{:?}", m.notes);
+    assert_eq!(m.faces.len(), 5);
+    assert_eq!(count_kind(&m, is_cylinder), 2);
+    assert_eq!(count_kind(&m, is_plane), 3);
+    for f in &m.faces {
+        if let SurfaceKind::Cylinder { radius, .. } = f.kind {
+            assert!((radius - 100.0).abs() < 1e-3, "radius {radius} mm");
+        }
+    }
+    // OpenCASCADE: 899.053599 cm²
+    let a = total_area(&m);
+    assert!(a <= 89905.3599 * (1.0 + 1e-6) && a > 0.97 * 89905.3599, "area {a}");
+}
+
+#[test]
+fn sphere_and_torus_kinds() {
+    for name in ["occt-sphere.step", "revolved_sphere.step"] {
+        let m = read(name);
+        assert_eq!(m.faces.len(), 1);
+        let SurfaceKind::Sphere { radius, .. } = m.faces[0].kind else { panic!("{name}: {:?}", m.faces[0].kind) };
+        assert!((radius - 5.0).abs() < 1e-12);
+        let a = m.faces[0].samples.area();
+        assert!(a < 4.0 * PI * 25.0 && a > 0.99 * 4.0 * PI * 25.0, "{name}: area {a}");
+        assert!(m.faces[0].boundary.is_empty(), "a vertex loop is not a boundary curve");
+    }
+    let m = read("occt-torus.step");
+    assert_eq!(m.faces.len(), 1);
+    let SurfaceKind::Torus { major_radius, minor_radius, .. } = m.faces[0].kind else { panic!("{:?}", m.faces[0].kind) };
+    assert!((major_radius - 10.0).abs() < 1e-12 && (minor_radius - 2.0).abs() < 1e-12);
+    let a = m.faces[0].samples.area();
+    let exact = 4.0 * PI * PI * 10.0 * 2.0;
+    assert!(a < exact && a > 0.99 * exact, "torus area {a}");
+}
+
+#[test]
+fn pipe_elbow_torus_faces() {
+    let m = read("pipe-with-bend.step");
+    assert_eq!(m.unit, LengthUnit::Metre);
+    assert_eq!(m.faces.len(), 4);
+    assert_eq!(count_kind(&m, |k| matches!(k, SurfaceKind::Torus { .. })), 2);
+    assert_eq!(count_kind(&m, is_plane), 2);
+    // each torus face is a quarter turn bounded by two meridian circles: the inside
+    // must be the quarter, not the three-quarter complement
+    for f in &m.faces {
+        if let SurfaceKind::Torus { major_radius, minor_radius, .. } = f.kind {
+            let quarter = 2.0 * PI * minor_radius * (PI / 2.0) * major_radius;
+            let a = f.samples.area();
+            assert!(a < quarter && a > 0.99 * quarter, "area {a} vs {quarter}");
+            assert_eq!(f.boundary.len(), 2);
+        }
+    }
+    // OpenCASCADE: 3.169388 m²
+    let a = total_area(&m);
+    assert!(a <= 3.169388 * (1.0 + 1e-6) && a > 0.99 * 3.169388, "area {a}");
+}
+
+#[test]
+fn base_interface_ap203() {
+    let m = read("base_interface_AP203.STEP");
+    assert_eq!(m.unit, LengthUnit::Inch);
+    assert_eq!(m.faces.len(), 30);
+    assert_eq!(count_kind(&m, is_plane), 8);
+    assert_eq!(count_kind(&m, is_cylinder), 22);
+    // OpenCASCADE: 839.973404 in²
+    let a = total_area(&m);
+    assert!(a <= 839.973404 * (1.0 + 1e-6) && a > 0.98 * 839.973404, "area {a}");
+}
+
+/// Gap 1: a face on an OFFSET_SURFACE is read (truck-stepio 0.3 drops it).
+#[test]
+fn offset_surface_face_is_read() {
+    let m = read("offset_surface.step");
+    assert_eq!(m.faces.len(), 3);
+    // OFFSET_SURFACE of a cylinder r 1.5 at distance 0.5 is a cylinder r 2
+    let lat: Vec<&CadFace> = m.faces.iter().filter(|f| is_cylinder(&f.kind)).collect();
+    assert_eq!(lat.len(), 1);
+    let SurfaceKind::Cylinder { origin, axis, radius } = lat[0].kind else { unreachable!() };
+    assert!((radius - 2.0).abs() < 1e-12);
+    for p in &lat[0].samples.points {
+        assert!((axis_distance(*p, origin, axis) - 2.0).abs() < 1e-9);
+    }
+    let exact = 2.0 * PI * 2.0 * 10.0;
+    let a = lat[0].samples.area();
+    assert!(a <= exact && a > 0.999 * exact, "area {a}");
+}
+
+/// The same file through truck-stepio 0.3: the offset face is silently missing.
+#[test]
+fn truck_stepio_drops_the_offset_face() {
+    use truck_stepio::r#in::{ruststep, Table};
+    let text = match std::fs::read_to_string(fixture("offset_surface.step")) {
+        Ok(t) => t,
+        Err(e) => panic!("{e}"),
+    };
+    let exchange = match ruststep::parser::parse(&text) {
+        Ok(x) => x,
+        Err(e) => panic!("{e:?}"),
+    };
+    let table = Table::from_data_section(&exchange.data[0]);
+    let faces: usize = table.shell.values().map(|s| table.to_compressed_shell(s).map_or(0, |c| c.faces.len())).sum();
+    assert_eq!(faces, 2, "truck-stepio now reads the offset face: the workaround note in step_in can be revisited");
+}
+
+/// Gap 4: a closed rational B-spline cylinder is evaluated directly.
+#[test]
+fn closed_rational_bspline_cylinder() {
+    for name in ["bspline_cylinder.step", "bspline_cylinder_noseam.step"] {
+        let m = read(name);
+        assert_eq!(m.faces.len(), 3);
+        let bs: Vec<&CadFace> = m.faces.iter().filter(|f| matches!(f.kind, SurfaceKind::BSpline { .. })).collect();
+        assert_eq!(bs.len(), 1, "{name}");
+        assert_eq!(bs[0].kind, SurfaceKind::BSpline { degree_u: 2, degree_v: 1, rational: true, ruled_direction: Some(1) });
+        for (p, n) in bs[0].samples.points.iter().zip(&bs[0].samples.normals) {
+            let rho = p[0].hypot(p[1]);
+            assert!((rho - 2.0).abs() < 1e-12, "{name}: point off the circle by {}", rho - 2.0);
+            assert!(n[2].abs() < 1e-12 && (n[0] * p[0] + n[1] * p[1]) / rho > 1.0 - 1e-12, "{name}: normal {n:?} not radial");
+        }
+        // the u parameter is not the angle: bound the chord error by the largest
+        // angle between neighbouring sample columns instead
+        let mut angles: Vec<f64> = bs[0].samples.points.iter().map(|p| p[1].atan2(p[0])).collect();
+        angles.sort_by(f64::total_cmp);
+        angles.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        let step = angles.windows(2).map(|w| w[1] - w[0]).fold(2.0 * PI - (angles[angles.len() - 1] - angles[0]), f64::max);
+        let exact = 2.0 * PI * 2.0 * 10.0;
+        let a = bs[0].samples.area();
+        assert!(a <= exact + 1e-9 && a >= exact * (1.0 - step * step / 24.0) - 1e-9, "{name}: area {a}, step {step}");
+    }
+    // a dense sampling stays bounded
+    let opts = StepReadOptions { samples_per_face: 50_000, ..StepReadOptions::default() };
+    let m = match read_step(&fixture("bspline_cylinder.step"), &opts) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    let n = m.faces[0].samples.points.len();
+    assert!(n > 40_000 && n < 80_000, "{n} samples");
+}
+
+#[test]
+fn mapped_item_placements() {
+    let m = read("mapped_assembly.step");
+    assert_eq!(m.faces.len(), 6);
+    assert_eq!(m.faces.iter().map(|f| f.solid).max(), Some(1));
+    // OpenCASCADE: bbox (0, -2, -2) – (102, 102, 10)
+    let Some((lo, hi)) = m.bbox() else { panic!("empty") };
+    for (a, b) in lo.iter().chain(&hi).zip([0.0, -2.0, -2.0, 102.0, 102.0, 10.0]) {
+        assert!((a - b).abs() < 1e-9, "bbox {lo:?} {hi:?}");
+    }
+    let axes: Vec<[f64; 3]> = m.faces.iter().filter_map(|f| if let SurfaceKind::Cylinder { axis, .. } = f.kind { Some(axis) } else { None }).collect();
+    assert_eq!(axes.len(), 2);
+    assert!((axes[0][2].abs() - 1.0).abs() < 1e-12, "first occurrence keeps z: {:?}", axes[0]);
+    assert!((axes[1][0].abs() - 1.0).abs() < 1e-12, "second occurrence turns z to x: {:?}", axes[1]);
+}
+
+#[test]
+fn sampling_density_follows_the_option() {
+    let path = fixture("occt-cylinder.step");
+    let few = match read_step(&path, &StepReadOptions { samples_per_face: 200, ..StepReadOptions::default() }) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    let many = match read_step(&path, &StepReadOptions { samples_per_face: 8000, ..StepReadOptions::default() }) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    for (a, b) in few.faces.iter().zip(&many.faces) {
+        let (na, nb) = (a.samples.points.len(), b.samples.points.len());
+        assert!(na >= 150 && na <= 600, "{na}");
+        assert!(nb >= 6000 && nb <= 12000, "{nb}");
+    }
+    // reading is deterministic
+    assert_eq!(read("occt-cylinder.step"), read("occt-cylinder.step"));
+}
+
+// ---------------------------------------------------------------------------
+// bad input
+
+#[test]
+fn truncated_file() {
+    let e = read_err(&fixture("truncated.step"), &StepReadOptions::default());
+    assert!(e.contains("truncated.step") && e.contains("#52") && e.contains("truncated"), "{e}");
+}
+
+#[test]
+fn dangling_reference() {
+    let e = read_err(&fixture("dangling_reference.step"), &StepReadOptions::default());
+    assert!(e.contains("dangling_reference.step") && e.contains("#999") && e.contains("#22") && e.contains("dangling"), "{e}");
+    // with skip_unreadable_faces the face is left out and named in the notes
+    let opts = StepReadOptions { skip_unreadable_faces: true, ..StepReadOptions::default() };
+    let m = match read_step(&fixture("dangling_reference.step"), &opts) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    assert_eq!(m.faces.len(), 2);
+    assert!(m.notes.iter().any(|n| n.starts_with("skipped") && n.contains("#29") && n.contains("#999")), "{:?}", m.notes);
+}
+
+#[test]
+fn reference_cycles() {
+    let e = read_err(&fixture("reference_cycle.step"), &StepReadOptions::default());
+    assert!(e.contains("reference_cycle.step") && e.contains("cycle") && e.contains("#21") && e.contains("#22"), "{e}");
+    // a cycle of SURFACE_CURVEs (truck-stepio / ruststep overflow the stack on it)
+    let text = match std::fs::read_to_string(fixture("reference_cycle.step")) {
+        Ok(t) => t,
+        Err(e) => panic!("{e}"),
+    };
+    let text = text
+        .replace("#21 = TRIMMED_CURVE('',#22,(PARAMETER_VALUE(0.)),(PARAMETER_VALUE(1.)),.T.,.PARAMETER.);", "#21 = SURFACE_CURVE('',#22,(#22),.CURVE_3D.);")
+        .replace("#22 = TRIMMED_CURVE('',#21,(PARAMETER_VALUE(0.)),(PARAMETER_VALUE(1.)),.T.,.PARAMETER.);", "#22 = SURFACE_CURVE('',#21,(#21),.CURVE_3D.);");
+    assert!(text.contains("SURFACE_CURVE('',#22"));
+    let r = read_step_bytes(text.as_bytes(), Path::new("surface_curve_cycle.step"), &StepReadOptions::default());
+    let e = match r {
+        Ok(_) => panic!("cycle accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("surface_curve_cycle.step") && e.contains("cycle") && e.contains("#21"), "{e}");
+}
+
+#[test]
+fn assembly_cycle() {
+    // the mapped assembly, with the part mapping the assembly back into itself
+    let text = match std::fs::read_to_string(fixture("mapped_assembly.step")) {
+        Ok(t) => t,
+        Err(e) => panic!("{e}"),
+    };
+    let asm_line = match text.lines().find(|l| l.contains("SHAPE_REPRESENTATION('assembly'")) {
+        Some(l) => l.to_string(),
+        None => panic!("no assembly representation"),
+    };
+    let asm_id = asm_line.split(' ').next().unwrap_or("");
+    let part_line = match text.lines().find(|l| l.contains("ADVANCED_BREP_SHAPE_REPRESENTATION('cylinder'")) {
+        Some(l) => l.to_string(),
+        None => panic!("no part representation"),
+    };
+    let part_id = part_line.split(' ').next().unwrap_or("");
+    // #900 maps the assembly into the part
+    let cyc_part = part_line.replace("),#", ",#900),#");
+    let extra = format!("#900 = MAPPED_ITEM('back',#901,#902);\n#901 = REPRESENTATION_MAP(#902,{asm_id});\n#902 = AXIS2_PLACEMENT_3D('',#903,$,$);\n#903 = CARTESIAN_POINT('',(0.,0.,0.));\nENDSEC;");
+    let text = text.replace(&part_line, &cyc_part).replacen("ENDSEC;\nEND-ISO", &format!("{extra}\nEND-ISO"), 1);
+    assert!(text.contains("#900),#"), "{part_id}");
+    let e = match read_step_bytes(text.as_bytes(), Path::new("assembly_cycle.step"), &StepReadOptions::default()) {
+        Ok(m) => panic!("cycle accepted: {} faces", m.faces.len()),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("assembly_cycle.step") && e.contains("cycl"), "{e}");
+}
+
+#[test]
+fn garbage_empty_and_missing() {
+    let dir = match tempfile::tempdir() {
+        Ok(d) => d,
+        Err(e) => panic!("{e}"),
+    };
+    let garbage = dir.path().join("garbage.step");
+    let bytes: Vec<u8> = (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+    if let Err(e) = std::fs::write(&garbage, &bytes) {
+        panic!("{e}");
+    }
+    let e = read_err(&garbage, &StepReadOptions::default());
+    assert!(e.contains("garbage.step") && e.contains("not a STEP"), "{e}");
+
+    let empty = dir.path().join("empty.step");
+    if let Err(e) = std::fs::write(&empty, b"") {
+        panic!("{e}");
+    }
+    let e = read_err(&empty, &StepReadOptions::default());
+    assert!(e.contains("empty.step") && e.contains("empty"), "{e}");
+
+    let e = read_err(&dir.path().join("missing.step"), &StepReadOptions::default());
+    assert!(e.contains("missing.step") && e.contains("cannot open"), "{e}");
+
+    // a valid file with no B-rep
+    let nobrep = b"ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n#1 = CARTESIAN_POINT('',(0.,0.,0.));\nENDSEC;\nEND-ISO-10303-21;\n";
+    let e = match read_step_bytes(nobrep, Path::new("points.step"), &StepReadOptions::default()) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("points.step") && e.contains("no B-rep"), "{e}");
+}
+
+#[test]
+fn limits_are_enforced() {
+    let path = fixture("occt-cylinder.step");
+    let small = StepReadOptions { limits: StepLimits { max_file_bytes: 1000, ..StepLimits::default() }, ..StepReadOptions::default() };
+    let e = read_err(&path, &small);
+    assert!(e.contains("occt-cylinder.step") && e.contains("limit"), "{e}");
+    let few = StepReadOptions { limits: StepLimits { max_entities: 50, ..StepLimits::default() }, ..StepReadOptions::default() };
+    let e = read_err(&path, &few);
+    assert!(e.contains("#") && e.contains("limit of 50"), "{e}");
+    // deep nesting: bounded, named, no stack overflow
+    let mut s = String::from("ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n#7 = CARTESIAN_POINT('',");
+    s.push_str(&"(".repeat(200_000));
+    let e = match read_step_bytes(s.as_bytes(), Path::new("deep.step"), &StepReadOptions::default()) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("deep.step") && e.contains("#7") && e.contains("nested"), "{e}");
+    // deep reference chains: a long chain of offset surfaces stops at the depth limit
+    let mut s = String::from("ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n");
+    s.push_str("#1 = CARTESIAN_POINT('',(0.,0.,0.));\n#2 = AXIS2_PLACEMENT_3D('',#1,$,$);\n#3 = PLANE('',#2);\n");
+    for i in 0..500 {
+        s.push_str(&format!("#{} = OFFSET_SURFACE('',#{},0.1,.F.);\n", 10 + i, if i == 0 { 3 } else { 9 + i }));
+    }
+    s.push_str("#1000 = VERTEX_POINT('',#1);\n#1001 = VERTEX_LOOP('',#1000);\n#1002 = FACE_BOUND('',#1001,.T.);\n");
+    s.push_str("#1003 = ADVANCED_FACE('',(#1002),#509,.T.);\n#1004 = OPEN_SHELL('',(#1003));\nENDSEC;\nEND-ISO-10303-21;\n");
+    let e = match read_step_bytes(s.as_bytes(), Path::new("chain.step"), &StepReadOptions::default()) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("chain.step") && e.contains("#1003") && e.contains("deeper than the limit"), "{e}");
+}
+
+#[test]
+fn unsupported_surface_names_face_and_entity() {
+    let text = match std::fs::read_to_string(fixture("offset_surface.step")) {
+        Ok(t) => t,
+        Err(e) => panic!("{e}"),
+    };
+    let text = text.replace("OFFSET_SURFACE(", "SWEPT_DISK_SURFACE(");
+    let e = match read_step_bytes(text.as_bytes(), Path::new("odd_surface.step"), &StepReadOptions::default()) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("odd_surface.step") && e.contains("face #34") && e.contains("SWEPT_DISK_SURFACE") && e.contains("not supported"), "{e}");
 }

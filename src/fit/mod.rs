@@ -14,6 +14,7 @@
 //! well they follow the data, and [`FitReport`] says how well, in model units.
 pub mod banded;
 pub mod f2;
+pub mod regression;
 pub mod type2;
 
 use crate::bspline::SplineSpace;

@@ -143,7 +143,8 @@ fn convergence_order_matches_the_degree() {
     let tan = 0.3f64;
     let (h, r) = (1.0f64, 1.0f64);
     // cone (apex at origin), circular cylinder of radius 2 (axis x), tangent surface of a helix
-    let cases: Vec<(&str, Box<dyn Fn(f64) -> f64>, Box<dyn Fn(f64) -> f64>, f64, f64)> = vec![
+    type Case = (&'static str, Box<dyn Fn(f64) -> f64>, Box<dyn Fn(f64) -> f64>, f64, f64);
+    let cases: Vec<Case> = vec![
         ("cone", Box::new(|_| 0.0), Box::new(move |t: f64| tan * (1.0 + t * t).sqrt()), -1.5, 1.5),
         ("cylinder", Box::new(|t: f64| 2.0 * (1.0 + t * t).sqrt()), Box::new(|_| 0.0), -1.5, 1.5),
         ("helix", Box::new(move |t: f64| h * (t * r / h).acos()), Box::new(move |t: f64| -((h / r).powi(2) - t * t).sqrt()), -0.7, 0.7),
