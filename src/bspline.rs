@@ -13,6 +13,9 @@
 //! agree with the source to rounding.
 use crate::error::{Error, Result};
 
+/// Largest degree served by the allocation-free basis [`SplineSpace::basis_ders2`].
+pub const MAX_FAST_DEGREE: usize = 7;
+
 /// A spline space: degree `k` and a clamped knot vector (end knots of multiplicity
 /// `k + 1`, interior multiplicities at most `k + 1`).
 #[derive(Clone, Debug, PartialEq)]
@@ -230,6 +233,81 @@ impl SplineSpace {
             fac *= (k - d) as f64;
         }
         (span - k, ders)
+    }
+
+    /// Allocation-free variant of [`SplineSpace::basis_ders`] for the hot loops of the
+    /// fits: derivatives up to order 2 (higher orders are left zero), degree at most
+    /// [`MAX_FAST_DEGREE`]. Falls back to `basis_ders` beyond that degree.
+    pub fn basis_ders2(&self, t: f64, nd: usize) -> (usize, [[f64; MAX_FAST_DEGREE + 1]; 3]) {
+        let k = self.degree;
+        let mut out = [[0.0; MAX_FAST_DEGREE + 1]; 3];
+        if k > MAX_FAST_DEGREE {
+            let (first, b) = self.basis_ders(t, nd.min(2));
+            for (d, row) in b.iter().enumerate() {
+                out[d][..row.len().min(MAX_FAST_DEGREE + 1)].copy_from_slice(&row[..row.len().min(MAX_FAST_DEGREE + 1)]);
+            }
+            return (first, out);
+        }
+        let span = self.find_span(t);
+        let u = &self.knots;
+        const M: usize = MAX_FAST_DEGREE + 1;
+        let mut ndu = [[0.0; M]; M];
+        let mut left = [0.0; M];
+        let mut right = [0.0; M];
+        ndu[0][0] = 1.0;
+        for j in 1..=k {
+            left[j] = t - u[span + 1 - j];
+            right[j] = u[span + j] - t;
+            let mut saved = 0.0;
+            for r in 0..j {
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        for j in 0..=k {
+            out[0][j] = ndu[j][k];
+        }
+        let nd = nd.min(2).min(k);
+        if nd > 0 {
+            let mut a = [[0.0; M]; 2];
+            for r in 0..=k {
+                let (mut s1, mut s2) = (0usize, 1usize);
+                a[0][0] = 1.0;
+                for d in 1..=nd {
+                    let mut dd = 0.0;
+                    let rk = r as isize - d as isize;
+                    let pk = k - d;
+                    if r >= d {
+                        a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                        dd = a[s2][0] * ndu[rk as usize][pk];
+                    }
+                    let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+                    let j2 = if (r as isize - 1) <= pk as isize { d - 1 } else { k - r };
+                    for j in j1..=j2 {
+                        let idx = (rk + j as isize) as usize;
+                        a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                        dd += a[s2][j] * ndu[idx][pk];
+                    }
+                    if r <= pk {
+                        a[s2][d] = -a[s1][d - 1] / ndu[pk + 1][r];
+                        dd += a[s2][d] * ndu[r][pk];
+                    }
+                    out[d][r] = dd;
+                    std::mem::swap(&mut s1, &mut s2);
+                }
+            }
+            let mut fac = k as f64;
+            for d in 1..=nd {
+                for v in out[d][..=k].iter_mut() {
+                    *v *= fac;
+                }
+                fac *= (k - d) as f64;
+            }
+        }
+        (span - k, out)
     }
 
     /// Value and derivatives up to order `nd` of the spline with coefficients `c` at `t`.
@@ -571,6 +649,23 @@ mod tests {
                 assert!((dd.eval(&dc, t) - d[1]).abs() < 1e-12);
             }
             assert!((sp.eval(&c, t) - sp.eval_ders(&c, t, 0)[0]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn fast_basis_matches_general_basis() {
+        for k in 1..=9 {
+            let sp = SplineSpace::uniform(k, k + 6, -1.0, 2.0).unwrap();
+            for &t in &[-1.0, -0.3, 0.5, 1.7, 2.0] {
+                let (f1, b1) = sp.basis_ders(t, 2);
+                let (f2, b2) = sp.basis_ders2(t, 2);
+                assert_eq!(f1, f2);
+                for d in 0..=2.min(k) {
+                    for j in 0..=k.min(MAX_FAST_DEGREE) {
+                        assert!((b1[d][j] - b2[d][j]).abs() < 1e-12 * (1.0 + b1[d][j].abs()), "k={k} d={d}");
+                    }
+                }
+            }
         }
     }
 

@@ -368,7 +368,7 @@ fn bracket_in_metres() {
 fn metre_fixture_keeps_its_unit() {
     let m = read("metre_cylinder.step");
     assert_eq!(m.unit, LengthUnit::Metre);
-    let Some(SurfaceKind::Cylinder { radius, .. }) = m.faces.iter().map(|f| f.kind.clone()).find(|k| is_cylinder(k)) else { panic!("no cylinder") };
+    let Some(SurfaceKind::Cylinder { radius, .. }) = m.faces.iter().map(|f| f.kind.clone()).find(is_cylinder) else { panic!("no cylinder") };
     assert!((radius - 0.02).abs() < 1e-15, "radius {radius} (must not be scaled)");
     let Some((_, hi)) = m.bbox() else { panic!("empty") };
     assert!((hi[2] - 0.1).abs() < 1e-12);
@@ -544,8 +544,8 @@ fn sampling_density_follows_the_option() {
     };
     for (a, b) in few.faces.iter().zip(&many.faces) {
         let (na, nb) = (a.samples.points.len(), b.samples.points.len());
-        assert!(na >= 150 && na <= 600, "{na}");
-        assert!(nb >= 6000 && nb <= 12000, "{nb}");
+        assert!((150..=600).contains(&na), "{na}");
+        assert!((6000..=12000).contains(&nb), "{nb}");
     }
     // reading is deterministic
     assert_eq!(read("occt-cylinder.step"), read("occt-cylinder.step"));
@@ -701,4 +701,58 @@ fn unsupported_surface_names_face_and_entity() {
         Err(e) => e.to_string(),
     };
     assert!(e.contains("odd_surface.step") && e.contains("face #34") && e.contains("SWEPT_DISK_SURFACE") && e.contains("not supported"), "{e}");
+}
+
+/// Mutated copies of valid files (truncated, entities deleted, references re-pointed,
+/// numbers mangled) give `Ok` or a typed error, never a panic (which the reader would
+/// report as an "internal error").
+#[test]
+fn mutated_files_never_panic() {
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move |n: usize| -> usize {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        ((seed >> 33) as usize) % n.max(1)
+    };
+    let opts = StepReadOptions { samples_per_face: 100, ..StepReadOptions::default() };
+    let mut outcomes = (0usize, 0usize);
+    for name in ["featuretype.STEP", "box_sides.STEP", "sheet-metal-bracket.step", "base_interface_AP203.STEP"] {
+        let text = match std::fs::read_to_string(fixture(name)) {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+        let lines: Vec<&str> = text.lines().collect();
+        for round in 0..300 {
+            let mutated = match round % 4 {
+                0 => text[..next(text.len())].to_string(),
+                1 => {
+                    // delete one entity line
+                    let k = next(lines.len());
+                    lines.iter().enumerate().filter(|&(i, _)| i != k).map(|(_, l)| *l).collect::<Vec<_>>().join("\n")
+                }
+                2 => {
+                    // re-point one reference to another entity (possibly creating cycles)
+                    let refs: Vec<usize> = text.match_indices('#').map(|(i, _)| i).collect();
+                    let at = refs[next(refs.len())];
+                    let end = text[at + 1..].find(|c: char| !c.is_ascii_digit()).map_or(text.len(), |e| at + 1 + e);
+                    format!("{}#{}{}", &text[..at], 1 + next(lines.len()), &text[end..])
+                }
+                _ => {
+                    // mangle a number
+                    let digits: Vec<usize> = text.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|(i, _)| i).collect();
+                    let at = digits[next(digits.len())];
+                    let repl = ["-", "0", "9999999", "1.E308", "-0.", "."][next(6)];
+                    format!("{}{}{}", &text[..at], repl, &text[at + 1..])
+                }
+            };
+            match read_step_bytes(mutated.as_bytes(), Path::new(name), &opts) {
+                Ok(_) => outcomes.0 += 1,
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(!e.contains("internal error"), "{name} round {round}: {e}");
+                    outcomes.1 += 1;
+                }
+            }
+        }
+    }
+    assert!(outcomes.0 > 0 && outcomes.1 > 0, "{outcomes:?}");
 }

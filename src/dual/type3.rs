@@ -103,11 +103,46 @@ impl DevelopableType3 {
 
     /// `[u₀, u₀', u₀'', u₀''']` and the same for `u₁` at `t`.
     pub fn ders(&self, t: f64) -> ([f64; 4], [f64; 4]) {
-        let (first, b) = self.space.basis_ders(t, 3);
         let mut a0 = [0.0; 4];
         let mut a1 = [0.0; 4];
+        let k = self.space.degree();
+        if k <= crate::bspline::MAX_FAST_DEGREE {
+            // hot path (fits, foot points): derivatives up to 2 without allocation, the
+            // third from the general routine only when it can be non-zero
+            let (first, b) = self.space.basis_ders2(t, 2);
+            for (d, row) in b.iter().enumerate() {
+                for (j, n) in row[..=k].iter().enumerate() {
+                    a0[d] += n * self.u0[first + j];
+                    a1[d] += n * self.u1[first + j];
+                }
+            }
+            if k >= 3 {
+                let (first, b) = self.space.basis_ders(t, 3);
+                for (j, n) in b[3].iter().enumerate() {
+                    a0[3] += n * self.u0[first + j];
+                    a1[3] += n * self.u1[first + j];
+                }
+            }
+            return (a0, a1);
+        }
+        let (first, b) = self.space.basis_ders(t, 3);
         for (d, row) in b.iter().enumerate() {
             for (j, n) in row.iter().enumerate() {
+                a0[d] += n * self.u0[first + j];
+                a1[d] += n * self.u1[first + j];
+            }
+        }
+        (a0, a1)
+    }
+
+    /// `([u₀, u₀', u₀''], [u₁, u₁', u₁''])` at `t`, without allocation.
+    pub fn ders2(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let k = self.space.degree();
+        let (first, b) = self.space.basis_ders2(t, 2);
+        let mut a0 = [0.0; 3];
+        let mut a1 = [0.0; 3];
+        for (d, row) in b.iter().enumerate() {
+            for (j, n) in row[..=k.min(crate::bspline::MAX_FAST_DEGREE)].iter().enumerate() {
                 a0[d] += n * self.u0[first + j];
                 a1[d] += n * self.u1[first + j];
             }
@@ -118,17 +153,17 @@ impl DevelopableType3 {
     /// The point of the generator `g(t)` with abscissa `x`:
     /// `(x, −(u₀' + u₁'x), (u₀ − t u₀') + (u₁ − t u₁')x)` (MATH.md §2).
     pub fn point(&self, t: f64, x: f64) -> [f64; 3] {
-        let (a, b) = self.ders(t);
+        let (a, b) = self.ders2(t);
         [x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]
     }
     /// Ruling direction `r(t) = (1, −u₁', u₁ − t u₁')`; never parallel to `x = 0`.
     pub fn ruling_direction(&self, t: f64) -> [f64; 3] {
-        let (_, b) = self.ders(t);
+        let (_, b) = self.ders2(t);
         [1.0, -b[1], b[0] - t * b[1]]
     }
     /// Unit normal of the tangent plane, `∝ (u₁, t, −1)`.
     pub fn normal(&self, t: f64) -> [f64; 3] {
-        let (_, b) = self.ders(t);
+        let (_, b) = self.ders2(t);
         let n = [b[0], t, -1.0];
         let l = super::norm3(&n);
         [n[0] / l, n[1] / l, n[2] / l]

@@ -284,8 +284,8 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
             w /= 1.0 + pd.plane[1] * pd.plane[1] + pd.t * pd.t;
         }
         let m = pd.metric.block_1x();
-        let (first, b) = space.basis_ders(pd.t, 0);
-        let nb = &b[0];
+        let (first, b) = space.basis_ders2(pd.t, 0);
+        let nb = &b[0][..=k];
         let mv = [m[0][0] * pd.plane[0] + m[0][1] * pd.plane[1], m[1][0] * pd.plane[0] + m[1][1] * pd.plane[1]];
         for (jj, nj) in nb.iter().enumerate() {
             let j = first + jj;
@@ -313,8 +313,8 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
         }
         let w = gd.weight;
         let m = gd.moments;
-        let (first, b) = space.basis_ders(gd.t, 1);
-        let nb = &b[1];
+        let (first, b) = space.basis_ders2(gd.t, 1);
+        let nb = &b[1][..=k];
         let mv = [m[0][0] * gd.line[0] + m[0][1] * gd.line[1], m[1][0] * gd.line[0] + m[1][1] * gd.line[1]];
         for (jj, nj) in nb.iter().enumerate() {
             let j = first + jj;
@@ -341,7 +341,7 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
         }
         space.check_param(pd.t)?;
         let t = pd.t.clamp(space.domain().0, space.domain().1);
-        let (first, b) = space.basis_ders(t, 1);
+        let (first, b) = space.basis_ders2(t, 1);
         let p1 = pd.p[0];
         // residual rows: value row (N_j, N_j p1) target p3 − t p2; derivative row (N'_j, N'_j p1) target −p2
         for (row, target, w) in [(&b[0], pd.p[2] - t * pd.p[1], pd.w_plane), (&b[1], -pd.p[1], pd.w_generator)] {
@@ -385,7 +385,7 @@ pub fn add_smoothing(a: &mut BandedSym, space: &SplineSpace, lam: f64) {
         let (t0, t1) = (space.knots()[i], space.knots()[i + 1]);
         for (x, wq) in xg.iter().zip(&wg) {
             let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
-            let (first, b) = space.basis_ders(t, 2);
+            let (first, b) = space.basis_ders2(t, 2);
             let w = lam * wq * 0.5 * (t1 - t0);
             for jj in 0..=k {
                 for ll in 0..=jj {
@@ -458,7 +458,7 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
 pub fn objective(surf: &DevelopableType3, data: &FitData, sin2_weights: bool, smoothing: f64) -> f64 {
     let mut f = 0.0;
     for pd in &data.planes {
-        let (a, b) = surf.ders(pd.t);
+        let (a, b) = surf.ders2(pd.t);
         let mut w = pd.weight;
         if sin2_weights {
             w /= 1.0 + pd.plane[1] * pd.plane[1] + pd.t * pd.t;
@@ -466,13 +466,13 @@ pub fn objective(surf: &DevelopableType3, data: &FitData, sin2_weights: bool, sm
         f += w * pd.metric.distance2([a[0], b[0], 0.0], [pd.plane[0], pd.plane[1], 0.0]);
     }
     for gd in &data.generators {
-        let (a, b) = surf.ders(gd.t);
+        let (a, b) = surf.ders2(gd.t);
         let d = [gd.line[0] - a[1], gd.line[1] - b[1]];
         let m = gd.moments;
         f += gd.weight * (d[0] * d[0] * m[0][0] + 2.0 * d[0] * d[1] * m[0][1] + d[1] * d[1] * m[1][1]);
     }
     for pd in &data.points {
-        let (a, b) = surf.ders(pd.t);
+        let (a, b) = surf.ders2(pd.t);
         let rp = pd.p[2] - a[0] - b[0] * pd.p[0] - pd.t * pd.p[1];
         let rg = a[1] + b[1] * pd.p[0] + pd.p[1];
         f += pd.w_plane * rp * rp + pd.w_generator * rg * rg;
@@ -484,7 +484,7 @@ pub fn objective(surf: &DevelopableType3, data: &FitData, sin2_weights: bool, sm
             let (t0, t1) = (sp.knots()[i], sp.knots()[i + 1]);
             for (x, wq) in xg.iter().zip(&wg) {
                 let t = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x;
-                let (a, b) = surf.ders(t);
+                let (a, b) = surf.ders2(t);
                 f += smoothing * wq * 0.5 * (t1 - t0) * (a[2] * a[2] + b[2] * b[2]);
             }
         }
@@ -546,7 +546,7 @@ pub fn fit_type3_in(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> R
         .planes
         .iter()
         .map(|pd| {
-            let (a, b) = surf.ders(pd.t);
+            let (a, b) = surf.ders2(pd.t);
             let d = pd.metric.distance2([a[0], b[0], pd.t], [pd.plane[0], pd.plane[1], pd.t]);
             (d / pd.metric.mass().max(1e-300)).sqrt()
         })

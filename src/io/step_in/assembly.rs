@@ -521,8 +521,6 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         return Err(format!("assembly structure is cyclic: every representation is a component of another (e.g. via {})", rd.describe(l.via)));
     }
 
-    let mut instances: Vec<Instance> = Vec::new();
-    let mut emitted: std::collections::HashSet<u64> = std::collections::HashSet::new();
     struct Walk<'w> {
         groups: &'w BTreeMap<u64, Vec<u64>>,
         reps: &'w BTreeMap<u64, Rep>,
@@ -533,16 +531,13 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         max_depth: usize,
         max_instances: usize,
     }
-    fn walk(
-        w: &Walk,
-        rd: &Reader,
-        g: u64,
-        t: Affine,
-        path: &mut Vec<u64>,
-        out: &mut Vec<Instance>,
-        emitted: &mut std::collections::HashSet<u64>,
-        visited: &mut std::collections::HashSet<u64>,
-    ) -> R<()> {
+    #[derive(Default)]
+    struct Acc {
+        out: Vec<Instance>,
+        emitted: std::collections::HashSet<u64>,
+        visited: std::collections::HashSet<u64>,
+    }
+    fn walk(w: &Walk, rd: &Reader, g: u64, t: Affine, path: &mut Vec<u64>, acc: &mut Acc) -> R<()> {
         if path.contains(&g) {
             let chain: Vec<String> = path.iter().chain(std::iter::once(&g)).map(|x| format!("#{x}")).collect();
             return Err(format!("assembly cycle: representation {} contains itself ({})", rd.describe(g), chain.join(" → ")));
@@ -551,7 +546,7 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
             return Err(format!("assembly nested deeper than the limit of {} levels at {}", w.max_depth, rd.describe(g)));
         }
         path.push(g);
-        visited.insert(g);
+        acc.visited.insert(g);
         if let Some(rs) = w.groups.get(&g) {
             for &r in rs {
                 let Some(rep) = w.reps.get(&r) else { continue };
@@ -565,24 +560,24 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
                     if !is_solid || rd.file.entities.get(&it).is_some_and(|e| e.complex) {
                         continue;
                     }
-                    if out.len() >= w.max_instances {
+                    if acc.out.len() >= w.max_instances {
                         return Err(format!("the assembly expands to more than {} solid occurrences", w.max_instances));
                     }
                     let chain: Vec<String> = path.iter().map(|x| format!("#{x}")).collect();
-                    out.push(Instance {
+                    acc.out.push(Instance {
                         solid: it,
                         world: t.then_after(&Affine::scaling(k)),
                         angle_factor: af.unwrap_or(1.0),
                         path: format!("{} in representation #{r} (assembly path {})", rd.describe(it), chain.join(" → ")),
                     });
-                    emitted.insert(it);
+                    acc.emitted.insert(it);
                 }
             }
         }
         if let Some(ch) = w.children.get(&g) {
             for &li in ch {
                 let l = &w.links[li];
-                walk(w, rd, l.child, t.then_after(&l.t), path, out, emitted, visited)?;
+                walk(w, rd, l.child, t.then_after(&l.t), path, acc)?;
             }
         }
         path.pop();
@@ -598,11 +593,12 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         max_depth: rd.limits.max_reference_depth,
         max_instances: rd.limits.max_entities,
     };
-    let mut visited: std::collections::HashSet<u64> = std::collections::HashSet::new();
+    let mut acc = Acc::default();
     for &g in &roots {
         let mut path = Vec::new();
-        walk(&w, rd, g, Affine::identity(), &mut path, &mut instances, &mut emitted, &mut visited)?;
+        walk(&w, rd, g, Affine::identity(), &mut path, &mut acc)?;
     }
+    let Acc { out: mut instances, emitted, visited } = acc;
     // groups never reached lie on (or below) a cycle of components
     for l in &links {
         if !visited.contains(&l.child) {

@@ -476,10 +476,12 @@ impl<'a> Reader<'a> {
             ("KNOTS", Some((k, at))) => {
                 let mults = k.ints(at, "knot_multiplicities")?;
                 let vals = k.reals(at + 1, "knots")?;
-                expand_knots(&mults, &vals).ok_or_else(|| format!("{desc}: knot multiplicities and knots do not match or are not sorted"))?
+                expand_knots(&mults, &vals, n + p + 1).ok_or_else(|| {
+                    format!("{desc}: the knots do not fit {n} control points of degree {p} (multiplicities must sum to {}, knots be sorted)", n + p + 1)
+                })?
             }
             ("BEZIER", _) => {
-                if (n - 1) % p != 0 {
+                if !(n - 1).is_multiple_of(p) {
                     return Err(format!("{desc}: Bezier control point count {n} does not fit degree {p}"));
                 }
                 let segs = (n - 1) / p;
@@ -577,7 +579,11 @@ impl<'a> Reader<'a> {
             "OFFSET_SURFACE" => {
                 let base = self.surface(a.reference(1, "basis_surface")?, id)?;
                 let dist = a.real(2, "distance")?;
-                Ok(Surface::Offset { base: Box::new(base), dist })
+                // an offset of an offset is one offset by the summed distance
+                Ok(match base {
+                    Surface::Offset { base: inner, dist: d0 } => Surface::Offset { base: inner, dist: d0 + dist },
+                    other => Surface::Offset { base: Box::new(other), dist },
+                })
             }
             "RECTANGULAR_TRIMMED_SURFACE" => self.surface(a.reference(1, "basis_surface")?, id),
             "B_SPLINE_SURFACE_WITH_KNOTS" | "BEZIER_SURFACE" | "UNIFORM_SURFACE" | "QUASI_UNIFORM_SURFACE" => {
@@ -630,8 +636,12 @@ impl<'a> Reader<'a> {
                 let vm = k.ints(at + 1, "v_multiplicities")?;
                 let uk = k.reals(at + 2, "u_knots")?;
                 let vk = k.reals(at + 3, "v_knots")?;
-                let ku = expand_knots(&um, &uk).ok_or_else(|| format!("{desc}: u knots and multiplicities do not match or are not sorted"))?;
-                let kv = expand_knots(&vm, &vk).ok_or_else(|| format!("{desc}: v knots and multiplicities do not match or are not sorted"))?;
+                let ku = expand_knots(&um, &uk, nu + pu + 1).ok_or_else(|| {
+                    format!("{desc}: the u knots do not fit {nu} control points of degree {pu} (multiplicities must sum to {}, knots be sorted)", nu + pu + 1)
+                })?;
+                let kv = expand_knots(&vm, &vk, nv + pv + 1).ok_or_else(|| {
+                    format!("{desc}: the v knots do not fit {nv} control points of degree {pv} (multiplicities must sum to {}, knots be sorted)", nv + pv + 1)
+                })?;
                 (ku, kv)
             }
             (k, _) => (self.knot_vector(&desc, k, None, pu, nu)?, self.knot_vector(&desc, k, None, pv, nv)?),

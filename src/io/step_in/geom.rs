@@ -176,19 +176,26 @@ fn basis_d1(k: &[f64], p: usize, span: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
     (n, d)
 }
 
-/// Expands STEP (multiplicities, knots) into a full knot vector.
-pub(crate) fn expand_knots(mults: &[i64], knots: &[f64]) -> Option<Vec<f64>> {
+/// Expands STEP (multiplicities, knots) into a full knot vector of `expected` knots
+/// (`None` when the lists do not match, are not sorted, or sum to another length —
+/// checked before anything is allocated).
+pub(crate) fn expand_knots(mults: &[i64], knots: &[f64], expected: usize) -> Option<Vec<f64>> {
     if mults.len() != knots.len() {
         return None;
     }
-    let mut out = Vec::new();
+    let mut total: usize = 0;
+    for &m in mults {
+        total = total.checked_add(usize::try_from(m).ok()?)?;
+    }
+    if total != expected {
+        return None;
+    }
+    let mut out = Vec::with_capacity(total);
     for (&m, &k) in mults.iter().zip(knots) {
-        if !(0..=1_000_000).contains(&m) || !k.is_finite() {
+        if !k.is_finite() {
             return None;
         }
-        for _ in 0..m {
-            out.push(k);
-        }
+        out.extend(std::iter::repeat_n(k, m as usize));
     }
     if out.windows(2).any(|w| w[1] < w[0]) {
         return None;

@@ -78,11 +78,20 @@ pub struct StepLimits {
     /// Longest chain of references followed by a recursive conversion (curve of a
     /// curve, offset of an offset, unit of a unit, assembly levels). Default 64.
     pub max_reference_depth: usize,
+    /// Largest total number of samples over all faces of the model (each part
+    /// occurrence counted). Default 100 million.
+    pub max_samples: usize,
 }
 
 impl Default for StepLimits {
     fn default() -> Self {
-        StepLimits { max_file_bytes: 1 << 30, max_entities: 20_000_000, max_nesting: 32, max_reference_depth: 64 }
+        StepLimits {
+            max_file_bytes: 1 << 30,
+            max_entities: 20_000_000,
+            max_nesting: 32,
+            max_reference_depth: 64,
+            max_samples: 100_000_000,
+        }
     }
 }
 
@@ -229,13 +238,14 @@ pub struct FaceSamples {
 }
 
 impl FaceSamples {
-    /// Total area of the triangles.
+    /// Total area of the triangles (triangles with out-of-range indices are ignored).
     pub fn area(&self) -> f64 {
         self.triangles
             .iter()
-            .map(|t| {
-                let (a, b, c) = (self.points[t[0] as usize], self.points[t[1] as usize], self.points[t[2] as usize]);
-                0.5 * geom::norm(geom::cross(geom::sub(b, a), geom::sub(c, a)))
+            .filter_map(|t| {
+                let p = |k: u32| self.points.get(k as usize).copied();
+                let (a, b, c) = (p(t[0])?, p(t[1])?, p(t[2])?);
+                Some(0.5 * geom::norm(geom::cross(geom::sub(b, a), geom::sub(c, a))))
             })
             .sum()
     }
@@ -449,6 +459,7 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
     let mut poor: Vec<(String, f64)> = Vec::new();
     let mut kinds: std::collections::BTreeMap<&'static str, usize> = std::collections::BTreeMap::new();
     let multi = st.instances.len() > 1;
+    let mut total_samples = 0usize;
     for (si, inst) in st.instances.iter().enumerate() {
         rd.angle_factor.set(inst.angle_factor);
         let key = (inst.solid, inst.angle_factor.to_bits());
@@ -475,6 +486,15 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
         };
         if multi {
             notes.push(format!("solid {si}: {}", inst.path));
+        }
+        let in_occurrence: usize = lf.iter().map(|f| f.samples.points.len()).sum();
+        total_samples = total_samples.saturating_add(in_occurrence);
+        if total_samples > opts.limits.max_samples {
+            return Err(format!(
+                "the model needs more than the limit of {} samples (at solid occurrence {si}, {}); lower samples_per_face",
+                opts.limits.max_samples,
+                rd.describe(inst.solid)
+            ));
         }
         let w = inst.world;
         let flip = w.det() < 0.0;

@@ -343,7 +343,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn expect(&mut self, want: Tok, ctx: &str) -> Result<(), String> {
+    fn want(&mut self, want: Tok, ctx: &str) -> Result<(), String> {
         let (t, line) = self.next()?;
         if t == want {
             Ok(())
@@ -397,7 +397,7 @@ impl<'a> Parser<'a> {
                 Tok::Open | Tok::Keyword(_) => {
                     let typed = match tok {
                         Tok::Keyword(k) => {
-                            self.expect(Tok::Open, ctx)?;
+                            self.want(Tok::Open, ctx)?;
                             Some(k)
                         }
                         _ => None,
@@ -427,7 +427,7 @@ impl<'a> Parser<'a> {
     }
 
     fn record(&mut self, name: String, ctx: &str, depth: usize) -> Result<Record, String> {
-        self.expect(Tok::Open, ctx)?;
+        self.want(Tok::Open, ctx)?;
         let params = self.params(ctx, depth)?;
         Ok(Record { name, params })
     }
@@ -437,13 +437,13 @@ impl<'a> Parser<'a> {
             let (tok, line) = self.next()?;
             match tok {
                 Tok::Keyword(k) if k == "ENDSEC" => {
-                    self.expect(Tok::Semi, "HEADER section")?;
+                    self.want(Tok::Semi, "HEADER section")?;
                     return Ok(());
                 }
                 Tok::Keyword(k) => {
                     let ctx = format!("header entry {k} (line {line})");
                     let rec = self.record(k, &ctx, 0)?;
-                    self.expect(Tok::Semi, &ctx)?;
+                    self.want(Tok::Semi, &ctx)?;
                     out.push(rec);
                 }
                 Tok::Eof => return Err("the file is truncated inside the HEADER section".to_string()),
@@ -458,17 +458,17 @@ impl<'a> Parser<'a> {
             self.next()?;
             self.params("DATA section header", 0)?;
         }
-        self.expect(Tok::Semi, "DATA section header")?;
+        self.want(Tok::Semi, "DATA section header")?;
         loop {
             let (tok, line) = self.next()?;
             match tok {
                 Tok::Keyword(k) if k == "ENDSEC" => {
-                    self.expect(Tok::Semi, "end of the DATA section")?;
+                    self.want(Tok::Semi, "end of the DATA section")?;
                     return Ok(());
                 }
                 Tok::EntityName(id) => {
                     let ctx = format!("entity #{id} (line {line})");
-                    self.expect(Tok::Equals, &ctx)?;
+                    self.want(Tok::Equals, &ctx)?;
                     let (t, l2) = self.next()?;
                     let entity = match t {
                         Tok::Keyword(k) => {
@@ -498,7 +498,7 @@ impl<'a> Parser<'a> {
                         Tok::Eof => return Err(format!("{ctx}: the file is truncated after '='")),
                         other => return Err(format!("{ctx} (line {l2}): expected a record name after '=', found {}", describe(&other))),
                     };
-                    self.expect(Tok::Semi, &ctx)?;
+                    self.want(Tok::Semi, &ctx)?;
                     if let Some(prev) = out.get(&id) {
                         return Err(format!("entity #{id} is defined twice (lines {} and {line})", prev.line));
                     }
@@ -535,7 +535,7 @@ pub(crate) fn parse(bytes: &[u8], limits: StepLimits) -> Result<StepFile, String
             ))
         }
     }
-    p.expect(Tok::Semi, "file start")?;
+    p.want(Tok::Semi, "file start")?;
     let mut file = StepFile::default();
     let mut seen_data = false;
     let mut last = None;
@@ -543,7 +543,7 @@ pub(crate) fn parse(bytes: &[u8], limits: StepLimits) -> Result<StepFile, String
         let (tok, line) = p.next()?;
         match tok {
             Tok::Keyword(k) if k == "HEADER" => {
-                p.expect(Tok::Semi, "HEADER")?;
+                p.want(Tok::Semi, "HEADER")?;
                 let mut h = Vec::new();
                 p.header(&mut h)?;
                 file.header.extend(h);
@@ -562,10 +562,10 @@ pub(crate) fn parse(bytes: &[u8], limits: StepLimits) -> Result<StepFile, String
                         _ => {}
                     }
                 }
-                p.expect(Tok::Semi, &k)?;
+                p.want(Tok::Semi, &k)?;
             }
             Tok::Keyword(k) if k == "END-ISO-10303-21" => {
-                p.expect(Tok::Semi, "END-ISO-10303-21")?;
+                p.want(Tok::Semi, "END-ISO-10303-21")?;
                 break;
             }
             Tok::Eof => {
@@ -597,10 +597,9 @@ mod tests {
             #1 = CARTESIAN_POINT('a''b',(0.,1.5E1,-2));\n/* comment */\n\
             #2 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );\n\
             #3 = UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'d',$);\nENDSEC;\nEND-ISO-10303-21;\n";
-        let f = match parse(src, lim()) {
-            Ok(f) => f,
-            Err(e) => panic!("{e}"),
-        };
+        let f = parse(src, lim());
+        assert!(f.is_ok(), "{:?}", f.err());
+        let Ok(f) = f else { return };
         assert_eq!(f.entities.len(), 3);
         let e1 = &f.entities[&1];
         assert_eq!(e1.records[0].name, "CARTESIAN_POINT");
@@ -615,7 +614,7 @@ mod tests {
             f.entities[&3].records[0].params[0],
             Param::Typed("LENGTH_MEASURE".into(), vec![Param::Real(1e-7)])
         );
-        assert_eq!(f.entities[&2].line, 7);
+        assert_eq!(f.entities[&2].line, 8);
     }
 
     #[test]

@@ -32,6 +32,11 @@ pub(crate) struct Sampled {
     pub loops_uv: Vec<Vec<[f64; 2]>>,
 }
 
+/// A loop in parameter space with its winding numbers and whether it is an outer bound.
+type UvLoop = (Vec<[f64; 2]>, [i64; 2], bool);
+/// A candidate unwrapping of a loop: vertices, winding numbers, signed area.
+type Candidate = (Vec<[f64; 2]>, [i64; 2], f64);
+
 /// Largest number of grid nodes per face, whatever the requested density.
 const MAX_NODES: usize = 4_000_000;
 
@@ -108,8 +113,8 @@ fn loop_uv(
         }
     }
     let m = decisions.len().min(4);
-    let mut best: Option<(Vec<[f64; 2]>, [i64; 2], f64)> = None;
-    let mut candidates: Vec<(Vec<[f64; 2]>, [i64; 2], f64)> = Vec::new();
+    let mut best: Option<Candidate> = None;
+    let mut candidates: Vec<Candidate> = Vec::new();
     for mask in 0..(1usize << m) {
         // unwrapped coordinate per direction: (values for 0..n, value of the closing copy of point 0)
         let mut coord = [vec![0.0; n], vec![0.0; n]];
@@ -201,7 +206,7 @@ fn loop_uv(
         return Ok((default.0, default.1));
     }
     if let Some(sign) = prefer_sign {
-        let mut pick: Option<&(Vec<[f64; 2]>, [i64; 2], f64)> = None;
+        let mut pick: Option<&Candidate> = None;
         for c in &candidates {
             if c.1 == [0, 0] && c.2 * sign > 0.0 && pick.is_none_or(|b| c.2.abs() > b.2.abs()) {
                 pick = Some(c);
@@ -282,7 +287,7 @@ fn intervals(col: &[f64], b0: f64, b1: f64) -> Vec<(f64, f64)> {
     let m = col.len();
     let mut out = Vec::new();
     for k in 0..=m {
-        if (m - k) % 2 == 0 {
+        if (m - k).is_multiple_of(2) {
             continue;
         }
         let lo = if k == 0 { b0 } else { col[k - 1].max(b0) };
@@ -337,7 +342,8 @@ fn column_positions(t: &Trim, na: usize) -> Vec<f64> {
                 feats.push(a);
             }
         }
-        if feats.len() > 4 * na + 64 {
+        if feats.len() > na {
+            // many straight pieces along the columns: a plain grid is as good
             return cols;
         }
     }
@@ -359,14 +365,14 @@ fn column_positions(t: &Trim, na: usize) -> Vec<f64> {
 /// Sets up the classification for the loops of a face.
 fn build_trim(
     surf: &Surface,
-    loops: &[(Vec<[f64; 2]>, [i64; 2], bool)],
+    loops: &[UvLoop],
     sense: f64,
 ) -> Result<Trim, String> {
     let periods = surf.periods();
     let dom = surf.domain();
     let wrap_u = loops.iter().any(|l| l.1[0] != 0);
     let wrap_v = loops.iter().any(|l| l.1[1] != 0);
-    let nonempty: Vec<&(Vec<[f64; 2]>, [i64; 2], bool)> = loops.iter().filter(|l| l.0.len() >= 2).collect();
+    let nonempty: Vec<&UvLoop> = loops.iter().filter(|l| l.0.len() >= 2).collect();
     if nonempty.is_empty() || (wrap_u && wrap_v) {
         // whole parameter domain (closed surfaces bounded only by vertex loops)
         let [[u0, u1], [v0, v1]] = dom;

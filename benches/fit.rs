@@ -1,0 +1,55 @@
+//! F1 fit cost against the number of given planes (10³, 10⁵, 10⁶): linear growth.
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use torse::fit::{fit_type3, FitData, FitOptions, PlaneDatum, PointDatum};
+use torse::metric::PlaneMetric;
+
+fn planes(m: usize) -> FitData {
+    let metric = PlaneMetric::point_masses(&[[-1.0, 0.0], [1.0, 0.0], [0.0, 1.0]], None);
+    let planes = (0..m)
+        .map(|i| {
+            let t = -0.7 + 1.4 * (i as f64 + 0.5) / m as f64;
+            PlaneDatum { t, plane: [t.acos(), -(1.0 - t * t).sqrt()], metric, weight: 1.0 }
+        })
+        .collect();
+    FitData { planes, ..Default::default() }
+}
+
+fn points(m: usize) -> FitData {
+    let pts = (0..m)
+        .map(|i| {
+            let t = -0.7 + 1.4 * (i as f64 + 0.5) / m as f64;
+            let x = if i % 2 == 0 { -1.0 } else { 1.0 };
+            let w = (1.0 - t * t).sqrt();
+            let (u0, u1, d0, d1) = (t.acos(), -w, -1.0 / w, t / w);
+            PointDatum { p: [x, -(d0 + d1 * x), (u0 - t * d0) + (u1 - t * d1) * x], t, w_plane: 1.0, w_generator: 0.01 }
+        })
+        .collect();
+    FitData { points: pts, ..Default::default() }
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("f1_planes");
+    g.sample_size(10);
+    for m in [1_000usize, 100_000, 1_000_000] {
+        let data = planes(m);
+        let opts = FitOptions::default().with_control_planes(40);
+        g.throughput(Throughput::Elements(m as u64));
+        g.bench_with_input(BenchmarkId::from_parameter(m), &data, |b, d| b.iter(|| fit_type3(d, &opts).map(|r| r.objective)));
+    }
+    g.finish();
+    let mut g = c.benchmark_group("f3_points_solve");
+    g.sample_size(10);
+    for m in [1_000usize, 100_000, 1_000_000] {
+        let data = points(m);
+        let opts = FitOptions::default().with_control_planes(40);
+        let space = torse::fit::choose_space(&data, &opts).expect("space");
+        g.throughput(Throughput::Elements(m as u64));
+        g.bench_with_input(BenchmarkId::from_parameter(m), &data, |b, d| {
+            b.iter(|| torse::fit::assemble(d, &space, &opts).map(|ne| ne.a.solve(&ne.rhs).map(|x| x.1)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
