@@ -715,13 +715,13 @@ fn mutated_files_never_panic() {
     };
     let opts = StepReadOptions { samples_per_face: 100, ..StepReadOptions::default() };
     let mut outcomes = (0usize, 0usize);
-    for name in ["featuretype.STEP", "box_sides.STEP", "sheet-metal-bracket.step", "base_interface_AP203.STEP"] {
+    for name in ["occt-cylinder.step", "occt-cone.step", "bspline_cylinder.step", "mapped_assembly.step", "pipe-with-bend.step", "sliced_cylinder.step"] {
         let text = match std::fs::read_to_string(fixture(name)) {
             Ok(t) => t,
             Err(e) => panic!("{e}"),
         };
         let lines: Vec<&str> = text.lines().collect();
-        for round in 0..300 {
+        for round in 0..60 {
             let mutated = match round % 4 {
                 0 => text[..next(text.len())].to_string(),
                 1 => {

@@ -4,6 +4,7 @@ pub mod atomic;
 pub mod dxf;
 pub mod gltf;
 pub mod limits;
+pub mod mesh_out;
 pub mod obj;
 pub mod step_in;
 pub mod step_out;
