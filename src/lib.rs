@@ -37,6 +37,7 @@ pub mod pattern;
 pub mod metric;
 pub mod mra;
 pub mod patch;
+pub mod pipeline;
 pub mod segment;
 pub mod tolerance;
 

@@ -175,7 +175,15 @@ const ALL_READABLE: &[&str] = &[
     "bspline_cylinder_noseam.step",
     "cone_degrees.step",
     "mapped_assembly.step",
+    "occ_pointed_cone.step",
+    "occ_hemisphere.step",
+    "occ_sphere_lune.step",
+    "occ_extrusion.step",
+    "occ_revolution.step",
 ];
+
+/// Fixtures that are single open faces (no enclosed volume).
+const OPEN_FACES: &[&str] = &["occ_extrusion.step", "occ_revolution.step"];
 
 #[test]
 fn every_fixture_is_consistent_and_outward() {
@@ -184,7 +192,9 @@ fn every_fixture_is_consistent_and_outward() {
         check_consistency(name, &m);
         let solids = m.faces.iter().map(|f| f.solid).max().map_or(0, |s| s + 1);
         for s in 0..solids {
-            assert!(signed_volume(&m, s) > 0.0, "{name}: solid {s} is not oriented outwards");
+            if !OPEN_FACES.contains(name) {
+                assert!(signed_volume(&m, s) > 0.0, "{name}: solid {s} is not oriented outwards");
+            }
         }
         assert!(m.notes.iter().any(|n| n.contains("sampling: the triangles cover")), "{name}: no coverage note");
     }
@@ -755,4 +765,53 @@ fn mutated_files_never_panic() {
         }
     }
     assert!(outcomes.0 > 0 && outcomes.1 > 0, "{outcomes:?}");
+}
+
+
+/// Singular points: a cone apex and sphere poles reached by seam edges, as
+/// OpenCASCADE writes them. Areas below the exact value by at most the grid's loss.
+#[test]
+fn apex_and_poles() {
+    let m = read("occ_pointed_cone.step");
+    assert_eq!(m.faces.len(), 2);
+    let Some(cone) = m.faces.iter().find(|f| matches!(f.kind, SurfaceKind::Cone { .. })) else { panic!("no cone") };
+    let SurfaceKind::Cone { radius, semi_angle, .. } = cone.kind else { unreachable!() };
+    assert!((radius - 2.0).abs() < 1e-12 && (semi_angle - 0.4f64.atan()).abs() < 1e-9);
+    let exact = PI * 2.0 * 29.0f64.sqrt();
+    let a = cone.samples.area();
+    assert!(a < exact && a > 0.995 * exact, "cone area {a} vs {exact}");
+
+    let m = read("occ_hemisphere.step");
+    let Some(cap) = m.faces.iter().find(|f| matches!(f.kind, SurfaceKind::Sphere { .. })) else { panic!("no sphere") };
+    let exact = 2.0 * PI * 25.0;
+    let a = cap.samples.area();
+    assert!(a < exact && a > 0.995 * exact, "hemisphere area {a} vs {exact}");
+    assert!(cap.samples.points.iter().all(|p| p[2] >= -1e-9), "samples below the equator");
+
+    // a lune through both poles: a quarter of the sphere, not three quarters
+    let m = read("occ_sphere_lune.step");
+    assert_eq!(m.faces.len(), 3);
+    let Some(lune) = m.faces.iter().find(|f| matches!(f.kind, SurfaceKind::Sphere { .. })) else { panic!("no sphere") };
+    let exact = PI * 25.0;
+    let a = lune.samples.area();
+    assert!(a < exact && a > 0.99 * exact, "lune area {a} vs {exact}");
+}
+
+#[test]
+fn swept_surfaces() {
+    // OpenCASCADE: 13.547884 and 43.215711
+    let m = read("occ_extrusion.step");
+    assert_eq!(m.faces.len(), 1);
+    let SurfaceKind::LinearExtrusion { direction } = m.faces[0].kind else { panic!("{:?}", m.faces[0].kind) };
+    assert!((direction[2].abs() - 1.0).abs() < 1e-12);
+    for n in &m.faces[0].samples.normals {
+        assert!(n[2].abs() < 1e-9, "an extrusion along z has horizontal normals: {n:?}");
+    }
+    let a = m.faces[0].samples.area();
+    assert!(a < 13.547884 * (1.0 + 1e-6) && a > 0.995 * 13.547884, "extrusion area {a}");
+    let m = read("occ_revolution.step");
+    assert_eq!(m.faces.len(), 1);
+    assert_eq!(m.faces[0].kind, SurfaceKind::Other("SURFACE_OF_REVOLUTION".to_string()));
+    let a = m.faces[0].samples.area();
+    assert!(a < 43.215711 * (1.0 + 1e-6) && a > 0.995 * 43.215711, "revolution area {a}");
 }

@@ -82,20 +82,23 @@ pub trait PlaneCurve {
 }
 
 /// Dot product in R³.
-pub(crate) fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+pub fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 /// Cross product in R³.
-pub(crate) fn cross3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+pub fn cross3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
-pub(crate) fn norm3(a: &[f64; 3]) -> f64 {
+/// Euclidean length in R³.
+pub fn norm3(a: &[f64; 3]) -> f64 {
     dot3(a, a).sqrt()
 }
-pub(crate) fn sub3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+/// Difference `a − b` in R³.
+pub fn sub3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
-pub(crate) fn scale3(a: &[f64; 3], s: f64) -> [f64; 3] {
+/// `s·a` in R³.
+pub fn scale3(a: &[f64; 3], s: f64) -> [f64; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 fn det3(m: [[f64; 3]; 3]) -> f64 {

@@ -10,15 +10,17 @@
 //! # How it differs from `truck-stepio`
 //! The file is parsed and walked here, not through `truck_stepio::r#in::Table`, because
 //! truck-stepio 0.3 (on ruststep 0.4), on the files in `fixtures/step/`:
-//! * drops an entity it cannot convert and still returns `Ok`: a face on an
-//!   `OFFSET_SURFACE` (not in its surface table) disappears from the shell, and an
-//!   `AXIS2_PLACEMENT_3D('$', …)` or `TRIMMED_CURVE($, …)` with an unset name makes
-//!   the edges built on it vanish (only a line on stderr);
+//! * drops an entity it cannot convert and still returns `Ok` (with a line on
+//!   stderr): a face on an `OFFSET_SURFACE` (not in its surface table) disappears
+//!   from its shell; edges built on an `AXIS2_PLACEMENT_3D($, …)` or a
+//!   `TRIMMED_CURVE($, …)` with an unset name vanish (Rhino files), and so do the
+//!   seam edges of OpenCASCADE sphere faces ("the point is not on surface");
 //! * ignores assembly placements, so every part of an assembly lands at the origin;
 //! * ignores the representation context's length unit;
-//! * cannot tokenize a header with a nested description list
-//!   (`FILE_DESCRIPTION((('…')),'2;1')`, zoo.dev/KittyCAD files);
-//! * resolves references by recursion, so a reference cycle overflows the stack.
+//! * cannot tokenize an empty list, so a file with `PRODUCT('…','…',$,())`
+//!   (zoo.dev/KittyCAD exports) is rejected as a whole;
+//! * resolves references by recursion, so a reference cycle (two `SURFACE_CURVE`s
+//!   naming each other) overflows the stack and aborts the process.
 //!
 //! Here every face referenced by a shell is either returned or reported: an entity
 //! that cannot be converted is an [`Error::Input`] naming the face and the entity
@@ -484,8 +486,10 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
                 rc
             }
         };
-        if multi {
+        if multi && si < 100 {
             notes.push(format!("solid {si}: {}", inst.path));
+        } else if multi && si == 100 {
+            notes.push(format!("… and {} more solid occurrences", st.instances.len() - 100));
         }
         let in_occurrence: usize = lf.iter().map(|f| f.samples.points.len()).sum();
         total_samples = total_samples.saturating_add(in_occurrence);

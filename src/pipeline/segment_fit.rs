@@ -1,0 +1,251 @@
+//! Fitting one developable segment given as world-space samples with normals:
+//! choose its frame, express the data in type-(3) form, fit to a tolerance, and
+//! map the segment's boundary onto the fitted surface (the trim).
+use crate::dual::{cross3, dot3, norm3, DevelopableType3};
+use crate::error::{Error, Result};
+use crate::fit::{fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing};
+use crate::patch::RuledPatch;
+
+/// A rigid frame: `local = R (p − origin)` with the rows of `R` the axes `ex, ey, ez`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct LocalFrame {
+    /// origin (world)
+    pub origin: [f64; 3],
+    /// rows ex, ey, ez (orthonormal, right-handed)
+    pub axes: [[f64; 3]; 3],
+}
+
+impl LocalFrame {
+    /// World point to local coordinates.
+    pub fn to_local(&self, p: &[f64; 3]) -> [f64; 3] {
+        let d = [p[0] - self.origin[0], p[1] - self.origin[1], p[2] - self.origin[2]];
+        [dot3(&self.axes[0], &d), dot3(&self.axes[1], &d), dot3(&self.axes[2], &d)]
+    }
+    /// World direction to local.
+    pub fn dir_to_local(&self, v: &[f64; 3]) -> [f64; 3] {
+        [dot3(&self.axes[0], v), dot3(&self.axes[1], v), dot3(&self.axes[2], v)]
+    }
+    /// Local point to world.
+    pub fn to_world(&self, p: &[f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|i| self.origin[i] + self.axes[0][i] * p[0] + self.axes[1][i] * p[1] + self.axes[2][i] * p[2])
+    }
+    /// The rotation `Rᵀ` (local → world) as a matrix, for [`RuledPatch::transformed`].
+    pub fn rotation_to_world(&self) -> [[f64; 3]; 3] {
+        [0, 1, 2].map(|i| [self.axes[0][i], self.axes[1][i], self.axes[2][i]])
+    }
+
+    /// The frame of MATH.md §7 from unit normals: `ez` maximises `Σ (nᵢ·e)²`
+    /// (principal eigenvector of `Σ nᵢnᵢᵀ`), `ey` is the direction in which the
+    /// normals turn (principal direction of their components ⟂ `ez`), `ex = ey × ez`
+    /// lies along the rulings. Normals are flipped to `n·ez > 0` first.
+    ///
+    /// # Errors
+    /// [`Error::Geometry`] for no normals or normals that do not turn (a plane).
+    pub fn from_normals(points: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<LocalFrame> {
+        if normals.is_empty() {
+            return Err(Error::Geometry("no samples".into()));
+        }
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        for n in normals {
+            let v = nalgebra::Vector3::new(n[0], n[1], n[2]);
+            m += v * v.transpose();
+        }
+        let eig = m.symmetric_eigen();
+        let imax = (0..3).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(0);
+        let e = eig.eigenvectors.column(imax);
+        let mut ez = [e[0], e[1], e[2]];
+        // orient ez with the majority of the normals
+        let s: f64 = normals.iter().map(|n| dot3(n, &ez)).sum();
+        if s < 0.0 {
+            ez = ez.map(|v| -v);
+        }
+        // spread of the normals' tangential parts
+        let mut c = nalgebra::Matrix3::<f64>::zeros();
+        for n in normals {
+            let d = dot3(n, &ez);
+            let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
+            let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
+            c += v * v.transpose();
+        }
+        let ce = c.symmetric_eigen();
+        let jmax = (0..3).max_by(|&a, &b| ce.eigenvalues[a].total_cmp(&ce.eigenvalues[b])).unwrap_or(0);
+        if ce.eigenvalues[jmax] <= 1e-20 * normals.len() as f64 {
+            return Err(Error::Geometry("the normals do not turn: the samples are planar".into()));
+        }
+        let v = ce.eigenvectors.column(jmax);
+        let mut ey = [v[0], v[1], v[2]];
+        let d = dot3(&ey, &ez);
+        ey = [ey[0] - d * ez[0], ey[1] - d * ez[1], ey[2] - d * ez[2]];
+        let l = norm3(&ey);
+        ey = ey.map(|x| x / l);
+        let ex = cross3(&ey, &ez);
+        let n = points.len().max(1) as f64;
+        let origin = points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
+        Ok(LocalFrame { origin, axes: [ex, ey, ez] })
+    }
+}
+
+/// Options for fitting one segment.
+#[derive(Clone, Debug)]
+pub struct SegmentFitOptions {
+    /// spline degree (default 3)
+    pub degree: usize,
+    /// required max point-to-surface distance (model units)
+    pub tolerance: f64,
+    /// largest number of control planes to try
+    pub max_control_planes: usize,
+    /// half-angle γ₀ of the normal cone around the frame's z axis (radians)
+    pub max_normal_angle: f64,
+    /// weight of the generator residual relative to the plane residual (≈ 0.01:
+    /// the generator residual follows normal error fully)
+    pub generator_weight: f64,
+    /// parameter-correction passes (each sample's t replaced by its foot parameter)
+    pub correction_passes: usize,
+}
+
+impl Default for SegmentFitOptions {
+    fn default() -> Self {
+        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3 }
+    }
+}
+
+/// One fitted segment.
+#[derive(Clone, Debug)]
+pub struct FittedSegment {
+    /// the segment's frame
+    pub frame: LocalFrame,
+    /// the fit (surface in the local frame, deviations in model units)
+    pub fit: FitReport,
+    /// the slab `x ∈ [a, b]` (local) covered by the data
+    pub slab: (f64, f64),
+    /// the exact (1,k) patch of the slab, in world coordinates
+    pub patch_world: RuledPatch,
+    /// the boundary loops mapped to the patch's `(s, t)` parameters
+    pub trim_st: Vec<Vec<[f64; 2]>>,
+    /// the boundary loops in the surface's `(t, x)` parameters (for the development)
+    pub trim_tx: Vec<Vec<[f64; 2]>>,
+}
+
+impl FittedSegment {
+    /// The fitted surface (local frame).
+    pub fn surface(&self) -> &DevelopableType3 {
+        &self.fit.surface
+    }
+    /// Deviation statistics of the data from the surface (model units).
+    pub fn deviation(&self) -> DeviationStats {
+        self.fit.deviation
+    }
+}
+
+/// Fits a developable to world-space samples with unit normals, optional per-sample
+/// weights (e.g. vertex areas), and boundary loops given as indices into `points`.
+///
+/// # Errors
+/// [`Error::Geometry`] when the normals leave the cone of half-angle γ₀ (the caller
+/// must segment first); [`Error::NotDevelopable`] when the tolerance cannot be met;
+/// fit errors.
+pub fn fit_segment(
+    points: &[[f64; 3]],
+    normals: &[[f64; 3]],
+    weights: Option<&[f64]>,
+    boundary: &[Vec<usize>],
+    opts: &SegmentFitOptions,
+) -> Result<FittedSegment> {
+    if points.len() != normals.len() {
+        return Err(Error::DimensionMismatch { what: "normals", expected: points.len(), got: normals.len() });
+    }
+    if points.iter().chain(normals).flatten().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite("segment samples".into()));
+    }
+    let frame = LocalFrame::from_normals(points, normals)?;
+    let cos_max = opts.max_normal_angle.cos();
+    let mean_w = weights.map_or(1.0, |w| w.iter().sum::<f64>() / w.len().max(1) as f64);
+    let mut data = FitData::default();
+    for (i, (p, n)) in points.iter().zip(normals).enumerate() {
+        let mut nl = frame.dir_to_local(n);
+        if nl[2] < 0.0 {
+            nl = nl.map(|v| -v);
+        }
+        if nl[2] < cos_max {
+            return Err(Error::Geometry(format!(
+                "sample {i}: its normal is {:.1}° from the segment's axis (limit {:.1}°); segment the input first",
+                nl[2].clamp(-1.0, 1.0).acos().to_degrees(),
+                opts.max_normal_angle.to_degrees()
+            )));
+        }
+        // tangent plane z = u0 + u1 x + t y has normal ∝ (u1, t, −1), so t = −n_y/n_z
+        // (either orientation of n)
+        let t = -nl[1] / nl[2];
+        let w = weights.map_or(1.0, |w| w[i] / mean_w);
+        data.points.push(PointDatum { p: frame.to_local(p), t, w_plane: w, w_generator: opts.generator_weight * w });
+    }
+    let base = FitOptions {
+        degree: opts.degree,
+        control_planes: opts.degree + 2,
+        knots: KnotPlacement::Uniform,
+        smoothing: Smoothing::Auto,
+        correction_passes: opts.correction_passes,
+        ..FitOptions::default()
+    };
+    let fit = fit_type3_adaptive(&data, &AdaptiveOptions { base, tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
+    let (a, b) = fit.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
+    if !(b > a) {
+        return Err(Error::Geometry("the samples have no extent along the rulings".into()));
+    }
+    let local_patch = fit.surface.to_patch(a, b)?;
+    let patch_world = local_patch.transformed(&frame.rotation_to_world(), &frame.origin);
+    let (t0, t1) = fit.surface.space().domain();
+    let mut trim_st = Vec::new();
+    let mut trim_tx = Vec::new();
+    for lp in boundary {
+        let mut st = Vec::with_capacity(lp.len());
+        let mut tx = Vec::with_capacity(lp.len());
+        for &i in lp {
+            let Some(pd) = fit.points.get(i) else {
+                return Err(Error::DimensionMismatch { what: "boundary index", expected: points.len(), got: i });
+            };
+            let (t, _) = foot_point(&fit.surface, &pd.p, pd.t);
+            let t = t.clamp(t0, t1);
+            let x = pd.p[0];
+            st.push([((x - a) / (b - a)).clamp(0.0, 1.0), t]);
+            tx.push([t, x]);
+        }
+        trim_st.push(st);
+        trim_tx.push(tx);
+    }
+    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cone_samples_fit_within_tolerance_in_any_placement() {
+        // a cone (apex at origin, axis x, half-angle 20°), rotated and moved
+        let (rot, off) = ([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [5.0, -3.0, 12.0]);
+        let place = |p: [f64; 3]| [0, 1, 2].map(|i| off[i] + (0..3).map(|j| rot[i][j] * p[j]).sum::<f64>());
+        let (mut pts, mut nrm) = (Vec::new(), Vec::new());
+        let th = 20f64.to_radians();
+        for i in 0..=20 {
+            for j in 0..=40 {
+                let x = 40.0 + 60.0 * i as f64 / 20.0;
+                let phi = 0.2 + 2.2 * j as f64 / 40.0;
+                let r = x * th.tan();
+                pts.push(place([x, r * phi.cos(), r * phi.sin()]));
+                let n = [-th.sin(), th.cos() * phi.cos(), th.cos() * phi.sin()];
+                nrm.push([0, 1, 2].map(|i| (0..3).map(|j| rot[i][j] * n[j]).sum::<f64>()));
+            }
+        }
+        let boundary = vec![(0..=40).chain((1..=20).map(|i| i * 41 + 40)).collect::<Vec<usize>>()];
+        let seg = fit_segment(&pts, &nrm, None, &boundary, &SegmentFitOptions { tolerance: 1e-4, ..Default::default() }).unwrap();
+        assert!(seg.deviation().max <= 1e-4, "{:?}", seg.deviation());
+        // the world patch passes through the samples
+        for (p, _) in pts.iter().zip(&nrm).step_by(37) {
+            let l = seg.frame.to_local(p);
+            let (t, d) = foot_point(seg.surface(), &l, 0.0);
+            assert!(d < 1e-4, "{t} {d}");
+        }
+        assert!(seg.trim_st[0].iter().all(|st| (0.0..=1.0).contains(&st[0])));
+    }
+}
