@@ -18,6 +18,20 @@ enum Command {
         #[arg(short, long, default_value = "torse-demo")]
         output: PathBuf,
     },
+    /// Fit developable patches to a mesh or CAD file and write surface, development and report.
+    Fit {
+        /// input file (.obj, .gltf, .glb, .step, .stp)
+        input: PathBuf,
+        /// output folder
+        #[arg(short, long)]
+        output: PathBuf,
+        /// spline degree
+        #[arg(long, default_value_t = 3)]
+        degree: usize,
+        /// largest allowed point-to-surface distance, in model units (default 1e-3 of the bounding-box diagonal)
+        #[arg(long)]
+        tolerance: Option<f64>,
+    },
 }
 
 fn main() {
@@ -33,6 +47,22 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo { output } => {
             let summary = torse::demo::run(&output)?;
             print!("{summary}");
+            Ok(())
+        }
+        Command::Fit { input, output, degree, tolerance } => {
+            let opts = torse::pipeline::run::PipelineOptions { degree, tolerance, ..Default::default() };
+            let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
+            println!(
+                "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",
+                r.segments.len(),
+                r.max_deviation,
+                r.rms_deviation,
+                r.tolerance,
+                u = r.units
+            );
+            for f in &r.files {
+                println!("  wrote {}", f.display());
+            }
             Ok(())
         }
     }

@@ -124,6 +124,43 @@ impl RuledPatch {
         }
         (prev, f64::NAN)
     }
+    /// Area of the part of the patch over triangles in its `(s, t)` domain (a trimmed
+    /// face), `∫∫ |S_s × S_t| ds dt` by the 7-point degree-5 rule on each triangle.
+    /// The integrand is smooth, so for triangles small against the patch's curvature
+    /// the error is far below the sampling error of the trim itself.
+    pub fn area_over_triangles(&self, st: &[[f64; 2]], triangles: &[[u32; 3]]) -> f64 {
+        // Dunavant degree-5 rule: barycentric points and weights
+        const A: f64 = 0.059_715_871_789_770;
+        const B: f64 = 0.470_142_064_105_115;
+        const C: f64 = 0.797_426_985_353_087;
+        const D: f64 = 0.101_286_507_323_456;
+        let pts: [([f64; 3], f64); 7] = [
+            ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 0.225),
+            ([A, B, B], 0.132_394_152_788_506),
+            ([B, A, B], 0.132_394_152_788_506),
+            ([B, B, A], 0.132_394_152_788_506),
+            ([C, D, D], 0.125_939_180_544_827),
+            ([D, C, D], 0.125_939_180_544_827),
+            ([D, D, C], 0.125_939_180_544_827),
+        ];
+        let mut total = 0.0;
+        for tri in triangles {
+            let Some(p) = tri.iter().map(|&i| st.get(i as usize).copied()).collect::<Option<Vec<_>>>() else { continue };
+            let jac = ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1])).abs() * 0.5;
+            if jac == 0.0 {
+                continue;
+            }
+            for (b, w) in &pts {
+                let s = b[0] * p[0][0] + b[1] * p[1][0] + b[2] * p[2][0];
+                let t = b[0] * p[0][1] + b[1] * p[1][1] + b[2] * p[2][1];
+                let d = self.derivatives(s, t);
+                let n = cross(&d[1], &d[2]);
+                total += w * jac * dot(&n, &n).sqrt();
+            }
+        }
+        total
+    }
+
     /// The same patch with a knot inserted in the middle of every span (exact).
     pub fn subdivided(&self) -> RuledPatch {
         let Ok(mut sp) = self.space() else { return self.clone() };

@@ -8,5 +8,5 @@ pub const EXACT_REL: f64 = 1e-9;
 /// matrix is treated as singular (Lemma 4 degeneracy).
 pub const DEGENERATE_REL: f64 = 1e-12;
 
-/// Default fitting tolerance: 1e-3 of the bounding-box diagonal.
-pub const DEFAULT_FIT_REL: f64 = 1e-3;
+/// Default fitting tolerance: 2e-4 of the bounding-box diagonal (a 0.2 mm on a 1 m part).
+pub const DEFAULT_FIT_REL: f64 = 2e-4;

@@ -1,2 +1,4 @@
 //! The converter users run: import → estimate → segment → fit → export / unfold.
+pub mod import;
+pub mod run;
 pub mod segment_fit;

@@ -124,6 +124,8 @@ pub struct FittedSegment {
     pub trim_st: Vec<Vec<[f64; 2]>>,
     /// the boundary loops in the surface's `(t, x)` parameters (for the development)
     pub trim_tx: Vec<Vec<[f64; 2]>>,
+    /// every sample's foot point on the surface as patch parameters `(s, t)`
+    pub samples_st: Vec<[f64; 2]>,
 }
 
 impl FittedSegment {
@@ -213,7 +215,15 @@ pub fn fit_segment(
         trim_st.push(st);
         trim_tx.push(tx);
     }
-    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx })
+    let samples_st = fit
+        .points
+        .iter()
+        .map(|pd| {
+            let (t, _) = foot_point(&fit.surface, &pd.p, pd.t);
+            [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]
+        })
+        .collect();
+    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st })
 }
 
 #[cfg(test)]

@@ -446,10 +446,11 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
     let model_factor = model_f.map(|f| f / unit_scale);
 
     for &(id, r1, r2, op) in &rrwt {
-        for r in [r1, r2] {
-            if !reps.contains_key(&r) {
-                return Err(format!("{}: rep {} is not a shape representation", rd.describe(id), rd.describe(r)));
-            }
+        rd.entity(r1, id)?;
+        rd.entity(r2, id)?;
+        if !(reps.contains_key(&r1) && reps.contains_key(&r2)) {
+            notes.push(format!("{}: ignored, it does not relate two shape representations", rd.describe(id)));
+            continue;
         }
         // which side is the component?
         let child_pd = cdsr.get(&id).and_then(|pds| pds_def.get(pds)).and_then(|&usage| {
@@ -491,8 +492,10 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
                 let rm = rd.part(src, "REPRESENTATION_MAP").ok_or_else(|| format!("{}: mapping source {} is not a REPRESENTATION_MAP", rd.describe(it), rd.describe(src)))?;
                 let origin = rm.reference(0, "mapping_origin")?;
                 let mapped = rm.reference(1, "mapped_representation")?;
+                rd.entity(mapped, src)?;
                 if !reps.contains_key(&mapped) {
-                    return Err(format!("{}: mapped representation {} is not a shape representation", rd.describe(src), rd.describe(mapped)));
+                    notes.push(format!("{}: ignored, its mapped representation {} is not a shape representation", rd.describe(it), rd.describe(mapped)));
+                    continue;
                 }
                 let kc = k_of(mapped, model_factor);
                 let kp = k_of(rid, model_factor);

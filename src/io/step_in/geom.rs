@@ -616,6 +616,8 @@ impl Surface {
     pub(crate) fn normal(&self, u: f64, v: f64) -> V3 {
         match self {
             Surface::Plane { f } => return f.z,
+            // parallel surfaces share their normals (away from the focal surface)
+            Surface::Offset { base, .. } => return base.normal(u, v),
             Surface::Sphere { f, .. } => {
                 let (su, cu) = u.sin_cos();
                 let (sv, cv) = v.sin_cos();

@@ -1,0 +1,441 @@
+//! `torse fit`: from a file to developable patches, their development and a report.
+use super::import::{read_any, Input};
+use super::segment_fit::{fit_segment, FittedSegment, LocalFrame, SegmentFitOptions};
+use crate::dual::{cross3, dot3, norm3, sub3};
+use crate::error::{Error, Result};
+use crate::io::limits::ImportLimits;
+use crate::io::step_in::StepReadOptions;
+use crate::io::step_out::StepFace;
+use crate::mesh::Mesh;
+use std::path::{Path, PathBuf};
+
+/// One segment's samples, handed from segmentation to the fit.
+#[derive(Clone, Debug)]
+pub struct SegmentSamples {
+    /// a name for reports (part / face / segment index)
+    pub name: String,
+    /// planar (one tangent plane) or curved
+    pub planar: bool,
+    /// sample points (world)
+    pub points: Vec<[f64; 3]>,
+    /// unit normals at the samples
+    pub normals: Vec<[f64; 3]>,
+    /// weights (vertex areas)
+    pub weights: Vec<f64>,
+    /// triangles over the samples
+    pub triangles: Vec<[u32; 3]>,
+    /// boundary loops as indices into `points`, outer first
+    pub boundary: Vec<Vec<usize>>,
+    /// index of each sample in the input mesh
+    pub source_vertex: Vec<u32>,
+}
+
+/// Options of `torse fit`.
+#[derive(Clone, Debug)]
+pub struct PipelineOptions {
+    /// spline degree k
+    pub degree: usize,
+    /// Euclidean tolerance in model units; `None` = 1e-3 of the bounding-box diagonal
+    pub tolerance: Option<f64>,
+    /// input limits
+    pub limits: ImportLimits,
+    /// STEP reader options
+    pub step: StepReadOptions,
+    /// largest number of control planes per segment
+    pub max_control_planes: usize,
+}
+
+impl Default for PipelineOptions {
+    fn default() -> Self {
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130 }
+    }
+}
+
+/// A segment in the report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SegmentReport {
+    /// index
+    pub index: usize,
+    /// name (source part)
+    pub name: String,
+    /// "planar" or "developable"
+    pub kind: String,
+    /// spline degree (0 for planar)
+    pub degree: usize,
+    /// number of control planes (0 for planar)
+    pub control_planes: usize,
+    /// parameter range of t (y-slopes in the segment frame)
+    pub t_range: (f64, f64),
+    /// largest point-to-surface distance of the segment's input points (model units)
+    pub max_deviation: f64,
+    /// rms distance (model units)
+    pub rms_deviation: f64,
+    /// number of input points measured
+    pub samples: usize,
+    /// area of the output face (model units²)
+    pub area_3d: f64,
+    /// the frame of the type-(3) form
+    pub frame: Option<LocalFrame>,
+}
+
+/// The report written as `report.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FitRunReport {
+    /// "ok" or "not developable"
+    pub status: String,
+    /// the input file
+    pub input: PathBuf,
+    /// model units of all lengths
+    pub units: String,
+    /// bounding-box diagonal of the input (model units)
+    pub bbox_diagonal: f64,
+    /// the tolerance used (model units)
+    pub tolerance: f64,
+    /// largest point-to-surface distance over all input points (model units)
+    pub max_deviation: f64,
+    /// rms over all input points
+    pub rms_deviation: f64,
+    /// total area of the output surface
+    pub area_3d: f64,
+    /// total area of the flat pattern
+    pub area_flat: f64,
+    /// per-segment results
+    pub segments: Vec<SegmentReport>,
+    /// files written
+    pub files: Vec<PathBuf>,
+    /// what the stages noticed
+    pub notes: Vec<String>,
+}
+
+/// Area-weighted vertex normals and vertex areas (a third of each incident triangle).
+pub fn vertex_normals_and_areas(mesh: &Mesh) -> (Vec<[f64; 3]>, Vec<f64>) {
+    let mut n = vec![[0.0; 3]; mesh.positions.len()];
+    let mut a = vec![0.0; mesh.positions.len()];
+    for t in &mesh.triangles {
+        let p = t.map(|i| mesh.positions[i as usize]);
+        let c = cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0]));
+        let area = 0.5 * norm3(&c);
+        for &i in t {
+            for k in 0..3 {
+                n[i as usize][k] += c[k];
+            }
+            a[i as usize] += area / 3.0;
+        }
+    }
+    for v in n.iter_mut() {
+        let l = norm3(v);
+        if l > 0.0 {
+            *v = v.map(|x| x / l);
+        }
+    }
+    (n, a)
+}
+
+/// Boundary loops of a triangle set: edges used by one triangle, chained.
+pub fn boundary_loops(triangles: &[[u32; 3]]) -> Vec<Vec<usize>> {
+    use std::collections::HashMap;
+    let mut count: HashMap<(u32, u32), i32> = HashMap::new();
+    for t in triangles {
+        for e in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let key = (e.0.min(e.1), e.0.max(e.1));
+            *count.entry(key).or_insert(0) += 1;
+        }
+    }
+    // directed boundary edges keep the triangles' orientation
+    let mut next: HashMap<u32, u32> = HashMap::new();
+    for t in triangles {
+        for e in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if count.get(&(e.0.min(e.1), e.0.max(e.1))) == Some(&1) {
+                next.insert(e.0, e.1);
+            }
+        }
+    }
+    let mut loops = Vec::new();
+    let mut keys: Vec<u32> = next.keys().copied().collect();
+    keys.sort_unstable();
+    let mut used = std::collections::HashSet::new();
+    for start in keys {
+        if used.contains(&start) {
+            continue;
+        }
+        let mut lp = vec![start as usize];
+        used.insert(start);
+        let mut cur = start;
+        while let Some(&nx) = next.get(&cur) {
+            if nx == start || used.contains(&nx) {
+                break;
+            }
+            used.insert(nx);
+            lp.push(nx as usize);
+            cur = nx;
+        }
+        if lp.len() >= 3 {
+            loops.push(lp);
+        }
+    }
+    loops.sort_by_key(|l| std::cmp::Reverse(l.len()));
+    loops
+}
+
+/// Splits a mesh into one segment per part (object / primitive / CAD face), each
+/// classified planar when all its normals agree to `planar_angle`.
+pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples> {
+    let mesh = &input.mesh;
+    let (est_n, areas) = vertex_normals_and_areas(mesh);
+    let normals = if input.exact_normals { mesh.normals.clone().unwrap_or(est_n) } else { est_n };
+    let nparts = mesh.part_of_triangle.iter().copied().max().map_or(1, |m| m as usize + 1);
+    let mut out = Vec::new();
+    for part in 0..nparts {
+        let tris: Vec<[u32; 3]> =
+            mesh.triangles.iter().zip(&mesh.part_of_triangle).filter(|(_, p)| **p as usize == part).map(|(t, _)| *t).collect();
+        if tris.is_empty() {
+            continue;
+        }
+        let mut map = std::collections::HashMap::new();
+        let mut src = Vec::new();
+        let local: Vec<[u32; 3]> = tris
+            .iter()
+            .map(|t| {
+                t.map(|v| {
+                    *map.entry(v).or_insert_with(|| {
+                        src.push(v);
+                        (src.len() - 1) as u32
+                    })
+                })
+            })
+            .collect();
+        let points: Vec<[f64; 3]> = src.iter().map(|&v| mesh.positions[v as usize]).collect();
+        let nn: Vec<[f64; 3]> = src.iter().map(|&v| normals[v as usize]).collect();
+        let w: Vec<f64> = src.iter().map(|&v| areas[v as usize].max(1e-300)).collect();
+        let mean = nn.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
+        let ml = norm3(&mean).max(1e-300);
+        let mean = mean.map(|v| v / ml);
+        let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
+        let boundary = boundary_loops(&local);
+        let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
+        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src });
+    }
+    out
+}
+
+/// What one segment became.
+#[derive(Clone, Debug)]
+pub enum SegmentResult {
+    /// a planar face
+    Planar {
+        /// plane point
+        origin: [f64; 3],
+        /// unit normal
+        normal: [f64; 3],
+        /// outline (world), from the outer boundary loop
+        outline: Vec<[f64; 3]>,
+        /// max / rms distance of the samples from the plane
+        deviation: (f64, f64),
+        /// area of the outline
+        area: f64,
+    },
+    /// a fitted developable
+    Curved(Box<FittedSegment>),
+}
+
+fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
+    let n = seg.points.len() as f64;
+    let c = seg.points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    for p in &seg.points {
+        let d = nalgebra::Vector3::new(p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+        m += d * d.transpose();
+    }
+    let e = m.symmetric_eigen();
+    let imin = (0..3).min_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b])).unwrap_or(0);
+    let v = e.eigenvectors.column(imin);
+    let mut normal = [v[0], v[1], v[2]];
+    let avg = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
+    if dot3(&normal, &avg) < 0.0 {
+        normal = normal.map(|x| -x);
+    }
+    let dists: Vec<f64> = seg.points.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).collect();
+    let max = dists.iter().fold(0.0f64, |a, &b| a.max(b));
+    let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
+    let outer = seg.boundary.first().ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
+    let outline: Vec<[f64; 3]> = outer
+        .iter()
+        .map(|&i| {
+            let p = seg.points[i];
+            let d = dot3(&sub3(&p, &c), &normal);
+            [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
+        })
+        .collect();
+    let mut area_v = [0.0; 3];
+    for i in 0..outline.len() {
+        let cr = cross3(&outline[i], &outline[(i + 1) % outline.len()]);
+        for k in 0..3 {
+            area_v[k] += 0.5 * cr[k];
+        }
+    }
+    Ok(SegmentResult::Planar { origin: c, normal, outline, deviation: (max, rms), area: dot3(&area_v, &normal).abs() })
+}
+
+/// Runs the whole conversion: read `input`, segment, fit each segment to the
+/// tolerance, and write `surface.step`, `surface.glb`, `surface.obj`,
+/// `development.dxf`, `development.svg` and `report.json` into `outdir`.
+///
+/// When the tolerance cannot be met the run writes only `report.json` (status
+/// "not developable") and returns [`Error::NotDevelopable`] naming the worst
+/// deviation and where.
+///
+/// # Errors
+/// Import errors (naming the file), [`Error::NotDevelopable`], output errors.
+pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
+    let input = read_any(input_path, &opts.limits, &opts.step)?;
+    let diag = input.mesh.bbox_diagonal();
+    if !(diag > 0.0) || !diag.is_finite() {
+        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+    }
+    let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
+    let segments = segments_by_part(&input, 1e-4);
+    let mut results = Vec::new();
+    let mut notes = input.notes.clone();
+    let mut failure: Option<Error> = None;
+    for seg in &segments {
+        if seg.planar {
+            results.push(fit_planar(seg)?);
+            continue;
+        }
+        let sopts = SegmentFitOptions { degree: opts.degree, tolerance: tol, max_control_planes: opts.max_control_planes, ..Default::default() };
+        match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
+            Ok(f) => results.push(SegmentResult::Curved(Box::new(f))),
+            Err(Error::NotDevelopable { tolerance, deviation, location }) => {
+                failure.get_or_insert(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
+            }
+            Err(Error::Geometry(msg)) => {
+                notes.push(format!("{}: {msg}", seg.name));
+                failure.get_or_insert(Error::NotDevelopable {
+                    tolerance: tol,
+                    deviation: f64::INFINITY,
+                    location: format!("{}: {msg}", seg.name),
+                });
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+    let mut report = build_report(&input, diag, tol, &segments, &results, notes);
+    if let Some(err) = failure {
+        report.status = "not developable".into();
+        let p = outdir.join("report.json");
+        write_json(&p, &report)?;
+        return Err(err);
+    }
+    write_outputs(&input, outdir, &segments, &results, &mut report)?;
+    Ok(report)
+}
+
+fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples], results: &[SegmentResult], notes: Vec<String>) -> FitRunReport {
+    let mut segs = Vec::new();
+    let (mut maxd, mut ss, mut cnt, mut area) = (0.0f64, 0.0, 0usize, 0.0);
+    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+        let sr = match r {
+            SegmentResult::Planar { deviation, area: a, .. } => SegmentReport {
+                index: i,
+                name: seg.name.clone(),
+                kind: "planar".into(),
+                degree: 0,
+                control_planes: 0,
+                t_range: (0.0, 0.0),
+                max_deviation: deviation.0,
+                rms_deviation: deviation.1,
+                samples: seg.points.len(),
+                area_3d: *a,
+                frame: None,
+            },
+            SegmentResult::Curved(f) => SegmentReport {
+                index: i,
+                name: seg.name.clone(),
+                kind: "developable".into(),
+                degree: f.surface().space().degree(),
+                control_planes: f.surface().space().dim(),
+                t_range: f.surface().space().domain(),
+                max_deviation: f.deviation().max,
+                rms_deviation: f.deviation().rms,
+                samples: f.deviation().count,
+                area_3d: f.patch_world.area_over_triangles(&f.samples_st, &seg.triangles),
+                frame: Some(f.frame),
+            },
+        };
+        maxd = maxd.max(sr.max_deviation);
+        ss += sr.rms_deviation.powi(2) * sr.samples as f64;
+        cnt += sr.samples;
+        area += sr.area_3d;
+        segs.push(sr);
+    }
+    FitRunReport {
+        status: "ok".into(),
+        input: input.path.clone(),
+        units: input.unit.short_name().into(),
+        bbox_diagonal: diag,
+        tolerance: tol,
+        max_deviation: maxd,
+        rms_deviation: if cnt > 0 { (ss / cnt as f64).sqrt() } else { 0.0 },
+        area_3d: area,
+        area_flat: 0.0,
+        segments: segs,
+        files: vec![],
+        notes,
+    }
+}
+
+fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
+    let bytes = serde_json::to_vec_pretty(report).map_err(|e| Error::Output { path: path.to_path_buf(), reason: e.to_string() })?;
+    crate::io::atomic::write_atomic(path, &bytes)
+}
+
+fn write_outputs(input: &Input, outdir: &Path, segments: &[SegmentSamples], results: &[SegmentResult], report: &mut FitRunReport) -> Result<()> {
+    let mut faces = Vec::new();
+    let mut tess = Mesh::default();
+    let mut tn = Vec::new();
+    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+        let name = format!("segment {i}: {}", seg.name);
+        let base = tess.positions.len() as u32;
+        match r {
+            SegmentResult::Planar { outline, normal, .. } => {
+                faces.push(StepFace::Planar { outline: outline.clone(), name });
+                tess.positions.extend_from_slice(&seg.points);
+                tn.extend(std::iter::repeat_n(*normal, seg.points.len()));
+            }
+            SegmentResult::Curved(f) => {
+                let boundary = f.trim_st.first().cloned().unwrap_or_default();
+                if boundary.len() >= 3 {
+                    faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
+                } else {
+                    faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
+                }
+                // tessellation: each sample moved to its foot point on the fitted surface
+                for (pd, st) in f.fit.points.iter().zip(&f.samples_st) {
+                    let t = st[1];
+                    tess.positions.push(f.frame.to_world(&f.surface().point(t, pd.p[0])));
+                    let n = f.surface().normal(t);
+                    let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
+                    let sgn = if dot3(&nw, &seg.normals[tn.len() - base as usize]) < 0.0 { -1.0 } else { 1.0 };
+                    tn.push(nw.map(|v| v * sgn));
+                }
+            }
+        }
+        for t in &seg.triangles {
+            tess.triangles.push(t.map(|v| v + base));
+            tess.part_of_triangle.push(i as u32);
+        }
+        tess.part_names.push(format!("segment {i}"));
+    }
+    tess.normals = Some(tn);
+    let step = outdir.join("surface.step");
+    crate::io::step_out::write_step(&step, &faces, input.unit)?;
+    let glb = outdir.join("surface.glb");
+    crate::io::mesh_out::write_glb(&glb, &tess, input.unit.short_name())?;
+    let obj = outdir.join("surface.obj");
+    crate::io::mesh_out::write_obj(&obj, &tess)?;
+    report.files = vec![step, glb, obj];
+    let rp = outdir.join("report.json");
+    report.files.push(rp.clone());
+    write_json(&rp, report)
+}
