@@ -5,6 +5,10 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 venv="${TORSE_VENV:-$here/../target/pyenv}"
 stamp="$venv/.installed"
+mkdir -p "$(dirname "$venv")"
+# tests run in parallel: one creates the venv, the others wait for it
+exec 9>"$venv.lock"
+flock 9
 if [ ! -f "$stamp" ] || [ "$here/requirements.txt" -nt "$stamp" ]; then
   python3 -m venv "$venv" >&2
   "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt" >&2

@@ -32,6 +32,21 @@ enum Command {
         #[arg(long)]
         tolerance: Option<f64>,
     },
+    /// Show what a file holds and how developable each part is.
+    Inspect {
+        /// input file
+        input: PathBuf,
+        /// print JSON instead of text
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convert a tessellation: OBJ / glTF / GLB / STEP in, .obj or .glb out.
+    Convert {
+        /// input file
+        input: PathBuf,
+        /// output file (.obj or .glb)
+        output: PathBuf,
+    },
 }
 
 fn main() {
@@ -63,6 +78,26 @@ fn run(cli: Cli) -> Result<()> {
             for f in &r.files {
                 println!("  wrote {}", f.display());
             }
+            Ok(())
+        }
+        Command::Inspect { input, json } => {
+            let i = torse::pipeline::inspect::inspect(&input)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&i)?);
+            } else {
+                println!("{} ({}), {} part(s)", i.path.display(), i.units, i.parts.len());
+                for p in &i.parts {
+                    println!("  {}: {} triangles, area {:.6}, {}", p.name, p.triangles, p.area, p.developability);
+                }
+                for n in &i.notes {
+                    println!("  note: {n}");
+                }
+            }
+            Ok(())
+        }
+        Command::Convert { input, output } => {
+            torse::pipeline::inspect::convert(&input, &output)?;
+            println!("wrote {}", output.display());
             Ok(())
         }
     }
