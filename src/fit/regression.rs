@@ -15,8 +15,11 @@
 //! **Lemma 6:** `(u₀'', u₁'')` is a B-spline curve of degree `k − 2` whose control
 //! points are a fixed linear map `L` of the control coefficients of `(u₀, u₁)`
 //! ([`second_derivative_map`]). If all of them lie in `K⁺`, or all in `K⁻`, the curve
-//! of regression misses the slab (convex hull property). For `k = 3` the condition
-//! is sharp: the second-derivative curve is piecewise linear, its own control polygon.
+//! of regression misses the slab (convex hull property). For `k = 3` with simple
+//! interior knots the condition is sharp: the second-derivative curve is piecewise
+//! linear and continuous, its own control polygon, and a polygon edge from `K⁺` to
+//! `K⁻` crosses the wedge. (Where `u''` jumps, at a knot of multiplicity ≥ k − 1, the
+//! pieces on either side may lie in different components.)
 //! For `k = 2` it is piecewise constant and the test is exact per span.
 //!
 //! The constrained fit ([`fit_type3_clear`]) minimises the F1/F3 objective
@@ -37,8 +40,11 @@
 //! holds at both ends). [`data_intervals`] takes `[aⱼ, bⱼ]` as the x-range of the data
 //! over the support of the j-th basis function, so that intersection contains the
 //! x-range of the data over the span containing `t`: the edge stays out of the data.
+//! The region at `t` is still a rectangle per span, so on a slanted band it also
+//! covers some x beside the data of that span; an edge running close beside the data
+//! may count as inside. More knot spans make the band tighter.
 use super::banded::BandedSym;
-use super::{add_smoothing, assemble, fit_type3, foot_point, objective, point_deviations, FitData, FitOptions, FitReport, PointDatum};
+use super::{add_smoothing, assemble, choose_space, fit_type3_in, foot_point, objective, point_deviations, FitData, FitOptions, FitReport, PointDatum};
 use crate::bspline::SplineSpace;
 use crate::dual::DevelopableType3;
 use crate::error::{Error, Result};
@@ -226,16 +232,19 @@ pub fn second_derivative_dim(space: &SplineSpace) -> usize {
 }
 
 /// The support `[τ_{j+2}, τ_{j+k+1}]` (original knots τ) of the j-th basis function
-/// of the second-derivative space (degree `k − 2`).
-pub fn second_derivative_support(space: &SplineSpace, j: usize) -> (f64, f64) {
+/// of the second-derivative space (degree `k − 2`); `None` unless
+/// `j <` [`second_derivative_dim`].
+pub fn second_derivative_support(space: &SplineSpace, j: usize) -> Option<(f64, f64)> {
+    if j >= second_derivative_dim(space) {
+        return None;
+    }
     let k = space.degree();
     let t = space.knots();
-    (t[j + 2], t[j + k + 1])
+    Some((*t.get(j + 2)?, *t.get(j + k + 1)?))
 }
 
 fn support_is_empty(space: &SplineSpace, j: usize) -> bool {
-    let (a, b) = second_derivative_support(space, j);
-    !(b > a)
+    second_derivative_support(space, j).is_none_or(|(a, b)| !(b > a))
 }
 
 /// The linear map `L` of Lemma 6 as sparse rows: row j holds `(i, Lⱼᵢ)` such that the
@@ -554,6 +563,9 @@ pub struct QpSolution {
     pub iterations: u32,
     /// the solver's status
     pub status: String,
+    /// true if the interior-point solution was polished: `x` is the exact minimiser
+    /// on the face of the active constraints (KKT to rounding)
+    pub polished: bool,
 }
 
 /// Minimises `xᵀAx − 2bᵀx` subject to the inequalities and the fixed control planes
@@ -562,6 +574,12 @@ pub struct QpSolution {
 /// `−g·x + s = −h`, `s ≥ 0` (`NonnegativeConeT`), equalities as `ZeroConeT` rows. The
 /// problem is scaled by `1/max Aᵢᵢ` and each inequality row by its largest
 /// coefficient; the multipliers are returned for the unscaled problem.
+///
+/// The interior point stops at a small positive slack on the active constraints,
+/// and since the objective `xᵀAx − 2bᵀx` is the F3 value minus the large constant
+/// `c₀`, its relative gap tolerance is coarse for F3 itself. So the solution is then
+/// polished: on the interior point's active set the equality-constrained QP is solved
+/// exactly; that point is taken if it is feasible with non-negative multipliers.
 ///
 /// Returns `Ok(None)` when the solver certifies the constraints infeasible.
 ///
@@ -595,6 +613,22 @@ pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint],
             }
         }
         colptr.push(rowval.len());
+    }
+    if constraints.is_empty() && fixed.is_empty() {
+        // nothing to constrain: the normal equations
+        let (x, _) = a.solve(rhs)?;
+        let ax = a.mul(&x);
+        let value = x.iter().zip(&ax).map(|(xi, ai)| xi * ai).sum::<f64>() - 2.0 * x.iter().zip(rhs).map(|(xi, bi)| xi * bi).sum::<f64>();
+        return Ok(Some(QpSolution {
+            x,
+            multipliers: Vec::new(),
+            eq_multipliers: Vec::new(),
+            equalities: Vec::new(),
+            value,
+            iterations: 0,
+            status: "Unconstrained".into(),
+            polished: true,
+        }));
     }
     let p = CscMatrix::new(n, n, colptr, rowval, nzval);
     let q: Vec<f64> = rhs.iter().map(|v| -2.0 * v / scale).collect();
@@ -678,13 +712,18 @@ pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint],
             return Err(Error::Singular(format!("the QP solver stopped with status {other:?} after {} iterations", sol.iterations)))
         }
     }
-    let x = sol.x.clone();
-    if x.iter().any(|v| !v.is_finite()) {
+    if sol.x.iter().any(|v| !v.is_finite()) {
         return Err(Error::Singular("the QP solver returned a non-finite solution".into()));
     }
     // clarabel: P x + q + Aᵀ z = 0 with rows [E; −Ĝ]; so 2Ax − 2b = scale (Ĝᵀ z_G − Eᵀ z_E)
-    let eq_multipliers = sol.z[..eq.len()].iter().map(|z| -scale * z).collect();
-    let multipliers = sol.z[eq.len()..].iter().zip(&row_scale).map(|(z, r)| scale * z / r).collect();
+    let ipm_eq: Vec<f64> = sol.z[..eq.len()].iter().map(|z| -scale * z).collect();
+    let ipm_mu: Vec<f64> = sol.z[eq.len()..].iter().zip(&row_scale).map(|(z, r)| scale * z / r).collect();
+    // the constraints the interior point holds active: dual above slack (both scaled)
+    let active: Vec<usize> = (0..constraints.len()).filter(|&j| sol.z[eq.len() + j] > sol.s[eq.len() + j]).collect();
+    let (x, multipliers, eq_multipliers, polished) = match polish(a, rhs, constraints, &eq, &active) {
+        Some((x, mu, nu)) => (x, mu, nu, true),
+        None => (sol.x.clone(), ipm_mu, ipm_eq, false),
+    };
     let ax = a.mul(&x);
     let value = x.iter().zip(&ax).map(|(xi, ai)| xi * ai).sum::<f64>() - 2.0 * x.iter().zip(rhs).map(|(xi, bi)| xi * bi).sum::<f64>();
     Ok(Some(QpSolution {
@@ -695,7 +734,105 @@ pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint],
         value,
         iterations: sol.iterations,
         status: format!("{:?}", sol.status),
+        polished,
     }))
+}
+
+/// Polishing: the exact minimiser on the face of the active set found by the interior
+/// point (equality-constrained QP, by the Schur complement on the banded Cholesky
+/// factor with the fixed unknowns eliminated). A constraint with a negative multiplier
+/// is dropped and a violated one added until the point is primal feasible with
+/// non-negative multipliers (KKT to rounding); `None` if that does not happen within
+/// `2m + 2` steps or `A` is singular, and the interior-point solution stands.
+fn polish(
+    a: &BandedSym,
+    rhs: &[f64],
+    cons: &[ConeConstraint],
+    eq: &[(usize, f64)],
+    active: &[usize],
+) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let n = a.n();
+    let mut af = a.clone();
+    let mut bf = rhs.to_vec();
+    let mut fixed = vec![None; n];
+    for &(i, v) in eq {
+        af.fix(&mut bf, i, v);
+        fixed[i] = Some(v);
+    }
+    let (x0, _) = af.solve(&bf).ok()?;
+    // every row with the fixed columns moved to the right-hand side, and A⁻¹ applied
+    let mut rows = Vec::with_capacity(cons.len());
+    let mut h = Vec::with_capacity(cons.len());
+    for c in cons {
+        let mut row = vec![0.0; n];
+        let mut hj = c.rhs;
+        for &(i, w) in &c.coeffs {
+            match fixed.get(i).copied().flatten() {
+                Some(v) => hj -= w * v,
+                None => row[i] += w,
+            }
+        }
+        rows.push(row);
+        h.push(hj);
+    }
+    let mut ys: Vec<Option<Vec<f64>>> = vec![None; cons.len()];
+    let dotv = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(p, q)| p * q).sum::<f64>();
+    let cmax: Vec<f64> = cons.iter().map(|c| c.coeffs.iter().fold(0.0f64, |m, v| m.max(v.1.abs()))).collect();
+    let mut set: Vec<usize> = active.to_vec();
+    // a few steps of a primal-dual active-set method from the interior point's guess
+    for _ in 0..=2 * cons.len() + 1 {
+        for &j in &set {
+            if ys[j].is_none() {
+                ys[j] = Some(af.solve(&rows[j]).ok()?.0);
+            }
+        }
+        let r = set.len();
+        let y = |q: usize| ys[set[q]].as_deref().unwrap_or(&[]);
+        // ½ S λ = h − C x₀ with S = C A⁻¹ Cᵀ
+        let smat = nalgebra::DMatrix::from_fn(r, r, |p, q| 0.5 * dotv(&rows[set[p]], y(q)));
+        let sr = nalgebra::DVector::from_fn(r, |p, _| h[set[p]] - dotv(&rows[set[p]], &x0));
+        let lam = if r == 0 { nalgebra::DVector::zeros(0) } else { smat.lu().solve(&sr)? };
+        let mut x = x0.clone();
+        for q in 0..r {
+            for (xi, yi) in x.iter_mut().zip(y(q)) {
+                *xi += 0.5 * lam[q] * yi;
+            }
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let lmax = lam.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+        let worst_dual = (0..r).min_by(|&p, &q| lam[p].total_cmp(&lam[q]));
+        if let Some(q) = worst_dual.filter(|&q| lam[q] < -1e-10 * lmax) {
+            set.remove(q);
+            continue;
+        }
+        let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+        let violated = (0..cons.len())
+            .filter(|j| !set.contains(j))
+            .map(|j| (j, cons[j].slack(&x) / (cmax[j] * xmax).max(f64::MIN_POSITIVE)))
+            .filter(|(_, s)| *s < -1e-12)
+            .min_by(|p, q| p.1.total_cmp(&q.1));
+        if let Some((j, _)) = violated {
+            set.push(j);
+            continue;
+        }
+        let mut mu = vec![0.0; cons.len()];
+        for (q, &j) in set.iter().enumerate() {
+            mu[j] = lam[q].max(0.0);
+        }
+        // multipliers of the fixed unknowns: what is left of the gradient there
+        let ax = a.mul(&x);
+        let mut resid: Vec<f64> = (0..n).map(|i| 2.0 * ax[i] - 2.0 * rhs[i]).collect();
+        for (c, m) in cons.iter().zip(&mu) {
+            for &(i, w) in &c.coeffs {
+                resid[i] -= m * w;
+            }
+        }
+        let nu = eq.iter().map(|&(i, _)| resid[i]).collect();
+        return Some((x, mu, nu));
+    }
+    None
 }
 
 fn surface_from(space: &SplineSpace, x: &[f64]) -> Result<DevelopableType3> {
@@ -784,7 +921,7 @@ fn fit_signed(
     Ok(Some(SignedFit { surface: surf, objective: obj, points: work.points, passes }))
 }
 
-/// Fits a type-(3) developable (F1/F3, as [`fit_type3`]) whose curve of regression
+/// Fits a type-(3) developable (F1/F3, as [`super::fit_type3`]) whose curve of regression
 /// avoids the region (paper §4.4).
 ///
 /// 1. The unconstrained fit is computed and checked. If it is already clear (all
@@ -804,15 +941,30 @@ fn fit_signed(
 /// choice on each piece would also be admissible; those mixtures are not searched.
 ///
 /// # Errors
-/// Any error of [`fit_type3`] or [`Region::intervals`]; [`Error::Geometry`] (message
+/// Any error of [`super::fit_type3`] or [`Region::intervals`]; [`Error::Geometry`] (message
 /// starting "infeasible") when neither component admits a fit, which happens when
 /// fixed control planes pin a control point of `(u₀'', u₁'')` in the forbidden wedge
 /// (or pin two in different components); [`Error::Singular`] when the QP solver fails.
 pub fn fit_type3_clear(data: &FitData, opts: &FitOptions, ropts: &RegressionOptions) -> Result<(FitReport, RegressionCheck)> {
+    let space = choose_space(data, opts)?;
+    fit_type3_clear_in(data, &space, opts, ropts)
+}
+
+/// As [`fit_type3_clear`] in a given spline space (the unconstrained fit is
+/// [`fit_type3_in`]).
+///
+/// # Errors
+/// As [`fit_type3_clear`].
+pub fn fit_type3_clear_in(
+    data: &FitData,
+    space: &SplineSpace,
+    opts: &FitOptions,
+    ropts: &RegressionOptions,
+) -> Result<(FitReport, RegressionCheck)> {
     if !(ropts.margin_rel.is_finite() && ropts.margin_rel >= 0.0) {
         return Err(Error::NonFinite(format!("regression margin {}", ropts.margin_rel)));
     }
-    let report = fit_type3(data, opts)?;
+    let report = fit_type3_in(data, space, opts)?;
     let space = report.surface.space().clone();
     let intervals = ropts.region.intervals(&space, &report.points)?;
     let mut check = check_intervals(&report.surface, &intervals, ropts.samples_per_span)?;
@@ -984,8 +1136,9 @@ mod tests {
             .collect();
         let iv = data_intervals(&pts, &sp, 0.0);
         assert_eq!(iv.len(), sp.dim() - 2);
+        assert!(second_derivative_support(&sp, iv.len()).is_none());
         for (j, v) in iv.iter().enumerate() {
-            let (lo, hi) = second_derivative_support(&sp, j);
+            let (lo, hi) = second_derivative_support(&sp, j).unwrap();
             let inside: Vec<f64> = pts.iter().filter(|p| p.t >= lo && p.t <= hi).map(|p| p.p[0]).collect();
             match v {
                 None => assert!(inside.is_empty() || hi <= lo),
@@ -1030,6 +1183,11 @@ mod tests {
         assert!(fixed.multipliers[0].abs() < 1e-8);
         // ν = gradient at the fixed point: 2(x − b) = (4, −1)
         assert!((fixed.eq_multipliers[0] - 4.0).abs() < 1e-7 && (fixed.eq_multipliers[1] + 1.0).abs() < 1e-7);
+        assert!(sol.polished && fixed.polished);
+        // no constraints at all: the normal equations
+        let free = solve_cone_qp(&a, &rhs, &[], &[]).unwrap().unwrap();
+        assert_eq!(free.x, vec![1.0, 2.0]);
+        assert!((free.value + 5.0).abs() < 1e-14);
     }
 
     /// k = 2: u'' is piecewise constant, so sampling decides exactly; the constrained

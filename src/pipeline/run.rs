@@ -76,6 +76,10 @@ pub struct SegmentReport {
     pub area_3d: f64,
     /// the frame of the type-(3) form
     pub frame: Option<LocalFrame>,
+    /// the curve of regression against the data's region (§4.4); `None` for planar faces
+    pub regression: Option<crate::fit::regression::RegressionCheck>,
+    /// true if the cuspidal edge lies inside the exported part
+    pub cuspidal_edge_in_part: bool,
 }
 
 /// The report written as `report.json`.
@@ -348,6 +352,8 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
                 samples: seg.points.len(),
                 area_3d: *a,
                 frame: None,
+                regression: None,
+                cuspidal_edge_in_part: false,
             },
             SegmentResult::Curved(f) => SegmentReport {
                 index: i,
@@ -361,6 +367,8 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
                 samples: f.deviation().count,
                 area_3d: f.patch_world.area_over_triangles(&f.samples_st, &seg.triangles),
                 frame: Some(f.frame),
+                cuspidal_edge_in_part: f.regression.as_ref().is_some_and(|r| r.meets_region && !r.constrained),
+                regression: f.regression.clone(),
             },
         };
         maxd = maxd.max(sr.max_deviation);

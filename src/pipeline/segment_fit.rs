@@ -101,11 +101,13 @@ pub struct SegmentFitOptions {
     pub generator_weight: f64,
     /// parameter-correction passes (each sample's t replaced by its foot parameter)
     pub correction_passes: usize,
+    /// keep the curve of regression out of the data's region (paper §4.4); on by default
+    pub keep_cuspidal_edge_out: bool,
 }
 
 impl Default for SegmentFitOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3 }
+        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3, keep_cuspidal_edge_out: true }
     }
 }
 
@@ -126,6 +128,8 @@ pub struct FittedSegment {
     pub trim_tx: Vec<Vec<[f64; 2]>>,
     /// every sample's foot point on the surface as patch parameters `(s, t)`
     pub samples_st: Vec<[f64; 2]>,
+    /// where the curve of regression lies relative to the data, and what keeping it out cost
+    pub regression: Option<crate::fit::regression::RegressionCheck>,
 }
 
 impl FittedSegment {
@@ -189,7 +193,49 @@ pub fn fit_segment(
         correction_passes: opts.correction_passes,
         ..FitOptions::default()
     };
-    let fit = fit_type3_adaptive(&data, &AdaptiveOptions { base, tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
+    let mut fit = fit_type3_adaptive(&data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
+    let mut regression = None;
+    if opts.keep_cuspidal_edge_out {
+        // §4.4: keep the regression curve out of the x-range the data cover on each
+        // span; refine when the constraint costs the tolerance
+        use crate::fit::regression::{fit_type3_clear_in, RegressionOptions};
+        let mut space = fit.surface.space().clone();
+        let corrected = FitData { points: fit.points.clone(), ..FitData::default() };
+        let ropts = RegressionOptions::data_band(0.02);
+        let copts = FitOptions { correction_passes: 1, ..base.clone() };
+        let mut last_check = None;
+        for _ in 0..3 {
+            match fit_type3_clear_in(&corrected, &space, &copts, &ropts) {
+                Ok((r, check)) => {
+                    let ok = r.deviation.max <= opts.tolerance;
+                    let constrained = check.constrained;
+                    last_check = Some(check.clone());
+                    if ok {
+                        if constrained {
+                            fit = r;
+                        }
+                        regression = Some(check);
+                        break;
+                    }
+                }
+                // infeasible in this space, or the solver could not settle: refine
+                Err(Error::Geometry(msg)) if msg.contains("infeasible") => {}
+                Err(Error::Singular(_)) => {}
+                Err(e) => return Err(e),
+            }
+            let (lo, hi) = space.domain();
+            let n = space.dim();
+            let next = crate::bspline::SplineSpace::uniform(space.degree(), space.degree() + 2 * (n - space.degree()), lo, hi)?;
+            if next.dim() > opts.max_control_planes {
+                break;
+            }
+            space = next;
+        }
+        if regression.is_none() {
+            // the edge could not be kept out within the tolerance: keep the fit, say so
+            regression = last_check;
+        }
+    }
     let (a, b) = fit.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
     if !(b > a) {
         return Err(Error::Geometry("the samples have no extent along the rulings".into()));
@@ -223,7 +269,7 @@ pub fn fit_segment(
             [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]
         })
         .collect();
-    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st })
+    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression })
 }
 
 #[cfg(test)]
