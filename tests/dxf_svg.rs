@@ -2,6 +2,7 @@
 //! (scripts/dxf_check.py in the project's Python venv) and an XML parser.
 //!
 //! The venv is required: when `scripts/pyenv.sh` cannot set it up, these tests fail.
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use torse::io::dxf::{write_dxf, DxfOptions};
@@ -44,29 +45,11 @@ fn pattern() -> FlatPattern {
 }
 
 fn python() -> String {
-    let out = Command::new("bash")
-        .arg(root().join("scripts/pyenv.sh"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run scripts/pyenv.sh: {e}"));
-    assert!(
-        out.status.success(),
-        "scripts/pyenv.sh failed to set up the Python venv (required for this test):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py = String::from_utf8_lossy(&out.stdout).trim().to_string();
-    assert!(Path::new(&py).exists(), "pyenv.sh printed {py:?}, which does not exist");
-    py
+    common::python().to_string_lossy().into_owned()
 }
 
-fn dxf_check(py: &str, file: &Path) -> serde_json::Value {
-    let out = Command::new(py)
-        .arg(root().join("scripts/dxf_check.py"))
-        .arg(file)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run dxf_check.py: {e}"));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "dxf_check.py failed on {}:\n{stdout}\n{}", file.display(), String::from_utf8_lossy(&out.stderr));
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("dxf_check.py printed no JSON ({e}):\n{stdout}"))
+fn dxf_check(_py: &str, file: &Path) -> serde_json::Value {
+    common::dxf_check(file)
 }
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -2,9 +2,10 @@
 //!
 //! These tests need the Python venv (`scripts/pyenv.sh` creates it on first use); they
 //! fail, rather than skip, when it cannot be set up.
+mod common;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+
+
 use torse::io::step_out::{write_step, StepFace};
 use torse::mesh::LengthUnit;
 use torse::patch::RuledPatch;
@@ -47,53 +48,7 @@ fn shoelace(p: &[[f64; 3]]) -> f64 {
 // ---------------------------------------------------------------------------
 // the Python side
 
-fn manifest() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn python() -> PathBuf {
-    let out = Command::new("bash")
-        .arg(manifest().join("scripts/pyenv.sh"))
-        .current_dir(manifest())
-        .output()
-        .expect("cannot run bash scripts/pyenv.sh");
-    assert!(
-        out.status.success(),
-        "scripts/pyenv.sh failed (the OpenCASCADE check needs its venv):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    assert!(py.exists(), "scripts/pyenv.sh printed {py:?}, which does not exist");
-    py
-}
-
-fn occ_check(file: &Path) -> Value {
-    let out = Command::new(python())
-        .arg(manifest().join("scripts/occ_check.py"))
-        .arg(file)
-        .output()
-        .expect("cannot run occ_check.py");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "occ_check.py could not read {file:?} (status {:?}):\n{stdout}\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("occ_check.py printed no JSON ({e}):\n{stdout}"))
-}
-
-fn fails(report: &Value) -> Vec<String> {
-    report["messages"]
-        .as_array()
-        .map(|m| {
-            m.iter()
-                .filter(|x| x["severity"] == "fail")
-                .map(|x| x.to_string())
-                .collect()
-        })
-        .unwrap_or_default()
-}
+use common::{fails, occ_check};
 
 fn f64s(v: &Value) -> Vec<f64> {
     v.as_array()
