@@ -28,7 +28,7 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
     let (code, stdout, stderr) = common::torse(&args);
     assert_eq!(code, 0, "{rel}: {stderr}");
     assert!(stdout.contains("max deviation"), "{stdout}");
-    for f in ["surface.step", "surface.glb", "surface.obj", "report.json"] {
+    for f in ["surface.step", "surface.glb", "surface.obj", "development.dxf", "development.svg", "report.json"] {
         assert!(out.join(f).exists(), "{rel}: {f} missing: {:?}", files(&out));
     }
     assert!(files(&out).iter().all(|f| !f.contains(".tmp")), "temporary files left: {:?}", files(&out));
@@ -41,6 +41,18 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
     let occ = common::occ_check(&out.join("surface.step"));
     assert_eq!(occ["ok"], true, "{rel}: {occ}");
     assert!(common::fails(&occ).is_empty(), "{rel}: {occ}");
+    // the development: ezdxf reads it, closed outlines on OUTLINE, its area is the report's
+    let dxf = common::dxf_check(&out.join("development.dxf"));
+    assert_eq!(dxf["ok"], true, "{rel}: {dxf}");
+    assert!(dxf["layers"].as_array().unwrap().iter().any(|l| l == "OUTLINE"));
+    assert!(dxf["pieces"].as_array().unwrap().iter().all(|p| p["closed"] == true));
+    let flat = r["area_flat"].as_f64().unwrap();
+    let dxf_area = dxf["total_area"].as_f64().unwrap().abs();
+    assert!((dxf_area - flat).abs() <= 1e-9 * flat, "{rel}: DXF area {dxf_area} vs report {flat}");
+    // isometry of the development against the fitted surface
+    let dev = &r["development"];
+    assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-9, "{rel}: {dev}");
+    assert!(dev["area_error_rel"].as_f64().unwrap() < 1e-9, "{rel}: {dev}");
     (r, occ)
 }
 
@@ -54,7 +66,10 @@ fn cylinder_fits_within_tolerance_and_reads_back_in_opencascade() {
     // the exact cylinder's area is 2π·20·(150/360)·80; the face is trimmed to the mesh's extent
     let area = occ["total_area"].as_f64().unwrap();
     let exact = 2.0 * std::f64::consts::PI * 20.0 * 150.0 / 360.0 * 80.0;
-    assert!((area - exact).abs() < 0.02 * exact, "area {area} vs {exact}");
+    assert!((area - exact).abs() < 2e-3 * exact, "area {area} vs {exact}");
+    // the flat pattern of a cylinder is a rectangle 2πr·θ by h
+    let flat = r["area_flat"].as_f64().unwrap();
+    assert!((flat - exact).abs() < 2e-3 * exact, "flat area {flat} vs {exact}");
 }
 
 #[test]

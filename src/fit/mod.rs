@@ -86,6 +86,9 @@ pub enum KnotPlacement {
     Uniform,
     /// at quantiles of the data parameters (equal data count per span)
     DataDensity,
+    /// uniformly in the normal angle `atan t` (the slope t grows like tan of the
+    /// angle the normals turn; uniform t wastes knots at steep ends)
+    UniformAngle,
 }
 
 /// Regularisation by `∫ (u₀''² + u₁''²) dt`.
@@ -228,6 +231,12 @@ pub fn choose_space(data: &FitData, opts: &FitOptions) -> Result<SplineSpace> {
     }
     match opts.knots {
         KnotPlacement::Uniform => SplineSpace::uniform(opts.degree, opts.control_planes, lo, hi),
+        KnotPlacement::UniformAngle => {
+            let interior = opts.control_planes.saturating_sub(opts.degree + 1);
+            let (a0, a1) = (lo.atan(), hi.atan());
+            let knots: Vec<f64> = (1..=interior).map(|i| (a0 + (a1 - a0) * i as f64 / (interior + 1) as f64).tan()).collect();
+            SplineSpace::from_interior(opts.degree, lo, hi, &knots)
+        }
         KnotPlacement::DataDensity => {
             let interior = opts.control_planes.saturating_sub(opts.degree + 1);
             let mut sorted: Vec<f64> = ts.into_iter().filter(|t| *t > lo && *t < hi).collect();

@@ -103,6 +103,8 @@ pub struct FitRunReport {
     pub area_3d: f64,
     /// total area of the flat pattern
     pub area_flat: f64,
+    /// the development's isometry check (lengths and areas, 3D against flat)
+    pub development: Option<crate::develop::DevelopReport>,
     /// per-segment results
     pub segments: Vec<SegmentReport>,
     /// files written
@@ -387,6 +389,7 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
         rms_deviation: if cnt > 0 { (ss / cnt as f64).sqrt() } else { 0.0 },
         area_3d: area,
         area_flat: 0.0,
+        development: None,
         segments: segs,
         files: vec![],
         notes,
@@ -398,10 +401,67 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
     crate::io::atomic::write_atomic(path, &bytes)
 }
 
+/// The flat development of all segments: one piece per segment, laid out by
+/// [`crate::develop::connect`]; also the texture coordinates of the tessellation.
+fn develop_segments(
+    input: &Input,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    notes: &mut Vec<String>,
+) -> Result<(crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>)> {
+    use crate::develop::{connect, ConnectOptions, DevelopOptions, Development, InFrame, PieceDevelopment, PlanarDevelopment, Region};
+    let mut pieces: Vec<PieceDevelopment> = Vec::new();
+    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+        let label = format!("segment {i}");
+        match r {
+            SegmentResult::Planar { outline, .. } => {
+                pieces.push(PlanarDevelopment::new(outline.clone(), Vec::new(), 1e-6)?.with_label(&label).into());
+            }
+            SegmentResult::Curved(f) => {
+                let surf = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin)?;
+                let (t0, t1) = f.surface().space().domain();
+                let region = match f.trim_tx.split_first() {
+                    Some((outer, holes)) => Region::polygon(outer.clone(), holes.to_vec()),
+                    None => Region::slab(t0, t1, f.slab.0, f.slab.1),
+                };
+                let region = match region {
+                    Ok(r) => r,
+                    Err(e) => {
+                        notes.push(format!("{}: trim outline not usable ({e}); developing the whole slab", seg.name));
+                        Region::slab(t0, t1, f.slab.0, f.slab.1)?
+                    }
+                };
+                let opts = DevelopOptions { label: label.clone(), ..DevelopOptions::default() };
+                pieces.push(Development::new(surf, region, opts)?.into());
+            }
+        }
+    }
+    let connected = connect(pieces, &[], &ConnectOptions { unit: input.unit, ..ConnectOptions::default() })?;
+    let mut uvs = Vec::new();
+    for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
+        let uv: Vec<[f64; 2]> = match (r, piece) {
+            (SegmentResult::Curved(f), PieceDevelopment::Ruled(d)) => {
+                f.fit.points.iter().zip(&f.samples_st).map(|(pd, st)| d.uv_of(st[1], pd.p[0])).collect()
+            }
+            (_, PieceDevelopment::Planar(d)) => seg.points.iter().map(|p| d.flat_of_point(p).0).collect(),
+            _ => vec![[0.0, 0.0]; seg.points.len()],
+        };
+        uvs.push(uv);
+    }
+    Ok((connected, uvs))
+}
+
 fn write_outputs(input: &Input, outdir: &Path, segments: &[SegmentSamples], results: &[SegmentResult], report: &mut FitRunReport) -> Result<()> {
+    let mut notes = Vec::new();
+    let (connected, uvs) = develop_segments(input, segments, results, &mut notes)?;
+    report.notes.extend(notes);
+    let dev_report = connected.report();
+    report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
+    report.development = Some(dev_report);
     let mut faces = Vec::new();
     let mut tess = Mesh::default();
     let mut tn = Vec::new();
+    let mut tuv = Vec::new();
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
         let name = format!("segment {i}: {}", seg.name);
         let base = tess.positions.len() as u32;
@@ -429,6 +489,7 @@ fn write_outputs(input: &Input, outdir: &Path, segments: &[SegmentSamples], resu
                 }
             }
         }
+        tuv.extend_from_slice(&uvs[i]);
         for t in &seg.triangles {
             tess.triangles.push(t.map(|v| v + base));
             tess.part_of_triangle.push(i as u32);
@@ -436,13 +497,18 @@ fn write_outputs(input: &Input, outdir: &Path, segments: &[SegmentSamples], resu
         tess.part_names.push(format!("segment {i}"));
     }
     tess.normals = Some(tn);
+    tess.uvs = Some(tuv);
     let step = outdir.join("surface.step");
     crate::io::step_out::write_step(&step, &faces, input.unit)?;
     let glb = outdir.join("surface.glb");
     crate::io::mesh_out::write_glb(&glb, &tess, input.unit.short_name())?;
     let obj = outdir.join("surface.obj");
     crate::io::mesh_out::write_obj(&obj, &tess)?;
-    report.files = vec![step, glb, obj];
+    let dxf = outdir.join("development.dxf");
+    crate::io::dxf::write_dxf(&dxf, &connected.pattern, &crate::io::dxf::DxfOptions::default())?;
+    let svg = outdir.join("development.svg");
+    crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
+    report.files = vec![step, glb, obj, dxf, svg];
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     write_json(&rp, report)

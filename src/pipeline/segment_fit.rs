@@ -183,16 +183,28 @@ pub fn fit_segment(
         // (either orientation of n)
         let t = -nl[1] / nl[2];
         let w = weights.map_or(1.0, |w| w[i] / mean_w);
-        data.points.push(PointDatum { p: frame.to_local(p), t, w_plane: w, w_generator: opts.generator_weight * w });
+        // the plane residual is vertical; sin²γ = 1/(1 + u₁² + t²) turns it into the
+        // normal distance (§4.2), with u₁ = −n_x/n_z from the sample's normal. The
+        // generator residual is a horizontal offset in the plane z = 0; within the
+        // tangent plane it is longer by √(1 + t²).
+        let u1 = -nl[0] / nl[2];
+        let sin2 = 1.0 / (1.0 + u1 * u1 + t * t);
+        data.points.push(PointDatum { p: frame.to_local(p), t, w_plane: w * sin2, w_generator: opts.generator_weight * w * (1.0 + t * t) * sin2 });
     }
-    let base = FitOptions {
+    let mut base = FitOptions {
         degree: opts.degree,
         control_planes: opts.degree + 2,
-        knots: KnotPlacement::Uniform,
+        knots: KnotPlacement::UniformAngle,
         smoothing: Smoothing::Auto,
         correction_passes: opts.correction_passes,
         ..FitOptions::default()
     };
+    // The surface must reach past the data's end rulings: a fit whose domain ends at
+    // the data's extreme slopes stops short of the corner samples wherever its
+    // parametrisation differs slightly from theirs (boundary samples have one-sided
+    // normals, so their slopes are biased). So extend the domain by 3 %.
+    let (tlo, thi) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.t), b.max(p.t)));
+    base.t_range = Some((tlo - 0.03 * (thi - tlo), thi + 0.03 * (thi - tlo)));
     let mut fit = fit_type3_adaptive(&data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
     let mut regression = None;
     if opts.keep_cuspidal_edge_out {
@@ -225,7 +237,10 @@ pub fn fit_segment(
             }
             let (lo, hi) = space.domain();
             let n = space.dim();
-            let next = crate::bspline::SplineSpace::uniform(space.degree(), space.degree() + 2 * (n - space.degree()), lo, hi)?;
+            let next = crate::fit::choose_space(
+                &corrected,
+                &FitOptions { control_planes: space.degree() + 2 * (n - space.degree()), t_range: Some((lo, hi)), ..base.clone() },
+            )?;
             if next.dim() > opts.max_control_planes {
                 break;
             }
