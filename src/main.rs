@@ -31,6 +31,10 @@ enum Command {
         /// largest allowed point-to-surface distance, in model units (default 1e-3 of the bounding-box diagonal)
         #[arg(long)]
         tolerance: Option<f64>,
+        /// allow the curve of regression (cuspidal edge) inside the exported part; by
+        /// default each fit keeps it out of the region the data cover (paper §4.4)
+        #[arg(long)]
+        allow_cuspidal_edge: bool,
     },
     /// Show what a file holds and how developable each part is.
     Inspect {
@@ -64,8 +68,8 @@ fn run(cli: Cli) -> Result<()> {
             print!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance } => {
-            let opts = torse::pipeline::run::PipelineOptions { degree, tolerance, ..Default::default() };
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge } => {
+            let opts = torse::pipeline::run::PipelineOptions { degree, tolerance, keep_cuspidal_edge_out: !allow_cuspidal_edge, ..Default::default() };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
             println!(
                 "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",

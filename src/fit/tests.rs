@@ -305,3 +305,38 @@ fn parameter_correction_recovers_from_noisy_slopes() {
     assert!(after.passes >= 2);
     assert!(after.deviation.max < 0.2 * before.deviation.max, "{} -> {}", before.deviation.max, after.deviation.max);
 }
+
+#[test]
+fn fixed_boundary_planes_join_segments_with_g1_continuity() {
+    // fit the left half freely, then the right half with its first two control
+    // planes fixed to the left fit's last two: the joint is G1 (same tangent plane
+    // and generator at the shared parameter), as for consecutive segments
+    let truth = random_surface(3, 12, 31);
+    let (lo, hi) = truth.space().domain();
+    let mid = 0.5 * (lo + hi);
+    let data = plane_data(&truth, 400, 3, false);
+    let left = FitData { planes: data.planes.iter().filter(|p| p.t <= mid).copied().collect(), ..Default::default() };
+    let right = FitData { planes: data.planes.iter().filter(|p| p.t >= mid).copied().collect(), ..Default::default() };
+    let lf = fit_type3(&left, &FitOptions::default().with_t_range(lo, mid)).unwrap().surface;
+    let n = lf.space().dim();
+    let fixed = vec![(0, [lf.u0()[n - 1], lf.u1()[n - 1]]), (1, [lf.u0()[n - 2], lf.u1()[n - 2]])];
+    // u'(mid) from the left is k (c_{n−1} − c_{n−2})/h_l, from the right k (c₁ − c₀)/h_r
+    let hl = lf.space().knots()[n + 2] - lf.space().knots()[n - 1];
+    let opts = FitOptions { t_range: Some((mid, hi)), ..FitOptions::default() };
+    let sp = choose_space(&right, &opts).unwrap();
+    let hr = sp.knots()[4] - sp.knots()[1];
+    let c1 = |c: &[f64]| c[n - 1] + (c[n - 1] - c[n - 2]) * hr / hl;
+    let fixed = vec![fixed[0], (1, [c1(lf.u0()), c1(lf.u1())])];
+    let rf = fit_type3_in(&right, &sp, &FitOptions { fixed: fixed.clone(), ..opts }).unwrap().surface;
+    assert!((rf.u0()[0] - fixed[0].1[0]).abs() < 1e-14 * (1.0 + fixed[0].1[0].abs()) && (rf.u1()[0] - fixed[0].1[1]).abs() < 1e-14);
+    let (a, b) = lf.ders(mid);
+    let (c, d) = rf.ders(mid);
+    // G0: the same tangent plane; G1: the same generator (u0', u1')
+    assert!((a[0] - c[0]).abs() < 1e-12 && (b[0] - d[0]).abs() < 1e-12, "{a:?} {c:?}");
+    assert!((a[1] - c[1]).abs() < 1e-10 * (1.0 + a[1].abs()) && (b[1] - d[1]).abs() < 1e-10 * (1.0 + b[1].abs()), "{a:?} {c:?}");
+    // and the fit still follows the data
+    // the constraint costs little: the joined fit stays close to the free one
+    let joined = fit_type3_in(&right, &sp, &FitOptions { fixed, ..FitOptions::default() }).unwrap();
+    let free = fit_type3_in(&right, &sp, &FitOptions::default()).unwrap();
+    assert!(joined.plane_deviation <= 3.0 * free.plane_deviation + 1e-9, "{} vs {}", joined.plane_deviation, free.plane_deviation);
+}

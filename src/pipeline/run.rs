@@ -43,11 +43,13 @@ pub struct PipelineOptions {
     pub step: StepReadOptions,
     /// largest number of control planes per segment
     pub max_control_planes: usize,
+    /// keep the curve of regression out of each segment's data region (§4.4)
+    pub keep_cuspidal_edge_out: bool,
 }
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130 }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true }
     }
 }
 
@@ -308,7 +310,13 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             results.push(fit_planar(seg)?);
             continue;
         }
-        let sopts = SegmentFitOptions { degree: opts.degree, tolerance: tol, max_control_planes: opts.max_control_planes, ..Default::default() };
+        let sopts = SegmentFitOptions {
+            degree: opts.degree,
+            tolerance: tol,
+            max_control_planes: opts.max_control_planes,
+            keep_cuspidal_edge_out: opts.keep_cuspidal_edge_out,
+            ..Default::default()
+        };
         match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
             Ok(f) => results.push(SegmentResult::Curved(Box::new(f))),
             Err(Error::NotDevelopable { tolerance, deviation, location }) => {
