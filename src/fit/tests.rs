@@ -319,7 +319,7 @@ fn fixed_boundary_planes_join_segments_with_g1_continuity() {
     let right = FitData { planes: data.planes.iter().filter(|p| p.t >= mid).copied().collect(), ..Default::default() };
     let lf = fit_type3(&left, &FitOptions::default().with_t_range(lo, mid)).unwrap().surface;
     let n = lf.space().dim();
-    let fixed = vec![(0, [lf.u0()[n - 1], lf.u1()[n - 1]]), (1, [lf.u0()[n - 2], lf.u1()[n - 2]])];
+    let fixed = [(0, [lf.u0()[n - 1], lf.u1()[n - 1]]), (1, [lf.u0()[n - 2], lf.u1()[n - 2]])];
     // u'(mid) from the left is k (c_{n−1} − c_{n−2})/h_l, from the right k (c₁ − c₀)/h_r
     let hl = lf.space().knots()[n + 2] - lf.space().knots()[n - 1];
     let opts = FitOptions { t_range: Some((mid, hi)), ..FitOptions::default() };

@@ -142,7 +142,7 @@ pub fn glb_bytes(mesh: &Mesh, unit: &str, path_for_errors: &Path) -> Result<Vec<
     views.push(format!("{{\"buffer\":0,\"byteOffset\":{offset},\"byteLength\":{},\"target\":34963}}", mesh.triangles.len() * 12));
     accessors.push(format!("{{\"bufferView\":{},\"componentType\":5125,\"count\":{},\"type\":\"SCALAR\"}}", views.len() - 1, mesh.triangles.len() * 3));
     let idx_acc = accessors.len() - 1;
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let _ = n;
@@ -152,7 +152,7 @@ pub fn glb_bytes(mesh: &Mesh, unit: &str, path_for_errors: &Path) -> Result<Vec<
         views.join(","),
         accessors.join(",")
     );
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
