@@ -1,1 +1,1912 @@
-//! (in progress)
+//! Per-vertex estimates on a triangle mesh: welding, topology, normals, rulings,
+//! flatness and discrete Gaussian curvature.
+//!
+//! The fit (MATH.md §4, eq. 12) consumes points together with the y-slope `t` of
+//! their tangent planes, so the quality of every fitted surface is bounded by the
+//! quality of the normals estimated here. Area-weighted face normals follow the
+//! noise of every single triangle; this module therefore fits the surface locally:
+//!
+//! 1. **Neighbourhood.** For every vertex its topological `k`-ring
+//!    ([`EstimateOptions::rings`], default 2) over *smooth* edges (dihedral angle
+//!    below [`EstimateOptions::sharp_angle_deg`]) is collected. Rings follow the
+//!    tessellation, so they adapt to its local density and anisotropy (the long thin
+//!    triangles CAD tessellators lay along rulings), the two sides of a thin sheet
+//!    never mix, and no neighbourhood crosses a crease: a vertex on a crease has one
+//!    estimate per smooth sheet of faces around it (a *slot*, see
+//!    [`Estimates::corner_slots`]). Points are weighted by distance.
+//! 2. **Local jet.** A weighted least-squares quadric `h = a + bx + cy + dx² + exy + fy²`
+//!    over the tangent plane of the faces gives the normal (from `(b, c)`), the
+//!    principal curvatures (from the Hessian), the residual (the noise level) and
+//!    the predicted normal uncertainty. If that uncertainty exceeds
+//!    [`EstimateOptions::target_normal_error_deg`] the neighbourhood grows by a ring
+//!    (up to [`EstimateOptions::max_rings`]): more neighbours under noise.
+//! 3. **Rulings.** The normals of a developable vary only across its rulings
+//!    (MATH.md §7). The covariance `Σ w (nᵢ − n̄)(nᵢ − n̄)ᵀ` of the estimated normals in
+//!    the neighbourhood, projected to the tangent plane, has its major eigenvector
+//!    `d₁` across the rulings; the ruling is `n × d₁`. The eigenvalue ratio is the
+//!    signal strength; weak or flat samples are left undecided (`None`).
+//! 4. **Curvature.** The angle defect `2π − Σθ` of every interior vertex (the
+//!    integrated Gaussian curvature over its barycentric area) is reported per vertex
+//!    and summed in magnitude, so that a torus (total defect 0) or a capsule (tiny
+//!    per-vertex defect, 4π on the caps) is measured honestly.
+//!
+//! Meshes from glTF/STL-like sources often split vertices at seams: call [`weld`]
+//! first. [`estimate`] works on the mesh as given.
+use crate::error::{Error, Result};
+use crate::mesh::Mesh;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Marks "no triangle" in [`Topology::adjacent`].
+pub const NO_TRIANGLE: u32 = u32::MAX;
+
+/// Default relative weld tolerance: 1e-9 of the bounding-box diagonal.
+pub const WELD_REL_TOL: f64 = 1e-9;
+
+// ---------------------------------------------------------------------------
+// small vector helpers
+// ---------------------------------------------------------------------------
+
+#[inline]
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+pub(crate) fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+#[inline]
+pub(crate) fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+#[inline]
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+#[inline]
+pub(crate) fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+/// Unit vector along `a`, or `None` for a zero or non-finite vector.
+#[inline]
+pub(crate) fn unit(a: [f64; 3]) -> Option<[f64; 3]> {
+    let l = norm(a);
+    if l > 0.0 && l.is_finite() {
+        Some(scale(a, 1.0 / l))
+    } else {
+        None
+    }
+}
+/// Some unit vector orthogonal to the unit vector `n`.
+#[inline]
+pub(crate) fn any_orthogonal(n: [f64; 3]) -> [f64; 3] {
+    let a = if n[0].abs() < 0.6 {
+        [1.0, 0.0, 0.0]
+    } else if n[1].abs() < 0.6 {
+        [0.0, 1.0, 0.0]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    let v = sub(a, scale(n, dot(a, n)));
+    unit(v).unwrap_or([0.0, 0.0, 1.0])
+}
+/// Angle between two unit vectors, robust near 0 and π.
+#[inline]
+pub(crate) fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm(cross(a, b)).atan2(dot(a, b))
+}
+
+/// Eigen decomposition of the symmetric 2×2 matrix `[[a, b], [b, c]]`:
+/// `(λ_major, λ_minor, unit eigenvector of λ_major)` with `λ_major ≥ λ_minor`.
+fn sym2_eigen(a: f64, b: f64, c: f64) -> (f64, f64, [f64; 2]) {
+    let m = 0.5 * (a + c);
+    let d = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = (m + d, m - d);
+    // eigenvector of l1: (b, l1 - a) or (l1 - c, b)
+    let v1 = [b, l1 - a];
+    let v2 = [l1 - c, b];
+    let (n1, n2) = (v1[0].hypot(v1[1]), v2[0].hypot(v2[1]));
+    let v = if n1 >= n2 && n1 > 0.0 {
+        [v1[0] / n1, v1[1] / n1]
+    } else if n2 > 0.0 {
+        [v2[0] / n2, v2[1] / n2]
+    } else {
+        [1.0, 0.0]
+    };
+    (l1, l2, v)
+}
+
+// ---------------------------------------------------------------------------
+// a fast hasher for integer keys (welding, duplicate detection)
+// ---------------------------------------------------------------------------
+
+#[derive(Default)]
+pub(crate) struct MixHasher(u64);
+impl Hasher for MixHasher {
+    fn finish(&self) -> u64 {
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(29) ^ i).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+    fn write_i64(&mut self, i: i64) {
+        self.write_u64(i as u64);
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(i as u64);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+}
+pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<MixHasher>>;
+
+/// A small open-addressing set of `u32` keys, cleared in time proportional to its size.
+struct IdSet {
+    keys: Vec<u32>,
+    used: Vec<usize>,
+}
+impl IdSet {
+    const EMPTY: u32 = u32::MAX;
+    fn new() -> Self {
+        Self { keys: vec![Self::EMPTY; 256], used: Vec::with_capacity(128) }
+    }
+    #[inline]
+    fn slot(k: u32, mask: usize) -> usize {
+        ((k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 17) as usize & mask
+    }
+    /// Inserts `k`; true if it was not present.
+    fn insert(&mut self, k: u32) -> bool {
+        if 2 * (self.used.len() + 1) > self.keys.len() {
+            self.grow();
+        }
+        let mask = self.keys.len() - 1;
+        let mut h = Self::slot(k, mask);
+        loop {
+            let cur = self.keys[h];
+            if cur == Self::EMPTY {
+                self.keys[h] = k;
+                self.used.push(h);
+                return true;
+            }
+            if cur == k {
+                return false;
+            }
+            h = (h + 1) & mask;
+        }
+    }
+    fn grow(&mut self) {
+        let old: Vec<u32> = self.used.iter().map(|&h| self.keys[h]).collect();
+        self.keys = vec![Self::EMPTY; self.keys.len() * 2];
+        self.used.clear();
+        for k in old {
+            self.insert(k);
+        }
+    }
+    fn clear(&mut self) {
+        for &h in &self.used {
+            self.keys[h] = Self::EMPTY;
+        }
+        self.used.clear();
+    }
+}
+
+// ---------------------------------------------------------------------------
+// welding
+// ---------------------------------------------------------------------------
+
+/// What [`weld`] changed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct WeldStats {
+    /// the absolute tolerance used (model units)
+    pub tol: f64,
+    /// vertices in the input
+    pub vertices_in: usize,
+    /// vertices in the output
+    pub vertices_out: usize,
+    /// vertices merged into an earlier vertex within `tol`
+    pub merged_vertices: usize,
+    /// vertices no remaining triangle referenced (dropped)
+    pub unreferenced_vertices: usize,
+    /// triangles in the input
+    pub triangles_in: usize,
+    /// triangles in the output
+    pub triangles_out: usize,
+    /// triangles with a vertex index out of range (dropped)
+    pub invalid_triangles: usize,
+    /// triangles with two equal vertices after welding, or of zero area (dropped)
+    pub degenerate_triangles: usize,
+    /// triangles over the same three vertices as an earlier one, in either orientation (dropped)
+    pub duplicate_triangles: usize,
+}
+
+/// Merges vertices closer than `tol` (absolute, model units; use
+/// `WELD_REL_TOL * mesh.bbox_diagonal()` for the usual 1e-9 of the diagonal) and
+/// drops out-of-range, degenerate (repeated vertex or zero area) and duplicate
+/// triangles, and unreferenced vertices.
+///
+/// Every vertex maps to the first earlier vertex within `tol` (so the kept vertices
+/// are pairwise farther apart than `tol`); a kept vertex keeps its own position,
+/// normal and texture coordinate. Triangle order, orientation and
+/// `part_of_triangle` are preserved for the kept triangles. `tol = 0` (or a negative
+/// or non-finite `tol`) merges bit-identical positions only. Non-finite positions are
+/// never merged. Runs in expected linear time (spatial hash).
+pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
+    let nv = mesh.positions.len();
+    let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
+    let mut stats = WeldStats { tol, vertices_in: nv, triangles_in: mesh.triangles.len(), ..Default::default() };
+    // representative of every vertex
+    let mut rep: Vec<u32> = (0..nv as u32).collect();
+    if tol > 0.0 {
+        let cell = 16.0 * tol;
+        let key = |x: f64| (x / cell).floor() as i64;
+        let mut heads: FastMap<[i64; 3], u32> = FastMap::default();
+        heads.reserve(nv);
+        let mut next = vec![u32::MAX; nv];
+        let t2 = tol * tol;
+        for v in 0..nv {
+            let p = mesh.positions[v];
+            if !p.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let lo = [key(p[0] - tol), key(p[1] - tol), key(p[2] - tol)];
+            let hi = [key(p[0] + tol), key(p[1] + tol), key(p[2] + tol)];
+            let mut found = None;
+            'search: for cx in lo[0]..=hi[0] {
+                for cy in lo[1]..=hi[1] {
+                    for cz in lo[2]..=hi[2] {
+                        let mut h = heads.get(&[cx, cy, cz]).copied().unwrap_or(u32::MAX);
+                        while h != u32::MAX {
+                            let q = mesh.positions[h as usize];
+                            let d = sub(p, q);
+                            if dot(d, d) <= t2 {
+                                found = Some(h);
+                                break 'search;
+                            }
+                            h = next[h as usize];
+                        }
+                    }
+                }
+            }
+            match found {
+                Some(r) => rep[v] = r,
+                None => {
+                    let c = [key(p[0]), key(p[1]), key(p[2])];
+                    let e = heads.entry(c).or_insert(u32::MAX);
+                    next[v] = *e;
+                    *e = v as u32;
+                }
+            }
+        }
+    } else {
+        let mut first: FastMap<[u64; 3], u32> = FastMap::default();
+        first.reserve(nv);
+        for v in 0..nv {
+            let p = mesh.positions[v];
+            if !p.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            // +0.0 and -0.0 are the same point
+            let k = [(p[0] + 0.0).to_bits(), (p[1] + 0.0).to_bits(), (p[2] + 0.0).to_bits()];
+            rep[v] = *first.entry(k).or_insert(v as u32);
+        }
+    }
+    stats.merged_vertices = rep.iter().enumerate().filter(|(v, r)| **r as usize != *v).count();
+    // triangles
+    let parts_ok = mesh.part_of_triangle.len() == mesh.triangles.len();
+    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
+    let mut parts: Vec<u32> = Vec::new();
+    // mapped triangles; 0 = kept, 1 = invalid, 2 = degenerate, 3 = duplicate
+    let mut mapped: Vec<([u32; 3], u8)> = Vec::with_capacity(mesh.triangles.len());
+    for t in &mesh.triangles {
+        if t.iter().any(|&v| v as usize >= nv) {
+            mapped.push((*t, 1));
+            continue;
+        }
+        let r = [rep[t[0] as usize], rep[t[1] as usize], rep[t[2] as usize]];
+        if r[0] == r[1] || r[1] == r[2] || r[0] == r[2] {
+            mapped.push((r, 2));
+            continue;
+        }
+        let [a, b, c] = [mesh.positions[r[0] as usize], mesh.positions[r[1] as usize], mesh.positions[r[2] as usize]];
+        let (e0, e1, e2) = (sub(b, a), sub(c, a), sub(c, b));
+        let lmax = dot(e0, e0).max(dot(e1, e1)).max(dot(e2, e2));
+        let cr = norm(cross(e0, e1));
+        let zero = cr.is_finite() && lmax.is_finite() && cr <= 1e-12 * lmax;
+        mapped.push((r, if zero { 2 } else { 0 }));
+    }
+    // duplicates (same vertex set, either orientation) by sorting; the first one stays
+    let mut keys: Vec<([u32; 3], u32)> = mapped
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.1 == 0)
+        .map(|(i, m)| {
+            let mut k = m.0;
+            k.sort_unstable();
+            (k, i as u32)
+        })
+        .collect();
+    if keys.len() > 100_000 {
+        keys.par_sort_unstable();
+    } else {
+        keys.sort_unstable();
+    }
+    for w in keys.windows(2) {
+        if w[0].0 == w[1].0 {
+            mapped[w[1].1 as usize].1 = 3;
+        }
+    }
+    drop(keys);
+    for (i, (r, status)) in mapped.iter().enumerate() {
+        match status {
+            1 => stats.invalid_triangles += 1,
+            2 => stats.degenerate_triangles += 1,
+            3 => stats.duplicate_triangles += 1,
+            _ => {
+                tris.push(*r);
+                if parts_ok {
+                    parts.push(mesh.part_of_triangle[i]);
+                }
+            }
+        }
+    }
+    // compact the referenced representatives, in order of first appearance
+    let mut new_index = vec![u32::MAX; nv];
+    let mut order: Vec<u32> = Vec::new();
+    for t in tris.iter_mut() {
+        for v in t.iter_mut() {
+            let o = *v as usize;
+            if new_index[o] == u32::MAX {
+                new_index[o] = order.len() as u32;
+                order.push(*v);
+            }
+            *v = new_index[o];
+        }
+    }
+    let distinct_reps = rep.iter().enumerate().filter(|(v, r)| **r as usize == *v).count();
+    stats.unreferenced_vertices = distinct_reps - order.len();
+    let positions: Vec<[f64; 3]> = order.iter().map(|&v| mesh.positions[v as usize]).collect();
+    let normals = mesh.normals.as_ref().filter(|n| n.len() == nv).map(|n| order.iter().map(|&v| n[v as usize]).collect::<Vec<_>>());
+    let uvs = mesh.uvs.as_ref().filter(|u| u.len() == nv).map(|u| order.iter().map(|&v| u[v as usize]).collect::<Vec<_>>());
+    stats.vertices_out = positions.len();
+    stats.triangles_out = tris.len();
+    let out = Mesh { positions, triangles: tris, normals, uvs, part_of_triangle: parts, part_names: mesh.part_names.clone() };
+    (out, stats)
+}
+
+// ---------------------------------------------------------------------------
+// topology
+// ---------------------------------------------------------------------------
+
+/// What separates two triangles along one of their edges.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum EdgeKind {
+    /// two triangles, dihedral angle below the sharp threshold
+    Smooth,
+    /// two triangles, dihedral angle above the sharp threshold (a crease)
+    Sharp,
+    /// one triangle only (mesh boundary)
+    Boundary,
+    /// three or more triangles, or an edge of a degenerate triangle
+    NonManifold,
+}
+
+/// Edge adjacency, orientation and vertex incidence of a mesh.
+///
+/// Edge `k` of triangle `t` runs from `triangles[t][k]` to `triangles[t][(k + 1) % 3]`.
+#[derive(Clone, Debug, Default)]
+pub struct Topology {
+    /// the triangle across edge `k` of each triangle ([`NO_TRIANGLE`] on boundary and non-manifold edges)
+    pub adjacent: Vec<[u32; 3]>,
+    /// the kind of each triangle edge
+    pub edge_kind: Vec<[EdgeKind; 3]>,
+    /// triangles whose winding disagrees with their neighbours' (reversed in every
+    /// oriented use: face normals, boundary loops); per connected component the
+    /// orientation held by the larger area wins
+    pub flipped: Vec<bool>,
+    /// triangles with a repeated vertex index (ignored by the estimates)
+    pub degenerate: Vec<bool>,
+    /// unit face normals in the consistent orientation (zero for zero-area triangles)
+    pub face_normals: Vec<[f64; 3]>,
+    /// triangle areas
+    pub areas: Vec<f64>,
+    /// `vertex_triangles[vertex_triangle_offsets[v]..vertex_triangle_offsets[v + 1]]` are the triangles at `v`
+    pub vertex_triangle_offsets: Vec<usize>,
+    /// see [`Topology::vertex_triangle_offsets`]
+    pub vertex_triangles: Vec<u32>,
+    /// edges whose two triangles keep opposite orientations (a non-orientable surface)
+    conflict: Vec<[bool; 3]>,
+}
+
+impl Topology {
+    /// The (non-degenerate) triangles incident to vertex `v`.
+    pub fn triangles_of(&self, v: usize) -> &[u32] {
+        match (self.vertex_triangle_offsets.get(v), self.vertex_triangle_offsets.get(v + 1)) {
+            (Some(&a), Some(&b)) => &self.vertex_triangles[a..b],
+            _ => &[],
+        }
+    }
+
+    /// Triangle `t`'s vertices in the consistent orientation.
+    pub fn oriented(&self, tri: [u32; 3], t: usize) -> [u32; 3] {
+        if self.flipped.get(t).copied().unwrap_or(false) {
+            [tri[0], tri[2], tri[1]]
+        } else {
+            tri
+        }
+    }
+
+    /// Builds the topology. `sharp_cos` is the cosine of the sharp-edge angle.
+    fn build(mesh: &Mesh, sharp_cos: f64, parallel: bool) -> Topology {
+        let nt = mesh.triangles.len();
+        let nv = mesh.positions.len();
+        let degenerate: Vec<bool> = mesh.triangles.iter().map(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2]).collect();
+        // vertex incidence (counting sort)
+        let mut counts = vec![0usize; nv + 1];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if !degenerate[t] {
+                for &v in tri {
+                    counts[v as usize + 1] += 1;
+                }
+            }
+        }
+        for v in 0..nv {
+            counts[v + 1] += counts[v];
+        }
+        let offsets = counts;
+        let mut fill = offsets.clone();
+        let mut vt = vec![0u32; offsets[nv]];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if !degenerate[t] {
+                for &v in tri {
+                    vt[fill[v as usize]] = t as u32;
+                    fill[v as usize] += 1;
+                }
+            }
+        }
+        drop(fill);
+        // edge adjacency: the other triangles at an edge's first vertex that also hold its second
+        let edges_of = |t: usize| -> [(u32, EdgeKind, bool); 3] {
+            let mut out = [(NO_TRIANGLE, EdgeKind::NonManifold, false); 3];
+            if degenerate[t] {
+                return out;
+            }
+            let tri = mesh.triangles[t];
+            for (k, o) in out.iter_mut().enumerate() {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let mut found = NO_TRIANGLE;
+                let mut count = 0;
+                for &u in &vt[offsets[a as usize]..offsets[a as usize + 1]] {
+                    if u as usize != t && mesh.triangles[u as usize].contains(&b) {
+                        found = u;
+                        count += 1;
+                    }
+                }
+                *o = match count {
+                    0 => (NO_TRIANGLE, EdgeKind::Boundary, false),
+                    1 => {
+                        let ut = mesh.triangles[found as usize];
+                        // the neighbour runs the edge the same way: an orientation conflict
+                        let same = (0..3).any(|k2| ut[k2] == a && ut[(k2 + 1) % 3] == b);
+                        (found, EdgeKind::Smooth, same)
+                    }
+                    _ => (NO_TRIANGLE, EdgeKind::NonManifold, false),
+                };
+            }
+            out
+        };
+        let edges: Vec<[(u32, EdgeKind, bool); 3]> =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(edges_of).collect() } else { (0..nt).map(edges_of).collect() };
+        let adjacent: Vec<[u32; 3]> = edges.iter().map(|e| [e[0].0, e[1].0, e[2].0]).collect();
+        let edge_kind: Vec<[EdgeKind; 3]> = edges.iter().map(|e| [e[0].1, e[1].1, e[2].1]).collect();
+        let same_dir: Vec<[bool; 3]> = edges.iter().map(|e| [e[0].2, e[1].2, e[2].2]).collect();
+        drop(edges);
+        // raw face normals and areas
+        let raw: Vec<([f64; 3], f64)> = mesh
+            .triangles
+            .iter()
+            .enumerate()
+            .map(|(t, tri)| {
+                if degenerate[t] {
+                    return ([0.0; 3], 0.0);
+                }
+                let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
+                let cr = cross(sub(b, a), sub(c, a));
+                let l = norm(cr);
+                match unit(cr) {
+                    Some(n) => (n, 0.5 * l),
+                    None => ([0.0; 3], 0.0),
+                }
+            })
+            .collect();
+        // consistent orientation by a walk over manifold edges
+        let mut flipped = vec![false; nt];
+        let mut visited = vec![false; nt];
+        let mut stack = Vec::new();
+        let mut comp = Vec::new();
+        for s in 0..nt {
+            if visited[s] || degenerate[s] {
+                continue;
+            }
+            visited[s] = true;
+            stack.push(s);
+            comp.clear();
+            while let Some(t) = stack.pop() {
+                comp.push(t);
+                for k in 0..3 {
+                    let u = adjacent[t][k];
+                    if u == NO_TRIANGLE {
+                        continue;
+                    }
+                    let u = u as usize;
+                    if !visited[u] {
+                        visited[u] = true;
+                        flipped[u] = flipped[t] ^ same_dir[t][k];
+                        stack.push(u);
+                    }
+                }
+            }
+            let (mut a_keep, mut a_flip) = (0.0, 0.0);
+            for &t in &comp {
+                if flipped[t] {
+                    a_flip += raw[t].1;
+                } else {
+                    a_keep += raw[t].1;
+                }
+            }
+            if a_flip > a_keep {
+                for &t in &comp {
+                    flipped[t] = !flipped[t];
+                }
+            }
+        }
+        let face_normals: Vec<[f64; 3]> = raw.iter().zip(&flipped).map(|((n, _), &f)| if f { scale(*n, -1.0) } else { *n }).collect();
+        let areas: Vec<f64> = raw.iter().map(|r| r.1).collect();
+        let conflict: Vec<[bool; 3]> = (0..nt)
+            .map(|t| {
+                std::array::from_fn(|k| {
+                    let u = adjacent[t][k];
+                    u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
+                })
+            })
+            .collect();
+        let mut topo = Topology {
+            adjacent,
+            edge_kind,
+            flipped,
+            degenerate,
+            face_normals,
+            areas,
+            vertex_triangle_offsets: offsets,
+            vertex_triangles: vt,
+            conflict,
+        };
+        topo.edge_kind = topo.classify_creases(mesh, sharp_cos, &|_, _| 0.0, parallel);
+        topo
+    }
+
+    /// Marks the manifold edges Sharp or Smooth. An edge is a crease if its dihedral
+    /// angle exceeds the sharp angle and three times the dihedral noise that position
+    /// noise `sigma(t, k)` (model units, normal to the surface, at edge `k` of
+    /// triangle `t`) causes on its two triangles, `1.2 σ √(1/h₁² + 1/h₂²)` with `hᵢ`
+    /// their smallest heights (over their longest edges); then creases
+    /// must form chains (an edge whose endpoint carries no other feature edge is
+    /// dropped). Returns the new edge kinds.
+    fn classify_creases(
+        &self,
+        mesh: &Mesh,
+        sharp_cos: f64,
+        sigma: &(dyn Fn(usize, usize) -> f64 + Sync),
+        parallel: bool,
+    ) -> Vec<[EdgeKind; 3]> {
+        let nt = mesh.triangles.len();
+        let nv = mesh.positions.len();
+        // each edge is decided once, from its lower-numbered triangle, so both sides agree
+        let canonical = |t: usize, k: usize| -> (usize, usize, usize) {
+            let u = self.adjacent[t][k] as usize;
+            if t < u {
+                (t, k, u)
+            } else {
+                let k2 = (0..3).find(|&k2| self.adjacent[u][k2] == t as u32).unwrap_or(0);
+                (u, k2, t)
+            }
+        };
+        let decide = |t: usize| -> [EdgeKind; 3] {
+            let mut out = self.edge_kind[t];
+            for (k, o) in out.iter_mut().enumerate() {
+                if self.adjacent[t][k] == NO_TRIANGLE {
+                    continue;
+                }
+                let (t0, k0, u) = canonical(t, k);
+                let (n1, n2) = (self.face_normals[t0], self.face_normals[u]);
+                let zero = dot(n1, n1) == 0.0 || dot(n2, n2) == 0.0;
+                let mut sharp = !zero && (self.conflict[t0][k0] || dot(n1, n2) < sharp_cos);
+                let sig = if sharp && !self.conflict[t0][k0] { sigma(t0, k0) } else { 0.0 };
+                if sig > 0.0 {
+                    // a face normal tilts by noise / height about every in-plane axis:
+                    // the smallest height (over the longest edge) bounds it
+                    let longest = |t: usize| {
+                        let p = mesh.triangles[t].map(|v| mesh.positions[v as usize]);
+                        norm(sub(p[1], p[0])).max(norm(sub(p[2], p[1]))).max(norm(sub(p[0], p[2])))
+                    };
+                    let (h1, h2) = (2.0 * self.areas[t0] / longest(t0), 2.0 * self.areas[u] / longest(u));
+                    let noise = 1.2 * sig * (1.0 / (h1 * h1) + 1.0 / (h2 * h2)).sqrt();
+                    sharp = angle_between(n1, n2) > 3.0 * noise;
+                }
+                *o = if sharp { EdgeKind::Sharp } else { EdgeKind::Smooth };
+            }
+            out
+        };
+        let mut kinds: Vec<[EdgeKind; 3]> =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(decide).collect() } else { (0..nt).map(decide).collect() };
+        // a crease is a chain: drop sharp edges isolated at an end (noise), keeping
+        // edges whose both endpoints carry another feature edge
+        let mut feature_degree = vec![0u32; nv];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if self.degenerate[t] {
+                continue;
+            }
+            for k in 0..3 {
+                let u = self.adjacent[t][k];
+                let counted_once = u == NO_TRIANGLE || (u as usize) > t;
+                if kinds[t][k] != EdgeKind::Smooth && counted_once {
+                    feature_degree[tri[k] as usize] += 1;
+                    feature_degree[tri[(k + 1) % 3] as usize] += 1;
+                }
+            }
+        }
+        for t in 0..nt {
+            for k in 0..3 {
+                let u = self.adjacent[t][k];
+                if kinds[t][k] != EdgeKind::Sharp || u == NO_TRIANGLE || (u as usize) < t || self.conflict[t][k] {
+                    continue;
+                }
+                let tri = mesh.triangles[t];
+                let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
+                if feature_degree[a] < 2 || feature_degree[b] < 2 {
+                    kinds[t][k] = EdgeKind::Smooth;
+                    if let Some(k2) = (0..3).find(|&k2| self.adjacent[u as usize][k2] == t as u32) {
+                        kinds[u as usize][k2] = EdgeKind::Smooth;
+                    }
+                }
+            }
+        }
+        kinds
+    }
+}
+
+// ---------------------------------------------------------------------------
+// options and results
+// ---------------------------------------------------------------------------
+
+/// How rulings are read off the neighbourhood.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum RulingMethod {
+    /// minor eigenvector of the covariance of the estimated normals (projected to the
+    /// tangent plane): the normals of a developable vary only across the rulings
+    NormalCovariance,
+    /// direction of zero normal curvature from the local quadric's Hessian (one pass, cheaper)
+    Curvature,
+}
+
+/// Options of [`estimate`]. `Default` suits meshes from CAD tessellation and scans alike.
+#[derive(Clone, Debug)]
+pub struct EstimateOptions {
+    /// topological rings of the neighbourhood (default 2)
+    pub rings: usize,
+    /// most rings the noise adaptation may grow to (default 6)
+    pub max_rings: usize,
+    /// fewest neighbours (the vertex included) before the radius grows (default 12)
+    pub min_neighbours: usize,
+    /// most neighbours gathered (default 400)
+    pub max_neighbours: usize,
+    /// the neighbourhood grows while the predicted normal error exceeds this (degrees, default 0.5)
+    pub target_normal_error_deg: f64,
+    /// dihedral angle above which an edge is a crease that neighbourhoods do not cross (degrees, default 30)
+    pub sharp_angle_deg: f64,
+    /// ruling method (default [`RulingMethod::NormalCovariance`])
+    pub ruling_method: RulingMethod,
+    /// least signal strength `1 − λ₂/λ₁` for a ruling to be decided (default 0.6)
+    pub min_ruling_signal: f64,
+    /// least angular spread of the normals (degrees) for a ruling to be decided,
+    /// raised to 3× the predicted normal error where that is larger (default 0.05)
+    pub min_ruling_spread_deg: f64,
+    /// vertex count above which the per-vertex work runs in parallel (default 50 000)
+    pub parallel_threshold: usize,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> Self {
+        Self {
+            rings: 2,
+            max_rings: 6,
+            min_neighbours: 12,
+            max_neighbours: 400,
+            target_normal_error_deg: 0.5,
+            sharp_angle_deg: 30.0,
+            ruling_method: RulingMethod::NormalCovariance,
+            min_ruling_signal: 0.6,
+            min_ruling_spread_deg: 0.05,
+            parallel_threshold: 50_000,
+        }
+    }
+}
+
+/// Mesh-wide figures of an [`Estimates`].
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct EstimateSummary {
+    /// median RMS residual of the local quadric fits with at least 9 points (model
+    /// units): the noise level (on coarse curved meshes it includes the faceting)
+    pub noise_level: f64,
+    /// median predicted normal error (radians)
+    pub median_normal_sigma: f64,
+    /// mean edge length (model units)
+    pub mean_edge_length: f64,
+    /// total area
+    pub total_area: f64,
+    /// sum of the angle defects of interior vertices (radians; 2π χ for a closed surface)
+    pub total_defect: f64,
+    /// sum of |angle defect| over interior vertices (radians)
+    pub total_abs_defect: f64,
+    /// largest |angle defect| of an interior vertex (radians)
+    pub max_abs_defect: f64,
+    /// sum of |angle defect| over interior vertices on no crease (radians): the
+    /// curvature of the smooth parts, which a developable input keeps near 0
+    pub smooth_abs_defect: f64,
+    /// `Σ |K_fit| × vertex area` over vertices off the boundary (their main slot),
+    /// with `K_fit` from [`Estimates::fit_gaussian_curvature`]: the noise-robust
+    /// integrated |Gaussian curvature|
+    pub fit_abs_curvature: f64,
+    /// sharp (crease) edges
+    pub sharp_edges: usize,
+    /// boundary edges
+    pub boundary_edges: usize,
+    /// non-manifold edges
+    pub non_manifold_edges: usize,
+    /// triangles reversed for a consistent orientation
+    pub reoriented_triangles: usize,
+    /// triangles with a repeated vertex (ignored)
+    pub degenerate_triangles: usize,
+    /// vertices on no triangle (their estimates are zero)
+    pub isolated_vertices: usize,
+    /// slots (vertices plus extra sheets at creases)
+    pub slots: usize,
+    /// slots whose ruling is undecided
+    pub undecided_rulings: usize,
+    /// singular slots (see [`Estimates::singular`])
+    pub singular_slots: usize,
+}
+
+/// Per-vertex estimates of a mesh.
+///
+/// Most arrays are indexed by *slot*: a vertex together with one smooth sheet of the
+/// faces around it. Slot `v` (for `v < vertex_count`) is vertex `v`'s main sheet;
+/// a vertex on a crease has further slots appended after the vertices (a box corner
+/// has three). [`Estimates::corner_slots`] says which slot each triangle corner uses.
+#[derive(Clone, Debug)]
+pub struct Estimates {
+    /// number of mesh vertices
+    pub vertex_count: usize,
+    /// the vertex of every slot
+    pub slot_vertex: Vec<u32>,
+    /// for each triangle the slot of each of its corners
+    pub corner_slots: Vec<[u32; 3]>,
+    /// unit normal per slot, oriented like the (consistently oriented) triangle normals
+    pub normals: Vec<[f64; 3]>,
+    /// unit ruling direction per slot (sign arbitrary), `None` where the signal is weak
+    pub rulings: Vec<Option<[f64; 3]>>,
+    /// ruling signal strength per slot: `1 − λ₂/λ₁` of the normal variation (0..1)
+    pub ruling_signal: Vec<f64>,
+    /// RMS angle (radians) of the neighbourhood normals around their mean: the
+    /// flatness measure (0 on a plane)
+    pub normal_spread: Vec<f64>,
+    /// signed principal curvatures `[κ_major, κ_minor]` (|κ_major| ≥ |κ_minor|),
+    /// positive where the surface bends towards its normal
+    pub curvatures: Vec<[f64; 2]>,
+    /// unit direction of `κ_major` (across the rulings on a developable; zero if unknown)
+    pub major_directions: Vec<[f64; 3]>,
+    /// predicted standard deviation of the curvatures (∞ where only a plane could be fitted)
+    pub curvature_sigma: Vec<f64>,
+    /// predicted standard deviation of the normal (radians)
+    pub normal_sigma: Vec<f64>,
+    /// slots whose normal is not meaningful: the surrounding faces share no tangent
+    /// plane (their normals spread by more than about 45°, as at a cone's apex), or
+    /// creases leave the sheet fewer than 4 points (a lone facet, a fold under noise)
+    pub singular: Vec<bool>,
+    /// RMS residual of the local fit (model units)
+    pub fit_residual: Vec<f64>,
+    /// neighbourhood radius used (model units)
+    pub radius: Vec<f64>,
+    /// neighbours used (the vertex included)
+    pub neighbour_count: Vec<u32>,
+    /// angle defect `2π − Σθ` per vertex (0 on boundary, non-manifold and isolated vertices)
+    pub angle_defect: Vec<f64>,
+    /// barycentric vertex area (a third of the incident triangle areas)
+    pub vertex_area: Vec<f64>,
+    /// discrete Gaussian curvature per vertex: angle defect / vertex area
+    pub gaussian_curvature: Vec<f64>,
+    /// Gaussian curvature `κ_major κ_minor` of the local quadric per slot, 0 unless
+    /// both curvatures differ from 0 by more than three predicted standard
+    /// deviations, and 0 on singular slots: a noise-robust companion of the angle
+    /// defect (which noise inflates). On coarse tessellations the quadric's model
+    /// error can show as curvature here where the defect is exact (e.g. the long
+    /// fan triangles of a coarse cone); read it together with the defect
+    pub fit_gaussian_curvature: Vec<f64>,
+    /// vertices on a boundary or non-manifold edge
+    pub on_boundary: Vec<bool>,
+    /// adjacency, creases and orientation
+    pub topology: Topology,
+    /// mesh-wide figures
+    pub summary: EstimateSummary,
+}
+
+impl Estimates {
+    /// Unit normal of triangle `t` from its corners' estimated normals, singular
+    /// corners skipped (the face normal where nothing is left).
+    pub fn triangle_normal(&self, t: usize) -> [f64; 3] {
+        let mut sum = [0.0; 3];
+        for &s in &self.corner_slots[t] {
+            if !self.singular[s as usize] {
+                sum = add(sum, self.normals[s as usize]);
+            }
+        }
+        unit(sum).unwrap_or(self.topology.face_normals[t])
+    }
+
+    /// Sum of |angle defect| over the given vertices, skipping boundary vertices.
+    pub fn abs_defect_of(&self, vertices: &[u32]) -> f64 {
+        vertices
+            .iter()
+            .filter(|&&v| (v as usize) < self.vertex_count && !self.on_boundary[v as usize])
+            .map(|&v| self.angle_defect[v as usize].abs())
+            .sum()
+    }
+
+    /// Whether the ruling of slot `s` is decided.
+    pub fn has_ruling(&self, s: usize) -> bool {
+        self.rulings.get(s).is_some_and(|r| r.is_some())
+    }
+}
+
+// ---------------------------------------------------------------------------
+// the local fits
+// ---------------------------------------------------------------------------
+
+/// Result of one local fit.
+#[derive(Clone, Copy, Debug)]
+struct LocalFit {
+    normal: [f64; 3],
+    kappa: [f64; 2],
+    major_dir: [f64; 3],
+    kappa_sigma: f64,
+    normal_sigma: f64,
+    residual: f64,
+}
+
+/// Inverse of a small SPD matrix by Cholesky, with the smallest pivot `lᵢᵢ²`
+/// relative to the largest diagonal entry. `None` if not (numerically) positive
+/// definite (a pivot below 1e-10 of the largest diagonal entry).
+fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N]; N], f64)> {
+    let mut l = [[0.0; N]; N];
+    let maxd = (0..N).map(|i| m[i][i]).fold(0.0f64, f64::max);
+    if !(maxd > 0.0) || !maxd.is_finite() {
+        return None;
+    }
+    let mut min_pivot = f64::INFINITY;
+    for i in 0..N {
+        for j in 0..=i {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if s <= 1e-10 * maxd {
+                    return None;
+                }
+                min_pivot = min_pivot.min(s / maxd);
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    // inverse column by column
+    let mut inv = [[0.0; N]; N];
+    for c in 0..N {
+        let mut y = [0.0; N];
+        for i in 0..N {
+            let mut s = if i == c { 1.0 } else { 0.0 };
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        let mut x = [0.0; N];
+        for i in (0..N).rev() {
+            let mut s = y[i];
+            for k in i + 1..N {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s / l[i][i];
+        }
+        for i in 0..N {
+            inv[i][c] = x[i];
+        }
+    }
+    Some((inv, min_pivot))
+}
+
+/// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
+/// `1, x, y, x², xy, y²`, with the sandwich covariance of β.
+/// Returns `(β, diag(cov), residual RMS, smallest relative Cholesky pivot)` in the
+/// scaled units of the input.
+fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N]) -> Option<([f64; N], [f64; N], f64, f64)> {
+    let mut m = [[0.0; N]; N];
+    let mut b2 = [[0.0; N]; N];
+    let mut rhs = [0.0; N];
+    let basis = |x: f64, y: f64| {
+        let all = [1.0, x, y, x * x, x * y, y * y];
+        let mut f = [0.0; N];
+        for (fi, &k) in f.iter_mut().zip(&terms) {
+            *fi = all[k];
+        }
+        f
+    };
+    for &(q, w) in pts {
+        let f = basis(q[0], q[1]);
+        for i in 0..N {
+            let wf = w * f[i];
+            rhs[i] += wf * q[2];
+            for j in 0..=i {
+                m[i][j] += wf * f[j];
+                b2[i][j] += w * wf * f[j];
+            }
+        }
+    }
+    for i in 0..N {
+        for j in 0..i {
+            m[j][i] = m[i][j];
+            b2[j][i] = b2[i][j];
+        }
+    }
+    let (inv, pivot) = cholesky_inverse_pivot(&m)?;
+    let mut beta = [0.0; N];
+    for i in 0..N {
+        beta[i] = (0..N).map(|j| inv[i][j] * rhs[j]).sum();
+    }
+    let (mut ss, mut sw) = (0.0, 0.0);
+    for &(q, w) in pts {
+        let f = basis(q[0], q[1]);
+        let r = q[2] - (0..N).map(|i| beta[i] * f[i]).sum::<f64>();
+        ss += w * r * r;
+        sw += w;
+    }
+    let n = pts.len() as f64;
+    let dof = (n - N as f64).max(1.0);
+    let sigma2 = if sw > 0.0 { ss / sw * n / dof } else { 0.0 };
+    // diag of inv · b2 · inv
+    let mut var = [0.0; N];
+    for c in 0..N {
+        let col: [f64; N] = std::array::from_fn(|i| inv[i][c]);
+        let mut s = 0.0;
+        for i in 0..N {
+            for j in 0..N {
+                s += col[i] * b2[i][j] * col[j];
+            }
+        }
+        var[c] = sigma2 * s.max(0.0);
+    }
+    Some((beta, var, sigma2.sqrt(), pivot))
+}
+
+/// Fits a quadric (or a plane, with few points) over the tangent plane of `n0` at
+/// `centre` to the points `pts` (world positions, weights), all within `r`.
+fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], buf: &mut Vec<([f64; 3], f64)>) -> Option<LocalFit> {
+    // tangent axes along the principal directions of the points' spread, so that a
+    // neighbourhood too thin to fix one quadratic term is thin along an axis
+    let a0 = any_orthogonal(n0);
+    let b0 = cross(n0, a0);
+    let (mut sxx, mut sxy, mut syy, mut sw) = (0.0, 0.0, 0.0, 0.0);
+    for &(p, w) in pts {
+        let q = sub(p, centre);
+        let (x, y) = (dot(q, a0), dot(q, b0));
+        sxx += w * x * x;
+        sxy += w * x * y;
+        syy += w * y * y;
+        sw += w;
+    }
+    let (a, b) = if sw > 0.0 {
+        let (_, _, v) = sym2_eigen(sxx, sxy, syy);
+        let a = add(scale(a0, v[0]), scale(b0, v[1]));
+        (a, cross(n0, a))
+    } else {
+        (a0, b0)
+    };
+    buf.clear();
+    let inv_r = 1.0 / r;
+    for &(p, w) in pts {
+        let q = scale(sub(p, centre), inv_r);
+        buf.push(([dot(q, a), dot(q, b), dot(q, n0)], w));
+    }
+    // the full quadric; where the points barely determine it (all on or near two
+    // lines, as on a cylinder tessellated by long strips) also the quadrics without
+    // x² and without y², keeping the best determined normal
+    let mut quad: Option<([f64; 6], [f64; 6], f64)> = None;
+    if buf.len() >= 9 {
+        let full = weighted_poly_fit::<6>(buf, [0, 1, 2, 3, 4, 5]);
+        let ill = full.as_ref().is_none_or(|f| f.3 < 1e-6);
+        quad = full.map(|f| (f.0, f.1, f.2));
+        if ill {
+            let expand = |(b, v, r, _): ([f64; 5], [f64; 5], f64, f64), skip: usize| {
+                let mut bb = [0.0; 6];
+                let mut vv = [0.0; 6];
+                let mut j = 0;
+                for k in 0..6 {
+                    if k != skip {
+                        bb[k] = b[j];
+                        vv[k] = v[j];
+                        j += 1;
+                    }
+                }
+                (bb, vv, r)
+            };
+            let no_xx = weighted_poly_fit::<5>(buf, [0, 1, 2, 4, 5]).map(|f| expand(f, 3));
+            let no_yy = weighted_poly_fit::<5>(buf, [0, 1, 2, 3, 4]).map(|f| expand(f, 5));
+            for cand in [no_xx, no_yy].into_iter().flatten() {
+                let better = match &quad {
+                    None => true,
+                    Some(q) => cand.1[1] + cand.1[2] < q.1[1] + q.1[2],
+                };
+                if better {
+                    quad = Some(cand);
+                }
+            }
+        }
+    }
+    if let Some((beta, var, res)) = quad {
+        let (gx, gy) = (beta[1], beta[2]);
+        let normal = unit(add(add(scale(a, -gx), scale(b, -gy)), n0))?;
+        // Hessian in world units
+        let (hxx, hxy, hyy) = (2.0 * beta[3] * inv_r, beta[4] * inv_r, 2.0 * beta[5] * inv_r);
+        let g = (1.0 + gx * gx + gy * gy).sqrt();
+        let (l1, l2, v) = sym2_eigen(hxx / g, hxy / g, hyy / g);
+        let (kmaj, kmin, dir2) = if l1.abs() >= l2.abs() { (l1, l2, v) } else { (l2, l1, [-v[1], v[0]]) };
+        let d = add(scale(a, dir2[0]), scale(b, dir2[1]));
+        let major_dir = unit(sub(d, scale(normal, dot(d, normal)))).unwrap_or([0.0; 3]);
+        let ks = (4.0 * var[3] + 2.0 * var[4] + 4.0 * var[5]).sqrt() * inv_r;
+        return Some(LocalFit {
+            normal,
+            kappa: [kmaj, kmin],
+            major_dir,
+            kappa_sigma: ks,
+            normal_sigma: (var[1] + var[2]).sqrt(),
+            residual: res * r,
+        });
+    }
+    if buf.len() >= 3 {
+        if let Some((beta, var, res, _)) = weighted_poly_fit::<3>(buf, [0, 1, 2]) {
+            let normal = unit(add(add(scale(a, -beta[1]), scale(b, -beta[2])), n0))?;
+            return Some(LocalFit {
+                normal,
+                kappa: [0.0, 0.0],
+                major_dir: [0.0; 3],
+                kappa_sigma: f64::INFINITY,
+                normal_sigma: (var[1] + var[2]).sqrt(),
+                residual: res * r,
+            });
+        }
+    }
+    None
+}
+
+/// Scratch space of one worker.
+struct Scratch {
+    verts: IdSet,
+    frontier: Vec<u32>,
+    next: Vec<u32>,
+    /// `(vertex, slot, squared distance)` of the neighbourhood
+    pts: Vec<(u32, u32, f64)>,
+    rings: usize,
+    wpts: Vec<([f64; 3], f64)>,
+    buf: Vec<([f64; 3], f64)>,
+}
+impl Scratch {
+    fn new() -> Self {
+        Self { verts: IdSet::new(), frontier: Vec::new(), next: Vec::new(), pts: Vec::new(), rings: 0, wpts: Vec::new(), buf: Vec::new() }
+    }
+}
+
+/// Read-only context of the per-slot work.
+struct Ctx<'a> {
+    mesh: &'a Mesh,
+    topo: &'a Topology,
+    slot_vertex: &'a [u32],
+    /// triangles of each slot's sheet at its vertex
+    slot_tri_offsets: &'a [usize],
+    slot_tris: &'a [u32],
+    ring_offsets: &'a [usize],
+    ring: &'a [(u32, u32)],
+    opts: &'a EstimateOptions,
+}
+
+/// What pass 1 yields per slot: the fit, the neighbourhood radius, its size and ring count.
+type Pass1 = (LocalFit, f64, u32, u8);
+
+impl Ctx<'_> {
+    fn slot_triangles(&self, s: usize) -> &[u32] {
+        &self.slot_tris[self.slot_tri_offsets[s]..self.slot_tri_offsets[s + 1]]
+    }
+
+    /// Starts the neighbourhood of slot `s` (ring 0: the vertex itself).
+    fn gather_start(&self, s: usize, sc: &mut Scratch) {
+        let v = self.slot_vertex[s];
+        sc.verts.clear();
+        sc.pts.clear();
+        sc.frontier.clear();
+        sc.verts.insert(v);
+        sc.pts.push((v, s as u32, 0.0));
+        sc.frontier.push(s as u32);
+        sc.rings = 0;
+    }
+
+    /// Adds the next topological ring: the corners of the sheets of the current
+    /// frontier. Sheets never cross a crease, so neither does the neighbourhood.
+    /// Returns false if nothing was added.
+    fn gather_ring(&self, s: usize, sc: &mut Scratch) -> bool {
+        let pv = self.mesh.positions[self.slot_vertex[s] as usize];
+        let cap = self.opts.max_neighbours.max(3);
+        sc.next.clear();
+        let before = sc.pts.len();
+        'rings: for i in 0..sc.frontier.len() {
+            let f = sc.frontier[i] as usize;
+            for &(u, su) in &self.ring[self.ring_offsets[f]..self.ring_offsets[f + 1]] {
+                if sc.pts.len() >= cap {
+                    break 'rings;
+                }
+                if sc.verts.insert(u) {
+                    let d = sub(self.mesh.positions[u as usize], pv);
+                    sc.pts.push((u, su, dot(d, d)));
+                    sc.next.push(su);
+                }
+            }
+        }
+        std::mem::swap(&mut sc.frontier, &mut sc.next);
+        sc.rings += 1;
+        sc.pts.len() > before
+    }
+
+    /// The weighted world points of the neighbourhood and its radius.
+    fn weighted_points(&self, sc: &mut Scratch) -> f64 {
+        let r2max = sc.pts.iter().fold(0.0f64, |m, p| m.max(p.2));
+        let big_r2 = 1.5625 * r2max;
+        sc.wpts.clear();
+        for &(u, _, d2) in &sc.pts {
+            let w = if big_r2 > 0.0 { (1.0 - d2 / big_r2).powi(2) } else { 1.0 };
+            sc.wpts.push((self.mesh.positions[u as usize], w));
+        }
+        r2max.sqrt()
+    }
+
+    /// Area-weighted oriented face normal of slot `s`'s sheet.
+    fn sheet_normal(&self, s: usize) -> [f64; 3] {
+        let mut n = [0.0; 3];
+        for &t in self.slot_triangles(s) {
+            let tu = t as usize;
+            n = add(n, scale(self.topo.face_normals[tu], self.topo.areas[tu]));
+        }
+        unit(n).unwrap_or([0.0; 3])
+    }
+
+    /// Pass 1 for slot `s`: normal and curvature by the adaptive local fit.
+    fn pass1(&self, s: usize, sc: &mut Scratch) -> Pass1 {
+        let none = LocalFit {
+            normal: [0.0; 3],
+            kappa: [0.0; 2],
+            major_dir: [0.0; 3],
+            kappa_sigma: f64::INFINITY,
+            normal_sigma: f64::INFINITY,
+            residual: 0.0,
+        };
+        let n_face = self.sheet_normal(s);
+        let pv = self.mesh.positions[self.slot_vertex[s] as usize];
+        let target = self.opts.target_normal_error_deg.to_radians();
+        let max_rings = self.opts.max_rings.max(self.opts.rings).max(1);
+        self.gather_start(s, sc);
+        let mut more = true;
+        for _ in 0..self.opts.rings.max(1) {
+            more = self.gather_ring(s, sc);
+        }
+        let mut best: Option<Pass1> = None;
+        loop {
+            let count = sc.pts.len();
+            let can_grow = more && sc.rings < max_rings && count < self.opts.max_neighbours;
+            if count < self.opts.min_neighbours && can_grow {
+                more = self.gather_ring(s, sc);
+                continue;
+            }
+            let r = self.weighted_points(sc);
+            if !(r > 0.0) {
+                break;
+            }
+            let mut n0 = n_face;
+            if dot(n0, n0) == 0.0 {
+                n0 = pca_normal(&sc.wpts).unwrap_or([0.0, 0.0, 1.0]);
+            }
+            // refit in the frame of the fitted normal while it moves (a tilted frame
+            // biases the quadric by the surface's cubic terms)
+            let mut fit = local_fit(pv, n0, r, &sc.wpts, &mut sc.buf);
+            let mut frame = n0;
+            for _ in 0..3 {
+                let Some(f) = fit else { break };
+                if dot(f.normal, frame) >= REFIT_COS {
+                    break;
+                }
+                frame = f.normal;
+                match local_fit(pv, frame, r, &sc.wpts, &mut sc.buf) {
+                    Some(f2) => fit = Some(f2),
+                    None => break,
+                }
+            }
+            match fit {
+                Some(mut f) => {
+                    if dot(f.normal, n_face) < 0.0 {
+                        f.normal = scale(f.normal, -1.0);
+                        f.major_dir = scale(f.major_dir, -1.0);
+                        f.kappa = [-f.kappa[0], -f.kappa[1]];
+                    }
+                    // keep the best determined fit: a quadric over a plane, then the
+                    // smaller predicted normal error; stop growing once a ring makes it
+                    // worse (model error, not noise, dominates the residual)
+                    let better = match &best {
+                        None => true,
+                        Some((b, ..)) => {
+                            let (fq, bq) = (f.kappa_sigma.is_finite(), b.kappa_sigma.is_finite());
+                            (fq && !bq) || (fq == bq && f.normal_sigma < b.normal_sigma)
+                        }
+                    };
+                    if better {
+                        best = Some((f, r, count as u32, sc.rings as u8));
+                    }
+                    if better && f.normal_sigma > target && can_grow {
+                        more = self.gather_ring(s, sc);
+                        continue;
+                    }
+                }
+                None => {
+                    if can_grow {
+                        more = self.gather_ring(s, sc);
+                        continue;
+                    }
+                }
+            }
+            break;
+        }
+        best.unwrap_or((LocalFit { normal: n_face, ..none }, 0.0, sc.pts.len() as u32, sc.rings as u8))
+    }
+
+    /// Pass 2 for slot `s`: covariance of the neighbourhood normals.
+    /// Returns `(ruling or None, signal, spread)`.
+    fn pass2(&self, s: usize, rings: u8, normals: &[[f64; 3]], sigma: f64, sc: &mut Scratch) -> (Option<[f64; 3]>, f64, f64) {
+        let ns = normals[s];
+        if dot(ns, ns) == 0.0 {
+            return (None, 0.0, 0.0);
+        }
+        self.gather_start(s, sc);
+        for _ in 0..rings.max(1) {
+            if !self.gather_ring(s, sc) {
+                break;
+            }
+        }
+        let r2max = sc.pts.iter().fold(0.0f64, |m, p| m.max(p.2));
+        let big_r2 = 1.5625 * r2max;
+        let mut sw = 0.0;
+        let mut mean = [0.0; 3];
+        sc.wpts.clear();
+        for &(_, slot, d2) in &sc.pts {
+            let mut n = normals[slot as usize];
+            if dot(n, ns) < 0.0 {
+                n = scale(n, -1.0);
+            }
+            let w = if big_r2 > 0.0 { (1.0 - d2 / big_r2).powi(2) } else { 1.0 };
+            sc.wpts.push((n, w));
+            mean = add(mean, scale(n, w));
+            sw += w;
+        }
+        if sw <= 0.0 {
+            return (None, 0.0, 0.0);
+        }
+        mean = scale(mean, 1.0 / sw);
+        let a = any_orthogonal(ns);
+        let b = cross(ns, a);
+        let (mut caa, mut cab, mut cbb, mut cnn) = (0.0, 0.0, 0.0, 0.0);
+        for &(n, w) in &sc.wpts {
+            let d = sub(n, mean);
+            let (da, db, dn) = (dot(d, a), dot(d, b), dot(d, ns));
+            caa += w * da * da;
+            cab += w * da * db;
+            cbb += w * db * db;
+            cnn += w * dn * dn;
+        }
+        let (caa, cab, cbb, cnn) = (caa / sw, cab / sw, cbb / sw, cnn / sw);
+        let spread = (caa + cbb + cnn).sqrt();
+        let (l1, l2, v) = sym2_eigen(caa, cab, cbb);
+        let signal = if l1 > 0.0 { (1.0 - l2.max(0.0) / l1).clamp(0.0, 1.0) } else { 0.0 };
+        let d1 = add(scale(a, v[0]), scale(b, v[1]));
+        let floor = self.opts.min_ruling_spread_deg.to_radians().max(3.0 * sigma);
+        let ruling = if l1.max(0.0).sqrt() >= floor && signal >= self.opts.min_ruling_signal { unit(cross(ns, d1)) } else { None };
+        (ruling, signal, spread)
+    }
+}
+
+/// Normal of the weighted least-squares plane through the points (unoriented).
+fn pca_normal(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
+    let mut sw = 0.0;
+    let mut c = [0.0; 3];
+    for &(p, w) in pts {
+        c = add(c, scale(p, w));
+        sw += w;
+    }
+    if !(sw > 0.0) {
+        return None;
+    }
+    c = scale(c, 1.0 / sw);
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    for &(p, w) in pts {
+        let d = nalgebra::Vector3::from(sub(p, c));
+        m += d * d.transpose() * w;
+    }
+    let eig = m.symmetric_eigen();
+    let (i, _) = eig.eigenvalues.iter().enumerate().fold((0, f64::INFINITY), |acc, (i, &l)| if l < acc.1 { (i, l) } else { acc });
+    let v = eig.eigenvectors.column(i);
+    unit([v[0], v[1], v[2]])
+}
+
+/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch.
+fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, parallel: bool, f: F) -> Vec<T> {
+    if parallel {
+        (0..n).into_par_iter().with_min_len(2048).map_init(Scratch::new, |sc, i| f(i, sc)).collect()
+    } else {
+        let mut sc = Scratch::new();
+        (0..n).map(|i| f(i, &mut sc)).collect()
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    let (_, x, _) = v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
+    *x
+}
+
+/// Checks a mesh for emptiness, non-finite positions and bad indices.
+pub(crate) fn validate_mesh(mesh: &Mesh) -> Result<()> {
+    if mesh.positions.is_empty() || mesh.triangles.is_empty() {
+        return Err(Error::Geometry("empty mesh".into()));
+    }
+    if let Some(i) = mesh.positions.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+        return Err(Error::NonFinite(format!("mesh vertex {i}")));
+    }
+    let nv = mesh.positions.len();
+    if let Some((i, t)) = mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v as usize >= nv)) {
+        return Err(Error::Geometry(format!("triangle {i} refers to vertex {t:?}, but the mesh has {nv} vertices")));
+    }
+    Ok(())
+}
+
+/// Estimates normals, rulings, flatness and discrete Gaussian curvature of every vertex.
+///
+/// See the [module documentation](self) for the method. Weld the mesh first
+/// ([`weld`]) if it may have split vertices at seams. Near-linear in the mesh size;
+/// the per-vertex work runs on rayon above [`EstimateOptions::parallel_threshold`] vertices.
+///
+/// # Errors
+/// [`Error::Geometry`] for an empty mesh (`"empty mesh"`) or out-of-range indices,
+/// [`Error::NonFinite`] for NaN or infinite positions, [`Error::Geometry`] for
+/// meaningless options.
+pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
+    validate_mesh(mesh)?;
+    if opts.rings == 0 || !opts.sharp_angle_deg.is_finite() || !opts.target_normal_error_deg.is_finite() {
+        return Err(Error::Geometry("estimate options: need at least one ring and finite angles".into()));
+    }
+    let nv = mesh.positions.len();
+    let parallel = nv > opts.parallel_threshold;
+    let sharp_cos = opts.sharp_angle_deg.to_radians().cos();
+    let mut topo = Topology::build(mesh, sharp_cos, parallel);
+    let mut slots = Slots::build(mesh, &topo);
+    let mut p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+    // creases that position noise explains are not creases: with the noise level of
+    // this first pass, classify again and redo the pass if anything changed
+    // (the noise at an edge: the median residual over the mesh, unless a
+    // well-determined fit at one of its endpoints is exact, far below that: an exact
+    // plane on one side keeps a crease however coarse the other side is)
+    let healthy = |x: &Pass1| x.2 as usize >= opts.min_neighbours.max(9) && x.0.kappa_sigma.is_finite();
+    let sigma = median(p1.iter().filter(|x| healthy(x)).map(|x| x.0.residual).collect());
+    let edge_sigma = |t: usize, k: usize| {
+        let tri = mesh.triangles[t];
+        let ends = [tri[k], tri[(k + 1) % 3]];
+        let mut best = f64::INFINITY;
+        let u = topo.adjacent[t][k];
+        for tt in [t as u32, u] {
+            if tt == NO_TRIANGLE {
+                continue;
+            }
+            let tt = tt as usize;
+            for c in 0..3 {
+                if ends.contains(&mesh.triangles[tt][c]) {
+                    let x = &p1[slots.corner_slots[tt][c] as usize];
+                    if healthy(x) {
+                        best = best.min(x.0.residual);
+                    }
+                }
+            }
+        }
+        // a side far below the mesh's noise level is exact (a plane of a CAD
+        // model): noise would show on both sides, so the crease is real
+        if best < 0.1 * sigma {
+            best
+        } else {
+            sigma
+        }
+    };
+    let refined = if sigma > 0.0 { topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel) } else { topo.edge_kind.clone() };
+    if refined != topo.edge_kind {
+        topo.edge_kind = refined;
+        slots = Slots::build(mesh, &topo);
+        p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+    }
+    let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
+    let nslots = slot_vertex.len();
+    let ctx = Ctx {
+        mesh,
+        topo: &topo,
+        slot_vertex: &slot_vertex,
+        slot_tri_offsets: &slot_tri_offsets,
+        slot_tris: &slot_tris,
+        ring_offsets: &ring_offsets,
+        ring: &ring,
+        opts,
+    };
+    let normals: Vec<[f64; 3]> = p1.iter().map(|x| x.0.normal).collect();
+    let normal_sigma: Vec<f64> = p1.iter().map(|x| x.0.normal_sigma).collect();
+    // singular slots: the faces around the vertex share no tangent plane (a cone's
+    // apex), or the sheet is too small to fit (a lone facet between creases)
+    let singular: Vec<bool> = (0..nslots)
+        .map(|s| {
+            let (mut sum, mut a) = ([0.0; 3], 0.0);
+            for &t in ctx.slot_triangles(s) {
+                sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
+                a += topo.areas[t as usize];
+            }
+            (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
+        })
+        .collect();
+    // pass 2: rulings, signal and spread
+    let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
+        RulingMethod::NormalCovariance => {
+            map_indexed(nslots, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
+        }
+        RulingMethod::Curvature => p1
+            .iter()
+            .map(|(f, r, _, _)| {
+                let (k1, k2) = (f.kappa[0].abs(), f.kappa[1].abs());
+                let signal = if k1 > 0.0 { 1.0 - k2 / k1 } else { 0.0 };
+                let spread = k1 * r;
+                let floor = opts.min_ruling_spread_deg.to_radians().max(3.0 * f.normal_sigma.min(1.0));
+                let decided = spread >= floor && signal >= opts.min_ruling_signal && k1 > 3.0 * f.kappa_sigma;
+                let ruling = if decided { unit(cross(f.normal, f.major_dir)) } else { None };
+                (ruling, signal, spread)
+            })
+            .collect(),
+    };
+
+    // angle defects and vertex areas
+    let mut angle_sum = vec![0.0; nv];
+    let mut vertex_area = vec![0.0; nv];
+    let mut on_boundary = vec![false; nv];
+    let mut edge_len_sum = 0.0;
+    let mut edge_count = 0usize;
+    let mut summary = EstimateSummary::default();
+    let corner = |t: usize| -> [f64; 3] {
+        if topo.degenerate[t] {
+            [0.0; 3]
+        } else {
+            std::array::from_fn(|c| corner_angle(mesh, t, c))
+        }
+    };
+    let angles: Vec<[f64; 3]> = if parallel {
+        (0..mesh.triangles.len()).into_par_iter().with_min_len(4096).map(corner).collect()
+    } else {
+        (0..mesh.triangles.len()).map(corner).collect()
+    };
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if topo.degenerate[t] {
+            summary.degenerate_triangles += 1;
+            for &v in tri {
+                on_boundary[v as usize] = true;
+            }
+            continue;
+        }
+        for c in 0..3 {
+            let v = tri[c] as usize;
+            angle_sum[v] += angles[t][c];
+            vertex_area[v] += topo.areas[t] / 3.0;
+            let kind = topo.edge_kind[t][c];
+            match kind {
+                EdgeKind::Boundary | EdgeKind::NonManifold => {
+                    on_boundary[v] = true;
+                    on_boundary[tri[(c + 1) % 3] as usize] = true;
+                }
+                _ => {}
+            }
+            let u = topo.adjacent[t][c];
+            if u == NO_TRIANGLE || (u as usize) > t {
+                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[v]));
+                edge_count += 1;
+                match kind {
+                    EdgeKind::Sharp => summary.sharp_edges += 1,
+                    EdgeKind::Boundary => summary.boundary_edges += 1,
+                    EdgeKind::NonManifold => summary.non_manifold_edges += 1,
+                    EdgeKind::Smooth => {}
+                }
+            }
+        }
+    }
+    let mut angle_defect = vec![0.0; nv];
+    let mut gaussian_curvature = vec![0.0; nv];
+    let mut multi_slot = vec![false; nv];
+    for &v in &slot_vertex[nv..] {
+        multi_slot[v as usize] = true;
+    }
+    for v in 0..nv {
+        if topo.triangles_of(v).is_empty() {
+            summary.isolated_vertices += 1;
+            continue;
+        }
+        if on_boundary[v] {
+            continue;
+        }
+        let d = 2.0 * PI - angle_sum[v];
+        angle_defect[v] = d;
+        if vertex_area[v] > 0.0 {
+            gaussian_curvature[v] = d / vertex_area[v];
+        }
+        summary.total_defect += d;
+        summary.total_abs_defect += d.abs();
+        summary.max_abs_defect = summary.max_abs_defect.max(d.abs());
+        if !multi_slot[v] {
+            summary.smooth_abs_defect += d.abs();
+        }
+    }
+    summary.noise_level = sigma;
+    summary.median_normal_sigma = median(normal_sigma[..nv].to_vec());
+    summary.mean_edge_length = if edge_count > 0 { edge_len_sum / edge_count as f64 } else { 0.0 };
+    summary.total_area = topo.areas.iter().sum();
+    let fit_gaussian_curvature: Vec<f64> = p1
+        .iter()
+        .zip(&singular)
+        .map(|((f, ..), &sing)| {
+            let [k1, k2] = f.kappa;
+            let sig = 3.0 * f.kappa_sigma;
+            if !sing && sig.is_finite() && k1.abs() > sig && k2.abs() > sig {
+                k1 * k2
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    summary.fit_abs_curvature = (0..nv).filter(|&v| !on_boundary[v]).map(|v| fit_gaussian_curvature[v].abs() * vertex_area[v]).sum();
+    summary.reoriented_triangles = topo.flipped.iter().filter(|&&f| f).count();
+    summary.slots = nslots;
+    summary.undecided_rulings = p2.iter().filter(|x| x.0.is_none()).count();
+    summary.singular_slots = singular.iter().filter(|&&x| x).count();
+
+    Ok(Estimates {
+        vertex_count: nv,
+        corner_slots,
+        normals,
+        rulings: p2.iter().map(|x| x.0).collect(),
+        ruling_signal: p2.iter().map(|x| x.1).collect(),
+        normal_spread: p2.iter().map(|x| x.2).collect(),
+        curvatures: p1.iter().map(|x| x.0.kappa).collect(),
+        major_directions: p1.iter().map(|x| x.0.major_dir).collect(),
+        curvature_sigma: p1.iter().map(|x| x.0.kappa_sigma).collect(),
+        normal_sigma,
+        singular,
+        fit_residual: p1.iter().map(|x| x.0.residual).collect(),
+        radius: p1.iter().map(|x| x.1).collect(),
+        neighbour_count: p1.iter().map(|x| x.2).collect(),
+        slot_vertex,
+        angle_defect,
+        vertex_area,
+        gaussian_curvature,
+        fit_gaussian_curvature,
+        on_boundary,
+        topology: topo,
+        summary,
+    })
+}
+
+/// The local fit is repeated in the frame of its normal while that moves by more
+/// than 0.2° (the cosine of that angle).
+const REFIT_COS: f64 = 0.999_993_907;
+
+/// Below this resultant length `|Σ A n| / Σ A` of the face normals around a vertex
+/// (normals spread by more than ~45°) the vertex is singular.
+const SINGULAR_RESULTANT: f64 = 0.7;
+
+/// The sheets of faces around each vertex, separated by non-smooth edges.
+struct Slots {
+    corner_slots: Vec<[u32; 3]>,
+    slot_vertex: Vec<u32>,
+    slot_tri_offsets: Vec<usize>,
+    slot_tris: Vec<u32>,
+    /// the 1-ring of each slot: `(vertex, its slot)` over the slot's sheet
+    ring_offsets: Vec<usize>,
+    ring: Vec<(u32, u32)>,
+}
+
+impl Slots {
+    fn build(mesh: &Mesh, topo: &Topology) -> Slots {
+        let nv = mesh.positions.len();
+        let nt = mesh.triangles.len();
+        let mut corner_slots = vec![[u32::MAX; 3]; nt];
+        let mut slot_vertex: Vec<u32> = (0..nv as u32).collect();
+        let mut extra: Vec<(u32, Vec<u32>)> = Vec::new();
+        let mut main_tris: Vec<Vec<u32>> = Vec::new();
+        main_tris.resize_with(nv, Vec::new);
+        let mut cluster: Vec<u32> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        for v in 0..nv {
+            let tv = topo.triangles_of(v);
+            if tv.is_empty() {
+                continue;
+            }
+            cluster.clear();
+            cluster.resize(tv.len(), u32::MAX);
+            let corner = |t: u32| mesh.triangles[t as usize].iter().position(|&u| u as usize == v).unwrap_or(0);
+            let mut nclusters = 0u32;
+            for i0 in 0..tv.len() {
+                if cluster[i0] != u32::MAX {
+                    continue;
+                }
+                cluster[i0] = nclusters;
+                stack.push(i0);
+                while let Some(i) = stack.pop() {
+                    let t = tv[i] as usize;
+                    let c = corner(tv[i]);
+                    for k in [c, (c + 2) % 3] {
+                        if topo.edge_kind[t][k] != EdgeKind::Smooth {
+                            continue;
+                        }
+                        let n = topo.adjacent[t][k];
+                        if let Some(j) = tv.iter().position(|&x| x == n) {
+                            if cluster[j] == u32::MAX {
+                                cluster[j] = nclusters;
+                                stack.push(j);
+                            }
+                        }
+                    }
+                }
+                nclusters += 1;
+            }
+            // the sheet with the largest angle sum keeps the vertex's own slot; a
+            // sheet of facets with no smooth edge at all (a fold under noise, a tiny
+            // chamfer) only if there is nothing else
+            let main = if nclusters > 1 {
+                let mut angle = vec![0.0; nclusters as usize];
+                let mut isolated = vec![true; nclusters as usize];
+                for (i, &t) in tv.iter().enumerate() {
+                    angle[cluster[i] as usize] += corner_angle(mesh, t as usize, corner(t));
+                    if topo.edge_kind[t as usize].contains(&EdgeKind::Smooth) {
+                        isolated[cluster[i] as usize] = false;
+                    }
+                }
+                for (a, &iso) in angle.iter_mut().zip(&isolated) {
+                    if iso {
+                        *a -= 4.0 * PI;
+                    }
+                }
+                (0..nclusters as usize).fold(0, |b, c| if angle[c] > angle[b] { c } else { b })
+            } else {
+                0
+            };
+            let mut slot_of_cluster = vec![u32::MAX; nclusters as usize];
+            slot_of_cluster[main] = v as u32;
+            for (c, slot) in slot_of_cluster.iter_mut().enumerate() {
+                if c != main {
+                    *slot = (nv + extra.len()) as u32;
+                    extra.push((v as u32, Vec::new()));
+                }
+            }
+            for (i, &t) in tv.iter().enumerate() {
+                let slot = slot_of_cluster[cluster[i] as usize];
+                corner_slots[t as usize][corner(t)] = slot;
+                if slot as usize == v {
+                    main_tris[v].push(t);
+                } else {
+                    extra[slot as usize - nv].1.push(t);
+                }
+            }
+        }
+        // degenerate triangles: their corners use the vertex's main slot
+        for (t, cs) in corner_slots.iter_mut().enumerate() {
+            for c in 0..3 {
+                if cs[c] == u32::MAX {
+                    cs[c] = mesh.triangles[t][c];
+                }
+            }
+        }
+        let nslots = nv + extra.len();
+        let mut slot_tri_offsets = Vec::with_capacity(nslots + 1);
+        let mut slot_tris = Vec::with_capacity(3 * nt);
+        slot_tri_offsets.push(0);
+        for tris in main_tris.iter().chain(extra.iter().map(|e| &e.1)) {
+            slot_tris.extend_from_slice(tris);
+            slot_tri_offsets.push(slot_tris.len());
+        }
+        slot_vertex.extend(extra.iter().map(|e| e.0));
+        let mut ring_offsets = Vec::with_capacity(nslots + 1);
+        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * nslots);
+        ring_offsets.push(0);
+        for s in 0..nslots {
+            let start = ring.len();
+            let v = slot_vertex[s];
+            for &t in &slot_tris[slot_tri_offsets[s]..slot_tri_offsets[s + 1]] {
+                let t = t as usize;
+                for c in 0..3 {
+                    let u = mesh.triangles[t][c];
+                    if u != v && !ring[start..].iter().any(|x| x.0 == u) {
+                        ring.push((u, corner_slots[t][c]));
+                    }
+                }
+            }
+            ring_offsets.push(ring.len());
+        }
+        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+    }
+}
+
+/// Pass 1 (normals and curvatures) over all slots.
+fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Vec<Pass1> {
+    let ctx = Ctx {
+        mesh,
+        topo,
+        slot_vertex: &slots.slot_vertex,
+        slot_tri_offsets: &slots.slot_tri_offsets,
+        slot_tris: &slots.slot_tris,
+        ring_offsets: &slots.ring_offsets,
+        ring: &slots.ring,
+        opts,
+    };
+    map_indexed(slots.slot_vertex.len(), parallel, |s, sc| ctx.pass1(s, sc))
+}
+
+/// Interior angle of triangle `t` at corner `c`.
+fn corner_angle(mesh: &Mesh, t: usize, c: usize) -> f64 {
+    let tri = mesh.triangles[t];
+    let p = mesh.positions[tri[c] as usize];
+    let a = sub(mesh.positions[tri[(c + 1) % 3] as usize], p);
+    let b = sub(mesh.positions[tri[(c + 2) % 3] as usize], p);
+    norm(cross(a, b)).atan2(dot(a, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
+        let mut m = Mesh::default();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
+            }
+        }
+        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+        for j in 0..ny {
+            for i in 0..nx {
+                m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn estimate_rejects_empty_and_nan() {
+        let m = Mesh::default();
+        assert!(matches!(estimate(&m, &EstimateOptions::default()), Err(Error::Geometry(s)) if s == "empty mesh"));
+        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
+        g.positions[2][1] = f64::NAN;
+        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::NonFinite(_))));
+        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
+        g.triangles[0][0] = 1000;
+        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::Geometry(_))));
+    }
+
+    #[test]
+    fn estimate_plane_is_exact_and_flat() {
+        let g = grid(6, 6, |u, v| [u, v, 0.3 * u - 0.2 * v]);
+        let e = estimate(&g, &EstimateOptions::default()).unwrap();
+        let exact = unit([-0.3, 0.2, 1.0]).unwrap();
+        for n in &e.normals {
+            assert!(angle_between(*n, exact) < 1e-9, "{n:?}");
+        }
+        assert!(e.rulings.iter().all(|r| r.is_none()));
+        assert!(e.summary.total_abs_defect < 1e-9);
+        assert_eq!(e.summary.sharp_edges, 0);
+    }
+
+    #[test]
+    fn estimate_orientation_is_made_consistent() {
+        let mut g = grid(4, 4, |u, v| [u, v, 0.0]);
+        g.triangles[5].swap(1, 2);
+        let e = estimate(&g, &EstimateOptions::default()).unwrap();
+        assert_eq!(e.summary.reoriented_triangles, 1);
+        assert_eq!(e.summary.sharp_edges, 0);
+        assert!(e.normals.iter().all(|n| n[2] > 0.999));
+    }
+
+    #[test]
+    fn estimate_weld_merges_and_drops() {
+        let mut g = grid(2, 1, |u, v| [u, v, 0.0]);
+        // split vertex 1 (duplicate), a duplicate triangle, a degenerate one, an invalid one
+        g.positions.push([0.5, 0.0, 1e-12]);
+        let last = (g.positions.len() - 1) as u32;
+        g.triangles[0][1] = last;
+        g.triangles.push(g.triangles[1]);
+        g.triangles.push([0, 0, 1]);
+        g.triangles.push([0, 1, 99]);
+        g.positions.push([5.0, 5.0, 5.0]);
+        let (w, st) = weld(&g, 1e-9);
+        assert_eq!(st.merged_vertices, 1);
+        assert_eq!(st.duplicate_triangles, 1);
+        assert_eq!(st.degenerate_triangles, 1);
+        assert_eq!(st.invalid_triangles, 1);
+        assert_eq!(st.unreferenced_vertices, 1);
+        assert_eq!(w.positions.len(), 6);
+        assert_eq!(w.triangles.len(), 4);
+    }
+
+    #[test]
+    fn estimate_idset_behaves_like_a_set() {
+        let mut s = IdSet::new();
+        for k in 0..1000u32 {
+            assert!(s.insert(k * 7));
+        }
+        for k in 0..1000u32 {
+            assert!(!s.insert(k * 7));
+        }
+        s.clear();
+        assert!(s.insert(7));
+    }
+
+    #[test]
+    fn estimate_cholesky_inverse() {
+        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let (inv, _) = cholesky_inverse_pivot(&m).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| m[i][k] * inv[k][j]).sum();
+                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        assert!(cholesky_inverse_pivot(&[[1.0, 1.0], [1.0, 1.0]]).is_none());
+    }
+}

@@ -44,6 +44,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Approximate the surface between the two boundary contours of an open tube-like mesh
+    /// by a cone spline; write exact STEP, development, plots and report.
+    Cones {
+        /// input mesh (.obj, .gltf, .glb, .step, .stp) with two boundary loops in parallel planes
+        input: PathBuf,
+        /// output folder
+        #[arg(short, long)]
+        output: PathBuf,
+        /// level j of the cone spline (2^j cones)
+        #[arg(long, default_value_t = 4)]
+        level: usize,
+        /// deviation form: 15 (sum of squares) or 16 (integrated over the height)
+        #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u8).range(15..=16))]
+        form: u8,
+    },
     /// Convert a tessellation: OBJ / glTF / GLB / STEP in, .obj or .glb out.
     Convert {
         /// input file
@@ -96,6 +111,26 @@ fn run(cli: Cli) -> Result<()> {
                 for n in &i.notes {
                     println!("  note: {n}");
                 }
+            }
+            Ok(())
+        }
+        Command::Cones { input, output, level, form } => {
+            let form = if form == 15 {
+                torse::mra::cone_spline::DeviationForm::SumOfSquares
+            } else {
+                torse::mra::cone_spline::DeviationForm::Integrated
+            };
+            let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None };
+            let r = torse::pipeline::cones::run_cones(&input, &output, &opts)?;
+            println!(
+                "torse cones: {} cone(s) at level {level}, max deviation {:.3e} {u}, flat area {:.6} {u}^2",
+                r["cones"],
+                r["max_deviation"].as_f64().unwrap_or(f64::NAN),
+                r["flat_area"].as_f64().unwrap_or(f64::NAN),
+                u = r["units"].as_str().unwrap_or("")
+            );
+            for f in r["files"].as_array().into_iter().flatten() {
+                println!("  wrote {}", f.as_str().unwrap_or(""));
             }
             Ok(())
         }

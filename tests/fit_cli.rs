@@ -49,10 +49,14 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
     let flat = r["area_flat"].as_f64().unwrap();
     let dxf_area = dxf["total_area"].as_f64().unwrap().abs();
     assert!((dxf_area - flat).abs() <= 1e-9 * flat, "{rel}: DXF area {dxf_area} vs report {flat}");
-    // isometry of the development against the fitted surface
+    // isometry of each piece's development against its fitted surface (rulings,
+    // random nearby pairs, area); joins between separately fitted segments agree to
+    // the fits' own rounding, checked looser
     let dev = &r["development"];
-    assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-9, "{rel}: {dev}");
-    assert!(dev["area_error_rel"].as_f64().unwrap() < 1e-9, "{rel}: {dev}");
+    for key in ["max_ruling_error_rel", "max_pair_error_rel", "area_error_rel"] {
+        assert!(dev[key].as_f64().unwrap() < 1e-9, "{rel}: {key} {dev}");
+    }
+    assert!(dev["max_boundary_error_rel"].as_f64().unwrap() < 1e-6, "{rel}: {dev}");
     (r, occ)
 }
 
@@ -115,4 +119,96 @@ fn bad_inputs_exit_nonzero_name_the_file_and_leave_no_files() {
         n += 1;
     }
     assert!(n >= 20, "only {n} bad fixtures found");
+}
+
+fn dxf_of(rel: &str, extra: &[&str]) -> (Value, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let inp = fixture(rel);
+    let mut args = vec!["fit", inp.as_str(), "-o", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, _, stderr) = common::torse(&args);
+    assert_eq!(code, 0, "{rel}: {stderr}");
+    (report(&out), common::dxf_check(&out.join("development.dxf")))
+}
+
+#[test]
+fn cone_with_180_degrees_of_turning_is_segmented_and_develops_to_its_area() {
+    let (r, occ) = fit_ok("made/cone.obj", &[]);
+    assert!(r["segments"].as_array().unwrap().len() >= 2, "a 180° cone has no single type-(3) frame");
+    // half of the frustum x ∈ [40, 100], half-angle 20°: π (r₁ + r₂) s / 2
+    let (t, c) = (20f64.to_radians().tan(), 20f64.to_radians().cos());
+    let exact = std::f64::consts::PI * (40.0 * t + 100.0 * t) * (60.0 / c) / 2.0;
+    let flat = r["area_flat"].as_f64().unwrap();
+    assert!((flat - exact).abs() < 2e-3 * exact, "flat {flat} vs {exact}");
+    assert!((occ["total_area"].as_f64().unwrap() - exact).abs() < 2e-3 * exact);
+}
+
+#[test]
+fn bracket_unfolds_to_one_rectangle_of_legs_plus_bend() {
+    let (r, dxf) = dxf_of("made/bracket.obj", &[]);
+    let segs = r["segments"].as_array().unwrap();
+    assert_eq!(segs.iter().filter(|s| s["kind"] == "planar").count(), 2, "{r}");
+    assert_eq!(segs.iter().filter(|s| s["kind"] == "developable").count(), 1);
+    let pieces = dxf["pieces"].as_array().unwrap();
+    assert_eq!(pieces.len(), 1, "one connected flat piece: {dxf}");
+    let length = 50.0 + 8.0 * std::f64::consts::FRAC_PI_2 + 40.0;
+    let area = pieces[0]["area"].as_f64().unwrap().abs();
+    assert!((area - 60.0 * length).abs() < 1e-3 * 60.0 * length, "area {area} vs {}", 60.0 * length);
+    let perim = pieces[0]["perimeter"].as_f64().unwrap();
+    assert!((perim - 2.0 * (60.0 + length)).abs() < 1e-3 * perim, "perimeter {perim}");
+    assert!(dxf["bend_lines"].as_u64().unwrap() >= 2);
+}
+
+#[test]
+fn wavy_cylinder_splits_at_its_inflection_generator() {
+    let (r, _) = fit_ok("made/wavy_cylinder.obj", &[]);
+    assert!(r["segments"].as_array().unwrap().len() >= 2);
+}
+
+#[test]
+fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
+    // σ = 1e-3 of the diagonal ≈ 0.1: 5σ is met; 2e-4 of the diagonal cannot be
+    let (r, _) = fit_ok("made/noisy_cone.obj", &["--tolerance", "0.5"]);
+    assert!(r["rms_deviation"].as_f64().unwrap() < 0.2, "{}", r["rms_deviation"]);
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("not developable within"), "{stderr}");
+}
+
+#[test]
+fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
+    // side 2π·2 × 10 plus two disks of radius 2
+    let (r, occ) = fit_ok("step/occt-cylinder.step", &[]);
+    assert_eq!(r["units"], "mm");
+    let pi = std::f64::consts::PI;
+    let exact = 2.0 * pi * 2.0 * 10.0 + 2.0 * pi * 4.0;
+    for a in [r["area_flat"].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()] {
+        assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
+    }
+    // frustum r 2 → 4, h 10: side 192.23 plus disks π·4 and π·16
+    let (r, _) = fit_ok("step/occt-cone.step", &[]);
+    let exact = pi * (2.0 + 4.0) * (100.0f64 + 4.0).sqrt() + pi * 4.0 + pi * 16.0;
+    let a = r["area_flat"].as_f64().unwrap();
+    assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
+}
+
+#[test]
+fn kcl_sheet_metal_bracket_in_metres_fits() {
+    let (r, _) = fit_ok("step/sheet-metal-bracket.step", &[]);
+    assert_eq!(r["units"], "m");
+    assert!(r["max_deviation"].as_f64().unwrap() < 1e-4);
+}
+
+#[test]
+fn non_developable_controls_are_refused() {
+    for rel in ["step/occt-torus.step", "step/occt-sphere.step", "models/trimesh/ico4.obj", "models/openmaterial/sphere_gold.gltf"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (code, _, stderr) = common::torse(&["fit", &fixture(rel), "-o", out.to_str().unwrap()]);
+        assert_ne!(code, 0, "{rel} was accepted as developable");
+        assert!(stderr.contains("not developable within"), "{rel}: {stderr}");
+        assert!(!out.join("surface.step").exists(), "{rel}: surface written");
+    }
 }

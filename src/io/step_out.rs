@@ -1,5 +1,11 @@
-//! STEP AP214 (`AUTOMOTIVE_DESIGN`) writer: ruled B-spline patches and planar
-//! polygons as bounded `ADVANCED_FACE`s of one shell-based surface model.
+//! STEP AP214 (`AUTOMOTIVE_DESIGN`) writer: ruled B-spline patches, exact rational
+//! ruled patches (circular cones and cylinders) and planar polygons as bounded
+//! `ADVANCED_FACE`s of one shell-based surface model.
+//!
+//! Rational patches are written as the complex entity
+//! `( BOUNDED_SURFACE() B_SPLINE_SURFACE(..) B_SPLINE_SURFACE_WITH_KNOTS(..) … RATIONAL_B_SPLINE_SURFACE(..) … )`,
+//! their two curve edges likewise as `RATIONAL_B_SPLINE_CURVE` complex entities and
+//! their end rulings as straight edges, all with exact `PCURVE`s.
 //!
 //! The topology (vertices, edges, loops, faces, shell) is built with
 //! truck-topology and written by truck-stepio's writer; its geometry types are
@@ -35,7 +41,10 @@ use crate::patch::RuledPatch;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::{self, Formatter, Write as _};
 use std::path::Path;
-use truck_modeling::{BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, Plane, Point3, Surface, Vector3};
+use truck_modeling::{
+    BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, NurbsCurve, NurbsSurface, Plane, Point3, Surface,
+    Vector3, Vector4,
+};
 use truck_stepio::out::{
     CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel, StepSurface,
 };
@@ -64,6 +73,26 @@ pub enum StepFace {
         /// face name written into the STEP file
         name: String,
     },
+    /// An exact rational ruled patch of degree `(1, degree)`:
+    /// `S(s, t) = (1 − s) A(t) + s B(t)` with the NURBS curves `A` (poles `poles_a`) and
+    /// `B` (poles `poles_b`) sharing the clamped knot vector `knots` (in `t`) and the
+    /// weights `weights`. Written as a `RATIONAL_B_SPLINE_SURFACE` bounded by `A`, `B`
+    /// (as `RATIONAL_B_SPLINE_CURVE`s) and the two end rulings; circular cones and
+    /// cylinders are represented exactly this way (degree 2).
+    RationalRuled {
+        /// degree in `t`
+        degree: usize,
+        /// full clamped knot vector in `t`
+        knots: Vec<f64>,
+        /// positive weights, one per pole, shared by both rows
+        weights: Vec<f64>,
+        /// poles of `A = S(0, ·)`
+        poles_a: Vec<[f64; 3]>,
+        /// poles of `B = S(1, ·)`
+        poles_b: Vec<[f64; 3]>,
+        /// face name written into the STEP file
+        name: String,
+    },
     /// A closed planar polygon (first point not repeated). Its normal follows the
     /// right-hand rule of the point order.
     Planar {
@@ -78,7 +107,10 @@ impl StepFace {
     /// The name written for the face.
     pub fn name(&self) -> &str {
         match self {
-            StepFace::Ruled { name, .. } | StepFace::RuledTrimmed { name, .. } | StepFace::Planar { name, .. } => name,
+            StepFace::Ruled { name, .. }
+            | StepFace::RuledTrimmed { name, .. }
+            | StepFace::RationalRuled { name, .. }
+            | StepFace::Planar { name, .. } => name,
         }
     }
 }
@@ -354,6 +386,44 @@ fn fmt_bspline_curve(c: &BSplineCurve<Point3>, idx: usize, f: &mut Formatter<'_>
     Ok(())
 }
 
+/// A homogeneous pole `(w x, w y, w z, w)` as the point and its weight.
+fn dehomogenize(v: &Vector4) -> ([f64; 3], f64) {
+    ([v.x / v.w, v.y / v.w, v.z / v.w], v.w)
+}
+
+/// A homogeneous pole of the point `p` with weight `w`.
+fn homogenize(p: [f64; 3], w: f64) -> Vector4 {
+    Vector4::new(p[0] * w, p[1] * w, p[2] * w, w)
+}
+
+/// A rational B-spline curve as the complex entity of `B_SPLINE_CURVE_WITH_KNOTS` and
+/// `RATIONAL_B_SPLINE_CURVE` (partial entities in alphabetical order, ISO 10303-21 §12.2.5).
+fn fmt_nurbs_curve(c: &NurbsCurve<Vector4>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+    let poles: Vec<([f64; 3], f64)> = c.control_points().iter().map(dehomogenize).collect();
+    let (k, m) = knots_mults(c.knot_vec());
+    let closed = match (poles.first(), poles.last()) {
+        (Some(a), Some(b)) => a.0 == b.0,
+        _ => false,
+    };
+    let weights: Vec<f64> = poles.iter().map(|p| p.1).collect();
+    writeln!(
+        f,
+        "#{idx} = ( BOUNDED_CURVE() B_SPLINE_CURVE({deg}, {pts}, .UNSPECIFIED., {closed}, .U.) \
+B_SPLINE_CURVE_WITH_KNOTS({mults}, {knots}, .UNSPECIFIED.) CURVE() GEOMETRIC_REPRESENTATION_ITEM() \
+RATIONAL_B_SPLINE_CURVE({w}) REPRESENTATION_ITEM('') );",
+        deg = c.degree(),
+        pts = refs(idx + 1..=idx + poles.len()),
+        closed = logical(Some(closed)),
+        mults = ints(&m),
+        knots = reals(&k),
+        w = reals(&weights),
+    )?;
+    for (i, p) in poles.iter().enumerate() {
+        DisplayByStep::fmt(&StepPoint(p.0), idx + 1 + i, f)?;
+    }
+    Ok(())
+}
+
 impl DisplayByStep for EdgeCurve {
     fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
         match &self.curve {
@@ -370,6 +440,7 @@ impl DisplayByStep for EdgeCurve {
                 writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&[u.x, u.y, u.z]))
             }
             Curve::BSplineCurve(c) => fmt_bspline_curve(c, idx, f),
+            Curve::NurbsCurve(c) => fmt_nurbs_curve(c, idx, f),
             _ => Err(fmt::Error),
         }
     }
@@ -380,6 +451,7 @@ impl StepLength for EdgeCurve {
         match &self.curve {
             Curve::Line(_) => 4,
             Curve::BSplineCurve(c) => 1 + c.control_points().len(),
+            Curve::NurbsCurve(c) => 1 + c.control_points().len(),
             _ => 1,
         }
     }
@@ -445,9 +517,58 @@ impl DisplayByStep for FaceSurface {
                 }
                 Ok(())
             }
+            Surface::NurbsSurface(s) => fmt_nurbs_surface(s, idx, f),
             _ => Err(fmt::Error),
         }
     }
+}
+
+/// A rational B-spline surface as the complex entity of `B_SPLINE_SURFACE_WITH_KNOTS`
+/// and `RATIONAL_B_SPLINE_SURFACE` (partial entities in alphabetical order).
+fn fmt_nurbs_surface(s: &NurbsSurface<Vector4>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+    let rows: Vec<Vec<([f64; 3], f64)>> = s
+        .control_points()
+        .iter()
+        .map(|row| row.iter().map(dehomogenize).collect())
+        .collect();
+    let (uk, um) = knots_mults(s.uknot_vec());
+    let (vk, vm) = knots_mults(s.vknot_vec());
+    let mut next = idx + 1;
+    let lists: Vec<String> = rows
+        .iter()
+        .map(|row| {
+            let r = refs(next..next + row.len());
+            next += row.len();
+            r
+        })
+        .collect();
+    let wlists: Vec<String> = rows
+        .iter()
+        .map(|row| reals(&row.iter().map(|p| p.1).collect::<Vec<_>>()))
+        .collect();
+    let v_closed = rows.iter().all(|row| row.first().map(|p| p.0) == row.last().map(|p| p.0));
+    let (ud, vd) = s.degrees();
+    writeln!(
+        f,
+        "#{idx} = ( BOUNDED_SURFACE() B_SPLINE_SURFACE({ud}, {vd}, ({lists}), .UNSPECIFIED., .F., {vc}, .U.) \
+B_SPLINE_SURFACE_WITH_KNOTS({um}, {vm}, {uk}, {vk}, .UNSPECIFIED.) GEOMETRIC_REPRESENTATION_ITEM() \
+RATIONAL_B_SPLINE_SURFACE(({w})) REPRESENTATION_ITEM('') SURFACE() );",
+        lists = lists.join(", "),
+        vc = logical(Some(v_closed)),
+        um = ints(&um),
+        vm = ints(&vm),
+        uk = reals(&uk),
+        vk = reals(&vk),
+        w = wlists.join(", "),
+    )?;
+    let mut i = idx + 1;
+    for row in &rows {
+        for p in row {
+            DisplayByStep::fmt(&StepPoint(p.0), i, f)?;
+            i += 1;
+        }
+    }
+    Ok(())
 }
 
 impl StepLength for FaceSurface {
@@ -455,6 +576,7 @@ impl StepLength for FaceSurface {
         match &self.0 {
             Surface::Plane(_) => 5,
             Surface::BSplineSurface(s) => 1 + s.control_points().iter().map(Vec::len).sum::<usize>(),
+            Surface::NurbsSurface(s) => 1 + s.control_points().iter().map(Vec::len).sum::<usize>(),
             _ => 1,
         }
     }
@@ -719,6 +841,12 @@ enum EdgeGeom {
         knots: Vec<f64>,
         poles: Vec<[f64; 3]>,
     },
+    /// rational B-spline curve (front vertex at the start)
+    Rational {
+        knots: Vec<f64>,
+        poles: Vec<[f64; 3]>,
+        weights: Vec<f64>,
+    },
 }
 
 /// A parameter-space curve of an edge on one ruled face: the line from `a` to `b`
@@ -898,7 +1026,7 @@ impl Builder {
             let v = (self.vertex(seg.front), self.vertex(seg.back));
             let degenerate = match &seg.geom {
                 EdgeGeom::Straight => v.0 == v.1,
-                EdgeGeom::Spline { poles, .. } => {
+                EdgeGeom::Spline { poles, .. } | EdgeGeom::Rational { poles, .. } => {
                     v.0 == v.1 && poles.iter().all(|p| dist(*p, self.points[v.0]) <= self.tol)
                 }
             };
@@ -924,7 +1052,9 @@ impl Builder {
             if let Some([a, b]) = seg.pcurve {
                 let range = match &edge.geom {
                     EdgeGeom::Straight => (0.0, 1.0),
-                    EdgeGeom::Spline { knots, .. } => (knots[0], knots[knots.len() - 1]),
+                    EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => {
+                        (knots[0], knots[knots.len() - 1])
+                    }
                 };
                 let (a, b) = if same { (a, b) } else { (b, a) };
                 edge.pcurves.push(PCurve { face, range, a, b });
@@ -1047,6 +1177,78 @@ fn ruled_surface(patch: &RuledPatch) -> Surface {
     ))
 }
 
+fn validate_weights(weights: &[f64], n: usize, name: &str) -> Result<()> {
+    if weights.len() != n {
+        return Err(Error::Geometry(format!(
+            "rational ruled face '{name}': {} weights for {n} poles",
+            weights.len()
+        )));
+    }
+    check_finite(&format!("rational ruled face '{name}' weights"), weights.iter().copied())?;
+    if weights.iter().any(|&w| w <= 0.0) {
+        return Err(Error::Geometry(format!(
+            "rational ruled face '{name}': weights must be positive"
+        )));
+    }
+    Ok(())
+}
+
+/// The rational surface and the four boundary segments of a validated rational
+/// ruled patch (`patch` holds the poles and knots, `weights` the shared weights):
+/// the ruling at `t_min`, `B`, the ruling at `t_max`, `A` backwards.
+fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>) {
+    let k = patch.degree;
+    let n = patch.poles_a.len();
+    let (lo, hi) = (patch.knots[k], patch.knots[n]);
+    // clamped: the curve ends are the end poles
+    let (a0, a1) = (patch.poles_a[0], patch.poles_a[n - 1]);
+    let (b0, b1) = (patch.poles_b[0], patch.poles_b[n - 1]);
+    let row = |poles: &[[f64; 3]]| poles.iter().zip(weights).map(|(p, w)| homogenize(*p, *w)).collect::<Vec<_>>();
+    let surface = Surface::NurbsSurface(NurbsSurface::new(BSplineSurface::new_unchecked(
+        (
+            KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
+            KnotVec::from(patch.knots.clone()),
+        ),
+        vec![row(&patch.poles_a), row(&patch.poles_b)],
+    )));
+    let curve = |poles: &[[f64; 3]]| EdgeGeom::Rational {
+        knots: patch.knots.clone(),
+        poles: poles.to_vec(),
+        weights: weights.to_vec(),
+    };
+    let segments = vec![
+        Segment {
+            front: a0,
+            back: b0,
+            geom: EdgeGeom::Straight,
+            forward: true,
+            pcurve: Some([[0.0, lo], [1.0, lo]]),
+        },
+        Segment {
+            front: b0,
+            back: b1,
+            geom: curve(&patch.poles_b),
+            forward: true,
+            pcurve: Some([[1.0, lo], [1.0, hi]]),
+        },
+        Segment {
+            front: b1,
+            back: a1,
+            geom: EdgeGeom::Straight,
+            forward: true,
+            pcurve: Some([[1.0, hi], [0.0, hi]]),
+        },
+        Segment {
+            front: a0,
+            back: a1,
+            geom: curve(&patch.poles_a),
+            forward: false,
+            pcurve: Some([[0.0, lo], [0.0, hi]]),
+        },
+    ];
+    (surface, segments)
+}
+
 /// The plane and edges of a planar polygon face.
 fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
@@ -1120,6 +1322,7 @@ fn model_scale(faces: &[StepFace]) -> f64 {
             StepFace::Ruled { patch, .. } | StepFace::RuledTrimmed { patch, .. } => {
                 patch.poles_a.iter().chain(&patch.poles_b).for_each(&mut add)
             }
+            StepFace::RationalRuled { poles_a, poles_b, .. } => poles_a.iter().chain(poles_b).for_each(&mut add),
             StepFace::Planar { outline, .. } => outline.iter().for_each(&mut add),
         }
     }
@@ -1154,6 +1357,25 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 let segs = ruled_segments(patch, &st)?;
                 b.add_face(name, ruled_surface(patch), segs)?;
             }
+            StepFace::RationalRuled {
+                degree,
+                knots,
+                weights,
+                poles_a,
+                poles_b,
+                name,
+            } => {
+                let patch = RuledPatch {
+                    degree: *degree,
+                    knots: knots.clone(),
+                    poles_a: poles_a.clone(),
+                    poles_b: poles_b.clone(),
+                };
+                validate_patch(&patch, name)?;
+                validate_weights(weights, patch.poles_a.len(), name)?;
+                let (surface, segs) = rational_face(&patch, weights);
+                b.add_face(name, surface, segs)?;
+            }
             StepFace::Planar { outline, name } => {
                 let (surface, segs) = planar_face(outline, name, scale)?;
                 b.add_face(name, surface, segs)?;
@@ -1187,6 +1409,10 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                     KnotVec::from(knots.clone()),
                     poles.iter().map(|p| pt(*p)).collect(),
                 )),
+                EdgeGeom::Rational { knots, poles, weights } => Curve::NurbsCurve(NurbsCurve::new(BSplineCurve::new_unchecked(
+                    KnotVec::from(knots.clone()),
+                    poles.iter().zip(weights).map(|(p, w)| homogenize(*p, *w)).collect(),
+                ))),
             };
             // front == back is allowed for closed curves (checked in add_face)
             truck_topology::Edge::new_unchecked(&vertices[e.v.0], &vertices[e.v.1], EdgeCurve { edge: i, curve })
@@ -1861,6 +2087,76 @@ mod tests {
         assert!(s.contains("(0.0, 0.4, 0.4000000001, 1.0)"));
     }
 
+    /// A quarter of the frustum of the right circular cone with radius 2 at z = 0 and
+    /// 1 at z = 3, as a rational degree-(1, 2) face.
+    fn quarter_cone() -> StepFace {
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let arc = |r: f64, z: f64| vec![[r, 0.0, z], [r, r, z], [0.0, r, z]];
+        StepFace::RationalRuled {
+            degree: 2,
+            knots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            weights: vec![1.0, w, 1.0],
+            poles_a: arc(2.0, 0.0),
+            poles_b: arc(1.0, 3.0),
+            name: "quarter cone".into(),
+        }
+    }
+
+    #[test]
+    fn rational_faces_are_complex_entities() {
+        let s = step_string_at(&[quarter_cone()], LengthUnit::Millimetre, "x", 0).unwrap();
+        ruststep::parser::parse(&s).unwrap_or_else(|e| panic!("{e}\n{s}"));
+        let recs = records(&s);
+        let surf: Vec<&String> = recs
+            .iter()
+            .map(|r| &r.1)
+            .filter(|b| b.contains("RATIONAL_B_SPLINE_SURFACE"))
+            .collect();
+        assert_eq!(surf.len(), 1, "{s}");
+        let parts = complex_parts(surf[0]).unwrap();
+        let part_names: Vec<&str> = parts.iter().map(|p| p.0.as_str()).collect();
+        assert_eq!(
+            part_names,
+            [
+                "BOUNDED_SURFACE",
+                "B_SPLINE_SURFACE",
+                "B_SPLINE_SURFACE_WITH_KNOTS",
+                "GEOMETRIC_REPRESENTATION_ITEM",
+                "RATIONAL_B_SPLINE_SURFACE",
+                "REPRESENTATION_ITEM",
+                "SURFACE"
+            ]
+        );
+        assert!(parts[1].1.starts_with("1, 2, ((#"), "{}", parts[1].1);
+        assert_eq!(parts[2].1, "(2, 2), (3, 3), (0.0, 1.0), (0.0, 1.0), .UNSPECIFIED.");
+        assert_eq!(
+            parts[4].1,
+            "((1.0, 0.7071067811865476, 1.0), (1.0, 0.7071067811865476, 1.0))"
+        );
+        // two rational arcs, two rulings (degree-1 B-splines, since they carry pcurves)
+        let curves = recs.iter().filter(|r| r.1.contains("RATIONAL_B_SPLINE_CURVE")).count();
+        assert_eq!(curves, 2);
+        let n = names(&s);
+        assert_eq!(n.iter().filter(|x| *x == "PCURVE").count(), 4);
+        assert_eq!(n.iter().filter(|x| *x == "ADVANCED_FACE").count(), 1);
+        // bad weights are typed errors
+        let StepFace::RationalRuled { degree, knots, poles_a, poles_b, .. } = quarter_cone() else { unreachable!() };
+        for weights in [vec![1.0, 0.0, 1.0], vec![1.0, 1.0], vec![1.0, f64::NAN, 1.0]] {
+            let f = StepFace::RationalRuled {
+                degree,
+                knots: knots.clone(),
+                weights,
+                poles_a: poles_a.clone(),
+                poles_b: poles_b.clone(),
+                name: "w".into(),
+            };
+            assert!(matches!(
+                step_string(&[f], LengthUnit::Metre, "x"),
+                Err(Error::Geometry(_) | Error::NonFinite(_))
+            ));
+        }
+    }
+
     #[test]
     fn reals_are_step_reals() {
         assert_eq!(real(1.0), "1.0");
@@ -1883,7 +2179,7 @@ mod tests {
             let Some([pa, pb]) = seg.pcurve else { panic!() };
             let (a, b) = match &seg.geom {
                 EdgeGeom::Straight => (0.0, 1.0),
-                EdgeGeom::Spline { knots, .. } => (knots[0], knots[knots.len() - 1]),
+                EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => (knots[0], knots[knots.len() - 1]),
             };
             for i in 0..=20 {
                 let u = a + (b - a) * i as f64 / 20.0;
@@ -1893,6 +2189,7 @@ mod tests {
                 let got = match &seg.geom {
                     EdgeGeom::Straight => [0, 1, 2].map(|k| seg.front[k] + l * (seg.back[k] - seg.front[k])),
                     EdgeGeom::Spline { degree, knots, poles } => eval_curve(*degree, knots, poles, u),
+                    EdgeGeom::Rational { .. } => panic!("polynomial patch gave a rational edge"),
                 };
                 assert!(dist(want, got) < 1e-12, "{want:?} vs {got:?}");
             }
@@ -1912,7 +2209,7 @@ mod tests {
             .iter()
             .filter_map(|s| match &s.geom {
                 EdgeGeom::Spline { knots, poles, .. } => Some((knots.clone(), poles.clone())),
-                EdgeGeom::Straight => None,
+                EdgeGeom::Straight | EdgeGeom::Rational { .. } => None,
             })
             .collect();
         assert_eq!(spl.len(), 2);

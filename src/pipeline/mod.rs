@@ -3,3 +3,4 @@ pub mod import;
 pub mod inspect;
 pub mod run;
 pub mod segment_fit;
+pub mod cones;

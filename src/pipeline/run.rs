@@ -226,6 +226,98 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
     out
 }
 
+/// Segments from the estimator and segmenter ([`crate::estimate`], [`crate::segment`]):
+/// vertices are welded (meshes from glTF or STL-like sources split them at seams),
+/// normals come from neighbourhood plane fits, or are the exact CAD normals for
+/// STEP input, and the mesh is split into planar faces and curved pieces at sharp
+/// edges, inflection generators and where normals leave the cone of half-angle γ₀.
+/// Returns the segments and the shared chains between them (for the development).
+pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+    use crate::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
+    use crate::segment::{segment, SegmentOptions};
+    let diag = input.mesh.bbox_diagonal();
+    let mesh = if input.exact_normals {
+        // CAD faces stay apart (their edges are where the exact normals jump)
+        input.mesh.clone()
+    } else {
+        let (m, st) = weld(&input.mesh, WELD_REL_TOL * diag);
+        if st.merged_vertices > 0 || st.degenerate_triangles > 0 || st.duplicate_triangles > 0 {
+            notes.push(format!(
+                "welded {} vertices, dropped {} degenerate and {} duplicate triangles",
+                st.merged_vertices, st.degenerate_triangles, st.duplicate_triangles
+            ));
+        }
+        m
+    };
+    let mut est = estimate(&mesh, &EstimateOptions::default())?;
+    if input.exact_normals {
+        if let Some(n) = &mesh.normals {
+            for (s, v) in est.slot_vertex.iter().enumerate() {
+                if let Some(nn) = n.get(*v as usize) {
+                    est.normals[s] = *nn;
+                }
+            }
+        }
+    }
+    let seg = segment(&mesh, &est, &SegmentOptions::default())?;
+    let mut out = Vec::with_capacity(seg.segments.len());
+    let mut chains = Vec::new();
+    for (si, sg) in seg.segments.iter().enumerate() {
+        let index: std::collections::HashMap<u32, u32> = sg.vertices.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+        let points: Vec<[f64; 3]> = sg.vertices.iter().map(|&v| mesh.positions[v as usize]).collect();
+        let normals: Vec<[f64; 3]> = sg.vertex_slots.iter().map(|&s| est.normals[s as usize]).collect();
+        let triangles: Vec<[u32; 3]> = sg
+            .triangles
+            .iter()
+            .filter_map(|&t| {
+                let tri = mesh.triangles.get(t as usize)?;
+                Some([index.get(&tri[0])?, index.get(&tri[1])?, index.get(&tri[2])?].map(|v| *v))
+            })
+            .collect();
+        let boundary: Vec<Vec<usize>> = sg
+            .boundary_loops
+            .iter()
+            .map(|l| l.iter().filter_map(|v| index.get(v).map(|i| *i as usize)).collect::<Vec<usize>>())
+            .filter(|l| l.len() >= 3)
+            .collect();
+        let part = sg.triangles.first().and_then(|&t| mesh.part_of_triangle.get(t as usize)).copied().unwrap_or(0);
+        let part_name = mesh.part_names.get(part as usize).cloned().unwrap_or_default();
+        out.push(SegmentSamples {
+            name: format!("{} segment {si}", part_name).trim().to_string(),
+            planar: sg.is_planar(),
+            points,
+            normals,
+            weights: sg.vertex_areas.iter().map(|a| a.max(1e-300)).collect(),
+            triangles,
+            boundary,
+            source_vertex: sg.vertices.clone(),
+        });
+        for nb in &sg.neighbours {
+            if nb.segment <= si {
+                continue;
+            }
+            for ch in &nb.chains {
+                if ch.len() >= 2 {
+                    chains.push(SharedChain { a: si, b: nb.segment, points: ch.iter().map(|&v| mesh.positions[v as usize]).collect() });
+                }
+            }
+        }
+    }
+    notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
+    Ok((out, chains))
+}
+
+/// A vertex chain shared by two segments (3D points, in order).
+#[derive(Clone, Debug)]
+pub struct SharedChain {
+    /// first segment
+    pub a: usize,
+    /// second segment
+    pub b: usize,
+    /// the chain's points
+    pub points: Vec<[f64; 3]>,
+}
+
 /// What one segment became.
 #[derive(Clone, Debug)]
 pub enum SegmentResult {
@@ -301,9 +393,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
     }
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
-    let segments = segments_by_part(&input, 1e-4);
-    let mut results = Vec::new();
     let mut notes = input.notes.clone();
+    let (segments, chains) = segments_estimated(&input, &mut notes)?;
+    let mut results = Vec::new();
     let mut failure: Option<Error> = None;
     for seg in &segments {
         if seg.planar {
@@ -341,7 +433,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         write_json(&p, &report)?;
         return Err(err);
     }
-    write_outputs(&input, outdir, &segments, &results, &mut report)?;
+    write_outputs(&input, outdir, &segments, &chains, &results, &mut report)?;
     Ok(report)
 }
 
@@ -414,6 +506,7 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
 fn develop_segments(
     input: &Input,
     segments: &[SegmentSamples],
+    chains: &[SharedChain],
     results: &[SegmentResult],
     notes: &mut Vec<String>,
 ) -> Result<(crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>)> {
@@ -444,7 +537,23 @@ fn develop_segments(
             }
         }
     }
-    let connected = connect(pieces, &[], &ConnectOptions { unit: input.unit, ..ConnectOptions::default() })?;
+    // straight shared chains (rulings, polygon edges) join pieces into one pattern
+    let joins: Vec<crate::develop::Join> = chains
+        .iter()
+        .filter_map(|c| {
+            let (p, q) = (*c.points.first()?, *c.points.last()?);
+            let chord = norm3(&sub3(&q, &p));
+            let length: f64 = c.points.windows(2).map(|w| norm3(&sub3(&w[1], &w[0]))).sum();
+            (chord > 0.0 && length <= chord * (1.0 + 1e-6)).then_some(crate::develop::Join { a: c.a, b: c.b, p, q })
+        })
+        .collect();
+    let connected = match connect(pieces.clone(), &joins, &ConnectOptions { unit: input.unit, ..ConnectOptions::default() }) {
+        Ok(c) => c,
+        Err(e) => {
+            notes.push(format!("joining the pieces failed ({e}); they are laid out separately"));
+            connect(pieces, &[], &ConnectOptions { unit: input.unit, ..ConnectOptions::default() })?
+        }
+    };
     let mut uvs = Vec::new();
     for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
         let uv: Vec<[f64; 2]> = match (r, piece) {
@@ -459,9 +568,16 @@ fn develop_segments(
     Ok((connected, uvs))
 }
 
-fn write_outputs(input: &Input, outdir: &Path, segments: &[SegmentSamples], results: &[SegmentResult], report: &mut FitRunReport) -> Result<()> {
+fn write_outputs(
+    input: &Input,
+    outdir: &Path,
+    segments: &[SegmentSamples],
+    chains: &[SharedChain],
+    results: &[SegmentResult],
+    report: &mut FitRunReport,
+) -> Result<()> {
     let mut notes = Vec::new();
-    let (connected, uvs) = develop_segments(input, segments, results, &mut notes)?;
+    let (connected, uvs) = develop_segments(input, segments, chains, results, &mut notes)?;
     report.notes.extend(notes);
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
