@@ -273,7 +273,6 @@ pub struct Segmentation {
 /// Per-triangle inputs of the region growing.
 struct TriData {
     normal: Vec<[f64; 3]>,
-    centroid: Vec<[f64; 3]>,
     flat: Vec<bool>,
     sign: Vec<i8>,
     ruling: Vec<Option<[f64; 3]>>,
@@ -352,6 +351,7 @@ struct Grower<'a> {
     mark: Vec<u32>,
     stamp: u32,
     queue: Vec<u32>,
+    rejected: Vec<u32>,
 }
 
 impl Grower<'_> {
@@ -362,6 +362,12 @@ impl Grower<'_> {
             self.stamp = 1;
         }
         self.stamp
+    }
+
+    fn centroid(&self, t: usize) -> [f64; 3] {
+        let tri = self.mesh.triangles[t];
+        let c = add(add(self.mesh.positions[tri[0] as usize], self.mesh.positions[tri[1] as usize]), self.mesh.positions[tri[2] as usize]);
+        scale(c, 1.0 / 3.0)
     }
 
     fn smooth_neighbours(&self, t: usize) -> SmoothNeighbours {
@@ -375,7 +381,7 @@ impl Grower<'_> {
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
         let mut nsum = scale(self.d.normal[seed], self.area[seed].max(1e-300));
-        let mut csum = scale(self.d.centroid[seed], self.area[seed].max(1e-300));
+        let mut csum = scale(self.centroid(seed), self.area[seed].max(1e-300));
         let mut asum = self.area[seed].max(1e-300);
         self.queue.clear();
         self.queue.push(seed as u32);
@@ -397,7 +403,7 @@ impl Grower<'_> {
                     self.queue.push(u as u32);
                     let a = self.area[u];
                     nsum = add(nsum, scale(self.d.normal[u], a));
-                    csum = add(csum, scale(self.d.centroid[u], a));
+                    csum = add(csum, scale(self.centroid(u), a));
                     asum += a;
                 }
             }
@@ -446,8 +452,10 @@ impl Grower<'_> {
         self.mesh.triangles[t].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol)
     }
 
-    /// Grows a curved region from `seed` with a running axis.
+    /// Grows a curved region from `seed` with a running axis; the neighbours it
+    /// turned down are left in `self.rejected`.
     fn grow_running(&mut self, seed: usize, cos_g: f64, cos_r: f64) -> Vec<u32> {
+        self.rejected.clear();
         let st = self.next_stamp();
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
@@ -469,7 +477,11 @@ impl Grower<'_> {
             head += 1;
             let nb = self.smooth_neighbours(t);
             for u in nb {
-                if self.mark[u] == st || self.seg_of[u] != UNSET || !crit.accepts(self.d, self.est, u) {
+                if self.mark[u] == st || self.seg_of[u] != UNSET {
+                    continue;
+                }
+                if !crit.accepts(self.d, self.est, u) {
+                    self.rejected.push(u as u32);
                     continue;
                 }
                 self.mark[u] = st;
@@ -563,7 +575,6 @@ impl Grower<'_> {
 /// non-finite positions, [`Error::DimensionMismatch`] if `est` belongs to another mesh.
 pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Segmentation> {
     validate_mesh(mesh)?;
-    let __t0 = std::time::Instant::now();
     let nv = mesh.positions.len();
     let nt = mesh.triangles.len();
     if est.vertex_count != nv {
@@ -610,7 +621,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
     let ksig = opts.curvature_significance.max(0.0);
 
-    eprintln!("T0 {:.3}", __t0.elapsed().as_secs_f64());
     // per-slot flatness and curvature sign
     let mut slot_flat = vec![false; nslots];
     let mut slot_sign = vec![0i8; nslots];
@@ -640,11 +650,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
     let d = TriData {
         normal: per_tri(nt, par, |t| est.triangle_normal(t)),
-        centroid: per_tri(nt, par, |t| {
-            let tri = mesh.triangles[t];
-            let c = add(add(mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize]), mesh.positions[tri[2] as usize]);
-            scale(c, 1.0 / 3.0)
-        }),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
         sign: per_tri(nt, par, |t| {
             let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
@@ -672,9 +677,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
 
     let mut seg_of = vec![UNSET; nt];
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
-    let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new() };
+    let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
 
-    eprintln!("T1 {:.3}", __t0.elapsed().as_secs_f64());
     // 1. planar faces
     let mut tried = vec![false; nt];
     let min_area = opts.min_planar_area_fraction * total_area;
@@ -693,7 +697,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
 
-    eprintln!("T2 {:.3}", __t0.elapsed().as_secs_f64());
     // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
     //    extreme of the Gauss image (farthest from the component's mean normal)
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
@@ -733,7 +736,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             components.push(comp.iter().map(|&t| (dot(d.normal[t as usize], mean), t)).collect());
         }
     }
-    eprintln!("T3 {:.3}", __t0.elapsed().as_secs_f64());
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
     // assigned long before their turn as seeds, so the full sort is never needed)
     let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
@@ -758,10 +760,14 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 if g.seg_of[seed] != UNSET {
                     continue;
                 }
-                eprintln!("  seed {:.3}", __t0.elapsed().as_secs_f64());
                 let mut region = g.grow_running(seed, cos_grow, cos_r);
-                eprintln!("  grown {} {:.3}", region.len(), __t0.elapsed().as_secs_f64());
-                for _ in 0..4 {
+                // the region is stable if its own criteria keep all of it and turn down
+                // every neighbour it turned down: a refill would find the same
+                let grown = g.stamp;
+                let crit = g.criteria_of(&region, cos_grow, cos_r);
+                let stable = region.iter().all(|&t| crit.accepts(&d, est, t as usize))
+                    && g.rejected.iter().all(|&t| g.mark[t as usize] == grown || !crit.accepts(&d, est, t as usize));
+                for _ in 0..if stable { 0 } else { 4 } {
                     let crit = g.criteria_of(&region, cos_grow, cos_r);
                     let start = if crit.accepts(&d, est, seed) {
                         seed
@@ -811,7 +817,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
     drop(g);
 
-    eprintln!("T4 {:.3}", __t0.elapsed().as_secs_f64());
     // 3. degenerate triangles join a segment at one of their vertices
     for t in 0..nt {
         if seg_of[t] != UNSET {
@@ -828,7 +833,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
 
-    eprintln!("T5 {:.3}", __t0.elapsed().as_secs_f64());
     // 4. merge fragments into the neighbour sharing the most smooth edges (curved
     //    first) if the fragment fits it: normals within γ₀ + margin of the union's
     //    axis for a curved neighbour, within twice the planar angle of a planar face's
@@ -922,7 +926,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
 
-    eprintln!("T6 {:.3}", __t0.elapsed().as_secs_f64());
     // 5. compact: planar faces first, then curved pieces, in creation order
     let nseg = kinds.len();
     let mut used = vec![false; nseg];
@@ -953,7 +956,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         tris_of[s as usize].push(t as u32);
     }
 
-    eprintln!("T7 {:.3}", __t0.elapsed().as_secs_f64());
     // 6. per-segment frames, kinds, loops, statistics
     let mut segments: Vec<Segment> = Vec::with_capacity(tris_of.len());
     let jobs: Vec<(usize, Vec<u32>)> = tris_of.into_iter().enumerate().collect();
@@ -969,7 +971,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         })
         .collect();
     segments.extend(built.into_iter().flatten());
-    eprintln!("T8 {:.3}", __t0.elapsed().as_secs_f64());
     // neighbours
     // shared edges of each pair of segments, and whether all of them are creases
     type SharedEdges = (Vec<(u32, u32)>, bool);
@@ -1004,7 +1005,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             });
         }
     }
-    eprintln!("T9 {:.3}", __t0.elapsed().as_secs_f64());
     let mut summary =
         SegmentationSummary { merged_fragments, plane_tol: tol, planar_angle_deg: planar_angle.to_degrees(), ..Default::default() };
     for s in &segments {

@@ -4,7 +4,6 @@
 //! models under /work/shared/models where the importers read them.
 use std::collections::HashSet;
 use std::f64::consts::PI;
-use std::time::Instant;
 use torse::estimate::{estimate, weld, EstimateOptions, Estimates, RulingMethod, WELD_REL_TOL};
 use torse::mesh::Mesh;
 use torse::segment::{point_data, segment, PointDataOptions, SegmentKind, SegmentOptions, Segmentation};
@@ -684,42 +683,13 @@ fn parallel_path_matches_serial() {
     assert_eq!(par.rulings, ser.rulings);
 }
 
-/// A 10⁶-vertex cone through weld, estimate and segment (run with `--ignored`).
-#[test]
-#[ignore]
-fn million_vertices_timing() {
-    let (m, _, _, _) = cone(PI, 1000, 999);
-    assert_eq!(m.positions.len(), 1_001_000);
-    let t0 = Instant::now();
-    let (w, _) = weld(&m, WELD_REL_TOL * m.bbox_diagonal());
-    let t1 = Instant::now();
-    let est = estimate(&w, &EstimateOptions::default()).unwrap();
-    let t2 = Instant::now();
-    let s = segment(&w, &est, &SegmentOptions::default()).unwrap();
-    let t3 = Instant::now();
-    let pd: usize =
-        s.segments.iter().filter(|g| !g.is_planar()).map(|g| point_data(&w, &est, g, &PointDataOptions::default()).unwrap().len()).sum();
-    let t4 = Instant::now();
-    println!(
-        "1M vertices: weld {:.2}s, estimate {:.2}s, segment {:.2}s, point data {:.2}s; {} segments, {pd} points",
-        (t1 - t0).as_secs_f64(),
-        (t2 - t1).as_secs_f64(),
-        (t3 - t2).as_secs_f64(),
-        (t4 - t3).as_secs_f64(),
-        s.segments.len()
-    );
-}
-
 // ---------------------------------------------------------------------------
 // real models
 // ---------------------------------------------------------------------------
 
 fn model(rel: &str) -> Option<Mesh> {
-    let path = std::path::Path::new("/work/shared/models").join(rel);
-    if !path.exists() {
-        println!("{rel}: not present, skipped");
-        return None;
-    }
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/models").join(rel);
+    assert!(path.exists(), "{rel}: fixture missing at {}", path.display());
     let limits = torse::io::limits::ImportLimits::default();
     let imported =
         if rel.ends_with(".obj") { torse::io::obj::read_obj(&path, &limits) } else { torse::io::gltf::read_gltf(&path, &limits) };

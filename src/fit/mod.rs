@@ -292,27 +292,8 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
         if opts.sin2_weights {
             w /= 1.0 + pd.plane[1] * pd.plane[1] + pd.t * pd.t;
         }
-        let m = pd.metric.block_1x();
         let (first, b) = space.basis_ders2(pd.t, 0);
-        let nb = &b[0][..=k];
-        let mv = [m[0][0] * pd.plane[0] + m[0][1] * pd.plane[1], m[1][0] * pd.plane[0] + m[1][1] * pd.plane[1]];
-        for (jj, nj) in nb.iter().enumerate() {
-            let j = first + jj;
-            for q in 0..2 {
-                rhs[2 * j + q] += w * nj * mv[q];
-            }
-            for (ll, nl) in nb.iter().enumerate() {
-                let l = first + ll;
-                for q in 0..2 {
-                    for r in 0..2 {
-                        if 2 * j + q >= 2 * l + r {
-                            a.add(2 * j + q, 2 * l + r, w * nj * nl * m[q][r]);
-                        }
-                    }
-                }
-            }
-        }
-        c0 += w * (pd.plane[0] * mv[0] + pd.plane[1] * mv[1]);
+        c0 += add_moment_term(&mut a, &mut rhs, first, &b[0][..=k], &pd.metric.block_1x(), &pd.plane, w);
     }
     // generator terms (eq. 11): same form on the derivatives
     for (i, gd) in data.generators.iter().enumerate() {
@@ -320,28 +301,8 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
         if gd.line.iter().any(|v| !v.is_finite()) || !gd.weight.is_finite() {
             return Err(Error::NonFinite(format!("generator datum {i}")));
         }
-        let w = gd.weight;
-        let m = gd.moments;
         let (first, b) = space.basis_ders2(gd.t, 1);
-        let nb = &b[1][..=k];
-        let mv = [m[0][0] * gd.line[0] + m[0][1] * gd.line[1], m[1][0] * gd.line[0] + m[1][1] * gd.line[1]];
-        for (jj, nj) in nb.iter().enumerate() {
-            let j = first + jj;
-            for q in 0..2 {
-                rhs[2 * j + q] += w * nj * mv[q];
-            }
-            for (ll, nl) in nb.iter().enumerate() {
-                let l = first + ll;
-                for q in 0..2 {
-                    for r in 0..2 {
-                        if 2 * j + q >= 2 * l + r {
-                            a.add(2 * j + q, 2 * l + r, w * nj * nl * m[q][r]);
-                        }
-                    }
-                }
-            }
-        }
-        c0 += w * (gd.line[0] * mv[0] + gd.line[1] * mv[1]);
+        c0 += add_moment_term(&mut a, &mut rhs, first, &b[1][..=k], &gd.moments, &gd.line, gd.weight);
     }
     // point terms (eq. 12): two linear residuals per point
     for (i, pd) in data.points.iter().enumerate() {
@@ -383,6 +344,30 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
     let (t0, t1) = space.domain();
     let smooth_scale = data_scale * (t1 - t0).powi(3) / (n as f64).powi(3);
     Ok(NormalEquations { a, rhs, c0, smooth_scale })
+}
+
+/// Adds `w · (v − Σ Nⱼ cⱼ)ᵀ M (v − Σ Nⱼ cⱼ)` to the normal equations, for one datum
+/// with basis row `nb` (values for the plane term, eq. 9; derivatives for the
+/// generator term, eq. 11) and 2×2 moment matrix `m`; returns its constant part.
+fn add_moment_term(a: &mut BandedSym, rhs: &mut [f64], first: usize, nb: &[f64], m: &[[f64; 2]; 2], v: &[f64; 2], w: f64) -> f64 {
+    let mv = [m[0][0] * v[0] + m[0][1] * v[1], m[1][0] * v[0] + m[1][1] * v[1]];
+    for (jj, nj) in nb.iter().enumerate() {
+        let j = first + jj;
+        for q in 0..2 {
+            rhs[2 * j + q] += w * nj * mv[q];
+        }
+        for (ll, nl) in nb.iter().enumerate() {
+            let l = first + ll;
+            for q in 0..2 {
+                for r in 0..2 {
+                    if 2 * j + q >= 2 * l + r {
+                        a.add(2 * j + q, 2 * l + r, w * nj * nl * m[q][r]);
+                    }
+                }
+            }
+        }
+    }
+    w * (v[0] * mv[0] + v[1] * mv[1])
 }
 
 /// Adds `λ ∫ (u₀''² + u₁''²) dt` to `a`, by Gauss quadrature exact for the

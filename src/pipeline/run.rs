@@ -265,7 +265,17 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
     for (si, sg) in seg.segments.iter().enumerate() {
         let index: std::collections::HashMap<u32, u32> = sg.vertices.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
         let points: Vec<[f64; 3]> = sg.vertices.iter().map(|&v| mesh.positions[v as usize]).collect();
-        let normals: Vec<[f64; 3]> = sg.vertex_slots.iter().map(|&s| est.normals[s as usize]).collect();
+        // singular vertices (a cone apex) have no tangent plane: they keep their
+        // place in the tessellation but carry no weight, with the segment's mean normal
+        let singular: Vec<bool> = sg.vertex_slots.iter().map(|&s| est.singular.get(s as usize).copied().unwrap_or(false)).collect();
+        let mean = sg.vertex_slots.iter().zip(&singular).filter(|(_, b)| !**b).fold([0.0; 3], |m, (&s, _)| {
+            let n = est.normals[s as usize];
+            [m[0] + n[0], m[1] + n[1], m[2] + n[2]]
+        });
+        let ml = norm3(&mean).max(1e-300);
+        let mean = mean.map(|v| v / ml);
+        let normals: Vec<[f64; 3]> =
+            sg.vertex_slots.iter().zip(&singular).map(|(&s, &b)| if b { mean } else { est.normals[s as usize] }).collect();
         let triangles: Vec<[u32; 3]> = sg
             .triangles
             .iter()
@@ -287,7 +297,7 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
             planar: sg.is_planar(),
             points,
             normals,
-            weights: sg.vertex_areas.iter().map(|a| a.max(1e-300)).collect(),
+            weights: sg.vertex_areas.iter().zip(&singular).map(|(a, &b)| if b { 1e-12 * a.max(1e-300) } else { a.max(1e-300) }).collect(),
             triangles,
             boundary,
             source_vertex: sg.vertices.clone(),
