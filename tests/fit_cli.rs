@@ -187,6 +187,19 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     for a in [r["area_flat"].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()] {
         assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
     }
+    // the side unrolls to one rectangle 2π·2 × 10 (area 125.66, perimeter 45.13)
+    let (_, dxf) = dxf_of("step/occt-cylinder.step", &[]);
+    let side = dxf["pieces"].as_array().unwrap().iter().map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap())).fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    assert!((side.0 - 40.0 * pi).abs() < 1e-3 * 40.0 * pi && (side.1 - 2.0 * (4.0 * pi + 10.0)).abs() < 1e-3 * side.1, "{side:?}");
+    // the frustum's side unrolls to one annular sector: radii 10.198 / 20.396, angle 1.2322
+    let (_, dxf) = dxf_of("step/occt-cone.step", &[]);
+    let side = dxf["pieces"].as_array().unwrap().iter().map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap())).fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let (r1, r2) = (104f64.sqrt(), 2.0 * 104f64.sqrt());
+    let angle = 2.0 * pi * 2.0 / r1;
+    let sector = 0.5 * angle * (r2 * r2 - r1 * r1);
+    let perimeter = angle * (r1 + r2) + 2.0 * (r2 - r1);
+    assert!((side.0 - sector).abs() < 1e-3 * sector, "sector area {} vs {sector}", side.0);
+    assert!((side.1 - perimeter).abs() < 1e-3 * perimeter, "sector perimeter {} vs {perimeter}", side.1);
     // frustum r 2 → 4, h 10: side 192.23 plus disks π·4 and π·16
     let (r, _) = fit_ok("step/occt-cone.step", &[]);
     let exact = pi * (2.0 + 4.0) * (100.0f64 + 4.0).sqrt() + pi * 4.0 + pi * 16.0;

@@ -518,6 +518,7 @@ fn develop_segments(
     segments: &[SegmentSamples],
     chains: &[SharedChain],
     results: &[SegmentResult],
+    match_tol: f64,
     notes: &mut Vec<String>,
 ) -> Result<(crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>)> {
     use crate::develop::{connect, ConnectOptions, DevelopOptions, Development, InFrame, PieceDevelopment, PlanarDevelopment, Region};
@@ -557,7 +558,9 @@ fn develop_segments(
             (chord > 0.0 && length <= chord * (1.0 + 1e-6)).then_some(crate::develop::Join { a: c.a, b: c.b, p, q })
         })
         .collect();
-    let connected = match connect(pieces.clone(), &joins, &ConnectOptions { unit: input.unit, ..ConnectOptions::default() }) {
+    // separately fitted neighbours meet within the fit tolerance, not to rounding
+    let copts = ConnectOptions { unit: input.unit, match_tol, ..ConnectOptions::default() };
+    let connected = match connect(pieces.clone(), &joins, &copts) {
         Ok(c) => c,
         Err(e) => {
             notes.push(format!("joining the pieces failed ({e}); they are laid out separately"));
@@ -587,7 +590,8 @@ fn write_outputs(
     report: &mut FitRunReport,
 ) -> Result<()> {
     let mut notes = Vec::new();
-    let (connected, uvs) = develop_segments(input, segments, chains, results, &mut notes)?;
+    let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
+    let (connected, uvs) = develop_segments(input, segments, chains, results, match_tol, &mut notes)?;
     report.notes.extend(notes);
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
