@@ -35,6 +35,10 @@ enum Command {
         /// default each fit keeps it out of the region the data cover (paper §4.4)
         #[arg(long)]
         allow_cuspidal_edge: bool,
+        /// wavelet level of detail: each fitted segment truncated to 2^N knot spans
+        /// (the deviation reported is the truncation's)
+        #[arg(long)]
+        lod: Option<usize>,
     },
     /// Show what a file holds and how developable each part is.
     Inspect {
@@ -83,8 +87,14 @@ fn run(cli: Cli) -> Result<()> {
             print!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge } => {
-            let opts = torse::pipeline::run::PipelineOptions { degree, tolerance, keep_cuspidal_edge_out: !allow_cuspidal_edge, ..Default::default() };
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod } => {
+            let opts = torse::pipeline::run::PipelineOptions {
+                degree,
+                tolerance,
+                keep_cuspidal_edge_out: !allow_cuspidal_edge,
+                lod,
+                ..Default::default()
+            };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
             println!(
                 "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",

@@ -225,3 +225,20 @@ fn non_developable_controls_are_refused() {
         assert!(!out.join("surface.step").exists(), "{rel}: surface written");
     }
 }
+
+#[test]
+fn levels_of_detail_trade_deviation_for_control_planes() {
+    let planes = |r: &Value| r["segments"].as_array().unwrap().iter().map(|s| s["control_planes"].as_u64().unwrap()).sum::<u64>();
+    let dev = |r: &Value| r["max_deviation"].as_f64().unwrap();
+    let coarse = dxf_of("made/helix_tangent.obj", &["--lod", "1"]).0;
+    let fine = dxf_of("made/helix_tangent.obj", &["--lod", "3"]).0;
+    assert!(planes(&coarse) < planes(&fine), "{} vs {}", planes(&coarse), planes(&fine));
+    assert!(dev(&coarse) > dev(&fine), "coarse {} vs fine {}", dev(&coarse), dev(&fine));
+    // every level is still exactly developable: its development is an isometry
+    for r in [&coarse, &fine] {
+        for key in ["max_ruling_error_rel", "max_pair_error_rel"] {
+            assert!(r["development"][key].as_f64().unwrap() < 1e-9, "{key}: {}", r["development"]);
+        }
+    }
+    assert!(fine["development"]["area_error_rel"].as_f64().unwrap() < 1e-9);
+}

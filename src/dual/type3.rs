@@ -513,14 +513,14 @@ mod tests {
                 let ang = norm3(&cross3(&d[1], &g.direction)) / (norm3(&d[1]) * norm3(&g.direction));
                 prop_assert!(ang <= 1e-12, "v-line direction off by {ang}");
                 // Gaussian curvature from the patch's own derivatives: det(S_s, S_t, S_st) = 0
+                // to rounding: against the vectors, floored by the patch size (units length³)
                 let det = dot3(&d[1], &cross3(&d[2], &d[3]));
-                // rounding in S_st is relative to |S_t| (same poles), so scale by the larger
-                let scale = norm3(&d[1]) * norm3(&d[2]) * norm3(&d[3]).max(norm3(&d[2]));
-                prop_assert!(det.abs() <= 1e-11 * scale.max(1e-300), "det {det} vs {scale}");
-                // K = −det²/W⁴ with W = |S_s × S_t|; det/scale ≤ 1e-11 bounds it
+                let bound = 1e-11 * norm3(&d[1]) * (norm3(&d[2]) + size) * (norm3(&d[3]) + size);
+                prop_assert!(det.abs() <= bound, "det {det} vs bound {bound}");
+                // K = −det²/W⁴ with W = |S_s × S_t|
                 let kg = patch.gaussian_curvature(0.5, t);
                 let w = norm3(&cross3(&d[1], &d[2]));
-                prop_assert!(kg.abs() <= (1e-11 * scale).powi(2) / w.powi(4), "K = {kg}");
+                prop_assert!(kg.abs() <= bound * bound / w.powi(4), "K = {kg}");
             }
             // knot multiplicities raised by one
             let target = surf.space().refined(0, 1);

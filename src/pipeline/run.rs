@@ -45,11 +45,13 @@ pub struct PipelineOptions {
     pub max_control_planes: usize,
     /// keep the curve of regression out of each segment's data region (§4.4)
     pub keep_cuspidal_edge_out: bool,
+    /// wavelet level of detail of each fitted segment (§4.5 (a)); `None` = the fit itself
+    pub lod: Option<usize>,
 }
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None }
     }
 }
 
@@ -417,6 +419,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             tolerance: tol,
             max_control_planes: opts.max_control_planes,
             keep_cuspidal_edge_out: opts.keep_cuspidal_edge_out,
+            lod: opts.lod,
             ..Default::default()
         };
         match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
@@ -592,7 +595,6 @@ fn write_outputs(
     let mut notes = Vec::new();
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
     let (connected, uvs) = develop_segments(input, segments, chains, results, match_tol, &mut notes)?;
-    report.notes.extend(notes);
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
@@ -611,7 +613,11 @@ fn write_outputs(
             }
             SegmentResult::Curved(f) => {
                 let boundary = f.trim_st.first().cloned().unwrap_or_default();
-                if boundary.len() >= 3 {
+                let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
+                if boundary.len() >= 3 && !simple {
+                    notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
+                }
+                if boundary.len() >= 3 && simple {
                     faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
                 } else {
                     faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
@@ -647,6 +653,7 @@ fn write_outputs(
     let svg = outdir.join("development.svg");
     crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
     report.files = vec![step, glb, obj, dxf, svg];
+    report.notes.extend(notes);
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     write_json(&rp, report)

@@ -103,11 +103,14 @@ pub struct SegmentFitOptions {
     pub correction_passes: usize,
     /// keep the curve of regression out of the data's region (paper §4.4); on by default
     pub keep_cuspidal_edge_out: bool,
+    /// a wavelet level of detail (§4.5 (a)): the fit is projected on dyadic knots and
+    /// truncated to `2^lod` spans; the deviation reported is that of the truncation
+    pub lod: Option<usize>,
 }
 
 impl Default for SegmentFitOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3, keep_cuspidal_edge_out: true }
+        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3, keep_cuspidal_edge_out: true, lod: None }
     }
 }
 
@@ -254,6 +257,18 @@ pub fn fit_segment(
     let (a, b) = fit.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
     if !(b > a) {
         return Err(Error::Geometry("the samples have no extent along the rulings".into()));
+    }
+    if let Some(level) = opts.lod {
+        // multiresolution of the dual curve: project on the finest dyadic space that
+        // holds the fit, decompose, keep the coarse part of level `lod`
+        use crate::mra::wavelet::Multires;
+        let spans = fit.surface.space().dim() - fit.surface.space().degree();
+        let finest = (spans as f64).log2().ceil().max(level as f64) as usize;
+        let metric = crate::metric::PlaneMetric::polygon(&[[a, 0.0], [b, 0.0], [b, 1.0], [a, 1.0]]);
+        let (m, _) = Multires::decompose_projected(&fit.surface, finest, level.min(finest), &metric, (a, b))?;
+        let surf = m.reconstruct(level)?;
+        fit.deviation = crate::fit::point_deviations(&surf, &fit.points);
+        fit.surface = surf;
     }
     let local_patch = fit.surface.to_patch(a, b)?;
     let patch_world = local_patch.transformed(&frame.rotation_to_world(), &frame.origin);
