@@ -306,13 +306,13 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
             }
         })
         .collect();
+    // the development first: if a cone cannot be developed (apex between the
+    // planes), nothing is written
+    let dev = cs.develop(&DevelopOptions::default())?;
+    let pattern = dev.pattern(inp.unit);
     let step_path = outdir.join("cones.step");
     write_step(&step_path, &faces, inp.unit)?;
     files.push(step_path);
-
-    // development
-    let dev = cs.develop(&DevelopOptions::default())?;
-    let pattern = dev.pattern(inp.unit);
     let dxf_path = outdir.join("development.dxf");
     write_dxf(&dxf_path, &pattern, &DxfOptions::default())?;
     files.push(dxf_path);
