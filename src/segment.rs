@@ -850,9 +850,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
         let mut members: Vec<Vec<u32>> = vec![Vec::new(); nseg];
         let mut seg_area = vec![0.0; nseg];
+        // area-weighted curvature sign across the rulings (an inflection between two
+        // pieces shows as opposite signs)
+        let mut seg_sign = vec![0.0; nseg];
         for (t, &s) in seg_of.iter().enumerate() {
             members[s as usize].push(t as u32);
             seg_area[s as usize] += area[t];
+            seg_sign[s as usize] += area[t] * d.sign[t] as f64;
         }
         // fragments: too few triangles, or (curved ones) too small a share of the area
         let small_area = opts.min_segment_area_fraction * total_area;
@@ -903,7 +907,15 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     union.merge(&moments[s]);
                     let axis = union.axis();
                     let check_o = seg_area[s] > 0.01 * seg_area[o];
-                    frag.iter().all(|&t| within(est, t as usize, axis, cos_merge))
+                    // a piece of fair size never merges across an inflection generator:
+                    // the union's t would turn back (small by area only means small
+                    // against the whole model, e.g. one narrow CAD face)
+                    let across_inflection = size[s] >= opts.min_segment_triangles
+                        && seg_sign[s] * seg_sign[o] < 0.0
+                        && seg_sign[s].abs() > 0.5 * seg_area[s]
+                        && seg_sign[o].abs() > 0.5 * seg_area[o];
+                    !across_inflection
+                        && frag.iter().all(|&t| within(est, t as usize, axis, cos_merge))
                         && (!check_o || members[o].iter().all(|&t| within(est, t as usize, axis, cos_merge)))
                 };
                 if fits {
@@ -912,6 +924,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     let ms = moments[s];
                     moments[o].merge(&ms);
                     seg_area[o] += seg_area[s];
+                    seg_sign[o] += seg_sign[s];
                     members[o].extend_from_slice(&frag);
                     merged_fragments += 1;
                     break;
@@ -957,20 +970,32 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
 
     // 6. per-segment frames, kinds, loops, statistics
-    let mut segments: Vec<Segment> = Vec::with_capacity(tris_of.len());
-    let jobs: Vec<(usize, Vec<u32>)> = tris_of.into_iter().enumerate().collect();
-    let threads = if nt > PARALLEL_TRIANGLES { rayon::current_num_threads().max(1) } else { 1 };
-    let chunk = jobs.len().div_ceil(threads).max(1);
-    let built: Vec<Vec<Segment>> = jobs
-        .par_chunks(chunk)
-        .map(|part| {
-            let mut local = vec![UNSET; nv];
-            part.iter()
-                .map(|(sid, tris)| build_segment(mesh, est, &seg_of, *sid as u32, tris.clone(), planar_of[*sid], &mut local))
-                .collect()
-        })
-        .collect();
-    segments.extend(built.into_iter().flatten());
+    let build_all = |seg_of: &[u32], tris_of: Vec<Vec<u32>>, planar_of: &[bool]| -> Vec<Segment> {
+        let jobs: Vec<(usize, Vec<u32>)> = tris_of.into_iter().enumerate().collect();
+        let threads = if nt > PARALLEL_TRIANGLES { rayon::current_num_threads().max(1) } else { 1 };
+        let chunk = jobs.len().div_ceil(threads).max(1);
+        let built: Vec<Vec<Segment>> = jobs
+            .par_chunks(chunk)
+            .map(|part| {
+                let mut local = vec![UNSET; nv];
+                part.iter()
+                    .map(|(sid, tris)| build_segment(mesh, est, seg_of, *sid as u32, tris.clone(), planar_of[*sid], &mut local))
+                    .collect()
+            })
+            .collect();
+        built.into_iter().flatten().collect()
+    };
+    let mut segments = build_all(&seg_of, tris_of, &planar_of);
+    // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
+    if let Some((peeled_of, peeled_planar)) = peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of) {
+        seg_of = peeled_of;
+        planar_of = peeled_planar;
+        let mut tris_of: Vec<Vec<u32>> = vec![Vec::new(); planar_of.len()];
+        for (t, &s) in seg_of.iter().enumerate() {
+            tris_of[s as usize].push(t as u32);
+        }
+        segments = build_all(&seg_of, tris_of, &planar_of);
+    }
     // neighbours
     // shared edges of each pair of segments, and whether all of them are creases
     type SharedEdges = (Vec<(u32, u32)>, bool);
@@ -1018,6 +1043,110 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         summary.integrated_abs_fit_curvature += s.stats.integrated_abs_fit_curvature;
     }
     Ok(Segmentation { segments, segment_of_triangle: seg_of, summary })
+}
+
+/// Sign and size of `∂t/∂y` over a triangle in a segment's frame: the gradient of the
+/// slope `t = −n_y/n_z` of its corner normals, linear over the triangle's projection
+/// to the local xy-plane. `None` where a corner is singular or the projection degenerate.
+fn slope_gradient_y(mesh: &Mesh, est: &Estimates, frame: &Frame, t: usize) -> Option<f64> {
+    let corners = est.corner_slots[t];
+    let mut tv = [0.0; 3];
+    for k in 0..3 {
+        let c = corners[k] as usize;
+        if est.singular[c] {
+            return None;
+        }
+        tv[k] = frame.slope(est.normals[c])?;
+    }
+    let q = mesh.triangles[t].map(|v| frame.to_local(mesh.positions[v as usize]));
+    let (x1, y1, x2, y2) = (q[1][0] - q[0][0], q[1][1] - q[0][1], q[2][0] - q[0][0], q[2][1] - q[0][1]);
+    let det = x1 * y2 - x2 * y1;
+    if !(det.abs() > 1e-300) {
+        return None;
+    }
+    let (d1, d2) = (tv[1] - tv[0], tv[2] - tv[0]);
+    let gy = (x1 * d2 - x2 * d1) / det;
+    gy.is_finite().then_some(gy)
+}
+
+/// Moves out of each curved segment the triangles that lie past a turn of its Gauss
+/// image: connected groups of triangles at the segment's border on which `t` runs
+/// against the segment's majority direction (`∂t/∂y` of the minority sign). They come
+/// from weak-signal triangles near an inflection generator, which may join either
+/// side while the regions grow; on the wrong side `t` is not monotone and no type-(3)
+/// surface can follow them (MATH.md §7). Each group goes to the curved neighbour it
+/// shares most edges with, or becomes a segment of its own. Returns the new
+/// assignment, or `None` when nothing moved.
+fn peel_turn_backs(mesh: &Mesh, est: &Estimates, segments: &[Segment], seg_of: &[u32], planar_of: &[bool]) -> Option<(Vec<u32>, Vec<bool>)> {
+    let topo = &est.topology;
+    let mut out = seg_of.to_vec();
+    let mut planar = planar_of.to_vec();
+    let mut moved = false;
+    for (sid, seg) in segments.iter().enumerate() {
+        if seg.is_planar() || seg.stats.t_reversal_fraction <= 0.0 {
+            continue;
+        }
+        let gy: Vec<(u32, f64)> = seg.triangles.iter().filter_map(|&t| slope_gradient_y(mesh, est, &seg.frame, t as usize).map(|g| (t, g))).collect();
+        let (pos, neg) = gy.iter().fold((0.0, 0.0), |(p, n), &(t, g)| {
+            let w = topo.areas[t as usize] * g.abs();
+            if g > 0.0 {
+                (p + w, n)
+            } else {
+                (p, n + w)
+            }
+        });
+        let major = if pos >= neg { 1.0 } else { -1.0 };
+        let minority: FastMap<u32, ()> = gy.iter().filter(|&&(_, g)| g * major < 0.0).map(|&(t, _)| (t, ())).collect();
+        if minority.is_empty() {
+            continue;
+        }
+        // flood from the border through minority triangles
+        let on_border = |t: u32| topo.adjacent[t as usize].iter().any(|&u| u == NO_TRIANGLE || seg_of[u as usize] != sid as u32);
+        let mut seen: FastMap<u32, ()> = FastMap::default();
+        for &start in minority.keys() {
+            if seen.contains_key(&start) || !on_border(start) {
+                continue;
+            }
+            let mut group = vec![start];
+            seen.insert(start, ());
+            let mut i = 0;
+            while i < group.len() {
+                let t = group[i];
+                i += 1;
+                for &u in &topo.adjacent[t as usize] {
+                    if u != NO_TRIANGLE && seg_of[u as usize] == sid as u32 && minority.contains_key(&u) && !seen.contains_key(&u) {
+                        seen.insert(u, ());
+                        group.push(u);
+                    }
+                }
+            }
+            // a group is peeled only while the segment keeps most of its area
+            let garea: f64 = group.iter().map(|&t| topo.areas[t as usize]).sum();
+            if garea > 0.25 * seg.stats.area {
+                continue;
+            }
+            let mut votes: FastMap<u32, usize> = FastMap::default();
+            for &t in &group {
+                for &u in &topo.adjacent[t as usize] {
+                    if u != NO_TRIANGLE {
+                        let o = seg_of[u as usize];
+                        if o != sid as u32 && !planar_of[o as usize] {
+                            *votes.entry(o).or_default() += 1;
+                        }
+                    }
+                }
+            }
+            let target = votes.into_iter().max_by_key(|&(o, c)| (c, std::cmp::Reverse(o))).map(|(o, _)| o).unwrap_or_else(|| {
+                planar.push(false);
+                (planar.len() - 1) as u32
+            });
+            for &t in &group {
+                out[t as usize] = target;
+            }
+            moved = true;
+        }
+    }
+    moved.then_some((out, planar))
 }
 
 /// Second moments `Σ w n nᵀ` and first moments `Σ w n` of the non-singular corner

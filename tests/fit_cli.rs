@@ -242,3 +242,85 @@ fn levels_of_detail_trade_deviation_for_control_planes() {
     }
     assert!(fine["development"]["area_error_rel"].as_f64().unwrap() < 1e-9);
 }
+
+/// Area and perimeter of the one outline of a development, and the sides of the
+/// rectangle with that area and perimeter.
+fn strip_sides(dxf: &Value) -> (f64, f64) {
+    let pieces = dxf["pieces"].as_array().unwrap();
+    let outline: Vec<&Value> = pieces.iter().filter(|p| p["layer"] == "OUTLINE").collect();
+    assert_eq!(outline.len(), 1, "one piece expected: {dxf}");
+    let (a, p) = (outline[0]["area"].as_f64().unwrap().abs(), outline[0]["perimeter"].as_f64().unwrap());
+    let half = 0.5 * p;
+    let disc = (half * half - 4.0 * a).max(0.0).sqrt();
+    (0.5 * (half + disc), 0.5 * (half - disc))
+}
+
+#[test]
+fn featuretype_extruded_bspline_face_unrolls_to_a_strip() {
+    // the degree-(3,1) face of trimesh's featuretype.STEP: an S-shaped spline profile
+    // extruded 0.1875 in; its inflection generators split it, and the pieces join back
+    // into one strip of the profile's arc length
+    let (r, occ) = fit_ok("step/featuretype_bspline_face.step", &[]);
+    assert_eq!(r["units"], "in");
+    assert!(r["segments"].as_array().unwrap().len() > 1, "the inflections split the face");
+    let exact = common::occ_check(&common::manifest().join("fixtures/step/featuretype_bspline_face.step"))["total_area"].as_f64().unwrap();
+    let area = r["area_flat"].as_f64().unwrap();
+    assert!((area - exact).abs() <= 2e-3 * exact, "flat area {area} vs the face's {exact}");
+    assert!(occ["faces"].as_array().unwrap().iter().all(|f| f["type"] == "BSplineSurface"));
+    let out = tempfile::tempdir().unwrap();
+    let (code, _, err) = common::torse(&["fit", &fixture("step/featuretype_bspline_face.step"), "-o", out.path().to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let (long, short) = strip_sides(&common::dxf_check(&out.path().join("development.dxf")));
+    let tol = r["tolerance"].as_f64().unwrap();
+    assert!((short - 0.1875).abs() <= 2.0 * tol, "strip height {short}, expected 0.1875 in");
+    let arc = exact / 0.1875;
+    assert!((long - arc).abs() <= 2e-3 * arc, "strip length {long}, profile arc length {arc}");
+}
+
+#[test]
+fn featuretype_part_fits_every_face_with_its_holes() {
+    // 49 planes (with holes), 46 cylinders and the extruded B-spline face
+    let (r, _) = fit_ok("step/featuretype.STEP", &[]);
+    let exact = common::occ_check(&common::manifest().join("fixtures/step/featuretype.STEP"))["total_area"].as_f64().unwrap();
+    for key in ["area_3d", "area_flat"] {
+        let a = r[key].as_f64().unwrap();
+        // the CAD faces are sampled: 99.5 % of their trimmed area is covered
+        assert!(a <= exact * (1.0 + 1e-6) && a >= 0.99 * exact, "{key} {a} vs OpenCASCADE's {exact}");
+    }
+}
+
+#[test]
+fn compas_hypar_is_refused_with_the_deviation_it_met() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (code, _, stderr) = common::torse(&["fit", &fixture("models/compas/hypar.obj"), "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("not developable within"), "{stderr}");
+    assert_eq!(files(&out), vec!["report.json".to_string()]);
+    let r = report(&out);
+    assert_eq!(r["status"], "not developable");
+    let tol = r["tolerance"].as_f64().unwrap();
+    let segs = r["segments"].as_array().unwrap();
+    assert!(segs.iter().any(|s| s["kind"] == "refused" && s["max_deviation"].as_f64().unwrap() > tol), "{r}");
+    assert!(r["max_deviation"].as_f64().unwrap() > 10.0 * tol, "{r}");
+}
+
+#[test]
+fn crumpled_developable_is_refused_honestly_and_its_worst_segment_is_named() {
+    // intrinsically flat but crumpled, with no straight rulings: no smooth developable
+    // follows the wrinkles within the default tolerance
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (code, _, stderr) = common::torse(&["fit", &fixture("models/crane-crumpled-developable/CrumpledDevelopable.obj"), "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    let r = report(&out);
+    let worst = r["max_deviation"].as_f64().unwrap();
+    assert!(worst > r["tolerance"].as_f64().unwrap());
+    // the message quotes the report's worst deviation
+    let quoted: f64 = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("deviation in message");
+    assert!((quoted - worst).abs() <= 1e-12 * worst, "message says {quoted}, report {worst}");
+    let segs = r["segments"].as_array().unwrap();
+    // segments follow the report's order and each keeps its own sample count
+    assert!(segs.iter().enumerate().all(|(i, s)| s["index"].as_u64() == Some(i as u64)));
+    assert!(segs.iter().filter(|s| s["kind"] == "refused").all(|s| s["refusal"].is_string()));
+}

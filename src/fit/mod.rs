@@ -625,12 +625,43 @@ fn exact_distance(surf: &DevelopableType3, p: &[f64; 3], t: f64) -> f64 {
     norm3(&cross3(&sub3(p, &x0), &r)) / norm3(&r)
 }
 
-/// Point-to-surface distances of the points (their `t` is the starting guess).
+/// Foot point by a scan of the whole domain (`n` rulings) followed by Newton from the
+/// nearest: for points whose own `t` is a poor guess (a sample past an inflection,
+/// or a fit far from the data), where the local search of [`foot_point`] can settle
+/// on a distant ruling.
+pub fn foot_point_global(surf: &DevelopableType3, p: &[f64; 3], n: usize) -> (f64, f64) {
+    let (lo, hi) = surf.space().domain();
+    let n = n.max(2);
+    let (mut bt, mut bd) = (lo, f64::INFINITY);
+    for i in 0..=n {
+        let t = lo + (hi - lo) * i as f64 / n as f64;
+        let d = exact_distance(surf, p, t);
+        if d < bd {
+            (bt, bd) = (t, d);
+        }
+    }
+    let (t, d) = foot_point(surf, p, bt);
+    if d <= bd {
+        (t, d)
+    } else {
+        (bt, bd)
+    }
+}
+
+/// Point-to-surface distances of the points (their `t` is the starting guess). The
+/// points farthest by the local search are measured again with a global scan
+/// ([`foot_point_global`]), so a poor guess does not inflate the maximum.
 pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> DeviationStats {
     let mut st = DeviationStats { count: points.len(), ..Default::default() };
     let mut ss = 0.0;
-    for (i, p) in points.iter().enumerate() {
-        let (_, d) = foot_point(surf, &p.p, p.t);
+    let mut dist: Vec<f64> = points.iter().map(|p| foot_point(surf, &p.p, p.t).1).collect();
+    let local_max = dist.iter().copied().fold(0.0, f64::max);
+    for (p, d) in points.iter().zip(dist.iter_mut()) {
+        if *d > 0.25 * local_max && *d > 0.0 {
+            *d = d.min(foot_point_global(surf, &p.p, 64).1);
+        }
+    }
+    for (i, &d) in dist.iter().enumerate() {
         ss += d * d;
         if d > st.max {
             st.max = d;

@@ -62,7 +62,7 @@ pub struct SegmentReport {
     pub index: usize,
     /// name (source part)
     pub name: String,
-    /// "planar" or "developable"
+    /// "planar", "developable", or "refused"
     pub kind: String,
     /// spline degree (0 for planar)
     pub degree: usize,
@@ -84,6 +84,10 @@ pub struct SegmentReport {
     pub regression: Option<crate::fit::regression::RegressionCheck>,
     /// true if the cuspidal edge lies inside the exported part
     pub cuspidal_edge_in_part: bool,
+    /// why no surface was fitted (kind "refused"); its `max_deviation` is the best
+    /// the fit reached, `null` when no fit could be made
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refusal: Option<String>,
 }
 
 /// The report written as `report.json`.
@@ -254,11 +258,9 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
     let mut est = estimate(&mesh, &EstimateOptions::default())?;
     if input.exact_normals {
         if let Some(n) = &mesh.normals {
-            for (s, v) in est.slot_vertex.iter().enumerate() {
-                if let Some(nn) = n.get(*v as usize) {
-                    est.normals[s] = *nn;
-                }
-            }
+            // curvature signs and rulings from the exact normals too: a neighbourhood
+            // fit on a narrow CAD face sees too little across its rulings
+            crate::estimate::use_exact_normals(&mesh, &mut est, n);
         }
     }
     let seg = segment(&mesh, &est, &SegmentOptions::default())?;
@@ -339,8 +341,10 @@ pub enum SegmentResult {
         origin: [f64; 3],
         /// unit normal
         normal: [f64; 3],
-        /// outline (world), from the outer boundary loop
+        /// outline (world), the boundary loop enclosing the most area
         outline: Vec<[f64; 3]>,
+        /// the other boundary loops (world): holes in the face
+        holes: Vec<Vec<[f64; 3]>>,
         /// max / rms distance of the samples from the plane
         deviation: (f64, f64),
         /// area of the outline
@@ -369,23 +373,37 @@ fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
     let dists: Vec<f64> = seg.points.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).collect();
     let max = dists.iter().fold(0.0f64, |a, &b| a.max(b));
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
-    let outer = seg.boundary.first().ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
-    let outline: Vec<[f64; 3]> = outer
+    // every boundary loop projected to the plane; the one enclosing the most area is
+    // the outline, the others are holes (bolt holes, cut-outs)
+    let mut loops: Vec<(f64, Vec<[f64; 3]>)> = seg
+        .boundary
         .iter()
-        .map(|&i| {
-            let p = seg.points[i];
-            let d = dot3(&sub3(&p, &c), &normal);
-            [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
+        .map(|lp| {
+            let pts: Vec<[f64; 3]> = lp
+                .iter()
+                .map(|&i| {
+                    let p = seg.points[i];
+                    let d = dot3(&sub3(&p, &c), &normal);
+                    [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
+                })
+                .collect();
+            let mut area_v = [0.0; 3];
+            for i in 0..pts.len() {
+                let cr = cross3(&pts[i], &pts[(i + 1) % pts.len()]);
+                for k in 0..3 {
+                    area_v[k] += 0.5 * cr[k];
+                }
+            }
+            (dot3(&area_v, &normal).abs(), pts)
         })
         .collect();
-    let mut area_v = [0.0; 3];
-    for i in 0..outline.len() {
-        let cr = cross3(&outline[i], &outline[(i + 1) % outline.len()]);
-        for k in 0..3 {
-            area_v[k] += 0.5 * cr[k];
-        }
-    }
-    Ok(SegmentResult::Planar { origin: c, normal, outline, deviation: (max, rms), area: dot3(&area_v, &normal).abs() })
+    let outer = (0..loops.len())
+        .max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))
+        .ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
+    let (outer_area, outline) = loops.swap_remove(outer);
+    let holes_area: f64 = loops.iter().map(|l| l.0).sum();
+    let holes = loops.into_iter().map(|l| l.1).collect();
+    Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area })
 }
 
 /// Runs the whole conversion: read `input`, segment, fit each segment to the
@@ -409,7 +427,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let (segments, chains) = segments_estimated(&input, &mut notes)?;
     let mut results = Vec::new();
     let mut failure: Option<Error> = None;
-    for seg in &segments {
+    // segments no fit could take: (index, best deviation reached, why)
+    let mut refused: Vec<(usize, f64, String)> = Vec::new();
+    for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
             results.push(fit_planar(seg)?);
             continue;
@@ -425,11 +445,20 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
             Ok(f) => results.push(SegmentResult::Curved(Box::new(f))),
             Err(Error::NotDevelopable { tolerance, deviation, location }) => {
-                failure.get_or_insert(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
+                refused.push((si, deviation, format!("not developable within {tolerance}: {location}")));
+                // the message names the worst segment
+                let worse = match &failure {
+                    Some(Error::NotDevelopable { deviation: d, .. }) => deviation > *d,
+                    _ => true,
+                };
+                if worse {
+                    failure = Some(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
+                }
             }
             Err(Error::Geometry(msg)) => {
+                refused.push((si, f64::INFINITY, msg.clone()));
                 notes.push(format!("{}: {msg}", seg.name));
-                failure.get_or_insert(Error::NotDevelopable {
+                failure = Some(Error::NotDevelopable {
                     tolerance: tol,
                     deviation: f64::INFINITY,
                     location: format!("{}: {msg}", seg.name),
@@ -439,7 +468,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         }
     }
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
-    let mut report = build_report(&input, diag, tol, &segments, &results, notes);
+    let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes);
     if let Some(err) = failure {
         report.status = "not developable".into();
         let p = outdir.join("report.json");
@@ -450,10 +479,44 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     Ok(report)
 }
 
-fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples], results: &[SegmentResult], notes: Vec<String>) -> FitRunReport {
+/// The report of a run. `results` holds the fitted segments in order, skipping the
+/// `refused` ones (index, best deviation reached, reason): those are reported with
+/// their deviation (`null` where no fit could be made at all), and count in the
+/// overall maximum, so a refusal never reports a smaller deviation than it met.
+fn build_report(
+    input: &Input,
+    diag: f64,
+    tol: f64,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    refused: &[(usize, f64, String)],
+    notes: Vec<String>,
+) -> FitRunReport {
     let mut segs = Vec::new();
     let (mut maxd, mut ss, mut cnt, mut area) = (0.0f64, 0.0, 0usize, 0.0);
-    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+    let mut fitted = results.iter();
+    for (i, seg) in segments.iter().enumerate() {
+        if let Some((_, dev, why)) = refused.iter().find(|r| r.0 == i) {
+            maxd = maxd.max(*dev);
+            segs.push(SegmentReport {
+                index: i,
+                name: seg.name.clone(),
+                kind: "refused".into(),
+                degree: 0,
+                control_planes: 0,
+                t_range: (0.0, 0.0),
+                max_deviation: *dev,
+                rms_deviation: f64::NAN,
+                samples: seg.points.len(),
+                area_3d: 0.0,
+                frame: None,
+                regression: None,
+                cuspidal_edge_in_part: false,
+                refusal: Some(why.clone()),
+            });
+            continue;
+        }
+        let Some(r) = fitted.next() else { break };
         let sr = match r {
             SegmentResult::Planar { deviation, area: a, .. } => SegmentReport {
                 index: i,
@@ -469,6 +532,7 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
                 frame: None,
                 regression: None,
                 cuspidal_edge_in_part: false,
+                refusal: None,
             },
             SegmentResult::Curved(f) => SegmentReport {
                 index: i,
@@ -484,6 +548,7 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
                 frame: Some(f.frame),
                 cuspidal_edge_in_part: f.regression.as_ref().is_some_and(|r| r.meets_region && !r.constrained),
                 regression: f.regression.clone(),
+                refusal: None,
             },
         };
         maxd = maxd.max(sr.max_deviation);
@@ -529,8 +594,8 @@ fn develop_segments(
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
         let label = format!("segment {i}");
         match r {
-            SegmentResult::Planar { outline, .. } => {
-                pieces.push(PlanarDevelopment::new(outline.clone(), Vec::new(), 1e-6)?.with_label(&label).into());
+            SegmentResult::Planar { outline, holes, .. } => {
+                pieces.push(PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-6)?.with_label(&label).into());
             }
             SegmentResult::Curved(f) => {
                 let surf = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin)?;
