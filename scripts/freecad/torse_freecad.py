@@ -35,6 +35,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 
 import FreeCAD as App
 import Part
@@ -395,16 +396,26 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
         raise TorseError("no active document")
     shapes, meshes = collect(items)
     torse = find_torse(torse)
+    timings = {}
+    clock = [time.time()]
+
+    def lap(what):
+        now = time.time()
+        timings[what] = now - clock[0]
+        clock[0] = now
+
     work = tempfile.mkdtemp(prefix="torse-freecad-")
     keep = outdir is not None
     out = os.path.abspath(outdir) if keep else os.path.join(work, "out")
     try:
         input_path = export_input(shapes, meshes, work)
+        lap("export")
         if keep:
             os.makedirs(out, exist_ok=True)
             shutil.copy(input_path, os.path.join(out, os.path.basename(input_path)))
         try:
             report = run_torse(torse, input_path, out, tolerance, extra_args)
+            lap("torse")
         except Refused as r:
             if not quiet:
                 show_report("torse refused the selection; nothing was added:\n" + r.message, error=True)
@@ -412,10 +423,12 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
         surface_path = os.path.join(out, "surface.step")
         dxf_path = os.path.join(out, "development.dxf")
         surface_shape = Part.read(surface_path)
+        lap("read_step")
         if surface_shape.isNull() or not surface_shape.Faces:
             raise TorseError("%s holds no faces" % surface_path)
         dxf = read_dxf(dxf_path)
         faces, wires, bends = pattern_shapes(dxf)
+        lap("pattern")
 
         surf = doc.addObject("Part::Feature", name + "Surface")
         surf.Shape = surface_shape
@@ -453,6 +466,7 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
                 sk.addGeometry([Part.LineSegment(b.Vertexes[0].Point, b.Vertexes[1].Point) for b in bends], True)
             sk.Placement = placement
         doc.recompute()
+        lap("document")
         if App.GuiUp:
             try:
                 surf.ViewObject.ShapeColor = (0.45, 0.65, 0.95)
@@ -460,7 +474,7 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
                 pass
         if not quiet:
             show_report(summary(report) + ("\n  files: " + out if keep else ""), title="torse fit")
-        return {"status": report.get("status", "ok"), "report": report, "message": "", "outdir": out if keep else None, "surface": surf, "pattern": pat, "sketch": sk}
+        return {"status": report.get("status", "ok"), "report": report, "message": "", "outdir": out if keep else None, "surface": surf, "pattern": pat, "sketch": sk, "timings": timings}
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -55,3 +55,17 @@ pub fn torse(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_torse")).args(args).output().expect("cannot run torse");
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
+
+/// FreeCAD's headless interpreter, installed from the distribution's packages on first
+/// use by `scripts/freecad/setup.sh` (which prints its path).
+pub fn freecadcmd() -> PathBuf {
+    let out = Command::new("bash")
+        .arg(manifest().join("scripts/freecad/setup.sh"))
+        .current_dir(manifest())
+        .output()
+        .expect("cannot run bash scripts/freecad/setup.sh");
+    assert!(out.status.success(), "scripts/freecad/setup.sh failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let fcc = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+    assert!(fcc.exists(), "scripts/freecad/setup.sh printed {fcc:?}, which does not exist");
+    fcc
+}

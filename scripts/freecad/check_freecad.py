@@ -1,0 +1,299 @@
+# Cross-check of torse inside FreeCAD, run headless:
+#
+#     TORSE=target/release/torse TORSE_FC_WORK=/tmp/w TORSE_FC_ROOT=. freecadcmd scripts/freecad/check_freecad.py
+#
+# It drives the FreeCAD integration (torse_freecad.run) the way a user would and
+# records what FreeCAD itself sees, as JSON in $TORSE_FC_WORK/freecad.json; the
+# assertions against torse's own outputs (report.json, surface.step, development.dxf)
+# are made by tests/freecad.rs. Cases, each with its output folder under the work
+# folder:
+#   cone      a 120° sector of a right circular frustum (r 20 -> 40, height 60), one face
+#   bracket   the sheet-metal bracket STEP (3 solids, planes and cylinders), whole object
+#   mesh      the L-bracket OBJ as a Mesh feature
+#   sphere    a sphere: torse refuses it and nothing may be added
+#   unwrap    FreeCAD's flatmesh.FaceUnwrapper against torse's development on the cone
+#             face, both measured against the cone's exact development (annular sector)
+#   steps     Part.read of every STEP file torse wrote (and the inputs FreeCAD exported)
+#
+# freecadcmd exits 0 even when a script raises, so errors are caught here, written to
+# the JSON ("error") and turned into exit code 1.
+
+import json
+import math
+import os
+import sys
+import time
+import traceback
+
+HERE = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.path.join(os.environ["TORSE_FC_ROOT"], "scripts", "freecad")
+sys.path.insert(0, HERE)
+
+import FreeCAD as App  # noqa: E402
+import Part  # noqa: E402
+
+import torse_freecad as tf  # noqa: E402
+
+# the cone case
+R1, R2, H, ANGLE = 20.0, 40.0, 60.0, 120.0
+
+
+def shape_info(shape):
+    return {
+        "area": shape.Area,
+        "faces": [{"type": f.Surface.__class__.__name__, "area": f.Area} for f in shape.Faces],
+        "valid": shape.isValid(),
+    }
+
+
+def record_run(doc, result):
+    n_after = len(doc.Objects)
+    out = {"status": result["status"], "message": result.get("message", ""), "objects_after": n_after, "timings": result.get("timings", {})}
+    t0 = time.time()
+    if result["status"] != "ok":
+        return out
+    surf, pat, sk = result["surface"], result["pattern"], result["sketch"]
+    out["surface"] = shape_info(surf.Shape)
+    out["surface_props"] = {p: getattr(surf, p) for p in ("Status", "ModelUnits", "Tolerance", "MaxDeviation", "RmsDeviation", "Area3D", "AreaFlat", "Segments")}
+    ps = pat.Shape  # a copy per access: take it once
+    pfaces = ps.Faces
+    zs = [v.Point.z for v in ps.Vertexes]
+    out["pattern"] = {
+        "area": sum(f.Area for f in pfaces),
+        "faces": len(pfaces),
+        "holes": sum(len(f.Wires) - 1 for f in pfaces),
+        "bend_edges": sum(1 for c in ps.childShapes() if c.ShapeType == "Edge"),
+        "planar": max(zs) - min(zs) < 1e-9,
+        "AreaFlat": pat.AreaFlat,
+    }
+    sks = sk.Shape
+    wires = sks.Wires
+    geo = sk.Geometry
+    out["sketch"] = {
+        "area": Part.makeFace(wires, "Part::FaceMakerBullseye").Area if wires else 0.0,
+        "wires": len(wires),
+        "geometry": len(geo),
+        "construction": sum(1 for i in range(len(geo)) if sk.getConstruction(i)),
+        "closed": all(w.isClosed() for w in wires),
+    }
+    out["timings"]["record"] = time.time() - t0
+    return out
+
+
+def case_cone(doc, torse, work):
+    c = Part.makeCone(R1, R2, H, App.Vector(0, 0, 0), App.Vector(0, 0, 1), ANGLE)
+    obj = doc.addObject("Part::Feature", "Cone")
+    obj.Shape = c
+    doc.recompute()
+    names = ["Face%d" % (i + 1) for i, f in enumerate(c.Faces) if isinstance(f.Surface, Part.Cone)]
+    face = obj.getSubObject(names[0])
+    n_before = len(doc.Objects)
+    result = tf.run(doc, [(obj, names)], torse=torse, outdir=os.path.join(work, "cone"), name="ConeFit")
+    rec = record_run(doc, result)
+    rec["objects_before"] = n_before
+    rec["input"] = shape_info(face)
+    s = math.hypot(R2 - R1, H)
+    rec["exact"] = {"area": 0.5 * math.radians(ANGLE) * (R1 + R2) * s, "slant": s, "arc1": R1 * math.radians(ANGLE), "arc2": R2 * math.radians(ANGLE)}
+    return rec, face
+
+
+def case_bracket(doc, torse, work, root):
+    obj = doc.addObject("Part::Feature", "Bracket")
+    obj.Shape = Part.read(os.path.join(root, "fixtures", "step", "sheet-metal-bracket.step"))
+    doc.recompute()
+    n_before = len(doc.Objects)
+    result = tf.run(doc, [obj], torse=torse, outdir=os.path.join(work, "bracket"), name="BracketFit")
+    rec = record_run(doc, result)
+    rec["objects_before"] = n_before
+    rec["input"] = shape_info(obj.Shape)
+    return rec
+
+
+def case_mesh(doc, torse, work, root):
+    import Mesh
+
+    obj = doc.addObject("Mesh::Feature", "LBracketMesh")
+    obj.Mesh = Mesh.Mesh(os.path.join(root, "fixtures", "made", "bracket.obj"))
+    doc.recompute()
+    n_before = len(doc.Objects)
+    result = tf.run(doc, [obj], torse=torse, outdir=os.path.join(work, "mesh"), name="MeshFit")
+    rec = record_run(doc, result)
+    rec["objects_before"] = n_before
+    rec["input"] = {"area": obj.Mesh.Area, "facets": obj.Mesh.CountFacets}
+    # fixtures/made/bracket.obj: legs 50 and 40, 90° bend of radius 8, width 60
+    rec["exact"] = {"area": 60.0 * (50.0 + 8.0 * math.pi / 2.0 + 40.0)}
+    return rec
+
+
+def case_sphere(doc, torse, work):
+    obj = doc.addObject("Part::Feature", "Sphere")
+    obj.Shape = Part.makeSphere(10)
+    doc.recompute()
+    n_before = len(doc.Objects)
+    result = tf.run(doc, [obj], torse=torse, outdir=os.path.join(work, "sphere"), name="SphereFit")
+    rec = record_run(doc, result)
+    rec["objects_before"] = n_before
+    return rec
+
+
+# ------------------------------------------------------------------ exact development
+
+
+def develop_exact(p):
+    """The exact development of the cone (axis z, r(z) = R1 + (R2-R1) z/H) at the
+    orthogonal projection of p onto the cone's generator through p's azimuth:
+    apex distance rho along the generator and flat angle psi (R2-R1)/slant."""
+    s = math.hypot(R2 - R1, H)
+    sin_b, cos_b = (R2 - R1) / s, H / s
+    z_apex = -H * R1 / (R2 - R1)
+    psi = math.atan2(p[1], p[0])
+    rho = (p[0] * math.cos(psi) + p[1] * math.sin(psi)) * sin_b + (p[2] - z_apex) * cos_b
+    phi = psi * sin_b
+    return (rho * math.cos(phi), rho * math.sin(phi))
+
+
+def cone_distance(p):
+    """Distance of p from the (infinite) cone, in its meridian half-plane."""
+    r = math.hypot(p[0], p[1])
+    return abs((r - R1) * H - (R2 - R1) * p[2]) / math.hypot(R2 - R1, H)
+
+
+def tri_area(a, b, c):
+    return 0.5 * abs((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+
+
+def isometry_errors(nodes3d, flat, tris):
+    """A flattening's errors against the exact development of the same nodes:
+    total flat area (relative), and over all mesh edges the largest relative and
+    absolute length error (flat length against exact developed length)."""
+    exact = [develop_exact(p) for p in nodes3d]
+    area_f = sum(tri_area(flat[i], flat[j], flat[k]) for i, j, k in tris)
+    area_e = sum(tri_area(exact[i], exact[j], exact[k]) for i, j, k in tris)
+    edges = set()
+    for t in tris:
+        for a, b in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+            edges.add((min(a, b), max(a, b)))
+    max_rel, max_abs = 0.0, 0.0
+    for a, b in edges:
+        lf = math.hypot(flat[a][0] - flat[b][0], flat[a][1] - flat[b][1])
+        le = math.hypot(exact[a][0] - exact[b][0], exact[a][1] - exact[b][1])
+        if le > 0:
+            max_rel = max(max_rel, abs(lf - le) / le)
+            max_abs = max(max_abs, abs(lf - le))
+    return {
+        "nodes": len(nodes3d),
+        "triangles": len(tris),
+        "edges": len(edges),
+        "flat_area": area_f,
+        "exact_area": area_e,
+        "area_error_rel": abs(area_f - area_e) / area_e,
+        "edge_error_rel": max_rel,
+        "edge_error_abs": max_abs,
+    }
+
+
+def read_obj_with_uv(path):
+    """Positions, texture coordinates (torse: the development) and triangles of an OBJ
+    written as `f v/vt/vn` with one vt per v."""
+    vs, vts, tris = [], [], []
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if not w:
+                continue
+            if w[0] == "v":
+                vs.append(tuple(float(x) for x in w[1:4]))
+            elif w[0] == "vt":
+                vts.append(tuple(float(x) for x in w[1:3]))
+            elif w[0] == "f":
+                idx = [int(x.split("/")[0]) - 1 for x in w[1:]]
+                tidx = [int(x.split("/")[1]) - 1 for x in w[1:]]
+                if idx != tidx:
+                    raise RuntimeError("%s: position and texture indices differ" % path)
+                for k in range(1, len(idx) - 1):
+                    tris.append((idx[0], idx[k], idx[k + 1]))
+    if len(vts) != len(vs):
+        raise RuntimeError("%s: %d vt for %d v" % (path, len(vts), len(vs)))
+    return vs, vts, tris
+
+
+def case_unwrap(face, work):
+    import flatmesh
+
+    out = {}
+    # FreeCAD's own route (MeshPart "Unwrap Face"): the face as NURBS, tessellated,
+    # unwrapped by FaceUnwrapper with the command's parameters
+    nurbs = face.toNurbs().Faces[0]
+    for deflection in (0.05, 0.01):
+        f = nurbs.copy()
+        f.tessellate(deflection)
+        u = flatmesh.FaceUnwrapper(f)
+        u.findFlatNodes(5, 0.99)
+        nodes = [tuple(p) for p in u.nodes.tolist()]
+        flat = [tuple(p) for p in u.ze_nodes.tolist()]
+        tris = [tuple(t) for t in u.tris.tolist()]
+        rec = isometry_errors(nodes, flat, tris)
+        # the mesh nodes lie on the cone: their distance from it shows the exact map is fair
+        rec["node_offset"] = max(cone_distance(p) for p in nodes)
+        rec["deflection"] = deflection
+        out["freecad_%g" % deflection] = rec
+    # torse's development: the tessellation torse wrote carries it as texture coordinates
+    vs, vts, tris = read_obj_with_uv(os.path.join(work, "cone", "surface.obj"))
+    rec = isometry_errors(vs, vts, tris)
+    rec["node_offset"] = max(cone_distance(p) for p in vs)
+    out["torse"] = rec
+    return out
+
+
+def case_steps(work):
+    out = {}
+    for dirpath, _, files in os.walk(work):
+        for fn in sorted(files):
+            if fn.lower().endswith((".step", ".stp")):
+                p = os.path.join(dirpath, fn)
+                shape = Part.read(p)
+                out[os.path.relpath(p, work)] = shape_info(shape)
+    return out
+
+
+def main():
+    torse = os.environ["TORSE"]
+    work = os.environ["TORSE_FC_WORK"]
+    root = os.environ["TORSE_FC_ROOT"]
+    only = os.environ.get("TORSE_FC_CASES", "cone,bracket,mesh,sphere,unwrap,steps").split(",")
+    result = {"freecad": ".".join(App.Version()[:3]), "ok": False}
+    os.makedirs(work, exist_ok=True)
+    doc = App.newDocument("TorseCheck")
+    face = None
+    try:
+        if "cone" in only:
+            result["cone"], face = case_cone(doc, torse, work)
+        if "bracket" in only:
+            result["bracket"] = case_bracket(doc, torse, work, root)
+        if "mesh" in only:
+            result["mesh"] = case_mesh(doc, torse, work, root)
+        if "sphere" in only:
+            result["sphere"] = case_sphere(doc, torse, work)
+        if "unwrap" in only and face is not None:
+            result["unwrap"] = case_unwrap(face, work)
+        if "steps" in only:
+            result["steps"] = case_steps(work)
+        # the document saves and reloads with the added features and their properties
+        path = os.path.join(work, "check.FCStd")
+        doc.saveAs(path)
+        App.closeDocument(doc.Name)
+        d2 = App.openDocument(path)
+        result["reloaded"] = {o.Name: o.TypeId for o in d2.Objects}
+        App.closeDocument(d2.Name)
+        result["ok"] = True
+    except Exception:
+        result["error"] = traceback.format_exc()
+    tmp = os.path.join(work, "freecad.json.tmp")
+    with open(tmp, "w") as f:
+        json.dump(result, f, indent=1)
+    os.replace(tmp, os.path.join(work, "freecad.json"))
+    if not result["ok"]:
+        sys.stderr.write(result["error"])
+        sys.exit(1)
+
+
+main()
