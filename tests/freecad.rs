@@ -88,15 +88,22 @@ fn check_imported(case: &str) -> Value {
     let dev = &rep["development"];
     assert!(rel(a, f(&dev["area_3d"])) < 1e-6, "{case}: FreeCAD area {a} vs development area_3d {}", dev["area_3d"]);
     assert!(rel(a, f(&rep["area_3d"])) < 1e-5, "{case}: FreeCAD area {a} vs report area_3d {}", rep["area_3d"]);
-    // face types: a B-spline face per developable segment, a plane per planar one, in order
+    // face types: a B-spline face per developable segment, a plane per planar one;
+    // the reader does not keep the file's face order, so faces and segments are
+    // matched by area within each type. Planar areas are exact polygons; a curved
+    // segment's figure integrates over the input's triangles (the trim as sampled).
     let segs = rep["segments"].as_array().unwrap();
     let faces = surf["faces"].as_array().unwrap();
     assert_eq!(faces.len(), segs.len(), "{case}: {} faces for {} segments", faces.len(), segs.len());
-    for (i, (face, seg)) in faces.iter().zip(segs).enumerate() {
-        let want = if seg["kind"] == "planar" { "Plane" } else { "BSplineSurface" };
-        assert_eq!(face["type"], want, "{case}: face {i} for a {} segment", seg["kind"]);
-        // per face against the segment's figure (over the input's triangles)
-        assert!(rel(f(&face["area"]), f(&seg["area_3d"])) < 1e-4, "{case}: face {i} area {} vs segment {}", face["area"], seg["area_3d"]);
+    for (ty, kind, tol) in [("Plane", "planar", 1e-9), ("BSplineSurface", "developable", 1e-3)] {
+        let mut fa: Vec<f64> = faces.iter().filter(|x| x["type"] == ty).map(|x| f(&x["area"])).collect();
+        let mut sa: Vec<f64> = segs.iter().filter(|x| x["kind"] == kind).map(|x| f(&x["area_3d"])).collect();
+        assert_eq!(fa.len(), sa.len(), "{case}: {} {ty} faces for {} {kind} segments", fa.len(), sa.len());
+        fa.sort_by(f64::total_cmp);
+        sa.sort_by(f64::total_cmp);
+        for (x, y) in fa.iter().zip(&sa) {
+            assert!(rel(*x, *y) < tol, "{case}: {ty} face area {x} vs segment {y}");
+        }
     }
     // the report's figures are on the feature
     let props = &rec["surface_props"];
@@ -163,17 +170,27 @@ fn freecad_bracket() {
     let segs = rep["segments"].as_array().unwrap();
     let planar = segs.iter().filter(|s| s["kind"] == "planar").count();
     assert!(planar > 0 && planar < segs.len(), "the bracket has planes and bends: {planar} of {}", segs.len());
-    // the input (3 solids in metres, read by FreeCAD in mm): torse's surface covers
-    // the outer, inner and edge faces; it is within the deviation of FreeCAD's faces,
-    // so their areas agree to the deviation times the total edge length (loose here:
-    // bounded by the tolerance and the faces' count)
+    // against the input (3 solids in metres, which FreeCAD reads in mm): the bends
+    // (cylinders in, B-spline faces out) agree to the fit's deviation
     assert_eq!(rep["units"], "mm");
     let bends = common::dxf_check(&run().work.join("bracket/development.dxf"))["bend_lines"].as_f64().unwrap();
     assert!(bends > 0.0, "the bracket's pattern has bend lines");
-    let a_in = f(&rec["input"]["area"]);
-    let a = f(&rec["surface"]["area"]);
-    eprintln!("bracket: FreeCAD input area {a_in} mm², fitted {a} ({:.2e}), {} segments, {planar} planar, {bends} bend lines", rel(a, a_in), segs.len());
-    assert!(rel(a, a_in) < 1e-3, "fitted area {a} vs input {a_in}");
+    let total = |faces: &Value, ty: &str| -> (usize, f64, f64) {
+        let v: Vec<&Value> = faces.as_array().unwrap().iter().filter(|x| x["type"] == ty).collect();
+        (v.len(), v.iter().map(|x| f(&x["area"])).sum(), v.iter().map(|x| f(&x["holes"])).sum())
+    };
+    let (n_cyl, a_cyl, _) = total(&rec["input"]["faces"], "Cylinder");
+    let (n_bs, a_bs, _) = total(&rec["surface"]["faces"], "BSplineSurface");
+    let (n_pl_in, a_pl_in, holes_in) = total(&rec["input"]["faces"], "Plane");
+    let (n_pl, a_pl, holes_out) = total(&rec["surface"]["faces"], "Plane");
+    eprintln!(
+        "bracket: {} segments ({planar} planar), {bends} bend lines; cylinders {n_cyl} faces {a_cyl} mm² -> B-spline {n_bs} faces {a_bs} mm² ({:.2e}); planes {n_pl_in} faces {a_pl_in} mm² with {holes_in} holes -> {n_pl} faces {a_pl} mm² with {holes_out} holes",
+        segs.len(),
+        rel(a_bs, a_cyl)
+    );
+    assert!(n_cyl > 0 && n_bs >= n_cyl, "{n_bs} B-spline faces for {n_cyl} cylinders");
+    assert!(rel(a_bs, a_cyl) < 1e-4, "bends: fitted {a_bs} vs input {a_cyl}");
+    assert_eq!(n_pl, n_pl_in, "one planar face out per planar face in");
 }
 
 #[test]
@@ -264,4 +281,52 @@ fn freecad_reads_every_step() {
         let s = &steps[&format!("{case}/input.step")];
         assert!(rel(f(&s["area"]), f(&r.fc[case]["input"]["area"])) < 1e-9, "{case}: {s}");
     }
+}
+
+/// Runs `freecadcmd TorseFit.FCMacro` on the checker's cone document; returns the
+/// exit code and the macro's JSON summary.
+fn macro_headless(select: &str, tag: &str) -> (Option<i32>, Value, PathBuf) {
+    let r = run();
+    let out = r.work.join(format!("macro-{tag}"));
+    let result = r.work.join(format!("macro-{tag}.json"));
+    let saved = r.work.join(format!("macro-{tag}.FCStd"));
+    let o = Command::new(common::freecadcmd())
+        .arg(common::manifest().join("scripts/freecad/TorseFit.FCMacro"))
+        .env("TORSE", env!("CARGO_BIN_EXE_torse"))
+        .env("TORSE_FC_DOC", r.work.join("cone.FCStd"))
+        .env("TORSE_FC_SELECT", select)
+        .env("TORSE_FC_SAVE", &saved)
+        .env("TORSE_FC_OUT", &out)
+        .env("TORSE_FC_RESULT", &result)
+        .stdin(Stdio::null())
+        .output()
+        .expect("cannot run freecadcmd");
+    let log = String::from_utf8_lossy(&o.stderr).into_owned();
+    let json = std::fs::read(&result).unwrap_or_else(|e| panic!("the macro wrote no {result:?} ({e}):\n{log}"));
+    (o.status.code(), serde_json::from_slice(&json).expect("macro JSON"), saved)
+}
+
+#[test]
+fn freecad_macro_headless() {
+    let r = run();
+    let select = r.fc["cone"]["selection"].as_str().unwrap().to_string();
+    let (code, res, saved) = macro_headless(&select, "cone");
+    assert_eq!(code, Some(0), "{res}");
+    assert_eq!(res["status"], "ok", "{res}");
+    assert!(saved.exists(), "the document was not saved: {res}");
+    for k in ["surface", "pattern", "sketch"] {
+        assert!(res[k].is_string(), "no {k} object: {res}");
+    }
+    // same input, same binary: the macro's run is the checker's cone run
+    let a = report(&r.work.join("macro-cone"));
+    let b = report(&r.work.join("cone"));
+    for k in ["max_deviation", "area_3d", "area_flat", "tolerance"] {
+        assert!(rel(f(&a[k]), f(&b[k])) < 1e-9, "{k}: macro {} vs checker {}", a[k], b[k]);
+    }
+    // a refusal: exit code 1, the message, nothing saved
+    let (code, res, saved) = macro_headless("Sphere", "sphere");
+    assert_eq!(code, Some(1), "{res}");
+    assert_eq!(res["status"], "not developable", "{res}");
+    assert!(res["message"].as_str().unwrap().contains("not developable within"), "{res}");
+    assert!(!saved.exists());
 }

@@ -40,7 +40,7 @@ R1, R2, H, ANGLE = 20.0, 40.0, 60.0, 120.0
 def shape_info(shape):
     return {
         "area": shape.Area,
-        "faces": [{"type": f.Surface.__class__.__name__, "area": f.Area} for f in shape.Faces],
+        "faces": [{"type": f.Surface.__class__.__name__, "area": f.Area, "holes": len(f.Wires) - 1} for f in shape.Faces],
         "valid": shape.isValid(),
     }
 
@@ -85,12 +85,23 @@ def case_cone(doc, torse, work):
     obj.Shape = c
     doc.recompute()
     names = ["Face%d" % (i + 1) for i, f in enumerate(c.Faces) if isinstance(f.Surface, Part.Cone)]
+    selection = "Cone:" + ",".join(names)
     face = obj.getSubObject(names[0])
+    # the same cone and a sphere in a document of their own, for the macro run headless
+    # by tests/freecad.rs (freecadcmd TorseFit.FCMacro)
+    d2 = App.newDocument("ConeAndSphere")
+    d2.addObject("Part::Feature", "Cone").Shape = c
+    d2.addObject("Part::Feature", "Sphere").Shape = Part.makeSphere(10)
+    d2.recompute()
+    d2.saveAs(os.path.join(work, "cone.FCStd"))
+    App.closeDocument(d2.Name)
+    App.setActiveDocument(doc.Name)
     n_before = len(doc.Objects)
     result = tf.run(doc, [(obj, names)], torse=torse, outdir=os.path.join(work, "cone"), name="ConeFit")
     rec = record_run(doc, result)
     rec["objects_before"] = n_before
     rec["input"] = shape_info(face)
+    rec["selection"] = selection
     s = math.hypot(R2 - R1, H)
     rec["exact"] = {"area": 0.5 * math.radians(ANGLE) * (R1 + R2) * s, "slant": s, "arc1": R1 * math.radians(ANGLE), "arc2": R2 * math.radians(ANGLE)}
     return rec, face

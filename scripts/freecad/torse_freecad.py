@@ -489,3 +489,70 @@ def run_selection(torse=None, tolerance=None):
     except TorseError as e:
         show_report(str(e), error=True)
         return None
+
+
+def parse_selection(doc, spec):
+    """Objects and sub-elements from text: "Cone:Face1,Face2;Mesh001" (objects by
+    name or label, separated by ';'; sub-elements after ':' separated by ',')."""
+    items = []
+    for part in [p.strip() for p in spec.split(";") if p.strip()]:
+        name, _, subs = part.partition(":")
+        obj = doc.getObject(name.strip())
+        if obj is None:
+            found = doc.getObjectsByLabel(name.strip())
+            obj = found[0] if found else None
+        if obj is None:
+            raise TorseError("document %s has no object %r" % (doc.Name, name.strip()))
+        subs = [s.strip() for s in subs.split(",") if s.strip()]
+        items.append((obj, subs) if subs else obj)
+    return items
+
+
+def main_headless(env=None):
+    """`freecadcmd TorseFit.FCMacro` without a GUI; arguments from the environment:
+
+    TORSE_FC_DOC     the document (.FCStd) to open (required)
+    TORSE_FC_SELECT  what to fit, e.g. "Cone:Face1;Bracket" (see parse_selection)
+    TORSE_FC_SAVE    where to save the document with the results (default: in place)
+    TORSE_FC_OUT     keep torse's files in this folder (optional)
+    TORSE_TOLERANCE  the fit tolerance in model units (optional)
+    TORSE            the torse binary (else the parameter or PATH)
+    TORSE_FC_RESULT  write a JSON summary here (optional)
+
+    Returns the exit code: 0 fitted, 1 refused (not developable), 2 error.
+    """
+    env = os.environ if env is None else env
+    result = {"status": "error"}
+    code = 2
+    try:
+        path = env.get("TORSE_FC_DOC")
+        spec = env.get("TORSE_FC_SELECT", "")
+        if not path or not spec:
+            raise TorseError("set TORSE_FC_DOC (a .FCStd file) and TORSE_FC_SELECT (e.g. \"Cone:Face1\")")
+        doc = App.openDocument(path)
+        tol = env.get("TORSE_TOLERANCE")
+        res = run(doc, parse_selection(doc, spec), tolerance=float(tol) if tol else None, outdir=env.get("TORSE_FC_OUT") or None)
+        result = {"status": res["status"], "message": res.get("message", "")}
+        if res["status"] == "ok":
+            result.update({k: res[k].Name for k in ("surface", "pattern", "sketch") if res.get(k) is not None})
+            save = env.get("TORSE_FC_SAVE")
+            if save:
+                doc.saveAs(save)
+            else:
+                doc.save()
+            result["saved"] = doc.FileName
+            code = 0
+        else:
+            code = 1
+        App.closeDocument(doc.Name)
+    except Exception as e:  # reported, and turned into the exit code
+        import traceback
+
+        result["message"] = "%s: %s" % (type(e).__name__, e)
+        App.Console.PrintError("torse: %s\n%s" % (result["message"], traceback.format_exc()))
+    out = env.get("TORSE_FC_RESULT")
+    if out:
+        with open(out + ".tmp", "w") as f:
+            json.dump(result, f, indent=1)
+        os.replace(out + ".tmp", out)
+    return code
