@@ -37,6 +37,7 @@ fn run_checker() -> Result<Run, String> {
         .env("TORSE", env!("CARGO_BIN_EXE_torse"))
         .env("TORSE_FC_WORK", &work)
         .env("TORSE_FC_ROOT", common::manifest())
+        .env("PYTHONDONTWRITEBYTECODE", "1") // keep scripts/freecad free of __pycache__
         .stdin(Stdio::null())
         .output()
         .map_err(|e| format!("cannot run {fcc:?}: {e}"))?;
@@ -298,6 +299,7 @@ fn macro_headless(select: &str, tag: &str) -> (Option<i32>, Value, PathBuf) {
         .env("TORSE_FC_SAVE", &saved)
         .env("TORSE_FC_OUT", &out)
         .env("TORSE_FC_RESULT", &result)
+        .env("PYTHONDONTWRITEBYTECODE", "1") // keep scripts/freecad free of __pycache__
         .stdin(Stdio::null())
         .output()
         .expect("cannot run freecadcmd");
