@@ -162,6 +162,13 @@ fn freecad_cone_face() {
     eprintln!("cone: exact area {a_exact}, FreeCAD on surface.step {a} ({:.2e}), pattern {flat} ({:.2e}), bound {:.2e}", rel(a, a_exact), rel(flat, a_exact), d * perimeter / a_exact);
     assert!((a - a_exact).abs() <= d * perimeter, "surface area {a} vs exact {a_exact}");
     assert!((flat - a_exact).abs() <= d * perimeter, "pattern area {flat} vs exact {a_exact}");
+    // the GUI entry point on the same face, picked as a selection object, adds the same
+    let gui = &rec["gui_selection"];
+    assert_eq!(gui["status"], "ok", "{gui}");
+    assert_eq!(f(&gui["objects_after"]) - f(&gui["objects_before"]), 3.0, "{gui}");
+    assert!(rel(f(&gui["surface"]["area"]), a) < 1e-9, "{gui}");
+    assert!(rel(f(&gui["pattern"]["area"]), flat) < 1e-9, "{gui}");
+    assert!(rel(f(&gui["sketch"]["area"]), flat) < 1e-9, "{gui}");
 }
 
 #[test]

@@ -104,7 +104,39 @@ def case_cone(doc, torse, work):
     rec["selection"] = selection
     s = math.hypot(R2 - R1, H)
     rec["exact"] = {"area": 0.5 * math.radians(ANGLE) * (R1 + R2) * s, "slant": s, "arc1": R1 * math.radians(ANGLE), "arc2": R2 * math.radians(ANGLE)}
+    rec["gui_selection"] = case_selection(doc, obj, names)
     return rec, face
+
+
+def case_selection(doc, obj, names):
+    """The GUI entry point (run_selection) on a selection object as
+    Gui.Selection.getSelectionEx() returns it; the selection is stubbed, since
+    FreeCADGui.Selection needs the GUI."""
+    import types
+
+    class SelectionObject:
+        def __init__(self, o, subs):
+            self.Object, self.ObjectName = o, o.Name
+            self.SubElementNames = subs
+            self.SubObjects = tuple(o.getSubObject(s) for s in subs)
+            self.HasSubObjects = bool(subs)
+
+    stub = types.ModuleType("FreeCADGui")
+    stub.Selection = types.SimpleNamespace(getSelectionEx=lambda *a: [SelectionObject(obj, names)])
+    saved = sys.modules.get("FreeCADGui")
+    sys.modules["FreeCADGui"] = stub
+    try:
+        App.setActiveDocument(doc.Name)
+        n_before = len(doc.Objects)
+        res = tf.run_selection()
+    finally:
+        if saved is None:
+            del sys.modules["FreeCADGui"]
+        else:
+            sys.modules["FreeCADGui"] = saved
+    rec = record_run(doc, res)
+    rec["objects_before"] = n_before
+    return rec
 
 
 def case_bracket(doc, torse, work, root):

@@ -484,11 +484,31 @@ def run_selection(torse=None, tolerance=None):
     import FreeCADGui as Gui
 
     sel = Gui.Selection.getSelectionEx()
+    qt = None
     try:
-        return run(App.ActiveDocument, sel, torse=torse, tolerance=tolerance)
+        if not App.GuiUp:
+            raise ImportError("no GUI")
+        from PySide import QtCore, QtGui
+
+        QtGui.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)  # the fit blocks the GUI
+        qt = QtGui
+    except Exception:
+        pass
+    try:
+        res = run(App.ActiveDocument, sel, torse=torse, tolerance=tolerance, quiet=True)
+        error = None
     except TorseError as e:
-        show_report(str(e), error=True)
-        return None
+        res, error = None, str(e)
+    finally:
+        if qt is not None:
+            qt.QApplication.restoreOverrideCursor()
+    if error is not None:
+        show_report(error, error=True)
+    elif res["status"] != "ok":
+        show_report("torse refused the selection; nothing was added:\n" + res["message"], error=True)
+    else:
+        show_report(summary(res["report"]), title="torse fit")
+    return res
 
 
 def parse_selection(doc, spec):
