@@ -853,6 +853,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         // area-weighted curvature sign across the rulings (an inflection between two
         // pieces shows as opposite signs)
         let mut seg_sign = vec![0.0; nseg];
+        // under noise a small fragment's sign says little: it merges as before
+        let signs_reliable = noise <= 0.01 * tol;
         for (t, &s) in seg_of.iter().enumerate() {
             members[s as usize].push(t as u32);
             seg_area[s as usize] += area[t];
@@ -910,7 +912,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     // a piece of fair size never merges across an inflection generator:
                     // the union's t would turn back (small by area only means small
                     // against the whole model, e.g. one narrow CAD face)
-                    let across_inflection = size[s] >= opts.min_segment_triangles
+                    let across_inflection = signs_reliable
+                        && size[s] >= opts.min_segment_triangles
                         && seg_sign[s] * seg_sign[o] < 0.0
                         && seg_sign[s].abs() > 0.5 * seg_area[s]
                         && seg_sign[o].abs() > 0.5 * seg_area[o];
@@ -987,7 +990,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     };
     let mut segments = build_all(&seg_of, tris_of, &planar_of);
     // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
-    if let Some((peeled_of, peeled_planar)) = peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of) {
+    // (clean data only: under noise single triangles reverse t by the noise)
+    let peel = if noise <= 0.01 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
+    if let Some((peeled_of, peeled_planar)) = peel {
         seg_of = peeled_of;
         planar_of = peeled_planar;
         let mut tris_of: Vec<Vec<u32>> = vec![Vec::new(); planar_of.len()];
@@ -1077,7 +1082,14 @@ fn slope_gradient_y(mesh: &Mesh, est: &Estimates, frame: &Frame, t: usize) -> Op
 /// surface can follow them (MATH.md §7). Each group goes to the curved neighbour it
 /// shares most edges with, or becomes a segment of its own. Returns the new
 /// assignment, or `None` when nothing moved.
-fn peel_turn_backs(mesh: &Mesh, est: &Estimates, segments: &[Segment], seg_of: &[u32], planar_of: &[bool]) -> Option<(Vec<u32>, Vec<bool>)> {
+fn peel_turn_backs(
+    mesh: &Mesh,
+    est: &Estimates,
+    segments: &[Segment],
+    seg_of: &[u32],
+    planar_of: &[bool],
+    cos_merge: f64,
+) -> Option<(Vec<u32>, Vec<bool>)> {
     let topo = &est.topology;
     let mut out = seg_of.to_vec();
     let mut planar = planar_of.to_vec();
@@ -1136,7 +1148,13 @@ fn peel_turn_backs(mesh: &Mesh, est: &Estimates, segments: &[Segment], seg_of: &
                     }
                 }
             }
-            let target = votes.into_iter().max_by_key(|&(o, c)| (c, std::cmp::Reverse(o))).map(|(o, _)| o).unwrap_or_else(|| {
+            // the neighbour must hold the group's normals in its cone
+            let target = votes
+                .into_iter()
+                .filter(|&(o, _)| group.iter().all(|&t| within(est, t as usize, segments[o as usize].frame.axes[2], cos_merge)))
+                .max_by_key(|&(o, c)| (c, std::cmp::Reverse(o)))
+                .map(|(o, _)| o)
+                .unwrap_or_else(|| {
                 planar.push(false);
                 (planar.len() - 1) as u32
             });
