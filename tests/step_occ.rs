@@ -37,6 +37,15 @@ fn l_shape() -> Vec<[f64; 3]> {
     ]
 }
 
+/// A hexagonal hole in the L's long leg (counter-clockwise, like the outline: the
+/// writer turns it round).
+fn bolt_hole() -> Vec<[f64; 3]> {
+    (0..6).map(|i| {
+        let a = std::f64::consts::PI / 3.0 * i as f64;
+        [2.0 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin(), -1.0]
+    }).collect()
+}
+
 fn shoelace(p: &[[f64; 3]]) -> f64 {
     let n = p.len();
     (0..n)
@@ -283,6 +292,7 @@ fn ruled_and_planar_faces_read_back_exactly() {
         },
         StepFace::Planar {
             outline: l_shape(),
+            holes: vec![bolt_hole()],
             name: "floor".into(),
         },
     ];
@@ -306,7 +316,8 @@ fn ruled_and_planar_faces_read_back_exactly() {
 
     let pl = faces_of_type(&r, "Plane");
     assert_eq!(pl.len(), 1, "{r}");
-    let want = shoelace(&l_shape());
+    // the hole is cut out of the face
+    let want = shoelace(&l_shape()) - shoelace(&bolt_hole()).abs();
     let got = pl[0]["area"].as_f64().unwrap();
     assert!(rel(got, want) < 1e-9, "planar area: OpenCASCADE {got}, shoelace {want}");
     let total = r["total_area"].as_f64().unwrap();
@@ -325,6 +336,7 @@ fn metre_file_is_reported_in_metres() {
         },
         StepFace::Planar {
             outline: l_shape(),
+            holes: Vec::new(),
             name: "floor".into(),
         },
     ];

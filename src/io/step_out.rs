@@ -98,6 +98,9 @@ pub enum StepFace {
     Planar {
         /// polygon corners
         outline: Vec<[f64; 3]>,
+        /// holes: closed polygons inside the outline, in its plane (any orientation;
+        /// written as inner bounds, opposite to the outline)
+        holes: Vec<Vec<[f64; 3]>>,
         /// face name written into the STEP file
         name: String,
     },
@@ -873,6 +876,8 @@ struct FaceRec {
     surface: Surface,
     /// (edge index, traversed from front to back)
     loop_: Vec<(usize, bool)>,
+    /// inner loops (holes), same form
+    holes: Vec<Vec<(usize, bool)>>,
 }
 
 #[derive(Clone, Debug)]
@@ -1020,6 +1025,19 @@ impl Builder {
     }
 
     fn add_face(&mut self, name: &str, surface: Surface, segments: Vec<Segment>) -> Result<()> {
+        self.add_face_with_holes(name, surface, segments, Vec::new())
+    }
+
+    fn add_face_with_holes(&mut self, name: &str, surface: Surface, segments: Vec<Segment>, holes: Vec<Vec<Segment>>) -> Result<()> {
+        let loop_ = self.add_loop(name, segments)?;
+        let holes = holes.into_iter().map(|h| self.add_loop(name, h)).collect::<Result<Vec<_>>>()?;
+        self.faces.push(FaceRec { surface, loop_, holes });
+        Ok(())
+    }
+
+    /// The edges of one closed loop of the next face (shared with earlier faces where
+    /// they coincide).
+    fn add_loop(&mut self, name: &str, segments: Vec<Segment>) -> Result<Vec<(usize, bool)>> {
         let face = self.faces.len();
         let mut loop_ = Vec::with_capacity(segments.len());
         for seg in segments {
@@ -1084,8 +1102,7 @@ impl Builder {
                 )));
             }
         }
-        self.faces.push(FaceRec { surface, loop_ });
-        Ok(())
+        Ok(loop_)
     }
 }
 
@@ -1250,7 +1267,7 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
 }
 
 /// The plane and edges of a planar polygon face.
-fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>)> {
+fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
     check_finite(
         &format!("planar face '{name}' outline"),
@@ -1294,16 +1311,34 @@ fn planar_face(outline: &[[f64; 3]], name: &str, scale: f64) -> Result<(Surface,
         o + Vector3::new(x[0], x[1], x[2]),
         o + Vector3::new(y[0], y[1], y[2]),
     );
-    let segments = (0..n)
-        .map(|i| Segment {
-            front: outline[i],
-            back: outline[(i + 1) % n],
-            geom: EdgeGeom::Straight,
-            forward: true,
-            pcurve: None,
-        })
-        .collect();
-    Ok((Surface::Plane(plane), segments))
+    let ring = |pts: &[[f64; 3]]| -> Vec<Segment> {
+        (0..pts.len())
+            .map(|i| Segment { front: pts[i], back: pts[(i + 1) % pts.len()], geom: EdgeGeom::Straight, forward: true, pcurve: None })
+            .collect()
+    };
+    let segments = ring(outline);
+    let mut hole_segs = Vec::with_capacity(holes.len());
+    for (h, hole) in holes.iter().enumerate() {
+        check_finite(&format!("planar face '{name}' hole {h}"), hole.iter().flatten().copied())?;
+        if hole.len() < 3 {
+            return bad(format!("hole {h} needs at least 3 points, got {}", hole.len()));
+        }
+        if let Some((i, d)) = hole.iter().map(|p| dot(sub(*p, origin), nrm).abs()).enumerate().find(|(_, d)| *d > 1e-6 * scale) {
+            return bad(format!("hole {h} point {i} is {d} off the plane of the outline"));
+        }
+        // an inner bound runs against the outline (clockwise seen from the normal)
+        let mut hn = 0.0;
+        for i in 0..hole.len() {
+            let (a, b) = (hole[i], hole[(i + 1) % hole.len()]);
+            hn += dot(cross(a, b), nrm);
+        }
+        let mut pts = hole.clone();
+        if hn > 0.0 {
+            pts.reverse();
+        }
+        hole_segs.push(ring(&pts));
+    }
+    Ok((Surface::Plane(plane), segments, hole_segs))
 }
 
 fn model_scale(faces: &[StepFace]) -> f64 {
@@ -1376,9 +1411,9 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 let (surface, segs) = rational_face(&patch, weights);
                 b.add_face(name, surface, segs)?;
             }
-            StepFace::Planar { outline, name } => {
-                let (surface, segs) = planar_face(outline, name, scale)?;
-                b.add_face(name, surface, segs)?;
+            StepFace::Planar { outline, holes, name } => {
+                let (surface, segs, hole_segs) = planar_face(outline, holes, name, scale)?;
+                b.add_face_with_holes(name, surface, segs, hole_segs)?;
             }
         }
         debug_assert_eq!(b.faces.len(), i + 1);
@@ -1426,7 +1461,12 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 .iter()
                 .map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() })
                 .collect();
-            truck_topology::Face::new_unchecked(vec![wire], FaceSurface(f.surface.clone()))
+            let wire_of = |l: &[(usize, bool)]| -> truck_topology::Wire<StepPoint, EdgeCurve> {
+                l.iter().map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() }).collect()
+            };
+            let mut wires = vec![wire];
+            wires.extend(f.holes.iter().map(|h| wire_of(h)));
+            truck_topology::Face::new_unchecked(wires, FaceSurface(f.surface.clone()))
         })
         .collect();
     let shell: truck_topology::Shell<StepPoint, EdgeCurve, FaceSurface> = tfaces.into_iter().collect();
@@ -1809,20 +1849,24 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
         let surf = get_ref(&a[2])?;
         surface_of_face.push(surf);
         let cface = &model.shell.faces[fi];
-        if bounds.len() != cface.boundaries.len() || bounds.len() != 1 {
+        if bounds.len() != cface.boundaries.len() || bounds.is_empty() {
             return Err(internal("face bounds"));
         }
-        let fb = recs.simple(bounds[0], "FACE_BOUND")?;
+        for (bi, &bound) in bounds.iter().enumerate() {
+        let fb = recs.simple(bound, "FACE_BOUND")?;
         if fb.len() != 3 {
             return Err(internal("FACE_BOUND arguments"));
         }
-        recs.set(bounds[0], format!("FACE_OUTER_BOUND('', {}, {})", fb[1], fb[2]));
+        // the first bound is the outline; holes stay FACE_BOUNDs
+        if bi == 0 {
+            recs.set(bound, format!("FACE_OUTER_BOUND('', {}, {})", fb[1], fb[2]));
+        }
         let el = recs.simple(get_ref(&fb[1])?, "EDGE_LOOP")?;
         let oes = get_refs(el.get(1).ok_or_else(|| internal("EDGE_LOOP arguments"))?)?;
-        if oes.len() != cface.boundaries[0].len() {
+        if oes.len() != cface.boundaries[bi].len() {
             return Err(internal("loop length"));
         }
-        for (oe, ce) in oes.iter().zip(&cface.boundaries[0]) {
+        for (oe, ce) in oes.iter().zip(&cface.boundaries[bi]) {
             let o = recs.simple(*oe, "ORIENTED_EDGE")?;
             let ec = get_ref(o.get(3).ok_or_else(|| internal("ORIENTED_EDGE arguments"))?)?;
             let ours = model
@@ -1837,6 +1881,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
                     return Err(internal("edge mapped twice"));
                 }
             }
+        }
         }
         recs.set(
             fid,
@@ -1914,7 +1959,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     // checks on what is left of truck-stepio's vocabulary
     if recs.map.values().any(|b| {
         simple(b)
-            .is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "FACE_BOUND" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
+            .is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
     }) {
         return Err(internal("unconverted face records"));
     }
@@ -1951,6 +1996,7 @@ mod tests {
             },
             StepFace::Planar {
                 outline: vec![[0.0, 0.0, -3.0], [4.0, 0.0, -3.0], [4.0, 5.0, -3.0], [0.0, 5.0, -3.0]],
+                holes: vec![vec![[1.0, 1.0, -3.0], [2.0, 1.0, -3.0], [2.0, 2.0, -3.0], [1.0, 2.0, -3.0]]],
                 name: "floor".into(),
             },
         ]
@@ -2002,8 +2048,10 @@ mod tests {
         let s = step_string_at(&faces(), LengthUnit::Millimetre, "x", 0).unwrap();
         let n = names(&s);
         assert_eq!(n.iter().filter(|x| *x == "ADVANCED_FACE").count(), 2);
-        assert!(!n.iter().any(|x| x == "FACE_SURFACE" || x == "FACE_BOUND"));
+        assert!(!n.iter().any(|x| x == "FACE_SURFACE"));
         assert_eq!(n.iter().filter(|x| *x == "FACE_OUTER_BOUND").count(), 2);
+        // the floor's hole is an inner bound
+        assert_eq!(n.iter().filter(|x| *x == "FACE_BOUND").count(), 1);
         assert!(n.iter().any(|x| x == "MANIFOLD_SURFACE_SHAPE_REPRESENTATION"));
         assert!(!n.iter().any(|x| x == "ADVANCED_BREP_SHAPE_REPRESENTATION"));
         assert!(s.contains("ADVANCED_FACE('ruled ''A''', "));
@@ -2011,7 +2059,8 @@ mod tests {
         // four edges of the ruled face carry pcurves, the planar ones do not
         assert_eq!(n.iter().filter(|x| *x == "SURFACE_CURVE").count(), 4);
         assert_eq!(n.iter().filter(|x| *x == "PCURVE").count(), 4);
-        assert_eq!(n.iter().filter(|x| *x == "LINE").count(), 4);
+        // the floor's outline and its hole: four lines each
+        assert_eq!(n.iter().filter(|x| *x == "LINE").count(), 8);
     }
 
     #[test]
@@ -2272,6 +2321,7 @@ mod tests {
         let s = step_string_at(
             &[StepFace::Planar {
                 outline,
+                holes: Vec::new(),
                 name: "disc".into(),
             }],
             LengthUnit::Millimetre,
@@ -2346,6 +2396,7 @@ mod tests {
         );
         let off = StepFace::Planar {
             outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]],
+            holes: Vec::new(),
             name: "p".into(),
         };
         assert!(matches!(

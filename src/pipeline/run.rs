@@ -671,8 +671,8 @@ fn write_outputs(
         let name = format!("segment {i}: {}", seg.name);
         let base = tess.positions.len() as u32;
         match r {
-            SegmentResult::Planar { outline, normal, .. } => {
-                faces.push(StepFace::Planar { outline: outline.clone(), name });
+            SegmentResult::Planar { outline, holes, normal, .. } => {
+                faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
                 tess.positions.extend_from_slice(&seg.points);
                 tn.extend(std::iter::repeat_n(*normal, seg.points.len()));
             }
