@@ -11,7 +11,8 @@ exec 9>"$venv.lock"
 flock 9
 if [ ! -f "$stamp" ] || [ "$here/requirements.txt" -nt "$stamp" ]; then
   python3 -m venv "$venv" >&2
-  "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt" >&2
+  # `python -m pip`: a copied venv's pip script may still point at the original venv
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$here/requirements.txt" >&2
   touch "$stamp"
 fi
 echo "$venv/bin/python"

@@ -409,7 +409,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let (segments, chains) = segments_estimated(&input, &mut notes)?;
     let mut results = Vec::new();
     let mut failure: Option<Error> = None;
-    for seg in &segments {
+    let mut failed_segments: Vec<(usize, String)> = Vec::new();
+    for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
             results.push(fit_planar(seg)?);
             continue;
@@ -425,10 +426,12 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
             Ok(f) => results.push(SegmentResult::Curved(Box::new(f))),
             Err(Error::NotDevelopable { tolerance, deviation, location }) => {
+                failed_segments.push((si, format!("not developable within {tolerance}: worst deviation {deviation} at {location}")));
                 failure.get_or_insert(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
             }
             Err(Error::Geometry(msg)) => {
                 notes.push(format!("{}: {msg}", seg.name));
+                failed_segments.push((si, msg.clone()));
                 failure.get_or_insert(Error::NotDevelopable {
                     tolerance: tol,
                     deviation: f64::INFINITY,
@@ -442,6 +445,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let mut report = build_report(&input, diag, tol, &segments, &results, notes);
     if let Some(err) = failure {
         report.status = "not developable".into();
+        let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
+        crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
         let p = outdir.join("report.json");
         write_json(&p, &report)?;
         return Err(err);
@@ -654,6 +659,10 @@ fn write_outputs(
     crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
     report.files = vec![step, glb, obj, dxf, svg];
     report.notes.extend(notes);
+    let html = outdir.join("report.html");
+    report.files.push(html.clone());
+    let view = crate::report_html::ReportInput::from_pipeline(report, segments, results, &[], Some(&connected.pattern));
+    crate::report_html::write_report_html(&html, &view)?;
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     write_json(&rp, report)
