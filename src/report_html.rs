@@ -990,7 +990,7 @@ fn regression_top_svg(out: &mut String, rv: &RegressionView, colour: [u8; 3], id
         write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\"/>", a[0], a[1], b[0], b[1])?;
     }
     out.push_str("</g>\n<g fill=\"#444444\">");
-    let step = (xy.len() / 2500).max(1);
+    let step = (xy.len() / 1000).max(1);
     for p in xy.iter().step_by(step) {
         let s = fr.px(*p);
         write!(out, "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"1.6\" height=\"1.6\"/>", s[0] - 0.8, s[1] - 0.8)?;
@@ -1076,6 +1076,7 @@ fn wedge_svg(out: &mut String, rv: &RegressionView, id: &str) -> std::fmt::Resul
     let o = px([0.0, 0.0]);
     let reach = 4.0 * (w + h);
     let mut seen: Vec<(f64, f64)> = Vec::new();
+    let mut widest = 0.0f64;
     write!(out, "<g class=\"wedges\" clip-path=\"url(#{id}-clip)\" opacity=\"0.35\" fill=\"#7a7a7a\" stroke=\"#4a4a4a\" stroke-width=\"1\">")?;
     for &(a, b) in rv.intervals.iter().flatten() {
         let tol = 1e-6 * (a.abs() + b.abs()).max(1e-300);
@@ -1090,6 +1091,7 @@ fn wedge_svg(out: &mut String, rv: &RegressionView, id: &str) -> std::fmt::Resul
             [v[0] / l, v[1] / l]
         };
         let (da, db) = (dir(a), dir(b));
+        widest = widest.max((da[0] * db[1] - da[1] * db[0]).abs().asin());
         let mid = [da[0] + db[0], da[1] + db[1]];
         let ml = (mid[0] * mid[0] + mid[1] * mid[1]).sqrt().max(1e-12);
         let mid = [mid[0] / ml, mid[1] / ml];
@@ -1116,6 +1118,9 @@ fn wedge_svg(out: &mut String, rv: &RegressionView, id: &str) -> std::fmt::Resul
     )?;
     write!(out, "<g font-size=\"12\" fill=\"#222222\"><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">x₀ = u₀'' →</text><text x=\"{m}\" y=\"{:.1}\">↑ x₁ = u₁''</text>", w - m, h - m + 16.0, m - 8.0)?;
     write!(out, "<text x=\"{m}\" y=\"{:.1}\">window u₀'' ∈ [{}, {}], u₁'' ∈ [{}, {}] (axes scaled separately)</text></g>", h - 8.0, fmt(lo[0]), fmt(hi[0]), fmt(lo[1]), fmt(hi[1]))?;
+    if !seen.is_empty() && widest < 0.01 {
+        write!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" fill=\"#222222\">the wedges are under 1/100 rad wide at this scale: they lie along the x₁ axis</text>", m + 4.0, m + 14.0)?;
+    }
     write!(out, "<g clip-path=\"url(#{id}-clip)\">")?;
     if curve.len() >= 2 {
         out.push_str("<polyline class=\"second-derivative\" fill=\"none\" stroke=\"#9a9a9a\" stroke-width=\"3\" points=\"");
