@@ -520,13 +520,51 @@ impl Frame2 {
     }
 }
 
-/// One filled triangle (stroked in its own colour, so antialiasing leaves no seams).
-fn tri_path(out: &mut String, fill: &str, stroke: &str, q: &[[f64; 2]; 3]) {
-    let _ = write!(
-        out,
-        "<path fill=\"{fill}\" stroke=\"{stroke}\" d=\"M{:.1} {:.1}L{:.1} {:.1}L{:.1} {:.1}Z\"/>",
-        q[0][0], q[0][1], q[1][0], q[1][1], q[2][0], q[2][1]
-    );
+/// Filled triangles in drawing order, each stroked in its own colour so
+/// antialiasing leaves no seams. Colours are CSS classes (the picture's `<style>`),
+/// and consecutive triangles of one colour share a `<path>`: a few tens of bytes
+/// per triangle.
+#[derive(Default)]
+struct Triangles {
+    classes: Vec<(String, String)>,
+    index: std::collections::HashMap<(String, String), usize>,
+    body: String,
+    run: Option<usize>,
+}
+
+impl Triangles {
+    fn add(&mut self, fill: &str, stroke: &str, q: &[[f64; 2]; 3]) {
+        let key = (fill.to_string(), stroke.to_string());
+        let n = self.classes.len();
+        let c = *self.index.entry(key.clone()).or_insert(n);
+        if c == n {
+            self.classes.push(key);
+        }
+        if self.run != Some(c) {
+            if self.run.is_some() {
+                self.body.push_str("\"/>");
+            }
+            let _ = write!(self.body, "<path class=\"t{c}\" d=\"");
+            self.run = Some(c);
+        }
+        let _ = write!(self.body, "M{:.1} {:.1}L{:.1} {:.1}L{:.1} {:.1}Z", q[0][0], q[0][1], q[1][0], q[1][1], q[2][0], q[2][1]);
+    }
+    fn finish(mut self, out: &mut String, id: &str) {
+        if self.run.is_some() {
+            self.body.push_str("\"/>");
+        }
+        out.push_str("<style>");
+        for (i, (f, s)) in self.classes.iter().enumerate() {
+            let _ = write!(out, "#{id} .t{i}{{fill:{f};stroke:{s}}}");
+        }
+        out.push_str("</style>");
+        out.push_str(&self.body);
+    }
+}
+
+/// Shading steps: coarse enough that neighbouring triangles share a colour.
+fn quantise(f: f64, steps: f64) -> f64 {
+    (f * steps).round() / steps
 }
 
 fn pt(out: &mut String, p: [f64; 2]) {
@@ -557,6 +595,20 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
         })
         .sum();
     let Some((lo, _)) = bbox3(&s.points) else { return DrawMesh { points: vec![], deviation: vec![], triangles: vec![] } };
+    // vertices on the boundary keep their place, so neighbouring segments still meet
+    let mut edges: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+    for t in &tris {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let mut on_boundary = vec![false; s.points.len()];
+    for (&(a, b), &c) in &edges {
+        if c == 1 {
+            on_boundary[a as usize] = true;
+            on_boundary[b as usize] = true;
+        }
+    }
     let mut cell = (area / (0.5 * budget as f64)).sqrt().max(1e-300);
     let mut best = None;
     for _ in 0..8 {
@@ -566,8 +618,9 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
             .points
             .iter()
             .zip(&s.deviation)
-            .map(|(p, d)| {
-                let key = [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64);
+            .enumerate()
+            .map(|(v, (p, d))| {
+                let key = if on_boundary[v] { [i64::MIN, v as i64, 0] } else { [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64) };
                 let i = *id.entry(key).or_insert_with(|| {
                     sum.push(([0.0; 3], 0.0, f64::NAN));
                     (sum.len() - 1) as u32
@@ -632,7 +685,7 @@ fn frame_of(segs: &[SegmentView], view: &View3) -> Frame2 {
         hi = [1.0, 1.0];
     }
     // the segment legend sits below the drawing
-    let legend = 14.0 * segs.len().min(8) as f64 + if segs.len() > 8 { 14.0 } else { 0.0 };
+    let legend = 14.0 * legend_lines(segs.len()) as f64;
     let mut fr = Frame2::fit(lo, hi, W3, H3 - legend, 20.0);
     fr.h = H3;
     fr
@@ -641,6 +694,12 @@ fn frame_of(segs: &[SegmentView], view: &View3) -> Frame2 {
 /// Triangles of all segments, depth-sorted back to front: (depth, segment, 2D corners, view normal z, deviation).
 #[allow(clippy::type_complexity)]
 fn sorted_triangles(segs: &[SegmentView], view: &View3, fr: &Frame2) -> Vec<(f64, usize, [[f64; 2]; 3], f64, f64)> {
+    // Sheets modelled as thin solids put two faces within a hair of each other; depth
+    // sorting by centroids interleaves them. Triangles facing the viewer (counter-
+    // clockwise on screen, outward for consistently oriented input) are drawn as if a
+    // hundredth of the model's size nearer, so the near face wins.
+    let all_pts: Vec<[f64; 3]> = segs.iter().flat_map(|s| s.points.iter().copied()).collect();
+    let bias = bbox3(&all_pts).map_or(0.0, |(lo, hi)| 0.01 * norm3(&sub3(&hi, &lo)));
     let mut all = Vec::new();
     for ((si, s), budget) in segs.iter().enumerate().zip(budgets(segs)) {
         let m = decimate(s, budget);
@@ -653,7 +712,7 @@ fn sorted_triangles(segs: &[SegmentView], view: &View3, fr: &Frame2) -> Vec<(f64
             let n = cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0]));
             let l = norm3(&n);
             let nz = if l > 0.0 { (n[2] / l).abs() } else { 0.0 };
-            let depth = (q[0][2] + q[1][2] + q[2][2]) / 3.0;
+            let depth = (q[0][2] + q[1][2] + q[2][2]) / 3.0 + if n[2] > 0.0 { bias } else { 0.0 };
             let dev = t.iter().map(|&v| m.deviation[v as usize]).fold(f64::NAN, |a, d| if d.is_finite() { if a.is_nan() { d } else { a.max(d) } } else { a });
             all.push((depth, si, q.map(|p| fr.px([p[0], p[1]])), nz, dev));
         }
@@ -671,11 +730,13 @@ fn surface_svg(out: &mut String, input: &ReportInput, view: &View3, id: &str) ->
     let fr = frame_of(segs, view);
     svg_open(out, id, fr.w, fr.h)?;
     out.push_str("<g stroke-width=\"0.4\" stroke-linejoin=\"round\">");
+    let mut tris = Triangles::default();
     for (_, si, q, nz, _) in sorted_triangles(segs, view, &fr) {
         let base = seg_colour(si).map(|v| (0.35 * v as f64 + 0.65 * 225.0) as u8);
-        let c = hex(shade(base, 0.55 + 0.45 * nz));
-        tri_path(out, &c, &c, &q);
+        let c = hex(shade(base, 0.55 + 0.45 * quantise(nz, 24.0)));
+        tris.add(&c, &c, &q);
     }
+    tris.finish(out, id);
     out.push_str("</g>\n<g fill=\"none\" stroke-width=\"1.3\" stroke-linecap=\"round\">");
     for (si, s) in segs.iter().enumerate() {
         if s.rulings.is_empty() {
@@ -717,11 +778,17 @@ fn polylines<'b>(out: &mut String, lines: impl Iterator<Item = &'b Vec<[f64; 3]>
     }
 }
 
+/// Lines of the segment legend: at most six, the last one "… more" when they do not fit.
+fn legend_lines(n: usize) -> usize {
+    n.min(6)
+}
+
 fn legend_segments(out: &mut String, segs: &[SegmentView], h: f64) -> std::fmt::Result {
-    let n = segs.len().min(8);
+    let lines = legend_lines(segs.len());
+    let n = if segs.len() > lines { lines - 1 } else { lines };
     out.push_str("<g font-size=\"11\" fill=\"#222222\">");
     for (i, s) in segs.iter().take(n).enumerate() {
-        let y = h - 12.0 - 14.0 * (n - 1 - i) as f64;
+        let y = h - 8.0 - 14.0 * (lines - 1 - i) as f64;
         let kind = match s.state {
             SegmentState::Planar => "planar",
             SegmentState::Curved => "developable",
@@ -731,7 +798,7 @@ fn legend_segments(out: &mut String, segs: &[SegmentView], h: f64) -> std::fmt::
         write!(out, "<text x=\"22\" y=\"{y:.1}\">{} ({kind})</text>", xml_escape(&s.name))?;
     }
     if segs.len() > n {
-        write!(out, "<text x=\"8\" y=\"{:.1}\">… {} more</text>", h - 14.0 * n as f64 - 12.0, segs.len() - n)?;
+        write!(out, "<text x=\"8\" y=\"{:.1}\">… {} more segments</text>", h - 8.0, segs.len() - n)?;
     }
     out.push_str("</g>");
     Ok(())
@@ -758,15 +825,17 @@ fn deviation_svg(out: &mut String, input: &ReportInput, view: &View3, vmax: f64,
     )?;
     out.push_str("<g stroke-width=\"0.4\" stroke-linejoin=\"round\">");
     let scale = if vmax > 0.0 { vmax } else { 1.0 };
+    let mut tris = Triangles::default();
     for (_, si, q, nz, dev) in sorted_triangles(segs, view, &fr) {
         let fill = if matches!(segs[si].state, SegmentState::Failed(_)) || !dev.is_finite() {
             format!("url(#{id}-hatch)")
         } else {
-            hex(shade(dev_colour(dev / scale), 0.8 + 0.2 * nz))
+            hex(shade(dev_colour(quantise(dev / scale, 64.0)), 0.8 + 0.2 * quantise(nz, 8.0)))
         };
         let stroke = if fill.starts_with('#') { fill.clone() } else { "none".to_string() };
-        tri_path(out, &fill, &stroke, &q);
+        tris.add(&fill, &stroke, &q);
     }
+    tris.finish(out, id);
     out.push_str("</g>\n");
     // failed segments carry their index, for the list of reasons above the pictures
     out.push_str("<g font-size=\"13\" font-weight=\"bold\" fill=\"#7a0d0d\" text-anchor=\"middle\">");
@@ -829,8 +898,12 @@ fn pattern_svg(out: &mut String, p: &FlatPattern, unit: &str) -> std::fmt::Resul
     let width = 1100.0;
     let aspect = (h / w.max(1e-300)).clamp(0.1, 10.0);
     let height = ((width - 160.0) * aspect).min(520.0) + 150.0;
-    // room for the dimension lines below and left, the scale bar at the bottom
-    let fr = Frame2::fit([lo[0] - 0.12 * w.max(h), lo[1] - 0.16 * w.max(h)], [hi[0], hi[1]], width, height, 20.0);
+    // room for the dimension lines left (70 px) and below, the scale bar at the bottom
+    let mut fr = Frame2::fit(lo, hi, width - 90.0, height - 110.0, 0.0);
+    fr.ox += 70.0;
+    fr.oy += 20.0;
+    fr.w = width;
+    fr.h = height;
     svg_open(out, "pattern", width, height)?;
     out.push_str("<g fill=\"#dbe6f2\" stroke=\"#000000\" stroke-width=\"1.2\" fill-rule=\"evenodd\">");
     for piece in &p.pieces {
@@ -853,7 +926,10 @@ fn pattern_svg(out: &mut String, p: &FlatPattern, unit: &str) -> std::fmt::Resul
     }
     out.push_str("</g>\n<g font-size=\"12\" fill=\"#333333\" text-anchor=\"middle\">");
     for piece in &p.pieces {
-        if let (Some(c), false) = (centroid(&piece.outline), piece.label.is_empty()) {
+        // a label wider than its piece would only clutter
+        let pw = piece.outline.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, q| (a.0.min(q[0]), a.1.max(q[0])));
+        let fits = (pw.1 - pw.0) * fr.scale >= 6.5 * piece.label.chars().count() as f64;
+        if let (Some(c), false, true) = (centroid(&piece.outline), piece.label.is_empty(), fits) {
             let s = fr.px(c);
             write!(out, "<text x=\"{:.1}\" y=\"{:.1}\">{}</text>", s[0], s[1], xml_escape(&piece.label))?;
         }
