@@ -331,19 +331,19 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
     let name = r.input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| r.input.display().to_string());
     let u = r.units.as_str();
     out.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
-    write!(out, "<title>torse fit: {}</title><style>{CSS}</style></head>\n<body>\n", xml_escape(&name))?;
-    write!(out, "<h1>torse fit: {}</h1>\n", xml_escape(&name))?;
+    writeln!(out, "<title>torse fit: {}</title><style>{CSS}</style></head>\n<body>", xml_escape(&name))?;
+    writeln!(out, "<h1>torse fit: {}</h1>", xml_escape(&name))?;
     out.push_str("<table class=\"summary\" id=\"summary\">\n");
     let ok = r.status == "ok";
-    write!(
+    writeln!(
         out,
-        "<tr data-key=\"status\" data-value=\"{}\"><td class=\"k\">status</td><td class=\"{}\">{}</td></tr>\n",
+        "<tr data-key=\"status\" data-value=\"{}\"><td class=\"k\">status</td><td class=\"{}\">{}</td></tr>",
         xml_escape(&r.status),
         if ok { "status-ok" } else { "status-bad" },
         xml_escape(&r.status)
     )?;
-    write!(out, "<tr data-key=\"input\" data-value=\"{0}\"><td class=\"k\">input</td><td>{0}</td></tr>\n", xml_escape(&r.input.display().to_string()))?;
-    write!(out, "<tr data-key=\"units\" data-value=\"{0}\"><td class=\"k\">units</td><td>{0}</td></tr>\n", xml_escape(u))?;
+    writeln!(out, "<tr data-key=\"input\" data-value=\"{0}\"><td class=\"k\">input</td><td>{0}</td></tr>", xml_escape(&r.input.display().to_string()))?;
+    writeln!(out, "<tr data-key=\"units\" data-value=\"{0}\"><td class=\"k\">units</td><td>{0}</td></tr>", xml_escape(u))?;
     let row = |out: &mut String, key: &str, label: &str, v: f64, unit: &str| {
         let _ = writeln!(out, "<tr data-key=\"{key}\" data-value=\"{}\"><td class=\"k\">{label}</td><td>{} {unit}</td></tr>", full(v), fmt(v));
     };
@@ -362,11 +362,11 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
         SegmentState::Planar => (a.0 + 1, a.1),
         _ => (a.0, a.1 + 1),
     });
-    write!(out, "<tr data-key=\"segments\" data-value=\"{}\"><td class=\"k\">segments</td><td>{} ({np} planar, {nc} curved)</td></tr>\n", input.segments.len(), input.segments.len())?;
+    writeln!(out, "<tr data-key=\"segments\" data-value=\"{}\"><td class=\"k\">segments</td><td>{} ({np} planar, {nc} curved)</td></tr>", input.segments.len(), input.segments.len())?;
     out.push_str("</table>\n");
     for s in &input.segments {
         if let SegmentState::Failed(why) = &s.state {
-            write!(out, "<p class=\"status-bad\">{}: not fitted ({})</p>\n", xml_escape(&s.name), xml_escape(why))?;
+            writeln!(out, "<p class=\"status-bad\">{}: not fitted ({})</p>", xml_escape(&s.name), xml_escape(why))?;
         }
     }
 
@@ -375,22 +375,22 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
     for (vi, (view, label)) in [(&views.oblique, "oblique view"), (&views.top, "top view (along the least principal axis)")].into_iter().enumerate() {
         out.push_str("<figure>");
         surface_svg(out, input, view, &format!("surface-{vi}"))?;
-        write!(out, "<figcaption>Rulings of each fitted segment (one colour per segment) over the shaded input, the input's boundary in black, the curve of regression dashed where it comes near; {label}.</figcaption></figure>\n")?;
+        writeln!(out, "<figcaption>Rulings of each fitted segment (one colour per segment) over the shaded input, the input's boundary in black, the curve of regression dashed where it comes near; {label}.</figcaption></figure>")?;
     }
     out.push_str("</div>\n<h2>Deviation</h2>\n<div class=\"row\">");
     let vmax = input.segments.iter().flat_map(|s| s.deviation.iter().copied()).filter(|d| d.is_finite()).fold(0.0f64, f64::max);
     for (vi, (view, label)) in [(&views.oblique, "oblique view"), (&views.back, "opposite side")].into_iter().enumerate() {
         out.push_str("<figure>");
         deviation_svg(out, input, view, vmax, &format!("deviation-{vi}"))?;
-        write!(
+        writeln!(
             out,
-            "<figcaption>Distance of each input point from its segment's fitted surface, in {u}, over the input triangles; {label}. Largest drawn value {} {u} (tolerance {} {u}).</figcaption></figure>\n",
+            "<figcaption>Distance of each input point from its segment's fitted surface, in {u}, over the input triangles; {label}. Largest drawn value {} {u} (tolerance {} {u}).</figcaption></figure>",
             fmt(vmax),
             fmt(r.tolerance)
         )?;
     }
     out.push_str("</div>\n");
-    write!(out, "<p id=\"deviation-scale\" data-max=\"{}\" data-tolerance=\"{}\"></p>\n", full(vmax), full(r.tolerance))?;
+    writeln!(out, "<p id=\"deviation-scale\" data-max=\"{}\" data-tolerance=\"{}\"></p>", full(vmax), full(r.tolerance))?;
 
     out.push_str("<h2>Flat pattern</h2>\n");
     match input.pattern {
@@ -418,9 +418,9 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
         )?;
         out.push_str("<figure>");
         wedge_svg(out, rv, &format!("wedges-{i}"))?;
-        write!(
+        writeln!(
             out,
-            "<figcaption>Control polygon of (u₀'', u₁'') (Lemma 6) against the forbidden double wedges (x₀ + a x₁)(x₀ + b x₁) ≤ 0 of the control points' intervals (Lemma 5, grey); a point is green in its K⁺, blue in its K⁻, red inside its wedge. {}{}</figcaption></figure>\n",
+            "<figcaption>Control polygon of (u₀'', u₁'') (Lemma 6) against the forbidden double wedges (x₀ + a x₁)(x₀ + b x₁) ≤ 0 of the control points' intervals (Lemma 5, grey); a point is green in its K⁺, blue in its K⁻, red inside its wedge. {}{}</figcaption></figure>",
             match rv.cone {
                 Some(Sign::Plus) => "All constrained control points lie in K⁺.",
                 Some(Sign::Minus) => "All constrained control points lie in K⁻.",
