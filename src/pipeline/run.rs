@@ -471,6 +471,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes);
     if let Some(err) = failure {
         report.status = "not developable".into();
+        let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
+        let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
+        crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
         let p = outdir.join("report.json");
         write_json(&p, &report)?;
         return Err(err);
@@ -719,6 +722,10 @@ fn write_outputs(
     crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
     report.files = vec![step, glb, obj, dxf, svg];
     report.notes.extend(notes);
+    let html = outdir.join("report.html");
+    report.files.push(html.clone());
+    let view = crate::report_html::ReportInput::from_pipeline(report, segments, results, &[], Some(&connected.pattern));
+    crate::report_html::write_report_html(&html, &view)?;
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     write_json(&rp, report)
