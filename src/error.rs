@@ -66,6 +66,15 @@ pub enum Error {
         /// what is wrong, with position where known
         reason: String,
     },
+    /// A solid is not a sheet-metal part of constant thickness ([`crate::sheet`]).
+    #[error("{path}: {source}")]
+    Sheet {
+        /// the file
+        path: PathBuf,
+        /// what is wrong
+        #[source]
+        source: crate::sheet::SheetError,
+    },
     /// An output file could not be written.
     #[error("{path}: {reason}")]
     Output {

@@ -39,6 +39,7 @@ pub mod mra;
 pub mod patch;
 pub mod pipeline;
 pub mod segment;
+pub mod sheet;
 pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};

@@ -39,6 +39,14 @@ enum Command {
         /// (the deviation reported is the truncation's)
         #[arg(long)]
         lod: Option<usize>,
+        /// treat each STEP solid as a sheet-metal part of constant thickness: develop
+        /// its neutral surface (bend allowances by the K-factor) instead of fitting faces
+        #[arg(long)]
+        sheet_metal: bool,
+        /// K-factor of the neutral fibre (fraction of the thickness from the inner
+        /// skin of each bend), with --sheet-metal
+        #[arg(long, default_value_t = torse::sheet::DEFAULT_K_FACTOR, requires = "sheet_metal")]
+        k_factor: f64,
     },
     /// Show what a file holds and how developable each part is.
     Inspect {
@@ -87,7 +95,29 @@ fn run(cli: Cli) -> Result<()> {
             print!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod } => {
+        Command::Fit { input, output, sheet_metal: true, k_factor, .. } => {
+            let opts = torse::pipeline::sheet::SheetRunOptions {
+                sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor),
+                ..Default::default()
+            };
+            let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
+            let sm = &r["sheet_metal"];
+            println!(
+                "torse fit --sheet-metal: thickness {} {u}, K-factor {}, {} bend(s)",
+                sm["thickness"],
+                sm["k_factor"],
+                sm["bends"].as_array().map_or(0, |b| b.len()),
+                u = r["units"].as_str().unwrap_or("")
+            );
+            for b in sm["bends"].as_array().into_iter().flatten() {
+                println!("  bend {}: r {} angle {:.6}° neutral length {}", b["faces"][0], b["inner_radius"], b["angle_deg"].as_f64().unwrap_or(f64::NAN), b["neutral_length"]);
+            }
+            for f in r["files"].as_array().into_iter().flatten() {
+                println!("  wrote {}", f.as_str().unwrap_or(""));
+            }
+            Ok(())
+        }
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, .. } => {
             let opts = torse::pipeline::run::PipelineOptions {
                 degree,
                 tolerance,

@@ -3,4 +3,5 @@ pub mod import;
 pub mod inspect;
 pub mod run;
 pub mod segment_fit;
+pub mod sheet;
 pub mod cones;

@@ -1,0 +1,200 @@
+//! `torse fit --sheet-metal`: a STEP solid of constant thickness to its neutral
+//! surface (K-factor), the surface's exact development and a report.
+use crate::error::{Error, Result};
+use crate::io::step_in::{read_step, CadModel, StepReadOptions};
+use crate::io::step_out::StepFace;
+use crate::sheet::{analyse_solid, solids, NeutralPiece, NeutralSurface, SheetDevelopment, SheetOptions, SheetSolid};
+use std::path::{Path, PathBuf};
+
+/// Options of [`run_sheet_metal`].
+#[derive(Clone, Debug, Default)]
+pub struct SheetRunOptions {
+    /// K-factor and thickness tolerance
+    pub sheet: SheetOptions,
+    /// STEP reader options
+    pub step: StepReadOptions,
+}
+
+/// The rational quadratic arc of radius `r` about `c` in the plane `(u, v)` from
+/// angle `t0` to `t1`, in `n` segments of at most 90°: (knots, weights, poles).
+fn arc_nurbs(c: [f64; 3], u: [f64; 3], v: [f64; 3], r: f64, t0: f64, t1: f64) -> (Vec<f64>, Vec<f64>, Vec<[f64; 3]>) {
+    let n = ((t1 - t0) / std::f64::consts::FRAC_PI_2).ceil().max(1.0) as usize;
+    let d = (t1 - t0) / n as f64;
+    let at = |t: f64, s: f64| {
+        let (sn, cs) = t.sin_cos();
+        [0, 1, 2].map(|k| c[k] + s * r * (cs * u[k] + sn * v[k]))
+    };
+    let mut knots = vec![t0; 3];
+    let mut weights = vec![1.0];
+    let mut poles = vec![at(t0, 1.0)];
+    for i in 0..n {
+        let a = t0 + d * i as f64;
+        let w = (0.5 * d).cos();
+        poles.push(at(a + 0.5 * d, 1.0 / w));
+        weights.push(w);
+        poles.push(at(a + d, 1.0));
+        weights.push(1.0);
+        if i + 1 < n {
+            knots.extend([a + d, a + d]);
+        }
+    }
+    knots.extend([t1; 3]);
+    (knots, weights, poles)
+}
+
+/// The neutral faces as STEP faces (flats with their outer outline; bends as exact
+/// rational ruled patches over their angle and axial extent, holes in bends not
+/// trimmed).
+fn step_faces(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> Vec<StepFace> {
+    let mut faces = Vec::new();
+    for piece in &ns.pieces {
+        match piece {
+            NeutralPiece::Flat(fi, pl) => faces.push(StepFace::Planar {
+                outline: pl.outline.clone(),
+                name: format!("neutral flat {} (solid {})", model.faces[sheet.flats[*fi].face].id, sheet.solid),
+            }),
+            NeutralPiece::Bend(bi, cyl) => {
+                let (x0, x1) = cyl.loops[0].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+                let v = [
+                    cyl.axis[1] * cyl.u[2] - cyl.axis[2] * cyl.u[1],
+                    cyl.axis[2] * cyl.u[0] - cyl.axis[0] * cyl.u[2],
+                    cyl.axis[0] * cyl.u[1] - cyl.axis[1] * cyl.u[0],
+                ];
+                let c0 = [0, 1, 2].map(|k| cyl.origin[k] + x0 * cyl.axis[k]);
+                let c1 = [0, 1, 2].map(|k| cyl.origin[k] + x1 * cyl.axis[k]);
+                let (knots, weights, poles_a) = arc_nurbs(c0, cyl.u, v, cyl.radius, cyl.theta.0, cyl.theta.1);
+                let (_, _, poles_b) = arc_nurbs(c1, cyl.u, v, cyl.radius, cyl.theta.0, cyl.theta.1);
+                faces.push(StepFace::RationalRuled {
+                    degree: 2,
+                    knots,
+                    weights,
+                    poles_a,
+                    poles_b,
+                    name: format!("neutral bend {} (solid {})", model.faces[sheet.bends[*bi].inner_face].id, sheet.solid),
+                });
+            }
+        }
+    }
+    faces
+}
+
+/// Largest difference between the neutral surface's distance from the inner skin
+/// and `K·T`, measured at the inner skin faces' samples (model units).
+fn offset_error(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> f64 {
+    let kt = ns.k_factor * ns.thickness;
+    let mut worst = 0.0f64;
+    for piece in &ns.pieces {
+        match piece {
+            NeutralPiece::Flat(fi, pl) => {
+                let f = &sheet.flats[*fi];
+                let inner: Vec<usize> = if f.inner_skin == 0 { vec![f.face] } else { f.partners.clone() };
+                for p in inner.iter().flat_map(|&i| model.faces[i].samples.points.iter()) {
+                    let d = (0..3).map(|k| (p[k] - pl.origin[k]) * pl.normal[k]).sum::<f64>().abs();
+                    worst = worst.max((d - kt).abs());
+                }
+            }
+            NeutralPiece::Bend(bi, cyl) => {
+                let b = &sheet.bends[*bi];
+                for p in &model.faces[b.inner_face].samples.points {
+                    let d = [0, 1, 2].map(|k| p[k] - cyl.origin[k]);
+                    let ax = (0..3).map(|k| d[k] * cyl.axis[k]).sum::<f64>();
+                    let rad = (0..3).map(|k| (d[k] - ax * cyl.axis[k]).powi(2)).sum::<f64>().sqrt();
+                    worst = worst.max((cyl.radius - rad - kt).abs());
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// Reads a STEP file, takes every solid as a sheet-metal part of constant thickness,
+/// builds the neutral surfaces for the K-factor, develops them and writes
+/// `surface.step` (the neutral surface), `development.dxf` (bend lines on layer
+/// BEND), `development.svg` and `report.json` (with a `sheet_metal` object) into
+/// `outdir`. Returns the report.
+///
+/// # Errors
+/// [`Error::Input`] for a file that is not STEP or cannot be read;
+/// [`Error::Sheet`] naming the file when a solid is not a sheet of constant
+/// thickness (nothing is written then); development and output errors.
+pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> Result<serde_json::Value> {
+    let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    if ext != "step" && ext != "stp" {
+        return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
+    }
+    let model = read_step(input, &opts.step)?;
+    let sheet_err = |source| Error::Sheet { path: input.to_path_buf(), source };
+    let k = opts.sheet.k_factor;
+    let mut sheets = Vec::new();
+    let mut surfaces = Vec::new();
+    let mut notes = model.notes.clone();
+    for s in solids(&model) {
+        let sh = analyse_solid(&model, s, &opts.sheet).map_err(sheet_err)?;
+        let ns = NeutralSurface::build(&model, &sh, k).map_err(sheet_err)?;
+        notes.extend(sh.notes.iter().cloned());
+        notes.extend(ns.notes.iter().cloned());
+        sheets.push(sh);
+        surfaces.push(ns);
+    }
+    let pairs: Vec<(&SheetSolid, &NeutralSurface)> = sheets.iter().zip(&surfaces).collect();
+    let dev = SheetDevelopment::new(&model, &pairs, model.unit)?;
+    notes.extend(dev.notes.iter().cloned());
+    std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+    let faces: Vec<StepFace> = pairs.iter().flat_map(|(sh, ns)| step_faces(&model, sh, ns)).collect();
+    if pairs.iter().any(|(sh, _)| sh.bends.iter().any(|b| b.loops.len() > 1)) {
+        notes.push("surface.step: holes inside bends are not trimmed in the neutral bend faces".into());
+    }
+    let step = outdir.join("surface.step");
+    crate::io::step_out::write_step(&step, &faces, model.unit)?;
+    let dxf = outdir.join("development.dxf");
+    crate::io::dxf::write_dxf(&dxf, &dev.connected.pattern, &crate::io::dxf::DxfOptions::default())?;
+    let svg = outdir.join("development.svg");
+    crate::io::svg::write_svg(&svg, &dev.connected.pattern, &crate::io::svg::SvgOptions::default())?;
+    let rp = outdir.join("report.json");
+    let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone()];
+    let solids_json: Vec<serde_json::Value> = pairs
+        .iter()
+        .map(|(sh, ns)| {
+            serde_json::json!({
+                "solid": sh.solid,
+                "thickness": sh.thickness,
+                "thickness_range": [sh.thickness_range.0, sh.thickness_range.1],
+                "opposite_pairs": sh.pairs,
+                "flats": sh.flats.len(),
+                "bends": sh.bends.len(),
+                "neutral_offset_error": offset_error(&model, sh, ns),
+                "thickness_edge_faces": sh.roles.iter().filter(|r| r.1 == crate::sheet::FaceRole::ThicknessEdge).count(),
+                "hole_wall_faces": sh.roles.iter().filter(|r| r.1 == crate::sheet::FaceRole::HoleWall).count(),
+            })
+        })
+        .collect();
+    let thickness = sheets.iter().map(|s| s.thickness).fold(f64::NAN, f64::max);
+    let mut radii: Vec<f64> = dev.bends.iter().map(|b| b.inner_radius).collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
+    let report = serde_json::json!({
+        "status": "ok",
+        "input": input,
+        "units": model.unit.short_name(),
+        "bbox_diagonal": model.bbox().map(|(lo, hi)| ((hi[0]-lo[0]).powi(2) + (hi[1]-lo[1]).powi(2) + (hi[2]-lo[2]).powi(2)).sqrt()),
+        "area_flat": dev.connected.pattern.pieces.iter().map(|p| p.area()).sum::<f64>(),
+        "development": dev.connected.report(),
+        "sheet_metal": {
+            "detection": "requested (--sheet-metal)",
+            "k_factor": k,
+            "k_factor_source": if (k - crate::sheet::DEFAULT_K_FACTOR).abs() == 0.0 { "default" } else { "option" },
+            "thickness": thickness,
+            "solids": solids_json,
+            "inner_radii": radii,
+            "bends": dev.bends,
+            "flat_lengths": dev.flat_lengths,
+            "joins": dev.connected.joins,
+            "seams": dev.connected.seams.len(),
+        },
+        "files": files,
+        "notes": notes,
+    });
+    let bytes = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: rp.clone(), reason: e.to_string() })?;
+    crate::io::atomic::write_atomic(&rp, &bytes)?;
+    Ok(report)
+}

@@ -1,0 +1,178 @@
+//! The development of neutral surfaces, and what is measured on it.
+use super::{add, dot, norm, scale, sub, NeutralPiece, NeutralSurface, SheetSolid};
+use crate::develop::{connect, ConnectOptions, ConnectedPattern, DevelopOptions, Development, Join, PieceDevelopment, PlanarDevelopment, Region};
+use crate::error::Result;
+use crate::io::step_in::CadModel;
+use crate::mesh::LengthUnit;
+
+/// One bend as measured on the development.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BendResult {
+    /// solid occurrence index
+    pub solid: usize,
+    /// face ids of the inner and outer skin faces
+    pub faces: [String; 2],
+    /// inner radius `r` (model units)
+    pub inner_radius: f64,
+    /// bend angle `θ` (radians)
+    pub angle: f64,
+    /// bend angle in degrees
+    pub angle_deg: f64,
+    /// neutral radius `r + K·T`
+    pub neutral_radius: f64,
+    /// width of the developed bend strip: distance in the placed flat pattern between
+    /// the images of the two end rulings (tangent lines), at mid-width
+    pub neutral_length: f64,
+    /// the bend allowance `(r + K·T)·θ` from the model's radius and angle
+    pub bend_allowance: f64,
+    /// `|neutral_length − bend_allowance| / bend_allowance`
+    pub rel_error: f64,
+}
+
+/// Flat length of one solid whose bends are all parallel.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FlatLength {
+    /// solid occurrence index
+    pub solid: usize,
+    /// extent of the solid's developed pieces across the bend lines (measured on the pattern)
+    pub flat_length: f64,
+    /// lengths of the flats across the bend axis between their edges and tangent
+    /// lines (measured on the 3D neutral flats)
+    pub straight_lengths: Vec<f64>,
+    /// sum of the straight lengths plus the bend allowances
+    pub flat_length_formula: f64,
+    /// `|flat_length − flat_length_formula| / flat_length_formula`
+    pub rel_error: f64,
+}
+
+/// The development of the neutral surfaces of one or more sheet-metal solids.
+#[derive(Clone, Debug)]
+pub struct SheetDevelopment {
+    /// the laid out pattern (pieces with their placements, joins, seams)
+    pub connected: ConnectedPattern,
+    /// per bend, in the order of the solids and their bends
+    pub bends: Vec<BendResult>,
+    /// per solid with bends about parallel axes
+    pub flat_lengths: Vec<FlatLength>,
+    /// what the layout noticed
+    pub notes: Vec<String>,
+}
+
+impl SheetDevelopment {
+    /// Develops the neutral surfaces `surfaces` (each with the solid it was built
+    /// from) into one flat pattern; pieces are joined along their tangent lines, which
+    /// become the pattern's bend lines.
+    ///
+    /// # Errors
+    /// Errors of the development and layout ([`crate::develop`]).
+    pub fn new(model: &CadModel, surfaces: &[(&SheetSolid, &NeutralSurface)], unit: LengthUnit) -> Result<Self> {
+        let mut pieces: Vec<PieceDevelopment> = Vec::new();
+        let mut joins: Vec<Join> = Vec::new();
+        let mut index: Vec<Vec<usize>> = Vec::new();
+        let mut notes = Vec::new();
+        for (sheet, ns) in surfaces {
+            let tau = ns.layout_translations();
+            let base = pieces.len();
+            let mut idx = Vec::new();
+            for (k, piece) in ns.pieces.iter().enumerate() {
+                idx.push(pieces.len());
+                match piece {
+                    NeutralPiece::Flat(fi, pl) => {
+                        let pl = pl.translated(&tau[k]);
+                        let label = format!("solid {} flat {}", sheet.solid, model.faces[sheet.flats[*fi].face].id);
+                        pieces.push(PlanarDevelopment::new(pl.outline, pl.holes, 1e-9)?.with_normal(pl.normal).with_label(label).into());
+                    }
+                    NeutralPiece::Bend(bi, cyl) => {
+                        let cyl = cyl.translated(&tau[k]);
+                        let label = format!("solid {} bend {}", sheet.solid, model.faces[sheet.bends[*bi].inner_face].id);
+                        let region = Region::polygon(cyl.loops[0].clone(), cyl.loops[1..].to_vec())?;
+                        let opts = DevelopOptions { label, ..DevelopOptions::default() };
+                        pieces.push(Development::new(cyl, region, opts)?.into());
+                    }
+                }
+            }
+            for j in &ns.joins {
+                let Some(seg) = ns.join_segment(j, j.a) else { continue };
+                let (p, q) = (add(&seg[0], &tau[j.a]), add(&seg[1], &tau[j.a]));
+                if let Some(sb) = ns.join_segment(j, j.b) {
+                    let mis = norm(&sub(&add(&sb[0], &tau[j.b]), &p)).max(norm(&sub(&add(&sb[1], &tau[j.b]), &q)));
+                    if mis > 1e-9 * norm(&sub(&q, &p)) {
+                        notes.push(format!("solid {}: a join closing a cycle misses by {mis:.3e}; left open", sheet.solid));
+                        continue;
+                    }
+                }
+                joins.push(Join { a: base + j.a, b: base + j.b, p, q });
+            }
+            index.push(idx);
+        }
+        let opts = ConnectOptions { unit, match_tol: 1e-9, ..ConnectOptions::default() };
+        let connected = connect(pieces, &joins, &opts)?;
+        let mut bends = Vec::new();
+        let mut flat_lengths = Vec::new();
+        for ((sheet, ns), idx) in surfaces.iter().zip(&index) {
+            let mut dirs: Vec<[f64; 2]> = Vec::new();
+            let mut allowance_sum = 0.0;
+            for (k, piece) in ns.pieces.iter().enumerate() {
+                let NeutralPiece::Bend(bi, cyl) = piece else { continue };
+                let PieceDevelopment::Ruled(dev) = &connected.pieces[idx[k]] else { continue };
+                let b = &sheet.bends[*bi];
+                let (t0, t1) = cyl.theta;
+                let Some((x0, x1)) = cyl.ruling_extent(t0) else { continue };
+                let xm = 0.5 * (x0 + x1);
+                let (p0, p1) = (dev.uv_of(t0, xm), dev.uv_of(t1, xm));
+                let measured = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+                let (a0, a1) = (dev.uv_of(t0, x0), dev.uv_of(t0, x1));
+                let l = ((a1[0] - a0[0]).powi(2) + (a1[1] - a0[1]).powi(2)).sqrt().max(1e-300);
+                dirs.push([(a1[0] - a0[0]) / l, (a1[1] - a0[1]) / l]);
+                let formula = (b.inner_radius + ns.k_factor * ns.thickness) * b.angle();
+                allowance_sum += formula;
+                bends.push(BendResult {
+                    solid: sheet.solid,
+                    faces: [model.faces[b.inner_face].id.clone(), model.faces[b.outer_face].id.clone()],
+                    inner_radius: b.inner_radius,
+                    angle: b.angle(),
+                    angle_deg: b.angle().to_degrees(),
+                    neutral_radius: cyl.radius,
+                    neutral_length: measured,
+                    bend_allowance: formula,
+                    rel_error: (measured - formula).abs() / formula.abs().max(1e-300),
+                });
+            }
+            let Some(d) = dirs.first().copied() else { continue };
+            if dirs.iter().any(|e| (d[0] * e[1] - d[1] * e[0]).abs() > 1e-9) {
+                notes.push(format!("solid {}: bends are not parallel; no flat length", sheet.solid));
+                continue;
+            }
+            // across the bend lines in the pattern
+            let m = [-d[1], d[0]];
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &pi in idx {
+                for p in connected.pieces[pi].flat_piece().outline {
+                    let s = m[0] * p[0] + m[1] * p[1];
+                    lo = lo.min(s);
+                    hi = hi.max(s);
+                }
+            }
+            // the flats across the bend axis, in 3D
+            let axis = sheet.bends[0].axis;
+            let mut straight = Vec::new();
+            for piece in &ns.pieces {
+                let NeutralPiece::Flat(_, pl) = piece else { continue };
+                let s = super::cross(&pl.normal, &axis);
+                let s = scale(&s, 1.0 / norm(&s).max(1e-300));
+                let (a, b) = pl.outline.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(dot(p, &s)), b.max(dot(p, &s))));
+                straight.push(b - a);
+            }
+            let formula = straight.iter().sum::<f64>() + allowance_sum;
+            let measured = hi - lo;
+            flat_lengths.push(FlatLength {
+                solid: sheet.solid,
+                flat_length: measured,
+                straight_lengths: straight,
+                flat_length_formula: formula,
+                rel_error: (measured - formula).abs() / formula.max(1e-300),
+            });
+        }
+        Ok(Self { connected, bends, flat_lengths, notes })
+    }
+}
