@@ -67,13 +67,12 @@ pub enum Error {
         reason: String,
     },
     /// A solid is not a sheet-metal part of constant thickness ([`crate::sheet`]).
-    #[error("{path}: {source}")]
+    #[error("{path}: {problem}")]
     Sheet {
         /// the file
         path: PathBuf,
         /// what is wrong
-        #[source]
-        source: crate::sheet::SheetError,
+        problem: crate::sheet::SheetError,
     },
     /// An output file could not be written.
     #[error("{path}: {reason}")]

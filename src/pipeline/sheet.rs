@@ -123,7 +123,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
     }
     let model = read_step(input, &opts.step)?;
-    let sheet_err = |source| Error::Sheet { path: input.to_path_buf(), source };
+    let sheet_err = |problem| Error::Sheet { path: input.to_path_buf(), problem };
     let k = opts.sheet.k_factor;
     let mut sheets = Vec::new();
     let mut surfaces = Vec::new();
