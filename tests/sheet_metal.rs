@@ -1,0 +1,305 @@
+//! `torse fit --sheet-metal` end to end: the kcl hat bracket and OpenCASCADE-built
+//! L-brackets develop with bend allowances `(r + K·T)·θ`, measured on the written
+//! DXF; solids that are not sheets of constant thickness are refused.
+mod common;
+use serde_json::Value;
+use std::f64::consts::FRAC_PI_2;
+use std::path::Path;
+
+const INCH: f64 = 0.0254;
+
+fn fixture(rel: &str) -> String {
+    common::manifest().join("fixtures").join(rel).to_string_lossy().into_owned()
+}
+
+/// Runs `torse fit IN -o OUT --sheet-metal [--k-factor K]`; returns the report and the DXF.
+fn sheet_fit(rel: &str, k: Option<f64>, out: &Path) -> (Value, Dxf) {
+    let inp = fixture(rel);
+    let ks = k.map(|k| k.to_string());
+    let mut args = vec!["fit", inp.as_str(), "-o", out.to_str().unwrap(), "--sheet-metal"];
+    if let Some(ks) = &ks {
+        args.extend(["--k-factor", ks.as_str()]);
+    }
+    let (code, stdout, stderr) = common::torse(&args);
+    assert_eq!(code, 0, "{rel}: {stderr}");
+    assert!(stdout.contains("--sheet-metal: thickness"), "{stdout}");
+    let r: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "ok");
+    (r, read_dxf(&out.join("development.dxf")))
+}
+
+/// Polylines on OUTLINE and lines on BEND of a DXF file, read from its group codes.
+#[derive(Debug, Default)]
+struct Dxf {
+    polylines: Vec<Vec<[f64; 2]>>,
+    bends: Vec<[[f64; 2]; 2]>,
+}
+
+fn read_dxf(path: &Path) -> Dxf {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().map(|l| l.trim()).collect();
+    let mut out = Dxf::default();
+    let mut in_entities = false;
+    let (mut kind, mut layer) = (String::new(), String::new());
+    let mut pts: Vec<f64> = Vec::new();
+    let flush = |kind: &str, layer: &str, pts: &mut Vec<f64>, out: &mut Dxf| {
+        match (kind, layer) {
+            ("LWPOLYLINE", "OUTLINE") => out.polylines.push(pts.chunks(2).map(|c| [c[0], c[1]]).collect()),
+            ("LINE", "BEND") => out.bends.push([[pts[0], pts[1]], [pts[2], pts[3]]]),
+            _ => {}
+        }
+        pts.clear();
+    };
+    for pair in lines.chunks(2) {
+        let [code, value] = pair else { break };
+        match *code {
+            "0" => {
+                if in_entities {
+                    flush(&kind, &layer, &mut pts, &mut out);
+                }
+                kind = value.to_string();
+                layer.clear();
+            }
+            "2" if kind == "SECTION" => in_entities = *value == "ENTITIES",
+            "8" => layer = value.to_string(),
+            "10" | "20" | "11" | "21" if in_entities => pts.push(value.parse().unwrap()),
+            _ => {}
+        }
+    }
+    out
+}
+
+fn area(p: &[[f64; 2]]) -> f64 {
+    (0..p.len()).map(|i| p[i][0] * p[(i + 1) % p.len()][1] - p[(i + 1) % p.len()][0] * p[i][1]).sum::<f64>() * 0.5
+}
+
+/// Bend lines parallel to one direction: the unit normal across them and their
+/// sorted offsets along it.
+fn across(bends: &[[[f64; 2]; 2]]) -> ([f64; 2], Vec<f64>) {
+    let [a, b] = bends[0];
+    let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let d = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+    let m = [-d[1], d[0]];
+    let mut off = Vec::new();
+    for s in bends {
+        let e = [s[1][0] - s[0][0], s[1][1] - s[0][1]];
+        let le = (e[0].powi(2) + e[1].powi(2)).sqrt();
+        assert!((d[0] * e[1] - d[1] * e[0]).abs() < 1e-12 * le, "bend lines not parallel: {bends:?}");
+        let o0 = m[0] * s[0][0] + m[1] * s[0][1];
+        let o1 = m[0] * s[1][0] + m[1] * s[1][1];
+        assert!((o0 - o1).abs() < 1e-12 * le);
+        off.push(o0);
+    }
+    off.sort_by(f64::total_cmp);
+    (m, off)
+}
+
+/// The outline that holds the bend lines, and its extent along `m`.
+fn extent_of_bent_piece(dxf: &Dxf, m: [f64; 2]) -> (usize, f64, f64) {
+    let mid = [0.5 * (dxf.bends[0][0][0] + dxf.bends[0][1][0]), 0.5 * (dxf.bends[0][0][1] + dxf.bends[0][1][1])];
+    let k = dxf
+        .polylines
+        .iter()
+        .position(|p| {
+            let (lo, hi) = p.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), q| {
+                ([lo[0].min(q[0]), lo[1].min(q[1])], [hi[0].max(q[0]), hi[1].max(q[1])])
+            });
+            area(p) > 0.0 && (lo[0]..=hi[0]).contains(&mid[0]) && (lo[1]..=hi[1]).contains(&mid[1])
+        })
+        .expect("an outline around the bend lines");
+    let s: Vec<f64> = dxf.polylines[k].iter().map(|p| m[0] * p[0] + m[1] * p[1]).collect();
+    (k, s.iter().copied().fold(f64::INFINITY, f64::min), s.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
+    // sheet-metal-bracket.main.kcl: thickness 0.090 in, bend radius 0.08 in, outside
+    // radius 0.17 in, flange 0.5, hat height 3, hat width 5 (outer dimensions); the
+    // file is in metres
+    let (t, r) = (0.090 * INCH, 0.08 * INCH);
+    let ro = r + t;
+    let straight = [0.5 * INCH - r, 3.0 * INCH - r - ro, 5.0 * INCH - 2.0 * ro, 3.0 * INCH - r - ro, 0.5 * INCH - r];
+    for k in [None, Some(0.33)] {
+        let kf = k.unwrap_or(0.5);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, dxf) = sheet_fit("step/sheet-metal-bracket.step", k, &out);
+        let sm = &rep["sheet_metal"];
+        assert_eq!(rep["units"], "m");
+        assert_eq!(sm["k_factor"].as_f64(), Some(kf));
+        assert_eq!(sm["k_factor_source"], if k.is_none() { "default" } else { "option" });
+        assert!(rel(sm["thickness"].as_f64().unwrap(), t) < 1e-9, "{}", sm["thickness"]);
+        let solids = sm["solids"].as_array().unwrap();
+        assert_eq!(solids.len(), 3);
+        assert_eq!(solids.iter().map(|s| s["bends"].as_u64().unwrap()).collect::<Vec<_>>(), vec![4, 0, 0]);
+        assert_eq!(solids.iter().map(|s| s["hole_wall_faces"].as_u64().unwrap()).collect::<Vec<_>>(), vec![0, 2, 2]);
+        for s in solids {
+            assert!(rel(s["thickness"].as_f64().unwrap(), t) < 1e-9);
+            assert!(s["neutral_offset_error"].as_f64().unwrap() < 1e-9 * t, "{s}");
+        }
+        let radii = sm["inner_radii"].as_array().unwrap();
+        assert_eq!(radii.len(), 1);
+        assert!(rel(radii[0].as_f64().unwrap(), r) < 1e-9);
+        let allowance = (r + kf * t) * FRAC_PI_2;
+        let bends = sm["bends"].as_array().unwrap();
+        assert_eq!(bends.len(), 4);
+        for b in bends {
+            assert!(rel(b["angle"].as_f64().unwrap(), FRAC_PI_2) < 1e-9, "{b}");
+            assert!(rel(b["neutral_length"].as_f64().unwrap(), allowance) < 1e-6, "{b}");
+        }
+        // measured on the DXF: eight parallel bend lines; between each pair the bend
+        // strip, between pairs and to the outline's ends the flats
+        assert_eq!(dxf.bends.len(), 8, "{:?}", dxf.bends);
+        let (m, off) = across(&dxf.bends);
+        let (_, lo, hi) = extent_of_bent_piece(&dxf, m);
+        for i in 0..4 {
+            let w = off[2 * i + 1] - off[2 * i];
+            assert!(rel(w, allowance) < 1e-6, "K {kf}: bend {i}: {w} vs {allowance}");
+        }
+        let mut cuts = vec![lo];
+        cuts.extend(&off);
+        cuts.push(hi);
+        for (i, s) in straight.iter().enumerate() {
+            let w = cuts[2 * i + 1] - cuts[2 * i];
+            assert!(rel(w, *s) < 1e-6, "K {kf}: flat {i}: {w} vs {s}");
+        }
+        let flat = hi - lo;
+        let expect = straight.iter().sum::<f64>() + 4.0 * allowance;
+        assert!(rel(flat, expect) < 1e-6, "K {kf}: flat length {flat} vs {expect}");
+        let fl = &sm["flat_lengths"][0];
+        assert!(rel(fl["flat_length"].as_f64().unwrap(), expect) < 1e-6, "{fl}");
+        assert!(rel(fl["flat_length_formula"].as_f64().unwrap(), expect) < 1e-9, "{fl}");
+        // hat, two flange plates, four bolt holes
+        assert_eq!(dxf.polylines.len(), 7);
+        assert_eq!(dxf.polylines.iter().filter(|p| area(p) < 0.0).count(), 4);
+        let dev = &rep["development"];
+        assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
+        assert!(dev["area_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
+        // the neutral surface and the pattern read back in OpenCASCADE and ezdxf
+        let occ = common::occ_check(&out.join("surface.step"));
+        assert_eq!(occ["ok"], true, "{occ}");
+        assert!(common::fails(&occ).is_empty(), "{occ}");
+        let ez = common::dxf_check(&out.join("development.dxf"));
+        assert_eq!(ez["ok"], true, "{ez}");
+        assert_eq!(ez["bend_lines"], 8);
+    }
+}
+
+/// The L-bracket of `fixtures/step/make_sheet_fixtures.py`.
+const T: f64 = 1.5;
+const R: f64 = 2.0;
+const L1: f64 = 20.0;
+const L2: f64 = 30.0;
+const W: f64 = 25.0;
+
+#[test]
+fn occ_l_bracket_develops_to_legs_plus_bend_allowance() {
+    for k in [0.5, 0.4] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, dxf) = sheet_fit("step/occ_l_bracket.step", Some(k), &out);
+        let sm = &rep["sheet_metal"];
+        assert_eq!(rep["units"], "mm");
+        assert!(rel(sm["thickness"].as_f64().unwrap(), T) < 1e-12);
+        let allowance = (R + k * T) * FRAC_PI_2;
+        assert_eq!(dxf.bends.len(), 2);
+        let (m, off) = across(&dxf.bends);
+        assert!(rel(off[1] - off[0], allowance) < 1e-6, "K {k}: {} vs {allowance}", off[1] - off[0]);
+        let (piece, lo, hi) = extent_of_bent_piece(&dxf, m);
+        assert!(rel(hi - lo, L1 + L2 + allowance) < 1e-6, "K {k}: {}", hi - lo);
+        let a = area(&dxf.polylines[piece]);
+        assert!(rel(a, W * (L1 + L2 + allowance)) < 1e-9, "{a}");
+        // the hole of diameter 6 in the first leg, carried to the pattern (a polygon
+        // of the sampled edge, so a little smaller than the circle)
+        let holes: Vec<f64> = dxf.polylines.iter().map(|p| area(p)).filter(|a| *a < 0.0).collect();
+        assert_eq!(holes.len(), 1);
+        assert!(rel(-holes[0], 9.0 * std::f64::consts::PI) < 2e-3, "{holes:?}");
+        let b = &sm["bends"][0];
+        assert!(rel(b["inner_radius"].as_f64().unwrap(), R) < 1e-12 && rel(b["angle"].as_f64().unwrap(), FRAC_PI_2) < 1e-12);
+        assert!(rel(b["neutral_length"].as_f64().unwrap(), allowance) < 1e-6);
+        let occ = common::occ_check(&out.join("surface.step"));
+        assert_eq!(occ["ok"], true, "{occ}");
+    }
+}
+
+#[test]
+fn a_hole_through_the_bend_is_carried_radially() {
+    // drilled radially through the bend's middle, diameter 1.5: on the inner skin
+    // (radius R) its trim is r²·sin²φ + x² = 0.75²; carried radially to the neutral
+    // radius R + K·T it spans 1.5 along the bend axis and 2(R + K·T)·asin(0.75/R) across
+    let k = 0.4;
+    let dir = tempfile::tempdir().unwrap();
+    let (_, dxf) = sheet_fit("step/occ_l_bracket_bend_hole.step", Some(k), &dir.path().join("out"));
+    let (m, off) = across(&dxf.bends);
+    assert!(rel(off[1] - off[0], (R + k * T) * FRAC_PI_2) < 1e-6);
+    let d = [m[1], -m[0]];
+    let holes: Vec<&Vec<[f64; 2]>> = dxf.polylines.iter().filter(|p| area(p) < 0.0).collect();
+    assert_eq!(holes.len(), 2, "a hole in the leg and one in the bend");
+    let ext = |p: &[[f64; 2]], v: [f64; 2]| {
+        let s: Vec<f64> = p.iter().map(|q| v[0] * q[0] + v[1] * q[1]).collect();
+        (s.iter().copied().fold(f64::INFINITY, f64::min), s.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    };
+    let bend_hole = holes.iter().find(|h| {
+        let (a, b) = ext(h, m);
+        a > off[0] - 1e-9 && b < off[1] + 1e-9
+    });
+    let h = bend_hole.expect("a hole between the bend lines");
+    let (a, b) = ext(h, m);
+    let across_expected = 2.0 * (R + k * T) * (0.75 / R).asin();
+    assert!(rel(b - a, across_expected) < 2e-3, "{} vs {across_expected}", b - a);
+    let (a, b) = ext(h, d);
+    assert!(rel(b - a, 1.5) < 2e-3, "{}", b - a);
+}
+
+fn refused(rel: &str, extra: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let inp = fixture(rel);
+    let mut args = vec!["fit", inp.as_str(), "-o", out.to_str().unwrap(), "--sheet-metal"];
+    args.extend_from_slice(extra);
+    let (code, _, stderr) = common::torse(&args);
+    assert_eq!(code, 1, "{rel}: {stderr}");
+    assert!(!out.join("development.dxf").exists() && !out.join("surface.step").exists());
+    assert!(stderr.contains(rel.rsplit('/').next().unwrap()), "the message names the file: {stderr}");
+    stderr
+}
+
+#[test]
+fn solids_that_are_not_sheets_are_refused() {
+    let e = refused("step/occ_tapered_plate.step", &[]);
+    assert!(e.contains("the thickness is not constant"), "{e}");
+    // the plate is 1 thick at one end and 2 at the other
+    assert!(e.contains("to 2.000000e0 apart"), "{e}");
+    let e = refused("step/occ_block.step", &[]);
+    assert!(e.contains("not a sheet: thickness 1.000000e1"), "{e}");
+    let e = refused("step/occ_l_bracket.step", &["--k-factor", "1.5"]);
+    assert!(e.contains("K-factor 1.5 is outside [0, 1]"), "{e}");
+    let e = refused("models/trimesh/tube.obj", &[]);
+    assert!(e.contains("reads STEP B-rep solids"), "{e}");
+    // a torus elbow has no plane/cylinder skins
+    let e = refused("step/pipe-with-bend.step", &[]);
+    assert!(e.contains("torus surface"), "{e}");
+}
+
+#[test]
+fn analysis_of_the_kcl_hat_pairs_alternating_bends() {
+    use torse::io::step_in::{read_step, StepReadOptions};
+    use torse::sheet::{analyse_solid, FaceRole, SheetOptions};
+    let m = read_step(Path::new(&fixture("step/sheet-metal-bracket.step")), &StepReadOptions::default()).unwrap();
+    let s = analyse_solid(&m, 0, &SheetOptions::default()).unwrap();
+    assert_eq!((s.flats.len(), s.bends.len()), (5, 4));
+    let skins = |k: u8| s.roles.iter().filter(|r| r.1 == FaceRole::Skin(k)).count();
+    assert_eq!((skins(0), skins(1)), (9, 9));
+    assert_eq!(s.roles.iter().filter(|r| r.1 == FaceRole::ThicknessEdge).count(), 4);
+    // a hat: two bends have their inner side on each skin; the walls lie between
+    // bends of opposite sense, the top and the flanges do not
+    assert_eq!(s.bends.iter().filter(|b| b.inner_skin == 0).count(), 2);
+    assert_eq!(s.flats.iter().filter(|f| f.conflicting_bends).count(), 2);
+    for b in &s.bends {
+        assert!((b.outer_radius - b.inner_radius - s.thickness).abs() < 1e-12 * s.thickness);
+    }
+}
