@@ -198,3 +198,31 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     crate::io::atomic::write_atomic(&rp, &bytes)?;
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::arc_nurbs;
+
+    #[test]
+    fn rational_arcs_lie_on_their_circle() {
+        let (c, u, v, r) = ([1.0, 2.0, 3.0], [0.0, 0.6, 0.8], [1.0, 0.0, 0.0], 0.7);
+        for (t0, t1) in [(-0.4, 0.4), (0.0, std::f64::consts::FRAC_PI_2), (0.1, 2.9)] {
+            let (knots, w, p) = arc_nurbs(c, u, v, r, t0, t1);
+            assert_eq!(knots.len(), p.len() + 3);
+            assert_eq!((knots[0], knots[knots.len() - 1]), (t0, t1));
+            // each quadratic segment at its parameter midpoint, and its end points
+            for s in 0..(p.len() - 1) / 2 {
+                let (a, b, e) = (p[2 * s], p[2 * s + 1], p[2 * s + 2]);
+                let (wa, wb, we) = (w[2 * s], w[2 * s + 1], w[2 * s + 2]);
+                let den = 0.25 * wa + 0.5 * wb + 0.25 * we;
+                let m: Vec<f64> = (0..3).map(|k| (0.25 * wa * a[k] + 0.5 * wb * b[k] + 0.25 * we * e[k]) / den - c[k]).collect();
+                let rad = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+                assert!((rad - r).abs() < 1e-14, "{rad}");
+                for q in [a, e] {
+                    let d: f64 = (0..3).map(|k| (q[k] - c[k]).powi(2)).sum::<f64>().sqrt();
+                    assert!((d - r).abs() < 1e-14);
+                }
+            }
+        }
+    }
+}

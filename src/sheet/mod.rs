@@ -982,7 +982,7 @@ impl NeutralSurface {
     }
 
     /// Translations of the pieces so that neighbours share their tangent lines
-    /// (breadth first from the largest flat; zero for `K = 0.5` or bends of one sense).
+    /// (breadth first from the first piece; zero for `K = 0.5` or bends of one sense).
     pub(crate) fn layout_translations(&self) -> Vec<[f64; 3]> {
         let n = self.pieces.len();
         let mut tau: Vec<Option<[f64; 3]>> = vec![None; n];
