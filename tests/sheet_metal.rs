@@ -280,7 +280,7 @@ fn solids_that_are_not_sheets_are_refused() {
     assert!(e.contains("K-factor 1.5 is outside [0, 1]"), "{e}");
     let e = refused("models/trimesh/tube.obj", &[]);
     assert!(e.contains("reads STEP B-rep solids"), "{e}");
-    // a torus elbow has no plane/cylinder skins
+    // a torus elbow: faces of a type sheet-metal analysis does not read
     let e = refused("step/pipe-with-bend.step", &[]);
     assert!(e.contains("torus surface"), "{e}");
 }
@@ -301,5 +301,38 @@ fn analysis_of_the_kcl_hat_pairs_alternating_bends() {
     assert_eq!(s.flats.iter().filter(|f| f.conflicting_bends).count(), 2);
     for b in &s.bends {
         assert!((b.outer_radius - b.inner_radius - s.thickness).abs() < 1e-12 * s.thickness);
+    }
+}
+
+#[test]
+fn conical_bend_develops_to_an_annular_sector_and_its_flange() {
+    // make_sheet_fixtures.py: semi-angle 20°, inner skin radius 10 at z = 0, slant
+    // length 20, T 1, 90° about z, flange 15. The neutral cone lies K·T off the inner
+    // skin along the normal: it develops to an annular sector of angle (π/2)·sin α
+    // between the slant distances s₀ = (10 + K·T·cos α)/sin α and s₀ + 20 from the
+    // apex, and the flange to a 20 × 15 rectangle joined along the end ruling
+    let (a, rho, ls, t, fl) = (20f64.to_radians(), 10.0, 20.0, 1.0, 15.0);
+    for k in [0.5, 0.4] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, dxf) = sheet_fit("step/occ_conical_bend.step", Some(k), &out);
+        let sm = &rep["sheet_metal"];
+        assert!(rel(sm["thickness"].as_f64().unwrap(), t) < 1e-9);
+        let b = &sm["bends"][0];
+        assert!(rel(b["semi_angle"].as_f64().unwrap(), a) < 1e-9, "{b}");
+        let mid_arc = (rho + k * t * a.cos() + 0.5 * ls * a.sin()) * FRAC_PI_2;
+        assert!(rel(b["neutral_length"].as_f64().unwrap(), mid_arc) < 1e-6, "{b}");
+        let s0 = (rho + k * t * a.cos()) / a.sin();
+        let area = 0.5 * FRAC_PI_2 * a.sin() * ((s0 + ls).powi(2) - s0 * s0) + ls * fl;
+        let dev = &rep["development"];
+        assert!(rel(dev["area_flat"].as_f64().unwrap(), area) < 1e-9, "{dev} vs {area}");
+        assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
+        // one piece; the tangent line is the one bend line, of the slant length
+        assert_eq!(dxf.polylines.len(), 1);
+        assert!(rel(self::area(&dxf.polylines[0]), area) < 1e-4);
+        assert_eq!(dxf.bends.len(), 1);
+        let [p, q] = dxf.bends[0];
+        assert!(rel(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt(), ls) < 1e-9);
+        assert!(sm["solids"][0]["neutral_offset_error"].as_f64().unwrap() < 1e-9, "{sm}");
     }
 }

@@ -60,10 +60,11 @@ fn step_faces(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> Vec<
                     cyl.axis[2] * cyl.u[0] - cyl.axis[0] * cyl.u[2],
                     cyl.axis[0] * cyl.u[1] - cyl.axis[1] * cyl.u[0],
                 ];
-                let c0 = [0, 1, 2].map(|k| cyl.origin[k] + x0 * cyl.axis[k]);
-                let c1 = [0, 1, 2].map(|k| cyl.origin[k] + x1 * cyl.axis[k]);
-                let (knots, weights, poles_a) = arc_nurbs(c0, cyl.u, v, cyl.radius, cyl.theta.0, cyl.theta.1);
-                let (_, _, poles_b) = arc_nurbs(c1, cyl.u, v, cyl.radius, cyl.theta.0, cyl.theta.1);
+                let (sa, ca) = cyl.semi_angle.sin_cos();
+                let c0 = [0, 1, 2].map(|k| cyl.origin[k] + x0 * ca * cyl.axis[k]);
+                let c1 = [0, 1, 2].map(|k| cyl.origin[k] + x1 * ca * cyl.axis[k]);
+                let (knots, weights, poles_a) = arc_nurbs(c0, cyl.u, v, cyl.radius + x0 * sa, cyl.theta.0, cyl.theta.1);
+                let (_, _, poles_b) = arc_nurbs(c1, cyl.u, v, cyl.radius + x1 * sa, cyl.theta.0, cyl.theta.1);
                 faces.push(StepFace::RationalRuled {
                     degree: 2,
                     knots,
@@ -99,7 +100,9 @@ fn offset_error(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> f6
                     let d = [0, 1, 2].map(|k| p[k] - cyl.origin[k]);
                     let ax = (0..3).map(|k| d[k] * cyl.axis[k]).sum::<f64>();
                     let rad = (0..3).map(|k| (d[k] - ax * cyl.axis[k]).powi(2)).sum::<f64>().sqrt();
-                    worst = worst.max((cyl.radius - rad - kt).abs());
+                    // distance to the neutral cylinder or cone along its normal
+                    let want = cyl.radius + ax * cyl.semi_angle.tan();
+                    worst = worst.max(((want - rad) * cyl.semi_angle.cos() - kt).abs());
                 }
             }
         }

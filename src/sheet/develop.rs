@@ -18,12 +18,16 @@ pub struct BendResult {
     pub angle: f64,
     /// bend angle in degrees
     pub angle_deg: f64,
-    /// neutral radius `r + K·T`
+    /// neutral radius `r + K·T` (of a cone: at mid-width)
     pub neutral_radius: f64,
+    /// semi-angle of a conical bend (0 for a cylinder)
+    pub semi_angle: f64,
     /// width of the developed bend strip: distance in the placed flat pattern between
-    /// the images of the two end rulings (tangent lines), at mid-width
+    /// the images of the two end rulings (tangent lines), at mid-width; for a cone
+    /// the length of the developed arc at mid-width (by 4096 chords)
     pub neutral_length: f64,
-    /// the bend allowance `(r + K·T)·θ` from the model's radius and angle
+    /// the bend allowance `(r + K·T)·θ` from the model's radius and angle (of a cone,
+    /// with the radius at mid-width)
     pub bend_allowance: f64,
     /// `|neutral_length − bend_allowance| / bend_allowance`
     pub rel_error: f64,
@@ -120,11 +124,25 @@ impl SheetDevelopment {
                 let Some((x0, x1)) = cyl.ruling_extent(t0) else { continue };
                 let xm = 0.5 * (x0 + x1);
                 let (p0, p1) = (dev.uv_of(t0, xm), dev.uv_of(t1, xm));
-                let measured = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+                let (sa, _) = cyl.semi_angle.sin_cos();
+                let measured = if cyl.semi_angle == 0.0 {
+                    // the developed strip between parallel tangent lines
+                    ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt()
+                } else {
+                    // a cone's rulings converge: the length of the developed mid-width arc
+                    let n = 4096;
+                    (0..n)
+                        .map(|i| {
+                            let a = dev.uv_of(t0 + (t1 - t0) * i as f64 / n as f64, xm);
+                            let b = dev.uv_of(t0 + (t1 - t0) * (i + 1) as f64 / n as f64, xm);
+                            ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+                        })
+                        .sum()
+                };
                 let (a0, a1) = (dev.uv_of(t0, x0), dev.uv_of(t0, x1));
                 let l = ((a1[0] - a0[0]).powi(2) + (a1[1] - a0[1]).powi(2)).sqrt().max(1e-300);
                 dirs.push([(a1[0] - a0[0]) / l, (a1[1] - a0[1]) / l]);
-                let formula = (b.inner_radius + ns.k_factor * ns.thickness) * b.angle();
+                let formula = (cyl.radius + xm * sa) * b.angle();
                 allowance_sum += formula;
                 bends.push(BendResult {
                     solid: sheet.solid,
@@ -132,13 +150,18 @@ impl SheetDevelopment {
                     inner_radius: b.inner_radius,
                     angle: b.angle(),
                     angle_deg: b.angle().to_degrees(),
-                    neutral_radius: cyl.radius,
+                    neutral_radius: cyl.radius + xm * sa,
+                    semi_angle: cyl.semi_angle,
                     neutral_length: measured,
                     bend_allowance: formula,
                     rel_error: (measured - formula).abs() / formula.abs().max(1e-300),
                 });
             }
             let Some(d) = dirs.first().copied() else { continue };
+            if sheet.bends.iter().any(|b| b.semi_angle != 0.0) {
+                notes.push(format!("solid {}: conical bends; no flat length", sheet.solid));
+                continue;
+            }
             if dirs.iter().any(|e| (d[0] * e[1] - d[1] * e[0]).abs() > 1e-9) {
                 notes.push(format!("solid {}: bends are not parallel; no flat length", sheet.solid));
                 continue;

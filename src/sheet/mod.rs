@@ -17,10 +17,12 @@
 //! [`analyse_solid`] finds the skins and `T`, and refuses a solid that is not a
 //! sheet ([`SheetError`]). [`NeutralSurface::build`] makes the neutral surface: each
 //! flat the inner skin's plane moved by `K·T` into the sheet, each bend the inner
-//! cylinder's axis with radius `r + K·T` over the same angle, trims and holes carried
-//! across (flats: translated along the normal; bends: mapped radially, which keeps
-//! the angle and the axial position). [`NeutralSurface::develop`] unfolds it with
-//! [`crate::develop`].
+//! cylinder's axis with radius `r + K·T` over the same angle (a conical bend: the
+//! inner cone moved by `K·T` along its normal, same axis and semi-angle), trims and
+//! holes carried across along the normal (flats: translated; cylinders: mapped
+//! radially, which keeps the angle and the axial position; exact for holes punched
+//! before bending, whose walls are normal to the sheet). [`SheetDevelopment`]
+//! unfolds it with [`crate::develop`].
 //!
 //! # Exactness
 //! The neutral faces are analytic, so they are not fitted by the B-spline fits of
@@ -29,8 +31,9 @@
 //! as the exact ruled surface `X(θ, x) = c + R(cos θ·u + sin θ·v) + x·a`
 //! ([`NeutralCylinder`], a [`crate::develop::Ruled`]): its turning rate is zero and
 //! its directrix speed is the constant `R`, so the Chebyshev integration of the
-//! development is exact and the strip's flat width is `R·θ` to rounding. It is
-//! written to STEP exactly as a rational quadratic ruled patch. Planar flats are
+//! development is exact and the strip's flat width is `R·θ` to rounding. A conical
+//! bend's rulings turn at a constant rate, integrated to the development's 1e-12
+//! tolerance. Both are written to STEP exactly as rational quadratic ruled patches. Planar flats are
 //! developed by a rigid motion. Joins along tangent lines lay the pieces out.
 //!
 //! # Flats between bends of opposite sense
@@ -205,7 +208,7 @@ pub struct Flat {
     pub conflicting_bends: bool,
 }
 
-/// A bend: a concave (inner) and a convex (outer) coaxial cylinder face.
+/// A bend: a concave (inner) and a convex (outer) coaxial cylinder (or cone) face.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Bend {
     /// the inner (concave, radius `r`) face
@@ -220,10 +223,13 @@ pub struct Bend {
     pub axis: [f64; 3],
     /// unit radial direction `u` at angle 0 (`v = a × u`)
     pub u: [f64; 3],
-    /// inner radius `r`
+    /// inner radius `r` (of a cone: at `axis_origin`)
     pub inner_radius: f64,
-    /// outer radius as read
+    /// outer radius at the same axial position (`r + T/cos α`)
     pub outer_radius: f64,
+    /// semi-angle `α` of a conical bend (0 for a cylinder); the loops' `x` then runs
+    /// along the rulings
+    pub semi_angle: f64,
     /// angular range `[θ₀, θ₁]` of the inner face about the axis (radians)
     pub theta: (f64, f64),
     /// the inner face's loops in `(θ, x)` (`x` along the axis from `axis_origin`), outer first
@@ -299,7 +305,9 @@ fn radial(p: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> [f64; 3] {
 #[derive(Clone, Debug)]
 enum Geo {
     Plane { o: [f64; 3], n: [f64; 3] },
-    Cyl { c: [f64; 3], a: [f64; 3], r: f64, convex: bool },
+    /// circular cylinder (`alpha = 0`) or cone: radius `r + v·tan(alpha)` at the axial
+    /// position `v` from `c` along `a`
+    Cyl { c: [f64; 3], a: [f64; 3], r: f64, alpha: f64, convex: bool },
 }
 
 struct FaceInfo<'a> {
@@ -389,16 +397,22 @@ fn plane_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
 /// Opposite cylinders: coaxial, one concave (inner) and one convex (outer) of the
 /// larger radius, overlapping in angle and along the axis.
 fn cylinder_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
-    let (Geo::Cyl { c: ci, a: ai, r: ri, convex: vi }, Geo::Cyl { c: cj, a: aj, r: rj, convex: vj }) = (&fi.geo, &fj.geo) else {
+    let (Geo::Cyl { c: ci, a: ai, r: ri, alpha: al_i, convex: vi }, Geo::Cyl { c: cj, a: aj, r: rj, alpha: al_j, convex: vj }) =
+        (&fi.geo, &fj.geo)
+    else {
         return None;
     };
     if vi == vj || dot(ai, aj).abs() < PARALLEL_ANGLE_TOL.cos() {
         return None;
     }
-    if norm(&radial(cj, ci, ai)) > eps + 1e-9 * ri.max(*rj) {
+    // j's semi-angle about i's axis direction
+    let al_j = if dot(ai, aj) < 0.0 { -al_j } else { *al_j };
+    if (al_i - al_j).abs() > PARALLEL_ANGLE_TOL || norm(&radial(cj, ci, ai)) > eps + 1e-9 * ri.max(*rj) {
         return None;
     }
-    let (r_in, r_out) = if *vi { (*rj, *ri) } else { (*ri, *rj) };
+    // radii of both at i's origin; opposite cones of one family are cos(α)·Δρ apart
+    let rj0 = rj + dot(&sub(ci, cj), ai) * al_j.tan();
+    let (r_in, r_out) = if *vi { (rj0, *ri) } else { (*ri, rj0) };
     if !(r_out > r_in + eps) {
         return None;
     }
@@ -419,7 +433,7 @@ fn cylinder_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
     if overlap_frac(axial(fi), axial(fj)) <= 1e-6 {
         return None;
     }
-    let d = r_out - r_in;
+    let d = (r_out - r_in) * al_i.cos();
     Some(Pair { i: fi.index, j: fj.index, dmin: d, dmax: d, exact: true })
 }
 
@@ -428,12 +442,24 @@ fn tangent(a: &Geo, b: &Geo, eps: f64) -> bool {
     let par = PARALLEL_ANGLE_TOL.cos();
     match (a, b) {
         (Geo::Plane { o: oa, n: na }, Geo::Plane { o: ob, n: nb }) => dot(na, nb) > par && dot(na, &sub(ob, oa)).abs() < eps,
-        (Geo::Plane { o, n }, Geo::Cyl { c, a, r, .. }) | (Geo::Cyl { c, a, r, .. }, Geo::Plane { o, n }) => {
-            dot(n, a).abs() < PARALLEL_ANGLE_TOL && (dot(n, &sub(c, o)).abs() - r).abs() < eps + 1e-9 * r
+        (Geo::Plane { o, n }, Geo::Cyl { c, a, r, alpha, .. }) | (Geo::Cyl { c, a, r, alpha, .. }, Geo::Plane { o, n }) => {
+            if *alpha == 0.0 {
+                dot(n, a).abs() < PARALLEL_ANGLE_TOL && (dot(n, &sub(c, o)).abs() - r).abs() < eps + 1e-9 * r
+            } else {
+                // a plane along a ruling: through the apex, at the semi-angle to the axis
+                let apex = axpy(c, -r / alpha.tan(), a);
+                (dot(n, a).abs() - alpha.sin().abs()).abs() < PARALLEL_ANGLE_TOL && dot(n, &sub(&apex, o)).abs() < eps
+            }
         }
-        (Geo::Cyl { c: c1, a: a1, r: r1, .. }, Geo::Cyl { c: c2, a: a2, r: r2, .. }) => {
+        (Geo::Cyl { c: c1, a: a1, r: r1, alpha: al1, .. }, Geo::Cyl { c: c2, a: a2, r: r2, alpha: al2, .. }) => {
             if dot(a1, a2).abs() < par {
                 return false;
+            }
+            if *al1 != 0.0 || *al2 != 0.0 {
+                // faces of one cone
+                let al2 = if dot(a1, a2) < 0.0 { -al2 } else { *al2 };
+                let r20 = r2 + dot(&sub(c1, c2), a1) * al2.tan();
+                return (al1 - al2).abs() < PARALLEL_ANGLE_TOL && norm(&radial(c2, c1, a1)) < eps && (r20 - r1).abs() < eps;
             }
             let d = norm(&radial(c2, c1, a1));
             let tol = eps + 1e-9 * r1.max(*r2);
@@ -492,7 +518,12 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
             SurfaceKind::Cylinder { origin, axis, radius } => {
                 let a = unit(axis).unwrap_or(*axis);
                 let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, &radial(p, origin, &a))).sum();
-                Geo::Cyl { c: *origin, a, r: *radius, convex: s > 0.0 }
+                Geo::Cyl { c: *origin, a, r: *radius, alpha: 0.0, convex: s > 0.0 }
+            }
+            SurfaceKind::Cone { origin, axis, radius, semi_angle } => {
+                let a = unit(axis).unwrap_or(*axis);
+                let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, &radial(p, origin, &a))).sum();
+                Geo::Cyl { c: *origin, a, r: *radius, alpha: *semi_angle, convex: s > 0.0 }
             }
             k => return Err(SheetError::UnsupportedFace { solid, face: face.id.clone(), kind: kind_name(k) }),
         };
@@ -647,8 +678,11 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         let Geo::Cyl { convex, .. } = infos[k].geo else { continue };
         let other = nearest[&k].2;
         let (ki, ko) = if convex { (other, k) } else { (k, other) };
-        let Geo::Cyl { c, a, r, .. } = infos[ki].geo else { continue };
-        let Geo::Cyl { r: r_out, .. } = infos[ko].geo else { continue };
+        let Geo::Cyl { c, a, r, alpha, .. } = infos[ki].geo else { continue };
+        if alpha.abs() >= 0.5 * std::f64::consts::PI - 1e-3 {
+            return Err(SheetError::Unsupported { solid, reason: format!("bend face {} is a cone of semi-angle {alpha}", infos[ki].face.id) });
+        }
+        let r_out = r + nearest[&k].0 / alpha.cos();
         let fi = infos[ki].face;
         let centroid = fi.samples.points.iter().fold([0.0; 3], |s, p| add(&s, p));
         let u = unit(&radial(&scale(&centroid, 1.0 / fi.samples.points.len().max(1) as f64), &c, &a))
@@ -661,7 +695,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 l.iter()
                     .map(|p| {
                         let d = sub(p, &c);
-                        [dot(&d, &v).atan2(dot(&d, &u)), dot(&d, &a)]
+                        [dot(&d, &v).atan2(dot(&d, &u)), dot(&d, &a) / alpha.cos()]
                     })
                     .collect()
             })
@@ -681,6 +715,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
             u,
             inner_radius: r,
             outer_radius: r_out,
+            semi_angle: alpha,
             theta: (t0, t1),
             loops,
         });
@@ -714,8 +749,9 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
 
 // ---------------------------------------------------------------- neutral surface
 
-/// A neutral bend: the circular cylinder `X(θ, x) = c + R(cos θ·u + sin θ·v) + x·a`
-/// over a region of `(θ, x)`, as a [`Ruled`] surface (rulings along the axis).
+/// A neutral bend: the circular cylinder `X(θ, x) = c + R·e(θ) + x·a`, `e(θ) = cos θ·u +
+/// sin θ·v`, or for a semi-angle `α ≠ 0` the cone `X(θ, x) = c + (R + x sin α)·e(θ) +
+/// x cos α·a` (`x` along the rulings), over a region of `(θ, x)`, as a [`Ruled`] surface.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct NeutralCylinder {
     /// a point of the axis
@@ -724,8 +760,10 @@ pub struct NeutralCylinder {
     pub axis: [f64; 3],
     /// unit radial direction at `θ = 0`
     pub u: [f64; 3],
-    /// neutral radius `R = r + K·T`
+    /// neutral radius `R = r + K·T/cos α` (at `origin`)
     pub radius: f64,
+    /// semi-angle `α` (0 for a cylinder)
+    pub semi_angle: f64,
     /// angular range (the t-domain)
     pub theta: (f64, f64),
     /// trim loops in `(θ, x)`, outer first
@@ -742,7 +780,8 @@ impl NeutralCylinder {
     }
     /// The point `X(θ, x)`.
     pub fn point(&self, t: f64, x: f64) -> [f64; 3] {
-        add(&axpy(&self.origin, self.radius, &self.radial_dir(t)), &scale(&self.axis, x))
+        let (sa, ca) = self.semi_angle.sin_cos();
+        add(&axpy(&self.origin, self.radius + x * sa, &self.radial_dir(t)), &scale(&self.axis, x * ca))
     }
     /// The axial extent of the region on the ruling `θ = t` (the region's vertices
     /// on that ruling; for an end ruling, the tangent line).
@@ -765,14 +804,16 @@ impl Ruled for NeutralCylinder {
     }
     fn frame(&self, t: f64, x: f64) -> RulingFrame {
         let (s, c) = t.sin_cos();
+        let (sa, ca) = self.semi_angle.sin_cos();
         let v = self.v();
-        let n = add(&scale(&self.u, c), &scale(&v, s));
+        let e = add(&scale(&self.u, c), &scale(&v, s));
+        let de = add(&scale(&self.u, -s), &scale(&v, c));
         RulingFrame {
-            point: add(&axpy(&self.origin, self.radius, &n), &scale(&self.axis, x)),
-            point_dt: scale(&add(&scale(&self.u, -s), &scale(&v, c)), self.radius),
-            ruling: self.axis,
-            ruling_dt: [0.0; 3],
-            normal: n,
+            point: add(&axpy(&self.origin, self.radius + x * sa, &e), &scale(&self.axis, x * ca)),
+            point_dt: scale(&de, self.radius + x * sa),
+            ruling: add(&scale(&e, sa), &scale(&self.axis, ca)),
+            ruling_dt: scale(&de, sa),
+            normal: add(&scale(&e, ca), &scale(&self.axis, -sa)),
         }
     }
 }
@@ -900,9 +941,11 @@ impl NeutralSurface {
                     origin: b.axis_origin,
                     axis: b.axis,
                     u: b.u,
-                    radius: b.inner_radius + k * t,
+                    radius: b.inner_radius + k * t / b.semi_angle.cos(),
+                    semi_angle: b.semi_angle,
                     theta: b.theta,
-                    loops: b.loops.clone(),
+                    // moved along the normal by K·T: along the rulings by −K·T·tan α
+                    loops: b.loops.iter().map(|l| l.iter().map(|p| [p[0], p[1] - k * t * b.semi_angle.tan()]).collect()).collect(),
                 },
             ));
         }
@@ -928,6 +971,11 @@ impl NeutralSurface {
                         SurfaceKind::Cylinder { origin, axis, radius } => {
                             let a = unit(axis).unwrap_or(*axis);
                             (norm(&radial(p, origin, &a)) - radius).abs() < eps
+                        }
+                        SurfaceKind::Cone { origin, axis, radius, semi_angle } => {
+                            let a = unit(axis).unwrap_or(*axis);
+                            let want = radius + dot(&sub(p, origin), &a) * semi_angle.tan();
+                            ((norm(&radial(p, origin, &a)) - want) * semi_angle.cos()).abs() < eps
                         }
                         _ => false,
                     };

@@ -159,6 +159,7 @@ fn neutral_cylinder_develops_to_its_arc_length() {
             axis: a,
             u,
             radius: r,
+            semi_angle: 0.0,
             theta: (t0, t1),
             loops: vec![vec![[t0, 0.0], [t1, 0.0], [t1, 3.0], [t0, 3.0]]],
         };
