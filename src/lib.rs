@@ -40,6 +40,7 @@ pub mod patch;
 pub mod pipeline;
 pub mod report_html;
 pub mod segment;
+pub mod sheet;
 pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};
