@@ -517,14 +517,21 @@ pub fn fit_type3_in(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> R
     let (mut surf, mut obj, mut lam) = solve_in_space(&work, space, opts)?;
     let mut passes = 0;
     for _ in 0..opts.correction_passes {
-        let mut moved = 0.0f64;
         let (lo, hi) = space.domain();
-        for p in work.points.iter_mut() {
-            let (t, _) = foot_point(&surf, &p.p, p.t);
-            let t = t.clamp(lo, hi);
-            moved = moved.max((t - p.t).abs());
-            p.t = t;
-        }
+        // independent per point: both cores
+        use rayon::prelude::*;
+        let moved = work
+            .points
+            .par_iter_mut()
+            .with_min_len(1024)
+            .map(|p| {
+                let (t, _) = foot_point(&surf, &p.p, p.t);
+                let t = t.clamp(lo, hi);
+                let m = (t - p.t).abs();
+                p.t = t;
+                m
+            })
+            .reduce(|| 0.0f64, f64::max);
         let r = solve_in_space(&work, space, opts)?;
         surf = r.0;
         obj = r.1;
@@ -560,10 +567,14 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
     use crate::dual::{cross3, dot3, norm3, sub3};
     let (lo, hi) = surf.space().domain();
     let f = |t: f64| -> f64 {
-        let r = surf.ruling_direction(t);
-        let n = surf.normal(t);
+        // ruling direction, normal and point from one evaluation of (u, u', u'')
+        let (a, b) = surf.ders2(t);
+        let r = [1.0, -b[1], b[0] - t * b[1]];
+        let nn = [b[0], t, -1.0];
+        let l = norm3(&nn);
+        let n = [nn[0] / l, nn[1] / l, nn[2] / l];
         let m = cross3(&r, &n);
-        let x0 = surf.point(t, p[0]);
+        let x0 = [p[0], -(a[1] + b[1] * p[0]), (a[0] - t * a[1]) + (b[0] - t * b[1]) * p[0]];
         dot3(&m, &sub3(p, &x0)) / norm3(&m)
     };
     let newton = |t0: f64| -> Option<f64> {
@@ -620,8 +631,9 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
 /// Distance from `p` to the ruling line at parameter `t` (x unbounded).
 fn exact_distance(surf: &DevelopableType3, p: &[f64; 3], t: f64) -> f64 {
     use crate::dual::{cross3, norm3, sub3};
-    let r = surf.ruling_direction(t);
-    let x0 = surf.point(t, 0.0);
+    let (a, b) = surf.ders2(t);
+    let r = [1.0, -b[1], b[0] - t * b[1]];
+    let x0 = [0.0, -a[1], a[0] - t * a[1]];
     norm3(&cross3(&sub3(p, &x0), &r)) / norm3(&r)
 }
 
@@ -629,8 +641,10 @@ fn exact_distance(surf: &DevelopableType3, p: &[f64; 3], t: f64) -> f64 {
 pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> DeviationStats {
     let mut st = DeviationStats { count: points.len(), ..Default::default() };
     let mut ss = 0.0;
-    for (i, p) in points.iter().enumerate() {
-        let (_, d) = foot_point(surf, &p.p, p.t);
+    // the foot points in parallel, the statistics in order (same sums as serially)
+    use rayon::prelude::*;
+    let dist: Vec<f64> = points.par_iter().with_min_len(1024).map(|p| foot_point(surf, &p.p, p.t).1).collect();
+    for (i, &d) in dist.iter().enumerate() {
         ss += d * d;
         if d > st.max {
             st.max = d;

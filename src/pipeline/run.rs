@@ -115,6 +115,35 @@ pub struct FitRunReport {
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
+    /// wall-clock seconds of each stage, in order
+    pub timings: Vec<StageTime>,
+}
+
+/// Wall-clock time of one stage of `torse fit`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StageTime {
+    /// stage name ("read", "weld", "estimate", "segment", "fit", "develop", "write_step", …)
+    pub stage: String,
+    /// seconds
+    pub seconds: f64,
+}
+
+/// Collects [`StageTime`]s: each `lap` closes the stage begun at the previous one.
+#[derive(Debug)]
+struct Stopwatch {
+    last: std::time::Instant,
+    laps: Vec<StageTime>,
+}
+
+impl Stopwatch {
+    fn new() -> Self {
+        Self { last: std::time::Instant::now(), laps: Vec::new() }
+    }
+    fn lap(&mut self, stage: &str) {
+        let now = std::time::Instant::now();
+        self.laps.push(StageTime { stage: stage.into(), seconds: (now - self.last).as_secs_f64() });
+        self.last = now;
+    }
 }
 
 /// Area-weighted vertex normals and vertex areas (a third of each incident triangle).
@@ -235,6 +264,10 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
 /// edges, inflection generators and where normals leave the cone of half-angle γ₀.
 /// Returns the segments and the shared chains between them (for the development).
 pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+    segments_estimated_timed(input, notes, &mut Stopwatch::new())
+}
+
+fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
     use crate::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
     use crate::segment::{segment, SegmentOptions};
     let diag = input.mesh.bbox_diagonal();
@@ -251,6 +284,7 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
         }
         m
     };
+    sw.lap("weld");
     let mut est = estimate(&mesh, &EstimateOptions::default())?;
     if input.exact_normals {
         if let Some(n) = &mesh.normals {
@@ -261,7 +295,9 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
             }
         }
     }
+    sw.lap("estimate");
     let seg = segment(&mesh, &est, &SegmentOptions::default())?;
+    sw.lap("segment");
     let mut out = Vec::with_capacity(seg.segments.len());
     let mut chains = Vec::new();
     for (si, sg) in seg.segments.iter().enumerate() {
@@ -316,6 +352,7 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
         }
     }
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
+    sw.lap("samples");
     Ok((out, chains))
 }
 
@@ -399,14 +436,16 @@ fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
 /// # Errors
 /// Import errors (naming the file), [`Error::NotDevelopable`], output errors.
 pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
+    let mut sw = Stopwatch::new();
     let input = read_any(input_path, &opts.limits, &opts.step)?;
+    sw.lap("read");
     let diag = input.mesh.bbox_diagonal();
     if !(diag > 0.0) || !diag.is_finite() {
         return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
     }
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
     let mut notes = input.notes.clone();
-    let (segments, chains) = segments_estimated(&input, &mut notes)?;
+    let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
     let mut results = Vec::new();
     let mut failure: Option<Error> = None;
     for seg in &segments {
@@ -438,15 +477,18 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             Err(e) => return Err(e),
         }
     }
+    sw.lap("fit");
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, notes);
+    sw.lap("report");
     if let Some(err) = failure {
         report.status = "not developable".into();
+        report.timings = sw.laps;
         let p = outdir.join("report.json");
         write_json(&p, &report)?;
         return Err(err);
     }
-    write_outputs(&input, outdir, &segments, &chains, &results, &mut report)?;
+    write_outputs(&input, outdir, &segments, &chains, &results, &mut report, &mut sw)?;
     Ok(report)
 }
 
@@ -480,7 +522,7 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
                 max_deviation: f.deviation().max,
                 rms_deviation: f.deviation().rms,
                 samples: f.deviation().count,
-                area_3d: f.patch_world.area_over_triangles(&f.samples_st, &seg.triangles),
+                area_3d: area_over_triangles(&f.patch_world, &f.samples_st, &seg.triangles),
                 frame: Some(f.frame),
                 cuspidal_edge_in_part: f.regression.as_ref().is_some_and(|r| r.meets_region && !r.constrained),
                 regression: f.regression.clone(),
@@ -506,7 +548,71 @@ fn build_report(input: &Input, diag: f64, tol: f64, segments: &[SegmentSamples],
         segments: segs,
         files: vec![],
         notes,
+        timings: Vec::new(),
     }
+}
+
+/// The area of `patch` over triangles in its `(s, t)` parameters: the rule of
+/// [`crate::patch::RuledPatch::area_over_triangles`] (Dunavant, degree 5), with the
+/// spline space built once and the triangles summed on all cores in fixed chunks
+/// (so the sum does not depend on the number of threads).
+fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 2]], triangles: &[[u32; 3]]) -> f64 {
+    use rayon::prelude::*;
+    let Ok(space) = crate::bspline::SplineSpace::try_new(patch.degree, patch.knots.clone()) else {
+        return patch.area_over_triangles(st, triangles);
+    };
+    if patch.degree > crate::bspline::MAX_FAST_DEGREE || patch.poles_a.len() != space.dim() || patch.poles_b.len() != space.dim() {
+        return patch.area_over_triangles(st, triangles);
+    }
+    const A: f64 = 0.059_715_871_789_770;
+    const B: f64 = 0.470_142_064_105_115;
+    const C: f64 = 0.797_426_985_353_087;
+    const D: f64 = 0.101_286_507_323_456;
+    const RULE: [([f64; 3], f64); 7] = [
+        ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 0.225),
+        ([A, B, B], 0.132_394_152_788_506),
+        ([B, A, B], 0.132_394_152_788_506),
+        ([B, B, A], 0.132_394_152_788_506),
+        ([C, D, D], 0.125_939_180_544_827),
+        ([D, C, D], 0.125_939_180_544_827),
+        ([D, D, C], 0.125_939_180_544_827),
+    ];
+    let k = patch.degree;
+    // |S_s × S_t| with S_s = C_b − C_a and S_t = (1 − s) C_a' + s C_b'
+    let element = |s: f64, t: f64| -> f64 {
+        let (first, b) = space.basis_ders2(t, 1);
+        let (mut ca, mut cb, mut da, mut db) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        for j in 0..=k {
+            let (pa, pb) = (patch.poles_a[first + j], patch.poles_b[first + j]);
+            for c in 0..3 {
+                ca[c] += b[0][j] * pa[c];
+                cb[c] += b[0][j] * pb[c];
+                da[c] += b[1][j] * pa[c];
+                db[c] += b[1][j] * pb[c];
+            }
+        }
+        let ss = sub3(&cb, &ca);
+        let stv = [0, 1, 2].map(|c| (1.0 - s) * da[c] + s * db[c]);
+        norm3(&cross3(&ss, &stv))
+    };
+    let chunk_area = |tris: &[[u32; 3]]| -> f64 {
+        let mut total = 0.0;
+        for tri in tris {
+            let (Some(p0), Some(p1), Some(p2)) = (st.get(tri[0] as usize), st.get(tri[1] as usize), st.get(tri[2] as usize)) else { continue };
+            let jac = ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])).abs() * 0.5;
+            if jac == 0.0 {
+                continue;
+            }
+            for (bc, w) in &RULE {
+                let s = bc[0] * p0[0] + bc[1] * p1[0] + bc[2] * p2[0];
+                let t = bc[0] * p0[1] + bc[1] * p1[1] + bc[2] * p2[1];
+                total += w * jac * element(s, t);
+            }
+        }
+        total
+    };
+    let parts: Vec<f64> = triangles.par_chunks(4096).map(chunk_area).collect();
+    parts.iter().sum()
 }
 
 fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
@@ -591,10 +697,12 @@ fn write_outputs(
     chains: &[SharedChain],
     results: &[SegmentResult],
     report: &mut FitRunReport,
+    sw: &mut Stopwatch,
 ) -> Result<()> {
     let mut notes = Vec::new();
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
     let (connected, uvs) = develop_segments(input, segments, chains, results, match_tol, &mut notes)?;
+    sw.lap("develop");
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
@@ -642,19 +750,27 @@ fn write_outputs(
     }
     tess.normals = Some(tn);
     tess.uvs = Some(tuv);
+    sw.lap("tessellate");
     let step = outdir.join("surface.step");
     crate::io::step_out::write_step(&step, &faces, input.unit)?;
+    sw.lap("write_step");
     let glb = outdir.join("surface.glb");
     crate::io::mesh_out::write_glb(&glb, &tess, input.unit.short_name())?;
+    sw.lap("write_glb");
     let obj = outdir.join("surface.obj");
     crate::io::mesh_out::write_obj(&obj, &tess)?;
+    sw.lap("write_obj");
     let dxf = outdir.join("development.dxf");
     crate::io::dxf::write_dxf(&dxf, &connected.pattern, &crate::io::dxf::DxfOptions::default())?;
+    sw.lap("write_dxf");
     let svg = outdir.join("development.svg");
     crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
+    sw.lap("write_svg");
     report.files = vec![step, glb, obj, dxf, svg];
     report.notes.extend(notes);
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
+    // the report's own writing is the last stage; its time cannot be inside it
+    report.timings = sw.laps.clone();
     write_json(&rp, report)
 }

@@ -106,12 +106,56 @@ pub struct SegmentFitOptions {
     /// a wavelet level of detail (§4.5 (a)): the fit is projected on dyadic knots and
     /// truncated to `2^lod` spans; the deviation reported is that of the truncation
     pub lod: Option<usize>,
+    /// segments with more samples are fitted on an evenly spread subset of this many
+    /// (plus every boundary sample); the deviation is then measured over all samples
+    /// and, if it misses the tolerance, the fit is redone on all of them. A spline of
+    /// at most `max_control_planes` planes is fixed by far fewer samples than this.
+    pub max_fit_samples: usize,
 }
+
+/// Default of [`SegmentFitOptions::max_fit_samples`].
+pub const MAX_FIT_SAMPLES: usize = 1 << 15;
 
 impl Default for SegmentFitOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: 1e-3, max_control_planes: 130, max_normal_angle: 80f64.to_radians(), generator_weight: 0.01, correction_passes: 3, keep_cuspidal_edge_out: true, lod: None }
+        Self {
+            degree: 3,
+            tolerance: 1e-3,
+            max_control_planes: 130,
+            max_normal_angle: 80f64.to_radians(),
+            generator_weight: 0.01,
+            correction_passes: 3,
+            keep_cuspidal_edge_out: true,
+            lod: None,
+            max_fit_samples: MAX_FIT_SAMPLES,
+        }
     }
+}
+
+/// The samples a large segment is fitted on: every `⌈n/cap⌉`-th one and the
+/// boundary, with weights scaled by `n / m` so that the objective keeps its size.
+fn fit_subset(data: &FitData, boundary: &[Vec<usize>], cap: usize) -> FitData {
+    let n = data.points.len();
+    let stride = n.div_ceil(cap.max(1));
+    let mut keep = vec![false; n];
+    for i in (0..n).step_by(stride.max(1)) {
+        keep[i] = true;
+    }
+    for &i in boundary.iter().flatten() {
+        if let Some(k) = keep.get_mut(i) {
+            *k = true;
+        }
+    }
+    let m = keep.iter().filter(|k| **k).count().max(1);
+    let scale = n as f64 / m as f64;
+    let points = data
+        .points
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| PointDatum { w_plane: p.w_plane * scale, w_generator: p.w_generator * scale, ..*p })
+        .collect();
+    FitData { points, ..FitData::default() }
 }
 
 /// One fitted segment.
@@ -208,7 +252,9 @@ pub fn fit_segment(
     // normals, so their slopes are biased). So extend the domain by 3 %.
     let (tlo, thi) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.t), b.max(p.t)));
     base.t_range = Some((tlo - 0.03 * (thi - tlo), thi + 0.03 * (thi - tlo)));
-    let mut fit = fit_type3_adaptive(&data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
+    let subset = (data.points.len() > opts.max_fit_samples).then(|| fit_subset(&data, boundary, opts.max_fit_samples));
+    let fit_data = subset.as_ref().unwrap_or(&data);
+    let mut fit = fit_type3_adaptive(fit_data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
     let mut regression = None;
     if opts.keep_cuspidal_edge_out {
         // §4.4: keep the regression curve out of the x-range the data cover on each
@@ -254,7 +300,8 @@ pub fn fit_segment(
             regression = last_check;
         }
     }
-    let (a, b) = fit.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
+    // the samples' x is not changed by the fit: the slab is that of all of them
+    let (a, b) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
     if !(b > a) {
         return Err(Error::Geometry("the samples have no extent along the rulings".into()));
     }
@@ -270,9 +317,35 @@ pub fn fit_segment(
         fit.deviation = crate::fit::point_deviations(&surf, &fit.points);
         fit.surface = surf;
     }
+    // every sample's foot point (parameter and distance), in parallel; for a fit on
+    // a subset these give the deviation over all samples
+    use rayon::prelude::*;
+    let (t0, t1) = fit.surface.space().domain();
+    let feet: Vec<(f64, f64)> = if subset.is_some() {
+        data.points.par_iter().with_min_len(1024).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
+    } else {
+        fit.points.par_iter().with_min_len(1024).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
+    };
+    if subset.is_some() {
+        let mut dev = crate::fit::DeviationStats { count: feet.len(), ..Default::default() };
+        let mut ss = 0.0;
+        for (i, &(_, d)) in feet.iter().enumerate() {
+            ss += d * d;
+            if d > dev.max {
+                dev.max = d;
+                dev.worst = i;
+            }
+        }
+        dev.rms = (ss / feet.len().max(1) as f64).sqrt();
+        if dev.max > opts.tolerance && opts.lod.is_none() {
+            // the subset missed something: fit on everything
+            return fit_segment(points, normals, weights, boundary, &SegmentFitOptions { max_fit_samples: usize::MAX, ..opts.clone() });
+        }
+        fit.points = data.points.iter().zip(&feet).map(|(pd, &(t, _))| PointDatum { t: t.clamp(t0, t1), ..*pd }).collect();
+        fit.deviation = dev;
+    }
     let local_patch = fit.surface.to_patch(a, b)?;
     let patch_world = local_patch.transformed(&frame.rotation_to_world(), &frame.origin);
-    let (t0, t1) = fit.surface.space().domain();
     let mut trim_st = Vec::new();
     let mut trim_tx = Vec::new();
     for lp in boundary {
@@ -282,8 +355,7 @@ pub fn fit_segment(
             let Some(pd) = fit.points.get(i) else {
                 return Err(Error::DimensionMismatch { what: "boundary index", expected: points.len(), got: i });
             };
-            let (t, _) = foot_point(&fit.surface, &pd.p, pd.t);
-            let t = t.clamp(t0, t1);
+            let t = feet[i].0.clamp(t0, t1);
             let x = pd.p[0];
             st.push([((x - a) / (b - a)).clamp(0.0, 1.0), t]);
             tx.push([t, x]);
@@ -291,14 +363,7 @@ pub fn fit_segment(
         trim_st.push(st);
         trim_tx.push(tx);
     }
-    let samples_st = fit
-        .points
-        .iter()
-        .map(|pd| {
-            let (t, _) = foot_point(&fit.surface, &pd.p, pd.t);
-            [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]
-        })
-        .collect();
+    let samples_st = fit.points.iter().zip(&feet).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
     Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression })
 }
 
@@ -333,5 +398,23 @@ mod tests {
             assert!(d < 1e-4, "{t} {d}");
         }
         assert!(seg.trim_st[0].iter().all(|st| (0.0..=1.0).contains(&st[0])));
+        // fitted on a subset, measured on all: the deviation counts every sample and
+        // matches the samples' own foot points
+        let sub = fit_segment(&pts, &nrm, None, &boundary, &SegmentFitOptions { tolerance: 1e-4, max_fit_samples: 200, ..Default::default() }).unwrap();
+        assert_eq!(sub.deviation().count, pts.len());
+        assert_eq!(sub.samples_st.len(), pts.len());
+        assert!(sub.deviation().max <= 1e-4, "{:?}", sub.deviation());
+        let worst = pts
+            .iter()
+            .zip(&sub.samples_st)
+            .map(|(p, st)| {
+                // distance to the ruling of the foot parameter (the line through the patch's ends)
+                let (q0, q1) = (sub.patch_world.eval(0.0, st[1]), sub.patch_world.eval(1.0, st[1]));
+                let r = crate::dual::sub3(&q1, &q0);
+                norm3(&cross3(&crate::dual::sub3(p, &q0), &r)) / norm3(&r)
+            })
+            .fold(0.0f64, f64::max);
+        assert!((worst - sub.deviation().max).abs() <= 1e-9 * (1.0 + worst), "{worst} {:?}", sub.deviation());
+        assert!((sub.deviation().max - seg.deviation().max).abs() <= 0.5 * seg.deviation().max.max(1e-9), "{:?} {:?}", sub.deviation(), seg.deviation());
     }
 }
