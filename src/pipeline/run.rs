@@ -680,7 +680,8 @@ fn develop_segments(
     for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
         let uv: Vec<[f64; 2]> = match (r, piece) {
             (SegmentResult::Curved(f), PieceDevelopment::Ruled(d)) => {
-                f.fit.points.iter().zip(&f.samples_st).map(|(pd, st)| d.uv_of(st[1], pd.p[0])).collect()
+                use rayon::prelude::*;
+                f.fit.points.par_iter().zip(&f.samples_st).with_min_len(4096).map(|(pd, st)| d.uv_of(st[1], pd.p[0])).collect()
             }
             (_, PieceDevelopment::Planar(d)) => seg.points.iter().map(|p| d.flat_of_point(p).0).collect(),
             _ => vec![[0.0, 0.0]; seg.points.len()],
@@ -706,6 +707,7 @@ fn write_outputs(
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
+    sw.lap("develop_check");
     let mut faces = Vec::new();
     let mut tess = Mesh::default();
     let mut tn = Vec::new();

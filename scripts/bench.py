@@ -1,0 +1,306 @@
+#!/usr/bin/env python3
+"""Whole-run benchmark of `torse fit`, with libigl LSCM and SciPy's least-squares
+spline fit side by side. Run through `scripts/bench`, which makes the venv.
+
+For each size a cone sector mesh (examples/make_mesh.rs) goes through `torse fit`
+under /usr/bin/time -v: wall time, peak memory, and the stage times torse writes in
+report.json. On the peer mesh libigl's LSCM flattens the same OBJ in its own process,
+and SciPy's make_lsq_spline fits a curve problem of the fit's size (m samples, n
+coefficients, two coordinates, cubic) against torse's F3 assembly and solve.
+
+Length distortion is the relative error of triangle edge lengths, flat against 3D,
+over all edges: torse's flat coordinates are the texture coordinates of surface.glb
+(the development); LSCM's conformal map has a free scale, which is fitted by least
+squares before measuring. "vs fitted" compares with the fitted surface's points,
+"vs true" with the noise-free mesh of the same grid (vertices matched by nearest
+neighbour)."""
+import argparse
+import datetime
+import json
+import os
+import platform
+import re
+import struct
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REL = os.path.join(ROOT, "target", "release")
+OUT = os.path.join(ROOT, "target", "bench")
+
+STAGES = {
+    "import": ["read"],
+    "estimate": ["weld", "estimate"],
+    "segment": ["segment", "samples"],
+    "fit": ["fit"],
+    "develop": ["report", "develop", "develop_check"],
+    "export": ["tessellate", "write_step", "write_glb", "write_obj", "write_dxf", "write_svg"],
+}
+
+
+def timed(cmd):
+    """Runs cmd under /usr/bin/time -v: (wall s, peak MiB, stdout, returncode)."""
+    r = subprocess.run(["/usr/bin/time", "-v"] + cmd, capture_output=True, text=True)
+    wall = rss = None
+    for line in r.stderr.splitlines():
+        line = line.strip()
+        if line.startswith("Elapsed (wall clock)"):
+            v = line.split(": ", 1)[1].split(":")
+            wall = sum(float(x) * 60 ** i for i, x in enumerate(reversed(v)))
+        elif line.startswith("Maximum resident set size"):
+            rss = int(line.split(": ", 1)[1]) / 1024.0
+    if r.returncode != 0:
+        sys.stderr.write(r.stderr[-2000:])
+    return wall, rss, r.stdout, r.returncode
+
+
+def mesh(n, noise=0.0):
+    path = os.path.join(OUT, "cone_%d_%g.obj" % (n, noise))
+    if not os.path.exists(path):
+        subprocess.run([os.path.join(REL, "examples", "make_mesh"), path, str(n), str(noise)], check=True)
+    return path
+
+
+def read_obj(path):
+    import numpy as np
+    v, f = [], []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("v "):
+                v.append(line[2:])
+            elif line.startswith("f "):
+                f.append(line[2:])
+    V = np.array(" ".join(v).split(), dtype=float).reshape(-1, 3)
+    F = np.array(" ".join(f).split(), dtype=np.int64).reshape(-1, 3) - 1
+    return V, F
+
+
+def read_glb(path):
+    """Positions, texture coordinates and triangles of all primitives of a GLB."""
+    import numpy as np
+    data = open(path, "rb").read()
+    jlen = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20:20 + jlen])
+    bin0 = 20 + jlen + 8
+    ctype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}
+    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+
+    def acc(i):
+        a = doc["accessors"][i]
+        bv = doc["bufferViews"][a["bufferView"]]
+        off = bin0 + bv.get("byteOffset", 0) + a.get("byteOffset", 0)
+        w = width[a["type"]]
+        arr = np.frombuffer(data, dtype=ctype[a["componentType"]], count=a["count"] * w, offset=off)
+        return arr.reshape(a["count"], w) if w > 1 else arr
+
+    P, T, F, base = [], [], [], 0
+    for m in doc["meshes"]:
+        for pr in m["primitives"]:
+            p = acc(pr["attributes"]["POSITION"]).astype(float)
+            P.append(p)
+            T.append(acc(pr["attributes"]["TEXCOORD_0"]).astype(float))
+            F.append(acc(pr["indices"]).astype(np.int64).reshape(-1, 3) + base)
+            base += len(p)
+    return np.vstack(P), np.vstack(T), np.vstack(F)
+
+
+def edge_error(flat, V3, F, scale_free=False):
+    """Relative edge-length error (max, rms) of a flat map against 3D positions."""
+    import numpy as np
+    E = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    E = np.unique(np.sort(E, axis=1), axis=0)
+    l3 = np.linalg.norm(V3[E[:, 0]] - V3[E[:, 1]], axis=1)
+    l2 = np.linalg.norm(flat[E[:, 0]] - flat[E[:, 1]], axis=1)
+    ok = l3 > 0
+    l3, l2 = l3[ok], l2[ok]
+    if scale_free:
+        l2 = l2 * (l2 @ l3) / (l2 @ l2)
+    r = np.abs(l2 - l3) / l3
+    return float(r.max()), float(np.sqrt((r * r).mean()))
+
+
+def torse_run(n, noise, keep):
+    obj = mesh(n, noise)
+    out = os.path.join(OUT, "fit_%d_%g" % (n, noise))
+    wall, rss, _, rc = timed([os.path.join(REL, "torse"), "fit", obj, "-o", out])
+    row = {"vertices": n, "noise": noise, "wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
+    rep = os.path.join(out, "report.json")
+    if os.path.exists(rep):
+        r = json.load(open(rep))
+        t = {x["stage"]: x["seconds"] for x in r.get("timings", [])}
+        row["stages"] = {k: sum(t.get(s, 0.0) for s in v) for k, v in STAGES.items()}
+        row["stage_detail"] = t
+        row["max_deviation"] = r.get("max_deviation")
+        row["rms_deviation"] = r.get("rms_deviation")
+        row["bbox_diagonal"] = r.get("bbox_diagonal")
+        row["segments"] = len(r.get("segments", []))
+    if keep and rc == 0:
+        import numpy as np
+        from scipy.spatial import cKDTree
+        P, UV, F = read_glb(os.path.join(out, "surface.glb"))
+        # GLB stores f32: the edge errors are measured at single precision
+        row["edge_error_vs_fitted"] = edge_error(UV, P, F)
+        Vt, _ = read_obj(mesh(n, 0.0))
+        idx = cKDTree(Vt).query(P)[1]
+        row["edge_error_vs_true"] = edge_error(UV, Vt[idx], F)
+    return row
+
+
+def lscm_peer(path, outnpy):
+    """Child process: read the OBJ with libigl and flatten it by LSCM."""
+    import igl
+    import numpy as np
+    t0 = time.perf_counter()
+    V, _, _, F, _, _ = igl.readOBJ(path)
+    V = np.ascontiguousarray(V, dtype=float)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    t1 = time.perf_counter()
+    b = igl.boundary_loop(F)
+    fixed = np.array([b[0], b[len(b) // 2]], dtype=np.int64)
+    bc = np.array([[0.0, 0.0], [1.0, 0.0]])
+    uv = igl.lscm(V, F, fixed, bc)[0]
+    t2 = time.perf_counter()
+    np.save(outnpy, uv)
+    print(json.dumps({"read_s": t1 - t0, "lscm_s": t2 - t1}))
+
+
+def lscm_run(n, noise):
+    import numpy as np
+    obj = mesh(n, noise)
+    npy = os.path.join(OUT, "lscm_%d_%g.npy" % (n, noise))
+    wall, rss, out, rc = timed([sys.executable, os.path.abspath(__file__), "--lscm-child", obj, npy])
+    row = {"vertices": n, "noise": noise, "wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
+    if rc == 0:
+        row.update(json.loads(out.strip().splitlines()[-1]))
+        V, F = read_obj(obj)
+        Vt, _ = read_obj(mesh(n, 0.0))
+        uv = np.load(npy)
+        row["edge_error_vs_input"] = edge_error(uv, V, F, scale_free=True)
+        row["edge_error_vs_true"] = edge_error(uv, Vt, F, scale_free=True)
+    return row
+
+
+def spline_peer(m, n):
+    """Child process: SciPy make_lsq_spline on the curve problem of fit_time."""
+    import numpy as np
+    from scipy.interpolate import make_lsq_spline
+    t = -0.7 + 1.4 * (np.arange(m) + 0.5) / m
+    y = np.column_stack([np.arccos(t), -np.sqrt(1 - t * t)])
+    k = 3
+    inner = np.linspace(-0.7, 0.7, n - k + 1)
+    knots = np.concatenate([[inner[0]] * k, inner, [inner[-1]] * k])
+    reps = max(3, min(200, 2_000_000 // m))
+    best = float("inf")
+    for _ in range(reps):
+        a = time.perf_counter()
+        s = make_lsq_spline(t, y, knots, k=k)
+        best = min(best, time.perf_counter() - a)
+    assert s.c.shape == (n, 2)
+    print(json.dumps({"samples": m, "coefficients": n, "seconds": best}))
+
+
+def fit_compare(m, n):
+    _, rss_t, out_t, rc_t = timed([os.path.join(REL, "examples", "fit_time"), str(m), str(n)])
+    _, rss_s, out_s, rc_s = timed([sys.executable, os.path.abspath(__file__), "--spline-child", str(m), str(n)])
+    row = {"samples": m, "control_planes": n}
+    if rc_t == 0:
+        row["torse"] = json.loads(out_t.strip().splitlines()[-1])
+        row["torse"]["peak_mib"] = rss_t
+    if rc_s == 0:
+        row["scipy"] = json.loads(out_s.strip().splitlines()[-1])
+        row["scipy"]["peak_mib"] = rss_s
+    if rc_t == 0 and rc_s == 0:
+        row["scipy_over_torse"] = row["scipy"]["seconds"] / row["torse"]["seconds"]
+    return row
+
+
+def machine():
+    cpu = ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        mem = next(int(l.split()[1]) for l in open("/proc/meminfo") if l.startswith("MemTotal")) / 2 ** 20
+    except (OSError, StopIteration):
+        mem = 0.0
+    return {"cpu": cpu, "cores": os.cpu_count(), "memory_gib": round(mem, 1), "os": platform.platform(),
+            "load_before": os.getloadavg()[0]}
+
+
+def fmt(x, spec="%.2f"):
+    return "-" if x is None else spec % x
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="10000,100000,1000000")
+    ap.add_argument("--peer-size", type=int, default=1000000)
+    ap.add_argument("--no-peers", action="store_true")
+    ap.add_argument("--fit-sizes", default="1000,10000,100000,1000000")
+    ap.add_argument("--lscm-child", nargs=2)
+    ap.add_argument("--spline-child", nargs=2, type=int)
+    a = ap.parse_args()
+    if a.lscm_child:
+        return lscm_peer(*a.lscm_child)
+    if a.spline_child:
+        return spline_peer(*a.spline_child)
+    os.makedirs(OUT, exist_ok=True)
+    res = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
+           "torse": [], "peers": {}}
+    sizes = [int(float(s)) for s in a.sizes.split(",") if s]
+    for n in sizes:
+        res["torse"].append(torse_run(n, 0.0, keep=not a.no_peers and n == a.peer_size))
+    if not a.no_peers:
+        res["torse_noisy"] = torse_run(3844, 1e-3, keep=True)
+        res["peers"]["lscm"] = lscm_run(a.peer_size, 0.0)
+        res["peers"]["lscm_noisy"] = lscm_run(3844, 1e-3)
+        res["peers"]["spline_fit"] = [fit_compare(int(float(m)), 40) for m in a.fit_sizes.split(",") if m]
+    res["machine"]["load_after"] = os.getloadavg()[0]
+
+    hdr = "%10s %8s %8s | %7s %7s %7s %7s %7s %7s | %9s %s" % (
+        "vertices", "wall s", "peak MiB", "import", "estim", "segm", "fit", "develop", "export", "max dev", "status")
+    print(hdr)
+    print("-" * len(hdr))
+    for r in res["torse"] + ([res["torse_noisy"]] if "torse_noisy" in res else []):
+        st = r.get("stages", {})
+        print("%10d %8s %8s | %7s %7s %7s %7s %7s %7s | %9s %s%s" % (
+            r["vertices"], fmt(r["wall_s"]), fmt(r["peak_mib"], "%.0f"), *(fmt(st.get(k)) for k in STAGES),
+            fmt(r.get("max_deviation"), "%.2e"), r["status"], " (noise %g)" % r["noise"] if r["noise"] else ""))
+    if res["peers"]:
+        print()
+        print("%-28s %8s %8s %9s %22s %22s" % ("flattening", "wall s", "peak MiB", "vs torse", "edge err vs true max/rms", "edge err vs fit max/rms"))
+        big = next((r for r in res["torse"] if r["vertices"] == a.peer_size), None)
+        noisy = res.get("torse_noisy")
+        for name, t, p in [("torse %d" % a.peer_size, big, None), ("libigl LSCM %d" % a.peer_size, big, res["peers"]["lscm"]),
+                           ("torse 3844 noisy", noisy, None), ("libigl LSCM 3844 noisy", noisy, res["peers"]["lscm_noisy"])]:
+            if t is None:
+                continue
+            r = p or t
+            ratio = (p["wall_s"] / t["wall_s"]) if p and p.get("wall_s") and t.get("wall_s") else None
+            et = r.get("edge_error_vs_true")
+            ef = r.get("edge_error_vs_fitted") or r.get("edge_error_vs_input")
+            print("%-28s %8s %8s %9s %22s %22s" % (
+                name, fmt(r.get("wall_s")), fmt(r.get("peak_mib"), "%.0f"), ("%.1fx" % ratio) if ratio else "",
+                "%.1e / %.1e" % tuple(et) if et else "-", "%.1e / %.1e" % tuple(ef) if ef else "-"))
+        print()
+        print("%10s %12s %12s %12s %9s %12s %12s" % ("fit m", "torse s", "bound s", "torse/bound", "SciPy s", "SciPy/torse", "MiB t / S"))
+        for r in res["peers"]["spline_fit"]:
+            t, s = r.get("torse", {}), r.get("scipy", {})
+            print("%10d %12s %12s %12s %9s %12s %12s" % (
+                r["samples"], fmt(t.get("seconds"), "%.2e"), fmt(t.get("bandwidth_bound_seconds"), "%.2e"),
+                fmt(t.get("ratio_to_bound"), "%.1f"), fmt(s.get("seconds"), "%.2e"), fmt(r.get("scipy_over_torse"), "%.1f"),
+                "%s / %s" % (fmt(t.get("peak_mib"), "%.0f"), fmt(s.get("peak_mib"), "%.0f"))))
+    print()
+    m = res["machine"]
+    print("machine: %s, %s cores, %.0f GiB; load %.1f before, %.1f after" % (m["cpu"], m["cores"], m["memory_gib"], m["load_before"], m["load_after"]))
+    path = os.path.join(OUT, "bench.json")
+    with open(path + ".tmp", "w") as fh:
+        json.dump(res, fh, indent=1)
+    os.replace(path + ".tmp", path)
+    print("wrote", os.path.relpath(path, ROOT))
+
+
+if __name__ == "__main__":
+    main()
