@@ -68,11 +68,17 @@ fn main() {
         check += x[0];
     }
     std::hint::black_box(check);
+    // peak memory of the fit alone, before the bandwidth probe allocates its buffer
+    let peak_kib: f64 = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
+        .unwrap_or(f64::NAN);
     let bw = bandwidth();
     let bytes = (m * std::mem::size_of::<PointDatum>()) as f64;
     println!(
-        "{{\"samples\": {m}, \"control_planes\": {n}, \"seconds\": {best:.6e}, \"bytes\": {bytes}, \"bandwidth_bytes_per_s\": {bw:.6e}, \"bandwidth_bound_seconds\": {:.6e}, \"ratio_to_bound\": {:.3}}}",
+        "{{\"samples\": {m}, \"control_planes\": {n}, \"seconds\": {best:.6e}, \"bytes\": {bytes}, \"bandwidth_bytes_per_s\": {bw:.6e}, \"bandwidth_bound_seconds\": {:.6e}, \"ratio_to_bound\": {:.3}, \"peak_mib\": {:.1}}}",
         bytes / bw,
-        best / (bytes / bw)
+        best / (bytes / bw),
+        peak_kib / 1024.0
     );
 }

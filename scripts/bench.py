@@ -76,6 +76,27 @@ def read_obj(path):
     return V, F
 
 
+def read_obj_uv(path):
+    """Positions, texture coordinates and triangles of an OBJ written by torse
+    (every corner v/vt/vn with one index)."""
+    import numpy as np
+    v, vt, f = [], [], []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("v "):
+                v.append(line[2:])
+            elif line.startswith("vt "):
+                vt.append(line[3:])
+            elif line.startswith("f "):
+                f.append(line[2:].replace("/", " "))
+    V = np.array(" ".join(v).split(), dtype=float).reshape(-1, 3)
+    T = np.array(" ".join(vt).split(), dtype=float).reshape(-1, 2)
+    C = np.array(" ".join(f).split(), dtype=np.int64).reshape(-1, 3, 3)
+    if not (C[:, :, 0] == C[:, :, 1]).all():
+        raise SystemExit("%s: corners with different v and vt indices" % path)
+    return V, T, C[:, :, 0] - 1
+
+
 def read_glb(path):
     """Positions, texture coordinates and triangles of all primitives of a GLB."""
     import numpy as np
@@ -123,7 +144,13 @@ def edge_error(flat, V3, F, scale_free=False):
 def torse_run(n, noise, keep):
     obj = mesh(n, noise)
     out = os.path.join(OUT, "fit_%d_%g" % (n, noise))
-    wall, rss, _, rc = timed([os.path.join(REL, "torse"), "fit", obj, "-o", out])
+    cmd = [os.path.join(REL, "torse"), "fit", obj, "-o", out]
+    if noise > 0:
+        # noise of amplitude `noise` of the diagonal needs a tolerance above it
+        import numpy as np
+        V, _ = read_obj(obj)
+        cmd += ["--tolerance", repr(3 * noise * float(np.linalg.norm(V.max(0) - V.min(0))))]
+    wall, rss, _, rc = timed(cmd)
     row = {"vertices": n, "noise": noise, "wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
     rep = os.path.join(out, "report.json")
     if os.path.exists(rep):
@@ -138,8 +165,8 @@ def torse_run(n, noise, keep):
     if keep and rc == 0:
         import numpy as np
         from scipy.spatial import cKDTree
-        P, UV, F = read_glb(os.path.join(out, "surface.glb"))
-        # GLB stores f32: the edge errors are measured at single precision
+        # surface.obj keeps full precision (surface.glb is f32, too coarse for 1e-6)
+        P, UV, F = read_obj_uv(os.path.join(out, "surface.obj"))
         row["edge_error_vs_fitted"] = edge_error(UV, P, F)
         Vt, _ = read_obj(mesh(n, 0.0))
         idx = cKDTree(Vt).query(P)[1]
@@ -205,8 +232,9 @@ def fit_compare(m, n):
     _, rss_s, out_s, rc_s = timed([sys.executable, os.path.abspath(__file__), "--spline-child", str(m), str(n)])
     row = {"samples": m, "control_planes": n}
     if rc_t == 0:
+        # fit_time reports the fit's own peak (before its bandwidth probe's buffer)
         row["torse"] = json.loads(out_t.strip().splitlines()[-1])
-        row["torse"]["peak_mib"] = rss_t
+        row["torse"]["process_peak_mib"] = rss_t
     if rc_s == 0:
         row["scipy"] = json.loads(out_s.strip().splitlines()[-1])
         row["scipy"]["peak_mib"] = rss_s

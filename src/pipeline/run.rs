@@ -300,8 +300,17 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
     sw.lap("segment");
     let mut out = Vec::with_capacity(seg.segments.len());
     let mut chains = Vec::new();
+    // mesh vertex → index in the current segment; one dense table, cleared after each
+    // segment (a hash map per segment costs more than the rest of this loop)
+    const NONE: u32 = u32::MAX;
+    let mut dense = vec![NONE; mesh.positions.len()];
     for (si, sg) in seg.segments.iter().enumerate() {
-        let index: std::collections::HashMap<u32, u32> = sg.vertices.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+        for (i, &v) in sg.vertices.iter().enumerate() {
+            if let Some(d) = dense.get_mut(v as usize) {
+                *d = i as u32;
+            }
+        }
+        let index = SegmentIndex(&dense);
         let points: Vec<[f64; 3]> = sg.vertices.iter().map(|&v| mesh.positions[v as usize]).collect();
         // singular vertices (a cone apex) have no tangent plane: they keep their
         // place in the tessellation but carry no weight, with the segment's mean normal
@@ -330,6 +339,11 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
             .collect();
         let part = sg.triangles.first().and_then(|&t| mesh.part_of_triangle.get(t as usize)).copied().unwrap_or(0);
         let part_name = mesh.part_names.get(part as usize).cloned().unwrap_or_default();
+        for &v in &sg.vertices {
+            if let Some(d) = dense.get_mut(v as usize) {
+                *d = NONE;
+            }
+        }
         out.push(SegmentSamples {
             name: format!("{} segment {si}", part_name).trim().to_string(),
             planar: sg.is_planar(),
@@ -354,6 +368,15 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
     sw.lap("samples");
     Ok((out, chains))
+}
+
+/// Lookup of a mesh vertex in the segment whose vertices the table holds.
+struct SegmentIndex<'a>(&'a [u32]);
+
+impl SegmentIndex<'_> {
+    fn get(&self, v: &u32) -> Option<&u32> {
+        self.0.get(*v as usize).filter(|i| **i != u32::MAX)
+    }
 }
 
 /// A vertex chain shared by two segments (3D points, in order).
