@@ -1,13 +1,67 @@
 //! The `torse` command line: parses arguments and calls the library.
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use torse::io::limits::ImportLimits;
+use torse::io::step_in::{StepLimits, StepReadOptions};
 
 #[derive(Parser)]
 #[command(name = "torse", version, about = "Developable surfaces for manufacturing: fit, convert, unfold")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// Caps on what an input may make torse read or allocate (README, "Limits").
+/// Unset flags keep the defaults of [`ImportLimits`] and [`StepLimits`].
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+struct LimitArgs {
+    /// largest input file, and largest external glTF buffer, in bytes [default: 2 GiB mesh, 1 GiB STEP]
+    #[arg(long, value_name = "BYTES")]
+    max_input_bytes: Option<u64>,
+    /// largest number of vertices an OBJ or glTF mesh may have [default: 50000000]
+    #[arg(long, value_name = "N")]
+    max_vertices: Option<usize>,
+    /// largest number of triangles an OBJ or glTF mesh may have [default: 100000000]
+    #[arg(long, value_name = "N")]
+    max_triangles: Option<usize>,
+    /// largest number of entity instances in a STEP file (also bounds its faces and part occurrences) [default: 20000000]
+    #[arg(long, value_name = "N")]
+    max_step_entities: Option<usize>,
+    /// largest number of surface samples taken over all faces of a STEP model [default: 100000000]
+    #[arg(long, value_name = "N")]
+    max_step_samples: Option<usize>,
+    /// deepest glTF node hierarchy and deepest STEP parameter nesting [default: 64 glTF, 32 STEP]
+    #[arg(long, value_name = "LEVELS")]
+    max_nesting: Option<usize>,
+    /// longest chain of STEP references followed (curve of a curve, offset of an offset, assembly levels) [default: 64]
+    #[arg(long, value_name = "LEVELS")]
+    max_reference_depth: Option<usize>,
+}
+
+impl LimitArgs {
+    /// The mesh and STEP reader limits with the flags applied.
+    fn limits(&self) -> (ImportLimits, StepReadOptions) {
+        let d = ImportLimits::default();
+        let mesh = ImportLimits {
+            max_file_bytes: self.max_input_bytes.unwrap_or(d.max_file_bytes),
+            max_vertices: self.max_vertices.unwrap_or(d.max_vertices),
+            max_triangles: self.max_triangles.unwrap_or(d.max_triangles),
+            max_nesting: self.max_nesting.unwrap_or(d.max_nesting),
+        };
+        let s = StepLimits::default();
+        let step = StepReadOptions {
+            limits: StepLimits {
+                max_file_bytes: self.max_input_bytes.unwrap_or(s.max_file_bytes),
+                max_entities: self.max_step_entities.unwrap_or(s.max_entities),
+                max_nesting: self.max_nesting.unwrap_or(s.max_nesting),
+                max_reference_depth: self.max_reference_depth.unwrap_or(s.max_reference_depth),
+                max_samples: self.max_step_samples.unwrap_or(s.max_samples),
+            },
+            ..StepReadOptions::default()
+        };
+        (mesh, step)
+    }
 }
 
 #[derive(Subcommand)]
@@ -38,7 +92,8 @@ enum Command {
         /// wavelet level of detail: each fitted segment truncated to 2^N knot spans
         /// (the deviation reported is the truncation's)
         #[arg(long)]
-        lod: Option<usize>,
+        lod: Option<usize>,        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Show what a file holds and how developable each part is.
     Inspect {
@@ -46,7 +101,8 @@ enum Command {
         input: PathBuf,
         /// print JSON instead of text
         #[arg(long)]
-        json: bool,
+        json: bool,        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Approximate the surface between the two boundary contours of an open tube-like mesh
     /// by a cone spline; write exact STEP, development, plots and report.
@@ -61,22 +117,40 @@ enum Command {
         level: usize,
         /// deviation form: 15 (sum of squares) or 16 (integrated over the height)
         #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u8).range(15..=16))]
-        form: u8,
+        form: u8,        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Convert a tessellation: OBJ / glTF / GLB / STEP in, .obj or .glb out.
     Convert {
         /// input file
         input: PathBuf,
         /// output file (.obj or .glb)
-        output: PathBuf,
+        output: PathBuf,        #[command(flatten)]
+        limits: LimitArgs,
     },
 }
 
 fn main() {
     let cli = Cli::parse();
+    let input = cli.command.input().map(Path::to_path_buf);
     if let Err(e) = run(cli) {
-        eprintln!("torse: error: {e:#}");
+        let msg = format!("{e:#}");
+        // every message names the input: the readers do, later stages may not
+        match input {
+            Some(p) if !msg.contains(&p.display().to_string()) => eprintln!("torse: error: {}: {msg}", p.display()),
+            _ => eprintln!("torse: error: {msg}"),
+        }
         std::process::exit(1);
+    }
+}
+
+impl Command {
+    /// The input file of the commands that read one.
+    fn input(&self) -> Option<&Path> {
+        match self {
+            Command::Demo { .. } => None,
+            Command::Fit { input, .. } | Command::Inspect { input, .. } | Command::Cones { input, .. } | Command::Convert { input, .. } => Some(input),
+        }
     }
 }
 
@@ -87,8 +161,11 @@ fn run(cli: Cli) -> Result<()> {
             print!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, limits } => {
+            let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
+                limits,
+                step,
                 degree,
                 tolerance,
                 keep_cuspidal_edge_out: !allow_cuspidal_edge,
@@ -109,8 +186,9 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Inspect { input, json } => {
-            let i = torse::pipeline::inspect::inspect(&input)?;
+        Command::Inspect { input, json, limits } => {
+            let (limits, step) = limits.limits();
+            let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&i)?);
             } else {
@@ -124,13 +202,14 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Cones { input, output, level, form } => {
+        Command::Cones { input, output, level, form, limits } => {
+            let (limits, step) = limits.limits();
             let form = if form == 15 {
                 torse::mra::cone_spline::DeviationForm::SumOfSquares
             } else {
                 torse::mra::cone_spline::DeviationForm::Integrated
             };
-            let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None };
+            let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None, limits, step };
             let r = torse::pipeline::cones::run_cones(&input, &output, &opts)?;
             println!(
                 "torse cones: {} cone(s) at level {level}, max deviation {:.3e} {u}, flat area {:.6} {u}^2",
@@ -144,8 +223,9 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Convert { input, output } => {
-            torse::pipeline::inspect::convert(&input, &output)?;
+        Command::Convert { input, output, limits } => {
+            let (limits, step) = limits.limits();
+            torse::pipeline::inspect::convert_with(&input, &output, &limits, &step)?;
             println!("wrote {}", output.display());
             Ok(())
         }

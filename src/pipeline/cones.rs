@@ -33,11 +33,15 @@ pub struct ConesOptions {
     /// the two boundary loops ([`Frame::from_loops`]). Only its axes are used: the
     /// origin is moved into the plane of the first loop.
     pub frame: Option<Frame>,
+    /// mesh reader limits
+    pub limits: ImportLimits,
+    /// STEP reader options (and limits)
+    pub step: StepReadOptions,
 }
 
 impl Default for ConesOptions {
     fn default() -> Self {
-        Self { level: 4, form: DeviationForm::Integrated, frame: None }
+        Self { level: 4, form: DeviationForm::Integrated, frame: None, limits: ImportLimits::default(), step: StepReadOptions::default() }
     }
 }
 
@@ -239,7 +243,7 @@ fn level_entries(cs: &ConeSpline) -> Vec<serde_json::Value> {
 /// * [`Error::Geometry`] when a cone has its apex between the planes (no development);
 /// * [`Error::Output`] naming the file that cannot be written.
 pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<serde_json::Value> {
-    let inp = read_any(input, &ImportLimits::default(), &StepReadOptions::default())?;
+    let inp = read_any(input, &opts.limits, &opts.step)?;
     let mesh = &inp.mesh;
     let bad_input = |reason: String| Error::Input { path: input.to_path_buf(), reason };
     let loops = boundary_loops(mesh);

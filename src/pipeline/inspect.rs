@@ -90,7 +90,15 @@ pub fn angle_defects(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> (Vec<f64
 /// # Errors
 /// The readers' errors, naming the file.
 pub fn inspect(path: &Path) -> Result<Inspection> {
-    let input = read_any(path, &ImportLimits::default(), &StepReadOptions::default())?;
+    inspect_with(path, &ImportLimits::default(), &StepReadOptions::default())
+}
+
+/// As [`inspect`], with the readers' limits and STEP options given.
+///
+/// # Errors
+/// The readers' errors, naming the file.
+pub fn inspect_with(path: &Path, limits: &ImportLimits, step: &StepReadOptions) -> Result<Inspection> {
+    let input = read_any(path, limits, step)?;
     Ok(inspect_input(&input))
 }
 
@@ -156,7 +164,15 @@ pub fn inspect_input(input: &Input) -> Inspection {
 /// # Errors
 /// Reader errors; [`Error::Output`] for an unsupported output type.
 pub fn convert(input: &Path, output: &Path) -> Result<()> {
-    let inp = read_any(input, &ImportLimits::default(), &StepReadOptions::default())?;
+    convert_with(input, output, &ImportLimits::default(), &StepReadOptions::default())
+}
+
+/// As [`convert`], with the readers' limits and STEP options given.
+///
+/// # Errors
+/// As [`convert`].
+pub fn convert_with(input: &Path, output: &Path, limits: &ImportLimits, step: &StepReadOptions) -> Result<()> {
+    let inp = read_any(input, limits, step)?;
     let ext = output.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "obj" => crate::io::mesh_out::write_obj(output, &inp.mesh),

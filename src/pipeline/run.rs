@@ -249,6 +249,13 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
                 st.merged_vertices, st.degenerate_triangles, st.duplicate_triangles
             ));
         }
+        if m.triangles.is_empty() {
+            // every triangle had zero area or repeated another: nothing for the estimator
+            return Err(Error::Input {
+                path: input.path.clone(),
+                reason: format!("all {} triangles have zero area or repeat another triangle", input.mesh.triangles.len()),
+            });
+        }
         m
     };
     let mut est = estimate(&mesh, &EstimateOptions::default())?;

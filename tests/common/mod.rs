@@ -55,3 +55,39 @@ pub fn torse(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_torse")).args(args).output().expect("cannot run torse");
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
+
+/// Writes a triangulated `(nu+1) × (nv+1)` grid of `f(u, v)`, `u, v ∈ [0, 1]`, as OBJ
+/// (two triangles per cell, full f64 precision).
+pub fn write_grid_obj(path: &Path, nu: usize, nv: usize, f: impl Fn(f64, f64) -> [f64; 3]) {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    for i in 0..=nu {
+        for j in 0..=nv {
+            let p = f(i as f64 / nu as f64, j as f64 / nv as f64);
+            let _ = writeln!(s, "v {:e} {:e} {:e}", p[0], p[1], p[2]);
+        }
+    }
+    for i in 0..nu {
+        for j in 0..nv {
+            let a = i * (nv + 1) + j + 1;
+            let b = a + nv + 1;
+            let _ = writeln!(s, "f {a} {b} {}\nf {a} {} {}", b + 1, b + 1, a + 1);
+        }
+    }
+    std::fs::write(path, s).unwrap_or_else(|e| panic!("cannot write {path:?}: {e}"));
+}
+
+/// Files in a folder (names, sorted); empty when it does not exist.
+pub fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// `report.json` of an output folder.
+pub fn report_of(dir: &Path) -> Value {
+    let bytes = std::fs::read(dir.join("report.json")).unwrap_or_else(|e| panic!("{dir:?}/report.json: {e}"));
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{dir:?}/report.json: {e}"))
+}
