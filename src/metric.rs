@@ -94,22 +94,39 @@ impl PlaneMetric {
     /// otherwise [`Error::DegenerateRegion`] naming `plane` and the line the measure
     /// is concentrated on.
     ///
+    /// The test is made on the Jacobi-scaled matrix `D M D`, `D = diag(m_ii^{-1/2})`
+    /// (unit diagonal): definiteness is unchanged by the congruence, and the scaled
+    /// matrix does not change when the model is scaled, so a part of 1e-6 mm and one
+    /// of 1e6 mm are judged alike (unscaled, `∫x²` and `∫1` differ by the square of
+    /// the model size and the eigenvalue ratio would say "degenerate" for both).
+    ///
     /// # Errors
     /// [`Error::DegenerateRegion`], or [`Error::NonFinite`] for NaN moments.
     pub fn check(&self, plane: usize) -> Result<()> {
         if self.m.iter().flatten().any(|v| !v.is_finite()) {
             return Err(Error::NonFinite(format!("moment matrix of plane {plane}")));
         }
-        let mat = nalgebra::Matrix3::from_fn(|i, j| self.m[i][j]);
+        if !(self.m[0][0] > 0.0) {
+            return Err(Error::DegenerateRegion { plane, reason: "the measure is zero".into() });
+        }
+        // a zero second moment means every point has x = 0 (or y = 0): that line
+        for (k, line) in [(1, "x = 0"), (2, "y = 0")] {
+            if !(self.m[k][k] > 0.0) {
+                return Err(Error::DegenerateRegion { plane, reason: format!("the measure is concentrated on the line {line}") });
+            }
+        }
+        let d = [0, 1, 2].map(|i| 1.0 / self.m[i][i].sqrt());
+        let mat = nalgebra::Matrix3::from_fn(|i, j| self.m[i][j] * d[i] * d[j]);
         let eig = mat.symmetric_eigen();
         let (imin, &lmin) = eig.eigenvalues.iter().enumerate().fold((0, &f64::INFINITY), |b, (i, v)| if v < b.1 { (i, v) } else { b });
         let lmax = eig.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        if lmax == 0.0 {
-            return Err(Error::DegenerateRegion { plane, reason: "the measure is zero".into() });
-        }
         if lmin <= DEGENERATE_REL * lmax {
-            // null vector (c, a, b): the measure lives on the line c + a x + b y = 0
-            let v = eig.eigenvectors.column(imin);
+            // null vector (c, a, b) of M = D · (null vector of D M D): the measure
+            // lives on the line c + a x + b y = 0
+            let w = eig.eigenvectors.column(imin);
+            let v = [w[0] * d[0], w[1] * d[1], w[2] * d[2]];
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let v = v.map(|x| x / l);
             return Err(Error::DegenerateRegion {
                 plane,
                 reason: format!(
@@ -122,7 +139,8 @@ impl PlaneMetric {
     }
 
     /// Lemma 4 for type (3): only the `(1, x)` block must be definite, i.e. the
-    /// measure must not lie on one line `x = const`.
+    /// measure must not lie on one line `x = const`. Judged on the Jacobi-scaled
+    /// block (`1 − (∫x)² / (∫1 ∫x²)`), so the answer does not depend on the model's size.
     ///
     /// # Errors
     /// [`Error::DegenerateRegion`] naming `plane`.
@@ -132,7 +150,7 @@ impl PlaneMetric {
             return Err(Error::NonFinite(format!("moment matrix of plane {plane}")));
         }
         let det = a * d - b * b;
-        if a <= 0.0 || det <= DEGENERATE_REL * (a * a + d * d) {
+        if a <= 0.0 || !(d > 0.0) || det <= DEGENERATE_REL * a * d {
             let x = if a > 0.0 { b / a } else { f64::NAN };
             return Err(Error::DegenerateRegion {
                 plane,
@@ -207,5 +225,13 @@ mod tests {
         assert!(PlaneMetric::zero().check(1).is_err());
         let d = spread.distance2([1.0, 0.0, 0.0], [0.0, 0.0, 0.0]);
         assert!((d - 3.0).abs() < 1e-15);
+        // the verdict does not depend on the model's size
+        for k in [1e-7, 1e7] {
+            let sc = |p: &[[f64; 2]]| p.iter().map(|q| [q[0] * k, q[1] * k]).collect::<Vec<_>>();
+            PlaneMetric::point_masses(&sc(&[[0.0, 1.0], [1.0, 3.0], [2.0, 4.0]]), None).check(0).unwrap();
+            assert!(PlaneMetric::point_masses(&sc(&[[0.0, 1.0], [1.0, 3.0], [2.0, 5.0]]), None).check(0).is_err());
+            PlaneMetric::point_masses(&sc(&[[1.0, 0.0], [2.0, 0.0]]), None).check_type3(0).unwrap();
+            assert!(PlaneMetric::point_masses(&sc(&[[2.0, 0.0], [2.0, 1.0]]), None).check_type3(0).is_err());
+        }
     }
 }

@@ -163,30 +163,34 @@ fn normals_perpendicular_to_the_axis_are_reframed() {
     }
 }
 
-/// z = 10 sin(y/10) extruded along x, with a sample row exactly on the inflection
-/// generator y = 10π: the split happens there and the development's length is the
-/// curve's arc length.
+/// z = 10 sin(y/10), y ∈ [0, 15π], extruded along x, with a sample row exactly on the
+/// inflection generator y = 10π, and the same surface sampled with no row there: both
+/// split into the two arcs, and both develop to the curve's arc length × width.
 #[test]
 fn inflection_generator_exactly_on_a_sample_row() {
-    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let input = dir.path().join("wave.obj");
-    let (w, ymax) = (40.0, 20.0 * PI);
-    // 40 rows over [0, 20π]: row 20 is y = 10π
-    common::write_grid_obj(&input, 8, 40, |u, v| [w * u, ymax * v, 10.0 * (ymax * v / 10.0).sin()]);
-    let (code, stderr, out) = fit(&input, dir.path(), &[]);
-    assert_eq!(code, 0, "{stderr}");
-    let r = common::report_of(&out);
-    assert_successful_fit(&r, "wave");
-    let segs = r["segments"].as_array().cloned().unwrap_or_default();
-    assert!(segs.len() >= 2, "not split at the inflection: {r}");
-    // arc length of z = 10 sin(y/10), y ∈ [0, 20π] (Simpson, 2000 intervals)
-    let m = 2000;
+    let (w, ymax) = (40.0, 15.0 * PI);
+    // arc length of z = 10 sin(y/10), y ∈ [0, 15π] (Simpson, 3000 intervals)
+    let m = 3000;
     let g = |y: f64| (1.0 + (y / 10.0).cos().powi(2)).sqrt();
     let h = ymax / m as f64;
     let arc = (0..=m).map(|i| g(i as f64 * h) * if i == 0 || i == m { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>() * h / 3.0;
-    // the mesh is a polygon of 40 chords; its flat area is the fit's, close to arc × w
-    let flat = num(&r, "area_flat");
-    assert!((flat - arc * w).abs() < 5e-3 * arc * w, "flat {flat} vs {}", arc * w);
+    let mut flats = Vec::new();
+    // 60 rows: row 40 is y = 10π; 61 rows: the inflection falls between rows
+    for rows in [60, 61] {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let input = dir.path().join(format!("wave{rows}.obj"));
+        common::write_grid_obj(&input, 12, rows, |u, v| [w * u, ymax * v, 10.0 * (ymax * v / 10.0).sin()]);
+        let (code, stderr, out) = fit(&input, dir.path(), &[]);
+        assert_eq!(code, 0, "{rows} rows: {stderr}");
+        let r = common::report_of(&out);
+        assert_successful_fit(&r, "wave");
+        let segs = r["segments"].as_array().cloned().unwrap_or_default();
+        assert!(segs.len() >= 2, "{rows} rows: not split at the inflection: {r}");
+        let flat = num(&r, "area_flat");
+        assert!((flat - arc * w).abs() < 5e-3 * arc * w, "{rows} rows: flat {flat} vs {}", arc * w);
+        flats.push(flat);
+    }
+    assert!((flats[0] - flats[1]).abs() < 5e-3 * flats[0], "{flats:?}");
 }
 
 /// The same cylinder and cone at 1e-6, 1 and 1e6: the fit is scale-free (relative

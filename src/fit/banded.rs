@@ -85,7 +85,14 @@ impl BandedSym {
         b[i] = s * value;
     }
     /// Solves `A x = b` by banded Cholesky. Returns the solution and the smallest
-    /// pivot ratio `min Lᵢᵢ² / max Aᵢᵢ` (a cheap conditioning indicator).
+    /// pivot ratio `min Lᵢᵢ²` of the Jacobi-scaled matrix (a cheap conditioning
+    /// indicator).
+    ///
+    /// The factorisation is of `D A D`, `D = diag(Aᵢᵢ^{-1/2})`: the unknowns of a
+    /// type-(3) fit mix lengths (`u₀`) and slopes (`u₁`), whose normal-equation
+    /// entries differ by the square of the model size, so a pivot test relative to
+    /// the largest diagonal entry would call a model of 1e6 mm singular. After the
+    /// scaling every diagonal entry is 1 and the test does not depend on units.
     ///
     /// # Errors
     /// [`Error::Singular`] when a pivot is not positive beyond rounding.
@@ -93,10 +100,25 @@ impl BandedSym {
         let n = self.n;
         let bw = self.bw;
         let w = bw + 1;
-        let mut l = self.data.clone();
         let scale = self.max_diag();
         if !(scale > 0.0) || !scale.is_finite() {
             return Err(Error::Singular("the normal matrix is zero or not finite".into()));
+        }
+        let mut dscale = vec![0.0; n];
+        for (i, d) in dscale.iter_mut().enumerate() {
+            let a = self.get(i, i);
+            if !(a > 0.0) || !a.is_finite() {
+                return Err(Error::Singular(format!(
+                    "pivot {i} of {n} is {a:.3e} (matrix scale {scale:.3e}): the data do not determine all coefficients"
+                )));
+            }
+            *d = 1.0 / a.sqrt();
+        }
+        let mut l = self.data.clone();
+        for i in 0..n {
+            for dd in 0..=bw.min(i) {
+                l[i * w + dd] *= dscale[i] * dscale[i - dd];
+            }
         }
         let mut min_ratio = f64::INFINITY;
         for i in 0..n {
@@ -108,19 +130,20 @@ impl BandedSym {
                     s -= l[i * w + (i - k)] * l[j * w + (j - k)];
                 }
                 if j == i {
-                    if !(s > 1e-14 * scale) {
+                    if !(s > 1e-14) {
                         return Err(Error::Singular(format!(
-                            "pivot {i} of {n} is {s:.3e} (matrix scale {scale:.3e}): the data do not determine all coefficients"
+                            "pivot {i} of {n} is {:.3e} (matrix scale {scale:.3e}): the data do not determine all coefficients",
+                            s / (dscale[i] * dscale[i])
                         )));
                     }
-                    min_ratio = min_ratio.min(s / scale);
+                    min_ratio = min_ratio.min(s);
                     l[i * w] = s.sqrt();
                 } else {
                     l[i * w + (i - j)] = s / l[j * w];
                 }
             }
         }
-        let mut y = b.to_vec();
+        let mut y: Vec<f64> = b.iter().zip(&dscale).map(|(v, d)| v * d).collect();
         for i in 0..n {
             let mut s = y[i];
             for k in i.saturating_sub(bw)..i {
@@ -134,6 +157,9 @@ impl BandedSym {
                 s -= l[k * w + (k - i)] * y[k];
             }
             y[i] = s / l[i * w];
+        }
+        for (v, d) in y.iter_mut().zip(&dscale) {
+            *v *= d;
         }
         Ok((y, min_ratio))
     }
@@ -173,5 +199,20 @@ mod tests {
         let (x2, _) = a2.solve(&b2).unwrap();
         assert!((x2[4] - 0.25).abs() < 1e-14);
         assert!(BandedSym::zeros(3, 1).solve(&[1.0, 2.0, 3.0]).is_err());
+        // unknowns of very different units (a length of 1e7 and a slope): D A D with
+        // D = diag(1e7, 1, 1e7, 1, …) is as well posed as A, and x = D⁻¹ x_A
+        let d: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1e7 } else { 1.0 }).collect();
+        let mut ad = BandedSym::zeros(n, bw);
+        for i in 0..n {
+            for j in i.saturating_sub(bw)..=i {
+                ad.add(i, j, a.get(i, j) * d[i] * d[j]);
+            }
+        }
+        let bd: Vec<f64> = b.iter().zip(&d).map(|(v, s)| v * s).collect();
+        let (xs, ratio) = ad.solve(&bd).unwrap();
+        assert!(ratio > 1e-3, "{ratio}");
+        for i in 0..n {
+            assert!((xs[i] * d[i] - x[i]).abs() < 1e-12 * x[i].abs().max(1.0), "{i}: {} vs {}", xs[i] * d[i], x[i]);
+        }
     }
 }
