@@ -350,7 +350,7 @@ impl<'a> Parser<'a> {
         } else if t == Tok::Eof {
             Err(format!("{ctx}: the file is truncated (ends where {} was expected)", describe(&want)))
         } else {
-            Err(format!("{ctx} (line {line}): expected {}, found {}", describe(&want), describe(&t)))
+            Err(format!("{}: expected {}, found {}", at(ctx, line), describe(&want), describe(&t)))
         }
     }
 
@@ -380,7 +380,7 @@ impl<'a> Parser<'a> {
                 }
                 Tok::Comma => {
                     if !need_sep {
-                        return Err(format!("{ctx} (line {line}): unexpected ','"));
+                        return Err(format!("{}: unexpected ','", at(ctx, line)));
                     }
                     need_sep = false;
                     continue;
@@ -389,10 +389,10 @@ impl<'a> Parser<'a> {
                     return Err(format!("{ctx}: the file is truncated inside this instance's parameter list"));
                 }
                 Tok::Semi | Tok::Equals => {
-                    return Err(format!("{ctx} (line {line}): unexpected {} inside a parameter list (missing ')'?)", describe(&tok)));
+                    return Err(format!("{}: unexpected {} inside a parameter list (missing ')'?)", at(ctx, line), describe(&tok)));
                 }
                 _ if need_sep => {
-                    return Err(format!("{ctx} (line {line}): expected ',' or ')', found {}", describe(&tok)));
+                    return Err(format!("{}: expected ',' or ')', found {}", at(ctx, line), describe(&tok)));
                 }
                 Tok::Open | Tok::Keyword(_) => {
                     let typed = match tok {
@@ -404,7 +404,8 @@ impl<'a> Parser<'a> {
                     };
                     if base_depth + stack.len() + 1 >= self.limits.max_nesting {
                         return Err(format!(
-                            "{ctx} (line {line}): parameters nested deeper than the limit of {} levels",
+                            "{}: parameters nested deeper than the limit of {} levels",
+                            at(ctx, line),
                             self.limits.max_nesting
                         ));
                     }
@@ -522,6 +523,16 @@ impl<'a> Parser<'a> {
 }
 
 /// Parses a whole exchange structure.
+/// `ctx` with the line of a token appended, unless `ctx` already ends with that line.
+fn at(ctx: &str, line: u32) -> String {
+    let tag = format!("(line {line})");
+    if ctx.ends_with(&tag) {
+        ctx.to_string()
+    } else {
+        format!("{ctx} {tag}")
+    }
+}
+
 pub(crate) fn parse(bytes: &[u8], limits: StepLimits) -> Result<StepFile, String> {
     let mut p = Parser { lx: Lexer::new(bytes), limits, peeked: None };
     let (first, line) = p.next().map_err(|e| format!("not a STEP file: {e}"))?;
