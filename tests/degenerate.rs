@@ -193,6 +193,9 @@ fn inflection_generator_exactly_on_a_sample_row() {
     assert!((flats[0] - flats[1]).abs() < 5e-3 * flats[0], "{flats:?}");
 }
 
+/// A parametric surface `(u, v) ∈ [0, 1]² → R³`.
+type Shape = dyn Fn(f64, f64) -> [f64; 3];
+
 /// The same cylinder and cone at 1e-6, 1 and 1e6: the fit is scale-free (relative
 /// tolerance), so segment counts, relative deviations and the development scale.
 #[test]
@@ -207,7 +210,7 @@ fn tiny_and_huge_models_give_the_same_result_scaled() {
         let phi = 0.8 * PI * v;
         [x, r * phi.cos(), r * phi.sin()]
     };
-    let shapes: [(&str, &dyn Fn(f64, f64) -> [f64; 3]); 2] = [("cylinder", &cylinder), ("cone", &cone)];
+    let shapes: [(&str, &Shape); 2] = [("cylinder", &cylinder), ("cone", &cone)];
     for (name, f) in shapes {
         let mut results = Vec::new();
         for scale in [1e-6, 1.0, 1e6] {
