@@ -286,6 +286,13 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
                 st.merged_vertices, st.degenerate_triangles, st.duplicate_triangles
             ));
         }
+        if m.triangles.is_empty() {
+            // every triangle had zero area or repeated another: nothing for the estimator
+            return Err(Error::Input {
+                path: input.path.clone(),
+                reason: format!("all {} triangles have zero area or repeat another triangle", input.mesh.triangles.len()),
+            });
+        }
         m
     };
     sw.lap("weld");
