@@ -1807,110 +1807,6 @@ fn corner_angle(mesh: &Mesh, t: usize, c: usize) -> f64 {
     norm(cross(a, b)).atan2(dot(a, b))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn grid(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
-        let mut m = Mesh::default();
-        for j in 0..=ny {
-            for i in 0..=nx {
-                m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
-            }
-        }
-        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
-        for j in 0..ny {
-            for i in 0..nx {
-                m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
-        m
-    }
-
-    #[test]
-    fn estimate_rejects_empty_and_nan() {
-        let m = Mesh::default();
-        assert!(matches!(estimate(&m, &EstimateOptions::default()), Err(Error::Geometry(s)) if s == "empty mesh"));
-        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
-        g.positions[2][1] = f64::NAN;
-        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::NonFinite(_))));
-        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
-        g.triangles[0][0] = 1000;
-        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::Geometry(_))));
-    }
-
-    #[test]
-    fn estimate_plane_is_exact_and_flat() {
-        let g = grid(6, 6, |u, v| [u, v, 0.3 * u - 0.2 * v]);
-        let e = estimate(&g, &EstimateOptions::default()).unwrap();
-        let exact = unit([-0.3, 0.2, 1.0]).unwrap();
-        for n in &e.normals {
-            assert!(angle_between(*n, exact) < 1e-9, "{n:?}");
-        }
-        assert!(e.rulings.iter().all(|r| r.is_none()));
-        assert!(e.summary.total_abs_defect < 1e-9);
-        assert_eq!(e.summary.sharp_edges, 0);
-    }
-
-    #[test]
-    fn estimate_orientation_is_made_consistent() {
-        let mut g = grid(4, 4, |u, v| [u, v, 0.0]);
-        g.triangles[5].swap(1, 2);
-        let e = estimate(&g, &EstimateOptions::default()).unwrap();
-        assert_eq!(e.summary.reoriented_triangles, 1);
-        assert_eq!(e.summary.sharp_edges, 0);
-        assert!(e.normals.iter().all(|n| n[2] > 0.999));
-    }
-
-    #[test]
-    fn estimate_weld_merges_and_drops() {
-        let mut g = grid(2, 1, |u, v| [u, v, 0.0]);
-        // split vertex 1 (duplicate), a duplicate triangle, a degenerate one, an invalid one
-        g.positions.push([0.5, 0.0, 1e-12]);
-        let last = (g.positions.len() - 1) as u32;
-        g.triangles[0][1] = last;
-        g.triangles.push(g.triangles[1]);
-        g.triangles.push([0, 0, 1]);
-        g.triangles.push([0, 1, 99]);
-        g.positions.push([5.0, 5.0, 5.0]);
-        let (w, st) = weld(&g, 1e-9);
-        assert_eq!(st.merged_vertices, 1);
-        assert_eq!(st.duplicate_triangles, 1);
-        assert_eq!(st.degenerate_triangles, 1);
-        assert_eq!(st.invalid_triangles, 1);
-        assert_eq!(st.unreferenced_vertices, 1);
-        assert_eq!(w.positions.len(), 6);
-        assert_eq!(w.triangles.len(), 4);
-    }
-
-    #[test]
-    fn estimate_idset_behaves_like_a_set() {
-        let mut s = IdSet::new();
-        for k in 0..1000u32 {
-            assert!(s.insert(k * 7));
-        }
-        for k in 0..1000u32 {
-            assert!(!s.insert(k * 7));
-        }
-        s.clear();
-        assert!(s.insert(7));
-    }
-
-    #[test]
-    fn estimate_cholesky_inverse() {
-        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
-        let (inv, _) = cholesky_inverse_pivot(&m).unwrap();
-        for i in 0..3 {
-            for j in 0..3 {
-                let s: f64 = (0..3).map(|k| m[i][k] * inv[k][j]).sum();
-                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
-        }
-        assert!(cholesky_inverse_pivot(&[[1.0, 1.0], [1.0, 1.0]]).is_none());
-    }
-}
-
 /// Replaces the normals of `est` by exact ones (one per mesh vertex, e.g. from CAD
 /// surfaces) and derives the curvatures and rulings from them instead of from the
 /// neighbourhood fits.
@@ -2019,3 +1915,137 @@ pub fn use_exact_normals(mesh: &Mesh, est: &mut Estimates, normals: &[[f64; 3]])
         est.curvature_sigma[s] = 1e-9 * kmaj.abs() + f64::EPSILON / est.radius[s].max(1e-300);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
+        let mut m = Mesh::default();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
+            }
+        }
+        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+        for j in 0..ny {
+            for i in 0..nx {
+                m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn exact_normals_give_the_curvature_sign_and_ruling_of_a_narrow_strip() {
+        // a narrow strip of an S-shaped general cylinder y = sin(3x), z ∈ [0, 0.05],
+        // sampled coarsely across its rulings: the curvature changes sign at x = 0
+        let f = |u: f64, v: f64| {
+            let x = -1.0 + 2.0 * u;
+            [x, (3.0 * x).sin(), 0.05 * v]
+        };
+        let g = grid(40, 1, f);
+        let normals: Vec<[f64; 3]> = g.positions.iter().map(|p| unit([-3.0 * (3.0 * p[0]).cos(), 1.0, 0.0]).unwrap()).collect();
+        let mut e = estimate(&g, &EstimateOptions::default()).unwrap();
+        use_exact_normals(&g, &mut e, &normals);
+        for s in 0..e.slot_vertex.len() {
+            let p = g.positions[e.slot_vertex[s] as usize];
+            let x = p[0];
+            // curvature of y = sin 3x with normal (−y', 1): κ = y''/(1 + y'²)^{3/2}
+            let (d1, d2) = (3.0 * (3.0 * x).cos(), -9.0 * (3.0 * x).sin());
+            let k = d2 / (1.0 + d1 * d1).powf(1.5);
+            let [kmaj, kmin] = e.curvatures[s];
+            if k.abs() > 0.5 {
+                assert_eq!(kmaj.signum(), k.signum(), "x {x}: {kmaj} vs {k}");
+                assert!((kmaj - k).abs() < 0.2 * k.abs(), "x {x}: {kmaj} vs {k}");
+                assert!(kmin.abs() < 1e-6 * k.abs().max(1.0), "{kmin}");
+                let r = e.rulings[s].unwrap();
+                assert!(r[2].abs() > 1.0 - 1e-9, "ruling {r:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn estimate_rejects_empty_and_nan() {
+        let m = Mesh::default();
+        assert!(matches!(estimate(&m, &EstimateOptions::default()), Err(Error::Geometry(s)) if s == "empty mesh"));
+        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
+        g.positions[2][1] = f64::NAN;
+        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::NonFinite(_))));
+        let mut g = grid(3, 3, |u, v| [u, v, 0.0]);
+        g.triangles[0][0] = 1000;
+        assert!(matches!(estimate(&g, &EstimateOptions::default()), Err(Error::Geometry(_))));
+    }
+
+    #[test]
+    fn estimate_plane_is_exact_and_flat() {
+        let g = grid(6, 6, |u, v| [u, v, 0.3 * u - 0.2 * v]);
+        let e = estimate(&g, &EstimateOptions::default()).unwrap();
+        let exact = unit([-0.3, 0.2, 1.0]).unwrap();
+        for n in &e.normals {
+            assert!(angle_between(*n, exact) < 1e-9, "{n:?}");
+        }
+        assert!(e.rulings.iter().all(|r| r.is_none()));
+        assert!(e.summary.total_abs_defect < 1e-9);
+        assert_eq!(e.summary.sharp_edges, 0);
+    }
+
+    #[test]
+    fn estimate_orientation_is_made_consistent() {
+        let mut g = grid(4, 4, |u, v| [u, v, 0.0]);
+        g.triangles[5].swap(1, 2);
+        let e = estimate(&g, &EstimateOptions::default()).unwrap();
+        assert_eq!(e.summary.reoriented_triangles, 1);
+        assert_eq!(e.summary.sharp_edges, 0);
+        assert!(e.normals.iter().all(|n| n[2] > 0.999));
+    }
+
+    #[test]
+    fn estimate_weld_merges_and_drops() {
+        let mut g = grid(2, 1, |u, v| [u, v, 0.0]);
+        // split vertex 1 (duplicate), a duplicate triangle, a degenerate one, an invalid one
+        g.positions.push([0.5, 0.0, 1e-12]);
+        let last = (g.positions.len() - 1) as u32;
+        g.triangles[0][1] = last;
+        g.triangles.push(g.triangles[1]);
+        g.triangles.push([0, 0, 1]);
+        g.triangles.push([0, 1, 99]);
+        g.positions.push([5.0, 5.0, 5.0]);
+        let (w, st) = weld(&g, 1e-9);
+        assert_eq!(st.merged_vertices, 1);
+        assert_eq!(st.duplicate_triangles, 1);
+        assert_eq!(st.degenerate_triangles, 1);
+        assert_eq!(st.invalid_triangles, 1);
+        assert_eq!(st.unreferenced_vertices, 1);
+        assert_eq!(w.positions.len(), 6);
+        assert_eq!(w.triangles.len(), 4);
+    }
+
+    #[test]
+    fn estimate_idset_behaves_like_a_set() {
+        let mut s = IdSet::new();
+        for k in 0..1000u32 {
+            assert!(s.insert(k * 7));
+        }
+        for k in 0..1000u32 {
+            assert!(!s.insert(k * 7));
+        }
+        s.clear();
+        assert!(s.insert(7));
+    }
+
+    #[test]
+    fn estimate_cholesky_inverse() {
+        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let (inv, _) = cholesky_inverse_pivot(&m).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| m[i][k] * inv[k][j]).sum();
+                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        assert!(cholesky_inverse_pivot(&[[1.0, 1.0], [1.0, 1.0]]).is_none());
+    }
+}
+
