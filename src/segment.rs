@@ -854,7 +854,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         // pieces shows as opposite signs)
         let mut seg_sign = vec![0.0; nseg];
         // under noise a small fragment's sign says little: it merges as before
-        let signs_reliable = noise <= 0.01 * tol;
+        let signs_reliable = noise <= 0.1 * tol;
         for (t, &s) in seg_of.iter().enumerate() {
             members[s as usize].push(t as u32);
             seg_area[s as usize] += area[t];
@@ -991,7 +991,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut segments = build_all(&seg_of, tris_of, &planar_of);
     // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
     // (clean data only: under noise single triangles reverse t by the noise)
-    let peel = if noise <= 0.01 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
+    let peel = if noise <= 0.1 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
     if let Some((peeled_of, peeled_planar)) = peel {
         seg_of = peeled_of;
         planar_of = peeled_planar;
@@ -1151,7 +1151,11 @@ fn peel_turn_backs(
             // the neighbour must hold the group's normals in its cone
             let target = votes
                 .into_iter()
-                .filter(|&(o, _)| group.iter().all(|&t| within(est, t as usize, segments[o as usize].frame.axes[2], cos_merge)))
+                .filter(|&(o, _)| {
+                    // the frame's e_z has a canonical sign, not the normals' orientation
+                    let ez = segments[o as usize].frame.axes[2];
+                    [ez, scale(ez, -1.0)].into_iter().any(|axis| group.iter().all(|&t| within(est, t as usize, axis, cos_merge)))
+                })
                 .max_by_key(|&(o, c)| (c, std::cmp::Reverse(o)))
                 .map(|(o, _)| o)
                 .unwrap_or_else(|| {

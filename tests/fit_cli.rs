@@ -296,7 +296,8 @@ fn compas_hypar_is_refused_with_the_deviation_it_met() {
     let (code, _, stderr) = common::torse(&["fit", &fixture("models/compas/hypar.obj"), "-o", out.to_str().unwrap()]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("not developable within"), "{stderr}");
-    assert_eq!(files(&out), vec!["report.json".to_string()]);
+    // only the reports: no surface or pattern
+    assert_eq!(files(&out), vec!["report.html".to_string(), "report.json".to_string()]);
     let r = report(&out);
     assert_eq!(r["status"], "not developable");
     let tol = r["tolerance"].as_f64().unwrap();
