@@ -1,6 +1,6 @@
 //! F1 fit cost against the number of given planes (10³, 10⁵, 10⁶): linear growth.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use torse::fit::{fit_type3, FitData, FitOptions, PlaneDatum, PointDatum};
+use torse::fit::{fit_type3, FitData, FitOptions, PlaneDatum};
 use torse::metric::PlaneMetric;
 
 fn planes(m: usize) -> FitData {
@@ -15,16 +15,7 @@ fn planes(m: usize) -> FitData {
 }
 
 fn points(m: usize) -> FitData {
-    let pts = (0..m)
-        .map(|i| {
-            let t = -0.7 + 1.4 * (i as f64 + 0.5) / m as f64;
-            let x = if i % 2 == 0 { -1.0 } else { 1.0 };
-            let w = (1.0 - t * t).sqrt();
-            let (u0, u1, d0, d1) = (t.acos(), -w, -1.0 / w, t / w);
-            PointDatum { p: [x, -(d0 + d1 * x), (u0 - t * d0) + (u1 - t * d1) * x], t, w_plane: 1.0, w_generator: 0.01 }
-        })
-        .collect();
-    FitData { points: pts, ..Default::default() }
+    torse::demo::benchmark_cone_points(m)
 }
 
 fn bench(c: &mut Criterion) {

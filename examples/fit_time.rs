@@ -12,18 +12,8 @@
 use std::time::Instant;
 use torse::fit::{assemble, choose_space, FitData, FitOptions, PointDatum};
 
-/// Points on the cone of the benchmark in type-(3) form (as `benches/fit.rs`).
 fn points(m: usize) -> FitData {
-    let pts = (0..m)
-        .map(|i| {
-            let t = -0.7 + 1.4 * (i as f64 + 0.5) / m as f64;
-            let x = if i % 2 == 0 { -1.0 } else { 1.0 };
-            let w = (1.0 - t * t).sqrt();
-            let (u0, u1, d0, d1) = (t.acos(), -w, -1.0 / w, t / w);
-            PointDatum { p: [x, -(d0 + d1 * x), (u0 - t * d0) + (u1 - t * d1) * x], t, w_plane: 1.0, w_generator: 0.01 }
-        })
-        .collect();
-    FitData { points: pts, ..Default::default() }
+    torse::demo::benchmark_cone_points(m)
 }
 
 /// Read bandwidth in bytes/s: the best of a few sums over a 256 MiB buffer.

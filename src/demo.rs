@@ -163,3 +163,20 @@ pub fn run(outdir: &std::path::Path) -> Result<DemoSummary> {
     crate::io::atomic::write_atomic(&json_path, &json)?;
     Ok(summary)
 }
+
+/// `m` points of a cone in type-(3) form, alternating between the rulings' ends
+/// `x = ±1`, for benchmarks of the fit: `U(t) = (acos t, −√(1 − t²), t, −1)`,
+/// `t ∈ [−0.7, 0.7]`, with the exact point of each ruling.
+pub fn benchmark_cone_points(m: usize) -> crate::fit::FitData {
+    use crate::fit::{FitData, PointDatum};
+    let pts = (0..m)
+        .map(|i| {
+            let t = -0.7 + 1.4 * (i as f64 + 0.5) / m as f64;
+            let x = if i % 2 == 0 { -1.0 } else { 1.0 };
+            let w = (1.0 - t * t).sqrt();
+            let (u0, u1, d0, d1) = (t.acos(), -w, -1.0 / w, t / w);
+            PointDatum { p: [x, -(d0 + d1 * x), (u0 - t * d0) + (u1 - t * d1) * x], t, w_plane: 1.0, w_generator: 0.01 }
+        })
+        .collect();
+    FitData { points: pts, ..Default::default() }
+}

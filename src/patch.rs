@@ -4,6 +4,24 @@
 //! `S(s, t) = (1 − s)·C_a(t) + s·C_b(t)`, `s ∈ [0, 1]`, where `C_a`, `C_b` are
 //! B-spline curves of degree k on one common clamped knot vector.
 
+/// Dunavant's 7-point rule, exact for polynomials of degree 5 on a triangle:
+/// barycentric points and weights (summing to 1).
+pub const DUNAVANT_7: [([f64; 3], f64); 7] = {
+    const A: f64 = 0.059_715_871_789_770;
+    const B: f64 = 0.470_142_064_105_115;
+    const C: f64 = 0.797_426_985_353_087;
+    const D: f64 = 0.101_286_507_323_456;
+    [
+        ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 0.225),
+        ([A, B, B], 0.132_394_152_788_506),
+        ([B, A, B], 0.132_394_152_788_506),
+        ([B, B, A], 0.132_394_152_788_506),
+        ([C, D, D], 0.125_939_180_544_827),
+        ([D, C, D], 0.125_939_180_544_827),
+        ([D, D, C], 0.125_939_180_544_827),
+    ]
+};
+
 /// A ruled tensor-product B-spline patch of degree (1, k): two B-spline curves
 /// on one knot vector joined by straight lines.
 ///
@@ -129,20 +147,7 @@ impl RuledPatch {
     /// The integrand is smooth, so for triangles small against the patch's curvature
     /// the error is far below the sampling error of the trim itself.
     pub fn area_over_triangles(&self, st: &[[f64; 2]], triangles: &[[u32; 3]]) -> f64 {
-        // Dunavant degree-5 rule: barycentric points and weights
-        const A: f64 = 0.059_715_871_789_770;
-        const B: f64 = 0.470_142_064_105_115;
-        const C: f64 = 0.797_426_985_353_087;
-        const D: f64 = 0.101_286_507_323_456;
-        let pts: [([f64; 3], f64); 7] = [
-            ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 0.225),
-            ([A, B, B], 0.132_394_152_788_506),
-            ([B, A, B], 0.132_394_152_788_506),
-            ([B, B, A], 0.132_394_152_788_506),
-            ([C, D, D], 0.125_939_180_544_827),
-            ([D, C, D], 0.125_939_180_544_827),
-            ([D, D, C], 0.125_939_180_544_827),
-        ];
+        let pts = DUNAVANT_7;
         let mut total = 0.0;
         for tri in triangles {
             let Some(p) = tri.iter().map(|&i| st.get(i as usize).copied()).collect::<Option<Vec<_>>>() else { continue };

@@ -662,19 +662,7 @@ fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 2]], triang
     if patch.degree > crate::bspline::MAX_FAST_DEGREE || patch.poles_a.len() != space.dim() || patch.poles_b.len() != space.dim() {
         return patch.area_over_triangles(st, triangles);
     }
-    const A: f64 = 0.059_715_871_789_770;
-    const B: f64 = 0.470_142_064_105_115;
-    const C: f64 = 0.797_426_985_353_087;
-    const D: f64 = 0.101_286_507_323_456;
-    const RULE: [([f64; 3], f64); 7] = [
-        ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 0.225),
-        ([A, B, B], 0.132_394_152_788_506),
-        ([B, A, B], 0.132_394_152_788_506),
-        ([B, B, A], 0.132_394_152_788_506),
-        ([C, D, D], 0.125_939_180_544_827),
-        ([D, C, D], 0.125_939_180_544_827),
-        ([D, D, C], 0.125_939_180_544_827),
-    ];
+    const RULE: [([f64; 3], f64); 7] = crate::patch::DUNAVANT_7;
     let k = patch.degree;
     // |S_s × S_t| with S_s = C_b − C_a and S_t = (1 − s) C_a' + s C_b'
     let element = |s: f64, t: f64| -> f64 {
