@@ -199,6 +199,10 @@ fn freecad_bracket() {
     assert!(n_cyl > 0 && n_bs >= n_cyl, "{n_bs} B-spline faces for {n_cyl} cylinders");
     assert!(rel(a_bs, a_cyl) < 1e-4, "bends: fitted {a_bs} vs input {a_cyl}");
     assert_eq!(n_pl, n_pl_in, "one planar face out per planar face in");
+    // the plates keep their bolt holes, and so their area (to the sampling of the
+    // CAD trims: outlines and holes are polygons through boundary samples, 1.1e-3 here)
+    assert_eq!(holes_out, holes_in, "holes in the planar faces");
+    assert!(rel(a_pl, a_pl_in) < 2e-3, "planes: written {a_pl} vs input {a_pl_in}");
 }
 
 #[test]
