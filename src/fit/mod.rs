@@ -120,6 +120,10 @@ pub struct FitOptions {
     pub sin2_weights: bool,
     /// control coefficients held fixed: `(index, (u₀ᵢ, u₁ᵢ))` (joins with G0/G1 continuity)
     pub fixed: Vec<(usize, [f64; 2])>,
+    /// a plane and a ruling prescribed at an end of the domain (a join to a neighbour
+    /// along its boundary ruling), turned into fixed end coefficients for each space
+    /// by [`EndCondition::fixed_in`]
+    pub ends: Vec<EndCondition>,
     /// passes of parameter correction for point data (replace each t by its foot parameter)
     pub correction_passes: usize,
 }
@@ -134,12 +138,54 @@ impl Default for FitOptions {
             smoothing: Smoothing::Auto,
             sin2_weights: false,
             fixed: Vec::new(),
+            ends: Vec::new(),
             correction_passes: 0,
         }
     }
 }
 
+/// A plane and a ruling prescribed at one end of the domain: `U(t_e) = (u₀, u₁, t_e, −1)`
+/// and `U'(t_e) = (u₀', u₁', 1, 0)`, so that the surface ends on the ruling
+/// `U(t_e) ∩ U'(t_e)` (eq. 4) of a neighbour. With clamped knots `U(t_e)` is the end
+/// control plane and `U'(t_e) = k/(τ_{k+1} − τ_1) (U₁ − U₀)` at the start
+/// (`k/(τ_{n+k} − τ_n) (U_n − U_{n−1})` at the end), so both conditions fix the two
+/// end control planes (G1 join, §4.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndCondition {
+    /// at the end of the domain (else at its start); the domain must end at the plane's `t`
+    pub at_end: bool,
+    /// `(u₀, u₁)` of the end plane
+    pub plane: [f64; 2],
+    /// `(u₀', u₁')` of the derivative plane
+    pub derivative: [f64; 2],
+}
+
+impl EndCondition {
+    /// The fixed coefficients `(index, (u₀ᵢ, u₁ᵢ))` this condition asks for in `space`.
+    pub fn fixed_in(&self, space: &SplineSpace) -> [(usize, [f64; 2]); 2] {
+        let k = space.degree();
+        let n = space.dim();
+        let tau = space.knots();
+        if self.at_end {
+            let h = (tau[n + k - 1] - tau[n - 1]) / k as f64;
+            [(n - 1, self.plane), (n - 2, [self.plane[0] - h * self.derivative[0], self.plane[1] - h * self.derivative[1]])]
+        } else {
+            let h = (tau[k + 1] - tau[1]) / k as f64;
+            [(0, self.plane), (1, [self.plane[0] + h * self.derivative[0], self.plane[1] + h * self.derivative[1]])]
+        }
+    }
+}
+
 impl FitOptions {
+    /// All fixed coefficients in `space`: [`FitOptions::fixed`] and those of the end conditions.
+    pub fn fixed_in(&self, space: &SplineSpace) -> Vec<(usize, [f64; 2])> {
+        let mut f = self.fixed.clone();
+        for e in &self.ends {
+            f.extend(e.fixed_in(space));
+        }
+        f
+    }
+
     /// Sets the degree.
     pub fn with_degree(mut self, k: usize) -> Self {
         self.degree = k;
@@ -419,7 +465,7 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
             add_smoothing(&mut aa, lambda);
         }
         let a_obj = aa.clone();
-        for &(idx, v) in &opts.fixed {
+        for &(idx, v) in &opts.fixed_in(space) {
             if idx >= n {
                 return Err(Error::DimensionMismatch { what: "fixed control plane index", expected: n, got: idx });
             }

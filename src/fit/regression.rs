@@ -882,7 +882,7 @@ fn fit_signed(
         if lambda > 0.0 {
             add_smoothing(&mut a, space, lambda);
         }
-        match solve_cone_qp(&a, &ne.rhs, &cons, &opts.fixed)? {
+        match solve_cone_qp(&a, &ne.rhs, &cons, &opts.fixed_in(space))? {
             None => Ok(None),
             Some(sol) => {
                 let surf = surface_from(space, &sol.x)?;
@@ -1010,7 +1010,7 @@ pub fn fit_type3_clear_in(
              ({} fixed) has all {constrained} constrained control points of (u0'', u1'') in K+ or all in K- (margin {margin:.3e}); \
              use more control planes, fix fewer control planes, or a narrower slab",
             space.dim(),
-            opts.fixed.len()
+            opts.fixed_in(&space).len()
         )));
     };
     let mut out_check = check_intervals(&fit.surface, &intervals, ropts.samples_per_span)?;

@@ -340,3 +340,24 @@ fn fixed_boundary_planes_join_segments_with_g1_continuity() {
     let free = fit_type3_in(&right, &sp, &FitOptions::default()).unwrap();
     assert!(joined.plane_deviation <= 3.0 * free.plane_deviation + 1e-9, "{} vs {}", joined.plane_deviation, free.plane_deviation);
 }
+
+#[test]
+fn end_conditions_put_the_end_ruling_where_asked() {
+    use crate::fit::EndCondition;
+    // a cone's planes, then a fit asked to end on the exact plane/ruling at both ends
+    let cone = |t: f64| {
+        let w = (1.0 - t * t).sqrt();
+        ([t.acos(), -w], [-1.0 / w, t / w])
+    };
+    let data = crate::demo::benchmark_cone_points(400);
+    for at_end in [false, true] {
+        let te = if at_end { 0.7 } else { -0.7 };
+        let (plane, derivative) = cone(te);
+        let opts = FitOptions { control_planes: 9, t_range: Some((-0.7, 0.7)), ends: vec![EndCondition { at_end, plane, derivative }], ..FitOptions::default() };
+        let r = fit_type3(&data, &opts).unwrap();
+        // (u₀ and its derivatives, u₁ and its derivatives)
+        let (u0, u1) = r.surface.ders(te);
+        assert!((u0[0] - plane[0]).abs() < 1e-12 && (u1[0] - plane[1]).abs() < 1e-12, "{u0:?} {u1:?} vs {plane:?}");
+        assert!((u0[1] - derivative[0]).abs() < 1e-9 && (u1[1] - derivative[1]).abs() < 1e-9, "{u0:?} {u1:?} vs {derivative:?}");
+    }
+}
