@@ -1,4 +1,20 @@
 //! The `torse` command line: parses arguments and calls the library.
+/// A line on stdout; a closed pipe (`torse inspect … | head`) is not an error.
+macro_rules! outln {
+    ($($a:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($a)*);
+    }};
+}
+
+/// Text on stdout, as [`outln`] without the newline.
+macro_rules! out {
+    ($($a:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($a)*);
+    }};
+}
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -167,7 +183,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { output } => {
             let summary = torse::demo::run(&output)?;
-            print!("{summary}");
+            out!("{summary}");
             Ok(())
         }
         Command::Fit { input, output, sheet_metal: true, k_factor, limits, .. } => {
@@ -175,7 +191,7 @@ fn run(cli: Cli) -> Result<()> {
             let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
-            println!(
+            outln!(
                 "torse fit --sheet-metal: thickness {} {u}, K-factor {}, {} bend(s)",
                 sm["thickness"],
                 sm["k_factor"],
@@ -183,10 +199,10 @@ fn run(cli: Cli) -> Result<()> {
                 u = r["units"].as_str().unwrap_or("")
             );
             for b in sm["bends"].as_array().into_iter().flatten() {
-                println!("  bend {}: r {} angle {:.6}° neutral length {}", b["faces"][0], b["inner_radius"], b["angle_deg"].as_f64().unwrap_or(f64::NAN), b["neutral_length"]);
+                outln!("  bend {}: r {} angle {:.6}° neutral length {}", b["faces"][0], b["inner_radius"], b["angle_deg"].as_f64().unwrap_or(f64::NAN), b["neutral_length"]);
             }
             for f in r["files"].as_array().into_iter().flatten() {
-                println!("  wrote {}", f.as_str().unwrap_or(""));
+                outln!("  wrote {}", f.as_str().unwrap_or(""));
             }
             Ok(())
         }
@@ -202,7 +218,7 @@ fn run(cli: Cli) -> Result<()> {
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
-            println!(
+            outln!(
                 "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",
                 r.segments.len(),
                 r.max_deviation,
@@ -211,7 +227,7 @@ fn run(cli: Cli) -> Result<()> {
                 u = r.units
             );
             for f in &r.files {
-                println!("  wrote {}", f.display());
+                outln!("  wrote {}", f.display());
             }
             Ok(())
         }
@@ -219,14 +235,14 @@ fn run(cli: Cli) -> Result<()> {
             let (limits, step) = limits.limits();
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&i)?);
+                outln!("{}", serde_json::to_string_pretty(&i)?);
             } else {
-                println!("{} ({}), {} part(s)", i.path.display(), i.units, i.parts.len());
+                outln!("{} ({}), {} part(s)", i.path.display(), i.units, i.parts.len());
                 for p in &i.parts {
-                    println!("  {}: {} triangles, area {:.6}, {}", p.name, p.triangles, p.area, p.developability);
+                    outln!("  {}: {} triangles, area {:.6}, {}", p.name, p.triangles, p.area, p.developability);
                 }
                 for n in &i.notes {
-                    println!("  note: {n}");
+                    outln!("  note: {n}");
                 }
             }
             Ok(())
@@ -240,7 +256,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None, limits, step };
             let r = torse::pipeline::cones::run_cones(&input, &output, &opts)?;
-            println!(
+            outln!(
                 "torse cones: {} cone(s) at level {level}, max deviation {:.3e} {u}, flat area {:.6} {u}^2",
                 r["cones"],
                 r["max_deviation"].as_f64().unwrap_or(f64::NAN),
@@ -248,14 +264,14 @@ fn run(cli: Cli) -> Result<()> {
                 u = r["units"].as_str().unwrap_or("")
             );
             for f in r["files"].as_array().into_iter().flatten() {
-                println!("  wrote {}", f.as_str().unwrap_or(""));
+                outln!("  wrote {}", f.as_str().unwrap_or(""));
             }
             Ok(())
         }
         Command::Convert { input, output, limits } => {
             let (limits, step) = limits.limits();
             torse::pipeline::inspect::convert_with(&input, &output, &limits, &step)?;
-            println!("wrote {}", output.display());
+            outln!("wrote {}", output.display());
             Ok(())
         }
     }

@@ -142,6 +142,15 @@ fn cone_with_180_degrees_of_turning_is_segmented_and_develops_to_its_area() {
     let flat = r["area_flat"].as_f64().unwrap();
     assert!((flat - exact).abs() < 2e-3 * exact, "flat {flat} vs {exact}");
     assert!((occ["total_area"].as_f64().unwrap() - exact).abs() < 2e-3 * exact);
+    // the two halves are joined G1 along their shared ruling (fixed boundary planes):
+    // both fits end on the same line, and OpenCASCADE sees one shell whose two faces
+    // share that edge
+    let joins = r["ruling_joins"].as_array().unwrap();
+    assert!(!joins.is_empty() && joins.iter().all(|j| j["joined"] == true), "{joins:?}");
+    assert_eq!(occ["shells"], 1, "{occ}");
+    assert_eq!(occ["edges"].as_u64().unwrap() - occ["free_edges"].as_u64().unwrap(), joins.len() as u64, "{occ}");
+    // and the development joins them along it: one piece
+    assert!(r["notes"].as_array().unwrap().iter().all(|n| !n.as_str().unwrap().contains("laid out separately")));
 }
 
 #[test]
@@ -164,6 +173,14 @@ fn bracket_unfolds_to_one_rectangle_of_legs_plus_bend() {
 fn wavy_cylinder_splits_at_its_inflection_generator() {
     let (r, _) = fit_ok("made/wavy_cylinder.obj", &[]);
     assert!(r["segments"].as_array().unwrap().len() >= 2);
+    // an inflection generator is not a join by fixed boundary planes (the dual curve
+    // turns back there); the report says so
+    let joins = r["ruling_joins"].as_array().unwrap();
+    assert!(!joins.is_empty(), "{r}");
+    for j in joins {
+        assert_eq!(j["joined"], false);
+        assert!(j["reason"].as_str().unwrap().contains("inflection"), "{j}");
+    }
 }
 
 #[test]

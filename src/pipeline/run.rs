@@ -1,6 +1,6 @@
 //! `torse fit`: from a file to developable patches, their development and a report.
 use super::import::{read_any, Input};
-use super::segment_fit::{fit_segment, FittedSegment, LocalFrame, SegmentFitOptions};
+use super::segment_fit::{fit_segment, FittedSegment, LocalFrame, RulingJoin, SegmentFitOptions};
 use crate::dual::{cross3, dot3, norm3, sub3};
 use crate::error::{Error, Result};
 use crate::io::limits::ImportLimits;
@@ -115,12 +115,28 @@ pub struct FitRunReport {
     pub development: Option<crate::develop::DevelopReport>,
     /// per-segment results
     pub segments: Vec<SegmentReport>,
+    /// G1 joins of curved segments along shared rulings (fixed boundary planes, §4.2)
+    pub ruling_joins: Vec<RulingJoinReport>,
     /// files written
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
     /// wall-clock seconds of each stage, in order
     pub timings: Vec<StageTime>,
+}
+
+/// A ruling shared by two curved segments, and whether both fits end on it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RulingJoinReport {
+    /// the two segments
+    pub segments: (usize, usize),
+    /// the shared line's ends (world, model units)
+    pub line: ([f64; 3], [f64; 3]),
+    /// both fits end on this line with this tangent plane: the faces meet along it to
+    /// rounding (else each side was fitted on its own)
+    pub joined: bool,
+    /// why not joined
+    pub reason: Option<String>,
 }
 
 /// Wall-clock time of one stage of `torse fit`.
@@ -369,7 +385,12 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
             }
             for ch in &nb.chains {
                 if ch.len() >= 2 {
-                    chains.push(SharedChain { a: si, b: nb.segment, points: ch.iter().map(|&v| mesh.positions[v as usize]).collect() });
+                    chains.push(SharedChain {
+                        a: si,
+                        b: nb.segment,
+                        points: ch.iter().map(|&v| mesh.positions[v as usize]).collect(),
+                        vertices: ch.clone(),
+                    });
                 }
             }
         }
@@ -397,6 +418,135 @@ pub struct SharedChain {
     pub b: usize,
     /// the chain's points
     pub points: Vec<[f64; 3]>,
+    /// the chain's vertices (indices into the input mesh, as [`SegmentSamples::source_vertex`])
+    pub vertices: Vec<u32>,
+}
+
+impl SharedChain {
+    /// True when the chain is a straight segment: its length is its chord's to `rel`.
+    pub fn is_straight(&self, rel: f64) -> bool {
+        let (Some(p), Some(q)) = (self.points.first(), self.points.last()) else { return false };
+        let chord = norm3(&sub3(q, p));
+        let length: f64 = self.points.windows(2).map(|w| norm3(&sub3(&w[1], &w[0]))).sum();
+        chord > 0.0 && length <= chord * (1.0 + rel)
+    }
+}
+
+/// Largest angle between the two sides' mean normals along a shared ruling for the
+/// segments to be joined G1 (a larger one is a crease, and each side keeps its own fit).
+pub const JOIN_MAX_ANGLE_DEG: f64 = 2.0;
+
+/// True when the tangent planes turn on through the shared plane `normal` from `a` into
+/// `b` (the slope `t` of `a`'s frame passes the plane's value, as where a cone is split
+/// to keep its normals in one cone), false when they turn back (an inflection
+/// generator) or cannot be told.
+fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -> bool {
+    let Ok(frame) = LocalFrame::from_normals(&a.points, &a.normals) else { return false };
+    let slope = |n: &[f64; 3]| {
+        let mut l = frame.dir_to_local(n);
+        if l[2] < 0.0 {
+            l = l.map(|v| -v);
+        }
+        (l[2] > 0.2).then(|| -l[1] / l[2])
+    };
+    let Some(te) = slope(normal) else { return false };
+    let stride = |n: usize| n.div_ceil(4096).max(1);
+    let ta: Vec<f64> = a.normals.iter().step_by(stride(a.normals.len())).filter_map(slope).collect();
+    let mut tb: Vec<f64> = b.normals.iter().step_by(stride(b.normals.len())).filter_map(slope).collect();
+    if ta.is_empty() || tb.is_empty() {
+        return false;
+    }
+    let (lo, hi) = ta.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &t| (l.min(t), h.max(t)));
+    let at_end = (te - hi).abs() < (te - lo).abs();
+    tb.sort_by(f64::total_cmp);
+    let median = tb[tb.len() / 2];
+    if at_end { median > te } else { median < te }
+}
+
+/// The ruling joins of each segment (chain index, join): every straight chain shared
+/// by two curved segments whose normals along it agree (within
+/// [`JOIN_MAX_ANGLE_DEG`]) becomes one line and one tangent plane that both fits end
+/// on. The line is the least-squares line of the chain's points, cut at the
+/// projections of its ends; the plane's normal is the mean of both sides' normals
+/// there. Deciding them from the data of both sides (rather than from whichever side
+/// is fitted first) keeps the join symmetric: near an inflection generator the
+/// tangent plane barely turns, so one side's fitted end plane can differ from the
+/// other side's data by more than its fit did.
+pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> RulingJoins {
+    let mut out = vec![Vec::new(); segments.len()];
+    let mut not_joined = Vec::new();
+    for (ci, c) in chains.iter().enumerate() {
+        let (Some(sa), Some(sb)) = (segments.get(c.a), segments.get(c.b)) else { continue };
+        if sa.planar || sb.planar || c.points.len() < 2 || !c.is_straight(1e-6) {
+            continue;
+        }
+        let wanted: std::collections::HashSet<u32> = c.vertices.iter().copied().collect();
+        let side_mean = |s: &SegmentSamples| {
+            let mut m = [0.0; 3];
+            let mut first: Option<[f64; 3]> = None;
+            for (v, n) in s.source_vertex.iter().zip(&s.normals) {
+                if wanted.contains(v) {
+                    let f = *first.get_or_insert(*n);
+                    let sg = if dot3(&f, n) < 0.0 { -1.0 } else { 1.0 };
+                    m = [m[0] + sg * n[0], m[1] + sg * n[1], m[2] + sg * n[2]];
+                }
+            }
+            let l = norm3(&m);
+            (l > 0.0).then(|| m.map(|v| v / l))
+        };
+        let (Some(na), Some(mut nb)) = (side_mean(sa), side_mean(sb)) else { continue };
+        if dot3(&na, &nb) < 0.0 {
+            nb = nb.map(|v| -v);
+        }
+        if dot3(&na, &nb) < JOIN_MAX_ANGLE_DEG.to_radians().cos() {
+            let angle = dot3(&na, &nb).clamp(-1.0, 1.0).acos().to_degrees();
+            not_joined.push((ci, format!("a crease: the sides' normals differ by {angle:.2}° (limit {JOIN_MAX_ANGLE_DEG}°)")));
+            continue;
+        }
+        let normal = {
+            let m = [na[0] + nb[0], na[1] + nb[1], na[2] + nb[2]];
+            let l = norm3(&m);
+            m.map(|v| v / l)
+        };
+        if !continues_across(sa, sb, &normal) {
+            // an inflection generator: the slope t of both sides turns back at the
+            // ruling, where the dual curve's U'' is unbounded (U ≈ U₀ + U₀'(t − t_e) +
+            // c |t − t_e|^{3/2}); a spline made to end there with the exact plane and
+            // ruling wiggles between sparse data. Such sides are fitted on their own
+            // and meet within the tolerance.
+            not_joined.push((ci, "an inflection generator: each side is fitted on its own and they meet within the tolerance".into()));
+            continue;
+        }
+        // least-squares line: centroid and principal direction of the chain's points
+        let k = c.points.len() as f64;
+        let cen = c.points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k, a[2] + p[2] / k]);
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        for p in &c.points {
+            let d = nalgebra::Vector3::new(p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]);
+            m += d * d.transpose();
+        }
+        let e = m.symmetric_eigen();
+        let imax = (0..3).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b])).unwrap_or(0);
+        let dir = [e.eigenvectors[(0, imax)], e.eigenvectors[(1, imax)], e.eigenvectors[(2, imax)]];
+        let on_line = |p: &[f64; 3]| {
+            let s = dot3(&sub3(p, &cen), &dir);
+            [cen[0] + s * dir[0], cen[1] + s * dir[1], cen[2] + s * dir[2]]
+        };
+        let (p, q) = (on_line(&c.points[0]), on_line(&c.points[c.points.len() - 1]));
+        let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, v)| wanted.contains(v)).map(|(i, _)| i).collect();
+        out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa) }));
+        out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb) }));
+    }
+    RulingJoins { per_segment: out, not_joined }
+}
+
+/// The joins [`ruling_joins`] decides on.
+#[derive(Clone, Debug, Default)]
+pub struct RulingJoins {
+    /// for each segment: (chain index, the join its fit should end on)
+    pub per_segment: Vec<Vec<(usize, RulingJoin)>>,
+    /// straight chains between curved segments that are not joined: (chain index, why)
+    pub not_joined: Vec<(usize, String)>,
 }
 
 /// What one segment became.
@@ -494,6 +644,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
     let mut notes = input.notes.clone();
     let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
+    let RulingJoins { per_segment: joins, not_joined } = ruling_joins(&segments, &chains);
+    // chains both of whose sides end their fits on the shared ruling
+    let mut joined_sides = vec![0u8; chains.len()];
     let mut results = Vec::new();
     let mut failure: Option<Error> = None;
     // segments no fit could take: (index, best deviation reached, why)
@@ -509,10 +662,35 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             max_control_planes: opts.max_control_planes,
             keep_cuspidal_edge_out: opts.keep_cuspidal_edge_out,
             lod: opts.lod,
+            joins: joins[si].iter().map(|j| j.1.clone()).collect(),
             ..Default::default()
         };
-        match fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts) {
-            Ok(f) => results.push(SegmentResult::Curved(Box::new(f))),
+        let mut fitted = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts);
+        if !sopts.joins.is_empty() && matches!(fitted, Err(Error::NotDevelopable { .. }) | Err(Error::Geometry(_))) {
+            // the shared rulings cost more than the tolerance (or fit no frame): fit
+            // this side on its own and say so
+            let alone = SegmentFitOptions { joins: Vec::new(), ..sopts.clone() };
+            let retry = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &alone);
+            if retry.is_ok() {
+                notes.push(format!("{}: fitted without its joins to neighbouring segments (joined, {})", seg.name, fitted.as_ref().err().map_or(String::new(), |e| e.to_string())));
+            }
+            fitted = retry;
+        }
+        match fitted {
+            Ok(f) => {
+                for (k, why) in &f.joins.skipped {
+                    if let Some((ci, _)) = joins[si].get(*k) {
+                        let c = &chains[*ci];
+                        notes.push(format!("{}: not joined to segment {} along their shared ruling: {why}", seg.name, if c.a == si { c.b } else { c.a }));
+                    }
+                }
+                for k in &f.joins.applied {
+                    if let Some((ci, _)) = joins[si].get(*k) {
+                        joined_sides[*ci] += 1;
+                    }
+                }
+                results.push(SegmentResult::Curved(Box::new(f)))
+            }
             Err(Error::NotDevelopable { tolerance, deviation, location }) => {
                 refused.push((si, deviation, format!("not developable within {tolerance}: {location}")));
                 // the message names the worst segment
@@ -539,6 +717,26 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     sw.lap("fit");
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes);
+    let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
+    for (si, js) in joins.iter().enumerate() {
+        for (ci, j) in js {
+            let c = &chains[*ci];
+            if c.a == si {
+                let joined = joined_sides[*ci] == 2;
+                if joined {
+                    exact_lines[*ci] = Some((j.p, j.q));
+                }
+                let reason = (!joined).then(|| "a fit could not end on it within the tolerance (see notes)".to_string());
+                report.ruling_joins.push(RulingJoinReport { segments: (c.a, c.b), line: (j.p, j.q), joined, reason });
+            }
+        }
+    }
+    for (ci, why) in &not_joined {
+        let c = &chains[*ci];
+        let line = (c.points[0], c.points[c.points.len() - 1]);
+        report.ruling_joins.push(RulingJoinReport { segments: (c.a, c.b), line, joined: false, reason: Some(why.clone()) });
+    }
+    report.ruling_joins.sort_by_key(|j| j.segments);
     sw.lap("report");
     if let Some(err) = failure {
         report.status = "not developable".into();
@@ -550,7 +748,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         write_json(&p, &report)?;
         return Err(err);
     }
-    write_outputs(&input, outdir, &segments, &chains, &results, &mut report, &mut sw)?;
+    write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
     Ok(report)
 }
 
@@ -644,6 +842,7 @@ fn build_report(
         area_flat: 0.0,
         development: None,
         segments: segs,
+        ruling_joins: Vec::new(),
         files: vec![],
         notes,
         timings: Vec::new(),
@@ -712,6 +911,7 @@ fn develop_segments(
     input: &Input,
     segments: &[SegmentSamples],
     chains: &[SharedChain],
+    exact_lines: &[Option<([f64; 3], [f64; 3])>],
     results: &[SegmentResult],
     match_tol: f64,
     notes: &mut Vec<String>,
@@ -744,13 +944,16 @@ fn develop_segments(
         }
     }
     // straight shared chains (rulings, polygon edges) join pieces into one pattern
+    // (a ruling both fits end on is joined along that line itself)
     let joins: Vec<crate::develop::Join> = chains
         .iter()
-        .filter_map(|c| {
+        .enumerate()
+        .filter_map(|(ci, c)| {
+            if let Some(Some((p, q))) = exact_lines.get(ci) {
+                return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q });
+            }
             let (p, q) = (*c.points.first()?, *c.points.last()?);
-            let chord = norm3(&sub3(&q, &p));
-            let length: f64 = c.points.windows(2).map(|w| norm3(&sub3(&w[1], &w[0]))).sum();
-            (chord > 0.0 && length <= chord * (1.0 + 1e-6)).then_some(crate::develop::Join { a: c.a, b: c.b, p, q })
+            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q })
         })
         .collect();
     // separately fitted neighbours meet within the fit tolerance, not to rounding
@@ -777,18 +980,20 @@ fn develop_segments(
     Ok((connected, uvs))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn write_outputs(
     input: &Input,
     outdir: &Path,
     segments: &[SegmentSamples],
     chains: &[SharedChain],
+    exact_lines: &[Option<([f64; 3], [f64; 3])>],
     results: &[SegmentResult],
     report: &mut FitRunReport,
     sw: &mut Stopwatch,
 ) -> Result<()> {
     let mut notes = Vec::new();
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    let (connected, uvs) = develop_segments(input, segments, chains, results, match_tol, &mut notes)?;
+    let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut notes)?;
     sw.lap("develop");
     let dev_report = connected.report();
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();

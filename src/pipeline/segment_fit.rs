@@ -3,7 +3,7 @@
 //! map the segment's boundary onto the fitted surface (the trim).
 use crate::dual::{cross3, dot3, norm3, DevelopableType3};
 use crate::error::{Error, Result};
-use crate::fit::{fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing};
+use crate::fit::{fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, EndCondition, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing};
 use crate::patch::RuledPatch;
 
 /// A rigid frame: `local = R (p − origin)` with the rows of `R` the axes `ex, ey, ez`.
@@ -111,6 +111,86 @@ pub struct SegmentFitOptions {
     /// and, if it misses the tolerance, the fit is redone on all of them. A spline of
     /// at most `max_control_planes` planes is fixed by far fewer samples than this.
     pub max_fit_samples: usize,
+    /// rulings shared with already-fitted or jointly decided neighbours: the fit ends
+    /// on each of them with the given tangent plane (a G1 join by fixed boundary
+    /// planes, §4.2), so neighbouring faces meet along the same line to rounding
+    pub joins: Vec<RulingJoin>,
+}
+
+/// A ruling this segment shares with a neighbour, and the tangent plane along it
+/// (world coordinates). The segment's fit ends on it: with `U(t) = (u₀, u₁, t, −1)`
+/// the plane gives `U(t_e)` and the line gives the derivative plane
+/// `U'(t_e) = (u₀', u₁', 1, 0)` (the ruling is `U ∩ U'`, eq. 4), which fix the two end
+/// control planes ([`EndCondition`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RulingJoin {
+    /// one end of the shared ruling segment
+    pub p: [f64; 3],
+    /// the other end
+    pub q: [f64; 3],
+    /// unit normal of the common tangent plane (either orientation; made ⟂ `q − p`)
+    pub normal: [f64; 3],
+    /// this segment's samples on the shared chain (indices into its points): their
+    /// run of the boundary becomes the one edge `p q`, so that both faces' trims end
+    /// on the same two points
+    pub samples: Vec<usize>,
+}
+
+/// What became of the joins asked for in [`SegmentFitOptions::joins`].
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct JoinOutcome {
+    /// index into the requested joins of each join the fit ends on
+    pub applied: Vec<usize>,
+    /// joins not used, and why
+    pub skipped: Vec<(usize, String)>,
+}
+
+impl RulingJoin {
+    /// The end condition this join sets in `frame`, with the plane's parameter `t_e`.
+    ///
+    /// # Errors
+    /// [`Error::Geometry`] when the plane is perpendicular to the frame's tangent
+    /// planes (`n_z ≈ 0`) or the ruling runs across `e_x` (`|Δx| < 0.1 |q − p|`: the
+    /// derivative plane is then ill-determined).
+    pub fn end_condition(&self, frame: &LocalFrame, at_end: bool) -> Result<(EndCondition, f64)> {
+        let (p, q) = (frame.to_local(&self.p), frame.to_local(&self.q));
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let len = norm3(&d);
+        let mut n = frame.dir_to_local(&self.normal);
+        // the plane contains the ruling
+        let k = dot3(&n, &d) / (len * len).max(1e-300);
+        n = [n[0] - k * d[0], n[1] - k * d[1], n[2] - k * d[2]];
+        let nl = norm3(&n);
+        if !(len > 0.0) || !(nl > 0.0) || (n[2] / nl).abs() < 0.1 {
+            return Err(Error::Geometry("the joint's tangent plane is steep in the segment's frame".into()));
+        }
+        if d[0].abs() < 0.1 * len {
+            return Err(Error::Geometry("the joint's ruling runs across the segment's ruling axis".into()));
+        }
+        // z = u0 + u1 x + t y with normal ∝ (u1, t, −1)
+        let (u1, te) = (-n[0] / n[2], -n[1] / n[2]);
+        let m = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])];
+        let u0 = m[2] - u1 * m[0] - te * m[1];
+        // derivative plane u0' + u1' x + y = 0 through both ends of the ruling
+        let du1 = -(q[1] - p[1]) / (q[0] - p[0]);
+        let du0 = -p[1] - du1 * p[0];
+        Ok((EndCondition { at_end, plane: [u0, u1], derivative: [du0, du1] }, te))
+    }
+}
+
+/// A trim vertex during the join snapping: (sample index, `(s, t)`, `(t, x)`).
+type TrimEntry = (Option<usize>, [f64; 2], [f64; 2]);
+
+/// The one cyclic run of true entries of `inside`: (start position, length); `None`
+/// when they form no run, more than one, or the whole loop.
+fn single_run(inside: &[bool]) -> Option<(usize, usize)> {
+    let n = inside.len();
+    let count = inside.iter().filter(|b| **b).count();
+    if count == 0 || count == n {
+        return None;
+    }
+    let starts: Vec<usize> = (0..n).filter(|&k| inside[k] && !inside[(k + n - 1) % n]).collect();
+    (starts.len() == 1).then(|| (starts[0], count))
 }
 
 /// Default of [`SegmentFitOptions::max_fit_samples`].
@@ -128,6 +208,7 @@ impl Default for SegmentFitOptions {
             keep_cuspidal_edge_out: true,
             lod: None,
             max_fit_samples: MAX_FIT_SAMPLES,
+            joins: Vec::new(),
         }
     }
 }
@@ -177,6 +258,8 @@ pub struct FittedSegment {
     pub samples_st: Vec<[f64; 2]>,
     /// where the curve of regression lies relative to the data, and what keeping it out cost
     pub regression: Option<crate::fit::regression::RegressionCheck>,
+    /// which of the requested ruling joins the fit ends on
+    pub joins: JoinOutcome,
 }
 
 impl FittedSegment {
@@ -251,7 +334,59 @@ pub fn fit_segment(
     // parametrisation differs slightly from theirs (boundary samples have one-sided
     // normals, so their slopes are biased). So extend the domain by 3 %.
     let (tlo, thi) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.t), b.max(p.t)));
-    base.t_range = Some((tlo - 0.03 * (thi - tlo), thi + 0.03 * (thi - tlo)));
+    let (mut lo, mut hi) = (tlo - 0.03 * (thi - tlo), thi + 0.03 * (thi - tlo));
+    // joins: the domain ends exactly at the shared ruling's plane, which lies at an
+    // end of the data's slopes (within a tenth of their range)
+    let mut outcome = JoinOutcome::default();
+    let mut ends: [Option<(EndCondition, f64, usize)>; 2] = [None, None];
+    if opts.lod.is_none() {
+        for (ji, j) in opts.joins.iter().enumerate() {
+            let near = |te: f64| (te - tlo).abs() <= (te - thi).abs();
+            let probe = j.end_condition(&frame, false).and_then(|(_, te)| {
+                let at_end = !near(te);
+                let edge = if at_end { thi } else { tlo };
+                if (te - edge).abs() > 0.1 * (thi - tlo) {
+                    return Err(Error::Geometry(format!("its plane (t = {te:.6}) is not at an end of the segment's slopes [{tlo:.6}, {thi:.6}]")));
+                }
+                j.end_condition(&frame, at_end)
+            });
+            match probe {
+                Ok((ec, te)) => {
+                    let slot = usize::from(ec.at_end);
+                    if ends[slot].is_some() {
+                        outcome.skipped.push((ji, "another join already ends the segment on that side".into()));
+                    } else {
+                        ends[slot] = Some((ec, te, ji));
+                    }
+                }
+                Err(e) => outcome.skipped.push((ji, e.to_string())),
+            }
+        }
+        if let Some((_, te, _)) = ends[0] {
+            lo = te;
+        }
+        if let Some((_, te, _)) = ends[1] {
+            hi = te;
+        }
+        if !(hi > lo) {
+            for e in ends.iter_mut() {
+                if let Some((_, _, ji)) = e.take() {
+                    outcome.skipped.push((ji, "the joins at both ends leave no domain".into()));
+                }
+            }
+            (lo, hi) = (tlo - 0.03 * (thi - tlo), thi + 0.03 * (thi - tlo));
+        }
+        for (ec, _, ji) in ends.iter().flatten() {
+            base.ends.push(*ec);
+            outcome.applied.push(*ji);
+        }
+        outcome.applied.sort_unstable();
+        // samples whose slopes overshoot a joined end start their foot search there
+        for pd in &mut data.points {
+            pd.t = pd.t.clamp(lo, hi);
+        }
+    }
+    base.t_range = Some((lo, hi));
     let subset = (data.points.len() > opts.max_fit_samples).then(|| fit_subset(&data, boundary, opts.max_fit_samples));
     let fit_data = subset.as_ref().unwrap_or(&data);
     let mut fit = fit_type3_adaptive(fit_data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
@@ -363,8 +498,44 @@ pub fn fit_segment(
         trim_st.push(st);
         trim_tx.push(tx);
     }
+    // the chain of each applied join becomes the single edge between the shared
+    // line's ends, at the domain's end parameter: both neighbours' trims then end on
+    // the same two points of the same ruling
+    if !outcome.applied.is_empty() {
+        let (lo_t, hi_t) = fit.surface.space().domain();
+        // per loop: (sample index, (s, t), (t, x)); the line's ends carry no sample
+        let mut loops: Vec<Vec<TrimEntry>> = boundary
+            .iter()
+            .zip(trim_st.iter().zip(&trim_tx))
+            .map(|(lp, (st, tx))| lp.iter().zip(st.iter().zip(tx)).map(|(&i, (a, b))| (Some(i), *a, *b)).collect())
+            .collect();
+        for &ji in &outcome.applied {
+            let j = &opts.joins[ji];
+            let te = if ends[1].as_ref().is_some_and(|e| e.2 == ji) { hi_t } else { lo_t };
+            let on_chain: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
+            for lp in loops.iter_mut() {
+                let inside: Vec<bool> = lp.iter().map(|e| e.0.is_some_and(|i| on_chain.contains(&i))).collect();
+                let Some((start, len)) = single_run(&inside) else { continue };
+                if len < 2 {
+                    continue;
+                }
+                let Some(first) = lp[start].0.map(|i| points[i]) else { continue };
+                let (pa, pb) = if norm3(&crate::dual::sub3(&first, &j.p)) <= norm3(&crate::dual::sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
+                let n = lp.len();
+                let mut next = Vec::with_capacity(n - len + 2);
+                for end in [pa, pb] {
+                    let x = frame.to_local(&end)[0];
+                    next.push((None, [((x - a) / (b - a)).clamp(0.0, 1.0), te], [te, x]));
+                }
+                next.extend((start + len..start + n).map(|k| lp[k % n]));
+                *lp = next;
+            }
+        }
+        trim_st = loops.iter().map(|l| l.iter().map(|e| e.1).collect()).collect();
+        trim_tx = loops.iter().map(|l| l.iter().map(|e| e.2).collect()).collect();
+    }
     let samples_st = fit.points.iter().zip(&feet).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
-    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression })
+    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression, joins: outcome })
 }
 
 #[cfg(test)]
@@ -416,5 +587,86 @@ mod tests {
             .fold(0.0f64, f64::max);
         assert!((worst - sub.deviation().max).abs() <= 1e-9 * (1.0 + worst), "{worst} {:?}", sub.deviation());
         assert!((sub.deviation().max - seg.deviation().max).abs() <= 0.5 * seg.deviation().max.max(1e-9), "{:?} {:?}", sub.deviation(), seg.deviation());
+    }
+
+    /// Samples of the cylinder `z = a sin y` over `x ∈ [0, 10]`, `y ∈ [y0, y1]`, with
+    /// exact normals, and the boundary loop of the grid.
+    type Samples = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<Vec<usize>>);
+
+    fn wave(y0: f64, y1: f64, a: f64) -> Samples {
+        let (ni, nj) = (11, 41);
+        let (mut pts, mut nrm) = (Vec::new(), Vec::new());
+        for i in 0..ni {
+            for j in 0..nj {
+                let x = 10.0 * i as f64 / (ni - 1) as f64;
+                let y = y0 + (y1 - y0) * j as f64 / (nj - 1) as f64;
+                pts.push([x, y, a * y.sin()]);
+                let n = [0.0, -a * y.cos(), 1.0];
+                let l = norm3(&n);
+                nrm.push(n.map(|v| v / l));
+            }
+        }
+        let mut lp: Vec<usize> = (0..nj).collect();
+        lp.extend((1..ni).map(|i| i * nj + nj - 1));
+        lp.extend((0..nj - 1).rev().map(|j| (ni - 1) * nj + j));
+        lp.extend((1..ni - 1).rev().map(|i| i * nj));
+        (pts, nrm, vec![lp])
+    }
+
+    #[test]
+    fn halves_of_a_wave_joined_at_the_inflection_share_the_ruling_and_plane() {
+        // z = 0.8 sin y: inflection generator on y = 0 (the slope 0.8 cos y is extreme there)
+        let a = 0.8;
+        let join = RulingJoin { p: [0.0, 0.0, 0.0], q: [10.0, 0.0, 0.0], normal: { let l = (1.0f64 + a * a).sqrt(); [0.0, -a / l, 1.0 / l] }, samples: Vec::new() };
+        let tol = 1e-4;
+        let mut fits = Vec::new();
+        for (y0, y1) in [(-1.4, 0.0), (0.0, 1.4)] {
+            let (pts, nrm, bd) = wave(y0, y1, a);
+            // the shared chain: the grid's row at y = 0 (the first or last of each column)
+            let on_chain: Vec<usize> = (0..pts.len()).filter(|&i| pts[i][1] == 0.0).collect();
+            let opts = SegmentFitOptions { tolerance: tol, joins: vec![RulingJoin { samples: on_chain, ..join.clone() }], ..Default::default() };
+            let f = fit_segment(&pts, &nrm, None, &bd, &opts).unwrap();
+            assert_eq!(f.joins.applied, vec![0], "{:?}", f.joins);
+            assert!(f.deviation().max <= tol, "{:?}", f.deviation());
+            fits.push(f);
+        }
+        for f in &fits {
+            // the surface's end ruling is the shared line: both of its ends lie on it to rounding
+            let (t0, t1) = f.surface().space().domain();
+            let (lp, lq) = (f.frame.to_local(&join.p), f.frame.to_local(&join.q));
+            let (_, te) = join.end_condition(&f.frame, false).unwrap();
+            assert!((te - t0).abs().min((te - t1).abs()) <= 1e-12 * (1.0 + te.abs()), "{te} not an end of [{t0}, {t1}]");
+            for lpt in [lp, lq] {
+                // distance from the ruling at t_e: the line through surface points at x = 0, 10
+                let (s0, s1) = (f.surface().point(te, lp[0]), f.surface().point(te, lq[0]));
+                let r = crate::dual::sub3(&s1, &s0);
+                let d = norm3(&cross3(&crate::dual::sub3(&lpt, &s0), &r)) / norm3(&r);
+                assert!(d < 1e-9, "end ruling is {d} from the shared line");
+            }
+            // the trim runs along the shared line from one of its ends to the other
+            let on_line: Vec<&[f64; 2]> = f.trim_tx[0].iter().filter(|tx| tx[0] == te).collect();
+            assert_eq!(on_line.len(), 2, "{:?}", f.trim_tx[0]);
+            let xs: Vec<f64> = on_line.iter().map(|tx| tx[1]).collect();
+            let (xp, xq) = (lp[0], lq[0]);
+            assert!(xs.iter().any(|x| (x - xp).abs() < 1e-12) && xs.iter().any(|x| (x - xq).abs() < 1e-12), "{xs:?} vs {xp} {xq}");
+            // the tangent plane along it is the shared plane
+            let n = f.surface().normal(te);
+            let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
+            let c = dot3(&nw, &join.normal).abs() / norm3(&nw);
+            assert!((1.0 - c).abs() < 1e-12, "normals differ: cos = {c}");
+        }
+        // a join whose plane is not at an end of the slopes is skipped, with the reason
+        let (pts, nrm, bd) = wave(0.0, 1.4, a);
+        let mid = RulingJoin {
+            p: [0.0, 0.7, a * 0.7f64.sin()],
+            q: [10.0, 0.7, a * 0.7f64.sin()],
+            normal: {
+                let n = [0.0, -a * 0.7f64.cos(), 1.0];
+                n.map(|v| v / norm3(&n))
+            },
+            samples: Vec::new(),
+        };
+        let f = fit_segment(&pts, &nrm, None, &bd, &SegmentFitOptions { tolerance: tol, joins: vec![mid], ..Default::default() }).unwrap();
+        assert!(f.joins.applied.is_empty() && f.joins.skipped.len() == 1, "{:?}", f.joins);
     }
 }
