@@ -156,6 +156,13 @@ fn cone_with_180_degrees_of_turning_is_segmented_and_develops_to_its_area() {
 #[test]
 fn bracket_unfolds_to_one_rectangle_of_legs_plus_bend() {
     let (r, dxf) = dxf_of("made/bracket.obj", &[]);
+    // the bend ends on both legs' planes along the bend lines (G1 joins by fixed
+    // boundary planes): one shell in OpenCASCADE, the legs sharing their edges with it
+    let (_, occ) = fit_ok("made/bracket.obj", &[]);
+    let joins = r["ruling_joins"].as_array().unwrap();
+    assert_eq!(joins.iter().filter(|j| j["joined"] == true).count(), 2, "{joins:?}");
+    assert_eq!(occ["shells"], 1, "{occ}");
+    assert_eq!(occ["edges"].as_u64().unwrap() - occ["free_edges"].as_u64().unwrap(), 2, "{occ}");
     let segs = r["segments"].as_array().unwrap();
     assert_eq!(segs.iter().filter(|s| s["kind"] == "planar").count(), 2, "{r}");
     assert_eq!(segs.iter().filter(|s| s["kind"] == "developable").count(), 1);

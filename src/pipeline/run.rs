@@ -434,7 +434,7 @@ impl SharedChain {
 
 /// Largest angle between the two sides' mean normals along a shared ruling for the
 /// segments to be joined G1 (a larger one is a crease, and each side keeps its own fit).
-pub const JOIN_MAX_ANGLE_DEG: f64 = 2.0;
+pub const JOIN_MAX_ANGLE_DEG: f64 = 5.0;
 
 /// True when the tangent planes turn on through the shared plane `normal` from `a` into
 /// `b` (the slope `t` of `a`'s frame passes the plane's value, as where a cone is split
@@ -475,10 +475,18 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
 pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> RulingJoins {
     let mut out = vec![Vec::new(); segments.len()];
     let mut not_joined = Vec::new();
+    let mut planes: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; segments.len()];
     for (ci, c) in chains.iter().enumerate() {
         let (Some(sa), Some(sb)) = (segments.get(c.a), segments.get(c.b)) else { continue };
-        if sa.planar || sb.planar || c.points.len() < 2 || !c.is_straight(1e-6) {
+        if (sa.planar && sb.planar) || c.points.len() < 2 || !c.is_straight(1e-6) {
             continue;
+        }
+        // a planar side gives the plane itself (a flange and its bend)
+        let mut plane_side = None;
+        for (si, s) in [(c.a, sa), (c.b, sb)] {
+            if s.planar {
+                plane_side = Some(*planes[si].get_or_insert_with(|| plane_of(s)));
+            }
         }
         let wanted: std::collections::HashSet<u32> = c.vertices.iter().copied().collect();
         let side_mean = |s: &SegmentSamples| {
@@ -494,7 +502,8 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
             let l = norm3(&m);
             (l > 0.0).then(|| m.map(|v| v / l))
         };
-        let (Some(na), Some(mut nb)) = (side_mean(sa), side_mean(sb)) else { continue };
+        let side = |s: &SegmentSamples| if s.planar { plane_side.map(|p| p.1) } else { side_mean(s) };
+        let (Some(na), Some(mut nb)) = (side(sa), side(sb)) else { continue };
         if dot3(&na, &nb) < 0.0 {
             nb = nb.map(|v| -v);
         }
@@ -503,12 +512,15 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
             not_joined.push((ci, format!("a crease: the sides' normals differ by {angle:.2}° (limit {JOIN_MAX_ANGLE_DEG}°)")));
             continue;
         }
-        let normal = {
-            let m = [na[0] + nb[0], na[1] + nb[1], na[2] + nb[2]];
-            let l = norm3(&m);
-            m.map(|v| v / l)
+        let normal = match plane_side {
+            Some((_, n)) => n,
+            None => {
+                let m = [na[0] + nb[0], na[1] + nb[1], na[2] + nb[2]];
+                let l = norm3(&m);
+                m.map(|v| v / l)
+            }
         };
-        if !continues_across(sa, sb, &normal) {
+        if plane_side.is_none() && !continues_across(sa, sb, &normal) {
             // an inflection generator: the slope t of both sides turns back at the
             // ruling, where the dual curve's U'' is unbounded (U ≈ U₀ + U₀'(t − t_e) +
             // c |t − t_e|^{3/2}); a spline made to end there with the exact plane and
@@ -532,7 +544,14 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
             let s = dot3(&sub3(p, &cen), &dir);
             [cen[0] + s * dir[0], cen[1] + s * dir[1], cen[2] + s * dir[2]]
         };
-        let (p, q) = (on_line(&c.points[0]), on_line(&c.points[c.points.len() - 1]));
+        let (mut p, mut q) = (on_line(&c.points[0]), on_line(&c.points[c.points.len() - 1]));
+        if let Some((o, n)) = plane_side {
+            // the line in the plane, so that the planar face holds it exactly
+            for x in [&mut p, &mut q] {
+                let d = dot3(&sub3(x, &o), &n);
+                *x = [x[0] - d * n[0], x[1] - d * n[1], x[2] - d * n[2]];
+            }
+        }
         let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, v)| wanted.contains(v)).map(|(i, _)| i).collect();
         out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa) }));
         out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb) }));
@@ -543,7 +562,8 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
 /// The joins [`ruling_joins`] decides on.
 #[derive(Clone, Debug, Default)]
 pub struct RulingJoins {
-    /// for each segment: (chain index, the join its fit should end on)
+    /// for each segment: (chain index, the join its fit should end on); for a planar
+    /// segment, the rulings its curved neighbours end on (its outline is snapped to them)
     pub per_segment: Vec<Vec<(usize, RulingJoin)>>,
     /// straight chains between curved segments that are not joined: (chain index, why)
     pub not_joined: Vec<(usize, String)>,
@@ -571,8 +591,10 @@ pub enum SegmentResult {
     Curved(Box<FittedSegment>),
 }
 
-fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
-    let n = seg.points.len() as f64;
+/// The least-squares plane of a segment's samples: (centroid, unit normal oriented
+/// with the samples' normals).
+fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
+    let n = seg.points.len().max(1) as f64;
     let c = seg.points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
     let mut m = nalgebra::Matrix3::<f64>::zeros();
     for p in &seg.points {
@@ -587,6 +609,15 @@ fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
     if dot3(&normal, &avg) < 0.0 {
         normal = normal.map(|x| -x);
     }
+    (c, normal)
+}
+
+/// A planar segment's face. `snaps` are the rulings a curved neighbour's fit ends on:
+/// the run of each boundary loop along such a chain becomes the edge between the
+/// line's two ends (which lie in this plane), so both faces share it.
+fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResult> {
+    let n = seg.points.len() as f64;
+    let (c, normal) = plane_of(seg);
     let dists: Vec<f64> = seg.points.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).collect();
     let max = dists.iter().fold(0.0f64, |a, &b| a.max(b));
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
@@ -596,10 +627,25 @@ fn fit_planar(seg: &SegmentSamples) -> Result<SegmentResult> {
         .boundary
         .iter()
         .map(|lp| {
-            let pts: Vec<[f64; 3]> = lp
+            // (sample, point): the snapped line ends carry no sample
+            let mut entries: Vec<(Option<usize>, [f64; 3])> = lp.iter().map(|&i| (Some(i), seg.points[i])).collect();
+            for j in snaps {
+                let on: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
+                let inside: Vec<bool> = entries.iter().map(|e| e.0.is_some_and(|i| on.contains(&i))).collect();
+                let Some((start, len)) = super::segment_fit::single_run(&inside) else { continue };
+                if len < 2 {
+                    continue;
+                }
+                let first = entries[start].1;
+                let (pa, pb) = if norm3(&sub3(&first, &j.p)) <= norm3(&sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
+                let k = entries.len();
+                let mut next = vec![(None, pa), (None, pb)];
+                next.extend((start + len..start + k).map(|m| entries[m % k]));
+                entries = next;
+            }
+            let pts: Vec<[f64; 3]> = entries
                 .iter()
-                .map(|&i| {
-                    let p = seg.points[i];
+                .map(|&(_, p)| {
                     let d = dot3(&sub3(&p, &c), &normal);
                     [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
                 })
@@ -647,13 +693,22 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let RulingJoins { per_segment: joins, not_joined } = ruling_joins(&segments, &chains);
     // chains both of whose sides end their fits on the shared ruling
     let mut joined_sides = vec![0u8; chains.len()];
-    let mut results = Vec::new();
+    // curved sides per chain: a join holds when all of them end on the line
+    let mut needed = vec![0u8; chains.len()];
+    for (si, js) in joins.iter().enumerate() {
+        for (ci, _) in js {
+            if !segments[si].planar {
+                needed[*ci] += 1;
+            }
+        }
+    }
+    let mut slots: Vec<Option<SegmentResult>> = vec![None; segments.len()];
     let mut failure: Option<Error> = None;
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
+    // curved segments first: a planar face snaps to the rulings they end on
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
-            results.push(fit_planar(seg)?);
             continue;
         }
         let sopts = SegmentFitOptions {
@@ -689,7 +744,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                         joined_sides[*ci] += 1;
                     }
                 }
-                results.push(SegmentResult::Curved(Box::new(f)))
+                slots[si] = Some(SegmentResult::Curved(Box::new(f)));
             }
             Err(Error::NotDevelopable { tolerance, deviation, location }) => {
                 refused.push((si, deviation, format!("not developable within {tolerance}: {location}")));
@@ -714,6 +769,14 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             Err(e) => return Err(e),
         }
     }
+    let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
+    for (si, seg) in segments.iter().enumerate() {
+        if seg.planar {
+            let snaps: Vec<&RulingJoin> = joins[si].iter().filter(|(ci, _)| holds(*ci)).map(|(_, j)| j).collect();
+            slots[si] = Some(fit_planar(seg, &snaps)?);
+        }
+    }
+    let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
     sw.lap("fit");
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes);
@@ -722,7 +785,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         for (ci, j) in js {
             let c = &chains[*ci];
             if c.a == si {
-                let joined = joined_sides[*ci] == 2;
+                let joined = holds(*ci);
                 if joined {
                     exact_lines[*ci] = Some((j.p, j.q));
                 }

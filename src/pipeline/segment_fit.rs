@@ -183,7 +183,7 @@ type TrimEntry = (Option<usize>, [f64; 2], [f64; 2]);
 
 /// The one cyclic run of true entries of `inside`: (start position, length); `None`
 /// when they form no run, more than one, or the whole loop.
-fn single_run(inside: &[bool]) -> Option<(usize, usize)> {
+pub(crate) fn single_run(inside: &[bool]) -> Option<(usize, usize)> {
     let n = inside.len();
     let count = inside.iter().filter(|b| **b).count();
     if count == 0 || count == n {
@@ -436,7 +436,15 @@ pub fn fit_segment(
         }
     }
     // the samples' x is not changed by the fit: the slab is that of all of them
-    let (a, b) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
+    let (mut a, mut b) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
+    // and the ends of the shared lines it ends on (they may lie a little beyond the
+    // samples: the line is fitted to the chain)
+    for &ji in &outcome.applied {
+        for e in [opts.joins[ji].p, opts.joins[ji].q] {
+            let x = frame.to_local(&e)[0];
+            (a, b) = (a.min(x), b.max(x));
+        }
+    }
     if !(b > a) {
         return Err(Error::Geometry("the samples have no extent along the rulings".into()));
     }
