@@ -1087,14 +1087,26 @@ fn write_outputs(
                     faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
                 }
                 // tessellation: each sample moved to its foot point on the fitted surface
-                for (pd, st) in f.fit.points.iter().zip(&f.samples_st) {
-                    let t = st[1];
-                    tess.positions.push(f.frame.to_world(&f.surface().point(t, pd.p[0])));
-                    let n = f.surface().normal(t);
-                    let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
-                    let sgn = if dot3(&nw, &seg.normals[tn.len() - base as usize]) < 0.0 { -1.0 } else { 1.0 };
-                    tn.push(nw.map(|v| v * sgn));
-                }
+                // (in parallel, in order), its normal oriented as the sample's
+                use rayon::prelude::*;
+                let moved: Vec<([f64; 3], [f64; 3])> = f
+                    .fit
+                    .points
+                    .par_iter()
+                    .zip(f.samples_st.par_iter())
+                    .zip(seg.normals.par_iter())
+                    .with_min_len(4096)
+                    .map(|((pd, st), sn)| {
+                        let t = st[1];
+                        let p = f.frame.to_world(&f.surface().point(t, pd.p[0]));
+                        let n = f.surface().normal(t);
+                        let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
+                        let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
+                        (p, nw.map(|v| v * sgn))
+                    })
+                    .collect();
+                tess.positions.extend(moved.iter().map(|m| m.0));
+                tn.extend(moved.iter().map(|m| m.1));
             }
         }
         tuv.extend_from_slice(&uvs[i]);
