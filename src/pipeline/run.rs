@@ -530,16 +530,7 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
             continue;
         }
         // least-squares line: centroid and principal direction of the chain's points
-        let k = c.points.len() as f64;
-        let cen = c.points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k, a[2] + p[2] / k]);
-        let mut m = nalgebra::Matrix3::<f64>::zeros();
-        for p in &c.points {
-            let d = nalgebra::Vector3::new(p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]);
-            m += d * d.transpose();
-        }
-        let e = m.symmetric_eigen();
-        let imax = (0..3).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b])).unwrap_or(0);
-        let dir = [e.eigenvectors[(0, imax)], e.eigenvectors[(1, imax)], e.eigenvectors[(2, imax)]];
+        let (cen, dir) = principal_axis(&c.points, true);
         let on_line = |p: &[f64; 3]| {
             let s = dot3(&sub3(p, &cen), &dir);
             [cen[0] + s * dir[0], cen[1] + s * dir[1], cen[2] + s * dir[2]]
@@ -591,20 +582,27 @@ pub enum SegmentResult {
     Curved(Box<FittedSegment>),
 }
 
-/// The least-squares plane of a segment's samples: (centroid, unit normal oriented
-/// with the samples' normals).
-fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
-    let n = seg.points.len().max(1) as f64;
-    let c = seg.points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
+/// The centroid of `points` and the unit eigenvector of their scatter matrix with the
+/// largest (`largest`) or smallest eigenvalue: a least-squares line's direction or
+/// plane's normal.
+fn principal_axis(points: &[[f64; 3]], largest: bool) -> ([f64; 3], [f64; 3]) {
+    let n = points.len().max(1) as f64;
+    let c = points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
     let mut m = nalgebra::Matrix3::<f64>::zeros();
-    for p in &seg.points {
+    for p in points {
         let d = nalgebra::Vector3::new(p[0] - c[0], p[1] - c[1], p[2] - c[2]);
         m += d * d.transpose();
     }
     let e = m.symmetric_eigen();
-    let imin = (0..3).min_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b])).unwrap_or(0);
-    let v = e.eigenvectors.column(imin);
-    let mut normal = [v[0], v[1], v[2]];
+    let by = |a: &usize, b: &usize| e.eigenvalues[*a].total_cmp(&e.eigenvalues[*b]);
+    let i = if largest { (0..3).max_by(by) } else { (0..3).min_by(by) }.unwrap_or(0);
+    (c, [e.eigenvectors[(0, i)], e.eigenvectors[(1, i)], e.eigenvectors[(2, i)]])
+}
+
+/// The least-squares plane of a segment's samples: (centroid, unit normal oriented
+/// with the samples' normals).
+fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
+    let (c, mut normal) = principal_axis(&seg.points, false);
     let avg = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
     if dot3(&normal, &avg) < 0.0 {
         normal = normal.map(|x| -x);
