@@ -199,6 +199,38 @@ fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
     let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap()]);
     assert_ne!(code, 0);
     assert!(stderr.contains("not developable within"), "{stderr}");
+    // noise, not coarseness: no hint about the facets
+    assert!(!stderr.contains("coarse"), "{stderr}");
+}
+
+#[test]
+fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
+    // z = sin y over ten periods with 57 rows: developable, but its flat facets lie
+    // ~0.14 from any smooth surface through the vertices, far above the default tolerance
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("wave.obj");
+    let (rows, cols) = (57, 5);
+    let mut text = String::new();
+    for j in 0..=rows {
+        let y = 20.0 * std::f64::consts::PI * j as f64 / rows as f64;
+        for i in 0..=cols {
+            text += &format!("v {} {y} {}\n", 10.0 * i as f64 / cols as f64, y.sin());
+        }
+    }
+    for j in 0..rows {
+        for i in 0..cols {
+            let a = j * (cols + 1) + i + 1;
+            let (b, c) = (a + 1, a + cols + 1);
+            text += &format!("f {a} {b} {}\nf {a} {} {c}\n", c + 1, c + 1);
+        }
+    }
+    std::fs::write(&obj, text).unwrap();
+    let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("not developable within") && stderr.contains("the mesh is coarse for this tolerance"), "{stderr}");
+    // with a tolerance above the facets' sagitta it fits
+    let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o2").to_str().unwrap(), "--tolerance", "0.3"]);
+    assert_eq!(code, 0, "{stderr}");
 }
 
 #[test]

@@ -582,6 +582,27 @@ pub enum SegmentResult {
     Curved(Box<FittedSegment>),
 }
 
+/// How far a segment's flat facets lie from a smooth surface through their vertices
+/// with their normals: per edge of chord `L` whose end normals differ by `θ`, the
+/// sagitta `(L/2) tan(θ/4)` of the circular arc between them; the 90th percentile over
+/// the edges (a few noisy normals do not decide it). A tolerance well below this
+/// cannot be met by any surface, developable or not.
+fn facet_sagitta(seg: &SegmentSamples) -> f64 {
+    let mut sag: Vec<f64> = Vec::with_capacity(3 * seg.triangles.len());
+    for t in &seg.triangles {
+        for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (Some(p), Some(q), Some(n), Some(m)) = (seg.points.get(i as usize), seg.points.get(j as usize), seg.normals.get(i as usize), seg.normals.get(j as usize)) else { continue };
+            let theta = dot3(n, m).abs().clamp(0.0, 1.0).acos();
+            sag.push(0.5 * norm3(&sub3(q, p)) * (0.25 * theta).tan());
+        }
+    }
+    if sag.is_empty() {
+        return 0.0;
+    }
+    let k = (sag.len() * 9 / 10).min(sag.len() - 1);
+    *sag.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
 /// The centroid of `points` and the unit eigenvector of their scatter matrix with the
 /// largest (`largest`) or smallest eigenvalue: a least-squares line's direction or
 /// plane's normal.
@@ -744,7 +765,14 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 }
                 slots[si] = Some(SegmentResult::Curved(Box::new(f)));
             }
-            Err(Error::NotDevelopable { tolerance, deviation, location }) => {
+            Err(Error::NotDevelopable { tolerance, deviation, mut location }) => {
+                let facets = facet_sagitta(seg);
+                // only when the facets account for the deviation met (noise does not)
+                if facets > 0.5 * tolerance && facets > 0.25 * deviation {
+                    location.push_str(&format!(
+                        " (the mesh is coarse for this tolerance: its facets lie up to {facets:.3e} from a smooth surface through their vertices)"
+                    ));
+                }
                 refused.push((si, deviation, format!("not developable within {tolerance}: {location}")));
                 // the message names the worst segment
                 let worse = match &failure {
