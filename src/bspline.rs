@@ -16,6 +16,12 @@ use crate::error::{Error, Result};
 /// Largest degree served by the allocation-free basis [`SplineSpace::basis_ders2`].
 pub const MAX_FAST_DEGREE: usize = 7;
 
+/// Length of the fixed rows of the allocation-free bases (`MAX_FAST_DEGREE + 1`).
+pub const FAST_LEN: usize = MAX_FAST_DEGREE + 1;
+
+/// Basis values and first two derivatives in fixed rows: `b[d][j] = N⁽ᵈ⁾_{first + j}(t)`.
+pub type Basis2 = [[f64; FAST_LEN]; 3];
+
 /// A spline space: degree `k` and a clamped knot vector (end knots of multiplicity
 /// `k + 1`, interior multiplicities at most `k + 1`).
 #[derive(Clone, Debug, PartialEq)]
@@ -238,76 +244,63 @@ impl SplineSpace {
     /// Allocation-free variant of [`SplineSpace::basis_ders`] for the hot loops of the
     /// fits: derivatives up to order 2 (higher orders are left zero), degree at most
     /// [`MAX_FAST_DEGREE`]. Falls back to `basis_ders` beyond that degree.
-    pub fn basis_ders2(&self, t: f64, nd: usize) -> (usize, [[f64; MAX_FAST_DEGREE + 1]; 3]) {
-        let k = self.degree;
-        let mut out = [[0.0; MAX_FAST_DEGREE + 1]; 3];
-        if k > MAX_FAST_DEGREE {
+    pub fn basis_ders2(&self, t: f64, nd: usize) -> (usize, Basis2) {
+        let mut out = [[0.0; FAST_LEN]; 3];
+        if self.degree > MAX_FAST_DEGREE {
             let (first, b) = self.basis_ders(t, nd.min(2));
             for (d, row) in b.iter().enumerate() {
-                out[d][..row.len().min(MAX_FAST_DEGREE + 1)].copy_from_slice(&row[..row.len().min(MAX_FAST_DEGREE + 1)]);
+                out[d][..row.len().min(FAST_LEN)].copy_from_slice(&row[..row.len().min(FAST_LEN)]);
             }
             return (first, out);
         }
         let span = self.find_span(t);
+        let first = self.basis_ders2_at(t, span, nd, &mut out);
+        (first, out)
+    }
+
+    /// [`SplineSpace::basis_ders2`] on a known span (from [`SplineSpace::find_span`] or
+    /// [`SplineSpace::span_near`]), into a caller's array: writes `out[d][j]` for
+    /// `d ≤ min(nd, 2, k)` and `j ≤ k` and leaves every other entry as it was; returns
+    /// the index of the first non-zero function. Same arithmetic as `basis_ders`
+    /// (Piegl–Tiller A2.3), so the values agree with it bit for bit; the degree is a
+    /// compile-time constant inside, which lets the recursion live in registers.
+    ///
+    /// # Panics
+    /// When the degree exceeds [`MAX_FAST_DEGREE`] or `span` is not a span index of
+    /// this space (`k ≤ span < dim`).
+    #[inline]
+    pub fn basis_ders2_at(&self, t: f64, span: usize, nd: usize, out: &mut Basis2) -> usize {
+        assert!(self.degree <= MAX_FAST_DEGREE, "basis_ders2_at serves degrees up to {MAX_FAST_DEGREE}");
+        basis_fixed_dispatch(self.degree, &self.knots, span, t, nd.min(2), out);
+        span - self.degree
+    }
+
+    /// Values and derivatives up to order 3 on a known span, as
+    /// [`SplineSpace::basis_ders2_at`] with one more row (bit for bit equal to
+    /// [`SplineSpace::basis_ders`] with `nd = 3`). Degree at most [`MAX_FAST_DEGREE`].
+    ///
+    /// # Panics
+    /// As [`SplineSpace::basis_ders2_at`].
+    #[inline]
+    pub fn basis_ders3_at(&self, t: f64, span: usize, out: &mut [[f64; FAST_LEN]; 4]) -> usize {
+        assert!(self.degree <= MAX_FAST_DEGREE, "basis_ders3_at serves degrees up to {MAX_FAST_DEGREE}");
+        basis_fixed_dispatch(self.degree, &self.knots, span, t, 3, out);
+        span - self.degree
+    }
+
+    /// [`SplineSpace::find_span`] with a hint: when `t` lies inside the non-empty span
+    /// `hint` (and strictly inside the domain) that span is the answer and no search
+    /// is made; otherwise the binary search runs. Same result as `find_span` always,
+    /// so sorted or nearby parameters (a walk along the samples, Newton iterates) find
+    /// their span in O(1).
+    #[inline]
+    pub fn span_near(&self, t: f64, hint: usize) -> usize {
         let u = &self.knots;
-        const M: usize = MAX_FAST_DEGREE + 1;
-        let mut ndu = [[0.0; M]; M];
-        let mut left = [0.0; M];
-        let mut right = [0.0; M];
-        ndu[0][0] = 1.0;
-        for j in 1..=k {
-            left[j] = t - u[span + 1 - j];
-            right[j] = u[span + j] - t;
-            let mut saved = 0.0;
-            for r in 0..j {
-                ndu[j][r] = right[r + 1] + left[j - r];
-                let temp = ndu[r][j - 1] / ndu[j][r];
-                ndu[r][j] = saved + right[r + 1] * temp;
-                saved = left[j - r] * temp;
-            }
-            ndu[j][j] = saved;
+        let (k, n) = (self.degree, self.dim());
+        if hint >= k && hint < n && t > u[k] && t < u[n] && u[hint] <= t && t < u[hint + 1] {
+            return hint;
         }
-        for j in 0..=k {
-            out[0][j] = ndu[j][k];
-        }
-        let nd = nd.min(2).min(k);
-        if nd > 0 {
-            let mut a = [[0.0; M]; 2];
-            for r in 0..=k {
-                let (mut s1, mut s2) = (0usize, 1usize);
-                a[0][0] = 1.0;
-                for d in 1..=nd {
-                    let mut dd = 0.0;
-                    let rk = r as isize - d as isize;
-                    let pk = k - d;
-                    if r >= d {
-                        a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
-                        dd = a[s2][0] * ndu[rk as usize][pk];
-                    }
-                    let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                    let j2 = if (r as isize - 1) <= pk as isize { d - 1 } else { k - r };
-                    for j in j1..=j2 {
-                        let idx = (rk + j as isize) as usize;
-                        a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
-                        dd += a[s2][j] * ndu[idx][pk];
-                    }
-                    if r <= pk {
-                        a[s2][d] = -a[s1][d - 1] / ndu[pk + 1][r];
-                        dd += a[s2][d] * ndu[r][pk];
-                    }
-                    out[d][r] = dd;
-                    std::mem::swap(&mut s1, &mut s2);
-                }
-            }
-            let mut fac = k as f64;
-            for d in 1..=nd {
-                for v in out[d][..=k].iter_mut() {
-                    *v *= fac;
-                }
-                fac *= (k - d) as f64;
-            }
-        }
-        (span - k, out)
+        self.find_span(t)
     }
 
     /// Value and derivatives up to order `nd` of the spline with coefficients `c` at `t`.
@@ -498,6 +491,103 @@ impl SplineSpace {
     }
 }
 
+/// Piegl–Tiller A2.2/A2.3 for a compile-time degree `K` and `ND ≤ K` derivative
+/// orders, into the rows `out[0..=ND]` and columns `0..=K`. The operations and their
+/// order are those of [`SplineSpace::basis_ders`], so results agree bit for bit; a
+/// constant `K` unrolls every loop and keeps the triangle in registers.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // the indices are those of the published algorithm
+pub(crate) fn basis_fixed<const K: usize, const ND: usize, const R: usize>(knots: &[f64], span: usize, t: f64, out: &mut [[f64; FAST_LEN]; R]) {
+    const M: usize = FAST_LEN;
+    // the 2K knots the span reads, one bounds check: u[i] = knots[span + 1 − K + i]
+    let u = &knots[span + 1 - K..=span + K];
+    let mut ndu = [[0.0; M]; M];
+    let mut left = [0.0; M];
+    let mut right = [0.0; M];
+    ndu[0][0] = 1.0;
+    for j in 1..=K {
+        left[j] = t - u[K - j];
+        right[j] = u[K - 1 + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            ndu[j][r] = right[r + 1] + left[j - r];
+            let temp = ndu[r][j - 1] / ndu[j][r];
+            ndu[r][j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    for j in 0..=K {
+        out[0][j] = ndu[j][K];
+    }
+    if ND == 0 {
+        return;
+    }
+    let mut a = [[0.0; M]; 2];
+    for r in 0..=K {
+        let (mut s1, mut s2) = (0usize, 1usize);
+        a[0][0] = 1.0;
+        for d in 1..=ND {
+            let mut dd = 0.0;
+            let rk = r as isize - d as isize;
+            let pk = K - d;
+            if r >= d {
+                a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                dd = a[s2][0] * ndu[rk as usize][pk];
+            }
+            let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+            let j2 = if (r as isize - 1) <= pk as isize { d - 1 } else { K - r };
+            for j in j1..=j2 {
+                let idx = (rk + j as isize) as usize;
+                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                dd += a[s2][j] * ndu[idx][pk];
+            }
+            if r <= pk {
+                a[s2][d] = -a[s1][d - 1] / ndu[pk + 1][r];
+                dd += a[s2][d] * ndu[r][pk];
+            }
+            if d < R {
+                out[d][r] = dd;
+            }
+            std::mem::swap(&mut s1, &mut s2);
+        }
+    }
+    let mut fac = K as f64;
+    for d in 1..=ND.min(R - 1) {
+        for v in out[d][..=K].iter_mut() {
+            *v *= fac;
+        }
+        fac *= (K - d) as f64;
+    }
+}
+
+/// [`basis_fixed`] for a run-time degree `k ≤ MAX_FAST_DEGREE` and order `nd`
+/// (clamped to `k` and to the rows of `out`).
+#[inline]
+fn basis_fixed_dispatch<const R: usize>(k: usize, knots: &[f64], span: usize, t: f64, nd: usize, out: &mut [[f64; FAST_LEN]; R]) {
+    let nd = nd.min(k).min(R - 1);
+    macro_rules! deg {
+        ($k:literal) => {
+            match nd {
+                0 => basis_fixed::<$k, 0, R>(knots, span, t, out),
+                1 => basis_fixed::<$k, 1, R>(knots, span, t, out),
+                2 => basis_fixed::<$k, { if $k >= 2 { 2 } else { 1 } }, R>(knots, span, t, out),
+                _ => basis_fixed::<$k, { if $k >= 3 { 3 } else if $k >= 2 { 2 } else { 1 } }, R>(knots, span, t, out),
+            }
+        };
+    }
+    match k {
+        1 => deg!(1),
+        2 => deg!(2),
+        3 => deg!(3),
+        4 => deg!(4),
+        5 => deg!(5),
+        6 => deg!(6),
+        7 => deg!(7),
+        _ => unreachable!("callers check the degree against MAX_FAST_DEGREE"),
+    }
+}
+
 /// One polynomial piece on `[a, b]` in Bézier (Bernstein) form.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BezierPiece {
@@ -665,6 +755,56 @@ mod tests {
                         assert!((b1[d][j] - b2[d][j]).abs() < 1e-12 * (1.0 + b1[d][j].abs()), "k={k} d={d}");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_degree_basis_is_bit_identical_and_span_hint_agrees() {
+        // uneven knots with a double and a triple interior knot, parameters on and
+        // between knots and just outside the domain
+        for k in 1..=MAX_FAST_DEGREE {
+            let interior = [-0.55, -0.2, -0.2, 0.1, 0.45, 0.45, 0.45, 0.8, 1.3];
+            let interior: Vec<f64> = {
+                // multiplicities above k are not allowed
+                let mut v: Vec<f64> = Vec::new();
+                for x in interior {
+                    if v.iter().filter(|&&y| y == x).count() < k {
+                        v.push(x);
+                    }
+                }
+                v
+            };
+            let sp = SplineSpace::from_interior(k, -1.0, 2.0, &interior).unwrap();
+            let mut ts: Vec<f64> = (0..=97).map(|i| -1.0 - 1e-13 + (3.0 + 2e-13) * i as f64 / 97.0).collect();
+            ts.extend_from_slice(&[-1.0, 2.0, -0.2, 0.45, 0.1, 1.3]);
+            let mut hint = k;
+            for &t in &ts {
+                let (f1, b1) = sp.basis_ders(t, 3);
+                let span = sp.find_span(t);
+                assert_eq!(sp.span_near(t, hint), span, "k={k} t={t} hint={hint}");
+                assert_eq!(sp.span_near(t, span), span);
+                hint = span;
+                let mut b2 = [[0.0; FAST_LEN]; 3];
+                let mut b3 = [[0.0; FAST_LEN]; 4];
+                assert_eq!(sp.basis_ders2_at(t, span, 2, &mut b2), f1);
+                assert_eq!(sp.basis_ders3_at(t, span, &mut b3), f1);
+                let (f0, b0) = sp.basis_ders2(t, 2);
+                assert_eq!(f0, f1);
+                for d in 0..=3.min(k) {
+                    for j in 0..=k {
+                        assert_eq!(b3[d][j].to_bits(), b1[d][j].to_bits(), "k={k} t={t} d={d} j={j}");
+                        if d <= 2 {
+                            assert_eq!(b2[d][j].to_bits(), b1[d][j].to_bits(), "k={k} t={t} d={d} j={j}");
+                            assert_eq!(b0[d][j].to_bits(), b1[d][j].to_bits());
+                        }
+                    }
+                }
+                // rows and columns beyond the degree are not written
+                for row in b0.iter().skip(k.min(2) + 1) {
+                    assert!(row.iter().all(|v| *v == 0.0));
+                }
+                assert!(b0.iter().all(|row| row[k + 1..].iter().all(|v| *v == 0.0)));
             }
         }
     }

@@ -107,20 +107,15 @@ impl DevelopableType3 {
         let mut a1 = [0.0; 4];
         let k = self.space.degree();
         if k <= crate::bspline::MAX_FAST_DEGREE {
-            // hot path (fits, foot points): derivatives up to 2 without allocation, the
-            // third from the general routine only when it can be non-zero
-            let (first, b) = self.space.basis_ders2(t, 2);
-            for (d, row) in b.iter().enumerate() {
-                for (j, n) in row[..=k].iter().enumerate() {
-                    a0[d] += n * self.u0[first + j];
-                    a1[d] += n * self.u1[first + j];
-                }
-            }
-            if k >= 3 {
-                let (first, b) = self.space.basis_ders(t, 3);
-                for (j, n) in b[3].iter().enumerate() {
-                    a0[3] += n * self.u0[first + j];
-                    a1[3] += n * self.u1[first + j];
+            // hot path (regression points, classification): all four rows from one
+            // allocation-free evaluation, bit for bit those of `basis_ders`
+            let mut b = [[0.0; crate::bspline::FAST_LEN]; 4];
+            let first = self.space.basis_ders3_at(t, self.space.find_span(t), &mut b);
+            let (c0, c1) = (&self.u0[first..=first + k], &self.u1[first..=first + k]);
+            for (d, row) in b.iter().enumerate().take(if k >= 3 { 4 } else { 3 }) {
+                for ((n, x0), x1) in row[..=k].iter().zip(c0).zip(c1) {
+                    a0[d] += n * x0;
+                    a1[d] += n * x1;
                 }
             }
             return (a0, a1);
@@ -137,17 +132,41 @@ impl DevelopableType3 {
 
     /// `([u₀, u₀', u₀''], [u₁, u₁', u₁''])` at `t`, without allocation.
     pub fn ders2(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let (a, b, _) = self.ders2_near(t, usize::MAX);
+        (a, b)
+    }
+
+    /// [`DevelopableType3::ders2`] with a span hint (see [`SplineSpace::span_near`]):
+    /// also returns the span of `t`, to pass as the hint of the next call when the
+    /// parameters move little (Newton iterates, sorted samples). Same values as
+    /// `ders2`, bit for bit.
+    #[inline]
+    pub fn ders2_near(&self, t: f64, hint: usize) -> ([f64; 3], [f64; 3], usize) {
         let k = self.space.degree();
-        let (first, b) = self.space.basis_ders2(t, 2);
         let mut a0 = [0.0; 3];
         let mut a1 = [0.0; 3];
+        if k > crate::bspline::MAX_FAST_DEGREE {
+            // all k + 1 functions (the fixed rows of `basis_ders2` hold only eight)
+            let (first, b) = self.space.basis_ders(t, 2);
+            for (d, row) in b.iter().enumerate() {
+                for (j, n) in row.iter().enumerate() {
+                    a0[d] += n * self.u0[first + j];
+                    a1[d] += n * self.u1[first + j];
+                }
+            }
+            return (a0, a1, self.space.find_span(t));
+        }
+        let span = self.space.span_near(t, hint);
+        let mut b = [[0.0; crate::bspline::FAST_LEN]; 3];
+        let first = self.space.basis_ders2_at(t, span, 2, &mut b);
+        let (c0, c1) = (&self.u0[first..=first + k], &self.u1[first..=first + k]);
         for (d, row) in b.iter().enumerate() {
-            for (j, n) in row[..=k.min(crate::bspline::MAX_FAST_DEGREE)].iter().enumerate() {
-                a0[d] += n * self.u0[first + j];
-                a1[d] += n * self.u1[first + j];
+            for ((n, x0), x1) in row[..=k].iter().zip(c0).zip(c1) {
+                a0[d] += n * x0;
+                a1[d] += n * x1;
             }
         }
-        (a0, a1)
+        (a0, a1, span)
     }
 
     /// The point of the generator `g(t)` with abscissa `x`:

@@ -26,6 +26,11 @@ impl BandedSym {
     pub fn bandwidth(&self) -> usize {
         self.bw
     }
+    /// The band storage, rows of width `bw + 1`: entry `A[i][i − d]` is at
+    /// `i·(bw + 1) + d`. For assembly loops that write whole blocks.
+    pub(crate) fn band_mut(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
     /// Adds `v` to `A[i][j]` (and so to `A[j][i]`); entries outside the band are an error
     /// of the caller and are ignored in release builds.
     #[inline]

@@ -14,6 +14,7 @@
 //! well they follow the data, and [`FitReport`] says how well, in model units.
 pub mod banded;
 pub mod f2;
+mod points;
 pub mod regression;
 pub mod type2;
 
@@ -351,38 +352,7 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
         c0 += add_moment_term(&mut a, &mut rhs, first, &b[1][..=k], &gd.moments, &gd.line, gd.weight);
     }
     // point terms (eq. 12): two linear residuals per point
-    for (i, pd) in data.points.iter().enumerate() {
-        if pd.p.iter().any(|v| !v.is_finite()) || !pd.t.is_finite() {
-            return Err(Error::NonFinite(format!("data point {i}")));
-        }
-        space.check_param(pd.t)?;
-        let t = pd.t.clamp(space.domain().0, space.domain().1);
-        let (first, b) = space.basis_ders2(t, 1);
-        let p1 = pd.p[0];
-        // residual rows: value row (N_j, N_j p1) target p3 − t p2; derivative row (N'_j, N'_j p1) target −p2
-        for (row, target, w) in [(&b[0], pd.p[2] - t * pd.p[1], pd.w_plane), (&b[1], -pd.p[1], pd.w_generator)] {
-            if w == 0.0 {
-                continue;
-            }
-            let coef = |jj: usize, q: usize| if q == 0 { row[jj] } else { row[jj] * p1 };
-            for jj in 0..=k {
-                for q in 0..2 {
-                    let gi = 2 * (first + jj) + q;
-                    let ci = coef(jj, q);
-                    rhs[gi] += w * ci * target;
-                    for ll in 0..=k {
-                        for r in 0..2 {
-                            let gl = 2 * (first + ll) + r;
-                            if gi >= gl {
-                                a.add(gi, gl, w * ci * coef(ll, r));
-                            }
-                        }
-                    }
-                }
-            }
-            c0 += w * target * target;
-        }
-    }
+    points::add_points(&mut a, &mut rhs, &mut c0, &data.points, space)?;
     let data_scale = a.max_diag();
     if data_scale == 0.0 {
         return Err(Error::Geometry("the data carry no weight".into()));
@@ -611,10 +581,27 @@ pub fn fit_type3_in(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> R
 /// the true distance when the nearest ruling is the root found near `t_guess`.
 pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, f64) {
     use crate::dual::{cross3, dot3, norm3, sub3};
+    use std::cell::Cell;
     let (lo, hi) = surf.space().domain();
+    // (u, u', u'') at t: the span of the last call is the hint of the next (Newton
+    // iterates stay near each other), and the last evaluation is kept, since the
+    // distance at the guess and at the root repeat the residual's evaluation there
+    let hint = Cell::new(usize::MAX);
+    let last: Cell<Option<(u64, [f64; 3], [f64; 3])>> = Cell::new(None);
+    let ders = |t: f64| -> ([f64; 3], [f64; 3]) {
+        if let Some((bits, a, b)) = last.get() {
+            if bits == t.to_bits() {
+                return (a, b);
+            }
+        }
+        let (a, b, span) = surf.ders2_near(t, hint.get());
+        hint.set(span);
+        last.set(Some((t.to_bits(), a, b)));
+        (a, b)
+    };
     let f = |t: f64| -> f64 {
         // ruling direction, normal and point from one evaluation of (u, u', u'')
-        let (a, b) = surf.ders2(t);
+        let (a, b) = ders(t);
         let r = [1.0, -b[1], b[0] - t * b[1]];
         let nn = [b[0], t, -1.0];
         let l = norm3(&nn);
@@ -623,12 +610,17 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
         let x0 = [p[0], -(a[1] + b[1] * p[0]), (a[0] - t * a[1]) + (b[0] - t * b[1]) * p[0]];
         dot3(&m, &sub3(p, &x0)) / norm3(&m)
     };
+    let dist = |t: f64| -> f64 {
+        let (a, b) = ders(t);
+        ruling_distance(p, t, &a, &b)
+    };
+    let pn = norm3(p);
     let newton = |t0: f64| -> Option<f64> {
         let mut t = t0.clamp(lo, hi);
         let h = 1e-7 * (hi - lo);
         let mut ft = f(t);
         for _ in 0..40 {
-            if ft.abs() <= 1e-13 * (1.0 + norm3(p)) {
+            if ft.abs() <= 1e-13 * (1.0 + pn) {
                 return Some(t);
             }
             let (ta, tb) = ((t - h).max(lo), (t + h).min(hi));
@@ -656,16 +648,16 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
                 break;
             }
         }
-        (ft.abs() <= 1e-9 * (1.0 + norm3(p))).then_some(t)
+        (ft.abs() <= 1e-9 * (1.0 + pn)).then_some(t)
     };
     let g = t_guess.clamp(lo, hi);
     // the ruling at the guess bounds the distance from above
-    let best = (g, exact_distance(surf, p, g));
+    let best = (g, dist(g));
     let span = hi - lo;
     // Newton from the guess; only when it fails, from a few starts around it
     for start in [g, g - 0.01 * span, g + 0.01 * span, g - 0.05 * span, g + 0.05 * span] {
         if let Some(t) = newton(start) {
-            let d = exact_distance(surf, p, t);
+            let d = dist(t);
             if d <= best.1 {
                 return (t, d);
             }
@@ -674,10 +666,11 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
     best
 }
 
-/// Distance from `p` to the ruling line at parameter `t` (x unbounded).
-fn exact_distance(surf: &DevelopableType3, p: &[f64; 3], t: f64) -> f64 {
+/// Distance from `p` to the ruling line at `t` (x unbounded), given `(u₀, u₀', u₀'')` in `a` and the
+/// same of `u₁` in `b`.
+#[inline]
+fn ruling_distance(p: &[f64; 3], t: f64, a: &[f64; 3], b: &[f64; 3]) -> f64 {
     use crate::dual::{cross3, norm3, sub3};
-    let (a, b) = surf.ders2(t);
     let r = [1.0, -b[1], b[0] - t * b[1]];
     let x0 = [0.0, -a[1], a[0] - t * a[1]];
     norm3(&cross3(&sub3(p, &x0), &r)) / norm3(&r)
@@ -691,9 +684,13 @@ pub fn foot_point_global(surf: &DevelopableType3, p: &[f64; 3], n: usize) -> (f6
     let (lo, hi) = surf.space().domain();
     let n = n.max(2);
     let (mut bt, mut bd) = (lo, f64::INFINITY);
+    let mut hint = usize::MAX;
     for i in 0..=n {
         let t = lo + (hi - lo) * i as f64 / n as f64;
-        let d = exact_distance(surf, p, t);
+        // increasing t: the previous span is the hint
+        let (a, b, span) = surf.ders2_near(t, hint);
+        hint = span;
+        let d = ruling_distance(p, t, &a, &b);
         if d < bd {
             (bt, bd) = (t, d);
         }
