@@ -681,18 +681,41 @@ fn ruling_distance(p: &[f64; 3], t: f64, a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// or a fit far from the data), where the local search of [`foot_point`] can settle
 /// on a distant ruling.
 pub fn foot_point_global(surf: &DevelopableType3, p: &[f64; 3], n: usize) -> (f64, f64) {
-    let (lo, hi) = surf.space().domain();
-    let n = n.max(2);
-    let (mut bt, mut bd) = (lo, f64::INFINITY);
-    let mut hint = usize::MAX;
-    for i in 0..=n {
-        let t = lo + (hi - lo) * i as f64 / n as f64;
-        // increasing t: the previous span is the hint
-        let (a, b, span) = surf.ders2_near(t, hint);
-        hint = span;
-        let d = ruling_distance(p, t, &a, &b);
+    foot_point_scanned(surf, p, &RulingScan::new(surf, n))
+}
+
+/// The `n + 1` rulings `t = lo + (hi − lo)·i/n` of [`foot_point_global`]'s scan with
+/// `(u, u', u'')` at each: the same for every point, so a batch of points
+/// ([`point_deviations`]) evaluates the surface there once, not once per point.
+struct RulingScan {
+    rulings: Vec<(f64, [f64; 3], [f64; 3])>,
+}
+
+impl RulingScan {
+    fn new(surf: &DevelopableType3, n: usize) -> Self {
+        let (lo, hi) = surf.space().domain();
+        let n = n.max(2);
+        let mut hint = usize::MAX;
+        let rulings = (0..=n)
+            .map(|i| {
+                let t = lo + (hi - lo) * i as f64 / n as f64;
+                // increasing t: the previous span is the hint
+                let (a, b, span) = surf.ders2_near(t, hint);
+                hint = span;
+                (t, a, b)
+            })
+            .collect();
+        Self { rulings }
+    }
+}
+
+/// [`foot_point_global`] on a precomputed scan.
+fn foot_point_scanned(surf: &DevelopableType3, p: &[f64; 3], scan: &RulingScan) -> (f64, f64) {
+    let (mut bt, mut bd) = (surf.space().domain().0, f64::INFINITY);
+    for (t, a, b) in &scan.rulings {
+        let d = ruling_distance(p, *t, a, b);
         if d < bd {
-            (bt, bd) = (t, d);
+            (bt, bd) = (*t, d);
         }
     }
     let (t, d) = foot_point(surf, p, bt);
@@ -713,9 +736,10 @@ pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> Devia
     use rayon::prelude::*;
     let mut dist: Vec<f64> = points.par_iter().with_min_len(1024).map(|p| foot_point(surf, &p.p, p.t).1).collect();
     let local_max = dist.iter().copied().fold(0.0, f64::max);
+    let scan = RulingScan::new(surf, 64);
     dist.par_iter_mut().with_min_len(1024).zip(points.par_iter()).for_each(|(d, p)| {
         if *d > 0.25 * local_max && *d > 0.0 {
-            *d = d.min(foot_point_global(surf, &p.p, 64).1);
+            *d = d.min(foot_point_scanned(surf, &p.p, &scan).1);
         }
     });
     for (i, &d) in dist.iter().enumerate() {
