@@ -288,6 +288,21 @@ impl SplineSpace {
         span - self.degree
     }
 
+    /// All derivatives `0..=k` of the k + 1 non-zero functions on span `span` at `t`
+    /// (rows `0..=k` of `out`), for degree at most [`MAX_FAST_DEGREE`]: the Taylor
+    /// coefficients of the span's polynomial pieces.
+    pub(crate) fn basis_all_at(&self, t: f64, span: usize, out: &mut [[f64; FAST_LEN]; FAST_LEN]) {
+        macro_rules! deg {
+            ($($k:literal),*) => {
+                match self.degree {
+                    $($k => basis_fixed::<$k, $k, FAST_LEN>(&self.knots, span, t, out),)*
+                    _ => unreachable!("callers check the degree against MAX_FAST_DEGREE"),
+                }
+            };
+        }
+        deg!(1, 2, 3, 4, 5, 6, 7)
+    }
+
     /// [`SplineSpace::find_span`] with a hint: when `t` lies inside the non-empty span
     /// `hint` (and strictly inside the domain) that span is the answer and no search
     /// is made; otherwise the binary search runs. Same result as `find_span` always,

@@ -12,11 +12,26 @@ use crate::patch::RuledPatch;
 
 /// A developable surface of type (3) in its local frame: the y-slope of the tangent
 /// plane is the parameter, `u₀, u₁` are B-splines on one space.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct DevelopableType3 {
     space: SplineSpace,
     u0: Vec<f64>,
     u1: Vec<f64>,
+    /// the span polynomials of the foot-point search, built on first use (a function
+    /// of the fields above, which never change after construction)
+    pieces: std::sync::OnceLock<SpanPieces>,
+}
+
+impl PartialEq for DevelopableType3 {
+    fn eq(&self, other: &Self) -> bool {
+        self.space == other.space && self.u0 == other.u0 && self.u1 == other.u1
+    }
+}
+
+impl std::fmt::Debug for DevelopableType3 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DevelopableType3").field("space", &self.space).field("u0", &self.u0).field("u1", &self.u1).finish()
+    }
 }
 
 /// Classification of a type-(3) surface read off its second-derivative coefficients
@@ -68,7 +83,7 @@ impl DevelopableType3 {
                 return Err(Error::NonFinite(name.into()));
             }
         }
-        Ok(Self { space, u0, u1 })
+        Ok(Self { space, u0, u1, pieces: std::sync::OnceLock::new() })
     }
     /// The spline space of `u₀, u₁`.
     pub fn space(&self) -> &SplineSpace {
@@ -167,6 +182,22 @@ impl DevelopableType3 {
             }
         }
         (a0, a1, span)
+    }
+
+    /// `(u, u', u'')` of both functions at `t` as [`DevelopableType3::ders2_near`],
+    /// from the surface's span polynomials (power form about each span's midpoint,
+    /// built once on first use): a few multiply–adds per call, for searches that
+    /// evaluate one surface millions of times ([`crate::fit::foot_point`]). Equal to
+    /// `ders2` to a few units of rounding, not bit for bit.
+    #[inline]
+    pub fn ders2_fast(&self, t: f64, hint: usize) -> ([f64; 3], [f64; 3], usize) {
+        if self.space.degree() > crate::bspline::MAX_FAST_DEGREE {
+            return self.ders2_near(t, hint);
+        }
+        let pieces = self.pieces.get_or_init(|| SpanPieces::new(&self.space, &self.u0, &self.u1));
+        let span = self.space.span_near(t, hint);
+        let (a, b) = pieces.eval(span, t);
+        (a, b, span)
     }
 
     /// The point of the generator `g(t)` with abscissa `x`:
@@ -436,6 +467,69 @@ fn reduce_degree(p: &BezierPiece) -> BezierPiece {
     }
     let coeffs = (0..=d).map(|m| if 2 * m < d { fwd[m] } else { bwd[m] }).collect();
     BezierPiece { a: p.a, b: p.b, coeffs }
+}
+
+/// `u₀, u₁` on each non-empty span as polynomials in `x = t − m_s` about the span's
+/// midpoint (Taylor coefficients from the exact basis derivatives there), for the
+/// many evaluations of a foot-point search: `(u, u', u'')` by one Horner pass with
+/// derivatives, no division. Agrees with [`DevelopableType3::ders2`] to a few units
+/// of rounding (|x| ≤ h/2, so the terms are of the size of the values).
+#[derive(Clone, Debug)]
+struct SpanPieces {
+    k: usize,
+    /// per span index: `[m_s, a₀ … a_k, b₀ … b_k]`, `u₀ = Σ aₘ xᵐ`, `u₁ = Σ bₘ xᵐ`
+    table: Vec<f64>,
+}
+
+impl SpanPieces {
+    fn new(space: &SplineSpace, u0: &[f64], u1: &[f64]) -> Self {
+        let k = space.degree();
+        let stride = 2 * k + 3;
+        let u = space.knots();
+        let mut table = vec![0.0; space.dim() * stride];
+        for s in space.spans() {
+            let m = 0.5 * (u[s] + u[s + 1]);
+            let mut b = [[0.0; crate::bspline::FAST_LEN]; crate::bspline::FAST_LEN];
+            space.basis_all_at(m, s, &mut b);
+            let first = s - k;
+            let row = &mut table[s * stride..(s + 1) * stride];
+            row[0] = m;
+            let mut fact = 1.0;
+            for (d, bd) in b.iter().enumerate().take(k + 1) {
+                if d > 0 {
+                    fact *= d as f64;
+                }
+                let (mut a0, mut a1) = (0.0, 0.0);
+                for (j, n) in bd[..=k].iter().enumerate() {
+                    a0 += n * u0[first + j];
+                    a1 += n * u1[first + j];
+                }
+                row[1 + d] = a0 / fact;
+                row[2 + k + d] = a1 / fact;
+            }
+        }
+        Self { k, table }
+    }
+
+    /// `([u₀, u₀', u₀''], [u₁, u₁', u₁''])` on span `span` at `t`.
+    #[inline]
+    fn eval(&self, span: usize, t: f64) -> ([f64; 3], [f64; 3]) {
+        let k = self.k;
+        let stride = 2 * k + 3;
+        let row = &self.table[span * stride..(span + 1) * stride];
+        let x = t - row[0];
+        let horner = |c: &[f64]| -> [f64; 3] {
+            // value, first derivative and half the second by synthetic division
+            let (mut v, mut d1, mut d2) = (c[k], 0.0, 0.0);
+            for m in (0..k).rev() {
+                d2 = d2 * x + d1;
+                d1 = d1 * x + v;
+                v = v * x + c[m];
+            }
+            [v, d1, 2.0 * d2]
+        };
+        (horner(&row[1..2 + k]), horner(&row[2 + k..3 + 2 * k]))
+    }
 }
 
 impl PlaneCurve for DevelopableType3 {

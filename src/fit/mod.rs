@@ -594,7 +594,7 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
                 return (a, b);
             }
         }
-        let (a, b, span) = surf.ders2_near(t, hint.get());
+        let (a, b, span) = surf.ders2_fast(t, hint.get());
         hint.set(span);
         last.set(Some((t.to_bits(), a, b)));
         (a, b)
