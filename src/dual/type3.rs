@@ -641,6 +641,35 @@ mod tests {
         }
 
         #[test]
+        fn span_polynomials_agree_with_the_recursion(surf in arb_surface()) {
+            // ders2_fast (power form per span) against ders2 (Cox–de Boor), on and
+            // between knots, each order relative to its own size over the domain
+            let mut ts = params(surf.space(), 300);
+            ts.extend(surf.space().knots().iter().copied());
+            let exact: Vec<([f64; 3], [f64; 3])> = ts.iter().map(|&t| surf.ders2(t)).collect();
+            let mut size = [0.0f64; 3];
+            for (a, b) in &exact {
+                for d in 0..3 {
+                    size[d] = size[d].max(a[d].abs()).max(b[d].abs());
+                }
+            }
+            let mut hint = usize::MAX;
+            for (&t, (a, b)) in ts.iter().zip(&exact) {
+                let (fa, fb, span) = surf.ders2_fast(t, hint);
+                prop_assert_eq!(span, surf.space().find_span(t));
+                hint = span;
+                for d in 0..3 {
+                    let tol = 1e-12 * size[d].max(1e-300);
+                    prop_assert!((fa[d] - a[d]).abs() <= tol && (fb[d] - b[d]).abs() <= tol, "t={} d={}: {:?} {:?} vs {:?} {:?}", t, d, fa, fb, a, b);
+                }
+            }
+            // the cache is not part of the value
+            let fresh = DevelopableType3::try_new(surf.space().clone(), surf.u0().to_vec(), surf.u1().to_vec()).unwrap();
+            prop_assert_eq!(&fresh, &surf);
+            prop_assert_eq!(format!("{fresh:?}"), format!("{surf:?}"));
+        }
+
+        #[test]
         fn round_trip_reproduces_control_planes(surf in arb_surface(), a in -2.0f64..1.0, w in 0.5f64..3.0) {
             let patch = surf.to_patch(a, a + w).unwrap();
             let (back, dev) = DevelopableType3::from_patch(&patch).unwrap();

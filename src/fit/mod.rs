@@ -583,9 +583,10 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
     use crate::dual::{cross3, dot3, norm3, sub3};
     use std::cell::Cell;
     let (lo, hi) = surf.space().domain();
-    // (u, u', u'') at t: the span of the last call is the hint of the next (Newton
-    // iterates stay near each other), and the last evaluation is kept, since the
-    // distance at the guess and at the root repeat the residual's evaluation there
+    // (u, u', u'') at t from the surface's span polynomials (a Horner pass, no
+    // division): the span of the last call is the hint of the next (Newton iterates
+    // stay near each other), and the last evaluation is kept, since the distance at
+    // the guess and at the root repeat the residual's evaluation there
     let hint = Cell::new(usize::MAX);
     let last: Cell<Option<(u64, [f64; 3], [f64; 3])>> = Cell::new(None);
     let ders = |t: f64| -> ([f64; 3], [f64; 3]) {
