@@ -588,7 +588,8 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
     // stay near each other), and the last evaluation is kept, since the distance at
     // the guess and at the root repeat the residual's evaluation there
     let hint = Cell::new(usize::MAX);
-    let last: Cell<Option<(u64, [f64; 3], [f64; 3])>> = Cell::new(None);
+    type Evaluation = (u64, [f64; 3], [f64; 3]); // (bits of t, u₀ ders, u₁ ders)
+    let last: Cell<Option<Evaluation>> = Cell::new(None);
     let ders = |t: f64| -> ([f64; 3], [f64; 3]) {
         if let Some((bits, a, b)) = last.get() {
             if bits == t.to_bits() {

@@ -57,6 +57,9 @@ pub(crate) fn add_points(a: &mut BandedSym, rhs: &mut [f64], c0: &mut f64, point
     }
 }
 
+/// One chunk's accumulators: band storage, right-hand side, constant term.
+type Sums = (Vec<f64>, Vec<f64>, f64);
+
 /// The chunked, parallel assembly for degree `K` (`W = 2K + 2`, the band's row width).
 fn add_points_fixed<const K: usize, const W: usize>(
     a: &mut BandedSym,
@@ -73,7 +76,7 @@ fn add_points_fixed<const K: usize, const W: usize>(
         return accumulate::<K, W>(a.band_mut(), rhs, c0, points, 0, space, &polys);
     }
     let n = a.n();
-    let parts: Vec<Result<(Vec<f64>, Vec<f64>, f64)>> = points
+    let parts: Vec<Result<Sums>> = points
         .par_chunks(chunk)
         .enumerate()
         .map(|(ci, pts)| {
@@ -300,8 +303,10 @@ mod tests {
         (sp, pts)
     }
 
+    type AddPoints = fn(&mut BandedSym, &mut [f64], &mut f64, &[PointDatum], &SplineSpace) -> Result<()>;
+
     fn assemble_with(
-        f: fn(&mut BandedSym, &mut [f64], &mut f64, &[PointDatum], &SplineSpace) -> Result<()>,
+        f: AddPoints,
         sp: &SplineSpace,
         pts: &[PointDatum],
     ) -> (BandedSym, Vec<f64>, f64) {
