@@ -1,4 +1,5 @@
-//! F1 fit cost against the number of given planes (10³, 10⁵, 10⁶): linear growth.
+//! F1 fit cost against the number of given planes (10³, 10⁵, 10⁶): linear growth;
+//! the F3 assembly and solve on points; foot points on a fitted surface.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use torse::fit::{fit_type3, FitData, FitOptions, PlaneDatum};
 use torse::metric::PlaneMetric;
@@ -39,6 +40,17 @@ fn bench(c: &mut Criterion) {
             b.iter(|| torse::fit::assemble(d, &space, &opts).map(|ne| ne.a.solve(&ne.rhs).map(|x| x.1)))
         });
     }
+    g.finish();
+    // parameter correction and deviations: a Newton foot-point search per sample
+    let mut g = c.benchmark_group("foot_points");
+    g.sample_size(10);
+    let data = points(100_000);
+    let fit = fit_type3(&data, &FitOptions::default().with_control_planes(40)).expect("fit");
+    g.throughput(Throughput::Elements(data.points.len() as u64));
+    g.bench_function("100000", |b| {
+        b.iter(|| data.points.iter().map(|p| torse::fit::foot_point(&fit.surface, &p.p, p.t).1).fold(0.0f64, f64::max))
+    });
+    g.bench_function("deviations_100000", |b| b.iter(|| torse::fit::point_deviations(&fit.surface, &data.points).max));
     g.finish();
 }
 
