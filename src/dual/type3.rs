@@ -12,11 +12,26 @@ use crate::patch::RuledPatch;
 
 /// A developable surface of type (3) in its local frame: the y-slope of the tangent
 /// plane is the parameter, `u₀, u₁` are B-splines on one space.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct DevelopableType3 {
     space: SplineSpace,
     u0: Vec<f64>,
     u1: Vec<f64>,
+    /// the span polynomials of the foot-point search, built on first use (a function
+    /// of the fields above, which never change after construction)
+    pieces: std::sync::OnceLock<SpanPieces>,
+}
+
+impl PartialEq for DevelopableType3 {
+    fn eq(&self, other: &Self) -> bool {
+        self.space == other.space && self.u0 == other.u0 && self.u1 == other.u1
+    }
+}
+
+impl std::fmt::Debug for DevelopableType3 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DevelopableType3").field("space", &self.space).field("u0", &self.u0).field("u1", &self.u1).finish()
+    }
 }
 
 /// Classification of a type-(3) surface read off its second-derivative coefficients
@@ -68,7 +83,7 @@ impl DevelopableType3 {
                 return Err(Error::NonFinite(name.into()));
             }
         }
-        Ok(Self { space, u0, u1 })
+        Ok(Self { space, u0, u1, pieces: std::sync::OnceLock::new() })
     }
     /// The spline space of `u₀, u₁`.
     pub fn space(&self) -> &SplineSpace {
@@ -107,20 +122,15 @@ impl DevelopableType3 {
         let mut a1 = [0.0; 4];
         let k = self.space.degree();
         if k <= crate::bspline::MAX_FAST_DEGREE {
-            // hot path (fits, foot points): derivatives up to 2 without allocation, the
-            // third from the general routine only when it can be non-zero
-            let (first, b) = self.space.basis_ders2(t, 2);
-            for (d, row) in b.iter().enumerate() {
-                for (j, n) in row[..=k].iter().enumerate() {
-                    a0[d] += n * self.u0[first + j];
-                    a1[d] += n * self.u1[first + j];
-                }
-            }
-            if k >= 3 {
-                let (first, b) = self.space.basis_ders(t, 3);
-                for (j, n) in b[3].iter().enumerate() {
-                    a0[3] += n * self.u0[first + j];
-                    a1[3] += n * self.u1[first + j];
+            // hot path (regression points, classification): all four rows from one
+            // allocation-free evaluation, bit for bit those of `basis_ders`
+            let mut b = [[0.0; crate::bspline::FAST_LEN]; 4];
+            let first = self.space.basis_ders3_at(t, self.space.find_span(t), &mut b);
+            let (c0, c1) = (&self.u0[first..=first + k], &self.u1[first..=first + k]);
+            for (d, row) in b.iter().enumerate().take(if k >= 3 { 4 } else { 3 }) {
+                for ((n, x0), x1) in row[..=k].iter().zip(c0).zip(c1) {
+                    a0[d] += n * x0;
+                    a1[d] += n * x1;
                 }
             }
             return (a0, a1);
@@ -137,17 +147,57 @@ impl DevelopableType3 {
 
     /// `([u₀, u₀', u₀''], [u₁, u₁', u₁''])` at `t`, without allocation.
     pub fn ders2(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let (a, b, _) = self.ders2_near(t, usize::MAX);
+        (a, b)
+    }
+
+    /// [`DevelopableType3::ders2`] with a span hint (see [`SplineSpace::span_near`]):
+    /// also returns the span of `t`, to pass as the hint of the next call when the
+    /// parameters move little (Newton iterates, sorted samples). Same values as
+    /// `ders2`, bit for bit.
+    #[inline]
+    pub fn ders2_near(&self, t: f64, hint: usize) -> ([f64; 3], [f64; 3], usize) {
         let k = self.space.degree();
-        let (first, b) = self.space.basis_ders2(t, 2);
         let mut a0 = [0.0; 3];
         let mut a1 = [0.0; 3];
+        if k > crate::bspline::MAX_FAST_DEGREE {
+            // all k + 1 functions (the fixed rows of `basis_ders2` hold only eight)
+            let (first, b) = self.space.basis_ders(t, 2);
+            for (d, row) in b.iter().enumerate() {
+                for (j, n) in row.iter().enumerate() {
+                    a0[d] += n * self.u0[first + j];
+                    a1[d] += n * self.u1[first + j];
+                }
+            }
+            return (a0, a1, self.space.find_span(t));
+        }
+        let span = self.space.span_near(t, hint);
+        let mut b = [[0.0; crate::bspline::FAST_LEN]; 3];
+        let first = self.space.basis_ders2_at(t, span, 2, &mut b);
+        let (c0, c1) = (&self.u0[first..=first + k], &self.u1[first..=first + k]);
         for (d, row) in b.iter().enumerate() {
-            for (j, n) in row[..=k.min(crate::bspline::MAX_FAST_DEGREE)].iter().enumerate() {
-                a0[d] += n * self.u0[first + j];
-                a1[d] += n * self.u1[first + j];
+            for ((n, x0), x1) in row[..=k].iter().zip(c0).zip(c1) {
+                a0[d] += n * x0;
+                a1[d] += n * x1;
             }
         }
-        (a0, a1)
+        (a0, a1, span)
+    }
+
+    /// `(u, u', u'')` of both functions at `t` as [`DevelopableType3::ders2_near`],
+    /// from the surface's span polynomials (power form about each span's midpoint,
+    /// built once on first use): a few multiply–adds per call, for searches that
+    /// evaluate one surface millions of times ([`crate::fit::foot_point`]). Equal to
+    /// `ders2` to a few units of rounding, not bit for bit.
+    #[inline]
+    pub fn ders2_fast(&self, t: f64, hint: usize) -> ([f64; 3], [f64; 3], usize) {
+        if self.space.degree() > crate::bspline::MAX_FAST_DEGREE {
+            return self.ders2_near(t, hint);
+        }
+        let pieces = self.pieces.get_or_init(|| SpanPieces::new(&self.space, &self.u0, &self.u1));
+        let span = self.space.span_near(t, hint);
+        let (a, b) = pieces.eval(span, t);
+        (a, b, span)
     }
 
     /// The point of the generator `g(t)` with abscissa `x`:
@@ -419,6 +469,69 @@ fn reduce_degree(p: &BezierPiece) -> BezierPiece {
     BezierPiece { a: p.a, b: p.b, coeffs }
 }
 
+/// `u₀, u₁` on each non-empty span as polynomials in `x = t − m_s` about the span's
+/// midpoint (Taylor coefficients from the exact basis derivatives there), for the
+/// many evaluations of a foot-point search: `(u, u', u'')` by one Horner pass with
+/// derivatives, no division. Agrees with [`DevelopableType3::ders2`] to a few units
+/// of rounding (|x| ≤ h/2, so the terms are of the size of the values).
+#[derive(Clone, Debug)]
+struct SpanPieces {
+    k: usize,
+    /// per span index: `[m_s, a₀ … a_k, b₀ … b_k]`, `u₀ = Σ aₘ xᵐ`, `u₁ = Σ bₘ xᵐ`
+    table: Vec<f64>,
+}
+
+impl SpanPieces {
+    fn new(space: &SplineSpace, u0: &[f64], u1: &[f64]) -> Self {
+        let k = space.degree();
+        let stride = 2 * k + 3;
+        let u = space.knots();
+        let mut table = vec![0.0; space.dim() * stride];
+        for s in space.spans() {
+            let m = 0.5 * (u[s] + u[s + 1]);
+            let mut b = [[0.0; crate::bspline::FAST_LEN]; crate::bspline::FAST_LEN];
+            space.basis_all_at(m, s, &mut b);
+            let first = s - k;
+            let row = &mut table[s * stride..(s + 1) * stride];
+            row[0] = m;
+            let mut fact = 1.0;
+            for (d, bd) in b.iter().enumerate().take(k + 1) {
+                if d > 0 {
+                    fact *= d as f64;
+                }
+                let (mut a0, mut a1) = (0.0, 0.0);
+                for (j, n) in bd[..=k].iter().enumerate() {
+                    a0 += n * u0[first + j];
+                    a1 += n * u1[first + j];
+                }
+                row[1 + d] = a0 / fact;
+                row[2 + k + d] = a1 / fact;
+            }
+        }
+        Self { k, table }
+    }
+
+    /// `([u₀, u₀', u₀''], [u₁, u₁', u₁''])` on span `span` at `t`.
+    #[inline]
+    fn eval(&self, span: usize, t: f64) -> ([f64; 3], [f64; 3]) {
+        let k = self.k;
+        let stride = 2 * k + 3;
+        let row = &self.table[span * stride..(span + 1) * stride];
+        let x = t - row[0];
+        let horner = |c: &[f64]| -> [f64; 3] {
+            // value, first derivative and half the second by synthetic division
+            let (mut v, mut d1, mut d2) = (c[k], 0.0, 0.0);
+            for m in (0..k).rev() {
+                d2 = d2 * x + d1;
+                d1 = d1 * x + v;
+                v = v * x + c[m];
+            }
+            [v, d1, 2.0 * d2]
+        };
+        (horner(&row[1..2 + k]), horner(&row[2 + k..3 + 2 * k]))
+    }
+}
+
 impl PlaneCurve for DevelopableType3 {
     fn domain(&self) -> (f64, f64) {
         self.space.domain()
@@ -525,6 +638,35 @@ mod tests {
             // knot multiplicities raised by one
             let target = surf.space().refined(0, 1);
             prop_assert_eq!(&patch.knots, &target.knots().to_vec());
+        }
+
+        #[test]
+        fn span_polynomials_agree_with_the_recursion(surf in arb_surface()) {
+            // ders2_fast (power form per span) against ders2 (Cox–de Boor), on and
+            // between knots, each order relative to its own size over the domain
+            let mut ts = params(surf.space(), 300);
+            ts.extend(surf.space().knots().iter().copied());
+            let exact: Vec<([f64; 3], [f64; 3])> = ts.iter().map(|&t| surf.ders2(t)).collect();
+            let mut size = [0.0f64; 3];
+            for (a, b) in &exact {
+                for d in 0..3 {
+                    size[d] = size[d].max(a[d].abs()).max(b[d].abs());
+                }
+            }
+            let mut hint = usize::MAX;
+            for (&t, (a, b)) in ts.iter().zip(&exact) {
+                let (fa, fb, span) = surf.ders2_fast(t, hint);
+                prop_assert_eq!(span, surf.space().find_span(t));
+                hint = span;
+                for d in 0..3 {
+                    let tol = 1e-12 * size[d].max(1e-300);
+                    prop_assert!((fa[d] - a[d]).abs() <= tol && (fb[d] - b[d]).abs() <= tol, "t={} d={}: {:?} {:?} vs {:?} {:?}", t, d, fa, fb, a, b);
+                }
+            }
+            // the cache is not part of the value
+            let fresh = DevelopableType3::try_new(surf.space().clone(), surf.u0().to_vec(), surf.u1().to_vec()).unwrap();
+            prop_assert_eq!(&fresh, &surf);
+            prop_assert_eq!(format!("{fresh:?}"), format!("{surf:?}"));
         }
 
         #[test]
