@@ -83,6 +83,25 @@ pub(crate) fn eval(c: &[f64], x: f64) -> f64 {
     c[0] + x * b1 - b2
 }
 
+/// [`eval`] of three series at one point, the recurrences interleaved (they are
+/// independent, so this is three times the work in about the time of one); each
+/// result is bit-for-bit that of [`eval`].
+pub(crate) fn eval3(c: [&[f64]; 3], x: f64) -> [f64; 3] {
+    let n = c[0].len();
+    if c[1].len() != n || c[2].len() != n || n == 0 {
+        return c.map(|c| eval(c, x));
+    }
+    let (mut b1, mut b2) = ([0.0; 3], [0.0; 3]);
+    for k in (1..n).rev() {
+        for j in 0..3 {
+            let b0 = c[j][k] + 2.0 * x * b1[j] - b2[j];
+            b2[j] = b1[j];
+            b1[j] = b0;
+        }
+    }
+    [0, 1, 2].map(|j| c[j][0] + x * b1[j] - b2[j])
+}
+
 /// `Σ cₖ` (the value at τ = 1).
 pub(crate) fn value_at_one(c: &[f64]) -> f64 {
     c.iter().sum()
@@ -168,6 +187,13 @@ mod tests {
         }
         assert!((value_at_one(&ci) - (1f64.exp() - (-1f64).exp())).abs() < 1e-14);
         assert!(tail(&c) < 1e-15);
+        let c2: Vec<f64> = c.iter().map(|v| v * 0.7 - 0.1).collect();
+        let c3: Vec<f64> = c.iter().rev().copied().collect();
+        for x in [-1.0, -0.3, 0.2, 0.9, 1.0] {
+            let e = eval3([&c, &c2, &c3], x);
+            assert_eq!(e, [eval(&c, x), eval(&c2, x), eval(&c3, x)]);
+        }
+        assert_eq!(eval3([&c, &c2, &c[..5]], 0.3), [eval(&c, 0.3), eval(&c2, 0.3), eval(&c[..5], 0.3)]);
         // a scaled interval: ∫₀² t² dt with t = 1 + τ
         let vals: Vec<f64> = nodes().iter().map(|t| (1.0 + t).powi(2)).collect();
         let ci = integrate(&coeffs(&vals), 1.0);

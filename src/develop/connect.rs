@@ -180,7 +180,8 @@ impl ConnectedPattern {
     /// Combined isometry check of the pieces; the joins' flat lengths and
     /// mismatches count as length errors.
     pub fn report(&self) -> DevelopReport {
-        let reports: Vec<DevelopReport> = self.pieces.iter().map(|p| p.report()).collect();
+        use rayon::prelude::*;
+        let reports: Vec<DevelopReport> = self.pieces.par_iter().map(|p| p.report()).collect();
         let mut r = DevelopReport::combine(&reports);
         for j in &self.joins {
             let l = j.length_3d.max(1e-300);

@@ -16,10 +16,119 @@ use std::sync::Arc;
 ///
 /// For type (3) this is the trimmed face's boundary (the input's extent) in
 /// `(t, x)`; [`Region::slab`] is the whole patch `[t₀, t₁] × [a, b]`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct Region {
     outer: Vec<[f64; 2]>,
     holes: Vec<Vec<[f64; 2]>>,
+    /// the edges crossing each ruling, indexed by `t` (built from the loops)
+    slices: Arc<Slices>,
+}
+
+impl PartialEq for Region {
+    fn eq(&self, other: &Self) -> bool {
+        self.outer == other.outer && self.holes == other.holes
+    }
+}
+
+impl std::fmt::Debug for Region {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Region").field("outer", &self.outer).field("holes", &self.holes).finish()
+    }
+}
+
+/// Which loop edges a ruling `t = const` crosses, for [`Region::x_intervals`]: a
+/// segment tree over the elementary intervals between the sorted distinct vertex
+/// parameters. An edge running from `t = a` to `t = b` (`a < b`) crosses exactly the
+/// rulings `a ≤ t < b`, a contiguous run of elementary intervals, and is stored in
+/// O(log n) nodes; a query walks from its interval's leaf to the root. So a ruling
+/// costs O(log n + crossings) instead of a pass over all edges (the area quadrature
+/// asks for thousands of rulings on inputs with thousands of boundary vertices).
+#[derive(Clone, Debug, Default)]
+struct Slices {
+    /// sorted distinct vertex parameters `t`
+    ts: Vec<f64>,
+    /// non-horizontal edges `(a, b)` in loop order (as the loops run)
+    edges: Vec<([f64; 2], [f64; 2])>,
+    /// number of leaves (a power of two ≥ the number of elementary intervals)
+    size: usize,
+    /// CSR of edge indices per tree node: node `i` holds `items[start[i]..start[i + 1]]`
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Slices {
+    fn new<'a>(loops: impl Iterator<Item = &'a Vec<[f64; 2]>>) -> Slices {
+        let mut edges = Vec::new();
+        let mut ts = Vec::new();
+        for l in loops {
+            let n = l.len();
+            for i in 0..n {
+                let (a, b) = (l[i], l[(i + 1) % n]);
+                ts.push(a[0]);
+                if a[0] != b[0] {
+                    edges.push((a, b));
+                }
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        ts.dedup();
+        let windows = ts.len().saturating_sub(1);
+        let size = windows.max(1).next_power_of_two();
+        let index = |t: f64| ts.partition_point(|&v| v < t);
+        let ranges: Vec<(usize, usize)> = edges.iter().map(|(a, b)| (index(a[0].min(b[0])), index(a[0].max(b[0])))).collect();
+        // nodes covering [l, r) of the leaves, bottom-up
+        let visit = |(l, r): (usize, usize), f: &mut dyn FnMut(usize)| {
+            let (mut l, mut r) = (l + size, r + size);
+            while l < r {
+                if l & 1 == 1 {
+                    f(l);
+                    l += 1;
+                }
+                if r & 1 == 1 {
+                    r -= 1;
+                    f(r);
+                }
+                l >>= 1;
+                r >>= 1;
+            }
+        };
+        let mut count = vec![0u32; 2 * size + 1];
+        for &rg in &ranges {
+            visit(rg, &mut |node| count[node + 1] += 1);
+        }
+        for i in 1..count.len() {
+            count[i] += count[i - 1];
+        }
+        let start = count.clone();
+        let mut fill = count;
+        let mut items = vec![0u32; *start.last().unwrap_or(&0) as usize];
+        for (e, &rg) in ranges.iter().enumerate() {
+            visit(rg, &mut |node| {
+                items[fill[node] as usize] = e as u32;
+                fill[node] += 1;
+            });
+        }
+        Slices { ts, edges, size, start, items }
+    }
+
+    /// Calls `f` with every edge `(a, b)` that satisfies `a.t ≤ t < b.t` or
+    /// `b.t ≤ t < a.t` (each once, in no particular order).
+    fn crossing(&self, t: f64, mut f: impl FnMut([f64; 2], [f64; 2])) {
+        let n = self.ts.len();
+        if n < 2 || !(t >= self.ts[0] && t < self.ts[n - 1]) {
+            return;
+        }
+        // the elementary interval [ts[w], ts[w + 1]) holding t
+        let w = self.ts.partition_point(|&v| v <= t) - 1;
+        let mut node = w + self.size;
+        while node >= 1 {
+            for &e in &self.items[self.start[node] as usize..self.start[node + 1] as usize] {
+                let (a, b) = self.edges[e as usize];
+                f(a, b);
+            }
+            node >>= 1;
+        }
+    }
 }
 
 fn clean_loop(mut l: Vec<[f64; 2]>, what: &str) -> Result<Vec<[f64; 2]>> {
@@ -53,7 +162,8 @@ impl Region {
     pub fn polygon(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
         let outer = clean_loop(outer, "outer loop")?;
         let holes = holes.into_iter().map(|h| clean_loop(h, "hole")).collect::<Result<Vec<_>>>()?;
-        Ok(Self { outer, holes })
+        let slices = Arc::new(Slices::new(std::iter::once(&outer).chain(&holes)));
+        Ok(Self { outer, holes, slices })
     }
     /// The outer loop.
     pub fn outer(&self) -> &[[f64; 2]] {
@@ -82,6 +192,15 @@ impl Region {
     }
     /// The x-intervals of the region on the ruling `t` (sorted, disjoint).
     pub fn x_intervals(&self, t: f64) -> Vec<(f64, f64)> {
+        let mut xs = Vec::new();
+        self.slices.crossing(t, |a, b| xs.push(a[1] + (t - a[0]) / (b[0] - a[0]) * (b[1] - a[1])));
+        xs.sort_by(f64::total_cmp);
+        xs.chunks_exact(2).map(|c| (c[0], c[1])).filter(|(a, b)| b > a).collect()
+    }
+    /// [`Region::x_intervals`] by a pass over all edges (the reference the index is
+    /// tested against).
+    #[cfg(test)]
+    pub(crate) fn x_intervals_scan(&self, t: f64) -> Vec<(f64, f64)> {
         let mut xs = Vec::new();
         for l in self.loops() {
             let n = l.len();
@@ -445,7 +564,20 @@ impl Development {
     /// For the (1,k) patch `S(s, t)` of `to_patch(a, b)` use `x = a + s(b − a)`.
     /// `t` outside the domain is clamped to it.
     pub fn uv_of(&self, t: f64, x: f64) -> [f64; 2] {
-        self.placement.apply(self.eval_intrinsic(t, x).0)
+        self.placement.apply(self.flat_intrinsic(t, x))
+    }
+    /// Intrinsic `F` alone: the first part of [`Development::eval_intrinsic`] with
+    /// the same operations (so the same values), evaluating only `φ` and `p` of the
+    /// span (three Clenshaw sums side by side) and only the ruling of the surface.
+    fn flat_intrinsic(&self, t: f64, x: f64) -> [f64; 2] {
+        let t = self.clamp_t(t);
+        let lr = norm(&self.surface.ruling(t));
+        let s = self.span_at(t);
+        let [phi, p0, p1] = cheb::eval3([&s.phi, &s.p[0], &s.p[1]], s.tau(t));
+        let (sn, c) = phi.sin_cos();
+        let q = [lr * c, lr * sn];
+        let h = x - self.x0;
+        [p0 + h * q[0], p1 + h * q[1]]
     }
     /// [`Development::uv_of`] scaled so that the flat region's bounding box fits
     /// `[0, 1]²` with its aspect kept (for textures that expect unit UVs).
@@ -854,9 +986,12 @@ impl Development {
         };
         let rough = (t1 - t0) * inner(0.5 * (t0 + t1)).abs().max(1e-300);
         let tol = rel_tol * rough / cuts.len().max(1) as f64;
+        // windows integrated in parallel, summed in order (the same sum as in series)
+        use rayon::prelude::*;
+        let parts: Vec<(f64, f64)> =
+            cuts.par_windows(2).with_min_len(8).map(|w| cheb::adaptive(&mut |t: f64| inner(t), w[0], w[1], tol)).collect();
         let (mut area, mut err) = (0.0, 0.0);
-        for w in cuts.windows(2) {
-            let (v, e) = cheb::adaptive(&mut |t: f64| inner(t), w[0], w[1], tol);
+        for (v, e) in parts {
             area += v;
             err += e;
         }
@@ -869,8 +1004,9 @@ impl Development {
         let green = |l: &Vec<[f64; 2]>| -> f64 {
             let c = self.eval_intrinsic(l[0][0], l[0][1]).0;
             let n = l.len();
-            let mut total = 0.0;
-            for i in 0..n {
+            // edges integrated in parallel, the pieces summed in order (the same sum as in series)
+            use rayon::prelude::*;
+            let per_edge: Vec<Vec<f64>> = (0..n).into_par_iter().with_min_len(16).map(|i| {
                 let (p0, p1) = (l[i], l[(i + 1) % n]);
                 let d = sub2(p1, p0);
                 let mut cuts = vec![0.0];
@@ -888,9 +1024,11 @@ impl Development {
                     0.5 * cross2(sub2(pt, c), dp)
                 };
                 let rough = self.flat_size.max(1e-300).powi(2);
-                for w in cuts.windows(2) {
-                    total += cheb::adaptive(&mut f, w[0], w[1], rel_tol * rough / n as f64).0;
-                }
+                cuts.windows(2).map(|w| cheb::adaptive(&mut f, w[0], w[1], rel_tol * rough / n as f64).0).collect()
+            }).collect();
+            let mut total = 0.0;
+            for v in per_edge.into_iter().flatten() {
+                total += v;
             }
             total
         };
@@ -902,14 +1040,20 @@ impl Development {
     /// short segments between random nearby points, 3D against flat; the areas; the
     /// integration estimate.
     pub fn report_with(&self, o: &ReportOptions) -> DevelopReport {
+        use rayon::prelude::*;
         let tol = o.rel_tol;
-        let mut boundary = 0.0f64;
-        for l in self.region.loops() {
-            for i in 0..l.len() {
-                let (l3, lf) = self.segment_lengths(l[i], l[(i + 1) % l.len()], tol);
-                boundary = boundary.max(rel_err(lf, l3));
-            }
-        }
+        // the edges are independent: measured in parallel, combined in order
+        let edges: Vec<([f64; 2], [f64; 2])> =
+            self.region.loops().flat_map(|l| (0..l.len()).map(move |i| (l[i], l[(i + 1) % l.len()]))).collect();
+        let errs: Vec<f64> = edges
+            .par_iter()
+            .with_min_len(16)
+            .map(|&(a, b)| {
+                let (l3, lf) = self.segment_lengths(a, b, tol);
+                rel_err(lf, l3)
+            })
+            .collect();
+        let boundary = errs.into_iter().fold(0.0f64, f64::max);
         let (t0, t1) = self.region.t_range();
         let mut ts: Vec<f64> = (1..=o.rulings).map(|k| t0 + (t1 - t0) * k as f64 / (o.rulings + 1) as f64).collect();
         ts.extend(self.surface.breaks().into_iter().filter(|t| *t > t0 && *t < t1));

@@ -40,6 +40,11 @@ pub trait Ruled: Send + Sync {
     fn point_at(&self, t: f64, x: f64) -> [f64; 3] {
         self.frame(t, x).point
     }
+    /// The ruling direction `r(t)`, as [`Ruled::frame`] gives it (implementations
+    /// may compute it alone, with the same operations).
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        self.frame(t, 0.0).ruling
+    }
 }
 
 /// Type (3) in its local frame: `x` is the abscissa, `X(t, x)` the point of the
@@ -54,7 +59,14 @@ impl Ruled for DevelopableType3 {
         self.space().interior_breaks().into_iter().map(|(x, _)| x).collect()
     }
     fn frame(&self, t: f64, x: f64) -> RulingFrame {
-        let (a, b) = self.ders(t);
+        // derivatives up to the second only (the frame needs no third): the
+        // allocation-free routine where the degree allows it
+        let (a, b) = if self.space().degree() <= crate::bspline::MAX_FAST_DEGREE {
+            self.ders2(t)
+        } else {
+            let (a, b) = self.ders(t);
+            ([a[0], a[1], a[2]], [b[0], b[1], b[2]])
+        };
         let w = [0.0, 1.0, t];
         let m = -(a[2] + x * b[2]);
         let n = [-b[0], -t, 1.0];
@@ -66,6 +78,13 @@ impl Ruled for DevelopableType3 {
             ruling_dt: scale(&w, -b[2]),
             normal: scale(&n, 1.0 / ln),
         }
+    }
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        let b = if self.space().degree() <= crate::bspline::MAX_FAST_DEGREE { self.ders2(t).1 } else {
+            let b = self.ders(t).1;
+            [b[0], b[1], b[2]]
+        };
+        [1.0, -b[1], b[0] - t * b[1]]
     }
 }
 
@@ -128,6 +147,9 @@ impl<S: Ruled> Ruled for InFrame<S> {
             ruling_dt: self.rot(&f.ruling_dt),
             normal: self.rot(&f.normal),
         }
+    }
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        self.rot(&self.surface.ruling(t))
     }
 }
 

@@ -236,3 +236,39 @@ fn developments_are_shareable_across_threads() {
     let uv = d.uv_normalized(0.0, 0.0);
     assert!(uv.iter().all(|v| (0.0..=1.0).contains(v)));
 }
+
+#[test]
+fn ruling_index_matches_a_scan_of_all_edges() {
+    // star-shaped loops with many vertices (several crossings per ruling), a hole,
+    // repeated vertex parameters and vertical edges
+    let mut r = lcg(11);
+    let n = 400;
+    let outer: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let rad = 1.0 + 0.4 * (7.0 * a).sin() + 0.05 * r();
+            // snap some parameters so that vertices share t exactly
+            let t = if i % 5 == 0 { (rad * a.cos() * 64.0).round() / 64.0 } else { rad * a.cos() };
+            [t, rad * a.sin()]
+        })
+        .collect();
+    let hole = vec![[-0.2, -0.1], [0.2, -0.1], [0.2, 0.1], [0.0, 0.15], [-0.2, 0.1]];
+    let region = Region::polygon(outer.clone(), vec![hole]).unwrap();
+    let mut ts: Vec<f64> = outer.iter().map(|p| p[0]).collect();
+    ts.extend([-0.2, 0.2, 0.0, -3.0, 3.0, f64::NAN]);
+    for k in 0..2000 {
+        ts.push(1.6 * r() + if k % 3 == 0 { 1e-17 } else { 0.0 });
+    }
+    let mut crossings = 0;
+    for t in ts {
+        let (a, b) = (region.x_intervals(t), region.x_intervals_scan(t));
+        assert_eq!(a, b, "t = {t}");
+        crossings += a.len();
+    }
+    assert!(crossings > 2000, "{crossings}");
+    // the area of a slab agrees with the rectangle's
+    let s = tangent_surface(5);
+    let d = Development::new(s.clone(), Region::slab(-0.5, 0.6, -0.3, 0.4).unwrap(), DevelopOptions::default()).unwrap();
+    let rep = d.report();
+    assert!(rep.area_error_rel < 1e-10, "{rep:?}");
+}
