@@ -19,9 +19,11 @@
 //!   control polygon of `(u₀'', u₁'')` against the forbidden double wedges
 //!   `(x₀ + a x₁)(x₀ + b x₁) ≤ 0` of Lemma 5 (paper figs. 4 and 6).
 //!
-//! Large inputs are decimated for drawing only (vertex clustering, at most
-//! [`MAX_TRIANGLES`] per picture); the numbers in the header are always those of
-//! the whole input.
+//! Large inputs are drawn from a stratified subset of their points (one per cell
+//! of a grid, the boundary and each segment's worst point; at most
+//! [`MAX_TRIANGLES`] per picture), and deviations are computed for the drawn points
+//! only; the numbers in the header and the top of the colour scale are always
+//! those of the whole input.
 use crate::dual::{cross3, dot3, norm3, sub3, DevelopableType3};
 use crate::error::Result;
 use crate::fit::regression::{data_intervals, region_at, second_derivative_dim, second_derivative_points, Sign};
@@ -78,12 +80,18 @@ pub struct SegmentView {
     pub name: String,
     /// planar, curved or failed
     pub state: SegmentState,
-    /// the input points (world)
+    /// the input points drawn (world): all of them, or for large inputs a stratified
+    /// subset (one per cell of a grid, every boundary point, and the worst point)
     pub points: Vec<[f64; 3]>,
-    /// point-to-surface distance of each input point (model units); NaN where unknown
+    /// point-to-surface distance of each drawn point (model units); NaN where unknown
     pub deviation: Vec<f64>,
     /// triangles over `points`
     pub triangles: Vec<[u32; 3]>,
+    /// the largest deviation over all the segment's input points, as the fit
+    /// measured it (what report.json reports); NaN where not fitted
+    pub max_deviation: f64,
+    /// number of input points and triangles of the segment (before the subset)
+    pub input_size: (usize, usize),
     /// the input's boundary loops (world)
     pub boundary: Vec<Vec<[f64; 3]>>,
     /// rulings of the fitted surface, clipped to the trim (world)
@@ -110,9 +118,12 @@ impl<'a> ReportInput<'a> {
     /// the results of the segments that were fitted (in order, skipping the indices
     /// in `failed`, as `run_fit` collects them), and the flat pattern.
     ///
-    /// Deviations are the same point-to-surface distances the fit reports
-    /// ([`crate::fit::foot_point`] on the fit's final point data; plane distances
-    /// for planar faces), so the colour map's largest value is the reported maximum.
+    /// Large segments are reduced to a stratified subset of their points for
+    /// drawing ([`MAX_TRIANGLES`] triangles in all), and deviations are computed for
+    /// the drawn points only, in parallel: the same point-to-surface distances the
+    /// fit reports ([`crate::fit::foot_point`] on the fit's final point data; plane
+    /// distances for planar faces). The subset holds the fit's worst point, and the
+    /// colour scale runs to the fit's reported maximum in any case.
     pub fn from_pipeline(
         report: &'a FitRunReport,
         segments: &[SegmentSamples],
@@ -120,32 +131,65 @@ impl<'a> ReportInput<'a> {
         failed: &[(usize, String)],
         pattern: Option<&'a FlatPattern>,
     ) -> Self {
+        use rayon::prelude::*;
         let mut views = Vec::with_capacity(segments.len());
         let mut next = results.iter();
+        let total: usize = segments.iter().map(|s| s.triangles.len()).sum::<usize>().max(1);
         for (i, seg) in segments.iter().enumerate() {
             let boundary = seg.boundary.iter().map(|l| l.iter().filter_map(|&v| seg.points.get(v).copied()).collect()).collect();
+            let failed_why = failed.iter().find(|f| f.0 == i).map(|f| f.1.clone());
+            let result = if failed_why.is_some() { None } else { next.next() };
+            // the point the picture must not lose: the fit's worst one
+            let worst = match result {
+                Some(SegmentResult::Curved(f)) if f.fit.points.len() == seg.points.len() => Some(f.deviation().worst),
+                Some(SegmentResult::Planar { origin, normal, .. }) => seg
+                    .points
+                    .iter()
+                    .map(|p| dot3(&sub3(p, origin), normal).abs())
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(k, _)| k),
+                _ => None,
+            };
+            let budget = if total <= MAX_TRIANGLES { seg.triangles.len() } else { (MAX_TRIANGLES * seg.triangles.len() / total).max(16) };
+            let (drawn, triangles) = stratified_subset(&seg.points, &seg.triangles, &seg.boundary, budget, worst);
             let mut view = SegmentView {
                 name: format!("segment {i}: {}", seg.name),
                 state: SegmentState::Planar,
-                points: seg.points.clone(),
-                deviation: vec![f64::NAN; seg.points.len()],
-                triangles: seg.triangles.clone(),
+                points: drawn.iter().map(|&v| seg.points[v as usize]).collect(),
+                deviation: vec![f64::NAN; drawn.len()],
+                triangles,
+                max_deviation: f64::NAN,
+                input_size: (seg.points.len(), seg.triangles.len()),
                 boundary,
                 rulings: Vec::new(),
                 regression_curve: Vec::new(),
                 regression: None,
             };
-            if let Some((_, why)) = failed.iter().find(|f| f.0 == i) {
-                view.state = SegmentState::Failed(why.clone());
+            if let Some(why) = failed_why {
+                view.state = SegmentState::Failed(why);
                 views.push(view);
                 continue;
             }
-            match next.next() {
-                Some(SegmentResult::Planar { origin, normal, .. }) => {
-                    view.deviation = seg.points.iter().map(|p| dot3(&sub3(p, origin), normal).abs()).collect();
+            match result {
+                Some(SegmentResult::Planar { origin, normal, deviation, .. }) => {
+                    view.deviation = view.points.iter().map(|p| dot3(&sub3(p, origin), normal).abs()).collect();
+                    view.max_deviation = deviation.0;
                 }
                 Some(SegmentResult::Curved(f)) => {
                     view.state = SegmentState::Curved;
+                    if f.fit.points.len() == seg.points.len() {
+                        let surf = f.surface();
+                        view.deviation = drawn
+                            .par_iter()
+                            .with_min_len(256)
+                            .map(|&v| {
+                                let pd = &f.fit.points[v as usize];
+                                crate::fit::foot_point(surf, &pd.p, pd.t).1
+                            })
+                            .collect();
+                    }
+                    view.max_deviation = f.deviation().max;
                     fill_curved(&mut view, f);
                 }
                 None => view.state = SegmentState::Failed("no result".into()),
@@ -158,9 +202,6 @@ impl<'a> ReportInput<'a> {
 
 fn fill_curved(view: &mut SegmentView, f: &FittedSegment) {
     let surf = f.surface();
-    if f.fit.points.len() == view.points.len() {
-        view.deviation = f.fit.points.iter().map(|pd| crate::fit::foot_point(surf, &pd.p, pd.t).1).collect();
-    }
     let (t0, t1) = surf.space().domain();
     let outer: Option<&Vec<[f64; 2]>> = f.trim_tx.first().filter(|l| l.len() >= 3);
     let (tlo, thi) = outer.map_or((t0, t1), |l| l.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0]))));
@@ -378,13 +419,28 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
         writeln!(out, "<figcaption>Rulings of each fitted segment (one colour per segment) over the shaded input, the input's boundary in black, the curve of regression dashed where it comes near; {label}.</figcaption></figure>")?;
     }
     out.push_str("</div>\n<h2>Deviation</h2>\n<div class=\"row\">");
-    let vmax = input.segments.iter().flat_map(|s| s.deviation.iter().copied()).filter(|d| d.is_finite()).fold(0.0f64, f64::max);
+    // the scale runs to the largest deviation over all input points, as the fits
+    // measured it (report.json), not only over the points drawn
+    let drawn_max = input.segments.iter().flat_map(|s| s.deviation.iter().copied()).filter(|d| d.is_finite()).fold(0.0f64, f64::max);
+    let vmax = input
+        .segments
+        .iter()
+        .filter(|s| !matches!(s.state, SegmentState::Failed(_)))
+        .map(|s| s.max_deviation)
+        .filter(|d| d.is_finite())
+        .fold(drawn_max, f64::max);
+    let (drawn_tris, input_tris, input_pts) = input.segments.iter().fold((0, 0, 0), |a, s| (a.0 + s.triangles.len(), a.1 + s.input_size.1, a.2 + s.input_size.0));
+    let subset = if drawn_tris < input_tris {
+        format!(" ({drawn_tris} of the {input_tris} input triangles drawn, between a stratified subset of the points that holds each segment's worst one)")
+    } else {
+        String::new()
+    };
     for (vi, (view, label)) in [(&views.oblique, "oblique view"), (&views.back, "opposite side")].into_iter().enumerate() {
         out.push_str("<figure>");
         deviation_svg(out, input, view, vmax, &format!("deviation-{vi}"))?;
         writeln!(
             out,
-            "<figcaption>Distance of each input point from its segment's fitted surface, in {u}, over the input triangles; {label}. Largest drawn value {} {u} (tolerance {} {u}).</figcaption></figure>",
+            "<figcaption>Distance of each input point from its segment's fitted surface, in {u}, over the input triangles{subset}; {label}. The colour scale runs to the largest deviation over all {input_pts} input points as the fit measured it (report.json), {} {u} (tolerance {} {u}).</figcaption></figure>",
             fmt(vmax),
             fmt(r.tolerance)
         )?;
@@ -659,6 +715,138 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
         cell *= 1.4;
     }
     best.unwrap_or(DrawMesh { points: vec![], deviation: vec![], triangles: vec![] })
+}
+
+/// A fast hasher for the integer keys of the subset (cell coordinates, vertex
+/// triples): multiply–rotate (FxHash), deterministic.
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+}
+
+type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+
+/// The points and triangles to draw of a mesh, at most `budget` triangles when it
+/// has more: a stratified subset of the points, one per cell of a uniform grid
+/// (the lowest-numbered point of the cell, or `keep` in its cell), every boundary
+/// point (so neighbouring segments still meet), and the triangles between the
+/// cells' points (a triangle whose corners fall into three different cells becomes
+/// the triangle of their representatives, each once). The cell grows until the
+/// budget is met. Returns the input indices of the drawn points and the
+/// triangles over them. Deterministic.
+fn stratified_subset(
+    points: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    boundary: &[Vec<usize>],
+    budget: usize,
+    keep: Option<usize>,
+) -> (Vec<u32>, Vec<[u32; 3]>) {
+    use std::collections::{HashMap, HashSet};
+    let n = points.len();
+    let tris: Vec<[u32; 3]> = triangles.iter().copied().filter(|t| t.iter().all(|&v| (v as usize) < n)).collect();
+    let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
+    if tris.len() <= budget.max(1) || n > u32::MAX as usize {
+        return ((0..n as u32).collect(), tris);
+    }
+    let area: f64 = tris
+        .iter()
+        .map(|t| {
+            let p = t.map(|v| points[v as usize]);
+            0.5 * norm3(&cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0])))
+        })
+        .filter(|a| a.is_finite())
+        .sum();
+    let Some((lo, _)) = bbox3(points) else { return (Vec::new(), Vec::new()) };
+    let mut on_boundary = vec![false; n];
+    for &v in boundary.iter().flatten().filter(|&&v| v < n) {
+        on_boundary[v] = true;
+    }
+    let keep = keep.filter(|&k| k < n);
+    // about two triangles per cell of a surface
+    let mut cell = (area / (0.5 * budget as f64)).sqrt().max(1e-300);
+    let mut best: Option<(Vec<u32>, Vec<[u32; 3]>)> = None;
+    for _ in 0..12 {
+        let mut id: HashMap<[i64; 3], u32, FxBuild> = HashMap::with_capacity_and_hasher(4 * budget, FxBuild::default());
+        let mut reps: Vec<u32> = Vec::new();
+        let mut map = vec![u32::MAX; n];
+        for (v, p) in points.iter().enumerate() {
+            if !finite(p) {
+                continue;
+            }
+            let c = if on_boundary[v] {
+                reps.push(v as u32);
+                (reps.len() - 1) as u32
+            } else {
+                let key = [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64);
+                *id.entry(key).or_insert_with(|| {
+                    reps.push(v as u32);
+                    (reps.len() - 1) as u32
+                })
+            };
+            map[v] = c;
+        }
+        if let Some(k) = keep {
+            if map[k] != u32::MAX {
+                reps[map[k] as usize] = k as u32;
+            }
+        }
+        let mut seen: HashSet<[u32; 3], FxBuild> = HashSet::with_capacity_and_hasher(2 * budget, FxBuild::default());
+        let t2: Vec<[u32; 3]> = tris
+            .iter()
+            .map(|t| t.map(|v| map[v as usize]))
+            .filter(|t| t.iter().all(|&c| c != u32::MAX) && t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .filter(|t| {
+                let mut k = *t;
+                k.sort_unstable();
+                seen.insert(k)
+            })
+            .collect();
+        let count = t2.len();
+        // only the clusters some triangle uses (and the kept point) are drawn
+        let mut used = vec![u32::MAX; reps.len()];
+        let mut drawn: Vec<u32> = Vec::new();
+        let renum = |c: u32, used: &mut Vec<u32>, drawn: &mut Vec<u32>| {
+            if used[c as usize] == u32::MAX {
+                used[c as usize] = drawn.len() as u32;
+                drawn.push(reps[c as usize]);
+            }
+            used[c as usize]
+        };
+        let t3: Vec<[u32; 3]> = t2.iter().map(|t| t.map(|c| renum(c, &mut used, &mut drawn))).collect();
+        if let Some(k) = keep {
+            if map[k] != u32::MAX {
+                renum(map[k], &mut used, &mut drawn);
+            }
+        }
+        best = Some((drawn, t3));
+        if count <= budget {
+            break;
+        }
+        // the triangle count goes as the inverse square of the cell size
+        cell *= (count as f64 / budget as f64).sqrt().max(1.05) * 1.02;
+    }
+    best.unwrap_or_default()
 }
 
 fn budgets(segs: &[SegmentView]) -> Vec<usize> {
@@ -1289,6 +1477,8 @@ mod tests {
             points,
             deviation,
             triangles,
+            max_deviation: 5.0,
+            input_size: (0, 0),
             boundary: vec![],
             rulings: vec![],
             regression_curve: vec![],
@@ -1297,5 +1487,39 @@ mod tests {
         let m = decimate(&s, 2000);
         assert!(m.triangles.len() <= 2000 + 2000 / 3 && m.triangles.len() > 500, "{}", m.triangles.len());
         assert_eq!(m.deviation.iter().copied().fold(0.0, f64::max), 5.0);
+    }
+
+    #[test]
+    fn stratified_subset_keeps_the_boundary_and_the_worst_point_within_budget() {
+        let n = 300;
+        let v = |a: usize, b: usize| (a * (n + 1) + b) as u32;
+        let mut points = Vec::new();
+        for i in 0..=n {
+            for j in 0..=n {
+                points.push([i as f64, j as f64, 0.01 * ((i * j) % 7) as f64]);
+            }
+        }
+        let mut triangles = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                triangles.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+                triangles.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            }
+        }
+        let mut ring: Vec<usize> = (0..n).map(|j| v(0, j) as usize).collect();
+        ring.extend((0..n).map(|i| v(i, n) as usize));
+        ring.extend((0..n).map(|j| v(n, n - j) as usize));
+        ring.extend((0..n).map(|i| v(n - i, 0) as usize));
+        let worst = v(151, 77) as usize;
+        let (drawn, tris) = stratified_subset(&points, &triangles, std::slice::from_ref(&ring), 5000, Some(worst));
+        assert!(tris.len() <= 5000 && tris.len() > 1500, "{}", tris.len());
+        assert!(drawn.contains(&(worst as u32)));
+        assert!(ring.iter().all(|b| drawn.contains(&(*b as u32))));
+        assert!(tris.iter().flatten().all(|&c| (c as usize) < drawn.len()));
+        // the same input gives the same subset
+        assert_eq!(stratified_subset(&points, &triangles, std::slice::from_ref(&ring), 5000, Some(worst)), (drawn, tris));
+        // a small mesh is drawn whole
+        let (d, t) = stratified_subset(&points, &triangles[..100], &[], 5000, None);
+        assert_eq!((d.len(), t.len()), (points.len(), 100));
     }
 }
