@@ -170,10 +170,14 @@ pub struct ConnectedPattern {
     pub pattern: FlatPattern,
     /// indices of the pieces of each component
     pub components: Vec<Vec<usize>>,
-    /// one report per join
+    /// one report per join that was not dropped (in join order; `join` names it)
     pub joins: Vec<JoinReport>,
     /// the joins that were cut
     pub seams: Vec<Seam>,
+    /// the joins that could not be made at all, with the reason: bad piece
+    /// indices, a degenerate segment, end points off a piece, or a segment that
+    /// does not lie on a piece's outline. The other joins are made without them.
+    pub dropped_joins: Vec<(usize, String)>,
 }
 
 impl ConnectedPattern {
@@ -361,9 +365,14 @@ struct Component {
 /// pieces already laid out is cut too, and the piece starts a new component;
 /// components are laid out side by side along `+u`.
 ///
+/// A join that cannot be made (bad piece indices, a degenerate shared segment, end
+/// points far — more than 1e-3 of the size — from a piece, or a segment that does
+/// not lie on a piece's outline) is dropped before the spanning tree is chosen and
+/// listed in [`ConnectedPattern::dropped_joins`] with the reason; the other joins
+/// are made as if it had not been given.
+///
 /// # Errors
-/// [`Error::Geometry`] for no pieces, a join with bad indices, a degenerate shared
-/// segment, or end points far (more than 1e-3 of the size) from a piece.
+/// [`Error::Geometry`] for no pieces.
 pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &ConnectOptions) -> Result<ConnectedPattern> {
     let n = pieces.len();
     if n == 0 {
@@ -379,37 +388,31 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
         .fold(0.0, f64::max)
         .max(1e-300);
     let tol = options.match_tol * size;
-    // flat copies of every join's end points in both pieces
-    let mut ends = Vec::with_capacity(joins.len());
-    let mut reports = Vec::with_capacity(joins.len());
+    // flat copies of every usable join's end points in both pieces; the joins that
+    // cannot be made are set aside with the reason
+    let mut dropped: Vec<(usize, String)> = Vec::new();
+    let mut ends_all: Vec<Option<JoinEnds>> = Vec::with_capacity(joins.len());
+    let mut reports_all: Vec<Option<JoinReport>> = Vec::with_capacity(joins.len());
     for (k, j) in joins.iter().enumerate() {
-        if j.a >= n || j.b >= n || j.a == j.b {
-            return Err(Error::Geometry(format!("join {k} refers to pieces {} and {} of {n}", j.a, j.b)));
+        match join_ends(&pieces, &base, j, size) {
+            Ok((e, r)) => {
+                ends_all.push(Some(e));
+                reports_all.push(Some(JoinReport { join: k, ..r }));
+            }
+            Err(why) => {
+                dropped.push((k, why));
+                ends_all.push(None);
+                reports_all.push(None);
+            }
         }
-        let length_3d = norm(&sub(&j.q, &j.p));
-        if !(length_3d > 0.0) {
-            return Err(Error::Geometry(format!("join {k} has a degenerate segment")));
-        }
-        let (pa, d1) = pieces[j.a].flat_of_point(&j.p)?;
-        let (qa, d2) = pieces[j.a].flat_of_point(&j.q)?;
-        let (pb, d3) = pieces[j.b].flat_of_point(&j.p)?;
-        let (qb, d4) = pieces[j.b].flat_of_point(&j.q)?;
-        let dist = d1.max(d2).max(d3).max(d4);
-        if dist > 1e-3 * size {
-            return Err(Error::Geometry(format!("join {k}: an end point is {dist:.3e} from its piece")));
-        }
-        ends.push(([pa, qa], [pb, qb]));
-        reports.push(JoinReport {
-            join: k,
-            length_3d,
-            length_flat: [dist2(pa, qa), dist2(pb, qb)],
-            distance_to_pieces: dist,
-            mismatch: 0.0,
-            mirrored: false,
-            merged: false,
-            seam: None,
-        });
     }
+    // the joins made from here on, renumbered densely (`reports[i].join` is the
+    // index among all joins)
+    let kept: Vec<usize> = (0..joins.len()).filter(|&k| ends_all[k].is_some()).collect();
+    let joins_all = joins;
+    let joins: Vec<Join> = kept.iter().map(|&k| joins_all[k]).collect();
+    let ends: Vec<JoinEnds> = ends_all.into_iter().flatten().collect();
+    let mut reports: Vec<JoinReport> = reports_all.into_iter().flatten().collect();
     // spanning tree keeping the longest joins
     let mut order: Vec<usize> = (0..joins.len()).collect();
     order.sort_by(|&x, &y| reports[y].length_3d.total_cmp(&reports[x].length_3d).then(x.cmp(&y)));
@@ -436,6 +439,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
         a.sort_by(|&x, &y| reports[y].length_3d.total_cmp(&reports[x].length_3d).then(x.cmp(&y)));
     }
     // breadth-first placement
+    let mut failed_here: Vec<(usize, String)> = Vec::new();
     let mut motion: Vec<Option<Rigid2>> = vec![None; n];
     let mut comps: Vec<Component> = Vec::new();
     let mut pending: VecDeque<usize> = (0..n).collect();
@@ -457,7 +461,15 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
                 let (seg_u, seg_v) = if j.a == u { (ends[k].0, ends[k].1) } else { (ends[k].1, ends[k].0) };
                 let seg_u = [mu.apply(seg_u[0]), mu.apply(seg_u[1])];
                 let placed_u = mu.apply_piece(&base[u]);
-                let (m, mismatch) = place_on_segment(&placed_u.outline, seg_u, &base[v].outline, seg_v)?;
+                let (m, mismatch) = match place_on_segment(&placed_u.outline, seg_u, &base[v].outline, seg_v) {
+                    Ok(x) => x,
+                    // checked on the unplaced pieces already; should rounding still
+                    // refuse it, the join is dropped here and `v` placed otherwise
+                    Err(e) => {
+                        failed_here.push((k, e.to_string()));
+                        continue;
+                    }
+                };
                 let placed_v = m.apply_piece(&base[v]);
                 if options.split_on_overlap
                     && comp.pieces.iter().any(|c| outlines_overlap(&c.outline, &placed_v.outline, 10.0 * tol.max(1e-12 * size)).is_some())
@@ -527,6 +539,14 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
         }
         flat.extend(comp.0);
     }
+    // joins refused during placement are dropped too (their reports go)
+    let failed_set: Vec<usize> = failed_here.iter().map(|f| f.0).collect();
+    for (k, why) in failed_here {
+        dropped.push((kept[k], why));
+    }
+    dropped.sort_by_key(|d| d.0);
+    dropped.dedup_by_key(|d| d.0);
+    let reports: Vec<JoinReport> = reports.into_iter().enumerate().filter(|(i, _)| !failed_set.contains(i)).map(|(_, r)| r).collect();
     let seams = reports
         .iter()
         .filter_map(|r| r.seam.map(|reason| Seam { join: r.join, reason, length: r.length_3d }))
@@ -537,7 +557,46 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
         components: comps.into_iter().map(|c| c.members).collect(),
         joins: reports,
         seams,
+        dropped_joins: dropped,
     })
+}
+
+/// The flat copies of a join's end points in piece `a` and in piece `b`.
+type JoinEnds = ([[f64; 2]; 2], [[f64; 2]; 2]);
+
+/// The flat end points of a join and its report before placement, or why the join
+/// cannot be made.
+fn join_ends(pieces: &[PieceDevelopment], base: &[FlatPiece], j: &Join, size: f64) -> std::result::Result<(JoinEnds, JoinReport), String> {
+    let n = pieces.len();
+    if j.a >= n || j.b >= n || j.a == j.b {
+        return Err(format!("it refers to pieces {} and {} of {n}", j.a, j.b));
+    }
+    let length_3d = norm(&sub(&j.q, &j.p));
+    if !(length_3d > 0.0) {
+        return Err("its segment is degenerate".into());
+    }
+    let flat = |i: usize, p: &[f64; 3]| pieces[i].flat_of_point(p).map_err(|e| format!("an end point has no flat image in piece {i}: {e}"));
+    let (pa, d1) = flat(j.a, &j.p)?;
+    let (qa, d2) = flat(j.a, &j.q)?;
+    let (pb, d3) = flat(j.b, &j.p)?;
+    let (qb, d4) = flat(j.b, &j.q)?;
+    let dist = d1.max(d2).max(d3).max(d4);
+    if !(dist <= 1e-3 * size) {
+        return Err(format!("an end point is {dist:.3e} from its piece"));
+    }
+    // the segment must lie on both outlines (rigid motions keep that)
+    place_on_segment(&base[j.a].outline, [pa, qa], &base[j.b].outline, [pb, qb]).map_err(|e| e.to_string())?;
+    let report = JoinReport {
+        join: 0,
+        length_3d,
+        length_flat: [dist2(pa, qa), dist2(pb, qb)],
+        distance_to_pieces: dist,
+        mismatch: 0.0,
+        mirrored: false,
+        merged: false,
+        seam: None,
+    };
+    Ok((([pa, qa], [pb, qb]), report))
 }
 
 #[cfg(test)]
@@ -554,6 +613,43 @@ mod tests {
         let b2 = vec![[1.0, -1.0], [2.0, -1.0], [2.0, 2.0], [1.0, 2.0]];
         let u = splice(&a, &b2, [1.0, 0.0], [1.0, 1.0], 1e-12).unwrap();
         assert!((signed_area(&u) - 4.0).abs() < 1e-14, "{u:?}");
+    }
+
+    #[test]
+    fn an_inconsistent_join_is_dropped_and_the_others_are_made() {
+        // four unit squares in a row in the plane z = 0, joined along their shared
+        // edges; the middle join's segment lies half a unit above the plane
+        let square = |i: f64| {
+            PlanarDevelopment::new(vec![[i, 0.0, 0.0], [i + 1.0, 0.0, 0.0], [i + 1.0, 1.0, 0.0], [i, 1.0, 0.0]], vec![], 1e-9)
+                .unwrap()
+                .with_label(format!("s{i}"))
+        };
+        let pieces: Vec<PieceDevelopment> = (0..4).map(|i| square(i as f64).into()).collect();
+        let edge = |x: f64, z: f64| ([x, 0.0, z], [x, 1.0, z]);
+        let mk = |a: usize, b: usize, (p, q): ([f64; 3], [f64; 3])| Join { a, b, p, q };
+        let joins = [mk(0, 1, edge(1.0, 0.0)), mk(1, 2, edge(2.0, 0.5)), mk(2, 3, edge(3.0, 0.0))];
+        let c = connect(pieces.clone(), &joins, &ConnectOptions::default()).unwrap();
+        assert_eq!(c.dropped_joins.len(), 1, "{:?}", c.dropped_joins);
+        assert_eq!(c.dropped_joins[0].0, 1);
+        assert!(c.dropped_joins[0].1.contains("from its piece"), "{}", c.dropped_joins[0].1);
+        // the two good joins are made: two components of two merged squares each
+        assert_eq!(c.joins.iter().map(|j| j.join).collect::<Vec<_>>(), vec![0, 2]);
+        assert!(c.joins.iter().all(|j| j.merged && j.seam.is_none() && j.mismatch < 1e-12));
+        assert_eq!(c.components, vec![vec![0, 1], vec![2, 3]]);
+        assert_eq!(c.pattern.pieces.len(), 2);
+        for p in &c.pattern.pieces {
+            assert!((signed_area(&p.outline) - 2.0).abs() < 1e-12, "{:?}", p.outline);
+        }
+        assert!(c.report().max_length_error_rel < 1e-12);
+        // bad indices are dropped the same way, and all-good joins drop nothing
+        let bad = [joins[0], mk(2, 7, edge(3.0, 0.0)), joins[2]];
+        let c = connect(pieces.clone(), &bad, &ConnectOptions::default()).unwrap();
+        assert_eq!(c.dropped_joins.iter().map(|d| d.0).collect::<Vec<_>>(), vec![1]);
+        let good = [joins[0], mk(1, 2, edge(2.0, 0.0)), joins[2]];
+        let c = connect(pieces, &good, &ConnectOptions::default()).unwrap();
+        assert!(c.dropped_joins.is_empty());
+        assert_eq!(c.components.len(), 1);
+        assert!((signed_area(&c.pattern.pieces[0].outline) - 4.0).abs() < 1e-12);
     }
 
     #[test]
