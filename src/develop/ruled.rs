@@ -1228,13 +1228,19 @@ fn drop_collinear(p: &[[f64; 2]], eps: f64) -> Vec<[f64; 2]> {
     let q: Vec<[f64; 2]> = (0..=n).map(|k| p[(start + k) % n]).collect();
     let mut out = vec![q[0]];
     let mut anchor = 0;
+    let mut sleeve = Sleeve::new(q[0], eps);
     let mut j = 1;
     while j < n {
-        // can the chord anchor → j + 1 replace the vertices anchor + 1 ..= j?
-        let ok = (anchor + 1..=j).all(|k| dist_point_segment(q[k], q[anchor], q[j + 1]).0 <= eps);
+        // can the chord anchor → j + 1 replace the vertices anchor + 1 ..= j? The
+        // sleeve answers yes in O(1) where that is certain; else every vertex is
+        // checked (so the answer is always that of the full check)
+        sleeve.add(q[j]);
+        let ok = sleeve.surely_within(q[j + 1])
+            || (anchor + 1..=j).all(|k| dist_point_segment(q[k], q[anchor], q[j + 1]).0 <= eps);
         if !ok {
             out.push(q[j]);
             anchor = j;
+            sleeve = Sleeve::new(q[j], eps);
         }
         j += 1;
     }
@@ -1242,6 +1248,72 @@ fn drop_collinear(p: &[[f64; 2]], eps: f64) -> Vec<[f64; 2]> {
         out
     } else {
         p.to_vec()
+    }
+}
+
+/// The directions from an anchor `a` along which a chord passes within `eps/2` of
+/// every point added so far: the intersection of one angular interval per point
+/// (half-width `asin(eps / 2r)` at distance `r`; points within `eps/2` of `a` need
+/// none). A chord `a → e` whose direction lies inside (with a margin) and that
+/// reaches as far as the farthest point keeps every point within `eps/2` of it, so
+/// well within `eps` whatever the rounding: a conservative test, O(1) per point,
+/// that spares long straight runs the quadratic check.
+struct Sleeve {
+    a: [f64; 2],
+    eps: f64,
+    theta0: Option<f64>,
+    lo: f64,
+    hi: f64,
+    rmax: f64,
+}
+
+impl Sleeve {
+    fn new(a: [f64; 2], eps: f64) -> Self {
+        Sleeve { a, eps, theta0: None, lo: f64::NEG_INFINITY, hi: f64::INFINITY, rmax: 0.0 }
+    }
+    fn rel(&self, theta: f64, t0: f64) -> f64 {
+        let pi = std::f64::consts::PI;
+        let mut d = theta - t0;
+        if d > pi {
+            d -= 2.0 * pi;
+        } else if d < -pi {
+            d += 2.0 * pi;
+        }
+        d
+    }
+    fn add(&mut self, p: [f64; 2]) {
+        let d = sub2(p, self.a);
+        let r = norm2(d);
+        self.rmax = self.rmax.max(r);
+        let half = 0.5 * self.eps;
+        if !(r > half) {
+            // NaN lands here too; `rmax` then refuses every chord
+            if r.is_nan() {
+                self.rmax = f64::NAN;
+            }
+            return;
+        }
+        let th = d[1].atan2(d[0]);
+        let t0 = *self.theta0.get_or_insert(th);
+        let rel = self.rel(th, t0);
+        let w = (half / r).asin();
+        self.lo = self.lo.max(rel - w);
+        self.hi = self.hi.min(rel + w);
+    }
+    fn surely_within(&self, e: [f64; 2]) -> bool {
+        let d = sub2(e, self.a);
+        let l = norm2(d);
+        if !(self.rmax <= l && l > 0.0) {
+            return false;
+        }
+        match self.theta0 {
+            None => true,
+            Some(t0) => {
+                let rel = self.rel(d[1].atan2(d[0]), t0);
+                let margin = 1e-12;
+                self.hi - self.lo > 2.0 * margin && rel >= self.lo + margin && rel <= self.hi - margin
+            }
+        }
     }
 }
 

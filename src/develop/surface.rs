@@ -80,9 +80,22 @@ impl Ruled for DevelopableType3 {
         }
     }
     fn ruling(&self, t: f64) -> [f64; 3] {
-        let b = if self.space().degree() <= crate::bspline::MAX_FAST_DEGREE { self.ders2(t).1 } else {
+        let k = self.space().degree();
+        let b = if k <= crate::bspline::MAX_FAST_DEGREE {
+            // u₁ and u₁' alone: the sums of `ders2` (same basis rows, same order)
+            // without the second derivatives and without u₀
+            let (first, basis) = self.space().basis_ders2(t, 1);
+            let u1 = self.u1();
+            let mut b = [0.0; 2];
+            for (d, row) in basis[..2].iter().enumerate() {
+                for (j, n) in row[..=k].iter().enumerate() {
+                    b[d] += n * u1[first + j];
+                }
+            }
+            b
+        } else {
             let b = self.ders(t).1;
-            [b[0], b[1], b[2]]
+            [b[0], b[1]]
         };
         [1.0, -b[1], b[0] - t * b[1]]
     }
