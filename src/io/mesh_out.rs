@@ -51,22 +51,22 @@ fn part_of(mesh: &Mesh, i: usize) -> u32 {
     mesh.part_of_triangle.get(i).copied().unwrap_or(0)
 }
 
-/// The text of one piece; the pieces concatenated in order are the whole file.
-fn obj_piece(mesh: &Mesh, piece: ObjPiece) -> Vec<u8> {
-    let mut buf = Vec::new();
+/// Appends the text of one piece to `buf`; the pieces concatenated in order are
+/// the whole file.
+fn obj_piece(mesh: &Mesh, piece: ObjPiece, buf: &mut Vec<u8>) {
     let mut fb = zmij::Buffer::new();
     match piece {
         ObjPiece::Positions(a, b) => {
             buf.reserve((b - a) * 64);
             for p in &mesh.positions[a..b] {
-                push_floats(&mut buf, b"v", p, &mut fb);
+                push_floats(buf, b"v", p, &mut fb);
             }
         }
         ObjPiece::Uvs(a, b) => {
             if let Some(uv) = &mesh.uvs {
-                buf.reserve((b - a) * 44);
+                buf.reserve((b - a) * 48);
                 for t in &uv[a..b] {
-                    push_floats(&mut buf, b"vt", t, &mut fb);
+                    push_floats(buf, b"vt", t, &mut fb);
                 }
             }
         }
@@ -74,12 +74,12 @@ fn obj_piece(mesh: &Mesh, piece: ObjPiece) -> Vec<u8> {
             if let Some(nn) = &mesh.normals {
                 buf.reserve((b - a) * 64);
                 for n in &nn[a..b] {
-                    push_floats(&mut buf, b"vn", n, &mut fb);
+                    push_floats(buf, b"vn", n, &mut fb);
                 }
             }
         }
         ObjPiece::Faces(a, b) => {
-            buf.reserve((b - a) * 48);
+            buf.reserve((b - a) * 72);
             let mut ib = itoa::Buffer::new();
             // the part of the triangle before the piece: an `o` line starts where it changes
             let mut part = if a == 0 { u32::MAX } else { part_of(mesh, a - 1) };
@@ -120,7 +120,6 @@ fn obj_piece(mesh: &Mesh, piece: ObjPiece) -> Vec<u8> {
             }
         }
     }
-    buf
 }
 
 /// Writes the OBJ text of a checked mesh to `w`: pieces formatted in parallel, in
@@ -140,9 +139,15 @@ fn write_obj_text(mesh: &Mesh, w: &mut dyn std::io::Write) -> std::io::Result<()
         pieces.extend(split(n, ObjPiece::Normals));
     }
     pieces.extend(split(mesh.triangles.len(), ObjPiece::Faces));
+    // one buffer per slot of a batch, reused: fresh allocations of this size would
+    // come as new pages from the kernel each time, zeroed
+    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); OBJ_BATCH];
     for batch in pieces.chunks(OBJ_BATCH) {
-        let texts: Vec<Vec<u8>> = batch.par_iter().map(|&p| obj_piece(mesh, p)).collect();
-        for t in &texts {
+        bufs[..batch.len()].par_iter_mut().zip(batch.par_iter()).for_each(|(buf, &p)| {
+            buf.clear();
+            obj_piece(mesh, p, buf);
+        });
+        for t in &bufs[..batch.len()] {
             w.write_all(t)?;
         }
     }
