@@ -40,6 +40,11 @@ pub trait Ruled: Send + Sync {
     fn point_at(&self, t: f64, x: f64) -> [f64; 3] {
         self.frame(t, x).point
     }
+    /// The ruling direction `r(t)`, as [`Ruled::frame`] gives it (implementations
+    /// may compute it alone, with the same operations).
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        self.frame(t, 0.0).ruling
+    }
 }
 
 /// Type (3) in its local frame: `x` is the abscissa, `X(t, x)` the point of the
@@ -54,7 +59,14 @@ impl Ruled for DevelopableType3 {
         self.space().interior_breaks().into_iter().map(|(x, _)| x).collect()
     }
     fn frame(&self, t: f64, x: f64) -> RulingFrame {
-        let (a, b) = self.ders(t);
+        // derivatives up to the second only (the frame needs no third): the
+        // allocation-free routine where the degree allows it
+        let (a, b) = if self.space().degree() <= crate::bspline::MAX_FAST_DEGREE {
+            self.ders2(t)
+        } else {
+            let (a, b) = self.ders(t);
+            ([a[0], a[1], a[2]], [b[0], b[1], b[2]])
+        };
         let w = [0.0, 1.0, t];
         let m = -(a[2] + x * b[2]);
         let n = [-b[0], -t, 1.0];
@@ -66,6 +78,26 @@ impl Ruled for DevelopableType3 {
             ruling_dt: scale(&w, -b[2]),
             normal: scale(&n, 1.0 / ln),
         }
+    }
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        let k = self.space().degree();
+        let b = if k <= crate::bspline::MAX_FAST_DEGREE {
+            // u₁ and u₁' alone: the sums of `ders2` (same basis rows, same order)
+            // without the second derivatives and without u₀
+            let (first, basis) = self.space().basis_ders2(t, 1);
+            let u1 = self.u1();
+            let mut b = [0.0; 2];
+            for (d, row) in basis[..2].iter().enumerate() {
+                for (j, n) in row[..=k].iter().enumerate() {
+                    b[d] += n * u1[first + j];
+                }
+            }
+            b
+        } else {
+            let b = self.ders(t).1;
+            [b[0], b[1]]
+        };
+        [1.0, -b[1], b[0] - t * b[1]]
     }
 }
 
@@ -128,6 +160,9 @@ impl<S: Ruled> Ruled for InFrame<S> {
             ruling_dt: self.rot(&f.ruling_dt),
             normal: self.rot(&f.normal),
         }
+    }
+    fn ruling(&self, t: f64) -> [f64; 3] {
+        self.rot(&self.surface.ruling(t))
     }
 }
 
