@@ -246,12 +246,19 @@ pub struct WeldStats {
 /// or non-finite `tol`) merges bit-identical positions only. Non-finite positions are
 /// never merged. Runs in expected linear time (spatial hash).
 pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
+    weld_with(mesh, tol, mesh.positions.len() > WELD_PARALLEL_VERTICES)
+}
+
+/// [`weld`]; `large` runs the parallel parts (the result is the same).
+fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     let nv = mesh.positions.len();
     let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
     let mut stats = WeldStats { tol, vertices_in: nv, triangles_in: mesh.triangles.len(), ..Default::default() };
     // representative of every vertex
     let mut rep: Vec<u32> = (0..nv as u32).collect();
-    if tol > 0.0 {
+    if large && !has_close_pair(&mesh.positions, tol) {
+        // nothing to merge: every vertex is its own representative
+    } else if tol > 0.0 {
         let cell = 16.0 * tol;
         let key = |x: f64| (x / cell).floor() as i64;
         let mut heads: FastMap<[i64; 3], u32> = FastMap::default();
@@ -311,24 +318,26 @@ pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
     let mut tris: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
     let mut parts: Vec<u32> = Vec::new();
     // mapped triangles; 0 = kept, 1 = invalid, 2 = degenerate, 3 = duplicate
-    let mut mapped: Vec<([u32; 3], u8)> = Vec::with_capacity(mesh.triangles.len());
-    for t in &mesh.triangles {
+    let map_triangle = |t: &[u32; 3]| -> ([u32; 3], u8) {
         if t.iter().any(|&v| v as usize >= nv) {
-            mapped.push((*t, 1));
-            continue;
+            return (*t, 1);
         }
         let r = [rep[t[0] as usize], rep[t[1] as usize], rep[t[2] as usize]];
         if r[0] == r[1] || r[1] == r[2] || r[0] == r[2] {
-            mapped.push((r, 2));
-            continue;
+            return (r, 2);
         }
         let [a, b, c] = [mesh.positions[r[0] as usize], mesh.positions[r[1] as usize], mesh.positions[r[2] as usize]];
         let (e0, e1, e2) = (sub(b, a), sub(c, a), sub(c, b));
         let lmax = dot(e0, e0).max(dot(e1, e1)).max(dot(e2, e2));
         let cr = norm(cross(e0, e1));
         let zero = cr.is_finite() && lmax.is_finite() && cr <= 1e-12 * lmax;
-        mapped.push((r, if zero { 2 } else { 0 }));
-    }
+        (r, if zero { 2 } else { 0 })
+    };
+    let mut mapped: Vec<([u32; 3], u8)> = if large {
+        mesh.triangles.par_iter().with_min_len(4096).map(map_triangle).collect()
+    } else {
+        mesh.triangles.iter().map(map_triangle).collect()
+    };
     // duplicates (same vertex set, either orientation) by sorting; the first one stays
     let mut keys: Vec<([u32; 3], u32)> = mapped
         .iter()
@@ -386,6 +395,60 @@ pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
     stats.triangles_out = tris.len();
     let out = Mesh { positions, triangles: tris, normals, uvs, part_of_triangle: parts, part_names: mesh.part_names.clone() };
     (out, stats)
+}
+
+/// Vertex count above which [`weld`] first looks, in parallel, whether anything is
+/// to be merged at all.
+const WELD_PARALLEL_VERTICES: usize = 100_000;
+
+/// Whether two distinct finite vertices are close enough for [`weld`] to merge one
+/// into the other: within `tol` of each other and in each other's search cells
+/// (`tol > 0`), or bit-identical up to the sign of zero (`tol = 0`). When not,
+/// the representative search finds nothing and every vertex stays itself.
+/// Sorts the vertices by cell in parallel; `true` (the search then runs) is
+/// always safe.
+fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
+    let finite = |p: &[f64; 3]| p.iter().all(|x| x.is_finite());
+    if tol > 0.0 {
+        let cell = 16.0 * tol;
+        let key = |x: f64| (x / cell).floor() as i64;
+        let mut keys: Vec<([i64; 3], u32)> = positions
+            .par_iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .map(|(i, p)| ([key(p[0]), key(p[1]), key(p[2])], i as u32))
+            .collect();
+        keys.par_sort_unstable();
+        let t2 = tol * tol;
+        keys.par_iter().with_min_len(4096).any(|&(_, v)| {
+            let p = positions[v as usize];
+            let lo = [key(p[0] - tol), key(p[1] - tol), key(p[2] - tol)];
+            let hi = [key(p[0] + tol), key(p[1] + tol), key(p[2] + tol)];
+            for cx in lo[0]..=hi[0] {
+                for cy in lo[1]..=hi[1] {
+                    for cz in lo[2]..=hi[2] {
+                        let c = [cx, cy, cz];
+                        let start = keys.partition_point(|k| k.0 < c);
+                        for &(kc, u) in &keys[start..] {
+                            if kc != c {
+                                break;
+                            }
+                            let d = sub(p, positions[u as usize]);
+                            if u != v && dot(d, d) <= t2 {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+            false
+        })
+    } else {
+        let mut keys: Vec<[u64; 3]> =
+            positions.par_iter().filter(|p| finite(p)).map(|p| [(p[0] + 0.0).to_bits(), (p[1] + 0.0).to_bits(), (p[2] + 0.0).to_bits()]).collect();
+        keys.par_sort_unstable();
+        keys.par_windows(2).any(|w| w[0] == w[1])
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -1429,7 +1492,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let parallel = nv > opts.parallel_threshold;
     let sharp_cos = opts.sharp_angle_deg.to_radians().cos();
     let mut topo = Topology::build(mesh, sharp_cos, parallel);
-    let mut slots = Slots::build(mesh, &topo);
+    let mut slots = Slots::build(mesh, &topo, parallel);
     let mut p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
     // creases that position noise explains are not creases: with the noise level of
     // this first pass, classify again and redo the pass if anything changed
@@ -1468,7 +1531,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let refined = if sigma > 0.0 { topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel) } else { topo.edge_kind.clone() };
     if refined != topo.edge_kind {
         topo.edge_kind = refined;
-        slots = Slots::build(mesh, &topo);
+        slots = Slots::build(mesh, &topo, parallel);
         p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
     }
     let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
@@ -1663,9 +1726,29 @@ struct Slots {
 }
 
 impl Slots {
-    fn build(mesh: &Mesh, topo: &Topology) -> Slots {
+    fn build(mesh: &Mesh, topo: &Topology, parallel: bool) -> Slots {
         let nv = mesh.positions.len();
         let nt = mesh.triangles.len();
+        // the usual case, one sheet at every vertex: the slots are the vertices and
+        // their sheets the vertex incidence, so only the rings need building
+        let split_somewhere = if parallel {
+            (0..nv)
+                .into_par_iter()
+                .with_min_len(4096)
+                .map_init(|| (Vec::new(), Vec::new()), |(cl, st), v| vertex_sheets(mesh, topo, v, cl, st) > 1)
+                .any(|x| x)
+        } else {
+            let (mut cl, mut st) = (Vec::new(), Vec::new());
+            (0..nv).any(|v| vertex_sheets(mesh, topo, v, &mut cl, &mut st) > 1)
+        };
+        if !split_somewhere {
+            let corner_slots = mesh.triangles.clone();
+            let slot_vertex: Vec<u32> = (0..nv as u32).collect();
+            let slot_tri_offsets = topo.vertex_triangle_offsets.clone();
+            let slot_tris = topo.vertex_triangles.clone();
+            let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
+            return Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring };
+        }
         let mut corner_slots = vec![[u32::MAX; 3]; nt];
         let mut slot_vertex: Vec<u32> = (0..nv as u32).collect();
         let mut extra: Vec<(u32, Vec<u32>)> = Vec::new();
@@ -1678,34 +1761,8 @@ impl Slots {
             if tv.is_empty() {
                 continue;
             }
-            cluster.clear();
-            cluster.resize(tv.len(), u32::MAX);
             let corner = |t: u32| mesh.triangles[t as usize].iter().position(|&u| u as usize == v).unwrap_or(0);
-            let mut nclusters = 0u32;
-            for i0 in 0..tv.len() {
-                if cluster[i0] != u32::MAX {
-                    continue;
-                }
-                cluster[i0] = nclusters;
-                stack.push(i0);
-                while let Some(i) = stack.pop() {
-                    let t = tv[i] as usize;
-                    let c = corner(tv[i]);
-                    for k in [c, (c + 2) % 3] {
-                        if topo.edge_kind[t][k] != EdgeKind::Smooth {
-                            continue;
-                        }
-                        let n = topo.adjacent[t][k];
-                        if let Some(j) = tv.iter().position(|&x| x == n) {
-                            if cluster[j] == u32::MAX {
-                                cluster[j] = nclusters;
-                                stack.push(j);
-                            }
-                        }
-                    }
-                }
-                nclusters += 1;
-            }
+            let nclusters = vertex_sheets(mesh, topo, v, &mut cluster, &mut stack);
             // the sheet with the largest angle sum keeps the vertex's own slot; a
             // sheet of facets with no smooth edge at all (a fold under noise, a tiny
             // chamfer) only if there is nothing else
@@ -1762,10 +1819,63 @@ impl Slots {
             slot_tri_offsets.push(slot_tris.len());
         }
         slot_vertex.extend(extra.iter().map(|e| e.0));
-        let mut ring_offsets = Vec::with_capacity(nslots + 1);
-        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * nslots);
-        ring_offsets.push(0);
-        for s in 0..nslots {
+        let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
+        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+    }
+}
+
+/// Splits the triangles at vertex `v` into sheets joined by smooth edges:
+/// `cluster[i]` receives the sheet of `triangles_of(v)[i]`; returns the number of sheets.
+fn vertex_sheets(mesh: &Mesh, topo: &Topology, v: usize, cluster: &mut Vec<u32>, stack: &mut Vec<usize>) -> u32 {
+    let tv = topo.triangles_of(v);
+    cluster.clear();
+    cluster.resize(tv.len(), u32::MAX);
+    stack.clear();
+    let corner = |t: u32| mesh.triangles[t as usize].iter().position(|&u| u as usize == v).unwrap_or(0);
+    let mut nclusters = 0u32;
+    for i0 in 0..tv.len() {
+        if cluster[i0] != u32::MAX {
+            continue;
+        }
+        cluster[i0] = nclusters;
+        stack.push(i0);
+        while let Some(i) = stack.pop() {
+            let t = tv[i] as usize;
+            let c = corner(tv[i]);
+            for k in [c, (c + 2) % 3] {
+                if topo.edge_kind[t][k] != EdgeKind::Smooth {
+                    continue;
+                }
+                let n = topo.adjacent[t][k];
+                if let Some(j) = tv.iter().position(|&x| x == n) {
+                    if cluster[j] == u32::MAX {
+                        cluster[j] = nclusters;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        nclusters += 1;
+    }
+    nclusters
+}
+
+/// The 1-ring `(vertex, its slot)` of every slot over the slot's sheet, in the
+/// order of the sheet's triangles and their corners; `(offsets, ring)`.
+fn build_rings(
+    mesh: &Mesh,
+    slot_vertex: &[u32],
+    slot_tri_offsets: &[usize],
+    slot_tris: &[u32],
+    corner_slots: &[[u32; 3]],
+    parallel: bool,
+) -> (Vec<usize>, Vec<(u32, u32)>) {
+    let nslots = slot_vertex.len();
+    // the rings of slots `range`, and each ring's length
+    let rings_of = |range: std::ops::Range<usize>| -> (Vec<(u32, u32)>, Vec<u32>) {
+        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * range.len());
+        let mut lens = Vec::with_capacity(range.len());
+        for s in range {
             let start = ring.len();
             let v = slot_vertex[s];
             for &t in &slot_tris[slot_tri_offsets[s]..slot_tri_offsets[s + 1]] {
@@ -1777,10 +1887,29 @@ impl Slots {
                     }
                 }
             }
-            ring_offsets.push(ring.len());
+            lens.push((ring.len() - start) as u32);
         }
-        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+        (ring, lens)
+    };
+    const CHUNK: usize = 16_384;
+    let parts: Vec<(Vec<(u32, u32)>, Vec<u32>)> = if parallel && nslots > CHUNK {
+        (0..nslots.div_ceil(CHUNK)).into_par_iter().map(|c| rings_of(c * CHUNK..((c + 1) * CHUNK).min(nslots))).collect()
+    } else {
+        vec![rings_of(0..nslots)]
+    };
+    let total: usize = parts.iter().map(|p| p.0.len()).sum();
+    let mut ring = Vec::with_capacity(total);
+    let mut ring_offsets = Vec::with_capacity(nslots + 1);
+    ring_offsets.push(0);
+    for (r, lens) in parts {
+        let mut at = ring.len();
+        ring.extend_from_slice(&r);
+        for l in lens {
+            at += l as usize;
+            ring_offsets.push(at);
+        }
     }
+    (ring_offsets, ring)
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
@@ -2020,6 +2149,42 @@ mod tests {
         assert_eq!(st.unreferenced_vertices, 1);
         assert_eq!(w.positions.len(), 6);
         assert_eq!(w.triangles.len(), 4);
+    }
+
+    #[test]
+    fn estimate_close_pairs_are_found_across_cells() {
+        let tol = 1e-3;
+        // 16·tol cells: a pair on either side of a cell border, and one just too far
+        let near = [[0.016 - 4e-4, 0.0, 0.0], [0.016 + 5e-4, 0.0, 0.0], [1.0, 1.0, 1.0]];
+        assert!(has_close_pair(&near, tol));
+        let far = [[0.016 - 6e-4, 0.0, 0.0], [0.016 + 5e-4, 0.0, 0.0], [f64::NAN, 0.0, 0.0], [f64::NAN, 0.0, 0.0]];
+        assert!(!has_close_pair(&far, tol));
+        assert!(has_close_pair(&[[0.0, -0.0, 1.0], [0.0, 0.0, 1.0]], 0.0));
+        assert!(!has_close_pair(&[[0.0, 0.0, 1.0], [0.0, 1e-300, 1.0]], 0.0));
+    }
+
+    #[test]
+    fn estimate_weld_in_parallel_matches_the_search() {
+        // with and without split vertices, bit-identical positions and not
+        let g = grid(60, 40, |u, v| [u, v, 0.1 * u * v]);
+        let mut split = g.clone();
+        split.positions.push(split.positions[70]);
+        split.positions.push(add(split.positions[75], [1e-12, 0.0, 0.0]));
+        let n = split.positions.len() as u32;
+        for (t, (v, new)) in [(70u32, n - 2), (75, n - 1)].into_iter().enumerate() {
+            let k = split.triangles.iter().position(|tri| tri.contains(&v)).unwrap_or(0) + t;
+            split.triangles[k] = split.triangles[k].map(|u| if u == v { new } else { u });
+        }
+        for m in [&g, &split] {
+            for tol in [0.0, 1e-9] {
+                let (a, sa) = weld_with(m, tol, false);
+                let (b, sb) = weld_with(m, tol, true);
+                assert_eq!(sa, sb);
+                assert_eq!((a.positions, a.triangles), (b.positions, b.triangles));
+            }
+        }
+        assert_eq!(weld_with(&split, 1e-9, true).1.merged_vertices, 2);
+        assert_eq!(weld_with(&split, 0.0, true).1.merged_vertices, 1);
     }
 
     #[test]

@@ -36,7 +36,7 @@ use super::limits::ImportLimits;
 use crate::error::{Error, Result};
 use crate::mesh::{ImportedMesh, LengthUnit, Mesh};
 use std::collections::HashMap;
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::path::Path;
 
 const MISSING: u32 = u32::MAX;
@@ -51,7 +51,9 @@ const MISSING: u32 = u32::MAX;
 /// invalid indices or degenerate polygons, or has no faces.
 pub fn read_obj(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
     let bytes = limits.read_file(path, path, "")?;
-    let mesh = read_obj_from(&bytes[..], path, limits)?;
+    let raw = parse_bytes(&bytes, path, limits, CHUNK_BYTES)?;
+    drop(bytes);
+    let mesh = build_mesh(raw, path)?;
     Ok(ImportedMesh {
         path: path.to_path_buf(),
         mesh,
@@ -71,8 +73,265 @@ pub fn read_obj_from<R: BufRead>(
     name_for_errors: &Path,
     limits: &ImportLimits,
 ) -> Result<Mesh> {
-    let raw = parse(reader, name_for_errors, limits)?;
+    let mut bytes = Vec::new();
+    if let Err(e) = reader.take(limits.max_file_bytes.saturating_add(1)).read_to_end(&mut bytes) {
+        let line = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
+        return Err(input_err(name_for_errors, format!("line {line}: read failed: {e}")));
+    }
+    let raw = parse_bytes(&bytes, name_for_errors, limits, CHUNK_BYTES)?;
+    drop(bytes);
     build_mesh(raw, name_for_errors)
+}
+
+/// Bytes per chunk of the parallel parser (a chunk ends at a line end).
+const CHUNK_BYTES: usize = 1 << 20;
+
+/// Parses the whole text: in parallel chunks when that gives the same result
+/// ([`parse_chunked`]), otherwise (and for every error, so that the message and
+/// its line are the sequential reader's) line by line.
+fn parse_bytes(bytes: &[u8], path: &Path, limits: &ImportLimits, chunk_bytes: usize) -> Result<RawObj> {
+    if bytes.len() as u64 <= limits.max_file_bytes {
+        if let Some(raw) = parse_chunked(bytes, limits, chunk_bytes) {
+            return Ok(raw);
+        }
+    }
+    parse(bytes, path, limits)
+}
+
+/// What one chunk of lines holds, with indices and names local to the chunk.
+#[derive(Default)]
+struct Chunk {
+    positions: Vec<[f64; 3]>,
+    texcoords: Vec<[f64; 2]>,
+    normals: Vec<[f64; 3]>,
+    corner_v: Vec<u32>,
+    corner_vt: Vec<u32>,
+    corner_vn: Vec<u32>,
+    /// corners with a negative (relative) index: `(corner, attribute 0/1/2 for
+    /// v/vt/vn, index relative to the chunk's first element of that kind)`
+    relative: Vec<(usize, u8, i64)>,
+    /// end of each face in the chunk's corner arrays
+    face_end: Vec<usize>,
+    /// line of each face, counted from the chunk's first line (1-based)
+    face_line: Vec<usize>,
+    /// part of each face as an index into `parts`
+    face_part: Vec<u32>,
+    /// the chunk's parts in the order faces first use them; `None` is the part
+    /// current where the chunk starts (set by an earlier chunk)
+    parts: Vec<Option<String>>,
+    /// the current part at the chunk's end, `None` if the chunk names none
+    last_part: Option<String>,
+    /// line ends in the chunk
+    newlines: usize,
+    ignored_elements: usize,
+    triangles: u64,
+}
+
+/// Parses one chunk of complete lines. `None` wherever the sequential reader
+/// could see something else (any error, a line continuation, text that is not
+/// UTF-8): the caller then reads the file line by line.
+fn parse_chunk(text: &[u8]) -> Option<Chunk> {
+    let text = std::str::from_utf8(text).ok()?;
+    if text.as_bytes().contains(&0) {
+        return None;
+    }
+    // on ASCII text without vertical tabs (U+000B, Unicode white space but not
+    // ASCII white space) the two splits agree, and the ASCII one is faster
+    if text.is_ascii() && !text.as_bytes().contains(&0x0b) {
+        parse_chunk_with(text, str::split_ascii_whitespace)
+    } else {
+        parse_chunk_with(text, str::split_whitespace)
+    }
+}
+
+/// [`parse_chunk`] with `split` cutting a line into words.
+fn parse_chunk_with<'a, W: Iterator<Item = &'a str>>(text: &'a str, split: impl Fn(&'a str) -> W) -> Option<Chunk> {
+    let mut c = Chunk::default();
+    // the current part: `None` = the one inherited from earlier chunks
+    let mut current: Option<String> = None;
+    let mut current_local: Option<u32> = None;
+    let mut local_of: HashMap<Option<String>, u32> = HashMap::new();
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let line_no = i + 1;
+        let body = line.trim_end_matches(['\n', '\r']);
+        if line.ends_with('\n') {
+            c.newlines += 1;
+        }
+        if body.ends_with('\\') {
+            return None;
+        }
+        let body = match body.as_bytes().iter().position(|&b| b == b'#') {
+            Some(k) => &body[..k],
+            None => body,
+        };
+        let mut words = split(body);
+        let Some(keyword) = words.next() else { continue };
+        match keyword {
+            "v" => c.positions.push(parse_floats::<3>(&mut words, 3, "", 0, Path::new("")).ok()?),
+            "vt" => c.texcoords.push(parse_floats::<2>(&mut words, 1, "", 0, Path::new("")).ok()?),
+            "vn" => c.normals.push(parse_floats::<3>(&mut words, 3, "", 0, Path::new("")).ok()?),
+            "f" | "fo" => {
+                let first = c.corner_v.len();
+                for w in words {
+                    let mut parts = w.split('/');
+                    let v = parts.next().filter(|s| !s.is_empty())?;
+                    let vt = parts.next().filter(|s| !s.is_empty());
+                    let vn = parts.next().filter(|s| !s.is_empty());
+                    if parts.next().is_some() {
+                        return None;
+                    }
+                    let corner = c.corner_v.len();
+                    let defined = [c.positions.len(), c.texcoords.len(), c.normals.len()];
+                    let mut index = |s: Option<&str>, kind: u8| -> Option<u32> {
+                        let Some(s) = s else { return Some(MISSING) };
+                        let i: i64 = s.parse().ok()?;
+                        if i > 0 {
+                            (i - 1 < MISSING as i64).then_some((i - 1) as u32)
+                        } else if i < 0 {
+                            c.relative.push((corner, kind, defined[kind as usize] as i64 + i));
+                            Some(MISSING)
+                        } else {
+                            None
+                        }
+                    };
+                    let (v, vt, vn) = (index(Some(v), 0)?, index(vt, 1)?, index(vn, 2)?);
+                    c.corner_v.push(v);
+                    c.corner_vt.push(vt);
+                    c.corner_vn.push(vn);
+                }
+                let corners = c.corner_v.len() - first;
+                if corners < 3 {
+                    return None;
+                }
+                c.triangles += corners as u64 - 2;
+                let part = match current_local {
+                    Some(p) => p,
+                    None => {
+                        let next = c.parts.len() as u32;
+                        let id = *local_of.entry(current.clone()).or_insert(next);
+                        if id == next {
+                            c.parts.push(current.clone());
+                        }
+                        current_local = Some(id);
+                        id
+                    }
+                };
+                c.face_end.push(c.corner_v.len());
+                c.face_line.push(line_no);
+                c.face_part.push(part);
+            }
+            "o" | "g" => {
+                let name = words.collect::<Vec<_>>().join(" ");
+                current = Some(if !name.is_empty() {
+                    name
+                } else if keyword == "o" {
+                    String::from("unnamed object")
+                } else {
+                    String::from("unnamed group")
+                });
+                current_local = None;
+            }
+            "l" | "p" => c.ignored_elements += 1,
+            _ => {}
+        }
+    }
+    c.last_part = current;
+    Some(c)
+}
+
+/// Parses the text in chunks of about `chunk_bytes` (split at line ends) on all
+/// threads and joins them in order: relative indices, line numbers and parts are
+/// resolved against the chunks before. The result is the sequential reader's;
+/// `None` when that cannot be guaranteed (see [`parse_chunk`]) or the file has an
+/// error, which the sequential reader then reports.
+fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Option<RawObj> {
+    use rayon::prelude::*;
+    let mut bounds = vec![0usize];
+    let mut at = 0usize;
+    while at < bytes.len() {
+        let want = at.saturating_add(chunk_bytes.max(1)).min(bytes.len());
+        let end = match bytes[want..].iter().position(|&b| b == b'\n') {
+            Some(k) => want + k + 1,
+            None => bytes.len(),
+        };
+        bounds.push(end);
+        at = end;
+    }
+    let chunks: Vec<Option<Chunk>> = bounds.par_windows(2).map(|w| parse_chunk(&bytes[w[0]..w[1]])).collect();
+    let chunks: Vec<Chunk> = chunks.into_iter().collect::<Option<_>>()?;
+    let total = |f: fn(&Chunk) -> usize| chunks.iter().map(f).sum::<usize>();
+    let (nv, nt, nn) = (total(|c| c.positions.len()), total(|c| c.texcoords.len()), total(|c| c.normals.len()));
+    let triangles: u64 = chunks.iter().map(|c| c.triangles).sum();
+    if nv > limits.max_vertices || nt > limits.max_vertices || nn > limits.max_vertices || nv >= MISSING as usize {
+        return None;
+    }
+    if triangles > limits.max_triangles as u64 {
+        return None;
+    }
+    let (ncorners, nfaces) = (total(|c| c.corner_v.len()), total(|c| c.face_end.len()));
+    let mut raw = RawObj {
+        positions: Vec::with_capacity(nv),
+        texcoords: Vec::with_capacity(nt),
+        normals: Vec::with_capacity(nn),
+        corner_v: Vec::with_capacity(ncorners),
+        corner_vt: Vec::with_capacity(ncorners),
+        corner_vn: Vec::with_capacity(ncorners),
+        face_start: Vec::with_capacity(nfaces + 1),
+        face_line: Vec::with_capacity(nfaces),
+        face_part: Vec::with_capacity(nfaces),
+        ..RawObj::default()
+    };
+    raw.face_start.push(0);
+    let mut part_index: HashMap<String, u32> = HashMap::new();
+    let mut current_part = String::from("default");
+    let mut line_base = 0usize;
+    for c in chunks {
+        let corner_base = raw.corner_v.len();
+        let defined = [raw.positions.len() as i64, raw.texcoords.len() as i64, raw.normals.len() as i64];
+        raw.corner_v.extend_from_slice(&c.corner_v);
+        raw.corner_vt.extend_from_slice(&c.corner_vt);
+        raw.corner_vn.extend_from_slice(&c.corner_vn);
+        for &(corner, kind, rel) in &c.relative {
+            let i = defined[kind as usize] + rel;
+            if i < 0 {
+                return None;
+            }
+            let target = match kind {
+                0 => &mut raw.corner_v,
+                1 => &mut raw.corner_vt,
+                _ => &mut raw.corner_vn,
+            };
+            target[corner_base + corner] = i as u32;
+        }
+        raw.positions.extend_from_slice(&c.positions);
+        raw.texcoords.extend_from_slice(&c.texcoords);
+        raw.normals.extend_from_slice(&c.normals);
+        raw.face_start.extend(c.face_end.iter().map(|&e| corner_base + e));
+        raw.face_line.extend(c.face_line.iter().map(|&l| line_base + l));
+        let global: Vec<u32> = c
+            .parts
+            .iter()
+            .map(|name| {
+                let name = name.as_ref().unwrap_or(&current_part);
+                match part_index.get(name) {
+                    Some(&id) => id,
+                    None => {
+                        let id = raw.part_names.len() as u32;
+                        raw.part_names.push(name.clone());
+                        part_index.insert(name.clone(), id);
+                        id
+                    }
+                }
+            })
+            .collect();
+        raw.face_part.extend(c.face_part.iter().map(|&p| global[p as usize]));
+        if let Some(p) = c.last_part {
+            current_part = p;
+        }
+        raw.ignored_elements += c.ignored_elements;
+        line_base += c.newlines;
+    }
+    Some(raw)
 }
 
 /// Everything read from the file, before triangulation.
@@ -319,8 +578,8 @@ impl Parser<'_> {
 }
 
 /// Parse up to `N` numbers (at least `required`), ignore any further values.
-fn parse_floats<const N: usize>(
-    words: &mut std::str::SplitWhitespace<'_>,
+fn parse_floats<'a, const N: usize>(
+    words: &mut impl Iterator<Item = &'a str>,
     required: usize,
     what: &str,
     line: usize,
@@ -1046,6 +1305,73 @@ mod tests {
             &l,
         ));
         assert!(e.contains("limit"), "{e}");
+    }
+
+    /// The fields of a parse, for comparing the chunked with the sequential reader.
+    type RawFields = (
+        Vec<[f64; 3]>,
+        Vec<[f64; 2]>,
+        Vec<[f64; 3]>,
+        [Vec<u32>; 3],
+        Vec<usize>,
+        Vec<usize>,
+        Vec<u32>,
+        Vec<String>,
+        usize,
+    );
+    fn fields(r: RawObj) -> RawFields {
+        (
+            r.positions,
+            r.texcoords,
+            r.normals,
+            [r.corner_v, r.corner_vt, r.corner_vn],
+            r.face_start,
+            r.face_line,
+            r.face_part,
+            r.part_names,
+            r.ignored_elements,
+        )
+    }
+
+    #[test]
+    fn chunked_parse_equals_sequential() -> TestResult {
+        let texts = [
+            // relative indices, parts named again later, unnamed parts, `fo`, `l`, `p`
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\ng b\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n\
+             f 2/-3 4/-2 3/-1\no\nfo 1 2 4\ng\nf 1 3 4\ng b\nf -1 -2 -3\nl 1 2\np 3\no default\nf 1 2 3\n",
+            // CRLF, comments, tabs, blank lines, a final line without its end
+            "# head\r\nv 0 0 0 # c\r\nv\t1 0 0\r\n\r\nv 0 1 0\r\nvn 0 0 1\r\ng  two  words \r\nf 1//1 2//1 3//1\r\nf 3 2 1",
+            // a name outside ASCII, a vertical tab (white space for `split_whitespace`)
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ng flügel\nf 1 2 3\ng a\x0bb\nf 2 4 3\ns off\nusemtl x\n",
+            // faces before their vertices (forward references are checked later)
+            "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n",
+        ];
+        let limits = ImportLimits::default();
+        for text in texts {
+            let seq = fields(parse(text.as_bytes(), Path::new("t.obj"), &limits)?);
+            for chunk in [1, 7, 30, 1 << 20] {
+                let par = parse_chunked(text.as_bytes(), &limits, chunk).ok_or("chunked parse refused")?;
+                assert_eq!(fields(par), seq, "{text:?} in chunks of {chunk}");
+            }
+        }
+        // what only the sequential reader may decide: continuations, errors, limits
+        let refused = [
+            "f 1 2 \\\n 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 -4 2\n",
+            "v 0 0 0\nv 1 0 nan\n",
+            "v 0 0 0\n\0\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n",
+            "v 0 0 \u{ff}\n",
+        ];
+        for text in refused {
+            for chunk in [1, 1 << 20] {
+                let bytes: Vec<u8> = text.chars().map(|c| c as u32 as u8).collect();
+                assert!(parse_chunked(&bytes, &limits, chunk).is_none(), "{text:?}");
+            }
+        }
+        let tight = ImportLimits { max_triangles: 1, ..ImportLimits::default() };
+        assert!(parse_chunked(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n", &tight, 1).is_none());
+        Ok(())
     }
 
     #[test]

@@ -1,0 +1,152 @@
+//! Times the front end of `torse fit` (OBJ read, weld, estimate, segment) on one
+//! file and optionally dumps its results, so that a change to these stages can be
+//! checked to leave them unchanged.
+//!
+//! `cargo run --release --example front_stages -- IN.obj [DUMP_DIR]`
+//!
+//! The dump holds the read and welded meshes (exact bits), the per-slot estimates
+//! as little-endian f64 arrays and the segmentation as JSON; compare two dumps
+//! with `scripts/compare_front_dump.py`.
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+use torse::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
+use torse::io::limits::ImportLimits;
+use torse::segment::{segment, SegmentOptions};
+
+fn f64s(path: &Path, data: impl Iterator<Item = f64>) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    for x in data {
+        f.write_all(&x.to_le_bytes())?;
+    }
+    f.flush()
+}
+
+fn u32s(path: &Path, data: impl Iterator<Item = u32>) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    for x in data {
+        f.write_all(&x.to_le_bytes())?;
+    }
+    f.flush()
+}
+
+/// CPU time (user + system, all threads) of this process so far, in seconds
+/// (from `/proc/self/stat`, clock ticks of 10 ms; 0 where that is not readable).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = |i: usize| fields.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// Per-thread CPU seconds `(main thread, other threads)` from `/proc/self/task`.
+fn thread_cpu() -> (f64, Vec<(u64, f64)>) {
+    let me = std::fs::read_to_string("/proc/thread-self/stat").unwrap_or_default();
+    let my_id: u64 = me.split_whitespace().next().and_then(|x| x.parse().ok()).unwrap_or(0);
+    let mut main = 0.0;
+    let mut others = Vec::new();
+    for e in std::fs::read_dir("/proc/self/task").into_iter().flatten().flatten() {
+        let id: u64 = e.file_name().to_string_lossy().parse().unwrap_or(0);
+        let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
+        let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+        let tick = |i: usize| fields.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+        let cpu = (tick(11) + tick(12)) / 100.0;
+        if id == my_id {
+            main = cpu;
+        } else {
+            others.push((id, cpu));
+        }
+    }
+    (main, others)
+}
+
+/// Wall time the work between two [`thread_cpu`] readings would take on idle
+/// cores: the main thread's CPU time plus that of the busiest other thread.
+fn quiet_wall(a: &(f64, Vec<(u64, f64)>), b: &(f64, Vec<(u64, f64)>)) -> f64 {
+    let busiest = b
+        .1
+        .iter()
+        .map(|(id, c)| c - a.1.iter().find(|x| x.0 == *id).map_or(0.0, |x| x.1))
+        .fold(0.0f64, f64::max);
+    (b.0 - a.0) + busiest
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let input = args.get(1).ok_or("usage: front_stages IN.obj [DUMP_DIR]")?;
+    let dump = args.get(2).map(Path::new);
+    if std::env::var_os("READ_ONLY").is_some() {
+        for _ in 0..3 {
+            let t = Instant::now();
+            let c = cpu_seconds();
+            let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
+            println!("read {:.3} s, cpu {:.2} s, {} vertices", t.elapsed().as_secs_f64(), cpu_seconds() - c, m.positions.len());
+        }
+        return Ok(());
+    }
+    let c0 = cpu_seconds();
+    let q0 = thread_cpu();
+    let t0 = Instant::now();
+    let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
+    let t1 = Instant::now();
+    let c1 = cpu_seconds();
+    let q1 = thread_cpu();
+    let diag = m.bbox_diagonal();
+    let (w, _) = weld(&m, WELD_REL_TOL * diag);
+    let t2 = Instant::now();
+    let c2 = cpu_seconds();
+    let q2 = thread_cpu();
+    let est = estimate(&w, &EstimateOptions::default())?;
+    let t3 = Instant::now();
+    let c3 = cpu_seconds();
+    let q3 = thread_cpu();
+    let seg = segment(&w, &est, &SegmentOptions::default())?;
+    let t4 = Instant::now();
+    let c4 = cpu_seconds();
+    let q4 = thread_cpu();
+    println!(
+        "read {:.3} weld {:.3} estimate {:.3} segment {:.3} total {:.3}  ({} segments)",
+        (t1 - t0).as_secs_f64(),
+        (t2 - t1).as_secs_f64(),
+        (t3 - t2).as_secs_f64(),
+        (t4 - t3).as_secs_f64(),
+        (t4 - t0).as_secs_f64(),
+        seg.segments.len()
+    );
+    println!(
+        "cpu  read {:.2} weld {:.2} estimate {:.2} segment {:.2} total {:.2}",
+        c1 - c0,
+        c2 - c1,
+        c3 - c2,
+        c4 - c3,
+        c4 - c0
+    );
+    println!(
+        "idle-core estimate  read {:.2} weld {:.2} estimate {:.2} segment {:.2} total {:.2}",
+        quiet_wall(&q0, &q1),
+        quiet_wall(&q1, &q2),
+        quiet_wall(&q2, &q3),
+        quiet_wall(&q3, &q4),
+        quiet_wall(&q0, &q4)
+    );
+    if let Some(d) = dump {
+        std::fs::create_dir_all(d)?;
+        for (name, mesh) in [("read", &m), ("weld", &w)] {
+            f64s(&d.join(format!("{name}_positions")), mesh.positions.iter().flatten().copied())?;
+            u32s(&d.join(format!("{name}_triangles")), mesh.triangles.iter().flatten().copied())?;
+            u32s(&d.join(format!("{name}_parts")), mesh.part_of_triangle.iter().copied())?;
+            std::fs::write(d.join(format!("{name}_part_names")), mesh.part_names.join("\n"))?;
+        }
+        f64s(&d.join("normals"), est.normals.iter().flatten().copied())?;
+        f64s(&d.join("curvatures"), est.curvatures.iter().flatten().copied())?;
+        f64s(&d.join("rulings"), est.rulings.iter().flat_map(|r| r.unwrap_or([f64::NAN; 3])))?;
+        f64s(&d.join("ruling_signal"), est.ruling_signal.iter().copied())?;
+        f64s(&d.join("normal_sigma"), est.normal_sigma.iter().copied())?;
+        f64s(&d.join("radius"), est.radius.iter().copied())?;
+        u32s(&d.join("slot_vertex"), est.slot_vertex.iter().copied())?;
+        u32s(&d.join("corner_slots"), est.corner_slots.iter().flatten().copied())?;
+        u32s(&d.join("singular"), est.singular.iter().map(|&b| b as u32))?;
+        std::fs::write(d.join("segmentation.json"), serde_json::to_string(&seg)?)?;
+    }
+    Ok(())
+}
