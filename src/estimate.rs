@@ -455,6 +455,15 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
 // topology
 // ---------------------------------------------------------------------------
 
+/// `(0..n).map(f).collect()`, on all threads if `parallel` (same result).
+fn map_range<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if parallel {
+        (0..n).into_par_iter().with_min_len(4096).map(f).collect()
+    } else {
+        (0..n).map(f).collect()
+    }
+}
+
 /// What separates two triangles along one of their edges.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum EdgeKind {
@@ -517,7 +526,10 @@ impl Topology {
     fn build(mesh: &Mesh, sharp_cos: f64, parallel: bool) -> Topology {
         let nt = mesh.triangles.len();
         let nv = mesh.positions.len();
-        let degenerate: Vec<bool> = mesh.triangles.iter().map(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2]).collect();
+        let degenerate: Vec<bool> = map_range(nt, parallel, |t| {
+            let t = mesh.triangles[t];
+            t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
+        });
         // vertex incidence (counting sort)
         let mut counts = vec![0usize; nv + 1];
         for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -574,28 +586,24 @@ impl Topology {
         };
         let edges: Vec<[(u32, EdgeKind, bool); 3]> =
             if parallel { (0..nt).into_par_iter().with_min_len(4096).map(edges_of).collect() } else { (0..nt).map(edges_of).collect() };
-        let adjacent: Vec<[u32; 3]> = edges.iter().map(|e| [e[0].0, e[1].0, e[2].0]).collect();
-        let edge_kind: Vec<[EdgeKind; 3]> = edges.iter().map(|e| [e[0].1, e[1].1, e[2].1]).collect();
-        let same_dir: Vec<[bool; 3]> = edges.iter().map(|e| [e[0].2, e[1].2, e[2].2]).collect();
+        let adjacent: Vec<[u32; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.0));
+        let edge_kind: Vec<[EdgeKind; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.1));
+        let same_dir: Vec<[bool; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.2));
         drop(edges);
         // raw face normals and areas
-        let raw: Vec<([f64; 3], f64)> = mesh
-            .triangles
-            .iter()
-            .enumerate()
-            .map(|(t, tri)| {
-                if degenerate[t] {
-                    return ([0.0; 3], 0.0);
-                }
-                let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
-                let cr = cross(sub(b, a), sub(c, a));
-                let l = norm(cr);
-                match unit(cr) {
-                    Some(n) => (n, 0.5 * l),
-                    None => ([0.0; 3], 0.0),
-                }
-            })
-            .collect();
+        let raw: Vec<([f64; 3], f64)> = map_range(nt, parallel, |t| {
+            let tri = mesh.triangles[t];
+            if degenerate[t] {
+                return ([0.0; 3], 0.0);
+            }
+            let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
+            let cr = cross(sub(b, a), sub(c, a));
+            let l = norm(cr);
+            match unit(cr) {
+                Some(n) => (n, 0.5 * l),
+                None => ([0.0; 3], 0.0),
+            }
+        });
         // consistent orientation by a walk over manifold edges
         let mut flipped = vec![false; nt];
         let mut visited = vec![false; nt];
@@ -637,16 +645,15 @@ impl Topology {
                 }
             }
         }
-        let face_normals: Vec<[f64; 3]> = raw.iter().zip(&flipped).map(|((n, _), &f)| if f { scale(*n, -1.0) } else { *n }).collect();
-        let areas: Vec<f64> = raw.iter().map(|r| r.1).collect();
-        let conflict: Vec<[bool; 3]> = (0..nt)
-            .map(|t| {
-                std::array::from_fn(|k| {
-                    let u = adjacent[t][k];
-                    u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
-                })
+        let face_normals: Vec<[f64; 3]> = map_range(nt, parallel, |t| if flipped[t] { scale(raw[t].0, -1.0) } else { raw[t].0 });
+        let areas: Vec<f64> = map_range(nt, parallel, |t| raw[t].1);
+        drop(raw);
+        let conflict: Vec<[bool; 3]> = map_range(nt, parallel, |t| {
+            std::array::from_fn(|k| {
+                let u = adjacent[t][k];
+                u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
             })
-            .collect();
+        });
         let mut topo = Topology {
             adjacent,
             edge_kind,
@@ -1463,11 +1470,19 @@ pub(crate) fn validate_mesh(mesh: &Mesh) -> Result<()> {
     if mesh.positions.is_empty() || mesh.triangles.is_empty() {
         return Err(Error::Geometry("empty mesh".into()));
     }
-    if let Some(i) = mesh.positions.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+    let nv = mesh.positions.len();
+    let bad_position = |p: &[f64; 3]| !p.iter().all(|x| x.is_finite());
+    let bad_triangle = |t: &[u32; 3]| t.iter().any(|&v| v as usize >= nv);
+    // the first offender either way
+    let (position, triangle) = if nv > 100_000 {
+        (mesh.positions.par_iter().position_first(bad_position), mesh.triangles.par_iter().position_first(bad_triangle))
+    } else {
+        (mesh.positions.iter().position(bad_position), mesh.triangles.iter().position(bad_triangle))
+    };
+    if let Some(i) = position {
         return Err(Error::NonFinite(format!("mesh vertex {i}")));
     }
-    let nv = mesh.positions.len();
-    if let Some((i, t)) = mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v as usize >= nv)) {
+    if let Some((i, t)) = triangle.map(|i| (i, mesh.triangles[i])) {
         return Err(Error::Geometry(format!("triangle {i} refers to vertex {t:?}, but the mesh has {nv} vertices")));
     }
     Ok(())
@@ -1550,16 +1565,14 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let normal_sigma: Vec<f64> = p1.iter().map(|x| x.0.normal_sigma).collect();
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = (0..nslots)
-        .map(|s| {
-            let (mut sum, mut a) = ([0.0; 3], 0.0);
-            for &t in ctx.slot_triangles(s) {
-                sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
-                a += topo.areas[t as usize];
-            }
-            (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
-        })
-        .collect();
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| {
+        let (mut sum, mut a) = ([0.0; 3], 0.0);
+        for &t in ctx.slot_triangles(s) {
+            sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
+            a += topo.areas[t as usize];
+        }
+        (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
+    });
     // pass 2: rulings, signal and spread
     let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
@@ -1580,11 +1593,6 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     };
 
     // angle defects and vertex areas
-    let mut angle_sum = vec![0.0; nv];
-    let mut vertex_area = vec![0.0; nv];
-    let mut on_boundary = vec![false; nv];
-    let mut edge_len_sum = 0.0;
-    let mut edge_count = 0usize;
     let mut summary = EstimateSummary::default();
     let corner = |t: usize| -> [f64; 3] {
         if topo.degenerate[t] {
@@ -1593,41 +1601,74 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             std::array::from_fn(|c| corner_angle(mesh, t, c))
         }
     };
-    let angles: Vec<[f64; 3]> = if parallel {
-        (0..mesh.triangles.len()).into_par_iter().with_min_len(4096).map(corner).collect()
-    } else {
-        (0..mesh.triangles.len()).map(corner).collect()
+    let nt = mesh.triangles.len();
+    let angles: Vec<[f64; 3]> = map_range(nt, parallel, corner);
+    // per vertex over its (non-degenerate) triangles in increasing order: the sums
+    // of a loop over the triangles
+    let per_vertex = |v: usize| -> (f64, f64, bool) {
+        let (mut angle, mut area, mut boundary) = (0.0, 0.0, false);
+        for &t in topo.triangles_of(v) {
+            let t = t as usize;
+            let tri = mesh.triangles[t];
+            let c = tri.iter().position(|&u| u as usize == v).unwrap_or(0);
+            angle += angles[t][c];
+            area += topo.areas[t] / 3.0;
+            // the edges at v: c (from v) and c + 2 (to v)
+            for k in [c, (c + 2) % 3] {
+                boundary |= matches!(topo.edge_kind[t][k], EdgeKind::Boundary | EdgeKind::NonManifold);
+            }
+        }
+        (angle, area, boundary)
     };
+    let sums: Vec<(f64, f64, bool)> = map_range(nv, parallel, per_vertex);
+    let angle_sum: Vec<f64> = sums.iter().map(|x| x.0).collect();
+    let vertex_area: Vec<f64> = sums.iter().map(|x| x.1).collect();
+    let mut on_boundary: Vec<bool> = sums.iter().map(|x| x.2).collect();
+    drop(sums);
+    // each edge once (from its lower triangle, or its only one): lengths and kinds
+    let edge_of = |t: usize| -> ([f64; 3], [u32; 4]) {
+        let (mut len, mut count) = ([0.0; 3], [0u32; 4]);
+        if topo.degenerate[t] {
+            return (len, count);
+        }
+        let tri = mesh.triangles[t];
+        for c in 0..3 {
+            let u = topo.adjacent[t][c];
+            if u == NO_TRIANGLE || (u as usize) > t {
+                len[c] = norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
+                count[0] += 1;
+                match topo.edge_kind[t][c] {
+                    EdgeKind::Sharp => count[1] += 1,
+                    EdgeKind::Boundary => count[2] += 1,
+                    EdgeKind::NonManifold => count[3] += 1,
+                    EdgeKind::Smooth => {}
+                }
+            }
+        }
+        (len, count)
+    };
+    let edges: Vec<([f64; 3], [u32; 4])> = map_range(nt, parallel, edge_of);
+    // summed in the order of a loop over triangles and their edges (a zero adds nothing)
+    let mut edge_len_sum = 0.0;
+    let mut edge_count = 0usize;
+    for (t, (len, count)) in edges.iter().enumerate() {
+        for (c, &l) in len.iter().enumerate() {
+            let u = topo.adjacent[t][c];
+            if !topo.degenerate[t] && (u == NO_TRIANGLE || (u as usize) > t) {
+                edge_len_sum += l;
+            }
+        }
+        edge_count += count[0] as usize;
+        summary.sharp_edges += count[1] as usize;
+        summary.boundary_edges += count[2] as usize;
+        summary.non_manifold_edges += count[3] as usize;
+    }
+    drop(edges);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         if topo.degenerate[t] {
             summary.degenerate_triangles += 1;
             for &v in tri {
                 on_boundary[v as usize] = true;
-            }
-            continue;
-        }
-        for c in 0..3 {
-            let v = tri[c] as usize;
-            angle_sum[v] += angles[t][c];
-            vertex_area[v] += topo.areas[t] / 3.0;
-            let kind = topo.edge_kind[t][c];
-            match kind {
-                EdgeKind::Boundary | EdgeKind::NonManifold => {
-                    on_boundary[v] = true;
-                    on_boundary[tri[(c + 1) % 3] as usize] = true;
-                }
-                _ => {}
-            }
-            let u = topo.adjacent[t][c];
-            if u == NO_TRIANGLE || (u as usize) > t {
-                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[v]));
-                edge_count += 1;
-                match kind {
-                    EdgeKind::Sharp => summary.sharp_edges += 1,
-                    EdgeKind::Boundary => summary.boundary_edges += 1,
-                    EdgeKind::NonManifold => summary.non_manifold_edges += 1,
-                    EdgeKind::Smooth => {}
-                }
             }
         }
     }

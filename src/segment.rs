@@ -622,24 +622,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let ksig = opts.curvature_significance.max(0.0);
 
     // per-slot flatness and curvature sign
-    let mut slot_flat = vec![false; nslots];
-    let mut slot_sign = vec![0i8; nslots];
-    let mut slot_kappa = vec![0.0f64; nslots];
-    for s in 0..nslots {
-        let [k1, k2] = est.curvatures[s];
-        let sk = est.curvature_sigma[s];
-        if sk.is_finite() {
-            let thr = (ksig * sk).max(kappa_floor);
-            slot_flat[s] = k1.abs() <= thr;
-            if k1.abs() > thr && k2.abs() <= 0.5 * k1.abs() {
-                slot_sign[s] = if k1 > 0.0 { 1 } else { -1 };
-                slot_kappa[s] = k1;
-            }
-        } else {
-            // only a plane could be fitted: flat if enough points lie on it
-            slot_flat[s] = est.neighbour_count[s] >= 4 && est.fit_residual[s] <= tol / 3.0 && est.normal_spread[s] <= planar_angle;
-        }
-    }
     let par = nt > PARALLEL_TRIANGLES;
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         if par {
@@ -648,6 +630,25 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             (0..nt).map(f).collect()
         }
     }
+    // (flat, κ where the curvature has a sign) per slot
+    let per_slot: Vec<(bool, f64)> = per_tri(nslots, par, |s| {
+        let [k1, k2] = est.curvatures[s];
+        let sk = est.curvature_sigma[s];
+        if sk.is_finite() {
+            let thr = (ksig * sk).max(kappa_floor);
+            if k1.abs() > thr && k2.abs() <= 0.5 * k1.abs() {
+                (false, k1)
+            } else {
+                (k1.abs() <= thr, 0.0)
+            }
+        } else {
+            // only a plane could be fitted: flat if enough points lie on it
+            (est.neighbour_count[s] >= 4 && est.fit_residual[s] <= tol / 3.0 && est.normal_spread[s] <= planar_angle, 0.0)
+        }
+    });
+    let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
+    let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
+    drop(per_slot);
     let d = TriData {
         normal: per_tri(nt, par, |t| est.triangle_normal(t)),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),

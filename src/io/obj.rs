@@ -731,7 +731,26 @@ fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
     )
     .and_then(|ns| ns.into_iter().map(normalized).collect::<Option<Vec<_>>>());
 
-    // Triangulate.
+    // Triangulate. Files of triangles only are copied on all threads (a triangle
+    // is its own triangulation).
+    let all_triangles = (0..face_count).all(|f| raw.face_start[f + 1] - raw.face_start[f] == 3);
+    if all_triangles {
+        use rayon::prelude::*;
+        let triangles: Vec<[u32; 3]> = raw
+            .corner_v
+            .par_chunks_exact(3)
+            .with_min_len(4096)
+            .map(|c| [new_index[c[0] as usize], new_index[c[1] as usize], new_index[c[2] as usize]])
+            .collect();
+        return Ok(Mesh {
+            positions,
+            triangles,
+            normals,
+            uvs,
+            part_of_triangle: raw.face_part,
+            part_names: raw.part_names,
+        });
+    }
     let mut triangles = Vec::new();
     let mut part_of_triangle = Vec::new();
     let mut local = Vec::new();
