@@ -32,6 +32,11 @@
 //!
 //! Vertices are not welded: coincident `v` entries stay distinct vertices.
 //! Zero-area triangles written as such in the file are kept.
+//!
+//! The text is parsed in chunks of whole lines on all threads and joined in file
+//! order (relative indices, line numbers and parts resolved against the chunks
+//! before); a file with line continuations, text that is not UTF-8, or any error
+//! is read line by line instead, so results and messages are the same either way.
 use super::limits::ImportLimits;
 use crate::error::{Error, Result};
 use crate::mesh::{ImportedMesh, LengthUnit, Mesh};
