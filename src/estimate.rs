@@ -1625,17 +1625,16 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let vertex_area: Vec<f64> = sums.iter().map(|x| x.1).collect();
     let mut on_boundary: Vec<bool> = sums.iter().map(|x| x.2).collect();
     drop(sums);
-    // each edge once (from its lower triangle, or its only one): lengths and kinds
-    let edge_of = |t: usize| -> ([f64; 3], [u32; 4]) {
-        let (mut len, mut count) = ([0.0; 3], [0u32; 4]);
+    // each edge once (from its lower triangle, or its only one): the kinds counted
+    // on all threads, the lengths summed in order
+    let kinds_of = |t: usize| -> [usize; 4] {
+        let mut count = [0usize; 4];
         if topo.degenerate[t] {
-            return (len, count);
+            return count;
         }
-        let tri = mesh.triangles[t];
         for c in 0..3 {
             let u = topo.adjacent[t][c];
             if u == NO_TRIANGLE || (u as usize) > t {
-                len[c] = norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
                 count[0] += 1;
                 match topo.edge_kind[t][c] {
                     EdgeKind::Sharp => count[1] += 1,
@@ -1645,25 +1644,30 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
                 }
             }
         }
-        (len, count)
+        count
     };
-    let edges: Vec<([f64; 3], [u32; 4])> = map_range(nt, parallel, edge_of);
-    // summed in the order of a loop over triangles and their edges (a zero adds nothing)
+    let plus = |a: [usize; 4], b: [usize; 4]| std::array::from_fn(|k| a[k] + b[k]);
+    let counts: [usize; 4] = if parallel {
+        (0..nt).into_par_iter().with_min_len(4096).map(kinds_of).reduce(|| [0; 4], plus)
+    } else {
+        (0..nt).map(kinds_of).fold([0; 4], plus)
+    };
+    let edge_count = counts[0];
+    summary.sharp_edges = counts[1];
+    summary.boundary_edges = counts[2];
+    summary.non_manifold_edges = counts[3];
     let mut edge_len_sum = 0.0;
-    let mut edge_count = 0usize;
-    for (t, (len, count)) in edges.iter().enumerate() {
-        for (c, &l) in len.iter().enumerate() {
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if topo.degenerate[t] {
+            continue;
+        }
+        for c in 0..3 {
             let u = topo.adjacent[t][c];
-            if !topo.degenerate[t] && (u == NO_TRIANGLE || (u as usize) > t) {
-                edge_len_sum += l;
+            if u == NO_TRIANGLE || (u as usize) > t {
+                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
             }
         }
-        edge_count += count[0] as usize;
-        summary.sharp_edges += count[1] as usize;
-        summary.boundary_edges += count[2] as usize;
-        summary.non_manifold_edges += count[3] as usize;
     }
-    drop(edges);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         if topo.degenerate[t] {
             summary.degenerate_triangles += 1;
