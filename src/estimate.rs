@@ -1917,7 +1917,8 @@ fn build_rings(
 ) -> (Vec<usize>, Vec<(u32, u32)>) {
     let nslots = slot_vertex.len();
     // the rings of slots `range`, and each ring's length
-    let rings_of = |range: std::ops::Range<usize>| -> (Vec<(u32, u32)>, Vec<u32>) {
+    type Rings = (Vec<(u32, u32)>, Vec<u32>);
+    let rings_of = |range: std::ops::Range<usize>| -> Rings {
         let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * range.len());
         let mut lens = Vec::with_capacity(range.len());
         for s in range {
@@ -1937,7 +1938,7 @@ fn build_rings(
         (ring, lens)
     };
     const CHUNK: usize = 16_384;
-    let parts: Vec<(Vec<(u32, u32)>, Vec<u32>)> = if parallel && nslots > CHUNK {
+    let parts: Vec<Rings> = if parallel && nslots > CHUNK {
         (0..nslots.div_ceil(CHUNK)).into_par_iter().map(|c| rings_of(c * CHUNK..((c + 1) * CHUNK).min(nslots))).collect()
     } else {
         vec![rings_of(0..nslots)]
