@@ -246,12 +246,19 @@ pub struct WeldStats {
 /// or non-finite `tol`) merges bit-identical positions only. Non-finite positions are
 /// never merged. Runs in expected linear time (spatial hash).
 pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
+    weld_with(mesh, tol, mesh.positions.len() > WELD_PARALLEL_VERTICES)
+}
+
+/// [`weld`]; `large` runs the parallel parts (the result is the same).
+fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     let nv = mesh.positions.len();
     let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
     let mut stats = WeldStats { tol, vertices_in: nv, triangles_in: mesh.triangles.len(), ..Default::default() };
     // representative of every vertex
     let mut rep: Vec<u32> = (0..nv as u32).collect();
-    if tol > 0.0 {
+    if large && !has_close_pair(&mesh.positions, tol) {
+        // nothing to merge: every vertex is its own representative
+    } else if tol > 0.0 {
         let cell = 16.0 * tol;
         let key = |x: f64| (x / cell).floor() as i64;
         let mut heads: FastMap<[i64; 3], u32> = FastMap::default();
@@ -311,24 +318,26 @@ pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
     let mut tris: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
     let mut parts: Vec<u32> = Vec::new();
     // mapped triangles; 0 = kept, 1 = invalid, 2 = degenerate, 3 = duplicate
-    let mut mapped: Vec<([u32; 3], u8)> = Vec::with_capacity(mesh.triangles.len());
-    for t in &mesh.triangles {
+    let map_triangle = |t: &[u32; 3]| -> ([u32; 3], u8) {
         if t.iter().any(|&v| v as usize >= nv) {
-            mapped.push((*t, 1));
-            continue;
+            return (*t, 1);
         }
         let r = [rep[t[0] as usize], rep[t[1] as usize], rep[t[2] as usize]];
         if r[0] == r[1] || r[1] == r[2] || r[0] == r[2] {
-            mapped.push((r, 2));
-            continue;
+            return (r, 2);
         }
         let [a, b, c] = [mesh.positions[r[0] as usize], mesh.positions[r[1] as usize], mesh.positions[r[2] as usize]];
         let (e0, e1, e2) = (sub(b, a), sub(c, a), sub(c, b));
         let lmax = dot(e0, e0).max(dot(e1, e1)).max(dot(e2, e2));
         let cr = norm(cross(e0, e1));
         let zero = cr.is_finite() && lmax.is_finite() && cr <= 1e-12 * lmax;
-        mapped.push((r, if zero { 2 } else { 0 }));
-    }
+        (r, if zero { 2 } else { 0 })
+    };
+    let mut mapped: Vec<([u32; 3], u8)> = if large {
+        mesh.triangles.par_iter().with_min_len(4096).map(map_triangle).collect()
+    } else {
+        mesh.triangles.iter().map(map_triangle).collect()
+    };
     // duplicates (same vertex set, either orientation) by sorting; the first one stays
     let mut keys: Vec<([u32; 3], u32)> = mapped
         .iter()
@@ -388,9 +397,72 @@ pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
     (out, stats)
 }
 
+/// Vertex count above which [`weld`] first looks, in parallel, whether anything is
+/// to be merged at all.
+const WELD_PARALLEL_VERTICES: usize = 100_000;
+
+/// Whether two distinct finite vertices are close enough for [`weld`] to merge one
+/// into the other: within `tol` of each other and in each other's search cells
+/// (`tol > 0`), or bit-identical up to the sign of zero (`tol = 0`). When not,
+/// the representative search finds nothing and every vertex stays itself.
+/// Sorts the vertices by cell in parallel; `true` (the search then runs) is
+/// always safe.
+fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
+    let finite = |p: &[f64; 3]| p.iter().all(|x| x.is_finite());
+    if tol > 0.0 {
+        let cell = 16.0 * tol;
+        let key = |x: f64| (x / cell).floor() as i64;
+        let mut keys: Vec<([i64; 3], u32)> = positions
+            .par_iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .map(|(i, p)| ([key(p[0]), key(p[1]), key(p[2])], i as u32))
+            .collect();
+        keys.par_sort_unstable();
+        let t2 = tol * tol;
+        keys.par_iter().with_min_len(4096).any(|&(_, v)| {
+            let p = positions[v as usize];
+            let lo = [key(p[0] - tol), key(p[1] - tol), key(p[2] - tol)];
+            let hi = [key(p[0] + tol), key(p[1] + tol), key(p[2] + tol)];
+            for cx in lo[0]..=hi[0] {
+                for cy in lo[1]..=hi[1] {
+                    for cz in lo[2]..=hi[2] {
+                        let c = [cx, cy, cz];
+                        let start = keys.partition_point(|k| k.0 < c);
+                        for &(kc, u) in &keys[start..] {
+                            if kc != c {
+                                break;
+                            }
+                            let d = sub(p, positions[u as usize]);
+                            if u != v && dot(d, d) <= t2 {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+            false
+        })
+    } else {
+        let mut keys: Vec<[u64; 3]> =
+            positions.par_iter().filter(|p| finite(p)).map(|p| [(p[0] + 0.0).to_bits(), (p[1] + 0.0).to_bits(), (p[2] + 0.0).to_bits()]).collect();
+        keys.par_sort_unstable();
+        keys.par_windows(2).any(|w| w[0] == w[1])
+    }
+}
+
 // ---------------------------------------------------------------------------
 // topology
 // ---------------------------------------------------------------------------
+
+/// `(0..n).map(f).collect()`, on all threads if `parallel` (same result).
+fn map_range<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if parallel {
+        (0..n).into_par_iter().with_min_len(4096).map(f).collect()
+    } else {
+        (0..n).map(f).collect()
+    }
+}
 
 /// What separates two triangles along one of their edges.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -454,7 +526,10 @@ impl Topology {
     fn build(mesh: &Mesh, sharp_cos: f64, parallel: bool) -> Topology {
         let nt = mesh.triangles.len();
         let nv = mesh.positions.len();
-        let degenerate: Vec<bool> = mesh.triangles.iter().map(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2]).collect();
+        let degenerate: Vec<bool> = map_range(nt, parallel, |t| {
+            let t = mesh.triangles[t];
+            t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
+        });
         // vertex incidence (counting sort)
         let mut counts = vec![0usize; nv + 1];
         for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -511,28 +586,24 @@ impl Topology {
         };
         let edges: Vec<[(u32, EdgeKind, bool); 3]> =
             if parallel { (0..nt).into_par_iter().with_min_len(4096).map(edges_of).collect() } else { (0..nt).map(edges_of).collect() };
-        let adjacent: Vec<[u32; 3]> = edges.iter().map(|e| [e[0].0, e[1].0, e[2].0]).collect();
-        let edge_kind: Vec<[EdgeKind; 3]> = edges.iter().map(|e| [e[0].1, e[1].1, e[2].1]).collect();
-        let same_dir: Vec<[bool; 3]> = edges.iter().map(|e| [e[0].2, e[1].2, e[2].2]).collect();
+        let adjacent: Vec<[u32; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.0));
+        let edge_kind: Vec<[EdgeKind; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.1));
+        let same_dir: Vec<[bool; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.2));
         drop(edges);
         // raw face normals and areas
-        let raw: Vec<([f64; 3], f64)> = mesh
-            .triangles
-            .iter()
-            .enumerate()
-            .map(|(t, tri)| {
-                if degenerate[t] {
-                    return ([0.0; 3], 0.0);
-                }
-                let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
-                let cr = cross(sub(b, a), sub(c, a));
-                let l = norm(cr);
-                match unit(cr) {
-                    Some(n) => (n, 0.5 * l),
-                    None => ([0.0; 3], 0.0),
-                }
-            })
-            .collect();
+        let raw: Vec<([f64; 3], f64)> = map_range(nt, parallel, |t| {
+            let tri = mesh.triangles[t];
+            if degenerate[t] {
+                return ([0.0; 3], 0.0);
+            }
+            let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
+            let cr = cross(sub(b, a), sub(c, a));
+            let l = norm(cr);
+            match unit(cr) {
+                Some(n) => (n, 0.5 * l),
+                None => ([0.0; 3], 0.0),
+            }
+        });
         // consistent orientation by a walk over manifold edges
         let mut flipped = vec![false; nt];
         let mut visited = vec![false; nt];
@@ -574,16 +645,15 @@ impl Topology {
                 }
             }
         }
-        let face_normals: Vec<[f64; 3]> = raw.iter().zip(&flipped).map(|((n, _), &f)| if f { scale(*n, -1.0) } else { *n }).collect();
-        let areas: Vec<f64> = raw.iter().map(|r| r.1).collect();
-        let conflict: Vec<[bool; 3]> = (0..nt)
-            .map(|t| {
-                std::array::from_fn(|k| {
-                    let u = adjacent[t][k];
-                    u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
-                })
+        let face_normals: Vec<[f64; 3]> = map_range(nt, parallel, |t| if flipped[t] { scale(raw[t].0, -1.0) } else { raw[t].0 });
+        let areas: Vec<f64> = map_range(nt, parallel, |t| raw[t].1);
+        drop(raw);
+        let conflict: Vec<[bool; 3]> = map_range(nt, parallel, |t| {
+            std::array::from_fn(|k| {
+                let u = adjacent[t][k];
+                u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
             })
-            .collect();
+        });
         let mut topo = Topology {
             adjacent,
             edge_kind,
@@ -1400,11 +1470,19 @@ pub(crate) fn validate_mesh(mesh: &Mesh) -> Result<()> {
     if mesh.positions.is_empty() || mesh.triangles.is_empty() {
         return Err(Error::Geometry("empty mesh".into()));
     }
-    if let Some(i) = mesh.positions.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+    let nv = mesh.positions.len();
+    let bad_position = |p: &[f64; 3]| !p.iter().all(|x| x.is_finite());
+    let bad_triangle = |t: &[u32; 3]| t.iter().any(|&v| v as usize >= nv);
+    // the first offender either way
+    let (position, triangle) = if nv > 100_000 {
+        (mesh.positions.par_iter().position_first(bad_position), mesh.triangles.par_iter().position_first(bad_triangle))
+    } else {
+        (mesh.positions.iter().position(bad_position), mesh.triangles.iter().position(bad_triangle))
+    };
+    if let Some(i) = position {
         return Err(Error::NonFinite(format!("mesh vertex {i}")));
     }
-    let nv = mesh.positions.len();
-    if let Some((i, t)) = mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v as usize >= nv)) {
+    if let Some((i, t)) = triangle.map(|i| (i, mesh.triangles[i])) {
         return Err(Error::Geometry(format!("triangle {i} refers to vertex {t:?}, but the mesh has {nv} vertices")));
     }
     Ok(())
@@ -1429,7 +1507,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let parallel = nv > opts.parallel_threshold;
     let sharp_cos = opts.sharp_angle_deg.to_radians().cos();
     let mut topo = Topology::build(mesh, sharp_cos, parallel);
-    let mut slots = Slots::build(mesh, &topo);
+    let mut slots = Slots::build(mesh, &topo, parallel);
     let mut p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
     // creases that position noise explains are not creases: with the noise level of
     // this first pass, classify again and redo the pass if anything changed
@@ -1468,7 +1546,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let refined = if sigma > 0.0 { topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel) } else { topo.edge_kind.clone() };
     if refined != topo.edge_kind {
         topo.edge_kind = refined;
-        slots = Slots::build(mesh, &topo);
+        slots = Slots::build(mesh, &topo, parallel);
         p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
     }
     let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
@@ -1487,16 +1565,14 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let normal_sigma: Vec<f64> = p1.iter().map(|x| x.0.normal_sigma).collect();
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = (0..nslots)
-        .map(|s| {
-            let (mut sum, mut a) = ([0.0; 3], 0.0);
-            for &t in ctx.slot_triangles(s) {
-                sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
-                a += topo.areas[t as usize];
-            }
-            (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
-        })
-        .collect();
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| {
+        let (mut sum, mut a) = ([0.0; 3], 0.0);
+        for &t in ctx.slot_triangles(s) {
+            sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
+            a += topo.areas[t as usize];
+        }
+        (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
+    });
     // pass 2: rulings, signal and spread
     let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
@@ -1517,11 +1593,6 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     };
 
     // angle defects and vertex areas
-    let mut angle_sum = vec![0.0; nv];
-    let mut vertex_area = vec![0.0; nv];
-    let mut on_boundary = vec![false; nv];
-    let mut edge_len_sum = 0.0;
-    let mut edge_count = 0usize;
     let mut summary = EstimateSummary::default();
     let corner = |t: usize| -> [f64; 3] {
         if topo.degenerate[t] {
@@ -1530,41 +1601,78 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             std::array::from_fn(|c| corner_angle(mesh, t, c))
         }
     };
-    let angles: Vec<[f64; 3]> = if parallel {
-        (0..mesh.triangles.len()).into_par_iter().with_min_len(4096).map(corner).collect()
-    } else {
-        (0..mesh.triangles.len()).map(corner).collect()
+    let nt = mesh.triangles.len();
+    let angles: Vec<[f64; 3]> = map_range(nt, parallel, corner);
+    // per vertex over its (non-degenerate) triangles in increasing order: the sums
+    // of a loop over the triangles
+    let per_vertex = |v: usize| -> (f64, f64, bool) {
+        let (mut angle, mut area, mut boundary) = (0.0, 0.0, false);
+        for &t in topo.triangles_of(v) {
+            let t = t as usize;
+            let tri = mesh.triangles[t];
+            let c = tri.iter().position(|&u| u as usize == v).unwrap_or(0);
+            angle += angles[t][c];
+            area += topo.areas[t] / 3.0;
+            // the edges at v: c (from v) and c + 2 (to v)
+            for k in [c, (c + 2) % 3] {
+                boundary |= matches!(topo.edge_kind[t][k], EdgeKind::Boundary | EdgeKind::NonManifold);
+            }
+        }
+        (angle, area, boundary)
     };
+    let sums: Vec<(f64, f64, bool)> = map_range(nv, parallel, per_vertex);
+    let angle_sum: Vec<f64> = sums.iter().map(|x| x.0).collect();
+    let vertex_area: Vec<f64> = sums.iter().map(|x| x.1).collect();
+    let mut on_boundary: Vec<bool> = sums.iter().map(|x| x.2).collect();
+    drop(sums);
+    // each edge once (from its lower triangle, or its only one): the kinds counted
+    // on all threads, the lengths summed in order
+    let kinds_of = |t: usize| -> [usize; 4] {
+        let mut count = [0usize; 4];
+        if topo.degenerate[t] {
+            return count;
+        }
+        for c in 0..3 {
+            let u = topo.adjacent[t][c];
+            if u == NO_TRIANGLE || (u as usize) > t {
+                count[0] += 1;
+                match topo.edge_kind[t][c] {
+                    EdgeKind::Sharp => count[1] += 1,
+                    EdgeKind::Boundary => count[2] += 1,
+                    EdgeKind::NonManifold => count[3] += 1,
+                    EdgeKind::Smooth => {}
+                }
+            }
+        }
+        count
+    };
+    let plus = |a: [usize; 4], b: [usize; 4]| std::array::from_fn(|k| a[k] + b[k]);
+    let counts: [usize; 4] = if parallel {
+        (0..nt).into_par_iter().with_min_len(4096).map(kinds_of).reduce(|| [0; 4], plus)
+    } else {
+        (0..nt).map(kinds_of).fold([0; 4], plus)
+    };
+    let edge_count = counts[0];
+    summary.sharp_edges = counts[1];
+    summary.boundary_edges = counts[2];
+    summary.non_manifold_edges = counts[3];
+    let mut edge_len_sum = 0.0;
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if topo.degenerate[t] {
+            continue;
+        }
+        for c in 0..3 {
+            let u = topo.adjacent[t][c];
+            if u == NO_TRIANGLE || (u as usize) > t {
+                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
+            }
+        }
+    }
     for (t, tri) in mesh.triangles.iter().enumerate() {
         if topo.degenerate[t] {
             summary.degenerate_triangles += 1;
             for &v in tri {
                 on_boundary[v as usize] = true;
-            }
-            continue;
-        }
-        for c in 0..3 {
-            let v = tri[c] as usize;
-            angle_sum[v] += angles[t][c];
-            vertex_area[v] += topo.areas[t] / 3.0;
-            let kind = topo.edge_kind[t][c];
-            match kind {
-                EdgeKind::Boundary | EdgeKind::NonManifold => {
-                    on_boundary[v] = true;
-                    on_boundary[tri[(c + 1) % 3] as usize] = true;
-                }
-                _ => {}
-            }
-            let u = topo.adjacent[t][c];
-            if u == NO_TRIANGLE || (u as usize) > t {
-                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[v]));
-                edge_count += 1;
-                match kind {
-                    EdgeKind::Sharp => summary.sharp_edges += 1,
-                    EdgeKind::Boundary => summary.boundary_edges += 1,
-                    EdgeKind::NonManifold => summary.non_manifold_edges += 1,
-                    EdgeKind::Smooth => {}
-                }
             }
         }
     }
@@ -1663,9 +1771,29 @@ struct Slots {
 }
 
 impl Slots {
-    fn build(mesh: &Mesh, topo: &Topology) -> Slots {
+    fn build(mesh: &Mesh, topo: &Topology, parallel: bool) -> Slots {
         let nv = mesh.positions.len();
         let nt = mesh.triangles.len();
+        // the usual case, one sheet at every vertex: the slots are the vertices and
+        // their sheets the vertex incidence, so only the rings need building
+        let split_somewhere = if parallel {
+            (0..nv)
+                .into_par_iter()
+                .with_min_len(4096)
+                .map_init(|| (Vec::new(), Vec::new()), |(cl, st), v| vertex_sheets(mesh, topo, v, cl, st) > 1)
+                .any(|x| x)
+        } else {
+            let (mut cl, mut st) = (Vec::new(), Vec::new());
+            (0..nv).any(|v| vertex_sheets(mesh, topo, v, &mut cl, &mut st) > 1)
+        };
+        if !split_somewhere {
+            let corner_slots = mesh.triangles.clone();
+            let slot_vertex: Vec<u32> = (0..nv as u32).collect();
+            let slot_tri_offsets = topo.vertex_triangle_offsets.clone();
+            let slot_tris = topo.vertex_triangles.clone();
+            let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
+            return Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring };
+        }
         let mut corner_slots = vec![[u32::MAX; 3]; nt];
         let mut slot_vertex: Vec<u32> = (0..nv as u32).collect();
         let mut extra: Vec<(u32, Vec<u32>)> = Vec::new();
@@ -1678,34 +1806,8 @@ impl Slots {
             if tv.is_empty() {
                 continue;
             }
-            cluster.clear();
-            cluster.resize(tv.len(), u32::MAX);
             let corner = |t: u32| mesh.triangles[t as usize].iter().position(|&u| u as usize == v).unwrap_or(0);
-            let mut nclusters = 0u32;
-            for i0 in 0..tv.len() {
-                if cluster[i0] != u32::MAX {
-                    continue;
-                }
-                cluster[i0] = nclusters;
-                stack.push(i0);
-                while let Some(i) = stack.pop() {
-                    let t = tv[i] as usize;
-                    let c = corner(tv[i]);
-                    for k in [c, (c + 2) % 3] {
-                        if topo.edge_kind[t][k] != EdgeKind::Smooth {
-                            continue;
-                        }
-                        let n = topo.adjacent[t][k];
-                        if let Some(j) = tv.iter().position(|&x| x == n) {
-                            if cluster[j] == u32::MAX {
-                                cluster[j] = nclusters;
-                                stack.push(j);
-                            }
-                        }
-                    }
-                }
-                nclusters += 1;
-            }
+            let nclusters = vertex_sheets(mesh, topo, v, &mut cluster, &mut stack);
             // the sheet with the largest angle sum keeps the vertex's own slot; a
             // sheet of facets with no smooth edge at all (a fold under noise, a tiny
             // chamfer) only if there is nothing else
@@ -1762,10 +1864,64 @@ impl Slots {
             slot_tri_offsets.push(slot_tris.len());
         }
         slot_vertex.extend(extra.iter().map(|e| e.0));
-        let mut ring_offsets = Vec::with_capacity(nslots + 1);
-        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * nslots);
-        ring_offsets.push(0);
-        for s in 0..nslots {
+        let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
+        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+    }
+}
+
+/// Splits the triangles at vertex `v` into sheets joined by smooth edges:
+/// `cluster[i]` receives the sheet of `triangles_of(v)[i]`; returns the number of sheets.
+fn vertex_sheets(mesh: &Mesh, topo: &Topology, v: usize, cluster: &mut Vec<u32>, stack: &mut Vec<usize>) -> u32 {
+    let tv = topo.triangles_of(v);
+    cluster.clear();
+    cluster.resize(tv.len(), u32::MAX);
+    stack.clear();
+    let corner = |t: u32| mesh.triangles[t as usize].iter().position(|&u| u as usize == v).unwrap_or(0);
+    let mut nclusters = 0u32;
+    for i0 in 0..tv.len() {
+        if cluster[i0] != u32::MAX {
+            continue;
+        }
+        cluster[i0] = nclusters;
+        stack.push(i0);
+        while let Some(i) = stack.pop() {
+            let t = tv[i] as usize;
+            let c = corner(tv[i]);
+            for k in [c, (c + 2) % 3] {
+                if topo.edge_kind[t][k] != EdgeKind::Smooth {
+                    continue;
+                }
+                let n = topo.adjacent[t][k];
+                if let Some(j) = tv.iter().position(|&x| x == n) {
+                    if cluster[j] == u32::MAX {
+                        cluster[j] = nclusters;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        nclusters += 1;
+    }
+    nclusters
+}
+
+/// The 1-ring `(vertex, its slot)` of every slot over the slot's sheet, in the
+/// order of the sheet's triangles and their corners; `(offsets, ring)`.
+fn build_rings(
+    mesh: &Mesh,
+    slot_vertex: &[u32],
+    slot_tri_offsets: &[usize],
+    slot_tris: &[u32],
+    corner_slots: &[[u32; 3]],
+    parallel: bool,
+) -> (Vec<usize>, Vec<(u32, u32)>) {
+    let nslots = slot_vertex.len();
+    // the rings of slots `range`, and each ring's length
+    type Rings = (Vec<(u32, u32)>, Vec<u32>);
+    let rings_of = |range: std::ops::Range<usize>| -> Rings {
+        let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * range.len());
+        let mut lens = Vec::with_capacity(range.len());
+        for s in range {
             let start = ring.len();
             let v = slot_vertex[s];
             for &t in &slot_tris[slot_tri_offsets[s]..slot_tri_offsets[s + 1]] {
@@ -1777,10 +1933,29 @@ impl Slots {
                     }
                 }
             }
-            ring_offsets.push(ring.len());
+            lens.push((ring.len() - start) as u32);
         }
-        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+        (ring, lens)
+    };
+    const CHUNK: usize = 16_384;
+    let parts: Vec<Rings> = if parallel && nslots > CHUNK {
+        (0..nslots.div_ceil(CHUNK)).into_par_iter().map(|c| rings_of(c * CHUNK..((c + 1) * CHUNK).min(nslots))).collect()
+    } else {
+        vec![rings_of(0..nslots)]
+    };
+    let total: usize = parts.iter().map(|p| p.0.len()).sum();
+    let mut ring = Vec::with_capacity(total);
+    let mut ring_offsets = Vec::with_capacity(nslots + 1);
+    ring_offsets.push(0);
+    for (r, lens) in parts {
+        let mut at = ring.len();
+        ring.extend_from_slice(&r);
+        for l in lens {
+            at += l as usize;
+            ring_offsets.push(at);
+        }
     }
+    (ring_offsets, ring)
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
@@ -2020,6 +2195,42 @@ mod tests {
         assert_eq!(st.unreferenced_vertices, 1);
         assert_eq!(w.positions.len(), 6);
         assert_eq!(w.triangles.len(), 4);
+    }
+
+    #[test]
+    fn estimate_close_pairs_are_found_across_cells() {
+        let tol = 1e-3;
+        // 16·tol cells: a pair on either side of a cell border, and one just too far
+        let near = [[0.016 - 4e-4, 0.0, 0.0], [0.016 + 5e-4, 0.0, 0.0], [1.0, 1.0, 1.0]];
+        assert!(has_close_pair(&near, tol));
+        let far = [[0.016 - 6e-4, 0.0, 0.0], [0.016 + 5e-4, 0.0, 0.0], [f64::NAN, 0.0, 0.0], [f64::NAN, 0.0, 0.0]];
+        assert!(!has_close_pair(&far, tol));
+        assert!(has_close_pair(&[[0.0, -0.0, 1.0], [0.0, 0.0, 1.0]], 0.0));
+        assert!(!has_close_pair(&[[0.0, 0.0, 1.0], [0.0, 1e-300, 1.0]], 0.0));
+    }
+
+    #[test]
+    fn estimate_weld_in_parallel_matches_the_search() {
+        // with and without split vertices, bit-identical positions and not
+        let g = grid(60, 40, |u, v| [u, v, 0.1 * u * v]);
+        let mut split = g.clone();
+        split.positions.push(split.positions[70]);
+        split.positions.push(add(split.positions[75], [1e-12, 0.0, 0.0]));
+        let n = split.positions.len() as u32;
+        for (t, (v, new)) in [(70u32, n - 2), (75, n - 1)].into_iter().enumerate() {
+            let k = split.triangles.iter().position(|tri| tri.contains(&v)).unwrap_or(0) + t;
+            split.triangles[k] = split.triangles[k].map(|u| if u == v { new } else { u });
+        }
+        for m in [&g, &split] {
+            for tol in [0.0, 1e-9] {
+                let (a, sa) = weld_with(m, tol, false);
+                let (b, sb) = weld_with(m, tol, true);
+                assert_eq!(sa, sb);
+                assert_eq!((a.positions, a.triangles), (b.positions, b.triangles));
+            }
+        }
+        assert_eq!(weld_with(&split, 1e-9, true).1.merged_vertices, 2);
+        assert_eq!(weld_with(&split, 0.0, true).1.merged_vertices, 1);
     }
 
     #[test]
