@@ -179,6 +179,10 @@ impl Command {
     }
 }
 
+/// Relative length or area error of the development above which `torse fit` warns
+/// (an exact development is at rounding, ~1e-12).
+const DEVELOPMENT_WARN: f64 = 1e-6;
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { output } => {
@@ -228,6 +232,14 @@ fn run(cli: Cli) -> Result<()> {
             );
             for f in &r.files {
                 outln!("  wrote {}", f.display());
+            }
+            if let Some(d) = r.development.as_ref().filter(|d| d.folds || d.area_error_rel > DEVELOPMENT_WARN || d.max_length_error_rel > DEVELOPMENT_WARN) {
+                eprintln!(
+                    "torse: warning: the development is not isometric: length error {:.3e}, area error {:.3e} (relative){}; see report.json",
+                    d.max_length_error_rel,
+                    d.area_error_rel,
+                    if d.folds { ", the fitted surface folds over the part" } else { "" }
+                );
             }
             Ok(())
         }

@@ -150,7 +150,7 @@ fn cone_with_180_degrees_of_turning_is_segmented_and_develops_to_its_area() {
     assert_eq!(occ["shells"], 1, "{occ}");
     assert_eq!(occ["edges"].as_u64().unwrap() - occ["free_edges"].as_u64().unwrap(), joins.len() as u64, "{occ}");
     // and the development joins them along it: one piece
-    assert!(r["notes"].as_array().unwrap().iter().all(|n| !n.as_str().unwrap().contains("laid out separately")));
+    assert!(r["notes"].as_array().unwrap().iter().all(|n| !n.as_str().unwrap().contains("was not made")));
 }
 
 #[test]
@@ -228,9 +228,14 @@ fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o").to_str().unwrap()]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("not developable within") && stderr.contains("the mesh is coarse for this tolerance"), "{stderr}");
-    // with a tolerance above the facets' sagitta it fits
+    // with a tolerance above the facets' sagitta it fits, and whatever the loose fit
+    // costs the development is said: a warning exactly when it is not isometric
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o2").to_str().unwrap(), "--tolerance", "0.3"]);
     assert_eq!(code, 0, "{stderr}");
+    let r = report(&dir.path().join("o2"));
+    let d = &r["development"];
+    let bad = d["folds"] == true || d["area_error_rel"].as_f64().unwrap() > 1e-6 || d["max_length_error_rel"].as_f64().unwrap() > 1e-6;
+    assert_eq!(stderr.contains("the development is not isometric"), bad, "{stderr} {d}");
 }
 
 #[test]

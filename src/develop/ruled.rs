@@ -390,6 +390,10 @@ impl std::fmt::Debug for Development {
 }
 
 const MAX_DEPTH: usize = 24;
+/// Most spans an integration may make: a surface that needs more nowhere settles at
+/// the tolerance (a fold through the directrix, a NaN), and the spans then stop being
+/// split; the development reports itself as not converged with its error estimate.
+const MAX_SPANS: usize = 1 << 14;
 const CONTRACT_TOL: f64 = 1e-8;
 
 impl Development {
@@ -821,13 +825,14 @@ impl Development {
             cuts.extend(inner);
         }
         cuts.push(1.0);
+        let limit = out.len() + REFINE_BUDGET;
         for w in cuts.windows(2) {
             let (s0, s1) = (w[0], w[1]);
             // at least four pieces where t varies, so that a wiggle is not missed
             let k = if a[0] != b[0] { 4 } else { 1 };
             for j in 0..k {
                 let (u0, u1) = (s0 + (s1 - s0) * j as f64 / k as f64, s0 + (s1 - s0) * (j + 1) as f64 / k as f64);
-                refine(&eval, u0, eval(u0), u1, eval(u1), tol, 0, out);
+                refine(&eval, u0, eval(u0), u1, eval(u1), tol, 0, limit, out);
             }
         }
     }
@@ -1192,7 +1197,7 @@ fn integrate(s: &dyn Ruled, x0: f64, cuts: &[f64], rel_tol: f64, scale3: f64, (d
         let e_phi = half * cheb::tail(&dphi);
         let e_p = half * (cheb::tail(&dp[0]) + cheb::tail(&dp[1]));
         let ok = e_phi <= tol_phi * (b - a) && e_p <= tol_p * (b - a);
-        let stop = depth >= MAX_DEPTH || (b - a) <= 1e-12 * width;
+        let stop = depth >= MAX_DEPTH || (b - a) <= 1e-12 * width || spans.len() + queue.len() >= MAX_SPANS;
         if !ok && !stop {
             queue.push_front((mid, b, depth + 1));
             queue.push_front((a, mid, depth + 1));
@@ -1317,21 +1322,28 @@ impl Sleeve {
     }
 }
 
-/// Recursive chord refinement of `eval` on `[s0, s1]`; pushes `f0` and interior points.
+/// Points one edge's refinement may add: a curve that needs more is not smooth at
+/// the chord tolerance (a fold, a NaN), and sampling it finer would not help.
+const REFINE_BUDGET: usize = 1 << 16;
+
+/// Recursive chord refinement of `eval` on `[s0, s1]`; pushes `f0` and interior
+/// points, stopping where the chords are within `tol`, at depth 30, or once `out`
+/// holds `limit` points (then the rest of the edge keeps its coarser chords).
 #[allow(clippy::too_many_arguments)]
-fn refine<E: Fn(f64) -> [f64; 2]>(eval: &E, s0: f64, f0: [f64; 2], s1: f64, f1: [f64; 2], tol: f64, depth: usize, out: &mut Vec<[f64; 2]>) {
+fn refine<E: Fn(f64) -> [f64; 2]>(eval: &E, s0: f64, f0: [f64; 2], s1: f64, f1: [f64; 2], tol: f64, depth: usize, limit: usize, out: &mut Vec<[f64; 2]>) {
     let sm = 0.5 * (s0 + s1);
     let fm = eval(sm);
     let dev = [0.25, 0.75]
         .iter()
         .map(|q| dist_point_segment(eval(s0 + q * (s1 - s0)), f0, f1).0)
         .fold(dist_point_segment(fm, f0, f1).0, f64::max);
-    if dev <= tol || depth >= 30 {
+    // `!(dev > tol)` also stops on NaN
+    if !(dev > tol) || depth >= 30 || out.len() >= limit {
         out.push(f0);
         return;
     }
-    refine(eval, s0, f0, sm, fm, tol, depth + 1, out);
-    refine(eval, sm, fm, s1, f1, tol, depth + 1, out);
+    refine(eval, s0, f0, sm, fm, tol, depth + 1, limit, out);
+    refine(eval, sm, fm, s1, f1, tol, depth + 1, limit, out);
 }
 
 /// Root of `f` in `[a, b]` with `f(a)·f(b) < 0`: Illinois regula falsi, with a

@@ -953,8 +953,11 @@ fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 2]], triang
     const RULE: [([f64; 3], f64); 7] = crate::patch::DUNAVANT_7;
     let k = patch.degree;
     // |S_s × S_t| with S_s = C_b − C_a and S_t = (1 − s) C_a' + s C_b'
-    let element = |s: f64, t: f64| -> f64 {
-        let (first, b) = space.basis_ders2(t, 1);
+    let element = |s: f64, t: f64, hint: &mut usize| -> f64 {
+        let span = space.span_near(t, *hint);
+        *hint = span;
+        let mut b: crate::bspline::Basis2 = [[0.0; crate::bspline::FAST_LEN]; 3];
+        let first = space.basis_ders2_at(t, span, 1, &mut b);
         let (mut ca, mut cb, mut da, mut db) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for j in 0..=k {
             let (pa, pb) = (patch.poles_a[first + j], patch.poles_b[first + j]);
@@ -971,6 +974,8 @@ fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 2]], triang
     };
     let chunk_area = |tris: &[[u32; 3]]| -> f64 {
         let mut total = 0.0;
+        // neighbouring triangles lie on the same span: start each search there
+        let mut hint = k;
         for tri in tris {
             let (Some(p0), Some(p1), Some(p2)) = (st.get(tri[0] as usize), st.get(tri[1] as usize), st.get(tri[2] as usize)) else { continue };
             let jac = ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])).abs() * 0.5;
@@ -980,7 +985,7 @@ fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 2]], triang
             for (bc, w) in &RULE {
                 let s = bc[0] * p0[0] + bc[1] * p1[0] + bc[2] * p2[0];
                 let t = bc[0] * p0[1] + bc[1] * p1[1] + bc[2] * p2[1];
-                total += w * jac * element(s, t);
+                total += w * jac * element(s, t, &mut hint);
             }
         }
         total
@@ -1047,13 +1052,13 @@ fn develop_segments(
         .collect();
     // separately fitted neighbours meet within the fit tolerance, not to rounding
     let copts = ConnectOptions { unit: input.unit, match_tol, ..ConnectOptions::default() };
-    let connected = match connect(pieces.clone(), &joins, &copts) {
-        Ok(c) => c,
-        Err(e) => {
-            notes.push(format!("joining the pieces failed ({e}); they are laid out separately"));
-            connect(pieces, &[], &ConnectOptions { unit: input.unit, ..ConnectOptions::default() })?
+    // a join that cannot be made is dropped on its own; the others stand
+    let connected = connect(pieces, &joins, &copts)?;
+    for (k, why) in &connected.dropped_joins {
+        if let Some(j) = joins.get(*k) {
+            notes.push(format!("the join of segments {} and {} was not made ({why}); the other joins stand", j.a, j.b));
         }
-    };
+    }
     let mut uvs = Vec::new();
     for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
         let uv: Vec<[f64; 2]> = match (r, piece) {
@@ -1085,6 +1090,15 @@ fn write_outputs(
     let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut notes)?;
     sw.lap("develop");
     let dev_report = connected.report();
+    if dev_report.folds || dev_report.area_error_rel > 1e-6 {
+        notes.push(format!(
+            "the development is not isometric (length error {:.3e}, area error {:.3e} relative{}): the fitted surface {}; a smaller tolerance or a finer mesh avoids it",
+            dev_report.max_length_error_rel,
+            dev_report.area_error_rel,
+            if dev_report.folds { ", folds" } else { "" },
+            if dev_report.folds { "folds over the part (its curve of regression crosses it)" } else { "could not be integrated to rounding" }
+        ));
+    }
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
     sw.lap("develop_check");

@@ -111,6 +111,11 @@ impl SheetDevelopment {
         }
         let opts = ConnectOptions { unit, match_tol: 1e-9, ..ConnectOptions::default() };
         let connected = connect(pieces, &joins, &opts)?;
+        // a flat pattern with a bend left unjoined is not the part: refuse
+        if let Some((k, why)) = connected.dropped_joins.first() {
+            let j = &joins[*k];
+            return Err(crate::error::Error::Geometry(format!("sheet-metal pattern: pieces {} and {} could not be joined ({why})", j.a, j.b)));
+        }
         let mut bends = Vec::new();
         let mut flat_lengths = Vec::new();
         for ((sheet, ns), idx) in surfaces.iter().zip(&index) {
