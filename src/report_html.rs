@@ -185,7 +185,14 @@ impl<'a> ReportInput<'a> {
                             .with_min_len(256)
                             .map(|&v| {
                                 let pd = &f.fit.points[v as usize];
-                                crate::fit::foot_point(surf, &pd.p, pd.t).1
+                                let d = crate::fit::foot_point(surf, &pd.p, pd.t).1;
+                                // as the fit measured it: a local foot point above the
+                                // reported maximum is rechecked by the global scan
+                                if d > f.deviation().max {
+                                    d.min(crate::fit::foot_point_global(surf, &pd.p, 64).1)
+                                } else {
+                                    d
+                                }
                             })
                             .collect();
                     }
