@@ -270,9 +270,17 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
 
 #[test]
 fn kcl_sheet_metal_bracket_in_metres_fits() {
-    let (r, _) = fit_ok("step/sheet-metal-bracket.step", &[]);
+    let (r, occ) = fit_ok("step/sheet-metal-bracket.step", &[]);
     assert_eq!(r["units"], "m");
     assert!(r["max_deviation"].as_f64().unwrap() < 1e-4);
+    // the CAD faces' common edges are found by their shared samples: bends end on
+    // their flanges' planes (G1 joins) and the faces meeting at straight edges share
+    // them, so OpenCASCADE sees fewer shells than faces
+    let joins = r["ruling_joins"].as_array().unwrap();
+    assert!(joins.iter().filter(|j| j["joined"] == true).count() >= 4, "{joins:?}");
+    let faces = occ["faces"].as_array().unwrap().len() as u64;
+    assert!(occ["shells"].as_u64().unwrap() < faces, "{occ}");
+    assert!(occ["edges"].as_u64().unwrap() > occ["free_edges"].as_u64().unwrap(), "{occ}");
 }
 
 #[test]
@@ -345,8 +353,10 @@ fn featuretype_part_fits_every_face_with_its_holes() {
     let exact = common::occ_check(&common::manifest().join("fixtures/step/featuretype.STEP"))["total_area"].as_f64().unwrap();
     for key in ["area_3d", "area_flat"] {
         let a = r[key].as_f64().unwrap();
-        // the CAD faces are sampled: 99.5 % of their trimmed area is covered
-        assert!(a <= exact * (1.0 + 1e-6) && a >= 0.99 * exact, "{key} {a} vs OpenCASCADE's {exact}");
+        // the CAD faces are sampled: 99.5 % of their trimmed area is covered; the fitted
+        // surfaces lie within the tolerance of the faces, so over the same region their
+        // area may exceed the faces' by about tolerance × curvature (here ~1e-5 relative)
+        assert!(a <= exact * (1.0 + 1e-4) && a >= 0.99 * exact, "{key} {a} vs OpenCASCADE's {exact}");
     }
 }
 

@@ -395,9 +395,97 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
             }
         }
     }
+    if input.exact_normals {
+        // CAD faces were kept apart; where two of them share an edge its samples are
+        // the same points (each edge is sampled once for both faces)
+        chains.extend(chains_across_faces(&mesh, &seg.segments));
+    }
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
     sw.lap("samples");
     Ok((out, chains))
+}
+
+/// Chains shared by segments that do not share mesh vertices (separate CAD faces):
+/// maximal runs of one segment's boundary loop whose points are, bit for bit,
+/// consecutive points of another segment's boundary loop. A chain lists the mesh
+/// vertices of both sides.
+fn chains_across_faces(mesh: &Mesh, segs: &[crate::segment::Segment]) -> Vec<SharedChain> {
+    use std::collections::HashMap;
+    let key = |v: u32| mesh.positions.get(v as usize).map(|p| p.map(f64::to_bits));
+    // position → (segment, loop, index in loop, vertex)
+    type Place = (usize, usize, usize, u32);
+    let mut at: HashMap<[u64; 3], Vec<Place>> = HashMap::new();
+    for (si, sg) in segs.iter().enumerate() {
+        for (li, lp) in sg.boundary_loops.iter().enumerate() {
+            for (k, &v) in lp.iter().enumerate() {
+                if let Some(kk) = key(v) {
+                    at.entry(kk).or_default().push((si, li, k, v));
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (sa, sg) in segs.iter().enumerate() {
+        for lp in &sg.boundary_loops {
+            let n = lp.len();
+            if n < 2 {
+                continue;
+            }
+            // for each loop vertex: its twins on later segments' loops (other vertices at
+            // the same point; a shared vertex is a chain of the mesh's own topology)
+            let twins: Vec<Vec<Place>> = lp
+                .iter()
+                .map(|&v| key(v).and_then(|kk| at.get(&kk)).map(|l| l.iter().filter(|t| t.0 > sa && t.3 != v).copied().collect()).unwrap_or_default())
+                .collect();
+            // consecutive vertices k, k+1 linked when both have twins on the same loop
+            // of the same segment, next to each other there
+            // (segment, loop, twin of k, twin of k + 1)
+            type Link = Option<(usize, usize, u32, u32)>;
+            let link = |k: usize| -> Link {
+                let j = (k + 1) % n;
+                for a in &twins[k] {
+                    for b in &twins[j] {
+                        let m = segs[a.0].boundary_loops[a.1].len();
+                        if a.0 == b.0 && a.1 == b.1 && ((a.2 + 1) % m == b.2 || (b.2 + 1) % m == a.2) {
+                            return Some((a.0, a.1, a.3, b.3));
+                        }
+                    }
+                }
+                None
+            };
+            let links: Vec<Link> = (0..n).map(link).collect();
+            // runs of links to the same (segment, loop); start after a break
+            let same = |x: &Link, y: &Link| matches!((x, y), (Some(a), Some(b)) if a.0 == b.0 && a.1 == b.1);
+            let Some(start) = (0..n).find(|&k| !same(&links[(k + n - 1) % n], &links[k])) else {
+                continue; // the whole loop is shared with one other loop: not a chain between ends
+            };
+            let mut k = start;
+            let mut done = 0;
+            while done < n {
+                let Some(first) = links[k] else {
+                    k = (k + 1) % n;
+                    done += 1;
+                    continue;
+                };
+                let mut vertices = vec![lp[k]];
+                let mut other = vec![first.2];
+                let mut points = vec![mesh.positions[lp[k] as usize]];
+                while done < n && same(&links[k], &Some(first)) {
+                    let j = (k + 1) % n;
+                    if let Some(l) = links[k] {
+                        other.push(l.3);
+                    }
+                    vertices.push(lp[j]);
+                    points.push(mesh.positions[lp[j] as usize]);
+                    k = j;
+                    done += 1;
+                }
+                vertices.extend(other);
+                out.push(SharedChain { a: sa, b: first.0, points, vertices });
+            }
+        }
+    }
+    out
 }
 
 /// Lookup of a mesh vertex in the segment whose vertices the table holds.
@@ -436,6 +524,10 @@ impl SharedChain {
 /// segments to be joined G1 (a larger one is a crease, and each side keeps its own fit).
 pub const JOIN_MAX_ANGLE_DEG: f64 = 5.0;
 
+/// As [`JOIN_MAX_ANGLE_DEG`] for exact normals (CAD faces): there a G1 edge has equal
+/// normals to rounding, and anything visibly apart is a real crease.
+pub const JOIN_MAX_ANGLE_CAD_DEG: f64 = 0.05;
+
 /// True when the tangent planes turn on through the shared plane `normal` from `a` into
 /// `b` (the slope `t` of `a`'s frame passes the plane's value, as where a cone is split
 /// to keep its normals in one cone), false when they turn back (an inflection
@@ -472,7 +564,7 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
 /// is fitted first) keeps the join symmetric: near an inflection generator the
 /// tangent plane barely turns, so one side's fitted end plane can differ from the
 /// other side's data by more than its fit did.
-pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> RulingJoins {
+pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_angle_deg: f64) -> RulingJoins {
     let mut out = vec![Vec::new(); segments.len()];
     let mut not_joined = Vec::new();
     let mut planes: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; segments.len()];
@@ -507,9 +599,9 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain]) -> Ruli
         if dot3(&na, &nb) < 0.0 {
             nb = nb.map(|v| -v);
         }
-        if dot3(&na, &nb) < JOIN_MAX_ANGLE_DEG.to_radians().cos() {
+        if dot3(&na, &nb) < max_angle_deg.to_radians().cos() {
             let angle = dot3(&na, &nb).clamp(-1.0, 1.0).acos().to_degrees();
-            not_joined.push((ci, format!("a crease: the sides' normals differ by {angle:.2}° (limit {JOIN_MAX_ANGLE_DEG}°)")));
+            not_joined.push((ci, format!("a crease: the sides' normals differ by {angle:.3}° (limit {max_angle_deg}°)")));
             continue;
         }
         let normal = match plane_side {
@@ -709,7 +801,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
     let mut notes = input.notes.clone();
     let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
-    let RulingJoins { per_segment: joins, not_joined } = ruling_joins(&segments, &chains);
+    let max_angle = if input.exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
+    let RulingJoins { per_segment: joins, not_joined } = ruling_joins(&segments, &chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
     let mut joined_sides = vec![0u8; chains.len()];
     // curved sides per chain: a join holds when all of them end on the line
