@@ -35,7 +35,10 @@ STAGES = {
     "segment": ["segment", "samples"],
     "fit": ["fit"],
     "develop": ["report", "develop", "develop_check"],
-    "export": ["tessellate", "write_step", "write_glb", "write_obj", "write_dxf", "write_svg"],
+    # the files are written side by side: "write" is their wall time (older reports
+    # wrote them one after another and have only the write_* entries)
+    "export": ["tessellate", "write"],
+
 }
 
 
@@ -156,6 +159,8 @@ def torse_run(n, noise, keep):
     if os.path.exists(rep):
         r = json.load(open(rep))
         t = {x["stage"]: x["seconds"] for x in r.get("timings", [])}
+        if "write" not in t:
+            t["write"] = sum(v for k, v in t.items() if k.startswith("write_"))
         row["stages"] = {k: sum(t.get(s, 0.0) for s in v) for k, v in STAGES.items()}
         row["stage_detail"] = t
         row["max_deviation"] = r.get("max_deviation")

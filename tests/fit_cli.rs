@@ -41,6 +41,9 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
     let occ = common::occ_check(&out.join("surface.step"));
     assert_eq!(occ["ok"], true, "{rel}: {occ}");
     assert!(common::fails(&occ).is_empty(), "{rel}: {occ}");
+    // the report's area is the area of the faces as written
+    let (a3, occ_area) = (r["area_3d"].as_f64().unwrap(), occ["total_area"].as_f64().unwrap());
+    assert!((a3 - occ_area).abs() <= 1e-6 * occ_area, "{rel}: report area_3d {a3} vs OpenCASCADE's {occ_area} of surface.step");
     // the development: ezdxf reads it, closed outlines on OUTLINE, its area is the report's
     let dxf = common::dxf_check(&out.join("development.dxf"));
     assert_eq!(dxf["ok"], true, "{rel}: {dxf}");

@@ -82,21 +82,20 @@ fn check_imported(case: &str) -> Value {
     let step = &r.fc["steps"][format!("{case}/surface.step")];
     assert!(step.is_object(), "{case}: surface.step not read by the checker");
     assert!(rel(f(&surf["area"]), f(&step["area"])) < 1e-12, "{case}: feature {} vs file {}", surf["area"], step["area"]);
-    // ... and its area is torse's: the development's quadrature over the trimmed
-    // region to 1e-6; the report's top-level figure integrates over the input's
-    // triangles (the trim as sampled), so it is only as close as that sampling
+    // ... and its area is torse's: the report's figures (and the development's) are
+    // quadratures over the trimmed faces as written
     let a = f(&surf["area"]);
     let dev = &rep["development"];
     assert!(rel(a, f(&dev["area_3d"])) < 1e-6, "{case}: FreeCAD area {a} vs development area_3d {}", dev["area_3d"]);
-    assert!(rel(a, f(&rep["area_3d"])) < 1e-5, "{case}: FreeCAD area {a} vs report area_3d {}", rep["area_3d"]);
+    assert!(rel(a, f(&rep["area_3d"])) < 1e-6, "{case}: FreeCAD area {a} vs report area_3d {}", rep["area_3d"]);
     // face types: a B-spline face per developable segment, a plane per planar one;
     // the reader does not keep the file's face order, so faces and segments are
-    // matched by area within each type. Planar areas are exact polygons; a curved
-    // segment's figure integrates over the input's triangles (the trim as sampled).
+    // matched by area within each type. Planar areas are exact polygons, curved ones
+    // quadratures over the trimmed face.
     let segs = rep["segments"].as_array().unwrap();
     let faces = surf["faces"].as_array().unwrap();
     assert_eq!(faces.len(), segs.len(), "{case}: {} faces for {} segments", faces.len(), segs.len());
-    for (ty, kind, tol) in [("Plane", "planar", 1e-9), ("BSplineSurface", "developable", 1e-3)] {
+    for (ty, kind, tol) in [("Plane", "planar", 1e-9), ("BSplineSurface", "developable", 1e-6)] {
         let mut fa: Vec<f64> = faces.iter().filter(|x| x["type"] == ty).map(|x| f(&x["area"])).collect();
         let mut sa: Vec<f64> = segs.iter().filter(|x| x["kind"] == kind).map(|x| f(&x["area_3d"])).collect();
         assert_eq!(fa.len(), sa.len(), "{case}: {} {ty} faces for {} {kind} segments", fa.len(), sa.len());

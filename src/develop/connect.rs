@@ -184,9 +184,16 @@ impl ConnectedPattern {
     /// Combined isometry check of the pieces; the joins' flat lengths and
     /// mismatches count as length errors.
     pub fn report(&self) -> DevelopReport {
+        self.report_from(&self.piece_reports())
+    }
+    /// Each piece's own isometry check (in piece order), on all cores.
+    pub fn piece_reports(&self) -> Vec<DevelopReport> {
         use rayon::prelude::*;
-        let reports: Vec<DevelopReport> = self.pieces.par_iter().map(|p| p.report()).collect();
-        let mut r = DevelopReport::combine(&reports);
+        self.pieces.par_iter().map(|p| p.report()).collect()
+    }
+    /// [`Self::report`] from the pieces' reports made by [`Self::piece_reports`].
+    pub fn report_from(&self, reports: &[DevelopReport]) -> DevelopReport {
+        let mut r = DevelopReport::combine(reports);
         for j in &self.joins {
             let l = j.length_3d.max(1e-300);
             let e = rel_err(j.length_flat[0], j.length_3d).max(rel_err(j.length_flat[1], j.length_3d)).max(j.mismatch / l);

@@ -121,7 +121,9 @@ pub struct FitRunReport {
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
-    /// wall-clock seconds of each stage, in order
+    /// wall-clock seconds of each stage, in order; the files are written side by side,
+    /// so `write` is their common wall time and the `write_*` entries after it (each
+    /// file's own time) overlap
     pub timings: Vec<StageTime>,
 }
 
@@ -898,7 +900,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
     sw.lap("fit");
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
-    let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes);
+    let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
     let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, j) in js {
@@ -938,6 +940,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
 /// `refused` ones (index, best deviation reached, reason): those are reported with
 /// their deviation (`null` where no fit could be made at all), and count in the
 /// overall maximum, so a refusal never reports a smaller deviation than it met.
+#[allow(clippy::too_many_arguments)]
 fn build_report(
     input: &Input,
     diag: f64,
@@ -946,6 +949,7 @@ fn build_report(
     results: &[SegmentResult],
     refused: &[(usize, f64, String)],
     notes: Vec<String>,
+    triangle_areas: bool,
 ) -> FitRunReport {
     let mut segs = Vec::new();
     let (mut maxd, mut ss, mut cnt, mut area) = (0.0f64, 0.0, 0usize, 0.0);
@@ -999,7 +1003,9 @@ fn build_report(
                 max_deviation: f.deviation().max,
                 rms_deviation: f.deviation().rms,
                 samples: f.deviation().count,
-                area_3d: area_over_triangles(&f.patch_world, &f.samples_st, &seg.triangles),
+                // with outputs, replaced by the trimmed face's area (`write_outputs`);
+                // without (a refusal), the fitted surface over the input's triangles
+                area_3d: if triangle_areas { area_over_triangles(&f.patch_world, &f.samples_st, &seg.triangles) } else { 0.0 },
                 frame: Some(f.frame),
                 cuspidal_edge_in_part: f.regression.as_ref().is_some_and(|r| r.meets_region && !r.constrained),
                 regression: f.regression.clone(),
@@ -1182,7 +1188,14 @@ fn write_outputs(
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
     let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut notes)?;
     sw.lap("develop");
-    let dev_report = connected.report();
+    let piece_reports = connected.piece_reports();
+    let dev_report = connected.report_from(&piece_reports);
+    // the areas of the faces as written: each piece's quadrature over its trimmed
+    // region (what OpenCASCADE measures of surface.step), pieces in segment order
+    for (sr, pr) in report.segments.iter_mut().filter(|s| s.refusal.is_none()).zip(&piece_reports) {
+        sr.area_3d = pr.area_3d;
+    }
+    report.area_3d = report.segments.iter().map(|s| s.area_3d).sum();
     if dev_report.folds || dev_report.area_error_rel > 1e-6 {
         notes.push(format!(
             "the development is not isometric (length error {:.3e}, area error {:.3e} relative{}): the fitted surface {}; a smaller tolerance or a finer mesh avoids it",
@@ -1253,26 +1266,46 @@ fn write_outputs(
     tess.uvs = Some(tuv);
     sw.lap("tessellate");
     let step = outdir.join("surface.step");
-    crate::io::step_out::write_step(&step, &faces, input.unit)?;
-    sw.lap("write_step");
     let glb = outdir.join("surface.glb");
-    crate::io::mesh_out::write_glb(&glb, &tess, input.unit.short_name())?;
-    sw.lap("write_glb");
     let obj = outdir.join("surface.obj");
-    crate::io::mesh_out::write_obj(&obj, &tess)?;
-    sw.lap("write_obj");
     let dxf = outdir.join("development.dxf");
-    crate::io::dxf::write_dxf(&dxf, &connected.pattern, &crate::io::dxf::DxfOptions::default())?;
-    sw.lap("write_dxf");
     let svg = outdir.join("development.svg");
-    crate::io::svg::write_svg(&svg, &connected.pattern, &crate::io::svg::SvgOptions::default())?;
-    sw.lap("write_svg");
-    report.files = vec![step, glb, obj, dxf, svg];
-    report.notes.extend(notes);
     let html = outdir.join("report.html");
-    report.files.push(html.clone());
-    let view = crate::report_html::ReportInput::from_pipeline(report, segments, results, &[], Some(&connected.pattern));
-    crate::report_html::write_report_html(&html, &view)?;
+    report.files = vec![step.clone(), glb.clone(), obj.clone(), dxf.clone(), svg.clone(), html.clone()];
+    report.notes.extend(notes);
+    // the files are independent: written side by side (the tessellations' formatting
+    // and every file's fsync overlap), each timed on its own; `write` is their wall time
+    let timed = |f: &dyn Fn() -> Result<()>| -> (Result<()>, f64) {
+        let t0 = std::time::Instant::now();
+        let r = f();
+        (r, t0.elapsed().as_secs_f64())
+    };
+    let report_ref: &FitRunReport = report;
+    let pattern = &connected.pattern;
+    let unit = input.unit;
+    let ((r_step, r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
+        || {
+            let r_step = timed(&|| crate::io::step_out::write_step(&step, &faces, unit));
+            let r_dxf = timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default()));
+            let r_svg = timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default()));
+            let r_html = timed(&|| {
+                let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
+                crate::report_html::write_report_html(&html, &view)
+            });
+            (r_step, r_dxf, r_svg, r_html)
+        },
+        || {
+            rayon::join(
+                || timed(&|| crate::io::mesh_out::write_glb(&glb, &tess, unit.short_name())),
+                || timed(&|| crate::io::mesh_out::write_obj(&obj, &tess)),
+            )
+        },
+    );
+    sw.lap("write");
+    for (stage, (r, secs)) in [("write_step", r_step), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)] {
+        r?;
+        sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
+    }
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     // the report's own writing is the last stage; its time cannot be inside it
