@@ -151,29 +151,42 @@ impl Default for FitOptions {
 /// control plane and `U'(t_e) = k/(τ_{k+1} − τ_1) (U₁ − U₀)` at the start
 /// (`k/(τ_{n+k} − τ_n) (U_n − U_{n−1})` at the end), so both conditions fix the two
 /// end control planes (G1 join, §4.2).
+///
+/// Without the derivative only the end plane is fixed: the surface ends tangent to
+/// the plane along a ruling the fit chooses (a bend meeting a flat flange: where it
+/// touches the flange is the data's to say, not the flange's outline's).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EndCondition {
     /// at the end of the domain (else at its start); the domain must end at the plane's `t`
     pub at_end: bool,
     /// `(u₀, u₁)` of the end plane
     pub plane: [f64; 2],
-    /// `(u₀', u₁')` of the derivative plane
-    pub derivative: [f64; 2],
+    /// `(u₀', u₁')` of the derivative plane; `None` leaves the end ruling free
+    pub derivative: Option<[f64; 2]>,
 }
 
 impl EndCondition {
-    /// The fixed coefficients `(index, (u₀ᵢ, u₁ᵢ))` this condition asks for in `space`.
-    pub fn fixed_in(&self, space: &SplineSpace) -> [(usize, [f64; 2]); 2] {
+    /// The fixed coefficients `(index, (u₀ᵢ, u₁ᵢ))` this condition asks for in `space`:
+    /// the end control plane, and its neighbour when the derivative is given.
+    pub fn fixed_in(&self, space: &SplineSpace) -> Vec<(usize, [f64; 2])> {
         let k = space.degree();
         let n = space.dim();
         let tau = space.knots();
+        let mut out = Vec::with_capacity(2);
         if self.at_end {
-            let h = (tau[n + k - 1] - tau[n - 1]) / k as f64;
-            [(n - 1, self.plane), (n - 2, [self.plane[0] - h * self.derivative[0], self.plane[1] - h * self.derivative[1]])]
+            out.push((n - 1, self.plane));
+            if let Some(d) = self.derivative {
+                let h = (tau[n + k - 1] - tau[n - 1]) / k as f64;
+                out.push((n - 2, [self.plane[0] - h * d[0], self.plane[1] - h * d[1]]));
+            }
         } else {
-            let h = (tau[k + 1] - tau[1]) / k as f64;
-            [(0, self.plane), (1, [self.plane[0] + h * self.derivative[0], self.plane[1] + h * self.derivative[1]])]
+            out.push((0, self.plane));
+            if let Some(d) = self.derivative {
+                let h = (tau[k + 1] - tau[1]) / k as f64;
+                out.push((1, [self.plane[0] + h * d[0], self.plane[1] + h * d[1]]));
+            }
         }
+        out
     }
 }
 

@@ -638,8 +638,11 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
             }
         }
         let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, v)| wanted.contains(v)).map(|(i, _)| i).collect();
-        out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa) }));
-        out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb) }));
+        // against a planar face only its plane is imposed: the curved side's fit says
+        // where it touches it (the chain may run a row of facets off the true line)
+        let plane_only = plane_side.is_some();
+        out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa), plane_only }));
+        out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb), plane_only }));
     }
     RulingJoins { per_segment: out, not_joined }
 }
@@ -817,6 +820,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         }
     }
     let mut slots: Vec<Option<SegmentResult>> = vec![None; segments.len()];
+    // the line each chain's curved fits end on (for a planar neighbour, the one its
+    // curved side found)
+    let mut lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     let mut failure: Option<Error> = None;
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
@@ -853,9 +859,10 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                         notes.push(format!("{}: not joined to segment {} along their shared ruling: {why}", seg.name, if c.a == si { c.b } else { c.a }));
                     }
                 }
-                for k in &f.joins.applied {
+                for (k, line) in f.joins.applied.iter().zip(&f.joins.lines) {
                     if let Some((ci, _)) = joins[si].get(*k) {
                         joined_sides[*ci] += 1;
+                        lines[*ci] = Some(*line);
                     }
                 }
                 slots[si] = Some(SegmentResult::Curved(Box::new(f)));
@@ -893,7 +900,15 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
-            let snaps: Vec<&RulingJoin> = joins[si].iter().filter(|(ci, _)| holds(*ci)).map(|(_, j)| j).collect();
+            let snapped: Vec<RulingJoin> = joins[si]
+                .iter()
+                .filter(|(ci, _)| holds(*ci))
+                .map(|(ci, j)| {
+                    let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
+                    RulingJoin { p, q, ..j.clone() }
+                })
+                .collect();
+            let snaps: Vec<&RulingJoin> = snapped.iter().collect();
             slots[si] = Some(fit_planar(seg, &snaps)?);
         }
     }
@@ -907,11 +922,12 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             let c = &chains[*ci];
             if c.a == si {
                 let joined = holds(*ci);
+                let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
                 if joined {
-                    exact_lines[*ci] = Some((j.p, j.q));
+                    exact_lines[*ci] = Some((p, q));
                 }
                 let reason = (!joined).then(|| "a fit could not end on it within the tolerance (see notes)".to_string());
-                report.ruling_joins.push(RulingJoinReport { segments: (c.a, c.b), line: (j.p, j.q), joined, reason });
+                report.ruling_joins.push(RulingJoinReport { segments: (c.a, c.b), line: (p, q), joined, reason });
             }
         }
     }

@@ -134,6 +134,10 @@ pub struct RulingJoin {
     /// run of the boundary becomes the one edge `p q`, so that both faces' trims end
     /// on the same two points
     pub samples: Vec<usize>,
+    /// only the plane is imposed: the fit ends tangent to it along the ruling the data
+    /// ask for, and `p q` moves onto that ruling (a curved face meeting a planar one,
+    /// whose outline then follows; see [`JoinOutcome::lines`])
+    pub plane_only: bool,
 }
 
 /// What became of the joins asked for in [`SegmentFitOptions::joins`].
@@ -141,6 +145,10 @@ pub struct RulingJoin {
 pub struct JoinOutcome {
     /// index into the requested joins of each join the fit ends on
     pub applied: Vec<usize>,
+    /// the shared line of each applied join (world, in `applied` order): the join's
+    /// `p q`, or for a plane-only join the fitted end ruling between the points over `p`
+    /// and `q` (they lie in the join's plane to rounding)
+    pub lines: Vec<([f64; 3], [f64; 3])>,
     /// joins not used, and why
     pub skipped: Vec<(usize, String)>,
 }
@@ -174,7 +182,8 @@ impl RulingJoin {
         // derivative plane u0' + u1' x + y = 0 through both ends of the ruling
         let du1 = -(q[1] - p[1]) / (q[0] - p[0]);
         let du0 = -p[1] - du1 * p[0];
-        Ok((EndCondition { at_end, plane: [u0, u1], derivative: [du0, du1] }, te))
+        let derivative = (!self.plane_only).then_some([du0, du1]);
+        Ok((EndCondition { at_end, plane: [u0, u1], derivative }, te))
     }
 }
 
@@ -435,12 +444,27 @@ pub fn fit_segment(
             regression = last_check;
         }
     }
+    // the shared lines: as asked, or the fitted end ruling over the asked ends
+    let (dlo, dhi) = fit.surface.space().domain();
+    outcome.lines = outcome
+        .applied
+        .iter()
+        .map(|&ji| {
+            let j = &opts.joins[ji];
+            if !j.plane_only {
+                return (j.p, j.q);
+            }
+            let te = if ends[1].as_ref().is_some_and(|e| e.2 == ji) { dhi } else { dlo };
+            let on_ruling = |e: &[f64; 3]| frame.to_world(&fit.surface.point(te, frame.to_local(e)[0]));
+            (on_ruling(&j.p), on_ruling(&j.q))
+        })
+        .collect();
     // the samples' x is not changed by the fit: the slab is that of all of them
     let (mut a, mut b) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.p[0]), hi.max(p.p[0])));
     // and the ends of the shared lines it ends on (they may lie a little beyond the
     // samples: the line is fitted to the chain)
-    for &ji in &outcome.applied {
-        for e in [opts.joins[ji].p, opts.joins[ji].q] {
+    for line in &outcome.lines {
+        for e in [line.0, line.1] {
             let x = frame.to_local(&e)[0];
             (a, b) = (a.min(x), b.max(x));
         }
@@ -517,7 +541,7 @@ pub fn fit_segment(
             .zip(trim_st.iter().zip(&trim_tx))
             .map(|(lp, (st, tx))| lp.iter().zip(st.iter().zip(tx)).map(|(&i, (a, b))| (Some(i), *a, *b)).collect())
             .collect();
-        for &ji in &outcome.applied {
+        for (&ji, &(jp, jq)) in outcome.applied.iter().zip(&outcome.lines) {
             let j = &opts.joins[ji];
             let te = if ends[1].as_ref().is_some_and(|e| e.2 == ji) { hi_t } else { lo_t };
             let on_chain: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
@@ -528,7 +552,7 @@ pub fn fit_segment(
                     continue;
                 }
                 let Some(first) = lp[start].0.map(|i| points[i]) else { continue };
-                let (pa, pb) = if norm3(&crate::dual::sub3(&first, &j.p)) <= norm3(&crate::dual::sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
+                let (pa, pb) = if norm3(&crate::dual::sub3(&first, &jp)) <= norm3(&crate::dual::sub3(&first, &jq)) { (jp, jq) } else { (jq, jp) };
                 let n = lp.len();
                 let mut next = Vec::with_capacity(n - len + 2);
                 for end in [pa, pb] {
@@ -622,10 +646,49 @@ mod tests {
     }
 
     #[test]
+    fn a_plane_only_join_ends_on_the_plane_along_the_ruling_the_data_ask_for() {
+        // z = 0.8 sin y on y ∈ [0.3, 1.4], ending tangent to its plane at y = 0.3; the
+        // line handed in lies in that plane but 0.05 off the true ruling (a chain a row
+        // of facets off), so the fit must find the ruling itself
+        let (a, y0) = (0.8, 0.3);
+        let (pts, nrm, bd) = wave(y0, 1.4, a);
+        let n = [0.0, -a * y0.cos(), 1.0];
+        let normal = n.map(|v| v / norm3(&n));
+        let along = {
+            let d = [0.0, 1.0, a * y0.cos()];
+            d.map(|v| 0.05 * v / norm3(&d))
+        };
+        let on = |x: f64| [x + along[0], y0 + along[1], a * y0.sin() + along[2]];
+        let on_chain: Vec<usize> = (0..pts.len()).filter(|&i| pts[i][1] == y0).collect();
+        let tol = 1e-4;
+        let join = RulingJoin { p: on(0.0), q: on(10.0), normal, samples: on_chain, plane_only: true };
+        let opts = SegmentFitOptions { tolerance: tol, joins: vec![join.clone()], ..Default::default() };
+        let f = fit_segment(&pts, &nrm, None, &bd, &opts).unwrap();
+        assert_eq!(f.joins.applied, vec![0], "{:?}", f.joins);
+        assert!(f.deviation().max <= tol, "{:?}", f.deviation());
+        let (lp, lq) = f.joins.lines[0];
+        let origin = [0.0, y0, a * y0.sin()];
+        for e in [lp, lq] {
+            // in the plane to rounding, on the true ruling to the fit's accuracy
+            assert!(dot3(&crate::dual::sub3(&e, &origin), &normal).abs() < 1e-9, "{e:?} off the plane");
+            assert!((e[1] - y0).abs() < 1e-3, "{e:?} not on the ruling y = {y0}");
+        }
+        assert!((lp[0] - 0.0).abs() < 1e-9 && (lq[0] - 10.0).abs() < 1e-9, "{lp:?} {lq:?}");
+        // the trim runs along the fitted ruling, from one of its ends to the other
+        let (t0, t1) = f.surface().space().domain();
+        let (_, te) = join.end_condition(&f.frame, false).unwrap();
+        let te = if (te - t0).abs() < (te - t1).abs() { t0 } else { t1 };
+        let xs: Vec<f64> = f.trim_tx[0].iter().filter(|tx| tx[0] == te).map(|tx| tx[1]).collect();
+        let want = [f.frame.to_local(&lp)[0], f.frame.to_local(&lq)[0]];
+        assert_eq!(xs.len(), 2, "{:?}", f.trim_tx[0]);
+        assert!(want.iter().all(|w| xs.iter().any(|x| (x - w).abs() < 1e-12)), "{xs:?} vs {want:?}");
+    }
+
+    #[test]
     fn halves_of_a_wave_joined_at_the_inflection_share_the_ruling_and_plane() {
         // z = 0.8 sin y: inflection generator on y = 0 (the slope 0.8 cos y is extreme there)
         let a = 0.8;
-        let join = RulingJoin { p: [0.0, 0.0, 0.0], q: [10.0, 0.0, 0.0], normal: { let l = (1.0f64 + a * a).sqrt(); [0.0, -a / l, 1.0 / l] }, samples: Vec::new() };
+        let join = RulingJoin { p: [0.0, 0.0, 0.0], q: [10.0, 0.0, 0.0], normal: { let l = (1.0f64 + a * a).sqrt(); [0.0, -a / l, 1.0 / l] }, samples: Vec::new(), plane_only: false };
         let tol = 1e-4;
         let mut fits = Vec::new();
         for (y0, y1) in [(-1.4, 0.0), (0.0, 1.4)] {
@@ -673,6 +736,7 @@ mod tests {
                 n.map(|v| v / norm3(&n))
             },
             samples: Vec::new(),
+            plane_only: false,
         };
         let f = fit_segment(&pts, &nrm, None, &bd, &SegmentFitOptions { tolerance: tol, joins: vec![mid], ..Default::default() }).unwrap();
         assert!(f.joins.applied.is_empty() && f.joins.skipped.len() == 1, "{:?}", f.joins);
