@@ -760,8 +760,10 @@ type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
 /// point (so neighbouring segments still meet), and the triangles between the
 /// cells' points (a triangle whose corners fall into three different cells becomes
 /// the triangle of their representatives, each once). The cell grows until the
-/// budget is met. Returns the input indices of the drawn points and the
-/// triangles over them. Deterministic.
+/// budget is met; each larger cell clusters the previous level's points and
+/// triangles (not the whole mesh again), so the cost is one pass over the mesh.
+/// Returns the input indices of the drawn points and the triangles over them.
+/// Deterministic.
 fn stratified_subset(
     points: &[[f64; 3]],
     triangles: &[[u32; 3]],
@@ -792,34 +794,38 @@ fn stratified_subset(
     let keep = keep.filter(|&k| k < n);
     // about two triangles per cell of a surface
     let mut cell = (area / (0.5 * budget as f64)).sqrt().max(1e-300);
-    let mut best: Option<(Vec<u32>, Vec<[u32; 3]>)> = None;
-    for _ in 0..12 {
+    // the current level: input index of each node (ascending), triangles over nodes
+    let mut nodes: Vec<u32> = (0..n as u32).collect();
+    let mut level = tris;
+    let mut kept_node = keep.map(|k| k as u32);
+    for round in 0..12 {
         let mut id: HashMap<[i64; 3], u32, FxBuild> = HashMap::with_capacity_and_hasher(4 * budget, FxBuild::default());
+        // cluster of each node; each cluster's representative (an input index)
         let mut reps: Vec<u32> = Vec::new();
-        let mut map = vec![u32::MAX; n];
-        for (v, p) in points.iter().enumerate() {
+        let mut map = vec![u32::MAX; nodes.len()];
+        for (c, &v) in nodes.iter().enumerate() {
+            let p = &points[v as usize];
             if !finite(p) {
                 continue;
             }
-            let c = if on_boundary[v] {
-                reps.push(v as u32);
+            map[c] = if on_boundary[v as usize] {
+                reps.push(v);
                 (reps.len() - 1) as u32
             } else {
                 let key = [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64);
                 *id.entry(key).or_insert_with(|| {
-                    reps.push(v as u32);
+                    reps.push(v);
                     (reps.len() - 1) as u32
                 })
             };
-            map[v] = c;
         }
-        if let Some(k) = keep {
-            if map[k] != u32::MAX {
-                reps[map[k] as usize] = k as u32;
-            }
+        // the kept point represents its cluster
+        let kept_cluster = kept_node.and_then(|k| nodes.binary_search(&k).ok()).map(|c| map[c]).filter(|&c| c != u32::MAX);
+        if let (Some(c), Some(k)) = (kept_cluster, kept_node) {
+            reps[c as usize] = k;
         }
         let mut seen: HashSet<[u32; 3], FxBuild> = HashSet::with_capacity_and_hasher(2 * budget, FxBuild::default());
-        let t2: Vec<[u32; 3]> = tris
+        let t2: Vec<[u32; 3]> = level
             .iter()
             .map(|t| t.map(|v| map[v as usize]))
             .filter(|t| t.iter().all(|&c| c != u32::MAX) && t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
@@ -830,7 +836,8 @@ fn stratified_subset(
             })
             .collect();
         let count = t2.len();
-        // only the clusters some triangle uses (and the kept point) are drawn
+        // only the clusters some triangle uses (and the kept point) are kept, in the
+        // order the triangles first use them
         let mut used = vec![u32::MAX; reps.len()];
         let mut drawn: Vec<u32> = Vec::new();
         let renum = |c: u32, used: &mut Vec<u32>, drawn: &mut Vec<u32>| {
@@ -841,19 +848,27 @@ fn stratified_subset(
             used[c as usize]
         };
         let t3: Vec<[u32; 3]> = t2.iter().map(|t| t.map(|c| renum(c, &mut used, &mut drawn))).collect();
-        if let Some(k) = keep {
-            if map[k] != u32::MAX {
-                renum(map[k], &mut used, &mut drawn);
-            }
+        if let Some(c) = kept_cluster {
+            renum(c, &mut used, &mut drawn);
         }
-        best = Some((drawn, t3));
-        if count <= budget {
-            break;
+        if count <= budget || round == 11 {
+            return (drawn, t3);
         }
+        // the next level clusters this one: its nodes in ascending input order (so a
+        // cell's representative is again its lowest-numbered point)
+        let mut order: Vec<u32> = (0..drawn.len() as u32).collect();
+        order.sort_unstable_by_key(|&i| drawn[i as usize]);
+        let mut rank = vec![0u32; drawn.len()];
+        for (r, &i) in order.iter().enumerate() {
+            rank[i as usize] = r as u32;
+        }
+        nodes = order.iter().map(|&i| drawn[i as usize]).collect();
+        level = t3.iter().map(|t| t.map(|c| rank[c as usize])).collect();
+        kept_node = kept_cluster.map(|c| reps[c as usize]);
         // the triangle count goes as the inverse square of the cell size
         cell *= (count as f64 / budget as f64).sqrt().max(1.05) * 1.02;
     }
-    best.unwrap_or_default()
+    (Vec::new(), Vec::new())
 }
 
 fn budgets(segs: &[SegmentView]) -> Vec<usize> {

@@ -614,16 +614,28 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
         last.set(Some((t.to_bits(), a, b)));
         (a, b)
     };
-    let f = |t: f64| -> f64 {
-        // ruling direction, normal and point from one evaluation of (u, u', u'')
+    // the signed distance of `p` from the ruling's plane through the normal, and its
+    // derivative, from one evaluation of (u, u', u''): with the ruling r = (1, −u₁',
+    // u₁ − t u₁'), the normal direction ν = (u₁, t, −1), M = r × ν and x₀ the ruling's
+    // point at x = p_x, f = M·(p − x₀)/|M|; r' = (0, −u₁'', −t u₁''), ν' = (u₁', 1, 0),
+    // x₀' = −(u₀'' + u₁'' p_x)(0, 1, t), so f' = (M'·(p − x₀) − M·x₀')/|M| − f (M·M')/|M|²
+    let f_df = |t: f64| -> (f64, f64) {
         let (a, b) = ders(t);
         let r = [1.0, -b[1], b[0] - t * b[1]];
-        let nn = [b[0], t, -1.0];
-        let l = norm3(&nn);
-        let n = [nn[0] / l, nn[1] / l, nn[2] / l];
-        let m = cross3(&r, &n);
+        let nu = [b[0], t, -1.0];
+        let m = cross3(&r, &nu);
         let x0 = [p[0], -(a[1] + b[1] * p[0]), (a[0] - t * a[1]) + (b[0] - t * b[1]) * p[0]];
-        dot3(&m, &sub3(p, &x0)) / norm3(&m)
+        let dp = sub3(p, &x0);
+        let dr = [0.0, -b[2], -t * b[2]];
+        let dnu = [b[1], 1.0, 0.0];
+        let (m1, m2) = (cross3(&dr, &nu), cross3(&r, &dnu));
+        let dm = [m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2]];
+        let w = a[2] + b[2] * p[0];
+        let dx0 = [0.0, -w, -t * w];
+        let ml = norm3(&m);
+        let f = dot3(&m, &dp) / ml;
+        let df = (dot3(&dm, &dp) - dot3(&m, &dx0)) / ml - f * dot3(&m, &dm) / (ml * ml);
+        (f, df)
     };
     let dist = |t: f64| -> f64 {
         let (a, b) = ders(t);
@@ -632,25 +644,22 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
     let pn = norm3(p);
     let newton = |t0: f64| -> Option<f64> {
         let mut t = t0.clamp(lo, hi);
-        let h = 1e-7 * (hi - lo);
-        let mut ft = f(t);
+        let (mut ft, mut dt) = f_df(t);
         for _ in 0..40 {
             if ft.abs() <= 1e-13 * (1.0 + pn) {
                 return Some(t);
             }
-            let (ta, tb) = ((t - h).max(lo), (t + h).min(hi));
-            let d = (f(tb) - f(ta)) / (tb - ta);
-            if !(d.abs() > 0.0) {
+            if !(dt.abs() > 0.0) || !dt.is_finite() {
                 return None;
             }
-            let mut step = -ft / d;
+            let mut step = -ft / dt;
             let mut tn = (t + step).clamp(lo, hi);
-            let mut fnew = f(tn);
+            let (mut fnew, mut dnew) = f_df(tn);
             let mut tries = 0;
             while fnew.abs() > ft.abs() && tries < 30 {
                 step *= 0.5;
                 tn = (t + step).clamp(lo, hi);
-                fnew = f(tn);
+                (fnew, dnew) = f_df(tn);
                 tries += 1;
             }
             if fnew.abs() > ft.abs() {
@@ -658,7 +667,7 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
             }
             let done = (tn - t).abs() <= 1e-15 * (hi - lo);
             t = tn;
-            ft = fnew;
+            (ft, dt) = (fnew, dnew);
             if done {
                 break;
             }
