@@ -342,32 +342,12 @@ fn fixed_boundary_planes_join_segments_with_g1_continuity() {
 }
 
 #[test]
-fn end_conditions_put_the_end_ruling_where_asked() {
+fn end_conditions_put_the_end_plane_and_ruling_where_asked() {
     use crate::fit::EndCondition;
-    // a cone's planes, then a fit asked to end on the exact plane/ruling at both ends
-    let cone = |t: f64| {
-        let w = (1.0 - t * t).sqrt();
-        ([t.acos(), -w], [-1.0 / w, t / w])
-    };
-    let data = crate::demo::benchmark_cone_points(400);
-    for at_end in [false, true] {
-        let te = if at_end { 0.7 } else { -0.7 };
-        let (plane, derivative) = cone(te);
-        let opts = FitOptions { control_planes: 9, t_range: Some((-0.7, 0.7)), ends: vec![EndCondition { at_end, plane, derivative: Some(derivative) }], ..FitOptions::default() };
-        let r = fit_type3(&data, &opts).unwrap();
-        // (u₀ and its derivatives, u₁ and its derivatives)
-        let (u0, u1) = r.surface.ders(te);
-        assert!((u0[0] - plane[0]).abs() < 1e-12 && (u1[0] - plane[1]).abs() < 1e-12, "{u0:?} {u1:?} vs {plane:?}");
-        assert!((u0[1] - derivative[0]).abs() < 1e-9 && (u1[1] - derivative[1]).abs() < 1e-9, "{u0:?} {u1:?} vs {derivative:?}");
-    }
-}
-
-#[test]
-fn a_plane_only_end_condition_leaves_the_end_ruling_to_the_data() {
-    use crate::fit::EndCondition;
-    // the cone's own end plane, no ruling: the fit ends in that plane exactly and
-    // finds the cone's ruling there from the data (which pin it down); a wrong ruling
-    // asked for as well costs deviation the plane alone does not
+    // a cone's planes, then fits asked to end on the exact plane (and ruling) at either
+    // end: with the ruling both are met to rounding; with the plane alone the plane is,
+    // and the fit finds the cone's ruling there from the data (not imposed); a wrong
+    // ruling asked for as well costs deviation the plane alone does not
     let cone = |t: f64| {
         let w = (1.0 - t * t).sqrt();
         ([t.acos(), -w], [-1.0 / w, t / w])
@@ -377,13 +357,16 @@ fn a_plane_only_end_condition_leaves_the_end_ruling_to_the_data() {
         let te = if at_end { 0.7 } else { -0.7 };
         let (plane, derivative) = cone(te);
         let ends = |d: Option<[f64; 2]>| FitOptions { control_planes: 9, t_range: Some((-0.7, 0.7)), ends: vec![EndCondition { at_end, plane, derivative: d }], ..FitOptions::default() };
-        let r = fit_type3(&data, &ends(None)).unwrap();
-        let (u0, u1) = r.surface.ders(te);
-        assert!((u0[0] - plane[0]).abs() < 1e-12 && (u1[0] - plane[1]).abs() < 1e-12, "{u0:?} {u1:?} vs {plane:?}");
-        // the end ruling is the cone's to the fit's accuracy (not imposed)
-        assert!((u0[1] - derivative[0]).abs() < 1e-2 && (u1[1] - derivative[1]).abs() < 1e-2, "{u0:?} {u1:?} vs {derivative:?}");
+        // (u₀ and its derivatives, u₁ and its derivatives)
+        let exact = fit_type3(&data, &ends(Some(derivative))).unwrap();
+        let free = fit_type3(&data, &ends(None)).unwrap();
+        for (r, ruling_tol) in [(&exact, 1e-9), (&free, 1e-2)] {
+            let (u0, u1) = r.surface.ders(te);
+            assert!((u0[0] - plane[0]).abs() < 1e-12 && (u1[0] - plane[1]).abs() < 1e-12, "{u0:?} {u1:?} vs {plane:?}");
+            assert!((u0[1] - derivative[0]).abs() < ruling_tol && (u1[1] - derivative[1]).abs() < ruling_tol, "{u0:?} {u1:?} vs {derivative:?}");
+        }
         let wrong = [derivative[0] + 0.05, derivative[1] - 0.05];
         let forced = fit_type3(&data, &ends(Some(wrong))).unwrap();
-        assert!(forced.deviation.max > 10.0 * r.deviation.max, "{} vs {}", forced.deviation.max, r.deviation.max);
+        assert!(forced.deviation.max > 10.0 * free.deviation.max, "{} vs {}", forced.deviation.max, free.deviation.max);
     }
 }

@@ -1258,14 +1258,22 @@ fn write_outputs(
                     .zip(f.samples_st.par_iter())
                     .zip(seg.normals.par_iter())
                     .with_min_len(4096)
-                    .map(|((pd, st), sn)| {
-                        let t = st[1];
-                        let p = f.frame.to_world(&f.surface().point(t, pd.p[0]));
-                        let n = f.surface().normal(t);
+                    .map_init(
+                        || usize::MAX,
+                        |hint, ((pd, st), sn)| {
+                        // point and normal of the ruling at t from one evaluation of
+                        // (u, u', u'') (MATH.md §2), the span found near the last one
+                        let (t, x) = (st[1], pd.p[0]);
+                        let (a, b, span) = f.surface().ders2_fast(t, *hint);
+                        *hint = span;
+                        let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
+                        let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
+                        let n = [b[0] / nl, t / nl, -1.0 / nl];
                         let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
                         let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
                         (p, nw.map(|v| v * sgn))
-                    })
+                    },
+                    )
                     .collect();
                 tess.positions.extend(moved.iter().map(|m| m.0));
                 tn.extend(moved.iter().map(|m| m.1));
