@@ -180,17 +180,22 @@ fn bracket_unfolds_to_one_rectangle_of_legs_plus_bend() {
 }
 
 #[test]
-fn wavy_cylinder_splits_at_its_inflection_generator() {
-    let (r, _) = fit_ok("made/wavy_cylinder.obj", &[]);
-    assert!(r["segments"].as_array().unwrap().len() >= 2);
-    // an inflection generator is not a join by fixed boundary planes (the dual curve
-    // turns back there); the report says so
+fn wavy_cylinder_splits_at_its_inflection_generator_and_joins_along_it() {
+    let (r, occ) = fit_ok("made/wavy_cylinder.obj", &[]);
+    let segs = r["segments"].as_array().unwrap();
+    assert!(segs.len() >= 2);
+    // both sides of the inflection generator end on the same ruling and tangent plane
+    // (the joined fits are checked not to fold): one shell, the ruling shared
     let joins = r["ruling_joins"].as_array().unwrap();
     assert!(!joins.is_empty(), "{r}");
-    for j in joins {
-        assert_eq!(j["joined"], false);
-        assert!(j["reason"].as_str().unwrap().contains("inflection"), "{j}");
-    }
+    assert!(joins.iter().all(|j| j["joined"] == true), "{joins:?}");
+    assert_eq!(occ["shells"], 1, "{occ}");
+    assert_eq!(occ["edges"].as_u64().unwrap() - occ["free_edges"].as_u64().unwrap(), joins.len() as u64, "{occ}");
+    // the development joins along the shared rulings to rounding (separately fitted
+    // sides would only meet within the tolerance)
+    assert_eq!(r["development"]["folds"], false);
+    let len = r["development"]["max_length_error_rel"].as_f64().unwrap();
+    assert!(len < 1e-9, "{}", r["development"]);
 }
 
 #[test]

@@ -557,6 +557,37 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
     if at_end { median > te } else { median < te }
 }
 
+/// Why a fit that ends on the shared ruling of an inflection generator is not kept:
+/// its trimmed surface folds (the Jacobian of the development changes sign: the
+/// curve of regression crosses the part), or its area strays from the input
+/// triangles' by more than 2 % (the spline wiggles between sparse data near the
+/// turning slope, so the trim encloses surface the input does not have).
+fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+    use crate::develop::{DevelopOptions, Development, InFrame, Region};
+    let built = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin).and_then(|surf| {
+        let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
+        Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
+    });
+    let d = match built {
+        Ok(d) => d,
+        Err(e) => return Some(format!("the joined surface cannot be developed ({e})")),
+    };
+    if d.folds() {
+        return Some("the joined surface folds over the part (its curve of regression crosses it)".into());
+    }
+    let mesh: f64 = seg
+        .triangles
+        .iter()
+        .filter_map(|t| {
+            let [p, q, r] = t.map(|v| seg.points.get(v as usize).copied());
+            let (p, q, r) = (p?, q?, r?);
+            Some(0.5 * norm3(&cross3(&sub3(&q, &p), &sub3(&r, &p))))
+        })
+        .sum();
+    let (area, _) = d.area_3d(1e-9);
+    ((area - mesh).abs() > 2e-2 * mesh).then(|| format!("the joined surface's trimmed area {area:.6e} is not the input's {mesh:.6e}"))
+}
+
 /// The ruling joins of each segment (chain index, join): every straight chain shared
 /// by two curved segments whose normals along it agree (within
 /// [`JOIN_MAX_ANGLE_DEG`]) becomes one line and one tangent plane that both fits end
@@ -569,6 +600,7 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
 pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_angle_deg: f64) -> RulingJoins {
     let mut out = vec![Vec::new(); segments.len()];
     let mut not_joined = Vec::new();
+    let mut inflection = Vec::new();
     let mut planes: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; segments.len()];
     for (ci, c) in chains.iter().enumerate() {
         let (Some(sa), Some(sb)) = (segments.get(c.a), segments.get(c.b)) else { continue };
@@ -618,10 +650,9 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
             // an inflection generator: the slope t of both sides turns back at the
             // ruling, where the dual curve's U'' is unbounded (U ≈ U₀ + U₀'(t − t_e) +
             // c |t − t_e|^{3/2}); a spline made to end there with the exact plane and
-            // ruling wiggles between sparse data. Such sides are fitted on their own
-            // and meet within the tolerance.
-            not_joined.push((ci, "an inflection generator: each side is fitted on its own and they meet within the tolerance".into()));
-            continue;
+            // ruling may wiggle between sparse data. Joined, but each joined fit is
+            // checked ([`inflection_join_trouble`]) and refitted alone if it folds.
+            inflection.push(ci);
         }
         // least-squares line: centroid and principal direction of the chain's points
         let (cen, dir) = principal_axis(&c.points, true);
@@ -644,7 +675,7 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa), plane_only }));
         out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb), plane_only }));
     }
-    RulingJoins { per_segment: out, not_joined }
+    RulingJoins { per_segment: out, not_joined, inflection }
 }
 
 /// The joins [`ruling_joins`] decides on.
@@ -655,6 +686,8 @@ pub struct RulingJoins {
     pub per_segment: Vec<Vec<(usize, RulingJoin)>>,
     /// straight chains between curved segments that are not joined: (chain index, why)
     pub not_joined: Vec<(usize, String)>,
+    /// the joined chains that are inflection generators (ascending)
+    pub inflection: Vec<usize>,
 }
 
 /// What one segment became.
@@ -807,7 +840,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let mut notes = input.notes.clone();
     let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
     let max_angle = if input.exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
-    let RulingJoins { per_segment: joins, not_joined } = ruling_joins(&segments, &chains, max_angle);
+    let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(&segments, &chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
     let mut joined_sides = vec![0u8; chains.len()];
     // curved sides per chain: a join holds when all of them end on the line
@@ -841,6 +874,25 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             ..Default::default()
         };
         let mut fitted = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts);
+        // a fit ending on an inflection generator is kept only if it does not fold;
+        // else it is fitted again without those joins (keeping the others)
+        let is_inflection = |k: &usize| joins[si].get(*k).is_some_and(|(ci, _)| inflection.binary_search(ci).is_ok());
+        let mut sopts = sopts;
+        let trouble = match &fitted {
+            Ok(f) if f.joins.applied.iter().any(is_inflection) => inflection_join_trouble(seg, f),
+            _ => None,
+        };
+        if let Some(why) = trouble {
+            notes.push(format!("{}: not joined along its inflection generators: {why}; fitted without those joins", seg.name));
+            // the joins kept keep their indices into `joins[si]` (the outcome's indices)
+            let keep: Vec<usize> = (0..joins[si].len()).filter(|k| !is_inflection(k)).collect();
+            sopts.joins = keep.iter().map(|&k| joins[si][k].1.clone()).collect();
+            fitted = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts).map(|mut f| {
+                f.joins.applied = f.joins.applied.iter().map(|&k| keep[k]).collect();
+                f.joins.skipped = f.joins.skipped.iter().map(|(k, w)| (keep[*k], w.clone())).collect();
+                f
+            });
+        }
         if !sopts.joins.is_empty() && matches!(fitted, Err(Error::NotDevelopable { .. }) | Err(Error::Geometry(_))) {
             // the shared rulings cost more than the tolerance (or fit no frame): fit
             // this side on its own and say so
@@ -926,7 +978,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 if joined {
                     exact_lines[*ci] = Some((p, q));
                 }
-                let reason = (!joined).then(|| "a fit could not end on it within the tolerance (see notes)".to_string());
+                let reason = (!joined).then(|| "a fit could not end on it within the tolerance, or folded there (see notes)".to_string());
                 report.ruling_joins.push(RulingJoinReport { segments: (c.a, c.b), line: (p, q), joined, reason });
             }
         }
