@@ -4,8 +4,13 @@
 //!
 //! `cargo run --release --example front_stages -- IN.obj [DUMP_DIR]`
 //!
+//! With `SEGMENT_RUNS=N` the segmentation is timed N more times on the same
+//! estimates (median, min, max).
+//!
 //! The dump holds the read and welded meshes (exact bits), the per-slot estimates
-//! as little-endian f64 arrays and the segmentation as JSON; compare two dumps
+//! as little-endian f64 arrays and the whole segmentation (everything `segment`
+//! returns: assignment, each segment's vertices, triangles, frame, boundary loops,
+//! neighbours and figures) as JSON; compare two dumps
 //! with `scripts/compare_front_dump.py`.
 use std::io::Write;
 use std::path::Path;
@@ -129,6 +134,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         quiet_wall(&q3, &q4),
         quiet_wall(&q0, &q4)
     );
+    // SEGMENT_RUNS=N: time the segmentation N more times on the same estimates
+    // (median and spread), which is steadier than whole runs on a busy machine
+    let runs: usize = std::env::var("SEGMENT_RUNS").ok().and_then(|x| x.parse().ok()).unwrap_or(0);
+    if runs > 0 {
+        let mut times = Vec::with_capacity(runs);
+        for _ in 0..runs {
+            let t = Instant::now();
+            let again = segment(&w, &est, &SegmentOptions::default())?;
+            times.push(t.elapsed().as_secs_f64());
+            if again.segment_of_triangle != seg.segment_of_triangle {
+                return Err("segmentation differs between runs".into());
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "segment x{runs}: median {:.3} s, min {:.3} s, max {:.3} s",
+            times[runs / 2],
+            times[0],
+            times[runs - 1]
+        );
+    }
     if let Some(d) = dump {
         std::fs::create_dir_all(d)?;
         for (name, mesh) in [("read", &m), ("weld", &w)] {

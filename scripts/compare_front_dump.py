@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Compares two dumps of examples/front_stages.rs (standard library only).
 
-Meshes, slots, triangle corners, singular flags and the segment assignment must
-agree exactly; per-slot floating-point estimates to within --tol (absolute).
+Meshes, slots, triangle corners, singular flags and the whole segmentation (each
+segment's vertices, slots, areas, triangles, frame, boundary loops, neighbours and
+figures, the summary, and the serialised JSON byte for byte) must agree exactly; per-slot floating-point estimates to within --tol (absolute).
 Exits non-zero on any difference.
 
     python3 scripts/compare_front_dump.py DUMP_A DUMP_B [--tol 1e-12]
@@ -58,6 +59,23 @@ def main():
     same = sa["segment_of_triangle"] == sb["segment_of_triangle"] and kinds(sa) == kinds(sb)
     print("segmentation       %s (%d segments)" % ("identical" if same else "DIFFERENT", len(sa["segments"])))
     bad += not same
+    # everything else segment() returns, field by field and exactly: each segment's
+    # vertices, slots, areas, triangles, frame, kind, boundary loops, t range,
+    # neighbours (chains) and figures, and the summary
+    fields = sorted(set().union(*[g.keys() for g in sa["segments"] + sb["segments"]])) if sa["segments"] or sb["segments"] else []
+    for f in fields:
+        diff = [i for i, (g, h) in enumerate(zip(sa["segments"], sb["segments"])) if g.get(f) != h.get(f)]
+        ok = len(sa["segments"]) == len(sb["segments"]) and not diff
+        print("segments.%-18s %s" % (f, "identical" if ok else "DIFFERENT (segments %s)" % diff[:8]))
+        bad += not ok
+    ok = sa["summary"] == sb["summary"]
+    print("summary            %s" % ("identical" if ok else "DIFFERENT"))
+    bad += not ok
+    # and the whole serialised result, byte for byte
+    ja = open(os.path.join(a, "segmentation.json"), "rb").read()
+    jb = open(os.path.join(b, "segmentation.json"), "rb").read()
+    print("segmentation.json  %s" % ("identical bytes" if ja == jb else "DIFFERENT bytes"))
+    bad += ja != jb
     sys.exit(1 if bad else 0)
 
 
