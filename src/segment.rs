@@ -453,15 +453,17 @@ impl Grower<'_> {
     }
 
     /// Grows a curved region from `seed` with a running axis; the neighbours it
-    /// turned down are left in `self.rejected`.
-    fn grow_running(&mut self, seed: usize, cos_g: f64, cos_r: f64) -> Vec<u32> {
+    /// turned down are left in `self.rejected`. Also returns the region's sums
+    /// (see [`RegionSums`]).
+    fn grow_running(&mut self, seed: usize, cos_g: f64, cos_r: f64) -> (Vec<u32>, RegionSums) {
         self.rejected.clear();
         let st = self.next_stamp();
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
+        let mut sums = RegionSums::default();
+        sums.add(self.d, self.est, self.area, seed);
         let a0 = self.area[seed].max(1e-300);
         let mut nsum = scale(self.d.normal[seed], a0);
-        let mut rsum = self.d.ruling[seed].map(|r| scale(r, a0));
         let mut crit = Criteria {
             axis: self.d.normal[seed],
             cos_gamma: cos_g,
@@ -493,57 +495,23 @@ impl Grower<'_> {
                 if crit.sign == 0 {
                     crit.sign = self.d.sign[u];
                 }
-                if let Some(r) = self.d.ruling[u] {
-                    let sum = match rsum {
-                        Some(s) => add(s, scale(r, a * dot(r, s).signum())),
-                        None => scale(r, a),
-                    };
-                    rsum = Some(sum);
-                    crit.ruling = unit(sum).or(crit.ruling);
+                // the running mean ruling is the region's ruling sum so far
+                sums.add(self.d, self.est, self.area, u);
+                if self.d.ruling[u].is_some() {
+                    crit.ruling = sums.rsum.and_then(unit).or(crit.ruling);
                 }
             }
         }
-        region
+        (region, sums)
     }
 
-    /// The criteria a region defines (axis, majority sign, mean ruling).
-    fn criteria_of(&self, region: &[u32], cos_g: f64, cos_r: f64) -> Criteria {
-        let mut nsum = [0.0; 3];
-        let mut signed = 0.0;
-        let mut rsum: Option<[f64; 3]> = None;
-        for &t in region {
-            let t = t as usize;
-            let a = self.area[t].max(1e-300);
-            nsum = add(nsum, scale(self.d.normal[t], a));
-            signed += a * self.d.sign[t] as f64;
-            if let Some(r) = self.d.ruling[t] {
-                rsum = Some(match rsum {
-                    Some(s) => add(s, scale(r, a * dot(r, s).signum())),
-                    None => scale(r, a),
-                });
-            }
-        }
-        let sign = if signed > 0.0 {
-            1
-        } else if signed < 0.0 {
-            -1
-        } else {
-            0
-        };
-        Criteria {
-            axis: unit(nsum).unwrap_or(self.d.normal[region[0] as usize]),
-            cos_gamma: cos_g,
-            sign,
-            ruling: rsum.and_then(unit),
-            cos_ruling: cos_r,
-        }
-    }
-
-    /// Flood fill from `start` with fixed criteria.
-    fn fill(&mut self, start: usize, crit: &Criteria) -> Vec<u32> {
+    /// Flood fill from `start` with fixed criteria; also returns the region's sums.
+    fn fill(&mut self, start: usize, crit: &Criteria) -> (Vec<u32>, RegionSums) {
         let st = self.next_stamp();
         let mut region = vec![start as u32];
         self.mark[start] = st;
+        let mut sums = RegionSums::default();
+        sums.add(self.d, self.est, self.area, start);
         self.queue.clear();
         self.queue.push(start as u32);
         let mut head = 0;
@@ -558,9 +526,72 @@ impl Grower<'_> {
                 self.mark[u] = st;
                 region.push(u as u32);
                 self.queue.push(u as u32);
+                sums.add(self.d, self.est, self.area, u);
             }
         }
-        region
+        (region, sums)
+    }
+}
+
+/// Sums over a region in the order its triangles joined it: what
+/// [`RegionSums::criteria`] turns into the region's criteria (axis, majority
+/// sign, mean ruling) and the moments of its corner normals, kept while the
+/// region grows so that neither needs another pass over it. Each sum adds the
+/// same terms in the same order as a pass over the finished region would.
+#[derive(Clone, Copy, Default)]
+struct RegionSums {
+    nsum: [f64; 3],
+    signed: f64,
+    rsum: Option<[f64; 3]>,
+    moments: Moments,
+}
+
+impl RegionSums {
+    fn add(&mut self, d: &TriData, est: &Estimates, area: &[f64], t: usize) {
+        let a = area[t].max(1e-300);
+        self.nsum = add(self.nsum, scale(d.normal[t], a));
+        self.signed += a * d.sign[t] as f64;
+        if let Some(r) = d.ruling[t] {
+            self.rsum = Some(match self.rsum {
+                Some(s) => add(s, scale(r, a * dot(r, s).signum())),
+                None => scale(r, a),
+            });
+        }
+        self.moments.add_triangle(est, area, t);
+    }
+
+    /// The criteria the region defines (axis, majority sign, mean ruling); `first`
+    /// is the region's first triangle.
+    fn criteria(&self, d: &TriData, first: usize, cos_g: f64, cos_r: f64) -> Criteria {
+        let sign = if self.signed > 0.0 {
+            1
+        } else if self.signed < 0.0 {
+            -1
+        } else {
+            0
+        };
+        Criteria { axis: unit(self.nsum).unwrap_or(d.normal[first]), cos_gamma: cos_g, sign, ruling: self.rsum.and_then(unit), cos_ruling: cos_r }
+    }
+}
+
+/// Whether `f` holds for every triangle of `tris` (in parallel on large sets).
+fn all_of(tris: &[u32], f: impl Fn(usize) -> bool + Sync + Send) -> bool {
+    if tris.len() > PARALLEL_TRIANGLES / 2 {
+        tris.par_iter().with_min_len(4096).all(|&t| f(t as usize))
+    } else {
+        tris.iter().all(|&t| f(t as usize))
+    }
+}
+
+/// Keeps the triangles of `tris` for which `f` holds, in order (the test runs in
+/// parallel on large sets).
+fn retain_of(tris: &mut Vec<u32>, f: impl Fn(usize) -> bool + Sync + Send) {
+    if tris.len() > PARALLEL_TRIANGLES / 2 {
+        let keep: Vec<bool> = tris.par_iter().with_min_len(4096).map(|&t| f(t as usize)).collect();
+        let mut k = keep.iter();
+        tris.retain(|_| k.next().copied().unwrap_or(false));
+    } else {
+        tris.retain(|&t| f(t as usize));
     }
 }
 
@@ -574,6 +605,9 @@ impl Grower<'_> {
 /// [`Error::Geometry`] for an empty mesh or bad options, [`Error::NonFinite`] for
 /// non-finite positions, [`Error::DimensionMismatch`] if `est` belongs to another mesh.
 pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Segmentation> {
+    let __timing = std::env::var_os("TORSE_SEG_TIMING").is_some();
+    let mut __last = std::time::Instant::now();
+    macro_rules! TICK { ($l:expr) => { if __timing { let n = std::time::Instant::now(); eprintln!("  seg {:12} {:.3}", $l, (n - __last).as_secs_f64()); __last = n; } } }
     validate_mesh(mesh)?;
     let nv = mesh.positions.len();
     let nt = mesh.triangles.len();
@@ -649,6 +683,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
     let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
     drop(per_slot);
+    TICK!("pre");
     let d = TriData {
         normal: per_tri(nt, par, |t| est.triangle_normal(t)),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
@@ -676,6 +711,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }),
     };
 
+    TICK!("tridata");
     let mut seg_of = vec![UNSET; nt];
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
     let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
@@ -698,6 +734,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
 
+    TICK!("planar");
     // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
     //    extreme of the Gauss image (farthest from the component's mean normal)
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
@@ -739,6 +776,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
     // assigned long before their turn as seeds, so the full sort is never needed)
+    TICK!("components");
+    let mut __acc = [0.0f64; 5];
     let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     let mut seeds: Vec<u32> = Vec::new();
     for mut keyed in components {
@@ -761,15 +800,21 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 if g.seg_of[seed] != UNSET {
                     continue;
                 }
-                let mut region = g.grow_running(seed, cos_grow, cos_r);
+                let __a = std::time::Instant::now();
+                let (mut region, mut sums) = g.grow_running(seed, cos_grow, cos_r);
+                __acc[0] += __a.elapsed().as_secs_f64();
+                let __a = std::time::Instant::now();
                 // the region is stable if its own criteria keep all of it and turn down
                 // every neighbour it turned down: a refill would find the same
                 let grown = g.stamp;
-                let crit = g.criteria_of(&region, cos_grow, cos_r);
-                let stable = region.iter().all(|&t| crit.accepts(&d, est, t as usize))
-                    && g.rejected.iter().all(|&t| g.mark[t as usize] == grown || !crit.accepts(&d, est, t as usize));
+                let crit = sums.criteria(&d, seed, cos_grow, cos_r);
+                let stable = all_of(&region, |t| crit.accepts(&d, est, t))
+                    && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, est, t));
+                __acc[1] += __a.elapsed().as_secs_f64();
+                let __a = std::time::Instant::now();
+                if !stable { __acc[4] += 1.0; }
                 for _ in 0..if stable { 0 } else { 4 } {
-                    let crit = g.criteria_of(&region, cos_grow, cos_r);
+                    let crit = sums.criteria(&d, region[0] as usize, cos_grow, cos_r);
                     let start = if crit.accepts(&d, est, seed) {
                         seed
                     } else {
@@ -782,23 +827,28 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     if !crit.accepts(&d, est, start) {
                         break;
                     }
-                    let next = g.fill(start, &crit);
+                    let (next, next_sums) = g.fill(start, &crit);
                     let same = next.len() == region.len();
                     region = next;
+                    sums = next_sums;
                     if same {
                         break;
                     }
                 }
+                __acc[2] += __a.elapsed().as_secs_f64();
+                let __a = std::time::Instant::now();
                 // keep only what the segment's own frame axis (MATH.md §7) holds within
                 // γ₀ − margin/2; the other half of the margin covers the last change of axis
-                for _ in 0..3 {
-                    let axis = Moments::of(est, area, &region).axis();
+                for pass in 0..3 {
+                    let moments = if pass == 0 { sums.moments } else { Moments::of(est, area, &region) };
+                    let axis = moments.axis();
                     let before = region.len();
-                    region.retain(|&t| within(est, t as usize, axis, cos_keep));
+                    retain_of(&mut region, |t| within(est, t, axis, cos_keep));
                     if region.len() == before {
                         break;
                     }
                 }
+                __acc[3] += __a.elapsed().as_secs_f64();
                 if region.is_empty() {
                     region.push(seed as u32);
                 }
@@ -816,6 +866,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
         }
     }
+    if __timing { eprintln!("  grow running {:.3} stable {:.3} refill {:.3} keep {:.3} unstable {}", __acc[0], __acc[1], __acc[2], __acc[3], __acc[4]); }
+    TICK!("grow");
     drop(g);
 
     // 3. degenerate triangles join a segment at one of their vertices
@@ -834,39 +886,56 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
 
+    TICK!("degenerate");
     // 4. merge fragments into the neighbour sharing the most smooth edges (curved
     //    first) if the fragment fits it: normals within γ₀ + margin of the union's
     //    axis for a curved neighbour, within twice the planar angle of a planar face's
     //    normal; a fragment that fits nowhere stays
     let mut merged_fragments = 0;
+    // each segment's moments as a pass over its sorted triangles sums them, where known
+    let kept_moments: Vec<Option<Moments>>;
     {
         let nseg = kinds.len();
         let mut size = vec![0usize; nseg];
-        let mut nsum = vec![[0.0; 3]; nseg];
-        let mut moments = vec![Moments::default(); nseg];
-        for (t, &s) in seg_of.iter().enumerate() {
+        for &s in &seg_of {
             size[s as usize] += 1;
-            nsum[s as usize] = add(nsum[s as usize], scale(d.normal[t], area[t]));
-            moments[s as usize].add_triangle(est, area, t);
         }
-        let mut members: Vec<Vec<u32>> = vec![Vec::new(); nseg];
-        let mut seg_area = vec![0.0; nseg];
-        // area-weighted curvature sign across the rulings (an inflection between two
-        // pieces shows as opposite signs)
-        let mut seg_sign = vec![0.0; nseg];
-        // under noise a small fragment's sign says little: it merges as before
-        let signs_reliable = noise <= 0.1 * tol;
+        let mut members: Vec<Vec<u32>> = size.iter().map(|&n| Vec::with_capacity(n)).collect();
         for (t, &s) in seg_of.iter().enumerate() {
             members[s as usize].push(t as u32);
-            seg_area[s as usize] += area[t];
-            seg_sign[s as usize] += area[t] * d.sign[t] as f64;
         }
+        // per segment, over its triangles in index order: Σ A n, the moments, the
+        // area and the area-weighted curvature sign across the rulings (an inflection
+        // between two pieces shows as opposite signs); segments are independent
+        let sums_of = |tris: &Vec<u32>| {
+            let (mut n, mut m, mut a, mut sg) = ([0.0; 3], Moments::default(), 0.0, 0.0);
+            for &t in tris {
+                let t = t as usize;
+                n = add(n, scale(d.normal[t], area[t]));
+                m.add_triangle(est, area, t);
+                a += area[t];
+                sg += area[t] * d.sign[t] as f64;
+            }
+            (n, m, a, sg)
+        };
+        let sums: Vec<([f64; 3], Moments, f64, f64)> =
+            if par { members.par_iter().with_max_len(1).map(sums_of).collect() } else { members.iter().map(sums_of).collect() };
+        let mut nsum: Vec<[f64; 3]> = sums.iter().map(|x| x.0).collect();
+        let mut moments: Vec<Moments> = sums.iter().map(|x| x.1).collect();
+        let mut seg_area: Vec<f64> = sums.iter().map(|x| x.2).collect();
+        let mut seg_sign: Vec<f64> = sums.iter().map(|x| x.3).collect();
+        drop(sums);
+        // under noise a small fragment's sign says little: it merges as before
+        let signs_reliable = noise <= 0.1 * tol;
         // fragments: too few triangles, or (curved ones) too small a share of the area
         let small_area = opts.min_segment_area_fraction * total_area;
         let is_fragment = |s: usize| size[s] > 0 && (size[s] < opts.min_segment_triangles || (!kinds[s] && seg_area[s] < small_area));
         let mut order: Vec<usize> = (0..nseg).filter(|&s| is_fragment(s)).collect();
         order.sort_by(|&a, &b| seg_area[a].total_cmp(&seg_area[b]));
         let mut remap: Vec<u32> = (0..nseg as u32).collect();
+        // segments that took in a fragment (their moments no longer sum their
+        // triangles in index order)
+        let mut absorbed = vec![false; nseg];
         let find = |remap: &Vec<u32>, mut s: u32| {
             while remap[s as usize] != s {
                 s = remap[s as usize];
@@ -924,6 +993,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 };
                 if fits {
                     remap[s] = o as u32;
+                    absorbed[o] = true;
                     nsum[o] = add(nsum[o], nsum[s]);
                     let ms = moments[s];
                     moments[o].merge(&ms);
@@ -941,8 +1011,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         for s in seg_of.iter_mut() {
             *s = find(&remap, *s);
         }
+        kept_moments = moments.into_iter().zip(&absorbed).map(|(m, &ab)| (!ab).then_some(m)).collect();
     }
 
+    TICK!("merge");
     // 5. compact: planar faces first, then curved pieces, in creation order
     let nseg = kinds.len();
     let mut used = vec![false; nseg];
@@ -973,26 +1045,55 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         tris_of[s as usize].push(t as u32);
     }
 
+    TICK!("compact");
     // 6. per-segment frames, kinds, loops, statistics
-    let build_all = |seg_of: &[u32], tris_of: Vec<Vec<u32>>, planar_of: &[bool]| -> Vec<Segment> {
-        let jobs: Vec<(usize, Vec<u32>)> = tris_of.into_iter().enumerate().collect();
-        let threads = if nt > PARALLEL_TRIANGLES { rayon::current_num_threads().max(1) } else { 1 };
-        let chunk = jobs.len().div_ceil(threads).max(1);
-        let built: Vec<Vec<Segment>> = jobs
-            .par_chunks(chunk)
+    // large segments one at a time, each in parallel within; the others side by side
+    let build_all = |seg_of: &[u32], tris_of: Vec<Vec<u32>>, planar_of: &[bool], moments: Vec<Option<Moments>>| -> Vec<Segment> {
+        type Job = (usize, Vec<u32>, Option<Moments>);
+        let large = |n: usize| par && n >= PARALLEL_TRIANGLES / 2;
+        let nseg = tris_of.len();
+        let jobs: Vec<Job> = tris_of.into_iter().zip(moments).enumerate().map(|(i, (t, m))| (i, t, m)).collect();
+        let (big, small): (Vec<Job>, Vec<Job>) = jobs.into_iter().partition(|j| large(j.1.len()));
+        let threads = if par { rayon::current_num_threads().max(1) } else { 1 };
+        let chunk = small.len().div_ceil(threads).max(1);
+        let mut parts: Vec<Vec<Job>> = Vec::new();
+        let mut small = small.into_iter().peekable();
+        while small.peek().is_some() {
+            parts.push(small.by_ref().take(chunk).collect());
+        }
+        let built: Vec<Vec<(usize, Segment)>> = parts
+            .into_par_iter()
             .map(|part| {
                 let mut local = vec![UNSET; nv];
-                part.iter()
-                    .map(|(sid, tris)| build_segment(mesh, est, seg_of, *sid as u32, tris.clone(), planar_of[*sid], &mut local))
+                part.into_iter()
+                    .map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, false, &mut local)))
                     .collect()
             })
             .collect();
-        built.into_iter().flatten().collect()
+        let mut out: Vec<Option<Segment>> = (0..nseg).map(|_| None).collect();
+        for (sid, seg) in built.into_iter().flatten() {
+            out[sid] = Some(seg);
+        }
+        if !big.is_empty() {
+            let mut local = vec![UNSET; nv];
+            for (sid, tris, m) in big {
+                out[sid] = Some(build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, true, &mut local));
+            }
+        }
+        out.into_iter().flatten().collect()
     };
-    let mut segments = build_all(&seg_of, tris_of, &planar_of);
+    let mut moments_of = vec![None; next as usize];
+    for (s, m) in kept_moments.into_iter().enumerate() {
+        if new_id[s] != UNSET {
+            moments_of[new_id[s] as usize] = m;
+        }
+    }
+    let mut segments = build_all(&seg_of, tris_of, &planar_of, moments_of);
+    TICK!("build1");
     // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
     // (clean data only: under noise single triangles reverse t by the noise)
     let peel = if noise <= 0.1 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
+    TICK!("peel");
     if let Some((peeled_of, peeled_planar)) = peel {
         seg_of = peeled_of;
         planar_of = peeled_planar;
@@ -1000,8 +1101,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         for (t, &s) in seg_of.iter().enumerate() {
             tris_of[s as usize].push(t as u32);
         }
-        segments = build_all(&seg_of, tris_of, &planar_of);
+        let unknown = vec![None; tris_of.len()];
+        segments = build_all(&seg_of, tris_of, &planar_of, unknown);
     }
+    TICK!("build2");
     // neighbours
     // shared edges of each pair of segments, and whether all of them are creases
     type SharedEdges = (Vec<(u32, u32)>, bool);
@@ -1036,6 +1139,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             });
         }
     }
+    TICK!("neighbours");
     let mut summary =
         SegmentationSummary { merged_fragments, plane_tol: tol, planar_angle_deg: planar_angle.to_degrees(), ..Default::default() };
     for s in &segments {
@@ -1334,9 +1438,102 @@ fn clear_local(local: &mut [u32], verts: &[u32]) {
     }
 }
 
-fn build_segment(mesh: &Mesh, est: &Estimates, seg_of: &[u32], sid: u32, tris: Vec<u32>, planar: bool, local: &mut [u32]) -> Segment {
-    let (verts, slots, vareas) = segment_vertices(mesh, est, &tris, local);
-    let seg = build_segment_with(mesh, est, seg_of, sid, tris, planar, local, verts, slots, vareas);
+/// The vertices of segment `sid` (sorted), their slots and their areas, from the
+/// vertices' incidence lists, in parallel: the same lists as [`segment_vertices`]
+/// makes from `tris`, when `tris` (sorted) holds no degenerate triangle (those are
+/// not in the incidence lists). Each vertex's slot is that of its first triangle
+/// in the segment, and its area sums its triangles in index order, as there.
+/// Scans every vertex of the mesh: for segments holding much of it.
+fn segment_vertices_par(mesh: &Mesh, est: &Estimates, seg_of: &[u32], sid: u32, local: &mut [u32]) -> (Vec<u32>, Vec<u32>, Vec<f64>) {
+    let topo = &est.topology;
+    let found: Vec<(u32, u32, f64)> = (0..mesh.positions.len())
+        .into_par_iter()
+        .with_min_len(4096)
+        .filter_map(|v| {
+            let mut slot = UNSET;
+            let mut a = 0.0;
+            for &t in topo.triangles_of(v) {
+                let t = t as usize;
+                if seg_of[t] != sid {
+                    continue;
+                }
+                let c = mesh.triangles[t].iter().position(|&w| w as usize == v).unwrap_or(0);
+                if slot == UNSET {
+                    slot = est.corner_slots[t][c];
+                }
+                a += topo.areas[t] / 3.0;
+            }
+            (slot != UNSET).then_some((v as u32, slot, a))
+        })
+        .collect();
+    let verts: Vec<u32> = found.iter().map(|x| x.0).collect();
+    for (i, &v) in verts.iter().enumerate() {
+        local[v as usize] = i as u32;
+    }
+    (verts, found.iter().map(|x| x.1).collect(), found.iter().map(|x| x.2).collect())
+}
+
+/// `f(i, item, out)` over `items` in order, its outputs concatenated in that order
+/// (in parallel chunks when `par`).
+fn ordered_flat_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T, &mut Vec<R>) + Sync + Send) -> Vec<R> {
+    const CHUNK: usize = 8192;
+    if par && items.len() > 2 * CHUNK {
+        let parts: Vec<Vec<R>> = items
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(ci, ch)| {
+                let mut out = Vec::new();
+                for (j, x) in ch.iter().enumerate() {
+                    f(ci * CHUNK + j, x, &mut out);
+                }
+                out
+            })
+            .collect();
+        let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+        for p in parts {
+            all.extend(p);
+        }
+        all
+    } else {
+        let mut out = Vec::new();
+        for (i, x) in items.iter().enumerate() {
+            f(i, x, &mut out);
+        }
+        out
+    }
+}
+
+/// `f(i, item)` over `items`, in order (in parallel when `par`).
+fn ordered_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T) -> R + Sync + Send) -> Vec<R> {
+    if par && items.len() > 16384 {
+        items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect()
+    } else {
+        items.iter().enumerate().map(|(i, x)| f(i, x)).collect()
+    }
+}
+
+/// Builds segment `sid` from its sorted triangles. `moments`: those of its corner
+/// normals if already summed over `tris` in order; `par`: a large segment, whose
+/// per-vertex and per-triangle work runs in parallel (every sum still adds its
+/// terms in the same order, so the result is the same either way).
+#[allow(clippy::too_many_arguments)]
+fn build_segment(
+    mesh: &Mesh,
+    est: &Estimates,
+    seg_of: &[u32],
+    sid: u32,
+    tris: Vec<u32>,
+    planar: bool,
+    moments: Option<Moments>,
+    par: bool,
+    local: &mut [u32],
+) -> Segment {
+    let by_incidence = par
+        && tris.len().saturating_mul(8) >= mesh.triangles.len()
+        && !tris.par_iter().with_min_len(4096).any(|&t| est.topology.degenerate[t as usize]);
+    let (verts, slots, vareas) =
+        if by_incidence { segment_vertices_par(mesh, est, seg_of, sid, local) } else { segment_vertices(mesh, est, &tris, local) };
+    let seg = build_segment_with(mesh, est, seg_of, sid, tris, planar, local, verts, slots, vareas, moments, par);
     clear_local(local, &seg.vertices);
     seg
 }
@@ -1353,6 +1550,8 @@ fn build_segment_with(
     verts: Vec<u32>,
     slots: Vec<u32>,
     vareas: Vec<f64>,
+    moments: Option<Moments>,
+    par: bool,
 ) -> Segment {
     let topo = &est.topology;
     let area: f64 = tris.iter().map(|&t| topo.areas[t as usize]).sum();
@@ -1376,18 +1575,17 @@ fn build_segment_with(
     centroid = scale(centroid, 1.0 / ws);
     let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
     // boundary vertices of the segment
-    let mut boundary_edges: Vec<(u32, u32)> = Vec::new();
-    for &t in &tris {
+    let boundary_edges: Vec<(u32, u32)> = ordered_flat_map(&tris, par, |_, &t, out| {
         let t = t as usize;
         let tri = mesh.triangles[t];
         for k in 0..3 {
             let u = topo.adjacent[t][k];
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
             if a != b && (u == NO_TRIANGLE || seg_of[u as usize] != sid) {
-                boundary_edges.push(if topo.flipped[t] { (b, a) } else { (a, b) });
+                out.push(if topo.flipped[t] { (b, a) } else { (a, b) });
             }
         }
-    }
+    });
     let mut on_seg_boundary = vec![false; verts.len()];
     for &(a, b) in &boundary_edges {
         for v in [a, b] {
@@ -1397,18 +1595,23 @@ fn build_segment_with(
     let mut interior = 0;
     let mut defect_sum = 0.0;
     let mut defect_max: f64 = 0.0;
-    for (i, &v) in verts.iter().enumerate() {
-        // a vertex is interior when all its triangles are in the segment
+    // a vertex is interior when all its triangles are in the segment
+    let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
         let inside =
             !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
-        if inside {
-            interior += 1;
-            let dft = est.angle_defect[v as usize].abs();
-            defect_sum += dft;
-            defect_max = defect_max.max(dft);
-        }
+        inside.then(|| est.angle_defect[v as usize].abs())
+    });
+    for dft in interior_defects.into_iter().flatten() {
+        interior += 1;
+        defect_sum += dft;
+        defect_max = defect_max.max(dft);
     }
-    let fit_curvature: f64 = slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum();
+    let fit_curvature: f64 = if par {
+        let terms: Vec<f64> = ordered_map(&slots, par, |i, &s| est.fit_gaussian_curvature[s as usize].abs() * vareas[i]);
+        terms.into_iter().sum()
+    } else {
+        slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum()
+    };
     let mut stats = SegmentStats {
         area,
         interior_vertices: interior,
@@ -1452,7 +1655,7 @@ fn build_segment_with(
         stats.plane_max_deviation = dev;
         (SegmentKind::Planar { normal: ez, offset }, Frame { origin: centroid, axes: [ex, ey, ez] })
     } else {
-        let ez = Moments::of(est, &topo.areas, &tris).axis();
+        let ez = moments.unwrap_or_else(|| Moments::of(est, &topo.areas, &tris)).axis();
         // covariance of the normals, projected ⟂ ez
         let mut cov = [[0.0; 3]; 3];
         let mut rsum: Option<[f64; 3]> = None;
@@ -1491,24 +1694,25 @@ fn build_segment_with(
     let nm = unit(nmean).unwrap_or(ez);
     let mut trange: Option<(f64, f64)> = None;
     let mut tval = vec![f64::NAN; verts.len()];
-    for (i, _) in verts.iter().enumerate() {
-        if est.singular[slots[i] as usize] {
-            continue;
+    // (angle to e_z, angle to the mean normal, t) of each vertex with a normal
+    let angles: Vec<Option<(f64, f64, Option<f64>)>> = ordered_map(&slots, par, |_, &s| {
+        if est.singular[s as usize] {
+            return None;
         }
-        let n = est.normals[slots[i] as usize];
-        let a = angle_between(n, ez);
+        let n = est.normals[s as usize];
+        Some((angle_between(n, ez), angle_between(n, nm), if planar { None } else { frame.slope(n) }))
+    });
+    for (i, x) in angles.into_iter().enumerate() {
+        let Some((a, b, t)) = x else { continue };
         amax = amax.max(a);
         a2 += weight(i) * a * a;
-        let b = angle_between(n, nm);
         s2 += weight(i) * b * b;
-        if !planar {
-            if let Some(t) = frame.slope(n) {
-                tval[i] = t;
-                trange = Some(match trange {
-                    Some((lo, hi)) => (lo.min(t), hi.max(t)),
-                    None => (t, t),
-                });
-            }
+        if let Some(t) = t {
+            tval[i] = t;
+            trange = Some(match trange {
+                Some((lo, hi)) => (lo.min(t), hi.max(t)),
+                None => (t, t),
+            });
         }
     }
     stats.max_normal_angle_deg = amax.to_degrees();
@@ -1516,24 +1720,27 @@ fn build_segment_with(
     stats.normal_spread_deg = (s2 / wn.max(1e-300)).sqrt().to_degrees();
     if !planar {
         let (mut pos, mut neg) = (0.0, 0.0);
-        for &t in &tris {
+        // (area × |∂t/∂y|, ∂t/∂y > 0) of each triangle where t has a gradient
+        let gradients: Vec<(f64, bool)> = ordered_flat_map(&tris, par, |_, &t, out| {
             let tri = mesh.triangles[t as usize];
             let [i0, i1, i2] = tri.map(|v| local[v as usize] as usize);
             let q = tri.map(|v| frame.to_local(mesh.positions[v as usize]));
             let tv = [tval[i0], tval[i1], tval[i2]];
             if tv.iter().any(|x| !x.is_finite()) {
-                continue;
+                return;
             }
             // linear gradient of t over the triangle's projection to the local xy-plane
             let (x1, y1, x2, y2) = (q[1][0] - q[0][0], q[1][1] - q[0][1], q[2][0] - q[0][0], q[2][1] - q[0][1]);
             let det = x1 * y2 - x2 * y1;
             if det.abs() <= 1e-300 {
-                continue;
+                return;
             }
             let (d1, d2) = (tv[1] - tv[0], tv[2] - tv[0]);
             let gy = (x1 * d2 - x2 * d1) / det;
-            let w = topo.areas[t as usize] * gy.abs();
-            if gy > 0.0 {
+            out.push((topo.areas[t as usize] * gy.abs(), gy > 0.0));
+        });
+        for (w, up) in gradients {
+            if up {
                 pos += w;
             } else {
                 neg += w;
