@@ -139,20 +139,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let runs: usize = std::env::var("SEGMENT_RUNS").ok().and_then(|x| x.parse().ok()).unwrap_or(0);
     if runs > 0 {
         let mut times = Vec::with_capacity(runs);
+        let mut cpus = Vec::with_capacity(runs);
+        let mut quiet = Vec::with_capacity(runs);
         for _ in 0..runs {
             let t = Instant::now();
+            let c = cpu_seconds();
+            let q = thread_cpu();
             let again = segment(&w, &est, &SegmentOptions::default())?;
             times.push(t.elapsed().as_secs_f64());
+            cpus.push(cpu_seconds() - c);
+            quiet.push(quiet_wall(&q, &thread_cpu()));
             if again.segment_of_triangle != seg.segment_of_triangle {
                 return Err("segmentation differs between runs".into());
             }
         }
         times.sort_by(f64::total_cmp);
+        cpus.sort_by(f64::total_cmp);
+        quiet.sort_by(f64::total_cmp);
         println!(
-            "segment x{runs}: median {:.3} s, min {:.3} s, max {:.3} s",
+            "segment x{runs}: median {:.3} s, min {:.3} s, max {:.3} s; cpu median {:.2} s; idle-core estimate median {:.2} s",
             times[runs / 2],
             times[0],
-            times[runs - 1]
+            times[runs - 1],
+            cpus[runs / 2],
+            quiet[runs / 2]
         );
     }
     if let Some(d) = dump {

@@ -270,12 +270,61 @@ pub struct Segmentation {
     pub summary: SegmentationSummary,
 }
 
+/// What the region growing reads of a triangle, in one cache line: the growing
+/// visits triangles in breadth-first order, far from index order.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Tri {
+    normal: [f64; 3],
+    ruling: [f64; 3],
+    has_ruling: bool,
+    sign: i8,
+}
+
 /// Per-triangle inputs of the region growing.
-struct TriData {
-    normal: Vec<[f64; 3]>,
+struct TriData<'a> {
+    tri: Vec<Tri>,
     flat: Vec<bool>,
-    sign: Vec<i8>,
-    ruling: Vec<Option<[f64; 3]>>,
+    /// the neighbours across smooth edges, [`NO_TRIANGLE`] across the others
+    smooth: Vec<[u32; 3]>,
+    /// per slot, the normal and (last) 1 if singular, 0 if not
+    slot: Vec<[f64; 4]>,
+    corner_slots: &'a [[u32; 3]],
+}
+
+impl TriData<'_> {
+    fn normal(&self, t: usize) -> [f64; 3] {
+        self.tri[t].normal
+    }
+
+    fn ruling(&self, t: usize) -> Option<[f64; 3]> {
+        let x = &self.tri[t];
+        x.has_ruling.then_some(x.ruling)
+    }
+
+    fn sign(&self, t: usize) -> i8 {
+        self.tri[t].sign
+    }
+
+    /// [`within`] from the packed slot normals.
+    fn within(&self, t: usize, axis: [f64; 3], cos: f64) -> bool {
+        self.corner_slots[t].iter().all(|&s| {
+            let x = &self.slot[s as usize];
+            x[3] != 0.0 || dot([x[0], x[1], x[2]], axis) >= cos
+        })
+    }
+
+    /// [`Moments::add_triangle`] from the packed slot normals.
+    fn add_moments(&self, m: &mut Moments, area: &[f64], t: usize) {
+        let w = area[t].max(1e-300) / 3.0;
+        for &c in &self.corner_slots[t] {
+            let x = &self.slot[c as usize];
+            if x[3] != 0.0 {
+                continue;
+            }
+            m.add_normal([x[0], x[1], x[2]], w);
+        }
+    }
 }
 
 /// Running state of a curved region.
@@ -300,52 +349,25 @@ fn all_singular(est: &Estimates, t: usize) -> bool {
 }
 
 impl Criteria {
-    fn accepts(&self, d: &TriData, est: &Estimates, t: usize) -> bool {
-        if !within(est, t, self.axis, self.cos_gamma) {
+    fn accepts(&self, d: &TriData, t: usize) -> bool {
+        if !d.within(t, self.axis, self.cos_gamma) {
             return false;
         }
-        let s = d.sign[t];
+        let s = d.sign(t);
         if self.sign != 0 && s != 0 && s != self.sign {
             return false;
         }
-        match (d.ruling[t], self.ruling) {
+        match (d.ruling(t), self.ruling) {
             (Some(r), Some(m)) => dot(r, m).abs() >= self.cos_ruling,
             _ => true,
         }
     }
 }
 
-/// The (at most three) neighbours of a triangle across smooth edges.
-struct SmoothNeighbours {
-    n: [usize; 3],
-    len: usize,
-}
-
-impl IntoIterator for SmoothNeighbours {
-    type Item = usize;
-    type IntoIter = std::iter::Take<std::array::IntoIter<usize, 3>>;
-    fn into_iter(self) -> Self::IntoIter {
-        self.n.into_iter().take(self.len)
-    }
-}
-
-fn smooth_neighbours(est: &Estimates, t: usize) -> SmoothNeighbours {
-    let topo = &est.topology;
-    let mut out = SmoothNeighbours { n: [0; 3], len: 0 };
-    for k in 0..3 {
-        let u = topo.adjacent[t][k];
-        if u != NO_TRIANGLE && topo.edge_kind[t][k] == EdgeKind::Smooth {
-            out.n[out.len] = u as usize;
-            out.len += 1;
-        }
-    }
-    out
-}
-
 struct Grower<'a> {
     mesh: &'a Mesh,
     est: &'a Estimates,
-    d: &'a TriData,
+    d: &'a TriData<'a>,
     area: &'a [f64],
     seg_of: &'a mut Vec<u32>,
     mark: Vec<u32>,
@@ -370,8 +392,8 @@ impl Grower<'_> {
         scale(c, 1.0 / 3.0)
     }
 
-    fn smooth_neighbours(&self, t: usize) -> SmoothNeighbours {
-        smooth_neighbours(self.est, t)
+    fn smooth_neighbours(&self, t: usize) -> impl Iterator<Item = usize> {
+        self.d.smooth[t].into_iter().filter(|&u| u != NO_TRIANGLE).map(|u| u as usize)
     }
 
     /// Planar region from a flat seed; `None` if it is too small (then its flat
@@ -380,7 +402,7 @@ impl Grower<'_> {
         let st = self.next_stamp();
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
-        let mut nsum = scale(self.d.normal[seed], self.area[seed].max(1e-300));
+        let mut nsum = scale(self.d.normal(seed), self.area[seed].max(1e-300));
         let mut csum = scale(self.centroid(seed), self.area[seed].max(1e-300));
         let mut asum = self.area[seed].max(1e-300);
         self.queue.clear();
@@ -395,14 +417,14 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET || !self.d.flat[u] || tried[u] {
                     continue;
                 }
-                let n = unit(nsum).unwrap_or(self.d.normal[seed]);
+                let n = unit(nsum).unwrap_or(self.d.normal(seed));
                 let c = scale(csum, 1.0 / asum);
                 if self.fits_plane(u, n, c, cos_a, tol) {
                     self.mark[u] = st;
                     region.push(u as u32);
                     self.queue.push(u as u32);
                     let a = self.area[u];
-                    nsum = add(nsum, scale(self.d.normal[u], a));
+                    nsum = add(nsum, scale(self.d.normal(u), a));
                     csum = add(csum, scale(self.centroid(u), a));
                     asum += a;
                 }
@@ -411,7 +433,7 @@ impl Grower<'_> {
         let core_len = region.len();
         let core_area: f64 = region.iter().map(|&t| self.area[t as usize]).sum();
         // phase 2: absorb any neighbouring triangle on the frozen plane
-        let n = unit(nsum).unwrap_or(self.d.normal[seed]);
+        let n = unit(nsum).unwrap_or(self.d.normal(seed));
         let c = scale(csum, 1.0 / asum);
         let mut head = 0;
         self.queue.clear();
@@ -446,7 +468,7 @@ impl Grower<'_> {
     }
 
     fn fits_plane(&self, t: usize, n: [f64; 3], c: [f64; 3], cos_a: f64, tol: f64) -> bool {
-        if dot(self.d.normal[t], n) < cos_a {
+        if dot(self.d.normal(t), n) < cos_a {
             return false;
         }
         self.mesh.triangles[t].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol)
@@ -461,14 +483,14 @@ impl Grower<'_> {
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
         let mut sums = RegionSums::default();
-        sums.add(self.d, self.est, self.area, seed);
+        sums.add(self.d, self.area, seed);
         let a0 = self.area[seed].max(1e-300);
-        let mut nsum = scale(self.d.normal[seed], a0);
+        let mut nsum = scale(self.d.normal(seed), a0);
         let mut crit = Criteria {
-            axis: self.d.normal[seed],
+            axis: self.d.normal(seed),
             cos_gamma: cos_g,
-            sign: self.d.sign[seed],
-            ruling: self.d.ruling[seed],
+            sign: self.d.sign(seed),
+            ruling: self.d.ruling(seed),
             cos_ruling: cos_r,
         };
         self.queue.clear();
@@ -482,7 +504,7 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET {
                     continue;
                 }
-                if !crit.accepts(self.d, self.est, u) {
+                if !crit.accepts(self.d, u) {
                     self.rejected.push(u as u32);
                     continue;
                 }
@@ -490,14 +512,14 @@ impl Grower<'_> {
                 region.push(u as u32);
                 self.queue.push(u as u32);
                 let a = self.area[u].max(1e-300);
-                nsum = add(nsum, scale(self.d.normal[u], a));
+                nsum = add(nsum, scale(self.d.normal(u), a));
                 crit.axis = unit(nsum).unwrap_or(crit.axis);
                 if crit.sign == 0 {
-                    crit.sign = self.d.sign[u];
+                    crit.sign = self.d.sign(u);
                 }
                 // the running mean ruling is the region's ruling sum so far
-                sums.add(self.d, self.est, self.area, u);
-                if self.d.ruling[u].is_some() {
+                sums.add(self.d, self.area, u);
+                if self.d.ruling(u).is_some() {
                     crit.ruling = sums.rsum.and_then(unit).or(crit.ruling);
                 }
             }
@@ -511,7 +533,7 @@ impl Grower<'_> {
         let mut region = vec![start as u32];
         self.mark[start] = st;
         let mut sums = RegionSums::default();
-        sums.add(self.d, self.est, self.area, start);
+        sums.add(self.d, self.area, start);
         self.queue.clear();
         self.queue.push(start as u32);
         let mut head = 0;
@@ -520,13 +542,13 @@ impl Grower<'_> {
             head += 1;
             let nb = self.smooth_neighbours(t);
             for u in nb {
-                if self.mark[u] == st || self.seg_of[u] != UNSET || !crit.accepts(self.d, self.est, u) {
+                if self.mark[u] == st || self.seg_of[u] != UNSET || !crit.accepts(self.d, u) {
                     continue;
                 }
                 self.mark[u] = st;
                 region.push(u as u32);
                 self.queue.push(u as u32);
-                sums.add(self.d, self.est, self.area, u);
+                sums.add(self.d, self.area, u);
             }
         }
         (region, sums)
@@ -547,17 +569,17 @@ struct RegionSums {
 }
 
 impl RegionSums {
-    fn add(&mut self, d: &TriData, est: &Estimates, area: &[f64], t: usize) {
+    fn add(&mut self, d: &TriData, area: &[f64], t: usize) {
         let a = area[t].max(1e-300);
-        self.nsum = add(self.nsum, scale(d.normal[t], a));
-        self.signed += a * d.sign[t] as f64;
-        if let Some(r) = d.ruling[t] {
+        self.nsum = add(self.nsum, scale(d.normal(t), a));
+        self.signed += a * d.sign(t) as f64;
+        if let Some(r) = d.ruling(t) {
             self.rsum = Some(match self.rsum {
                 Some(s) => add(s, scale(r, a * dot(r, s).signum())),
                 None => scale(r, a),
             });
         }
-        self.moments.add_triangle(est, area, t);
+        d.add_moments(&mut self.moments, area, t);
     }
 
     /// The criteria the region defines (axis, majority sign, mean ruling); `first`
@@ -570,7 +592,7 @@ impl RegionSums {
         } else {
             0
         };
-        Criteria { axis: unit(self.nsum).unwrap_or(d.normal[first]), cos_gamma: cos_g, sign, ruling: self.rsum.and_then(unit), cos_ruling: cos_r }
+        Criteria { axis: unit(self.nsum).unwrap_or(d.normal(first)), cos_gamma: cos_g, sign, ruling: self.rsum.and_then(unit), cos_ruling: cos_r }
     }
 }
 
@@ -633,7 +655,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
     let vertex_arrays_ok =
         est.on_boundary.len() == nv && est.angle_defect.len() == nv && est.topology.vertex_triangle_offsets.len() == nv + 1;
-    if est.corner_slots.iter().flatten().any(|&s| s as usize >= nslots) || !vertex_arrays_ok {
+    let bad_slot = |c: &[u32; 3]| c.iter().any(|&s| s as usize >= nslots);
+    let bad_slots = if nt > PARALLEL_TRIANGLES {
+        est.corner_slots.par_iter().with_min_len(4096).any(bad_slot)
+    } else {
+        est.corner_slots.iter().any(bad_slot)
+    };
+    if bad_slots || !vertex_arrays_ok {
         return Err(Error::DimensionMismatch { what: "estimates (slots or vertices)", expected: nslots, got: est.corner_slots.len() });
     }
     let cone_ok =
@@ -655,6 +683,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
     let ksig = opts.curvature_significance.max(0.0);
 
+    TICK!("checks");
     // per-slot flatness and curvature sign
     let par = nt > PARALLEL_TRIANGLES;
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
@@ -685,19 +714,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     drop(per_slot);
     TICK!("pre");
     let d = TriData {
-        normal: per_tri(nt, par, |t| est.triangle_normal(t)),
-        flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
-        sign: per_tri(nt, par, |t| {
-            let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
-            if ks > 0.0 {
-                1
-            } else if ks < 0.0 {
-                -1
-            } else {
-                0
-            }
-        }),
-        ruling: per_tri(nt, par, |t| {
+        tri: per_tri(nt, par, |t| {
             let mut rsum: Option<[f64; 3]> = None;
             for &s in &est.corner_slots[t] {
                 if let Some(r) = est.rulings[s as usize] {
@@ -707,10 +724,27 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     });
                 }
             }
-            rsum.and_then(unit)
+            let ruling = rsum.and_then(unit);
+            let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
+            let sign = if ks > 0.0 {
+                1
+            } else if ks < 0.0 {
+                -1
+            } else {
+                0
+            };
+            Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), has_ruling: ruling.is_some(), sign }
         }),
+        flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
+        smooth: per_tri(nt, par, |t| {
+            std::array::from_fn(|k| if topo.edge_kind[t][k] == EdgeKind::Smooth { topo.adjacent[t][k] } else { NO_TRIANGLE })
+        }),
+        slot: per_tri(nslots, par, |s| {
+            let n = est.normals[s];
+            [n[0], n[1], n[2], if est.singular[s] { 1.0 } else { 0.0 }]
+        }),
+        corner_slots: &est.corner_slots,
     };
-
     TICK!("tridata");
     let mut seg_of = vec![UNSET; nt];
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
@@ -758,20 +792,26 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             while head < comp.len() {
                 let t = comp[head] as usize;
                 head += 1;
-                let nb = g.smooth_neighbours(t);
-                for u in nb {
+                for k in 0..3 {
+                    let u = d.smooth[t][k];
+                    if u == NO_TRIANGLE {
+                        continue;
+                    }
+                    let u = u as usize;
                     if g.mark[u] != st && g.seg_of[u] == UNSET && !topo.degenerate[u] {
                         g.mark[u] = st;
                         comp.push(u as u32);
                     }
                 }
             }
+            // Σ A n in the order of `comp`: the terms gathered (in parallel), then added
+            let terms = ordered_map(&comp, par, |_, &t| scale(d.normal(t as usize), area[t as usize]));
             let mut nsum = [0.0; 3];
-            for &t in &comp {
-                nsum = add(nsum, scale(d.normal[t as usize], area[t as usize]));
+            for x in terms {
+                nsum = add(nsum, x);
             }
             let mean = unit(nsum).unwrap_or([0.0; 3]);
-            components.push(comp.iter().map(|&t| (dot(d.normal[t as usize], mean), t)).collect());
+            components.push(ordered_map(&comp, par, |_, &t| (dot(d.normal(t as usize), mean), t)));
         }
     }
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
@@ -808,23 +848,23 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 // every neighbour it turned down: a refill would find the same
                 let grown = g.stamp;
                 let crit = sums.criteria(&d, seed, cos_grow, cos_r);
-                let stable = all_of(&region, |t| crit.accepts(&d, est, t))
-                    && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, est, t));
+                let stable = all_of(&region, |t| crit.accepts(&d, t))
+                    && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
                 __acc[1] += __a.elapsed().as_secs_f64();
                 let __a = std::time::Instant::now();
                 if !stable { __acc[4] += 1.0; }
                 for _ in 0..if stable { 0 } else { 4 } {
                     let crit = sums.criteria(&d, region[0] as usize, cos_grow, cos_r);
-                    let start = if crit.accepts(&d, est, seed) {
+                    let start = if crit.accepts(&d, seed) {
                         seed
                     } else {
                         region
                             .iter()
                             .map(|&t| t as usize)
-                            .max_by(|&a, &b| dot(d.normal[a], crit.axis).total_cmp(&dot(d.normal[b], crit.axis)))
+                            .max_by(|&a, &b| dot(d.normal(a), crit.axis).total_cmp(&dot(d.normal(b), crit.axis)))
                             .unwrap_or(seed)
                     };
-                    if !crit.accepts(&d, est, start) {
+                    if !crit.accepts(&d, start) {
                         break;
                     }
                     let (next, next_sums) = g.fill(start, &crit);
@@ -843,7 +883,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     let moments = if pass == 0 { sums.moments } else { Moments::of(est, area, &region) };
                     let axis = moments.axis();
                     let before = region.len();
-                    retain_of(&mut region, |t| within(est, t, axis, cos_keep));
+                    retain_of(&mut region, |t| d.within(t, axis, cos_keep));
                     if region.len() == before {
                         break;
                     }
@@ -911,10 +951,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             let (mut n, mut m, mut a, mut sg) = ([0.0; 3], Moments::default(), 0.0, 0.0);
             for &t in tris {
                 let t = t as usize;
-                n = add(n, scale(d.normal[t], area[t]));
-                m.add_triangle(est, area, t);
+                n = add(n, scale(d.normal(t), area[t]));
+                d.add_moments(&mut m, area, t);
                 a += area[t];
-                sg += area[t] * d.sign[t] as f64;
+                sg += area[t] * d.sign(t) as f64;
             }
             (n, m, a, sg)
         };
@@ -971,7 +1011,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     true
                 } else if kinds[o] {
                     let Some(axis) = unit(nsum[o]) else { continue };
-                    frag.iter().all(|&t| dot(d.normal[t as usize], axis) >= cos_planar2)
+                    frag.iter().all(|&t| dot(d.normal(t as usize), axis) >= cos_planar2)
                 } else {
                     // the union's frame axis must hold the fragment and (unless the
                     // fragment is too small to move it) the neighbour
@@ -988,8 +1028,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                         && seg_sign[s].abs() > 0.5 * seg_area[s]
                         && seg_sign[o].abs() > 0.5 * seg_area[o];
                     !across_inflection
-                        && frag.iter().all(|&t| within(est, t as usize, axis, cos_merge))
-                        && (!check_o || members[o].iter().all(|&t| within(est, t as usize, axis, cos_merge)))
+                        && frag.iter().all(|&t| d.within(t as usize, axis, cos_merge))
+                        && (!check_o || all_of(&members[o], |t| d.within(t, axis, cos_merge)))
                 };
                 if fits {
                     remap[s] = o as u32;
@@ -1109,21 +1149,22 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     // shared edges of each pair of segments, and whether all of them are creases
     type SharedEdges = (Vec<(u32, u32)>, bool);
     let mut pairs: FastMap<(u32, u32), SharedEdges> = FastMap::default();
-    for t in 0..nt {
+    // the edges between segments, in triangle and edge order (found in parallel)
+    let cross: Vec<(u32, u8)> = ordered_range_flat_map(nt, par, |t, out| {
         for k in 0..3 {
             let u = topo.adjacent[t][k];
-            if u == NO_TRIANGLE || (u as usize) < t {
-                continue;
+            if u != NO_TRIANGLE && (u as usize) >= t && seg_of[t] != seg_of[u as usize] {
+                out.push((t as u32, k as u8));
             }
-            let (a, b) = (seg_of[t], seg_of[u as usize]);
-            if a == b {
-                continue;
-            }
-            let tri = mesh.triangles[t];
-            let e = pairs.entry((a.min(b), a.max(b))).or_insert((Vec::new(), true));
-            e.0.push((tri[k], tri[(k + 1) % 3]));
-            e.1 &= topo.edge_kind[t][k] == EdgeKind::Sharp;
         }
+    });
+    for (t, k) in cross {
+        let (t, k) = (t as usize, k as usize);
+        let (a, b) = (seg_of[t], seg_of[topo.adjacent[t][k] as usize]);
+        let tri = mesh.triangles[t];
+        let e = pairs.entry((a.min(b), a.max(b))).or_insert((Vec::new(), true));
+        e.0.push((tri[k], tri[(k + 1) % 3]));
+        e.1 &= topo.edge_kind[t][k] == EdgeKind::Sharp;
     }
     let mut keys: Vec<(u32, u32)> = pairs.keys().copied().collect();
     keys.sort_unstable();
@@ -1301,10 +1342,13 @@ impl Moments {
             if est.singular[c] {
                 continue;
             }
-            let n = est.normals[c];
-            outer_add(&mut self.m, n, w);
-            self.s = add(self.s, scale(n, w));
+            self.add_normal(est.normals[c], w);
         }
+    }
+
+    fn add_normal(&mut self, n: [f64; 3], w: f64) {
+        outer_add(&mut self.m, n, w);
+        self.s = add(self.s, scale(n, w));
     }
 
     fn merge(&mut self, o: &Moments) {
@@ -1498,6 +1542,35 @@ fn ordered_flat_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, 
         let mut out = Vec::new();
         for (i, x) in items.iter().enumerate() {
             f(i, x, &mut out);
+        }
+        out
+    }
+}
+
+/// `f(i, out)` for `i` in `0..n`, its outputs concatenated in that order (in
+/// parallel chunks when `par`).
+fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut Vec<R>) + Sync + Send) -> Vec<R> {
+    const CHUNK: usize = 16384;
+    if par && n > 2 * CHUNK {
+        let parts: Vec<Vec<R>> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut out = Vec::new();
+                for i in c * CHUNK..n.min((c + 1) * CHUNK) {
+                    f(i, &mut out);
+                }
+                out
+            })
+            .collect();
+        let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+        for p in parts {
+            all.extend(p);
+        }
+        all
+    } else {
+        let mut out = Vec::new();
+        for i in 0..n {
+            f(i, &mut out);
         }
         out
     }
