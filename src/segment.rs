@@ -277,6 +277,8 @@ pub struct Segmentation {
 struct Tri {
     normal: [f64; 3],
     ruling: [f64; 3],
+    /// the triangle's area
+    area: f64,
     has_ruling: bool,
     sign: i8,
 }
@@ -307,6 +309,7 @@ impl TriData<'_> {
     }
 
     /// [`within`] from the packed slot normals.
+    #[inline]
     fn within(&self, t: usize, axis: [f64; 3], cos: f64) -> bool {
         self.corner_slots[t].iter().all(|&s| {
             let x = &self.slot[s as usize];
@@ -315,8 +318,8 @@ impl TriData<'_> {
     }
 
     /// [`Moments::add_triangle`] from the packed slot normals.
-    fn add_moments(&self, m: &mut Moments, area: &[f64], t: usize) {
-        let w = area[t].max(1e-300) / 3.0;
+    fn add_moments(&self, m: &mut Moments, t: usize) {
+        let w = self.tri[t].area.max(1e-300) / 3.0;
         for &c in &self.corner_slots[t] {
             let x = &self.slot[c as usize];
             if x[3] != 0.0 {
@@ -349,24 +352,24 @@ fn all_singular(est: &Estimates, t: usize) -> bool {
 }
 
 impl Criteria {
+    // the triangle's own record is tested before its corners (the tests are
+    // independent; so the loads of both are under way together)
+    #[inline]
     fn accepts(&self, d: &TriData, t: usize) -> bool {
-        if !d.within(t, self.axis, self.cos_gamma) {
-            return false;
-        }
         let s = d.sign(t);
         if self.sign != 0 && s != 0 && s != self.sign {
             return false;
         }
-        match (d.ruling(t), self.ruling) {
+        let ruling_ok = match (d.ruling(t), self.ruling) {
             (Some(r), Some(m)) => dot(r, m).abs() >= self.cos_ruling,
             _ => true,
-        }
+        };
+        ruling_ok && d.within(t, self.axis, self.cos_gamma)
     }
 }
 
 struct Grower<'a> {
     mesh: &'a Mesh,
-    est: &'a Estimates,
     d: &'a TriData<'a>,
     area: &'a [f64],
     seg_of: &'a mut Vec<u32>,
@@ -483,7 +486,7 @@ impl Grower<'_> {
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
         let mut sums = RegionSums::default();
-        sums.add(self.d, self.area, seed);
+        sums.add(self.d, seed);
         let a0 = self.area[seed].max(1e-300);
         let mut nsum = scale(self.d.normal(seed), a0);
         let mut crit = Criteria {
@@ -511,14 +514,14 @@ impl Grower<'_> {
                 self.mark[u] = st;
                 region.push(u as u32);
                 self.queue.push(u as u32);
-                let a = self.area[u].max(1e-300);
+                let a = self.d.tri[u].area.max(1e-300);
                 nsum = add(nsum, scale(self.d.normal(u), a));
                 crit.axis = unit(nsum).unwrap_or(crit.axis);
                 if crit.sign == 0 {
                     crit.sign = self.d.sign(u);
                 }
                 // the running mean ruling is the region's ruling sum so far
-                sums.add(self.d, self.area, u);
+                sums.add(self.d, u);
                 if self.d.ruling(u).is_some() {
                     crit.ruling = sums.rsum.and_then(unit).or(crit.ruling);
                 }
@@ -533,7 +536,7 @@ impl Grower<'_> {
         let mut region = vec![start as u32];
         self.mark[start] = st;
         let mut sums = RegionSums::default();
-        sums.add(self.d, self.area, start);
+        sums.add(self.d, start);
         self.queue.clear();
         self.queue.push(start as u32);
         let mut head = 0;
@@ -548,7 +551,7 @@ impl Grower<'_> {
                 self.mark[u] = st;
                 region.push(u as u32);
                 self.queue.push(u as u32);
-                sums.add(self.d, self.area, u);
+                sums.add(self.d, u);
             }
         }
         (region, sums)
@@ -569,17 +572,18 @@ struct RegionSums {
 }
 
 impl RegionSums {
-    fn add(&mut self, d: &TriData, area: &[f64], t: usize) {
-        let a = area[t].max(1e-300);
-        self.nsum = add(self.nsum, scale(d.normal(t), a));
-        self.signed += a * d.sign(t) as f64;
+    fn add(&mut self, d: &TriData, t: usize) {
+        let x = &d.tri[t];
+        let a = x.area.max(1e-300);
+        self.nsum = add(self.nsum, scale(x.normal, a));
+        self.signed += a * x.sign as f64;
         if let Some(r) = d.ruling(t) {
             self.rsum = Some(match self.rsum {
                 Some(s) => add(s, scale(r, a * dot(r, s).signum())),
                 None => scale(r, a),
             });
         }
-        d.add_moments(&mut self.moments, area, t);
+        d.add_moments(&mut self.moments, t);
     }
 
     /// The criteria the region defines (axis, majority sign, mean ruling); `first`
@@ -617,6 +621,22 @@ fn retain_of(tris: &mut Vec<u32>, f: impl Fn(usize) -> bool + Sync + Send) {
     }
 }
 
+/// [`Mesh::bbox_diagonal`] in parallel: the same value (the bounds of finite
+/// positions do not depend on the order they are taken in, but for the sign of a
+/// zero bound, which the differences do not see).
+fn bbox_diagonal_par(mesh: &Mesh) -> f64 {
+    let bounds = |(lo, hi): ([f64; 3], [f64; 3]), p: &[f64; 3]| {
+        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+    };
+    let Some(&first) = mesh.positions.first() else { return 0.0 };
+    let (lo, hi) = mesh
+        .positions
+        .par_chunks(1 << 16)
+        .map(|ch| ch.iter().fold((first, first), bounds))
+        .reduce(|| (first, first), |a, b| bounds(bounds(a, &b.0), &b.1));
+    ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
+}
+
 /// Splits the mesh into planar faces and curved pieces with type-(3) frames.
 ///
 /// `est` must come from [`crate::estimate::estimate`] on the same `mesh`. Every
@@ -627,9 +647,6 @@ fn retain_of(tris: &mut Vec<u32>, f: impl Fn(usize) -> bool + Sync + Send) {
 /// [`Error::Geometry`] for an empty mesh or bad options, [`Error::NonFinite`] for
 /// non-finite positions, [`Error::DimensionMismatch`] if `est` belongs to another mesh.
 pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Segmentation> {
-    let __timing = std::env::var_os("TORSE_SEG_TIMING").is_some();
-    let mut __last = std::time::Instant::now();
-    macro_rules! TICK { ($l:expr) => { if __timing { let n = std::time::Instant::now(); eprintln!("  seg {:12} {:.3}", $l, (n - __last).as_secs_f64()); __last = n; } } }
     validate_mesh(mesh)?;
     let nv = mesh.positions.len();
     let nt = mesh.triangles.len();
@@ -675,15 +692,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let topo = &est.topology;
     let area = &topo.areas;
     let total_area: f64 = area.iter().sum();
-    let diag = mesh.bbox_diagonal();
+    let diag = if nv > PARALLEL_TRIANGLES { bbox_diagonal_par(mesh) } else { mesh.bbox_diagonal() };
     let noise = est.summary.noise_level;
     let tol = opts.plane_tol.unwrap_or_else(|| (opts.plane_tol_rel * diag).max(3.0 * noise));
     let planar_angle = opts.planar_angle_deg.to_radians().max(3.0 * est.summary.median_normal_sigma);
     let cos_planar = planar_angle.cos();
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
     let ksig = opts.curvature_significance.max(0.0);
-
-    TICK!("checks");
     // per-slot flatness and curvature sign
     let par = nt > PARALLEL_TRIANGLES;
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
@@ -712,7 +727,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
     let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
     drop(per_slot);
-    TICK!("pre");
     let d = TriData {
         tri: per_tri(nt, par, |t| {
             let mut rsum: Option<[f64; 3]> = None;
@@ -733,7 +747,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             } else {
                 0
             };
-            Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), has_ruling: ruling.is_some(), sign }
+            Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
         }),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
         smooth: per_tri(nt, par, |t| {
@@ -745,10 +759,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }),
         corner_slots: &est.corner_slots,
     };
-    TICK!("tridata");
     let mut seg_of = vec![UNSET; nt];
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
-    let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
+    let mut g = Grower { mesh, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
 
     // 1. planar faces
     let mut tried = vec![false; nt];
@@ -767,8 +780,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             g.seg_of[t as usize] = id;
         }
     }
-
-    TICK!("planar");
     // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
     //    extreme of the Gauss image (farthest from the component's mean normal)
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
@@ -816,8 +827,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     }
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
     // assigned long before their turn as seeds, so the full sort is never needed)
-    TICK!("components");
-    let mut __acc = [0.0f64; 5];
     let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     let mut seeds: Vec<u32> = Vec::new();
     for mut keyed in components {
@@ -840,19 +849,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 if g.seg_of[seed] != UNSET {
                     continue;
                 }
-                let __a = std::time::Instant::now();
                 let (mut region, mut sums) = g.grow_running(seed, cos_grow, cos_r);
-                __acc[0] += __a.elapsed().as_secs_f64();
-                let __a = std::time::Instant::now();
                 // the region is stable if its own criteria keep all of it and turn down
                 // every neighbour it turned down: a refill would find the same
                 let grown = g.stamp;
                 let crit = sums.criteria(&d, seed, cos_grow, cos_r);
                 let stable = all_of(&region, |t| crit.accepts(&d, t))
                     && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
-                __acc[1] += __a.elapsed().as_secs_f64();
-                let __a = std::time::Instant::now();
-                if !stable { __acc[4] += 1.0; }
                 for _ in 0..if stable { 0 } else { 4 } {
                     let crit = sums.criteria(&d, region[0] as usize, cos_grow, cos_r);
                     let start = if crit.accepts(&d, seed) {
@@ -875,8 +878,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                         break;
                     }
                 }
-                __acc[2] += __a.elapsed().as_secs_f64();
-                let __a = std::time::Instant::now();
                 // keep only what the segment's own frame axis (MATH.md §7) holds within
                 // γ₀ − margin/2; the other half of the margin covers the last change of axis
                 for pass in 0..3 {
@@ -888,7 +889,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                         break;
                     }
                 }
-                __acc[3] += __a.elapsed().as_secs_f64();
                 if region.is_empty() {
                     region.push(seed as u32);
                 }
@@ -906,8 +906,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
         }
     }
-    if __timing { eprintln!("  grow running {:.3} stable {:.3} refill {:.3} keep {:.3} unstable {}", __acc[0], __acc[1], __acc[2], __acc[3], __acc[4]); }
-    TICK!("grow");
     drop(g);
 
     // 3. degenerate triangles join a segment at one of their vertices
@@ -925,8 +923,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
         }
     }
-
-    TICK!("degenerate");
     // 4. merge fragments into the neighbour sharing the most smooth edges (curved
     //    first) if the fragment fits it: normals within γ₀ + margin of the union's
     //    axis for a curved neighbour, within twice the planar angle of a planar face's
@@ -952,7 +948,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             for &t in tris {
                 let t = t as usize;
                 n = add(n, scale(d.normal(t), area[t]));
-                d.add_moments(&mut m, area, t);
+                d.add_moments(&mut m, t);
                 a += area[t];
                 sg += area[t] * d.sign(t) as f64;
             }
@@ -1053,8 +1049,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
         kept_moments = moments.into_iter().zip(&absorbed).map(|(m, &ab)| (!ab).then_some(m)).collect();
     }
-
-    TICK!("merge");
     // 5. compact: planar faces first, then curved pieces, in creation order
     let nseg = kinds.len();
     let mut used = vec![false; nseg];
@@ -1084,8 +1078,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     for (t, &s) in seg_of.iter().enumerate() {
         tris_of[s as usize].push(t as u32);
     }
-
-    TICK!("compact");
     // 6. per-segment frames, kinds, loops, statistics
     // large segments one at a time, each in parallel within; the others side by side
     let build_all = |seg_of: &[u32], tris_of: Vec<Vec<u32>>, planar_of: &[bool], moments: Vec<Option<Moments>>| -> Vec<Segment> {
@@ -1129,11 +1121,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
     let mut segments = build_all(&seg_of, tris_of, &planar_of, moments_of);
-    TICK!("build1");
     // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
     // (clean data only: under noise single triangles reverse t by the noise)
     let peel = if noise <= 0.1 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
-    TICK!("peel");
     if let Some((peeled_of, peeled_planar)) = peel {
         seg_of = peeled_of;
         planar_of = peeled_planar;
@@ -1144,7 +1134,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         let unknown = vec![None; tris_of.len()];
         segments = build_all(&seg_of, tris_of, &planar_of, unknown);
     }
-    TICK!("build2");
     // neighbours
     // shared edges of each pair of segments, and whether all of them are creases
     type SharedEdges = (Vec<(u32, u32)>, bool);
@@ -1180,7 +1169,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             });
         }
     }
-    TICK!("neighbours");
     let mut summary =
         SegmentationSummary { merged_fragments, plane_tol: tol, planar_angle_deg: planar_angle.to_degrees(), ..Default::default() };
     for s in &segments {
