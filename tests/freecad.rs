@@ -91,11 +91,13 @@ fn check_imported(case: &str) -> Value {
     // face types: a B-spline face per developable segment, a plane per planar one;
     // the reader does not keep the file's face order, so faces and segments are
     // matched by area within each type. Planar areas are exact polygons, curved ones
-    // quadratures over the trimmed face.
+    // quadratures over the trimmed face (FreeCAD's `Face.Area` integrates with its
+    // default precision: ~1e-5 on these trimmed spline faces; the report's areas are
+    // held to OpenCASCADE's precise integration to 1e-6 in tests/fit_cli.rs).
     let segs = rep["segments"].as_array().unwrap();
     let faces = surf["faces"].as_array().unwrap();
     assert_eq!(faces.len(), segs.len(), "{case}: {} faces for {} segments", faces.len(), segs.len());
-    for (ty, kind, tol) in [("Plane", "planar", 1e-9), ("BSplineSurface", "developable", 1e-6)] {
+    for (ty, kind, tol) in [("Plane", "planar", 1e-9), ("BSplineSurface", "developable", 5e-5)] {
         let mut fa: Vec<f64> = faces.iter().filter(|x| x["type"] == ty).map(|x| f(&x["area"])).collect();
         let mut sa: Vec<f64> = segs.iter().filter(|x| x["kind"] == kind).map(|x| f(&x["area_3d"])).collect();
         assert_eq!(fa.len(), sa.len(), "{case}: {} {ty} faces for {} {kind} segments", fa.len(), sa.len());
