@@ -146,6 +146,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         u32s(&d.join("slot_vertex"), est.slot_vertex.iter().copied())?;
         u32s(&d.join("corner_slots"), est.corner_slots.iter().flatten().copied())?;
         u32s(&d.join("singular"), est.singular.iter().map(|&b| b as u32))?;
+        f64s(&d.join("normal_spread"), est.normal_spread.iter().copied())?;
+        f64s(&d.join("major_directions"), est.major_directions.iter().flatten().copied())?;
+        f64s(&d.join("curvature_sigma"), est.curvature_sigma.iter().copied())?;
+        f64s(&d.join("fit_residual"), est.fit_residual.iter().copied())?;
+        u32s(&d.join("neighbour_count"), est.neighbour_count.iter().copied())?;
+        f64s(&d.join("angle_defect"), est.angle_defect.iter().copied())?;
+        f64s(&d.join("vertex_area"), est.vertex_area.iter().copied())?;
+        f64s(&d.join("gaussian_curvature"), est.gaussian_curvature.iter().copied())?;
+        f64s(&d.join("fit_gaussian_curvature"), est.fit_gaussian_curvature.iter().copied())?;
+        u32s(&d.join("on_boundary"), est.on_boundary.iter().map(|&b| b as u32))?;
+        u32s(&d.join("edge_kind"), est.topology.edge_kind.iter().flatten().map(|&k| k as u32))?;
+        std::fs::write(d.join("summary.json"), serde_json::to_string(&est.summary)?)?;
         std::fs::write(d.join("segmentation.json"), serde_json::to_string(&seg)?)?;
     }
     Ok(())

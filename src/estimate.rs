@@ -155,53 +155,37 @@ impl Hasher for MixHasher {
 }
 pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<MixHasher>>;
 
-/// A small open-addressing set of `u32` keys, cleared in time proportional to its size.
-struct IdSet {
-    keys: Vec<u32>,
-    used: Vec<usize>,
+/// A set of ids in `0..n` cleared in constant time: an id is in the set while its
+/// stamp equals the current epoch. One array per worker, reused for every slot, so
+/// that gathering a neighbourhood costs one load and store per candidate (no
+/// hashing, no clearing).
+struct StampSet {
+    stamp: Vec<u32>,
+    epoch: u32,
 }
-impl IdSet {
-    const EMPTY: u32 = u32::MAX;
-    fn new() -> Self {
-        Self { keys: vec![Self::EMPTY; 256], used: Vec::with_capacity(128) }
+impl StampSet {
+    fn new(n: usize) -> Self {
+        Self { stamp: vec![0; n], epoch: 1 }
     }
+    /// Inserts `k` (which must be below `n`); true if it was not present.
     #[inline]
-    fn slot(k: u32, mask: usize) -> usize {
-        ((k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 17) as usize & mask
-    }
-    /// Inserts `k`; true if it was not present.
     fn insert(&mut self, k: u32) -> bool {
-        if 2 * (self.used.len() + 1) > self.keys.len() {
-            self.grow();
-        }
-        let mask = self.keys.len() - 1;
-        let mut h = Self::slot(k, mask);
-        loop {
-            let cur = self.keys[h];
-            if cur == Self::EMPTY {
-                self.keys[h] = k;
-                self.used.push(h);
-                return true;
-            }
-            if cur == k {
-                return false;
-            }
-            h = (h + 1) & mask;
+        let s = &mut self.stamp[k as usize];
+        if *s == self.epoch {
+            false
+        } else {
+            *s = self.epoch;
+            true
         }
     }
-    fn grow(&mut self) {
-        let old: Vec<u32> = self.used.iter().map(|&h| self.keys[h]).collect();
-        self.keys = vec![Self::EMPTY; self.keys.len() * 2];
-        self.used.clear();
-        for k in old {
-            self.insert(k);
-        }
-    }
+    /// Empties the set.
     fn clear(&mut self) {
-        for &h in &self.used {
-            self.keys[h] = Self::EMPTY;
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            // after 2³² clears the old stamps could come back
+            self.stamp.fill(0);
+            self.epoch = 1;
         }
-        self.used.clear();
     }
 }
 
@@ -604,9 +588,15 @@ impl Topology {
                 None => ([0.0; 3], 0.0),
             }
         });
-        // consistent orientation by a walk over manifold edges
+        // consistent orientation by a walk over manifold edges; where no neighbours
+        // disagree (the usual case) the walk would flip nothing
         let mut flipped = vec![false; nt];
-        let mut visited = vec![false; nt];
+        let consistent = if parallel {
+            same_dir.par_iter().with_min_len(4096).all(|d| !d.contains(&true))
+        } else {
+            same_dir.iter().all(|d| !d.contains(&true))
+        };
+        let mut visited = vec![consistent; nt];
         let mut stack = Vec::new();
         let mut comp = Vec::new();
         for s in 0..nt {
@@ -723,6 +713,15 @@ impl Topology {
         };
         let mut kinds: Vec<[EdgeKind; 3]> =
             if parallel { (0..nt).into_par_iter().with_min_len(4096).map(decide).collect() } else { (0..nt).map(decide).collect() };
+        // only sharp edges can be dropped
+        let any_sharp = if parallel {
+            kinds.par_iter().with_min_len(4096).any(|k| k.contains(&EdgeKind::Sharp))
+        } else {
+            kinds.iter().any(|k| k.contains(&EdgeKind::Sharp))
+        };
+        if !any_sharp {
+            return kinds;
+        }
         // a crease is a chain: drop sharp edges isolated at an end (noise), keeping
         // edges whose both endpoints carry another feature edge
         let mut feature_degree = vec![0u32; nv];
@@ -1185,7 +1184,7 @@ fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], bu
 
 /// Scratch space of one worker.
 struct Scratch {
-    verts: IdSet,
+    verts: StampSet,
     frontier: Vec<u32>,
     next: Vec<u32>,
     /// `(vertex, slot, squared distance)` of the neighbourhood
@@ -1195,8 +1194,9 @@ struct Scratch {
     buf: Vec<([f64; 3], f64)>,
 }
 impl Scratch {
-    fn new() -> Self {
-        Self { verts: IdSet::new(), frontier: Vec::new(), next: Vec::new(), pts: Vec::new(), rings: 0, wpts: Vec::new(), buf: Vec::new() }
+    /// Scratch for a mesh of `nv` vertices.
+    fn new(nv: usize) -> Self {
+        Self { verts: StampSet::new(nv), frontier: Vec::new(), next: Vec::new(), pts: Vec::new(), rings: 0, wpts: Vec::new(), buf: Vec::new() }
     }
 }
 
@@ -1445,12 +1445,47 @@ fn pca_normal(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
     unit([v[0], v[1], v[2]])
 }
 
-/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch.
-fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, parallel: bool, f: F) -> Vec<T> {
+/// Scratch spaces handed to the workers of [`map_indexed`] and back: rayon starts
+/// many more jobs than it has threads, and each would otherwise allocate (and
+/// fault in) its own vertex-sized [`StampSet`].
+struct ScratchPool {
+    nv: usize,
+    free: std::sync::Mutex<Vec<Scratch>>,
+}
+/// A [`Scratch`] on loan from a [`ScratchPool`], returned when dropped.
+struct Lease<'a> {
+    pool: &'a ScratchPool,
+    sc: Option<Scratch>,
+}
+impl ScratchPool {
+    fn lease(&self) -> Lease<'_> {
+        let sc = self.free.lock().ok().and_then(|mut f| f.pop()).unwrap_or_else(|| Scratch::new(self.nv));
+        Lease { pool: self, sc: Some(sc) }
+    }
+}
+impl Drop for Lease<'_> {
+    fn drop(&mut self) {
+        if let (Some(sc), Ok(mut free)) = (self.sc.take(), self.pool.free.lock()) {
+            free.push(sc);
+        }
+    }
+}
+impl Lease<'_> {
+    fn get(&mut self) -> &mut Scratch {
+        let nv = self.pool.nv;
+        self.sc.get_or_insert_with(|| Scratch::new(nv))
+    }
+}
+
+/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch for a mesh
+/// of `nv` vertices. Every item is computed on its own (the scratch carries no
+/// state from one item to the next), so the result does not depend on the threads.
+fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Vec<T> {
     if parallel {
-        (0..n).into_par_iter().with_min_len(2048).map_init(Scratch::new, |sc, i| f(i, sc)).collect()
+        let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+        (0..n).into_par_iter().with_min_len(2048).map_init(|| pool.lease(), |sc, i| f(i, sc.get())).collect()
     } else {
-        let mut sc = Scratch::new();
+        let mut sc = Scratch::new(nv);
         (0..n).map(|i| f(i, &mut sc)).collect()
     }
 }
@@ -1576,7 +1611,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // pass 2: rulings, signal and spread
     let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
-            map_indexed(nslots, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
+            map_indexed(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
         }
         RulingMethod::Curvature => p1
             .iter()
@@ -1970,7 +2005,7 @@ fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions
         ring: &slots.ring,
         opts,
     };
-    map_indexed(slots.slot_vertex.len(), parallel, |s, sc| ctx.pass1(s, sc))
+    map_indexed(slots.slot_vertex.len(), mesh.positions.len(), parallel, |s, sc| ctx.pass1(s, sc))
 }
 
 /// Interior angle of triangle `t` at corner `c`.
@@ -2234,8 +2269,9 @@ mod tests {
     }
 
     #[test]
-    fn estimate_idset_behaves_like_a_set() {
-        let mut s = IdSet::new();
+    fn estimate_stamp_set_behaves_like_a_set() {
+        let mut s = StampSet::new(7000);
+        s.clear();
         for k in 0..1000u32 {
             assert!(s.insert(k * 7));
         }
@@ -2243,6 +2279,15 @@ mod tests {
             assert!(!s.insert(k * 7));
         }
         s.clear();
+        assert!(s.insert(7));
+        assert!(!s.insert(7));
+        assert!(s.insert(14));
+        // the epoch wrapping round empties the set too
+        s.epoch = u32::MAX;
+        s.stamp[21] = u32::MAX;
+        assert!(!s.insert(21));
+        s.clear();
+        assert!(s.insert(21));
         assert!(s.insert(7));
     }
 
