@@ -4,6 +4,9 @@
 //!
 //! `cargo run --release --example front_stages -- IN.obj [DUMP_DIR]`
 //!
+//! With `REPEAT=n` in the environment it only welds and estimates, `n` times, and
+//! prints the median wall and CPU times of the two stages.
+//!
 //! The dump holds the read and welded meshes (exact bits), the per-slot estimates
 //! as little-endian f64 arrays and the segmentation as JSON; compare two dumps
 //! with `scripts/compare_front_dump.py`.
@@ -82,6 +85,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
             println!("read {:.3} s, cpu {:.2} s, {} vertices", t.elapsed().as_secs_f64(), cpu_seconds() - c, m.positions.len());
         }
+        return Ok(());
+    }
+    if let Some(n) = std::env::var("REPEAT").ok().and_then(|x| x.parse::<usize>().ok()) {
+        // weld and estimate only, `n` times: medians on a busy machine
+        let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
+        let diag = m.bbox_diagonal();
+        let (mut wt, mut wc, mut et, mut ec) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..n {
+            let (t0, c0) = (Instant::now(), cpu_seconds());
+            let (w, _) = weld(&m, WELD_REL_TOL * diag);
+            let (t1, c1) = (Instant::now(), cpu_seconds());
+            let est = estimate(&w, &EstimateOptions::default())?;
+            let (t2, c2) = (Instant::now(), cpu_seconds());
+            drop(est);
+            wt.push((t1 - t0).as_secs_f64());
+            wc.push(c1 - c0);
+            et.push((t2 - t1).as_secs_f64());
+            ec.push(c2 - c1);
+        }
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        println!(
+            "median of {n}: weld {:.3} s (cpu {:.2}), estimate {:.3} s (cpu {:.2})",
+            med(&mut wt),
+            med(&mut wc),
+            med(&mut et),
+            med(&mut ec)
+        );
         return Ok(());
     }
     let c0 = cpu_seconds();

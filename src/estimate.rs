@@ -568,14 +568,15 @@ impl Topology {
             }
             out
         };
-        let edges: Vec<[(u32, EdgeKind, bool); 3]> =
-            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(edges_of).collect() } else { (0..nt).map(edges_of).collect() };
-        let adjacent: Vec<[u32; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.0));
-        let edge_kind: Vec<[EdgeKind; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.1));
-        let same_dir: Vec<[bool; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.2));
-        drop(edges);
-        // raw face normals and areas
-        let raw: Vec<([f64; 3], f64)> = map_range(nt, parallel, |t| {
+        let split = |t: usize| {
+            let e = edges_of(t);
+            (e.map(|e| e.0), (e.map(|e| e.1), e.map(|e| e.2)))
+        };
+        type Edges = (Vec<[u32; 3]>, (Vec<[EdgeKind; 3]>, Vec<[bool; 3]>));
+        let (adjacent, (edge_kind, same_dir)): Edges =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(split).unzip() } else { (0..nt).map(split).unzip() };
+        // face normals (in the mesh's winding) and areas
+        let raw_of = |t: usize| {
             let tri = mesh.triangles[t];
             if degenerate[t] {
                 return ([0.0; 3], 0.0);
@@ -587,7 +588,9 @@ impl Topology {
                 Some(n) => (n, 0.5 * l),
                 None => ([0.0; 3], 0.0),
             }
-        });
+        };
+        let (mut face_normals, areas): (Vec<[f64; 3]>, Vec<f64>) =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(raw_of).unzip() } else { (0..nt).map(raw_of).unzip() };
         // consistent orientation by a walk over manifold edges; where no neighbours
         // disagree (the usual case) the walk would flip nothing
         let mut flipped = vec![false; nt];
@@ -624,9 +627,9 @@ impl Topology {
             let (mut a_keep, mut a_flip) = (0.0, 0.0);
             for &t in &comp {
                 if flipped[t] {
-                    a_flip += raw[t].1;
+                    a_flip += areas[t];
                 } else {
-                    a_keep += raw[t].1;
+                    a_keep += areas[t];
                 }
             }
             if a_flip > a_keep {
@@ -635,9 +638,18 @@ impl Topology {
                 }
             }
         }
-        let face_normals: Vec<[f64; 3]> = map_range(nt, parallel, |t| if flipped[t] { scale(raw[t].0, -1.0) } else { raw[t].0 });
-        let areas: Vec<f64> = map_range(nt, parallel, |t| raw[t].1);
-        drop(raw);
+        if !consistent {
+            let flip = |(n, &f): (&mut [f64; 3], &bool)| {
+                if f {
+                    *n = scale(*n, -1.0);
+                }
+            };
+            if parallel {
+                face_normals.par_iter_mut().zip(&flipped).with_min_len(4096).for_each(flip);
+            } else {
+                face_normals.iter_mut().zip(&flipped).for_each(flip);
+            }
+        }
         let conflict: Vec<[bool; 3]> = map_range(nt, parallel, |t| {
             std::array::from_fn(|k| {
                 let u = adjacent[t][k];
@@ -996,10 +1008,12 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
     // inverse column by column
     let mut inv = [[0.0; N]; N];
     for c in 0..N {
+        // the solution of L y = e_c is 0 above row c (and subtracting those zeros
+        // changes nothing)
         let mut y = [0.0; N];
-        for i in 0..N {
+        for i in c..N {
             let mut s = if i == c { 1.0 } else { 0.0 };
-            for k in 0..i {
+            for k in c..i {
                 s -= l[i][k] * y[k];
             }
             y[i] = s / l[i][i];
@@ -1019,10 +1033,40 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
     Some((inv, min_pivot))
 }
 
+/// Row `I` (its lower triangle) of the normal matrix `Σ w φφᵀ`, the sandwich
+/// matrix `Σ w² φφᵀ` and the right-hand side `Σ w h φ` of [`weighted_poly_fit`];
+/// nothing for `I ≥ N`.
+#[inline(always)]
+fn poly_row<const N: usize, const I: usize>(
+    pts: &[([f64; 3], f64)],
+    basis: &impl Fn(f64, f64) -> [f64; N],
+    m: &mut [[f64; N]; N],
+    b2: &mut [[f64; N]; N],
+    rhs: &mut [f64; N],
+) {
+    if I >= N {
+        return;
+    }
+    let (mut mi, mut bi, mut ri) = ([0.0; N], [0.0; N], 0.0);
+    for &(q, w) in pts {
+        let f = basis(q[0], q[1]);
+        let wf = w * f[I];
+        ri += wf * q[2];
+        let wwf = w * wf;
+        for j in 0..=I {
+            mi[j] += wf * f[j];
+            bi[j] += wwf * f[j];
+        }
+    }
+    rhs[I] = ri;
+    m[I][..=I].copy_from_slice(&mi[..=I]);
+    b2[I][..=I].copy_from_slice(&bi[..=I]);
+}
+
 /// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
 /// `1, x, y, x², xy, y²`, with the sandwich covariance of β.
 /// Returns `(β, diag(cov), residual RMS, smallest relative Cholesky pivot)` in the
-/// scaled units of the input.
+/// scaled units of the input; the variance of the constant term is left 0.
 fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N]) -> Option<([f64; N], [f64; N], f64, f64)> {
     let mut m = [[0.0; N]; N];
     let mut b2 = [[0.0; N]; N];
@@ -1035,17 +1079,14 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
         }
         f
     };
-    for &(q, w) in pts {
-        let f = basis(q[0], q[1]);
-        for i in 0..N {
-            let wf = w * f[i];
-            rhs[i] += wf * q[2];
-            for j in 0..=i {
-                m[i][j] += wf * f[j];
-                b2[i][j] += w * wf * f[j];
-            }
-        }
-    }
+    // row by row, each sum over the points in their order (the roundings of one
+    // loop over the points updating all sums), so that a row's sums stay in registers
+    poly_row::<N, 0>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    poly_row::<N, 1>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    poly_row::<N, 2>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    poly_row::<N, 3>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    poly_row::<N, 4>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    poly_row::<N, 5>(pts, &basis, &mut m, &mut b2, &mut rhs);
     for i in 0..N {
         for j in 0..i {
             m[j][i] = m[i][j];
@@ -1067,9 +1108,12 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
     let n = pts.len() as f64;
     let dof = (n - N as f64).max(1.0);
     let sigma2 = if sw > 0.0 { ss / sw * n / dof } else { 0.0 };
-    // diag of inv · b2 · inv
+    // diag of inv · b2 · inv, but for the constant term, whose variance no caller reads
     let mut var = [0.0; N];
     for c in 0..N {
+        if terms[c] == 0 {
+            continue;
+        }
         let col: [f64; N] = std::array::from_fn(|i| inv[i][c]);
         let mut s = 0.0;
         for i in 0..N {
@@ -1596,8 +1640,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         ring: &ring,
         opts,
     };
-    let normals: Vec<[f64; 3]> = p1.iter().map(|x| x.0.normal).collect();
-    let normal_sigma: Vec<f64> = p1.iter().map(|x| x.0.normal_sigma).collect();
+    let normals: Vec<[f64; 3]> = map_range(nslots, parallel, |s| p1[s].0.normal);
+    let normal_sigma: Vec<f64> = map_range(nslots, parallel, |s| p1[s].0.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
     let singular: Vec<bool> = map_range(nslots, parallel, |s| {
@@ -1629,37 +1673,27 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
 
     // angle defects and vertex areas
     let mut summary = EstimateSummary::default();
-    let corner = |t: usize| -> [f64; 3] {
-        if topo.degenerate[t] {
-            [0.0; 3]
-        } else {
-            std::array::from_fn(|c| corner_angle(mesh, t, c))
-        }
-    };
     let nt = mesh.triangles.len();
-    let angles: Vec<[f64; 3]> = map_range(nt, parallel, corner);
     // per vertex over its (non-degenerate) triangles in increasing order: the sums
-    // of a loop over the triangles
-    let per_vertex = |v: usize| -> (f64, f64, bool) {
+    // of a loop over the triangles; every corner's angle is computed once, here
+    let per_vertex = |v: usize| -> (f64, (f64, bool)) {
         let (mut angle, mut area, mut boundary) = (0.0, 0.0, false);
         for &t in topo.triangles_of(v) {
             let t = t as usize;
             let tri = mesh.triangles[t];
             let c = tri.iter().position(|&u| u as usize == v).unwrap_or(0);
-            angle += angles[t][c];
+            angle += corner_angle(mesh, t, c);
             area += topo.areas[t] / 3.0;
             // the edges at v: c (from v) and c + 2 (to v)
             for k in [c, (c + 2) % 3] {
                 boundary |= matches!(topo.edge_kind[t][k], EdgeKind::Boundary | EdgeKind::NonManifold);
             }
         }
-        (angle, area, boundary)
+        (angle, (area, boundary))
     };
-    let sums: Vec<(f64, f64, bool)> = map_range(nv, parallel, per_vertex);
-    let angle_sum: Vec<f64> = sums.iter().map(|x| x.0).collect();
-    let vertex_area: Vec<f64> = sums.iter().map(|x| x.1).collect();
-    let mut on_boundary: Vec<bool> = sums.iter().map(|x| x.2).collect();
-    drop(sums);
+    type Sums = (Vec<f64>, (Vec<f64>, Vec<bool>));
+    let (angle_sum, (vertex_area, mut on_boundary)): Sums =
+        if parallel { (0..nv).into_par_iter().with_min_len(4096).map(per_vertex).unzip() } else { (0..nv).map(per_vertex).unzip() };
     // each edge once (from its lower triangle, or its only one): the kinds counted
     // on all threads, the lengths summed in order
     let kinds_of = |t: usize| -> [usize; 4] {
@@ -1764,17 +1798,17 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         vertex_count: nv,
         corner_slots,
         normals,
-        rulings: p2.iter().map(|x| x.0).collect(),
-        ruling_signal: p2.iter().map(|x| x.1).collect(),
-        normal_spread: p2.iter().map(|x| x.2).collect(),
-        curvatures: p1.iter().map(|x| x.0.kappa).collect(),
-        major_directions: p1.iter().map(|x| x.0.major_dir).collect(),
-        curvature_sigma: p1.iter().map(|x| x.0.kappa_sigma).collect(),
+        rulings: map_range(nslots, parallel, |s| p2[s].0),
+        ruling_signal: map_range(nslots, parallel, |s| p2[s].1),
+        normal_spread: map_range(nslots, parallel, |s| p2[s].2),
+        curvatures: map_range(nslots, parallel, |s| p1[s].0.kappa),
+        major_directions: map_range(nslots, parallel, |s| p1[s].0.major_dir),
+        curvature_sigma: map_range(nslots, parallel, |s| p1[s].0.kappa_sigma),
         normal_sigma,
         singular,
-        fit_residual: p1.iter().map(|x| x.0.residual).collect(),
-        radius: p1.iter().map(|x| x.1).collect(),
-        neighbour_count: p1.iter().map(|x| x.2).collect(),
+        fit_residual: map_range(nslots, parallel, |s| p1[s].0.residual),
+        radius: map_range(nslots, parallel, |s| p1[s].1),
+        neighbour_count: map_range(nslots, parallel, |s| p1[s].2),
         slot_vertex,
         angle_defect,
         vertex_area,
