@@ -244,7 +244,7 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
         // nothing to merge: every vertex is its own representative
     } else if tol > 0.0 {
         let cell = 16.0 * tol;
-        let key = |x: f64| (x / cell).floor() as i64;
+        let key = |x: f64| floor_i64(x / cell);
         let mut heads: FastMap<[i64; 3], u32> = FastMap::default();
         heads.reserve(nv);
         let mut next = vec![u32::MAX; nv];
@@ -322,28 +322,10 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     } else {
         mesh.triangles.iter().map(map_triangle).collect()
     };
-    // duplicates (same vertex set, either orientation) by sorting; the first one stays
-    let mut keys: Vec<([u32; 3], u32)> = mapped
-        .iter()
-        .enumerate()
-        .filter(|(_, m)| m.1 == 0)
-        .map(|(i, m)| {
-            let mut k = m.0;
-            k.sort_unstable();
-            (k, i as u32)
-        })
-        .collect();
-    if keys.len() > 100_000 {
-        keys.par_sort_unstable();
-    } else {
-        keys.sort_unstable();
+    // duplicates (same vertex set, either orientation); the first one stays
+    for t in duplicate_triangles(&mapped, nv, large) {
+        mapped[t as usize].1 = 3;
     }
-    for w in keys.windows(2) {
-        if w[0].0 == w[1].0 {
-            mapped[w[1].1 as usize].1 = 3;
-        }
-    }
-    drop(keys);
     for (i, (r, status)) in mapped.iter().enumerate() {
         match status {
             1 => stats.invalid_triangles += 1,
@@ -381,6 +363,74 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     (out, stats)
 }
 
+/// The kept triangles (status 0) of `mapped` over the same vertex set as an
+/// earlier kept one, in no particular order. Duplicates share their smallest
+/// vertex, so the triangles are bucketed by it (a counting sort, in index order)
+/// and compared within their bucket only; `parallel` runs the buckets on all
+/// threads (the same set).
+fn duplicate_triangles(mapped: &[([u32; 3], u8)], nv: usize, parallel: bool) -> Vec<u32> {
+    let key = |t: &[u32; 3]| {
+        let mut k = *t;
+        k.sort_unstable();
+        k
+    };
+    let mut start = vec![0u32; nv + 1];
+    for (r, status) in mapped {
+        if *status == 0 {
+            start[r[0].min(r[1]).min(r[2]) as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut bucket = vec![0u32; start[nv] as usize];
+    for (t, (r, status)) in mapped.iter().enumerate() {
+        if *status == 0 {
+            let a = r[0].min(r[1]).min(r[2]) as usize;
+            bucket[fill[a] as usize] = t as u32;
+            fill[a] += 1;
+        }
+    }
+    drop(fill);
+    // the duplicates in the bucket of vertex v
+    let in_bucket = |v: usize| -> Vec<u32> {
+        let b = &bucket[start[v] as usize..start[v + 1] as usize];
+        let mut out = Vec::new();
+        if b.len() <= 32 {
+            for (i, &t) in b.iter().enumerate() {
+                let k = key(&mapped[t as usize].0);
+                if b[..i].iter().any(|&u| key(&mapped[u as usize].0) == k) {
+                    out.push(t);
+                }
+            }
+        } else {
+            // a large fan: sort its keys (ties by index, so the first stays)
+            let mut keys: Vec<([u32; 3], u32)> = b.iter().map(|&t| (key(&mapped[t as usize].0), t)).collect();
+            keys.sort_unstable();
+            out.extend(keys.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| w[1].1));
+        }
+        out
+    };
+    if parallel {
+        (0..nv).into_par_iter().with_min_len(4096).flat_map_iter(in_bucket).collect()
+    } else {
+        (0..nv).flat_map(in_bucket).collect()
+    }
+}
+
+/// `x.floor() as i64`, for every `x` (NaN and infinities included), without the
+/// library call that `floor` is on baseline x86-64.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Vertex count above which [`weld`] first looks, in parallel, whether anything is
 /// to be merged at all.
 const WELD_PARALLEL_VERTICES: usize = 100_000;
@@ -395,7 +445,7 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
     let finite = |p: &[f64; 3]| p.iter().all(|x| x.is_finite());
     if tol > 0.0 {
         let cell = 16.0 * tol;
-        let key = |x: f64| (x / cell).floor() as i64;
+        let key = |x: f64| floor_i64(x / cell);
         let mut keys: Vec<([i64; 3], u32)> = positions
             .par_iter()
             .enumerate()
@@ -404,7 +454,7 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
             .collect();
         keys.par_sort_unstable();
         let t2 = tol * tol;
-        keys.par_iter().with_min_len(4096).any(|&(_, v)| {
+        keys.par_iter().enumerate().with_min_len(4096).any(|(i, &(own, v))| {
             let p = positions[v as usize];
             let lo = [key(p[0] - tol), key(p[1] - tol), key(p[2] - tol)];
             let hi = [key(p[0] + tol), key(p[1] + tol), key(p[2] + tol)];
@@ -412,7 +462,16 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
                 for cy in lo[1]..=hi[1] {
                     for cz in lo[2]..=hi[2] {
                         let c = [cx, cy, cz];
-                        let start = keys.partition_point(|k| k.0 < c);
+                        // the vertex's own cell starts at or before it (no search)
+                        let start = if c == own {
+                            let mut s = i;
+                            while s > 0 && keys[s - 1].0 == c {
+                                s -= 1;
+                            }
+                            s
+                        } else {
+                            keys.partition_point(|k| k.0 < c)
+                        };
                         for &(kc, u) in &keys[start..] {
                             if kc != c {
                                 break;
@@ -1257,8 +1316,9 @@ struct Ctx<'a> {
     opts: &'a EstimateOptions,
 }
 
-/// What pass 1 yields per slot: the fit, the neighbourhood radius, its size and ring count.
-type Pass1 = (LocalFit, f64, u32, u8);
+/// What pass 1 yields per slot: the fit, the neighbourhood radius, its size and ring
+/// count, and whether the sheet's faces spread too far for a tangent plane.
+type Pass1 = (LocalFit, f64, u32, u8, bool);
 
 impl Ctx<'_> {
     fn slot_triangles(&self, s: usize) -> &[u32] {
@@ -1315,14 +1375,17 @@ impl Ctx<'_> {
         r2max.sqrt()
     }
 
-    /// Area-weighted oriented face normal of slot `s`'s sheet.
-    fn sheet_normal(&self, s: usize) -> [f64; 3] {
-        let mut n = [0.0; 3];
+    /// Area-weighted oriented face normal of slot `s`'s sheet, and whether the
+    /// sheet's face normals spread too far for a tangent plane (their resultant
+    /// below [`SINGULAR_RESULTANT`] of the area).
+    fn sheet_normal(&self, s: usize) -> ([f64; 3], bool) {
+        let (mut n, mut a) = ([0.0; 3], 0.0);
         for &t in self.slot_triangles(s) {
             let tu = t as usize;
             n = add(n, scale(self.topo.face_normals[tu], self.topo.areas[tu]));
+            a += self.topo.areas[tu];
         }
-        unit(n).unwrap_or([0.0; 3])
+        (unit(n).unwrap_or([0.0; 3]), a > 0.0 && norm(n) < SINGULAR_RESULTANT * a)
     }
 
     /// Pass 1 for slot `s`: normal and curvature by the adaptive local fit.
@@ -1335,7 +1398,7 @@ impl Ctx<'_> {
             normal_sigma: f64::INFINITY,
             residual: 0.0,
         };
-        let n_face = self.sheet_normal(s);
+        let (n_face, spread) = self.sheet_normal(s);
         let pv = self.mesh.positions[self.slot_vertex[s] as usize];
         let target = self.opts.target_normal_error_deg.to_radians();
         let max_rings = self.opts.max_rings.max(self.opts.rings).max(1);
@@ -1393,7 +1456,7 @@ impl Ctx<'_> {
                         }
                     };
                     if better {
-                        best = Some((f, r, count as u32, sc.rings as u8));
+                        best = Some((f, r, count as u32, sc.rings as u8, spread));
                     }
                     if better && f.normal_sigma > target && can_grow {
                         more = self.gather_ring(s, sc);
@@ -1409,7 +1472,7 @@ impl Ctx<'_> {
             }
             break;
         }
-        best.unwrap_or((LocalFit { normal: n_face, ..none }, 0.0, sc.pts.len() as u32, sc.rings as u8))
+        best.unwrap_or((LocalFit { normal: n_face, ..none }, 0.0, sc.pts.len() as u32, sc.rings as u8, spread))
     }
 
     /// Pass 2 for slot `s`: covariance of the neighbourhood normals.
@@ -1622,11 +1685,19 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             sigma
         }
     };
-    let refined = if sigma > 0.0 { topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel) } else { topo.edge_kind.clone() };
-    if refined != topo.edge_kind {
-        topo.edge_kind = refined;
-        slots = Slots::build(mesh, &topo, parallel);
-        p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+    // (noise only turns creases smooth: without any there is nothing to redo)
+    let any_sharp = if parallel {
+        topo.edge_kind.par_iter().with_min_len(4096).any(|k| k.contains(&EdgeKind::Sharp))
+    } else {
+        topo.edge_kind.iter().any(|k| k.contains(&EdgeKind::Sharp))
+    };
+    if sigma > 0.0 && any_sharp {
+        let refined = topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel);
+        if refined != topo.edge_kind {
+            topo.edge_kind = refined;
+            slots = Slots::build(mesh, &topo, parallel);
+            p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+        }
     }
     let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
     let nslots = slot_vertex.len();
@@ -1644,14 +1715,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let normal_sigma: Vec<f64> = map_range(nslots, parallel, |s| p1[s].0.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = map_range(nslots, parallel, |s| {
-        let (mut sum, mut a) = ([0.0; 3], 0.0);
-        for &t in ctx.slot_triangles(s) {
-            sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
-            a += topo.areas[t as usize];
-        }
-        (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
-    });
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1[s].4 || p1[s].2 < 4);
     // pass 2: rulings, signal and spread
     let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
@@ -1659,7 +1723,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         }
         RulingMethod::Curvature => p1
             .iter()
-            .map(|(f, r, _, _)| {
+            .map(|(f, r, ..)| {
                 let (k1, k2) = (f.kappa[0].abs(), f.kappa[1].abs());
                 let signal = if k1 > 0.0 { 1.0 - k2 / k1 } else { 0.0 };
                 let spread = k1 * r;
@@ -2323,6 +2387,56 @@ mod tests {
         s.clear();
         assert!(s.insert(21));
         assert!(s.insert(7));
+    }
+
+    #[test]
+    fn estimate_floor_i64_is_floor() {
+        let big = i64::MAX as f64;
+        for x in [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, 4503599627370495.5, -4503599627370497.0, big, -big, 1e19, -1e19, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
+    #[test]
+    fn estimate_duplicates_by_smallest_vertex_match_a_sort() {
+        // a fan of 40 triangles at vertex 0 (a large bucket) and small buckets,
+        // with repeats in both orientations
+        let mut mapped: Vec<([u32; 3], u8)> = Vec::new();
+        for i in 1..41u32 {
+            mapped.push(([0, i, i + 1], 0));
+        }
+        for i in (1..41u32).step_by(3) {
+            mapped.push(([i + 1, i, 0], 0));
+            mapped.push(([0, i, i + 1], 2));
+        }
+        for i in 50..60u32 {
+            mapped.push(([i, i + 1, i + 2], 0));
+            if i % 2 == 0 {
+                mapped.push(([i + 2, i, i + 1], 0));
+                mapped.push(([i + 1, i + 2, i], 0));
+            }
+        }
+        let nv = 70;
+        let mut want: Vec<u32> = Vec::new();
+        let mut keys: Vec<([u32; 3], u32)> = mapped
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.1 == 0)
+            .map(|(i, m)| {
+                let mut k = m.0;
+                k.sort_unstable();
+                (k, i as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        want.extend(keys.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| w[1].1));
+        want.sort_unstable();
+        assert!(want.len() > 15);
+        for parallel in [false, true] {
+            let mut got = duplicate_triangles(&mapped, nv, parallel);
+            got.sort_unstable();
+            assert_eq!(got, want);
+        }
     }
 
     #[test]
