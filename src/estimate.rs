@@ -299,8 +299,6 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     stats.merged_vertices = rep.iter().enumerate().filter(|(v, r)| **r as usize != *v).count();
     // triangles
     let parts_ok = mesh.part_of_triangle.len() == mesh.triangles.len();
-    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
-    let mut parts: Vec<u32> = Vec::new();
     // mapped triangles; 0 = kept, 1 = invalid, 2 = degenerate, 3 = duplicate
     let map_triangle = |t: &[u32; 3]| -> ([u32; 3], u8) {
         if t.iter().any(|&v| v as usize >= nv) {
@@ -326,19 +324,21 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     for t in duplicate_triangles(&mapped, nv, large) {
         mapped[t as usize].1 = 3;
     }
-    for (i, (r, status)) in mapped.iter().enumerate() {
-        match status {
-            1 => stats.invalid_triangles += 1,
-            2 => stats.degenerate_triangles += 1,
-            3 => stats.duplicate_triangles += 1,
-            _ => {
-                tris.push(*r);
-                if parts_ok {
-                    parts.push(mesh.part_of_triangle[i]);
-                }
-            }
-        }
-    }
+    let count = |k: u8| if large { mapped.par_iter().filter(|m| m.1 == k).count() } else { mapped.iter().filter(|m| m.1 == k).count() };
+    stats.invalid_triangles = count(1);
+    stats.degenerate_triangles = count(2);
+    stats.duplicate_triangles = count(3);
+    // the kept triangles and their parts, in order
+    let mut tris: Vec<[u32; 3]> = if large {
+        mapped.par_iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
+    } else {
+        mapped.iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
+    };
+    let parts: Vec<u32> = match (parts_ok, large) {
+        (false, _) => Vec::new(),
+        (true, true) => mapped.par_iter().zip(&mesh.part_of_triangle).filter(|(m, _)| m.1 == 0).map(|(_, &p)| p).collect(),
+        (true, false) => mapped.iter().zip(&mesh.part_of_triangle).filter(|(m, _)| m.1 == 0).map(|(_, &p)| p).collect(),
+    };
     // compact the referenced representatives, in order of first appearance
     let mut new_index = vec![u32::MAX; nv];
     let mut order: Vec<u32> = Vec::new();
