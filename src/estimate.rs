@@ -1092,36 +1092,6 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
     Some((inv, min_pivot))
 }
 
-/// Row `I` (its lower triangle) of the normal matrix `Σ w φφᵀ`, the sandwich
-/// matrix `Σ w² φφᵀ` and the right-hand side `Σ w h φ` of [`weighted_poly_fit`];
-/// nothing for `I ≥ N`.
-#[inline(always)]
-fn poly_row<const N: usize, const I: usize>(
-    pts: &[([f64; 3], f64)],
-    basis: &impl Fn(f64, f64) -> [f64; N],
-    m: &mut [[f64; N]; N],
-    b2: &mut [[f64; N]; N],
-    rhs: &mut [f64; N],
-) {
-    if I >= N {
-        return;
-    }
-    let (mut mi, mut bi, mut ri) = ([0.0; N], [0.0; N], 0.0);
-    for &(q, w) in pts {
-        let f = basis(q[0], q[1]);
-        let wf = w * f[I];
-        ri += wf * q[2];
-        let wwf = w * wf;
-        for j in 0..=I {
-            mi[j] += wf * f[j];
-            bi[j] += wwf * f[j];
-        }
-    }
-    rhs[I] = ri;
-    m[I][..=I].copy_from_slice(&mi[..=I]);
-    b2[I][..=I].copy_from_slice(&bi[..=I]);
-}
-
 /// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
 /// `1, x, y, x², xy, y²`, with the sandwich covariance of β.
 /// Returns `(β, diag(cov), residual RMS, smallest relative Cholesky pivot)` in the
@@ -1138,14 +1108,17 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
         }
         f
     };
-    // row by row, each sum over the points in their order (the roundings of one
-    // loop over the points updating all sums), so that a row's sums stay in registers
-    poly_row::<N, 0>(pts, &basis, &mut m, &mut b2, &mut rhs);
-    poly_row::<N, 1>(pts, &basis, &mut m, &mut b2, &mut rhs);
-    poly_row::<N, 2>(pts, &basis, &mut m, &mut b2, &mut rhs);
-    poly_row::<N, 3>(pts, &basis, &mut m, &mut b2, &mut rhs);
-    poly_row::<N, 4>(pts, &basis, &mut m, &mut b2, &mut rhs);
-    poly_row::<N, 5>(pts, &basis, &mut m, &mut b2, &mut rhs);
+    for &(q, w) in pts {
+        let f = basis(q[0], q[1]);
+        for i in 0..N {
+            let wf = w * f[i];
+            rhs[i] += wf * q[2];
+            for j in 0..=i {
+                m[i][j] += wf * f[j];
+                b2[i][j] += w * wf * f[j];
+            }
+        }
+    }
     for i in 0..N {
         for j in 0..i {
             m[j][i] = m[i][j];
