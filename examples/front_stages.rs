@@ -6,6 +6,8 @@
 //!
 //! With `SEGMENT_RUNS=N` the segmentation is timed N more times on the same
 //! estimates (median, min, max).
+//! With `REPEAT=n` in the environment it only welds and estimates, `n` times, and
+//! prints the median wall and CPU times of the two stages.
 //!
 //! The dump holds the read and welded meshes (exact bits), the per-slot estimates
 //! as little-endian f64 arrays and the whole segmentation (everything `segment`
@@ -87,6 +89,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
             println!("read {:.3} s, cpu {:.2} s, {} vertices", t.elapsed().as_secs_f64(), cpu_seconds() - c, m.positions.len());
         }
+        return Ok(());
+    }
+    if let Some(n) = std::env::var("REPEAT").ok().and_then(|x| x.parse::<usize>().ok()) {
+        // weld and estimate only, `n` times: medians on a busy machine
+        let m = torse::io::obj::read_obj(Path::new(input), &ImportLimits::default())?.mesh;
+        let diag = m.bbox_diagonal();
+        let (mut wt, mut wc, mut et, mut ec) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..n {
+            let (t0, c0) = (Instant::now(), cpu_seconds());
+            let (w, _) = weld(&m, WELD_REL_TOL * diag);
+            let (t1, c1) = (Instant::now(), cpu_seconds());
+            let est = estimate(&w, &EstimateOptions::default())?;
+            let (t2, c2) = (Instant::now(), cpu_seconds());
+            drop(est);
+            wt.push((t1 - t0).as_secs_f64());
+            wc.push(c1 - c0);
+            et.push((t2 - t1).as_secs_f64());
+            ec.push(c2 - c1);
+        }
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        println!(
+            "median of {n}: weld {:.3} s (cpu {:.2}), estimate {:.3} s (cpu {:.2})",
+            med(&mut wt),
+            med(&mut wc),
+            med(&mut et),
+            med(&mut ec)
+        );
         return Ok(());
     }
     let c0 = cpu_seconds();
@@ -182,6 +214,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         u32s(&d.join("slot_vertex"), est.slot_vertex.iter().copied())?;
         u32s(&d.join("corner_slots"), est.corner_slots.iter().flatten().copied())?;
         u32s(&d.join("singular"), est.singular.iter().map(|&b| b as u32))?;
+        f64s(&d.join("normal_spread"), est.normal_spread.iter().copied())?;
+        f64s(&d.join("major_directions"), est.major_directions.iter().flatten().copied())?;
+        f64s(&d.join("curvature_sigma"), est.curvature_sigma.iter().copied())?;
+        f64s(&d.join("fit_residual"), est.fit_residual.iter().copied())?;
+        u32s(&d.join("neighbour_count"), est.neighbour_count.iter().copied())?;
+        f64s(&d.join("angle_defect"), est.angle_defect.iter().copied())?;
+        f64s(&d.join("vertex_area"), est.vertex_area.iter().copied())?;
+        f64s(&d.join("gaussian_curvature"), est.gaussian_curvature.iter().copied())?;
+        f64s(&d.join("fit_gaussian_curvature"), est.fit_gaussian_curvature.iter().copied())?;
+        u32s(&d.join("on_boundary"), est.on_boundary.iter().map(|&b| b as u32))?;
+        u32s(&d.join("edge_kind"), est.topology.edge_kind.iter().flatten().map(|&k| k as u32))?;
+        std::fs::write(d.join("summary.json"), serde_json::to_string(&est.summary)?)?;
         std::fs::write(d.join("segmentation.json"), serde_json::to_string(&seg)?)?;
     }
     Ok(())

@@ -155,53 +155,37 @@ impl Hasher for MixHasher {
 }
 pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<MixHasher>>;
 
-/// A small open-addressing set of `u32` keys, cleared in time proportional to its size.
-struct IdSet {
-    keys: Vec<u32>,
-    used: Vec<usize>,
+/// A set of ids in `0..n` cleared in constant time: an id is in the set while its
+/// stamp equals the current epoch. One array per worker, reused for every slot, so
+/// that gathering a neighbourhood costs one load and store per candidate (no
+/// hashing, no clearing).
+struct StampSet {
+    stamp: Vec<u32>,
+    epoch: u32,
 }
-impl IdSet {
-    const EMPTY: u32 = u32::MAX;
-    fn new() -> Self {
-        Self { keys: vec![Self::EMPTY; 256], used: Vec::with_capacity(128) }
+impl StampSet {
+    fn new(n: usize) -> Self {
+        Self { stamp: vec![0; n], epoch: 1 }
     }
+    /// Inserts `k` (which must be below `n`); true if it was not present.
     #[inline]
-    fn slot(k: u32, mask: usize) -> usize {
-        ((k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 17) as usize & mask
-    }
-    /// Inserts `k`; true if it was not present.
     fn insert(&mut self, k: u32) -> bool {
-        if 2 * (self.used.len() + 1) > self.keys.len() {
-            self.grow();
-        }
-        let mask = self.keys.len() - 1;
-        let mut h = Self::slot(k, mask);
-        loop {
-            let cur = self.keys[h];
-            if cur == Self::EMPTY {
-                self.keys[h] = k;
-                self.used.push(h);
-                return true;
-            }
-            if cur == k {
-                return false;
-            }
-            h = (h + 1) & mask;
+        let s = &mut self.stamp[k as usize];
+        if *s == self.epoch {
+            false
+        } else {
+            *s = self.epoch;
+            true
         }
     }
-    fn grow(&mut self) {
-        let old: Vec<u32> = self.used.iter().map(|&h| self.keys[h]).collect();
-        self.keys = vec![Self::EMPTY; self.keys.len() * 2];
-        self.used.clear();
-        for k in old {
-            self.insert(k);
-        }
-    }
+    /// Empties the set.
     fn clear(&mut self) {
-        for &h in &self.used {
-            self.keys[h] = Self::EMPTY;
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            // after 2³² clears the old stamps could come back
+            self.stamp.fill(0);
+            self.epoch = 1;
         }
-        self.used.clear();
     }
 }
 
@@ -260,7 +244,7 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
         // nothing to merge: every vertex is its own representative
     } else if tol > 0.0 {
         let cell = 16.0 * tol;
-        let key = |x: f64| (x / cell).floor() as i64;
+        let key = |x: f64| floor_i64(x / cell);
         let mut heads: FastMap<[i64; 3], u32> = FastMap::default();
         heads.reserve(nv);
         let mut next = vec![u32::MAX; nv];
@@ -315,8 +299,6 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     stats.merged_vertices = rep.iter().enumerate().filter(|(v, r)| **r as usize != *v).count();
     // triangles
     let parts_ok = mesh.part_of_triangle.len() == mesh.triangles.len();
-    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
-    let mut parts: Vec<u32> = Vec::new();
     // mapped triangles; 0 = kept, 1 = invalid, 2 = degenerate, 3 = duplicate
     let map_triangle = |t: &[u32; 3]| -> ([u32; 3], u8) {
         if t.iter().any(|&v| v as usize >= nv) {
@@ -338,41 +320,25 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     } else {
         mesh.triangles.iter().map(map_triangle).collect()
     };
-    // duplicates (same vertex set, either orientation) by sorting; the first one stays
-    let mut keys: Vec<([u32; 3], u32)> = mapped
-        .iter()
-        .enumerate()
-        .filter(|(_, m)| m.1 == 0)
-        .map(|(i, m)| {
-            let mut k = m.0;
-            k.sort_unstable();
-            (k, i as u32)
-        })
-        .collect();
-    if keys.len() > 100_000 {
-        keys.par_sort_unstable();
+    // duplicates (same vertex set, either orientation); the first one stays
+    for t in duplicate_triangles(&mapped, nv, large) {
+        mapped[t as usize].1 = 3;
+    }
+    let count = |k: u8| if large { mapped.par_iter().filter(|m| m.1 == k).count() } else { mapped.iter().filter(|m| m.1 == k).count() };
+    stats.invalid_triangles = count(1);
+    stats.degenerate_triangles = count(2);
+    stats.duplicate_triangles = count(3);
+    // the kept triangles and their parts, in order
+    let mut tris: Vec<[u32; 3]> = if large {
+        mapped.par_iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
     } else {
-        keys.sort_unstable();
-    }
-    for w in keys.windows(2) {
-        if w[0].0 == w[1].0 {
-            mapped[w[1].1 as usize].1 = 3;
-        }
-    }
-    drop(keys);
-    for (i, (r, status)) in mapped.iter().enumerate() {
-        match status {
-            1 => stats.invalid_triangles += 1,
-            2 => stats.degenerate_triangles += 1,
-            3 => stats.duplicate_triangles += 1,
-            _ => {
-                tris.push(*r);
-                if parts_ok {
-                    parts.push(mesh.part_of_triangle[i]);
-                }
-            }
-        }
-    }
+        mapped.iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
+    };
+    let parts: Vec<u32> = match (parts_ok, large) {
+        (false, _) => Vec::new(),
+        (true, true) => mapped.par_iter().zip(&mesh.part_of_triangle).filter(|(m, _)| m.1 == 0).map(|(_, &p)| p).collect(),
+        (true, false) => mapped.iter().zip(&mesh.part_of_triangle).filter(|(m, _)| m.1 == 0).map(|(_, &p)| p).collect(),
+    };
     // compact the referenced representatives, in order of first appearance
     let mut new_index = vec![u32::MAX; nv];
     let mut order: Vec<u32> = Vec::new();
@@ -397,6 +363,74 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     (out, stats)
 }
 
+/// The kept triangles (status 0) of `mapped` over the same vertex set as an
+/// earlier kept one, in no particular order. Duplicates share their smallest
+/// vertex, so the triangles are bucketed by it (a counting sort, in index order)
+/// and compared within their bucket only; `parallel` runs the buckets on all
+/// threads (the same set).
+fn duplicate_triangles(mapped: &[([u32; 3], u8)], nv: usize, parallel: bool) -> Vec<u32> {
+    let key = |t: &[u32; 3]| {
+        let mut k = *t;
+        k.sort_unstable();
+        k
+    };
+    let mut start = vec![0u32; nv + 1];
+    for (r, status) in mapped {
+        if *status == 0 {
+            start[r[0].min(r[1]).min(r[2]) as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut bucket = vec![0u32; start[nv] as usize];
+    for (t, (r, status)) in mapped.iter().enumerate() {
+        if *status == 0 {
+            let a = r[0].min(r[1]).min(r[2]) as usize;
+            bucket[fill[a] as usize] = t as u32;
+            fill[a] += 1;
+        }
+    }
+    drop(fill);
+    // the duplicates in the bucket of vertex v
+    let in_bucket = |v: usize| -> Vec<u32> {
+        let b = &bucket[start[v] as usize..start[v + 1] as usize];
+        let mut out = Vec::new();
+        if b.len() <= 32 {
+            for (i, &t) in b.iter().enumerate() {
+                let k = key(&mapped[t as usize].0);
+                if b[..i].iter().any(|&u| key(&mapped[u as usize].0) == k) {
+                    out.push(t);
+                }
+            }
+        } else {
+            // a large fan: sort its keys (ties by index, so the first stays)
+            let mut keys: Vec<([u32; 3], u32)> = b.iter().map(|&t| (key(&mapped[t as usize].0), t)).collect();
+            keys.sort_unstable();
+            out.extend(keys.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| w[1].1));
+        }
+        out
+    };
+    if parallel {
+        (0..nv).into_par_iter().with_min_len(4096).flat_map_iter(in_bucket).collect()
+    } else {
+        (0..nv).flat_map(in_bucket).collect()
+    }
+}
+
+/// `x.floor() as i64`, for every `x` (NaN and infinities included), without the
+/// library call that `floor` is on baseline x86-64.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Vertex count above which [`weld`] first looks, in parallel, whether anything is
 /// to be merged at all.
 const WELD_PARALLEL_VERTICES: usize = 100_000;
@@ -411,7 +445,7 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
     let finite = |p: &[f64; 3]| p.iter().all(|x| x.is_finite());
     if tol > 0.0 {
         let cell = 16.0 * tol;
-        let key = |x: f64| (x / cell).floor() as i64;
+        let key = |x: f64| floor_i64(x / cell);
         let mut keys: Vec<([i64; 3], u32)> = positions
             .par_iter()
             .enumerate()
@@ -420,7 +454,7 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
             .collect();
         keys.par_sort_unstable();
         let t2 = tol * tol;
-        keys.par_iter().with_min_len(4096).any(|&(_, v)| {
+        keys.par_iter().enumerate().with_min_len(4096).any(|(i, &(own, v))| {
             let p = positions[v as usize];
             let lo = [key(p[0] - tol), key(p[1] - tol), key(p[2] - tol)];
             let hi = [key(p[0] + tol), key(p[1] + tol), key(p[2] + tol)];
@@ -428,7 +462,16 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
                 for cy in lo[1]..=hi[1] {
                     for cz in lo[2]..=hi[2] {
                         let c = [cx, cy, cz];
-                        let start = keys.partition_point(|k| k.0 < c);
+                        // the vertex's own cell starts at or before it (no search)
+                        let start = if c == own {
+                            let mut s = i;
+                            while s > 0 && keys[s - 1].0 == c {
+                                s -= 1;
+                            }
+                            s
+                        } else {
+                            keys.partition_point(|k| k.0 < c)
+                        };
                         for &(kc, u) in &keys[start..] {
                             if kc != c {
                                 break;
@@ -584,14 +627,15 @@ impl Topology {
             }
             out
         };
-        let edges: Vec<[(u32, EdgeKind, bool); 3]> =
-            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(edges_of).collect() } else { (0..nt).map(edges_of).collect() };
-        let adjacent: Vec<[u32; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.0));
-        let edge_kind: Vec<[EdgeKind; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.1));
-        let same_dir: Vec<[bool; 3]> = map_range(nt, parallel, |t| edges[t].map(|e| e.2));
-        drop(edges);
-        // raw face normals and areas
-        let raw: Vec<([f64; 3], f64)> = map_range(nt, parallel, |t| {
+        let split = |t: usize| {
+            let e = edges_of(t);
+            (e.map(|e| e.0), (e.map(|e| e.1), e.map(|e| e.2)))
+        };
+        type Edges = (Vec<[u32; 3]>, (Vec<[EdgeKind; 3]>, Vec<[bool; 3]>));
+        let (adjacent, (edge_kind, same_dir)): Edges =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(split).unzip() } else { (0..nt).map(split).unzip() };
+        // face normals (in the mesh's winding) and areas
+        let raw_of = |t: usize| {
             let tri = mesh.triangles[t];
             if degenerate[t] {
                 return ([0.0; 3], 0.0);
@@ -603,10 +647,18 @@ impl Topology {
                 Some(n) => (n, 0.5 * l),
                 None => ([0.0; 3], 0.0),
             }
-        });
-        // consistent orientation by a walk over manifold edges
+        };
+        let (mut face_normals, areas): (Vec<[f64; 3]>, Vec<f64>) =
+            if parallel { (0..nt).into_par_iter().with_min_len(4096).map(raw_of).unzip() } else { (0..nt).map(raw_of).unzip() };
+        // consistent orientation by a walk over manifold edges; where no neighbours
+        // disagree (the usual case) the walk would flip nothing
         let mut flipped = vec![false; nt];
-        let mut visited = vec![false; nt];
+        let consistent = if parallel {
+            same_dir.par_iter().with_min_len(4096).all(|d| !d.contains(&true))
+        } else {
+            same_dir.iter().all(|d| !d.contains(&true))
+        };
+        let mut visited = vec![consistent; nt];
         let mut stack = Vec::new();
         let mut comp = Vec::new();
         for s in 0..nt {
@@ -634,9 +686,9 @@ impl Topology {
             let (mut a_keep, mut a_flip) = (0.0, 0.0);
             for &t in &comp {
                 if flipped[t] {
-                    a_flip += raw[t].1;
+                    a_flip += areas[t];
                 } else {
-                    a_keep += raw[t].1;
+                    a_keep += areas[t];
                 }
             }
             if a_flip > a_keep {
@@ -645,9 +697,18 @@ impl Topology {
                 }
             }
         }
-        let face_normals: Vec<[f64; 3]> = map_range(nt, parallel, |t| if flipped[t] { scale(raw[t].0, -1.0) } else { raw[t].0 });
-        let areas: Vec<f64> = map_range(nt, parallel, |t| raw[t].1);
-        drop(raw);
+        if !consistent {
+            let flip = |(n, &f): (&mut [f64; 3], &bool)| {
+                if f {
+                    *n = scale(*n, -1.0);
+                }
+            };
+            if parallel {
+                face_normals.par_iter_mut().zip(&flipped).with_min_len(4096).for_each(flip);
+            } else {
+                face_normals.iter_mut().zip(&flipped).for_each(flip);
+            }
+        }
         let conflict: Vec<[bool; 3]> = map_range(nt, parallel, |t| {
             std::array::from_fn(|k| {
                 let u = adjacent[t][k];
@@ -723,6 +784,15 @@ impl Topology {
         };
         let mut kinds: Vec<[EdgeKind; 3]> =
             if parallel { (0..nt).into_par_iter().with_min_len(4096).map(decide).collect() } else { (0..nt).map(decide).collect() };
+        // only sharp edges can be dropped
+        let any_sharp = if parallel {
+            kinds.par_iter().with_min_len(4096).any(|k| k.contains(&EdgeKind::Sharp))
+        } else {
+            kinds.iter().any(|k| k.contains(&EdgeKind::Sharp))
+        };
+        if !any_sharp {
+            return kinds;
+        }
         // a crease is a chain: drop sharp edges isolated at an end (noise), keeping
         // edges whose both endpoints carry another feature edge
         let mut feature_degree = vec![0u32; nv];
@@ -997,10 +1067,12 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
     // inverse column by column
     let mut inv = [[0.0; N]; N];
     for c in 0..N {
+        // the solution of L y = e_c is 0 above row c (and subtracting those zeros
+        // changes nothing)
         let mut y = [0.0; N];
-        for i in 0..N {
+        for i in c..N {
             let mut s = if i == c { 1.0 } else { 0.0 };
-            for k in 0..i {
+            for k in c..i {
                 s -= l[i][k] * y[k];
             }
             y[i] = s / l[i][i];
@@ -1023,7 +1095,7 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
 /// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
 /// `1, x, y, x², xy, y²`, with the sandwich covariance of β.
 /// Returns `(β, diag(cov), residual RMS, smallest relative Cholesky pivot)` in the
-/// scaled units of the input.
+/// scaled units of the input; the variance of the constant term is left 0.
 fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N]) -> Option<([f64; N], [f64; N], f64, f64)> {
     let mut m = [[0.0; N]; N];
     let mut b2 = [[0.0; N]; N];
@@ -1068,9 +1140,12 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
     let n = pts.len() as f64;
     let dof = (n - N as f64).max(1.0);
     let sigma2 = if sw > 0.0 { ss / sw * n / dof } else { 0.0 };
-    // diag of inv · b2 · inv
+    // diag of inv · b2 · inv, but for the constant term, whose variance no caller reads
     let mut var = [0.0; N];
     for c in 0..N {
+        if terms[c] == 0 {
+            continue;
+        }
         let col: [f64; N] = std::array::from_fn(|i| inv[i][c]);
         let mut s = 0.0;
         for i in 0..N {
@@ -1185,7 +1260,7 @@ fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], bu
 
 /// Scratch space of one worker.
 struct Scratch {
-    verts: IdSet,
+    verts: StampSet,
     frontier: Vec<u32>,
     next: Vec<u32>,
     /// `(vertex, slot, squared distance)` of the neighbourhood
@@ -1195,8 +1270,9 @@ struct Scratch {
     buf: Vec<([f64; 3], f64)>,
 }
 impl Scratch {
-    fn new() -> Self {
-        Self { verts: IdSet::new(), frontier: Vec::new(), next: Vec::new(), pts: Vec::new(), rings: 0, wpts: Vec::new(), buf: Vec::new() }
+    /// Scratch for a mesh of `nv` vertices.
+    fn new(nv: usize) -> Self {
+        Self { verts: StampSet::new(nv), frontier: Vec::new(), next: Vec::new(), pts: Vec::new(), rings: 0, wpts: Vec::new(), buf: Vec::new() }
     }
 }
 
@@ -1213,8 +1289,9 @@ struct Ctx<'a> {
     opts: &'a EstimateOptions,
 }
 
-/// What pass 1 yields per slot: the fit, the neighbourhood radius, its size and ring count.
-type Pass1 = (LocalFit, f64, u32, u8);
+/// What pass 1 yields per slot: the fit, the neighbourhood radius, its size and ring
+/// count, and whether the sheet's faces spread too far for a tangent plane.
+type Pass1 = (LocalFit, f64, u32, u8, bool);
 
 impl Ctx<'_> {
     fn slot_triangles(&self, s: usize) -> &[u32] {
@@ -1271,14 +1348,17 @@ impl Ctx<'_> {
         r2max.sqrt()
     }
 
-    /// Area-weighted oriented face normal of slot `s`'s sheet.
-    fn sheet_normal(&self, s: usize) -> [f64; 3] {
-        let mut n = [0.0; 3];
+    /// Area-weighted oriented face normal of slot `s`'s sheet, and whether the
+    /// sheet's face normals spread too far for a tangent plane (their resultant
+    /// below [`SINGULAR_RESULTANT`] of the area).
+    fn sheet_normal(&self, s: usize) -> ([f64; 3], bool) {
+        let (mut n, mut a) = ([0.0; 3], 0.0);
         for &t in self.slot_triangles(s) {
             let tu = t as usize;
             n = add(n, scale(self.topo.face_normals[tu], self.topo.areas[tu]));
+            a += self.topo.areas[tu];
         }
-        unit(n).unwrap_or([0.0; 3])
+        (unit(n).unwrap_or([0.0; 3]), a > 0.0 && norm(n) < SINGULAR_RESULTANT * a)
     }
 
     /// Pass 1 for slot `s`: normal and curvature by the adaptive local fit.
@@ -1291,7 +1371,7 @@ impl Ctx<'_> {
             normal_sigma: f64::INFINITY,
             residual: 0.0,
         };
-        let n_face = self.sheet_normal(s);
+        let (n_face, spread) = self.sheet_normal(s);
         let pv = self.mesh.positions[self.slot_vertex[s] as usize];
         let target = self.opts.target_normal_error_deg.to_radians();
         let max_rings = self.opts.max_rings.max(self.opts.rings).max(1);
@@ -1349,7 +1429,7 @@ impl Ctx<'_> {
                         }
                     };
                     if better {
-                        best = Some((f, r, count as u32, sc.rings as u8));
+                        best = Some((f, r, count as u32, sc.rings as u8, spread));
                     }
                     if better && f.normal_sigma > target && can_grow {
                         more = self.gather_ring(s, sc);
@@ -1365,7 +1445,7 @@ impl Ctx<'_> {
             }
             break;
         }
-        best.unwrap_or((LocalFit { normal: n_face, ..none }, 0.0, sc.pts.len() as u32, sc.rings as u8))
+        best.unwrap_or((LocalFit { normal: n_face, ..none }, 0.0, sc.pts.len() as u32, sc.rings as u8, spread))
     }
 
     /// Pass 2 for slot `s`: covariance of the neighbourhood normals.
@@ -1445,12 +1525,47 @@ fn pca_normal(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
     unit([v[0], v[1], v[2]])
 }
 
-/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch.
-fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, parallel: bool, f: F) -> Vec<T> {
+/// Scratch spaces handed to the workers of [`map_indexed`] and back: rayon starts
+/// many more jobs than it has threads, and each would otherwise allocate (and
+/// fault in) its own vertex-sized [`StampSet`].
+struct ScratchPool {
+    nv: usize,
+    free: std::sync::Mutex<Vec<Scratch>>,
+}
+/// A [`Scratch`] on loan from a [`ScratchPool`], returned when dropped.
+struct Lease<'a> {
+    pool: &'a ScratchPool,
+    sc: Option<Scratch>,
+}
+impl ScratchPool {
+    fn lease(&self) -> Lease<'_> {
+        let sc = self.free.lock().ok().and_then(|mut f| f.pop()).unwrap_or_else(|| Scratch::new(self.nv));
+        Lease { pool: self, sc: Some(sc) }
+    }
+}
+impl Drop for Lease<'_> {
+    fn drop(&mut self) {
+        if let (Some(sc), Ok(mut free)) = (self.sc.take(), self.pool.free.lock()) {
+            free.push(sc);
+        }
+    }
+}
+impl Lease<'_> {
+    fn get(&mut self) -> &mut Scratch {
+        let nv = self.pool.nv;
+        self.sc.get_or_insert_with(|| Scratch::new(nv))
+    }
+}
+
+/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch for a mesh
+/// of `nv` vertices. Every item is computed on its own (the scratch carries no
+/// state from one item to the next), so the result does not depend on the threads.
+fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Vec<T> {
     if parallel {
-        (0..n).into_par_iter().with_min_len(2048).map_init(Scratch::new, |sc, i| f(i, sc)).collect()
+        let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+        (0..n).into_par_iter().with_min_len(2048).map_init(|| pool.lease(), |sc, i| f(i, sc.get())).collect()
     } else {
-        let mut sc = Scratch::new();
+        let mut sc = Scratch::new(nv);
         (0..n).map(|i| f(i, &mut sc)).collect()
     }
 }
@@ -1543,11 +1658,19 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             sigma
         }
     };
-    let refined = if sigma > 0.0 { topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel) } else { topo.edge_kind.clone() };
-    if refined != topo.edge_kind {
-        topo.edge_kind = refined;
-        slots = Slots::build(mesh, &topo, parallel);
-        p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+    // (noise only turns creases smooth: without any there is nothing to redo)
+    let any_sharp = if parallel {
+        topo.edge_kind.par_iter().with_min_len(4096).any(|k| k.contains(&EdgeKind::Sharp))
+    } else {
+        topo.edge_kind.iter().any(|k| k.contains(&EdgeKind::Sharp))
+    };
+    if sigma > 0.0 && any_sharp {
+        let refined = topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel);
+        if refined != topo.edge_kind {
+            topo.edge_kind = refined;
+            slots = Slots::build(mesh, &topo, parallel);
+            p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+        }
     }
     let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
     let nslots = slot_vertex.len();
@@ -1561,26 +1684,19 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         ring: &ring,
         opts,
     };
-    let normals: Vec<[f64; 3]> = p1.iter().map(|x| x.0.normal).collect();
-    let normal_sigma: Vec<f64> = p1.iter().map(|x| x.0.normal_sigma).collect();
+    let normals: Vec<[f64; 3]> = map_range(nslots, parallel, |s| p1[s].0.normal);
+    let normal_sigma: Vec<f64> = map_range(nslots, parallel, |s| p1[s].0.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = map_range(nslots, parallel, |s| {
-        let (mut sum, mut a) = ([0.0; 3], 0.0);
-        for &t in ctx.slot_triangles(s) {
-            sum = add(sum, scale(topo.face_normals[t as usize], topo.areas[t as usize]));
-            a += topo.areas[t as usize];
-        }
-        (a > 0.0 && norm(sum) < SINGULAR_RESULTANT * a) || p1[s].2 < 4
-    });
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1[s].4 || p1[s].2 < 4);
     // pass 2: rulings, signal and spread
     let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
-            map_indexed(nslots, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
+            map_indexed(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
         }
         RulingMethod::Curvature => p1
             .iter()
-            .map(|(f, r, _, _)| {
+            .map(|(f, r, ..)| {
                 let (k1, k2) = (f.kappa[0].abs(), f.kappa[1].abs());
                 let signal = if k1 > 0.0 { 1.0 - k2 / k1 } else { 0.0 };
                 let spread = k1 * r;
@@ -1594,37 +1710,27 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
 
     // angle defects and vertex areas
     let mut summary = EstimateSummary::default();
-    let corner = |t: usize| -> [f64; 3] {
-        if topo.degenerate[t] {
-            [0.0; 3]
-        } else {
-            std::array::from_fn(|c| corner_angle(mesh, t, c))
-        }
-    };
     let nt = mesh.triangles.len();
-    let angles: Vec<[f64; 3]> = map_range(nt, parallel, corner);
     // per vertex over its (non-degenerate) triangles in increasing order: the sums
-    // of a loop over the triangles
-    let per_vertex = |v: usize| -> (f64, f64, bool) {
+    // of a loop over the triangles; every corner's angle is computed once, here
+    let per_vertex = |v: usize| -> (f64, (f64, bool)) {
         let (mut angle, mut area, mut boundary) = (0.0, 0.0, false);
         for &t in topo.triangles_of(v) {
             let t = t as usize;
             let tri = mesh.triangles[t];
             let c = tri.iter().position(|&u| u as usize == v).unwrap_or(0);
-            angle += angles[t][c];
+            angle += corner_angle(mesh, t, c);
             area += topo.areas[t] / 3.0;
             // the edges at v: c (from v) and c + 2 (to v)
             for k in [c, (c + 2) % 3] {
                 boundary |= matches!(topo.edge_kind[t][k], EdgeKind::Boundary | EdgeKind::NonManifold);
             }
         }
-        (angle, area, boundary)
+        (angle, (area, boundary))
     };
-    let sums: Vec<(f64, f64, bool)> = map_range(nv, parallel, per_vertex);
-    let angle_sum: Vec<f64> = sums.iter().map(|x| x.0).collect();
-    let vertex_area: Vec<f64> = sums.iter().map(|x| x.1).collect();
-    let mut on_boundary: Vec<bool> = sums.iter().map(|x| x.2).collect();
-    drop(sums);
+    type Sums = (Vec<f64>, (Vec<f64>, Vec<bool>));
+    let (angle_sum, (vertex_area, mut on_boundary)): Sums =
+        if parallel { (0..nv).into_par_iter().with_min_len(4096).map(per_vertex).unzip() } else { (0..nv).map(per_vertex).unzip() };
     // each edge once (from its lower triangle, or its only one): the kinds counted
     // on all threads, the lengths summed in order
     let kinds_of = |t: usize| -> [usize; 4] {
@@ -1729,17 +1835,17 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         vertex_count: nv,
         corner_slots,
         normals,
-        rulings: p2.iter().map(|x| x.0).collect(),
-        ruling_signal: p2.iter().map(|x| x.1).collect(),
-        normal_spread: p2.iter().map(|x| x.2).collect(),
-        curvatures: p1.iter().map(|x| x.0.kappa).collect(),
-        major_directions: p1.iter().map(|x| x.0.major_dir).collect(),
-        curvature_sigma: p1.iter().map(|x| x.0.kappa_sigma).collect(),
+        rulings: map_range(nslots, parallel, |s| p2[s].0),
+        ruling_signal: map_range(nslots, parallel, |s| p2[s].1),
+        normal_spread: map_range(nslots, parallel, |s| p2[s].2),
+        curvatures: map_range(nslots, parallel, |s| p1[s].0.kappa),
+        major_directions: map_range(nslots, parallel, |s| p1[s].0.major_dir),
+        curvature_sigma: map_range(nslots, parallel, |s| p1[s].0.kappa_sigma),
         normal_sigma,
         singular,
-        fit_residual: p1.iter().map(|x| x.0.residual).collect(),
-        radius: p1.iter().map(|x| x.1).collect(),
-        neighbour_count: p1.iter().map(|x| x.2).collect(),
+        fit_residual: map_range(nslots, parallel, |s| p1[s].0.residual),
+        radius: map_range(nslots, parallel, |s| p1[s].1),
+        neighbour_count: map_range(nslots, parallel, |s| p1[s].2),
         slot_vertex,
         angle_defect,
         vertex_area,
@@ -1970,7 +2076,7 @@ fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions
         ring: &slots.ring,
         opts,
     };
-    map_indexed(slots.slot_vertex.len(), parallel, |s, sc| ctx.pass1(s, sc))
+    map_indexed(slots.slot_vertex.len(), mesh.positions.len(), parallel, |s, sc| ctx.pass1(s, sc))
 }
 
 /// Interior angle of triangle `t` at corner `c`.
@@ -2234,8 +2340,9 @@ mod tests {
     }
 
     #[test]
-    fn estimate_idset_behaves_like_a_set() {
-        let mut s = IdSet::new();
+    fn estimate_stamp_set_behaves_like_a_set() {
+        let mut s = StampSet::new(7000);
+        s.clear();
         for k in 0..1000u32 {
             assert!(s.insert(k * 7));
         }
@@ -2244,6 +2351,65 @@ mod tests {
         }
         s.clear();
         assert!(s.insert(7));
+        assert!(!s.insert(7));
+        assert!(s.insert(14));
+        // the epoch wrapping round empties the set too
+        s.epoch = u32::MAX;
+        s.stamp[21] = u32::MAX;
+        assert!(!s.insert(21));
+        s.clear();
+        assert!(s.insert(21));
+        assert!(s.insert(7));
+    }
+
+    #[test]
+    fn estimate_floor_i64_is_floor() {
+        let big = i64::MAX as f64;
+        for x in [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, 4503599627370495.5, -4503599627370497.0, big, -big, 1e19, -1e19, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
+    #[test]
+    fn estimate_duplicates_by_smallest_vertex_match_a_sort() {
+        // a fan of 40 triangles at vertex 0 (a large bucket) and small buckets,
+        // with repeats in both orientations
+        let mut mapped: Vec<([u32; 3], u8)> = Vec::new();
+        for i in 1..41u32 {
+            mapped.push(([0, i, i + 1], 0));
+        }
+        for i in (1..41u32).step_by(3) {
+            mapped.push(([i + 1, i, 0], 0));
+            mapped.push(([0, i, i + 1], 2));
+        }
+        for i in 50..60u32 {
+            mapped.push(([i, i + 1, i + 2], 0));
+            if i % 2 == 0 {
+                mapped.push(([i + 2, i, i + 1], 0));
+                mapped.push(([i + 1, i + 2, i], 0));
+            }
+        }
+        let nv = 70;
+        let mut want: Vec<u32> = Vec::new();
+        let mut keys: Vec<([u32; 3], u32)> = mapped
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.1 == 0)
+            .map(|(i, m)| {
+                let mut k = m.0;
+                k.sort_unstable();
+                (k, i as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        want.extend(keys.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| w[1].1));
+        want.sort_unstable();
+        assert!(want.len() > 15);
+        for parallel in [false, true] {
+            let mut got = duplicate_triangles(&mapped, nv, parallel);
+            got.sort_unstable();
+            assert_eq!(got, want);
+        }
     }
 
     #[test]
