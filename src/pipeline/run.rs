@@ -161,6 +161,10 @@ impl Stopwatch {
     fn new() -> Self {
         Self { last: std::time::Instant::now(), laps: Vec::new() }
     }
+    /// Starts the next stage now (after stages timed on their own).
+    fn restart(&mut self) {
+        self.last = std::time::Instant::now();
+    }
     fn lap(&mut self, stage: &str) {
         let now = std::time::Instant::now();
         self.laps.push(StageTime { stage: stage.into(), seconds: (now - self.last).as_secs_f64() });
@@ -1253,10 +1257,63 @@ fn write_outputs(
     sw: &mut Stopwatch,
 ) -> Result<()> {
     let mut notes = Vec::new();
+    // the STEP faces need only the fits: written while the development is made
+    let mut faces = Vec::new();
+    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+        let name = format!("segment {i}: {}", seg.name);
+        match r {
+            SegmentResult::Planar { outline, holes, .. } => {
+                faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
+            }
+            SegmentResult::Curved(f) => {
+                let boundary = f.trim_st.first().cloned().unwrap_or_default();
+                let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
+                if boundary.len() >= 3 && !simple {
+                    notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
+                }
+                if boundary.len() >= 3 && simple {
+                    faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
+                } else {
+                    faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
+                }
+            }
+        }
+    }
+    let timed = |f: &dyn Fn() -> Result<()>| -> (Result<()>, f64) {
+        let t0 = std::time::Instant::now();
+        let r = f();
+        (r, t0.elapsed().as_secs_f64())
+    };
+    let step = outdir.join("surface.step");
+    let unit = input.unit;
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut notes)?;
-    sw.lap("develop");
-    let piece_reports = connected.piece_reports();
+    type Developed = (crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
+    let (developed, r_step) = rayon::join(
+        || -> Result<Developed> {
+            let mut dnotes = Vec::new();
+            let t0 = std::time::Instant::now();
+            let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
+            let t1 = std::time::Instant::now();
+            let piece_reports = connected.piece_reports();
+            Ok((connected, uvs, piece_reports, dnotes, [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()]))
+        },
+        || timed(&|| crate::io::step_out::write_step(&step, &faces, unit)),
+    );
+    // no surface file without its development
+    let (connected, uvs, piece_reports, dnotes, [t_develop, t_check]) = match developed {
+        Ok(d) => d,
+        Err(e) => {
+            let _ = std::fs::remove_file(&step);
+            return Err(e);
+        }
+    };
+    let (step_written, t_step) = r_step;
+    step_written?;
+    notes.extend(dnotes);
+    // `develop` and `develop_check` are their own times; the STEP file overlapped them
+    sw.restart();
+    sw.laps.push(StageTime { stage: "develop".into(), seconds: t_develop });
+    sw.laps.push(StageTime { stage: "develop_check".into(), seconds: t_check });
     let dev_report = connected.report_from(&piece_reports);
     // the areas of the faces as written: each piece's quadrature over its trimmed
     // region (what OpenCASCADE measures of surface.step), pieces in segment order
@@ -1275,31 +1332,17 @@ fn write_outputs(
     }
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
-    sw.lap("develop_check");
-    let mut faces = Vec::new();
     let mut tess = Mesh::default();
     let mut tn = Vec::new();
     let mut tuv = Vec::new();
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
-        let name = format!("segment {i}: {}", seg.name);
         let base = tess.positions.len() as u32;
         match r {
-            SegmentResult::Planar { outline, holes, normal, .. } => {
-                faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
+            SegmentResult::Planar { normal, .. } => {
                 tess.positions.extend_from_slice(&seg.points);
                 tn.extend(std::iter::repeat_n(*normal, seg.points.len()));
             }
             SegmentResult::Curved(f) => {
-                let boundary = f.trim_st.first().cloned().unwrap_or_default();
-                let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
-                if boundary.len() >= 3 && !simple {
-                    notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
-                }
-                if boundary.len() >= 3 && simple {
-                    faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
-                } else {
-                    faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
-                }
                 // tessellation: each sample moved to its foot point on the fitted surface
                 // (in parallel, in order), its normal oriented as the sample's
                 use rayon::prelude::*;
@@ -1341,7 +1384,6 @@ fn write_outputs(
     tess.normals = Some(tn);
     tess.uvs = Some(tuv);
     sw.lap("tessellate");
-    let step = outdir.join("surface.step");
     let glb = outdir.join("surface.glb");
     let obj = outdir.join("surface.obj");
     let dxf = outdir.join("development.dxf");
@@ -1351,24 +1393,17 @@ fn write_outputs(
     report.notes.extend(notes);
     // the files are independent: written side by side (the tessellations' formatting
     // and every file's fsync overlap), each timed on its own; `write` is their wall time
-    let timed = |f: &dyn Fn() -> Result<()>| -> (Result<()>, f64) {
-        let t0 = std::time::Instant::now();
-        let r = f();
-        (r, t0.elapsed().as_secs_f64())
-    };
     let report_ref: &FitRunReport = report;
     let pattern = &connected.pattern;
-    let unit = input.unit;
-    let ((r_step, r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
+    let ((r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
         || {
-            let r_step = timed(&|| crate::io::step_out::write_step(&step, &faces, unit));
             let r_dxf = timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default()));
             let r_svg = timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default()));
             let r_html = timed(&|| {
                 let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
                 crate::report_html::write_report_html(&html, &view)
             });
-            (r_step, r_dxf, r_svg, r_html)
+            (r_dxf, r_svg, r_html)
         },
         || {
             rayon::join(
@@ -1378,7 +1413,7 @@ fn write_outputs(
         },
     );
     sw.lap("write");
-    for (stage, (r, secs)) in [("write_step", r_step), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)] {
+    for (stage, (r, secs)) in [("write_step", (Ok(()), t_step)), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)] {
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
     }
