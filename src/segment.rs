@@ -1508,31 +1508,7 @@ fn segment_vertices_par(mesh: &Mesh, est: &Estimates, seg_of: &[u32], sid: u32, 
 /// `f(i, item, out)` over `items` in order, its outputs concatenated in that order
 /// (in parallel chunks when `par`).
 fn ordered_flat_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T, &mut Vec<R>) + Sync + Send) -> Vec<R> {
-    const CHUNK: usize = 8192;
-    if par && items.len() > 2 * CHUNK {
-        let parts: Vec<Vec<R>> = items
-            .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(ci, ch)| {
-                let mut out = Vec::new();
-                for (j, x) in ch.iter().enumerate() {
-                    f(ci * CHUNK + j, x, &mut out);
-                }
-                out
-            })
-            .collect();
-        let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
-        for p in parts {
-            all.extend(p);
-        }
-        all
-    } else {
-        let mut out = Vec::new();
-        for (i, x) in items.iter().enumerate() {
-            f(i, x, &mut out);
-        }
-        out
-    }
+    ordered_range_flat_map(items.len(), par, |i, out| f(i, &items[i], out))
 }
 
 /// `f(i, out)` for `i` in `0..n`, its outputs concatenated in that order (in
