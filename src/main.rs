@@ -155,7 +155,22 @@ enum Command {
     },
 }
 
+/// Keeps freed memory for reuse instead of handing it back to the kernel: a run
+/// allocates and frees arrays of tens of MB stage after stage, and each fresh
+/// mapping costs a page fault per 4 KiB page (~0.15 s of 3.7 s on a 10⁶-vertex
+/// fit). glibc serves blocks up to `M_MMAP_THRESHOLD` (32 MiB, its maximum) from
+/// its heaps and trims them only above `M_TRIM_THRESHOLD`.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+    }
+}
+
 fn main() {
+    keep_freed_memory();
     let cli = Cli::parse();
     let input = cli.command.input().map(Path::to_path_buf);
     if let Err(e) = run(cli) {
