@@ -123,8 +123,8 @@ fn obj_piece(mesh: &Mesh, piece: ObjPiece, buf: &mut Vec<u8>) {
 }
 
 /// Writes the OBJ text of a checked mesh to `w`: pieces formatted in parallel, in
-/// batches, written in order.
-fn write_obj_text(mesh: &Mesh, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+/// batches, written in order; each batch is written while the next is formatted.
+fn write_obj_text(mesh: &Mesh, w: &mut (dyn std::io::Write + Send)) -> std::io::Result<()> {
     use rayon::prelude::*;
     w.write_all(b"# written by torse\n")?;
     let split = |n: usize, make: fn(usize, usize) -> ObjPiece| {
@@ -139,19 +139,39 @@ fn write_obj_text(mesh: &Mesh, w: &mut dyn std::io::Write) -> std::io::Result<()
         pieces.extend(split(n, ObjPiece::Normals));
     }
     pieces.extend(split(mesh.triangles.len(), ObjPiece::Faces));
-    // one buffer per slot of a batch, reused: fresh allocations of this size would
-    // come as new pages from the kernel each time, zeroed
-    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); OBJ_BATCH];
-    for batch in pieces.chunks(OBJ_BATCH) {
+    // two sets of buffers, reused: one is written while the other is filled (fresh
+    // allocations of this size would come as new pages from the kernel each time)
+    let format = |bufs: &mut [Vec<u8>], batch: &[ObjPiece]| {
         bufs[..batch.len()].par_iter_mut().zip(batch.par_iter()).for_each(|(buf, &p)| {
             buf.clear();
             obj_piece(mesh, p, buf);
         });
-        for t in &bufs[..batch.len()] {
-            w.write_all(t)?;
+    };
+    let mut ready: Vec<Vec<u8>> = vec![Vec::new(); OBJ_BATCH];
+    let mut next: Vec<Vec<u8>> = vec![Vec::new(); OBJ_BATCH];
+    let mut batches = pieces.chunks(OBJ_BATCH);
+    let Some(first) = batches.next() else { return Ok(()) };
+    format(&mut ready, first);
+    let mut filled = first.len();
+    loop {
+        let following = batches.next();
+        let (written, ()) = rayon::join(
+            || ready[..filled].iter().try_for_each(|t| w.write_all(t)),
+            || {
+                if let Some(b) = following {
+                    format(&mut next, b);
+                }
+            },
+        );
+        written?;
+        match following {
+            Some(b) => {
+                std::mem::swap(&mut ready, &mut next);
+                filled = b.len();
+            }
+            None => return Ok(()),
         }
     }
-    Ok(())
 }
 
 /// The OBJ text of a mesh (`v`, `vt`, `vn`, `f v/vt/vn`), one `o` per part.
@@ -175,11 +195,8 @@ pub fn obj_string(mesh: &Mesh, path_for_errors: &Path) -> Result<String> {
 /// [`Error::Output`].
 pub fn write_obj(path: &Path, mesh: &Mesh) -> Result<()> {
     check(mesh, path)?;
-    crate::io::atomic::write_atomic_with(path, |w| {
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, w);
-        write_obj_text(mesh, &mut w)?;
-        std::io::Write::flush(&mut w)
-    })
+    // the pieces are large: written straight to the file, without another copy
+    crate::io::atomic::write_atomic_with(path, |w| write_obj_text(mesh, w))
 }
 
 /// The GLB bytes of a mesh: one node, one mesh, one primitive (positions, normals,

@@ -274,46 +274,25 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
         return None;
     }
     let (ncorners, nfaces) = (total(|c| c.corner_v.len()), total(|c| c.face_end.len()));
-    let mut raw = RawObj {
-        positions: Vec::with_capacity(nv),
-        texcoords: Vec::with_capacity(nt),
-        normals: Vec::with_capacity(nn),
-        corner_v: Vec::with_capacity(ncorners),
-        corner_vt: Vec::with_capacity(ncorners),
-        corner_vn: Vec::with_capacity(ncorners),
-        face_start: Vec::with_capacity(nfaces + 1),
-        face_line: Vec::with_capacity(nfaces),
-        face_part: Vec::with_capacity(nfaces),
-        ..RawObj::default()
-    };
-    raw.face_start.push(0);
+    // where each chunk's items go, and its parts by global id (in file order: a
+    // part a chunk inherits is the one current where it starts)
+    struct Place {
+        positions: usize,
+        texcoords: usize,
+        normals: usize,
+        corners: usize,
+        faces: usize,
+        lines: usize,
+        parts: Vec<u32>,
+    }
+    let mut part_names: Vec<String> = Vec::new();
     let mut part_index: HashMap<String, u32> = HashMap::new();
     let mut current_part = String::from("default");
-    let mut line_base = 0usize;
-    for c in chunks {
-        let corner_base = raw.corner_v.len();
-        let defined = [raw.positions.len() as i64, raw.texcoords.len() as i64, raw.normals.len() as i64];
-        raw.corner_v.extend_from_slice(&c.corner_v);
-        raw.corner_vt.extend_from_slice(&c.corner_vt);
-        raw.corner_vn.extend_from_slice(&c.corner_vn);
-        for &(corner, kind, rel) in &c.relative {
-            let i = defined[kind as usize] + rel;
-            if i < 0 {
-                return None;
-            }
-            let target = match kind {
-                0 => &mut raw.corner_v,
-                1 => &mut raw.corner_vt,
-                _ => &mut raw.corner_vn,
-            };
-            target[corner_base + corner] = i as u32;
-        }
-        raw.positions.extend_from_slice(&c.positions);
-        raw.texcoords.extend_from_slice(&c.texcoords);
-        raw.normals.extend_from_slice(&c.normals);
-        raw.face_start.extend(c.face_end.iter().map(|&e| corner_base + e));
-        raw.face_line.extend(c.face_line.iter().map(|&l| line_base + l));
-        let global: Vec<u32> = c
+    let mut at = Place { positions: 0, texcoords: 0, normals: 0, corners: 0, faces: 0, lines: 0, parts: Vec::new() };
+    let mut places = Vec::with_capacity(chunks.len());
+    let mut ignored_elements = 0;
+    for c in &chunks {
+        let parts = c
             .parts
             .iter()
             .map(|name| {
@@ -321,22 +300,97 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
                 match part_index.get(name) {
                     Some(&id) => id,
                     None => {
-                        let id = raw.part_names.len() as u32;
-                        raw.part_names.push(name.clone());
+                        let id = part_names.len() as u32;
+                        part_names.push(name.clone());
                         part_index.insert(name.clone(), id);
                         id
                     }
                 }
             })
             .collect();
-        raw.face_part.extend(c.face_part.iter().map(|&p| global[p as usize]));
-        if let Some(p) = c.last_part {
-            current_part = p;
+        if let Some(p) = &c.last_part {
+            current_part = p.clone();
         }
-        raw.ignored_elements += c.ignored_elements;
-        line_base += c.newlines;
+        ignored_elements += c.ignored_elements;
+        places.push(Place { parts, ..at });
+        at = Place {
+            positions: at.positions + c.positions.len(),
+            texcoords: at.texcoords + c.texcoords.len(),
+            normals: at.normals + c.normals.len(),
+            corners: at.corners + c.corner_v.len(),
+            faces: at.faces + c.face_end.len(),
+            lines: at.lines + c.newlines,
+            parts: Vec::new(),
+        };
     }
-    Some(raw)
+    // the chunks copied into place on all threads (each into its own part of the
+    // arrays), relative indices resolved against the elements before the chunk
+    let mut raw = RawObj {
+        positions: vec![[0.0; 3]; nv],
+        texcoords: vec![[0.0; 2]; nt],
+        normals: vec![[0.0; 3]; nn],
+        corner_v: vec![0; ncorners],
+        corner_vt: vec![0; ncorners],
+        corner_vn: vec![0; ncorners],
+        face_start: vec![0; nfaces + 1],
+        face_line: vec![0; nfaces],
+        face_part: vec![0; nfaces],
+        part_names,
+        ignored_elements,
+    };
+    /// `v` cut into consecutive pieces of the given lengths.
+    fn pieces<'a, T>(mut v: &'a mut [T], lens: impl Iterator<Item = usize>) -> Vec<&'a mut [T]> {
+        let mut out = Vec::new();
+        for n in lens {
+            let (a, b) = std::mem::take(&mut v).split_at_mut(n);
+            out.push(a);
+            v = b;
+        }
+        out
+    }
+    let dst = pieces(&mut raw.positions, chunks.iter().map(|c| c.positions.len()))
+        .into_iter()
+        .zip(pieces(&mut raw.texcoords, chunks.iter().map(|c| c.texcoords.len())))
+        .zip(pieces(&mut raw.normals, chunks.iter().map(|c| c.normals.len())))
+        .zip(pieces(&mut raw.corner_v, chunks.iter().map(|c| c.corner_v.len())))
+        .zip(pieces(&mut raw.corner_vt, chunks.iter().map(|c| c.corner_vt.len())))
+        .zip(pieces(&mut raw.corner_vn, chunks.iter().map(|c| c.corner_vn.len())))
+        .zip(pieces(&mut raw.face_start[1..], chunks.iter().map(|c| c.face_end.len())))
+        .zip(pieces(&mut raw.face_line, chunks.iter().map(|c| c.face_end.len())))
+        .zip(pieces(&mut raw.face_part, chunks.iter().map(|c| c.face_end.len())));
+    let dst: Vec<_> = dst.collect();
+    let ok = dst.into_par_iter().zip(chunks.par_iter()).zip(places.par_iter()).all(|((((((((((p, t), n), cv), ct), cn), fs), fl), fp), c), pl)| {
+        p.copy_from_slice(&c.positions);
+        t.copy_from_slice(&c.texcoords);
+        n.copy_from_slice(&c.normals);
+        cv.copy_from_slice(&c.corner_v);
+        ct.copy_from_slice(&c.corner_vt);
+        cn.copy_from_slice(&c.corner_vn);
+        let defined = [pl.positions as i64, pl.texcoords as i64, pl.normals as i64];
+        for &(corner, kind, rel) in &c.relative {
+            let i = defined[kind as usize] + rel;
+            if i < 0 {
+                return false;
+            }
+            let target = match kind {
+                0 => &mut *cv,
+                1 => &mut *ct,
+                _ => &mut *cn,
+            };
+            target[corner] = i as u32;
+        }
+        for (d, &e) in fs.iter_mut().zip(&c.face_end) {
+            *d = pl.corners + e;
+        }
+        for (d, &l) in fl.iter_mut().zip(&c.face_line) {
+            *d = pl.lines + l;
+        }
+        for (d, &q) in fp.iter_mut().zip(&c.face_part) {
+            *d = pl.parts[q as usize];
+        }
+        true
+    });
+    ok.then_some(raw)
 }
 
 /// Everything read from the file, before triangulation.
@@ -655,7 +709,7 @@ fn resolve_index(
     Ok(zero_based as u32)
 }
 
-fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
+fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
     let face_count = raw.face_line.len();
     if face_count == 0 {
         return Err(input_err(
@@ -669,57 +723,54 @@ fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
     }
     let corners = |f: usize| raw.face_start[f]..raw.face_start[f + 1];
 
-    // Range checks (absolute indices may refer forward, so they are checked at the end).
+    // Range checks (absolute indices may refer forward, so they are checked at the
+    // end): on all threads; the first bad corner in file order is found again below.
+    use rayon::prelude::*;
     let npos = raw.positions.len();
-    let mut used = vec![false; npos];
-    for f in 0..face_count {
-        for c in corners(f) {
-            let line = raw.face_line[f];
-            let v = raw.corner_v[c] as usize;
-            if v >= npos {
-                return Err(input_err(
-                    path,
-                    format!(
-                        "line {line}: vertex index {} out of range ({npos} vertices in the file)",
-                        v + 1
-                    ),
-                ));
-            }
-            used[v] = true;
-            let vt = raw.corner_vt[c];
-            if vt != MISSING && vt as usize >= raw.texcoords.len() {
-                return Err(input_err(
-                    path,
-                    format!(
-                        "line {line}: texture coordinate index {} out of range ({} in the file)",
-                        vt as u64 + 1,
-                        raw.texcoords.len()
-                    ),
-                ));
-            }
-            let vn = raw.corner_vn[c];
-            if vn != MISSING && vn as usize >= raw.normals.len() {
-                return Err(input_err(
-                    path,
-                    format!(
-                        "line {line}: normal index {} out of range ({} in the file)",
-                        vn as u64 + 1,
-                        raw.normals.len()
-                    ),
-                ));
+    let (ntex, nnorm) = (raw.texcoords.len(), raw.normals.len());
+    let corner_ok = |c: usize| {
+        let (vt, vn) = (raw.corner_vt[c], raw.corner_vn[c]);
+        (raw.corner_v[c] as usize) < npos && (vt == MISSING || (vt as usize) < ntex) && (vn == MISSING || (vn as usize) < nnorm)
+    };
+    if !(0..raw.corner_v.len()).into_par_iter().with_min_len(1 << 14).all(corner_ok) {
+        for f in 0..face_count {
+            for c in corners(f) {
+                if corner_ok(c) {
+                    continue;
+                }
+                let line = raw.face_line[f];
+                let v = raw.corner_v[c] as usize;
+                let reason = if v >= npos {
+                    format!("line {line}: vertex index {} out of range ({npos} vertices in the file)", v + 1)
+                } else if raw.corner_vt[c] != MISSING && raw.corner_vt[c] as usize >= ntex {
+                    format!("line {line}: texture coordinate index {} out of range ({ntex} in the file)", raw.corner_vt[c] as u64 + 1)
+                } else {
+                    format!("line {line}: normal index {} out of range ({nnorm} in the file)", raw.corner_vn[c] as u64 + 1)
+                };
+                return Err(input_err(path, reason));
             }
         }
+    }
+    let mut used = vec![false; npos];
+    for &v in &raw.corner_v {
+        used[v as usize] = true;
     }
 
-    // Keep used vertices in file order.
-    let mut new_index = vec![MISSING; npos];
-    let mut positions = Vec::new();
-    for (i, p) in raw.positions.iter().enumerate() {
-        if used[i] {
-            new_index[i] = positions.len() as u32;
-            positions.push(*p);
+    // Keep used vertices in file order (all of them, usually: then as read).
+    let (positions, new_index) = if used.par_iter().with_min_len(1 << 14).all(|&u| u) {
+        let identity: Vec<u32> = (0..npos as u32).into_par_iter().with_min_len(1 << 14).collect();
+        (std::mem::take(&mut raw.positions), identity)
+    } else {
+        let mut new_index = vec![MISSING; npos];
+        let mut positions = Vec::new();
+        for (i, p) in raw.positions.iter().enumerate() {
+            if used[i] {
+                new_index[i] = positions.len() as u32;
+                positions.push(*p);
+            }
         }
-    }
+        (positions, new_index)
+    };
     let uvs = per_vertex(
         &raw.corner_v,
         &raw.corner_vt,
@@ -738,9 +789,8 @@ fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
 
     // Triangulate. Files of triangles only are copied on all threads (a triangle
     // is its own triangulation).
-    let all_triangles = (0..face_count).all(|f| raw.face_start[f + 1] - raw.face_start[f] == 3);
+    let all_triangles = (0..face_count).into_par_iter().with_min_len(1 << 14).all(|f| raw.face_start[f + 1] - raw.face_start[f] == 3);
     if all_triangles {
-        use rayon::prelude::*;
         let triangles: Vec<[u32; 3]> = raw
             .corner_v
             .par_chunks_exact(3)
@@ -763,7 +813,7 @@ fn build_mesh(raw: RawObj, path: &Path) -> Result<Mesh> {
     for f in 0..face_count {
         let ids = &raw.corner_v[corners(f)];
         pts.clear();
-        pts.extend(ids.iter().map(|&v| raw.positions[v as usize]));
+        pts.extend(ids.iter().map(|&v| positions[new_index[v as usize] as usize]));
         local.clear();
         triangulate_polygon(&pts, &mut local).map_err(|why| {
             input_err(
