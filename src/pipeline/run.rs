@@ -606,6 +606,11 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
     let mut not_joined = Vec::new();
     let mut inflection = Vec::new();
     let mut planes: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; segments.len()];
+    // the current chain's vertices as bits over the vertex ids (set and cleared per
+    // chain): the sides' samples are scanned for them, ~10⁶ tests on a large mesh
+    let bits_len = chains.iter().flat_map(|c| c.vertices.iter()).max().map_or(0, |&v| v as usize / 64 + 1);
+    let mut wanted_bits = vec![0u64; bits_len];
+    let mut last_set: &[u32] = &[];
     for (ci, c) in chains.iter().enumerate() {
         let (Some(sa), Some(sb)) = (segments.get(c.a), segments.get(c.b)) else { continue };
         if (sa.planar && sb.planar) || c.points.len() < 2 || !c.is_straight(1e-6) {
@@ -618,12 +623,20 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
                 plane_side = Some(*planes[si].get_or_insert_with(|| plane_of(s)));
             }
         }
-        let wanted: std::collections::HashSet<u32> = c.vertices.iter().copied().collect();
+        for &v in last_set {
+            wanted_bits[v as usize / 64] = 0;
+        }
+        for &v in &c.vertices {
+            wanted_bits[v as usize / 64] |= 1 << (v % 64);
+        }
+        last_set = &c.vertices;
+        let bits = &wanted_bits;
+        let wanted = |v: u32| bits.get(v as usize / 64).is_some_and(|w| w >> (v % 64) & 1 == 1);
         let side_mean = |s: &SegmentSamples| {
             let mut m = [0.0; 3];
             let mut first: Option<[f64; 3]> = None;
             for (v, n) in s.source_vertex.iter().zip(&s.normals) {
-                if wanted.contains(v) {
+                if wanted(*v) {
                     let f = *first.get_or_insert(*n);
                     let sg = if dot3(&f, n) < 0.0 { -1.0 } else { 1.0 };
                     m = [m[0] + sg * n[0], m[1] + sg * n[1], m[2] + sg * n[2]];
@@ -672,7 +685,7 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
                 *x = [x[0] - d * n[0], x[1] - d * n[1], x[2] - d * n[2]];
             }
         }
-        let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, v)| wanted.contains(v)).map(|(i, _)| i).collect();
+        let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, &v)| wanted(v)).map(|(i, _)| i).collect();
         // against a planar face only its plane is imposed: the curved side's fit says
         // where it touches it (the chain may run a row of facets off the true line)
         let plane_only = plane_side.is_some();

@@ -305,19 +305,27 @@ pub fn fit_segment(
     let frame = LocalFrame::from_normals(points, normals)?;
     let cos_max = opts.max_normal_angle.cos();
     let mean_w = weights.map_or(1.0, |w| w.iter().sum::<f64>() / w.len().max(1) as f64);
-    let mut data = FitData::default();
-    for (i, (p, n)) in points.iter().zip(normals).enumerate() {
-        let mut nl = frame.dir_to_local(n);
+    // the sample's normal in the frame, turned to +z
+    let local_normal = |n: &[f64; 3]| {
+        let nl = frame.dir_to_local(n);
         if nl[2] < 0.0 {
-            nl = nl.map(|v| -v);
+            nl.map(|v| -v)
+        } else {
+            nl
         }
-        if nl[2] < cos_max {
+    };
+    use rayon::prelude::*;
+    if normals.par_iter().with_min_len(1 << 14).any(|n| local_normal(n)[2] < cos_max) {
+        if let Some((i, nl)) = normals.iter().map(local_normal).enumerate().find(|(_, nl)| nl[2] < cos_max) {
             return Err(Error::Geometry(format!(
                 "sample {i}: its normal is {:.1}° from the segment's axis (limit {:.1}°); segment the input first",
                 nl[2].clamp(-1.0, 1.0).acos().to_degrees(),
                 opts.max_normal_angle.to_degrees()
             )));
         }
+    }
+    let datum = |i: usize| {
+        let nl = local_normal(&normals[i]);
         // tangent plane z = u0 + u1 x + t y has normal ∝ (u1, t, −1), so t = −n_y/n_z
         // (either orientation of n)
         let t = -nl[1] / nl[2];
@@ -328,8 +336,9 @@ pub fn fit_segment(
         // tangent plane it is longer by √(1 + t²).
         let u1 = -nl[0] / nl[2];
         let sin2 = 1.0 / (1.0 + u1 * u1 + t * t);
-        data.points.push(PointDatum { p: frame.to_local(p), t, w_plane: w * sin2, w_generator: opts.generator_weight * w * (1.0 + t * t) * sin2 });
-    }
+        PointDatum { p: frame.to_local(&points[i]), t, w_plane: w * sin2, w_generator: opts.generator_weight * w * (1.0 + t * t) * sin2 }
+    };
+    let mut data = FitData { points: (0..points.len()).into_par_iter().with_min_len(1 << 12).map(datum).collect(), ..FitData::default() };
     let mut base = FitOptions {
         degree: opts.degree,
         control_planes: opts.degree + 2,
@@ -486,7 +495,6 @@ pub fn fit_segment(
     }
     // every sample's foot point (parameter and distance), in parallel; for a fit on
     // a subset these give the deviation over all samples
-    use rayon::prelude::*;
     let (t0, t1) = fit.surface.space().domain();
     let feet: Vec<(f64, f64)> = if subset.is_some() {
         data.points.par_iter().with_min_len(1024).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
