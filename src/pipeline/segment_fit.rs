@@ -45,27 +45,40 @@ impl LocalFrame {
         if normals.is_empty() {
             return Err(Error::Geometry("no samples".into()));
         }
-        let mut m = nalgebra::Matrix3::<f64>::zeros();
-        for n in normals {
-            let v = nalgebra::Vector3::new(n[0], n[1], n[2]);
-            m += v * v.transpose();
-        }
+        // each sum in sample order; independent sums side by side
+        let n = points.len().max(1) as f64;
+        let (m, origin) = rayon::join(
+            || {
+                let mut m = nalgebra::Matrix3::<f64>::zeros();
+                for n in normals {
+                    let v = nalgebra::Vector3::new(n[0], n[1], n[2]);
+                    m += v * v.transpose();
+                }
+                m
+            },
+            || points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]),
+        );
         let eig = m.symmetric_eigen();
         let imax = (0..3).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(0);
         let e = eig.eigenvectors.column(imax);
         let mut ez = [e[0], e[1], e[2]];
-        // orient ez with the majority of the normals
-        let s: f64 = normals.iter().map(|n| dot3(n, &ez)).sum();
+        // the spread of the normals' tangential parts (the same for ±ez, bit for bit),
+        // and the majority orientation of the normals, which ez then takes
+        let (c, s) = rayon::join(
+            || {
+                let mut c = nalgebra::Matrix3::<f64>::zeros();
+                for n in normals {
+                    let d = dot3(n, &ez);
+                    let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
+                    let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
+                    c += v * v.transpose();
+                }
+                c
+            },
+            || normals.iter().map(|n| dot3(n, &ez)).sum::<f64>(),
+        );
         if s < 0.0 {
             ez = ez.map(|v| -v);
-        }
-        // spread of the normals' tangential parts
-        let mut c = nalgebra::Matrix3::<f64>::zeros();
-        for n in normals {
-            let d = dot3(n, &ez);
-            let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
-            let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
-            c += v * v.transpose();
         }
         let ce = c.symmetric_eigen();
         let jmax = (0..3).max_by(|&a, &b| ce.eigenvalues[a].total_cmp(&ce.eigenvalues[b])).unwrap_or(0);
@@ -79,8 +92,6 @@ impl LocalFrame {
         let l = norm3(&ey);
         ey = ey.map(|x| x / l);
         let ex = cross3(&ey, &ez);
-        let n = points.len().max(1) as f64;
-        let origin = points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
         Ok(LocalFrame { origin, axes: [ex, ey, ez] })
     }
 }
@@ -516,7 +527,7 @@ pub fn fit_segment(
             // the subset missed something: fit on everything
             return fit_segment(points, normals, weights, boundary, &SegmentFitOptions { max_fit_samples: usize::MAX, ..opts.clone() });
         }
-        fit.points = data.points.iter().zip(&feet).map(|(pd, &(t, _))| PointDatum { t: t.clamp(t0, t1), ..*pd }).collect();
+        fit.points = data.points.par_iter().zip(&feet).with_min_len(1 << 12).map(|(pd, &(t, _))| PointDatum { t: t.clamp(t0, t1), ..*pd }).collect();
         fit.deviation = dev;
     }
     let local_patch = fit.surface.to_patch(a, b)?;
@@ -574,7 +585,8 @@ pub fn fit_segment(
         trim_st = loops.iter().map(|l| l.iter().map(|e| e.1).collect()).collect();
         trim_tx = loops.iter().map(|l| l.iter().map(|e| e.2).collect()).collect();
     }
-    let samples_st = fit.points.iter().zip(&feet).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
+    let samples_st =
+        fit.points.par_iter().zip(&feet).with_min_len(1 << 12).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
     Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression, joins: outcome })
 }
 
