@@ -1100,16 +1100,8 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
     let mut m = [[0.0; N]; N];
     let mut b2 = [[0.0; N]; N];
     let mut rhs = [0.0; N];
-    let basis = |x: f64, y: f64| {
-        let all = [1.0, x, y, x * x, x * y, y * y];
-        let mut f = [0.0; N];
-        for (fi, &k) in f.iter_mut().zip(&terms) {
-            *fi = all[k];
-        }
-        f
-    };
     for &(q, w) in pts {
-        let f = basis(q[0], q[1]);
+        let f = poly_basis(q[0], q[1], &terms);
         for i in 0..N {
             let wf = w * f[i];
             rhs[i] += wf * q[2];
@@ -1125,7 +1117,152 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
             b2[j][i] = b2[i][j];
         }
     }
-    let (inv, pivot) = cholesky_inverse_pivot(&m)?;
+    solve_poly_fit(pts, terms, &m, &b2, &rhs)
+}
+
+/// The terms `terms` of `1, x, y, x², xy, y²`.
+#[inline(always)]
+fn poly_basis<const N: usize>(x: f64, y: f64, terms: &[usize; N]) -> [f64; N] {
+    let all = [1.0, x, y, x * x, x * y, y * y];
+    let mut f = [0.0; N];
+    for (fi, &k) in f.iter_mut().zip(terms) {
+        *fi = all[k];
+    }
+    f
+}
+
+/// [`weighted_poly_fit`] of the full quadric (all six terms). The normal equations
+/// are summed two rows at a time in SSE2 registers (part of the x86-64 baseline):
+/// every entry is still `Σ (w·fᵢ)·fⱼ` (and `Σ (w·(w·fᵢ))·fⱼ`, `Σ (w·fᵢ)·h`) over the
+/// points in order, the same operations as the scalar sums, so the result is the
+/// same to the bit; a product by the constant term 1 is left out (it is exact).
+/// The few SSE2 operations of [`quadric_fit`] (SSE2 is part of the x86-64
+/// baseline, so these always run): the lane-wise IEEE sums and products, each lane
+/// rounded exactly as the scalar operation.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+mod sse2 {
+    use std::arch::x86_64::{__m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_mul_pd, _mm_set1_pd, _mm_set_pd, _mm_unpackhi_pd};
+    /// `[a, b]`
+    #[inline(always)]
+    pub(super) fn pair(a: f64, b: f64) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_set_pd(b, a) }
+    }
+    /// `[a, a]`
+    #[inline(always)]
+    pub(super) fn splat(a: f64) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_set1_pd(a) }
+    }
+    /// `a + b` lane-wise
+    #[inline(always)]
+    pub(super) fn add2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_add_pd(a, b) }
+    }
+    /// `a · b` lane-wise
+    #[inline(always)]
+    pub(super) fn mul2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_mul_pd(a, b) }
+    }
+    /// the first lane
+    #[inline(always)]
+    pub(super) fn lo(v: __m128d) -> f64 {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_cvtsd_f64(v) }
+    }
+    /// the second lane
+    #[inline(always)]
+    pub(super) fn hi(v: __m128d) -> f64 {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)) }
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
+    use sse2::{add2, hi, lo, mul2, pair, splat};
+    let zero = splat(0.0);
+    // mᵢⱼ for the row pairs (0, 1), (2, 3), (4, 5): `mp[j]` holds rows 2p and 2p + 1
+    // of column j (for j ≤ 2p + 1; the upper entry (2p, 2p + 1) is not used)
+    let (mut m0, mut m1, mut m2) = ([zero; 2], [zero; 4], [zero; 6]);
+    let (mut c0, mut c1, mut c2) = ([zero; 2], [zero; 4], [zero; 6]);
+    let mut r = [zero; 3];
+    for &(q, w) in pts {
+        let (x, y) = (q[0], q[1]);
+        let (xx, xy, yy) = (x * x, x * y, y * y);
+        let wv = splat(w);
+        // w·fᵢ for the row pairs, and w·(w·fᵢ)
+        let p0 = mul2(wv, pair(1.0, x));
+        let p1 = mul2(wv, pair(y, xx));
+        let p2 = mul2(wv, pair(xy, yy));
+        let (q0, q1, q2) = (mul2(wv, p0), mul2(wv, p1), mul2(wv, p2));
+        let f = [splat(x), splat(y), splat(xx), splat(xy), splat(yy)];
+        let h = splat(q[2]);
+        r[0] = add2(r[0], mul2(p0, h));
+        r[1] = add2(r[1], mul2(p1, h));
+        r[2] = add2(r[2], mul2(p2, h));
+        // column 0 (f₀ = 1): the products are the factors themselves
+        m0[0] = add2(m0[0], p0);
+        m1[0] = add2(m1[0], p1);
+        m2[0] = add2(m2[0], p2);
+        c0[0] = add2(c0[0], q0);
+        c1[0] = add2(c1[0], q1);
+        c2[0] = add2(c2[0], q2);
+        for j in 1..6 {
+            let fj = f[j - 1];
+            if j < 2 {
+                m0[j] = add2(m0[j], mul2(p0, fj));
+                c0[j] = add2(c0[j], mul2(q0, fj));
+            }
+            if j < 4 {
+                m1[j] = add2(m1[j], mul2(p1, fj));
+                c1[j] = add2(c1[j], mul2(q1, fj));
+            }
+            m2[j] = add2(m2[j], mul2(p2, fj));
+            c2[j] = add2(c2[j], mul2(q2, fj));
+        }
+    }
+    let mut m = [[0.0; 6]; 6];
+    let mut b2 = [[0.0; 6]; 6];
+    for (p, (mp, cp)) in [(&m0[..], &c0[..]), (&m1[..], &c1[..]), (&m2[..], &c2[..])].into_iter().enumerate() {
+        for j in 0..=2 * p {
+            m[2 * p][j] = lo(mp[j]);
+            b2[2 * p][j] = lo(cp[j]);
+        }
+        for j in 0..=2 * p + 1 {
+            m[2 * p + 1][j] = hi(mp[j]);
+            b2[2 * p + 1][j] = hi(cp[j]);
+        }
+    }
+    for i in 0..6 {
+        for j in 0..i {
+            m[j][i] = m[i][j];
+            b2[j][i] = b2[i][j];
+        }
+    }
+    let rhs = [lo(r[0]), hi(r[0]), lo(r[1]), hi(r[1]), lo(r[2]), hi(r[2])];
+    solve_poly_fit(pts, [0, 1, 2, 3, 4, 5], &m, &b2, &rhs)
+}
+
+/// [`weighted_poly_fit`] of the full quadric.
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
+    weighted_poly_fit::<6>(pts, [0, 1, 2, 3, 4, 5])
+}
+
+/// The rest of [`weighted_poly_fit`] from its (symmetric) normal equations `m β = rhs`
+/// and the middle `b2 = Σ w² φ φᵀ` of the sandwich covariance.
+fn solve_poly_fit<const N: usize>(
+    pts: &[([f64; 3], f64)],
+    terms: [usize; N],
+    m: &[[f64; N]; N],
+    b2: &[[f64; N]; N],
+    rhs: &[f64; N],
+) -> Option<([f64; N], [f64; N], f64, f64)> {
+    let basis = |x: f64, y: f64| poly_basis(x, y, &terms);
+    let (inv, pivot) = cholesky_inverse_pivot(m)?;
     let mut beta = [0.0; N];
     for i in 0..N {
         beta[i] = (0..N).map(|j| inv[i][j] * rhs[j]).sum();
@@ -1192,7 +1329,7 @@ fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], bu
     // x² and without y², keeping the best determined normal
     let mut quad: Option<([f64; 6], [f64; 6], f64)> = None;
     if buf.len() >= 9 {
-        let full = weighted_poly_fit::<6>(buf, [0, 1, 2, 3, 4, 5]);
+        let full = quadric_fit(buf);
         let ill = full.as_ref().is_none_or(|f| f.3 < 1e-6);
         quad = full.map(|f| (f.0, f.1, f.2));
         if ill {
