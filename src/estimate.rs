@@ -1064,9 +1064,15 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
             }
         }
     }
-    // inverse column by column
+    // inverse two columns at a time, then column by column
     let mut inv = [[0.0; N]; N];
-    for c in 0..N {
+    let mut first = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    while first + 1 < N {
+        inverse_column_pair(&l, first, &mut inv);
+        first += 2;
+    }
+    for c in first..N {
         // the solution of L y = e_c is 0 above row c (and subtracting those zeros
         // changes nothing)
         let mut y = [0.0; N];
@@ -1090,6 +1096,40 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
         }
     }
     Some((inv, min_pivot))
+}
+
+/// Columns `c` and `c + 1` of the inverse of `L Lᵀ` in the two lanes of SSE2
+/// registers: each lane runs the operations of [`cholesky_inverse_pivot`]'s
+/// column-by-column solve in the same order (the one term of column `c` that
+/// column `c + 1` lacks is done first, on its own), so the inverse is the same to
+/// the bit.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+fn inverse_column_pair<const N: usize>(l: &[[f64; N]; N], c: usize, inv: &mut [[f64; N]; N]) {
+    use sse2::{div2, hi, lo, mul2, pair, splat, sub2};
+    // L y = e_c, e_(c+1); below the diagonal start of a column its y is 0
+    let mut y = [splat(0.0); N];
+    let yc = 1.0 / l[c][c];
+    y[c] = pair(yc, 0.0);
+    for i in c + 1..N {
+        let mut s = pair(0.0 - l[i][c] * yc, if i == c + 1 { 1.0 } else { 0.0 });
+        for k in c + 1..i {
+            s = sub2(s, mul2(splat(l[i][k]), y[k]));
+        }
+        y[i] = div2(s, splat(l[i][i]));
+    }
+    // Lᵀ x = y
+    let mut x = [splat(0.0); N];
+    for i in (0..N).rev() {
+        let mut s = y[i];
+        for k in i + 1..N {
+            s = sub2(s, mul2(splat(l[k][i]), x[k]));
+        }
+        x[i] = div2(s, splat(l[i][i]));
+    }
+    for i in 0..N {
+        inv[i][c] = lo(x[i]);
+        inv[i][c + 1] = hi(x[i]);
+    }
 }
 
 /// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
@@ -1141,7 +1181,7 @@ fn poly_basis<const N: usize>(x: f64, y: f64, terms: &[usize; N]) -> [f64; N] {
 /// rounded exactly as the scalar operation.
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 mod sse2 {
-    use std::arch::x86_64::{__m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_mul_pd, _mm_set1_pd, _mm_set_pd, _mm_unpackhi_pd};
+    use std::arch::x86_64::{__m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_div_pd, _mm_mul_pd, _mm_set1_pd, _mm_set_pd, _mm_sub_pd, _mm_unpackhi_pd};
     /// `[a, b]`
     #[inline(always)]
     pub(super) fn pair(a: f64, b: f64) -> __m128d {
@@ -1165,6 +1205,18 @@ mod sse2 {
     pub(super) fn mul2(a: __m128d, b: __m128d) -> __m128d {
         // SAFETY: SSE2 is enabled (the cfg above)
         unsafe { _mm_mul_pd(a, b) }
+    }
+    /// `a − b` lane-wise
+    #[inline(always)]
+    pub(super) fn sub2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_sub_pd(a, b) }
+    }
+    /// `a / b` lane-wise
+    #[inline(always)]
+    pub(super) fn div2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_div_pd(a, b) }
     }
     /// the first lane
     #[inline(always)]
@@ -1246,6 +1298,37 @@ fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)
     solve_poly_fit(pts, [0, 1, 2, 3, 4, 5], &m, &b2, &rhs)
 }
 
+/// `(colᵀ b2 col` for the columns `c` and `d` of `inv`), each summed as
+/// `Σᵢ Σⱼ (colᵢ · b2ᵢⱼ) · colⱼ` in this order (the two in the lanes of SSE2
+/// registers where available).
+fn sandwich_pair<const N: usize>(inv: &[[f64; N]; N], b2: &[[f64; N]; N], c: usize, d: usize) -> (f64, f64) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        use sse2::{add2, hi, lo, mul2, pair, splat};
+        let col: [_; N] = std::array::from_fn(|i| pair(inv[i][c], inv[i][d]));
+        let mut s = splat(0.0);
+        for i in 0..N {
+            for j in 0..N {
+                s = add2(s, mul2(mul2(col[i], splat(b2[i][j])), col[j]));
+            }
+        }
+        (lo(s), hi(s))
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    {
+        let one = |c: usize| {
+            let mut s = 0.0;
+            for i in 0..N {
+                for j in 0..N {
+                    s += inv[i][c] * b2[i][j] * inv[j][c];
+                }
+            }
+            s
+        };
+        (one(c), one(d))
+    }
+}
+
 /// [`weighted_poly_fit`] of the full quadric.
 #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
 fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
@@ -1268,7 +1351,34 @@ fn solve_poly_fit<const N: usize>(
         beta[i] = (0..N).map(|j| inv[i][j] * rhs[j]).sum();
     }
     let (mut ss, mut sw) = (0.0, 0.0);
-    for &(q, w) in pts {
+    #[allow(unused_assignments)]
+    let mut rest = pts;
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        // the weighted squared residuals of two points at a time (one per lane),
+        // summed in point order
+        use sse2::{add2, hi, lo, mul2, pair, splat, sub2};
+        let start = splat(std::iter::empty::<f64>().sum());
+        let bv = beta.map(splat);
+        let mut two = pts.chunks_exact(2);
+        for p in two.by_ref() {
+            let ((q0, w0), (q1, w1)) = (p[0], p[1]);
+            let (x, y) = (pair(q0[0], q1[0]), pair(q0[1], q1[1]));
+            let all = [splat(1.0), x, y, mul2(x, x), mul2(x, y), mul2(y, y)];
+            let mut fit = start;
+            for i in 0..N {
+                fit = add2(fit, mul2(bv[i], all[terms[i]]));
+            }
+            let r = sub2(pair(q0[2], q1[2]), fit);
+            let wrr = mul2(mul2(pair(w0, w1), r), r);
+            ss += lo(wrr);
+            sw += w0;
+            ss += hi(wrr);
+            sw += w1;
+        }
+        rest = two.remainder();
+    }
+    for &(q, w) in rest {
         let f = basis(q[0], q[1]);
         let r = q[2] - (0..N).map(|i| beta[i] * f[i]).sum::<f64>();
         ss += w * r * r;
@@ -1279,18 +1389,18 @@ fn solve_poly_fit<const N: usize>(
     let sigma2 = if sw > 0.0 { ss / sw * n / dof } else { 0.0 };
     // diag of inv · b2 · inv, but for the constant term, whose variance no caller reads
     let mut var = [0.0; N];
-    for c in 0..N {
+    let mut c = 0;
+    while c < N {
         if terms[c] == 0 {
+            c += 1;
             continue;
         }
-        let col: [f64; N] = std::array::from_fn(|i| inv[i][c]);
-        let mut s = 0.0;
-        for i in 0..N {
-            for j in 0..N {
-                s += col[i] * b2[i][j] * col[j];
-            }
-        }
-        var[c] = sigma2 * s.max(0.0);
+        // this column and the next one at once
+        let d = if c + 1 < N && terms[c + 1] != 0 { c + 1 } else { c };
+        let (sc, sd) = sandwich_pair(&inv, b2, c, d);
+        var[c] = sigma2 * sc.max(0.0);
+        var[d] = sigma2 * sd.max(0.0);
+        c = d + 1;
     }
     Some((beta, var, sigma2.sqrt(), pivot))
 }
