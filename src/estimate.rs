@@ -1772,7 +1772,7 @@ fn pca_normal(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
     unit([v[0], v[1], v[2]])
 }
 
-/// Scratch spaces handed to the workers of [`map_indexed`] and back: rayon starts
+/// Scratch spaces handed to the workers of [`Pass1s::run`] and [`Pass2s::run`] and back: rayon starts
 /// many more jobs than it has threads, and each would otherwise allocate (and
 /// fault in) its own vertex-sized [`StampSet`].
 struct ScratchPool {
@@ -1804,16 +1804,137 @@ impl Lease<'_> {
     }
 }
 
-/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch for a mesh
-/// of `nv` vertices. Every item is computed on its own (the scratch carries no
-/// state from one item to the next), so the result does not depend on the threads.
-fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Vec<T> {
-    if parallel {
-        let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
-        (0..n).into_par_iter().with_min_len(2048).map_init(|| pool.lease(), |sc, i| f(i, sc.get())).collect()
-    } else {
-        let mut sc = Scratch::new(nv);
-        (0..n).map(|i| f(i, &mut sc)).collect()
+/// Slots per job of [`Pass1s::run`] and [`Pass2s::run`].
+const SLOT_CHUNK: usize = 2048;
+
+/// Pass 1 over all slots, one array per figure (written in place by the workers,
+/// which hand these arrays on to [`Estimates`] without further copies).
+struct Pass1s {
+    normal: Vec<[f64; 3]>,
+    kappa: Vec<[f64; 2]>,
+    major_dir: Vec<[f64; 3]>,
+    kappa_sigma: Vec<f64>,
+    normal_sigma: Vec<f64>,
+    residual: Vec<f64>,
+    /// the neighbourhood radius
+    radius: Vec<f64>,
+    /// the neighbourhood size
+    count: Vec<u32>,
+    /// the neighbourhood's rings
+    rings: Vec<u8>,
+    /// whether the sheet's faces spread too far for a tangent plane
+    spread: Vec<bool>,
+}
+
+impl Pass1s {
+    /// [`Ctx::pass1`] of every slot, in parallel if asked (the same result: every
+    /// slot is computed on its own, the scratch carries nothing from one to the next).
+    fn run(ctx: &Ctx, n: usize, nv: usize, parallel: bool) -> Pass1s {
+        let mut out = Pass1s {
+            normal: vec![[0.0; 3]; n],
+            kappa: vec![[0.0; 2]; n],
+            major_dir: vec![[0.0; 3]; n],
+            kappa_sigma: vec![0.0; n],
+            normal_sigma: vec![0.0; n],
+            residual: vec![0.0; n],
+            radius: vec![0.0; n],
+            count: vec![0; n],
+            rings: vec![0; n],
+            spread: vec![false; n],
+        };
+        type Chunk<'a> = (
+            &'a mut [[f64; 3]],
+            &'a mut [[f64; 2]],
+            &'a mut [[f64; 3]],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [u32],
+            &'a mut [u8],
+            &'a mut [bool],
+        );
+        let fill = |start: usize, c: Chunk, sc: &mut Scratch| {
+            for i in 0..c.0.len() {
+                let (f, r, count, rings, spread) = ctx.pass1(start + i, sc);
+                c.0[i] = f.normal;
+                c.1[i] = f.kappa;
+                c.2[i] = f.major_dir;
+                c.3[i] = f.kappa_sigma;
+                c.4[i] = f.normal_sigma;
+                c.5[i] = f.residual;
+                c.6[i] = r;
+                c.7[i] = count;
+                c.8[i] = rings;
+                c.9[i] = spread;
+            }
+        };
+        let o = &mut out;
+        if parallel {
+            let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+            (
+                o.normal.par_chunks_mut(SLOT_CHUNK),
+                o.kappa.par_chunks_mut(SLOT_CHUNK),
+                o.major_dir.par_chunks_mut(SLOT_CHUNK),
+                o.kappa_sigma.par_chunks_mut(SLOT_CHUNK),
+                o.normal_sigma.par_chunks_mut(SLOT_CHUNK),
+                o.residual.par_chunks_mut(SLOT_CHUNK),
+                o.radius.par_chunks_mut(SLOT_CHUNK),
+                o.count.par_chunks_mut(SLOT_CHUNK),
+                o.rings.par_chunks_mut(SLOT_CHUNK),
+                o.spread.par_chunks_mut(SLOT_CHUNK),
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
+        } else {
+            let mut sc = Scratch::new(nv);
+            let c = (
+                &mut o.normal[..],
+                &mut o.kappa[..],
+                &mut o.major_dir[..],
+                &mut o.kappa_sigma[..],
+                &mut o.normal_sigma[..],
+                &mut o.residual[..],
+                &mut o.radius[..],
+                &mut o.count[..],
+                &mut o.rings[..],
+                &mut o.spread[..],
+            );
+            fill(0, c, &mut sc);
+        }
+        out
+    }
+}
+
+/// Pass 2 over all slots: rulings, their signal and the normals' spread.
+struct Pass2s {
+    ruling: Vec<Option<[f64; 3]>>,
+    signal: Vec<f64>,
+    spread: Vec<f64>,
+}
+
+impl Pass2s {
+    /// `f(slot, scratch)` of every slot, in parallel if asked (the same result).
+    fn run<F: Fn(usize, &mut Scratch) -> (Option<[f64; 3]>, f64, f64) + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Pass2s {
+        let mut out = Pass2s { ruling: vec![None; n], signal: vec![0.0; n], spread: vec![0.0; n] };
+        let fill = |start: usize, c: (&mut [Option<[f64; 3]>], &mut [f64], &mut [f64]), sc: &mut Scratch| {
+            for i in 0..c.0.len() {
+                (c.0[i], c.1[i], c.2[i]) = f(start + i, sc);
+            }
+        };
+        let o = &mut out;
+        if parallel {
+            let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+            (o.ruling.par_chunks_mut(SLOT_CHUNK), o.signal.par_chunks_mut(SLOT_CHUNK), o.spread.par_chunks_mut(SLOT_CHUNK))
+                .into_par_iter()
+                .enumerate()
+                .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
+        } else {
+            let mut sc = Scratch::new(nv);
+            fill(0, (&mut o.ruling[..], &mut o.signal[..], &mut o.spread[..]), &mut sc);
+        }
+        out
     }
 }
 
@@ -1876,8 +1997,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // (the noise at an edge: the median residual over the mesh, unless a
     // well-determined fit at one of its endpoints is exact, far below that: an exact
     // plane on one side keeps a crease however coarse the other side is)
-    let healthy = |x: &Pass1| x.2 as usize >= opts.min_neighbours.max(9) && x.0.kappa_sigma.is_finite();
-    let sigma = median(p1.iter().filter(|x| healthy(x)).map(|x| x.0.residual).collect());
+    let healthy = |p1: &Pass1s, s: usize| p1.count[s] as usize >= opts.min_neighbours.max(9) && p1.kappa_sigma[s].is_finite();
+    let sigma = median((0..p1.count.len()).filter(|&s| healthy(&p1, s)).map(|s| p1.residual[s]).collect());
     let edge_sigma = |t: usize, k: usize| {
         let tri = mesh.triangles[t];
         let ends = [tri[k], tri[(k + 1) % 3]];
@@ -1890,9 +2011,9 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             let tt = tt as usize;
             for c in 0..3 {
                 if ends.contains(&mesh.triangles[tt][c]) {
-                    let x = &p1[slots.corner_slots[tt][c] as usize];
-                    if healthy(x) {
-                        best = best.min(x.0.residual);
+                    let x = slots.corner_slots[tt][c] as usize;
+                    if healthy(&p1, x) {
+                        best = best.min(p1.residual[x]);
                     }
                 }
             }
@@ -1931,28 +2052,31 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         ring: &ring,
         opts,
     };
-    let normals: Vec<[f64; 3]> = map_range(nslots, parallel, |s| p1[s].0.normal);
-    let normal_sigma: Vec<f64> = map_range(nslots, parallel, |s| p1[s].0.normal_sigma);
+    let normals = std::mem::take(&mut p1.normal);
+    let normal_sigma = std::mem::take(&mut p1.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1[s].4 || p1[s].2 < 4);
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1.spread[s] || p1.count[s] < 4);
     // pass 2: rulings, signal and spread
-    let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
+    let p2 = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
-            map_indexed(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
+            Pass2s::run(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1.rings[s], &normals, normal_sigma[s].min(1.0), sc))
         }
-        RulingMethod::Curvature => p1
-            .iter()
-            .map(|(f, r, ..)| {
-                let (k1, k2) = (f.kappa[0].abs(), f.kappa[1].abs());
+        RulingMethod::Curvature => {
+            let mut p2 = Pass2s { ruling: Vec::with_capacity(nslots), signal: Vec::with_capacity(nslots), spread: Vec::with_capacity(nslots) };
+            for s in 0..nslots {
+                let (k1, k2) = (p1.kappa[s][0].abs(), p1.kappa[s][1].abs());
                 let signal = if k1 > 0.0 { 1.0 - k2 / k1 } else { 0.0 };
-                let spread = k1 * r;
-                let floor = opts.min_ruling_spread_deg.to_radians().max(3.0 * f.normal_sigma.min(1.0));
-                let decided = spread >= floor && signal >= opts.min_ruling_signal && k1 > 3.0 * f.kappa_sigma;
-                let ruling = if decided { unit(cross(f.normal, f.major_dir)) } else { None };
-                (ruling, signal, spread)
-            })
-            .collect(),
+                let spread = k1 * p1.radius[s];
+                let floor = opts.min_ruling_spread_deg.to_radians().max(3.0 * normal_sigma[s].min(1.0));
+                let decided = spread >= floor && signal >= opts.min_ruling_signal && k1 > 3.0 * p1.kappa_sigma[s];
+                let ruling = if decided { unit(cross(normals[s], p1.major_dir[s])) } else { None };
+                p2.ruling.push(ruling);
+                p2.signal.push(signal);
+                p2.spread.push(spread);
+            }
+            p2
+        }
     };
 
     // angle defects and vertex areas
@@ -2059,40 +2183,36 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     summary.median_normal_sigma = median(normal_sigma[..nv].to_vec());
     summary.mean_edge_length = if edge_count > 0 { edge_len_sum / edge_count as f64 } else { 0.0 };
     summary.total_area = topo.areas.iter().sum();
-    let fit_gaussian_curvature: Vec<f64> = p1
-        .iter()
-        .zip(&singular)
-        .map(|((f, ..), &sing)| {
-            let [k1, k2] = f.kappa;
-            let sig = 3.0 * f.kappa_sigma;
-            if !sing && sig.is_finite() && k1.abs() > sig && k2.abs() > sig {
-                k1 * k2
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let fit_gaussian_curvature: Vec<f64> = map_range(nslots, parallel, |s| {
+        let [k1, k2] = p1.kappa[s];
+        let sig = 3.0 * p1.kappa_sigma[s];
+        if !singular[s] && sig.is_finite() && k1.abs() > sig && k2.abs() > sig {
+            k1 * k2
+        } else {
+            0.0
+        }
+    });
     summary.fit_abs_curvature = (0..nv).filter(|&v| !on_boundary[v]).map(|v| fit_gaussian_curvature[v].abs() * vertex_area[v]).sum();
     summary.reoriented_triangles = topo.flipped.iter().filter(|&&f| f).count();
     summary.slots = nslots;
-    summary.undecided_rulings = p2.iter().filter(|x| x.0.is_none()).count();
+    summary.undecided_rulings = p2.ruling.iter().filter(|x| x.is_none()).count();
     summary.singular_slots = singular.iter().filter(|&&x| x).count();
 
     Ok(Estimates {
         vertex_count: nv,
         corner_slots,
         normals,
-        rulings: map_range(nslots, parallel, |s| p2[s].0),
-        ruling_signal: map_range(nslots, parallel, |s| p2[s].1),
-        normal_spread: map_range(nslots, parallel, |s| p2[s].2),
-        curvatures: map_range(nslots, parallel, |s| p1[s].0.kappa),
-        major_directions: map_range(nslots, parallel, |s| p1[s].0.major_dir),
-        curvature_sigma: map_range(nslots, parallel, |s| p1[s].0.kappa_sigma),
+        rulings: p2.ruling,
+        ruling_signal: p2.signal,
+        normal_spread: p2.spread,
+        curvatures: p1.kappa,
+        major_directions: p1.major_dir,
+        curvature_sigma: p1.kappa_sigma,
         normal_sigma,
         singular,
-        fit_residual: map_range(nslots, parallel, |s| p1[s].0.residual),
-        radius: map_range(nslots, parallel, |s| p1[s].1),
-        neighbour_count: map_range(nslots, parallel, |s| p1[s].2),
+        fit_residual: p1.residual,
+        radius: p1.radius,
+        neighbour_count: p1.count,
         slot_vertex,
         angle_defect,
         vertex_area,
@@ -2312,7 +2432,7 @@ fn build_rings(
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
-fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Vec<Pass1> {
+fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Pass1s {
     let ctx = Ctx {
         mesh,
         topo,
@@ -2323,7 +2443,7 @@ fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions
         ring: &slots.ring,
         opts,
     };
-    map_indexed(slots.slot_vertex.len(), mesh.positions.len(), parallel, |s, sc| ctx.pass1(s, sc))
+    Pass1s::run(&ctx, slots.slot_vertex.len(), mesh.positions.len(), parallel)
 }
 
 /// Interior angle of triangle `t` at corner `c`.
