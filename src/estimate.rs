@@ -111,6 +111,22 @@ fn sym2_eigen(a: f64, b: f64, c: f64) -> (f64, f64, [f64; 2]) {
     // eigenvector of l1: (b, l1 - a) or (l1 - c, b)
     let v1 = [b, l1 - a];
     let v2 = [l1 - c, b];
+    // the longer of the two, by its squared length where that decides it beyond
+    // doubt (far from under- and overflow, lengths apart by more than 1e-9, where
+    // the comparison of the `hypot`s, each within an ulp, cannot come out
+    // otherwise): then only its own `hypot` is needed
+    let (s1, s2) = (v1[0] * v1[0] + v1[1] * v1[1], v2[0] * v2[0] + v2[1] * v2[1]);
+    let normal = |x: f64| (1e-290..=1e290).contains(&x);
+    if normal(s1) && normal(s2) {
+        if s1 > s2 * (1.0 + 1e-9) {
+            let n1 = v1[0].hypot(v1[1]);
+            return (l1, l2, [v1[0] / n1, v1[1] / n1]);
+        }
+        if s2 > s1 * (1.0 + 1e-9) {
+            let n2 = v2[0].hypot(v2[1]);
+            return (l1, l2, [v2[0] / n2, v2[1] / n2]);
+        }
+    }
     let (n1, n2) = (v1[0].hypot(v1[1]), v2[0].hypot(v2[1]));
     let v = if n1 >= n2 && n1 > 0.0 {
         [v1[0] / n1, v1[1] / n1]
