@@ -622,12 +622,26 @@ impl Topology {
             let tri = mesh.triangles[t];
             for (k, o) in out.iter_mut().enumerate() {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                // the other (non-degenerate) triangles at both a and b: the common
+                // entries of their incidence lists, which are increasing (the last
+                // one found is the last at a holding b)
+                let la = &vt[offsets[a as usize]..offsets[a as usize + 1]];
+                let lb = &vt[offsets[b as usize]..offsets[b as usize + 1]];
                 let mut found = NO_TRIANGLE;
                 let mut count = 0;
-                for &u in &vt[offsets[a as usize]..offsets[a as usize + 1]] {
-                    if u as usize != t && mesh.triangles[u as usize].contains(&b) {
-                        found = u;
-                        count += 1;
+                let (mut i, mut j) = (0, 0);
+                while i < la.len() && j < lb.len() {
+                    match la[i].cmp(&lb[j]) {
+                        std::cmp::Ordering::Less => i += 1,
+                        std::cmp::Ordering::Greater => j += 1,
+                        std::cmp::Ordering::Equal => {
+                            if la[i] as usize != t {
+                                found = la[i];
+                                count += 1;
+                            }
+                            i += 1;
+                            j += 1;
+                        }
                     }
                 }
                 *o = match count {
@@ -1547,8 +1561,7 @@ struct Ctx<'a> {
     /// triangles of each slot's sheet at its vertex
     slot_tri_offsets: &'a [usize],
     slot_tris: &'a [u32],
-    ring_offsets: &'a [usize],
-    ring: &'a [(u32, u32)],
+    rings: &'a Rings,
     opts: &'a EstimateOptions,
 }
 
@@ -1583,7 +1596,7 @@ impl Ctx<'_> {
         let before = sc.pts.len();
         'rings: for i in 0..sc.frontier.len() {
             let f = sc.frontier[i] as usize;
-            for &(u, su) in &self.ring[self.ring_offsets[f]..self.ring_offsets[f + 1]] {
+            for &(u, su) in self.rings.of(f) {
                 if sc.pts.len() >= cap {
                     break 'rings;
                 }
@@ -2056,16 +2069,19 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
         }
     }
-    let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
+    let Slots { corner_slots, slot_vertex, sheets, rings } = slots;
+    let (slot_tri_offsets, slot_tris) = match &sheets {
+        Some((o, t)) => (&o[..], &t[..]),
+        None => (&topo.vertex_triangle_offsets[..], &topo.vertex_triangles[..]),
+    };
     let nslots = slot_vertex.len();
     let ctx = Ctx {
         mesh,
         topo: &topo,
         slot_vertex: &slot_vertex,
-        slot_tri_offsets: &slot_tri_offsets,
-        slot_tris: &slot_tris,
-        ring_offsets: &ring_offsets,
-        ring: &ring,
+        slot_tri_offsets,
+        slot_tris,
+        rings: &rings,
         opts,
     };
     let normals = std::mem::take(&mut p1.normal);
@@ -2252,11 +2268,21 @@ const SINGULAR_RESULTANT: f64 = 0.7;
 struct Slots {
     corner_slots: Vec<[u32; 3]>,
     slot_vertex: Vec<u32>,
-    slot_tri_offsets: Vec<usize>,
-    slot_tris: Vec<u32>,
+    /// the triangles of each slot's sheet (offsets, triangles); `None` where every
+    /// vertex has one sheet, which is then its incidence in the [`Topology`]
+    sheets: Option<(Vec<usize>, Vec<u32>)>,
     /// the 1-ring of each slot: `(vertex, its slot)` over the slot's sheet
-    ring_offsets: Vec<usize>,
-    ring: Vec<(u32, u32)>,
+    rings: Rings,
+}
+
+impl Slots {
+    /// The sheets' triangles `(offsets, triangles)` (see [`Slots::sheets`]).
+    fn sheets<'a>(&'a self, topo: &'a Topology) -> (&'a [usize], &'a [u32]) {
+        match &self.sheets {
+            Some((o, t)) => (o, t),
+            None => (&topo.vertex_triangle_offsets, &topo.vertex_triangles),
+        }
+    }
 }
 
 impl Slots {
@@ -2278,10 +2304,9 @@ impl Slots {
         if !split_somewhere {
             let corner_slots = mesh.triangles.clone();
             let slot_vertex: Vec<u32> = (0..nv as u32).collect();
-            let slot_tri_offsets = topo.vertex_triangle_offsets.clone();
-            let slot_tris = topo.vertex_triangles.clone();
-            let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
-            return Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring };
+            let sheets = (&topo.vertex_triangle_offsets[..], &topo.vertex_triangles[..]);
+            let rings = build_rings(mesh, &slot_vertex, sheets, &corner_slots, parallel);
+            return Slots { corner_slots, slot_vertex, sheets: None, rings };
         }
         let mut corner_slots = vec![[u32::MAX; 3]; nt];
         let mut slot_vertex: Vec<u32> = (0..nv as u32).collect();
@@ -2353,8 +2378,8 @@ impl Slots {
             slot_tri_offsets.push(slot_tris.len());
         }
         slot_vertex.extend(extra.iter().map(|e| e.0));
-        let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
-        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+        let rings = build_rings(mesh, &slot_vertex, (&slot_tri_offsets, &slot_tris), &corner_slots, parallel);
+        Slots { corner_slots, slot_vertex, sheets: Some((slot_tri_offsets, slot_tris)), rings }
     }
 }
 
@@ -2394,22 +2419,37 @@ fn vertex_sheets(mesh: &Mesh, topo: &Topology, v: usize, cluster: &mut Vec<u32>,
     nclusters
 }
 
+/// Slots per part of [`Rings`].
+const RING_CHUNK: usize = 16_384;
+
+/// The 1-rings of the slots [`RING_CHUNK`] at a time, as built on the threads (not
+/// joined into one array: that copy would cost more than the lookup of the part):
+/// part `s / RING_CHUNK` holds the ring of slot `s` at
+/// `ring[offsets[s % RING_CHUNK]..offsets[s % RING_CHUNK + 1]]`.
+struct Rings {
+    parts: Vec<(Vec<(u32, u32)>, Vec<u32>)>,
+}
+
+impl Rings {
+    /// The 1-ring `(vertex, its slot)` of slot `s`.
+    #[inline]
+    fn of(&self, s: usize) -> &[(u32, u32)] {
+        let (ring, offsets) = &self.parts[s / RING_CHUNK];
+        let i = s % RING_CHUNK;
+        &ring[offsets[i] as usize..offsets[i + 1] as usize]
+    }
+}
+
 /// The 1-ring `(vertex, its slot)` of every slot over the slot's sheet, in the
-/// order of the sheet's triangles and their corners; `(offsets, ring)`.
-fn build_rings(
-    mesh: &Mesh,
-    slot_vertex: &[u32],
-    slot_tri_offsets: &[usize],
-    slot_tris: &[u32],
-    corner_slots: &[[u32; 3]],
-    parallel: bool,
-) -> (Vec<usize>, Vec<(u32, u32)>) {
+/// order of the sheet's triangles and their corners.
+fn build_rings(mesh: &Mesh, slot_vertex: &[u32], sheets: (&[usize], &[u32]), corner_slots: &[[u32; 3]], parallel: bool) -> Rings {
+    let (slot_tri_offsets, slot_tris) = sheets;
     let nslots = slot_vertex.len();
-    // the rings of slots `range`, and each ring's length
-    type Rings = (Vec<(u32, u32)>, Vec<u32>);
-    let rings_of = |range: std::ops::Range<usize>| -> Rings {
+    // the rings of slots `range`, and their offsets
+    let rings_of = |range: std::ops::Range<usize>| -> (Vec<(u32, u32)>, Vec<u32>) {
         let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * range.len());
-        let mut lens = Vec::with_capacity(range.len());
+        let mut offsets = Vec::with_capacity(range.len() + 1);
+        offsets.push(0);
         for s in range {
             let start = ring.len();
             let v = slot_vertex[s];
@@ -2422,29 +2462,14 @@ fn build_rings(
                     }
                 }
             }
-            lens.push((ring.len() - start) as u32);
+            offsets.push(ring.len() as u32);
         }
-        (ring, lens)
+        (ring, offsets)
     };
-    const CHUNK: usize = 16_384;
-    let parts: Vec<Rings> = if parallel && nslots > CHUNK {
-        (0..nslots.div_ceil(CHUNK)).into_par_iter().map(|c| rings_of(c * CHUNK..((c + 1) * CHUNK).min(nslots))).collect()
-    } else {
-        vec![rings_of(0..nslots)]
-    };
-    let total: usize = parts.iter().map(|p| p.0.len()).sum();
-    let mut ring = Vec::with_capacity(total);
-    let mut ring_offsets = Vec::with_capacity(nslots + 1);
-    ring_offsets.push(0);
-    for (r, lens) in parts {
-        let mut at = ring.len();
-        ring.extend_from_slice(&r);
-        for l in lens {
-            at += l as usize;
-            ring_offsets.push(at);
-        }
-    }
-    (ring_offsets, ring)
+    let part = |c: usize| rings_of(c * RING_CHUNK..((c + 1) * RING_CHUNK).min(nslots));
+    let n = nslots.div_ceil(RING_CHUNK);
+    let parts = if parallel { (0..n).into_par_iter().map(part).collect() } else { (0..n).map(part).collect() };
+    Rings { parts }
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
@@ -2453,10 +2478,9 @@ fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions
         mesh,
         topo,
         slot_vertex: &slots.slot_vertex,
-        slot_tri_offsets: &slots.slot_tri_offsets,
-        slot_tris: &slots.slot_tris,
-        ring_offsets: &slots.ring_offsets,
-        ring: &slots.ring,
+        slot_tri_offsets: slots.sheets(topo).0,
+        slot_tris: slots.sheets(topo).1,
+        rings: &slots.rings,
         opts,
     };
     Pass1s::run(&ctx, slots.slot_vertex.len(), mesh.positions.len(), parallel)
