@@ -2419,24 +2419,20 @@ fn vertex_sheets(mesh: &Mesh, topo: &Topology, v: usize, cluster: &mut Vec<u32>,
     nclusters
 }
 
-/// Slots per part of [`Rings`].
+/// Slots per job of [`build_rings`].
 const RING_CHUNK: usize = 16_384;
 
-/// The 1-rings of the slots [`RING_CHUNK`] at a time, as built on the threads (not
-/// joined into one array: that copy would cost more than the lookup of the part):
-/// part `s / RING_CHUNK` holds the ring of slot `s` at
-/// `ring[offsets[s % RING_CHUNK]..offsets[s % RING_CHUNK + 1]]`.
+/// The 1-rings of all slots: slot `s`'s at `ring[offsets[s]..offsets[s + 1]]`.
 struct Rings {
-    parts: Vec<(Vec<(u32, u32)>, Vec<u32>)>,
+    offsets: Vec<usize>,
+    ring: Vec<(u32, u32)>,
 }
 
 impl Rings {
     /// The 1-ring `(vertex, its slot)` of slot `s`.
     #[inline]
     fn of(&self, s: usize) -> &[(u32, u32)] {
-        let (ring, offsets) = &self.parts[s / RING_CHUNK];
-        let i = s % RING_CHUNK;
-        &ring[offsets[i] as usize..offsets[i + 1] as usize]
+        &self.ring[self.offsets[s]..self.offsets[s + 1]]
     }
 }
 
@@ -2468,8 +2464,34 @@ fn build_rings(mesh: &Mesh, slot_vertex: &[u32], sheets: (&[usize], &[u32]), cor
     };
     let part = |c: usize| rings_of(c * RING_CHUNK..((c + 1) * RING_CHUNK).min(nslots));
     let n = nslots.div_ceil(RING_CHUNK);
-    let parts = if parallel { (0..n).into_par_iter().map(part).collect() } else { (0..n).map(part).collect() };
-    Rings { parts }
+    if !parallel {
+        let (ring, offsets) = rings_of(0..nslots);
+        return Rings { offsets: offsets.into_iter().map(|o| o as usize).collect(), ring };
+    }
+    let parts: Vec<(Vec<(u32, u32)>, Vec<u32>)> = (0..n).into_par_iter().map(part).collect();
+    // joined on all threads, each part into its own stretch of the arrays
+    let mut starts = Vec::with_capacity(n + 1);
+    starts.push(0usize);
+    for p in &parts {
+        starts.push(starts[starts.len() - 1] + p.0.len());
+    }
+    let mut ring = vec![(0u32, 0u32); starts[n]];
+    let mut offsets = vec![0usize; nslots + 1];
+    offsets[nslots] = starts[n];
+    let mut stretches = Vec::with_capacity(n);
+    let mut rest = &mut ring[..];
+    for p in &parts {
+        let (a, b) = std::mem::take(&mut rest).split_at_mut(p.0.len());
+        stretches.push(a);
+        rest = b;
+    }
+    stretches.into_par_iter().zip(offsets.par_chunks_mut(RING_CHUNK)).zip(&parts).zip(&starts).for_each(|(((r, o), p), &start)| {
+        r.copy_from_slice(&p.0);
+        for (o, &local) in o.iter_mut().zip(&p.1) {
+            *o = start + local as usize;
+        }
+    });
+    Rings { offsets, ring }
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
