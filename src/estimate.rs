@@ -1264,6 +1264,11 @@ mod sse2 {
 
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (just checked)
+        let (m, b2, rhs) = unsafe { quadric_sums_avx(pts) };
+        return solve_poly_fit(pts, [0, 1, 2, 3, 4, 5], &m, &b2, &rhs);
+    }
     use sse2::{add2, hi, lo, mul2, pair, splat};
     let zero = splat(0.0);
     // mᵢⱼ for the row pairs (0, 1), (2, 3), (4, 5): `mp[j]` holds rows 2p and 2p + 1
@@ -1357,6 +1362,76 @@ fn sandwich_pair<const N: usize>(inv: &[[f64; N]; N], b2: &[[f64; N]; N], c: usi
         };
         (one(c), one(d))
     }
+}
+
+/// The normal equations of [`quadric_fit`] with rows 2 to 5 four at a time in
+/// AVX registers (rows 0 and 1 two at a time): per lane the same operations in
+/// the same order as the scalar sums (AVX without FMA: every product and sum
+/// rounded on its own), so the same bits. `(m, b2, rhs)`, both matrices filled
+/// symmetrically from their lower triangles.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[target_feature(enable = "avx")]
+fn quadric_sums_avx(pts: &[([f64; 3], f64)]) -> ([[f64; 6]; 6], [[f64; 6]; 6], [f64; 6]) {
+    use std::arch::x86_64::{
+        __m128d, __m256d, _mm256_add_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm_add_pd, _mm_mul_pd, _mm_set1_pd,
+        _mm_set_pd, _mm_setzero_pd,
+    };
+    let (z2, z4) = (_mm_setzero_pd(), _mm256_setzero_pd());
+    // rows 0, 1 (columns 0, 1) and rows 2..5 (columns 0..5); `c` for b2
+    let (mut m0, mut c0, mut r0) = ([z2; 2], [z2; 2], z2);
+    let (mut m1, mut c1, mut r1) = ([z4; 6], [z4; 6], z4);
+    for &(q, w) in pts {
+        let (x, y) = (q[0], q[1]);
+        let (xx, xy, yy) = (x * x, x * y, y * y);
+        let p0 = _mm_mul_pd(_mm_set1_pd(w), _mm_set_pd(x, 1.0));
+        let q0 = _mm_mul_pd(_mm_set1_pd(w), p0);
+        let w4 = _mm256_set1_pd(w);
+        let p1 = _mm256_mul_pd(w4, _mm256_set_pd(yy, xy, xx, y));
+        let q1 = _mm256_mul_pd(w4, p1);
+        r0 = _mm_add_pd(r0, _mm_mul_pd(p0, _mm_set1_pd(q[2])));
+        r1 = _mm256_add_pd(r1, _mm256_mul_pd(p1, _mm256_set1_pd(q[2])));
+        // column 0 (f₀ = 1): the products are the factors themselves
+        m0[0] = _mm_add_pd(m0[0], p0);
+        c0[0] = _mm_add_pd(c0[0], q0);
+        m1[0] = _mm256_add_pd(m1[0], p1);
+        c1[0] = _mm256_add_pd(c1[0], q1);
+        let x2 = _mm_set1_pd(x);
+        m0[1] = _mm_add_pd(m0[1], _mm_mul_pd(p0, x2));
+        c0[1] = _mm_add_pd(c0[1], _mm_mul_pd(q0, x2));
+        let f = [x, y, xx, xy, yy];
+        for j in 1..6 {
+            let fj = _mm256_set1_pd(f[j - 1]);
+            m1[j] = _mm256_add_pd(m1[j], _mm256_mul_pd(p1, fj));
+            c1[j] = _mm256_add_pd(c1[j], _mm256_mul_pd(q1, fj));
+        }
+    }
+    // SAFETY: plain reinterpretations of 16 and 32 bytes of f64 lanes (lowest first)
+    let l2 = |v: __m128d| -> [f64; 2] { unsafe { std::mem::transmute(v) } };
+    let l4 = |v: __m256d| -> [f64; 4] { unsafe { std::mem::transmute(v) } };
+    let mut m = [[0.0; 6]; 6];
+    let mut b2 = [[0.0; 6]; 6];
+    for j in 0..2 {
+        let (a, b) = (l2(m0[j]), l2(c0[j]));
+        for i in j..2 {
+            m[i][j] = a[i];
+            b2[i][j] = b[i];
+        }
+    }
+    for j in 0..6 {
+        let (a, b) = (l4(m1[j]), l4(c1[j]));
+        for i in 2.max(j)..6 {
+            m[i][j] = a[i - 2];
+            b2[i][j] = b[i - 2];
+        }
+    }
+    for i in 0..6 {
+        for j in 0..i {
+            m[j][i] = m[i][j];
+            b2[j][i] = b2[i][j];
+        }
+    }
+    let (ra, rb) = (l2(r0), l4(r1));
+    (m, b2, [ra[0], ra[1], rb[0], rb[1], rb[2], rb[3]])
 }
 
 /// [`weighted_poly_fit`] of the full quadric.
