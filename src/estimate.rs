@@ -370,7 +370,11 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     }
     let distinct_reps = rep.iter().enumerate().filter(|(v, r)| **r as usize == *v).count();
     stats.unreferenced_vertices = distinct_reps - order.len();
-    let positions: Vec<[f64; 3]> = order.iter().map(|&v| mesh.positions[v as usize]).collect();
+    let positions: Vec<[f64; 3]> = if large {
+        order.par_iter().with_min_len(4096).map(|&v| mesh.positions[v as usize]).collect()
+    } else {
+        order.iter().map(|&v| mesh.positions[v as usize]).collect()
+    };
     let normals = mesh.normals.as_ref().filter(|n| n.len() == nv).map(|n| order.iter().map(|&v| n[v as usize]).collect::<Vec<_>>());
     let uvs = mesh.uvs.as_ref().filter(|u| u.len() == nv).map(|u| order.iter().map(|&v| u[v as usize]).collect::<Vec<_>>());
     stats.vertices_out = positions.len();
@@ -2240,16 +2244,40 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     summary.sharp_edges = counts[1];
     summary.boundary_edges = counts[2];
     summary.non_manifold_edges = counts[3];
-    let mut edge_len_sum = 0.0;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        if topo.degenerate[t] {
-            continue;
-        }
-        for c in 0..3 {
-            let u = topo.adjacent[t][c];
-            if u == NO_TRIANGLE || (u as usize) > t {
-                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
+    // the edge lengths of triangles `range`, in order
+    let edge_lengths = |range: std::ops::Range<usize>, out: &mut Vec<f64>| {
+        for t in range {
+            if topo.degenerate[t] {
+                continue;
             }
+            let tri = mesh.triangles[t];
+            for c in 0..3 {
+                let u = topo.adjacent[t][c];
+                if u == NO_TRIANGLE || (u as usize) > t {
+                    out.push(norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize])));
+                }
+            }
+        }
+    };
+    // measured on all threads a round of blocks at a time, summed in order
+    let mut edge_len_sum = 0.0;
+    const BLOCK: usize = 8192;
+    let round = if parallel { 64 * BLOCK } else { nt.max(1) };
+    for start in (0..nt).step_by(round) {
+        let end = (start + round).min(nt);
+        let lengths: Vec<Vec<f64>> = if parallel {
+            (start..end).into_par_iter().step_by(BLOCK).map(|b| {
+                let mut out = Vec::with_capacity(3 * BLOCK);
+                edge_lengths(b..(b + BLOCK).min(end), &mut out);
+                out
+            }).collect()
+        } else {
+            let mut out = Vec::new();
+            edge_lengths(start..end, &mut out);
+            vec![out]
+        };
+        for l in lengths.iter().flatten() {
+            edge_len_sum += l;
         }
     }
     for (t, tri) in mesh.triangles.iter().enumerate() {
