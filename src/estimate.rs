@@ -1081,21 +1081,39 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
         return None;
     }
     let mut min_pivot = f64::INFINITY;
-    for i in 0..N {
-        for j in 0..=i {
+    // column by column (every entry `(mᵢⱼ − Σₖ lᵢₖ lⱼₖ) / lⱼⱼ` as row by row, the
+    // pivots in the same order), the entries below the diagonal two rows at a time
+    // in SSE2 lanes where available
+    for j in 0..N {
+        let mut s = m[j][j];
+        for k in 0..j {
+            s -= l[j][k] * l[j][k];
+        }
+        if s <= 1e-10 * maxd {
+            return None;
+        }
+        min_pivot = min_pivot.min(s / maxd);
+        l[j][j] = s.sqrt();
+        #[allow(unused_mut)]
+        let mut i = j + 1;
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        while i + 1 < N {
+            use sse2::{div2, hi, lo, mul2, pair, splat, sub2};
+            let mut s = pair(m[i][j], m[i + 1][j]);
+            for k in 0..j {
+                s = sub2(s, mul2(pair(l[i][k], l[i + 1][k]), splat(l[j][k])));
+            }
+            let q = div2(s, splat(l[j][j]));
+            l[i][j] = lo(q);
+            l[i + 1][j] = hi(q);
+            i += 2;
+        }
+        for i in i..N {
             let mut s = m[i][j];
             for k in 0..j {
                 s -= l[i][k] * l[j][k];
             }
-            if i == j {
-                if s <= 1e-10 * maxd {
-                    return None;
-                }
-                min_pivot = min_pivot.min(s / maxd);
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
+            l[i][j] = s / l[j][j];
         }
     }
     // inverse two columns at a time, then column by column
