@@ -2044,7 +2044,8 @@ impl Pass2s {
     /// `f(slot, scratch)` of every slot, in parallel if asked (the same result).
     fn run<F: Fn(usize, &mut Scratch) -> (Option<[f64; 3]>, f64, f64) + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Pass2s {
         let mut out = Pass2s { ruling: vec![None; n], signal: vec![0.0; n], spread: vec![0.0; n] };
-        let fill = |start: usize, c: (&mut [Option<[f64; 3]>], &mut [f64], &mut [f64]), sc: &mut Scratch| {
+        type Chunk<'a> = (&'a mut [Option<[f64; 3]>], &'a mut [f64], &'a mut [f64]);
+        let fill = |start: usize, c: Chunk, sc: &mut Scratch| {
             for i in 0..c.0.len() {
                 (c.0[i], c.1[i], c.2[i]) = f(start + i, sc);
             }
@@ -2589,7 +2590,8 @@ fn build_rings(mesh: &Mesh, slot_vertex: &[u32], sheets: (&[usize], &[u32]), cor
         let (ring, offsets) = rings_of(0..nslots);
         return Rings { offsets: offsets.into_iter().map(|o| o as usize).collect(), ring };
     }
-    let parts: Vec<(Vec<(u32, u32)>, Vec<u32>)> = (0..n).into_par_iter().map(part).collect();
+    type Part = (Vec<(u32, u32)>, Vec<u32>);
+    let parts: Vec<Part> = (0..n).into_par_iter().map(part).collect();
     // joined on all threads, each part into its own stretch of the arrays
     let mut starts = Vec::with_capacity(n + 1);
     starts.push(0usize);
