@@ -111,6 +111,22 @@ fn sym2_eigen(a: f64, b: f64, c: f64) -> (f64, f64, [f64; 2]) {
     // eigenvector of l1: (b, l1 - a) or (l1 - c, b)
     let v1 = [b, l1 - a];
     let v2 = [l1 - c, b];
+    // the longer of the two, by its squared length where that decides it beyond
+    // doubt (far from under- and overflow, lengths apart by more than 1e-9, where
+    // the comparison of the `hypot`s, each within an ulp, cannot come out
+    // otherwise): then only its own `hypot` is needed
+    let (s1, s2) = (v1[0] * v1[0] + v1[1] * v1[1], v2[0] * v2[0] + v2[1] * v2[1]);
+    let normal = |x: f64| (1e-290..=1e290).contains(&x);
+    if normal(s1) && normal(s2) {
+        if s1 > s2 * (1.0 + 1e-9) {
+            let n1 = v1[0].hypot(v1[1]);
+            return (l1, l2, [v1[0] / n1, v1[1] / n1]);
+        }
+        if s2 > s1 * (1.0 + 1e-9) {
+            let n2 = v2[0].hypot(v2[1]);
+            return (l1, l2, [v2[0] / n2, v2[1] / n2]);
+        }
+    }
     let (n1, n2) = (v1[0].hypot(v1[1]), v2[0].hypot(v2[1]));
     let v = if n1 >= n2 && n1 > 0.0 {
         [v1[0] / n1, v1[1] / n1]
@@ -354,7 +370,11 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     }
     let distinct_reps = rep.iter().enumerate().filter(|(v, r)| **r as usize == *v).count();
     stats.unreferenced_vertices = distinct_reps - order.len();
-    let positions: Vec<[f64; 3]> = order.iter().map(|&v| mesh.positions[v as usize]).collect();
+    let positions: Vec<[f64; 3]> = if large {
+        order.par_iter().with_min_len(4096).map(|&v| mesh.positions[v as usize]).collect()
+    } else {
+        order.iter().map(|&v| mesh.positions[v as usize]).collect()
+    };
     let normals = mesh.normals.as_ref().filter(|n| n.len() == nv).map(|n| order.iter().map(|&v| n[v as usize]).collect::<Vec<_>>());
     let uvs = mesh.uvs.as_ref().filter(|u| u.len() == nv).map(|u| order.iter().map(|&v| u[v as usize]).collect::<Vec<_>>());
     stats.vertices_out = positions.len();
@@ -606,12 +626,26 @@ impl Topology {
             let tri = mesh.triangles[t];
             for (k, o) in out.iter_mut().enumerate() {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                // the other (non-degenerate) triangles at both a and b: the common
+                // entries of their incidence lists, which are increasing (the last
+                // one found is the last at a holding b)
+                let la = &vt[offsets[a as usize]..offsets[a as usize + 1]];
+                let lb = &vt[offsets[b as usize]..offsets[b as usize + 1]];
                 let mut found = NO_TRIANGLE;
                 let mut count = 0;
-                for &u in &vt[offsets[a as usize]..offsets[a as usize + 1]] {
-                    if u as usize != t && mesh.triangles[u as usize].contains(&b) {
-                        found = u;
-                        count += 1;
+                let (mut i, mut j) = (0, 0);
+                while i < la.len() && j < lb.len() {
+                    match la[i].cmp(&lb[j]) {
+                        std::cmp::Ordering::Less => i += 1,
+                        std::cmp::Ordering::Greater => j += 1,
+                        std::cmp::Ordering::Equal => {
+                            if la[i] as usize != t {
+                                found = la[i];
+                                count += 1;
+                            }
+                            i += 1;
+                            j += 1;
+                        }
                     }
                 }
                 *o = match count {
@@ -1047,26 +1081,50 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
         return None;
     }
     let mut min_pivot = f64::INFINITY;
-    for i in 0..N {
-        for j in 0..=i {
+    // column by column (every entry `(mᵢⱼ − Σₖ lᵢₖ lⱼₖ) / lⱼⱼ` as row by row, the
+    // pivots in the same order), the entries below the diagonal two rows at a time
+    // in SSE2 lanes where available
+    for j in 0..N {
+        let mut s = m[j][j];
+        for k in 0..j {
+            s -= l[j][k] * l[j][k];
+        }
+        if s <= 1e-10 * maxd {
+            return None;
+        }
+        min_pivot = min_pivot.min(s / maxd);
+        l[j][j] = s.sqrt();
+        #[allow(unused_mut)]
+        let mut i = j + 1;
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        while i + 1 < N {
+            use sse2::{div2, hi, lo, mul2, pair, splat, sub2};
+            let mut s = pair(m[i][j], m[i + 1][j]);
+            for k in 0..j {
+                s = sub2(s, mul2(pair(l[i][k], l[i + 1][k]), splat(l[j][k])));
+            }
+            let q = div2(s, splat(l[j][j]));
+            l[i][j] = lo(q);
+            l[i + 1][j] = hi(q);
+            i += 2;
+        }
+        for i in i..N {
             let mut s = m[i][j];
             for k in 0..j {
                 s -= l[i][k] * l[j][k];
             }
-            if i == j {
-                if s <= 1e-10 * maxd {
-                    return None;
-                }
-                min_pivot = min_pivot.min(s / maxd);
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
+            l[i][j] = s / l[j][j];
         }
     }
-    // inverse column by column
+    // inverse two columns at a time, then column by column
     let mut inv = [[0.0; N]; N];
-    for c in 0..N {
+    let mut first = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    while first + 1 < N {
+        inverse_column_pair(&l, first, &mut inv);
+        first += 2;
+    }
+    for c in first..N {
         // the solution of L y = e_c is 0 above row c (and subtracting those zeros
         // changes nothing)
         let mut y = [0.0; N];
@@ -1092,6 +1150,40 @@ fn cholesky_inverse_pivot<const N: usize>(m: &[[f64; N]; N]) -> Option<([[f64; N
     Some((inv, min_pivot))
 }
 
+/// Columns `c` and `c + 1` of the inverse of `L Lᵀ` in the two lanes of SSE2
+/// registers: each lane runs the operations of [`cholesky_inverse_pivot`]'s
+/// column-by-column solve in the same order (the one term of column `c` that
+/// column `c + 1` lacks is done first, on its own), so the inverse is the same to
+/// the bit.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+fn inverse_column_pair<const N: usize>(l: &[[f64; N]; N], c: usize, inv: &mut [[f64; N]; N]) {
+    use sse2::{div2, hi, lo, mul2, pair, splat, sub2};
+    // L y = e_c, e_(c+1); below the diagonal start of a column its y is 0
+    let mut y = [splat(0.0); N];
+    let yc = 1.0 / l[c][c];
+    y[c] = pair(yc, 0.0);
+    for i in c + 1..N {
+        let mut s = pair(0.0 - l[i][c] * yc, if i == c + 1 { 1.0 } else { 0.0 });
+        for k in c + 1..i {
+            s = sub2(s, mul2(splat(l[i][k]), y[k]));
+        }
+        y[i] = div2(s, splat(l[i][i]));
+    }
+    // Lᵀ x = y
+    let mut x = [splat(0.0); N];
+    for i in (0..N).rev() {
+        let mut s = y[i];
+        for k in i + 1..N {
+            s = sub2(s, mul2(splat(l[k][i]), x[k]));
+        }
+        x[i] = div2(s, splat(l[i][i]));
+    }
+    for i in 0..N {
+        inv[i][c] = lo(x[i]);
+        inv[i][c + 1] = hi(x[i]);
+    }
+}
+
 /// Weighted least-squares fit of `h = β·φ(x, y)`, φ the terms `terms` of
 /// `1, x, y, x², xy, y²`, with the sandwich covariance of β.
 /// Returns `(β, diag(cov), residual RMS, smallest relative Cholesky pivot)` in the
@@ -1100,16 +1192,8 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
     let mut m = [[0.0; N]; N];
     let mut b2 = [[0.0; N]; N];
     let mut rhs = [0.0; N];
-    let basis = |x: f64, y: f64| {
-        let all = [1.0, x, y, x * x, x * y, y * y];
-        let mut f = [0.0; N];
-        for (fi, &k) in f.iter_mut().zip(&terms) {
-            *fi = all[k];
-        }
-        f
-    };
     for &(q, w) in pts {
-        let f = basis(q[0], q[1]);
+        let f = poly_basis(q[0], q[1], &terms);
         for i in 0..N {
             let wf = w * f[i];
             rhs[i] += wf * q[2];
@@ -1125,13 +1209,303 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
             b2[j][i] = b2[i][j];
         }
     }
-    let (inv, pivot) = cholesky_inverse_pivot(&m)?;
+    solve_poly_fit(pts, terms, &m, &b2, &rhs)
+}
+
+/// The terms `terms` of `1, x, y, x², xy, y²`.
+#[inline(always)]
+fn poly_basis<const N: usize>(x: f64, y: f64, terms: &[usize; N]) -> [f64; N] {
+    let all = [1.0, x, y, x * x, x * y, y * y];
+    let mut f = [0.0; N];
+    for (fi, &k) in f.iter_mut().zip(terms) {
+        *fi = all[k];
+    }
+    f
+}
+
+/// [`weighted_poly_fit`] of the full quadric (all six terms). The normal equations
+/// are summed two rows at a time in SSE2 registers (part of the x86-64 baseline):
+/// every entry is still `Σ (w·fᵢ)·fⱼ` (and `Σ (w·(w·fᵢ))·fⱼ`, `Σ (w·fᵢ)·h`) over the
+/// points in order, the same operations as the scalar sums, so the result is the
+/// same to the bit; a product by the constant term 1 is left out (it is exact).
+/// The few SSE2 operations of [`quadric_fit`] (SSE2 is part of the x86-64
+/// baseline, so these always run): the lane-wise IEEE sums and products, each lane
+/// rounded exactly as the scalar operation.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+mod sse2 {
+    use std::arch::x86_64::{__m128d, _mm_add_pd, _mm_cvtsd_f64, _mm_div_pd, _mm_mul_pd, _mm_set1_pd, _mm_set_pd, _mm_sub_pd, _mm_unpackhi_pd};
+    /// `[a, b]`
+    #[inline(always)]
+    pub(super) fn pair(a: f64, b: f64) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_set_pd(b, a) }
+    }
+    /// `[a, a]`
+    #[inline(always)]
+    pub(super) fn splat(a: f64) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_set1_pd(a) }
+    }
+    /// `a + b` lane-wise
+    #[inline(always)]
+    pub(super) fn add2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_add_pd(a, b) }
+    }
+    /// `a · b` lane-wise
+    #[inline(always)]
+    pub(super) fn mul2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_mul_pd(a, b) }
+    }
+    /// `a − b` lane-wise
+    #[inline(always)]
+    pub(super) fn sub2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_sub_pd(a, b) }
+    }
+    /// `a / b` lane-wise
+    #[inline(always)]
+    pub(super) fn div2(a: __m128d, b: __m128d) -> __m128d {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_div_pd(a, b) }
+    }
+    /// the first lane
+    #[inline(always)]
+    pub(super) fn lo(v: __m128d) -> f64 {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_cvtsd_f64(v) }
+    }
+    /// the second lane
+    #[inline(always)]
+    pub(super) fn hi(v: __m128d) -> f64 {
+        // SAFETY: SSE2 is enabled (the cfg above)
+        unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)) }
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (just checked)
+        let (m, b2, rhs) = unsafe { quadric_sums_avx(pts) };
+        return solve_poly_fit(pts, [0, 1, 2, 3, 4, 5], &m, &b2, &rhs);
+    }
+    use sse2::{add2, hi, lo, mul2, pair, splat};
+    let zero = splat(0.0);
+    // mᵢⱼ for the row pairs (0, 1), (2, 3), (4, 5): `mp[j]` holds rows 2p and 2p + 1
+    // of column j (for j ≤ 2p + 1; the upper entry (2p, 2p + 1) is not used)
+    let (mut m0, mut m1, mut m2) = ([zero; 2], [zero; 4], [zero; 6]);
+    let (mut c0, mut c1, mut c2) = ([zero; 2], [zero; 4], [zero; 6]);
+    let mut r = [zero; 3];
+    for &(q, w) in pts {
+        let (x, y) = (q[0], q[1]);
+        let (xx, xy, yy) = (x * x, x * y, y * y);
+        let wv = splat(w);
+        // w·fᵢ for the row pairs, and w·(w·fᵢ)
+        let p0 = mul2(wv, pair(1.0, x));
+        let p1 = mul2(wv, pair(y, xx));
+        let p2 = mul2(wv, pair(xy, yy));
+        let (q0, q1, q2) = (mul2(wv, p0), mul2(wv, p1), mul2(wv, p2));
+        let f = [splat(x), splat(y), splat(xx), splat(xy), splat(yy)];
+        let h = splat(q[2]);
+        r[0] = add2(r[0], mul2(p0, h));
+        r[1] = add2(r[1], mul2(p1, h));
+        r[2] = add2(r[2], mul2(p2, h));
+        // column 0 (f₀ = 1): the products are the factors themselves
+        m0[0] = add2(m0[0], p0);
+        m1[0] = add2(m1[0], p1);
+        m2[0] = add2(m2[0], p2);
+        c0[0] = add2(c0[0], q0);
+        c1[0] = add2(c1[0], q1);
+        c2[0] = add2(c2[0], q2);
+        for j in 1..6 {
+            let fj = f[j - 1];
+            if j < 2 {
+                m0[j] = add2(m0[j], mul2(p0, fj));
+                c0[j] = add2(c0[j], mul2(q0, fj));
+            }
+            if j < 4 {
+                m1[j] = add2(m1[j], mul2(p1, fj));
+                c1[j] = add2(c1[j], mul2(q1, fj));
+            }
+            m2[j] = add2(m2[j], mul2(p2, fj));
+            c2[j] = add2(c2[j], mul2(q2, fj));
+        }
+    }
+    let mut m = [[0.0; 6]; 6];
+    let mut b2 = [[0.0; 6]; 6];
+    for (p, (mp, cp)) in [(&m0[..], &c0[..]), (&m1[..], &c1[..]), (&m2[..], &c2[..])].into_iter().enumerate() {
+        for j in 0..=2 * p {
+            m[2 * p][j] = lo(mp[j]);
+            b2[2 * p][j] = lo(cp[j]);
+        }
+        for j in 0..=2 * p + 1 {
+            m[2 * p + 1][j] = hi(mp[j]);
+            b2[2 * p + 1][j] = hi(cp[j]);
+        }
+    }
+    for i in 0..6 {
+        for j in 0..i {
+            m[j][i] = m[i][j];
+            b2[j][i] = b2[i][j];
+        }
+    }
+    let rhs = [lo(r[0]), hi(r[0]), lo(r[1]), hi(r[1]), lo(r[2]), hi(r[2])];
+    solve_poly_fit(pts, [0, 1, 2, 3, 4, 5], &m, &b2, &rhs)
+}
+
+/// `(colᵀ b2 col` for the columns `c` and `d` of `inv`), each summed as
+/// `Σᵢ Σⱼ (colᵢ · b2ᵢⱼ) · colⱼ` in this order (the two in the lanes of SSE2
+/// registers where available).
+fn sandwich_pair<const N: usize>(inv: &[[f64; N]; N], b2: &[[f64; N]; N], c: usize, d: usize) -> (f64, f64) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        use sse2::{add2, hi, lo, mul2, pair, splat};
+        let col: [_; N] = std::array::from_fn(|i| pair(inv[i][c], inv[i][d]));
+        let mut s = splat(0.0);
+        for i in 0..N {
+            for j in 0..N {
+                s = add2(s, mul2(mul2(col[i], splat(b2[i][j])), col[j]));
+            }
+        }
+        (lo(s), hi(s))
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    {
+        let one = |c: usize| {
+            let mut s = 0.0;
+            for i in 0..N {
+                for j in 0..N {
+                    s += inv[i][c] * b2[i][j] * inv[j][c];
+                }
+            }
+            s
+        };
+        (one(c), one(d))
+    }
+}
+
+/// The normal equations of [`quadric_fit`] with rows 2 to 5 four at a time in
+/// AVX registers (rows 0 and 1 two at a time): per lane the same operations in
+/// the same order as the scalar sums (AVX without FMA: every product and sum
+/// rounded on its own), so the same bits. `(m, b2, rhs)`, both matrices filled
+/// symmetrically from their lower triangles.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[target_feature(enable = "avx")]
+fn quadric_sums_avx(pts: &[([f64; 3], f64)]) -> ([[f64; 6]; 6], [[f64; 6]; 6], [f64; 6]) {
+    use std::arch::x86_64::{
+        __m128d, __m256d, _mm256_add_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm_add_pd, _mm_mul_pd, _mm_set1_pd,
+        _mm_set_pd, _mm_setzero_pd,
+    };
+    let (z2, z4) = (_mm_setzero_pd(), _mm256_setzero_pd());
+    // rows 0, 1 (columns 0, 1) and rows 2..5 (columns 0..5); `c` for b2
+    let (mut m0, mut c0, mut r0) = ([z2; 2], [z2; 2], z2);
+    let (mut m1, mut c1, mut r1) = ([z4; 6], [z4; 6], z4);
+    for &(q, w) in pts {
+        let (x, y) = (q[0], q[1]);
+        let (xx, xy, yy) = (x * x, x * y, y * y);
+        let p0 = _mm_mul_pd(_mm_set1_pd(w), _mm_set_pd(x, 1.0));
+        let q0 = _mm_mul_pd(_mm_set1_pd(w), p0);
+        let w4 = _mm256_set1_pd(w);
+        let p1 = _mm256_mul_pd(w4, _mm256_set_pd(yy, xy, xx, y));
+        let q1 = _mm256_mul_pd(w4, p1);
+        r0 = _mm_add_pd(r0, _mm_mul_pd(p0, _mm_set1_pd(q[2])));
+        r1 = _mm256_add_pd(r1, _mm256_mul_pd(p1, _mm256_set1_pd(q[2])));
+        // column 0 (f₀ = 1): the products are the factors themselves
+        m0[0] = _mm_add_pd(m0[0], p0);
+        c0[0] = _mm_add_pd(c0[0], q0);
+        m1[0] = _mm256_add_pd(m1[0], p1);
+        c1[0] = _mm256_add_pd(c1[0], q1);
+        let x2 = _mm_set1_pd(x);
+        m0[1] = _mm_add_pd(m0[1], _mm_mul_pd(p0, x2));
+        c0[1] = _mm_add_pd(c0[1], _mm_mul_pd(q0, x2));
+        let f = [x, y, xx, xy, yy];
+        for j in 1..6 {
+            let fj = _mm256_set1_pd(f[j - 1]);
+            m1[j] = _mm256_add_pd(m1[j], _mm256_mul_pd(p1, fj));
+            c1[j] = _mm256_add_pd(c1[j], _mm256_mul_pd(q1, fj));
+        }
+    }
+    // SAFETY: plain reinterpretations of 16 and 32 bytes of f64 lanes (lowest first)
+    let l2 = |v: __m128d| -> [f64; 2] { unsafe { std::mem::transmute(v) } };
+    let l4 = |v: __m256d| -> [f64; 4] { unsafe { std::mem::transmute(v) } };
+    let mut m = [[0.0; 6]; 6];
+    let mut b2 = [[0.0; 6]; 6];
+    for j in 0..2 {
+        let (a, b) = (l2(m0[j]), l2(c0[j]));
+        for i in j..2 {
+            m[i][j] = a[i];
+            b2[i][j] = b[i];
+        }
+    }
+    for j in 0..6 {
+        let (a, b) = (l4(m1[j]), l4(c1[j]));
+        for i in 2.max(j)..6 {
+            m[i][j] = a[i - 2];
+            b2[i][j] = b[i - 2];
+        }
+    }
+    for i in 0..6 {
+        for j in 0..i {
+            m[j][i] = m[i][j];
+            b2[j][i] = b2[i][j];
+        }
+    }
+    let (ra, rb) = (l2(r0), l4(r1));
+    (m, b2, [ra[0], ra[1], rb[0], rb[1], rb[2], rb[3]])
+}
+
+/// [`weighted_poly_fit`] of the full quadric.
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+fn quadric_fit(pts: &[([f64; 3], f64)]) -> Option<([f64; 6], [f64; 6], f64, f64)> {
+    weighted_poly_fit::<6>(pts, [0, 1, 2, 3, 4, 5])
+}
+
+/// The rest of [`weighted_poly_fit`] from its (symmetric) normal equations `m β = rhs`
+/// and the middle `b2 = Σ w² φ φᵀ` of the sandwich covariance.
+fn solve_poly_fit<const N: usize>(
+    pts: &[([f64; 3], f64)],
+    terms: [usize; N],
+    m: &[[f64; N]; N],
+    b2: &[[f64; N]; N],
+    rhs: &[f64; N],
+) -> Option<([f64; N], [f64; N], f64, f64)> {
+    let basis = |x: f64, y: f64| poly_basis(x, y, &terms);
+    let (inv, pivot) = cholesky_inverse_pivot(m)?;
     let mut beta = [0.0; N];
     for i in 0..N {
         beta[i] = (0..N).map(|j| inv[i][j] * rhs[j]).sum();
     }
     let (mut ss, mut sw) = (0.0, 0.0);
-    for &(q, w) in pts {
+    #[allow(unused_assignments)]
+    let mut rest = pts;
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        // the weighted squared residuals of two points at a time (one per lane),
+        // summed in point order
+        use sse2::{add2, hi, lo, mul2, pair, splat, sub2};
+        let start = splat(std::iter::empty::<f64>().sum());
+        let bv = beta.map(splat);
+        let mut two = pts.chunks_exact(2);
+        for p in two.by_ref() {
+            let ((q0, w0), (q1, w1)) = (p[0], p[1]);
+            let (x, y) = (pair(q0[0], q1[0]), pair(q0[1], q1[1]));
+            let all = [splat(1.0), x, y, mul2(x, x), mul2(x, y), mul2(y, y)];
+            let mut fit = start;
+            for i in 0..N {
+                fit = add2(fit, mul2(bv[i], all[terms[i]]));
+            }
+            let r = sub2(pair(q0[2], q1[2]), fit);
+            let wrr = mul2(mul2(pair(w0, w1), r), r);
+            ss += lo(wrr);
+            sw += w0;
+            ss += hi(wrr);
+            sw += w1;
+        }
+        rest = two.remainder();
+    }
+    for &(q, w) in rest {
         let f = basis(q[0], q[1]);
         let r = q[2] - (0..N).map(|i| beta[i] * f[i]).sum::<f64>();
         ss += w * r * r;
@@ -1142,18 +1516,18 @@ fn weighted_poly_fit<const N: usize>(pts: &[([f64; 3], f64)], terms: [usize; N])
     let sigma2 = if sw > 0.0 { ss / sw * n / dof } else { 0.0 };
     // diag of inv · b2 · inv, but for the constant term, whose variance no caller reads
     let mut var = [0.0; N];
-    for c in 0..N {
+    let mut c = 0;
+    while c < N {
         if terms[c] == 0 {
+            c += 1;
             continue;
         }
-        let col: [f64; N] = std::array::from_fn(|i| inv[i][c]);
-        let mut s = 0.0;
-        for i in 0..N {
-            for j in 0..N {
-                s += col[i] * b2[i][j] * col[j];
-            }
-        }
-        var[c] = sigma2 * s.max(0.0);
+        // this column and the next one at once
+        let d = if c + 1 < N && terms[c + 1] != 0 { c + 1 } else { c };
+        let (sc, sd) = sandwich_pair(&inv, b2, c, d);
+        var[c] = sigma2 * sc.max(0.0);
+        var[d] = sigma2 * sd.max(0.0);
+        c = d + 1;
     }
     Some((beta, var, sigma2.sqrt(), pivot))
 }
@@ -1192,7 +1566,7 @@ fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], bu
     // x² and without y², keeping the best determined normal
     let mut quad: Option<([f64; 6], [f64; 6], f64)> = None;
     if buf.len() >= 9 {
-        let full = weighted_poly_fit::<6>(buf, [0, 1, 2, 3, 4, 5]);
+        let full = quadric_fit(buf);
         let ill = full.as_ref().is_none_or(|f| f.3 < 1e-6);
         quad = full.map(|f| (f.0, f.1, f.2));
         if ill {
@@ -1284,8 +1658,7 @@ struct Ctx<'a> {
     /// triangles of each slot's sheet at its vertex
     slot_tri_offsets: &'a [usize],
     slot_tris: &'a [u32],
-    ring_offsets: &'a [usize],
-    ring: &'a [(u32, u32)],
+    rings: &'a Rings,
     opts: &'a EstimateOptions,
 }
 
@@ -1320,7 +1693,7 @@ impl Ctx<'_> {
         let before = sc.pts.len();
         'rings: for i in 0..sc.frontier.len() {
             let f = sc.frontier[i] as usize;
-            for &(u, su) in &self.ring[self.ring_offsets[f]..self.ring_offsets[f + 1]] {
+            for &(u, su) in self.rings.of(f) {
                 if sc.pts.len() >= cap {
                     break 'rings;
                 }
@@ -1525,7 +1898,7 @@ fn pca_normal(pts: &[([f64; 3], f64)]) -> Option<[f64; 3]> {
     unit([v[0], v[1], v[2]])
 }
 
-/// Scratch spaces handed to the workers of [`map_indexed`] and back: rayon starts
+/// Scratch spaces handed to the workers of [`Pass1s::run`] and [`Pass2s::run`] and back: rayon starts
 /// many more jobs than it has threads, and each would otherwise allocate (and
 /// fault in) its own vertex-sized [`StampSet`].
 struct ScratchPool {
@@ -1557,16 +1930,138 @@ impl Lease<'_> {
     }
 }
 
-/// Runs `f` over `0..n`, in parallel if asked, with per-worker scratch for a mesh
-/// of `nv` vertices. Every item is computed on its own (the scratch carries no
-/// state from one item to the next), so the result does not depend on the threads.
-fn map_indexed<T: Send, F: Fn(usize, &mut Scratch) -> T + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Vec<T> {
-    if parallel {
-        let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
-        (0..n).into_par_iter().with_min_len(2048).map_init(|| pool.lease(), |sc, i| f(i, sc.get())).collect()
-    } else {
-        let mut sc = Scratch::new(nv);
-        (0..n).map(|i| f(i, &mut sc)).collect()
+/// Slots per job of [`Pass1s::run`] and [`Pass2s::run`].
+const SLOT_CHUNK: usize = 2048;
+
+/// Pass 1 over all slots, one array per figure (written in place by the workers,
+/// which hand these arrays on to [`Estimates`] without further copies).
+struct Pass1s {
+    normal: Vec<[f64; 3]>,
+    kappa: Vec<[f64; 2]>,
+    major_dir: Vec<[f64; 3]>,
+    kappa_sigma: Vec<f64>,
+    normal_sigma: Vec<f64>,
+    residual: Vec<f64>,
+    /// the neighbourhood radius
+    radius: Vec<f64>,
+    /// the neighbourhood size
+    count: Vec<u32>,
+    /// the neighbourhood's rings
+    rings: Vec<u8>,
+    /// whether the sheet's faces spread too far for a tangent plane
+    spread: Vec<bool>,
+}
+
+impl Pass1s {
+    /// [`Ctx::pass1`] of every slot, in parallel if asked (the same result: every
+    /// slot is computed on its own, the scratch carries nothing from one to the next).
+    fn run(ctx: &Ctx, n: usize, nv: usize, parallel: bool) -> Pass1s {
+        let mut out = Pass1s {
+            normal: vec![[0.0; 3]; n],
+            kappa: vec![[0.0; 2]; n],
+            major_dir: vec![[0.0; 3]; n],
+            kappa_sigma: vec![0.0; n],
+            normal_sigma: vec![0.0; n],
+            residual: vec![0.0; n],
+            radius: vec![0.0; n],
+            count: vec![0; n],
+            rings: vec![0; n],
+            spread: vec![false; n],
+        };
+        type Chunk<'a> = (
+            &'a mut [[f64; 3]],
+            &'a mut [[f64; 2]],
+            &'a mut [[f64; 3]],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [f64],
+            &'a mut [u32],
+            &'a mut [u8],
+            &'a mut [bool],
+        );
+        let fill = |start: usize, c: Chunk, sc: &mut Scratch| {
+            for i in 0..c.0.len() {
+                let (f, r, count, rings, spread) = ctx.pass1(start + i, sc);
+                c.0[i] = f.normal;
+                c.1[i] = f.kappa;
+                c.2[i] = f.major_dir;
+                c.3[i] = f.kappa_sigma;
+                c.4[i] = f.normal_sigma;
+                c.5[i] = f.residual;
+                c.6[i] = r;
+                c.7[i] = count;
+                c.8[i] = rings;
+                c.9[i] = spread;
+            }
+        };
+        let o = &mut out;
+        if parallel {
+            let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+            (
+                o.normal.par_chunks_mut(SLOT_CHUNK),
+                o.kappa.par_chunks_mut(SLOT_CHUNK),
+                o.major_dir.par_chunks_mut(SLOT_CHUNK),
+                o.kappa_sigma.par_chunks_mut(SLOT_CHUNK),
+                o.normal_sigma.par_chunks_mut(SLOT_CHUNK),
+                o.residual.par_chunks_mut(SLOT_CHUNK),
+                o.radius.par_chunks_mut(SLOT_CHUNK),
+                o.count.par_chunks_mut(SLOT_CHUNK),
+                o.rings.par_chunks_mut(SLOT_CHUNK),
+                o.spread.par_chunks_mut(SLOT_CHUNK),
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
+        } else {
+            let mut sc = Scratch::new(nv);
+            let c = (
+                &mut o.normal[..],
+                &mut o.kappa[..],
+                &mut o.major_dir[..],
+                &mut o.kappa_sigma[..],
+                &mut o.normal_sigma[..],
+                &mut o.residual[..],
+                &mut o.radius[..],
+                &mut o.count[..],
+                &mut o.rings[..],
+                &mut o.spread[..],
+            );
+            fill(0, c, &mut sc);
+        }
+        out
+    }
+}
+
+/// Pass 2 over all slots: rulings, their signal and the normals' spread.
+struct Pass2s {
+    ruling: Vec<Option<[f64; 3]>>,
+    signal: Vec<f64>,
+    spread: Vec<f64>,
+}
+
+impl Pass2s {
+    /// `f(slot, scratch)` of every slot, in parallel if asked (the same result).
+    fn run<F: Fn(usize, &mut Scratch) -> (Option<[f64; 3]>, f64, f64) + Sync>(n: usize, nv: usize, parallel: bool, f: F) -> Pass2s {
+        let mut out = Pass2s { ruling: vec![None; n], signal: vec![0.0; n], spread: vec![0.0; n] };
+        type Chunk<'a> = (&'a mut [Option<[f64; 3]>], &'a mut [f64], &'a mut [f64]);
+        let fill = |start: usize, c: Chunk, sc: &mut Scratch| {
+            for i in 0..c.0.len() {
+                (c.0[i], c.1[i], c.2[i]) = f(start + i, sc);
+            }
+        };
+        let o = &mut out;
+        if parallel {
+            let pool = ScratchPool { nv, free: std::sync::Mutex::new(Vec::new()) };
+            (o.ruling.par_chunks_mut(SLOT_CHUNK), o.signal.par_chunks_mut(SLOT_CHUNK), o.spread.par_chunks_mut(SLOT_CHUNK))
+                .into_par_iter()
+                .enumerate()
+                .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
+        } else {
+            let mut sc = Scratch::new(nv);
+            fill(0, (&mut o.ruling[..], &mut o.signal[..], &mut o.spread[..]), &mut sc);
+        }
+        out
     }
 }
 
@@ -1629,8 +2124,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // (the noise at an edge: the median residual over the mesh, unless a
     // well-determined fit at one of its endpoints is exact, far below that: an exact
     // plane on one side keeps a crease however coarse the other side is)
-    let healthy = |x: &Pass1| x.2 as usize >= opts.min_neighbours.max(9) && x.0.kappa_sigma.is_finite();
-    let sigma = median(p1.iter().filter(|x| healthy(x)).map(|x| x.0.residual).collect());
+    let healthy = |p1: &Pass1s, s: usize| p1.count[s] as usize >= opts.min_neighbours.max(9) && p1.kappa_sigma[s].is_finite();
+    let sigma = median((0..p1.count.len()).filter(|&s| healthy(&p1, s)).map(|s| p1.residual[s]).collect());
     let edge_sigma = |t: usize, k: usize| {
         let tri = mesh.triangles[t];
         let ends = [tri[k], tri[(k + 1) % 3]];
@@ -1643,9 +2138,9 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             let tt = tt as usize;
             for c in 0..3 {
                 if ends.contains(&mesh.triangles[tt][c]) {
-                    let x = &p1[slots.corner_slots[tt][c] as usize];
-                    if healthy(x) {
-                        best = best.min(x.0.residual);
+                    let x = slots.corner_slots[tt][c] as usize;
+                    if healthy(&p1, x) {
+                        best = best.min(p1.residual[x]);
                     }
                 }
             }
@@ -1672,40 +2167,46 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
         }
     }
-    let Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring } = slots;
+    let Slots { corner_slots, slot_vertex, sheets, rings } = slots;
+    let (slot_tri_offsets, slot_tris) = match &sheets {
+        Some((o, t)) => (&o[..], &t[..]),
+        None => (&topo.vertex_triangle_offsets[..], &topo.vertex_triangles[..]),
+    };
     let nslots = slot_vertex.len();
     let ctx = Ctx {
         mesh,
         topo: &topo,
         slot_vertex: &slot_vertex,
-        slot_tri_offsets: &slot_tri_offsets,
-        slot_tris: &slot_tris,
-        ring_offsets: &ring_offsets,
-        ring: &ring,
+        slot_tri_offsets,
+        slot_tris,
+        rings: &rings,
         opts,
     };
-    let normals: Vec<[f64; 3]> = map_range(nslots, parallel, |s| p1[s].0.normal);
-    let normal_sigma: Vec<f64> = map_range(nslots, parallel, |s| p1[s].0.normal_sigma);
+    let normals = std::mem::take(&mut p1.normal);
+    let normal_sigma = std::mem::take(&mut p1.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
-    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1[s].4 || p1[s].2 < 4);
+    let singular: Vec<bool> = map_range(nslots, parallel, |s| p1.spread[s] || p1.count[s] < 4);
     // pass 2: rulings, signal and spread
-    let p2: Vec<(Option<[f64; 3]>, f64, f64)> = match opts.ruling_method {
+    let p2 = match opts.ruling_method {
         RulingMethod::NormalCovariance => {
-            map_indexed(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1[s].3, &normals, normal_sigma[s].min(1.0), sc))
+            Pass2s::run(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1.rings[s], &normals, normal_sigma[s].min(1.0), sc))
         }
-        RulingMethod::Curvature => p1
-            .iter()
-            .map(|(f, r, ..)| {
-                let (k1, k2) = (f.kappa[0].abs(), f.kappa[1].abs());
+        RulingMethod::Curvature => {
+            let mut p2 = Pass2s { ruling: Vec::with_capacity(nslots), signal: Vec::with_capacity(nslots), spread: Vec::with_capacity(nslots) };
+            for s in 0..nslots {
+                let (k1, k2) = (p1.kappa[s][0].abs(), p1.kappa[s][1].abs());
                 let signal = if k1 > 0.0 { 1.0 - k2 / k1 } else { 0.0 };
-                let spread = k1 * r;
-                let floor = opts.min_ruling_spread_deg.to_radians().max(3.0 * f.normal_sigma.min(1.0));
-                let decided = spread >= floor && signal >= opts.min_ruling_signal && k1 > 3.0 * f.kappa_sigma;
-                let ruling = if decided { unit(cross(f.normal, f.major_dir)) } else { None };
-                (ruling, signal, spread)
-            })
-            .collect(),
+                let spread = k1 * p1.radius[s];
+                let floor = opts.min_ruling_spread_deg.to_radians().max(3.0 * normal_sigma[s].min(1.0));
+                let decided = spread >= floor && signal >= opts.min_ruling_signal && k1 > 3.0 * p1.kappa_sigma[s];
+                let ruling = if decided { unit(cross(normals[s], p1.major_dir[s])) } else { None };
+                p2.ruling.push(ruling);
+                p2.signal.push(signal);
+                p2.spread.push(spread);
+            }
+            p2
+        }
     };
 
     // angle defects and vertex areas
@@ -1762,16 +2263,40 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     summary.sharp_edges = counts[1];
     summary.boundary_edges = counts[2];
     summary.non_manifold_edges = counts[3];
-    let mut edge_len_sum = 0.0;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        if topo.degenerate[t] {
-            continue;
-        }
-        for c in 0..3 {
-            let u = topo.adjacent[t][c];
-            if u == NO_TRIANGLE || (u as usize) > t {
-                edge_len_sum += norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize]));
+    // the edge lengths of triangles `range`, in order
+    let edge_lengths = |range: std::ops::Range<usize>, out: &mut Vec<f64>| {
+        for t in range {
+            if topo.degenerate[t] {
+                continue;
             }
+            let tri = mesh.triangles[t];
+            for c in 0..3 {
+                let u = topo.adjacent[t][c];
+                if u == NO_TRIANGLE || (u as usize) > t {
+                    out.push(norm(sub(mesh.positions[tri[(c + 1) % 3] as usize], mesh.positions[tri[c] as usize])));
+                }
+            }
+        }
+    };
+    // measured on all threads a round of blocks at a time, summed in order
+    let mut edge_len_sum = 0.0;
+    const BLOCK: usize = 8192;
+    let round = if parallel { 64 * BLOCK } else { nt.max(1) };
+    for start in (0..nt).step_by(round) {
+        let end = (start + round).min(nt);
+        let lengths: Vec<Vec<f64>> = if parallel {
+            (start..end).into_par_iter().step_by(BLOCK).map(|b| {
+                let mut out = Vec::with_capacity(3 * BLOCK);
+                edge_lengths(b..(b + BLOCK).min(end), &mut out);
+                out
+            }).collect()
+        } else {
+            let mut out = Vec::new();
+            edge_lengths(start..end, &mut out);
+            vec![out]
+        };
+        for l in lengths.iter().flatten() {
+            edge_len_sum += l;
         }
     }
     for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -1812,40 +2337,36 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     summary.median_normal_sigma = median(normal_sigma[..nv].to_vec());
     summary.mean_edge_length = if edge_count > 0 { edge_len_sum / edge_count as f64 } else { 0.0 };
     summary.total_area = topo.areas.iter().sum();
-    let fit_gaussian_curvature: Vec<f64> = p1
-        .iter()
-        .zip(&singular)
-        .map(|((f, ..), &sing)| {
-            let [k1, k2] = f.kappa;
-            let sig = 3.0 * f.kappa_sigma;
-            if !sing && sig.is_finite() && k1.abs() > sig && k2.abs() > sig {
-                k1 * k2
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let fit_gaussian_curvature: Vec<f64> = map_range(nslots, parallel, |s| {
+        let [k1, k2] = p1.kappa[s];
+        let sig = 3.0 * p1.kappa_sigma[s];
+        if !singular[s] && sig.is_finite() && k1.abs() > sig && k2.abs() > sig {
+            k1 * k2
+        } else {
+            0.0
+        }
+    });
     summary.fit_abs_curvature = (0..nv).filter(|&v| !on_boundary[v]).map(|v| fit_gaussian_curvature[v].abs() * vertex_area[v]).sum();
     summary.reoriented_triangles = topo.flipped.iter().filter(|&&f| f).count();
     summary.slots = nslots;
-    summary.undecided_rulings = p2.iter().filter(|x| x.0.is_none()).count();
+    summary.undecided_rulings = p2.ruling.iter().filter(|x| x.is_none()).count();
     summary.singular_slots = singular.iter().filter(|&&x| x).count();
 
     Ok(Estimates {
         vertex_count: nv,
         corner_slots,
         normals,
-        rulings: map_range(nslots, parallel, |s| p2[s].0),
-        ruling_signal: map_range(nslots, parallel, |s| p2[s].1),
-        normal_spread: map_range(nslots, parallel, |s| p2[s].2),
-        curvatures: map_range(nslots, parallel, |s| p1[s].0.kappa),
-        major_directions: map_range(nslots, parallel, |s| p1[s].0.major_dir),
-        curvature_sigma: map_range(nslots, parallel, |s| p1[s].0.kappa_sigma),
+        rulings: p2.ruling,
+        ruling_signal: p2.signal,
+        normal_spread: p2.spread,
+        curvatures: p1.kappa,
+        major_directions: p1.major_dir,
+        curvature_sigma: p1.kappa_sigma,
         normal_sigma,
         singular,
-        fit_residual: map_range(nslots, parallel, |s| p1[s].0.residual),
-        radius: map_range(nslots, parallel, |s| p1[s].1),
-        neighbour_count: map_range(nslots, parallel, |s| p1[s].2),
+        fit_residual: p1.residual,
+        radius: p1.radius,
+        neighbour_count: p1.count,
         slot_vertex,
         angle_defect,
         vertex_area,
@@ -1869,11 +2390,21 @@ const SINGULAR_RESULTANT: f64 = 0.7;
 struct Slots {
     corner_slots: Vec<[u32; 3]>,
     slot_vertex: Vec<u32>,
-    slot_tri_offsets: Vec<usize>,
-    slot_tris: Vec<u32>,
+    /// the triangles of each slot's sheet (offsets, triangles); `None` where every
+    /// vertex has one sheet, which is then its incidence in the [`Topology`]
+    sheets: Option<(Vec<usize>, Vec<u32>)>,
     /// the 1-ring of each slot: `(vertex, its slot)` over the slot's sheet
-    ring_offsets: Vec<usize>,
-    ring: Vec<(u32, u32)>,
+    rings: Rings,
+}
+
+impl Slots {
+    /// The sheets' triangles `(offsets, triangles)` (see [`Slots::sheets`]).
+    fn sheets<'a>(&'a self, topo: &'a Topology) -> (&'a [usize], &'a [u32]) {
+        match &self.sheets {
+            Some((o, t)) => (o, t),
+            None => (&topo.vertex_triangle_offsets, &topo.vertex_triangles),
+        }
+    }
 }
 
 impl Slots {
@@ -1895,10 +2426,9 @@ impl Slots {
         if !split_somewhere {
             let corner_slots = mesh.triangles.clone();
             let slot_vertex: Vec<u32> = (0..nv as u32).collect();
-            let slot_tri_offsets = topo.vertex_triangle_offsets.clone();
-            let slot_tris = topo.vertex_triangles.clone();
-            let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
-            return Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring };
+            let sheets = (&topo.vertex_triangle_offsets[..], &topo.vertex_triangles[..]);
+            let rings = build_rings(mesh, &slot_vertex, sheets, &corner_slots, parallel);
+            return Slots { corner_slots, slot_vertex, sheets: None, rings };
         }
         let mut corner_slots = vec![[u32::MAX; 3]; nt];
         let mut slot_vertex: Vec<u32> = (0..nv as u32).collect();
@@ -1970,8 +2500,8 @@ impl Slots {
             slot_tri_offsets.push(slot_tris.len());
         }
         slot_vertex.extend(extra.iter().map(|e| e.0));
-        let (ring_offsets, ring) = build_rings(mesh, &slot_vertex, &slot_tri_offsets, &slot_tris, &corner_slots, parallel);
-        Slots { corner_slots, slot_vertex, slot_tri_offsets, slot_tris, ring_offsets, ring }
+        let rings = build_rings(mesh, &slot_vertex, (&slot_tri_offsets, &slot_tris), &corner_slots, parallel);
+        Slots { corner_slots, slot_vertex, sheets: Some((slot_tri_offsets, slot_tris)), rings }
     }
 }
 
@@ -2011,22 +2541,33 @@ fn vertex_sheets(mesh: &Mesh, topo: &Topology, v: usize, cluster: &mut Vec<u32>,
     nclusters
 }
 
+/// Slots per job of [`build_rings`].
+const RING_CHUNK: usize = 16_384;
+
+/// The 1-rings of all slots: slot `s`'s at `ring[offsets[s]..offsets[s + 1]]`.
+struct Rings {
+    offsets: Vec<usize>,
+    ring: Vec<(u32, u32)>,
+}
+
+impl Rings {
+    /// The 1-ring `(vertex, its slot)` of slot `s`.
+    #[inline]
+    fn of(&self, s: usize) -> &[(u32, u32)] {
+        &self.ring[self.offsets[s]..self.offsets[s + 1]]
+    }
+}
+
 /// The 1-ring `(vertex, its slot)` of every slot over the slot's sheet, in the
-/// order of the sheet's triangles and their corners; `(offsets, ring)`.
-fn build_rings(
-    mesh: &Mesh,
-    slot_vertex: &[u32],
-    slot_tri_offsets: &[usize],
-    slot_tris: &[u32],
-    corner_slots: &[[u32; 3]],
-    parallel: bool,
-) -> (Vec<usize>, Vec<(u32, u32)>) {
+/// order of the sheet's triangles and their corners.
+fn build_rings(mesh: &Mesh, slot_vertex: &[u32], sheets: (&[usize], &[u32]), corner_slots: &[[u32; 3]], parallel: bool) -> Rings {
+    let (slot_tri_offsets, slot_tris) = sheets;
     let nslots = slot_vertex.len();
-    // the rings of slots `range`, and each ring's length
-    type Rings = (Vec<(u32, u32)>, Vec<u32>);
-    let rings_of = |range: std::ops::Range<usize>| -> Rings {
+    // the rings of slots `range`, and their offsets
+    let rings_of = |range: std::ops::Range<usize>| -> (Vec<(u32, u32)>, Vec<u32>) {
         let mut ring: Vec<(u32, u32)> = Vec::with_capacity(7 * range.len());
-        let mut lens = Vec::with_capacity(range.len());
+        let mut offsets = Vec::with_capacity(range.len() + 1);
+        offsets.push(0);
         for s in range {
             let start = ring.len();
             let v = slot_vertex[s];
@@ -2039,44 +2580,55 @@ fn build_rings(
                     }
                 }
             }
-            lens.push((ring.len() - start) as u32);
+            offsets.push(ring.len() as u32);
         }
-        (ring, lens)
+        (ring, offsets)
     };
-    const CHUNK: usize = 16_384;
-    let parts: Vec<Rings> = if parallel && nslots > CHUNK {
-        (0..nslots.div_ceil(CHUNK)).into_par_iter().map(|c| rings_of(c * CHUNK..((c + 1) * CHUNK).min(nslots))).collect()
-    } else {
-        vec![rings_of(0..nslots)]
-    };
-    let total: usize = parts.iter().map(|p| p.0.len()).sum();
-    let mut ring = Vec::with_capacity(total);
-    let mut ring_offsets = Vec::with_capacity(nslots + 1);
-    ring_offsets.push(0);
-    for (r, lens) in parts {
-        let mut at = ring.len();
-        ring.extend_from_slice(&r);
-        for l in lens {
-            at += l as usize;
-            ring_offsets.push(at);
-        }
+    let part = |c: usize| rings_of(c * RING_CHUNK..((c + 1) * RING_CHUNK).min(nslots));
+    let n = nslots.div_ceil(RING_CHUNK);
+    if !parallel {
+        let (ring, offsets) = rings_of(0..nslots);
+        return Rings { offsets: offsets.into_iter().map(|o| o as usize).collect(), ring };
     }
-    (ring_offsets, ring)
+    type Part = (Vec<(u32, u32)>, Vec<u32>);
+    let parts: Vec<Part> = (0..n).into_par_iter().map(part).collect();
+    // joined on all threads, each part into its own stretch of the arrays
+    let mut starts = Vec::with_capacity(n + 1);
+    starts.push(0usize);
+    for p in &parts {
+        starts.push(starts[starts.len() - 1] + p.0.len());
+    }
+    let mut ring = vec![(0u32, 0u32); starts[n]];
+    let mut offsets = vec![0usize; nslots + 1];
+    offsets[nslots] = starts[n];
+    let mut stretches = Vec::with_capacity(n);
+    let mut rest = &mut ring[..];
+    for p in &parts {
+        let (a, b) = std::mem::take(&mut rest).split_at_mut(p.0.len());
+        stretches.push(a);
+        rest = b;
+    }
+    stretches.into_par_iter().zip(offsets.par_chunks_mut(RING_CHUNK)).zip(&parts).zip(&starts).for_each(|(((r, o), p), &start)| {
+        r.copy_from_slice(&p.0);
+        for (o, &local) in o.iter_mut().zip(&p.1) {
+            *o = start + local as usize;
+        }
+    });
+    Rings { offsets, ring }
 }
 
 /// Pass 1 (normals and curvatures) over all slots.
-fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Vec<Pass1> {
+fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Pass1s {
     let ctx = Ctx {
         mesh,
         topo,
         slot_vertex: &slots.slot_vertex,
-        slot_tri_offsets: &slots.slot_tri_offsets,
-        slot_tris: &slots.slot_tris,
-        ring_offsets: &slots.ring_offsets,
-        ring: &slots.ring,
+        slot_tri_offsets: slots.sheets(topo).0,
+        slot_tris: slots.sheets(topo).1,
+        rings: &slots.rings,
         opts,
     };
-    map_indexed(slots.slot_vertex.len(), mesh.positions.len(), parallel, |s, sc| ctx.pass1(s, sc))
+    Pass1s::run(&ctx, slots.slot_vertex.len(), mesh.positions.len(), parallel)
 }
 
 /// Interior angle of triangle `t` at corner `c`.
