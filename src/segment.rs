@@ -283,6 +283,27 @@ struct Tri {
     sign: i8,
 }
 
+/// Asks for the cache line holding `xs[i]` (if there is one), without waiting
+/// for it: the breadth-first loops know which triangles come next well before
+/// they read them, and hardware prefetching cannot follow that order.
+#[inline(always)]
+fn prefetch<T>(xs: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(x) = xs.get(i) {
+        // SAFETY: a prefetch is a hint; it reads nothing and cannot fault
+        #[allow(unused_unsafe)]
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((x as *const T).cast())
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (xs, i);
+}
+
+/// How far ahead in a breadth-first queue the growing prefetches the neighbours'
+/// records (the smooth-neighbour lists twice as far ahead).
+const PREFETCH_AHEAD: usize = 8;
+
 /// Per-triangle inputs of the region growing.
 struct TriData<'a> {
     tri: Vec<Tri>,
@@ -395,6 +416,36 @@ impl Grower<'_> {
         scale(c, 1.0 / 3.0)
     }
 
+    /// Prefetches what examining the neighbours of the queue's entries after
+    /// `head` will read: their neighbour lists, then the neighbours' own records
+    /// and marks, then their corners' slot records (each stage loaded by the one
+    /// before, at a shorter distance).
+    #[inline(always)]
+    fn prefetch_ahead(&self, head: usize) {
+        let (q, d) = (&self.queue, self.d);
+        if let Some(&t) = q.get(head + 2 * PREFETCH_AHEAD) {
+            prefetch(&d.smooth, t as usize);
+        }
+        if let Some(&t) = q.get(head + PREFETCH_AHEAD) {
+            for u in d.smooth[t as usize] {
+                let u = u as usize;
+                prefetch(&d.tri, u);
+                prefetch(d.corner_slots, u);
+                prefetch(&self.mark, u);
+                prefetch(self.seg_of, u);
+            }
+        }
+        if let Some(&t) = q.get(head + PREFETCH_AHEAD / 2) {
+            for u in d.smooth[t as usize] {
+                if let Some(c) = d.corner_slots.get(u as usize) {
+                    for &s in c {
+                        prefetch(&d.slot, s as usize);
+                    }
+                }
+            }
+        }
+    }
+
     fn smooth_neighbours(&self, t: usize) -> impl Iterator<Item = usize> {
         self.d.smooth[t].into_iter().filter(|&u| u != NO_TRIANGLE).map(|u| u as usize)
     }
@@ -500,6 +551,7 @@ impl Grower<'_> {
         self.queue.push(seed as u32);
         let mut head = 0;
         while head < self.queue.len() {
+            self.prefetch_ahead(head);
             let t = self.queue[head] as usize;
             head += 1;
             let nb = self.smooth_neighbours(t);
@@ -541,6 +593,7 @@ impl Grower<'_> {
         self.queue.push(start as u32);
         let mut head = 0;
         while head < self.queue.len() {
+            self.prefetch_ahead(head);
             let t = self.queue[head] as usize;
             head += 1;
             let nb = self.smooth_neighbours(t);
@@ -801,6 +854,17 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             g.mark[s] = st;
             let mut head = 0;
             while head < comp.len() {
+                if let Some(&t) = comp.get(head + 2 * PREFETCH_AHEAD) {
+                    prefetch(&d.smooth, t as usize);
+                }
+                if let Some(&t) = comp.get(head + PREFETCH_AHEAD) {
+                    for u in d.smooth[t as usize] {
+                        let u = u as usize;
+                        prefetch(&g.mark, u);
+                        prefetch(g.seg_of, u);
+                        prefetch(&topo.degenerate, u);
+                    }
+                }
                 let t = comp[head] as usize;
                 head += 1;
                 for k in 0..3 {
