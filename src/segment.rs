@@ -300,6 +300,40 @@ fn prefetch<T>(xs: &[T], i: usize) {
     let _ = (xs, i);
 }
 
+/// Lets the kernel back the (large) buffer of `v` with huge pages: a fresh
+/// per-triangle array of a big mesh otherwise faults in 4 KiB at a time, and
+/// those faults cost as much as filling it. Only a hint; no effect elsewhere.
+fn advise_huge_pages<T>(v: &Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
+        if bytes < 4 * HUGE {
+            return;
+        }
+        let start = v.as_ptr() as usize;
+        let (lo, hi) = (start.next_multiple_of(HUGE), (start + bytes) / HUGE * HUGE);
+        if hi > lo {
+            // SAFETY: the range lies within the vector's allocation; MADV_HUGEPAGE
+            // changes neither its contents nor its mapping
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
+}
+
+/// `vec![x; n]` with [`advise_huge_pages`] (filled at once, so its pages fault in
+/// here rather than one by one in a later serial loop).
+fn filled<T: Clone>(n: usize, x: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    advise_huge_pages(&v);
+    v.resize(n, x);
+    v
+}
+
 /// How far ahead in a breadth-first queue the growing prefetches the neighbours'
 /// records (the smooth-neighbour lists twice as far ahead).
 const PREFETCH_AHEAD: usize = 8;
@@ -391,6 +425,7 @@ impl Criteria {
 
 struct Grower<'a> {
     mesh: &'a Mesh,
+    est: &'a Estimates,
     d: &'a TriData<'a>,
     area: &'a [f64],
     seg_of: &'a mut Vec<u32>,
@@ -408,6 +443,12 @@ impl Grower<'_> {
             self.stamp = 1;
         }
         self.stamp
+    }
+
+    /// The normal of triangle `t` (its record's, computed afresh: the planar faces
+    /// are found before the records are built).
+    fn tri_normal(&self, t: usize) -> [f64; 3] {
+        self.est.triangle_normal(t)
     }
 
     fn centroid(&self, t: usize) -> [f64; 3] {
@@ -456,7 +497,7 @@ impl Grower<'_> {
         let st = self.next_stamp();
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
-        let mut nsum = scale(self.d.normal(seed), self.area[seed].max(1e-300));
+        let mut nsum = scale(self.tri_normal(seed), self.area[seed].max(1e-300));
         let mut csum = scale(self.centroid(seed), self.area[seed].max(1e-300));
         let mut asum = self.area[seed].max(1e-300);
         self.queue.clear();
@@ -471,14 +512,14 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET || !self.d.flat[u] || tried[u] {
                     continue;
                 }
-                let n = unit(nsum).unwrap_or(self.d.normal(seed));
+                let n = unit(nsum).unwrap_or(self.tri_normal(seed));
                 let c = scale(csum, 1.0 / asum);
                 if self.fits_plane(u, n, c, cos_a, tol) {
                     self.mark[u] = st;
                     region.push(u as u32);
                     self.queue.push(u as u32);
                     let a = self.area[u];
-                    nsum = add(nsum, scale(self.d.normal(u), a));
+                    nsum = add(nsum, scale(self.tri_normal(u), a));
                     csum = add(csum, scale(self.centroid(u), a));
                     asum += a;
                 }
@@ -487,7 +528,7 @@ impl Grower<'_> {
         let core_len = region.len();
         let core_area: f64 = region.iter().map(|&t| self.area[t as usize]).sum();
         // phase 2: absorb any neighbouring triangle on the frozen plane
-        let n = unit(nsum).unwrap_or(self.d.normal(seed));
+        let n = unit(nsum).unwrap_or(self.tri_normal(seed));
         let c = scale(csum, 1.0 / asum);
         let mut head = 0;
         self.queue.clear();
@@ -522,7 +563,7 @@ impl Grower<'_> {
     }
 
     fn fits_plane(&self, t: usize, n: [f64; 3], c: [f64; 3], cos_a: f64, tol: f64) -> bool {
-        if dot(self.d.normal(t), n) < cos_a {
+        if dot(self.tri_normal(t), n) < cos_a {
             return false;
         }
         self.mesh.triangles[t].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol)
@@ -756,7 +797,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let par = nt > PARALLEL_TRIANGLES;
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         if par {
-            (0..nt).into_par_iter().with_min_len(4096).map(f).collect()
+            let mut v = Vec::with_capacity(nt);
+            advise_huge_pages(&v);
+            (0..nt).into_par_iter().with_min_len(4096).map(f).collect_into_vec(&mut v);
+            v
         } else {
             (0..nt).map(f).collect()
         }
@@ -780,28 +824,31 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
     let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
     drop(per_slot);
-    let d = TriData {
-        tri: per_tri(nt, par, |t| {
-            let mut rsum: Option<[f64; 3]> = None;
-            for &s in &est.corner_slots[t] {
-                if let Some(r) = est.rulings[s as usize] {
-                    rsum = Some(match rsum {
-                        Some(q) => add(q, scale(r, dot(r, q).signum())),
-                        None => r,
-                    });
-                }
+    // the triangles' records (wanted from the curved growing on; built while the
+    // planar faces and smooth components are found)
+    let tri_of = |t: usize| {
+        let mut rsum: Option<[f64; 3]> = None;
+        for &s in &est.corner_slots[t] {
+            if let Some(r) = est.rulings[s as usize] {
+                rsum = Some(match rsum {
+                    Some(q) => add(q, scale(r, dot(r, q).signum())),
+                    None => r,
+                });
             }
-            let ruling = rsum.and_then(unit);
-            let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
-            let sign = if ks > 0.0 {
-                1
-            } else if ks < 0.0 {
-                -1
-            } else {
-                0
-            };
-            Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
-        }),
+        }
+        let ruling = rsum.and_then(unit);
+        let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
+        let sign = if ks > 0.0 {
+            1
+        } else if ks < 0.0 {
+            -1
+        } else {
+            0
+        };
+        Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
+    };
+    let mut d = TriData {
+        tri: Vec::new(),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
         smooth: per_tri(nt, par, |t| {
             std::array::from_fn(|k| if topo.edge_kind[t][k] == EdgeKind::Smooth { topo.adjacent[t][k] } else { NO_TRIANGLE })
@@ -812,45 +859,53 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }),
         corner_slots: &est.corner_slots,
     };
-    let mut seg_of = vec![UNSET; nt];
+    let mut seg_of = filled(nt, UNSET);
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
-    let mut g = Grower { mesh, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
-
-    // 1. planar faces
-    let mut tried = vec![false; nt];
-    let min_area = opts.min_planar_area_fraction * total_area;
-    for seed in 0..nt {
-        if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
-            continue;
-        }
-        let region = g.planar(seed, cos_planar, tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
-        if region.is_empty() {
-            continue;
-        }
-        let id = kinds.len() as u32;
-        kinds.push(true);
-        for &t in &region {
-            g.seg_of[t as usize] = id;
-        }
-    }
-    // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
-    //    extreme of the Gauss image (farthest from the component's mean normal)
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
     let cos_keep = (opts.gamma0_deg - 0.5 * opts.growth_margin_deg).to_radians().cos();
     // fragments may stretch a neighbour's cone by the margin (staying below 90°)
     let cos_merge = (opts.gamma0_deg + opts.growth_margin_deg).min(89.0).to_radians().cos();
     let cos_r = opts.ruling_angle_deg.to_radians().cos();
-    // per component, triangles keyed by their normal's alignment with the mean
-    let mut components: Vec<Vec<(f64, u32)>> = Vec::new();
-    {
+    // 1. planar faces, then the smooth components of the rest (both serial, and
+    //    neither reading the triangles' records, which are built meanwhile)
+    let mut faces_and_components = || {
+        let mut g = Grower {
+            mesh,
+            est,
+            d: &d,
+            area,
+            seg_of: &mut seg_of,
+            mark: filled(nt, 0),
+            stamp: 0,
+            queue: Vec::new(),
+            rejected: Vec::new(),
+        };
+        let mut tried = filled(nt, false);
+        let min_area = opts.min_planar_area_fraction * total_area;
+        for seed in 0..nt {
+            if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
+                continue;
+            }
+            let region = g.planar(seed, cos_planar, tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
+            if region.is_empty() {
+                continue;
+            }
+            let id = kinds.len() as u32;
+            kinds.push(true);
+            for &t in &region {
+                g.seg_of[t as usize] = id;
+            }
+        }
+        // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
+        //    extreme of the Gauss image (farthest from the component's mean normal);
+        //    here the components, each in breadth-first order
+        let mut comps: Vec<Vec<u32>> = Vec::new();
         let st = g.next_stamp();
-        let mut comp: Vec<u32> = Vec::new();
         for s in 0..nt {
             if g.seg_of[s] != UNSET || g.mark[s] == st || topo.degenerate[s] {
                 continue;
             }
-            comp.clear();
-            comp.push(s as u32);
+            let mut comp: Vec<u32> = vec![s as u32];
             g.mark[s] = st;
             let mut head = 0;
             while head < comp.len() {
@@ -879,15 +934,29 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     }
                 }
             }
-            // Σ A n in the order of `comp`: the terms gathered (in parallel), then added
-            let terms = ordered_map(&comp, par, |_, &t| scale(d.normal(t as usize), area[t as usize]));
-            let mut nsum = [0.0; 3];
-            for x in terms {
-                nsum = add(nsum, x);
-            }
-            let mean = unit(nsum).unwrap_or([0.0; 3]);
-            components.push(ordered_map(&comp, par, |_, &t| (dot(d.normal(t as usize), mean), t)));
+            comps.push(comp);
         }
+        (comps, g.mark, g.stamp)
+    };
+    let ((comps, mark, stamp), tri) = if par {
+        rayon::join(faces_and_components, || per_tri(nt, par, tri_of))
+    } else {
+        (faces_and_components(), per_tri(nt, par, tri_of))
+    };
+    d.tri = tri;
+    let d = d;
+    let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark, stamp, queue: Vec::new(), rejected: Vec::new() };
+    // per component, triangles keyed by their normal's alignment with the mean
+    let mut components: Vec<Vec<(f64, u32)>> = Vec::new();
+    for comp in comps {
+        // Σ A n in the order of `comp`: the terms gathered (in parallel), then added
+        let terms = ordered_map(&comp, par, |_, &t| scale(d.normal(t as usize), area[t as usize]));
+        let mut nsum = [0.0; 3];
+        for x in terms {
+            nsum = add(nsum, x);
+        }
+        let mean = unit(nsum).unwrap_or([0.0; 3]);
+        components.push(ordered_map(&comp, par, |_, &t| (dot(d.normal(t as usize), mean), t)));
     }
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
     // assigned long before their turn as seeds, so the full sort is never needed)
@@ -1591,6 +1660,7 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
             })
             .collect();
         let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+        advise_huge_pages(&all);
         for p in parts {
             all.extend(p);
         }
@@ -1607,7 +1677,10 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
 /// `f(i, item)` over `items`, in order (in parallel when `par`).
 fn ordered_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T) -> R + Sync + Send) -> Vec<R> {
     if par && items.len() > 16384 {
-        items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect()
+        let mut v = Vec::with_capacity(items.len());
+        advise_huge_pages(&v);
+        items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect_into_vec(&mut v);
+        v
     } else {
         items.iter().enumerate().map(|(i, x)| f(i, x)).collect()
     }
