@@ -374,7 +374,14 @@ impl TriData<'_> {
 
     /// [`Moments::add_triangle`] from the packed slot normals.
     fn add_moments(&self, m: &mut Moments, t: usize) {
-        let w = self.tri[t].area.max(1e-300) / 3.0;
+        self.add_moments_with(m, t, self.tri[t].area);
+    }
+
+    /// [`TriData::add_moments`] with the triangle's area `a` given (from the dense
+    /// area array, not the record).
+    #[inline]
+    fn add_moments_with(&self, m: &mut Moments, t: usize, a: f64) {
+        let w = a.max(1e-300) / 3.0;
         for &c in &self.corner_slots[t] {
             let x = &self.slot[c as usize];
             if x[3] != 0.0 {
@@ -1087,8 +1094,37 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
             (n, m, a, sg)
         };
-        let sums: Vec<([f64; 3], Moments, f64, f64)> =
-            if par { members.par_iter().with_max_len(1).map(sums_of).collect() } else { members.iter().map(sums_of).collect() };
+        // a large segment's sums in two halves at once: each sum still adds its
+        // terms in the same order
+        let sums_of_large = |tris: &Vec<u32>| {
+            let (first, rows12) = rayon::join(
+                || {
+                    let (mut n, mut a, mut sg) = ([0.0; 3], 0.0, 0.0);
+                    for &t in tris {
+                        let t = t as usize;
+                        n = add(n, scale(d.normal(t), area[t]));
+                        a += area[t];
+                        sg += area[t] * d.sign(t) as f64;
+                    }
+                    (n, a, sg)
+                },
+                || {
+                    let mut m = Moments::default();
+                    for &t in tris {
+                        let t = t as usize;
+                        d.add_moments_with(&mut m, t, area[t]);
+                    }
+                    m
+                },
+            );
+            let ((n, a, sg), m) = (first, rows12);
+            (n, m, a, sg)
+        };
+        let sums: Vec<([f64; 3], Moments, f64, f64)> = if par {
+            members.par_iter().with_max_len(1).map(|tris| if tris.len() >= PARALLEL_TRIANGLES / 2 { sums_of_large(tris) } else { sums_of(tris) }).collect()
+        } else {
+            members.iter().map(sums_of).collect()
+        };
         let mut nsum: Vec<[f64; 3]> = sums.iter().map(|x| x.0).collect();
         let mut moments: Vec<Moments> = sums.iter().map(|x| x.1).collect();
         let mut seg_area: Vec<f64> = sums.iter().map(|x| x.2).collect();
@@ -1226,24 +1262,30 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         while small.peek().is_some() {
             parts.push(small.by_ref().take(chunk).collect());
         }
-        let built: Vec<Vec<(usize, Segment)>> = parts
-            .into_par_iter()
-            .map(|part| {
-                let mut local = vec![UNSET; nv];
-                part.into_iter()
-                    .map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, false, &mut local)))
-                    .collect()
-            })
-            .collect();
-        let mut out: Vec<Option<Segment>> = (0..nseg).map(|_| None).collect();
-        for (sid, seg) in built.into_iter().flatten() {
-            out[sid] = Some(seg);
-        }
-        if !big.is_empty() {
-            let mut local = vec![UNSET; nv];
-            for (sid, tris, m) in big {
-                out[sid] = Some(build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, true, &mut local));
+        let build_small = || -> Vec<Vec<(usize, Segment)>> {
+            parts
+                .into_par_iter()
+                .map(|part| {
+                    let mut local = vec![UNSET; nv];
+                    part.into_iter()
+                        .map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, false, &mut local)))
+                        .collect()
+                })
+                .collect()
+        };
+        let build_big = || -> Vec<(usize, Segment)> {
+            if big.is_empty() {
+                return Vec::new();
             }
+            let mut local = vec![UNSET; nv];
+            big.into_iter().map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, true, &mut local))).collect()
+        };
+        // the small segments side by side with the large ones (whose serial
+        // parts leave a core free)
+        let (built, built_big) = if par { rayon::join(build_small, build_big) } else { (build_small(), build_big()) };
+        let mut out: Vec<Option<Segment>> = (0..nseg).map(|_| None).collect();
+        for (sid, seg) in built.into_iter().flatten().chain(built_big) {
+            out[sid] = Some(seg);
         }
         out.into_iter().flatten().collect()
     };
