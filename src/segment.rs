@@ -994,8 +994,17 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 // every neighbour it turned down: a refill would find the same
                 let grown = g.stamp;
                 let crit = sums.criteria(&d, seed, cos_grow, cos_r);
-                let stable = all_of(&region, |t| crit.accepts(&d, t))
-                    && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
+                // a large region is the set of triangles marked with its stamp: its
+                // triangle-wise tests then run over the records in index order (a
+                // stream) instead of in the order it grew (a cache miss each)
+                let large = par && region.len() >= nt / 8;
+                let all_accepted = if large {
+                    let mark = &g.mark;
+                    (0..nt).into_par_iter().with_min_len(4096).all(|t| mark[t] != grown || crit.accepts(&d, t))
+                } else {
+                    all_of(&region, |t| crit.accepts(&d, t))
+                };
+                let stable = all_accepted && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
                 for _ in 0..if stable { 0 } else { 4 } {
                     let crit = sums.criteria(&d, region[0] as usize, cos_grow, cos_r);
                     let start = if crit.accepts(&d, seed) {
@@ -1024,7 +1033,20 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     let moments = if pass == 0 { sums.moments } else { Moments::of(est, area, &region) };
                     let axis = moments.axis();
                     let before = region.len();
-                    retain_of(&mut region, |t| d.within(t, axis, cos_keep));
+                    if large {
+                        // (the dropped triangles lose the region's stamp)
+                        let (mark, st) = (&mut g.mark, g.stamp);
+                        let keep = per_tri(nt, par, |t| mark[t] == st && d.within(t, axis, cos_keep));
+                        region.retain(|&t| {
+                            let k = keep[t as usize];
+                            if !k {
+                                mark[t as usize] = 0;
+                            }
+                            k
+                        });
+                    } else {
+                        retain_of(&mut region, |t| d.within(t, axis, cos_keep));
+                    }
                     if region.len() == before {
                         break;
                     }
@@ -1034,8 +1056,17 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 }
                 let id = kinds.len() as u32;
                 kinds.push(false);
-                for &t in &region {
-                    g.seg_of[t as usize] = id;
+                if large && !(region.len() == 1 && g.mark[region[0] as usize] != g.stamp) {
+                    let (mark, st) = (&g.mark, g.stamp);
+                    g.seg_of.par_iter_mut().with_min_len(4096).enumerate().for_each(|(t, s)| {
+                        if mark[t] == st {
+                            *s = id;
+                        }
+                    });
+                } else {
+                    for &t in &region {
+                        g.seg_of[t as usize] = id;
+                    }
                 }
                 // a seed dropped by its own region starts another one
                 if g.seg_of[seed] == UNSET {
