@@ -1801,64 +1801,139 @@ fn build_segment_with(
     par: bool,
 ) -> Segment {
     let topo = &est.topology;
-    let area: f64 = tris.iter().map(|&t| topo.areas[t as usize]).sum();
     let wsum: f64 = vareas.iter().sum();
     let weight = |i: usize| if wsum > 0.0 { vareas[i] } else { 1.0 };
-    let ws: f64 = (0..verts.len()).map(weight).sum::<f64>().max(1e-300);
-    // centroid and normal moments
-    let mut centroid = [0.0; 3];
-    let mut nsum = [0.0; 3];
-    let mut wn = 0.0;
-    for (i, &v) in verts.iter().enumerate() {
-        let w = weight(i);
-        centroid = add(centroid, scale(mesh.positions[v as usize], w));
-        if est.singular[slots[i] as usize] {
-            continue;
+    // the frame (serial sums) and the boundary figures (parallel passes) at once
+    let frame_part = || {
+        let area: f64 = tris.iter().map(|&t| topo.areas[t as usize]).sum();
+        let ws: f64 = (0..verts.len()).map(weight).sum::<f64>().max(1e-300);
+        // centroid and normal moments
+        let mut centroid = [0.0; 3];
+        let mut nsum = [0.0; 3];
+        let mut wn = 0.0;
+        for (i, &v) in verts.iter().enumerate() {
+            let w = weight(i);
+            centroid = add(centroid, scale(mesh.positions[v as usize], w));
+            if est.singular[slots[i] as usize] {
+                continue;
+            }
+            let n = est.normals[slots[i] as usize];
+            nsum = add(nsum, scale(n, w));
+            wn += w;
         }
-        let n = est.normals[slots[i] as usize];
-        nsum = add(nsum, scale(n, w));
-        wn += w;
-    }
-    centroid = scale(centroid, 1.0 / ws);
-    let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
-    // boundary vertices of the segment
-    let boundary_edges: Vec<(u32, u32)> = ordered_flat_map(&tris, par, |_, &t, out| {
-        let t = t as usize;
-        let tri = mesh.triangles[t];
-        for k in 0..3 {
-            let u = topo.adjacent[t][k];
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            if a != b && (u == NO_TRIANGLE || seg_of[u as usize] != sid) {
-                out.push(if topo.flipped[t] { (b, a) } else { (a, b) });
+        centroid = scale(centroid, 1.0 / ws);
+        let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
+        // frame
+        let (kind, frame, dev) = if planar {
+            let mut cov = [[0.0; 3]; 3];
+            for (i, &v) in verts.iter().enumerate() {
+                outer_add(&mut cov, sub(mesh.positions[v as usize], centroid), weight(i));
+            }
+            let mat = nalgebra::Matrix3::from_fn(|i, j| cov[i][j]);
+            let eig = mat.symmetric_eigen();
+            let mut idx = [0usize, 1, 2];
+            idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+            let col = |k: usize| {
+                let c = eig.eigenvectors.column(idx[k]);
+                [c[0], c[1], c[2]]
+            };
+            let mut ez = unit(col(2)).unwrap_or_else(|| unit(nmean).unwrap_or([0.0, 0.0, 1.0]));
+            if dot(ez, nmean) < 0.0 {
+                ez = scale(ez, -1.0);
+            }
+            // a degenerate (collinear) point set: fall back on the mean normal
+            if eig.eigenvalues[idx[1]] <= 1e-24 * eig.eigenvalues[idx[0]].max(1e-300) {
+                ez = unit(nmean).unwrap_or(ez);
+            }
+            let ex0 = col(0);
+            let ex = unit(sub(ex0, scale(ez, dot(ex0, ez)))).unwrap_or_else(|| any_orthogonal(ez));
+            let ex = canonical_sign(ex);
+            let ey = cross(ez, ex);
+            let offset = dot(ez, centroid);
+            let mut dev: f64 = 0.0;
+            for &v in &verts {
+                dev = dev.max((dot(ez, mesh.positions[v as usize]) - offset).abs());
+            }
+            (SegmentKind::Planar { normal: ez, offset }, Frame { origin: centroid, axes: [ex, ey, ez] }, dev)
+        } else {
+            let ez = moments.unwrap_or_else(|| Moments::of(est, &topo.areas, &tris)).axis();
+            // covariance of the normals, projected ⟂ ez
+            let mut cov = [[0.0; 3]; 3];
+            let mut rsum: Option<[f64; 3]> = None;
+            for (i, &s) in slots.iter().enumerate() {
+                let s = s as usize;
+                if est.singular[s] {
+                    continue;
+                }
+                let dn = sub(est.normals[s], nmean);
+                let dp = sub(dn, scale(ez, dot(dn, ez)));
+                outer_add(&mut cov, dp, weight(i));
+                if let Some(r) = est.rulings[s] {
+                    let w = weight(i);
+                    rsum = Some(match rsum {
+                        Some(q) => add(q, scale(r, w * dot(r, q).signum())),
+                        None => scale(r, w),
+                    });
+                }
+            }
+            let (ymaj, ev) = principal(cov);
+            let yproj = sub(ymaj, scale(ez, dot(ymaj, ez)));
+            let ey = if ev[0] > 1e-18 * ws { unit(yproj) } else { None };
+            let ey = match ey {
+                Some(y) => canonical_sign(y),
+                None => {
+                    let ex = rsum.and_then(|r| unit(sub(r, scale(ez, dot(r, ez))))).unwrap_or_else(|| any_orthogonal(ez));
+                    cross(ez, canonical_sign(ex))
+                }
+            };
+            let ex = cross(ey, ez);
+            (SegmentKind::Curved, Frame { origin: centroid, axes: [ex, ey, ez] }, 0.0)
+        };
+        (area, wn, nmean, kind, frame, dev)
+    };
+    let boundary_part = || {
+        // boundary vertices of the segment
+        let boundary_edges: Vec<(u32, u32)> = ordered_flat_map(&tris, par, |_, &t, out| {
+            let t = t as usize;
+            let tri = mesh.triangles[t];
+            for k in 0..3 {
+                let u = topo.adjacent[t][k];
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if a != b && (u == NO_TRIANGLE || seg_of[u as usize] != sid) {
+                    out.push(if topo.flipped[t] { (b, a) } else { (a, b) });
+                }
+            }
+        });
+        let mut on_seg_boundary = vec![false; verts.len()];
+        for &(a, b) in &boundary_edges {
+            for v in [a, b] {
+                on_seg_boundary[local[v as usize] as usize] = true;
             }
         }
-    });
-    let mut on_seg_boundary = vec![false; verts.len()];
-    for &(a, b) in &boundary_edges {
-        for v in [a, b] {
-            on_seg_boundary[local[v as usize] as usize] = true;
+        let mut interior = 0;
+        let mut defect_sum = 0.0;
+        let mut defect_max: f64 = 0.0;
+        // a vertex is interior when all its triangles are in the segment
+        let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
+            let inside =
+                !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
+            inside.then(|| est.angle_defect[v as usize].abs())
+        });
+        for dft in interior_defects.into_iter().flatten() {
+            interior += 1;
+            defect_sum += dft;
+            defect_max = defect_max.max(dft);
         }
-    }
-    let mut interior = 0;
-    let mut defect_sum = 0.0;
-    let mut defect_max: f64 = 0.0;
-    // a vertex is interior when all its triangles are in the segment
-    let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
-        let inside =
-            !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
-        inside.then(|| est.angle_defect[v as usize].abs())
-    });
-    for dft in interior_defects.into_iter().flatten() {
-        interior += 1;
-        defect_sum += dft;
-        defect_max = defect_max.max(dft);
-    }
-    let fit_curvature: f64 = if par {
-        let terms: Vec<f64> = ordered_map(&slots, par, |i, &s| est.fit_gaussian_curvature[s as usize].abs() * vareas[i]);
-        terms.into_iter().sum()
-    } else {
-        slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum()
+        let fit_curvature: f64 = if par {
+            let terms: Vec<f64> = ordered_map(&slots, par, |i, &s| est.fit_gaussian_curvature[s as usize].abs() * vareas[i]);
+            terms.into_iter().sum()
+        } else {
+            slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum()
+        };
+        (boundary_edges, interior, defect_sum, defect_max, fit_curvature)
     };
+    let ((area, wn, nmean, kind, frame, dev), (boundary_edges, interior, defect_sum, defect_max, fit_curvature)) =
+        if par { rayon::join(frame_part, boundary_part) } else { (frame_part(), boundary_part()) };
     let mut stats = SegmentStats {
         area,
         interior_vertices: interior,
@@ -1868,73 +1943,7 @@ fn build_segment_with(
         ..Default::default()
     };
 
-    // frame
-    let (kind, frame) = if planar {
-        let mut cov = [[0.0; 3]; 3];
-        for (i, &v) in verts.iter().enumerate() {
-            outer_add(&mut cov, sub(mesh.positions[v as usize], centroid), weight(i));
-        }
-        let mat = nalgebra::Matrix3::from_fn(|i, j| cov[i][j]);
-        let eig = mat.symmetric_eigen();
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let col = |k: usize| {
-            let c = eig.eigenvectors.column(idx[k]);
-            [c[0], c[1], c[2]]
-        };
-        let mut ez = unit(col(2)).unwrap_or_else(|| unit(nmean).unwrap_or([0.0, 0.0, 1.0]));
-        if dot(ez, nmean) < 0.0 {
-            ez = scale(ez, -1.0);
-        }
-        // a degenerate (collinear) point set: fall back on the mean normal
-        if eig.eigenvalues[idx[1]] <= 1e-24 * eig.eigenvalues[idx[0]].max(1e-300) {
-            ez = unit(nmean).unwrap_or(ez);
-        }
-        let ex0 = col(0);
-        let ex = unit(sub(ex0, scale(ez, dot(ex0, ez)))).unwrap_or_else(|| any_orthogonal(ez));
-        let ex = canonical_sign(ex);
-        let ey = cross(ez, ex);
-        let offset = dot(ez, centroid);
-        let mut dev: f64 = 0.0;
-        for &v in &verts {
-            dev = dev.max((dot(ez, mesh.positions[v as usize]) - offset).abs());
-        }
-        stats.plane_max_deviation = dev;
-        (SegmentKind::Planar { normal: ez, offset }, Frame { origin: centroid, axes: [ex, ey, ez] })
-    } else {
-        let ez = moments.unwrap_or_else(|| Moments::of(est, &topo.areas, &tris)).axis();
-        // covariance of the normals, projected ⟂ ez
-        let mut cov = [[0.0; 3]; 3];
-        let mut rsum: Option<[f64; 3]> = None;
-        for (i, &s) in slots.iter().enumerate() {
-            let s = s as usize;
-            if est.singular[s] {
-                continue;
-            }
-            let dn = sub(est.normals[s], nmean);
-            let dp = sub(dn, scale(ez, dot(dn, ez)));
-            outer_add(&mut cov, dp, weight(i));
-            if let Some(r) = est.rulings[s] {
-                let w = weight(i);
-                rsum = Some(match rsum {
-                    Some(q) => add(q, scale(r, w * dot(r, q).signum())),
-                    None => scale(r, w),
-                });
-            }
-        }
-        let (ymaj, ev) = principal(cov);
-        let yproj = sub(ymaj, scale(ez, dot(ymaj, ez)));
-        let ey = if ev[0] > 1e-18 * ws { unit(yproj) } else { None };
-        let ey = match ey {
-            Some(y) => canonical_sign(y),
-            None => {
-                let ex = rsum.and_then(|r| unit(sub(r, scale(ez, dot(r, ez))))).unwrap_or_else(|| any_orthogonal(ez));
-                cross(ez, canonical_sign(ex))
-            }
-        };
-        let ex = cross(ey, ez);
-        (SegmentKind::Curved, Frame { origin: centroid, axes: [ex, ey, ez] })
-    };
+    stats.plane_max_deviation = dev;
     // normal angles, spread, t range and monotonicity
     let ez = frame.axes[2];
     let (mut amax, mut a2, mut s2): (f64, f64, f64) = (0.0, 0.0, 0.0);
