@@ -1101,6 +1101,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut merged_fragments = 0;
     // each segment's moments as a pass over its sorted triangles sums them, where known
     let kept_moments: Vec<Option<Moments>>;
+    // each segment's triangles in index order, where no fragment merged
+    let unmerged_members: Option<Vec<Vec<u32>>>;
     {
         let nseg = kinds.len();
         let mut size = vec![0usize; nseg];
@@ -1244,17 +1246,26 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 members[s] = frag;
             }
         }
-        for s in seg_of.iter_mut() {
-            *s = find(&remap, *s);
+        if merged_fragments > 0 {
+            for s in seg_of.iter_mut() {
+                *s = find(&remap, *s);
+            }
         }
+        unmerged_members = (merged_fragments == 0).then_some(members);
         kept_moments = moments.into_iter().zip(&absorbed).map(|(m, &ab)| (!ab).then_some(m)).collect();
     }
     // 5. compact: planar faces first, then curved pieces, in creation order
     let nseg = kinds.len();
-    let mut used = vec![false; nseg];
-    for &s in &seg_of {
-        used[s as usize] = true;
-    }
+    let used: Vec<bool> = match &unmerged_members {
+        Some(members) => members.iter().map(|m| !m.is_empty()).collect(),
+        None => {
+            let mut used = vec![false; nseg];
+            for &s in &seg_of {
+                used[s as usize] = true;
+            }
+            used
+        }
+    };
     let mut new_id = vec![UNSET; nseg];
     let mut next = 0u32;
     for pass_planar in [true, false] {
@@ -1265,8 +1276,12 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
         }
     }
-    for s in seg_of.iter_mut() {
-        *s = new_id[*s as usize];
+    if par {
+        seg_of.par_iter_mut().with_min_len(4096).for_each(|s| *s = new_id[*s as usize]);
+    } else {
+        for s in seg_of.iter_mut() {
+            *s = new_id[*s as usize];
+        }
     }
     let mut planar_of = vec![false; next as usize];
     for s in 0..nseg {
@@ -1275,8 +1290,20 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
     let mut tris_of: Vec<Vec<u32>> = vec![Vec::new(); next as usize];
-    for (t, &s) in seg_of.iter().enumerate() {
-        tris_of[s as usize].push(t as u32);
+    match unmerged_members {
+        // the same lists, as the compaction renumbers them
+        Some(members) => {
+            for (s, m) in members.into_iter().enumerate() {
+                if new_id[s] != UNSET {
+                    tris_of[new_id[s] as usize] = m;
+                }
+            }
+        }
+        None => {
+            for (t, &s) in seg_of.iter().enumerate() {
+                tris_of[s as usize].push(t as u32);
+            }
+        }
     }
     // 6. per-segment frames, kinds, loops, statistics
     // large segments one at a time, each in parallel within; the others side by side
