@@ -828,8 +828,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             (est.neighbour_count[s] >= 4 && est.fit_residual[s] <= tol / 3.0 && est.normal_spread[s] <= planar_angle, 0.0)
         }
     });
-    let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
-    let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
+    let (slot_flat, slot_kappa): (Vec<bool>, Vec<f64>) =
+        if par { per_slot.par_iter().with_min_len(4096).copied().unzip() } else { per_slot.iter().copied().unzip() };
     drop(per_slot);
     // the triangles' records (wanted from the curved growing on; built while the
     // planar faces and smooth components are found)
