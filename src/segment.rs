@@ -283,6 +283,61 @@ struct Tri {
     sign: i8,
 }
 
+/// Asks for the cache line holding `xs[i]` (if there is one), without waiting
+/// for it: the breadth-first loops know which triangles come next well before
+/// they read them, and hardware prefetching cannot follow that order.
+#[inline(always)]
+fn prefetch<T>(xs: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(x) = xs.get(i) {
+        // SAFETY: a prefetch is a hint; it reads nothing and cannot fault
+        #[allow(unused_unsafe)]
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((x as *const T).cast())
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (xs, i);
+}
+
+/// Lets the kernel back the (large) buffer of `v` with huge pages: a fresh
+/// per-triangle array of a big mesh otherwise faults in 4 KiB at a time, and
+/// those faults cost as much as filling it. Only a hint; no effect elsewhere.
+fn advise_huge_pages<T>(v: &Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
+        if bytes < 4 * HUGE {
+            return;
+        }
+        let start = v.as_ptr() as usize;
+        let (lo, hi) = (start.next_multiple_of(HUGE), (start + bytes) / HUGE * HUGE);
+        if hi > lo {
+            // SAFETY: the range lies within the vector's allocation; MADV_HUGEPAGE
+            // changes neither its contents nor its mapping
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
+}
+
+/// `vec![x; n]` with [`advise_huge_pages`] (filled at once, so its pages fault in
+/// here rather than one by one in a later serial loop).
+fn filled<T: Clone>(n: usize, x: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    advise_huge_pages(&v);
+    v.resize(n, x);
+    v
+}
+
+/// How far ahead in a breadth-first queue the growing prefetches the neighbours'
+/// records (the smooth-neighbour lists twice as far ahead).
+const PREFETCH_AHEAD: usize = 8;
+
 /// Per-triangle inputs of the region growing.
 struct TriData<'a> {
     tri: Vec<Tri>,
@@ -319,7 +374,14 @@ impl TriData<'_> {
 
     /// [`Moments::add_triangle`] from the packed slot normals.
     fn add_moments(&self, m: &mut Moments, t: usize) {
-        let w = self.tri[t].area.max(1e-300) / 3.0;
+        self.add_moments_with(m, t, self.tri[t].area);
+    }
+
+    /// [`TriData::add_moments`] with the triangle's area `a` given (from the dense
+    /// area array, not the record).
+    #[inline]
+    fn add_moments_with(&self, m: &mut Moments, t: usize, a: f64) {
+        let w = a.max(1e-300) / 3.0;
         for &c in &self.corner_slots[t] {
             let x = &self.slot[c as usize];
             if x[3] != 0.0 {
@@ -370,6 +432,7 @@ impl Criteria {
 
 struct Grower<'a> {
     mesh: &'a Mesh,
+    est: &'a Estimates,
     d: &'a TriData<'a>,
     area: &'a [f64],
     seg_of: &'a mut Vec<u32>,
@@ -389,10 +452,46 @@ impl Grower<'_> {
         self.stamp
     }
 
+    /// The normal of triangle `t` (its record's, computed afresh: the planar faces
+    /// are found before the records are built).
+    fn tri_normal(&self, t: usize) -> [f64; 3] {
+        self.est.triangle_normal(t)
+    }
+
     fn centroid(&self, t: usize) -> [f64; 3] {
         let tri = self.mesh.triangles[t];
         let c = add(add(self.mesh.positions[tri[0] as usize], self.mesh.positions[tri[1] as usize]), self.mesh.positions[tri[2] as usize]);
         scale(c, 1.0 / 3.0)
+    }
+
+    /// Prefetches what examining the neighbours of the queue's entries after
+    /// `head` will read: their neighbour lists, then the neighbours' own records
+    /// and marks, then their corners' slot records (each stage loaded by the one
+    /// before, at a shorter distance).
+    #[inline(always)]
+    fn prefetch_ahead(&self, head: usize) {
+        let (q, d) = (&self.queue, self.d);
+        if let Some(&t) = q.get(head + 2 * PREFETCH_AHEAD) {
+            prefetch(&d.smooth, t as usize);
+        }
+        if let Some(&t) = q.get(head + PREFETCH_AHEAD) {
+            for u in d.smooth[t as usize] {
+                let u = u as usize;
+                prefetch(&d.tri, u);
+                prefetch(d.corner_slots, u);
+                prefetch(&self.mark, u);
+                prefetch(self.seg_of, u);
+            }
+        }
+        if let Some(&t) = q.get(head + PREFETCH_AHEAD / 2) {
+            for u in d.smooth[t as usize] {
+                if let Some(c) = d.corner_slots.get(u as usize) {
+                    for &s in c {
+                        prefetch(&d.slot, s as usize);
+                    }
+                }
+            }
+        }
     }
 
     fn smooth_neighbours(&self, t: usize) -> impl Iterator<Item = usize> {
@@ -405,7 +504,7 @@ impl Grower<'_> {
         let st = self.next_stamp();
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
-        let mut nsum = scale(self.d.normal(seed), self.area[seed].max(1e-300));
+        let mut nsum = scale(self.tri_normal(seed), self.area[seed].max(1e-300));
         let mut csum = scale(self.centroid(seed), self.area[seed].max(1e-300));
         let mut asum = self.area[seed].max(1e-300);
         self.queue.clear();
@@ -420,14 +519,14 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET || !self.d.flat[u] || tried[u] {
                     continue;
                 }
-                let n = unit(nsum).unwrap_or(self.d.normal(seed));
+                let n = unit(nsum).unwrap_or(self.tri_normal(seed));
                 let c = scale(csum, 1.0 / asum);
                 if self.fits_plane(u, n, c, cos_a, tol) {
                     self.mark[u] = st;
                     region.push(u as u32);
                     self.queue.push(u as u32);
                     let a = self.area[u];
-                    nsum = add(nsum, scale(self.d.normal(u), a));
+                    nsum = add(nsum, scale(self.tri_normal(u), a));
                     csum = add(csum, scale(self.centroid(u), a));
                     asum += a;
                 }
@@ -436,7 +535,7 @@ impl Grower<'_> {
         let core_len = region.len();
         let core_area: f64 = region.iter().map(|&t| self.area[t as usize]).sum();
         // phase 2: absorb any neighbouring triangle on the frozen plane
-        let n = unit(nsum).unwrap_or(self.d.normal(seed));
+        let n = unit(nsum).unwrap_or(self.tri_normal(seed));
         let c = scale(csum, 1.0 / asum);
         let mut head = 0;
         self.queue.clear();
@@ -471,7 +570,7 @@ impl Grower<'_> {
     }
 
     fn fits_plane(&self, t: usize, n: [f64; 3], c: [f64; 3], cos_a: f64, tol: f64) -> bool {
-        if dot(self.d.normal(t), n) < cos_a {
+        if dot(self.tri_normal(t), n) < cos_a {
             return false;
         }
         self.mesh.triangles[t].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol)
@@ -500,6 +599,7 @@ impl Grower<'_> {
         self.queue.push(seed as u32);
         let mut head = 0;
         while head < self.queue.len() {
+            self.prefetch_ahead(head);
             let t = self.queue[head] as usize;
             head += 1;
             let nb = self.smooth_neighbours(t);
@@ -541,6 +641,7 @@ impl Grower<'_> {
         self.queue.push(start as u32);
         let mut head = 0;
         while head < self.queue.len() {
+            self.prefetch_ahead(head);
             let t = self.queue[head] as usize;
             head += 1;
             let nb = self.smooth_neighbours(t);
@@ -703,7 +804,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let par = nt > PARALLEL_TRIANGLES;
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         if par {
-            (0..nt).into_par_iter().with_min_len(4096).map(f).collect()
+            let mut v = Vec::with_capacity(nt);
+            advise_huge_pages(&v);
+            (0..nt).into_par_iter().with_min_len(4096).map(f).collect_into_vec(&mut v);
+            v
         } else {
             (0..nt).map(f).collect()
         }
@@ -724,31 +828,34 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             (est.neighbour_count[s] >= 4 && est.fit_residual[s] <= tol / 3.0 && est.normal_spread[s] <= planar_angle, 0.0)
         }
     });
-    let slot_flat: Vec<bool> = per_slot.iter().map(|x| x.0).collect();
-    let slot_kappa: Vec<f64> = per_slot.iter().map(|x| x.1).collect();
+    let (slot_flat, slot_kappa): (Vec<bool>, Vec<f64>) =
+        if par { per_slot.par_iter().with_min_len(4096).copied().unzip() } else { per_slot.iter().copied().unzip() };
     drop(per_slot);
-    let d = TriData {
-        tri: per_tri(nt, par, |t| {
-            let mut rsum: Option<[f64; 3]> = None;
-            for &s in &est.corner_slots[t] {
-                if let Some(r) = est.rulings[s as usize] {
-                    rsum = Some(match rsum {
-                        Some(q) => add(q, scale(r, dot(r, q).signum())),
-                        None => r,
-                    });
-                }
+    // the triangles' records (wanted from the curved growing on; built while the
+    // planar faces and smooth components are found)
+    let tri_of = |t: usize| {
+        let mut rsum: Option<[f64; 3]> = None;
+        for &s in &est.corner_slots[t] {
+            if let Some(r) = est.rulings[s as usize] {
+                rsum = Some(match rsum {
+                    Some(q) => add(q, scale(r, dot(r, q).signum())),
+                    None => r,
+                });
             }
-            let ruling = rsum.and_then(unit);
-            let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
-            let sign = if ks > 0.0 {
-                1
-            } else if ks < 0.0 {
-                -1
-            } else {
-                0
-            };
-            Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
-        }),
+        }
+        let ruling = rsum.and_then(unit);
+        let ks: f64 = est.corner_slots[t].iter().map(|&s| slot_kappa[s as usize]).sum();
+        let sign = if ks > 0.0 {
+            1
+        } else if ks < 0.0 {
+            -1
+        } else {
+            0
+        };
+        Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
+    };
+    let mut d = TriData {
+        tri: Vec::new(),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
         smooth: per_tri(nt, par, |t| {
             std::array::from_fn(|k| if topo.edge_kind[t][k] == EdgeKind::Smooth { topo.adjacent[t][k] } else { NO_TRIANGLE })
@@ -759,48 +866,67 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }),
         corner_slots: &est.corner_slots,
     };
-    let mut seg_of = vec![UNSET; nt];
+    let mut seg_of = filled(nt, UNSET);
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
-    let mut g = Grower { mesh, d: &d, area, seg_of: &mut seg_of, mark: vec![0; nt], stamp: 0, queue: Vec::new(), rejected: Vec::new() };
-
-    // 1. planar faces
-    let mut tried = vec![false; nt];
-    let min_area = opts.min_planar_area_fraction * total_area;
-    for seed in 0..nt {
-        if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
-            continue;
-        }
-        let region = g.planar(seed, cos_planar, tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
-        if region.is_empty() {
-            continue;
-        }
-        let id = kinds.len() as u32;
-        kinds.push(true);
-        for &t in &region {
-            g.seg_of[t as usize] = id;
-        }
-    }
-    // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
-    //    extreme of the Gauss image (farthest from the component's mean normal)
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
     let cos_keep = (opts.gamma0_deg - 0.5 * opts.growth_margin_deg).to_radians().cos();
     // fragments may stretch a neighbour's cone by the margin (staying below 90°)
     let cos_merge = (opts.gamma0_deg + opts.growth_margin_deg).min(89.0).to_radians().cos();
     let cos_r = opts.ruling_angle_deg.to_radians().cos();
-    // per component, triangles keyed by their normal's alignment with the mean
-    let mut components: Vec<Vec<(f64, u32)>> = Vec::new();
-    {
+    // 1. planar faces, then the smooth components of the rest (both serial, and
+    //    neither reading the triangles' records, which are built meanwhile)
+    let mut faces_and_components = || {
+        let mut g = Grower {
+            mesh,
+            est,
+            d: &d,
+            area,
+            seg_of: &mut seg_of,
+            mark: filled(nt, 0),
+            stamp: 0,
+            queue: Vec::new(),
+            rejected: Vec::new(),
+        };
+        let mut tried = filled(nt, false);
+        let min_area = opts.min_planar_area_fraction * total_area;
+        for seed in 0..nt {
+            if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
+                continue;
+            }
+            let region = g.planar(seed, cos_planar, tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
+            if region.is_empty() {
+                continue;
+            }
+            let id = kinds.len() as u32;
+            kinds.push(true);
+            for &t in &region {
+                g.seg_of[t as usize] = id;
+            }
+        }
+        // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
+        //    extreme of the Gauss image (farthest from the component's mean normal);
+        //    here the components, each in breadth-first order
+        let mut comps: Vec<Vec<u32>> = Vec::new();
         let st = g.next_stamp();
-        let mut comp: Vec<u32> = Vec::new();
         for s in 0..nt {
             if g.seg_of[s] != UNSET || g.mark[s] == st || topo.degenerate[s] {
                 continue;
             }
-            comp.clear();
-            comp.push(s as u32);
+            let mut comp: Vec<u32> = vec![s as u32];
             g.mark[s] = st;
             let mut head = 0;
             while head < comp.len() {
+                if let Some(&t) = comp.get(head + 2 * PREFETCH_AHEAD) {
+                    prefetch(&d.smooth, t as usize);
+                }
+                if let Some(&t) = comp.get(head + PREFETCH_AHEAD) {
+                    for u in d.smooth[t as usize] {
+                        let u = u as usize;
+                        prefetch(&g.mark, u);
+                        prefetch(g.seg_of, u);
+                        prefetch(&topo.degenerate, u);
+                    }
+                }
                 let t = comp[head] as usize;
                 head += 1;
                 for k in 0..3 {
@@ -815,15 +941,29 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     }
                 }
             }
-            // Σ A n in the order of `comp`: the terms gathered (in parallel), then added
-            let terms = ordered_map(&comp, par, |_, &t| scale(d.normal(t as usize), area[t as usize]));
-            let mut nsum = [0.0; 3];
-            for x in terms {
-                nsum = add(nsum, x);
-            }
-            let mean = unit(nsum).unwrap_or([0.0; 3]);
-            components.push(ordered_map(&comp, par, |_, &t| (dot(d.normal(t as usize), mean), t)));
+            comps.push(comp);
         }
+        (comps, g.mark, g.stamp)
+    };
+    let ((comps, mark, stamp), tri) = if par {
+        rayon::join(faces_and_components, || per_tri(nt, par, tri_of))
+    } else {
+        (faces_and_components(), per_tri(nt, par, tri_of))
+    };
+    d.tri = tri;
+    let d = d;
+    let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark, stamp, queue: Vec::new(), rejected: Vec::new() };
+    // per component, triangles keyed by their normal's alignment with the mean
+    let mut components: Vec<Vec<(f64, u32)>> = Vec::new();
+    for comp in comps {
+        // Σ A n in the order of `comp`: the terms gathered (in parallel), then added
+        let terms = ordered_map(&comp, par, |_, &t| scale(d.normal(t as usize), area[t as usize]));
+        let mut nsum = [0.0; 3];
+        for x in terms {
+            nsum = add(nsum, x);
+        }
+        let mean = unit(nsum).unwrap_or([0.0; 3]);
+        components.push(ordered_map(&comp, par, |_, &t| (dot(d.normal(t as usize), mean), t)));
     }
     // seeds in order of that key, taken in growing sorted chunks (most triangles are
     // assigned long before their turn as seeds, so the full sort is never needed)
@@ -854,8 +994,17 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 // every neighbour it turned down: a refill would find the same
                 let grown = g.stamp;
                 let crit = sums.criteria(&d, seed, cos_grow, cos_r);
-                let stable = all_of(&region, |t| crit.accepts(&d, t))
-                    && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
+                // a large region is the set of triangles marked with its stamp: its
+                // triangle-wise tests then run over the records in index order (a
+                // stream) instead of in the order it grew (a cache miss each)
+                let large = par && region.len() >= nt / 8;
+                let all_accepted = if large {
+                    let mark = &g.mark;
+                    (0..nt).into_par_iter().with_min_len(4096).all(|t| mark[t] != grown || crit.accepts(&d, t))
+                } else {
+                    all_of(&region, |t| crit.accepts(&d, t))
+                };
+                let stable = all_accepted && all_of(&g.rejected, |t| g.mark[t] == grown || !crit.accepts(&d, t));
                 for _ in 0..if stable { 0 } else { 4 } {
                     let crit = sums.criteria(&d, region[0] as usize, cos_grow, cos_r);
                     let start = if crit.accepts(&d, seed) {
@@ -884,7 +1033,20 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     let moments = if pass == 0 { sums.moments } else { Moments::of(est, area, &region) };
                     let axis = moments.axis();
                     let before = region.len();
-                    retain_of(&mut region, |t| d.within(t, axis, cos_keep));
+                    if large {
+                        // (the dropped triangles lose the region's stamp)
+                        let (mark, st) = (&mut g.mark, g.stamp);
+                        let keep = per_tri(nt, par, |t| mark[t] == st && d.within(t, axis, cos_keep));
+                        region.retain(|&t| {
+                            let k = keep[t as usize];
+                            if !k {
+                                mark[t as usize] = 0;
+                            }
+                            k
+                        });
+                    } else {
+                        retain_of(&mut region, |t| d.within(t, axis, cos_keep));
+                    }
                     if region.len() == before {
                         break;
                     }
@@ -894,8 +1056,17 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 }
                 let id = kinds.len() as u32;
                 kinds.push(false);
-                for &t in &region {
-                    g.seg_of[t as usize] = id;
+                if large && !(region.len() == 1 && g.mark[region[0] as usize] != g.stamp) {
+                    let (mark, st) = (&g.mark, g.stamp);
+                    g.seg_of.par_iter_mut().with_min_len(4096).enumerate().for_each(|(t, s)| {
+                        if mark[t] == st {
+                            *s = id;
+                        }
+                    });
+                } else {
+                    for &t in &region {
+                        g.seg_of[t as usize] = id;
+                    }
                 }
                 // a seed dropped by its own region starts another one
                 if g.seg_of[seed] == UNSET {
@@ -930,6 +1101,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut merged_fragments = 0;
     // each segment's moments as a pass over its sorted triangles sums them, where known
     let kept_moments: Vec<Option<Moments>>;
+    // each segment's triangles in index order, where no fragment merged
+    let unmerged_members: Option<Vec<Vec<u32>>>;
     {
         let nseg = kinds.len();
         let mut size = vec![0usize; nseg];
@@ -954,8 +1127,37 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
             (n, m, a, sg)
         };
-        let sums: Vec<([f64; 3], Moments, f64, f64)> =
-            if par { members.par_iter().with_max_len(1).map(sums_of).collect() } else { members.iter().map(sums_of).collect() };
+        // a large segment's sums in two halves at once: each sum still adds its
+        // terms in the same order
+        let sums_of_large = |tris: &Vec<u32>| {
+            let (first, rows12) = rayon::join(
+                || {
+                    let (mut n, mut a, mut sg) = ([0.0; 3], 0.0, 0.0);
+                    for &t in tris {
+                        let t = t as usize;
+                        n = add(n, scale(d.normal(t), area[t]));
+                        a += area[t];
+                        sg += area[t] * d.sign(t) as f64;
+                    }
+                    (n, a, sg)
+                },
+                || {
+                    let mut m = Moments::default();
+                    for &t in tris {
+                        let t = t as usize;
+                        d.add_moments_with(&mut m, t, area[t]);
+                    }
+                    m
+                },
+            );
+            let ((n, a, sg), m) = (first, rows12);
+            (n, m, a, sg)
+        };
+        let sums: Vec<([f64; 3], Moments, f64, f64)> = if par {
+            members.par_iter().with_max_len(1).map(|tris| if tris.len() >= PARALLEL_TRIANGLES / 2 { sums_of_large(tris) } else { sums_of(tris) }).collect()
+        } else {
+            members.iter().map(sums_of).collect()
+        };
         let mut nsum: Vec<[f64; 3]> = sums.iter().map(|x| x.0).collect();
         let mut moments: Vec<Moments> = sums.iter().map(|x| x.1).collect();
         let mut seg_area: Vec<f64> = sums.iter().map(|x| x.2).collect();
@@ -1044,17 +1246,26 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 members[s] = frag;
             }
         }
-        for s in seg_of.iter_mut() {
-            *s = find(&remap, *s);
+        if merged_fragments > 0 {
+            for s in seg_of.iter_mut() {
+                *s = find(&remap, *s);
+            }
         }
+        unmerged_members = (merged_fragments == 0).then_some(members);
         kept_moments = moments.into_iter().zip(&absorbed).map(|(m, &ab)| (!ab).then_some(m)).collect();
     }
     // 5. compact: planar faces first, then curved pieces, in creation order
     let nseg = kinds.len();
-    let mut used = vec![false; nseg];
-    for &s in &seg_of {
-        used[s as usize] = true;
-    }
+    let used: Vec<bool> = match &unmerged_members {
+        Some(members) => members.iter().map(|m| !m.is_empty()).collect(),
+        None => {
+            let mut used = vec![false; nseg];
+            for &s in &seg_of {
+                used[s as usize] = true;
+            }
+            used
+        }
+    };
     let mut new_id = vec![UNSET; nseg];
     let mut next = 0u32;
     for pass_planar in [true, false] {
@@ -1065,8 +1276,12 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             }
         }
     }
-    for s in seg_of.iter_mut() {
-        *s = new_id[*s as usize];
+    if par {
+        seg_of.par_iter_mut().with_min_len(4096).for_each(|s| *s = new_id[*s as usize]);
+    } else {
+        for s in seg_of.iter_mut() {
+            *s = new_id[*s as usize];
+        }
     }
     let mut planar_of = vec![false; next as usize];
     for s in 0..nseg {
@@ -1075,8 +1290,20 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
     }
     let mut tris_of: Vec<Vec<u32>> = vec![Vec::new(); next as usize];
-    for (t, &s) in seg_of.iter().enumerate() {
-        tris_of[s as usize].push(t as u32);
+    match unmerged_members {
+        // the same lists, as the compaction renumbers them
+        Some(members) => {
+            for (s, m) in members.into_iter().enumerate() {
+                if new_id[s] != UNSET {
+                    tris_of[new_id[s] as usize] = m;
+                }
+            }
+        }
+        None => {
+            for (t, &s) in seg_of.iter().enumerate() {
+                tris_of[s as usize].push(t as u32);
+            }
+        }
     }
     // 6. per-segment frames, kinds, loops, statistics
     // large segments one at a time, each in parallel within; the others side by side
@@ -1093,24 +1320,30 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         while small.peek().is_some() {
             parts.push(small.by_ref().take(chunk).collect());
         }
-        let built: Vec<Vec<(usize, Segment)>> = parts
-            .into_par_iter()
-            .map(|part| {
-                let mut local = vec![UNSET; nv];
-                part.into_iter()
-                    .map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, false, &mut local)))
-                    .collect()
-            })
-            .collect();
-        let mut out: Vec<Option<Segment>> = (0..nseg).map(|_| None).collect();
-        for (sid, seg) in built.into_iter().flatten() {
-            out[sid] = Some(seg);
-        }
-        if !big.is_empty() {
-            let mut local = vec![UNSET; nv];
-            for (sid, tris, m) in big {
-                out[sid] = Some(build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, true, &mut local));
+        let build_small = || -> Vec<Vec<(usize, Segment)>> {
+            parts
+                .into_par_iter()
+                .map(|part| {
+                    let mut local = vec![UNSET; nv];
+                    part.into_iter()
+                        .map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, false, &mut local)))
+                        .collect()
+                })
+                .collect()
+        };
+        let build_big = || -> Vec<(usize, Segment)> {
+            if big.is_empty() {
+                return Vec::new();
             }
+            let mut local = vec![UNSET; nv];
+            big.into_iter().map(|(sid, tris, m)| (sid, build_segment(mesh, est, seg_of, sid as u32, tris, planar_of[sid], m, true, &mut local))).collect()
+        };
+        // the small segments side by side with the large ones (whose serial
+        // parts leave a core free)
+        let (built, built_big) = if par { rayon::join(build_small, build_big) } else { (build_small(), build_big()) };
+        let mut out: Vec<Option<Segment>> = (0..nseg).map(|_| None).collect();
+        for (sid, seg) in built.into_iter().flatten().chain(built_big) {
+            out[sid] = Some(seg);
         }
         out.into_iter().flatten().collect()
     };
@@ -1527,6 +1760,7 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
             })
             .collect();
         let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+        advise_huge_pages(&all);
         for p in parts {
             all.extend(p);
         }
@@ -1543,7 +1777,10 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
 /// `f(i, item)` over `items`, in order (in parallel when `par`).
 fn ordered_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T) -> R + Sync + Send) -> Vec<R> {
     if par && items.len() > 16384 {
-        items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect()
+        let mut v = Vec::with_capacity(items.len());
+        advise_huge_pages(&v);
+        items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect_into_vec(&mut v);
+        v
     } else {
         items.iter().enumerate().map(|(i, x)| f(i, x)).collect()
     }
@@ -1591,64 +1828,139 @@ fn build_segment_with(
     par: bool,
 ) -> Segment {
     let topo = &est.topology;
-    let area: f64 = tris.iter().map(|&t| topo.areas[t as usize]).sum();
     let wsum: f64 = vareas.iter().sum();
     let weight = |i: usize| if wsum > 0.0 { vareas[i] } else { 1.0 };
-    let ws: f64 = (0..verts.len()).map(weight).sum::<f64>().max(1e-300);
-    // centroid and normal moments
-    let mut centroid = [0.0; 3];
-    let mut nsum = [0.0; 3];
-    let mut wn = 0.0;
-    for (i, &v) in verts.iter().enumerate() {
-        let w = weight(i);
-        centroid = add(centroid, scale(mesh.positions[v as usize], w));
-        if est.singular[slots[i] as usize] {
-            continue;
+    // the frame (serial sums) and the boundary figures (parallel passes) at once
+    let frame_part = || {
+        let area: f64 = tris.iter().map(|&t| topo.areas[t as usize]).sum();
+        let ws: f64 = (0..verts.len()).map(weight).sum::<f64>().max(1e-300);
+        // centroid and normal moments
+        let mut centroid = [0.0; 3];
+        let mut nsum = [0.0; 3];
+        let mut wn = 0.0;
+        for (i, &v) in verts.iter().enumerate() {
+            let w = weight(i);
+            centroid = add(centroid, scale(mesh.positions[v as usize], w));
+            if est.singular[slots[i] as usize] {
+                continue;
+            }
+            let n = est.normals[slots[i] as usize];
+            nsum = add(nsum, scale(n, w));
+            wn += w;
         }
-        let n = est.normals[slots[i] as usize];
-        nsum = add(nsum, scale(n, w));
-        wn += w;
-    }
-    centroid = scale(centroid, 1.0 / ws);
-    let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
-    // boundary vertices of the segment
-    let boundary_edges: Vec<(u32, u32)> = ordered_flat_map(&tris, par, |_, &t, out| {
-        let t = t as usize;
-        let tri = mesh.triangles[t];
-        for k in 0..3 {
-            let u = topo.adjacent[t][k];
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            if a != b && (u == NO_TRIANGLE || seg_of[u as usize] != sid) {
-                out.push(if topo.flipped[t] { (b, a) } else { (a, b) });
+        centroid = scale(centroid, 1.0 / ws);
+        let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
+        // frame
+        let (kind, frame, dev) = if planar {
+            let mut cov = [[0.0; 3]; 3];
+            for (i, &v) in verts.iter().enumerate() {
+                outer_add(&mut cov, sub(mesh.positions[v as usize], centroid), weight(i));
+            }
+            let mat = nalgebra::Matrix3::from_fn(|i, j| cov[i][j]);
+            let eig = mat.symmetric_eigen();
+            let mut idx = [0usize, 1, 2];
+            idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+            let col = |k: usize| {
+                let c = eig.eigenvectors.column(idx[k]);
+                [c[0], c[1], c[2]]
+            };
+            let mut ez = unit(col(2)).unwrap_or_else(|| unit(nmean).unwrap_or([0.0, 0.0, 1.0]));
+            if dot(ez, nmean) < 0.0 {
+                ez = scale(ez, -1.0);
+            }
+            // a degenerate (collinear) point set: fall back on the mean normal
+            if eig.eigenvalues[idx[1]] <= 1e-24 * eig.eigenvalues[idx[0]].max(1e-300) {
+                ez = unit(nmean).unwrap_or(ez);
+            }
+            let ex0 = col(0);
+            let ex = unit(sub(ex0, scale(ez, dot(ex0, ez)))).unwrap_or_else(|| any_orthogonal(ez));
+            let ex = canonical_sign(ex);
+            let ey = cross(ez, ex);
+            let offset = dot(ez, centroid);
+            let mut dev: f64 = 0.0;
+            for &v in &verts {
+                dev = dev.max((dot(ez, mesh.positions[v as usize]) - offset).abs());
+            }
+            (SegmentKind::Planar { normal: ez, offset }, Frame { origin: centroid, axes: [ex, ey, ez] }, dev)
+        } else {
+            let ez = moments.unwrap_or_else(|| Moments::of(est, &topo.areas, &tris)).axis();
+            // covariance of the normals, projected ⟂ ez
+            let mut cov = [[0.0; 3]; 3];
+            let mut rsum: Option<[f64; 3]> = None;
+            for (i, &s) in slots.iter().enumerate() {
+                let s = s as usize;
+                if est.singular[s] {
+                    continue;
+                }
+                let dn = sub(est.normals[s], nmean);
+                let dp = sub(dn, scale(ez, dot(dn, ez)));
+                outer_add(&mut cov, dp, weight(i));
+                if let Some(r) = est.rulings[s] {
+                    let w = weight(i);
+                    rsum = Some(match rsum {
+                        Some(q) => add(q, scale(r, w * dot(r, q).signum())),
+                        None => scale(r, w),
+                    });
+                }
+            }
+            let (ymaj, ev) = principal(cov);
+            let yproj = sub(ymaj, scale(ez, dot(ymaj, ez)));
+            let ey = if ev[0] > 1e-18 * ws { unit(yproj) } else { None };
+            let ey = match ey {
+                Some(y) => canonical_sign(y),
+                None => {
+                    let ex = rsum.and_then(|r| unit(sub(r, scale(ez, dot(r, ez))))).unwrap_or_else(|| any_orthogonal(ez));
+                    cross(ez, canonical_sign(ex))
+                }
+            };
+            let ex = cross(ey, ez);
+            (SegmentKind::Curved, Frame { origin: centroid, axes: [ex, ey, ez] }, 0.0)
+        };
+        (area, wn, nmean, kind, frame, dev)
+    };
+    let boundary_part = || {
+        // boundary vertices of the segment
+        let boundary_edges: Vec<(u32, u32)> = ordered_flat_map(&tris, par, |_, &t, out| {
+            let t = t as usize;
+            let tri = mesh.triangles[t];
+            for k in 0..3 {
+                let u = topo.adjacent[t][k];
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if a != b && (u == NO_TRIANGLE || seg_of[u as usize] != sid) {
+                    out.push(if topo.flipped[t] { (b, a) } else { (a, b) });
+                }
+            }
+        });
+        let mut on_seg_boundary = vec![false; verts.len()];
+        for &(a, b) in &boundary_edges {
+            for v in [a, b] {
+                on_seg_boundary[local[v as usize] as usize] = true;
             }
         }
-    });
-    let mut on_seg_boundary = vec![false; verts.len()];
-    for &(a, b) in &boundary_edges {
-        for v in [a, b] {
-            on_seg_boundary[local[v as usize] as usize] = true;
+        let mut interior = 0;
+        let mut defect_sum = 0.0;
+        let mut defect_max: f64 = 0.0;
+        // a vertex is interior when all its triangles are in the segment
+        let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
+            let inside =
+                !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
+            inside.then(|| est.angle_defect[v as usize].abs())
+        });
+        for dft in interior_defects.into_iter().flatten() {
+            interior += 1;
+            defect_sum += dft;
+            defect_max = defect_max.max(dft);
         }
-    }
-    let mut interior = 0;
-    let mut defect_sum = 0.0;
-    let mut defect_max: f64 = 0.0;
-    // a vertex is interior when all its triangles are in the segment
-    let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
-        let inside =
-            !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
-        inside.then(|| est.angle_defect[v as usize].abs())
-    });
-    for dft in interior_defects.into_iter().flatten() {
-        interior += 1;
-        defect_sum += dft;
-        defect_max = defect_max.max(dft);
-    }
-    let fit_curvature: f64 = if par {
-        let terms: Vec<f64> = ordered_map(&slots, par, |i, &s| est.fit_gaussian_curvature[s as usize].abs() * vareas[i]);
-        terms.into_iter().sum()
-    } else {
-        slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum()
+        let fit_curvature: f64 = if par {
+            let terms: Vec<f64> = ordered_map(&slots, par, |i, &s| est.fit_gaussian_curvature[s as usize].abs() * vareas[i]);
+            terms.into_iter().sum()
+        } else {
+            slots.iter().zip(&vareas).map(|(&s, &a)| est.fit_gaussian_curvature[s as usize].abs() * a).sum()
+        };
+        (boundary_edges, interior, defect_sum, defect_max, fit_curvature)
     };
+    let ((area, wn, nmean, kind, frame, dev), (boundary_edges, interior, defect_sum, defect_max, fit_curvature)) =
+        if par { rayon::join(frame_part, boundary_part) } else { (frame_part(), boundary_part()) };
     let mut stats = SegmentStats {
         area,
         interior_vertices: interior,
@@ -1658,73 +1970,7 @@ fn build_segment_with(
         ..Default::default()
     };
 
-    // frame
-    let (kind, frame) = if planar {
-        let mut cov = [[0.0; 3]; 3];
-        for (i, &v) in verts.iter().enumerate() {
-            outer_add(&mut cov, sub(mesh.positions[v as usize], centroid), weight(i));
-        }
-        let mat = nalgebra::Matrix3::from_fn(|i, j| cov[i][j]);
-        let eig = mat.symmetric_eigen();
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let col = |k: usize| {
-            let c = eig.eigenvectors.column(idx[k]);
-            [c[0], c[1], c[2]]
-        };
-        let mut ez = unit(col(2)).unwrap_or_else(|| unit(nmean).unwrap_or([0.0, 0.0, 1.0]));
-        if dot(ez, nmean) < 0.0 {
-            ez = scale(ez, -1.0);
-        }
-        // a degenerate (collinear) point set: fall back on the mean normal
-        if eig.eigenvalues[idx[1]] <= 1e-24 * eig.eigenvalues[idx[0]].max(1e-300) {
-            ez = unit(nmean).unwrap_or(ez);
-        }
-        let ex0 = col(0);
-        let ex = unit(sub(ex0, scale(ez, dot(ex0, ez)))).unwrap_or_else(|| any_orthogonal(ez));
-        let ex = canonical_sign(ex);
-        let ey = cross(ez, ex);
-        let offset = dot(ez, centroid);
-        let mut dev: f64 = 0.0;
-        for &v in &verts {
-            dev = dev.max((dot(ez, mesh.positions[v as usize]) - offset).abs());
-        }
-        stats.plane_max_deviation = dev;
-        (SegmentKind::Planar { normal: ez, offset }, Frame { origin: centroid, axes: [ex, ey, ez] })
-    } else {
-        let ez = moments.unwrap_or_else(|| Moments::of(est, &topo.areas, &tris)).axis();
-        // covariance of the normals, projected ⟂ ez
-        let mut cov = [[0.0; 3]; 3];
-        let mut rsum: Option<[f64; 3]> = None;
-        for (i, &s) in slots.iter().enumerate() {
-            let s = s as usize;
-            if est.singular[s] {
-                continue;
-            }
-            let dn = sub(est.normals[s], nmean);
-            let dp = sub(dn, scale(ez, dot(dn, ez)));
-            outer_add(&mut cov, dp, weight(i));
-            if let Some(r) = est.rulings[s] {
-                let w = weight(i);
-                rsum = Some(match rsum {
-                    Some(q) => add(q, scale(r, w * dot(r, q).signum())),
-                    None => scale(r, w),
-                });
-            }
-        }
-        let (ymaj, ev) = principal(cov);
-        let yproj = sub(ymaj, scale(ez, dot(ymaj, ez)));
-        let ey = if ev[0] > 1e-18 * ws { unit(yproj) } else { None };
-        let ey = match ey {
-            Some(y) => canonical_sign(y),
-            None => {
-                let ex = rsum.and_then(|r| unit(sub(r, scale(ez, dot(r, ez))))).unwrap_or_else(|| any_orthogonal(ez));
-                cross(ez, canonical_sign(ex))
-            }
-        };
-        let ex = cross(ey, ez);
-        (SegmentKind::Curved, Frame { origin: centroid, axes: [ex, ey, ez] })
-    };
+    stats.plane_max_deviation = dev;
     // normal angles, spread, t range and monotonicity
     let ez = frame.axes[2];
     let (mut amax, mut a2, mut s2): (f64, f64, f64) = (0.0, 0.0, 0.0);
