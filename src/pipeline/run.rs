@@ -1345,21 +1345,30 @@ fn write_outputs(
     }
     report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
     report.development = Some(dev_report);
+    // the tessellation: the segments' samples and triangles one after the other,
+    // each part made (and appended) on all threads
+    use rayon::prelude::*;
     let mut tess = Mesh::default();
-    let mut tn = Vec::new();
-    let mut tuv = Vec::new();
+    let mut tn: Vec<[f64; 3]> = Vec::new();
+    let mut tuv: Vec<[f64; 2]> = Vec::new();
+    fn append<T: Send>(dst: &mut Vec<T>, part: Vec<T>) {
+        if dst.is_empty() {
+            *dst = part;
+        } else {
+            dst.par_extend(part);
+        }
+    }
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
         let base = tess.positions.len() as u32;
         match r {
             SegmentResult::Planar { normal, .. } => {
-                tess.positions.extend_from_slice(&seg.points);
-                tn.extend(std::iter::repeat_n(*normal, seg.points.len()));
+                tess.positions.par_extend(seg.points.par_iter().copied());
+                tn.par_extend(rayon::iter::repeat_n(*normal, seg.points.len()));
             }
             SegmentResult::Curved(f) => {
-                // tessellation: each sample moved to its foot point on the fitted surface
-                // (in parallel, in order), its normal oriented as the sample's
-                use rayon::prelude::*;
-                let moved: Vec<([f64; 3], [f64; 3])> = f
+                // each sample moved to its foot point on the fitted surface (in
+                // parallel, in order), its normal oriented as the sample's
+                let (moved, normals): (Vec<[f64; 3]>, Vec<[f64; 3]>) = f
                     .fit
                     .points
                     .par_iter()
@@ -1369,29 +1378,27 @@ fn write_outputs(
                     .map_init(
                         || usize::MAX,
                         |hint, ((pd, st), sn)| {
-                        // point and normal of the ruling at t from one evaluation of
-                        // (u, u', u'') (MATH.md §2), the span found near the last one
-                        let (t, x) = (st[1], pd.p[0]);
-                        let (a, b, span) = f.surface().ders2_fast(t, *hint);
-                        *hint = span;
-                        let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
-                        let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
-                        let n = [b[0] / nl, t / nl, -1.0 / nl];
-                        let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
-                        let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
-                        (p, nw.map(|v| v * sgn))
-                    },
+                            // point and normal of the ruling at t from one evaluation of
+                            // (u, u', u'') (MATH.md §2), the span found near the last one
+                            let (t, x) = (st[1], pd.p[0]);
+                            let (a, b, span) = f.surface().ders2_fast(t, *hint);
+                            *hint = span;
+                            let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
+                            let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
+                            let n = [b[0] / nl, t / nl, -1.0 / nl];
+                            let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
+                            let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
+                            (p, nw.map(|v| v * sgn))
+                        },
                     )
-                    .collect();
-                tess.positions.extend(moved.iter().map(|m| m.0));
-                tn.extend(moved.iter().map(|m| m.1));
+                    .unzip();
+                append(&mut tess.positions, moved);
+                append(&mut tn, normals);
             }
         }
-        tuv.extend_from_slice(&uvs[i]);
-        for t in &seg.triangles {
-            tess.triangles.push(t.map(|v| v + base));
-            tess.part_of_triangle.push(i as u32);
-        }
+        tuv.par_extend(uvs[i].par_iter().copied());
+        tess.triangles.par_extend(seg.triangles.par_iter().map(|t| t.map(|v| v + base)));
+        tess.part_of_triangle.par_extend(rayon::iter::repeat_n(i as u32, seg.triangles.len()));
         tess.part_names.push(format!("segment {i}"));
     }
     tess.normals = Some(tn);
