@@ -300,36 +300,12 @@ fn prefetch<T>(xs: &[T], i: usize) {
     let _ = (xs, i);
 }
 
-/// Lets the kernel back the (large) buffer of `v` with huge pages: a fresh
-/// per-triangle array of a big mesh otherwise faults in 4 KiB at a time, and
-/// those faults cost as much as filling it. Only a hint; no effect elsewhere.
-fn advise_huge_pages<T>(v: &Vec<T>) {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
-        if bytes < 4 * HUGE {
-            return;
-        }
-        let start = v.as_ptr() as usize;
-        let (lo, hi) = (start.next_multiple_of(HUGE), (start + bytes) / HUGE * HUGE);
-        if hi > lo {
-            // SAFETY: the range lies within the vector's allocation; MADV_HUGEPAGE
-            // changes neither its contents nor its mapping
-            unsafe {
-                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = v;
-}
-
-/// `vec![x; n]` with [`advise_huge_pages`] (filled at once, so its pages fault in
-/// here rather than one by one in a later serial loop).
+/// `vec![x; n]`, filled at once, so its pages fault in here rather than one by
+/// one in a later serial loop. (Huge pages for such arrays were tried: with the
+/// kernel's `defrag = madvise` their faults stall on compaction, and the
+/// segmentation got slower and less even, 0.55 → 0.60–0.77 s at 10⁶.)
 fn filled<T: Clone>(n: usize, x: T) -> Vec<T> {
     let mut v = Vec::with_capacity(n);
-    advise_huge_pages(&v);
     v.resize(n, x);
     v
 }
@@ -805,7 +781,6 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         if par {
             let mut v = Vec::with_capacity(nt);
-            advise_huge_pages(&v);
             (0..nt).into_par_iter().with_min_len(4096).map(f).collect_into_vec(&mut v);
             v
         } else {
@@ -1760,7 +1735,6 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
             })
             .collect();
         let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
-        advise_huge_pages(&all);
         for p in parts {
             all.extend(p);
         }
@@ -1778,7 +1752,6 @@ fn ordered_range_flat_map<R: Send>(n: usize, par: bool, f: impl Fn(usize, &mut V
 fn ordered_map<T: Sync, R: Send>(items: &[T], par: bool, f: impl Fn(usize, &T) -> R + Sync + Send) -> Vec<R> {
     if par && items.len() > 16384 {
         let mut v = Vec::with_capacity(items.len());
-        advise_huge_pages(&v);
         items.par_iter().with_min_len(4096).enumerate().map(|(i, x)| f(i, x)).collect_into_vec(&mut v);
         v
     } else {
