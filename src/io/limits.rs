@@ -115,6 +115,23 @@ impl ImportLimits {
                 self.max_file_bytes
             )));
         }
+        // A large file is read in pieces on all threads (its pages copied and the
+        // buffer's pages faulted in side by side); if its length is not what the
+        // metadata said by the end, it is read again below, in one stream.
+        #[cfg(unix)]
+        if meta.len() >= 16 << 20 {
+            use rayon::prelude::*;
+            use std::os::unix::fs::FileExt;
+            if let Ok(n) = usize::try_from(meta.len()) {
+                let mut bytes = vec![0u8; n];
+                let piece = 4 << 20;
+                let read = bytes.par_chunks_mut(piece).enumerate().all(|(k, chunk)| f.read_exact_at(chunk, (k * piece) as u64).is_ok());
+                let mut probe = [0u8; 1];
+                if read && f.read_at(&mut probe, meta.len()).is_ok_and(|r| r == 0) {
+                    return Ok(bytes);
+                }
+            }
+        }
         // The metadata length is at most max_file_bytes here, so this reservation is bounded.
         let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).map_or(0, |n| n));
         f.take(self.max_file_bytes.saturating_add(1))
