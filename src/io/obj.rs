@@ -339,7 +339,7 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
         ignored_elements,
     };
     /// `v` cut into consecutive pieces of the given lengths.
-    fn pieces<'a, T>(mut v: &'a mut [T], lens: impl Iterator<Item = usize>) -> Vec<&'a mut [T]> {
+    fn pieces<T>(mut v: &mut [T], lens: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
         let mut out = Vec::new();
         for n in lens {
             let (a, b) = std::mem::take(&mut v).split_at_mut(n);
