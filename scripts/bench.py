@@ -4,7 +4,9 @@ spline fit side by side. Run through `scripts/bench`, which makes the venv.
 
 For each size a cone sector mesh (examples/make_mesh.rs) goes through `torse fit`
 under /usr/bin/time -v: wall time, peak memory, and the stage times torse writes in
-report.json. On the peer mesh libigl's LSCM flattens the same OBJ in its own process,
+report.json. Each size runs `--repeat` times (default 5), each run after the previous
+one's files are on disk (`sync`); the median run is reported, and all its walls are
+kept in bench.json (`wall_runs_s`). On the peer mesh libigl's LSCM flattens the same OBJ in its own process,
 and SciPy's make_lsq_spline fits a curve problem of the fit's size (m samples, n
 coefficients, two coordinates, cubic) against torse's F3 assembly and solve.
 
@@ -271,6 +273,7 @@ def main():
     ap.add_argument("--sizes", default="10000,100000,1000000")
     ap.add_argument("--peer-size", type=int, default=1000000)
     ap.add_argument("--no-peers", action="store_true")
+    ap.add_argument("--repeat", type=int, default=5, help="runs of torse per size; the median run is reported")
     ap.add_argument("--fit-sizes", default="1000,10000,100000,1000000")
     ap.add_argument("--lscm-child", nargs=2)
     ap.add_argument("--spline-child", nargs=2, type=int)
@@ -284,7 +287,20 @@ def main():
            "torse": [], "peers": {}}
     sizes = [int(float(s)) for s in a.sizes.split(",") if s]
     for n in sizes:
-        res["torse"].append(torse_run(n, 0.0, keep=not a.no_peers and n == a.peer_size))
+        # the machine is noisy: several runs, each after the previous run's files
+        # reached the disk; the median run is the row, all walls are kept
+        runs = []
+        for i in range(max(1, a.repeat)):
+            os.sync()
+            time.sleep(1.0)
+            runs.append(torse_run(n, 0.0, keep=i == 0 and not a.no_peers and n == a.peer_size))
+        walls = sorted(r["wall_s"] for r in runs)
+        row = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
+        for k in ("edge_error_vs_fitted", "edge_error_vs_true"):
+            if k in runs[0]:
+                row[k] = runs[0][k]
+        row["wall_runs_s"] = walls
+        res["torse"].append(row)
     if not a.no_peers:
         res["torse_noisy"] = torse_run(3844, 1e-3, keep=True)
         res["peers"]["lscm"] = lscm_run(a.peer_size, 0.0)
@@ -301,6 +317,10 @@ def main():
         print("%10d %8s %8s | %7s %7s %7s %7s %7s %7s | %9s %s%s" % (
             r["vertices"], fmt(r["wall_s"]), fmt(r["peak_mib"], "%.0f"), *(fmt(st.get(k)) for k in STAGES),
             fmt(r.get("max_deviation"), "%.2e"), r["status"], " (noise %g)" % r["noise"] if r["noise"] else ""))
+    for r in res["torse"]:
+        w = r.get("wall_runs_s", [])
+        if len(w) > 1:
+            print("%10d wall over %d runs: min %.2f, median %.2f, max %.2f s" % (r["vertices"], len(w), w[0], w[len(w) // 2], w[-1]))
     if res["peers"]:
         print()
         print("%-28s %8s %8s %9s %22s %22s" % ("flattening", "wall s", "peak MiB", "vs torse", "edge err vs true max/rms", "edge err vs fit max/rms"))
