@@ -300,6 +300,21 @@ fn prefetch<T>(xs: &[T], i: usize) {
     let _ = (xs, i);
 }
 
+/// For a breadth-first `queue` being read at `head`: the smooth-neighbour lists of
+/// the entry [`PREFETCH_AHEAD`] × 2 ahead, and `each` of the neighbours of the entry
+/// [`PREFETCH_AHEAD`] ahead (their records, loaded before the loop reaches them).
+#[inline(always)]
+fn prefetch_neighbours(queue: &[u32], head: usize, smooth: &[[u32; 3]], each: impl Fn(usize)) {
+    if let Some(&t) = queue.get(head + 2 * PREFETCH_AHEAD) {
+        prefetch(smooth, t as usize);
+    }
+    if let Some(&t) = queue.get(head + PREFETCH_AHEAD) {
+        for u in smooth[t as usize] {
+            each(u as usize);
+        }
+    }
+}
+
 /// `vec![x; n]`, filled at once, so its pages fault in here rather than one by
 /// one in a later serial loop. (Huge pages for such arrays were tried: with the
 /// kernel's `defrag = madvise` their faults stall on compaction, and the
@@ -447,18 +462,12 @@ impl Grower<'_> {
     #[inline(always)]
     fn prefetch_ahead(&self, head: usize) {
         let (q, d) = (&self.queue, self.d);
-        if let Some(&t) = q.get(head + 2 * PREFETCH_AHEAD) {
-            prefetch(&d.smooth, t as usize);
-        }
-        if let Some(&t) = q.get(head + PREFETCH_AHEAD) {
-            for u in d.smooth[t as usize] {
-                let u = u as usize;
-                prefetch(&d.tri, u);
-                prefetch(d.corner_slots, u);
-                prefetch(&self.mark, u);
-                prefetch(self.seg_of, u);
-            }
-        }
+        prefetch_neighbours(q, head, &d.smooth, |u| {
+            prefetch(&d.tri, u);
+            prefetch(d.corner_slots, u);
+            prefetch(&self.mark, u);
+            prefetch(self.seg_of, u);
+        });
         if let Some(&t) = q.get(head + PREFETCH_AHEAD / 2) {
             for u in d.smooth[t as usize] {
                 if let Some(c) = d.corner_slots.get(u as usize) {
@@ -891,17 +900,11 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             g.mark[s] = st;
             let mut head = 0;
             while head < comp.len() {
-                if let Some(&t) = comp.get(head + 2 * PREFETCH_AHEAD) {
-                    prefetch(&d.smooth, t as usize);
-                }
-                if let Some(&t) = comp.get(head + PREFETCH_AHEAD) {
-                    for u in d.smooth[t as usize] {
-                        let u = u as usize;
-                        prefetch(&g.mark, u);
-                        prefetch(g.seg_of, u);
-                        prefetch(&topo.degenerate, u);
-                    }
-                }
+                prefetch_neighbours(&comp, head, &d.smooth, |u| {
+                    prefetch(&g.mark, u);
+                    prefetch(g.seg_of, u);
+                    prefetch(&topo.degenerate, u);
+                });
                 let t = comp[head] as usize;
                 head += 1;
                 for k in 0..3 {
