@@ -342,26 +342,49 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
             }
         }
         let index = SegmentIndex(&dense);
-        let points: Vec<[f64; 3]> = sg.vertices.iter().map(|&v| mesh.positions[v as usize]).collect();
+        // the per-sample arrays are built on all threads (in order) for large segments
+        use rayon::prelude::*;
+        let par = sg.vertices.len() >= 1 << 15;
+        fn ordered<T: Send, R: Send>(par: bool, items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R>
+        where
+            T: Sync,
+        {
+            if par {
+                items.par_iter().with_min_len(1 << 12).map(f).collect()
+            } else {
+                items.iter().map(f).collect()
+            }
+        }
+        let points: Vec<[f64; 3]> = ordered(par, &sg.vertices, |&v| mesh.positions[v as usize]);
         // singular vertices (a cone apex) have no tangent plane: they keep their
         // place in the tessellation but carry no weight, with the segment's mean normal
-        let singular: Vec<bool> = sg.vertex_slots.iter().map(|&s| est.singular.get(s as usize).copied().unwrap_or(false)).collect();
+        let singular: Vec<bool> = ordered(par, &sg.vertex_slots, |&s| est.singular.get(s as usize).copied().unwrap_or(false));
         let mean = sg.vertex_slots.iter().zip(&singular).filter(|(_, b)| !**b).fold([0.0; 3], |m, (&s, _)| {
             let n = est.normals[s as usize];
             [m[0] + n[0], m[1] + n[1], m[2] + n[2]]
         });
         let ml = norm3(&mean).max(1e-300);
         let mean = mean.map(|v| v / ml);
-        let normals: Vec<[f64; 3]> =
-            sg.vertex_slots.iter().zip(&singular).map(|(&s, &b)| if b { mean } else { est.normals[s as usize] }).collect();
-        let triangles: Vec<[u32; 3]> = sg
-            .triangles
-            .iter()
-            .filter_map(|&t| {
-                let tri = mesh.triangles.get(t as usize)?;
-                Some([index.get(&tri[0])?, index.get(&tri[1])?, index.get(&tri[2])?].map(|v| *v))
-            })
-            .collect();
+        let (normals, weights): (Vec<[f64; 3]>, Vec<f64>) = if par {
+            sg.vertex_slots
+                .par_iter()
+                .zip(&singular)
+                .zip(&sg.vertex_areas)
+                .with_min_len(1 << 12)
+                .map(|((&s, &b), &a)| sample_normal_weight(&est, mean, s, b, a))
+                .unzip()
+        } else {
+            sg.vertex_slots.iter().zip(&singular).zip(&sg.vertex_areas).map(|((&s, &b), &a)| sample_normal_weight(&est, mean, s, b, a)).unzip()
+        };
+        let triangle_of = |t: &u32| -> Option<[u32; 3]> {
+            let tri = mesh.triangles.get(*t as usize)?;
+            Some([index.get(&tri[0])?, index.get(&tri[1])?, index.get(&tri[2])?].map(|v| *v))
+        };
+        let triangles: Vec<[u32; 3]> = if par {
+            sg.triangles.par_iter().with_min_len(1 << 12).filter_map(triangle_of).collect()
+        } else {
+            sg.triangles.iter().filter_map(triangle_of).collect()
+        };
         let boundary: Vec<Vec<usize>> = sg
             .boundary_loops
             .iter()
@@ -380,7 +403,7 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
             planar: sg.is_planar(),
             points,
             normals,
-            weights: sg.vertex_areas.iter().zip(&singular).map(|(a, &b)| if b { 1e-12 * a.max(1e-300) } else { a.max(1e-300) }).collect(),
+            weights,
             triangles,
             boundary,
             source_vertex: sg.vertices.clone(),
@@ -500,6 +523,16 @@ struct SegmentIndex<'a>(&'a [u32]);
 impl SegmentIndex<'_> {
     fn get(&self, v: &u32) -> Option<&u32> {
         self.0.get(*v as usize).filter(|i| **i != u32::MAX)
+    }
+}
+
+/// A sample's normal and weight: a singular vertex (no tangent plane) takes the
+/// segment's mean normal and a negligible weight.
+fn sample_normal_weight(est: &crate::estimate::Estimates, mean: [f64; 3], slot: u32, singular: bool, area: f64) -> ([f64; 3], f64) {
+    if singular {
+        (mean, 1e-12 * area.max(1e-300))
+    } else {
+        (est.normals[slot as usize], area.max(1e-300))
     }
 }
 
