@@ -909,11 +909,13 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let mut failure: Option<Error> = None;
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
-    // curved segments first: a planar face snaps to the rulings they end on
-    for (si, seg) in segments.iter().enumerate() {
-        if seg.planar {
-            continue;
-        }
+    // curved segments first: a planar face snaps to the rulings they end on. Their
+    // fits are independent (the joins are fixed beforehand): run side by side, so
+    // that one fit's serial steps leave the other cores to the next; the outcomes
+    // are then taken in segment order, as a loop over them would
+    let fit_curved = |si: usize| -> (Result<FittedSegment>, Vec<String>) {
+        let seg = &segments[si];
+        let mut notes = Vec::new();
         let sopts = SegmentFitOptions {
             degree: opts.degree,
             tolerance: tol,
@@ -953,6 +955,16 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             }
             fitted = retry;
         }
+        (fitted, notes)
+    };
+    let curved: Vec<usize> = (0..segments.len()).filter(|&si| !segments[si].planar).collect();
+    let outcomes: Vec<(Result<FittedSegment>, Vec<String>)> = {
+        use rayon::prelude::*;
+        curved.par_iter().with_max_len(1).map(|&si| fit_curved(si)).collect()
+    };
+    for (&si, (fitted, fit_notes)) in curved.iter().zip(outcomes) {
+        let seg = &segments[si];
+        notes.extend(fit_notes);
         match fitted {
             Ok(f) => {
                 for (k, why) in &f.joins.skipped {
