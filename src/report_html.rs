@@ -59,7 +59,8 @@ pub struct RegressionView {
     pub frame: LocalFrame,
     /// the fitted surface, local frame
     pub surface: DevelopableType3,
-    /// the data points, local frame
+    /// the data points to draw, local frame: every k-th of them (about a thousand)
+    /// and those extreme in x or in y (so their bounding rectangle is the data's)
     pub points: Vec<[f64; 3]>,
     /// the interval `[aⱼ, bⱼ]` of each control point of `(u₀'', u₁'')` (`None` = free)
     pub intervals: Vec<Option<(f64, f64)>>,
@@ -224,8 +225,26 @@ fn fill_curved(view: &mut SegmentView, f: &FittedSegment) {
         }
     }
     // the curve of regression near the data (within three times its extent)
-    let local: Vec<[f64; 3]> = f.fit.points.iter().map(|p| p.p).collect();
-    if let Some((lo, hi)) = bbox3(&local) {
+    // (one pass over the data: no copy of it)
+    let (mut extreme, mut lo, mut hi) = ([0usize; 4], [f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (i, p) in f.fit.points.iter().enumerate().filter(|(_, p)| p.p.iter().all(|v| v.is_finite())) {
+        for k in 0..2 {
+            if p.p[k] < lo[k] {
+                extreme[2 * k] = i;
+            }
+            if p.p[k] > hi[k] {
+                extreme[2 * k + 1] = i;
+            }
+        }
+        lo = [0, 1, 2].map(|k| lo[k].min(p.p[k]));
+        hi = [0, 1, 2].map(|k| hi[k].max(p.p[k]));
+    }
+    let step = (f.fit.points.len() / 1000).max(1);
+    let mut local: Vec<[f64; 3]> = f.fit.points.iter().step_by(step).map(|p| p.p).collect();
+    if lo[0] <= hi[0] {
+        local.extend(extreme.iter().map(|&i| f.fit.points[i].p));
+    }
+    if lo[0] <= hi[0] {
         let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
         let r = 1.5 * norm3(&sub3(&hi, &lo)).max(1e-300);
         let mut cur: Vec<[f64; 3]> = Vec::new();
@@ -773,19 +792,29 @@ fn stratified_subset(
 ) -> (Vec<u32>, Vec<[u32; 3]>) {
     use std::collections::{HashMap, HashSet};
     let n = points.len();
-    let tris: Vec<[u32; 3]> = triangles.iter().copied().filter(|t| t.iter().all(|&v| (v as usize) < n)).collect();
+    // (this runs beside the writing of the large files: one thread, no copies)
+    let valid = |t: &[u32; 3]| t.iter().all(|&v| (v as usize) < n);
+    let tris: std::borrow::Cow<[[u32; 3]]> = if triangles.iter().all(valid) {
+        std::borrow::Cow::Borrowed(triangles)
+    } else {
+        std::borrow::Cow::Owned(triangles.iter().copied().filter(valid).collect())
+    };
     let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
     if tris.len() <= budget.max(1) || n > u32::MAX as usize {
-        return ((0..n as u32).collect(), tris);
+        return ((0..n as u32).collect(), tris.into_owned());
     }
-    let area: f64 = tris
+    // the area sets only the first cell size: from at most 2¹⁶ evenly spaced triangles
+    let stride = tris.len().div_ceil(1 << 16);
+    let sampled: f64 = tris
         .iter()
+        .step_by(stride)
         .map(|t| {
             let p = t.map(|v| points[v as usize]);
             0.5 * norm3(&cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0])))
         })
         .filter(|a| a.is_finite())
         .sum();
+    let area = sampled * (tris.len() as f64 / tris.len().div_ceil(stride) as f64);
     let Some((lo, _)) = bbox3(points) else { return (Vec::new(), Vec::new()) };
     let mut on_boundary = vec![false; n];
     for &v in boundary.iter().flatten().filter(|&&v| v < n) {
@@ -1276,8 +1305,7 @@ fn regression_top_svg(out: &mut String, rv: &RegressionView, colour: [u8; 3], id
         write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\"/>", a[0], a[1], b[0], b[1])?;
     }
     out.push_str("</g>\n<g fill=\"#444444\">");
-    let step = (xy.len() / 1000).max(1);
-    for p in xy.iter().step_by(step) {
+    for p in &xy {
         let s = fr.px(*p);
         write!(out, "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"1.6\" height=\"1.6\"/>", s[0] - 0.8, s[1] - 0.8)?;
     }
