@@ -110,7 +110,9 @@ struct Chunk {
     texcoords: Vec<[f64; 2]>,
     normals: Vec<[f64; 3]>,
     corner_v: Vec<u32>,
+    /// per corner, as in [`RawObj::corner_vt`] (empty while no corner has one)
     corner_vt: Vec<u32>,
+    /// per corner, as in [`RawObj::corner_vn`] (empty while no corner has one)
     corner_vn: Vec<u32>,
     /// corners with a negative (relative) index: `(corner, attribute 0/1/2 for
     /// v/vt/vn, index relative to the chunk's first element of that kind)`
@@ -137,12 +139,16 @@ struct Chunk {
 /// UTF-8): the caller then reads the file line by line.
 fn parse_chunk(text: &[u8]) -> Option<Chunk> {
     let text = std::str::from_utf8(text).ok()?;
-    if text.as_bytes().contains(&0) {
-        return None;
-    }
     // on ASCII text without vertical tabs (U+000B, Unicode white space but not
     // ASCII white space) the two splits agree, and the ASCII one is faster
-    if text.is_ascii() && !text.as_bytes().contains(&0x0b) {
+    let (nul, vtab) = match memchr::memchr2(0, 0x0b, text.as_bytes()) {
+        None => (false, false),
+        Some(_) => (text.as_bytes().contains(&0), text.as_bytes().contains(&0x0b)),
+    };
+    if nul {
+        return None;
+    }
+    if !vtab && text.is_ascii() {
         parse_chunk_with(text, str::split_ascii_whitespace)
     } else {
         parse_chunk_with(text, str::split_whitespace)
@@ -156,11 +162,43 @@ fn parse_chunk_with<'a, W: Iterator<Item = &'a str>>(text: &'a str, split: impl 
     let mut current: Option<String> = None;
     let mut current_local: Option<u32> = None;
     let mut local_of: HashMap<Option<String>, u32> = HashMap::new();
-    for (i, line) in text.split_inclusive('\n').enumerate() {
+    // the lines as `split_inclusive('\n')` cuts them, found with a vectorised search
+    let bytes = text.as_bytes();
+    let mut next_line = 0usize;
+    let lines = std::iter::from_fn(|| {
+        if next_line >= bytes.len() {
+            return None;
+        }
+        let start = next_line;
+        next_line = memchr::memchr(b'\n', &bytes[start..]).map_or(bytes.len(), |k| start + k + 1);
+        Some(&text[start..next_line])
+    });
+    for (i, line) in lines.enumerate() {
         let line_no = i + 1;
         let body = line.trim_end_matches(['\n', '\r']);
         if line.ends_with('\n') {
             c.newlines += 1;
+        }
+        // the common lines (`v` with plain numbers, `f` with plain positive
+        // indices) read straight from the bytes; whatever else, or any doubt, takes
+        // the general path below, which gives the same result for these lines
+        match fast_line(body) {
+            Some(FastLine::Vertex(p)) => {
+                c.positions.push(p);
+                continue;
+            }
+            Some(FastLine::Face(n, v)) => {
+                let first = c.corner_v.len();
+                c.corner_v.extend_from_slice(&v[..n]);
+                for attr in [&mut c.corner_vt, &mut c.corner_vn] {
+                    if !attr.is_empty() {
+                        attr.extend(std::iter::repeat_n(MISSING, n));
+                    }
+                }
+                end_face(&mut c, first, line_no, &current, &mut current_local, &mut local_of)?;
+                continue;
+            }
+            None => {}
         }
         if body.ends_with('\\') {
             return None;
@@ -199,31 +237,13 @@ fn parse_chunk_with<'a, W: Iterator<Item = &'a str>>(text: &'a str, split: impl 
                             None
                         }
                     };
+                    let (had_vt, had_vn) = (vt.is_some(), vn.is_some());
                     let (v, vt, vn) = (index(Some(v), 0)?, index(vt, 1)?, index(vn, 2)?);
                     c.corner_v.push(v);
-                    c.corner_vt.push(vt);
-                    c.corner_vn.push(vn);
+                    push_attribute(&mut c.corner_vt, had_vt, vt, corner);
+                    push_attribute(&mut c.corner_vn, had_vn, vn, corner);
                 }
-                let corners = c.corner_v.len() - first;
-                if corners < 3 {
-                    return None;
-                }
-                c.triangles += corners as u64 - 2;
-                let part = match current_local {
-                    Some(p) => p,
-                    None => {
-                        let next = c.parts.len() as u32;
-                        let id = *local_of.entry(current.clone()).or_insert(next);
-                        if id == next {
-                            c.parts.push(current.clone());
-                        }
-                        current_local = Some(id);
-                        id
-                    }
-                };
-                c.face_end.push(c.corner_v.len());
-                c.face_line.push(line_no);
-                c.face_part.push(part);
+                end_face(&mut c, first, line_no, &current, &mut current_local, &mut local_of)?;
             }
             "o" | "g" => {
                 let name = words.collect::<Vec<_>>().join(" ");
@@ -242,6 +262,150 @@ fn parse_chunk_with<'a, W: Iterator<Item = &'a str>>(text: &'a str, split: impl 
     }
     c.last_part = current;
     Some(c)
+}
+
+/// Appends corner `corner`'s texture coordinate or normal index `value` (MISSING
+/// if the corner has none, or while a relative index waits to be resolved) to the
+/// chunk's array for it, which stays empty while no corner has that attribute.
+fn push_attribute(attr: &mut Vec<u32>, present: bool, value: u32, corner: usize) {
+    if present || !attr.is_empty() {
+        attr.resize(corner, MISSING);
+        attr.push(value);
+    }
+}
+
+/// Closes the face whose corners start at `first` in the chunk's corner arrays:
+/// its triangle count, line and part (`None` if it has fewer than three corners).
+fn end_face(
+    c: &mut Chunk,
+    first: usize,
+    line_no: usize,
+    current: &Option<String>,
+    current_local: &mut Option<u32>,
+    local_of: &mut HashMap<Option<String>, u32>,
+) -> Option<()> {
+    let corners = c.corner_v.len() - first;
+    if corners < 3 {
+        return None;
+    }
+    c.triangles += corners as u64 - 2;
+    let part = match *current_local {
+        Some(p) => p,
+        None => {
+            let next = c.parts.len() as u32;
+            let id = *local_of.entry(current.clone()).or_insert(next);
+            if id == next {
+                c.parts.push(current.clone());
+            }
+            *current_local = Some(id);
+            id
+        }
+    };
+    c.face_end.push(c.corner_v.len());
+    c.face_line.push(line_no);
+    c.face_part.push(part);
+    Some(())
+}
+
+/// A line [`fast_line`] read.
+enum FastLine {
+    Vertex([f64; 3]),
+    /// corner count (3 or 4) and the 0-based vertex indices
+    Face(usize, [u32; 4]),
+}
+
+/// Most digits of an index the fast path reads (fewer than overflow a `u64`).
+const FAST_INDEX_DIGITS: usize = 18;
+
+/// Reads a line body (without its line end) of the form `v x y z …` (three finite
+/// numbers first) or `f i j k [l]` (three or four plain positive
+/// indices), words apart by spaces or tabs, as the general path would; `None` for
+/// any other line, which the general path then reads (and judges).
+#[inline]
+fn fast_line(text: &str) -> Option<FastLine> {
+    let body = text.as_bytes();
+    let sep = |b: u8| b == b' ' || b == b'\t';
+    if body.len() < 2 || !sep(body[1]) {
+        return None;
+    }
+    // the words after the keyword, as (start, end): at most `N`, `None` if more
+    fn words<const N: usize>(body: &[u8], sep: impl Fn(u8) -> bool) -> Option<([(usize, usize); N], usize)> {
+        let mut words = [(0usize, 0usize); N];
+        let mut n = 0;
+        let mut i = 2;
+        while i < body.len() {
+            if sep(body[i]) {
+                i += 1;
+                continue;
+            }
+            if n == N {
+                return None;
+            }
+            let start = i;
+            while i < body.len() && !sep(body[i]) {
+                i += 1;
+            }
+            words[n] = (start, i);
+            n += 1;
+        }
+        Some((words, n))
+    }
+    match body[0] {
+        b'v' => {
+            // a continuation is the general path's to refuse; words after the third
+            // are ignored there too (a comment among the first three fails to parse)
+            if body.last() == Some(&b'\\') {
+                return None;
+            }
+            let mut p = [0.0f64; 3];
+            let mut i = 2;
+            for x in p.iter_mut() {
+                while i < body.len() && sep(body[i]) {
+                    i += 1;
+                }
+                let start = i;
+                while i < body.len() && !sep(body[i]) {
+                    i += 1;
+                }
+                if start == i {
+                    return None;
+                }
+                *x = text[start..i].parse().ok()?;
+                if !x.is_finite() {
+                    return None;
+                }
+            }
+            Some(FastLine::Vertex(p))
+        }
+        b'f' => {
+            let (words, n) = words::<4>(body, sep)?;
+            if n < 3 {
+                return None;
+            }
+            let mut v = [0u32; 4];
+            for (k, &(a, b)) in words[..n].iter().enumerate() {
+                let w = &body[a..b];
+                if w.len() > FAST_INDEX_DIGITS {
+                    return None;
+                }
+                let mut x: u64 = 0;
+                for &d in w {
+                    if !d.is_ascii_digit() {
+                        return None;
+                    }
+                    x = x * 10 + (d - b'0') as u64;
+                }
+                // 0 is an error and indices past the sentinel are refused: both left
+                // to the general path
+                if x == 0 || x - 1 >= MISSING as u64 {
+                    return None;
+                }
+                v[k] = (x - 1) as u32;
+            }
+            Some(FastLine::Face(n, v))
+        }
+        _ => None,
+    }
 }
 
 /// Parses the text in chunks of about `chunk_bytes` (split at line ends) on all
@@ -330,8 +494,9 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
         texcoords: vec![[0.0; 2]; nt],
         normals: vec![[0.0; 3]; nn],
         corner_v: vec![0; ncorners],
-        corner_vt: vec![0; ncorners],
-        corner_vn: vec![0; ncorners],
+        // an attribute no chunk has stays empty (every corner MISSING)
+        corner_vt: if chunks.iter().all(|c| c.corner_vt.is_empty()) { Vec::new() } else { vec![MISSING; ncorners] },
+        corner_vn: if chunks.iter().all(|c| c.corner_vn.is_empty()) { Vec::new() } else { vec![MISSING; ncorners] },
         face_start: vec![0; nfaces + 1],
         face_line: vec![0; nfaces],
         face_part: vec![0; nfaces],
@@ -348,13 +513,14 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
         }
         out
     }
+    let (vt_kept, vn_kept) = (!raw.corner_vt.is_empty(), !raw.corner_vn.is_empty());
     let dst = pieces(&mut raw.positions, chunks.iter().map(|c| c.positions.len()))
         .into_iter()
         .zip(pieces(&mut raw.texcoords, chunks.iter().map(|c| c.texcoords.len())))
         .zip(pieces(&mut raw.normals, chunks.iter().map(|c| c.normals.len())))
         .zip(pieces(&mut raw.corner_v, chunks.iter().map(|c| c.corner_v.len())))
-        .zip(pieces(&mut raw.corner_vt, chunks.iter().map(|c| c.corner_vt.len())))
-        .zip(pieces(&mut raw.corner_vn, chunks.iter().map(|c| c.corner_vn.len())))
+        .zip(pieces(&mut raw.corner_vt, chunks.iter().map(|c| if vt_kept { c.corner_v.len() } else { 0 })))
+        .zip(pieces(&mut raw.corner_vn, chunks.iter().map(|c| if vn_kept { c.corner_v.len() } else { 0 })))
         .zip(pieces(&mut raw.face_start[1..], chunks.iter().map(|c| c.face_end.len())))
         .zip(pieces(&mut raw.face_line, chunks.iter().map(|c| c.face_end.len())))
         .zip(pieces(&mut raw.face_part, chunks.iter().map(|c| c.face_end.len())));
@@ -364,8 +530,13 @@ fn parse_chunked(bytes: &[u8], limits: &ImportLimits, chunk_bytes: usize) -> Opt
         t.copy_from_slice(&c.texcoords);
         n.copy_from_slice(&c.normals);
         cv.copy_from_slice(&c.corner_v);
-        ct.copy_from_slice(&c.corner_vt);
-        cn.copy_from_slice(&c.corner_vn);
+        // (a chunk without the attribute leaves its MISSING entries)
+        if !c.corner_vt.is_empty() {
+            ct.copy_from_slice(&c.corner_vt);
+        }
+        if !c.corner_vn.is_empty() {
+            cn.copy_from_slice(&c.corner_vn);
+        }
         let defined = [pl.positions as i64, pl.texcoords as i64, pl.normals as i64];
         for &(corner, kind, rel) in &c.relative {
             let i = defined[kind as usize] + rel;
@@ -401,9 +572,10 @@ struct RawObj {
     normals: Vec<[f64; 3]>,
     /// per face corner: position index (0-based, not yet range-checked)
     corner_v: Vec<u32>,
-    /// per face corner: texture coordinate index or MISSING
+    /// per face corner: texture coordinate index or MISSING; empty when every
+    /// corner's is MISSING
     corner_vt: Vec<u32>,
-    /// per face corner: normal index or MISSING
+    /// per face corner: normal index or MISSING; empty when every corner's is MISSING
     corner_vn: Vec<u32>,
     /// start of each face in the corner arrays (one extra entry at the end)
     face_start: Vec<usize>,
@@ -709,6 +881,11 @@ fn resolve_index(
     Ok(zero_based as u32)
 }
 
+/// Corner `c`'s entry of a per-corner attribute array (MISSING if the array is empty).
+fn attribute(attr: &[u32], c: usize) -> u32 {
+    attr.get(c).copied().unwrap_or(MISSING)
+}
+
 fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
     let face_count = raw.face_line.len();
     if face_count == 0 {
@@ -729,7 +906,7 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
     let npos = raw.positions.len();
     let (ntex, nnorm) = (raw.texcoords.len(), raw.normals.len());
     let corner_ok = |c: usize| {
-        let (vt, vn) = (raw.corner_vt[c], raw.corner_vn[c]);
+        let (vt, vn) = (attribute(&raw.corner_vt, c), attribute(&raw.corner_vn, c));
         (raw.corner_v[c] as usize) < npos && (vt == MISSING || (vt as usize) < ntex) && (vn == MISSING || (vn as usize) < nnorm)
     };
     if !(0..raw.corner_v.len()).into_par_iter().with_min_len(1 << 14).all(corner_ok) {
@@ -742,10 +919,10 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
                 let v = raw.corner_v[c] as usize;
                 let reason = if v >= npos {
                     format!("line {line}: vertex index {} out of range ({npos} vertices in the file)", v + 1)
-                } else if raw.corner_vt[c] != MISSING && raw.corner_vt[c] as usize >= ntex {
-                    format!("line {line}: texture coordinate index {} out of range ({ntex} in the file)", raw.corner_vt[c] as u64 + 1)
+                } else if attribute(&raw.corner_vt, c) != MISSING && attribute(&raw.corner_vt, c) as usize >= ntex {
+                    format!("line {line}: texture coordinate index {} out of range ({ntex} in the file)", attribute(&raw.corner_vt, c) as u64 + 1)
                 } else {
-                    format!("line {line}: normal index {} out of range ({nnorm} in the file)", raw.corner_vn[c] as u64 + 1)
+                    format!("line {line}: normal index {} out of range ({nnorm} in the file)", attribute(&raw.corner_vn, c) as u64 + 1)
                 };
                 return Err(input_err(path, reason));
             }
@@ -848,7 +1025,8 @@ fn per_vertex<const N: usize>(
     new_index: &[u32],
     count: usize,
 ) -> Option<Vec<[f64; N]>> {
-    if values.is_empty() {
+    // (an empty `corner_a`: no corner has the attribute)
+    if values.is_empty() || corner_a.len() != corner_v.len() {
         return None;
     }
     let mut out: Vec<Option<[f64; N]>> = vec![None; count];
@@ -1394,11 +1572,14 @@ mod tests {
         usize,
     );
     fn fields(r: RawObj) -> RawFields {
+        // an attribute array left empty is every corner MISSING
+        let n = r.corner_v.len();
+        let full = |a: Vec<u32>| if a.is_empty() { vec![MISSING; n] } else { a };
         (
             r.positions,
             r.texcoords,
             r.normals,
-            [r.corner_v, r.corner_vt, r.corner_vn],
+            [r.corner_v, full(r.corner_vt), full(r.corner_vn)],
             r.face_start,
             r.face_line,
             r.face_part,
@@ -1419,6 +1600,12 @@ mod tests {
             "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ng flügel\nf 1 2 3\ng a\x0bb\nf 2 4 3\ns off\nusemtl x\n",
             // faces before their vertices (forward references are checked later)
             "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n",
+            // what the fast path reads and what it leaves to the general one: signs,
+            // exponents, extra values, comments, leading zeros, quads and larger
+            // polygons, tabs, faces with and without attributes in one chunk
+            "v +1 -2 3e-5 1\nv 1.5E2 .5 -0.\t9 8 7\nv 1 2 3#c\nv 4\t5  6 # seven\nvt 0 0\n\
+             f 01 2 3\nf 1 2 3 4\nf 1 2 3 4 5\nf\t1\t2\t3\nf 1/1 2/1 3/1\nf 3 2 1\nf 1//1 2 3\nvn 0 0 1\nf 4//1 3//1 2//1\nf 2 3 4 # c\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\nf 1 2 3\nf -3/-1 -2/1 -1/1\n",
         ];
         let limits = ImportLimits::default();
         for text in texts {
@@ -1436,6 +1623,13 @@ mod tests {
             "v 0 0 0\n\0\n",
             "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n",
             "v 0 0 \u{ff}\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4294967297\n",
+            "v 0 0 0\nv 1 0\n",
+            "v 0 0 0\nv 1 0 inf\n",
+            "v 0 0 0\nv 1 0 1e999\n",
+            "v 0 0 0 \\\n",
         ];
         for text in refused {
             for chunk in [1, 1 << 20] {
