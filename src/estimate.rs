@@ -2215,19 +2215,19 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // per vertex over its (non-degenerate) triangles in increasing order: the sums
     // of a loop over the triangles; every corner's angle is computed once, here
     let per_vertex = |v: usize| -> (f64, (f64, bool)) {
-        let (mut angle, mut area, mut boundary) = (0.0, 0.0, false);
+        let (mut angle, mut area, mut boundary) = (AngleSum::default(), 0.0, false);
         for &t in topo.triangles_of(v) {
             let t = t as usize;
             let tri = mesh.triangles[t];
             let c = tri.iter().position(|&u| u as usize == v).unwrap_or(0);
-            angle += corner_angle(mesh, t, c);
+            angle.add(corner_vectors(mesh, t, c));
             area += topo.areas[t] / 3.0;
             // the edges at v: c (from v) and c + 2 (to v)
             for k in [c, (c + 2) % 3] {
                 boundary |= matches!(topo.edge_kind[t][k], EdgeKind::Boundary | EdgeKind::NonManifold);
             }
         }
-        (angle, (area, boundary))
+        (angle.total(), (area, boundary))
     };
     type Sums = (Vec<f64>, (Vec<f64>, Vec<bool>));
     let (angle_sum, (vertex_area, mut on_boundary)): Sums =
@@ -2633,11 +2633,76 @@ fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions
 
 /// Interior angle of triangle `t` at corner `c`.
 fn corner_angle(mesh: &Mesh, t: usize, c: usize) -> f64 {
+    let (a, b) = corner_vectors(mesh, t, c);
+    norm(cross(a, b)).atan2(dot(a, b))
+}
+
+/// The edge vectors of triangle `t` from its corner `c`: to the next corner, to the
+/// one after.
+#[inline]
+fn corner_vectors(mesh: &Mesh, t: usize, c: usize) -> ([f64; 3], [f64; 3]) {
     let tri = mesh.triangles[t];
     let p = mesh.positions[tri[c] as usize];
-    let a = sub(mesh.positions[tri[(c + 1) % 3] as usize], p);
-    let b = sub(mesh.positions[tri[(c + 2) % 3] as usize], p);
-    norm(cross(a, b)).atan2(dot(a, b))
+    (sub(mesh.positions[tri[(c + 1) % 3] as usize], p), sub(mesh.positions[tri[(c + 2) % 3] as usize], p))
+}
+
+/// The sum of corner angles `θₖ = atan2(|aₖ × bₖ|, aₖ · bₖ) ∈ [0, π]` at a vertex,
+/// with one `atan2` in all instead of one per corner: the complex numbers
+/// `zₖ = aₖ · bₖ + i |aₖ × bₖ|` (argument θₖ) are multiplied, and the turns the
+/// product's argument completes are counted. A factor turns the product by at most
+/// π, so a turn is completed exactly when it moves from the lower half-plane
+/// (argument in [π, 2π)) to the upper one (argument in [0, π)).
+#[derive(Clone, Copy)]
+struct AngleSum {
+    re: f64,
+    im: f64,
+    turns: u32,
+}
+
+impl Default for AngleSum {
+    fn default() -> Self {
+        AngleSum { re: 1.0, im: 0.0, turns: 0 }
+    }
+}
+
+impl AngleSum {
+    /// Whether the argument of `re + i im` lies in [π, 2π).
+    #[inline]
+    fn lower(re: f64, im: f64) -> bool {
+        im < 0.0 || (im == 0.0 && re < 0.0)
+    }
+
+    /// Adds the angle `atan2(|a × b|, a · b)` between `a` and `b`.
+    #[inline]
+    fn add(&mut self, (a, b): ([f64; 3], [f64; 3])) {
+        let (mut c, mut s) = (dot(a, b), norm(cross(a, b)));
+        let mz = c.abs().max(s);
+        if mz == 0.0 {
+            // a zero edge: atan2(0, ±0) is 0 or π by the sign of the zero
+            if c.is_sign_positive() {
+                return;
+            }
+            (c, s) = (-1.0, 0.0);
+        } else if !(1e-100..=1e100).contains(&mz) {
+            (c, s) = (c / mz, s / mz);
+        }
+        let was_lower = Self::lower(self.re, self.im);
+        let (re, im) = (self.re * c - self.im * s, self.re * s + self.im * c);
+        // kept near unit size (the factors' sizes are |a||b|, far from 1 for models
+        // in small or large units)
+        let m = re.abs().max(im.abs());
+        (self.re, self.im) = if (1e-100..=1e100).contains(&m) { (re, im) } else { (re / m, im / m) };
+        if was_lower && !Self::lower(self.re, self.im) {
+            self.turns += 1;
+        }
+    }
+
+    /// The sum `Σ θₖ`.
+    fn total(&self) -> f64 {
+        let arg = self.im.atan2(self.re);
+        let arg = if Self::lower(self.re, self.im) && arg < 0.0 { arg + 2.0 * PI } else { arg };
+        arg + 2.0 * PI * self.turns as f64
+    }
 }
 
 /// Replaces the normals of `est` by exact ones (one per mesh vertex, e.g. from CAD
@@ -2962,6 +3027,42 @@ mod tests {
             got.sort_unstable();
             assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn estimate_angle_sum_matches_the_sum_of_atan2() {
+        // fans of 1..12 corners around a vertex, at scales from 1e-120 to 1e70,
+        // with degenerate corners (zero edges, angles 0 and π) among them
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..4000 {
+            let scale = 10f64.powi((case % 20) * 10 - 120);
+            let n = 1 + case as usize % 12;
+            let (mut sum, mut fast) = (0.0, AngleSum::default());
+            for k in 0..n {
+                let mut a = [rnd(), rnd(), rnd()].map(|x| x * scale);
+                let mut b = [rnd(), rnd(), rnd()].map(|x| x * scale);
+                match (case + k as i32) % 17 {
+                    0 => a = [0.0; 3],
+                    1 => b = scale_by(a, 2.5),
+                    2 => b = scale_by(a, -0.5),
+                    _ => {}
+                }
+                sum += norm(cross(a, b)).atan2(dot(a, b));
+                fast.add((a, b));
+            }
+            let got = fast.total();
+            assert!((got - sum).abs() <= 1e-13 * (1.0 + sum), "case {case}: {got} against {sum}");
+        }
+    }
+
+    fn scale_by(a: [f64; 3], f: f64) -> [f64; 3] {
+        a.map(|x| x * f)
     }
 
     #[test]
