@@ -2125,7 +2125,12 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // well-determined fit at one of its endpoints is exact, far below that: an exact
     // plane on one side keeps a crease however coarse the other side is)
     let healthy = |p1: &Pass1s, s: usize| p1.count[s] as usize >= opts.min_neighbours.max(9) && p1.kappa_sigma[s].is_finite();
-    let sigma = median((0..p1.count.len()).filter(|&s| healthy(&p1, s)).map(|s| p1.residual[s]).collect());
+    let healthy_residuals: Vec<f64> = if parallel {
+        (0..p1.count.len()).into_par_iter().with_min_len(4096).filter(|&s| healthy(&p1, s)).map(|s| p1.residual[s]).collect()
+    } else {
+        (0..p1.count.len()).filter(|&s| healthy(&p1, s)).map(|s| p1.residual[s]).collect()
+    };
+    let sigma = median(healthy_residuals);
     let edge_sigma = |t: usize, k: usize| {
         let tri = mesh.triangles[t];
         let ends = [tri[k], tri[(k + 1) % 3]];
@@ -2187,8 +2192,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     // singular slots: the faces around the vertex share no tangent plane (a cone's
     // apex), or the sheet is too small to fit (a lone facet between creases)
     let singular: Vec<bool> = map_range(nslots, parallel, |s| p1.spread[s] || p1.count[s] < 4);
-    // pass 2: rulings, signal and spread
-    let p2 = match opts.ruling_method {
+    // pass 2: rulings, signal and spread (beside it, the median normal error)
+    let pass2 = || match opts.ruling_method {
         RulingMethod::NormalCovariance => {
             Pass2s::run(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1.rings[s], &normals, normal_sigma[s].min(1.0), sc))
         }
@@ -2208,6 +2213,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             p2
         }
     };
+    let median_sigma = || median(normal_sigma[..nv].to_vec());
+    let (p2, median_normal_sigma) = if parallel { rayon::join(pass2, median_sigma) } else { (pass2(), median_sigma()) };
 
     // angle defects and vertex areas
     let mut summary = EstimateSummary::default();
@@ -2334,7 +2341,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         }
     }
     summary.noise_level = sigma;
-    summary.median_normal_sigma = median(normal_sigma[..nv].to_vec());
+    summary.median_normal_sigma = median_normal_sigma;
     summary.mean_edge_length = if edge_count > 0 { edge_len_sum / edge_count as f64 } else { 0.0 };
     summary.total_area = topo.areas.iter().sum();
     let fit_gaussian_curvature: Vec<f64> = map_range(nslots, parallel, |s| {
@@ -2347,10 +2354,11 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         }
     });
     summary.fit_abs_curvature = (0..nv).filter(|&v| !on_boundary[v]).map(|v| fit_gaussian_curvature[v].abs() * vertex_area[v]).sum();
-    summary.reoriented_triangles = topo.flipped.iter().filter(|&&f| f).count();
+    let count = |v: &[bool]| if parallel { v.par_iter().with_min_len(4096).filter(|&&f| f).count() } else { v.iter().filter(|&&f| f).count() };
+    summary.reoriented_triangles = count(&topo.flipped);
     summary.slots = nslots;
     summary.undecided_rulings = p2.ruling.iter().filter(|x| x.is_none()).count();
-    summary.singular_slots = singular.iter().filter(|&&x| x).count();
+    summary.singular_slots = count(&singular);
 
     Ok(Estimates {
         vertex_count: nv,

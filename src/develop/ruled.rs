@@ -570,12 +570,25 @@ impl Development {
     pub fn uv_of(&self, t: f64, x: f64) -> [f64; 2] {
         self.placement.apply(self.flat_intrinsic(t, x))
     }
+    /// [`Development::uv_of`] for a caller that has the length `|r(t)|` of the
+    /// ruling vector `r = (1, −u₁', u₁ − t u₁')` at `t` already (MATH.md §2; a
+    /// tessellation evaluates `u₁` and `u₁'` there anyway): the same value to
+    /// rounding, without evaluating the surface again. Where `t` lies outside the
+    /// domain the ruling is evaluated at the clamped `t`, as in `uv_of`.
+    pub fn uv_of_with_ruling_length(&self, t: f64, x: f64, ruling_length: f64) -> [f64; 2] {
+        let tc = self.clamp_t(t);
+        let lr = if tc == t { ruling_length } else { norm(&self.surface.ruling(tc)) };
+        self.placement.apply(self.flat_intrinsic_with(tc, x, lr))
+    }
     /// Intrinsic `F` alone: the first part of [`Development::eval_intrinsic`] with
     /// the same operations (so the same values), evaluating only `φ` and `p` of the
     /// span (three Clenshaw sums side by side) and only the ruling of the surface.
     fn flat_intrinsic(&self, t: f64, x: f64) -> [f64; 2] {
         let t = self.clamp_t(t);
-        let lr = norm(&self.surface.ruling(t));
+        self.flat_intrinsic_with(t, x, norm(&self.surface.ruling(t)))
+    }
+    /// [`Development::flat_intrinsic`] at a clamped `t` with the ruling's length `lr`.
+    fn flat_intrinsic_with(&self, t: f64, x: f64, lr: f64) -> [f64; 2] {
         let s = self.span_at(t);
         let [phi, p0, p1] = cheb::eval3([&s.phi, &s.p[0], &s.p[1]], s.tau(t));
         let (sn, c) = phi.sin_cos();

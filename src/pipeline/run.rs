@@ -1229,7 +1229,8 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
 }
 
 /// The flat development of all segments: one piece per segment, laid out by
-/// [`crate::develop::connect`]; also the texture coordinates of the tessellation.
+/// [`crate::develop::connect`]; also the texture coordinates of the tessellation
+/// (`None` for a ruled piece: made with the tessellation).
 fn develop_segments(
     input: &Input,
     segments: &[SegmentSamples],
@@ -1238,7 +1239,7 @@ fn develop_segments(
     results: &[SegmentResult],
     match_tol: f64,
     notes: &mut Vec<String>,
-) -> Result<(crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>)> {
+) -> Result<(crate::develop::ConnectedPattern, Vec<Option<Vec<[f64; 2]>>>)> {
     use crate::develop::{connect, ConnectOptions, DevelopOptions, Development, InFrame, PieceDevelopment, PlanarDevelopment, Region};
     let mut pieces: Vec<PieceDevelopment> = Vec::new();
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
@@ -1288,15 +1289,14 @@ fn develop_segments(
             notes.push(format!("the join of segments {} and {} was not made ({why}); the other joins stand", j.a, j.b));
         }
     }
+    // (a ruled piece's come with its tessellation, which evaluates the surface at
+    // every sample anyway: `None` here)
     let mut uvs = Vec::new();
     for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
-        let uv: Vec<[f64; 2]> = match (r, piece) {
-            (SegmentResult::Curved(f), PieceDevelopment::Ruled(d)) => {
-                use rayon::prelude::*;
-                f.fit.points.par_iter().zip(&f.samples_st).with_min_len(4096).map(|(pd, st)| d.uv_of(st[1], pd.p[0])).collect()
-            }
-            (_, PieceDevelopment::Planar(d)) => seg.points.iter().map(|p| d.flat_of_point(p).0).collect(),
-            _ => vec![[0.0, 0.0]; seg.points.len()],
+        let uv: Option<Vec<[f64; 2]>> = match (r, piece) {
+            (SegmentResult::Curved(_), PieceDevelopment::Ruled(_)) => None,
+            (_, PieceDevelopment::Planar(d)) => Some(seg.points.iter().map(|p| d.flat_of_point(p).0).collect()),
+            _ => Some(vec![[0.0, 0.0]; seg.points.len()]),
         };
         uvs.push(uv);
     }
@@ -1345,7 +1345,7 @@ fn write_outputs(
     let step = outdir.join("surface.step");
     let unit = input.unit;
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    type Developed = (crate::develop::ConnectedPattern, Vec<Vec<[f64; 2]>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
+    type Developed = (crate::develop::ConnectedPattern, Vec<Option<Vec<[f64; 2]>>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
     let (developed, r_step) = rayon::join(
         || -> Result<Developed> {
             let mut dnotes = Vec::new();
@@ -1412,8 +1412,13 @@ fn write_outputs(
             }
             SegmentResult::Curved(f) => {
                 // each sample moved to its foot point on the fitted surface (in
-                // parallel, in order), its normal oriented as the sample's
-                let (moved, normals): (Vec<[f64; 3]>, Vec<[f64; 3]>) = f
+                // parallel, in order), its normal oriented as the sample's, and its
+                // place in the development
+                let ruled = match connected.pieces.get(i) {
+                    Some(crate::develop::PieceDevelopment::Ruled(d)) => Some(d),
+                    _ => None,
+                };
+                let (moved, (normals, flat)): (Vec<[f64; 3]>, (Vec<[f64; 3]>, Vec<[f64; 2]>)) = f
                     .fit
                     .points
                     .par_iter()
@@ -1433,15 +1438,21 @@ fn write_outputs(
                             let n = [b[0] / nl, t / nl, -1.0 / nl];
                             let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
                             let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
-                            (p, nw.map(|v| v * sgn))
+                            // the ruling r = (1, −u₁', u₁ − t u₁') at t
+                            let r = [1.0, -b[1], b[0] - t * b[1]];
+                            let uv = ruled.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(&r)));
+                            (p, (nw.map(|v| v * sgn), uv))
                         },
                     )
                     .unzip();
                 append(&mut tess.positions, moved);
                 append(&mut tn, normals);
+                append(&mut tuv, flat);
             }
         }
-        tuv.par_extend(uvs[i].par_iter().copied());
+        if let Some(uv) = &uvs[i] {
+            tuv.par_extend(uv.par_iter().copied());
+        }
         tess.triangles.par_extend(seg.triangles.par_iter().map(|t| t.map(|v| v + base)));
         tess.part_of_triangle.par_extend(rayon::iter::repeat_n(i as u32, seg.triangles.len()));
         tess.part_names.push(format!("segment {i}"));
