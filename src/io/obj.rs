@@ -397,7 +397,7 @@ fn fast_line(text: &str) -> Option<FastLine> {
                 }
                 // 0 is an error and indices past the sentinel are refused: both left
                 // to the general path
-                if x == 0 || x - 1 >= MISSING as u64 {
+                if x == 0 || x > MISSING as u64 {
                     return None;
                 }
                 v[k] = (x - 1) as u32;

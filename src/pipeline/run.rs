@@ -345,10 +345,7 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
         // the per-sample arrays are built on all threads (in order) for large segments
         use rayon::prelude::*;
         let par = sg.vertices.len() >= 1 << 15;
-        fn ordered<T: Send, R: Send>(par: bool, items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R>
-        where
-            T: Sync,
-        {
+        fn ordered<T: Send + Sync, R: Send>(par: bool, items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
             if par {
                 items.par_iter().with_min_len(1 << 12).map(f).collect()
             } else {
@@ -1228,6 +1225,9 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
     crate::io::atomic::write_atomic(path, &bytes)
 }
 
+/// Points of the flat pattern (texture coordinates), one per sample.
+type FlatPoints = Vec<[f64; 2]>;
+
 /// The flat development of all segments: one piece per segment, laid out by
 /// [`crate::develop::connect`]; also the texture coordinates of the tessellation
 /// (`None` for a ruled piece: made with the tessellation).
@@ -1239,7 +1239,7 @@ fn develop_segments(
     results: &[SegmentResult],
     match_tol: f64,
     notes: &mut Vec<String>,
-) -> Result<(crate::develop::ConnectedPattern, Vec<Option<Vec<[f64; 2]>>>)> {
+) -> Result<(crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>)> {
     use crate::develop::{connect, ConnectOptions, DevelopOptions, Development, InFrame, PieceDevelopment, PlanarDevelopment, Region};
     let mut pieces: Vec<PieceDevelopment> = Vec::new();
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
@@ -1345,7 +1345,7 @@ fn write_outputs(
     let step = outdir.join("surface.step");
     let unit = input.unit;
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    type Developed = (crate::develop::ConnectedPattern, Vec<Option<Vec<[f64; 2]>>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
+    type Developed = (crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
     let (developed, r_step) = rayon::join(
         || -> Result<Developed> {
             let mut dnotes = Vec::new();
@@ -1418,7 +1418,8 @@ fn write_outputs(
                     Some(crate::develop::PieceDevelopment::Ruled(d)) => Some(d),
                     _ => None,
                 };
-                let (moved, (normals, flat)): (Vec<[f64; 3]>, (Vec<[f64; 3]>, Vec<[f64; 2]>)) = f
+                type Moved = (Vec<[f64; 3]>, (Vec<[f64; 3]>, FlatPoints));
+                let (moved, (normals, flat)): Moved = f
                     .fit
                     .points
                     .par_iter()
