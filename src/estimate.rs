@@ -2012,6 +2012,9 @@ impl Pass1s {
             )
                 .into_par_iter()
                 .enumerate()
+                // one chunk per job: a job is not split once it runs, and the last
+                // ones would otherwise leave a core idle for tens of milliseconds
+                .with_max_len(1)
                 .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
         } else {
             let mut sc = Scratch::new(nv);
@@ -2056,6 +2059,9 @@ impl Pass2s {
             (o.ruling.par_chunks_mut(SLOT_CHUNK), o.signal.par_chunks_mut(SLOT_CHUNK), o.spread.par_chunks_mut(SLOT_CHUNK))
                 .into_par_iter()
                 .enumerate()
+                // one chunk per job: a job is not split once it runs, and the last
+                // ones would otherwise leave a core idle for tens of milliseconds
+                .with_max_len(1)
                 .for_each_init(|| pool.lease(), |sc, (k, c)| fill(k * SLOT_CHUNK, c, sc.get()));
         } else {
             let mut sc = Scratch::new(nv);
