@@ -521,7 +521,7 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
 /// `(0..n).map(f).collect()`, on all threads if `parallel` (same result).
 fn map_range<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     if parallel {
-        (0..n).into_par_iter().with_min_len(4096).map(f).collect()
+        (0..n).into_par_iter().with_min_len(4096).with_max_len(1 << 15).map(f).collect()
     } else {
         (0..n).map(f).collect()
     }

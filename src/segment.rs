@@ -790,7 +790,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     fn per_tri<T: Send>(nt: usize, par: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         if par {
             let mut v = Vec::with_capacity(nt);
-            (0..nt).into_par_iter().with_min_len(4096).map(f).collect_into_vec(&mut v);
+            (0..nt).into_par_iter().with_min_len(4096).with_max_len(1 << 15).map(f).collect_into_vec(&mut v);
             v
         } else {
             (0..nt).map(f).collect()

@@ -1425,7 +1425,7 @@ fn write_outputs(
                     .par_iter()
                     .zip(f.samples_st.par_iter())
                     .zip(seg.normals.par_iter())
-                    .with_min_len(4096)
+                    .with_min_len(4096).with_max_len(1 << 14)
                     .map_init(
                         || usize::MAX,
                         |hint, ((pd, st), sn)| {

@@ -508,9 +508,9 @@ pub fn fit_segment(
     // a subset these give the deviation over all samples
     let (t0, t1) = fit.surface.space().domain();
     let feet: Vec<(f64, f64)> = if subset.is_some() {
-        data.points.par_iter().with_min_len(1024).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
+        data.points.par_iter().with_min_len(1024).with_max_len(1 << 13).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
     } else {
-        fit.points.par_iter().with_min_len(1024).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
+        fit.points.par_iter().with_min_len(1024).with_max_len(1 << 13).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
     };
     if subset.is_some() {
         let mut dev = crate::fit::DeviationStats { count: feet.len(), ..Default::default() };
