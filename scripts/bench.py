@@ -36,7 +36,8 @@ STAGES = {
     "estimate": ["weld", "estimate"],
     "segment": ["segment", "samples"],
     "fit": ["fit"],
-    "develop": ["report", "develop", "develop_check"],
+    # the isometry check ("develop_check") runs beside the writers, inside "write"
+    "develop": ["report", "develop"],
     # the files are written side by side: "write" is their wall time (older reports
     # wrote them one after another and have only the write_* entries)
     "export": ["tessellate", "write"],

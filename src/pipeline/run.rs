@@ -1345,20 +1345,18 @@ fn write_outputs(
     let step = outdir.join("surface.step");
     let unit = input.unit;
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    type Developed = (crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>, Vec<crate::develop::DevelopReport>, Vec<String>, [f64; 2]);
+    type Developed = (crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>, Vec<String>, f64);
     let (developed, r_step) = rayon::join(
         || -> Result<Developed> {
             let mut dnotes = Vec::new();
             let t0 = std::time::Instant::now();
             let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
-            let t1 = std::time::Instant::now();
-            let piece_reports = connected.piece_reports();
-            Ok((connected, uvs, piece_reports, dnotes, [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()]))
+            Ok((connected, uvs, dnotes, t0.elapsed().as_secs_f64()))
         },
         || timed(&|| crate::io::step_out::write_step(&step, &faces, unit)),
     );
     // no surface file without its development
-    let (connected, uvs, piece_reports, dnotes, [t_develop, t_check]) = match developed {
+    let (connected, uvs, dnotes, t_develop) = match developed {
         Ok(d) => d,
         Err(e) => {
             let _ = std::fs::remove_file(&step);
@@ -1368,28 +1366,9 @@ fn write_outputs(
     let (step_written, t_step) = r_step;
     step_written?;
     notes.extend(dnotes);
-    // `develop` and `develop_check` are their own times; the STEP file overlapped them
+    // `develop` is its own time (the STEP file overlapped it)
     sw.restart();
     sw.laps.push(StageTime { stage: "develop".into(), seconds: t_develop });
-    sw.laps.push(StageTime { stage: "develop_check".into(), seconds: t_check });
-    let dev_report = connected.report_from(&piece_reports);
-    // the areas of the faces as written: each piece's quadrature over its trimmed
-    // region (what OpenCASCADE measures of surface.step), pieces in segment order
-    for (sr, pr) in report.segments.iter_mut().filter(|s| s.refusal.is_none()).zip(&piece_reports) {
-        sr.area_3d = pr.area_3d;
-    }
-    report.area_3d = report.segments.iter().map(|s| s.area_3d).sum();
-    if dev_report.folds || dev_report.area_error_rel > 1e-6 {
-        notes.push(format!(
-            "the development is not isometric (length error {:.3e}, area error {:.3e} relative{}): the fitted surface {}; a smaller tolerance or a finer mesh avoids it",
-            dev_report.max_length_error_rel,
-            dev_report.area_error_rel,
-            if dev_report.folds { ", folds" } else { "" },
-            if dev_report.folds { "folds over the part (its curve of regression crosses it)" } else { "could not be integrated to rounding" }
-        ));
-    }
-    report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
-    report.development = Some(dev_report);
     // the tessellation: the segments' samples and triangles one after the other,
     // each part made (and appended) on all threads
     use rayon::prelude::*;
@@ -1467,20 +1446,44 @@ fn write_outputs(
     let svg = outdir.join("development.svg");
     let html = outdir.join("report.html");
     report.files = vec![step.clone(), glb.clone(), obj.clone(), dxf.clone(), svg.clone(), html.clone()];
-    report.notes.extend(notes);
     // the files are independent: written side by side (the tessellations' formatting
-    // and every file's fsync overlap), each timed on its own; `write` is their wall time
-    let report_ref: &FitRunReport = report;
+    // and every file's fsync overlap), each timed on its own; `write` is their wall
+    // time. The surfaces need only the tessellation, so the development's isometry
+    // check (`develop_check`, its own time) and the report it completes are made
+    // beside them, while the disk takes the large files
     let pattern = &connected.pattern;
-    let ((r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
+    let ((t_check, r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
         || {
+            let t0 = std::time::Instant::now();
+            let piece_reports = connected.piece_reports();
+            let t_check = t0.elapsed().as_secs_f64();
+            let dev_report = connected.report_from(&piece_reports);
+            // the areas of the faces as written: each piece's quadrature over its trimmed
+            // region (what OpenCASCADE measures of surface.step), pieces in segment order
+            for (sr, pr) in report.segments.iter_mut().filter(|s| s.refusal.is_none()).zip(&piece_reports) {
+                sr.area_3d = pr.area_3d;
+            }
+            report.area_3d = report.segments.iter().map(|s| s.area_3d).sum();
+            if dev_report.folds || dev_report.area_error_rel > 1e-6 {
+                notes.push(format!(
+                    "the development is not isometric (length error {:.3e}, area error {:.3e} relative{}): the fitted surface {}; a smaller tolerance or a finer mesh avoids it",
+                    dev_report.max_length_error_rel,
+                    dev_report.area_error_rel,
+                    if dev_report.folds { ", folds" } else { "" },
+                    if dev_report.folds { "folds over the part (its curve of regression crosses it)" } else { "could not be integrated to rounding" }
+                ));
+            }
+            report.area_flat = connected.pattern.pieces.iter().map(|p| p.area()).sum();
+            report.development = Some(dev_report);
+            report.notes.extend(std::mem::take(&mut notes));
+            let report_ref: &FitRunReport = report;
             let r_dxf = timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default()));
             let r_svg = timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default()));
             let r_html = timed(&|| {
                 let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
                 crate::report_html::write_report_html(&html, &view)
             });
-            (r_dxf, r_svg, r_html)
+            (t_check, r_dxf, r_svg, r_html)
         },
         || {
             rayon::join(
@@ -1490,6 +1493,7 @@ fn write_outputs(
         },
     );
     sw.lap("write");
+    sw.laps.push(StageTime { stage: "develop_check".into(), seconds: t_check });
     for (stage, (r, secs)) in [("write_step", (Ok(()), t_step)), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)] {
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
