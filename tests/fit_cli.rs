@@ -100,6 +100,31 @@ fn hyperbolic_paraboloid_is_refused_without_surface_files() {
 }
 
 #[test]
+fn a_refusal_in_a_used_folder_leaves_no_stale_surfaces_and_never_the_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    // a developable part first: all seven files
+    let (code, _, stderr) = common::torse(&["fit", &fixture("made/cone.obj"), "-o", o]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(files(&out), ["development.dxf", "development.svg", "report.html", "report.json", "surface.glb", "surface.obj", "surface.step"]);
+    // then a refused one into the same folder: only its report remains
+    let (code, _, _) = common::torse(&["fit", &fixture("made/hypar.obj"), "-o", o]);
+    assert_ne!(code, 0);
+    assert_eq!(files(&out), ["report.html", "report.json"]);
+    assert_eq!(report(&out)["status"], "not developable");
+    // an input named like an output, inside the output folder, is read and kept
+    let inp = out.join("surface.obj");
+    std::fs::copy(fixture("made/cone.obj"), &inp).unwrap();
+    let before = std::fs::read(&inp).unwrap();
+    let (code, _, stderr) = common::torse(&["fit", inp.to_str().unwrap(), "-o", o]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(report(&out)["status"], "ok");
+    // (the run's own tessellation replaced it under that name only after the read)
+    assert!(out.join("surface.obj").exists() && std::fs::read(&inp).unwrap() != before);
+}
+
+#[test]
 fn bad_inputs_exit_nonzero_name_the_file_and_leave_no_files() {
     let bad = common::manifest().join("fixtures/bad");
     let mut n = 0;

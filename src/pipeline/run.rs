@@ -873,6 +873,10 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
 /// "not developable") and returns [`Error::NotDevelopable`] naming the worst
 /// deviation and where.
 ///
+/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
+/// left in `outdir` are removed (never the input itself), so the folder holds only
+/// this run's results, or none if it fails later.
+///
 /// # Errors
 /// Import errors (naming the file), [`Error::NotDevelopable`], output errors.
 pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
@@ -883,6 +887,11 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     if !(diag > 0.0) || !diag.is_finite() {
         return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
     }
+    // the input is read: what an earlier run left in the folder under this run's
+    // file names no longer belongs to it (a refusal must not sit beside a stale
+    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
+    // kernel ~0.07 s), and waited for before anything is written
+    let stale = StaleOutputs::remove(outdir, input_path);
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
     let mut notes = input.notes.clone();
     let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
@@ -1025,6 +1034,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
     sw.lap("fit");
+    stale.wait();
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
     let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
@@ -1061,6 +1071,52 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
     Ok(report)
+}
+
+/// The names of the files [`run_fit`] writes into its output folder.
+pub const FIT_OUTPUTS: [&str; 7] = ["surface.step", "surface.glb", "surface.obj", "development.dxf", "development.svg", "report.html", "report.json"];
+
+/// The removal of an earlier run's outputs ([`FIT_OUTPUTS`]) from a folder, on a
+/// thread of its own. The input file is never among them, whatever its name.
+struct StaleOutputs(Option<std::thread::JoinHandle<()>>);
+
+impl StaleOutputs {
+    fn remove(outdir: &Path, input: &Path) -> Self {
+        let input = std::fs::canonicalize(input).ok();
+        let files: Vec<PathBuf> = FIT_OUTPUTS
+            .iter()
+            .map(|n| outdir.join(n))
+            .filter(|p| p.is_file() && std::fs::canonicalize(p).ok() != input && input.is_some())
+            .collect();
+        if files.is_empty() {
+            return StaleOutputs(None);
+        }
+        // (a file that cannot be removed is replaced when its new version is renamed
+        // into place, or stays when the run does not write it)
+        let job = move || {
+            for f in files {
+                let _ = std::fs::remove_file(f);
+            }
+        };
+        match std::thread::Builder::new().name("stale outputs".into()).spawn(job) {
+            Ok(h) => StaleOutputs(Some(h)),
+            Err(_) => StaleOutputs(None),
+        }
+    }
+
+    /// Waits until the removal is done (nothing may be written before).
+    fn wait(self) {
+        drop(self);
+    }
+}
+
+impl Drop for StaleOutputs {
+    // (also on an early error: no removal may outlive the run)
+    fn drop(&mut self) {
+        if let Some(h) = self.0.take() {
+            let _ = h.join();
+        }
+    }
 }
 
 /// The report of a run. `results` holds the fitted segments in order, skipping the
