@@ -17,8 +17,8 @@ Output (stdout):
 
 "pieces" lists every LWPOLYLINE / 2D POLYLINE in model space, in file order.
 "ok" is true when the file was read and the audit found no errors.
-Exit status: 0 when the file was read (whatever "ok" says), 2 when it could not
-be read at all (the JSON then carries "ok": false and "error").
+Exit status: 0 when "ok" is true, 3 when the file was read but the audit found errors,
+2 when it could not be read at all (the JSON then carries "ok": false and "error").
 """
 import json
 import math
@@ -128,7 +128,7 @@ def main(argv):
         "audit_fixes": audit_fixes,
     }
     print(json.dumps(report, indent=1))
-    return 0
+    return 0 if report["ok"] else 3
 
 
 if __name__ == "__main__":

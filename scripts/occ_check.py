@@ -29,9 +29,9 @@ Prints one JSON object to stdout:
                      u_knots, v_knots, u_mults, v_mults, rational.
   total_area         sum of the face areas
 
-Exit status: 0 when the file was read and transferred (even if "ok" is false), 2 when
-it could not be read or nothing was transferred (the JSON then says why), 1 on usage
-errors.
+Exit status: 0 when "ok" is true; 3 when the file was read and transferred but a check
+failed ("ok" false: a reader or transfer fail, or an invalid shape); 2 when it could not
+be read or nothing was transferred (the JSON then says why); 1 on usage errors.
 """
 import json
 import os
@@ -84,7 +84,9 @@ def main(argv):
     if any(m["severity"] == "fail" for m in report.get("messages", [])):
         report["ok"] = False
     print(json.dumps(report, indent=1))
-    return 0 if report.get("readable") else 2
+    if not report.get("readable"):
+        return 2
+    return 0 if report.get("ok") else 3
 
 
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")

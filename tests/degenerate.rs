@@ -59,6 +59,7 @@ fn single_plane_is_one_planar_face_whose_development_is_the_input_rectangle() {
     assert!((num(&r, "area_flat") - 6000.0).abs() < 1e-9 * 6000.0, "{}", r["area_flat"]);
     // the flat pattern is the rectangle itself: one closed outline, area and perimeter
     let dxf = common::dxf_check(&out.join("development.dxf"));
+    assert_eq!(dxf["ok"], true, "{dxf}");
     let outlines: Vec<&Value> = dxf["pieces"].as_array().map(|p| p.iter().filter(|x| x["layer"] == "OUTLINE").collect()).unwrap_or_default();
     assert_eq!(outlines.len(), 1, "{dxf}");
     assert!((num(outlines[0], "area").abs() - 6000.0).abs() < 1e-6, "{dxf}");
@@ -135,9 +136,10 @@ fn zero_area_and_duplicate_triangles_do_not_change_the_fit() {
     assert!((a1 - a2).abs() < 1e-9 * a1, "{a1} vs {a2}");
 }
 
-/// Normals perpendicular to a coordinate axis, and normals all around: a full tube
-/// about the z axis has no single type-(3) frame (its normals cover 360°), so it must
-/// be split into pieces that each have one, or refused saying so.
+/// Normals perpendicular to a coordinate axis, and normals all around: a half tube
+/// and a full tube about the z axis have no single type-(3) frame (their normals
+/// cover 180° and 360°), so each is split into pieces that each have one, and fitted,
+/// like the 180° cone.
 #[test]
 fn normals_perpendicular_to_the_axis_are_reframed() {
     for (name, turn) in [("half_tube.obj", PI), ("tube.obj", 2.0 * PI - 1e-9)] {
@@ -147,19 +149,18 @@ fn normals_perpendicular_to_the_axis_are_reframed() {
         // axis z: every normal is ⟂ z; the tube is open at its ends, the seam left open
         common::write_grid_obj(&input, 12, 48, |u, v| [r0 * (turn * v).cos(), r0 * (turn * v).sin(), 50.0 * u]);
         let (code, stderr, out) = fit(&input, dir.path(), &[]);
-        if code == 0 {
-            let r = common::report_of(&out);
-            assert_successful_fit(&r, name);
-            assert!(r["segments"].as_array().map_or(0, |s| s.len()) >= 2, "{name}: {r}");
-            // the lateral area 2π r h · (turn / 2π) unrolls exactly
-            let exact = r0 * turn * 50.0;
-            let flat = num(&r, "area_flat");
-            assert!((flat - exact).abs() < 5e-3 * exact, "{name}: flat {flat} vs {exact}");
-        } else {
-            assert_eq!(code, 1, "{name}: {stderr}");
-            assert!(stderr.contains(name) && stderr.contains("axis"), "{name}: {stderr}");
-            assert!(!out.join("surface.step").exists());
-        }
+        assert_eq!(code, 0, "{name}: {stderr}");
+        let r = common::report_of(&out);
+        assert_successful_fit(&r, name);
+        assert!(r["segments"].as_array().map_or(0, |s| s.len()) >= 2, "{name}: {r}");
+        // the lateral area 2π r h · (turn / 2π) unrolls exactly
+        let exact = r0 * turn * 50.0;
+        let flat = num(&r, "area_flat");
+        assert!((flat - exact).abs() < 5e-3 * exact, "{name}: flat {flat} vs {exact}");
+        // and OpenCASCADE measures the faces written within the reported deviation of
+        // the mesh's vertices
+        let dev = common::occ_deviation(&input, &out.join("surface.step"));
+        common::assert_deviation_measured(name, num(&r, "max_deviation"), num(&dev["input_to_surface"], "max"), num(&r, "bbox_diagonal"), 3.0);
     }
 }
 

@@ -52,6 +52,20 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
     let flat = r["area_flat"].as_f64().unwrap();
     let dxf_area = dxf["total_area"].as_f64().unwrap().abs();
     assert!((dxf_area - flat).abs() <= 1e-9 * flat, "{rel}: DXF area {dxf_area} vs report {flat}");
+    // the development is an isometry of the faces written: the DXF's area (ezdxf) is
+    // OpenCASCADE's area of surface.step
+    assert!((dxf_area - occ_area).abs() <= 1e-6 * occ_area, "{rel}: DXF area {dxf_area} vs OpenCASCADE's {occ_area} of surface.step");
+    // the unit OpenCASCADE reads from surface.step is the report's (a unitless mesh is
+    // written in millimetres, its numbers unchanged)
+    let unit = if r["units"] == "unitless" { "mm" } else { r["units"].as_str().unwrap() };
+    assert_eq!(occ["unit"], unit, "{rel}: report in {}, OpenCASCADE reads surface.step in {}", r["units"], occ["unit"]);
+    // the reported deviation is what OpenCASCADE measures from the input's points (for
+    // STEP input also points on its edges) to the trimmed faces of surface.step, and
+    // the faces lie within the tolerance of the input
+    let diag = r["bbox_diagonal"].as_f64().unwrap();
+    let measured = common::occ_deviation(Path::new(&inp), &out.join("surface.step"));
+    let to_surface = measured["input_to_surface"]["max"].as_f64().unwrap();
+    common::assert_deviation_measured(rel, r["max_deviation"].as_f64().unwrap(), to_surface, diag, 2.0);
     // isometry of each piece's development against its fitted surface (rulings,
     // random nearby pairs, area); joins between separately fitted segments agree to
     // the fits' own rounding, checked looser
@@ -60,6 +74,8 @@ fn fit_ok(rel: &str, extra: &[&str]) -> (Value, Value) {
         assert!(dev[key].as_f64().unwrap() < 1e-9, "{rel}: {key} {dev}");
     }
     assert!(dev["max_boundary_error_rel"].as_f64().unwrap() < 1e-6, "{rel}: {dev}");
+    let mut occ = occ;
+    occ["deviation"] = measured;
     (r, occ)
 }
 
@@ -96,7 +112,11 @@ fn hyperbolic_paraboloid_is_refused_without_surface_files() {
     assert!(!out.join("surface.step").exists() && !out.join("surface.glb").exists());
     let r = report(&out);
     assert_eq!(r["status"], "not developable");
-    assert!(r["max_deviation"].as_f64().unwrap() > r["tolerance"].as_f64().unwrap() || r["segments"].as_array().unwrap().is_empty());
+    // the refusal states the deviation it met, over the tolerance, and which segments
+    let tol = r["tolerance"].as_f64().unwrap();
+    assert!(r["max_deviation"].as_f64().unwrap() > tol, "{r}");
+    let segs = r["segments"].as_array().unwrap();
+    assert!(segs.iter().any(|s| s["kind"] == "refused" && s["max_deviation"].as_f64().unwrap() > tol), "{r}");
 }
 
 #[test]
@@ -226,8 +246,18 @@ fn wavy_cylinder_splits_at_its_inflection_generator_and_joins_along_it() {
 #[test]
 fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
     // σ = 1e-3 of the diagonal ≈ 0.1: 5σ is met; 2e-4 of the diagonal cannot be
-    let (r, _) = fit_ok("made/noisy_cone.obj", &["--tolerance", "0.5"]);
+    let (r, occ) = fit_ok("made/noisy_cone.obj", &["--tolerance", "0.5"]);
     assert!(r["rms_deviation"].as_f64().unwrap() < 0.2, "{}", r["rms_deviation"]);
+    // the noise bounds the deviation from below: each vertex moved by N(0, σ) per
+    // coordinate, σ = 1e-3 of the noise-free cone's diagonal, so its distance from any
+    // smooth surface of a few control planes has an rms near σ and, over 2821
+    // vertices, a maximum near 3.5σ (σ from the noisy diagonal: 0.1 % off)
+    let sigma = 1e-3 * r["bbox_diagonal"].as_f64().unwrap();
+    let measured = &occ["deviation"]["input_to_surface"];
+    for (what, rms) in [("report", r["rms_deviation"].as_f64().unwrap()), ("OpenCASCADE", measured["rms"].as_f64().unwrap())] {
+        assert!(rms >= 0.8 * sigma, "{what}: rms deviation {rms} below the noise σ = {sigma}");
+    }
+    assert!(r["max_deviation"].as_f64().unwrap() >= 2.5 * sigma, "max deviation {} below 2.5σ = {}", r["max_deviation"], 2.5 * sigma);
     let dir = tempfile::tempdir().unwrap();
     let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap()]);
     assert_ne!(code, 0);

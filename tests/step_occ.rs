@@ -343,6 +343,7 @@ fn metre_file_is_reported_in_metres() {
     write_step(&file, &faces, LengthUnit::Metre).unwrap();
     let r = occ_check(&file);
     assert_eq!(fails(&r), Vec::<String>::new(), "reader fails: {r}");
+    assert_eq!(r["ok"], true, "{r}");
     assert_eq!(r["unit"], "m", "{r}");
     assert_eq!(r["area_unit"], "m^2");
     let bs = faces_of_type(&r, "BSplineSurface");

@@ -24,30 +24,60 @@ pub fn python() -> PathBuf {
     py
 }
 
-/// Runs a checker script on a file and parses its JSON.
-pub fn run_checker(script: &str, file: &Path) -> Value {
-    let out = Command::new(python()).arg(manifest().join("scripts").join(script)).arg(file).output().expect("cannot run checker");
+/// Runs a checker script with arguments; returns its exit code and parsed JSON. The
+/// checkers exit 0 when every check passed, 3 when the file was read but a check
+/// failed, 2 when it could not be read.
+pub fn run_script(script: &str, args: &[&Path]) -> (i32, Value) {
+    let out = Command::new(python()).arg(manifest().join("scripts").join(script)).args(args).output().expect("cannot run checker");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{script} could not read {file:?}:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{script} printed no JSON ({e}):\n{stdout}"))
+    let v = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{script} printed no JSON ({e}):\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code().unwrap_or(-1), v)
 }
 
-/// OpenCASCADE's view of a STEP file (`scripts/occ_check.py`).
+/// Runs a checker script on a file and parses its JSON; fails unless its verdict is
+/// that every check passed (exit 0 and `"ok": true`).
+pub fn run_checker(script: &str, file: &Path) -> Value {
+    let (code, v) = run_script(script, &[file]);
+    assert_eq!(code, 0, "{script} rejects {file:?}:\n{v:#}");
+    assert_eq!(v["ok"], true, "{script} exits 0 but says not ok for {file:?}:\n{v:#}");
+    v
+}
+
+/// OpenCASCADE's view of a STEP file (`scripts/occ_check.py`); fails unless it reads
+/// the file without a fail and finds the shape valid.
 pub fn occ_check(file: &Path) -> Value {
     run_checker("occ_check.py", file)
 }
 
-/// ezdxf's view of a DXF file (`scripts/dxf_check.py`).
+/// ezdxf's view of a DXF file (`scripts/dxf_check.py`); fails unless the audit is clean.
 pub fn dxf_check(file: &Path) -> Value {
     run_checker("dxf_check.py", file)
 }
 
-/// Reader messages of severity "fail".
+/// OpenCASCADE's measurement of how far a fitted `surface.step` lies from the input it
+/// was fitted to (`scripts/occ_deviation.py`): the input's points (and, for STEP input,
+/// points on its edges) against the trimmed faces, and the faces' points back against
+/// the input.
+pub fn occ_deviation(input: &Path, surface: &Path) -> Value {
+    let (code, v) = run_script("occ_deviation.py", &[input, surface]);
+    assert_eq!(code, 0, "occ_deviation.py could not measure {surface:?} against {input:?}:\n{v:#}");
+    v
+}
+
+/// Asserts that a reported maximum deviation is the independent measurement's, never
+/// less (up to rounding: 1e-9 of the model's size) and not more than `factor` times it
+/// (the measurement samples, so it bounds the true maximum from below).
+pub fn assert_deviation_measured(what: &str, reported: f64, measured: f64, diag: f64, factor: f64) {
+    let slack = 1e-9 * diag;
+    assert!(reported + slack >= measured, "{what}: report says max deviation {reported}, OpenCASCADE measures {measured}");
+    assert!(reported <= factor * measured + slack, "{what}: report says max deviation {reported}, over {factor}× OpenCASCADE's {measured}");
+}
+
+/// Reader messages of severity "fail"; fails when the report has no message list (a
+/// missing key is not an empty list).
 pub fn fails(report: &Value) -> Vec<String> {
-    report["messages"]
-        .as_array()
-        .map(|m| m.iter().filter(|x| x["severity"] == "fail").map(|x| x.to_string()).collect())
-        .unwrap_or_default()
+    let m = report["messages"].as_array().unwrap_or_else(|| panic!("checker report has no \"messages\" list: {report}"));
+    m.iter().filter(|x| x["severity"] == "fail").map(|x| x.to_string()).collect()
 }
 
 /// Runs the torse binary with arguments; returns (status code, stdout, stderr).
