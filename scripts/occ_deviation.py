@@ -146,7 +146,7 @@ def sample_shape(shape, grid, edge_points, budget):
         for k in range(per_edge + 1):
             p = c.Value(t0 + (t1 - t0) * k / per_edge)
             on_edges.append((p.X(), p.Y(), p.Z()))
-    return thin(inner, budget), on_edges
+    return thin(inner, budget), thin(on_edges, budget)
 
 
 def thin(points, budget):
@@ -187,18 +187,45 @@ def read_obj(path):
 
 
 def distances_to_shape(points, shape):
-    """Each point's distance to the shape's faces within their trims."""
+    """Each point's distance to the shape's faces within their trims: the faces in the
+    order of their bounding boxes' distance, each measured exactly
+    (BRepExtrema_DistShapeShape of the point and the face) until no box is nearer than
+    the nearest face found."""
+    import numpy as np
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepBndLib import BRepBndLib
+    from OCP.Bnd import Bnd_Box
     from OCP.gp import gp_Pnt
-    d = BRepExtrema_DistShapeShape()
-    d.LoadS2(shape)
+    faces = faces_of(shape)
+    if not faces:
+        raise RuntimeError("no faces to measure against")
+    lo, hi, dss = [], [], []
+    for f in faces:
+        box = Bnd_Box()
+        BRepBndLib.Add_s(f, box, False)
+        a, b = box.CornerMin(), box.CornerMax()
+        lo.append((a.X(), a.Y(), a.Z()))
+        hi.append((b.X(), b.Y(), b.Z()))
+        d = BRepExtrema_DistShapeShape()
+        d.LoadS2(f)
+        dss.append(d)
+    lo, hi = np.asarray(lo), np.asarray(hi)
     out = []
     for p in points:
-        d.LoadS1(BRepBuilderAPI_MakeVertex(gp_Pnt(*p)).Vertex())
-        if not d.Perform() or not d.IsDone():
-            raise RuntimeError("BRepExtrema_DistShapeShape failed at %r" % (p,))
-        out.append(d.Value())
+        q = np.asarray(p)
+        gap = np.sqrt((np.maximum(0.0, np.maximum(lo - q, q - hi)) ** 2).sum(1))
+        best = math.inf
+        v = BRepBuilderAPI_MakeVertex(gp_Pnt(*p)).Vertex()
+        for k in np.argsort(gap, kind="stable"):
+            if gap[k] >= best:
+                break
+            d = dss[k]
+            d.LoadS1(v)
+            if not d.Perform() or not d.IsDone():
+                raise RuntimeError("BRepExtrema_DistShapeShape failed at %r" % (p,))
+            best = min(best, d.Value())
+        out.append(best)
     return out
 
 

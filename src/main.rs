@@ -262,6 +262,9 @@ fn run(cli: Cli) -> Result<()> {
             for f in &r.files {
                 outln!("  wrote {}", f.display());
             }
+            if r.status == "over tolerance" {
+                eprintln!("torse: warning: over tolerance: at this level of detail the max deviation {:.3e} exceeds the tolerance {:.3e}; see report.json", r.max_deviation, r.tolerance);
+            }
             if let Some(d) = r.development.as_ref().filter(|d| d.folds || d.area_error_rel > DEVELOPMENT_WARN || d.max_length_error_rel > DEVELOPMENT_WARN) {
                 eprintln!(
                     "torse: warning: the development is not isometric: length error {:.3e}, area error {:.3e} (relative){}; see report.json",

@@ -15,7 +15,8 @@ fn bad_inputs() -> Vec<PathBuf> {
     let root = common::manifest().join("fixtures");
     let mut v = Vec::new();
     for dir in [root.join("bad"), root.join("bad/fuzz")] {
-        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+        let entries = std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        for e in entries.flatten() {
             let p = e.path();
             let ext = p.extension().map(|x| x.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
             if p.is_file() && EXTS.contains(&ext.as_str()) {

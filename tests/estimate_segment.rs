@@ -687,7 +687,7 @@ fn parallel_path_matches_serial() {
 // real models
 // ---------------------------------------------------------------------------
 
-fn model(rel: &str) -> Option<Mesh> {
+fn model(rel: &str) -> Mesh {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/models").join(rel);
     assert!(path.exists(), "{rel}: fixture missing at {}", path.display());
     let limits = torse::io::limits::ImportLimits::default();
@@ -695,12 +695,12 @@ fn model(rel: &str) -> Option<Mesh> {
         if rel.ends_with(".obj") { torse::io::obj::read_obj(&path, &limits) } else { torse::io::gltf::read_gltf(&path, &limits) };
     let m = imported.unwrap_or_else(|e| panic!("{rel}: {e}")).mesh;
     let (w, _) = weld(&m, WELD_REL_TOL * m.bbox_diagonal());
-    Some(w)
+    w
 }
 
 #[test]
 fn real_tube_obj() {
-    let Some(m) = model("trimesh/tube.obj") else { return };
+    let m = model("trimesh/tube.obj");
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("tube.obj", &est, &s, (0.0, 0.0), (0.0, 0.0, 0.0));
@@ -714,7 +714,7 @@ fn real_tube_obj() {
 
 #[test]
 fn real_capsule_caps_hold_the_curvature() {
-    let Some(m) = model("trimesh/capsule.obj") else { return };
+    let m = model("trimesh/capsule.obj");
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("capsule.obj", &est, &s, (0.0, 0.0), (0.0, 0.0, 0.0));
@@ -736,7 +736,7 @@ fn real_capsule_caps_hold_the_curvature() {
 
 #[test]
 fn real_torus_magnitude_not_sum() {
-    let Some(m) = model("openmaterial/torus_gold.gltf") else { return };
+    let m = model("openmaterial/torus_gold.gltf");
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     println!("torus: Σ defect {:.2e}, Σ|defect| {:.3}", est.summary.total_defect, est.summary.total_abs_defect);
     assert!(est.summary.total_defect.abs() < 1e-6);
@@ -748,7 +748,7 @@ fn real_torus_magnitude_not_sum() {
 
 #[test]
 fn real_cone_gltf() {
-    let Some(m) = model("openmaterial/cone_gold.gltf") else { return };
+    let m = model("openmaterial/cone_gold.gltf");
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("cone_gold.gltf", &est, &s, (0.0, 0.0), (0.0, 0.0, 0.0));
@@ -760,7 +760,7 @@ fn real_cone_gltf() {
 
 #[test]
 fn real_open_box_obj() {
-    let Some(m) = model("odedstein-meshes/cube_no_bottom.obj") else { return };
+    let m = model("odedstein-meshes/cube_no_bottom.obj");
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("cube_no_bottom.obj", &est, &s, (0.0, 0.0), (0.0, 0.0, 0.0));

@@ -362,17 +362,40 @@ fn non_developable_controls_are_refused() {
 fn levels_of_detail_trade_deviation_for_control_planes() {
     let planes = |r: &Value| r["segments"].as_array().unwrap().iter().map(|s| s["control_planes"].as_u64().unwrap()).sum::<u64>();
     let dev = |r: &Value| r["max_deviation"].as_f64().unwrap();
-    let coarse = dxf_of("made/helix_tangent.obj", &["--lod", "1"]).0;
-    let fine = dxf_of("made/helix_tangent.obj", &["--lod", "3"]).0;
-    assert!(planes(&coarse) < planes(&fine), "{} vs {}", planes(&coarse), planes(&fine));
-    assert!(dev(&coarse) > dev(&fine), "coarse {} vs fine {}", dev(&coarse), dev(&fine));
-    // every level is still exactly developable: its development is an isometry
-    for r in [&coarse, &fine] {
-        for key in ["max_ruling_error_rel", "max_pair_error_rel"] {
-            assert!(r["development"][key].as_f64().unwrap() < 1e-9, "{key}: {}", r["development"]);
+    let inp = fixture("made/helix_tangent.obj");
+    let mut levels = Vec::new();
+    for lod in ["1", "2", "3"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (code, _, stderr) = common::torse(&["fit", &inp, "-o", out.to_str().unwrap(), "--lod", lod]);
+        assert_eq!(code, 0, "--lod {lod}: {stderr}");
+        let r = report(&out);
+        let tol = r["tolerance"].as_f64().unwrap();
+        // a level over the tolerance is written but says so; one within it is a fit
+        let over = dev(&r) > tol;
+        assert_eq!(r["status"], if over { "over tolerance" } else { "ok" }, "--lod {lod}: deviation {} tolerance {tol}", dev(&r));
+        assert_eq!(stderr.contains("over tolerance"), over, "--lod {lod}: {stderr}");
+        // the figure is the one OpenCASCADE measures on the faces written
+        let measured = common::occ_deviation(Path::new(&inp), &out.join("surface.step"));
+        common::assert_deviation_measured(&format!("--lod {lod}"), dev(&r), measured["input_to_surface"]["max"].as_f64().unwrap(), r["bbox_diagonal"].as_f64().unwrap(), 2.0);
+        // every level is still exactly developable: its development is an isometry
+        // along the rulings and between nearby pairs; the area agrees to rounding, or
+        // the warning says it does not
+        let d = &r["development"];
+        for key in ["max_ruling_error_rel", "max_pair_error_rel", "max_length_error_rel"] {
+            assert!(d[key].as_f64().unwrap() < 1e-9, "--lod {lod}: {key}: {d}");
         }
+        let exact_area = d["area_error_rel"].as_f64().unwrap() < 1e-9;
+        assert_eq!(stderr.contains("the development is not isometric"), !exact_area, "--lod {lod}: {stderr} {d}");
+        levels.push((lod, r, over, exact_area));
     }
-    assert!(fine["development"]["area_error_rel"].as_f64().unwrap() < 1e-9);
+    // the coarse level is over the tolerance (0.199 against 0.0117), the finer ones
+    // within it, and those develop to their area exactly
+    assert_eq!(levels.iter().map(|l| l.2).collect::<Vec<_>>(), [true, false, false], "over tolerance per level");
+    assert!(levels.iter().all(|l| l.2 || l.3), "a level within the tolerance whose development is not isometric");
+    let (coarse, fine) = (&levels[0].1, &levels[2].1);
+    assert!(planes(coarse) < planes(fine), "{} vs {}", planes(coarse), planes(fine));
+    assert!(dev(coarse) > dev(fine), "coarse {} vs fine {}", dev(coarse), dev(fine));
 }
 
 /// Area and perimeter of the one outline of a development, and the sides of the

@@ -885,9 +885,7 @@ fn special_files_are_not_opened() {
         .arg(&fifo)
         .status()
         .is_ok_and(|s| s.success());
-    if !made {
-        return; // no mkfifo here
-    }
+    assert!(made, "mkfifo (coreutils) could not make {fifo:?}");
     let path = dir.path().join("fifo.gltf");
     std::fs::write(&path, triangle_gltf("pipe.bin", r#"[{"mesh": 0}]"#, "[0]")).unwrap();
     let e = message(read_gltf(&path, &limits()));

@@ -884,6 +884,10 @@ struct FaceRec {
 struct Model {
     tol: f64,
     edges: Vec<EdgeRec>,
+    /// candidates compared by vertex merging and edge sharing ([`Builder::probes`]);
+    /// read by the growth test
+    #[cfg_attr(not(test), allow(dead_code))]
+    probes: usize,
     /// the shell compressed by truck-topology (the order truck-stepio writes)
     shell: truck_topology::compress::CompressedShell<StepPoint, EdgeCurve, FaceSurface>,
 }
@@ -909,6 +913,10 @@ struct Builder {
     grid: HashMap<[i64; 3], Vec<usize>>,
     /// edges by unordered vertex pair
     by_pair: HashMap<(usize, usize), Vec<usize>>,
+    /// candidates compared so far (vertices in the neighbouring cells, edges on the
+    /// same vertex pair): linear in the size of the model when the lookups are
+    /// local, the operation count the growth test compares
+    probes: std::cell::Cell<usize>,
 }
 
 impl Builder {
@@ -920,6 +928,7 @@ impl Builder {
             faces: Vec::new(),
             grid: HashMap::new(),
             by_pair: HashMap::new(),
+            probes: std::cell::Cell::new(0),
         }
     }
 
@@ -941,6 +950,7 @@ impl Builder {
                         c[2].saturating_add(dz),
                     ];
                     for &i in self.grid.get(&key).into_iter().flatten() {
+                        self.probes.set(self.probes.get() + 1);
                         let d = dist(self.points[i], p);
                         if d <= self.tol && best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
                             best = Some((d, i));
@@ -979,6 +989,7 @@ impl Builder {
         };
         let key = (v.0.min(v.1), v.0.max(v.1));
         self.by_pair.get(&key).into_iter().flatten().find_map(|&i| {
+            self.probes.set(self.probes.get() + 1);
             let e = &self.edges[i];
             if e.faces.len() != 1 {
                 return None;
@@ -1471,7 +1482,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
         .collect();
     let shell: truck_topology::Shell<StepPoint, EdgeCurve, FaceSurface> = tfaces.into_iter().collect();
     let shell = shell.compress();
-    Ok(Model { tol, edges, shell })
+    Ok(Model { tol, edges, probes: b.probes.get(), shell })
 }
 
 fn truck_text(model: &Model) -> Result<String> {
@@ -2308,29 +2319,33 @@ mod tests {
     }
 
     #[test]
-    fn large_outlines_are_fast() {
-        // a 5000-gon: vertex merging and edge sharing must not be quadratic
-        let n = 5_000;
-        let outline: Vec<[f64; 3]> = (0..n)
-            .map(|i| {
-                let a = std::f64::consts::TAU * i as f64 / n as f64;
-                [a.cos(), a.sin(), 0.0]
-            })
-            .collect();
-        let start = std::time::Instant::now();
-        let s = step_string_at(
-            &[StepFace::Planar {
-                outline,
-                holes: Vec::new(),
-                name: "disc".into(),
-            }],
-            LengthUnit::Millimetre,
-            "x",
-            0,
-        )
-        .unwrap();
-        assert!(start.elapsed().as_secs_f64() < 20.0);
-        assert_eq!(names(&s).iter().filter(|x| *x == "EDGE_CURVE").count(), n);
+    fn large_outlines_grow_linearly() {
+        // an n-gon and a 4n-gon: vertex merging and edge sharing compare a bounded
+        // number of candidates per vertex and edge, so four times the edges cost four
+        // times the comparisons (a quadratic search would cost sixteen), and the file
+        // grows by four
+        let disc = |n: usize| {
+            let outline: Vec<[f64; 3]> = (0..n)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    [a.cos(), a.sin(), 0.0]
+                })
+                .collect();
+            vec![StepFace::Planar { outline, holes: Vec::new(), name: "disc".into() }]
+        };
+        let measure = |n: usize| {
+            let faces = disc(n);
+            let m = build_model(&faces).unwrap();
+            assert_eq!(m.edges.len(), n);
+            let s = step_string_at(&faces, LengthUnit::Millimetre, "x", 0).unwrap();
+            assert_eq!(names(&s).iter().filter(|x| *x == "EDGE_CURVE").count(), n);
+            (m.probes as f64, s.len() as f64)
+        };
+        let (p1, s1) = measure(1_250);
+        let (p4, s4) = measure(5_000);
+        assert!(p1 >= 1_250.0, "{p1} comparisons for 1250 edges: the count is not counting");
+        assert!(p4 / p1 < 4.5, "comparisons grow {:.2}× for 4× the edges ({p1} → {p4})", p4 / p1);
+        assert!(s4 / s1 < 4.5, "the file grows {:.2}× for 4× the edges", s4 / s1);
     }
 
     #[test]

@@ -93,7 +93,8 @@ pub struct SegmentReport {
 /// The report written as `report.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FitRunReport {
-    /// "ok" or "not developable"
+    /// "ok", "not developable", or "over tolerance" (a `--lod` level coarser than
+    /// the tolerance allows: written, its deviation reported, see [`run_fit`])
     pub status: String,
     /// the input file
     pub input: PathBuf,
@@ -871,7 +872,9 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
 ///
 /// When the tolerance cannot be met the run writes only `report.json` (status
 /// "not developable") and returns [`Error::NotDevelopable`] naming the worst
-/// deviation and where.
+/// deviation and where. A level of detail (`opts.lod`) keeps the coarse part of
+/// each fit whatever it costs: when its deviation exceeds the tolerance the outputs
+/// are written all the same, with status "over tolerance" and a note giving both.
 ///
 /// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
 /// left in `outdir` are removed (never the input itself), so the folder holds only
@@ -1032,7 +1035,12 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             slots[si] = Some(fit_planar(seg, &snaps)?);
         }
     }
-    let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
+    let mut results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
+    // the deviation the report states is to the faces as written (trimmed); the
+    // results then pair with the segments one to one
+    if refused.is_empty() {
+        super::trimmed::measure_to_trimmed_faces(&segments, &mut results, 4.0 * tol);
+    }
     sw.lap("fit");
     stale.wait();
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
@@ -1068,6 +1076,21 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         let p = outdir.join("report.json");
         write_json(&p, &report)?;
         return Err(err);
+    }
+    // CAD input: the faces' boundary edges against the faces written
+    if let Some((d, at)) = input.cad.as_ref().and_then(|cad| super::trimmed::cad_boundary_deviation(cad, &segments, &results, 4.0 * tol)) {
+        if d > report.max_deviation {
+            report.max_deviation = d;
+            report.notes.push(format!("the input's face boundaries lie up to {d:e} from the faces written (at {at:?}): the maximum deviation"));
+        }
+    }
+    if report.max_deviation > tol {
+        report.status = "over tolerance".into();
+        let why = match opts.lod {
+            Some(l) => format!("level of detail {l}"),
+            None => "the faces written".into(),
+        };
+        report.notes.push(format!("{why}: max deviation {:e} exceeds the tolerance {tol:e}", report.max_deviation));
     }
     write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
     Ok(report)

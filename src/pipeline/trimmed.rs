@@ -1,0 +1,352 @@
+//! Distances to the faces as written. A fitted surface is written trimmed to its
+//! segment's outline (`surface.step`'s face is the patch over the trim polygon in
+//! `(s, t)`), so the deviation the report states is measured to that trimmed face:
+//! a point whose foot on the unbounded surface falls outside the trim is measured to
+//! the trim's curves instead. For CAD input the faces' boundary edges are measured
+//! against every written face as well: a written outline that stops short of the
+//! part's edge is a deviation like any other.
+use super::run::{SegmentResult, SegmentSamples};
+use super::segment_fit::FittedSegment;
+use crate::dual::DevelopableType3;
+use crate::fit::{foot_point, foot_point_global, DeviationStats};
+
+/// The point of the ruling at `t` with local `x`, from `(u₀, u₀', u₀'')` in `a` and
+/// the same of `u₁` in `b` (MATH.md §2).
+fn ruling_point(a: &[f64; 3], b: &[f64; 3], t: f64, x: f64) -> [f64; 3] {
+    [x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]
+}
+
+fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let d = sub(a, b);
+    dot(&d, &d).sqrt()
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let ab = sub(b, a);
+    let l2 = dot(&ab, &ab);
+    let s = if l2 > 0.0 { (dot(&sub(p, a), &ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    dist(p, &[a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
+}
+
+/// Even-odd test of a point against closed polygons, edges binned by their range in
+/// the second coordinate.
+struct PolygonTest {
+    edges: Vec<([f64; 2], [f64; 2])>,
+    lo: f64,
+    step: f64,
+    bins: Vec<Vec<u32>>,
+}
+
+impl PolygonTest {
+    fn new(loops: &[&[[f64; 2]]]) -> Self {
+        let edges: Vec<([f64; 2], [f64; 2])> = loops.iter().flat_map(|l| (0..l.len()).map(move |i| (l[i], l[(i + 1) % l.len()]))).collect();
+        let lo = edges.iter().map(|e| e.0[1].min(e.1[1])).fold(f64::INFINITY, f64::min);
+        let hi = edges.iter().map(|e| e.0[1].max(e.1[1])).fold(f64::NEG_INFINITY, f64::max);
+        let n = edges.len().clamp(1, 1 << 16);
+        let step = if hi > lo { (hi - lo) / n as f64 } else { 1.0 };
+        let mut bins = vec![Vec::new(); n];
+        for (k, e) in edges.iter().enumerate() {
+            let (a, b) = (e.0[1].min(e.1[1]), e.0[1].max(e.1[1]));
+            let (i0, i1) = (((a - lo) / step) as usize, ((b - lo) / step) as usize);
+            for bin in bins.iter_mut().take(i1.min(n - 1) + 1).skip(i0.min(n - 1)) {
+                bin.push(k as u32);
+            }
+        }
+        PolygonTest { edges, lo, step, bins }
+    }
+
+    fn inside(&self, q: [f64; 2]) -> bool {
+        let i = (q[1] - self.lo) / self.step;
+        if !(i >= 0.0) || i as usize >= self.bins.len() + 1 {
+            return false;
+        }
+        let mut inside = false;
+        for &k in &self.bins[(i as usize).min(self.bins.len() - 1)] {
+            let (a, b) = self.edges[k as usize];
+            if (a[1] > q[1]) != (b[1] > q[1]) {
+                let s = a[0] + (q[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+                if s > q[0] {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+}
+
+/// A curved segment's face as `surface.step` holds it: the patch over its trim
+/// polygon in `(s, t)`, or over the whole slab when it is written untrimmed.
+struct CurvedFace<'a> {
+    f: &'a FittedSegment,
+    /// the trim polygon `(s, t)`
+    trim: Vec<[f64; 2]>,
+    test: PolygonTest,
+    /// the trim's vertices on the surface (local frame)
+    corners: Vec<[f64; 3]>,
+    /// per trim edge: how far its curve's middle lies from its chord
+    sag: Vec<f64>,
+}
+
+impl<'a> CurvedFace<'a> {
+    fn new(f: &'a FittedSegment) -> Self {
+        let (t0, t1) = f.surface().space().domain();
+        // what `write_outputs` writes: the first loop, when simple; else untrimmed
+        let first = f.trim_st.first().cloned().unwrap_or_default();
+        let trim = if first.len() >= 3 && crate::develop::self_intersections(&first, 1e-12).is_empty() {
+            first
+        } else {
+            vec![[0.0, t0], [1.0, t0], [1.0, t1], [0.0, t1]]
+        };
+        let test = PolygonTest::new(&[&trim]);
+        let mut face = CurvedFace { f, trim, test, corners: Vec::new(), sag: Vec::new() };
+        face.corners = face.trim.iter().map(|q| face.at(*q)).collect();
+        let n = face.trim.len();
+        face.sag = (0..n)
+            .map(|i| {
+                let (a, b) = (face.trim[i], face.trim[(i + 1) % n]);
+                let m = face.at([0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
+                let (ca, cb) = (face.corners[i], face.corners[(i + 1) % n]);
+                dist(&m, &[0.5 * (ca[0] + cb[0]), 0.5 * (ca[1] + cb[1]), 0.5 * (ca[2] + cb[2])])
+            })
+            .collect();
+        face
+    }
+
+    /// The surface point of patch parameters `(s, t)` (local frame).
+    fn at(&self, q: [f64; 2]) -> [f64; 3] {
+        let (a, b, _) = self.f.surface().ders2_fast(q[1], usize::MAX);
+        let (lo, hi) = self.f.slab;
+        ruling_point(&a, &b, q[1], lo + q[0] * (hi - lo))
+    }
+
+    /// Whether the foot at `t` of `p` (local frame) lies inside the trim.
+    fn foot_inside(&self, p: &[f64; 3], t: f64) -> bool {
+        let (a, b, _) = self.f.surface().ders2_fast(t, usize::MAX);
+        let r = [1.0, -b[1], b[0] - t * b[1]];
+        let x0 = [0.0, -a[1], a[0] - t * a[1]];
+        let x = dot(&sub(p, &x0), &r) / dot(&r, &r);
+        let (lo, hi) = self.f.slab;
+        self.test.inside([(x - lo) / (hi - lo), t])
+    }
+
+    /// Distance from `p` (local frame) to the trimmed face, given its foot `(t, d)` on
+    /// the unbounded surface: `d` when the foot lies inside the trim, else the
+    /// distance to the nearest trim curve (a point of the face, so never less than
+    /// the true distance).
+    fn distance(&self, p: &[f64; 3], t: f64, d: f64) -> f64 {
+        if self.foot_inside(p, t) {
+            return d;
+        }
+        self.to_boundary(p)
+    }
+
+    /// Distance from `p` to the trim's curves: the edges whose chord is near enough
+    /// (within twice their sagitta of the nearest), each minimised along its length.
+    fn to_boundary(&self, p: &[f64; 3]) -> f64 {
+        let n = self.trim.len();
+        let chord: Vec<f64> = (0..n).map(|i| segment_distance(p, &self.corners[i], &self.corners[(i + 1) % n])).collect();
+        let bound = (0..n).map(|i| chord[i] + 2.0 * self.sag[i]).fold(f64::INFINITY, f64::min);
+        let mut best = f64::INFINITY;
+        for i in 0..n {
+            if chord[i] - 2.0 * self.sag[i] > bound {
+                continue;
+            }
+            let (qa, qb) = (self.trim[i], self.trim[(i + 1) % n]);
+            let g = |l: f64| dist(p, &self.at([qa[0] + l * (qb[0] - qa[0]), qa[1] + l * (qb[1] - qa[1])]));
+            // the best of nine, then golden sections around it
+            let (mut lb, mut gb) = (0.0, g(0.0));
+            for k in 1..=8 {
+                let l = k as f64 / 8.0;
+                let v = g(l);
+                if v < gb {
+                    (lb, gb) = (l, v);
+                }
+            }
+            let (mut x0, mut x1) = ((lb - 0.125f64).max(0.0), (lb + 0.125f64).min(1.0));
+            let phi = 0.5 * (5f64.sqrt() - 1.0);
+            for _ in 0..40 {
+                let (c, e) = (x1 - phi * (x1 - x0), x0 + phi * (x1 - x0));
+                if g(c) <= g(e) {
+                    x1 = e;
+                } else {
+                    x0 = c;
+                }
+            }
+            best = best.min(gb).min(g(0.5 * (x0 + x1)));
+        }
+        best
+    }
+}
+
+/// Replaces each curved segment's deviation by the distances of its samples to the
+/// faces as written (see the module doc): a sample whose foot lies inside its face's
+/// trim keeps its distance to the surface, one outside is measured to the nearest
+/// written face (its own trim curves, or a neighbour). The planar faces' outlines
+/// pass through their boundary samples; they keep theirs. `margin` bounds how far a
+/// written face may lie from its samples (a few tolerances).
+pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [SegmentResult], margin: f64) {
+    use rayon::prelude::*;
+    let stats: Vec<Option<DeviationStats>> = {
+        let written = Written::new(segments, results, margin);
+        results
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let SegmentResult::Curved(f) = r else { return None };
+                let Face::Curved(face) = &written.faces[i].2 else { return None };
+                let surf: &DevelopableType3 = f.surface();
+                let d: Vec<f64> = f
+                    .fit
+                    .points
+                    .par_iter()
+                    .with_min_len(1024)
+                    .map(|pd| {
+                        let (t, d) = foot_point(surf, &pd.p, pd.t);
+                        if face.foot_inside(&pd.p, t) {
+                            d
+                        } else {
+                            written.distance(&f.frame.to_world(&pd.p)).min(face.to_boundary(&pd.p))
+                        }
+                    })
+                    .collect();
+                let mut st = DeviationStats { count: d.len(), ..Default::default() };
+                let mut ss = 0.0;
+                for (i, &x) in d.iter().enumerate() {
+                    ss += x * x;
+                    if x > st.max {
+                        (st.max, st.worst) = (x, i);
+                    }
+                }
+                st.rms = (ss / d.len().max(1) as f64).sqrt();
+                Some(st)
+            })
+            .collect()
+    };
+    for (r, st) in results.iter_mut().zip(stats) {
+        if let (SegmentResult::Curved(f), Some(st)) = (r, st) {
+            f.fit.deviation = st;
+        }
+    }
+}
+
+enum Face<'a> {
+    Planar(PlanarFace),
+    Curved(CurvedFace<'a>),
+}
+
+/// Every face written, with its box (its samples widened by the margin).
+struct Written<'a> {
+    faces: Vec<([f64; 3], [f64; 3], Face<'a>)>,
+}
+
+impl<'a> Written<'a> {
+    fn new(segments: &[SegmentSamples], results: &'a [SegmentResult], margin: f64) -> Self {
+        let mut faces = Vec::new();
+        for (seg, r) in segments.iter().zip(results) {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for p in &seg.points {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k] - margin);
+                    hi[k] = hi[k].max(p[k] + margin);
+                }
+            }
+            let face = match r {
+                SegmentResult::Planar { origin, normal, outline, holes, .. } => Face::Planar(PlanarFace::new(*origin, *normal, outline, holes)),
+                SegmentResult::Curved(f) => Face::Curved(CurvedFace::new(f)),
+            };
+            faces.push((lo, hi, face));
+        }
+        Written { faces }
+    }
+
+    /// Distance from a world point to the nearest written face (faces in the order of
+    /// their boxes' distance, until no box is nearer than the nearest face found).
+    fn distance(&self, p: &[f64; 3]) -> f64 {
+        let gap = |lo: &[f64; 3], hi: &[f64; 3]| (0..3).map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2)).sum::<f64>().sqrt();
+        let mut order: Vec<(f64, usize)> = self.faces.iter().enumerate().map(|(i, f)| (gap(&f.0, &f.1), i)).collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut best = f64::INFINITY;
+        for (g, i) in order {
+            if g >= best {
+                break;
+            }
+            let d = match &self.faces[i].2 {
+                Face::Planar(pf) => pf.distance(p),
+                Face::Curved(cf) => {
+                    let l = cf.f.frame.to_local(p);
+                    let (t, d) = foot_point_global(cf.f.surface(), &l, 64);
+                    cf.distance(&l, t, d)
+                }
+            };
+            best = best.min(d);
+        }
+        best
+    }
+}
+
+/// A planar face as written: its plane, outline and holes in plane coordinates.
+struct PlanarFace {
+    origin: [f64; 3],
+    normal: [f64; 3],
+    axes: [[f64; 3]; 2],
+    loops: Vec<Vec<[f64; 2]>>,
+    test: PolygonTest,
+}
+
+impl PlanarFace {
+    fn new(origin: [f64; 3], normal: [f64; 3], outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>]) -> Self {
+        let seed = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let u = crate::dual::cross3(&normal, &seed);
+        let u = u.map(|c| c / crate::dual::norm3(&u));
+        let v = crate::dual::cross3(&normal, &u);
+        let flat = |l: &[[f64; 3]]| l.iter().map(|p| [dot(&sub(p, &origin), &u), dot(&sub(p, &origin), &v)]).collect::<Vec<_>>();
+        let mut loops = vec![flat(outline)];
+        loops.extend(holes.iter().map(|h| flat(h)));
+        let test = PolygonTest::new(&loops.iter().map(|l| l.as_slice()).collect::<Vec<_>>());
+        PlanarFace { origin, normal, axes: [u, v], loops, test }
+    }
+
+    fn distance(&self, p: &[f64; 3]) -> f64 {
+        let w = sub(p, &self.origin);
+        let h = dot(&w, &self.normal);
+        let q = [dot(&w, &self.axes[0]), dot(&w, &self.axes[1])];
+        if self.test.inside(q) {
+            return h.abs();
+        }
+        let mut d2 = f64::INFINITY;
+        for l in &self.loops {
+            for i in 0..l.len() {
+                let (a, b) = (l[i], l[(i + 1) % l.len()]);
+                let e = [b[0] - a[0], b[1] - a[1]];
+                let l2 = e[0] * e[0] + e[1] * e[1];
+                let s = if l2 > 0.0 { (((q[0] - a[0]) * e[0] + (q[1] - a[1]) * e[1]) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                let (dx, dy) = (q[0] - a[0] - s * e[0], q[1] - a[1] - s * e[1]);
+                d2 = d2.min(dx * dx + dy * dy);
+            }
+        }
+        (d2 + h * h).sqrt()
+    }
+}
+
+/// The largest distance from the CAD faces' boundary edges (the points the reader
+/// sampled along them) to the faces written, and where: `None` without points or
+/// faces.
+pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
+    use rayon::prelude::*;
+    let written = Written::new(segments, results, margin);
+    let points: Vec<[f64; 3]> = cad.faces.iter().flat_map(|f| f.boundary.iter().flatten().copied()).collect();
+    if written.faces.is_empty() || points.is_empty() {
+        return None;
+    }
+    let d: Vec<f64> = points.par_iter().with_min_len(64).map(|p| written.distance(p)).collect();
+    let (k, m) = d.iter().enumerate().fold((0, f64::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b });
+    Some((m, points[k]))
+}
