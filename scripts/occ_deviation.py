@@ -40,7 +40,7 @@ def usage():
 
 
 def main(argv):
-    args, opts = [], {"--grid": 9, "--edge-points": 24, "--max-points": 800}
+    args, opts = [], {"--grid": 9, "--edge-points": 96, "--max-points": 800}
     i = 1
     while i < len(argv):
         a = argv[i]

@@ -188,7 +188,8 @@ impl<'a> CurvedFace<'a> {
 /// Replaces each curved segment's deviation by the distances of its samples to the
 /// faces as written (see the module doc): a sample whose foot lies inside its face's
 /// trim keeps its distance to the surface, one outside is measured to the nearest
-/// written face (its own trim curves, or a neighbour). The planar faces' outlines
+/// written face (its own trim curves, or a neighbour); the maximum is the distance to
+/// the nearest written face, the rms an upper bound of it. The planar faces' outlines
 /// pass through their boundary samples; they keep theirs. `margin` bounds how far a
 /// written face may lie from its samples (a few tolerances).
 pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [SegmentResult], margin: f64) {
@@ -216,6 +217,21 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
                         }
                     })
                     .collect();
+                // a sample may lie nearer another written face than its own (at a
+                // join, or a triangle given to the wrong side): the largest distances
+                // are measured again to every face, until the next own-face distance
+                // cannot raise the maximum
+                let mut d = d;
+                let mut order: Vec<usize> = (0..d.len()).collect();
+                order.sort_by(|&a, &b| d[b].total_cmp(&d[a]).then(a.cmp(&b)));
+                let mut top = 0.0f64;
+                for &k in &order {
+                    if d[k] <= top {
+                        break;
+                    }
+                    d[k] = d[k].min(written.distance(&f.frame.to_world(&f.fit.points[k].p)));
+                    top = top.max(d[k]);
+                }
                 let mut st = DeviationStats { count: d.len(), ..Default::default() };
                 let mut ss = 0.0;
                 for (i, &x) in d.iter().enumerate() {

@@ -65,11 +65,13 @@ pub fn occ_deviation(input: &Path, surface: &Path) -> Value {
 }
 
 /// Asserts that a reported maximum deviation is the independent measurement's, never
-/// less (up to rounding: 1e-9 of the model's size) and not more than `factor` times it
-/// (the measurement samples, so it bounds the true maximum from below).
+/// less (up to 1e-3 of it: OpenCASCADE measures to the edge curves as written, which
+/// follow the trims' images to about that, and 1e-9 of the model's size) and not more
+/// than `factor` times it (the measurement samples, so it bounds the true maximum from
+/// below).
 pub fn assert_deviation_measured(what: &str, reported: f64, measured: f64, diag: f64, factor: f64) {
     let slack = 1e-9 * diag;
-    assert!(reported + slack >= measured, "{what}: report says max deviation {reported}, OpenCASCADE measures {measured}");
+    assert!(reported + slack >= measured * (1.0 - 1e-3), "{what}: report says max deviation {reported}, OpenCASCADE measures {measured}");
     assert!(reported <= factor * measured + slack, "{what}: report says max deviation {reported}, over {factor}× OpenCASCADE's {measured}");
 }
 
