@@ -52,6 +52,15 @@ pub enum Error {
         /// where the worst deviation is
         location: String,
     },
+    /// A fitted surface folds over its part (its curve of regression crosses it, or
+    /// its trimmed area is not the input's): never written as a result.
+    #[error("the fitted surface folds over the part at {location}: {reason}")]
+    Folds {
+        /// the segment
+        location: String,
+        /// what the check found
+        reason: String,
+    },
     /// A linear system could not be solved (singular or not positive definite).
     #[error("singular system: {0}")]
     Singular(String),

@@ -73,6 +73,15 @@ pub struct SegmentOptions {
     pub min_segment_triangles: usize,
     /// curved segments with a smaller share of the total area merge too (default 0.01)
     pub min_segment_area_fraction: f64,
+    /// the tolerance a planar face must meet when it is judged on the triangles' own
+    /// planes (a component bounded by creases, or a facet of a faceted region);
+    /// `None` = the plane tolerance above. The fit's tolerance belongs here: a face
+    /// called planar is then written as a plane within it.
+    pub facet_tol: Option<f64>,
+    /// triangles to be split into planar facets by their own planes (a region the
+    /// fit found to be a flat polyhedron rather than a smooth surface, e.g. a
+    /// coarse prism's band); `None` = none
+    pub facet_triangles: Option<std::sync::Arc<Vec<bool>>>,
 }
 
 impl Default for SegmentOptions {
@@ -89,6 +98,8 @@ impl Default for SegmentOptions {
             min_planar_area_fraction: 1e-4,
             min_segment_triangles: 8,
             min_segment_area_fraction: 0.01,
+            facet_tol: None,
+            facet_triangles: None,
         }
     }
 }
@@ -554,6 +565,44 @@ impl Grower<'_> {
         region
     }
 
+    /// A planar facet from `seed` over smooth edges, among the unassigned triangles of
+    /// `mask`: a neighbour joins if its own face normal is within the planar angle of
+    /// the facet's running area-weighted normal and its vertices lie within `tol` of
+    /// the running plane (through the area-weighted centroid). Judged on the
+    /// triangles' planes only, so a facet needs no interior vertex.
+    fn facet(&mut self, seed: usize, mask: &[bool], cos_a: f64, tol: f64) -> Vec<u32> {
+        let st = self.next_stamp();
+        let topo = &self.est.topology;
+        let mut region = vec![seed as u32];
+        self.mark[seed] = st;
+        let a0 = self.area[seed].max(1e-300);
+        let mut nsum = scale(topo.face_normals[seed], a0);
+        let mut csum = scale(self.centroid(seed), a0);
+        let mut asum = a0;
+        let mut head = 0;
+        while head < region.len() {
+            let t = region[head] as usize;
+            head += 1;
+            for u in self.smooth_neighbours(t) {
+                if self.mark[u] == st || self.seg_of[u] != UNSET || !mask[u] || topo.degenerate[u] {
+                    continue;
+                }
+                let n = unit(nsum).unwrap_or(topo.face_normals[seed]);
+                let c = scale(csum, 1.0 / asum);
+                let normal_ok = dot(topo.face_normals[u], n) >= cos_a;
+                if normal_ok && self.mesh.triangles[u].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol) {
+                    self.mark[u] = st;
+                    region.push(u as u32);
+                    let a = self.area[u];
+                    nsum = add(nsum, scale(topo.face_normals[u], a));
+                    csum = add(csum, scale(self.centroid(u), a));
+                    asum += a;
+                }
+            }
+        }
+        region
+    }
+
     fn fits_plane(&self, t: usize, n: [f64; 3], c: [f64; 3], cos_a: f64, tol: f64) -> bool {
         if dot(self.tri_normal(t), n) < cos_a {
             return false;
@@ -781,6 +830,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let diag = if nv > PARALLEL_TRIANGLES { bbox_diagonal_par(mesh) } else { mesh.bbox_diagonal() };
     let noise = est.summary.noise_level;
     let tol = opts.plane_tol.unwrap_or_else(|| (opts.plane_tol_rel * diag).max(3.0 * noise));
+    let facet_tol = opts.facet_tol.filter(|t| *t >= 0.0 && t.is_finite()).unwrap_or(tol);
     let planar_angle = opts.planar_angle_deg.to_radians().max(3.0 * est.summary.median_normal_sigma);
     let cos_planar = planar_angle.cos();
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
@@ -852,6 +902,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     };
     let mut seg_of = filled(nt, UNSET);
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
+    // planar faces judged on the triangles' own planes (whole components, facets):
+    // never fragments, never merge targets (a neighbour's normals are not theirs)
+    let mut by_planes: Vec<u32> = Vec::new();
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
     let cos_keep = (opts.gamma0_deg - 0.5 * opts.growth_margin_deg).to_radians().cos();
     // fragments may stretch a neighbour's cone by the margin (staying below 90°)
@@ -887,6 +940,22 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 g.seg_of[t as usize] = id;
             }
         }
+        // 1b. triangles the fit found to form a flat polyhedron: planar facets by
+        //     their own planes, grown over smooth edges within the facet tolerance
+        if let Some(mask) = opts.facet_triangles.as_deref().filter(|m| m.len() == nt) {
+            for seed in 0..nt {
+                if !mask[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
+                    continue;
+                }
+                let facet = g.facet(seed, mask, cos_planar, facet_tol);
+                let id = kinds.len() as u32;
+                kinds.push(true);
+                by_planes.push(id);
+                for &t in &facet {
+                    g.seg_of[t as usize] = id;
+                }
+            }
+        }
         // 2. curved pieces: seeds ordered, per smooth component of the rest, from the
         //    extreme of the Gauss image (farthest from the component's mean normal);
         //    here the components, each in breadth-first order
@@ -918,6 +987,21 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                         comp.push(u as u32);
                     }
                 }
+            }
+            // a component bounded by creases and the mesh boundary that lies on one
+            // plane within the tolerance is a planar face, however few triangles it
+            // has: a box's sides have no interior vertex, so the vertex estimates
+            // (which need a neighbourhood) cannot call them flat; this is judged on
+            // the triangles' own planes
+            // (clean data only: under noise, folds of single triangles make creases)
+            if noise <= 0.1 * facet_tol && component_is_planar(mesh, topo, &comp, facet_tol, cos_planar) {
+                let id = kinds.len() as u32;
+                kinds.push(true);
+                by_planes.push(id);
+                for &t in &comp {
+                    g.seg_of[t as usize] = id;
+                }
+                continue;
             }
             comps.push(comp);
         }
@@ -1145,7 +1229,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         let signs_reliable = noise <= 0.1 * tol;
         // fragments: too few triangles, or (curved ones) too small a share of the area
         let small_area = opts.min_segment_area_fraction * total_area;
-        let is_fragment = |s: usize| size[s] > 0 && (size[s] < opts.min_segment_triangles || (!kinds[s] && seg_area[s] < small_area));
+        let mut judged_by_planes = vec![false; nseg];
+        for &id in &by_planes {
+            judged_by_planes[id as usize] = true;
+        }
+        let is_fragment = |s: usize| {
+            size[s] > 0 && !judged_by_planes[s] && (size[s] < opts.min_segment_triangles || (!kinds[s] && seg_area[s] < small_area))
+        };
         let mut order: Vec<usize> = (0..nseg).filter(|&s| is_fragment(s)).collect();
         order.sort_by(|&a, &b| seg_area[a].total_cmp(&seg_area[b]));
         let mut remap: Vec<u32> = (0..nseg as u32).collect();
@@ -1183,6 +1273,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             cands.sort_by_key(|&(o, c)| (kinds[o as usize], std::cmp::Reverse(c), o));
             for (o, _) in cands {
                 let (o, s) = (o as usize, s);
+                if judged_by_planes[o] {
+                    continue;
+                }
                 let fits = if unreliable {
                     true
                 } else if kinds[o] {
@@ -1393,6 +1486,34 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         summary.integrated_abs_fit_curvature += s.stats.integrated_abs_fit_curvature;
     }
     Ok(Segmentation { segments, segment_of_triangle: seg_of, summary })
+}
+
+/// Whether the triangles `comp` lie on one plane: every vertex within `tol` of the
+/// area-weighted least-squares plane (normal `Σ Aₜ nₜ / |Σ Aₜ nₜ|` over the
+/// consistently oriented face normals, through the area-weighted centroid), and every
+/// triangle's own normal within the planar angle (`cos_planar`) of it. Zero-area
+/// triangles count through their vertices only.
+fn component_is_planar(mesh: &Mesh, topo: &crate::estimate::Topology, comp: &[u32], tol: f64, cos_planar: f64) -> bool {
+    let (mut nsum, mut csum, mut asum) = ([0.0; 3], [0.0; 3], 0.0);
+    for &t in comp {
+        let t = t as usize;
+        let a = topo.areas[t];
+        nsum = add(nsum, scale(topo.face_normals[t], a));
+        let [p, q, r] = mesh.triangles[t].map(|v| mesh.positions[v as usize]);
+        csum = add(csum, scale(add(add(p, q), r), a / 3.0));
+        asum += a;
+    }
+    let Some(n) = unit(nsum) else { return false };
+    if !(asum > 0.0) {
+        return false;
+    }
+    let c = scale(csum, 1.0 / asum);
+    comp.iter().all(|&t| {
+        let t = t as usize;
+        let nt = topo.face_normals[t];
+        let normal_ok = topo.areas[t] == 0.0 || nt == [0.0; 3] || dot(nt, n) >= cos_planar;
+        normal_ok && mesh.triangles[t].iter().all(|&v| dot(sub(mesh.positions[v as usize], c), n).abs() <= tol)
+    })
 }
 
 /// Sign and size of `∂t/∂y` over a triangle in a segment's frame: the gradient of the

@@ -224,22 +224,28 @@ fn wavy_cylinder_splits_at_its_inflection_generator_and_joins_along_it() {
 }
 
 #[test]
-fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
+fn noisy_cone_fits_within_a_few_sigma_and_a_tolerance_below_the_noise_is_refused() {
     // σ = 1e-3 of the diagonal ≈ 0.1: 5σ is met; 2e-4 of the diagonal cannot be
     let (r, _) = fit_ok("made/noisy_cone.obj", &["--tolerance", "0.5"]);
     assert!(r["rms_deviation"].as_f64().unwrap() < 0.2, "{}", r["rms_deviation"]);
+    assert_eq!(r["tolerance_source"], "given");
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap()]);
-    assert_ne!(code, 0);
+    let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap(), "--tolerance", "0.0203"]);
+    assert_eq!(code, 1);
     assert!(stderr.contains("not developable within"), "{stderr}");
     // noise, not coarseness: no hint about the facets
     assert!(!stderr.contains("coarse"), "{stderr}");
+    // at default settings the noise sets the tolerance (tests/real_meshes.rs)
+    let (r, _) = fit_ok("made/noisy_cone.obj", &[]);
+    assert_eq!(r["tolerance_source"], "noise");
 }
 
 #[test]
-fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
+fn coarse_wave_is_written_as_its_planar_facets() {
     // z = sin y over ten periods with 57 rows: developable, but its flat facets lie
-    // ~0.14 from any smooth surface through the vertices, far above the default tolerance
+    // ~0.14 from any smooth surface through the vertices, far above the default
+    // tolerance; the mesh is a flat polyhedron (its quads are planar strips), so its
+    // facets are the exact answer
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("wave.obj");
     let (rows, cols) = (57, 5);
@@ -259,8 +265,13 @@ fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
     }
     std::fs::write(&obj, text).unwrap();
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o").to_str().unwrap()]);
-    assert_eq!(code, 1, "{stderr}");
-    assert!(stderr.contains("not developable within") && stderr.contains("the mesh is coarse for this tolerance"), "{stderr}");
+    assert_eq!(code, 0, "{stderr}");
+    let r = report(&dir.path().join("o"));
+    let segs = r["segments"].as_array().unwrap();
+    assert!(segs.iter().all(|s| s["kind"] == "planar"), "{r}");
+    assert!(r["max_deviation"].as_f64().unwrap() < 1e-9, "{r}");
+    assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("flat polyhedron")), "{}", r["notes"]);
+    assert_eq!(r["development"]["folds"], false);
     // with a tolerance above the facets' sagitta it fits, and whatever the loose fit
     // costs the development is said: a warning exactly when it is not isometric
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o2").to_str().unwrap(), "--tolerance", "0.3"]);

@@ -103,6 +103,12 @@ pub struct FitRunReport {
     pub bbox_diagonal: f64,
     /// the tolerance used (model units)
     pub tolerance: f64,
+    /// where the tolerance came from: "given", "diagonal" (the default fraction of
+    /// the diagonal) or "noise" (a multiple of `noise_estimate`, when larger)
+    pub tolerance_source: ToleranceSource,
+    /// the input's estimated noise: the median RMS residual of the local quadric fits
+    /// (model units; 0 for CAD faces)
+    pub noise_estimate: f64,
     /// largest point-to-surface distance over all input points (model units)
     pub max_deviation: f64,
     /// rms over all input points
@@ -290,12 +296,48 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
 /// edges, inflection generators and where normals leave the cone of half-angle γ₀.
 /// Returns the segments and the shared chains between them (for the development).
 pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
-    segments_estimated_timed(input, notes, &mut Stopwatch::new())
+    segments_estimated_timed(input, &crate::segment::SegmentOptions::default(), notes, &mut Stopwatch::new())
 }
 
-fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+/// What the estimation and segmentation of `torse fit` worked on: the welded mesh,
+/// its estimates and its segmentation (kept so that a region can be segmented again).
+struct Front<'a> {
+    mesh: &'a Mesh,
+    est: &'a crate::estimate::Estimates,
+    seg: crate::segment::Segmentation,
+}
+
+fn segments_estimated_timed(
+    input: &Input,
+    seg_opts: &crate::segment::SegmentOptions,
+    notes: &mut Vec<String>,
+    sw: &mut Stopwatch,
+) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+    let (mesh, est) = estimated(input, notes, sw)?;
+    let (_, out, chains) = segmented(input, &mesh, &est, seg_opts, notes, sw)?;
+    Ok((out, chains))
+}
+
+/// The segmentation of an estimated mesh, and its segments' samples.
+fn segmented<'a>(
+    input: &Input,
+    mesh: &'a Mesh,
+    est: &'a crate::estimate::Estimates,
+    seg_opts: &crate::segment::SegmentOptions,
+    notes: &mut Vec<String>,
+    sw: &mut Stopwatch,
+) -> Result<(Front<'a>, Vec<SegmentSamples>, Vec<SharedChain>)> {
+    let seg = crate::segment::segment(mesh, est, seg_opts)?;
+    sw.lap("segment");
+    let front = Front { mesh, est, seg };
+    let (out, chains) = samples_of(input, &front, notes);
+    sw.lap("samples");
+    Ok((front, out, chains))
+}
+
+/// The welded mesh (CAD faces stay apart) and its estimates.
+fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Mesh, crate::estimate::Estimates)> {
     use crate::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
-    use crate::segment::{segment, SegmentOptions};
     let diag = input.mesh.bbox_diagonal();
     let mesh = if input.exact_normals {
         // CAD faces stay apart (their edges are where the exact normals jump)
@@ -327,8 +369,13 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
         }
     }
     sw.lap("estimate");
-    let seg = segment(&mesh, &est, &SegmentOptions::default())?;
-    sw.lap("segment");
+    Ok((mesh, est))
+}
+
+/// Each segment's samples (points, normals, weights, triangles, boundary loops) and
+/// the chains the segments share.
+fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
+    let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
     let mut out = Vec::with_capacity(seg.segments.len());
     let mut chains = Vec::new();
     // mesh vertex → index in the current segment; one dense table, cleared after each
@@ -424,11 +471,10 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
     if input.exact_normals {
         // CAD faces were kept apart; where two of them share an edge its samples are
         // the same points (each edge is sampled once for both faces)
-        chains.extend(chains_across_faces(&mesh, &seg.segments));
+        chains.extend(chains_across_faces(mesh, &seg.segments));
     }
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
-    sw.lap("samples");
-    Ok((out, chains))
+    (out, chains)
 }
 
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
@@ -621,6 +667,88 @@ fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<St
     let (area, _) = d.area_3d(1e-9);
     ((area - mesh).abs() > 2e-2 * mesh).then(|| format!("the joined surface's trimmed area {area:.6e} is not the input's {mesh:.6e}"))
 }
+
+/// Why a curved fit is not kept although it met the tolerance: its trimmed surface
+/// folds over the part (the development's Jacobian changes sign inside the trim), or
+/// its trimmed area strays from the input triangles' by more than 10 % (a spline
+/// with too little data bulges between the samples, so the trim encloses surface the
+/// input does not have). Facets, roughness and noise change the area by far less.
+fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+    use crate::develop::{DevelopOptions, Development, InFrame, Region};
+    let built = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin).and_then(|surf| {
+        let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
+        Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
+    });
+    let d = match built {
+        Ok(d) => d,
+        Err(e) => return Some(format!("its fitted surface cannot be developed ({e})")),
+    };
+    if d.folds() {
+        return Some("the fitted surface folds over the part (its curve of regression crosses the trim)".into());
+    }
+    let mesh = triangles_area(seg);
+    let (area, _) = d.area_3d(1e-6);
+    ((area - mesh).abs() > 0.1 * mesh).then(|| {
+        format!("the fitted surface's trimmed area {area:.4e} is {:.2}x the input's {mesh:.4e}: it bulges where the data do not hold it (too few samples for a curved piece)", area / mesh)
+    })
+}
+
+/// The area of a segment's input triangles.
+fn triangles_area(seg: &SegmentSamples) -> f64 {
+    seg.triangles
+        .iter()
+        .filter_map(|t| {
+            let [p, q, r] = t.map(|v| seg.points.get(v as usize).copied());
+            let (p, q, r) = (p?, q?, r?);
+            Some(0.5 * norm3(&cross3(&sub3(&q, &p), &sub3(&r, &p))))
+        })
+        .sum()
+}
+
+/// The triangles of the refused curved segments whose mesh is a flat polyhedron
+/// there: every vertex of the segment that lies inside the mesh (not on its boundary,
+/// not on a crease) has an angle defect `2π − Σθ` below [`FLAT_DEFECT`], so the
+/// triangles are the faces of a developable polyhedron and its planar facets are an
+/// exact answer where no smooth developable is within the tolerance (a coarse prism,
+/// a faceted rim). A sphere's or saddle's pieces keep their defects and stay refused.
+/// Returns the mask over the welded mesh's triangles and the number of segments.
+fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Option<(Vec<bool>, usize)> {
+    use crate::estimate::EdgeKind;
+    let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
+    let topo = &est.topology;
+    let nt = mesh.triangles.len();
+    let on_crease = |v: u32| {
+        topo.triangles_of(v as usize).iter().any(|&t| {
+            let tri = mesh.triangles[t as usize];
+            (0..3).any(|k| (tri[k] == v || tri[(k + 1) % 3] == v) && topo.edge_kind[t as usize][k] != EdgeKind::Smooth)
+        })
+    };
+    let mut mask = vec![false; nt];
+    let mut pieces = 0;
+    for &(si, _, _) in refused {
+        let Some(sg) = seg.segments.get(si) else { continue };
+        if sg.is_planar() {
+            continue;
+        }
+        let flat = sg.vertices.iter().all(|&v| {
+            est.on_boundary.get(v as usize).copied().unwrap_or(true)
+                || on_crease(v)
+                || est.angle_defect.get(v as usize).is_some_and(|d| d.abs() <= FLAT_DEFECT)
+        });
+        if flat {
+            pieces += 1;
+            for &t in &sg.triangles {
+                mask[t as usize] = true;
+            }
+        }
+    }
+    (pieces > 0).then_some((mask, pieces))
+}
+
+/// The largest angle defect (radians) of a vertex of a flat polyhedron: rounding of
+/// coordinates written with 6–7 significant digits stays far below it, while a
+/// sphere tessellated with 10⁴ triangles still has ~10⁻³ at every vertex.
+const FLAT_DEFECT: f64 = 1e-5;
 
 /// The ruling joins of each segment (chain index, join): every straight chain shared
 /// by two curved segments whose normals along it agree (within
@@ -865,38 +993,58 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
     Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area })
 }
 
-/// Runs the whole conversion: read `input`, segment, fit each segment to the
-/// tolerance, and write `surface.step`, `surface.glb`, `surface.obj`,
-/// `development.dxf`, `development.svg` and `report.json` into `outdir`.
-///
-/// When the tolerance cannot be met the run writes only `report.json` (status
-/// "not developable") and returns [`Error::NotDevelopable`] naming the worst
-/// deviation and where.
-///
-/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
-/// left in `outdir` are removed (never the input itself), so the folder holds only
-/// this run's results, or none if it fails later.
-///
-/// # Errors
-/// Import errors (naming the file), [`Error::NotDevelopable`], output errors.
-pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
-    let mut sw = Stopwatch::new();
-    let input = read_any(input_path, &opts.limits, &opts.step)?;
-    sw.lap("read");
-    let diag = input.mesh.bbox_diagonal();
-    if !(diag > 0.0) || !diag.is_finite() {
-        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+/// Where the fit's tolerance came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToleranceSource {
+    /// given by the user
+    Given,
+    /// the default fraction of the bounding-box diagonal
+    Diagonal,
+    /// a multiple of the input's estimated noise: the diagonal default refused a
+    /// noisy input
+    Noise,
+}
+
+/// The multiple of the estimated noise (an RMS) the default tolerance covers: the
+/// largest of n Gaussian deviations is ≈ √(2 ln n) σ, 3.7σ for 10³ samples and 5.3σ
+/// for 10⁶, and the local fits' residual under-reads σ by their degrees of freedom.
+pub const NOISE_TOLERANCE_FACTOR: f64 = 5.0;
+
+/// The largest noise-based tolerance, as a fraction of the diagonal: beyond it the
+/// local fits' residual is the shape's own (coarse facets, a crumpled sheet), not
+/// a scanner's noise.
+pub const NOISE_TOLERANCE_MAX_REL: f64 = 5e-3;
+
+/// The fit's first tolerance: the given one, else [`crate::tolerance::DEFAULT_FIT_REL`]
+/// of the diagonal. (A refusal there that the estimated noise explains is fitted
+/// again at [`NOISE_TOLERANCE_FACTOR`] times the noise, see [`run_fit`].)
+pub fn fit_tolerance(given: Option<f64>, diag: f64) -> (f64, ToleranceSource) {
+    match given {
+        Some(t) => (t, ToleranceSource::Given),
+        None => (crate::tolerance::DEFAULT_FIT_REL * diag, ToleranceSource::Diagonal),
     }
-    // the input is read: what an earlier run left in the folder under this run's
-    // file names no longer belongs to it (a refusal must not sit beside a stale
-    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
-    // kernel ~0.07 s), and waited for before anything is written
-    let stale = StaleOutputs::remove(outdir, input_path);
-    let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
-    let mut notes = input.notes.clone();
-    let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
-    let max_angle = if input.exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
-    let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(&segments, &chains, max_angle);
+}
+
+/// The curved fits of one segmentation, before the planar faces are fitted.
+struct FitPass {
+    joins: Vec<Vec<(usize, RulingJoin)>>,
+    not_joined: Vec<(usize, String)>,
+    slots: Vec<Option<SegmentResult>>,
+    lines: Vec<Option<([f64; 3], [f64; 3])>>,
+    /// segments no fit could take: (index, best deviation reached, why)
+    refused: Vec<(usize, f64, String)>,
+    failure: Option<Error>,
+    joined_sides: Vec<u8>,
+    needed: Vec<u8>,
+    notes: Vec<String>,
+}
+
+/// Fits every curved segment (side by side), each ending on the ruling joins decided
+/// beforehand, and checks each fit for folds.
+fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &PipelineOptions, tol: f64, exact_normals: bool) -> Result<FitPass> {
+    let max_angle = if exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
+    let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(segments, chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
     let mut joined_sides = vec![0u8; chains.len()];
     // curved sides per chain: a join holds when all of them end on the line
@@ -913,6 +1061,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     // curved side found)
     let mut lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     let mut failure: Option<Error> = None;
+    let mut notes: Vec<String> = Vec::new();
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
     // curved segments first: a planar face snaps to the rulings they end on. Their
@@ -971,6 +1120,33 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     for (&si, (fitted, fit_notes)) in curved.iter().zip(outcomes) {
         let seg = &segments[si];
         notes.extend(fit_notes);
+        // a fit that folds over its part (or whose trimmed area is not the input's) is
+        // not a success, whatever its deviation: the piece is refused with the reason
+        let fitted = match fitted {
+            Ok(f) => match fit_trouble(seg, &f) {
+                Some(why) => {
+                    let dev = f.deviation().max;
+                    refused.push((si, dev, why.clone()));
+                    // the message names the worst deviation; a fold within the
+                    // tolerance is named only if nothing else failed
+                    let worse = match &failure {
+                        Some(Error::NotDevelopable { deviation: d, .. }) => dev > tol && dev > *d,
+                        Some(_) => dev > tol,
+                        None => true,
+                    };
+                    if worse {
+                        failure = Some(if dev > tol {
+                            Error::NotDevelopable { tolerance: tol, deviation: dev, location: format!("{}: {why}", seg.name) }
+                        } else {
+                            Error::Folds { location: seg.name.clone(), reason: why }
+                        });
+                    }
+                    continue;
+                }
+                None => Ok(f),
+            },
+            Err(e) => Err(e),
+        };
         match fitted {
             Ok(f) => {
                 for (k, why) in &f.joins.skipped {
@@ -1017,6 +1193,82 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             Err(e) => return Err(e),
         }
     }
+    Ok(FitPass { joins, not_joined, slots, lines, refused, failure, joined_sides, needed, notes })
+}
+
+/// Runs the whole conversion: read `input`, segment, fit each segment to the
+/// tolerance, and write `surface.step`, `surface.glb`, `surface.obj`,
+/// `development.dxf`, `development.svg` and `report.json` into `outdir`.
+///
+/// When the tolerance cannot be met the run writes only `report.json` (status
+/// "not developable") and returns [`Error::NotDevelopable`], [`Error::Folds`] naming the worst
+/// deviation and where.
+///
+/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
+/// left in `outdir` are removed (never the input itself), so the folder holds only
+/// this run's results, or none if it fails later.
+///
+/// # Errors
+/// Import errors (naming the file), [`Error::NotDevelopable`], [`Error::Folds`], output errors.
+pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
+    let mut sw = Stopwatch::new();
+    let input = read_any(input_path, &opts.limits, &opts.step)?;
+    sw.lap("read");
+    let diag = input.mesh.bbox_diagonal();
+    if !(diag > 0.0) || !diag.is_finite() {
+        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+    }
+    // the input is read: what an earlier run left in the folder under this run's
+    // file names no longer belongs to it (a refusal must not sit beside a stale
+    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
+    // kernel ~0.07 s), and waited for before anything is written
+    let stale = StaleOutputs::remove(outdir, input_path);
+    let mut notes = input.notes.clone();
+    let (mesh, est) = estimated(&input, &mut notes, &mut sw)?;
+    // CAD faces carry no noise (their residuals measure the sampling, not the data)
+    let noise = if input.exact_normals { 0.0 } else { est.summary.noise_level };
+    let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
+    let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<(Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>)> {
+        let mut notes = Vec::new();
+        let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
+        let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, &mut notes, sw)?;
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        // curved pieces that no fit could take (or whose fit folds) over a region that
+        // is a flat polyhedron (no angle defect at its interior vertices: a coarse
+        // prism's band, a faceted rim) are that polyhedron's planar facets: segment
+        // them again as such
+        let Some((mask, pieces)) = flat_polyhedron_mask(&front, &pass.refused) else {
+            return Ok((segments, chains, pass, notes));
+        };
+        let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), ..seg_opts };
+        let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
+        let mut renotes = Vec::new();
+        let (segments, chains) = samples_of(&input, &front, &mut renotes);
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        notes.push(format!(
+            "{pieces} curved piece(s) that no fit could take without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
+        ));
+        notes.extend(renotes.into_iter().map(|n| format!("after splitting into facets, {n}")));
+        Ok((segments, chains, pass, notes))
+    };
+    let (mut segments, mut chains, mut pass, mut tried_notes) = attempt(tol, &mut sw)?;
+    // a refusal at the default tolerance that the input's noise explains: fitted again
+    // at a multiple of the noise (a scan), up to a bound beyond which the "noise" is
+    // the shape itself (coarse facets, a crumpled sheet)
+    let by_noise = NOISE_TOLERANCE_FACTOR * noise;
+    if pass.failure.is_some() && tolerance_source == ToleranceSource::Diagonal && by_noise > tol && by_noise <= NOISE_TOLERANCE_MAX_REL * diag {
+        let retry = attempt(by_noise, &mut sw)?;
+        notes.push(format!(
+            "the mesh is noisy (estimated noise {noise:.3e}, the median residual of the local fits): not developable within the default tolerance {tol:.3e} ({} of the diagonal), so fitted within {NOISE_TOLERANCE_FACTOR} times the noise, {by_noise:.3e}; give --tolerance to choose another",
+            crate::tolerance::DEFAULT_FIT_REL
+        ));
+        (segments, chains, pass, tried_notes) = retry;
+        tol = by_noise;
+        tolerance_source = ToleranceSource::Noise;
+    }
+    notes.append(&mut tried_notes);
+    notes.append(&mut pass.notes);
+    let FitPass { joins, not_joined, mut slots, lines, refused, failure, joined_sides, needed, .. } = pass;
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
@@ -1037,6 +1289,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     stale.wait();
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
+    report.tolerance_source = tolerance_source;
+    report.noise_estimate = noise;
     let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, j) in js {
@@ -1207,6 +1461,8 @@ fn build_report(
         units: input.unit.short_name().into(),
         bbox_diagonal: diag,
         tolerance: tol,
+        tolerance_source: ToleranceSource::Diagonal,
+        noise_estimate: 0.0,
         max_deviation: maxd,
         rms_deviation: if cnt > 0 { (ss / cnt as f64).sqrt() } else { 0.0 },
         area_3d: area,

@@ -1,0 +1,268 @@
+//! `torse fit` on the classes of ordinary third-party meshes (fixtures/made/classes,
+//! written by scripts/make_mesh_classes.py, and trimesh's cube.glb): polyhedra whose
+//! faces have no interior vertex, the same under rotations, scales and glTF node
+//! transforms, coarse prisms and faceted bands, square-to-round transitions, and a
+//! noisy cone at default settings. Each run is checked for its deviation, folds, the
+//! flat area against the 3D area and the input's, the piece counts, and OpenCASCADE's
+//! reading of surface.step.
+mod common;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn fixture(rel: &str) -> PathBuf {
+    common::manifest().join("fixtures").join(rel)
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]))
+}
+
+/// The area of an OBJ file's faces (fan-triangulated), straight from its text.
+fn obj_area(path: &Path) -> f64 {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut v: Vec<[f64; 3]> = Vec::new();
+    let mut area = 0.0;
+    for line in text.lines() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let c: Vec<f64> = it.take(3).map(|x| x.parse().unwrap()).collect();
+                v.push([c[0], c[1], c[2]]);
+            }
+            Some("f") => {
+                let f: Vec<usize> = it.map(|x| x.split('/').next().unwrap().parse::<usize>().unwrap() - 1).collect();
+                for i in 1..f.len() - 1 {
+                    let (a, b, c) = (v[f[0]], v[f[i]], v[f[i + 1]]);
+                    let (p, q) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+                    let x = [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
+                    area += 0.5 * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+                }
+            }
+            _ => {}
+        }
+    }
+    area
+}
+
+/// What one successful run gave.
+struct Fitted {
+    report: Value,
+    occ: Value,
+    dxf: Value,
+    out: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+impl Fitted {
+    fn kinds(&self, kind: &str) -> usize {
+        self.report["segments"].as_array().unwrap().iter().filter(|s| s["kind"] == kind).count()
+    }
+}
+
+/// Fits `path`, and checks what every success must hold: exit 0, status ok, the
+/// deviation within the tolerance, no fold, the development an isometry (flat area =
+/// 3D area = OpenCASCADE's area of surface.step = the DXF's area), every face of the
+/// STEP read without failure.
+fn fit_ok(path: &Path, extra: &[&str]) -> Fitted {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let inp = path.to_string_lossy().into_owned();
+    let mut args = vec!["fit", inp.as_str(), "-o", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, _, stderr) = common::torse(&args);
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    assert_eq!(code, 0, "{name}: {stderr}");
+    assert!(!stderr.contains("not isometric"), "{name}: {stderr}");
+    let r: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "ok", "{name}");
+    let (dev, tol) = (num(&r, "max_deviation"), num(&r, "tolerance"));
+    assert!(dev <= tol, "{name}: deviation {dev} above the tolerance {tol}");
+    let d = &r["development"];
+    assert_eq!(d["folds"], false, "{name}: {d}");
+    assert!(num(d, "area_error_rel") < 1e-9, "{name}: {d}");
+    let (a3, af) = (num(&r, "area_3d"), num(&r, "area_flat"));
+    // (the faces' quadrature against the development's polygons: rounding and the
+    // curved pieces' integration)
+    assert!((a3 - af).abs() <= 1e-5 * a3, "{name}: area_3d {a3} vs area_flat {af}");
+    let occ = common::occ_check(&out.join("surface.step"));
+    assert_eq!(occ["ok"], true, "{name}: {occ}");
+    assert!(common::fails(&occ).is_empty(), "{name}: {occ}");
+    let occ_area = num(&occ, "total_area");
+    assert!((occ_area - a3).abs() <= 1e-6 * a3, "{name}: OpenCASCADE's area {occ_area} vs the report's {a3}");
+    let dxf = common::dxf_check(&out.join("development.dxf"));
+    assert_eq!(dxf["ok"], true, "{name}: {dxf}");
+    let dxf_area = num(&dxf, "total_area").abs();
+    assert!((dxf_area - occ_area).abs() <= 1e-6 * occ_area, "{name}: DXF area {dxf_area} vs OpenCASCADE's {occ_area}");
+    Fitted { report: r, occ, dxf, out, _dir: dir }
+}
+
+#[test]
+fn boxes_are_six_planar_faces_and_one_net_in_any_pose() {
+    let mut cases: Vec<PathBuf> = ["box_unit.obj", "box_grid.obj", "box_tiny.obj", "box_large.obj", "box_trs.gltf", "box_matrix.gltf"]
+        .iter()
+        .map(|f| fixture(&format!("made/classes/{f}")))
+        .collect();
+    cases.push(fixture("models/trimesh/cube.glb"));
+    for path in cases {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let f = fit_ok(&path, &[]);
+        assert_eq!(f.kinds("planar"), 6, "{name}");
+        assert_eq!(f.report["segments"].as_array().unwrap().len(), 6, "{name}");
+        let faces = f.occ["faces"].as_array().unwrap();
+        assert_eq!(faces.len(), 6, "{name}: {}", f.occ);
+        // exact: the faces lie on the input's planes to rounding
+        let dev = num(&f.report, "max_deviation") / num(&f.report, "bbox_diagonal");
+        assert!(dev < 1e-6, "{name}: relative deviation {dev}");
+        // one connected net (a cross of six rectangles) where the faces have no
+        // interior vertex; gridded faces may be cut into a few pieces
+        let pieces = f.dxf["pieces"].as_array().unwrap().len();
+        if name.contains("grid") {
+            assert!(pieces <= 6, "{name}: {}", f.dxf);
+        } else {
+            assert_eq!(pieces, 1, "{name}: {}", f.dxf);
+        }
+        if name.ends_with(".obj") {
+            let a = obj_area(&path);
+            assert!((num(&f.report, "area_3d") - a).abs() <= 1e-9 * a, "{name}: area {} vs the mesh's {a}", f.report["area_3d"]);
+        }
+    }
+}
+
+#[test]
+fn box_under_gltf_transforms_keeps_its_transformed_size() {
+    // box 1 x 2 x 0.5, scaled (2, 0.5, 3) then turned: faces 2·(ab + bc + ca) with
+    // a = 2, b = 1, c = 1.5
+    let f = fit_ok(&fixture("made/classes/box_trs.gltf"), &[]);
+    let exact = 2.0 * (2.0 * 1.0 + 1.0 * 1.5 + 1.5 * 2.0);
+    assert!((num(&f.report, "area_3d") - exact).abs() < 1e-5 * exact, "{}", f.report["area_3d"]);
+    // matrix = R · diag(0.25, 4, 1.5): a = 0.25, b = 8, c = 0.75
+    let f = fit_ok(&fixture("made/classes/box_matrix.gltf"), &[]);
+    let exact = 2.0 * (0.25 * 8.0 + 8.0 * 0.75 + 0.75 * 0.25);
+    assert!((num(&f.report, "area_3d") - exact).abs() < 1e-5 * exact, "{}", f.report["area_3d"]);
+}
+
+#[test]
+fn prisms_are_planar_facets_or_a_band_and_never_fold() {
+    for (n, tight_planar) in [(6usize, true), (12, true), (32, true), (64, false)] {
+        let path = fixture(&format!("made/classes/prism_{n}.obj"));
+        let a = obj_area(&path);
+        // default tolerance: 2e-4 of the diagonal (sagitta of a side r(1 − cos π/n):
+        // 0.13 at n = 6, 1.2e-3 at 32, 3e-4 at 64 against a tolerance of 6.9e-4)
+        let f = fit_ok(&path, &[]);
+        let a3 = num(&f.report, "area_3d");
+        if tight_planar {
+            assert_eq!(f.kinds("planar"), n + 2, "prism {n}: {}", f.report["segments"]);
+            assert!((a3 - a).abs() <= 1e-9 * a, "prism {n}: area {a3} vs the mesh's {a}");
+        } else {
+            // a smooth band through the vertices: the cylinder's area, a little more
+            // than the polygon's (π/n / sin(π/n) = 1 + 4e-4 at n = 64)
+            assert!(f.kinds("developable") >= 1, "prism {n}");
+            assert!(a3 >= a && a3 <= a * 1.001, "prism {n}: area {a3} vs the mesh's {a}");
+        }
+        if tight_planar {
+            assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "prism {n}: one net");
+        }
+        // a loose tolerance: still no fold, the area the input's within the sagitta
+        for tol in ["0.02"] {
+            let f = fit_ok(&path, &["--tolerance", tol]);
+            let a3 = num(&f.report, "area_3d");
+            assert!((a3 - a).abs() <= 0.02 * a, "prism {n} at {tol}: area {a3} vs the mesh's {a}");
+        }
+    }
+}
+
+#[test]
+fn faceted_open_cylinders_never_fold() {
+    for n in [8usize, 32, 64] {
+        let path = fixture(&format!("made/classes/band_{n}.obj"));
+        let a = obj_area(&path);
+        let f = fit_ok(&path, &[]);
+        let a3 = num(&f.report, "area_3d");
+        assert!(a3 >= a * (1.0 - 1e-9) && a3 <= a * 1.01, "band {n}: area {a3} vs the mesh's {a}");
+        if n <= 32 {
+            // sagitta above the tolerance: the facets, exactly
+            assert_eq!(f.kinds("planar"), n, "band {n}");
+        }
+        assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "band {n}");
+    }
+}
+
+#[test]
+fn square_and_rectangle_to_round_transitions_unfold_in_one_piece() {
+    for name in ["s2r_24.obj", "s2r_96.obj", "s2r_offset.obj", "r2r_offset.obj"] {
+        let path = fixture(&format!("made/classes/{name}"));
+        let a = obj_area(&path);
+        let f = fit_ok(&path, &[]);
+        let a3 = num(&f.report, "area_3d");
+        assert!((a3 - a).abs() <= 2e-3 * a, "{name}: area {a3} vs the mesh's {a}");
+        // the planar sides keep their planes
+        assert!(f.kinds("planar") >= 4, "{name}");
+        assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "{name}: one connected pattern: {}", f.dxf);
+    }
+}
+
+#[test]
+fn cylinder_between_planar_rings_fits_as_a_band_and_two_rings() {
+    let path = fixture("made/classes/ringed_cylinder.obj");
+    let a = obj_area(&path);
+    let f = fit_ok(&path, &[]);
+    assert_eq!(f.kinds("planar"), 2, "{}", f.report["segments"]);
+    assert!(f.kinds("developable") >= 1);
+    let a3 = num(&f.report, "area_3d");
+    assert!((a3 - a).abs() <= 1e-3 * a, "area {a3} vs the mesh's {a}");
+}
+
+/// The distance of `p` from the cone of fixtures/made/noisy_cone.obj (apex at the
+/// origin, axis x, half-angle 20°): |r cos α − x sin α| with r the distance from the axis.
+fn from_clean_cone(p: [f64; 3]) -> f64 {
+    let a = 20f64.to_radians();
+    (p[1].hypot(p[2]) * a.cos() - p[0] * a.sin()).abs()
+}
+
+#[test]
+fn noisy_cone_fits_at_default_settings_and_follows_the_cone_not_the_noise() {
+    let f = fit_ok(&fixture("made/noisy_cone.obj"), &[]);
+    let r = &f.report;
+    let diag = num(r, "bbox_diagonal");
+    // the fixture's noise: σ = 1e-3 of the clean cone's diagonal (≈ the noisy one's)
+    let sigma = 1e-3 * diag;
+    assert_eq!(r["tolerance_source"], "noise", "{}", r["notes"]);
+    let noise = num(r, "noise_estimate");
+    assert!(noise > 0.6 * sigma && noise < 1.4 * sigma, "noise estimate {noise} vs σ {sigma}");
+    assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("noisy")), "{}", r["notes"]);
+    // curved pieces only: no planar islands on a cone
+    assert_eq!(f.kinds("planar"), 0, "{}", r["segments"]);
+    // the deviation from the noisy points cannot be below the noise itself (the
+    // largest of ~2800 Gaussian deviations is ≈ 3.5σ)
+    let dev = num(r, "max_deviation");
+    assert!(dev >= 2.5 * sigma, "deviation {dev} below what σ = {sigma} allows");
+    // the fitted surface (its tessellation's vertices) lies on the clean cone
+    let obj = std::fs::read_to_string(f.out.join("surface.obj")).unwrap();
+    let worst = obj
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let c: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            from_clean_cone([c[0], c[1], c[2]])
+        })
+        .fold(0.0f64, f64::max);
+    assert!(worst <= 1.5e-3 * diag, "the fitted surface is {} of the diagonal from the clean cone", worst / diag);
+}
+
+#[test]
+fn non_developable_controls_stay_refused_with_the_noise_retry() {
+    // the noise-based retry must not turn a sphere, a saddle or a torus into a success
+    for rel in ["models/trimesh/ico4.obj", "models/compas/hypar.obj", "made/hypar.obj", "models/openmaterial/torus_gold.gltf", "models/openmaterial/sphere_gold.gltf"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let inp = fixture(rel);
+        let (code, _, stderr) = common::torse(&["fit", inp.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(code, 1, "{rel}: {stderr}");
+        assert!(!out.join("surface.step").exists(), "{rel}: a refusal wrote a surface");
+        let r: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        assert_eq!(r["status"], "not developable", "{rel}");
+        // figures in a refusal are true too: no area beyond the input's
+        let a3 = num(&r, "area_3d");
+        assert!(a3.is_finite() && a3 >= 0.0, "{rel}: area_3d {a3}");
+    }
+}
