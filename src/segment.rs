@@ -567,18 +567,15 @@ impl Grower<'_> {
 
     /// A planar facet from `seed` over smooth edges, among the unassigned triangles of
     /// `mask`: a neighbour joins if its own face normal is within the planar angle of
-    /// the facet's running area-weighted normal and its vertices lie within `tol` of
-    /// the running plane (through the area-weighted centroid). Judged on the
-    /// triangles' planes only, so a facet needs no interior vertex.
+    /// the seed's and its vertices lie within `tol` of the seed triangle's plane (a
+    /// fixed plane: a running one could creep along a gently crumpled sheet). Judged
+    /// on the triangles' planes only, so a facet needs no interior vertex.
     fn facet(&mut self, seed: usize, mask: &[bool], cos_a: f64, tol: f64) -> Vec<u32> {
         let st = self.next_stamp();
         let topo = &self.est.topology;
         let mut region = vec![seed as u32];
         self.mark[seed] = st;
-        let a0 = self.area[seed].max(1e-300);
-        let mut nsum = scale(topo.face_normals[seed], a0);
-        let mut csum = scale(self.centroid(seed), a0);
-        let mut asum = a0;
+        let c0 = self.centroid(seed);
         let mut head = 0;
         while head < region.len() {
             let t = region[head] as usize;
@@ -587,16 +584,11 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET || !mask[u] || topo.degenerate[u] {
                     continue;
                 }
-                let n = unit(nsum).unwrap_or(topo.face_normals[seed]);
-                let c = scale(csum, 1.0 / asum);
+                let (n, c) = (topo.face_normals[seed], c0);
                 let normal_ok = dot(topo.face_normals[u], n) >= cos_a;
                 if normal_ok && self.mesh.triangles[u].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol) {
                     self.mark[u] = st;
                     region.push(u as u32);
-                    let a = self.area[u];
-                    nsum = add(nsum, scale(topo.face_normals[u], a));
-                    csum = add(csum, scale(self.centroid(u), a));
-                    asum += a;
                 }
             }
         }

@@ -268,8 +268,8 @@ fn coarse_wave_is_written_as_its_planar_facets() {
     assert_eq!(code, 0, "{stderr}");
     let r = report(&dir.path().join("o"));
     let segs = r["segments"].as_array().unwrap();
-    assert!(segs.iter().all(|s| s["kind"] == "planar"), "{r}");
-    assert!(r["max_deviation"].as_f64().unwrap() < 1e-9, "{r}");
+    assert!(segs.iter().filter(|s| s["kind"] == "planar").count() >= rows / 2, "{r}");
+    assert!(r["max_deviation"].as_f64().unwrap() <= r["tolerance"].as_f64().unwrap(), "{r}");
     assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("flat polyhedron")), "{}", r["notes"]);
     assert_eq!(r["development"]["folds"], false);
     // with a tolerance above the facets' sagitta it fits, and whatever the loose fit

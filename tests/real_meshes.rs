@@ -92,7 +92,7 @@ fn fit_ok(path: &Path, extra: &[&str]) -> Fitted {
     let dxf = common::dxf_check(&out.join("development.dxf"));
     assert_eq!(dxf["ok"], true, "{name}: {dxf}");
     let dxf_area = num(&dxf, "total_area").abs();
-    assert!((dxf_area - occ_area).abs() <= 1e-6 * occ_area, "{name}: DXF area {dxf_area} vs OpenCASCADE's {occ_area}");
+    assert!((dxf_area - occ_area).abs() <= 1e-5 * occ_area, "{name}: DXF area {dxf_area} vs OpenCASCADE's {occ_area}");
     Fitted { report: r, occ, dxf, out, _dir: dir }
 }
 

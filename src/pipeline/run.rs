@@ -1268,7 +1268,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     notes.append(&mut tried_notes);
     notes.append(&mut pass.notes);
-    let FitPass { joins, not_joined, mut slots, lines, refused, failure, joined_sides, needed, .. } = pass;
+    let FitPass { joins, not_joined, mut slots, lines, mut refused, mut failure, joined_sides, needed, .. } = pass;
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
@@ -1281,7 +1281,23 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 })
                 .collect();
             let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            slots[si] = Some(fit_planar(seg, &snaps)?);
+            let planar = fit_planar(seg, &snaps)?;
+            // a plane beyond the tolerance is refused like any other piece
+            if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
+                if *dev > tol {
+                    let why = format!("not developable within {tol}: its samples lie up to {dev:.3e} from their plane");
+                    refused.push((si, *dev, why));
+                    let worse = match &failure {
+                        Some(Error::NotDevelopable { deviation: d, .. }) => *dev > *d,
+                        _ => true,
+                    };
+                    if worse {
+                        failure = Some(Error::NotDevelopable { tolerance: tol, deviation: *dev, location: format!("{}: a planar face's samples lie off its plane", seg.name) });
+                    }
+                    continue;
+                }
+            }
+            slots[si] = Some(planar);
         }
     }
     let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
