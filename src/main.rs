@@ -117,6 +117,10 @@ enum Command {
         /// skin of each bend), with --sheet-metal
         #[arg(long, default_value_t = torse::sheet::DEFAULT_K_FACTOR, requires = "sheet_metal")]
         k_factor: f64,
+        /// when some pieces are not developable within the tolerance, write the pieces
+        /// that fitted and list the refused ones in report.json (exit code 3)
+        #[arg(long, conflicts_with = "sheet_metal")]
+        partial: bool,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -239,7 +243,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, limits, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, limits, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -248,9 +252,17 @@ fn run(cli: Cli) -> Result<()> {
                 tolerance,
                 keep_cuspidal_edge_out: !allow_cuspidal_edge,
                 lod,
+                partial,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
+            if r.status == "partial" {
+                let refused: Vec<&torse::pipeline::run::SegmentReport> = r.segments.iter().filter(|s| s.refusal.is_some()).collect();
+                eprintln!("torse: partial result: {} of {} pieces refused (not developable within {:.3e} {}):", refused.len(), r.segments.len(), r.tolerance, r.units);
+                for s in &refused {
+                    eprintln!("  {}: deviation {:.3e}: {}", s.name, s.max_deviation, s.refusal.as_deref().unwrap_or(""));
+                }
+            }
             outln!(
                 "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",
                 r.segments.len(),
@@ -269,6 +281,12 @@ fn run(cli: Cli) -> Result<()> {
                     d.area_error_rel,
                     if d.folds { ", the fitted surface folds over the part" } else { "" }
                 );
+            }
+            if r.status == "partial" {
+                // exit code 3: a partial result was written (see --partial)
+                use std::io::Write;
+                let _ = std::io::stdout().flush();
+                std::process::exit(3);
             }
             Ok(())
         }

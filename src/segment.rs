@@ -823,6 +823,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let noise = est.summary.noise_level;
     let tol = opts.plane_tol.unwrap_or_else(|| (opts.plane_tol_rel * diag).max(3.0 * noise));
     let facet_tol = opts.facet_tol.filter(|t| *t >= 0.0 && t.is_finite()).unwrap_or(tol);
+    // a planar face is written as a plane, so its points must lie within the fit's
+    // tolerance of it (the segmentation's own plane tolerance may be looser)
+    let plane_grow_tol = tol.min(facet_tol);
     let planar_angle = opts.planar_angle_deg.to_radians().max(3.0 * est.summary.median_normal_sigma);
     let cos_planar = planar_angle.cos();
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
@@ -922,7 +925,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
                 continue;
             }
-            let region = g.planar(seed, cos_planar, tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
+            let region = g.planar(seed, cos_planar, plane_grow_tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
             if region.is_empty() {
                 continue;
             }
@@ -939,7 +942,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 if !mask[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
                     continue;
                 }
-                let facet = g.facet(seed, mask, cos_planar, facet_tol);
+                // half the tolerance from the seed's plane: the least-squares plane
+                // the face is written on then stays within the tolerance of all
+                let facet = g.facet(seed, mask, cos_planar, 0.5 * facet_tol);
                 let id = kinds.len() as u32;
                 kinds.push(true);
                 by_planes.push(id);

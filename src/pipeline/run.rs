@@ -47,11 +47,14 @@ pub struct PipelineOptions {
     pub keep_cuspidal_edge_out: bool,
     /// wavelet level of detail of each fitted segment (§4.5 (a)); `None` = the fit itself
     pub lod: Option<usize>,
+    /// when some pieces are refused, write the ones that fitted (status "partial")
+    /// instead of refusing the whole input
+    pub partial: bool,
 }
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false }
     }
 }
 
@@ -1329,6 +1332,32 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     report.ruling_joins.sort_by_key(|j| j.segments);
     sw.lap("report");
+    if failure.is_some() && opts.partial && !results.is_empty() {
+        // the pieces that fitted, alone: segments re-indexed, chains kept where both
+        // sides fitted; the refused ones stay listed in the report with their reason
+        let kept: Vec<usize> = (0..segments.len()).filter(|i| !refused.iter().any(|r| r.0 == *i)).collect();
+        let mut new_index = vec![usize::MAX; segments.len()];
+        for (k, &i) in kept.iter().enumerate() {
+            new_index[i] = k;
+        }
+        let kept_segments: Vec<SegmentSamples> = kept.iter().map(|&i| segments[i].clone()).collect();
+        let (mut kept_chains, mut kept_lines) = (Vec::new(), Vec::new());
+        for (c, line) in chains.iter().zip(&exact_lines) {
+            if new_index[c.a] != usize::MAX && new_index[c.b] != usize::MAX {
+                kept_chains.push(SharedChain { a: new_index[c.a], b: new_index[c.b], ..c.clone() });
+                kept_lines.push(*line);
+            }
+        }
+        report.status = "partial".into();
+        report.notes.push(format!(
+            "partial result: {} of {} pieces written; refused: {}",
+            kept.len(),
+            segments.len(),
+            refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
+        ));
+        write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw)?;
+        return Ok(report);
+    }
     if let Some(err) = failure {
         report.status = "not developable".into();
         report.timings = sw.laps;
