@@ -285,6 +285,10 @@ fn run(cli: Cli) -> Result<()> {
                 for n in &i.notes {
                     outln!("  note: {n}");
                 }
+                for v in &i.validation {
+                    let value: Vec<String> = v.value.iter().map(|x| format!("{x}")).collect();
+                    outln!("  validation property {}: {} {} of {}", v.property, v.kind, value.join(", "), v.target);
+                }
             }
             Ok(())
         }

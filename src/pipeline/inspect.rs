@@ -39,6 +39,10 @@ pub struct Inspection {
     pub parts: Vec<PartInfo>,
     /// reader notes
     pub notes: Vec<String>,
+    /// the STEP file's geometric validation properties (surface area, volume,
+    /// centroid as the writing system computed them)
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub validation: Vec<crate::io::step_in::ValidationProperty>,
 }
 
 /// Angle defects `2π − Σθ` per vertex and a flag for boundary vertices (after
@@ -106,33 +110,53 @@ pub fn inspect_with(path: &Path, limits: &ImportLimits, step: &StepReadOptions) 
 pub fn inspect_input(input: &Input) -> Inspection {
     let m = &input.mesh;
     let nparts = m.part_of_triangle.iter().copied().max().map_or(1, |x| x as usize + 1);
-    let mut parts = Vec::new();
-    for p in 0..nparts {
-        let tris: Vec<[u32; 3]> = m.triangles.iter().zip(&m.part_of_triangle).filter(|(_, q)| **q as usize == p).map(|(t, _)| *t).collect();
-        if tris.is_empty() {
-            continue;
+    // the triangles of each part, in one pass (a part's triangles in file order)
+    let mut by_part: Vec<Vec<[u32; 3]>> = vec![Vec::new(); nparts];
+    for (i, t) in m.triangles.iter().enumerate() {
+        let p = m.part_of_triangle.get(i).map_or(0, |&q| q as usize);
+        if let Some(v) = by_part.get_mut(p) {
+            v.push(*t);
         }
-        let (def, bnd) = angle_defects(&m.positions, &tris);
+    }
+    // each part on its own vertices only (the work is linear in the file): parts
+    // side by side
+    let measure = |tris: &Vec<[u32; 3]>| -> Option<(usize, usize, f64, f64, f64)> {
+        if tris.is_empty() {
+            return None;
+        }
         let mut used: Vec<u32> = tris.iter().flatten().copied().collect();
         used.sort_unstable();
         used.dedup();
+        let local_of = |v: u32| used.binary_search(&v).unwrap_or(0) as u32;
+        let pos: Vec<[f64; 3]> = used.iter().map(|&v| m.positions[v as usize]).collect();
+        let local: Vec<[u32; 3]> = tris.iter().map(|t| t.map(local_of)).collect();
+        let (def, bnd) = angle_defects(&pos, &local);
         let mut seen = std::collections::HashSet::new();
         let (mut integ, mut maxd) = (0.0f64, 0.0f64);
-        for &v in &used {
-            let key = m.positions[v as usize].map(|x| (x + 0.0).to_bits());
-            if !seen.insert(key) || bnd[v as usize] {
+        for (v, p) in pos.iter().enumerate() {
+            let key = p.map(|x| (x + 0.0).to_bits());
+            if !seen.insert(key) || bnd[v] {
                 continue;
             }
-            integ += def[v as usize].abs();
-            maxd = maxd.max(def[v as usize].abs());
+            integ += def[v].abs();
+            maxd = maxd.max(def[v].abs());
         }
-        let area: f64 = tris
+        let area: f64 = local
             .iter()
             .map(|t| {
-                let q = t.map(|i| m.positions[i as usize]);
+                let q = t.map(|i| pos[i as usize]);
                 0.5 * norm3(&cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0])))
             })
             .sum();
+        Some((tris.len(), used.len(), area, integ, maxd))
+    };
+    let measured: Vec<Option<(usize, usize, f64, f64, f64)>> = {
+        use rayon::prelude::*;
+        by_part.par_iter().map(measure).collect()
+    };
+    let mut parts = Vec::new();
+    for (p, r) in measured.into_iter().enumerate() {
+        let Some((ntris, nused, area, integ, maxd)) = r else { continue };
         let ratio = integ / (4.0 * std::f64::consts::PI);
         let verdict = if ratio < 1e-4 {
             "developable (zero angle defect)".to_string()
@@ -141,8 +165,8 @@ pub fn inspect_input(input: &Input) -> Inspection {
         };
         parts.push(PartInfo {
             name: m.part_names.get(p).cloned().unwrap_or_else(|| format!("part {p}")),
-            triangles: tris.len(),
-            vertices: used.len(),
+            triangles: ntris,
+            vertices: nused,
             area,
             integrated_abs_defect: integ,
             max_abs_defect: maxd,
@@ -154,7 +178,8 @@ pub fn inspect_input(input: &Input) -> Inspection {
             part.name = format!("{} {:?}", part.name, face.kind).chars().take(160).collect();
         }
     }
-    Inspection { path: input.path.clone(), units: input.unit.short_name().into(), bbox: m.bbox(), parts, notes: input.notes.clone() }
+    let validation = input.cad.as_ref().map(|c| c.validation.clone()).unwrap_or_default();
+    Inspection { path: input.path.clone(), units: input.unit.short_name().into(), bbox: m.bbox(), parts, notes: input.notes.clone(), validation }
 }
 
 /// Converts a tessellation between formats: input any of OBJ/glTF/GLB/STEP, output

@@ -4,4 +4,5 @@ pub mod inspect;
 pub mod run;
 pub mod segment_fit;
 pub mod sheet;
+pub mod validation;
 pub mod cones;

@@ -121,6 +121,9 @@ pub struct FitRunReport {
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
+    /// the STEP file's validation properties beside torse's figures
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub validation: Vec<super::validation::ValidationCheck>,
     /// wall-clock seconds of each stage, in order; the files are written side by side,
     /// so `write` is their common wall time and the `write_*` entries after it (each
     /// file's own time) overlap
@@ -1062,6 +1065,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     if let Some(err) = failure {
         report.status = "not developable".into();
         report.timings = sw.laps;
+        report.validation = super::validation::checks(&input, &segments, &report.segments);
         let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
         let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
         crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
@@ -1216,6 +1220,7 @@ fn build_report(
         ruling_joins: Vec::new(),
         files: vec![],
         notes,
+        validation: Vec::new(),
         timings: Vec::new(),
     }
 }
@@ -1554,6 +1559,7 @@ fn write_outputs(
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
     }
+    report.validation = super::validation::checks(input, segments, &report.segments);
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     // the report's own writing is the last stage; its time cannot be inside it

@@ -8,6 +8,13 @@
 //! `CARTESIAN_TRANSFORMATION_OPERATOR_3D`), with the `NEXT_ASSEMBLY_USAGE_OCCURRENCE`
 //! telling which side is the component, and from `MAPPED_ITEM`s. Each path from a
 //! root representation to a solid is one occurrence of that solid.
+//!
+//! A representation that only a `SHAPE_ASPECT` or `PROPERTY_DEFINITION` uses (the
+//! CAx-IF validation properties of a solid: a `SHAPE_REPRESENTATION` holding the
+//! solid again) places nothing: as in OpenCASCADE's reader, a solid is instanced
+//! once per assembly occurrence of the product whose representation holds it, never
+//! once per representation or property that refers to it. Within one occurrence a
+//! solid held by several representations of the same coordinates counts once.
 use super::build::{param_real, Reader, R};
 use super::geom::{Frame, V3};
 use crate::mesh::LengthUnit;
@@ -118,6 +125,8 @@ pub(crate) struct Structure {
     pub instances: Vec<Instance>,
     pub unit: LengthUnit,
     pub notes: Vec<String>,
+    /// metres per model unit (`None` for a unitless model)
+    pub model_factor: Option<f64>,
 }
 
 struct Rep {
@@ -198,7 +207,7 @@ fn si_prefix(p: &str) -> Option<f64> {
 }
 
 /// Base-unit factor of a unit entity (metres for lengths, radians for angles).
-fn unit_factor(rd: &Reader, id: u64, from: u64) -> R<f64> {
+pub(crate) fn unit_factor(rd: &Reader, id: u64, from: u64) -> R<f64> {
     let _g = rd.enter(id)?;
     let e = rd.entity(id, from)?;
     let desc = rd.describe(id);
@@ -383,12 +392,18 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
             _ => {}
         }
     }
+    // representations of products, and those only shape aspects / properties use
+    let mut product_reps: std::collections::HashSet<u64> = std::collections::HashSet::new();
+    let mut aspect_reps: std::collections::HashSet<u64> = std::collections::HashSet::new();
     for &id in &ids {
         if let Some(a) = rd.part(id, "SHAPE_DEFINITION_REPRESENTATION") {
             let pds = a.reference(0, "definition")?;
             let rep = a.reference(1, "used_representation")?;
             if let Some(&pd) = pds_def.get(&pds) {
                 pd_reps.entry(pd).or_default().push(rep);
+                product_reps.insert(rep);
+            } else if rd.has(pds, "SHAPE_ASPECT") || rd.has(pds, "PROPERTY_DEFINITION") {
+                aspect_reps.insert(rep);
             }
         }
     }
@@ -539,6 +554,10 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         out: Vec<Instance>,
         emitted: std::collections::HashSet<u64>,
         visited: std::collections::HashSet<u64>,
+        /// a root only shape aspects use: place only what no product placed
+        aspect_root: bool,
+        /// solids of aspect representations left out (already placed)
+        aspect_skipped: usize,
     }
     fn walk(w: &Walk, rd: &Reader, g: u64, t: Affine, path: &mut Vec<u64>, acc: &mut Acc) -> R<()> {
         if path.contains(&g) {
@@ -550,6 +569,9 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         }
         path.push(g);
         acc.visited.insert(g);
+        // solids placed in this occurrence of the group: a solid held by two of its
+        // representations (a shape aspect's and the part's) is one solid
+        let mut here: std::collections::HashSet<u64> = std::collections::HashSet::new();
         if let Some(rs) = w.groups.get(&g) {
             for &r in rs {
                 let Some(rep) = w.reps.get(&r) else { continue };
@@ -561,6 +583,13 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
                 for &it in &rep.items {
                     let is_solid = rd.file.entities.get(&it).and_then(|e| e.records.first()).is_some_and(|rc| is_solid_item(&rc.name));
                     if !is_solid || rd.file.entities.get(&it).is_some_and(|e| e.complex) {
+                        continue;
+                    }
+                    if !here.insert(it) {
+                        continue;
+                    }
+                    if acc.aspect_root && acc.emitted.contains(&it) {
+                        acc.aspect_skipped += 1;
                         continue;
                     }
                     if acc.out.len() >= w.max_instances {
@@ -597,11 +626,24 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         max_instances: rd.limits.max_entities,
     };
     let mut acc = Acc::default();
-    for &g in &roots {
+    // roots whose representations only shape aspects or properties use come last, and
+    // place only the solids no product placed
+    let only_aspects = |g: &u64| {
+        groups.get(g).is_some_and(|rs| rs.iter().all(|r| aspect_reps.contains(r) && !product_reps.contains(r)))
+    };
+    let (aspect_roots, product_roots): (Vec<u64>, Vec<u64>) = roots.iter().partition(|g| only_aspects(g));
+    for (&g, aspect) in product_roots.iter().map(|g| (g, false)).chain(aspect_roots.iter().map(|g| (g, true))) {
+        acc.aspect_root = aspect;
         let mut path = Vec::new();
         walk(&w, rd, g, Affine::identity(), &mut path, &mut acc)?;
     }
-    let Acc { out: mut instances, emitted, visited } = acc;
+    if acc.aspect_skipped > 0 {
+        notes.push(format!(
+            "{} solid reference(s) by shape aspects (validation properties) read as the solids they name, not as further occurrences",
+            acc.aspect_skipped
+        ));
+    }
+    let Acc { out: mut instances, emitted, visited, .. } = acc;
     // groups never reached lie on (or below) a cycle of components
     for l in &links {
         if !visited.contains(&l.child) {
@@ -650,7 +692,7 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
     if orphans > 0 {
         notes.push(format!("{orphans} solid(s)/shell(s) are not part of any shape representation; they were read in the model's coordinates"));
     }
-    Ok(Structure { instances, unit, notes })
+    Ok(Structure { instances, unit, notes, model_factor })
 }
 
 fn collect_refs(params: &[super::parse::Param], out: &mut std::collections::HashSet<u64>) {

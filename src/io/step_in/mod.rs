@@ -63,6 +63,7 @@ mod geom;
 mod parse;
 mod sample;
 mod topo;
+mod validation;
 
 use assembly::Affine;
 use geom::{scale, unit, Surface, V3};
@@ -127,6 +128,26 @@ pub struct CadModel {
     /// What the reader noticed: originating system, unit decisions, assembly
     /// structure, skipped faces, sampling coverage.
     pub notes: Vec<String>,
+    /// The geometric validation properties the writing system stored (surface area,
+    /// volume, centroid), in model units.
+    #[serde(default)]
+    pub validation: Vec<ValidationProperty>,
+}
+
+/// A geometric validation property of the file (CAx-IF recommended practice): a
+/// figure the writing system computed, to check a reading against.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ValidationProperty {
+    /// the PROPERTY_DEFINITION, e.g. `"#1116"`
+    pub property: String,
+    /// `"surface area"`, `"volume"` or `"centroid"`
+    pub kind: String,
+    /// the value in model units (area: unit², volume: unit³, centroid: a point)
+    pub value: Vec<f64>,
+    /// what the property is of (the product or shape aspect)
+    pub target: String,
+    /// the solid occurrences ([`CadFace::solid`]) it covers
+    pub solids: Vec<usize>,
 }
 
 /// One face of one solid occurrence, in model coordinates.
@@ -576,5 +597,6 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
     if faces.is_empty() {
         return Err("no face could be read".to_string());
     }
-    Ok(CadModel { unit: st.unit, faces, notes })
+    let validation = validation::read(&rd, &st, &mut notes);
+    Ok(CadModel { unit: st.unit, faces, notes, validation })
 }
