@@ -273,7 +273,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Inspect { input, json, limits } => {
-            let (limits, step) = limits.limits();
+            let (limits, mut step) = limits.limits();
+            step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?);

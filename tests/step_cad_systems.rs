@@ -98,3 +98,65 @@ fn inspect_lists_validation_properties() {
     let occ = occ_check(&input);
     assert!(rel(part_area["value"][0].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()) < 1e-9);
 }
+
+/// Faces whose rulings meet in an apex: a cone tip (apex on the boundary, OpenCASCADE's
+/// pointed cone), a ruled B-spline half-cone whose apex is a row of equal poles, a
+/// drill point. Each is converted (its surface.step loads in OpenCASCADE, one face per
+/// segment) or refused with report.json and report.html and nothing else written;
+/// never an internal error without a report.
+#[test]
+fn apexes_convert_or_are_refused_with_a_report() {
+    for name in ["occ_pointed_cone.step", "ruled_halfcone.step", "drill_point.step"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (code, err, r) = fit(name, dir.path());
+        let segs = r["segments"].as_array().unwrap();
+        if code == 0 {
+            assert_eq!(r["status"], "ok", "{name}");
+            let occ = occ_check(&dir.path().join("surface.step"));
+            assert!(common::fails(&occ).is_empty(), "{name}: {occ}");
+            assert_eq!(occ["faces"].as_array().unwrap().len(), segs.len(), "{name}");
+            let a = r["area_3d"].as_f64().unwrap();
+            let occ_area = occ["total_area"].as_f64().unwrap();
+            // a face whose trim folds on its fitted surface is written untrimmed (the
+            // half-cone's two curved faces): then the report must say so
+            let untrimmed = r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("written untrimmed"));
+            assert!(rel(a, occ_area) < 1e-6 || untrimmed, "{name}: report area {a}, OpenCASCADE's of surface.step {occ_area}");
+            if name == "occ_pointed_cone.step" {
+                assert!(!untrimmed, "{name}: the cone tip's trim is written");
+            }
+        } else {
+            assert_ne!(r["status"], "ok", "{name}");
+            let notes = r["notes"].as_array().unwrap();
+            let refused_segment = segs.iter().any(|s| s["refusal"].is_string());
+            assert!(refused_segment || notes[0].as_str().unwrap().starts_with("refused: "), "{name}: {notes:?}");
+            assert!(err.contains("report.json") || err.contains("not developable"), "{name}: {err}");
+            assert!(!dir.path().join("surface.step").exists(), "{name}: a refusal leaves no surface");
+        }
+    }
+}
+
+/// A 45° frustum r 20 → 26 between two cylinders, in millimetres and in metres:
+/// converted, with the same figures in both units (× 1000, × 10⁶).
+#[test]
+fn frustum_converts_in_mm_and_m() {
+    let mut areas = Vec::new();
+    for name in ["frustum_mm.step", "frustum_m.step"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (code, err, r) = fit(name, dir.path());
+        assert_eq!(code, 0, "{name}: {err}");
+        assert!(r["segments"].as_array().unwrap().iter().all(|s| s["refusal"].is_null()), "{name}");
+        let occ_in = occ_check(&fixture(name));
+        let occ_out = occ_check(&dir.path().join("surface.step"));
+        assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
+        let a = r["area_3d"].as_f64().unwrap();
+        assert!(rel(a, occ_out["total_area"].as_f64().unwrap()) < 1e-6, "{name}");
+        // the planar discs' outlines are polygons through the rim samples: the output
+        // lies within 1 % of the input's area
+        let a_in = occ_in["total_area"].as_f64().unwrap();
+        assert!(rel(a, a_in) < 1e-2, "{name}: area {a} against the input's {a_in}");
+        areas.push(a);
+    }
+    // the segmentation is not quite scale-free (13 segments in mm, 12 in m): the
+    // areas agree to 1e-4, not to rounding
+    assert!(rel(areas[1] * 1e6, areas[0]) < 1e-4, "{areas:?}");
+}

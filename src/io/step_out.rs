@@ -767,6 +767,69 @@ fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> boo
         || (d4 == 0.0 && on_seg(a, b, d))
 }
 
+/// A trim polygon in `(s, t)` as [`StepFace::RuledTrimmed`] takes it: clamped into
+/// the patch's domain (as the writer clamps it), with repeated points and spikes (a
+/// point where the polygon runs straight back the way it came) removed. Both enclose
+/// no area, so the trimmed region is unchanged; they arise where several boundary
+/// samples map to one point, as at a cone apex on the boundary, where every ruling
+/// meets and the samples' `t` is arbitrary; so do the middle points of a run along a
+/// side of the domain (samples beyond it, clamped onto it). Returns the polygon
+/// unchanged in shape otherwise (fewer than 3 points left means the trim encloses
+/// nothing).
+pub fn clean_trim(patch: &RuledPatch, boundary: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let k = patch.degree;
+    if patch.knots.len() < 2 * k + 2 {
+        return boundary.to_vec();
+    }
+    let (lo, hi) = (patch.knots[k], patch.knots[patch.knots.len() - k - 1]);
+    // clamped, and snapped onto the sides s = 0 and s = 1 within the writer's own
+    // domain tolerance (an apex curve at s = 0 comes back as s ~ 1e-15)
+    let snap = |s: f64| if s.abs() <= 1e-9 { 0.0 } else if (1.0 - s).abs() <= 1e-9 { 1.0 } else { s.clamp(0.0, 1.0) };
+    let mut pts: Vec<[f64; 2]> = boundary.iter().map(|&[s, t]| [snap(s), t.clamp(lo, hi)]).collect();
+    // the writer's snap of nearly constant-t segments onto exact rulings
+    let n = pts.len();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        if pts[i][1] != pts[j][1] && (pts[i][1] - pts[j][1]).abs() <= 1e-12 * (hi - lo) {
+            pts[j][1] = pts[i][1];
+        }
+    }
+    // remove repeats and spikes until none is left (each pass removes at least one
+    // point or stops)
+    loop {
+        let n = pts.len();
+        if n < 3 {
+            return pts;
+        }
+        let mut drop = None;
+        for i in 0..n {
+            let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+            if b == c || a == b {
+                drop = Some(i);
+                break;
+            }
+            let (u, w) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+            if u[0] * w[1] - u[1] * w[0] == 0.0 && u[0] * w[0] + u[1] * w[1] < 0.0 {
+                drop = Some(i);
+                break;
+            }
+            // a middle point of a run along a side of the domain (where clamping put
+            // the points beyond it): the run, zigzag or not, encloses nothing
+            let side = |k: usize, v: f64| a[k] == v && b[k] == v && c[k] == v;
+            if side(0, 0.0) || side(0, 1.0) || side(1, lo) || side(1, hi) {
+                drop = Some(i);
+                break;
+            }
+        }
+        match drop {
+            Some(i) => {
+                pts.remove(i);
+            }
+            None => return pts,
+        }
+    }
+}
+
 /// Check, clamp into the domain and orient counter-clockwise a trim polygon.
 fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result<Vec<[f64; 2]>> {
     let bad = |m: String| Err(Error::Geometry(format!("trimmed face '{name}': {m}")));
@@ -2384,6 +2447,11 @@ mod tests {
             matches!(&err, Err(Error::Geometry(m)) if m.contains("folds back")),
             "{err:?}"
         );
+        // the same spike, cleaned, is the triangle it surrounds
+        let cleaned = clean_trim(&patch(), &[[0.1, 0.1], [0.5, 0.1], [0.3, 0.1], [0.3, 0.1], [0.3, 0.5]]);
+        assert_eq!(cleaned, vec![[0.1, 0.1], [0.3, 0.1], [0.3, 0.5]]);
+        let spike = StepFace::RuledTrimmed { patch: patch(), boundary_st: cleaned, name: "cleaned".into() };
+        assert!(step_string(&[spike], LengthUnit::Metre, "x").is_ok());
         let outside = StepFace::RuledTrimmed {
             patch: patch(),
             boundary_st: vec![[0.1, 0.1], [1.5, 0.1], [0.3, 0.5]],

@@ -23,6 +23,37 @@ pub struct Input {
     pub notes: Vec<String>,
 }
 
+impl Input {
+    /// For CAD input, the faces whose surface type is never developable (spheres and
+    /// tori: Gaussian curvature nowhere zero), by type and entity id: the reason a fit
+    /// of the model is refused, named before anything else. `None` when there are none.
+    pub fn non_developable_faces(&self) -> Option<String> {
+        use crate::io::step_in::SurfaceKind;
+        let cad = self.cad.as_ref()?;
+        let named: Vec<String> = cad
+            .faces
+            .iter()
+            .filter_map(|f| match &f.kind {
+                SurfaceKind::Sphere { radius, .. } => Some(format!("{} sphere r {radius} (solid {})", f.id, f.solid)),
+                SurfaceKind::Torus { major_radius, minor_radius, .. } => {
+                    Some(format!("{} torus R {major_radius} r {minor_radius} (solid {})", f.id, f.solid))
+                }
+                _ => None,
+            })
+            .collect();
+        if named.is_empty() {
+            return None;
+        }
+        let shown: Vec<&str> = named.iter().take(20).map(String::as_str).collect();
+        Some(format!(
+            "{} face(s) of a surface type that is never developable: {}{}",
+            named.len(),
+            shown.join(", "),
+            if named.len() > 20 { ", …" } else { "" }
+        ))
+    }
+}
+
 /// The input formats torse reads, by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

@@ -89,12 +89,18 @@ pub fn angle_defects(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> (Vec<f64
     (per_vertex, per_vertex_b)
 }
 
+/// Samples per STEP face `torse inspect` takes: enough for the angle defect to tell
+/// a curved face from a developable one, few enough that a 1,000-face part answers in
+/// a second (`torse fit` takes [`StepReadOptions::samples_per_face`], 2000).
+pub const INSPECT_SAMPLES_PER_FACE: usize = 200;
+
 /// Inspects a file: parts, sizes, and discrete Gaussian curvature per part.
 ///
 /// # Errors
 /// The readers' errors, naming the file.
 pub fn inspect(path: &Path) -> Result<Inspection> {
-    inspect_with(path, &ImportLimits::default(), &StepReadOptions::default())
+    let step = StepReadOptions { samples_per_face: INSPECT_SAMPLES_PER_FACE, ..StepReadOptions::default() };
+    inspect_with(path, &ImportLimits::default(), &step)
 }
 
 /// As [`inspect`], with the readers' limits and STEP options given.

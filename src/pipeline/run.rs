@@ -897,7 +897,14 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let stale = StaleOutputs::remove(outdir, input_path);
     let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
     let mut notes = input.notes.clone();
-    let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
+    let (segments, chains) = match segments_estimated_timed(&input, &mut notes, &mut sw) {
+        Ok(x) => x,
+        Err(e) if is_refusal(&e) => {
+            stale.wait();
+            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+        }
+        Err(e) => return Err(e),
+    };
     let max_angle = if input.exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
     let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(&segments, &chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
@@ -1008,7 +1015,13 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                     failure = Some(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
                 }
             }
-            Err(Error::Geometry(msg)) => {
+            Err(e) if is_refusal(&e) => {
+                // no fit could be made (a degenerate measure, a singular system, a
+                // configuration the representation cannot hold): the segment is refused
+                let msg = match e {
+                    Error::Geometry(m) => m,
+                    other => other.to_string(),
+                };
                 refused.push((si, f64::INFINITY, msg.clone()));
                 notes.push(format!("{}: {msg}", seg.name));
                 failure = Some(Error::NotDevelopable {
@@ -1032,7 +1045,15 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 })
                 .collect();
             let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            slots[si] = Some(fit_planar(seg, &snaps)?);
+            match fit_planar(seg, &snaps) {
+                Ok(r) => slots[si] = Some(r),
+                Err(e) if is_refusal(&e) => {
+                    let msg = format!("no plane could be fitted: {e}");
+                    refused.push((si, f64::INFINITY, msg.clone()));
+                    failure = Some(Error::NotDevelopable { tolerance: tol, deviation: f64::INFINITY, location: format!("{}: {msg}", seg.name) });
+                }
+                Err(e) => return Err(e),
+            }
         }
     }
     let results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
@@ -1062,8 +1083,15 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     report.ruling_joins.sort_by_key(|j| j.segments);
     sw.lap("report");
-    if let Some(err) = failure {
+    if let Some(mut err) = failure {
         report.status = "not developable".into();
+        // the faces that cannot be developable at all come first
+        if let Some(why) = input.non_developable_faces() {
+            report.notes.insert(0, why.clone());
+            if let Error::NotDevelopable { location, .. } = &mut err {
+                *location = format!("{why}; worst segment {location}");
+            }
+        }
         report.timings = sw.laps;
         report.validation = super::validation::checks(&input, &segments, &report.segments);
         let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
@@ -1073,8 +1101,65 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         write_json(&p, &report)?;
         return Err(err);
     }
-    write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
-    Ok(report)
+    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw) {
+        Ok(()) => Ok(report),
+        Err(e) if is_refusal(&e) => {
+            // no half-written output: what was written goes, the refusal is reported
+            for name in FIT_OUTPUTS {
+                let p = outdir.join(name);
+                if p != input_path && p.exists() {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+            let notes = std::mem::take(&mut report.notes);
+            refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Whether an error of a stage after reading is a refusal of the input (every error
+/// but bad input and failed output: the geometry could not be converted).
+fn is_refusal(e: &Error) -> bool {
+    !matches!(e, Error::Input { .. } | Error::Output { .. })
+}
+
+/// Writes the refusal of a whole run (a stage failed on the geometry):
+/// `report.json` and `report.html` with status "refused" and the reason first in
+/// the notes; returns the error to report, naming the reason.
+#[allow(clippy::too_many_arguments)]
+fn refuse_whole(
+    input: &Input,
+    outdir: &Path,
+    diag: f64,
+    tol: f64,
+    mut notes: Vec<String>,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    mut sw: Stopwatch,
+    e: Error,
+) -> Result<FitRunReport> {
+    let why = match e {
+        Error::Geometry(m) => m,
+        other => other.to_string(),
+    };
+    notes.insert(0, format!("refused: {why}"));
+    std::fs::create_dir_all(outdir).map_err(|err| Error::Output { path: outdir.to_path_buf(), reason: err.to_string() })?;
+    let mut report = build_report(input, diag, tol, segments, results, &[], notes, false);
+    report.status = "refused".into();
+    report.area_3d = f64::NAN;
+    // no output surface: the file's figures without torse's
+    report.validation = super::validation::checks(input, segments, &report.segments);
+    for v in &mut report.validation {
+        v.torse_value = None;
+        v.relative_difference = None;
+    }
+    sw.lap("report");
+    report.timings = sw.laps;
+    let html = crate::report_html::ReportInput::from_pipeline(&report, segments, results, &[], None);
+    crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+    write_json(&outdir.join("report.json"), &report)?;
+    Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
 }
 
 /// The names of the files [`run_fit`] writes into its output folder.
@@ -1385,7 +1470,8 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
             }
             SegmentResult::Curved(f) => {
-                let boundary = f.trim_st.first().cloned().unwrap_or_default();
+                // repeated points and spikes (an apex on the boundary) enclose nothing
+                let boundary = f.trim_st.first().map(|b| crate::io::step_out::clean_trim(&f.patch_world, b)).unwrap_or_default();
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
