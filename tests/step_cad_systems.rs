@@ -160,3 +160,20 @@ fn frustum_converts_in_mm_and_m() {
     // areas agree to 1e-4, not to rounding
     assert!(rel(areas[1] * 1e6, areas[0]) < 1e-4, "{areas:?}");
 }
+
+/// A refusal names the faces that cannot be developable (spheres, tori) first, by
+/// type and entity id, in the message and as the first note of report.json.
+#[test]
+fn refusal_names_spheres_and_tori_first() {
+    for (name, what) in [("occ_hemisphere.step", "#17 sphere r 5"), ("pipe-with-bend.step", " torus R ")] {
+        let dir = tempfile::tempdir().unwrap();
+        let (code, err, r) = fit(name, dir.path());
+        assert_eq!(code, 1, "{name}");
+        assert_eq!(r["status"], "not developable", "{name}");
+        let first = r["notes"][0].as_str().unwrap();
+        assert!(first.contains("never developable") && first.contains(what), "{name}: {first}");
+        let at = err.find(" at ").unwrap_or_else(|| panic!("{name}: {err}"));
+        assert!(err[at..].starts_with(" at ") && err[at + 4..].contains("never developable"), "{name}: {err}");
+        assert!(err.find("never developable").unwrap() < err.find("worst segment").unwrap(), "{name}: {err}");
+    }
+}
