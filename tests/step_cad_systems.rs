@@ -177,3 +177,25 @@ fn refusal_names_spheres_and_tori_first() {
         assert!(err.find("never developable").unwrap() < err.find("worst segment").unwrap(), "{name}: {err}");
     }
 }
+
+/// `--sheet-metal` reports true figures: `max_deviation` (the neutral surface against
+/// the exact K·T offset of the inner skin, at the input's samples) and `area_3d` (the
+/// neutral surface written, as OpenCASCADE measures surface.step).
+#[test]
+fn sheet_metal_reports_deviation_and_area() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("occ_l_bracket.step");
+    let (code, _out, err) = torse(&["fit", input.to_str().unwrap(), "--sheet-metal", "-o", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let r = report_of(dir.path());
+    let dev = r["max_deviation"].as_f64().unwrap_or_else(|| panic!("max_deviation: {}", r["max_deviation"]));
+    // planes and cylinders offset exactly: the deviation is rounding of the samples
+    assert!(dev < 1e-9, "{dev}");
+    let solids = r["sheet_metal"]["solids"].as_array().unwrap();
+    let worst = solids.iter().map(|s| s["neutral_offset_error"].as_f64().unwrap()).fold(0.0, f64::max);
+    assert_eq!(dev, worst);
+    let a = r["area_3d"].as_f64().unwrap_or_else(|| panic!("area_3d: {}", r["area_3d"]));
+    let occ = occ_check(&dir.path().join("surface.step"));
+    let occ_area = occ["total_area"].as_f64().unwrap();
+    assert!(rel(a, occ_area) < 1e-6, "area_3d {a}, OpenCASCADE's of surface.step {occ_area}");
+}

@@ -156,9 +156,11 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     crate::io::svg::write_svg(&svg, &dev.connected.pattern, &crate::io::svg::SvgOptions::default())?;
     let rp = outdir.join("report.json");
     let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone()];
+    let offset_errors: Vec<f64> = pairs.iter().map(|(sh, ns)| offset_error(&model, sh, ns)).collect();
     let solids_json: Vec<serde_json::Value> = pairs
         .iter()
-        .map(|(sh, ns)| {
+        .zip(&offset_errors)
+        .map(|((sh, _), &offset_err)| {
             serde_json::json!({
                 "solid": sh.solid,
                 "thickness": sh.thickness,
@@ -166,7 +168,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
                 "opposite_pairs": sh.pairs,
                 "flats": sh.flats.len(),
                 "bends": sh.bends.len(),
-                "neutral_offset_error": offset_error(&model, sh, ns),
+                "neutral_offset_error": offset_err,
                 "thickness_edge_faces": sh.roles.iter().filter(|r| r.1 == crate::sheet::FaceRole::ThicknessEdge).count(),
                 "hole_wall_faces": sh.roles.iter().filter(|r| r.1 == crate::sheet::FaceRole::HoleWall).count(),
             })
@@ -176,13 +178,19 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     let mut radii: Vec<f64> = dev.bends.iter().map(|b| b.inner_radius).collect();
     radii.sort_by(f64::total_cmp);
     radii.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
+    let development = dev.connected.report();
     let report = serde_json::json!({
         "status": "ok",
         "input": input,
         "units": model.unit.short_name(),
         "bbox_diagonal": model.bbox().map(|(lo, hi)| ((hi[0]-lo[0]).powi(2) + (hi[1]-lo[1]).powi(2) + (hi[2]-lo[2]).powi(2)).sqrt()),
+        // the neutral surface against the solid: its largest distance from the exact
+        // offset K·T of the inner skin, at the inner skin's samples (for K = 0.5, the
+        // mid-surface); the area of the neutral surface's faces
+        "max_deviation": offset_errors.iter().copied().fold(0.0, f64::max),
+        "area_3d": development.area_3d,
         "area_flat": dev.connected.pattern.pieces.iter().map(|p| p.area()).sum::<f64>(),
-        "development": dev.connected.report(),
+        "development": development,
         "sheet_metal": {
             "detection": "requested (--sheet-metal)",
             "k_factor": k,
