@@ -291,7 +291,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Inspect { input, json, limits } => {
-            let (limits, step) = limits.limits();
+            let (limits, mut step) = limits.limits();
+            step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?);
@@ -302,6 +303,10 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 for n in &i.notes {
                     outln!("  note: {n}");
+                }
+                for v in &i.validation {
+                    let value: Vec<String> = v.value.iter().map(|x| format!("{x}")).collect();
+                    outln!("  validation property {}: {} {} of {}", v.property, v.kind, value.join(", "), v.target);
                 }
             }
             Ok(())

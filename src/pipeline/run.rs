@@ -130,6 +130,9 @@ pub struct FitRunReport {
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
+    /// the STEP file's validation properties beside torse's figures
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub validation: Vec<super::validation::ValidationCheck>,
     /// wall-clock seconds of each stage, in order; the files are written side by side,
     /// so `write` is their common wall time and the `write_*` entries after it (each
     /// file's own time) overlap
@@ -1184,7 +1187,13 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                     failure = Some(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
                 }
             }
-            Err(Error::Geometry(msg)) => {
+            Err(e) if is_refusal(&e) => {
+                // no fit could be made (a degenerate measure, a singular system, a
+                // configuration the representation cannot hold): the segment is refused
+                let msg = match e {
+                    Error::Geometry(m) => m,
+                    other => other.to_string(),
+                };
                 refused.push((si, f64::INFINITY, msg.clone()));
                 notes.push(format!("{}: {msg}", seg.name));
                 failure = Some(Error::NotDevelopable {
@@ -1227,10 +1236,18 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     // kernel ~0.07 s), and waited for before anything is written
     let stale = StaleOutputs::remove(outdir, input_path);
     let mut notes = input.notes.clone();
-    let (mesh, est) = estimated(&input, &mut notes, &mut sw)?;
+    let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
+    // a stage that fails on the geometry (not on the file) is a refusal with its reports
+    let (mesh, est) = match estimated(&input, &mut notes, &mut sw) {
+        Ok(x) => x,
+        Err(e) if is_refusal(&e) => {
+            stale.wait();
+            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+        }
+        Err(e) => return Err(e),
+    };
     // CAD faces carry no noise (their residuals measure the sampling, not the data)
     let noise = if input.exact_normals { 0.0 } else { est.summary.noise_level };
-    let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
     let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<(Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>)> {
         let mut notes = Vec::new();
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
@@ -1254,20 +1271,32 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         notes.extend(renotes.into_iter().map(|n| format!("after splitting into facets, {n}")));
         Ok((segments, chains, pass, notes))
     };
-    let (mut segments, mut chains, mut pass, mut tried_notes) = attempt(tol, &mut sw)?;
+    let (mut segments, mut chains, mut pass, mut tried_notes) = match attempt(tol, &mut sw) {
+        Ok(x) => x,
+        Err(e) if is_refusal(&e) => {
+            stale.wait();
+            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+        }
+        Err(e) => return Err(e),
+    };
     // a refusal at the default tolerance that the input's noise explains: fitted again
     // at a multiple of the noise (a scan), up to a bound beyond which the "noise" is
     // the shape itself (coarse facets, a crumpled sheet)
     let by_noise = NOISE_TOLERANCE_FACTOR * noise;
     if pass.failure.is_some() && tolerance_source == ToleranceSource::Diagonal && by_noise > tol && by_noise <= NOISE_TOLERANCE_MAX_REL * diag {
-        let retry = attempt(by_noise, &mut sw)?;
-        notes.push(format!(
-            "the mesh is noisy (estimated noise {noise:.3e}, the median residual of the local fits): not developable within the default tolerance {tol:.3e} ({} of the diagonal), so fitted within {NOISE_TOLERANCE_FACTOR} times the noise, {by_noise:.3e}; give --tolerance to choose another",
-            crate::tolerance::DEFAULT_FIT_REL
-        ));
-        (segments, chains, pass, tried_notes) = retry;
-        tol = by_noise;
-        tolerance_source = ToleranceSource::Noise;
+        match attempt(by_noise, &mut sw) {
+            Ok(retry) => {
+                notes.push(format!(
+                    "the mesh is noisy (estimated noise {noise:.3e}, the median residual of the local fits): not developable within the default tolerance {tol:.3e} ({} of the diagonal), so fitted within {NOISE_TOLERANCE_FACTOR} times the noise, {by_noise:.3e}; give --tolerance to choose another",
+                    crate::tolerance::DEFAULT_FIT_REL
+                ));
+                (segments, chains, pass, tried_notes) = retry;
+                tol = by_noise;
+                tolerance_source = ToleranceSource::Noise;
+            }
+            Err(e) if is_refusal(&e) => notes.push(format!("fitting again within {NOISE_TOLERANCE_FACTOR} times the estimated noise ({by_noise:.3e}) failed: {e}")),
+            Err(e) => return Err(e),
+        }
     }
     notes.append(&mut tried_notes);
     notes.append(&mut pass.notes);
@@ -1284,7 +1313,16 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 })
                 .collect();
             let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            let planar = fit_planar(seg, &snaps)?;
+            let planar = match fit_planar(seg, &snaps) {
+                Ok(r) => r,
+                Err(e) if is_refusal(&e) => {
+                    let msg = format!("no plane could be fitted: {e}");
+                    refused.push((si, f64::INFINITY, msg.clone()));
+                    failure = Some(Error::NotDevelopable { tolerance: tol, deviation: f64::INFINITY, location: format!("{}: {msg}", seg.name) });
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             // a plane beyond the tolerance is refused like any other piece
             if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
                 if *dev > tol {
@@ -1358,9 +1396,17 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw)?;
         return Ok(report);
     }
-    if let Some(err) = failure {
+    if let Some(mut err) = failure {
         report.status = "not developable".into();
+        // the faces that cannot be developable at all come first
+        if let Some(why) = input.non_developable_faces() {
+            report.notes.insert(0, why.clone());
+            if let Error::NotDevelopable { location, .. } = &mut err {
+                *location = format!("{why}; worst segment {location}");
+            }
+        }
         report.timings = sw.laps;
+        report.validation = super::validation::checks(&input, &segments, &report.segments);
         let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
         let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
         crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
@@ -1368,8 +1414,65 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         write_json(&p, &report)?;
         return Err(err);
     }
-    write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
-    Ok(report)
+    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw) {
+        Ok(()) => Ok(report),
+        Err(e) if is_refusal(&e) => {
+            // no half-written output: what was written goes, the refusal is reported
+            for name in FIT_OUTPUTS {
+                let p = outdir.join(name);
+                if p != input_path && p.exists() {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+            let notes = std::mem::take(&mut report.notes);
+            refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Whether an error of a stage after reading is a refusal of the input (every error
+/// but bad input and failed output: the geometry could not be converted).
+fn is_refusal(e: &Error) -> bool {
+    !matches!(e, Error::Input { .. } | Error::Output { .. })
+}
+
+/// Writes the refusal of a whole run (a stage failed on the geometry):
+/// `report.json` and `report.html` with status "refused" and the reason first in
+/// the notes; returns the error to report, naming the reason.
+#[allow(clippy::too_many_arguments)]
+fn refuse_whole(
+    input: &Input,
+    outdir: &Path,
+    diag: f64,
+    tol: f64,
+    mut notes: Vec<String>,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    mut sw: Stopwatch,
+    e: Error,
+) -> Result<FitRunReport> {
+    let why = match e {
+        Error::Geometry(m) => m,
+        other => other.to_string(),
+    };
+    notes.insert(0, format!("refused: {why}"));
+    std::fs::create_dir_all(outdir).map_err(|err| Error::Output { path: outdir.to_path_buf(), reason: err.to_string() })?;
+    let mut report = build_report(input, diag, tol, segments, results, &[], notes, false);
+    report.status = "refused".into();
+    report.area_3d = f64::NAN;
+    // no output surface: the file's figures without torse's
+    report.validation = super::validation::checks(input, segments, &report.segments);
+    for v in &mut report.validation {
+        v.torse_value = None;
+        v.relative_difference = None;
+    }
+    sw.lap("report");
+    report.timings = sw.laps;
+    let html = crate::report_html::ReportInput::from_pipeline(&report, segments, results, &[], None);
+    crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+    write_json(&outdir.join("report.json"), &report)?;
+    Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
 }
 
 /// The names of the files [`run_fit`] writes into its output folder.
@@ -1517,6 +1620,7 @@ fn build_report(
         ruling_joins: Vec::new(),
         files: vec![],
         notes,
+        validation: Vec::new(),
         timings: Vec::new(),
     }
 }
@@ -1681,7 +1785,8 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
             }
             SegmentResult::Curved(f) => {
-                let boundary = f.trim_st.first().cloned().unwrap_or_default();
+                // repeated points and spikes (an apex on the boundary) enclose nothing
+                let boundary = f.trim_st.first().map(|b| crate::io::step_out::clean_trim(&f.patch_world, b)).unwrap_or_default();
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
@@ -1855,6 +1960,7 @@ fn write_outputs(
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
     }
+    report.validation = super::validation::checks(input, segments, &report.segments);
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     // the report's own writing is the last stage; its time cannot be inside it
