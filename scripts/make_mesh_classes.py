@@ -233,6 +233,44 @@ def cylinder_between_rings(n_around=64, n_along=8, r=1.0, h=3.0, ring_width=0.8)
     return verts, faces
 
 
+def domed_box(n=16, h=0.3):
+    """A 2 x 2 x 1 box whose top is the dome z = 1 + h(1 − x²)(1 − y²) over [−1, 1]²
+    (doubly curved: not developable), an n x n grid; the four sides are n x 1 strips
+    meeting the dome's rim, the bottom two triangles. Sharp edges everywhere."""
+    verts = []
+    index = {}
+
+    def vid(p):
+        key = tuple(round(c, 12) for c in p)
+        if key not in index:
+            index[key] = len(verts)
+            verts.append(list(p))
+        return index[key]
+
+    faces = []
+    g = [-1.0 + 2.0 * i / n for i in range(n + 1)]
+    top = [[vid((x, y, 1.0 + h * (1 - x * x) * (1 - y * y))) for y in g] for x in g]
+    for i in range(n):
+        for j in range(n):
+            a, b, c, d = top[i][j], top[i + 1][j], top[i + 1][j + 1], top[i][j + 1]
+            faces.append([a, b, c])
+            faces.append([a, c, d])
+    # sides: the rim (z = 1 on the box's edges, since (1 − x²)(1 − y²) = 0 there) down to z = 0
+    rim = [top[i][0] for i in range(n + 1)] + [top[n][j] for j in range(1, n + 1)] + [top[i][n] for i in range(n - 1, -1, -1)] + [top[0][j] for j in range(n - 1, 0, -1)]
+    low = [vid((verts[r][0], verts[r][1], 0.0)) for r in rim]
+    m = len(rim)
+    for k in range(m):
+        a, b = rim[k], rim[(k + 1) % m]
+        c, d = low[(k + 1) % m], low[k]
+        faces.append([a, d, c])
+        faces.append([a, c, b])
+    # bottom: a fan from the centre
+    c0 = vid((0.0, 0.0, 0.0))
+    for k in range(m):
+        faces.append([c0, low[(k + 1) % m], low[k]])
+    return verts, faces
+
+
 def write_gltf_box(name, node):
     """A 12-triangle box as glTF 2.0 with its buffer in a data: URI and one node with
     the given transform fields (translation / rotation / scale or matrix)."""
@@ -306,6 +344,8 @@ def main():
     write_obj("s2r_offset.obj", v, f, "square-to-round, circle centre off by (0.25, -0.15), fans split in 4 along the rulings")
     v, f = rect_to_round(per_quarter=32, offset=(0.3, 0.1))
     write_obj("r2r_offset.obj", v, f, "rectangle-to-round: 3 x 2 at z 0, circle r 0.6 at z 1.5 centred at (0.3, 0.1), 32 per quarter")
+    v, f = domed_box()
+    write_obj("domed_box.obj", v, f, "2 x 2 x 1 box whose top is the dome z = 1 + 0.3(1 - x^2)(1 - y^2): five planes and a non-developable top")
     v, f = cylinder_between_rings()
     write_obj("ringed_cylinder.obj", v, f, "open cylinder r 1, h 3 (64 x 8 quads) with a planar ring of width 0.8 at each end")
 

@@ -919,23 +919,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
             queue: Vec::new(),
             rejected: Vec::new(),
         };
-        let mut tried = filled(nt, false);
-        let min_area = opts.min_planar_area_fraction * total_area;
-        for seed in 0..nt {
-            if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
-                continue;
-            }
-            let region = g.planar(seed, cos_planar, plane_grow_tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
-            if region.is_empty() {
-                continue;
-            }
-            let id = kinds.len() as u32;
-            kinds.push(true);
-            for &t in &region {
-                g.seg_of[t as usize] = id;
-            }
-        }
-        // 1b. triangles the fit found to form a flat polyhedron: planar facets by
+        // 0. triangles the fit found to form a flat polyhedron: planar facets by
         //     their own planes, grown over smooth edges within the facet tolerance
         if let Some(mask) = opts.facet_triangles.as_deref().filter(|m| m.len() == nt) {
             for seed in 0..nt {
@@ -951,6 +935,22 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 for &t in &facet {
                     g.seg_of[t as usize] = id;
                 }
+            }
+        }
+        let mut tried = filled(nt, false);
+        let min_area = opts.min_planar_area_fraction * total_area;
+        for seed in 0..nt {
+            if !d.flat[seed] || tried[seed] || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
+                continue;
+            }
+            let region = g.planar(seed, cos_planar, plane_grow_tol, opts.min_planar_triangles.max(1), min_area, &mut tried);
+            if region.is_empty() {
+                continue;
+            }
+            let id = kinds.len() as u32;
+            kinds.push(true);
+            for &t in &region {
+                g.seg_of[t as usize] = id;
             }
         }
         // 2. curved pieces: seeds ordered, per smooth component of the rest, from the

@@ -269,11 +269,11 @@ fn non_developable_controls_stay_refused_with_the_noise_retry() {
 
 #[test]
 fn partial_writes_the_pieces_that_fit_and_lists_the_refused_ones() {
-    // trimesh's capsule: a cylinder between two hemispheres. The caps are not
-    // developable; with --partial the band is written and the caps are listed
+    // a box whose top is a dome: the five planes fit, the dome is not developable;
+    // with --partial the planes are written and the dome is listed
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let inp = fixture("models/trimesh/capsule.obj");
+    let inp = fixture("made/classes/domed_box.obj");
     let (code, _, stderr) = common::torse(&["fit", inp.to_str().unwrap(), "-o", out.to_str().unwrap(), "--partial"]);
     assert_eq!(code, 3, "{stderr}");
     assert!(stderr.contains("partial result"), "{stderr}");
@@ -282,7 +282,8 @@ fn partial_writes_the_pieces_that_fit_and_lists_the_refused_ones() {
     let segs = r["segments"].as_array().unwrap();
     let refused: Vec<&Value> = segs.iter().filter(|s| s["kind"] == "refused").collect();
     let written: Vec<&Value> = segs.iter().filter(|s| s["kind"] != "refused").collect();
-    assert!(!refused.is_empty() && !written.is_empty(), "{r}");
+    assert!(!refused.is_empty(), "{r}");
+    assert!(written.iter().filter(|s| s["kind"] == "planar").count() >= 5, "{r}");
     let tol = num(&r, "tolerance");
     for s in &refused {
         assert!(s["refusal"].is_string() && num(s, "max_deviation") > tol, "{s}");
@@ -291,15 +292,15 @@ fn partial_writes_the_pieces_that_fit_and_lists_the_refused_ones() {
         assert!(num(s, "max_deviation") <= tol, "{s}");
     }
     // what was written is what the report says: OpenCASCADE's area of surface.step
-    // is the written pieces' area; the development is that area
+    // is the written pieces' area, and so is the development's
     let occ = common::occ_check(&out.join("surface.step"));
     assert_eq!(occ["ok"], true, "{occ}");
     let written_area: f64 = written.iter().map(|s| num(s, "area_3d")).sum();
     let occ_area = num(&occ, "total_area");
     assert!((occ_area - written_area).abs() <= 1e-6 * occ_area, "OpenCASCADE {occ_area} vs the written pieces' {written_area}");
     assert!((num(&r, "area_flat") - written_area).abs() <= 1e-5 * written_area, "{}", r["area_flat"]);
-    // the cylinder band (r = 1, length 1) is among them: about its area
-    assert!(occ_area > 0.9 * 2.0 * std::f64::consts::PI, "{occ_area}");
+    // four sides of 2 x 1 and the 2 x 2 bottom
+    assert!((written_area - 12.0).abs() <= 1e-6 * 12.0, "{written_area}");
     // without the flag the input is refused whole
     let out2 = dir.path().join("out2");
     let (code, _, _) = common::torse(&["fit", inp.to_str().unwrap(), "-o", out2.to_str().unwrap()]);

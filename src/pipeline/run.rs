@@ -711,7 +711,8 @@ fn triangles_area(seg: &SegmentSamples) -> f64 {
         .sum()
 }
 
-/// The triangles of the refused curved segments whose mesh is a flat polyhedron
+/// The triangles of the refused segments (curved ones no fit could take, planes
+/// beyond the tolerance) whose mesh is a flat polyhedron
 /// there: every vertex of the segment that lies inside the mesh (not on its boundary,
 /// not on a crease) has an angle defect `2π − Σθ` below [`FLAT_DEFECT`], so the
 /// triangles are the faces of a developable polyhedron and its planar facets are an
@@ -733,9 +734,6 @@ fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Opti
     let mut pieces = 0;
     for &(si, _, _) in refused {
         let Some(sg) = seg.segments.get(si) else { continue };
-        if sg.is_planar() {
-            continue;
-        }
         let flat = sg.vertices.iter().all(|&v| {
             est.on_boundary.get(v as usize).copied().unwrap_or(true)
                 || on_crease(v)
@@ -1257,7 +1255,19 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         // is a flat polyhedron (no angle defect at its interior vertices: a coarse
         // prism's band, a faceted rim) are that polyhedron's planar facets: segment
         // them again as such
-        let Some((mask, pieces)) = flat_polyhedron_mask(&front, &pass.refused) else {
+        // planar segments whose points stray beyond the tolerance from their plane (a
+        // plane grown across a gentle fold) are candidates too
+        let mut candidates = pass.refused.clone();
+        for (si, seg) in segments.iter().enumerate() {
+            if seg.planar {
+                let (c, n) = plane_of(seg);
+                let dev = seg.points.iter().map(|p| dot3(&sub3(p, &c), &n).abs()).fold(0.0, f64::max);
+                if dev > tol {
+                    candidates.push((si, dev, String::new()));
+                }
+            }
+        }
+        let Some((mask, pieces)) = flat_polyhedron_mask(&front, &candidates) else {
             return Ok((segments, chains, pass, notes));
         };
         let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), ..seg_opts };
@@ -1266,7 +1276,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         let (segments, chains) = samples_of(&input, &front, &mut renotes);
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
         notes.push(format!(
-            "{pieces} curved piece(s) that no fit could take without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
+            "{pieces} piece(s) that no fit could take within the tolerance without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
         ));
         notes.extend(renotes.into_iter().map(|n| format!("after splitting into facets, {n}")));
         Ok((segments, chains, pass, notes))
@@ -1393,8 +1403,21 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             segments.len(),
             refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
         ));
-        write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw)?;
-        return Ok(report);
+        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw) {
+            Ok(()) => Ok(report),
+            Err(e) if is_refusal(&e) => {
+                // no half-written output: what was written goes, the refusal is reported
+                for name in FIT_OUTPUTS {
+                    let p = outdir.join(name);
+                    if p != input_path && p.exists() {
+                        let _ = std::fs::remove_file(&p);
+                    }
+                }
+                let notes = std::mem::take(&mut report.notes);
+                refuse_whole(&input, outdir, diag, tol, notes, &kept_segments, &results, sw, e)
+            }
+            Err(e) => Err(e),
+        };
     }
     if let Some(mut err) = failure {
         report.status = "not developable".into();
