@@ -823,9 +823,9 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let noise = est.summary.noise_level;
     let tol = opts.plane_tol.unwrap_or_else(|| (opts.plane_tol_rel * diag).max(3.0 * noise));
     let facet_tol = opts.facet_tol.filter(|t| *t >= 0.0 && t.is_finite()).unwrap_or(tol);
-    // a planar face is written as a plane, so its points must lie within the fit's
-    // tolerance of it (the segmentation's own plane tolerance may be looser)
-    let plane_grow_tol = tol.min(facet_tol);
+    // (a plane grown here that strays beyond the fit's tolerance is split into
+    // facets by the pipeline, or refused)
+    let plane_grow_tol = tol;
     let planar_angle = opts.planar_angle_deg.to_radians().max(3.0 * est.summary.median_normal_sigma);
     let cos_planar = planar_angle.cos();
     let kappa_floor = if diag > 0.0 { 8.0 * tol / (diag * diag) } else { 0.0 };
