@@ -1808,8 +1808,15 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
             }
             SegmentResult::Curved(f) => {
-                // repeated points and spikes (an apex on the boundary) enclose nothing
-                let boundary = f.trim_st.first().map(|b| crate::io::step_out::clean_trim(&f.patch_world, b)).unwrap_or_default();
+                // the trim as the development has it; where it is not a simple
+                // polygon, without its repeated points and spikes (an apex on the
+                // boundary), which enclose nothing
+                let raw = f.trim_st.first().cloned().unwrap_or_default();
+                let boundary = if crate::develop::self_intersections(&raw, 1e-12).is_empty() {
+                    raw
+                } else {
+                    crate::io::step_out::clean_trim(&f.patch_world, &raw)
+                };
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
