@@ -1407,12 +1407,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             Ok(()) => Ok(report),
             Err(e) if is_refusal(&e) => {
                 // no half-written output: what was written goes, the refusal is reported
-                for name in FIT_OUTPUTS {
-                    let p = outdir.join(name);
-                    if p != input_path && p.exists() {
-                        let _ = std::fs::remove_file(&p);
-                    }
-                }
+                remove_outputs(outdir, input_path);
                 let notes = std::mem::take(&mut report.notes);
                 refuse_whole(&input, outdir, diag, tol, notes, &kept_segments, &results, sw, e)
             }
@@ -1441,12 +1436,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         Ok(()) => Ok(report),
         Err(e) if is_refusal(&e) => {
             // no half-written output: what was written goes, the refusal is reported
-            for name in FIT_OUTPUTS {
-                let p = outdir.join(name);
-                if p != input_path && p.exists() {
-                    let _ = std::fs::remove_file(&p);
-                }
-            }
+            remove_outputs(outdir, input_path);
             let notes = std::mem::take(&mut report.notes);
             refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
         }
@@ -1496,6 +1486,17 @@ fn refuse_whole(
     crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
     write_json(&outdir.join("report.json"), &report)?;
     Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
+}
+
+/// Removes what a run wrote of [`FIT_OUTPUTS`] (never the input itself): no
+/// half-written output is left beside a refusal.
+fn remove_outputs(outdir: &Path, input_path: &Path) {
+    for name in FIT_OUTPUTS {
+        let p = outdir.join(name);
+        if p != input_path && p.exists() {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
 }
 
 /// The names of the files [`run_fit`] writes into its output folder.
