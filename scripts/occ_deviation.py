@@ -121,14 +121,18 @@ def sample_shape(shape, grid, edge_points, budget):
     from OCP.gp import gp_Pnt2d
     from OCP.OCP.collections import IndexedMap_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeMap
     inner = []
+    from OCP.IntTools import IntTools_FClass2d
     for face in faces_of(shape):
         s = BRepAdaptor_Surface(face, True)
         umin, umax, vmin, vmax = BRepTools.UVBounds_s(face)
+        # one classifier per face (a BRepClass_FaceClassifier per point rebuilt the
+        # face's edges each time: 4 minutes on a written face of 300 edges)
+        inside = IntTools_FClass2d(face, 1e-9)
         for a in range(grid + 1):
             for b in range(grid + 1):
                 u = umin + (umax - umin) * a / grid
                 v = vmin + (vmax - vmin) * b / grid
-                st = BRepClass_FaceClassifier(face, gp_Pnt2d(u, v), 1e-9).State()
+                st = inside.Perform(gp_Pnt2d(u, v))
                 if st not in (TopAbs_IN, TopAbs_ON):
                     continue
                 p = s.Value(u, v)
@@ -188,19 +192,28 @@ def read_obj(path):
 
 def distances_to_shape(points, shape):
     """Each point's distance to the shape's faces within their trims: the faces in the
-    order of their bounding boxes' distance, each measured exactly
-    (BRepExtrema_DistShapeShape of the point and the face) until no box is nearer than
-    the nearest face found."""
+    order of their bounding boxes' distance, each measured exactly until no box is
+    nearer than the nearest face found. On a face, the point's foot on the untrimmed
+    surface (GeomAPI_ProjectPointOnSurf, global) is the nearest point of the face when
+    the trim holds it (IntTools_FClass2d); otherwise BRepExtrema_DistShapeShape
+    of the point and the face gives the distance to its trims. (BRepExtrema alone is
+    not enough: on a degree-(1,3) B-spline face it returned 2.95e-3 for a point
+    1.2e-6 from the face, its sampled start missing the interior minimum.)"""
     import numpy as np
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
     from OCP.BRepBndLib import BRepBndLib
+    from OCP.IntTools import IntTools_FClass2d
+    from OCP.BRepTools import BRepTools
+    from OCP.BRep import BRep_Tool
     from OCP.Bnd import Bnd_Box
-    from OCP.gp import gp_Pnt
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+    from OCP.TopAbs import TopAbs_IN, TopAbs_ON
+    from OCP.gp import gp_Pnt, gp_Pnt2d
     faces = faces_of(shape)
     if not faces:
         raise RuntimeError("no faces to measure against")
-    lo, hi, dss = [], [], []
+    lo, hi, dss, surfs = [], [], [], []
     for f in faces:
         box = Bnd_Box()
         BRepBndLib.Add_s(f, box, False)
@@ -210,7 +223,23 @@ def distances_to_shape(points, shape):
         d = BRepExtrema_DistShapeShape()
         d.LoadS2(f)
         dss.append(d)
+        surfs.append((BRep_Tool.Surface_s(f), BRepTools.UVBounds_s(f), IntTools_FClass2d(f, 1e-9)))
     lo, hi = np.asarray(lo), np.asarray(hi)
+
+    def to_face(k, p, v):
+        surf, (u0, u1, v0, v1), inside = surfs[k]
+        proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*p), surf, u0, u1, v0, v1)
+        if proj.NbPoints() > 0:
+            u, w = proj.LowerDistanceParameters()
+            st = inside.Perform(gp_Pnt2d(u, w))
+            if st in (TopAbs_IN, TopAbs_ON):
+                return proj.LowerDistance()
+        d = dss[k]
+        d.LoadS1(v)
+        if not d.Perform() or not d.IsDone():
+            raise RuntimeError("BRepExtrema_DistShapeShape failed at %r" % (p,))
+        return d.Value()
+
     out = []
     for p in points:
         q = np.asarray(p)
@@ -220,11 +249,7 @@ def distances_to_shape(points, shape):
         for k in np.argsort(gap, kind="stable"):
             if gap[k] >= best:
                 break
-            d = dss[k]
-            d.LoadS1(v)
-            if not d.Perform() or not d.IsDone():
-                raise RuntimeError("BRepExtrema_DistShapeShape failed at %r" % (p,))
-            best = min(best, d.Value())
+            best = min(best, to_face(k, p, v))
         out.append(best)
     return out
 

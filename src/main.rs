@@ -117,6 +117,10 @@ enum Command {
         /// skin of each bend), with --sheet-metal
         #[arg(long, default_value_t = torse::sheet::DEFAULT_K_FACTOR, requires = "sheet_metal")]
         k_factor: f64,
+        /// when some pieces are not developable within the tolerance, write the pieces
+        /// that fitted and list the refused ones in report.json (exit code 3)
+        #[arg(long, conflicts_with = "sheet_metal")]
+        partial: bool,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -239,7 +243,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, limits, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, limits, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -248,9 +252,17 @@ fn run(cli: Cli) -> Result<()> {
                 tolerance,
                 keep_cuspidal_edge_out: !allow_cuspidal_edge,
                 lod,
+                partial,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
+            if r.status == "partial" {
+                let refused: Vec<&torse::pipeline::run::SegmentReport> = r.segments.iter().filter(|s| s.refusal.is_some()).collect();
+                eprintln!("torse: partial result: {} of {} pieces refused (not developable within {:.3e} {}):", refused.len(), r.segments.len(), r.tolerance, r.units);
+                for s in &refused {
+                    eprintln!("  {}: deviation {:.3e}: {}", s.name, s.max_deviation, s.refusal.as_deref().unwrap_or(""));
+                }
+            }
             outln!(
                 "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",
                 r.segments.len(),
@@ -263,7 +275,8 @@ fn run(cli: Cli) -> Result<()> {
                 outln!("  wrote {}", f.display());
             }
             if r.status == "over tolerance" {
-                eprintln!("torse: warning: over tolerance: at this level of detail the max deviation {:.3e} exceeds the tolerance {:.3e}; see report.json", r.max_deviation, r.tolerance);
+                let what = if lod.is_some() { "at this level of detail the max deviation" } else { "the faces written lie off the input by up to" };
+                eprintln!("torse: warning: over tolerance: {what} {:.3e} {u}, above the tolerance {:.3e} {u}; see report.json", r.max_deviation, r.tolerance, u = r.units);
             }
             if let Some(d) = r.development.as_ref().filter(|d| d.folds || d.area_error_rel > DEVELOPMENT_WARN || d.max_length_error_rel > DEVELOPMENT_WARN) {
                 eprintln!(
@@ -273,10 +286,17 @@ fn run(cli: Cli) -> Result<()> {
                     if d.folds { ", the fitted surface folds over the part" } else { "" }
                 );
             }
+            if r.status == "partial" {
+                // exit code 3: a partial result was written (see --partial)
+                use std::io::Write;
+                let _ = std::io::stdout().flush();
+                std::process::exit(3);
+            }
             Ok(())
         }
         Command::Inspect { input, json, limits } => {
-            let (limits, step) = limits.limits();
+            let (limits, mut step) = limits.limits();
+            step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?);
@@ -287,6 +307,10 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 for n in &i.notes {
                     outln!("  note: {n}");
+                }
+                for v in &i.validation {
+                    let value: Vec<String> = v.value.iter().map(|x| format!("{x}")).collect();
+                    outln!("  validation property {}: {} {} of {}", v.property, v.kind, value.join(", "), v.target);
                 }
             }
             Ok(())

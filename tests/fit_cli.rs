@@ -81,8 +81,21 @@ fn fit_written(rel: &str, extra: &[&str], status: &str) -> (Value, Value) {
     // measures their edges at the reader's boundary samples, and between those the
     // strip may be up to 1 % wider: featuretype.STEP reports 0.018699, OpenCASCADE
     // finds 0.018755 inside the strip)
-    let under = if status == "ok" { 1.0 } else { 0.99 };
-    common::assert_deviation_measured(rel, r["max_deviation"].as_f64().unwrap(), under * to_surface, diag, 2.0);
+    let reported = r["max_deviation"].as_f64().unwrap();
+    if status == "ok" {
+        common::assert_deviation_measured(rel, reported, to_surface, diag, 2.0);
+    } else {
+        // over the tolerance, OpenCASCADE must agree it is, one way or the other: the
+        // kcl bracket's planar faces hold its holes as chords of their circles (#19),
+        // which stray 1.2e-4 m into the holes while the input's points lie within
+        // 1.3e-5 of the faces written; the report measures the CAD faces' edges
+        // against their own faces written (8.7e-5)
+        let to_input = measured["surface_to_input"]["max"].as_f64().unwrap();
+        let tol = r["tolerance"].as_f64().unwrap();
+        assert!(to_surface.max(to_input) > tol, "{rel}: status {status} but OpenCASCADE measures {to_surface} to and {to_input} from surface.step, tolerance {tol}");
+        assert!(reported + 1e-9 * diag >= 0.99 * to_surface, "{rel}: report says {reported}, OpenCASCADE measures {to_surface}");
+        assert!(reported <= 2.0 * to_surface.max(to_input), "{rel}: report says {reported}, OpenCASCADE measures {to_surface} and {to_input}");
+    }
     // isometry of each piece's development against its fitted surface (rulings,
     // random nearby pairs, area); joins between separately fitted segments agree to
     // the fits' own rounding, checked looser
@@ -261,7 +274,7 @@ fn wavy_cylinder_splits_at_its_inflection_generator_and_joins_along_it() {
 }
 
 #[test]
-fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
+fn noisy_cone_fits_within_a_few_sigma_and_a_tolerance_below_the_noise_is_refused() {
     // σ = 1e-3 of the diagonal ≈ 0.1: 5σ is met; 2e-4 of the diagonal cannot be
     let (r, occ) = fit_ok("made/noisy_cone.obj", &["--tolerance", "0.5"]);
     assert!(r["rms_deviation"].as_f64().unwrap() < 0.2, "{}", r["rms_deviation"]);
@@ -275,18 +288,24 @@ fn noisy_cone_fits_within_a_few_sigma_and_the_default_tolerance_is_refused() {
         assert!(rms >= 0.8 * sigma, "{what}: rms deviation {rms} below the noise σ = {sigma}");
     }
     assert!(r["max_deviation"].as_f64().unwrap() >= 2.5 * sigma, "max deviation {} below 2.5σ = {}", r["max_deviation"], 2.5 * sigma);
+    assert_eq!(r["tolerance_source"], "given");
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap()]);
-    assert_ne!(code, 0);
+    let (code, _, stderr) = common::torse(&["fit", &fixture("made/noisy_cone.obj"), "-o", dir.path().join("o").to_str().unwrap(), "--tolerance", "0.0203"]);
+    assert_eq!(code, 1);
     assert!(stderr.contains("not developable within"), "{stderr}");
     // noise, not coarseness: no hint about the facets
     assert!(!stderr.contains("coarse"), "{stderr}");
+    // at default settings the noise sets the tolerance (tests/real_meshes.rs)
+    let (r, _) = fit_ok("made/noisy_cone.obj", &[]);
+    assert_eq!(r["tolerance_source"], "noise");
 }
 
 #[test]
-fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
+fn coarse_wave_is_written_as_its_planar_facets() {
     // z = sin y over ten periods with 57 rows: developable, but its flat facets lie
-    // ~0.14 from any smooth surface through the vertices, far above the default tolerance
+    // ~0.14 from any smooth surface through the vertices, far above the default
+    // tolerance; the mesh is a flat polyhedron (its quads are planar strips), so its
+    // facets are the exact answer
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("wave.obj");
     let (rows, cols) = (57, 5);
@@ -306,8 +325,13 @@ fn coarse_wave_is_refused_with_the_facets_named_as_the_cause() {
     }
     std::fs::write(&obj, text).unwrap();
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o").to_str().unwrap()]);
-    assert_eq!(code, 1, "{stderr}");
-    assert!(stderr.contains("not developable within") && stderr.contains("the mesh is coarse for this tolerance"), "{stderr}");
+    assert_eq!(code, 0, "{stderr}");
+    let r = report(&dir.path().join("o"));
+    let segs = r["segments"].as_array().unwrap();
+    assert!(segs.iter().filter(|s| s["kind"] == "planar").count() >= rows / 2, "{r}");
+    assert!(r["max_deviation"].as_f64().unwrap() <= r["tolerance"].as_f64().unwrap(), "{r}");
+    assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("flat polyhedron")), "{}", r["notes"]);
+    assert_eq!(r["development"]["folds"], false);
     // with a tolerance above the facets' sagitta it fits, and whatever the loose fit
     // costs the development is said: a warning exactly when it is not isometric
     let (code, _, stderr) = common::torse(&["fit", obj.to_str().unwrap(), "-o", dir.path().join("o2").to_str().unwrap(), "--tolerance", "0.3"]);
@@ -356,6 +380,7 @@ fn kcl_sheet_metal_bracket_in_metres_fits() {
     let (r, occ) = fit_written("step/sheet-metal-bracket.step", &[], "over tolerance");
     assert_eq!(r["units"], "m");
     assert!(r["max_deviation"].as_f64().unwrap() < 1e-4);
+
     // the CAD faces' common edges are found by their shared samples: bends end on
     // their flanges' planes (G1 joins) and the faces meeting at straight edges share
     // them, so OpenCASCADE sees fewer shells than faces
@@ -568,10 +593,15 @@ fn inspect_and_convert_agree_with_an_outside_reader_on_real_models() {
         let (code, _, stderr) = common::torse(&["convert", &fixture(rel), glb.to_str().unwrap()]);
         assert_eq!(code, 0, "{rel}: {stderr}");
         let a = py_area(&glb);
-        assert!((a - area).abs() <= 1e-5 * area, "{rel}: pygltflib reads area {a}, inspect says {area}");
         if rel.ends_with(".step") {
+            // a CAD solid is sampled anew by each command (inspect more coarsely, 200
+            // samples a face): both sets of triangles are inscribed in the faces, so
+            // OpenCASCADE's area of the faces bounds both from above
             let exact = common::occ_check(&common::manifest().join("fixtures").join(rel))["total_area"].as_f64().unwrap();
-            assert!(a <= exact * (1.0 + 1e-9) && a >= 0.99 * exact, "{rel}: triangles {a} vs OpenCASCADE's faces {exact}");
+            assert!(a <= exact * (1.0 + 1e-9) && a >= 0.99 * exact, "{rel}: convert's triangles {a} vs OpenCASCADE's faces {exact}");
+            assert!(area <= exact * (1.0 + 1e-9) && area >= 0.95 * exact, "{rel}: inspect's triangles {area} vs OpenCASCADE's faces {exact}");
+        } else {
+            assert!((a - area).abs() <= 1e-5 * area, "{rel}: pygltflib reads area {a}, inspect says {area}");
         }
     }
 }

@@ -5,4 +5,5 @@ pub mod run;
 pub mod segment_fit;
 pub mod sheet;
 pub mod trimmed;
+pub mod validation;
 pub mod cones;

@@ -47,11 +47,14 @@ pub struct PipelineOptions {
     pub keep_cuspidal_edge_out: bool,
     /// wavelet level of detail of each fitted segment (§4.5 (a)); `None` = the fit itself
     pub lod: Option<usize>,
+    /// when some pieces are refused, write the ones that fitted (status "partial")
+    /// instead of refusing the whole input
+    pub partial: bool,
 }
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false }
     }
 }
 
@@ -93,8 +96,9 @@ pub struct SegmentReport {
 /// The report written as `report.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FitRunReport {
-    /// "ok", "not developable", or "over tolerance" (a `--lod` level coarser than
-    /// the tolerance allows: written, its deviation reported, see [`run_fit`])
+    /// "ok", "not developable", "partial" (`--partial`), or "over tolerance" (a
+    /// `--lod` level coarser than the tolerance allows, or CAD faces whose written
+    /// trims stray beyond it: written, its deviation reported, see [`run_fit`])
     pub status: String,
     /// the input file
     pub input: PathBuf,
@@ -104,6 +108,12 @@ pub struct FitRunReport {
     pub bbox_diagonal: f64,
     /// the tolerance used (model units)
     pub tolerance: f64,
+    /// where the tolerance came from: "given", "diagonal" (the default fraction of
+    /// the diagonal) or "noise" (a multiple of `noise_estimate`, when larger)
+    pub tolerance_source: ToleranceSource,
+    /// the input's estimated noise: the median RMS residual of the local quadric fits
+    /// (model units; 0 for CAD faces)
+    pub noise_estimate: f64,
     /// largest point-to-surface distance over all input points (model units)
     pub max_deviation: f64,
     /// rms over all input points
@@ -122,6 +132,9 @@ pub struct FitRunReport {
     pub files: Vec<PathBuf>,
     /// what the stages noticed
     pub notes: Vec<String>,
+    /// the STEP file's validation properties beside torse's figures
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub validation: Vec<super::validation::ValidationCheck>,
     /// wall-clock seconds of each stage, in order; the files are written side by side,
     /// so `write` is their common wall time and the `write_*` entries after it (each
     /// file's own time) overlap
@@ -291,12 +304,48 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
 /// edges, inflection generators and where normals leave the cone of half-angle γ₀.
 /// Returns the segments and the shared chains between them (for the development).
 pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
-    segments_estimated_timed(input, notes, &mut Stopwatch::new())
+    segments_estimated_timed(input, &crate::segment::SegmentOptions::default(), notes, &mut Stopwatch::new())
 }
 
-fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+/// What the estimation and segmentation of `torse fit` worked on: the welded mesh,
+/// its estimates and its segmentation (kept so that a region can be segmented again).
+struct Front<'a> {
+    mesh: &'a Mesh,
+    est: &'a crate::estimate::Estimates,
+    seg: crate::segment::Segmentation,
+}
+
+fn segments_estimated_timed(
+    input: &Input,
+    seg_opts: &crate::segment::SegmentOptions,
+    notes: &mut Vec<String>,
+    sw: &mut Stopwatch,
+) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
+    let (mesh, est) = estimated(input, notes, sw)?;
+    let (_, out, chains) = segmented(input, &mesh, &est, seg_opts, notes, sw)?;
+    Ok((out, chains))
+}
+
+/// The segmentation of an estimated mesh, and its segments' samples.
+fn segmented<'a>(
+    input: &Input,
+    mesh: &'a Mesh,
+    est: &'a crate::estimate::Estimates,
+    seg_opts: &crate::segment::SegmentOptions,
+    notes: &mut Vec<String>,
+    sw: &mut Stopwatch,
+) -> Result<(Front<'a>, Vec<SegmentSamples>, Vec<SharedChain>)> {
+    let seg = crate::segment::segment(mesh, est, seg_opts)?;
+    sw.lap("segment");
+    let front = Front { mesh, est, seg };
+    let (out, chains) = samples_of(input, &front, notes);
+    sw.lap("samples");
+    Ok((front, out, chains))
+}
+
+/// The welded mesh (CAD faces stay apart) and its estimates.
+fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Mesh, crate::estimate::Estimates)> {
     use crate::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
-    use crate::segment::{segment, SegmentOptions};
     let diag = input.mesh.bbox_diagonal();
     let mesh = if input.exact_normals {
         // CAD faces stay apart (their edges are where the exact normals jump)
@@ -328,8 +377,13 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
         }
     }
     sw.lap("estimate");
-    let seg = segment(&mesh, &est, &SegmentOptions::default())?;
-    sw.lap("segment");
+    Ok((mesh, est))
+}
+
+/// Each segment's samples (points, normals, weights, triangles, boundary loops) and
+/// the chains the segments share.
+fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
+    let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
     let mut out = Vec::with_capacity(seg.segments.len());
     let mut chains = Vec::new();
     // mesh vertex → index in the current segment; one dense table, cleared after each
@@ -425,11 +479,10 @@ fn segments_estimated_timed(input: &Input, notes: &mut Vec<String>, sw: &mut Sto
     if input.exact_normals {
         // CAD faces were kept apart; where two of them share an edge its samples are
         // the same points (each edge is sampled once for both faces)
-        chains.extend(chains_across_faces(&mesh, &seg.segments));
+        chains.extend(chains_across_faces(mesh, &seg.segments));
     }
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
-    sw.lap("samples");
-    Ok((out, chains))
+    (out, chains)
 }
 
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
@@ -622,6 +675,86 @@ fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<St
     let (area, _) = d.area_3d(1e-9);
     ((area - mesh).abs() > 2e-2 * mesh).then(|| format!("the joined surface's trimmed area {area:.6e} is not the input's {mesh:.6e}"))
 }
+
+/// Why a curved fit is not kept although it met the tolerance: its trimmed surface
+/// folds over the part (the development's Jacobian changes sign inside the trim), or
+/// its trimmed area strays from the input triangles' by more than 10 % (a spline
+/// with too little data bulges between the samples, so the trim encloses surface the
+/// input does not have). Facets, roughness and noise change the area by far less.
+fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+    use crate::develop::{DevelopOptions, Development, InFrame, Region};
+    let built = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin).and_then(|surf| {
+        let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
+        Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
+    });
+    let d = match built {
+        Ok(d) => d,
+        Err(e) => return Some(format!("its fitted surface cannot be developed ({e})")),
+    };
+    if d.folds() {
+        return Some("the fitted surface folds over the part (its curve of regression crosses the trim)".into());
+    }
+    let mesh = triangles_area(seg);
+    let (area, _) = d.area_3d(1e-6);
+    ((area - mesh).abs() > 0.1 * mesh).then(|| {
+        format!("the fitted surface's trimmed area {area:.4e} is {:.2}x the input's {mesh:.4e}: it bulges where the data do not hold it (too few samples for a curved piece)", area / mesh)
+    })
+}
+
+/// The area of a segment's input triangles.
+fn triangles_area(seg: &SegmentSamples) -> f64 {
+    seg.triangles
+        .iter()
+        .filter_map(|t| {
+            let [p, q, r] = t.map(|v| seg.points.get(v as usize).copied());
+            let (p, q, r) = (p?, q?, r?);
+            Some(0.5 * norm3(&cross3(&sub3(&q, &p), &sub3(&r, &p))))
+        })
+        .sum()
+}
+
+/// The triangles of the refused segments (curved ones no fit could take, planes
+/// beyond the tolerance) whose mesh is a flat polyhedron
+/// there: every vertex of the segment that lies inside the mesh (not on its boundary,
+/// not on a crease) has an angle defect `2π − Σθ` below [`FLAT_DEFECT`], so the
+/// triangles are the faces of a developable polyhedron and its planar facets are an
+/// exact answer where no smooth developable is within the tolerance (a coarse prism,
+/// a faceted rim). A sphere's or saddle's pieces keep their defects and stay refused.
+/// Returns the mask over the welded mesh's triangles and the number of segments.
+fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Option<(Vec<bool>, usize)> {
+    use crate::estimate::EdgeKind;
+    let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
+    let topo = &est.topology;
+    let nt = mesh.triangles.len();
+    let on_crease = |v: u32| {
+        topo.triangles_of(v as usize).iter().any(|&t| {
+            let tri = mesh.triangles[t as usize];
+            (0..3).any(|k| (tri[k] == v || tri[(k + 1) % 3] == v) && topo.edge_kind[t as usize][k] != EdgeKind::Smooth)
+        })
+    };
+    let mut mask = vec![false; nt];
+    let mut pieces = 0;
+    for &(si, _, _) in refused {
+        let Some(sg) = seg.segments.get(si) else { continue };
+        let flat = sg.vertices.iter().all(|&v| {
+            est.on_boundary.get(v as usize).copied().unwrap_or(true)
+                || on_crease(v)
+                || est.angle_defect.get(v as usize).is_some_and(|d| d.abs() <= FLAT_DEFECT)
+        });
+        if flat {
+            pieces += 1;
+            for &t in &sg.triangles {
+                mask[t as usize] = true;
+            }
+        }
+    }
+    (pieces > 0).then_some((mask, pieces))
+}
+
+/// The largest angle defect (radians) of a vertex of a flat polyhedron: rounding of
+/// coordinates written with 6–7 significant digits stays far below it, while a
+/// sphere tessellated with 10⁴ triangles still has ~10⁻³ at every vertex.
+const FLAT_DEFECT: f64 = 1e-5;
 
 /// The ruling joins of each segment (chain index, join): every straight chain shared
 /// by two curved segments whose normals along it agree (within
@@ -866,40 +999,58 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
     Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area })
 }
 
-/// Runs the whole conversion: read `input`, segment, fit each segment to the
-/// tolerance, and write `surface.step`, `surface.glb`, `surface.obj`,
-/// `development.dxf`, `development.svg` and `report.json` into `outdir`.
-///
-/// When the tolerance cannot be met the run writes only `report.json` (status
-/// "not developable") and returns [`Error::NotDevelopable`] naming the worst
-/// deviation and where. A level of detail (`opts.lod`) keeps the coarse part of
-/// each fit whatever it costs: when its deviation exceeds the tolerance the outputs
-/// are written all the same, with status "over tolerance" and a note giving both.
-///
-/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
-/// left in `outdir` are removed (never the input itself), so the folder holds only
-/// this run's results, or none if it fails later.
-///
-/// # Errors
-/// Import errors (naming the file), [`Error::NotDevelopable`], output errors.
-pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
-    let mut sw = Stopwatch::new();
-    let input = read_any(input_path, &opts.limits, &opts.step)?;
-    sw.lap("read");
-    let diag = input.mesh.bbox_diagonal();
-    if !(diag > 0.0) || !diag.is_finite() {
-        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+/// Where the fit's tolerance came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToleranceSource {
+    /// given by the user
+    Given,
+    /// the default fraction of the bounding-box diagonal
+    Diagonal,
+    /// a multiple of the input's estimated noise: the diagonal default refused a
+    /// noisy input
+    Noise,
+}
+
+/// The multiple of the estimated noise (an RMS) the default tolerance covers: the
+/// largest of n Gaussian deviations is ≈ √(2 ln n) σ, 3.7σ for 10³ samples and 5.3σ
+/// for 10⁶, and the local fits' residual under-reads σ by their degrees of freedom.
+pub const NOISE_TOLERANCE_FACTOR: f64 = 5.0;
+
+/// The largest noise-based tolerance, as a fraction of the diagonal: beyond it the
+/// local fits' residual is the shape's own (coarse facets, a crumpled sheet), not
+/// a scanner's noise.
+pub const NOISE_TOLERANCE_MAX_REL: f64 = 5e-3;
+
+/// The fit's first tolerance: the given one, else [`crate::tolerance::DEFAULT_FIT_REL`]
+/// of the diagonal. (A refusal there that the estimated noise explains is fitted
+/// again at [`NOISE_TOLERANCE_FACTOR`] times the noise, see [`run_fit`].)
+pub fn fit_tolerance(given: Option<f64>, diag: f64) -> (f64, ToleranceSource) {
+    match given {
+        Some(t) => (t, ToleranceSource::Given),
+        None => (crate::tolerance::DEFAULT_FIT_REL * diag, ToleranceSource::Diagonal),
     }
-    // the input is read: what an earlier run left in the folder under this run's
-    // file names no longer belongs to it (a refusal must not sit beside a stale
-    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
-    // kernel ~0.07 s), and waited for before anything is written
-    let stale = StaleOutputs::remove(outdir, input_path);
-    let tol = opts.tolerance.unwrap_or(crate::tolerance::DEFAULT_FIT_REL * diag);
-    let mut notes = input.notes.clone();
-    let (segments, chains) = segments_estimated_timed(&input, &mut notes, &mut sw)?;
-    let max_angle = if input.exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
-    let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(&segments, &chains, max_angle);
+}
+
+/// The curved fits of one segmentation, before the planar faces are fitted.
+struct FitPass {
+    joins: Vec<Vec<(usize, RulingJoin)>>,
+    not_joined: Vec<(usize, String)>,
+    slots: Vec<Option<SegmentResult>>,
+    lines: Vec<Option<([f64; 3], [f64; 3])>>,
+    /// segments no fit could take: (index, best deviation reached, why)
+    refused: Vec<(usize, f64, String)>,
+    failure: Option<Error>,
+    joined_sides: Vec<u8>,
+    needed: Vec<u8>,
+    notes: Vec<String>,
+}
+
+/// Fits every curved segment (side by side), each ending on the ruling joins decided
+/// beforehand, and checks each fit for folds.
+fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &PipelineOptions, tol: f64, exact_normals: bool) -> Result<FitPass> {
+    let max_angle = if exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
+    let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(segments, chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
     let mut joined_sides = vec![0u8; chains.len()];
     // curved sides per chain: a join holds when all of them end on the line
@@ -916,6 +1067,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     // curved side found)
     let mut lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     let mut failure: Option<Error> = None;
+    let mut notes: Vec<String> = Vec::new();
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
     // curved segments first: a planar face snaps to the rulings they end on. Their
@@ -974,6 +1126,33 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     for (&si, (fitted, fit_notes)) in curved.iter().zip(outcomes) {
         let seg = &segments[si];
         notes.extend(fit_notes);
+        // a fit that folds over its part (or whose trimmed area is not the input's) is
+        // not a success, whatever its deviation: the piece is refused with the reason
+        let fitted = match fitted {
+            Ok(f) => match fit_trouble(seg, &f) {
+                Some(why) => {
+                    let dev = f.deviation().max;
+                    refused.push((si, dev, why.clone()));
+                    // the message names the worst deviation; a fold within the
+                    // tolerance is named only if nothing else failed
+                    let worse = match &failure {
+                        Some(Error::NotDevelopable { deviation: d, .. }) => dev > tol && dev > *d,
+                        Some(_) => dev > tol,
+                        None => true,
+                    };
+                    if worse {
+                        failure = Some(if dev > tol {
+                            Error::NotDevelopable { tolerance: tol, deviation: dev, location: format!("{}: {why}", seg.name) }
+                        } else {
+                            Error::Folds { location: seg.name.clone(), reason: why }
+                        });
+                    }
+                    continue;
+                }
+                None => Ok(f),
+            },
+            Err(e) => Err(e),
+        };
         match fitted {
             Ok(f) => {
                 for (k, why) in &f.joins.skipped {
@@ -1008,7 +1187,13 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                     failure = Some(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
                 }
             }
-            Err(Error::Geometry(msg)) => {
+            Err(e) if is_refusal(&e) => {
+                // no fit could be made (a degenerate measure, a singular system, a
+                // configuration the representation cannot hold): the segment is refused
+                let msg = match e {
+                    Error::Geometry(m) => m,
+                    other => other.to_string(),
+                };
                 refused.push((si, f64::INFINITY, msg.clone()));
                 notes.push(format!("{}: {msg}", seg.name));
                 failure = Some(Error::NotDevelopable {
@@ -1020,6 +1205,116 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             Err(e) => return Err(e),
         }
     }
+    Ok(FitPass { joins, not_joined, slots, lines, refused, failure, joined_sides, needed, notes })
+}
+
+/// Runs the whole conversion: read `input`, segment, fit each segment to the
+/// tolerance, and write `surface.step`, `surface.glb`, `surface.obj`,
+/// `development.dxf`, `development.svg` and `report.json` into `outdir`.
+///
+/// When the tolerance cannot be met the run writes only `report.json` (status
+/// "not developable") and returns [`Error::NotDevelopable`], [`Error::Folds`] naming the worst
+/// deviation and where. A level of detail (`opts.lod`) keeps the coarse part of
+/// each fit whatever it costs: when its deviation exceeds the tolerance the outputs
+/// are written all the same, with status "over tolerance" and a note giving both.
+///
+/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
+/// left in `outdir` are removed (never the input itself), so the folder holds only
+/// this run's results, or none if it fails later.
+///
+/// # Errors
+/// Import errors (naming the file), [`Error::NotDevelopable`], [`Error::Folds`], output errors.
+pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
+    let mut sw = Stopwatch::new();
+    let input = read_any(input_path, &opts.limits, &opts.step)?;
+    sw.lap("read");
+    let diag = input.mesh.bbox_diagonal();
+    if !(diag > 0.0) || !diag.is_finite() {
+        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+    }
+    // the input is read: what an earlier run left in the folder under this run's
+    // file names no longer belongs to it (a refusal must not sit beside a stale
+    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
+    // kernel ~0.07 s), and waited for before anything is written
+    let stale = StaleOutputs::remove(outdir, input_path);
+    let mut notes = input.notes.clone();
+    let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
+    // a stage that fails on the geometry (not on the file) is a refusal with its reports
+    let (mesh, est) = match estimated(&input, &mut notes, &mut sw) {
+        Ok(x) => x,
+        Err(e) if is_refusal(&e) => {
+            stale.wait();
+            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+        }
+        Err(e) => return Err(e),
+    };
+    // CAD faces carry no noise (their residuals measure the sampling, not the data)
+    let noise = if input.exact_normals { 0.0 } else { est.summary.noise_level };
+    let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<(Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>)> {
+        let mut notes = Vec::new();
+        let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
+        let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, &mut notes, sw)?;
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        // curved pieces that no fit could take (or whose fit folds) over a region that
+        // is a flat polyhedron (no angle defect at its interior vertices: a coarse
+        // prism's band, a faceted rim) are that polyhedron's planar facets: segment
+        // them again as such
+        // planar segments whose points stray beyond the tolerance from their plane (a
+        // plane grown across a gentle fold) are candidates too
+        let mut candidates = pass.refused.clone();
+        for (si, seg) in segments.iter().enumerate() {
+            if seg.planar {
+                let (c, n) = plane_of(seg);
+                let dev = seg.points.iter().map(|p| dot3(&sub3(p, &c), &n).abs()).fold(0.0, f64::max);
+                if dev > tol {
+                    candidates.push((si, dev, String::new()));
+                }
+            }
+        }
+        let Some((mask, pieces)) = flat_polyhedron_mask(&front, &candidates) else {
+            return Ok((segments, chains, pass, notes));
+        };
+        let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), ..seg_opts };
+        let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
+        let mut renotes = Vec::new();
+        let (segments, chains) = samples_of(&input, &front, &mut renotes);
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        notes.push(format!(
+            "{pieces} piece(s) that no fit could take within the tolerance without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
+        ));
+        notes.extend(renotes.into_iter().map(|n| format!("after splitting into facets, {n}")));
+        Ok((segments, chains, pass, notes))
+    };
+    let (mut segments, mut chains, mut pass, mut tried_notes) = match attempt(tol, &mut sw) {
+        Ok(x) => x,
+        Err(e) if is_refusal(&e) => {
+            stale.wait();
+            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+        }
+        Err(e) => return Err(e),
+    };
+    // a refusal at the default tolerance that the input's noise explains: fitted again
+    // at a multiple of the noise (a scan), up to a bound beyond which the "noise" is
+    // the shape itself (coarse facets, a crumpled sheet)
+    let by_noise = NOISE_TOLERANCE_FACTOR * noise;
+    if pass.failure.is_some() && tolerance_source == ToleranceSource::Diagonal && by_noise > tol && by_noise <= NOISE_TOLERANCE_MAX_REL * diag {
+        match attempt(by_noise, &mut sw) {
+            Ok(retry) => {
+                notes.push(format!(
+                    "the mesh is noisy (estimated noise {noise:.3e}, the median residual of the local fits): not developable within the default tolerance {tol:.3e} ({} of the diagonal), so fitted within {NOISE_TOLERANCE_FACTOR} times the noise, {by_noise:.3e}; give --tolerance to choose another",
+                    crate::tolerance::DEFAULT_FIT_REL
+                ));
+                (segments, chains, pass, tried_notes) = retry;
+                tol = by_noise;
+                tolerance_source = ToleranceSource::Noise;
+            }
+            Err(e) if is_refusal(&e) => notes.push(format!("fitting again within {NOISE_TOLERANCE_FACTOR} times the estimated noise ({by_noise:.3e}) failed: {e}")),
+            Err(e) => return Err(e),
+        }
+    }
+    notes.append(&mut tried_notes);
+    notes.append(&mut pass.notes);
+    let FitPass { joins, not_joined, mut slots, lines, mut refused, mut failure, joined_sides, needed, .. } = pass;
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
@@ -1032,7 +1327,32 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 })
                 .collect();
             let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            slots[si] = Some(fit_planar(seg, &snaps)?);
+            let planar = match fit_planar(seg, &snaps) {
+                Ok(r) => r,
+                Err(e) if is_refusal(&e) => {
+                    let msg = format!("no plane could be fitted: {e}");
+                    refused.push((si, f64::INFINITY, msg.clone()));
+                    failure = Some(Error::NotDevelopable { tolerance: tol, deviation: f64::INFINITY, location: format!("{}: {msg}", seg.name) });
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            // a plane beyond the tolerance is refused like any other piece
+            if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
+                if *dev > tol {
+                    let why = format!("not developable within {tol}: its samples lie up to {dev:.3e} from their plane");
+                    refused.push((si, *dev, why));
+                    let worse = match &failure {
+                        Some(Error::NotDevelopable { deviation: d, .. }) => *dev > *d,
+                        _ => true,
+                    };
+                    if worse {
+                        failure = Some(Error::NotDevelopable { tolerance: tol, deviation: *dev, location: format!("{}: a planar face's samples lie off its plane", seg.name) });
+                    }
+                    continue;
+                }
+            }
+            slots[si] = Some(planar);
         }
     }
     let mut results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
@@ -1040,11 +1360,17 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     // results then pair with the segments one to one
     if refused.is_empty() {
         super::trimmed::measure_to_trimmed_faces(&segments, &mut results, 4.0 * tol);
+    } else if opts.partial {
+        let kept: Vec<SegmentSamples> =
+            segments.iter().enumerate().filter(|(i, _)| !refused.iter().any(|r| r.0 == *i)).map(|(_, s)| s.clone()).collect();
+        super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol);
     }
     sw.lap("fit");
     stale.wait();
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
+    report.tolerance_source = tolerance_source;
+    report.noise_estimate = noise;
     let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, j) in js {
@@ -1067,9 +1393,51 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     }
     report.ruling_joins.sort_by_key(|j| j.segments);
     sw.lap("report");
-    if let Some(err) = failure {
+    if failure.is_some() && opts.partial && !results.is_empty() {
+        // the pieces that fitted, alone: segments re-indexed, chains kept where both
+        // sides fitted; the refused ones stay listed in the report with their reason
+        let kept: Vec<usize> = (0..segments.len()).filter(|i| !refused.iter().any(|r| r.0 == *i)).collect();
+        let mut new_index = vec![usize::MAX; segments.len()];
+        for (k, &i) in kept.iter().enumerate() {
+            new_index[i] = k;
+        }
+        let kept_segments: Vec<SegmentSamples> = kept.iter().map(|&i| segments[i].clone()).collect();
+        let (mut kept_chains, mut kept_lines) = (Vec::new(), Vec::new());
+        for (c, line) in chains.iter().zip(&exact_lines) {
+            if new_index[c.a] != usize::MAX && new_index[c.b] != usize::MAX {
+                kept_chains.push(SharedChain { a: new_index[c.a], b: new_index[c.b], ..c.clone() });
+                kept_lines.push(*line);
+            }
+        }
+        report.status = "partial".into();
+        report.notes.push(format!(
+            "partial result: {} of {} pieces written; refused: {}",
+            kept.len(),
+            segments.len(),
+            refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
+        ));
+        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw) {
+            Ok(()) => Ok(report),
+            Err(e) if is_refusal(&e) => {
+                // no half-written output: what was written goes, the refusal is reported
+                remove_outputs(outdir, input_path);
+                let notes = std::mem::take(&mut report.notes);
+                refuse_whole(&input, outdir, diag, tol, notes, &kept_segments, &results, sw, e)
+            }
+            Err(e) => Err(e),
+        };
+    }
+    if let Some(mut err) = failure {
         report.status = "not developable".into();
+        // the faces that cannot be developable at all come first
+        if let Some(why) = input.non_developable_faces() {
+            report.notes.insert(0, why.clone());
+            if let Error::NotDevelopable { location, .. } = &mut err {
+                *location = format!("{why}; worst segment {location}");
+            }
+        }
         report.timings = sw.laps;
+        report.validation = super::validation::checks(&input, &segments, &report.segments);
         let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
         let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
         crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
@@ -1092,8 +1460,71 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         };
         report.notes.push(format!("{why}: max deviation {:e} exceeds the tolerance {tol:e}", report.max_deviation));
     }
-    write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw)?;
-    Ok(report)
+    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw) {
+        Ok(()) => Ok(report),
+        Err(e) if is_refusal(&e) => {
+            // no half-written output: what was written goes, the refusal is reported
+            remove_outputs(outdir, input_path);
+            let notes = std::mem::take(&mut report.notes);
+            refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Whether an error of a stage after reading is a refusal of the input (every error
+/// but bad input and failed output: the geometry could not be converted).
+fn is_refusal(e: &Error) -> bool {
+    !matches!(e, Error::Input { .. } | Error::Output { .. })
+}
+
+/// Writes the refusal of a whole run (a stage failed on the geometry):
+/// `report.json` and `report.html` with status "refused" and the reason first in
+/// the notes; returns the error to report, naming the reason.
+#[allow(clippy::too_many_arguments)]
+fn refuse_whole(
+    input: &Input,
+    outdir: &Path,
+    diag: f64,
+    tol: f64,
+    mut notes: Vec<String>,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    mut sw: Stopwatch,
+    e: Error,
+) -> Result<FitRunReport> {
+    let why = match e {
+        Error::Geometry(m) => m,
+        other => other.to_string(),
+    };
+    notes.insert(0, format!("refused: {why}"));
+    std::fs::create_dir_all(outdir).map_err(|err| Error::Output { path: outdir.to_path_buf(), reason: err.to_string() })?;
+    let mut report = build_report(input, diag, tol, segments, results, &[], notes, false);
+    report.status = "refused".into();
+    report.area_3d = f64::NAN;
+    // no output surface: the file's figures without torse's
+    report.validation = super::validation::checks(input, segments, &report.segments);
+    for v in &mut report.validation {
+        v.torse_value = None;
+        v.relative_difference = None;
+    }
+    sw.lap("report");
+    report.timings = sw.laps;
+    let html = crate::report_html::ReportInput::from_pipeline(&report, segments, results, &[], None);
+    crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+    write_json(&outdir.join("report.json"), &report)?;
+    Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
+}
+
+/// Removes what a run wrote of [`FIT_OUTPUTS`] (never the input itself): no
+/// half-written output is left beside a refusal.
+fn remove_outputs(outdir: &Path, input_path: &Path) {
+    for name in FIT_OUTPUTS {
+        let p = outdir.join(name);
+        if p != input_path && p.exists() {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
 }
 
 /// The names of the files [`run_fit`] writes into its output folder.
@@ -1230,6 +1661,8 @@ fn build_report(
         units: input.unit.short_name().into(),
         bbox_diagonal: diag,
         tolerance: tol,
+        tolerance_source: ToleranceSource::Diagonal,
+        noise_estimate: 0.0,
         max_deviation: maxd,
         rms_deviation: if cnt > 0 { (ss / cnt as f64).sqrt() } else { 0.0 },
         area_3d: area,
@@ -1239,6 +1672,7 @@ fn build_report(
         ruling_joins: Vec::new(),
         files: vec![],
         notes,
+        validation: Vec::new(),
         timings: Vec::new(),
     }
 }
@@ -1403,7 +1837,15 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
             }
             SegmentResult::Curved(f) => {
-                let boundary = f.trim_st.first().cloned().unwrap_or_default();
+                // the trim as the development has it; where it is not a simple
+                // polygon, without its repeated points and spikes (an apex on the
+                // boundary), which enclose nothing
+                let raw = f.trim_st.first().cloned().unwrap_or_default();
+                let boundary = if crate::develop::self_intersections(&raw, 1e-12).is_empty() {
+                    raw
+                } else {
+                    crate::io::step_out::clean_trim(&f.patch_world, &raw)
+                };
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
@@ -1577,6 +2019,7 @@ fn write_outputs(
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
     }
+    report.validation = super::validation::checks(input, segments, &report.segments);
     let rp = outdir.join("report.json");
     report.files.push(rp.clone());
     // the report's own writing is the last stage; its time cannot be inside it
