@@ -92,3 +92,26 @@ pub enum Error {
         reason: String,
     },
 }
+
+/// Exit code of a refusal: the input was read, and is not what the command can
+/// convert (not developable within the tolerance, folds, not a sheet).
+pub const EXIT_REFUSED: i32 = 1;
+/// Exit code of bad input or an I/O error: a file that cannot be read (missing,
+/// truncated, malformed, over a limit, NaN, no extent) or an output that cannot be
+/// written.
+pub const EXIT_BAD_INPUT: i32 = 2;
+/// Exit code of `torse fit --partial` when some pieces were refused and the others
+/// written.
+pub const EXIT_PARTIAL: i32 = 3;
+
+impl Error {
+    /// The process exit code this error stands for: [`EXIT_BAD_INPUT`] for
+    /// [`Error::Input`] and [`Error::Output`], [`EXIT_REFUSED`] for every refusal of
+    /// the geometry.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input { .. } | Error::Output { .. } => EXIT_BAD_INPUT,
+            _ => EXIT_REFUSED,
+        }
+    }
+}

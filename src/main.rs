@@ -198,7 +198,13 @@ fn main() {
             Some(p) if !msg.contains(&p.display().to_string()) => eprintln!("torse: error: {}: {msg}", p.display()),
             _ => eprintln!("torse: error: {msg}"),
         }
-        std::process::exit(1);
+        // 1 refused, 2 bad input or I/O (clap's usage errors are 2 as well)
+        let code = match e.downcast_ref::<torse::Error>() {
+            Some(t) => t.exit_code(),
+            None if e.downcast_ref::<std::io::Error>().is_some() => torse::error::EXIT_BAD_INPUT,
+            None => torse::error::EXIT_REFUSED,
+        };
+        std::process::exit(code);
     }
 }
 
@@ -290,7 +296,7 @@ fn run(cli: Cli) -> Result<()> {
                 // exit code 3: a partial result was written (see --partial)
                 use std::io::Write;
                 let _ = std::io::stdout().flush();
-                std::process::exit(3);
+                std::process::exit(torse::error::EXIT_PARTIAL);
             }
             Ok(())
         }

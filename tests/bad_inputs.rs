@@ -101,7 +101,7 @@ fn fit_on_every_bad_input_exits_1_names_the_file_and_leaves_no_files() {
         let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
         let out = dir.path().join("out");
         let (code, _, stderr) = common::torse(&["fit", p.to_str().unwrap_or_default(), "-o", out.to_str().unwrap_or_default()]);
-        assert_eq!(code, 1, "{name}: exit code {code}\n{stderr}");
+        assert_eq!(code, 2, "{name}: exit code {code}\n{stderr}");
         assert!(!stderr.contains("panicked"), "{name}: {stderr}");
         assert!(stderr.contains(&name), "{name}: message does not name the file: {stderr}");
         assert!(common::files_in(&out).is_empty(), "{name}: left {:?}", common::files_in(&out));
@@ -131,7 +131,7 @@ fn refused_with(args: &[&str], wants: &[&str]) {
     a.extend_from_slice(args);
     a.extend_from_slice(&["-o", out.to_str().unwrap_or_default()]);
     let (code, _, stderr) = common::torse(&a);
-    assert_eq!(code, 1, "{args:?}: {stderr}");
+    assert_eq!(code, 2, "{args:?}: {stderr}");
     for w in wants {
         assert!(stderr.contains(w), "{args:?}: message lacks '{w}': {stderr}");
     }
@@ -162,11 +162,11 @@ fn import_caps_are_set_from_the_command_line() {
 fn inspect_and_convert_take_the_caps_too() {
     let cyl = fixture("made/cylinder.obj");
     let (code, _, stderr) = common::torse(&["inspect", &cyl, "--max-vertices", "10"]);
-    assert_eq!(code, 1);
+    assert_eq!(code, 2);
     assert!(stderr.contains("cylinder.obj") && stderr.contains("limit of 10 vertices"), "{stderr}");
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let out = dir.path().join("c.glb");
     let (code, _, stderr) = common::torse(&["convert", &cyl, out.to_str().unwrap_or_default(), "--max-triangles", "5"]);
-    assert_eq!(code, 1);
+    assert_eq!(code, 2);
     assert!(stderr.contains("limit of 5 triangles") && !out.exists(), "{stderr}");
 }

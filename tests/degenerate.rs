@@ -76,7 +76,7 @@ fn collinear_samples_are_refused_naming_the_file_and_the_problem() {
     // a "grid" squashed onto a line: every triangle has zero area
     common::write_grid_obj(&input, 6, 4, |u, v| [10.0 * u + 3.0 * v, 20.0 * u + 6.0 * v, -5.0 * u - 1.5 * v]);
     let (code, stderr, out) = fit(&input, dir.path(), &[]);
-    assert_eq!(code, 1, "{stderr}");
+    assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("line.obj") && stderr.contains("zero area"), "{stderr}");
     assert!(common::files_in(&out).is_empty(), "{:?}", common::files_in(&out));
 }

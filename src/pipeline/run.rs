@@ -945,7 +945,15 @@ fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
 /// A planar segment's face. `snaps` are the rulings a curved neighbour's fit ends on:
 /// the run of each boundary loop along such a chain becomes the edge between the
 /// line's two ends (which lie in this plane), so both faces share it.
-fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResult> {
+///
+/// `cad_loops`, for a segment that is one whole CAD face, are that face's boundary
+/// loops sampled along its edges ([`crate::io::step_in::CadFace::boundary`]): the
+/// outline and holes then follow the edges themselves (a circle at 96 points a
+/// turn), not the sampled mesh's boundary, whose vertices are grid nodes near the
+/// trim (the kcl bracket's holes came out as 16-gons 1.2e-4 m into the holes, a
+/// frustum's caps 1.1 % short). Where a snap's run cannot be found on them, the
+/// mesh's boundary is used.
+fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[Vec<[f64; 3]>]>) -> Result<SegmentResult> {
     let n = seg.points.len() as f64;
     let (c, normal) = plane_of(seg);
     let dists: Vec<f64> = seg.points.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).collect();
@@ -953,43 +961,10 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
     // every boundary loop projected to the plane; the one enclosing the most area is
     // the outline, the others are holes (bolt holes, cut-outs)
-    let mut loops: Vec<(f64, Vec<[f64; 3]>)> = seg
-        .boundary
-        .iter()
-        .map(|lp| {
-            // (sample, point): the snapped line ends carry no sample
-            let mut entries: Vec<(Option<usize>, [f64; 3])> = lp.iter().map(|&i| (Some(i), seg.points[i])).collect();
-            for j in snaps {
-                let on: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
-                let inside: Vec<bool> = entries.iter().map(|e| e.0.is_some_and(|i| on.contains(&i))).collect();
-                let Some((start, len)) = super::segment_fit::single_run(&inside) else { continue };
-                if len < 2 {
-                    continue;
-                }
-                let first = entries[start].1;
-                let (pa, pb) = if norm3(&sub3(&first, &j.p)) <= norm3(&sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
-                let k = entries.len();
-                let mut next = vec![(None, pa), (None, pb)];
-                next.extend((start + len..start + k).map(|m| entries[m % k]));
-                entries = next;
-            }
-            let pts: Vec<[f64; 3]> = entries
-                .iter()
-                .map(|&(_, p)| {
-                    let d = dot3(&sub3(&p, &c), &normal);
-                    [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
-                })
-                .collect();
-            let mut area_v = [0.0; 3];
-            for i in 0..pts.len() {
-                let cr = cross3(&pts[i], &pts[(i + 1) % pts.len()]);
-                for k in 0..3 {
-                    area_v[k] += 0.5 * cr[k];
-                }
-            }
-            (dot3(&area_v, &normal).abs(), pts)
-        })
-        .collect();
+    let mut loops = cad_loops
+        .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
+        .or_else(|| planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal))
+        .unwrap_or_default();
     let outer = (0..loops.len())
         .max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))
         .ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
@@ -997,6 +972,111 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin]) -> Result<SegmentResu
     let holes_area: f64 = loops.iter().map(|l| l.0).sum();
     let holes = loops.into_iter().map(|l| l.1).collect();
     Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area })
+}
+
+/// The loops of a planar face, each with the snaps' runs replaced by their lines and
+/// projected to the plane `(c, normal)`, with its enclosed area. A loop entry is
+/// (sample index, point); entries without a sample (CAD edge points) are on a snap's
+/// chain when they lie on its line as closely as the chain's own samples do. `None`
+/// when a snap's run is not one piece of a loop on CAD points.
+fn planar_loops(
+    seg: &SegmentSamples,
+    snaps: &[&RulingJoin],
+    raw: Vec<Vec<(Option<usize>, [f64; 3])>>,
+    c: [f64; 3],
+    normal: [f64; 3],
+) -> Option<Vec<(f64, Vec<[f64; 3]>)>> {
+    let mut out = Vec::with_capacity(raw.len());
+    for mut entries in raw {
+        if entries.len() < 3 {
+            continue;
+        }
+        for j in snaps {
+            let on: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
+            let inside: Vec<bool> = if entries.iter().all(|e| e.0.is_none()) {
+                // the chain's samples lie on the CAD edge; the edge's points within
+                // their spread of the line (and along its extent) are the run
+                let d = sub3(&j.q, &j.p);
+                let len2 = dot3(&d, &d).max(1e-300);
+                let off = |p: &[f64; 3]| {
+                    let t = dot3(&sub3(p, &j.p), &d) / len2;
+                    let foot = [j.p[0] + t * d[0], j.p[1] + t * d[1], j.p[2] + t * d[2]];
+                    (t, norm3(&sub3(p, &foot)))
+                };
+                let spread = j.samples.iter().filter_map(|&i| seg.points.get(i)).map(|p| off(p).1).fold(0.0f64, f64::max);
+                let eps = 2.0 * spread + 1e-9 * len2.sqrt();
+                let (lo, hi) = j.samples.iter().filter_map(|&i| seg.points.get(i)).map(|p| off(p).0).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+                let margin = eps / len2.sqrt();
+                entries.iter().map(|e| {
+                    let (t, o) = off(&e.1);
+                    o <= eps && t >= lo.min(0.0) - margin && t <= hi.max(1.0) + margin
+                }).collect()
+            } else {
+                entries.iter().map(|e| e.0.is_some_and(|i| on.contains(&i))).collect()
+            };
+            let run = super::segment_fit::single_run(&inside);
+            let Some((start, len)) = run else {
+                if entries.iter().all(|e| e.0.is_none()) && inside.iter().any(|&b| b) {
+                    return None;
+                }
+                continue;
+            };
+            if len < 2 {
+                continue;
+            }
+            let first = entries[start].1;
+            let (pa, pb) = if norm3(&sub3(&first, &j.p)) <= norm3(&sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
+            let k = entries.len();
+            let mut next = vec![(None, pa), (None, pb)];
+            next.extend((start + len..start + k).map(|m| entries[m % k]));
+            entries = next;
+        }
+        let pts: Vec<[f64; 3]> = entries
+            .iter()
+            .map(|&(_, p)| {
+                let d = dot3(&sub3(&p, &c), &normal);
+                [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
+            })
+            .collect();
+        let mut area_v = [0.0; 3];
+        for i in 0..pts.len() {
+            let cr = cross3(&pts[i], &pts[(i + 1) % pts.len()]);
+            for k in 0..3 {
+                area_v[k] += 0.5 * cr[k];
+            }
+        }
+        out.push((dot3(&area_v, &normal).abs(), pts));
+    }
+    Some(out)
+}
+
+/// For each segment of a CAD input, the face it covers whole (all the face's
+/// triangles and nothing else), if any: `None` throughout for a mesh.
+fn whole_cad_faces(input: &Input, segments: &[SegmentSamples]) -> Vec<Option<usize>> {
+    let Some(cad) = input.cad.as_ref() else { return vec![None; segments.len()] };
+    let m = &input.mesh;
+    let mut part_of_vertex = vec![u32::MAX; m.positions.len()];
+    let mut triangles_of_part = vec![0usize; cad.faces.len()];
+    for (t, tri) in m.triangles.iter().enumerate() {
+        let p = m.part_of_triangle.get(t).copied().unwrap_or(0);
+        if let Some(c) = triangles_of_part.get_mut(p as usize) {
+            *c += 1;
+        }
+        for &v in tri {
+            if let Some(x) = part_of_vertex.get_mut(v as usize) {
+                *x = p;
+            }
+        }
+    }
+    segments
+        .iter()
+        .map(|seg| {
+            let p = *part_of_vertex.get(*seg.source_vertex.first()? as usize)?;
+            let whole = seg.source_vertex.iter().all(|&v| part_of_vertex.get(v as usize) == Some(&p))
+                && triangles_of_part.get(p as usize) == Some(&seg.triangles.len());
+            whole.then_some(p as usize).filter(|&f| f < cad.faces.len())
+        })
+        .collect()
 }
 
 /// Where the fit's tolerance came from.
@@ -1316,6 +1396,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     notes.append(&mut pass.notes);
     let FitPass { joins, not_joined, mut slots, lines, mut refused, mut failure, joined_sides, needed, .. } = pass;
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
+    let whole_faces = whole_cad_faces(&input, &segments);
     for (si, seg) in segments.iter().enumerate() {
         if seg.planar {
             let snapped: Vec<RulingJoin> = joins[si]
@@ -1327,7 +1408,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
                 })
                 .collect();
             let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            let planar = match fit_planar(seg, &snaps) {
+            let planar = match fit_planar(seg, &snaps, whole_faces[si].and_then(|f| input.cad.as_ref().map(|c| c.faces[f].boundary.as_slice()))) {
                 Ok(r) => r,
                 Err(e) if is_refusal(&e) => {
                     let msg = format!("no plane could be fitted: {e}");
