@@ -38,6 +38,7 @@ pub mod metric;
 pub mod mra;
 pub mod patch;
 pub mod pipeline;
+pub mod progress;
 pub mod report_html;
 pub mod segment;
 pub mod sheet;

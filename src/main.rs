@@ -24,6 +24,9 @@ use torse::io::step_in::{StepLimits, StepReadOptions};
 #[derive(Parser)]
 #[command(name = "torse", version, about = "Developable surfaces for manufacturing: fit, convert, unfold")]
 struct Cli {
+    /// no progress line on the terminal (stderr); results and warnings still print
+    #[arg(short, long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -98,7 +101,7 @@ enum Command {
         /// spline degree
         #[arg(long, default_value_t = 3)]
         degree: usize,
-        /// largest allowed point-to-surface distance, in model units (default 1e-3 of the bounding-box diagonal)
+        /// largest allowed point-to-surface distance, in model units (default 2e-4 of the bounding-box diagonal)
         #[arg(long)]
         tolerance: Option<f64>,
         /// allow the curve of regression (cuspidal edge) inside the exported part; by
@@ -121,6 +124,10 @@ enum Command {
         /// that fitted and list the refused ones in report.json (exit code 3)
         #[arg(long, conflicts_with = "sheet_metal")]
         partial: bool,
+        /// the files to write besides report.json, comma-separated: step, glb, obj,
+        /// dxf, svg, html (e.g. `--outputs dxf,svg` for the pattern alone) [default: all]
+        #[arg(long, value_parser = torse::pipeline::run::Outputs::parse, conflicts_with = "sheet_metal")]
+        outputs: Option<torse::pipeline::run::Outputs>,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -223,6 +230,7 @@ impl Command {
 const DEVELOPMENT_WARN: f64 = 1e-6;
 
 fn run(cli: Cli) -> Result<()> {
+    let quiet = cli.quiet;
     match cli.command {
         Command::Demo { output } => {
             let summary = torse::demo::run(&output)?;
@@ -249,7 +257,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, limits, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -259,6 +267,8 @@ fn run(cli: Cli) -> Result<()> {
                 keep_cuspidal_edge_out: !allow_cuspidal_edge,
                 lod,
                 partial,
+                outputs: outputs.unwrap_or_default(),
+                progress: !quiet,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
@@ -279,6 +289,15 @@ fn run(cli: Cli) -> Result<()> {
             );
             for f in &r.files {
                 outln!("  wrote {}", f.display());
+            }
+            if let Some(h) = &r.sheet_metal {
+                eprintln!(
+                    "torse: hint: this looks like sheet metal (thickness {} {}, {} bend(s)); `torse fit {} -o DIR --sheet-metal` unfolds it with bend allowances",
+                    torse::pipeline::run::distinct_figures(&h.thickness),
+                    r.units,
+                    h.bends,
+                    input.display()
+                );
             }
             if r.status == "over tolerance" {
                 let what = if lod.is_some() { "at this level of detail the max deviation" } else { "the faces written lie off the input by up to" };

@@ -120,10 +120,11 @@ impl<'a> ReportInput<'a> {
     /// in `failed`, as `run_fit` collects them), and the flat pattern.
     ///
     /// Large segments are reduced to a stratified subset of their points for
-    /// drawing ([`MAX_TRIANGLES`] triangles in all), and deviations are computed for
-    /// the drawn points only, in parallel: the same point-to-surface distances the
-    /// fit reports ([`crate::fit::foot_point`] on the fit's final point data; plane
-    /// distances for planar faces). The subset holds the fit's worst point, and the
+    /// drawing ([`MAX_TRIANGLES`] triangles in all), and the deviations drawn are
+    /// the ones the report states: each sample's distance to the faces as written
+    /// where measured ([`crate::pipeline::segment_fit::FittedSegment::written_deviation`]), else computed for the
+    /// drawn points only, in parallel ([`crate::fit::foot_point`] on the fit's final
+    /// point data); plane distances for planar faces. The subset holds the fit's worst point, and the
     /// colour scale runs to the fit's reported maximum in any case.
     pub fn from_pipeline(
         report: &'a FitRunReport,
@@ -179,7 +180,10 @@ impl<'a> ReportInput<'a> {
                 }
                 Some(SegmentResult::Curved(f)) => {
                     view.state = SegmentState::Curved;
-                    if f.fit.points.len() == seg.points.len() {
+                    if let Some(d) = f.written_deviation.as_ref().filter(|d| d.len() == seg.points.len()) {
+                        // the distances the report states: to the faces as written
+                        view.deviation = drawn.iter().map(|&v| d[v as usize]).collect();
+                    } else if f.fit.points.len() == seg.points.len() {
                         let surf = f.surface();
                         view.deviation = drawn
                             .par_iter()

@@ -364,6 +364,7 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     assert!((side.1 - perimeter).abs() < 1e-3 * perimeter, "sector perimeter {} vs {perimeter}", side.1);
     // frustum r 2 → 4, h 10: side 192.23 plus disks π·4 and π·16
     let (r, _) = fit_ok("step/occt-cone.step", &[]);
+    assert!(r["sheet_metal"].is_null(), "a frustum is no sheet-metal part: {}", r["sheet_metal"]);
     let exact = pi * (2.0 + 4.0) * (100.0f64 + 4.0).sqrt() + pi * 4.0 + pi * 16.0;
     let a = r["area_flat"].as_f64().unwrap();
     assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
@@ -376,6 +377,12 @@ fn kcl_sheet_metal_bracket_in_metres_fits() {
     // 5.5e-5 m; the report says so (the planar faces' holes follow the CAD edges)
     let (r, occ) = fit_written("step/sheet-metal-bracket.step", &[], "over tolerance");
     assert_eq!(r["units"], "m");
+    // a sheet-metal part: the report points to --sheet-metal, with the thickness of
+    // each of its three solids (0.09 in = 2.286 mm)
+    let th = r["sheet_metal"]["thickness"].as_array().unwrap_or_else(|| panic!("no sheet-metal hint: {}", r["notes"]));
+    assert_eq!(th.len(), 3, "{th:?}");
+    assert!(th.iter().all(|t| (t.as_f64().unwrap() - 0.002286).abs() < 1e-9), "{th:?}");
+    assert!(r["sheet_metal"]["bends"].as_u64().unwrap() >= 2);
     assert!(r["max_deviation"].as_f64().unwrap() < 1e-4);
 
     // the CAD faces' common edges are found by their shared samples: bends end on

@@ -65,17 +65,91 @@ pub enum Format {
     Step,
 }
 
-/// The format of a path, by extension.
+/// The format of a path, by extension alone.
 ///
 /// # Errors
-/// [`Error::Input`] for an unknown extension.
+/// [`Error::Input`] for an unknown or missing extension.
 pub fn format_of(path: &Path) -> Result<Format> {
+    format_by_extension(path).ok_or_else(|| Error::Input { path: path.to_path_buf(), reason: unknown_type(path) })
+}
+
+fn format_by_extension(path: &Path) -> Option<Format> {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
-        "obj" => Ok(Format::Obj),
-        "gltf" | "glb" => Ok(Format::Gltf),
-        "step" | "stp" | "p21" => Ok(Format::Step),
-        _ => Err(Error::Input { path: path.to_path_buf(), reason: format!("unknown file type '.{ext}' (torse reads .obj, .gltf, .glb, .step, .stp)") }),
+        "obj" => Some(Format::Obj),
+        "gltf" | "glb" => Some(Format::Gltf),
+        "step" | "stp" | "p21" => Some(Format::Step),
+        _ => None,
+    }
+}
+
+fn unknown_type(path: &Path) -> String {
+    match path.extension() {
+        Some(e) => format!("unknown file type '.{}' (torse reads OBJ, glTF/GLB and STEP files)", e.to_string_lossy()),
+        None => "no file extension, and the content is not OBJ, glTF/GLB or STEP".into(),
+    }
+}
+
+/// The format of a file's first bytes, when they tell: `ISO-10303-21` opens a STEP
+/// file, the magic `glTF` a GLB, a JSON object a glTF; an OBJ has no signature, but
+/// a first keyword of `v`, `vn`, `vt`, `f`, `o`, `g`, `mtllib`, `usemtl`, `s` or a
+/// comment marks one.
+pub fn format_by_content(head: &[u8]) -> Option<Format> {
+    if head.starts_with(b"glTF") {
+        return Some(Format::Gltf);
+    }
+    let text = head.strip_prefix(b"\xEF\xBB\xBF".as_slice()).unwrap_or(head);
+    let start = text.iter().position(|b| !b.is_ascii_whitespace())?;
+    let text = &text[start..];
+    if text.len() >= 12 && text[..12].eq_ignore_ascii_case(b"ISO-10303-21") {
+        return Some(Format::Step);
+    }
+    if text[0] == b'{' {
+        return Some(Format::Gltf);
+    }
+    let word: Vec<u8> = text.iter().take_while(|b| !b.is_ascii_whitespace()).copied().collect();
+    match word.as_slice() {
+        b"v" | b"vn" | b"vt" | b"f" | b"o" | b"g" | b"mtllib" | b"usemtl" | b"s" | b"l" => Some(Format::Obj),
+        w if w.first() == Some(&b'#') => Some(Format::Obj),
+        _ => None,
+    }
+}
+
+/// The format of an input file: by its content where that tells, the extension
+/// otherwise, with a note when the two disagree (a STEP file named `.obj` is read
+/// as STEP). Checks first that the path is a readable file.
+///
+/// # Errors
+/// [`Error::Input`]: no such file, a folder, unreadable, or neither content nor
+/// extension names a format torse reads.
+pub fn sniff_format(path: &Path) -> Result<(Format, Option<String>)> {
+    let bad = |reason: String| Error::Input { path: path.to_path_buf(), reason };
+    let meta = std::fs::metadata(path).map_err(|e| bad(if e.kind() == std::io::ErrorKind::NotFound { "no such file".into() } else { format!("cannot read: {e}") }))?;
+    if meta.is_dir() {
+        return Err(bad("is a folder, not a file (give the model file itself)".into()));
+    }
+    let mut head = [0u8; 256];
+    let n = {
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).map_err(|e| bad(format!("cannot open: {e}")))?;
+        let mut n = 0;
+        while n < head.len() {
+            match f.read(&mut head[n..]) {
+                Ok(0) => break,
+                Ok(k) => n += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(bad(format!("cannot read: {e}"))),
+            }
+        }
+        n
+    };
+    let by_ext = format_by_extension(path);
+    match (format_by_content(&head[..n]), by_ext) {
+        (Some(c), Some(e)) if c != e => Ok((c, Some(format!("the file is named as {e:?} but holds {c:?}: read as {c:?}")))),
+        (Some(c), _) => Ok((c, None)),
+        (None, Some(e)) => Ok((e, None)),
+        (None, None) if n == 0 => Err(bad("the file is empty, and its name gives no format".into())),
+        (None, None) => Err(bad(unknown_type(path))),
     }
 }
 
@@ -85,7 +159,8 @@ pub fn format_of(path: &Path) -> Result<Format> {
 /// The readers' [`Error::Input`] (naming the file and the position); an error for
 /// input without triangles.
 pub fn read_any(path: &Path, limits: &ImportLimits, step_opts: &StepReadOptions) -> Result<Input> {
-    let input = match format_of(path)? {
+    let (format, note) = sniff_format(path)?;
+    let mut input = match format {
         Format::Obj => {
             let m = crate::io::obj::read_obj(path, limits)?;
             Input { path: path.to_path_buf(), unit: m.unit, mesh: m.mesh, exact_normals: false, cad: None, notes: vec![] }
@@ -102,6 +177,9 @@ pub fn read_any(path: &Path, limits: &ImportLimits, step_opts: &StepReadOptions)
     };
     if input.mesh.triangles.is_empty() {
         return Err(Error::Input { path: path.to_path_buf(), reason: "no triangles or faces in the file".into() });
+    }
+    if let Some(n) = note {
+        input.notes.insert(0, n);
     }
     Ok(input)
 }

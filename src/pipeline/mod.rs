@@ -5,5 +5,6 @@ pub mod run;
 pub mod segment_fit;
 pub mod sheet;
 pub mod trimmed;
+pub mod usage;
 pub mod validation;
 pub mod cones;

@@ -35,7 +35,8 @@ pub struct SegmentSamples {
 pub struct PipelineOptions {
     /// spline degree k
     pub degree: usize,
-    /// Euclidean tolerance in model units; `None` = 1e-3 of the bounding-box diagonal
+    /// Euclidean tolerance in model units; `None` = [`crate::tolerance::DEFAULT_FIT_REL`]
+    /// (2e-4) of the bounding-box diagonal
     pub tolerance: Option<f64>,
     /// input limits
     pub limits: ImportLimits,
@@ -50,11 +51,71 @@ pub struct PipelineOptions {
     /// when some pieces are refused, write the ones that fitted (status "partial")
     /// instead of refusing the whole input
     pub partial: bool,
+    /// which files to write besides `report.json`
+    pub outputs: Outputs,
+    /// show the stage at work on a terminal (stderr; nothing when it is not one)
+    pub progress: bool,
+}
+
+/// The files `torse fit` writes besides `report.json` (always written): all by
+/// default, or those named by `--outputs step,glb,obj,dxf,svg,html`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outputs {
+    /// `surface.step`
+    pub step: bool,
+    /// `surface.glb`
+    pub glb: bool,
+    /// `surface.obj`
+    pub obj: bool,
+    /// `development.dxf`
+    pub dxf: bool,
+    /// `development.svg`
+    pub svg: bool,
+    /// `report.html`
+    pub html: bool,
+}
+
+impl Default for Outputs {
+    fn default() -> Self {
+        Outputs { step: true, glb: true, obj: true, dxf: true, svg: true, html: true }
+    }
+}
+
+impl Outputs {
+    /// The names `--outputs` takes, in the order of the files.
+    pub const NAMES: [&'static str; 6] = ["step", "glb", "obj", "dxf", "svg", "html"];
+
+    /// Parses a comma-separated list of [`Outputs::NAMES`] (`all` for every one).
+    ///
+    /// # Errors
+    /// A message naming an unknown entry, or an empty list.
+    pub fn parse(list: &str) -> std::result::Result<Self, String> {
+        let mut o = Outputs { step: false, glb: false, obj: false, dxf: false, svg: false, html: false };
+        let mut any = false;
+        for w in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+            any = true;
+            match w.to_ascii_lowercase().as_str() {
+                "step" | "stp" => o.step = true,
+                "glb" | "gltf" => o.glb = true,
+                "obj" => o.obj = true,
+                "dxf" => o.dxf = true,
+                "svg" => o.svg = true,
+                "html" => o.html = true,
+                "all" => o = Outputs::default(),
+                other => return Err(format!("unknown output '{other}' (choose from {}, or all; report.json is always written)", Outputs::NAMES.join(", "))),
+            }
+        }
+        if any {
+            Ok(o)
+        } else {
+            Err(format!("no outputs named (choose from {}, or all)", Outputs::NAMES.join(", ")))
+        }
+    }
 }
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false }
     }
 }
 
@@ -93,6 +154,42 @@ pub struct SegmentReport {
     pub refusal: Option<String>,
 }
 
+/// A STEP model that looks like sheet metal (see [`FitRunReport::sheet_metal`]).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SheetMetalHint {
+    /// the thickness of each solid (model units)
+    pub thickness: Vec<f64>,
+    /// bends over all solids
+    pub bends: usize,
+}
+
+/// Lengths to 4 significant digits, each distinct figure once (three solids of one
+/// thickness: "2.286e-3").
+pub fn distinct_figures(values: &[f64]) -> String {
+    let mut out: Vec<String> = Vec::new();
+    for v in values {
+        let s = format!("{v:.3e}");
+        if !out.contains(&s) {
+            out.push(s);
+        }
+    }
+    out.join(", ")
+}
+
+/// Whether every solid of a CAD model is a sheet-metal part with at least one bend
+/// ([`crate::sheet::analyse_solid`]).
+fn sheet_metal_hint(input: &Input) -> Option<SheetMetalHint> {
+    let cad = input.cad.as_ref()?;
+    let opts = crate::sheet::SheetOptions::default();
+    let mut hint = SheetMetalHint { thickness: Vec::new(), bends: 0 };
+    for s in crate::sheet::solids(cad) {
+        let sh = crate::sheet::analyse_solid(cad, s, &opts).ok()?;
+        hint.thickness.push(sh.thickness);
+        hint.bends += sh.bends.len();
+    }
+    (hint.bends > 0).then_some(hint)
+}
+
 /// The report written as `report.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FitRunReport {
@@ -114,6 +211,11 @@ pub struct FitRunReport {
     /// the input's estimated noise: the median RMS residual of the local quadric fits
     /// (model units; 0 for CAD faces)
     pub noise_estimate: f64,
+    /// for a STEP model whose solids are all sheet-metal parts of constant
+    /// thickness: what `--sheet-metal` would develop (their neutral surface, with
+    /// bend allowances) instead of the faces fitted one by one
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sheet_metal: Option<SheetMetalHint>,
     /// largest point-to-surface distance over all input points (model units)
     pub max_deviation: f64,
     /// rms over all input points
@@ -169,11 +271,34 @@ pub struct StageTime {
 struct Stopwatch {
     last: std::time::Instant,
     laps: Vec<StageTime>,
+    /// the spinner on a terminal, told each next stage
+    progress: crate::progress::Progress,
+}
+
+/// What a run does after each timed stage, for the progress line.
+fn next_activity(done: &str) -> &'static str {
+    match done {
+        "read" => "welding and estimating tangent planes and rulings",
+        "weld" => "estimating tangent planes and rulings",
+        "estimate" => "segmenting at creases and inflection generators",
+        "segment" => "collecting the segments' samples",
+        "samples" => "fitting developable surfaces",
+        "fit" => "writing the report",
+        "report" => "developing and writing surface.step",
+        "develop" | "tessellate" => "writing the files",
+        _ => "working",
+    }
 }
 
 impl Stopwatch {
     fn new() -> Self {
-        Self { last: std::time::Instant::now(), laps: Vec::new() }
+        Self { last: std::time::Instant::now(), laps: Vec::new(), progress: crate::progress::Progress::hidden() }
+    }
+    /// A stopwatch that shows each stage on a terminal (see [`crate::progress`]).
+    fn with_progress(enabled: bool, what: &str) -> Self {
+        let progress = crate::progress::Progress::new(enabled, what);
+        progress.stage("reading the input");
+        Self { last: std::time::Instant::now(), laps: Vec::new(), progress }
     }
     /// Starts the next stage now (after stages timed on their own).
     fn restart(&mut self) {
@@ -183,6 +308,7 @@ impl Stopwatch {
         let now = std::time::Instant::now();
         self.laps.push(StageTime { stage: stage.into(), seconds: (now - self.last).as_secs_f64() });
         self.last = now;
+        self.progress.stage(next_activity(stage));
     }
 }
 
@@ -1305,9 +1431,18 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
 /// # Errors
 /// Import errors (naming the file), [`Error::NotDevelopable`], [`Error::Folds`], output errors.
 pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
-    let mut sw = Stopwatch::new();
+    let name = input_path.file_name().map_or_else(|| input_path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let mut sw = Stopwatch::with_progress(opts.progress, &format!("torse fit {name}"));
+    // the call's mistakes before any work: a tolerance that is no length, an input
+    // that is not a model file, an output folder that cannot take files
+    super::usage::check_tolerance(input_path, opts.tolerance)?;
+    super::usage::check_input(input_path)?;
+    super::usage::check_output_folder(outdir)?;
     let input = read_any(input_path, &opts.limits, &opts.step)?;
     sw.lap("read");
+    // a sheet-metal part fitted face by face unrolls each skin and edge face on its
+    // own: the report says what --sheet-metal would do instead
+    let sheet_hint = sheet_metal_hint(&input);
     let diag = input.mesh.bbox_diagonal();
     if !(diag > 0.0) || !diag.is_finite() {
         return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
@@ -1452,6 +1587,15 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
     report.tolerance_source = tolerance_source;
     report.noise_estimate = noise;
+    if let Some(h) = &sheet_hint {
+        report.notes.push(format!(
+            "the model looks like sheet metal ({} solid(s) of thickness {}, {} bend(s)): torse fit --sheet-metal develops its neutral surface with bend allowances, one pattern per part, instead of each face on its own",
+            h.thickness.len(),
+            distinct_figures(&h.thickness),
+            h.bends
+        ));
+    }
+    report.sheet_metal = sheet_hint;
     let mut exact_lines: Vec<Option<([f64; 3], [f64; 3])>> = vec![None; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, j) in js {
@@ -1497,7 +1641,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             segments.len(),
             refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
         ));
-        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw) {
+        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw, opts.outputs) {
             Ok(()) => Ok(report),
             Err(e) if is_refusal(&e) => {
                 // no half-written output: what was written goes, the refusal is reported
@@ -1521,7 +1665,9 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         report.validation = super::validation::checks(&input, &segments, &report.segments);
         let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
         let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
-        crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+        if opts.outputs.html {
+            crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+        }
         let p = outdir.join("report.json");
         write_json(&p, &report)?;
         return Err(err);
@@ -1541,7 +1687,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         };
         report.notes.push(format!("{why}: max deviation {:e} exceeds the tolerance {tol:e}", report.max_deviation));
     }
-    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw) {
+    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw, opts.outputs) {
         Ok(()) => Ok(report),
         Err(e) if is_refusal(&e) => {
             // no half-written output: what was written goes, the refusal is reported
@@ -1744,6 +1890,7 @@ fn build_report(
         tolerance: tol,
         tolerance_source: ToleranceSource::Diagonal,
         noise_estimate: 0.0,
+        sheet_metal: None,
         max_deviation: maxd,
         rms_deviation: if cnt > 0 { (ss / cnt as f64).sqrt() } else { 0.0 },
         area_3d: area,
@@ -1907,6 +2054,7 @@ fn write_outputs(
     results: &[SegmentResult],
     report: &mut FitRunReport,
     sw: &mut Stopwatch,
+    outputs: Outputs,
 ) -> Result<()> {
     let mut notes = Vec::new();
     // the STEP faces need only the fits: written while the development is made
@@ -1955,7 +2103,7 @@ fn write_outputs(
             let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
             Ok((connected, uvs, dnotes, t0.elapsed().as_secs_f64()))
         },
-        || timed(&|| crate::io::step_out::write_step(&step, &faces, unit)),
+        || if outputs.step { timed(&|| crate::io::step_out::write_step(&step, &faces, unit)) } else { (Ok(()), 0.0) },
     );
     // no surface file without its development
     let (connected, uvs, dnotes, t_develop) = match developed {
@@ -1975,79 +2123,87 @@ fn write_outputs(
     // each part made (and appended) on all threads
     use rayon::prelude::*;
     let mut tess = Mesh::default();
-    let mut tn: Vec<[f64; 3]> = Vec::new();
-    let mut tuv: Vec<[f64; 2]> = Vec::new();
-    fn append<T: Send>(dst: &mut Vec<T>, part: Vec<T>) {
-        if dst.is_empty() {
-            *dst = part;
-        } else {
-            dst.par_extend(part);
-        }
-    }
-    for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
-        let base = tess.positions.len() as u32;
-        match r {
-            SegmentResult::Planar { normal, .. } => {
-                tess.positions.par_extend(seg.points.par_iter().copied());
-                tn.par_extend(rayon::iter::repeat_n(*normal, seg.points.len()));
-            }
-            SegmentResult::Curved(f) => {
-                // each sample moved to its foot point on the fitted surface (in
-                // parallel, in order), its normal oriented as the sample's, and its
-                // place in the development
-                let ruled = match connected.pieces.get(i) {
-                    Some(crate::develop::PieceDevelopment::Ruled(d)) => Some(d),
-                    _ => None,
-                };
-                type Moved = (Vec<[f64; 3]>, (Vec<[f64; 3]>, FlatPoints));
-                let (moved, (normals, flat)): Moved = f
-                    .fit
-                    .points
-                    .par_iter()
-                    .zip(f.samples_st.par_iter())
-                    .zip(seg.normals.par_iter())
-                    .with_min_len(4096).with_max_len(1 << 14)
-                    .map_init(
-                        || usize::MAX,
-                        |hint, ((pd, st), sn)| {
-                            // point and normal of the ruling at t from one evaluation of
-                            // (u, u', u'') (MATH.md §2), the span found near the last one
-                            let (t, x) = (st[1], pd.p[0]);
-                            let (a, b, span) = f.surface().ders2_fast(t, *hint);
-                            *hint = span;
-                            let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
-                            let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
-                            let n = [b[0] / nl, t / nl, -1.0 / nl];
-                            let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
-                            let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
-                            // the ruling r = (1, −u₁', u₁ − t u₁') at t
-                            let r = [1.0, -b[1], b[0] - t * b[1]];
-                            let uv = ruled.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(&r)));
-                            (p, (nw.map(|v| v * sgn), uv))
-                        },
-                    )
-                    .unzip();
-                append(&mut tess.positions, moved);
-                append(&mut tn, normals);
-                append(&mut tuv, flat);
+    // (no tessellation when neither surface.glb nor surface.obj is asked for)
+    if outputs.glb || outputs.obj {
+        let mut tn: Vec<[f64; 3]> = Vec::new();
+        let mut tuv: Vec<[f64; 2]> = Vec::new();
+        fn append<T: Send>(dst: &mut Vec<T>, part: Vec<T>) {
+            if dst.is_empty() {
+                *dst = part;
+            } else {
+                dst.par_extend(part);
             }
         }
-        if let Some(uv) = &uvs[i] {
-            tuv.par_extend(uv.par_iter().copied());
+        for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
+            let base = tess.positions.len() as u32;
+            match r {
+                SegmentResult::Planar { normal, .. } => {
+                    tess.positions.par_extend(seg.points.par_iter().copied());
+                    tn.par_extend(rayon::iter::repeat_n(*normal, seg.points.len()));
+                }
+                SegmentResult::Curved(f) => {
+                    // each sample moved to its foot point on the fitted surface (in
+                    // parallel, in order), its normal oriented as the sample's, and its
+                    // place in the development
+                    let ruled = match connected.pieces.get(i) {
+                        Some(crate::develop::PieceDevelopment::Ruled(d)) => Some(d),
+                        _ => None,
+                    };
+                    type Moved = (Vec<[f64; 3]>, (Vec<[f64; 3]>, FlatPoints));
+                    let (moved, (normals, flat)): Moved = f
+                        .fit
+                        .points
+                        .par_iter()
+                        .zip(f.samples_st.par_iter())
+                        .zip(seg.normals.par_iter())
+                        .with_min_len(4096).with_max_len(1 << 14)
+                        .map_init(
+                            || usize::MAX,
+                            |hint, ((pd, st), sn)| {
+                                // point and normal of the ruling at t from one evaluation of
+                                // (u, u', u'') (MATH.md §2), the span found near the last one
+                                let (t, x) = (st[1], pd.p[0]);
+                                let (a, b, span) = f.surface().ders2_fast(t, *hint);
+                                *hint = span;
+                                let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
+                                let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
+                                let n = [b[0] / nl, t / nl, -1.0 / nl];
+                                let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
+                                let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
+                                // the ruling r = (1, −u₁', u₁ − t u₁') at t
+                                let r = [1.0, -b[1], b[0] - t * b[1]];
+                                let uv = ruled.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(&r)));
+                                (p, (nw.map(|v| v * sgn), uv))
+                            },
+                        )
+                        .unzip();
+                    append(&mut tess.positions, moved);
+                    append(&mut tn, normals);
+                    append(&mut tuv, flat);
+                }
+            }
+            if let Some(uv) = &uvs[i] {
+                tuv.par_extend(uv.par_iter().copied());
+            }
+            tess.triangles.par_extend(seg.triangles.par_iter().map(|t| t.map(|v| v + base)));
+            tess.part_of_triangle.par_extend(rayon::iter::repeat_n(i as u32, seg.triangles.len()));
+            tess.part_names.push(format!("segment {i}"));
         }
-        tess.triangles.par_extend(seg.triangles.par_iter().map(|t| t.map(|v| v + base)));
-        tess.part_of_triangle.par_extend(rayon::iter::repeat_n(i as u32, seg.triangles.len()));
-        tess.part_names.push(format!("segment {i}"));
+        tess.normals = Some(tn);
+        tess.uvs = Some(tuv);
     }
-    tess.normals = Some(tn);
-    tess.uvs = Some(tuv);
     sw.lap("tessellate");
     let glb = outdir.join("surface.glb");
     let obj = outdir.join("surface.obj");
     let dxf = outdir.join("development.dxf");
     let svg = outdir.join("development.svg");
     let html = outdir.join("report.html");
-    report.files = vec![step.clone(), glb.clone(), obj.clone(), dxf.clone(), svg.clone(), html.clone()];
+    report.files = [(outputs.step, &step), (outputs.glb, &glb), (outputs.obj, &obj), (outputs.dxf, &dxf), (outputs.svg, &svg), (outputs.html, &html)]
+        .into_iter()
+        .filter(|(w, _)| *w)
+        .map(|(_, p)| p.clone())
+        .collect();
+    let skip = || (Ok(()), 0.0);
     // the files are independent: written side by side (the tessellations' formatting
     // and every file's fsync overlap), each timed on its own; `write` is their wall
     // time. The surfaces need only the tessellation, so the development's isometry
@@ -2079,18 +2235,22 @@ fn write_outputs(
             report.development = Some(dev_report);
             report.notes.extend(std::mem::take(&mut notes));
             let report_ref: &FitRunReport = report;
-            let r_dxf = timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default()));
-            let r_svg = timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default()));
-            let r_html = timed(&|| {
-                let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
-                crate::report_html::write_report_html(&html, &view)
-            });
+            let r_dxf = if outputs.dxf { timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default())) } else { skip() };
+            let r_svg = if outputs.svg { timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default())) } else { skip() };
+            let r_html = if outputs.html {
+                timed(&|| {
+                    let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
+                    crate::report_html::write_report_html(&html, &view)
+                })
+            } else {
+                skip()
+            };
             (t_check, r_dxf, r_svg, r_html)
         },
         || {
             rayon::join(
-                || timed(&|| crate::io::mesh_out::write_glb(&glb, &tess, unit.short_name())),
-                || timed(&|| crate::io::mesh_out::write_obj(&obj, &tess)),
+                || if outputs.glb { timed(&|| crate::io::mesh_out::write_glb(&glb, &tess, unit.short_name())) } else { skip() },
+                || if outputs.obj { timed(&|| crate::io::mesh_out::write_obj(&obj, &tess)) } else { skip() },
             )
         },
     );

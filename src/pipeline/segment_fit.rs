@@ -280,6 +280,9 @@ pub struct FittedSegment {
     pub regression: Option<crate::fit::regression::RegressionCheck>,
     /// which of the requested ruling joins the fit ends on
     pub joins: JoinOutcome,
+    /// each sample's distance to the faces as written (trimmed), once measured
+    /// ([`super::trimmed::measure_to_trimmed_faces`]); the deviation stated is theirs
+    pub written_deviation: Option<Vec<f64>>,
 }
 
 impl FittedSegment {
@@ -587,7 +590,7 @@ pub fn fit_segment(
     }
     let samples_st =
         fit.points.par_iter().zip(&feet).with_min_len(1 << 12).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
-    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression, joins: outcome })
+    Ok(FittedSegment { frame, fit, slab: (a, b), patch_world, trim_st, trim_tx, samples_st, regression, joins: outcome, written_deviation: None })
 }
 
 #[cfg(test)]

@@ -122,10 +122,14 @@ fn offset_error(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> f6
 /// [`Error::Sheet`] naming the file when a solid is not a sheet of constant
 /// thickness (nothing is written then); development and output errors.
 pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> Result<serde_json::Value> {
+    // the call's mistakes before any work
+    super::usage::check_k_factor(input, opts.sheet.k_factor)?;
+    super::usage::check_input(input)?;
     let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     if ext != "step" && ext != "stp" {
         return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
     }
+    super::usage::check_output_folder(outdir)?;
     let model = read_step(input, &opts.step)?;
     let sheet_err = |problem| Error::Sheet { path: input.to_path_buf(), problem };
     let k = opts.sheet.k_factor;

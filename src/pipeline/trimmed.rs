@@ -194,7 +194,7 @@ impl<'a> CurvedFace<'a> {
 /// written face may lie from its samples (a few tolerances).
 pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [SegmentResult], margin: f64) {
     use rayon::prelude::*;
-    let stats: Vec<Option<DeviationStats>> = {
+    let stats: Vec<Option<(DeviationStats, Vec<f64>)>> = {
         let written = Written::new(segments, results, margin);
         results
             .iter()
@@ -241,13 +241,14 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
                     }
                 }
                 st.rms = (ss / d.len().max(1) as f64).sqrt();
-                Some(st)
+                Some((st, d))
             })
             .collect()
     };
     for (r, st) in results.iter_mut().zip(stats) {
-        if let (SegmentResult::Curved(f), Some(st)) = (r, st) {
+        if let (SegmentResult::Curved(f), Some((st, d))) = (r, st) {
             f.fit.deviation = st;
+            f.written_deviation = Some(d);
         }
     }
 }
