@@ -271,9 +271,11 @@ def domed_box(n=16, h=0.3):
     return verts, faces
 
 
-def write_gltf_box(name, node):
+def write_gltf_box(name, node, parent=None):
     """A 12-triangle box as glTF 2.0 with its buffer in a data: URI and one node with
-    the given transform fields (translation / rotation / scale or matrix)."""
+    the given transform fields (translation / rotation / scale or matrix); with
+    `parent`, that node's transform fields above it (a parent's non-uniform scale
+    after a child's rotation shears the box)."""
     verts, faces = box(1.0, 2.0, 0.5)
     pos = b"".join(struct.pack("<3f", *p) for p in verts)
     idx = b"".join(struct.pack("<3H", *f) for f in faces)
@@ -285,7 +287,7 @@ def write_gltf_box(name, node):
         "asset": {"version": "2.0", "generator": "torse fixtures"},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
-        "nodes": [dict(node, mesh=0)],
+        "nodes": [dict(node, mesh=0)] if parent is None else [dict(parent, children=[1]), dict(node, mesh=0)],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
         "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(buf).decode()}],
         "bufferViews": [
@@ -327,6 +329,8 @@ def main():
             else:
                 mat.append(1.0 if row == col else 0.0)
     write_gltf_box("box_matrix.gltf", {"matrix": mat})
+    # the other order: a child's rotation under a parent's non-uniform scale, S * R
+    write_gltf_box("box_sheared.gltf", {"rotation": list(q)}, parent={"scale": [2.0, 0.5, 3.0], "translation": [-1.0, 4.0, 0.5]})
     # prisms: 6 to 64 sides, caps fanned from a centre or from a corner
     for n, cap in ((6, "fan"), (12, "poly"), (32, "fan"), (64, "poly")):
         v, f = prism(n, cap=cap)

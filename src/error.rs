@@ -43,7 +43,7 @@ pub enum Error {
         reason: String,
     },
     /// The surface is not developable within the given tolerance.
-    #[error("not developable within {tolerance}: worst deviation {deviation} at {location}")]
+    #[error("not developable within {tolerance:.3e}: worst deviation {deviation:.3e} at {location}")]
     NotDevelopable {
         /// requested tolerance
         tolerance: f64,

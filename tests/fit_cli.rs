@@ -486,11 +486,10 @@ fn featuretype_extruded_bspline_face_unrolls_to_a_strip() {
 
 #[test]
 fn featuretype_part_fits_every_face_with_its_holes() {
-    // 49 planes (with holes), 46 cylinders and the extruded B-spline face
-    // written over the tolerance: the written planar outlines stop short of some CAD
-    // edges (at the corner x = 2.5, y = -1.25 by 0.0187 in, OpenCASCADE agrees), far
-    // above the tolerance 0.00115 in; the report says so
-    let (r, _) = fit_written("step/featuretype.STEP", &[], "over tolerance");
+    // 49 planes (with holes), 46 cylinders and the extruded B-spline face, within the
+    // tolerance: the planar faces' outlines follow the CAD edges (taken from the mesh's
+    // boundary they stopped 0.0187 in short of a corner, 16x the tolerance)
+    let (r, _) = fit_written("step/featuretype.STEP", &[], "ok");
     let exact = common::occ_check(&common::manifest().join("fixtures/step/featuretype.STEP"))["total_area"].as_f64().unwrap();
     for key in ["area_3d", "area_flat"] {
         let a = r[key].as_f64().unwrap();
@@ -531,7 +530,10 @@ fn crumpled_developable_is_refused_honestly_and_its_worst_segment_is_named() {
     assert!(worst > r["tolerance"].as_f64().unwrap());
     // the message quotes the report's worst deviation
     let quoted: f64 = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("deviation in message");
-    assert!((quoted - worst).abs() <= 1e-12 * worst, "message says {quoted}, report {worst}");
+    // (to 4 significant digits: the figure a reader needs, report.json has them all)
+    assert!((quoted - worst).abs() <= 5e-4 * worst, "message says {quoted}, report {worst}");
+    let digits = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).unwrap().split('e').next().unwrap().replace(['.', '-'], "");
+    assert!(digits.len() <= 4, "message quotes {digits} digits: {stderr}");
     let segs = r["segments"].as_array().unwrap();
     // segments follow the report's order and each keeps its own sample count
     assert!(segs.iter().enumerate().all(|(i, s)| s["index"].as_u64() == Some(i as u64)));

@@ -3,6 +3,8 @@
 //! Reference values marked "OpenCASCADE" were obtained by reading the same files with
 //! OpenCASCADE 7 (`STEPControl_Reader`, `BRepBndLib`, `BRepGProp`, via
 //! `scripts/occ_check.py`), an independent STEP reader.
+mod common;
+
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use torse::io::step_in::{read_step, read_step_bytes, CadFace, CadModel, StepLimits, StepReadOptions, SurfaceKind};
@@ -17,6 +19,19 @@ fn read(name: &str) -> CadModel {
     match read_step(&fixture(name), &StepReadOptions::default()) {
         Ok(m) => m,
         Err(e) => panic!("{name}: {e}"),
+    }
+}
+
+/// The total face area OpenCASCADE measures of a fixture (`scripts/occ_check.py`,
+/// at test time), in the unit torse reads the file in (the file's, or millimetres
+/// for a centimetre file).
+fn occ_area(name: &str) -> f64 {
+    let r = common::occ_check(&fixture(name));
+    assert_eq!(r["ok"], true, "{name}: {r}");
+    let a = r["total_area"].as_f64().unwrap_or_else(|| panic!("{name}: no total_area: {r}"));
+    match r["unit"].as_str() {
+        Some("cm") => a * 100.0,
+        _ => a,
     }
 }
 
@@ -310,9 +325,9 @@ fn featuretype_has_one_ruled_bspline() {
         assert!(n[2].abs() < 1e-9, "normal {n:?}");
     }
     assert!(bs[0].samples.points.len() > 1000);
-    // total area: OpenCASCADE gives 53.837079 in²; the grid covers slightly less
-    let a = total_area(&m);
-    assert!(a <= 53.837079 * (1.0 + 1e-6) && a > 0.98 * 53.837079, "area {a}");
+    // total area: OpenCASCADE's (53.837 in²); the grid covers slightly less
+    let (a, occ) = (total_area(&m), occ_area("featuretype.STEP"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -350,9 +365,9 @@ fn box_sides_assembly_placements() {
             assert!(norm(sub(centres[i], centres[j])) > 0.05, "occurrences {i} and {j} coincide");
         }
     }
-    // total area: OpenCASCADE 293.770702 in²
-    let a = total_area(&m);
-    assert!(a <= 293.770702 * (1.0 + 1e-6) && a > 0.98 * 293.770702, "area {a}");
+    // total area: OpenCASCADE's (293.77 in²)
+    let (a, occ) = (total_area(&m), occ_area("box_sides.STEP"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -369,9 +384,9 @@ fn bracket_in_metres() {
     assert!(d > 0.1 && d < 1.0, "diagonal {d}");
     // bends of radius 0.08 in (0.002032 m) plus the 0.090 in stock
     assert!(m.faces.iter().any(|f| matches!(f.kind, SurfaceKind::Cylinder { radius, .. } if (radius - 0.002032).abs() < 1e-9)));
-    // OpenCASCADE: 0.097989 m²
-    let a = total_area(&m);
-    assert!(a <= 0.097989 * (1.0 + 1e-5) && a > 0.98 * 0.097989, "area {a}");
+    // OpenCASCADE's area (0.097989 m²)
+    let (a, occ) = (total_area(&m), occ_area("sheet-metal-bracket.step"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -397,9 +412,9 @@ fn centimetre_file_is_converted_to_millimetres() {
             assert!((radius - 100.0).abs() < 1e-3, "radius {radius} mm");
         }
     }
-    // OpenCASCADE: 899.053599 cm²
-    let a = total_area(&m);
-    assert!(a <= 89905.3599 * (1.0 + 1e-6) && a > 0.97 * 89905.3599, "area {a}");
+    // OpenCASCADE's area (899.05 cm², read here in mm²)
+    let (a, occ) = (total_area(&m), occ_area("sliced_cylinder.step"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.97 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -439,9 +454,9 @@ fn pipe_elbow_torus_faces() {
             assert_eq!(f.boundary.len(), 2);
         }
     }
-    // OpenCASCADE: 3.169388 m²
-    let a = total_area(&m);
-    assert!(a <= 3.169388 * (1.0 + 1e-6) && a > 0.99 * 3.169388, "area {a}");
+    // OpenCASCADE's area (3.1694 m²)
+    let (a, occ) = (total_area(&m), occ_area("pipe-with-bend.step"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.99 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -451,9 +466,9 @@ fn base_interface_ap203() {
     assert_eq!(m.faces.len(), 30);
     assert_eq!(count_kind(&m, is_plane), 8);
     assert_eq!(count_kind(&m, is_cylinder), 22);
-    // OpenCASCADE: 839.973404 in²
-    let a = total_area(&m);
-    assert!(a <= 839.973404 * (1.0 + 1e-6) && a > 0.98 * 839.973404, "area {a}");
+    // OpenCASCADE's area (839.97 in²)
+    let (a, occ) = (total_area(&m), occ_area("base_interface_AP203.STEP"));
+    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 /// Gap 1: a face on an OFFSET_SURFACE is read (truck-stepio 0.3 drops it).
@@ -799,7 +814,6 @@ fn apex_and_poles() {
 
 #[test]
 fn swept_surfaces() {
-    // OpenCASCADE: 13.547884 and 43.215711
     let m = read("occ_extrusion.step");
     assert_eq!(m.faces.len(), 1);
     let SurfaceKind::LinearExtrusion { direction } = m.faces[0].kind else { panic!("{:?}", m.faces[0].kind) };
@@ -807,11 +821,11 @@ fn swept_surfaces() {
     for n in &m.faces[0].samples.normals {
         assert!(n[2].abs() < 1e-9, "an extrusion along z has horizontal normals: {n:?}");
     }
-    let a = m.faces[0].samples.area();
-    assert!(a < 13.547884 * (1.0 + 1e-6) && a > 0.995 * 13.547884, "extrusion area {a}");
+    let (a, occ) = (m.faces[0].samples.area(), occ_area("occ_extrusion.step"));
+    assert!(a < occ * (1.0 + 1e-6) && a > 0.995 * occ, "extrusion area {a} vs OpenCASCADE's {occ}");
     let m = read("occ_revolution.step");
     assert_eq!(m.faces.len(), 1);
     assert_eq!(m.faces[0].kind, SurfaceKind::Other("SURFACE_OF_REVOLUTION".to_string()));
-    let a = m.faces[0].samples.area();
-    assert!(a < 43.215711 * (1.0 + 1e-6) && a > 0.995 * 43.215711, "revolution area {a}");
+    let (a, occ) = (m.faces[0].samples.area(), occ_area("occ_revolution.step"));
+    assert!(a < occ * (1.0 + 1e-6) && a > 0.995 * occ, "revolution area {a} vs OpenCASCADE's {occ}");
 }

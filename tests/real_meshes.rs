@@ -139,6 +139,27 @@ fn box_under_gltf_transforms_keeps_its_transformed_size() {
     let f = fit_ok(&fixture("made/classes/box_matrix.gltf"), &[]);
     let exact = 2.0 * (0.25 * 8.0 + 8.0 * 0.75 + 0.75 * 0.25);
     assert!((num(&f.report, "area_3d") - exact).abs() < 1e-5 * exact, "{}", f.report["area_3d"]);
+    // the other order: the child's rotation under the parent's scale (2, 0.5, 3), a
+    // shear: the box becomes a parallelepiped with edges M·(1, 0, 0), M·(0, 2, 0),
+    // M·(0, 0, 0.5), M = S · R, still six planes and one net
+    let f = fit_ok(&fixture("made/classes/box_sheared.gltf"), &[]);
+    let (s, c) = 0.35f64.sin_cos();
+    let (x, y, z, w) = (s * 0.6, 0.0, s * 0.8, c);
+    let r = [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+    ];
+    let scale = [2.0, 0.5, 3.0];
+    let edge = |e: [f64; 3]| -> [f64; 3] { [0, 1, 2].map(|i| scale[i] * (r[i][0] * e[0] + r[i][1] * e[1] + r[i][2] * e[2])) };
+    let (u, v, t) = (edge([1.0, 0.0, 0.0]), edge([0.0, 2.0, 0.0]), edge([0.0, 0.0, 0.5]));
+    let par = |a: [f64; 3], b: [f64; 3]| ((a[1] * b[2] - a[2] * b[1]).powi(2) + (a[2] * b[0] - a[0] * b[2]).powi(2) + (a[0] * b[1] - a[1] * b[0]).powi(2)).sqrt();
+    let exact = 2.0 * (par(u, v) + par(v, t) + par(t, u));
+    assert_eq!(f.kinds("planar"), 6, "{}", f.report["segments"]);
+    assert!((num(&f.report, "area_3d") - exact).abs() < 1e-5 * exact, "{} vs {exact}", f.report["area_3d"]);
+    assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "{}", f.dxf);
+    let ezdxf = num(&f.dxf, "total_area").abs();
+    assert!((ezdxf - exact).abs() < 1e-5 * exact, "the net's area {ezdxf} vs {exact}");
 }
 
 #[test]

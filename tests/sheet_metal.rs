@@ -256,13 +256,22 @@ fn a_hole_through_the_bend_is_carried_radially() {
 }
 
 fn refused(rel: &str, extra: &[&str]) -> String {
+    ended_with(rel, extra, 1)
+}
+
+/// A call that is bad input (exit code 2): a K-factor outside [0, 1], a mesh.
+fn rejected(rel: &str, extra: &[&str]) -> String {
+    ended_with(rel, extra, 2)
+}
+
+fn ended_with(rel: &str, extra: &[&str], exit: i32) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let inp = fixture(rel);
     let mut args = vec!["fit", inp.as_str(), "-o", out.to_str().unwrap(), "--sheet-metal"];
     args.extend_from_slice(extra);
     let (code, _, stderr) = common::torse(&args);
-    assert_eq!(code, 1, "{rel}: {stderr}");
+    assert_eq!(code, exit, "{rel}: {stderr}");
     assert!(!out.join("development.dxf").exists() && !out.join("surface.step").exists());
     assert!(stderr.contains(rel.rsplit('/').next().unwrap()), "the message names the file: {stderr}");
     stderr
@@ -276,9 +285,9 @@ fn solids_that_are_not_sheets_are_refused() {
     assert!(e.contains("to 2.000000e0 apart"), "{e}");
     let e = refused("step/occ_block.step", &[]);
     assert!(e.contains("not a sheet: thickness 1.000000e1"), "{e}");
-    let e = refused("step/occ_l_bracket.step", &["--k-factor", "1.5"]);
-    assert!(e.contains("K-factor 1.5 is outside [0, 1]"), "{e}");
-    let e = refused("models/trimesh/tube.obj", &[]);
+    let e = rejected("step/occ_l_bracket.step", &["--k-factor", "1.5"]);
+    assert!(e.contains("--k-factor 1.5: the K-factor must lie between 0 and 1"), "{e}");
+    let e = rejected("models/trimesh/tube.obj", &[]);
     assert!(e.contains("reads STEP B-rep solids"), "{e}");
     // a torus elbow: faces of a type sheet-metal analysis does not read
     let e = refused("step/pipe-with-bend.step", &[]);

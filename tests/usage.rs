@@ -13,7 +13,7 @@ fn help_states_the_default_tolerance_the_code_uses() {
     let want = format!("default {:e} of the bounding-box diagonal", torse::tolerance::DEFAULT_FIT_REL);
     assert!(stdout.contains(&want), "fit --help lacks {want:?}:\n{stdout}");
     let readme = std::fs::read_to_string(common::manifest().join("README.md")).unwrap();
-    assert!(readme.contains(&format!("{:e} of the diagonal", torse::tolerance::DEFAULT_FIT_REL)), "README does not state the default tolerance");
+    assert!(readme.contains(&format!("default {:e} of the bounding-box diagonal", torse::tolerance::DEFAULT_FIT_REL)), "README does not state the default tolerance");
 }
 
 #[test]
@@ -26,7 +26,7 @@ fn usage_mistakes_exit_2_before_the_input_is_read() {
     assert!(std::path::Path::new(&broken).exists(), "{broken} missing");
     for (args, want) in [
         (vec!["fit", broken.as_str(), "-o", o, "--tolerance", "0"], "--tolerance 0"),
-        (vec!["fit", broken.as_str(), "-o", o, "--tolerance", "-1"], "positive length"),
+        (vec!["fit", broken.as_str(), "-o", o, "--tolerance=-1"], "positive length"),
         (vec!["fit", broken.as_str(), "-o", o, "--tolerance", "NaN"], "positive length"),
         (vec!["fit", broken.as_str(), "-o", o, "--sheet-metal", "--k-factor", "1.5"], "between 0 and 1"),
     ] {

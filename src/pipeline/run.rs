@@ -1059,11 +1059,24 @@ fn principal_axis(points: &[[f64; 3]], largest: bool) -> ([f64; 3], [f64; 3]) {
 
 /// The least-squares plane of a segment's samples: (centroid, unit normal oriented
 /// with the samples' normals).
+///
+/// The samples' mean normal is the other candidate, and the one the samples lie
+/// nearer to is taken: nalgebra's symmetric eigensolver returned a normal in the
+/// plane for a CAD face's samples lying exactly on `y = −3.75` (base_interface_AP203,
+/// "samples 0.094 off their plane"), and a CAD face's exact normals give its plane.
 fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
     let (c, mut normal) = principal_axis(&seg.points, false);
     let avg = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
     if dot3(&normal, &avg) < 0.0 {
         normal = normal.map(|x| -x);
+    }
+    let worst = |n: &[f64; 3]| seg.points.iter().map(|p| dot3(&sub3(p, &c), n).abs()).fold(0.0f64, f64::max);
+    let len = norm3(&avg);
+    if len > 0.0 && len.is_finite() {
+        let mean = avg.map(|x| x / len);
+        if worst(&mean) < worst(&normal) {
+            return (c, mean);
+        }
     }
     (c, normal)
 }
@@ -1383,7 +1396,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                         " (the mesh is coarse for this tolerance: its facets lie up to {facets:.3e} from a smooth surface through their vertices)"
                     ));
                 }
-                refused.push((si, deviation, format!("not developable within {tolerance}: {location}")));
+                refused.push((si, deviation, format!("not developable within {tolerance:.3e}: {location}")));
                 // the message names the worst segment
                 let worse = match &failure {
                     Some(Error::NotDevelopable { deviation: d, .. }) => deviation > *d,
@@ -1556,7 +1569,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             // a plane beyond the tolerance is refused like any other piece
             if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
                 if *dev > tol {
-                    let why = format!("not developable within {tol}: its samples lie up to {dev:.3e} from their plane");
+                    let why = format!("not developable within {tol:.3e}: its samples lie up to {dev:.3e} from their plane");
                     refused.push((si, *dev, why));
                     let worse = match &failure {
                         Some(Error::NotDevelopable { deviation: d, .. }) => *dev > *d,
