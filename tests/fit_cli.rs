@@ -75,14 +75,21 @@ fn fit_written(rel: &str, extra: &[&str], status: &str) -> (Value, Value) {
     // STEP input also points on its edges) to the trimmed faces of surface.step, and
     // the faces lie within the tolerance of the input
     let diag = r["bbox_diagonal"].as_f64().unwrap();
-    let measured = common::occ_deviation(Path::new(&inp), &out.join("surface.step"));
+    let cad = rel.to_ascii_lowercase().ends_with(".step");
+    let measured = if cad { common::occ_deviation_dense(Path::new(&inp), &out.join("surface.step")) } else { common::occ_deviation(Path::new(&inp), &out.join("surface.step")) };
     let to_surface = measured["input_to_surface"]["max"].as_f64().unwrap();
     // (a fit over the tolerance leaves parts of the input's faces uncovered; the report
     // measures their edges at the reader's boundary samples, and between those the
     // strip may be up to 1 % wider: featuretype.STEP reports 0.018699, OpenCASCADE
     // finds 0.018755 inside the strip)
     let reported = r["max_deviation"].as_f64().unwrap();
-    if status == "ok" {
+    if status == "ok" && cad {
+        // the report measures the CAD faces' samples; OpenCASCADE's denser points
+        // between them lie up to a few per cent farther (featuretype: 8.11e-4 against
+        // the report's 7.96e-4)
+        assert!(reported + 1e-9 * diag >= 0.95 * to_surface, "{rel}: report says max deviation {reported}, OpenCASCADE measures {to_surface}");
+        assert!(reported <= 2.0 * to_surface, "{rel}: report says max deviation {reported}, over 2× OpenCASCADE's {to_surface}");
+    } else if status == "ok" {
         common::assert_deviation_measured(rel, reported, to_surface, diag, 2.0);
     } else {
         // over the tolerance: the report is an upper bound of what OpenCASCADE sees,

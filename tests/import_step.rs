@@ -26,8 +26,12 @@ fn read(name: &str) -> CadModel {
 /// at test time), in the unit torse reads the file in (the file's, or millimetres
 /// for a centimetre file).
 fn occ_area(name: &str) -> f64 {
-    let r = common::occ_check(&fixture(name));
-    assert_eq!(r["ok"], true, "{name}: {r}");
+    // (third-party files may break the schema in small ways OpenCASCADE flags, a
+    // description that is not a string, an unresolved reference: its verdict may be
+    // "not ok", but it reads and measures the faces)
+    let (_, r) = common::run_script("occ_check.py", &[&fixture(name)]);
+    assert_eq!(r["readable"], true, "{name}: {r}");
+    assert!(r["roots_transferred"].as_u64().unwrap_or(0) > 0, "{name}: OpenCASCADE transferred nothing: {r}");
     let a = r["total_area"].as_f64().unwrap_or_else(|| panic!("{name}: no total_area: {r}"));
     match r["unit"].as_str() {
         Some("cm") => a * 100.0,

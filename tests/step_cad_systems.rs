@@ -99,39 +99,28 @@ fn inspect_lists_validation_properties() {
     assert!(rel(part_area["value"][0].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()) < 1e-9);
 }
 
-/// Faces whose rulings meet in an apex: a cone tip (apex on the boundary, OpenCASCADE's
+/// Faces whose rulings meet in an apex on their boundary: a cone tip (OpenCASCADE's
 /// pointed cone), a ruled B-spline half-cone whose apex is a row of equal poles, a
-/// drill point. Each is converted (its surface.step loads in OpenCASCADE, one face per
-/// segment) or refused with report.json and report.html and nothing else written;
-/// never an internal error without a report.
+/// drill point. A fitted cone's apex (its curve of regression) lands within the
+/// tolerance of the trim, on one side or the other, and the fold check cannot tell
+/// the two apart: each is refused for a fold, with report.json and report.html and no
+/// surface; never written as facets of the CAD face's tessellation (which stood in
+/// for the cone while the report measured them against their own vertices).
 #[test]
-fn apexes_convert_or_are_refused_with_a_report() {
+fn apexes_on_the_boundary_are_refused_for_a_fold_with_a_report() {
     for name in ["occ_pointed_cone.step", "ruled_halfcone.step", "drill_point.step"] {
         let dir = tempfile::tempdir().unwrap();
         let (code, err, r) = fit(name, dir.path());
+        assert_eq!(code, 1, "{name}: {err}");
+        assert_eq!(r["status"], "not developable", "{name}");
+        assert!(err.contains("folds over the part"), "{name}: {err}");
         let segs = r["segments"].as_array().unwrap();
-        if code == 0 {
-            assert_eq!(r["status"], "ok", "{name}");
-            let occ = occ_check(&dir.path().join("surface.step"));
-            assert!(common::fails(&occ).is_empty(), "{name}: {occ}");
-            assert_eq!(occ["faces"].as_array().unwrap().len(), segs.len(), "{name}");
-            let a = r["area_3d"].as_f64().unwrap();
-            let occ_area = occ["total_area"].as_f64().unwrap();
-            // a face whose trim folds on its fitted surface is written untrimmed (the
-            // half-cone's two curved faces): then the report must say so
-            let untrimmed = r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("written untrimmed"));
-            assert!(rel(a, occ_area) < 1e-6 || untrimmed, "{name}: report area {a}, OpenCASCADE's of surface.step {occ_area}");
-            if name == "occ_pointed_cone.step" {
-                assert!(!untrimmed, "{name}: the cone tip's trim is written");
-            }
-        } else {
-            assert_ne!(r["status"], "ok", "{name}");
-            let notes = r["notes"].as_array().unwrap();
-            let refused_segment = segs.iter().any(|s| s["refusal"].is_string());
-            assert!(refused_segment || notes[0].as_str().unwrap().starts_with("refused: "), "{name}: {notes:?}");
-            assert!(err.contains("report.json") || err.contains("not developable"), "{name}: {err}");
-            assert!(!dir.path().join("surface.step").exists(), "{name}: a refusal leaves no surface");
-        }
+        assert!(segs.iter().any(|s| s["refusal"].as_str().is_some_and(|w| w.contains("folds"))), "{name}: {segs:?}");
+        // no segment of a curved CAD face is a facet of its tessellation
+        let notes = r["notes"].as_array().unwrap();
+        assert!(!notes.iter().any(|n| n.as_str().unwrap().contains("flat polyhedron")), "{name}: {notes:?}");
+        assert!(!dir.path().join("surface.step").exists(), "{name}: a refusal leaves no surface");
+        assert!(dir.path().join("report.html").exists(), "{name}: no report.html");
     }
 }
 

@@ -1071,10 +1071,12 @@ fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
         normal = normal.map(|x| -x);
     }
     let worst = |n: &[f64; 3]| seg.points.iter().map(|p| dot3(&sub3(p, &c), n).abs()).fold(0.0f64, f64::max);
+    let extent = seg.points.iter().map(|p| norm3(&sub3(p, &c))).fold(0.0f64, f64::max);
     let len = norm3(&avg);
-    if len > 0.0 && len.is_finite() {
+    let off = worst(&normal);
+    if len > 0.0 && len.is_finite() && off > 1e-9 * extent {
         let mean = avg.map(|x| x / len);
-        if worst(&mean) < worst(&normal) {
+        if worst(&mean) < 0.5 * off {
             return (c, mean);
         }
     }
@@ -1100,10 +1102,28 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
     // every boundary loop projected to the plane; the one enclosing the most area is
     // the outline, the others are holes (bolt holes, cut-outs)
+    let from_mesh = planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal).unwrap_or_default();
+    // the edges' loops where they enclose what the face's triangles cover (a loop the
+    // reader could not close, or a seam walked twice, encloses something else)
+    let net = |l: &[(f64, Vec<[f64; 3]>)]| {
+        let outer = l.iter().map(|x| x.0).fold(0.0f64, f64::max);
+        2.0 * outer - l.iter().map(|x| x.0).sum::<f64>()
+    };
+    let covered: f64 = seg
+        .triangles
+        .iter()
+        .map(|t| {
+            let q = t.map(|i| seg.points[i as usize]);
+            0.5 * norm3(&cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0])))
+        })
+        .sum();
     let mut loops = cad_loops
         .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
-        .or_else(|| planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal))
-        .unwrap_or_default();
+        .filter(|l| {
+            let a = net(l);
+            a > 0.0 && a >= 0.9 * covered && a <= 1.1 * covered.max(net(&from_mesh))
+        })
+        .unwrap_or(from_mesh);
     let outer = (0..loops.len())
         .max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))
         .ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
@@ -1483,6 +1503,11 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
         let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, &mut notes, sw)?;
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        // (not for CAD faces: their sampled triangles have no angle defect because the
+        // faces are developable, and facets of a cone would stand in for the cone)
+        if input.exact_normals {
+            return Ok((segments, chains, pass, notes));
+        }
         // curved pieces that no fit could take (or whose fit folds) over a region that
         // is a flat polyhedron (no angle defect at its interior vertices: a coarse
         // prism's band, a faceted rim) are that polyhedron's planar facets: segment

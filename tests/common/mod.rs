@@ -64,6 +64,18 @@ pub fn occ_deviation(input: &Path, surface: &Path) -> Value {
     v
 }
 
+/// As [`occ_deviation`], sampling a CAD input densely (a 24 × 24 grid a face, 200
+/// points an edge, up to 6000 of each): the report measures the CAD faces' own
+/// samples, and between them the distance can be a little larger.
+pub fn occ_deviation_dense(input: &Path, surface: &Path) -> Value {
+    let flags = ["--grid", "24", "--edge-points", "200", "--max-points", "6000"].map(Path::new);
+    let mut args: Vec<&Path> = vec![input, surface];
+    args.extend(flags);
+    let (code, v) = run_script("occ_deviation.py", &args);
+    assert_eq!(code, 0, "occ_deviation.py could not measure {surface:?} against {input:?}:\n{v:#}");
+    v
+}
+
 /// Asserts that a reported maximum deviation is the independent measurement's, never
 /// less (up to 1e-3 of it: OpenCASCADE measures to the edge curves as written, which
 /// follow the trims' images to about that, and 1e-9 of the model's size) and not more
