@@ -77,8 +77,9 @@ UNITS = {"millimetre": 1.0, "metre": 1000.0, "centimetre": 10.0, "decimetre": 10
          "micrometre": 1e-3, "kilometre": 1e6, "inch": 25.4, "foot": 304.8, "feet": 304.8}
 
 
-def read_step(path):
-    """The shape of a STEP file in the file's own length unit, and that unit's name."""
+def read_step(path, in_unit=None):
+    """The shape of a STEP file in the file's own length unit (or in `in_unit`, a
+    name of UNITS), and that unit's name."""
     from OCP.STEPControl import STEPControl_Reader
     from OCP.IFSelect import IFSelect_RetDone
     from OCP.OCP.collections import Sequence_TCollection_AsciiString as Seq
@@ -89,6 +90,8 @@ def read_step(path):
     reader.FileUnits(lengths, angles, solids)
     names = [lengths.Value(i).ToCString().lower() for i in range(1, lengths.Length() + 1)]
     unit = names[0] if names else "millimetre"
+    if in_unit is not None:
+        unit = in_unit
     reader.SetSystemLengthUnit(UNITS.get(unit, 1.0))
     if reader.TransferRoots() == 0 or reader.NbShapes() == 0:
         raise RuntimeError("no shape transferred from " + path)
@@ -327,8 +330,10 @@ def measure(input_path, step_path, grid, edge_points, budget):
     elif lower.endswith(".step") or lower.endswith(".stp"):
         shape, in_unit = read_step(input_path)
         if in_unit != unit:
-            report["messages"].append("input in %s, surface.step in %s" % (in_unit, unit))
-            return report
+            # (torse writes a centimetre model in millimetres): the input is read in
+            # surface.step's unit, and the figures are in that unit
+            report["messages"].append("input in %s, read in surface.step's %s" % (in_unit, unit))
+            shape, _ = read_step(input_path, unit)
         inner, on_input_edges = sample_shape(shape, grid, edge_points, budget)
         back = lambda q: distances_to_shape(q, shape)
     else:
