@@ -378,6 +378,19 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
 }
 
 #[test]
+fn sliced_cylinder_faces_short_of_their_edge_are_reported_over_tolerance() {
+    // Rhino's sliced cylinder (centimetres, read in millimetres): the two cylinder
+    // faces are written short of the line edge they share, by 2.6 mm at its lower end,
+    // 50 times the tolerance. The reader samples that edge at its two ends only; the
+    // report measures points between them too, and finds what OpenCASCADE finds
+    let (r, _) = fit_written("step/sliced_cylinder.step", &[], "over tolerance");
+    assert_eq!(r["units"], "mm");
+    let (dev, tol) = (r["max_deviation"].as_f64().unwrap(), r["tolerance"].as_f64().unwrap());
+    assert!(dev > 10.0 * tol, "max deviation {dev}, tolerance {tol}");
+    assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("face boundaries")), "{}", r["notes"]);
+}
+
+#[test]
 fn kcl_sheet_metal_bracket_in_metres_fits() {
     // written over the tolerance: a hole's wall is fitted in four pieces, and a sample
     // on the split between two of them lies 8.7e-5 m from both, above the tolerance

@@ -353,13 +353,55 @@ impl PlanarFace {
     }
 }
 
+/// Points between a boundary loop's samples wherever the loop runs straight: the
+/// reader samples a line edge at its ends and three points between, and a written
+/// face that cuts a corner between them (sliced_cylinder.step: 2.6 mm at a point
+/// between two samples of a 122 mm line) would go unseen. A segment counts as straight
+/// when it is collinear with a neighbouring one (to 1e-9 of its length), or 8 times
+/// longer than the loop's median spacing (a line edge sampled at its two ends): its
+/// inner points lie on the edge itself; the chords of a circle do not, and stay as
+/// they are.
+fn densified(lp: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    const STEPS: usize = 16;
+    let n = lp.len();
+    if n < 3 {
+        return lp.to_vec();
+    }
+    let collinear = |a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]| {
+        let (u, v) = (sub(b, a), sub(c, b));
+        let cr = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let (lu, lv) = (dot(&u, &u).sqrt(), dot(&v, &v).sqrt());
+        lu > 0.0 && lv > 0.0 && dot(&u, &v) > 0.0 && dot(&cr, &cr).sqrt() <= 1e-9 * lu * lv
+    };
+    // a segment much longer than the loop's usual spacing is a line edge sampled at
+    // its ends (the reader samples curves densely: 96 points a turn of a circle)
+    let mut lengths: Vec<f64> = (0..n).map(|i| dot(&sub(&lp[(i + 1) % n], &lp[i]), &sub(&lp[(i + 1) % n], &lp[i])).sqrt()).collect();
+    let long = {
+        lengths.sort_by(f64::total_cmp);
+        8.0 * lengths[n / 2]
+    };
+    let mut out = Vec::with_capacity(n * 2);
+    for i in 0..n {
+        let (p, q) = (&lp[i], &lp[(i + 1) % n]);
+        out.push(*p);
+        let straight = collinear(&lp[(i + n - 1) % n], p, q) || collinear(p, q, &lp[(i + 2) % n]) || dist(p, q) > long;
+        if straight {
+            for k in 1..STEPS {
+                let w = k as f64 / STEPS as f64;
+                out.push([p[0] + w * (q[0] - p[0]), p[1] + w * (q[1] - p[1]), p[2] + w * (q[2] - p[2])]);
+            }
+        }
+    }
+    out
+}
+
 /// The largest distance from the CAD faces' boundary edges (the points the reader
 /// sampled along them) to the faces written, and where: `None` without points or
 /// faces.
 pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
     use rayon::prelude::*;
     let written = Written::new(segments, results, margin);
-    let points: Vec<[f64; 3]> = cad.faces.iter().flat_map(|f| f.boundary.iter().flatten().copied()).collect();
+    let points: Vec<[f64; 3]> = cad.faces.iter().flat_map(|f| f.boundary.iter().flat_map(|l| densified(l))).collect();
     if written.faces.is_empty() || points.is_empty() {
         return None;
     }
