@@ -776,28 +776,23 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
 /// curve of regression crosses the part), or its area strays from the input
 /// triangles' by more than 2 % (the spline wiggles between sparse data near the
 /// turning slope, so the trim encloses surface the input does not have).
-fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+/// The development of a fitted segment over its trim, in world coordinates.
+fn developed_in_trim(f: &FittedSegment) -> Result<crate::develop::Development> {
     use crate::develop::{DevelopOptions, Development, InFrame, Region};
-    let built = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin).and_then(|surf| {
-        let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
-        Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
-    });
-    let d = match built {
+    let surf = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin)?;
+    let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
+    Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
+}
+
+fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+    let d = match developed_in_trim(f) {
         Ok(d) => d,
         Err(e) => return Some(format!("the joined surface cannot be developed ({e})")),
     };
     if d.folds() {
         return Some("the joined surface folds over the part (its curve of regression crosses it)".into());
     }
-    let mesh: f64 = seg
-        .triangles
-        .iter()
-        .filter_map(|t| {
-            let [p, q, r] = t.map(|v| seg.points.get(v as usize).copied());
-            let (p, q, r) = (p?, q?, r?);
-            Some(0.5 * norm3(&cross3(&sub3(&q, &p), &sub3(&r, &p))))
-        })
-        .sum();
+    let mesh = triangles_area(seg);
     let (area, _) = d.area_3d(1e-9);
     ((area - mesh).abs() > 2e-2 * mesh).then(|| format!("the joined surface's trimmed area {area:.6e} is not the input's {mesh:.6e}"))
 }
@@ -808,12 +803,7 @@ fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<St
 /// with too little data bulges between the samples, so the trim encloses surface the
 /// input does not have). Facets, roughness and noise change the area by far less.
 fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
-    use crate::develop::{DevelopOptions, Development, InFrame, Region};
-    let built = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin).and_then(|surf| {
-        let (outer, holes) = f.trim_tx.split_first().ok_or_else(|| Error::Geometry("no trim".into()))?;
-        Development::new(surf, Region::polygon(outer.clone(), holes.to_vec())?, DevelopOptions::default())
-    });
-    let d = match built {
+    let d = match developed_in_trim(f) {
         Ok(d) => d,
         Err(e) => return Some(format!("its fitted surface cannot be developed ({e})")),
     };
@@ -1109,14 +1099,7 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
         let outer = l.iter().map(|x| x.0).fold(0.0f64, f64::max);
         2.0 * outer - l.iter().map(|x| x.0).sum::<f64>()
     };
-    let covered: f64 = seg
-        .triangles
-        .iter()
-        .map(|t| {
-            let q = t.map(|i| seg.points[i as usize]);
-            0.5 * norm3(&cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0])))
-        })
-        .sum();
+    let covered = triangles_area(seg);
     let mut loops = cad_loops
         .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
         .filter(|l| {
