@@ -901,6 +901,11 @@ pub struct EstimateOptions {
     pub min_ruling_spread_deg: f64,
     /// vertex count above which the per-vertex work runs in parallel (default 50 000)
     pub parallel_threshold: usize,
+    /// the positions are exact (CAD faces sampled on their surfaces): the noise level is
+    /// 0 and creases are judged on their dihedral angle alone (default false). The local
+    /// fits' residuals there measure the sampling, not noise: irregular triangles along
+    /// edges gave a "noise" that turned a 0.05 mm fillet's 90° creases smooth.
+    pub noise_free: bool,
 }
 
 impl Default for EstimateOptions {
@@ -916,6 +921,7 @@ impl Default for EstimateOptions {
             min_ruling_signal: 0.6,
             min_ruling_spread_deg: 0.05,
             parallel_threshold: 50_000,
+            noise_free: false,
         }
     }
 }
@@ -2170,7 +2176,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     } else {
         topo.edge_kind.iter().any(|k| k.contains(&EdgeKind::Sharp))
     };
-    if sigma > 0.0 && any_sharp {
+    if sigma > 0.0 && any_sharp && !opts.noise_free {
         let refined = topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel);
         if refined != topo.edge_kind {
             topo.edge_kind = refined;
@@ -2346,7 +2352,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
             summary.smooth_abs_defect += d.abs();
         }
     }
-    summary.noise_level = sigma;
+    summary.noise_level = if opts.noise_free { 0.0 } else { sigma };
     summary.median_normal_sigma = median_normal_sigma;
     summary.mean_edge_length = if edge_count > 0 { edge_len_sum / edge_count as f64 } else { 0.0 };
     summary.total_area = topo.areas.iter().sum();

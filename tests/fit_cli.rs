@@ -378,16 +378,28 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
 }
 
 #[test]
-fn sliced_cylinder_faces_short_of_their_edge_are_reported_over_tolerance() {
-    // Rhino's sliced cylinder (centimetres, read in millimetres): the two cylinder
-    // faces are written short of the line edge they share, by 2.6 mm at its lower end,
-    // 50 times the tolerance. The reader samples that edge at its two ends only; the
-    // report measures points between them too, and finds what OpenCASCADE finds
-    let (r, _) = fit_written("step/sliced_cylinder.step", &[], "over tolerance");
+fn sliced_cylinder_faces_reach_the_edge_they_share() {
+    // Rhino's sliced cylinder (centimetres, read in millimetres): its two cylinder
+    // faces share a straight seam 4e-6 rad off the cylinder's axis. The faces written
+    // reach it (they used to stop 2.6 mm short, 50 times the tolerance, with 3.2 % and
+    // 3.4 % of their area missing): OpenCASCADE measures both ways within the
+    // tolerance, and each face's area is the input face's, less its edges' chords
+    let (r, _) = fit_written("step/sliced_cylinder.step", &[], "ok");
     assert_eq!(r["units"], "mm");
-    let (dev, tol) = (r["max_deviation"].as_f64().unwrap(), r["tolerance"].as_f64().unwrap());
-    assert!(dev > 10.0 * tol, "max deviation {dev}, tolerance {tol}");
-    assert!(r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("face boundaries")), "{}", r["notes"]);
+    // (Rhino's file breaks the schema in small ways OpenCASCADE flags; it reads and
+    // measures the faces)
+    let (_, input) = common::run_script("occ_check.py", &[&common::manifest().join("fixtures/step/sliced_cylinder.step")]);
+    assert_eq!(input["readable"], true, "{input}");
+    assert_eq!(input["unit"], "cm");
+    let mut want: Vec<f64> =
+        input["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Cylinder").map(|f| f["area"].as_f64().unwrap() * 100.0).collect();
+    let mut got: Vec<f64> = r["segments"].as_array().unwrap().iter().filter(|s| s["kind"] != "planar").map(|s| s["area_3d"].as_f64().unwrap()).collect();
+    want.sort_by(f64::total_cmp);
+    got.sort_by(f64::total_cmp);
+    assert_eq!(got.len(), 2, "{}", r["segments"]);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() <= 1e-3 * w, "cylinder face written with area {g}, the input's is {w}");
+    }
 }
 
 #[test]

@@ -85,6 +85,19 @@ fn max_u_step(f: &CadFace) -> f64 {
     us.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
 }
 
+/// Largest span of the first surface parameter over one triangle's corners: the
+/// angular width of the widest triangle on a cylinder or cone (its chord error bound).
+fn max_triangle_u_span(f: &CadFace) -> f64 {
+    f.samples
+        .triangles
+        .iter()
+        .map(|t| {
+            let us = t.map(|v| f.samples.uv[v as usize][0]);
+            us.iter().copied().fold(f64::NEG_INFINITY, f64::max) - us.iter().copied().fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Distance from a sample point to the face's surface, for the analytic kinds.
 fn surface_distance(k: &SurfaceKind, p: [f64; 3]) -> Option<f64> {
     match k {
@@ -253,11 +266,13 @@ fn occt_cylinder() {
     let SurfaceKind::Cylinder { origin, axis, radius } = c.kind else { unreachable!() };
     assert!((radius - 2.0).abs() < 1e-12, "radius {radius}");
     assert!((dot(axis, [0.0, 0.0, 1.0]).abs() - 1.0).abs() < 1e-12);
-    // The triangles are inscribed in the cylinder: over an angular step Δ a chord
+    // The triangles are inscribed in the cylinder: over an angular width Δ a chord
     // spans r·2 sin(Δ/2) instead of r·Δ, so the sampled area lies in
-    // [A·(1 − Δ²/24), A] with A = 2π·r·h (the cells tile the whole face).
+    // [A·(1 − Δ²/24), A] with A = 2π·r·h and Δ the widest triangle's (the triangles
+    // tile the whole face).
     let exact = 2.0 * PI * 2.0 * 10.0;
-    let du = max_u_step(c);
+    let du = max_triangle_u_span(c);
+    assert!(max_u_step(c) <= du);
     let area = c.samples.area();
     assert!(du > 0.0 && du < 0.2, "angular step {du}");
     let lower = exact * (1.0 - du * du / 24.0) - 1e-9;
@@ -291,12 +306,12 @@ fn occt_cone() {
     let SurfaceKind::Cone { radius, semi_angle, .. } = cones[0].kind else { unreachable!() };
     assert!((semi_angle - 0.19740).abs() < 1e-5, "semi-angle {semi_angle}");
     assert!((radius - 2.0).abs() < 1e-12);
-    // lateral area of the frustum r 2 → 4, h 10: π (r1 + r2) · slant height. A grid
-    // cell between two rulings Δ apart is a planar trapezoid whose parallel sides are
+    // lateral area of the frustum r 2 → 4, h 10: π (r1 + r2) · slant height. A
+    // triangle spanning Δ between rulings is part of a planar trapezoid whose parallel sides are
     // chords (factor sin(Δ/2)/(Δ/2) ≥ 1 − Δ²/24) and whose height is the slant height
     // shortened by at most a factor 1 − sin²α·Δ²/8.
     let exact = PI * 6.0 * (100.0f64 + 4.0).sqrt();
-    let du = max_u_step(cones[0]);
+    let du = max_triangle_u_span(cones[0]);
     let area = cones[0].samples.area();
     let bound = du * du / 24.0 + semi_angle.sin().powi(2) * du * du / 8.0;
     assert!(area <= exact + 1e-9 && area >= exact * (1.0 - bound) - 1e-9, "area {area} vs {exact} (Δ = {du})");
@@ -329,9 +344,9 @@ fn featuretype_has_one_ruled_bspline() {
         assert!(n[2].abs() < 1e-9, "normal {n:?}");
     }
     assert!(bs[0].samples.points.len() > 1000);
-    // total area: OpenCASCADE's (53.837 in²); the grid covers slightly less
+    // total area: OpenCASCADE's (53.837 in²), less the chords of the curved edges
     let (a, occ) = (total_area(&m), occ_area("featuretype.STEP"));
-    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
+    assert!((a - occ).abs() <= 1e-3 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -369,9 +384,10 @@ fn box_sides_assembly_placements() {
             assert!(norm(sub(centres[i], centres[j])) > 0.05, "occurrences {i} and {j} coincide");
         }
     }
-    // total area: OpenCASCADE's (293.77 in²)
+    // total area: OpenCASCADE's (293.77 in²), up to the chords of the curved edges
+    // (a hole's chords add area, an outline's take it away)
     let (a, occ) = (total_area(&m), occ_area("box_sides.STEP"));
-    assert!(a <= occ * (1.0 + 1e-6) && a > 0.98 * occ, "area {a} vs OpenCASCADE's {occ}");
+    assert!((a - occ).abs() <= 1e-3 * occ, "area {a} vs OpenCASCADE's {occ}");
 }
 
 #[test]
@@ -524,12 +540,22 @@ fn closed_rational_bspline_cylinder() {
             assert!((rho - 2.0).abs() < 1e-12, "{name}: point off the circle by {}", rho - 2.0);
             assert!(n[2].abs() < 1e-12 && (n[0] * p[0] + n[1] * p[1]) / rho > 1.0 - 1e-12, "{name}: normal {n:?} not radial");
         }
-        // the u parameter is not the angle: bound the chord error by the largest
-        // angle between neighbouring sample columns instead
-        let mut angles: Vec<f64> = bs[0].samples.points.iter().map(|p| p[1].atan2(p[0])).collect();
-        angles.sort_by(f64::total_cmp);
-        angles.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        let step = angles.windows(2).map(|w| w[1] - w[0]).fold(2.0 * PI - (angles[angles.len() - 1] - angles[0]), f64::max);
+        // the u parameter is not the angle: bound the chord error by the widest
+        // angle a triangle spans instead
+        let angle = |v: u32| {
+            let p = bs[0].samples.points[v as usize];
+            p[1].atan2(p[0])
+        };
+        let step = bs[0]
+            .samples
+            .triangles
+            .iter()
+            .map(|t| {
+                let a = t.map(angle);
+                let d = |x: f64, y: f64| ((x - y).rem_euclid(2.0 * PI)).min((y - x).rem_euclid(2.0 * PI));
+                d(a[0], a[1]).max(d(a[1], a[2])).max(d(a[0], a[2]))
+            })
+            .fold(0.0, f64::max);
         let exact = 2.0 * PI * 2.0 * 10.0;
         let a = bs[0].samples.area();
         assert!(a <= exact + 1e-9 && a >= exact * (1.0 - step * step / 24.0) - 1e-9, "{name}: area {a}, step {step}");
@@ -832,4 +858,42 @@ fn swept_surfaces() {
     assert_eq!(m.faces[0].kind, SurfaceKind::Other("SURFACE_OF_REVOLUTION".to_string()));
     let (a, occ) = (m.faces[0].samples.area(), occ_area("occ_revolution.step"));
     assert!(a < occ * (1.0 + 1e-6) && a > 0.995 * occ, "revolution area {a} vs OpenCASCADE's {occ}");
+}
+
+#[test]
+fn faces_are_sampled_up_to_their_edges() {
+    // The samples' triangles reach every edge of every face: each face's sampled area
+    // is OpenCASCADE's area of that face up to the chords of its curved edges (a
+    // circle sampled at 96 points a turn encloses 7.1e-4 less than the circle; a
+    // hole's chords add area). A grid alone left strips wherever an edge ran nearly
+    // but not exactly along its columns: Rhino's sliced cylinder was sampled to 94 %
+    // of its area, and faces of box_sides were 3.6 % short or 4.2 % over, the errors
+    // cancelling in the total. Faces are compared by their sorted areas.
+    for name in [
+        "sliced_cylinder.step",
+        "base_interface_AP203.STEP",
+        "box_sides.STEP",
+        "featuretype.STEP",
+        "frustum_mm.step",
+        "sheet-metal-bracket.step",
+        "occ_l_bracket_bend_hole.step",
+        "occ_tapered_plate.step",
+        "drill_point.step",
+        "pipe-with-bend.step",
+    ] {
+        let m = read(name);
+        let (_, r) = common::run_script("occ_check.py", &[&fixture(name)]);
+        let scale = if r["unit"] == "cm" { 100.0 } else { 1.0 };
+        let mut occ: Vec<f64> = r["faces"].as_array().unwrap().iter().map(|f| f["area"].as_f64().unwrap() * scale).collect();
+        let mut ours: Vec<f64> = m.faces.iter().map(|f| f.samples.area()).collect();
+        assert_eq!(ours.len(), occ.len(), "{name}: {} faces, OpenCASCADE reads {}", ours.len(), occ.len());
+        occ.sort_by(f64::total_cmp);
+        ours.sort_by(f64::total_cmp);
+        let total: f64 = occ.iter().sum();
+        let worst = ours.iter().zip(&occ).map(|(a, b)| (a - b).abs() / (b + 1e-6 * total)).fold(0.0, f64::max);
+        eprintln!("{name}: {} faces, worst relative area difference {worst:.3e}", ours.len());
+        for (a, b) in ours.iter().zip(&occ) {
+            assert!((a - b).abs() <= 2e-3 * b + 1e-6 * total, "{name}: a face sampled to {a}, OpenCASCADE's nearest is {b}");
+        }
+    }
 }

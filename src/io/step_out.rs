@@ -1189,7 +1189,10 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
         let (p, q) = (st[i], st[(i + 1) % n]);
-        if p[1] == q[1] {
+        // a ruling (to rounding: a straight edge along a ruling sampled at several
+        // points, whose t differ in the last digits; a spline over such a span has
+        // coincident collocation points)
+        if (p[1] - q[1]).abs() <= 1e-12 * (hi - lo) {
             // a ruling: straight, parameter [0, 1] from p to q
             out.push(Segment {
                 front: eval_patch(patch, p[0], p[1]),

@@ -494,7 +494,8 @@ fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Resu
         m
     };
     sw.lap("weld");
-    let mut est = estimate(&mesh, &EstimateOptions::default())?;
+    // CAD faces carry no noise (see `noise_free`)
+    let mut est = estimate(&mesh, &EstimateOptions { noise_free: input.exact_normals, ..EstimateOptions::default() })?;
     if input.exact_normals {
         if let Some(n) = &mesh.normals {
             // curvature signs and rulings from the exact normals too: a neighbourhood
@@ -2087,15 +2088,11 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
             }
             SegmentResult::Curved(f) => {
-                // the trim as the development has it; where it is not a simple
-                // polygon, without its repeated points and spikes (an apex on the
-                // boundary), which enclose nothing
+                // the trim as the development has it, without its repeated points and
+                // spikes (an apex on the boundary; points clamped onto the domain's end
+                // ruling that turn back along it), which enclose nothing
                 let raw = f.trim_st.first().cloned().unwrap_or_default();
-                let boundary = if crate::develop::self_intersections(&raw, 1e-12).is_empty() {
-                    raw
-                } else {
-                    crate::io::step_out::clean_trim(&f.patch_world, &raw)
-                };
+                let boundary = crate::io::step_out::clean_trim(&f.patch_world, &raw);
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));

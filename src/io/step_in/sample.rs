@@ -238,6 +238,10 @@ struct Trim {
     a1: f64,
     b0: f64,
     b1: f64,
+    /// The loops as closed polygons in `(a, b)` (holes moved into the outer loop's
+    /// period copy), each with the index of its [`LoopIn`]; empty when a loop winds
+    /// around the period (its polygon does not close in the plane).
+    closed: Vec<(usize, Vec<[f64; 2]>)>,
 }
 
 impl Trim {
@@ -373,6 +377,7 @@ fn build_trim(
     let wrap_u = loops.iter().any(|l| l.1[0] != 0);
     let wrap_v = loops.iter().any(|l| l.1[1] != 0);
     let nonempty: Vec<&UvLoop> = loops.iter().filter(|l| l.0.len() >= 2).collect();
+    let nonempty_index: Vec<usize> = (0..loops.len()).filter(|&i| loops[i].0.len() >= 2).collect();
     if nonempty.is_empty() || (wrap_u && wrap_v) {
         // whole parameter domain (closed surfaces bounded only by vertex loops)
         let [[u0, u1], [v0, v1]] = dom;
@@ -383,7 +388,7 @@ fn build_trim(
                 "the face's loops wind around both periods of the surface".to_string()
             });
         }
-        return Ok(Trim { transposed: false, pa: None, segs: Vec::new(), virt: vec![v1], a0: u0, a1: u1, b0: v0, b1: v1 });
+        return Ok(Trim { transposed: false, pa: None, segs: Vec::new(), virt: vec![v1], a0: u0, a1: u1, b0: v0, b1: v1, closed: Vec::new() });
     }
     let transposed = wrap_v && !wrap_u;
     let (ia, ib) = if transposed { (1, 0) } else { (0, 1) };
@@ -491,7 +496,12 @@ fn build_trim(
     if !(a1 > a0 && b_hi > b_lo && a0.is_finite() && a1.is_finite() && b_lo.is_finite() && b_hi.is_finite()) {
         return Err("the trimming loops enclose no area in the surface parameters".to_string());
     }
-    Ok(Trim { transposed, pa, segs, virt, a0, a1, b0: b_lo, b1: b_hi })
+    let closed = if wrapping.is_empty() && virt.is_empty() {
+        nonempty_index.iter().zip(&ab).map(|(&i, l)| (i, l.0.clone())).collect()
+    } else {
+        Vec::new()
+    };
+    Ok(Trim { transposed, pa, segs, virt, a0, a1, b0: b_lo, b1: b_hi, closed })
 }
 
 /// Polyline length of the surface along `a` at fixed `b` (or along `b`).
@@ -702,8 +712,268 @@ pub(crate) fn sample_face(
             out.estimated_area += cell_area * hits as f64 / (sub_n * sub_n) as f64;
         }
     }
+    if let Some(c) = conforming(surf, loops, &trim, &cols, &rows, &inside_orig, normal_sign, diag) {
+        out.points = c.points;
+        out.normals = c.normals;
+        out.uv = c.uv;
+        out.triangles = c.triangles;
+        out.sampled_area = c.area;
+    }
     out.loops_uv = uv_loops.into_iter().map(|l| l.0).collect();
     Ok(out)
+}
+
+/// Triangles of [`conforming`].
+struct Conforming {
+    points: Vec<V3>,
+    normals: Vec<V3>,
+    uv: Vec<[f64; 2]>,
+    triangles: Vec<[u32; 3]>,
+    area: f64,
+}
+
+/// Boundary-conforming triangles of a face whose loops close in the parameter
+/// plane: a constrained Delaunay triangulation (spade) of the loops' own points,
+/// joined by constraint edges, and of the grid nodes inside the trim that lie at
+/// least half a cell from every loop. The loops are cut to pieces no longer than a
+/// cell first (straight in the parameters: a line edge on a plane, a ruling on a
+/// cylinder or cone stays on its edge). The triangles then cover the face up to its
+/// edges' chords, and its boundary vertices are its edges' own samples, the ones the
+/// neighbouring face has too.
+///
+/// The grid alone leaves a strip uncovered wherever an edge runs nearly, but not
+/// exactly, along the grid's columns: a cylinder seam 4e-6 rad off its axis left 10 %
+/// of the face outside the triangles, and the face fitted to them 2.6 mm short of
+/// its edge.
+///
+/// The inside is found by parity: faces of the triangulation reached from its outer
+/// face across an odd number of constraint edges. `None` when a loop winds around
+/// the period (the polygon does not close), loops cross each other, or the face is
+/// fewer than four grid cells across; the grid's own triangles are kept then.
+#[allow(clippy::too_many_arguments)]
+fn conforming(
+    surf: &Surface,
+    loops: &[LoopIn],
+    trim: &Trim,
+    cols: &[f64],
+    rows: &[f64],
+    inside: &[bool],
+    normal_sign: f64,
+    diag: f64,
+) -> Option<Conforming> {
+    use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+    if trim.closed.is_empty() || cols.len() < 2 || rows.len() < 2 {
+        return None;
+    }
+    let (na, nb) = (cols.len() - 1, rows.len() - 1);
+    if na < 4 || nb < 4 {
+        // a face a few cells across (a sharp edge's 0.05 mm fillet): the grid's
+        // columns reach its edges and the creases between them run from edge to edge;
+        // with the grid nodes near the edges left out they would stop short
+        return None;
+    }
+    let (sa, sb) = (na as f64 / (trim.a1 - trim.a0), nb as f64 / (trim.b1 - trim.b0));
+    if !(sa.is_finite() && sb.is_finite() && sa > 0.0 && sb > 0.0) {
+        return None;
+    }
+    // scaled so that a grid cell is about a unit square
+    let scaled = |a: f64, b: f64| [(a - trim.a0) * sa, (b - trim.b0) * sb];
+    let stride = rows.len();
+    // grid nodes closer than half a cell to a loop are left out
+    let mut near = vec![false; cols.len() * stride];
+    for (_, l) in &trim.closed {
+        let n = l.len();
+        for i in 0..n {
+            let (p, q) = (scaled(l[i][0], l[i][1]), scaled(l[(i + 1) % n][0], l[(i + 1) % n][1]));
+            let (alo, ahi) = (p[0].min(q[0]) - 0.5, p[0].max(q[0]) + 0.5);
+            let (blo, bhi) = (p[1].min(q[1]) - 0.5, p[1].max(q[1]) + 0.5);
+            let ci0 = cols.partition_point(|&c| (c - trim.a0) * sa < alo);
+            let ci1 = cols.partition_point(|&c| (c - trim.a0) * sa <= ahi);
+            let rj0 = (blo.ceil().max(0.0) as usize).min(stride);
+            let rj1 = ((bhi.floor() + 1.0).max(0.0) as usize).min(stride);
+            let d = [q[0] - p[0], q[1] - p[1]];
+            let dd = d[0] * d[0] + d[1] * d[1];
+            for (ci, &c) in cols.iter().enumerate().take(ci1).skip(ci0) {
+                for rj in rj0..rj1 {
+                    let x = scaled(c, rows[rj]);
+                    let w = [x[0] - p[0], x[1] - p[1]];
+                    let t = if dd > 0.0 { ((w[0] * d[0] + w[1] * d[1]) / dd).clamp(0.0, 1.0) } else { 0.0 };
+                    let e = [w[0] - t * d[0], w[1] - t * d[1]];
+                    if e[0] * e[0] + e[1] * e[1] < 0.25 {
+                        near[ci * stride + rj] = true;
+                    }
+                }
+            }
+        }
+    }
+    let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> = ConstrainedDelaunayTriangulation::new();
+    // per vertex (by handle index): its (a, b), for a loop point its 3-D point, and
+    // whether it is a grid node
+    let mut src: Vec<([f64; 2], Option<V3>, bool)> = Vec::new();
+    let mut insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, ab: [f64; 2], p: Option<V3>, grid: bool| -> Option<spade::handles::FixedVertexHandle> {
+        let x = scaled(ab[0], ab[1]);
+        let h = cdt.insert(Point2::new(x[0], x[1])).ok()?;
+        if h.index() == src.len() {
+            src.push((ab, p, grid));
+        }
+        Some(h)
+    };
+    let mut chains = Vec::with_capacity(trim.closed.len());
+    for (li, l) in &trim.closed {
+        let pts3 = &loops.get(*li)?.pts;
+        if pts3.len() != l.len() {
+            return None;
+        }
+        let n = l.len();
+        let mut chain = Vec::with_capacity(n);
+        for i in 0..n {
+            let (p, q) = (l[i], l[(i + 1) % n]);
+            chain.push(insert(&mut cdt, p, Some(pts3[i]), false)?);
+            // an edge along a grid line (a cylinder's rim or seam, a rectangle's side)
+            // is cut where the grid's lines cross it, so the triangles beside it are
+            // the grid's own; any other piece into pieces no longer than a cell
+            let along = [(q[0] - p[0]).abs() <= 1e-12 * (trim.a1 - trim.a0), (q[1] - p[1]).abs() <= 1e-12 * (trim.b1 - trim.b0)];
+            let mut cuts: Vec<f64> = Vec::new();
+            if along[0] != along[1] {
+                let (lines, d) = if along[1] { (cols, 0usize) } else { (rows, 1usize) };
+                let (lo, hi) = (p[d].min(q[d]), p[d].max(q[d]));
+                let first = lines.partition_point(|&c| c <= lo);
+                cuts.extend(lines[first..].iter().take_while(|&&c| c < hi).take(100_000).map(|&c| (c - p[d]) / (q[d] - p[d])));
+                cuts.sort_by(f64::total_cmp);
+            } else {
+                let (x, y) = (scaled(p[0], p[1]), scaled(q[0], q[1]));
+                let len = ((y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2)).sqrt();
+                let pieces = len.ceil().min(1e5) as usize;
+                cuts.extend((1..pieces).map(|k| k as f64 / pieces as f64));
+            }
+            for t in cuts.into_iter().filter(|t| *t > 1e-9 && *t < 1.0 - 1e-9) {
+                chain.push(insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?);
+            }
+        }
+        chains.push(chain);
+    }
+    for chain in &chains {
+        let n = chain.len();
+        for i in 0..n {
+            let (h, k) = (chain[i], chain[(i + 1) % n]);
+            if h == k {
+                continue;
+            }
+            if !cdt.can_add_constraint(h, k) {
+                return None;
+            }
+            cdt.add_constraint(h, k);
+        }
+    }
+    let mut interior = 0usize;
+    let mut node = vec![None; cols.len() * stride];
+    for (ci, &a) in cols.iter().enumerate() {
+        for (rj, &b) in rows.iter().enumerate() {
+            let k = ci * stride + rj;
+            if inside[k] && !near[k] {
+                node[k] = Some(insert(&mut cdt, [a, b], None, true)?);
+                interior += 1;
+            }
+        }
+    }
+    // away from the loops the triangles are the grid's: each whole cell split along
+    // the same diagonal (a Delaunay triangulation of a square grid picks its
+    // diagonals at random, and on a curved face alternating diagonals are creases)
+    for ci in 0..na {
+        for rj in 0..nb {
+            let k = ci * stride + rj;
+            if let (Some(h), Some(_), Some(g), Some(_)) = (node[k], node[k + stride], node[k + stride + 1], node[k + 1]) {
+                if cdt.can_add_constraint(h, g) {
+                    cdt.add_constraint(h, g);
+                }
+            }
+        }
+    }
+    if interior == 0 {
+        return None;
+    }
+    if src.len() != cdt.num_vertices() {
+        return None;
+    }
+    // parity of the loops' constraint edges crossed from the outer face (the grid's
+    // diagonals join two grid nodes; no loop edge does)
+    let loop_edge = |e: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), spade::CdtEdge<()>, ()>| -> bool {
+        cdt.is_constraint_edge(e.as_undirected().fix()) && !e.vertices().iter().all(|v| src[v.fix().index()].2)
+    };
+    let mut state: Vec<Option<bool>> = vec![None; cdt.num_all_faces()];
+    let mut stack = Vec::new();
+    for e in cdt.directed_edges() {
+        if e.face().is_outer() {
+            if let Some(f) = e.rev().face().as_inner() {
+                if state[f.fix().index()].is_none() {
+                    state[f.fix().index()] = Some(loop_edge(e));
+                    stack.push(f.fix());
+                }
+            }
+        }
+    }
+    while let Some(f) = stack.pop() {
+        let ins = state[f.index()].unwrap_or(false);
+        for e in cdt.face(f).adjacent_edges() {
+            if let Some(g) = e.rev().face().as_inner() {
+                if state[g.fix().index()].is_none() {
+                    state[g.fix().index()] = Some(ins ^ loop_edge(e));
+                    stack.push(g.fix());
+                }
+            }
+        }
+    }
+    // the vertices: loop points as given where they lie on the surface to rounding
+    let centre = [0.5 * (trim.a0 + trim.a1), 0.5 * (trim.b0 + trim.b1)];
+    let on_surface = 1e-9 * diag.max(1e-300);
+    let mut index = vec![u32::MAX; src.len()];
+    let mut out = Conforming { points: Vec::new(), normals: Vec::new(), uv: Vec::new(), triangles: Vec::new(), area: 0.0 };
+    let uv_ccw_wanted = normal_sign > 0.0;
+    for f in cdt.inner_faces() {
+        if state[f.fix().index()] != Some(true) {
+            continue;
+        }
+        let vs = f.vertices().map(|v| v.fix().index());
+        let mut ids = [0u32; 3];
+        for (slot, &vi) in ids.iter_mut().zip(&vs) {
+            if index[vi] == u32::MAX {
+                let (ab, given, _) = src[vi];
+                let uv = trim.to_uv(ab[0], ab[1]);
+                let on = surf.eval(uv[0], uv[1]);
+                let p = match given {
+                    Some(g) if dist(g, on) <= on_surface => g,
+                    _ => on,
+                };
+                let mut n = surf.normal(uv[0], uv[1]);
+                if !n.iter().all(|x| x.is_finite()) || norm(n) < 0.5 {
+                    // a singular point (cone apex, pole): the normal just inside
+                    let w = trim.to_uv(ab[0] + 1e-6 * (centre[0] - ab[0]), ab[1] + 1e-6 * (centre[1] - ab[1]));
+                    n = surf.normal(w[0], w[1]);
+                }
+                if !(p.iter().all(|x| x.is_finite()) && n.iter().all(|x| x.is_finite())) {
+                    return None;
+                }
+                index[vi] = out.points.len() as u32;
+                out.points.push(p);
+                out.normals.push([n[0] * normal_sign, n[1] * normal_sign, n[2] * normal_sign]);
+                out.uv.push(uv);
+            }
+            *slot = index[vi];
+        }
+        let (pa, pb, pc) = (out.points[ids[0] as usize], out.points[ids[1] as usize], out.points[ids[2] as usize]);
+        let area = tri_area(pa, pb, pc);
+        if area <= 1e-300 {
+            continue;
+        }
+        let (ua, ub, uc) = (out.uv[ids[0] as usize], out.uv[ids[1] as usize], out.uv[ids[2] as usize]);
+        let orient = (ub[0] - ua[0]) * (uc[1] - ua[1]) - (uc[0] - ua[0]) * (ub[1] - ua[1]);
+        out.triangles.push(if (orient > 0.0) == uv_ccw_wanted { ids } else { [ids[0], ids[2], ids[1]] });
+        out.area += area;
+    }
+    if out.triangles.is_empty() || out.points.len() >= u32::MAX as usize {
+        return None;
+    }
+    Some(out)
 }
 
 /// A plane frame whose x axis follows the principal direction of the boundary
