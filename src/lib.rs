@@ -16,6 +16,7 @@
 //! | [`metric`] | plane distances d_μ and moment matrices | §4.1, Lemma 4 |
 //! | [`fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
+//! | [`arcs`] | exact circles and arcs in sampled CAD loops, for the writers | – |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 #![warn(missing_docs)]
 // Numeric kernels index several arrays with one loop variable (basis rows, moment
@@ -24,6 +25,7 @@
 // `!(x > 0.0)` is deliberate: it is true for NaN, which must fail the same checks.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod arcs;
 pub mod bspline;
 pub mod demo;
 pub mod develop;

@@ -30,6 +30,7 @@ fn pattern() -> FlatPattern {
         holes: vec![hole],
         bend_lines: vec![[[40.0, 0.0], [40.0, 60.0]]],
         label: "A".to_string(),
+        exact_arcs: false,
     };
     let (r0, r1, phi) = (10.198, 20.396, 2.4);
     let (cx, cy) = (150.0, 5.0);
@@ -40,7 +41,7 @@ fn pattern() -> FlatPattern {
     };
     let mut outline: Vec<[f64; 2]> = (0..m).map(|i| arc(r1, i)).collect();
     outline.extend((0..m).rev().map(|i| arc(r0, i)));
-    let sector = FlatPiece { outline, holes: vec![], bend_lines: vec![], label: "B & <sector> ü".to_string() };
+    let sector = FlatPiece { outline, holes: vec![], bend_lines: vec![], label: "B & <sector> ü".to_string(), exact_arcs: false };
     FlatPattern { pieces: vec![rect, sector], unit: LengthUnit::Millimetre }
 }
 

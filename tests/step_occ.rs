@@ -293,6 +293,7 @@ fn ruled_and_planar_faces_read_back_exactly() {
         StepFace::Planar {
             outline: l_shape(),
             holes: vec![bolt_hole()],
+            arcs: false,
             name: "floor".into(),
         },
     ];
@@ -337,6 +338,7 @@ fn metre_file_is_reported_in_metres() {
         StepFace::Planar {
             outline: l_shape(),
             holes: Vec::new(),
+            arcs: false,
             name: "floor".into(),
         },
     ];

@@ -95,7 +95,7 @@ impl Rigid2 {
             })
             .collect();
         let bend_lines = piece.bend_lines.iter().map(|[a, b]| [self.apply(*a), self.apply(*b)]).collect();
-        FlatPiece { outline, holes, bend_lines, label: piece.label.clone() }
+        FlatPiece { outline, holes, bend_lines, label: piece.label.clone(), exact_arcs: piece.exact_arcs }
     }
 }
 

@@ -22,6 +22,7 @@ pub struct PlanarDevelopment {
     placement: Rigid2,
     label: String,
     planarity: f64,
+    exact_arcs: bool,
 }
 
 /// Newell's normal `½ Σ pᵢ × pᵢ₊₁` (its length is the area).
@@ -76,7 +77,7 @@ impl PlanarDevelopment {
                 rel_tol * size
             )));
         }
-        Ok(Self { origin, e1, e2, normal, outline, holes, placement: Rigid2::IDENTITY, label: String::new(), planarity })
+        Ok(Self { origin, e1, e2, normal, outline, holes, placement: Rigid2::IDENTITY, label: String::new(), planarity, exact_arcs: false })
     }
     /// The same face seen from the side of `n` (flips the normal if it points away).
     pub fn with_normal(mut self, n: [f64; 3]) -> Self {
@@ -90,6 +91,19 @@ impl PlanarDevelopment {
     pub fn with_label(mut self, label: impl Into<String>) -> Self {
         self.label = label.into();
         self
+    }
+    /// The same face with its loops read as samples of exact curves (CAD edges) or
+    /// not: with `true`, runs of points on one circle to rounding are that circle's
+    /// arcs ([`crate::arcs`]) in the flat piece ([`FlatPiece::exact_arcs`]) and in
+    /// the areas of [`PlanarDevelopment::report`]. Default `false`: the polygons as
+    /// given (a mesh's boundary).
+    pub fn with_exact_arcs(mut self, exact_arcs: bool) -> Self {
+        self.exact_arcs = exact_arcs;
+        self
+    }
+    /// Whether the loops are read with their exact arcs ([`PlanarDevelopment::with_exact_arcs`]).
+    pub fn exact_arcs(&self) -> bool {
+        self.exact_arcs
     }
     /// The same face with a placement.
     pub fn with_placement(mut self, placement: Rigid2) -> Self {
@@ -141,6 +155,7 @@ impl PlanarDevelopment {
             holes: self.holes.iter().map(|h| h.iter().map(|p| self.local(p)).collect()).collect(),
             bend_lines: Vec::new(),
             label: self.label.clone(),
+            exact_arcs: self.exact_arcs,
         };
         self.placement.apply_piece(&local)
     }
@@ -155,10 +170,21 @@ impl PlanarDevelopment {
                 boundary = boundary.max(rel_err(lf, l3));
             }
         }
-        let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| norm(&newell(h))).sum();
-        let area_3d = norm(&newell(&self.outline)) - holes3;
         let fp = self.flat_piece();
-        let area_flat = signed_area(&fp.outline).abs() - fp.holes.iter().map(|h| signed_area(h).abs()).sum::<f64>();
+        let (area_3d, area_flat) = if self.exact_arcs {
+            // the loops with their arcs, in the plane's own coordinates (an isometry
+            // of the face) and as placed
+            let ring = |l: &[[f64; 3]]| {
+                let local: Vec<[f64; 2]> = l.iter().map(|p| self.local(p)).collect();
+                crate::arcs::recognize(&local, norm(&self.origin)).signed_area().abs()
+            };
+            let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| ring(h)).sum();
+            (ring(&self.outline) - holes3, fp.area())
+        } else {
+            let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| norm(&newell(h))).sum();
+            let area_3d = norm(&newell(&self.outline)) - holes3;
+            (area_3d, signed_area(&fp.outline).abs() - fp.holes.iter().map(|h| signed_area(h).abs()).sum::<f64>())
+        };
         DevelopReport {
             max_length_error_rel: boundary,
             max_boundary_error_rel: boundary,

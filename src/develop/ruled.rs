@@ -904,7 +904,7 @@ impl Development {
     }
     /// The flat piece: outline, holes, bend lines, label.
     pub fn flat_piece(&self) -> FlatPiece {
-        FlatPiece { outline: self.outline(), holes: self.holes(), bend_lines: self.bend_lines(), label: self.options.label.clone() }
+        FlatPiece { outline: self.outline(), holes: self.holes(), bend_lines: self.bend_lines(), label: self.options.label.clone(), exact_arcs: false }
     }
     /// A one-piece flat pattern.
     pub fn pattern(&self, unit: LengthUnit) -> FlatPattern {

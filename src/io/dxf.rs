@@ -4,7 +4,7 @@
 //!
 //! | layer | colour | content |
 //! |---|---|---|
-//! | `OUTLINE` | 7 (white/black) | each piece's outline and each hole, as a closed `LWPOLYLINE` |
+//! | `OUTLINE` | 7 (white/black) | each piece's outline and each hole, as a closed `LWPOLYLINE`, or a `CIRCLE` |
 //! | `BEND` | 1 (red), line type `DASHED` (6 mm dashes) | bend lines as `LINE` (with [`DxfOptions::bend_layer`]) |
 //! | `LABEL` | 3 (green) | piece labels as `TEXT` (with [`DxfOptions::labels`]) |
 //!
@@ -26,13 +26,21 @@
 //! post-processing pass adds them, so ezdxf's audit finds nothing to fix.
 //!
 //! The outline polygons are written as given: sampling curved edges (the
-//! chord tolerance) is the caller's business.
+//! chord tolerance) is the caller's business. A piece whose loops sample exact
+//! curves ([`FlatPiece::exact_arcs`], CAD input) is written with its arcs
+//! ([`crate::arcs::recognize`]): a loop that is one circle as a `CIRCLE` (centre
+//! and radius), any other loop as a closed `LWPOLYLINE` of its span end points
+//! (collinear runs merged), each arc as the bulge `tan(θ/4)` on the vertex that
+//! starts it (θ its signed sweep, positive counter-clockwise; arcs over a half
+//! turn split in two, so |bulge| ≤ 1). Bulges and circle centres and radii are
+//! rewritten with full precision like the vertices; the signed areas of a piece's
+//! loops (a `CIRCLE` hole counting negative) add up to [`FlatPiece::area`].
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{check_finite, label_anchor};
 use crate::mesh::LengthUnit;
 use crate::pattern::{FlatPattern, FlatPiece};
-use ::dxf::entities::{Entity, EntityType, Line, LwPolyline, Text};
+use ::dxf::entities::{Circle, Entity, EntityType, Line, LwPolyline, Text};
 use ::dxf::enums::{AcadVersion, DrawingUnits, HorizontalTextJustification, Units, VerticalTextJustification};
 use ::dxf::tables::{Layer, LineType};
 use ::dxf::{Color, Drawing, LwPolylineVertex, Point};
@@ -104,9 +112,17 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
     let mut exact: VecDeque<(u16, f64)> = VecDeque::new();
     let text_height = 0.02 * extent(pattern);
     for piece in &pattern.pieces {
-        add_ring(&mut drawing, &mut exact, &piece.outline, true);
-        for h in &piece.holes {
-            add_ring(&mut drawing, &mut exact, h, false);
+        if piece.exact_arcs {
+            let (outline, holes) = piece.contours();
+            add_contour(&mut drawing, &mut exact, &outline, true);
+            for h in &holes {
+                add_contour(&mut drawing, &mut exact, h, false);
+            }
+        } else {
+            add_ring(&mut drawing, &mut exact, &piece.outline, true);
+            for h in &piece.holes {
+                add_ring(&mut drawing, &mut exact, h, false);
+            }
         }
         if opts.bend_layer {
             for b in &piece.bend_lines {
@@ -206,6 +222,40 @@ fn add_ring(drawing: &mut Drawing, exact: &mut VecDeque<(u16, f64)>, ring: &[[f6
     }
 }
 
+/// Add one closed loop with its arcs ([`crate::arcs::Contour`]); `ccw` is the
+/// orientation wanted in the file (a whole circle is a `CIRCLE`, which has none).
+fn add_contour(drawing: &mut Drawing, exact: &mut VecDeque<(u16, f64)>, contour: &crate::arcs::Contour, ccw: bool) {
+    if let Some(c) = contour.circle() {
+        let circle = Circle { center: Point::new(c.centre[0], c.centre[1], 0.0), radius: c.radius, ..Default::default() };
+        let mut e = Entity::new(EntityType::Circle(circle));
+        e.common.layer = LAYER_OUTLINE.to_string();
+        drawing.add_entity(e);
+        exact.extend([(10, c.centre[0]), (20, c.centre[1]), (40, c.radius)]);
+        return;
+    }
+    let reversed;
+    let contour = if (contour.signed_area() > 0.0) != ccw {
+        reversed = contour.reversed();
+        &reversed
+    } else {
+        contour
+    };
+    let spans = contour.split_arcs(std::f64::consts::PI);
+    let mut poly = LwPolyline::default();
+    poly.set_is_closed(true);
+    for s in &spans {
+        let bulge = s.arc.map_or(0.0, |a| (0.25 * a.sweep).tan());
+        poly.vertices.push(LwPolylineVertex { x: s.a[0], y: s.a[1], bulge, ..Default::default() });
+        exact.extend([(10, s.a[0]), (20, s.a[1])]);
+        if bulge != 0.0 {
+            exact.push_back((42, bulge));
+        }
+    }
+    let mut e = Entity::new(EntityType::LwPolyline(poly));
+    e.common.layer = LAYER_OUTLINE.to_string();
+    drawing.add_entity(e);
+}
+
 fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
     if piece.label.is_empty() {
         return;
@@ -272,8 +322,9 @@ fn full_precision(v: f64) -> Option<String> {
 
 /// Post-process the crate's ASCII DXF `buf`:
 ///
-/// * rewrite the coordinate values of `LWPOLYLINE` and `LINE` entities in the
-///   ENTITIES section with the exact values in `exact` (given in file order);
+/// * rewrite the coordinate values of `LWPOLYLINE` (and its bulges), `LINE` and
+///   `CIRCLE` (centre and radius) entities in the ENTITIES section with the exact
+///   values in `exact` (given in file order);
 /// * give each symbol-table head (`0 TABLE`) a handle and a null owner, which
 ///   the crate leaves out (ezdxf's audit would otherwise report "invalid table
 ///   head handle" fixes), taking fresh handles from `$HANDSEED` and bumping it.
@@ -312,7 +363,13 @@ fn post_process(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<u8>> 
             if code == 2 && prev == (0, "SECTION") {
                 in_entities = value == "ENTITIES";
             }
-            if in_entities && matches!(entity, "LWPOLYLINE" | "LINE") && matches!(code, 10 | 20 | 11 | 21) {
+            let exact_code = match entity {
+                "LWPOLYLINE" => matches!(code, 10 | 20 | 42),
+                "LINE" => matches!(code, 10 | 20 | 11 | 21),
+                "CIRCLE" => matches!(code, 10 | 20 | 40),
+                _ => false,
+            };
+            if in_entities && exact_code {
                 let (want_code, v) = exact.pop_front()?;
                 let written: f64 = value.trim().parse().ok()?;
                 if i32::from(want_code) != code || (written - v).abs() > 1e-9 * v.abs().max(1.0) {
@@ -352,6 +409,7 @@ mod tests {
                 holes: vec![hole],
                 bend_lines: vec![[[0.1, 0.0], [std::f64::consts::FRAC_1_SQRT_2 / 7.0, 0.4]]],
                 label: "P1 Ä<1>".to_string(),
+                exact_arcs: false,
             }],
             unit: LengthUnit::Metre,
         }
@@ -396,6 +454,94 @@ mod tests {
         let total: f64 = polys.iter().map(|r| signed_area(r)).sum();
         assert!((total - p.pieces[0].area()).abs() <= 1e-15 * p.pieces[0].area());
         assert_eq!(texts, vec!["P1 Ä<1>".to_string()]);
+        Ok(())
+    }
+
+    /// `ceil(|t1 − t0| / (2π/96))` equal steps of the circle (c, r), both ends.
+    fn arc_pts(c: [f64; 2], r: f64, t0: f64, t1: f64) -> Vec<[f64; 2]> {
+        let n = ((t1 - t0).abs() / (std::f64::consts::TAU / 96.0)).ceil() as usize;
+        (0..=n).map(|i| {
+            let t = t0 + (t1 - t0) * i as f64 / n as f64;
+            [c[0] + r * t.cos(), c[1] + r * t.sin()]
+        }).collect()
+    }
+
+    /// A slot (two half circles of radius 0.1 joined by lines 0.5 long) with a
+    /// sampled round hole: a piece of exact arcs.
+    fn slot_piece() -> FlatPiece {
+        use std::f64::consts::PI;
+        let mut outline = arc_pts([0.5, 0.0], 0.1, -PI / 2.0, PI / 2.0);
+        outline.extend(arc_pts([0.0, 0.0], 0.1, PI / 2.0, 1.5 * PI));
+        let mut hole = arc_pts([0.25, 0.0], 0.05, 0.0, std::f64::consts::TAU);
+        hole.pop();
+        FlatPiece { outline, holes: vec![hole], label: "slot".into(), exact_arcs: true, ..Default::default() }
+    }
+
+    #[test]
+    fn exact_arcs_are_bulges_and_circles() -> Result<()> {
+        use std::f64::consts::PI;
+        let piece = slot_piece();
+        let want = PI * 0.01 + 2.0 * 0.1 * 0.5 - PI * 0.0025;
+        assert!((piece.area() - want).abs() <= 1e-15, "{} vs {want}", piece.area());
+        let p = FlatPattern { pieces: vec![piece.clone()], unit: LengthUnit::Metre };
+        let bytes = dxf_bytes(&p, &DxfOptions::default())?;
+        let d = Drawing::load(&mut bytes.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        let (mut polys, mut circles) = (vec![], vec![]);
+        for e in d.entities() {
+            match &e.specific {
+                EntityType::LwPolyline(pl) => polys.push(pl.vertices.clone()),
+                EntityType::Circle(c) => {
+                    assert_eq!(e.common.layer, LAYER_OUTLINE);
+                    circles.push(c.clone());
+                }
+                _ => {}
+            }
+        }
+        assert_eq!((polys.len(), circles.len()), (1, 1));
+        // four vertices: two half circles (bulge 1) and two lines
+        let v = &polys[0];
+        assert_eq!(v.len(), 4, "{v:?}");
+        assert_eq!(v.iter().filter(|x| (x.bulge - 1.0).abs() < 1e-12).count(), 2, "{v:?}");
+        assert_eq!(v.iter().filter(|x| x.bulge == 0.0).count(), 2);
+        // the circle's centre and radius read back bit-exact
+        let (outline, holes) = piece.contours();
+        let c = holes[0].circle().expect("a circle");
+        assert_eq!((circles[0].center.x, circles[0].center.y, circles[0].radius), (c.centre[0], c.centre[1], c.radius));
+        // the area of what was written: the polyline's chords and bulges, less the circle
+        let n = v.len();
+        let mut a = 0.0;
+        for i in 0..n {
+            let (p, q) = (&v[i], &v[(i + 1) % n]);
+            a += 0.5 * (p.x * q.y - q.x * p.y);
+            if p.bulge != 0.0 {
+                let th = 4.0 * p.bulge.atan();
+                let chord = ((q.x - p.x).powi(2) + (q.y - p.y).powi(2)).sqrt();
+                let r = chord / (2.0 * (0.5 * th).sin());
+                a += 0.5 * r * r * (th - th.sin());
+            }
+        }
+        a -= PI * circles[0].radius * circles[0].radius;
+        assert!((a - want).abs() <= 1e-15, "{a} vs {want}");
+        assert!((outline.signed_area() - (want + PI * 0.0025)).abs() <= 1e-15);
+        Ok(())
+    }
+
+    #[test]
+    fn without_exact_arcs_the_polygons_stay() -> Result<()> {
+        let mut piece = slot_piece();
+        piece.exact_arcs = false;
+        let n = (piece.outline.len(), piece.holes[0].len());
+        let p = FlatPattern { pieces: vec![piece], unit: LengthUnit::Metre };
+        let d = Drawing::load(&mut dxf_bytes(&p, &DxfOptions::default())?.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        let lens: Vec<usize> = d.entities().filter_map(|e| match &e.specific {
+            EntityType::LwPolyline(pl) => {
+                assert!(pl.vertices.iter().all(|v| v.bulge == 0.0));
+                Some(pl.vertices.len())
+            }
+            EntityType::Circle(_) => panic!("a circle written for a polygon"),
+            _ => None,
+        }).collect();
+        assert_eq!(lens, vec![n.0, n.1]);
         Ok(())
     }
 

@@ -30,6 +30,16 @@
 //! Straight edges are `LINE`s, except those of ruled faces, which are degree-1
 //! B-splines so that their parameter matches the `PCURVE`s.
 //!
+//! A planar face whose loops sample exact curves (`StepFace::Planar` with `arcs`,
+//! CAD input) gets its circles back: each loop is read in the face's plane
+//! coordinates by [`crate::arcs::recognize`], every arc becomes one edge on a
+//! `CIRCLE` (its `AXIS2_PLACEMENT_3D` at the centre, the axis the plane's normal
+//! for a counter-clockwise arc and its opposite for a clockwise one, the reference
+//! direction towards the edge's start, so that the edge runs the positive way from
+//! its start to its end vertex), a hole that is one whole circle one closed edge on
+//! one vertex, and every straight run (collinear samples) one `LINE` edge. The face
+//! then has the area of the curves it was sampled from.
+//!
 //! The edges of a ruled face are exact: a boundary segment `(s(λ), t(λ))` that is
 //! a straight line in the parameter domain maps to `S(s(λ), t(λ))`, which is a
 //! B-spline of degree k (s constant), a straight line (t constant, a ruling) or
@@ -101,6 +111,10 @@ pub enum StepFace {
         /// holes: closed polygons inside the outline, in its plane (any orientation;
         /// written as inner bounds, opposite to the outline)
         holes: Vec<Vec<[f64; 3]>>,
+        /// the loops sample exact curves (CAD edges): runs of points on one circle to
+        /// rounding are written as that circle's arcs (`CIRCLE` edges) and collinear
+        /// runs as one line each ([`crate::arcs`]); `false`: the polygons as given
+        arcs: bool,
         /// face name written into the STEP file
         name: String,
     },
@@ -359,12 +373,25 @@ impl StepLength for StepPoint {
     }
 }
 
-/// An edge curve (a truck-modeling curve: `Line` or `BSplineCurve`) with the index
-/// of the edge it belongs to.
+/// An edge curve (a truck-modeling curve: `Line` or `BSplineCurve`, or a circle)
+/// with the index of the edge it belongs to.
 #[derive(Clone, Debug)]
 struct EdgeCurve {
     edge: usize,
     curve: Curve,
+    /// a `CIRCLE` instead of `curve`
+    circle: Option<Circle3>,
+}
+
+/// A circle in space: `centre + r (cos φ · xdir + sin φ · (axis × xdir))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Circle3 {
+    centre: [f64; 3],
+    /// unit normal of the circle's plane; the curve runs counter-clockwise about it
+    axis: [f64; 3],
+    /// unit direction from the centre to the point at parameter 0
+    xdir: [f64; 3],
+    radius: f64,
 }
 
 fn fmt_bspline_curve(c: &BSplineCurve<Point3>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
@@ -429,6 +456,13 @@ RATIONAL_B_SPLINE_CURVE({w}) REPRESENTATION_ITEM('') );",
 
 impl DisplayByStep for EdgeCurve {
     fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+        if let Some(c) = &self.circle {
+            writeln!(f, "#{idx} = CIRCLE('', #{}, {});", idx + 1, real(c.radius))?;
+            writeln!(f, "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});", idx + 1, idx + 2, idx + 3, idx + 4)?;
+            DisplayByStep::fmt(&StepPoint(c.centre), idx + 2, f)?;
+            writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&c.axis))?;
+            return writeln!(f, "#{} = DIRECTION('', {});", idx + 4, reals(&c.xdir));
+        }
         match &self.curve {
             Curve::Line(Line(a, b)) => {
                 let d = *b - *a;
@@ -451,6 +485,9 @@ impl DisplayByStep for EdgeCurve {
 
 impl StepLength for EdgeCurve {
     fn step_length(&self) -> usize {
+        if self.circle.is_some() {
+            return 5;
+        }
         match &self.curve {
             Curve::Line(_) => 4,
             Curve::BSplineCurve(c) => 1 + c.control_points().len(),
@@ -913,6 +950,9 @@ enum EdgeGeom {
         poles: Vec<[f64; 3]>,
         weights: Vec<f64>,
     },
+    /// circular arc from the front vertex (at parameter 0) the positive way about
+    /// the circle's axis to the back vertex (the same vertex for a whole circle)
+    Circle(Circle3),
 }
 
 /// A parameter-space curve of an edge on one ruled face: the line from `a` to `b`
@@ -1068,6 +1108,20 @@ impl Builder {
             match (&e.geom, geom) {
                 (EdgeGeom::Straight, EdgeGeom::Straight) => Some((i, fwd)),
                 _ if seam => None,
+                (EdgeGeom::Circle(c1), EdgeGeom::Circle(c2))
+                    if dist(c1.centre, c2.centre) <= self.tol && (c1.radius - c2.radius).abs() <= self.tol =>
+                {
+                    // the same arc: the same way round from the same start, or the
+                    // opposite way from the other end (a whole circle: either)
+                    let same_axis = dot(c1.axis, c2.axis) > 0.0;
+                    if fwd && same_axis {
+                        Some((i, true))
+                    } else if rev && !same_axis {
+                        Some((i, false))
+                    } else {
+                        None
+                    }
+                }
                 (
                     EdgeGeom::Spline {
                         degree: d1,
@@ -1121,6 +1175,7 @@ impl Builder {
                 EdgeGeom::Spline { poles, .. } | EdgeGeom::Rational { poles, .. } => {
                     v.0 == v.1 && poles.iter().all(|p| dist(*p, self.points[v.0]) <= self.tol)
                 }
+                EdgeGeom::Circle(c) => c.radius <= self.tol,
             };
             if degenerate {
                 continue;
@@ -1143,7 +1198,7 @@ impl Builder {
             edge.faces.push(face);
             if let Some([a, b]) = seg.pcurve {
                 let range = match &edge.geom {
-                    EdgeGeom::Straight => (0.0, 1.0),
+                    EdgeGeom::Straight | EdgeGeom::Circle(_) => (0.0, 1.0),
                     EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => {
                         (knots[0], knots[knots.len() - 1])
                     }
@@ -1340,8 +1395,10 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
     (surface, segments)
 }
 
-/// The plane and edges of a planar polygon face.
-fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], name: &str, scale: f64) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
+/// The plane and edges of a planar polygon face; with `arcs`, each loop's circles
+/// and straight runs as single edges ([`crate::arcs::recognize`] in the plane's
+/// coordinates).
+fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: &str, scale: f64) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
     check_finite(
         &format!("planar face '{name}' outline"),
@@ -1386,6 +1443,9 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], name: &str, scale:
         o + Vector3::new(y[0], y[1], y[2]),
     );
     let ring = |pts: &[[f64; 3]]| -> Vec<Segment> {
+        if arcs {
+            return arc_ring(pts, origin, x, y, nrm);
+        }
         (0..pts.len())
             .map(|i| Segment { front: pts[i], back: pts[(i + 1) % pts.len()], geom: EdgeGeom::Straight, forward: true, pcurve: None })
             .collect()
@@ -1413,6 +1473,39 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], name: &str, scale:
         hole_segs.push(ring(&pts));
     }
     Ok((Surface::Plane(plane), segments, hole_segs))
+}
+
+/// The edges of one closed loop of a planar face with its exact arcs: the loop read
+/// in the plane's coordinates (`origin`, unit `x`, `y`, normal `nrm = x × y`), each
+/// arc a circular edge, each straight run one straight edge, between points of the
+/// loop.
+fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [f64; 3]) -> Vec<Segment> {
+    let local: Vec<[f64; 2]> = pts.iter().map(|p| {
+        let d = sub(*p, origin);
+        [dot(d, x), dot(d, y)]
+    }).collect();
+    let mag = pts.iter().map(|p| norm(*p)).fold(0.0, f64::max);
+    let contour = crate::arcs::recognize(&local, mag);
+    contour
+        .spans
+        .iter()
+        .map(|s| {
+            let (front, back) = (pts[s.from], pts[s.to]);
+            let geom = match &s.arc {
+                None => EdgeGeom::Straight,
+                Some(a) => {
+                    let centre = [0, 1, 2].map(|k| origin[k] + a.centre[0] * x[k] + a.centre[1] * y[k]);
+                    let axis = if a.sweep > 0.0 { nrm } else { nrm.map(|c| -c) };
+                    // towards the start, in the plane
+                    let d = sub(front, centre);
+                    let d = sub(d, axis.map(|c| c * dot(d, axis)));
+                    let l = norm(d);
+                    EdgeGeom::Circle(Circle3 { centre, axis, xdir: d.map(|c| c / l), radius: a.radius })
+                }
+            };
+            Segment { front, back, geom, forward: true, pcurve: None }
+        })
+        .collect()
 }
 
 fn model_scale(faces: &[StepFace]) -> f64 {
@@ -1485,8 +1578,8 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 let (surface, segs) = rational_face(&patch, weights);
                 b.add_face(name, surface, segs)?;
             }
-            StepFace::Planar { outline, holes, name } => {
-                let (surface, segs, hole_segs) = planar_face(outline, holes, name, scale)?;
+            StepFace::Planar { outline, holes, arcs, name } => {
+                let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale)?;
                 b.add_face_with_holes(name, surface, segs, hole_segs)?;
             }
         }
@@ -1508,8 +1601,16 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
         .iter()
         .enumerate()
         .map(|(i, e)| {
+            let circle = match &e.geom {
+                EdgeGeom::Circle(c) => Some(*c),
+                _ => None,
+            };
             let curve = match &e.geom {
-                EdgeGeom::Straight if e.pcurves.is_empty() => Curve::Line(Line(pt(points[e.v.0]), pt(points[e.v.1]))),
+                // (a circle is written from `circle`; the chord only fills the slot)
+                EdgeGeom::Straight | EdgeGeom::Circle(_) if e.pcurves.is_empty() => {
+                    Curve::Line(Line(pt(points[e.v.0]), pt(points[e.v.1])))
+                }
+                EdgeGeom::Circle(_) => return Err(Error::Geometry("a circular edge on a ruled face".into())),
                 EdgeGeom::Straight => Curve::BSplineCurve(BSplineCurve::new_unchecked(
                     KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
                     vec![pt(points[e.v.0]), pt(points[e.v.1])],
@@ -1524,9 +1625,9 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 ))),
             };
             // front == back is allowed for closed curves (checked in add_face)
-            truck_topology::Edge::new_unchecked(&vertices[e.v.0], &vertices[e.v.1], EdgeCurve { edge: i, curve })
+            Ok(truck_topology::Edge::new_unchecked(&vertices[e.v.0], &vertices[e.v.1], EdgeCurve { edge: i, curve, circle }))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let tfaces: Vec<truck_topology::Face<StepPoint, EdgeCurve, FaceSurface>> = face_recs
         .iter()
         .map(|f| {
@@ -2071,6 +2172,7 @@ mod tests {
             StepFace::Planar {
                 outline: vec![[0.0, 0.0, -3.0], [4.0, 0.0, -3.0], [4.0, 5.0, -3.0], [0.0, 5.0, -3.0]],
                 holes: vec![vec![[1.0, 1.0, -3.0], [2.0, 1.0, -3.0], [2.0, 2.0, -3.0], [1.0, 2.0, -3.0]]],
+                arcs: false,
                 name: "floor".into(),
             },
         ]
@@ -2381,6 +2483,61 @@ mod tests {
         .is_ok());
     }
 
+    /// A plate 10 × 8 at z = 1 with rounded corners (radius 2, each quarter sampled
+    /// at 24 steps, the straight sides at 4) and a round hole of radius 1 (96 steps).
+    fn rounded_plate(arcs: bool) -> StepFace {
+        use std::f64::consts::{FRAC_PI_2, TAU};
+        let (w, h, r) = (10.0, 8.0, 2.0);
+        let mut outline = Vec::new();
+        let corners = [[w - r, r], [w - r, h - r], [r, h - r], [r, r]];
+        for (k, c) in corners.iter().enumerate() {
+            let t0 = -FRAC_PI_2 + FRAC_PI_2 * k as f64;
+            for i in 0..24 {
+                let t = t0 + FRAC_PI_2 * i as f64 / 24.0;
+                outline.push([c[0] + r * t.cos(), c[1] + r * t.sin(), 1.0]);
+            }
+            // the straight side to the next corner
+            let a = [c[0] + r * (t0 + FRAC_PI_2).cos(), c[1] + r * (t0 + FRAC_PI_2).sin()];
+            let n = corners[(k + 1) % 4];
+            let t1 = t0 + FRAC_PI_2;
+            let b = [n[0] + r * t1.cos(), n[1] + r * t1.sin()];
+            for i in 0..4 {
+                let u = i as f64 / 4.0;
+                outline.push([a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), 1.0]);
+            }
+        }
+        let hole = (0..96).map(|i| {
+            let t = TAU * i as f64 / 96.0;
+            [4.0 + t.cos(), 4.0 + t.sin(), 1.0]
+        }).collect();
+        StepFace::Planar { outline, holes: vec![hole], arcs, name: "plate".into() }
+    }
+
+    #[test]
+    fn planar_arcs_are_circle_edges() {
+        let s = step_string_at(&[rounded_plate(true)], LengthUnit::Millimetre, "x", 0).unwrap();
+        let n = names(&s);
+        let count = |k: &str| n.iter().filter(|x| *x == k).count();
+        // four fillets and the hole on CIRCLEs, four straight sides on LINEs
+        assert_eq!(count("CIRCLE"), 5, "{s}");
+        assert_eq!(count("LINE"), 4, "{s}");
+        assert_eq!(count("EDGE_CURVE"), 9, "{s}");
+        // the hole is one closed edge on one vertex
+        assert_eq!(count("VERTEX_POINT"), 9, "{s}");
+        for (_, b) in records(&s) {
+            if let Some(("CIRCLE", args)) = simple(&b) {
+                let r: f64 = args[2].parse().unwrap();
+                assert!((r - 2.0).abs() < 1e-12 || (r - 1.0).abs() < 1e-12, "{b}");
+            }
+        }
+        assert!(ruststep::parser::parse(&s).is_ok());
+        // without arcs: one straight edge per sample
+        let s = step_string_at(&[rounded_plate(false)], LengthUnit::Millimetre, "x", 0).unwrap();
+        let n = names(&s);
+        assert_eq!(n.iter().filter(|x| *x == "CIRCLE").count(), 0);
+        assert_eq!(n.iter().filter(|x| *x == "EDGE_CURVE").count(), 4 * 28 + 96);
+    }
+
     #[test]
     fn large_outlines_grow_linearly() {
         // an n-gon and a 4n-gon: vertex merging and edge sharing compare a bounded
@@ -2394,7 +2551,7 @@ mod tests {
                     [a.cos(), a.sin(), 0.0]
                 })
                 .collect();
-            vec![StepFace::Planar { outline, holes: Vec::new(), name: "disc".into() }]
+            vec![StepFace::Planar { outline, holes: Vec::new(), arcs: false, name: "disc".into() }]
         };
         let measure = |n: usize| {
             let faces = disc(n);
@@ -2480,6 +2637,7 @@ mod tests {
         let off = StepFace::Planar {
             outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]],
             holes: Vec::new(),
+            arcs: false,
             name: "p".into(),
         };
         assert!(matches!(

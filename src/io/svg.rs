@@ -11,7 +11,10 @@
 //! carry that unit (metres are written as millimetres), so printing at 100 %
 //! gives true size. Coordinates are written with full `f64` precision
 //! (shortest round-trip form); the outline polygon is written as given, its
-//! chord tolerance is the caller's business.
+//! chord tolerance is the caller's business. A piece whose loops sample exact
+//! curves ([`FlatPiece::exact_arcs`], CAD input) is drawn with its arcs
+//! ([`crate::arcs::recognize`]): `A` commands of at most a half turn each (a whole
+//! circle as two), straight runs as one `L` each.
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::mesh::LengthUnit;
@@ -204,6 +207,34 @@ fn ring_path(d: &mut String, ring: &[[f64; 2]]) -> std::fmt::Result {
     Ok(())
 }
 
+/// A closed loop with its arcs as path commands. The y axis is negated, which turns
+/// a counter-clockwise arc (positive sweep) into SVG's negative-angle direction
+/// (sweep flag 0); arcs are split to at most a half turn, so the large-arc flag is 0.
+fn contour_path(d: &mut String, contour: &crate::arcs::Contour) -> std::fmt::Result {
+    let spans = contour.split_arcs(std::f64::consts::PI);
+    let n = spans.len();
+    for (i, s) in spans.iter().enumerate() {
+        if i == 0 {
+            write!(d, "M{} {} ", num(s.a[0]), num(-s.a[1]))?;
+        }
+        match &s.arc {
+            Some(a) => write!(
+                d,
+                "A{r} {r} 0 0 {f} {} {} ",
+                num(s.b[0]),
+                num(-s.b[1]),
+                r = num(a.radius),
+                f = if a.sweep < 0.0 { 1 } else { 0 }
+            )?,
+            // the closing line is the Z
+            None if i + 1 == n => {}
+            None => write!(d, "L{} {} ", num(s.b[0]), num(-s.b[1]))?,
+        }
+    }
+    d.push('Z');
+    Ok(())
+}
+
 fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fmt::Result {
     let unit = pattern.unit;
     let all = pattern.pieces.iter().flat_map(|p| {
@@ -260,7 +291,11 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
             if !d.is_empty() {
                 d.push(' ');
             }
-            ring_path(&mut d, ring)?;
+            if piece.exact_arcs && ring.len() >= 3 {
+                contour_path(&mut d, &crate::arcs::recognize(ring, 0.0))?;
+            } else {
+                ring_path(&mut d, ring)?;
+            }
         }
         if !d.is_empty() {
             writeln!(out, "<path id=\"piece-{i}\" fill-rule=\"evenodd\" d=\"{d}\"/>")?;
@@ -372,6 +407,7 @@ mod tests {
             holes: vec![],
             bend_lines: vec![[[0.0, 0.5 * s], [s, 0.5 * s]]],
             label: label.to_string(),
+            exact_arcs: false,
         }
     }
 
@@ -412,6 +448,33 @@ mod tests {
         let svg_tag = s.lines().find(|l| l.starts_with("<svg")).unwrap_or_default();
         assert!(!svg_tag.contains("width=") && svg_tag.contains("viewBox="), "{s}");
         assert!(s.contains("2 units"), "{s}");
+    }
+
+    #[test]
+    fn exact_arcs_are_drawn_as_arcs() {
+        use std::f64::consts::TAU;
+        // a square 20 with a round hole of radius 4 sampled at 96 points
+        let hole: Vec<[f64; 2]> = (0..96).rev().map(|i| {
+            let a = TAU * i as f64 / 96.0;
+            [10.0 + 4.0 * a.cos(), 10.0 + 4.0 * a.sin()]
+        }).collect();
+        let outline: Vec<[f64; 2]> = vec![[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
+        let piece = FlatPiece { outline, holes: vec![hole], exact_arcs: true, ..Default::default() };
+        let p = FlatPattern { pieces: vec![piece.clone()], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions { labels: false, bend_lines: false, scale_bar: false, margin: 0.05 });
+        let d = s.lines().find(|l| l.starts_with("<path")).unwrap_or_default();
+        // the collinear corner merged, the circle as two half turns (clockwise in
+        // the pattern: sweep flag 1 once y is negated)
+        assert!(d.contains("M0 0 L20 0 L20 -20 L0 -20 Z"), "{d}");
+        assert_eq!(d.matches('A').count(), 2, "{d}");
+        assert_eq!(d.matches(" 0 0 1 ").count(), 2, "{d}");
+        assert_eq!(d.matches('L').count(), 3, "{d}");
+        // without the flag: the 96-gon
+        let mut poly = piece;
+        poly.exact_arcs = false;
+        let s = svg_string(&FlatPattern { pieces: vec![poly], unit: LengthUnit::Millimetre }, &SvgOptions::default());
+        let d = s.lines().find(|l| l.starts_with("<path")).unwrap_or_default();
+        assert!(!d.contains('A') && d.matches('L').count() == 4 + 95, "{d}");
     }
 
     #[test]

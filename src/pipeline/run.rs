@@ -2008,7 +2008,7 @@ fn develop_segments(
         let label = format!("segment {i}");
         match r {
             SegmentResult::Planar { outline, holes, .. } => {
-                pieces.push(PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-6)?.with_label(&label).into());
+                pieces.push(PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-6)?.with_label(&label).with_exact_arcs(input.cad.is_some()).into());
             }
             SegmentResult::Curved(f) => {
                 let surf = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin)?;
@@ -2084,7 +2084,7 @@ fn write_outputs(
         let name = format!("segment {i}: {}", seg.name);
         match r {
             SegmentResult::Planar { outline, holes, .. } => {
-                faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), name });
+                faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), arcs: input.cad.is_some(), name });
             }
             SegmentResult::Curved(f) => {
                 // the trim as the development has it; where it is not a simple

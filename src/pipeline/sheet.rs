@@ -52,6 +52,7 @@ fn step_faces(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> Vec<
             NeutralPiece::Flat(fi, pl) => faces.push(StepFace::Planar {
                 outline: pl.outline.clone(),
                 holes: pl.holes.clone(),
+                arcs: true,
                 name: format!("neutral flat {} (solid {})", model.faces[sheet.flats[*fi].face].id, sheet.solid),
             }),
             NeutralPiece::Bend(bi, cyl) => {

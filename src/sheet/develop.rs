@@ -84,7 +84,7 @@ impl SheetDevelopment {
                     NeutralPiece::Flat(fi, pl) => {
                         let pl = pl.translated(&tau[k]);
                         let label = format!("solid {} flat {}", sheet.solid, model.faces[sheet.flats[*fi].face].id);
-                        pieces.push(PlanarDevelopment::new(pl.outline, pl.holes, 1e-9)?.with_normal(pl.normal).with_label(label).into());
+                        pieces.push(PlanarDevelopment::new(pl.outline, pl.holes, 1e-9)?.with_normal(pl.normal).with_label(label).with_exact_arcs(true).into());
                     }
                     NeutralPiece::Bend(bi, cyl) => {
                         let cyl = cyl.translated(&tau[k]);
