@@ -19,6 +19,9 @@ Prints one JSON object to stdout:
   area_unit          e.g. "m^2"
   brep_valid         BRepCheck_Analyzer(shape).IsValid()
   shells, edges      number of shells and of distinct edges
+  edge_types         distinct edges by curve type (GeomAbs name without prefix, e.g.
+                     {"Line": 12, "Circle": 4, "BSplineCurve": 8}, BRepAdaptor_Curve)
+  circle_edges       number of distinct edges on a circle (GeomAbs_Circle)
   free_edges         edges bounding one face only (seams not counted): the open boundary
   faces              per face: type (GeomAbs name without prefix, e.g. "BSplineSurface",
                      "Plane"), name-less geometry data, area (adaptive Gauss integration,
@@ -213,6 +216,18 @@ def check(path, grid):
         if owners.Size() == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face(owners.First())):
             free += 1
     report["free_edges"] = free
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GeomAbs import GeomAbs_CurveType
+    edge_types = {}
+    for i in range(1, edge_faces.Extent() + 1):
+        edge = TopoDS.Edge(edge_faces.FindKey(i))
+        if BRep_Tool.Degenerated_s(edge):
+            continue
+        ct = BRepAdaptor_Curve(edge).GetType()
+        cname = (ct.name if hasattr(ct, "name") else str(ct)).split(".")[-1].replace("GeomAbs_", "")
+        edge_types[cname] = edge_types.get(cname, 0) + 1
+    report["edge_types"] = edge_types
+    report["circle_edges"] = edge_types.get("Circle", 0)
 
     total = 0.0
     exp = TopExp_Explorer(shape, TopAbs_FACE)

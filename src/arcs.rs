@@ -18,15 +18,22 @@
 //! A run of consecutive points `p_i … p_j` is an arc of the circle `(c, r)` when
 //!
 //! 1. every point lies on the circle to rounding: `| |p − c| − r | ≤ tol` with
-//!    `tol = 1e-9 · (r + 1e-4 · m)`, `m` the magnitude of the coordinates (the larger
-//!    of `|c|` and the caller's position scale). Exact CAD samples sit at ~1e-15 of
-//!    that; a polygon of a mesh, a fitted curve or 1e-6 noise is far outside;
+//!    `tol = 1e-9 · r + 1e-11 · m`, `m` the magnitude of the coordinates (the larger
+//!    of `|c|`, the points' own and the caller's position scale). Exact samples of a
+//!    circle sit at ~1e-15 of `m`; the second term allows for the file's own
+//!    rounding (OpenCASCADE writes 13 significant digits, so a vertex may lie
+//!    5e-13 · m off the circle it bounds). A polygon of a mesh, a fitted curve or
+//!    1e-6 noise is far outside;
 //! 2. the angular step `Δ_k = ∠(p_k − c, p_{k+1} − c)` of every pair is non-zero, of
 //!    one sign along the run, and at most [`MAX_STEP`] = (2π/96)·1.01, the sampler's
 //!    step with some room: the corners of a square (90°), a hexagon (60°), a 12-gon
 //!    (30°) or any regular polygon with fewer than 95 sides are concyclic, but their
 //!    steps are far larger, so they stay polygons;
-//! 3. the run has at least [`MIN_POINTS`] = 5 points (4 steps: four consecutive
+//! 3. the run turns by at least [`MIN_SWEEP`] = π/96 (half a sampler step) in all:
+//!    points on a line, collinear only to rounding, lie on a huge circle through
+//!    that rounding (a radius of `L²/σ` for a run of length `L` and rounding `σ`,
+//!    passing criterion 1), whose turn `σ/L` is many orders below;
+//! 4. the run has at least [`MIN_POINTS`] = 5 points (4 steps: four consecutive
 //!    corners on one circle at a few degrees each do not happen by chance), or 4
 //!    points whose 3 steps are equal to 1e-9 relative (the sampler's uniform steps
 //!    on a short arc of 7.5° to 11.25°, which has only 3 segments).
@@ -39,7 +46,7 @@
 //! whole circle.
 //!
 //! Points between arcs are joined by straight spans; consecutive straight spans are
-//! merged while every point in between lies within `1e-9 · length + 1e-13 · m` of
+//! merged while every point in between lies within `1e-9 · length + 1e-11 · m` of
 //! the merged segment, in order along it.
 //!
 //! # Area and length
@@ -58,10 +65,14 @@ use std::f64::consts::TAU;
 /// Largest angular step between consecutive points of an arc (radians):
 /// the reader's 2π/96 with 1 % room.
 pub const MAX_STEP: f64 = TAU / 96.0 * 1.01;
+/// Smallest total turn of an arc (radians): half the reader's step.
+pub const MIN_SWEEP: f64 = TAU / 192.0;
 /// Fewest points of an arc with unequal steps (see the module's criteria).
 pub const MIN_POINTS: usize = 5;
 /// Residual allowed from the circle, relative to the radius.
 pub const REL_TOL: f64 = 1e-9;
+/// Residual allowed for rounding, relative to the magnitude of the coordinates.
+pub const POS_TOL: f64 = 1e-11;
 
 /// A circular arc: centre, radius and signed sweep (positive counter-clockwise).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,14 +197,15 @@ impl Contour {
     pub fn reversed(&self) -> Contour {
         Contour { spans: self.spans.iter().rev().map(Span::reversed).collect() }
     }
-    /// The spans with every arc of more than `max_sweep` (radians, > 0) split into
-    /// equal parts of at most that sweep (the new end points on the circle; the parts
+    /// The spans with every arc of more than `max_sweep` (radians, > 0; to 1e-9
+    /// relative) split into equal parts of at most that sweep (the new end points on the circle; the parts
     /// keep the arc's `from` and `to`). DXF bulges and SVG arcs want at most π.
     pub fn split_arcs(&self, max_sweep: f64) -> Vec<Span> {
         let mut out = Vec::with_capacity(self.spans.len() + 2);
         for s in &self.spans {
             match &s.arc {
-                Some(c) if c.sweep.abs() > max_sweep => {
+                // (a half circle, a rounding over π, stays one arc)
+                Some(c) if c.sweep.abs() > max_sweep * (1.0 + 1e-9) => {
                     let parts = (c.sweep.abs() / max_sweep).ceil().max(2.0) as usize;
                     let step = c.sweep / parts as f64;
                     let phi0 = c.angle_of(s.a);
@@ -263,7 +275,7 @@ fn angle(u: [f64; 2], v: [f64; 2]) -> f64 {
 
 /// Tolerance of the residual from a circle.
 fn circle_tol(centre: [f64; 2], r: f64, mag: f64) -> f64 {
-    REL_TOL * (r + 1e-4 * mag.max(norm(centre)))
+    REL_TOL * r + POS_TOL * mag.max(norm(centre))
 }
 
 /// Whether the points `pts` (in order) lie on the circle `(c, r)` with steps that pass
@@ -373,6 +385,9 @@ fn grow_arc(q: &dyn Fn(usize) -> [f64; 2], i: usize, last: usize, mag: f64) -> O
         None => (c, r, on_circle(&pts, c, r, mag)?),
     };
     let len = end - i + 1;
+    if !(total.abs() >= MIN_SWEEP) {
+        return None;
+    }
     if len >= MIN_POINTS || (len == 4 && uniform_steps(&pts, c)) {
         Some((end, c, r, total))
     } else {
@@ -395,7 +410,7 @@ fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
 
 /// Whether the points `pts` strictly between `a` and `b` lie on segment `a b`, in order.
 fn collinear_run(a: [f64; 2], b: [f64; 2], pts: &[[f64; 2]], mag: f64) -> bool {
-    let tol = 1e-9 * dist(a, b) + 1e-13 * mag;
+    let tol = 1e-9 * dist(a, b) + POS_TOL * mag;
     let mut last = 0.0;
     let d = [b[0] - a[0], b[1] - a[1]];
     for p in pts {
@@ -694,6 +709,59 @@ mod tests {
             assert_eq!(parts.len(), 6);
             assert!((Contour { spans: parts }.signed_area() - want).abs() <= tol);
         }
+    }
+
+    /// `v` with 13 significant digits, as OpenCASCADE writes reals.
+    fn digits13(v: f64) -> f64 {
+        format!("{v:.12e}").parse().unwrap_or(v)
+    }
+
+    #[test]
+    fn lines_collinear_to_rounding_stay_lines() {
+        // a rectangle 50 × 2 turned by 30° and moved to (1000, -2000), its sides
+        // sampled at 4 segments, every coordinate rounded to 13 digits: the samples
+        // of a side are collinear only to ~1e-10, which a huge circle would pass
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let place = |p: [f64; 2]| [digits13(1000.0 + c * p[0] - s * p[1]), digits13(-2000.0 + s * p[0] + c * p[1])];
+        let corners = [[0.0, 0.0], [50.0, 0.0], [50.0, 2.0], [0.0, 2.0]];
+        let mut p = Vec::new();
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            for i in 0..4 {
+                let t = i as f64 / 4.0;
+                p.push(place([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]));
+            }
+        }
+        let k = recognize(&p, 0.0);
+        assert!(!k.has_arcs(), "{k:?}");
+        assert_eq!(k.spans.len(), 4, "{k:?}");
+        // (the rounded corners move the area by up to the perimeter × 5e-10)
+        assert!((k.signed_area() - 100.0).abs() < 1e-7);
+    }
+
+    #[test]
+    fn thirteen_digit_coordinates_keep_their_arcs() {
+        // the slot far from the origin with its points as OpenCASCADE writes them
+        let (r, l) = (4.0, 15.0);
+        let o = [1004.627848344, -1998.868945342];
+        let q = |p: [f64; 2]| [digits13(o[0] + p[0]), digits13(o[1] + p[1])];
+        let p: Vec<[f64; 2]> = chain(&[
+            line_pts([0.0, -r], [l, -r], 4),
+            arc_pts([l, 0.0], r, -PI / 2.0, PI / 2.0),
+            line_pts([l, r], [0.0, r], 4),
+            arc_pts([0.0, 0.0], r, PI / 2.0, 1.5 * PI),
+        ])
+        .into_iter()
+        .map(q)
+        .collect();
+        let k = recognize(&p, 0.0);
+        assert_eq!((k.spans.len(), k.arc_count()), (4, 2), "{k:?}");
+        let want = PI * r * r + 2.0 * r * l;
+        assert!((k.signed_area() - want).abs() <= 1e-9 * want, "{} vs {want}", k.signed_area());
+        let hole: Vec<[f64; 2]> = circle([3.0, 7.0], 5.0, false).into_iter().map(q).collect();
+        let k = recognize(&hole, 0.0);
+        assert!(k.circle().is_some(), "{k:?}");
+        assert!((k.signed_area() + 25.0 * PI).abs() <= 1e-9 * 25.0 * PI);
     }
 
     #[test]

@@ -28,10 +28,15 @@ fn sheet_fit(rel: &str, k: Option<f64>, out: &Path) -> (Value, Dxf) {
     (r, read_dxf(&out.join("development.dxf")))
 }
 
-/// Polylines on OUTLINE and lines on BEND of a DXF file, read from its group codes.
+/// Polylines (vertices and bulges) and circles on OUTLINE and lines on BEND of a DXF
+/// file, read from its group codes.
 #[derive(Debug, Default)]
 struct Dxf {
     polylines: Vec<Vec<[f64; 2]>>,
+    /// per polyline, the bulge of each vertex
+    bulges: Vec<Vec<f64>>,
+    /// (centre, radius)
+    circles: Vec<([f64; 2], f64)>,
     bends: Vec<[[f64; 2]; 2]>,
 }
 
@@ -42,27 +47,45 @@ fn read_dxf(path: &Path) -> Dxf {
     let mut in_entities = false;
     let (mut kind, mut layer) = (String::new(), String::new());
     let mut pts: Vec<f64> = Vec::new();
-    let flush = |kind: &str, layer: &str, pts: &mut Vec<f64>, out: &mut Dxf| {
+    let mut bulges: Vec<f64> = Vec::new();
+    let mut radius = 0.0;
+    let flush = |kind: &str, layer: &str, pts: &mut Vec<f64>, bulges: &mut Vec<f64>, radius: f64, out: &mut Dxf| {
         match (kind, layer) {
-            ("LWPOLYLINE", "OUTLINE") => out.polylines.push(pts.chunks(2).map(|c| [c[0], c[1]]).collect()),
+            ("LWPOLYLINE", "OUTLINE") => {
+                out.polylines.push(pts.chunks(2).map(|c| [c[0], c[1]]).collect());
+                out.bulges.push(std::mem::take(bulges));
+            }
+            ("CIRCLE", "OUTLINE") => out.circles.push(([pts[0], pts[1]], radius)),
             ("LINE", "BEND") => out.bends.push([[pts[0], pts[1]], [pts[2], pts[3]]]),
             _ => {}
         }
         pts.clear();
+        bulges.clear();
     };
     for pair in lines.chunks(2) {
         let [code, value] = pair else { break };
         match *code {
             "0" => {
                 if in_entities {
-                    flush(&kind, &layer, &mut pts, &mut out);
+                    flush(&kind, &layer, &mut pts, &mut bulges, radius, &mut out);
                 }
                 kind = value.to_string();
                 layer.clear();
             }
             "2" if kind == "SECTION" => in_entities = *value == "ENTITIES",
             "8" => layer = value.to_string(),
-            "10" | "20" | "11" | "21" if in_entities => pts.push(value.parse().unwrap()),
+            "10" | "20" | "11" | "21" if in_entities => {
+                pts.push(value.parse().unwrap());
+                if *code == "20" {
+                    bulges.push(0.0);
+                }
+            }
+            "42" if in_entities && kind == "LWPOLYLINE" => {
+                if let Some(b) = bulges.last_mut() {
+                    *b = value.parse().unwrap();
+                }
+            }
+            "40" if in_entities && kind == "CIRCLE" => radius = value.parse().unwrap(),
             _ => {}
         }
     }
@@ -71,6 +94,22 @@ fn read_dxf(path: &Path) -> Dxf {
 
 fn area(p: &[[f64; 2]]) -> f64 {
     (0..p.len()).map(|i| p[i][0] * p[(i + 1) % p.len()][1] - p[(i + 1) % p.len()][0] * p[i][1]).sum::<f64>() * 0.5
+}
+
+/// The signed area of a polyline with bulges: its polygon plus, per bulge `b`, the
+/// circular segment `r²(θ − sin θ)/2` of the arc of sweep `θ = 4 atan b` on its chord.
+fn bulged_area(p: &[[f64; 2]], bulges: &[f64]) -> f64 {
+    let n = p.len();
+    area(p)
+        + (0..n)
+            .filter(|&i| bulges[i] != 0.0)
+            .map(|i| {
+                let (a, b) = (p[i], p[(i + 1) % n]);
+                let th = 4.0 * bulges[i].atan();
+                let r = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt() / (2.0 * (0.5 * th).sin());
+                0.5 * r * r * (th - th.sin())
+            })
+            .sum::<f64>()
 }
 
 /// Bend lines parallel to one direction: the unit normal across them and their
@@ -173,9 +212,10 @@ fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
         let fl = &sm["flat_lengths"][0];
         assert!(rel(fl["flat_length"].as_f64().unwrap(), expect) < 1e-6, "{fl}");
         assert!(rel(fl["flat_length_formula"].as_f64().unwrap(), expect) < 1e-9, "{fl}");
-        // hat, two flange plates, four bolt holes
-        assert_eq!(dxf.polylines.len(), 7);
-        assert_eq!(dxf.polylines.iter().filter(|p| area(p) < 0.0).count(), 4);
+        // hat, two flange plates, four bolt holes (circles of the flanges' CAD edges)
+        assert_eq!(dxf.polylines.len(), 3);
+        assert_eq!(dxf.polylines.iter().filter(|p| area(p) < 0.0).count(), 0);
+        assert_eq!(dxf.circles.len(), 4, "{:?}", dxf.circles);
         let dev = &rep["development"];
         assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
         assert!(dev["area_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
@@ -213,11 +253,15 @@ fn occ_l_bracket_develops_to_legs_plus_bend_allowance() {
         assert!(rel(hi - lo, L1 + L2 + allowance) < 1e-6, "K {k}: {}", hi - lo);
         let a = area(&dxf.polylines[piece]);
         assert!(rel(a, W * (L1 + L2 + allowance)) < 1e-9, "{a}");
-        // the hole of diameter 6 in the first leg, carried to the pattern (a polygon
-        // of the sampled edge, so a little smaller than the circle)
-        let holes: Vec<f64> = dxf.polylines.iter().map(|p| area(p)).filter(|a| *a < 0.0).collect();
-        assert_eq!(holes.len(), 1);
-        assert!(rel(-holes[0], 9.0 * std::f64::consts::PI) < 2e-3, "{holes:?}");
+        // the hole of diameter 6 in the first leg, carried to the pattern: the circle
+        // of its CAD edge, exactly
+        assert!(dxf.polylines.iter().all(|p| area(p) > 0.0));
+        assert_eq!(dxf.circles.len(), 1);
+        assert!(rel(dxf.circles[0].1, 3.0) < 1e-12, "{:?}", dxf.circles);
+        let ez = common::dxf_check(&out.join("development.dxf"));
+        let want = W * (L1 + L2 + allowance) - 9.0 * std::f64::consts::PI;
+        assert!(rel(ez["total_area"].as_f64().unwrap(), want) < 1e-9, "{} vs {want}", ez["total_area"]);
+        assert!(rel(rep["area_flat"].as_f64().unwrap(), want) < 1e-9, "{} vs {want}", rep["area_flat"]);
         let b = &sm["bends"][0];
         assert!(rel(b["inner_radius"].as_f64().unwrap(), R) < 1e-12 && rel(b["angle"].as_f64().unwrap(), FRAC_PI_2) < 1e-12);
         assert!(rel(b["neutral_length"].as_f64().unwrap(), allowance) < 1e-6);
@@ -238,7 +282,9 @@ fn a_hole_through_the_bend_is_carried_radially() {
     assert!(rel(off[1] - off[0], (R + k * T) * FRAC_PI_2) < 1e-6);
     let d = [m[1], -m[0]];
     let holes: Vec<&Vec<[f64; 2]>> = dxf.polylines.iter().filter(|p| area(p) < 0.0).collect();
-    assert_eq!(holes.len(), 2, "a hole in the leg and one in the bend");
+    // the hole in the leg is its circle, the one in the bend a polygon (its trim on
+    // the cylinder is no circle)
+    assert_eq!((holes.len(), dxf.circles.len()), (1, 1), "a hole in the leg and one in the bend");
     let ext = |p: &[[f64; 2]], v: [f64; 2]| {
         let s: Vec<f64> = p.iter().map(|q| v[0] * q[0] + v[1] * q[1]).collect();
         (s.iter().copied().fold(f64::INFINITY, f64::min), s.iter().copied().fold(f64::NEG_INFINITY, f64::max))
@@ -336,9 +382,12 @@ fn conical_bend_develops_to_an_annular_sector_and_its_flange() {
         let dev = &rep["development"];
         assert!(rel(dev["area_flat"].as_f64().unwrap(), area) < 1e-9, "{dev} vs {area}");
         assert!(dev["max_length_error_rel"].as_f64().unwrap() < 1e-12, "{dev}");
-        // one piece; the tangent line is the one bend line, of the slant length
+        // one piece, with the flange's CAD edges and the sector's developed rims as
+        // arcs (the neutral cone develops exactly); the tangent line is the one bend
+        // line, of the slant length
         assert_eq!(dxf.polylines.len(), 1);
-        assert!(rel(self::area(&dxf.polylines[0]), area) < 1e-4);
+        assert!(dxf.bulges[0].iter().any(|b| *b != 0.0), "{:?}", dxf.bulges);
+        assert!(rel(bulged_area(&dxf.polylines[0], &dxf.bulges[0]), area) < 1e-9, "{} vs {area}", bulged_area(&dxf.polylines[0], &dxf.bulges[0]));
         assert_eq!(dxf.bends.len(), 1);
         let [p, q] = dxf.bends[0];
         assert!(rel(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt(), ls) < 1e-9);

@@ -496,6 +496,8 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
                         c.outline = o;
                         c.holes.extend(placed_v.holes.iter().cloned());
                         c.bend_lines.extend(placed_v.bend_lines.iter().copied());
+                        // (the loops of a CAD face keep their arcs in the union)
+                        c.exact_arcs |= placed_v.exact_arcs;
                         if !placed_v.label.is_empty() {
                             c.label = if c.label.is_empty() { placed_v.label.clone() } else { format!("{}+{}", c.label, placed_v.label) };
                         }

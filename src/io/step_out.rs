@@ -2405,6 +2405,7 @@ mod tests {
             let (a, b) = match &seg.geom {
                 EdgeGeom::Straight => (0.0, 1.0),
                 EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => (knots[0], knots[knots.len() - 1]),
+                EdgeGeom::Circle(_) => panic!("a ruled face gave a circular edge"),
             };
             for i in 0..=20 {
                 let u = a + (b - a) * i as f64 / 20.0;
@@ -2414,7 +2415,7 @@ mod tests {
                 let got = match &seg.geom {
                     EdgeGeom::Straight => [0, 1, 2].map(|k| seg.front[k] + l * (seg.back[k] - seg.front[k])),
                     EdgeGeom::Spline { degree, knots, poles } => eval_curve(*degree, knots, poles, u),
-                    EdgeGeom::Rational { .. } => panic!("polynomial patch gave a rational edge"),
+                    EdgeGeom::Rational { .. } | EdgeGeom::Circle(_) => panic!("polynomial patch gave a rational edge"),
                 };
                 assert!(dist(want, got) < 1e-12, "{want:?} vs {got:?}");
             }
@@ -2434,7 +2435,7 @@ mod tests {
             .iter()
             .filter_map(|s| match &s.geom {
                 EdgeGeom::Spline { knots, poles, .. } => Some((knots.clone(), poles.clone())),
-                EdgeGeom::Straight | EdgeGeom::Rational { .. } => None,
+                EdgeGeom::Straight | EdgeGeom::Rational { .. } | EdgeGeom::Circle(_) => None,
             })
             .collect();
         assert_eq!(spl.len(), 2);
