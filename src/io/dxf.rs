@@ -241,7 +241,7 @@ fn add_contour(drawing: &mut Drawing, exact: &mut VecDeque<(u16, f64)>, contour:
         contour
     };
     let spans = contour.split_arcs(std::f64::consts::PI);
-    let mut poly = LwPolyline::default();
+    let mut poly = LwPolyline { vertices: Vec::with_capacity(spans.len()), ..Default::default() };
     poly.set_is_closed(true);
     for s in &spans {
         let bulge = s.arc.map_or(0.0, |a| (0.25 * a.sweep).tan());
