@@ -353,8 +353,9 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     assert_eq!(r["units"], "mm");
     let pi = std::f64::consts::PI;
     let exact = 2.0 * pi * 2.0 * 10.0 + 2.0 * pi * 4.0;
+    // (the disks are circles, exact; the fitted side is 5.2e-5 short)
     for a in [r["area_flat"].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()] {
-        assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
+        assert!((a - exact).abs() < 1e-4 * exact, "{a} vs {exact}");
     }
     // the side unrolls to one rectangle 2π·2 × 10 (area 125.66, perimeter 45.13)
     let (_, dxf) = dxf_of("step/occt-cylinder.step", &[]);
@@ -374,7 +375,8 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     assert!(r["sheet_metal"].is_null(), "a frustum is no sheet-metal part: {}", r["sheet_metal"]);
     let exact = pi * (2.0 + 4.0) * (100.0f64 + 4.0).sqrt() + pi * 4.0 + pi * 16.0;
     let a = r["area_flat"].as_f64().unwrap();
-    assert!((a - exact).abs() < 5e-3 * exact, "{a} vs {exact}");
+    // (the disks exact, the fitted side 3.8e-5 short)
+    assert!((a - exact).abs() < 1e-4 * exact, "{a} vs {exact}");
 }
 
 #[test]

@@ -139,10 +139,23 @@ fn frustum_converts_in_mm_and_m() {
         assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
         let a = r["area_3d"].as_f64().unwrap();
         assert!(rel(a, occ_out["total_area"].as_f64().unwrap()) < 1e-6, "{name}");
-        // the planar discs' outlines are polygons through the rim samples: the output
-        // lies within 1 % of the input's area
+        // the planar discs keep their circles: each has the input's area to rounding,
+        // and the whole lies within the fitted sides' error of the input's area
+        // (1.5e-5 in mm, 1.8e-5 in m; the 96-gon discs were 7e-4 short)
+        let planes = |o: &Value| {
+            let mut a: Vec<f64> = o["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Plane").map(|f| f["area"].as_f64().unwrap()).collect();
+            a.sort_by(f64::total_cmp);
+            a
+        };
+        let (pin, pout) = (planes(&occ_in), planes(&occ_out));
+        assert_eq!(pin.len(), 2, "{name}: {occ_in}");
+        assert_eq!(pin.len(), pout.len(), "{name}: {pout:?}");
+        for (i, o) in pin.iter().zip(&pout) {
+            assert!(rel(*o, *i) < 1e-12, "{name}: planar face {o} against the input's {i}");
+        }
+        assert_eq!(occ_out["circle_edges"], 2, "{name}: {}", occ_out["edge_types"]);
         let a_in = occ_in["total_area"].as_f64().unwrap();
-        assert!(rel(a, a_in) < 1e-2, "{name}: area {a} against the input's {a_in}");
+        assert!(rel(a, a_in) < 1e-4, "{name}: area {a} against the input's {a_in}");
         areas.push(a);
     }
     // the segmentation is not quite scale-free (13 segments in mm, 12 in m): the
@@ -186,5 +199,6 @@ fn sheet_metal_reports_deviation_and_area() {
     let a = r["area_3d"].as_f64().unwrap_or_else(|| panic!("area_3d: {}", r["area_3d"]));
     let occ = occ_check(&dir.path().join("surface.step"));
     let occ_area = occ["total_area"].as_f64().unwrap();
-    assert!(rel(a, occ_area) < 1e-6, "area_3d {a}, OpenCASCADE's of surface.step {occ_area}");
+    // (the flats' hole is its circle in both: the same area to rounding)
+    assert!(rel(a, occ_area) < 1e-9, "area_3d {a}, OpenCASCADE's of surface.step {occ_area}");
 }
