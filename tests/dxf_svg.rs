@@ -106,6 +106,59 @@ fn dxf_reads_in_ezdxf_with_exact_areas() {
     assert_eq!(texts, vec!["A", "B & <sector> ü"]);
 }
 
+/// The rectangle with its 64-gon hole as exact samples of a circle of a CAD face (at
+/// 96 points a turn) and a slot (two half circles joined by lines) beside it.
+fn exact_pattern() -> FlatPattern {
+    let tau = std::f64::consts::TAU;
+    let arc = |c: [f64; 2], r: f64, t0: f64, t1: f64, n: usize| -> Vec<[f64; 2]> {
+        (0..=n).map(|i| {
+            let t = t0 + (t1 - t0) * i as f64 / n as f64;
+            [c[0] + r * t.cos(), c[1] + r * t.sin()]
+        }).collect()
+    };
+    let mut hole = arc([90.0, 30.0], 15.0, tau, 0.0, 96);
+    hole.pop();
+    let rect = FlatPiece {
+        outline: vec![[0.0, 0.0], [60.0, 0.0], [120.0, 0.0], [120.0, 60.0], [0.0, 60.0]],
+        holes: vec![hole],
+        label: "A".into(),
+        exact_arcs: true,
+        ..Default::default()
+    };
+    let mut slot = arc([170.0, 30.0], 10.0, -0.25 * tau, 0.25 * tau, 48);
+    slot.extend(arc([140.0, 30.0], 10.0, 0.25 * tau, 0.75 * tau, 48));
+    let slot = FlatPiece { outline: slot, label: "B".into(), exact_arcs: true, ..Default::default() };
+    FlatPattern { pieces: vec![rect, slot], unit: LengthUnit::Millimetre }
+}
+
+#[test]
+fn dxf_arcs_read_in_ezdxf_with_exact_areas() {
+    let pi = std::f64::consts::PI;
+    let p = exact_pattern();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("arcs.dxf");
+    write_dxf(&file, &p, &DxfOptions::default()).expect("write dxf");
+    let r = dxf_check(&python(), &file);
+    assert_eq!(r["ok"], true, "{r:#}");
+    assert_eq!(r["audit_fixes"].as_array().map(Vec::len), Some(0), "{r:#}");
+    // the hole is a CIRCLE, the slot four vertices with two half-circle bulges, the
+    // rectangle four corners (its collinear point merged)
+    assert_eq!(r["n_circles"], 1, "{r:#}");
+    assert_eq!(r["circles"][0]["hole"], true);
+    assert!(rel(r["circles"][0]["radius"].as_f64().unwrap(), 15.0) < 1e-14);
+    let pieces = r["pieces"].as_array().expect("pieces");
+    let shape: Vec<(u64, u64)> = pieces.iter().map(|p| (p["n_vertices"].as_u64().unwrap(), p["n_bulges"].as_u64().unwrap())).collect();
+    assert_eq!(shape, vec![(4, 0), (4, 2)]);
+    let hole_area = pi * 225.0;
+    let slot_area = pi * 100.0 + 20.0 * 30.0;
+    assert!(rel(p.pieces[0].area(), 7200.0 - hole_area) < 1e-14, "{}", p.pieces[0].area());
+    assert!(rel(p.pieces[1].area(), slot_area) < 1e-14, "{}", p.pieces[1].area());
+    let total = r["total_area"].as_f64().expect("total_area");
+    assert!(rel(total, p.pieces[0].area() + p.pieces[1].area()) <= 1e-12, "{total}");
+    assert!(rel(pieces[1]["perimeter"].as_f64().unwrap(), 2.0 * pi * 10.0 + 60.0) < 1e-12);
+    assert!(rel(r["total_perimeter"].as_f64().unwrap(), 360.0 + 30.0 * pi + 20.0 * pi + 60.0) < 1e-12);
+}
+
 #[test]
 fn dxf_without_bend_lines_and_labels() {
     let p = pattern();
