@@ -129,13 +129,15 @@ fn check_imported(case: &str) -> Value {
     let dxf = common::dxf_check(&dir.join("development.dxf"));
     assert_eq!(dxf["ok"], true, "{case}: {dxf}");
     let pieces = dxf["pieces"].as_array().unwrap();
+    // (a polyline vertex starts one line or arc, a CIRCLE is one loop of one circle)
     let vertices: f64 = pieces.iter().map(|p| f(&p["n_vertices"])).sum();
+    let loops = pieces.len() as f64 + f(&dxf["n_circles"]);
     let bends = f(&dxf["bend_lines"]);
-    assert_eq!(f(&sk["wires"]), pieces.len() as f64, "{case}: sketch wires vs DXF polylines");
+    assert_eq!(f(&sk["wires"]), loops, "{case}: sketch wires vs DXF polylines and circles");
     assert_eq!(f(&sk["construction"]), bends, "{case}: construction lines vs DXF bend lines");
-    assert_eq!(f(&sk["geometry"]) - bends, vertices, "{case}: sketch segments vs DXF vertices");
+    assert_eq!(f(&sk["geometry"]) - bends, vertices + f(&dxf["n_circles"]), "{case}: sketch segments vs DXF vertices and circles");
     assert_eq!(f(&pat["bend_edges"]), bends, "{case}: pattern bend edges vs DXF bend lines");
-    assert_eq!(f(&pat["faces"]) + f(&pat["holes"]), pieces.len() as f64, "{case}: outlines + holes vs DXF polylines");
+    assert_eq!(f(&pat["faces"]) + f(&pat["holes"]), loops, "{case}: outlines + holes vs DXF polylines and circles");
     // the document saved and reloaded with the features
     let reloaded = &r.fc["reloaded"];
     for obj in ["Surface", "Pattern", "Sketch"] {
@@ -200,10 +202,13 @@ fn freecad_bracket() {
     assert!(n_cyl > 0 && n_bs >= n_cyl, "{n_bs} B-spline faces for {n_cyl} cylinders");
     assert!(rel(a_bs, a_cyl) < 1e-4, "bends: fitted {a_bs} vs input {a_cyl}");
     assert_eq!(n_pl, n_pl_in, "one planar face out per planar face in");
-    // the plates keep their bolt holes, and so their area (to the sampling of the
-    // CAD trims: outlines and holes are polygons through boundary samples, 1.1e-3 here)
+    // the plates keep their bolt holes, as circles (their outlines' and holes' arcs
+    // are exact), and so their area, but for the two faces whose fit stops short of
+    // an edge (the report says over tolerance): 1.5e-3 in all
     assert_eq!(holes_out, holes_in, "holes in the planar faces");
     assert!(rel(a_pl, a_pl_in) < 2e-3, "planes: written {a_pl} vs input {a_pl_in}");
+    let dxf = common::dxf_check(&run().work.join("bracket/development.dxf"));
+    assert!(dxf["n_circles"].as_f64().unwrap() >= holes_in as f64, "bolt holes as CIRCLEs: {}", dxf["entity_counts"]);
 }
 
 #[test]

@@ -18,17 +18,19 @@
 #        - a Part::Feature "<name>Pattern": the flat pattern as faces (outline minus
 #          holes, read from development.dxf) plus the bend lines as edges;
 #        - a Sketcher::SketchObject "<name>Sketch" with the same outlines as line
-#          segments and the bend lines as construction lines;
+#          segments, arcs and circles, and the bend lines as construction lines;
 #   4. shows the report: a console summary, and a dialog in the GUI.
 #
 # When torse refuses the input (exit code 1, "not developable within T"), its
 # message is reported and nothing is added to the document.
 #
 # The DXF is parsed here rather than with FreeCAD's importDXF: torse writes a small,
-# fixed subset of DXF R2000 (LWPOLYLINE outlines and holes on layer OUTLINE, LINE
-# bend lines on layer BEND, TEXT labels on layer LABEL, $INSUNITS in the header) with
-# vertices at full double precision, and reading it directly keeps that precision and
-# the layer meaning (importDXF would need the GUI's preferences and rounds).
+# fixed subset of DXF R2000 (LWPOLYLINE outlines and holes on layer OUTLINE, with
+# bulges where a CAD face's loop has arcs, CIRCLEs on OUTLINE for its round holes and
+# discs, LINE bend lines on layer BEND, TEXT labels on layer LABEL, $INSUNITS in the
+# header) with vertices at full double precision, and reading it directly keeps that
+# precision and the layer meaning (importDXF would need the GUI's preferences and
+# rounds).
 
 import json
 import os
@@ -200,8 +202,10 @@ def read_dxf(path):
 
     Returns a dict: `unit_mm` (millimetres per drawing unit), `outlines` (closed
     LWPOLYLINEs on layer OUTLINE, each a list of (x, y), counter-clockwise for
-    outlines and clockwise for holes), `bends` (LINE on BEND, ((x0, y0), (x1, y1))),
-    `labels` ((text, x, y) of TEXT on LABEL), `other` (count of entities skipped).
+    outlines and clockwise for holes), `bulges` (per outline, the bulge of each
+    vertex: tan(θ/4) of the arc it starts, 0 for a straight edge), `circles` (CIRCLE
+    on OUTLINE, ((cx, cy), r)), `bends` (LINE on BEND, ((x0, y0), (x1, y1))), `labels`
+    ((text, x, y) of TEXT on LABEL), `other` (count of entities skipped).
     """
     with open(path, "r", encoding="utf-8", errors="replace") as f:
         lines = f.read().splitlines()
@@ -215,7 +219,7 @@ def read_dxf(path):
             raise TorseError("%s: line %d: group code %r is not an integer" % (path, i + 1, lines[i]))
         pairs.append((code, lines[i + 1].strip(), i + 2))
 
-    out = {"unit_mm": 1.0, "insunits": 0, "outlines": [], "bends": [], "labels": [], "other": 0}
+    out = {"unit_mm": 1.0, "insunits": 0, "outlines": [], "bulges": [], "circles": [], "bends": [], "labels": [], "other": 0}
     # header: $INSUNITS
     for k, (code, value, _) in enumerate(pairs):
         if code == 9 and value == "$INSUNITS" and k + 1 < len(pairs):
@@ -257,7 +261,7 @@ def read_dxf(path):
     for kind, line, codes in entities:
         layer = next((v for c, v in codes if c == 8), "")
         if kind == "LWPOLYLINE" and layer == "OUTLINE":
-            pts, x = [], None
+            pts, bulges, x = [], [], None
             for c, v in codes:
                 if c == 10:
                     x = num(v, line)
@@ -265,17 +269,31 @@ def read_dxf(path):
                     if x is None:
                         raise TorseError("%s: LWPOLYLINE at line %d: y before x" % (path, line))
                     pts.append((x, num(v, line)))
+                    bulges.append(0.0)
                     x = None
-                elif c == 42 and num(v, line) != 0.0:
-                    raise TorseError("%s: LWPOLYLINE at line %d has arcs (bulges), which torse does not write" % (path, line))
+                elif c == 42:
+                    if not bulges:
+                        raise TorseError("%s: LWPOLYLINE at line %d: bulge before a vertex" % (path, line))
+                    bulges[-1] = num(v, line)
             flags = int(next((v for c, v in codes if c == 70), "0"))
             if not flags & 1:
                 raise TorseError("%s: LWPOLYLINE at line %d on OUTLINE is not closed" % (path, line))
-            if len(pts) >= 2 and pts[0] == pts[-1]:
-                pts = pts[:-1]
-            if len(pts) < 3:
+            if len(pts) >= 2 and pts[0] == pts[-1] and bulges[-1] == 0.0:
+                pts, bulges = pts[:-1], bulges[:-1]
+            if len(pts) < 2 or (len(pts) < 3 and not any(bulges)):
                 raise TorseError("%s: LWPOLYLINE at line %d has %d vertices" % (path, line, len(pts)))
             out["outlines"].append(pts)
+            out["bulges"].append(bulges)
+        elif kind == "CIRCLE" and layer == "OUTLINE":
+            d = {c: v for c, v in codes}
+            try:
+                centre = (num(d[10], line), num(d[20], line))
+                radius = num(d[40], line)
+            except KeyError:
+                raise TorseError("%s: CIRCLE at line %d lacks its centre or radius" % (path, line))
+            if not radius > 0.0:
+                raise TorseError("%s: CIRCLE at line %d has radius %r" % (path, line, radius))
+            out["circles"].append((centre, radius))
         elif kind == "LINE" and layer == "BEND":
             d = {c: v for c, v in codes}
             try:
@@ -289,9 +307,30 @@ def read_dxf(path):
             out["labels"].append((d.get(1, ""), num(d.get(10, "0"), line), num(d.get(20, "0"), line)))
         else:
             out["other"] += 1
-    if not out["outlines"]:
+    if not out["outlines"] and not out["circles"]:
         raise TorseError("%s: no closed outline on layer OUTLINE" % path)
     return out
+
+
+def sketch_geometry(edge):
+    """The sketch geometry of a pattern edge: a line segment, an arc (counter-clockwise
+    about +z, as the sketcher keeps them) or a whole circle."""
+    c = edge.Curve
+    if not isinstance(c, Part.Circle):
+        return Part.LineSegment(edge.Vertexes[0].Point, edge.Vertexes[-1].Point)
+    circle = Part.Circle(c.Center, App.Vector(0, 0, 1), c.Radius)
+    if edge.isClosed():
+        return circle
+    import math
+
+    p, q = edge.Vertexes[0].Point, edge.Vertexes[-1].Point
+    if c.Axis.z < 0:
+        p, q = q, p
+    a0 = math.atan2(p.y - c.Center.y, p.x - c.Center.x)
+    a1 = math.atan2(q.y - c.Center.y, q.x - c.Center.x)
+    while a1 <= a0:
+        a1 += 2.0 * math.pi
+    return Part.ArcOfCircle(circle, a0, a1)
 
 
 def signed_area(pts):
@@ -309,11 +348,27 @@ def pattern_shapes(dxf):
     """Part objects of a flat pattern: (faces, outline wires, bend edges), in mm."""
     s = dxf["unit_mm"]
 
-    def wire(pts):
+    def wire(pts, bulges):
         vs = [App.Vector(x * s, y * s, 0) for x, y in pts]
-        return Part.makePolygon(vs + [vs[0]])
+        if not any(bulges):
+            return Part.makePolygon(vs + [vs[0]])
+        edges = []
+        n = len(vs)
+        for i in range(n):
+            a, b = vs[i], vs[(i + 1) % n]
+            if bulges[i] == 0.0:
+                edges.append(Part.LineSegment(a, b).toShape())
+                continue
+            # the arc's middle: off the chord's middle by the sagitta (chord/2)·bulge,
+            # to the right of a→b for a counter-clockwise arc (bulge > 0)
+            d = b - a
+            right = App.Vector(d.y, -d.x, 0)
+            mid = (a + b) * 0.5 + right * (0.5 * bulges[i])
+            edges.append(Part.Arc(a, mid, b).toShape())
+        return Part.Wire(edges)
 
-    wires = [wire(p) for p in dxf["outlines"]]
+    wires = [wire(p, b) for p, b in zip(dxf["outlines"], dxf["bulges"])]
+    wires += [Part.Wire([Part.makeCircle(r * s, App.Vector(c[0] * s, c[1] * s, 0))]) for c, r in dxf["circles"]]
     # outlines are counter-clockwise, holes clockwise; the bullseye face maker nests them
     faces = Part.makeFace(wires, "Part::FaceMakerBullseye")
     faces = faces.Faces
@@ -460,7 +515,7 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
             geo = []
             for w in wires:
                 for e in w.Edges:
-                    geo.append(Part.LineSegment(e.Vertexes[0].Point, e.Vertexes[1].Point))
+                    geo.append(sketch_geometry(e))
             sk.addGeometry(geo, False)
             if bends:
                 sk.addGeometry([Part.LineSegment(b.Vertexes[0].Point, b.Vertexes[1].Point) for b in bends], True)
