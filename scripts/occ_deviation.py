@@ -2,7 +2,7 @@
 """Measure, with OpenCASCADE, how far a fitted surface.step lies from the input it was
 fitted to: an independent check of the deviation torse reports.
 
-Usage: occ_deviation.py INPUT SURFACE.step [--grid N] [--edge-points N] [--max-points N]
+Usage: occ_deviation.py INPUT SURFACE.step [--grid N] [--edge-points N] [--max-points N] [--untrimmed]
 
 INPUT is the file given to `torse fit`: an OBJ mesh (its vertices are the input's
 points) or a STEP file (points on its faces, a grid of N × N parameters per face kept
@@ -23,6 +23,11 @@ faces (BRepExtrema_DistShapeShape: inside the trims, or to their edges):
   surface_to_input   points on surface.step's faces (grid inside the trims and along their
                      edges) to the input: to the mesh's triangles or to the CAD faces
 
+With --untrimmed the input's points are measured to surface.step's faces' surfaces
+within their parameter bounds, trims ignored: whether points (a tessellation's
+vertices, INPUT then being surface.obj) lie on the surfaces written, wherever the trims
+run.
+
 Prints one JSON object: {"ok", "unit", "input_points", "input_to_surface": {"max",
 "rms", "at", "edges_max"}, "surface_to_input": {"max", "rms", "at"}, "messages"}.
 Exit status: 0 when both files were read and measured ("ok" true), 3 when a measurement
@@ -35,15 +40,20 @@ import sys
 
 
 def usage():
-    print("usage: occ_deviation.py INPUT SURFACE.step [--grid N] [--edge-points N] [--max-points N]", file=sys.stderr)
+    print("usage: occ_deviation.py INPUT SURFACE.step [--grid N] [--edge-points N] [--max-points N] [--untrimmed]", file=sys.stderr)
     return 1
 
 
 def main(argv):
     args, opts = [], {"--grid": 9, "--edge-points": 96, "--max-points": 800}
+    untrimmed = False
     i = 1
     while i < len(argv):
         a = argv[i]
+        if a == "--untrimmed":
+            untrimmed = True
+            i += 1
+            continue
         if a in opts:
             try:
                 opts[a] = int(argv[i + 1])
@@ -61,7 +71,7 @@ def main(argv):
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)
     try:
-        report = measure(args[0], args[1], opts["--grid"], opts["--edge-points"], opts["--max-points"])
+        report = measure(args[0], args[1], opts["--grid"], opts["--edge-points"], opts["--max-points"], untrimmed)
     except Exception as e:  # report, do not hide
         report = {"ok": False, "messages": ["exception: " + repr(e)]}
     finally:
@@ -193,7 +203,7 @@ def read_obj(path):
     return pts, tris
 
 
-def distances_to_shape(points, shape):
+def distances_to_shape(points, shape, untrimmed=False):
     """Each point's distance to the shape's faces within their trims: the faces in the
     order of their bounding boxes' distance, each measured exactly until no box is
     nearer than the nearest face found. On a face, the point's foot on the untrimmed
@@ -201,7 +211,8 @@ def distances_to_shape(points, shape):
     the trim holds it (IntTools_FClass2d); otherwise BRepExtrema_DistShapeShape
     of the point and the face gives the distance to its trims. (BRepExtrema alone is
     not enough: on a degree-(1,3) B-spline face it returned 2.95e-3 for a point
-    1.2e-6 from the face, its sampled start missing the interior minimum.)"""
+    1.2e-6 from the face, its sampled start missing the interior minimum.) With
+    `untrimmed`, the foot on the surface counts wherever the trims run."""
     import numpy as np
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
@@ -234,6 +245,8 @@ def distances_to_shape(points, shape):
         proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*p), surf, u0, u1, v0, v1)
         if proj.NbPoints() > 0:
             u, w = proj.LowerDistanceParameters()
+            if untrimmed:
+                return proj.LowerDistance()
             st = inside.Perform(gp_Pnt2d(u, w))
             if st in (TopAbs_IN, TopAbs_ON):
                 return proj.LowerDistance()
@@ -312,7 +325,7 @@ def stats(points, dists):
     return {"max": dists[k], "rms": rms, "at": list(points[k]), "count": len(dists)}
 
 
-def measure(input_path, step_path, grid, edge_points, budget):
+def measure(input_path, step_path, grid, edge_points, budget, untrimmed=False):
     surface, unit = read_step(step_path)
     report = {"ok": False, "unit": unit, "messages": []}
     lower = input_path.lower()
@@ -338,8 +351,8 @@ def measure(input_path, step_path, grid, edge_points, budget):
         back = lambda q: distances_to_shape(q, shape)
     else:
         raise RuntimeError("unsupported input (OBJ or STEP): " + input_path)
-    d_inner = distances_to_shape(inner, surface)
-    d_edges = distances_to_shape(on_input_edges, surface)
+    d_inner = distances_to_shape(inner, surface, untrimmed)
+    d_edges = distances_to_shape(on_input_edges, surface, untrimmed)
     report["input_points"] = len(inner) + len(on_input_edges)
     fw = stats(inner + on_input_edges, d_inner + d_edges)
     fw["edges_max"] = max(d_edges) if d_edges else None

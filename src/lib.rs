@@ -16,6 +16,7 @@
 //! | [`metric`] | plane distances d_μ and moment matrices | §4.1, Lemma 4 |
 //! | [`fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
+//! | [`tessellate`] | the fitted faces as triangles to a chord tolerance (planar: constrained Delaunay; ruled: strips between rulings) | §2 |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 #![warn(missing_docs)]
 // Numeric kernels index several arrays with one loop variable (basis rows, moment
@@ -42,6 +43,7 @@ pub mod progress;
 pub mod report_html;
 pub mod segment;
 pub mod sheet;
+pub mod tessellate;
 pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};

@@ -2140,79 +2140,18 @@ fn write_outputs(
     // `develop` is its own time (the STEP file overlapped it)
     sw.restart();
     sw.laps.push(StageTime { stage: "develop".into(), seconds: t_develop });
-    // the tessellation: the segments' samples and triangles one after the other,
-    // each part made (and appended) on all threads
-    use rayon::prelude::*;
-    let mut tess = Mesh::default();
+    // the tessellation: each fitted face triangulated to a quarter of the fit
+    // tolerance (rulings are straight, so a ruled face needs few triangles), its
+    // vertices on the fitted surface with its normals and the development as texture
+    // coordinates, the faces made on all threads (crate::tessellate). The per-sample
+    // flat points of the development are not needed for it.
+    drop(uvs);
     // (no tessellation when neither surface.glb nor surface.obj is asked for)
-    if outputs.glb || outputs.obj {
-        let mut tn: Vec<[f64; 3]> = Vec::new();
-        let mut tuv: Vec<[f64; 2]> = Vec::new();
-        fn append<T: Send>(dst: &mut Vec<T>, part: Vec<T>) {
-            if dst.is_empty() {
-                *dst = part;
-            } else {
-                dst.par_extend(part);
-            }
-        }
-        for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
-            let base = tess.positions.len() as u32;
-            match r {
-                SegmentResult::Planar { normal, .. } => {
-                    tess.positions.par_extend(seg.points.par_iter().copied());
-                    tn.par_extend(rayon::iter::repeat_n(*normal, seg.points.len()));
-                }
-                SegmentResult::Curved(f) => {
-                    // each sample moved to its foot point on the fitted surface (in
-                    // parallel, in order), its normal oriented as the sample's, and its
-                    // place in the development
-                    let ruled = match connected.pieces.get(i) {
-                        Some(crate::develop::PieceDevelopment::Ruled(d)) => Some(d),
-                        _ => None,
-                    };
-                    type Moved = (Vec<[f64; 3]>, (Vec<[f64; 3]>, FlatPoints));
-                    let (moved, (normals, flat)): Moved = f
-                        .fit
-                        .points
-                        .par_iter()
-                        .zip(f.samples_st.par_iter())
-                        .zip(seg.normals.par_iter())
-                        .with_min_len(4096).with_max_len(1 << 14)
-                        .map_init(
-                            || usize::MAX,
-                            |hint, ((pd, st), sn)| {
-                                // point and normal of the ruling at t from one evaluation of
-                                // (u, u', u'') (MATH.md §2), the span found near the last one
-                                let (t, x) = (st[1], pd.p[0]);
-                                let (a, b, span) = f.surface().ders2_fast(t, *hint);
-                                *hint = span;
-                                let p = f.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
-                                let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
-                                let n = [b[0] / nl, t / nl, -1.0 / nl];
-                                let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
-                                let sgn = if dot3(&nw, sn) < 0.0 { -1.0 } else { 1.0 };
-                                // the ruling r = (1, −u₁', u₁ − t u₁') at t
-                                let r = [1.0, -b[1], b[0] - t * b[1]];
-                                let uv = ruled.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(&r)));
-                                (p, (nw.map(|v| v * sgn), uv))
-                            },
-                        )
-                        .unzip();
-                    append(&mut tess.positions, moved);
-                    append(&mut tn, normals);
-                    append(&mut tuv, flat);
-                }
-            }
-            if let Some(uv) = &uvs[i] {
-                tuv.par_extend(uv.par_iter().copied());
-            }
-            tess.triangles.par_extend(seg.triangles.par_iter().map(|t| t.map(|v| v + base)));
-            tess.part_of_triangle.par_extend(rayon::iter::repeat_n(i as u32, seg.triangles.len()));
-            tess.part_names.push(format!("segment {i}"));
-        }
-        tess.normals = Some(tn);
-        tess.uvs = Some(tuv);
-    }
+    let tess = if outputs.glb || outputs.obj {
+        crate::tessellate::fitted_faces(segments, results, &connected.pieces, report.tolerance / 4.0)
+    } else {
+        Mesh::default()
+    };
     sw.lap("tessellate");
     let glb = outdir.join("surface.glb");
     let obj = outdir.join("surface.obj");
