@@ -13,9 +13,13 @@ coefficients, two coordinates, cubic) against torse's F3 assembly and solve.
 Length distortion is the relative error of triangle edge lengths, flat against 3D,
 over all edges: torse's flat coordinates are the texture coordinates of surface.glb
 (the development); LSCM's conformal map has a free scale, which is fitted by least
-squares before measuring. "vs fitted" compares with the fitted surface's points,
-"vs true" with the noise-free mesh of the same grid (vertices matched by nearest
-neighbour)."""
+squares before measuring. "vs fitted" compares with the fitted surface's points
+(torse's tessellation: its vertices lie on the fitted surface, its edges are chords
+of it to the chord tolerance, shorter than the distances along the surface that the
+development keeps by up to (8/3)(δ/L)² for an edge of length L), "vs true" with the
+noise-free cone: for torse each vertex's nearest point on the exact cone (apex at the
+origin, axis x, half-angle 20°, as examples/make_mesh.rs makes it), for LSCM the
+noise-free mesh of the same grid."""
 import argparse
 import datetime
 import json
@@ -172,14 +176,23 @@ def torse_run(n, noise, keep):
         row["segments"] = len(r.get("segments", []))
     if keep and rc == 0:
         import numpy as np
-        from scipy.spatial import cKDTree
         # surface.obj keeps full precision (surface.glb is f32, too coarse for 1e-6)
         P, UV, F = read_obj_uv(os.path.join(out, "surface.obj"))
         row["edge_error_vs_fitted"] = edge_error(UV, P, F)
-        Vt, _ = read_obj(mesh(n, 0.0))
-        idx = cKDTree(Vt).query(P)[1]
-        row["edge_error_vs_true"] = edge_error(UV, Vt[idx], F)
+        row["edge_error_vs_true"] = edge_error(UV, on_true_cone(P), F)
     return row
+
+
+def on_true_cone(P):
+    """The nearest points of the benchmark's exact cone (examples/make_mesh.rs: apex
+    at the origin, axis x, half-angle 20°) to the points P: in the half-plane of each
+    point through the axis, its foot on the generator."""
+    import numpy as np
+    a = np.radians(20.0)
+    x, rho = P[:, 0], np.hypot(P[:, 1], P[:, 2])
+    s = x * np.cos(a) + rho * np.sin(a)
+    scale = np.where(rho > 0, s * np.sin(a) / np.where(rho > 0, rho, 1.0), 0.0)
+    return np.column_stack([s * np.cos(a), P[:, 1] * scale, P[:, 2] * scale])
 
 
 def lscm_peer(path, outnpy):

@@ -265,17 +265,29 @@ fn noisy_cone_fits_at_default_settings_and_follows_the_cone_not_the_noise() {
     // largest of ~2800 Gaussian deviations is ≈ 3.5σ)
     let dev = num(r, "max_deviation");
     assert!(dev >= 2.5 * sigma, "deviation {dev} below what σ = {sigma} allows");
-    // the fitted surface (its tessellation's vertices) lies on the clean cone
+    // the fitted surface lies on the clean cone: its tessellation's vertices, which are
+    // points of the surface (on the faces' outlines, at both ends of each ruling the
+    // faces are cut along)...
     let obj = std::fs::read_to_string(f.out.join("surface.obj")).unwrap();
-    let worst = obj
+    let v: Vec<[f64; 3]> = obj
         .lines()
         .filter_map(|l| l.strip_prefix("v "))
         .map(|l| {
             let c: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            from_clean_cone([c[0], c[1], c[2]])
+            [c[0], c[1], c[2]]
         })
-        .fold(0.0f64, f64::max);
+        .collect();
+    let worst = v.iter().map(|p| from_clean_cone(*p)).fold(0.0f64, f64::max);
     assert!(worst <= 1.5e-3 * diag, "the fitted surface is {} of the diagonal from the clean cone", worst / diag);
+    // ...and inside, the triangles' centroids, which lie within 8/9 of the chord
+    // tolerance (a quarter of the fit's) of the fitted surface
+    let chord = num(r, "tolerance") / 4.0;
+    let centroids = obj.lines().filter_map(|l| l.strip_prefix("f ")).map(|l| {
+        let ids: Vec<usize> = l.split_whitespace().map(|w| w.split('/').next().unwrap().parse::<usize>().unwrap() - 1).collect();
+        [0, 1, 2].map(|k| ids.iter().map(|&i| v[i][k]).sum::<f64>() / 3.0)
+    });
+    let inside = centroids.map(from_clean_cone).fold(0.0f64, f64::max);
+    assert!(inside <= 1.5e-3 * diag + 8.0 / 9.0 * chord, "the tessellation's triangles are {} of the diagonal from the clean cone", inside / diag);
 }
 
 #[test]
