@@ -17,6 +17,7 @@
 //! | [`fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
 //! | [`arcs`] | exact circles and arcs in sampled CAD loops, for the writers | – |
+//! | [`tessellate`] | the fitted faces as triangles to a chord tolerance (planar: constrained Delaunay; ruled: strips between rulings) | §2 |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 #![warn(missing_docs)]
 // Numeric kernels index several arrays with one loop variable (basis rows, moment
@@ -44,6 +45,7 @@ pub mod progress;
 pub mod report_html;
 pub mod segment;
 pub mod sheet;
+pub mod tessellate;
 pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};
