@@ -748,8 +748,9 @@ struct Conforming {
 ///
 /// The inside is found by parity: faces of the triangulation reached from its outer
 /// face across an odd number of constraint edges. `None` when a loop winds around
-/// the period (the polygon does not close), loops cross each other, or the face is
-/// fewer than four grid cells across; the grid's own triangles are kept then.
+/// the period (the polygon does not close), loops cross each other, the face is
+/// fewer than four grid cells across, or all its edges lie on the grid's columns and
+/// rows; the grid's own triangles are kept then.
 #[allow(clippy::too_many_arguments)]
 fn conforming(
     surf: &Surface,
@@ -770,6 +771,21 @@ fn conforming(
         // a face a few cells across (a sharp edge's 0.05 mm fillet): the grid's
         // columns reach its edges and the creases between them run from edge to edge;
         // with the grid nodes near the edges left out they would stop short
+        return None;
+    }
+    // a face whose edges all lie on the grid's columns and rows (a cylinder between
+    // its rims and seam, an extruded profile, a rectangle) is tiled by the grid
+    // exactly; an edge along the parameter lines between two rows (an L-shaped
+    // plate's inner side) is not: the grid smears its step across a cell
+    let on_line = |lines: &[f64], x: f64, span: f64| {
+        let i = lines.partition_point(|&c| c < x);
+        [i.wrapping_sub(1), i].into_iter().any(|j| j < lines.len() && (lines[j] - x).abs() <= 1e-9 * span)
+    };
+    let on_grid = |p: [f64; 2], q: [f64; 2]| {
+        let (sa_, sb_) = (trim.a1 - trim.a0, trim.b1 - trim.b0);
+        ((q[0] - p[0]).abs() <= 1e-12 * sa_ && on_line(cols, p[0], sa_)) || ((q[1] - p[1]).abs() <= 1e-12 * sb_ && on_line(rows, p[1], sb_))
+    };
+    if trim.closed.iter().all(|(_, l)| (0..l.len()).all(|i| on_grid(l[i], l[(i + 1) % l.len()]))) {
         return None;
     }
     let (sa, sb) = (na as f64 / (trim.a1 - trim.a0), nb as f64 / (trim.b1 - trim.b0));
@@ -818,6 +834,13 @@ fn conforming(
         }
         Some(h)
     };
+    // grid position → vertex, for the grid nodes inserted and the points of edges
+    // along grid lines that fall on grid nodes
+    let mut node: Vec<Option<spade::handles::FixedVertexHandle>> = vec![None; cols.len() * stride];
+    let line_of = |lines: &[f64], x: f64, span: f64| -> Option<usize> {
+        let i = lines.partition_point(|&c| c < x);
+        [i.wrapping_sub(1), i].into_iter().find(|&j| j < lines.len() && (lines[j] - x).abs() <= 1e-9 * span)
+    };
     let mut chains = Vec::with_capacity(trim.closed.len());
     for (li, l) in &trim.closed {
         let pts3 = &loops.get(*li)?.pts;
@@ -833,21 +856,31 @@ fn conforming(
             // is cut where the grid's lines cross it, so the triangles beside it are
             // the grid's own; any other piece into pieces no longer than a cell
             let along = [(q[0] - p[0]).abs() <= 1e-12 * (trim.a1 - trim.a0), (q[1] - p[1]).abs() <= 1e-12 * (trim.b1 - trim.b0)];
-            let mut cuts: Vec<f64> = Vec::new();
             if along[0] != along[1] {
                 let (lines, d) = if along[1] { (cols, 0usize) } else { (rows, 1usize) };
+                // the grid line the edge runs on, if any
+                let on = if along[1] { line_of(rows, p[1], trim.b1 - trim.b0) } else { line_of(cols, p[0], trim.a1 - trim.a0) };
                 let (lo, hi) = (p[d].min(q[d]), p[d].max(q[d]));
                 let first = lines.partition_point(|&c| c <= lo);
-                cuts.extend(lines[first..].iter().take_while(|&&c| c < hi).take(100_000).map(|&c| (c - p[d]) / (q[d] - p[d])));
-                cuts.sort_by(f64::total_cmp);
+                let mut cuts: Vec<(f64, usize)> =
+                    (first..lines.len()).take_while(|&k| lines[k] < hi).take(100_000).map(|k| ((lines[k] - p[d]) / (q[d] - p[d]), k)).collect();
+                cuts.sort_by(|x, y| x.0.total_cmp(&y.0));
+                for (t, k) in cuts.into_iter().filter(|c| c.0 > 1e-9 && c.0 < 1.0 - 1e-9) {
+                    let h = insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?;
+                    if let Some(j) = on {
+                        let (ci, rj) = if along[1] { (k, j) } else { (j, k) };
+                        node[ci * stride + rj] = Some(h);
+                    }
+                    chain.push(h);
+                }
             } else {
                 let (x, y) = (scaled(p[0], p[1]), scaled(q[0], q[1]));
                 let len = ((y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2)).sqrt();
                 let pieces = len.ceil().min(1e5) as usize;
-                cuts.extend((1..pieces).map(|k| k as f64 / pieces as f64));
-            }
-            for t in cuts.into_iter().filter(|t| *t > 1e-9 && *t < 1.0 - 1e-9) {
-                chain.push(insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?);
+                for k in 1..pieces {
+                    let t = k as f64 / pieces as f64;
+                    chain.push(insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?);
+                }
             }
         }
         chains.push(chain);
@@ -866,7 +899,6 @@ fn conforming(
         }
     }
     let mut interior = 0usize;
-    let mut node = vec![None; cols.len() * stride];
     for (ci, &a) in cols.iter().enumerate() {
         for (rj, &b) in rows.iter().enumerate() {
             let k = ci * stride + rj;
@@ -876,15 +908,18 @@ fn conforming(
             }
         }
     }
-    // away from the loops the triangles are the grid's: each whole cell split along
-    // the same diagonal (a Delaunay triangulation of a square grid picks its
-    // diagonals at random, and on a curved face alternating diagonals are creases)
+    // away from the loops, and beside edges along grid lines, the triangles are the
+    // grid's: each whole cell split along the same diagonal (a Delaunay triangulation
+    // of a square grid picks its diagonals at random, and on a curved face
+    // alternating diagonals are creases)
+    let mut diagonals = std::collections::HashSet::new();
     for ci in 0..na {
         for rj in 0..nb {
             let k = ci * stride + rj;
             if let (Some(h), Some(_), Some(g), Some(_)) = (node[k], node[k + stride], node[k + stride + 1], node[k + 1]) {
-                if cdt.can_add_constraint(h, g) {
+                if h != g && !cdt.exists_constraint(h, g) && cdt.can_add_constraint(h, g) {
                     cdt.add_constraint(h, g);
+                    diagonals.insert((h.index().min(g.index()), h.index().max(g.index())));
                 }
             }
         }
@@ -895,10 +930,11 @@ fn conforming(
     if src.len() != cdt.num_vertices() {
         return None;
     }
-    // parity of the loops' constraint edges crossed from the outer face (the grid's
-    // diagonals join two grid nodes; no loop edge does)
+    // parity of the loops' constraint edges crossed from the outer face (not the
+    // grid's diagonals)
     let loop_edge = |e: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), spade::CdtEdge<()>, ()>| -> bool {
-        cdt.is_constraint_edge(e.as_undirected().fix()) && !e.vertices().iter().all(|v| src[v.fix().index()].2)
+        let [v, w] = e.vertices().map(|v| v.fix().index());
+        cdt.is_constraint_edge(e.as_undirected().fix()) && !diagonals.contains(&(v.min(w), v.max(w)))
     };
     let mut state: Vec<Option<bool>> = vec![None; cdt.num_all_faces()];
     let mut stack = Vec::new();
