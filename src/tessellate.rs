@@ -279,20 +279,7 @@ pub type PlaneTriangles = (Vec<[f64; 2]>, Vec<[u32; 3]>);
 
 /// Even–odd containment of `q` across all loops.
 fn inside_loops(loops: &[Vec<[f64; 2]>], q: [f64; 2]) -> bool {
-    let mut inside = false;
-    for l in loops {
-        let n = l.len();
-        for i in 0..n {
-            let (a, b) = (l[i], l[(i + 1) % n]);
-            if (a[1] > q[1]) != (b[1] > q[1]) {
-                let x = a[0] + (q[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-                if q[0] < x {
-                    inside = !inside;
-                }
-            }
-        }
-    }
-    inside
+    loops.iter().fold(false, |inside, l| inside ^ crate::develop::point_in_polygon(l, q))
 }
 
 /// The triangulation of a polygon with holes (`loops`, outer first, points `[t, x]`)

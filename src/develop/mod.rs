@@ -65,6 +65,7 @@ pub use connect::{
     connect, place_on_segment, ConnectOptions, ConnectedPattern, Join, JoinReport, PieceDevelopment, Seam, SeamReason,
 };
 pub use geom2::Rigid2;
+pub(crate) use geom2::point_in_polygon;
 pub use overlap::{find_overlaps, outlines_overlap, self_intersections, Overlap, OverlapKind};
 pub use planar::PlanarDevelopment;
 pub use ruled::{BendLines, DevelopOptions, Development, Region, ReportOptions};

@@ -776,14 +776,16 @@ fn conforming(
     // a face whose edges all lie on the grid's columns and rows (a cylinder between
     // its rims and seam, an extruded profile, a rectangle) is tiled by the grid
     // exactly; an edge along the parameter lines between two rows (an L-shaped
-    // plate's inner side) is not: the grid smears its step across a cell
+    // plate's inner side) is not: the grid smears its step across a cell. (Along a
+    // line to 1e-9 of the span: a file's rounding; the columns' own classification
+    // looks 1e-7 of the span beside them, and an edge slanted by more leaves them)
     let on_line = |lines: &[f64], x: f64, span: f64| {
         let i = lines.partition_point(|&c| c < x);
         [i.wrapping_sub(1), i].into_iter().any(|j| j < lines.len() && (lines[j] - x).abs() <= 1e-9 * span)
     };
     let on_grid = |p: [f64; 2], q: [f64; 2]| {
         let (sa_, sb_) = (trim.a1 - trim.a0, trim.b1 - trim.b0);
-        ((q[0] - p[0]).abs() <= 1e-12 * sa_ && on_line(cols, p[0], sa_)) || ((q[1] - p[1]).abs() <= 1e-12 * sb_ && on_line(rows, p[1], sb_))
+        ((q[0] - p[0]).abs() <= 1e-9 * sa_ && on_line(cols, p[0], sa_)) || ((q[1] - p[1]).abs() <= 1e-9 * sb_ && on_line(rows, p[1], sb_))
     };
     if trim.closed.iter().all(|(_, l)| (0..l.len()).all(|i| on_grid(l[i], l[(i + 1) % l.len()]))) {
         return None;
@@ -823,14 +825,13 @@ fn conforming(
         }
     }
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> = ConstrainedDelaunayTriangulation::new();
-    // per vertex (by handle index): its (a, b), for a loop point its 3-D point, and
-    // whether it is a grid node
-    let mut src: Vec<([f64; 2], Option<V3>, bool)> = Vec::new();
-    let mut insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, ab: [f64; 2], p: Option<V3>, grid: bool| -> Option<spade::handles::FixedVertexHandle> {
+    // per vertex (by handle index): its (a, b) and, for a loop point, its 3-D point
+    let mut src: Vec<([f64; 2], Option<V3>)> = Vec::new();
+    let mut insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, ab: [f64; 2], p: Option<V3>| -> Option<spade::handles::FixedVertexHandle> {
         let x = scaled(ab[0], ab[1]);
         let h = cdt.insert(Point2::new(x[0], x[1])).ok()?;
         if h.index() == src.len() {
-            src.push((ab, p, grid));
+            src.push((ab, p));
         }
         Some(h)
     };
@@ -851,11 +852,11 @@ fn conforming(
         let mut chain = Vec::with_capacity(n);
         for i in 0..n {
             let (p, q) = (l[i], l[(i + 1) % n]);
-            chain.push(insert(&mut cdt, p, Some(pts3[i]), false)?);
+            chain.push(insert(&mut cdt, p, Some(pts3[i]))?);
             // an edge along a grid line (a cylinder's rim or seam, a rectangle's side)
             // is cut where the grid's lines cross it, so the triangles beside it are
             // the grid's own; any other piece into pieces no longer than a cell
-            let along = [(q[0] - p[0]).abs() <= 1e-12 * (trim.a1 - trim.a0), (q[1] - p[1]).abs() <= 1e-12 * (trim.b1 - trim.b0)];
+            let along = [(q[0] - p[0]).abs() <= 1e-9 * (trim.a1 - trim.a0), (q[1] - p[1]).abs() <= 1e-9 * (trim.b1 - trim.b0)];
             if along[0] != along[1] {
                 let (lines, d) = if along[1] { (cols, 0usize) } else { (rows, 1usize) };
                 // the grid line the edge runs on, if any
@@ -866,7 +867,7 @@ fn conforming(
                     (first..lines.len()).take_while(|&k| lines[k] < hi).take(100_000).map(|k| ((lines[k] - p[d]) / (q[d] - p[d]), k)).collect();
                 cuts.sort_by(|x, y| x.0.total_cmp(&y.0));
                 for (t, k) in cuts.into_iter().filter(|c| c.0 > 1e-9 && c.0 < 1.0 - 1e-9) {
-                    let h = insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?;
+                    let h = insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None)?;
                     if let Some(j) = on {
                         let (ci, rj) = if along[1] { (k, j) } else { (j, k) };
                         node[ci * stride + rj] = Some(h);
@@ -879,7 +880,7 @@ fn conforming(
                 let pieces = len.ceil().min(1e5) as usize;
                 for k in 1..pieces {
                     let t = k as f64 / pieces as f64;
-                    chain.push(insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None, false)?);
+                    chain.push(insert(&mut cdt, [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], None)?);
                 }
             }
         }
@@ -903,7 +904,7 @@ fn conforming(
         for (rj, &b) in rows.iter().enumerate() {
             let k = ci * stride + rj;
             if inside[k] && !near[k] {
-                node[k] = Some(insert(&mut cdt, [a, b], None, true)?);
+                node[k] = Some(insert(&mut cdt, [a, b], None)?);
                 interior += 1;
             }
         }
@@ -973,7 +974,7 @@ fn conforming(
         let mut ids = [0u32; 3];
         for (slot, &vi) in ids.iter_mut().zip(&vs) {
             if index[vi] == u32::MAX {
-                let (ab, given, _) = src[vi];
+                let (ab, given) = src[vi];
                 let uv = trim.to_uv(ab[0], ab[1]);
                 let on = surf.eval(uv[0], uv[1]);
                 let p = match given {
