@@ -2088,11 +2088,22 @@ fn write_outputs(
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), arcs: input.cad.is_some(), name });
             }
             SegmentResult::Curved(f) => {
-                // the trim as the development has it, without its repeated points and
-                // spikes (an apex on the boundary; points clamped onto the domain's end
-                // ruling that turn back along it), which enclose nothing
+                // the trim as the development has it; where it is not a simple
+                // polygon or turns straight back on itself, without its repeated points
+                // and spikes (an apex on the boundary; points clamped onto the domain's
+                // end ruling that turn back along it), which enclose nothing
                 let raw = f.trim_st.first().cloned().unwrap_or_default();
-                let boundary = crate::io::step_out::clean_trim(&f.patch_world, &raw);
+                let n = raw.len();
+                let turns_back = (0..n).any(|i| {
+                    let (a, b, c) = (raw[(i + n - 1) % n], raw[i], raw[(i + 1) % n]);
+                    let (u, w) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+                    a == b || (u[0] * w[1] - u[1] * w[0] == 0.0 && u[0] * w[0] + u[1] * w[1] < 0.0)
+                });
+                let boundary = if !turns_back && crate::develop::self_intersections(&raw, 1e-12).is_empty() {
+                    raw
+                } else {
+                    crate::io::step_out::clean_trim(&f.patch_world, &raw)
+                };
                 let simple = crate::develop::self_intersections(&boundary, 1e-12).is_empty();
                 if boundary.len() >= 3 && !simple {
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
