@@ -1988,12 +1988,8 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
     crate::io::atomic::write_atomic(path, &bytes)
 }
 
-/// Points of the flat pattern (texture coordinates), one per sample.
-type FlatPoints = Vec<[f64; 2]>;
-
 /// The flat development of all segments: one piece per segment, laid out by
-/// [`crate::develop::connect`]; also the texture coordinates of the tessellation
-/// (`None` for a ruled piece: made with the tessellation).
+/// [`crate::develop::connect`].
 fn develop_segments(
     input: &Input,
     segments: &[SegmentSamples],
@@ -2002,7 +1998,7 @@ fn develop_segments(
     results: &[SegmentResult],
     match_tol: f64,
     notes: &mut Vec<String>,
-) -> Result<(crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>)> {
+) -> Result<crate::develop::ConnectedPattern> {
     use crate::develop::{connect, ConnectOptions, DevelopOptions, Development, InFrame, PieceDevelopment, PlanarDevelopment, Region};
     let mut pieces: Vec<PieceDevelopment> = Vec::new();
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
@@ -2052,18 +2048,7 @@ fn develop_segments(
             notes.push(format!("the join of segments {} and {} was not made ({why}); the other joins stand", j.a, j.b));
         }
     }
-    // (a ruled piece's come with its tessellation, which evaluates the surface at
-    // every sample anyway: `None` here)
-    let mut uvs = Vec::new();
-    for ((seg, r), piece) in segments.iter().zip(results).zip(&connected.pieces) {
-        let uv: Option<Vec<[f64; 2]>> = match (r, piece) {
-            (SegmentResult::Curved(_), PieceDevelopment::Ruled(_)) => None,
-            (_, PieceDevelopment::Planar(d)) => Some(seg.points.iter().map(|p| d.flat_of_point(p).0).collect()),
-            _ => Some(vec![[0.0, 0.0]; seg.points.len()]),
-        };
-        uvs.push(uv);
-    }
-    Ok((connected, uvs))
+    Ok(connected)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -2124,18 +2109,18 @@ fn write_outputs(
     let step = outdir.join("surface.step");
     let unit = input.unit;
     let match_tol = (4.0 * report.tolerance / report.bbox_diagonal).max(1e-7);
-    type Developed = (crate::develop::ConnectedPattern, Vec<Option<FlatPoints>>, Vec<String>, f64);
+    type Developed = (crate::develop::ConnectedPattern, Vec<String>, f64);
     let (developed, r_step) = rayon::join(
         || -> Result<Developed> {
             let mut dnotes = Vec::new();
             let t0 = std::time::Instant::now();
-            let (connected, uvs) = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
-            Ok((connected, uvs, dnotes, t0.elapsed().as_secs_f64()))
+            let connected = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
+            Ok((connected, dnotes, t0.elapsed().as_secs_f64()))
         },
         || if outputs.step { timed(&|| crate::io::step_out::write_step(&step, &faces, unit)) } else { (Ok(()), 0.0) },
     );
     // no surface file without its development
-    let (connected, uvs, dnotes, t_develop) = match developed {
+    let (connected, dnotes, t_develop) = match developed {
         Ok(d) => d,
         Err(e) => {
             let _ = std::fs::remove_file(&step);
@@ -2151,9 +2136,7 @@ fn write_outputs(
     // the tessellation: each fitted face triangulated to a quarter of the fit
     // tolerance (rulings are straight, so a ruled face needs few triangles), its
     // vertices on the fitted surface with its normals and the development as texture
-    // coordinates, the faces made on all threads (crate::tessellate). The per-sample
-    // flat points of the development are not needed for it.
-    drop(uvs);
+    // coordinates, the faces made on all threads (crate::tessellate)
     // (no tessellation when neither surface.glb nor surface.obj is asked for)
     let tess = if outputs.glb || outputs.obj {
         crate::tessellate::fitted_faces(segments, results, &connected.pieces, report.tolerance / 4.0)

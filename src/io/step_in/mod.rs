@@ -255,7 +255,7 @@ pub struct FaceSamples {
     /// surface parameters of the points (ISO 10303-42 parameterisation; for planes,
     /// coordinates in an in-plane frame aligned with the face's principal direction)
     pub uv: Vec<[f64; 2]>,
-    /// triangles of grid cells inside the trim, indexing `points`, wound
+    /// triangles covering the trimmed face up to its edges, indexing `points`, wound
     /// counter-clockwise seen from the side the normals point to
     pub triangles: Vec<[u32; 3]>,
 }

@@ -1,6 +1,8 @@
 //! Sampling a trimmed face: boundary loops are mapped into the surface's parameter
 //! plane, a grid over the trimmed parameter range is classified by ray crossings,
-//! and the grid cells inside the trim are triangulated.
+//! and the grid cells inside the trim are triangulated; where the edges do not all
+//! lie on the grid's lines, the edges' samples and the grid nodes away from them are
+//! triangulated instead (constrained Delaunay, see `conforming`).
 //!
 //! Periodic directions (cylinders, cones, spheres, tori, closed B-splines) are
 //! handled by unwrapping each loop by continuity; a loop that winds once around the
