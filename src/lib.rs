@@ -16,6 +16,7 @@
 //! | [`metric`] | plane distances d_μ and moment matrices | §4.1, Lemma 4 |
 //! | [`fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
+//! | [`circular`] | circular cylinders and cones: exact parameters and closed-form developments | – |
 //! | [`arcs`] | exact circles and arcs in sampled CAD loops, for the writers | – |
 //! | [`tessellate`] | the fitted faces as triangles to a chord tolerance (planar: constrained Delaunay; ruled: strips between rulings) | §2 |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
@@ -28,6 +29,7 @@
 
 pub mod arcs;
 pub mod bspline;
+pub mod circular;
 pub mod demo;
 pub mod develop;
 pub mod dual;
