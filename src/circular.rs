@@ -243,4 +243,320 @@ mod tests {
         }
         assert!((a - s.area_of_rect(u0, u1, v0, v1)).abs() < 1e-6 * a);
     }
+
+    fn full_side(s: &Circular, v0: f64, v1: f64, outward: bool) -> Vec<[f64; 3]> {
+        use std::f64::consts::TAU;
+        let n = 96;
+        let mut l = Vec::new();
+        for k in 0..=n {
+            l.push(s.point(TAU * k as f64 / n as f64, v0));
+        }
+        for k in 1..4 {
+            l.push(s.point(TAU, v0 + (v1 - v0) * k as f64 / 4.0));
+        }
+        for k in (0..=n).rev() {
+            l.push(s.point(TAU * k as f64 / n as f64, v1));
+        }
+        for k in (1..4).rev() {
+            l.push(s.point(0.0, v0 + (v1 - v0) * k as f64 / 4.0));
+        }
+        if !outward {
+            l.reverse();
+        }
+        l
+    }
+
+    #[test]
+    fn a_full_turn_face_unwraps_along_its_seam() {
+        let base = Circular { semi_angle: 0.0, radius: 2.0, ..cone() };
+        for outward in [true, false] {
+            // the loop starts a little way round, as a reader's loop may
+            let mut l = full_side(&base, 0.0, 10.0, outward);
+            l.rotate_left(30);
+            let pts = vec![base.point(1.0, 5.0)];
+            let n = base.normal(1.0, 5.0);
+            let nrm = vec![if outward { n } else { n.map(|x| -x) }];
+            let f = CircularFace::new(base, &[l], &pts, &nrm, 1e-9).unwrap();
+            assert_eq!(f.same_sense, outward);
+            assert!((f.u_span - std::f64::consts::TAU).abs() < 1e-12);
+            let exact = std::f64::consts::TAU * 2.0 * 10.0;
+            assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
+            for (p, q) in f.loops[0].iter().zip(&f.loops_uv[0]) {
+                let back = f.surface.point(q[0], q[1]);
+                assert!(norm3(&sub3(p, &back)) < 1e-12);
+                assert!(q[0] >= 0.0 && q[0] <= f.u_span);
+            }
+        }
+    }
+
+    #[test]
+    fn a_pointed_cone_closes_its_loop_through_the_apex() {
+        use std::f64::consts::TAU;
+        let s = Circular { radius: 0.0, ..cone() };
+        let (va, vb) = (0.0, 5.0);
+        // apex, the seam down to the base, the base circle, the seam back up
+        let mut l = vec![s.point(0.0, va)];
+        for k in 1..4 {
+            l.push(s.point(0.0, vb * k as f64 / 4.0));
+        }
+        for k in 0..=96 {
+            l.push(s.point(TAU * k as f64 / 96.0, vb));
+        }
+        for k in (1..4).rev() {
+            l.push(s.point(TAU, vb * k as f64 / 4.0));
+        }
+        // this loop is clockwise in (u, v) (up at u = 0, along the base, down at 2π):
+        // it bounds the inward-facing face; reversed, the outward one
+        let p = [s.point(1.0, 2.0)];
+        let n = s.normal(1.0, 2.0);
+        let f_in = CircularFace::new(s, &[l.clone()], &p, &[n.map(|x| -x)], 1e-9).unwrap();
+        let mut rev = l.clone();
+        rev.reverse();
+        let f_out = CircularFace::new(s, &[rev], &p, &[n], 1e-9).unwrap();
+        assert!(!f_in.same_sense && f_out.same_sense);
+        assert!(CircularFace::new(s, &[l.clone()], &p, &[n], 1e-9).is_err(), "a loop against the normals");
+        let f = f_out;
+        let slant = s.slant(vb);
+        let exact = std::f64::consts::PI * s.radius_at(vb) * slant;
+        assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
+        assert_eq!(f.loops[0].len(), l.len() + 1, "the apex twice");
+    }
+}
+
+/// A trimmed face of a [`Circular`] surface: its closed boundary loops in space and
+/// in the parameters `(u, v)`, with the placement turned so that the face lies in
+/// `u ∈ [0, u_span]`, `u_span ≤ 2π`.
+///
+/// The loops are continuous in `(u, v)`: a full-turn face's outer loop runs along its
+/// seam at `u = 0` and at `u = 2π`, and a cone's apex on a loop appears twice, at the
+/// `u` of the ruling that reaches it and at that of the ruling that leaves it (the
+/// two points are the same point in space). The outer loop is counter-clockwise in
+/// `(u, v)` when the face's normal is the natural normal (`same_sense`), clockwise
+/// otherwise; holes run the other way.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CircularFace {
+    /// the surface, its reference direction at the face's smallest `u`
+    pub surface: Circular,
+    /// the face's normal is the natural normal `S_u × S_v` (away from the axis)
+    pub same_sense: bool,
+    /// boundary loops in space, outer first (first point not repeated)
+    pub loops: Vec<Vec<[f64; 3]>>,
+    /// the same loops in `(u, v)`, point for point
+    pub loops_uv: Vec<Vec<[f64; 2]>>,
+    /// the face's extent in `u`
+    pub u_span: f64,
+}
+
+/// `a` wrapped into `(−π, π]`.
+fn wrap_pi(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut x = a % TAU;
+    if x <= -PI {
+        x += TAU;
+    } else if x > PI {
+        x -= TAU;
+    }
+    x
+}
+
+/// Signed area of a closed polygon (shoelace).
+pub(crate) fn signed_area_uv(p: &[[f64; 2]]) -> f64 {
+    let n = p.len();
+    (0..n).map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1]).sum::<f64>() * 0.5
+}
+
+impl CircularFace {
+    /// The face of `surface` bounded by `loops` (outer first, each with the face on
+    /// its left seen from the side `normals` point to), given sample points of the
+    /// face with their normals (to decide its side). The surface's reference
+    /// direction is turned to the face's smallest `u`.
+    ///
+    /// # Errors
+    /// A message when the face is not a single sheet of the surface that torse can
+    /// convert as it is: loop points farther than `tol` from the surface, a loop that
+    /// winds around the axis (a face between two full circles without a seam edge),
+    /// a face wider than one turn, loops whose orientation disagrees with the
+    /// normals, or too few points.
+    pub fn new(surface: Circular, loops: &[Vec<[f64; 3]>], points: &[[f64; 3]], normals: &[[f64; 3]], tol: f64) -> Result<Self, String> {
+        use std::f64::consts::TAU;
+        let Some(outer) = loops.first() else { return Err("no boundary loop".into()) };
+        if outer.len() < 3 {
+            return Err("the outer loop has fewer than 3 points".into());
+        }
+        if !(surface.radius >= 0.0) || !(surface.semi_angle >= 0.0 && surface.semi_angle < std::f64::consts::FRAC_PI_2) {
+            return Err(format!("radius {} or semi-angle {} out of range", surface.radius, surface.semi_angle));
+        }
+        if !surface.is_cone() && !(surface.radius > 0.0) {
+            return Err("a cylinder of radius 0".into());
+        }
+        for p in loops.iter().flatten() {
+            let d = surface.distance(p);
+            if !(d.abs() <= tol) {
+                return Err(format!("a boundary point lies {d:e} from the surface (tolerance {tol:e})"));
+            }
+        }
+        // the apex: where the circle's radius vanishes (u undefined there)
+        let apex_eps = 1e-9 * (1.0 + surface.radius) + tol;
+        let at_apex = |uv: &[f64; 2]| surface.is_cone() && surface.radius_at(uv[1]).abs() <= apex_eps;
+        let unwrap = |l: &[[f64; 3]]| -> Result<(Vec<[f64; 3]>, Vec<[f64; 2]>, f64), String> {
+            let raw: Vec<[f64; 2]> = l.iter().map(|p| surface.params(p)).collect();
+            let n = raw.len();
+            let apex: Vec<bool> = raw.iter().map(at_apex).collect();
+            if apex.iter().all(|&a| a) {
+                return Err("a loop lies at the apex".into());
+            }
+            // start just after an apex point, if the loop has one: the loop's winding
+            // about the axis then closes through the apex
+            let start = (0..n).find(|&i| apex[(i + n - 1) % n] && !apex[i]).unwrap_or(0);
+            let va = surface.apex_v().unwrap_or(0.0);
+            let (mut pts, mut uv): (Vec<[f64; 3]>, Vec<[f64; 2]>) = (Vec::with_capacity(n + 2), Vec::with_capacity(n + 2));
+            let mut last: Option<f64> = None;
+            let mut pending_apex: Option<[f64; 3]> = None;
+            let mut through_apex = false;
+            for k in 0..n {
+                let i = (start + k) % n;
+                if apex[i] {
+                    // the end of the ruling that reaches the apex
+                    if pending_apex.is_none() {
+                        if let Some(u) = last {
+                            pts.push(l[i]);
+                            uv.push([u, va]);
+                        }
+                        pending_apex = Some(l[i]);
+                        through_apex = true;
+                    }
+                    continue;
+                }
+                let u = match last {
+                    None => raw[i][0],
+                    Some(prev) => prev + wrap_pi(raw[i][0] - prev),
+                };
+                if let Some(a) = pending_apex.take() {
+                    // the start of the ruling that leaves it
+                    if last.is_none_or(|prev| (u - prev).abs() > 1e-9) {
+                        pts.push(a);
+                        uv.push([u, va]);
+                    }
+                }
+                last = Some(u);
+                pts.push(l[i]);
+                uv.push([u, raw[i][1]]);
+            }
+            if let Some(a) = pending_apex {
+                // the loop ends at the apex: back to the first ruling's u
+                let u0 = uv[0][0];
+                if (u0 - uv[uv.len() - 1][0]).abs() > 1e-9 {
+                    pts.push(a);
+                    uv.push([u0, va]);
+                }
+            }
+            let winding = if through_apex {
+                0.0
+            } else {
+                let prev = last.unwrap_or(0.0);
+                prev + wrap_pi(uv[0][0] - prev) - uv[0][0]
+            };
+            Ok((pts, uv, winding))
+        };
+        let mut loops3 = Vec::with_capacity(loops.len());
+        let mut loops_uv = Vec::with_capacity(loops.len());
+        for (k, l) in loops.iter().enumerate() {
+            if l.len() < 2 {
+                return Err(format!("loop {k} has fewer than 2 points"));
+            }
+            let (p, uv, winding) = unwrap(l)?;
+            // the closing point of a loop through the apex is where the winding went:
+            // a loop that winds around the axis has no seam
+            if winding.abs() > 1e-6 {
+                return Err(format!("loop {k} winds around the axis ({:.3} turns): no seam edge", winding / TAU));
+            }
+            loops3.push(p);
+            loops_uv.push(uv);
+        }
+        // the face's u extent, from the outer loop
+        let (lo, hi) = loops_uv[0].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q[0]), b.max(q[0])));
+        let span = hi - lo;
+        if !(span <= TAU + 1e-9) {
+            return Err(format!("the face spans {:.6} turns", span / TAU));
+        }
+        for (k, l) in loops_uv.iter_mut().enumerate() {
+            // holes move by whole turns into the outer loop's range
+            let mid = l.iter().map(|q| q[0]).sum::<f64>() / l.len() as f64;
+            let shift = if k == 0 { lo } else { lo + TAU * ((mid - lo - 0.5 * span) / TAU).round() };
+            for q in l.iter_mut() {
+                q[0] = (q[0] - shift).clamp(if k == 0 { 0.0 } else { f64::NEG_INFINITY }, if k == 0 { span } else { f64::INFINITY });
+            }
+        }
+        let (s, c) = lo.sin_cos();
+        let y = surface.ydir();
+        let surface = Circular { xdir: [0, 1, 2].map(|i| c * surface.xdir[i] + s * y[i]), ..surface };
+        // the face's side: its normals against the natural normal
+        let mut votes = 0i64;
+        for (p, n) in points.iter().zip(normals) {
+            let [u, v] = surface.params(p);
+            if at_apex(&[u, v]) {
+                continue;
+            }
+            votes += if dot3(&surface.normal(u, v), n) >= 0.0 { 1 } else { -1 };
+        }
+        if votes == 0 {
+            return Err("the face's normals do not say which side it faces".into());
+        }
+        let same_sense = votes > 0;
+        let a = signed_area_uv(&loops_uv[0]);
+        if (a > 0.0) != same_sense {
+            return Err("the outer loop runs against the face's normals".into());
+        }
+        Ok(CircularFace { surface, same_sense, loops: loops3, loops_uv, u_span: span })
+    }
+
+    /// `u` of a point turned into the face's range (whole turns added where that
+    /// brings it nearer `[0, u_span]`).
+    pub fn u_in_range(&self, u: f64) -> f64 {
+        use std::f64::consts::TAU;
+        let gap = |x: f64| (-x).max(x - self.u_span).max(0.0);
+        let mut best = u;
+        for k in -2..=2 {
+            let c = u + k as f64 * TAU;
+            if gap(c) < gap(best) {
+                best = c;
+            }
+        }
+        best
+    }
+
+    /// The parameters of a point, `u` in the face's range.
+    pub fn params(&self, p: &[f64; 3]) -> [f64; 2] {
+        let [u, v] = self.surface.params(p);
+        [self.u_in_range(u), v]
+    }
+
+    /// The face's unit normal at `(u, v)` (the natural normal, or its opposite).
+    pub fn normal(&self, u: f64, v: f64) -> [f64; 3] {
+        let n = self.surface.normal(u, v);
+        if self.same_sense {
+            n
+        } else {
+            n.map(|x| -x)
+        }
+    }
+
+    /// The area of the face bounded by its loops taken as straight lines in `(u, v)`
+    /// (exact for circles `v = const` and rulings `u = const`): by Green's theorem,
+    /// `∬ (r + v tan α)/cos α du dv = −∮ G(v) du` with `G' = (r + v tan α)/cos α`,
+    /// Simpson's rule on each edge (exact: `G` is quadratic in `v`).
+    pub fn area(&self) -> f64 {
+        let (t, c) = (self.surface.semi_angle.tan(), self.surface.semi_angle.cos());
+        let g = |v: f64| (self.surface.radius * v + 0.5 * t * v * v) / c;
+        let mut total = 0.0;
+        for l in &self.loops_uv {
+            let n = l.len();
+            for i in 0..n {
+                let (a, b) = (l[i], l[(i + 1) % n]);
+                let du = b[0] - a[0];
+                total -= du * (g(a[1]) + 4.0 * g(0.5 * (a[1] + b[1])) + g(b[1])) / 6.0;
+            }
+        }
+        total.abs()
+    }
 }
