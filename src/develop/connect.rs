@@ -20,11 +20,18 @@ pub enum PieceDevelopment {
     Ruled(Box<Development>),
     /// a planar face
     Planar(Box<PlanarDevelopment>),
+    /// a circular cylinder or cone face, developed in closed form
+    Circular(Box<super::circular::CircularDevelopment>),
 }
 
 impl From<Development> for PieceDevelopment {
     fn from(d: Development) -> Self {
         PieceDevelopment::Ruled(Box::new(d))
+    }
+}
+impl From<super::circular::CircularDevelopment> for PieceDevelopment {
+    fn from(d: super::circular::CircularDevelopment) -> Self {
+        PieceDevelopment::Circular(Box::new(d))
     }
 }
 impl From<PlanarDevelopment> for PieceDevelopment {
@@ -42,6 +49,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.flat_of_point(p),
             PieceDevelopment::Planar(d) => Ok(d.flat_of_point(p)),
+            PieceDevelopment::Circular(d) => Ok(d.flat_of_point(p)),
         }
     }
     /// The 3D point of a flat point.
@@ -52,6 +60,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.point_of_flat(uv),
             PieceDevelopment::Planar(d) => Ok(d.point_of_flat(uv)),
+            PieceDevelopment::Circular(d) => Ok(d.point_of_flat(uv)),
         }
     }
     /// The flat piece in the current placement.
@@ -59,6 +68,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.flat_piece(),
             PieceDevelopment::Planar(d) => d.flat_piece(),
+            PieceDevelopment::Circular(d) => d.flat_piece(),
         }
     }
     /// The placement.
@@ -66,6 +76,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.placement(),
             PieceDevelopment::Planar(d) => d.placement(),
+            PieceDevelopment::Circular(d) => d.placement(),
         }
     }
     /// Replaces the placement.
@@ -73,6 +84,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.set_placement(m),
             PieceDevelopment::Planar(d) => d.set_placement(m),
+            PieceDevelopment::Circular(d) => d.set_placement(m),
         }
     }
     /// The piece's isometry check.
@@ -80,6 +92,7 @@ impl PieceDevelopment {
         match self {
             PieceDevelopment::Ruled(d) => d.report(),
             PieceDevelopment::Planar(d) => d.report(),
+            PieceDevelopment::Circular(d) => d.report(),
         }
     }
 }

@@ -52,6 +52,7 @@
 //! and its exact derivatives are available for the inverse map (Newton) and for the
 //! isometry check. The flat pattern is seen from the side `N` points to.
 mod cheb;
+mod circular;
 mod connect;
 mod geom2;
 mod overlap;
@@ -64,6 +65,7 @@ mod tests;
 pub use connect::{
     connect, place_on_segment, ConnectOptions, ConnectedPattern, Join, JoinReport, PieceDevelopment, Seam, SeamReason,
 };
+pub use circular::CircularDevelopment;
 pub use geom2::Rigid2;
 pub(crate) use geom2::point_in_polygon;
 pub use overlap::{find_overlaps, outlines_overlap, self_intersections, Overlap, OverlapKind};
