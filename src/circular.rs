@@ -321,6 +321,42 @@ mod tests {
         assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
         assert_eq!(f.loops[0].len(), l.len() + 1, "the apex twice");
     }
+
+    #[test]
+    fn a_face_between_two_full_circles_without_a_seam_is_cut_along_a_ruling() {
+        use std::f64::consts::TAU;
+        for (cone_angle, outward) in [(0.0, true), (0.0, false), (0.3, true), (0.3, false)] {
+            let s = Circular { semi_angle: cone_angle, radius: 2.0, ..cone() };
+            // two circles, at v = 1 and v = 4, each starting somewhere else
+            let c = |v: f64, start: f64, ccw: bool| -> Vec<[f64; 3]> {
+                (0..96).map(|k| s.point(start + if ccw { 1.0 } else { -1.0 } * TAU * k as f64 / 96.0, v)).collect()
+            };
+            // face on the left seen from the normal: for the outward face, the bottom
+            // circle runs towards +u, the top towards −u
+            let (bottom, top) = if outward { (c(1.0, 0.7, true), c(4.0, 2.9, false)) } else { (c(1.0, 0.7, false), c(4.0, 2.9, true)) };
+            let n0 = s.normal(1.0, 2.0);
+            let n = if outward { n0 } else { n0.map(|x| -x) };
+            let f = CircularFace::new(s, &[bottom, top], &[s.point(1.0, 2.0)], &[n], 1e-9).unwrap();
+            assert_eq!(f.same_sense, outward);
+            assert_eq!(f.loops.len(), 1);
+            let exact = s.area_of_rect(0.0, TAU, 1.0, 4.0);
+            assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
+            for (p, q) in f.loops[0].iter().zip(&f.loops_uv[0]) {
+                assert!(norm3(&sub3(p, &f.surface.point(q[0], q[1]))) < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn a_cone_closed_at_its_apex_without_a_seam() {
+        use std::f64::consts::TAU;
+        let s = Circular { radius: 0.0, ..cone() };
+        // the outward face: the base (above the apex) runs towards −u
+        let base: Vec<[f64; 3]> = (0..96).map(|k| s.point(1.0 - TAU * k as f64 / 96.0, 5.0)).collect();
+        let f = CircularFace::new(s, &[base], &[s.point(1.0, 2.0)], &[s.normal(1.0, 2.0)], 1e-9).unwrap();
+        let exact = s.area_of_rect(0.0, TAU, 0.0, 5.0);
+        assert!((f.area() - exact).abs() < 1e-12 * exact);
+    }
 }
 
 /// A trimmed face of a [`Circular`] surface: its closed boundary loops in space and
@@ -460,18 +496,91 @@ impl CircularFace {
         };
         let mut loops3 = Vec::with_capacity(loops.len());
         let mut loops_uv = Vec::with_capacity(loops.len());
+        // loops that wind around the axis: a face between two full circles without a
+        // seam edge (two loops winding opposite ways), or a cone's face closed at its
+        // apex (one loop)
+        let mut winding_loops: Vec<(Vec<[f64; 3]>, Vec<[f64; 2]>, f64)> = Vec::new();
         for (k, l) in loops.iter().enumerate() {
             if l.len() < 2 {
                 return Err(format!("loop {k} has fewer than 2 points"));
             }
             let (p, uv, winding) = unwrap(l)?;
-            // the closing point of a loop through the apex is where the winding went:
-            // a loop that winds around the axis has no seam
             if winding.abs() > 1e-6 {
-                return Err(format!("loop {k} winds around the axis ({:.3} turns): no seam edge", winding / TAU));
+                if (winding.abs() - TAU).abs() > 1e-6 {
+                    return Err(format!("loop {k} winds {:.3} times around the axis", winding / TAU));
+                }
+                winding_loops.push((p, uv, winding));
+                continue;
             }
             loops3.push(p);
             loops_uv.push(uv);
+        }
+        match winding_loops.len() {
+            0 => {}
+            1 if surface.is_cone() => {
+                // closed through the apex: the loop, its first point a turn on, the
+                // apex at both ends of the turn
+                let (mut p, mut uv, w) = winding_loops.pop().unwrap_or_default();
+                let (p0, q0) = (p[0], uv[0]);
+                let va = surface.apex_v().unwrap_or(q0[1]);
+                let apex = surface.point(0.0, va);
+                p.extend([p0, apex, apex]);
+                uv.extend([[q0[0] + w, q0[1]], [q0[0] + w, va], [q0[0], va]]);
+                loops3.insert(0, p);
+                loops_uv.insert(0, uv);
+            }
+            2 if winding_loops[0].2 * winding_loops[1].2 < 0.0 => {
+                // cut along the ruling through the first loop's first point: that loop
+                // and a turn, the ruling across, the other loop from the ruling round
+                // and back, the ruling back
+                let (pb, uvb, wb) = winding_loops.pop().unwrap_or_default();
+                let (mut p, mut uv, wa) = winding_loops.pop().unwrap_or_default();
+                let (p0, q0) = (p[0], uv[0]);
+                p.push(p0);
+                uv.push([q0[0] + wa, q0[1]]);
+                let target = q0[0] + wa;
+                // where the other loop crosses the ruling u ≡ target (mod 2π)
+                let nb = uvb.len();
+                let mut cut = None;
+                for i in 0..nb {
+                    let a = uvb[i];
+                    let b = if i + 1 < nb { uvb[i + 1] } else { [uvb[0][0] + wb, uvb[0][1]] };
+                    let (ua, ub) = (a[0].min(b[0]), a[0].max(b[0]));
+                    let m = ((target - ua) / TAU).floor();
+                    let t_u = target - m * TAU;
+                    if t_u >= ua && t_u <= ub && ub > ua {
+                        let t = (t_u - a[0]) / (b[0] - a[0]);
+                        cut = Some((i, t_u, a[1] + t * (b[1] - a[1])));
+                        break;
+                    }
+                }
+                let Some((i, t_u, vc)) = cut else { return Err("the two full-turn loops do not meet a common ruling".into()) };
+                let shift = target - t_u;
+                let pc = surface.point(t_u, vc);
+                let mut bp = vec![pc];
+                let mut bq = vec![[target, vc]];
+                for k in 1..=nb {
+                    let j = (i + k) % nb;
+                    // u continues past the loop's closing edge
+                    let extra = if i + k >= nb { wb } else { 0.0 };
+                    let q = [uvb[j][0] + extra + shift, uvb[j][1]];
+                    if (q[0] - bq[bq.len() - 1][0]).abs() <= 1e-12 && (q[1] - bq[bq.len() - 1][1]).abs() <= 1e-12 {
+                        continue;
+                    }
+                    bp.push(pb[j]);
+                    bq.push(q);
+                }
+                bp.push(pc);
+                bq.push([target + wb, vc]);
+                p.extend(bp);
+                uv.extend(bq);
+                loops3.insert(0, p);
+                loops_uv.insert(0, uv);
+            }
+            n => return Err(format!("{n} loop(s) wind around the axis")),
+        }
+        if loops_uv.is_empty() {
+            return Err("no loop bounds the face".into());
         }
         // the face's u extent, from the outer loop
         let (lo, hi) = loops_uv[0].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q[0]), b.max(q[0])));

@@ -204,6 +204,13 @@ impl<'a> ReportInput<'a> {
                     view.max_deviation = f.deviation().max;
                     fill_curved(&mut view, f);
                 }
+                Some(SegmentResult::Circular(c)) => {
+                    view.state = SegmentState::Curved;
+                    if let Some(d) = c.written_deviation.as_ref().filter(|d| d.len() == seg.points.len()) {
+                        view.deviation = drawn.iter().map(|&v| d[v as usize]).collect();
+                    }
+                    view.max_deviation = c.deviation.max;
+                }
                 None => view.state = SegmentState::Failed("no result".into()),
             }
             views.push(view);

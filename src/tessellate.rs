@@ -569,6 +569,58 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
     m
 }
 
+/// The tessellation of a circular cylinder or cone face: its loops in `(u, v)`
+/// thinned to `chord_tol` on the surface, triangulated between the rulings
+/// `u = const` spaced so that the chord of the widest circle stays within `chord_tol`
+/// (`r_max·(1 − cos(Δu/2)) ≤ δ`), every vertex on the surface with the face's normal
+/// and its developed point as texture coordinates.
+pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&crate::develop::CircularDevelopment>, chord_tol: f64) -> FaceMesh {
+    let s = &face.surface;
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for q in face.loops_uv.iter().flatten() {
+        for k in 0..2 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    if !(hi[0] >= lo[0] && hi[1] >= lo[1]) {
+        return FaceMesh::default();
+    }
+    let r_max = s.radius_at(lo[1]).abs().max(s.radius_at(hi[1]).abs());
+    if !(r_max > 0.0) {
+        return FaceMesh::default();
+    }
+    // the loops thinned: a point goes when the chord past it stays within the
+    // tolerance of it (on the surface the loops' points are exact)
+    let thinned: Vec<Vec<[f64; 2]>> = face
+        .loops
+        .iter()
+        .zip(&face.loops_uv)
+        .map(|(l3, l2)| {
+            let far = |k: usize| norm3(&sub3(&l3[k], &l3[0]));
+            let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
+            thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
+        })
+        .collect();
+    let ratio = (1.0 - (chord_tol / r_max).min(1.0)).clamp(-1.0, 1.0);
+    let du = (2.0 * ratio.acos()).max(1e-6);
+    let n = ((hi[0] - lo[0]) / du).ceil().max(1.0) as usize;
+    let cuts: Vec<f64> = (1..n).map(|i| lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64).collect();
+    let scale = r_max;
+    let Ok((pts, mut tris)) = triangulate_cut(&thinned, &cuts, scale) else { return FaceMesh::default() };
+    let used = compact(pts.len(), &mut tris);
+    let mut m = FaceMesh { triangles: tris, ..FaceMesh::default() };
+    for &i in &used {
+        let [u, v] = pts[i];
+        m.positions.push(s.point(u, v));
+        m.normals.push(face.normal(u, v));
+        m.uvs.push(development.map_or([0.0, 0.0], |d| d.flat_of_uv([u, v])));
+        m.params.push([u, v]);
+    }
+    orient(&mut m);
+    m
+}
+
 /// The side a curved segment's normals point to: that of the majority of its
 /// samples' normals (up to 1024 of them, evenly spread), against `(u₁, t, −1)`.
 fn flipped(f: &FittedSegment, seg: &SegmentSamples) -> bool {
@@ -631,6 +683,13 @@ pub fn segment_face(seg: &SegmentSamples, result: &SegmentResult, piece: Option<
             } else {
                 m
             }
+        }
+        SegmentResult::Circular(c) => {
+            let dev = match piece {
+                Some(PieceDevelopment::Circular(d)) => Some(&**d),
+                _ => None,
+            };
+            circular_face(&c.face, dev, chord_tol)
         }
     }
 }

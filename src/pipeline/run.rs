@@ -28,6 +28,8 @@ pub struct SegmentSamples {
     pub boundary: Vec<Vec<usize>>,
     /// index of each sample in the input mesh
     pub source_vertex: Vec<u32>,
+    /// a whole CAD face of a circular cylinder or cone, converted as it is (no fit)
+    pub circular: Option<Box<crate::circular::CircularFace>>,
 }
 
 /// Options of `torse fit`.
@@ -418,7 +420,7 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
-        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src });
+        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None });
     }
     out
 }
@@ -586,6 +588,7 @@ fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<Seg
             triangles,
             boundary,
             source_vertex: sg.vertices.clone(),
+            circular: None,
         });
         for nb in &sg.neighbours {
             if nb.segment <= si {
@@ -609,7 +612,135 @@ fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<Seg
         chains.extend(chains_across_faces(mesh, &seg.segments));
     }
     notes.push(format!("segmentation: {} planar, {} curved", seg.summary.planar, seg.summary.curved));
-    (out, chains)
+    match input.cad.as_ref() {
+        Some(cad) => {
+            let part_of_segment: Vec<Option<usize>> =
+                seg.segments.iter().map(|sg| sg.triangles.first().and_then(|&t| mesh.part_of_triangle.get(t as usize)).map(|&p| p as usize)).collect();
+            whole_circular_faces(cad, mesh, out, chains, &part_of_segment, notes)
+        }
+        None => (out, chains),
+    }
+}
+
+/// The CAD faces of circular cylinders and cones, each made one segment again (the
+/// segments of one face merged, sharing their boundary samples) and given its
+/// [`crate::circular::CircularFace`]: such a face is converted as it is, not fitted.
+/// Faces whose trim torse cannot take as it is (no seam edge, loops against the
+/// normals) stay as they were segmented, to be fitted. Chains are re-indexed; those
+/// inside a merged face go.
+fn whole_circular_faces(
+    cad: &crate::io::step_in::CadModel,
+    mesh: &Mesh,
+    segments: Vec<SegmentSamples>,
+    chains: Vec<SharedChain>,
+    part_of_segment: &[Option<usize>],
+    notes: &mut Vec<String>,
+) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
+    use crate::circular::{Circular, CircularFace};
+    use crate::io::step_in::SurfaceKind;
+    let diag = mesh.bbox_diagonal();
+    // the face of each CAD face index that converts as it is
+    let mut faces: std::collections::HashMap<usize, CircularFace> = std::collections::HashMap::new();
+    let mut kept_apart = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for p in part_of_segment.iter().flatten() {
+        if !seen.insert(*p) {
+            continue;
+        }
+        let Some(f) = cad.faces.get(*p) else { continue };
+        let (origin, axis, radius, semi_angle) = match &f.kind {
+            SurfaceKind::Cylinder { origin, axis, radius } => (*origin, *axis, *radius, 0.0),
+            SurfaceKind::Cone { origin, axis, radius, semi_angle } if *semi_angle >= 0.0 => (*origin, *axis, *radius, *semi_angle),
+            // a negative semi-angle: the same cone about the reversed axis
+            SurfaceKind::Cone { origin, axis, radius, semi_angle } => (*origin, axis.map(|a| -a), *radius, -semi_angle),
+            _ => continue,
+        };
+        let seed = if axis[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let x = cross3(&axis, &seed);
+        let l = norm3(&x);
+        let surface = Circular { origin, axis, xdir: x.map(|c| c / l), radius, semi_angle };
+        match CircularFace::new(surface, &f.boundary, &f.samples.points, &f.samples.normals, 1e-6 * diag) {
+            Ok(face) => {
+                faces.insert(*p, face);
+            }
+            Err(why) => kept_apart.push(format!("{} ({why})", f.id)),
+        }
+    }
+    if !kept_apart.is_empty() {
+        notes.push(format!("{} cylinder or cone face(s) fitted instead of converted as they are: {}", kept_apart.len(), kept_apart.join(", ")));
+    }
+    if faces.is_empty() {
+        return (segments, chains);
+    }
+    // new index of each segment; a merged face takes the place of its first segment
+    let mut new_index = vec![usize::MAX; segments.len()];
+    let mut slot_of_face: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
+    let mut merged: Vec<SegmentSamples> = Vec::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    for (si, _) in segments.iter().enumerate() {
+        let face = part_of_segment.get(si).copied().flatten().filter(|p| faces.contains_key(p));
+        match face.and_then(|p| slot_of_face.get(&p).copied()) {
+            Some(k) => {
+                new_index[si] = k;
+                members[k].push(si);
+            }
+            None => {
+                let k = merged.len();
+                if let Some(p) = face {
+                    slot_of_face.insert(p, k);
+                }
+                new_index[si] = k;
+                members.push(vec![si]);
+                merged.push(SegmentSamples { circular: None, ..segments[si].clone() });
+            }
+        }
+    }
+    for (p, &k) in &slot_of_face {
+        let mut out = SegmentSamples {
+            name: cad.faces[*p].id.clone() + &format!(" (solid {})", cad.faces[*p].solid),
+            planar: false,
+            points: Vec::new(),
+            normals: Vec::new(),
+            weights: Vec::new(),
+            triangles: Vec::new(),
+            boundary: Vec::new(),
+            source_vertex: Vec::new(),
+            circular: faces.remove(p).map(Box::new),
+        };
+        let mut index: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
+        for &si in &members[k] {
+            let s = &segments[si];
+            let local: Vec<u32> = s
+                .source_vertex
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    *index.entry(v).or_insert_with(|| {
+                        out.points.push(s.points[i]);
+                        out.normals.push(s.normals[i]);
+                        out.weights.push(0.0);
+                        out.source_vertex.push(v);
+                        (out.points.len() - 1) as u32
+                    })
+                })
+                .collect();
+            for (i, &w) in s.weights.iter().enumerate() {
+                out.weights[local[i] as usize] += w;
+            }
+            out.triangles.extend(s.triangles.iter().map(|t| t.map(|v| local[v as usize])));
+        }
+        out.boundary = boundary_loops(&out.triangles);
+        merged[k] = out;
+    }
+    let chains = chains
+        .into_iter()
+        .filter_map(|c| {
+            let (a, b) = (new_index[c.a], new_index[c.b]);
+            (a != b).then_some(SharedChain { a: a.min(b), b: a.max(b), ..c })
+        })
+        .collect();
+    notes.push(format!("{} cylinder and cone face(s) converted as they are (exact surfaces, closed-form developments)", slot_of_face.len()));
+    (merged, chains)
 }
 
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
@@ -1008,6 +1139,37 @@ pub enum SegmentResult {
     },
     /// a fitted developable
     Curved(Box<FittedSegment>),
+    /// a CAD face of a circular cylinder or cone, as it is
+    Circular(Box<CircularResult>),
+}
+
+/// A circular cylinder or cone face converted as it is: the face, and its samples'
+/// distances to it.
+#[derive(Clone, Debug)]
+pub struct CircularResult {
+    /// the face
+    pub face: crate::circular::CircularFace,
+    /// the samples' distances to the surface (they lie inside the face's loops)
+    pub deviation: crate::fit::DeviationStats,
+    /// each sample's distance to the faces as written, once measured
+    pub written_deviation: Option<Vec<f64>>,
+}
+
+impl CircularResult {
+    /// The result for a segment's samples.
+    pub fn new(face: crate::circular::CircularFace, points: &[[f64; 3]]) -> Self {
+        let d: Vec<f64> = points.iter().map(|p| face.surface.distance(p).abs()).collect();
+        let mut st = crate::fit::DeviationStats { count: d.len(), ..Default::default() };
+        let mut ss = 0.0;
+        for (i, &x) in d.iter().enumerate() {
+            ss += x * x;
+            if x > st.max {
+                (st.max, st.worst) = (x, i);
+            }
+        }
+        st.rms = (ss / d.len().max(1) as f64).sqrt();
+        CircularResult { face, deviation: st, written_deviation: Some(d) }
+    }
 }
 
 /// How far a segment's flat facets lie from a smooth surface through their vertices
@@ -1280,7 +1442,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
     let mut needed = vec![0u8; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, _) in js {
-            if !segments[si].planar {
+            if !segments[si].planar && segments[si].circular.is_none() {
                 needed[*ci] += 1;
             }
         }
@@ -1341,7 +1503,13 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
         }
         (fitted, notes)
     };
-    let curved: Vec<usize> = (0..segments.len()).filter(|&si| !segments[si].planar).collect();
+    // cylinder and cone faces as they are; the other curved segments fitted
+    for (si, seg) in segments.iter().enumerate() {
+        if let Some(face) = &seg.circular {
+            slots[si] = Some(SegmentResult::Circular(Box::new(CircularResult::new((**face).clone(), &seg.points))));
+        }
+    }
+    let curved: Vec<usize> = (0..segments.len()).filter(|&si| !segments[si].planar && segments[si].circular.is_none()).collect();
     let outcomes: Vec<(Result<FittedSegment>, Vec<String>)> = {
         use rayon::prelude::*;
         curved.par_iter().with_max_len(1).map(|&si| fit_curved(si)).collect()
@@ -1897,6 +2065,22 @@ fn build_report(
                 regression: f.regression.clone(),
                 refusal: None,
             },
+            SegmentResult::Circular(c) => SegmentReport {
+                index: i,
+                name: seg.name.clone(),
+                kind: if c.face.surface.is_cone() { "cone" } else { "cylinder" }.into(),
+                degree: 0,
+                control_planes: 0,
+                t_range: (0.0, 0.0),
+                max_deviation: c.deviation.max,
+                rms_deviation: c.deviation.rms,
+                samples: c.deviation.count,
+                area_3d: c.face.area(),
+                frame: None,
+                regression: None,
+                cuspidal_edge_in_part: false,
+                refusal: None,
+            },
         };
         maxd = maxd.max(sr.max_deviation);
         ss += sr.rms_deviation.powi(2) * sr.samples as f64;
@@ -2024,6 +2208,9 @@ fn develop_segments(
                 let opts = DevelopOptions { label: label.clone(), ..DevelopOptions::default() };
                 pieces.push(Development::new(surf, region, opts)?.into());
             }
+            SegmentResult::Circular(c) => {
+                pieces.push(crate::develop::CircularDevelopment::new(c.face.clone()).with_label(&label).into());
+            }
         }
     }
     // straight shared chains (rulings, polygon edges) join pieces into one pattern
@@ -2098,6 +2285,9 @@ fn write_outputs(
                 } else {
                     faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
                 }
+            }
+            SegmentResult::Circular(_c) => {
+                // TODO(circ-step): StepFace::Circular
             }
         }
     }

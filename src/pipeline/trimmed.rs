@@ -256,6 +256,40 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
 enum Face<'a> {
     Planar(PlanarFace),
     Curved(CurvedFace<'a>),
+    Circular(CircularTrimmed<'a>),
+}
+
+/// A circular cylinder or cone face as written: its loops in `(u, v)` for the
+/// inside test, in space for the distance to its edges.
+struct CircularTrimmed<'a> {
+    face: &'a crate::circular::CircularFace,
+    test: PolygonTest,
+}
+
+impl<'a> CircularTrimmed<'a> {
+    fn new(face: &'a crate::circular::CircularFace) -> Self {
+        let test = PolygonTest::new(&face.loops_uv.iter().map(|l| l.as_slice()).collect::<Vec<_>>());
+        CircularTrimmed { face, test }
+    }
+
+    /// The distance to the surface where the point's foot is inside the loops, else
+    /// to the nearest edge (the loops' chords).
+    fn distance(&self, p: &[f64; 3]) -> f64 {
+        if self.test.inside(self.face.params(p)) {
+            return self.face.surface.distance(p).abs();
+        }
+        let mut best = f64::INFINITY;
+        for l in &self.face.loops {
+            for i in 0..l.len() {
+                let (a, b) = (&l[i], &l[(i + 1) % l.len()]);
+                let e = sub(b, a);
+                let l2 = dot(&e, &e);
+                let s = if l2 > 0.0 { (dot(&sub(p, a), &e) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                best = best.min(dist(p, &[a[0] + s * e[0], a[1] + s * e[1], a[2] + s * e[2]]));
+            }
+        }
+        best
+    }
 }
 
 /// Every face written, with its box (its samples widened by the margin).
@@ -278,6 +312,7 @@ impl<'a> Written<'a> {
             let face = match r {
                 SegmentResult::Planar { origin, normal, outline, holes, .. } => Face::Planar(PlanarFace::new(*origin, *normal, outline, holes)),
                 SegmentResult::Curved(f) => Face::Curved(CurvedFace::new(f)),
+                SegmentResult::Circular(c) => Face::Circular(CircularTrimmed::new(&c.face)),
             };
             faces.push((lo, hi, face));
         }
@@ -302,6 +337,7 @@ impl<'a> Written<'a> {
                     let (t, d) = foot_point_global(cf.f.surface(), &l, 64);
                     cf.distance(&l, t, d)
                 }
+                Face::Circular(cf) => cf.distance(p),
             };
             best = best.min(d);
         }
