@@ -447,18 +447,18 @@ impl CircularFace {
             let va = surface.apex_v().unwrap_or(0.0);
             let (mut pts, mut uv): (Vec<[f64; 3]>, Vec<[f64; 2]>) = (Vec::with_capacity(n + 2), Vec::with_capacity(n + 2));
             let mut last: Option<f64> = None;
-            let mut pending_apex: Option<[f64; 3]> = None;
+            let mut pending_apex = false;
             let mut through_apex = false;
             for k in 0..n {
                 let i = (start + k) % n;
                 if apex[i] {
                     // the end of the ruling that reaches the apex
-                    if pending_apex.is_none() {
+                    if !pending_apex {
                         if let Some(u) = last {
-                            pts.push(l[i]);
+                            pts.push(surface.point(u, va));
                             uv.push([u, va]);
                         }
-                        pending_apex = Some(l[i]);
+                        pending_apex = true;
                         through_apex = true;
                     }
                     continue;
@@ -467,22 +467,25 @@ impl CircularFace {
                     None => raw[i][0],
                     Some(prev) => prev + wrap_pi(raw[i][0] - prev),
                 };
-                if let Some(a) = pending_apex.take() {
+                if std::mem::take(&mut pending_apex) {
                     // the start of the ruling that leaves it
                     if last.is_none_or(|prev| (u - prev).abs() > 1e-9) {
-                        pts.push(a);
+                        pts.push(surface.point(u, va));
                         uv.push([u, va]);
                     }
                 }
                 last = Some(u);
-                pts.push(l[i]);
+                // on the surface: an edge within the file's modelling tolerance of
+                // it is written on it (the report measures the input's edges against
+                // the faces written)
+                pts.push(surface.point(u, raw[i][1]));
                 uv.push([u, raw[i][1]]);
             }
-            if let Some(a) = pending_apex {
+            if pending_apex {
                 // the loop ends at the apex: back to the first ruling's u
                 let u0 = uv[0][0];
                 if (u0 - uv[uv.len() - 1][0]).abs() > 1e-9 {
-                    pts.push(a);
+                    pts.push(surface.point(u0, va));
                     uv.push([u0, va]);
                 }
             }

@@ -622,6 +622,13 @@ fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<Seg
     }
 }
 
+/// How far (relative to the model's diagonal) a cylinder or cone face's edges may lie
+/// from its surface for the face to be converted as it is: half the default fit
+/// tolerance. CAD systems keep edges within their modelling tolerance of the faces
+/// (Rhino: 2.7e-4 mm on a 260 mm part); the face is written with its edges on the
+/// surface, and the report's boundary check measures the input's edges against it.
+const CIRCULAR_EDGE_REL_TOL: f64 = 0.5 * crate::tolerance::DEFAULT_FIT_REL;
+
 /// The CAD faces of circular cylinders and cones, each made one segment again (the
 /// segments of one face merged, sharing their boundary samples) and given its
 /// [`crate::circular::CircularFace`]: such a face is converted as it is, not fitted.
@@ -659,7 +666,7 @@ fn whole_circular_faces(
         let x = cross3(&axis, &seed);
         let l = norm3(&x);
         let surface = Circular { origin, axis, xdir: x.map(|c| c / l), radius, semi_angle };
-        match CircularFace::new(surface, &f.boundary, &f.samples.points, &f.samples.normals, 1e-6 * diag) {
+        match CircularFace::new(surface, &f.boundary, &f.samples.points, &f.samples.normals, CIRCULAR_EDGE_REL_TOL * diag) {
             Ok(face) => {
                 faces.insert(*p, face);
             }
