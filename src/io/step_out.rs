@@ -1,5 +1,6 @@
 //! STEP AP214 (`AUTOMOTIVE_DESIGN`) writer: ruled B-spline patches, exact rational
-//! ruled patches (circular cones and cylinders) and planar polygons as bounded
+//! ruled patches (circular cones and cylinders), planar polygons and faces of
+//! circular cylinders and cones (`CYLINDRICAL_SURFACE`, `CONICAL_SURFACE`) as bounded
 //! `ADVANCED_FACE`s of one shell-based surface model.
 //!
 //! Rational patches are written as the complex entity
@@ -39,6 +40,19 @@
 //! its start to its end vertex), a hole that is one whole circle one closed edge on
 //! one vertex, and every straight run (collinear samples) one `LINE` edge. The face
 //! then has the area of the curves it was sampled from.
+//!
+//! A face of a circular cylinder or cone (`StepFace::Circular`, CAD input converted
+//! as it is) is written on its `CYLINDRICAL_SURFACE` or `CONICAL_SURFACE` (the
+//! semi-angle in radians, the plane angle unit truck writes), with the face's sense
+//! as `ADVANCED_FACE`'s `same_sense`. Its loops, given as points with their surface
+//! parameters, are split into runs: a run at one `v` is a `CIRCLE` arc about the axis
+//! (written as the planar faces write theirs, so that a cap's circle and the side's
+//! are one edge), a run at one `u` or ending at the apex a `LINE`, and any other run
+//! a cubic B-spline through its points (chord-length parameters, averaged knots),
+//! broken where the points turn by more than 0.5 rad (29°). The seam of a full-turn
+//! face is one `LINE` edge used both ways by the loop. No `PCURVE`s are written for
+//! these faces; readers project edges onto analytic surfaces exactly for lines and
+//! circles, and OpenCASCADE to about 1e-9 of the area for the B-splines.
 //!
 //! The edges of a ruled face are exact: a boundary segment `(s(λ), t(λ))` that is
 //! a straight line in the parameter domain maps to `S(s(λ), t(λ))`, which is a
@@ -118,6 +132,31 @@ pub enum StepFace {
         /// face name written into the STEP file
         name: String,
     },
+    /// A face of a circular cylinder or cone (`CYLINDRICAL_SURFACE` / `CONICAL_SURFACE`)
+    /// bounded by closed loops of points on it.
+    ///
+    /// Each loop is written as its exact curves where the points say which they are:
+    /// a run of points at one `v` (to rounding) is a `CIRCLE` arc (a loop that is one
+    /// whole circle: one closed edge on one vertex), a run at one `u` (or ending at a
+    /// cone's apex) a `LINE` along a ruling, and anything else a cubic B-spline
+    /// through the points, broken at sharp corners. A ruling used twice by one loop
+    /// (the seam of a full-turn face) is one edge used both ways.
+    Circular {
+        /// the surface
+        surface: crate::circular::Circular,
+        /// the face's normal is the surface's natural normal S_u × S_v (pointing away
+        /// from the axis): true; or its opposite (a hole's wall): false
+        same_sense: bool,
+        /// closed loops on the surface, outer first, first point not repeated; each
+        /// runs with the face on its left seen from the side the face's normal points to
+        loops: Vec<Vec<[f64; 3]>>,
+        /// the loops' points as surface parameters (u, v), parallel to `loops`,
+        /// continuous along each loop (u unwrapped: it may leave [0, 2π) but does not
+        /// jump); a full-turn face's outer loop has its seam at u = u0 and u0 + 2π
+        loops_uv: Vec<Vec<[f64; 2]>>,
+        /// face name written into the STEP file
+        name: String,
+    },
 }
 
 impl StepFace {
@@ -127,7 +166,8 @@ impl StepFace {
             StepFace::Ruled { name, .. }
             | StepFace::RuledTrimmed { name, .. }
             | StepFace::RationalRuled { name, .. }
-            | StepFace::Planar { name, .. } => name,
+            | StepFace::Planar { name, .. }
+            | StepFace::Circular { name, .. } => name,
         }
     }
 }
@@ -499,13 +539,38 @@ impl StepLength for EdgeCurve {
 
 impl StepCurve for EdgeCurve {}
 
-/// A face surface (a truck-modeling surface: `Plane` or `BSplineSurface`).
+/// A face surface: a truck-modeling surface (`Plane`, `BSplineSurface` or
+/// `NurbsSurface`), or a circular cylinder or cone with the sense of the face on it.
 #[derive(Clone, Debug)]
-struct FaceSurface(Surface);
+enum FaceSurface {
+    Truck(Surface),
+    Circular {
+        surface: crate::circular::Circular,
+        same_sense: bool,
+    },
+}
+
+/// `CYLINDRICAL_SURFACE` (α = 0) or `CONICAL_SURFACE` on its `AXIS2_PLACEMENT_3D`; the
+/// semi-angle in radians, the plane angle unit of the representation context.
+fn fmt_circular_surface(c: &crate::circular::Circular, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
+    if c.is_cone() {
+        writeln!(f, "#{idx} = CONICAL_SURFACE('', #{}, {}, {});", idx + 1, real(c.radius), real(c.semi_angle))?;
+    } else {
+        writeln!(f, "#{idx} = CYLINDRICAL_SURFACE('', #{}, {});", idx + 1, real(c.radius))?;
+    }
+    writeln!(f, "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});", idx + 1, idx + 2, idx + 3, idx + 4)?;
+    DisplayByStep::fmt(&StepPoint(c.origin), idx + 2, f)?;
+    writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&c.axis))?;
+    writeln!(f, "#{} = DIRECTION('', {});", idx + 4, reals(&c.xdir))
+}
 
 impl DisplayByStep for FaceSurface {
     fn fmt(&self, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
-        match &self.0 {
+        let surface = match self {
+            FaceSurface::Truck(s) => s,
+            FaceSurface::Circular { surface, .. } => return fmt_circular_surface(surface, idx, f),
+        };
+        match surface {
             Surface::Plane(p) => {
                 let n = p.normal();
                 let x = p.u_axis().normalize();
@@ -613,7 +678,11 @@ RATIONAL_B_SPLINE_SURFACE(({w})) REPRESENTATION_ITEM('') SURFACE() );",
 
 impl StepLength for FaceSurface {
     fn step_length(&self) -> usize {
-        match &self.0 {
+        let surface = match self {
+            FaceSurface::Truck(s) => s,
+            FaceSurface::Circular { .. } => return 5,
+        };
+        match surface {
             Surface::Plane(_) => 5,
             Surface::BSplineSurface(s) => 1 + s.control_points().iter().map(Vec::len).sum::<usize>(),
             Surface::NurbsSurface(s) => 1 + s.control_points().iter().map(Vec::len).sum::<usize>(),
@@ -622,7 +691,16 @@ impl StepLength for FaceSurface {
     }
 }
 
-impl StepSurface for FaceSurface {}
+impl StepSurface for FaceSurface {
+    /// `ADVANCED_FACE`'s `same_sense` (truck writes a face's orientation, always
+    /// forward here, against this).
+    fn same_sense(&self) -> bool {
+        match self {
+            FaceSurface::Truck(_) => true,
+            FaceSurface::Circular { same_sense, .. } => *same_sense,
+        }
+    }
+}
 
 // ---------------------------------------------------------------------------
 // B-spline helpers (t-direction of a patch)
@@ -976,7 +1054,7 @@ struct EdgeRec {
 
 #[derive(Clone, Debug)]
 struct FaceRec {
-    surface: Surface,
+    surface: FaceSurface,
     /// (edge index, traversed from front to back)
     loop_: Vec<(usize, bool)>,
     /// inner loops (holes), same form
@@ -1153,10 +1231,10 @@ impl Builder {
     }
 
     fn add_face(&mut self, name: &str, surface: Surface, segments: Vec<Segment>) -> Result<()> {
-        self.add_face_with_holes(name, surface, segments, Vec::new())
+        self.add_face_with_holes(name, FaceSurface::Truck(surface), segments, Vec::new())
     }
 
-    fn add_face_with_holes(&mut self, name: &str, surface: Surface, segments: Vec<Segment>, holes: Vec<Vec<Segment>>) -> Result<()> {
+    fn add_face_with_holes(&mut self, name: &str, surface: FaceSurface, segments: Vec<Segment>, holes: Vec<Vec<Segment>>) -> Result<()> {
         let loop_ = self.add_loop(name, segments)?;
         let holes = holes.into_iter().map(|h| self.add_loop(name, h)).collect::<Result<Vec<_>>>()?;
         self.faces.push(FaceRec { surface, loop_, holes });
@@ -1511,6 +1589,347 @@ fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [
         .collect()
 }
 
+// ---------------------------------------------------------------------------
+// circular cylinders and cones
+
+/// How a loop of a circular face runs from one point to the next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum StepKind {
+    /// along a circle (`v` constant)
+    Circle,
+    /// along a ruling (`u` constant, or from or to a cone's apex)
+    Ruling,
+    /// anything else
+    Free,
+}
+
+/// Largest turn between consecutive chords of a free run before it is broken into two
+/// edges (radians): far above the turn of dense samples of a smooth curve (a few
+/// degrees), far below a corner where two CAD edges meet at an angle.
+const CORNER_TURN: f64 = 0.5;
+
+/// `x` reduced to `(−π, π]`.
+fn wrap_angle(x: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let y = x - TAU * (x / TAU).round();
+    if y <= -PI {
+        y + TAU
+    } else {
+        y
+    }
+}
+
+/// Checks a [`StepFace::Circular`]'s surface and loops (all errors name the face).
+fn validate_circular(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loops_uv: &[Vec<[f64; 2]>], name: &str, scale: f64) -> Result<()> {
+    let bad = |m: String| Err(Error::Geometry(format!("circular face '{name}': {m}")));
+    let nums = c.origin.iter().chain(&c.axis).chain(&c.xdir).chain([&c.radius, &c.semi_angle]);
+    if !nums.copied().all(f64::is_finite) {
+        return bad("the surface has a non-finite number".into());
+    }
+    if (norm(c.axis) - 1.0).abs() > 1e-9 || (norm(c.xdir) - 1.0).abs() > 1e-9 {
+        return bad("axis and reference direction must be unit vectors".into());
+    }
+    if dot(c.axis, c.xdir).abs() > 1e-9 {
+        return bad("the reference direction is not perpendicular to the axis".into());
+    }
+    if !(0.0..std::f64::consts::FRAC_PI_2).contains(&c.semi_angle) {
+        return bad(format!("semi-angle {} is outside [0, π/2)", c.semi_angle));
+    }
+    if c.is_cone() && c.radius < 0.0 {
+        return bad(format!("cone radius {} is negative", c.radius));
+    }
+    if !c.is_cone() && c.radius <= 0.0 {
+        return bad(format!("cylinder radius {} is not positive", c.radius));
+    }
+    if loops.is_empty() {
+        return bad("no loops".into());
+    }
+    if loops_uv.len() != loops.len() {
+        return bad(format!("{} loops but {} parameter loops", loops.len(), loops_uv.len()));
+    }
+    for (l, (pts, uv)) in loops.iter().zip(loops_uv).enumerate() {
+        if pts.len() != uv.len() {
+            return bad(format!("loop {l} has {} points but {} parameters", pts.len(), uv.len()));
+        }
+        if pts.len() < 2 {
+            return bad(format!("loop {l} needs at least 2 points, got {}", pts.len()));
+        }
+        if !pts.iter().flatten().chain(uv.iter().flatten()).copied().all(f64::is_finite) {
+            return bad(format!("loop {l} has a non-finite point or parameter"));
+        }
+        // the parameters must be the points' (to the 1e-6 of the model size a sampled
+        // CAD boundary is good to), or the edges would not lie on the surface written
+        if let Some((i, d)) = pts
+            .iter()
+            .zip(uv)
+            .map(|(p, q)| dist(*p, c.point(q[0], q[1])))
+            .enumerate()
+            .find(|(_, d)| !(*d <= 1e-6 * scale))
+        {
+            return bad(format!("loop {l} point {i} is {d} from the surface point of its parameters"));
+        }
+    }
+    Ok(())
+}
+
+/// The boundary segments of a validated [`StepFace::Circular`]: the outer loop and the
+/// inner ones, each split into circle, ruling and free runs ([`circular_ring`]).
+fn circular_face(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loops_uv: &[Vec<[f64; 2]>], name: &str, tol: f64) -> Result<(Vec<Segment>, Vec<Vec<Segment>>)> {
+    let mut rings = loops
+        .iter()
+        .zip(loops_uv)
+        .enumerate()
+        .map(|(l, (pts, uv))| circular_ring(c, pts, uv, tol).map_err(|m| Error::Geometry(format!("circular face '{name}' loop {l}: {m}"))))
+        .collect::<Result<Vec<_>>>()?;
+    let outer = rings.remove(0);
+    Ok((outer, rings))
+}
+
+/// The edges of one closed loop on a circular surface, between points of the loop:
+/// maximal runs of steps along one circle (a `CIRCLE` arc, or one closed circle), along
+/// one ruling (a straight edge) or neither (a B-spline through the points, broken at
+/// corners). `tol` is the model's vertex tolerance.
+fn circular_ring(c: &crate::circular::Circular, pts: &[[f64; 3]], uv: &[[f64; 2]], tol: f64) -> std::result::Result<Vec<Segment>, String> {
+    use std::f64::consts::TAU;
+    // distinct consecutive points (a sample repeated, or the first point repeated at
+    // the end)
+    let mut keep: Vec<usize> = Vec::with_capacity(pts.len());
+    for i in 0..pts.len() {
+        if keep.last().is_none_or(|&j| dist(pts[j], pts[i]) > tol) {
+            keep.push(i);
+        }
+    }
+    while keep.len() > 1 && dist(pts[keep[keep.len() - 1]], pts[keep[0]]) <= tol {
+        keep.pop();
+    }
+    let p: Vec<[f64; 3]> = keep.iter().map(|&i| pts[i]).collect();
+    let q: Vec<[f64; 2]> = keep.iter().map(|&i| uv[i]).collect();
+    let n = p.len();
+    if n < 2 {
+        return Err("fewer than 2 distinct points".into());
+    }
+    let apex = |i: usize| c.is_cone() && c.radius_at(q[i][1]).abs() <= tol;
+    // v to rounding: 1e-9 of the face's size; u to rounding: 1e-9 rad
+    let v_lo = q.iter().map(|x| x[1]).fold(f64::INFINITY, f64::min);
+    let v_hi = q.iter().map(|x| x[1]).fold(f64::NEG_INFINITY, f64::max);
+    let size = (v_hi - v_lo).max(c.radius_at(v_lo).abs()).max(c.radius_at(v_hi).abs());
+    let (tol_v, tol_u) = (1e-9 * size, 1e-9);
+    let du = |i: usize| wrap_angle(q[(i + 1) % n][0] - q[i][0]);
+    let dv = |i: usize| q[(i + 1) % n][1] - q[i][1];
+    let mut kind: Vec<StepKind> = (0..n)
+        .map(|i| {
+            let j = (i + 1) % n;
+            if apex(i) || apex(j) {
+                StepKind::Ruling
+            } else if dv(i).abs() <= tol_v && du(i).abs() > tol_u {
+                StepKind::Circle
+            } else if du(i).abs() <= tol_u {
+                StepKind::Ruling
+            } else {
+                StepKind::Free
+            }
+        })
+        .collect();
+    // the turn between the chords into and out of point i
+    let turn = |i: usize| {
+        let (a, b, d) = (p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
+        let (x, y) = (sub(b, a), sub(d, b));
+        let cos = dot(x, y) / (norm(x) * norm(y));
+        cos.clamp(-1.0, 1.0).acos()
+    };
+    // a lone circle or ruling step inside a smooth free run is where the curve turns
+    // in u or v (a sample on either side of an extremum at the same height), not an
+    // edge of its own
+    if n >= 3 {
+        for i in 0..n {
+            let (prev, next) = ((i + n - 1) % n, (i + 1) % n);
+            if kind[i] != StepKind::Free
+                && !apex(i)
+                && !apex(next)
+                && kind[prev] == StepKind::Free
+                && kind[next] == StepKind::Free
+                && turn(i) < CORNER_TURN
+                && turn(next) < CORNER_TURN
+            {
+                kind[i] = StepKind::Free;
+            }
+        }
+    }
+    // run boundaries: where the kind changes, a circle changes height or direction, a
+    // ruling passes the apex, or a free run turns sharply
+    let breaks: Vec<usize> = (0..n)
+        .filter(|&i| {
+            let prev = (i + n - 1) % n;
+            if n == 2 {
+                return true;
+            }
+            match (kind[prev], kind[i]) {
+                (a, b) if a != b => true,
+                (StepKind::Circle, _) => du(prev).signum() != du(i).signum(),
+                (StepKind::Ruling, _) => apex(i) || dv(prev).signum() != dv(i).signum(),
+                (StepKind::Free, _) => turn(i) >= CORNER_TURN,
+            }
+        })
+        .collect();
+    let mut starts = breaks;
+    if starts.is_empty() {
+        match kind[0] {
+            StepKind::Circle => {
+                // one whole circle from point 0
+                let sweep: f64 = (0..n).map(du).sum();
+                if (sweep.abs() - TAU).abs() > 1e-6 {
+                    return Err(format!("a closed circle loop turns by {sweep} rad, not a full turn"));
+                }
+                return Ok(vec![circle_segment(c, p[0], p[0], q[0][1], sweep)]);
+            }
+            StepKind::Ruling => return Err("the loop runs along one ruling and encloses nothing".into()),
+            StepKind::Free => starts = vec![0],
+        }
+    }
+    if starts.len() == 1 && kind[starts[0]] == StepKind::Free {
+        // a closed smooth curve (or one corner): two edges, never a closed spline
+        starts.push((starts[0] + n / 2) % n);
+        starts.sort_unstable();
+    }
+    let mut out = Vec::with_capacity(starts.len());
+    for (k, &a) in starts.iter().enumerate() {
+        let b = starts[(k + 1) % starts.len()];
+        let len = if b > a { b - a } else { b + n - a };
+        let idx: Vec<usize> = (0..=len).map(|j| (a + j) % n).collect();
+        let (front, back) = (p[a], p[b]);
+        match kind[a] {
+            StepKind::Circle => {
+                let sweep: f64 = idx[..len].iter().map(|&i| du(i)).sum();
+                if sweep.abs() > TAU + 1e-6 {
+                    return Err(format!("an arc turns by {sweep} rad, more than a full turn"));
+                }
+                // a height of the run, the same for every point to rounding
+                out.push(circle_segment(c, front, back, q[a][1], sweep));
+            }
+            StepKind::Ruling => out.push(Segment { front, back, geom: EdgeGeom::Straight, forward: true, pcurve: None }),
+            StepKind::Free => {
+                let run: Vec<[f64; 3]> = idx.iter().map(|&i| p[i]).collect();
+                let geom = if run.len() == 2 { EdgeGeom::Straight } else { spline_through(c, &run, tol)? };
+                out.push(Segment { front, back, geom, forward: true, pcurve: None });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The arc of the circle at height `v` of `c` from `front` turning by `sweep` about the
+/// axis (positive: counter-clockwise about `z`) to `back`, written as [`arc_ring`]
+/// writes a planar face's arcs, so that the two are one edge where they meet.
+fn circle_segment(c: &crate::circular::Circular, front: [f64; 3], back: [f64; 3], v: f64, sweep: f64) -> Segment {
+    let centre = c.axis_point(v);
+    let axis = if sweep > 0.0 { c.axis } else { c.axis.map(|a| -a) };
+    let d = sub(front, centre);
+    let d = sub(d, axis.map(|a| a * dot(d, axis)));
+    let l = norm(d);
+    let xdir = if l > 0.0 { d.map(|a| a / l) } else { c.xdir };
+    Segment { front, back, geom: EdgeGeom::Circle(Circle3 { centre, axis, xdir, radius: c.radius_at(v) }), forward: true, pcurve: None }
+}
+
+/// A B-spline through `run` (at least 3 points on `c`): cubic (quadratic for 3 points)
+/// interpolation at chord-length parameters with averaged knots (Piegl & Tiller,
+/// eq. 9.8), or the polyline (degree 1) when the cubic strays from the surface more
+/// than the chords do between the samples.
+fn spline_through(c: &crate::circular::Circular, run: &[[f64; 3]], tol: f64) -> std::result::Result<EdgeGeom, String> {
+    let m = run.len();
+    let mut t = vec![0.0; m];
+    for j in 1..m {
+        t[j] = t[j - 1] + dist(run[j - 1], run[j]);
+    }
+    let total = t[m - 1];
+    if !(total > 0.0) {
+        return Err("a free run has zero length".into());
+    }
+    t.iter_mut().for_each(|x| *x /= total);
+    t[m - 1] = 1.0;
+    let deg = 3.min(m - 1);
+    let mut knots = vec![0.0; deg + 1];
+    for j in 1..m - deg {
+        knots.push(t[j..j + deg].iter().sum::<f64>() / deg as f64);
+    }
+    knots.extend(std::iter::repeat_n(1.0, deg + 1));
+    let poles = interpolate_at(deg, &knots, &t, run).ok_or("singular spline interpolation")?;
+    // deviation from the surface halfway between samples, the cubic's and the chords'
+    let mut dev_spline: f64 = 0.0;
+    let mut dev_chord: f64 = 0.0;
+    for j in 0..m - 1 {
+        let mid = eval_curve(deg, &knots, &poles, 0.5 * (t[j] + t[j + 1]));
+        dev_spline = dev_spline.max(c.distance(&mid).abs());
+        let chord = [0, 1, 2].map(|k| 0.5 * (run[j][k] + run[j + 1][k]));
+        dev_chord = dev_chord.max(c.distance(&chord).abs());
+    }
+    if dev_spline > dev_chord.max(tol) {
+        let mut knots = vec![0.0, 0.0];
+        knots.extend_from_slice(&t[1..m - 1]);
+        knots.extend([1.0, 1.0]);
+        return Ok(EdgeGeom::Spline { degree: 1, knots, poles: run.to_vec() });
+    }
+    Ok(EdgeGeom::Spline { degree: deg, knots, poles })
+}
+
+/// Poles of the B-spline of degree `deg` on `knots` through `pts[j]` at `t[j]`, by
+/// Gaussian elimination without pivoting on the banded collocation matrix (totally
+/// positive for parameters interlaced with the knots, as the averaged knots are, so
+/// elimination without pivoting is stable; de Boor). `None` when a pivot vanishes.
+fn interpolate_at(deg: usize, knots: &[f64], t: &[f64], pts: &[[f64; 3]]) -> Option<Vec<[f64; 3]>> {
+    let m = pts.len();
+    // row i holds columns i − w ..= i + w at offsets 0 ..= 2w
+    let w = deg;
+    let width = 2 * w + 1;
+    let mut a = vec![0.0; m * width];
+    let mut rhs: Vec<[f64; 3]> = pts.to_vec();
+    for i in 0..m {
+        let span = find_span(deg, knots, t[i]);
+        for (j, b) in basis(deg, knots, span, t[i]).into_iter().enumerate() {
+            let col = span - deg + j;
+            if col + w < i || col > i + w {
+                return None;
+            }
+            a[i * width + col + w - i] = b;
+        }
+    }
+    let at = |a: &[f64], i: usize, col: usize| a[i * width + col + w - i];
+    for k in 0..m {
+        let piv = at(&a, k, k);
+        if piv.abs() < 1e-300 {
+            return None;
+        }
+        for i in k + 1..m.min(k + w + 1) {
+            let f = at(&a, i, k) / piv;
+            if f == 0.0 {
+                continue;
+            }
+            for col in k..m.min(k + w + 1) {
+                if col + w >= i && col <= i + w {
+                    let v = at(&a, k, col);
+                    a[i * width + col + w - i] -= f * v;
+                }
+            }
+            let r = rhs[k];
+            for (x, y) in rhs[i].iter_mut().zip(r) {
+                *x -= f * y;
+            }
+        }
+    }
+    let mut x = vec![[0.0; 3]; m];
+    for k in (0..m).rev() {
+        let mut s = rhs[k];
+        for col in k + 1..m.min(k + w + 1) {
+            let v = at(&a, k, col);
+            for d in 0..3 {
+                s[d] -= v * x[col][d];
+            }
+        }
+        let piv = at(&a, k, k);
+        x[k] = s.map(|y| y / piv);
+    }
+    x.iter().flatten().all(|v| v.is_finite()).then_some(x)
+}
+
 fn model_scale(faces: &[StepFace]) -> f64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -1529,6 +1948,7 @@ fn model_scale(faces: &[StepFace]) -> f64 {
             }
             StepFace::RationalRuled { poles_a, poles_b, .. } => poles_a.iter().chain(poles_b).for_each(&mut add),
             StepFace::Planar { outline, .. } => outline.iter().for_each(&mut add),
+            StepFace::Circular { loops, .. } => loops.iter().flatten().for_each(&mut add),
         }
     }
     let d = norm(sub(hi, lo));
@@ -1583,6 +2003,12 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
             }
             StepFace::Planar { outline, holes, arcs, name } => {
                 let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale)?;
+                b.add_face_with_holes(name, FaceSurface::Truck(surface), segs, hole_segs)?;
+            }
+            StepFace::Circular { surface, same_sense, loops, loops_uv, name } => {
+                validate_circular(surface, loops, loops_uv, name, scale)?;
+                let (segs, hole_segs) = circular_face(surface, loops, loops_uv, name, b.tol)?;
+                let surface = FaceSurface::Circular { surface: *surface, same_sense: *same_sense };
                 b.add_face_with_holes(name, surface, segs, hole_segs)?;
             }
         }
@@ -1644,7 +2070,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
             };
             let mut wires = vec![wire];
             wires.extend(f.holes.iter().map(|h| wire_of(h)));
-            truck_topology::Face::new_unchecked(wires, FaceSurface(f.surface.clone()))
+            truck_topology::Face::new_unchecked(wires, f.surface.clone())
         })
         .collect();
     let shell: truck_topology::Shell<StepPoint, EdgeCurve, FaceSurface> = tfaces.into_iter().collect();
@@ -2570,6 +2996,96 @@ mod tests {
         assert!(p1 >= 1_250.0, "{p1} comparisons for 1250 edges: the count is not counting");
         assert!(p4 / p1 < 4.5, "comparisons grow {:.2}× for 4× the edges ({p1} → {p4})", p4 / p1);
         assert!(s4 / s1 < 4.5, "the file grows {:.2}× for 4× the edges", s4 / s1);
+    }
+
+    /// A cylinder of radius 2 about the z axis, or a cone with its apex at the origin.
+    fn circ(semi_angle: f64) -> crate::circular::Circular {
+        let radius = if semi_angle > 0.0 { 0.0 } else { 2.0 };
+        crate::circular::Circular { origin: [0.0; 3], axis: [0.0, 0.0, 1.0], xdir: [1.0, 0.0, 0.0], radius, semi_angle }
+    }
+
+    fn kinds(segs: &[Segment]) -> String {
+        segs.iter()
+            .map(|s| match &s.geom {
+                EdgeGeom::Straight => 'L',
+                EdgeGeom::Circle(_) => 'C',
+                EdgeGeom::Spline { degree: 3, .. } => 'S',
+                EdgeGeom::Spline { .. } | EdgeGeom::Rational { .. } => '?',
+            })
+            .collect()
+    }
+
+    #[test]
+    fn circular_loops_split_into_exact_runs() {
+        use std::f64::consts::TAU;
+        let c = circ(0.0);
+        let ring = |uv: &[[f64; 2]]| {
+            let pts: Vec<[f64; 3]> = uv.iter().map(|q| c.point(q[0], q[1])).collect();
+            circular_ring(&c, &pts, uv, 1e-9).unwrap()
+        };
+        // a full turn with its seam: circle, seam, circle back, seam back
+        let mut uv: Vec<[f64; 2]> = (0..96).map(|i| [TAU * i as f64 / 96.0, 0.0]).collect();
+        uv.extend((0..3).map(|j| [TAU, j as f64]));
+        uv.extend((0..96).map(|i| [TAU - TAU * i as f64 / 96.0, 3.0]));
+        uv.extend((0..3).map(|j| [0.0, 3.0 - j as f64]));
+        let segs = ring(&uv);
+        assert_eq!(kinds(&segs), "CLCL");
+        let EdgeGeom::Circle(bottom) = &segs[0].geom else { unreachable!() };
+        assert_eq!(bottom.axis, [0.0, 0.0, 1.0]);
+        assert!(dist(segs[0].front, segs[0].back) < 1e-12 && (bottom.radius - 2.0).abs() < 1e-15);
+        let EdgeGeom::Circle(top) = &segs[2].geom else { unreachable!() };
+        assert_eq!(top.axis, [0.0, 0.0, -1.0]);
+        // a whole circle, and one starting anywhere, with u jumping back by 2π at the
+        // closing step
+        let uv: Vec<[f64; 2]> = (0..96).map(|i| [TAU * i as f64 / 96.0, 1.0]).collect();
+        assert_eq!(kinds(&ring(&uv)), "C");
+        // a closed smooth curve: two splines; an extremum between two samples at one
+        // height does not break it
+        let uv: Vec<[f64; 2]> = (0..95).map(|i| {
+            let t = TAU * (i as f64 + 0.5) / 95.0;
+            [1.0 + 0.3 * t.cos(), 1.0 + 0.5 * t.sin()]
+        }).collect();
+        assert_eq!(kinds(&ring(&uv)), "SS");
+        // a pointed cone: apex, seam, base circle, seam
+        let k = circ(0.4);
+        let mut uv = vec![[0.0, 0.0]];
+        uv.extend((1..4).map(|j| [TAU, j as f64]));
+        uv.extend((0..96).map(|i| [TAU - TAU * i as f64 / 96.0, 4.0]));
+        uv.extend((0..4).map(|j| [0.0, 4.0 - j as f64]));
+        let pts: Vec<[f64; 3]> = uv.iter().map(|q| k.point(q[0], q[1])).collect();
+        let segs = circular_ring(&k, &pts, &uv, 1e-9).unwrap();
+        assert_eq!(kinds(&segs), "LCL");
+        assert_eq!(segs[0].front, [0.0; 3]);
+        assert_eq!(segs[2].back, [0.0; 3]);
+        // a corner in a free run breaks it
+        let mut uv: Vec<[f64; 2]> = (0..=20).map(|i| [0.1 * i as f64, 0.1 * i as f64]).collect();
+        uv.extend((1..20).map(|i| [2.0 - 0.1 * i as f64, 2.0 + 0.05 * i as f64]));
+        uv.push([0.0, 2.5]);
+        uv.push([0.0, 1.0]);
+        let segs = ring(&uv);
+        assert_eq!(kinds(&segs), "SSLL", "{:?}", segs.iter().map(|s| s.front).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn circular_faces_write_their_surface_and_sense() {
+        use std::f64::consts::TAU;
+        let k = crate::circular::Circular { semi_angle: 0.25, radius: 1.0, ..circ(0.0) };
+        let mut uv: Vec<[f64; 2]> = (0..96).map(|i| [TAU * i as f64 / 96.0, 0.0]).collect();
+        uv.extend((0..2).map(|j| [TAU, 2.0 * j as f64]));
+        uv.extend((0..96).map(|i| [TAU - TAU * i as f64 / 96.0, 4.0]));
+        uv.extend((0..2).map(|j| [0.0, 4.0 - 2.0 * j as f64]));
+        uv.reverse();
+        let loops = vec![uv.iter().map(|q| k.point(q[0], q[1])).collect()];
+        let face = StepFace::Circular { surface: k, same_sense: false, loops, loops_uv: vec![uv], name: "hole".into() };
+        let s = step_string_at(&[face], LengthUnit::Millimetre, "x", 0).unwrap();
+        ruststep::parser::parse(&s).unwrap_or_else(|e| panic!("{e}\n{s}"));
+        assert!(s.contains("CONICAL_SURFACE('', #") && s.contains(", 1.0, 0.25);"), "{s}");
+        assert!(s.contains("PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.)"), "{s}");
+        let n = names(&s);
+        assert_eq!(n.iter().filter(|x| *x == "EDGE_CURVE").count(), 3, "{s}");
+        assert_eq!(n.iter().filter(|x| *x == "ORIENTED_EDGE").count(), 4, "{s}");
+        let face = records(&s).into_iter().find(|r| r.1.starts_with("ADVANCED_FACE")).unwrap().1;
+        assert!(face.ends_with(".F.)"), "{face}");
     }
 
     #[test]
