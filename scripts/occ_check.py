@@ -22,7 +22,8 @@ Prints one JSON object to stdout:
   edge_types         distinct edges by curve type (GeomAbs name without prefix, e.g.
                      {"Line": 12, "Circle": 4, "BSplineCurve": 8}, BRepAdaptor_Curve)
   circle_edges       number of distinct edges on a circle (GeomAbs_Circle)
-  free_edges         edges bounding one face only (seams not counted): the open boundary
+  free_edges         edges bounding one face only (seams and the degenerate edge at a
+                     cone's apex not counted): the open boundary
   faces              per face: type (GeomAbs name without prefix, e.g. "BSplineSurface",
                      "Plane"), name-less geometry data, area (adaptive Gauss integration,
                      BRepGProp.SurfaceProperties_s), and gaussian_curvature_max_abs over a
@@ -208,11 +209,14 @@ def check(path, grid):
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, edge_faces)
     report["shells"] = shells.Extent()
     report["edges"] = edge_faces.Extent()
-    # an edge used by one face only (a seam edge is used twice by the same face)
+    # an edge used by one face only (a seam edge is used twice by the same face; the
+    # zero-length edge OpenCASCADE puts at a cone's apex bounds nothing)
     free = 0
     for i in range(1, edge_faces.Extent() + 1):
         edge = TopoDS.Edge(edge_faces.FindKey(i))
         owners = edge_faces.FindFromIndex(i)
+        if BRep_Tool.Degenerated_s(edge):
+            continue
         if owners.Size() == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face(owners.First())):
             free += 1
     report["free_edges"] = free

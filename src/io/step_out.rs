@@ -1230,9 +1230,6 @@ impl Builder {
         })
     }
 
-    fn add_face(&mut self, name: &str, surface: Surface, segments: Vec<Segment>) -> Result<()> {
-        self.add_face_with_holes(name, FaceSurface::Truck(surface), segments, Vec::new())
-    }
 
     fn add_face_with_holes(&mut self, name: &str, surface: FaceSurface, segments: Vec<Segment>, holes: Vec<Vec<Segment>>) -> Result<()> {
         let loop_ = self.add_loop(name, segments)?;
@@ -1959,10 +1956,182 @@ fn model_scale(faces: &[StepFace]) -> f64 {
     }
 }
 
+/// One face's surface and boundary segments, before the edges are made.
+struct PendingFace {
+    name: String,
+    surface: FaceSurface,
+    outer: Vec<Segment>,
+    holes: Vec<Vec<Segment>>,
+    /// the face's loops sample exact CAD edges (their edges are made to conform to
+    /// their neighbours', [`conform_edges`])
+    exact: bool,
+}
+
+/// The unit vector from `c` to `p` in the plane of `axis`.
+fn radial(c: [f64; 3], axis: [f64; 3], p: [f64; 3]) -> Option<[f64; 3]> {
+    let d = sub(p, c);
+    let h = dot(d, axis);
+    let r = [d[0] - h * axis[0], d[1] - h * axis[1], d[2] - h * axis[2]];
+    let l = norm(r);
+    (l > 0.0).then(|| r.map(|x| x / l))
+}
+
+/// Splits the circular arcs and straight edges of exact faces where a neighbour's
+/// edge on the same circle or line ends, so that neighbouring faces share their
+/// edges (a plate's round hole written as one closed circle and the hole's wall,
+/// whose circle ends at its seam; a flange's edge and the two bends along it). A
+/// whole circle that is a loop by itself has no fixed vertex: it is first turned to
+/// start where another face's arc on that circle ends.
+fn conform_edges(faces: &mut [PendingFace], tol: f64) {
+    use std::f64::consts::TAU;
+    // the circles of exact faces, and the fixed vertices on each (ends of arcs that
+    // are not a whole loop by themselves)
+    let mut circles: Vec<(Circle3, Vec<[f64; 3]>)> = Vec::new();
+    let same_circle = |a: &Circle3, b: &Circle3| dist(a.centre, b.centre) <= 10.0 * tol && (a.radius - b.radius).abs() <= 10.0 * tol && dot(a.axis, b.axis).abs() >= 1.0 - 1e-9;
+    let mut line_ends: Vec<[f64; 3]> = Vec::new();
+    for f in faces.iter().filter(|f| f.exact) {
+        for l in std::iter::once(&f.outer).chain(&f.holes) {
+            let whole = l.len() == 1;
+            for seg in l {
+                line_ends.push(seg.front);
+                line_ends.push(seg.back);
+                if let EdgeGeom::Circle(c) = &seg.geom {
+                    let k = match circles.iter().position(|(d, _)| same_circle(c, d)) {
+                        Some(k) => k,
+                        None => {
+                            circles.push((*c, Vec::new()));
+                            circles.len() - 1
+                        }
+                    };
+                    if !whole {
+                        circles[k].1.push(seg.front);
+                        circles[k].1.push(seg.back);
+                    }
+                }
+            }
+        }
+    }
+    if circles.is_empty() && line_ends.is_empty() {
+        return;
+    }
+    // the angle of p about c from the circle's start direction
+    let angle = |c: &Circle3, p: [f64; 3]| -> f64 {
+        let y = cross(c.axis, c.xdir);
+        let d = sub(p, c.centre);
+        let a = dot(d, y).atan2(dot(d, c.xdir));
+        if a < 0.0 {
+            a + TAU
+        } else {
+            a
+        }
+    };
+    let on_circle = |c: &Circle3, p: [f64; 3]| {
+        let d = sub(p, c.centre);
+        let h = dot(d, c.axis);
+        h.abs() <= 10.0 * tol && ((dot(d, d) - h * h).max(0.0).sqrt() - c.radius).abs() <= 10.0 * tol
+    };
+    for f in faces.iter_mut().filter(|f| f.exact) {
+        for l in std::iter::once(&mut f.outer).chain(f.holes.iter_mut()) {
+            let whole = l.len() == 1;
+            let mut out: Vec<Segment> = Vec::with_capacity(l.len());
+            for seg in l.drain(..) {
+                match &seg.geom {
+                    EdgeGeom::Circle(c) => {
+                        let Some(k) = circles.iter().position(|(d, _)| same_circle(c, d)) else {
+                            out.push(seg);
+                            continue;
+                        };
+                        let fixed = &circles[k].1;
+                        let mut c = *c;
+                        let mut front = seg.front;
+                        let full = dist(seg.front, seg.back) <= tol;
+                        if whole && full {
+                            // a free whole circle starts at the first fixed vertex
+                            if let Some(&p) = fixed.iter().find(|p| on_circle(&c, **p)) {
+                                if let Some(x) = radial(c.centre, c.axis, p) {
+                                    c.xdir = x;
+                                    front = p;
+                                }
+                            }
+                        }
+                        let back = if full { front } else { seg.back };
+                        let sweep = if full { TAU } else { angle(&c, back) };
+                        let eps = tol / c.radius.max(tol);
+                        let mut cuts: Vec<(f64, [f64; 3])> =
+                            fixed.iter().filter(|p| on_circle(&c, **p)).map(|p| (angle(&c, *p), *p)).filter(|(a, _)| *a > eps && *a < sweep - eps).collect();
+                        cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        cuts.dedup_by(|a, b| (a.0 - b.0).abs() <= eps);
+                        if cuts.is_empty() {
+                            out.push(Segment { front, back, geom: EdgeGeom::Circle(c), ..seg });
+                            continue;
+                        }
+                        // the pieces in the circle's direction
+                        let mut ends = vec![front];
+                        ends.extend(cuts.iter().map(|x| x.1));
+                        ends.push(back);
+                        let mut pieces: Vec<Segment> = ends
+                            .windows(2)
+                            .filter_map(|w| {
+                                let x = radial(c.centre, c.axis, w[0])?;
+                                Some(Segment { front: w[0], back: w[1], geom: EdgeGeom::Circle(Circle3 { xdir: x, ..c }), forward: seg.forward, pcurve: None })
+                            })
+                            .collect();
+                        if !seg.forward {
+                            pieces.reverse();
+                        }
+                        out.extend(pieces);
+                    }
+                    EdgeGeom::Straight if seg.pcurve.is_none() => {
+                        let d = sub(seg.back, seg.front);
+                        let len2 = dot(d, d);
+                        if !(len2 > 0.0) {
+                            out.push(seg);
+                            continue;
+                        }
+                        let len = len2.sqrt();
+                        let mut cuts: Vec<(f64, [f64; 3])> = line_ends
+                            .iter()
+                            .filter_map(|p| {
+                                let t = dot(sub(*p, seg.front), d) / len2;
+                                if t * len <= 10.0 * tol || (1.0 - t) * len <= 10.0 * tol {
+                                    return None;
+                                }
+                                let q = [0, 1, 2].map(|k| seg.front[k] + t * d[k]);
+                                (dist(q, *p) <= 10.0 * tol).then_some((t, *p))
+                            })
+                            .collect();
+                        if cuts.is_empty() {
+                            out.push(seg);
+                            continue;
+                        }
+                        cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        cuts.dedup_by(|a, b| (a.0 - b.0).abs() * len <= 10.0 * tol);
+                        let mut ends = vec![seg.front];
+                        ends.extend(cuts.iter().map(|x| x.1));
+                        ends.push(seg.back);
+                        let mut pieces: Vec<Segment> =
+                            ends.windows(2).map(|w| Segment { front: w[0], back: w[1], geom: EdgeGeom::Straight, forward: seg.forward, pcurve: None }).collect();
+                        if !seg.forward {
+                            pieces.reverse();
+                        }
+                        out.extend(pieces);
+                    }
+                    _ => out.push(seg),
+                }
+            }
+            *l = out;
+        }
+    }
+}
+
 fn build_model(faces: &[StepFace]) -> Result<Model> {
     let scale = model_scale(faces);
     let mut b = Builder::new(1e-9 * scale);
-    for (i, f) in faces.iter().enumerate() {
+    let mut pending: Vec<PendingFace> = Vec::with_capacity(faces.len());
+    let mut push = |name: &str, surface: FaceSurface, outer: Vec<Segment>, holes: Vec<Vec<Segment>>, exact: bool| {
+        pending.push(PendingFace { name: name.to_string(), surface, outer, holes, exact });
+    };
+    for f in faces.iter() {
         match f {
             StepFace::Ruled { patch, name } => {
                 validate_patch(patch, name)?;
@@ -1970,7 +2139,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 let (lo, hi) = (patch.knots[k], patch.knots[patch.knots.len() - k - 1]);
                 let rect = [[0.0, lo], [1.0, lo], [1.0, hi], [0.0, hi]];
                 let segs = ruled_segments(patch, &rect)?;
-                b.add_face(name, ruled_surface(patch), segs)?;
+                push(name, FaceSurface::Truck(ruled_surface(patch)), segs, Vec::new(), false);
             }
             StepFace::RuledTrimmed {
                 patch,
@@ -1980,7 +2149,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 validate_patch(patch, name)?;
                 let st = prepare_trim(patch, boundary_st, name)?;
                 let segs = ruled_segments(patch, &st)?;
-                b.add_face(name, ruled_surface(patch), segs)?;
+                push(name, FaceSurface::Truck(ruled_surface(patch)), segs, Vec::new(), false);
             }
             StepFace::RationalRuled {
                 degree,
@@ -1999,19 +2168,23 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 validate_patch(&patch, name)?;
                 validate_weights(weights, patch.poles_a.len(), name)?;
                 let (surface, segs) = rational_face(&patch, weights);
-                b.add_face(name, surface, segs)?;
+                push(name, FaceSurface::Truck(surface), segs, Vec::new(), false);
             }
             StepFace::Planar { outline, holes, arcs, name } => {
                 let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale)?;
-                b.add_face_with_holes(name, FaceSurface::Truck(surface), segs, hole_segs)?;
+                push(name, FaceSurface::Truck(surface), segs, hole_segs, *arcs);
             }
             StepFace::Circular { surface, same_sense, loops, loops_uv, name } => {
                 validate_circular(surface, loops, loops_uv, name, scale)?;
                 let (segs, hole_segs) = circular_face(surface, loops, loops_uv, name, b.tol)?;
                 let surface = FaceSurface::Circular { surface: *surface, same_sense: *same_sense };
-                b.add_face_with_holes(name, surface, segs, hole_segs)?;
+                push(name, surface, segs, hole_segs, true);
             }
         }
+    }
+    conform_edges(&mut pending, b.tol);
+    for (i, f) in pending.into_iter().enumerate() {
+        b.add_face_with_holes(&f.name, f.surface, f.outer, f.holes)?;
         debug_assert_eq!(b.faces.len(), i + 1);
     }
     let Builder {

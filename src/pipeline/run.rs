@@ -2293,8 +2293,9 @@ fn write_outputs(
                     faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
                 }
             }
-            SegmentResult::Circular(_c) => {
-                // TODO(circ-step): StepFace::Circular
+            SegmentResult::Circular(c) => {
+                let f = &c.face;
+                faces.push(StepFace::Circular { surface: f.surface, same_sense: f.same_sense, loops: f.loops.clone(), loops_uv: f.loops_uv.clone(), name });
             }
         }
     }
