@@ -383,6 +383,18 @@ pub struct CircularFace {
     pub u_span: f64,
 }
 
+/// 8-point Gauss–Legendre nodes and weights on [−1, 1].
+pub(crate) const GAUSS_8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+];
+
 /// `a` wrapped into `(−π, π]`.
 fn wrap_pi(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
@@ -619,7 +631,108 @@ impl CircularFace {
         if (a > 0.0) != same_sense {
             return Err("the outer loop runs against the face's normals".into());
         }
-        Ok(CircularFace { surface, same_sense, loops: loops3, loops_uv, u_span: span })
+        let mut face = CircularFace { surface, same_sense, loops: loops3, loops_uv, u_span: span };
+        face.densify_curves();
+        Ok(face)
+    }
+
+    /// Whether the edge from `a` to `b` (a step of a loop in `(u, v)`) runs along a
+    /// circle `v = const` (to 1e-9 of `1 + |v|`, the reader's rounding).
+    pub fn on_circle(a: [f64; 2], b: [f64; 2]) -> bool {
+        (b[1] - a[1]).abs() <= 1e-9 * (1.0 + a[1].abs().max(b[1].abs()))
+    }
+    /// Whether the edge from `a` to `b` runs along a ruling `u = const` (to 1e-9 rad).
+    pub fn on_ruling(a: [f64; 2], b: [f64; 2]) -> bool {
+        (b[0] - a[0]).abs() <= 1e-9
+    }
+
+    /// The points of a loop between its samples along curves that are neither
+    /// circles nor rulings (a cut's trace on the surface): points in each step on the
+    /// cubic (Catmull–Rom) through the step's ends and their neighbours in `(u, v)`,
+    /// lifted onto the surface, three a step. The chords (the flat pattern's outline,
+    /// and the geodesics the area is measured along) then follow the input's edge 16
+    /// times closer than the samples' chords. Steps at a corner (a turn over 30° to a
+    /// neighbour) or at the apex stay as they are.
+    fn densify_curves(&mut self) {
+        // (more points do not bring the writer's cubic through them nearer: measured
+        // on a cylinder cut by an inclined plane, OpenCASCADE's area of the written face
+        // drifted from 1e-6 to 1e-4 with 32 points a step)
+        const PIECES: usize = 4;
+        let s = self.surface;
+        for (l3, l2) in self.loops.iter_mut().zip(self.loops_uv.iter_mut()) {
+            let n = l2.len();
+            if n < 4 {
+                continue;
+            }
+            let general = |a: [f64; 2], b: [f64; 2]| !Self::on_circle(a, b) && !Self::on_ruling(a, b);
+            // turns measured on the surface: u steps scaled by the circle's radius
+            let smooth = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+                let r = s.radius_at(b[1]).abs().max(1e-300);
+                let (d1, d2) = ([r * (b[0] - a[0]), b[1] - a[1]], [r * (c[0] - b[0]), c[1] - b[1]]);
+                let (l1, l2) = (d1[0].hypot(d1[1]), d2[0].hypot(d2[1]));
+                l1 > 0.0 && l2 > 0.0 && (d1[0] * d2[0] + d1[1] * d2[1]) >= (30f64.to_radians()).cos() * l1 * l2
+            };
+            let (mut p3, mut p2) = (Vec::with_capacity(n * 2), Vec::with_capacity(n * 2));
+            for i in 0..n {
+                let (a, b) = (l2[i], l2[(i + 1) % n]);
+                p3.push(l3[i]);
+                p2.push(a);
+                let (z, c) = (l2[(i + n - 1) % n], l2[(i + 2) % n]);
+                let near_apex = s.is_cone() && [a, b].iter().any(|q| s.radius_at(q[1]).abs() <= 1e-9 * (1.0 + s.radius));
+                if !general(a, b) || near_apex || !(general(z, a) && smooth(z, a, b)) || !(general(b, c) && smooth(a, b, c)) {
+                    continue;
+                }
+                let cr = |t: f64| -> [f64; 2] {
+                    let (t2, t3) = (t * t, t * t * t);
+                    let w = [-0.5 * t3 + t2 - 0.5 * t, 1.5 * t3 - 2.5 * t2 + 1.0, -1.5 * t3 + 2.0 * t2 + 0.5 * t, 0.5 * t3 - 0.5 * t2];
+                    [0, 1].map(|j| w[0] * z[j] + w[1] * a[j] + w[2] * b[j] + w[3] * c[j])
+                };
+                for k in 1..PIECES {
+                    let t = k as f64 / PIECES as f64;
+                    // uniform Catmull–Rom between a and b
+                    let q = cr(t);
+                    p3.push(s.point(q[0], q[1]));
+                    p2.push(q);
+                }
+            }
+            *l3 = p3;
+            *l2 = p2;
+        }
+    }
+
+    /// The flat point `(u(τ), v(τ))` and its derivative at `τ ∈ [0, 1]` of the
+    /// geodesic from `a` to `b` on a cone: the preimage of the straight segment
+    /// between their developments. (On a cylinder the geodesic is straight in `(u, v)`.)
+    fn geodesic(&self, a: [f64; 2], b: [f64; 2], tau: f64) -> ([f64; 2], [f64; 2]) {
+        let s = &self.surface;
+        let (fa, fb) = (s.flat(a[0], a[1]), s.flat(b[0], b[1]));
+        let d = [fb[0] - fa[0], fb[1] - fa[1]];
+        let f = [fa[0] + tau * d[0], fa[1] + tau * d[1]];
+        let r2 = f[0] * f[0] + f[1] * f[1];
+        let (sa, ca) = s.semi_angle.sin_cos();
+        let rho = r2.sqrt();
+        // φ = u sin α, ρ = (v − v_a)/cos α
+        let u = s.unflat(f, a[0] + tau * (b[0] - a[0]))[0];
+        let v = s.apex_v().unwrap_or(0.0) + rho * ca;
+        let dphi = (f[0] * d[1] - f[1] * d[0]) / r2;
+        let drho = (f[0] * d[0] + f[1] * d[1]) / rho;
+        ([u, v], [dphi / sa, drho * ca])
+    }
+
+    /// Whether the loop step from `a` to `b` is taken as a geodesic (on a cone, an
+    /// edge that is neither a circle nor a ruling; it develops to the straight
+    /// segment the flat piece draws).
+    pub fn is_geodesic_step(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.surface.is_cone() && !Self::on_circle(a, b) && !Self::on_ruling(a, b)
+    }
+
+    /// Points `(u, v)` and derivatives `(u', v')` of a loop step at `τ ∈ [0, 1]`:
+    /// straight in `(u, v)`, or the geodesic ([`CircularFace::is_geodesic_step`]).
+    pub fn step_point(&self, a: [f64; 2], b: [f64; 2], tau: f64) -> ([f64; 2], [f64; 2]) {
+        if self.is_geodesic_step(a, b) {
+            return self.geodesic(a, b, tau);
+        }
+        ([a[0] + tau * (b[0] - a[0]), a[1] + tau * (b[1] - a[1])], [b[0] - a[0], b[1] - a[1]])
     }
 
     /// `u` of a point turned into the face's range (whole turns added where that
@@ -653,10 +766,12 @@ impl CircularFace {
         }
     }
 
-    /// The area of the face bounded by its loops taken as straight lines in `(u, v)`
-    /// (exact for circles `v = const` and rulings `u = const`): by Green's theorem,
-    /// `∬ (r + v tan α)/cos α du dv = −∮ G(v) du` with `G' = (r + v tan α)/cos α`,
-    /// Simpson's rule on each edge (exact: `G` is quadratic in `v`).
+    /// The area of the face bounded by its loops, each step a circle arc, a ruling,
+    /// a straight line in `(u, v)` (cylinder) or a geodesic (cone), by Green's theorem
+    /// in the parameters: `∬ (r + v tan α)/cos α du dv = −∮ G(v) du` with
+    /// `G' = (r + v tan α)/cos α`. Straight steps in `(u, v)` by Simpson's rule (exact:
+    /// `G` is quadratic in `v`); geodesics by 8-point Gauss–Legendre over their
+    /// parameter, `−∫ G(v(τ)) u'(τ) dτ`.
     pub fn area(&self) -> f64 {
         let (t, c) = (self.surface.semi_angle.tan(), self.surface.semi_angle.cos());
         let g = |v: f64| (self.surface.radius * v + 0.5 * t * v * v) / c;
@@ -665,6 +780,13 @@ impl CircularFace {
             let n = l.len();
             for i in 0..n {
                 let (a, b) = (l[i], l[(i + 1) % n]);
+                if self.is_geodesic_step(a, b) {
+                    for (x, w) in GAUSS_8 {
+                        let ([_, v], [du, _]) = self.geodesic(a, b, 0.5 * (1.0 + x));
+                        total -= 0.5 * w * g(v) * du;
+                    }
+                    continue;
+                }
                 let du = b[0] - a[0];
                 total -= du * (g(a[1]) + 4.0 * g(0.5 * (a[1] + b[1])) + g(b[1])) / 6.0;
             }

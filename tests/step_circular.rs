@@ -120,36 +120,6 @@ fn write(dir: &Path, name: &str, faces: &[StepFace]) -> (Value, String) {
     (r, text)
 }
 
-/// Edges bounding one face only that are not OpenCASCADE's degenerate edges (the
-/// apex of a cone) nor seams, counted by OpenCASCADE.
-fn free_real_edges(file: &Path) -> usize {
-    const SCRIPT: &str = "
-import sys
-from OCP.STEPControl import STEPControl_Reader
-from OCP.TopExp import TopExp
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
-from OCP.OCP.collections import IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as TopTools_IndexedDataMapOfShapeListOfShape
-from OCP.TopoDS import TopoDS
-from OCP.BRep import BRep_Tool
-r = STEPControl_Reader()
-r.ReadFile(sys.argv[1])
-r.TransferRoots()
-m = TopTools_IndexedDataMapOfShapeListOfShape()
-TopExp.MapShapesAndAncestors_s(r.OneShape(), TopAbs_EDGE, TopAbs_FACE, m)
-n = 0
-for i in range(1, m.Extent() + 1):
-    e = TopoDS.Edge(m.FindKey(i))
-    owners = m.FindFromIndex(i)
-    if owners.Size() == 1 and not BRep_Tool.Degenerated_s(e) and not BRep_Tool.IsClosed_s(e, TopoDS.Face(owners.First())):
-        n += 1
-print('FREE', n)
-";
-    let out = std::process::Command::new(common::python()).arg("-c").arg(SCRIPT).arg(file).output().expect("cannot run python");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().find_map(|l| l.strip_prefix("FREE ")).unwrap_or_else(|| panic!("no count:\n{text}\n{}", String::from_utf8_lossy(&out.stderr)));
-    line.trim().parse().unwrap()
-}
-
 fn types(r: &Value) -> Vec<String> {
     r["faces"].as_array().unwrap().iter().map(|x| x["type"].as_str().unwrap().to_string()).collect()
 }
@@ -283,10 +253,9 @@ fn pointed_cone_with_its_base() {
     let faces = [circular(c, true, vec![Loop { uv }], "cone"), cap(&c, 10.0, true, "base")];
     let (r, _) = write(dir.path(), "pointed.step", &faces);
     assert_eq!(types(&r), ["Cone", "Plane"], "{r}");
-    // OpenCASCADE closes the cone's parameter rectangle at the apex with a degenerate
-    // edge of its own, which occ_check counts as free; no real edge is
-    assert_eq!(r["free_edges"], 1, "{r}");
-    assert_eq!(free_real_edges(&dir.path().join("pointed.step")), 0);
+    // (OpenCASCADE closes the cone's parameter rectangle at the apex with a degenerate
+    // edge of its own, which occ_check does not count)
+    assert_eq!(r["free_edges"], 0, "{r}");
     let want = PI * 4.0 * (16.0f64 + 100.0).sqrt();
     let got = area_of(&r, "Cone")[0];
     eprintln!("pointed cone: OCC {got} exact {want} (rel {:.2e}); base OCC {} exact {}", rel(got, want), area_of(&r, "Plane")[0], PI * 16.0);

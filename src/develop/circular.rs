@@ -78,7 +78,8 @@ impl CircularDevelopment {
         let local = FlatPiece { outline, holes: loops.collect(), bend_lines: Vec::new(), label: self.label.clone(), exact_arcs: true };
         self.placement.apply_piece(&local)
     }
-    /// The isometry check: along every boundary edge (a straight line in `(u, v)`),
+    /// The isometry check: along every boundary edge (a circle, a ruling, a straight
+    /// line in `(u, v)` on a cylinder, a geodesic on a cone: [`CircularFace::step_point`]),
     /// the length of the edge on the surface, `∫ |S_u u' + S_v v'|`, against the length
     /// of its flat image, `∫ |F_u u' + F_v v'|`, both by 5-point Gauss–Legendre rules on
     /// the closed-form derivatives (the flat map's Jacobian is written out here, not
@@ -108,11 +109,9 @@ impl CircularDevelopment {
             let n = l.len();
             for i in 0..n {
                 let (a, b) = (l[i], l[(i + 1) % n]);
-                let d = [b[0] - a[0], b[1] - a[1]];
                 let (mut l3, mut lf) = (0.0, 0.0);
                 for (x, w) in GL {
-                    let t = 0.5 * (1.0 + x);
-                    let (u, v) = (a[0] + t * d[0], a[1] + t * d[1]);
+                    let ([u, v], d) = self.face.step_point(a, b, 0.5 * (1.0 + x));
                     let (su, sv) = s.tangents(u, v);
                     let e3: [f64; 3] = [0, 1, 2].map(|k| su[k] * d[0] + sv[k] * d[1]);
                     let (fu, fv) = flat_jacobian(u, v);
