@@ -605,7 +605,18 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
     let ratio = (1.0 - (chord_tol / r_max).min(1.0)).clamp(-1.0, 1.0);
     let du = (2.0 * ratio.acos()).max(1e-6);
     let n = ((hi[0] - lo[0]) / du).ceil().max(1.0) as usize;
-    let cuts: Vec<f64> = (1..n).map(|i| lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64).collect();
+    // (a cut through a loop's vertex would be moved off it by the triangulation and
+    // leave a sliver: the vertex's own ruling stands in for it)
+    let mut at: Vec<f64> = thinned.iter().flatten().map(|q| q[0]).collect();
+    at.sort_by(f64::total_cmp);
+    let near = 1e-6 * (hi[0] - lo[0]);
+    let cuts: Vec<f64> = (1..n)
+        .map(|i| lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64)
+        .filter(|c| {
+            let k = at.partition_point(|x| *x < *c);
+            !(k < at.len() && at[k] - c <= near) && !(k > 0 && c - at[k - 1] <= near)
+        })
+        .collect();
     let scale = r_max;
     let Ok((pts, mut tris)) = triangulate_cut(&thinned, &cuts, scale) else { return FaceMesh::default() };
     let used = compact(pts.len(), &mut tris);

@@ -132,14 +132,17 @@ fn frustum_caps_are_circles() {
     let out = dir.path().join("out");
     let r = fit(&input, &out, &[]);
     let (dxf, occ) = check_exact(&input, &out, &r);
-    // the two caps: discs of radius 20 and 26, one CIRCLE each in the DXF and one
-    // circular edge each in surface.step
+    // the two caps: discs of radius 20 and 26, one CIRCLE each in the DXF; in
+    // surface.step every circle of the input is one circular edge, shared by the
+    // faces either side of it (the caps and the cylinders, the cylinders and the cone)
     assert_eq!(dxf["n_circles"], 2, "{}", dxf["entity_counts"]);
     let mut radii: Vec<f64> = dxf["circles"].as_array().unwrap().iter().map(|c| f64_of(&c["radius"])).collect();
     radii.sort_by(f64::total_cmp);
     assert!(rel(radii[0], 20.0) < 1e-12 && rel(radii[1], 26.0) < 1e-12, "{radii:?}");
     assert!(dxf["circles"].as_array().unwrap().iter().all(|c| c["hole"] == false));
-    assert_eq!(occ["circle_edges"], 2, "{}", occ["edge_types"]);
+    let occ_in = common::occ_check(std::path::Path::new(&input));
+    assert_eq!(occ["circle_edges"], occ_in["circle_edges"], "{}", occ["edge_types"]);
+    assert_eq!(occ["free_edges"], 0, "{}", occ["edge_types"]);
     let caps = plane_areas(&occ);
     assert!(rel(caps[0], PI * 400.0) < 1e-12 && rel(caps[1], PI * 676.0) < 1e-12, "{caps:?}");
 }

@@ -88,7 +88,13 @@ fn fit_written(rel: &str, extra: &[&str], status: &str) -> (Value, Value) {
         // between them lie up to a few per cent farther (featuretype: 8.11e-4 against
         // the report's 7.96e-4)
         assert!(reported + 1e-9 * diag >= 0.95 * to_surface, "{rel}: report says max deviation {reported}, OpenCASCADE measures {to_surface}");
-        assert!(reported <= 2.0 * to_surface, "{rel}: report says max deviation {reported}, over 2× OpenCASCADE's {to_surface}");
+        // (where a planar neighbour's polygon cuts a curved edge's chords the report
+        // states half the gap, a bound of the input's distance in the strip between
+        // them, which OpenCASCADE's grid seldom lands in: sliced_cylinder.step's
+        // bottom disc, a 96-gon on a rational B-spline circle, 0.027 against 0.0028)
+        let gap = r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("from their shared curved edge"));
+        let factor = if gap { 20.0 } else { 2.0 };
+        assert!(reported <= factor * to_surface, "{rel}: report says max deviation {reported}, over {factor}× OpenCASCADE's {to_surface}");
     } else if status == "ok" {
         common::assert_deviation_measured(rel, reported, to_surface, diag, 2.0);
     } else {
@@ -406,10 +412,18 @@ fn sliced_cylinder_faces_reach_the_edge_they_share() {
 
 #[test]
 fn kcl_sheet_metal_bracket_in_metres_fits() {
-    // written over the tolerance: a hole's wall is fitted in four pieces, and a sample
-    // on the split between two of them lies 8.7e-5 m from both, above the tolerance
-    // 5.5e-5 m; the report says so (the planar faces' holes follow the CAD edges)
-    let (r, occ) = fit_written("step/sheet-metal-bracket.step", &[], "over tolerance");
+    // the bends and the bolt holes' walls are cylinders, converted as they are (the
+    // holes' walls are seamless full turns, cut along a ruling): every face within
+    // rounding of the input (fitted, a hole's wall in four pieces was 8.7e-5 m off)
+    let (r, occ) = fit_written("step/sheet-metal-bracket.step", &[], "ok");
+    let diag = r["bbox_diagonal"].as_f64().unwrap();
+    assert!(r["max_deviation"].as_f64().unwrap() <= 1e-9 * diag, "{}", r["max_deviation"]);
+    let cylinders = r["segments"].as_array().unwrap().iter().filter(|s| s["kind"] == "cylinder").count();
+    assert_eq!(cylinders, 16, "{}", r["notes"]);
+    let occ_cyl = occ["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Cylinder").count();
+    assert_eq!(occ_cyl, 16, "{occ}");
+    // three closed solids: no free edge
+    assert_eq!(occ["free_edges"], 0, "{occ}");
     assert_eq!(r["units"], "m");
     // a sheet-metal part: the report points to --sheet-metal, with the thickness of
     // each of its three solids (0.09 in = 2.286 mm)
@@ -419,11 +433,7 @@ fn kcl_sheet_metal_bracket_in_metres_fits() {
     assert!(r["sheet_metal"]["bends"].as_u64().unwrap() >= 2);
     assert!(r["max_deviation"].as_f64().unwrap() < 1e-4);
 
-    // the CAD faces' common edges are found by their shared samples: bends end on
-    // their flanges' planes (G1 joins) and the faces meeting at straight edges share
-    // them, so OpenCASCADE sees fewer shells than faces
-    let joins = r["ruling_joins"].as_array().unwrap();
-    assert!(joins.iter().filter(|j| j["joined"] == true).count() >= 4, "{joins:?}");
+    // the faces share their edges, so OpenCASCADE sees fewer shells than faces
     let faces = occ["faces"].as_array().unwrap().len() as u64;
     assert!(occ["shells"].as_u64().unwrap() < faces, "{occ}");
     assert!(occ["edges"].as_u64().unwrap() > occ["free_edges"].as_u64().unwrap(), "{occ}");

@@ -154,7 +154,8 @@ fn freecad_cone_face() {
     let exact = &rec["exact"];
     let a_exact = f(&exact["area"]);
     assert!(rel(f(&rec["input"]["area"]), a_exact) < 1e-9, "{rec}");
-    assert!(rec["surface"]["faces"].as_array().unwrap().iter().all(|x| x["type"] == "BSplineSurface"));
+    // a CAD cone is written as the cone it is
+    assert!(rec["surface"]["faces"].as_array().unwrap().iter().all(|x| x["type"] == "Cone"), "{}", rec["surface"]);
     // the fitted surface and its flat pattern are the cone's to the fit's deviation:
     // a surface within d of another has its area within d times the perimeter
     let d = f(&rep["max_deviation"]);
@@ -182,7 +183,7 @@ fn freecad_bracket() {
     let planar = segs.iter().filter(|s| s["kind"] == "planar").count();
     assert!(planar > 0 && planar < segs.len(), "the bracket has planes and bends: {planar} of {}", segs.len());
     // against the input (3 solids in metres, which FreeCAD reads in mm): the bends
-    // (cylinders in, B-spline faces out) agree to the fit's deviation
+    // and holes are the input's cylinders
     assert_eq!(rep["units"], "mm");
     let bends = common::dxf_check(&run().work.join("bracket/development.dxf"))["bend_lines"].as_f64().unwrap();
     assert!(bends > 0.0, "the bracket's pattern has bend lines");
@@ -191,16 +192,16 @@ fn freecad_bracket() {
         (v.len(), v.iter().map(|x| f(&x["area"])).sum(), v.iter().map(|x| f(&x["holes"])).sum())
     };
     let (n_cyl, a_cyl, _) = total(&rec["input"]["faces"], "Cylinder");
-    let (n_bs, a_bs, _) = total(&rec["surface"]["faces"], "BSplineSurface");
+    let (n_bs, a_bs, _) = total(&rec["surface"]["faces"], "Cylinder");
     let (n_pl_in, a_pl_in, holes_in) = total(&rec["input"]["faces"], "Plane");
     let (n_pl, a_pl, holes_out) = total(&rec["surface"]["faces"], "Plane");
     eprintln!(
-        "bracket: {} segments ({planar} planar), {bends} bend lines; cylinders {n_cyl} faces {a_cyl} mm² -> B-spline {n_bs} faces {a_bs} mm² ({:.2e}); planes {n_pl_in} faces {a_pl_in} mm² with {holes_in} holes -> {n_pl} faces {a_pl} mm² with {holes_out} holes",
+        "bracket: {} segments ({planar} planar), {bends} bend lines; cylinders {n_cyl} faces {a_cyl} mm² -> {n_bs} faces {a_bs} mm² ({:.2e}); planes {n_pl_in} faces {a_pl_in} mm² with {holes_in} holes -> {n_pl} faces {a_pl} mm² with {holes_out} holes",
         segs.len(),
         rel(a_bs, a_cyl)
     );
-    assert!(n_cyl > 0 && n_bs >= n_cyl, "{n_bs} B-spline faces for {n_cyl} cylinders");
-    assert!(rel(a_bs, a_cyl) < 1e-4, "bends: fitted {a_bs} vs input {a_cyl}");
+    assert!(n_cyl > 0 && n_bs == n_cyl, "{n_bs} cylinders written for {n_cyl} read");
+    assert!(rel(a_bs, a_cyl) < 1e-9, "bends and holes: written {a_bs} vs input {a_cyl}");
     assert_eq!(n_pl, n_pl_in, "one planar face out per planar face in");
     // the plates keep their bolt holes, as circles (their outlines' and holes' arcs
     // are exact), and so their area, but for the two faces whose fit stops short of
@@ -286,9 +287,14 @@ fn freecad_reads_every_step() {
                 let faces = s["faces"].as_array().unwrap();
                 let segs = rep["segments"].as_array().unwrap();
                 assert_eq!(faces.len(), segs.len(), "{key}");
-                let (planes, bsplines) = (faces.iter().filter(|x| x["type"] == "Plane").count(), faces.iter().filter(|x| x["type"] == "BSplineSurface").count());
-                assert_eq!(planes, segs.iter().filter(|x| x["kind"] == "planar").count(), "{key}");
-                assert_eq!(bsplines, segs.len() - planes, "{key}: faces neither plane nor B-spline: {s}");
+                // each face of the type its segment says: planes, fitted developables
+                // as B-splines, CAD cylinders and cones as themselves
+                let count = |ty: &str| faces.iter().filter(|x| x["type"] == ty).count();
+                let kinds = |k: &str| segs.iter().filter(|x| x["kind"] == k).count();
+                assert_eq!(count("Plane"), kinds("planar"), "{key}");
+                assert_eq!(count("Cylinder"), kinds("cylinder"), "{key}: {s}");
+                assert_eq!(count("Cone"), kinds("cone"), "{key}: {s}");
+                assert_eq!(count("BSplineSurface"), kinds("developable"), "{key}: {s}");
                 assert!(rel(f(&s["area"]), f(&rep["development"]["area_3d"])) < 1e-6, "{key}: {} vs {}", s["area"], rep["development"]["area_3d"]);
             }
         }

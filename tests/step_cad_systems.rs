@@ -99,16 +99,52 @@ fn inspect_lists_validation_properties() {
     assert!(rel(part_area["value"][0].as_f64().unwrap(), occ["total_area"].as_f64().unwrap()) < 1e-9);
 }
 
-/// Faces whose rulings meet in an apex on their boundary: a cone tip (OpenCASCADE's
-/// pointed cone), a ruled B-spline half-cone whose apex is a row of equal poles, a
-/// drill point. A fitted cone's apex (its curve of regression) lands within the
-/// tolerance of the trim, on one side or the other, and the fold check cannot tell
-/// the two apart: each is refused for a fold, with report.json and report.html and no
-/// surface; never written as facets of the CAD face's tessellation (which stood in
-/// for the cone while the report measured them against their own vertices).
+/// Circular cones whose apex lies on their boundary (OpenCASCADE's pointed cone, a
+/// drill point's 118° tip) are converted as they are: CONICAL_SURFACE faces with
+/// OpenCASCADE's areas of the input to rounding, closed shells, and sectors in the
+/// pattern whose area (ezdxf) is the faces'.
+#[test]
+fn circular_cones_with_their_apex_on_the_face_convert_exactly() {
+    for name in ["occ_pointed_cone.step", "drill_point.step"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (code, err, r) = fit(name, dir.path());
+        assert_eq!(code, 0, "{name}: {err}");
+        assert_eq!(r["status"], "ok", "{name}");
+        let segs = r["segments"].as_array().unwrap();
+        assert!(segs.iter().any(|s| s["kind"] == "cone"), "{name}: {segs:?}");
+        let diag = r["bbox_diagonal"].as_f64().unwrap();
+        assert!(r["max_deviation"].as_f64().unwrap() <= 1e-9 * diag, "{name}: {}", r["max_deviation"]);
+        let occ_in = occ_check(&fixture(name));
+        let occ_out = occ_check(&dir.path().join("surface.step"));
+        assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
+        let typed = |o: &Value| {
+            let mut v: Vec<(String, f64)> = o["faces"].as_array().unwrap().iter().map(|f| (f["type"].as_str().unwrap().to_string(), f["area"].as_f64().unwrap())).collect();
+            v.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            v
+        };
+        let (fi, fo) = (typed(&occ_in), typed(&occ_out));
+        assert_eq!(fi.len(), fo.len(), "{name}: {fo:?}");
+        for (a, b) in fi.iter().zip(&fo) {
+            assert_eq!(a.0, b.0, "{name}: {fo:?}");
+            assert!(rel(b.1, a.1) < 1e-9, "{name}: {} face {} against the input's {}", a.0, b.1, a.1);
+        }
+        assert_eq!(occ_out["free_edges"], 0, "{name}: {occ_out}");
+        let dxf = common::dxf_check(&dir.path().join("development.dxf"));
+        let flat = dxf["total_area"].as_f64().unwrap().abs();
+        assert!(rel(flat, occ_out["total_area"].as_f64().unwrap()) < 1e-9, "{name}: DXF area {flat} vs {}", occ_out["total_area"]);
+        assert!(dxf["n_bulges"].as_f64().unwrap() + dxf["n_circles"].as_f64().unwrap() > 0.0, "{name}: the sector's arc is an arc");
+    }
+}
+
+/// A ruled B-spline half-cone whose apex is a row of equal poles: a fitted cone's
+/// apex (its curve of regression) lands within the tolerance of the trim, on one side
+/// or the other, and the fold check cannot tell the two apart: it is refused for a
+/// fold, with report.json and report.html and no surface; never written as facets of
+/// the CAD face's tessellation (which stood in for the cone while the report
+/// measured them against their own vertices).
 #[test]
 fn apexes_on_the_boundary_are_refused_for_a_fold_with_a_report() {
-    for name in ["occ_pointed_cone.step", "ruled_halfcone.step", "drill_point.step"] {
+    for name in ["ruled_halfcone.step"] {
         let dir = tempfile::tempdir().unwrap();
         let (code, err, r) = fit(name, dir.path());
         assert_eq!(code, 1, "{name}: {err}");
@@ -138,10 +174,9 @@ fn frustum_converts_in_mm_and_m() {
         let occ_out = occ_check(&dir.path().join("surface.step"));
         assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
         let a = r["area_3d"].as_f64().unwrap();
-        assert!(rel(a, occ_out["total_area"].as_f64().unwrap()) < 1e-6, "{name}");
-        // the planar discs keep their circles: each has the input's area to rounding,
-        // and the whole lies within the fitted sides' error of the input's area
-        // (1.5e-5 in mm, 1.8e-5 in m; the 96-gon discs were 7e-4 short)
+        assert!(rel(a, occ_out["total_area"].as_f64().unwrap()) < 1e-12, "{name}");
+        // every face is the input's: the discs keep their circles, the cylinders and
+        // the cone are converted as they are (they were fitted: 1.5e-5 off in mm)
         let planes = |o: &Value| {
             let mut a: Vec<f64> = o["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Plane").map(|f| f["area"].as_f64().unwrap()).collect();
             a.sort_by(f64::total_cmp);
@@ -153,14 +188,19 @@ fn frustum_converts_in_mm_and_m() {
         for (i, o) in pin.iter().zip(&pout) {
             assert!(rel(*o, *i) < 1e-12, "{name}: planar face {o} against the input's {i}");
         }
-        assert_eq!(occ_out["circle_edges"], 2, "{name}: {}", occ_out["edge_types"]);
+        assert_eq!(occ_out["circle_edges"], 4, "{name}: {}", occ_out["edge_types"]);
+        assert_eq!(occ_out["free_edges"], 0, "{name}: a closed shell");
+        let types = |o: &Value| {
+            let mut t: Vec<String> = o["faces"].as_array().unwrap().iter().map(|f| f["type"].as_str().unwrap().to_string()).collect();
+            t.sort();
+            t
+        };
+        assert_eq!(types(&occ_out), types(&occ_in), "{name}");
         let a_in = occ_in["total_area"].as_f64().unwrap();
-        assert!(rel(a, a_in) < 1e-4, "{name}: area {a} against the input's {a_in}");
+        assert!(rel(a, a_in) < 1e-12, "{name}: area {a} against the input's {a_in}");
         areas.push(a);
     }
-    // the segmentation is not quite scale-free (13 segments in mm, 12 in m): the
-    // areas agree to 1e-4, not to rounding
-    assert!(rel(areas[1] * 1e6, areas[0]) < 1e-4, "{areas:?}");
+    assert!(rel(areas[1] * 1e6, areas[0]) < 1e-12, "{areas:?}");
 }
 
 /// A refusal names the faces that cannot be developable (spheres, tori) first, by

@@ -739,7 +739,7 @@ fn whole_circular_faces(
         out.boundary = boundary_loops(&out.triangles);
         merged[k] = out;
     }
-    let chains = chains
+    let chains: Vec<SharedChain> = chains
         .into_iter()
         .filter_map(|c| {
             let (a, b) = (new_index[c.a], new_index[c.b]);
@@ -1798,9 +1798,13 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         for (ci, j) in js {
             let c = &chains[*ci];
             if c.a == si {
-                let joined = holds(*ci);
+                // a CAD cylinder or cone meets its planar or circular neighbour along
+                // the input's own edge: joined as the input is
+                let exact = |k: usize| segments[k].circular.is_some();
+                let exact_join = (exact(c.a) || exact(c.b)) && (exact(c.a) || segments[c.a].planar) && (exact(c.b) || segments[c.b].planar);
+                let joined = holds(*ci) || exact_join;
                 let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
-                if joined {
+                if holds(*ci) {
                     exact_lines[*ci] = Some((p, q));
                 }
                 let reason = (!joined).then(|| "a fit could not end on it within the tolerance, or folded there (see notes)".to_string());
@@ -1874,6 +1878,19 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         if d > report.max_deviation {
             report.max_deviation = d;
             report.notes.push(format!("the input's face boundaries lie up to {d:e} from the faces written (at {at:?}): the maximum deviation"));
+        }
+    }
+    // and along the edges a cylinder or cone shares with a neighbour, the neighbour's
+    // distance from the edge (the cubic through the edge's samples): a planar face
+    // written as a polygon cuts the chords of a curved edge, and the input between
+    // chord and edge lies up to half that gap from the faces written
+    if let Some((gap, at)) = super::trimmed::circular_edge_gaps(&segments, &results, 4.0 * tol) {
+        let d = 0.5 * gap;
+        if d > report.max_deviation {
+            report.max_deviation = d;
+            report.notes.push(format!(
+                "a neighbour of a cylinder or cone is written up to {gap:e} from their shared curved edge (at {at:?}; a polygon's chords): the input between them lies up to {d:e} from the faces written, the maximum deviation"
+            ));
         }
     }
     if report.max_deviation > tol {

@@ -322,6 +322,11 @@ impl<'a> Written<'a> {
     /// Distance from a world point to the nearest written face (faces in the order of
     /// their boxes' distance, until no box is nearer than the nearest face found).
     fn distance(&self, p: &[f64; 3]) -> f64 {
+        self.distance_but(p, usize::MAX)
+    }
+
+    /// [`Written::distance`] to the faces other than face `skip`.
+    fn distance_but(&self, p: &[f64; 3], skip: usize) -> f64 {
         let gap = |lo: &[f64; 3], hi: &[f64; 3]| (0..3).map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2)).sum::<f64>().sqrt();
         let mut order: Vec<(f64, usize)> = self.faces.iter().enumerate().map(|(i, f)| (gap(&f.0, &f.1), i)).collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -329,6 +334,9 @@ impl<'a> Written<'a> {
         for (g, i) in order {
             if g >= best {
                 break;
+            }
+            if i == skip {
+                continue;
             }
             let d = match &self.faces[i].2 {
                 Face::Planar(pf) => pf.distance(p),
@@ -444,4 +452,35 @@ pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[Se
     let d: Vec<f64> = points.par_iter().with_min_len(64).map(|p| written.distance(p)).collect();
     let (k, m) = d.iter().enumerate().fold((0, f64::NEG_INFINITY), |b, (i, &x)| if x > b.1 { (i, x) } else { b });
     Some((m, points[k]))
+}
+
+/// The largest distance from the points of the edges that the cylinder and cone
+/// faces share with a neighbour (their loops' points, the cubic through the input
+/// edge's samples: [`crate::circular::CircularFace`]) to the nearest other face as
+/// written, and where: a neighbour written as a polygon (a planar face whose edge is
+/// a curve) cuts the curve's chords. Points farther than `margin` from every other
+/// face are on no shared edge and not counted. `None` without such points.
+pub fn circular_edge_gaps(segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
+    use rayon::prelude::*;
+    if !results.iter().any(|r| matches!(r, SegmentResult::Circular(_))) {
+        return None;
+    }
+    let written = Written::new(segments, results, margin);
+    let points: Vec<(usize, [f64; 3])> = results
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| match r {
+            SegmentResult::Circular(c) => Some(c.face.loops.iter().flatten().map(move |p| (i, *p))),
+            _ => None,
+        })
+        .flatten()
+        .collect();
+    let d: Vec<f64> = points.par_iter().with_min_len(64).map(|(i, p)| written.distance_but(p, *i)).collect();
+    let mut best: Option<(f64, [f64; 3])> = None;
+    for ((_, p), &x) in points.iter().zip(&d) {
+        if x <= margin && best.is_none_or(|b| x > b.0) {
+            best = Some((x, *p));
+        }
+    }
+    best
 }
