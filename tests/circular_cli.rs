@@ -97,9 +97,12 @@ fn cylinders_and_cones_convert_as_they_are() {
         assert_eq!(kinds("cone"), types("Cone"), "{name}");
         assert_eq!(kinds("developable"), 0, "{name}: nothing fitted");
         // the faces as the input has them: its edges on them to rounding (these
-        // writers keep edges on their faces), the samples on the exact surfaces
+        // writers keep edges on their faces), the samples on the exact surfaces; where
+        // a planar cut face is written as a polygon, the report counts half the gap
+        // between its chords and the curved edge it shares
         let diag = num(&r["bbox_diagonal"]);
-        assert!(num(&r["max_deviation"]) <= 1e-9 * diag, "{name}: max deviation {}", r["max_deviation"]);
+        let bound = if case.free_edges_as_input { 1e-9 * diag } else { num(&r["tolerance"]) };
+        assert!(num(&r["max_deviation"]) <= bound, "{name}: max deviation {} (bound {bound:e})", r["max_deviation"]);
         // shared edges: a closed solid stays closed
         if case.free_edges_as_input {
             assert_eq!(occ["free_edges"], occ_in["free_edges"], "{name}: {}", occ["edge_types"]);
