@@ -23,36 +23,23 @@ Usage: PY=$(bash scripts/pyenv.sh); $PY scripts/make_circular_fixtures.py
 """
 import math
 import os
-import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import make_step_cad_fixtures  # noqa: E402  (its STEP writer with a fixed time stamp)
 
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_Transform
 from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCone, BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakeHalfSpace
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace as MakeFace
 from OCP.Geom import Geom_ConicalSurface, Geom_CylindricalSurface
-from OCP.IFSelect import IFSelect_RetDone
-from OCP.Interface import Interface_Static
-from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
 from OCP.gp import gp_Ax2, gp_Ax3, gp_Dir, gp_Pln, gp_Pnt, gp_Trsf, gp_Vec
 
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "fixtures", "step", "circular")
 
 
 def write(shape, name, unit="MM"):
-    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
-    Interface_Static.SetCVal_s("write.step.unit", unit)
-    w = STEPControl_Writer()
-    w.Transfer(shape, STEPControl_AsIs)
-    path = os.path.join(HERE, name)
-    if w.Write(path) != IFSelect_RetDone:
-        raise SystemExit(f"could not write {name}")
-    with open(path, encoding="utf-8") as f:
-        text = f.read()
-    text = re.sub(r"FILE_NAME\('[^']*','[^']*'", f"FILE_NAME('{name}','2025-01-01T00:00:00'", text, count=1)
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(text)
-    print(f"wrote {name} ({len(text)} bytes)", file=sys.stderr)
+    make_step_cad_fixtures.write(shape, name, unit, folder=HERE)
 
 
 def moved(shape, axis=(0.0, 0.0, 1.0), angle=0.0, to=(0.0, 0.0, 0.0)):

@@ -68,12 +68,12 @@ def fix_stamp(path, name):
     return text
 
 
-def write(shape, name, unit="MM"):
+def write(shape, name, unit="MM", folder=HERE):
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     Interface_Static.SetCVal_s("write.step.unit", unit)
     w = STEPControl_Writer()
     w.Transfer(shape, STEPControl_AsIs)
-    path = os.path.join(HERE, name)
+    path = os.path.join(folder, name)
     if w.Write(path) != IFSelect_RetDone:
         raise SystemExit(f"could not write {name}")
     text = fix_stamp(path, name)

@@ -240,6 +240,25 @@ pub struct DeviationStats {
     pub count: usize,
 }
 
+impl DeviationStats {
+    /// The statistics of the distances `d` (in order: the first of equal maxima is
+    /// the worst; no distances give zeros).
+    pub fn of_distances(d: &[f64]) -> Self {
+        let mut st = DeviationStats { count: d.len(), ..Default::default() };
+        let mut ss = 0.0;
+        for (i, &x) in d.iter().enumerate() {
+            ss += x * x;
+            if x > st.max {
+                (st.max, st.worst) = (x, i);
+            }
+        }
+        if !d.is_empty() {
+            st.rms = (ss / d.len() as f64).sqrt();
+        }
+        st
+    }
+}
+
 /// The result of a fit.
 #[derive(Clone, Debug)]
 pub struct FitReport {
@@ -754,8 +773,6 @@ fn foot_point_scanned(surf: &DevelopableType3, p: &[f64; 3], scan: &RulingScan) 
 /// points farthest by the local search are measured again with a global scan
 /// ([`foot_point_global`]), so a poor guess does not inflate the maximum.
 pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> DeviationStats {
-    let mut st = DeviationStats { count: points.len(), ..Default::default() };
-    let mut ss = 0.0;
     // the foot points in parallel, the statistics in order (same sums as serially)
     use rayon::prelude::*;
     let mut dist: Vec<f64> = points.par_iter().with_min_len(1024).map(|p| foot_point(surf, &p.p, p.t).1).collect();
@@ -766,17 +783,7 @@ pub fn point_deviations(surf: &DevelopableType3, points: &[PointDatum]) -> Devia
             *d = d.min(foot_point_scanned(surf, &p.p, &scan).1);
         }
     });
-    for (i, &d) in dist.iter().enumerate() {
-        ss += d * d;
-        if d > st.max {
-            st.max = d;
-            st.worst = i;
-        }
-    }
-    if !points.is_empty() {
-        st.rms = (ss / points.len() as f64).sqrt();
-    }
-    st
+    DeviationStats::of_distances(&dist)
 }
 
 /// Options of the adaptive fit: refine until the Euclidean tolerance is met.

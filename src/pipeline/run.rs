@@ -1166,16 +1166,7 @@ impl CircularResult {
     /// The result for a segment's samples.
     pub fn new(face: crate::circular::CircularFace, points: &[[f64; 3]]) -> Self {
         let d: Vec<f64> = points.iter().map(|p| face.surface.distance(p).abs()).collect();
-        let mut st = crate::fit::DeviationStats { count: d.len(), ..Default::default() };
-        let mut ss = 0.0;
-        for (i, &x) in d.iter().enumerate() {
-            ss += x * x;
-            if x > st.max {
-                (st.max, st.worst) = (x, i);
-            }
-        }
-        st.rms = (ss / d.len().max(1) as f64).sqrt();
-        CircularResult { face, deviation: st, written_deviation: Some(d) }
+        CircularResult { face, deviation: crate::fit::DeviationStats::of_distances(&d), written_deviation: Some(d) }
     }
 }
 

@@ -516,16 +516,7 @@ pub fn fit_segment(
         fit.points.par_iter().with_min_len(1024).with_max_len(1 << 13).map(|pd| foot_point(&fit.surface, &pd.p, pd.t)).collect()
     };
     if subset.is_some() {
-        let mut dev = crate::fit::DeviationStats { count: feet.len(), ..Default::default() };
-        let mut ss = 0.0;
-        for (i, &(_, d)) in feet.iter().enumerate() {
-            ss += d * d;
-            if d > dev.max {
-                dev.max = d;
-                dev.worst = i;
-            }
-        }
-        dev.rms = (ss / feet.len().max(1) as f64).sqrt();
+        let dev = crate::fit::DeviationStats::of_distances(&feet.iter().map(|f| f.1).collect::<Vec<f64>>());
         if dev.max > opts.tolerance && opts.lod.is_none() {
             // the subset missed something: fit on everything
             return fit_segment(points, normals, weights, boundary, &SegmentFitOptions { max_fit_samples: usize::MAX, ..opts.clone() });

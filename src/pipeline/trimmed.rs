@@ -232,16 +232,7 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
                     d[k] = d[k].min(written.distance(&f.frame.to_world(&f.fit.points[k].p)));
                     top = top.max(d[k]);
                 }
-                let mut st = DeviationStats { count: d.len(), ..Default::default() };
-                let mut ss = 0.0;
-                for (i, &x) in d.iter().enumerate() {
-                    ss += x * x;
-                    if x > st.max {
-                        (st.max, st.worst) = (x, i);
-                    }
-                }
-                st.rms = (ss / d.len().max(1) as f64).sqrt();
-                Some((st, d))
+                Some((DeviationStats::of_distances(&d), d))
             })
             .collect()
     };

@@ -480,12 +480,55 @@ impl Curve {
         t
     }
 
+    /// For a curve that is a circular arc over `[t0, t1]` (a rational quadratic
+    /// B-spline, as Rhino and others store circles): as many segments, uniform in the
+    /// parameter, as keep every step's turn within 1/96 of a turn (the sampling of a
+    /// `CIRCLE`), so that the arc is sampled like one and found again as one
+    /// ([`crate::arcs`]); `None` when the curve is not a circle to 1e-9 of its radius.
+    fn circle_segments(&self, t0: f64, t1: f64, spans: usize) -> Option<usize> {
+        let m = 32 * spans.max(1);
+        let pts: Vec<V3> = (0..=m).map(|i| self.eval(t0 + (t1 - t0) * i as f64 / m as f64)).collect();
+        // the circle through three spread points
+        let (a, b, c) = (pts[0], pts[m / 3], pts[2 * m / 3]);
+        let (ab, ac) = (sub(b, a), sub(c, a));
+        let n = cross(ab, ac);
+        let nn = dot(n, n);
+        if !(nn > 0.0) {
+            return None;
+        }
+        let centre = add(a, scale(add(scale(cross(n, ab), dot(ac, ac)), scale(cross(ac, n), dot(ab, ab))), 0.5 / nn));
+        let r = dist(a, centre);
+        let nu = scale(n, 1.0 / nn.sqrt());
+        let tol = 1e-9 * (r + norm(centre));
+        if !(r > 0.0) || pts.iter().any(|p| (dist(*p, centre) - r).abs() > tol || dot(sub(*p, centre), nu).abs() > tol) {
+            return None;
+        }
+        let steps: Vec<f64> = pts
+            .windows(2)
+            .map(|w| {
+                let (x, y) = (sub(w[0], centre), sub(w[1], centre));
+                norm(cross(x, y)).atan2(dot(x, y))
+            })
+            .collect();
+        let total: f64 = steps.iter().sum();
+        let widest = steps.iter().copied().fold(0.0, f64::max);
+        if !(total > 0.0) {
+            return None;
+        }
+        // uniform in t: the widest step sets the count
+        Some(((widest * m as f64) / (TAU / 96.0) * 1.001).ceil().max(1.0) as usize)
+    }
+
     /// Number of segments used to sample the parameter interval `[t0, t1]`.
     pub(crate) fn segments(&self, t0: f64, t1: f64) -> usize {
         let n = match self {
             Curve::Line { .. } => 4,
             Curve::Circle { .. } | Curve::Ellipse { .. } => ((t1 - t0).abs() / (TAU / 96.0)).ceil() as usize,
             Curve::Hyperbola { .. } | Curve::Parabola { .. } => 32,
+            Curve::BSpline(b) if b.rational && b.p == 2 => match self.circle_segments(t0, t1, b.spans_in(t0, t1)) {
+                Some(n) => n,
+                None => b.spans_in(t0, t1) * 12,
+            },
             Curve::BSpline(b) => {
                 let per = if b.p == 1 && !b.rational { 1 } else { 12 };
                 b.spans_in(t0, t1) * per
