@@ -171,6 +171,139 @@ impl Circular {
     }
 }
 
+/// Eigenvalues (ascending) and unit eigenvectors of a symmetric 3×3 matrix.
+fn eigen3(m: [[f64; 3]; 3]) -> [(f64, [f64; 3]); 3] {
+    let eig = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).symmetric_eigen();
+    let mut out = [0, 1, 2].map(|k| {
+        let v = eig.eigenvectors.column(k);
+        (eig.eigenvalues[k], [v[0], v[1], v[2]])
+    });
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+impl Circular {
+    /// The circular cylinder or cone through sample points with their unit normals,
+    /// when the samples lie on one to `tol` (model units) and their normals agree with
+    /// it to 1e-9: a CAD face stored as a B-spline, a surface of revolution or an
+    /// extrusion that is exactly a cylinder or cone (CATIA V4 writes cones as rational
+    /// B-splines whose apex is a row of equal poles). `None` otherwise (a plane, any
+    /// other surface, too few samples).
+    ///
+    /// A cylinder's normals are all perpendicular to its axis (the smallest eigenvector
+    /// of `Σ n nᵀ`, eigenvalue ≈ 0, the other two not); its points then lie on a circle
+    /// in the plane across the axis (algebraic circle fit). A cone's tangent planes all
+    /// pass through its apex (the least-squares point of the planes `n·x = n·p`) and
+    /// its normals make one angle with the axis (the normals lie in a plane `n·a = c`:
+    /// the smallest eigenvector of their covariance), `sin α = |c|`.
+    pub fn recognize(points: &[[f64; 3]], normals: &[[f64; 3]], tol: f64) -> Option<Circular> {
+        let n = points.len().min(normals.len());
+        if n < 10 || !(tol > 0.0) {
+            return None;
+        }
+        let (points, normals) = (&points[..n], &normals[..n]);
+        let mut m = [[0.0; 3]; 3];
+        for q in normals {
+            for i in 0..3 {
+                for j in 0..3 {
+                    m[i][j] += q[i] * q[j];
+                }
+            }
+        }
+        let e = eigen3(m);
+        let nf = n as f64;
+        // a plane: the normals span one direction
+        if e[1].0 <= 1e-12 * nf {
+            return None;
+        }
+        let unit = |v: [f64; 3]| {
+            let l = norm3(&v);
+            v.map(|x| x / l)
+        };
+        let perp = |a: &[f64; 3]| {
+            let seed = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+            unit(cross3(a, &seed))
+        };
+        let candidate = if e[0].0 <= 1e-16 * nf {
+            // cylinder: the axis, then a circle across it
+            let a = unit(e[0].1);
+            let x = perp(&a);
+            let y = cross3(&a, &x);
+            // x² + y² = 2 cx x + 2 cy y + k, least squares (points relative to the first)
+            let o = points[0];
+            let mut ata = nalgebra::Matrix3::<f64>::zeros();
+            let mut atb = nalgebra::Vector3::<f64>::zeros();
+            for p in points {
+                let d = sub3(p, &o);
+                let (px, py) = (dot3(&d, &x), dot3(&d, &y));
+                let row = nalgebra::Vector3::new(2.0 * px, 2.0 * py, 1.0);
+                ata += row * row.transpose();
+                atb += row * (px * px + py * py);
+            }
+            let sol = ata.lu().solve(&atb)?;
+            let (cx, cy) = (sol[0], sol[1]);
+            let r2 = sol[2] + cx * cx + cy * cy;
+            if !(r2 > 0.0) {
+                return None;
+            }
+            let centre = [0, 1, 2].map(|k| o[k] + cx * x[k] + cy * y[k]);
+            Circular { origin: centre, axis: a, xdir: x, radius: r2.sqrt(), semi_angle: 0.0 }
+        } else {
+            // cone: the apex where the tangent planes meet
+            let mut rhs = [0.0; 3];
+            for (p, q) in points.iter().zip(normals) {
+                let d = dot3(q, p);
+                for k in 0..3 {
+                    rhs[k] += q[k] * d;
+                }
+            }
+            let mm = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+            let apex = mm.lu().solve(&nalgebra::Vector3::new(rhs[0], rhs[1], rhs[2]))?;
+            let apex = [apex[0], apex[1], apex[2]];
+            // the axis: the normals' plane
+            let mean = normals.iter().fold([0.0; 3], |s, q| [s[0] + q[0] / nf, s[1] + q[1] / nf, s[2] + q[2] / nf]);
+            let mut cov = [[0.0; 3]; 3];
+            for q in normals {
+                let d = sub3(q, &mean);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        cov[i][j] += d[i] * d[j];
+                    }
+                }
+            }
+            let mut a = unit(eigen3(cov)[0].1);
+            // the radius grows along +a: the points lie on the +a side of the apex
+            let side: f64 = points.iter().map(|p| dot3(&sub3(p, &apex), &a)).sum();
+            if side < 0.0 {
+                a = a.map(|v| -v);
+            }
+            let c = dot3(&mean, &a);
+            let alpha = c.abs().clamp(0.0, 1.0).asin();
+            if !(alpha > 1e-9 && alpha < std::f64::consts::FRAC_PI_2 - 1e-9) {
+                return None;
+            }
+            // the placement at the samples' mean height
+            let vm = points.iter().map(|p| dot3(&sub3(p, &apex), &a)).sum::<f64>() / nf;
+            let origin = [0, 1, 2].map(|k| apex[k] + vm * a[k]);
+            Circular { origin, axis: a, xdir: perp(&a), radius: vm * alpha.tan(), semi_angle: alpha }
+        };
+        // every sample on it, every normal its normal (either side)
+        for (p, q) in points.iter().zip(normals) {
+            if !(candidate.distance(p).abs() <= tol) {
+                return None;
+            }
+            let [u, v] = candidate.params(p);
+            if candidate.is_cone() && candidate.radius_at(v).abs() <= tol {
+                continue;
+            }
+            if !(dot3(&candidate.normal(u, v), q).abs() >= 1.0 - 1e-9) {
+                return None;
+            }
+        }
+        Some(candidate)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -320,6 +453,39 @@ mod tests {
         let exact = std::f64::consts::PI * s.radius_at(vb) * slant;
         assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
         assert_eq!(f.loops[0].len(), l.len() + 1, "the apex twice");
+    }
+
+    #[test]
+    fn cylinders_and_cones_are_recognised_from_samples() {
+        for (s, what) in [(cone(), "cone"), (Circular { semi_angle: 0.0, ..cone() }, "cylinder")] {
+            let mut pts = Vec::new();
+            let mut nrm = Vec::new();
+            for i in 0..8 {
+                for j in 0..6 {
+                    let (u, v) = (0.2 + 0.3 * i as f64, 0.5 + 0.7 * j as f64);
+                    pts.push(s.point(u, v));
+                    // the face's normals may point either way
+                    nrm.push(s.normal(u, v).map(|x| -x));
+                }
+            }
+            let c = Circular::recognize(&pts, &nrm, 1e-9).unwrap_or_else(|| panic!("{what} not recognised"));
+            assert_eq!(c.is_cone(), s.is_cone(), "{what}");
+            assert!((c.semi_angle - s.semi_angle).abs() < 1e-9, "{what}: {c:?}");
+            // (a cylinder's axis either way)
+            assert!(dot3(&c.axis, &s.axis).abs() > 1.0 - 1e-12, "{what}: {c:?}");
+            assert!(!s.is_cone() || dot3(&c.axis, &s.axis) > 0.0, "{what}: {c:?}");
+            for p in &pts {
+                assert!(c.distance(p).abs() < 1e-9);
+            }
+            // a point off the surface: not this surface
+            let mut off = pts.clone();
+            off[5] = [off[5][0] + 1e-3, off[5][1], off[5][2]];
+            assert!(Circular::recognize(&off, &nrm, 1e-9).is_none(), "{what}");
+        }
+        // a plane is neither
+        let pts: Vec<[f64; 3]> = (0..20).map(|i| [i as f64, (i * i % 7) as f64, 0.0]).collect();
+        let nrm = vec![[0.0, 0.0, 1.0]; 20];
+        assert!(Circular::recognize(&pts, &nrm, 1e-9).is_none());
     }
 
     #[test]

@@ -100,12 +100,15 @@ fn inspect_lists_validation_properties() {
 }
 
 /// Circular cones whose apex lies on their boundary (OpenCASCADE's pointed cone, a
-/// drill point's 118° tip) are converted as they are: CONICAL_SURFACE faces with
-/// OpenCASCADE's areas of the input to rounding, closed shells, and sectors in the
-/// pattern whose area (ezdxf) is the faces'.
+/// drill point's 118° tip, and a rational B-spline half-cone whose apex is a row of
+/// equal poles, as CATIA V4 writes cones) are converted as they are: CONICAL_SURFACE
+/// faces with OpenCASCADE's areas of the input to rounding, closed shells, and sectors
+/// in the pattern whose area (ezdxf) is the faces'. (Fitted, such a cone's apex, its
+/// curve of regression, landed within the tolerance of the trim on either side, and
+/// each was refused for a fold.)
 #[test]
 fn circular_cones_with_their_apex_on_the_face_convert_exactly() {
-    for name in ["occ_pointed_cone.step", "drill_point.step"] {
+    for name in ["occ_pointed_cone.step", "drill_point.step", "ruled_halfcone.step"] {
         let dir = tempfile::tempdir().unwrap();
         let (code, err, r) = fit(name, dir.path());
         assert_eq!(code, 0, "{name}: {err}");
@@ -117,46 +120,24 @@ fn circular_cones_with_their_apex_on_the_face_convert_exactly() {
         let occ_in = occ_check(&fixture(name));
         let occ_out = occ_check(&dir.path().join("surface.step"));
         assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
+        // each face the input's, by area (the B-spline half-cone comes out a cone)
         let typed = |o: &Value| {
             let mut v: Vec<(String, f64)> = o["faces"].as_array().unwrap().iter().map(|f| (f["type"].as_str().unwrap().to_string(), f["area"].as_f64().unwrap())).collect();
-            v.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            v.sort_by(|a, b| a.1.total_cmp(&b.1));
             v
         };
         let (fi, fo) = (typed(&occ_in), typed(&occ_out));
         assert_eq!(fi.len(), fo.len(), "{name}: {fo:?}");
         for (a, b) in fi.iter().zip(&fo) {
-            assert_eq!(a.0, b.0, "{name}: {fo:?}");
+            assert!(a.0 == b.0 || (a.0 == "BSplineSurface" && b.0 == "Cone"), "{name}: {fi:?} -> {fo:?}");
             assert!(rel(b.1, a.1) < 1e-9, "{name}: {} face {} against the input's {}", a.0, b.1, a.1);
         }
+        assert!(fo.iter().any(|f| f.0 == "Cone"), "{name}: {fo:?}");
         assert_eq!(occ_out["free_edges"], 0, "{name}: {occ_out}");
         let dxf = common::dxf_check(&dir.path().join("development.dxf"));
         let flat = dxf["total_area"].as_f64().unwrap().abs();
         assert!(rel(flat, occ_out["total_area"].as_f64().unwrap()) < 1e-9, "{name}: DXF area {flat} vs {}", occ_out["total_area"]);
         assert!(dxf["n_bulges"].as_f64().unwrap() + dxf["n_circles"].as_f64().unwrap() > 0.0, "{name}: the sector's arc is an arc");
-    }
-}
-
-/// A ruled B-spline half-cone whose apex is a row of equal poles: a fitted cone's
-/// apex (its curve of regression) lands within the tolerance of the trim, on one side
-/// or the other, and the fold check cannot tell the two apart: it is refused for a
-/// fold, with report.json and report.html and no surface; never written as facets of
-/// the CAD face's tessellation (which stood in for the cone while the report
-/// measured them against their own vertices).
-#[test]
-fn apexes_on_the_boundary_are_refused_for_a_fold_with_a_report() {
-    for name in ["ruled_halfcone.step"] {
-        let dir = tempfile::tempdir().unwrap();
-        let (code, err, r) = fit(name, dir.path());
-        assert_eq!(code, 1, "{name}: {err}");
-        assert_eq!(r["status"], "not developable", "{name}");
-        assert!(err.contains("folds over the part"), "{name}: {err}");
-        let segs = r["segments"].as_array().unwrap();
-        assert!(segs.iter().any(|s| s["refusal"].as_str().is_some_and(|w| w.contains("folds"))), "{name}: {segs:?}");
-        // no segment of a curved CAD face is a facet of its tessellation
-        let notes = r["notes"].as_array().unwrap();
-        assert!(!notes.iter().any(|n| n.as_str().unwrap().contains("flat polyhedron")), "{name}: {notes:?}");
-        assert!(!dir.path().join("surface.step").exists(), "{name}: a refusal leaves no surface");
-        assert!(dir.path().join("report.html").exists(), "{name}: no report.html");
     }
 }
 

@@ -649,6 +649,7 @@ fn whole_circular_faces(
     // the face of each CAD face index that converts as it is
     let mut faces: std::collections::HashMap<usize, CircularFace> = std::collections::HashMap::new();
     let mut kept_apart = Vec::new();
+    let mut recognised = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for p in part_of_segment.iter().flatten() {
         if !seen.insert(*p) {
@@ -660,6 +661,17 @@ fn whole_circular_faces(
             SurfaceKind::Cone { origin, axis, radius, semi_angle } if *semi_angle >= 0.0 => (*origin, *axis, *radius, *semi_angle),
             // a negative semi-angle: the same cone about the reversed axis
             SurfaceKind::Cone { origin, axis, radius, semi_angle } => (*origin, axis.map(|a| -a), *radius, -semi_angle),
+            // a B-spline, an extrusion or a surface of revolution that is exactly a
+            // circular cylinder or cone (to 1e-9 of the diagonal)
+            SurfaceKind::BSpline { .. } | SurfaceKind::LinearExtrusion { .. } | SurfaceKind::Other(_) => {
+                match Circular::recognize(&f.samples.points, &f.samples.normals, 1e-9 * diag) {
+                    Some(c) => {
+                        recognised.push(format!("{} ({})", f.id, if c.is_cone() { "cone" } else { "cylinder" }));
+                        (c.origin, c.axis, c.radius, c.semi_angle)
+                    }
+                    None => continue,
+                }
+            }
             _ => continue,
         };
         let seed = if axis[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
@@ -672,6 +684,9 @@ fn whole_circular_faces(
             }
             Err(why) => kept_apart.push(format!("{} ({why})", f.id)),
         }
+    }
+    if !recognised.is_empty() {
+        notes.push(format!("{} face(s) stored as other surfaces are circular cylinders or cones: {}", recognised.len(), recognised.join(", ")));
     }
     if !kept_apart.is_empty() {
         notes.push(format!("{} cylinder or cone face(s) fitted instead of converted as they are: {}", kept_apart.len(), kept_apart.join(", ")));
