@@ -689,6 +689,7 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
         .sum();
     let Some((lo, _)) = bbox3(&s.points) else { return DrawMesh { points: vec![], deviation: vec![], triangles: vec![] } };
     // vertices on the boundary keep their place, so neighbouring segments still meet
+    // (while that thins the triangles enough)
     let mut edges: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
     for t in &tris {
         for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
@@ -704,7 +705,10 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
     }
     let mut cell = (area / (0.5 * budget as f64)).sqrt().max(1e-300);
     let mut best = None;
-    for _ in 0..8 {
+    for round in 0..8 {
+        // (after three rounds the boundary is clustered too: a CAD face's triangles
+        // are mostly along its edges, and pinned they would not thin at all)
+        let pin = round < 3;
         let mut id: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::new();
         let mut sum: Vec<([f64; 3], f64, f64)> = Vec::new();
         let map: Vec<u32> = s
@@ -713,7 +717,7 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
             .zip(&s.deviation)
             .enumerate()
             .map(|(v, (p, d))| {
-                let key = if on_boundary[v] { [i64::MIN, v as i64, 0] } else { [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64) };
+                let key = if pin && on_boundary[v] { [i64::MIN, v as i64, 0] } else { [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64) };
                 let i = *id.entry(key).or_insert_with(|| {
                     sum.push(([0.0; 3], 0.0, f64::NAN));
                     (sum.len() - 1) as u32
