@@ -562,7 +562,7 @@ pub(crate) const GAUSS_8: [(f64, f64); 8] = [
 ];
 
 /// `a` wrapped into `(−π, π]`.
-fn wrap_pi(a: f64) -> f64 {
+pub(crate) fn wrap_pi(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let mut x = a % TAU;
     if x <= -PI {

@@ -1605,17 +1605,6 @@ enum StepKind {
 /// degrees), far below a corner where two CAD edges meet at an angle.
 const CORNER_TURN: f64 = 0.5;
 
-/// `x` reduced to `(−π, π]`.
-fn wrap_angle(x: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let y = x - TAU * (x / TAU).round();
-    if y <= -PI {
-        y + TAU
-    } else {
-        y
-    }
-}
-
 /// Checks a [`StepFace::Circular`]'s surface and loops (all errors name the face).
 fn validate_circular(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loops_uv: &[Vec<[f64; 2]>], name: &str, scale: f64) -> Result<()> {
     let bad = |m: String| Err(Error::Geometry(format!("circular face '{name}': {m}")));
@@ -1711,7 +1700,7 @@ fn circular_ring(c: &crate::circular::Circular, pts: &[[f64; 3]], uv: &[[f64; 2]
     let v_hi = q.iter().map(|x| x[1]).fold(f64::NEG_INFINITY, f64::max);
     let size = (v_hi - v_lo).max(c.radius_at(v_lo).abs()).max(c.radius_at(v_hi).abs());
     let (tol_v, tol_u) = (1e-9 * size, 1e-9);
-    let du = |i: usize| wrap_angle(q[(i + 1) % n][0] - q[i][0]);
+    let du = |i: usize| crate::circular::wrap_pi(q[(i + 1) % n][0] - q[i][0]);
     let dv = |i: usize| q[(i + 1) % n][1] - q[i][1];
     let mut kind: Vec<StepKind> = (0..n)
         .map(|i| {
