@@ -394,3 +394,52 @@ fn conical_bend_develops_to_an_annular_sector_and_its_flange() {
         assert!(sm["solids"][0]["neutral_offset_error"].as_f64().unwrap() < 1e-9, "{sm}");
     }
 }
+
+/// The three SolidWorks 2017 sheet-metal parts of the openAMR robot against
+/// SolidWorks' own flat patterns beside them (`*.sw.dxf`, K = 0.47 in the project's
+/// BOM): both DXFs are read by ezdxf (`scripts/flat_profile.py`: LINE/ARC/CIRCLE and
+/// polylines flattened, chained into loops); the smallest rectangle around the
+/// pattern (so the orientation does not matter) within 0.05 mm, the cut area within
+/// 0.1 %, the same number of holes and one outline. support and cover_flange carry
+/// degree-(1,3) B-spline cut walls where cuts cross bends; cover_flange has three
+/// 180° hems of inner radius 0.05 mm and bends in four directions.
+#[test]
+fn openamr_parts_match_solidworks_flat_patterns() {
+    // (part, bends, B-spline thickness faces)
+    for (part, n_bends, n_bspline) in [("motor_bracket", 4, 0), ("support", 4, 4), ("cover_flange", 8, 8)] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, _) = sheet_fit(&format!("step/openamr/{part}.step"), Some(0.47), &out);
+        let sm = &rep["sheet_metal"];
+        assert_eq!(sm["bends"].as_array().unwrap().len(), n_bends, "{part}: {}", sm["bends"]);
+        let notes: Vec<&str> = rep["notes"].as_array().unwrap().iter().filter_map(|n| n.as_str()).collect();
+        let walls = notes.iter().find(|n| n.contains("only bound the pattern"));
+        if n_bspline > 0 {
+            let w = walls.unwrap_or_else(|| panic!("{part}: no note on the B-spline walls: {notes:?}"));
+            assert_eq!(w.matches("(B-spline)").count(), n_bspline, "{w}");
+        } else {
+            assert!(walls.is_none(), "{walls:?}");
+        }
+        let sw_path = common::manifest().join(format!("fixtures/step/openamr/{part}.sw.dxf"));
+        let (c1, ours) = common::run_script("flat_profile.py", &[&out.join("development.dxf")]);
+        let (c2, sw) = common::run_script("flat_profile.py", &[&sw_path]);
+        assert_eq!((c1, c2), (0, 0), "{ours} {sw}");
+        let f = |v: &Value, k: &str| v[k].as_f64().unwrap();
+        let ext = |v: &Value| [v["extents"][0].as_f64().unwrap(), v["extents"][1].as_f64().unwrap()];
+        let (eo, es) = (ext(&ours), ext(&sw));
+        let cut_rel = (f(&ours, "cut_area") - f(&sw, "cut_area")).abs() / f(&sw, "cut_area");
+        println!(
+            "{part}: extents {:.6} x {:.6} (SolidWorks {:.6} x {:.6}), cut area {:.4} ({:.4}, rel {cut_rel:.2e}), holes {} ({})",
+            eo[0], eo[1], es[0], es[1], f(&ours, "cut_area"), f(&sw, "cut_area"), ours["holes"], sw["holes"]
+        );
+        assert!((eo[0] - es[0]).abs() <= 0.05 && (eo[1] - es[1]).abs() <= 0.05, "{part}: extents {eo:?} against {es:?}");
+        assert!(cut_rel <= 1e-3, "{part}: cut area {} against {}", ours["cut_area"], sw["cut_area"]);
+        assert_eq!(ours["holes"], sw["holes"], "{part}");
+        assert_eq!(ours["loops"].as_u64().unwrap() - ours["holes"].as_u64().unwrap(), 1, "{part}: one outline: {ours}");
+        assert_eq!(ours["open_chains"], 0, "{part}");
+        // the pattern's own figures: the exact development of the neutral surface
+        let d = &rep["development"];
+        assert!(d["max_length_error_rel"].as_f64().unwrap() < 1e-9, "{part}: {d}");
+        assert_eq!(d["folds"], false, "{part}");
+    }
+}

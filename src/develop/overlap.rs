@@ -34,6 +34,22 @@ pub struct Overlap {
 
 type Seg = ([f64; 2], [f64; 2]);
 
+/// True if the segments `pq` and `rs` cross by more than `tol`: each one's end points
+/// lie more than `tol` from the other's line, on opposite sides. Nearly collinear
+/// edges that run along each other (two joined pieces' shared edge written with
+/// rounding of 1e-10) cross at some point by the sign test alone, however small the
+/// angle; they only touch.
+fn crosses_by(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2], tol: f64) -> bool {
+    let side = |a: [f64; 2], b: [f64; 2], x: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l = (dx * dx + dy * dy).sqrt().max(1e-300);
+        (dx * (x[1] - a[1]) - dy * (x[0] - a[0])) / l
+    };
+    let (a, b) = (side(p, q, r), side(p, q, s));
+    let (c, d) = (side(r, s, p), side(r, s, q));
+    a.abs() > tol && b.abs() > tol && c.abs() > tol && d.abs() > tol && (a > 0.0) != (b > 0.0) && (c > 0.0) != (d > 0.0)
+}
+
 /// Calls `f(i, j)` (i < j) for every pair of segments whose bounding boxes share a
 /// cell of a uniform grid (each pair once).
 fn candidate_pairs<F: FnMut(usize, usize)>(segs: &[Seg], mut f: F) {
@@ -114,7 +130,9 @@ pub fn outlines_overlap(a: &[[f64; 2]], b: &[[f64; 2]], tol: f64) -> Option<([f6
         let (r, s) = segs[j];
         let eps = tol / dist2(p, q).min(dist2(r, s)).max(1e-300);
         if let Some(x) = proper_intersection(p, q, r, s, eps.min(0.25)) {
-            hit = Some(x);
+            if crosses_by(p, q, r, s, tol) {
+                hit = Some(x);
+            }
         }
     });
     if let Some(x) = hit {

@@ -758,11 +758,11 @@ impl Development {
             let e2 = cross(&f.normal, &f.ruling);
             dot(&sub(p, &f.point), &e2) / norm(&f.ruling)
         };
+        // the end rulings always compete: a point on an end ruling is a root there
+        // that a sign test can miss by rounding, and on a 180° bend the opposite end
+        // is a root too (its ruling plane is the same), 2R away
         let mut cands = self.roots(g);
-        if cands.is_empty() {
-            // no crossing: the nearest end ruling
-            cands = vec![self.domain.0, self.domain.1];
-        }
+        cands.extend([self.domain.0, self.domain.1]);
         let mut best: Option<([f64; 2], f64, f64)> = None;
         for t in cands {
             let f = self.surface.frame(t, self.x0);

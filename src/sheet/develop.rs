@@ -74,6 +74,7 @@ impl SheetDevelopment {
         let mut joins: Vec<Join> = Vec::new();
         let mut index: Vec<Vec<usize>> = Vec::new();
         let mut notes = Vec::new();
+        let mut labels: Vec<String> = Vec::new();
         for (sheet, ns) in surfaces {
             let tau = ns.layout_translations();
             let base = pieces.len();
@@ -84,11 +85,13 @@ impl SheetDevelopment {
                     NeutralPiece::Flat(fi, pl) => {
                         let pl = pl.translated(&tau[k]);
                         let label = format!("solid {} flat {}", sheet.solid, model.faces[sheet.flats[*fi].face].id);
+                        labels.push(label.clone());
                         pieces.push(PlanarDevelopment::new(pl.outline, pl.holes, 1e-9)?.with_normal(pl.normal).with_label(label).with_exact_arcs(true).into());
                     }
                     NeutralPiece::Bend(bi, cyl) => {
                         let cyl = cyl.translated(&tau[k]);
                         let label = format!("solid {} bend {}", sheet.solid, model.faces[sheet.bends[*bi].inner_face].id);
+                        labels.push(label.clone());
                         let region = Region::polygon(cyl.loops[0].clone(), cyl.loops[1..].to_vec())?;
                         let opts = DevelopOptions { label, ..DevelopOptions::default() };
                         pieces.push(Development::new(cyl, region, opts)?.into());
@@ -114,7 +117,7 @@ impl SheetDevelopment {
         // a flat pattern with a bend left unjoined is not the part: refuse
         if let Some((k, why)) = connected.dropped_joins.first() {
             let j = &joins[*k];
-            return Err(crate::error::Error::Geometry(format!("sheet-metal pattern: pieces {} and {} could not be joined ({why})", j.a, j.b)));
+            return Err(crate::error::Error::Geometry(format!("sheet-metal pattern: {} and {} could not be joined ({why})", labels[j.a], labels[j.b])));
         }
         let mut bends = Vec::new();
         let mut flat_lengths = Vec::new();

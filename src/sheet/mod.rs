@@ -108,8 +108,9 @@ pub enum SheetError {
         /// solid occurrence index
         solid: usize,
     },
-    /// A face type that sheet-metal analysis does not handle.
-    #[error("solid {solid}: face {face} is a {kind} surface; sheet-metal parts are read from plane and cylinder faces")]
+    /// A face of a type skins are not read from (B-spline, sphere, torus, ...) that
+    /// is too wide to be a thickness face.
+    #[error("solid {solid}: face {face} is a {kind} surface {width:.6e} wide on average, wider than the thickness {thickness:.6e}: skins are read from plane, cylinder and cone faces, other faces can only be thickness faces")]
     UnsupportedFace {
         /// solid occurrence index
         solid: usize,
@@ -117,12 +118,19 @@ pub enum SheetError {
         face: String,
         /// surface type
         kind: String,
+        /// 2·area / perimeter of the face
+        width: f64,
+        /// thickness
+        thickness: f64,
     },
     /// No two faces of the solid lie opposite each other.
-    #[error("solid {solid}: no two faces lie opposite each other (parallel planes or coaxial cylinders), so there are no skins")]
+    #[error("solid {solid}: no two faces lie opposite each other (parallel planes or coaxial cylinders), so there are no skins{unread}")]
     NoSkins {
         /// solid occurrence index
         solid: usize,
+        /// the faces skins are not read from, as "; faces ... are ... surfaces, which
+        /// skins are not read from", or empty
+        unread: String,
     },
     /// The distance between the skins varies more than the tolerance.
     #[error("solid {solid}: the thickness is not constant: opposite faces are {min:.6e} to {max:.6e} apart (tolerance {tol:.1e} relative), worst between {faces}")]
@@ -308,6 +316,9 @@ enum Geo {
     /// circular cylinder (`alpha = 0`) or cone: radius `r + v·tan(alpha)` at the axial
     /// position `v` from `c` along `a`
     Cyl { c: [f64; 3], a: [f64; 3], r: f64, alpha: f64, convex: bool },
+    /// any other surface (B-spline, extrusion, sphere, torus, ...): never a skin, at
+    /// most a thickness face (a cut wall across a bend is a ruled B-spline)
+    Other,
 }
 
 struct FaceInfo<'a> {
@@ -451,6 +462,7 @@ fn tangent(a: &Geo, b: &Geo, eps: f64) -> bool {
                 (dot(n, a).abs() - alpha.sin().abs()).abs() < PARALLEL_ANGLE_TOL && dot(n, &sub(&apex, o)).abs() < eps
             }
         }
+        (Geo::Other, _) | (_, Geo::Other) => false,
         (Geo::Cyl { c: c1, a: a1, r: r1, alpha: al1, .. }, Geo::Cyl { c: c2, a: a2, r: r2, alpha: al2, .. }) => {
             if dot(a1, a2).abs() < par {
                 return false;
@@ -525,7 +537,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, &radial(p, origin, &a))).sum();
                 Geo::Cyl { c: *origin, a, r: *radius, alpha: *semi_angle, convex: s > 0.0 }
             }
-            k => return Err(SheetError::UnsupportedFace { solid, face: face.id.clone(), kind: kind_name(k) }),
+            _ => Geo::Other,
         };
         let perimeter = face.boundary.iter().map(|l| loop_length(l)).sum();
         infos.push(FaceInfo { index, face, geo, area: face.samples.area(), perimeter });
@@ -573,7 +585,9 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         *score.entry(key).or_insert(0.0) += infos[local[&p.i]].area.min(infos[local[&p.j]].area);
     }
     let Some((&(g0, g1), _)) = score.iter().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(a.0))) else {
-        return Err(SheetError::NoSkins { solid });
+        let other: Vec<String> = infos.iter().filter(|f| matches!(f.geo, Geo::Other)).map(|f| format!("{} ({} surface)", f.face.id, kind_name(&f.face.kind))).collect();
+        let unread = if other.is_empty() { String::new() } else { format!("; faces {} are of types skins are not read from (planes, cylinders, cones)", other.join(", ")) };
+        return Err(SheetError::NoSkins { solid, unread });
     };
     // skin 0 is the larger group
     let area_of = |g: usize| infos.iter().enumerate().filter(|(k, _)| group[*k] == g).map(|(_, f)| f.area).sum::<f64>();
@@ -645,13 +659,20 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
     // the other faces are narrow
     let mut roles = Vec::with_capacity(n);
     let (mut edges, mut holes) = (0, 0);
+    let mut others: Vec<String> = Vec::new();
     for (k, f) in infos.iter().enumerate() {
         let role = match skin_of(k) {
             Some(s) => FaceRole::Skin(s),
             None => {
                 let width = 2.0 * f.area / f.perimeter.max(1e-300);
                 if width > thickness * (1.0 + 10.0 * tol) {
+                    if matches!(f.geo, Geo::Other) {
+                        return Err(SheetError::UnsupportedFace { solid, face: f.face.id.clone(), kind: kind_name(&f.face.kind), width, thickness });
+                    }
                     return Err(SheetError::NotAThicknessFace { solid, face: f.face.id.clone(), width, thickness });
+                }
+                if matches!(f.geo, Geo::Other) {
+                    others.push(format!("{} ({})", f.face.id, kind_name(&f.face.kind)));
                 }
                 if matches!(f.geo, Geo::Cyl { convex: false, .. }) {
                     holes += 1;
@@ -668,6 +689,13 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         "solid {solid}: thickness {thickness:.9e} (opposite faces {tmin:.9e} to {tmax:.9e} apart, {} skin faces), {edges} thickness edge faces, {holes} hole or notch walls",
         dists.len()
     ));
+    if !others.is_empty() {
+        notes.push(format!(
+            "solid {solid}: {} thickness faces are neither planes nor cylinders nor cones and only bound the pattern (cut walls across bends): {}",
+            others.len(),
+            others.join(", ")
+        ));
+    }
     // bends: from every cylinder face of skin 0 and its opposite face
     let mut bends: Vec<Bend> = Vec::new();
     let mut bend_of_face: HashMap<usize, usize> = HashMap::new();
@@ -859,6 +887,11 @@ pub struct NeutralJoin {
     pub b: usize,
     /// end ruling angle of the bend side(s): `(angle on a, angle on b)`, `None` for a flat
     pub theta: (Option<f64>, Option<f64>),
+    /// axial extent `(x₀, x₁)` of the edge the two faces share, on the bend side(s)
+    /// (cylindrical bends; `None` for a flat or a cone): a bend whose end ruling meets
+    /// several faces (a notch or a cut across the tangent line) joins each along its
+    /// own part of that ruling
+    pub extent: (Option<(f64, f64)>, Option<(f64, f64)>),
 }
 
 /// The neutral surface of a sheet-metal solid for one K-factor.
@@ -963,7 +996,7 @@ impl NeutralSurface {
                 if pa >= pb || !seen.insert((pa, pb)) {
                     continue;
                 }
-                let end = |piece: usize, own: usize, other: usize| -> Option<f64> {
+                let end = |piece: usize, own: usize, other: usize| -> Option<(f64, Option<(f64, f64)>)> {
                     let NeutralPiece::Bend(bi, cyl) = &pieces[piece] else { return None };
                     let b = &sheet.bends[*bi];
                     let on_other = |p: &[f64; 3]| match &model.faces[other].kind {
@@ -980,31 +1013,35 @@ impl NeutralSurface {
                         _ => false,
                     };
                     let (u, v) = (b.u, b.v());
-                    let th: Vec<f64> = model.faces[own]
-                        .boundary
+                    let shared: Vec<[f64; 3]> = model.faces[own].boundary.iter().flatten().filter(|p| on_other(p)).copied().collect();
+                    if shared.is_empty() {
+                        return None;
+                    }
+                    let th: Vec<f64> = shared
                         .iter()
-                        .flatten()
-                        .filter(|p| on_other(p))
                         .map(|p| {
                             let d = sub(p, &b.axis_origin);
                             dot(&d, &v).atan2(dot(&d, &u))
                         })
                         .collect();
-                    if th.is_empty() {
-                        return None;
-                    }
                     let m = th.iter().sum::<f64>() / th.len() as f64;
-                    Some(if (m - cyl.theta.0).abs() <= (m - cyl.theta.1).abs() { cyl.theta.0 } else { cyl.theta.1 })
+                    let theta = if (m - cyl.theta.0).abs() <= (m - cyl.theta.1).abs() { cyl.theta.0 } else { cyl.theta.1 };
+                    // a cylinder's skins share the axial coordinate with the neutral one
+                    let extent = (b.semi_angle == 0.0)
+                        .then(|| shared.iter().map(|p| dot(&sub(p, &b.axis_origin), &b.axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x))))
+                        .filter(|(lo, hi)| hi > lo);
+                    Some((theta, extent))
                 };
-                let ta = end(pa, f, g);
-                let tb = end(pb, g, f);
+                let ea = end(pa, f, g);
+                let eb = end(pb, g, f);
+                let (ta, tb) = (ea.map(|e| e.0), eb.map(|e| e.0));
                 let bend_a = matches!(pieces[pa], NeutralPiece::Bend(..));
                 let bend_b = matches!(pieces[pb], NeutralPiece::Bend(..));
                 if (bend_a && ta.is_none()) || (bend_b && tb.is_none()) || (!bend_a && !bend_b) {
                     notes.push(format!("solid {}: faces {} and {} share an edge that is not a tangent line; not joined", sheet.solid, model.faces[f].id, model.faces[g].id));
                     continue;
                 }
-                joins.push(NeutralJoin { a: pa, b: pb, theta: (ta, tb) });
+                joins.push(NeutralJoin { a: pa, b: pb, theta: (ta, tb), extent: (ea.and_then(|e| e.1), eb.and_then(|e| e.1)) });
             }
         }
         Ok(NeutralSurface { k_factor: k, thickness: t, pieces, joins, notes })
@@ -1014,14 +1051,20 @@ impl NeutralSurface {
     /// ruling, or for a flat the other piece's ruling projected on the flat's plane).
     pub(crate) fn join_segment(&self, j: &NeutralJoin, on: usize) -> Option<[[f64; 3]; 2]> {
         let bend_side = match (&self.pieces[j.a], &self.pieces[j.b]) {
-            (NeutralPiece::Bend(_, c), _) if on == j.a => (c, j.theta.0?),
-            (_, NeutralPiece::Bend(_, c)) if on == j.b => (c, j.theta.1?),
-            (NeutralPiece::Bend(_, c), _) => (c, j.theta.0?),
-            (_, NeutralPiece::Bend(_, c)) => (c, j.theta.1?),
+            (NeutralPiece::Bend(_, c), _) if on == j.a => (c, j.theta.0?, j.extent.0),
+            (_, NeutralPiece::Bend(_, c)) if on == j.b => (c, j.theta.1?, j.extent.1),
+            (NeutralPiece::Bend(_, c), _) => (c, j.theta.0?, j.extent.0),
+            (_, NeutralPiece::Bend(_, c)) => (c, j.theta.1?, j.extent.1),
             _ => return None,
         };
-        let (cyl, th) = bend_side;
-        let (x0, x1) = cyl.ruling_extent(th)?;
+        let (cyl, th, shared) = bend_side;
+        let (mut x0, mut x1) = cyl.ruling_extent(th)?;
+        // only the part of the tangent line the two faces share
+        if let Some((s0, s1)) = shared {
+            if s0.max(x0) < s1.min(x1) {
+                (x0, x1) = (s0.max(x0), s1.min(x1));
+            }
+        }
         let seg = [cyl.point(th, x0), cyl.point(th, x1)];
         match &self.pieces[on] {
             NeutralPiece::Bend(..) => Some(seg),
