@@ -14,6 +14,7 @@ Output (stdout):
    "n_circles": number of CIRCLE entities on OUTLINE,
    "n_bulges": number of bulged vertices of the polylines on OUTLINE (arcs),
    "bend_lines": number of LINE entities on layer BEND,
+   "marking_lines": {layer: number of LINE entities} on BEND_UP, BEND_DOWN, BEND_ZONE, SEAM,
    "texts": [{"layer":..., "text":...}, ...],
    "entity_counts": {"LWPOLYLINE": n, ...},
    "total_area": sum of the signed areas of the closed loops on OUTLINE,
@@ -160,6 +161,7 @@ def main(argv):
     counts = {}
     texts = []
     bend_lines = 0
+    marking_lines = {}
     total_area = 0.0
     total_perimeter = 0.0
     n_bulges = 0
@@ -184,6 +186,8 @@ def main(argv):
         else:
             if t == "LINE" and layer == "BEND":
                 bend_lines += 1
+            if t == "LINE" and layer in ("BEND_UP", "BEND_DOWN", "BEND_ZONE", "SEAM"):
+                marking_lines[layer] = marking_lines.get(layer, 0) + 1
             if t in ("TEXT", "MTEXT"):
                 raw = e.plain_text() if t == "MTEXT" else e.dxf.text
                 texts.append({"layer": layer, "text": decode_unicode_escapes(raw)})
@@ -231,6 +235,7 @@ def main(argv):
         "n_circles": sum(1 for c in circles if c["layer"] == "OUTLINE"),
         "n_bulges": n_bulges,
         "bend_lines": bend_lines,
+        "marking_lines": marking_lines,
         "texts": texts,
         "entity_counts": counts,
         "total_area": total_area,

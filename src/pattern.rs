@@ -17,6 +17,35 @@ pub struct FlatPiece {
     /// SVG writers write as arcs and circles and [`FlatPiece::area`] measures exactly.
     /// `false` (a mesh's boundary, a developed fit): the loops are the polygons given.
     pub exact_arcs: bool,
+    /// lines drawn on the piece that say how to form it (bend centre lines with
+    /// their direction and label, bend-zone edges, seams), besides [`FlatPiece::bend_lines`]
+    pub markings: Vec<Marking>,
+}
+
+/// What a [`Marking`] line means; each kind has its own DXF layer and SVG class.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum MarkingKind {
+    /// a bend's centre line, bent towards the viewer (the flange comes up out of the
+    /// drawing's plane); layer `BEND_UP`
+    BendUp,
+    /// a bend's centre line, bent away from the viewer; layer `BEND_DOWN`
+    BendDown,
+    /// an edge of a bend zone (a tangent line: where the bend starts); layer `BEND_ZONE`
+    BendZone,
+    /// a join of two pieces of one smooth surface: not a place to bend; layer `SEAM`
+    Seam,
+}
+
+/// A straight line marked on a piece, with an optional text written along it
+/// (a bend's "UP 90° R2.4 K0.47").
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Marking {
+    /// what the line is
+    pub kind: MarkingKind,
+    /// its end points (model units, placed like the piece)
+    pub line: [[f64; 2]; 2],
+    /// text written along the line's middle, or empty
+    pub text: String,
 }
 
 /// A whole flat pattern: pieces laid out in the plane.

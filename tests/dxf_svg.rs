@@ -31,6 +31,7 @@ fn pattern() -> FlatPattern {
         bend_lines: vec![[[40.0, 0.0], [40.0, 60.0]]],
         label: "A".to_string(),
         exact_arcs: false,
+        markings: Vec::new(),
     };
     let (r0, r1, phi) = (10.198, 20.396, 2.4);
     let (cx, cy) = (150.0, 5.0);
@@ -41,7 +42,7 @@ fn pattern() -> FlatPattern {
     };
     let mut outline: Vec<[f64; 2]> = (0..m).map(|i| arc(r1, i)).collect();
     outline.extend((0..m).rev().map(|i| arc(r0, i)));
-    let sector = FlatPiece { outline, holes: vec![], bend_lines: vec![], label: "B & <sector> ü".to_string(), exact_arcs: false };
+    let sector = FlatPiece { outline, holes: vec![], bend_lines: vec![], label: "B & <sector> ü".to_string(), exact_arcs: false, markings: vec![] };
     FlatPattern { pieces: vec![rect, sector], unit: LengthUnit::Millimetre }
 }
 

@@ -56,7 +56,7 @@ fn read_dxf(path: &Path) -> Dxf {
                 out.bulges.push(std::mem::take(bulges));
             }
             ("CIRCLE", "OUTLINE") => out.circles.push(([pts[0], pts[1]], radius)),
-            ("LINE", "BEND") => out.bends.push([[pts[0], pts[1]], [pts[2], pts[3]]]),
+            ("LINE", "BEND_ZONE") => out.bends.push([[pts[0], pts[1]], [pts[2], pts[3]]]),
             _ => {}
         }
         pts.clear();
@@ -225,7 +225,10 @@ fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
         assert!(common::fails(&occ).is_empty(), "{occ}");
         let ez = common::dxf_check(&out.join("development.dxf"));
         assert_eq!(ez["ok"], true, "{ez}");
-        assert_eq!(ez["bend_lines"], 8);
+        // one centre line per bend, its two tangent lines as the zone's edges
+        assert_eq!(ez["bend_lines"], 0, "{ez}");
+        assert_eq!(ez["marking_lines"]["BEND_ZONE"], 8, "{ez}");
+        assert_eq!(ez["marking_lines"]["BEND_UP"].as_u64().unwrap_or(0) + ez["marking_lines"]["BEND_DOWN"].as_u64().unwrap_or(0), 4, "{ez}");
     }
 }
 
@@ -441,5 +444,70 @@ fn openamr_parts_match_solidworks_flat_patterns() {
         let d = &rep["development"];
         assert!(d["max_length_error_rel"].as_f64().unwrap() < 1e-9, "{part}: {d}");
         assert_eq!(d["folds"], false, "{part}");
+    }
+}
+
+/// Bend directions against the 3D part: a bend is "up" when the viewer of the
+/// pattern sees its concave side, i.e. when the bend's axis lies on the viewer's side
+/// of a flat it joins (the flat's normal, reversed if its placement is mirrored).
+/// This uses the flats' placements, not the bend pieces' own, so it checks the
+/// writer's rule independently; the DXF carries one centre line per bend on
+/// BEND_UP / BEND_DOWN, the tangent lines on BEND_ZONE and the label along it.
+#[test]
+fn bend_directions_follow_the_part_and_are_labelled_in_the_dxf() {
+    use torse::develop::PieceDevelopment;
+    use torse::io::step_in::{read_step, StepReadOptions};
+    use torse::sheet::{analyse_solid, NeutralPiece, NeutralSurface, SheetDevelopment, SheetOptions};
+    // (file, K, expected ups, downs)
+    for (rel, k, ups, downs) in [("step/sheet-metal-bracket.step", 0.5, 2, 2), ("step/openamr/motor_bracket.step", 0.47, 2, 2), ("step/openamr/cover_flange.step", 0.47, 0, 8)] {
+        let m = read_step(Path::new(&fixture(rel)), &StepReadOptions::default()).unwrap();
+        let s = analyse_solid(&m, 0, &SheetOptions::default().with_k_factor(k)).unwrap();
+        let ns = NeutralSurface::build(&m, &s, k).unwrap();
+        let dev = SheetDevelopment::new(&m, &[(&s, &ns)], m.unit).unwrap();
+        let mut checked = 0;
+        for j in &ns.joins {
+            let (flat, bend) = match (&ns.pieces[j.a], &ns.pieces[j.b]) {
+                (NeutralPiece::Flat(..), NeutralPiece::Bend(bi, c)) => (j.a, (*bi, c)),
+                (NeutralPiece::Bend(bi, c), NeutralPiece::Flat(..)) => (j.b, (*bi, c)),
+                _ => continue,
+            };
+            let PieceDevelopment::Planar(f) = &dev.connected.pieces[flat] else { panic!("{rel}: flat piece {flat} is not planar") };
+            let n = f.normal();
+            let view = if f.placement().is_mirrored() { n.map(|x| -x) } else { n };
+            let NeutralPiece::Flat(_, pl) = &ns.pieces[flat] else { unreachable!() };
+            let d: f64 = (0..3).map(|i| (bend.1.origin[i] - pl.origin[i]) * view[i]).sum();
+            let want = if d > 0.0 { "up" } else { "down" };
+            let inner = &m.faces[s.bends[bend.0].inner_face].id;
+            let got = dev.bends.iter().find(|b| &b.faces[0] == inner).unwrap();
+            assert_eq!(got.direction, want, "{rel}: bend {inner} (axis {d:+.3e} along the viewer's normal of the flat)");
+            assert!(got.label.starts_with(&want.to_uppercase()), "{}", got.label);
+            checked += 1;
+        }
+        assert!(checked >= 2 * s.bends.len() - 1, "{rel}: {checked} flat–bend joins checked");
+        let n_up = dev.bends.iter().filter(|b| b.direction == "up").count();
+        assert_eq!((n_up, dev.bends.len() - n_up), (ups, downs), "{rel}");
+        // the DXF: one labelled centre line per bend, two zone lines
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, _) = sheet_fit(rel, Some(k), &out);
+        let v = common::dxf_check(&out.join("development.dxf"));
+        let texts: Vec<&str> = v["texts"].as_array().unwrap().iter().filter_map(|t| t["text"].as_str()).collect();
+        let bends = rep["sheet_metal"]["bends"].as_array().unwrap();
+        for b in bends {
+            let label = b["label"].as_str().unwrap();
+            assert!(texts.contains(&label), "{rel}: {label} not in {texts:?}");
+            // "UP 90° R2.4 K0.47": the radius to 4 significant digits
+            let r = b["inner_radius"].as_f64().unwrap();
+            let r_text: f64 = label.split(" R").nth(1).and_then(|t| t.split(' ').next()).and_then(|t| t.parse().ok()).unwrap_or(f64::NAN);
+            assert!((r_text - r).abs() <= 5e-4 * r, "{label}: radius {r}");
+            assert!(label.ends_with(&format!(" K{k}")), "{label}");
+            let deg: f64 = label.split(' ').nth(1).and_then(|t| t.trim_end_matches('°').parse().ok()).unwrap_or(f64::NAN);
+            assert!((deg - b["angle_deg"].as_f64().unwrap()).abs() <= 0.005, "{label}");
+        }
+        let lines_on = |layer: &str| std::fs::read_to_string(out.join("development.dxf")).unwrap().matches(&format!("\r\n  8\r\n{layer}\r\n")).count();
+        assert_eq!(lines_on("BEND_UP") + lines_on("BEND_DOWN"), bends.len(), "{rel}");
+        assert_eq!(lines_on("BEND_UP"), ups, "{rel}");
+        assert_eq!(lines_on("BEND_ZONE"), 2 * bends.len(), "{rel}");
+        assert_eq!(lines_on("BEND"), 0, "{rel}: the tangent lines are not on the BEND layer");
     }
 }

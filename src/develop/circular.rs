@@ -75,7 +75,7 @@ impl CircularDevelopment {
         let map = |l: &[[f64; 2]]| l.iter().map(|q| self.local(*q)).collect::<Vec<_>>();
         let mut loops = self.face.loops_uv.iter().map(|l| map(l));
         let outline = loops.next().unwrap_or_default();
-        let local = FlatPiece { outline, holes: loops.collect(), bend_lines: Vec::new(), label: self.label.clone(), exact_arcs: true };
+        let local = FlatPiece { outline, holes: loops.collect(), bend_lines: Vec::new(), label: self.label.clone(), exact_arcs: true, markings: Vec::new() };
         self.placement.apply_piece(&local)
     }
     /// The isometry check: along every boundary edge (a circle, a ruling, a straight

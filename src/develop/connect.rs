@@ -10,7 +10,7 @@ use super::surface::{norm, sub};
 use super::{rel_err, DevelopReport};
 use crate::error::{Error, Result};
 use crate::mesh::LengthUnit;
-use crate::pattern::{FlatPattern, FlatPiece};
+use crate::pattern::{FlatPattern, FlatPiece, Marking, MarkingKind};
 use std::collections::VecDeque;
 
 /// One piece of a connected development.
@@ -63,6 +63,26 @@ impl PieceDevelopment {
             PieceDevelopment::Circular(d) => Ok(d.point_of_flat(uv)),
         }
     }
+    /// The unit normal of the piece's surface at the foot point of `p` (the side the
+    /// pattern is seen from), or `None` where the surface has none.
+    pub fn normal_at(&self, p: &[f64; 3]) -> Option<[f64; 3]> {
+        let n = match self {
+            PieceDevelopment::Ruled(d) => d.normal_at(p).ok()?,
+            PieceDevelopment::Planar(d) => d.normal(),
+            PieceDevelopment::Circular(d) => {
+                let f = d.face();
+                let [u, v] = f.params(p);
+                let n = f.surface.normal(u, v);
+                if f.same_sense {
+                    n
+                } else {
+                    n.map(|x| -x)
+                }
+            }
+        };
+        let l = norm(&n);
+        (l > 0.0 && l.is_finite()).then(|| n.map(|x| x / l))
+    }
     /// The flat piece in the current placement.
     pub fn flat_piece(&self) -> FlatPiece {
         match self {
@@ -109,6 +129,9 @@ pub struct Join {
     pub p: [f64; 3],
     /// second end point (3D)
     pub q: [f64; 3],
+    /// the two pieces meet tangentially along the join (pieces of one smooth
+    /// surface): its line is marked as a [`MarkingKind::Seam`], not a bend line
+    pub smooth: bool,
 }
 
 /// Options of [`connect`].
@@ -370,7 +393,7 @@ fn splice(m: &[[f64; 2]], b: &[[f64; 2]], p: [f64; 2], q: [f64; 2], tol: f64) ->
 struct Component {
     members: Vec<usize>,
     pieces: Vec<FlatPiece>,
-    bends: Vec<[[f64; 2]; 2]>,
+    bends: Vec<([[f64; 2]; 2], bool)>,
 }
 
 /// Lays out pieces as one connected flat pattern.
@@ -509,6 +532,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
                         c.outline = o;
                         c.holes.extend(placed_v.holes.iter().cloned());
                         c.bend_lines.extend(placed_v.bend_lines.iter().copied());
+                        c.markings.extend(placed_v.markings.iter().cloned());
                         // (the loops of a CAD face keep their arcs in the union)
                         c.exact_arcs |= placed_v.exact_arcs;
                         if !placed_v.label.is_empty() {
@@ -523,7 +547,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
                 }
                 reports[k].merged = merged;
                 if options.mark_joins {
-                    comp.bends.push(seg_u);
+                    comp.bends.push((seg_u, j.smooth));
                 }
             }
         }
@@ -542,7 +566,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
         for p in comp.pieces.iter_mut() {
             *p = t.apply_piece(p);
         }
-        for b in comp.bends.iter_mut() {
+        for (b, _) in comp.bends.iter_mut() {
             *b = [t.apply(b[0]), t.apply(b[1])];
         }
         for &i in &comp.members {
@@ -557,7 +581,13 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
     let mut flat = Vec::new();
     for mut comp in comps.iter().map(|c| (c.pieces.clone(), c.bends.clone())) {
         if let Some(first) = comp.0.first_mut() {
-            first.bend_lines.append(&mut comp.1);
+            for (line, smooth) in comp.1.drain(..) {
+                if smooth {
+                    first.markings.push(Marking { kind: MarkingKind::Seam, line, text: String::new() });
+                } else {
+                    first.bend_lines.push(line);
+                }
+            }
         }
         flat.extend(comp.0);
     }
@@ -648,7 +678,7 @@ mod tests {
         };
         let pieces: Vec<PieceDevelopment> = (0..4).map(|i| square(i as f64).into()).collect();
         let edge = |x: f64, z: f64| ([x, 0.0, z], [x, 1.0, z]);
-        let mk = |a: usize, b: usize, (p, q): ([f64; 3], [f64; 3])| Join { a, b, p, q };
+        let mk = |a: usize, b: usize, (p, q): ([f64; 3], [f64; 3])| Join { a, b, p, q, smooth: false };
         let joins = [mk(0, 1, edge(1.0, 0.0)), mk(1, 2, edge(2.0, 0.5)), mk(2, 3, edge(3.0, 0.0))];
         let c = connect(pieces.clone(), &joins, &ConnectOptions::default()).unwrap();
         assert_eq!(c.dropped_joins.len(), 1, "{:?}", c.dropped_joins);

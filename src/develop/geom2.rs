@@ -95,7 +95,12 @@ impl Rigid2 {
             })
             .collect();
         let bend_lines = piece.bend_lines.iter().map(|[a, b]| [self.apply(*a), self.apply(*b)]).collect();
-        FlatPiece { outline, holes, bend_lines, label: piece.label.clone(), exact_arcs: piece.exact_arcs }
+        let markings = piece
+            .markings
+            .iter()
+            .map(|m| crate::pattern::Marking { kind: m.kind, line: [self.apply(m.line[0]), self.apply(m.line[1])], text: m.text.clone() })
+            .collect();
+        FlatPiece { outline, holes, bend_lines, label: piece.label.clone(), exact_arcs: piece.exact_arcs, markings }
     }
 }
 

@@ -156,6 +156,7 @@ impl PlanarDevelopment {
             bend_lines: Vec::new(),
             label: self.label.clone(),
             exact_arcs: self.exact_arcs,
+            markings: Vec::new(),
         };
         self.placement.apply_piece(&local)
     }

@@ -776,6 +776,14 @@ impl Development {
         best.map(|(tx, d, _)| (tx, d)).ok_or_else(|| Error::Geometry("no ruling found for the point".into()))
     }
 
+    /// The unit normal `N(t)` of the surface at the foot point of `p`.
+    ///
+    /// # Errors
+    /// As [`Development::param_of_point`].
+    pub fn normal_at(&self, p: &[f64; 3]) -> Result<[f64; 3]> {
+        let ([t, x], _) = self.param_of_point(p)?;
+        Ok(self.surface.frame(self.clamp_t(t), x).normal)
+    }
     /// The flat point of a 3D point (through its foot point) and the point's
     /// distance to the surface.
     ///
@@ -904,7 +912,7 @@ impl Development {
     }
     /// The flat piece: outline, holes, bend lines, label.
     pub fn flat_piece(&self) -> FlatPiece {
-        FlatPiece { outline: self.outline(), holes: self.holes(), bend_lines: self.bend_lines(), label: self.options.label.clone(), exact_arcs: false }
+        FlatPiece { outline: self.outline(), holes: self.holes(), bend_lines: self.bend_lines(), label: self.options.label.clone(), exact_arcs: false, markings: Vec::new() }
     }
     /// A one-piece flat pattern.
     pub fn pattern(&self, unit: LengthUnit) -> FlatPattern {

@@ -6,7 +6,14 @@
 //! |---|---|---|
 //! | `OUTLINE` | 7 (white/black) | each piece's outline and each hole, as a closed `LWPOLYLINE`, or a `CIRCLE` |
 //! | `BEND` | 1 (red), line type `DASHED` (6 mm dashes) | bend lines as `LINE` (with [`DxfOptions::bend_layer`]) |
-//! | `LABEL` | 3 (green) | piece labels as `TEXT` (with [`DxfOptions::labels`]) |
+//! | `BEND_UP` | 1 (red), `DASHED` | sheet-metal bend centre lines bent towards the viewer, as `LINE` |
+//! | `BEND_DOWN` | 5 (blue), `DASHED` | bend centre lines bent away from the viewer |
+//! | `BEND_ZONE` | 8 (grey) | the tangent lines where a bend zone starts and ends |
+//! | `SEAM` | 4 (cyan) | joins between pieces of one smooth surface (not a place to bend) |
+//! | `LABEL` | 3 (green) | piece labels, and each bend's "UP 90° R2.4 K0.47" along its line, as `TEXT` (with [`DxfOptions::labels`]) |
+//!
+//! The marking layers ([`crate::pattern::Marking`]) are written when the pattern has
+//! such lines and [`DxfOptions::bend_layer`] is set.
 //!
 //! Holes are on `OUTLINE` too, since CAM software cuts what is on that layer.
 //! Outlines are written counter-clockwise and holes clockwise (reversed where
@@ -39,7 +46,7 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{check_finite, label_anchor};
 use crate::mesh::LengthUnit;
-use crate::pattern::{FlatPattern, FlatPiece};
+use crate::pattern::{FlatPattern, FlatPiece, Marking, MarkingKind};
 use ::dxf::entities::{Circle, Entity, EntityType, Line, LwPolyline, Text};
 use ::dxf::enums::{AcadVersion, DrawingUnits, HorizontalTextJustification, Units, VerticalTextJustification};
 use ::dxf::tables::{Layer, LineType};
@@ -53,6 +60,16 @@ pub const LAYER_OUTLINE: &str = "OUTLINE";
 pub const LAYER_BEND: &str = "BEND";
 /// Layer of piece labels.
 pub const LAYER_LABEL: &str = "LABEL";
+
+/// The layer of a marking kind.
+pub fn marking_layer(kind: MarkingKind) -> &'static str {
+    match kind {
+        MarkingKind::BendUp => "BEND_UP",
+        MarkingKind::BendDown => "BEND_DOWN",
+        MarkingKind::BendZone => "BEND_ZONE",
+        MarkingKind::Seam => "SEAM",
+    }
+}
 
 /// What to write besides the cut outlines.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -106,7 +123,11 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
 
     let mut drawing = Drawing::new();
     set_header(&mut drawing, pattern);
-    add_tables(&mut drawing, opts, dash_length(pattern));
+    let kinds: Vec<MarkingKind> = [MarkingKind::BendUp, MarkingKind::BendDown, MarkingKind::BendZone, MarkingKind::Seam]
+        .into_iter()
+        .filter(|k| pattern.pieces.iter().any(|p| p.markings.iter().any(|m| m.kind == *k)))
+        .collect();
+    add_tables(&mut drawing, opts, dash_length(pattern), if opts.bend_layer { &kinds } else { &[] });
 
     // coordinates in the order the crate writes them, to restore full precision afterwards
     let mut exact: VecDeque<(u16, f64)> = VecDeque::new();
@@ -133,6 +154,18 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
                 e.common.layer = LAYER_BEND.to_string();
                 drawing.add_entity(e);
                 exact.extend([(10, b[0][0]), (20, b[0][1]), (11, b[1][0]), (21, b[1][1])]);
+            }
+        }
+        if opts.bend_layer {
+            for m in &piece.markings {
+                let b = m.line;
+                let mut e = Entity::new(EntityType::Line(Line::new(Point::new(b[0][0], b[0][1], 0.0), Point::new(b[1][0], b[1][1], 0.0))));
+                e.common.layer = marking_layer(m.kind).to_string();
+                drawing.add_entity(e);
+                exact.extend([(10, b[0][0]), (20, b[0][1]), (11, b[1][0]), (21, b[1][1])]);
+                if opts.labels {
+                    add_marking_text(&mut drawing, m, text_height);
+                }
             }
         }
         if opts.labels {
@@ -177,7 +210,7 @@ fn dash_length(pattern: &FlatPattern) -> f64 {
     }
 }
 
-fn add_tables(drawing: &mut Drawing, opts: &DxfOptions, dash: f64) {
+fn add_tables(drawing: &mut Drawing, opts: &DxfOptions, dash: f64, markings: &[MarkingKind]) {
     let layer = |name: &str, color: u8, line_type: &str| Layer {
         name: name.to_string(),
         color: Color::from_index(color),
@@ -199,6 +232,15 @@ fn add_tables(drawing: &mut Drawing, opts: &DxfOptions, dash: f64) {
             ..Default::default()
         });
         drawing.add_layer(layer(LAYER_BEND, 1, "DASHED"));
+        for k in markings {
+            let (color, line_type) = match k {
+                MarkingKind::BendUp => (1, "DASHED"),
+                MarkingKind::BendDown => (5, "DASHED"),
+                MarkingKind::BendZone => (8, "CONTINUOUS"),
+                MarkingKind::Seam => (4, "CONTINUOUS"),
+            };
+            drawing.add_layer(layer(marking_layer(*k), color, line_type));
+        }
     }
     if opts.labels {
         drawing.add_layer(layer(LAYER_LABEL, 3, "CONTINUOUS"));
@@ -272,6 +314,39 @@ fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
         second_alignment_point: location,
         text_height: height,
         value: piece.label.replace(['\r', '\n'], " "),
+        horizontal_text_justification: HorizontalTextJustification::Center,
+        vertical_text_justification: VerticalTextJustification::Middle,
+        ..Default::default()
+    };
+    let mut e = Entity::new(EntityType::Text(text));
+    e.common.layer = LAYER_LABEL.to_string();
+    drawing.add_entity(e);
+}
+
+/// A marking's text along its line, beside its middle (so the line does not strike
+/// it through), on layer `LABEL`.
+fn add_marking_text(drawing: &mut Drawing, m: &Marking, text_height: f64) {
+    if m.text.is_empty() {
+        return;
+    }
+    let [a, b] = m.line;
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = (dx * dx + dy * dy).sqrt();
+    let chars = m.text.chars().count().max(1) as f64;
+    let height = text_height.min(len / (0.8 * chars));
+    if !(height > 0.0 && height.is_finite()) {
+        return;
+    }
+    // read left to right: the direction with dx ≥ 0
+    let (ux, uy) = if dx < 0.0 || (dx == 0.0 && dy < 0.0) { (-dx / len, -dy / len) } else { (dx / len, dy / len) };
+    let at = [0.5 * (a[0] + b[0]) - 0.8 * height * uy, 0.5 * (a[1] + b[1]) + 0.8 * height * ux];
+    let location = Point::new(at[0], at[1], 0.0);
+    let text = Text {
+        location: location.clone(),
+        second_alignment_point: location,
+        text_height: height,
+        rotation: uy.atan2(ux).to_degrees(),
+        value: m.text.replace(['\r', '\n'], " "),
         horizontal_text_justification: HorizontalTextJustification::Center,
         vertical_text_justification: VerticalTextJustification::Middle,
         ..Default::default()
@@ -410,6 +485,7 @@ mod tests {
                 bend_lines: vec![[[0.1, 0.0], [std::f64::consts::FRAC_1_SQRT_2 / 7.0, 0.4]]],
                 label: "P1 Ä<1>".to_string(),
                 exact_arcs: false,
+                markings: Vec::new(),
             }],
             unit: LengthUnit::Metre,
         }

@@ -83,6 +83,11 @@ pub(crate) fn check_finite(pattern: &FlatPattern) -> Result<()> {
                 return Err(Error::NonFinite(format!("flat pattern piece {i} bend line {j}")));
             }
         }
+        for (j, m) in piece.markings.iter().enumerate() {
+            if !ring_finite(&m.line) {
+                return Err(Error::NonFinite(format!("flat pattern piece {i} marking {j}")));
+            }
+        }
     }
     Ok(())
 }
@@ -330,6 +335,55 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
         out.push_str("</g>\n");
     }
 
+    // markings: one group per kind (bend centre lines up / down, bend zones, seams)
+    if opts.bend_lines {
+        use crate::pattern::MarkingKind;
+        for (kind, id, style) in [
+            (MarkingKind::BendUp, "bend-up", format!("stroke=\"#d01010\" stroke-dasharray=\"{} {}\"", num(12.0 * stroke), num(6.0 * stroke))),
+            (MarkingKind::BendDown, "bend-down", format!("stroke=\"#1030d0\" stroke-dasharray=\"{} {}\"", num(12.0 * stroke), num(6.0 * stroke))),
+            (MarkingKind::BendZone, "bend-zone", "stroke=\"#909090\"".to_string()),
+            (MarkingKind::Seam, "seams", format!("stroke=\"#10a0c0\" stroke-dasharray=\"{} {}\"", num(3.0 * stroke), num(3.0 * stroke))),
+        ] {
+            let marks: Vec<&crate::pattern::Marking> = pattern.pieces.iter().flat_map(|p| p.markings.iter()).filter(|m| m.kind == kind && ring_finite(&m.line)).collect();
+            if marks.is_empty() {
+                continue;
+            }
+            writeln!(out, "<g id=\"{id}\" fill=\"none\" stroke-width=\"{}\" {style}>", num(stroke))?;
+            for m in &marks {
+                let b = m.line;
+                writeln!(out, "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/>", num(b[0][0]), num(-b[0][1]), num(b[1][0]), num(-b[1][1]))?;
+            }
+            out.push_str("</g>\n");
+            if opts.labels && marks.iter().any(|m| !m.text.is_empty()) {
+                writeln!(out, "<g id=\"{id}-labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">")?;
+                for m in marks.iter().filter(|m| !m.text.is_empty()) {
+                    let [a, b] = m.line;
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let len = (dx * dx + dy * dy).sqrt();
+                    let size = font.min(len / (0.7 * m.text.chars().count().max(1) as f64));
+                    if !(size > 0.0 && size.is_finite()) {
+                        continue;
+                    }
+                    let (ux, uy) = if dx < 0.0 || (dx == 0.0 && dy < 0.0) { (-dx / len, -dy / len) } else { (dx / len, dy / len) };
+                    let at = [0.5 * (a[0] + b[0]) - 0.8 * size * uy, 0.5 * (a[1] + b[1]) + 0.8 * size * ux];
+                    // SVG's y runs down: the angle's sign flips
+                    writeln!(
+                        out,
+                        "<text x=\"{}\" y=\"{}\" font-size=\"{}\" transform=\"rotate({} {} {})\">{}</text>",
+                        num(at[0]),
+                        num(-at[1]),
+                        num(size),
+                        num(-uy.atan2(ux).to_degrees()),
+                        num(at[0]),
+                        num(-at[1]),
+                        xml_escape(&m.text)
+                    )?;
+                }
+                out.push_str("</g>\n");
+            }
+        }
+    }
+
     if opts.labels && pattern.pieces.iter().any(|p| !p.label.is_empty()) {
         writeln!(
             out,
@@ -408,6 +462,7 @@ mod tests {
             bend_lines: vec![[[0.0, 0.5 * s], [s, 0.5 * s]]],
             label: label.to_string(),
             exact_arcs: false,
+            markings: Vec::new(),
         }
     }
 

@@ -915,7 +915,7 @@ fn outline_piece(bot: &[[f64; 2]], top: &[[f64; 2]], bend_lines: Vec<[[f64; 2]; 
     if signed < 0.0 {
         outline.reverse();
     }
-    FlatPiece { outline, holes: Vec::new(), bend_lines, label, exact_arcs: false }
+    FlatPiece { outline, holes: Vec::new(), bend_lines, label, exact_arcs: false, markings: Vec::new() }
 }
 
 /// A rotation by angle (cos c, sin s) followed by a translation.

@@ -2202,6 +2202,11 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
     crate::io::atomic::write_atomic(path, &bytes)
 }
 
+/// Largest angle (radians) between the two pieces' normals at the middle of a join
+/// for the join to be a seam inside one smooth surface (marked on layer `SEAM`)
+/// rather than a fold (a bend line).
+pub const SEAM_MAX_ANGLE: f64 = 2.0 * std::f64::consts::PI / 180.0;
+
 /// The flat development of all segments: one piece per segment, laid out by
 /// [`crate::develop::connect`].
 fn develop_segments(
@@ -2250,10 +2255,18 @@ fn develop_segments(
         .enumerate()
         .filter_map(|(ci, c)| {
             if let Some(Some((p, q))) = exact_lines.get(ci) {
-                return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q });
+                return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q, smooth: false });
             }
             let (p, q) = (*c.points.first()?, *c.points.last()?);
-            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q })
+            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q, smooth: false })
+        })
+        .map(|mut j| {
+            // pieces of one smooth surface meet at a seam; a crease is a fold line
+            let m = [0.5 * (j.p[0] + j.q[0]), 0.5 * (j.p[1] + j.q[1]), 0.5 * (j.p[2] + j.q[2])];
+            if let (Some(na), Some(nb)) = (pieces.get(j.a).and_then(|d| d.normal_at(&m)), pieces.get(j.b).and_then(|d| d.normal_at(&m))) {
+                j.smooth = (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2]).abs() >= SEAM_MAX_ANGLE.cos();
+            }
+            j
         })
         .collect();
     // separately fitted neighbours meet within the fit tolerance, not to rounding

@@ -4,6 +4,12 @@ use crate::develop::{connect, ConnectOptions, ConnectedPattern, DevelopOptions, 
 use crate::error::Result;
 use crate::io::step_in::CadModel;
 use crate::mesh::LengthUnit;
+use crate::pattern::{Marking, MarkingKind};
+use crate::develop::point_in_polygon;
+
+fn seg_len(s: &[[f64; 2]; 2]) -> f64 {
+    ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt()
+}
 
 /// One bend as measured on the development.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -31,6 +37,51 @@ pub struct BendResult {
     pub bend_allowance: f64,
     /// `|neutral_length − bend_allowance| / bend_allowance`
     pub rel_error: f64,
+    /// "up" when the flanges rise towards the viewer of the pattern (the drawing
+    /// shows the bend's concave side), "down" otherwise
+    pub direction: &'static str,
+    /// the text written along the bend's centre line, e.g. "UP 90° R2.4 K0.47"
+    pub label: String,
+    /// the centre line in the placed pattern: the developed ruling at the middle
+    /// angle, one segment per stretch of material it crosses
+    pub centre_line: Vec<[[f64; 2]; 2]>,
+}
+
+/// `x` with at most `digits` decimals, trailing zeros dropped ("2.4", "90", "0.47").
+fn short(x: f64, digits: usize) -> String {
+    let s = format!("{x:.digits$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// `x` to `digits` significant digits, trailing zeros dropped ("2.4", "0.002032").
+fn significant(x: f64, digits: i32) -> String {
+    if !(x.is_finite() && x != 0.0) {
+        return short(x, 0);
+    }
+    let decimals = (digits - 1 - x.abs().log10().floor() as i32).max(0) as usize;
+    short(x, decimals)
+}
+
+/// The stretches `(x₀, x₁)` of the ruling `θ = t` inside the region bounded by
+/// `loops` (parameter plane `(θ, x)`): the crossings of the loops' edges with the
+/// line, sorted and paired.
+fn ruling_stretches(loops: &[Vec<[f64; 2]>], t: f64) -> Vec<(f64, f64)> {
+    let mut xs: Vec<f64> = Vec::new();
+    for l in loops {
+        for i in 0..l.len() {
+            let (p, q) = (l[i], l[(i + 1) % l.len()]);
+            if (p[0] <= t) != (q[0] <= t) {
+                xs.push(p[1] + (q[1] - p[1]) * (t - p[0]) / (q[0] - p[0]));
+            }
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    xs.chunks_exact(2).map(|c| (c[0], c[1])).filter(|(a, b)| b > a).collect()
 }
 
 /// Flat length of one solid whose bends are all parallel.
@@ -108,12 +159,13 @@ impl SheetDevelopment {
                         continue;
                     }
                 }
-                joins.push(Join { a: base + j.a, b: base + j.b, p, q });
+                joins.push(Join { a: base + j.a, b: base + j.b, p, q, smooth: false });
             }
             index.push(idx);
         }
-        let opts = ConnectOptions { unit, match_tol: 1e-9, ..ConnectOptions::default() };
-        let connected = connect(pieces, &joins, &opts)?;
+        // tangent lines are marked per bend below (zone edges), not per join
+        let opts = ConnectOptions { unit, match_tol: 1e-9, mark_joins: false, ..ConnectOptions::default() };
+        let mut connected = connect(pieces, &joins, &opts)?;
         // a flat pattern with a bend left unjoined is not the part: refuse
         if let Some((k, why)) = connected.dropped_joins.first() {
             let j = &joins[*k];
@@ -121,6 +173,7 @@ impl SheetDevelopment {
         }
         let mut bends = Vec::new();
         let mut flat_lengths = Vec::new();
+        let mut marks: Vec<Marking> = Vec::new();
         for ((sheet, ns), idx) in surfaces.iter().zip(&index) {
             let mut dirs: Vec<[f64; 2]> = Vec::new();
             let mut allowance_sum = 0.0;
@@ -152,6 +205,40 @@ impl SheetDevelopment {
                 dirs.push([(a1[0] - a0[0]) / l, (a1[1] - a0[1]) / l]);
                 let formula = (cyl.radius + xm * sa) * b.angle();
                 allowance_sum += formula;
+                // the development is seen from the side its normal points to, which
+                // for a neutral bend is the convex one; a mirrored placement shows
+                // the concave side, towards which the flanges rise
+                let up = dev.placement().is_mirrored();
+                let direction = if up { "up" } else { "down" };
+                let label = format!(
+                    "{} {}° R{} K{}",
+                    direction.to_uppercase(),
+                    short(b.angle().to_degrees(), 2),
+                    significant(b.inner_radius, 4),
+                    short(ns.k_factor, 3)
+                );
+                let tm = 0.5 * (t0 + t1);
+                let centre_line: Vec<[[f64; 2]; 2]> =
+                    ruling_stretches(&cyl.loops, tm).into_iter().map(|(a, c)| [dev.uv_of(tm, a), dev.uv_of(tm, c)]).collect();
+                let eps = 1e-9 * (t1 - t0);
+                let mut zone: Vec<[[f64; 2]; 2]> = Vec::new();
+                // zone edges where the bend meets another piece (a free end is the outline)
+                let joined: Vec<f64> = ns
+                    .joins
+                    .iter()
+                    .filter_map(|j| if j.a == k { j.theta.0 } else if j.b == k { j.theta.1 } else { None })
+                    .collect();
+                let at_end = |t: f64| joined.iter().any(|e| (e - t).abs() <= eps.max(1e-12));
+                for (t, inside) in [(t0, t0 + eps), (t1, t1 - eps)].into_iter().filter(|(t, _)| at_end(*t)) {
+                    zone.extend(ruling_stretches(&cyl.loops, inside).into_iter().map(|(a, c)| [dev.uv_of(t, a), dev.uv_of(t, c)]));
+                }
+                let kind = if up { MarkingKind::BendUp } else { MarkingKind::BendDown };
+                let longest = centre_line.iter().enumerate().max_by(|a, b| seg_len(a.1).total_cmp(&seg_len(b.1))).map(|(i, _)| i);
+                for (i, line) in centre_line.iter().enumerate() {
+                    let text = if Some(i) == longest { label.clone() } else { String::new() };
+                    marks.push(Marking { kind, line: *line, text });
+                }
+                marks.extend(zone.into_iter().map(|line| Marking { kind: MarkingKind::BendZone, line, text: String::new() }));
                 bends.push(BendResult {
                     solid: sheet.solid,
                     faces: [model.faces[b.inner_face].id.clone(), model.faces[b.outer_face].id.clone()],
@@ -163,6 +250,9 @@ impl SheetDevelopment {
                     neutral_length: measured,
                     bend_allowance: formula,
                     rel_error: (measured - formula).abs() / formula.abs().max(1e-300),
+                    direction,
+                    label,
+                    centre_line,
                 });
             }
             let Some(d) = dirs.first().copied() else { continue };
@@ -203,6 +293,15 @@ impl SheetDevelopment {
                 flat_length_formula: formula,
                 rel_error: (measured - formula).abs() / formula.max(1e-300),
             });
+        }
+        // each marking on the pattern piece it lies on
+        for m in marks {
+            let mid = [0.5 * (m.line[0][0] + m.line[1][0]), 0.5 * (m.line[0][1] + m.line[1][1])];
+            let pieces = &mut connected.pattern.pieces;
+            let k = pieces.iter().position(|p| point_in_polygon(&p.outline, mid)).unwrap_or(0);
+            if let Some(p) = pieces.get_mut(k) {
+                p.markings.push(m);
+            }
         }
         Ok(Self { connected, bends, flat_lengths, notes })
     }
