@@ -34,6 +34,9 @@ use crate::pipeline::segment_fit::{FittedSegment, LocalFrame};
 use std::fmt::Write as _;
 use std::path::Path;
 
+mod sheet;
+pub use sheet::{render_sheet, write_sheet_report_html};
+
 /// Most triangles drawn in one 3D picture; larger inputs are clustered down.
 pub const MAX_TRIANGLES: usize = 12_000;
 
@@ -341,7 +344,7 @@ pub fn render(input: &ReportInput) -> String {
     out
 }
 
-const CSS: &str = "body{font-family:sans-serif;margin:16px 24px;color:#1b1b1b;background:#ffffff}\
+pub(crate) const CSS: &str = "body{font-family:sans-serif;margin:16px 24px;color:#1b1b1b;background:#ffffff}\
 h1{font-size:22px;margin:0 0 8px}h2{font-size:17px;margin:22px 0 6px}\
 table.summary{border-collapse:collapse;font-size:13px}table.summary td{padding:2px 10px;border-bottom:1px solid #e3e3e3}\
 td.k{color:#555}.status-ok{color:#11772b;font-weight:bold}.status-bad{color:#b3261e;font-weight:bold}\

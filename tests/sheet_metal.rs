@@ -509,5 +509,15 @@ fn bend_directions_follow_the_part_and_are_labelled_in_the_dxf() {
         assert_eq!(lines_on("BEND_UP"), ups, "{rel}");
         assert_eq!(lines_on("BEND_ZONE"), 2 * bends.len(), "{rel}");
         assert_eq!(lines_on("BEND"), 0, "{rel}: the tangent lines are not on the BEND layer");
+        // report.html: the bend table carries report.json's figures at full precision
+        let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+        assert!(html.contains("id=\"bends\""), "{rel}");
+        assert_eq!(html.matches("<tr data-bend=").count(), bends.len(), "{rel}");
+        for b in bends {
+            let ba = b["bend_allowance"].as_f64().unwrap();
+            assert!(html.contains(&format!("data-key=\"bend_allowance\" data-value=\"{ba}\"")), "{rel}: {ba}");
+        }
+        assert!(html.contains(&format!("data-key=\"k_factor\" data-value=\"{k}\"")), "{rel}");
+        assert!(rep["files"].as_array().unwrap().iter().any(|f| f.as_str().is_some_and(|f| f.ends_with("report.html"))), "{rel}");
     }
 }

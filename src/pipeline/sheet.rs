@@ -114,9 +114,10 @@ fn offset_error(model: &CadModel, sheet: &SheetSolid, ns: &NeutralSurface) -> f6
 
 /// Reads a STEP file, takes every solid as a sheet-metal part of constant thickness,
 /// builds the neutral surfaces for the K-factor, develops them and writes
-/// `surface.step` (the neutral surface), `development.dxf` (bend lines on layer
-/// BEND), `development.svg` and `report.json` (with a `sheet_metal` object) into
-/// `outdir`. Returns the report.
+/// `surface.step` (the neutral surface), `development.dxf` (bend centre lines on
+/// BEND_UP / BEND_DOWN with their labels, tangent lines on BEND_ZONE),
+/// `development.svg`, `report.json` (with a `sheet_metal` object) and `report.html`
+/// (the pattern and the bend table) into `outdir`. Returns the report.
 ///
 /// # Errors
 /// [`Error::Input`] for a file that is not STEP or cannot be read;
@@ -160,7 +161,8 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     let svg = outdir.join("development.svg");
     crate::io::svg::write_svg(&svg, &dev.connected.pattern, &crate::io::svg::SvgOptions::default())?;
     let rp = outdir.join("report.json");
-    let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone()];
+    let html = outdir.join("report.html");
+    let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone(), html.clone()];
     let offset_errors: Vec<f64> = pairs.iter().map(|(sh, ns)| offset_error(&model, sh, ns)).collect();
     let solids_json: Vec<serde_json::Value> = pairs
         .iter()
@@ -213,6 +215,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     });
     let bytes = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: rp.clone(), reason: e.to_string() })?;
     crate::io::atomic::write_atomic(&rp, &bytes)?;
+    crate::report_html::write_sheet_report_html(&html, &report, &dev.connected.pattern)?;
     Ok(report)
 }
 

@@ -166,10 +166,11 @@ impl SheetDevelopment {
         // tangent lines are marked per bend below (zone edges), not per join
         let opts = ConnectOptions { unit, match_tol: 1e-9, mark_joins: false, ..ConnectOptions::default() };
         let mut connected = connect(pieces, &joins, &opts)?;
-        // a flat pattern with a bend left unjoined is not the part: refuse
-        if let Some((k, why)) = connected.dropped_joins.first() {
+        // a join that cannot be made drops only itself: the part still unfolds, in
+        // more than one piece, and the report says which pieces were left apart
+        for (k, why) in &connected.dropped_joins {
             let j = &joins[*k];
-            return Err(crate::error::Error::Geometry(format!("sheet-metal pattern: {} and {} could not be joined ({why})", labels[j.a], labels[j.b])));
+            notes.push(format!("sheet-metal pattern: {} and {} could not be joined ({why}); laid out apart, the other joins stand", labels[j.a], labels[j.b]));
         }
         let mut bends = Vec::new();
         let mut flat_lengths = Vec::new();
