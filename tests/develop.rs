@@ -344,7 +344,7 @@ fn frustum_pieces(k: usize) -> (Vec<PieceDevelopment>, Vec<Join>, f64, f64, f64)
         let o = DevelopOptions { label: format!("q{i}"), ..opts() };
         let d = Development::new(Cone { alpha, theta: th }, Region::slab(th.0, th.1, l1, l2).unwrap(), o).unwrap();
         let c = Cone { alpha, theta: th };
-        joins.push(Join { a: i, b: (i + 1) % k, p: c.point_at(th.1, l1), q: c.point_at(th.1, l2), smooth: false });
+        joins.push(Join { a: i, b: (i + 1) % k, p: c.point_at(th.1, l1), q: c.point_at(th.1, l2), marking: None });
         pieces.push(PieceDevelopment::from(d));
     }
     (pieces, joins, alpha, l1, l2)
@@ -413,7 +413,7 @@ fn tube_is_cut_along_its_shortest_ruling() {
         }
         let d = Development::new(Cylinder { r, theta: (a, b) }, Region::polygon(outer, vec![]).unwrap(), opts()).unwrap();
         let c = Cylinder { r, theta: (a, b) };
-        joins.push(Join { a: i, b: (i + 1) % k, p: c.point_at(b, 0.0), q: c.point_at(b, top(b)), smooth: false });
+        joins.push(Join { a: i, b: (i + 1) % k, p: c.point_at(b, 0.0), q: c.point_at(b, top(b)), marking: None });
         pieces.push(PieceDevelopment::from(d));
     }
     let c = connect(pieces, &joins, &ConnectOptions::default()).unwrap();
@@ -451,8 +451,8 @@ fn bracket(l1: f64, l2: f64, r: f64, angle: f64, w: f64, flip: bool) -> Connecte
     let cyl = Development::new(Bend { r, angle }, Region::slab(0.0, angle, 0.0, w).unwrap(), DevelopOptions { label: "bend".into(), ..opts() }).unwrap();
     let pieces = vec![p1.into(), cyl.into(), p2.into()];
     let joins = [
-        Join { a: 0, b: 1, p: [0.0, 0.0, 0.0], q: [w, 0.0, 0.0], smooth: false },
-        Join { a: 1, b: 2, p: e(0.0), q: e(w), smooth: false },
+        Join { a: 0, b: 1, p: [0.0, 0.0, 0.0], q: [w, 0.0, 0.0], marking: None },
+        Join { a: 1, b: 2, p: e(0.0), q: e(w), marking: None },
     ];
     connect(pieces, &joins, &ConnectOptions::default()).unwrap()
 }
@@ -534,7 +534,7 @@ fn bracket_with_a_fitted_type3_bend() {
     let add = |p: [f64; 3], d: [f64; 3], l: f64| [p[0] + l * d[0], p[1] + l * d[1], p[2] + l * d[2]];
     let leg1 = PlanarDevelopment::new(vec![a0, a1, add(a1, away0, l1), add(a0, away0, l1)], vec![], 1e-12).unwrap();
     let leg2 = PlanarDevelopment::new(vec![b0, add(b0, away1, l2), add(b1, away1, l2), b1], vec![], 1e-12).unwrap();
-    let joins = [Join { a: 0, b: 1, p: a0, q: a1, smooth: false }, Join { a: 1, b: 2, p: b0, q: b1, smooth: false }];
+    let joins = [Join { a: 0, b: 1, p: a0, q: a1, marking: None }, Join { a: 1, b: 2, p: b0, q: b1, marking: None }];
     let c = connect(vec![leg1.into(), bend.into(), leg2.into()], &joins, &ConnectOptions::default()).unwrap();
     assert_eq!(c.pattern.pieces.len(), 1);
     // within the fit error of the circle: arc R·π/2

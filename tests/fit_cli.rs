@@ -261,7 +261,10 @@ fn bracket_unfolds_to_one_rectangle_of_legs_plus_bend() {
     assert!((area - 60.0 * length).abs() < 1e-3 * 60.0 * length, "area {area} vs {}", 60.0 * length);
     let perim = pieces[0]["perimeter"].as_f64().unwrap();
     assert!((perim - 2.0 * (60.0 + length)).abs() < 1e-3 * perim, "perimeter {perim}");
-    assert!(dxf["bend_lines"].as_u64().unwrap() >= 2);
+    // the legs meet the bend tangentially: the two tangent lines are the edges of
+    // the bend zone, not fold lines
+    assert_eq!(dxf["bend_lines"], 0, "{dxf}");
+    assert_eq!(dxf["marking_lines"]["BEND_ZONE"], 2, "{dxf}");
 }
 
 #[test]

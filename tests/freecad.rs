@@ -132,7 +132,8 @@ fn check_imported(case: &str) -> Value {
     // (a polyline vertex starts one line or arc, a CIRCLE is one loop of one circle)
     let vertices: f64 = pieces.iter().map(|p| f(&p["n_vertices"])).sum();
     let loops = pieces.len() as f64 + f(&dxf["n_circles"]);
-    let bends = f(&dxf["bend_lines"]);
+    // bend lines: folds on BEND, bend centre lines and bend-zone edges (not seams)
+    let bends = f(&dxf["bend_lines"]) + ["BEND_UP", "BEND_DOWN", "BEND_ZONE"].iter().map(|l| dxf["marking_lines"][*l].as_f64().unwrap_or(0.0)).sum::<f64>();
     assert_eq!(f(&sk["wires"]), loops, "{case}: sketch wires vs DXF polylines and circles");
     assert_eq!(f(&sk["construction"]), bends, "{case}: construction lines vs DXF bend lines");
     assert_eq!(f(&sk["geometry"]) - bends, vertices + f(&dxf["n_circles"]), "{case}: sketch segments vs DXF vertices and circles");
@@ -185,8 +186,9 @@ fn freecad_bracket() {
     // against the input (3 solids in metres, which FreeCAD reads in mm): the bends
     // and holes are the input's cylinders
     assert_eq!(rep["units"], "mm");
-    let bends = common::dxf_check(&run().work.join("bracket/development.dxf"))["bend_lines"].as_f64().unwrap();
-    assert!(bends > 0.0, "the bracket's pattern has bend lines");
+    let dxf = common::dxf_check(&run().work.join("bracket/development.dxf"));
+    let bends = dxf["bend_lines"].as_u64().unwrap() + dxf["marking_lines"]["BEND_ZONE"].as_u64().unwrap_or(0);
+    assert!(bends > 0, "the bracket's pattern has bend lines or bend-zone edges: {dxf}");
     let total = |faces: &Value, ty: &str| -> (usize, f64, f64) {
         let v: Vec<&Value> = faces.as_array().unwrap().iter().filter(|x| x["type"] == ty).collect();
         (v.len(), v.iter().map(|x| f(&x["area"])).sum(), v.iter().map(|x| f(&x["holes"])).sum())

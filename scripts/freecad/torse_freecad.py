@@ -27,7 +27,7 @@
 # The DXF is parsed here rather than with FreeCAD's importDXF: torse writes a small,
 # fixed subset of DXF R2000 (LWPOLYLINE outlines and holes on layer OUTLINE, with
 # bulges where a CAD face's loop has arcs, CIRCLEs on OUTLINE for its round holes and
-# discs, LINE bend lines on layer BEND, TEXT labels on layer LABEL, $INSUNITS in the
+# discs, LINE bend lines on layers BEND, BEND_UP, BEND_DOWN, BEND_ZONE, TEXT labels on layer LABEL, $INSUNITS in the
 # header) with vertices at full double precision, and reading it directly keeps that
 # precision and the layer meaning (importDXF would need the GUI's preferences and
 # rounds).
@@ -204,7 +204,7 @@ def read_dxf(path):
     LWPOLYLINEs on layer OUTLINE, each a list of (x, y), counter-clockwise for
     outlines and clockwise for holes), `bulges` (per outline, the bulge of each
     vertex: tan(θ/4) of the arc it starts, 0 for a straight edge), `circles` (CIRCLE
-    on OUTLINE, ((cx, cy), r)), `bends` (LINE on BEND, ((x0, y0), (x1, y1))), `labels`
+    on OUTLINE, ((cx, cy), r)), `bends` (LINE on BEND, BEND_UP, BEND_DOWN, BEND_ZONE, ((x0, y0), (x1, y1))), `labels`
     ((text, x, y) of TEXT on LABEL), `other` (count of entities skipped).
     """
     with open(path, "r", encoding="utf-8", errors="replace") as f:
@@ -294,7 +294,7 @@ def read_dxf(path):
             if not radius > 0.0:
                 raise TorseError("%s: CIRCLE at line %d has radius %r" % (path, line, radius))
             out["circles"].append((centre, radius))
-        elif kind == "LINE" and layer == "BEND":
+        elif kind == "LINE" and layer in ("BEND", "BEND_UP", "BEND_DOWN", "BEND_ZONE"):
             d = {c: v for c, v in codes}
             try:
                 p = (num(d[10], line), num(d[20], line))

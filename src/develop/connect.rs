@@ -129,9 +129,11 @@ pub struct Join {
     pub p: [f64; 3],
     /// second end point (3D)
     pub q: [f64; 3],
-    /// the two pieces meet tangentially along the join (pieces of one smooth
-    /// surface): its line is marked as a [`MarkingKind::Seam`], not a bend line
-    pub smooth: bool,
+    /// how the join's line is marked in the pattern: `None`, a fold line
+    /// ([`FlatPiece::bend_lines`], layer `BEND`); or a marking of that kind (a
+    /// [`MarkingKind::Seam`] between pieces of one smooth surface, a
+    /// [`MarkingKind::BendZone`] where a flat meets a curved piece tangentially)
+    pub marking: Option<MarkingKind>,
 }
 
 /// Options of [`connect`].
@@ -393,7 +395,7 @@ fn splice(m: &[[f64; 2]], b: &[[f64; 2]], p: [f64; 2], q: [f64; 2], tol: f64) ->
 struct Component {
     members: Vec<usize>,
     pieces: Vec<FlatPiece>,
-    bends: Vec<([[f64; 2]; 2], bool)>,
+    bends: Vec<([[f64; 2]; 2], Option<MarkingKind>)>,
 }
 
 /// Lays out pieces as one connected flat pattern.
@@ -547,7 +549,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
                 }
                 reports[k].merged = merged;
                 if options.mark_joins {
-                    comp.bends.push((seg_u, j.smooth));
+                    comp.bends.push((seg_u, j.marking));
                 }
             }
         }
@@ -581,11 +583,10 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
     let mut flat = Vec::new();
     for mut comp in comps.iter().map(|c| (c.pieces.clone(), c.bends.clone())) {
         if let Some(first) = comp.0.first_mut() {
-            for (line, smooth) in comp.1.drain(..) {
-                if smooth {
-                    first.markings.push(Marking { kind: MarkingKind::Seam, line, text: String::new() });
-                } else {
-                    first.bend_lines.push(line);
+            for (line, marking) in comp.1.drain(..) {
+                match marking {
+                    Some(kind) => first.markings.push(Marking { kind, line, text: String::new() }),
+                    None => first.bend_lines.push(line),
                 }
             }
         }
@@ -678,7 +679,7 @@ mod tests {
         };
         let pieces: Vec<PieceDevelopment> = (0..4).map(|i| square(i as f64).into()).collect();
         let edge = |x: f64, z: f64| ([x, 0.0, z], [x, 1.0, z]);
-        let mk = |a: usize, b: usize, (p, q): ([f64; 3], [f64; 3])| Join { a, b, p, q, smooth: false };
+        let mk = |a: usize, b: usize, (p, q): ([f64; 3], [f64; 3])| Join { a, b, p, q, marking: None };
         let joins = [mk(0, 1, edge(1.0, 0.0)), mk(1, 2, edge(2.0, 0.5)), mk(2, 3, edge(3.0, 0.0))];
         let c = connect(pieces.clone(), &joins, &ConnectOptions::default()).unwrap();
         assert_eq!(c.dropped_joins.len(), 1, "{:?}", c.dropped_joins);

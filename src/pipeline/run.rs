@@ -2203,8 +2203,8 @@ fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
 }
 
 /// Largest angle (radians) between the two pieces' normals at the middle of a join
-/// for the join to be a seam inside one smooth surface (marked on layer `SEAM`)
-/// rather than a fold (a bend line).
+/// for the pieces to meet tangentially (a seam on layer `SEAM`, or the edge of a
+/// bend zone on `BEND_ZONE`) rather than at a fold (a bend line on `BEND`).
 pub const SEAM_MAX_ANGLE: f64 = 2.0 * std::f64::consts::PI / 180.0;
 
 /// The flat development of all segments: one piece per segment, laid out by
@@ -2255,16 +2255,23 @@ fn develop_segments(
         .enumerate()
         .filter_map(|(ci, c)| {
             if let Some(Some((p, q))) = exact_lines.get(ci) {
-                return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q, smooth: false });
+                return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q, marking: None });
             }
             let (p, q) = (*c.points.first()?, *c.points.last()?);
-            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q, smooth: false })
+            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q, marking: None })
         })
         .map(|mut j| {
-            // pieces of one smooth surface meet at a seam; a crease is a fold line
+            // a crease is a fold line (BEND); where the pieces meet tangentially, a
+            // flat beside a curved piece is where a bend zone starts (BEND_ZONE), and
+            // two curved or two flat pieces are one smooth surface cut apart (SEAM)
             let m = [0.5 * (j.p[0] + j.q[0]), 0.5 * (j.p[1] + j.q[1]), 0.5 * (j.p[2] + j.q[2])];
-            if let (Some(na), Some(nb)) = (pieces.get(j.a).and_then(|d| d.normal_at(&m)), pieces.get(j.b).and_then(|d| d.normal_at(&m))) {
-                j.smooth = (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2]).abs() >= SEAM_MAX_ANGLE.cos();
+            if let (Some(da), Some(db)) = (pieces.get(j.a), pieces.get(j.b)) {
+                if let (Some(na), Some(nb)) = (da.normal_at(&m), db.normal_at(&m)) {
+                    if (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2]).abs() >= SEAM_MAX_ANGLE.cos() {
+                        let flat = |d: &PieceDevelopment| matches!(d, PieceDevelopment::Planar(_));
+                        j.marking = Some(if flat(da) != flat(db) { crate::pattern::MarkingKind::BendZone } else { crate::pattern::MarkingKind::Seam });
+                    }
+                }
             }
             j
         })

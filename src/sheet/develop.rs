@@ -159,7 +159,7 @@ impl SheetDevelopment {
                         continue;
                     }
                 }
-                joins.push(Join { a: base + j.a, b: base + j.b, p, q, smooth: false });
+                joins.push(Join { a: base + j.a, b: base + j.b, p, q, marking: None });
             }
             index.push(idx);
         }
