@@ -116,6 +116,11 @@ fn cylinders_and_cones_convert_as_they_are() {
         assert!(num(&dev["area_error_rel"]) < 1e-12, "{name}: {dev}");
         let dxf = common::dxf_check(&out.join("development.dxf"));
         assert_eq!(dxf["ok"], true, "{name}: {dxf}");
+        // open smooth CAD cylinders and cones are whole pieces: nothing on a bend layer
+        if name.starts_with("cone_") || name == "half_shell.step" {
+            assert_eq!(dxf["bend_lines"], 0, "{name}: {dxf}");
+            assert!(["BEND_UP", "BEND_DOWN", "BEND_ZONE"].iter().all(|l| dxf["marking_lines"][*l].is_null()), "{name}: {}", dxf["marking_lines"]);
+        }
         let a_dxf = num(&dxf["total_area"]).abs();
         assert!(rel(a_dxf, af) <= 1e-9, "{name}: DXF area {a_dxf} vs area_flat {af}");
         assert!(rel(a_dxf, a_occ) <= case.curved.max(1e-9), "{name}: DXF area {a_dxf} vs OpenCASCADE's {a_occ}");

@@ -521,3 +521,44 @@ fn bend_directions_follow_the_part_and_are_labelled_in_the_dxf() {
         assert!(rep["files"].as_array().unwrap().iter().any(|f| f.as_str().is_some_and(|f| f.ends_with("report.html"))), "{rel}");
     }
 }
+
+/// `occ_zigzag.step` (`make_sheet_fixtures.py`): 12 flats of 12 and 11 bends of
+/// both senses (90, −90, 45, −45, 120, −120, 30, −60, 90, −45, 30 degrees), T 1.5,
+/// inner radius 2, width 25. One piece whose length is the flats plus the bend
+/// allowances `(r + K·T)·|θ|`; bends turning one way are all UP and the others all
+/// DOWN (which way round depends only on the side the pattern is seen from).
+#[test]
+fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
+    let angles = [90.0f64, -90.0, 45.0, -45.0, 120.0, -120.0, 30.0, -60.0, 90.0, -45.0, 30.0];
+    let (t, r, l, w, k) = (1.5, 2.0, 12.0, 25.0, 0.4);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (rep, dxf) = sheet_fit("step/occ_zigzag.step", Some(k), &out);
+    let sm = &rep["sheet_metal"];
+    let bends = sm["bends"].as_array().unwrap();
+    assert_eq!(bends.len(), angles.len());
+    let length = 12.0 * l + angles.iter().map(|a| (r + k * t) * a.abs().to_radians()).sum::<f64>();
+    let fl = &sm["flat_lengths"][0];
+    assert!(rel(fl["flat_length"].as_f64().unwrap(), length) < 1e-12, "{fl} vs {length}");
+    // directions: the sorted (angle, direction) pairs are the input's with one
+    // orientation for left turns and the other for right turns
+    let mut got: Vec<(i64, String)> = bends.iter().map(|b| (b["angle_deg"].as_f64().unwrap().round() as i64, b["direction"].as_str().unwrap().to_string())).collect();
+    got.sort();
+    let want = |left: &str, right: &str| {
+        let mut v: Vec<(i64, String)> = angles.iter().map(|a| (a.abs().round() as i64, if *a > 0.0 { left } else { right }.to_string())).collect();
+        v.sort();
+        v
+    };
+    assert!(got == want("up", "down") || got == want("down", "up"), "{got:?}");
+    for b in bends {
+        assert!(rel(b["bend_allowance"].as_f64().unwrap(), b["neutral_length"].as_f64().unwrap()) < 1e-12, "{b}");
+    }
+    // one strip with its hole, as long as the formula, as wide as the part
+    assert_eq!(dxf.polylines.len(), 1);
+    assert_eq!(dxf.circles.len(), 1);
+    assert!((dxf.circles[0].1 - 2.5).abs() < 1e-12);
+    let (_, ext) = common::run_script("flat_profile.py", &[&out.join("development.dxf")]);
+    let e = [ext["extents"][0].as_f64().unwrap(), ext["extents"][1].as_f64().unwrap()];
+    assert!(rel(e[0], length) < 1e-12 && rel(e[1], w) < 1e-12, "{e:?} vs {length} x {w}");
+    assert_eq!(dxf.bends.len(), 2 * angles.len(), "tangent lines on BEND_ZONE");
+}
