@@ -562,3 +562,25 @@ fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
     assert!(rel(e[0], length) < 1e-12 && rel(e[1], w) < 1e-12, "{e:?} vs {length} x {w}");
     assert_eq!(dxf.bends.len(), 2 * angles.len(), "tangent lines on BEND_ZONE");
 }
+
+/// Plain `fit` (no `--sheet-metal`) on the openAMR support: its four B-spline cut
+/// walls are ruled but not developable (their normals cover a patch of the sphere,
+/// OpenCASCADE's Gaussian curvature −2e-3 … −0.11 mm⁻² inside the faces), so the
+/// face-by-face conversion is refused, saying so first and pointing to
+/// `--sheet-metal`; report.json and report.html are written, nothing else.
+#[test]
+fn plain_fit_of_a_sheet_with_twisted_cut_walls_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let inp = fixture("step/openamr/support.step");
+    let (code, _, stderr) = common::torse(&["fit", inp.as_str(), "-o", out.to_str().unwrap(), "-q"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("support.step"), "{stderr}");
+    assert!(stderr.contains("curved in two directions"), "{stderr}");
+    assert!(stderr.contains("--sheet-metal"), "{stderr}");
+    let r = common::report_of(&out);
+    assert_eq!(r["status"], "not developable");
+    assert_eq!(r["sheet_metal"]["bends"], 4, "{}", r["sheet_metal"]);
+    assert!(out.join("report.html").exists());
+    assert!(!out.join("surface.step").exists() && !out.join("development.dxf").exists());
+}

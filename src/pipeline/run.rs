@@ -1190,6 +1190,29 @@ impl CircularResult {
 /// sagitta `(L/2) tan(θ/4)` of the circular arc between them; the 90th percentile over
 /// the edges (a few noisy normals do not decide it). A tolerance well below this
 /// cannot be met by any surface, developable or not.
+/// Fraction of the sphere (4π sr) the Gauss image of a CAD face must cover for the
+/// refusal to call the face curved in two directions.
+const GAUSS_IMAGE_CURVED: f64 = 1e-4;
+
+/// The area on the unit sphere covered by the segment's sample normals, triangle by
+/// triangle: `Σ |E(n₀, n₁, n₂)|` with the spherical excess
+/// `tan(E/2) = |n₀·(n₁ × n₂)| / (1 + n₀·n₁ + n₁·n₂ + n₂·n₀)` (Van Oosterom and
+/// Strackee), which tends to `∫|K| dA` as the triangles shrink; a cylinder's normals
+/// lie on a great circle and give 0, a cone's on a small circle and give a term of
+/// the order of the triangles' angular size cubed.
+fn gauss_image_area(seg: &SegmentSamples) -> f64 {
+    seg.triangles
+        .iter()
+        .filter_map(|t| {
+            let [a, b, c] = [seg.normals.get(t[0] as usize)?, seg.normals.get(t[1] as usize)?, seg.normals.get(t[2] as usize)?];
+            let num = dot3(a, &cross3(b, c)).abs();
+            let den = 1.0 + dot3(a, b) + dot3(b, c) + dot3(c, a);
+            Some(2.0 * num.atan2(den))
+        })
+        .filter(|e| e.is_finite())
+        .sum()
+}
+
 fn facet_sagitta(seg: &SegmentSamples) -> f64 {
     let mut sag: Vec<f64> = Vec::with_capacity(3 * seg.triangles.len());
     for t in &seg.triangles {
@@ -1581,6 +1604,17 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                         " (the mesh is coarse for this tolerance: its facets lie up to {facets:.3e} from a smooth surface through their vertices)"
                     ));
                 }
+                // a CAD face's exact normals: the area their Gauss image covers is
+                // ∫|K| dA, zero for a developable face (its normals lie on a curve)
+                if exact_normals {
+                    let g = gauss_image_area(seg);
+                    if g > GAUSS_IMAGE_CURVED * 4.0 * std::f64::consts::PI {
+                        location.push_str(&format!(
+                            " (curved in two directions: its normals cover {g:.3e} sr, {:.4} of a sphere's, where a developable surface's lie on a curve)",
+                            g / (4.0 * std::f64::consts::PI)
+                        ));
+                    }
+                }
                 refused.push((si, deviation, format!("not developable within {tolerance:.3e}: {location}")));
                 // the message names the worst segment
                 let worse = match &failure {
@@ -1866,6 +1900,20 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             report.notes.insert(0, why.clone());
             if let Error::NotDevelopable { location, .. } = &mut err {
                 *location = format!("{why}; worst segment {location}");
+            }
+        }
+        // a sheet-metal part refused face by face: say what unfolds it
+        if let Some(h) = &report.sheet_metal {
+            let hint = format!(
+                "; it looks like sheet metal (thickness {} {}, {} bend(s)): `torse fit INPUT -o DIR --sheet-metal` unfolds its neutral surface, thickness faces only bounding it",
+                distinct_figures(&h.thickness),
+                report.units,
+                h.bends
+            );
+            match &mut err {
+                Error::NotDevelopable { location, .. } => location.push_str(&hint),
+                Error::Folds { reason, .. } => reason.push_str(&hint),
+                _ => {}
             }
         }
         report.timings = sw.laps;
