@@ -187,8 +187,10 @@ fn freecad_bracket() {
     // and holes are the input's cylinders
     assert_eq!(rep["units"], "mm");
     let dxf = common::dxf_check(&run().work.join("bracket/development.dxf"));
-    let bends = dxf["bend_lines"].as_u64().unwrap() + dxf["marking_lines"]["BEND_ZONE"].as_u64().unwrap_or(0);
-    assert!(bends > 0, "the bracket's pattern has bend lines or bend-zone edges: {dxf}");
+    // its joins are marked: folds on BEND, or (two coplanar pieces of one flat, as
+    // here) seams
+    let bends = dxf["bend_lines"].as_u64().unwrap() + ["BEND_ZONE", "SEAM"].iter().map(|l| dxf["marking_lines"][*l].as_u64().unwrap_or(0)).sum::<u64>();
+    assert!(bends > 0, "the bracket's pattern marks its joins: {dxf}");
     let total = |faces: &Value, ty: &str| -> (usize, f64, f64) {
         let v: Vec<&Value> = faces.as_array().unwrap().iter().filter(|x| x["type"] == ty).collect();
         (v.len(), v.iter().map(|x| f(&x["area"])).sum(), v.iter().map(|x| f(&x["holes"])).sum())
