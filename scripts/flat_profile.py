@@ -23,20 +23,11 @@ import json
 import math
 import sys
 
+from dxf_check import inside  # point in polygon (same folder)
+
 
 def shoelace(p):
     return 0.5 * sum(p[i][0] * p[(i + 1) % len(p)][1] - p[(i + 1) % len(p)][0] * p[i][1] for i in range(len(p)))
-
-
-def inside(pt, poly):
-    x, y = pt
-    c = False
-    n = len(poly)
-    for i in range(n):
-        (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % n]
-        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
-            c = not c
-    return c
 
 
 def hull(points):

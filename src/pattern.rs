@@ -48,6 +48,27 @@ pub struct Marking {
     pub text: String,
 }
 
+impl Marking {
+    /// The line's length.
+    pub fn length(&self) -> f64 {
+        let [a, b] = self.line;
+        (b[0] - a[0]).hypot(b[1] - a[1])
+    }
+    /// Where its text of height `height` goes: the point `0.8·height` beside the
+    /// line's middle (so the line does not strike it through) and the unit direction
+    /// the text runs in, left to right (`x ≥ 0`); `None` for a line of no length.
+    pub fn text_placement(&self, height: f64) -> Option<([f64; 2], [f64; 2])> {
+        let [a, b] = self.line;
+        let len = self.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return None;
+        }
+        let (dx, dy) = ((b[0] - a[0]) / len, (b[1] - a[1]) / len);
+        let u = if dx < 0.0 || (dx == 0.0 && dy < 0.0) { [-dx, -dy] } else { [dx, dy] };
+        Some(([0.5 * (a[0] + b[0]) - 0.8 * height * u[1], 0.5 * (a[1] + b[1]) + 0.8 * height * u[0]], u))
+    }
+}
+
 /// A whole flat pattern: pieces laid out in the plane.
 #[derive(Clone, Debug)]
 pub struct FlatPattern {

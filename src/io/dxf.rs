@@ -308,12 +308,18 @@ fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
     if !(height > 0.0 && height.is_finite()) {
         return;
     }
+    add_text(drawing, at, height, 0.0, &piece.label);
+}
+
+/// A centred `TEXT` on layer `LABEL` at `at`, turned by `rotation` degrees.
+fn add_text(drawing: &mut Drawing, at: [f64; 2], height: f64, rotation: f64, value: &str) {
     let location = Point::new(at[0], at[1], 0.0);
     let text = Text {
         location: location.clone(),
         second_alignment_point: location,
         text_height: height,
-        value: piece.label.replace(['\r', '\n'], " "),
+        rotation,
+        value: value.replace(['\r', '\n'], " "),
         horizontal_text_justification: HorizontalTextJustification::Center,
         vertical_text_justification: VerticalTextJustification::Middle,
         ..Default::default()
@@ -329,31 +335,13 @@ fn add_marking_text(drawing: &mut Drawing, m: &Marking, text_height: f64) {
     if m.text.is_empty() {
         return;
     }
-    let [a, b] = m.line;
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len = (dx * dx + dy * dy).sqrt();
     let chars = m.text.chars().count().max(1) as f64;
-    let height = text_height.min(len / (0.8 * chars));
+    let height = text_height.min(m.length() / (0.8 * chars));
     if !(height > 0.0 && height.is_finite()) {
         return;
     }
-    // read left to right: the direction with dx ≥ 0
-    let (ux, uy) = if dx < 0.0 || (dx == 0.0 && dy < 0.0) { (-dx / len, -dy / len) } else { (dx / len, dy / len) };
-    let at = [0.5 * (a[0] + b[0]) - 0.8 * height * uy, 0.5 * (a[1] + b[1]) + 0.8 * height * ux];
-    let location = Point::new(at[0], at[1], 0.0);
-    let text = Text {
-        location: location.clone(),
-        second_alignment_point: location,
-        text_height: height,
-        rotation: uy.atan2(ux).to_degrees(),
-        value: m.text.replace(['\r', '\n'], " "),
-        horizontal_text_justification: HorizontalTextJustification::Center,
-        vertical_text_justification: VerticalTextJustification::Middle,
-        ..Default::default()
-    };
-    let mut e = Entity::new(EntityType::Text(text));
-    e.common.layer = LAYER_LABEL.to_string();
-    drawing.add_entity(e);
+    let Some((at, u)) = m.text_placement(height) else { return };
+    add_text(drawing, at, height, u[1].atan2(u[0]).to_degrees(), &m.text);
 }
 
 fn signed_area(p: &[[f64; 2]]) -> f64 {
@@ -646,6 +634,51 @@ mod tests {
         assert!(s.contains("$MEASUREMENT\r\n 70\r\n     0\r\n"));
         assert!(!s.contains("\r\nLINE\r\n") && !s.contains("\r\nTEXT\r\n"));
         assert!(!s.contains("\r\nBEND\r\n") && !s.contains("\r\nLABEL\r\n"));
+        Ok(())
+    }
+
+    #[test]
+    fn markings_go_on_their_layers_with_their_text_along_them() -> Result<()> {
+        use crate::pattern::{Marking, MarkingKind};
+        let mut p = pattern();
+        let third = 1.0 / 3.0;
+        let kinds = [MarkingKind::BendUp, MarkingKind::BendDown, MarkingKind::BendZone, MarkingKind::Seam];
+        for (i, kind) in kinds.into_iter().enumerate() {
+            let y = 0.05 + 0.1 * i as f64;
+            // the first runs right to left: its text still reads left to right
+            let line = if i == 0 { [[0.6, y], [third * 0.1, y]] } else { [[0.0, y], [0.6, y + third * 0.01]] };
+            let text = if i == 0 { "UP 90° R2.4 K0.47".to_string() } else { String::new() };
+            p.pieces[0].markings.push(Marking { kind, line, text });
+        }
+        let d = Drawing::load(&mut dxf_bytes(&p, &DxfOptions::default())?.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        let layers: Vec<String> = d.layers().map(|l| l.name.clone()).collect();
+        for l in ["BEND_UP", "BEND_DOWN", "BEND_ZONE", "SEAM"] {
+            assert!(layers.iter().any(|x| x == l), "{layers:?}");
+        }
+        let mut seen = 0;
+        for e in d.entities() {
+            match &e.specific {
+                EntityType::Line(l) if e.common.layer != LAYER_BEND => {
+                    let k = kinds.iter().position(|k| marking_layer(*k) == e.common.layer).unwrap();
+                    let m = &p.pieces[0].markings[k];
+                    // full precision, as the outlines
+                    assert_eq!((l.p1.x, l.p1.y, l.p2.x, l.p2.y), (m.line[0][0], m.line[0][1], m.line[1][0], m.line[1][1]));
+                    seen += 1;
+                }
+                EntityType::Text(t) if t.value.starts_with("UP") => {
+                    assert_eq!(t.value, "UP 90° R2.4 K0.47");
+                    assert!(t.rotation.abs() < 1e-12, "reads left to right: {}", t.rotation);
+                    // beside the line's middle, above it
+                    assert!((t.location.x - 0.5 * (0.6 + third * 0.1)).abs() < 1e-12 && t.location.y > 0.05);
+                    seen += 1;
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(seen, 5);
+        // without bend layers, no markings either
+        let s = String::from_utf8(dxf_bytes(&p, &DxfOptions { bend_layer: false, labels: true })?).map_err(|e| Error::Geometry(e.to_string()))?;
+        assert!(!s.contains("BEND_UP") && !s.contains("SEAM") && !s.contains("UP 90"));
         Ok(())
     }
 

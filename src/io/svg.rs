@@ -357,15 +357,11 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
             if opts.labels && marks.iter().any(|m| !m.text.is_empty()) {
                 writeln!(out, "<g id=\"{id}-labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">")?;
                 for m in marks.iter().filter(|m| !m.text.is_empty()) {
-                    let [a, b] = m.line;
-                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                    let len = (dx * dx + dy * dy).sqrt();
-                    let size = font.min(len / (0.7 * m.text.chars().count().max(1) as f64));
+                    let size = font.min(m.length() / (0.7 * m.text.chars().count().max(1) as f64));
                     if !(size > 0.0 && size.is_finite()) {
                         continue;
                     }
-                    let (ux, uy) = if dx < 0.0 || (dx == 0.0 && dy < 0.0) { (-dx / len, -dy / len) } else { (dx / len, dy / len) };
-                    let at = [0.5 * (a[0] + b[0]) - 0.8 * size * uy, 0.5 * (a[1] + b[1]) + 0.8 * size * ux];
+                    let Some((at, [ux, uy])) = m.text_placement(size) else { continue };
                     // SVG's y runs down: the angle's sign flips
                     writeln!(
                         out,
@@ -464,6 +460,23 @@ mod tests {
             exact_arcs: false,
             markings: Vec::new(),
         }
+    }
+
+    #[test]
+    fn markings_are_drawn_by_kind_with_their_labels() {
+        use crate::pattern::{Marking, MarkingKind};
+        let mut piece = square(10.0, "A");
+        piece.markings.push(Marking { kind: MarkingKind::BendDown, line: [[2.0, 0.0], [2.0, 10.0]], text: "DOWN 45° R1 K0.5 <&>".into() });
+        piece.markings.push(Marking { kind: MarkingKind::Seam, line: [[0.0, 7.0], [10.0, 7.0]], text: String::new() });
+        let p = FlatPattern { pieces: vec![piece], unit: LengthUnit::Millimetre };
+        let s = svg_string(&p, &SvgOptions::default());
+        assert!(s.contains("<g id=\"bend-down\"") && s.contains("<g id=\"seams\""), "{s}");
+        assert!(!s.contains("id=\"bend-up\"") && !s.contains("id=\"bend-zone\""));
+        assert!(s.contains("DOWN 45° R1 K0.5 &lt;&amp;&gt;</text>"), "{s}");
+        // a vertical line: the text turned a quarter (SVG's y runs down)
+        assert!(s.contains("rotate(-90 "), "{s}");
+        let off = svg_string(&p, &SvgOptions { bend_lines: false, ..SvgOptions::default() });
+        assert!(!off.contains("bend-down") && !off.contains("DOWN 45"));
     }
 
     #[test]
