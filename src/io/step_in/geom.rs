@@ -236,6 +236,14 @@ impl BsCurve {
         let der = [(cd[0] - cd[3] * pt[0]) / w, (cd[1] - cd[3] * pt[1]) / w, (cd[2] - cd[3] * pt[2]) / w];
         (pt, der)
     }
+    /// Segments, uniform in `t` over `[t0, t1]`, that keep each step's turn of the
+    /// tangent within 1/96 of a turn, from the tangents at 16 points a span.
+    fn turning_segments(&self, t0: f64, t1: f64) -> usize {
+        let m = 16 * self.spans_in(t0, t1);
+        let tangents: Vec<V3> = (0..=m).filter_map(|i| unit(self.d1(t0 + (t1 - t0) * i as f64 / m as f64).1)).collect();
+        let widest = tangents.windows(2).map(|w| norm(cross(w[0], w[1])).atan2(dot(w[0], w[1]))).fold(0.0, f64::max);
+        ((widest * m as f64) / (TAU / 96.0) * 1.001).ceil().max(1.0) as usize
+    }
     fn spans_in(&self, t0: f64, t1: f64) -> usize {
         let (lo, hi) = (t0.min(t1), t0.max(t1));
         let mut count = 0;
@@ -529,10 +537,10 @@ impl Curve {
                 Some(n) => n,
                 None => b.spans_in(t0, t1) * 12,
             },
-            Curve::BSpline(b) => {
-                let per = if b.p == 1 && !b.rational { 1 } else { 12 };
-                b.spans_in(t0, t1) * per
-            }
+            Curve::BSpline(b) if b.p == 1 && !b.rational => b.spans_in(t0, t1),
+            // 12 a span, and no step turning more than a CIRCLE's (1/96 of a turn):
+            // a half circle stored as one cubic span gets 48, not a 12-gon's chords
+            Curve::BSpline(b) => (b.spans_in(t0, t1) * 12).max(b.turning_segments(t0, t1)),
             Curve::Polyline(_) => ((t1 - t0).abs().ceil() as usize).max(1),
             Curve::OnSurface { c2, .. } => c2.segments(t0, t1).max(32),
         };
