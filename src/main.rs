@@ -128,6 +128,14 @@ enum Command {
         /// dxf, svg, html (e.g. `--outputs dxf,svg` for the pattern alone) [default: all]
         #[arg(long, value_parser = torse::pipeline::run::Outputs::parse, conflicts_with = "sheet_metal")]
         outputs: Option<torse::pipeline::run::Outputs>,
+        /// the length unit of an input that has none (OBJ; glTF, which assumes metres):
+        /// mm, cm, m, in or ft
+        #[arg(long, value_parser = unit_arg)]
+        units: Option<torse::mesh::LengthUnit>,
+        /// the length unit of the results: mm, cm, m, in or ft (default: the input's);
+        /// the model is converted as it is read
+        #[arg(long, value_parser = unit_arg)]
+        output_units: Option<torse::mesh::LengthUnit>,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -193,9 +201,26 @@ fn spare_worker() {
     let _ = rayon::ThreadPoolBuilder::new().num_threads(cores + 1).build_global();
 }
 
+/// Exit code of a run stopped by Ctrl-C (SIGINT) or SIGTERM: the shell's 128 + 2.
+const EXIT_INTERRUPTED: i32 = 130;
+
+/// On Ctrl-C or SIGTERM: every temporary output is removed (a set being swapped in
+/// is finished first), so each output folder holds its earlier complete set or the
+/// new one, never a mix ([`torse::io::atomic::interrupt`]).
+fn stop_cleanly_on_interrupt() {
+    let handler = || {
+        torse::io::atomic::interrupt();
+        eprintln!("\ntorse: interrupted: no output was changed that was not complete");
+        std::process::exit(EXIT_INTERRUPTED);
+    };
+    // (fails only if a handler exists already)
+    let _ = ctrlc::set_handler(handler);
+}
+
 fn main() {
     keep_freed_memory();
     spare_worker();
+    stop_cleanly_on_interrupt();
     let cli = Cli::parse();
     let input = cli.command.input().map(Path::to_path_buf);
     if let Err(e) = run(cli) {
@@ -225,6 +250,13 @@ impl Command {
     }
 }
 
+/// A length unit as `--units` and `--output-units` take it.
+fn unit_arg(name: &str) -> std::result::Result<torse::mesh::LengthUnit, String> {
+    torse::mesh::LengthUnit::parse(name)
+        .filter(|u| *u != torse::mesh::LengthUnit::Unitless)
+        .ok_or_else(|| format!("'{name}' is not a length unit: use mm, cm, m, in or ft"))
+}
+
 /// Relative length or area error of the development above which `torse fit` warns
 /// (an exact development is at rounding, ~1e-12).
 const DEVELOPMENT_WARN: f64 = 1e-6;
@@ -237,9 +269,10 @@ fn run(cli: Cli) -> Result<()> {
             out!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, sheet_metal: true, k_factor, limits, .. } => {
-            let (_, step) = limits.limits();
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step };
+        Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, .. } => {
+            let (_, mut step) = limits.limits();
+            step.unit = output_units;
+            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(
@@ -257,7 +290,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, units, output_units, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -269,6 +302,8 @@ fn run(cli: Cli) -> Result<()> {
                 partial,
                 outputs: outputs.unwrap_or_default(),
                 progress: !quiet,
+                units,
+                output_units,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;

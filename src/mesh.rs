@@ -32,16 +32,70 @@ pub enum LengthUnit {
     Inch,
     /// unknown / unitless (OBJ)
     Unitless,
+    /// centimetre (declared with `--units cm`, or asked for as the output unit)
+    Centimetre,
+    /// foot (declared with `--units ft`, or asked for as the output unit)
+    Foot,
 }
 
 impl LengthUnit {
-    /// Short name used in reports and DXF headers ("mm", "m", "in", "unitless").
+    /// The units a user may name, by their short names.
+    pub const NAMED: [LengthUnit; 5] = [LengthUnit::Millimetre, LengthUnit::Centimetre, LengthUnit::Metre, LengthUnit::Inch, LengthUnit::Foot];
+
+    /// Short name used in reports and DXF headers ("mm", "cm", "m", "in", "ft", "unitless").
     pub fn short_name(self) -> &'static str {
         match self {
             LengthUnit::Millimetre => "mm",
+            LengthUnit::Centimetre => "cm",
             LengthUnit::Metre => "m",
             LengthUnit::Inch => "in",
+            LengthUnit::Foot => "ft",
             LengthUnit::Unitless => "unitless",
+        }
+    }
+
+    /// Metres per unit; `None` for [`LengthUnit::Unitless`].
+    pub fn metres(self) -> Option<f64> {
+        match self {
+            LengthUnit::Millimetre => Some(1e-3),
+            LengthUnit::Centimetre => Some(1e-2),
+            LengthUnit::Metre => Some(1.0),
+            LengthUnit::Inch => Some(0.0254),
+            LengthUnit::Foot => Some(0.3048),
+            LengthUnit::Unitless => None,
+        }
+    }
+
+    /// Millimetres per unit; `None` for [`LengthUnit::Unitless`].
+    pub fn millimetres(self) -> Option<f64> {
+        // exact for every named unit: 25.4 and 304.8 are whole in tenths
+        match self {
+            LengthUnit::Millimetre => Some(1.0),
+            LengthUnit::Centimetre => Some(10.0),
+            LengthUnit::Metre => Some(1000.0),
+            LengthUnit::Inch => Some(25.4),
+            LengthUnit::Foot => Some(304.8),
+            LengthUnit::Unitless => None,
+        }
+    }
+
+    /// The factor that turns lengths in `self` into lengths in `to` (exact where
+    /// the ratio is: mm → in is 1/25.4); `None` when either is unitless.
+    pub fn factor_to(self, to: LengthUnit) -> Option<f64> {
+        Some(self.millimetres()? / to.millimetres()?)
+    }
+
+    /// Reads a short name as `--units` takes it: mm, cm, m, in, ft (also "inch",
+    /// "millimetre", … and "unitless").
+    pub fn parse(name: &str) -> Option<LengthUnit> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "mm" | "millimetre" | "millimeter" | "millimetres" | "millimeters" => Some(LengthUnit::Millimetre),
+            "cm" | "centimetre" | "centimeter" | "centimetres" | "centimeters" => Some(LengthUnit::Centimetre),
+            "m" | "metre" | "meter" | "metres" | "meters" => Some(LengthUnit::Metre),
+            "in" | "inch" | "inches" | "\"" => Some(LengthUnit::Inch),
+            "ft" | "foot" | "feet" | "'" => Some(LengthUnit::Foot),
+            "unitless" | "none" => Some(LengthUnit::Unitless),
+            _ => None,
         }
     }
 }

@@ -1,8 +1,166 @@
 //! Atomic output: write to a temporary file in the target folder, then rename,
-//! so an error midway never leaves a partial file.
+//! so an error midway never leaves a partial file; and output *sets*: the files
+//! of one run, swapped in together only when the whole set is complete.
+//!
+//! A run that writes several files (surface, pattern, report) opens an
+//! [`OutputSet`] on its folder. While it is open, [`write_atomic_with`] into that
+//! folder writes and syncs the temporary file but does not rename it: the
+//! renames wait for [`OutputSet::commit`], which also removes what an earlier run
+//! left under the set's names and did not write again. Until then the folder holds
+//! the previous complete set, whatever happens to the run: an error drops the set
+//! (its temporary files are removed), and [`interrupt`] (what a Ctrl-C handler
+//! calls) removes every temporary file of the process, waiting for a commit in
+//! progress to finish first, so an interruption never leaves half of each set.
 use crate::error::{Error, Result};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// What the process is writing: every temporary file, with the set it belongs to
+/// (`None`: a lone atomic write) and whether it is complete and synced.
+struct Staged {
+    tmp: PathBuf,
+    target: PathBuf,
+    set: Option<u64>,
+    ready: bool,
+}
+
+struct Registry {
+    /// open sets: id and folder (canonical)
+    sets: Vec<(u64, PathBuf)>,
+    staged: Vec<Staged>,
+    next_id: u64,
+    /// set by [`interrupt`]: nothing more is written or committed
+    interrupted: bool,
+}
+
+static REGISTRY: Mutex<Registry> = Mutex::new(Registry { sets: Vec::new(), staged: Vec::new(), next_id: 1, interrupted: false });
+
+fn registry() -> std::sync::MutexGuard<'static, Registry> {
+    // (a writer that panicked left the list consistent: every change is one push or retain)
+    REGISTRY.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Stops all writing for good: removes every temporary file of the process (the
+/// open sets' staged files and any lone atomic write in progress) and makes later
+/// writes and commits fail. A commit in progress finishes first, so each folder
+/// holds either its previous set or the new one whole. For a Ctrl-C handler, which
+/// then exits.
+pub fn interrupt() {
+    let mut reg = registry();
+    reg.interrupted = true;
+    for s in reg.staged.drain(..) {
+        let _ = std::fs::remove_file(&s.tmp);
+    }
+}
+
+/// The files of one run in one folder, replaced together. See the module docs.
+///
+/// `names` are the file names the run may write there; on commit, those of them
+/// the run did not write again are removed (a refusal leaves its report and no
+/// stale surface beside it), except `keep` (the input, whatever its name).
+#[derive(Debug)]
+pub struct OutputSet {
+    id: u64,
+    dir: PathBuf,
+    names: Vec<String>,
+    keep: Option<PathBuf>,
+}
+
+impl OutputSet {
+    /// Opens a set on `dir` (created if missing).
+    ///
+    /// # Errors
+    /// [`Error::Output`] when the folder cannot be made.
+    pub fn begin(dir: &Path, names: &[&str], keep: Option<&Path>) -> Result<Self> {
+        let err = |e: std::io::Error| Error::Output { path: dir.to_path_buf(), reason: e.to_string() };
+        std::fs::create_dir_all(dir).map_err(err)?;
+        let canonical = std::fs::canonicalize(dir).map_err(err)?;
+        let mut reg = registry();
+        let id = reg.next_id;
+        reg.next_id += 1;
+        reg.sets.push((id, canonical.clone()));
+        Ok(OutputSet { id, dir: canonical, names: names.iter().map(|n| n.to_string()).collect(), keep: keep.and_then(|k| std::fs::canonicalize(k).ok()) })
+    }
+
+    /// Whether a complete file of this name is staged.
+    pub fn has(&self, name: &str) -> bool {
+        registry().staged.iter().any(|s| s.set == Some(self.id) && s.ready && s.target.file_name().is_some_and(|n| n == name))
+    }
+
+    /// Drops what the set has staged so far (a write failed midway: the run writes
+    /// a refusal instead); the set stays open.
+    pub fn discard(&self) {
+        let mut reg = registry();
+        reg.staged.retain(|s| {
+            let mine = s.set == Some(self.id);
+            if mine {
+                let _ = std::fs::remove_file(&s.tmp);
+            }
+            !mine
+        });
+    }
+
+    /// Swaps the staged files in: removes the files of the set's names that were
+    /// not written again (never `keep`), then renames each staged file over its
+    /// name, `report.json` last. Holds the registry meanwhile, so [`interrupt`]
+    /// waits until the folder holds the whole new set.
+    ///
+    /// # Errors
+    /// [`Error::Output`] when a rename fails, or when the run was interrupted.
+    pub fn commit(self) -> Result<()> {
+        let mut reg = registry();
+        if reg.interrupted {
+            return Err(Error::Output { path: self.dir.clone(), reason: "interrupted".into() });
+        }
+        let mut mine: Vec<Staged> = Vec::new();
+        let mut rest = Vec::new();
+        for s in reg.staged.drain(..) {
+            if s.set == Some(self.id) {
+                mine.push(s);
+            } else {
+                rest.push(s);
+            }
+        }
+        reg.staged = rest;
+        for name in &self.names {
+            let p = self.dir.join(name);
+            let written = mine.iter().any(|s| s.ready && s.target.file_name().is_some_and(|n| n == name.as_str()));
+            if !written && p.is_file() && std::fs::canonicalize(&p).ok() != self.keep {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
+        // the report describes the set: it arrives last
+        mine.sort_by_key(|s| s.target.file_name().is_some_and(|n| n == "report.json"));
+        let mut failed = None;
+        for s in &mine {
+            if !s.ready {
+                let _ = std::fs::remove_file(&s.tmp);
+                continue;
+            }
+            if failed.is_some() {
+                let _ = std::fs::remove_file(&s.tmp);
+                continue;
+            }
+            if let Err(e) = std::fs::rename(&s.tmp, &s.target) {
+                let _ = std::fs::remove_file(&s.tmp);
+                failed = Some(Error::Output { path: s.target.clone(), reason: e.to_string() });
+            }
+        }
+        match failed {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for OutputSet {
+    // an uncommitted set leaves nothing behind; a committed one has nothing staged
+    fn drop(&mut self) {
+        self.discard();
+        registry().sets.retain(|(id, _)| *id != self.id);
+    }
+}
 
 /// Write `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
 ///
@@ -28,17 +186,48 @@ where
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let canonical_dir = std::fs::canonicalize(dir).ok();
+    // the temporary file is made and listed under the registry's lock, so an
+    // interruption either sees it (and removes it) or stops it being made
+    let (file, set) = {
+        let mut reg = registry();
+        if reg.interrupted {
+            return Err(err(std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted")));
+        }
+        let set = reg.sets.iter().rev().find(|(_, d)| Some(d) == canonical_dir.as_ref()).map(|(id, _)| *id);
+        let file = std::fs::File::create(&tmp).map_err(err)?;
+        reg.staged.retain(|s| s.tmp != tmp);
+        reg.staged.push(Staged { tmp: tmp.clone(), target: path.to_path_buf(), set, ready: false });
+        (file, set)
+    };
+    let unlist = |tmp: &Path| registry().staged.retain(|s| s.tmp != tmp);
     let result = (|| {
-        let mut f = OutputFile::new(std::fs::File::create(&tmp)?);
+        let mut f = OutputFile::new(file);
         fill(&mut f)?;
         let file = f.finish()?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
+        file.sync_all()
     })();
-    if result.is_err() {
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        unlist(&tmp);
+        return Err(err(e));
+    }
+    if set.is_some() {
+        // the set's commit renames it
+        let mut reg = registry();
+        match reg.staged.iter_mut().find(|s| s.tmp == tmp) {
+            Some(s) => s.ready = true,
+            // interrupted meanwhile: the file is gone
+            None => return Err(err(std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted"))),
+        }
+        return Ok(());
+    }
+    let renamed = std::fs::rename(&tmp, path);
+    if renamed.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(err)
+    unlist(&tmp);
+    renamed.map_err(err)
 }
 
 /// Alignment of direct writes: of the buffer, the file offset and the length (a
@@ -227,6 +416,60 @@ fn set_direct(file: &std::fs::File, on: bool) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_output_set_appears_whole_on_commit_and_never_before() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let d = dir.path();
+        let names = ["a.txt", "b.txt", "report.json"];
+        // an earlier complete set
+        for n in names {
+            write_atomic(&d.join(n), b"old").expect("write");
+        }
+        let list = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d).expect("list").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+            v.sort();
+            v
+        };
+        // a run that fails midway: the old set stays, nothing of the new one
+        {
+            let set = OutputSet::begin(d, &names, None).expect("set");
+            write_atomic(&d.join("a.txt"), b"new").expect("write");
+            assert!(set.has("a.txt"));
+            assert_eq!(std::fs::read(d.join("a.txt")).expect("read"), b"old");
+        }
+        assert_eq!(list(d), ["a.txt", "b.txt", "report.json"]);
+        assert_eq!(std::fs::read(d.join("a.txt")).expect("read"), b"old");
+        // a run that stages a and the report, then drops them and writes a refusal:
+        // a and b (not written again) go on commit
+        let set = OutputSet::begin(d, &names, None).expect("set");
+        write_atomic(&d.join("a.txt"), b"new").expect("write");
+        write_atomic(&d.join("report.json"), b"new report").expect("write");
+        assert_eq!(std::fs::read(d.join("report.json")).expect("read"), b"old");
+        // discard drops what was staged; the set goes on
+        set.discard();
+        assert!(!set.has("a.txt"));
+        write_atomic(&d.join("report.json"), b"refusal").expect("write");
+        set.commit().expect("commit");
+        assert_eq!(list(d), ["report.json"]);
+        assert_eq!(std::fs::read(d.join("report.json")).expect("read"), b"refusal");
+        // a file outside any set is renamed at once
+        let other = tempfile::tempdir().expect("temp dir");
+        let _set = OutputSet::begin(d, &names, None).expect("set");
+        write_atomic(&other.path().join("x"), b"x").expect("write");
+        assert_eq!(std::fs::read(other.path().join("x")).expect("read"), b"x");
+    }
+
+    #[test]
+    fn a_commit_never_removes_the_file_it_keeps() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let input = dir.path().join("surface.obj");
+        std::fs::write(&input, b"v 0 0 0").expect("write");
+        let set = OutputSet::begin(dir.path(), &["surface.obj", "report.json"], Some(&input)).expect("set");
+        write_atomic(&dir.path().join("report.json"), b"{}").expect("write");
+        set.commit().expect("commit");
+        assert_eq!(std::fs::read(&input).expect("read"), b"v 0 0 0");
+    }
 
     #[test]
     fn large_and_small_outputs_are_written_whole() {

@@ -189,6 +189,8 @@ fn set_header(drawing: &mut Drawing, pattern: &FlatPattern) {
         LengthUnit::Millimetre => (Units::Millimeters, DrawingUnits::Metric),
         LengthUnit::Metre => (Units::Meters, DrawingUnits::Metric),
         LengthUnit::Inch => (Units::Inches, DrawingUnits::English),
+        LengthUnit::Centimetre => (Units::Centimeters, DrawingUnits::Metric),
+        LengthUnit::Foot => (Units::Feet, DrawingUnits::English),
         LengthUnit::Unitless => (Units::Unitless, DrawingUnits::Metric),
     };
     h.default_drawing_units = ins;
@@ -203,10 +205,9 @@ fn set_header(drawing: &mut Drawing, pattern: &FlatPattern) {
 /// of the pattern's size when the unit is not physical.
 fn dash_length(pattern: &FlatPattern) -> f64 {
     match pattern.unit {
-        LengthUnit::Millimetre => 6.0,
-        LengthUnit::Metre => 0.006,
-        LengthUnit::Inch => 0.25,
+        LengthUnit::Inch | LengthUnit::Foot => 0.25 / pattern.unit.factor_to(LengthUnit::Inch).unwrap_or(1.0),
         LengthUnit::Unitless => 0.02 * extent(pattern),
+        u => 6.0 / u.millimetres().unwrap_or(1.0),
     }
 }
 

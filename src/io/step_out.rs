@@ -2483,13 +2483,15 @@ fn length_unit(recs: &mut Records, id: usize, unit: LengthUnit) {
     match unit {
         LengthUnit::Millimetre | LengthUnit::Unitless => recs.set(id, MM.into()),
         LengthUnit::Metre => recs.set(id, "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) )".into()),
-        LengthUnit::Inch => {
+        LengthUnit::Centimetre => recs.set(id, "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.CENTI.,.METRE.) )".into()),
+        LengthUnit::Inch | LengthUnit::Foot => {
+            let (name, mm_per) = if unit == LengthUnit::Inch { ("INCH", "25.4") } else { ("FOOT", "304.8") };
             let mm = recs.add(MM.into());
-            let measure = recs.add(format!("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4), #{mm})"));
+            let measure = recs.add(format!("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE({mm_per}), #{mm})"));
             let dims = recs.add("DIMENSIONAL_EXPONENTS(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)".into());
             recs.set(
                 id,
-                format!("( CONVERSION_BASED_UNIT('INCH', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"),
+                format!("( CONVERSION_BASED_UNIT('{name}', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"),
             );
         }
     }
@@ -2497,11 +2499,7 @@ fn length_unit(recs: &mut Records, id: usize, unit: LengthUnit) {
 
 /// Millimetres per model unit.
 fn mm_per_unit(unit: LengthUnit) -> f64 {
-    match unit {
-        LengthUnit::Millimetre | LengthUnit::Unitless => 1.0,
-        LengthUnit::Metre => 1000.0,
-        LengthUnit::Inch => 25.4,
-    }
+    unit.millimetres().unwrap_or(1.0)
 }
 
 /// Faces grouped by shared edges, each group in face order, groups by first face.

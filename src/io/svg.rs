@@ -98,12 +98,7 @@ fn ring_finite(p: &[[f64; 2]]) -> bool {
 
 /// Millimetres per model unit, `None` when the unit is not physical.
 fn mm_per_unit(unit: LengthUnit) -> Option<f64> {
-    match unit {
-        LengthUnit::Millimetre => Some(1.0),
-        LengthUnit::Metre => Some(1000.0),
-        LengthUnit::Inch => Some(25.4),
-        LengthUnit::Unitless => None,
-    }
+    unit.millimetres()
 }
 
 /// Largest length of the 1-2-5 series (…, 0.5, 1, 2, 5, 10, 20, …) not above `target`.
@@ -274,6 +269,8 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
         LengthUnit::Millimetre => write!(out, " width=\"{}mm\" height=\"{}mm\"", num(vw), num(vh))?,
         LengthUnit::Inch => write!(out, " width=\"{}in\" height=\"{}in\"", num(vw), num(vh))?,
         LengthUnit::Metre => write!(out, " width=\"{}mm\" height=\"{}mm\"", num(vw * 1000.0), num(vh * 1000.0))?,
+        LengthUnit::Centimetre => write!(out, " width=\"{}cm\" height=\"{}cm\"", num(vw), num(vh))?,
+        LengthUnit::Foot => write!(out, " width=\"{}in\" height=\"{}in\"", num(vw * 12.0), num(vh * 12.0))?,
         LengthUnit::Unitless => {}
     }
     writeln!(out, " viewBox=\"{} {} {} {}\">", num(vx), num(vy), num(vw), num(vh))?;

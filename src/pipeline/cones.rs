@@ -289,8 +289,9 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
         None
     };
 
-    std::fs::create_dir_all(outdir)
-        .map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: format!("cannot create folder: {e}") })?;
+    // the files are swapped in together once all are written (an error or an
+    // interruption leaves the folder's earlier set)
+    let set = crate::io::atomic::OutputSet::begin(outdir, &["cones.step", "development.dxf", "development.svg", "plots.svg", "report.json"], Some(input))?;
     let mut files = Vec::new();
 
     // exact STEP: one rational face per non-degenerate piece
@@ -377,6 +378,7 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
     let text = serde_json::to_vec_pretty(&report)
         .map_err(|e| Error::Output { path: report_path.clone(), reason: e.to_string() })?;
     write_atomic(&report_path, &text)?;
+    set.commit()?;
     Ok(report)
 }
 

@@ -54,6 +54,57 @@ impl Input {
     }
 }
 
+/// Applies the units the user gave to what was read: `declared` (`--units`) is
+/// the unit of an input that has none (OBJ; glTF, which the specification puts in
+/// metres but which tools often write in millimetres); `output` (`--output-units`)
+/// converts the coordinates (a STEP model is converted as it is read, with
+/// [`StepReadOptions::unit`]; a mesh here, by scaling its positions).
+///
+/// # Errors
+/// [`Error::Input`] naming the file when `declared` contradicts the unit a STEP
+/// file declares, or when `output` is asked of an input whose unit is unknown.
+pub fn apply_units(mut input: Input, declared: Option<LengthUnit>, output: Option<LengthUnit>) -> Result<Input> {
+    let bad = |input: &Input, reason: String| Error::Input { path: input.path.clone(), reason };
+    if let Some(u) = declared.filter(|&u| u != input.unit) {
+        match (&mut input.cad, input.unit) {
+            (Some(cad), LengthUnit::Unitless) => cad.unit = u,
+            (Some(_), own) => {
+                return Err(bad(
+                    &input,
+                    format!(
+                        "the STEP file declares its length unit ({}); --units is for input without one (use --output-units {} to convert)",
+                        own.short_name(),
+                        u.short_name()
+                    ),
+                ))
+            }
+            (None, LengthUnit::Unitless) => {}
+            (None, own) => input.notes.push(format!(
+                "the file's coordinates are read as {} (--units), not as the {} its format assumes",
+                u.short_name(),
+                own.short_name()
+            )),
+        }
+        input.unit = u;
+    }
+    let Some(to) = output.filter(|&t| t != input.unit) else {
+        return Ok(input);
+    };
+    let Some(k) = input.unit.factor_to(to) else {
+        return Err(bad(&input, format!("the model has no length unit: say which with --units before converting to {} with --output-units", to.short_name())));
+    };
+    if input.cad.is_some() {
+        // (a STEP file with a unit was converted as it was read)
+        return Err(bad(&input, format!("a STEP model in {} cannot be converted to {} after reading", input.unit.short_name(), to.short_name())));
+    }
+    for p in &mut input.mesh.positions {
+        *p = p.map(|c| c * k);
+    }
+    input.notes.push(format!("coordinates converted from {} to {} (× {k})", input.unit.short_name(), to.short_name()));
+    input.unit = to;
+    Ok(input)
+}
+
 /// The input formats torse reads, by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

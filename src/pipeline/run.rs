@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use crate::io::limits::ImportLimits;
 use crate::io::step_in::StepReadOptions;
 use crate::io::step_out::StepFace;
-use crate::mesh::Mesh;
+use crate::mesh::{LengthUnit, Mesh};
 use std::path::{Path, PathBuf};
 
 /// One segment's samples, handed from segmentation to the fit.
@@ -57,6 +57,11 @@ pub struct PipelineOptions {
     pub outputs: Outputs,
     /// show the stage at work on a terminal (stderr; nothing when it is not one)
     pub progress: bool,
+    /// the length unit of an input that has none (`--units`; OBJ is unitless)
+    pub units: Option<LengthUnit>,
+    /// the length unit of the results (`--output-units`): the model is converted
+    /// to it as it is read; `None` keeps the input's
+    pub output_units: Option<LengthUnit>,
 }
 
 /// The files `torse fit` writes besides `report.json` (always written): all by
@@ -117,7 +122,7 @@ impl Outputs {
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false, units: None, output_units: None }
     }
 }
 
@@ -1656,21 +1661,37 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
 /// each fit whatever it costs: when its deviation exceeds the tolerance the outputs
 /// are written all the same, with status "over tolerance" and a note giving both.
 ///
-/// Once the input has been read, the files of [`FIT_OUTPUTS`] that an earlier run
-/// left in `outdir` are removed (never the input itself), so the folder holds only
-/// this run's results, or none if it fails later.
+/// The outputs are one [`OutputSet`](crate::io::atomic::OutputSet): written beside
+/// what an earlier run left in `outdir` and swapped in together at the end, the
+/// files of [`FIT_OUTPUTS`] this run did not write removed then (never the input
+/// itself). A refusal's set is its report.json and report.html; a run that fails
+/// on bad input or output, or is interrupted, leaves the folder as it was.
 ///
 /// # Errors
 /// Import errors (naming the file), [`Error::NotDevelopable`], [`Error::Folds`], output errors.
 pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Result<FitRunReport> {
-    let name = input_path.file_name().map_or_else(|| input_path.display().to_string(), |n| n.to_string_lossy().into_owned());
-    let mut sw = Stopwatch::with_progress(opts.progress, &format!("torse fit {name}"));
     // the call's mistakes before any work: a tolerance that is no length, an input
     // that is not a model file, an output folder that cannot take files
     super::usage::check_tolerance(input_path, opts.tolerance)?;
     super::usage::check_input(input_path)?;
     super::usage::check_output_folder(outdir)?;
-    let input = read_any(input_path, &opts.limits, &opts.step)?;
+    let set = crate::io::atomic::OutputSet::begin(outdir, &FIT_OUTPUTS, Some(input_path))?;
+    let result = fit_into(input_path, outdir, opts, &set);
+    match &result {
+        Ok(_) => set.commit()?,
+        // a refusal is reported: its report replaces the earlier set
+        Err(e) if is_refusal(e) && set.has("report.json") => set.commit()?,
+        Err(_) => drop(set),
+    }
+    result
+}
+
+/// [`run_fit`] once the call is checked, writing into the open `set`.
+fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crate::io::atomic::OutputSet) -> Result<FitRunReport> {
+    let name = input_path.file_name().map_or_else(|| input_path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let mut sw = Stopwatch::with_progress(opts.progress, &format!("torse fit {name}"));
+    let step = StepReadOptions { unit: opts.output_units.or(opts.step.unit), ..opts.step };
+    let input = super::import::apply_units(read_any(input_path, &opts.limits, &step)?, opts.units, opts.output_units)?;
     sw.lap("read");
     // a sheet-metal part fitted face by face unrolls each skin and edge face on its
     // own: the report says what --sheet-metal would do instead
@@ -1679,18 +1700,12 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     if !(diag > 0.0) || !diag.is_finite() {
         return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
     }
-    // the input is read: what an earlier run left in the folder under this run's
-    // file names no longer belongs to it (a refusal must not sit beside a stale
-    // surface). Removed on another thread meanwhile (freeing a 288 MB file takes the
-    // kernel ~0.07 s), and waited for before anything is written
-    let stale = StaleOutputs::remove(outdir, input_path);
     let mut notes = input.notes.clone();
     let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
     // a stage that fails on the geometry (not on the file) is a refusal with its reports
     let (mesh, est) = match estimated(&input, &mut notes, &mut sw) {
         Ok(x) => x,
         Err(e) if is_refusal(&e) => {
-            stale.wait();
             return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
         }
         Err(e) => return Err(e),
@@ -1740,7 +1755,6 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     let (mut segments, mut chains, mut pass, mut tried_notes) = match attempt(tol, &mut sw) {
         Ok(x) => x,
         Err(e) if is_refusal(&e) => {
-            stale.wait();
             return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
         }
         Err(e) => return Err(e),
@@ -1819,7 +1833,6 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol);
     }
     sw.lap("fit");
-    stale.wait();
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
     let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
     report.tolerance_source = tolerance_source;
@@ -1885,8 +1898,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw, opts.outputs) {
             Ok(()) => Ok(report),
             Err(e) if is_refusal(&e) => {
-                // no half-written output: what was written goes, the refusal is reported
-                remove_outputs(outdir, input_path);
+                // no half-written output: what was staged goes, the refusal is reported
+                set.discard();
                 let notes = std::mem::take(&mut report.notes);
                 refuse_whole(&input, outdir, diag, tol, notes, &kept_segments, &results, sw, e)
             }
@@ -1958,8 +1971,8 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
     match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw, opts.outputs) {
         Ok(()) => Ok(report),
         Err(e) if is_refusal(&e) => {
-            // no half-written output: what was written goes, the refusal is reported
-            remove_outputs(outdir, input_path);
+            // no half-written output: what was staged goes, the refusal is reported
+            set.discard();
             let notes = std::mem::take(&mut report.notes);
             refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
         }
@@ -2011,62 +2024,8 @@ fn refuse_whole(
     Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
 }
 
-/// Removes what a run wrote of [`FIT_OUTPUTS`] (never the input itself): no
-/// half-written output is left beside a refusal.
-fn remove_outputs(outdir: &Path, input_path: &Path) {
-    for name in FIT_OUTPUTS {
-        let p = outdir.join(name);
-        if p != input_path && p.exists() {
-            let _ = std::fs::remove_file(&p);
-        }
-    }
-}
-
 /// The names of the files [`run_fit`] writes into its output folder.
 pub const FIT_OUTPUTS: [&str; 7] = ["surface.step", "surface.glb", "surface.obj", "development.dxf", "development.svg", "report.html", "report.json"];
-
-/// The removal of an earlier run's outputs ([`FIT_OUTPUTS`]) from a folder, on a
-/// thread of its own. The input file is never among them, whatever its name.
-struct StaleOutputs(Option<std::thread::JoinHandle<()>>);
-
-impl StaleOutputs {
-    fn remove(outdir: &Path, input: &Path) -> Self {
-        let input = std::fs::canonicalize(input).ok();
-        let files: Vec<PathBuf> = FIT_OUTPUTS
-            .iter()
-            .map(|n| outdir.join(n))
-            .filter(|p| p.is_file() && std::fs::canonicalize(p).ok() != input && input.is_some())
-            .collect();
-        if files.is_empty() {
-            return StaleOutputs(None);
-        }
-        // (a file that cannot be removed is replaced when its new version is renamed
-        // into place, or stays when the run does not write it)
-        let job = move || {
-            for f in files {
-                let _ = std::fs::remove_file(f);
-            }
-        };
-        match std::thread::Builder::new().name("stale outputs".into()).spawn(job) {
-            Ok(h) => StaleOutputs(Some(h)),
-            Err(_) => StaleOutputs(None),
-        }
-    }
-
-    /// Waits until the removal is done (nothing may be written before).
-    fn wait(self) {
-        drop(self);
-    }
-}
-
-impl Drop for StaleOutputs {
-    // (also on an early error: no removal may outlive the run)
-    fn drop(&mut self) {
-        if let Some(h) = self.0.take() {
-            let _ = h.join();
-        }
-    }
-}
 
 /// The report of a run. `results` holds the fitted segments in order, skipping the
 /// `refused` ones (index, best deviation reached, reason): those are reported with

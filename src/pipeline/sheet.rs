@@ -11,8 +11,10 @@ use std::path::{Path, PathBuf};
 pub struct SheetRunOptions {
     /// K-factor and thickness tolerance
     pub sheet: SheetOptions,
-    /// STEP reader options
+    /// STEP reader options (with `unit`, the results' length unit: `--output-units`)
     pub step: StepReadOptions,
+    /// the length unit of a STEP file that declares none (`--units`)
+    pub units: Option<crate::mesh::LengthUnit>,
 }
 
 /// The rational quadratic arc of radius `r` about `c` in the plane `(u, v)` from
@@ -132,7 +134,20 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
     }
     super::usage::check_output_folder(outdir)?;
-    let model = read_step(input, &opts.step)?;
+    let mut model = read_step(input, &opts.step)?;
+    if let Some(u) = opts.units.filter(|&u| u != model.unit) {
+        if model.unit != crate::mesh::LengthUnit::Unitless {
+            return Err(Error::Input {
+                path: input.to_path_buf(),
+                reason: format!(
+                    "the STEP file declares its length unit ({}); --units is for input without one (use --output-units {} to convert)",
+                    model.unit.short_name(),
+                    u.short_name()
+                ),
+            });
+        }
+        model.unit = u;
+    }
     let sheet_err = |problem| Error::Sheet { path: input.to_path_buf(), problem };
     let k = opts.sheet.k_factor;
     let mut sheets = Vec::new();
@@ -149,7 +164,9 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     let pairs: Vec<(&SheetSolid, &NeutralSurface)> = sheets.iter().zip(&surfaces).collect();
     let dev = SheetDevelopment::new(&model, &pairs, model.unit)?;
     notes.extend(dev.notes.iter().cloned());
-    std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+    // the files are swapped in together once all are written (an error or an
+    // interruption leaves the folder's earlier set)
+    let set = crate::io::atomic::OutputSet::begin(outdir, &SHEET_OUTPUTS, Some(input))?;
     let faces: Vec<StepFace> = pairs.iter().flat_map(|(sh, ns)| step_faces(&model, sh, ns)).collect();
     if pairs.iter().any(|(sh, _)| sh.bends.iter().any(|b| b.loops.len() > 1)) {
         notes.push("surface.step: holes inside bends are not trimmed in the neutral bend faces".into());
@@ -216,8 +233,12 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     let bytes = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: rp.clone(), reason: e.to_string() })?;
     crate::io::atomic::write_atomic(&rp, &bytes)?;
     crate::report_html::write_sheet_report_html(&html, &report, &dev.connected.pattern)?;
+    set.commit()?;
     Ok(report)
 }
+
+/// The names of the files [`run_sheet_metal`] writes into its output folder.
+pub const SHEET_OUTPUTS: [&str; 5] = ["surface.step", "development.dxf", "development.svg", "report.json", "report.html"];
 
 #[cfg(test)]
 mod tests {

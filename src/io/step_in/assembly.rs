@@ -288,8 +288,9 @@ pub(crate) fn length_unit(f: f64) -> (LengthUnit, f64, Option<String>) {
     }
 }
 
-/// Reads the product structure.
-pub(crate) fn structure(rd: &Reader) -> R<Structure> {
+/// Reads the product structure; coordinates in `target` when given (and the file
+/// has a length unit), else in the file's unit ([`length_unit`]).
+pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure> {
     let mut ids: Vec<u64> = rd.file.entities.keys().copied().collect();
     ids.sort_unstable();
     let mut notes = Vec::new();
@@ -440,9 +441,10 @@ pub(crate) fn structure(rd: &Reader) -> R<Structure> {
         // no solid-bearing representation has a unit: fall back to any context
         rep_units.values().find_map(|u| u.0)
     });
-    let (unit, unit_scale, unit_note) = match model_f {
-        Some(f) => length_unit(f),
-        None => {
+    let (unit, unit_scale, unit_note) = match (model_f, target.and_then(|t| Some((t, t.metres()?)))) {
+        (Some(f), Some((t, metres))) => (t, f / metres, None),
+        (Some(f), None) => length_unit(f),
+        (None, _) => {
             notes.push("no length unit found in the file: the model is unitless".to_string());
             (LengthUnit::Unitless, 1.0, None)
         }

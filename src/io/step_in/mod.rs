@@ -110,11 +110,15 @@ pub struct StepReadOptions {
     /// malformed trim) is left out and named in [`CadModel::notes`]; when false
     /// (the default) it is an error.
     pub skip_unreadable_faces: bool,
+    /// The unit to convert the coordinates to as they are read (`--output-units`);
+    /// `None` (the default): the file's own unit (centimetres and feet as millimetres).
+    /// Ignored for a file that declares no length unit.
+    pub unit: Option<crate::mesh::LengthUnit>,
 }
 
 impl Default for StepReadOptions {
     fn default() -> Self {
-        StepReadOptions { samples_per_face: 2000, limits: StepLimits::default(), skip_unreadable_faces: false }
+        StepReadOptions { samples_per_face: 2000, limits: StepLimits::default(), skip_unreadable_faces: false, unit: None }
     }
 }
 
@@ -466,7 +470,7 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
     let rd = build::Reader::new(&file, opts.limits);
     let mut notes = Vec::new();
     header_notes(&file, &mut notes);
-    let st = assembly::structure(&rd)?;
+    let st = assembly::structure(&rd, opts.unit)?;
     notes.extend(st.notes.iter().cloned());
     if st.instances.is_empty() {
         return Err("no B-rep solid or shell found (the file may hold only wireframe, tessellated or product data)".to_string());
