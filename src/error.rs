@@ -43,7 +43,11 @@ pub enum Error {
         reason: String,
     },
     /// The surface is not developable within the given tolerance.
-    #[error("not developable within {tolerance:.3e}: worst deviation {deviation:.3e} at {location}")]
+    #[error(
+        "not developable within {}: worst deviation {} at {location}",
+        crate::figures::length(*.tolerance, .unit),
+        crate::figures::length(*.deviation, .unit)
+    )]
     NotDevelopable {
         /// requested tolerance
         tolerance: f64,
@@ -51,6 +55,9 @@ pub enum Error {
         deviation: f64,
         /// where the worst deviation is
         location: String,
+        /// the length unit of both figures ("mm"; empty where the stage that found
+        /// it does not know the model's unit: the pipeline fills it in)
+        unit: String,
     },
     /// A fitted surface folds over its part (its curve of regression crosses it, or
     /// its trimmed area is not the input's): never written as a result.

@@ -35,6 +35,7 @@ pub mod develop;
 pub mod dual;
 pub mod error;
 pub mod estimate;
+pub mod figures;
 pub mod fit;
 pub mod io;
 pub mod mesh;

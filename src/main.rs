@@ -250,6 +250,11 @@ impl Command {
     }
 }
 
+/// A length as messages give it: 4 significant digits and the unit ("0.2747 mm").
+fn len(x: f64, unit: &str) -> String {
+    torse::figures::length(x, unit)
+}
+
 /// A length unit as `--units` and `--output-units` take it.
 fn unit_arg(name: &str) -> std::result::Result<torse::mesh::LengthUnit, String> {
     torse::mesh::LengthUnit::parse(name)
@@ -309,18 +314,17 @@ fn run(cli: Cli) -> Result<()> {
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
             if r.status == "partial" {
                 let refused: Vec<&torse::pipeline::run::SegmentReport> = r.segments.iter().filter(|s| s.refusal.is_some()).collect();
-                eprintln!("torse: partial result: {} of {} pieces refused (not developable within {:.3e} {}):", refused.len(), r.segments.len(), r.tolerance, r.units);
+                eprintln!("torse: partial result: {} of {} pieces refused (not developable within {}):", refused.len(), r.segments.len(), len(r.tolerance, &r.units));
                 for s in &refused {
-                    eprintln!("  {}: deviation {:.3e}: {}", s.name, s.max_deviation, s.refusal.as_deref().unwrap_or(""));
+                    eprintln!("  {}: deviation {}: {}", s.name, len(s.max_deviation, &r.units), s.refusal.as_deref().unwrap_or(""));
                 }
             }
             outln!(
-                "torse fit: {} segment(s), max deviation {:.3e} {u}, rms {:.3e} {u} (tolerance {:.3e} {u})",
+                "torse fit: {} segment(s), max deviation {}, rms {} (tolerance {})",
                 r.segments.len(),
-                r.max_deviation,
-                r.rms_deviation,
-                r.tolerance,
-                u = r.units
+                len(r.max_deviation, &r.units),
+                len(r.rms_deviation, &r.units),
+                len(r.tolerance, &r.units)
             );
             for f in &r.files {
                 outln!("  wrote {}", f.display());
@@ -336,13 +340,13 @@ fn run(cli: Cli) -> Result<()> {
             }
             if r.status == "over tolerance" {
                 let what = if lod.is_some() { "at this level of detail the max deviation" } else { "the faces written lie off the input by up to" };
-                eprintln!("torse: warning: over tolerance: {what} {:.3e} {u}, above the tolerance {:.3e} {u}; see report.json", r.max_deviation, r.tolerance, u = r.units);
+                eprintln!("torse: warning: over tolerance: {what} {}, above the tolerance {}; see report.json", len(r.max_deviation, &r.units), len(r.tolerance, &r.units));
             }
             if let Some(d) = r.development.as_ref().filter(|d| d.folds || d.area_error_rel > DEVELOPMENT_WARN || d.max_length_error_rel > DEVELOPMENT_WARN) {
                 eprintln!(
-                    "torse: warning: the development is not isometric: length error {:.3e}, area error {:.3e} (relative){}; see report.json",
-                    d.max_length_error_rel,
-                    d.area_error_rel,
+                    "torse: warning: the development is not isometric: length error {}, area error {} (relative){}; see report.json",
+                    torse::figures::figure(d.max_length_error_rel),
+                    torse::figures::figure(d.area_error_rel),
                     if d.folds { ", the fitted surface folds over the part" } else { "" }
                 );
             }

@@ -1178,6 +1178,8 @@ fn integrand(s: &dyn Ruled, t: f64, x0: f64, scale3: f64, width: f64) -> Result<
             tolerance: CONTRACT_TOL,
             deviation: defect,
             location: format!("t = {t}: the normal is not orthogonal to the ruling, its derivative and X_t"),
+            // (a relative defect: no length)
+            unit: String::new(),
         });
     }
     Ok((omega, a, b))

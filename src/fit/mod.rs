@@ -823,6 +823,7 @@ pub fn fit_type3_adaptive(data: &FitData, opts: &AdaptiveOptions) -> Result<FitR
                 tolerance: opts.tolerance,
                 deviation: b.deviation.max,
                 location: format!("data point {} with {} control planes", b.deviation.worst, b.surface.space().dim()),
+                unit: String::new(),
             });
         }
         o.control_planes = next;

@@ -30,14 +30,19 @@ impl Input {
     pub fn non_developable_faces(&self) -> Option<String> {
         use crate::io::step_in::SurfaceKind;
         let cad = self.cad.as_ref()?;
+        let u = self.unit.short_name();
         let named: Vec<String> = cad
             .faces
             .iter()
             .filter_map(|f| match &f.kind {
-                SurfaceKind::Sphere { radius, .. } => Some(format!("{} sphere r {radius} (solid {})", f.id, f.solid)),
-                SurfaceKind::Torus { major_radius, minor_radius, .. } => {
-                    Some(format!("{} torus R {major_radius} r {minor_radius} (solid {})", f.id, f.solid))
-                }
+                SurfaceKind::Sphere { radius, .. } => Some(format!("{} sphere r {} (solid {})", f.id, crate::figures::length(*radius, u), f.solid)),
+                SurfaceKind::Torus { major_radius, minor_radius, .. } => Some(format!(
+                    "{} torus R {} r {} (solid {})",
+                    f.id,
+                    crate::figures::length(*major_radius, u),
+                    crate::figures::length(*minor_radius, u),
+                    f.solid
+                )),
                 _ => None,
             })
             .collect();

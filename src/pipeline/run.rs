@@ -171,11 +171,11 @@ pub struct SheetMetalHint {
 }
 
 /// Lengths to 4 significant digits, each distinct figure once (three solids of one
-/// thickness: "2.286e-3").
+/// thickness: "0.002286").
 pub fn distinct_figures(values: &[f64]) -> String {
     let mut out: Vec<String> = Vec::new();
     for v in values {
-        let s = format!("{v:.3e}");
+        let s = crate::figures::figure(*v);
         if !out.contains(&s) {
             out.push(s);
         }
@@ -1470,11 +1470,14 @@ struct FitPass {
     joined_sides: Vec<u8>,
     needed: Vec<u8>,
     notes: Vec<String>,
+    /// a refused CAD segment's exact normals cover an area of the sphere: it is
+    /// curved in two directions, and no tolerance short of its size makes it developable
+    curved_both_ways: bool,
 }
 
 /// Fits every curved segment (side by side), each ending on the ruling joins decided
 /// beforehand, and checks each fit for folds.
-fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &PipelineOptions, tol: f64, exact_normals: bool) -> Result<FitPass> {
+fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &PipelineOptions, tol: f64, exact_normals: bool, unit: &str) -> Result<FitPass> {
     let max_angle = if exact_normals { JOIN_MAX_ANGLE_CAD_DEG } else { JOIN_MAX_ANGLE_DEG };
     let RulingJoins { per_segment: joins, not_joined, inflection } = ruling_joins(segments, chains, max_angle);
     // chains both of whose sides end their fits on the shared ruling
@@ -1496,6 +1499,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
     let mut notes: Vec<String> = Vec::new();
     // segments no fit could take: (index, best deviation reached, why)
     let mut refused: Vec<(usize, f64, String)> = Vec::new();
+    let mut curved_both_ways = false;
     // curved segments first: a planar face snaps to the rulings they end on. Their
     // fits are independent (the joins are fixed beforehand): run side by side, so
     // that one fit's serial steps leave the other cores to the next; the outcomes
@@ -1574,7 +1578,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                     };
                     if worse {
                         failure = Some(if dev > tol {
-                            Error::NotDevelopable { tolerance: tol, deviation: dev, location: format!("{}: {why}", seg.name) }
+                            Error::NotDevelopable { tolerance: tol, deviation: dev, location: format!("{} around {}: {why}", seg.name, place(seg, unit)), unit: unit.into() }
                         } else {
                             Error::Folds { location: seg.name.clone(), reason: why }
                         });
@@ -1601,12 +1605,16 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                 }
                 slots[si] = Some(SegmentResult::Curved(Box::new(f)));
             }
-            Err(Error::NotDevelopable { tolerance, deviation, mut location }) => {
+            Err(Error::NotDevelopable { tolerance, deviation, location, .. }) => {
+                // the fit's own words (data point, control planes) stay in the report;
+                // the message says where in the model, and why in words
+                let mut why = String::new();
                 let facets = facet_sagitta(seg);
                 // only when the facets account for the deviation met (noise does not)
                 if facets > 0.5 * tolerance && facets > 0.25 * deviation {
-                    location.push_str(&format!(
-                        " (the mesh is coarse for this tolerance: its facets lie up to {facets:.3e} from a smooth surface through their vertices)"
+                    why.push_str(&format!(
+                        " (the mesh is coarse for this tolerance: its facets lie up to {} from a smooth surface through their vertices)",
+                        crate::figures::length(facets, unit)
                     ));
                 }
                 // a CAD face's exact normals: the area their Gauss image covers is
@@ -1614,12 +1622,15 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                 if exact_normals {
                     let g = gauss_image_area(seg);
                     if g > GAUSS_IMAGE_CURVED * 4.0 * std::f64::consts::PI {
-                        location.push_str(&format!(
-                            " (curved in two directions: its normals cover {g:.3e} sr, {:.4} of a sphere's, where a developable surface's lie on a curve)",
-                            g / (4.0 * std::f64::consts::PI)
+                        curved_both_ways = true;
+                        why.push_str(&format!(
+                            " (curved in two directions: its normals cover {} sr, {} of a sphere's, where a developable surface's lie on a curve)",
+                            crate::figures::figure(g),
+                            crate::figures::figure(g / (4.0 * std::f64::consts::PI))
                         ));
                     }
                 }
+                let location = format!("{location}{why}");
                 refused.push((si, deviation, format!("not developable within {tolerance:.3e}: {location}")));
                 // the message names the worst segment
                 let worse = match &failure {
@@ -1627,7 +1638,12 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                     _ => true,
                 };
                 if worse {
-                    failure = Some(Error::NotDevelopable { tolerance, deviation, location: format!("{}: {location}", seg.name) });
+                    failure = Some(Error::NotDevelopable {
+                        tolerance,
+                        deviation,
+                        location: format!("{} around {}{why}", seg.name, place(seg, unit)),
+                        unit: unit.into(),
+                    });
                 }
             }
             Err(e) if is_refusal(&e) => {
@@ -1642,13 +1658,14 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                 failure = Some(Error::NotDevelopable {
                     tolerance: tol,
                     deviation: f64::INFINITY,
-                    location: format!("{}: {msg}", seg.name),
+                    location: format!("{} around {}: {msg}", seg.name, place(seg, unit)),
+                    unit: unit.into(),
                 });
             }
             Err(e) => return Err(e),
         }
     }
-    Ok(FitPass { joins, not_joined, slots, lines, refused, failure, joined_sides, needed, notes })
+    Ok(FitPass { joins, not_joined, slots, lines, refused, failure, joined_sides, needed, notes, curved_both_ways })
 }
 
 /// Runs the whole conversion: read `input`, segment, fit each segment to the
@@ -1716,7 +1733,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let mut notes = Vec::new();
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
         let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, &mut notes, sw)?;
-        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         // (not for CAD faces: their sampled triangles have no angle defect because the
         // faces are developable, and facets of a cone would stand in for the cone)
         if input.exact_normals {
@@ -1745,7 +1762,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
         let mut renotes = Vec::new();
         let (segments, chains) = samples_of(&input, &front, &mut renotes);
-        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals)?;
+        let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         notes.push(format!(
             "{pieces} piece(s) that no fit could take within the tolerance without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
         ));
@@ -1778,49 +1795,30 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
             Err(e) => return Err(e),
         }
     }
+    // a refusal that a looser tolerance would pass says which one, measured: the
+    // figure is fitted again, curved and planar pieces alike
+    fit_planes(&input, &segments, &mut pass, tol)?;
+    let looser = match &pass.failure {
+        Some(Error::NotDevelopable { deviation, .. }) if deviation.is_finite() && !pass.curved_both_ways && input.non_developable_faces().is_none() => {
+            let candidate = round_up(1.2 * deviation, 2);
+            (candidate <= LOOSER_TOLERANCE_MAX_REL * diag && candidate > tol)
+                .then(|| attempt(candidate, &mut sw).ok())
+                .flatten()
+                .and_then(|(segs, _, mut p, _)| {
+                    fit_planes(&input, &segs, &mut p, candidate).ok()?;
+                    (p.failure.is_none() && p.refused.is_empty()).then_some(candidate)
+                })
+        }
+        _ => None,
+    };
     notes.append(&mut tried_notes);
     notes.append(&mut pass.notes);
-    let FitPass { joins, not_joined, mut slots, lines, mut refused, mut failure, joined_sides, needed, .. } = pass;
+    let FitPass { joins, not_joined, slots, lines, refused, mut failure, joined_sides, needed, .. } = pass;
     let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
-    let whole_faces = whole_cad_faces(&input, &segments);
-    for (si, seg) in segments.iter().enumerate() {
-        if seg.planar {
-            let snapped: Vec<RulingJoin> = joins[si]
-                .iter()
-                .filter(|(ci, _)| holds(*ci))
-                .map(|(ci, j)| {
-                    let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
-                    RulingJoin { p, q, ..j.clone() }
-                })
-                .collect();
-            let snaps: Vec<&RulingJoin> = snapped.iter().collect();
-            let planar = match fit_planar(seg, &snaps, whole_faces[si].and_then(|f| input.cad.as_ref().map(|c| c.faces[f].boundary.as_slice()))) {
-                Ok(r) => r,
-                Err(e) if is_refusal(&e) => {
-                    let msg = format!("no plane could be fitted: {e}");
-                    refused.push((si, f64::INFINITY, msg.clone()));
-                    failure = Some(Error::NotDevelopable { tolerance: tol, deviation: f64::INFINITY, location: format!("{}: {msg}", seg.name) });
-                    continue;
-                }
-                Err(e) => return Err(e),
-            };
-            // a plane beyond the tolerance is refused like any other piece
-            if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
-                if *dev > tol {
-                    let why = format!("not developable within {tol:.3e}: its samples lie up to {dev:.3e} from their plane");
-                    refused.push((si, *dev, why));
-                    let worse = match &failure {
-                        Some(Error::NotDevelopable { deviation: d, .. }) => *dev > *d,
-                        _ => true,
-                    };
-                    if worse {
-                        failure = Some(Error::NotDevelopable { tolerance: tol, deviation: *dev, location: format!("{}: a planar face's samples lie off its plane", seg.name) });
-                    }
-                    continue;
-                }
-            }
-            slots[si] = Some(planar);
-        }
+    if let (Some(c), Some(Error::NotDevelopable { location, .. })) = (looser, &mut failure) {
+        let u = input.unit.short_name();
+        location.push_str(&format!("; it fits within {} (fitted again to check: `--tolerance {}`)", crate::figures::length(c, u), crate::figures::figure(c)));
+        notes.push(format!("fitted again within {}: every piece fits (the tolerance that would pass)", crate::figures::length(c, u)));
     }
     let mut results: Vec<SegmentResult> = slots.into_iter().flatten().collect();
     // the deviation the report states is to the faces as written (trimmed); the
@@ -1978,6 +1976,100 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         }
         Err(e) => Err(e),
     }
+}
+
+/// Fits the planar segments of a pass (after its curved ones, whose ruling joins
+/// they snap to), refusing a plane beyond the tolerance like any other piece.
+fn fit_planes(input: &Input, segments: &[SegmentSamples], pass: &mut FitPass, tol: f64) -> Result<()> {
+    let FitPass { joins, slots, lines, refused, failure, joined_sides, needed, .. } = pass;
+    let holds = |ci: usize| needed[ci] > 0 && joined_sides[ci] == needed[ci];
+    let whole_faces = whole_cad_faces(input, segments);
+    for (si, seg) in segments.iter().enumerate() {
+        if seg.planar {
+            let snapped: Vec<RulingJoin> = joins[si]
+                .iter()
+                .filter(|(ci, _)| holds(*ci))
+                .map(|(ci, j)| {
+                    let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
+                    RulingJoin { p, q, ..j.clone() }
+                })
+                .collect();
+            let snaps: Vec<&RulingJoin> = snapped.iter().collect();
+            let planar = match fit_planar(seg, &snaps, whole_faces[si].and_then(|f| input.cad.as_ref().map(|c| c.faces[f].boundary.as_slice()))) {
+                Ok(r) => r,
+                Err(e) if is_refusal(&e) => {
+                    let msg = format!("no plane could be fitted: {e}");
+                    refused.push((si, f64::INFINITY, msg.clone()));
+                    *failure = Some(Error::NotDevelopable {
+                        tolerance: tol,
+                        deviation: f64::INFINITY,
+                        location: format!("{} around {}: {msg}", seg.name, place(seg, input.unit.short_name())),
+                        unit: input.unit.short_name().into(),
+                    });
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            // a plane beyond the tolerance is refused like any other piece
+            if let SegmentResult::Planar { deviation: (dev, _), .. } = &planar {
+                if *dev > tol {
+                    let why = format!("not developable within {tol:e}: its samples lie up to {dev:e} from their plane");
+                    refused.push((si, *dev, why));
+                    let worse = match &*failure {
+                        Some(Error::NotDevelopable { deviation: d, .. }) => *dev > *d,
+                        _ => true,
+                    };
+                    if worse {
+                        *failure = Some(Error::NotDevelopable {
+                            tolerance: tol,
+                            deviation: *dev,
+                            location: format!("{} around {}: a planar face's samples lie off its plane", seg.name, place(seg, input.unit.short_name())),
+                            unit: input.unit.short_name().into(),
+                        });
+                    }
+                    continue;
+                }
+            }
+            slots[si] = Some(planar);
+        }
+    }
+    Ok(())
+}
+
+/// Largest tolerance a refusal suggests, relative to the model's diagonal: beyond
+/// 1 % the "fit" is a sketch of the shape, not a conversion of it.
+const LOOSER_TOLERANCE_MAX_REL: f64 = 1e-2;
+
+/// `x` rounded up to `digits` significant digits (0.01274 → 0.013 at 2).
+fn round_up(x: f64, digits: i32) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let step = 10f64.powi(x.log10().floor() as i32 - digits + 1);
+    let r = (x / step).ceil() * step;
+    // (the product may fall a rounding short of x)
+    if r < x {
+        r + step
+    } else {
+        r
+    }
+}
+
+/// Where a segment is, in words for a message: the centre of its samples' bounding
+/// box in model coordinates ("(12.5, -3, 0.25) mm").
+fn place(seg: &SegmentSamples, unit: &str) -> String {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &seg.points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if !lo[0].is_finite() {
+        return "no samples".into();
+    }
+    crate::figures::point([0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k])), unit)
 }
 
 /// Whether an error of a stage after reading is a refusal of the input (every error

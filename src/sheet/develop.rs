@@ -6,6 +6,7 @@ use crate::io::step_in::CadModel;
 use crate::mesh::LengthUnit;
 use crate::pattern::{Marking, MarkingKind};
 use crate::develop::point_in_polygon;
+use crate::figures::{short, significant};
 
 fn seg_len(s: &[[f64; 2]; 2]) -> f64 {
     ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt()
@@ -45,26 +46,6 @@ pub struct BendResult {
     /// the centre line in the placed pattern: the developed ruling at the middle
     /// angle, one segment per stretch of material it crosses
     pub centre_line: Vec<[[f64; 2]; 2]>,
-}
-
-/// `x` with at most `digits` decimals, trailing zeros dropped ("2.4", "90", "0.47").
-fn short(x: f64, digits: usize) -> String {
-    let s = format!("{x:.digits$}");
-    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-    if s == "-0" {
-        "0".into()
-    } else {
-        s
-    }
-}
-
-/// `x` to `digits` significant digits, trailing zeros dropped ("2.4", "0.002032").
-fn significant(x: f64, digits: i32) -> String {
-    if !(x.is_finite() && x != 0.0) {
-        return short(x, 0);
-    }
-    let decimals = (digits - 1 - x.abs().log10().floor() as i32).max(0) as usize;
-    short(x, decimals)
 }
 
 /// The stretches `(x₀, x₁)` of the ruling `θ = t` inside the region bounded by

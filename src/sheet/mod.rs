@@ -110,8 +110,14 @@ pub enum SheetError {
     },
     /// A face of a type skins are not read from (B-spline, sphere, torus, ...) that
     /// is too wide to be a thickness face.
-    #[error("solid {solid}: face {face} is a {kind} surface {width:.6e} wide on average, wider than the thickness {thickness:.6e}: skins are read from plane, cylinder and cone faces, other faces can only be thickness faces")]
+    #[error(
+        "solid {solid}: face {face} is a {kind} surface {} wide on average, wider than the thickness {}: skins are read from plane, cylinder and cone faces, other faces can only be thickness faces",
+        crate::figures::length(*.width, .unit),
+        crate::figures::length(*.thickness, .unit)
+    )]
     UnsupportedFace {
+        /// the model's length unit
+        unit: &'static str,
         /// solid occurrence index
         solid: usize,
         /// face id
@@ -133,8 +139,15 @@ pub enum SheetError {
         unread: String,
     },
     /// The distance between the skins varies more than the tolerance.
-    #[error("solid {solid}: the thickness is not constant: opposite faces are {min:.6e} to {max:.6e} apart (tolerance {tol:.1e} relative), worst between {faces}")]
+    #[error(
+        "solid {solid}: the thickness is not constant: opposite faces are {} to {} apart (tolerance {} relative), worst between {faces}",
+        crate::figures::length(*.min, .unit),
+        crate::figures::length(*.max, .unit),
+        crate::figures::figure(*.tol)
+    )]
     NonConstantThickness {
+        /// the model's length unit
+        unit: &'static str,
         /// solid occurrence index
         solid: usize,
         /// smallest distance found between opposite skin faces
@@ -147,8 +160,14 @@ pub enum SheetError {
         faces: String,
     },
     /// The solid is as thick as it is wide.
-    #[error("solid {solid}: not a sheet: thickness {thickness:.6e} is {ratio:.2} times the square root of the skin area (at most {max} allowed)")]
+    #[error(
+        "solid {solid}: not a sheet: thickness {} is {} times the square root of the skin area (at most {max} allowed)",
+        crate::figures::length(*.thickness, .unit),
+        crate::figures::figure(*.ratio)
+    )]
     NotThin {
+        /// the model's length unit
+        unit: &'static str,
         /// solid occurrence index
         solid: usize,
         /// thickness estimate
@@ -167,8 +186,14 @@ pub enum SheetError {
         face: String,
     },
     /// A face that is neither in a skin nor narrow enough for a thickness face.
-    #[error("solid {solid}: face {face} is neither a skin face nor a thickness face (mean width {width:.6e} against thickness {thickness:.6e})")]
+    #[error(
+        "solid {solid}: face {face} is neither a skin face nor a thickness face (mean width {} against thickness {})",
+        crate::figures::length(*.width, .unit),
+        crate::figures::length(*.thickness, .unit)
+    )]
     NotAThicknessFace {
+        /// the model's length unit
+        unit: &'static str,
         /// solid occurrence index
         solid: usize,
         /// face id
@@ -649,12 +674,12 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 }
             }
         }
-        return Err(SheetError::NonConstantThickness { solid, min: tmin, max: tmax, tol, faces: worst.1 });
+        return Err(SheetError::NonConstantThickness { unit: model.unit.short_name(), solid, min: tmin, max: tmax, tol, faces: worst.1 });
     }
     let skin_area = area_of(g0);
     let ratio = thickness / skin_area.sqrt().max(1e-300);
     if ratio > MAX_THICKNESS_RATIO {
-        return Err(SheetError::NotThin { solid, thickness, ratio, max: MAX_THICKNESS_RATIO });
+        return Err(SheetError::NotThin { unit: model.unit.short_name(), solid, thickness, ratio, max: MAX_THICKNESS_RATIO });
     }
     // the other faces are narrow
     let mut roles = Vec::with_capacity(n);
@@ -667,9 +692,9 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 let width = 2.0 * f.area / f.perimeter.max(1e-300);
                 if width > thickness * (1.0 + 10.0 * tol) {
                     if matches!(f.geo, Geo::Other) {
-                        return Err(SheetError::UnsupportedFace { solid, face: f.face.id.clone(), kind: kind_name(&f.face.kind), width, thickness });
+                        return Err(SheetError::UnsupportedFace { unit: model.unit.short_name(), solid, face: f.face.id.clone(), kind: kind_name(&f.face.kind), width, thickness });
                     }
-                    return Err(SheetError::NotAThicknessFace { solid, face: f.face.id.clone(), width, thickness });
+                    return Err(SheetError::NotAThicknessFace { unit: model.unit.short_name(), solid, face: f.face.id.clone(), width, thickness });
                 }
                 if matches!(f.geo, Geo::Other) {
                     others.push(format!("{} ({})", f.face.id, kind_name(&f.face.kind)));

@@ -1,0 +1,97 @@
+//! What a refusal says: numbers to the digits that matter (4 significant at most),
+//! with their unit, the place in model coordinates, the reason in words, and, where
+//! a looser tolerance would pass, which one (fitted again to check, and the check
+//! repeated here).
+mod common;
+
+use std::path::{Path, PathBuf};
+
+fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(rel)
+}
+
+/// Runs `torse fit INPUT -o (temp) ARGS…`: exit code and stderr without the input's path.
+fn refusal(input: &Path, args: &[&str]) -> (i32, String) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let mut all = vec!["fit", "--quiet", input.to_str().expect("path"), "-o", out.to_str().expect("path")];
+    all.extend_from_slice(args);
+    let (code, _, err) = common::torse(&all);
+    (code, err.replace(input.to_str().expect("path"), "INPUT"))
+}
+
+/// The numbers of a message with more than 4 significant digits (entity ids `#123`
+/// and indices are names, not figures: integers below 10⁴ pass).
+fn long_figures(msg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let chars: Vec<char> = msg.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit() && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '#' || chars[i - 1] == '_'));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.' || ((chars[j] == 'e') && j + 1 < chars.len() && (chars[j + 1] == '-' || chars[j + 1].is_ascii_digit())) || (chars[j] == '-' && j > 0 && chars[j - 1] == 'e')) {
+            j += 1;
+        }
+        let tok: String = chars[i..j].iter().collect::<String>().trim_end_matches('.').to_string();
+        let mantissa = tok.split('e').next().unwrap_or("");
+        let digits: String = mantissa.chars().filter(|c| c.is_ascii_digit()).collect();
+        let significant = digits.trim_start_matches('0');
+        let is_index = !mantissa.contains('.') && !tok.contains('e') && significant.len() <= 4;
+        if !is_index && significant.trim_end_matches('0').len() > 4 {
+            out.push(tok);
+        }
+        i = j.max(i + 1);
+    }
+    out
+}
+
+#[test]
+fn refusals_give_figures_with_units_and_the_reason_in_words() {
+    let cases: &[(&str, &[&str], &str, &str)] = &[
+        ("made/hypar.obj", &[], "units", "around ("),
+        ("made/classes/domed_box.obj", &[], "units", "around ("),
+        ("models/crane-crumpled-developable/CrumpledDevelopable.obj", &[], "units", "lie off its plane"),
+        ("step/occt-sphere.step", &[], "mm", "sphere r 5 mm"),
+        ("step/occt-torus.step", &[], "mm", "torus R 10 mm r 2 mm"),
+        ("step/occ_tapered_plate.step", &["--sheet-metal"], "mm", "the thickness is not constant"),
+        ("step/occ_block.step", &["--sheet-metal"], "mm", "not a sheet"),
+    ];
+    for (rel, args, unit, words) in cases {
+        let (code, err) = refusal(&fixture(rel), args);
+        assert_eq!(code, 1, "{rel}: {err}");
+        assert!(err.contains(&format!(" {unit}")), "{rel}: no unit {unit}: {err}");
+        assert!(err.contains(words), "{rel}: {err}");
+        let long = long_figures(&err);
+        assert!(long.is_empty(), "{rel}: figures with more than 4 significant digits {long:?}: {err}");
+        assert!(!err.contains("control planes") && !err.contains("data point"), "{rel}: internals in the message: {err}");
+    }
+    // the checker itself catches what it must
+    assert_eq!(long_figures("within 0.0003046548099427039 at #12345 segment 12"), ["0.0003046548099427039"]);
+    assert!(long_figures("worst deviation 2.747 mm at (0.6813, -3.428, 0) mm, 1.035e-6, face #2173").is_empty());
+}
+
+#[test]
+fn a_refusal_that_a_looser_tolerance_passes_names_it_and_it_passes() {
+    let input = fixture("made/noisy_cone.obj");
+    let (code, err) = refusal(&input, &["--tolerance", "0.002"]);
+    assert_eq!(code, 1, "{err}");
+    let at = err.find("`--tolerance ").unwrap_or_else(|| panic!("no tolerance suggested: {err}"));
+    let figure: String = err[at + "`--tolerance ".len()..].chars().take_while(|c| *c != '`').collect();
+    let t: f64 = figure.parse().unwrap_or_else(|_| panic!("{figure:?} in {err}"));
+    assert!(t > 0.002);
+    // the figure suggested passes
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let (code, _, err2) = common::torse(&["fit", "--quiet", input.to_str().expect("path"), "-o", out.to_str().expect("path"), "--tolerance", &figure]);
+    assert_eq!(code, 0, "--tolerance {figure}: {err2}");
+    let r = common::report_of(&out);
+    assert_eq!(r["status"], "ok");
+    assert!(r["max_deviation"].as_f64().expect("max_deviation") <= t);
+    // a shape curved in two directions is not offered a tolerance
+    let (_, err) = refusal(&fixture("step/occt-sphere.step"), &[]);
+    assert!(!err.contains("--tolerance"), "{err}");
+}
