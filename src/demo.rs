@@ -105,13 +105,44 @@ pub struct DemoSummary {
     /// largest distance of a patch point from the tangent plane and generator of the
     /// same t (exactness check, mm)
     pub max_exactness_residual: f64,
+    /// the fit of the duct's mesh (`duct.obj`): status, deviation from the mesh
+    /// and the pattern's figures, as report.json has them
+    pub fit: DemoFit,
+}
+
+/// The demo's second half: `torse fit` on a mesh of the exact duct.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DemoFit {
+    /// "ok" when every piece fitted within the tolerance
+    pub status: String,
+    /// pieces fitted
+    pub segments: usize,
+    /// largest distance of the mesh's points from the fitted surface (mm)
+    pub max_deviation: f64,
+    /// the tolerance (mm)
+    pub tolerance: f64,
+    /// area of the fitted surface over the mesh (mm²)
+    pub area_3d: f64,
+    /// area of the flat pattern (mm²)
+    pub area_flat: f64,
 }
 
 impl std::fmt::Display for DemoSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::figures::{figure, length};
         writeln!(f, "torse demo: conical duct piece ({})", self.class)?;
-        writeln!(f, "  patch degree ({}, {}), {} poles per row", self.degree.0, self.degree.1, self.poles_per_row)?;
-        writeln!(f, "  area {:.6} mm², exactness residual {:.3e} mm", self.area, self.max_exactness_residual)?;
+        writeln!(f, "  exact: patch degree ({}, {}), {} poles per row", self.degree.0, self.degree.1, self.poles_per_row)?;
+        writeln!(f, "  exact: area {} mm², exactness residual {}", figure(self.area), length(self.max_exactness_residual, "mm"))?;
+        writeln!(
+            f,
+            "  fit of duct.obj: {}, {} piece(s), max deviation {} (tolerance {}), area {} mm², flat area {} mm²",
+            self.fit.status,
+            self.fit.segments,
+            length(self.fit.max_deviation, "mm"),
+            length(self.fit.tolerance, "mm"),
+            figure(self.fit.area_3d),
+            figure(self.fit.area_flat)
+        )?;
         for p in &self.files {
             writeln!(f, "  wrote {}", p.display())?;
         }
@@ -119,12 +150,39 @@ impl std::fmt::Display for DemoSummary {
     }
 }
 
-/// Runs the demo: builds the duct, converts it to its (1,k) patch, checks the
-/// conversion, and writes `surface.step` (plus `summary.json`) into `outdir`.
+/// The duct's mesh: `around × along` quads of the exact patch (its points lie on the
+/// cone; the chords between them within 3e-3 mm of it at the default 64 × 16).
+fn duct_mesh_obj(patch: &RuledPatch, around: usize, along: usize) -> String {
+    use std::fmt::Write;
+    let (t0, t1) = patch.t_domain();
+    let mut s = String::from("# torse demo: the conical duct piece, sampled from its exact (1,3) patch (mm)\n");
+    for j in 0..=along {
+        let u = j as f64 / along as f64;
+        for i in 0..=around {
+            let t = t0 + (t1 - t0) * i as f64 / around as f64;
+            let p = patch.eval(u, t);
+            let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
+        }
+    }
+    let row = around + 1;
+    for j in 0..along {
+        for i in 0..around {
+            let a = j * row + i + 1;
+            let _ = writeln!(s, "f {a} {} {}\nf {a} {} {}", a + 1, a + row + 1, a + row + 1, a + row);
+        }
+    }
+    s
+}
+
+/// Runs the demo: builds the duct, converts it to its (1,k) patch and checks the
+/// conversion (`duct_exact.step`), then runs the main job on a mesh of it
+/// (`duct.obj`): `torse fit` writes the whole set (surface, pattern, report) into
+/// `outdir`, and `summary.json` puts both halves side by side.
 ///
 /// # Errors
-/// [`Error::Output`] when the folder cannot be created or written.
-pub fn run(outdir: &std::path::Path) -> Result<DemoSummary> {
+/// [`Error::Output`] when the folder cannot be created or written; a refusal of the
+/// fit (it does not happen: the test suite runs the demo).
+pub fn run(outdir: &std::path::Path, progress: bool) -> Result<DemoSummary> {
     use crate::dual::PlaneCurve;
     let spec = DuctSpec::default();
     let (surf, patch) = duct_patch(&spec)?;
@@ -142,20 +200,35 @@ pub fn run(outdir: &std::path::Path) -> Result<DemoSummary> {
             resid = resid.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
         }
     }
-    let step = outdir.join("surface.step");
+    let step = outdir.join("duct_exact.step");
     crate::io::step_out::write_step(
         &step,
         &[crate::io::step_out::StepFace::Ruled { patch: patch.clone(), name: "conical duct".into() }],
         crate::mesh::LengthUnit::Millimetre,
     )?;
     let (area, _) = patch.area_adaptive(1e-12);
+    // the main job on the duct's mesh: fit, convert, unfold
+    let mesh = outdir.join("duct.obj");
+    crate::io::atomic::write_atomic(&mesh, duct_mesh_obj(&patch, 64, 16).as_bytes())?;
+    let opts = crate::pipeline::run::PipelineOptions { progress, units: Some(crate::mesh::LengthUnit::Millimetre), ..Default::default() };
+    let r = crate::pipeline::run::run_fit(&mesh, outdir, &opts)?;
+    let mut files = vec![step, mesh];
+    files.extend(r.files.iter().cloned());
     let mut summary = DemoSummary {
-        files: vec![step],
+        files,
         degree: (1, patch.degree),
         poles_per_row: patch.poles_a.len(),
         class: format!("{:?}", surf.classify(1e-12)),
         area,
         max_exactness_residual: resid,
+        fit: DemoFit {
+            status: r.status.clone(),
+            segments: r.segments.len(),
+            max_deviation: r.max_deviation,
+            tolerance: r.tolerance,
+            area_3d: r.area_3d,
+            area_flat: r.area_flat,
+        },
     };
     let json_path = outdir.join("summary.json");
     summary.files.push(json_path.clone());

@@ -270,7 +270,7 @@ fn run(cli: Cli) -> Result<()> {
     let quiet = cli.quiet;
     match cli.command {
         Command::Demo { output } => {
-            let summary = torse::demo::run(&output)?;
+            let summary = torse::demo::run(&output, !quiet)?;
             out!("{summary}");
             Ok(())
         }

@@ -1,6 +1,7 @@
-//! `torse demo` end to end: the STEP it writes is read back by OpenCASCADE with the
-//! same surface (one B-spline face, degree (1, k), the same poles) and the area torse
-//! computes by quadrature.
+//! `torse demo` end to end: the exact STEP it writes is read back by OpenCASCADE
+//! with the same surface (one B-spline face, degree (1, k), the same poles) and the
+//! area torse computes by quadrature; the fit of the duct's mesh writes the whole
+//! output set, and its figures agree with the exact duct and with the outside readers.
 mod common;
 use torse::demo::{duct_patch, DuctSpec};
 
@@ -10,8 +11,8 @@ fn demo_step_reads_back_in_opencascade_with_the_same_surface() {
     let out = dir.path().join("demo");
     let (code, stdout, stderr) = common::torse(&["demo", "-o", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("surface.step"), "{stdout}");
-    let report = common::occ_check(&out.join("surface.step"));
+    assert!(stdout.contains("duct_exact.step"), "{stdout}");
+    let report = common::occ_check(&out.join("duct_exact.step"));
     assert_eq!(report["ok"], true, "{report}");
     assert!(common::fails(&report).is_empty(), "{report}");
     let faces = report["faces"].as_array().unwrap();
@@ -44,4 +45,32 @@ fn demo_step_reads_back_in_opencascade_with_the_same_surface() {
     assert!(summary["max_exactness_residual"].as_f64().unwrap() < 1e-12 * patch.size());
     // the patch is developable: OpenCASCADE's own Gaussian curvature is zero
     assert!(f["gaussian_curvature_max_abs"].as_f64().unwrap() < 1e-12);
+
+    // the main job on the duct's mesh: the whole set, one piece, its area the exact one's
+    for f in ["duct.obj", "surface.step", "surface.glb", "surface.obj", "development.dxf", "development.svg", "report.json", "report.html", "summary.json"] {
+        assert!(out.join(f).is_file(), "{f} missing: {stdout}");
+    }
+    let r = common::report_of(&out);
+    assert_eq!(r["status"], "ok", "{r}");
+    assert_eq!(r["units"], "mm");
+    let (tol, dev) = (r["tolerance"].as_f64().unwrap(), r["max_deviation"].as_f64().unwrap());
+    assert!(dev <= tol, "{dev} > {tol}");
+    // the mesh's chords cut the cone by < 3e-3 mm over a 60 mm long piece: the fitted
+    // area is the exact one's to the chords' relative sagitta
+    let a3 = r["area_3d"].as_f64().unwrap();
+    assert!((a3 - ours).abs() <= 2e-4 * ours, "fitted area {a3} vs exact {ours}");
+    let flat = r["area_flat"].as_f64().unwrap();
+    // (area_3d integrates the surface over the mesh's triangles, area_flat develops
+    // the trim: the two regions differ along the boundary by the trim's chords)
+    assert!((flat - a3).abs() <= 1e-6 * a3, "flat area {flat} vs {a3}");
+    let dxf = common::dxf_check(&out.join("development.dxf"));
+    assert_eq!(dxf["pieces"].as_array().unwrap().len(), 1, "{dxf}");
+    let ezdxf = dxf["total_area"].as_f64().unwrap().abs();
+    assert!((ezdxf - flat).abs() <= 1e-6 * flat, "ezdxf {ezdxf} vs {flat}");
+    let occ = common::occ_check(&out.join("surface.step"));
+    assert!(common::fails(&occ).is_empty(), "{occ}");
+    let occ_area = occ["total_area"].as_f64().unwrap();
+    assert!((occ_area - a3).abs() <= 1e-6 * a3, "OpenCASCADE {occ_area} vs {a3}");
+    assert_eq!(summary["fit"]["status"], "ok");
+    assert_eq!(summary["fit"]["area_flat"].as_f64().unwrap(), flat);
 }
