@@ -4,15 +4,27 @@
 # Works in the GUI (through TorseFit.FCMacro) and headless under freecadcmd:
 #
 #     import torse_freecad
+#     from torse_options import TorseOptions
 #     result = torse_freecad.run(doc, [doc.getObject("Cone")], torse="/path/to/torse")
+#     result = torse_freecad.run_file(doc, "part.step", options=TorseOptions(sheet_metal=True, k_factor=0.44))
+#
+# and from a shell on a STEP, OBJ or glTF file, without a document (main_headless,
+# main_cli):
+#
+#     TORSE_FC_INPUT=part.step TORSE_FC_OUT=out TORSE_SHEET_METAL=1 freecadcmd TorseFit.FCMacro
+#     PYTHONPATH=/usr/lib/freecad/lib python3 torse_freecad.py part.step -o out --sheet-metal
 #
 # What `run` does:
 #   1. exports the selection to a temporary file: Part shapes (faces, shells, solids)
-#      as STEP, mesh objects as OBJ (one or the other, not both);
-#   2. runs `torse fit INPUT -o OUTDIR [--tolerance T]` (binary from the `torse`
+#      as STEP, mesh objects as OBJ (one or the other, not both); `run_file` hands
+#      its file to torse as it is (torse reads STEP, OBJ and glTF itself, in the
+#      file's own units) and adds the file's model to the document;
+#   2. runs `torse fit INPUT -o OUTDIR` with the flags of the options (torse_options:
+#      sheet metal and K-factor, tolerance, outputs; binary from the `torse`
 #      argument, else the TORSE environment variable, else the user parameter
 #      BaseApp/Preferences/Mod/Torse/TorseBinary, else PATH);
-#   3. adds to the document
+#   3. adds to the document (the surface when step is among the outputs, the
+#      pattern and sketch when dxf is)
 #        - a Part::Feature "<name>Surface" with the shape of surface.step, carrying
 #          the report's figures as properties (group "Torse");
 #        - a Part::Feature "<name>Pattern": the flat pattern as faces (outline minus
@@ -32,17 +44,31 @@
 # precision and the layer meaning (importDXF would need the GUI's preferences and
 # rounds).
 
+import dataclasses
 import json
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 
-import FreeCAD as App
+try:
+    import FreeCAD as App
+except ImportError:
+    # run by a plain python3 (main_cli): FreeCAD's modules are where the distribution
+    # packages put them, unless PYTHONPATH says otherwise
+    for _lib in ("/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib", "/usr/local/lib/freecad/lib"):
+        if os.path.isdir(_lib) and _lib not in sys.path:
+            sys.path.append(_lib)
+    try:
+        import FreeCAD as App
+    except ImportError:
+        raise ImportError("torse_freecad needs FreeCAD's Python modules: run it in FreeCAD (freecadcmd), or put FreeCAD's lib folder (the one holding FreeCAD.so) on PYTHONPATH")
 import Part
 
-PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/Torse"
+import torse_options
+from torse_options import PARAM_PATH, TorseOptions
 
 # DXF $INSUNITS code -> millimetres per drawing unit (FreeCAD's internal length unit).
 # 0 (unitless) is taken as millimetres: torse's input from FreeCAD is in mm.
@@ -378,8 +404,15 @@ def pattern_shapes(dxf):
 
 # --------------------------------------------------------------------------- document
 
+# What `run_file` hands to torse as it is, and which of those FreeCAD itself can add
+# to the document as the model (FreeCAD 0.20's Mesh module reads no glTF: a glTF
+# input shows through torse's results only).
+TORSE_INPUTS = (".step", ".stp", ".obj", ".gltf", ".glb")
+STEP_INPUTS = (".step", ".stp")
+MESH_INPUTS = (".obj",)
 
-def _add_props(obj, report, files):
+
+def _add_props(obj, report, files, skip=()):
     props = [
         ("App::PropertyString", "Status", report.get("status", "")),
         ("App::PropertyString", "ModelUnits", report.get("units", "")),
@@ -394,7 +427,16 @@ def _add_props(obj, report, files):
     dev = report.get("development") or {}
     if "max_length_error_rel" in dev:
         props.append(("App::PropertyFloat", "LengthErrorRel", dev["max_length_error_rel"]))
+    sm = report.get("sheet_metal")
+    if sm:
+        props += [
+            ("App::PropertyFloat", "Thickness", sm.get("thickness", 0.0)),
+            ("App::PropertyFloat", "KFactor", sm.get("k_factor", 0.0)),
+            ("App::PropertyInteger", "Bends", len(sm.get("bends", []))),
+        ]
     for kind, name, value in props:
+        if name in skip:
+            continue
         obj.addProperty(kind, name, "Torse", "torse fit: " + name)
         setattr(obj, name, value)
         obj.setEditorMode(name, 1)  # read-only in the property editor
@@ -416,6 +458,9 @@ def summary(report):
         % (report.get("max_deviation", 0), u, report.get("rms_deviation", 0), u, report.get("tolerance", 0), u),
         "  area 3D %.10g %s^2, flat %.10g %s^2" % (report.get("area_3d", 0), u, report.get("area_flat", 0), u),
     ]
+    sm = report.get("sheet_metal")
+    if sm:
+        lines.append("  sheet metal: thickness %.6g %s, K-factor %.4g, %d bend(s)" % (sm.get("thickness", 0), u, sm.get("k_factor", 0), len(sm.get("bends", []))))
     dev = report.get("development") or {}
     if dev:
         lines.append("  development: largest relative length error %.3g, folds: %s" % (dev.get("max_length_error_rel", 0), dev.get("folds")))
@@ -436,21 +481,118 @@ def show_report(text, title="torse", error=False):
             pass
 
 
-def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketch=True, beside=True, extra_args=(), quiet=False):
+def _options(options, tolerance, extra_args):
+    """The validated options and torse's flags for them. A `tolerance` argument
+    (the older interface) overrides the options' tolerance."""
+    if options is None:
+        options = TorseOptions()
+    elif isinstance(options, dict):
+        options = TorseOptions(**options)
+    if tolerance is not None:
+        options = dataclasses.replace(options, tolerance=tolerance)
+    try:
+        opts = options.validated()
+        return opts, torse_options.torse_args(opts) + list(extra_args)
+    except ValueError as e:
+        raise TorseError("options: %s" % e)
+
+
+def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketch=True, beside=True, extra_args=(), quiet=False, options=None):
     """Fit `items` (see `collect`) with torse and add the results to `doc`.
+
+    `options` (a torse_options.TorseOptions or a dict of its fields) chooses sheet
+    metal, the K-factor, the tolerance and the outputs; without it torse's defaults.
 
     Returns a dict: `status` ("ok" or "not developable"), `report` (report.json as a
     dict, or None), `message` (torse's refusal), `outdir`, and the created objects
-    `surface`, `pattern`, `sketch` (absent when torse refused).
+    `surface`, `pattern`, `sketch` (absent when torse refused; None when the outputs
+    leave out the file they are made from).
 
-    `outdir` keeps torse's files there; by default they go to a temporary folder that
-    is removed afterwards. `beside` places the pattern next to the model instead of at
-    the origin. Raises TorseError when torse cannot run or its output is unreadable.
+    `outdir` (else the options' folder) keeps torse's files there; by default they
+    go to a temporary folder that is removed afterwards. `beside` places the pattern
+    next to the model instead of at the origin. Raises TorseError when torse cannot
+    run, the options are invalid, or torse's output is unreadable.
     """
     if doc is None:
         raise TorseError("no active document")
     shapes, meshes = collect(items)
     torse = find_torse(torse)
+    opts, args = _options(options, tolerance, extra_args)
+    work = tempfile.mkdtemp(prefix="torse-freecad-")
+    try:
+        t0 = time.time()
+        input_path = export_input(shapes, meshes, work)
+        t_export = time.time() - t0
+        model = _bbox(shapes or meshes)
+        res = _fit(doc, torse, input_path, outdir or opts.folder or None, work, opts, args, name, sketch, lambda: model, quiet, copy_input=True, beside=beside)
+        res.setdefault("timings", {})["export"] = t_export
+        return res
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def import_model(doc, path, name):
+    """Add the model of an input file to `doc` as FreeCAD reads it: a Part feature
+    for STEP (in mm, whatever the file's unit), a Mesh feature for OBJ; None for
+    what FreeCAD cannot read (glTF)."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext in STEP_INPUTS:
+        shape = Part.read(path)
+        if shape.isNull():
+            raise TorseError("%s: FreeCAD read no shape from it" % path)
+        obj = doc.addObject("Part::Feature", name + "Model")
+        obj.Shape = shape
+    elif ext in MESH_INPUTS:
+        import Mesh
+
+        obj = doc.addObject("Mesh::Feature", name + "Model")
+        obj.Mesh = Mesh.Mesh(path)
+    else:
+        return None
+    obj.Label = os.path.basename(path)
+    return obj
+
+
+def run_file(doc, path, torse=None, options=None, outdir=None, name="Torse", sketch=True, beside=True, extra_args=(), quiet=False, add_model=True):
+    """Fit a STEP, OBJ or glTF file with torse, the file handed to torse as it is,
+    and add the results (see `run`) to `doc`, with the file's model (`add_model`, see
+    `import_model`; result key `model`) when torse did not refuse it."""
+    if doc is None:
+        raise TorseError("no document to add the results to")
+    if not os.path.isfile(path):
+        raise TorseError("%s: no such file" % path)
+    if os.path.splitext(path)[1].lower() not in TORSE_INPUTS:
+        raise TorseError("%s: torse reads %s files" % (path, ", ".join(TORSE_INPUTS)))
+    torse = find_torse(torse)
+    opts, args = _options(options, None, extra_args)
+    added = {}
+
+    def model_bbox():
+        # the model is added only once torse has accepted the file: a refusal adds nothing
+        if add_model:
+            try:
+                added["model"] = import_model(doc, os.path.abspath(path), name)
+            except Exception as e:  # torse's results are still worth having
+                App.Console.PrintWarning("torse: %s: FreeCAD cannot add the model (%s); adding torse's results only\n" % (path, e))
+                added["model"] = None
+        m = added.get("model")
+        if m is None:
+            return None
+        return _bbox([m.Mesh if hasattr(m, "Mesh") else m.Shape])
+
+    work = tempfile.mkdtemp(prefix="torse-freecad-")
+    try:
+        res = _fit(doc, torse, os.path.abspath(path), outdir or opts.folder or None, work, opts, args, name, sketch, model_bbox, quiet, copy_input=False, beside=beside)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    res["model"] = added.get("model")
+    return res
+
+
+def _fit(doc, torse, input_path, outdir, work, opts, args, name, sketch, near, quiet, copy_input, beside=True):
+    """Run torse on `input_path` and add its results to `doc` (see `run`). `near`
+    returns the bounding box the pattern is placed beside (None: at the origin); it
+    is called once torse has succeeded."""
     timings = {}
     clock = [time.time()]
 
@@ -459,56 +601,66 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
         timings[what] = now - clock[0]
         clock[0] = now
 
-    work = tempfile.mkdtemp(prefix="torse-freecad-")
     keep = outdir is not None
     out = os.path.abspath(outdir) if keep else os.path.join(work, "out")
-    try:
-        input_path = export_input(shapes, meshes, work)
-        lap("export")
-        if keep:
-            os.makedirs(out, exist_ok=True)
+    if keep:
+        os.makedirs(out, exist_ok=True)
+        if copy_input:
             shutil.copy(input_path, os.path.join(out, os.path.basename(input_path)))
-        try:
-            report = run_torse(torse, input_path, out, tolerance, extra_args)
-            lap("torse")
-        except Refused as r:
-            if not quiet:
-                show_report("torse refused the selection; nothing was added:\n" + r.message, error=True)
-            return {"status": "not developable", "message": r.message, "report": r.report, "outdir": out if keep else None}
+    try:
+        report = run_torse(torse, input_path, out, None, args)
+        lap("torse")
+    except Refused as r:
+        if not quiet:
+            show_report("torse refused %s; nothing was added:\n%s" % ("the selection" if copy_input else input_path, r.message), error=True)
+        return {"status": "not developable", "message": r.message, "report": r.report, "outdir": out if keep else None}
+    surface_shape = None
+    if "step" in opts.outputs:
         surface_path = os.path.join(out, "surface.step")
-        dxf_path = os.path.join(out, "development.dxf")
         surface_shape = Part.read(surface_path)
         lap("read_step")
         if surface_shape.isNull() or not surface_shape.Faces:
             raise TorseError("%s holds no faces" % surface_path)
-        dxf = read_dxf(dxf_path)
+    faces = wires = bends = None
+    if "dxf" in opts.outputs:
+        dxf = read_dxf(os.path.join(out, "development.dxf"))
         faces, wires, bends = pattern_shapes(dxf)
         lap("pattern")
+    near_bb = near() if near is not None else None
+    files = out if keep else ""
 
+    surf = None
+    if surface_shape is not None:
         surf = doc.addObject("Part::Feature", name + "Surface")
         surf.Shape = surface_shape
-        _add_props(surf, report, out if keep else "")
+        _add_props(surf, report, files)
         surf.Label = name + " surface"
 
+    pat = sk = None
+    if faces is not None:
         pat = doc.addObject("Part::Feature", name + "Pattern")
         pat.Shape = Part.makeCompound(faces + bends)
         pat.Label = name + " flat pattern"
         pat.addProperty("App::PropertyFloat", "AreaFlat", "Torse", "area of the flat pattern (mm^2)")
         pat.AreaFlat = sum(f.Area for f in faces)
-        pat.addProperty("App::PropertyLink", "Surface", "Torse", "the fitted surface this pattern unfolds")
-        pat.Surface = surf
+        if surf is not None:
+            pat.addProperty("App::PropertyLink", "Surface", "Torse", "the fitted surface this pattern unfolds")
+            pat.Surface = surf
+        else:
+            # no surface feature (step left out of the outputs): the report's figures go here
+            _add_props(pat, report, files, skip=("AreaFlat",))
 
         placement = App.Placement()
         if beside:
-            model = _bbox(shapes or meshes)
-            flat = _bbox(wires)
-            gap = 0.1 * max(model.DiagonalLength, flat.DiagonalLength)
-            placement.Base = App.Vector(model.XMax + gap - flat.XMin, model.YMin - flat.YMin, model.ZMin)
+            model = near_bb if near_bb is not None and near_bb.isValid() else (surface_shape.BoundBox if surface_shape is not None else None)
+            if model is not None:
+                flat = _bbox(wires)
+                gap = 0.1 * max(model.DiagonalLength, flat.DiagonalLength)
+                placement.Base = App.Vector(model.XMax + gap - flat.XMin, model.YMin - flat.YMin, model.ZMin)
         pat.Placement = placement
 
-        sk = None
         if sketch:
-            import Sketcher
+            import Sketcher  # noqa: F401 (registers Sketcher::SketchObject)
 
             sk = doc.addObject("Sketcher::SketchObject", name + "Sketch")
             sk.Label = name + " flat pattern sketch"
@@ -520,25 +672,53 @@ def run(doc, items, torse=None, tolerance=None, outdir=None, name="Torse", sketc
             if bends:
                 sk.addGeometry([Part.LineSegment(b.Vertexes[0].Point, b.Vertexes[1].Point) for b in bends], True)
             sk.Placement = placement
-        doc.recompute()
-        lap("document")
-        if App.GuiUp:
-            try:
-                surf.ViewObject.ShapeColor = (0.45, 0.65, 0.95)
-            except Exception:
-                pass
-        if not quiet:
-            show_report(summary(report) + ("\n  files: " + out if keep else ""), title="torse fit")
-        return {"status": report.get("status", "ok"), "report": report, "message": "", "outdir": out if keep else None, "surface": surf, "pattern": pat, "sketch": sk, "timings": timings}
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+    doc.recompute()
+    lap("document")
+    if App.GuiUp and surf is not None:
+        try:
+            surf.ViewObject.ShapeColor = (0.45, 0.65, 0.95)
+        except Exception:
+            pass
+    if not quiet:
+        show_report(summary(report) + ("\n  files: " + out if keep else ""), title="torse fit")
+    return {"status": report.get("status", "ok"), "report": report, "message": "", "outdir": out if keep else None, "surface": surf, "pattern": pat, "sketch": sk, "timings": timings}
 
 
-def run_selection(torse=None, tolerance=None):
-    """GUI entry point: fit the current selection of the active document."""
+def ask_options():
+    """The options dialog, opened on the last choices (kept in the user parameters);
+    the chosen options, remembered for the next time, or None when cancelled."""
+    import torse_dialog
+
+    group = App.ParamGet(PARAM_PATH)
+    try:
+        import FreeCADGui as Gui
+
+        parent = Gui.getMainWindow()
+    except Exception:
+        parent = None
+    opts = torse_dialog.ask_options(torse_options.load(group), parent)
+    if opts is not None:
+        torse_options.save(group, opts)
+    return opts
+
+
+def run_selection(torse=None, tolerance=None, options=None, ask=None):
+    """GUI entry point: fit the current selection of the active document.
+
+    `ask` (default: when the GUI is up and no options are given) opens the options
+    dialog first; Cancel does nothing and returns None."""
     import FreeCADGui as Gui
 
     sel = Gui.Selection.getSelectionEx()
+    if ask is None:
+        ask = App.GuiUp and options is None
+    if ask:
+        if not sel:
+            show_report("nothing selected: select faces, a solid or a mesh, then run TorseFit", error=True)
+            return None
+        options = ask_options()
+        if options is None:
+            return None
     qt = None
     try:
         if not App.GuiUp:
@@ -550,7 +730,7 @@ def run_selection(torse=None, tolerance=None):
     except Exception:
         pass
     try:
-        res = run(App.ActiveDocument, sel, torse=torse, tolerance=tolerance, quiet=True)
+        res = run(App.ActiveDocument, sel, torse=torse, tolerance=tolerance, quiet=True, options=options)
         error = None
     except TorseError as e:
         res, error = None, str(e)
@@ -562,7 +742,7 @@ def run_selection(torse=None, tolerance=None):
     elif res["status"] != "ok":
         show_report("torse refused the selection; nothing was added:\n" + res["message"], error=True)
     else:
-        show_report(summary(res["report"]), title="torse fit")
+        show_report(summary(res["report"]) + ("\n  files: " + res["outdir"] if res.get("outdir") else ""), title="torse fit")
     return res
 
 
@@ -583,36 +763,76 @@ def parse_selection(doc, spec):
     return items
 
 
-def main_headless(env=None):
-    """`freecadcmd TorseFit.FCMacro` without a GUI; arguments from the environment:
 
-    TORSE_FC_DOC     the document (.FCStd) to open (required)
-    TORSE_FC_SELECT  what to fit, e.g. "Cone:Face1;Bracket" (see parse_selection)
-    TORSE_FC_SAVE    where to save the document with the results (default: in place)
-    TORSE_FC_OUT     keep torse's files in this folder (optional)
-    TORSE_TOLERANCE  the fit tolerance in model units (optional)
-    TORSE            the torse binary (else the parameter or PATH)
-    TORSE_FC_RESULT  write a JSON summary here (optional)
 
-    Returns the exit code: 0 fitted, 1 refused (not developable), 2 error.
+def main_headless(env=None, argv=()):
+    """`freecadcmd TorseFit.FCMacro` without a GUI; arguments from the environment.
+
+    On a document:
+    TORSE_FC_DOC       the document (.FCStd) to open
+    TORSE_FC_SELECT    what to fit, e.g. "Cone:Face1;Bracket" (see parse_selection)
+    TORSE_FC_SAVE      where to save the document with the results (default: in place)
+    TORSE_FC_OUT       keep torse's files in this folder (optional)
+
+    On a file, without a document:
+    TORSE_FC_INPUT     a STEP, OBJ or glTF file, handed to torse as it is; its model
+                       and the results go into a new document
+    TORSE_FC_OUT       torse's files, and the document (result.FCStd), go here (required)
+    TORSE_FC_SAVE      save the document there instead of TORSE_FC_OUT/result.FCStd
+
+    Either way:
+    TORSE_SHEET_METAL, TORSE_K_FACTOR, TORSE_TOLERANCE, TORSE_OUTPUTS
+                       the options (see torse_options.from_env)
+    TORSE              the torse binary (else the parameter or PATH)
+    TORSE_FC_RESULT    write a JSON summary here (optional)
+
+    `argv`: a file named on the command line (`freecadcmd TorseFit.FCMacro part.step`)
+    stands for TORSE_FC_INPUT, or for TORSE_FC_DOC when it is a .FCStd.
+
+    Returns the exit code: 0 fitted, 1 refused (not developable), 2 error (bad
+    input, bad options, torse or FreeCAD failing).
     """
     env = os.environ if env is None else env
     result = {"status": "error"}
     code = 2
     try:
+        opts = torse_options.from_env(env)
         path = env.get("TORSE_FC_DOC")
-        spec = env.get("TORSE_FC_SELECT", "")
-        if not path or not spec:
-            raise TorseError("set TORSE_FC_DOC (a .FCStd file) and TORSE_FC_SELECT (e.g. \"Cone:Face1\")")
-        doc = App.openDocument(path)
-        tol = env.get("TORSE_TOLERANCE")
-        res = run(doc, parse_selection(doc, spec), tolerance=float(tol) if tol else None, outdir=env.get("TORSE_FC_OUT") or None)
-        result = {"status": res["status"], "message": res.get("message", "")}
+        inp = env.get("TORSE_FC_INPUT")
+        named = [a for a in argv if a]
+        if len(named) > 1:
+            raise TorseError("one file on the command line, not %d (%s)" % (len(named), " ".join(named)))
+        if named:
+            if path or inp:
+                raise TorseError("%s on the command line and %s in the environment: give one" % (named[0], "TORSE_FC_DOC" if path else "TORSE_FC_INPUT"))
+            if named[0].lower().endswith(".fcstd"):
+                path = named[0]
+            else:
+                inp = named[0]
+        if path and inp:
+            raise TorseError("set TORSE_FC_DOC (a document) or TORSE_FC_INPUT (a model file), not both")
+        out = env.get("TORSE_FC_OUT") or None
+        save = env.get("TORSE_FC_SAVE")
+        if inp:
+            if not out:
+                raise TorseError("%s: set TORSE_FC_OUT, the folder for torse's files and the document result.FCStd" % inp)
+            stem = os.path.splitext(os.path.basename(inp))[0]
+            doc = App.newDocument(stem or "Torse")
+            res = run_file(doc, inp, options=opts, outdir=out)
+            save = save or os.path.join(out, "result.FCStd")
+        else:
+            spec = env.get("TORSE_FC_SELECT", "")
+            if not path or not spec:
+                raise TorseError("set TORSE_FC_INPUT (a STEP, OBJ or glTF file), or TORSE_FC_DOC (a .FCStd file) and TORSE_FC_SELECT (e.g. \"Cone:Face1\")")
+            if not os.path.isfile(path):
+                raise TorseError("%s: no such document" % path)
+            doc = App.openDocument(path)
+            res = run(doc, parse_selection(doc, spec), options=opts, outdir=out)
+        result = {"status": res["status"], "message": res.get("message", ""), "outdir": res.get("outdir")}
         if res["status"] == "ok":
-            result.update({k: res[k].Name for k in ("surface", "pattern", "sketch") if res.get(k) is not None})
-            save = env.get("TORSE_FC_SAVE")
+            result.update({k: res[k].Name for k in ("model", "surface", "pattern", "sketch") if res.get(k) is not None})
             if save:
-                doc.saveAs(save)
+                doc.saveAs(os.path.abspath(save))
             else:
                 doc.save()
             result["saved"] = doc.FileName
@@ -631,3 +851,49 @@ def main_headless(env=None):
             json.dump(result, f, indent=1)
         os.replace(out + ".tmp", out)
     return code
+
+
+def main_cli(argv):
+    """A command line for a plain python3 that can import FreeCAD (freecadcmd takes
+    every argument for a file to open, so there the environment is the interface):
+
+        python3 torse_freecad.py part.step -o out --sheet-metal --k-factor 0.44
+
+    The flags become main_headless's environment variables; returns its exit code."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="torse_freecad.py", description="Fit a STEP, OBJ or glTF file (or a selection of a .FCStd document) with torse and save the results as a FreeCAD document.")
+    p.add_argument("input", help="a .step/.stp/.obj/.gltf/.glb file, or a .FCStd document with --select")
+    p.add_argument("-o", "--output", help="folder for torse's files and result.FCStd (required for a model file)")
+    p.add_argument("--select", help="with a .FCStd: what to fit, e.g. \"Cone:Face1;Bracket\"")
+    p.add_argument("--save", help="where to save the document (default: OUTPUT/result.FCStd, or the .FCStd in place)")
+    p.add_argument("--sheet-metal", action="store_true", help="develop each STEP solid as sheet metal")
+    p.add_argument("--k-factor", help="K-factor of the neutral fibre, with --sheet-metal (default 0.5)")
+    p.add_argument("--tolerance", help="fit tolerance in model units (default: torse's)")
+    p.add_argument("--outputs", help="files to write: %s (default: all)" % ",".join(torse_options.OUTPUT_KINDS))
+    p.add_argument("--torse", help="the torse binary (default: $TORSE, the FreeCAD parameter, PATH)")
+    p.add_argument("--result", help="write a JSON summary here")
+    a = p.parse_args(argv)
+    # the command line alone decides: none of the environment's TORSE_* options leak in
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TORSE")}
+    if a.torse or os.environ.get("TORSE"):
+        env["TORSE"] = a.torse or os.environ["TORSE"]
+    is_doc = a.input.lower().endswith(".fcstd")
+    env["TORSE_FC_DOC" if is_doc else "TORSE_FC_INPUT"] = a.input
+    for var, value in (
+        ("TORSE_FC_OUT", a.output),
+        ("TORSE_FC_SELECT", a.select),
+        ("TORSE_FC_SAVE", a.save),
+        ("TORSE_SHEET_METAL", "1" if a.sheet_metal else None),
+        ("TORSE_K_FACTOR", a.k_factor),
+        ("TORSE_TOLERANCE", a.tolerance),
+        ("TORSE_OUTPUTS", a.outputs),
+        ("TORSE_FC_RESULT", a.result),
+    ):
+        if value is not None:
+            env[var] = value
+    return main_headless(env)
+
+
+if __name__ == "__main__":
+    sys.exit(main_cli(sys.argv[1:]))
