@@ -14,6 +14,12 @@
 #   unwrap    FreeCAD's flatmesh.FaceUnwrapper against torse's development on the cone
 #             face, both measured against the cone's exact development (annular sector)
 #   steps     Part.read of every STEP file torse wrote (and the inputs FreeCAD exported)
+#   dialog    the options dialog (Qt, offscreen) driven by hand, and the GUI entry point
+#             with the dialog: OK with choices fits with them, Cancel adds nothing
+#   metadata  package.xml as FreeCAD's own reader (App.Metadata) sees it
+#
+# With TORSE_FC_INSPECT="a.FCStd;b.FCStd" it only opens those documents (saved by the
+# headless macro) and records their objects, in $TORSE_FC_WORK/inspect.json.
 #
 # freecadcmd exits 0 even when a script raises, so errors are caught here, written to
 # the JSON ("error") and turned into exit code 1.
@@ -54,10 +60,17 @@ def record_run(doc, result):
     surf, pat, sk = result["surface"], result["pattern"], result["sketch"]
     out["surface"] = shape_info(surf.Shape)
     out["surface_props"] = {p: getattr(surf, p) for p in ("Status", "ModelUnits", "Tolerance", "MaxDeviation", "RmsDeviation", "Area3D", "AreaFlat", "Segments")}
+    out["pattern"] = pattern_info(pat)
+    out["sketch"] = sketch_info(sk)
+    out["timings"]["record"] = time.time() - t0
+    return out
+
+
+def pattern_info(pat):
     ps = pat.Shape  # a copy per access: take it once
     pfaces = ps.Faces
     zs = [v.Point.z for v in ps.Vertexes]
-    out["pattern"] = {
+    return {
         "area": sum(f.Area for f in pfaces),
         "faces": len(pfaces),
         "holes": sum(len(f.Wires) - 1 for f in pfaces),
@@ -65,18 +78,19 @@ def record_run(doc, result):
         "planar": max(zs) - min(zs) < 1e-9,
         "AreaFlat": pat.AreaFlat,
     }
+
+
+def sketch_info(sk):
     sks = sk.Shape
     wires = sks.Wires
     geo = sk.Geometry
-    out["sketch"] = {
+    return {
         "area": Part.makeFace(wires, "Part::FaceMakerBullseye").Area if wires else 0.0,
         "wires": len(wires),
         "geometry": len(geo),
         "construction": sum(1 for i in range(len(geo)) if sk.getConstruction(i)),
         "closed": all(w.isClosed() for w in wires),
     }
-    out["timings"]["record"] = time.time() - t0
-    return out
 
 
 def case_cone(doc, torse, work):
@@ -108,9 +122,9 @@ def case_cone(doc, torse, work):
     return rec, face
 
 
-def case_selection(doc, obj, names):
-    """The GUI entry point (run_selection) on a selection object as
-    Gui.Selection.getSelectionEx() returns it; the selection is stubbed, since
+def with_selection(obj, names, f):
+    """Calls f() with FreeCADGui.Selection.getSelectionEx() returning a selection
+    object of obj's sub-elements `names`; the selection is stubbed, since
     FreeCADGui.Selection needs the GUI."""
     import types
 
@@ -126,17 +140,174 @@ def case_selection(doc, obj, names):
     saved = sys.modules.get("FreeCADGui")
     sys.modules["FreeCADGui"] = stub
     try:
-        App.setActiveDocument(doc.Name)
-        n_before = len(doc.Objects)
-        res = tf.run_selection()
+        return f()
     finally:
         if saved is None:
             del sys.modules["FreeCADGui"]
         else:
             sys.modules["FreeCADGui"] = saved
+
+
+def case_selection(doc, obj, names):
+    """The GUI entry point (run_selection) on a selection object as
+    Gui.Selection.getSelectionEx() returns it."""
+    App.setActiveDocument(doc.Name)
+    n_before = len(doc.Objects)
+    res = with_selection(obj, names, tf.run_selection)
     rec = record_run(doc, res)
     rec["objects_before"] = n_before
     return rec
+
+
+def options_dict(o):
+    return dict(o.__dict__, outputs=list(o.outputs))
+
+
+def dialog_state(d):
+    """What the options dialog shows, and the options it would give."""
+    try:
+        current = options_dict(d.current())
+    except ValueError as e:
+        current = {"error": str(e)}
+    return {
+        "options": current,
+        "sheet_metal": d.sheet.isChecked(),
+        "k_enabled": d.k.isEnabled(),
+        "outputs_checked": [k for k, cb in d.outputs.items() if cb.isChecked()],
+        "outputs_enabled": [k for k, cb in d.outputs.items() if cb.isEnabled()],
+    }
+
+
+def case_dialog(doc, torse, work):
+    """The options dialog (offscreen Qt) and the GUI entry point with it. The user's
+    Torse parameters are put back afterwards."""
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # no display: Qt draws nowhere
+    from PySide import QtCore, QtGui
+
+    import torse_dialog
+    import torse_options as to
+
+    app = QtGui.QApplication.instance() or QtGui.QApplication([])  # noqa: F841 (keeps Qt up)
+    group = App.ParamGet(to.PARAM_PATH)
+    saved_params = group.GetContents() or []
+    out = {"qt": QtCore.__name__}
+    warnings = []
+    torse_dialog.warn = lambda parent, text: warnings.append(text)  # no modal message box
+    try:
+        # by hand: fit mode with three outputs, then sheet metal, then back
+        d = torse_dialog.OptionsDialog(to.TorseOptions(outputs=("step", "dxf", "svg"), tolerance=0.05))
+        out["initial"] = dialog_state(d)
+        d.sheet.setChecked(True)
+        d.k.setValue(0.44)
+        out["sheet_metal"] = dialog_state(d)
+        out["sheet_metal"]["args"] = to.torse_args(d.current())
+        d.fit.setChecked(True)
+        out["back_to_fit"] = dialog_state(d)
+        d.tol.setText("-1")
+        d.accept()  # refused: the dialog stays, with a warning
+        out["bad_tolerance"] = {"state": dialog_state(d), "accepted": d.options is not None, "warnings": list(warnings)}
+        d.tol.setText("")
+        out["empty_tolerance"] = dialog_state(d)
+        d2 = torse_dialog.OptionsDialog(to.TorseOptions(sheet_metal=True, k_factor=0.3))
+        out["initial_sheet_metal"] = dialog_state(d2)
+
+        # the GUI entry point: the dialog opens on the last choices, is filled in and
+        # accepted by a timer (as a user would), and the fit runs with those options
+        cone = Part.makeCone(R1, R2, H, App.Vector(0, 0, 0), App.Vector(0, 0, 1), ANGLE)
+        obj = doc.addObject("Part::Feature", "DialogCone")
+        obj.Shape = cone
+        doc.recompute()
+        names = ["Face%d" % (i + 1) for i, f in enumerate(cone.Faces) if isinstance(f.Surface, Part.Cone)]
+        folder = os.path.join(work, "dialog")
+        shown = {}
+
+        def fill_and_accept():
+            dlg = QtGui.QApplication.activeModalWidget()
+            shown["opened_with"] = dialog_state(dlg)
+            dlg.fit.setChecked(True)
+            dlg.tol.setText("0.05")
+            for kind, cb in dlg.outputs.items():
+                cb.setChecked(kind in ("step", "dxf"))
+            dlg.folder.setText(folder)
+            dlg.accept()
+
+        def cancel():
+            dlg = QtGui.QApplication.activeModalWidget()
+            shown["cancelled"] = dialog_state(dlg)
+            dlg.reject()
+
+        App.setActiveDocument(doc.Name)
+        # the choices the dialog opens on: a sheet-metal run saved earlier
+        to.save(group, to.TorseOptions(sheet_metal=True, k_factor=0.41))
+        n_before = len(doc.Objects)
+        QtCore.QTimer.singleShot(0, fill_and_accept)
+        res = with_selection(obj, names, lambda: tf.run_selection(torse=torse, ask=True))
+        rec = record_run(doc, res)
+        rec["objects_before"] = n_before
+        rec["outdir"] = res.get("outdir")
+        rec["files"] = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+        rec["saved_params"] = options_dict(to.load(group))
+        out["gui_ok"] = rec
+        n_before = len(doc.Objects)
+        QtCore.QTimer.singleShot(0, cancel)
+        res = with_selection(obj, names, lambda: tf.run_selection(torse=torse, ask=True))
+        out["gui_cancel"] = {"result": res, "objects_before": n_before, "objects_after": len(doc.Objects)}
+        out["shown"] = shown
+    finally:
+        group.Clear()
+        setters = {"String": group.SetString, "Integer": group.SetInt, "Float": group.SetFloat, "Boolean": group.SetBool, "Unsigned": group.SetUnsigned}
+        for kind, name, value in saved_params:
+            setters[kind](name, value)
+    return out
+
+
+def case_metadata(root):
+    """package.xml through FreeCAD's own metadata reader (what the Addon Manager uses)."""
+    folder = os.path.join(root, "scripts", "freecad")
+    m = App.Metadata(os.path.join(folder, "package.xml"))
+    content = m.Content
+    return {
+        "name": m.Name,
+        "version": m.Version,
+        "description": m.Description,
+        "maintainers": m.Maintainer,
+        "licenses": [x["name"] for x in m.License],
+        "urls": m.Urls,
+        "freecadmin": m.FreeCADMin,
+        "content": {kind: [{"name": x.Name, "files": list(x.File), "exist": [os.path.isfile(os.path.join(folder, f)) for f in x.File]} for x in items] for kind, items in content.items()},
+    }
+
+
+def inspect_documents(paths):
+    """The objects of saved documents: type, label, shape or mesh, the Torse properties."""
+    out = {}
+    for path in paths:
+        doc = App.openDocument(path)
+        objs = {}
+        for o in doc.Objects:
+            rec = {"type": o.TypeId, "label": o.Label}
+            if o.TypeId == "Mesh::Feature":
+                rec["mesh"] = {"facets": o.Mesh.CountFacets, "points": o.Mesh.CountPoints, "area": o.Mesh.Area}
+                bb = o.Mesh.BoundBox
+            elif o.TypeId == "Sketcher::SketchObject":
+                rec["sketch"] = sketch_info(o)
+                bb = o.Shape.BoundBox
+            else:
+                rec["shape"] = shape_info(o.Shape)
+                if hasattr(o, "AreaFlat") and o.Name.endswith("Pattern"):
+                    rec["pattern"] = pattern_info(o)
+                bb = o.Shape.BoundBox
+            rec["bbox"] = [bb.XMin, bb.YMin, bb.ZMin, bb.XMax, bb.YMax, bb.ZMax]
+            props = {}
+            for p in o.PropertiesList:
+                if o.getGroupOfProperty(p) == "Torse":
+                    v = getattr(o, p)
+                    props[p] = v.Name if hasattr(v, "Name") else v
+            rec["props"] = props
+            objs[o.Name] = rec
+        out[path] = {"objects": objs, "name": doc.Name}
+        App.closeDocument(doc.Name)
+    return out
 
 
 def case_bracket(doc, torse, work, root):
@@ -298,13 +469,32 @@ def case_steps(work):
     return out
 
 
+def main_inspect(work, paths):
+    result = {"ok": False}
+    try:
+        result["documents"] = inspect_documents(paths)
+        result["ok"] = True
+    except Exception:
+        result["error"] = traceback.format_exc()
+    tmp = os.path.join(work, "inspect.json.tmp")
+    with open(tmp, "w") as f:
+        json.dump(result, f, indent=1)
+    os.replace(tmp, os.path.join(work, "inspect.json"))
+    if not result["ok"]:
+        sys.stderr.write(result["error"])
+        sys.exit(1)
+
+
 def main():
-    torse = os.environ["TORSE"]
     work = os.environ["TORSE_FC_WORK"]
-    root = os.environ["TORSE_FC_ROOT"]
-    only = os.environ.get("TORSE_FC_CASES", "cone,bracket,mesh,sphere,unwrap,steps").split(",")
-    result = {"freecad": ".".join(App.Version()[:3]), "ok": False}
     os.makedirs(work, exist_ok=True)
+    inspect = os.environ.get("TORSE_FC_INSPECT")
+    if inspect:
+        return main_inspect(work, [p for p in inspect.split(";") if p])
+    torse = os.environ["TORSE"]
+    root = os.environ["TORSE_FC_ROOT"]
+    only = os.environ.get("TORSE_FC_CASES", "cone,bracket,mesh,sphere,unwrap,steps,dialog,metadata").split(",")
+    result = {"freecad": ".".join(App.Version()[:3]), "ok": False}
     doc = App.newDocument("TorseCheck")
     face = None
     try:
@@ -320,6 +510,11 @@ def main():
             result["unwrap"] = case_unwrap(face, work)
         if "steps" in only:
             result["steps"] = case_steps(work)
+        if "dialog" in only:
+            # after "steps": its run's STEP files are not among the cases' there
+            result["dialog"] = case_dialog(doc, torse, work)
+        if "metadata" in only:
+            result["metadata"] = case_metadata(root)
         # the document saves and reloads with the added features and their properties
         path = os.path.join(work, "check.FCStd")
         doc.saveAs(path)

@@ -14,7 +14,7 @@ try:  # FreeCAD's PySide shim (0.20): QtGui carries the widget classes too
 except ImportError:  # plain PySide2
     from PySide2 import QtCore, QtWidgets
 
-from torse_options import FEATURE_OUTPUTS, OUTPUT_KINDS, TorseOptions
+from torse_options import OUTPUT_KINDS, SHEET_METAL_OUTPUTS, TorseOptions
 
 _OUTPUT_HELP = {
     "step": "surface.step: the fitted surface (the document's surface feature)",
@@ -24,6 +24,10 @@ _OUTPUT_HELP = {
     "glb": "surface.glb: the surface as glTF",
     "obj": "surface.obj: the surface mesh, developed coordinates as texture",
 }
+
+
+def warn(parent, text):
+    QtWidgets.QMessageBox.warning(parent, "torse fit", text)
 
 
 class OptionsDialog(QtWidgets.QDialog):
@@ -66,7 +70,7 @@ class OptionsDialog(QtWidgets.QDialog):
 
         self.folder = QtWidgets.QLineEdit()
         self.folder.setPlaceholderText("not kept (only the document's features)")
-        self.folder.setToolTip("folder where torse's files and report are kept")
+        self.folder.setToolTip("folder where torse's files and report are kept; empty: they are removed once loaded")
         browse = QtWidgets.QPushButton("...")
         browse.clicked.connect(self._browse)
         row = QtWidgets.QHBoxLayout()
@@ -81,25 +85,41 @@ class OptionsDialog(QtWidgets.QDialog):
         layout.addLayout(form)
         layout.addWidget(buttons)
 
-        self.sheet.toggled.connect(self.k.setEnabled)  # K only means something for sheet metal
+        self._fit_outputs = set(OUTPUT_KINDS)
+        self.sheet.toggled.connect(self._mode_changed)
         self.set_options(initial)
 
+    def _mode_changed(self, sheet):
+        # K only means something for sheet metal, and sheet metal's outputs are
+        # torse's fixed set: shown, not chosen; the fit mode's choice comes back
+        self.k.setEnabled(sheet)
+        if sheet:
+            self._fit_outputs = {k for k, cb in self.outputs.items() if cb.isChecked()}
+        for kind, cb in self.outputs.items():
+            cb.setEnabled(not sheet)
+            cb.setChecked(kind in SHEET_METAL_OUTPUTS if sheet else kind in self._fit_outputs)
+
     def set_options(self, o):
-        (self.sheet if o.sheet_metal else self.fit).setChecked(True)
-        self.k.setValue(float(o.k_factor))
-        self.k.setEnabled(bool(o.sheet_metal))
-        self.tol.setText("" if o.tolerance is None else repr(float(o.tolerance)))
+        o = o.validated()
         for kind, cb in self.outputs.items():
             cb.setChecked(kind in o.outputs)
+        self._fit_outputs = set(o.outputs) if not o.sheet_metal else set(OUTPUT_KINDS)
+        self.fit.setChecked(True)
+        self._mode_changed(False)
+        if o.sheet_metal:
+            self.sheet.setChecked(True)  # toggles into sheet-metal mode
+        self.k.setValue(float(o.k_factor))
+        self.tol.setText("" if o.tolerance is None else repr(float(o.tolerance)))
         self.folder.setText(o.folder or "")
 
     def current(self):
         """The widgets' choices, validated (raises ValueError)."""
+        sheet = self.sheet.isChecked()
         return TorseOptions(
-            sheet_metal=self.sheet.isChecked(),
+            sheet_metal=sheet,
             k_factor=self.k.value(),
             tolerance=self.tol.text().strip() or None,
-            outputs=tuple(k for k, cb in self.outputs.items() if cb.isChecked()),
+            outputs=None if sheet else tuple(k for k, cb in self.outputs.items() if cb.isChecked()),
             folder=self.folder.text().strip(),
         ).validated()
 
@@ -108,11 +128,7 @@ class OptionsDialog(QtWidgets.QDialog):
             o = self.current()
         except ValueError as e:
             # the dialog stays open on the offending choice
-            QtWidgets.QMessageBox.warning(self, "torse fit", str(e))
-            return
-        extra = [k for k in o.outputs if k not in FEATURE_OUTPUTS]
-        if extra and not o.folder:
-            QtWidgets.QMessageBox.warning(self, "torse fit", "%s would be written to a temporary folder and removed: choose an output folder to keep them" % ", ".join(extra))
+            warn(self, str(e))
             return
         self.options = o
         QtWidgets.QDialog.accept(self)

@@ -412,6 +412,16 @@ STEP_INPUTS = (".step", ".stp")
 MESH_INPUTS = (".obj",)
 
 
+def _sheet_metal(report):
+    """The report's sheet-metal development (with --sheet-metal: thickness, K-factor,
+    the list of bends), or None. A plain fit of a part that looks like sheet metal
+    reports only a hint there (thicknesses, a bend count)."""
+    sm = report.get("sheet_metal")
+    if isinstance(sm, dict) and "k_factor" in sm and isinstance(sm.get("bends"), list):
+        return sm
+    return None
+
+
 def _add_props(obj, report, files, skip=()):
     props = [
         ("App::PropertyString", "Status", report.get("status", "")),
@@ -427,7 +437,7 @@ def _add_props(obj, report, files, skip=()):
     dev = report.get("development") or {}
     if "max_length_error_rel" in dev:
         props.append(("App::PropertyFloat", "LengthErrorRel", dev["max_length_error_rel"]))
-    sm = report.get("sheet_metal")
+    sm = _sheet_metal(report)
     if sm:
         props += [
             ("App::PropertyFloat", "Thickness", sm.get("thickness", 0.0)),
@@ -458,9 +468,12 @@ def summary(report):
         % (report.get("max_deviation", 0), u, report.get("rms_deviation", 0), u, report.get("tolerance", 0), u),
         "  area 3D %.10g %s^2, flat %.10g %s^2" % (report.get("area_3d", 0), u, report.get("area_flat", 0), u),
     ]
-    sm = report.get("sheet_metal")
+    sm = _sheet_metal(report)
+    hint = report.get("sheet_metal") or {}
     if sm:
         lines.append("  sheet metal: thickness %.6g %s, K-factor %.4g, %d bend(s)" % (sm.get("thickness", 0), u, sm.get("k_factor", 0), len(sm.get("bends", []))))
+    elif hint:
+        lines.append("  the input looks like sheet metal (%s bend(s)): the Sheet metal mode develops it by its K-factor" % hint.get("bends", "?"))
     dev = report.get("development") or {}
     if dev:
         lines.append("  development: largest relative length error %.3g, folds: %s" % (dev.get("max_length_error_rel", 0), dev.get("folds")))
@@ -818,7 +831,7 @@ def main_headless(env=None, argv=()):
                 raise TorseError("%s: set TORSE_FC_OUT, the folder for torse's files and the document result.FCStd" % inp)
             stem = os.path.splitext(os.path.basename(inp))[0]
             doc = App.newDocument(stem or "Torse")
-            res = run_file(doc, inp, options=opts, outdir=out)
+            res = run_file(doc, inp, torse=env.get("TORSE") or None, options=opts, outdir=out)
             save = save or os.path.join(out, "result.FCStd")
         else:
             spec = env.get("TORSE_FC_SELECT", "")
@@ -827,7 +840,7 @@ def main_headless(env=None, argv=()):
             if not os.path.isfile(path):
                 raise TorseError("%s: no such document" % path)
             doc = App.openDocument(path)
-            res = run(doc, parse_selection(doc, spec), options=opts, outdir=out)
+            res = run(doc, parse_selection(doc, spec), torse=env.get("TORSE") or None, options=opts, outdir=out)
         result = {"status": res["status"], "message": res.get("message", ""), "outdir": res.get("outdir")}
         if res["status"] == "ok":
             result.update({k: res[k].Name for k in ("model", "surface", "pattern", "sketch") if res.get(k) is not None})

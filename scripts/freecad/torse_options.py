@@ -5,8 +5,10 @@
 # validation run (and are tested) under plain python3.
 #
 #     from torse_options import TorseOptions, torse_args
-#     torse_args(TorseOptions(sheet_metal=True, k_factor=0.44, outputs=("step", "dxf")))
-#     # -> ['--sheet-metal', '--k-factor', '0.44', '--outputs', 'step,dxf']
+#     torse_args(TorseOptions(sheet_metal=True, k_factor=0.44))
+#     # -> ['--sheet-metal', '--k-factor', '0.44']  (sheet metal's outputs are fixed)
+#     torse_args(TorseOptions(tolerance=0.01, outputs=("step", "dxf")))
+#     # -> ['--tolerance', '0.01', '--outputs', 'step,dxf']
 
 import math
 from dataclasses import dataclass, replace
@@ -17,6 +19,9 @@ from dataclasses import dataclass, replace
 # ("dxf").
 OUTPUT_KINDS = ("step", "dxf", "svg", "html", "glb", "obj")
 FEATURE_OUTPUTS = ("step", "dxf")
+# What `torse fit --sheet-metal` writes: a fixed set (torse rejects --outputs with
+# --sheet-metal).
+SHEET_METAL_OUTPUTS = ("step", "dxf", "svg", "html")
 
 # FreeCAD parameter group holding the last choices of the dialog.
 PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/Torse"
@@ -32,7 +37,10 @@ class TorseOptions:
                  used with sheet_metal only
     tolerance    fit tolerance in model units; None leaves torse's default (2e-4 of
                  the bounding-box diagonal)
-    outputs      the files torse writes (see OUTPUT_KINDS)
+    outputs      the files torse writes (see OUTPUT_KINDS); None (or all of them)
+                 for torse's default: all, or with sheet_metal its fixed set
+                 SHEET_METAL_OUTPUTS, which torse writes whatever is asked (so only
+                 those may be asked for, and all of them are loaded)
     folder       where torse's files are kept; "" keeps them only while the results
                  are loaded into the document
     """
@@ -40,7 +48,7 @@ class TorseOptions:
     sheet_metal: bool = False
     k_factor: float = 0.5
     tolerance: float = None
-    outputs: tuple = OUTPUT_KINDS
+    outputs: tuple = None
     folder: str = ""
 
     def validated(self):
@@ -54,7 +62,16 @@ class TorseOptions:
             tol = _number("tolerance", self.tolerance)
             if not tol > 0.0:
                 raise ValueError("tolerance %r is not positive: give a distance in model units, or leave it empty for torse's default" % (self.tolerance,))
-        outputs = parse_outputs(self.outputs)
+        if self.sheet_metal:
+            asked = parse_outputs(self.outputs if self.outputs is not None else SHEET_METAL_OUTPUTS, need_feature=False)
+            if asked == OUTPUT_KINDS:  # "everything": what sheet metal writes
+                asked = SHEET_METAL_OUTPUTS
+            other = [o for o in asked if o not in SHEET_METAL_OUTPUTS]
+            if other:
+                raise ValueError("outputs %s: with sheet metal torse writes %s only" % (",".join(other), ", ".join(SHEET_METAL_OUTPUTS)))
+            outputs = SHEET_METAL_OUTPUTS
+        else:
+            outputs = parse_outputs(self.outputs if self.outputs is not None else OUTPUT_KINDS)
         return replace(self, sheet_metal=bool(self.sheet_metal), k_factor=k, tolerance=tol, outputs=outputs, folder=self.folder or "")
 
 
@@ -68,10 +85,10 @@ def _number(what, value):
     return x
 
 
-def parse_outputs(outputs):
+def parse_outputs(outputs, need_feature=True):
     """Output kinds from a comma-separated string or a sequence, in torse's order;
-    raises ValueError on an unknown kind, or when neither step nor dxf is asked for
-    (the document would get nothing)."""
+    raises ValueError on an unknown kind, or (`need_feature`) when neither step nor
+    dxf is asked for (the document would get nothing)."""
     if isinstance(outputs, str):
         outputs = outputs.split(",")
     wanted = set()
@@ -82,7 +99,7 @@ def parse_outputs(outputs):
         if o not in OUTPUT_KINDS:
             raise ValueError("output %r is not one torse writes: choose among %s" % (o, ", ".join(OUTPUT_KINDS)))
         wanted.add(o)
-    if not wanted & set(FEATURE_OUTPUTS):
+    if need_feature and not wanted & set(FEATURE_OUTPUTS):
         raise ValueError("outputs %s: choose step or dxf (or both), the FreeCAD features are built from surface.step and development.dxf" % (",".join(sorted(wanted)) or "(none)"))
     return tuple(o for o in OUTPUT_KINDS if o in wanted)
 
@@ -105,8 +122,9 @@ def torse_args(options):
         args += ["--sheet-metal", "--k-factor", _fmt(o.k_factor)]
     if o.tolerance is not None:
         args += ["--tolerance", _fmt(o.tolerance)]
-    if o.outputs != OUTPUT_KINDS:
+    if not o.sheet_metal and o.outputs != OUTPUT_KINDS:
         # all kinds is torse's default: the flag is only needed to leave some out
+        # (and torse takes no --outputs with --sheet-metal: its set is fixed)
         args += ["--outputs", ",".join(o.outputs)]
     return args
 
@@ -132,7 +150,8 @@ def from_env(env):
     TORSE_SHEET_METAL  1 to develop STEP solids as sheet metal (default 0)
     TORSE_K_FACTOR     the K-factor, with TORSE_SHEET_METAL=1 (default 0.5)
     TORSE_TOLERANCE    the fit tolerance in model units (default: torse's)
-    TORSE_OUTPUTS      comma-separated files to write (default: all of OUTPUT_KINDS)
+    TORSE_OUTPUTS      comma-separated files to write (default: all of OUTPUT_KINDS;
+                       with sheet metal torse's fixed set, SHEET_METAL_OUTPUTS)
 
     Raises ValueError naming the variable when a value cannot be used."""
     sheet = _flag(env, "TORSE_SHEET_METAL")
@@ -141,7 +160,7 @@ def from_env(env):
         raise ValueError("TORSE_K_FACTOR=%s applies to sheet metal only: set TORSE_SHEET_METAL=1 as well" % k)
     tol = env.get("TORSE_TOLERANCE", "").strip()
     outs = env.get("TORSE_OUTPUTS", "").strip()
-    o = TorseOptions(sheet_metal=sheet, k_factor=k or 0.5, tolerance=tol or None, outputs=outs or OUTPUT_KINDS)
+    o = TorseOptions(sheet_metal=sheet, k_factor=k or 0.5, tolerance=tol or None, outputs=outs or None)
     try:
         return o.validated()
     except ValueError as e:
@@ -159,17 +178,17 @@ def load(group):
     d = TorseOptions()
     try:
         tol = group.GetString("Tolerance", "").strip()
-        outs = group.GetString("Outputs", ",".join(d.outputs))
+        outs = group.GetString("Outputs", "")
         o = TorseOptions(
             sheet_metal=group.GetBool("SheetMetal", d.sheet_metal),
             k_factor=group.GetFloat("KFactor", d.k_factor),
             tolerance=tol or None,
-            outputs=outs,
+            outputs=outs or None,
             folder=group.GetString("OutputFolder", ""),
         )
         return o.validated()
     except (ValueError, AttributeError):
-        return d
+        return d.validated()
 
 
 def save(group, options):
@@ -178,5 +197,8 @@ def save(group, options):
     group.SetBool("SheetMetal", o.sheet_metal)
     group.SetFloat("KFactor", o.k_factor)
     group.SetString("Tolerance", "" if o.tolerance is None else _fmt(o.tolerance))
-    group.SetString("Outputs", ",".join(o.outputs))
+    if not o.sheet_metal:
+        # sheet metal's outputs are torse's fixed set, not a choice: the fit mode's
+        # choice stays for the next fit
+        group.SetString("Outputs", ",".join(o.outputs))
     group.SetString("OutputFolder", o.folder)
