@@ -830,3 +830,28 @@ fn freecad_package_xml() {
     assert_eq!(macro_items[0]["files"], serde_json::json!(files));
     assert!(macro_items[0]["exist"].as_array().unwrap().iter().all(|e| e == true), "{fc}");
 }
+
+#[test]
+fn freecad_headless_gltf_file() {
+    // glTF is in metres; FreeCAD 0.20 reads no glTF, so the document gets torse's
+    // results only, its shapes in FreeCAD's millimetres and the report's figures in
+    // the report's unit (property ModelUnits)
+    let input = common::manifest().join("fixtures/made/classes/box_trs.gltf");
+    let (code, res, out) = macro_on_file("box-trs", &input, &[], Route::Env);
+    assert_eq!(code, Some(0), "{res}");
+    assert!(res["model"].is_null(), "{res}");
+    let rep = report(&out);
+    assert_eq!(rep["units"], "m");
+    let saved = out.join("result.FCStd");
+    let v = inspect("box-trs", &[&saved]);
+    let doc = &v["documents"][saved.to_str().unwrap()];
+    assert_eq!(doc["objects"].as_object().unwrap().len(), 3, "surface, pattern, sketch: {doc}");
+    let surf = object(doc, "Surface");
+    assert_eq!(surf["props"]["ModelUnits"], "m");
+    assert!(saved_float(f(&surf["props"]["Area3D"]), f(&rep["area_3d"])));
+    let mm2 = 1e6; // square millimetres in a square metre
+    let a = f(&surf["shape"]["area"]);
+    assert!(rel(a, f(&rep["area_3d"]) * mm2) < 1e-6, "FreeCAD area {a} mm² vs report area_3d {} m²", rep["area_3d"]);
+    let pat = object(doc, "Pattern");
+    assert!(rel(f(&pat["pattern"]["area"]), f(&rep["area_flat"]) * mm2) < 1e-9, "pattern {} mm² vs report area_flat {} m²", pat["pattern"]["area"], rep["area_flat"]);
+}
