@@ -855,3 +855,18 @@ fn freecad_headless_gltf_file() {
     let pat = object(doc, "Pattern");
     assert!(rel(f(&pat["pattern"]["area"]), f(&rep["area_flat"]) * mm2) < 1e-9, "pattern {} mm² vs report area_flat {} m²", pat["pattern"]["area"], rep["area_flat"]);
 }
+
+#[test]
+fn freecad_command_line() {
+    // torse_freecad.py's flags (for a python3 that imports FreeCAD) map onto the
+    // headless run: the tolerance and outputs reach torse, the document is saved
+    let r = run();
+    let c = &r.fc["cli"]["run"];
+    assert_eq!(c["code"], 0, "{c}");
+    assert_eq!(c["result"]["status"], "ok", "{c}");
+    assert_eq!(c["files"], serde_json::json!(["development.dxf", "report.json", "result.FCStd", "surface.step"]));
+    let dir = r.work.join("cli");
+    assert_eq!(c["result"]["saved"], dir.join("result.FCStd").to_str().unwrap());
+    assert_eq!(f(&report(&dir)["tolerance"]), 0.05);
+    assert_eq!(r.fc["cli"]["bad_flag"]["code"], 2);
+}

@@ -17,6 +17,7 @@
 #   dialog    the options dialog (Qt, offscreen) driven by hand, and the GUI entry point
 #             with the dialog: OK with choices fits with them, Cancel adds nothing
 #   metadata  package.xml as FreeCAD's own reader (App.Metadata) sees it
+#   cli       torse_freecad.py's command line (main_cli) on an OBJ file
 #
 # With TORSE_FC_INSPECT="a.FCStd;b.FCStd" it only opens those documents (saved by the
 # headless macro) and records their objects, in $TORSE_FC_WORK/inspect.json.
@@ -261,6 +262,25 @@ def case_dialog(doc, torse, work):
     return out
 
 
+def case_cli(torse, work, root):
+    """The command line of torse_freecad.py (main_cli), called in-process: the flags
+    become the headless run's environment."""
+    out = {}
+    folder = os.path.join(work, "cli")
+    result = os.path.join(work, "cli.json")
+    argv = [os.path.join(root, "fixtures", "made", "cone.obj"), "-o", folder, "--tolerance", "0.05", "--outputs", "step,dxf", "--torse", torse, "--result", result]
+    code = tf.main_cli(argv)
+    with open(result) as f:
+        out["run"] = {"code": code, "result": json.load(f), "files": sorted(os.listdir(folder))}
+    # a flag without its value: argparse's usage error, exit code 2
+    try:
+        tf.main_cli([argv[0], "-o", folder, "--k-factor"])
+        out["bad_flag"] = {"code": None}
+    except SystemExit as e:
+        out["bad_flag"] = {"code": e.code}
+    return out
+
+
 def case_metadata(root):
     """package.xml through FreeCAD's own metadata reader (what the Addon Manager uses)."""
     folder = os.path.join(root, "scripts", "freecad")
@@ -493,7 +513,7 @@ def main():
         return main_inspect(work, [p for p in inspect.split(";") if p])
     torse = os.environ["TORSE"]
     root = os.environ["TORSE_FC_ROOT"]
-    only = os.environ.get("TORSE_FC_CASES", "cone,bracket,mesh,sphere,unwrap,steps,dialog,metadata").split(",")
+    only = os.environ.get("TORSE_FC_CASES", "cone,bracket,mesh,sphere,unwrap,steps,dialog,metadata,cli").split(",")
     result = {"freecad": ".".join(App.Version()[:3]), "ok": False}
     doc = App.newDocument("TorseCheck")
     face = None
@@ -515,6 +535,8 @@ def main():
             result["dialog"] = case_dialog(doc, torse, work)
         if "metadata" in only:
             result["metadata"] = case_metadata(root)
+        if "cli" in only:
+            result["cli"] = case_cli(torse, work, root)
         # the document saves and reloads with the added features and their properties
         path = os.path.join(work, "check.FCStd")
         doc.saveAs(path)
