@@ -711,10 +711,14 @@ fn freecad_options_to_args() {
     let p = &r["params"]["value"];
     assert_eq!(p["fresh"], p["invalid_saved"], "an invalid saved K-factor falls back to the defaults");
     assert_eq!(p["fit_saved"]["tolerance"], 0.02);
-    assert_eq!(p["fit_saved"]["outputs"], serde_json::json!(["step", "dxf", "svg"]));
-    assert_eq!(p["sheet_metal_saved"]["sheet_metal"], true);
+    assert_eq!(p["fit_saved"]["outputs"], serde_json::json!(["step", "dxf", "obj"]));
+    // a sheet-metal run loads as one (the fit's stored outputs, obj among them, are
+    // not sheet metal's) and keeps the fit's outputs for the next fit
+    assert_eq!(p["sheet_metal_saved"]["sheet_metal"], true, "{p}");
     assert_eq!(p["sheet_metal_saved"]["k_factor"], 0.44);
-    assert_eq!(p["outputs_kept_by_sheet_metal"], "step,dxf,svg", "a sheet-metal run keeps the fit's outputs");
+    assert_eq!(p["sheet_metal_saved"]["outputs"], r["sheet_metal_outputs"]);
+    assert_eq!(p["outputs_kept_by_sheet_metal"], "step,dxf,obj", "a sheet-metal run keeps the fit's outputs");
+    assert_eq!(p["fit_outputs_after_sheet_metal"], serde_json::json!(["step", "dxf", "obj"]));
     // torse takes the flags and does what they say
     let made = common::manifest().join("fixtures/made/cone.obj");
     let out = headless_work().join("args-tolerance");
@@ -767,10 +771,13 @@ fn freecad_options_dialog() {
     assert!(d["empty_tolerance"]["options"]["tolerance"].is_null());
     assert_eq!(d["initial_sheet_metal"]["k_enabled"], true);
     assert_eq!(d["initial_sheet_metal"]["options"]["k_factor"], 0.3);
+    assert_eq!(&d["initial_sheet_metal"]["outputs_checked"], sheet);
+    assert_eq!(d["initial_sheet_metal_to_fit"]["outputs_checked"], serde_json::json!(["step", "dxf", "glb"]), "the fit's own outputs on switching");
     // the GUI entry point: the dialog opens on the last choices ...
     let shown = &d["shown"]["opened_with"];
     assert_eq!(shown["sheet_metal"], true, "{shown}");
     assert_eq!(shown["options"]["k_factor"], 0.41);
+    assert_eq!(d["shown"]["switched_to_fit"]["outputs_checked"], serde_json::json!(["step", "dxf", "obj"]), "the last fit's outputs");
     // ... and the fit runs with what was chosen: tolerance 0.05, step and dxf, kept
     let g = &d["gui_ok"];
     assert_eq!(g["status"], "ok", "{g}");

@@ -209,8 +209,10 @@ def case_dialog(doc, torse, work):
         out["bad_tolerance"] = {"state": dialog_state(d), "accepted": d.options is not None, "warnings": list(warnings)}
         d.tol.setText("")
         out["empty_tolerance"] = dialog_state(d)
-        d2 = torse_dialog.OptionsDialog(to.TorseOptions(sheet_metal=True, k_factor=0.3))
+        d2 = torse_dialog.OptionsDialog(to.TorseOptions(sheet_metal=True, k_factor=0.3), fit_outputs=("step", "dxf", "glb"))
         out["initial_sheet_metal"] = dialog_state(d2)
+        d2.fit.setChecked(True)
+        out["initial_sheet_metal_to_fit"] = dialog_state(d2)
 
         # the GUI entry point: the dialog opens on the last choices, is filled in and
         # accepted by a timer (as a user would), and the fit runs with those options
@@ -226,6 +228,7 @@ def case_dialog(doc, torse, work):
             dlg = QtGui.QApplication.activeModalWidget()
             shown["opened_with"] = dialog_state(dlg)
             dlg.fit.setChecked(True)
+            shown["switched_to_fit"] = dialog_state(dlg)
             dlg.tol.setText("0.05")
             for kind, cb in dlg.outputs.items():
                 cb.setChecked(kind in ("step", "dxf"))
@@ -238,7 +241,8 @@ def case_dialog(doc, torse, work):
             dlg.reject()
 
         App.setActiveDocument(doc.Name)
-        # the choices the dialog opens on: a sheet-metal run saved earlier
+        # the choices the dialog opens on: a fit, then a sheet-metal run saved earlier
+        to.save(group, to.TorseOptions(outputs=("step", "dxf", "obj")))
         to.save(group, to.TorseOptions(sheet_metal=True, k_factor=0.41))
         n_before = len(doc.Objects)
         QtCore.QTimer.singleShot(0, fill_and_accept)

@@ -105,16 +105,18 @@ def params():
     out = {}
     g = Group()
     out["fresh"] = t.load(g).__dict__
-    t.save(g, t.TorseOptions(tolerance=0.02, outputs=("step", "dxf", "svg"), folder="/tmp/x"))
+    t.save(g, t.TorseOptions(tolerance=0.02, outputs=("step", "dxf", "obj"), folder="/tmp/x"))
     out["fit_saved"] = t.load(g).__dict__
     # a sheet-metal run keeps the fit mode's outputs
     t.save(g, t.TorseOptions(sheet_metal=True, k_factor=0.44))
     out["sheet_metal_saved"] = t.load(g).__dict__
     stored = g.GetString("Outputs")
+    fit_outputs = list(t.load_fit_outputs(g))
     g.SetFloat("KFactor", 7.0)  # edited by hand to something invalid: defaults
     out["invalid_saved"] = t.load(g).__dict__
     out = {k: dict(v, outputs=list(v["outputs"])) for k, v in out.items()}
     out["outputs_kept_by_sheet_metal"] = stored
+    out["fit_outputs_after_sheet_metal"] = fit_outputs
     return out
 
 

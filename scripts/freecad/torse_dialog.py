@@ -31,7 +31,7 @@ def warn(parent, text):
 
 
 class OptionsDialog(QtWidgets.QDialog):
-    def __init__(self, initial=None, parent=None):
+    def __init__(self, initial=None, parent=None, fit_outputs=None):
         QtWidgets.QDialog.__init__(self, parent)
         self.setWindowTitle("torse fit")
         initial = initial or TorseOptions()
@@ -87,7 +87,7 @@ class OptionsDialog(QtWidgets.QDialog):
 
         self._fit_outputs = set(OUTPUT_KINDS)
         self.sheet.toggled.connect(self._mode_changed)
-        self.set_options(initial)
+        self.set_options(initial, fit_outputs)
 
     def _mode_changed(self, sheet):
         # K only means something for sheet metal, and sheet metal's outputs are
@@ -99,15 +99,15 @@ class OptionsDialog(QtWidgets.QDialog):
             cb.setEnabled(not sheet)
             cb.setChecked(kind in SHEET_METAL_OUTPUTS if sheet else kind in self._fit_outputs)
 
-    def set_options(self, o):
+    def set_options(self, o, fit_outputs=None):
+        """Show `o`; for sheet metal, `fit_outputs` are the outputs the fit mode
+        shows when switched to (default: all)."""
         o = o.validated()
-        for kind, cb in self.outputs.items():
-            cb.setChecked(kind in o.outputs)
-        self._fit_outputs = set(o.outputs) if not o.sheet_metal else set(OUTPUT_KINDS)
+        self._fit_outputs = set(o.outputs) if not o.sheet_metal else set(fit_outputs or OUTPUT_KINDS)
         self.fit.setChecked(True)
-        self._mode_changed(False)
+        self._mode_changed(False)  # the fit mode's outputs, choosable
         if o.sheet_metal:
-            self.sheet.setChecked(True)  # toggles into sheet-metal mode
+            self.sheet.setChecked(True)  # keeps them aside and shows sheet metal's
         self.k.setValue(float(o.k_factor))
         self.tol.setText("" if o.tolerance is None else repr(float(o.tolerance)))
         self.folder.setText(o.folder or "")
@@ -139,9 +139,9 @@ class OptionsDialog(QtWidgets.QDialog):
             self.folder.setText(d)
 
 
-def ask_options(initial=None, parent=None):
+def ask_options(initial=None, parent=None, fit_outputs=None):
     """Show the dialog; the chosen TorseOptions, or None when cancelled."""
-    dlg = OptionsDialog(initial, parent)
+    dlg = OptionsDialog(initial, parent, fit_outputs)
     if dlg.exec_() == QtWidgets.QDialog.Accepted:
         return dlg.options
     return None

@@ -709,7 +709,7 @@ def ask_options():
         parent = Gui.getMainWindow()
     except Exception:
         parent = None
-    opts = torse_dialog.ask_options(torse_options.load(group), parent)
+    opts = torse_dialog.ask_options(torse_options.load(group), parent, torse_options.load_fit_outputs(group))
     if opts is not None:
         torse_options.save(group, opts)
     return opts

@@ -178,9 +178,11 @@ def load(group):
     d = TorseOptions()
     try:
         tol = group.GetString("Tolerance", "").strip()
-        outs = group.GetString("Outputs", "")
+        sheet = group.GetBool("SheetMetal", d.sheet_metal)
+        # the stored outputs are the fit's (see save): sheet metal has its own
+        outs = "" if sheet else group.GetString("Outputs", "")
         o = TorseOptions(
-            sheet_metal=group.GetBool("SheetMetal", d.sheet_metal),
+            sheet_metal=sheet,
             k_factor=group.GetFloat("KFactor", d.k_factor),
             tolerance=tol or None,
             outputs=outs or None,
@@ -189,6 +191,15 @@ def load(group):
         return o.validated()
     except (ValueError, AttributeError):
         return d.validated()
+
+
+def load_fit_outputs(group):
+    """The outputs last chosen for a fit, kept while sheet-metal runs came since (the
+    dialog shows them on switching to the fit mode)."""
+    try:
+        return parse_outputs(group.GetString("Outputs", "") or OUTPUT_KINDS)
+    except (ValueError, AttributeError):
+        return OUTPUT_KINDS
 
 
 def save(group, options):
