@@ -84,7 +84,7 @@ def main(argv):
             times.append(time.perf_counter() - t0)
             if out.returncode != 0:
                 raise SystemExit(f"torse inspect {name} failed: {out.stderr}")
-            faces = len(json.loads(out.stdout)["parts"])
+            faces = sum(len(p.get("faces", [])) for p in json.loads(out.stdout)["parts"])
         row = {"file": name, "faces": faces, "median_s": statistics.median(times), "min_s": min(times), "max_s": max(times), "runs": repeat}
         rows.append(row)
         print(f"{name:18} {faces:6d} faces  median {row['median_s']:.3f} s  ({row['min_s']:.3f}–{row['max_s']:.3f}, {repeat} runs)")

@@ -135,9 +135,12 @@ enum Command {
     Inspect {
         /// input file
         input: PathBuf,
-        /// print JSON instead of text
+        /// print JSON instead of text (per part: faces with type, radii, axes, areas)
         #[arg(long)]
-        json: bool,        #[command(flatten)]
+        json: bool,
+        /// also list every face (or a mesh part's vertex and angle-defect figures)
+        #[arg(short, long)]
+        verbose: bool,        #[command(flatten)]
         limits: LimitArgs,
     },
     /// Approximate the surface between the two boundary contours of an open tube-like mesh
@@ -319,24 +322,14 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Inspect { input, json, limits } => {
+        Command::Inspect { input, json, verbose, limits } => {
             let (limits, mut step) = limits.limits();
             step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?);
             } else {
-                outln!("{} ({}), {} part(s)", i.path.display(), i.units, i.parts.len());
-                for p in &i.parts {
-                    outln!("  {}: {} triangles, area {:.6}, {}", p.name, p.triangles, p.area, p.developability);
-                }
-                for n in &i.notes {
-                    outln!("  note: {n}");
-                }
-                for v in &i.validation {
-                    let value: Vec<String> = v.value.iter().map(|x| format!("{x}")).collect();
-                    outln!("  validation property {}: {} {} of {}", v.property, v.kind, value.join(", "), v.target);
-                }
+                out!("{}", i.to_text(verbose));
             }
             Ok(())
         }

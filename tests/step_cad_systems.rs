@@ -91,7 +91,10 @@ fn inspect_lists_validation_properties() {
     let (code, out, err) = torse(&["inspect", "--json", input.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let j: Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(j["parts"].as_array().unwrap().len(), 20);
+    // one part per solid, the faces under their solid
+    let parts = j["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 2);
+    assert_eq!(parts.iter().map(|p| p["faces"].as_array().unwrap().len()).sum::<usize>(), 20);
     let v = j["validation"].as_array().unwrap();
     assert_eq!(v.len(), 9);
     let part_area = v.iter().find(|p| p["kind"] == "surface area" && p["solids"] == serde_json::json!([0, 1])).unwrap();

@@ -78,7 +78,9 @@ fn the_content_decides_the_format_and_a_wrong_name_is_noted() {
         let (code, stdout, stderr) = common::torse(&["inspect", p.to_str().unwrap(), "--json"]);
         assert_eq!(code, 0, "{p:?}: {stderr}");
         let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-        assert_eq!(v["parts"].as_array().unwrap().len(), parts, "{p:?}: {v}");
+        // a mesh part counts as one, a CAD solid as its faces
+        let n: usize = v["parts"].as_array().unwrap().iter().map(|p| p["faces"].as_array().map_or(1, Vec::len)).sum();
+        assert_eq!(n, parts, "{p:?}: {v}");
         let noted = v["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("is named as"));
         assert_eq!(noted, note, "{p:?}: {}", v["notes"]);
     }
