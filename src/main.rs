@@ -93,8 +93,15 @@ enum Command {
     },
     /// Fit developable patches to a mesh or CAD file and write surface, development and report.
     Fit {
-        /// input file (.obj, .gltf, .glb, .step, .stp)
+        /// input file (.obj, .gltf, .glb, .step, .stp), or a folder of them
         input: PathBuf,
+        /// more input files or folders: each input is then fitted by its own process
+        /// into OUTPUT/<name>/, with OUTPUT/summary.json and summary.csv (README, "Many files")
+        #[arg(value_name = "MORE")]
+        more_inputs: Vec<PathBuf>,
+        /// inputs fitted side by side with several inputs or a folder [default: number of cores]
+        #[arg(short, long, value_name = "N")]
+        jobs: Option<usize>,
         /// output folder
         #[arg(short, long)]
         output: PathBuf,
@@ -228,6 +235,57 @@ impl Command {
     }
 }
 
+/// `torse fit` with several inputs or a folder: each input fitted by a child process
+/// of this binary with the same options (README, "Many files"); prints a line per
+/// input as it finishes and returns the batch's exit code.
+fn fit_batch(inputs: &[PathBuf], output: &Path, jobs: Option<usize>, quiet: bool) -> i32 {
+    use clap::CommandFactory as _;
+    use torse::pipeline::batch;
+    let fail = |e: torse::Error| {
+        eprintln!("torse: error: {e}");
+        e.exit_code()
+    };
+    let inputs = match batch::expand_inputs(inputs) {
+        Ok(i) => i,
+        Err(e) => return fail(e),
+    };
+    let exe = match std::env::current_exe() {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("torse: error: cannot find the torse binary to run for each input: {e}");
+            return torse::error::EXIT_BAD_INPUT;
+        }
+    };
+    // the children get this call's options as written: which options take a value
+    // comes from the parser itself, so options added later pass through as well
+    let mut cli = Cli::command();
+    cli.build();
+    let takes_value = |flag: &str| {
+        cli.find_subcommand("fit").is_some_and(|fit| {
+            fit.get_arguments().any(|a| {
+                a.get_action().takes_values()
+                    && (flag.strip_prefix("--").is_some_and(|l| a.get_long() == Some(l)) || flag.strip_prefix('-').and_then(|s| s.chars().next()).is_some_and(|c| flag.len() == 2 && a.get_short() == Some(c)))
+            })
+        })
+    };
+    let argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let args = batch::child_args(batch::after_subcommand(&argv), &takes_value, &["-o", "--output", "-j", "--jobs", "-q", "--quiet"]);
+    let opts = batch::BatchOptions { exe, args, jobs: jobs.unwrap_or_else(batch::default_jobs).max(1) };
+    if !quiet {
+        eprintln!("torse fit: {} input(s), {} at a time, into {}", inputs.len(), opts.jobs.min(inputs.len()), output.display());
+    }
+    match batch::run_batch(&inputs, output, &opts, &mut |k, n, row| outln!("{}", row.line(k, n))) {
+        Ok(s) => {
+            let counts: Vec<String> = s.counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
+            outln!("torse fit: {} input(s): {}; wrote {}, {}", s.files.len(), counts.join(", "), output.join("summary.json").display(), output.join("summary.csv").display());
+            use std::io::Write as _;
+            let _ = std::io::stdout().flush();
+            s.exit_code
+        }
+        Err(e) => fail(e),
+    }
+}
+
 /// Relative length or area error of the development above which `torse fit` warns
 /// (an exact development is at rounding, ~1e-12).
 const DEVELOPMENT_WARN: f64 = 1e-6;
@@ -239,6 +297,11 @@ fn run(cli: Cli) -> Result<()> {
             let summary = torse::demo::run(&output)?;
             out!("{summary}");
             Ok(())
+        }
+        Command::Fit { input, more_inputs, jobs, output, .. } if torse::pipeline::batch::is_batch(&input, &more_inputs) => {
+            let mut inputs = vec![input];
+            inputs.extend(more_inputs);
+            std::process::exit(fit_batch(&inputs, &output, jobs, quiet));
         }
         Command::Fit { input, output, sheet_metal: true, k_factor, limits, .. } => {
             let (_, step) = limits.limits();

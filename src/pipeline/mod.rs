@@ -1,4 +1,5 @@
 //! The converter users run: import → estimate → segment → fit → export / unfold.
+pub mod batch;
 pub mod import;
 pub mod inspect;
 pub mod run;
