@@ -113,5 +113,5 @@ fn one_input_keeps_the_output_folder_and_an_empty_folder_is_bad_input() {
     std::fs::create_dir(&empty).unwrap();
     let (code, _, stderr) = common::torse(&["fit", empty.to_str().unwrap(), "-o", dir.path().join("o2").to_str().unwrap()]);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("empty") && stderr.contains("no input file"), "{stderr}");
+    assert!(stderr.contains("empty") && stderr.contains("is a folder with no input file"), "{stderr}");
 }

@@ -43,7 +43,7 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             .filter(|f| f.is_file() && f.extension().is_some_and(|x| INPUT_EXTENSIONS.iter().any(|k| x.eq_ignore_ascii_case(k))))
             .collect();
         if found.is_empty() {
-            return Err(err(format!("the folder holds no input file (.{})", INPUT_EXTENSIONS.join(", ."))));
+            return Err(err(format!("is a folder with no input file in it (.{})", INPUT_EXTENSIONS.join(", ."))));
         }
         found.sort();
         out.extend(found);
