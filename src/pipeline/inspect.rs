@@ -526,8 +526,9 @@ fn cad_verdict(faces: &[FaceInfo], counts: &std::collections::BTreeMap<String, u
             [one] => one.to_string(),
             [init @ .., last] => format!("{} or {last}", init.join(", ")),
         };
-        let measured = types.iter().any(|k| *k == "bspline" || *k == "other");
-        return format!("every face is a {list}{}", if measured { " (the B-spline and other faces by their zero angle defect)" } else { "" });
+        let judged: Vec<&str> = types.iter().filter(|k| **k == "bspline" || **k == "other").map(|k| type_words(k, 2)).collect();
+        let by_defect = if judged.is_empty() { String::new() } else { format!(" (the {} by their zero angle defect)", judged.join(" and ")) };
+        return format!("every face is a {list}{by_defect}");
     }
     let mut why = Vec::new();
     for k in &types {
@@ -540,8 +541,10 @@ fn cad_verdict(faces: &[FaceInfo], counts: &std::collections::BTreeMap<String, u
         let what = match (*k, bad.len()) {
             ("sphere" | "torus", 1) => format!("face {ids} is a {} (curved in two directions)", type_words(k, 1)),
             ("sphere" | "torus", _) => format!("faces {ids} are {} (curved in two directions)", type_words(k, 2)),
-            (_, 1) => format!("face {ids} is a {} curved in two directions (angle defect)", type_words(k, 1)),
-            (_, _) => format!("faces {ids} are {} curved in two directions (angle defect)", type_words(k, 2)),
+            // an "other" surface by its STEP type
+            ("other", 1) => format!("face {ids}, a {}, is curved in two directions (angle defect)", bad[0].step_type.as_deref().unwrap_or("surface")),
+            (_, 1) => format!("face {ids}, a {}, is curved in two directions (angle defect)", type_words(k, 1)),
+            (_, _) => format!("faces {ids}, {}, are curved in two directions (angle defect)", type_words(k, 2)),
         };
         why.push(what);
     }
@@ -630,6 +633,12 @@ impl Inspection {
                             let big = range_words(of.clone().filter_map(|f| f.major_radius));
                             let small = range_words(of.filter_map(|f| f.minor_radius));
                             big.zip(small).map(|(b, s)| format!(" (R {b}{len}, r {s}{len})"))
+                        }
+                        "other" => {
+                            let mut t: Vec<&str> = of.filter_map(|f| f.step_type.as_deref()).collect();
+                            t.sort_unstable();
+                            t.dedup();
+                            (!t.is_empty()).then(|| format!(" ({})", t.join(", ")))
                         }
                         _ => None,
                     };
