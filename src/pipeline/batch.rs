@@ -236,7 +236,9 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions, threads: Option<usize>
     let seconds = start.elapsed().as_secs_f64();
     // the report this child wrote (not one left from an earlier run)
     let report_path = out.join("report.json");
-    let fresh = std::fs::metadata(&report_path).and_then(|m| m.modified()).is_ok_and(|t| t >= started - std::time::Duration::from_secs(2));
+    // (2 s of slack for file systems with coarse modification times)
+    let since = started.checked_sub(std::time::Duration::from_secs(2)).unwrap_or(SystemTime::UNIX_EPOCH);
+    let fresh = std::fs::metadata(&report_path).and_then(|m| m.modified()).is_ok_and(|t| t >= since);
     let report: Option<serde_json::Value> = if fresh && code != EXIT_BAD_INPUT {
         std::fs::read(&report_path).ok().and_then(|b| serde_json::from_slice(&b).ok())
     } else {
