@@ -410,6 +410,18 @@ mod tests {
     }
 
     #[test]
+    fn status_by_exit_code_and_report() {
+        let over = serde_json::json!({"status": "over tolerance"});
+        assert_eq!(status_of(0, None), "ok");
+        assert_eq!(status_of(0, Some(&over)), "over tolerance");
+        assert_eq!((status_of(1, None), status_of(2, None), status_of(3, None)), ("refused".into(), "bad input".into(), "partial".into()));
+        // a panic (101) or a kill by a signal (128 + 9)
+        assert_eq!((status_of(101, None), status_of(137, None)), ("error".into(), "error".into()));
+        assert_eq!(first_error_line(b"torse: hint: x\ntorse: error: a.step: bad\nmore"), "torse: error: a.step: bad");
+        assert_eq!(first_error_line(b"\n  killed\n"), "killed");
+    }
+
+    #[test]
     fn csv_quotes_commas_and_quotes() {
         let row = BatchRow {
             path: "a,b.step".into(),
