@@ -27,6 +27,10 @@ struct Cli {
     /// no progress line on the terminal (stderr); results and warnings still print
     #[arg(short, long, global = true)]
     quiet: bool,
+    /// say more: `fit` prints the run's notes and the time of each stage (stderr);
+    /// `inspect` lists every face
+    #[arg(short, long, global = true, conflicts_with = "quiet")]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -153,9 +157,7 @@ enum Command {
         /// print JSON instead of text (per part: faces with type, radii, axes, areas)
         #[arg(long)]
         json: bool,
-        /// also list every face (or a mesh part's vertex and angle-defect figures)
-        #[arg(short, long)]
-        verbose: bool,        #[command(flatten)]
+        #[command(flatten)]
         limits: LimitArgs,
     },
     /// Approximate the surface between the two boundary contours of an open tube-like mesh
@@ -329,6 +331,7 @@ const DEVELOPMENT_WARN: f64 = 1e-6;
 
 fn run(cli: Cli) -> Result<()> {
     let quiet = cli.quiet;
+    let verbose = cli.verbose;
     match cli.command {
         Command::Demo { output } => {
             let summary = torse::demo::run(&output, !quiet)?;
@@ -395,6 +398,13 @@ fn run(cli: Cli) -> Result<()> {
             for f in &r.files {
                 outln!("  wrote {}", f.display());
             }
+            if verbose {
+                for n in &r.notes {
+                    eprintln!("torse: note: {n}");
+                }
+                let stages: Vec<String> = r.timings.iter().map(|t| format!("{} {} s", t.stage, torse::figures::significant(t.seconds, 3))).collect();
+                eprintln!("torse: stages: {}", stages.join(", "));
+            }
             if let Some(h) = &r.sheet_metal {
                 eprintln!(
                     "torse: hint: this looks like sheet metal (thickness {} {}, {} bend(s)); `torse fit {} -o DIR --sheet-metal` unfolds it with bend allowances",
@@ -424,7 +434,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Inspect { input, json, verbose, limits } => {
+        Command::Inspect { input, json, limits } => {
             let (limits, mut step) = limits.limits();
             step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
             let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;

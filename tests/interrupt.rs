@@ -80,7 +80,7 @@ fn interrupted_runs_leave_the_earlier_set_or_the_new_one_whole() {
     let mut seen_old = 0;
     let mut seen_new = 0;
     for frac in [0.02, 0.1, 0.25, 0.4, 0.55, 0.7, 0.85, 0.95, 1.1] {
-        let mut child = torse().args(["fit", "--quiet"]).arg(&big).arg("-o").arg(&out).spawn().expect("spawn");
+        let mut child = torse().args(["fit", "--quiet"]).arg(&big).arg("-o").arg(&out).stderr(std::process::Stdio::null()).spawn().expect("spawn");
         std::thread::sleep(Duration::from_secs_f64(frac * full));
         // SAFETY: kill(2) on our own child's pid
         unsafe {

@@ -95,3 +95,20 @@ fn a_refusal_that_a_looser_tolerance_passes_names_it_and_it_passes() {
     let (_, err) = refusal(&fixture("step/occt-sphere.step"), &[]);
     assert!(!err.contains("--tolerance"), "{err}");
 }
+
+#[test]
+fn verbose_says_the_notes_and_the_stages_quiet_says_neither() {
+    let input = fixture("made/cylinder.obj");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let (code, _, err) = common::torse(&["fit", "--verbose", input.to_str().expect("path"), "-o", out.to_str().expect("path")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("torse: note: segmentation:"), "{err}");
+    assert!(err.contains("torse: stages: read ") && err.contains(" s, "), "{err}");
+    let (code, _, err) = common::torse(&["fit", "--quiet", input.to_str().expect("path"), "-o", out.to_str().expect("path")]);
+    assert_eq!(code, 0);
+    assert!(!err.contains("torse: note:") && !err.contains("stages"), "{err}");
+    // the two contradict each other
+    let (code, _, err) = common::torse(&["fit", "--quiet", "--verbose", input.to_str().expect("path"), "-o", out.to_str().expect("path")]);
+    assert_eq!(code, 2, "{err}");
+}
