@@ -338,7 +338,11 @@ fn run(cli: Cli) -> Result<()> {
             out!("{summary}");
             Ok(())
         }
-        Command::Fit { input, more_inputs, jobs, output, .. } if torse::pipeline::batch::is_batch(&input, &more_inputs) => {
+        Command::Fit { input, more_inputs, jobs, output, tolerance, k_factor, .. } if torse::pipeline::batch::is_batch(&input, &more_inputs) => {
+            // the call's mistakes before any folder is made or child started
+            torse::pipeline::usage::check_tolerance(&input, tolerance)?;
+            torse::pipeline::usage::check_k_factor(&input, k_factor)?;
+            torse::pipeline::usage::check_output_folder(&output)?;
             let mut inputs = vec![input];
             inputs.extend(more_inputs);
             std::process::exit(fit_batch(&inputs, &output, jobs, quiet));

@@ -115,3 +115,14 @@ fn one_input_keeps_the_output_folder_and_an_empty_folder_is_bad_input() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("empty") && stderr.contains("is a folder with no input file"), "{stderr}");
 }
+
+#[test]
+fn a_batch_with_a_wrong_option_stops_before_any_folder_is_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("batch");
+    let (a, b) = (fixture("made/cylinder.obj"), fixture("made/cone.obj"));
+    let (code, _, stderr) = common::torse(&["fit", &a, &b, "-o", out.to_str().unwrap(), "--tolerance", "0"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--tolerance 0"), "{stderr}");
+    assert!(!out.exists(), "the output folder was made");
+}
