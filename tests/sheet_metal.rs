@@ -161,7 +161,10 @@ fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
     // file is in metres
     let (t, r) = (0.090 * INCH, 0.08 * INCH);
     let ro = r + t;
-    let straight = [0.5 * INCH - r, 3.0 * INCH - r - ro, 5.0 * INCH - 2.0 * ro, 3.0 * INCH - r - ro, 0.5 * INCH - r];
+    // the two flange plates (solids 1 and 2, 1.5 in long) touch the hat's flanges
+    // face to face at their ends and continue them: one sheet
+    let plate = 1.5 * INCH;
+    let straight = [plate + 0.5 * INCH - r, 3.0 * INCH - r - ro, 5.0 * INCH - 2.0 * ro, 3.0 * INCH - r - ro, 0.5 * INCH - r + plate];
     for k in [None, Some(0.33)] {
         let kf = k.unwrap_or(0.5);
         let dir = tempfile::tempdir().unwrap();
@@ -173,9 +176,10 @@ fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
         assert_eq!(sm["k_factor_source"], if k.is_none() { "default" } else { "option" });
         assert!(rel(sm["thickness"].as_f64().unwrap(), t) < 1e-9, "{}", sm["thickness"]);
         let solids = sm["solids"].as_array().unwrap();
-        assert_eq!(solids.len(), 3);
-        assert_eq!(solids.iter().map(|s| s["bends"].as_u64().unwrap()).collect::<Vec<_>>(), vec![4, 0, 0]);
-        assert_eq!(solids.iter().map(|s| s["hole_wall_faces"].as_u64().unwrap()).collect::<Vec<_>>(), vec![0, 2, 2]);
+        assert_eq!(solids.len(), 1, "the hat and its two flange plates are one sheet");
+        assert_eq!(solids.iter().map(|s| s["bends"].as_u64().unwrap()).collect::<Vec<_>>(), vec![4]);
+        assert_eq!(solids.iter().map(|s| s["hole_wall_faces"].as_u64().unwrap()).collect::<Vec<_>>(), vec![4]);
+        assert!(rep["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("solids 0, 1, 2 touch face to face")), "{}", rep["notes"]);
         for s in solids {
             assert!(rel(s["thickness"].as_f64().unwrap(), t) < 1e-9);
             assert!(s["neutral_offset_error"].as_f64().unwrap() < 1e-9 * t, "{s}");
@@ -212,8 +216,9 @@ fn kcl_hat_bracket_bends_match_the_k_factor_formula() {
         let fl = &sm["flat_lengths"][0];
         assert!(rel(fl["flat_length"].as_f64().unwrap(), expect) < 1e-6, "{fl}");
         assert!(rel(fl["flat_length_formula"].as_f64().unwrap(), expect) < 1e-9, "{fl}");
-        // hat, two flange plates, four bolt holes (circles of the flanges' CAD edges)
-        assert_eq!(dxf.polylines.len(), 3);
+        // one outline (the hat with its flange plates), four bolt holes (circles of
+        // the plates' CAD edges)
+        assert_eq!(dxf.polylines.len(), 1);
         assert_eq!(dxf.polylines.iter().filter(|p| area(p) < 0.0).count(), 0);
         assert_eq!(dxf.circles.len(), 4, "{:?}", dxf.circles);
         let dev = &rep["development"];
@@ -274,6 +279,36 @@ fn occ_l_bracket_develops_to_legs_plus_bend_allowance() {
 }
 
 #[test]
+fn a_bracket_modelled_leg_bend_leg_unfolds_as_one_sheet() {
+    // the L-bracket as three solids touching face to face at its tangent lines: one
+    // pattern, the same as the bracket modelled in one piece, to rounding
+    let k = 0.47;
+    let allowance = (R + k * T) * FRAC_PI_2;
+    let mut figures = Vec::new();
+    for rel_path in ["step/occ_l_bracket.step", "step/occ_l_bracket_3solids.step"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, dxf) = sheet_fit(rel_path, Some(k), &out);
+        let sm = &rep["sheet_metal"];
+        assert_eq!(sm["solids"].as_array().unwrap().len(), 1, "{rel_path}: one sheet: {}", sm["solids"]);
+        assert_eq!(sm["bends"].as_array().unwrap().len(), 1, "{rel_path}");
+        assert_eq!(dxf.bends.len(), 2, "{rel_path}: both tangent lines, where the bend meets its legs");
+        let ez = common::dxf_check(&out.join("development.dxf"));
+        assert_eq!(ez["pieces"].as_array().unwrap().len(), 1, "{rel_path}: {ez}");
+        let want = W * (L1 + L2 + allowance) - 9.0 * std::f64::consts::PI;
+        let flat = rep["area_flat"].as_f64().unwrap();
+        assert!(rel(flat, want) < 1e-9, "{rel_path}: {flat} vs {want}");
+        assert!(rel(ez["total_area"].as_f64().unwrap(), want) < 1e-9, "{rel_path}: {}", ez["total_area"]);
+        let length = sm["flat_lengths"][0]["flat_length"].as_f64().unwrap();
+        assert!(rel(length, L1 + L2 + allowance) < 1e-12, "{rel_path}: {length}");
+        let merged = rep["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("touch face to face"));
+        assert_eq!(merged, rel_path.contains("3solids"), "{rel_path}: {}", rep["notes"]);
+        figures.push((flat, length));
+    }
+    assert!(rel(figures[0].0, figures[1].0) < 1e-12 && rel(figures[0].1, figures[1].1) < 1e-12, "{figures:?}");
+}
+
+#[test]
 fn a_hole_through_the_bend_is_carried_radially() {
     // drilled radially through the bend's middle, diameter 1.5: on the inner skin
     // (radius R) its trim is r²·sin²φ + x² = 0.75²; carried radially to the neutral
@@ -331,9 +366,9 @@ fn solids_that_are_not_sheets_are_refused() {
     let e = refused("step/occ_tapered_plate.step", &[]);
     assert!(e.contains("the thickness is not constant"), "{e}");
     // the plate is 1 thick at one end and 2 at the other
-    assert!(e.contains("to 2.000000e0 apart"), "{e}");
+    assert!(e.contains("0.9988 mm to 2 mm apart"), "{e}");
     let e = refused("step/occ_block.step", &[]);
-    assert!(e.contains("not a sheet: thickness 1.000000e1"), "{e}");
+    assert!(e.contains("not a sheet: thickness 10 mm"), "{e}");
     let e = rejected("step/occ_l_bracket.step", &["--k-factor", "1.5"]);
     assert!(e.contains("--k-factor 1.5: the K-factor must lie between 0 and 1"), "{e}");
     let e = rejected("models/trimesh/tube.obj", &[]);

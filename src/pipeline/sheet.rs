@@ -148,11 +148,24 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         }
         model.unit = u;
     }
+    // solids that touch face to face across the sheet (leg / bend / leg) are one
+    // sheet: where the touching face is a thickness face of both, of one thickness
+    let alone: Vec<Option<SheetSolid>> = solids(&model).iter().map(|&s| analyse_solid(&model, s, &opts.sheet).ok()).collect();
+    let thickness_face = |f: usize| -> Option<f64> {
+        let sh = alone.iter().flatten().find(|sh| sh.solid == model.faces[f].solid)?;
+        sh.roles.iter().any(|&(g, role)| g == f && role == crate::sheet::FaceRole::ThicknessEdge).then_some(sh.thickness)
+    };
+    let continues = |a: usize, b: usize| match (thickness_face(a), thickness_face(b)) {
+        (Some(ta), Some(tb)) => (ta - tb).abs() <= opts.sheet.thickness_rel_tol * ta.max(tb),
+        _ => false,
+    };
+    let (model, merged) = crate::sheet::merge_touching_solids(&model, continues);
     let sheet_err = |problem| Error::Sheet { path: input.to_path_buf(), problem };
     let k = opts.sheet.k_factor;
     let mut sheets = Vec::new();
     let mut surfaces = Vec::new();
     let mut notes = model.notes.clone();
+    notes.extend(merged);
     for s in solids(&model) {
         let sh = analyse_solid(&model, s, &opts.sheet).map_err(sheet_err)?;
         let ns = NeutralSurface::build(&model, &sh, k).map_err(sheet_err)?;

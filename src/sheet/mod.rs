@@ -52,6 +52,8 @@ use crate::io::step_in::{CadFace, CadModel, SurfaceKind};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
 mod develop;
+mod merge;
+pub use merge::merge_touching_solids;
 #[cfg(test)]
 mod tests;
 
@@ -775,6 +777,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
     }
     // flats: plane faces of skin 0, inner side from the adjacent bends
     let mut flats = Vec::new();
+    let mut decided: Vec<bool> = Vec::new();
     for k in 0..n {
         if skin_of(k) != Some(0) {
             continue;
@@ -795,9 +798,64 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         }
         let inner_skin = sides.first().copied().unwrap_or(0);
         let conflicting = sides.iter().any(|s| *s != inner_skin);
+        decided.push(!sides.is_empty());
         flats.push(Flat { face: infos[k].index, partners, normal: nrm, origin: o, inner_skin, conflicting_bends: conflicting });
     }
+    // a flat with no bend beside it (a plate continuing a flange across a cut) takes
+    // the inner side of the flat it continues, so both neutral planes are one plane
+    let faces_of = |f: &Flat| -> Vec<usize> { std::iter::once(f.face).chain(f.partners.iter().copied()).collect() };
+    for _ in 0..flats.len() {
+        let mut changed = false;
+        for i in 0..flats.len() {
+            if decided[i] {
+                continue;
+            }
+            let mine = faces_of(&flats[i]);
+            let from = (0..flats.len()).find(|&j| decided[j] && faces_of(&flats[j]).iter().any(|g| mine.iter().any(|f| model.faces[*f].neighbours.contains(g))));
+            if let Some(j) = from {
+                flats[i].inner_skin = flats[j].inner_skin;
+                decided[i] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
     Ok(SheetSolid { solid, thickness, thickness_range: (tmin, tmax), pairs: dists.len(), roles, flats, bends, notes })
+}
+
+/// The straight edge two planar faces of one plane share (the extreme boundary points
+/// of `a` that lie on `b`'s boundary), or `None` when they are not one plane (same
+/// orientation) or share no stretch of boundary.
+fn coplanar_edge(a: &CadFace, b: &CadFace, eps: f64) -> Option<[[f64; 3]; 2]> {
+    let (SurfaceKind::Plane { origin: oa, normal: na }, SurfaceKind::Plane { origin: ob, normal: nb }) = (&a.kind, &b.kind) else { return None };
+    if dot(na, nb) < 1.0 - 1e-9 || dot(na, &sub(ob, oa)).abs() > eps {
+        return None;
+    }
+    let on_b = |p: &[f64; 3]| {
+        b.boundary.iter().any(|l| {
+            (0..l.len()).any(|i| {
+                let (s, t) = (&l[i], &l[(i + 1) % l.len()]);
+                let d = sub(t, s);
+                let dd = dot(&d, &d);
+                let u = if dd > 0.0 { (dot(&sub(p, s), &d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+                norm(&sub(p, &axpy(s, u, &d))) <= eps
+            })
+        })
+    };
+    let shared: Vec<[f64; 3]> = a.boundary.iter().flatten().filter(|p| on_b(p)).copied().collect();
+    // the two points farthest apart
+    let mut best: Option<([f64; 3], [f64; 3], f64)> = None;
+    for (i, p) in shared.iter().enumerate() {
+        for q in &shared[i + 1..] {
+            let d = norm(&sub(q, p));
+            if best.is_none_or(|b| d > b.2) {
+                best = Some((*p, *q, d));
+            }
+        }
+    }
+    best.filter(|b| b.2 > eps).map(|(p, q, _)| [p, q])
 }
 
 // ---------------------------------------------------------------- neutral surface
@@ -917,6 +975,9 @@ pub struct NeutralJoin {
     /// several faces (a notch or a cut across the tangent line) joins each along its
     /// own part of that ruling
     pub extent: (Option<(f64, f64)>, Option<(f64, f64)>),
+    /// for two coplanar flats that meet across a cut (a plate continuing a flange):
+    /// the straight edge their skin faces share
+    pub edge: Option<[[f64; 3]; 2]>,
 }
 
 /// The neutral surface of a sheet-metal solid for one K-factor.
@@ -1062,11 +1123,19 @@ impl NeutralSurface {
                 let (ta, tb) = (ea.map(|e| e.0), eb.map(|e| e.0));
                 let bend_a = matches!(pieces[pa], NeutralPiece::Bend(..));
                 let bend_b = matches!(pieces[pb], NeutralPiece::Bend(..));
-                if (bend_a && ta.is_none()) || (bend_b && tb.is_none()) || (!bend_a && !bend_b) {
+                if !bend_a && !bend_b {
+                    // two flats: joined along their shared edge where they are one plane
+                    match coplanar_edge(&model.faces[f], &model.faces[g], eps) {
+                        Some(edge) => joins.push(NeutralJoin { a: pa, b: pb, theta: (None, None), extent: (None, None), edge: Some(edge) }),
+                        None => notes.push(format!("solid {}: flats {} and {} meet at an angle with no bend between them; not joined", sheet.solid, model.faces[f].id, model.faces[g].id)),
+                    }
+                    continue;
+                }
+                if (bend_a && ta.is_none()) || (bend_b && tb.is_none()) {
                     notes.push(format!("solid {}: faces {} and {} share an edge that is not a tangent line; not joined", sheet.solid, model.faces[f].id, model.faces[g].id));
                     continue;
                 }
-                joins.push(NeutralJoin { a: pa, b: pb, theta: (ta, tb), extent: (ea.and_then(|e| e.1), eb.and_then(|e| e.1)) });
+                joins.push(NeutralJoin { a: pa, b: pb, theta: (ta, tb), extent: (ea.and_then(|e| e.1), eb.and_then(|e| e.1)), edge: None });
             }
         }
         Ok(NeutralSurface { k_factor: k, thickness: t, pieces, joins, notes })
@@ -1080,6 +1149,14 @@ impl NeutralSurface {
             (_, NeutralPiece::Bend(_, c)) if on == j.b => (c, j.theta.1?, j.extent.1),
             (NeutralPiece::Bend(_, c), _) => (c, j.theta.0?, j.extent.0),
             (_, NeutralPiece::Bend(_, c)) => (c, j.theta.1?, j.extent.1),
+            (NeutralPiece::Flat(_, pl), _) | (_, NeutralPiece::Flat(_, pl)) if j.edge.is_some() => {
+                // two flats: the shared skin edge, on the piece's neutral plane
+                let pl = match &self.pieces[on] {
+                    NeutralPiece::Flat(_, own) => own,
+                    NeutralPiece::Bend(..) => pl,
+                };
+                return j.edge.map(|e| e.map(|p| axpy(&p, -dot(&pl.normal, &sub(&p, &pl.origin)), &pl.normal)));
+            }
             _ => return None,
         };
         let (cyl, th, shared) = bend_side;
