@@ -19,6 +19,7 @@
 //! | [`circular`] | circular cylinders and cones: exact parameters and closed-form developments | – |
 //! | [`arcs`] | exact circles and arcs in sampled CAD loops, for the writers | – |
 //! | [`tessellate`] | the fitted faces as triangles to a chord tolerance (planar: constrained Delaunay; ruled: strips between rulings) | §2 |
+//! | [`nest`] | pieces laid out for cutting: packed on a sheet, short labels, legend, quantities | – |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 #![warn(missing_docs)]
 // Numeric kernels index several arrays with one loop variable (basis rows, moment
@@ -41,6 +42,7 @@ pub mod mesh;
 pub mod pattern;
 pub mod metric;
 pub mod mra;
+pub mod nest;
 pub mod patch;
 pub mod pipeline;
 pub mod progress;

@@ -93,3 +93,174 @@ impl FlatPiece {
         (c(&self.outline), self.holes.iter().map(|h| c(h)).collect())
     }
 }
+
+impl FlatPiece {
+    /// Axis-aligned bounding box `(lo, hi)` of everything drawn of the piece: its
+    /// outline, holes, bend lines and markings (finite points only); `None` when it has
+    /// no finite point.
+    pub fn bbox(&self) -> Option<([f64; 2], [f64; 2])> {
+        let pts = self
+            .outline
+            .iter()
+            .chain(self.holes.iter().flatten())
+            .chain(self.bend_lines.iter().flatten())
+            .chain(self.markings.iter().flat_map(|m| m.line.iter()))
+            .filter(|p| p[0].is_finite() && p[1].is_finite());
+        let mut r: Option<([f64; 2], [f64; 2])> = None;
+        for p in pts {
+            r = Some(match r {
+                None => (*p, *p),
+                Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+            });
+        }
+        r
+    }
+    /// Length of the outline plus the holes (the polygons' edges, as given).
+    pub fn perimeter(&self) -> f64 {
+        let ring = |p: &[[f64; 2]]| (0..p.len()).map(|i| dist(p[i], p[(i + 1) % p.len()])).sum::<f64>();
+        ring(&self.outline) + self.holes.iter().map(|h| ring(h)).sum::<f64>()
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+/// What a nested layout ([`crate::nest`]) adds to a drawing besides its pieces: a
+/// legend of the short labels, each piece's overall dimensions and the stock sheets'
+/// frames. The default (empty) adds nothing, which is what [`crate::io::dxf::write_dxf`]
+/// and [`crate::io::svg::write_svg`] draw.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Annotations {
+    /// one line per kind of piece (identical pieces share one), in label order
+    pub legend: Vec<LegendEntry>,
+    /// draw each piece's bounding-box width and height as dimension lines
+    pub dimensions: bool,
+    /// the free space kept around each piece's box (model units): the dimension lines
+    /// and their text sit in it, below and left of the box
+    pub gap: f64,
+    /// the stock sheets' frames `(lo, hi)` (model units), drawn as rectangles (not cut)
+    pub sheets: Vec<[[f64; 2]; 2]>,
+}
+
+impl Annotations {
+    /// Whether there is nothing to add.
+    pub fn is_empty(&self) -> bool {
+        self.legend.is_empty() && !self.dimensions && self.sheets.is_empty()
+    }
+}
+
+/// One line of a layout's legend: a short label, how many pieces carry it, what they
+/// are and their size.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LegendEntry {
+    /// the short label drawn on the pieces (`P3`)
+    pub label: String,
+    /// how many identical pieces carry it
+    pub quantity: usize,
+    /// the pieces' long description (the development's labels, e.g. "segment 2+segment 5")
+    pub description: String,
+    /// width and height of the (first) piece's bounding box as drawn (model units)
+    pub size: [f64; 2],
+}
+
+impl LegendEntry {
+    /// The legend's text line: `P1 ×2: segment 2+segment 5 — 120.0 × 40.0 mm`.
+    pub fn text(&self, unit: LengthUnit) -> String {
+        let desc = if self.description.is_empty() { String::new() } else { format!(": {}", self.description) };
+        format!(
+            "{} ×{}{desc} — {} × {} {}",
+            self.label,
+            self.quantity,
+            format_figures(self.size[0]),
+            format_figures(self.size[1]),
+            unit_name(unit)
+        )
+    }
+}
+
+/// The unit as written after a length on a drawing ("units" when it is not physical).
+pub fn unit_name(unit: LengthUnit) -> &'static str {
+    match unit {
+        LengthUnit::Unitless => "units",
+        u => u.short_name(),
+    }
+}
+
+/// `v` rounded to 4 significant digits (`120.0`, `12.35`, `0.1235`; whole numbers
+/// from 1000 up: `1235`, `12346`), the way a drawing's dimensions read.
+pub fn format_figures(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let decimals = (3 - mag).clamp(0, 15) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// One dimension of a piece drawn on a layout: the dimension line, the two extension
+/// lines from the box to it, and its text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dimension {
+    /// the dimension line, parallel to the measured side
+    pub line: [[f64; 2]; 2],
+    /// the extension lines at its ends, from near the box to just past the line
+    pub extensions: [[[f64; 2]; 2]; 2],
+    /// the measured length with its unit (`120.0 mm`)
+    pub text: String,
+    /// where the text's middle sits
+    pub at: [f64; 2],
+    /// its height (model units)
+    pub height: f64,
+    /// the direction it runs in, degrees counter-clockwise from +x (0 or 90)
+    pub angle_deg: f64,
+}
+
+/// The overall dimensions of `piece`: its bounding box's width along the bottom edge
+/// and height along the left edge, drawn in the free space `gap` outside the box
+/// (line at `0.3·gap`, text below or left of it at most `0.25·gap` high, smaller when
+/// the side is too short for it), so that they stay clear of the piece and of its
+/// neighbours `gap` away. Empty for a piece without extent or a non-positive gap.
+pub fn piece_dimensions(piece: &FlatPiece, gap: f64, unit: LengthUnit) -> Vec<Dimension> {
+    let Some((lo, hi)) = piece.bbox() else { return Vec::new() };
+    if !(gap > 0.0 && gap.is_finite()) {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+    let text_of = |v: f64| format!("{} {}", format_figures(v), unit_name(unit));
+    let fit = |len: f64, text: &str| (0.25 * gap).min(len / (0.65 * text.chars().count().max(1) as f64));
+    if w > 0.0 {
+        let y = lo[1] - 0.3 * gap;
+        let text = text_of(w);
+        let height = fit(w, &text);
+        out.push(Dimension {
+            line: [[lo[0], y], [hi[0], y]],
+            extensions: [[[lo[0], lo[1] - 0.05 * gap], [lo[0], y - 0.1 * gap]], [[hi[0], lo[1] - 0.05 * gap], [hi[0], y - 0.1 * gap]]],
+            at: [0.5 * (lo[0] + hi[0]), y - 0.12 * gap - 0.5 * height],
+            height,
+            angle_deg: 0.0,
+            text,
+        });
+    }
+    if h > 0.0 {
+        let x = lo[0] - 0.3 * gap;
+        let text = text_of(h);
+        let height = fit(h, &text);
+        out.push(Dimension {
+            line: [[x, lo[1]], [x, hi[1]]],
+            extensions: [[[lo[0] - 0.05 * gap, lo[1]], [x - 0.1 * gap, lo[1]]], [[lo[0] - 0.05 * gap, hi[1]], [x - 0.1 * gap, hi[1]]]],
+            // read from below (turned a quarter counter-clockwise), left of the line:
+            // away from the piece
+            at: [x - 0.12 * gap - 0.5 * height, 0.5 * (lo[1] + hi[1])],
+            height,
+            angle_deg: 90.0,
+            text,
+        });
+    }
+    out.retain(|d| d.height > 0.0 && d.height.is_finite());
+    out
+}

@@ -11,6 +11,12 @@
 //! | `BEND_ZONE` | 8 (grey) | the tangent lines where a bend zone starts and ends |
 //! | `SEAM` | 4 (cyan) | joins between pieces of one smooth surface (not a place to bend) |
 //! | `LABEL` | 3 (green) | piece labels, and each bend's "UP 90° R2.4 K0.47" along its line, as `TEXT` (with [`DxfOptions::labels`]) |
+//! | `LEGEND` | 7 | a nested layout's legend beside it ("P1 ×2: segment 2+segment 5 — 120.0 × 40.0 mm"), as `TEXT` (with [`DxfOptions::labels`]) |
+//! | `DIMENSIONS` | 2 (yellow) | each piece's overall width and height: dimension and extension `LINE`s and a `TEXT` |
+//! | `SHEET` | 8 (grey) | the stock sheets' frames, as `LINE`s (not cut: no closed polyline on `OUTLINE`) |
+//!
+//! The last three come from [`Annotations`] ([`crate::nest`]): [`write_dxf`] alone
+//! writes none of them. Each layer is in the table only when something is on it.
 //!
 //! The marking layers ([`crate::pattern::Marking`]) are written when the pattern has
 //! such lines and [`DxfOptions::bend_layer`] is set.
@@ -46,7 +52,7 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{check_finite, label_anchor};
 use crate::mesh::LengthUnit;
-use crate::pattern::{FlatPattern, FlatPiece, Marking, MarkingKind};
+use crate::pattern::{Annotations, FlatPattern, FlatPiece, Marking, MarkingKind};
 use ::dxf::entities::{Circle, Entity, EntityType, Line, LwPolyline, Text};
 use ::dxf::enums::{AcadVersion, DrawingUnits, HorizontalTextJustification, Units, VerticalTextJustification};
 use ::dxf::tables::{Layer, LineType};
@@ -60,6 +66,12 @@ pub const LAYER_OUTLINE: &str = "OUTLINE";
 pub const LAYER_BEND: &str = "BEND";
 /// Layer of piece labels.
 pub const LAYER_LABEL: &str = "LABEL";
+/// Layer of a nested layout's legend.
+pub const LAYER_LEGEND: &str = "LEGEND";
+/// Layer of the pieces' overall dimensions.
+pub const LAYER_DIMENSIONS: &str = "DIMENSIONS";
+/// Layer of the stock sheets' frames.
+pub const LAYER_SHEET: &str = "SHEET";
 
 /// The layer of a marking kind.
 pub fn marking_layer(kind: MarkingKind) -> &'static str {
@@ -91,7 +103,16 @@ impl Default for DxfOptions {
 /// # Errors
 /// As [`dxf_bytes`], and [`Error::Output`] naming the file when it cannot be written.
 pub fn write_dxf(path: &Path, pattern: &FlatPattern, opts: &DxfOptions) -> Result<()> {
-    let bytes = dxf_bytes(pattern, opts).map_err(|e| match e {
+    write_dxf_annotated(path, pattern, &Annotations::default(), opts)
+}
+
+/// Write `pattern` with a nested layout's `annotations` (legend, dimensions, sheet
+/// frames) as DXF to `path`, atomically.
+///
+/// # Errors
+/// As [`write_dxf`].
+pub fn write_dxf_annotated(path: &Path, pattern: &FlatPattern, annotations: &Annotations, opts: &DxfOptions) -> Result<()> {
+    let bytes = dxf_bytes_annotated(pattern, annotations, opts).map_err(|e| match e {
         Error::Output { path: p, reason } if p.as_os_str().is_empty() => Error::Output { path: path.to_path_buf(), reason },
         e => e,
     })?;
@@ -105,6 +126,16 @@ pub fn write_dxf(path: &Path, pattern: &FlatPattern, opts: &DxfOptions) -> Resul
 /// for an outline or hole with fewer than 3 points; [`Error::Output`] (with an
 /// empty path) if the `dxf` crate fails to serialise the drawing.
 pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
+    dxf_bytes_annotated(pattern, &Annotations::default(), opts)
+}
+
+/// [`dxf_bytes`] with a nested layout's `annotations`: the legend on `LEGEND` beside
+/// the pieces (with [`DxfOptions::labels`]), each piece's dimensions on `DIMENSIONS`,
+/// the sheets' frames on `SHEET`.
+///
+/// # Errors
+/// As [`dxf_bytes`].
+pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opts: &DxfOptions) -> Result<Vec<u8>> {
     check_finite(pattern)?;
     for (i, piece) in pattern.pieces.iter().enumerate() {
         if piece.outline.len() < 3 {
@@ -128,6 +159,21 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
         .filter(|k| pattern.pieces.iter().any(|p| p.markings.iter().any(|m| m.kind == *k)))
         .collect();
     add_tables(&mut drawing, opts, dash_length(pattern), if opts.bend_layer { &kinds } else { &[] });
+    let dims: Vec<Vec<crate::pattern::Dimension>> = if annotations.dimensions {
+        pattern.pieces.iter().map(|p| crate::pattern::piece_dimensions(p, annotations.gap, pattern.unit)).collect()
+    } else {
+        Vec::new()
+    };
+    let legend = opts.labels && !annotations.legend.is_empty();
+    for (used, name, color) in [
+        (dims.iter().any(|d| !d.is_empty()), LAYER_DIMENSIONS, 2),
+        (legend, LAYER_LEGEND, 7),
+        (!annotations.sheets.is_empty(), LAYER_SHEET, 8),
+    ] {
+        if used {
+            drawing.add_layer(Layer { name: name.to_string(), color: Color::from_index(color), line_type_name: "CONTINUOUS".to_string(), ..Default::default() });
+        }
+    }
 
     // coordinates in the order the crate writes them, to restore full precision afterwards
     let mut exact: VecDeque<(u16, f64)> = VecDeque::new();
@@ -171,6 +217,21 @@ pub fn dxf_bytes(pattern: &FlatPattern, opts: &DxfOptions) -> Result<Vec<u8>> {
         if opts.labels {
             add_label(&mut drawing, piece, text_height);
         }
+    }
+    for d in dims.iter().flatten() {
+        for l in std::iter::once(&d.line).chain(d.extensions.iter()) {
+            add_line(&mut drawing, &mut exact, *l, LAYER_DIMENSIONS);
+        }
+        add_text_on(&mut drawing, LAYER_DIMENSIONS, d.at, d.height, d.angle_deg, &d.text, false);
+    }
+    for [lo, hi] in &annotations.sheets {
+        let c = [*lo, [hi[0], lo[1]], *hi, [lo[0], hi[1]]];
+        for k in 0..4 {
+            add_line(&mut drawing, &mut exact, [c[k], c[(k + 1) % 4]], LAYER_SHEET);
+        }
+    }
+    if legend {
+        add_legend(&mut drawing, pattern, annotations);
     }
 
     let mut buf: Vec<u8> = Vec::new();
@@ -304,15 +365,27 @@ fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
     }
     let Some((at, run)) = label_anchor(piece) else { return };
     let chars = piece.label.chars().count().max(1) as f64;
-    let height = text_height.min(run / (0.8 * chars));
+    let height = text_height.min(run / (0.8 * chars)).min(label_height_cap(piece));
     if !(height > 0.0 && height.is_finite()) {
         return;
     }
     add_text(drawing, at, height, 0.0, &piece.label);
 }
 
+/// The largest height of a piece's label: a quarter of its box's smaller side, so that
+/// the label never covers the piece (a long thin piece gets a small label).
+pub(crate) fn label_height_cap(piece: &FlatPiece) -> f64 {
+    piece.bbox().map_or(f64::INFINITY, |(lo, hi)| 0.25 * (hi[0] - lo[0]).min(hi[1] - lo[1]))
+}
+
 /// A centred `TEXT` on layer `LABEL` at `at`, turned by `rotation` degrees.
 fn add_text(drawing: &mut Drawing, at: [f64; 2], height: f64, rotation: f64, value: &str) {
+    add_text_on(drawing, LAYER_LABEL, at, height, rotation, value, false);
+}
+
+/// A `TEXT` on `layer` at `at`, turned by `rotation` degrees: its middle at `at`, or
+/// with `left` its left end's middle.
+fn add_text_on(drawing: &mut Drawing, layer: &str, at: [f64; 2], height: f64, rotation: f64, value: &str, left: bool) {
     let location = Point::new(at[0], at[1], 0.0);
     let text = Text {
         location: location.clone(),
@@ -320,13 +393,64 @@ fn add_text(drawing: &mut Drawing, at: [f64; 2], height: f64, rotation: f64, val
         text_height: height,
         rotation,
         value: value.replace(['\r', '\n'], " "),
-        horizontal_text_justification: HorizontalTextJustification::Center,
+        horizontal_text_justification: if left { HorizontalTextJustification::Left } else { HorizontalTextJustification::Center },
         vertical_text_justification: VerticalTextJustification::Middle,
         ..Default::default()
     };
     let mut e = Entity::new(EntityType::Text(text));
-    e.common.layer = LAYER_LABEL.to_string();
+    e.common.layer = layer.to_string();
     drawing.add_entity(e);
+}
+
+/// A `LINE` on `layer`, its end points kept for the full-precision pass.
+fn add_line(drawing: &mut Drawing, exact: &mut VecDeque<(u16, f64)>, b: [[f64; 2]; 2], layer: &str) {
+    let mut e = Entity::new(EntityType::Line(Line::new(Point::new(b[0][0], b[0][1], 0.0), Point::new(b[1][0], b[1][1], 0.0))));
+    e.common.layer = layer.to_string();
+    drawing.add_entity(e);
+    exact.extend([(10, b[0][0]), (20, b[0][1]), (11, b[1][0]), (21, b[1][1])]);
+}
+
+/// The legend on `LEGEND`: a heading and one line per kind of piece, left-aligned in
+/// a column right of the layout (its sheets included), from its top down.
+fn add_legend(drawing: &mut Drawing, pattern: &FlatPattern, annotations: &Annotations) {
+    let Some((lo, hi)) = layout_bbox(pattern, annotations) else { return };
+    let lines = legend_lines(pattern, annotations);
+    let (x, top, height) = legend_place(lo, hi, lines.len());
+    for (k, line) in lines.iter().enumerate() {
+        add_text_on(drawing, LAYER_LEGEND, [x, top - (k as f64 + 0.5) * 1.5 * height], height, 0.0, line, true);
+    }
+}
+
+/// The legend's text lines: a heading, then one per kind of piece.
+pub(crate) fn legend_lines(pattern: &FlatPattern, annotations: &Annotations) -> Vec<String> {
+    let n: usize = annotations.legend.iter().map(|l| l.quantity).sum();
+    let mut lines = vec![format!("LEGEND: {n} pieces, {} kinds (unit {})", annotations.legend.len(), crate::pattern::unit_name(pattern.unit))];
+    lines.extend(annotations.legend.iter().map(|l| l.text(pattern.unit)));
+    lines
+}
+
+/// Where a legend of `n` lines goes beside the layout `lo..hi`: the column's left
+/// edge, its top and the text height (2 % of the layout's larger side, smaller when
+/// the lines would run past its height).
+pub(crate) fn legend_place(lo: [f64; 2], hi: [f64; 2], n: usize) -> (f64, f64, f64) {
+    let ext = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let ext = if ext > 0.0 && ext.is_finite() { ext } else { 1.0 };
+    let height = (0.02 * ext).min((hi[1] - lo[1]).max(0.2 * ext) / (1.5 * n.max(1) as f64));
+    (hi[0] + 0.05 * ext, hi[1], height)
+}
+
+/// The bounding box of the pieces and the sheets' frames.
+pub(crate) fn layout_bbox(pattern: &FlatPattern, annotations: &Annotations) -> Option<([f64; 2], [f64; 2])> {
+    let mut r = pattern_bbox(pattern);
+    for f in &annotations.sheets {
+        for p in f {
+            r = Some(match r {
+                None => (*p, *p),
+                Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+            });
+        }
+    }
+    r
 }
 
 /// A marking's text along its line, beside its middle (so the line does not strike

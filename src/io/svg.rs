@@ -15,10 +15,16 @@
 //! curves ([`FlatPiece::exact_arcs`], CAD input) is drawn with its arcs
 //! ([`crate::arcs::recognize`]): `A` commands of at most a half turn each (a whole
 //! circle as two), straight runs as one `L` each.
+//!
+//! A nested layout ([`crate::nest`]) adds its [`Annotations`]: the sheets' frames
+//! (group `sheets`), each piece's overall width and height (group `dimensions`:
+//! dimension and extension lines below and left of its box, with the length and
+//! unit) and a legend beside the layout (group `legend`: "P1 ×2: segment 2+segment 5
+//! — 120.0 × 40.0 mm"), the canvas grown to hold them.
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::mesh::LengthUnit;
-use crate::pattern::{FlatPattern, FlatPiece};
+use crate::pattern::{Annotations, FlatPattern, FlatPiece};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -48,10 +54,16 @@ impl Default for SvgOptions {
 /// be drawn and are left out, with an XML comment saying so; [`write_svg`]
 /// refuses such patterns instead.
 pub fn svg_string(pattern: &FlatPattern, opts: &SvgOptions) -> String {
+    svg_string_annotated(pattern, &Annotations::default(), opts)
+}
+
+/// [`svg_string`] with a nested layout's `annotations` (sheet frames, dimensions,
+/// and with [`SvgOptions::labels`] the legend).
+pub fn svg_string_annotated(pattern: &FlatPattern, annotations: &Annotations, opts: &SvgOptions) -> String {
     let mut out = String::new();
     // Writing into a String cannot fail; `render` only returns fmt::Result
     // so that `write!` can be used with `?`.
-    if render(&mut out, pattern, opts).is_err() {
+    if render(&mut out, pattern, annotations, opts).is_err() {
         out.clear();
     }
     out
@@ -63,8 +75,16 @@ pub fn svg_string(pattern: &FlatPattern, opts: &SvgOptions) -> String {
 /// [`Error::NonFinite`] when a coordinate is NaN or infinite;
 /// [`Error::Output`] when the file cannot be written.
 pub fn write_svg(path: &Path, pattern: &FlatPattern, opts: &SvgOptions) -> Result<()> {
+    write_svg_annotated(path, pattern, &Annotations::default(), opts)
+}
+
+/// Write `pattern` with a nested layout's `annotations` as SVG to `path`, atomically.
+///
+/// # Errors
+/// As [`write_svg`].
+pub fn write_svg_annotated(path: &Path, pattern: &FlatPattern, annotations: &Annotations, opts: &SvgOptions) -> Result<()> {
     check_finite(pattern)?;
-    write_atomic(path, svg_string(pattern, opts).as_bytes())
+    write_atomic(path, svg_string_annotated(pattern, annotations, opts).as_bytes())
 }
 
 /// Fail with [`Error::NonFinite`] naming the first piece holding a NaN or infinite coordinate.
@@ -240,12 +260,38 @@ fn contour_path(d: &mut String, contour: &crate::arcs::Contour) -> std::fmt::Res
     Ok(())
 }
 
-fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fmt::Result {
+fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &SvgOptions) -> std::fmt::Result {
     let unit = pattern.unit;
     let all = pattern.pieces.iter().flat_map(|p| {
         p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied())
     });
-    let (lo, hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
+    let (mut lo, mut hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
+    // a nested layout's additions: frames, the dimensions in the gap below and left of
+    // each box, the legend right of it all; the canvas holds them
+    let dims: Vec<crate::pattern::Dimension> = if ann.dimensions {
+        pattern.pieces.iter().filter(|p| ring_finite(&p.outline)).flat_map(|p| crate::pattern::piece_dimensions(p, ann.gap, unit)).collect()
+    } else {
+        Vec::new()
+    };
+    let legend: Vec<String> = if opts.labels && !ann.legend.is_empty() { crate::io::dxf::legend_lines(pattern, ann) } else { Vec::new() };
+    let legend_at = crate::io::dxf::layout_bbox(pattern, ann).map(|(a, b)| crate::io::dxf::legend_place(a, b, legend.len()));
+    {
+        let mut grow = |p: [f64; 2]| {
+            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+        };
+        for f in &ann.sheets {
+            f.iter().for_each(|p| grow(*p));
+        }
+        for d in &dims {
+            d.extensions.iter().flatten().for_each(|p| grow(*p));
+            grow([d.at[0] - d.height, d.at[1] - d.height]);
+        }
+        if let (false, Some((x, top, lh))) = (legend.is_empty(), legend_at) {
+            let chars = legend.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+            grow([x + 0.6 * chars * lh, top - 1.5 * lh * legend.len() as f64]);
+        }
+    }
     let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
     let mut ext = w.max(h);
     if !(ext.is_finite() && ext > 0.0) {
@@ -391,7 +437,7 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
             }
             if let Some((p, run)) = label_anchor(piece) {
                 let chars = piece.label.chars().count().max(1) as f64;
-                let size = font.min(run / (0.7 * chars));
+                let size = font.min(run / (0.7 * chars)).min(crate::io::dxf::label_height_cap(piece));
                 writeln!(
                     out,
                     "<text x=\"{}\" y=\"{}\" font-size=\"{}\">{}</text>",
@@ -401,6 +447,34 @@ fn render(out: &mut String, pattern: &FlatPattern, opts: &SvgOptions) -> std::fm
                     xml_escape(&piece.label)
                 )?;
             }
+        }
+        out.push_str("</g>\n");
+    }
+
+    if !ann.sheets.is_empty() {
+        writeln!(out, "<g id=\"sheets\" fill=\"none\" stroke=\"#808080\" stroke-width=\"{}\">", num(stroke))?;
+        for [a, b] in &ann.sheets {
+            writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>", num(a[0]), num(-b[1]), num(b[0] - a[0]), num(b[1] - a[1]))?;
+        }
+        out.push_str("</g>\n");
+    }
+    if !dims.is_empty() {
+        writeln!(out, "<g id=\"dimensions\" fill=\"#806000\" stroke=\"#806000\" stroke-width=\"{}\" font-family=\"sans-serif\" text-anchor=\"middle\" dominant-baseline=\"central\">", num(0.5 * stroke))?;
+        for d in &dims {
+            for l in std::iter::once(&d.line).chain(d.extensions.iter()) {
+                writeln!(out, "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/>", num(l[0][0]), num(-l[0][1]), num(l[1][0]), num(-l[1][1]))?;
+            }
+            let (x, y) = (num(d.at[0]), num(-d.at[1]));
+            // SVG's y runs down: a counter-clockwise angle is a negative rotation
+            let turn = if d.angle_deg == 0.0 { String::new() } else { format!(" transform=\"rotate({} {x} {y})\"", num(-d.angle_deg)) };
+            writeln!(out, "<text x=\"{x}\" y=\"{y}\" font-size=\"{}\" stroke=\"none\"{turn}>{}</text>", num(d.height), xml_escape(&d.text))?;
+        }
+        out.push_str("</g>\n");
+    }
+    if let (false, Some((x, top, lh))) = (legend.is_empty(), legend_at) {
+        writeln!(out, "<g id=\"legend\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"start\" dominant-baseline=\"central\" font-size=\"{}\">", num(lh))?;
+        for (k, line) in legend.iter().enumerate() {
+            writeln!(out, "<text x=\"{}\" y=\"{}\">{}</text>", num(x), num(-(top - (k as f64 + 0.5) * 1.5 * lh)), xml_escape(line))?;
         }
         out.push_str("</g>\n");
     }
