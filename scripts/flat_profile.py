@@ -5,7 +5,8 @@ Usage: PY=$(bash scripts/pyenv.sh); "$PY" scripts/flat_profile.py FILE.dxf [LAYE
 
 The cut contours are the LINE, ARC, CIRCLE, ELLIPSE, SPLINE and (LW)POLYLINE entities
 of model space on the given layers (default: every layer whose name does not start
-with BEND, SEAM or LABEL, and no TEXT). They are flattened with ezdxf's `path` module
+with BEND, SEAM or LABEL and is not one of a nested layout's annotations, DIMENSIONS,
+LEGEND and SHEET; and no TEXT). They are flattened with ezdxf's `path` module
 (chord error 1e-6 of the drawing's size) and chained end to end into closed loops
 (ends within 1e-6 of the size). A loop inside an odd number of others is a hole.
 
@@ -86,7 +87,7 @@ def main(argv):
         name = e.dxf.get("layer", "0").upper()
         if layers:
             return e.dxf.get("layer", "0") in layers
-        return not name.startswith(("BEND", "SEAM", "LABEL"))
+        return not name.startswith(("BEND", "SEAM", "LABEL")) and name not in ("DIMENSIONS", "LEGEND", "SHEET")
 
     kinds = ("LINE", "ARC", "CIRCLE", "ELLIPSE", "SPLINE", "LWPOLYLINE", "POLYLINE")
     ents = [e for e in doc.modelspace() if e.dxftype() in kinds and wanted(e)]

@@ -128,6 +128,10 @@ enum Command {
         /// dxf, svg, html (e.g. `--outputs dxf,svg` for the pattern alone) [default: all]
         #[arg(long, value_parser = torse::pipeline::run::Outputs::parse, conflicts_with = "sheet_metal")]
         outputs: Option<torse::pipeline::run::Outputs>,
+        /// nest the development's pieces on stock sheets of WIDTHxHEIGHT model units
+        /// (e.g. 1000x2000), filled in order; by default one roughly square layout
+        #[arg(long, value_name = "WxH", value_parser = torse::nest::parse_sheet_size)]
+        sheet: Option<[f64; 2]>,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -237,9 +241,9 @@ fn run(cli: Cli) -> Result<()> {
             out!("{summary}");
             Ok(())
         }
-        Command::Fit { input, output, sheet_metal: true, k_factor, limits, .. } => {
+        Command::Fit { input, output, sheet_metal: true, k_factor, limits, sheet, .. } => {
             let (_, step) = limits.limits();
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step };
+            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, sheet_size: sheet };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(
@@ -257,7 +261,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, sheet, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -269,6 +273,7 @@ fn run(cli: Cli) -> Result<()> {
                 partial,
                 outputs: outputs.unwrap_or_default(),
                 progress: !quiet,
+                sheet,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;

@@ -165,9 +165,14 @@ pub struct LegendEntry {
 }
 
 impl LegendEntry {
-    /// The legend's text line: `P1 ×2: segment 2+segment 5 — 120.0 × 40.0 mm`.
+    /// The legend's text line: `P1 ×2: segment 2+segment 5 — 120.0 × 40.0 mm`; a
+    /// description over 80 characters is cut there with "…" (the report keeps it whole).
     pub fn text(&self, unit: LengthUnit) -> String {
-        let desc = if self.description.is_empty() { String::new() } else { format!(": {}", self.description) };
+        let desc = match self.description.chars().count() {
+            0 => String::new(),
+            n if n > 80 => format!(": {}…", self.description.chars().take(79).collect::<String>()),
+            _ => format!(": {}", self.description),
+        };
         format!(
             "{} ×{}{desc} — {} × {} {}",
             self.label,
@@ -221,7 +226,7 @@ pub struct Dimension {
 
 /// The overall dimensions of `piece`: its bounding box's width along the bottom edge
 /// and height along the left edge, drawn in the free space `gap` outside the box
-/// (line at `0.3·gap`, text below or left of it at most `0.25·gap` high, smaller when
+/// (line at `0.3·gap`, text below or left of it at most `0.3·gap` high, smaller when
 /// the side is too short for it), so that they stay clear of the piece and of its
 /// neighbours `gap` away. Empty for a piece without extent or a non-positive gap.
 pub fn piece_dimensions(piece: &FlatPiece, gap: f64, unit: LengthUnit) -> Vec<Dimension> {
@@ -232,7 +237,7 @@ pub fn piece_dimensions(piece: &FlatPiece, gap: f64, unit: LengthUnit) -> Vec<Di
     let mut out = Vec::new();
     let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
     let text_of = |v: f64| format!("{} {}", format_figures(v), unit_name(unit));
-    let fit = |len: f64, text: &str| (0.25 * gap).min(len / (0.65 * text.chars().count().max(1) as f64));
+    let fit = |len: f64, text: &str| (0.3 * gap).min(len / (0.65 * text.chars().count().max(1) as f64));
     if w > 0.0 {
         let y = lo[1] - 0.3 * gap;
         let text = text_of(w);
@@ -263,4 +268,85 @@ pub fn piece_dimensions(piece: &FlatPiece, gap: f64, unit: LengthUnit) -> Vec<Di
     }
     out.retain(|d| d.height > 0.0 && d.height.is_finite());
     out
+}
+
+impl FlatPiece {
+    /// Where the piece's label goes: the point inside the piece (outside its holes)
+    /// farthest from every edge, to a grid of about 20 × 20 over its box refined by
+    /// halving steps, and that distance (its clearance); `None` for an outline with
+    /// fewer than 3 points or no inside point found. A label whose box stays within
+    /// the clearance covers none of the piece's lines.
+    pub fn label_spot(&self) -> Option<([f64; 2], f64)> {
+        if self.outline.len() < 3 {
+            return None;
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in self.outline.iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
+            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+        }
+        let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+        if !(w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite()) {
+            return None;
+        }
+        let rings: Vec<&Vec<[f64; 2]>> = std::iter::once(&self.outline).chain(self.holes.iter()).collect();
+        // the distance to the nearest edge, negative outside the piece (even-odd over all loops)
+        let clearance = |q: [f64; 2]| {
+            let (mut inside, mut d2) = (false, f64::INFINITY);
+            for r in &rings {
+                let n = r.len();
+                for i in 0..n {
+                    let (a, b) = (r[i], r[(i + 1) % n]);
+                    if (a[1] > q[1]) != (b[1] > q[1]) && q[0] < a[0] + (q[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]) {
+                        inside = !inside;
+                    }
+                    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                    let l2 = ex * ex + ey * ey;
+                    let t = if l2 > 0.0 { (((q[0] - a[0]) * ex + (q[1] - a[1]) * ey) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                    let (dx, dy) = (a[0] + t * ex - q[0], a[1] + t * ey - q[1]);
+                    d2 = d2.min(dx * dx + dy * dy);
+                }
+            }
+            if inside { d2.sqrt() } else { -d2.sqrt() }
+        };
+        let side = w.max(h);
+        let (nx, ny) = (((20.0 * w / side).ceil() as usize).max(3), ((20.0 * h / side).ceil() as usize).max(3));
+        let mut best: Option<([f64; 2], f64)> = None;
+        for i in 0..nx {
+            for j in 0..ny {
+                let q = [lo[0] + w * (i as f64 + 0.5) / nx as f64, lo[1] + h * (j as f64 + 0.5) / ny as f64];
+                let c = clearance(q);
+                if c > 0.0 && best.is_none_or(|b| c > b.1) {
+                    best = Some((q, c));
+                }
+            }
+        }
+        let (mut at, mut c) = best?;
+        let mut step = 0.5 * (w / nx as f64).max(h / ny as f64);
+        for _ in 0..12 {
+            let mut moved = false;
+            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                let q = [at[0] + dx * step, at[1] + dy * step];
+                let cq = clearance(q);
+                if cq > c {
+                    (at, c, moved) = (q, cq, true);
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        Some((at, c))
+    }
+
+    /// The height of a label of `chars` characters at [`FlatPiece::label_spot`], at
+    /// most `cap`: its box (about 0.6 of the height per character, and the height)
+    /// within the clearance, so it covers none of the piece's lines; the spot and the
+    /// height, `None` without a spot.
+    pub fn label_fit(&self, chars: usize, cap: f64) -> Option<([f64; 2], f64)> {
+        let (at, c) = self.label_spot()?;
+        let half_diagonal = (0.35 * chars.max(1) as f64).hypot(0.5);
+        let h = cap.min(0.9 * c / half_diagonal);
+        (h > 0.0 && h.is_finite()).then_some((at, h))
+    }
 }

@@ -363,19 +363,23 @@ fn add_label(drawing: &mut Drawing, piece: &FlatPiece, text_height: f64) {
     if piece.label.is_empty() {
         return;
     }
-    let Some((at, run)) = label_anchor(piece) else { return };
-    let chars = piece.label.chars().count().max(1) as f64;
-    let height = text_height.min(run / (0.8 * chars)).min(label_height_cap(piece));
-    if !(height > 0.0 && height.is_finite()) {
-        return;
-    }
+    let Some((at, height)) = piece_label_place(piece, text_height) else { return };
     add_text(drawing, at, height, 0.0, &piece.label);
 }
 
-/// The largest height of a piece's label: a quarter of its box's smaller side, so that
-/// the label never covers the piece (a long thin piece gets a small label).
-pub(crate) fn label_height_cap(piece: &FlatPiece) -> f64 {
-    piece.bbox().map_or(f64::INFINITY, |(lo, hi)| 0.25 * (hi[0] - lo[0]).min(hi[1] - lo[1]))
+/// Where a piece's label goes and its height, at most `cap`: clear of the piece's
+/// lines ([`FlatPiece::label_fit`]), or where that finds no spot, on the most central
+/// free horizontal run ([`label_anchor`]) at most a quarter of the box's smaller side
+/// high.
+pub(crate) fn piece_label_place(piece: &FlatPiece, cap: f64) -> Option<([f64; 2], f64)> {
+    let chars = piece.label.chars().count().max(1);
+    if let Some(r) = piece.label_fit(chars, cap) {
+        return Some(r);
+    }
+    let (at, run) = label_anchor(piece)?;
+    let quarter = piece.bbox().map_or(f64::INFINITY, |(lo, hi)| 0.25 * (hi[0] - lo[0]).min(hi[1] - lo[1]));
+    let height = cap.min(run / (0.8 * chars as f64)).min(quarter);
+    (height > 0.0 && height.is_finite()).then_some((at, height))
 }
 
 /// A centred `TEXT` on layer `LABEL` at `at`, turned by `rotation` degrees.

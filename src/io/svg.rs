@@ -266,6 +266,9 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
         p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied())
     });
     let (mut lo, mut hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
+    // texts on the pieces are sized by the pieces' extent, not by the legend's
+    let piece_ext = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let piece_font = if piece_ext > 0.0 && piece_ext.is_finite() { 0.025 * piece_ext } else { 0.025 };
     // a nested layout's additions: frames, the dimensions in the gap below and left of
     // each box, the legend right of it all; the canvas holds them
     let dims: Vec<crate::pattern::Dimension> = if ann.dimensions {
@@ -403,7 +406,7 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
             if opts.labels && marks.iter().any(|m| !m.text.is_empty()) {
                 writeln!(out, "<g id=\"{id}-labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">")?;
                 for m in marks.iter().filter(|m| !m.text.is_empty()) {
-                    let size = font.min(m.length() / (0.7 * m.text.chars().count().max(1) as f64));
+                    let size = piece_font.min(m.length() / (0.7 * m.text.chars().count().max(1) as f64));
                     if !(size > 0.0 && size.is_finite()) {
                         continue;
                     }
@@ -435,9 +438,7 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
             if piece.label.is_empty() || !ring_finite(&piece.outline) {
                 continue;
             }
-            if let Some((p, run)) = label_anchor(piece) {
-                let chars = piece.label.chars().count().max(1) as f64;
-                let size = font.min(run / (0.7 * chars)).min(crate::io::dxf::label_height_cap(piece));
+            if let Some((p, size)) = crate::io::dxf::piece_label_place(piece, piece_font) {
                 writeln!(
                     out,
                     "<text x=\"{}\" y=\"{}\" font-size=\"{}\">{}</text>",

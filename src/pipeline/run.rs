@@ -57,6 +57,9 @@ pub struct PipelineOptions {
     pub outputs: Outputs,
     /// show the stage at work on a terminal (stderr; nothing when it is not one)
     pub progress: bool,
+    /// stock sheet `[W, H]` (model units) to nest the development's pieces on
+    /// (`--sheet WxH`); `None`: one roughly square layout ([`crate::nest`])
+    pub sheet: Option<[f64; 2]>,
 }
 
 /// The files `torse fit` writes besides `report.json` (always written): all by
@@ -117,7 +120,7 @@ impl Outputs {
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false }
+        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false, sheet: None }
     }
 }
 
@@ -243,6 +246,10 @@ pub struct FitRunReport {
     /// so `write` is their common wall time and the `write_*` entries after it (each
     /// file's own time) overlap
     pub timings: Vec<StageTime>,
+    /// where each piece of the development went in the nested layout of
+    /// `development.dxf` / `.svg` (sheet, rotation, offset, size, label and quantity)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<crate::nest::LayoutReport>,
 }
 
 /// A ruling shared by two curved segments, and whether both fits end on it.
@@ -1882,7 +1889,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
             segments.len(),
             refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
         ));
-        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw, opts.outputs) {
+        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw, opts.outputs, opts.sheet) {
             Ok(()) => Ok(report),
             Err(e) if is_refusal(&e) => {
                 // no half-written output: what was written goes, the refusal is reported
@@ -1955,7 +1962,7 @@ pub fn run_fit(input_path: &Path, outdir: &Path, opts: &PipelineOptions) -> Resu
         };
         report.notes.push(format!("{why}: max deviation {:e} exceeds the tolerance {tol:e}", report.max_deviation));
     }
-    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw, opts.outputs) {
+    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw, opts.outputs, opts.sheet) {
         Ok(()) => Ok(report),
         Err(e) if is_refusal(&e) => {
             // no half-written output: what was written goes, the refusal is reported
@@ -2186,6 +2193,7 @@ fn build_report(
         notes,
         validation: Vec::new(),
         timings: Vec::new(),
+        layout: None,
     }
 }
 
@@ -2347,6 +2355,7 @@ fn write_outputs(
     report: &mut FitRunReport,
     sw: &mut Stopwatch,
     outputs: Outputs,
+    sheet: Option<[f64; 2]>,
 ) -> Result<()> {
     let mut notes = Vec::new();
     // the STEP faces need only the fits: written while the development is made
@@ -2450,6 +2459,9 @@ fn write_outputs(
     // check (`develop_check`, its own time) and the report it completes are made
     // beside them, while the disk takes the large files
     let pattern = &connected.pattern;
+    // the pieces laid out for cutting (the DXF and SVG); the HTML report keeps the development's own
+    let nested = crate::nest::nest(pattern, &crate::nest::NestOptions { sheet, gap: None })?;
+    report.layout = Some(nested.report());
     let ((t_check, r_dxf, r_svg, r_html), (r_glb, r_obj)) = rayon::join(
         || {
             let t0 = std::time::Instant::now();
@@ -2475,8 +2487,8 @@ fn write_outputs(
             report.development = Some(dev_report);
             report.notes.extend(std::mem::take(&mut notes));
             let report_ref: &FitRunReport = report;
-            let r_dxf = if outputs.dxf { timed(&|| crate::io::dxf::write_dxf(&dxf, pattern, &crate::io::dxf::DxfOptions::default())) } else { skip() };
-            let r_svg = if outputs.svg { timed(&|| crate::io::svg::write_svg(&svg, pattern, &crate::io::svg::SvgOptions::default())) } else { skip() };
+            let r_dxf = if outputs.dxf { timed(&|| crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default())) } else { skip() };
+            let r_svg = if outputs.svg { timed(&|| crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default())) } else { skip() };
             let r_html = if outputs.html {
                 timed(&|| {
                     let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));

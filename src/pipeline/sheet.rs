@@ -13,6 +13,9 @@ pub struct SheetRunOptions {
     pub sheet: SheetOptions,
     /// STEP reader options
     pub step: StepReadOptions,
+    /// stock sheet `[W, H]` (model units) to nest the pieces on (`--sheet WxH`);
+    /// `None`: one roughly square layout ([`crate::nest`])
+    pub sheet_size: Option<[f64; 2]>,
 }
 
 /// The rational quadratic arc of radius `r` about `c` in the plane `(u, v)` from
@@ -154,12 +157,14 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     if pairs.iter().any(|(sh, _)| sh.bends.iter().any(|b| b.loops.len() > 1)) {
         notes.push("surface.step: holes inside bends are not trimmed in the neutral bend faces".into());
     }
+    // the pieces laid out for cutting; refused (a piece larger than the sheet) before any file is written
+    let nested = crate::nest::nest(&dev.connected.pattern, &crate::nest::NestOptions { sheet: opts.sheet_size, gap: None })?;
     let step = outdir.join("surface.step");
     crate::io::step_out::write_step(&step, &faces, model.unit)?;
     let dxf = outdir.join("development.dxf");
-    crate::io::dxf::write_dxf(&dxf, &dev.connected.pattern, &crate::io::dxf::DxfOptions::default())?;
+    crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default())?;
     let svg = outdir.join("development.svg");
-    crate::io::svg::write_svg(&svg, &dev.connected.pattern, &crate::io::svg::SvgOptions::default())?;
+    crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default())?;
     let rp = outdir.join("report.json");
     let html = outdir.join("report.html");
     let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone(), html.clone()];
@@ -210,6 +215,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
             "joins": dev.connected.joins,
             "seams": dev.connected.seams.len(),
         },
+        "layout": nested.report(),
         "files": files,
         "notes": notes,
     });
