@@ -96,18 +96,31 @@ impl FlatPiece {
 
 impl FlatPiece {
     /// Axis-aligned bounding box `(lo, hi)` of everything drawn of the piece: its
-    /// outline, holes, bend lines and markings (finite points only); `None` when it has
-    /// no finite point.
+    /// outline, holes, bend lines and markings (finite points only), and with
+    /// [`FlatPiece::exact_arcs`] the outline's arcs as written (which bulge past their
+    /// samples: a circle's extremes lie between them); `None` when it has no finite point.
     pub fn bbox(&self) -> Option<([f64; 2], [f64; 2])> {
-        let pts = self
+        let mut pts: Vec<[f64; 2]> = self
             .outline
             .iter()
             .chain(self.holes.iter().flatten())
             .chain(self.bend_lines.iter().flatten())
             .chain(self.markings.iter().flat_map(|m| m.line.iter()))
-            .filter(|p| p[0].is_finite() && p[1].is_finite());
+            .copied()
+            .collect();
+        if self.exact_arcs && self.outline.len() >= 3 {
+            use std::f64::consts::FRAC_PI_2;
+            for s in crate::arcs::recognize(&self.outline, 0.0).spans {
+                let Some(a) = s.arc else { continue };
+                let phi0 = a.angle_of(s.a);
+                let (from, to) = if a.sweep >= 0.0 { (phi0, phi0 + a.sweep) } else { (phi0 + a.sweep, phi0) };
+                // the circle's points farthest along ±x, ±y that the arc passes
+                let (k0, k1) = ((from / FRAC_PI_2).ceil() as i64, (to / FRAC_PI_2).floor() as i64);
+                pts.extend((k0..=k1).take(5).map(|k| a.point_at(k as f64 * FRAC_PI_2)));
+            }
+        }
         let mut r: Option<([f64; 2], [f64; 2])> = None;
-        for p in pts {
+        for p in pts.iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
             r = Some(match r {
                 None => (*p, *p),
                 Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),

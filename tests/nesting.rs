@@ -17,7 +17,7 @@ const MANY: &str = "fixtures/step/featuretype.STEP";
 /// bulges and circles included), the outer loops (those not inside another's extent:
 /// the pieces), the SHEET frames' extents and the TEXTs by layer.
 const LAYOUT_PY: &str = r#"
-import json, sys
+import json, re, sys
 import ezdxf
 from ezdxf import bbox
 doc = ezdxf.readfile(sys.argv[1])
@@ -32,7 +32,8 @@ for e in msp:
     elif layer == "SHEET" and t == "LINE":
         sheet.append([e.dxf.start.x, e.dxf.start.y, e.dxf.end.x, e.dxf.end.y])
     elif t == "TEXT":
-        texts.setdefault(layer, []).append(e.dxf.text)
+        # DXF R2000 keeps non-ASCII characters (×, —) as \U+XXXX
+        texts.setdefault(layer, []).append(re.sub(r"\\U\+([0-9A-Fa-f]{4})", lambda m: chr(int(m.group(1), 16)), e.dxf.text))
 def within(a, b):
     return a is not b and a[0] >= b[0] and a[1] >= b[1] and a[2] <= b[2] and a[3] <= b[3]
 outer = [a for a in loops if not any(within(a, b) for b in loops)]
