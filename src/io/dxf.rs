@@ -428,7 +428,9 @@ fn add_legend(drawing: &mut Drawing, pattern: &FlatPattern, annotations: &Annota
 /// The legend's text lines: a heading, then one per kind of piece.
 pub(crate) fn legend_lines(pattern: &FlatPattern, annotations: &Annotations) -> Vec<String> {
     let n: usize = annotations.legend.iter().map(|l| l.quantity).sum();
-    let mut lines = vec![format!("LEGEND: {n} pieces, {} kinds (unit {})", annotations.legend.len(), crate::pattern::unit_name(pattern.unit))];
+    let kinds = annotations.legend.len();
+    let plural = |k: usize, word: &str| if k == 1 { format!("1 {word}") } else { format!("{k} {word}s") };
+    let mut lines = vec![format!("LEGEND: {}, {} (unit {})", plural(n, "piece"), plural(kinds, "kind"), crate::pattern::unit_name(pattern.unit))];
     lines.extend(annotations.legend.iter().map(|l| l.text(pattern.unit)));
     lines
 }
@@ -807,6 +809,49 @@ mod tests {
         // without bend layers, no markings either
         let s = String::from_utf8(dxf_bytes(&p, &DxfOptions { bend_layer: false, labels: true })?).map_err(|e| Error::Geometry(e.to_string()))?;
         assert!(!s.contains("BEND_UP") && !s.contains("SEAM") && !s.contains("UP 90"));
+        Ok(())
+    }
+
+    #[test]
+    fn a_nested_layout_has_its_legend_dimensions_and_sheets_on_their_layers() -> Result<()> {
+        let third = 1.0 / 3.0;
+        let rect = |w: f64, h: f64, x: f64, label: &str| FlatPiece {
+            outline: vec![[x, 0.0], [x + w, third], [x + w, h], [x, h]],
+            label: label.into(),
+            ..Default::default()
+        };
+        let p = FlatPattern { pieces: vec![rect(40.0, 20.0, 0.0, "segment 0"), rect(40.0, 20.0, 50.0, "segment 1"), rect(15.0, 30.0, 100.0, "segment 2")], unit: LengthUnit::Millimetre };
+        let n = crate::nest::nest(&p, &crate::nest::NestOptions { sheet: Some([70.0, 50.0]), gap: None })?;
+        let d = Drawing::load(&mut dxf_bytes_annotated(&n.pattern, &n.annotations, &DxfOptions::default())?.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        let layers: Vec<String> = d.layers().map(|l| l.name.clone()).collect();
+        for l in [LAYER_OUTLINE, LAYER_LABEL, LAYER_LEGEND, LAYER_DIMENSIONS, LAYER_SHEET] {
+            assert!(layers.iter().any(|x| x == l), "{l} not in {layers:?}");
+        }
+        let (mut polys, mut texts, mut sheet_lines, mut dim_lines) = (vec![], vec![], 0, 0);
+        for e in d.entities() {
+            match &e.specific {
+                EntityType::LwPolyline(pl) => polys.push(pl.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>()),
+                EntityType::Text(t) => texts.push((e.common.layer.clone(), t.value.clone())),
+                EntityType::Line(_) if e.common.layer == LAYER_SHEET => sheet_lines += 1,
+                EntityType::Line(_) if e.common.layer == LAYER_DIMENSIONS => dim_lines += 1,
+                _ => {}
+            }
+        }
+        // the moved outlines bit-exact (the full-precision pass kept its order with the new lines)
+        for (got, piece) in polys.iter().zip(&n.pattern.pieces) {
+            assert_eq!(got, &piece.outline);
+        }
+        assert_eq!(sheet_lines, 4 * n.annotations.sheets.len());
+        assert_eq!(dim_lines, 3 * 2 * 3, "a dimension line and two extension lines, two dimensions a piece");
+        let on = |layer: &str| texts.iter().filter(|t| t.0 == layer).map(|t| t.1.clone()).collect::<Vec<_>>();
+        assert_eq!(on(LAYER_LABEL), vec!["P1", "P1", "P2"]);
+        let legend = on(LAYER_LEGEND);
+        assert_eq!(legend[0], "LEGEND: 3 pieces, 2 kinds (unit mm)");
+        assert_eq!(legend[1], "P1 ×2: segment 0, segment 1 — 40.00 × 20.00 mm");
+        assert!(on(LAYER_DIMENSIONS).contains(&"30.00 mm".to_string()), "{:?}", on(LAYER_DIMENSIONS));
+        // the plain writer adds none of it
+        let s = String::from_utf8(dxf_bytes(&p, &DxfOptions::default())?).map_err(|e| Error::Geometry(e.to_string()))?;
+        assert!(!s.contains("LEGEND") && !s.contains("DIMENSIONS") && !s.contains("\r\nSHEET\r\n"));
         Ok(())
     }
 

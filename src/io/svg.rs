@@ -555,6 +555,24 @@ mod tests {
     }
 
     #[test]
+    fn a_nested_layout_draws_its_legend_dimensions_and_sheets() {
+        let p = FlatPattern { pieces: vec![square(10.0, "segment 0"), square(10.0, "segment 1"), square(4.0, "segment 2")], unit: LengthUnit::Millimetre };
+        let Ok(n) = crate::nest::nest(&p, &crate::nest::NestOptions { sheet: Some([30.0, 12.0]), gap: None }) else { panic!("nests") };
+        let s = svg_string_annotated(&n.pattern, &n.annotations, &SvgOptions::default());
+        for g in ["<g id=\"sheets\"", "<g id=\"dimensions\"", "<g id=\"legend\""] {
+            assert!(s.contains(g), "{g}: {s}");
+        }
+        assert!(s.contains(">P1 ×2: segment 0, segment 1 — 10.00 × 10.00 mm</text>"), "{s}");
+        assert!(s.contains(">10.00 mm</text>") && s.contains("rotate(-90 "), "{s}");
+        assert!(!s.contains(">segment 0</text>"));
+        // the canvas holds the legend right of the pieces
+        let vb: Vec<f64> = s.split("viewBox=\"").nth(1).and_then(|v| v.split('"').next()).unwrap_or("").split(' ').filter_map(|x| x.parse().ok()).collect();
+        assert!(vb.len() == 4 && vb[0] + vb[2] > 30.0 + 0.6 * 40.0 * 0.4, "{vb:?}");
+        let plain = svg_string(&p, &SvgOptions::default());
+        assert!(!plain.contains("id=\"legend\"") && !plain.contains("id=\"dimensions\"") && !plain.contains("id=\"sheets\""));
+    }
+
+    #[test]
     fn nice_lengths_follow_1_2_5() {
         assert_eq!(nice_length(30.0), 20.0);
         assert_eq!(nice_length(49.9), 20.0);
