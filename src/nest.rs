@@ -513,7 +513,9 @@ pub fn nest(pattern: &FlatPattern, opts: &NestOptions) -> Result<Nested> {
             for it in &items {
                 let fits = |w: f64, h: f64| w <= sw * (1.0 + 1e-12) && h <= sh * (1.0 + 1e-12);
                 if !fits(it.w, it.h) && !fits(it.h, it.w) {
-                    let desc = &pattern.pieces[it.piece].label;
+                    // the description as far as it stays readable in one message
+                    let long = &pattern.pieces[it.piece].label;
+                    let desc = if long.chars().count() > 60 { format!("{}…", long.chars().take(59).collect::<String>()) } else { long.clone() };
                     let u = crate::pattern::unit_name(unit);
                     return Err(sheet_err(format!(
                         "piece {}{} is {} × {} {u}, larger than the sheet {} × {} {u} either way round",
