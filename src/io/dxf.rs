@@ -154,6 +154,23 @@ pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opt
 
     let mut drawing = Drawing::new();
     set_header(&mut drawing, pattern);
+    if !annotations.is_empty() {
+        // the extents a CAD program zooms to hold the dimensions, frames and legend too
+        if let Some((lo0, hi0)) = layout_bbox(pattern, annotations) {
+            let g = if annotations.dimensions { annotations.gap } else { 0.0 };
+            let mut hi = hi0;
+            let mut lo = [lo0[0] - g, lo0[1] - g];
+            if opts.labels && !annotations.legend.is_empty() {
+                let lines = legend_lines(pattern, annotations);
+                let (x, top, height) = legend_place(lo0, hi0, lines.len());
+                let chars = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+                hi[0] = hi[0].max(x + 0.6 * chars * height);
+                lo[1] = lo[1].min(top - 1.5 * height * lines.len() as f64);
+            }
+            drawing.header.minimum_drawing_extents = Point::new(lo[0], lo[1], 0.0);
+            drawing.header.maximum_drawing_extents = Point::new(hi[0], hi[1], 0.0);
+        }
+    }
     let kinds: Vec<MarkingKind> = [MarkingKind::BendUp, MarkingKind::BendDown, MarkingKind::BendZone, MarkingKind::Seam]
         .into_iter()
         .filter(|k| pattern.pieces.iter().any(|p| p.markings.iter().any(|m| m.kind == *k)))
