@@ -147,6 +147,10 @@ enum Command {
         /// the model is converted as it is read
         #[arg(long, value_parser = unit_arg)]
         output_units: Option<torse::mesh::LengthUnit>,
+        /// nest the development's pieces on stock sheets of WIDTHxHEIGHT model units
+        /// (e.g. 1000x2000), filled in order; by default one roughly square layout
+        #[arg(long, value_name = "WxH", value_parser = torse::nest::parse_sheet_size)]
+        sheet: Option<[f64; 2]>,
         #[command(flatten)]
         limits: LimitArgs,
     },
@@ -347,10 +351,10 @@ fn run(cli: Cli) -> Result<()> {
             inputs.extend(more_inputs);
             std::process::exit(fit_batch(&inputs, &output, jobs, quiet));
         }
-        Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, .. } => {
+        Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, sheet, .. } => {
             let (_, mut step) = limits.limits();
             step.unit = output_units;
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units };
+            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(
@@ -368,7 +372,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, units, output_units, .. } => {
+        Command::Fit { input, output, degree, tolerance, allow_cuspidal_edge, lod, partial, outputs, limits, units, output_units, sheet, .. } => {
             let (limits, step) = limits.limits();
             let opts = torse::pipeline::run::PipelineOptions {
                 limits,
@@ -382,6 +386,7 @@ fn run(cli: Cli) -> Result<()> {
                 progress: !quiet,
                 units,
                 output_units,
+                sheet,
                 ..Default::default()
             };
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
