@@ -22,8 +22,8 @@ pub fn significant(x: f64, digits: i32) -> String {
 }
 
 /// `x` to 4 significant digits: plain decimals from 1e-3 to below 1e6 ("0.01386",
-/// "2.747", "1035"), else scientific ("1.035e-6", "2.5e7"); "infinite" and "NaN"
-/// spelled out.
+/// "2.747", "1035", "28420"), else scientific ("1.035e-6", "2.5e7"); "infinite" and
+/// "NaN" spelled out.
 pub fn figure(x: f64) -> String {
     if x.is_nan() {
         return "NaN".into();
@@ -32,9 +32,14 @@ pub fn figure(x: f64) -> String {
         return if x > 0.0 { "infinite".into() } else { "-infinite".into() };
     }
     let a = x.abs();
-    if a == 0.0 || (1e-3..1e6).contains(&a) {
+    if a == 0.0 || (1e-3..1e4).contains(&a) {
         // rounding may carry to the next decade (9999.7 → "10000"): still 4 figures' worth
         return significant(x, 4);
+    }
+    if (1e4..1e6).contains(&a) {
+        // whole numbers rounded to 4 figures ("28418.5" → "28420")
+        let step = 10f64.powi(a.log10().floor() as i32 - 3);
+        return format!("{}", (x / step).round() * step);
     }
     let s = format!("{x:.3e}");
     // trailing zeros of the mantissa dropped: "1.500e-6" → "1.5e-6"
@@ -78,6 +83,7 @@ mod tests {
         assert_eq!(figure(2.7469), "2.747");
         assert_eq!(figure(1035.2), "1035");
         assert_eq!(figure(99999.9), "100000");
+        assert_eq!(figure(28418.5), "28420");
         assert_eq!(figure(2.5e7), "2.5e7");
         assert_eq!(figure(1.5e-6), "1.5e-6");
         assert_eq!(figure(-0.5), "-0.5");

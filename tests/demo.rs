@@ -73,4 +73,23 @@ fn demo_step_reads_back_in_opencascade_with_the_same_surface() {
     assert!((occ_area - a3).abs() <= 1e-6 * a3, "OpenCASCADE {occ_area} vs {a3}");
     assert_eq!(summary["fit"]["status"], "ok");
     assert_eq!(summary["fit"]["area_flat"].as_f64().unwrap(), flat);
+    // the pattern as a browser draws it (the picture in the README's quick start is
+    // this screenshot): an image with the piece filled and outlined
+    let view = out.join("view.html");
+    std::fs::write(&view, "<!doctype html><html><body style=\"margin:10px;background:#fff\"><img src=\"development.svg\" style=\"width:880px\"></body></html>").unwrap();
+    let png = out.join("pattern.png");
+    let shot = std::process::Command::new("bash")
+        .arg(common::manifest().join("scripts/browser.sh"))
+        .args(["screenshot", view.to_str().unwrap(), png.to_str().unwrap(), "900,620"])
+        .output()
+        .expect("scripts/browser.sh");
+    assert!(shot.status.success() && png.is_file(), "{}", String::from_utf8_lossy(&shot.stderr));
+    let (code, measured) = common::run_script("png_stats.py", &[&png]);
+    assert_eq!(code, 0, "{measured}");
+    // the sector's fill covers a good part of the picture, in more than two colours
+    assert!(measured["drawn_fraction"].as_f64().unwrap() > 0.15, "{measured}");
+    assert!(measured["colours"].as_u64().unwrap() > 2, "{measured}");
+    let keep = common::manifest().join("target/report-screenshots");
+    std::fs::create_dir_all(&keep).unwrap();
+    std::fs::copy(&png, keep.join("demo-pattern.png")).unwrap();
 }
