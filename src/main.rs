@@ -137,7 +137,7 @@ enum Command {
         partial: bool,
         /// the files to write besides report.json, comma-separated: step, glb, obj,
         /// dxf, svg, html (e.g. `--outputs dxf,svg` for the pattern alone) [default: all]
-        #[arg(long, value_parser = torse::pipeline::run::Outputs::parse, conflicts_with = "sheet_metal")]
+        #[arg(long, value_parser = torse::pipeline::run::Outputs::parse)]
         outputs: Option<torse::pipeline::run::Outputs>,
         /// the length unit of an input that has none (OBJ; glTF, which assumes metres):
         /// mm, cm, m, in or ft
@@ -351,10 +351,10 @@ fn run(cli: Cli) -> Result<()> {
             inputs.extend(more_inputs);
             std::process::exit(fit_batch(&inputs, &output, jobs, quiet));
         }
-        Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, sheet, .. } => {
+        Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, sheet, outputs, .. } => {
             let (_, mut step) = limits.limits();
             step.unit = output_units;
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet };
+            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet, outputs: outputs.unwrap_or_default() };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(

@@ -619,3 +619,19 @@ fn plain_fit_of_a_sheet_with_twisted_cut_walls_is_refused_with_the_reason() {
     assert!(out.join("report.html").exists());
     assert!(!out.join("surface.step").exists() && !out.join("development.dxf").exists());
 }
+
+#[test]
+fn sheet_metal_writes_the_outputs_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let inp = fixture("step/occ_l_bracket.step");
+    let (code, _, stderr) = common::torse(&["fit", &inp, "-o", out.to_str().unwrap(), "--sheet-metal", "--outputs", "dxf"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(common::files_in(&out), ["development.dxf", "report.json"]);
+    let r = common::report_of(&out);
+    assert_eq!(r["files"].as_array().unwrap().len(), 2, "{}", r["files"]);
+    // no tessellation is made for sheet metal: asking for one is a mistake of the call
+    let (code, _, stderr) = common::torse(&["fit", &inp, "-o", dir.path().join("o2").to_str().unwrap(), "--sheet-metal", "--outputs", "dxf,glb"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("no glb or obj"), "{stderr}");
+}

@@ -18,6 +18,9 @@ pub struct SheetRunOptions {
     /// stock sheet `[W, H]` (model units) to nest the pieces on (`--sheet WxH`);
     /// `None`: one roughly square layout ([`crate::nest`])
     pub sheet_size: Option<[f64; 2]>,
+    /// which files to write besides report.json (`--outputs`; glb and obj are not
+    /// made for sheet metal)
+    pub outputs: super::run::Outputs,
 }
 
 /// The rational quadratic arc of radius `r` about `c` in the plane `(u, v)` from
@@ -137,6 +140,11 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
     }
     super::usage::check_output_folder(outdir)?;
+    if opts.outputs.glb || opts.outputs.obj {
+        if opts.outputs != super::run::Outputs::default() {
+            return Err(Error::Input { path: input.to_path_buf(), reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into() });
+        }
+    }
     let mut model = read_step(input, &opts.step)?;
     if let Some(u) = opts.units.filter(|&u| u != model.unit) {
         if model.unit != crate::mesh::LengthUnit::Unitless {
@@ -189,15 +197,29 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     }
     // the pieces laid out for cutting; refused (a piece larger than the sheet) before any file is written
     let nested = crate::nest::nest(&dev.connected.pattern, &crate::nest::NestOptions { sheet: opts.sheet_size, gap: None })?;
-    let step = outdir.join("surface.step");
-    crate::io::step_out::write_step(&step, &faces, model.unit)?;
-    let dxf = outdir.join("development.dxf");
-    crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default())?;
-    let svg = outdir.join("development.svg");
-    crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default())?;
+    let out = opts.outputs;
+    let mut files: Vec<PathBuf> = Vec::new();
+    if out.step {
+        let step = outdir.join("surface.step");
+        crate::io::step_out::write_step(&step, &faces, model.unit)?;
+        files.push(step);
+    }
+    if out.dxf {
+        let dxf = outdir.join("development.dxf");
+        crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default())?;
+        files.push(dxf);
+    }
+    if out.svg {
+        let svg = outdir.join("development.svg");
+        crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default())?;
+        files.push(svg);
+    }
     let rp = outdir.join("report.json");
     let html = outdir.join("report.html");
-    let files: Vec<PathBuf> = vec![step, dxf, svg, rp.clone(), html.clone()];
+    files.push(rp.clone());
+    if out.html {
+        files.push(html.clone());
+    }
     let offset_errors: Vec<f64> = pairs.iter().map(|(sh, ns)| offset_error(&model, sh, ns)).collect();
     let solids_json: Vec<serde_json::Value> = pairs
         .iter()
@@ -251,7 +273,9 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     });
     let bytes = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: rp.clone(), reason: e.to_string() })?;
     crate::io::atomic::write_atomic(&rp, &bytes)?;
-    crate::report_html::write_sheet_report_html(&html, &report, &dev.connected.pattern)?;
+    if out.html {
+        crate::report_html::write_sheet_report_html(&html, &report, &dev.connected.pattern)?;
+    }
     set.commit()?;
     Ok(report)
 }
