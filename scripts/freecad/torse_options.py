@@ -19,8 +19,9 @@ from dataclasses import dataclass, replace
 # ("dxf").
 OUTPUT_KINDS = ("step", "dxf", "svg", "html", "glb", "obj")
 FEATURE_OUTPUTS = ("step", "dxf")
-# What `torse fit --sheet-metal` writes: a fixed set (torse rejects --outputs with
-# --sheet-metal).
+# What the macro has `torse fit --sheet-metal` write: its whole set (torse makes no
+# glb or obj for sheet metal; the macro always asks for the rest, which the features
+# and the pattern's sketch are read from).
 SHEET_METAL_OUTPUTS = ("step", "dxf", "svg", "html")
 
 # FreeCAD parameter group holding the last choices of the dialog.
@@ -124,7 +125,7 @@ def torse_args(options):
         args += ["--tolerance", _fmt(o.tolerance)]
     if not o.sheet_metal and o.outputs != OUTPUT_KINDS:
         # all kinds is torse's default: the flag is only needed to leave some out
-        # (and torse takes no --outputs with --sheet-metal: its set is fixed)
+        # (with --sheet-metal the macro takes torse's whole set: no flag needed)
         args += ["--outputs", ",".join(o.outputs)]
     return args
 
