@@ -635,3 +635,38 @@ fn sheet_metal_writes_the_outputs_asked_for() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("no glb or obj"), "{stderr}");
 }
+
+#[test]
+fn every_made_part_is_one_pattern_with_labelled_bend_lines() {
+    // (fixture, bends, bend ends joined to a flat): a hole across a bend, leg / bend /
+    // leg solids, eleven bends of both senses, a conical bend with a flange on one side
+    for (rel_path, n, joined_ends) in [
+        ("step/occ_l_bracket_bend_hole.step", 1usize, 2usize),
+        ("step/occ_l_bracket_3solids.step", 1, 2),
+        ("step/occ_zigzag.step", 11, 22),
+        ("step/occ_conical_bend.step", 1, 1),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (rep, _) = sheet_fit(rel_path, Some(0.44), &out);
+        let v = common::dxf_check(&out.join("development.dxf"));
+        // (the polylines with a positive area are outlines, the others holes)
+        let outlines = v["pieces"].as_array().unwrap().iter().filter(|p| p["area"].as_f64().unwrap() > 0.0).count();
+        assert_eq!(outlines, 1, "{rel_path}: one pattern: {v}");
+        let bends = rep["sheet_metal"]["bends"].as_array().unwrap();
+        assert_eq!(bends.len(), n, "{rel_path}");
+        let lines = &v["marking_lines"];
+        let centre = lines["BEND_UP"].as_u64().unwrap_or(0) + lines["BEND_DOWN"].as_u64().unwrap_or(0);
+        // one centre line per bend, drawn where there is material: the hole across
+        // the bend's middle splits its line in two
+        let stretches = if rel_path.contains("bend_hole") { 2 } else { 1 };
+        assert_eq!(centre as usize, n * stretches, "{rel_path}: one centre line per bend: {lines}");
+        // a zone edge where a bend meets a flat
+        assert_eq!(lines["BEND_ZONE"].as_u64().unwrap_or(0) as usize, joined_ends, "{rel_path}: {lines}");
+        let texts: Vec<&str> = v["texts"].as_array().unwrap().iter().filter_map(|t| t["text"].as_str()).collect();
+        for b in bends {
+            let label = b["label"].as_str().unwrap();
+            assert!(texts.contains(&label) && label.ends_with(" K0.44"), "{rel_path}: {label} not in {texts:?}");
+        }
+    }
+}
