@@ -21,35 +21,6 @@ fn inspect_json(rel: &str) -> Value {
     serde_json::from_str(&out).unwrap_or_else(|e| panic!("{rel}: inspect --json: {e}\n{out}"))
 }
 
-/// The numbers of a text with more significant digits than `max` (entity ids `#123`
-/// and the digits inside words are not numbers).
-fn long_numbers(text: &str, max: usize) -> Vec<String> {
-    let mut bad = Vec::new();
-    let chars: Vec<char> = text.chars().collect();
-    let mut i = 0;
-    while i < chars.len() {
-        let starts = chars[i].is_ascii_digit() && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '#' || chars[i - 1] == '_'));
-        if !starts {
-            i += 1;
-            continue;
-        }
-        let s = i;
-        while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
-            i += 1;
-        }
-        let num: String = chars[s..i].iter().collect();
-        let digits: String = num.chars().filter(char::is_ascii_digit).collect();
-        let mut sig = digits.trim_start_matches('0');
-        if !num.contains('.') {
-            sig = sig.trim_end_matches('0');
-        }
-        if sig.len() > max {
-            bad.push(num);
-        }
-    }
-    bad
-}
-
 /// The numeric parameters after the placement of every `entity( 'name', #placement,
 /// a, b, … )` in a STEP file (the radii of CYLINDRICAL_SURFACE, TOROIDAL_SURFACE).
 fn surface_parameters(path: &str, entity: &str) -> Vec<Vec<f64>> {
@@ -78,7 +49,7 @@ fn motor_bracket_summary_first_in_words_then_faces_with_verbose() {
     assert_eq!(lines[2], "    developable: every face is a plane or cylinder", "{out}");
     assert!(lines[3..].iter().all(|l| l.starts_with("  note: ") || l.starts_with("  validation property ")), "faces listed without --verbose:\n{out}");
     assert!(!out.contains('{') && !out.contains('}') && !out.contains("Cylinder"), "Debug output:\n{out}");
-    assert!(long_numbers(&out, 6).is_empty(), "{:?}\n{out}", long_numbers(&out, 6));
+    assert!(common::long_numbers(&out, 6).is_empty(), "{:?}\n{out}", common::long_numbers(&out, 6));
 
     let verbose = inspect(&["inspect", &path, "--verbose"]);
     assert!(verbose.starts_with(&out[..out.find("  note:").unwrap_or(out.len())]), "the summary comes first:\n{verbose}");
@@ -90,7 +61,7 @@ fn motor_bracket_summary_first_in_words_then_faces_with_verbose() {
     );
     assert!(faces.iter().any(|l| l.contains(" plane, normal (") && l.ends_with("mm², developable")), "{verbose}");
     assert!(!verbose.contains('{') && !verbose.contains('}'), "{verbose}");
-    assert!(long_numbers(&verbose, 6).is_empty(), "{:?}\n{verbose}", long_numbers(&verbose, 6));
+    assert!(common::long_numbers(&verbose, 6).is_empty(), "{:?}\n{verbose}", common::long_numbers(&verbose, 6));
 }
 
 #[test]
@@ -169,7 +140,7 @@ fn tori_and_spheres_are_named_as_not_developable() {
     let out = inspect(&["inspect", &fixture(rel)]);
     assert!(out.contains("  solid 0: 4 faces: 2 planes, 2 tori (R 0.762 m, r 0.127–0.254 m); area "), "{out}");
     assert!(out.contains("    not developable: faces #72, #93 are tori (curved in two directions)\n"), "{out}");
-    assert!(long_numbers(&out, 6).is_empty() && !out.contains("Torus {"), "{out}");
+    assert!(common::long_numbers(&out, 6).is_empty() && !out.contains("Torus {"), "{out}");
     let j = inspect_json(rel);
     assert_eq!(j["units"], "m");
     assert_eq!(j["developable"], false);
@@ -211,7 +182,7 @@ fn a_mesh_states_triangles_area_boundary_loops_and_its_angle_defect() {
     assert!(lines[0].ends_with("box_unit.obj (unitless): 1 part, area 7"), "{out}");
     assert_eq!(lines[1], "  default: 12 triangles, area 7, 0 boundary loops", "{out}");
     assert!(lines[2].starts_with("    not developable: the angle defect at interior vertices adds up to 1 of a sphere's (largest 90°)"), "{out}");
-    assert!(!out.contains('{') && long_numbers(&out, 6).is_empty(), "{out}");
+    assert!(!out.contains('{') && common::long_numbers(&out, 6).is_empty(), "{out}");
     let j = inspect_json(rel);
     let p = &j["parts"][0];
     assert_eq!((p["triangles"].as_u64(), p["boundary_loops"].as_u64(), p["developable"].as_bool()), (Some(12), Some(0), Some(false)), "{p}");

@@ -20,35 +20,6 @@ fn refusal(input: &Path, args: &[&str]) -> (i32, String) {
     (code, err.replace(input.to_str().expect("path"), "INPUT"))
 }
 
-/// The numbers of a message with more than 4 significant digits (entity ids `#123`
-/// and indices are names, not figures: integers below 10⁴ pass).
-fn long_figures(msg: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let chars: Vec<char> = msg.chars().collect();
-    let mut i = 0;
-    while i < chars.len() {
-        let starts = chars[i].is_ascii_digit() && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '#' || chars[i - 1] == '_'));
-        if !starts {
-            i += 1;
-            continue;
-        }
-        let mut j = i;
-        while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.' || ((chars[j] == 'e') && j + 1 < chars.len() && (chars[j + 1] == '-' || chars[j + 1].is_ascii_digit())) || (chars[j] == '-' && j > 0 && chars[j - 1] == 'e')) {
-            j += 1;
-        }
-        let tok: String = chars[i..j].iter().collect::<String>().trim_end_matches('.').to_string();
-        let mantissa = tok.split('e').next().unwrap_or("");
-        let digits: String = mantissa.chars().filter(|c| c.is_ascii_digit()).collect();
-        let significant = digits.trim_start_matches('0');
-        let is_index = !mantissa.contains('.') && !tok.contains('e') && significant.len() <= 4;
-        if !is_index && significant.trim_end_matches('0').len() > 4 {
-            out.push(tok);
-        }
-        i = j.max(i + 1);
-    }
-    out
-}
-
 #[test]
 fn refusals_give_figures_with_units_and_the_reason_in_words() {
     let cases: &[(&str, &[&str], &str, &str)] = &[
@@ -65,13 +36,13 @@ fn refusals_give_figures_with_units_and_the_reason_in_words() {
         assert_eq!(code, 1, "{rel}: {err}");
         assert!(err.contains(&format!(" {unit}")), "{rel}: no unit {unit}: {err}");
         assert!(err.contains(words), "{rel}: {err}");
-        let long = long_figures(&err);
+        let long = common::long_numbers(&err, 4);
         assert!(long.is_empty(), "{rel}: figures with more than 4 significant digits {long:?}: {err}");
         assert!(!err.contains("control planes") && !err.contains("data point"), "{rel}: internals in the message: {err}");
     }
     // the checker itself catches what it must
-    assert_eq!(long_figures("within 0.0003046548099427039 at #12345 segment 12"), ["0.0003046548099427039"]);
-    assert!(long_figures("worst deviation 2.747 mm at (0.6813, -3.428, 0) mm, 1.035e-6, face #2173").is_empty());
+    assert_eq!(common::long_numbers("within 0.0003046548099427039 at #12345 segment 12", 4), ["0.0003046548099427039"]);
+    assert!(common::long_numbers("worst deviation 2.747 mm at (0.6813, -3.428, 0) mm, 1.035e-6, face #2173", 4).is_empty());
 }
 
 #[test]

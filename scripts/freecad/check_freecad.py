@@ -493,6 +493,18 @@ def case_steps(work):
     return out
 
 
+def finish(work, name, result):
+    """Writes `result` to work/name whole (a temporary file renamed into place), and
+    on a failed check prints its error and exits 1."""
+    tmp = os.path.join(work, name + ".tmp")
+    with open(tmp, "w") as f:
+        json.dump(result, f, indent=1)
+    os.replace(tmp, os.path.join(work, name))
+    if not result["ok"]:
+        sys.stderr.write(result["error"])
+        sys.exit(1)
+
+
 def main_inspect(work, paths):
     result = {"ok": False}
     try:
@@ -500,13 +512,7 @@ def main_inspect(work, paths):
         result["ok"] = True
     except Exception:
         result["error"] = traceback.format_exc()
-    tmp = os.path.join(work, "inspect.json.tmp")
-    with open(tmp, "w") as f:
-        json.dump(result, f, indent=1)
-    os.replace(tmp, os.path.join(work, "inspect.json"))
-    if not result["ok"]:
-        sys.stderr.write(result["error"])
-        sys.exit(1)
+    finish(work, "inspect.json", result)
 
 
 def main():
@@ -551,13 +557,7 @@ def main():
         result["ok"] = True
     except Exception:
         result["error"] = traceback.format_exc()
-    tmp = os.path.join(work, "freecad.json.tmp")
-    with open(tmp, "w") as f:
-        json.dump(result, f, indent=1)
-    os.replace(tmp, os.path.join(work, "freecad.json"))
-    if not result["ok"]:
-        sys.stderr.write(result["error"])
-        sys.exit(1)
+    finish(work, "freecad.json", result)
 
 
 main()

@@ -149,3 +149,31 @@ pub fn report_of(dir: &Path) -> Value {
     let bytes = std::fs::read(dir.join("report.json")).unwrap_or_else(|e| panic!("{dir:?}/report.json: {e}"));
     serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{dir:?}/report.json: {e}"))
 }
+
+/// The numbers in `text` with more than `max` significant digits (trailing zeros
+/// not counted; entity ids `#123` and digits inside words are names, not numbers);
+/// exponents are read as part of their number (`1.035e-6`).
+pub fn long_numbers(text: &str, max: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let chars: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit() && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '#' || chars[i - 1] == '_'));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        let exponent = |j: usize| chars[j] == 'e' && j + 1 < chars.len() && (chars[j + 1] == '-' || chars[j + 1].is_ascii_digit());
+        while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.' || exponent(j) || (chars[j] == '-' && j > 0 && chars[j - 1] == 'e')) {
+            j += 1;
+        }
+        let tok: String = chars[i..j].iter().collect::<String>().trim_end_matches('.').to_string();
+        let digits: String = tok.split('e').next().unwrap_or("").chars().filter(|c| c.is_ascii_digit()).collect();
+        if digits.trim_start_matches('0').trim_end_matches('0').len() > max {
+            out.push(tok);
+        }
+        i = j.max(i + 1);
+    }
+    out
+}
