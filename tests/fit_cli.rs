@@ -579,8 +579,8 @@ fn crumpled_developable_is_refused_honestly_and_its_worst_segment_is_named() {
     let quoted: f64 = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("deviation in message");
     // (to 4 significant digits: the figure a reader needs, report.json has them all)
     assert!((quoted - worst).abs() <= 5e-4 * worst, "message says {quoted}, report {worst}");
-    let digits = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).unwrap().split('e').next().unwrap().replace(['.', '-'], "");
-    assert!(digits.len() <= 4, "message quotes {digits} digits: {stderr}");
+    let figure = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).unwrap();
+    assert!(common::long_numbers(figure, 4).is_empty(), "message quotes {figure}: {stderr}");
     let segs = r["segments"].as_array().unwrap();
     // segments follow the report's order and each keeps its own sample count
     assert!(segs.iter().enumerate().all(|(i, s)| s["index"].as_u64() == Some(i as u64)));
