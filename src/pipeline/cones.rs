@@ -11,11 +11,11 @@ use super::import::read_any;
 use crate::dual::{norm3, sub3};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
-use crate::io::dxf::{write_dxf, DxfOptions};
+use crate::io::dxf::DxfOptions;
 use crate::io::limits::ImportLimits;
 use crate::io::step_in::StepReadOptions;
 use crate::io::step_out::{write_step, StepFace};
-use crate::io::svg::{write_svg, SvgOptions};
+use crate::io::svg::SvgOptions;
 use crate::mesh::Mesh;
 use crate::mra::cone_spline::{ConeKind, ConePiece, ConeSpline, DevelopOptions, DeviationForm, Frame};
 use crate::mra::{figure9_svg, ConvexPolygon};
@@ -318,11 +318,13 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
     let step_path = outdir.join("cones.step");
     write_step(&step_path, &faces, inp.unit)?;
     files.push(step_path);
+    // laid out for cutting as `fit`'s patterns are: nested, short labels, a legend
+    let nested = crate::nest::nest(&pattern, &crate::nest::NestOptions { sheet: None, gap: None })?;
     let dxf_path = outdir.join("development.dxf");
-    write_dxf(&dxf_path, &pattern, &DxfOptions::default())?;
+    crate::io::dxf::write_dxf_annotated(&dxf_path, &nested.pattern, &nested.annotations, &DxfOptions::default())?;
     files.push(dxf_path);
     let svg_path = outdir.join("development.svg");
-    write_svg(&svg_path, &pattern, &SvgOptions::default())?;
+    crate::io::svg::write_svg_annotated(&svg_path, &nested.pattern, &nested.annotations, &SvgOptions::default())?;
     files.push(svg_path);
 
     // figure 9
