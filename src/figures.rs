@@ -72,9 +72,32 @@ pub fn point(p: [f64; 3], unit: &str) -> String {
     }
 }
 
+/// `v` rounded to 4 significant digits (`120.0`, `12.35`, `0.1235`; whole numbers
+/// from 1000 up: `1235`, `12346`), the way a drawing's dimensions read.
+pub fn dimension(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let decimals = (3 - mag).clamp(0, 15) as usize;
+    format!("{v:.decimals$}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dimensions_keep_four_figures() {
+        assert_eq!(dimension(120.0), "120.0");
+        assert_eq!(dimension(12.3456), "12.35");
+        assert_eq!(dimension(0.123456), "0.1235");
+        assert_eq!(dimension(1234.4), "1234");
+        assert_eq!(dimension(123456.0), "123456");
+    }
 
     #[test]
     fn figures_have_four_significant_digits_at_most() {

@@ -521,10 +521,10 @@ pub fn nest(pattern: &FlatPattern, opts: &NestOptions) -> Result<Nested> {
                         "piece {}{} is {} × {} {u}, larger than the sheet {} × {} {u} either way round",
                         label(it.piece),
                         if desc.is_empty() { String::new() } else { format!(" ({desc})") },
-                        crate::pattern::format_figures(it.w),
-                        crate::pattern::format_figures(it.h),
-                        crate::pattern::format_figures(sw),
-                        crate::pattern::format_figures(sh),
+                        crate::figures::dimension(it.w),
+                        crate::figures::dimension(it.h),
+                        crate::figures::dimension(sw),
+                        crate::figures::dimension(sh),
                     )));
                 }
             }
@@ -802,15 +802,5 @@ mod tests {
         assert!(parse_sheet_size("0x10").is_err());
         assert!(parse_sheet_size("axb").is_err());
         assert!(parse_sheet_size("1x2x3").is_err());
-    }
-
-    #[test]
-    fn figures_round_to_four_digits() {
-        use crate::pattern::format_figures;
-        assert_eq!(format_figures(120.0), "120.0");
-        assert_eq!(format_figures(12.3456), "12.35");
-        assert_eq!(format_figures(0.123456), "0.1235");
-        assert_eq!(format_figures(1234.4), "1234");
-        assert_eq!(format_figures(123456.0), "123456");
     }
 }

@@ -190,8 +190,8 @@ impl LegendEntry {
             "{} ×{}{desc} — {} × {} {}",
             self.label,
             self.quantity,
-            format_figures(self.size[0]),
-            format_figures(self.size[1]),
+            crate::figures::dimension(self.size[0]),
+            crate::figures::dimension(self.size[1]),
             unit_name(unit)
         )
     }
@@ -203,20 +203,6 @@ pub fn unit_name(unit: LengthUnit) -> &'static str {
         LengthUnit::Unitless => "units",
         u => u.short_name(),
     }
-}
-
-/// `v` rounded to 4 significant digits (`120.0`, `12.35`, `0.1235`; whole numbers
-/// from 1000 up: `1235`, `12346`), the way a drawing's dimensions read.
-pub fn format_figures(v: f64) -> String {
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    if v == 0.0 {
-        return "0".to_string();
-    }
-    let mag = v.abs().log10().floor() as i32;
-    let decimals = (3 - mag).clamp(0, 15) as usize;
-    format!("{v:.decimals$}")
 }
 
 /// One dimension of a piece drawn on a layout: the dimension line, the two extension
@@ -249,7 +235,7 @@ pub fn piece_dimensions(piece: &FlatPiece, gap: f64, unit: LengthUnit) -> Vec<Di
     }
     let mut out = Vec::new();
     let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
-    let text_of = |v: f64| format!("{} {}", format_figures(v), unit_name(unit));
+    let text_of = |v: f64| format!("{} {}", crate::figures::dimension(v), unit_name(unit));
     let fit = |len: f64, text: &str| (0.3 * gap).min(len / (0.65 * text.chars().count().max(1) as f64));
     if w > 0.0 {
         let y = lo[1] - 0.3 * gap;
