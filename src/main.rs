@@ -354,7 +354,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, sheet, outputs, .. } => {
             let (_, mut step) = limits.limits();
             step.unit = output_units;
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet, outputs: outputs.unwrap_or_default() };
+            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet, outputs: outputs.unwrap_or_default(), progress: !quiet };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(
@@ -446,7 +446,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Inspect { input, json, limits } => {
             let (limits, mut step) = limits.limits();
             step.samples_per_face = torse::pipeline::inspect::INSPECT_SAMPLES_PER_FACE;
-            let i = torse::pipeline::inspect::inspect_with(&input, &limits, &step)?;
+            let i = {
+                let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
+                let progress = torse::progress::Progress::new(!quiet, &format!("torse inspect {name}"));
+                progress.stage("reading and sampling the faces");
+                torse::pipeline::inspect::inspect_with(&input, &limits, &step)?
+            };
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?);
             } else {
@@ -462,7 +467,12 @@ fn run(cli: Cli) -> Result<()> {
                 torse::mra::cone_spline::DeviationForm::Integrated
             };
             let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None, limits, step };
-            let r = torse::pipeline::cones::run_cones(&input, &output, &opts)?;
+            let r = {
+                let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
+                let progress = torse::progress::Progress::new(!quiet, &format!("torse cones {name}"));
+                progress.stage("fitting the cone spline and writing");
+                torse::pipeline::cones::run_cones(&input, &output, &opts)?
+            };
             outln!(
                 "torse cones: {} cone(s) at level {level}, max deviation {:.3e} {u}, flat area {:.6} {u}^2",
                 r["cones"],

@@ -131,4 +131,17 @@ fn progress_is_drawn_on_a_terminal_only() {
         assert_eq!(all.contains("torse fit cylinder.obj:"), drawn, "quiet {quiet}: {all}");
         assert!(all.contains("max deviation"), "{all}");
     }
+    // the other long commands too: sheet metal and inspect
+    let part = fixture("step/occ_zigzag.step");
+    for (args, title) in [
+        (format!("{bin} fit {part} -o {} --sheet-metal", dir.path().join("s").display()), "torse fit --sheet-metal occ_zigzag.step:"),
+        (format!("{bin} inspect {part}"), "torse inspect occ_zigzag.step:"),
+    ] {
+        let tty = std::process::Command::new(script).args(["-qec", &args, "/dev/null"]).output().unwrap();
+        assert!(tty.status.success(), "{}", String::from_utf8_lossy(&tty.stderr));
+        let all = String::from_utf8_lossy(&tty.stdout);
+        assert!(all.contains(title), "{title} not drawn: {all}");
+        let piped = std::process::Command::new("sh").args(["-c", &args]).output().unwrap();
+        assert!(!String::from_utf8_lossy(&piped.stderr).contains(title), "progress drawn into a pipe");
+    }
 }

@@ -21,6 +21,8 @@ pub struct SheetRunOptions {
     /// which files to write besides report.json (`--outputs`; glb and obj are not
     /// made for sheet metal)
     pub outputs: super::run::Outputs,
+    /// show the stage at work on a terminal (stderr; nothing when it is not one)
+    pub progress: bool,
 }
 
 /// The rational quadratic arc of radius `r` about `c` in the plane `(u, v)` from
@@ -145,7 +147,11 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
             return Err(Error::Input { path: input.to_path_buf(), reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into() });
         }
     }
+    let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let progress = crate::progress::Progress::new(opts.progress, &format!("torse fit --sheet-metal {name}"));
+    progress.stage("reading the STEP file");
     let mut model = read_step(input, &opts.step)?;
+    progress.stage("finding the skins, thickness and bends");
     if let Some(u) = opts.units.filter(|&u| u != model.unit) {
         if model.unit != crate::mesh::LengthUnit::Unitless {
             return Err(Error::Input {
@@ -186,6 +192,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         surfaces.push(ns);
     }
     let pairs: Vec<(&SheetSolid, &NeutralSurface)> = sheets.iter().zip(&surfaces).collect();
+    progress.stage("unfolding the neutral surface");
     let dev = SheetDevelopment::new(&model, &pairs, model.unit)?;
     notes.extend(dev.notes.iter().cloned());
     // the files are swapped in together once all are written (an error or an
@@ -197,6 +204,7 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     }
     // the pieces laid out for cutting; refused (a piece larger than the sheet) before any file is written
     let nested = crate::nest::nest(&dev.connected.pattern, &crate::nest::NestOptions { sheet: opts.sheet_size, gap: None })?;
+    progress.stage("writing");
     let out = opts.outputs;
     let mut files: Vec<PathBuf> = Vec::new();
     if out.step {
