@@ -235,6 +235,65 @@ pub fn polygon_signed_area(points: &[[f64; 2]]) -> f64 {
     0.5 * s
 }
 
+/// Largest turn between consecutive chords of a run that samples one smooth curve
+/// (radians): the STEP reader samples a curved edge at 1/96 of a turn (0.065 rad) a
+/// step; CAD corners turn far more.
+pub const SMOOTH_TURN: f64 = 0.2;
+
+/// The runs of a contour's single straight chords (spans between consecutive input
+/// points, not merged lines, not arcs) that sample one smooth curve: consecutive
+/// chords turning by less than [`SMOOTH_TURN`], of lengths within a factor 4 of each
+/// other, at least 3 of them. Each run lists its span indices in loop order; a loop
+/// that is one smooth closed curve gives two runs (its halves). `points` is the
+/// number of input points the contour was recognised from.
+///
+/// Such a run is a curve that is neither a line nor a circle (an ellipse, a B-spline
+/// edge of a neighbouring face): writers put it back as one cubic through its points
+/// instead of its chords.
+pub fn smooth_runs(contour: &Contour, points: usize) -> Vec<Vec<usize>> {
+    let spans = &contour.spans;
+    let n = spans.len();
+    if n < 3 || points == 0 {
+        return Vec::new();
+    }
+    let single = |i: usize| spans[i].arc.is_none() && spans[i].to == (spans[i].from + 1) % points;
+    let chord = |i: usize| [spans[i].b[0] - spans[i].a[0], spans[i].b[1] - spans[i].a[1]];
+    let link = |i: usize| {
+        let j = (i + 1) % n;
+        if !(single(i) && single(j)) {
+            return false;
+        }
+        let (a, b) = (chord(i), chord(j));
+        let (la, lb) = (norm(a), norm(b));
+        if !(la > 0.0 && lb > 0.0) || la > 4.0 * lb || lb > 4.0 * la {
+            return false;
+        }
+        (a[0] * b[1] - a[1] * b[0]).abs().atan2(a[0] * b[0] + a[1] * b[1]) < SMOOTH_TURN
+    };
+    let links: Vec<bool> = (0..n).map(link).collect();
+    if links.iter().all(|&l| l) {
+        let h = n / 2;
+        return vec![(0..h).collect(), (h..n).collect()];
+    }
+    let start = (0..n).find(|&i| !links[i]).map_or(0, |i| (i + 1) % n);
+    let mut out = Vec::new();
+    let mut run = Vec::new();
+    for k in 0..n {
+        let i = (start + k) % n;
+        run.push(i);
+        if !links[i] {
+            if run.len() >= 3 && run.iter().all(|&r| single(r)) {
+                out.push(std::mem::take(&mut run));
+            }
+            run.clear();
+        }
+    }
+    if run.len() >= 3 && run.iter().all(|&r| single(r)) {
+        out.push(run);
+    }
+    out
+}
+
 /// The signed area of a closed loop: with its exact arcs when `exact_arcs` (see
 /// [`recognize`]), else as the polygon it is.
 pub fn loop_signed_area(points: &[[f64; 2]], exact_arcs: bool) -> f64 {

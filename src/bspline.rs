@@ -693,6 +693,95 @@ fn binom(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
+/// The clamped form of a B-spline curve of degree `degree` on any knot vector
+/// (`knots.len() == poles.len() + degree + 1`, e.g. the uniform knots of a periodic
+/// curve as STEP writes it): the same curve over its domain `[knots[k], knots[n]]`,
+/// `n = poles.len()`, with end knots of multiplicity `k + 1`. Each domain end is
+/// inserted (Boehm) until it has multiplicity `k`; the poles and knots outside the
+/// domain are then dropped. Exact to rounding.
+///
+/// # Errors
+/// [`Error::InvalidSpace`] when the knots are not sorted and finite, too few, or the
+/// domain is empty.
+pub fn clamp_curve(degree: usize, knots: &[f64], poles: &[[f64; 3]]) -> Result<(Vec<f64>, Vec<[f64; 3]>)> {
+    let k = degree;
+    let n = poles.len();
+    if k == 0 || knots.len() != n + k + 1 || n < k + 1 || knots.iter().any(|x| !x.is_finite()) || knots.windows(2).any(|w| w[1] < w[0]) {
+        return Err(Error::InvalidSpace(format!("{} knots for {n} poles of degree {k}", knots.len())));
+    }
+    let (a, b) = (knots[k], knots[n]);
+    if !(b > a) {
+        return Err(Error::InvalidSpace(format!("empty domain [{a}, {b}]")));
+    }
+    let mut kn = knots.to_vec();
+    let mut ps = poles.to_vec();
+    // one Boehm insertion of x into (kn, ps)
+    let insert = |kn: &mut Vec<f64>, ps: &mut Vec<[f64; 3]>, x: f64| {
+        // the span r with kn[r] <= x < kn[r + 1], within the valid range
+        let m = ps.len();
+        let mut r = k;
+        while r + 1 < m && kn[r + 1] <= x {
+            r += 1;
+        }
+        let mut out = Vec::with_capacity(m + 1);
+        for j in 0..=m {
+            if j + k <= r {
+                out.push(ps[j]);
+            } else if j > r {
+                out.push(ps[j - 1]);
+            } else {
+                let den = kn[j + k] - kn[j];
+                let al = if den > 0.0 { (x - kn[j]) / den } else { 0.0 };
+                out.push([0, 1, 2].map(|c| (1.0 - al) * ps[j - 1][c] + al * ps[j][c]));
+            }
+        }
+        kn.insert(r + 1, x);
+        *ps = out;
+    };
+    let mult = |kn: &[f64], x: f64| kn.iter().filter(|&&v| v == x).count();
+    while mult(&kn, a) < k {
+        insert(&mut kn, &mut ps, a);
+    }
+    while mult(&kn, b) < k {
+        // b is the domain end: insert it in the last span that ends at it
+        let m = ps.len();
+        let mut r = k;
+        while r + 1 < m && kn[r + 1] < b {
+            r += 1;
+        }
+        let mut out = Vec::with_capacity(m + 1);
+        for j in 0..=m {
+            if j + k <= r {
+                out.push(ps[j]);
+            } else if j > r {
+                out.push(ps[j - 1]);
+            } else {
+                let den = kn[j + k] - kn[j];
+                let al = if den > 0.0 { (b - kn[j]) / den } else { 0.0 };
+                out.push([0, 1, 2].map(|c| (1.0 - al) * ps[j - 1][c] + al * ps[j][c]));
+            }
+        }
+        kn.insert(r + 1, b);
+        ps = out;
+    }
+    // k copies of a after some knot before them: the pole before the copies is C(a)
+    // (or already k + 1 copies from the first knot on: clamped there)
+    let first = kn.iter().position(|&v| v == a).ok_or_else(|| Error::InvalidSpace("domain start lost".into()))?;
+    let last = kn.iter().rposition(|&v| v == b).ok_or_else(|| Error::InvalidSpace("domain end lost".into()))?;
+    let (start, mut out_knots) = if first == 0 { (0, Vec::new()) } else { (first - 1, vec![a]) };
+    out_knots.extend_from_slice(&kn[first..=last]);
+    if last + 1 < kn.len() {
+        out_knots.push(b);
+    }
+    let count = out_knots.len() - k - 1;
+    if start + count > ps.len() {
+        return Err(Error::InvalidSpace("clamped poles out of range".into()));
+    }
+    let out_poles = ps[start..start + count].to_vec();
+    SplineSpace::try_new(k, out_knots.clone())?;
+    Ok((out_knots, out_poles))
+}
+
 /// Gauss–Legendre nodes and weights on `[-1, 1]` with `n` points (Newton on Legendre
 /// polynomials); exact for polynomials of degree `2n − 1`.
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -731,6 +820,45 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 
 #[cfg(test)]
 mod tests {
+    /// de Boor on any knot vector, for the clamping test
+    fn de_boor(k: usize, kn: &[f64], ps: &[[f64; 3]], x: f64) -> [f64; 3] {
+        let n = ps.len();
+        let mut r = k;
+        while r + 1 < n && kn[r + 1] <= x {
+            r += 1;
+        }
+        let mut d: Vec<[f64; 3]> = (0..=k).map(|j| ps[j + r - k]).collect();
+        for lvl in 1..=k {
+            for j in (lvl..=k).rev() {
+                let i = j + r - k;
+                let al = (x - kn[i]) / (kn[i + k + 1 - lvl] - kn[i]);
+                d[j] = [0, 1, 2].map(|c| (1.0 - al) * d[j - 1][c] + al * d[j][c]);
+            }
+        }
+        d[k]
+    }
+
+    #[test]
+    fn a_periodic_curve_clamps_to_the_same_curve() {
+        // uniform knots (a closed periodic cubic as STEP writes it) and a clamped one
+        let ps: Vec<[f64; 3]> = (0..9).map(|i| { let a = i as f64; [a.cos() * 3.0 + 0.1 * a, (1.3 * a).sin(), 0.2 * a * a] }).collect();
+        for kn in [(0..13).map(|i| i as f64 * 0.5).collect::<Vec<f64>>(), vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0, 5.0]] {
+            let (ck, cp) = clamp_curve(3, &kn, &ps).unwrap();
+            let sp = SplineSpace::try_new(3, ck.clone()).unwrap();
+            let (a, b) = (kn[3], kn[9]);
+            assert_eq!(sp.domain(), (a, b));
+            for i in 0..=40 {
+                let x = a + (b - a) * i as f64 / 40.0;
+                let x = x.min(b - 1e-12);
+                let p = de_boor(3, &kn, &ps, x);
+                let q = de_boor(3, &ck, &cp, x);
+                for c in 0..3 {
+                    assert!((p[c] - q[c]).abs() <= 1e-12, "{x}: {p:?} vs {q:?}");
+                }
+            }
+        }
+    }
+
     use super::*;
 
     fn space() -> SplineSpace {

@@ -48,6 +48,7 @@ pub mod patch;
 pub mod pipeline;
 pub mod progress;
 pub mod report_html;
+pub mod ruled_face;
 pub mod segment;
 pub mod sheet;
 pub mod tessellate;

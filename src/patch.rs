@@ -27,7 +27,7 @@ pub const DUNAVANT_7: [([f64; 3], f64); 7] = {
 ///
 /// In `s` the patch has degree 1 with knots `[0, 0, 1, 1]`; in `t` it has degree
 /// `degree` with the full clamped knot vector `knots` (length `poles_a.len() + degree + 1`).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RuledPatch {
     /// degree k in t
     pub degree: usize,

@@ -214,6 +214,21 @@ impl<'a> ReportInput<'a> {
                     }
                     view.max_deviation = c.deviation.max;
                 }
+                Some(SegmentResult::RuledCad(c)) => {
+                    view.state = SegmentState::Curved;
+                    if let Some(d) = c.written_deviation.as_ref().filter(|d| d.len() == seg.points.len()) {
+                        view.deviation = drawn.iter().map(|&v| d[v as usize]).collect();
+                    }
+                    view.max_deviation = c.deviation.max;
+                    let region = c.face.development.region();
+                    let (t0, t1) = region.t_range();
+                    for q in 0..=24 {
+                        let t = t0 + (t1 - t0) * (q as f64 + 0.5) / 25.0;
+                        for (a, b) in region.x_intervals(t) {
+                            view.rulings.push([c.face.surface.point(a, t), c.face.surface.point(b, t)]);
+                        }
+                    }
+                }
                 None => view.state = SegmentState::Failed("no result".into()),
             }
             views.push(view);

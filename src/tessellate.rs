@@ -632,6 +632,76 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
     m
 }
 
+/// The tessellation of a ruled CAD face ([`crate::ruled_face::RuledCadFace`]): its
+/// loops thinned to `chord_tol` on the surface, triangulated between rulings spaced
+/// so that the chord of the faster-bending edge curve stays within `chord_tol`
+/// (`Δt ≤ √(8δ / max |C''|)` per knot span, over `C_a` and `C_b`), every vertex on
+/// the surface with its normal and its developed point as texture coordinates.
+pub fn ruled_cad_face(face: &crate::ruled_face::RuledCadFace, development: Option<&Development>, chord_tol: f64) -> FaceMesh {
+    use crate::develop::Ruled;
+    let s = &face.surface;
+    let loops_tx: Vec<Vec<[f64; 2]>> = face.loops_st.iter().map(|l| l.iter().map(|q| [q[1], q[0]]).collect()).collect();
+    let thinned: Vec<Vec<[f64; 2]>> = face
+        .loops
+        .iter()
+        .zip(&loops_tx)
+        .map(|(l3, l2)| {
+            let far = |k: usize| norm3(&sub3(&l3[k], &l3[0]));
+            let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
+            thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
+        })
+        .collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for q in thinned.iter().flatten() {
+        lo = lo.min(q[0]);
+        hi = hi.max(q[0]);
+    }
+    if !(hi > lo) {
+        return FaceMesh::default();
+    }
+    // rulings: per knot span inside [lo, hi], as many as the curves' bending needs
+    let mut knots: Vec<f64> = s.patch().knots.iter().copied().filter(|k| *k > lo && *k < hi).collect();
+    knots.insert(0, lo);
+    knots.push(hi);
+    knots.dedup();
+    let mut cuts = Vec::new();
+    let mut speeds = Vec::new();
+    for w in knots.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let mut bend = 0.0f64;
+        for i in 0..=8 {
+            let t = a + (b - a) * i as f64 / 8.0;
+            let (ca, cb) = s.curves(t);
+            bend = bend.max(norm3(&ca[2])).max(norm3(&cb[2]));
+            speeds.push(norm3(&ca[1]).max(norm3(&cb[1])));
+        }
+        let dt = if bend > 0.0 { (8.0 * chord_tol / bend).sqrt() } else { b - a };
+        let n = ((b - a) / dt).ceil().clamp(1.0, 4096.0) as usize;
+        for i in 1..n {
+            cuts.push(a + (b - a) * i as f64 / n as f64);
+        }
+        if b < hi {
+            cuts.push(b);
+        }
+    }
+    speeds.retain(|v| v.is_finite() && *v > 0.0);
+    speeds.sort_by(f64::total_cmp);
+    let scale = speeds.get(speeds.len() / 2).copied().unwrap_or(1.0);
+    let Ok((pts, mut tris)) = triangulate_cut(&thinned, &cuts, scale) else { return FaceMesh::default() };
+    let used = compact(pts.len(), &mut tris);
+    let mut m = FaceMesh { triangles: tris, ..FaceMesh::default() };
+    for &i in &used {
+        let [t, x] = pts[i];
+        let f = s.frame(t, x);
+        m.positions.push(f.point);
+        m.normals.push(f.normal);
+        m.uvs.push(development.map_or([0.0, 0.0], |d| d.uv_of(t, x)));
+        m.params.push([t, x]);
+    }
+    orient(&mut m);
+    m
+}
+
 /// The side a curved segment's normals point to: that of the majority of its
 /// samples' normals (up to 1024 of them, evenly spread), against `(u₁, t, −1)`.
 fn flipped(f: &FittedSegment, seg: &SegmentSamples) -> bool {
@@ -701,6 +771,13 @@ pub fn segment_face(seg: &SegmentSamples, result: &SegmentResult, piece: Option<
                 _ => None,
             };
             circular_face(&c.face, dev, chord_tol)
+        }
+        SegmentResult::RuledCad(c) => {
+            let dev = match piece {
+                Some(PieceDevelopment::Ruled(d)) => Some(&**d),
+                _ => None,
+            };
+            ruled_cad_face(&c.face, dev, chord_tol)
         }
     }
 }

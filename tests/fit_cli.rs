@@ -94,7 +94,8 @@ fn fit_written(rel: &str, extra: &[&str], status: &str) -> (Value, Value) {
         // bottom disc, a 96-gon on a rational B-spline circle, 0.027 against 0.0028)
         let gap = r["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("from their shared curved edge"));
         let factor = if gap { 20.0 } else { 2.0 };
-        assert!(reported <= factor * to_surface, "{rel}: report says max deviation {reported}, over {factor}× OpenCASCADE's {to_surface}");
+        // (below 1e-9 of the diagonal both are rounding)
+        assert!(reported <= factor * to_surface + 1e-9 * diag, "{rel}: report says max deviation {reported}, over {factor}× OpenCASCADE's {to_surface}");
     } else if status == "ok" {
         common::assert_deviation_measured(rel, reported, to_surface, diag, 2.0);
     } else {
@@ -509,26 +510,40 @@ fn strip_sides(dxf: &Value) -> (f64, f64) {
 #[test]
 fn featuretype_extruded_bspline_face_unrolls_to_a_strip() {
     // the degree-(3,1) face of trimesh's featuretype.STEP: an S-shaped spline profile
-    // extruded 0.1875 in; its inflection generators split it, and the pieces join back
-    // into one strip of the profile's arc length
-    // written over the tolerance: where segment 9 is fitted without its joins along
-    // the inflection generators (they fold), the written faces leave the face's edge
-    // at z = 0.625 uncovered by 2.35e-4 in (OpenCASCADE agrees), above 1.99e-4
-    let (r, occ) = fit_written("step/featuretype_bspline_face.step", &[], "over tolerance");
+    // extruded 0.1875 in, a ruled developable as stored: converted as it is (its own
+    // patch in surface.step, no fit), and developed to rounding into one strip of the
+    // profile's arc length by the height
+    let (r, occ) = fit_written("step/featuretype_bspline_face.step", &[], "ok");
     assert_eq!(r["units"], "in");
-    assert!(r["segments"].as_array().unwrap().len() > 1, "the inflections split the face");
-    let exact = common::occ_check(&common::manifest().join("fixtures/step/featuretype_bspline_face.step"))["total_area"].as_f64().unwrap();
-    let area = r["area_flat"].as_f64().unwrap();
-    assert!((area - exact).abs() <= 2e-3 * exact, "flat area {area} vs the face's {exact}");
-    assert!(occ["faces"].as_array().unwrap().iter().all(|f| f["type"] == "BSplineSurface"));
+    let segs = r["segments"].as_array().unwrap();
+    assert_eq!(segs.len(), 1, "one face, one piece: {}", r["notes"]);
+    assert_eq!(segs[0]["kind"], "ruled");
+    let diag = r["bbox_diagonal"].as_f64().unwrap();
+    assert!(r["max_deviation"].as_f64().unwrap() <= 1e-9 * diag, "{}", r["max_deviation"]);
+    // OpenCASCADE's area of the input face is 1.35e-6 short of its exact area, the
+    // profile's arc length (45.176838248 mm, GCPnts_AbscissaPoint at 1e-12) × 0.1875
+    // in = 0.333490439806 in², which torse's figures and OpenCASCADE's area of
+    // surface.step (this patch, read the other way round) both give to 1e-11
+    let input = common::occ_check(&common::manifest().join("fixtures/step/featuretype_bspline_face.step"))["total_area"].as_f64().unwrap();
+    let exact = 45.176838248 / 25.4 * 0.1875;
+    let written = occ["total_area"].as_f64().unwrap();
+    assert!((written - exact).abs() <= 1e-10 * exact, "OpenCASCADE's area of surface.step {written} vs {exact}");
+    assert!((input - exact).abs() <= 2e-6 * exact, "OpenCASCADE's area of the input {input} vs {exact}");
+    for key in ["area_3d", "area_flat"] {
+        let area = r[key].as_f64().unwrap();
+        assert!((area - exact).abs() <= 1e-10 * exact, "{key} {area} vs the face's {exact}");
+    }
+    let faces = occ["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), 1);
+    assert_eq!(faces[0]["type"], "BSplineSurface");
+    assert_eq!((faces[0]["u_degree"].as_u64(), faces[0]["v_degree"].as_u64()), (Some(1), Some(3)), "{}", faces[0]);
     let out = tempfile::tempdir().unwrap();
     let (code, _, err) = common::torse(&["fit", &fixture("step/featuretype_bspline_face.step"), "-o", out.path().to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let (long, short) = strip_sides(&common::dxf_check(&out.path().join("development.dxf")));
-    let tol = r["tolerance"].as_f64().unwrap();
-    assert!((short - 0.1875).abs() <= 2.0 * tol, "strip height {short}, expected 0.1875 in");
+    assert!((short - 0.1875).abs() <= 1e-9, "strip height {short}, expected 0.1875 in");
     let arc = exact / 0.1875;
-    assert!((long - arc).abs() <= 2e-3 * arc, "strip length {long}, profile arc length {arc}");
+    assert!((long - arc).abs() <= 1e-9 * arc, "strip length {long}, profile arc length {arc}");
 }
 
 #[test]

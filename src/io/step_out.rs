@@ -756,7 +756,7 @@ fn basis(deg: usize, knots: &[f64], span: usize, t: f64) -> Vec<f64> {
     n
 }
 
-fn eval_curve(deg: usize, knots: &[f64], poles: &[[f64; 3]], t: f64) -> [f64; 3] {
+pub(crate) fn eval_curve(deg: usize, knots: &[f64], poles: &[[f64; 3]], t: f64) -> [f64; 3] {
     let span = find_span(deg, knots, t);
     let b = basis(deg, knots, span, t);
     let mut p = [0.0; 3];
@@ -1035,7 +1035,7 @@ enum EdgeGeom {
 
 /// A parameter-space curve of an edge on one ruled face: the line from `a` to `b`
 /// in `(s, t)` over the edge curve's parameter range `range`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct PCurve {
     face: usize,
     range: (f64, f64),
@@ -1075,6 +1075,7 @@ struct Model {
 
 /// One boundary segment of a face before it becomes (or joins) an edge: geometry in
 /// its canonical direction, from `front` to `back`.
+#[derive(Clone, Debug)]
 struct Segment {
     front: [f64; 3],
     back: [f64; 3],
@@ -1274,9 +1275,7 @@ impl Builder {
             if let Some([a, b]) = seg.pcurve {
                 let range = match &edge.geom {
                     EdgeGeom::Straight | EdgeGeom::Circle(_) => (0.0, 1.0),
-                    EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => {
-                        (knots[0], knots[knots.len() - 1])
-                    }
+                    EdgeGeom::Spline { knots, .. } | EdgeGeom::Rational { knots, .. } => (knots[0], knots[knots.len() - 1]),
                 };
                 let (a, b) = if same { (a, b) } else { (b, a) };
                 edge.pcurves.push(PCurve { face, range, a, b });
@@ -1564,7 +1563,7 @@ fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [
     }).collect();
     let mag = pts.iter().map(|p| norm(*p)).fold(0.0, f64::max);
     let contour = crate::arcs::recognize(&local, mag);
-    contour
+    let segs = contour
         .spans
         .iter()
         .map(|s| {
@@ -1583,7 +1582,89 @@ fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [
             };
             Segment { front, back, geom, forward: true, pcurve: None }
         })
-        .collect()
+        .collect::<Vec<_>>();
+    smooth_runs_as_splines(segs, &contour, pts.len())
+}
+
+/// A planar loop's smooth runs ([`crate::arcs::smooth_runs`]) as one cubic B-spline
+/// edge each, through their points ([`chord_length_cubic`]): the curve itself to the
+/// sampler's interpolation error instead of its chords' sagitta. The pipeline
+/// densifies a CAD face's runs on the same cubic where their chords' sagitta is not
+/// negligible (`densify_smooth_runs`), so that the polygon the development, the DXF
+/// and the report's area use is this curve to 1e-9 of its size or 1/256 of the
+/// sagitta. Lines and arcs stay as they are.
+fn smooth_runs_as_splines(segs: Vec<Segment>, contour: &crate::arcs::Contour, points: usize) -> Vec<Segment> {
+    let runs = crate::arcs::smooth_runs(contour, points);
+    if runs.is_empty() || segs.len() != contour.spans.len() {
+        return segs;
+    }
+    let mut run_of = vec![usize::MAX; segs.len()];
+    for (r, run) in runs.iter().enumerate() {
+        for &i in run {
+            run_of[i] = r;
+        }
+    }
+    // from the start of a run (or anywhere, when every span is in one)
+    let n = segs.len();
+    let start = (0..n).find(|&i| run_of[i] != run_of[(i + n - 1) % n]).unwrap_or(0);
+    let mut out = Vec::with_capacity(n);
+    let mut k = 0;
+    while k < n {
+        let i = (start + k) % n;
+        if run_of[i] == usize::MAX {
+            out.push(segs[i].clone());
+            k += 1;
+            continue;
+        }
+        let run: Vec<Segment> = runs[run_of[i]].iter().map(|&j| segs[j].clone()).collect();
+        k += run.len();
+        out.extend(spline_run(&run));
+    }
+    out
+}
+
+/// A run of consecutive straight chords as one cubic spline edge through their
+/// points when there are at least 3, else the chords as they are.
+fn spline_run(run: &[Segment]) -> Vec<Segment> {
+    if run.len() < 3 || run.iter().any(|s| !matches!(s.geom, EdgeGeom::Straight)) {
+        return run.to_vec();
+    }
+    let mut pts: Vec<[f64; 3]> = run.iter().map(|s| s.front).collect();
+    pts.push(run[run.len() - 1].back);
+    match chord_length_cubic(&pts) {
+        Some((knots, poles, _)) => {
+            vec![Segment { front: pts[0], back: pts[pts.len() - 1], geom: EdgeGeom::Spline { degree: 3, knots, poles }, forward: true, pcurve: None }]
+        }
+        None => run.to_vec(),
+    }
+}
+
+/// The cubic B-spline through `pts` (at least 4) at their chord-length parameters
+/// `t ∈ [0, 1]`, with averaged knots (de Boor): `(knots, poles, t)`. `None` for
+/// fewer than 4 points, a zero length or a singular collocation matrix.
+pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<(Vec<f64>, Vec<[f64; 3]>, Vec<f64>)> {
+    let m = pts.len();
+    if m < 4 {
+        return None;
+    }
+    let mut t = vec![0.0; m];
+    for j in 1..m {
+        t[j] = t[j - 1] + dist(pts[j - 1], pts[j]);
+    }
+    let total = t[m - 1];
+    if !(total > 0.0) {
+        return None;
+    }
+    t.iter_mut().for_each(|x| *x /= total);
+    t[m - 1] = 1.0;
+    let deg = 3;
+    let mut knots = vec![0.0; deg + 1];
+    for j in 1..m - deg {
+        knots.push(t[j..j + deg].iter().sum::<f64>() / deg as f64);
+    }
+    knots.extend(std::iter::repeat_n(1.0, deg + 1));
+    let poles = interpolate_at(deg, &knots, &t, pts)?;
+    Some((knots, poles, t))
 }
 
 // ---------------------------------------------------------------------------
@@ -1956,6 +2037,116 @@ struct PendingFace {
     exact: bool,
 }
 
+/// Gives a planar face's smooth-run edges (cubics through the samples of a curved
+/// CAD edge, [`smooth_runs_as_splines`]) the geometry of a ruled face's side curve
+/// when they run along it: same end vertices (either way round) and the cubic within
+/// `1e-7` of the model's size of the side curve at its quarter points. The edge is
+/// then one `EDGE_CURVE` of both faces (an extruded profile's caps and its wall), on
+/// the exact curve (the ruled face's iso-curve) rather than an interpolant.
+fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale: f64) {
+    // the ruled faces' side curves: spline segments that carry pcurves
+    let sides: Vec<(usize, [f64; 3], [f64; 3], EdgeGeom)> = faces
+        .iter()
+        .enumerate()
+        .flat_map(|(fi, f)| f.outer.iter().chain(f.holes.iter().flatten()).map(move |s| (fi, s)))
+        .filter(|(_, s)| s.pcurve.is_some() && matches!(s.geom, EdgeGeom::Spline { .. }))
+        .map(|(fi, s)| (fi, s.front, s.back, s.geom.clone()))
+        .collect();
+    if sides.is_empty() {
+        return;
+    }
+    let near = 1e-7 * scale;
+    let sampled = |g: &EdgeGeom, n: usize| -> Vec<[f64; 3]> {
+        let EdgeGeom::Spline { degree, knots, poles } = g else { return Vec::new() };
+        let (a, b) = (knots[0], knots[knots.len() - 1]);
+        (0..=n).map(|i| eval_curve(*degree, knots, poles, a + (b - a) * i as f64 / n as f64)).collect()
+    };
+    // distance from p to a spline: the nearest of 512 samples, refined by golden sections
+    let to_curve = |p: [f64; 3], g: &EdgeGeom| -> f64 {
+        let EdgeGeom::Spline { degree, knots, poles } = g else { return f64::INFINITY };
+        let (a, b) = (knots[0], knots[knots.len() - 1]);
+        let at = |u: f64| dist(p, eval_curve(*degree, knots, poles, u.clamp(a, b)));
+        let n = 512;
+        let h = (b - a) / n as f64;
+        let i = (0..=n).min_by(|&i, &j| at(a + h * i as f64).total_cmp(&at(a + h * j as f64))).unwrap_or(0);
+        let (mut lo, mut hi) = (a + h * (i as f64 - 1.0), a + h * (i as f64 + 1.0));
+        let phi = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..60 {
+            let (c, d) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
+            if at(c) <= at(d) {
+                hi = d;
+            } else {
+                lo = c;
+            }
+        }
+        at(0.5 * (lo + hi)).min(at(a + h * i as f64))
+    };
+    let newell = |pts: &[[f64; 3]]| {
+        let mut n = [0.0; 3];
+        for i in 0..pts.len() {
+            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+            n = [n[0] + (a[1] - b[1]) * (a[2] + b[2]), n[1] + (a[2] - b[2]) * (a[0] + b[0]), n[2] + (a[0] - b[0]) * (a[1] + b[1])];
+        }
+        n
+    };
+    for (fi, f) in faces.iter_mut().enumerate() {
+        if !f.exact {
+            continue;
+        }
+        // a loop that is one smooth closed curve (written as two cubics) along a
+        // ruled face's closed side curve: that one closed edge, on its seam vertex
+        for lp in std::iter::once(&mut f.outer).chain(f.holes.iter_mut()) {
+            if lp.len() != 2 || !lp.iter().all(|s| matches!(s.geom, EdgeGeom::Spline { degree: 3, .. }) && s.pcurve.is_none()) {
+                continue;
+            }
+            let mine: Vec<[f64; 3]> = lp.iter().flat_map(|s| {
+                let mut p = sampled(&s.geom, 128);
+                if !s.forward {
+                    p.reverse();
+                }
+                p.pop();
+                p
+            }).collect();
+            for (sf, front, back, geom) in &sides {
+                if *sf == fi || dist(*front, *back) > tol {
+                    continue;
+                }
+                let theirs = sampled(geom, 256);
+                let on = mine.iter().step_by(16).all(|&p| to_curve(p, geom) <= near)
+                    && theirs.iter().step_by(16).all(|&p| lp.iter().map(|s| to_curve(p, &s.geom)).fold(f64::INFINITY, f64::min) <= near);
+                if on {
+                    let forward = dot(newell(&mine), newell(&theirs)) > 0.0;
+                    *lp = vec![Segment { front: *front, back: *back, geom: geom.clone(), forward, pcurve: None }];
+                    break;
+                }
+            }
+        }
+        for seg in f.outer.iter_mut().chain(f.holes.iter_mut().flatten()) {
+            let EdgeGeom::Spline { degree: 3, knots, poles } = &seg.geom else { continue };
+            if seg.pcurve.is_some() {
+                continue;
+            }
+            let mine = |u: f64| eval_curve(3, knots, poles, u);
+            for (sf, front, back, geom) in &sides {
+                if *sf == fi {
+                    continue;
+                }
+                let same = dist(*front, seg.front) <= tol && dist(*back, seg.back) <= tol;
+                let reversed = dist(*front, seg.back) <= tol && dist(*back, seg.front) <= tol;
+                if !(same || reversed) {
+                    continue;
+                }
+                let along = [0.25, 0.5, 0.75].iter().all(|&u| to_curve(mine(u), geom) <= near);
+                if along {
+                    let forward = seg.forward == same;
+                    *seg = Segment { front: *front, back: *back, geom: geom.clone(), forward, pcurve: None };
+                    break;
+                }
+            }
+        }
+    }
+}
+
 /// The unit vector from `c` to `p` in the plane of `axis`.
 fn radial(c: [f64; 3], axis: [f64; 3], p: [f64; 3]) -> Option<[f64; 3]> {
     let d = sub(p, c);
@@ -2172,6 +2363,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
         }
     }
     conform_edges(&mut pending, b.tol);
+    share_ruled_side_curves(&mut pending, b.tol, scale);
     for (i, f) in pending.into_iter().enumerate() {
         b.add_face_with_holes(&f.name, f.surface, f.outer, f.holes)?;
         debug_assert_eq!(b.faces.len(), i + 1);

@@ -30,6 +30,15 @@ pub struct SegmentSamples {
     pub source_vertex: Vec<u32>,
     /// a whole CAD face of a circular cylinder or cone, converted as it is (no fit)
     pub circular: Option<Box<crate::circular::CircularFace>>,
+    /// a whole CAD face stored as a ruled developable patch, converted as it is (no fit)
+    pub ruled: Option<Box<crate::ruled_face::RuledCadFace>>,
+}
+
+impl SegmentSamples {
+    /// Whether the segment is a CAD face converted as it is (circular or ruled).
+    pub fn is_exact(&self) -> bool {
+        self.circular.is_some() || self.ruled.is_some()
+    }
 }
 
 /// Options of `torse fit`.
@@ -432,7 +441,7 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
-        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None });
+        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None });
     }
     out
 }
@@ -601,6 +610,7 @@ fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<Seg
             boundary,
             source_vertex: sg.vertices.clone(),
             circular: None,
+            ruled: None,
         });
         for nb in &sg.neighbours {
             if nb.segment <= si {
@@ -660,6 +670,8 @@ fn whole_circular_faces(
     let diag = mesh.bbox_diagonal();
     // the face of each CAD face index that converts as it is
     let mut faces: std::collections::HashMap<usize, CircularFace> = std::collections::HashMap::new();
+    let mut ruled: std::collections::HashMap<usize, crate::ruled_face::RuledCadFace> = std::collections::HashMap::new();
+    let mut ruled_apart = Vec::new();
     let mut kept_apart = Vec::new();
     let mut recognised = Vec::new();
     let mut seen = std::collections::HashSet::new();
@@ -681,7 +693,25 @@ fn whole_circular_faces(
                         recognised.push(format!("{} ({})", f.id, if c.is_cone() { "cone" } else { "cylinder" }));
                         (c.origin, c.axis, c.radius, c.semi_angle)
                     }
-                    None => continue,
+                    None => {
+                        // a ruled developable patch as stored: converted as it is
+                        // unless its segments are planar (the planar path keeps arcs)
+                        let planar = part_of_segment.iter().zip(&segments).any(|(q, s)| *q == Some(*p) && s.planar);
+                        if let (Some(stored), false) = (f.ruled.as_deref(), planar) {
+                            let s = &f.samples;
+                            if f.boundary.len() != 1 {
+                                ruled_apart.push(format!("{} (its {} boundary loops: holes are fitted)", f.id, f.boundary.len()));
+                                continue;
+                            }
+                            match crate::ruled_face::RuledCadFace::new(stored, &f.boundary, &s.points, &s.normals, &s.uv, CIRCULAR_EDGE_REL_TOL * diag) {
+                                Ok(face) => {
+                                    ruled.insert(*p, face);
+                                }
+                                Err(why) => ruled_apart.push(format!("{} ({why})", f.id)),
+                            }
+                        }
+                        continue;
+                    }
                 }
             }
             _ => continue,
@@ -703,16 +733,20 @@ fn whole_circular_faces(
     if !kept_apart.is_empty() {
         notes.push(format!("{} cylinder or cone face(s) fitted instead of converted as they are: {}", kept_apart.len(), kept_apart.join(", ")));
     }
-    if faces.is_empty() {
+    if !ruled_apart.is_empty() {
+        notes.push(format!("{} ruled B-spline or extrusion face(s) fitted instead of converted as they are: {}", ruled_apart.len(), ruled_apart.join(", ")));
+    }
+    if faces.is_empty() && ruled.is_empty() {
         return (segments, chains);
     }
+    let (n_circular, n_ruled) = (faces.len(), ruled.len());
     // new index of each segment; a merged face takes the place of its first segment
     let mut new_index = vec![usize::MAX; segments.len()];
     let mut slot_of_face: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
     let mut merged: Vec<SegmentSamples> = Vec::new();
     let mut members: Vec<Vec<usize>> = Vec::new();
     for (si, _) in segments.iter().enumerate() {
-        let face = part_of_segment.get(si).copied().flatten().filter(|p| faces.contains_key(p));
+        let face = part_of_segment.get(si).copied().flatten().filter(|p| faces.contains_key(p) || ruled.contains_key(p));
         match face.and_then(|p| slot_of_face.get(&p).copied()) {
             Some(k) => {
                 new_index[si] = k;
@@ -725,7 +759,7 @@ fn whole_circular_faces(
                 }
                 new_index[si] = k;
                 members.push(vec![si]);
-                merged.push(SegmentSamples { circular: None, ..segments[si].clone() });
+                merged.push(SegmentSamples { circular: None, ruled: None, ..segments[si].clone() });
             }
         }
     }
@@ -740,6 +774,7 @@ fn whole_circular_faces(
             boundary: Vec::new(),
             source_vertex: Vec::new(),
             circular: faces.remove(p).map(Box::new),
+            ruled: ruled.remove(p).map(Box::new),
         };
         let mut index: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
         for &si in &members[k] {
@@ -773,7 +808,12 @@ fn whole_circular_faces(
             (a != b).then_some(SharedChain { a: a.min(b), b: a.max(b), ..c })
         })
         .collect();
-    notes.push(format!("{} cylinder and cone face(s) converted as they are (exact surfaces, closed-form developments)", slot_of_face.len()));
+    if n_circular > 0 {
+        notes.push(format!("{n_circular} cylinder and cone face(s) converted as they are (exact surfaces, closed-form developments)"));
+    }
+    if n_ruled > 0 {
+        notes.push(format!("{n_ruled} ruled B-spline or extrusion face(s) converted as they are (the stored patch, developed to rounding)"));
+    }
     (merged, chains)
 }
 
@@ -1175,6 +1215,29 @@ pub enum SegmentResult {
     Curved(Box<FittedSegment>),
     /// a CAD face of a circular cylinder or cone, as it is
     Circular(Box<CircularResult>),
+    /// a CAD face stored as a ruled developable patch, as it is
+    RuledCad(Box<RuledCadResult>),
+}
+
+/// A CAD face stored as a ruled developable patch, converted as it is: the face,
+/// and its samples' distances to it.
+#[derive(Clone, Debug)]
+pub struct RuledCadResult {
+    /// the face
+    pub face: crate::ruled_face::RuledCadFace,
+    /// the samples' distances to the surface
+    pub deviation: crate::fit::DeviationStats,
+    /// each sample's distance to the faces as written, once measured
+    pub written_deviation: Option<Vec<f64>>,
+}
+
+impl RuledCadResult {
+    /// The result for a segment's samples.
+    pub fn new(face: crate::ruled_face::RuledCadFace, points: &[[f64; 3]]) -> Self {
+        use rayon::prelude::*;
+        let d: Vec<f64> = points.par_iter().with_min_len(256).map(|p| face.distance(p)).collect();
+        RuledCadResult { face, deviation: crate::fit::DeviationStats::of_distances(&d), written_deviation: Some(d) }
+    }
 }
 
 /// A circular cylinder or cone face converted as it is: the face, and its samples'
@@ -1311,13 +1374,13 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
         2.0 * outer - l.iter().map(|x| x.0).sum::<f64>()
     };
     let covered = triangles_area(seg);
-    let mut loops = cad_loops
+    let from_cad = cad_loops
         .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
         .filter(|l| {
             let a = net(l);
             a > 0.0 && a >= 0.9 * covered && a <= 1.1 * covered.max(net(&from_mesh))
-        })
-        .unwrap_or(from_mesh);
+        });
+    let mut loops = from_cad.unwrap_or(from_mesh);
     let outer = (0..loops.len())
         .max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))
         .ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
@@ -1402,6 +1465,64 @@ fn planar_loops(
     }
     Some(out)
 }
+
+/// Points of the cubic through each smooth run of a planar CAD loop
+/// ([`crate::arcs::smooth_runs`]: an ellipse, a neighbour's B-spline edge) between its
+/// samples: `k − 1` a step, `k` the fewest (at most [`SMOOTH_RUN_DENSITY`]) that bring
+/// the net area between the run's chords and the cubic, `|Σ ±⅔·sagitta·chord| / k²`,
+/// within 1e-8 of the loop's area. The polygon then has the area of the cubic the STEP
+/// writer makes of the run; a run sampled densely already is left alone (more poles
+/// would only grow the file). Lines and arcs are left as they are.
+pub(super) fn densify_smooth_runs(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3]) -> Vec<[f64; 3]> {
+    let seed = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let x = cross3(&normal, &seed);
+    let x = x.map(|v| v / norm3(&x));
+    let y = cross3(&normal, &x);
+    let local: Vec<[f64; 2]> = pts.iter().map(|p| {
+        let d = sub3(p, &c);
+        [dot3(&d, &x), dot3(&d, &y)]
+    }).collect();
+    let mag = pts.iter().map(norm3).fold(0.0, f64::max);
+    let contour = crate::arcs::recognize(&local, mag);
+    let runs = crate::arcs::smooth_runs(&contour, pts.len());
+    if runs.is_empty() {
+        return pts.to_vec();
+    }
+    let target = 1e-8 * crate::arcs::polygon_signed_area(&local).abs();
+    // the points to insert after each input point
+    let mut extra: Vec<Vec<[f64; 3]>> = vec![Vec::new(); pts.len()];
+    for run in &runs {
+        let mut idx: Vec<usize> = run.iter().map(|&k| contour.spans[k].from).collect();
+        idx.push(contour.spans[run[run.len() - 1]].to);
+        let rp: Vec<[f64; 3]> = idx.iter().map(|&i| pts[i]).collect();
+        let Some((knots, poles, t)) = crate::io::step_out::chord_length_cubic(&rp) else { continue };
+        let at = |u: f64| crate::io::step_out::eval_curve(3, &knots, &poles, u);
+        // the net area between the cubic and the chords: ⅔·sagitta·chord each, signed
+        // by the side of the chord the cubic bulges to (an S-shaped run's lobes cancel)
+        let between: f64 = (0..rp.len() - 1)
+            .map(|j| {
+                let chord = sub3(&rp[j + 1], &rp[j]);
+                let off = sub3(&at(0.5 * (t[j] + t[j + 1])), &rp[j]);
+                2.0 / 3.0 * dot3(&cross3(&chord, &off), &normal)
+            })
+            .sum::<f64>()
+            .abs();
+        let k = if target > 0.0 { (between / target).sqrt().ceil().clamp(1.0, SMOOTH_RUN_DENSITY as f64) as usize } else { 1 };
+        for j in 0..rp.len() - 1 {
+            extra[idx[j]] = (1..k).map(|i| at(t[j] + (t[j + 1] - t[j]) * i as f64 / k as f64)).collect();
+        }
+    }
+    let mut out = Vec::with_capacity(pts.len() * 2);
+    for (i, p) in pts.iter().enumerate() {
+        out.push(*p);
+        out.extend(extra[i].iter().copied());
+    }
+    out
+}
+
+/// Most points per sample step along a planar CAD loop's smooth runs ([`densify_smooth_runs`]).
+const SMOOTH_RUN_DENSITY: usize = 16;
+
 
 /// For each segment of a CAD input, the face it covers whole (all the face's
 /// triangles and nothing else), if any: `None` throughout for a mesh.
@@ -1493,7 +1614,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
     let mut needed = vec![0u8; chains.len()];
     for (si, js) in joins.iter().enumerate() {
         for (ci, _) in js {
-            if !segments[si].planar && segments[si].circular.is_none() {
+            if !segments[si].planar && !segments[si].is_exact() {
                 needed[*ci] += 1;
             }
         }
@@ -1560,8 +1681,11 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
         if let Some(face) = &seg.circular {
             slots[si] = Some(SegmentResult::Circular(Box::new(CircularResult::new((**face).clone(), &seg.points))));
         }
+        if let Some(face) = &seg.ruled {
+            slots[si] = Some(SegmentResult::RuledCad(Box::new(RuledCadResult::new((**face).clone(), &seg.points))));
+        }
     }
-    let curved: Vec<usize> = (0..segments.len()).filter(|&si| !segments[si].planar && segments[si].circular.is_none()).collect();
+    let curved: Vec<usize> = (0..segments.len()).filter(|&si| !segments[si].planar && !segments[si].is_exact()).collect();
     let outcomes: Vec<(Result<FittedSegment>, Vec<String>)> = {
         use rayon::prelude::*;
         curved.par_iter().with_max_len(1).map(|&si| fit_curved(si)).collect()
@@ -1831,11 +1955,11 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     // the deviation the report states is to the faces as written (trimmed); the
     // results then pair with the segments one to one
     if refused.is_empty() {
-        super::trimmed::measure_to_trimmed_faces(&segments, &mut results, 4.0 * tol);
+        super::trimmed::measure_to_trimmed_faces(&segments, &mut results, 4.0 * tol, input.cad.is_some());
     } else if opts.partial {
         let kept: Vec<SegmentSamples> =
             segments.iter().enumerate().filter(|(i, _)| !refused.iter().any(|r| r.0 == *i)).map(|(_, s)| s.clone()).collect();
-        super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol);
+        super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol, input.cad.is_some());
     }
     sw.lap("fit");
     std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
@@ -1858,7 +1982,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
             if c.a == si {
                 // a CAD cylinder or cone meets its planar or circular neighbour along
                 // the input's own edge: joined as the input is
-                let exact = |k: usize| segments[k].circular.is_some();
+                let exact = |k: usize| segments[k].is_exact();
                 let exact_join = (exact(c.a) || exact(c.b)) && (exact(c.a) || segments[c.a].planar) && (exact(c.b) || segments[c.b].planar);
                 let joined = holds(*ci) || exact_join;
                 let (p, q) = lines[*ci].unwrap_or((j.p, j.q));
@@ -2217,6 +2341,22 @@ fn build_report(
                 cuspidal_edge_in_part: false,
                 refusal: None,
             },
+            SegmentResult::RuledCad(c) => SegmentReport {
+                index: i,
+                name: seg.name.clone(),
+                kind: "ruled".into(),
+                degree: c.face.patch().degree,
+                control_planes: 0,
+                t_range: crate::develop::Ruled::t_domain(&c.face.surface),
+                max_deviation: c.deviation.max,
+                rms_deviation: c.deviation.rms,
+                samples: c.deviation.count,
+                area_3d: c.face.area(),
+                frame: None,
+                regression: None,
+                cuspidal_edge_in_part: false,
+                refusal: None,
+            },
         };
         maxd = maxd.max(sr.max_deviation);
         ss += sr.rms_deviation.powi(2) * sr.samples as f64;
@@ -2330,8 +2470,15 @@ fn develop_segments(
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
         let label = format!("segment {i}");
         match r {
-            SegmentResult::Planar { outline, holes, .. } => {
-                pieces.push(PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-6)?.with_label(&label).with_exact_arcs(input.cad.is_some()).into());
+            SegmentResult::Planar { outline, holes, origin, normal, .. } => {
+                // a CAD face's smooth curved edges (not lines, not circles) as the STEP
+                // writer's cubics through their samples, to the area
+                let (outline, holes) = if input.cad.is_some() {
+                    (densify_smooth_runs(outline, *origin, *normal), holes.iter().map(|h| densify_smooth_runs(h, *origin, *normal)).collect())
+                } else {
+                    (outline.clone(), holes.clone())
+                };
+                pieces.push(PlanarDevelopment::new(outline, holes, 1e-6)?.with_label(&label).with_exact_arcs(input.cad.is_some()).into());
             }
             SegmentResult::Curved(f) => {
                 let surf = InFrame::new(f.surface().clone(), f.frame.rotation_to_world(), f.frame.origin)?;
@@ -2352,6 +2499,10 @@ fn develop_segments(
             }
             SegmentResult::Circular(c) => {
                 pieces.push(crate::develop::CircularDevelopment::new(c.face.clone()).with_label(&label).into());
+            }
+            SegmentResult::RuledCad(c) => {
+                let opts = DevelopOptions { label: label.clone(), ..c.face.development.options().clone() };
+                pieces.push(Development::new(c.face.surface.clone(), c.face.development.region().clone(), opts)?.into());
             }
         }
     }
@@ -2447,6 +2598,9 @@ fn write_outputs(
             SegmentResult::Circular(c) => {
                 let f = &c.face;
                 faces.push(StepFace::Circular { surface: f.surface, same_sense: f.same_sense, loops: f.loops.clone(), loops_uv: f.loops_uv.clone(), name });
+            }
+            SegmentResult::RuledCad(c) => {
+                faces.push(StepFace::RuledTrimmed { patch: c.face.patch().clone(), boundary_st: c.face.outer_trim(), name });
             }
         }
     }

@@ -192,10 +192,10 @@ impl<'a> CurvedFace<'a> {
 /// the nearest written face, the rms an upper bound of it. The planar faces' outlines
 /// pass through their boundary samples; they keep theirs. `margin` bounds how far a
 /// written face may lie from its samples (a few tolerances).
-pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [SegmentResult], margin: f64) {
+pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [SegmentResult], margin: f64, exact_arcs: bool) {
     use rayon::prelude::*;
     let stats: Vec<Option<(DeviationStats, Vec<f64>)>> = {
-        let written = Written::new(segments, results, margin);
+        let written = Written::new(segments, results, margin, exact_arcs);
         results
             .iter()
             .enumerate()
@@ -248,6 +248,31 @@ enum Face<'a> {
     Planar(PlanarFace),
     Curved(CurvedFace<'a>),
     Circular(CircularTrimmed<'a>),
+    RuledCad(RuledCadTrimmed<'a>),
+}
+
+/// A ruled CAD face as written: its loops in `(s, t)` for the inside test, in space
+/// for the distance to its edges.
+struct RuledCadTrimmed<'a> {
+    face: &'a crate::ruled_face::RuledCadFace,
+    test: PolygonTest,
+}
+
+impl<'a> RuledCadTrimmed<'a> {
+    fn new(face: &'a crate::ruled_face::RuledCadFace) -> Self {
+        let test = PolygonTest::new(&face.loops_st.iter().map(|l| l.as_slice()).collect::<Vec<_>>());
+        RuledCadTrimmed { face, test }
+    }
+
+    /// The distance to the surface where the point's foot is inside the loops, else
+    /// to the nearest edge (the loops' chords).
+    fn distance(&self, p: &[f64; 3]) -> f64 {
+        let (st, d) = self.face.surface.project_global(p);
+        if self.test.inside(st) {
+            return d;
+        }
+        self.face.loops.iter().flat_map(|l| (0..l.len()).map(move |i| segment_distance(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
+    }
 }
 
 /// A circular cylinder or cone face as written: its loops in `(u, v)` for the
@@ -289,7 +314,7 @@ struct Written<'a> {
 }
 
 impl<'a> Written<'a> {
-    fn new(segments: &[SegmentSamples], results: &'a [SegmentResult], margin: f64) -> Self {
+    fn new(segments: &[SegmentSamples], results: &'a [SegmentResult], margin: f64, exact_arcs: bool) -> Self {
         let mut faces = Vec::new();
         for (seg, r) in segments.iter().zip(results) {
             let mut lo = [f64::INFINITY; 3];
@@ -301,9 +326,16 @@ impl<'a> Written<'a> {
                 }
             }
             let face = match r {
-                SegmentResult::Planar { origin, normal, outline, holes, .. } => Face::Planar(PlanarFace::new(*origin, *normal, outline, holes)),
+                SegmentResult::Planar { origin, normal, outline, holes, .. } if exact_arcs => {
+                    // as written: circles exact, smooth curves on their cubics
+                    let dense = |l: &[[f64; 3]]| super::run::densify_smooth_runs(l, *origin, *normal);
+                    let holes: Vec<Vec<[f64; 3]>> = holes.iter().map(|h| dense(h)).collect();
+                    Face::Planar(PlanarFace::new(*origin, *normal, &dense(outline), &holes, true))
+                }
+                SegmentResult::Planar { origin, normal, outline, holes, .. } => Face::Planar(PlanarFace::new(*origin, *normal, outline, holes, false)),
                 SegmentResult::Curved(f) => Face::Curved(CurvedFace::new(f)),
                 SegmentResult::Circular(c) => Face::Circular(CircularTrimmed::new(&c.face)),
+                SegmentResult::RuledCad(c) => Face::RuledCad(RuledCadTrimmed::new(&c.face)),
             };
             faces.push((lo, hi, face));
         }
@@ -337,6 +369,7 @@ impl<'a> Written<'a> {
                     cf.distance(&l, t, d)
                 }
                 Face::Circular(cf) => cf.distance(p),
+                Face::RuledCad(cf) => cf.distance(p),
             };
             best = best.min(d);
         }
@@ -351,10 +384,13 @@ struct PlanarFace {
     axes: [[f64; 3]; 2],
     loops: Vec<Vec<[f64; 2]>>,
     test: PolygonTest,
+    /// the loops' exact arcs with their start angles, where the writer puts circles
+    /// back (CAD input)
+    arcs: Vec<(crate::arcs::Arc, f64)>,
 }
 
 impl PlanarFace {
-    fn new(origin: [f64; 3], normal: [f64; 3], outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>]) -> Self {
+    fn new(origin: [f64; 3], normal: [f64; 3], outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], exact_arcs: bool) -> Self {
         let seed = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
         let u = crate::dual::cross3(&normal, &seed);
         let u = u.map(|c| c / crate::dual::norm3(&u));
@@ -363,7 +399,20 @@ impl PlanarFace {
         let mut loops = vec![flat(outline)];
         loops.extend(holes.iter().map(|h| flat(h)));
         let test = PolygonTest::new(&loops.iter().map(|l| l.as_slice()).collect::<Vec<_>>());
-        PlanarFace { origin, normal, axes: [u, v], loops, test }
+        let mut arcs = Vec::new();
+        if exact_arcs {
+            // as the STEP writer reads them (its plane frame differs; the arcs do not)
+            let mag = outline.iter().chain(holes.iter().flatten()).map(|p| dot(p, p).sqrt()).fold(0.0, f64::max);
+            for l in &loops {
+                let contour = crate::arcs::recognize(l, mag);
+                for sp in &contour.spans {
+                    if let Some(a) = &sp.arc {
+                        arcs.push((*a, a.angle_of(sp.a)));
+                    }
+                }
+            }
+        }
+        PlanarFace { origin, normal, axes: [u, v], loops, test, arcs }
     }
 
     fn distance(&self, p: &[f64; 3]) -> f64 {
@@ -382,6 +431,15 @@ impl PlanarFace {
                 let s = if l2 > 0.0 { (((q[0] - a[0]) * e[0] + (q[1] - a[1]) * e[1]) / l2).clamp(0.0, 1.0) } else { 0.0 };
                 let (dx, dy) = (q[0] - a[0] - s * e[0], q[1] - a[1] - s * e[1]);
                 d2 = d2.min(dx * dx + dy * dy);
+            }
+        }
+        // an arc is nearer than its chords where the point's angle lies on it
+        for (a, start) in &self.arcs {
+            let phi = a.angle_of(q);
+            let along = if a.sweep > 0.0 { (phi - start).rem_euclid(std::f64::consts::TAU) } else { (start - phi).rem_euclid(std::f64::consts::TAU) };
+            if along <= a.sweep.abs() {
+                let r = ((q[0] - a.centre[0]).powi(2) + (q[1] - a.centre[1]).powi(2)).sqrt();
+                d2 = d2.min((r - a.radius).powi(2));
             }
         }
         (d2 + h * h).sqrt()
@@ -435,7 +493,7 @@ fn densified(lp: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// faces.
 pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
     use rayon::prelude::*;
-    let written = Written::new(segments, results, margin);
+    let written = Written::new(segments, results, margin, true);
     let points: Vec<[f64; 3]> = cad.faces.iter().flat_map(|f| f.boundary.iter().flat_map(|l| densified(l))).collect();
     if written.faces.is_empty() || points.is_empty() {
         return None;
@@ -453,15 +511,16 @@ pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[Se
 /// face are on no shared edge and not counted. `None` without such points.
 pub fn circular_edge_gaps(segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
     use rayon::prelude::*;
-    if !results.iter().any(|r| matches!(r, SegmentResult::Circular(_))) {
+    if !results.iter().any(|r| matches!(r, SegmentResult::Circular(_) | SegmentResult::RuledCad(_))) {
         return None;
     }
-    let written = Written::new(segments, results, margin);
+    let written = Written::new(segments, results, margin, true);
     let points: Vec<(usize, [f64; 3])> = results
         .iter()
         .enumerate()
         .filter_map(|(i, r)| match r {
-            SegmentResult::Circular(c) => Some(c.face.loops.iter().flatten().map(move |p| (i, *p))),
+            SegmentResult::Circular(c) => Some(c.face.loops.iter().flatten().map(|p| (i, *p)).collect::<Vec<_>>()),
+            SegmentResult::RuledCad(c) => Some(c.face.loops.iter().flatten().map(|p| (i, *p)).collect::<Vec<_>>()),
             _ => None,
         })
         .flatten()

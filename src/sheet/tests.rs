@@ -19,6 +19,7 @@ fn plane_face(id: &str, corners: &[[f64; 3]], normal: [f64; 3]) -> CadFace {
         samples: FaceSamples { normals: vec![normal; n + 1], uv: vec![[0.0; 2]; n + 1], points, triangles },
         boundary: vec![corners.to_vec()],
         neighbours: Vec::new(),
+        ruled: None,
     }
 }
 

@@ -66,7 +66,7 @@ mod topo;
 mod validation;
 
 use assembly::Affine;
-use geom::{scale, unit, Surface, V3};
+use geom::{scale, unit, Curve, Surface, V3};
 
 /// Resource limits for reading a STEP file from an untrusted source.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -175,6 +175,10 @@ pub struct CadFace {
     /// Indices into [`CadModel::faces`] of the faces of the same occurrence that
     /// share an edge with this one (sorted, without this face).
     pub neighbours: Vec<usize>,
+    /// The surface as a ruled patch, when the file stores it as one (a B-spline of
+    /// degree 1 in one direction, a linear extrusion of a B-spline curve).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ruled: Option<Box<crate::ruled_face::StoredRuled>>,
 }
 
 /// Surface type of a face, with its parameters in model coordinates.
@@ -452,6 +456,56 @@ fn kind_of(surface: &Surface, surface_type: &str, w: &Affine, normal_sign: f64) 
     }
 }
 
+/// The face's surface as a ruled patch in model coordinates, when the file stores
+/// it as one ([`crate::ruled_face`]): a polynomial B-spline surface of degree 1 with
+/// two rows of poles in one direction, or a linear extrusion of a polynomial
+/// B-spline curve over the samples' range of `v`. Clamped knot vectors only.
+fn stored_ruled(surface: &Surface, w: &Affine, uv: &[[f64; 2]]) -> Option<crate::ruled_face::StoredRuled> {
+    use crate::patch::RuledPatch;
+    use crate::ruled_face::StoredRuled;
+    let cart = |q: &[f64; 4]| w.apply([q[0] / q[3], q[1] / q[3], q[2] / q[3]]);
+    // both rows on one clamped knot vector (a periodic curve's uniform knots clamped)
+    let patch = |p: usize, knots: &[f64], a: Vec<[f64; 3]>, b: Vec<[f64; 3]>| -> Option<RuledPatch> {
+        let (ka, pa) = crate::bspline::clamp_curve(p, knots, &a).ok()?;
+        let (_, pb) = crate::bspline::clamp_curve(p, knots, &b).ok()?;
+        Some(RuledPatch { degree: p, knots: ka, poles_a: pa, poles_b: pb })
+    };
+    match surface {
+        Surface::BSpline(b) if !b.rational => {
+            let [[u0, u1], [v0, v1]] = b.domain();
+            if b.pu == 1 && b.nu == 2 && b.pv >= 1 && u1 > u0 {
+                let rows = (0..b.nv).map(|j| cart(&b.poles[j])).collect();
+                let other = (0..b.nv).map(|j| cart(&b.poles[b.nv + j])).collect();
+                // the u knots of a degree-1 row pair: [u0, u0, u1, u1], or wider
+                let (s0, s1) = (b.ku[1], b.ku[2]);
+                return Some(StoredRuled { patch: patch(b.pv, &b.kv, rows, other)?, t_param: 1, s_range: [s0, s1], stored_as: "B-spline".into() });
+            }
+            if b.pv == 1 && b.nv == 2 && b.pu >= 1 && v1 > v0 {
+                let rows = (0..b.nu).map(|i| cart(&b.poles[2 * i])).collect();
+                let other = (0..b.nu).map(|i| cart(&b.poles[2 * i + 1])).collect();
+                let (s0, s1) = (b.kv[1], b.kv[2]);
+                return Some(StoredRuled { patch: patch(b.pu, &b.ku, rows, other)?, t_param: 0, s_range: [s0, s1], stored_as: "B-spline".into() });
+            }
+            None
+        }
+        Surface::Extrusion { curve, d } => {
+            let Curve::BSpline(c) = curve.as_ref() else { return None };
+            if c.rational {
+                return None;
+            }
+            let (lo, hi) = uv.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q[1]), hi.max(q[1])));
+            if !(hi > lo) {
+                return None;
+            }
+            let at = |v: f64| -> Vec<[f64; 3]> {
+                c.poles.iter().map(|q| w.apply(geom::axpy([q[0] / q[3], q[1] / q[3], q[2] / q[3]], v, *d))).collect()
+            };
+            Some(StoredRuled { patch: patch(c.p, &c.knots, at(lo), at(hi))?, t_param: 0, s_range: [lo, hi], stored_as: "linear extrusion".into() })
+        }
+        _ => None,
+    }
+}
+
 fn kind_label(k: &SurfaceKind) -> &'static str {
     match k {
         SurfaceKind::Plane { .. } => "plane",
@@ -554,6 +608,7 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
                 })
                 .collect();
             let kind = kind_of(&f.surface, &f.surface_type, &w, f.normal_sign);
+            let ruled = stored_ruled(&f.surface, &w, &s.uv).map(Box::new);
             *kinds.entry(kind_label(&kind)).or_insert(0) += 1;
             let area_scale = w.scale_factor().powi(2);
             sampled_area += s.sampled_area * area_scale;
@@ -573,6 +628,7 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
                 samples: FaceSamples { points, normals, uv: s.uv.clone(), triangles },
                 boundary,
                 neighbours: nb,
+                ruled,
             });
         }
     }
