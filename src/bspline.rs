@@ -715,14 +715,9 @@ pub fn clamp_curve(degree: usize, knots: &[f64], poles: &[[f64; 3]]) -> Result<(
     }
     let mut kn = knots.to_vec();
     let mut ps = poles.to_vec();
-    // one Boehm insertion of x into (kn, ps)
-    let insert = |kn: &mut Vec<f64>, ps: &mut Vec<[f64; 3]>, x: f64| {
-        // the span r with kn[r] <= x < kn[r + 1], within the valid range
+    // one Boehm insertion of x into (kn, ps) in span r (kn[r] <= x <= kn[r + 1])
+    let insert = |kn: &mut Vec<f64>, ps: &mut Vec<[f64; 3]>, x: f64, r: usize| {
         let m = ps.len();
-        let mut r = k;
-        while r + 1 < m && kn[r + 1] <= x {
-            r += 1;
-        }
         let mut out = Vec::with_capacity(m + 1);
         for j in 0..=m {
             if j + k <= r {
@@ -738,31 +733,23 @@ pub fn clamp_curve(degree: usize, knots: &[f64], poles: &[[f64; 3]]) -> Result<(
         kn.insert(r + 1, x);
         *ps = out;
     };
-    let mult = |kn: &[f64], x: f64| kn.iter().filter(|&&v| v == x).count();
-    while mult(&kn, a) < k {
-        insert(&mut kn, &mut ps, a);
-    }
-    while mult(&kn, b) < k {
-        // b is the domain end: insert it in the last span that ends at it
-        let m = ps.len();
+    // the span of x: the last with kn[r] <= x (the domain start), or the last that
+    // ends at x (the domain end)
+    let span = |kn: &[f64], m: usize, x: f64, at_end: bool| {
         let mut r = k;
-        while r + 1 < m && kn[r + 1] < b {
+        while r + 1 < m && (if at_end { kn[r + 1] < x } else { kn[r + 1] <= x }) {
             r += 1;
         }
-        let mut out = Vec::with_capacity(m + 1);
-        for j in 0..=m {
-            if j + k <= r {
-                out.push(ps[j]);
-            } else if j > r {
-                out.push(ps[j - 1]);
-            } else {
-                let den = kn[j + k] - kn[j];
-                let al = if den > 0.0 { (b - kn[j]) / den } else { 0.0 };
-                out.push([0, 1, 2].map(|c| (1.0 - al) * ps[j - 1][c] + al * ps[j][c]));
-            }
-        }
-        kn.insert(r + 1, b);
-        ps = out;
+        r
+    };
+    let mult = |kn: &[f64], x: f64| kn.iter().filter(|&&v| v == x).count();
+    while mult(&kn, a) < k {
+        let r = span(&kn, ps.len(), a, false);
+        insert(&mut kn, &mut ps, a, r);
+    }
+    while mult(&kn, b) < k {
+        let r = span(&kn, ps.len(), b, true);
+        insert(&mut kn, &mut ps, b, r);
     }
     // k copies of a after some knot before them: the pole before the copies is C(a)
     // (or already k + 1 copies from the first knot on: clamped there)

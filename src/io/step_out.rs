@@ -1475,7 +1475,7 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
 /// The plane and edges of a planar polygon face; with `arcs`, each loop's circles
 /// and straight runs as single edges ([`crate::arcs::recognize`] in the plane's
 /// coordinates).
-fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: &str, scale: f64) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
+fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: &str, scale: f64, breaks: &PointSet) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
     check_finite(
         &format!("planar face '{name}' outline"),
@@ -1521,7 +1521,7 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: 
     );
     let ring = |pts: &[[f64; 3]]| -> Vec<Segment> {
         if arcs {
-            return arc_ring(pts, origin, x, y, nrm);
+            return arc_ring(pts, origin, x, y, nrm, breaks);
         }
         (0..pts.len())
             .map(|i| Segment { front: pts[i], back: pts[(i + 1) % pts.len()], geom: EdgeGeom::Straight, forward: true, pcurve: None })
@@ -1556,7 +1556,7 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: 
 /// in the plane's coordinates (`origin`, unit `x`, `y`, normal `nrm = x × y`), each
 /// arc a circular edge, each straight run one straight edge, between points of the
 /// loop.
-fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [f64; 3]) -> Vec<Segment> {
+fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [f64; 3], breaks: &PointSet) -> Vec<Segment> {
     let local: Vec<[f64; 2]> = pts.iter().map(|p| {
         let d = sub(*p, origin);
         [dot(d, x), dot(d, y)]
@@ -1583,7 +1583,7 @@ fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [
             Segment { front, back, geom, forward: true, pcurve: None }
         })
         .collect::<Vec<_>>();
-    smooth_runs_as_splines(segs, &contour, pts.len())
+    smooth_runs_as_splines(segs, &contour, pts.len(), breaks)
 }
 
 /// A planar loop's smooth runs ([`crate::arcs::smooth_runs`]) as one cubic B-spline
@@ -1593,7 +1593,7 @@ fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [
 /// negligible (`densify_smooth_runs`), so that the polygon the development, the DXF
 /// and the report's area use is this curve to 1e-9 of its size or 1/256 of the
 /// sagitta. Lines and arcs stay as they are.
-fn smooth_runs_as_splines(segs: Vec<Segment>, contour: &crate::arcs::Contour, points: usize) -> Vec<Segment> {
+fn smooth_runs_as_splines(segs: Vec<Segment>, contour: &crate::arcs::Contour, points: usize, breaks: &PointSet) -> Vec<Segment> {
     let runs = crate::arcs::smooth_runs(contour, points);
     if runs.is_empty() || segs.len() != contour.spans.len() {
         return segs;
@@ -1618,7 +1618,16 @@ fn smooth_runs_as_splines(segs: Vec<Segment>, contour: &crate::arcs::Contour, po
         }
         let run: Vec<Segment> = runs[run_of[i]].iter().map(|&j| segs[j].clone()).collect();
         k += run.len();
-        out.extend(spline_run(&run));
+        // split where a neighbour's edge ends on the run (a vertex of the model), so
+        // that each part is the neighbour's cubic through the same samples
+        let mut part: Vec<Segment> = Vec::new();
+        for seg in run {
+            if !part.is_empty() && breaks.contains(seg.front) {
+                out.extend(spline_run(&std::mem::take(&mut part)));
+            }
+            part.push(seg);
+        }
+        out.extend(spline_run(&part));
     }
     out
 }
@@ -1626,16 +1635,54 @@ fn smooth_runs_as_splines(segs: Vec<Segment>, contour: &crate::arcs::Contour, po
 /// A run of consecutive straight chords as one cubic spline edge through their
 /// points when there are at least 3, else the chords as they are.
 fn spline_run(run: &[Segment]) -> Vec<Segment> {
-    if run.len() < 3 || run.iter().any(|s| !matches!(s.geom, EdgeGeom::Straight)) {
+    if run.len() < 2 || run.iter().any(|s| !matches!(s.geom, EdgeGeom::Straight)) {
         return run.to_vec();
     }
     let mut pts: Vec<[f64; 3]> = run.iter().map(|s| s.front).collect();
     pts.push(run[run.len() - 1].back);
-    match chord_length_cubic(&pts) {
+    match chord_length_spline(&pts, 3.min(pts.len() - 1)) {
         Some((knots, poles, _)) => {
-            vec![Segment { front: pts[0], back: pts[pts.len() - 1], geom: EdgeGeom::Spline { degree: 3, knots, poles }, forward: true, pcurve: None }]
+            let degree = 3.min(pts.len() - 1);
+            vec![Segment { front: pts[0], back: pts[pts.len() - 1], geom: EdgeGeom::Spline { degree, knots, poles }, forward: true, pcurve: None }]
         }
         None => run.to_vec(),
+    }
+}
+
+/// Points of a model for exact lookups within a tolerance (a grid of cells of twice
+/// the tolerance).
+pub(crate) struct PointSet {
+    tol: f64,
+    cells: HashMap<[i64; 3], Vec<[f64; 3]>>,
+}
+
+impl PointSet {
+    fn new(tol: f64) -> Self {
+        PointSet { tol, cells: HashMap::new() }
+    }
+    fn key(&self, p: [f64; 3]) -> [i64; 3] {
+        p.map(|x| (x / (2.0 * self.tol)).floor() as i64)
+    }
+    fn insert(&mut self, p: [f64; 3]) {
+        let k = self.key(p);
+        self.cells.entry(k).or_default().push(p);
+    }
+    fn contains(&self, p: [f64; 3]) -> bool {
+        if self.cells.is_empty() {
+            return false;
+        }
+        let k = self.key(p);
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let c = [k[0].saturating_add(dx), k[1].saturating_add(dy), k[2].saturating_add(dz)];
+                    if self.cells.get(&c).is_some_and(|v| v.iter().any(|q| dist(*q, p) <= self.tol)) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 }
 
@@ -1643,8 +1690,16 @@ fn spline_run(run: &[Segment]) -> Vec<Segment> {
 /// `t ∈ [0, 1]`, with averaged knots (de Boor): `(knots, poles, t)`. `None` for
 /// fewer than 4 points, a zero length or a singular collocation matrix.
 pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<(Vec<f64>, Vec<[f64; 3]>, Vec<f64>)> {
+    if pts.len() < 4 {
+        return None;
+    }
+    chord_length_spline(pts, 3)
+}
+
+/// [`chord_length_cubic`] of degree `deg` (`1 ≤ deg < pts.len()`).
+fn chord_length_spline(pts: &[[f64; 3]], deg: usize) -> Option<(Vec<f64>, Vec<[f64; 3]>, Vec<f64>)> {
     let m = pts.len();
-    if m < 4 {
+    if deg == 0 || m < deg + 1 {
         return None;
     }
     let mut t = vec![0.0; m];
@@ -1657,7 +1712,6 @@ pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<(Vec<f64>, Vec<[f64
     }
     t.iter_mut().for_each(|x| *x /= total);
     t[m - 1] = 1.0;
-    let deg = 3;
     let mut knots = vec![0.0; deg + 1];
     for j in 1..m - deg {
         knots.push(t[j..j + deg].iter().sum::<f64>() / deg as f64);
@@ -2307,6 +2361,21 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
 fn build_model(faces: &[StepFace]) -> Result<Model> {
     let scale = model_scale(faces);
     let mut b = Builder::new(1e-9 * scale);
+    // the ends of the circular faces' edges: a planar face's smooth run is split there
+    // (see `smooth_runs_as_splines`)
+    let mut breaks = PointSet::new(b.tol);
+    for f in faces {
+        if let StepFace::Circular { surface, loops, loops_uv, name, .. } = f {
+            if validate_circular(surface, loops, loops_uv, name, scale).is_ok() {
+                if let Ok((segs, holes)) = circular_face(surface, loops, loops_uv, name, b.tol) {
+                    for s in segs.iter().chain(holes.iter().flatten()) {
+                        breaks.insert(s.front);
+                        breaks.insert(s.back);
+                    }
+                }
+            }
+        }
+    }
     let mut pending: Vec<PendingFace> = Vec::with_capacity(faces.len());
     let mut push = |name: &str, surface: FaceSurface, outer: Vec<Segment>, holes: Vec<Vec<Segment>>, exact: bool| {
         pending.push(PendingFace { name: name.to_string(), surface, outer, holes, exact });
@@ -2351,7 +2420,7 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
                 push(name, FaceSurface::Truck(surface), segs, Vec::new(), false);
             }
             StepFace::Planar { outline, holes, arcs, name } => {
-                let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale)?;
+                let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale, &breaks)?;
                 push(name, FaceSurface::Truck(surface), segs, hole_segs, *arcs);
             }
             StepFace::Circular { surface, same_sense, loops, loops_uv, name } => {

@@ -1466,6 +1466,27 @@ fn planar_loops(
     Some(out)
 }
 
+/// The report of a CAD face converted as it is (no fit): its kind, degree and
+/// parameter range, its samples' deviation and its area.
+fn exact_face_report(index: usize, seg: &SegmentSamples, kind: &str, degree: usize, t_range: (f64, f64), deviation: &crate::fit::DeviationStats, area_3d: f64) -> SegmentReport {
+    SegmentReport {
+        index,
+        name: seg.name.clone(),
+        kind: kind.into(),
+        degree,
+        control_planes: 0,
+        t_range,
+        max_deviation: deviation.max,
+        rms_deviation: deviation.rms,
+        samples: deviation.count,
+        area_3d,
+        frame: None,
+        regression: None,
+        cuspidal_edge_in_part: false,
+        refusal: None,
+    }
+}
+
 /// Points of the cubic through each smooth run of a planar CAD loop
 /// ([`crate::arcs::smooth_runs`]: an ellipse, a neighbour's B-spline edge) between its
 /// samples: `k − 1` a step, `k` the fewest (at most [`SMOOTH_RUN_DENSITY`]) that bring
@@ -2325,38 +2346,14 @@ fn build_report(
                 regression: f.regression.clone(),
                 refusal: None,
             },
-            SegmentResult::Circular(c) => SegmentReport {
-                index: i,
-                name: seg.name.clone(),
-                kind: if c.face.surface.is_cone() { "cone" } else { "cylinder" }.into(),
-                degree: 0,
-                control_planes: 0,
-                t_range: (0.0, 0.0),
-                max_deviation: c.deviation.max,
-                rms_deviation: c.deviation.rms,
-                samples: c.deviation.count,
-                area_3d: c.face.area(),
-                frame: None,
-                regression: None,
-                cuspidal_edge_in_part: false,
-                refusal: None,
-            },
-            SegmentResult::RuledCad(c) => SegmentReport {
-                index: i,
-                name: seg.name.clone(),
-                kind: "ruled".into(),
-                degree: c.face.patch().degree,
-                control_planes: 0,
-                t_range: crate::develop::Ruled::t_domain(&c.face.surface),
-                max_deviation: c.deviation.max,
-                rms_deviation: c.deviation.rms,
-                samples: c.deviation.count,
-                area_3d: c.face.area(),
-                frame: None,
-                regression: None,
-                cuspidal_edge_in_part: false,
-                refusal: None,
-            },
+            SegmentResult::Circular(c) => {
+                let kind = if c.face.surface.is_cone() { "cone" } else { "cylinder" };
+                exact_face_report(i, seg, kind, 0, (0.0, 0.0), &c.deviation, c.face.area())
+            }
+            SegmentResult::RuledCad(c) => {
+                let t_range = crate::develop::Ruled::t_domain(&c.face.surface);
+                exact_face_report(i, seg, "ruled", c.face.patch().degree, t_range, &c.deviation, c.face.area())
+            }
         };
         maxd = maxd.max(sr.max_deviation);
         ss += sr.rms_deviation.powi(2) * sr.samples as f64;

@@ -35,6 +35,11 @@ fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
     dist(p, &[a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
 }
 
+/// Distance from `p` to the chords of closed loops (first point not repeated).
+fn loops_distance(p: &[f64; 3], loops: &[Vec<[f64; 3]>]) -> f64 {
+    loops.iter().flat_map(|l| (0..l.len()).map(move |i| segment_distance(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
+}
+
 /// Even-odd test of a point against closed polygons, edges binned by their range in
 /// the second coordinate.
 struct PolygonTest {
@@ -271,7 +276,7 @@ impl<'a> RuledCadTrimmed<'a> {
         if self.test.inside(st) {
             return d;
         }
-        self.face.loops.iter().flat_map(|l| (0..l.len()).map(move |i| segment_distance(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
+        loops_distance(p, &self.face.loops)
     }
 }
 
@@ -294,17 +299,7 @@ impl<'a> CircularTrimmed<'a> {
         if self.test.inside(self.face.params(p)) {
             return self.face.surface.distance(p).abs();
         }
-        let mut best = f64::INFINITY;
-        for l in &self.face.loops {
-            for i in 0..l.len() {
-                let (a, b) = (&l[i], &l[(i + 1) % l.len()]);
-                let e = sub(b, a);
-                let l2 = dot(&e, &e);
-                let s = if l2 > 0.0 { (dot(&sub(p, a), &e) / l2).clamp(0.0, 1.0) } else { 0.0 };
-                best = best.min(dist(p, &[a[0] + s * e[0], a[1] + s * e[1], a[2] + s * e[2]]));
-            }
-        }
-        best
+        loops_distance(p, &self.face.loops)
     }
 }
 
