@@ -69,17 +69,8 @@ fn cylinders_and_cones_convert_as_they_are() {
     for case in &CASES {
         let name = case.name;
         let input = fixture(name);
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("out");
-        let (code, _, stderr) = common::torse(&["fit", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-        assert_eq!(code, 0, "{name}: {stderr}");
-        let r = common::report_of(&out);
-        assert_eq!(r["status"], "ok", "{name}: {}", r["notes"]);
-        let occ_in = common::occ_check(&input);
-        let occ = common::occ_check(&out.join("surface.step"));
-        assert_eq!(occ["ok"], true, "{name}: {occ}");
-        assert!(common::fails(&occ).is_empty(), "{name}: {occ}");
-        assert_eq!(occ["unit"], occ_in["unit"], "{name}");
+        let run = common::fit_cad_ok(&input);
+        let (out, r, occ_in, occ) = (&run.out, &run.report, &run.occ_in, &run.occ);
         // every cylinder and cone face is written as one, with the input's area
         let (fin, fout) = (faces_by_type(&occ_in), faces_by_type(&occ));
         let names = |f: &[(String, Vec<f64>)]| f.iter().map(|x| (x.0.clone(), x.1.len())).collect::<Vec<_>>();

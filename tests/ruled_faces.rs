@@ -54,12 +54,8 @@ const CASES: [Case; 6] = [
 fn check(case: &Case) {
     let name = case.name;
     let input = fixture(name);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let (code, _, stderr) = common::torse(&["fit", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    assert_eq!(code, 0, "{name}: {stderr}");
-    let r = common::report_of(&out);
-    assert_eq!(r["status"], "ok", "{name}: {}", r["notes"]);
+    let run = common::fit_cad_ok(&input);
+    let (out, r, occ_in, occ) = (&run.out, &run.report, &run.occ_in, &run.occ);
     let segs = r["segments"].as_array().unwrap();
     let kinds = |k: &str| segs.iter().filter(|s| s["kind"] == k).count();
     assert_eq!(kinds("ruled"), case.ruled, "{name}: {}", r["notes"]);
@@ -67,11 +63,6 @@ fn check(case: &Case) {
     let diag = num(&r["bbox_diagonal"]);
     assert!(num(&r["max_deviation"]) <= 1e-9 * diag, "{name}: max deviation {}", r["max_deviation"]);
     // OpenCASCADE: the written faces, their types and areas against the input's
-    let occ_in = common::occ_check(&input);
-    let occ = common::occ_check(&out.join("surface.step"));
-    assert_eq!(occ["ok"], true, "{name}: {occ}");
-    assert!(common::fails(&occ).is_empty(), "{name}: {occ}");
-    assert_eq!(occ["unit"], occ_in["unit"], "{name}");
     let bsplines: Vec<&Value> = occ["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "BSplineSurface").collect();
     assert_eq!(bsplines.len(), case.ruled, "{name}: {occ}");
     for f in &bsplines {

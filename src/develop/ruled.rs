@@ -479,6 +479,12 @@ impl Development {
         Ok(d)
     }
 
+    /// The same development with another label on its flat piece (no re-integration).
+    pub fn with_label(mut self, label: impl Into<String>) -> Self {
+        self.options.label = label.into();
+        self
+    }
+
     /// The same development with another placement.
     pub fn with_placement(mut self, placement: Rigid2) -> Self {
         self.placement = placement;

@@ -2498,8 +2498,8 @@ fn develop_segments(
                 pieces.push(crate::develop::CircularDevelopment::new(c.face.clone()).with_label(&label).into());
             }
             SegmentResult::RuledCad(c) => {
-                let opts = DevelopOptions { label: label.clone(), ..c.face.development.options().clone() };
-                pieces.push(Development::new(c.face.surface.clone(), c.face.development.region().clone(), opts)?.into());
+                // the face's own development (integrated once, when the face was taken)
+                pieces.push(c.face.development.clone().with_label(&label).into());
             }
         }
     }

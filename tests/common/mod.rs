@@ -177,3 +177,37 @@ pub fn long_numbers(text: &str, max: usize) -> Vec<String> {
     }
     out
 }
+
+/// A `torse fit` run into a temporary folder, read back: its report and
+/// OpenCASCADE's readings of the input and of surface.step.
+pub struct FitRun {
+    /// keeps the folder alive
+    pub dir: tempfile::TempDir,
+    /// the output folder
+    pub out: PathBuf,
+    /// report.json
+    pub report: Value,
+    /// `occ_check` of the input
+    pub occ_in: Value,
+    /// `occ_check` of surface.step
+    pub occ: Value,
+}
+
+/// Runs `torse fit INPUT -o DIR` and checks what every successful CAD conversion
+/// must give: exit 0, status ok, surface.step read by OpenCASCADE without a failed
+/// check, in the input's unit.
+pub fn fit_cad_ok(input: &Path) -> FitRun {
+    let name = input.display().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (code, _, stderr) = torse(&["fit", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{name}: {stderr}");
+    let report = report_of(&out);
+    assert_eq!(report["status"], "ok", "{name}: {}", report["notes"]);
+    let occ_in = occ_check(input);
+    let occ = occ_check(&out.join("surface.step"));
+    assert_eq!(occ["ok"], true, "{name}: {occ}");
+    assert!(fails(&occ).is_empty(), "{name}: {occ}");
+    assert_eq!(occ["unit"], occ_in["unit"], "{name}");
+    FitRun { dir, out, report, occ_in, occ }
+}
