@@ -4,7 +4,8 @@
 Each file is one member of a class of ordinary third-party meshes that a fit must
 handle: polyhedra whose faces have no interior vertex (boxes, prisms), the same under
 rotations, scales and glTF node transforms, faceted bands, square-to-round duct
-transitions, and cylinder strips between planar rings. The tests in
+transitions, cylinder strips between planar rings, and closed developables with
+sharp edge arcs (oloid, sphericon). The tests in
 tests/real_meshes.rs state what each must give. Run from the repository root:
     python3 scripts/make_mesh_classes.py
 """
@@ -271,6 +272,139 @@ def domed_box(n=16, h=0.3):
     return verts, faces
 
 
+def hull_strip(ps, qs, others):
+    """Triangles of the convex hull between two point chains that a band of the hull
+    spans (ps on one curve, qs on the other, each in order, ps[0]-qs[0] and
+    ps[-1]-qs[-1] hull edges): at each step the next triangle is the candidate whose
+    plane has all points (others) on one side, as a hull algorithm finds it.
+    Returns (chain, i) per corner."""
+    def sub(a, b):
+        return [a[k] - b[k] for k in range(3)]
+
+    def cross(a, b):
+        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+    def dot(a, b):
+        return sum(a[k] * b[k] for k in range(3))
+
+    def spread(a, b, c):
+        # how far the points reach to the weaker side of the triangle's plane
+        n = cross(sub(b, a), sub(c, a))
+        d = [dot(sub(p, a), n) for p in others]
+        return min(max(d), -min(d)) / math.sqrt(dot(n, n))
+
+    tris = []
+    i = j = 0
+    while i < len(ps) - 1 or j < len(qs) - 1:
+        if i == len(ps) - 1:
+            adv_p = False
+        elif j == len(qs) - 1:
+            adv_p = True
+        else:
+            adv_p = spread(ps[i], ps[i + 1], qs[j]) <= spread(ps[i], qs[j + 1], qs[j])
+        if adv_p:
+            tris.append((("p", i), ("p", i + 1), ("q", j)))
+            i += 1
+        else:
+            tris.append((("p", i), ("q", j + 1), ("q", j)))
+            j += 1
+    return tris
+
+
+def oloid(n=96, scale=1.0, turn=None, shift=(0.0, 0.0, 0.0)):
+    """The oloid: the convex hull of two unit circles in perpendicular planes, each
+    through the other's centre (x^2 + y^2 = 1, z = 0 and (x - 1)^2 + z^2 = 1, y = 0),
+    as a hull of n points on each circle's 240 degree edge arc. Every vertex lies on one
+    of the two sharp edge arcs; each triangle spans a ruling. The surface is developable
+    (Dirnboeck and Stachel 1997); its area is 4 pi, the area of the unit sphere."""
+    # C1's edge arc t in [pi/3, 5pi/3], C2's s in [-2pi/3, 2pi/3]; four quarter bands
+    # between the y = 0 and the t = pi/3 / 5pi/3 rulings
+    def c1(t):
+        return (math.cos(t), math.sin(t), 0.0)
+
+    def c2(s):
+        return (1.0 + math.cos(s), 0.0, math.sin(s))
+
+    h = n // 2
+    ts = [math.pi / 3 + (2 * math.pi / 3) * k / h for k in range(h + 1)]  # pi/3 .. pi
+    ss = [(2 * math.pi / 3) * k / h for k in range(h + 1)]  # 0 .. 2pi/3
+    index = {}
+    verts = []
+
+    def vid(p):
+        key = tuple(round(c, 9) for c in p)
+        if key not in index:
+            index[key] = len(verts)
+            verts.append(list(p))
+        return index[key]
+
+    faces = []
+    centre = (0.5, 0.0, 0.0)
+    everything = [c1(sy * t) for t in ts for sy in (1, -1)] + [c2(sz * s) for s in ss for sz in (1, -1)]
+    for sy in (1, -1):
+        for sz in (1, -1):
+            ps = [c1(sy * t) for t in ts]
+            qs = [c2(sz * s) for s in ss]
+            for tri in hull_strip(ps, qs, everything):
+                pts = [ps[k] if ch == "p" else qs[k] for ch, k in tri]
+                ids = [vid(p) for p in pts]
+                # outward orientation
+                a, b, c = pts
+                nrm = [(b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1]),
+                       (b[2] - a[2]) * (c[0] - a[0]) - (b[0] - a[0]) * (c[2] - a[2]),
+                       (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])]
+                if sum(nrm[k] * (a[k] - centre[k]) for k in range(3)) < 0:
+                    ids = [ids[0], ids[2], ids[1]]
+                faces.append(ids)
+    m = rotation(turn, 0.9) if turn else None
+    out = []
+    for p in verts:
+        q = [scale * c for c in p]
+        if m:
+            q = apply(m, q)
+        out.append([q[k] + shift[k] for k in range(3)])
+    return out, faces
+
+
+def sphericon(n=48, r=1.0):
+    """The sphericon: a double cone of half-angle 45 degrees (apexes (+-r, 0, 0), rim
+    x = 0 of radius r) cut along the plane z = 0 through its axis, the lower half turned
+    by 90 degrees about z. Four half-cone fans of n triangles; each apex is an end of
+    the other half's rim, and the rims are the sharp edges. Developable, area
+    2 sqrt(2) pi r^2 (the double cone's)."""
+    index = {}
+    verts = []
+
+    def vid(p):
+        key = tuple(round(c, 9) for c in p)
+        if key not in index:
+            index[key] = len(verts)
+            verts.append(list(p))
+        return index[key]
+
+    faces = []
+    # upper half: rim (0, r cos f, r sin f), f in [0, pi], apexes (+-r, 0, 0)
+    upper = [vid((0.0, r * math.cos(math.pi * k / n), r * math.sin(math.pi * k / n))) for k in range(n + 1)]
+    lower = [vid((r * math.cos(math.pi * k / n), 0.0, -r * math.sin(math.pi * k / n))) for k in range(n + 1)]
+    ax_p, ax_m = vid((r, 0.0, 0.0)), vid((-r, 0.0, 0.0))
+    ay_p, ay_m = vid((0.0, r, 0.0)), vid((0.0, -r, 0.0))
+    for k in range(n):
+        a, b = upper[k], upper[k + 1]
+        faces.append([ax_p, a, b])
+        faces.append([ax_m, b, a])
+        a, b = lower[k], lower[k + 1]
+        faces.append([ay_p, b, a])
+        faces.append([ay_m, a, b])
+    # outward: the solid is star-shaped about the origin
+    def outward(f):
+        p, q, s = (verts[i] for i in f)
+        u = [q[k] - p[k] for k in range(3)]
+        w = [s[k] - p[k] for k in range(3)]
+        n = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]]
+        return f if sum(n[k] * (p[k] + q[k] + s[k]) for k in range(3)) > 0 else [f[0], f[2], f[1]]
+    return verts, [outward(f) for f in faces]
+
+
 def write_gltf_box(name, node, parent=None):
     """A 12-triangle box as glTF 2.0 with its buffer in a data: URI and one node with
     the given transform fields (translation / rotation / scale or matrix); with
@@ -352,6 +486,17 @@ def main():
     write_obj("domed_box.obj", v, f, "2 x 2 x 1 box whose top is the dome z = 1 + 0.3(1 - x^2)(1 - y^2): five planes and a non-developable top")
     v, f = cylinder_between_rings()
     write_obj("ringed_cylinder.obj", v, f, "open cylinder r 1, h 3 (64 x 8 quads) with a planar ring of width 0.8 at each end")
+    # closed developables with sharp edge arcs: every vertex of an oloid's hull lies
+    # on one of its two edge arcs, whose crease fades to nothing at their ends; a
+    # sphericon's rims end in the other half's apexes
+    for n in (24, 96, 384):
+        v, f = oloid(n)
+        write_obj("oloid_%d.obj" % n, v, f, "oloid of unit circles, hull of %d points on each edge arc (the smooth oloid's area is 4 pi)" % (n + 1))
+    v, f = oloid(96, scale=40.0, turn=(0.3, -1.0, 0.6), shift=(120.0, -35.0, 8.0))
+    write_obj("oloid_96_turned.obj", v, f, "oloid of circles r 40, 97 points on each edge arc, turned and moved")
+    for n in (12, 48):
+        v, f = sphericon(n)
+        write_obj("sphericon_%d.obj" % n, v, f, "sphericon r 1, %d triangles per half-cone fan" % n)
 
 
 if __name__ == "__main__":

@@ -45,6 +45,41 @@ pub const NO_TRIANGLE: u32 = u32::MAX;
 /// Default relative weld tolerance: 1e-9 of the bounding-box diagonal.
 pub const WELD_REL_TOL: f64 = 1e-9;
 
+/// Largest noise level (the local fits' median residual), relative to the mean
+/// longest edge of the triangles, at which fading creases are continued
+/// ([`Topology::extend_fading_creases`]): a scan's noise of a few per cent of its
+/// edges gives every vertex an angle defect of that order.
+pub const FADING_CREASE_NOISE_REL: f64 = 0.01;
+
+/// The largest share of vertices off the creases and the boundary at which a mesh
+/// counts as hull-like (its vertices on its edge curves, see `estimate`): an oloid's
+/// hull has a few such vertices near each end of its edge arcs.
+pub const HULL_LIKE_OFF_CREASE_SHARE: f64 = 0.25;
+
+/// The mean over the (non-degenerate) triangles of their longest edge.
+fn mean_longest_edge(mesh: &Mesh, topo: &Topology) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if topo.degenerate[t] {
+            continue;
+        }
+        let p = tri.map(|v| mesh.positions[v as usize]);
+        sum += norm(sub(p[1], p[0])).max(norm(sub(p[2], p[1]))).max(norm(sub(p[0], p[2])));
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// Largest turn (degrees) from one edge of a fading crease to the next it is
+/// continued along ([`Topology::extend_fading_creases`]): an edge arc sampled with 36
+/// or more points turns by 10° or less a step, a ruling leaving it by far more.
+pub const FADING_CREASE_TURN_DEG: f64 = 30.0;
+
+/// Smallest angle defect (radians) of a vertex a fading crease is continued to: far
+/// above the rounding of a flat vertex's angles, below the defect of an edge arc's
+/// vertex sampled with up to ~10⁴ points.
+pub const FADING_CREASE_DEFECT: f64 = 1e-4;
+
 // ---------------------------------------------------------------------------
 // small vector helpers
 // ---------------------------------------------------------------------------
@@ -762,6 +797,128 @@ impl Topology {
         };
         topo.edge_kind = topo.classify_creases(mesh, sharp_cos, &|_, _| 0.0, parallel);
         topo
+    }
+
+    /// Continues creases that fade out. An oloid's edge arcs meet their surface at a
+    /// dihedral angle that falls to 0 at the arcs' ends, and a sphericon's rim ends in
+    /// the apex of the other half's cone: the sharp-angle test stops such a crease
+    /// short of its end, leaving its last vertices, which carry Gaussian curvature,
+    /// inside a smooth piece. On a developable surface the curvature lies on the sharp
+    /// edges alone (a smooth vertex has no angle defect), so from each open end of a
+    /// crease chain the crease goes on along the smooth edge that continues it best
+    /// (turning by less than [`FADING_CREASE_TURN_DEG`]) while the vertex it reaches
+    /// has an angle defect `|2π − Σθ|` above [`FADING_CREASE_DEFECT`], and stops at
+    /// the mesh boundary or another crease. A crease that fades on a flat or smooth
+    /// developable region (a defect-free vertex) stays where it ends.
+    /// The share of the vertices (of non-degenerate triangles) that lie neither on
+    /// the mesh boundary nor on a crease.
+    pub(crate) fn off_crease_share(&self, mesh: &Mesh) -> f64 {
+        let nv = mesh.positions.len();
+        let (mut used, mut feature) = (vec![false; nv], vec![false; nv]);
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if self.degenerate[t] {
+                continue;
+            }
+            for k in 0..3 {
+                used[tri[k] as usize] = true;
+                if self.edge_kind[t][k] != EdgeKind::Smooth {
+                    feature[tri[k] as usize] = true;
+                    feature[tri[(k + 1) % 3] as usize] = true;
+                }
+            }
+        }
+        let n = used.iter().filter(|&&u| u).count();
+        let off = used.iter().zip(&feature).filter(|(u, f)| **u && !**f).count();
+        if n == 0 { 0.0 } else { off as f64 / n as f64 }
+    }
+
+    pub(crate) fn extend_fading_creases(&mut self, mesh: &Mesh) {
+        let nv = mesh.positions.len();
+        let mut angle = vec![0.0; nv];
+        let mut boundary = vec![false; nv];
+        let mut degree = vec![0u32; nv];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if self.degenerate[t] {
+                for &v in tri {
+                    boundary[v as usize] = true;
+                }
+                continue;
+            }
+            let p = tri.map(|v| mesh.positions[v as usize]);
+            for k in 0..3 {
+                let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
+                let (e1, e2) = (sub(p[(k + 1) % 3], p[k]), sub(p[(k + 2) % 3], p[k]));
+                if let (Some(e1), Some(e2)) = (unit(e1), unit(e2)) {
+                    angle[a] += angle_between(e1, e2);
+                }
+                match self.edge_kind[t][k] {
+                    EdgeKind::Boundary | EdgeKind::NonManifold => {
+                        boundary[a] = true;
+                        boundary[b] = true;
+                    }
+                    EdgeKind::Sharp if (self.adjacent[t][k] as usize) > t => {
+                        degree[a] += 1;
+                        degree[b] += 1;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let defect = |v: usize| (2.0 * std::f64::consts::PI - angle[v]).abs();
+        let min_cos = FADING_CREASE_TURN_DEG.to_radians().cos();
+        // the open ends of crease chains and the vertex before each
+        let mut ends: Vec<(usize, usize)> = Vec::new();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                if self.edge_kind[t][k] != EdgeKind::Sharp || (self.adjacent[t][k] as usize) < t {
+                    continue;
+                }
+                let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
+                for (end, prev) in [(a, b), (b, a)] {
+                    if degree[end] == 1 && !boundary[end] {
+                        ends.push((end, prev));
+                    }
+                }
+            }
+        }
+        for (end, prev) in ends {
+            let (mut v, mut prev) = (end, prev);
+            // each step marks a new edge: at most one pass over the vertices
+            for _ in 0..nv {
+                if degree[v] != 1 || boundary[v] || defect(v) <= FADING_CREASE_DEFECT {
+                    break;
+                }
+                let Some(dir) = unit(sub(mesh.positions[v], mesh.positions[prev])) else { break };
+                let mut best: Option<(f64, usize, usize, usize)> = None;
+                for &t in self.triangles_of(v) {
+                    let (t, tri) = (t as usize, mesh.triangles[t as usize]);
+                    for k in 0..3 {
+                        let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
+                        let w = if a == v { b } else if b == v { a } else { continue };
+                        if w == prev || self.edge_kind[t][k] != EdgeKind::Smooth {
+                            continue;
+                        }
+                        let Some(d) = unit(sub(mesh.positions[w], mesh.positions[v])) else { continue };
+                        let c = dot(dir, d);
+                        if best.is_none_or(|b| c > b.0) {
+                            best = Some((c, t, k, w));
+                        }
+                    }
+                }
+                let Some((c, t, k, w)) = best else { break };
+                if c < min_cos {
+                    break;
+                }
+                self.edge_kind[t][k] = EdgeKind::Sharp;
+                let u = self.adjacent[t][k] as usize;
+                if let Some(k2) = (0..3).find(|&k2| self.adjacent[u][k2] == t as u32) {
+                    self.edge_kind[u][k2] = EdgeKind::Sharp;
+                }
+                degree[v] += 1;
+                degree[w] += 1;
+                (prev, v) = (v, w);
+            }
+        }
     }
 
     /// Marks the manifold edges Sharp or Smooth. An edge is a crease if its dihedral
@@ -2176,10 +2333,26 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     } else {
         topo.edge_kind.iter().any(|k| k.contains(&EdgeKind::Sharp))
     };
-    if sigma > 0.0 && any_sharp && !opts.noise_free {
+    // a mesh whose vertices nearly all lie on its creases or its boundary (a hull of
+    // points on edge curves, a coarse faceted band) has no smooth region for noise to
+    // show in: its local fits' residuals measure its facets, and its creases stay as
+    // found
+    let hull_like = !opts.noise_free && topo.off_crease_share(mesh) <= HULL_LIKE_OFF_CREASE_SHARE;
+    if sigma > 0.0 && any_sharp && !opts.noise_free && !hull_like {
         let refined = topo.classify_creases(mesh, sharp_cos, &edge_sigma, parallel);
         if refined != topo.edge_kind {
             topo.edge_kind = refined;
+            slots = Slots::build(mesh, &topo, parallel);
+            p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
+        }
+    }
+    // creases that fade out, continued where the mesh is clean: noise puts angle
+    // defects at every vertex, and a crease would wander along them (a CAD model's
+    // faces meet along their edges, which its samples carry already)
+    if !opts.noise_free && (hull_like || sigma < FADING_CREASE_NOISE_REL * mean_longest_edge(mesh, &topo)) {
+        let before = topo.edge_kind.clone();
+        topo.extend_fading_creases(mesh);
+        if topo.edge_kind != before {
             slots = Slots::build(mesh, &topo, parallel);
             p1 = run_pass1(mesh, &topo, &slots, opts, parallel);
         }

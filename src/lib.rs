@@ -40,6 +40,7 @@ pub mod figures;
 pub mod fit;
 pub mod io;
 pub mod mesh;
+pub mod mesh_distance;
 pub mod pattern;
 pub mod metric;
 pub mod mra;

@@ -741,6 +741,19 @@ fn slab_loop(f: &FittedSegment) -> Vec<Vec<[f64; 2]>> {
     vec![vec![[t0, a], [t1, a], [t1, b], [t0, b]]]
 }
 
+/// A fitted curved piece's tessellation over its trim (the slab where the trim does
+/// not triangulate), before any development: what the piece's two-way check
+/// measures against the input.
+pub fn fitted_surface_mesh(f: &FittedSegment, chord_tol: f64) -> FaceMesh {
+    let face = RuledFace { surface: f.surface(), frame: &f.frame, development: None, flip: false };
+    let m = ruled_face(&face, &region_loops(f, None), chord_tol);
+    if m.triangles.is_empty() {
+        ruled_face(&face, &slab_loop(f), chord_tol)
+    } else {
+        m
+    }
+}
+
 /// One segment's tessellation (module docs).
 pub fn segment_face(seg: &SegmentSamples, result: &SegmentResult, piece: Option<&PieceDevelopment>, chord_tol: f64) -> FaceMesh {
     match result {

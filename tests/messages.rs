@@ -25,7 +25,8 @@ fn refusals_give_figures_with_units_and_the_reason_in_words() {
     let cases: &[(&str, &[&str], &str, &str)] = &[
         ("made/hypar.obj", &[], "units", "around ("),
         ("made/classes/domed_box.obj", &[], "units", "around ("),
-        ("models/crane-crumpled-developable/CrumpledDevelopable.obj", &[], "units", "lie off its plane"),
+        // (its worst piece is a curved one: the words say no developable fits it)
+        ("models/crane-crumpled-developable/CrumpledDevelopable.obj", &[], "units", "no developable surface fits its samples"),
         ("step/occt-sphere.step", &[], "mm", "sphere r 5 mm"),
         ("step/occt-torus.step", &[], "mm", "torus R 10 mm r 2 mm"),
         ("step/occ_tapered_plate.step", &["--sheet-metal"], "mm", "the thickness is not constant"),

@@ -164,30 +164,30 @@ fn box_under_gltf_transforms_keeps_its_transformed_size() {
 
 #[test]
 fn prisms_are_planar_facets_or_a_band_and_never_fold() {
-    for (n, tight_planar) in [(6usize, true), (12, true), (32, true), (64, false)] {
+    for n in [6usize, 12, 32, 64] {
         let path = fixture(&format!("made/classes/prism_{n}.obj"));
         let a = obj_area(&path);
-        // default tolerance: 2e-4 of the diagonal (sagitta of a side r(1 − cos π/n):
-        // 0.13 at n = 6, 1.2e-3 at 32, 3e-4 at 64 against a tolerance of 6.9e-4)
+        // default tolerance: 2e-4 of the diagonal, 6.9e-4. A smooth band through the
+        // vertices lies off the facets by the sagitta r(1 − cos π/n): 0.13 at n = 6,
+        // 4.8e-3 at 32, 1.2e-3 at 64, above the tolerance each time, so the facets
+        // are the answer (the coverage check measures the facets, not only the
+        // vertices, which all lie on the caps' rims)
         let f = fit_ok(&path, &[]);
         let a3 = num(&f.report, "area_3d");
-        if tight_planar {
-            assert_eq!(f.kinds("planar"), n + 2, "prism {n}: {}", f.report["segments"]);
-            assert!((a3 - a).abs() <= 1e-9 * a, "prism {n}: area {a3} vs the mesh's {a}");
-        } else {
-            // a smooth band through the vertices: the cylinder's area, a little more
-            // than the polygon's (π/n / sin(π/n) = 1 + 4e-4 at n = 64)
-            assert!(f.kinds("developable") >= 1, "prism {n}");
-            assert!(a3 >= a && a3 <= a * 1.001, "prism {n}: area {a3} vs the mesh's {a}");
-        }
-        if tight_planar {
-            assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "prism {n}: one net");
-        }
+        assert_eq!(f.kinds("planar"), n + 2, "prism {n}: {}", f.report["segments"]);
+        assert!((a3 - a).abs() <= 1e-9 * a, "prism {n}: area {a3} vs the mesh's {a}");
+        assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "prism {n}: one net");
         // a loose tolerance: still no fold, the area the input's within the sagitta
         for tol in ["0.02"] {
             let f = fit_ok(&path, &["--tolerance", tol]);
             let a3 = num(&f.report, "area_3d");
             assert!((a3 - a).abs() <= 0.02 * a, "prism {n} at {tol}: area {a3} vs the mesh's {a}");
+            if n == 64 {
+                // the sagitta 1.2e-3 is within 0.02: a smooth band, the cylinder's area,
+                // a little more than the polygon's (π/n / sin(π/n) = 1 + 4e-4)
+                assert!(f.kinds("developable") >= 1, "prism {n} at {tol}: {}", f.report["segments"]);
+                assert!(a3 >= a && a3 <= a * 1.001, "prism {n} at {tol}: area {a3} vs the mesh's {a}");
+            }
         }
     }
 }
@@ -205,6 +205,36 @@ fn faceted_open_cylinders_never_fold() {
             assert_eq!(f.kinds("planar"), n, "band {n}");
         }
         assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "band {n}");
+    }
+}
+
+/// Closed developables with sharp edge arcs. Every vertex of an oloid's hull lies on
+/// one of its two edge arcs, and the crease there fades to 0° at the arcs' ends; a
+/// sphericon's rims end in the apexes of the other half's cones. Each must come out
+/// within the tolerance without a fold, whole (the hull's area), in one net: planar
+/// facets where no smooth piece meets the tolerance over the facets (not only at
+/// the vertices), curved pieces where one does.
+#[test]
+fn oloids_and_sphericons_are_facets_or_pieces_and_never_fold() {
+    for name in ["oloid_24", "oloid_96", "oloid_384", "oloid_96_turned", "sphericon_12", "sphericon_48"] {
+        let path = fixture(&format!("made/classes/{name}.obj"));
+        let a = obj_area(&path);
+        let f = fit_ok(&path, &[]);
+        let a3 = num(&f.report, "area_3d");
+        let segs = f.report["segments"].as_array().unwrap().len();
+        let (planar, curved) = (f.kinds("planar"), f.kinds("developable"));
+        assert_eq!(planar + curved, segs, "{name}: {}", f.report["segments"]);
+        // facets are the mesh's own triangles; a smooth piece through the arcs'
+        // points bulges out by its sagitta
+        let area_rel = if curved == 0 { 1e-9 } else { 2e-3 };
+        assert!((a3 - a).abs() <= area_rel * a, "{name}: area {a3} vs the hull's {a} ({planar} planar, {curved} curved)");
+        // the oloid of unit circles has the unit sphere's area, 4π; its hulls come close
+        if name.starts_with("oloid") && name != "oloid_96_turned" {
+            let four_pi = 4.0 * std::f64::consts::PI;
+            assert!((a3 - four_pi).abs() < 0.01 * four_pi, "{name}: {a3}");
+        }
+        assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "{name}: one net ({planar} planar, {curved} curved)");
+        assert_eq!(f.occ["faces"].as_array().unwrap().len(), segs, "{name}");
     }
 }
 

@@ -39,11 +39,13 @@ struct Case {
     profile_length: Option<f64>,
 }
 
-const CASES: [Case; 6] = [
+const CASES: [Case; 7] = [
     Case { name: "ruled/ext_open_mm.step", ruled: 1, rectangle: Some(30.0), input_area: None, profile_length: Some(55.56613182236559) },
     Case { name: "ruled/ext_slanted_m.step", ruled: 1, rectangle: None, input_area: None, profile_length: None },
     Case { name: "ruled/ext_closed_solid.step", ruled: 1, rectangle: Some(12.0), input_area: None, profile_length: Some(64.69143003560815) },
     Case { name: "ruled/cone_loft.step", ruled: 1, rectangle: None, input_area: Some(1e-9), profile_length: None },
+    // the same cone written with its rulings extended: four collinear pole rows
+    Case { name: "ruled/cone_loft_extended.step", ruled: 1, rectangle: None, input_area: Some(1e-9), profile_length: None },
     Case { name: "ruled/tangent_patch.step", ruled: 1, rectangle: None, input_area: Some(1e-9), profile_length: None },
     Case { name: "featuretype_bspline_face.step", ruled: 1, rectangle: Some(0.1875), input_area: Some(2e-6), profile_length: Some(45.17683824800619 / 25.4) },
 ];

@@ -672,6 +672,8 @@ fn whole_circular_faces(
     let mut faces: std::collections::HashMap<usize, CircularFace> = std::collections::HashMap::new();
     let mut ruled: std::collections::HashMap<usize, crate::ruled_face::RuledCadFace> = std::collections::HashMap::new();
     let mut ruled_apart = Vec::new();
+    // stored ruled faces that are not developable as stored: fitted, as one piece
+    let mut fitted_whole: std::collections::HashSet<usize> = std::collections::HashSet::new();
     let mut kept_apart = Vec::new();
     let mut recognised = Vec::new();
     let mut seen = std::collections::HashSet::new();
@@ -707,7 +709,10 @@ fn whole_circular_faces(
                                 Ok(face) => {
                                     ruled.insert(*p, face);
                                 }
-                                Err(why) => ruled_apart.push(format!("{} ({why})", f.id)),
+                                Err(why) => {
+                                    ruled_apart.push(format!("{} ({why})", f.id));
+                                    fitted_whole.insert(*p);
+                                }
                             }
                         }
                         continue;
@@ -736,7 +741,7 @@ fn whole_circular_faces(
     if !ruled_apart.is_empty() {
         notes.push(format!("{} ruled B-spline or extrusion face(s) fitted instead of converted as they are: {}", ruled_apart.len(), ruled_apart.join(", ")));
     }
-    if faces.is_empty() && ruled.is_empty() {
+    if faces.is_empty() && ruled.is_empty() && fitted_whole.is_empty() {
         return (segments, chains);
     }
     let (n_circular, n_ruled) = (faces.len(), ruled.len());
@@ -746,7 +751,7 @@ fn whole_circular_faces(
     let mut merged: Vec<SegmentSamples> = Vec::new();
     let mut members: Vec<Vec<usize>> = Vec::new();
     for (si, _) in segments.iter().enumerate() {
-        let face = part_of_segment.get(si).copied().flatten().filter(|p| faces.contains_key(p) || ruled.contains_key(p));
+        let face = part_of_segment.get(si).copied().flatten().filter(|p| faces.contains_key(p) || ruled.contains_key(p) || fitted_whole.contains(p));
         match face.and_then(|p| slot_of_face.get(&p).copied()) {
             Some(k) => {
                 new_index[si] = k;
@@ -1008,7 +1013,7 @@ fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<St
 /// its trimmed area strays from the input triangles' by more than 10 % (a spline
 /// with too little data bulges between the samples, so the trim encloses surface the
 /// input does not have). Facets, roughness and noise change the area by far less.
-fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
+fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<String> {
     let d = match developed_in_trim(f) {
         Ok(d) => d,
         Err(e) => return Some(format!("its fitted surface cannot be developed ({e})")),
@@ -1018,9 +1023,54 @@ fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<String> {
     }
     let mesh = triangles_area(seg);
     let (area, _) = d.area_3d(1e-6);
-    ((area - mesh).abs() > 0.1 * mesh).then(|| {
-        format!("the fitted surface's trimmed area {area:.4e} is {:.2}x the input's {mesh:.4e}: it bulges where the data do not hold it (too few samples for a curved piece)", area / mesh)
-    })
+    if (area - mesh).abs() > 0.1 * mesh {
+        return Some(format!(
+            "the fitted surface's trimmed area {area:.4e} is {:.2}x the input's {mesh:.4e}: it bulges where the data do not hold it (too few samples for a curved piece)",
+            area / mesh
+        ));
+    }
+    // (only where the samples do not hold the surface: a piece whose points nearly
+    // all lie on its boundary, as on a hull whose every vertex is on an edge arc)
+    let on_boundary: std::collections::HashSet<usize> = seg.boundary.iter().flatten().copied().collect();
+    if (on_boundary.len() as f64) < COVERAGE_BOUNDARY_SHARE * seg.points.len() as f64 {
+        return None;
+    }
+    let to_output = coverage_distance(seg, f, tol)?;
+
+    (to_output > COVERAGE_SLACK * tol).then(|| format!("the trimmed surface leaves part of the input uncovered (a point of its triangles lies {} from it)", crate::figures::figure(to_output)))
+}
+
+/// The distance a fitted piece's coverage check allows, as a multiple of the
+/// tolerance: the points measured are the input triangles' centroids (on a faceted
+/// mesh up to the facets' sagitta off a smooth surface through the vertices) against a
+/// tessellation within an eighth of the tolerance of the fitted surface.
+const COVERAGE_SLACK: f64 = 1.25;
+
+/// The share of a piece's points on its boundary above which its samples do not hold
+/// the surface between them, so that [`fit_trouble`] measures the coverage.
+const COVERAGE_BOUNDARY_SHARE: f64 = 0.9;
+
+/// Input triangles measured by [`coverage_distance`], evenly spread.
+const COVERAGE_POINTS: usize = 4096;
+
+/// How far the input triangles' centroids lie from a fitted piece as written (its
+/// tessellation over the trim, within `tol / 8` of the surface). The samples' own
+/// distances say nothing between the samples: on a faceted mesh whose vertices all
+/// lie on its edges (an oloid's hull) a fit can meet every vertex while its trim
+/// leaves part of the piece out. `None` where either side has no triangles.
+fn coverage_distance(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<f64> {
+    use crate::mesh_distance::TriangleGrid;
+    use rayon::prelude::*;
+    let out = crate::tessellate::fitted_surface_mesh(f, tol / 8.0);
+    let output = TriangleGrid::new(&out.positions, &out.triangles)?;
+    let centroid = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|v| seg.points.get(v as usize).copied());
+        let (a, b, c) = (a?, b?, c?);
+        Some([0, 1, 2].map(|i| (a[i] + b[i] + c[i]) / 3.0))
+    };
+    let n = seg.triangles.len();
+    let picked: Vec<usize> = (0..n).step_by(n.div_ceil(COVERAGE_POINTS).max(1)).collect();
+    Some(picked.par_iter().with_min_len(256).filter_map(|&i| centroid(&seg.triangles[i])).map(|p| output.distance(p)).reduce(|| 0.0, f64::max))
 }
 
 /// The area of a segment's input triangles.
@@ -1072,6 +1122,10 @@ fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Opti
     }
     (pieces > 0).then_some((mask, pieces))
 }
+
+/// How far (relative to the diagonal) the facets of a flat polyhedron may lie from a
+/// common plane to be written as one planar face: rounding only.
+const FACET_COPLANAR_REL: f64 = 1e-9;
 
 /// The largest angle defect (radians) of a vertex of a flat polyhedron: rounding of
 /// coordinates written with 6–7 significant digits stays far below it, while a
@@ -1717,7 +1771,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
         // a fit that folds over its part (or whose trimmed area is not the input's) is
         // not a success, whatever its deviation: the piece is refused with the reason
         let fitted = match fitted {
-            Ok(f) => match fit_trouble(seg, &f) {
+            Ok(f) => match fit_trouble(seg, &f, tol) {
                 Some(why) => {
                     let dev = f.deviation().max;
                     refused.push((si, dev, why.clone()));
@@ -1781,6 +1835,9 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                             crate::figures::figure(g / (4.0 * std::f64::consts::PI))
                         ));
                     }
+                }
+                if why.is_empty() {
+                    why.push_str(" (no developable surface fits its samples within the tolerance)");
                 }
                 let location = format!("{location}{why}");
                 refused.push((si, deviation, format!("not developable within {tolerance:.3e}: {location}")));
@@ -1910,7 +1967,10 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let Some((mask, pieces)) = flat_polyhedron_mask(&front, &candidates) else {
             return Ok((segments, chains, pass, notes));
         };
-        let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), ..seg_opts };
+        // the facets in their own planes (coplanar ones merged to rounding): facets
+        // merged within the tolerance would be projected onto a plane each, and
+        // neighbours' shared edges would come out of different lengths in the net
+        let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), facet_tol: Some(FACET_COPLANAR_REL * diag), ..seg_opts };
         let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
         let mut renotes = Vec::new();
         let (segments, chains) = samples_of(&input, &front, &mut renotes);

@@ -473,18 +473,27 @@ fn stored_ruled(surface: &Surface, w: &Affine, uv: &[[f64; 2]]) -> Option<crate:
     match surface {
         Surface::BSpline(b) if !b.rational => {
             let [[u0, u1], [v0, v1]] = b.domain();
-            if b.pu == 1 && b.nu == 2 && b.pv >= 1 && u1 > u0 {
-                let rows = (0..b.nv).map(|j| cart(&b.poles[j])).collect();
-                let other = (0..b.nv).map(|j| cart(&b.poles[b.nv + j])).collect();
-                // the u knots of a degree-1 row pair: [u0, u0, u1, u1], or wider
-                let (s0, s1) = (b.ku[1], b.ku[2]);
-                return Some(StoredRuled { patch: patch(b.pv, &b.kv, rows, other)?, t_param: 1, s_range: [s0, s1], stored_as: "B-spline".into() });
+            if b.pu == 1 && b.nu >= 2 && b.pv >= 1 && u1 > u0 {
+                let row = |i: usize| -> Vec<[f64; 3]> { (0..b.nv).map(|j| cart(&b.poles[i * b.nv + j])).collect() };
+                // the u knots of degree 1: [u0, u0, u1, …, u_{n−1}, u_{n−1}], pole row i
+                // at u_i; rows between the first and the last must lie on the
+                // rulings at their knots' share (a ruled patch written with its rulings
+                // extended, as SolidWorks writes cut walls)
+                let (s0, s1) = (b.ku[1], b.ku[b.nu]);
+                let (first, last) = (row(0), row(b.nu - 1));
+                if !rows_on_rulings(&first, &last, (1..b.nu - 1).map(|i| ((b.ku[i + 1] - s0) / (s1 - s0), row(i)))) {
+                    return None;
+                }
+                return Some(StoredRuled { patch: patch(b.pv, &b.kv, first, last)?, t_param: 1, s_range: [s0, s1], stored_as: "B-spline".into() });
             }
-            if b.pv == 1 && b.nv == 2 && b.pu >= 1 && v1 > v0 {
-                let rows = (0..b.nu).map(|i| cart(&b.poles[2 * i])).collect();
-                let other = (0..b.nu).map(|i| cart(&b.poles[2 * i + 1])).collect();
-                let (s0, s1) = (b.kv[1], b.kv[2]);
-                return Some(StoredRuled { patch: patch(b.pu, &b.ku, rows, other)?, t_param: 0, s_range: [s0, s1], stored_as: "B-spline".into() });
+            if b.pv == 1 && b.nv >= 2 && b.pu >= 1 && v1 > v0 {
+                let column = |j: usize| -> Vec<[f64; 3]> { (0..b.nu).map(|i| cart(&b.poles[i * b.nv + j])).collect() };
+                let (s0, s1) = (b.kv[1], b.kv[b.nv]);
+                let (first, last) = (column(0), column(b.nv - 1));
+                if !rows_on_rulings(&first, &last, (1..b.nv - 1).map(|j| ((b.kv[j + 1] - s0) / (s1 - s0), column(j)))) {
+                    return None;
+                }
+                return Some(StoredRuled { patch: patch(b.pu, &b.ku, first, last)?, t_param: 0, s_range: [s0, s1], stored_as: "B-spline".into() });
             }
             None
         }
@@ -504,6 +513,25 @@ fn stored_ruled(surface: &Surface, w: &Affine, uv: &[[f64; 2]]) -> Option<crate:
         }
         _ => None,
     }
+}
+
+/// Whether each middle pole row lies on the rulings between the first and the last
+/// row at its share `λ` (`P = (1 − λ) A + λ B` for every column, to 1e-12 of the
+/// rows' size): the degree-1 patch through all rows is then the one through the outer
+/// two.
+fn rows_on_rulings(first: &[[f64; 3]], last: &[[f64; 3]], middle: impl Iterator<Item = (f64, Vec<[f64; 3]>)>) -> bool {
+    let size = first.iter().chain(last).flat_map(|p| p.iter()).fold(0.0f64, |m, c| m.max(c.abs())).max(f64::MIN_POSITIVE);
+    for (lambda, row) in middle {
+        if !(lambda > 0.0 && lambda < 1.0) {
+            return false;
+        }
+        for ((a, b), p) in first.iter().zip(last).zip(&row) {
+            if (0..3).any(|k| ((1.0 - lambda) * a[k] + lambda * b[k] - p[k]).abs() > 1e-12 * size) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 fn kind_label(k: &SurfaceKind) -> &'static str {
