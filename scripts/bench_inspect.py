@@ -3,6 +3,8 @@
 OpenCASCADE into target/bench/):
 
   boxes_1002.step   167 boxes in one part (1,002 planar faces)
+  assembly_1001.step an assembly of 77 occurrences of a two-solid part (a drilled block
+                    and a box, 13 faces) with validation properties: 1,001 faces
   plate_300.step    a plate 300 × 300 × 5 with 300 drilled holes (306 faces)
   boxes_3006.step   501 boxes (3,006 faces), to show the time grows linearly
 
@@ -49,6 +51,57 @@ def boxes(n, path):
     write(c, path)
 
 
+def assembly(n, path):
+    """An assembly of n occurrences of one part (a drilled block of 7 faces and a
+    6-face box, two solids) placed by NEXT_ASSEMBLY_USAGE_OCCURRENCE records, with
+    validation properties (area, volume, centroid), written through XCAF."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepGProp import BRepGProp
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
+    from OCP.GProp import GProp_GProps
+    from OCP.IFSelect import IFSelect_RetDone
+    from OCP.Interface import Interface_Static
+    from OCP.STEPCAFControl import STEPCAFControl_Writer
+    from OCP.STEPControl import STEPControl_AsIs
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS_Compound
+    from OCP.XCAFDoc import XCAFDoc_Area, XCAFDoc_DocumentTool, XCAFDoc_Volume
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
+
+    block = BRepAlgoAPI_Cut(BRepPrimAPI_MakeBox(10.0, 10.0, 5.0).Shape(), BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(5.0, 5.0, -1.0), gp_Dir(0, 0, 1)), 2.0, 7.0).Shape()).Shape()
+    part = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(part)
+    b.Add(part, block)
+    b.Add(part, BRepPrimAPI_MakeBox(gp_Pnt(12.0, 0.0, 0.0), 4.0, 4.0, 4.0).Shape())
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    st = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    label = st.AddShape(part, False)
+    g = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(part, g)
+    XCAFDoc_Area.Set_s(label, g.Mass())
+    v = GProp_GProps()
+    BRepGProp.VolumeProperties_s(part, v)
+    XCAFDoc_Volume.Set_s(label, v.Mass())
+    top = st.NewShape()
+    side = int(n**0.5) + 1
+    for i in range(n):
+        t = gp_Trsf()
+        t.SetTranslation(gp_Vec(25.0 * (i % side), 25.0 * (i // side), 0.0))
+        st.AddComponent(top, label, TopLoc_Location(t))
+    st.UpdateAssemblies()
+    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+    Interface_Static.SetCVal_s("write.step.unit", "MM")
+    w = STEPCAFControl_Writer()
+    w.SetPropsMode(True)
+    w.Transfer(doc, STEPControl_AsIs)
+    if w.Write(path) != IFSelect_RetDone:
+        raise SystemExit(f"could not write {path}")
+
+
 def plate(holes, path):
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
     from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
@@ -70,7 +123,12 @@ def plate(holes, path):
 def main(argv):
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 3
     os.makedirs(OUT, exist_ok=True)
-    files = [("boxes_1002.step", lambda p: boxes(167, p)), ("plate_300.step", lambda p: plate(300, p)), ("boxes_3006.step", lambda p: boxes(501, p))]
+    files = [
+        ("boxes_1002.step", lambda p: boxes(167, p)),
+        ("assembly_1001.step", lambda p: assembly(77, p)),
+        ("plate_300.step", lambda p: plate(300, p)),
+        ("boxes_3006.step", lambda p: boxes(501, p)),
+    ]
     torse = os.path.join(ROOT, "target", "release", "torse")
     rows = []
     for name, make in files:
