@@ -60,10 +60,6 @@ def assembly(n, path):
     from OCP.BRepGProp import BRepGProp
     from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
     from OCP.GProp import GProp_GProps
-    from OCP.IFSelect import IFSelect_RetDone
-    from OCP.Interface import Interface_Static
-    from OCP.STEPCAFControl import STEPCAFControl_Writer
-    from OCP.STEPControl import STEPControl_AsIs
     from OCP.TCollection import TCollection_ExtendedString
     from OCP.TDocStd import TDocStd_Document
     from OCP.TopLoc import TopLoc_Location
@@ -93,13 +89,9 @@ def assembly(n, path):
         t.SetTranslation(gp_Vec(25.0 * (i % side), 25.0 * (i // side), 0.0))
         st.AddComponent(top, label, TopLoc_Location(t))
     st.UpdateAssemblies()
-    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
-    Interface_Static.SetCVal_s("write.step.unit", "MM")
-    w = STEPCAFControl_Writer()
-    w.SetPropsMode(True)
-    w.Transfer(doc, STEPControl_AsIs)
-    if w.Write(path) != IFSelect_RetDone:
-        raise SystemExit(f"could not write {path}")
+    from make_step_cad_fixtures import write_doc
+
+    write_doc(doc, path)
 
 
 def plate(holes, path):

@@ -28,6 +28,22 @@ def write_obj(name, verts, faces, comment):
             fh.write("f " + " ".join(str(i + 1) for i in f) + "\n")
 
 
+def welder(digits):
+    """A vertex list and the function giving a point's index in it, points equal to
+    `digits` decimals sharing one vertex (a welded mesh)."""
+    index = {}
+    verts = []
+
+    def vid(p):
+        key = tuple(round(c, digits) for c in p)
+        if key not in index:
+            index[key] = len(verts)
+            verts.append(list(p))
+        return index[key]
+
+    return verts, vid
+
+
 def rotation(axis, angle):
     n = math.sqrt(sum(a * a for a in axis))
     x, y, z = (a / n for a in axis)
@@ -47,15 +63,7 @@ def apply(m, p, t=(0, 0, 0)):
 def box(sx, sy, sz, n=1):
     """Axis-aligned box [0,sx]x[0,sy]x[0,sz]; each face an n x n grid of quads (n=1: two
     triangles per face, no interior vertex). Vertices shared along the edges."""
-    index = {}
-    verts = []
-
-    def vid(p):
-        key = tuple(round(c, 9) for c in p)
-        if key not in index:
-            index[key] = len(verts)
-            verts.append(list(p))
-        return index[key]
+    verts, vid = welder(9)
 
     faces = []
     size = (sx, sy, sz)
@@ -238,15 +246,7 @@ def domed_box(n=16, h=0.3):
     """A 2 x 2 x 1 box whose top is the dome z = 1 + h(1 − x²)(1 − y²) over [−1, 1]²
     (doubly curved: not developable), an n x n grid; the four sides are n x 1 strips
     meeting the dome's rim, the bottom two triangles. Sharp edges everywhere."""
-    verts = []
-    index = {}
-
-    def vid(p):
-        key = tuple(round(c, 12) for c in p)
-        if key not in index:
-            index[key] = len(verts)
-            verts.append(list(p))
-        return index[key]
+    verts, vid = welder(12)
 
     faces = []
     g = [-1.0 + 2.0 * i / n for i in range(n + 1)]
@@ -328,15 +328,7 @@ def oloid(n=96, scale=1.0, turn=None, shift=(0.0, 0.0, 0.0)):
     h = n // 2
     ts = [math.pi / 3 + (2 * math.pi / 3) * k / h for k in range(h + 1)]  # pi/3 .. pi
     ss = [(2 * math.pi / 3) * k / h for k in range(h + 1)]  # 0 .. 2pi/3
-    index = {}
-    verts = []
-
-    def vid(p):
-        key = tuple(round(c, 9) for c in p)
-        if key not in index:
-            index[key] = len(verts)
-            verts.append(list(p))
-        return index[key]
+    verts, vid = welder(9)
 
     faces = []
     centre = (0.5, 0.0, 0.0)
@@ -372,15 +364,7 @@ def sphericon(n=48, r=1.0):
     by 90 degrees about z. Four half-cone fans of n triangles; each apex is an end of
     the other half's rim, and the rims are the sharp edges. Developable, area
     2 sqrt(2) pi r^2 (the double cone's)."""
-    index = {}
-    verts = []
-
-    def vid(p):
-        key = tuple(round(c, 9) for c in p)
-        if key not in index:
-            index[key] = len(verts)
-            verts.append(list(p))
-        return index[key]
+    verts, vid = welder(9)
 
     faces = []
     # upper half: rim (0, r cos f, r sin f), f in [0, pi], apexes (+-r, 0, 0)

@@ -127,15 +127,21 @@ def write_xcaf(name, assembly):
             t.SetTranslation(gp_Vec(dx, 50.0, 0.0))
             st.AddComponent(top, plabel, TopLoc_Location(t))
         st.UpdateAssemblies()
+    path = os.path.join(HERE, name)
+    write_doc(doc, path)
+    return path, fix_stamp(path, name)
+
+
+def write_doc(doc, path):
+    """Writes an XCAF document as AP214 STEP in millimetres, with its validation
+    properties (also used by scripts/bench_inspect.py)."""
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     w = STEPCAFControl_Writer()
     w.SetPropsMode(True)
     w.Transfer(doc, STEPControl_AsIs)
-    path = os.path.join(HERE, name)
     if w.Write(path) != IFSelect_RetDone:
-        raise SystemExit(f"could not write {name}")
-    return path, fix_stamp(path, name)
+        raise SystemExit(f"could not write {path}")
 
 
 def relate_aspects(src, name):

@@ -473,27 +473,26 @@ fn stored_ruled(surface: &Surface, w: &Affine, uv: &[[f64; 2]]) -> Option<crate:
     match surface {
         Surface::BSpline(b) if !b.rational => {
             let [[u0, u1], [v0, v1]] = b.domain();
-            if b.pu == 1 && b.nu >= 2 && b.pv >= 1 && u1 > u0 {
-                let row = |i: usize| -> Vec<[f64; 3]> { (0..b.nv).map(|j| cart(&b.poles[i * b.nv + j])).collect() };
-                // the u knots of degree 1: [u0, u0, u1, …, u_{n−1}, u_{n−1}], pole row i
-                // at u_i; rows between the first and the last must lie on the
-                // rulings at their knots' share (a ruled patch written with its rulings
-                // extended, as SolidWorks writes cut walls)
-                let (s0, s1) = (b.ku[1], b.ku[b.nu]);
-                let (first, last) = (row(0), row(b.nu - 1));
-                if !rows_on_rulings(&first, &last, (1..b.nu - 1).map(|i| ((b.ku[i + 1] - s0) / (s1 - s0), row(i)))) {
+            // degree 1 in one direction (the rulings'): its knots [s0, s0, s1, …,
+            // s_{n−1}, s_{n−1}] put pole row i at s_i; rows between the first and the
+            // last must lie on the rulings at their knots' share (a ruled patch written
+            // with its rulings extended, as SolidWorks writes cut walls). `t_param` is
+            // the other direction, along the rows.
+            let along = |t_param: usize| -> Option<StoredRuled> {
+                let (n, knots, other_degree, other_knots, m) = if t_param == 1 { (b.nu, &b.ku, b.pv, &b.kv, b.nv) } else { (b.nv, &b.kv, b.pu, &b.ku, b.nu) };
+                let row = |i: usize| -> Vec<[f64; 3]> { (0..m).map(|j| cart(&b.poles[if t_param == 1 { i * b.nv + j } else { j * b.nv + i }])).collect() };
+                let (s0, s1) = (knots[1], knots[n]);
+                let (first, last) = (row(0), row(n - 1));
+                if !rows_on_rulings(&first, &last, (1..n - 1).map(|i| ((knots[i + 1] - s0) / (s1 - s0), row(i)))) {
                     return None;
                 }
-                return Some(StoredRuled { patch: patch(b.pv, &b.kv, first, last)?, t_param: 1, s_range: [s0, s1], stored_as: "B-spline".into() });
+                Some(StoredRuled { patch: patch(other_degree, other_knots, first, last)?, t_param, s_range: [s0, s1], stored_as: "B-spline".into() })
+            };
+            if b.pu == 1 && b.nu >= 2 && b.pv >= 1 && u1 > u0 {
+                return along(1);
             }
             if b.pv == 1 && b.nv >= 2 && b.pu >= 1 && v1 > v0 {
-                let column = |j: usize| -> Vec<[f64; 3]> { (0..b.nu).map(|i| cart(&b.poles[i * b.nv + j])).collect() };
-                let (s0, s1) = (b.kv[1], b.kv[b.nv]);
-                let (first, last) = (column(0), column(b.nv - 1));
-                if !rows_on_rulings(&first, &last, (1..b.nv - 1).map(|j| ((b.kv[j + 1] - s0) / (s1 - s0), column(j)))) {
-                    return None;
-                }
-                return Some(StoredRuled { patch: patch(b.pu, &b.ku, first, last)?, t_param: 0, s_range: [s0, s1], stored_as: "B-spline".into() });
+                return along(0);
             }
             None
         }
