@@ -57,14 +57,14 @@ def assembly(n, path):
     validation properties (area, volume, centroid), written through XCAF."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
-    from OCP.BRepGProp import BRepGProp
     from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
-    from OCP.GProp import GProp_GProps
     from OCP.TCollection import TCollection_ExtendedString
     from OCP.TDocStd import TDocStd_Document
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS_Compound
-    from OCP.XCAFDoc import XCAFDoc_Area, XCAFDoc_DocumentTool, XCAFDoc_Volume
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
+    # the fixtures' XCAF helpers (validation properties, the writer)
+    from make_step_cad_fixtures import set_props, write_doc
     from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
 
     block = BRepAlgoAPI_Cut(BRepPrimAPI_MakeBox(10.0, 10.0, 5.0).Shape(), BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(5.0, 5.0, -1.0), gp_Dir(0, 0, 1)), 2.0, 7.0).Shape()).Shape()
@@ -76,12 +76,7 @@ def assembly(n, path):
     doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
     st = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     label = st.AddShape(part, False)
-    g = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(part, g)
-    XCAFDoc_Area.Set_s(label, g.Mass())
-    v = GProp_GProps()
-    BRepGProp.VolumeProperties_s(part, v)
-    XCAFDoc_Volume.Set_s(label, v.Mass())
+    set_props(label, part)
     top = st.NewShape()
     side = int(n**0.5) + 1
     for i in range(n):
@@ -89,8 +84,6 @@ def assembly(n, path):
         t.SetTranslation(gp_Vec(25.0 * (i % side), 25.0 * (i // side), 0.0))
         st.AddComponent(top, label, TopLoc_Location(t))
     st.UpdateAssemblies()
-    from make_step_cad_fixtures import write_doc
-
     write_doc(doc, path)
 
 
