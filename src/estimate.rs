@@ -76,8 +76,9 @@ fn mean_longest_edge(mesh: &Mesh, topo: &Topology) -> f64 {
 pub const FADING_CREASE_TURN_DEG: f64 = 30.0;
 
 /// Smallest angle defect (radians) of a vertex a fading crease is continued to: far
-/// above the rounding of a flat vertex's angles, below the defect of an edge arc's
-/// vertex sampled with up to ~10⁴ points.
+/// above the rounding of a flat vertex's angles, below the defect of an oloid's
+/// last arc vertex (5.6e-3 with 97 points an arc, falling as 1/n) up to ~10³ points
+/// an arc.
 pub const FADING_CREASE_DEFECT: f64 = 1e-4;
 
 // ---------------------------------------------------------------------------
@@ -799,17 +800,6 @@ impl Topology {
         topo
     }
 
-    /// Continues creases that fade out. An oloid's edge arcs meet their surface at a
-    /// dihedral angle that falls to 0 at the arcs' ends, and a sphericon's rim ends in
-    /// the apex of the other half's cone: the sharp-angle test stops such a crease
-    /// short of its end, leaving its last vertices, which carry Gaussian curvature,
-    /// inside a smooth piece. On a developable surface the curvature lies on the sharp
-    /// edges alone (a smooth vertex has no angle defect), so from each open end of a
-    /// crease chain the crease goes on along the smooth edge that continues it best
-    /// (turning by less than [`FADING_CREASE_TURN_DEG`]) while the vertex it reaches
-    /// has an angle defect `|2π − Σθ|` above [`FADING_CREASE_DEFECT`], and stops at
-    /// the mesh boundary or another crease. A crease that fades on a flat or smooth
-    /// developable region (a defect-free vertex) stays where it ends.
     /// The share of the vertices (of non-degenerate triangles) that lie neither on
     /// the mesh boundary nor on a crease.
     pub(crate) fn off_crease_share(&self, mesh: &Mesh) -> f64 {
@@ -832,6 +822,17 @@ impl Topology {
         if n == 0 { 0.0 } else { off as f64 / n as f64 }
     }
 
+    /// Continues creases that fade out. An oloid's edge arcs meet their surface at a
+    /// dihedral angle that falls to 0 at the arcs' ends, and a sphericon's rim ends in
+    /// the apex of the other half's cone: the sharp-angle test stops such a crease
+    /// short of its end, leaving its last vertices, which carry Gaussian curvature,
+    /// inside a smooth piece. On a developable surface the curvature lies on the sharp
+    /// edges alone (a smooth vertex has no angle defect), so from each open end of a
+    /// crease chain the crease goes on along the smooth edge that continues it best
+    /// (turning by less than [`FADING_CREASE_TURN_DEG`]) while the vertex it reaches
+    /// has an angle defect `|2π − Σθ|` above [`FADING_CREASE_DEFECT`], and stops at
+    /// the mesh boundary or another crease. A crease that fades on a flat or smooth
+    /// developable region (a defect-free vertex) stays where it ends.
     pub(crate) fn extend_fading_creases(&mut self, mesh: &Mesh) {
         let nv = mesh.positions.len();
         let mut angle = vec![0.0; nv];
@@ -3026,6 +3027,58 @@ mod tests {
             }
         }
         m
+    }
+
+    /// The sphericon of radius 1 with `n` triangles a half-cone fan (as
+    /// scripts/make_mesh_classes.py writes it): rims `upper` (x = 0) and `lower`
+    /// (y = 0), each ending in the other half's apexes.
+    fn sphericon(n: usize) -> (Mesh, Vec<u32>, Vec<u32>) {
+        use std::f64::consts::PI;
+        let mut m = Mesh::default();
+        let mut push = |p: [f64; 3]| {
+            m.positions.push(p);
+            (m.positions.len() - 1) as u32
+        };
+        let lower: Vec<u32> = (0..=n).map(|k| push([(PI * k as f64 / n as f64).cos(), 0.0, -(PI * k as f64 / n as f64).sin()])).collect();
+        let (ax_p, ax_m) = (lower[0], lower[n]);
+        let mut upper = vec![0u32; n + 1];
+        upper[0] = push([0.0, 1.0, 0.0]);
+        for (k, u) in upper.iter_mut().enumerate().take(n).skip(1) {
+            *u = push([0.0, (PI * k as f64 / n as f64).cos(), (PI * k as f64 / n as f64).sin()]);
+        }
+        upper[n] = push([0.0, -1.0, 0.0]);
+        let (ay_p, ay_m) = (upper[0], upper[n]);
+        for k in 0..n {
+            let (a, b) = (upper[k], upper[k + 1]);
+            m.triangles.push([ax_p, a, b]);
+            m.triangles.push([ax_m, b, a]);
+            let (a, b) = (lower[k], lower[k + 1]);
+            m.triangles.push([ay_p, b, a]);
+            m.triangles.push([ay_m, a, b]);
+        }
+        (m, upper, lower)
+    }
+
+    #[test]
+    fn fading_creases_are_followed_to_their_ends() {
+        // a sphericon's 90° rims end in the other half's apexes, where the crease
+        // chain's pruning cuts their last edges: continued, every rim edge is a crease
+        let (mesh, upper, lower) = sphericon(12);
+        let sharp_cos = 30f64.to_radians().cos();
+        let mut topo = Topology::build(&mesh, sharp_cos, false);
+        let kind = |topo: &Topology, a: u32, b: u32| {
+            mesh.triangles.iter().enumerate().find_map(|(t, tri)| (0..3).find(|&k| tri[k] == a && tri[(k + 1) % 3] == b || tri[k] == b && tri[(k + 1) % 3] == a).map(|k| topo.edge_kind[t][k]))
+        };
+        let rim_edges = |rim: &[u32]| rim.windows(2).map(|w| (w[0], w[1])).collect::<Vec<_>>();
+        let all: Vec<(u32, u32)> = rim_edges(&upper).into_iter().chain(rim_edges(&lower)).collect();
+        let sharp = |topo: &Topology| all.iter().filter(|&&(a, b)| kind(topo, a, b) == Some(EdgeKind::Sharp)).count();
+        // pruned: the last edge at each of the four rim ends
+        assert_eq!(sharp(&topo), all.len() - 4);
+        topo.extend_fading_creases(&mesh);
+        assert_eq!(sharp(&topo), all.len());
+        // and nothing else: the rulings and the cut plane's shared generators stay smooth
+        let total: usize = topo.edge_kind.iter().flatten().filter(|k| **k == EdgeKind::Sharp).count();
+        assert_eq!(total, 2 * all.len(), "each crease edge is seen from both its triangles");
     }
 
     #[test]

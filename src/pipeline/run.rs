@@ -1012,7 +1012,9 @@ fn inflection_join_trouble(seg: &SegmentSamples, f: &FittedSegment) -> Option<St
 /// folds over the part (the development's Jacobian changes sign inside the trim), or
 /// its trimmed area strays from the input triangles' by more than 10 % (a spline
 /// with too little data bulges between the samples, so the trim encloses surface the
-/// input does not have). Facets, roughness and noise change the area by far less.
+/// input does not have; facets, roughness and noise change the area by far less), or,
+/// where its samples nearly all lie on its boundary, the trimmed surface leaves part of
+/// the input's triangles farther than the tolerance ([`coverage_distance`]).
 fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<String> {
     let d = match developed_in_trim(f) {
         Ok(d) => d,
@@ -1036,7 +1038,6 @@ fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<Stri
         return None;
     }
     let to_output = coverage_distance(seg, f, tol)?;
-
     (to_output > COVERAGE_SLACK * tol).then(|| format!("the trimmed surface leaves part of the input uncovered (a point of its triangles lies {} from it)", crate::figures::figure(to_output)))
 }
 
