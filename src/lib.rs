@@ -43,6 +43,7 @@ pub mod mesh;
 pub mod mesh_distance;
 pub mod pattern;
 pub mod metric;
+pub mod minimize;
 pub mod mra;
 pub mod nest;
 pub mod patch;

@@ -745,8 +745,14 @@ fn slab_loop(f: &FittedSegment) -> Vec<Vec<[f64; 2]>> {
 /// not triangulate), before any development: what the piece's two-way check
 /// measures against the input.
 pub fn fitted_surface_mesh(f: &FittedSegment, chord_tol: f64) -> FaceMesh {
-    let face = RuledFace { surface: f.surface(), frame: &f.frame, development: None, flip: false };
-    let m = ruled_face(&face, &region_loops(f, None), chord_tol);
+    curved_face(f, None, false, chord_tol)
+}
+
+/// A fitted curved piece over its region (the development's, else the trim), or
+/// over the patch's slab where that region does not triangulate.
+fn curved_face(f: &FittedSegment, dev: Option<&Development>, flip: bool, chord_tol: f64) -> FaceMesh {
+    let face = RuledFace { surface: f.surface(), frame: &f.frame, development: dev, flip };
+    let m = ruled_face(&face, &region_loops(f, dev), chord_tol);
     if m.triangles.is_empty() {
         ruled_face(&face, &slab_loop(f), chord_tol)
     } else {
@@ -769,14 +775,7 @@ pub fn segment_face(seg: &SegmentSamples, result: &SegmentResult, piece: Option<
                 Some(PieceDevelopment::Ruled(d)) => Some(&**d),
                 _ => None,
             };
-            let face = RuledFace { surface: f.surface(), frame: &f.frame, development: dev, flip: flipped(f, seg) };
-            let m = ruled_face(&face, &region_loops(f, dev), chord_tol);
-            if m.triangles.is_empty() {
-                // a region that does not triangulate: the patch's slab
-                ruled_face(&face, &slab_loop(f), chord_tol)
-            } else {
-                m
-            }
+            curved_face(f, dev, flipped(f, seg), chord_tol)
         }
         SegmentResult::Circular(c) => {
             let dev = match piece {

@@ -2120,20 +2120,7 @@ fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale: f64) {
         let EdgeGeom::Spline { degree, knots, poles } = g else { return f64::INFINITY };
         let (a, b) = (knots[0], knots[knots.len() - 1]);
         let at = |u: f64| dist(p, eval_curve(*degree, knots, poles, u.clamp(a, b)));
-        let n = 512;
-        let h = (b - a) / n as f64;
-        let i = (0..=n).min_by(|&i, &j| at(a + h * i as f64).total_cmp(&at(a + h * j as f64))).unwrap_or(0);
-        let (mut lo, mut hi) = (a + h * (i as f64 - 1.0), a + h * (i as f64 + 1.0));
-        let phi = 0.5 * (5f64.sqrt() - 1.0);
-        for _ in 0..60 {
-            let (c, d) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
-            if at(c) <= at(d) {
-                hi = d;
-            } else {
-                lo = c;
-            }
-        }
-        at(0.5 * (lo + hi)).min(at(a + h * i as f64))
+        crate::minimize::sampled_min(&at, a, b, 512).1
     };
     let newell = |pts: &[[f64; 3]]| {
         let mut n = [0.0; 3];

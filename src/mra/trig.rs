@@ -86,36 +86,7 @@ pub trait SupportFunction {
     }
 }
 
-/// Golden-section minimisation of a unimodal `f` on `[a, b]`: `(argmin, min)`.
-pub(crate) fn golden_min(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut x1 = b - g * (b - a);
-    let mut x2 = a + g * (b - a);
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..80 {
-        if f1 < f2 {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = f(x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = f(x2);
-        }
-        if (b - a).abs() < 1e-15 * (1.0 + a.abs()) {
-            break;
-        }
-    }
-    if f1 < f2 {
-        (x1, f1)
-    } else {
-        (x2, f2)
-    }
-}
+pub(crate) use crate::minimize::golden_min;
 
 /// One circular arc of an arc spline: the points `centre + radius·n(φ)`, `φ ∈ [φ₀, φ₁]`.
 /// A negative radius traverses the circle of radius `|radius|` backwards (a concave

@@ -148,35 +148,8 @@ fn ruling_distance(cone: &ConePiece, p: &[f64; 3], phi: f64) -> f64 {
 /// nearest point is found over the piece's angle range by sampling (32 rulings)
 /// and golden-section refinement to 1e-12 of the range.
 fn cone_distance(cone: &ConePiece, p: &[f64; 3]) -> f64 {
-    const SAMPLES: usize = 32;
     let [a, b] = cone.phi;
-    let at = |k: usize| a + (b - a) * k as f64 / SAMPLES as f64;
-    let (mut best_k, mut best) = (0, f64::INFINITY);
-    for k in 0..=SAMPLES {
-        let d = ruling_distance(cone, p, at(k));
-        if d < best {
-            (best_k, best) = (k, d);
-        }
-    }
-    let (mut lo, mut hi) = (at(best_k.saturating_sub(1)), at((best_k + 1).min(SAMPLES)));
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let mut x1 = hi - g * (hi - lo);
-    let mut x2 = lo + g * (hi - lo);
-    let (mut f1, mut f2) = (ruling_distance(cone, p, x1), ruling_distance(cone, p, x2));
-    while hi - lo > 1e-12 * (b - a).abs().max(1e-300) {
-        if f1 <= f2 {
-            hi = x2;
-            (x2, f2) = (x1, f1);
-            x1 = hi - g * (hi - lo);
-            f1 = ruling_distance(cone, p, x1);
-        } else {
-            lo = x1;
-            (x1, f1) = (x2, f2);
-            x2 = lo + g * (hi - lo);
-            f2 = ruling_distance(cone, p, x2);
-        }
-    }
-    best.min(f1).min(f2)
+    crate::minimize::sampled_min(&|phi| ruling_distance(cone, p, phi), a, b, 32).1
 }
 
 /// Distance from the local point `p` to the cone-spline surface (all pieces).

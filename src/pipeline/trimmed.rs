@@ -166,25 +166,7 @@ impl<'a> CurvedFace<'a> {
             let (qa, qb) = (self.trim[i], self.trim[(i + 1) % n]);
             let g = |l: f64| dist(p, &self.at([qa[0] + l * (qb[0] - qa[0]), qa[1] + l * (qb[1] - qa[1])]));
             // the best of nine, then golden sections around it
-            let (mut lb, mut gb) = (0.0, g(0.0));
-            for k in 1..=8 {
-                let l = k as f64 / 8.0;
-                let v = g(l);
-                if v < gb {
-                    (lb, gb) = (l, v);
-                }
-            }
-            let (mut x0, mut x1) = ((lb - 0.125f64).max(0.0), (lb + 0.125f64).min(1.0));
-            let phi = 0.5 * (5f64.sqrt() - 1.0);
-            for _ in 0..40 {
-                let (c, e) = (x1 - phi * (x1 - x0), x0 + phi * (x1 - x0));
-                if g(c) <= g(e) {
-                    x1 = e;
-                } else {
-                    x0 = c;
-                }
-            }
-            best = best.min(gb).min(g(0.5 * (x0 + x1)));
+            best = best.min(crate::minimize::sampled_min(&g, 0.0, 1.0, 8).1);
         }
         best
     }
