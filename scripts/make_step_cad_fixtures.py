@@ -24,6 +24,8 @@ Usage: PY=$(bash scripts/pyenv.sh); $PY scripts/make_step_cad_fixtures.py
   frustum_mm.step        a 45° frustum r 20 -> 26 mm (full turn) between a cylinder
                          r 20 (length 10) and a cylinder r 26 (length 10), closed by planes
   frustum_m.step         the same solid written in metres
+  i_beam.step            an I-beam of 14 planes: a 200 x 100 mm profile (flanges
+                         10 mm, web 6 mm) extruded 1 m
 """
 import math
 import os
@@ -233,6 +235,20 @@ def frustum(k):
     return BRepPrimAPI_MakeRevol(face, gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)), 2 * math.pi).Shape()
 
 
+def i_beam():
+    h, b, tf, tw, length = 200.0, 100.0, 10.0, 6.0, 1000.0
+    x, y = b / 2, h / 2
+    w = tw / 2
+    pts = [(-x, -y), (x, -y), (x, -y + tf), (w, -y + tf), (w, y - tf), (x, y - tf), (x, y), (-x, y), (-x, y - tf), (-w, y - tf), (-w, -y + tf), (-x, -y + tf)]
+    poly = BRepBuilderAPI_MakePolygon()
+    for px, py in pts:
+        poly.Add(gp_Pnt(px, py, 0.0))
+    poly.Close()
+    face = BRepBuilderAPI_MakeFace(poly.Wire()).Face()
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+    return BRepPrimAPI_MakePrism(face, gp_Vec(0.0, 0.0, length)).Shape()
+
+
 def main():
     path, text = write_xcaf("vp_parts.step", assembly=False)
     print(f"wrote vp_parts.step ({len(text)} bytes)", file=sys.stderr)
@@ -243,6 +259,7 @@ def main():
     write(drill_point(), "drill_point.step")
     write(frustum(1.0), "frustum_mm.step")
     write(frustum(1.0), "frustum_m.step", unit="M")  # the writer scales mm to m
+    write(i_beam(), "i_beam.step")
 
 
 if __name__ == "__main__":

@@ -37,8 +37,12 @@ use std::path::Path;
 mod sheet;
 pub use sheet::{render_sheet, write_sheet_report_html};
 
-/// Most triangles drawn in one 3D picture; larger inputs are clustered down.
-pub const MAX_TRIANGLES: usize = 12_000;
+/// Most triangles drawn in one 3D picture; larger inputs are clustered down. A
+/// picture of 560 × 460 px shows 4 000 triangles at about 8 px each, finer than
+/// the eye follows a colour map; a report of four such pictures stays under a
+/// megabyte, whatever the input's sampling (12 000 made a 2.4 MB report for a
+/// 42 KB beam of 14 planes).
+pub const MAX_TRIANGLES: usize = 4_000;
 
 /// Padding of the data band, relative to the x-extent of the data; the value the
 /// segment fit uses for [`crate::fit::regression::RegressionOptions::data_band`].

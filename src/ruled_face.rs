@@ -172,6 +172,63 @@ impl RuledPatchSurface {
         (worst, crosses)
     }
 
+    /// The twist of the patch at `t`: `θ(t)·|M'(t)|`, `θ` the angle between the
+    /// tangent planes at the two ends of the ruling (as in
+    /// [`Self::developability_defect`]) and `M = (C_a + C_b)/2` the middle curve.
+    ///
+    /// A twisted strip `z = bxy` with rulings across its width `w` and length `L`
+    /// has `θ = bw` and lies about `bwL/8 = ∫θ|M'| dt / 8` from its nearest
+    /// developable: the integral of this density over a piece, divided by 8,
+    /// estimates how far that piece is from developable (0 on a developable).
+    pub fn twist_density(&self, t: f64) -> f64 {
+        let (a, b) = self.curves(t);
+        let r = sub3(&b[0], &a[0]);
+        let (na, nb) = (cross3(&r, &a[1]), cross3(&r, &b[1]));
+        let (la, lb) = (norm3(&na), norm3(&nb));
+        let mid = [0, 1, 2].map(|k| 0.5 * (a[1][k] + b[1][k]));
+        if !(la > 0.0 && lb > 0.0) {
+            return 0.0;
+        }
+        // the tangent planes' angle, whichever side each normal points to
+        let angle = norm3(&cross3(&na, &nb)).atan2(dot3(&na, &nb).abs());
+        angle * norm3(&mid)
+    }
+
+    /// Parameters `t₀ = b₀ < b₁ < … < b_n = t₁` that cut `[t₀, t₁]` into strips of
+    /// the patch each estimated within `budget` of a developable
+    /// (`∫ twist_density dt / 8 ≤ budget` over every strip, [`Self::twist_density`]),
+    /// of equal estimated distance; at most `max_strips` strips.
+    pub fn strip_breaks(&self, t0: f64, t1: f64, budget: f64, max_strips: usize) -> Vec<f64> {
+        if !(t1 > t0) || !(budget > 0.0) {
+            return vec![t0, t1];
+        }
+        // the cumulative estimate on a fine uniform grid (trapezoids)
+        const STEPS: usize = 1024;
+        let h = (t1 - t0) / STEPS as f64;
+        let mut cum = vec![0.0; STEPS + 1];
+        let mut prev = self.twist_density(t0);
+        for i in 1..=STEPS {
+            let d = self.twist_density(t0 + i as f64 * h);
+            cum[i] = cum[i - 1] + 0.5 * (prev + d) * h / 8.0;
+            prev = d;
+        }
+        let total = cum[STEPS];
+        let n = ((total / budget).ceil() as usize).clamp(1, max_strips.max(1));
+        let mut breaks = vec![t0];
+        let mut i = 0;
+        for k in 1..n {
+            let target = total * k as f64 / n as f64;
+            while i < STEPS && cum[i + 1] < target {
+                i += 1;
+            }
+            let span = cum[(i + 1).min(STEPS)] - cum[i];
+            let f = if span > 0.0 { ((target - cum[i]) / span).clamp(0.0, 1.0) } else { 0.0 };
+            breaks.push(t0 + (i as f64 + f) * h);
+        }
+        breaks.push(t1);
+        breaks
+    }
+
     /// `per_span` parameters inside each knot span (Gauss–Legendre nodes), with
     /// their weights times the span length.
     fn parameters(&self, per_span: usize) -> Vec<(f64, f64)> {
@@ -464,6 +521,37 @@ mod tests {
         twisted.poles_b[3] = [3.0, 0.5, 2.0];
         let (d, _) = RuledPatchSurface::new(twisted, false).unwrap().developability_defect(16);
         assert!(d > 1e-3, "{d}");
+    }
+
+    #[test]
+    fn a_twisted_strip_is_cut_by_its_estimated_distance_from_a_developable() {
+        // z = b·x·y over x ∈ [0, w] (the rulings) and y ∈ [0, L], slopes small: θ ≈ b·w along every
+        // ruling, so the estimate ∫θ|M'|/8 is b·w·L/8 and the strips are equal
+        let (b, w, l) = (0.002, 1.2, 20.0);
+        let patch = RuledPatch {
+            degree: 1,
+            knots: vec![0.0, 0.0, 1.0, 1.0],
+            poles_a: vec![[0.0, 0.0, 0.0], [0.0, l, 0.0]],
+            poles_b: vec![[w, 0.0, 0.0], [w, l, b * w * l]],
+        };
+        let s = RuledPatchSurface::new(patch, false).unwrap();
+        // at y = 0 the tangent planes at the ruling's ends have normals (0, 0, 1)
+        // and (0, −b·w, 1), and the middle curve's tangent is (0, L, b·w·L/2)
+        let at = s.twist_density(0.0);
+        let want = (b * w).atan() * l * (1.0 + (0.5 * b * w).powi(2)).sqrt();
+        assert!((at - want).abs() < 1e-12 * want, "{at} vs {want}");
+        let total: f64 = (0..1000).map(|i| s.twist_density((i as f64 + 0.5) / 1000.0) / 1000.0).sum::<f64>() / 8.0;
+        assert!((total - b * w * l / 8.0).abs() < 0.02 * total, "{total} vs {}", b * w * l / 8.0);
+        for budget in [total / 0.9, total / 3.5, total / 10.0] {
+            let breaks = s.strip_breaks(0.0, 1.0, budget, 100);
+            assert_eq!(breaks.len() - 1, (total / budget).ceil() as usize, "{budget}");
+            assert_eq!((breaks[0], breaks[breaks.len() - 1]), (0.0, 1.0));
+            assert!(breaks.windows(2).all(|p| p[1] > p[0]));
+        }
+        // a developable strip (b = 0): one
+        let flat = RuledPatch { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], poles_a: vec![[0.0; 3], [0.0, l, 0.0]], poles_b: vec![[w, 0.0, 0.0], [w, l, 0.0]] };
+        assert_eq!(RuledPatchSurface::new(flat, false).unwrap().strip_breaks(0.0, 1.0, 1e-9, 100), vec![0.0, 1.0]);
+        assert_eq!(s.strip_breaks(0.0, 1.0, total / 1000.0, 7).len(), 8, "at most max_strips");
     }
 
     #[test]

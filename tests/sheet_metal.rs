@@ -598,26 +598,60 @@ fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
     assert_eq!(dxf.bends.len(), 2 * angles.len(), "tangent lines on BEND_ZONE");
 }
 
-/// Plain `fit` (no `--sheet-metal`) on the openAMR support: its four B-spline cut
-/// walls are ruled but not developable (their normals cover a patch of the sphere,
-/// OpenCASCADE's Gaussian curvature −2e-3 … −0.11 mm⁻² inside the faces), so the
-/// face-by-face conversion is refused, saying so first and pointing to
-/// `--sheet-metal`; report.json and report.html are written, nothing else.
+/// Plain `fit` (no `--sheet-metal`) on the openAMR support and cover flange: their
+/// eight B-spline cut walls are ruled but not developable (rulings across the
+/// 1.2 mm and 0.8 mm sheet, the tangent plane turning by 0.19–0.36 rad along them:
+/// OpenCASCADE's Gaussian curvature −2e-3 … −0.17 mm⁻²), so no one developable fits
+/// a wall (0.043–0.28 mm against tolerances of 0.053 and 0.116 mm). Each wall is cut
+/// along its rulings into strips short enough to be planar within the tolerance;
+/// every other face converts exactly. OpenCASCADE measures the result both ways
+/// within the tolerance, and the hint still points to `--sheet-metal`.
 #[test]
-fn plain_fit_of_a_sheet_with_twisted_cut_walls_is_refused_with_the_reason() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let inp = fixture("step/openamr/support.step");
-    let (code, _, stderr) = common::torse(&["fit", inp.as_str(), "-o", out.to_str().unwrap(), "-q"]);
-    assert_eq!(code, 1, "{stderr}");
-    assert!(stderr.contains("support.step"), "{stderr}");
-    assert!(stderr.contains("curved in two directions"), "{stderr}");
-    assert!(stderr.contains("--sheet-metal"), "{stderr}");
-    let r = common::report_of(&out);
-    assert_eq!(r["status"], "not developable");
-    assert_eq!(r["sheet_metal"]["bends"], 4, "{}", r["sheet_metal"]);
-    assert!(out.join("report.html").exists());
-    assert!(!out.join("surface.step").exists() && !out.join("development.dxf").exists());
+fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
+    for (part, walls, size_bound) in [("support", 4usize, 3), ("cover_flange", 4, 7)] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let inp = fixture(&format!("step/openamr/{part}.step"));
+        let (code, _, stderr) = common::torse(&["fit", inp.as_str(), "-o", out.to_str().unwrap(), "-q"]);
+        assert_eq!(code, 0, "{part}: {stderr}");
+        assert!(stderr.contains("--sheet-metal"), "{part}: {stderr}");
+        let r = common::report_of(&out);
+        assert_eq!(r["status"], "ok", "{part}: {}", r["notes"]);
+        let tol = r["tolerance"].as_f64().unwrap();
+        let segs = r["segments"].as_array().unwrap();
+        let strips: Vec<&serde_json::Value> = segs.iter().filter(|s| s["name"].as_str().unwrap().contains(" strip ")).collect();
+        // at least two strips a wall, each planar and within the tolerance
+        assert!(strips.len() >= 2 * walls, "{part}: {} strips", strips.len());
+        assert!(strips.iter().all(|s| s["kind"] == "planar" && s["max_deviation"].as_f64().unwrap() <= tol), "{part}: {strips:?}");
+        let note = r["notes"].as_array().unwrap().iter().filter_map(|n| n.as_str()).find(|n| n.contains("twisted ruled face")).unwrap_or_else(|| panic!("{part}: {}", r["notes"]));
+        assert!(note.starts_with(&format!("{walls} twisted ruled face(s) cut along their rulings into {} strips", strips.len())), "{part}: {note}");
+        // the rest converts as it is: the input's cylinders stay cylinders
+        let occ_in = common::occ_check(std::path::Path::new(&inp));
+        let occ = common::occ_check(&out.join("surface.step"));
+        assert!(common::fails(&occ).is_empty(), "{part}: {occ}");
+        let cylinders = |o: &serde_json::Value| o["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Cylinder").count();
+        assert_eq!(cylinders(&occ), cylinders(&occ_in), "{part}");
+        // honest both ways: OpenCASCADE's distances within the tolerance and the
+        // report's figure the measured one
+        let diag = r["bbox_diagonal"].as_f64().unwrap();
+        let d = common::occ_deviation(std::path::Path::new(&inp), &out.join("surface.step"));
+        let (to, back) = (d["input_to_surface"]["max"].as_f64().unwrap(), d["surface_to_input"]["max"].as_f64().unwrap());
+        assert!(to <= tol && back <= tol, "{part}: {to} and {back} against {tol}");
+        common::assert_deviation_measured(part, r["max_deviation"].as_f64().unwrap(), to, diag, 2.0);
+        // the area written is the area reported, and the development keeps it
+        let (a3, af, occ_area) = (r["area_3d"].as_f64().unwrap(), r["area_flat"].as_f64().unwrap(), occ["total_area"].as_f64().unwrap());
+        assert!((a3 - occ_area).abs() <= 1e-6 * a3, "{part}: {a3} vs OpenCASCADE's {occ_area}");
+        assert!((a3 - af).abs() <= 1e-9 * a3, "{part}: flat {af} vs {a3}");
+        // the strips cost the part 1e-5 of its area at most
+        let a_in = occ_in["total_area"].as_f64().unwrap();
+        assert!((a3 - a_in).abs() <= 2e-5 * a_in, "{part}: {a3} vs the input's {a_in}");
+        // surface.step: the exact faces on the input's own edge curves; a fitted
+        // wall's trim runs through each of its boundary samples (cover_flange's four
+        // fitted walls are 160 KB each, 2/3 of the file), hence the bound per part
+        let (n_in, n_out) = (std::fs::metadata(&inp).unwrap().len(), std::fs::metadata(out.join("surface.step")).unwrap().len());
+        println!("{part}: surface.step {n_out} bytes, input {n_in} ({:.2}x)", n_out as f64 / n_in as f64);
+        assert!(n_out <= size_bound * n_in, "{part}: surface.step {n_out} bytes for an input of {n_in}");
+    }
 }
 
 #[test]

@@ -69,6 +69,7 @@ use truck_modeling::{
     BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, NurbsCurve, NurbsSurface, Plane, Point3, Surface,
     Vector3, Vector4,
 };
+use crate::io::step_in::{CadCurve, CadEdge};
 use truck_stepio::out::{
     CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel, StepSurface,
 };
@@ -184,11 +185,23 @@ pub const FILE_SCHEMA: &str = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }";
 /// [`Error::Geometry`] (or another typed error) when a face is malformed, see
 /// [`step_string`]; [`Error::Output`] naming the file when it cannot be written.
 pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<()> {
+    write_step_with_edges(path, faces, &[], unit)
+}
+
+/// [`write_step`] with the exact curves of the input's edges: where a loop of a
+/// [`StepFace::Planar`] (with `arcs`) or [`StepFace::Circular`] face runs along one
+/// of `edges` from one end to the other (its samples, either way round), that run
+/// is written as the edge's own B-spline (rational where it has weights), shared by
+/// the faces that meet there, instead of a curve through the samples.
+///
+/// # Errors
+/// As [`write_step`].
+pub fn write_step_with_edges(path: &Path, faces: &[StepFace], edges: &[CadEdge], unit: LengthUnit) -> Result<()> {
     let label = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let text = step_string(faces, unit, &label)?;
+    let text = step_text(faces, edges, unit, &label, timestamp_seconds())?;
     write_atomic(path, text.as_bytes())
 }
 
@@ -212,11 +225,16 @@ pub fn step_string(faces: &[StepFace], unit: LengthUnit, file_label: &str) -> Re
     step_string_at(faces, unit, file_label, timestamp_seconds())
 }
 
+#[cfg_attr(not(test), allow(dead_code))]
 fn step_string_at(faces: &[StepFace], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
+    step_text(faces, &[], unit, file_label, unix_seconds)
+}
+
+fn step_text(faces: &[StepFace], edges: &[CadEdge], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
     if faces.is_empty() {
         return Err(Error::Geometry("STEP output needs at least one face".into()));
     }
-    let model = build_model(faces)?;
+    let model = build_model_with(faces, edges)?;
     let raw = truck_text(&model)?;
     let data = rewrite(&raw, &model, faces, unit, file_label)?;
     Ok(format!(
@@ -1201,22 +1219,23 @@ impl Builder {
                         None
                     }
                 }
-                (
-                    EdgeGeom::Spline {
-                        degree: d1,
-                        knots: k1,
-                        poles: p1,
-                    },
-                    EdgeGeom::Spline {
-                        degree: d2,
-                        knots: k2,
-                        poles: p2,
-                    },
-                ) if d1 == d2 && p1.len() == p2.len() => {
+                (a, b) if spline_parts(a).is_some() && spline_parts(b).is_some() => {
+                    // the same B-spline (rational or not), either way round
+                    let ((k1, p1, w1), (k2, p2, w2)) = (spline_parts(a)?, spline_parts(b)?);
+                    if k1.len() != k2.len() || p1.len() != p2.len() || w1.is_some() != w2.is_some() {
+                        return None;
+                    }
                     let n = p1.len();
                     let try_dir = |r: bool| {
                         same_knots(k1, k2, r)
-                            && (0..n).all(|j| dist(p1[j], p2[if r { n - 1 - j } else { j }]) <= self.tol)
+                            && (0..n).all(|j| {
+                                let jj = if r { n - 1 - j } else { j };
+                                let same_weight = match (w1, w2) {
+                                    (Some(w1), Some(w2)) => (w1[j] - w2[jj]).abs() <= 1e-12 * w1[j].abs(),
+                                    _ => true,
+                                };
+                                dist(p1[j], p2[jj]) <= self.tol && same_weight
+                            })
                     };
                     if fwd && try_dir(false) {
                         Some((i, true))
@@ -1795,12 +1814,19 @@ fn validate_circular(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loo
 
 /// The boundary segments of a validated [`StepFace::Circular`]: the outer loop and the
 /// inner ones, each split into circle, ruling and free runs ([`circular_ring`]).
-fn circular_face(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loops_uv: &[Vec<[f64; 2]>], name: &str, tol: f64) -> Result<(Vec<Segment>, Vec<Vec<Segment>>)> {
+fn circular_face(
+    c: &crate::circular::Circular,
+    loops: &[Vec<[f64; 3]>],
+    loops_uv: &[Vec<[f64; 2]>],
+    name: &str,
+    tol: f64,
+    forced: &PointSet,
+) -> Result<(Vec<Segment>, Vec<Vec<Segment>>)> {
     let mut rings = loops
         .iter()
         .zip(loops_uv)
         .enumerate()
-        .map(|(l, (pts, uv))| circular_ring(c, pts, uv, tol).map_err(|m| Error::Geometry(format!("circular face '{name}' loop {l}: {m}"))))
+        .map(|(l, (pts, uv))| circular_ring(c, pts, uv, tol, forced).map_err(|m| Error::Geometry(format!("circular face '{name}' loop {l}: {m}"))))
         .collect::<Result<Vec<_>>>()?;
     let outer = rings.remove(0);
     Ok((outer, rings))
@@ -1809,8 +1835,8 @@ fn circular_face(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loops_u
 /// The edges of one closed loop on a circular surface, between points of the loop:
 /// maximal runs of steps along one circle (a `CIRCLE` arc, or one closed circle), along
 /// one ruling (a straight edge) or neither (a B-spline through the points, broken at
-/// corners). `tol` is the model's vertex tolerance.
-fn circular_ring(c: &crate::circular::Circular, pts: &[[f64; 3]], uv: &[[f64; 2]], tol: f64) -> std::result::Result<Vec<Segment>, String> {
+/// corners and at the points of `forced`). `tol` is the model's vertex tolerance.
+fn circular_ring(c: &crate::circular::Circular, pts: &[[f64; 3]], uv: &[[f64; 2]], tol: f64, forced: &PointSet) -> std::result::Result<Vec<Segment>, String> {
     use std::f64::consts::TAU;
     // distinct consecutive points (a sample repeated, or the first point repeated at
     // the end)
@@ -1888,7 +1914,7 @@ fn circular_ring(c: &crate::circular::Circular, pts: &[[f64; 3]], uv: &[[f64; 2]
                 (a, b) if a != b => true,
                 (StepKind::Circle, _) => du(prev).signum() != du(i).signum(),
                 (StepKind::Ruling, _) => apex(i) || dv(prev).signum() != dv(i).signum(),
-                (StepKind::Free, _) => turn(i) >= CORNER_TURN,
+                (StepKind::Free, _) => turn(i) >= CORNER_TURN || forced.contains(p[i]),
             }
         })
         .collect();
@@ -2163,11 +2189,12 @@ fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale: f64) {
             }
         }
         for seg in f.outer.iter_mut().chain(f.holes.iter_mut().flatten()) {
-            let EdgeGeom::Spline { degree: 3, knots, poles } = &seg.geom else { continue };
-            if seg.pcurve.is_some() {
+            // a cubic through samples, or the input's own curve ([`use_exact_edges`])
+            if !matches!(seg.geom, EdgeGeom::Spline { .. } | EdgeGeom::Rational { .. }) || seg.pcurve.is_some() {
                 continue;
             }
-            let mine = |u: f64| eval_curve(3, knots, poles, u);
+            let probe = seg.clone();
+            let mine = |u: f64| segment_point(&probe, u);
             for (sf, front, back, geom) in &sides {
                 if *sf == fi {
                     continue;
@@ -2186,6 +2213,380 @@ fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale: f64) {
             }
         }
     }
+}
+
+/// A B-spline edge's knots, poles and weights (none for a polynomial one).
+type SplineParts<'a> = (&'a [f64], &'a [[f64; 3]], Option<&'a [f64]>);
+
+fn spline_parts(g: &EdgeGeom) -> Option<SplineParts<'_>> {
+    match g {
+        EdgeGeom::Spline { knots, poles, .. } => Some((knots, poles, None)),
+        EdgeGeom::Rational { knots, poles, weights } => Some((knots, poles, Some(weights))),
+        EdgeGeom::Straight | EdgeGeom::Circle(_) => None,
+    }
+}
+
+/// How close (relative to the model's size) a loop's point must be to an exact
+/// input edge's end to start or end that edge's run ([`use_exact_edges`]): a
+/// cylinder or cone face's loops are written on its surface, and a CAD system's
+/// edges lie within its modelling tolerance of the surface (Rhino: 3.8e-4 mm on a
+/// 314 mm part, 1.2e-6 of it), so the run's ends are moved back to the edge's.
+const EXACT_EDGE_END_REL: f64 = 1e-5;
+
+/// How close (relative to the edge's length) the points and segment middles of a
+/// loop's run must lie to an exact input edge's samples for the run to be that
+/// edge: the samples' chords are within about 5e-4 of their curve's radius of it,
+/// and a different edge between the same vertices (the other half of a circle) is
+/// a large share of its length away.
+const EXACT_EDGE_MATCH_REL: f64 = 5e-3;
+
+/// An input edge's curve as an edge geometry from its start, or run the other way;
+/// `None` for a malformed curve.
+fn exact_geom(e: &CadEdge, reversed: bool) -> Option<EdgeGeom> {
+    let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { return None };
+    match &e.curve {
+        CadCurve::Circle { centre, axis, radius } => {
+            let (front, axis) = if reversed { (z, axis.map(|c| -c)) } else { (a, *axis) };
+            let xdir = radial(*centre, axis, front)?;
+            Some(EdgeGeom::Circle(Circle3 { centre: *centre, axis, xdir, radius: *radius }))
+        }
+        CadCurve::BSpline { degree, knots, poles, weights } => {
+            if knots.len() != poles.len() + degree + 1 || weights.as_ref().is_some_and(|w| w.len() != poles.len()) {
+                return None;
+            }
+            let (k0, k1) = (knots[0], knots[knots.len() - 1]);
+            let knots: Vec<f64> = if reversed { knots.iter().rev().map(|&k| k0 + k1 - k).collect() } else { knots.clone() };
+            let mut poles = poles.clone();
+            let mut weights = weights.clone();
+            if reversed {
+                poles.reverse();
+                if let Some(w) = weights.as_mut() {
+                    w.reverse();
+                }
+            }
+            Some(match weights {
+                Some(w) if w.iter().any(|&x| (x - w[0]).abs() > 1e-15 * w[0].abs()) => EdgeGeom::Rational { knots, poles, weights: w },
+                _ => EdgeGeom::Spline { degree: *degree, knots, poles },
+            })
+        }
+    }
+}
+
+/// The point of a segment at the share `f` of its parameter range.
+fn segment_point(seg: &Segment, f: f64) -> [f64; 3] {
+    match &seg.geom {
+        EdgeGeom::Straight => [0, 1, 2].map(|k| seg.front[k] + f * (seg.back[k] - seg.front[k])),
+        EdgeGeom::Spline { degree, knots, poles } => {
+            let (a, b) = (knots[0], knots[knots.len() - 1]);
+            eval_curve(*degree, knots, poles, a + f * (b - a))
+        }
+        EdgeGeom::Rational { knots, poles, weights } => {
+            let degree = knots.len() - poles.len() - 1;
+            let (a, b) = (knots[0], knots[knots.len() - 1]);
+            let t = a + f * (b - a);
+            let pw: Vec<[f64; 3]> = poles.iter().zip(weights).map(|(p, w)| p.map(|c| c * w)).collect();
+            let ws: Vec<[f64; 3]> = weights.iter().map(|&w| [w, 0.0, 0.0]).collect();
+            let (num, den) = (eval_curve(degree, knots, &pw, t), eval_curve(degree, knots, &ws, t)[0]);
+            num.map(|c| c / den)
+        }
+        EdgeGeom::Circle(c) => {
+            let y = cross(c.axis, c.xdir);
+            let d = sub(seg.back, c.centre);
+            let mut sweep = dot(d, y).atan2(dot(d, c.xdir));
+            if sweep <= 1e-12 {
+                sweep += std::f64::consts::TAU;
+            }
+            let a = f * sweep;
+            [0, 1, 2].map(|k| c.centre[k] + c.radius * (a.cos() * c.xdir[k] + a.sin() * y[k]))
+        }
+    }
+}
+
+/// Distance from `p` to the polyline `pts`.
+fn polyline_distance(p: [f64; 3], pts: &[[f64; 3]]) -> f64 {
+    if pts.len() == 1 {
+        return dist(p, pts[0]);
+    }
+    pts.windows(2)
+        .map(|w| {
+            let d = sub(w[1], w[0]);
+            let l2 = dot(d, d);
+            let t = if l2 > 0.0 { (dot(sub(p, w[0]), d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            dist(p, [0, 1, 2].map(|k| w[0][k] + t * d[k]))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The share along the polyline `pts` of its point nearest to `p`.
+fn polyline_share(p: [f64; 3], pts: &[[f64; 3]]) -> f64 {
+    let n = pts.len();
+    let k = (0..n).min_by(|&i, &j| dist(pts[i], p).total_cmp(&dist(pts[j], p))).unwrap_or(0);
+    k as f64 / (n.max(2) - 1) as f64
+}
+
+/// Writes the loops of exact faces (planar faces from CAD loops, cylinder and cone
+/// faces) along the input's own curves where they run along an input edge
+/// ([`write_step_with_edges`]): a run of a loop's segments from one end of the edge
+/// to the other, each of its inner vertices and segment middles within
+/// [`EXACT_EDGE_MATCH_REL`] of the edge's samples, becomes one segment on the edge's
+/// curve. Both faces along the edge get the same curve, so the builder shares it.
+fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
+    if edges.is_empty() {
+        return;
+    }
+    let near = EXACT_EDGE_END_REL * scale;
+    // edges by the grid cell of each end: (edge, the end is its start)
+    let cell = |p: [f64; 3]| p.map(|x| (x / (2.0 * near)).floor() as i64);
+    let mut at: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
+    let lengths: Vec<f64> = edges.iter().map(|e| e.points.windows(2).map(|w| dist(w[0], w[1])).sum()).collect();
+    for (i, e) in edges.iter().enumerate() {
+        let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
+        if exact_geom(e, false).is_none() {
+            continue;
+        }
+        at.entry(cell(a)).or_default().push((i, true));
+        at.entry(cell(z)).or_default().push((i, false));
+    }
+    let candidates = |p: [f64; 3]| -> Vec<(usize, bool)> {
+        let c = cell(p);
+        let mut out = Vec::new();
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    for &(i, start) in at.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).into_iter().flatten() {
+                        let e = &edges[i];
+                        let end = if start { e.points[0] } else { e.points[e.points.len() - 1] };
+                        if dist(end, p) <= near {
+                            out.push((i, start));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    };
+    let mut ends: Vec<[f64; 3]> = edges.iter().filter_map(|e| Some([*e.points.first()?, *e.points.last()?])).flatten().collect();
+    ends.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+    ends.dedup();
+    for f in faces.iter_mut().filter(|f| f.exact) {
+        for ring in std::iter::once(&mut f.outer).chain(f.holes.iter_mut()) {
+            // arcs and lines through an edge's end are cut there first (two edges on
+            // one circle read as one arc from the samples)
+            *ring = ring.drain(..).flat_map(|seg| split_at_points(seg, &ends, near)).collect();
+            if let Some(new) = exact_ring(ring, edges, &lengths, near, &candidates) {
+                *ring = new;
+            }
+        }
+    }
+}
+
+/// One loop's segments with its runs along exact edges replaced ([`use_exact_edges`]);
+/// `None` when no run is.
+fn exact_ring(ring: &[Segment], edges: &[CadEdge], lengths: &[f64], near: f64, candidates: &dyn Fn([f64; 3]) -> Vec<(usize, bool)>) -> Option<Vec<Segment>> {
+    let m = ring.len();
+    let start_of = |k: usize| if ring[k].forward { ring[k].front } else { ring[k].back };
+    let end_of = |k: usize| if ring[k].forward { ring[k].back } else { ring[k].front };
+    // the loop-order point of segment k at share f
+    let along = |k: usize, f: f64| segment_point(&ring[k], if ring[k].forward { f } else { 1.0 - f });
+    let mut covered = vec![false; m];
+    let mut runs: Vec<Option<(usize, Segment)>> = vec![None; m];
+    for i in 0..m {
+        if covered[i] {
+            continue;
+        }
+        let a = start_of(i);
+        for (ei, from_start) in candidates(a) {
+            let e = &edges[ei];
+            let tol = EXACT_EDGE_MATCH_REL * lengths[ei] + near;
+            let last = e.points.len() - 1;
+            let to = if from_start { e.points[last] } else { e.points[0] };
+            // a closed edge: the loop must run its way round
+            if dist(e.points[0], e.points[last]) <= near {
+                let share = polyline_share(along(i, 0.25), &e.points);
+                if (share < 0.5) != from_start {
+                    continue;
+                }
+            }
+            let mut len = 0;
+            for step in 0..m {
+                let k = (i + step) % m;
+                if covered[k] || polyline_distance(along(k, 0.5), &e.points) > tol {
+                    break;
+                }
+                let b = end_of(k);
+                if dist(b, to) <= near {
+                    len = step + 1;
+                    break;
+                }
+                if polyline_distance(b, &e.points) > tol {
+                    break;
+                }
+            }
+            if len == 0 {
+                continue;
+            }
+            for step in 0..len {
+                covered[(i + step) % m] = true;
+            }
+            let Some(geom) = exact_geom(e, !from_start) else { continue };
+            // the edge's own vertices (the loop's may have been moved onto its surface)
+            let from = if from_start { e.points[0] } else { e.points[last] };
+            let seg = Segment { front: from, back: to, geom, forward: true, pcurve: None };
+            runs[i] = Some((len, seg));
+            break;
+        }
+    }
+    let first = runs.iter().position(Option::is_some)?;
+    let mut out: Vec<(Segment, bool)> = Vec::with_capacity(m);
+    let mut k = 0;
+    while k < m {
+        let i = (first + k) % m;
+        match &runs[i] {
+            Some((len, seg)) => {
+                out.push((seg.clone(), true));
+                k += len;
+            }
+            None => {
+                out.push((ring[i].clone(), false));
+                k += 1;
+            }
+        }
+    }
+    // the segments next to an edge's run end where it does (moved by less than the
+    // end tolerance: a loop written on its surface, moved back to the file's vertex)
+    let n = out.len();
+    for j in 0..n {
+        let next = (j + 1) % n;
+        let (end, start) = (loop_end(&out[j].0), loop_start(&out[next].0));
+        if end == start {
+            continue;
+        }
+        match (out[j].1, out[next].1) {
+            (true, false) => set_loop_start(&mut out[next].0, end),
+            (false, true) => set_loop_end(&mut out[j].0, start),
+            _ => {}
+        }
+    }
+    Some(out.into_iter().map(|(s, _)| s).collect())
+}
+
+/// A straight or circular segment cut at the points of `pts` that lie on it
+/// (within `near`, away from its ends), in its canonical direction; other
+/// segments as they are.
+fn split_at_points(seg: Segment, pts: &[[f64; 3]], near: f64) -> Vec<Segment> {
+    // the points on the segment with their position along it
+    let mut cuts: Vec<(f64, [f64; 3])> = match &seg.geom {
+        EdgeGeom::Straight => {
+            let d = sub(seg.back, seg.front);
+            let l2 = dot(d, d);
+            if !(l2 > 0.0) {
+                return vec![seg];
+            }
+            let len = l2.sqrt();
+            pts.iter()
+                .filter_map(|p| {
+                    let t = dot(sub(*p, seg.front), d) / l2;
+                    let q = [0, 1, 2].map(|k| seg.front[k] + t * d[k]);
+                    (t * len > near && (1.0 - t) * len > near && dist(q, *p) <= near).then_some((t, *p))
+                })
+                .collect()
+        }
+        EdgeGeom::Circle(c) => {
+            let y = cross(c.axis, c.xdir);
+            let angle = |p: [f64; 3]| {
+                let d = sub(p, c.centre);
+                let a = dot(d, y).atan2(dot(d, c.xdir));
+                if a < 0.0 {
+                    a + std::f64::consts::TAU
+                } else {
+                    a
+                }
+            };
+            let full = dist(seg.front, seg.back) <= near;
+            let sweep = if full { std::f64::consts::TAU } else { angle(seg.back) };
+            let eps = near / c.radius.max(near);
+            pts.iter()
+                .filter_map(|p| {
+                    let d = sub(*p, c.centre);
+                    let h = dot(d, c.axis);
+                    let r = (dot(d, d) - h * h).max(0.0).sqrt();
+                    if h.abs() > near || (r - c.radius).abs() > near {
+                        return None;
+                    }
+                    let a = angle(*p);
+                    (a > eps && a < sweep - eps).then_some((a, *p))
+                })
+                .collect()
+        }
+        _ => return vec![seg],
+    };
+    if cuts.is_empty() {
+        return vec![seg];
+    }
+    cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut ends = vec![seg.front];
+    ends.extend(cuts.iter().map(|c| c.1));
+    ends.push(seg.back);
+    let mut pieces: Vec<Segment> = ends
+        .windows(2)
+        .filter(|w| dist(w[0], w[1]) > near)
+        .filter_map(|w| {
+            let geom = match &seg.geom {
+                EdgeGeom::Circle(c) => EdgeGeom::Circle(Circle3 { xdir: radial(c.centre, c.axis, w[0])?, ..*c }),
+                g => g.clone(),
+            };
+            Some(Segment { front: w[0], back: w[1], geom, forward: seg.forward, pcurve: None })
+        })
+        .collect();
+    if !seg.forward {
+        pieces.reverse();
+    }
+    pieces
+}
+
+/// A segment's first point in its loop's direction.
+fn loop_start(s: &Segment) -> [f64; 3] {
+    if s.forward {
+        s.front
+    } else {
+        s.back
+    }
+}
+
+/// A segment's last point in its loop's direction.
+fn loop_end(s: &Segment) -> [f64; 3] {
+    if s.forward {
+        s.back
+    } else {
+        s.front
+    }
+}
+
+/// Moves a segment's end vertex `front` (or `back`) to `p`, with the end pole of
+/// a spline (a circle keeps its geometry: the vertex moves within tolerance of it).
+fn move_end(s: &mut Segment, at_front: bool, p: [f64; 3]) {
+    if at_front {
+        s.front = p;
+    } else {
+        s.back = p;
+    }
+    match &mut s.geom {
+        EdgeGeom::Spline { poles, .. } | EdgeGeom::Rational { poles, .. } => {
+            let k = if at_front { 0 } else { poles.len() - 1 };
+            poles[k] = p;
+        }
+        EdgeGeom::Straight | EdgeGeom::Circle(_) => {}
+    }
+}
+
+fn set_loop_start(s: &mut Segment, p: [f64; 3]) {
+    let f = s.forward;
+    move_end(s, f, p);
+}
+
+fn set_loop_end(s: &mut Segment, p: [f64; 3]) {
+    let f = s.forward;
+    move_end(s, !f, p);
 }
 
 /// The unit vector from `c` to `p` in the plane of `axis`.
@@ -2230,6 +2631,14 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
                     }
                 }
             }
+        }
+    }
+    // the other faces' vertices cut exact faces' straight edges too (a ruled face's
+    // end ruling written in pieces, where its trim has corners on it)
+    for f in faces.iter().filter(|f| !f.exact) {
+        for seg in f.outer.iter().chain(f.holes.iter().flatten()) {
+            line_ends.push(seg.front);
+            line_ends.push(seg.back);
         }
     }
     if circles.is_empty() && line_ends.is_empty() {
@@ -2345,16 +2754,36 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
     }
 }
 
+#[cfg(test)]
 fn build_model(faces: &[StepFace]) -> Result<Model> {
+    build_model_with(faces, &[])
+}
+
+fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge]) -> Result<Model> {
     let scale = model_scale(faces);
     let mut b = Builder::new(1e-9 * scale);
+    // the ends of the input's exact edges: curves through samples are broken there,
+    // so that each such edge is a run of its own ([`use_exact_edges`])
+    let mut edge_ends = PointSet::new(EXACT_EDGE_END_REL * scale);
+    for e in exact_edges {
+        if let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) {
+            edge_ends.insert(a);
+            edge_ends.insert(z);
+        }
+    }
     // the ends of the circular faces' edges: a planar face's smooth run is split there
     // (see `smooth_runs_as_splines`)
     let mut breaks = PointSet::new(b.tol);
+    for e in exact_edges {
+        if let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) {
+            breaks.insert(a);
+            breaks.insert(z);
+        }
+    }
     for f in faces {
         if let StepFace::Circular { surface, loops, loops_uv, name, .. } = f {
             if validate_circular(surface, loops, loops_uv, name, scale).is_ok() {
-                if let Ok((segs, holes)) = circular_face(surface, loops, loops_uv, name, b.tol) {
+                if let Ok((segs, holes)) = circular_face(surface, loops, loops_uv, name, b.tol, &edge_ends) {
                     for s in segs.iter().chain(holes.iter().flatten()) {
                         breaks.insert(s.front);
                         breaks.insert(s.back);
@@ -2412,12 +2841,13 @@ fn build_model(faces: &[StepFace]) -> Result<Model> {
             }
             StepFace::Circular { surface, same_sense, loops, loops_uv, name } => {
                 validate_circular(surface, loops, loops_uv, name, scale)?;
-                let (segs, hole_segs) = circular_face(surface, loops, loops_uv, name, b.tol)?;
+                let (segs, hole_segs) = circular_face(surface, loops, loops_uv, name, b.tol, &edge_ends)?;
                 let surface = FaceSurface::Circular { surface: *surface, same_sense: *same_sense };
                 push(name, surface, segs, hole_segs, true);
             }
         }
     }
+    use_exact_edges(&mut pending, exact_edges, scale);
     conform_edges(&mut pending, b.tol);
     share_ruled_side_curves(&mut pending, b.tol, scale);
     for (i, f) in pending.into_iter().enumerate() {
@@ -3429,7 +3859,7 @@ mod tests {
         let c = circ(0.0);
         let ring = |uv: &[[f64; 2]]| {
             let pts: Vec<[f64; 3]> = uv.iter().map(|q| c.point(q[0], q[1])).collect();
-            circular_ring(&c, &pts, uv, 1e-9).unwrap()
+            circular_ring(&c, &pts, uv, 1e-9, &PointSet::new(1e-9)).unwrap()
         };
         // a full turn with its seam: circle, seam, circle back, seam back
         let mut uv: Vec<[f64; 2]> = (0..96).map(|i| [TAU * i as f64 / 96.0, 0.0]).collect();
@@ -3461,7 +3891,7 @@ mod tests {
         uv.extend((0..96).map(|i| [TAU - TAU * i as f64 / 96.0, 4.0]));
         uv.extend((0..4).map(|j| [0.0, 4.0 - j as f64]));
         let pts: Vec<[f64; 3]> = uv.iter().map(|q| k.point(q[0], q[1])).collect();
-        let segs = circular_ring(&k, &pts, &uv, 1e-9).unwrap();
+        let segs = circular_ring(&k, &pts, &uv, 1e-9, &PointSet::new(1e-9)).unwrap();
         assert_eq!(kinds(&segs), "LCL");
         assert_eq!(segs[0].front, [0.0; 3]);
         assert_eq!(segs[2].back, [0.0; 3]);

@@ -471,7 +471,8 @@ fn segments_estimated_timed(
     sw: &mut Stopwatch,
 ) -> Result<(Vec<SegmentSamples>, Vec<SharedChain>)> {
     let (mesh, est) = estimated(input, notes, sw)?;
-    let (_, out, chains) = segmented(input, &mesh, &est, seg_opts, notes, sw)?;
+    let tol = fit_tolerance(None, input.mesh.bbox_diagonal()).0;
+    let (_, out, chains) = segmented(input, &mesh, &est, seg_opts, tol, notes, sw)?;
     Ok((out, chains))
 }
 
@@ -481,13 +482,14 @@ fn segmented<'a>(
     mesh: &'a Mesh,
     est: &'a crate::estimate::Estimates,
     seg_opts: &crate::segment::SegmentOptions,
+    tol: f64,
     notes: &mut Vec<String>,
     sw: &mut Stopwatch,
 ) -> Result<(Front<'a>, Vec<SegmentSamples>, Vec<SharedChain>)> {
     let seg = crate::segment::segment(mesh, est, seg_opts)?;
     sw.lap("segment");
     let front = Front { mesh, est, seg };
-    let (out, chains) = samples_of(input, &front, notes);
+    let (out, chains) = samples_of(input, &front, tol, notes);
     sw.lap("samples");
     Ok((front, out, chains))
 }
@@ -531,8 +533,9 @@ fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Resu
 }
 
 /// Each segment's samples (points, normals, weights, triangles, boundary loops) and
-/// the chains the segments share.
-fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
+/// the chains the segments share; `tol` is the fit's tolerance (a CAD face that is
+/// twisted is cut into strips that can each meet it).
+fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec<String>) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
     let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
     let mut out = Vec::with_capacity(seg.segments.len());
     let mut chains = Vec::new();
@@ -638,7 +641,7 @@ fn samples_of(input: &Input, front: &Front, notes: &mut Vec<String>) -> (Vec<Seg
         Some(cad) => {
             let part_of_segment: Vec<Option<usize>> =
                 seg.segments.iter().map(|sg| sg.triangles.first().and_then(|&t| mesh.part_of_triangle.get(t as usize)).map(|&p| p as usize)).collect();
-            whole_circular_faces(cad, mesh, out, chains, &part_of_segment, notes)
+            whole_circular_faces(cad, mesh, out, chains, &part_of_segment, tol, notes)
         }
         None => (out, chains),
     }
@@ -663,6 +666,7 @@ fn whole_circular_faces(
     segments: Vec<SegmentSamples>,
     chains: Vec<SharedChain>,
     part_of_segment: &[Option<usize>],
+    tol: f64,
     notes: &mut Vec<String>,
 ) -> (Vec<SegmentSamples>, Vec<SharedChain>) {
     use crate::circular::{Circular, CircularFace};
@@ -813,6 +817,51 @@ fn whole_circular_faces(
             (a != b).then_some(SharedChain { a: a.min(b), b: a.max(b), ..c })
         })
         .collect();
+    // twisted ruled faces cut into strips along their rulings (chains to them go:
+    // they are the face's edges to neighbours at an angle, see `twisted_face_strips`)
+    let mut merged = merged;
+    let mut chains = chains;
+    let mut split: Vec<(usize, Vec<SegmentSamples>)> = Vec::new();
+    for p in &fitted_whole {
+        let (Some(&k), Some(stored), Some(uvs)) = (slot_of_face.get(p), cad.faces[*p].ruled.as_deref(), mesh.uvs.as_deref()) else { continue };
+        if let Some(strips) = twisted_face_strips(&merged[k], stored, uvs, tol) {
+            split.push((k, strips));
+        }
+    }
+    if !split.is_empty() {
+        split.sort_by_key(|(k, _)| *k);
+        let mut renumber = vec![usize::MAX; merged.len()];
+        let mut out = Vec::with_capacity(merged.len());
+        let mut pieces = split.into_iter().peekable();
+        let mut n_strips = 0;
+        let mut names = Vec::new();
+        for (k, seg) in merged.into_iter().enumerate() {
+            match pieces.next_if(|(j, _)| *j == k) {
+                Some((_, strips)) => {
+                    n_strips += strips.len();
+                    names.push(format!("{} ({})", seg.name, strips.len()));
+                    out.extend(strips);
+                }
+                None => {
+                    renumber[k] = out.len();
+                    out.push(seg);
+                }
+            }
+        }
+        chains = chains
+            .into_iter()
+            .filter_map(|c| {
+                let (a, b) = (renumber[c.a], renumber[c.b]);
+                (a != usize::MAX && b != usize::MAX).then_some(SharedChain { a: a.min(b), b: a.max(b), ..c })
+            })
+            .collect();
+        merged = out;
+        notes.push(format!(
+            "{} twisted ruled face(s) cut along their rulings into {n_strips} strips, each fitted within the tolerance as a developable: {}",
+            names.len(),
+            names.join(", ")
+        ));
+    }
     if n_circular > 0 {
         notes.push(format!("{n_circular} cylinder and cone face(s) converted as they are (exact surfaces, closed-form developments)"));
     }
@@ -820,6 +869,114 @@ fn whole_circular_faces(
         notes.push(format!("{n_ruled} ruled B-spline or extrusion face(s) converted as they are (the stored patch, developed to rounding)"));
     }
     (merged, chains)
+}
+
+/// Share of the fit tolerance a strip of a twisted ruled face is cut to (its
+/// estimated distance from a developable, [`crate::ruled_face::RuledPatchSurface::strip_breaks`]):
+/// the estimate is first order, and the fit adds its own error.
+const TWISTED_STRIP_SHARE: f64 = 0.35;
+
+/// Most strips one twisted face is cut into.
+const TWISTED_MAX_STRIPS: usize = 256;
+
+/// A CAD face stored as a ruled patch that is not developable as stored (a cut wall
+/// of bent sheet metal: rulings across the sheet, the tangent plane turning along
+/// them like a helicoid's), cut along its rulings into strips each estimated within
+/// [`TWISTED_STRIP_SHARE`] of the tolerance from a developable, to be fitted one by
+/// one. A twisted strip of width `w` and length `L` is at best ≈ `θL/8` from a
+/// developable (`θ` the turn of the tangent plane along a ruling), so no single
+/// surface fits a long wall, and shorter strips fit in proportion.
+///
+/// The cuts run along the sampling grid's columns nearest to the estimated
+/// breaks (`t` = const: rulings), so that each strip's outline is straight there.
+/// `None` when one strip is enough, the patch is closed in `t`, or the samples'
+/// parameters are missing.
+fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredRuled, uvs: &[[f64; 2]], tol: f64) -> Option<Vec<SegmentSamples>> {
+    use crate::ruled_face::RuledPatchSurface;
+    let surface = RuledPatchSurface::new(stored.patch.clone(), false).ok()?;
+    let (d0, d1) = stored.patch.t_domain();
+    let size = stored.patch.size();
+    if norm3(&sub3(&surface.point(0.5, d0), &surface.point(0.5, d1))) <= 1e-9 * size {
+        return None;
+    }
+    let t_of: Vec<f64> = seg.source_vertex.iter().map(|&v| uvs.get(v as usize).map_or(f64::NAN, |uv| stored.st_of_uv(*uv)[1])).collect();
+    if t_of.iter().any(|t| !t.is_finite()) || seg.triangles.is_empty() {
+        return None;
+    }
+    let (lo, hi) = t_of.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| (a.min(t), b.max(t)));
+    let breaks = surface.strip_breaks(lo, hi, TWISTED_STRIP_SHARE * tol, TWISTED_MAX_STRIPS);
+    if breaks.len() <= 2 {
+        return None;
+    }
+    // each break moved to the nearest column of samples (distinct t values)
+    let mut columns = t_of.clone();
+    columns.sort_by(f64::total_cmp);
+    let eps = 1e-9 * (hi - lo);
+    columns.dedup_by(|a, b| (*a - *b).abs() <= eps);
+    let mut cuts: Vec<f64> = breaks[1..breaks.len() - 1]
+        .iter()
+        .filter_map(|&b| {
+            let i = columns.partition_point(|&c| c < b);
+            let near = [i.checked_sub(1), Some(i)].into_iter().flatten().filter_map(|j| columns.get(j).copied()).min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()))?;
+            (near > lo + eps && near < hi - eps).then_some(near)
+        })
+        .collect();
+    cuts.dedup_by(|a, b| (*a - *b).abs() <= eps);
+    if cuts.is_empty() {
+        return None;
+    }
+    // a triangle goes to the strip of its centroid's t
+    let n = cuts.len() + 1;
+    let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); n];
+    for t in &seg.triangles {
+        let c = (t_of[t[0] as usize] + t_of[t[1] as usize] + t_of[t[2] as usize]) / 3.0;
+        tris[cuts.partition_point(|&x| x < c)].push(*t);
+    }
+    if tris.iter().any(Vec::is_empty) {
+        return None;
+    }
+    let strips = tris
+        .into_iter()
+        .enumerate()
+        .map(|(i, ts)| {
+            let mut local = vec![u32::MAX; seg.points.len()];
+            let mut out = SegmentSamples {
+                name: format!("{} strip {}/{n}", seg.name, i + 1),
+                planar: true,
+                points: Vec::new(),
+                normals: Vec::new(),
+                weights: Vec::new(),
+                triangles: Vec::with_capacity(ts.len()),
+                boundary: Vec::new(),
+                source_vertex: Vec::new(),
+                circular: None,
+                ruled: None,
+            };
+            for t in &ts {
+                let l = t.map(|v| {
+                    let v = v as usize;
+                    if local[v] == u32::MAX {
+                        local[v] = out.points.len() as u32;
+                        out.points.push(seg.points[v]);
+                        out.normals.push(seg.normals[v]);
+                        out.weights.push(0.0);
+                        out.source_vertex.push(seg.source_vertex[v]);
+                    }
+                    local[v]
+                });
+                // vertex weights: a third of each triangle's area
+                let [a, b, c] = l.map(|v| out.points[v as usize]);
+                let area = 0.5 * norm3(&cross3(&sub3(&b, &a), &sub3(&c, &a)));
+                for v in l {
+                    out.weights[v as usize] += area / 3.0;
+                }
+                out.triangles.push(l);
+            }
+            out.boundary = boundary_loops(&out.triangles);
+            out
+        })
+        .collect();
+    Some(strips)
 }
 
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
@@ -1942,7 +2099,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<(Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>)> {
         let mut notes = Vec::new();
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
-        let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, &mut notes, sw)?;
+        let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, tol, &mut notes, sw)?;
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         // (not for CAD faces: their sampled triangles have no angle defect because the
         // faces are developable, and facets of a cone would stand in for the cone)
@@ -1974,7 +2131,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), facet_tol: Some(FACET_COPLANAR_REL * diag), ..seg_opts };
         let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
         let mut renotes = Vec::new();
-        let (segments, chains) = samples_of(&input, &front, &mut renotes);
+        let (segments, chains) = samples_of(&input, &front, tol, &mut renotes);
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         notes.push(format!(
             "{pieces} piece(s) that no fit could take within the tolerance without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
@@ -2678,7 +2835,11 @@ fn write_outputs(
             let connected = develop_segments(input, segments, chains, exact_lines, results, match_tol, &mut dnotes)?;
             Ok((connected, dnotes, t0.elapsed().as_secs_f64()))
         },
-        || if outputs.step { timed(&|| crate::io::step_out::write_step(&step, &faces, unit)) } else { (Ok(()), 0.0) },
+        || {
+            // a CAD model's B-spline and ellipse edges go back as they were read
+            let edges = input.cad.as_ref().map_or(&[][..], |c| &c.edges[..]);
+            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, edges, unit)) } else { (Ok(()), 0.0) }
+        },
     );
     // no surface file without its development
     let (connected, dnotes, t_develop) = match developed {

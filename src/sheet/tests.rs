@@ -47,7 +47,7 @@ fn hexahedron(c: [[f64; 3]; 8]) -> CadModel {
     for (i, f) in faces.iter_mut().enumerate() {
         f.neighbours = (0..6).filter(|&j| j != i && j != opposite[i]).collect();
     }
-    CadModel { unit: LengthUnit::Millimetre, faces, notes: Vec::new(), validation: Vec::new() }
+    CadModel { unit: LengthUnit::Millimetre, faces, notes: Vec::new(), validation: Vec::new(), edges: Vec::new() }
 }
 
 fn slab(a: f64, b: f64, t0: f64, t1: f64) -> CadModel {

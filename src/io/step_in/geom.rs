@@ -236,6 +236,74 @@ impl BsCurve {
         let der = [(cd[0] - cd[3] * pt[0]) / w, (cd[1] - cd[3] * pt[1]) / w, (cd[2] - cd[3] * pt[2]) / w];
         (pt, der)
     }
+    /// The curve over `[a, b]` (`a < b` inside the domain) as a clamped curve of its
+    /// own: `a` and `b` inserted as knots of multiplicity `p` (Boehm's insertion, on
+    /// the homogeneous poles), the poles between them kept. The same curve to
+    /// rounding; `None` for an empty range.
+    pub(crate) fn restricted(&self, a: f64, b: f64) -> Option<BsCurve> {
+        let (d0, d1) = self.domain();
+        let (a, b) = (a.max(d0), b.min(d1));
+        if !(b > a) {
+            return None;
+        }
+        // a parameter within rounding of a knot is that knot (no sliver spans)
+        let snap = |t: f64, k: &[f64]| k.iter().copied().find(|&x| (x - t).abs() <= 1e-12 * (d1 - d0)).unwrap_or(t);
+        let (a, b) = (snap(a, &self.knots), snap(b, &self.knots));
+        let mut c = self.clone();
+        for t in [a, b] {
+            loop {
+                let mult = c.knots.iter().filter(|&&x| x == t).count();
+                if mult >= c.p {
+                    break;
+                }
+                c.insert_knot(t);
+            }
+        }
+        let p = c.p;
+        let last_a = c.knots.iter().rposition(|&x| x == a)?;
+        let first_b = c.knots.iter().position(|&x| x == b)?;
+        let r = last_a.checked_sub(p)?;
+        let s = first_b.checked_sub(1)?;
+        if s < r {
+            return None;
+        }
+        let poles = c.poles[r..=s].to_vec();
+        let mut knots = vec![a];
+        knots.extend_from_slice(&c.knots[r + 1..=s + p]);
+        knots.push(b);
+        Some(BsCurve { p, knots, poles, rational: self.rational })
+    }
+
+    /// Inserts the knot `t` once (Boehm; Piegl & Tiller, A5.1 with r = 1).
+    fn insert_knot(&mut self, t: f64) {
+        let (p, n) = (self.p, self.poles.len());
+        let k = find_span(&self.knots, p, n, t);
+        let mut q = Vec::with_capacity(n + 1);
+        for i in 0..=n {
+            let pole = if i + p <= k {
+                self.poles[i]
+            } else if i > k {
+                self.poles[i - 1]
+            } else {
+                let den = self.knots[i + p] - self.knots[i];
+                let alpha = if den > 0.0 { (t - self.knots[i]) / den } else { 0.0 };
+                let (x, y) = (self.poles[i], self.poles[i - 1]);
+                [0, 1, 2, 3].map(|m| alpha * x[m] + (1.0 - alpha) * y[m])
+            };
+            q.push(pole);
+        }
+        self.knots.insert(k + 1, t);
+        self.poles = q;
+    }
+
+    /// The curve run the other way: `t ↦ a + b − t` over the same domain.
+    pub(crate) fn reversed(&self) -> BsCurve {
+        let (k0, k1) = (self.knots[0], self.knots[self.knots.len() - 1]);
+        let knots = self.knots.iter().rev().map(|&k| k0 + k1 - k).collect();
+        let poles = self.poles.iter().rev().copied().collect();
+        BsCurve { p: self.p, knots, poles, rational: self.rational }
+    }
+
     /// Segments, uniform in `t` over `[t0, t1]`, that keep each step's turn of the
     /// tangent within 1/96 of a turn, from the tangents at 16 points a span.
     fn turning_segments(&self, t0: f64, t1: f64) -> usize {
@@ -313,6 +381,42 @@ impl BsSurface {
         let c = |k: &[f64], p: usize, n: usize| k[p..=n].windows(2).filter(|w| w[1] > w[0]).count().max(1);
         (c(&self.ku, self.pu, self.nu), c(&self.kv, self.pv, self.nv))
     }
+}
+
+/// The arc `o + a cos t·x + b sin t·y`, `t` from `t0` to `t1` (either way), as a
+/// rational quadratic B-spline: the circle's arcs of at most a quarter turn
+/// (middle pole at `1/cos(δ/2)`, weight `cos(δ/2)`, Piegl & Tiller §7.5) mapped by
+/// the affine map that takes the unit circle to the ellipse (NURBS are affinely
+/// invariant), so the curve is the ellipse exactly.
+pub(crate) fn ellipse_arc(f: &Frame, a: f64, b: f64, t0: f64, t1: f64) -> Option<BsCurve> {
+    let sweep = t1 - t0;
+    if !(sweep.abs() > 0.0) || !sweep.is_finite() {
+        return None;
+    }
+    let n = (sweep.abs() / (TAU / 4.0) - 1e-9).ceil().max(1.0) as usize;
+    let d = sweep / n as f64;
+    let w = (0.5 * d).cos();
+    let at = |u: f64, v: f64| f.at(a * u, b * v, 0.0);
+    let mut poles = Vec::with_capacity(2 * n + 1);
+    let mut knots = vec![0.0; 3];
+    for i in 0..n {
+        let (s0, s1) = (t0 + d * i as f64, t0 + d * (i + 1) as f64);
+        let m = 0.5 * (s0 + s1);
+        if i == 0 {
+            let p = at(s0.cos(), s0.sin());
+            poles.push([p[0], p[1], p[2], 1.0]);
+        }
+        let q = at(m.cos() / w, m.sin() / w);
+        poles.push([q[0] * w, q[1] * w, q[2] * w, w]);
+        let p = at(s1.cos(), s1.sin());
+        poles.push([p[0], p[1], p[2], 1.0]);
+        let k = (i + 1) as f64;
+        if i + 1 < n {
+            knots.extend([k, k]);
+        }
+    }
+    knots.extend([n as f64; 3]);
+    Some(BsCurve { p: 2, knots, poles, rational: true })
 }
 
 // ---------------------------------------------------------------------------
@@ -953,6 +1057,58 @@ mod tests {
 
     fn close(a: V3, b: V3, tol: f64) -> bool {
         dist(a, b) <= tol
+    }
+
+    /// A cubic with interior knots, rational (weights not all 1).
+    fn wavy() -> BsCurve {
+        let pts: [(V3, f64); 6] = [([0.0, 0.0, 0.0], 1.0), ([1.0, 2.0, 0.5], 0.7), ([2.0, -1.0, 1.0], 1.3), ([3.0, 1.5, 0.0], 0.9), ([4.0, 0.0, -1.0], 1.1), ([5.0, 1.0, 0.0], 1.0)];
+        BsCurve {
+            p: 3,
+            knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0],
+            poles: pts.iter().map(|(q, w)| [q[0] * w, q[1] * w, q[2] * w, *w]).collect(),
+            rational: true,
+        }
+    }
+
+    #[test]
+    fn a_restricted_curve_is_the_curve_over_its_range() {
+        let c = wavy();
+        // inside spans, at a knot, to the ends
+        for (a, b) in [(0.13, 0.86), (0.4, 0.55), (0.0, 0.7), (0.2, 1.0), (0.5, 0.5000001)] {
+            let r = c.restricted(a, b).unwrap();
+            assert_eq!(r.domain(), (a, b));
+            assert_eq!(r.knots.len(), r.poles.len() + 4);
+            for i in 0..=20 {
+                let t = a + (b - a) * i as f64 / 20.0;
+                assert!(close(r.d1(t).0, c.d1(t).0, 1e-12), "{a}..{b} at {t}: {:?} vs {:?}", r.d1(t).0, c.d1(t).0);
+            }
+            // run the other way
+            let back = r.reversed();
+            for i in 0..=20 {
+                let t = a + (b - a) * i as f64 / 20.0;
+                assert!(close(back.d1(a + b - t).0, c.d1(t).0, 1e-12));
+            }
+        }
+        assert!(c.restricted(0.6, 0.6).is_none());
+    }
+
+    #[test]
+    fn an_ellipse_arc_is_exact_either_way_round() {
+        let f = Frame::new([1.0, 2.0, 3.0], Some([0.0, 0.6, 0.8]), Some([1.0, 0.0, 0.0])).unwrap();
+        let (a, b) = (5.0, 2.0);
+        for (t0, t1) in [(0.3, 2.9), (0.0, TAU), (4.0, 1.0), (1.0, 1.2)] {
+            let c = ellipse_arc(&f, a, b, t0, t1).unwrap();
+            let (d0, d1) = c.domain();
+            assert!(close(c.d1(d0).0, f.at(a * t0.cos(), b * t0.sin(), 0.0), 1e-12));
+            assert!(close(c.d1(d1).0, f.at(a * t1.cos(), b * t1.sin(), 0.0), 1e-12));
+            for i in 0..=100 {
+                let p = c.d1(d0 + (d1 - d0) * i as f64 / 100.0).0;
+                // in the ellipse's plane and on it: (x/a)² + (y/b)² = 1
+                let q = sub(p, f.o);
+                let (x, y, z) = (dot(q, f.x), dot(q, f.y), dot(q, f.z));
+                assert!(z.abs() < 1e-12 && ((x / a).powi(2) + (y / b).powi(2) - 1.0).abs() < 1e-12, "{x} {y} {z}");
+            }
+        }
     }
 
     #[test]

@@ -136,6 +136,52 @@ pub struct CadModel {
     /// volume, centroid), in model units.
     #[serde(default)]
     pub validation: Vec<ValidationProperty>,
+    /// The edges whose exact curve the samples do not say (B-splines, ellipses),
+    /// once per solid occurrence: a face converted as it is gets them back in
+    /// `surface.step` instead of curves through their samples.
+    #[serde(default)]
+    pub edges: Vec<CadEdge>,
+}
+
+/// An edge of the file with its exact curve, in model coordinates: the part of
+/// the file's curve the edge uses, from its start vertex to its end vertex.
+/// Lines are not listed (their end vertices say them).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CadEdge {
+    /// the EDGE_CURVE's entity id, e.g. `"#123"`
+    pub id: String,
+    /// the solid occurrence ([`CadFace::solid`])
+    pub solid: usize,
+    /// the samples the faces' boundary loops have along the edge, start to end
+    pub points: Vec<[f64; 3]>,
+    /// the curve
+    pub curve: CadCurve,
+}
+
+/// The curve of a [`CadEdge`], running from the edge's start.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum CadCurve {
+    /// the arc of a circle from the start the positive way about `axis` (a whole
+    /// circle when the edge is closed)
+    Circle {
+        /// centre
+        centre: [f64; 3],
+        /// unit axis
+        axis: [f64; 3],
+        /// radius
+        radius: f64,
+    },
+    /// a B-spline (an ellipse as a rational quadratic one, exactly)
+    BSpline {
+        /// degree
+        degree: usize,
+        /// full clamped knot vector
+        knots: Vec<f64>,
+        /// poles (Cartesian)
+        poles: Vec<[f64; 3]>,
+        /// weights, one per pole, for a rational curve
+        weights: Option<Vec<f64>>,
+    },
 }
 
 /// A geometric validation property of the file (CAx-IF recommended practice): a
@@ -561,6 +607,7 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
     // faces of each solid entity, read once and placed per occurrence
     let mut local: HashMap<(u64, u64), Rc<Vec<topo::LocalFace>>> = HashMap::new();
     let mut faces: Vec<CadFace> = Vec::new();
+    let mut edges: Vec<CadEdge> = Vec::new();
     let mut referenced = 0usize;
     let mut skipped = 0usize;
     let (mut sampled_area, mut estimated_area) = (0.0, 0.0);
@@ -609,6 +656,33 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
         let w = inst.world;
         let flip = w.det() < 0.0;
         let base = faces.len();
+        // the exact curves of the occurrence's edges (an affine map moves a B-spline's
+        // Cartesian poles and keeps its weights)
+        let mut edge_seen = std::collections::HashSet::new();
+        for f in lf.iter() {
+            for &e in &f.edges {
+                if !edge_seen.insert(e) {
+                    continue;
+                }
+                if let Some((pts, c)) = topo.exact_edge(e) {
+                    let curve = match &*c {
+                        topo::ExactCurve::BSpline(c) => CadCurve::BSpline {
+                            degree: c.p,
+                            knots: c.knots.clone(),
+                            poles: c.poles.iter().map(|h| w.apply([h[0] / h[3], h[1] / h[3], h[2] / h[3]])).collect(),
+                            weights: c.rational.then(|| c.poles.iter().map(|h| h[3]).collect()),
+                        },
+                        // a mirroring placement turns the arc the other way about the
+                        // mirrored axis
+                        topo::ExactCurve::Circle { centre, axis, radius } => {
+                            let Some(a) = unit(w.apply_vec(*axis)) else { continue };
+                            CadCurve::Circle { centre: w.apply(*centre), axis: if flip { a.map(|x| -x) } else { a }, radius: radius * w.scale_factor() }
+                        }
+                    };
+                    edges.push(CadEdge { id: format!("#{e}"), solid: si, points: pts.iter().map(|&p| w.apply(p)).collect(), curve });
+                }
+            }
+        }
         let mut by_edge: HashMap<u64, Vec<usize>> = HashMap::new();
         for (k, f) in lf.iter().enumerate() {
             for &e in &f.edges {
@@ -685,5 +759,5 @@ fn read_inner(bytes: &[u8], opts: &StepReadOptions) -> std::result::Result<CadMo
         return Err("no face could be read".to_string());
     }
     let validation = validation::read(&rd, &st, &mut notes);
-    Ok(CadModel { unit: st.unit, faces, notes, validation })
+    Ok(CadModel { unit: st.unit, faces, notes, validation, edges })
 }

@@ -1,7 +1,7 @@
 //! B-rep topology: solids → shells → faces → loops → edges, sampled in the
 //! coordinates of the solid's representation.
 use super::build::{Reader, R};
-use super::geom::{dist, norm, Curve, Surface, V3};
+use super::geom::{dist, ellipse_arc, norm, BsCurve, Curve, Surface, V3};
 use super::sample::{aligned_plane, sample_face, LoopIn, Sampled};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -28,6 +28,8 @@ pub(crate) struct LocalFace {
 pub(crate) struct Topo<'r, 'a> {
     pub rd: &'r Reader<'a>,
     edges: RefCell<HashMap<u64, Rc<Vec<V3>>>>,
+    /// each edge's exact curve where the samples do not say it ([`exact_edge`])
+    exact: RefCell<HashMap<u64, Rc<ExactCurve>>>,
 }
 
 fn tol_for(p: V3, q: V3) -> f64 {
@@ -36,7 +38,16 @@ fn tol_for(p: V3, q: V3) -> f64 {
 
 impl<'r, 'a> Topo<'r, 'a> {
     pub(crate) fn new(rd: &'r Reader<'a>) -> Self {
-        Topo { rd, edges: RefCell::new(HashMap::new()) }
+        Topo { rd, edges: RefCell::new(HashMap::new()), exact: RefCell::new(HashMap::new()) }
+    }
+
+    /// The exact curve of edge `edge` (an EDGE_CURVE id) from its start vertex, when
+    /// it was read and is a B-spline, an ellipse or a circle ([`exact_edge`]), with
+    /// its samples.
+    pub(crate) fn exact_edge(&self, edge: u64) -> Option<(Rc<Vec<V3>>, Rc<ExactCurve>)> {
+        let c = self.exact.borrow().get(&edge).cloned()?;
+        let p = self.edges.borrow().get(&edge).cloned()?;
+        Some((p, c))
     }
 
     /// Face entity ids of a solid-like item (with the orientation of each face in it).
@@ -109,6 +120,15 @@ impl<'r, 'a> Topo<'r, 'a> {
         let curve = rd.curve(a.reference(3, "edge_geometry")?, edge).map_err(|e| format!("edge {}: {e}", a.ctx()))?;
         let same = a.boolean_or(4, true);
         let pts = sample_edge(&curve, ps, pe, same);
+        if let Some(c) = exact_edge(&curve, ps, pe, same) {
+            let finite = match &c {
+                ExactCurve::BSpline(b) => b.poles.iter().flatten().all(|x| x.is_finite()),
+                ExactCurve::Circle { centre, axis, radius } => centre.iter().chain(axis).chain([radius]).all(|x| x.is_finite()),
+            };
+            if finite {
+                self.exact.borrow_mut().insert(edge, Rc::new(c));
+            }
+        }
         if pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite() && p[2].is_finite())) {
             return Err(format!("edge {}: its curve evaluates to non-finite points", a.ctx()));
         }
@@ -269,8 +289,10 @@ impl<'r, 'a> Topo<'r, 'a> {
     }
 }
 
-/// Points along an edge from `ps` to `pe`.
-pub(crate) fn sample_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Vec<V3> {
+/// The parameter ranges of `curve` an edge from `ps` to `pe` runs over, in order
+/// (two when it crosses the end of a closed B-spline); `None` for a degenerate edge
+/// (zero length).
+fn edge_pieces(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Option<Vec<(f64, f64)>> {
     let closed_edge = dist(ps, pe) <= tol_for(ps, pe);
     let ts = curve.project(ps);
     let te = curve.project(pe);
@@ -301,11 +323,44 @@ pub(crate) fn sample_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Ve
             pieces.push((b, te));
         } else if closed_edge {
             // degenerate edge (zero length)
-            return vec![ps, pe];
+            return None;
         } else {
             pieces.push((ts, te));
         }
     }
+    Some(pieces)
+}
+
+/// The exact curve of an edge from `ps` to `pe`, running from `ps`: a B-spline
+/// curve (the part the edge uses), an ellipse arc (as a rational quadratic
+/// B-spline) or a circle's arc. Lines are left to the samples (`None`; their ends
+/// say them), as are edges across a closed B-spline's end.
+pub(crate) fn exact_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Option<ExactCurve> {
+    let pieces = edge_pieces(curve, ps, pe, same_sense)?;
+    let [(t0, t1)] = pieces[..] else { return None };
+    match curve {
+        Curve::BSpline(c) => {
+            let sub = c.restricted(t0.min(t1), t0.max(t1))?;
+            Some(ExactCurve::BSpline(if t1 < t0 { sub.reversed() } else { sub }))
+        }
+        Curve::Ellipse { f, a, b } => ellipse_arc(f, *a, *b, t0, t1).map(ExactCurve::BSpline),
+        Curve::Circle { f, r } => Some(ExactCurve::Circle { centre: f.o, axis: if t1 >= t0 { f.z } else { f.z.map(|c| -c) }, radius: *r }),
+        _ => None,
+    }
+}
+
+/// An edge's exact curve from its start vertex (representation coordinates).
+#[derive(Clone, Debug)]
+pub(crate) enum ExactCurve {
+    /// the arc of the circle from the start vertex the positive way about `axis`
+    Circle { centre: V3, axis: V3, radius: f64 },
+    /// a B-spline from the start vertex
+    BSpline(BsCurve),
+}
+
+/// Points along an edge from `ps` to `pe`.
+pub(crate) fn sample_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Vec<V3> {
+    let Some(pieces) = edge_pieces(curve, ps, pe, same_sense) else { return vec![ps, pe] };
     let mut pts: Vec<V3> = Vec::new();
     for (t0, t1) in pieces {
         if (t1 - t0).abs() <= 0.0 {
