@@ -149,3 +149,36 @@ fn a_twisted_ruled_face_is_not_converted_as_developable() {
     let notes = r["notes"].to_string();
     assert!(notes.contains("not developable as stored"), "{notes}");
 }
+
+#[test]
+fn a_thin_twisted_wall_bent_along_its_length_is_cut_into_planar_strips() {
+    // a cut wall 1.2 mm high along a bulging cubic 60 mm long (normal curvature about
+    // 1/75 mm⁻¹ along it), its top edge leaning from +0.15 to −0.15 mm: no one
+    // developable fits it, and strips cut by its twist alone are still bent. A plane
+    // over a strip of length L lies κL²/8 from it, so at the tolerance T the wall
+    // needs at least 60 / √(8·75·T) strips (22 at T = 0.012 mm)
+    let input = fixture("ruled/twisted_wall.step");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (code, _, stderr) = common::torse(&["fit", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+    assert_eq!(code, 0, "{stderr}");
+    let r = common::report_of(&out);
+    assert_eq!(r["status"], "ok", "{}", r["notes"]);
+    let tol = r["tolerance"].as_f64().unwrap();
+    let segs = r["segments"].as_array().unwrap();
+    let need = (60.0 / (8.0 * 75.0 * tol).sqrt()).floor() as usize;
+    assert!(segs.len() >= need, "{} strips, {need} needed at least", segs.len());
+    assert!(segs.iter().all(|s| s["kind"] == "planar" && s["max_deviation"].as_f64().unwrap() <= tol), "{segs:?}");
+    // OpenCASCADE: within the tolerance both ways, area kept
+    let d = common::occ_deviation(&input, &out.join("surface.step"));
+    let (to, back) = (d["input_to_surface"]["max"].as_f64().unwrap(), d["surface_to_input"]["max"].as_f64().unwrap());
+    assert!(to <= tol && back <= tol, "{to} and {back} against {tol}");
+    let occ = common::occ_check(&out.join("surface.step"));
+    let occ_in = common::occ_check(&input);
+    let (a_in, a3, af) = (occ_in["total_area"].as_f64().unwrap(), r["area_3d"].as_f64().unwrap(), r["area_flat"].as_f64().unwrap());
+    assert!((a3 - occ["total_area"].as_f64().unwrap()).abs() <= 1e-6 * a3, "{a3} vs {}", occ["total_area"]);
+    assert!((a3 - af).abs() <= 1e-9 * a3, "{af} vs {a3}");
+    assert!((a3 - a_in).abs() <= 1e-3 * a_in, "{a3} vs the input's {a_in}");
+    let dxf = common::dxf_check(&out.join("development.dxf"));
+    assert_eq!(dxf["pieces"].as_array().unwrap().len(), segs.len(), "one flat piece a strip");
+}

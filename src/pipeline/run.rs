@@ -879,6 +879,14 @@ const TWISTED_STRIP_SHARE: f64 = 0.35;
 /// Most strips one twisted face is cut into.
 const TWISTED_MAX_STRIPS: usize = 256;
 
+/// Share of the tolerance a twisted face's strip may leave its plane by (the
+/// samples' principal plane, the planar fit's) before it is cut again
+/// ([`twisted_face_strips`]).
+const TWISTED_STRIP_PLANE_SHARE: f64 = 0.8;
+
+/// Rounds of cutting strips that leave their plane again at their middle.
+const STRIP_SPLIT_ROUNDS: usize = 6;
+
 /// A CAD face stored as a ruled patch that is not developable as stored (a cut wall
 /// of bent sheet metal: rulings across the sheet, the tangent plane turning along
 /// them like a helicoid's), cut along its rulings into strips each estimated within
@@ -926,13 +934,51 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
         return None;
     }
     // a triangle goes to the strip of its centroid's t
-    let n = cuts.len() + 1;
-    let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); n];
-    for t in &seg.triangles {
-        let c = (t_of[t[0] as usize] + t_of[t[1] as usize] + t_of[t[2] as usize]) / 3.0;
-        tris[cuts.partition_point(|&x| x < c)].push(*t);
+    let strip_triangles = |cuts: &[f64]| -> Vec<Vec<[u32; 3]>> {
+        let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); cuts.len() + 1];
+        for t in &seg.triangles {
+            let c = (t_of[t[0] as usize] + t_of[t[1] as usize] + t_of[t[2] as usize]) / 3.0;
+            tris[cuts.partition_point(|&x| x < c)].push(*t);
+        }
+        tris
+    };
+    // how far a strip's samples lie from their principal plane (the planar fit's)
+    let plane_offset = |ts: &[[u32; 3]]| {
+        let mut pts: Vec<[f64; 3]> = ts.iter().flatten().map(|&v| seg.points[v as usize]).collect();
+        pts.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+        pts.dedup();
+        let (c, nrm) = principal_axis(&pts, false);
+        pts.iter().map(|p| dot3(&sub3(p, &c), &nrm).abs()).fold(0.0, f64::max)
+    };
+    // a strip whose samples leave their plane by more than the share of the
+    // tolerance (the wall also bends along its length: a strip of length L on a
+    // wall of normal curvature κ along it is κL²/8 off its chord's plane) is cut
+    // again at its middle column, while it has one
+    for _ in 0..STRIP_SPLIT_ROUNDS {
+        let tris = strip_triangles(&cuts);
+        let mut more = Vec::new();
+        for (k, ts) in tris.iter().enumerate() {
+            if plane_offset(ts) <= TWISTED_STRIP_PLANE_SHARE * tol {
+                continue;
+            }
+            let (a, b) = (if k == 0 { lo } else { cuts[k - 1] }, if k == cuts.len() { hi } else { cuts[k] });
+            let mid = 0.5 * (a + b);
+            let i = columns.partition_point(|&x| x < mid);
+            if let Some(&m) = [i.checked_sub(1), Some(i)].iter().flatten().filter_map(|&j| columns.get(j)).filter(|&&x| x > a + eps && x < b - eps).min_by(|x, y| (*x - mid).abs().total_cmp(&(*y - mid).abs())) {
+                more.push(m);
+            }
+        }
+        if more.is_empty() || cuts.len() + more.len() + 1 > TWISTED_MAX_STRIPS {
+            break;
+        }
+        cuts.extend(more);
+        cuts.sort_by(f64::total_cmp);
     }
-    if tris.iter().any(Vec::is_empty) {
+    let tris = strip_triangles(&cuts);
+    let n = tris.len();
+    // strips the sampling cannot cut short enough (a broad twisted face, not a thin
+    // wall): the face is fitted whole, and refused with its own reason
+    if tris.iter().any(|ts| ts.is_empty() || plane_offset(ts) > tol) {
         return None;
     }
     let strips = tris
