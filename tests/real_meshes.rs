@@ -378,3 +378,73 @@ fn partial_writes_the_pieces_that_fit_and_lists_the_refused_ones() {
     assert_eq!(code, 1);
     assert!(!out2.join("surface.step").exists());
 }
+
+/// A faceted cone as OBJ text: apex, `n` rim points on a circle of radius `r` at
+/// depth `h` below it (turned by `tilt` about x), with its base disk's fan or open.
+fn faceted_cone(n: usize, r: f64, h: f64, tilt: f64, base: bool) -> String {
+    let turn = |p: [f64; 3]| [p[0], p[1] * tilt.cos() - p[2] * tilt.sin(), p[1] * tilt.sin() + p[2] * tilt.cos()];
+    let mut s = String::new();
+    let mut v = |p: [f64; 3]| {
+        let q = turn(p);
+        s.push_str(&format!("v {:.12} {:.12} {:.12}\n", q[0] + 3.0, q[1] - 1.0, q[2] + 2.0));
+    };
+    v([0.0, 0.0, h]);
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        v([r * a.cos(), r * a.sin(), 0.0]);
+    }
+    v([0.0, 0.0, 0.0]);
+    for k in 0..n {
+        s.push_str(&format!("f 1 {} {}\n", k + 2, (k + 1) % n + 2));
+        if base {
+            s.push_str(&format!("f {} {} {}\n", n + 2, (k + 1) % n + 2, k + 2));
+        }
+    }
+    s
+}
+
+#[test]
+fn faceted_cones_with_their_apex_inside_unroll_as_their_facets() {
+    // Blender's default cone (32 sides, r 1, height 2, base disk; the MANIFEST: the
+    // side unrolls to a sector of radius √5) and made ones of 8 to 64 sides, open or
+    // closed, turned: no smooth cone meets the tolerance over the facets, and the
+    // facets are flat but for the apex (one cut through it develops them), so they
+    // are the exact answer: one net of the mesh's own area
+    let dir = tempfile::tempdir().unwrap();
+    let mut cases: Vec<(PathBuf, usize, f64)> = vec![(fixture("models/openmaterial/cone_gold.gltf"), 33, 0.0)];
+    for (n, base, tilt) in [(8usize, true, 0.0), (24, false, 0.7), (64, true, 2.0)] {
+        let path = dir.path().join(format!("cone_{n}_{base}.obj"));
+        std::fs::write(&path, faceted_cone(n, 1.5, 2.5, tilt, base)).unwrap();
+        cases.push((path, n + usize::from(base), 0.0));
+    }
+    for (path, facets, _) in &cases {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let f = fit_ok(path, &[]);
+        assert_eq!(f.kinds("planar"), *facets, "{name}: {}", f.report["notes"]);
+        assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "{name}: one net");
+        if name.ends_with(".obj") {
+            let a = obj_area(path);
+            let a3 = num(&f.report, "area_3d");
+            assert!((a3 - a).abs() <= 1e-9 * a, "{name}: {a3} vs the mesh's {a}");
+        }
+        assert!(num(&f.report["development"], "max_length_error_rel") < 1e-9, "{name}: {}", f.report["development"]);
+    }
+    // the sector: Blender's rim points lie √5 from the apex in the pattern too
+    let f = fit_ok(&cases[0].0, &[]);
+    let (a_side, sector) = (num(&f.report, "area_3d") - 0.5 * 32.0 * (std::f64::consts::TAU / 32.0).sin(), 0.5 * 5.0 * 2.806);
+    assert!((a_side - sector).abs() < 0.01 * sector, "side {a_side} vs the smooth cone's sector {sector}");
+}
+
+#[test]
+fn a_tessellated_sphere_is_not_passed_off_as_facets() {
+    // every vertex of a sphere carries a defect: none of its pieces is a faceted
+    // cone, so the refusal stands (ico4 and the glTF sphere)
+    for rel in ["models/trimesh/ico4.obj", "models/openmaterial/sphere_gold.gltf"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let path = fixture(rel);
+        let (code, _, stderr) = common::torse(&["fit", path.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+        assert_eq!(code, 1, "{rel}: {stderr}");
+        assert!(!out.join("surface.step").exists(), "{rel}");
+    }
+}

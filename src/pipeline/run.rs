@@ -1310,22 +1310,54 @@ fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Opti
     };
     let mut mask = vec![false; nt];
     let mut pieces = 0;
+    // each refused segment's inner vertices with an angle defect: none (a flat
+    // polyhedron), or one apex of a real cone point (a faceted cone or pyramid: flat
+    // but for its apex, it develops with one cut through it)
+    let mut candidates: Vec<(usize, Option<u32>)> = Vec::new();
     for &(si, _, _) in refused {
         let Some(sg) = seg.segments.get(si) else { continue };
-        let flat = sg.vertices.iter().all(|&v| {
-            est.on_boundary.get(v as usize).copied().unwrap_or(true)
-                || on_crease(v)
-                || est.angle_defect.get(v as usize).is_some_and(|d| d.abs() <= FLAT_DEFECT)
-        });
-        if flat {
+        let cone_points: Vec<u32> = sg
+            .vertices
+            .iter()
+            .copied()
+            .filter(|&v| {
+                !(est.on_boundary.get(v as usize).copied().unwrap_or(true)
+                    || on_crease(v)
+                    || est.angle_defect.get(v as usize).is_some_and(|d| d.abs() <= FLAT_DEFECT))
+            })
+            .collect();
+        match cone_points[..] {
+            [] => candidates.push((si, None)),
+            [v] if est.angle_defect.get(v as usize).is_some_and(|d| d.abs() >= APEX_MIN_DEFECT) => candidates.push((si, Some(v))),
+            _ => {}
+        }
+    }
+    // a few apexes in all (a sphere cut fine enough has one in many pieces)
+    let mut apexes: Vec<u32> = candidates.iter().filter_map(|c| c.1).collect();
+    apexes.sort_unstable();
+    apexes.dedup();
+    let apexes_ok = apexes.len() <= MAX_FACETED_APEXES;
+    for (si, apex) in candidates {
+        if apex.is_none() || apexes_ok {
             pieces += 1;
-            for &t in &sg.triangles {
+            for &t in &seg.segments[si].triangles {
                 mask[t as usize] = true;
             }
         }
     }
     (pieces > 0).then_some((mask, pieces))
 }
+
+/// Most apexes (inner vertices with an angle defect of at least [`APEX_MIN_DEFECT`],
+/// one a piece) of the refused pieces written as their mesh's planar facets
+/// ([`flat_polyhedron_mask`]): a faceted cone or pyramid has one; a sphere's or
+/// saddle's piece has a defect at every vertex.
+const MAX_FACETED_APEXES: usize = 4;
+
+/// The smallest angle defect (radians) of a faceted cone's apex: a 32-sided cone of
+/// half-angle 26.6° has 3.48, a tessellated sphere of 10⁴ triangles 1.3e-3 at every
+/// vertex; a crumpled developable's rounding (2e-5) is no apex.
+const APEX_MIN_DEFECT: f64 = 1e-2;
 
 /// How far (relative to the diagonal) the facets of a flat polyhedron may lie from a
 /// common plane to be written as one planar face: rounding only.
