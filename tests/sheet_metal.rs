@@ -608,7 +608,8 @@ fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
 /// within the tolerance, and the hint still points to `--sheet-metal`.
 #[test]
 fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
-    for (part, walls, size_bound) in [("support", 4usize, 3), ("cover_flange", 4, 7)] {
+    // (part, twisted walls, surface.step size bound, free edges allowed in OpenCASCADE)
+    for (part, walls, size_bound, free) in [("support", 4usize, 1, 12), ("cover_flange", 4, 7, 800)] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
         let inp = fixture(&format!("step/openamr/{part}.step"));
@@ -631,6 +632,11 @@ fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
         assert!(common::fails(&occ).is_empty(), "{part}: {occ}");
         let cylinders = |o: &serde_json::Value| o["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Cylinder").count();
         assert_eq!(cylinders(&occ), cylinders(&occ_in), "{part}");
+        // the strips' outlines run on the wall's own edges and share them with the
+        // bends beside and with each other (before: 741 of support's edges free)
+        let n_free = occ["free_edges"].as_u64().unwrap();
+        println!("{part}: {n_free} free edges of {}", occ["edges"]);
+        assert!(n_free <= free, "{part}: {n_free} free edges");
         // honest both ways: OpenCASCADE's distances within the tolerance and the
         // report's figure the measured one
         let diag = r["bbox_diagonal"].as_f64().unwrap();

@@ -133,6 +133,32 @@ pub enum StepFace {
         /// face name written into the STEP file
         name: String,
     },
+    /// A planar face of a given plane bounded by loops that run on curves of the input
+    /// near the plane but not in it: a strip of a twisted ruled face (a sheet-metal
+    /// cut wall across a bend), whose outline is the face's own edges and rulings.
+    ///
+    /// The loops are written as for [`StepFace::Planar`] with `arcs` (read in the
+    /// plane's coordinates; where they run along an input edge, on that edge's own
+    /// curve), so that the strip shares its edges with its neighbours and with the
+    /// strips beside it; the edges are then up to `max_offset` off the plane (an
+    /// edge tolerance a reader takes from the curves). As for `Planar`, the face's
+    /// normal follows the right-hand rule of the outline's order (`normal` or its
+    /// opposite).
+    TolerantPlanar {
+        /// a point of the plane
+        origin: [f64; 3],
+        /// unit normal of the plane (the face's normal)
+        normal: [f64; 3],
+        /// outline points (first not repeated), on the input's curves
+        outline: Vec<[f64; 3]>,
+        /// holes, likewise
+        holes: Vec<Vec<[f64; 3]>>,
+        /// the loops' largest distance from the plane (checked: at most this, with
+        /// 1e-6 of the model's size for rounding)
+        max_offset: f64,
+        /// face name written into the STEP file
+        name: String,
+    },
     /// A face of a circular cylinder or cone (`CYLINDRICAL_SURFACE` / `CONICAL_SURFACE`)
     /// bounded by closed loops of points on it.
     ///
@@ -168,6 +194,7 @@ impl StepFace {
             | StepFace::RuledTrimmed { name, .. }
             | StepFace::RationalRuled { name, .. }
             | StepFace::Planar { name, .. }
+            | StepFace::TolerantPlanar { name, .. }
             | StepFace::Circular { name, .. } => name,
         }
     }
@@ -1494,7 +1521,10 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
 /// The plane and edges of a planar polygon face; with `arcs`, each loop's circles
 /// and straight runs as single edges ([`crate::arcs::recognize`] in the plane's
 /// coordinates).
-fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: &str, scale: f64, breaks: &PointSet) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
+/// `plane`: the face's plane (a point, its unit normal) and how far the loops may
+/// leave it ([`StepFace::TolerantPlanar`]); `None`: the loops' own plane (Newell's
+/// normal), which they must lie in to 1e-6 of the model's size.
+fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, plane: Option<([f64; 3], [f64; 3], f64)>, name: &str, scale: f64, breaks: &PointSet) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
     check_finite(
         &format!("planar face '{name}' outline"),
@@ -1516,11 +1546,22 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: 
     if len <= 1e-12 * scale * scale {
         return bad("outline encloses no area".into());
     }
-    let nrm = nrm.map(|x| x / len);
-    let origin = outline[0];
+    let mut nrm = nrm.map(|x| x / len);
+    let mut origin = outline[0];
+    let mut off_plane = 1e-6 * scale;
+    if let Some((o, n, offset)) = plane {
+        check_finite(&format!("planar face '{name}' plane"), o.iter().chain(&n).chain([&offset]).copied())?;
+        let l = norm(n);
+        if !(l > 0.0) {
+            return bad("the plane's normal is zero".into());
+        }
+        // the face's normal follows the outline's order, as for `Planar`
+        let n = n.map(|x| x / l * if dot(n, nrm) < 0.0 { -1.0 } else { 1.0 });
+        (nrm, origin, off_plane) = (n, o, offset.abs() + 1e-6 * scale);
+    }
     for (i, p) in outline.iter().enumerate() {
         let d = dot(sub(*p, origin), nrm).abs();
-        if d > 1e-6 * scale {
+        if d > off_plane {
             return bad(format!("point {i} is {d} off the plane of the outline"));
         }
     }
@@ -1553,7 +1594,7 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, name: 
         if hole.len() < 3 {
             return bad(format!("hole {h} needs at least 3 points, got {}", hole.len()));
         }
-        if let Some((i, d)) = hole.iter().map(|p| dot(sub(*p, origin), nrm).abs()).enumerate().find(|(_, d)| *d > 1e-6 * scale) {
+        if let Some((i, d)) = hole.iter().map(|p| dot(sub(*p, origin), nrm).abs()).enumerate().find(|(_, d)| *d > off_plane) {
             return bad(format!("hole {h} point {i} is {d} off the plane of the outline"));
         }
         // an inner bound runs against the outline (clockwise seen from the normal)
@@ -2094,7 +2135,7 @@ fn model_scale(faces: &[StepFace]) -> f64 {
                 patch.poles_a.iter().chain(&patch.poles_b).for_each(&mut add)
             }
             StepFace::RationalRuled { poles_a, poles_b, .. } => poles_a.iter().chain(poles_b).for_each(&mut add),
-            StepFace::Planar { outline, .. } => outline.iter().for_each(&mut add),
+            StepFace::Planar { outline, .. } | StepFace::TolerantPlanar { outline, .. } => outline.iter().for_each(&mut add),
             StepFace::Circular { loops, .. } => loops.iter().flatten().for_each(&mut add),
         }
     }
@@ -2836,8 +2877,13 @@ fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge]) -> Result<Model
                 push(name, FaceSurface::Truck(surface), segs, Vec::new(), false);
             }
             StepFace::Planar { outline, holes, arcs, name } => {
-                let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, name, scale, &breaks)?;
+                let (surface, segs, hole_segs) = planar_face(outline, holes, *arcs, None, name, scale, &breaks)?;
                 push(name, FaceSurface::Truck(surface), segs, hole_segs, *arcs);
+            }
+            StepFace::TolerantPlanar { origin, normal, outline, holes, max_offset, name } => {
+                let plane = Some((*origin, *normal, *max_offset));
+                let (surface, segs, hole_segs) = planar_face(outline, holes, true, plane, name, scale, &breaks)?;
+                push(name, FaceSurface::Truck(surface), segs, hole_segs, true);
             }
             StepFace::Circular { surface, same_sense, loops, loops_uv, name } => {
                 validate_circular(surface, loops, loops_uv, name, scale)?;

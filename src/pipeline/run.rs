@@ -32,6 +32,13 @@ pub struct SegmentSamples {
     pub circular: Option<Box<crate::circular::CircularFace>>,
     /// a whole CAD face stored as a ruled developable patch, converted as it is (no fit)
     pub ruled: Option<Box<crate::ruled_face::RuledCadFace>>,
+    /// a strip of a twisted ruled CAD face ([`twisted_face_strips`]): planar within
+    /// the tolerance, its outline on the face's own edges and on rulings; written
+    /// through those points ([`crate::io::step_out::StepFace::TolerantPlanar`]) so that
+    /// it shares its edges with its neighbours. The outline is given when the face's
+    /// own boundary samples could be cut into the strips (runs of the face's loop
+    /// between the cuts, joined across by straight lines between two samples).
+    pub strip: Option<Vec<[f64; 3]>>,
 }
 
 impl SegmentSamples {
@@ -441,7 +448,7 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
-        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None });
+        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None, strip: None });
     }
     out
 }
@@ -614,6 +621,7 @@ fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec<String>) -
             source_vertex: sg.vertices.clone(),
             circular: None,
             ruled: None,
+            strip: None,
         });
         for nb in &sg.neighbours {
             if nb.segment <= si {
@@ -784,6 +792,7 @@ fn whole_circular_faces(
             source_vertex: Vec::new(),
             circular: faces.remove(p).map(Box::new),
             ruled: ruled.remove(p).map(Box::new),
+            strip: None,
         };
         let mut index: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
         for &si in &members[k] {
@@ -824,7 +833,8 @@ fn whole_circular_faces(
     let mut split: Vec<(usize, Vec<SegmentSamples>)> = Vec::new();
     for p in &fitted_whole {
         let (Some(&k), Some(stored), Some(uvs)) = (slot_of_face.get(p), cad.faces[*p].ruled.as_deref(), mesh.uvs.as_deref()) else { continue };
-        if let Some(strips) = twisted_face_strips(&merged[k], stored, uvs, tol) {
+        let outer = cad.faces[*p].boundary.first().map(Vec::as_slice).filter(|_| cad.faces[*p].boundary.len() == 1);
+        if let Some(strips) = twisted_face_strips(&merged[k], stored, uvs, outer, tol) {
             split.push((k, strips));
         }
     }
@@ -899,7 +909,11 @@ const STRIP_SPLIT_ROUNDS: usize = 6;
 /// breaks (`t` = const: rulings), so that each strip's outline is straight there.
 /// `None` when one strip is enough, the patch is closed in `t`, or the samples'
 /// parameters are missing.
-fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredRuled, uvs: &[[f64; 2]], tol: f64) -> Option<Vec<SegmentSamples>> {
+///
+/// `outer`, the face's one boundary loop sampled along its edges, gives each strip
+/// its outline ([`strip_outlines`]); without it (or where it cannot be cut) the
+/// strips' outlines are their triangles'.
+fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredRuled, uvs: &[[f64; 2]], outer: Option<&[[f64; 3]]>, tol: f64) -> Option<Vec<SegmentSamples>> {
     use crate::ruled_face::RuledPatchSurface;
     let surface = RuledPatchSurface::new(stored.patch.clone(), false).ok()?;
     let (d0, d1) = stored.patch.t_domain();
@@ -976,6 +990,7 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
     }
     let tris = strip_triangles(&cuts);
     let n = tris.len();
+    let outlines = outer.and_then(|l| strip_outlines(&surface, l, &cuts)).filter(|o| o.len() == n);
     // strips the sampling cannot cut short enough (a broad twisted face, not a thin
     // wall): the face is fitted whole, and refused with its own reason
     if tris.iter().any(|ts| ts.is_empty() || plane_offset(ts) > tol) {
@@ -997,6 +1012,7 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
                 source_vertex: Vec::new(),
                 circular: None,
                 ruled: None,
+                strip: Some(outlines.as_ref().map_or_else(Vec::new, |o| o[i].clone())),
             };
             for t in &ts {
                 let l = t.map(|v| {
@@ -1023,6 +1039,88 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
         })
         .collect();
     Some(strips)
+}
+
+/// The outlines of a twisted face's strips between the rulings `t = cuts[j]`
+/// (increasing) from the face's boundary loop `outer` (its edges' samples): each cut
+/// meets the loop twice (once on each side curve), at the samples whose `t` is
+/// nearest; a strip is the two runs of the loop between its cuts' samples, closed by
+/// the straight lines between the two samples of each cut. The strips' outlines are
+/// then made of the edges' own samples, and two strips share the line between.
+/// `None` when a cut does not cross the loop exactly twice, or two cuts fall on one
+/// sample.
+fn strip_outlines(surface: &crate::ruled_face::RuledPatchSurface, outer: &[[f64; 3]], cuts: &[f64]) -> Option<Vec<Vec<[f64; 3]>>> {
+    let n = outer.len();
+    if n < 4 || cuts.is_empty() {
+        return None;
+    }
+    let t: Vec<f64> = outer.iter().map(|p| surface.project_global(p).0[1]).collect();
+    // the two marks (loop indices) of each cut
+    let mut marks: Vec<(usize, usize)> = Vec::with_capacity(2 * cuts.len());
+    for (j, &c) in cuts.iter().enumerate() {
+        let mut hits = Vec::new();
+        for i in 0..n {
+            let (a, b) = (t[i] - c, t[(i + 1) % n] - c);
+            // a crossing on the segment (i, i + 1), counted once where it is a sample
+            if (a < 0.0 && b >= 0.0) || (a >= 0.0 && b < 0.0) {
+                hits.push(if a.abs() <= b.abs() { i } else { (i + 1) % n });
+            }
+        }
+        if hits.len() != 2 || hits[0] == hits[1] {
+            return None;
+        }
+        marks.extend(hits.into_iter().map(|i| (i, j)));
+    }
+    marks.sort_unstable();
+    if marks.windows(2).any(|w| w[0].0 == w[1].0) || marks.len() < 2 {
+        return None;
+    }
+    // the loop's runs between consecutive marks, each from the mark of one cut to
+    // the mark of the next; strips by the pair of cuts at their ends
+    let run = |from: usize, to: usize| -> Vec<[f64; 3]> {
+        let len = (to + n - from) % n;
+        (0..=len).map(|k| outer[(from + k) % n]).collect()
+    };
+    let m = marks.len();
+    let mut by_pair: std::collections::BTreeMap<(usize, usize), Vec<Vec<[f64; 3]>>> = std::collections::BTreeMap::new();
+    for k in 0..m {
+        let ((from, ja), (to, jb)) = (marks[k], marks[(k + 1) % m]);
+        by_pair.entry((ja.min(jb), ja.max(jb))).or_default().push(run(from, to));
+    }
+    // strips in order of t: before the first cut (both ends on cut 0), between cuts
+    // j and j + 1, after the last
+    let mut out = Vec::with_capacity(cuts.len() + 1);
+    let last = cuts.len() - 1;
+    let mut keys: Vec<(usize, usize)> = vec![(0, 0)];
+    keys.extend((0..last).map(|j| (j, j + 1)));
+    keys.push((last, last));
+    if cuts.len() == 1 {
+        // both end strips are runs from cut 0's mark to the other: told apart by t
+        let runs = by_pair.remove(&(0, 0))?;
+        let [a, b] = <[Vec<[f64; 3]>; 2]>::try_from(runs).ok()?;
+        let mean = |r: &[[f64; 3]]| r.iter().map(|p| surface.project_global(p).0[1]).sum::<f64>() / r.len() as f64;
+        let (lo, hi) = if mean(&a) <= mean(&b) { (a, b) } else { (b, a) };
+        return Some(vec![lo, hi]);
+    }
+    for key in keys {
+        let runs = by_pair.remove(&key)?;
+        let outline: Vec<[f64; 3]> = match runs.len() {
+            // an end strip: the run from one mark of the cut to the other
+            1 if key.0 == key.1 => runs.into_iter().next()?,
+            // the two runs, each ending where the other starts across a cut
+            2 if key.0 != key.1 => {
+                let mut o = runs[0].clone();
+                o.extend(runs[1].iter().copied());
+                o
+            }
+            _ => return None,
+        };
+        if outline.len() < 3 {
+            return None;
+        }
+        out.push(outline);
+    }
+    by_pair.is_empty().then_some(out)
 }
 
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
@@ -1500,6 +1598,10 @@ pub enum SegmentResult {
         deviation: (f64, f64),
         /// area of the outline
         area: f64,
+        /// a strip of a twisted face ([`SegmentSamples::strip`]): the outline and
+        /// holes at their samples, on the face's edges and rulings, and their largest
+        /// distance from the plane
+        lifted: Option<(Vec<[f64; 3]>, Vec<Vec<[f64; 3]>>, f64)>,
     },
     /// a fitted developable
     Curved(Box<FittedSegment>),
@@ -1659,12 +1761,15 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
     let from_mesh = planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal).unwrap_or_default();
     // the edges' loops where they enclose what the face's triangles cover (a loop the
     // reader could not close, or a seam walked twice, encloses something else)
-    let net = |l: &[(f64, Vec<[f64; 3]>)]| {
+    let net = |l: &[PlanarLoop]| {
         let outer = l.iter().map(|x| x.0).fold(0.0f64, f64::max);
         2.0 * outer - l.iter().map(|x| x.0).sum::<f64>()
     };
     let covered = triangles_area(seg);
-    let from_cad = cad_loops
+    let strip_loop = seg.strip.as_ref().filter(|o| o.len() >= 3).map(|o| vec![o.clone()]);
+    let from_cad = strip_loop
+        .as_deref()
+        .or(cad_loops)
         .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
         .filter(|l| {
             let a = net(l);
@@ -1674,10 +1779,27 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
     let outer = (0..loops.len())
         .max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))
         .ok_or_else(|| Error::Geometry(format!("{}: planar segment without a boundary", seg.name)))?;
-    let (outer_area, outline) = loops.swap_remove(outer);
+    let (outer_area, outline, outline_raw) = loops.swap_remove(outer);
     let holes_area: f64 = loops.iter().map(|l| l.0).sum();
+    // a strip's outline at its samples (the face's edges, up to `offset` off the
+    // plane): the face as written is the plane inside edges through those samples,
+    // and a sample's distance to it the nearer of the plane and the edges
+    let lifted = seg.strip.as_ref().map(|_| {
+        let holes: Vec<Vec<[f64; 3]>> = loops.iter().map(|l| l.2.clone()).collect();
+        let off = |l: &[[f64; 3]]| l.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).fold(0.0f64, f64::max);
+        let offset = holes.iter().map(|l| off(l)).fold(off(&outline_raw), f64::max);
+        (outline_raw, holes, offset)
+    });
+    let (max, rms) = match &lifted {
+        Some((o, h, _)) => {
+            let to_edges = |p: &[f64; 3]| std::iter::once(o).chain(h).map(|l| closed_polyline_distance(p, l)).fold(f64::INFINITY, f64::min);
+            let d: Vec<f64> = seg.points.iter().zip(&dists).map(|(p, &d)| d.min(to_edges(p))).collect();
+            (d.iter().fold(0.0f64, |a, &b| a.max(b)), (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt())
+        }
+        None => (max, rms),
+    };
     let holes = loops.into_iter().map(|l| l.1).collect();
-    Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area })
+    Ok(SegmentResult::Planar { origin: c, normal, outline, holes, deviation: (max, rms), area: outer_area - holes_area, lifted })
 }
 
 /// The loops of a planar face, each with the snaps' runs replaced by their lines and
@@ -1685,13 +1807,31 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
 /// (sample index, point); entries without a sample (CAD edge points) are on a snap's
 /// chain when they lie on its line as closely as the chain's own samples do. `None`
 /// when a snap's run is not one piece of a loop on CAD points.
+/// Distance from `p` to the closed polyline through `pts`.
+fn closed_polyline_distance(p: &[f64; 3], pts: &[[f64; 3]]) -> f64 {
+    let n = pts.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            let d = sub3(&b, &a);
+            let l2 = dot3(&d, &d);
+            let t = if l2 > 0.0 { (dot3(&sub3(p, &a), &d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            norm3(&sub3(p, &[a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]]))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// One boundary loop of a planar segment: the area it encloses, its points
+/// projected to the plane, and the same points where they were.
+type PlanarLoop = (f64, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 fn planar_loops(
     seg: &SegmentSamples,
     snaps: &[&RulingJoin],
     raw: Vec<Vec<(Option<usize>, [f64; 3])>>,
     c: [f64; 3],
     normal: [f64; 3],
-) -> Option<Vec<(f64, Vec<[f64; 3]>)>> {
+) -> Option<Vec<PlanarLoop>> {
     let mut out = Vec::with_capacity(raw.len());
     for mut entries in raw {
         if entries.len() < 3 {
@@ -1751,7 +1891,8 @@ fn planar_loops(
                 area_v[k] += 0.5 * cr[k];
             }
         }
-        out.push((dot3(&area_v, &normal).abs(), pts));
+        let raw = entries.into_iter().map(|(_, p)| p).collect();
+        out.push((dot3(&area_v, &normal).abs(), pts, raw));
     }
     Some(out)
 }
@@ -2839,6 +2980,32 @@ fn develop_segments(
     Ok(connected)
 }
 
+/// The input's edges with those that strips of a twisted face run along
+/// ([`twisted_face_strips`]) cut where two strips meet on them, so that each strip's
+/// run along the edge is a whole edge of its own, shared with the neighbour face
+/// beyond (which the writer cuts at the same points).
+fn edges_cut_at_strips(edges: &[crate::io::step_in::CadEdge], results: &[SegmentResult]) -> Vec<crate::io::step_in::CadEdge> {
+    use std::collections::{HashMap, HashSet};
+    // each outline point of a strip, with how many strips have it
+    let mut count: HashMap<[u64; 3], usize> = HashMap::new();
+    for r in results {
+        if let SegmentResult::Planar { lifted: Some((outline, holes, _)), .. } = r {
+            let mut own: HashSet<[u64; 3]> = HashSet::new();
+            for p in outline.iter().chain(holes.iter().flatten()) {
+                own.insert(p.map(f64::to_bits));
+            }
+            for k in own {
+                *count.entry(k).or_default() += 1;
+            }
+        }
+    }
+    let shared: HashSet<[u64; 3]> = count.into_iter().filter(|&(_, n)| n >= 2).map(|(k, _)| k).collect();
+    if shared.is_empty() {
+        return edges.to_vec();
+    }
+    edges.iter().flat_map(|e| e.split_at(&shared)).collect()
+}
+
 #[allow(clippy::too_many_arguments)]
 fn write_outputs(
     input: &Input,
@@ -2858,6 +3025,9 @@ fn write_outputs(
     for (i, (seg, r)) in segments.iter().zip(results).enumerate() {
         let name = format!("segment {i}: {}", seg.name);
         match r {
+            SegmentResult::Planar { lifted: Some((outline, holes, offset)), origin, normal, .. } => {
+                faces.push(StepFace::TolerantPlanar { origin: *origin, normal: *normal, outline: outline.clone(), holes: holes.clone(), max_offset: *offset, name });
+            }
             SegmentResult::Planar { outline, holes, .. } => {
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), arcs: input.cad.is_some(), name });
             }
@@ -2914,9 +3084,10 @@ fn write_outputs(
             Ok((connected, dnotes, t0.elapsed().as_secs_f64()))
         },
         || {
-            // a CAD model's B-spline and ellipse edges go back as they were read
-            let edges = input.cad.as_ref().map_or(&[][..], |c| &c.edges[..]);
-            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, edges, unit)) } else { (Ok(()), 0.0) }
+            // a CAD model's B-spline and ellipse edges go back as they were read, cut
+            // where the strips of a twisted face meet them
+            let edges = input.cad.as_ref().map_or(Vec::new(), |c| edges_cut_at_strips(&c.edges, results));
+            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, &edges, unit)) } else { (Ok(()), 0.0) }
         },
     );
     // no surface file without its development

@@ -274,6 +274,25 @@ impl BsCurve {
         Some(BsCurve { p, knots, poles, rational: self.rational })
     }
 
+    /// The point at `t` (clamped to the domain).
+    pub(crate) fn point(&self, t: f64) -> V3 {
+        self.d1(t).0
+    }
+
+    /// The parameter of the curve's point nearest to `p`: the nearest of 32 samples
+    /// a span, refined by golden-section search between its neighbours.
+    pub(crate) fn nearest_param(&self, p: V3) -> f64 {
+        let (a, b) = self.domain();
+        let n = 32 * self.spans_in(a, b);
+        let d2 = |t: f64| {
+            let q = self.point(t);
+            // the distance, not its square: a point on the curve is a V-shaped
+            // minimum, which the search finds to rounding
+            (0..3).map(|k| (q[k] - p[k]) * (q[k] - p[k])).sum::<f64>().sqrt()
+        };
+        crate::minimize::sampled_min(&d2, a, b, n).0
+    }
+
     /// Inserts the knot `t` once (Boehm; Piegl & Tiller, A5.1 with r = 1).
     fn insert_knot(&mut self, t: f64) {
         let (p, n) = (self.p, self.poles.len());
@@ -1090,6 +1109,43 @@ mod tests {
             }
         }
         assert!(c.restricted(0.6, 0.6).is_none());
+    }
+
+    #[test]
+    fn an_edge_split_at_its_samples_is_the_curve_in_pieces() {
+        use crate::io::step_in::{CadCurve, CadEdge};
+        let c = wavy();
+        let ts: Vec<f64> = (0..=40).map(|i| i as f64 / 40.0).collect();
+        let points: Vec<V3> = ts.iter().map(|&t| c.point(t)).collect();
+        // the parameter of a point on the curve, to rounding
+        for &t in &ts[1..40] {
+            assert!((c.nearest_param(c.point(t)) - t).abs() < 1e-9, "at {t}");
+        }
+        let e = CadEdge {
+            id: "#7".into(),
+            solid: 0,
+            points: points.clone(),
+            curve: CadCurve::BSpline { degree: 3, knots: c.knots.clone(), poles: c.poles.iter().map(|h| [h[0] / h[3], h[1] / h[3], h[2] / h[3]]).collect(), weights: Some(c.poles.iter().map(|h| h[3]).collect()) },
+        };
+        // cut at samples 9 and 30 (and at an end, which is no cut)
+        let at: std::collections::HashSet<[u64; 3]> = [points[9], points[30], points[40]].iter().map(|p| p.map(f64::to_bits)).collect();
+        let pieces = e.split_at(&at);
+        assert_eq!(pieces.len(), 3);
+        assert_eq!(pieces.iter().map(|p| p.points.len()).collect::<Vec<_>>(), [10, 22, 11]);
+        assert_eq!(pieces.iter().map(|p| p.id.as_str()).collect::<Vec<_>>(), ["#7/1", "#7/2", "#7/3"]);
+        for p in &pieces {
+            let CadCurve::BSpline { degree, knots, poles, weights } = &p.curve else { panic!("{:?}", p.curve) };
+            let w = weights.as_ref().unwrap();
+            let b = BsCurve { p: *degree, knots: knots.clone(), poles: poles.iter().zip(w).map(|(q, w)| [q[0] * w, q[1] * w, q[2] * w, *w]).collect(), rational: true };
+            let (d0, d1) = b.domain();
+            // from its first sample to its last, through the others
+            assert!(close(b.point(d0), p.points[0], 1e-12) && close(b.point(d1), *p.points.last().unwrap(), 1e-12));
+            for q in &p.points {
+                assert!(close(b.point(b.nearest_param(*q)), *q, 1e-12));
+            }
+        }
+        // no cut: the edge itself
+        assert_eq!(e.split_at(&Default::default()), vec![e.clone()]);
     }
 
     #[test]

@@ -158,6 +158,61 @@ pub struct CadEdge {
     pub curve: CadCurve,
 }
 
+impl CadEdge {
+    /// The edge cut at those of its sample points that are in `at` (bit for bit)
+    /// and not its ends: consecutive pieces from start to end, each on the part of
+    /// the curve between its cuts (a B-spline restricted by knot insertion, the same
+    /// curve to rounding; a circle's arcs keep the circle), each with the samples
+    /// between. The pieces' ids are the edge's with `/1`, `/2`, …; the edge itself
+    /// when no sample is cut at (or a cut cannot be placed on the curve).
+    pub fn split_at(&self, at: &std::collections::HashSet<[u64; 3]>) -> Vec<CadEdge> {
+        let n = self.points.len();
+        let cuts: Vec<usize> = (1..n.saturating_sub(1)).filter(|&k| at.contains(&self.points[k].map(f64::to_bits))).collect();
+        if cuts.is_empty() {
+            return vec![self.clone()];
+        }
+        let bounds: Vec<usize> = std::iter::once(0).chain(cuts.iter().copied()).chain(std::iter::once(n - 1)).collect();
+        let curves: Vec<CadCurve> = match &self.curve {
+            CadCurve::Circle { .. } => vec![self.curve.clone(); bounds.len() - 1],
+            CadCurve::BSpline { degree, knots, poles, weights } => {
+                let h: Vec<[f64; 4]> = poles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        let w = weights.as_ref().map_or(1.0, |w| w[i]);
+                        [p[0] * w, p[1] * w, p[2] * w, w]
+                    })
+                    .collect();
+                let c = geom::BsCurve { p: *degree, knots: knots.clone(), poles: h, rational: weights.is_some() };
+                let (d0, d1) = c.domain();
+                let mut ts: Vec<f64> = vec![d0];
+                ts.extend(cuts.iter().map(|&k| c.nearest_param(self.points[k])));
+                ts.push(d1);
+                if ts.windows(2).any(|w| !(w[1] > w[0])) {
+                    return vec![self.clone()];
+                }
+                let mut out = Vec::with_capacity(ts.len() - 1);
+                for w in ts.windows(2) {
+                    let Some(r) = c.restricted(w[0], w[1]) else { return vec![self.clone()] };
+                    out.push(CadCurve::BSpline {
+                        degree: r.p,
+                        knots: r.knots.clone(),
+                        poles: r.poles.iter().map(|q| [q[0] / q[3], q[1] / q[3], q[2] / q[3]]).collect(),
+                        weights: r.rational.then(|| r.poles.iter().map(|q| q[3]).collect()),
+                    });
+                }
+                out
+            }
+        };
+        bounds
+            .windows(2)
+            .zip(curves)
+            .enumerate()
+            .map(|(i, (w, curve))| CadEdge { id: format!("{}/{}", self.id, i + 1), solid: self.solid, points: self.points[w[0]..=w[1]].to_vec(), curve })
+            .collect()
+    }
+}
+
 /// The curve of a [`CadEdge`], running from the edge's start.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum CadCurve {
