@@ -609,7 +609,7 @@ fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
 #[test]
 fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
     // (part, twisted walls, surface.step size bound, free edges allowed in OpenCASCADE)
-    for (part, walls, size_bound, free) in [("support", 4usize, 1, 12), ("cover_flange", 4, 7, 800)] {
+    for (part, walls, size_bound, free) in [("support", 4usize, 1, 0), ("cover_flange", 4, 1, 0)] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
         let inp = fixture(&format!("step/openamr/{part}.step"));
@@ -632,8 +632,9 @@ fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
         assert!(common::fails(&occ).is_empty(), "{part}: {occ}");
         let cylinders = |o: &serde_json::Value| o["faces"].as_array().unwrap().iter().filter(|f| f["type"] == "Cylinder").count();
         assert_eq!(cylinders(&occ), cylinders(&occ_in), "{part}");
-        // the strips' outlines run on the wall's own edges and share them with the
-        // bends beside and with each other (before: 741 of support's edges free)
+        // one closed shell: the strips' outlines run on the wall's own edges and
+        // share them with the bends beside and with each other, and the fitted walls'
+        // trims are the input's edges too (before: 741 and 854 edges free)
         let n_free = occ["free_edges"].as_u64().unwrap();
         println!("{part}: {n_free} free edges of {}", occ["edges"]);
         assert!(n_free <= free, "{part}: {n_free} free edges");
@@ -651,9 +652,9 @@ fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
         // the strips cost the part 1e-5 of its area at most
         let a_in = occ_in["total_area"].as_f64().unwrap();
         assert!((a3 - a_in).abs() <= 2e-5 * a_in, "{part}: {a3} vs the input's {a_in}");
-        // surface.step: the exact faces on the input's own edge curves; a fitted
-        // wall's trim runs through each of its boundary samples (cover_flange's four
-        // fitted walls are 160 KB each, 2/3 of the file), hence the bound per part
+        // surface.step: the exact faces, the strips and cover_flange's four fitted
+        // walls on the input's own edge curves, no larger than the input (before the
+        // fitted walls' trims ran through each of their boundary samples: 5.9x)
         let (n_in, n_out) = (std::fs::metadata(&inp).unwrap().len(), std::fs::metadata(out.join("surface.step")).unwrap().len());
         println!("{part}: surface.step {n_out} bytes, input {n_in} ({:.2}x)", n_out as f64 / n_in as f64);
         assert!(n_out <= size_bound * n_in, "{part}: surface.step {n_out} bytes for an input of {n_in}");

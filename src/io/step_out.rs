@@ -2414,16 +2414,94 @@ fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
             // arcs and lines through an edge's end are cut there first (two edges on
             // one circle read as one arc from the samples)
             *ring = ring.drain(..).flat_map(|seg| split_at_points(seg, &ends, near)).collect();
-            if let Some(new) = exact_ring(ring, edges, &lengths, near, &candidates) {
+            if let Some(new) = exact_ring(ring, edges, &lengths, near, &candidates, false) {
+                *ring = new;
+            }
+        }
+    }
+    // a fitted face of a CAD model (a ruled patch within the fit's tolerance of the
+    // input face) runs along its input edges within that tolerance: its runs along
+    // them are written on the edges' own curves too, so that it shares them with the
+    // exact faces beyond (the edge is then within the fit's deviation of the
+    // patch, an edge tolerance a reader takes from the curves)
+    // (the exact faces' straight edges too, as degree-1 curves between their ends)
+    let mut fit_edges: Vec<CadEdge> = edges.to_vec();
+    let mut seen_lines: std::collections::HashSet<[u64; 6]> = std::collections::HashSet::new();
+    for f in faces.iter().filter(|f| f.exact) {
+        for seg in f.outer.iter().chain(f.holes.iter().flatten()) {
+            if !matches!(seg.geom, EdgeGeom::Straight) || seg.front == seg.back {
+                continue;
+            }
+            let (a, b) = if seg.front.map(f64::to_bits) <= seg.back.map(f64::to_bits) { (seg.front, seg.back) } else { (seg.back, seg.front) };
+            let key = [a[0], a[1], a[2], b[0], b[1], b[2]].map(f64::to_bits);
+            if seen_lines.insert(key) {
+                let curve = CadCurve::BSpline { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], poles: vec![a, b], weights: None };
+                fit_edges.push(CadEdge { id: String::new(), solid: 0, points: vec![a, b], curve });
+            }
+        }
+    }
+    let edges = &fit_edges[..];
+    let lengths: Vec<f64> = edges.iter().map(|e| e.points.windows(2).map(|w| dist(w[0], w[1])).sum()).collect();
+    let far = FITTED_EDGE_END_REL * scale;
+    let cell_far = |p: [f64; 3]| p.map(|x| (x / (2.0 * far)).floor() as i64);
+    let mut at_far: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
+    for (i, e) in edges.iter().enumerate() {
+        let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
+        if exact_geom(e, false).is_none() {
+            continue;
+        }
+        at_far.entry(cell_far(a)).or_default().push((i, true));
+        at_far.entry(cell_far(z)).or_default().push((i, false));
+    }
+    let candidates_far = |p: [f64; 3]| -> Vec<(usize, bool)> {
+        let c = cell_far(p);
+        let mut out: Vec<(usize, bool, f64)> = Vec::new();
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    for &(i, start) in at_far.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).into_iter().flatten() {
+                        let e = &edges[i];
+                        let end = if start { e.points[0] } else { e.points[e.points.len() - 1] };
+                        let d = dist(end, p);
+                        if d <= far {
+                            out.push((i, start, d));
+                        }
+                    }
+                }
+            }
+        }
+        // nearest first
+        out.sort_by(|a, b| a.2.total_cmp(&b.2));
+        out.into_iter().map(|(i, s, _)| (i, s)).collect()
+    };
+    for f in faces.iter_mut().filter(|f| !f.exact && matches!(f.surface, FaceSurface::Truck(_))) {
+        for ring in std::iter::once(&mut f.outer).chain(f.holes.iter_mut()) {
+            if let Some(mut new) = exact_ring(ring, edges, &lengths, far, &candidates_far, true) {
+                // a run along an exact face's line is that line
+                for seg in new.iter_mut() {
+                    if seg.pcurve.is_none() && matches!(&seg.geom, EdgeGeom::Spline { degree: 1, poles, .. } if poles.len() == 2) {
+                        seg.geom = EdgeGeom::Straight;
+                    }
+                }
                 *ring = new;
             }
         }
     }
 }
 
+/// How near (a share of the model's size) a fitted face's trim must come to an
+/// input edge's ends for its run along the edge to be written on the edge's curve
+/// ([`use_exact_edges`]): the trim of a fit follows the input's boundary samples
+/// on the fitted patch, within the fit's deviation of them.
+const FITTED_EDGE_END_REL: f64 = 1e-4;
+
 /// One loop's segments with its runs along exact edges replaced ([`use_exact_edges`]);
 /// `None` when no run is.
-fn exact_ring(ring: &[Segment], edges: &[CadEdge], lengths: &[f64], near: f64, candidates: &dyn Fn([f64; 3]) -> Vec<(usize, bool)>) -> Option<Vec<Segment>> {
+///
+/// `collapse` (a fitted face's trim): the loop's segments left between runs with
+/// both ends within `near` of a run's ends (the fit's trim rounding a corner of the
+/// input) are dropped, and runs that then do not meet are joined by a line.
+fn exact_ring(ring: &[Segment], edges: &[CadEdge], lengths: &[f64], near: f64, candidates: &dyn Fn([f64; 3]) -> Vec<(usize, bool)>, collapse: bool) -> Option<Vec<Segment>> {
     let m = ring.len();
     let start_of = |k: usize| if ring[k].forward { ring[k].front } else { ring[k].back };
     let end_of = |k: usize| if ring[k].forward { ring[k].back } else { ring[k].front };
@@ -2492,6 +2570,22 @@ fn exact_ring(ring: &[Segment], edges: &[CadEdge], lengths: &[f64], near: f64, c
                 k += 1;
             }
         }
+    }
+    if collapse {
+        let run_ends: Vec<[f64; 3]> = out.iter().filter(|x| x.1).flat_map(|x| [loop_start(&x.0), loop_end(&x.0)]).collect();
+        let near_run = |p: [f64; 3]| run_ends.iter().any(|q| dist(p, *q) <= near);
+        out.retain(|(seg, run)| *run || !(near_run(loop_start(seg)) && near_run(loop_end(seg))));
+        let n = out.len();
+        let mut joined = Vec::with_capacity(n + 2);
+        for j in 0..n {
+            joined.push(out[j].clone());
+            let next = &out[(j + 1) % n];
+            let (end, start) = (loop_end(&out[j].0), loop_start(&next.0));
+            if out[j].1 && next.1 && end != start {
+                joined.push((Segment { front: end, back: start, geom: EdgeGeom::Straight, forward: true, pcurve: None }, true));
+            }
+        }
+        out = joined;
     }
     // the segments next to an edge's run end where it does (moved by less than the
     // end tolerance: a loop written on its surface, moved back to the file's vertex)

@@ -1772,8 +1772,10 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
         .or(cad_loops)
         .and_then(|l| planar_loops(seg, snaps, l.iter().map(|lp| lp.iter().map(|&p| (None, p)).collect()).collect(), c, normal))
         .filter(|l| {
+            // (a strip's outline is its face's own edges and the lines between its
+            // cuts; its triangles, taken by their centroids, may cover another share)
             let a = net(l);
-            a > 0.0 && a >= 0.9 * covered && a <= 1.1 * covered.max(net(&from_mesh))
+            a > 0.0 && (strip_loop.is_some() || (a >= 0.9 * covered && a <= 1.1 * covered.max(net(&from_mesh))))
         });
     let mut loops = from_cad.unwrap_or(from_mesh);
     let outer = (0..loops.len())
@@ -1788,6 +1790,16 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
         let holes: Vec<Vec<[f64; 3]>> = loops.iter().map(|l| l.2.clone()).collect();
         let off = |l: &[[f64; 3]]| l.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).fold(0.0f64, f64::max);
         let offset = holes.iter().map(|l| off(l)).fold(off(&outline_raw), f64::max);
+        // the face's normal (its outline's order) is the samples' side of the plane
+        let mut outline_raw = outline_raw;
+        let k = outline_raw.len();
+        let newell = (0..k).fold([0.0; 3], |a, i| {
+            let cr = cross3(&outline_raw[i], &outline_raw[(i + 1) % k]);
+            [a[0] + cr[0], a[1] + cr[1], a[2] + cr[2]]
+        });
+        if dot3(&newell, &normal) < 0.0 {
+            outline_raw.reverse();
+        }
         (outline_raw, holes, offset)
     });
     let (max, rms) = match &lifted {
@@ -3053,7 +3065,21 @@ fn write_outputs(
                     notes.push(format!("{name}: the input's outline folds on the fitted surface; the face is written untrimmed"));
                 }
                 if boundary.len() >= 3 && simple {
-                    faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
+                    // a CAD face's fit faces the way the input face does (its samples'
+                    // normals): the patch is written with its sides swapped where
+                    // S_s × S_t points the other way, so that the shell closes
+                    // consistently oriented
+                    let mean_t = boundary.iter().map(|p| p[1]).sum::<f64>() / boundary.len() as f64;
+                    let m = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
+                    let facing = crate::ruled_face::RuledPatchSurface::new(f.patch_world.clone(), false).ok().and_then(|sf| sf.normal(mean_t)).map(|n| dot3(&n, &m));
+                    if input.cad.is_some() && facing.is_some_and(|d| d < 0.0) {
+                        let mut patch = f.patch_world.clone();
+                        std::mem::swap(&mut patch.poles_a, &mut patch.poles_b);
+                        let boundary_st = boundary.iter().map(|p| [1.0 - p[0], p[1]]).collect();
+                        faces.push(StepFace::RuledTrimmed { patch, boundary_st, name });
+                    } else {
+                        faces.push(StepFace::RuledTrimmed { patch: f.patch_world.clone(), boundary_st: boundary, name });
+                    }
                 } else {
                     faces.push(StepFace::Ruled { patch: f.patch_world.clone(), name });
                 }
