@@ -38,7 +38,8 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
     // (fixture, relative area bound against OpenCASCADE's area of the input): the
     // sliced cylinder is Rhino's, its cylinders 3.8e-4 mm off its edges (radius
     // 100.00038 and 99.99972 for 100), and OpenCASCADE's area of a face over
-    // edges off its surface moves by 3e-7 with the edges' parameter ranges
+    // edges off its surface moves by 3e-7 with the edges' parameter ranges; the
+    // openAMR parts' twisted walls are planar strips within the tolerance
     let cases = [
         ("step/sliced_cylinder.step", 5e-7),
         ("step/featuretype.STEP", 2e-8),
@@ -48,6 +49,9 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
         ("step/occt-cone.step", 1e-9),
         ("step/occt-cylinder.step", 1e-9),
         ("step/box_sides.STEP", 1e-9),
+        ("step/occ_l_bracket_3solids.step", 1e-9),
+        ("step/openamr/support.step", 1e-5),
+        ("step/openamr/cover_flange.step", 1e-5),
     ];
     let mut table = Vec::new();
     for (rel, area_rel) in cases {
@@ -57,9 +61,12 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
         // the input is closed: so is the output
         assert_eq!(occ_in["free_edges"], 0, "{rel}: {occ_in}");
         assert_eq!(occ["free_edges"], 0, "{rel}: {}", occ["edge_types"]);
-        // (one shell a solid, or fewer: torse writes one surface model, and the
-        // solids of an assembly that touch along edges share them there)
-        assert!(occ["shells"].as_u64().unwrap() <= occ_in["shells"].as_u64().unwrap(), "{rel}: {} shells, the input's {}", occ["shells"], occ_in["shells"]);
+        // one shell a solid (the solids of an assembly that touch along edges do not
+        // share them: box_sides came back as 7 shells for 10 solids, which
+        // OpenCASCADE's reader had to reorient), each consistently oriented
+        assert_eq!(occ["shells"], occ_in["shells"], "{rel}");
+        let repaired: Vec<&serde_json::Value> = occ["messages"].as_array().unwrap().iter().filter(|m| m["text"].as_str().unwrap_or("").contains("incorrectly oriented")).collect();
+        assert!(repaired.is_empty(), "{rel}: {repaired:?}");
         // the input's circles stay circles
         assert!(edge_count(occ, "Circle") >= edge_count(occ_in, "Circle").min(1), "{rel}: {} against {}", occ["edge_types"], occ_in["edge_types"]);
         // the area OpenCASCADE measures is the input's

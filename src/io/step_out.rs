@@ -212,7 +212,7 @@ pub const FILE_SCHEMA: &str = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }";
 /// [`Error::Geometry`] (or another typed error) when a face is malformed, see
 /// [`step_string`]; [`Error::Output`] naming the file when it cannot be written.
 pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<()> {
-    write_step_with_edges(path, faces, &[], unit)
+    write_step_with_edges(path, faces, &[], &[], unit)
 }
 
 /// [`write_step`] with the exact curves of the input's edges: where a loop of a
@@ -221,14 +221,22 @@ pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<(
 /// is written as the edge's own B-spline (rational where it has weights), shared by
 /// the faces that meet there, instead of a curve through the samples.
 ///
+/// `solids`, when not empty, gives each face's solid (one per face): faces share an
+/// edge only within one solid, so that two parts of an assembly that touch along an
+/// edge come back as two shells, each closed and consistently oriented.
+///
 /// # Errors
-/// As [`write_step`].
-pub fn write_step_with_edges(path: &Path, faces: &[StepFace], edges: &[CadEdge], unit: LengthUnit) -> Result<()> {
+/// As [`write_step`]; [`Error::Geometry`] when `solids` is not empty and not one per
+/// face.
+pub fn write_step_with_edges(path: &Path, faces: &[StepFace], edges: &[CadEdge], solids: &[usize], unit: LengthUnit) -> Result<()> {
     let label = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let text = step_text(faces, edges, unit, &label, timestamp_seconds())?;
+    if !solids.is_empty() && solids.len() != faces.len() {
+        return Err(Error::Geometry(format!("{} solids given for {} faces", solids.len(), faces.len())));
+    }
+    let text = step_text(faces, edges, solids, unit, &label, timestamp_seconds())?;
     write_atomic(path, text.as_bytes())
 }
 
@@ -254,14 +262,14 @@ pub fn step_string(faces: &[StepFace], unit: LengthUnit, file_label: &str) -> Re
 
 #[cfg_attr(not(test), allow(dead_code))]
 fn step_string_at(faces: &[StepFace], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
-    step_text(faces, &[], unit, file_label, unix_seconds)
+    step_text(faces, &[], &[], unit, file_label, unix_seconds)
 }
 
-fn step_text(faces: &[StepFace], edges: &[CadEdge], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
+fn step_text(faces: &[StepFace], edges: &[CadEdge], solids: &[usize], unit: LengthUnit, file_label: &str, unix_seconds: i64) -> Result<String> {
     if faces.is_empty() {
         return Err(Error::Geometry("STEP output needs at least one face".into()));
     }
-    let model = build_model_with(faces, edges)?;
+    let model = build_model_with(faces, edges, solids)?;
     let raw = truck_text(&model)?;
     let data = rewrite(&raw, &model, faces, unit, file_label)?;
     Ok(format!(
@@ -1144,6 +1152,10 @@ struct Builder {
     /// same vertex pair): linear in the size of the model when the lookups are
     /// local, the operation count the growth test compares
     probes: std::cell::Cell<usize>,
+    /// the solid each face belongs to (by face index): an edge is shared only
+    /// within one solid, so that solids touching along an edge stay shells of their
+    /// own; empty: all one
+    solids: Vec<usize>,
 }
 
 impl Builder {
@@ -1156,6 +1168,7 @@ impl Builder {
             grid: HashMap::new(),
             by_pair: HashMap::new(),
             probes: std::cell::Cell::new(0),
+            solids: Vec::new(),
         }
     }
 
@@ -1218,7 +1231,7 @@ impl Builder {
         self.by_pair.get(&key).into_iter().flatten().find_map(|&i| {
             self.probes.set(self.probes.get() + 1);
             let e = &self.edges[i];
-            if e.faces.len() != 1 {
+            if e.faces.len() != 1 || self.solids.get(e.faces[0]) != self.solids.get(face) {
                 return None;
             }
             // within one face only a straight seam (the ruling where a closed patch
@@ -2891,12 +2904,13 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
 
 #[cfg(test)]
 fn build_model(faces: &[StepFace]) -> Result<Model> {
-    build_model_with(faces, &[])
+    build_model_with(faces, &[], &[])
 }
 
-fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge]) -> Result<Model> {
+fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge], solids: &[usize]) -> Result<Model> {
     let scale = model_scale(faces);
     let mut b = Builder::new(1e-9 * scale);
+    b.solids = solids.to_vec();
     // the ends of the input's exact edges: curves through samples are broken there,
     // so that each such edge is a run of its own ([`use_exact_edges`])
     let mut edge_ends = PointSet::new(EXACT_EDGE_END_REL * scale);

@@ -2992,6 +2992,22 @@ fn develop_segments(
     Ok(connected)
 }
 
+/// The solid occurrence each segment of a CAD model belongs to (that of the face its
+/// first sample comes from; a segment never spans two faces of different solids,
+/// which share no mesh vertex).
+fn solids_of(mesh: &Mesh, cad: &crate::io::step_in::CadModel, segments: &[SegmentSamples]) -> Vec<usize> {
+    let mut part = vec![u32::MAX; mesh.positions.len()];
+    for (t, &p) in mesh.triangles.iter().zip(&mesh.part_of_triangle) {
+        for &v in t {
+            part[v as usize] = p;
+        }
+    }
+    segments
+        .iter()
+        .map(|s| s.source_vertex.first().and_then(|&v| part.get(v as usize)).and_then(|&p| cad.faces.get(p as usize)).map_or(0, |f| f.solid))
+        .collect()
+}
+
 /// The input's edges with those that strips of a twisted face run along
 /// ([`twisted_face_strips`]) cut where two strips meet on them, so that each strip's
 /// run along the edge is a whole edge of its own, shared with the neighbour face
@@ -3113,7 +3129,8 @@ fn write_outputs(
             // a CAD model's B-spline and ellipse edges go back as they were read, cut
             // where the strips of a twisted face meet them
             let edges = input.cad.as_ref().map_or(Vec::new(), |c| edges_cut_at_strips(&c.edges, results));
-            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, &edges, unit)) } else { (Ok(()), 0.0) }
+            let solids = input.cad.as_ref().map_or(Vec::new(), |c| solids_of(&input.mesh, c, segments));
+            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, &edges, &solids, unit)) } else { (Ok(()), 0.0) }
         },
     );
     // no surface file without its development
