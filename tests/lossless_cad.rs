@@ -50,6 +50,9 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
         ("step/occt-cylinder.step", 1e-9),
         ("step/box_sides.STEP", 1e-9),
         ("step/occ_l_bracket_3solids.step", 1e-9),
+        // a hole through the bend: its wall meets the bend's cylinders in closed
+        // B-spline edges (written as 305 KB of cubics through samples, 6 edges free)
+        ("step/occ_l_bracket_bend_hole.step", 1e-9),
         ("step/openamr/support.step", 1e-5),
         ("step/openamr/cover_flange.step", 1e-5),
     ];

@@ -2984,9 +2984,14 @@ fn develop_segments(
     let copts = ConnectOptions { unit: input.unit, match_tol, ..ConnectOptions::default() };
     // a join that cannot be made is dropped on its own; the others stand
     let connected = connect(pieces, &joins, &copts)?;
+    // (one note a pair of pieces and reason: two pieces may meet along many chains)
+    let mut said = std::collections::HashSet::new();
     for (k, why) in &connected.dropped_joins {
         if let Some(j) = joins.get(*k) {
-            notes.push(format!("the join of segments {} and {} was not made ({why}); the other joins stand", j.a, j.b));
+            let note = format!("the join of segments {} and {} was not made ({why}); the other joins stand", j.a, j.b);
+            if said.insert(note.clone()) {
+                notes.push(note);
+            }
         }
     }
     Ok(connected)

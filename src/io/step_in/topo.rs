@@ -336,7 +336,12 @@ fn edge_pieces(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Option<Vec<(f
 /// B-spline) or a circle's arc. Lines are left to the samples (`None`; their ends
 /// say them), as are edges across a closed B-spline's end.
 pub(crate) fn exact_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Option<ExactCurve> {
-    let pieces = edge_pieces(curve, ps, pe, same_sense)?;
+    let mut pieces = edge_pieces(curve, ps, pe, same_sense)?;
+    // a closed B-spline edge on the curve's own start is one piece (and an empty one)
+    if let (Curve::BSpline(c), [_, _]) = (curve, &pieces[..]) {
+        let (a, b) = c.domain();
+        pieces.retain(|&(t0, t1)| (t1 - t0).abs() > 1e-12 * (b - a));
+    }
     let [(t0, t1)] = pieces[..] else { return None };
     match curve {
         Curve::BSpline(c) => {
