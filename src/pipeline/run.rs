@@ -3240,3 +3240,42 @@ fn write_outputs(
     report.timings = sw.laps.clone();
     write_json(&rp, report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strip_outlines_are_the_loop_between_cuts_closed_by_lines_between_samples() {
+        // the flat patch S(s, t) = (10 t, s, 0) and its boundary loop, sampled at
+        // x = 0, 1, …, 10 along both sides and at the middle of both ends
+        let patch = crate::patch::RuledPatch { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], poles_a: vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]], poles_b: vec![[0.0, 1.0, 0.0], [10.0, 1.0, 0.0]] };
+        let surface = crate::ruled_face::RuledPatchSurface::new(patch, false).unwrap();
+        let mut outer: Vec<[f64; 3]> = (0..=10).map(|i| [i as f64, 0.0, 0.0]).collect();
+        outer.push([10.0, 0.5, 0.0]);
+        outer.extend((0..=10).rev().map(|i| [i as f64, 1.0, 0.0]));
+        outer.push([0.0, 0.5, 0.0]);
+        let strips = strip_outlines(&surface, &outer, &[0.3, 0.62]).unwrap();
+        assert_eq!(strips.len(), 3);
+        let x_range = |o: &[[f64; 3]]| o.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+        // in order of t, each from cut to cut at the samples nearest the cuts
+        assert_eq!(x_range(&strips[0]), (0.0, 3.0));
+        assert_eq!(x_range(&strips[1]), (3.0, 6.0));
+        assert_eq!(x_range(&strips[2]), (6.0, 10.0));
+        // every sample of the loop is in a strip; neighbours share the two samples
+        // of their cut (the line between them) and nothing else
+        for p in &outer {
+            assert!(strips.iter().any(|o| o.contains(p)), "{p:?}");
+        }
+        let shared = |a: &[[f64; 3]], b: &[[f64; 3]]| a.iter().filter(|p| b.contains(p)).copied().collect::<Vec<_>>();
+        let mut cut = shared(&strips[0], &strips[1]);
+        cut.sort_by(|a, b| a[1].total_cmp(&b[1]));
+        assert_eq!(cut, [[3.0, 0.0, 0.0], [3.0, 1.0, 0.0]]);
+        assert_eq!(shared(&strips[1], &strips[2]).len(), 2);
+        assert!(shared(&strips[0], &strips[2]).is_empty());
+        // a strip runs round its area once: 8 samples for the middle one
+        assert_eq!(strips[1].len(), 8);
+        // a cut outside the face crosses the loop nowhere
+        assert!(strip_outlines(&surface, &outer, &[1.5]).is_none());
+    }
+}
