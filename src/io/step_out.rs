@@ -2389,36 +2389,9 @@ fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
         return;
     }
     let near = EXACT_EDGE_END_REL * scale;
-    // edges by the grid cell of each end: (edge, the end is its start)
-    let cell = |p: [f64; 3]| p.map(|x| (x / (2.0 * near)).floor() as i64);
-    let mut at: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
     let lengths: Vec<f64> = edges.iter().map(|e| e.points.windows(2).map(|w| dist(w[0], w[1])).sum()).collect();
-    for (i, e) in edges.iter().enumerate() {
-        let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
-        if exact_geom(e, false).is_none() {
-            continue;
-        }
-        at.entry(cell(a)).or_default().push((i, true));
-        at.entry(cell(z)).or_default().push((i, false));
-    }
-    let candidates = |p: [f64; 3]| -> Vec<(usize, bool)> {
-        let c = cell(p);
-        let mut out = Vec::new();
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                for dz in -1..=1i64 {
-                    for &(i, start) in at.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).into_iter().flatten() {
-                        let e = &edges[i];
-                        let end = if start { e.points[0] } else { e.points[e.points.len() - 1] };
-                        if dist(end, p) <= near {
-                            out.push((i, start));
-                        }
-                    }
-                }
-            }
-        }
-        out
-    };
+    let at = EdgeEnds::new(edges, near);
+    let candidates = |p: [f64; 3]| -> Vec<(usize, bool)> { at.near(edges, p).into_iter().map(|(i, s, _)| (i, s)).collect() };
     let mut ends: Vec<[f64; 3]> = edges.iter().filter_map(|e| Some([*e.points.first()?, *e.points.last()?])).flatten().collect();
     ends.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
     ends.dedup();
@@ -2456,33 +2429,9 @@ fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
     let edges = &fit_edges[..];
     let lengths: Vec<f64> = edges.iter().map(|e| e.points.windows(2).map(|w| dist(w[0], w[1])).sum()).collect();
     let far = FITTED_EDGE_END_REL * scale;
-    let cell_far = |p: [f64; 3]| p.map(|x| (x / (2.0 * far)).floor() as i64);
-    let mut at_far: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
-    for (i, e) in edges.iter().enumerate() {
-        let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
-        if exact_geom(e, false).is_none() {
-            continue;
-        }
-        at_far.entry(cell_far(a)).or_default().push((i, true));
-        at_far.entry(cell_far(z)).or_default().push((i, false));
-    }
+    let at_far = EdgeEnds::new(edges, far);
     let candidates_far = |p: [f64; 3]| -> Vec<(usize, bool)> {
-        let c = cell_far(p);
-        let mut out: Vec<(usize, bool, f64)> = Vec::new();
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                for dz in -1..=1i64 {
-                    for &(i, start) in at_far.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).into_iter().flatten() {
-                        let e = &edges[i];
-                        let end = if start { e.points[0] } else { e.points[e.points.len() - 1] };
-                        let d = dist(end, p);
-                        if d <= far {
-                            out.push((i, start, d));
-                        }
-                    }
-                }
-            }
-        }
+        let mut out = at_far.near(edges, p);
         // nearest first
         out.sort_by(|a, b| a.2.total_cmp(&b.2));
         out.into_iter().map(|(i, s, _)| (i, s)).collect()
@@ -2499,6 +2448,55 @@ fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
                 *ring = new;
             }
         }
+    }
+}
+
+/// The ends of the input's edges (those with an exact curve) by grid cell, for the
+/// edges that start or end near a point ([`use_exact_edges`]).
+struct EdgeEnds {
+    near: f64,
+    /// (edge, the end is its start) by the cell of side `2 near` the end lies in
+    at: HashMap<[i64; 3], Vec<(usize, bool)>>,
+}
+
+impl EdgeEnds {
+    fn new(edges: &[CadEdge], near: f64) -> Self {
+        let mut at: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
+        let mut ends = EdgeEnds { near, at: HashMap::new() };
+        for (i, e) in edges.iter().enumerate() {
+            let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
+            if exact_geom(e, false).is_none() {
+                continue;
+            }
+            at.entry(ends.cell(a)).or_default().push((i, true));
+            at.entry(ends.cell(z)).or_default().push((i, false));
+        }
+        ends.at = at;
+        ends
+    }
+    fn cell(&self, p: [f64; 3]) -> [i64; 3] {
+        p.map(|x| (x / (2.0 * self.near)).floor() as i64)
+    }
+    /// The edges with an end within `near` of `p`: (edge, the end is its start, its
+    /// distance), in the order of the cells.
+    fn near(&self, edges: &[CadEdge], p: [f64; 3]) -> Vec<(usize, bool, f64)> {
+        let c = self.cell(p);
+        let mut out = Vec::new();
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    for &(i, start) in self.at.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).into_iter().flatten() {
+                        let e = &edges[i];
+                        let end = if start { e.points[0] } else { e.points[e.points.len() - 1] };
+                        let d = dist(end, p);
+                        if d <= self.near {
+                            out.push((i, start, d));
+                        }
+                    }
+                }
+            }
+        }
+        out
     }
 }
 
