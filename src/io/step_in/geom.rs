@@ -315,6 +315,34 @@ impl BsCurve {
         self.poles = q;
     }
 
+    /// This curve followed by `next` (same degree, starting where this one ends), as
+    /// one clamped curve: `next`'s knots shifted to follow on, the joint a knot of
+    /// multiplicity `p` (continuous there), `next`'s homogeneous poles scaled so
+    /// that the joint's weight is one (a rational curve is unchanged by a common
+    /// factor of its homogeneous poles). `None` for another degree or a gap of more
+    /// than `gap`.
+    pub(crate) fn joined(&self, next: &BsCurve, gap: f64) -> Option<BsCurve> {
+        let p = self.p;
+        if next.p != p || self.poles.is_empty() || next.poles.is_empty() {
+            return None;
+        }
+        let (last, first) = (self.poles[self.poles.len() - 1], next.poles[0]);
+        if !(last[3] > 0.0 && first[3] > 0.0) {
+            return None;
+        }
+        let cart = |h: [f64; 4]| [h[0] / h[3], h[1] / h[3], h[2] / h[3]];
+        if dist(cart(last), cart(first)) > gap {
+            return None;
+        }
+        let f = last[3] / first[3];
+        let shift = self.knots[self.knots.len() - 1] - next.knots[0];
+        let mut knots = self.knots[..self.knots.len() - 1].to_vec();
+        knots.extend(next.knots[p + 1..].iter().map(|k| k + shift));
+        let mut poles = self.poles.clone();
+        poles.extend(next.poles[1..].iter().map(|h| h.map(|c| c * f)));
+        Some(BsCurve { p, knots, poles, rational: self.rational || next.rational })
+    }
+
     /// The curve run the other way: `t ↦ a + b − t` over the same domain.
     pub(crate) fn reversed(&self) -> BsCurve {
         let (k0, k1) = (self.knots[0], self.knots[self.knots.len() - 1]);
@@ -1146,6 +1174,31 @@ mod tests {
         }
         // no cut: the edge itself
         assert_eq!(e.split_at(&Default::default()), vec![e.clone()]);
+    }
+
+    #[test]
+    fn a_closed_curve_cut_at_a_point_and_joined_again_is_the_curve_from_there() {
+        // a closed rational cubic: its last pole is its first
+        let mut c = wavy();
+        let first = c.poles[0];
+        let n = c.poles.len();
+        c.poles[n - 1] = first;
+        let (a, b) = c.domain();
+        let ts = 0.55;
+        let (x, y) = (c.restricted(ts, b).unwrap(), c.restricted(a, ts).unwrap());
+        let j = x.joined(&y, 1e-12).unwrap();
+        assert_eq!(j.knots.len(), j.poles.len() + 4);
+        let (d0, d1) = j.domain();
+        assert!((d1 - d0 - (b - a)).abs() < 1e-15);
+        for i in 0..=40 {
+            // the joined curve at d0 + u is the closed curve at ts + u, wrapped
+            let u = (b - a) * i as f64 / 40.0;
+            let t = if ts + u <= b { ts + u } else { ts + u - (b - a) };
+            assert!(close(j.point(d0 + u), c.point(t), 1e-12), "{u}");
+        }
+        // another degree, or a gap, is not joined
+        assert!(x.joined(&BsCurve { p: 2, knots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], poles: vec![first; 3], rational: false }, 1e-12).is_none());
+        assert!(x.joined(&c.restricted(0.1, 0.3).unwrap(), 1e-12).is_none());
     }
 
     #[test]

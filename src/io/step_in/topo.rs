@@ -342,6 +342,12 @@ pub(crate) fn exact_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Opt
         let (a, b) = c.domain();
         pieces.retain(|&(t0, t1)| (t1 - t0).abs() > 1e-12 * (b - a));
     }
+    // a closed B-spline edge from a vertex inside the curve: its two pieces, from
+    // the vertex to the curve's end and on from the start, as one curve
+    if let (Curve::BSpline(c), [(a0, a1), (b0, b1)]) = (curve, &pieces[..]) {
+        let part = |t0: f64, t1: f64| c.restricted(t0.min(t1), t0.max(t1)).map(|r| if t1 < t0 { r.reversed() } else { r });
+        return part(*a0, *a1).zip(part(*b0, *b1)).and_then(|(x, y)| x.joined(&y, 10.0 * tol_for(ps, pe))).map(ExactCurve::BSpline);
+    }
     let [(t0, t1)] = pieces[..] else { return None };
     match curve {
         Curve::BSpline(c) => {
