@@ -70,6 +70,7 @@ pub use geom2::Rigid2;
 pub(crate) use geom2::point_in_polygon;
 pub use overlap::{find_overlaps, outlines_overlap, self_intersections, Overlap, OverlapKind};
 pub use planar::PlanarDevelopment;
+pub(crate) use planar::newell;
 pub use ruled::{BendLines, DevelopOptions, Development, Region, ReportOptions};
 pub use surface::{InFrame, Ruled, RulingFrame};
 

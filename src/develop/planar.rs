@@ -26,7 +26,7 @@ pub struct PlanarDevelopment {
 }
 
 /// Newell's normal `½ Σ pᵢ × pᵢ₊₁` (its length is the area).
-fn newell(p: &[[f64; 3]]) -> [f64; 3] {
+pub(crate) fn newell(p: &[[f64; 3]]) -> [f64; 3] {
     let n = p.len();
     let o = p[0];
     let mut s = [0.0; 3];

@@ -2439,10 +2439,14 @@ fn use_exact_edges(faces: &mut [PendingFace], edges: &[CadEdge], scale: f64) {
     for f in faces.iter_mut().filter(|f| !f.exact && matches!(f.surface, FaceSurface::Truck(_))) {
         for ring in std::iter::once(&mut f.outer).chain(f.holes.iter_mut()) {
             if let Some(mut new) = exact_ring(ring, edges, &lengths, far, &candidates_far, true) {
-                // a run along an exact face's line is that line
+                // a run along an exact face's line is that line (an input edge that
+                // is a degree-1 B-spline stays one, as its exact face writes it)
                 for seg in new.iter_mut() {
                     if seg.pcurve.is_none() && matches!(&seg.geom, EdgeGeom::Spline { degree: 1, poles, .. } if poles.len() == 2) {
-                        seg.geom = EdgeGeom::Straight;
+                        let (a, b) = if seg.front.map(f64::to_bits) <= seg.back.map(f64::to_bits) { (seg.front, seg.back) } else { (seg.back, seg.front) };
+                        if seen_lines.contains(&[a[0], a[1], a[2], b[0], b[1], b[2]].map(f64::to_bits)) {
+                            seg.geom = EdgeGeom::Straight;
+                        }
                     }
                 }
                 *ring = new;
@@ -2461,17 +2465,17 @@ struct EdgeEnds {
 
 impl EdgeEnds {
     fn new(edges: &[CadEdge], near: f64) -> Self {
-        let mut at: HashMap<[i64; 3], Vec<(usize, bool)>> = HashMap::new();
         let mut ends = EdgeEnds { near, at: HashMap::new() };
         for (i, e) in edges.iter().enumerate() {
             let (Some(&a), Some(&z)) = (e.points.first(), e.points.last()) else { continue };
             if exact_geom(e, false).is_none() {
                 continue;
             }
-            at.entry(ends.cell(a)).or_default().push((i, true));
-            at.entry(ends.cell(z)).or_default().push((i, false));
+            for (p, start) in [(a, true), (z, false)] {
+                let c = ends.cell(p);
+                ends.at.entry(c).or_default().push((i, start));
+            }
         }
-        ends.at = at;
         ends
     }
     fn cell(&self, p: [f64; 3]) -> [i64; 3] {

@@ -130,18 +130,9 @@ fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
     }
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    let d = sub3(b, a);
-    let w = sub3(p, a);
-    let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    let s = if dd > 0.0 { ((w[0] * d[0] + w[1] * d[1] + w[2] * d[2]) / dd).clamp(0.0, 1.0) } else { 0.0 };
-    norm3(&sub3(p, &[a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]]))
-}
-
 /// Distance from the local point `p` to the ruling of `cone` at normal angle `phi`.
 fn ruling_distance(cone: &ConePiece, p: &[f64; 3], phi: f64) -> f64 {
-    segment_distance(p, &cone.contour_point(0, phi), &cone.contour_point(1, phi))
+    super::trimmed::segment_distance(p, &cone.contour_point(0, phi), &cone.contour_point(1, phi))
 }
 
 /// Distance from the local point `p` to one cone piece: the ruling through the

@@ -35,9 +35,10 @@ pub struct SegmentSamples {
     /// a strip of a twisted ruled CAD face ([`twisted_face_strips`]): planar within
     /// the tolerance, its outline on the face's own edges and on rulings; written
     /// through those points ([`crate::io::step_out::StepFace::TolerantPlanar`]) so that
-    /// it shares its edges with its neighbours. The outline is given when the face's
-    /// own boundary samples could be cut into the strips (runs of the face's loop
-    /// between the cuts, joined across by straight lines between two samples).
+    /// it shares its edges with its neighbours. The outline: runs of the face's loop
+    /// between the cuts, joined across by straight lines between two samples
+    /// ([`strip_outlines`]); empty where the loop could not be cut so (the strip's
+    /// triangles then give it).
     pub strip: Option<Vec<[f64; 3]>>,
 }
 
@@ -1750,6 +1751,10 @@ fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
 /// trim (the kcl bracket's holes came out as 16-gons 1.2e-4 m into the holes, a
 /// frustum's caps 1.1 % short). Where a snap's run cannot be found on them, the
 /// mesh's boundary is used.
+/// One boundary loop of a planar segment: the area it encloses, its points
+/// projected to the plane, and the same points where they were.
+type PlanarLoop = (f64, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[Vec<[f64; 3]>]>) -> Result<SegmentResult> {
     let n = seg.points.len() as f64;
     let (c, normal) = plane_of(seg);
@@ -1792,20 +1797,15 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
         let offset = holes.iter().map(|l| off(l)).fold(off(&outline_raw), f64::max);
         // the face's normal (its outline's order) is the samples' side of the plane
         let mut outline_raw = outline_raw;
-        let k = outline_raw.len();
-        let newell = (0..k).fold([0.0; 3], |a, i| {
-            let cr = cross3(&outline_raw[i], &outline_raw[(i + 1) % k]);
-            [a[0] + cr[0], a[1] + cr[1], a[2] + cr[2]]
-        });
-        if dot3(&newell, &normal) < 0.0 {
+        if dot3(&crate::develop::newell(&outline_raw), &normal) < 0.0 {
             outline_raw.reverse();
         }
         (outline_raw, holes, offset)
     });
     let (max, rms) = match &lifted {
         Some((o, h, _)) => {
-            let to_edges = |p: &[f64; 3]| std::iter::once(o).chain(h).map(|l| closed_polyline_distance(p, l)).fold(f64::INFINITY, f64::min);
-            let d: Vec<f64> = seg.points.iter().zip(&dists).map(|(p, &d)| d.min(to_edges(p))).collect();
+            let edges: Vec<Vec<[f64; 3]>> = std::iter::once(o).chain(h).cloned().collect();
+            let d: Vec<f64> = seg.points.iter().zip(&dists).map(|(p, &d)| d.min(super::trimmed::loops_distance(p, &edges))).collect();
             (d.iter().fold(0.0f64, |a, &b| a.max(b)), (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt())
         }
         None => (max, rms),
@@ -1819,24 +1819,6 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
 /// (sample index, point); entries without a sample (CAD edge points) are on a snap's
 /// chain when they lie on its line as closely as the chain's own samples do. `None`
 /// when a snap's run is not one piece of a loop on CAD points.
-/// Distance from `p` to the closed polyline through `pts`.
-fn closed_polyline_distance(p: &[f64; 3], pts: &[[f64; 3]]) -> f64 {
-    let n = pts.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            let d = sub3(&b, &a);
-            let l2 = dot3(&d, &d);
-            let t = if l2 > 0.0 { (dot3(&sub3(p, &a), &d) / l2).clamp(0.0, 1.0) } else { 0.0 };
-            norm3(&sub3(p, &[a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]]))
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// One boundary loop of a planar segment: the area it encloses, its points
-/// projected to the plane, and the same points where they were.
-type PlanarLoop = (f64, Vec<[f64; 3]>, Vec<[f64; 3]>);
-
 fn planar_loops(
     seg: &SegmentSamples,
     snaps: &[&RulingJoin],

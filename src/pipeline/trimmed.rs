@@ -28,7 +28,7 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 }
 
 /// Distance from `p` to the segment `a`–`b`.
-fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
+pub(super) fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let ab = sub(b, a);
     let l2 = dot(&ab, &ab);
     let s = if l2 > 0.0 { (dot(&sub(p, a), &ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
@@ -36,7 +36,7 @@ fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
 }
 
 /// Distance from `p` to the chords of closed loops (first point not repeated).
-fn loops_distance(p: &[f64; 3], loops: &[Vec<[f64; 3]>]) -> f64 {
+pub(super) fn loops_distance(p: &[f64; 3], loops: &[Vec<[f64; 3]>]) -> f64 {
     loops.iter().flat_map(|l| (0..l.len()).map(move |i| segment_distance(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
 }
 
