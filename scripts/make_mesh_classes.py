@@ -481,6 +481,12 @@ def main():
     for n in (12, 48):
         v, f = sphericon(n)
         write_obj("sphericon_%d.obj" % n, v, f, "sphericon r 1, %d triangles per half-cone fan" % n)
+    # a duct transition at workshop size, turned and moved: 400 x 400 mm to a circle
+    # of r 140 mm, 600 mm high, 48 fan triangles a quarter
+    v, f = square_to_round(a=400.0, r=140.0, h=600.0, per_quarter=48, offset=(30.0, -20.0))
+    m = rotation((0.4, -0.7, 0.2), 1.9)
+    v = [apply(m, p, (250.0, 1200.0, -80.0)) for p in v]
+    write_obj("s2r_turned.obj", v, f, "square-to-round 400 x 400 mm to r 140 mm, 600 mm high, circle off by (30, -20) mm, 48 per quarter, turned and moved")
 
 
 if __name__ == "__main__":

@@ -82,6 +82,11 @@ pub struct SegmentOptions {
     /// fit found to be a flat polyhedron rather than a smooth surface, e.g. a
     /// coarse prism's band); `None` = none
     pub facet_triangles: Option<std::sync::Arc<Vec<bool>>>,
+    /// per triangle, the apex vertex of the cone fan it belongs to (`u32::MAX`: none):
+    /// each connected set of triangles with one apex becomes one curved segment, kept
+    /// whole (a square-to-round transition's corner fans, fitted as cones through
+    /// their apex by the pipeline); `None` = none
+    pub fan_apex: Option<std::sync::Arc<Vec<u32>>>,
 }
 
 impl Default for SegmentOptions {
@@ -100,6 +105,7 @@ impl Default for SegmentOptions {
             min_segment_area_fraction: 0.01,
             facet_tol: None,
             facet_triangles: None,
+            fan_apex: None,
         }
     }
 }
@@ -937,6 +943,29 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                 }
             }
         }
+        // 0b. cone fans: one curved segment per connected set of one apex's triangles
+        //     (kept whole like the facets: never fragments, never merge targets)
+        if let Some(apex) = opts.fan_apex.as_deref().filter(|a| a.len() == nt) {
+            for seed in 0..nt {
+                if apex[seed] == UNSET || g.seg_of[seed] != UNSET || topo.degenerate[seed] {
+                    continue;
+                }
+                let id = kinds.len() as u32;
+                kinds.push(false);
+                by_planes.push(id);
+                g.seg_of[seed] = id;
+                let mut stack = vec![seed];
+                while let Some(t) = stack.pop() {
+                    for &u in &topo.adjacent[t] {
+                        let u = u as usize;
+                        if u != NO_TRIANGLE as usize && apex[u] == apex[seed] && g.seg_of[u] == UNSET && !topo.degenerate[u] {
+                            g.seg_of[u] = id;
+                            stack.push(u);
+                        }
+                    }
+                }
+            }
+        }
         let mut tried = filled(nt, false);
         let min_area = opts.min_planar_area_fraction * total_area;
         for seed in 0..nt {
@@ -1424,7 +1453,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut segments = build_all(&seg_of, tris_of, &planar_of, moments_of);
     // 7. triangles past a turn of the Gauss image go to the neighbour they belong to
     // (clean data only: under noise single triangles reverse t by the noise)
-    let peel = if noise <= 0.1 * tol { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
+    // (not with cone fans: their pieces are made whole on purpose)
+    let peel = if noise <= 0.1 * tol && opts.fan_apex.is_none() { peel_turn_backs(mesh, est, &segments, &seg_of, &planar_of, cos_merge) } else { None };
     if let Some((peeled_of, peeled_planar)) = peel {
         seg_of = peeled_of;
         planar_of = peeled_planar;

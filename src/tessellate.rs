@@ -193,6 +193,12 @@ pub fn ruling_parameters(face: &RuledFace, t_lo: f64, t_hi: f64, x0: f64, x1: f6
 /// least three points of a loop of three or more (the two farthest apart, as `far`
 /// finds them from point 0, and the farthest from them on each side).
 fn thin_loop(n: usize, tol: f64, far: impl Fn(usize) -> f64, err: impl Fn(usize, usize, usize) -> f64) -> Vec<usize> {
+    thin_loop_keeping(n, tol, far, err, &[])
+}
+
+/// [`thin_loop`] keeping the points `fixed` too, each chain between kept points
+/// thinned on its own (a cone's apex, two points of the trim at one point in space).
+fn thin_loop_keeping(n: usize, tol: f64, far: impl Fn(usize) -> f64, err: impl Fn(usize, usize, usize) -> f64, fixed: &[usize]) -> Vec<usize> {
     if n <= 3 {
         return (0..n).collect();
     }
@@ -200,11 +206,17 @@ fn thin_loop(n: usize, tol: f64, far: impl Fn(usize) -> f64, err: impl Fn(usize,
     let mut keep = vec![false; n];
     keep[0] = true;
     keep[i1] = true;
+    for &k in fixed.iter().filter(|&&k| k < n) {
+        keep[k] = true;
+    }
     // chains (a, b) with b > a in the loop's order (b = n stands for 0)
     let at = |k: usize| k % n;
-    for (a, b) in [(0, i1), (i1, n)] {
+    let mut ends: Vec<usize> = (0..n).filter(|&k| keep[k]).collect();
+    ends.push(n);
+    let chains: Vec<(usize, usize)> = ends.windows(2).map(|w| (w[0], w[1])).collect();
+    for (a, b) in chains {
         let mut stack = vec![(a, b)];
-        let mut first = true;
+        let mut first = fixed.is_empty();
         while let Some((a, b)) = stack.pop() {
             if b <= a + 1 {
                 continue;
@@ -255,7 +267,18 @@ pub fn thin_ruled_loops(face: &RuledFace, loops: &[Vec<[f64; 2]>], chord_tol: f6
                 let mut h = usize::MAX;
                 norm3(&sub3(&p[v], &face.point(q[0], q[1], &mut h)))
             };
-            thin_loop(l.len(), chord_tol, far, err).into_iter().map(|k| l[k]).collect()
+            // two neighbours of the trim at one point in space (a cone's apex, where the
+            // trim runs along s = 0) both stay: else an edge to the apex crosses the rulings
+            let scale = p.iter().map(|q| norm3(&sub3(q, &p[0]))).fold(0.0f64, f64::max);
+            let n = l.len();
+            let fixed: Vec<usize> = (0..n)
+                .filter(|&k| {
+                    let j = (k + 1) % n;
+                    l[k] != l[j] && norm3(&sub3(&p[k], &p[j])) <= 1e-12 * scale
+                })
+                .flat_map(|k| [k, (k + 1) % n])
+                .collect();
+            thin_loop_keeping(n, chord_tol, far, err, &fixed).into_iter().map(|k| l[k]).collect()
         })
         .collect()
 }

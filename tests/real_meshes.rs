@@ -238,26 +238,95 @@ fn oloids_and_sphericons_are_facets_or_pieces_and_never_fold() {
     }
 }
 
+/// Square-to-round and rectangle-to-round transitions: four planar triangles and four
+/// oblique cone fans whose apexes are the square's corners (centred and off-centre
+/// circles, 24 to 96 fan triangles a quarter, fans cut along their rulings into rows
+/// of slivers, a duct of 400 mm turned and moved). Each fan is one cone through its corner (its curve of regression the
+/// corner itself, on the data's boundary), joined G1 to the planar triangles along
+/// the shared rulings, and the whole transition unrolls into one piece.
 #[test]
-fn square_and_rectangle_to_round_transitions_unfold_in_one_piece() {
-    for name in ["s2r_24.obj", "s2r_96.obj", "s2r_offset.obj", "r2r_offset.obj"] {
+fn square_and_rectangle_to_round_transitions_are_cones_through_their_corners() {
+    for name in ["s2r_24.obj", "s2r_96.obj", "s2r_offset.obj", "r2r_offset.obj", "s2r_turned.obj"] {
         let path = fixture(&format!("made/classes/{name}"));
+        // (make_mesh_classes.py writes the four corners first)
+        let mut corners: Vec<[f64; 3]> = std::fs::read_to_string(&path)
+            .unwrap()
+            .lines()
+            .filter_map(|l| l.strip_prefix("v "))
+            .take(4)
+            .map(|l| {
+                let c: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                [c[0], c[1], c[2]]
+            })
+            .collect();
         let a = obj_area(&path);
         let f = fit_ok(&path, &[]);
-        let a3 = num(&f.report, "area_3d");
-        assert!((a3 - a).abs() <= 2e-3 * a, "{name}: area {a3} vs the mesh's {a}");
-        // the planar sides keep their planes
-        assert!(f.kinds("planar") >= 4, "{name}");
-        // one connected pattern where the fans are single slivers; fans split along
-        // their rulings into narrow facets may fall apart into a few pieces (a
-        // development join that cannot be made is dropped)
+        let r = &f.report;
+        assert_eq!((f.kinds("planar"), f.kinds("developable")), (4, 4), "{name}: {}", r["segments"]);
+        // the cones' apexes are the four corners: the fit's frame sits on its apex
+        let mut apexes: Vec<[f64; 3]> = r["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "developable")
+            .map(|s| {
+                let o = &s["frame"]["origin"];
+                [0, 1, 2].map(|k| o[k].as_f64().unwrap())
+            })
+            .collect();
+        apexes.sort_by(|p, q| p.partial_cmp(q).unwrap());
+        corners.sort_by(|p, q| p.partial_cmp(q).unwrap());
+        let diag = num(r, "bbox_diagonal");
+        for (p, c) in apexes.iter().zip(&corners) {
+            assert!((0..3).all(|k| (p[k] - c[k]).abs() < 1e-12 * diag), "{name}: apex {p:?} is not the corner {c:?}");
+        }
+        // every shared ruling joined (G1, fixed boundary planes), one piece: one seam.
+        // (s2r_offset's planar triangles meet the fans' rows of slivers in T-junctions:
+        // they share no mesh edge, so nothing is joined and each face is its own piece)
+        let joins = r["ruling_joins"].as_array().unwrap();
         let pieces = f.dxf["pieces"].as_array().unwrap().len();
-        if name == "s2r_24.obj" {
-            assert_eq!(pieces, 1, "{name}: one connected pattern: {}", f.dxf);
+        if name == "s2r_offset.obj" {
+            assert!(joins.is_empty() && pieces == 8, "{name}: {joins:?}, {pieces} pieces");
         } else {
-            assert!(pieces <= 8, "{name}: {pieces} pieces: {}", f.dxf);
+            assert_eq!(joins.len(), 8, "{name}: {joins:?}");
+            assert!(joins.iter().all(|j| j["joined"] == true), "{name}: {joins:?}");
+            assert_eq!(pieces, 1, "{name}: one connected pattern: {}", f.dxf);
+            let notes = r["notes"].to_string();
+            assert!(!notes.contains("was not made"), "{name}: {notes}");
+        }
+        // the cones lie between the fans' chords and the circle: the area within the
+        // chords' sagitta of the mesh's
+        let a3 = num(r, "area_3d");
+        assert!((a3 - a).abs() <= 2e-4 * a, "{name}: area {a3} vs the mesh's {a}");
+        // OpenCASCADE: four planes and four developable B-spline faces
+        let faces = f.occ["faces"].as_array().unwrap();
+        let planes = faces.iter().filter(|x| x["type"] == "Plane").count();
+        let splines: Vec<&Value> = faces.iter().filter(|x| x["type"] == "BSplineSurface").collect();
+        assert_eq!((planes, splines.len()), (4, 4), "{name}: {}", f.occ);
+        for s in splines {
+            if let Some(k) = s["gaussian_curvature_max_abs"].as_f64() {
+                assert!(k < 1e-6, "{name}: K = {k} on a cone face");
+            }
         }
     }
+}
+
+/// A transition's fans are cones at any tolerance their chords allow, and facets below
+/// that: never a fold, always one piece.
+#[test]
+fn square_to_round_fans_are_cones_or_facets_by_the_tolerance() {
+    let path = fixture("made/classes/s2r_24.obj");
+    // the fans' chords lie r (1 − cos(π/96)) = 3.7e-4 inside the circle: at a tolerance
+    // below that the facets are the answer
+    let tight = fit_ok(&path, &["--tolerance", "1e-4"]);
+    assert_eq!(tight.kinds("developable"), 0, "{}", tight.report["segments"]);
+    assert_eq!(tight.kinds("planar"), 100);
+    assert_eq!(tight.dxf["pieces"].as_array().unwrap().len(), 1);
+    // (three times the default: the pattern's outline is thinned to a quarter of the
+    // tolerance, and fit_ok holds its polygons' area to 1e-5 of the faces')
+    let loose = fit_ok(&path, &["--tolerance", "0.002"]);
+    assert_eq!((loose.kinds("planar"), loose.kinds("developable")), (4, 4), "{}", loose.report["segments"]);
+    assert_eq!(loose.dxf["pieces"].as_array().unwrap().len(), 1);
 }
 
 #[test]

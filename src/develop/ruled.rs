@@ -970,6 +970,12 @@ impl Development {
         cuts.push(1.0);
         let at = |s: f64| [p0[0] + s * d[0], p0[1] + s * d[1]];
         let chord = norm(&sub(&self.point(p1[0], p1[1]), &self.point(p0[0], p0[1]))).max(1e-300);
+        if chord <= 1e-12 * self.scale3 {
+            // a segment at one point in space (a cone's apex, s = 0 of its patch): no
+            // length to measure a relative error of; its flat image is one point too
+            let (f0, f1) = (self.eval_intrinsic(p0[0], p0[1]).0, self.eval_intrinsic(p1[0], p1[1]).0);
+            return (chord, norm2(sub2(f1, f0)));
+        }
         let tol = rel_tol * chord / (cuts.len() - 1) as f64;
         let (mut l3, mut lf) = (0.0, 0.0);
         for w in cuts.windows(2) {
@@ -1082,7 +1088,13 @@ impl Development {
             .with_min_len(16)
             .map(|&(a, b)| {
                 let (l3, lf) = self.segment_lengths(a, b, tol);
-                rel_err(lf, l3)
+                // (an edge at one point, a cone's apex: its flat image's length
+                // against the surface's size)
+                if l3 <= 1e-12 * self.scale3 {
+                    lf / self.scale3
+                } else {
+                    rel_err(lf, l3)
+                }
             })
             .collect();
         let boundary = errs.into_iter().fold(0.0f64, f64::max);

@@ -127,6 +127,13 @@ pub struct FitOptions {
     pub ends: Vec<EndCondition>,
     /// passes of parameter correction for point data (replace each t by its foot parameter)
     pub correction_passes: usize,
+    /// every plane through the origin: a cone with its apex there. A plane
+    /// `z = u₀ + u₁x + ty` holds the origin iff `u₀ = 0`, and `u₀(t) = Σ u₀ᵢ Nᵢ(t)`
+    /// vanishes for every `t` iff every `u₀ᵢ` does, so all `u₀ᵢ` are fixed at 0. The
+    /// point of regression `x = −u₀''/u₁''` (§2) is then the origin for every `t`:
+    /// the apex, where a fan of rulings meets (a square-to-round transition's
+    /// corner). Put the apex at the frame's origin first.
+    pub through_origin: bool,
 }
 
 impl Default for FitOptions {
@@ -141,6 +148,7 @@ impl Default for FitOptions {
             fixed: Vec::new(),
             ends: Vec::new(),
             correction_passes: 0,
+            through_origin: false,
         }
     }
 }
@@ -473,6 +481,12 @@ fn solve_in_space(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Res
             }
             aa.fix(&mut bb, 2 * idx, v[0]);
             aa.fix(&mut bb, 2 * idx + 1, v[1]);
+        }
+        if opts.through_origin {
+            // (after the end conditions: their planes hold the apex to rounding)
+            for i in 0..n {
+                aa.fix(&mut bb, 2 * i, 0.0);
+            }
         }
         let (x, ratio) = aa.solve(&bb)?;
         Ok((x, ratio, a_obj, bb))

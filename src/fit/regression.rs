@@ -587,6 +587,21 @@ pub struct QpSolution {
 /// [`Error::Singular`] when the solver fails or the objective is unbounded on the
 /// feasible set; [`Error::DimensionMismatch`], [`Error::NonFinite`] for bad input.
 pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint], fixed: &[(usize, [f64; 2])]) -> Result<Option<QpSolution>> {
+    solve_cone_qp_with(a, rhs, constraints, fixed, false)
+}
+
+/// As [`solve_cone_qp`], with every `u₀ᵢ` held at 0 when `through_origin`
+/// ([`FitOptions::through_origin`]: a cone with its apex at the origin).
+///
+/// # Errors
+/// As [`solve_cone_qp`].
+pub fn solve_cone_qp_with(
+    a: &BandedSym,
+    rhs: &[f64],
+    constraints: &[ConeConstraint],
+    fixed: &[(usize, [f64; 2])],
+    through_origin: bool,
+) -> Result<Option<QpSolution>> {
     let n = a.n();
     if rhs.len() != n {
         return Err(Error::DimensionMismatch { what: "QP right-hand side", expected: n, got: rhs.len() });
@@ -614,7 +629,7 @@ pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint],
         }
         colptr.push(rowval.len());
     }
-    if constraints.is_empty() && fixed.is_empty() {
+    if constraints.is_empty() && fixed.is_empty() && !through_origin {
         // nothing to constrain: the normal equations
         let (x, _) = a.solve(rhs)?;
         let ax = a.mul(&x);
@@ -645,6 +660,14 @@ pub fn solve_cone_qp(a: &BandedSym, rhs: &[f64], constraints: &[ConeConstraint],
             match eq.iter_mut().find(|e| e.0 == c) {
                 Some(e) => e.1 = val,
                 None => eq.push((c, val)),
+            }
+        }
+    }
+    if through_origin {
+        for c in (0..n).step_by(2) {
+            match eq.iter_mut().find(|e| e.0 == c) {
+                Some(e) => e.1 = 0.0,
+                None => eq.push((c, 0.0)),
             }
         }
     }
@@ -882,7 +905,7 @@ fn fit_signed(
         if lambda > 0.0 {
             add_smoothing(&mut a, space, lambda);
         }
-        match solve_cone_qp(&a, &ne.rhs, &cons, &opts.fixed_in(space))? {
+        match solve_cone_qp_with(&a, &ne.rhs, &cons, &opts.fixed_in(space), opts.through_origin)? {
             None => Ok(None),
             Some(sol) => {
                 let surf = surface_from(space, &sol.x)?;
@@ -970,6 +993,14 @@ pub fn fit_type3_clear_in(
     let mut check = check_intervals(&report.surface, &intervals, ropts.samples_per_span)?;
     check.objective_unconstrained = report.objective;
     check.objective_constrained = report.objective;
+    if opts.through_origin && check.cone.is_none() && check.verdict == Verdict::Sampled {
+        // a cone (u₀ ≡ 0): its point of regression −u₀''/u₁'' is the apex wherever
+        // u₁'' ≠ 0, and sampling never finds it in a slab off the apex; where u₁''
+        // changes sign its sections have a cusp and the development folds. So its
+        // control points must keep one sign: one component K±
+        check.verdict = Verdict::Meets;
+        check.note = format!("a cone whose u1'' changes sign: {}", check.note);
+    }
     if check.verdict != Verdict::Meets {
         check.note = format!("unconstrained fit returned unchanged: {}", check.note);
         return Ok((report, check));

@@ -370,3 +370,31 @@ fn end_conditions_put_the_end_plane_and_ruling_where_asked() {
         assert!(forced.deviation.max > 10.0 * free.deviation.max, "{} vs {}", forced.deviation.max, free.deviation.max);
     }
 }
+
+#[test]
+fn a_fit_through_the_origin_reproduces_a_cone_from_its_own_space_and_holds_its_apex() {
+    // a cone with its apex at the origin: u₀ ≡ 0, u₁ random in the space; its planes
+    // reproduced by F1 held to planes through the origin, every u₀ᵢ exactly 0, and
+    // its point of regression −u₀''/u₁'' the apex
+    for (k, n, seed) in [(2, 6, 21), (3, 8, 22), (4, 11, 23)] {
+        let s0 = random_surface(k, n, seed);
+        let s = DevelopableType3::try_new(s0.space().clone(), vec![0.0; n], s0.u1().to_vec()).unwrap();
+        let data = plane_data(&s, 12 * n, seed + 10, true);
+        let r = fit_type3_in(&data, s.space(), &FitOptions { through_origin: true, ..FitOptions::default() }).unwrap();
+        assert!(rel_coeff_err(&s, &r.surface) < 1e-10, "k={k}");
+        assert!(r.surface.u0().iter().all(|&v| v == 0.0), "k={k}: {:?}", r.surface.u0());
+        // and data of a surface that is no cone: the fit stays a cone (through the
+        // origin), the best one in the space, worse than the free fit
+        let free_data = plane_data(&s0, 12 * n, seed + 10, true);
+        let held = fit_type3_in(&free_data, s.space(), &FitOptions { through_origin: true, ..FitOptions::default() }).unwrap();
+        let free = fit_type3_in(&free_data, s.space(), &FitOptions::default()).unwrap();
+        assert!(held.surface.u0().iter().all(|&v| v == 0.0));
+        assert!(held.objective > free.objective, "k={k}: {} vs {}", held.objective, free.objective);
+        let (lo, hi) = s.space().domain();
+        for i in 1..8 {
+            let t = lo + (hi - lo) * i as f64 / 8.0;
+            let x = r.surface.point(t, 0.0);
+            assert!(x.iter().all(|v| v.abs() < 1e-12), "k={k}: the ruling at {t} misses the apex: {x:?}");
+        }
+    }
+}

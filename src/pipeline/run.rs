@@ -40,6 +40,10 @@ pub struct SegmentSamples {
     /// ([`strip_outlines`]); empty where the loop could not be cut so (the strip's
     /// triangles then give it).
     pub strip: Option<Vec<[f64; 3]>>,
+    /// the apex of a cone fan (a corner of the data that all the piece's rulings run
+    /// through, [`cone_fans`]): fitted as a cone through it
+    /// ([`SegmentFitOptions::apex`])
+    pub apex: Option<[f64; 3]>,
 }
 
 impl SegmentSamples {
@@ -449,7 +453,7 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
-        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None, strip: None });
+        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None, strip: None, apex: None });
     }
     out
 }
@@ -623,6 +627,7 @@ fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec<String>) -
             circular: None,
             ruled: None,
             strip: None,
+            apex: None,
         });
         for nb in &sg.neighbours {
             if nb.segment <= si {
@@ -794,6 +799,7 @@ fn whole_circular_faces(
             circular: faces.remove(p).map(Box::new),
             ruled: ruled.remove(p).map(Box::new),
             strip: None,
+            apex: None,
         };
         let mut index: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
         for &si in &members[k] {
@@ -1014,6 +1020,7 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
                 circular: None,
                 ruled: None,
                 strip: Some(outlines.as_ref().map_or_else(Vec::new, |o| o[i].clone())),
+                apex: None,
             };
             for t in &ts {
                 let l = t.map(|v| {
@@ -1388,6 +1395,184 @@ fn triangles_area(seg: &SegmentSamples) -> f64 {
         .sum()
 }
 
+/// The cone fans among the triangles of `within` (a flat polyhedron's,
+/// [`flat_polyhedron_mask`]): per triangle, the vertex it fans out from, or
+/// `u32::MAX`. A triangle belongs to the fan of the one of its vertices that the most
+/// triangles of `within` share, when that vertex is on the mesh's boundary, strictly
+/// ahead of the other two and shared by at least [`MIN_FAN_TRIANGLES`]; each
+/// connected set of one vertex's triangles whose normals turn is a fan. A
+/// square-to-round transition's corners are such vertices, every fan triangle
+/// reaching from a corner to the circle; its planar triangles have two corners and
+/// belong to neither. A fan goes on over neighbours (of any segment) whose vertices
+/// all lie within `near` of its rulings (a fan cut along its rulings). Returns the
+/// labels and the number of fans.
+fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Vec<u32>, usize)> {
+    let (mesh, est) = (front.mesh, front.est);
+    let topo = &est.topology;
+    let nt = mesh.triangles.len();
+    if within.len() != nt {
+        return None;
+    }
+    let mut count = vec![0u32; mesh.positions.len()];
+    for (tri, _) in mesh.triangles.iter().zip(within).filter(|(_, &w)| w) {
+        for &v in tri {
+            count[v as usize] += 1;
+        }
+    }
+    let mut apex_of = vec![u32::MAX; nt];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if !within[t] || topo.degenerate[t] {
+            continue;
+        }
+        let c = tri.map(|v| count[v as usize]);
+        let k = (0..3).max_by_key(|&k| c[k]).unwrap_or(0);
+        let ahead = (0..3).all(|j| j == k || c[j] < c[k]);
+        if ahead && c[k] as usize >= MIN_FAN_TRIANGLES && est.on_boundary.get(tri[k] as usize).copied().unwrap_or(false) {
+            apex_of[t] = tri[k];
+        }
+    }
+    // a fan cut along its rulings (rows of slivers) goes on past the triangles at its
+    // apex, over triangles whose every vertex lies on one of its rulings (the lines
+    // from the apex through its triangles' vertices), in any segment: not over one
+    // at another apex (a planar triangle between two fans) or a planar neighbour
+    // with a vertex off the rulings
+    // (apexes of fewer triangles than a fan has are none)
+    let mut seeds: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for &a in apex_of.iter().filter(|&&a| a != u32::MAX) {
+        *seeds.entry(a).or_default() += 1;
+    }
+    for a in apex_of.iter_mut() {
+        if *a != u32::MAX && seeds[a] < MIN_FAN_TRIANGLES {
+            *a = u32::MAX;
+        }
+    }
+    let apexes: std::collections::HashSet<u32> = apex_of.iter().copied().filter(|&a| a != u32::MAX).collect();
+    let p = |v: u32| mesh.positions[v as usize];
+    let mut rulings: std::collections::HashMap<u32, Vec<[f64; 3]>> = std::collections::HashMap::new();
+    for (t, &a) in apex_of.iter().enumerate() {
+        if a != u32::MAX {
+            for &v in &mesh.triangles[t] {
+                if let Some(d) = unit3(&sub3(&p(v), &p(a))) {
+                    rulings.entry(a).or_default().push(d);
+                }
+            }
+        }
+    }
+    let on_ruling = |a: u32, v: u32| {
+        let d = sub3(&p(v), &p(a));
+        rulings.get(&a).is_some_and(|rs| rs.iter().any(|r| dot3(&d, r) > 0.0 && norm3(&cross3(&d, r)) <= near))
+    };
+    let mut queue: Vec<usize> = (0..nt).filter(|&t| apex_of[t] != u32::MAX).collect();
+    while let Some(t) = queue.pop() {
+        let a = apex_of[t];
+        for &u in &topo.adjacent[t] {
+            let u = u as usize;
+            if u < nt && apex_of[u] == u32::MAX && !topo.degenerate[u] && !mesh.triangles[u].iter().any(|v| apexes.contains(v)) && mesh.triangles[u].iter().all(|&v| on_ruling(a, v)) {
+                apex_of[u] = a;
+                queue.push(u);
+            }
+        }
+    }
+    // the connected sets; too small ones, and ones whose normals do not turn (a
+    // planar polygon triangulated from a corner), are no fans
+    let mut seen = vec![false; nt];
+    let mut fans = 0;
+    for seed in 0..nt {
+        if apex_of[seed] == u32::MAX || seen[seed] {
+            continue;
+        }
+        let mut group = vec![seed];
+        seen[seed] = true;
+        let mut head = 0;
+        while head < group.len() {
+            let t = group[head];
+            head += 1;
+            for &u in &topo.adjacent[t] {
+                let u = u as usize;
+                if u < nt && !seen[u] && apex_of[u] == apex_of[seed] {
+                    seen[u] = true;
+                    group.push(u);
+                }
+            }
+        }
+        let n0 = est.triangle_normal(seed);
+        let turns = group.iter().any(|&t| dot3(&n0, &est.triangle_normal(t)).abs() < FAN_TURN_COS);
+        if group.len() < MIN_FAN_TRIANGLES || !turns {
+            for &t in &group {
+                apex_of[t] = u32::MAX;
+            }
+        } else {
+            fans += 1;
+        }
+    }
+    (fans > 0).then_some((apex_of, fans))
+}
+
+/// `v / |v|`, or `None` for a zero or non-finite vector.
+fn unit3(v: &[f64; 3]) -> Option<[f64; 3]> {
+    let l = norm3(v);
+    (l > 0.0 && l.is_finite()).then(|| v.map(|x| x / l))
+}
+
+/// How near (relative to the fit's tolerance) a cone fan's triangles' planes and
+/// ruling edges must pass its apex ([`cone_fans`]): rounding of the coordinates.
+const FAN_APEX_NEAR: f64 = 1e-2;
+
+/// Fewest triangles of a cone fan ([`cone_fans`]).
+const MIN_FAN_TRIANGLES: usize = 4;
+
+/// A cone fan's triangle normals must turn by more than this (cosine of 1e-3 rad).
+const FAN_TURN_COS: f64 = 0.9999995;
+
+/// Marks the curved segments made of one cone fan's triangles with their apex
+/// ([`SegmentSamples::apex`]) and gives their samples the fan's own normals: at each
+/// vertex the angle-weighted mean of its fan triangles' normals (exact along a
+/// ruling between two facets of a smooth cone, to second order), and at the apex,
+/// which has every normal of the fan, the mean with no weight. Returns how many.
+fn with_fan_apexes(front: &Front, apex_of: &[u32], segments: &mut [SegmentSamples]) -> usize {
+    let mut cones = 0;
+    for (seg, sg) in segments.iter_mut().zip(&front.seg.segments) {
+        let Some(&t0) = sg.triangles.first() else { continue };
+        let apex = apex_of.get(t0 as usize).copied().unwrap_or(u32::MAX);
+        if seg.planar || apex == u32::MAX || !sg.triangles.iter().all(|&t| apex_of.get(t as usize) == Some(&apex)) {
+            continue;
+        }
+        let mut sum = vec![[0.0; 3]; seg.points.len()];
+        for t in &seg.triangles {
+            let [a, b, c] = t.map(|v| seg.points[v as usize]);
+            let Some(n) = unit3(&cross3(&sub3(&b, &a), &sub3(&c, &a))) else { continue };
+            // oriented with the estimates' normals (the fit takes either sign, the
+            // mean must not mix them)
+            let n = if dot3(&n, &seg.normals[t[0] as usize]) < 0.0 { n.map(|x| -x) } else { n };
+            for (k, &v) in t.iter().enumerate() {
+                let p = [a, b, c];
+                let (u, w) = (sub3(&p[(k + 1) % 3], &p[k]), sub3(&p[(k + 2) % 3], &p[k]));
+                let angle = norm3(&cross3(&u, &w)).atan2(dot3(&u, &w));
+                let s = &mut sum[v as usize];
+                *s = [s[0] + angle * n[0], s[1] + angle * n[1], s[2] + angle * n[2]];
+            }
+        }
+        let mut mean = [0.0; 3];
+        for (i, s) in sum.iter().enumerate() {
+            if seg.source_vertex[i] == apex {
+                continue;
+            }
+            if let Some(n) = unit3(s) {
+                seg.normals[i] = n;
+                mean = [mean[0] + n[0], mean[1] + n[1], mean[2] + n[2]];
+            }
+        }
+        let Some(at) = seg.source_vertex.iter().position(|&v| v == apex) else { continue };
+        if let Some(m) = unit3(&mean) {
+            seg.normals[at] = m;
+        }
+        seg.weights[at] = 0.0;
+        seg.apex = Some(seg.points[at]);
+        cones += 1;
+    }
+    cones
+}
+
 /// The triangles of the refused segments (curved ones no fit could take, planes
 /// beyond the tolerance) whose mesh is a flat polyhedron
 /// there: every vertex of the segment that lies inside the mesh (not on its boundary,
@@ -1510,8 +1695,10 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         let side_mean = |s: &SegmentSamples| {
             let mut m = [0.0; 3];
             let mut first: Option<[f64; 3]> = None;
-            for (v, n) in s.source_vertex.iter().zip(&s.normals) {
-                if wanted(*v) {
+            // (a sample of no weight, a cone's apex, has no normal of its own)
+            let weighed = s.source_vertex.iter().zip(&s.weights).any(|(v, w)| wanted(*v) && *w > 0.0);
+            for ((v, n), w) in s.source_vertex.iter().zip(&s.normals).zip(&s.weights) {
+                if wanted(*v) && (*w > 0.0 || !weighed) {
                     let f = *first.get_or_insert(*n);
                     let sg = if dot3(&f, n) < 0.0 { -1.0 } else { 1.0 };
                     m = [m[0] + sg * n[0], m[1] + sg * n[1], m[2] + sg * n[2]];
@@ -1563,7 +1750,9 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         let on_chain = |s: &SegmentSamples| s.source_vertex.iter().enumerate().filter(|(_, &v)| wanted(v)).map(|(i, _)| i).collect();
         // against a planar face only its plane is imposed: the curved side's fit says
         // where it touches it (the chain may run a row of facets off the true line)
-        let plane_only = plane_side.is_some();
+        // (but a cone fan's shared edge runs from its apex: it is a ruling itself)
+        let fan_edge = [sa, sb].iter().any(|s| s.apex.is_some_and(|a| c.points.iter().any(|p| norm3(&sub3(p, &a)) <= 1e-12 * norm3(&sub3(&c.points[0], &c.points[c.points.len() - 1])))));
+        let plane_only = plane_side.is_some() && !fan_edge;
         out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa), plane_only }));
         out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb), plane_only }));
     }
@@ -2088,6 +2277,7 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
             keep_cuspidal_edge_out: opts.keep_cuspidal_edge_out,
             lod: opts.lod,
             joins: joins[si].iter().map(|j| j.1.clone()).collect(),
+            apex: seg.apex,
             ..Default::default()
         };
         let mut fitted = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &sopts);
@@ -2338,6 +2528,35 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let Some((mask, pieces)) = flat_polyhedron_mask(&front, &candidates) else {
             return Ok((segments, chains, pass, notes));
         };
+        // first as cone fans where the triangles fan out from corners of the mesh
+        // (a square-to-round transition: a cone through each corner, planar
+        // triangles between), the rest as facets; kept if every piece fits
+        // (over the curved pieces that fitted too: a fan may have been cut between
+        // pieces that fitted and pieces that did not)
+        let curved: Vec<bool> = (0..mask.len()).map(|t| mask[t] || front.seg.segment_of_triangle.get(t).is_some_and(|&s| !front.seg.segments[s as usize].is_planar())).collect();
+        if let Some((apex_of, fans)) = cone_fans(&front, &curved, FAN_APEX_NEAR * tol) {
+            let facets: Vec<bool> = mask.iter().zip(apex_of.iter()).map(|(&m, &a)| m && a == u32::MAX).collect();
+            let by_fans = crate::segment::SegmentOptions {
+                facet_triangles: Some(std::sync::Arc::new(facets)),
+                fan_apex: Some(std::sync::Arc::new(apex_of.clone())),
+                facet_tol: Some(FACET_COPLANAR_REL * diag),
+                ..seg_opts.clone()
+            };
+            let fan_front = Front { seg: crate::segment::segment(&mesh, &est, &by_fans)?, mesh: front.mesh, est: front.est };
+            let mut renotes = Vec::new();
+            let (mut fan_segments, fan_chains) = samples_of(&input, &fan_front, tol, &mut renotes);
+            let cones = with_fan_apexes(&fan_front, &apex_of, &mut fan_segments);
+            let fan_pass = fit_pass(&fan_segments, &fan_chains, opts, tol, input.exact_normals, input.unit.short_name())?;
+            if fan_pass.failure.is_none() && fan_pass.refused.is_empty() && cones > 0 {
+                notes.push(format!(
+                    "{pieces} piece(s) that no fit could take within the tolerance without folding are {fans} cone fan(s) through corners of the mesh and planar triangles between them: fitted as cones through their apexes ({cones} piece(s))"
+                ));
+                notes.extend(renotes.into_iter().map(|n| format!("after splitting into cone fans, {n}")));
+                return Ok((fan_segments, fan_chains, fan_pass, notes));
+            }
+            let why = fan_pass.refused.first().map_or_else(String::new, |r| format!(": {}", r.2));
+            notes.push(format!("{fans} cone fan(s) through corners of the mesh did not all fit as cones{why}"));
+        }
         // the facets in their own planes (coplanar ones merged to rounding): facets
         // merged within the tolerance would be projected onto a plane each, and
         // neighbours' shared edges would come out of different lengths in the net

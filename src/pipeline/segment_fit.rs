@@ -126,6 +126,14 @@ pub struct SegmentFitOptions {
     /// on each of them with the given tangent plane (a G1 join by fixed boundary
     /// planes, §4.2), so neighbouring faces meet along the same line to rounding
     pub joins: Vec<RulingJoin>,
+    /// the apex (world) of a cone whose every ruling runs through it, a corner of
+    /// the data (a fan of a square-to-round transition): the fit is held to planes
+    /// through it ([`FitOptions::through_origin`] in a frame with its origin there),
+    /// so its curve of regression is that one point, on the data's boundary and out
+    /// of its interior (§4.4 asks no more of it). The data must lie on one side of it
+    /// along the rulings; the patch then reaches it (`C_a` is the apex) and the trim
+    /// runs through it between its two end rulings.
+    pub apex: Option<[f64; 3]>,
 }
 
 /// A ruling this segment shares with a neighbour, and the tangent plane along it
@@ -199,7 +207,48 @@ impl RulingJoin {
 }
 
 /// A trim vertex during the join snapping: (sample index, `(s, t)`, `(t, x)`).
-type TrimEntry = (Option<usize>, [f64; 2], [f64; 2]);
+type TrimEntry = (Option<usize>, [f64; 2], [f64; 2], Option<[f64; 3]>);
+
+/// How far behind a cone's apex (relative to the piece's extent along the rulings)
+/// a sample may lie, and how near it counts as at the apex.
+const APEX_SIDE_REL: f64 = 1e-9;
+
+/// A trim loop in `(s, t)` and `(t, x)` with each run of entries at the apex
+/// (`x ≤ at`) replaced by two: at the `t` of the entry before the run and of the one
+/// after it, so the loop runs up one end ruling to the apex, along `s = 0` (one
+/// point in space, a zero-length edge) and down the other.
+fn through_apex(st: &[[f64; 2]], tx: &[[f64; 2]], at: f64) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let n = tx.len();
+    let apex = |k: usize| tx[k][1] <= at;
+    if n < 3 || (0..n).all(apex) || !(0..n).any(apex) {
+        return (st.to_vec(), tx.to_vec());
+    }
+    let (mut out_st, mut out_tx): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+    let mut push = |s: [f64; 2], x: [f64; 2]| {
+        if out_st.last() != Some(&s) {
+            out_st.push(s);
+            out_tx.push(x);
+        }
+    };
+    for k in 0..n {
+        if !apex(k) {
+            push(st[k], tx[k]);
+            continue;
+        }
+        let (prev, next) = ((k + n - 1) % n, (k + 1) % n);
+        if !apex(prev) {
+            push([0.0, tx[prev][0]], [tx[prev][0], 0.0]);
+        }
+        if !apex(next) {
+            push([0.0, tx[next][0]], [tx[next][0], 0.0]);
+        }
+    }
+    if out_st.len() > 1 && out_st.first() == out_st.last() {
+        out_st.pop();
+        out_tx.pop();
+    }
+    (out_st, out_tx)
+}
 
 /// The one cyclic run of true entries of `inside`: (start position, length); `None`
 /// when they form no run, more than one, or the whole loop.
@@ -229,6 +278,7 @@ impl Default for SegmentFitOptions {
             lod: None,
             max_fit_samples: MAX_FIT_SAMPLES,
             joins: Vec::new(),
+            apex: None,
         }
     }
 }
@@ -316,7 +366,20 @@ pub fn fit_segment(
     if points.iter().chain(normals).flatten().any(|v| !v.is_finite()) {
         return Err(Error::NonFinite("segment samples".into()));
     }
-    let frame = LocalFrame::from_normals(points, normals)?;
+    let mut frame = LocalFrame::from_normals(points, normals)?;
+    if let Some(apex) = opts.apex {
+        if !apex.iter().all(|v| v.is_finite()) {
+            return Err(Error::NonFinite("cone apex".into()));
+        }
+        // the apex at the origin, x pointing from it into the data (turning the
+        // frame half a turn about ez keeps it right-handed)
+        frame.origin = apex;
+        let mean_x: f64 = points.iter().map(|p| frame.to_local(p)[0]).sum();
+        if mean_x < 0.0 {
+            frame.axes[0] = frame.axes[0].map(|v| -v);
+            frame.axes[1] = frame.axes[1].map(|v| -v);
+        }
+    }
     let cos_max = opts.max_normal_angle.cos();
     let mean_w = weights.map_or(1.0, |w| w.iter().sum::<f64>() / w.len().max(1) as f64);
     // the sample's normal in the frame, turned to +z
@@ -359,6 +422,7 @@ pub fn fit_segment(
         knots: KnotPlacement::UniformAngle,
         smoothing: Smoothing::Auto,
         correction_passes: opts.correction_passes,
+        through_origin: opts.apex.is_some(),
         ..FitOptions::default()
     };
     // The surface must reach past the data's end rulings: a fit whose domain ends at
@@ -423,7 +487,29 @@ pub fn fit_segment(
     let fit_data = subset.as_ref().unwrap_or(&data);
     let mut fit = fit_type3_adaptive(fit_data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
     let mut regression = None;
-    if opts.keep_cuspidal_edge_out {
+    if opts.keep_cuspidal_edge_out && opts.apex.is_some() {
+        // a cone's point of regression is its apex, held on the data's boundary by
+        // the planes through it; its sections must not turn back (u₁'' of one sign,
+        // Lemma 6 with u₀'' = 0), or the development folds along the ruling there
+        use crate::fit::regression::{fit_type3_clear_in, RegressionOptions};
+        let corrected = FitData { points: fit.points.clone(), ..FitData::default() };
+        let far = fit.points.iter().fold(0.0f64, |m, p| m.max(p.p[0]));
+        let ropts = RegressionOptions::slab(0.5 * far, far);
+        let copts = FitOptions { correction_passes: 1, ..base.clone() };
+        let space = fit.surface.space().clone();
+        match fit_type3_clear_in(&corrected, &space, &copts, &ropts) {
+            Ok((r, check)) => {
+                if check.constrained {
+                    fit = r;
+                }
+                regression = Some(check);
+            }
+            Err(Error::Geometry(msg)) if msg.contains("infeasible") => {}
+            Err(Error::Singular(_)) => {}
+            Err(e) => return Err(e),
+        }
+    }
+    if opts.keep_cuspidal_edge_out && opts.apex.is_none() {
         // §4.4: keep the regression curve out of the x-range the data cover on each
         // span; refine when the constraint costs the tolerance
         use crate::fit::regression::{fit_type3_clear_in, RegressionOptions};
@@ -495,6 +581,17 @@ pub fn fit_segment(
     if !(b > a) {
         return Err(Error::Geometry("the samples have no extent along the rulings".into()));
     }
+    if opts.apex.is_some() {
+        // the rulings run from the apex one way: samples behind it would put the
+        // apex inside the piece
+        if a < -APEX_SIDE_REL * b {
+            return Err(Error::Geometry(format!(
+                "the cone's apex lies inside the piece (samples {:.3e} behind it along the rulings, {:.3e} ahead)",
+                -a, b
+            )));
+        }
+        a = 0.0;
+    }
     if let Some(level) = opts.lod {
         // multiresolution of the dual curve: project on the finest dyadic space that
         // holds the fit, decompose, keep the coarse part of level `lod`
@@ -548,29 +645,34 @@ pub fn fit_segment(
     // the same two points of the same ruling
     if !outcome.applied.is_empty() {
         let (lo_t, hi_t) = fit.surface.space().domain();
-        // per loop: (sample index, (s, t), (t, x)); the line's ends carry no sample
+        // per loop: (sample index, (s, t), (t, x), where a line's end is); the line's
+        // ends carry no sample
         let mut loops: Vec<Vec<TrimEntry>> = boundary
             .iter()
             .zip(trim_st.iter().zip(&trim_tx))
-            .map(|(lp, (st, tx))| lp.iter().zip(st.iter().zip(tx)).map(|(&i, (a, b))| (Some(i), *a, *b)).collect())
+            .map(|(lp, (st, tx))| lp.iter().zip(st.iter().zip(tx)).map(|(&i, (a, b))| (Some(i), *a, *b, None)).collect())
             .collect();
+        let near = (b - a) * 1e-9;
         for (&ji, &(jp, jq)) in outcome.applied.iter().zip(&outcome.lines) {
             let j = &opts.joins[ji];
             let te = if ends[1].as_ref().is_some_and(|e| e.2 == ji) { hi_t } else { lo_t };
             let on_chain: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
+            // a line's end counts where it is one of the chain's samples (a cone's
+            // apex ends both of its end rulings: the first join's line takes it)
+            let at_sample = |e: &[f64; 3]| j.samples.iter().any(|&i| points.get(i).is_some_and(|p| norm3(&crate::dual::sub3(p, e)) <= near));
             for lp in loops.iter_mut() {
-                let inside: Vec<bool> = lp.iter().map(|e| e.0.is_some_and(|i| on_chain.contains(&i))).collect();
+                let inside: Vec<bool> = lp.iter().map(|e| e.0.map_or_else(|| e.3.as_ref().is_some_and(at_sample), |i| on_chain.contains(&i))).collect();
                 let Some((start, len)) = single_run(&inside) else { continue };
                 if len < 2 {
                     continue;
                 }
-                let Some(first) = lp[start].0.map(|i| points[i]) else { continue };
+                let Some(first) = lp[start].0.map(|i| points[i]).or(lp[start].3) else { continue };
                 let (pa, pb) = if norm3(&crate::dual::sub3(&first, &jp)) <= norm3(&crate::dual::sub3(&first, &jq)) { (jp, jq) } else { (jq, jp) };
                 let n = lp.len();
                 let mut next = Vec::with_capacity(n - len + 2);
                 for end in [pa, pb] {
                     let x = frame.to_local(&end)[0];
-                    next.push((None, [((x - a) / (b - a)).clamp(0.0, 1.0), te], [te, x]));
+                    next.push((None, [((x - a) / (b - a)).clamp(0.0, 1.0), te], [te, x], Some(end)));
                 }
                 next.extend((start + len..start + n).map(|k| lp[k % n]));
                 *lp = next;
@@ -578,6 +680,14 @@ pub fn fit_segment(
         }
         trim_st = loops.iter().map(|l| l.iter().map(|e| e.1).collect()).collect();
         trim_tx = loops.iter().map(|l| l.iter().map(|e| e.2).collect()).collect();
+    }
+    if opts.apex.is_some() {
+        // the apex is one point of the surface but a segment `s = 0` of its
+        // parameters: the trim runs along it from the ruling it came in on to the one
+        // it leaves on (else the trim's edges to and from the apex cross the rulings)
+        for (st, tx) in trim_st.iter_mut().zip(trim_tx.iter_mut()) {
+            (*st, *tx) = through_apex(st, tx, APEX_SIDE_REL * (b - a));
+        }
     }
     let samples_st =
         fit.points.par_iter().zip(&feet).with_min_len(1 << 12).map(|(pd, &(t, _))| [((pd.p[0] - a) / (b - a)).clamp(0.0, 1.0), t.clamp(t0, t1)]).collect();
@@ -587,6 +697,93 @@ pub fn fit_segment(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cone_fan_is_fitted_through_its_apex_and_trimmed_through_it() {
+        // an oblique cone from the apex (2, −1, 3) over a quarter of the circle of
+        // radius 1.2 in the plane z = 0 centred at the origin, rotated: the samples
+        // on rulings from the apex (the apex itself one of them), the boundary the
+        // apex, the first ruling, the arc and the last ruling back
+        let apex = [2.0, -1.0, 3.0];
+        let (rot, off) = ([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [5.0, -3.0, 12.0]);
+        let place = |p: [f64; 3]| [0, 1, 2].map(|i| off[i] + (0..3).map(|j| rot[i][j] * p[j]).sum::<f64>());
+        let turn = |n: [f64; 3]| [0, 1, 2].map(|i| (0..3).map(|j| rot[i][j] * n[j]).sum::<f64>());
+        let circle = |phi: f64| [1.2 * phi.cos(), 1.2 * phi.sin(), 0.0];
+        let (mut pts, mut nrm) = (vec![place(apex)], vec![[0.0; 3]]);
+        let (m, rows) = (24, 6);
+        for j in 0..=m {
+            let phi = 0.3 + 1.5 * j as f64 / m as f64;
+            let c = circle(phi);
+            let dc = [-1.2 * phi.sin(), 1.2 * phi.cos(), 0.0];
+            let n = cross3(&crate::dual::sub3(&c, &apex), &dc);
+            let n = n.map(|v| v / norm3(&n));
+            for i in 1..=rows {
+                let s = i as f64 / rows as f64;
+                pts.push(place([0, 1, 2].map(|k| apex[k] + s * (c[k] - apex[k]))));
+                nrm.push(turn(n));
+            }
+        }
+        // the apex carries the mean normal (it has them all)
+        let mean = nrm.iter().skip(1).fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
+        nrm[0] = mean.map(|v| v / norm3(&mean));
+        let at = |j: usize, i: usize| 1 + j * rows + (i - 1);
+        let mut lp = vec![0];
+        lp.extend((1..=rows).map(|i| at(0, i)));
+        lp.extend((1..=m).map(|j| at(j, rows)));
+        lp.extend((1..rows).rev().map(|i| at(m, i)));
+        let mut w = vec![1.0; pts.len()];
+        w[0] = 0.0;
+        let opts = SegmentFitOptions { tolerance: 1e-6, apex: Some(place(apex)), ..Default::default() };
+        let seg = fit_segment(&pts, &nrm, Some(&w), &[lp], &opts).unwrap();
+        assert!(seg.deviation().max <= 1e-6, "{:?}", seg.deviation());
+        // every plane holds the apex: u₀ ≡ 0 in the frame on it, and the patch's
+        // s = 0 side is the apex
+        assert_eq!(seg.frame.origin, place(apex));
+        assert!(seg.surface().u0().iter().all(|&v| v == 0.0), "{:?}", seg.surface().u0());
+        assert_eq!(seg.slab.0, 0.0);
+        for p in &seg.patch_world.poles_a {
+            assert!(norm3(&crate::dual::sub3(p, &place(apex))) < 1e-12, "{p:?}");
+        }
+        // the trim runs up the first ruling to the apex, along s = 0 and down the
+        // last: two entries at s = 0, at the t of their neighbours
+        let st = &seg.trim_st[0];
+        let n = st.len();
+        let at_apex: Vec<usize> = (0..n).filter(|&k| st[k][0] == 0.0).collect();
+        assert_eq!(at_apex.len(), 2, "{st:?}");
+        let (k0, k1) = (at_apex[0], at_apex[1]);
+        assert_eq!((k0 + 1) % n, k1 % n, "{st:?}");
+        assert_eq!(st[k0][1], st[(k0 + n - 1) % n][1]);
+        assert_eq!(st[k1][1], st[(k1 + 1) % n][1]);
+        // the development is the cone's: no fold, the rulings' lengths kept
+        let d = crate::develop::Development::new(
+            crate::develop::InFrame::new(seg.surface().clone(), seg.frame.rotation_to_world(), seg.frame.origin).unwrap(),
+            crate::develop::Region::polygon(seg.trim_tx[0].clone(), vec![]).unwrap(),
+            crate::develop::DevelopOptions::default(),
+        )
+        .unwrap();
+        assert!(!d.folds());
+        let rep = d.report();
+        assert!(rep.max_length_error_rel < 1e-9 && rep.area_error_rel < 1e-9, "{rep:?}");
+    }
+
+    #[test]
+    fn a_trim_through_an_apex_runs_along_its_two_end_rulings() {
+        // (s, t) and (t, x) of a loop that touches the apex x = 0 once, and twice in a row
+        let tx = vec![[0.5, 0.0], [-0.5, 2.0], [0.0, 2.1], [0.5, 2.0]];
+        let st: Vec<[f64; 2]> = tx.iter().map(|p| [p[1] / 2.1, p[0]]).collect();
+        let (s2, t2) = through_apex(&st, &tx, 1e-12);
+        assert_eq!(t2, vec![[0.5, 0.0], [-0.5, 0.0], [-0.5, 2.0], [0.0, 2.1], [0.5, 2.0]]);
+        assert_eq!(s2[0], [0.0, 0.5]);
+        assert_eq!(s2[1], [0.0, -0.5]);
+        let tx = vec![[0.5, 0.0], [0.1, 0.0], [-0.5, 2.0], [0.5, 2.0]];
+        let st: Vec<[f64; 2]> = tx.iter().map(|p| [p[1] / 2.0, p[0]]).collect();
+        let (_, t2) = through_apex(&st, &tx, 1e-12);
+        assert_eq!(t2, vec![[0.5, 0.0], [-0.5, 0.0], [-0.5, 2.0], [0.5, 2.0]]);
+        // a loop away from the apex is kept as it is
+        let tx = vec![[0.0, 1.0], [1.0, 1.0], [1.0, 2.0]];
+        let (_, t2) = through_apex(&tx, &tx, 1e-12);
+        assert_eq!(t2, tx);
+    }
 
     #[test]
     fn cone_samples_fit_within_tolerance_in_any_placement() {
