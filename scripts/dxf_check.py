@@ -8,7 +8,8 @@ Output (stdout):
    "layers": [layer names...],
    "layer_table": [{"name":..., "color":..., "linetype":...}, ...],
    "pieces": [{"layer":..., "closed": bool, "n_vertices": n, "has_bulges": bool,
-               "n_bulges": n, "area": signed area, "perimeter": ...}, ...],
+               "n_bulges": n, "area": signed area, "perimeter": ...,
+               "bbox": [xmin, ymin, xmax, ymax] of the vertices}, ...],
    "circles": [{"layer":..., "center": [x, y], "radius": r, "hole": bool,
                 "area": signed area, "perimeter": 2 pi r}, ...],
    "n_circles": number of CIRCLE entities on OUTLINE,
@@ -202,6 +203,7 @@ def main(argv):
             "n_bulges": n_b,
             "area": area,
             "perimeter": bulged_perimeter(pts, bulge, closed),
+            "bbox": [min(p[0] for p in pts), min(p[1] for p in pts), max(p[0] for p in pts), max(p[1] for p in pts)] if pts else None,
         })
         if closed and layer == "OUTLINE":
             total_area += area

@@ -278,6 +278,9 @@ def check(path, grid):
         info["uv_bounds"] = [umin, umax, vmin, vmax]
         kmax = 0.0
         samples = undefined = 0
+        # the surface normal at each grid point inside the face: a fold shows as
+        # neighbours whose normals point apart (planes have one normal)
+        normals = {}
         for a in range(grid):
             for b in range(grid):
                 u = umin + (umax - umin) * (a + 0.5) / grid
@@ -286,11 +289,23 @@ def check(path, grid):
                 if state not in (TopAbs_IN, TopAbs_ON):
                     continue
                 slp = BRepLProp_SLProps(adaptor, u, v, 2, 1e-12)
+                if slp.IsNormalDefined():
+                    nd = slp.Normal()
+                    normals[(a, b)] = (nd.X(), nd.Y(), nd.Z())
                 if not slp.IsCurvatureDefined():
                     undefined += 1
                     continue
                 samples += 1
                 kmax = max(kmax, abs(slp.GaussianCurvature()))
+        reversals = 0
+        for (a, b), n in normals.items():
+            for m in (normals.get((a + 1, b)), normals.get((a, b + 1))):
+                if m is not None and n[0] * m[0] + n[1] * m[1] + n[2] * m[2] < 0.0:
+                    reversals += 1
+        info["normal_reversals"] = reversals
+        if reversals:
+            report["messages"].append({"stage": "faces", "severity": "fail", "entity": None,
+                                       "text": "face %d (%s): its normal reverses between %d pair(s) of neighbouring samples inside it (a fold)" % (len(report["faces"]), tname, reversals)})
         info["gaussian_curvature_max_abs"] = kmax if samples else None
         info["curvature_samples"] = samples
         info["curvature_undefined"] = undefined

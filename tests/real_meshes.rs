@@ -338,6 +338,26 @@ fn cylinder_between_planar_rings_fits_as_a_band_and_two_rings() {
     assert!(f.kinds("developable") >= 1);
     let a3 = num(&f.report, "area_3d");
     assert!((a3 - a).abs() <= 1e-3 * a, "area {a3} vs the mesh's {a}");
+    // the band (h 3 between the rings, its pieces joined) unrolls to a rectangle with
+    // straight edges: its outline fills its box (pieces are laid out by quarter
+    // turns) within the tolerance along its perimeter
+    let tol = num(&f.report, "tolerance");
+    let band: Vec<&Value> = f.dxf["pieces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| {
+            let b = &p["bbox"];
+            let (w, h) = (b[2].as_f64().unwrap() - b[0].as_f64().unwrap(), b[3].as_f64().unwrap() - b[1].as_f64().unwrap());
+            (w.min(h) - 3.0).abs() < 0.01
+        })
+        .collect();
+    assert_eq!(band.len(), 1, "{}", f.dxf);
+    let b = &band[0]["bbox"];
+    let (w, h) = (b[2].as_f64().unwrap() - b[0].as_f64().unwrap(), b[3].as_f64().unwrap() - b[1].as_f64().unwrap());
+    let (area, perimeter) = (num(band[0], "area").abs(), num(band[0], "perimeter"));
+    assert!((w * h - area).abs() <= tol * perimeter, "the band's outline is no rectangle: {w} x {h} against its area {area}");
+    assert!((w.min(h) - 3.0).abs() <= tol && (w.max(h) - std::f64::consts::TAU).abs() <= 0.01, "{w} x {h}");
 }
 
 /// The distance of `p` from the cone of fixtures/made/noisy_cone.obj (apex at the

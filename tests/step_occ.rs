@@ -419,3 +419,20 @@ fn neighbouring_patches_share_their_common_edge() {
     let want = patch_area(&p) + patch_area(&q);
     assert!(rel(total, want) < 1e-9, "area {total}, quadrature {want}");
 }
+
+/// The checker itself finds a fold: fixtures/step/folded_patch.step
+/// (scripts/make_folded_step.py) is one plane patch whose parametrisation turns back
+/// twice, so its normal reverses inside the face. Every surface.step the tests read
+/// back passes this check; here it must fail.
+#[test]
+fn the_checker_reports_a_normal_reversal_inside_a_face() {
+    let path = common::manifest().join("fixtures/step/folded_patch.step");
+    let (code, occ) = common::run_script("occ_check.py", &[path.as_path()]);
+    assert_ne!(code, 0, "{occ}");
+    let faces = occ["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), 1, "{occ}");
+    assert!(faces[0]["normal_reversals"].as_u64().unwrap() > 0, "{occ}");
+    let fails = common::fails(&occ);
+    assert!(fails.iter().any(|f| f.contains("a fold")), "{fails:?}");
+    assert_eq!(occ["ok"], false);
+}

@@ -970,9 +970,12 @@ impl Development {
         cuts.push(1.0);
         let at = |s: f64| [p0[0] + s * d[0], p0[1] + s * d[1]];
         let chord = norm(&sub(&self.point(p1[0], p1[1]), &self.point(p0[0], p0[1]))).max(1e-300);
-        if chord <= 1e-12 * self.scale3 {
-            // a segment at one point in space (a cone's apex, s = 0 of its patch): no
-            // length to measure a relative error of; its flat image is one point too
+        let p3 = self.point(p0[0], p0[1]);
+        let at_one_point = || [0.25, 0.5, 0.75].iter().all(|&s| norm(&sub(&self.point(at(s)[0], at(s)[1]), &p3)) <= 1e-12 * self.scale3);
+        if chord <= 1e-12 * self.scale3 && at_one_point() {
+            // a segment at one point in space (a cone's apex, s = 0 of its patch; not
+            // a closed curve, whose ends meet too): no length to measure a relative
+            // error of; its flat image is one point too
             let (f0, f1) = (self.eval_intrinsic(p0[0], p0[1]).0, self.eval_intrinsic(p1[0], p1[1]).0);
             return (chord, norm2(sub2(f1, f0)));
         }
