@@ -291,16 +291,37 @@ def check(path, grid):
                 slp = BRepLProp_SLProps(adaptor, u, v, 2, 1e-12)
                 if slp.IsNormalDefined():
                     nd = slp.Normal()
-                    normals[(a, b)] = (nd.X(), nd.Y(), nd.Z())
+                    normals[(a, b)] = ((u, v), (nd.X(), nd.Y(), nd.Z()))
                 if not slp.IsCurvatureDefined():
                     undefined += 1
                     continue
                 samples += 1
                 kmax = max(kmax, abs(slp.GaussianCurvature()))
+        def normal_at(uv):
+            slp = BRepLProp_SLProps(adaptor, uv[0], uv[1], 1, 1e-12)
+            if not slp.IsNormalDefined():
+                return None
+            nd = slp.Normal()
+            return (nd.X(), nd.Y(), nd.Z())
+
+        def reverses(pa, na, pb, nb, depth):
+            # neighbours whose normals point apart: a fold, unless the normal turns
+            # smoothly between them (a tight bend the grid steps over), which halving
+            # the step shows
+            if na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2] > 0.0:
+                return False
+            if depth == 0:
+                return True
+            pm = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]))
+            nm = normal_at(pm)
+            if nm is None:
+                return False  # a singular point (an apex, a pole): no normal to compare
+            return reverses(pa, na, pm, nm, depth - 1) or reverses(pm, nm, pb, nb, depth - 1)
+
         reversals = 0
-        for (a, b), n in normals.items():
+        for (a, b), (pa, na) in normals.items():
             for m in (normals.get((a + 1, b)), normals.get((a, b + 1))):
-                if m is not None and n[0] * m[0] + n[1] * m[1] + n[2] * m[2] < 0.0:
+                if m is not None and reverses(pa, na, m[0], m[1], 10):
                     reversals += 1
         info["normal_reversals"] = reversals
         if reversals:
