@@ -47,9 +47,7 @@ fn bench(c: &mut Criterion) {
     let data = points(100_000);
     let fit = fit_type3(&data, &FitOptions::default().with_control_planes(40)).expect("fit");
     g.throughput(Throughput::Elements(data.points.len() as u64));
-    g.bench_function("100000", |b| {
-        b.iter(|| data.points.iter().map(|p| torse::fit::foot_point(&fit.surface, &p.p, p.t).1).fold(0.0f64, f64::max))
-    });
+    g.bench_function("100000", |b| b.iter(|| data.points.iter().map(|p| torse::fit::foot_point(&fit.surface, &p.p, p.t).1).fold(0.0f64, f64::max)));
     g.bench_function("deviations_100000", |b| b.iter(|| torse::fit::point_deviations(&fit.surface, &data.points).max));
     g.finish();
 }

@@ -70,11 +70,7 @@ fn thread_cpu() -> (f64, Vec<(u64, f64)>) {
 /// Wall time the work between two [`thread_cpu`] readings would take on idle
 /// cores: the main thread's CPU time plus that of the busiest other thread.
 fn quiet_wall(a: &(f64, Vec<(u64, f64)>), b: &(f64, Vec<(u64, f64)>)) -> f64 {
-    let busiest = b
-        .1
-        .iter()
-        .map(|(id, c)| c - a.1.iter().find(|x| x.0 == *id).map_or(0.0, |x| x.1))
-        .fold(0.0f64, f64::max);
+    let busiest = b.1.iter().map(|(id, c)| c - a.1.iter().find(|x| x.0 == *id).map_or(0.0, |x| x.1)).fold(0.0f64, f64::max);
     (b.0 - a.0) + busiest
 }
 
@@ -112,13 +108,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             v.sort_by(f64::total_cmp);
             v[v.len() / 2]
         };
-        println!(
-            "median of {n}: weld {:.3} s (cpu {:.2}), estimate {:.3} s (cpu {:.2})",
-            med(&mut wt),
-            med(&mut wc),
-            med(&mut et),
-            med(&mut ec)
-        );
+        println!("median of {n}: weld {:.3} s (cpu {:.2}), estimate {:.3} s (cpu {:.2})", med(&mut wt), med(&mut wc), med(&mut et), med(&mut ec));
         return Ok(());
     }
     let c0 = cpu_seconds();
@@ -150,14 +140,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (t4 - t0).as_secs_f64(),
         seg.segments.len()
     );
-    println!(
-        "cpu  read {:.2} weld {:.2} estimate {:.2} segment {:.2} total {:.2}",
-        c1 - c0,
-        c2 - c1,
-        c3 - c2,
-        c4 - c3,
-        c4 - c0
-    );
+    println!("cpu  read {:.2} weld {:.2} estimate {:.2} segment {:.2} total {:.2}", c1 - c0, c2 - c1, c3 - c2, c4 - c3, c4 - c0);
     println!(
         "idle-core estimate  read {:.2} weld {:.2} estimate {:.2} segment {:.2} total {:.2}",
         quiet_wall(&q0, &q1),

@@ -123,13 +123,7 @@ pub struct Span {
 impl Span {
     /// The same span run backwards.
     pub fn reversed(&self) -> Span {
-        Span {
-            a: self.b,
-            b: self.a,
-            from: self.to,
-            to: self.from,
-            arc: self.arc.map(|c| Arc { sweep: -c.sweep, ..c }),
-        }
+        Span { a: self.b, b: self.a, from: self.to, to: self.from, arc: self.arc.map(|c| Arc { sweep: -c.sweep, ..c }) }
     }
     /// The span's length.
     pub fn length(&self) -> f64 {
@@ -152,11 +146,7 @@ impl Contour {
     /// The loop's polygon as it is: one straight span per edge, nothing merged.
     pub fn polygon(points: &[[f64; 2]]) -> Contour {
         let n = points.len();
-        Contour {
-            spans: (0..n)
-                .map(|i| Span { a: points[i], b: points[(i + 1) % n], from: i, to: (i + 1) % n, arc: None })
-                .collect(),
-        }
+        Contour { spans: (0..n).map(|i| Span { a: points[i], b: points[(i + 1) % n], from: i, to: (i + 1) % n, arc: None }).collect() }
     }
     /// The circle, when the loop is one whole circle.
     pub fn circle(&self) -> Option<Arc> {
@@ -613,9 +603,7 @@ pub fn recognize(points: &[[f64; 2]], position_scale: f64) -> Contour {
     // start where an arc ends (an arc's end is a span boundary whichever way the loop
     // is walked), so that no arc is cut by the start of the loop
     let first = pass(&q, 0, mag);
-    let arc_end = first.iter().find(|s| s.arc.is_some()).map(|s| s.to).or_else(|| {
-        pass(&q, m / 2, mag).iter().find(|s| s.arc.is_some()).map(|s| s.to)
-    });
+    let arc_end = first.iter().find(|s| s.arc.is_some()).map(|s| s.to).or_else(|| pass(&q, m / 2, mag).iter().find(|s| s.arc.is_some()).map(|s| s.to));
     let mut spans = match arc_end {
         Some(s) => pass(&q, s, mag),
         None => first,
@@ -651,10 +639,12 @@ mod tests {
     }
 
     fn line_pts(a: [f64; 2], b: [f64; 2], n: usize) -> Vec<[f64; 2]> {
-        (0..=n).map(|i| {
-            let t = i as f64 / n as f64;
-            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
-        }).collect()
+        (0..=n)
+            .map(|i| {
+                let t = i as f64 / n as f64;
+                [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+            })
+            .collect()
     }
 
     /// A loop from pieces that each end where the next starts (the shared point once).
@@ -667,10 +657,12 @@ mod tests {
     }
 
     fn regular(n: usize, r: f64) -> Vec<[f64; 2]> {
-        (0..n).map(|i| {
-            let t = TAU * i as f64 / n as f64;
-            [r * t.cos(), r * t.sin()]
-        }).collect()
+        (0..n)
+            .map(|i| {
+                let t = TAU * i as f64 / n as f64;
+                [r * t.cos(), r * t.sin()]
+            })
+            .collect()
     }
 
     #[test]

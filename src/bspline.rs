@@ -42,11 +42,7 @@ impl SplineSpace {
             return Err(Error::InvalidSpace("degree must be at least 1".into()));
         }
         if knots.len() < 2 * (k + 1) {
-            return Err(Error::InvalidSpace(format!(
-                "{} knots are too few for degree {k} (need at least {})",
-                knots.len(),
-                2 * (k + 1)
-            )));
+            return Err(Error::InvalidSpace(format!("{} knots are too few for degree {k} (need at least {})", knots.len(), 2 * (k + 1))));
         }
         if knots.iter().any(|x| !x.is_finite()) {
             return Err(Error::InvalidSpace("non-finite knot".into()));
@@ -452,15 +448,10 @@ impl SplineSpace {
                 // extrapolates the piece to the support's knots, and a wide span keeps
                 // that extrapolation (and its rounding) small
                 let i = (j.max(k)..=(j + k).min(self.dim() - 1))
-                    .max_by(|&p, &q| {
-                        (self.knots[p + 1] - self.knots[p]).total_cmp(&(self.knots[q + 1] - self.knots[q]))
-                    })
+                    .max_by(|&p, &q| (self.knots[p + 1] - self.knots[p]).total_cmp(&(self.knots[q + 1] - self.knots[q])))
                     .unwrap_or(k);
                 let mid = 0.5 * (self.knots[i] + self.knots[i + 1]);
-                let piece = pieces
-                    .iter()
-                    .find(|p| p.a <= mid && mid <= p.b)
-                    .unwrap_or_else(|| &pieces[if mid < pieces[0].a { 0 } else { pieces.len() - 1 }]);
+                let piece = pieces.iter().find(|p| p.a <= mid && mid <= p.b).unwrap_or_else(|| &pieces[if mid < pieces[0].a { 0 } else { pieces.len() - 1 }]);
                 piece.blossom(&self.knots[j + 1..=j + k])
             })
             .collect()
@@ -586,8 +577,30 @@ fn basis_fixed_dispatch<const R: usize>(k: usize, knots: &[f64], span: usize, t:
             match nd {
                 0 => basis_fixed::<$k, 0, R>(knots, span, t, out),
                 1 => basis_fixed::<$k, 1, R>(knots, span, t, out),
-                2 => basis_fixed::<$k, { if $k >= 2 { 2 } else { 1 } }, R>(knots, span, t, out),
-                _ => basis_fixed::<$k, { if $k >= 3 { 3 } else if $k >= 2 { 2 } else { 1 } }, R>(knots, span, t, out),
+                2 => basis_fixed::<
+                    $k,
+                    {
+                        if $k >= 2 {
+                            2
+                        } else {
+                            1
+                        }
+                    },
+                    R,
+                >(knots, span, t, out),
+                _ => basis_fixed::<
+                    $k,
+                    {
+                        if $k >= 3 {
+                            3
+                        } else if $k >= 2 {
+                            2
+                        } else {
+                            1
+                        }
+                    },
+                    R,
+                >(knots, span, t, out),
             }
         };
     }
@@ -639,11 +652,7 @@ impl BezierPiece {
     pub fn derivative(&self) -> BezierPiece {
         let d = self.degree() as f64;
         let h = self.b - self.a;
-        let coeffs = if self.degree() == 0 {
-            vec![0.0]
-        } else {
-            self.coeffs.windows(2).map(|w| d * (w[1] - w[0]) / h).collect()
-        };
+        let coeffs = if self.degree() == 0 { vec![0.0] } else { self.coeffs.windows(2).map(|w| d * (w[1] - w[0]) / h).collect() };
         BezierPiece { a: self.a, b: self.b, coeffs }
     }
     /// The same polynomial with degree raised by one.
@@ -681,11 +690,7 @@ impl BezierPiece {
     }
     /// `α·self + β·other` (same interval and degree).
     pub fn lin_comb(&self, alpha: f64, other: &BezierPiece, beta: f64) -> BezierPiece {
-        BezierPiece {
-            a: self.a,
-            b: self.b,
-            coeffs: self.coeffs.iter().zip(&other.coeffs).map(|(x, y)| alpha * x + beta * y).collect(),
-        }
+        BezierPiece { a: self.a, b: self.b, coeffs: self.coeffs.iter().zip(&other.coeffs).map(|(x, y)| alpha * x + beta * y).collect() }
     }
 }
 
@@ -828,7 +833,12 @@ mod tests {
     #[test]
     fn a_periodic_curve_clamps_to_the_same_curve() {
         // uniform knots (a closed periodic cubic as STEP writes it) and a clamped one
-        let ps: Vec<[f64; 3]> = (0..9).map(|i| { let a = i as f64; [a.cos() * 3.0 + 0.1 * a, (1.3 * a).sin(), 0.2 * a * a] }).collect();
+        let ps: Vec<[f64; 3]> = (0..9)
+            .map(|i| {
+                let a = i as f64;
+                [a.cos() * 3.0 + 0.1 * a, (1.3 * a).sin(), 0.2 * a * a]
+            })
+            .collect();
         for kn in [(0..13).map(|i| i as f64 * 0.5).collect::<Vec<f64>>(), vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0, 5.0]] {
             let (ck, cp) = clamp_curve(3, &kn, &ps).unwrap();
             let sp = SplineSpace::try_new(3, ck.clone()).unwrap();

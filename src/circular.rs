@@ -78,10 +78,7 @@ impl Circular {
         let r = self.radius_at(v);
         let t = self.semi_angle.tan();
         let (s, c) = u.sin_cos();
-        (
-            [0, 1, 2].map(|k| r * (-s * x[k] + c * y[k])),
-            [0, 1, 2].map(|k| t * (c * x[k] + s * y[k]) + z[k]),
-        )
+        ([0, 1, 2].map(|k| r * (-s * x[k] + c * y[k])), [0, 1, 2].map(|k| t * (c * x[k] + s * y[k]) + z[k]))
     }
     /// The unit natural normal `S_u × S_v / |S_u × S_v|`, pointing away from the axis
     /// (tilted towards `−z` on a cone). Well defined away from the apex.

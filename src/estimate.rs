@@ -67,7 +67,11 @@ fn mean_longest_edge(mesh: &Mesh, topo: &Topology) -> f64 {
         sum += norm(sub(p[1], p[0])).max(norm(sub(p[2], p[1]))).max(norm(sub(p[0], p[2])));
         n += 1;
     }
-    if n == 0 { 0.0 } else { sum / n as f64 }
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
 }
 
 /// Largest turn (degrees) from one edge of a fading crease to the next it is
@@ -367,11 +371,8 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
         let zero = cr.is_finite() && lmax.is_finite() && cr <= 1e-12 * lmax;
         (r, if zero { 2 } else { 0 })
     };
-    let mut mapped: Vec<([u32; 3], u8)> = if large {
-        mesh.triangles.par_iter().with_min_len(4096).map(map_triangle).collect()
-    } else {
-        mesh.triangles.iter().map(map_triangle).collect()
-    };
+    let mut mapped: Vec<([u32; 3], u8)> =
+        if large { mesh.triangles.par_iter().with_min_len(4096).map(map_triangle).collect() } else { mesh.triangles.iter().map(map_triangle).collect() };
     // duplicates (same vertex set, either orientation); the first one stays
     for t in duplicate_triangles(&mapped, nv, large) {
         mapped[t as usize].1 = 3;
@@ -381,11 +382,8 @@ fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
     stats.degenerate_triangles = count(2);
     stats.duplicate_triangles = count(3);
     // the kept triangles and their parts, in order
-    let mut tris: Vec<[u32; 3]> = if large {
-        mapped.par_iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
-    } else {
-        mapped.iter().filter(|m| m.1 == 0).map(|m| m.0).collect()
-    };
+    let mut tris: Vec<[u32; 3]> =
+        if large { mapped.par_iter().filter(|m| m.1 == 0).map(|m| m.0).collect() } else { mapped.iter().filter(|m| m.1 == 0).map(|m| m.0).collect() };
     let parts: Vec<u32> = match (parts_ok, large) {
         (false, _) => Vec::new(),
         (true, true) => mapped.par_iter().zip(&mesh.part_of_triangle).filter(|(m, _)| m.1 == 0).map(|(_, &p)| p).collect(),
@@ -502,12 +500,8 @@ fn has_close_pair(positions: &[[f64; 3]], tol: f64) -> bool {
     if tol > 0.0 {
         let cell = 16.0 * tol;
         let key = |x: f64| floor_i64(x / cell);
-        let mut keys: Vec<([i64; 3], u32)> = positions
-            .par_iter()
-            .enumerate()
-            .filter(|(_, p)| finite(p))
-            .map(|(i, p)| ([key(p[0]), key(p[1]), key(p[2])], i as u32))
-            .collect();
+        let mut keys: Vec<([i64; 3], u32)> =
+            positions.par_iter().enumerate().filter(|(_, p)| finite(p)).map(|(i, p)| ([key(p[0]), key(p[1]), key(p[2])], i as u32)).collect();
         keys.par_sort_unstable();
         let t2 = tol * tol;
         keys.par_iter().enumerate().with_min_len(4096).any(|(i, &(own, v))| {
@@ -723,11 +717,8 @@ impl Topology {
         // consistent orientation by a walk over manifold edges; where no neighbours
         // disagree (the usual case) the walk would flip nothing
         let mut flipped = vec![false; nt];
-        let consistent = if parallel {
-            same_dir.par_iter().with_min_len(4096).all(|d| !d.contains(&true))
-        } else {
-            same_dir.iter().all(|d| !d.contains(&true))
-        };
+        let consistent =
+            if parallel { same_dir.par_iter().with_min_len(4096).all(|d| !d.contains(&true)) } else { same_dir.iter().all(|d| !d.contains(&true)) };
         let mut visited = vec![consistent; nt];
         let mut stack = Vec::new();
         let mut comp = Vec::new();
@@ -785,17 +776,8 @@ impl Topology {
                 u != NO_TRIANGLE && same_dir[t][k] != (flipped[t] != flipped[u as usize])
             })
         });
-        let mut topo = Topology {
-            adjacent,
-            edge_kind,
-            flipped,
-            degenerate,
-            face_normals,
-            areas,
-            vertex_triangle_offsets: offsets,
-            vertex_triangles: vt,
-            conflict,
-        };
+        let mut topo =
+            Topology { adjacent, edge_kind, flipped, degenerate, face_normals, areas, vertex_triangle_offsets: offsets, vertex_triangles: vt, conflict };
         topo.edge_kind = topo.classify_creases(mesh, sharp_cos, &|_, _| 0.0, parallel);
         topo
     }
@@ -819,7 +801,11 @@ impl Topology {
         }
         let n = used.iter().filter(|&&u| u).count();
         let off = used.iter().zip(&feature).filter(|(u, f)| **u && !**f).count();
-        if n == 0 { 0.0 } else { off as f64 / n as f64 }
+        if n == 0 {
+            0.0
+        } else {
+            off as f64 / n as f64
+        }
     }
 
     /// Continues creases that fade out. An oloid's edge arcs meet their surface at a
@@ -895,7 +881,13 @@ impl Topology {
                     let (t, tri) = (t as usize, mesh.triangles[t as usize]);
                     for k in 0..3 {
                         let (a, b) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
-                        let w = if a == v { b } else if b == v { a } else { continue };
+                        let w = if a == v {
+                            b
+                        } else if b == v {
+                            a
+                        } else {
+                            continue;
+                        };
                         if w == prev || self.edge_kind[t][k] != EdgeKind::Smooth {
                             continue;
                         }
@@ -929,13 +921,7 @@ impl Topology {
     /// their smallest heights (over their longest edges); then creases
     /// must form chains (an edge whose endpoint carries no other feature edge is
     /// dropped). Returns the new edge kinds.
-    fn classify_creases(
-        &self,
-        mesh: &Mesh,
-        sharp_cos: f64,
-        sigma: &(dyn Fn(usize, usize) -> f64 + Sync),
-        parallel: bool,
-    ) -> Vec<[EdgeKind; 3]> {
+    fn classify_creases(&self, mesh: &Mesh, sharp_cos: f64, sigma: &(dyn Fn(usize, usize) -> f64 + Sync), parallel: bool) -> Vec<[EdgeKind; 3]> {
         let nt = mesh.triangles.len();
         let nv = mesh.positions.len();
         // each edge is decided once, from its lower-numbered triangle, so both sides agree
@@ -1207,11 +1193,7 @@ impl Estimates {
 
     /// Sum of |angle defect| over the given vertices, skipping boundary vertices.
     pub fn abs_defect_of(&self, vertices: &[u32]) -> f64 {
-        vertices
-            .iter()
-            .filter(|&&v| (v as usize) < self.vertex_count && !self.on_boundary[v as usize])
-            .map(|&v| self.angle_defect[v as usize].abs())
-            .sum()
+        vertices.iter().filter(|&&v| (v as usize) < self.vertex_count && !self.on_boundary[v as usize]).map(|&v| self.angle_defect[v as usize].abs()).sum()
     }
 
     /// Whether the ruling of slot `s` is decided.
@@ -1559,8 +1541,8 @@ fn sandwich_pair<const N: usize>(inv: &[[f64; N]; N], b2: &[[f64; N]; N], c: usi
 #[target_feature(enable = "avx")]
 fn quadric_sums_avx(pts: &[([f64; 3], f64)]) -> ([[f64; 6]; 6], [[f64; 6]; 6], [f64; 6]) {
     use std::arch::x86_64::{
-        __m128d, __m256d, _mm256_add_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm_add_pd, _mm_mul_pd, _mm_set1_pd,
-        _mm_set_pd, _mm_setzero_pd,
+        __m128d, __m256d, _mm256_add_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm_add_pd, _mm_mul_pd, _mm_set1_pd, _mm_set_pd,
+        _mm_setzero_pd,
     };
     let (z2, z4) = (_mm_setzero_pd(), _mm256_setzero_pd());
     // rows 0, 1 (columns 0, 1) and rows 2..5 (columns 0..5); `c` for b2
@@ -1771,14 +1753,7 @@ fn local_fit(centre: [f64; 3], n0: [f64; 3], r: f64, pts: &[([f64; 3], f64)], bu
         let d = add(scale(a, dir2[0]), scale(b, dir2[1]));
         let major_dir = unit(sub(d, scale(normal, dot(d, normal)))).unwrap_or([0.0; 3]);
         let ks = (4.0 * var[3] + 2.0 * var[4] + 4.0 * var[5]).sqrt() * inv_r;
-        return Some(LocalFit {
-            normal,
-            kappa: [kmaj, kmin],
-            major_dir,
-            kappa_sigma: ks,
-            normal_sigma: (var[1] + var[2]).sqrt(),
-            residual: res * r,
-        });
+        return Some(LocalFit { normal, kappa: [kmaj, kmin], major_dir, kappa_sigma: ks, normal_sigma: (var[1] + var[2]).sqrt(), residual: res * r });
     }
     if buf.len() >= 3 {
         if let Some((beta, var, res, _)) = weighted_poly_fit::<3>(buf, [0, 1, 2]) {
@@ -1900,14 +1875,7 @@ impl Ctx<'_> {
 
     /// Pass 1 for slot `s`: normal and curvature by the adaptive local fit.
     fn pass1(&self, s: usize, sc: &mut Scratch) -> Pass1 {
-        let none = LocalFit {
-            normal: [0.0; 3],
-            kappa: [0.0; 2],
-            major_dir: [0.0; 3],
-            kappa_sigma: f64::INFINITY,
-            normal_sigma: f64::INFINITY,
-            residual: 0.0,
-        };
+        let none = LocalFit { normal: [0.0; 3], kappa: [0.0; 2], major_dir: [0.0; 3], kappa_sigma: f64::INFINITY, normal_sigma: f64::INFINITY, residual: 0.0 };
         let (n_face, spread) = self.sheet_normal(s);
         let pv = self.mesh.positions[self.slot_vertex[s] as usize];
         let target = self.opts.target_normal_error_deg.to_radians();
@@ -2364,15 +2332,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         None => (&topo.vertex_triangle_offsets[..], &topo.vertex_triangles[..]),
     };
     let nslots = slot_vertex.len();
-    let ctx = Ctx {
-        mesh,
-        topo: &topo,
-        slot_vertex: &slot_vertex,
-        slot_tri_offsets,
-        slot_tris,
-        rings: &rings,
-        opts,
-    };
+    let ctx = Ctx { mesh, topo: &topo, slot_vertex: &slot_vertex, slot_tri_offsets, slot_tris, rings: &rings, opts };
     let normals = std::mem::take(&mut p1.normal);
     let normal_sigma = std::mem::take(&mut p1.normal_sigma);
     // singular slots: the faces around the vertex share no tangent plane (a cone's
@@ -2380,9 +2340,7 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     let singular: Vec<bool> = map_range(nslots, parallel, |s| p1.spread[s] || p1.count[s] < 4);
     // pass 2: rulings, signal and spread (beside it, the median normal error)
     let pass2 = || match opts.ruling_method {
-        RulingMethod::NormalCovariance => {
-            Pass2s::run(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1.rings[s], &normals, normal_sigma[s].min(1.0), sc))
-        }
+        RulingMethod::NormalCovariance => Pass2s::run(nslots, nv, parallel, |s, sc| ctx.pass2(s, p1.rings[s], &normals, normal_sigma[s].min(1.0), sc)),
         RulingMethod::Curvature => {
             let mut p2 = Pass2s { ruling: Vec::with_capacity(nslots), signal: Vec::with_capacity(nslots), spread: Vec::with_capacity(nslots) };
             for s in 0..nslots {
@@ -2447,11 +2405,8 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
         count
     };
     let plus = |a: [usize; 4], b: [usize; 4]| std::array::from_fn(|k| a[k] + b[k]);
-    let counts: [usize; 4] = if parallel {
-        (0..nt).into_par_iter().with_min_len(4096).map(kinds_of).reduce(|| [0; 4], plus)
-    } else {
-        (0..nt).map(kinds_of).fold([0; 4], plus)
-    };
+    let counts: [usize; 4] =
+        if parallel { (0..nt).into_par_iter().with_min_len(4096).map(kinds_of).reduce(|| [0; 4], plus) } else { (0..nt).map(kinds_of).fold([0; 4], plus) };
     let edge_count = counts[0];
     summary.sharp_edges = counts[1];
     summary.boundary_edges = counts[2];
@@ -2478,11 +2433,15 @@ pub fn estimate(mesh: &Mesh, opts: &EstimateOptions) -> Result<Estimates> {
     for start in (0..nt).step_by(round) {
         let end = (start + round).min(nt);
         let lengths: Vec<Vec<f64>> = if parallel {
-            (start..end).into_par_iter().step_by(BLOCK).map(|b| {
-                let mut out = Vec::with_capacity(3 * BLOCK);
-                edge_lengths(b..(b + BLOCK).min(end), &mut out);
-                out
-            }).collect()
+            (start..end)
+                .into_par_iter()
+                .step_by(BLOCK)
+                .map(|b| {
+                    let mut out = Vec::with_capacity(3 * BLOCK);
+                    edge_lengths(b..(b + BLOCK).min(end), &mut out);
+                    out
+                })
+                .collect()
         } else {
             let mut out = Vec::new();
             edge_lengths(start..end, &mut out);
@@ -2608,11 +2567,7 @@ impl Slots {
         // the usual case, one sheet at every vertex: the slots are the vertices and
         // their sheets the vertex incidence, so only the rings need building
         let split_somewhere = if parallel {
-            (0..nv)
-                .into_par_iter()
-                .with_min_len(4096)
-                .map_init(|| (Vec::new(), Vec::new()), |(cl, st), v| vertex_sheets(mesh, topo, v, cl, st) > 1)
-                .any(|x| x)
+            (0..nv).into_par_iter().with_min_len(4096).map_init(|| (Vec::new(), Vec::new()), |(cl, st), v| vertex_sheets(mesh, topo, v, cl, st) > 1).any(|x| x)
         } else {
             let (mut cl, mut st) = (Vec::new(), Vec::new());
             (0..nv).any(|v| vertex_sheets(mesh, topo, v, &mut cl, &mut st) > 1)
@@ -2813,15 +2768,8 @@ fn build_rings(mesh: &Mesh, slot_vertex: &[u32], sheets: (&[usize], &[u32]), cor
 
 /// Pass 1 (normals and curvatures) over all slots.
 fn run_pass1(mesh: &Mesh, topo: &Topology, slots: &Slots, opts: &EstimateOptions, parallel: bool) -> Pass1s {
-    let ctx = Ctx {
-        mesh,
-        topo,
-        slot_vertex: &slots.slot_vertex,
-        slot_tri_offsets: slots.sheets(topo).0,
-        slot_tris: slots.sheets(topo).1,
-        rings: &slots.rings,
-        opts,
-    };
+    let ctx =
+        Ctx { mesh, topo, slot_vertex: &slots.slot_vertex, slot_tri_offsets: slots.sheets(topo).0, slot_tris: slots.sheets(topo).1, rings: &slots.rings, opts };
     Pass1s::run(&ctx, slots.slot_vertex.len(), mesh.positions.len(), parallel)
 }
 
@@ -2997,7 +2945,13 @@ pub fn use_exact_normals(mesh: &Mesh, est: &mut Estimates, normals: &[[f64; 3]])
         let (l1, l2) = (mean + rad, mean - rad);
         let (kmaj, kmin) = if l1.abs() >= l2.abs() { (l1, l2) } else { (l2, l1) };
         // eigenvector of kmaj
-        let (ex, ey) = if a12.abs() > 1e-300 { (kmaj - a22, a12) } else if (a11 - kmaj).abs() <= (a22 - kmaj).abs() { (1.0, 0.0) } else { (0.0, 1.0) };
+        let (ex, ey) = if a12.abs() > 1e-300 {
+            (kmaj - a22, a12)
+        } else if (a11 - kmaj).abs() <= (a22 - kmaj).abs() {
+            (1.0, 0.0)
+        } else {
+            (0.0, 1.0)
+        };
         let Some(major) = unit(add(scale(t1, ex), scale(t2, ey))) else { continue };
         est.curvatures[s] = [kmaj, kmin];
         est.major_directions[s] = major;
@@ -3067,7 +3021,9 @@ mod tests {
         let sharp_cos = 30f64.to_radians().cos();
         let mut topo = Topology::build(&mesh, sharp_cos, false);
         let kind = |topo: &Topology, a: u32, b: u32| {
-            mesh.triangles.iter().enumerate().find_map(|(t, tri)| (0..3).find(|&k| tri[k] == a && tri[(k + 1) % 3] == b || tri[k] == b && tri[(k + 1) % 3] == a).map(|k| topo.edge_kind[t][k]))
+            mesh.triangles.iter().enumerate().find_map(|(t, tri)| {
+                (0..3).find(|&k| tri[k] == a && tri[(k + 1) % 3] == b || tri[k] == b && tri[(k + 1) % 3] == a).map(|k| topo.edge_kind[t][k])
+            })
         };
         let rim_edges = |rim: &[u32]| rim.windows(2).map(|w| (w[0], w[1])).collect::<Vec<_>>();
         let all: Vec<(u32, u32)> = rim_edges(&upper).into_iter().chain(rim_edges(&lower)).collect();
@@ -3228,7 +3184,27 @@ mod tests {
     #[test]
     fn estimate_floor_i64_is_floor() {
         let big = i64::MAX as f64;
-        for x in [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, 4503599627370495.5, -4503599627370497.0, big, -big, 1e19, -1e19, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        for x in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.5,
+            -2.5,
+            1e-300,
+            -1e-300,
+            4503599627370495.5,
+            -4503599627370497.0,
+            big,
+            -big,
+            1e19,
+            -1e19,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
             assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
         }
     }
@@ -3324,4 +3300,3 @@ mod tests {
         assert!(cholesky_inverse_pivot(&[[1.0, 1.0], [1.0, 1.0]]).is_none());
     }
 }
-

@@ -177,7 +177,8 @@ enum Command {
         level: usize,
         /// deviation form: 15 (sum of squares) or 16 (integrated over the height)
         #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u8).range(15..=16))]
-        form: u8,        #[command(flatten)]
+        form: u8,
+        #[command(flatten)]
         limits: LimitArgs,
     },
     /// Convert a tessellation: OBJ / glTF / GLB / STEP in, .obj or .glb out.
@@ -185,7 +186,8 @@ enum Command {
         /// input file
         input: PathBuf,
         /// output file (.obj or .glb)
-        output: PathBuf,        #[command(flatten)]
+        output: PathBuf,
+        #[command(flatten)]
         limits: LimitArgs,
     },
 }
@@ -307,7 +309,8 @@ fn fit_batch(inputs: &[PathBuf], output: &Path, jobs: Option<usize>, quiet: bool
         cli.find_subcommand("fit").is_some_and(|fit| {
             fit.get_arguments().any(|a| {
                 a.get_action().takes_values()
-                    && (flag.strip_prefix("--").is_some_and(|l| a.get_long() == Some(l)) || flag.strip_prefix('-').and_then(|s| s.chars().next()).is_some_and(|c| flag.len() == 2 && a.get_short() == Some(c)))
+                    && (flag.strip_prefix("--").is_some_and(|l| a.get_long() == Some(l))
+                        || flag.strip_prefix('-').and_then(|s| s.chars().next()).is_some_and(|c| flag.len() == 2 && a.get_short() == Some(c)))
             })
         })
     };
@@ -320,7 +323,13 @@ fn fit_batch(inputs: &[PathBuf], output: &Path, jobs: Option<usize>, quiet: bool
     match batch::run_batch(&inputs, output, &opts, &mut |k, n, row| outln!("{}", row.line(k, n))) {
         Ok(s) => {
             let counts: Vec<String> = s.counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
-            outln!("torse fit: {} input(s): {}; wrote {}, {}", s.files.len(), counts.join(", "), output.join("summary.json").display(), output.join("summary.csv").display());
+            outln!(
+                "torse fit: {} input(s): {}; wrote {}, {}",
+                s.files.len(),
+                counts.join(", "),
+                output.join("summary.json").display(),
+                output.join("summary.csv").display()
+            );
             use std::io::Write as _;
             let _ = std::io::stdout().flush();
             s.exit_code
@@ -354,7 +363,14 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fit { input, output, sheet_metal: true, k_factor, limits, units, output_units, sheet, outputs, .. } => {
             let (_, mut step) = limits.limits();
             step.unit = output_units;
-            let opts = torse::pipeline::sheet::SheetRunOptions { sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor), step, units, sheet_size: sheet, outputs: outputs.unwrap_or_default(), progress: !quiet };
+            let opts = torse::pipeline::sheet::SheetRunOptions {
+                sheet: torse::sheet::SheetOptions::default().with_k_factor(k_factor),
+                step,
+                units,
+                sheet_size: sheet,
+                outputs: outputs.unwrap_or_default(),
+                progress: !quiet,
+            };
             let r = torse::pipeline::sheet::run_sheet_metal(&input, &output, &opts)?;
             let sm = &r["sheet_metal"];
             outln!(
@@ -365,7 +381,13 @@ fn run(cli: Cli) -> Result<()> {
                 u = r["units"].as_str().unwrap_or("")
             );
             for b in sm["bends"].as_array().into_iter().flatten() {
-                outln!("  bend {}: r {} angle {:.6}° neutral length {}", b["faces"][0], b["inner_radius"], b["angle_deg"].as_f64().unwrap_or(f64::NAN), b["neutral_length"]);
+                outln!(
+                    "  bend {}: r {} angle {:.6}° neutral length {}",
+                    b["faces"][0],
+                    b["inner_radius"],
+                    b["angle_deg"].as_f64().unwrap_or(f64::NAN),
+                    b["neutral_length"]
+                );
             }
             for f in r["files"].as_array().into_iter().flatten() {
                 outln!("  wrote {}", f.as_str().unwrap_or(""));
@@ -392,7 +414,12 @@ fn run(cli: Cli) -> Result<()> {
             let r = torse::pipeline::run::run_fit(&input, &output, &opts)?;
             if r.status == "partial" {
                 let refused: Vec<&torse::pipeline::run::SegmentReport> = r.segments.iter().filter(|s| s.refusal.is_some()).collect();
-                eprintln!("torse: partial result: {} of {} pieces refused (not developable within {}):", refused.len(), r.segments.len(), len(r.tolerance, &r.units));
+                eprintln!(
+                    "torse: partial result: {} of {} pieces refused (not developable within {}):",
+                    refused.len(),
+                    r.segments.len(),
+                    len(r.tolerance, &r.units)
+                );
                 for s in &refused {
                     eprintln!("  {}: deviation {}: {}", s.name, len(s.max_deviation, &r.units), s.refusal.as_deref().unwrap_or(""));
                 }
@@ -425,7 +452,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             if r.status == "over tolerance" {
                 let what = if lod.is_some() { "at this level of detail the max deviation" } else { "the faces written lie off the input by up to" };
-                eprintln!("torse: warning: over tolerance: {what} {}, above the tolerance {}; see report.json", len(r.max_deviation, &r.units), len(r.tolerance, &r.units));
+                eprintln!(
+                    "torse: warning: over tolerance: {what} {}, above the tolerance {}; see report.json",
+                    len(r.max_deviation, &r.units),
+                    len(r.tolerance, &r.units)
+                );
             }
             if let Some(d) = r.development.as_ref().filter(|d| d.folds || d.area_error_rel > DEVELOPMENT_WARN || d.max_length_error_rel > DEVELOPMENT_WARN) {
                 eprintln!(
@@ -461,11 +492,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Cones { input, output, level, form, limits } => {
             let (limits, step) = limits.limits();
-            let form = if form == 15 {
-                torse::mra::cone_spline::DeviationForm::SumOfSquares
-            } else {
-                torse::mra::cone_spline::DeviationForm::Integrated
-            };
+            let form = if form == 15 { torse::mra::cone_spline::DeviationForm::SumOfSquares } else { torse::mra::cone_spline::DeviationForm::Integrated };
             let opts = torse::pipeline::cones::ConesOptions { level, form, frame: None, limits, step };
             let r = {
                 let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());

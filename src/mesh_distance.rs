@@ -213,7 +213,7 @@ mod tests {
         assert!((d([1.0, -2.0, 0.0]) - 2.0).abs() < 1e-15); // edge ab
         assert!((d([2.0, 2.0, 0.0]) - 2f64.sqrt()).abs() < 1e-15); // edge bc
         assert!((d([-0.5, 1.0, 0.0]) - 0.5).abs() < 1e-15); // edge ca
-        // degenerate: a segment
+                                                            // degenerate: a segment
         assert!((point_triangle_distance([1.0, 1.0, 0.0], a, b, [1.0, 0.0, 0.0]) - 1.0).abs() < 1e-15);
     }
 

@@ -129,10 +129,7 @@ impl PlaneMetric {
             let v = v.map(|x| x / l);
             return Err(Error::DegenerateRegion {
                 plane,
-                reason: format!(
-                    "the measure is concentrated on the line {:.6} + {:.6}·x + {:.6}·y = 0",
-                    v[0], v[1], v[2]
-                ),
+                reason: format!("the measure is concentrated on the line {:.6} + {:.6}·x + {:.6}·y = 0", v[0], v[1], v[2]),
             });
         }
         Ok(())
@@ -152,10 +149,7 @@ impl PlaneMetric {
         let det = a * d - b * b;
         if a <= 0.0 || !(d > 0.0) || det <= DEGENERATE_REL * a * d {
             let x = if a > 0.0 { b / a } else { f64::NAN };
-            return Err(Error::DegenerateRegion {
-                plane,
-                reason: format!("the measure lies on the line x = {x:.6} (type 3 needs spread in x)"),
-            });
+            return Err(Error::DegenerateRegion { plane, reason: format!("the measure lies on the line x = {x:.6} (type 3 needs spread in x)") });
         }
         Ok(())
     }
@@ -197,7 +191,10 @@ mod tests {
             for j in 0..n - i {
                 let (u, v) = ((i as f64 + 1.0 / 3.0) / n as f64, (j as f64 + 1.0 / 3.0) / n as f64);
                 if u + v < 1.0 {
-                    pts.push([tri[0][0] + u * (tri[1][0] - tri[0][0]) + v * (tri[2][0] - tri[0][0]), tri[0][1] + u * (tri[1][1] - tri[0][1]) + v * (tri[2][1] - tri[0][1])]);
+                    pts.push([
+                        tri[0][0] + u * (tri[1][0] - tri[0][0]) + v * (tri[2][0] - tri[0][0]),
+                        tri[0][1] + u * (tri[1][1] - tri[0][1]) + v * (tri[2][1] - tri[0][1]),
+                    ]);
                 }
             }
         }

@@ -479,11 +479,8 @@ pub fn nest(pattern: &FlatPattern, opts: &NestOptions) -> Result<Nested> {
 
     // (quarter turns, translation, sheet) per piece
     let mut motion: Vec<(u8, [f64; 2], Option<usize>)> = vec![(0, [0.0, 0.0], None); n];
-    let mut items: Vec<Item> = boxes
-        .iter()
-        .enumerate()
-        .filter_map(|(i, b)| b.map(|(lo, hi)| Item { piece: i, lo, w: hi[0] - lo[0], h: hi[1] - lo[1] }))
-        .collect();
+    let mut items: Vec<Item> =
+        boxes.iter().enumerate().filter_map(|(i, b)| b.map(|(lo, hi)| Item { piece: i, lo, w: hi[0] - lo[0], h: hi[1] - lo[1] })).collect();
     // tallest first (then widest): the skyline stays flat
     items.sort_by(|a, b| b.h.total_cmp(&a.h).then(b.w.total_cmp(&a.w)).then(a.piece.cmp(&b.piece)));
     let mut frames: Vec<[[f64; 2]; 2]> = Vec::new();
@@ -600,11 +597,7 @@ pub fn nest(pattern: &FlatPattern, opts: &NestOptions) -> Result<Nested> {
             }
         }
         // a long list of copies' names would make the legend line unreadable
-        let description = if names.len() > 4 {
-            format!("{} (+{} more)", names[..3].join(", "), names.len() - 3)
-        } else {
-            names.join(", ")
-        };
+        let description = if names.len() > 4 { format!("{} (+{} more)", names[..3].join(", "), names.len() - 3) } else { names.join(", ") };
         let first = members.first().map(|&i| &placements[i]);
         legend.push(LegendEntry {
             label: format!("P{}", g + 1),
@@ -624,11 +617,7 @@ mod tests {
 
     fn rect(w: f64, h: f64, at: [f64; 2], label: &str) -> FlatPiece {
         let [x, y] = at;
-        FlatPiece {
-            outline: vec![[x, y], [x + w, y], [x + w, y + h], [x, y + h]],
-            label: label.to_string(),
-            ..Default::default()
-        }
+        FlatPiece { outline: vec![[x, y], [x + w, y], [x + w, y + h], [x, y + h]], label: label.to_string(), ..Default::default() }
     }
 
     /// An L-shaped piece (no mirror symmetry) with a marking, at `at`.
@@ -746,10 +735,13 @@ mod tests {
     #[test]
     fn a_turned_piece_keeps_its_geometry_and_arcs() -> Result<()> {
         // a square 40 × 10 with a round hole sampled as the STEP reader does
-        let hole: Vec<[f64; 2]> = (0..96).rev().map(|i| {
-            let a = std::f64::consts::TAU * i as f64 / 96.0;
-            [5.0 + 3.0 * a.cos(), 5.0 + 3.0 * a.sin()]
-        }).collect();
+        let hole: Vec<[f64; 2]> = (0..96)
+            .rev()
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 96.0;
+                [5.0 + 3.0 * a.cos(), 5.0 + 3.0 * a.sin()]
+            })
+            .collect();
         let mut piece = rect(40.0, 10.0, [0.0, 0.0], "plate");
         piece.holes = vec![hole];
         piece.exact_arcs = true;

@@ -170,10 +170,8 @@ impl RuledPatch {
     pub fn subdivided(&self) -> RuledPatch {
         let Ok(mut sp) = self.space() else { return self.clone() };
         let mids: Vec<f64> = self.knots.windows(2).filter(|w| w[1] > w[0]).map(|w| 0.5 * (w[0] + w[1])).collect();
-        let mut rows: [Vec<Vec<f64>>; 2] = [
-            (0..3).map(|k| self.poles_a.iter().map(|p| p[k]).collect()).collect(),
-            (0..3).map(|k| self.poles_b.iter().map(|p| p[k]).collect()).collect(),
-        ];
+        let mut rows: [Vec<Vec<f64>>; 2] =
+            [(0..3).map(|k| self.poles_a.iter().map(|p| p[k]).collect()).collect(), (0..3).map(|k| self.poles_b.iter().map(|p| p[k]).collect()).collect()];
         for m in mids {
             let mut next = sp.clone();
             for row in rows.iter_mut() {

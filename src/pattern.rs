@@ -306,7 +306,11 @@ impl FlatPiece {
                     d2 = d2.min(dx * dx + dy * dy);
                 }
             }
-            if inside { d2.sqrt() } else { -d2.sqrt() }
+            if inside {
+                d2.sqrt()
+            } else {
+                -d2.sqrt()
+            }
         };
         let side = w.max(h);
         let (nx, ny) = (((20.0 * w / side).ceil() as usize).max(3), ((20.0 * h / side).ceil() as usize).max(3));

@@ -151,13 +151,9 @@ impl<'a> ReportInput<'a> {
             // the point the picture must not lose: the fit's worst one
             let worst = match result {
                 Some(SegmentResult::Curved(f)) if f.fit.points.len() == seg.points.len() => Some(f.deviation().worst),
-                Some(SegmentResult::Planar { origin, normal, .. }) => seg
-                    .points
-                    .iter()
-                    .map(|p| dot3(&sub3(p, origin), normal).abs())
-                    .enumerate()
-                    .max_by(|a, b| a.1.total_cmp(&b.1))
-                    .map(|(k, _)| k),
+                Some(SegmentResult::Planar { origin, normal, .. }) => {
+                    seg.points.iter().map(|p| dot3(&sub3(p, origin), normal).abs()).enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k)
+                }
                 _ => None,
             };
             let budget = if total <= MAX_TRIANGLES { seg.triangles.len() } else { (MAX_TRIANGLES * seg.triangles.len() / total).max(16) };
@@ -462,7 +458,12 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
         SegmentState::Planar => (a.0 + 1, a.1),
         _ => (a.0, a.1 + 1),
     });
-    writeln!(out, "<tr data-key=\"segments\" data-value=\"{}\"><td class=\"k\">segments</td><td>{} ({np} planar, {nc} curved)</td></tr>", input.segments.len(), input.segments.len())?;
+    writeln!(
+        out,
+        "<tr data-key=\"segments\" data-value=\"{}\"><td class=\"k\">segments</td><td>{} ({np} planar, {nc} curved)</td></tr>",
+        input.segments.len(),
+        input.segments.len()
+    )?;
     out.push_str("</table>\n");
     for s in &input.segments {
         if let SegmentState::Failed(why) = &s.state {
@@ -488,7 +489,8 @@ fn render_into(out: &mut String, input: &ReportInput) -> std::fmt::Result {
         .map(|s| s.max_deviation)
         .filter(|d| d.is_finite())
         .fold(drawn_max, f64::max);
-    let (drawn_tris, input_tris, input_pts) = input.segments.iter().fold((0, 0, 0), |a, s| (a.0 + s.triangles.len(), a.1 + s.input_size.1, a.2 + s.input_size.0));
+    let (drawn_tris, input_tris, input_pts) =
+        input.segments.iter().fold((0, 0, 0), |a, s| (a.0 + s.triangles.len(), a.1 + s.input_size.1, a.2 + s.input_size.0));
     let subset = if drawn_tris < input_tris {
         format!(" ({drawn_tris} of the {input_tris} input triangles drawn, between a stratified subset of the points that holds each segment's worst one)")
     } else {
@@ -767,11 +769,7 @@ fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
             })
             .collect();
         let done = t2.len() <= budget + budget / 3;
-        best = Some(DrawMesh {
-            points: sum.iter().map(|e| e.0.map(|v| v / e.1)).collect(),
-            deviation: sum.iter().map(|e| e.2).collect(),
-            triangles: t2,
-        });
+        best = Some(DrawMesh { points: sum.iter().map(|e| e.0.map(|v| v / e.1)).collect(), deviation: sum.iter().map(|e| e.2).collect(), triangles: t2 });
         if done {
             break;
         }
@@ -820,13 +818,7 @@ type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
 /// triangles (not the whole mesh again), so the cost is one pass over the mesh.
 /// Returns the input indices of the drawn points and the triangles over them.
 /// Deterministic.
-fn stratified_subset(
-    points: &[[f64; 3]],
-    triangles: &[[u32; 3]],
-    boundary: &[Vec<usize>],
-    budget: usize,
-    keep: Option<usize>,
-) -> (Vec<u32>, Vec<[u32; 3]>) {
+fn stratified_subset(points: &[[f64; 3]], triangles: &[[u32; 3]], boundary: &[Vec<usize>], budget: usize, keep: Option<usize>) -> (Vec<u32>, Vec<[u32; 3]>) {
     use std::collections::{HashMap, HashSet};
     let n = points.len();
     // (this runs beside the writing of the large files: one thread, no copies)
@@ -989,7 +981,17 @@ fn sorted_triangles(segs: &[SegmentView], view: &View3, fr: &Frame2) -> Vec<(f64
             let l = norm3(&n);
             let nz = if l > 0.0 { (n[2] / l).abs() } else { 0.0 };
             let depth = (q[0][2] + q[1][2] + q[2][2]) / 3.0 + if n[2] > 0.0 { bias } else { 0.0 };
-            let dev = t.iter().map(|&v| m.deviation[v as usize]).fold(f64::NAN, |a, d| if d.is_finite() { if a.is_nan() { d } else { a.max(d) } } else { a });
+            let dev = t.iter().map(|&v| m.deviation[v as usize]).fold(f64::NAN, |a, d| {
+                if d.is_finite() {
+                    if a.is_nan() {
+                        d
+                    } else {
+                        a.max(d)
+                    }
+                } else {
+                    a
+                }
+            });
             all.push((depth, si, q.map(|p| fr.px([p[0], p[1]])), nz, dev));
         }
     }
@@ -1082,7 +1084,8 @@ fn legend_segments(out: &mut String, segs: &[SegmentView], h: f64) -> std::fmt::
 
 /// Colour map for deviations: dark blue (0) through teal, green, yellow to red (max).
 fn dev_colour(f: f64) -> [u8; 3] {
-    const STOPS: [[f64; 3]; 6] = [[48.0, 18.0, 120.0], [40.0, 90.0, 190.0], [30.0, 160.0, 160.0], [80.0, 190.0, 80.0], [240.0, 210.0, 40.0], [215.0, 40.0, 30.0]];
+    const STOPS: [[f64; 3]; 6] =
+        [[48.0, 18.0, 120.0], [40.0, 90.0, 190.0], [30.0, 160.0, 160.0], [80.0, 190.0, 80.0], [240.0, 210.0, 40.0], [215.0, 40.0, 30.0]];
     let f = if f.is_finite() { f.clamp(0.0, 1.0) } else { 0.0 };
     let x = f * (STOPS.len() - 1) as f64;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
@@ -1160,13 +1163,8 @@ fn deviation_svg(out: &mut String, input: &ReportInput, view: &View3, vmax: f64,
 }
 
 fn pattern_svg(out: &mut String, p: &FlatPattern, unit: &str) -> std::fmt::Result {
-    let all: Vec<[f64; 2]> = p
-        .pieces
-        .iter()
-        .flat_map(|q| q.outline.iter().chain(q.holes.iter().flatten()))
-        .copied()
-        .filter(|q| q[0].is_finite() && q[1].is_finite())
-        .collect();
+    let all: Vec<[f64; 2]> =
+        p.pieces.iter().flat_map(|q| q.outline.iter().chain(q.holes.iter().flatten())).copied().filter(|q| q[0].is_finite() && q[1].is_finite()).collect();
     let lo = all.iter().fold([f64::INFINITY; 2], |a, q| [a[0].min(q[0]), a[1].min(q[1])]);
     let hi = all.iter().fold([f64::NEG_INFINITY; 2], |a, q| [a[0].max(q[0]), a[1].max(q[1])]);
     let (lo, hi) = if lo[0] <= hi[0] { (lo, hi) } else { ([0.0, 0.0], [1.0, 1.0]) };
@@ -1220,7 +1218,14 @@ fn pattern_svg(out: &mut String, p: &FlatPattern, unit: &str) -> std::fmt::Resul
     write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke-dasharray=\"2 2\"/>", a[0], a[1] + 4.0, a[0], yd + 6.0)?;
     write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke-dasharray=\"2 2\"/>", b[0], a[1] + 4.0, b[0], yd + 6.0)?;
     arrow_line(out, [a[0], yd], [b[0], yd])?;
-    write!(out, "<text class=\"dim\" data-value=\"{}\" x=\"{:.1}\" y=\"{:.1}\" stroke=\"none\" text-anchor=\"middle\">{} {unit}</text>", full(w), 0.5 * (a[0] + b[0]), yd + 17.0, fmt(w))?;
+    write!(
+        out,
+        "<text class=\"dim\" data-value=\"{}\" x=\"{:.1}\" y=\"{:.1}\" stroke=\"none\" text-anchor=\"middle\">{} {unit}</text>",
+        full(w),
+        0.5 * (a[0] + b[0]),
+        yd + 17.0,
+        fmt(w)
+    )?;
     write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke-dasharray=\"2 2\"/>", a[0] - 4.0, a[1], xd - 6.0, a[1])?;
     write!(out, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke-dasharray=\"2 2\"/>", a[0] - 4.0, b[1], xd - 6.0, b[1])?;
     arrow_line(out, [xd, a[1]], [xd, b[1]])?;
@@ -1237,9 +1242,22 @@ fn pattern_svg(out: &mut String, p: &FlatPattern, unit: &str) -> std::fmt::Resul
     // scale bar
     let len = nice_length(0.25 * w.max(h));
     let (sx, sy) = (a[0], height - 18.0);
-    write!(out, "<g id=\"scale-bar\" fill=\"#000000\" font-size=\"12\"><rect x=\"{sx:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"5\"/>", sy - 5.0, len * fr.scale)?;
+    write!(
+        out,
+        "<g id=\"scale-bar\" fill=\"#000000\" font-size=\"12\"><rect x=\"{sx:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"5\"/>",
+        sy - 5.0,
+        len * fr.scale
+    )?;
     write!(out, "<text x=\"{:.1}\" y=\"{sy:.1}\">{} {unit}</text></g>", sx + len * fr.scale + 8.0, fmt(len))?;
-    write!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"13\" text-anchor=\"end\">overall {} × {} {unit}, {} piece(s)</text>", width - 12.0, height - 12.0, fmt(w), fmt(h), p.pieces.len())?;
+    write!(
+        out,
+        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"13\" text-anchor=\"end\">overall {} × {} {unit}, {} piece(s)</text>",
+        width - 12.0,
+        height - 12.0,
+        fmt(w),
+        fmt(h),
+        p.pieces.len()
+    )?;
     out.push_str("</svg>");
     Ok(())
 }
@@ -1468,7 +1486,15 @@ fn wedge_svg(out: &mut String, rv: &RegressionView, id: &str) -> std::fmt::Resul
         h - m
     )?;
     write!(out, "<g font-size=\"12\" fill=\"#222222\"><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">x₀ = u₀'' →</text><text x=\"{m}\" y=\"{:.1}\">↑ x₁ = u₁''</text>", w - m, h - m + 16.0, m - 8.0)?;
-    write!(out, "<text x=\"{m}\" y=\"{:.1}\">window u₀'' ∈ [{}, {}], u₁'' ∈ [{}, {}] (axes scaled separately)</text></g>", h - 8.0, fmt(lo[0]), fmt(hi[0]), fmt(lo[1]), fmt(hi[1]))?;
+    write!(
+        out,
+        "<text x=\"{m}\" y=\"{:.1}\">window u₀'' ∈ [{}, {}], u₁'' ∈ [{}, {}] (axes scaled separately)</text></g>",
+        h - 8.0,
+        fmt(lo[0]),
+        fmt(hi[0]),
+        fmt(lo[1]),
+        fmt(hi[1])
+    )?;
     if !seen.is_empty() && widest < 0.01 {
         write!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" fill=\"#222222\">the wedges are under 1/100 rad wide at this scale: they lie along the x₁ axis</text>", m + 4.0, m + 14.0)?;
     }

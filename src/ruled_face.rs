@@ -375,7 +375,14 @@ impl RuledCadFace {
     /// Why the face cannot be taken as it is (in words): not developable to
     /// [`DEVELOPABLE_REL`], its curve of regression crossing it, an edge off the
     /// surface, a loop across the seam of a closed patch, no usable development.
-    pub fn new(stored: &StoredRuled, loops: &[Vec<[f64; 3]>], points: &[[f64; 3]], normals: &[[f64; 3]], uv: &[[f64; 2]], edge_tol: f64) -> Result<Self, String> {
+    pub fn new(
+        stored: &StoredRuled,
+        loops: &[Vec<[f64; 3]>],
+        points: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        uv: &[[f64; 2]],
+        edge_tol: f64,
+    ) -> Result<Self, String> {
         let plain = RuledPatchSurface::new(stored.patch.clone(), false).map_err(|e| format!("its patch is not usable ({e})"))?;
         let size = stored.patch.size();
         let (defect, crosses) = plain.developability_defect(16);
@@ -445,12 +452,12 @@ impl RuledCadFace {
         }
         let (outer, holes) = loops_st.split_first().ok_or("no boundary")?;
         let swap = |l: &Vec<[f64; 2]>| l.iter().map(|q| [q[1], q[0]]).collect::<Vec<_>>();
-        let region = crate::develop::Region::polygon(swap(outer), holes.iter().map(swap).collect()).map_err(|e| format!("its boundary is not a usable region ({e})"))?;
+        let region =
+            crate::develop::Region::polygon(swap(outer), holes.iter().map(swap).collect()).map_err(|e| format!("its boundary is not a usable region ({e})"))?;
         // the outline's chords within 1e-9 of the patch's size of the developed curves
         // (a fit's default is 1e-5 of the flat size): the pattern's area is the face's
         let opts = crate::develop::DevelopOptions { chord_tol: Some(CHORD_REL * size), ..crate::develop::DevelopOptions::default() };
-        let development = crate::develop::Development::new(surface.clone(), region, opts)
-            .map_err(|e| format!("its development failed ({e})"))?;
+        let development = crate::develop::Development::new(surface.clone(), region, opts).map_err(|e| format!("its development failed ({e})"))?;
         Ok(RuledCadFace { surface, loops: loops.to_vec(), loops_st, stored_as: stored.stored_as.clone(), defect, development })
     }
 
@@ -594,4 +601,3 @@ mod tests {
         assert_eq!(face.outer_trim().len(), 4);
     }
 }
-

@@ -28,9 +28,7 @@
 //!
 //! [`point_data`] turns a curved segment into the fit's [`PointDatum`]s in its frame.
 use crate::error::{Error, Result};
-use crate::estimate::{
-    add, angle_between, any_orthogonal, cross, dot, norm, scale, sub, unit, validate_mesh, EdgeKind, Estimates, FastMap, NO_TRIANGLE,
-};
+use crate::estimate::{add, angle_between, any_orthogonal, cross, dot, norm, scale, sub, unit, validate_mesh, EdgeKind, Estimates, FastMap, NO_TRIANGLE};
 use crate::fit::PointDatum;
 use crate::mesh::Mesh;
 use rayon::prelude::*;
@@ -620,13 +618,7 @@ impl Grower<'_> {
         sums.add(self.d, seed);
         let a0 = self.area[seed].max(1e-300);
         let mut nsum = scale(self.d.normal(seed), a0);
-        let mut crit = Criteria {
-            axis: self.d.normal(seed),
-            cos_gamma: cos_g,
-            sign: self.d.sign(seed),
-            ruling: self.d.ruling(seed),
-            cos_ruling: cos_r,
-        };
+        let mut crit = Criteria { axis: self.d.normal(seed), cos_gamma: cos_g, sign: self.d.sign(seed), ruling: self.d.ruling(seed), cos_ruling: cos_r };
         self.queue.clear();
         self.queue.push(seed as u32);
         let mut head = 0;
@@ -758,15 +750,10 @@ fn retain_of(tris: &mut Vec<u32>, f: impl Fn(usize) -> bool + Sync + Send) {
 /// positions do not depend on the order they are taken in, but for the sign of a
 /// zero bound, which the differences do not see).
 fn bbox_diagonal_par(mesh: &Mesh) -> f64 {
-    let bounds = |(lo, hi): ([f64; 3], [f64; 3]), p: &[f64; 3]| {
-        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
-    };
+    let bounds = |(lo, hi): ([f64; 3], [f64; 3]), p: &[f64; 3]| (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])));
     let Some(&first) = mesh.positions.first() else { return 0.0 };
-    let (lo, hi) = mesh
-        .positions
-        .par_chunks(1 << 16)
-        .map(|ch| ch.iter().fold((first, first), bounds))
-        .reduce(|| (first, first), |a, b| bounds(bounds(a, &b.0), &b.1));
+    let (lo, hi) =
+        mesh.positions.par_chunks(1 << 16).map(|ch| ch.iter().fold((first, first), bounds)).reduce(|| (first, first), |a, b| bounds(bounds(a, &b.0), &b.1));
     ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
 }
 
@@ -803,19 +790,13 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     if let Some(&bad) = per_slot.iter().find(|&&l| l != nslots) {
         return Err(Error::DimensionMismatch { what: "estimates (per-slot arrays)", expected: nslots, got: bad });
     }
-    let vertex_arrays_ok =
-        est.on_boundary.len() == nv && est.angle_defect.len() == nv && est.topology.vertex_triangle_offsets.len() == nv + 1;
+    let vertex_arrays_ok = est.on_boundary.len() == nv && est.angle_defect.len() == nv && est.topology.vertex_triangle_offsets.len() == nv + 1;
     let bad_slot = |c: &[u32; 3]| c.iter().any(|&s| s as usize >= nslots);
-    let bad_slots = if nt > PARALLEL_TRIANGLES {
-        est.corner_slots.par_iter().with_min_len(4096).any(bad_slot)
-    } else {
-        est.corner_slots.iter().any(bad_slot)
-    };
+    let bad_slots = if nt > PARALLEL_TRIANGLES { est.corner_slots.par_iter().with_min_len(4096).any(bad_slot) } else { est.corner_slots.iter().any(bad_slot) };
     if bad_slots || !vertex_arrays_ok {
         return Err(Error::DimensionMismatch { what: "estimates (slots or vertices)", expected: nslots, got: est.corner_slots.len() });
     }
-    let cone_ok =
-        opts.gamma0_deg > 0.0 && opts.gamma0_deg < 90.0 && opts.growth_margin_deg >= 0.0 && opts.growth_margin_deg < opts.gamma0_deg;
+    let cone_ok = opts.gamma0_deg > 0.0 && opts.gamma0_deg < 90.0 && opts.growth_margin_deg >= 0.0 && opts.growth_margin_deg < opts.gamma0_deg;
     if !cone_ok {
         return Err(Error::Geometry("segment options: need 0 < γ₀ < 90° and 0 ≤ margin < γ₀".into()));
     }
@@ -892,9 +873,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut d = TriData {
         tri: Vec::new(),
         flat: per_tri(nt, par, |t| est.corner_slots[t].iter().all(|&s| slot_flat[s as usize])),
-        smooth: per_tri(nt, par, |t| {
-            std::array::from_fn(|k| if topo.edge_kind[t][k] == EdgeKind::Smooth { topo.adjacent[t][k] } else { NO_TRIANGLE })
-        }),
+        smooth: per_tri(nt, par, |t| std::array::from_fn(|k| if topo.edge_kind[t][k] == EdgeKind::Smooth { topo.adjacent[t][k] } else { NO_TRIANGLE })),
         slot: per_tri(nslots, par, |s| {
             let n = est.normals[s];
             [n[0], n[1], n[2], if est.singular[s] { 1.0 } else { 0.0 }]
@@ -903,8 +882,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     };
     let mut seg_of = filled(nt, UNSET);
     let mut kinds: Vec<bool> = Vec::new(); // true = planar
-    // planar faces judged on the triangles' own planes (whole components, facets):
-    // never fragments, never merge targets (a neighbour's normals are not theirs)
+                                           // planar faces judged on the triangles' own planes (whole components, facets):
+                                           // never fragments, never merge targets (a neighbour's normals are not theirs)
     let mut by_planes: Vec<u32> = Vec::new();
     let cos_grow = (opts.gamma0_deg - opts.growth_margin_deg).to_radians().cos();
     let cos_keep = (opts.gamma0_deg - 0.5 * opts.growth_margin_deg).to_radians().cos();
@@ -914,17 +893,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     // 1. planar faces, then the smooth components of the rest (both serial, and
     //    neither reading the triangles' records, which are built meanwhile)
     let mut faces_and_components = || {
-        let mut g = Grower {
-            mesh,
-            est,
-            d: &d,
-            area,
-            seg_of: &mut seg_of,
-            mark: filled(nt, 0),
-            stamp: 0,
-            queue: Vec::new(),
-            rejected: Vec::new(),
-        };
+        let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark: filled(nt, 0), stamp: 0, queue: Vec::new(), rejected: Vec::new() };
         // 0. triangles the fit found to form a flat polyhedron: planar facets by
         //     their own planes, grown over smooth edges within the facet tolerance
         if let Some(mask) = opts.facet_triangles.as_deref().filter(|m| m.len() == nt) {
@@ -1033,11 +1002,8 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         }
         (comps, g.mark, g.stamp)
     };
-    let ((comps, mark, stamp), tri) = if par {
-        rayon::join(faces_and_components, || per_tri(nt, par, tri_of))
-    } else {
-        (faces_and_components(), per_tri(nt, par, tri_of))
-    };
+    let ((comps, mark, stamp), tri) =
+        if par { rayon::join(faces_and_components, || per_tri(nt, par, tri_of)) } else { (faces_and_components(), per_tri(nt, par, tri_of)) };
     d.tri = tri;
     let d = d;
     let mut g = Grower { mesh, est, d: &d, area, seg_of: &mut seg_of, mark, stamp, queue: Vec::new(), rejected: Vec::new() };
@@ -1098,11 +1064,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
                     let start = if crit.accepts(&d, seed) {
                         seed
                     } else {
-                        region
-                            .iter()
-                            .map(|&t| t as usize)
-                            .max_by(|&a, &b| dot(d.normal(a), crit.axis).total_cmp(&dot(d.normal(b), crit.axis)))
-                            .unwrap_or(seed)
+                        region.iter().map(|&t| t as usize).max_by(|&a, &b| dot(d.normal(a), crit.axis).total_cmp(&dot(d.normal(b), crit.axis))).unwrap_or(seed)
                     };
                     if !crit.accepts(&d, start) {
                         break;
@@ -1172,8 +1134,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         if seg_of[t] != UNSET {
             continue;
         }
-        let found =
-            mesh.triangles[t].iter().flat_map(|&v| topo.triangles_of(v as usize).iter()).map(|&u| seg_of[u as usize]).find(|&s| s != UNSET);
+        let found = mesh.triangles[t].iter().flat_map(|&v| topo.triangles_of(v as usize).iter()).map(|&u| seg_of[u as usize]).find(|&s| s != UNSET);
         match found {
             Some(s) => seg_of[t] = s,
             None => {
@@ -1259,9 +1220,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         for &id in &by_planes {
             judged_by_planes[id as usize] = true;
         }
-        let is_fragment = |s: usize| {
-            size[s] > 0 && !judged_by_planes[s] && (size[s] < opts.min_segment_triangles || (!kinds[s] && seg_area[s] < small_area))
-        };
+        let is_fragment = |s: usize| size[s] > 0 && !judged_by_planes[s] && (size[s] < opts.min_segment_triangles || (!kinds[s] && seg_area[s] < small_area));
         let mut order: Vec<usize> = (0..nseg).filter(|&s| is_fragment(s)).collect();
         order.sort_by(|&a, &b| seg_area[a].total_cmp(&seg_area[b]));
         let mut remap: Vec<u32> = (0..nseg as u32).collect();
@@ -1492,16 +1451,10 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
         let (edges, sharp) = &pairs[&key];
         let chains = chain_edges(edges);
         for (me, other) in [(key.0, key.1), (key.1, key.0)] {
-            segments[me as usize].neighbours.push(Neighbour {
-                segment: other as usize,
-                chains: chains.clone(),
-                shared_edges: edges.len(),
-                sharp: *sharp,
-            });
+            segments[me as usize].neighbours.push(Neighbour { segment: other as usize, chains: chains.clone(), shared_edges: edges.len(), sharp: *sharp });
         }
     }
-    let mut summary =
-        SegmentationSummary { merged_fragments, plane_tol: tol, planar_angle_deg: planar_angle.to_degrees(), ..Default::default() };
+    let mut summary = SegmentationSummary { merged_fragments, plane_tol: tol, planar_angle_deg: planar_angle.to_degrees(), ..Default::default() };
     for s in &segments {
         if s.is_planar() {
             summary.planar += 1;
@@ -1575,14 +1528,7 @@ fn slope_gradient_y(mesh: &Mesh, est: &Estimates, frame: &Frame, t: usize) -> Op
 /// surface can follow them (MATH.md §7). Each group goes to the curved neighbour it
 /// shares most edges with, or becomes a segment of its own. Returns the new
 /// assignment, or `None` when nothing moved.
-fn peel_turn_backs(
-    mesh: &Mesh,
-    est: &Estimates,
-    segments: &[Segment],
-    seg_of: &[u32],
-    planar_of: &[bool],
-    cos_merge: f64,
-) -> Option<(Vec<u32>, Vec<bool>)> {
+fn peel_turn_backs(mesh: &Mesh, est: &Estimates, segments: &[Segment], seg_of: &[u32], planar_of: &[bool], cos_merge: f64) -> Option<(Vec<u32>, Vec<bool>)> {
     let topo = &est.topology;
     let mut out = seg_of.to_vec();
     let mut planar = planar_of.to_vec();
@@ -1652,9 +1598,9 @@ fn peel_turn_backs(
                 .max_by_key(|&(o, c)| (c, std::cmp::Reverse(o)))
                 .map(|(o, _)| o)
                 .unwrap_or_else(|| {
-                planar.push(false);
-                (planar.len() - 1) as u32
-            });
+                    planar.push(false);
+                    (planar.len() - 1) as u32
+                });
             for &t in &group {
                 out[t as usize] = target;
             }
@@ -1926,11 +1872,9 @@ fn build_segment(
     par: bool,
     local: &mut [u32],
 ) -> Segment {
-    let by_incidence = par
-        && tris.len().saturating_mul(8) >= mesh.triangles.len()
-        && !tris.par_iter().with_min_len(4096).any(|&t| est.topology.degenerate[t as usize]);
-    let (verts, slots, vareas) =
-        if by_incidence { segment_vertices_par(mesh, est, seg_of, sid, local) } else { segment_vertices(mesh, est, &tris, local) };
+    let by_incidence =
+        par && tris.len().saturating_mul(8) >= mesh.triangles.len() && !tris.par_iter().with_min_len(4096).any(|&t| est.topology.degenerate[t as usize]);
+    let (verts, slots, vareas) = if by_incidence { segment_vertices_par(mesh, est, seg_of, sid, local) } else { segment_vertices(mesh, est, &tris, local) };
     let seg = build_segment_with(mesh, est, seg_of, sid, tris, planar, local, verts, slots, vareas, moments, par);
     clear_local(local, &seg.vertices);
     seg
@@ -2066,8 +2010,7 @@ fn build_segment_with(
         let mut defect_max: f64 = 0.0;
         // a vertex is interior when all its triangles are in the segment
         let interior_defects: Vec<Option<f64>> = ordered_map(&verts, par, |i, &v| {
-            let inside =
-                !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
+            let inside = !on_seg_boundary[i] && !est.on_boundary[v as usize] && topo.triangles_of(v as usize).iter().all(|&t| seg_of[t as usize] == sid);
             inside.then(|| est.angle_defect[v as usize].abs())
         });
         for dft in interior_defects.into_iter().flatten() {

@@ -168,10 +168,7 @@ pub fn ruling_parameters(face: &RuledFace, t_lo: f64, t_hi: f64, x0: f64, x1: f6
         if !(len > 0.0) {
             continue;
         }
-        let m = (0..=inner + 1)
-            .map(|k| face.bend(a + len * k as f64 / (inner + 1) as f64, x0, x1, &mut hint))
-            .fold(0.0f64, f64::max)
-            * 1.25;
+        let m = (0..=inner + 1).map(|k| face.bend(a + len * k as f64 / (inner + 1) as f64, x0, x1, &mut hint)).fold(0.0f64, f64::max) * 1.25;
         let strips = if m > 0.0 && m.is_finite() {
             let h = (8.0 * chord_tol / m).sqrt();
             ((len / h).ceil() as usize).clamp(1, MAX_STRIPS_PER_SPAN)
@@ -417,8 +414,7 @@ pub fn triangulate_cut(loops: &[Vec<[f64; 2]>], cuts: &[f64], scale: f64) -> Res
         // flood fill from the outside: crossing a loop edge flips inside/outside,
         // crossing a cut does not
         let key = |a: u32, b: u32| (a.min(b), a.max(b));
-        let boundary: std::collections::HashSet<(u32, u32)> =
-            edges[..loop_edges].iter().map(|e| key(e[0] as u32, e[1] as u32)).collect();
+        let boundary: std::collections::HashSet<(u32, u32)> = edges[..loop_edges].iter().map(|e| key(e[0] as u32, e[1] as u32)).collect();
         let nf = cdt.num_all_faces();
         let mut state = vec![u8::MAX; nf];
         let mut queue = std::collections::VecDeque::new();
@@ -574,8 +570,17 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
     };
     let loops3: Vec<Vec<[f64; 3]>> = std::iter::once(outline).chain(holes.iter().map(|h| h.as_slice())).filter(|l| l.len() >= 3).map(thin).collect();
     let o = outline[0];
-    let loops2: Vec<Vec<[f64; 2]>> =
-        loops3.iter().map(|l| l.iter().map(|p| { let d = sub3(p, &o); [dot3(&d, &e1), dot3(&d, &e2)] }).collect()).collect();
+    let loops2: Vec<Vec<[f64; 2]>> = loops3
+        .iter()
+        .map(|l| {
+            l.iter()
+                .map(|p| {
+                    let d = sub3(p, &o);
+                    [dot3(&d, &e1), dot3(&d, &e2)]
+                })
+                .collect()
+        })
+        .collect();
     let Ok((pts, mut tris)) = triangulate_cut(&loops2, &[], 1.0) else { return FaceMesh::default() };
     // the loops' points are the first ones, in order: no new point is made
     let flat3: Vec<[f64; 3]> = loops3.into_iter().flatten().collect();
@@ -825,12 +830,7 @@ pub fn fitted_faces(segments: &[SegmentSamples], results: &[SegmentResult], piec
         segments.par_iter().zip(results.par_iter()).enumerate().map(|(i, (s, r))| segment_face(s, r, pieces.get(i), chord_tol)).collect();
     let nv: usize = faces.iter().map(|f| f.positions.len()).sum();
     let nt: usize = faces.iter().map(|f| f.triangles.len()).sum();
-    let mut mesh = Mesh {
-        positions: Vec::with_capacity(nv),
-        triangles: Vec::with_capacity(nt),
-        part_of_triangle: Vec::with_capacity(nt),
-        ..Mesh::default()
-    };
+    let mut mesh = Mesh { positions: Vec::with_capacity(nv), triangles: Vec::with_capacity(nt), part_of_triangle: Vec::with_capacity(nt), ..Mesh::default() };
     let (mut normals, mut uvs) = (Vec::with_capacity(nv), Vec::with_capacity(nv));
     for (i, f) in faces.into_iter().enumerate() {
         let base = mesh.positions.len() as u32;

@@ -154,7 +154,8 @@ fn import_caps_are_set_from_the_command_line() {
     refused_with(&[&fixture("bad/gltf_deep_node_chain.gltf"), "--max-nesting", "3"], &["nesting limit of 3 levels"]);
     // the same file within raised caps is read (and then refused for what it is)
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let (code, _, stderr) = common::torse(&["fit", &fixture("bad/gltf_deep_node_chain.gltf"), "--max-nesting", "400", "-o", dir.path().join("o").to_str().unwrap_or_default()]);
+    let (code, _, stderr) =
+        common::torse(&["fit", &fixture("bad/gltf_deep_node_chain.gltf"), "--max-nesting", "400", "-o", dir.path().join("o").to_str().unwrap_or_default()]);
     assert!(!stderr.contains("nesting limit"), "{code}: {stderr}");
 }
 

@@ -77,8 +77,7 @@ fn cones_cli_coarse_and_fine() {
     for level in [3usize, 5] {
         let out = dir.path().join(format!("out{level}"));
         let lv = level.to_string();
-        let (code, stdout, stderr) =
-            torse(&["cones", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--level", &lv]);
+        let (code, stdout, stderr) = torse(&["cones", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--level", &lv]);
         assert_eq!(code, 0, "{stdout}\n{stderr}");
         for f in ["cones.step", "development.dxf", "development.svg", "plots.svg", "report.json"] {
             let p = out.join(f);
@@ -115,8 +114,7 @@ fn cones_cli_coarse_and_fine() {
         // ezdxf: closed outlines
         let dxf = dxf_check(&out.join("development.dxf"));
         assert_eq!(dxf["ok"], true, "{dxf:#}");
-        let outlines: Vec<&Value> =
-            dxf["pieces"].as_array().unwrap().iter().filter(|p| p["layer"] == "OUTLINE").collect();
+        let outlines: Vec<&Value> = dxf["pieces"].as_array().unwrap().iter().filter(|p| p["layer"] == "OUTLINE").collect();
         assert!(!outlines.is_empty(), "{dxf:#}");
         assert!(outlines.iter().all(|p| p["closed"] == true), "{dxf:#}");
 
@@ -133,8 +131,7 @@ fn cones_cli_form_15_and_bad_input() {
     let input = dir.path().join("duct.obj");
     write_duct(&input);
     let out = dir.path().join("out");
-    let (code, stdout, stderr) =
-        torse(&["cones", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--level", "2", "--form", "15"]);
+    let (code, stdout, stderr) = torse(&["cones", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--level", "2", "--form", "15"]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     assert_eq!(read_json(&out.join("report.json"))["form"], "SumOfSquares");
     let (code, _, _) = torse(&["cones", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--form", "17"]);

@@ -174,7 +174,20 @@ fn inflection_generator_exactly_on_a_sample_row() {
     let m = 3000;
     let g = |y: f64| (1.0 + (y / 10.0).cos().powi(2)).sqrt();
     let h = ymax / m as f64;
-    let arc = (0..=m).map(|i| g(i as f64 * h) * if i == 0 || i == m { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>() * h / 3.0;
+    let arc = (0..=m)
+        .map(|i| {
+            g(i as f64 * h)
+                * if i == 0 || i == m {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                }
+        })
+        .sum::<f64>()
+        * h
+        / 3.0;
     let mut flats = Vec::new();
     // 60 rows: row 40 is y = 10π; 61 rows: the inflection falls between rows
     for rows in [60, 61] {

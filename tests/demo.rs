@@ -76,7 +76,8 @@ fn demo_step_reads_back_in_opencascade_with_the_same_surface() {
     // the pattern as a browser draws it (the picture in the README's quick start is
     // this screenshot): an image with the piece filled and outlined
     let view = out.join("view.html");
-    std::fs::write(&view, "<!doctype html><html><body style=\"margin:10px;background:#fff\"><img src=\"development.svg\" style=\"width:880px\"></body></html>").unwrap();
+    std::fs::write(&view, "<!doctype html><html><body style=\"margin:10px;background:#fff\"><img src=\"development.svg\" style=\"width:880px\"></body></html>")
+        .unwrap();
     let png = out.join("pattern.png");
     let shot = std::process::Command::new("bash")
         .arg(common::manifest().join("scripts/browser.sh"))

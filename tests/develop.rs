@@ -79,13 +79,7 @@ impl Ruled for Cone {
         let (sa, ca) = self.alpha.sin_cos();
         let u = [sa * c, sa * s, ca];
         let du = [-sa * s, sa * c, 0.0];
-        RulingFrame {
-            point: [x * u[0], x * u[1], x * u[2]],
-            point_dt: [x * du[0], x * du[1], 0.0],
-            ruling: u,
-            ruling_dt: du,
-            normal: [ca * c, ca * s, -sa],
-        }
+        RulingFrame { point: [x * u[0], x * u[1], x * u[2]], point_dt: [x * du[0], x * du[1], 0.0], ruling: u, ruling_dt: du, normal: [ca * c, ca * s, -sa] }
     }
 }
 
@@ -228,7 +222,13 @@ fn random_type3_surfaces_develop_isometrically() {
             let e = polyline_checks(&d, seed);
             assert!(e < 1e-9, "{ctx}: polyline error {e}");
             if std::env::var("DEVELOP_VERBOSE").is_ok() {
-                eprintln!("kind {kind} seed {seed}: len {:.1e} area {:.1e} est {:.1e} polyline {e:.1e} spans {}", rep.max_length_error_rel, rep.area_error_rel, rep.estimated_integration_error, d.span_count());
+                eprintln!(
+                    "kind {kind} seed {seed}: len {:.1e} area {:.1e} est {:.1e} polyline {e:.1e} spans {}",
+                    rep.max_length_error_rel,
+                    rep.area_error_rel,
+                    rep.estimated_integration_error,
+                    d.span_count()
+                );
             }
             // the outline encloses the flat area up to the chord tolerance
             let piece = d.flat_piece();
@@ -426,9 +426,8 @@ fn tube_is_cut_along_its_shortest_ruling() {
     assert!(rep.max_length_error_rel < 1e-9 && rep.area_error_rel < 1e-9, "{rep:?}");
     // the unrolled width is the circumference
     let piece = &c.pattern.pieces[0];
-    let (lo, hi) = piece.outline.iter().fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), p| {
-        ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-    });
+    let (lo, hi) =
+        piece.outline.iter().fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]));
     let dims = [hi[0] - lo[0], hi[1] - lo[1]];
     assert!(dims.iter().any(|w| (w - TAU * r).abs() < 1e-9), "{dims:?}");
 }
@@ -450,10 +449,7 @@ fn bracket(l1: f64, l2: f64, r: f64, angle: f64, w: f64, flip: bool) -> Connecte
     let p2 = PlanarDevelopment::new(leg2, vec![], 1e-12).unwrap().with_label("leg2");
     let cyl = Development::new(Bend { r, angle }, Region::slab(0.0, angle, 0.0, w).unwrap(), DevelopOptions { label: "bend".into(), ..opts() }).unwrap();
     let pieces = vec![p1.into(), cyl.into(), p2.into()];
-    let joins = [
-        Join { a: 0, b: 1, p: [0.0, 0.0, 0.0], q: [w, 0.0, 0.0], marking: None },
-        Join { a: 1, b: 2, p: e(0.0), q: e(w), marking: None },
-    ];
+    let joins = [Join { a: 0, b: 1, p: [0.0, 0.0, 0.0], q: [w, 0.0, 0.0], marking: None }, Join { a: 1, b: 2, p: e(0.0), q: e(w), marking: None }];
     connect(pieces, &joins, &ConnectOptions::default()).unwrap()
 }
 
@@ -570,10 +566,12 @@ fn mapping_both_ways_carries_holes_and_markings() {
     }
     // a circular hole in the parameter plane: its flat area is its 3D area
     let (tc, xc, rad) = (0.5 * (t0 + t1), 0.5 * (a + b), 0.1);
-    let hole: Vec<[f64; 2]> = (0..64).map(|k| {
-        let th = TAU * k as f64 / 64.0;
-        [tc + rad * (t1 - t0) * th.cos(), xc + rad * (b - a) * th.sin()]
-    }).collect();
+    let hole: Vec<[f64; 2]> = (0..64)
+        .map(|k| {
+            let th = TAU * k as f64 / 64.0;
+            [tc + rad * (t1 - t0) * th.cos(), xc + rad * (b - a) * th.sin()]
+        })
+        .collect();
     let region = Region::polygon(d.region().outer().to_vec(), vec![hole.clone()]).unwrap();
     let dh = d.with_region(region).unwrap();
     let rep = dh.report();

@@ -112,10 +112,12 @@ fn dxf_reads_in_ezdxf_with_exact_areas() {
 fn exact_pattern() -> FlatPattern {
     let tau = std::f64::consts::TAU;
     let arc = |c: [f64; 2], r: f64, t0: f64, t1: f64, n: usize| -> Vec<[f64; 2]> {
-        (0..=n).map(|i| {
-            let t = t0 + (t1 - t0) * i as f64 / n as f64;
-            [c[0] + r * t.cos(), c[1] + r * t.sin()]
-        }).collect()
+        (0..=n)
+            .map(|i| {
+                let t = t0 + (t1 - t0) * i as f64 / n as f64;
+                [c[0] + r * t.cos(), c[1] + r * t.sin()]
+            })
+            .collect()
     };
     let mut hole = arc([90.0, 30.0], 15.0, tau, 0.0, 96);
     hole.pop();
@@ -313,8 +315,7 @@ fn svg_is_well_formed_true_size_and_has_a_scale_bar() {
 
     // viewBox holds every point (y flipped), width/height in mm match it
     let svg_tag = s.lines().find(|l| l.starts_with("<svg")).expect("svg tag");
-    let vb: Vec<f64> =
-        attr(svg_tag, "viewBox").expect("viewBox").split_whitespace().map(|v| v.parse().expect("number")).collect();
+    let vb: Vec<f64> = attr(svg_tag, "viewBox").expect("viewBox").split_whitespace().map(|v| v.parse().expect("number")).collect();
     assert_eq!(vb.len(), 4);
     assert!(vb.iter().all(|v| v.is_finite()) && vb[2] > 0.0 && vb[3] > 0.0);
     for piece in &p.pieces {

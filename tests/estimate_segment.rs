@@ -140,11 +140,7 @@ fn check_partition(m: &Mesh, est: &Estimates, s: &Segmentation, gamma0: f64) {
         assert!(!seg.boundary_loops.is_empty() || seg.stats.interior_vertices == seg.vertices.len());
         if !seg.is_planar() {
             // γ₀, stretched by at most the 5° margin where a fragment merged in
-            assert!(
-                seg.stats.max_normal_angle_deg <= gamma0 + 5.0 + 1e-9,
-                "segment {i}: normal at {}° from the axis",
-                seg.stats.max_normal_angle_deg
-            );
+            assert!(seg.stats.max_normal_angle_deg <= gamma0 + 5.0 + 1e-9, "segment {i}: normal at {}° from the axis", seg.stats.max_normal_angle_deg);
             let pd = point_data(m, est, seg, &PointDataOptions::default()).unwrap();
             let regular = seg.vertex_slots.iter().filter(|&&s| !est.singular[s as usize]).count();
             assert_eq!(pd.len(), regular);
@@ -468,11 +464,7 @@ fn noisy_fine_cone() {
     let rev = worst_reversal(&est, &s, &rows_of(&params, true));
     println!("noisy fine cone: worst t reversal {rev:.4} of the t range");
     for g in s.segments.iter().filter(|g| !g.is_planar()) {
-        println!(
-            "noisy fine cone: curved segment of {} triangles, t reversal fraction {:.4}",
-            g.triangles.len(),
-            g.stats.t_reversal_fraction
-        );
+        println!("noisy fine cone: curved segment of {} triangles, t reversal fraction {:.4}", g.triangles.len(), g.stats.t_reversal_fraction);
         assert!(g.stats.t_reversal_fraction < 0.05, "{:?}", g.stats);
     }
     let big: f64 = s.segments.iter().filter(|g| !g.is_planar() && g.stats.area > 0.1 * est.summary.total_area).map(|g| g.stats.area).sum();
@@ -691,8 +683,7 @@ fn model(rel: &str) -> Mesh {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/models").join(rel);
     assert!(path.exists(), "{rel}: fixture missing at {}", path.display());
     let limits = torse::io::limits::ImportLimits::default();
-    let imported =
-        if rel.ends_with(".obj") { torse::io::obj::read_obj(&path, &limits) } else { torse::io::gltf::read_gltf(&path, &limits) };
+    let imported = if rel.ends_with(".obj") { torse::io::obj::read_obj(&path, &limits) } else { torse::io::gltf::read_gltf(&path, &limits) };
     let m = imported.unwrap_or_else(|e| panic!("{rel}: {e}")).mesh;
     let (w, _) = weld(&m, WELD_REL_TOL * m.bbox_diagonal());
     w
@@ -719,12 +710,7 @@ fn real_capsule_caps_hold_the_curvature() {
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("capsule.obj", &est, &s, (0.0, 0.0), (0.0, 0.0, 0.0));
     check_partition(&m, &est, &s, 60.0);
-    println!(
-        "capsule: max per-vertex |defect| {:.4}, total {:.4} (4π = {:.4})",
-        est.summary.max_abs_defect,
-        est.summary.total_abs_defect,
-        4.0 * PI
-    );
+    println!("capsule: max per-vertex |defect| {:.4}, total {:.4} (4π = {:.4})", est.summary.max_abs_defect, est.summary.total_abs_defect, 4.0 * PI);
     assert!(est.summary.max_abs_defect < 0.01);
     assert!((est.summary.total_defect - 4.0 * PI).abs() < 1e-6);
     // per region: the pieces of the caps hold (nearly) all of it

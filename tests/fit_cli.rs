@@ -13,7 +13,8 @@ fn report(dir: &Path) -> Value {
 }
 
 fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
     v.sort();
     v
 }
@@ -76,7 +77,11 @@ fn fit_written(rel: &str, extra: &[&str], status: &str) -> (Value, Value) {
     // the faces lie within the tolerance of the input
     let diag = r["bbox_diagonal"].as_f64().unwrap();
     let cad = rel.to_ascii_lowercase().ends_with(".step");
-    let measured = if cad { common::occ_deviation_dense(Path::new(&inp), &out.join("surface.step")) } else { common::occ_deviation(Path::new(&inp), &out.join("surface.step")) };
+    let measured = if cad {
+        common::occ_deviation_dense(Path::new(&inp), &out.join("surface.step"))
+    } else {
+        common::occ_deviation(Path::new(&inp), &out.join("surface.step"))
+    };
     let to_surface = measured["input_to_surface"]["max"].as_f64().unwrap();
     // (a fit over the tolerance leaves parts of the input's faces uncovered; the report
     // measures their edges at the reader's boundary samples, and between those the
@@ -369,11 +374,21 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     }
     // the side unrolls to one rectangle 2π·2 × 10 (area 125.66, perimeter 45.13)
     let (_, dxf) = dxf_of("step/occt-cylinder.step", &[]);
-    let side = dxf["pieces"].as_array().unwrap().iter().map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap())).fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let side = dxf["pieces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap()))
+        .fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
     assert!((side.0 - 40.0 * pi).abs() < 1e-3 * 40.0 * pi && (side.1 - 2.0 * (4.0 * pi + 10.0)).abs() < 1e-3 * side.1, "{side:?}");
     // the frustum's side unrolls to one annular sector: radii 10.198 / 20.396, angle 1.2322
     let (_, dxf) = dxf_of("step/occt-cone.step", &[]);
-    let side = dxf["pieces"].as_array().unwrap().iter().map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap())).fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let side = dxf["pieces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap()))
+        .fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
     let (r1, r2) = (104f64.sqrt(), 2.0 * 104f64.sqrt());
     let angle = 2.0 * pi * 2.0 / r1;
     let sector = 0.5 * angle * (r2 * r2 - r1 * r1);
@@ -474,7 +489,13 @@ fn levels_of_detail_trade_deviation_for_control_planes() {
         assert_eq!(stderr.contains("over tolerance"), over, "--lod {lod}: {stderr}");
         // the figure is the one OpenCASCADE measures on the faces written
         let measured = common::occ_deviation(Path::new(&inp), &out.join("surface.step"));
-        common::assert_deviation_measured(&format!("--lod {lod}"), dev(&r), measured["input_to_surface"]["max"].as_f64().unwrap(), r["bbox_diagonal"].as_f64().unwrap(), 2.0);
+        common::assert_deviation_measured(
+            &format!("--lod {lod}"),
+            dev(&r),
+            measured["input_to_surface"]["max"].as_f64().unwrap(),
+            r["bbox_diagonal"].as_f64().unwrap(),
+            2.0,
+        );
         // every level is still exactly developable: its development is an isometry
         // along the rulings and between nearby pairs; the area agrees to rounding, or
         // the warning says it does not
@@ -591,7 +612,8 @@ fn crumpled_developable_is_refused_honestly_and_its_worst_segment_is_named() {
     let worst = r["max_deviation"].as_f64().unwrap();
     assert!(worst > r["tolerance"].as_f64().unwrap());
     // the message quotes the report's worst deviation
-    let quoted: f64 = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("deviation in message");
+    let quoted: f64 =
+        stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("deviation in message");
     // (to 4 significant digits: the figure a reader needs, report.json has them all)
     assert!((quoted - worst).abs() <= 5e-4 * worst, "message says {quoted}, report {worst}");
     let figure = stderr.split("worst deviation ").nth(1).and_then(|s| s.split_whitespace().next()).unwrap();

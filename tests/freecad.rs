@@ -116,7 +116,9 @@ fn check_imported(case: &str) -> Value {
     }
     // the report's figures are on the feature
     let props = &rec["surface_props"];
-    for (p, k) in [("MaxDeviation", "max_deviation"), ("RmsDeviation", "rms_deviation"), ("Area3D", "area_3d"), ("AreaFlat", "area_flat"), ("Tolerance", "tolerance")] {
+    for (p, k) in
+        [("MaxDeviation", "max_deviation"), ("RmsDeviation", "rms_deviation"), ("Area3D", "area_3d"), ("AreaFlat", "area_flat"), ("Tolerance", "tolerance")]
+    {
         assert_eq!(f(&props[p]), f(&rep[k]), "{case}: property {p}");
     }
     assert_eq!(props["Status"], "ok");
@@ -171,7 +173,12 @@ fn freecad_cone_face() {
     let perimeter = f(&exact["arc1"]) + f(&exact["arc2"]) + 2.0 * f(&exact["slant"]);
     let a = f(&rec["surface"]["area"]);
     let flat = f(&rec["pattern"]["area"]);
-    eprintln!("cone: exact area {a_exact}, FreeCAD on surface.step {a} ({:.2e}), pattern {flat} ({:.2e}), bound {:.2e}", rel(a, a_exact), rel(flat, a_exact), d * perimeter / a_exact);
+    eprintln!(
+        "cone: exact area {a_exact}, FreeCAD on surface.step {a} ({:.2e}), pattern {flat} ({:.2e}), bound {:.2e}",
+        rel(a, a_exact),
+        rel(flat, a_exact),
+        d * perimeter / a_exact
+    );
     assert!((a - a_exact).abs() <= d * perimeter, "surface area {a} vs exact {a_exact}");
     assert!((flat - a_exact).abs() <= d * perimeter, "pattern area {flat} vs exact {a_exact}");
     // the GUI entry point on the same face, picked as a selection object, adds the same
@@ -475,7 +482,8 @@ fn object<'a>(doc: &'a Value, suffix: &str) -> &'a Value {
 }
 
 fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{dir:?}: {e}")).map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{dir:?}: {e}")).map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     v.sort();
     v
 }
@@ -594,7 +602,12 @@ fn freecad_headless_mesh_file() {
     let v = inspect("bracket-obj", &[&saved]);
     let doc = &v["documents"][saved.to_str().unwrap()];
     let surf = check_saved_document("bracket.obj", doc, &rep, &out, "Mesh::Feature");
-    eprintln!("bracket.obj: surface feature {} mm² vs report area_3d {} ({:.2e})", surf["shape"]["area"], rep["area_3d"], rel(f(&surf["shape"]["area"]), f(&rep["area_3d"])));
+    eprintln!(
+        "bracket.obj: surface feature {} mm² vs report area_3d {} ({:.2e})",
+        surf["shape"]["area"],
+        rep["area_3d"],
+        rel(f(&surf["shape"]["area"]), f(&rep["area_3d"]))
+    );
     // the model is the OBJ's mesh, every triangle of it
     let text = std::fs::read_to_string(&input).unwrap();
     let triangles: usize = text.lines().filter(|l| l.starts_with("f ")).map(|l| l.split_whitespace().count() - 3).sum();
@@ -691,7 +704,13 @@ fn freecad_options_to_args() {
         assert_eq!(v["ok"], false, "{case} was accepted: {v}");
         assert!(v["unexpected"].is_null(), "{case}: not a ValueError: {v}");
         let e = v["error"].as_str().unwrap();
-        let what = if case.contains("_k_") { "K-factor" } else if case.contains("tolerance") { "tolerance" } else { "output" };
+        let what = if case.contains("_k_") {
+            "K-factor"
+        } else if case.contains("tolerance") {
+            "tolerance"
+        } else {
+            "output"
+        };
         assert!(e.contains(what), "{case}: {e}");
     }
     assert!(a["bad_k_high"]["error"].as_str().unwrap().contains("outside [0, 1]"));
@@ -703,7 +722,13 @@ fn freecad_options_to_args() {
     assert_eq!(args_of(&json_args(&env["fit"])), ["--tolerance", "0.02", "--outputs", "step,dxf"]);
     assert_eq!(args_of(&json_args(&env["empty"])), Vec::<&str>::new());
     assert_eq!(env["sheet_metal_yes"]["value"]["sheet_metal"], true);
-    for (case, var) in [("bad_flag", "TORSE_SHEET_METAL"), ("bad_k", "TORSE_K_FACTOR"), ("bad_k_without_sheet_metal", "TORSE_K_FACTOR"), ("bad_tolerance", "TORSE_TOLERANCE"), ("bad_outputs", "TORSE_OUTPUTS")] {
+    for (case, var) in [
+        ("bad_flag", "TORSE_SHEET_METAL"),
+        ("bad_k", "TORSE_K_FACTOR"),
+        ("bad_k_without_sheet_metal", "TORSE_K_FACTOR"),
+        ("bad_tolerance", "TORSE_TOLERANCE"),
+        ("bad_outputs", "TORSE_OUTPUTS"),
+    ] {
         assert_eq!(env[case]["ok"], false, "{case}");
         assert!(env[case]["error"].as_str().unwrap().starts_with(var), "{case}: {}", env[case]["error"]);
     }
@@ -860,7 +885,12 @@ fn freecad_headless_gltf_file() {
     let a = f(&surf["shape"]["area"]);
     assert!(rel(a, f(&rep["area_3d"]) * mm2) < 1e-6, "FreeCAD area {a} mm² vs report area_3d {} m²", rep["area_3d"]);
     let pat = object(doc, "Pattern");
-    assert!(rel(f(&pat["pattern"]["area"]), f(&rep["area_flat"]) * mm2) < 1e-9, "pattern {} mm² vs report area_flat {} m²", pat["pattern"]["area"], rep["area_flat"]);
+    assert!(
+        rel(f(&pat["pattern"]["area"]), f(&rep["area_flat"]) * mm2) < 1e-9,
+        "pattern {} mm² vs report area_flat {} m²",
+        pat["pattern"]["area"],
+        rep["area_flat"]
+    );
 }
 
 #[test]

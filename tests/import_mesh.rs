@@ -7,9 +7,7 @@ use torse::io::obj::{read_obj, read_obj_from};
 use torse::mesh::{ImportedMesh, LengthUnit, Mesh};
 
 fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(rel)
 }
 
 fn model(rel: &str) -> PathBuf {
@@ -39,22 +37,11 @@ fn check_consistent(m: &Mesh, what: &str) {
     let n = m.positions.len();
     assert!(!m.triangles.is_empty(), "{what}: no triangles");
     for t in &m.triangles {
-        assert!(
-            t.iter().all(|&i| (i as usize) < n),
-            "{what}: index out of range in {t:?}"
-        );
+        assert!(t.iter().all(|&i| (i as usize) < n), "{what}: index out of range in {t:?}");
     }
-    assert!(
-        m.positions.iter().flatten().all(|v| v.is_finite()),
-        "{what}: non-finite position"
-    );
+    assert!(m.positions.iter().flatten().all(|v| v.is_finite()), "{what}: non-finite position");
     assert_eq!(m.part_of_triangle.len(), m.triangles.len(), "{what}");
-    assert!(
-        m.part_of_triangle
-            .iter()
-            .all(|&p| (p as usize) < m.part_names.len()),
-        "{what}"
-    );
+    assert!(m.part_of_triangle.iter().all(|&p| (p as usize) < m.part_names.len()), "{what}");
     if let Some(ns) = &m.normals {
         assert_eq!(ns.len(), n, "{what}: normals");
         for v in ns {
@@ -71,11 +58,7 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 fn norm(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
@@ -119,10 +102,7 @@ fn assert_bbox(m: &Mesh, lo: [f64; 3], hi: [f64; 3], tol: f64, what: &str) {
 fn trimesh_tube_with_missing_mtl() {
     let text = std::fs::read_to_string(model("trimesh/tube.obj")).unwrap();
     assert!(text.contains("mtllib fat_pipe.mtl"));
-    assert!(
-        !model("trimesh/fat_pipe.mtl").exists(),
-        "the test needs the .mtl to be missing"
-    );
+    assert!(!model("trimesh/fat_pipe.mtl").exists(), "the test needs the .mtl to be missing");
     let m = obj("trimesh/tube.obj");
     // 120 `f` lines, all triangles; 128 `v` lines (seam duplicates are kept, not welded)
     assert_eq!(m.triangles.len(), 120);
@@ -168,12 +148,7 @@ fn compas_hypar_quads_are_split() {
     assert_eq!(m.triangles.len(), 128);
     for p in &m.positions {
         let [x, y, z] = *p;
-        assert_close(
-            z,
-            3.0 - 0.6 * x - 0.6 * y + 0.24 * x * y,
-            1e-9,
-            "hypar surface",
-        );
+        assert_close(z, 3.0 - 0.6 * x - 0.6 * y + 0.24 * x * y, 1e-9, "hypar surface");
     }
     assert_bbox(&m, [0.0, 0.0, 0.0], [5.0, 5.0, 3.0], 1e-9, "hypar");
 }
@@ -218,11 +193,7 @@ fn trimesh_cube_glb() {
     assert_eq!(m.triangles.len(), 12);
     assert_bbox(&m, [-1.0; 3], [1.0; 3], 1e-5, "cube");
     assert_close(area(&m), 24.0, 1e-4, "cube area");
-    assert_eq!(
-        edges_with_use(&m, 2),
-        18,
-        "closed cube: every edge shared twice"
-    );
+    assert_eq!(edges_with_use(&m, 2), 18, "closed cube: every edge shared twice");
 }
 
 #[test]
@@ -249,10 +220,7 @@ fn openmaterial_cone_external_buffer() {
     assert_close(apex[0][0].hypot(apex[0][2]), 0.0, 1e-6, "apex on axis");
     for p in m.positions.iter().filter(|p| p[1] < -0.999) {
         let r = p[0].hypot(p[2]);
-        assert!(
-            r < 1e-6 || (r - 1.0).abs() < 1e-6,
-            "base vertex at radius {r}"
-        );
+        assert!(r < 1e-6 || (r - 1.0).abs() < 1e-6, "base vertex at radius {r}");
     }
 }
 
@@ -284,22 +252,12 @@ fn openmaterial_sphere_data_uri() {
 
 /// L-shaped hexagon starting next to its reflex corner, so that the fan from the
 /// first corner covers area outside the polygon.
-const L_SHAPE: [[f64; 2]; 6] = [
-    [2.0, 1.0],
-    [1.0, 1.0],
-    [1.0, 2.0],
-    [0.0, 2.0],
-    [0.0, 0.0],
-    [2.0, 0.0],
-];
+const L_SHAPE: [[f64; 2]; 6] = [[2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0], [0.0, 0.0], [2.0, 0.0]];
 
 #[test]
 fn non_convex_polygon_is_ear_clipped() {
     // in the xy plane, and moved isometrically into a tilted plane
-    let placements: [fn([f64; 2]) -> [f64; 3]; 2] = [
-        |[x, y]| [x, y, 0.0],
-        |[x, y]| [0.6 * x - 0.48 * y + 0.1, 0.8 * x + 0.36 * y, 0.8 * y + 3.0],
-    ];
+    let placements: [fn([f64; 2]) -> [f64; 3]; 2] = [|[x, y]| [x, y, 0.0], |[x, y]| [0.6 * x - 0.48 * y + 0.1, 0.8 * x + 0.36 * y, 0.8 * y + 3.0]];
     for place in placements {
         let pts: Vec<[f64; 3]> = L_SHAPE.iter().map(|&p| place(p)).collect();
         let mut text = String::from("o L\n");
@@ -311,9 +269,7 @@ fn non_convex_polygon_is_ear_clipped() {
         assert_eq!(m.triangles.len(), 4);
         assert_close(area(&m), 3.0, 1e-9, "L area");
         // the fan would not do: it covers the notch and double-counts
-        let fan: f64 = (1..5)
-            .map(|k| 0.5 * norm(cross(sub(pts[k], pts[0]), sub(pts[k + 1], pts[0]))))
-            .sum();
+        let fan: f64 = (1..5).map(|k| 0.5 * norm(cross(sub(pts[k], pts[0]), sub(pts[k + 1], pts[0])))).sum();
         assert!((fan - 3.0).abs() > 0.5, "fixture must defeat a fan ({fan})");
         // every triangle keeps the polygon's orientation
         let n = cross(sub(pts[5], pts[4]), sub(pts[3], pts[4]));
@@ -369,12 +325,7 @@ fn large_polygons_are_fast_and_exact() {
                 p[0] * q[1] - p[1] * q[0]
             })
             .sum::<f64>();
-    assert_close(
-        exact,
-        (2 * teeth) as f64 + 10.0 * teeth as f64,
-        1e-9,
-        "comb area",
-    );
+    assert_close(exact, (2 * teeth) as f64 + 10.0 * teeth as f64, 1e-9, "comb area");
     let m = read_obj_from(text.as_bytes(), Path::new("comb.obj"), &limits()).unwrap();
     assert_eq!(m.triangles.len(), pts.len() - 2);
     assert_close(area(&m), exact, 1e-6, "comb triangulated area");
@@ -385,16 +336,9 @@ fn lines_and_points_are_not_triangles() {
     let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nl 1 2 3 4 1\nl 1 5\np 5\nf 1 2 3 4\n";
     let m = read_obj_from(text.as_bytes(), Path::new("lines.obj"), &limits()).unwrap();
     assert_eq!(m.triangles.len(), 2);
-    assert_eq!(
-        m.positions.len(),
-        4,
-        "vertex 5 is only used by a line and a point"
-    );
+    assert_eq!(m.positions.len(), 4, "vertex 5 is only used by a line and a point");
     for t in &m.triangles {
-        assert!(
-            t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
-            "degenerate triangle {t:?}"
-        );
+        assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "degenerate triangle {t:?}");
     }
     assert_close(area(&m), 1.0, 1e-12, "square area");
 }
@@ -457,13 +401,7 @@ fn gltf_external_bin_and_node_transforms() {
     let m = read_gltf(&path, &limits()).unwrap_or_else(|e| panic!("{e}"));
     check_consistent(&m.mesh, "moved.gltf");
     assert_eq!(m.mesh.part_names, vec!["child/tri"]);
-    assert_bbox(
-        &m.mesh,
-        [10.0, 0.0, 1.0],
-        [12.0, 3.0, 1.0],
-        1e-12,
-        "transformed triangle",
-    );
+    assert_bbox(&m.mesh, [10.0, 0.0, 1.0], [12.0, 3.0, 1.0], 1e-12, "transformed triangle");
     assert_eq!(m.mesh.normals.as_deref(), Some(&[[0.0, 0.0, 1.0]; 3][..]));
 
     // a matrix with a 90° turn about z and a mirror in x: winding is flipped so
@@ -471,21 +409,12 @@ fn gltf_external_bin_and_node_transforms() {
     let nodes = r#"[{"mesh": 0, "matrix": [0,1,0,0, 1,0,0,0, 0,0,1,0, 5,6,7,1]}]"#;
     std::fs::write(&path, triangle_gltf("data/my%20tri.bin", nodes, "[0]")).unwrap();
     let m = read_gltf(&path, &limits()).unwrap().mesh;
-    assert_bbox(
-        &m,
-        [5.0, 6.0, 7.0],
-        [6.0, 7.0, 7.0],
-        1e-12,
-        "mirrored triangle",
-    );
+    assert_bbox(&m, [5.0, 6.0, 7.0], [6.0, 7.0, 7.0], 1e-12, "mirrored triangle");
     let t = m.triangles[0];
     let [a, b, c] = t.map(|i| m.positions[i as usize]);
     let face = cross(sub(b, a), sub(c, a));
     let n = m.normals.as_ref().unwrap()[0];
-    assert!(
-        face[0] * n[0] + face[1] * n[1] + face[2] * n[2] > 0.0,
-        "{face:?} vs {n:?}"
-    );
+    assert!(face[0] * n[0] + face[1] * n[1] + face[2] * n[2] > 0.0, "{face:?} vs {n:?}");
 
     // the same mesh instanced by two sibling nodes gives two parts
     let nodes = r#"[{"children": [1, 2]}, {"mesh": 0}, {"mesh": 0, "translation": [0, 0, 5]}]"#;
@@ -501,9 +430,7 @@ fn gltf_without_scene_uses_root_nodes() {
     let nodes = r#"[{"mesh": 0, "translation": [1, 2, 3]}]"#;
     let data = triangle_bin();
     let uri = format!("data:application/gltf-buffer;base64,{}", base64(&data));
-    let text = triangle_gltf(&uri, nodes, "[0]")
-        .replace("\"scene\": 0,", "")
-        .replace("\"scenes\": [{\"nodes\": [0]}],", "");
+    let text = triangle_gltf(&uri, nodes, "[0]").replace("\"scene\": 0,", "").replace("\"scenes\": [{\"nodes\": [0]}],", "");
     assert!(!text.contains("scene"));
     let m = read_gltf_slice(text.as_bytes(), Path::new("noscene.gltf"), None, &limits()).unwrap();
     assert_bbox(&m, [1.0, 2.0, 3.0], [2.0, 3.0, 3.0], 1e-12, "root node");
@@ -562,11 +489,7 @@ fn base64(data: &[u8]) -> String {
 
 fn message(r: torse::Result<ImportedMesh>) -> String {
     match r {
-        Ok(m) => panic!(
-            "{}: expected an error, got {} triangles",
-            m.path.display(),
-            m.mesh.triangles.len()
-        ),
+        Ok(m) => panic!("{}: expected an error, got {} triangles", m.path.display(), m.mesh.triangles.len()),
         Err(e) => e.to_string(),
     }
 }
@@ -578,16 +501,9 @@ fn bad(name: &str, phrases: &[&str]) {
 fn bad_with(name: &str, phrases: &[&str], l: &ImportLimits) {
     let path = fixture(&format!("bad/{name}"));
     assert!(path.exists(), "missing fixture {name}");
-    let r = if name.starts_with("obj_") {
-        read_obj(&path, l)
-    } else {
-        read_gltf(&path, l)
-    };
+    let r = if name.starts_with("obj_") { read_obj(&path, l) } else { read_gltf(&path, l) };
     let e = message(r);
-    assert!(
-        e.contains(name),
-        "{name}: message does not name the file: {e}"
-    );
+    assert!(e.contains(name), "{name}: message does not name the file: {e}");
     for p in phrases {
         assert!(e.contains(p), "{name}: message lacks {p:?}: {e}");
     }
@@ -598,34 +514,16 @@ fn bad_obj_files() {
     bad("obj_truncated.obj", &["line 5", "needs 3 numbers"]);
     bad("obj_nan.obj", &["line 3", "non-finite", "nan"]);
     bad("obj_inf.obj", &["line 3", "non-finite", "-inf"]);
-    bad(
-        "obj_index_out_of_range.obj",
-        &["line 5", "vertex index 9 out of range"],
-    );
+    bad("obj_index_out_of_range.obj", &["line 5", "vertex index 9 out of range"]);
     bad("obj_index_zero.obj", &["line 4", "index 0"]);
-    bad(
-        "obj_relative_out_of_range.obj",
-        &["line 4", "relative vertex index -4"],
-    );
+    bad("obj_relative_out_of_range.obj", &["line 4", "relative vertex index -4"]);
     bad("obj_empty.obj", &["no faces"]);
-    bad(
-        "obj_only_vertices.obj",
-        &["no faces", "3 vertices", "1 line/point"],
-    );
-    bad(
-        "obj_face_two_vertices.obj",
-        &["line 4", "face with 2 vertices"],
-    );
-    bad(
-        "obj_degenerate_polygon.obj",
-        &["line 5", "degenerate polygon"],
-    );
+    bad("obj_only_vertices.obj", &["no faces", "3 vertices", "1 line/point"]);
+    bad("obj_face_two_vertices.obj", &["line 4", "face with 2 vertices"]);
+    bad("obj_degenerate_polygon.obj", &["line 5", "degenerate polygon"]);
     bad("obj_bad_number.obj", &["line 2", "'1,5' is not a number"]);
     bad("obj_garbage.obj", &["line", "binary data"]);
-    bad(
-        "obj_self_intersecting.obj",
-        &["line 7", "5-sided face", "intersects itself"],
-    );
+    bad("obj_self_intersecting.obj", &["line 7", "5-sided face", "intersects itself"]);
 }
 
 #[test]
@@ -633,10 +531,7 @@ fn bad_glb_files() {
     bad("glb_truncated.glb", &["1230 bytes", "615", "truncated"]);
     bad("glb_bad_magic.glb", &["not a GLB file", "magic"]);
     bad("glb_bad_length.glb", &["length field", "5326"]);
-    bad(
-        "glb_header_length_small.glb",
-        &["length field says 4 bytes"],
-    );
+    bad("glb_header_length_small.glb", &["length field says 4 bytes"]);
     bad("glb_chunk_too_long.glb", &["GLB chunk 0", "exceeds"]);
     bad("glb_tiny.glb", &["truncated GLB"]);
     bad("glb_version1.glb", &["unsupported GLB version 1"]);
@@ -646,148 +541,47 @@ fn bad_glb_files() {
 #[test]
 fn bad_gltf_files() {
     bad("gltf_invalid_json.gltf", &["invalid glTF JSON", "line 3"]);
-    bad(
-        "gltf_not_json.gltf",
-        &["invalid glTF JSON", "neither glTF JSON nor GLB"],
-    );
-    bad(
-        "gltf_huge_count.gltf",
-        &[
-            "accessors[0] (POSITION)",
-            "4000000000 vertices exceed the import limit",
-        ],
-    );
-    bad(
-        "gltf_view_past_end.gltf",
-        &[
-            "accessors[0]",
-            "bufferViews[0]",
-            "past the end of buffers[0]",
-        ],
-    );
-    bad(
-        "gltf_index_out_of_range.gltf",
-        &[
-            "accessors[1] (indices)",
-            "index 7 at element 2 out of range",
-        ],
-    );
-    bad(
-        "gltf_uri_parent.gltf",
-        &[
-            "buffers[0]",
-            "\"../outside.bin\"",
-            "escapes the model's folder",
-        ],
-    );
-    bad(
-        "gltf_uri_percent_parent.gltf",
-        &["\"..%2Foutside.bin\"", "escapes the model's folder"],
-    );
-    bad(
-        "gltf_uri_absolute.gltf",
-        &["\"/etc/passwd\"", "absolute path"],
-    );
-    bad(
-        "gltf_uri_percent_absolute.gltf",
-        &["\"%2Fetc%2Fpasswd\"", "absolute path"],
-    );
-    bad(
-        "gltf_uri_file_scheme.gltf",
-        &["\"file:///etc/passwd\"", "scheme \"file:\" not allowed"],
-    );
+    bad("gltf_not_json.gltf", &["invalid glTF JSON", "neither glTF JSON nor GLB"]);
+    bad("gltf_huge_count.gltf", &["accessors[0] (POSITION)", "4000000000 vertices exceed the import limit"]);
+    bad("gltf_view_past_end.gltf", &["accessors[0]", "bufferViews[0]", "past the end of buffers[0]"]);
+    bad("gltf_index_out_of_range.gltf", &["accessors[1] (indices)", "index 7 at element 2 out of range"]);
+    bad("gltf_uri_parent.gltf", &["buffers[0]", "\"../outside.bin\"", "escapes the model's folder"]);
+    bad("gltf_uri_percent_parent.gltf", &["\"..%2Foutside.bin\"", "escapes the model's folder"]);
+    bad("gltf_uri_absolute.gltf", &["\"/etc/passwd\"", "absolute path"]);
+    bad("gltf_uri_percent_absolute.gltf", &["\"%2Fetc%2Fpasswd\"", "absolute path"]);
+    bad("gltf_uri_file_scheme.gltf", &["\"file:///etc/passwd\"", "scheme \"file:\" not allowed"]);
     bad("gltf_uri_http.gltf", &["scheme \"https:\" not allowed"]);
-    bad(
-        "gltf_uri_drive_letter.gltf",
-        &["\"C:/Windows/win.ini\"", "drive letter"],
-    );
-    bad(
-        "gltf_uri_missing.gltf",
-        &["buffers[0]", "\"does_not_exist.bin\"", "cannot open"],
-    );
-    bad(
-        "gltf_node_cycle.gltf",
-        &["nodes[0].children[0]", "node 0 is its own ancestor"],
-    );
-    bad(
-        "gltf_node_cycle_long.gltf",
-        &["nodes[2].children[0]", "node 0 is its own ancestor"],
-    );
+    bad("gltf_uri_drive_letter.gltf", &["\"C:/Windows/win.ini\"", "drive letter"]);
+    bad("gltf_uri_missing.gltf", &["buffers[0]", "\"does_not_exist.bin\"", "cannot open"]);
+    bad("gltf_node_cycle.gltf", &["nodes[0].children[0]", "node 0 is its own ancestor"]);
+    bad("gltf_node_cycle_long.gltf", &["nodes[2].children[0]", "node 0 is its own ancestor"]);
     bad("gltf_two_parents.gltf", &["node 2 is reached twice"]);
-    bad(
-        "gltf_nan_position.gltf",
-        &["accessors[0] (POSITION)", "non-finite", "element 1"],
-    );
-    bad(
-        "gltf_points_only.gltf",
-        &["no triangles", "1 point/line primitives skipped"],
-    );
-    bad(
-        "gltf_buffer_short.gltf",
-        &["buffers[0]", "byteLength is 100", "only 36 bytes"],
-    );
-    bad(
-        "gltf_bad_base64.gltf",
-        &["buffers[0]", "invalid base64", "character 4"],
-    );
-    bad(
-        "gltf_missing_accessor.gltf",
-        &["accessors[5] does not exist"],
-    );
-    bad(
-        "gltf_stride_too_small.gltf",
-        &["accessors[0]", "byteStride 4"],
-    );
+    bad("gltf_nan_position.gltf", &["accessors[0] (POSITION)", "non-finite", "element 1"]);
+    bad("gltf_points_only.gltf", &["no triangles", "1 point/line primitives skipped"]);
+    bad("gltf_buffer_short.gltf", &["buffers[0]", "byteLength is 100", "only 36 bytes"]);
+    bad("gltf_bad_base64.gltf", &["buffers[0]", "invalid base64", "character 4"]);
+    bad("gltf_missing_accessor.gltf", &["accessors[5] does not exist"]);
+    bad("gltf_stride_too_small.gltf", &["accessors[0]", "byteStride 4"]);
 }
 
 #[test]
 fn huge_accessor_count_is_checked_against_the_buffer() {
     // with the vertex limit out of the way, the count is compared with the real bytes
-    let l = ImportLimits {
-        max_vertices: usize::MAX,
-        max_triangles: usize::MAX,
-        ..ImportLimits::default()
-    };
-    bad_with(
-        "gltf_huge_count.gltf",
-        &[
-            "accessors[0] (POSITION)",
-            "4000000000 elements",
-            "past the end",
-        ],
-        &l,
-    );
+    let l = ImportLimits { max_vertices: usize::MAX, max_triangles: usize::MAX, ..ImportLimits::default() };
+    bad_with("gltf_huge_count.gltf", &["accessors[0] (POSITION)", "4000000000 elements", "past the end"], &l);
 }
 
 #[test]
 fn limits_are_enforced() {
-    let l = ImportLimits {
-        max_triangles: 10_000,
-        ..ImportLimits::default()
-    };
+    let l = ImportLimits { max_triangles: 10_000, ..ImportLimits::default() };
     let e = message(read_obj(&model("trimesh/capsule.obj"), &l));
-    assert!(
-        e.contains("capsule.obj") && e.contains("line") && e.contains("10001 triangles"),
-        "{e}"
-    );
-    let l = ImportLimits {
-        max_vertices: 100,
-        ..ImportLimits::default()
-    };
+    assert!(e.contains("capsule.obj") && e.contains("line") && e.contains("10001 triangles"), "{e}");
+    let l = ImportLimits { max_vertices: 100, ..ImportLimits::default() };
     let e = message(read_gltf(&model("openmaterial/torus_gold.gltf"), &l));
-    assert!(
-        e.contains("torus_gold.gltf") && e.contains("accessors[0]") && e.contains("limit"),
-        "{e}"
-    );
-    let l = ImportLimits {
-        max_file_bytes: 1000,
-        ..ImportLimits::default()
-    };
+    assert!(e.contains("torus_gold.gltf") && e.contains("accessors[0]") && e.contains("limit"), "{e}");
+    let l = ImportLimits { max_file_bytes: 1000, ..ImportLimits::default() };
     let e = message(read_gltf(&model("openmaterial/cone_gold.gltf"), &l));
-    assert!(
-        e.contains("cone_gold.gltf") && e.contains("limit of 1000 bytes"),
-        "{e}"
-    );
+    assert!(e.contains("cone_gold.gltf") && e.contains("limit of 1000 bytes"), "{e}");
 }
 
 #[test]
@@ -798,10 +592,7 @@ fn total_buffer_bytes_are_limited() {
     bin.resize(1000, 0);
     std::fs::write(dir.path().join("tri.bin"), &bin).unwrap();
     let text = triangle_gltf("tri.bin", r#"[{"mesh": 0}]"#, "[0]")
-        .replace(
-            r#"{"buffer": 0, "byteOffset": 72, "byteLength": 6}"#,
-            r#"{"buffer": 1, "byteOffset": 72, "byteLength": 6}"#,
-        )
+        .replace(r#"{"buffer": 0, "byteOffset": 72, "byteLength": 6}"#, r#"{"buffer": 1, "byteOffset": 72, "byteLength": 6}"#)
         .replace(
             r#""buffers": [{"byteLength": 78, "uri": "tri.bin"}]"#,
             r#""buffers": [{"byteLength": 78, "uri": "tri.bin"}, {"byteLength": 78, "uri": "tri.bin"}]"#,
@@ -822,19 +613,14 @@ fn deep_node_nesting_is_bounded() {
     let data = triangle_bin();
     let uri = format!("data:application/octet-stream;base64,{}", base64(&data));
     let chain = |levels: usize| {
-        let mut nodes: Vec<String> = (0..levels - 1)
-            .map(|i| format!("{{\"children\": [{}]}}", i + 1))
-            .collect();
+        let mut nodes: Vec<String> = (0..levels - 1).map(|i| format!("{{\"children\": [{}]}}", i + 1)).collect();
         nodes.push(String::from("{\"mesh\": 0}"));
         format!("[{}]", nodes.join(","))
     };
     let path = dir.path().join("deep.gltf");
     std::fs::write(&path, triangle_gltf(&uri, &chain(10_000), "[0]")).unwrap();
     let e = message(read_gltf(&path, &limits()));
-    assert!(
-        e.contains("deep.gltf") && e.contains("nesting limit of 64"),
-        "{e}"
-    );
+    assert!(e.contains("deep.gltf") && e.contains("nesting limit of 64"), "{e}");
     // within the limit it reads
     std::fs::write(&path, triangle_gltf(&uri, &chain(64), "[0]")).unwrap();
     assert_eq!(read_gltf(&path, &limits()).unwrap().mesh.triangles.len(), 1);
@@ -854,25 +640,12 @@ fn symlink_out_of_the_folder_is_refused() {
     let path = inner.join("linked.gltf");
     std::fs::write(&path, triangle_gltf("link.bin", r#"[{"mesh": 0}]"#, "[0]")).unwrap();
     let e = message(read_gltf(&path, &limits()));
-    assert!(
-        e.contains("linked.gltf")
-            && e.contains("\"link.bin\"")
-            && e.contains("outside the model's folder"),
-        "{e}"
-    );
-    std::fs::write(
-        &path,
-        triangle_gltf("inside.bin", r#"[{"mesh": 0}]"#, "[0]"),
-    )
-    .unwrap();
+    assert!(e.contains("linked.gltf") && e.contains("\"link.bin\"") && e.contains("outside the model's folder"), "{e}");
+    std::fs::write(&path, triangle_gltf("inside.bin", r#"[{"mesh": 0}]"#, "[0]")).unwrap();
     assert!(read_gltf(&path, &limits()).is_ok());
     // `..` that comes back inside is allowed
     std::fs::create_dir(inner.join("sub")).unwrap();
-    std::fs::write(
-        &path,
-        triangle_gltf("sub/../real.bin", r#"[{"mesh": 0}]"#, "[0]"),
-    )
-    .unwrap();
+    std::fs::write(&path, triangle_gltf("sub/../real.bin", r#"[{"mesh": 0}]"#, "[0]")).unwrap();
     assert!(read_gltf(&path, &limits()).is_ok());
 }
 
@@ -881,23 +654,14 @@ fn symlink_out_of_the_folder_is_refused() {
 fn special_files_are_not_opened() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("pipe.bin");
-    let made = std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .is_ok_and(|s| s.success());
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
     assert!(made, "mkfifo (coreutils) could not make {fifo:?}");
     let path = dir.path().join("fifo.gltf");
     std::fs::write(&path, triangle_gltf("pipe.bin", r#"[{"mesh": 0}]"#, "[0]")).unwrap();
     let e = message(read_gltf(&path, &limits()));
-    assert!(
-        e.contains("fifo.gltf") && e.contains("not a regular file"),
-        "{e}"
-    );
+    assert!(e.contains("fifo.gltf") && e.contains("not a regular file"), "{e}");
     let e = message(read_obj(&fifo, &limits()));
-    assert!(
-        e.contains("pipe.bin") && e.contains("not a regular file"),
-        "{e}"
-    );
+    assert!(e.contains("pipe.bin") && e.contains("not a regular file"), "{e}");
 }
 
 #[test]
@@ -907,25 +671,14 @@ fn compressed_geometry_is_refused_clearly() {
         "\"extensionsRequired\": [\"KHR_materials_unlit\", \"KHR_draco_mesh_compression\"], \"asset\"",
         1,
     );
-    let e = read_gltf_slice(text.as_bytes(), Path::new("draco.gltf"), None, &limits())
-        .map(|m| m.triangles.len())
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("draco.gltf")
-            && e.contains("extensionsRequired[1]")
-            && e.contains("not supported"),
-        "{e}"
-    );
+    let e = read_gltf_slice(text.as_bytes(), Path::new("draco.gltf"), None, &limits()).map(|m| m.triangles.len()).unwrap_err().to_string();
+    assert!(e.contains("draco.gltf") && e.contains("extensionsRequired[1]") && e.contains("not supported"), "{e}");
 }
 
 #[test]
 fn external_buffers_need_a_folder() {
     let text = triangle_gltf("tri.bin", r#"[{"mesh": 0}]"#, "[0]");
-    let e = read_gltf_slice(text.as_bytes(), Path::new("mem.gltf"), None, &limits())
-        .map(|m| m.triangles.len())
-        .unwrap_err()
-        .to_string();
+    let e = read_gltf_slice(text.as_bytes(), Path::new("mem.gltf"), None, &limits()).map(|m| m.triangles.len()).unwrap_err().to_string();
     assert!(e.contains("mem.gltf") && e.contains("\"tri.bin\""), "{e}");
 }
 
@@ -942,13 +695,7 @@ fn sweep_never_panics() {
         .collect();
     files.sort();
     assert!(files.len() >= 40, "only {} bad fixtures", files.len());
-    for dir in [
-        "trimesh",
-        "openmaterial",
-        "compas",
-        "odedstein-meshes",
-        "crane-crumpled-developable",
-    ] {
+    for dir in ["trimesh", "openmaterial", "compas", "odedstein-meshes", "crane-crumpled-developable"] {
         for e in std::fs::read_dir(model(dir)).unwrap().flatten() {
             if e.path().is_file() {
                 files.push(e.path());
@@ -956,15 +703,8 @@ fn sweep_never_panics() {
         }
     }
     for f in &files {
-        let name = f
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or_default()
-            .to_string();
-        let is_bad = f
-            .parent()
-            .and_then(|p| p.file_name())
-            .is_some_and(|d| d == "bad");
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+        let is_bad = f.parent().and_then(|p| p.file_name()).is_some_and(|d| d == "bad");
         let r = std::panic::catch_unwind(|| {
             let l = limits();
             (read_obj(f, &l).map(|_| ()), read_gltf(f, &l).map(|_| ()))
@@ -989,16 +729,8 @@ mod fuzz {
     }
 
     fn small_gltf() -> Vec<u8> {
-        let uri = format!(
-            "data:application/octet-stream;base64,{}",
-            base64(&triangle_bin())
-        );
-        triangle_gltf(
-            &uri,
-            r#"[{"mesh": 0, "children": [1]}, {"mesh": 0, "scale": [1, 2, 3]}]"#,
-            "[0]",
-        )
-        .into_bytes()
+        let uri = format!("data:application/octet-stream;base64,{}", base64(&triangle_bin()));
+        triangle_gltf(&uri, r#"[{"mesh": 0, "children": [1]}, {"mesh": 0, "scale": [1, 2, 3]}]"#, "[0]").into_bytes()
     }
 
     const SMALL_OBJ: &str = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nvt 0 0\nvt 1 1\nf 3/1 4/2 5/1 6/2 1/1 2/2\ng x\nf 1 2 3\nl 1 2\n";

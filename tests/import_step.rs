@@ -812,7 +812,6 @@ fn mutated_files_never_panic() {
     assert!(outcomes.0 > 0 && outcomes.1 > 0, "{outcomes:?}");
 }
 
-
 /// Singular points: a cone apex and sphere poles reached by seam edges, as
 /// OpenCASCADE writes them. Areas below the exact value by at most the grid's loss.
 #[test]

@@ -55,10 +55,7 @@ fn motor_bracket_summary_first_in_words_then_faces_with_verbose() {
     assert!(verbose.starts_with(&out[..out.find("  note:").unwrap_or(out.len())]), "the summary comes first:\n{verbose}");
     let faces: Vec<&str> = verbose.lines().filter(|l| l.starts_with("    #")).collect();
     assert_eq!(faces.len(), 64, "{verbose}");
-    assert!(
-        verbose.contains("    #187 cylinder r 5.25 mm, axis (0, 0, -1) through (58.5, 35, -2), area 32.9787 mm², developable\n"),
-        "{verbose}"
-    );
+    assert!(verbose.contains("    #187 cylinder r 5.25 mm, axis (0, 0, -1) through (58.5, 35, -2), area 32.9787 mm², developable\n"), "{verbose}");
     assert!(faces.iter().any(|l| l.contains(" plane, normal (") && l.ends_with("mm², developable")), "{verbose}");
     assert!(!verbose.contains('{') && !verbose.contains('}'), "{verbose}");
     assert!(common::long_numbers(&verbose, 6).is_empty(), "{:?}\n{verbose}", common::long_numbers(&verbose, 6));

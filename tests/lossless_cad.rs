@@ -68,7 +68,8 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
         // share them: box_sides came back as 7 shells for 10 solids, which
         // OpenCASCADE's reader had to reorient), each consistently oriented
         assert_eq!(occ["shells"], occ_in["shells"], "{rel}");
-        let repaired: Vec<&serde_json::Value> = occ["messages"].as_array().unwrap().iter().filter(|m| m["text"].as_str().unwrap_or("").contains("incorrectly oriented")).collect();
+        let repaired: Vec<&serde_json::Value> =
+            occ["messages"].as_array().unwrap().iter().filter(|m| m["text"].as_str().unwrap_or("").contains("incorrectly oriented")).collect();
         assert!(repaired.is_empty(), "{rel}: {repaired:?}");
         // the input's circles stay circles
         assert!(edge_count(occ, "Circle") >= edge_count(occ_in, "Circle").min(1), "{rel}: {} against {}", occ["edge_types"], occ_in["edge_types"]);
@@ -78,7 +79,12 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
         assert!((a_out - scale * a_in).abs() <= area_rel * a_out, "{rel}: {a_out} against the input's {}", scale * a_in);
         // compact: of the order of the input
         let (n_in, n_out) = (std::fs::metadata(&input).unwrap().len(), std::fs::metadata(out.join("surface.step")).unwrap().len());
-        table.push(format!("{rel}: input {n_in} B, surface.step {n_out} B ({:.2}x), {} faces, {} shells, 0 free edges", n_out as f64 / n_in as f64, occ["faces"].as_array().unwrap().len(), occ["shells"]));
+        table.push(format!(
+            "{rel}: input {n_in} B, surface.step {n_out} B ({:.2}x), {} faces, {} shells, 0 free edges",
+            n_out as f64 / n_in as f64,
+            occ["faces"].as_array().unwrap().len(),
+            occ["shells"]
+        ));
         assert!(n_out <= 3 * n_in, "{rel}: surface.step {n_out} bytes for an input of {n_in}");
     }
     println!("{}", table.join("\n"));

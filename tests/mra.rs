@@ -7,9 +7,8 @@ use torse::fit::f2;
 use torse::metric::PlaneMetric;
 use torse::mra::wavelet::{dyadic_filter_bank, inner_product};
 use torse::mra::{
-    cone_spline_approximation, cone_spline_between_loops, dyadic_space, figure9_svg, joint_projection, ConeKind,
-    ConeSpline, ConvexPolygon, DevelopOptions, DeviationForm, Ellipse, FlatLayout, Multires, SupportFunction,
-    TrigSpline, TrigSplineSpace,
+    cone_spline_approximation, cone_spline_between_loops, dyadic_space, figure9_svg, joint_projection, ConeKind, ConeSpline, ConvexPolygon, DevelopOptions,
+    DeviationForm, Ellipse, FlatLayout, Multires, SupportFunction, TrigSpline, TrigSplineSpace,
 };
 
 /// A reproducible pseudo-random sequence in [−1, 1].
@@ -86,9 +85,7 @@ fn details_are_orthogonal_to_the_coarse_space_in_the_plane_metric() {
                         let mut phi = vec![zero.clone(), zero.clone()];
                         phi[q] = col(bank.p(), r);
                         let ip = inner_product(&fine, &psi, &phi, &m2).unwrap();
-                        let nn = (inner_product(&fine, &psi, &psi, &m2).unwrap()
-                            * inner_product(&fine, &phi, &phi, &m2).unwrap())
-                        .sqrt();
+                        let nn = (inner_product(&fine, &psi, &psi, &m2).unwrap() * inner_product(&fine, &phi, &phi, &m2).unwrap()).sqrt();
                         worst = worst.max(ip.abs() / nn);
                     }
                 }
@@ -296,8 +293,7 @@ fn horizontal_sections_of_every_cone_are_circles() {
                 let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
                 let v = [apex[0] - a[0], apex[1] - a[1], apex[2] - a[2]];
                 let cr = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-                let l =
-                    (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt() * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let l = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt() * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
                 assert!((cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]).sqrt() < 1e-11 * l);
             }
         }
@@ -399,8 +395,7 @@ fn flat_arc_lengths_match_the_contour_arcs() {
     let (e, c) = duct();
     let cs = ConeSpline::approximate(&e, &c, 1.0, 3, DeviationForm::SumOfSquares).unwrap();
     let m = 4000;
-    let dev =
-        cs.develop(&DevelopOptions { layout: FlatLayout::SideBySide { gap: 0.0 }, segments_per_cone: m }).unwrap();
+    let dev = cs.develop(&DevelopOptions { layout: FlatLayout::SideBySide { gap: 0.0 }, segments_per_cone: m }).unwrap();
     for (cone, flat) in cs.cones.iter().zip(&dev.cones) {
         let len = |p: &[[f64; 2]]| p.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum::<f64>();
         let dphi = cone.phi[1] - cone.phi[0];
@@ -454,20 +449,11 @@ fn errors_are_typed() {
     let notch = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.3], [1.0, 1.0], [0.0, 1.0]];
     assert!(matches!(cone_spline_approximation(&notch, &sq, 3, DeviationForm::SumOfSquares), Err(Error::Geometry(_))));
     assert!(matches!(cone_spline_approximation(&sq, &sq, 1, DeviationForm::SumOfSquares), Err(Error::InvalidSpace(_))));
-    assert!(matches!(
-        cone_spline_approximation(&sq, &[[0.0, 0.0], [1.0, 1.0]], 3, DeviationForm::SumOfSquares),
-        Err(Error::Geometry(_))
-    ));
+    assert!(matches!(cone_spline_approximation(&sq, &[[0.0, 0.0], [1.0, 1.0]], 3, DeviationForm::SumOfSquares), Err(Error::Geometry(_))));
     let g = TrigSpline::circle([0.0, 0.0], 1.0, 8).unwrap();
     let h = TrigSpline::circle([0.0, 0.0], 1.0, 16).unwrap();
-    assert!(matches!(
-        ConeSpline::from_splines(g.clone(), h, 1.0, DeviationForm::SumOfSquares),
-        Err(Error::DimensionMismatch { .. })
-    ));
-    assert!(matches!(
-        ConeSpline::from_splines(g.clone(), g.clone(), 0.0, DeviationForm::SumOfSquares),
-        Err(Error::Geometry(_))
-    ));
+    assert!(matches!(ConeSpline::from_splines(g.clone(), h, 1.0, DeviationForm::SumOfSquares), Err(Error::DimensionMismatch { .. })));
+    assert!(matches!(ConeSpline::from_splines(g.clone(), g.clone(), 0.0, DeviationForm::SumOfSquares), Err(Error::Geometry(_))));
     // a piece with its apex between the planes cannot be developed
     let neg = TrigSpline::from_global(&[[1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]).unwrap();
     let pos = TrigSpline::circle([0.0, 0.0], 1.0, 4).unwrap();

@@ -71,9 +71,9 @@ fn assert_no_overlaps(outer: &[[f64; 4]]) {
 }
 
 fn extent(outer: &[[f64; 4]]) -> [f64; 4] {
-    outer.iter().fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |e, b| {
-        [e[0].min(b[0]), e[1].min(b[1]), e[2].max(b[2]), e[3].max(b[3])]
-    })
+    outer
+        .iter()
+        .fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |e, b| [e[0].min(b[0]), e[1].min(b[1]), e[2].max(b[2]), e[3].max(b[3])])
 }
 
 #[test]
@@ -154,13 +154,16 @@ fn with_a_sheet_the_pieces_fill_stock_sheets_and_a_piece_too_big_is_refused() {
     // the frames: four lines each, 6 × 4
     let lines = boxes(&lay["sheet_lines"]);
     assert_eq!(lines.len(), 4 * n_sheets);
-    let frames: Vec<[f64; 4]> = lines.chunks(4).map(|c| {
-        let xs = c.iter().flat_map(|l| [l[0], l[2]]);
-        let ys = c.iter().flat_map(|l| [l[1], l[3]]);
-        let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-        let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
-        [x0, y0, x1, y1]
-    }).collect();
+    let frames: Vec<[f64; 4]> = lines
+        .chunks(4)
+        .map(|c| {
+            let xs = c.iter().flat_map(|l| [l[0], l[2]]);
+            let ys = c.iter().flat_map(|l| [l[1], l[3]]);
+            let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+            let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+            [x0, y0, x1, y1]
+        })
+        .collect();
     for f in &frames {
         assert!((f[2] - f[0] - 6.0).abs() < 1e-9 && (f[3] - f[1] - 4.0).abs() < 1e-9, "frame {f:?}");
     }

@@ -153,7 +153,8 @@ fn box_under_gltf_transforms_keeps_its_transformed_size() {
     let scale = [2.0, 0.5, 3.0];
     let edge = |e: [f64; 3]| -> [f64; 3] { [0, 1, 2].map(|i| scale[i] * (r[i][0] * e[0] + r[i][1] * e[1] + r[i][2] * e[2])) };
     let (u, v, t) = (edge([1.0, 0.0, 0.0]), edge([0.0, 2.0, 0.0]), edge([0.0, 0.0, 0.5]));
-    let par = |a: [f64; 3], b: [f64; 3]| ((a[1] * b[2] - a[2] * b[1]).powi(2) + (a[2] * b[0] - a[0] * b[2]).powi(2) + (a[0] * b[1] - a[1] * b[0]).powi(2)).sqrt();
+    let par =
+        |a: [f64; 3], b: [f64; 3]| ((a[1] * b[2] - a[2] * b[1]).powi(2) + (a[2] * b[0] - a[0] * b[2]).powi(2) + (a[0] * b[1] - a[1] * b[0]).powi(2)).sqrt();
     let exact = 2.0 * (par(u, v) + par(v, t) + par(t, u));
     assert_eq!(f.kinds("planar"), 6, "{}", f.report["segments"]);
     assert!((num(&f.report, "area_3d") - exact).abs() < 1e-5 * exact, "{} vs {exact}", f.report["area_3d"]);
@@ -412,7 +413,9 @@ fn noisy_cone_fits_at_default_settings_and_follows_the_cone_not_the_noise() {
 #[test]
 fn non_developable_controls_stay_refused_with_the_noise_retry() {
     // the noise-based retry must not turn a sphere, a saddle or a torus into a success
-    for rel in ["models/trimesh/ico4.obj", "models/compas/hypar.obj", "made/hypar.obj", "models/openmaterial/torus_gold.gltf", "models/openmaterial/sphere_gold.gltf"] {
+    for rel in
+        ["models/trimesh/ico4.obj", "models/compas/hypar.obj", "made/hypar.obj", "models/openmaterial/torus_gold.gltf", "models/openmaterial/sphere_gold.gltf"]
+    {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
         let inp = fixture(rel);

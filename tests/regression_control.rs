@@ -6,9 +6,8 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use torse::bspline::SplineSpace;
 use torse::fit::regression::{
-    check_intervals, check_region, cone_constraints, data_intervals, fit_type3_clear, fit_type3_clear_in, in_forbidden_wedge, region_at,
-    second_derivative_map, second_derivative_points, solve_cone_qp, ConeConstraint, Region, RegressionOptions, Sign,
-    Verdict,
+    check_intervals, check_region, cone_constraints, data_intervals, fit_type3_clear, fit_type3_clear_in, in_forbidden_wedge, region_at, second_derivative_map,
+    second_derivative_points, solve_cone_qp, ConeConstraint, Region, RegressionOptions, Sign, Verdict,
 };
 use torse::fit::{add_smoothing, assemble, fit_type3, FitData, FitOptions, PlaneDatum, PointDatum};
 use torse::metric::PlaneMetric;
@@ -232,12 +231,8 @@ fn constrained_optimum_satisfies_kkt_and_matches_a_second_solver() {
     let (xe, fe, active) = enumerate_active_sets(&ad, &bd, &cons);
     assert!(!active.is_empty());
     // objectives from the residuals (eq. 12/13), free of the cancellation in xᵀAx − 2bᵀx + c₀
-    let exact = DevelopableType3::try_new(
-        space.clone(),
-        (0..space.dim()).map(|i| xe[2 * i]).collect(),
-        (0..space.dim()).map(|i| xe[2 * i + 1]).collect(),
-    )
-    .unwrap();
+    let exact =
+        DevelopableType3::try_new(space.clone(), (0..space.dim()).map(|i| xe[2 * i]).collect(), (0..space.dim()).map(|i| xe[2 * i + 1]).collect()).unwrap();
     let f_exact = torse::fit::objective(&exact, &data, opts.sin2_weights, rep.smoothing_used);
     assert!((rep.objective - f_exact).abs() <= 1e-8 * f_exact, "F3 {} vs {f_exact}", rep.objective);
     // and the quadratic form agrees to its own rounding (c₀ cancels)
@@ -486,8 +481,5 @@ fn infeasible_requests_name_what_to_change() {
     assert!((rep.surface.u1()[0] - v[1]).abs() <= 1e-9 * v[1].abs().max(1.0));
     // non-finite or misdimensioned regions are typed errors
     assert!(matches!(fit_type3_clear(&data, &opts, &RegressionOptions::slab(0.3, f64::INFINITY)), Err(Error::NonFinite(_))));
-    assert!(matches!(
-        fit_type3_clear(&data, &opts, &RegressionOptions::per_control_point(vec![Some((0.3, 0.5)); 2])),
-        Err(Error::DimensionMismatch { .. })
-    ));
+    assert!(matches!(fit_type3_clear(&data, &opts, &RegressionOptions::per_control_point(vec![Some((0.3, 0.5)); 2])), Err(Error::DimensionMismatch { .. })));
 }

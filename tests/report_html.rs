@@ -87,7 +87,12 @@ fn check(rel: &str, extra: &[&str], expect_ok: bool) -> (Value, Value) {
     // self-contained, well formed, no script
     assert_eq!(v["external"].as_array().unwrap().len(), 0, "{rel}: external references {}", v["external"]);
     assert_eq!(v["scripts"], 0, "{rel}: the report has scripts");
-    assert!(v["unclosed"].as_array().unwrap().is_empty() && v["mismatched"].as_array().unwrap().is_empty(), "{rel}: tags {} {}", v["unclosed"], v["mismatched"]);
+    assert!(
+        v["unclosed"].as_array().unwrap().is_empty() && v["mismatched"].as_array().unwrap().is_empty(),
+        "{rel}: tags {} {}",
+        v["unclosed"],
+        v["mismatched"]
+    );
 
     // the header holds report.json's numbers (full precision in data-value)
     let header = &v["header"];

@@ -121,7 +121,10 @@ fn check(case: &Case) {
     let m = common::occ_deviation_dense(Path::new(&input), &out.join("surface.step"));
     let (to, back) = (num(&m["input_to_surface"]["max"]), num(&m["surface_to_input"]["max"]));
     let edges = num(&m["input_to_surface"]["edges_max"]);
-    println!("{name}: diagonal {diag:.4}, input→output {to:.2e}, output→input {back:.2e}, edges {edges:.2e}, free edges {} (input {})", occ["free_edges"], occ_in["free_edges"]);
+    println!(
+        "{name}: diagonal {diag:.4}, input→output {to:.2e}, output→input {back:.2e}, edges {edges:.2e}, free edges {} (input {})",
+        occ["free_edges"], occ_in["free_edges"]
+    );
     for (what, d) in [("input to output", to), ("output to input", back), ("input edges to output", edges)] {
         assert!(d <= 1e-7 * diag, "{name}: {what} {d:e} (diagonal {diag})");
     }

@@ -140,9 +140,9 @@ fn extent_of_bent_piece(dxf: &Dxf, m: [f64; 2]) -> (usize, f64, f64) {
         .polylines
         .iter()
         .position(|p| {
-            let (lo, hi) = p.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), q| {
-                ([lo[0].min(q[0]), lo[1].min(q[1])], [hi[0].max(q[0]), hi[1].max(q[1])])
-            });
+            let (lo, hi) = p
+                .iter()
+                .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), q| ([lo[0].min(q[0]), lo[1].min(q[1])], [hi[0].max(q[0]), hi[1].max(q[1])]));
             area(p) > 0.0 && (lo[0]..=hi[0]).contains(&mid[0]) && (lo[1]..=hi[1]).contains(&mid[1])
         })
         .expect("an outline around the bend lines");
@@ -468,7 +468,14 @@ fn openamr_parts_match_solidworks_flat_patterns() {
         let cut_rel = (f(&ours, "cut_area") - f(&sw, "cut_area")).abs() / f(&sw, "cut_area");
         println!(
             "{part}: extents {:.6} x {:.6} (SolidWorks {:.6} x {:.6}), cut area {:.4} ({:.4}, rel {cut_rel:.2e}), holes {} ({})",
-            eo[0], eo[1], es[0], es[1], f(&ours, "cut_area"), f(&sw, "cut_area"), ours["holes"], sw["holes"]
+            eo[0],
+            eo[1],
+            es[0],
+            es[1],
+            f(&ours, "cut_area"),
+            f(&sw, "cut_area"),
+            ours["holes"],
+            sw["holes"]
         );
         assert!((eo[0] - es[0]).abs() <= 0.05 && (eo[1] - es[1]).abs() <= 0.05, "{part}: extents {eo:?} against {es:?}");
         assert!(cut_rel <= 1e-3, "{part}: cut area {} against {}", ours["cut_area"], sw["cut_area"]);
@@ -494,7 +501,9 @@ fn bend_directions_follow_the_part_and_are_labelled_in_the_dxf() {
     use torse::io::step_in::{read_step, StepReadOptions};
     use torse::sheet::{analyse_solid, NeutralPiece, NeutralSurface, SheetDevelopment, SheetOptions};
     // (file, K, expected ups, downs)
-    for (rel, k, ups, downs) in [("step/sheet-metal-bracket.step", 0.5, 2, 2), ("step/openamr/motor_bracket.step", 0.47, 2, 2), ("step/openamr/cover_flange.step", 0.47, 0, 8)] {
+    for (rel, k, ups, downs) in
+        [("step/sheet-metal-bracket.step", 0.5, 2, 2), ("step/openamr/motor_bracket.step", 0.47, 2, 2), ("step/openamr/cover_flange.step", 0.47, 0, 8)]
+    {
         let m = read_step(Path::new(&fixture(rel)), &StepReadOptions::default()).unwrap();
         let s = analyse_solid(&m, 0, &SheetOptions::default().with_k_factor(k)).unwrap();
         let ns = NeutralSurface::build(&m, &s, k).unwrap();
@@ -577,7 +586,8 @@ fn zigzag_of_eleven_bends_unfolds_to_one_strip_with_directions() {
     assert!(rel(fl["flat_length"].as_f64().unwrap(), length) < 1e-12, "{fl} vs {length}");
     // directions: the sorted (angle, direction) pairs are the input's with one
     // orientation for left turns and the other for right turns
-    let mut got: Vec<(i64, String)> = bends.iter().map(|b| (b["angle_deg"].as_f64().unwrap().round() as i64, b["direction"].as_str().unwrap().to_string())).collect();
+    let mut got: Vec<(i64, String)> =
+        bends.iter().map(|b| (b["angle_deg"].as_f64().unwrap().round() as i64, b["direction"].as_str().unwrap().to_string())).collect();
     got.sort();
     let want = |left: &str, right: &str| {
         let mut v: Vec<(i64, String)> = angles.iter().map(|a| (a.abs().round() as i64, if *a > 0.0 { left } else { right }.to_string())).collect();
@@ -624,7 +634,13 @@ fn plain_fit_of_a_sheet_with_twisted_cut_walls_cuts_them_into_strips() {
         // at least two strips a wall, each planar and within the tolerance
         assert!(strips.len() >= 2 * walls, "{part}: {} strips", strips.len());
         assert!(strips.iter().all(|s| s["kind"] == "planar" && s["max_deviation"].as_f64().unwrap() <= tol), "{part}: {strips:?}");
-        let note = r["notes"].as_array().unwrap().iter().filter_map(|n| n.as_str()).find(|n| n.contains("twisted ruled face")).unwrap_or_else(|| panic!("{part}: {}", r["notes"]));
+        let note = r["notes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|n| n.as_str())
+            .find(|n| n.contains("twisted ruled face"))
+            .unwrap_or_else(|| panic!("{part}: {}", r["notes"]));
         assert!(note.starts_with(&format!("{walls} twisted ruled face(s) cut along their rulings into {} strips", strips.len())), "{part}: {note}");
         // the rest converts as it is: the input's cylinders stay cylinders
         let occ_in = common::occ_check(std::path::Path::new(&inp));

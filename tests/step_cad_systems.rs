@@ -125,7 +125,8 @@ fn circular_cones_with_their_apex_on_the_face_convert_exactly() {
         assert!(common::fails(&occ_out).is_empty(), "{name}: {occ_out}");
         // each face the input's, by area (the B-spline half-cone comes out a cone)
         let typed = |o: &Value| {
-            let mut v: Vec<(String, f64)> = o["faces"].as_array().unwrap().iter().map(|f| (f["type"].as_str().unwrap().to_string(), f["area"].as_f64().unwrap())).collect();
+            let mut v: Vec<(String, f64)> =
+                o["faces"].as_array().unwrap().iter().map(|f| (f["type"].as_str().unwrap().to_string(), f["area"].as_f64().unwrap())).collect();
             v.sort_by(|a, b| a.1.total_cmp(&b.1));
             v
         };

@@ -157,11 +157,7 @@ fn half_cylinder_is_a_cylinder_with_circles_and_lines() {
 fn closed_cylinder_shares_its_circles_with_the_caps() {
     let dir = tempfile::tempdir().unwrap();
     let c = upright([0.0; 3], 2.0, 0.0);
-    let faces = [
-        circular(c, true, vec![rect(0.0, TAU, 0.0, 10.0, 5)], "side"),
-        cap(&c, 0.0, false, "bottom"),
-        cap(&c, 10.0, true, "top"),
-    ];
+    let faces = [circular(c, true, vec![rect(0.0, TAU, 0.0, 10.0, 5)], "side"), cap(&c, 0.0, false, "bottom"), cap(&c, 10.0, true, "top")];
     let (r, text) = write(dir.path(), "can.step", &faces);
     assert_eq!(types(&r), ["Cylinder", "Plane", "Plane"], "{r}");
     assert_eq!(r["free_edges"], 0, "{r}");
@@ -184,11 +180,7 @@ fn closed_cylinder_shares_its_circles_with_the_caps() {
 fn hole_wall_faces_the_axis() {
     let dir = tempfile::tempdir().unwrap();
     let c = upright([0.0; 3], 2.0, 0.0);
-    let faces = [
-        plate(&c, 10.0, true, "top"),
-        plate(&c, 0.0, false, "bottom"),
-        circular(c, false, vec![rect(0.0, TAU, 0.0, 10.0, 5).reversed()], "wall"),
-    ];
+    let faces = [plate(&c, 10.0, true, "top"), plate(&c, 0.0, false, "bottom"), circular(c, false, vec![rect(0.0, TAU, 0.0, 10.0, 5).reversed()], "wall")];
     let (r, text) = write(dir.path(), "hole.step", &faces);
     assert_eq!(types(&r), ["Plane", "Plane", "Cylinder"], "{r}");
     let wall = area_of(&r, "Cylinder")[0];
@@ -206,11 +198,7 @@ fn hole_wall_faces_the_axis() {
 
 /// The side of `c` over `v ∈ [v0, v1]`, a full turn, and its two caps.
 fn closed_solid(c: Circular, v0: f64, v1: f64) -> Vec<StepFace> {
-    vec![
-        circular(c, true, vec![rect(0.0, TAU, v0, v1, 4)], "side"),
-        cap(&c, v0, false, "bottom"),
-        cap(&c, v1, true, "top"),
-    ]
+    vec![circular(c, true, vec![rect(0.0, TAU, v0, v1, 4)], "side"), cap(&c, v0, false, "bottom"), cap(&c, v1, true, "top")]
 }
 
 #[test]
@@ -296,10 +284,12 @@ fn oblique_cut_is_a_spline_edge_on_a_cylinder() {
     assert_eq!(count(&text, "B_SPLINE_CURVE_WITH_KNOTS"), 1);
     // the part above the cut, its loop from the cut's other end: one spline edge
     // for both, and together the half cylinder
-    let mut uv: Vec<[f64; 2]> = (0..n).map(|i| {
-        let u = PI * i as f64 / n as f64;
-        [u, 5.0 + 2.0 * u.sin()]
-    }).collect();
+    let mut uv: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let u = PI * i as f64 / n as f64;
+            [u, 5.0 + 2.0 * u.sin()]
+        })
+        .collect();
     for j in 0..5 {
         uv.push([PI, 5.0 + j as f64]);
     }
@@ -334,11 +324,7 @@ fn tilted_far_cylinder_and_countersunk_hole() {
     assert!(text.contains("CYLINDRICAL_SURFACE"));
     // a conical hole wall, inward, between two plates: radius 2 at v = 0, 3 at v = 5
     let k = tilted(2.0, 0.2f64.atan());
-    let faces = [
-        plate(&k, 5.0, true, "top"),
-        plate(&k, 0.0, false, "bottom"),
-        circular(k, false, vec![rect(0.0, TAU, 0.0, 5.0, 3).reversed()], "countersink"),
-    ];
+    let faces = [plate(&k, 5.0, true, "top"), plate(&k, 0.0, false, "bottom"), circular(k, false, vec![rect(0.0, TAU, 0.0, 5.0, 3).reversed()], "countersink")];
     let (r, text) = write(dir.path(), "tilted_hole.step", &faces);
     assert_eq!(types(&r), ["Plane", "Plane", "Cone"], "{r}");
     assert_eq!(r["circle_edges"], 2, "{r}");
@@ -365,16 +351,88 @@ fn bad_circular_faces_are_errors() {
         face
     };
     let cases: Vec<(&str, StepFace)> = vec![
-        ("nan point", with(&|fc| if let StepFace::Circular { loops, .. } = fc { loops[0][3][1] = f64::NAN })),
-        ("one point", with(&|fc| if let StepFace::Circular { loops, loops_uv, .. } = fc { loops[0].truncate(1); loops_uv[0].truncate(1) })),
-        ("uv length", with(&|fc| if let StepFace::Circular { loops_uv, .. } = fc { loops_uv[0].pop(); })),
-        ("uv loops", with(&|fc| if let StepFace::Circular { loops_uv, .. } = fc { loops_uv.clear() })),
-        ("radius", with(&|fc| if let StepFace::Circular { surface, .. } = fc { surface.radius = 0.0 })),
-        ("angle", with(&|fc| if let StepFace::Circular { surface, .. } = fc { surface.semi_angle = PI / 2.0 })),
-        ("negative angle", with(&|fc| if let StepFace::Circular { surface, .. } = fc { surface.semi_angle = -0.1 })),
-        ("axis", with(&|fc| if let StepFace::Circular { surface, .. } = fc { surface.axis = [0.0, 0.0, 2.0] })),
-        ("off the surface", with(&|fc| if let StepFace::Circular { loops, .. } = fc { loops[0][3][0] += 0.1 })),
-        ("no loops", with(&|fc| if let StepFace::Circular { loops, loops_uv, .. } = fc { loops.clear(); loops_uv.clear() })),
+        (
+            "nan point",
+            with(&|fc| {
+                if let StepFace::Circular { loops, .. } = fc {
+                    loops[0][3][1] = f64::NAN
+                }
+            }),
+        ),
+        (
+            "one point",
+            with(&|fc| {
+                if let StepFace::Circular { loops, loops_uv, .. } = fc {
+                    loops[0].truncate(1);
+                    loops_uv[0].truncate(1)
+                }
+            }),
+        ),
+        (
+            "uv length",
+            with(&|fc| {
+                if let StepFace::Circular { loops_uv, .. } = fc {
+                    loops_uv[0].pop();
+                }
+            }),
+        ),
+        (
+            "uv loops",
+            with(&|fc| {
+                if let StepFace::Circular { loops_uv, .. } = fc {
+                    loops_uv.clear()
+                }
+            }),
+        ),
+        (
+            "radius",
+            with(&|fc| {
+                if let StepFace::Circular { surface, .. } = fc {
+                    surface.radius = 0.0
+                }
+            }),
+        ),
+        (
+            "angle",
+            with(&|fc| {
+                if let StepFace::Circular { surface, .. } = fc {
+                    surface.semi_angle = PI / 2.0
+                }
+            }),
+        ),
+        (
+            "negative angle",
+            with(&|fc| {
+                if let StepFace::Circular { surface, .. } = fc {
+                    surface.semi_angle = -0.1
+                }
+            }),
+        ),
+        (
+            "axis",
+            with(&|fc| {
+                if let StepFace::Circular { surface, .. } = fc {
+                    surface.axis = [0.0, 0.0, 2.0]
+                }
+            }),
+        ),
+        (
+            "off the surface",
+            with(&|fc| {
+                if let StepFace::Circular { loops, .. } = fc {
+                    loops[0][3][0] += 0.1
+                }
+            }),
+        ),
+        (
+            "no loops",
+            with(&|fc| {
+                if let StepFace::Circular { loops, loops_uv, .. } = fc {
+                    loops.clear();
+                    loops_uv.clear()
+                }
+            }),
+        ),
     ];
     for (what, face) in cases {
         match write_step(&file, &[face], LengthUnit::Millimetre) {
@@ -404,12 +462,7 @@ fn closed_half_cylinder_shares_arcs_and_lines_with_planes() {
         arcs: true,
         name: "flat".into(),
     };
-    let faces = [
-        circular(c, true, vec![rect(0.0, PI, 0.0, 10.0, 5)], "half"),
-        half_disc(0.0, false, "bottom"),
-        half_disc(10.0, true, "top"),
-        flat,
-    ];
+    let faces = [circular(c, true, vec![rect(0.0, PI, 0.0, 10.0, 5)], "half"), half_disc(0.0, false, "bottom"), half_disc(10.0, true, "top"), flat];
     let (r, _) = write(dir.path(), "half_solid.step", &faces);
     assert_eq!(types(&r), ["Cylinder", "Plane", "Plane", "Plane"], "{r}");
     assert_eq!(r["free_edges"], 0, "{r}");
@@ -427,10 +480,14 @@ fn free_hole_loops_are_spline_edges() {
     // (r + v_c tan α)/cos α · πab on a cone (the area element is linear in v)
     let dir = tempfile::tempdir().unwrap();
     let (a, b, uc, vc) = (0.3, 1.0, PI / 2.0, 5.0);
-    let hole = Loop { uv: (0..96).map(|i| {
-        let t = -TAU * i as f64 / 96.0;
-        [uc + a * t.cos(), vc + b * t.sin()]
-    }).collect() };
+    let hole = Loop {
+        uv: (0..96)
+            .map(|i| {
+                let t = -TAU * i as f64 / 96.0;
+                [uc + a * t.cos(), vc + b * t.sin()]
+            })
+            .collect(),
+    };
     for (name, c) in [("cyl", upright([0.0; 3], 2.0, 0.0)), ("cone", tilted(2.0, 0.3))] {
         let hole = Loop { uv: hole.uv.clone() };
         let faces = [circular(c, true, vec![rect(0.0, PI, 0.0, 10.0, 5), hole], name)];

@@ -5,7 +5,6 @@
 mod common;
 use serde_json::Value;
 
-
 use torse::io::step_out::{write_step, StepFace};
 use torse::mesh::LengthUnit;
 use torse::patch::RuledPatch;
@@ -14,44 +13,29 @@ const KNOTS: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0];
 
 fn patch() -> RuledPatch {
     let poles_a = (0..6).map(|i| [0.0, i as f64, 0.5 * (i as f64 * 0.9).sin()]).collect();
-    let poles_b = (0..6)
-        .map(|i| [2.0, 0.3 + 1.1 * i as f64, 0.8 + 0.4 * (i as f64 * 0.6).cos()])
-        .collect();
-    RuledPatch {
-        degree: 3,
-        knots: KNOTS.to_vec(),
-        poles_a,
-        poles_b,
-    }
+    let poles_b = (0..6).map(|i| [2.0, 0.3 + 1.1 * i as f64, 0.8 + 0.4 * (i as f64 * 0.6).cos()]).collect();
+    RuledPatch { degree: 3, knots: KNOTS.to_vec(), poles_a, poles_b }
 }
 
 /// An L-shaped polygon in the plane z = -1, counter-clockwise seen from +z.
 fn l_shape() -> Vec<[f64; 3]> {
-    vec![
-        [0.0, 0.0, -1.0],
-        [3.0, 0.0, -1.0],
-        [3.0, 1.0, -1.0],
-        [1.0, 1.0, -1.0],
-        [1.0, 2.5, -1.0],
-        [0.0, 2.5, -1.0],
-    ]
+    vec![[0.0, 0.0, -1.0], [3.0, 0.0, -1.0], [3.0, 1.0, -1.0], [1.0, 1.0, -1.0], [1.0, 2.5, -1.0], [0.0, 2.5, -1.0]]
 }
 
 /// A hexagonal hole in the L's long leg (counter-clockwise, like the outline: the
 /// writer turns it round).
 fn bolt_hole() -> Vec<[f64; 3]> {
-    (0..6).map(|i| {
-        let a = std::f64::consts::PI / 3.0 * i as f64;
-        [2.0 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin(), -1.0]
-    }).collect()
+    (0..6)
+        .map(|i| {
+            let a = std::f64::consts::PI / 3.0 * i as f64;
+            [2.0 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin(), -1.0]
+        })
+        .collect()
 }
 
 fn shoelace(p: &[[f64; 3]]) -> f64 {
     let n = p.len();
-    (0..n)
-        .map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1])
-        .sum::<f64>()
-        / 2.0
+    (0..n).map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1]).sum::<f64>() / 2.0
 }
 
 // ---------------------------------------------------------------------------
@@ -60,20 +44,11 @@ fn shoelace(p: &[[f64; 3]]) -> f64 {
 use common::{fails, occ_check};
 
 fn f64s(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
+    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
 }
 
 fn faces_of_type<'a>(report: &'a Value, ty: &str) -> Vec<&'a Value> {
-    report["faces"]
-        .as_array()
-        .expect("faces")
-        .iter()
-        .filter(|f| f["type"] == ty)
-        .collect()
+    report["faces"].as_array().expect("faces").iter().filter(|f| f["type"] == ty).collect()
 }
 
 /// Poles of a B-spline face as `[s index][t index]`, whichever way OpenCASCADE
@@ -92,26 +67,11 @@ fn ruled_poles(face: &Value, k: u64) -> (Vec<Vec<[f64; 3]>>, Vec<f64>, Vec<u64>)
         })
         .collect();
     let at = |i: usize, j: usize| flat[i * nv + j];
-    let mults = |key: &str| {
-        face[key]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_u64().unwrap())
-            .collect::<Vec<_>>()
-    };
+    let mults = |key: &str| face[key].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).collect::<Vec<_>>();
     if (ud, vd) == (1, k) {
-        (
-            (0..nu).map(|i| (0..nv).map(|j| at(i, j)).collect()).collect(),
-            f64s(&face["v_knots"]),
-            mults("v_mults"),
-        )
+        ((0..nu).map(|i| (0..nv).map(|j| at(i, j)).collect()).collect(), f64s(&face["v_knots"]), mults("v_mults"))
     } else if (ud, vd) == (k, 1) {
-        (
-            (0..nv).map(|j| (0..nu).map(|i| at(i, j)).collect()).collect(),
-            f64s(&face["u_knots"]),
-            mults("u_mults"),
-        )
+        ((0..nv).map(|j| (0..nu).map(|i| at(i, j)).collect()).collect(), f64s(&face["u_knots"]), mults("u_mults"))
     } else {
         panic!("B-spline face has degrees ({ud}, {vd}), expected (1, {k}) in either order: {face}")
     }
@@ -193,10 +153,7 @@ fn curve_d1(k: usize, knots: &[f64], poles: &[[f64; 3]], t: f64) -> ([f64; 3], [
             [0, 1, 2].map(|c| k as f64 * (poles[i + 1][c] - poles[i][c]) / den)
         })
         .collect();
-    (
-        de_boor(k, knots, poles, t),
-        de_boor(k - 1, &knots[1..knots.len() - 1], &q, t),
-    )
+    (de_boor(k, knots, poles, t), de_boor(k - 1, &knots[1..knots.len() - 1], &q, t))
 }
 
 fn area_element(p: &RuledPatch, s: f64, t: f64) -> f64 {
@@ -204,11 +161,7 @@ fn area_element(p: &RuledPatch, s: f64, t: f64) -> f64 {
     let (b, db) = curve_d1(p.degree, &p.knots, &p.poles_b, t);
     let ss = [0, 1, 2].map(|c| b[c] - a[c]);
     let st = [0, 1, 2].map(|c| (1.0 - s) * da[c] + s * db[c]);
-    let n = [
-        ss[1] * st[2] - ss[2] * st[1],
-        ss[2] * st[0] - ss[0] * st[2],
-        ss[0] * st[1] - ss[1] * st[0],
-    ];
+    let n = [ss[1] * st[2] - ss[2] * st[1], ss[2] * st[0] - ss[0] * st[2], ss[0] * st[1] - ss[1] * st[0]];
     (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
 }
 
@@ -218,9 +171,7 @@ fn patch_area(p: &RuledPatch) -> f64 {
     let gl = gauss_legendre(24);
     let mut breaks: Vec<f64> = p.knots.clone();
     breaks.dedup();
-    let sub = |lo: f64, hi: f64| {
-        (0..4).map(move |i| (lo + (hi - lo) * i as f64 / 4.0, lo + (hi - lo) * (i + 1) as f64 / 4.0))
-    };
+    let sub = |lo: f64, hi: f64| (0..4).map(move |i| (lo + (hi - lo) * i as f64 / 4.0, lo + (hi - lo) * (i + 1) as f64 / 4.0));
     let mut total = 0.0;
     for w in breaks.windows(2) {
         for (t0, t1) in sub(w[0], w[1]) {
@@ -286,16 +237,8 @@ fn ruled_and_planar_faces_read_back_exactly() {
     let file = dir.path().join("ruled.step");
     let p = patch();
     let faces = vec![
-        StepFace::Ruled {
-            patch: p.clone(),
-            name: "ruled".into(),
-        },
-        StepFace::Planar {
-            outline: l_shape(),
-            holes: vec![bolt_hole()],
-            arcs: false,
-            name: "floor".into(),
-        },
+        StepFace::Ruled { patch: p.clone(), name: "ruled".into() },
+        StepFace::Planar { outline: l_shape(), holes: vec![bolt_hole()], arcs: false, name: "floor".into() },
     ];
     write_step(&file, &faces, LengthUnit::Millimetre).unwrap();
     let r = occ_check(&file);
@@ -309,10 +252,7 @@ fn ruled_and_planar_faces_read_back_exactly() {
     assert_same_patch(bs[0], &p);
     let want = patch_area(&p);
     let got = bs[0]["area"].as_f64().unwrap();
-    assert!(
-        rel(got, want) < 1e-9,
-        "ruled area: OpenCASCADE {got}, quadrature {want}"
-    );
+    assert!(rel(got, want) < 1e-9, "ruled area: OpenCASCADE {got}, quadrature {want}");
     assert!(bs[0]["gaussian_curvature_max_abs"].as_f64().is_some());
 
     let pl = faces_of_type(&r, "Plane");
@@ -331,16 +271,8 @@ fn metre_file_is_reported_in_metres() {
     let file = dir.path().join("metre.step");
     let p = patch();
     let faces = vec![
-        StepFace::Ruled {
-            patch: p.clone(),
-            name: "ruled".into(),
-        },
-        StepFace::Planar {
-            outline: l_shape(),
-            holes: Vec::new(),
-            arcs: false,
-            name: "floor".into(),
-        },
+        StepFace::Ruled { patch: p.clone(), name: "ruled".into() },
+        StepFace::Planar { outline: l_shape(), holes: Vec::new(), arcs: false, name: "floor".into() },
     ];
     write_step(&file, &faces, LengthUnit::Metre).unwrap();
     let r = occ_check(&file);
@@ -362,11 +294,7 @@ fn trimmed_face_reads_back_with_its_trim() {
     let p = patch();
     // convex, inside the first knot span t < 0.4, given clockwise on purpose
     let poly = vec![[0.1, 0.05], [0.2, 0.3], [0.8, 0.35], [0.9, 0.1]];
-    let faces = vec![StepFace::RuledTrimmed {
-        patch: p.clone(),
-        boundary_st: poly.clone(),
-        name: "trim".into(),
-    }];
+    let faces = vec![StepFace::RuledTrimmed { patch: p.clone(), boundary_st: poly.clone(), name: "trim".into() }];
     write_step(&file, &faces, LengthUnit::Millimetre).unwrap();
     let r = occ_check(&file);
     assert_eq!(fails(&r), Vec::<String>::new(), "reader fails: {r}");
@@ -376,10 +304,7 @@ fn trimmed_face_reads_back_with_its_trim() {
     assert_same_patch(bs[0], &p);
     let want = trimmed_area(&p, &poly);
     let got = bs[0]["area"].as_f64().unwrap();
-    assert!(
-        rel(got, want) < 1e-9,
-        "trimmed area: OpenCASCADE {got}, quadrature {want}"
-    );
+    assert!(rel(got, want) < 1e-9, "trimmed area: OpenCASCADE {got}, quadrature {want}");
     assert!(got < 0.5 * patch_area(&p));
 }
 
@@ -389,25 +314,9 @@ fn neighbouring_patches_share_their_common_edge() {
     let file = dir.path().join("strip.step");
     let p = patch();
     // the second patch starts where the first ends: its C_a is the first one's C_b
-    let q = RuledPatch {
-        poles_a: p.poles_b.clone(),
-        poles_b: p
-            .poles_b
-            .iter()
-            .map(|x| [x[0] + 1.5, x[1] + 0.2, x[2] - 0.4 + 0.1 * x[1]])
-            .collect(),
-        ..p.clone()
-    };
-    let faces = vec![
-        StepFace::Ruled {
-            patch: p.clone(),
-            name: "a".into(),
-        },
-        StepFace::Ruled {
-            patch: q.clone(),
-            name: "b".into(),
-        },
-    ];
+    let q =
+        RuledPatch { poles_a: p.poles_b.clone(), poles_b: p.poles_b.iter().map(|x| [x[0] + 1.5, x[1] + 0.2, x[2] - 0.4 + 0.1 * x[1]]).collect(), ..p.clone() };
+    let faces = vec![StepFace::Ruled { patch: p.clone(), name: "a".into() }, StepFace::Ruled { patch: q.clone(), name: "b".into() }];
     write_step(&file, &faces, LengthUnit::Millimetre).unwrap();
     let r = occ_check(&file);
     assert_eq!(fails(&r), Vec::<String>::new(), "reader fails: {r}");

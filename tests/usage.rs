@@ -13,7 +13,10 @@ fn help_states_the_default_tolerance_the_code_uses() {
     let want = format!("default {:e} of the bounding-box diagonal", torse::tolerance::DEFAULT_FIT_REL);
     assert!(stdout.contains(&want), "fit --help lacks {want:?}:\n{stdout}");
     let readme = std::fs::read_to_string(common::manifest().join("README.md")).unwrap();
-    assert!(readme.contains(&format!("default {:e} of the bounding-box diagonal", torse::tolerance::DEFAULT_FIT_REL)), "README does not state the default tolerance");
+    assert!(
+        readme.contains(&format!("default {:e} of the bounding-box diagonal", torse::tolerance::DEFAULT_FIT_REL)),
+        "README does not state the default tolerance"
+    );
 }
 
 #[test]
@@ -95,7 +98,8 @@ fn outputs_writes_only_the_files_asked_for() {
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(common::files_in(&out), vec!["development.dxf", "development.svg", "report.json"]);
     let r = common::report_of(&out);
-    let listed: Vec<String> = r["files"].as_array().unwrap().iter().map(|f| std::path::Path::new(f.as_str().unwrap()).file_name().unwrap().to_string_lossy().into_owned()).collect();
+    let listed: Vec<String> =
+        r["files"].as_array().unwrap().iter().map(|f| std::path::Path::new(f.as_str().unwrap()).file_name().unwrap().to_string_lossy().into_owned()).collect();
     assert_eq!(listed, vec!["development.dxf", "development.svg", "report.json"]);
     // the pattern is the one a full run writes
     let full = dir.path().join("full");

@@ -196,9 +196,10 @@ mod tests {
         let fp = d.flat_piece();
         let exact = TAU * 3.0 * 8.0;
         assert!((fp.area() - exact).abs() < 1e-12 * exact);
-        let (lo, hi) = fp.outline.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
-            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-        });
+        let (lo, hi) = fp
+            .outline
+            .iter()
+            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]));
         assert!((hi[0] - lo[0] - TAU * 3.0).abs() < 1e-12 && (hi[1] - lo[1] - 8.0).abs() < 1e-12);
         assert!(d.report().max_length_error_rel < 1e-14);
     }

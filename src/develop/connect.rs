@@ -1,8 +1,6 @@
 //! Connected developments: pieces laid out as one flat pattern, joined along shared
 //! rulings or straight edges; closed surfaces cut along a seam.
-use super::geom2::{
-    bounds, cross2, dist2, dist_point_segment, dot2, norm2, point_in_polygon, signed_area, sub2, Rigid2,
-};
+use super::geom2::{bounds, cross2, dist2, dist_point_segment, dot2, norm2, point_in_polygon, signed_area, sub2, Rigid2};
 use super::overlap::{outlines_overlap, Overlap};
 use super::planar::PlanarDevelopment;
 use super::ruled::Development;
@@ -289,12 +287,7 @@ fn interior_side(outline: &[[f64; 2]], s: [f64; 2], e: [f64; 2]) -> Option<f64> 
 ///
 /// # Errors
 /// [`Error::Geometry`] if a segment is degenerate or does not lie on its outline.
-pub fn place_on_segment(
-    a_outline: &[[f64; 2]],
-    a_seg: [[f64; 2]; 2],
-    b_outline: &[[f64; 2]],
-    b_seg: [[f64; 2]; 2],
-) -> Result<(Rigid2, f64)> {
+pub fn place_on_segment(a_outline: &[[f64; 2]], a_seg: [[f64; 2]; 2], b_outline: &[[f64; 2]], b_seg: [[f64; 2]; 2]) -> Result<(Rigid2, f64)> {
     let (da, db) = (sub2(a_seg[1], a_seg[0]), sub2(b_seg[1], b_seg[0]));
     if norm2(da) == 0.0 || norm2(db) == 0.0 {
         return Err(Error::Geometry("shared segment has zero length".into()));
@@ -302,11 +295,11 @@ pub fn place_on_segment(
     let rot = Rigid2::rotation(da[1].atan2(da[0]) - db[1].atan2(db[0]));
     let mid = |s: &[[f64; 2]; 2]| [0.5 * (s[0][0] + s[1][0]), 0.5 * (s[0][1] + s[1][1])];
     let mut m = rot.then(&Rigid2::translation(sub2(mid(&a_seg), rot.apply(mid(&b_seg)))));
-    let side_a = interior_side(a_outline, a_seg[0], a_seg[1])
-        .ok_or_else(|| Error::Geometry("shared segment does not lie on the first piece's outline".into()))?;
+    let side_a =
+        interior_side(a_outline, a_seg[0], a_seg[1]).ok_or_else(|| Error::Geometry("shared segment does not lie on the first piece's outline".into()))?;
     let placed: Vec<[f64; 2]> = b_outline.iter().map(|p| m.apply(*p)).collect();
-    let side_b = interior_side(&placed, a_seg[0], a_seg[1])
-        .ok_or_else(|| Error::Geometry("shared segment does not lie on the second piece's outline".into()))?;
+    let side_b =
+        interior_side(&placed, a_seg[0], a_seg[1]).ok_or_else(|| Error::Geometry("shared segment does not lie on the second piece's outline".into()))?;
     if side_a == side_b {
         m = m.then(&Rigid2::reflection_across(a_seg[0], a_seg[1]));
     }
@@ -320,9 +313,7 @@ fn vertex_at(poly: &mut Vec<[f64; 2]>, p: [f64; 2], tol: f64) -> Option<usize> {
         return Some(i);
     }
     let n = poly.len();
-    let (i, d) = (0..n)
-        .map(|i| (i, dist_point_segment(p, poly[i], poly[(i + 1) % n]).0))
-        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (i, d) = (0..n).map(|i| (i, dist_point_segment(p, poly[i], poly[(i + 1) % n]).0)).min_by(|a, b| a.1.total_cmp(&b.1))?;
     if d > tol {
         return None;
     }
@@ -600,10 +591,7 @@ pub fn connect(mut pieces: Vec<PieceDevelopment>, joins: &[Join], options: &Conn
     dropped.sort_by_key(|d| d.0);
     dropped.dedup_by_key(|d| d.0);
     let reports: Vec<JoinReport> = reports.into_iter().enumerate().filter(|(i, _)| !failed_set.contains(i)).map(|(_, r)| r).collect();
-    let seams = reports
-        .iter()
-        .filter_map(|r| r.seam.map(|reason| Seam { join: r.join, reason, length: r.length_3d }))
-        .collect();
+    let seams = reports.iter().filter_map(|r| r.seam.map(|reason| Seam { join: r.join, reason, length: r.length_3d })).collect();
     Ok(ConnectedPattern {
         pieces,
         pattern: FlatPattern { pieces: flat, unit: options.unit },

@@ -205,9 +205,7 @@ pub(crate) fn interior_point(poly: &[[f64; 2]]) -> Option<[f64; 2]> {
     let (lo, hi) = bounds(poly);
     let size = dist2(lo, hi);
     let mut edges: Vec<usize> = (0..n).collect();
-    edges.sort_by(|&i, &j| {
-        dist2(poly[(j + 1) % n], poly[j]).total_cmp(&dist2(poly[(i + 1) % n], poly[i]))
-    });
+    edges.sort_by(|&i, &j| dist2(poly[(j + 1) % n], poly[j]).total_cmp(&dist2(poly[(i + 1) % n], poly[i])));
     let ccw = signed_area(poly) > 0.0;
     for &i in edges.iter().take(8) {
         let (a, b) = (poly[i], poly[(i + 1) % n]);

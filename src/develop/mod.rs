@@ -62,15 +62,13 @@ mod surface;
 #[cfg(test)]
 mod tests;
 
-pub use connect::{
-    connect, place_on_segment, ConnectOptions, ConnectedPattern, Join, JoinReport, PieceDevelopment, Seam, SeamReason,
-};
 pub use circular::CircularDevelopment;
-pub use geom2::Rigid2;
+pub use connect::{connect, place_on_segment, ConnectOptions, ConnectedPattern, Join, JoinReport, PieceDevelopment, Seam, SeamReason};
 pub(crate) use geom2::point_in_polygon;
+pub use geom2::Rigid2;
 pub use overlap::{find_overlaps, outlines_overlap, self_intersections, Overlap, OverlapKind};
-pub use planar::PlanarDevelopment;
 pub(crate) use planar::newell;
+pub use planar::PlanarDevelopment;
 pub use ruled::{BendLines, DevelopOptions, Development, Region, ReportOptions};
 pub use surface::{InFrame, Ruled, RulingFrame};
 

@@ -1,8 +1,6 @@
 //! Overlaps of flat patterns, and splitting a development along rulings until its
 //! pieces no longer overlap themselves.
-use super::geom2::{
-    bounds, dist2, dist_to_boundary, interior_point, point_in_polygon, proper_intersection, Rigid2,
-};
+use super::geom2::{bounds, dist2, dist_to_boundary, interior_point, point_in_polygon, proper_intersection, Rigid2};
 use super::ruled::Development;
 use crate::error::{Error, Result};
 use crate::pattern::FlatPattern;
@@ -191,9 +189,7 @@ impl Development {
     /// rulings cannot remove it.
     pub fn split_at_overlaps(&self, max_pieces: usize) -> Result<Vec<Development>> {
         if self.folds() {
-            return Err(Error::Geometry(
-                "the curve of regression crosses the region: the development folds along it and cannot be split along rulings".into(),
-            ));
+            return Err(Error::Geometry("the curve of regression crosses the region: the development folds along it and cannot be split along rulings".into()));
         }
         let tol = 1e-9 * self.flat_size();
         let mut done: Vec<Development> = Vec::new();
@@ -207,7 +203,12 @@ impl Development {
             let (t0, t1) = r.t_range();
             let tc = (0..32)
                 .map(|k| 0.5 * (t0 + t1) + (t1 - t0) / 64.0 * if k % 2 == 0 { (k / 2) as f64 } else { -((k / 2 + 1) as f64) })
-                .find(|tc| r.holes().iter().all(|h| { let (lo, hi) = bounds(h); *tc < lo[0] || *tc > hi[0] }))
+                .find(|tc| {
+                    r.holes().iter().all(|h| {
+                        let (lo, hi) = bounds(h);
+                        *tc < lo[0] || *tc > hi[0]
+                    })
+                })
                 .unwrap_or(0.5 * (t0 + t1));
             match r.split_at_t(tc) {
                 (Some(left), Some(right)) => {

@@ -69,13 +69,9 @@ impl PlanarDevelopment {
             .ok_or_else(|| Error::Geometry("planar face has no edge".into()))?;
         let e1 = scale(&first, 1.0 / norm(&first));
         let e2 = cross(&normal, &e1);
-        let planarity =
-            outline.iter().chain(holes.iter().flatten()).map(|p| dot(&sub(p, &origin), &normal).abs()).fold(0.0, f64::max);
+        let planarity = outline.iter().chain(holes.iter().flatten()).map(|p| dot(&sub(p, &origin), &normal).abs()).fold(0.0, f64::max);
         if planarity > rel_tol.max(0.0) * size {
-            return Err(Error::Geometry(format!(
-                "face is not planar: a point is {planarity:.3e} from its plane (tolerance {:.3e})",
-                rel_tol * size
-            )));
+            return Err(Error::Geometry(format!("face is not planar: a point is {planarity:.3e} from its plane (tolerance {:.3e})", rel_tol * size)));
         }
         Ok(Self { origin, e1, e2, normal, outline, holes, placement: Rigid2::IDENTITY, label: String::new(), planarity, exact_arcs: false })
     }

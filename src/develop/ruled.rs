@@ -1,8 +1,6 @@
 //! The development of a ruled developable over a region of its parameter plane.
 use super::cheb;
-use super::geom2::{
-    bounds, cross2, dist2, dist_point_segment, dot2, norm2, point_in_polygon, signed_area, sub2, Rigid2,
-};
+use super::geom2::{bounds, cross2, dist2, dist_point_segment, dot2, norm2, point_in_polygon, signed_area, sub2, Rigid2};
 use super::surface::{axpy, cross, dot, norm, scale, sub, Ruled};
 use super::{rel_err, DevelopReport};
 use crate::error::{Error, Result};
@@ -445,8 +443,7 @@ impl Development {
         let mut cuts = vec![d0];
         cuts.extend(breaks);
         cuts.push(d1);
-        let (spans, est_phi, est_p, converged) =
-            integrate(surface.as_ref(), x0, &cuts, options.rel_tol, scale3, (d0, d1))?;
+        let (spans, est_phi, est_p, converged) = integrate(surface.as_ref(), x0, &cuts, options.rel_tol, scale3, (d0, d1))?;
         let placement = if options.mirror { Rigid2::mirror() } else { Rigid2::IDENTITY };
         let mut dev = Development {
             surface,
@@ -744,8 +741,7 @@ impl Development {
                 best = Some((tx, key));
             }
         }
-        best.map(|(p, _)| p)
-            .ok_or_else(|| Error::Geometry(format!("flat point ({}, {}) is not covered by the development", uv[0], uv[1])))
+        best.map(|(p, _)| p).ok_or_else(|| Error::Geometry(format!("flat point ({}, {}) is not covered by the development", uv[0], uv[1])))
     }
 
     /// The parameters `(t, x)` of the foot point of a 3D point and its distance to
@@ -846,8 +842,7 @@ impl Development {
         let mut cuts = vec![0.0];
         if a[0] != b[0] {
             let (lo, hi) = (a[0].min(b[0]), a[0].max(b[0]));
-            let mut inner: Vec<f64> =
-                self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - a[0]) / (b[0] - a[0])).collect();
+            let mut inner: Vec<f64> = self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - a[0]) / (b[0] - a[0])).collect();
             inner.sort_by(f64::total_cmp);
             cuts.extend(inner);
         }
@@ -918,7 +913,14 @@ impl Development {
     }
     /// The flat piece: outline, holes, bend lines, label.
     pub fn flat_piece(&self) -> FlatPiece {
-        FlatPiece { outline: self.outline(), holes: self.holes(), bend_lines: self.bend_lines(), label: self.options.label.clone(), exact_arcs: false, markings: Vec::new() }
+        FlatPiece {
+            outline: self.outline(),
+            holes: self.holes(),
+            bend_lines: self.bend_lines(),
+            label: self.options.label.clone(),
+            exact_arcs: false,
+            markings: Vec::new(),
+        }
     }
     /// A one-piece flat pattern.
     pub fn pattern(&self, unit: LengthUnit) -> FlatPattern {
@@ -962,8 +964,7 @@ impl Development {
         let mut cuts = vec![0.0];
         if d[0] != 0.0 {
             let (lo, hi) = (p0[0].min(p1[0]), p0[0].max(p1[0]));
-            let mut inner: Vec<f64> =
-                self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - p0[0]) / d[0]).collect();
+            let mut inner: Vec<f64> = self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - p0[0]) / d[0]).collect();
             inner.sort_by(f64::total_cmp);
             cuts.extend(inner);
         }
@@ -1029,8 +1030,7 @@ impl Development {
         let tol = rel_tol * rough / cuts.len().max(1) as f64;
         // windows integrated in parallel, summed in order (the same sum as in series)
         use rayon::prelude::*;
-        let parts: Vec<(f64, f64)> =
-            cuts.par_windows(2).with_min_len(8).map(|w| cheb::adaptive(&mut |t: f64| inner(t), w[0], w[1], tol)).collect();
+        let parts: Vec<(f64, f64)> = cuts.par_windows(2).with_min_len(8).map(|w| cheb::adaptive(&mut |t: f64| inner(t), w[0], w[1], tol)).collect();
         let (mut area, mut err) = (0.0, 0.0);
         for (v, e) in parts {
             area += v;
@@ -1047,26 +1047,29 @@ impl Development {
             let n = l.len();
             // edges integrated in parallel, the pieces summed in order (the same sum as in series)
             use rayon::prelude::*;
-            let per_edge: Vec<Vec<f64>> = (0..n).into_par_iter().with_min_len(16).map(|i| {
-                let (p0, p1) = (l[i], l[(i + 1) % n]);
-                let d = sub2(p1, p0);
-                let mut cuts = vec![0.0];
-                if d[0] != 0.0 {
-                    let (lo, hi) = (p0[0].min(p1[0]), p0[0].max(p1[0]));
-                    let mut inner: Vec<f64> =
-                        self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - p0[0]) / d[0]).collect();
-                    inner.sort_by(f64::total_cmp);
-                    cuts.extend(inner);
-                }
-                cuts.push(1.0);
-                let mut f = |s: f64| {
-                    let (pt, ft, fx) = self.eval_intrinsic(p0[0] + s * d[0], p0[1] + s * d[1]);
-                    let dp = [ft[0] * d[0] + fx[0] * d[1], ft[1] * d[0] + fx[1] * d[1]];
-                    0.5 * cross2(sub2(pt, c), dp)
-                };
-                let rough = self.flat_size.max(1e-300).powi(2);
-                cuts.windows(2).map(|w| cheb::adaptive(&mut f, w[0], w[1], rel_tol * rough / n as f64).0).collect()
-            }).collect();
+            let per_edge: Vec<Vec<f64>> = (0..n)
+                .into_par_iter()
+                .with_min_len(16)
+                .map(|i| {
+                    let (p0, p1) = (l[i], l[(i + 1) % n]);
+                    let d = sub2(p1, p0);
+                    let mut cuts = vec![0.0];
+                    if d[0] != 0.0 {
+                        let (lo, hi) = (p0[0].min(p1[0]), p0[0].max(p1[0]));
+                        let mut inner: Vec<f64> = self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - p0[0]) / d[0]).collect();
+                        inner.sort_by(f64::total_cmp);
+                        cuts.extend(inner);
+                    }
+                    cuts.push(1.0);
+                    let mut f = |s: f64| {
+                        let (pt, ft, fx) = self.eval_intrinsic(p0[0] + s * d[0], p0[1] + s * d[1]);
+                        let dp = [ft[0] * d[0] + fx[0] * d[1], ft[1] * d[0] + fx[1] * d[1]];
+                        0.5 * cross2(sub2(pt, c), dp)
+                    };
+                    let rough = self.flat_size.max(1e-300).powi(2);
+                    cuts.windows(2).map(|w| cheb::adaptive(&mut f, w[0], w[1], rel_tol * rough / n as f64).0).collect()
+                })
+                .collect();
             let mut total = 0.0;
             for v in per_edge.into_iter().flatten() {
                 total += v;
@@ -1084,8 +1087,7 @@ impl Development {
         use rayon::prelude::*;
         let tol = o.rel_tol;
         // the edges are independent: measured in parallel, combined in order
-        let edges: Vec<([f64; 2], [f64; 2])> =
-            self.region.loops().flat_map(|l| (0..l.len()).map(move |i| (l[i], l[(i + 1) % l.len()]))).collect();
+        let edges: Vec<([f64; 2], [f64; 2])> = self.region.loops().flat_map(|l| (0..l.len()).map(move |i| (l[i], l[(i + 1) % l.len()]))).collect();
         let errs: Vec<f64> = edges
             .par_iter()
             .with_min_len(16)
@@ -1284,8 +1286,7 @@ fn drop_collinear(p: &[[f64; 2]], eps: f64) -> Vec<[f64; 2]> {
         // sleeve answers yes in O(1) where that is certain; else every vertex is
         // checked (so the answer is always that of the full check)
         sleeve.add(q[j]);
-        let ok = sleeve.surely_within(q[j + 1])
-            || (anchor + 1..=j).all(|k| dist_point_segment(q[k], q[anchor], q[j + 1]).0 <= eps);
+        let ok = sleeve.surely_within(q[j + 1]) || (anchor + 1..=j).all(|k| dist_point_segment(q[k], q[anchor], q[j + 1]).0 <= eps);
         if !ok {
             out.push(q[j]);
             anchor = j;
@@ -1377,10 +1378,7 @@ const REFINE_BUDGET: usize = 1 << 16;
 fn refine<E: Fn(f64) -> [f64; 2]>(eval: &E, s0: f64, f0: [f64; 2], s1: f64, f1: [f64; 2], tol: f64, depth: usize, limit: usize, out: &mut Vec<[f64; 2]>) {
     let sm = 0.5 * (s0 + s1);
     let fm = eval(sm);
-    let dev = [0.25, 0.75]
-        .iter()
-        .map(|q| dist_point_segment(eval(s0 + q * (s1 - s0)), f0, f1).0)
-        .fold(dist_point_segment(fm, f0, f1).0, f64::max);
+    let dev = [0.25, 0.75].iter().map(|q| dist_point_segment(eval(s0 + q * (s1 - s0)), f0, f1).0).fold(dist_point_segment(fm, f0, f1).0, f64::max);
     // `!(dev > tol)` also stops on NaN
     if !(dev > tol) || depth >= 30 || out.len() >= limit {
         out.push(f0);

@@ -129,9 +129,7 @@ impl<S: Ruled> InFrame<S> {
         }
         let det = dot(&rotation[0], &cross(&rotation[1], &rotation[2]));
         if dev > 1e-9 || det < 0.0 {
-            return Err(Error::Geometry(format!(
-                "frame is not a proper rotation (orthonormality defect {dev:.2e}, det {det:.3})"
-            )));
+            return Err(Error::Geometry(format!("frame is not a proper rotation (orthonormality defect {dev:.2e}, det {det:.3})")));
         }
         Ok(Self { surface, rotation, origin })
     }

@@ -67,7 +67,8 @@ fn tangent_surface_develops_isometrically() {
 #[test]
 fn inverse_maps_round_trip() {
     let s = tangent_surface(7);
-    let d = Development::of_type3(&s, -1.0, 1.0, DevelopOptions { mirror: true, ..Default::default() }).unwrap()
+    let d = Development::of_type3(&s, -1.0, 1.0, DevelopOptions { mirror: true, ..Default::default() })
+        .unwrap()
         .with_placement(Rigid2::rotation(0.3).then(&Rigid2::translation([2.0, -1.0])));
     let mut r = lcg(11);
     for _ in 0..50 {

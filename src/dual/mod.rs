@@ -119,11 +119,7 @@ pub fn intersect_planes(p: &Plane, q: &Plane) -> Option<Line> {
     // point = (−p₀ (n₂ × d) − q₀ (d × n₁)) / |d|²  satisfies n₁·x = −p₀, n₂·x = −q₀, d·x = 0
     let a = cross3(&n2, &d);
     let b = cross3(&d, &n1);
-    let point = [
-        (-p[0] * a[0] - q[0] * b[0]) / dd,
-        (-p[0] * a[1] - q[0] * b[1]) / dd,
-        (-p[0] * a[2] - q[0] * b[2]) / dd,
-    ];
+    let point = [(-p[0] * a[0] - q[0] * b[0]) / dd, (-p[0] * a[1] - q[0] * b[1]) / dd, (-p[0] * a[2] - q[0] * b[2]) / dd];
     Some(Line { point, direction: d })
 }
 
@@ -177,12 +173,7 @@ mod tests {
         fn plane_ders(&self, s: f64) -> [Plane; 4] {
             let (r, h) = (self.r, self.h);
             let (sn, cs) = s.sin_cos();
-            [
-                [-r * h * s, h * sn, -h * cs, r],
-                [-r * h, h * cs, h * sn, 0.0],
-                [0.0, -h * sn, h * cs, 0.0],
-                [0.0, -h * cs, -h * sn, 0.0],
-            ]
+            [[-r * h * s, h * sn, -h * cs, r], [-r * h, h * cs, h * sn, 0.0], [0.0, -h * sn, h * cs, 0.0], [0.0, -h * cs, -h * sn, 0.0]]
         }
     }
 

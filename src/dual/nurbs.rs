@@ -51,8 +51,7 @@ impl DevelopableNurbs {
 pub(crate) fn classify_samples<C: PlaneCurve + ?Sized>(c: &C, samples: usize, tol: f64) -> SurfaceClass {
     let (t0, t1) = c.domain();
     let n = samples.max(3);
-    let pts: Vec<ProjectivePoint> =
-        (0..n).map(|i| c.regression_point(t0 + (t1 - t0) * (i as f64 + 0.5) / n as f64)).collect();
+    let pts: Vec<ProjectivePoint> = (0..n).map(|i| c.regression_point(t0 + (t1 - t0) * (i as f64 + 0.5) / n as f64)).collect();
     if pts.iter().all(|p| matches!(p, ProjectivePoint::Undefined)) {
         return SurfaceClass::Pencil;
     }
@@ -62,8 +61,7 @@ pub(crate) fn classify_samples<C: PlaneCurve + ?Sized>(c: &C, samples: usize, to
             return SurfaceClass::Cylinder { direction: [g.direction[0] / l, g.direction[1] / l, g.direction[2] / l] };
         }
     }
-    let finite: Vec<[f64; 3]> =
-        pts.iter().filter_map(|p| if let ProjectivePoint::Finite(x) = p { Some(*x) } else { None }).collect();
+    let finite: Vec<[f64; 3]> = pts.iter().filter_map(|p| if let ProjectivePoint::Finite(x) = p { Some(*x) } else { None }).collect();
     if finite.len() == pts.len() {
         let a = finite[0];
         if finite.iter().all(|p| norm3(&super::sub3(p, &a)) <= tol) {

@@ -277,11 +277,7 @@ impl DevelopableType3 {
             return Type3Class::Cylinder { direction: [r[0] / l, r[1] / l, r[2] / l] };
         }
         // all (a_j, b_j) parallel to the longest one
-        let (ja, _) = a
-            .iter()
-            .zip(&b)
-            .enumerate()
-            .fold((0, 0.0), |(bj, bn), (j, (x, y))| if x.hypot(*y) > bn { (j, x.hypot(*y)) } else { (bj, bn) });
+        let (ja, _) = a.iter().zip(&b).enumerate().fold((0, 0.0), |(bj, bn), (j, (x, y))| if x.hypot(*y) > bn { (j, x.hypot(*y)) } else { (bj, bn) });
         let (pa, pb) = (a[ja], b[ja]);
         let len = pa.hypot(pb);
         if a.iter().zip(&b).all(|(x, y)| (x * pb - y * pa).abs() <= tol * len) && pb != 0.0 {
@@ -363,16 +359,9 @@ impl DevelopableType3 {
         let size = patch.size().max(1e-300);
         let xa = patch.poles_a[0][0];
         let xb = patch.poles_b[0][0];
-        let row_dev = patch
-            .poles_a
-            .iter()
-            .map(|p| (p[0] - xa).abs())
-            .chain(patch.poles_b.iter().map(|p| (p[0] - xb).abs()))
-            .fold(0.0, f64::max);
+        let row_dev = patch.poles_a.iter().map(|p| (p[0] - xa).abs()).chain(patch.poles_b.iter().map(|p| (p[0] - xb).abs())).fold(0.0, f64::max);
         if row_dev > 1e-9 * size || (xb - xa).abs() <= 1e-12 * size {
-            return Err(Error::Geometry(format!(
-                "patch rows are not sections x = const of a type-(3) surface (x varies by {row_dev:.3e})"
-            )));
+            return Err(Error::Geometry(format!("patch rows are not sections x = const of a type-(3) surface (x varies by {row_dev:.3e})")));
         }
         let pspace = SplineSpace::try_new(k, patch.knots.clone())?;
         // original space: interior multiplicities one lower
@@ -388,8 +377,7 @@ impl DevelopableType3 {
             let yp = pspace.bezier_pieces(&y);
             let zp = pspace.bezier_pieces(&z);
             // h = z − t y has degree k + 1 formally, degree k in truth: reduce exactly
-            let pieces: Vec<BezierPiece> =
-                zp.iter().zip(&yp).map(|(zz, yy)| reduce_degree(&zz.elevated().lin_comb(1.0, &yy.times_t(), -1.0))).collect();
+            let pieces: Vec<BezierPiece> = zp.iter().zip(&yp).map(|(zz, yy)| reduce_degree(&zz.elevated().lin_comb(1.0, &yy.times_t(), -1.0))).collect();
             Ok(space.coeffs_from_pieces(&pieces))
         };
         let ha = h_of(&patch.poles_a)?;
@@ -564,31 +552,30 @@ mod tests {
     /// A random type-(3) surface: degree 2..=5, random interior knots (some repeated),
     /// smooth-ish random coefficients, t-range [-0.8, 0.9].
     fn arb_surface() -> impl Strategy<Value = DevelopableType3> {
-        (2usize..=5, prop::collection::vec(0.02f64..0.98, 0..6), prop::collection::vec(any::<bool>(), 6), any::<u64>())
-            .prop_map(|(k, mut inner, rep, seed)| {
-                inner.sort_by(f64::total_cmp);
-                let mut knots = Vec::new();
-                for (i, x) in inner.iter().enumerate() {
-                    let x = -0.8 + 1.7 * x;
-                    if knots.last().is_some_and(|l: &f64| (x - l).abs() < 1e-3) {
-                        continue;
-                    }
-                    knots.push(x);
-                    if rep[i] && k >= 3 {
-                        knots.push(x);
-                    }
+        (2usize..=5, prop::collection::vec(0.02f64..0.98, 0..6), prop::collection::vec(any::<bool>(), 6), any::<u64>()).prop_map(|(k, mut inner, rep, seed)| {
+            inner.sort_by(f64::total_cmp);
+            let mut knots = Vec::new();
+            for (i, x) in inner.iter().enumerate() {
+                let x = -0.8 + 1.7 * x;
+                if knots.last().is_some_and(|l: &f64| (x - l).abs() < 1e-3) {
+                    continue;
                 }
-                let sp = SplineSpace::from_interior(k, -0.8, 0.9, &knots).unwrap();
-                let mut state = seed;
-                let mut rnd = || {
-                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                    ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-                };
-                let n = sp.dim();
-                let u0 = (0..n).map(|i| 3.0 * (i as f64 * 0.4).sin() + rnd()).collect();
-                let u1 = (0..n).map(|i| 0.5 * (i as f64 * 0.3).cos() + 0.5 * rnd()).collect();
-                DevelopableType3::try_new(sp, u0, u1).unwrap()
-            })
+                knots.push(x);
+                if rep[i] && k >= 3 {
+                    knots.push(x);
+                }
+            }
+            let sp = SplineSpace::from_interior(k, -0.8, 0.9, &knots).unwrap();
+            let mut state = seed;
+            let mut rnd = || {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            };
+            let n = sp.dim();
+            let u0 = (0..n).map(|i| 3.0 * (i as f64 * 0.4).sin() + rnd()).collect();
+            let u1 = (0..n).map(|i| 0.5 * (i as f64 * 0.3).cos() + 0.5 * rnd()).collect();
+            DevelopableType3::try_new(sp, u0, u1).unwrap()
+        })
     }
 
     fn params(sp: &SplineSpace, n: usize) -> Vec<f64> {

@@ -113,9 +113,7 @@ impl BandedSym {
         for (i, d) in dscale.iter_mut().enumerate() {
             let a = self.get(i, i);
             if !(a > 0.0) || !a.is_finite() {
-                return Err(Error::Singular(format!(
-                    "pivot {i} of {n} is {a:.3e} (matrix scale {scale:.3e}): the data do not determine all coefficients"
-                )));
+                return Err(Error::Singular(format!("pivot {i} of {n} is {a:.3e} (matrix scale {scale:.3e}): the data do not determine all coefficients")));
             }
             *d = 1.0 / a.sqrt();
         }

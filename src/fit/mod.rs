@@ -291,13 +291,7 @@ pub struct FitReport {
 /// # Errors
 /// [`Error::InvalidSpace`], [`Error::NonFinite`], or [`Error::Geometry`] for no data.
 pub fn choose_space(data: &FitData, opts: &FitOptions) -> Result<SplineSpace> {
-    let ts: Vec<f64> = data
-        .planes
-        .iter()
-        .map(|p| p.t)
-        .chain(data.generators.iter().map(|g| g.t))
-        .chain(data.points.iter().map(|p| p.t))
-        .collect();
+    let ts: Vec<f64> = data.planes.iter().map(|p| p.t).chain(data.generators.iter().map(|g| g.t)).chain(data.points.iter().map(|p| p.t)).collect();
     if ts.iter().any(|t| !t.is_finite()) {
         return Err(Error::NonFinite("data parameters".into()));
     }
@@ -369,7 +363,7 @@ pub fn assemble(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> Resul
     let mut a = BandedSym::zeros(2 * n, 2 * k + 1);
     let mut rhs = vec![0.0; 2 * n];
     let mut c0 = 0.0; // constant term of the objective
-    // plane terms (F1)
+                      // plane terms (F1)
     for (i, pd) in data.planes.iter().enumerate() {
         space.check_param(pd.t)?;
         if pd.plane.iter().any(|v| !v.is_finite()) || !pd.weight.is_finite() {
@@ -569,9 +563,7 @@ pub fn fit_type3_in(data: &FitData, space: &SplineSpace, opts: &FitOptions) -> R
         // Lemma 4 on the points themselves: collinear samples carry no surface
         let xy: Vec<[f64; 2]> = data.points.iter().map(|p| [p.p[0], p.p[1]]).collect();
         PlaneMetric::point_masses(&xy, None).check(0).map_err(|e| match e {
-            Error::DegenerateRegion { reason, .. } => {
-                Error::DegenerateRegion { plane: 0, reason: format!("all {} data points: {reason}", xy.len()) }
-            }
+            Error::DegenerateRegion { reason, .. } => Error::DegenerateRegion { plane: 0, reason: format!("all {} data points: {reason}", xy.len()) },
             other => other,
         })?;
     }

@@ -305,11 +305,7 @@ mod tests {
 
     type AddPoints = fn(&mut BandedSym, &mut [f64], &mut f64, &[PointDatum], &SplineSpace) -> Result<()>;
 
-    fn assemble_with(
-        f: AddPoints,
-        sp: &SplineSpace,
-        pts: &[PointDatum],
-    ) -> (BandedSym, Vec<f64>, f64) {
+    fn assemble_with(f: AddPoints, sp: &SplineSpace, pts: &[PointDatum]) -> (BandedSym, Vec<f64>, f64) {
         let n = 2 * sp.dim();
         let mut a = BandedSym::zeros(n, 2 * sp.degree() + 1);
         let mut rhs = vec![0.0; n];
@@ -350,7 +346,9 @@ mod tests {
         let (a1, r1, c1) = run(1);
         for threads in [2, 3, 5] {
             let (a2, r2, c2) = run(threads);
-            let bits = |a: &BandedSym| (0..a.n()).flat_map(|i| (i.saturating_sub(a.bandwidth())..=i).map(move |j| (i, j))).map(|(i, j)| a.get(i, j).to_bits()).collect::<Vec<_>>();
+            let bits = |a: &BandedSym| {
+                (0..a.n()).flat_map(|i| (i.saturating_sub(a.bandwidth())..=i).map(move |j| (i, j))).map(|(i, j)| a.get(i, j).to_bits()).collect::<Vec<_>>()
+            };
             assert_eq!(bits(&a1), bits(&a2), "{threads} threads");
             assert_eq!(r1.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), r2.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
             assert_eq!(c1.to_bits(), c2.to_bits());

@@ -130,9 +130,7 @@ impl Region {
                     .enumerate()
                     .map(|(j, iv)| match iv {
                         None => Ok(None),
-                        Some((a, b)) if a.is_finite() && b.is_finite() => {
-                            Ok((!support_is_empty(space, j)).then_some((a.min(*b), a.max(*b))))
-                        }
+                        Some((a, b)) if a.is_finite() && b.is_finite() => Ok((!support_is_empty(space, j)).then_some((a.min(*b), a.max(*b)))),
                         Some((a, b)) => Err(Error::NonFinite(format!("region interval {j}: [{a}, {b}]"))),
                     })
                     .collect()
@@ -290,11 +288,7 @@ pub fn second_derivative_map(space: &SplineSpace) -> Result<Vec<Vec<(usize, f64)
 /// [`Error::InvalidSpace`] for degree 1.
 pub fn second_derivative_points(surf: &DevelopableType3) -> Result<Vec<[f64; 2]>> {
     let l = second_derivative_map(surf.space())?;
-    Ok(l.iter()
-        .map(|row| {
-            row.iter().fold([0.0, 0.0], |acc, &(i, w)| [acc[0] + w * surf.u0()[i], acc[1] + w * surf.u1()[i]])
-        })
-        .collect())
+    Ok(l.iter().map(|row| row.iter().fold([0.0, 0.0], |acc, &(i, w)| [acc[0] + w * surf.u0()[i], acc[1] + w * surf.u1()[i]])).collect())
 }
 
 /// The x-range of the data over the support of each control point of `(u₀'', u₁'')`:
@@ -467,10 +461,7 @@ pub fn check_intervals(surf: &DevelopableType3, intervals: &[Option<(f64, f64)>]
     let (verdict, note) = if !any {
         (Verdict::NoRegion, "the region is empty: no control point of (u0'', u1'') is constrained".to_string())
     } else if let Some(c) = cone {
-        (
-            Verdict::ControlPoints,
-            format!("clear by Lemma 6: every control point of (u0'', u1'') lies in {} (margin {cp_margin:.3e})", c.name()),
-        )
+        (Verdict::ControlPoints, format!("clear by Lemma 6: every control point of (u0'', u1'') lies in {} (margin {cp_margin:.3e})", c.name()))
     } else if !meets {
         (Verdict::Sampled, format!("clear by sampling ({} samples); the control points of (u0'', u1'') are not in one cone", ts.len()))
     } else {
@@ -719,21 +710,16 @@ pub fn solve_cone_qp_with(
         tol_ktratio: 1e-9,
         ..DefaultSettings::default()
     };
-    let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings)
-        .map_err(|e| Error::Singular(format!("QP setup failed: {e}")))?;
+    let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings).map_err(|e| Error::Singular(format!("QP setup failed: {e}")))?;
     solver.solve();
     let sol = &solver.solution;
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => return Ok(None),
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            return Err(Error::Singular(
-                "the objective is unbounded on the constrained set: the data do not determine the surface (enable smoothing)".into(),
-            ))
+            return Err(Error::Singular("the objective is unbounded on the constrained set: the data do not determine the surface (enable smoothing)".into()))
         }
-        other => {
-            return Err(Error::Singular(format!("the QP solver stopped with status {other:?} after {} iterations", sol.iterations)))
-        }
+        other => return Err(Error::Singular(format!("the QP solver stopped with status {other:?} after {} iterations", sol.iterations))),
     }
     if sol.x.iter().any(|v| !v.is_finite()) {
         return Err(Error::Singular("the QP solver returned a non-finite solution".into()));
@@ -749,16 +735,7 @@ pub fn solve_cone_qp_with(
     };
     let ax = a.mul(&x);
     let value = x.iter().zip(&ax).map(|(xi, ai)| xi * ai).sum::<f64>() - 2.0 * x.iter().zip(rhs).map(|(xi, bi)| xi * bi).sum::<f64>();
-    Ok(Some(QpSolution {
-        x,
-        multipliers,
-        eq_multipliers,
-        equalities: eq,
-        value,
-        iterations: sol.iterations,
-        status: format!("{:?}", sol.status),
-        polished,
-    }))
+    Ok(Some(QpSolution { x, multipliers, eq_multipliers, equalities: eq, value, iterations: sol.iterations, status: format!("{:?}", sol.status), polished }))
 }
 
 /// Polishing: the exact minimiser on the face of the active set found by the interior
@@ -767,13 +744,7 @@ pub fn solve_cone_qp_with(
 /// is dropped and a violated one added until the point is primal feasible with
 /// non-negative multipliers (KKT to rounding); `None` if that does not happen within
 /// `2m + 2` steps or `A` is singular, and the interior-point solution stands.
-fn polish(
-    a: &BandedSym,
-    rhs: &[f64],
-    cons: &[ConeConstraint],
-    eq: &[(usize, f64)],
-    active: &[usize],
-) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+fn polish(a: &BandedSym, rhs: &[f64], cons: &[ConeConstraint], eq: &[(usize, f64)], active: &[usize]) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let n = a.n();
     let mut af = a.clone();
     let mut bf = rhs.to_vec();
@@ -913,10 +884,7 @@ fn fit_signed(
                 let pts = second_derivative_points(&surf)?;
                 let (cone, m, _) = cone_membership(&pts, intervals);
                 if cone != Some(sign) {
-                    return Err(Error::Singular(format!(
-                        "the QP solution in {} leaves the cone (margin {m:.3e}, required {margin:.3e})",
-                        sign.name()
-                    )));
+                    return Err(Error::Singular(format!("the QP solution in {} leaves the cone (margin {m:.3e}, required {margin:.3e})", sign.name())));
                 }
                 Ok(Some(surf))
             }
@@ -978,12 +946,7 @@ pub fn fit_type3_clear(data: &FitData, opts: &FitOptions, ropts: &RegressionOpti
 ///
 /// # Errors
 /// As [`fit_type3_clear`].
-pub fn fit_type3_clear_in(
-    data: &FitData,
-    space: &SplineSpace,
-    opts: &FitOptions,
-    ropts: &RegressionOptions,
-) -> Result<(FitReport, RegressionCheck)> {
+pub fn fit_type3_clear_in(data: &FitData, space: &SplineSpace, opts: &FitOptions, ropts: &RegressionOptions) -> Result<(FitReport, RegressionCheck)> {
     if !(ropts.margin_rel.is_finite() && ropts.margin_rel >= 0.0) {
         return Err(Error::NonFinite(format!("regression margin {}", ropts.margin_rel)));
     }
@@ -1007,11 +970,7 @@ pub fn fit_type3_clear_in(
     }
     // margin scale: the size of x₀ + s x₁ at the unconstrained control points
     let pts = second_derivative_points(&report.surface)?;
-    let mut sigma = pts
-        .iter()
-        .zip(&intervals)
-        .filter_map(|(p, iv)| iv.map(|(a, b)| p[0].abs() + a.abs().max(b.abs()) * p[1].abs()))
-        .fold(0.0f64, f64::max);
+    let mut sigma = pts.iter().zip(&intervals).filter_map(|(p, iv)| iv.map(|(a, b)| p[0].abs() + a.abs().max(b.abs()) * p[1].abs())).fold(0.0f64, f64::max);
     if !(sigma > 0.0) {
         // a pencil of planes: fall back to the coefficient size over the squared parameter range
         let (lo, hi) = space.domain();
@@ -1094,13 +1053,9 @@ mod tests {
 
     #[test]
     fn map_l_matches_second_derivative_coefficients_and_values() {
-        for (k, interior) in [
-            (2, vec![-0.2, 0.1, 0.1, 0.4]),
-            (3, vec![-0.3, 0.0, 0.0, 0.5]),
-            (4, vec![-0.1, 0.2, 0.2, 0.2]),
-            (5, vec![0.0, 0.3]),
-            (3, vec![0.1, 0.1, 0.1]),
-        ] {
+        for (k, interior) in
+            [(2, vec![-0.2, 0.1, 0.1, 0.4]), (3, vec![-0.3, 0.0, 0.0, 0.5]), (4, vec![-0.1, 0.2, 0.2, 0.2]), (5, vec![0.0, 0.3]), (3, vec![0.1, 0.1, 0.1])]
+        {
             let surf = random_surface(k, &interior, k as u64 * 17 + interior.len() as u64);
             let pts = second_derivative_points(&surf).unwrap();
             let (a, b) = surf.second_derivative().unwrap();
@@ -1122,9 +1077,7 @@ mod tests {
                     } else {
                         let d2 = sp.derivative_space().unwrap().derivative_space().unwrap();
                         let (first, nb) = d2.basis_ders(t, 0);
-                        nb[0].iter().enumerate().fold([0.0, 0.0], |acc, (jj, w)| {
-                            [acc[0] + w * pts[first + jj][0], acc[1] + w * pts[first + jj][1]]
-                        })
+                        nb[0].iter().enumerate().fold([0.0, 0.0], |acc, (jj, w)| [acc[0] + w * pts[first + jj][0], acc[1] + w * pts[first + jj][1]])
                     };
                     assert!((val[0] - d0[2]).abs() <= 1e-10 * scale && (val[1] - d1[2]).abs() <= 1e-10 * scale, "k={k} t={t}");
                 }
@@ -1256,10 +1209,7 @@ mod tests {
     fn bad_regions_are_rejected() {
         let sp = SplineSpace::uniform(3, 6, 0.0, 1.0).unwrap();
         assert!(matches!(Region::Slab { a: 0.0, b: f64::NAN }.intervals(&sp, &[]), Err(Error::NonFinite(_))));
-        assert!(matches!(
-            Region::PerControlPoint(vec![Some((0.0, 1.0)); 3]).intervals(&sp, &[]),
-            Err(Error::DimensionMismatch { expected: 4, got: 3, .. })
-        ));
+        assert!(matches!(Region::PerControlPoint(vec![Some((0.0, 1.0)); 3]).intervals(&sp, &[]), Err(Error::DimensionMismatch { expected: 4, got: 3, .. })));
         let iv = Region::Slab { a: 2.0, b: 1.0 }.intervals(&sp, &[]).unwrap();
         assert!(iv.iter().all(|v| *v == Some((1.0, 2.0))));
         let surf = random_surface(3, &[0.0], 1);

@@ -35,12 +35,7 @@ fn plane_data(s: &DevelopableType3, m: usize, seed: u64, weights: bool) -> FitDa
             let (a, b) = s.ders(t);
             let x0 = 2.0 * r.next() - 1.0;
             let pts = [[x0, 0.0], [x0 + 1.0 + r.next(), 0.3], [x0 + 0.5, 1.0]];
-            PlaneDatum {
-                t,
-                plane: [a[0], b[0]],
-                metric: PlaneMetric::point_masses(&pts, None),
-                weight: if weights { 0.1 + r.next() } else { 1.0 },
-            }
+            PlaneDatum { t, plane: [a[0], b[0]], metric: PlaneMetric::point_masses(&pts, None), weight: if weights { 0.1 + r.next() } else { 1.0 } }
         })
         .collect();
     FitData { planes, ..Default::default() }
@@ -287,7 +282,6 @@ fn type2_fit_with_parameter_correction_recovers_a_cone() {
     assert!(matches!(fit_type2(&bad, &params, &sp, 3), Err(Error::DegenerateRegion { plane: 5, .. })));
 }
 
-
 #[test]
 fn parameter_correction_recovers_from_noisy_slopes() {
     let mut r = Lcg(5);
@@ -356,7 +350,12 @@ fn end_conditions_put_the_end_plane_and_ruling_where_asked() {
     for at_end in [false, true] {
         let te = if at_end { 0.7 } else { -0.7 };
         let (plane, derivative) = cone(te);
-        let ends = |d: Option<[f64; 2]>| FitOptions { control_planes: 9, t_range: Some((-0.7, 0.7)), ends: vec![EndCondition { at_end, plane, derivative: d }], ..FitOptions::default() };
+        let ends = |d: Option<[f64; 2]>| FitOptions {
+            control_planes: 9,
+            t_range: Some((-0.7, 0.7)),
+            ends: vec![EndCondition { at_end, plane, derivative: d }],
+            ..FitOptions::default()
+        };
         // (u₀ and its derivatives, u₁ and its derivatives)
         let exact = fit_type3(&data, &ends(Some(derivative))).unwrap();
         let free = fit_type3(&data, &ends(None)).unwrap();

@@ -139,16 +139,10 @@ pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opt
     check_finite(pattern)?;
     for (i, piece) in pattern.pieces.iter().enumerate() {
         if piece.outline.len() < 3 {
-            return Err(Error::Geometry(format!(
-                "flat pattern piece {i}: outline has {} points, a closed outline needs at least 3",
-                piece.outline.len()
-            )));
+            return Err(Error::Geometry(format!("flat pattern piece {i}: outline has {} points, a closed outline needs at least 3", piece.outline.len())));
         }
         if let Some(j) = piece.holes.iter().position(|h| h.len() < 3) {
-            return Err(Error::Geometry(format!(
-                "flat pattern piece {i}: hole {j} has {} points, a closed loop needs at least 3",
-                piece.holes[j].len()
-            )));
+            return Err(Error::Geometry(format!("flat pattern piece {i}: hole {j} has {} points, a closed loop needs at least 3", piece.holes[j].len())));
         }
     }
 
@@ -182,13 +176,16 @@ pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opt
         Vec::new()
     };
     let legend = opts.labels && !annotations.legend.is_empty();
-    for (used, name, color) in [
-        (dims.iter().any(|d| !d.is_empty()), LAYER_DIMENSIONS, 2),
-        (legend, LAYER_LEGEND, 7),
-        (!annotations.sheets.is_empty(), LAYER_SHEET, 8),
-    ] {
+    for (used, name, color) in
+        [(dims.iter().any(|d| !d.is_empty()), LAYER_DIMENSIONS, 2), (legend, LAYER_LEGEND, 7), (!annotations.sheets.is_empty(), LAYER_SHEET, 8)]
+    {
         if used {
-            drawing.add_layer(Layer { name: name.to_string(), color: Color::from_index(color), line_type_name: "CONTINUOUS".to_string(), ..Default::default() });
+            drawing.add_layer(Layer {
+                name: name.to_string(),
+                color: Color::from_index(color),
+                line_type_name: "CONTINUOUS".to_string(),
+                ..Default::default()
+            });
         }
     }
 
@@ -210,10 +207,7 @@ pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opt
         }
         if opts.bend_layer {
             for b in &piece.bend_lines {
-                let mut e = Entity::new(EntityType::Line(Line::new(
-                    Point::new(b[0][0], b[0][1], 0.0),
-                    Point::new(b[1][0], b[1][1], 0.0),
-                )));
+                let mut e = Entity::new(EntityType::Line(Line::new(Point::new(b[0][0], b[0][1], 0.0), Point::new(b[1][0], b[1][1], 0.0))));
                 e.common.layer = LAYER_BEND.to_string();
                 drawing.add_entity(e);
                 exact.extend([(10, b[0][0]), (20, b[0][1]), (11, b[1][0]), (21, b[1][1])]);
@@ -252,9 +246,7 @@ pub fn dxf_bytes_annotated(pattern: &FlatPattern, annotations: &Annotations, opt
     }
 
     let mut buf: Vec<u8> = Vec::new();
-    drawing
-        .save(&mut buf)
-        .map_err(|e| Error::Output { path: PathBuf::new(), reason: format!("DXF serialisation failed: {e}") })?;
+    drawing.save(&mut buf).map_err(|e| Error::Output { path: PathBuf::new(), reason: format!("DXF serialisation failed: {e}") })?;
     // Should the crate's output ever not be in the expected shape, keep it as
     // written (12 decimals) rather than risk a corrupt file.
     Ok(post_process(&buf, exact).unwrap_or(buf))
@@ -549,8 +541,7 @@ fn post_process(buf: &[u8], mut exact: VecDeque<(u16, f64)>) -> Option<Vec<u8>> 
     if !lines.len().is_multiple_of(2) {
         return None;
     }
-    let pairs: Vec<(i32, &str, &str)> =
-        lines.chunks_exact(2).map(|p| p[0].trim().parse().ok().map(|c| (c, p[0], p[1]))).collect::<Option<_>>()?;
+    let pairs: Vec<(i32, &str, &str)> = lines.chunks_exact(2).map(|p| p[0].trim().parse().ok().map(|c| (c, p[0], p[1]))).collect::<Option<_>>()?;
 
     // fresh handles for the table heads
     let seed_at = pairs.iter().position(|&(c, _, v)| c == 9 && v == "$HANDSEED")? + 1;
@@ -672,10 +663,12 @@ mod tests {
     /// `ceil(|t1 − t0| / (2π/96))` equal steps of the circle (c, r), both ends.
     fn arc_pts(c: [f64; 2], r: f64, t0: f64, t1: f64) -> Vec<[f64; 2]> {
         let n = ((t1 - t0).abs() / (std::f64::consts::TAU / 96.0)).ceil() as usize;
-        (0..=n).map(|i| {
-            let t = t0 + (t1 - t0) * i as f64 / n as f64;
-            [c[0] + r * t.cos(), c[1] + r * t.sin()]
-        }).collect()
+        (0..=n)
+            .map(|i| {
+                let t = t0 + (t1 - t0) * i as f64 / n as f64;
+                [c[0] + r * t.cos(), c[1] + r * t.sin()]
+            })
+            .collect()
     }
 
     /// A slot (two half circles of radius 0.1 joined by lines 0.5 long) with a
@@ -745,14 +738,17 @@ mod tests {
         let n = (piece.outline.len(), piece.holes[0].len());
         let p = FlatPattern { pieces: vec![piece], unit: LengthUnit::Metre };
         let d = Drawing::load(&mut dxf_bytes(&p, &DxfOptions::default())?.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
-        let lens: Vec<usize> = d.entities().filter_map(|e| match &e.specific {
-            EntityType::LwPolyline(pl) => {
-                assert!(pl.vertices.iter().all(|v| v.bulge == 0.0));
-                Some(pl.vertices.len())
-            }
-            EntityType::Circle(_) => panic!("a circle written for a polygon"),
-            _ => None,
-        }).collect();
+        let lens: Vec<usize> = d
+            .entities()
+            .filter_map(|e| match &e.specific {
+                EntityType::LwPolyline(pl) => {
+                    assert!(pl.vertices.iter().all(|v| v.bulge == 0.0));
+                    Some(pl.vertices.len())
+                }
+                EntityType::Circle(_) => panic!("a circle written for a polygon"),
+                _ => None,
+            })
+            .collect();
         assert_eq!(lens, vec![n.0, n.1]);
         Ok(())
     }
@@ -775,8 +771,7 @@ mod tests {
     fn options_and_units() -> Result<()> {
         let mut p = pattern();
         p.unit = LengthUnit::Inch;
-        let s = String::from_utf8(dxf_bytes(&p, &DxfOptions { bend_layer: false, labels: false })?)
-            .map_err(|e| Error::Geometry(e.to_string()))?;
+        let s = String::from_utf8(dxf_bytes(&p, &DxfOptions { bend_layer: false, labels: false })?).map_err(|e| Error::Geometry(e.to_string()))?;
         assert!(s.contains("$ACADVER\r\n  1\r\nAC1015\r\n"));
         assert!(s.contains("$INSUNITS\r\n 70\r\n     1\r\n"));
         assert!(s.contains("$MEASUREMENT\r\n 70\r\n     0\r\n"));
@@ -838,9 +833,13 @@ mod tests {
             label: label.into(),
             ..Default::default()
         };
-        let p = FlatPattern { pieces: vec![rect(40.0, 20.0, 0.0, "segment 0"), rect(40.0, 20.0, 50.0, "segment 1"), rect(15.0, 30.0, 100.0, "segment 2")], unit: LengthUnit::Millimetre };
+        let p = FlatPattern {
+            pieces: vec![rect(40.0, 20.0, 0.0, "segment 0"), rect(40.0, 20.0, 50.0, "segment 1"), rect(15.0, 30.0, 100.0, "segment 2")],
+            unit: LengthUnit::Millimetre,
+        };
         let n = crate::nest::nest(&p, &crate::nest::NestOptions { sheet: Some([70.0, 50.0]), gap: None })?;
-        let d = Drawing::load(&mut dxf_bytes_annotated(&n.pattern, &n.annotations, &DxfOptions::default())?.as_slice()).map_err(|e| Error::Geometry(e.to_string()))?;
+        let d = Drawing::load(&mut dxf_bytes_annotated(&n.pattern, &n.annotations, &DxfOptions::default())?.as_slice())
+            .map_err(|e| Error::Geometry(e.to_string()))?;
         let layers: Vec<String> = d.layers().map(|l| l.name.clone()).collect();
         for l in [LAYER_OUTLINE, LAYER_LABEL, LAYER_LEGEND, LAYER_DIMENSIONS, LAYER_SHEET] {
             assert!(layers.iter().any(|x| x == l), "{l} not in {layers:?}");

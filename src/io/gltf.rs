@@ -57,11 +57,7 @@ pub fn read_gltf(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
         _ => PathBuf::from("."),
     };
     let mesh = read_gltf_slice(&bytes, path, Some(&base), limits)?;
-    Ok(ImportedMesh {
-        path: path.to_path_buf(),
-        mesh,
-        unit: LengthUnit::Metre,
-    })
+    Ok(ImportedMesh { path: path.to_path_buf(), mesh, unit: LengthUnit::Metre })
 }
 
 /// Read glTF JSON or GLB bytes already in memory.
@@ -72,24 +68,10 @@ pub fn read_gltf(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
 ///
 /// # Errors
 /// As [`read_gltf`].
-pub fn read_gltf_slice(
-    bytes: &[u8],
-    name_for_errors: &Path,
-    base_dir: Option<&Path>,
-    limits: &ImportLimits,
-) -> Result<Mesh> {
-    let ctx = Ctx {
-        path: name_for_errors,
-        limits,
-    };
-    let is_glb_name = name_for_errors
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
-    let (json_bytes, bin) = if bytes.starts_with(b"glTF") || is_glb_name {
-        split_glb(&ctx, bytes)?
-    } else {
-        (bytes, None)
-    };
+pub fn read_gltf_slice(bytes: &[u8], name_for_errors: &Path, base_dir: Option<&Path>, limits: &ImportLimits) -> Result<Mesh> {
+    let ctx = Ctx { path: name_for_errors, limits };
+    let is_glb_name = name_for_errors.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let (json_bytes, bin) = if bytes.starts_with(b"glTF") || is_glb_name { split_glb(&ctx, bytes)? } else { (bytes, None) };
     let root = json::Root::from_slice(json_bytes).map_err(|e| {
         let hint = match json_bytes.iter().find(|b| !b.is_ascii_whitespace()) {
             Some(b'{') | None => "",
@@ -99,25 +81,16 @@ pub fn read_gltf_slice(
     })?;
     for (i, ext) in root.extensions_required.iter().enumerate() {
         if GEOMETRY_EXTENSIONS_UNSUPPORTED.contains(&ext.as_str()) {
-            return Err(ctx.err(format!(
-                "extensionsRequired[{i}]: {ext} (compressed geometry) is not supported"
-            )));
+            return Err(ctx.err(format!("extensionsRequired[{i}]: {ext} (compressed geometry) is not supported")));
         }
     }
     let instances = walk_scene(&ctx, &root)?;
-    let mut buffers = Buffers {
-        slots: vec![None; root.buffers.len()],
-        owned_bytes: 0,
-    };
+    let mut buffers = Buffers { slots: vec![None; root.buffers.len()], owned_bytes: 0 };
     for inst in &instances {
-        let mesh = root.meshes.get(inst.mesh).ok_or_else(|| {
-            ctx.err(format!(
-                "nodes[{}].mesh: meshes[{}] does not exist ({} meshes)",
-                inst.node,
-                inst.mesh,
-                root.meshes.len()
-            ))
-        })?;
+        let mesh = root
+            .meshes
+            .get(inst.mesh)
+            .ok_or_else(|| ctx.err(format!("nodes[{}].mesh: meshes[{}] does not exist ({} meshes)", inst.node, inst.mesh, root.meshes.len())))?;
         for prim in &mesh.primitives {
             for ai in accessors_read(prim) {
                 for b in buffers_of_accessor(&root, ai) {
@@ -132,11 +105,7 @@ pub fn read_gltf_slice(
 /// Required extensions without which the geometry cannot be read. Other
 /// extensions (materials, texture transforms, lights, vendor extensions) do not
 /// change the triangles and are ignored.
-const GEOMETRY_EXTENSIONS_UNSUPPORTED: &[&str] = &[
-    "KHR_draco_mesh_compression",
-    "EXT_meshopt_compression",
-    "KHR_meshopt_compression",
-];
+const GEOMETRY_EXTENSIONS_UNSUPPORTED: &[&str] = &["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression"];
 
 struct Ctx<'a> {
     path: &'a Path,
@@ -145,10 +114,7 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, reason: String) -> Error {
-        Error::Input {
-            path: self.path.to_path_buf(),
-            reason,
-        }
+        Error::Input { path: self.path.to_path_buf(), reason }
     }
 }
 
@@ -164,32 +130,19 @@ fn read_u32(bytes: &[u8], at: usize) -> Option<u32> {
 fn split_glb<'b>(ctx: &Ctx<'_>, bytes: &'b [u8]) -> Result<(&'b [u8], Option<&'b [u8]>)> {
     let len = bytes.len();
     if len < 12 {
-        return Err(ctx.err(format!(
-            "truncated GLB: {len} bytes, the header alone needs 12"
-        )));
+        return Err(ctx.err(format!("truncated GLB: {len} bytes, the header alone needs 12")));
     }
     if &bytes[0..4] != b"glTF" {
-        return Err(ctx.err(format!(
-            "not a GLB file: magic bytes {:?}, expected \"glTF\"",
-            String::from_utf8_lossy(&bytes[0..4])
-        )));
+        return Err(ctx.err(format!("not a GLB file: magic bytes {:?}, expected \"glTF\"", String::from_utf8_lossy(&bytes[0..4]))));
     }
-    let version =
-        read_u32(bytes, 4).ok_or_else(|| ctx.err(String::from("truncated GLB header")))?;
+    let version = read_u32(bytes, 4).ok_or_else(|| ctx.err(String::from("truncated GLB header")))?;
     if version != 2 {
         return Err(ctx.err(format!("unsupported GLB version {version} (expected 2)")));
     }
-    let declared =
-        read_u32(bytes, 8).ok_or_else(|| ctx.err(String::from("truncated GLB header")))? as u64;
+    let declared = read_u32(bytes, 8).ok_or_else(|| ctx.err(String::from("truncated GLB header")))? as u64;
     if declared != len as u64 {
-        let hint = if declared > len as u64 {
-            " (truncated file?)"
-        } else {
-            ""
-        };
-        return Err(ctx.err(format!(
-            "GLB header length field says {declared} bytes but the file has {len}{hint}"
-        )));
+        let hint = if declared > len as u64 { " (truncated file?)" } else { "" };
+        return Err(ctx.err(format!("GLB header length field says {declared} bytes but the file has {len}{hint}")));
     }
     let mut pos = 12usize;
     let mut json_chunk: Option<&[u8]> = None;
@@ -199,26 +152,17 @@ fn split_glb<'b>(ctx: &Ctx<'_>, bytes: &'b [u8]) -> Result<(&'b [u8], Option<&'b
         if len - pos < 8 {
             return Err(ctx.err(format!("truncated GLB chunk header at byte {pos}")));
         }
-        let clen = read_u32(bytes, pos)
-            .ok_or_else(|| ctx.err(format!("truncated GLB chunk header at byte {pos}")))?
-            as usize;
+        let clen = read_u32(bytes, pos).ok_or_else(|| ctx.err(format!("truncated GLB chunk header at byte {pos}")))? as usize;
         let ctype = &bytes[pos + 4..pos + 8];
         let start = pos + 8;
         let left = len - start;
         if clen > left {
-            return Err(ctx.err(format!(
-                "GLB chunk {chunk_no} at byte {pos}: chunk length {clen} exceeds the {left} bytes left in the file"
-            )));
+            return Err(ctx.err(format!("GLB chunk {chunk_no} at byte {pos}: chunk length {clen} exceeds the {left} bytes left in the file")));
         }
         let data = &bytes[start..start + clen];
         match (chunk_no, ctype) {
             (0, b"JSON") => json_chunk = Some(data),
-            (0, _) => {
-                return Err(ctx.err(format!(
-                    "GLB chunk 0 has type {:?}, expected \"JSON\"",
-                    String::from_utf8_lossy(ctype)
-                )))
-            }
+            (0, _) => return Err(ctx.err(format!("GLB chunk 0 has type {:?}, expected \"JSON\"", String::from_utf8_lossy(ctype)))),
             (1, b"BIN\0") => bin_chunk = Some(data),
             _ => {} // unknown chunk types are skipped, as the specification requires
         }
@@ -241,14 +185,7 @@ struct Buffers<'b> {
 }
 
 impl<'b> Buffers<'b> {
-    fn load(
-        &mut self,
-        ctx: &Ctx<'_>,
-        root: &json::Root,
-        index: usize,
-        bin: Option<&'b [u8]>,
-        base_dir: Option<&Path>,
-    ) -> Result<()> {
+    fn load(&mut self, ctx: &Ctx<'_>, root: &json::Root, index: usize, bin: Option<&'b [u8]>, base_dir: Option<&Path>) -> Result<()> {
         let Some(slot) = self.slots.get_mut(index) else {
             return Ok(()); // reported when the accessor is read
         };
@@ -262,39 +199,23 @@ impl<'b> Buffers<'b> {
         let (data, source): (Cow<'b, [u8]>, String) = match buffer.uri.as_deref() {
             None => match (index, bin) {
                 (0, Some(b)) => (Cow::Borrowed(b), String::from("GLB BIN chunk")),
-                _ => {
-                    return Err(ctx.err(format!(
-                        "buffers[{index}] has no uri and there is no GLB BIN chunk for it"
-                    )))
-                }
+                _ => return Err(ctx.err(format!("buffers[{index}] has no uri and there is no GLB BIN chunk for it"))),
             },
-            Some(uri) if is_data_uri(uri) => (
-                Cow::Owned(decode_data_uri(ctx, index, uri)?),
-                String::from("data: URI"),
-            ),
+            Some(uri) if is_data_uri(uri) => (Cow::Owned(decode_data_uri(ctx, index, uri)?), String::from("data: URI")),
             Some(uri) => {
                 let file = resolve_uri(ctx, index, uri, base_dir)?;
                 let what = format!("buffers[{index}] (uri {uri:?})");
-                (
-                    Cow::Owned(ctx.limits.read_file(&file, ctx.path, &what)?),
-                    format!("uri {uri:?}"),
-                )
+                (Cow::Owned(ctx.limits.read_file(&file, ctx.path, &what)?), format!("uri {uri:?}"))
             }
         };
         if let Cow::Owned(v) = &data {
             self.owned_bytes += v.len() as u64;
             if self.owned_bytes > ctx.limits.max_file_bytes {
-                return Err(ctx.err(format!(
-                    "buffers[{index}]: buffer data in total exceeds the import limit of {} bytes",
-                    ctx.limits.max_file_bytes
-                )));
+                return Err(ctx.err(format!("buffers[{index}]: buffer data in total exceeds the import limit of {} bytes", ctx.limits.max_file_bytes)));
             }
         }
         if (data.len() as u64) < declared {
-            return Err(ctx.err(format!(
-                "buffers[{index}]: byteLength is {declared} but only {} bytes are available ({source})",
-                data.len()
-            )));
+            return Err(ctx.err(format!("buffers[{index}]: byteLength is {declared} but only {} bytes are available ({source})", data.len())));
         }
         // Views must stay within the declared length, even if more bytes are present.
         let data = match data {
@@ -323,11 +244,7 @@ fn buffers_of_accessor(root: &json::Root, ai: usize) -> Vec<usize> {
             views.push(s.values.buffer_view.value());
         }
     }
-    views
-        .iter()
-        .filter_map(|&v| root.buffer_views.get(v))
-        .map(|v| v.buffer.value())
-        .collect()
+    views.iter().filter_map(|&v| root.buffer_views.get(v)).map(|v| v.buffer.value()).collect()
 }
 
 fn hex_value(c: u8) -> Option<u8> {
@@ -403,9 +320,7 @@ pub(crate) fn base64_decode(s: &str) -> std::result::Result<Vec<u8>, usize> {
 
 /// `data:` URI (scheme compared without regard to case).
 fn is_data_uri(uri: &str) -> bool {
-    uri.as_bytes()
-        .get(..5)
-        .is_some_and(|b| b.eq_ignore_ascii_case(b"data:"))
+    uri.as_bytes().get(..5).is_some_and(|b| b.eq_ignore_ascii_case(b"data:"))
 }
 
 fn decode_data_uri(ctx: &Ctx<'_>, index: usize, uri: &str) -> Result<Vec<u8>> {
@@ -417,17 +332,9 @@ fn decode_data_uri(ctx: &Ctx<'_>, index: usize, uri: &str) -> Result<Vec<u8>> {
     let hb = header.as_bytes();
     let is_base64 = hb.len() >= 7 && hb[hb.len() - 7..].eq_ignore_ascii_case(b";base64");
     if is_base64 {
-        base64_decode(payload).map_err(|pos| {
-            ctx.err(format!(
-                "buffers[{index}]: invalid base64 in data: URI at character {pos} of the payload"
-            ))
-        })
+        base64_decode(payload).map_err(|pos| ctx.err(format!("buffers[{index}]: invalid base64 in data: URI at character {pos} of the payload")))
     } else {
-        percent_decode(payload).ok_or_else(|| {
-            ctx.err(format!(
-                "buffers[{index}]: invalid percent-encoding in data: URI"
-            ))
-        })
+        percent_decode(payload).ok_or_else(|| ctx.err(format!("buffers[{index}]: invalid percent-encoding in data: URI")))
     }
 }
 
@@ -437,10 +344,7 @@ fn uri_scheme(uri: &str) -> Option<&str> {
     let scheme = &uri[..end];
     let mut chars = scheme.chars();
     let first = chars.next()?;
-    (uri[end..].starts_with(':')
-        && first.is_ascii_alphabetic()
-        && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.')))
-    .then_some(scheme)
+    (uri[end..].starts_with(':') && first.is_ascii_alphabetic() && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'))).then_some(scheme)
 }
 
 /// Resolve a relative buffer URI inside `base_dir`, refusing anything that
@@ -451,21 +355,16 @@ fn resolve_uri(ctx: &Ctx<'_>, index: usize, uri: &str, base_dir: Option<&Path>) 
         return Err(if scheme.len() == 1 {
             refuse("absolute path with a drive letter")
         } else {
-            refuse(&format!(
-                "URI scheme \"{scheme}:\" not allowed (only relative file names and data: URIs)"
-            ))
+            refuse(&format!("URI scheme \"{scheme}:\" not allowed (only relative file names and data: URIs)"))
         });
     }
     let Some(base_dir) = base_dir else {
-        return Err(refuse(
-            "external files cannot be read when the model is read from memory",
-        ));
+        return Err(refuse("external files cannot be read when the model is read from memory"));
     };
     // Query and fragment are not part of the file name.
     let reference = uri.split(['?', '#']).next().unwrap_or_default();
     let decoded = percent_decode(reference).ok_or_else(|| refuse("invalid percent-encoding"))?;
-    let decoded =
-        String::from_utf8(decoded).map_err(|_| refuse("not UTF-8 after percent-decoding"))?;
+    let decoded = String::from_utf8(decoded).map_err(|_| refuse("not UTF-8 after percent-decoding"))?;
     if decoded.starts_with('/') {
         return Err(refuse("absolute path"));
     }
@@ -497,19 +396,10 @@ fn resolve_uri(ctx: &Ctx<'_>, index: usize, uri: &str, base_dir: Option<&Path>) 
     for p in &parts {
         joined.push(p);
     }
-    let canon_base = base_dir.canonicalize().map_err(|e| {
-        ctx.err(format!(
-            "buffers[{index}]: model folder {}: {e}",
-            base_dir.display()
-        ))
-    })?;
-    let canon = joined
-        .canonicalize()
-        .map_err(|e| ctx.err(format!("buffers[{index}]: cannot open uri {uri:?}: {e}")))?;
+    let canon_base = base_dir.canonicalize().map_err(|e| ctx.err(format!("buffers[{index}]: model folder {}: {e}", base_dir.display())))?;
+    let canon = joined.canonicalize().map_err(|e| ctx.err(format!("buffers[{index}]: cannot open uri {uri:?}: {e}")))?;
     if !canon.starts_with(&canon_base) {
-        return Err(refuse(
-            "resolves outside the model's folder (symbolic link?)",
-        ));
+        return Err(refuse("resolves outside the model's folder (symbolic link?)"));
     }
     Ok(canon)
 }
@@ -519,9 +409,7 @@ fn resolve_uri(ctx: &Ctx<'_>, index: usize, uri: &str, base_dir: Option<&Path>) 
 
 type Mat4 = [f64; 16]; // column-major, m[col * 4 + row]
 
-const IDENTITY: Mat4 = [
-    1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
-];
+const IDENTITY: Mat4 = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
 
 fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
     let mut m = [0.0; 16];
@@ -543,11 +431,7 @@ fn node_matrix(node: &json::Node) -> Option<Mat4> {
     }
     let t = node.translation.unwrap_or([0.0; 3]).map(f64::from);
     let s = node.scale.unwrap_or([1.0; 3]).map(f64::from);
-    let q = node
-        .rotation
-        .as_ref()
-        .map_or([0.0, 0.0, 0.0, 1.0], |q| q.0)
-        .map(f64::from);
+    let q = node.rotation.as_ref().map_or([0.0, 0.0, 0.0, 1.0], |q| q.0).map(f64::from);
     let qn = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     let usable = qn > 0.0 && qn.is_finite() && t.iter().chain(&s).all(|v| v.is_finite());
     if !usable {
@@ -556,21 +440,9 @@ fn node_matrix(node: &json::Node) -> Option<Mat4> {
     let [x, y, z, w] = q.map(|v| v / qn);
     // rotation matrix R (row-major r[row][col])
     let r = [
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - z * w),
-            2.0 * (x * z + y * w),
-        ],
-        [
-            2.0 * (x * y + z * w),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - x * w),
-        ],
-        [
-            2.0 * (x * z - y * w),
-            2.0 * (y * z + x * w),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
     ];
     let mut m = IDENTITY;
     for c in 0..3 {
@@ -600,12 +472,7 @@ fn walk_scene(ctx: &Ctx<'_>, root: &json::Root) -> Result<Vec<Instance>> {
     };
     match scene_index {
         Some(si) => {
-            let scene = root.scenes.get(si).ok_or_else(|| {
-                ctx.err(format!(
-                    "scene: scenes[{si}] does not exist ({} scenes)",
-                    root.scenes.len()
-                ))
-            })?;
+            let scene = root.scenes.get(si).ok_or_else(|| ctx.err(format!("scene: scenes[{si}] does not exist ({} scenes)", root.scenes.len())))?;
             for (k, n) in scene.nodes.iter().enumerate() {
                 roots.push((n.value(), format!("scenes[{si}].nodes[{k}]")));
             }
@@ -619,26 +486,15 @@ fn walk_scene(ctx: &Ctx<'_>, root: &json::Root) -> Result<Vec<Instance>> {
                     }
                 }
             }
-            roots.extend(
-                (0..nodes.len())
-                    .filter(|&i| !has_parent[i])
-                    .map(|i| (i, format!("nodes[{i}]"))),
-            );
+            roots.extend((0..nodes.len()).filter(|&i| !has_parent[i]).map(|i| (i, format!("nodes[{i}]"))));
             if roots.is_empty() && !nodes.is_empty() {
-                return Err(ctx.err(String::from(
-                    "no scene and no root node: every node is some node's child (cycle in the node hierarchy)",
-                )));
+                return Err(ctx.err(String::from("no scene and no root node: every node is some node's child (cycle in the node hierarchy)")));
             }
         }
     }
 
     enum Step {
-        Enter {
-            node: usize,
-            depth: usize,
-            parent: Mat4,
-            from: String,
-        },
+        Enter { node: usize, depth: usize, parent: Mat4, from: String },
         Exit(usize),
     }
     #[derive(Clone, Copy, PartialEq)]
@@ -648,16 +504,7 @@ fn walk_scene(ctx: &Ctx<'_>, root: &json::Root) -> Result<Vec<Instance>> {
         Done,
     }
     let mut state = vec![State::New; nodes.len()];
-    let mut stack: Vec<Step> = roots
-        .into_iter()
-        .rev()
-        .map(|(node, from)| Step::Enter {
-            node,
-            depth: 1,
-            parent: IDENTITY,
-            from,
-        })
-        .collect();
+    let mut stack: Vec<Step> = roots.into_iter().rev().map(|(node, from)| Step::Enter { node, depth: 1, parent: IDENTITY, from }).collect();
     let mut instances = Vec::new();
     while let Some(step) = stack.pop() {
         let (n, depth, parent, from) = match step {
@@ -667,67 +514,29 @@ fn walk_scene(ctx: &Ctx<'_>, root: &json::Root) -> Result<Vec<Instance>> {
                 }
                 continue;
             }
-            Step::Enter {
-                node,
-                depth,
-                parent,
-                from,
-            } => (node, depth, parent, from),
+            Step::Enter { node, depth, parent, from } => (node, depth, parent, from),
         };
-        let node = nodes.get(n).ok_or_else(|| {
-            ctx.err(format!(
-                "{from}: node {n} does not exist ({} nodes)",
-                nodes.len()
-            ))
-        })?;
+        let node = nodes.get(n).ok_or_else(|| ctx.err(format!("{from}: node {n} does not exist ({} nodes)", nodes.len())))?;
         match state[n] {
-            State::OnPath => {
-                return Err(ctx.err(format!(
-                    "{from}: node {n} is its own ancestor (cycle in the node hierarchy)"
-                )))
-            }
-            State::Done => {
-                return Err(ctx.err(format!(
-                    "{from}: node {n} is reached twice (a node may have only one parent)"
-                )))
-            }
+            State::OnPath => return Err(ctx.err(format!("{from}: node {n} is its own ancestor (cycle in the node hierarchy)"))),
+            State::Done => return Err(ctx.err(format!("{from}: node {n} is reached twice (a node may have only one parent)"))),
             State::New => {}
         }
         if depth > ctx.limits.max_nesting {
-            return Err(ctx.err(format!(
-                "nodes[{n}]: node hierarchy deeper than the nesting limit of {} levels",
-                ctx.limits.max_nesting
-            )));
+            return Err(ctx.err(format!("nodes[{n}]: node hierarchy deeper than the nesting limit of {} levels", ctx.limits.max_nesting)));
         }
         state[n] = State::OnPath;
-        let local = node_matrix(node)
-            .ok_or_else(|| ctx.err(format!("nodes[{n}]: non-finite or invalid transform")))?;
+        let local = node_matrix(node).ok_or_else(|| ctx.err(format!("nodes[{n}]: non-finite or invalid transform")))?;
         let world = mat_mul(&parent, &local);
         if world.iter().any(|v| !v.is_finite()) {
             return Err(ctx.err(format!("nodes[{n}]: transform overflows")));
         }
         if let Some(m) = &node.mesh {
-            instances.push(Instance {
-                node: n,
-                mesh: m.value(),
-                world,
-            });
+            instances.push(Instance { node: n, mesh: m.value(), world });
         }
         stack.push(Step::Exit(n));
-        for (k, c) in node
-            .children
-            .as_deref()
-            .unwrap_or_default()
-            .iter()
-            .enumerate()
-            .rev()
-        {
-            stack.push(Step::Enter {
-                node: c.value(),
-                depth: depth + 1,
-                parent: world,
-                from: format!("nodes[{n}].children[{k}]"),
-            });
+        for (k, c) in node.children.as_deref().unwrap_or_default().iter().enumerate().rev() {
+            stack.push(Step::Enter { node: c.value(), depth: depth + 1, parent: world, from: format!("nodes[{n}].children[{k}]") });
         }
     }
     Ok(instances)
@@ -813,32 +622,19 @@ fn type_name(t: Type) -> &'static str {
 /// Check a packed or strided run of `count` elements of `elem` bytes, starting at
 /// `offset` of a buffer view, against the view and the view against its buffer.
 /// Returns the view's bytes.
-fn view_bytes<'d>(
-    ctx: &Ctx<'_>,
-    root: &json::Root,
-    buffers: &'d Buffers<'_>,
-    who: &str,
-    view_index: usize,
-) -> Result<(&'d [u8], Option<usize>)> {
-    let view = root.buffer_views.get(view_index).ok_or_else(|| {
-        ctx.err(format!(
-            "{who}: bufferViews[{view_index}] does not exist ({} buffer views)",
-            root.buffer_views.len()
-        ))
-    })?;
+fn view_bytes<'d>(ctx: &Ctx<'_>, root: &json::Root, buffers: &'d Buffers<'_>, who: &str, view_index: usize) -> Result<(&'d [u8], Option<usize>)> {
+    let view = root
+        .buffer_views
+        .get(view_index)
+        .ok_or_else(|| ctx.err(format!("{who}: bufferViews[{view_index}] does not exist ({} buffer views)", root.buffer_views.len())))?;
     let bi = view.buffer.value();
-    let buf = buffers.get(bi).ok_or_else(|| {
-        ctx.err(format!(
-            "{who}: bufferViews[{view_index}].buffer: buffers[{bi}] does not exist ({} buffers)",
-            root.buffers.len()
-        ))
-    })?;
+    let buf = buffers
+        .get(bi)
+        .ok_or_else(|| ctx.err(format!("{who}: bufferViews[{view_index}].buffer: buffers[{bi}] does not exist ({} buffers)", root.buffers.len())))?;
     let start = view.byte_offset.map_or(0, |o| o.0);
     let end = start.checked_add(view.byte_length.0);
     match end {
-        Some(end) if end <= buf.len() as u64 => {
-            Ok((&buf[start as usize..end as usize], view.byte_stride.map(|s| s.0).filter(|&s| s > 0)))
-        }
+        Some(end) if end <= buf.len() as u64 => Ok((&buf[start as usize..end as usize], view.byte_stride.map(|s| s.0).filter(|&s| s > 0))),
         _ => Err(ctx.err(format!(
             "{who}: bufferViews[{view_index}] (byteOffset {start}, byteLength {}) extends past the end of buffers[{bi}] ({} bytes)",
             view.byte_length.0,
@@ -847,46 +643,22 @@ fn view_bytes<'d>(
     }
 }
 
-fn check_run(
-    ctx: &Ctx<'_>,
-    who: &str,
-    count: u64,
-    elem: usize,
-    stride: usize,
-    offset: u64,
-    avail: usize,
-) -> Result<()> {
+fn check_run(ctx: &Ctx<'_>, who: &str, count: u64, elem: usize, stride: usize, offset: u64, avail: usize) -> Result<()> {
     if count == 0 {
         return Ok(());
     }
-    let need = (count - 1)
-        .checked_mul(stride as u64)
-        .and_then(|v| v.checked_add(elem as u64))
-        .and_then(|v| v.checked_add(offset));
+    let need = (count - 1).checked_mul(stride as u64).and_then(|v| v.checked_add(elem as u64)).and_then(|v| v.checked_add(offset));
     match need {
         Some(need) if need <= avail as u64 => Ok(()),
-        _ => Err(ctx.err(format!(
-            "{who}: {count} elements of {elem} bytes (stride {stride}) from byte {offset} run past the end of its buffer view ({avail} bytes)"
-        ))),
+        _ => Err(ctx
+            .err(format!("{who}: {count} elements of {elem} bytes (stride {stride}) from byte {offset} run past the end of its buffer view ({avail} bytes)"))),
     }
 }
 
 /// Validate accessor `ai` (type, component type, bounds) without reading it.
-fn layout<'d>(
-    ctx: &Ctx<'_>,
-    root: &json::Root,
-    buffers: &'d Buffers<'_>,
-    ai: usize,
-    role: &str,
-    allowed: &[Type],
-) -> Result<Layout<'d>> {
+fn layout<'d>(ctx: &Ctx<'_>, root: &json::Root, buffers: &'d Buffers<'_>, ai: usize, role: &str, allowed: &[Type]) -> Result<Layout<'d>> {
     let who = format!("accessors[{ai}] ({role})");
-    let acc = root.accessors.get(ai).ok_or_else(|| {
-        ctx.err(format!(
-            "{role}: accessors[{ai}] does not exist ({} accessors)",
-            root.accessors.len()
-        ))
-    })?;
+    let acc = root.accessors.get(ai).ok_or_else(|| ctx.err(format!("{role}: accessors[{ai}] does not exist ({} accessors)", root.accessors.len())))?;
     let component = match acc.component_type {
         Checked::Valid(c) => c.0,
         Checked::Invalid => return Err(ctx.err(format!("{who}: invalid componentType"))),
@@ -897,11 +669,7 @@ fn layout<'d>(
     };
     if !allowed.contains(&ty) {
         let names: Vec<&str> = allowed.iter().map(|t| type_name(*t)).collect();
-        return Err(ctx.err(format!(
-            "{who}: type {} not allowed here (expected {})",
-            type_name(ty),
-            names.join(" or ")
-        )));
+        return Err(ctx.err(format!("{who}: type {} not allowed here (expected {})", type_name(ty), names.join(" or "))));
     }
     let components = ty.multiplicity();
     let elem = component_size(component) * components;
@@ -912,59 +680,32 @@ fn layout<'d>(
             let (bytes, stride) = view_bytes(ctx, root, buffers, &who, v.value())?;
             let stride = stride.unwrap_or(elem);
             if stride < elem {
-                return Err(ctx.err(format!(
-                    "{who}: byteStride {stride} is smaller than the element size {elem}"
-                )));
+                return Err(ctx.err(format!("{who}: byteStride {stride} is smaller than the element size {elem}")));
             }
             check_run(ctx, &who, count, elem, stride, offset, bytes.len())?;
             (bytes, stride)
         }
         None if acc.sparse.is_some() => (&[][..], elem), // zeros, then the sparse values
-        None => {
-            return Err(ctx.err(format!(
-                "{who}: no bufferView and no sparse data (an all-zero accessor is not geometry)"
-            )))
-        }
+        None => return Err(ctx.err(format!("{who}: no bufferView and no sparse data (an all-zero accessor is not geometry)"))),
     };
-    let count =
-        usize::try_from(count).map_err(|_| ctx.err(format!("{who}: count {count} too large")))?;
-    Ok(Layout {
-        data,
-        offset: offset as usize,
-        stride,
-        count,
-        component,
-        components,
-        normalized: acc.normalized,
-    })
+    let count = usize::try_from(count).map_err(|_| ctx.err(format!("{who}: count {count} too large")))?;
+    Ok(Layout { data, offset: offset as usize, stride, count, component, components, normalized: acc.normalized })
 }
 
 /// Read accessor `ai` as `N`-component f64 values (a `count` already checked
 /// against the limits). Sparse substitutions are applied.
-fn read_floats<const N: usize>(
-    ctx: &Ctx<'_>,
-    root: &json::Root,
-    buffers: &Buffers<'_>,
-    ai: usize,
-    role: &str,
-    ty: Type,
-) -> Result<Vec<[f64; N]>> {
+fn read_floats<const N: usize>(ctx: &Ctx<'_>, root: &json::Root, buffers: &Buffers<'_>, ai: usize, role: &str, ty: Type) -> Result<Vec<[f64; N]>> {
     let l = layout(ctx, root, buffers, ai, role, &[ty])?;
     let who = format!("accessors[{ai}] ({role})");
     let csize = component_size(l.component);
     let bad = || ctx.err(format!("{who}: read past the end of its data"));
     let mut out: Vec<[f64; N]> = Vec::with_capacity(l.count);
-    if root
-        .accessors
-        .get(ai)
-        .is_some_and(|a| a.buffer_view.is_some())
-    {
+    if root.accessors.get(ai).is_some_and(|a| a.buffer_view.is_some()) {
         for k in 0..l.count {
             let base = l.offset + k * l.stride;
             let mut e = [0.0; N];
             for (c, slot) in e.iter_mut().enumerate().take(l.components) {
-                *slot = read_component(l.data, base + c * csize, l.component, l.normalized)
-                    .ok_or_else(bad)?;
+                *slot = read_component(l.data, base + c * csize, l.component, l.normalized).ok_or_else(bad)?;
             }
             out.push(e);
         }
@@ -989,109 +730,47 @@ fn apply_sparse<const N: usize>(
     };
     let n = sparse.count.0;
     if n > l.count as u64 {
-        return Err(ctx.err(format!(
-            "{who}: sparse.count {n} exceeds the accessor count {}",
-            l.count
-        )));
+        return Err(ctx.err(format!("{who}: sparse.count {n} exceeds the accessor count {}", l.count)));
     }
     let icomp = match sparse.indices.component_type {
-        Checked::Valid(c)
-            if matches!(
-                c.0,
-                ComponentType::U8 | ComponentType::U16 | ComponentType::U32
-            ) =>
-        {
-            c.0
-        }
-        _ => {
-            return Err(ctx.err(format!(
-                "{who}: sparse.indices.componentType must be an unsigned integer type"
-            )))
-        }
+        Checked::Valid(c) if matches!(c.0, ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => c.0,
+        _ => return Err(ctx.err(format!("{who}: sparse.indices.componentType must be an unsigned integer type"))),
     };
     let swho = format!("{who} sparse.indices");
-    let (ibytes, _) = view_bytes(
-        ctx,
-        root,
-        buffers,
-        &swho,
-        sparse.indices.buffer_view.value(),
-    )?;
+    let (ibytes, _) = view_bytes(ctx, root, buffers, &swho, sparse.indices.buffer_view.value())?;
     let isize_ = component_size(icomp);
-    check_run(
-        ctx,
-        &swho,
-        n,
-        isize_,
-        isize_,
-        sparse.indices.byte_offset.0,
-        ibytes.len(),
-    )?;
+    check_run(ctx, &swho, n, isize_, isize_, sparse.indices.byte_offset.0, ibytes.len())?;
     let vwho = format!("{who} sparse.values");
     let (vbytes, _) = view_bytes(ctx, root, buffers, &vwho, sparse.values.buffer_view.value())?;
     let csize = component_size(l.component);
     let elem = csize * l.components;
-    check_run(
-        ctx,
-        &vwho,
-        n,
-        elem,
-        elem,
-        sparse.values.byte_offset.0,
-        vbytes.len(),
-    )?;
+    check_run(ctx, &vwho, n, elem, elem, sparse.values.byte_offset.0, vbytes.len())?;
     let ioff = sparse.indices.byte_offset.0 as usize;
     let voff = sparse.values.byte_offset.0 as usize;
     let bad = || ctx.err(format!("{who}: sparse data out of bounds"));
     for k in 0..n as usize {
-        let target =
-            read_component(ibytes, ioff + k * isize_, icomp, false).ok_or_else(bad)? as usize;
-        let slot = out.get_mut(target).ok_or_else(|| {
-            ctx.err(format!(
-                "{who}: sparse index {target} at element {k} out of range (count {})",
-                l.count
-            ))
-        })?;
+        let target = read_component(ibytes, ioff + k * isize_, icomp, false).ok_or_else(bad)? as usize;
+        let slot = out.get_mut(target).ok_or_else(|| ctx.err(format!("{who}: sparse index {target} at element {k} out of range (count {})", l.count)))?;
         for (c, value) in slot.iter_mut().enumerate().take(l.components) {
-            *value = read_component(
-                vbytes,
-                voff + k * elem + c * csize,
-                l.component,
-                l.normalized,
-            )
-            .ok_or_else(bad)?;
+            *value = read_component(vbytes, voff + k * elem + c * csize, l.component, l.normalized).ok_or_else(bad)?;
         }
     }
     Ok(())
 }
 
 /// Read an index accessor, checking every index against `vertex_count`.
-fn read_indices(
-    ctx: &Ctx<'_>,
-    root: &json::Root,
-    buffers: &Buffers<'_>,
-    ai: usize,
-    vertex_count: usize,
-    position_accessor: usize,
-) -> Result<Vec<u32>> {
+fn read_indices(ctx: &Ctx<'_>, root: &json::Root, buffers: &Buffers<'_>, ai: usize, vertex_count: usize, position_accessor: usize) -> Result<Vec<u32>> {
     let who = format!("accessors[{ai}] (indices)");
     let l = layout(ctx, root, buffers, ai, "indices", &[Type::Scalar])?;
-    if !matches!(
-        l.component,
-        ComponentType::U8 | ComponentType::U16 | ComponentType::U32
-    ) {
-        return Err(ctx.err(format!(
-            "{who}: componentType must be unsigned byte, short or int"
-        )));
+    if !matches!(l.component, ComponentType::U8 | ComponentType::U16 | ComponentType::U32) {
+        return Err(ctx.err(format!("{who}: componentType must be unsigned byte, short or int")));
     }
     let vals: Vec<[f64; 1]> = read_floats::<1>(ctx, root, buffers, ai, "indices", Type::Scalar)?;
     let mut out = Vec::with_capacity(vals.len());
     for (k, [v]) in vals.into_iter().enumerate() {
         // values are exact integers below 2^32
         if v >= vertex_count as f64 {
-            return Err(ctx.err(format!(
-                "{who}: index {v} at element {k} out of range (accessors[{position_accessor}] has {vertex_count} vertices)"
-            )));
+            return Err(ctx.err(format!("{who}: index {v} at element {k} out of range (accessors[{position_accessor}] has {vertex_count} vertices)")));
         }
         out.push(v as u32);
     }
@@ -1103,20 +782,13 @@ fn read_indices(
 
 /// Accessors this reader uses from a primitive (none for points and lines).
 fn accessors_read(prim: &json::mesh::Primitive) -> Vec<usize> {
-    if !matches!(
-        prim.mode,
-        Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)
-    ) {
+    if !matches!(prim.mode, Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)) {
         return Vec::new();
     }
-    let mut out: Vec<usize> = [
-        Semantic::Positions,
-        Semantic::Normals,
-        Semantic::TexCoords(0),
-    ]
-    .into_iter()
-    .filter_map(|s| prim.attributes.get(&Checked::Valid(s)).map(|i| i.value()))
-    .collect();
+    let mut out: Vec<usize> = [Semantic::Positions, Semantic::Normals, Semantic::TexCoords(0)]
+        .into_iter()
+        .filter_map(|s| prim.attributes.get(&Checked::Valid(s)).map(|i| i.value()))
+        .collect();
     out.extend(prim.indices.as_ref().map(|i| i.value()));
     out
 }
@@ -1130,49 +802,22 @@ struct Assembly {
     skipped: usize,
 }
 
-fn build_mesh(
-    ctx: &Ctx<'_>,
-    root: &json::Root,
-    instances: &[Instance],
-    buffers: &Buffers<'_>,
-) -> Result<Mesh> {
-    let mut a = Assembly {
-        mesh: Mesh::default(),
-        normals: Vec::new(),
-        uvs: Vec::new(),
-        all_normals: true,
-        all_uvs: true,
-        skipped: 0,
-    };
+fn build_mesh(ctx: &Ctx<'_>, root: &json::Root, instances: &[Instance], buffers: &Buffers<'_>) -> Result<Mesh> {
+    let mut a = Assembly { mesh: Mesh::default(), normals: Vec::new(), uvs: Vec::new(), all_normals: true, all_uvs: true, skipped: 0 };
     for inst in instances {
         let Some(mesh) = root.meshes.get(inst.mesh) else {
             continue;
         };
-        let node_name = root
-            .nodes
-            .get(inst.node)
-            .and_then(|n| n.name.clone())
-            .unwrap_or_else(|| format!("node {}", inst.node));
-        let mesh_name = mesh
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("mesh {}", inst.mesh));
+        let node_name = root.nodes.get(inst.node).and_then(|n| n.name.clone()).unwrap_or_else(|| format!("node {}", inst.node));
+        let mesh_name = mesh.name.clone().unwrap_or_else(|| format!("mesh {}", inst.mesh));
         for (pi, prim) in mesh.primitives.iter().enumerate() {
-            let name = if mesh.primitives.len() > 1 {
-                format!("{node_name}/{mesh_name}/{pi}")
-            } else {
-                format!("{node_name}/{mesh_name}")
-            };
+            let name = if mesh.primitives.len() > 1 { format!("{node_name}/{mesh_name}/{pi}") } else { format!("{node_name}/{mesh_name}") };
             add_primitive(ctx, root, buffers, inst, pi, prim, name, &mut a)?;
         }
     }
     let mut mesh = a.mesh;
     if mesh.triangles.is_empty() {
-        return Err(ctx.err(format!(
-            "no triangles in the scene ({} instanced meshes, {} point/line primitives skipped)",
-            instances.len(),
-            a.skipped
-        )));
+        return Err(ctx.err(format!("no triangles in the scene ({} instanced meshes, {} point/line primitives skipped)", instances.len(), a.skipped)));
     }
     mesh.normals = a.all_normals.then_some(a.normals);
     mesh.uvs = a.all_uvs.then_some(a.uvs);
@@ -1195,48 +840,28 @@ fn add_primitive(
         Checked::Valid(m) => m,
         Checked::Invalid => return Err(ctx.err(format!("{at}.mode: invalid primitive mode"))),
     };
-    if !matches!(
-        mode,
-        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-    ) {
+    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
         a.skipped += 1;
         return Ok(());
     }
-    let Some(pos_ai) = prim
-        .attributes
-        .get(&Checked::Valid(Semantic::Positions))
-        .map(|i| i.value())
-    else {
+    let Some(pos_ai) = prim.attributes.get(&Checked::Valid(Semantic::Positions)).map(|i| i.value()) else {
         a.skipped += 1;
         return Ok(());
     };
-    let pos_acc = root.accessors.get(pos_ai).ok_or_else(|| {
-        ctx.err(format!(
-            "{at}.attributes.POSITION: accessors[{pos_ai}] does not exist"
-        ))
-    })?;
+    let pos_acc = root.accessors.get(pos_ai).ok_or_else(|| ctx.err(format!("{at}.attributes.POSITION: accessors[{pos_ai}] does not exist")))?;
     let vcount = pos_acc.count.0;
     let base = a.mesh.positions.len();
-    ctx.limits.check_vertices(
-        ctx.path,
-        &format!("accessors[{pos_ai}] (POSITION)"),
-        base as u64 + vcount,
-    )?;
+    ctx.limits.check_vertices(ctx.path, &format!("accessors[{pos_ai}] (POSITION)"), base as u64 + vcount)?;
     if base as u64 + vcount > u64::from(u32::MAX) {
-        return Err(ctx.err(format!(
-            "accessors[{pos_ai}] (POSITION): too many vertices for 32-bit indices"
-        )));
+        return Err(ctx.err(format!("accessors[{pos_ai}] (POSITION): too many vertices for 32-bit indices")));
     }
     // Index count and triangle count, checked before reading anything.
     let (index_count, idx_ai) = match &prim.indices {
         Some(i) => {
-            let ia = root.accessors.get(i.value()).ok_or_else(|| {
-                ctx.err(format!(
-                    "{at}.indices: accessors[{}] does not exist ({} accessors)",
-                    i.value(),
-                    root.accessors.len()
-                ))
-            })?;
+            let ia = root
+                .accessors
+                .get(i.value())
+                .ok_or_else(|| ctx.err(format!("{at}.indices: accessors[{}] does not exist ({} accessors)", i.value(), root.accessors.len())))?;
             (ia.count.0, Some(i.value()))
         }
         None => (vcount, None),
@@ -1245,21 +870,11 @@ fn add_primitive(
         Mode::Triangles => index_count / 3,
         _ => index_count.saturating_sub(2),
     };
-    ctx.limits.check_triangles(
-        ctx.path,
-        &format!("accessors[{}]", idx_ai.unwrap_or(pos_ai)),
-        a.mesh.triangles.len() as u64 + tri_count,
-    )?;
+    ctx.limits.check_triangles(ctx.path, &format!("accessors[{}]", idx_ai.unwrap_or(pos_ai)), a.mesh.triangles.len() as u64 + tri_count)?;
 
     let positions = read_floats::<3>(ctx, root, buffers, pos_ai, "POSITION", Type::Vec3)?;
-    if let Some((k, _)) = positions
-        .iter()
-        .enumerate()
-        .find(|(_, p)| p.iter().any(|v| !v.is_finite()))
-    {
-        return Err(ctx.err(format!(
-            "accessors[{pos_ai}] (POSITION): non-finite value (NaN or infinity) at element {k}"
-        )));
+    if let Some((k, _)) = positions.iter().enumerate().find(|(_, p)| p.iter().any(|v| !v.is_finite())) {
+        return Err(ctx.err(format!("accessors[{pos_ai}] (POSITION): non-finite value (NaN or infinity) at element {k}")));
     }
     let vcount = positions.len();
     let attr = |sem: Semantic| prim.attributes.get(&Checked::Valid(sem)).map(|i| i.value());
@@ -1267,10 +882,7 @@ fn add_primitive(
         Some(ni) => {
             let n = read_floats::<3>(ctx, root, buffers, ni, "NORMAL", Type::Vec3)?;
             if n.len() != vcount {
-                return Err(ctx.err(format!(
-                    "accessors[{ni}] (NORMAL): count {} differs from the POSITION count {vcount}",
-                    n.len()
-                )));
+                return Err(ctx.err(format!("accessors[{ni}] (NORMAL): count {} differs from the POSITION count {vcount}", n.len())));
             }
             Some(n)
         }
@@ -1280,10 +892,7 @@ fn add_primitive(
         Some(ti) => {
             let t = read_floats::<2>(ctx, root, buffers, ti, "TEXCOORD_0", Type::Vec2)?;
             if t.len() != vcount {
-                return Err(ctx.err(format!(
-                    "accessors[{ti}] (TEXCOORD_0): count {} differs from the POSITION count {vcount}",
-                    t.len()
-                )));
+                return Err(ctx.err(format!("accessors[{ti}] (TEXCOORD_0): count {} differs from the POSITION count {vcount}", t.len())));
             }
             Some(t)
         }
@@ -1304,8 +913,7 @@ fn add_primitive(
     // Transform.
     let m = &inst.world;
     let lin = [[m[0], m[4], m[8]], [m[1], m[5], m[9]], [m[2], m[6], m[10]]];
-    let det = lin[0][0] * (lin[1][1] * lin[2][2] - lin[1][2] * lin[2][1])
-        - lin[0][1] * (lin[1][0] * lin[2][2] - lin[1][2] * lin[2][0])
+    let det = lin[0][0] * (lin[1][1] * lin[2][2] - lin[1][2] * lin[2][1]) - lin[0][1] * (lin[1][0] * lin[2][2] - lin[1][2] * lin[2][0])
         + lin[0][2] * (lin[1][0] * lin[2][1] - lin[1][1] * lin[2][0]);
     for (k, p) in positions.iter().enumerate() {
         let q = [
@@ -1314,10 +922,7 @@ fn add_primitive(
             m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14],
         ];
         if q.iter().any(|v| !v.is_finite()) {
-            return Err(ctx.err(format!(
-                "accessors[{pos_ai}] (POSITION): element {k} is not finite after the transform of nodes[{}]",
-                inst.node
-            )));
+            return Err(ctx.err(format!("accessors[{pos_ai}] (POSITION): element {k} is not finite after the transform of nodes[{}]", inst.node)));
         }
         a.mesh.positions.push(q);
     }
@@ -1329,15 +934,10 @@ fn add_primitive(
                 let (c1, c2) = ((col + 1) % 3, (col + 2) % 3);
                 lin[r1][c1] * lin[r2][c2] - lin[r1][c2] * lin[r2][c1]
             };
-            let cof = [
-                [c(0, 0), c(0, 1), c(0, 2)],
-                [c(1, 0), c(1, 1), c(1, 2)],
-                [c(2, 0), c(2, 1), c(2, 2)],
-            ];
+            let cof = [[c(0, 0), c(0, 1), c(0, 2)], [c(1, 0), c(1, 1), c(1, 2)], [c(2, 0), c(2, 1), c(2, 2)]];
             let sign = if det < 0.0 { -1.0 } else { 1.0 };
             for nrm in ns {
-                let t = [0, 1, 2]
-                    .map(|r| sign * (cof[r][0] * nrm[0] + cof[r][1] * nrm[1] + cof[r][2] * nrm[2]));
+                let t = [0, 1, 2].map(|r| sign * (cof[r][0] * nrm[0] + cof[r][1] * nrm[1] + cof[r][2] * nrm[2]));
                 let len = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
                 if len > 0.0 && len.is_finite() {
                     a.normals.push([t[0] / len, t[1] / len, t[2] / len]);
@@ -1374,11 +974,7 @@ fn add_primitive(
         }
         Mode::TriangleStrip => {
             for k in 0..n.saturating_sub(2) {
-                let t = if k % 2 == 0 {
-                    [index(k), index(k + 1), index(k + 2)]
-                } else {
-                    [index(k + 1), index(k), index(k + 2)]
-                };
+                let t = if k % 2 == 0 { [index(k), index(k + 1), index(k + 2)] } else { [index(k + 1), index(k), index(k + 2)] };
                 push(t, true);
             }
         }
@@ -1399,22 +995,10 @@ mod tests {
 
     #[test]
     fn base64_round_trip() -> TestResult {
-        assert_eq!(
-            base64_decode("aGVsbG8=").map_err(|p| format!("at {p}"))?,
-            b"hello"
-        );
-        assert_eq!(
-            base64_decode("aGVsbG8").map_err(|p| format!("at {p}"))?,
-            b"hello"
-        );
-        assert_eq!(
-            base64_decode("AAECAw==").map_err(|p| format!("at {p}"))?,
-            vec![0, 1, 2, 3]
-        );
-        assert_eq!(
-            base64_decode("").map_err(|p| format!("at {p}"))?,
-            Vec::<u8>::new()
-        );
+        assert_eq!(base64_decode("aGVsbG8=").map_err(|p| format!("at {p}"))?, b"hello");
+        assert_eq!(base64_decode("aGVsbG8").map_err(|p| format!("at {p}"))?, b"hello");
+        assert_eq!(base64_decode("AAECAw==").map_err(|p| format!("at {p}"))?, vec![0, 1, 2, 3]);
+        assert_eq!(base64_decode("").map_err(|p| format!("at {p}"))?, Vec::<u8>::new());
         assert!(base64_decode("a*bc").is_err());
         assert!(base64_decode("abcde").is_err());
         assert!(base64_decode("ab=c").is_err());
@@ -1431,16 +1015,11 @@ mod tests {
 
     #[test]
     fn trs_matrix() -> TestResult {
-        let node: json::Node = serde_json::from_str(
-            r#"{"translation":[1,2,3],"rotation":[0,0,0.7071067811865476,0.7071067811865476],"scale":[2,2,2]}"#,
-        )?;
+        let node: json::Node = serde_json::from_str(r#"{"translation":[1,2,3],"rotation":[0,0,0.7071067811865476,0.7071067811865476],"scale":[2,2,2]}"#)?;
         let m = node_matrix(&node).ok_or("matrix")?;
         // x axis -> 2·y, then translated
         let p = [m[0] + m[12], m[1] + m[13], m[2] + m[14]];
-        assert!(
-            (p[0] - 1.0).abs() < 1e-6 && (p[1] - 4.0).abs() < 1e-6 && (p[2] - 3.0).abs() < 1e-6,
-            "{p:?}"
-        );
+        assert!((p[0] - 1.0).abs() < 1e-6 && (p[1] - 4.0).abs() < 1e-6 && (p[2] - 3.0).abs() < 1e-6, "{p:?}");
         Ok(())
     }
 
@@ -1451,18 +1030,12 @@ mod tests {
         let fan = [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
         for (mode, square) in [(5, strip), (6, fan)] {
             let expect = 2;
-            let pos: Vec<u8> = square
-                .iter()
-                .flatten()
-                .flat_map(|v| v.to_le_bytes())
-                .collect();
+            let pos: Vec<u8> = square.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
             let b64 = {
-                const T: &[u8; 64] =
-                    b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+                const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
                 let mut s = String::new();
                 for ch in pos.chunks(3) {
-                    let n = ch.iter().fold(0u32, |acc, &b| acc << 8 | u32::from(b))
-                        << (8 * (3 - ch.len()));
+                    let n = ch.iter().fold(0u32, |acc, &b| acc << 8 | u32::from(b)) << (8 * (3 - ch.len()));
                     for k in 0..=ch.len() {
                         s.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
                     }
@@ -1476,12 +1049,7 @@ mod tests {
                 "bufferViews":[{{"buffer":0,"byteLength":48}}],
                 "buffers":[{{"byteLength":48,"uri":"data:application/octet-stream;base64,{b64}"}}]}}"#
             );
-            let m = read_gltf_slice(
-                text.as_bytes(),
-                Path::new("s.gltf"),
-                None,
-                &ImportLimits::default(),
-            )?;
+            let m = read_gltf_slice(text.as_bytes(), Path::new("s.gltf"), None, &ImportLimits::default())?;
             assert_eq!(m.triangles.len(), expect, "mode {mode}");
             // both triangles wound counter-clockwise seen from +z
             for t in &m.triangles {
@@ -1524,52 +1092,23 @@ mod tests {
             "buffers":[{{"byteLength":28,"uri":"data:application/octet-stream;base64,{}"}}]}}"#,
             b64(&bin)
         );
-        let m = read_gltf_slice(
-            text.as_bytes(),
-            Path::new("sparse.gltf"),
-            None,
-            &ImportLimits::default(),
-        )?;
-        assert_eq!(
-            m.positions,
-            vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-        );
+        let m = read_gltf_slice(text.as_bytes(), Path::new("sparse.gltf"), None, &ImportLimits::default())?;
+        assert_eq!(m.positions, vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
         assert_eq!(m.triangles, vec![[0, 1, 2]]);
         // a sparse index past the count is an error naming the accessor
         let bad = text.replacen("\"count\":3", "\"count\":2", 1);
-        let e = match read_gltf_slice(
-            bad.as_bytes(),
-            Path::new("sparse.gltf"),
-            None,
-            &ImportLimits::default(),
-        ) {
+        let e = match read_gltf_slice(bad.as_bytes(), Path::new("sparse.gltf"), None, &ImportLimits::default()) {
             Ok(_) => String::new(),
             Err(e) => e.to_string(),
         };
-        assert!(
-            e.contains("accessors[0]") && e.contains("sparse index 2 at element 1"),
-            "{e}"
-        );
+        assert!(e.contains("accessors[0]") && e.contains("sparse index 2 at element 1"), "{e}");
         Ok(())
     }
 
     #[test]
     fn odd_uris_do_not_panic() {
-        let ctx = Ctx {
-            path: Path::new("u.gltf"),
-            limits: &ImportLimits::default(),
-        };
-        for uri in [
-            "dat\u{e9}x",
-            "data\u{e9}",
-            "data:;base6\u{e9},AA",
-            "data:\u{e9}\u{e9}\u{e9}\u{e9};base64,AA",
-            "data:",
-            "%",
-            "%zz",
-            "a%00b",
-            "\u{e9}:x",
-        ] {
+        let ctx = Ctx { path: Path::new("u.gltf"), limits: &ImportLimits::default() };
+        for uri in ["dat\u{e9}x", "data\u{e9}", "data:;base6\u{e9},AA", "data:\u{e9}\u{e9}\u{e9}\u{e9};base64,AA", "data:", "%", "%zz", "a%00b", "\u{e9}:x"] {
             let _ = is_data_uri(uri);
             if is_data_uri(uri) {
                 let _ = decode_data_uri(&ctx, 0, uri);

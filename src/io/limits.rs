@@ -28,12 +28,7 @@ pub struct ImportLimits {
 
 impl Default for ImportLimits {
     fn default() -> Self {
-        ImportLimits {
-            max_file_bytes: 2 * 1024 * 1024 * 1024,
-            max_vertices: 50_000_000,
-            max_triangles: 100_000_000,
-            max_nesting: 64,
-        }
+        ImportLimits { max_file_bytes: 2 * 1024 * 1024 * 1024, max_vertices: 50_000_000, max_triangles: 100_000_000, max_nesting: 64 }
     }
 }
 
@@ -49,10 +44,7 @@ impl ImportLimits {
         if count > self.max_vertices as u64 {
             return Err(Error::Input {
                 path: path.to_path_buf(),
-                reason: format!(
-                    "{at}: {count} vertices exceed the import limit of {} vertices",
-                    self.max_vertices
-                ),
+                reason: format!("{at}: {count} vertices exceed the import limit of {} vertices", self.max_vertices),
             });
         }
         Ok(())
@@ -66,10 +58,7 @@ impl ImportLimits {
         if count > self.max_triangles as u64 {
             return Err(Error::Input {
                 path: path.to_path_buf(),
-                reason: format!(
-                    "{at}: {count} triangles exceed the import limit of {} triangles",
-                    self.max_triangles
-                ),
+                reason: format!("{at}: {count} triangles exceed the import limit of {} triangles", self.max_triangles),
             });
         }
         Ok(())
@@ -87,33 +76,20 @@ impl ImportLimits {
     /// [`Error::Input`] when the file cannot be opened or read, is not a regular
     /// file, or is too large.
     pub fn read_file(&self, file: &Path, report_path: &Path, what: &str) -> Result<Vec<u8>> {
-        let what = if what.is_empty() {
-            String::new()
-        } else {
-            format!("{what}: ")
-        };
-        let err = |reason: String| Error::Input {
-            path: report_path.to_path_buf(),
-            reason,
-        };
+        let what = if what.is_empty() { String::new() } else { format!("{what}: ") };
+        let err = |reason: String| Error::Input { path: report_path.to_path_buf(), reason };
         // Check the kind before opening: opening a FIFO or a device could block.
         let kind = std::fs::metadata(file).map_err(|e| err(format!("{what}cannot open: {e}")))?;
         if !kind.is_file() {
             return Err(err(format!("{what}not a regular file")));
         }
         let f = std::fs::File::open(file).map_err(|e| err(format!("{what}cannot open: {e}")))?;
-        let meta = f
-            .metadata()
-            .map_err(|e| err(format!("{what}cannot read metadata: {e}")))?;
+        let meta = f.metadata().map_err(|e| err(format!("{what}cannot read metadata: {e}")))?;
         if !meta.is_file() {
             return Err(err(format!("{what}not a regular file")));
         }
         if meta.len() > self.max_file_bytes {
-            return Err(err(format!(
-                "{what}file of {} bytes exceeds the import limit of {} bytes",
-                meta.len(),
-                self.max_file_bytes
-            )));
+            return Err(err(format!("{what}file of {} bytes exceeds the import limit of {} bytes", meta.len(), self.max_file_bytes)));
         }
         // A large file is read in pieces on all threads (its pages copied and the
         // buffer's pages faulted in side by side); if its length is not what the
@@ -134,14 +110,9 @@ impl ImportLimits {
         }
         // The metadata length is at most max_file_bytes here, so this reservation is bounded.
         let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).map_or(0, |n| n));
-        f.take(self.max_file_bytes.saturating_add(1))
-            .read_to_end(&mut bytes)
-            .map_err(|e| err(format!("{what}read failed: {e}")))?;
+        f.take(self.max_file_bytes.saturating_add(1)).read_to_end(&mut bytes).map_err(|e| err(format!("{what}read failed: {e}")))?;
         if bytes.len() as u64 > self.max_file_bytes {
-            return Err(err(format!(
-                "{what}file exceeds the import limit of {} bytes",
-                self.max_file_bytes
-            )));
+            return Err(err(format!("{what}file exceeds the import limit of {} bytes", self.max_file_bytes)));
         }
         Ok(bytes)
     }
@@ -171,18 +142,11 @@ mod tests {
 
     #[test]
     fn checks_name_the_position() {
-        let l = ImportLimits {
-            max_vertices: 10,
-            max_triangles: 5,
-            ..ImportLimits::default()
-        };
+        let l = ImportLimits { max_vertices: 10, max_triangles: 5, ..ImportLimits::default() };
         let p = Path::new("m.obj");
         assert!(l.check_vertices(p, "line 3", 10).is_ok());
         let e = message(l.check_vertices(p, "line 3", 11));
-        assert!(
-            e.contains("m.obj") && e.contains("line 3") && e.contains("limit"),
-            "{e}"
-        );
+        assert!(e.contains("m.obj") && e.contains("line 3") && e.contains("limit"), "{e}");
         let e = message(l.check_triangles(p, "accessor 2", 6));
         assert!(e.contains("accessor 2") && e.contains("limit"), "{e}");
     }
@@ -192,22 +156,13 @@ mod tests {
         let dir = tempfile::tempdir()?;
         let f = dir.path().join("big.bin");
         std::fs::write(&f, [0u8; 100])?;
-        let l = ImportLimits {
-            max_file_bytes: 99,
-            ..ImportLimits::default()
-        };
+        let l = ImportLimits { max_file_bytes: 99, ..ImportLimits::default() };
         let e = message(l.read_file(&f, &f, "input"));
         assert!(e.contains("big.bin") && e.contains("limit"), "{e}");
-        let l = ImportLimits {
-            max_file_bytes: 100,
-            ..ImportLimits::default()
-        };
+        let l = ImportLimits { max_file_bytes: 100, ..ImportLimits::default() };
         assert_eq!(l.read_file(&f, &f, "input")?.len(), 100);
         let e = message(l.read_file(dir.path(), dir.path(), "input"));
-        assert!(
-            e.contains("not a regular file") || e.contains("cannot"),
-            "{e}"
-        );
+        assert!(e.contains("not a regular file") || e.contains("cannot"), "{e}");
         Ok(())
     }
 }

@@ -127,9 +127,7 @@ fn obj_piece(mesh: &Mesh, piece: ObjPiece, buf: &mut Vec<u8>) {
 fn write_obj_text(mesh: &Mesh, w: &mut (dyn std::io::Write + Send)) -> std::io::Result<()> {
     use rayon::prelude::*;
     w.write_all(b"# written by torse\n")?;
-    let split = |n: usize, make: fn(usize, usize) -> ObjPiece| {
-        (0..n.div_ceil(OBJ_CHUNK)).map(move |c| make(c * OBJ_CHUNK, ((c + 1) * OBJ_CHUNK).min(n)))
-    };
+    let split = |n: usize, make: fn(usize, usize) -> ObjPiece| (0..n.div_ceil(OBJ_CHUNK)).map(move |c| make(c * OBJ_CHUNK, ((c + 1) * OBJ_CHUNK).min(n)));
     let n = mesh.positions.len();
     let mut pieces: Vec<ObjPiece> = split(n, ObjPiece::Positions).collect();
     if mesh.uvs.is_some() {

@@ -59,11 +59,7 @@ pub fn read_obj(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
     let raw = parse_bytes(&bytes, path, limits, CHUNK_BYTES)?;
     drop(bytes);
     let mesh = build_mesh(raw, path)?;
-    Ok(ImportedMesh {
-        path: path.to_path_buf(),
-        mesh,
-        unit: LengthUnit::Unitless,
-    })
+    Ok(ImportedMesh { path: path.to_path_buf(), mesh, unit: LengthUnit::Unitless })
 }
 
 /// Read OBJ text from `reader` into a triangle mesh.
@@ -73,11 +69,7 @@ pub fn read_obj(path: &Path, limits: &ImportLimits) -> Result<ImportedMesh> {
 ///
 /// # Errors
 /// As [`read_obj`].
-pub fn read_obj_from<R: BufRead>(
-    reader: R,
-    name_for_errors: &Path,
-    limits: &ImportLimits,
-) -> Result<Mesh> {
+pub fn read_obj_from<R: BufRead>(reader: R, name_for_errors: &Path, limits: &ImportLimits) -> Result<Mesh> {
     let mut bytes = Vec::new();
     if let Err(e) = reader.take(limits.max_file_bytes.saturating_add(1)).read_to_end(&mut bytes) {
         let line = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
@@ -588,10 +580,7 @@ struct RawObj {
 }
 
 fn input_err(path: &Path, reason: String) -> Error {
-    Error::Input {
-        path: path.to_path_buf(),
-        reason,
-    }
+    Error::Input { path: path.to_path_buf(), reason }
 }
 
 /// Parser state while reading the file.
@@ -610,10 +599,7 @@ fn parse<R: BufRead>(reader: R, path: &Path, limits: &ImportLimits) -> Result<Ra
     let mut parser = Parser {
         path,
         limits,
-        raw: RawObj {
-            face_start: vec![0],
-            ..RawObj::default()
-        },
+        raw: RawObj { face_start: vec![0], ..RawObj::default() },
         part_index: HashMap::new(),
         current_part: String::from("default"),
         current_part_id: None,
@@ -627,9 +613,7 @@ fn parse<R: BufRead>(reader: R, path: &Path, limits: &ImportLimits) -> Result<Ra
 
     loop {
         buf.clear();
-        let n = reader
-            .read_until(b'\n', &mut buf)
-            .map_err(|e| input_err(path, format!("line {}: read failed: {e}", line_no + 1)))?;
+        let n = reader.read_until(b'\n', &mut buf).map_err(|e| input_err(path, format!("line {}: read failed: {e}", line_no + 1)))?;
         if n == 0 {
             if !logical.is_empty() {
                 // the last line ended with a continuation mark
@@ -640,19 +624,10 @@ fn parse<R: BufRead>(reader: R, path: &Path, limits: &ImportLimits) -> Result<Ra
         line_no += 1;
         total_bytes += n as u64;
         if total_bytes > limits.max_file_bytes {
-            return Err(input_err(
-                path,
-                format!(
-                    "line {line_no}: input exceeds the import limit of {} bytes",
-                    limits.max_file_bytes
-                ),
-            ));
+            return Err(input_err(path, format!("line {line_no}: input exceeds the import limit of {} bytes", limits.max_file_bytes)));
         }
         if buf.contains(&0) {
-            return Err(input_err(
-                path,
-                format!("line {line_no}: binary data (NUL byte), not OBJ text"),
-            ));
+            return Err(input_err(path, format!("line {line_no}: binary data (NUL byte), not OBJ text")));
         }
         let text = String::from_utf8_lossy(&buf);
         let text = text.trim_end_matches(['\n', '\r']);
@@ -692,38 +667,24 @@ impl Parser<'_> {
             "v" => {
                 let p = parse_floats::<3>(&mut words, 3, "vertex", line, path)?;
                 if raw.positions.len() >= limits.max_vertices {
-                    limits.check_vertices(
-                        path,
-                        &format!("line {line}"),
-                        raw.positions.len() as u64 + 1,
-                    )?;
+                    limits.check_vertices(path, &format!("line {line}"), raw.positions.len() as u64 + 1)?;
                 }
                 if raw.positions.len() >= MISSING as usize {
-                    return Err(
-                        self.err(line, String::from("too many vertices for 32-bit indices"))
-                    );
+                    return Err(self.err(line, String::from("too many vertices for 32-bit indices")));
                 }
                 raw.positions.push(p);
             }
             "vt" => {
                 let t = parse_floats::<2>(&mut words, 1, "texture coordinate", line, path)?;
                 if raw.texcoords.len() >= limits.max_vertices {
-                    limits.check_vertices(
-                        path,
-                        &format!("line {line}"),
-                        raw.texcoords.len() as u64 + 1,
-                    )?;
+                    limits.check_vertices(path, &format!("line {line}"), raw.texcoords.len() as u64 + 1)?;
                 }
                 raw.texcoords.push(t);
             }
             "vn" => {
                 let nrm = parse_floats::<3>(&mut words, 3, "normal", line, path)?;
                 if raw.normals.len() >= limits.max_vertices {
-                    limits.check_vertices(
-                        path,
-                        &format!("line {line}"),
-                        raw.normals.len() as u64 + 1,
-                    )?;
+                    limits.check_vertices(path, &format!("line {line}"), raw.normals.len() as u64 + 1)?;
                 }
                 raw.normals.push(nrm);
             }
@@ -735,23 +696,14 @@ impl Parser<'_> {
                     let vt = parts.next().filter(|s| !s.is_empty());
                     let vn = parts.next().filter(|s| !s.is_empty());
                     let Some(v) = v else {
-                        return Err(input_err(
-                            path,
-                            format!("line {line}: face corner '{w}' has no vertex index"),
-                        ));
+                        return Err(input_err(path, format!("line {line}: face corner '{w}' has no vertex index")));
                     };
                     if parts.next().is_some() {
-                        return Err(input_err(
-                            path,
-                            format!("line {line}: face corner '{w}' has more than three indices"),
-                        ));
+                        return Err(input_err(path, format!("line {line}: face corner '{w}' has more than three indices")));
                     }
-                    raw.corner_v
-                        .push(resolve_index(v, raw.positions.len(), "vertex", line, path)?);
+                    raw.corner_v.push(resolve_index(v, raw.positions.len(), "vertex", line, path)?);
                     raw.corner_vt.push(match vt {
-                        Some(s) => {
-                            resolve_index(s, raw.texcoords.len(), "texture coordinate", line, path)?
-                        }
+                        Some(s) => resolve_index(s, raw.texcoords.len(), "texture coordinate", line, path)?,
                         None => MISSING,
                     });
                     raw.corner_vn.push(match vn {
@@ -761,10 +713,7 @@ impl Parser<'_> {
                 }
                 let corners = raw.corner_v.len() - first;
                 if corners < 3 {
-                    return Err(self.err(
-                        line,
-                        format!("face with {corners} vertices (a face needs at least 3)"),
-                    ));
+                    return Err(self.err(line, format!("face with {corners} vertices (a face needs at least 3)")));
                 }
                 self.triangle_count += corners as u64 - 2;
                 if self.triangle_count > limits.max_triangles as u64 {
@@ -809,37 +758,18 @@ impl Parser<'_> {
 }
 
 /// Parse up to `N` numbers (at least `required`), ignore any further values.
-fn parse_floats<'a, const N: usize>(
-    words: &mut impl Iterator<Item = &'a str>,
-    required: usize,
-    what: &str,
-    line: usize,
-    path: &Path,
-) -> Result<[f64; N]> {
+fn parse_floats<'a, const N: usize>(words: &mut impl Iterator<Item = &'a str>, required: usize, what: &str, line: usize, path: &Path) -> Result<[f64; N]> {
     let mut out = [0.0; N];
     for (k, slot) in out.iter_mut().enumerate() {
         let Some(w) = words.next() else {
             if k < required {
-                return Err(input_err(
-                    path,
-                    format!(
-                        "line {line}: {what} needs {required} numbers, found {k} (truncated line?)"
-                    ),
-                ));
+                return Err(input_err(path, format!("line {line}: {what} needs {required} numbers, found {k} (truncated line?)")));
             }
             break;
         };
-        let x: f64 = w.parse().map_err(|_| {
-            input_err(
-                path,
-                format!("line {line}: {what} value '{w}' is not a number"),
-            )
-        })?;
+        let x: f64 = w.parse().map_err(|_| input_err(path, format!("line {line}: {what} value '{w}' is not a number")))?;
         if !x.is_finite() {
-            return Err(input_err(
-                path,
-                format!("line {line}: non-finite {what} value '{w}' (NaN or infinity)"),
-            ));
+            return Err(input_err(path, format!("line {line}: non-finite {what} value '{w}' (NaN or infinity)")));
         }
         *slot = x;
     }
@@ -847,30 +777,16 @@ fn parse_floats<'a, const N: usize>(
 }
 
 /// Turn an OBJ index (1-based, or negative = relative to the end) into a 0-based one.
-fn resolve_index(
-    s: &str,
-    defined_so_far: usize,
-    what: &str,
-    line: usize,
-    path: &Path,
-) -> Result<u32> {
+fn resolve_index(s: &str, defined_so_far: usize, what: &str, line: usize, path: &Path) -> Result<u32> {
     let err = |msg: String| input_err(path, format!("line {line}: {msg}"));
-    let i: i64 = s
-        .parse()
-        .map_err(|_| err(format!("{what} index '{s}' is not an integer")))?;
+    let i: i64 = s.parse().map_err(|_| err(format!("{what} index '{s}' is not an integer")))?;
     let zero_based = match i {
-        0 => {
-            return Err(err(format!(
-                "{what} index 0 is invalid (OBJ indices start at 1)"
-            )))
-        }
+        0 => return Err(err(format!("{what} index 0 is invalid (OBJ indices start at 1)"))),
         i if i > 0 => i - 1,
         i => {
             let r = defined_so_far as i64 + i;
             if r < 0 {
-                return Err(err(format!(
-                    "relative {what} index {i} out of range ({defined_so_far} defined so far)"
-                )));
+                return Err(err(format!("relative {what} index {i} out of range ({defined_so_far} defined so far)")));
             }
             r
         }
@@ -889,14 +805,7 @@ fn attribute(attr: &[u32], c: usize) -> u32 {
 fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
     let face_count = raw.face_line.len();
     if face_count == 0 {
-        return Err(input_err(
-            path,
-            format!(
-                "no faces ({} vertices, {} line/point elements ignored)",
-                raw.positions.len(),
-                raw.ignored_elements
-            ),
-        ));
+        return Err(input_err(path, format!("no faces ({} vertices, {} line/point elements ignored)", raw.positions.len(), raw.ignored_elements)));
     }
     let corners = |f: usize| raw.face_start[f]..raw.face_start[f + 1];
 
@@ -948,21 +857,9 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
         }
         (positions, new_index)
     };
-    let uvs = per_vertex(
-        &raw.corner_v,
-        &raw.corner_vt,
-        &raw.texcoords,
-        &new_index,
-        positions.len(),
-    );
-    let normals = per_vertex(
-        &raw.corner_v,
-        &raw.corner_vn,
-        &raw.normals,
-        &new_index,
-        positions.len(),
-    )
-    .and_then(|ns| ns.into_iter().map(normalized).collect::<Option<Vec<_>>>());
+    let uvs = per_vertex(&raw.corner_v, &raw.corner_vt, &raw.texcoords, &new_index, positions.len());
+    let normals = per_vertex(&raw.corner_v, &raw.corner_vn, &raw.normals, &new_index, positions.len())
+        .and_then(|ns| ns.into_iter().map(normalized).collect::<Option<Vec<_>>>());
 
     // Triangulate. Files of triangles only are copied on all threads (a triangle
     // is its own triangulation).
@@ -974,14 +871,7 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
             .with_min_len(4096)
             .map(|c| [new_index[c[0] as usize], new_index[c[1] as usize], new_index[c[2] as usize]])
             .collect();
-        return Ok(Mesh {
-            positions,
-            triangles,
-            normals,
-            uvs,
-            part_of_triangle: raw.face_part,
-            part_names: raw.part_names,
-        });
+        return Ok(Mesh { positions, triangles, normals, uvs, part_of_triangle: raw.face_part, part_names: raw.part_names });
     }
     let mut triangles = Vec::new();
     let mut part_of_triangle = Vec::new();
@@ -992,39 +882,17 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
         pts.clear();
         pts.extend(ids.iter().map(|&v| positions[new_index[v as usize] as usize]));
         local.clear();
-        triangulate_polygon(&pts, &mut local).map_err(|why| {
-            input_err(
-                path,
-                format!("line {}: {}-sided face: {why}", raw.face_line[f], ids.len()),
-            )
-        })?;
+        triangulate_polygon(&pts, &mut local).map_err(|why| input_err(path, format!("line {}: {}-sided face: {why}", raw.face_line[f], ids.len())))?;
         for t in &local {
-            triangles.push([
-                new_index[ids[t[0]] as usize],
-                new_index[ids[t[1]] as usize],
-                new_index[ids[t[2]] as usize],
-            ]);
+            triangles.push([new_index[ids[t[0]] as usize], new_index[ids[t[1]] as usize], new_index[ids[t[2]] as usize]]);
             part_of_triangle.push(raw.face_part[f]);
         }
     }
-    Ok(Mesh {
-        positions,
-        triangles,
-        normals,
-        uvs,
-        part_of_triangle,
-        part_names: raw.part_names,
-    })
+    Ok(Mesh { positions, triangles, normals, uvs, part_of_triangle, part_names: raw.part_names })
 }
 
 /// Per-vertex attribute when every corner has one and every vertex a single value.
-fn per_vertex<const N: usize>(
-    corner_v: &[u32],
-    corner_a: &[u32],
-    values: &[[f64; N]],
-    new_index: &[u32],
-    count: usize,
-) -> Option<Vec<[f64; N]>> {
+fn per_vertex<const N: usize>(corner_v: &[u32], corner_a: &[u32], values: &[[f64; N]], new_index: &[u32], count: usize) -> Option<Vec<[f64; N]>> {
     // (an empty `corner_a`: no corner has the attribute)
     if values.is_empty() || corner_a.len() != corner_v.len() {
         return None;
@@ -1053,11 +921,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// Newell's normal of a polygon: twice its vector area; its direction is the
@@ -1094,11 +958,7 @@ fn crossing_edges(p: &[[f64; 2]], eps: f64) -> Option<(usize, usize)> {
                 continue; // neighbours through the closing corner
             }
             let (c, d) = (p[j], p[(j + 1) % n]);
-            if c[0].max(d[0]) < lo_x
-                || c[0].min(d[0]) > hi_x
-                || c[1].max(d[1]) < lo_y
-                || c[1].min(d[1]) > hi_y
-            {
+            if c[0].max(d[0]) < lo_x || c[0].min(d[0]) > hi_x || c[1].max(d[1]) < lo_y || c[1].min(d[1]) > hi_y {
                 continue;
             }
             let (o1, o2) = (cross2(a, b, c), cross2(a, b, d));
@@ -1153,10 +1013,7 @@ pub(crate) const MAX_NONCONVEX_CORNERS: usize = 5_000;
 /// # Errors
 /// A short description when the polygon has (numerically) zero area, is too
 /// large, or has no ear (for example because it intersects itself).
-pub(crate) fn triangulate_polygon(
-    pts: &[[f64; 3]],
-    out: &mut Vec<[usize; 3]>,
-) -> std::result::Result<(), String> {
+pub(crate) fn triangulate_polygon(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) -> std::result::Result<(), String> {
     let n = pts.len();
     if n < 3 {
         return Err(format!("{n} corners, need at least 3"));
@@ -1178,18 +1035,12 @@ pub(crate) fn triangulate_polygon(
     let extent = dot(sub(hi, lo), sub(hi, lo)).sqrt();
     let has_area = area2 > 1e-12 * extent * extent && area2.is_finite();
     if !has_area {
-        return Err(String::from(
-            "degenerate polygon (zero area: corners coincide or are collinear)",
-        ));
+        return Err(String::from("degenerate polygon (zero area: corners coincide or are collinear)"));
     }
     // Orthonormal basis (u, v) of the plane with u × v = n / |n|: the polygon is
     // counter-clockwise (positive area) in these coordinates.
     let nz = [normal[0] / area2, normal[1] / area2, normal[2] / area2];
-    let helper = if nz[0].abs() < 0.9 {
-        [1.0, 0.0, 0.0]
-    } else {
-        [0.0, 1.0, 0.0]
-    };
+    let helper = if nz[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
     let u0 = cross3(helper, nz);
     let ul = dot(u0, u0).sqrt();
     let u = [u0[0] / ul, u0[1] / ul, u0[2] / ul];
@@ -1211,17 +1062,11 @@ pub(crate) fn triangulate_polygon(
         return Ok(());
     }
     if n > MAX_NONCONVEX_CORNERS {
-        return Err(format!(
-            "non-convex polygon with more than {MAX_NONCONVEX_CORNERS} corners is not triangulated"
-        ));
+        return Err(format!("non-convex polygon with more than {MAX_NONCONVEX_CORNERS} corners is not triangulated"));
     }
 
     if let Some((i, j)) = crossing_edges(&p2, eps) {
-        return Err(format!(
-            "polygon intersects itself (its edges {} and {} cross)",
-            i + 1,
-            j + 1
-        ));
+        return Err(format!("polygon intersects itself (its edges {} and {} cross)", i + 1, j + 1));
     }
 
     // Ear clipping on a circular doubly linked list.
@@ -1244,9 +1089,7 @@ pub(crate) fn triangulate_polygon(
                 if q == p2[a] || q == p2[b] || q == p2[c] {
                     return false;
                 }
-                cross2(p2[a], p2[b], q) >= -eps
-                    && cross2(p2[b], p2[c], q) >= -eps
-                    && cross2(p2[c], p2[a], q) >= -eps
+                cross2(p2[a], p2[b], q) >= -eps && cross2(p2[b], p2[c], q) >= -eps && cross2(p2[c], p2[a], q) >= -eps
             });
         let clip = if is_ear {
             Some(b)
@@ -1264,11 +1107,7 @@ pub(crate) fn triangulate_polygon(
             }
             match found {
                 Some(k) => Some(k),
-                None => {
-                    return Err(String::from(
-                        "polygon cannot be triangulated (self-intersecting?)",
-                    ))
-                }
+                None => return Err(String::from("polygon cannot be triangulated (self-intersecting?)")),
             }
         } else {
             None
@@ -1319,11 +1158,7 @@ mod tests {
     }
 
     fn read(text: &str) -> Result<Mesh> {
-        read_obj_from(
-            text.as_bytes(),
-            Path::new("t.obj"),
-            &ImportLimits::default(),
-        )
+        read_obj_from(text.as_bytes(), Path::new("t.obj"), &ImportLimits::default())
     }
 
     fn message<T>(r: Result<T>) -> String {
@@ -1335,12 +1170,7 @@ mod tests {
 
     #[test]
     fn convex_quad_is_fan() -> TestResult {
-        let pts = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         let mut out = Vec::new();
         triangulate_polygon(&pts, &mut out)?;
         assert_eq!(out, vec![[0, 1, 2], [0, 2, 3]]);
@@ -1350,14 +1180,7 @@ mod tests {
     #[test]
     fn non_convex_area_is_preserved() -> TestResult {
         // L shape (area 3), tilted out of the xy plane, wound clockwise too.
-        let l2 = [
-            [0.0, 0.0],
-            [2.0, 0.0],
-            [2.0, 1.0],
-            [1.0, 1.0],
-            [1.0, 2.0],
-            [0.0, 2.0],
-        ];
+        let l2 = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]];
         for reverse in [false, true] {
             for start in 0..6 {
                 let mut pts: Vec<[f64; 3]> = (0..6)
@@ -1372,14 +1195,8 @@ mod tests {
                 let mut out = Vec::new();
                 triangulate_polygon(&pts, &mut out)?;
                 assert_eq!(out.len(), 4);
-                let area: f64 = out
-                    .iter()
-                    .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
-                    .sum();
-                assert!(
-                    (area - 3.0).abs() < 1e-12,
-                    "area {area} start {start} rev {reverse}"
-                );
+                let area: f64 = out.iter().map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]])).sum();
+                assert!((area - 3.0).abs() < 1e-12, "area {area} start {start} rev {reverse}");
                 // winding agrees with the polygon
                 let n = newell_normal(&pts);
                 for t in &out {
@@ -1407,28 +1224,14 @@ mod tests {
     #[test]
     fn keyhole_polygon_with_bridge() -> TestResult {
         // a 4×4 square with a 2×2 hole, joined by a bridge edge walked twice
-        let pts: Vec<[f64; 3]> = [
-            [0.0, 0.0],
-            [4.0, 0.0],
-            [4.0, 4.0],
-            [0.0, 4.0],
-            [0.0, 0.0],
-            [1.0, 1.0],
-            [1.0, 3.0],
-            [3.0, 3.0],
-            [3.0, 1.0],
-            [1.0, 1.0],
-        ]
-        .iter()
-        .map(|&[x, y]| [x, y, 0.0])
-        .collect();
+        let pts: Vec<[f64; 3]> = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0], [0.0, 0.0], [1.0, 1.0], [1.0, 3.0], [3.0, 3.0], [3.0, 1.0], [1.0, 1.0]]
+            .iter()
+            .map(|&[x, y]| [x, y, 0.0])
+            .collect();
         let mut out = Vec::new();
         triangulate_polygon(&pts, &mut out)?;
         assert_eq!(out.len(), 8);
-        let area: f64 = out
-            .iter()
-            .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
-            .sum();
+        let area: f64 = out.iter().map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]])).sum();
         assert!((area - 12.0).abs() < 1e-12, "{area}: {out:?}");
         Ok(())
     }
@@ -1436,20 +1239,11 @@ mod tests {
     #[test]
     fn collinear_corner_kept() -> TestResult {
         // square with an extra vertex in the middle of one side
-        let pts = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [2.0, 2.0, 0.0],
-            [0.0, 2.0, 0.0],
-        ];
+        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 2.0, 0.0], [0.0, 2.0, 0.0]];
         let mut out = Vec::new();
         triangulate_polygon(&pts, &mut out)?;
         assert_eq!(out.len(), 3);
-        let area: f64 = out
-            .iter()
-            .map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]]))
-            .sum();
+        let area: f64 = out.iter().map(|t| tri_area(pts[t[0]], pts[t[1]], pts[t[2]])).sum();
         assert!((area - 4.0).abs() < 1e-12);
         let mut seen: Vec<usize> = out.iter().flatten().copied().collect();
         seen.sort_unstable();
@@ -1460,12 +1254,7 @@ mod tests {
 
     #[test]
     fn degenerate_polygon_rejected() {
-        let pts = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [3.0, 0.0, 0.0],
-        ];
+        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
         let mut out = Vec::new();
         assert!(triangulate_polygon(&pts, &mut out).is_err());
         let e = message(read("v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3 4\n"));
@@ -1500,23 +1289,14 @@ mod tests {
             ("v 0 0 0\nv 1 0 nan\n", "line 2"),
             ("v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n", "non-finite"),
             ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "index 0"),
-            (
-                "v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 4\n",
-                "line 5: vertex index 4 out of range",
-            ),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 4\n", "line 5: vertex index 4 out of range"),
             ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 -4 2\n", "relative"),
             ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "face with 2 vertices"),
             ("v 0 0 0\nv 1 0\n", "line 2: vertex needs 3 numbers"),
             ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
             ("", "no faces"),
-            (
-                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/0 2 3\n",
-                "texture coordinate index 0",
-            ),
-            (
-                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5 2/5 3/5\n",
-                "texture coordinate index 5 out of range",
-            ),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/0 2 3\n", "texture coordinate index 0"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5 2/5 3/5\n", "texture coordinate index 5 out of range"),
             ("v 0 0 0\n\0\0\n", "NUL"),
         ];
         for (text, phrase) in cases {
@@ -1527,50 +1307,19 @@ mod tests {
 
     #[test]
     fn limits_apply() {
-        let l = ImportLimits {
-            max_vertices: 2,
-            ..ImportLimits::default()
-        };
-        let e = message(read_obj_from(
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(),
-            Path::new("t.obj"),
-            &l,
-        ));
+        let l = ImportLimits { max_vertices: 2, ..ImportLimits::default() };
+        let e = message(read_obj_from("v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(), Path::new("t.obj"), &l));
         assert!(e.contains("line 3") && e.contains("limit"), "{e}");
-        let l = ImportLimits {
-            max_triangles: 1,
-            ..ImportLimits::default()
-        };
-        let e = message(read_obj_from(
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n".as_bytes(),
-            Path::new("t.obj"),
-            &l,
-        ));
+        let l = ImportLimits { max_triangles: 1, ..ImportLimits::default() };
+        let e = message(read_obj_from("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n".as_bytes(), Path::new("t.obj"), &l));
         assert!(e.contains("line 5") && e.contains("limit"), "{e}");
-        let l = ImportLimits {
-            max_file_bytes: 10,
-            ..ImportLimits::default()
-        };
-        let e = message(read_obj_from(
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(),
-            Path::new("t.obj"),
-            &l,
-        ));
+        let l = ImportLimits { max_file_bytes: 10, ..ImportLimits::default() };
+        let e = message(read_obj_from("v 0 0 0\nv 1 0 0\nv 0 1 0\n".as_bytes(), Path::new("t.obj"), &l));
         assert!(e.contains("limit"), "{e}");
     }
 
     /// The fields of a parse, for comparing the chunked with the sequential reader.
-    type RawFields = (
-        Vec<[f64; 3]>,
-        Vec<[f64; 2]>,
-        Vec<[f64; 3]>,
-        [Vec<u32>; 3],
-        Vec<usize>,
-        Vec<usize>,
-        Vec<u32>,
-        Vec<String>,
-        usize,
-    );
+    type RawFields = (Vec<[f64; 3]>, Vec<[f64; 2]>, Vec<[f64; 3]>, [Vec<u32>; 3], Vec<usize>, Vec<usize>, Vec<u32>, Vec<String>, usize);
     fn fields(r: RawObj) -> RawFields {
         // an attribute array left empty is every corner MISSING
         let n = r.corner_v.len();

@@ -60,19 +60,14 @@
 //! of degree k + 1 with every interior knot one multiplicity higher (both vary).
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
+use crate::io::step_in::{CadCurve, CadEdge};
 use crate::mesh::LengthUnit;
 use crate::patch::RuledPatch;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::{self, Formatter, Write as _};
 use std::path::Path;
-use truck_modeling::{
-    BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, NurbsCurve, NurbsSurface, Plane, Point3, Surface,
-    Vector3, Vector4,
-};
-use crate::io::step_in::{CadCurve, CadEdge};
-use truck_stepio::out::{
-    CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel, StepSurface,
-};
+use truck_modeling::{BSplineCurve, BSplineSurface, Curve, InnerSpace, KnotVec, Line, NurbsCurve, NurbsSurface, Plane, Point3, Surface, Vector3, Vector4};
+use truck_stepio::out::{CompleteStepDisplay, DisplayByStep, StepCurve, StepHeaderDescriptor, StepLength, StepModel, StepSurface};
 
 /// One face of the model to write.
 #[derive(Clone, Debug, PartialEq)]
@@ -229,10 +224,7 @@ pub fn write_step(path: &Path, faces: &[StepFace], unit: LengthUnit) -> Result<(
 /// As [`write_step`]; [`Error::Geometry`] when `solids` is not empty and not one per
 /// face.
 pub fn write_step_with_edges(path: &Path, faces: &[StepFace], edges: &[CadEdge], solids: &[usize], unit: LengthUnit) -> Result<()> {
-    let label = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let label = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     if !solids.is_empty() && solids.len() != faces.len() {
         return Err(Error::Geometry(format!("{} solids given for {} faces", solids.len(), faces.len())));
     }
@@ -272,10 +264,7 @@ fn step_text(faces: &[StepFace], edges: &[CadEdge], solids: &[usize], unit: Leng
     let model = build_model_with(faces, edges, solids)?;
     let raw = truck_text(&model)?;
     let data = rewrite(&raw, &model, faces, unit, file_label)?;
-    Ok(format!(
-        "ISO-10303-21;\n{}DATA;\n{data}ENDSEC;\nEND-ISO-10303-21;\n",
-        header(file_label, unix_seconds)
-    ))
+    Ok(format!("ISO-10303-21;\n{}DATA;\n{data}ENDSEC;\nEND-ISO-10303-21;\n", header(file_label, unix_seconds)))
 }
 
 // ---------------------------------------------------------------------------
@@ -293,16 +282,10 @@ FILE_SCHEMA(('{FILE_SCHEMA}'));\nENDSEC;\n",
 }
 
 fn timestamp_seconds() -> i64 {
-    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|v| v.trim().parse::<i64>().ok())
-    {
+    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH").ok().and_then(|v| v.trim().parse::<i64>().ok()) {
         return s;
     }
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| i64::try_from(d.as_secs()).unwrap_or(0))
-        .unwrap_or(0)
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| i64::try_from(d.as_secs()).unwrap_or(0)).unwrap_or(0)
 }
 
 /// `YYYY-MM-DDTHH:MM:SSZ` for seconds since 1970-01-01 UTC (proleptic Gregorian).
@@ -319,12 +302,7 @@ fn iso8601_utc(secs: i64) -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem / 60 % 60, rem % 60)
 }
 
 /// A STEP string literal body: `'` doubled, `\` doubled, non-ASCII and control
@@ -436,11 +414,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -597,10 +571,7 @@ impl StepCurve for EdgeCurve {}
 #[derive(Clone, Debug)]
 enum FaceSurface {
     Truck(Surface),
-    Circular {
-        surface: crate::circular::Circular,
-        same_sense: bool,
-    },
+    Circular { surface: crate::circular::Circular, same_sense: bool },
 }
 
 /// `CYLINDRICAL_SURFACE` (α = 0) or `CONICAL_SURFACE` on its `AXIS2_PLACEMENT_3D`; the
@@ -628,14 +599,7 @@ impl DisplayByStep for FaceSurface {
                 let n = p.normal();
                 let x = p.u_axis().normalize();
                 writeln!(f, "#{idx} = PLANE('', #{});", idx + 1)?;
-                writeln!(
-                    f,
-                    "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});",
-                    idx + 1,
-                    idx + 2,
-                    idx + 3,
-                    idx + 4
-                )?;
+                writeln!(f, "#{} = AXIS2_PLACEMENT_3D('', #{}, #{}, #{});", idx + 1, idx + 2, idx + 3, idx + 4)?;
                 DisplayByStep::fmt(&StepPoint(p3(p.origin())), idx + 2, f)?;
                 writeln!(f, "#{} = DIRECTION('', {});", idx + 3, reals(&[n.x, n.y, n.z]))?;
                 writeln!(f, "#{} = DIRECTION('', {});", idx + 4, reals(&[x.x, x.y, x.z]))
@@ -684,11 +648,7 @@ impl DisplayByStep for FaceSurface {
 /// A rational B-spline surface as the complex entity of `B_SPLINE_SURFACE_WITH_KNOTS`
 /// and `RATIONAL_B_SPLINE_SURFACE` (partial entities in alphabetical order).
 fn fmt_nurbs_surface(s: &NurbsSurface<Vector4>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
-    let rows: Vec<Vec<([f64; 3], f64)>> = s
-        .control_points()
-        .iter()
-        .map(|row| row.iter().map(dehomogenize).collect())
-        .collect();
+    let rows: Vec<Vec<([f64; 3], f64)>> = s.control_points().iter().map(|row| row.iter().map(dehomogenize).collect()).collect();
     let (uk, um) = knots_mults(s.uknot_vec());
     let (vk, vm) = knots_mults(s.vknot_vec());
     let mut next = idx + 1;
@@ -700,10 +660,7 @@ fn fmt_nurbs_surface(s: &NurbsSurface<Vector4>, idx: usize, f: &mut Formatter<'_
             r
         })
         .collect();
-    let wlists: Vec<String> = rows
-        .iter()
-        .map(|row| reals(&row.iter().map(|p| p.1).collect::<Vec<_>>()))
-        .collect();
+    let wlists: Vec<String> = rows.iter().map(|row| reals(&row.iter().map(|p| p.1).collect::<Vec<_>>())).collect();
     let v_closed = rows.iter().all(|row| row.first().map(|p| p.0) == row.last().map(|p| p.0));
     let (ud, vd) = s.degrees();
     writeln!(
@@ -844,10 +801,7 @@ fn interpolate(deg: usize, knots: &[f64], f: impl Fn(f64) -> [f64; 3]) -> Result
             rhs[(i, k)] = v[k];
         }
     }
-    let x = a
-        .lu()
-        .solve(&rhs)
-        .ok_or_else(|| Error::Geometry("edge curve construction: singular collocation system".into()))?;
+    let x = a.lu().solve(&rhs).ok_or_else(|| Error::Geometry("edge curve construction: singular collocation system".into()))?;
     Ok((0..n).map(|i| [x[(i, 0)], x[(i, 1)], x[(i, 2)]]).collect())
 }
 
@@ -876,27 +830,17 @@ fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
         return bad(format!("{n} poles are too few for degree {k}"));
     }
     if patch.knots.len() != n + k + 1 {
-        return bad(format!(
-            "{} knots for {n} poles of degree {k}, expected {}",
-            patch.knots.len(),
-            n + k + 1
-        ));
+        return bad(format!("{} knots for {n} poles of degree {k}, expected {}", patch.knots.len(), n + k + 1));
     }
     check_finite(&format!("ruled face '{name}' knots"), patch.knots.iter().copied())?;
-    check_finite(
-        &format!("ruled face '{name}' poles"),
-        patch.poles_a.iter().chain(&patch.poles_b).flatten().copied(),
-    )?;
+    check_finite(&format!("ruled face '{name}' poles"), patch.poles_a.iter().chain(&patch.poles_b).flatten().copied())?;
     if patch.knots.windows(2).any(|w| w[1] < w[0]) {
         return bad("knots are not sorted".into());
     }
     let kn = &patch.knots;
     let (lo, hi) = (kn[k], kn[n]);
     if kn[..=k].iter().any(|&x| x != lo) || kn[n..].iter().any(|&x| x != hi) {
-        return bad(format!(
-            "knot vector is not clamped (end knots need multiplicity {})",
-            k + 1
-        ));
+        return bad(format!("knot vector is not clamped (end knots need multiplicity {})", k + 1));
     }
     if hi <= lo {
         return bad("knot range is empty".into());
@@ -922,17 +866,12 @@ fn signed_area(p: &[[f64; 2]]) -> f64 {
 
 fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
     let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
-    let on_seg = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
-        r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1])
-    };
+    let on_seg = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1]);
     let (d1, d2, d3, d4) = (orient(c, d, a), orient(c, d, b), orient(a, b, c), orient(a, b, d));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
-    (d1 == 0.0 && on_seg(c, d, a))
-        || (d2 == 0.0 && on_seg(c, d, b))
-        || (d3 == 0.0 && on_seg(a, b, c))
-        || (d4 == 0.0 && on_seg(a, b, d))
+    (d1 == 0.0 && on_seg(c, d, a)) || (d2 == 0.0 && on_seg(c, d, b)) || (d3 == 0.0 && on_seg(a, b, c)) || (d4 == 0.0 && on_seg(a, b, d))
 }
 
 /// A trim polygon in `(s, t)` as [`StepFace::RuledTrimmed`] takes it: clamped into
@@ -952,7 +891,15 @@ pub fn clean_trim(patch: &RuledPatch, boundary: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let (lo, hi) = (patch.knots[k], patch.knots[patch.knots.len() - k - 1]);
     // clamped, and snapped onto the sides s = 0 and s = 1 within the writer's own
     // domain tolerance (an apex curve at s = 0 comes back as s ~ 1e-15)
-    let snap = |s: f64| if s.abs() <= 1e-9 { 0.0 } else if (1.0 - s).abs() <= 1e-9 { 1.0 } else { s.clamp(0.0, 1.0) };
+    let snap = |s: f64| {
+        if s.abs() <= 1e-9 {
+            0.0
+        } else if (1.0 - s).abs() <= 1e-9 {
+            1.0
+        } else {
+            s.clamp(0.0, 1.0)
+        }
+    };
     let mut pts: Vec<[f64; 2]> = boundary.iter().map(|&[s, t]| [snap(s), t.clamp(lo, hi)]).collect();
     // the writer's snap of nearly constant-t segments onto exact rulings
     let n = pts.len();
@@ -1001,10 +948,7 @@ pub fn clean_trim(patch: &RuledPatch, boundary: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// Check, clamp into the domain and orient counter-clockwise a trim polygon.
 fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result<Vec<[f64; 2]>> {
     let bad = |m: String| Err(Error::Geometry(format!("trimmed face '{name}': {m}")));
-    check_finite(
-        &format!("trimmed face '{name}' boundary"),
-        boundary.iter().flatten().copied(),
-    )?;
+    check_finite(&format!("trimmed face '{name}' boundary"), boundary.iter().flatten().copied())?;
     if boundary.len() < 3 {
         return bad(format!("boundary needs at least 3 points, got {}", boundary.len()));
     }
@@ -1014,9 +958,7 @@ fn prepare_trim(patch: &RuledPatch, boundary: &[[f64; 2]], name: &str) -> Result
     let mut pts = Vec::with_capacity(boundary.len());
     for (i, &[s, t]) in boundary.iter().enumerate() {
         if s < -es || s > 1.0 + es || t < lo - et || t > hi + et {
-            return bad(format!(
-                "point {i} ({s}, {t}) lies outside the domain [0, 1] x [{lo}, {hi}]"
-            ));
+            return bad(format!("point {i} ({s}, {t}) lies outside the domain [0, 1] x [{lo}, {hi}]"));
         }
         pts.push([s.clamp(0.0, 1.0), t.clamp(lo, hi)]);
     }
@@ -1070,17 +1012,9 @@ enum EdgeGeom {
     /// straight segment from the front to the back vertex, parameter [0, 1]
     Straight,
     /// B-spline curve (front vertex at the start)
-    Spline {
-        degree: usize,
-        knots: Vec<f64>,
-        poles: Vec<[f64; 3]>,
-    },
+    Spline { degree: usize, knots: Vec<f64>, poles: Vec<[f64; 3]> },
     /// rational B-spline curve (front vertex at the start)
-    Rational {
-        knots: Vec<f64>,
-        poles: Vec<[f64; 3]>,
-        weights: Vec<f64>,
-    },
+    Rational { knots: Vec<f64>, poles: Vec<[f64; 3]>, weights: Vec<f64> },
     /// circular arc from the front vertex (at parameter 0) the positive way about
     /// the circle's axis to the back vertex (the same vertex for a whole circle)
     Circle(Circle3),
@@ -1184,11 +1118,7 @@ impl Builder {
         for dx in -1..=1i64 {
             for dy in -1..=1i64 {
                 for dz in -1..=1i64 {
-                    let key = [
-                        c[0].saturating_add(dx),
-                        c[1].saturating_add(dy),
-                        c[2].saturating_add(dz),
-                    ];
+                    let key = [c[0].saturating_add(dx), c[1].saturating_add(dy), c[2].saturating_add(dz)];
                     for &i in self.grid.get(&key).into_iter().flatten() {
                         self.probes.set(self.probes.get() + 1);
                         let d = dist(self.points[i], p);
@@ -1219,11 +1149,7 @@ impl Builder {
             (0..a.len()).all(|i| {
                 let x = (a[i] - a0) / (a1 - a0);
                 let j = if rev { b.len() - 1 - i } else { i };
-                let y = if rev {
-                    (b1 - b[j]) / (b1 - b0)
-                } else {
-                    (b[j] - b0) / (b1 - b0)
-                };
+                let y = if rev { (b1 - b[j]) / (b1 - b0) } else { (b[j] - b0) / (b1 - b0) };
                 (x - y).abs() <= 1e-12
             })
         };
@@ -1245,9 +1171,7 @@ impl Builder {
             match (&e.geom, geom) {
                 (EdgeGeom::Straight, EdgeGeom::Straight) => Some((i, fwd)),
                 _ if seam => None,
-                (EdgeGeom::Circle(c1), EdgeGeom::Circle(c2))
-                    if dist(c1.centre, c2.centre) <= self.tol && (c1.radius - c2.radius).abs() <= self.tol =>
-                {
+                (EdgeGeom::Circle(c1), EdgeGeom::Circle(c2)) if dist(c1.centre, c2.centre) <= self.tol && (c1.radius - c2.radius).abs() <= self.tol => {
                     // the same arc: the same way round from the same start, or the
                     // opposite way from the other end (a whole circle: either)
                     let same_axis = dot(c1.axis, c2.axis) > 0.0;
@@ -1290,7 +1214,6 @@ impl Builder {
         })
     }
 
-
     fn add_face_with_holes(&mut self, name: &str, surface: FaceSurface, segments: Vec<Segment>, holes: Vec<Vec<Segment>>) -> Result<()> {
         let loop_ = self.add_loop(name, segments)?;
         let holes = holes.into_iter().map(|h| self.add_loop(name, h)).collect::<Result<Vec<_>>>()?;
@@ -1307,9 +1230,7 @@ impl Builder {
             let v = (self.vertex(seg.front), self.vertex(seg.back));
             let degenerate = match &seg.geom {
                 EdgeGeom::Straight => v.0 == v.1,
-                EdgeGeom::Spline { poles, .. } | EdgeGeom::Rational { poles, .. } => {
-                    v.0 == v.1 && poles.iter().all(|p| dist(*p, self.points[v.0]) <= self.tol)
-                }
+                EdgeGeom::Spline { poles, .. } | EdgeGeom::Rational { poles, .. } => v.0 == v.1 && poles.iter().all(|p| dist(*p, self.points[v.0]) <= self.tol),
                 EdgeGeom::Circle(c) => c.radius <= self.tol,
             };
             if degenerate {
@@ -1320,12 +1241,7 @@ impl Builder {
                 None => {
                     let key = (v.0.min(v.1), v.0.max(v.1));
                     self.by_pair.entry(key).or_default().push(self.edges.len());
-                    self.edges.push(EdgeRec {
-                        v,
-                        geom: seg.geom,
-                        faces: Vec::new(),
-                        pcurves: Vec::new(),
-                    });
+                    self.edges.push(EdgeRec { v, geom: seg.geom, faces: Vec::new(), pcurves: Vec::new() });
                     (self.edges.len() - 1, true)
                 }
             };
@@ -1342,9 +1258,7 @@ impl Builder {
             loop_.push((index, seg.forward == same));
         }
         if loop_.len() < 2 && !loop_.iter().any(|&(e, _)| self.edges[e].v.0 == self.edges[e].v.1) {
-            return Err(Error::Geometry(format!(
-                "face '{name}' collapses to fewer than two edges"
-            )));
+            return Err(Error::Geometry(format!("face '{name}' collapses to fewer than two edges")));
         }
         // the loop must close
         let ends = |&(e, fwd): &(usize, bool)| {
@@ -1359,9 +1273,7 @@ impl Builder {
             let (_, b) = ends(&loop_[i]);
             let (a, _) = ends(&loop_[(i + 1) % loop_.len()]);
             if a != b {
-                return Err(Error::Geometry(format!(
-                    "face '{name}': boundary does not close at edge {i}"
-                )));
+                return Err(Error::Geometry(format!("face '{name}': boundary does not close at edge {i}")));
             }
         }
         Ok(loop_)
@@ -1445,32 +1357,18 @@ fn ruled_segments(patch: &RuledPatch, st: &[[f64; 2]]) -> Result<Vec<Segment>> {
 }
 
 fn ruled_surface(patch: &RuledPatch) -> Surface {
-    let rows = vec![
-        patch.poles_a.iter().map(|p| pt(*p)).collect::<Vec<_>>(),
-        patch.poles_b.iter().map(|p| pt(*p)).collect::<Vec<_>>(),
-    ];
+    let rows = vec![patch.poles_a.iter().map(|p| pt(*p)).collect::<Vec<_>>(), patch.poles_b.iter().map(|p| pt(*p)).collect::<Vec<_>>()];
     // validated beforehand: clamped sorted knots, rows of equal length
-    Surface::BSplineSurface(BSplineSurface::new_unchecked(
-        (
-            KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
-            KnotVec::from(patch.knots.clone()),
-        ),
-        rows,
-    ))
+    Surface::BSplineSurface(BSplineSurface::new_unchecked((KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]), KnotVec::from(patch.knots.clone())), rows))
 }
 
 fn validate_weights(weights: &[f64], n: usize, name: &str) -> Result<()> {
     if weights.len() != n {
-        return Err(Error::Geometry(format!(
-            "rational ruled face '{name}': {} weights for {n} poles",
-            weights.len()
-        )));
+        return Err(Error::Geometry(format!("rational ruled face '{name}': {} weights for {n} poles", weights.len())));
     }
     check_finite(&format!("rational ruled face '{name}' weights"), weights.iter().copied())?;
     if weights.iter().any(|&w| w <= 0.0) {
-        return Err(Error::Geometry(format!(
-            "rational ruled face '{name}': weights must be positive"
-        )));
+        return Err(Error::Geometry(format!("rational ruled face '{name}': weights must be positive")));
     }
     Ok(())
 }
@@ -1487,46 +1385,15 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
     let (b0, b1) = (patch.poles_b[0], patch.poles_b[n - 1]);
     let row = |poles: &[[f64; 3]]| poles.iter().zip(weights).map(|(p, w)| homogenize(*p, *w)).collect::<Vec<_>>();
     let surface = Surface::NurbsSurface(NurbsSurface::new(BSplineSurface::new_unchecked(
-        (
-            KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
-            KnotVec::from(patch.knots.clone()),
-        ),
+        (KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]), KnotVec::from(patch.knots.clone())),
         vec![row(&patch.poles_a), row(&patch.poles_b)],
     )));
-    let curve = |poles: &[[f64; 3]]| EdgeGeom::Rational {
-        knots: patch.knots.clone(),
-        poles: poles.to_vec(),
-        weights: weights.to_vec(),
-    };
+    let curve = |poles: &[[f64; 3]]| EdgeGeom::Rational { knots: patch.knots.clone(), poles: poles.to_vec(), weights: weights.to_vec() };
     let segments = vec![
-        Segment {
-            front: a0,
-            back: b0,
-            geom: EdgeGeom::Straight,
-            forward: true,
-            pcurve: Some([[0.0, lo], [1.0, lo]]),
-        },
-        Segment {
-            front: b0,
-            back: b1,
-            geom: curve(&patch.poles_b),
-            forward: true,
-            pcurve: Some([[1.0, lo], [1.0, hi]]),
-        },
-        Segment {
-            front: b1,
-            back: a1,
-            geom: EdgeGeom::Straight,
-            forward: true,
-            pcurve: Some([[1.0, hi], [0.0, hi]]),
-        },
-        Segment {
-            front: a0,
-            back: a1,
-            geom: curve(&patch.poles_a),
-            forward: false,
-            pcurve: Some([[0.0, lo], [0.0, hi]]),
-        },
+        Segment { front: a0, back: b0, geom: EdgeGeom::Straight, forward: true, pcurve: Some([[0.0, lo], [1.0, lo]]) },
+        Segment { front: b0, back: b1, geom: curve(&patch.poles_b), forward: true, pcurve: Some([[1.0, lo], [1.0, hi]]) },
+        Segment { front: b1, back: a1, geom: EdgeGeom::Straight, forward: true, pcurve: Some([[1.0, hi], [0.0, hi]]) },
+        Segment { front: a0, back: a1, geom: curve(&patch.poles_a), forward: false, pcurve: Some([[0.0, lo], [0.0, hi]]) },
     ];
     (surface, segments)
 }
@@ -1537,12 +1404,17 @@ fn rational_face(patch: &RuledPatch, weights: &[f64]) -> (Surface, Vec<Segment>)
 /// `plane`: the face's plane (a point, its unit normal) and how far the loops may
 /// leave it ([`StepFace::TolerantPlanar`]); `None`: the loops' own plane (Newell's
 /// normal), which they must lie in to 1e-6 of the model's size.
-fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, plane: Option<([f64; 3], [f64; 3], f64)>, name: &str, scale: f64, breaks: &PointSet) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
+fn planar_face(
+    outline: &[[f64; 3]],
+    holes: &[Vec<[f64; 3]>],
+    arcs: bool,
+    plane: Option<([f64; 3], [f64; 3], f64)>,
+    name: &str,
+    scale: f64,
+    breaks: &PointSet,
+) -> Result<(Surface, Vec<Segment>, Vec<Vec<Segment>>)> {
     let bad = |m: String| Err(Error::Geometry(format!("planar face '{name}': {m}")));
-    check_finite(
-        &format!("planar face '{name}' outline"),
-        outline.iter().flatten().copied(),
-    )?;
+    check_finite(&format!("planar face '{name}' outline"), outline.iter().flatten().copied())?;
     let n = outline.len();
     if n < 3 {
         return bad(format!("outline needs at least 3 points, got {n}"));
@@ -1587,18 +1459,12 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, plane:
     let x = xdir.map(|c| c / xl);
     let y = cross(nrm, x);
     let o = pt(origin);
-    let plane = Plane::new(
-        o,
-        o + Vector3::new(x[0], x[1], x[2]),
-        o + Vector3::new(y[0], y[1], y[2]),
-    );
+    let plane = Plane::new(o, o + Vector3::new(x[0], x[1], x[2]), o + Vector3::new(y[0], y[1], y[2]));
     let ring = |pts: &[[f64; 3]]| -> Vec<Segment> {
         if arcs {
             return arc_ring(pts, origin, x, y, nrm, breaks);
         }
-        (0..pts.len())
-            .map(|i| Segment { front: pts[i], back: pts[(i + 1) % pts.len()], geom: EdgeGeom::Straight, forward: true, pcurve: None })
-            .collect()
+        (0..pts.len()).map(|i| Segment { front: pts[i], back: pts[(i + 1) % pts.len()], geom: EdgeGeom::Straight, forward: true, pcurve: None }).collect()
     };
     let segments = ring(outline);
     let mut hole_segs = Vec::with_capacity(holes.len());
@@ -1630,10 +1496,13 @@ fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], arcs: bool, plane:
 /// arc a circular edge, each straight run one straight edge, between points of the
 /// loop.
 fn arc_ring(pts: &[[f64; 3]], origin: [f64; 3], x: [f64; 3], y: [f64; 3], nrm: [f64; 3], breaks: &PointSet) -> Vec<Segment> {
-    let local: Vec<[f64; 2]> = pts.iter().map(|p| {
-        let d = sub(*p, origin);
-        [dot(d, x), dot(d, y)]
-    }).collect();
+    let local: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|p| {
+            let d = sub(*p, origin);
+            [dot(d, x), dot(d, y)]
+        })
+        .collect();
     let mag = pts.iter().map(|p| norm(*p)).fold(0.0, f64::max);
     let contour = crate::arcs::recognize(&local, mag);
     let segs = contour
@@ -1853,13 +1722,7 @@ fn validate_circular(c: &crate::circular::Circular, loops: &[Vec<[f64; 3]>], loo
         }
         // the parameters must be the points' (to the 1e-6 of the model size a sampled
         // CAD boundary is good to), or the edges would not lie on the surface written
-        if let Some((i, d)) = pts
-            .iter()
-            .zip(uv)
-            .map(|(p, q)| dist(*p, c.point(q[0], q[1])))
-            .enumerate()
-            .find(|(_, d)| !(*d <= 1e-6 * scale))
-        {
+        if let Some((i, d)) = pts.iter().zip(uv).map(|(p, q)| dist(*p, c.point(q[0], q[1]))).enumerate().find(|(_, d)| !(*d <= 1e-6 * scale)) {
             return bad(format!("loop {l} point {i} is {d} from the surface point of its parameters"));
         }
     }
@@ -2144,9 +2007,7 @@ fn model_scale(faces: &[StepFace]) -> f64 {
     };
     for f in faces {
         match f {
-            StepFace::Ruled { patch, .. } | StepFace::RuledTrimmed { patch, .. } => {
-                patch.poles_a.iter().chain(&patch.poles_b).for_each(&mut add)
-            }
+            StepFace::Ruled { patch, .. } | StepFace::RuledTrimmed { patch, .. } => patch.poles_a.iter().chain(&patch.poles_b).for_each(&mut add),
             StepFace::RationalRuled { poles_a, poles_b, .. } => poles_a.iter().chain(poles_b).for_each(&mut add),
             StepFace::Planar { outline, .. } | StepFace::TolerantPlanar { outline, .. } => outline.iter().for_each(&mut add),
             StepFace::Circular { loops, .. } => loops.iter().flatten().for_each(&mut add),
@@ -2220,14 +2081,17 @@ fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale: f64) {
             if lp.len() != 2 || !lp.iter().all(|s| matches!(s.geom, EdgeGeom::Spline { degree: 3, .. }) && s.pcurve.is_none()) {
                 continue;
             }
-            let mine: Vec<[f64; 3]> = lp.iter().flat_map(|s| {
-                let mut p = sampled(&s.geom, 128);
-                if !s.forward {
-                    p.reverse();
-                }
-                p.pop();
-                p
-            }).collect();
+            let mine: Vec<[f64; 3]> = lp
+                .iter()
+                .flat_map(|s| {
+                    let mut p = sampled(&s.geom, 128);
+                    if !s.forward {
+                        p.reverse();
+                    }
+                    p.pop();
+                    p
+                })
+                .collect();
             for (sf, front, back, geom) in &sides {
                 if *sf == fi || dist(*front, *back) > tol {
                     continue;
@@ -2516,7 +2380,14 @@ const FITTED_EDGE_END_REL: f64 = 1e-4;
 /// `collapse` (a fitted face's trim): the loop's segments left between runs with
 /// both ends within `near` of a run's ends (the fit's trim rounding a corner of the
 /// input) are dropped, and runs that then do not meet are joined by a line.
-fn exact_ring(ring: &[Segment], edges: &[CadEdge], lengths: &[f64], near: f64, candidates: &dyn Fn([f64; 3]) -> Vec<(usize, bool)>, collapse: bool) -> Option<Vec<Segment>> {
+fn exact_ring(
+    ring: &[Segment],
+    edges: &[CadEdge],
+    lengths: &[f64],
+    near: f64,
+    candidates: &dyn Fn([f64; 3]) -> Vec<(usize, bool)>,
+    collapse: bool,
+) -> Option<Vec<Segment>> {
     let m = ring.len();
     let start_of = |k: usize| if ring[k].forward { ring[k].front } else { ring[k].back };
     let end_of = |k: usize| if ring[k].forward { ring[k].back } else { ring[k].front };
@@ -2759,7 +2630,9 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
     // the circles of exact faces, and the fixed vertices on each (ends of arcs that
     // are not a whole loop by themselves)
     let mut circles: Vec<(Circle3, Vec<[f64; 3]>)> = Vec::new();
-    let same_circle = |a: &Circle3, b: &Circle3| dist(a.centre, b.centre) <= 10.0 * tol && (a.radius - b.radius).abs() <= 10.0 * tol && dot(a.axis, b.axis).abs() >= 1.0 - 1e-9;
+    let same_circle = |a: &Circle3, b: &Circle3| {
+        dist(a.centre, b.centre) <= 10.0 * tol && (a.radius - b.radius).abs() <= 10.0 * tol && dot(a.axis, b.axis).abs() >= 1.0 - 1e-9
+    };
     let mut line_ends: Vec<[f64; 3]> = Vec::new();
     for f in faces.iter().filter(|f| f.exact) {
         for l in std::iter::once(&f.outer).chain(&f.holes) {
@@ -2889,8 +2762,10 @@ fn conform_edges(faces: &mut [PendingFace], tol: f64) {
                         let mut ends = vec![seg.front];
                         ends.extend(cuts.iter().map(|x| x.1));
                         ends.push(seg.back);
-                        let mut pieces: Vec<Segment> =
-                            ends.windows(2).map(|w| Segment { front: w[0], back: w[1], geom: EdgeGeom::Straight, forward: seg.forward, pcurve: None }).collect();
+                        let mut pieces: Vec<Segment> = ends
+                            .windows(2)
+                            .map(|w| Segment { front: w[0], back: w[1], geom: EdgeGeom::Straight, forward: seg.forward, pcurve: None })
+                            .collect();
                         if !seg.forward {
                             pieces.reverse();
                         }
@@ -2957,30 +2832,14 @@ fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge], solids: &[usize
                 let segs = ruled_segments(patch, &rect)?;
                 push(name, FaceSurface::Truck(ruled_surface(patch)), segs, Vec::new(), false);
             }
-            StepFace::RuledTrimmed {
-                patch,
-                boundary_st,
-                name,
-            } => {
+            StepFace::RuledTrimmed { patch, boundary_st, name } => {
                 validate_patch(patch, name)?;
                 let st = prepare_trim(patch, boundary_st, name)?;
                 let segs = ruled_segments(patch, &st)?;
                 push(name, FaceSurface::Truck(ruled_surface(patch)), segs, Vec::new(), false);
             }
-            StepFace::RationalRuled {
-                degree,
-                knots,
-                weights,
-                poles_a,
-                poles_b,
-                name,
-            } => {
-                let patch = RuledPatch {
-                    degree: *degree,
-                    knots: knots.clone(),
-                    poles_a: poles_a.clone(),
-                    poles_b: poles_b.clone(),
-                };
+            StepFace::RationalRuled { degree, knots, weights, poles_a, poles_b, name } => {
+                let patch = RuledPatch { degree: *degree, knots: knots.clone(), poles_a: poles_a.clone(), poles_b: poles_b.clone() };
                 validate_patch(&patch, name)?;
                 validate_weights(weights, patch.poles_a.len(), name)?;
                 let (surface, segs) = rational_face(&patch, weights);
@@ -3010,18 +2869,9 @@ fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge], solids: &[usize
         b.add_face_with_holes(&f.name, f.surface, f.outer, f.holes)?;
         debug_assert_eq!(b.faces.len(), i + 1);
     }
-    let Builder {
-        tol,
-        points,
-        edges,
-        faces: face_recs,
-        ..
-    } = b;
+    let Builder { tol, points, edges, faces: face_recs, .. } = b;
     // truck topology
-    let vertices: Vec<truck_topology::Vertex<StepPoint>> = points
-        .iter()
-        .map(|p| truck_topology::Vertex::new(StepPoint(*p)))
-        .collect();
+    let vertices: Vec<truck_topology::Vertex<StepPoint>> = points.iter().map(|p| truck_topology::Vertex::new(StepPoint(*p))).collect();
     let tedges: Vec<truck_topology::Edge<StepPoint, EdgeCurve>> = edges
         .iter()
         .enumerate()
@@ -3032,18 +2882,14 @@ fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge], solids: &[usize
             };
             let curve = match &e.geom {
                 // (a circle is written from `circle`; the chord only fills the slot)
-                EdgeGeom::Straight | EdgeGeom::Circle(_) if e.pcurves.is_empty() => {
-                    Curve::Line(Line(pt(points[e.v.0]), pt(points[e.v.1])))
-                }
+                EdgeGeom::Straight | EdgeGeom::Circle(_) if e.pcurves.is_empty() => Curve::Line(Line(pt(points[e.v.0]), pt(points[e.v.1]))),
                 EdgeGeom::Circle(_) => return Err(Error::Geometry("a circular edge on a ruled face".into())),
-                EdgeGeom::Straight => Curve::BSplineCurve(BSplineCurve::new_unchecked(
-                    KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]),
-                    vec![pt(points[e.v.0]), pt(points[e.v.1])],
-                )),
-                EdgeGeom::Spline { knots, poles, .. } => Curve::BSplineCurve(BSplineCurve::new_unchecked(
-                    KnotVec::from(knots.clone()),
-                    poles.iter().map(|p| pt(*p)).collect(),
-                )),
+                EdgeGeom::Straight => {
+                    Curve::BSplineCurve(BSplineCurve::new_unchecked(KnotVec::from(vec![0.0, 0.0, 1.0, 1.0]), vec![pt(points[e.v.0]), pt(points[e.v.1])]))
+                }
+                EdgeGeom::Spline { knots, poles, .. } => {
+                    Curve::BSplineCurve(BSplineCurve::new_unchecked(KnotVec::from(knots.clone()), poles.iter().map(|p| pt(*p)).collect()))
+                }
                 EdgeGeom::Rational { knots, poles, weights } => Curve::NurbsCurve(NurbsCurve::new(BSplineCurve::new_unchecked(
                     KnotVec::from(knots.clone()),
                     poles.iter().zip(weights).map(|(p, w)| homogenize(*p, *w)).collect(),
@@ -3056,11 +2902,8 @@ fn build_model_with(faces: &[StepFace], exact_edges: &[CadEdge], solids: &[usize
     let tfaces: Vec<truck_topology::Face<StepPoint, EdgeCurve, FaceSurface>> = face_recs
         .iter()
         .map(|f| {
-            let wire: truck_topology::Wire<StepPoint, EdgeCurve> = f
-                .loop_
-                .iter()
-                .map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() })
-                .collect();
+            let wire: truck_topology::Wire<StepPoint, EdgeCurve> =
+                f.loop_.iter().map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() }).collect();
             let wire_of = |l: &[(usize, bool)]| -> truck_topology::Wire<StepPoint, EdgeCurve> {
                 l.iter().map(|&(e, fwd)| if fwd { tedges[e].clone() } else { tedges[e].inverse() }).collect()
             };
@@ -3137,14 +2980,8 @@ fn parse_data(text: &str) -> Result<BTreeMap<usize, String>> {
         }
         let stmt = &text[st..i];
         i += 1;
-        let (lhs, rhs) = stmt
-            .split_once('=')
-            .ok_or_else(|| internal(format!("record without '=': {stmt}")))?;
-        let id = lhs
-            .trim()
-            .strip_prefix('#')
-            .and_then(|x| x.parse::<usize>().ok())
-            .ok_or_else(|| internal(format!("bad record id: {lhs}")))?;
+        let (lhs, rhs) = stmt.split_once('=').ok_or_else(|| internal(format!("record without '=': {stmt}")))?;
+        let id = lhs.trim().strip_prefix('#').and_then(|x| x.parse::<usize>().ok()).ok_or_else(|| internal(format!("bad record id: {lhs}")))?;
         if out.insert(id, rhs.trim().to_string()).is_some() {
             return Err(internal(format!("duplicate record #{id}")));
         }
@@ -3249,18 +3086,11 @@ fn complex_parts(body: &str) -> Option<Vec<(String, String)>> {
 }
 
 fn get_ref(arg: &str) -> Result<usize> {
-    arg.trim()
-        .strip_prefix('#')
-        .and_then(|x| x.parse().ok())
-        .ok_or_else(|| internal(format!("expected a reference, got '{arg}'")))
+    arg.trim().strip_prefix('#').and_then(|x| x.parse().ok()).ok_or_else(|| internal(format!("expected a reference, got '{arg}'")))
 }
 
 fn get_refs(arg: &str) -> Result<Vec<usize>> {
-    let inner = arg
-        .trim()
-        .strip_prefix('(')
-        .and_then(|x| x.strip_suffix(')'))
-        .ok_or_else(|| internal(format!("expected a list, got '{arg}'")))?;
+    let inner = arg.trim().strip_prefix('(').and_then(|x| x.strip_suffix(')')).ok_or_else(|| internal(format!("expected a list, got '{arg}'")))?;
     split_top(inner).iter().map(|a| get_ref(a)).collect()
 }
 
@@ -3271,10 +3101,7 @@ struct Records {
 
 impl Records {
     fn body(&self, id: usize) -> Result<&str> {
-        self.map
-            .get(&id)
-            .map(String::as_str)
-            .ok_or_else(|| internal(format!("missing #{id}")))
+        self.map.get(&id).map(String::as_str).ok_or_else(|| internal(format!("missing #{id}")))
     }
     fn simple(&self, id: usize, expect: &str) -> Result<Vec<String>> {
         let body = self.body(id)?;
@@ -3323,10 +3150,7 @@ fn length_unit(recs: &mut Records, id: usize, unit: LengthUnit) {
             let mm = recs.add(MM.into());
             let measure = recs.add(format!("LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE({mm_per}), #{mm})"));
             let dims = recs.add("DIMENSIONAL_EXPONENTS(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)".into());
-            recs.set(
-                id,
-                format!("( CONVERSION_BASED_UNIT('{name}', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"),
-            );
+            recs.set(id, format!("( CONVERSION_BASED_UNIT('{name}', #{measure}) LENGTH_UNIT() NAMED_UNIT(#{dims}) )"));
         }
     }
 }
@@ -3388,28 +3212,17 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     let zdir = recs.add("DIRECTION('', (0.0, 0.0, 1.0))".into());
     let xdir = recs.add("DIRECTION('', (1.0, 0.0, 0.0))".into());
     let axis = recs.add(format!("AXIS2_PLACEMENT_3D('', #{origin}, #{zdir}, #{xdir})"));
-    recs.set(
-        rep,
-        format!("MANIFOLD_SURFACE_SHAPE_REPRESENTATION('{label_s}', (#{axis}, #{sbsm}), #{ctx})"),
-    );
+    recs.set(rep, format!("MANIFOLD_SURFACE_SHAPE_REPRESENTATION('{label_s}', (#{axis}, #{sbsm}), #{ctx})"));
 
     // units and uncertainty
     let parts = complex_parts(recs.body(ctx)?).ok_or_else(|| internal("representation context"))?;
-    let units = parts
-        .iter()
-        .find(|(n, _)| n == "GLOBAL_UNIT_ASSIGNED_CONTEXT")
-        .ok_or_else(|| internal("no unit context"))
-        .and_then(|(_, a)| get_refs(a))?;
+    let units = parts.iter().find(|(n, _)| n == "GLOBAL_UNIT_ASSIGNED_CONTEXT").ok_or_else(|| internal("no unit context")).and_then(|(_, a)| get_refs(a))?;
     let uncert = parts
         .iter()
         .find(|(n, _)| n == "GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT")
         .ok_or_else(|| internal("no uncertainty context"))
         .and_then(|(_, a)| get_refs(a))?;
-    let len_unit = units
-        .iter()
-        .copied()
-        .find(|&u| recs.body(u).is_ok_and(|b| b.contains("LENGTH_UNIT()")))
-        .ok_or_else(|| internal("no length unit"))?;
+    let len_unit = units.iter().copied().find(|&u| recs.body(u).is_ok_and(|b| b.contains("LENGTH_UNIT()"))).ok_or_else(|| internal("no length unit"))?;
     length_unit(&mut recs, len_unit, unit);
     let mm = mm_per_unit(unit);
     let uncertainty = (1e-6 / mm).max(model.tol);
@@ -3417,10 +3230,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
         recs.simple(u, "UNCERTAINTY_MEASURE_WITH_UNIT")?;
         recs.set(
             u,
-            format!(
-                "UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({}), #{len_unit}, 'distance_accuracy_value', 'confusion accuracy')",
-                real(uncertainty)
-            ),
+            format!("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({}), #{len_unit}, 'distance_accuracy_value', 'confusion accuracy')", real(uncertainty)),
         );
     }
 
@@ -3451,45 +3261,31 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
             return Err(internal("face bounds"));
         }
         for (bi, &bound) in bounds.iter().enumerate() {
-        let fb = recs.simple(bound, "FACE_BOUND")?;
-        if fb.len() != 3 {
-            return Err(internal("FACE_BOUND arguments"));
-        }
-        // the first bound is the outline; holes stay FACE_BOUNDs
-        if bi == 0 {
-            recs.set(bound, format!("FACE_OUTER_BOUND('', {}, {})", fb[1], fb[2]));
-        }
-        let el = recs.simple(get_ref(&fb[1])?, "EDGE_LOOP")?;
-        let oes = get_refs(el.get(1).ok_or_else(|| internal("EDGE_LOOP arguments"))?)?;
-        if oes.len() != cface.boundaries[bi].len() {
-            return Err(internal("loop length"));
-        }
-        for (oe, ce) in oes.iter().zip(&cface.boundaries[bi]) {
-            let o = recs.simple(*oe, "ORIENTED_EDGE")?;
-            let ec = get_ref(o.get(3).ok_or_else(|| internal("ORIENTED_EDGE arguments"))?)?;
-            let ours = model
-                .shell
-                .edges
-                .get(ce.index)
-                .ok_or_else(|| internal("edge index"))?
-                .curve
-                .edge;
-            if let Some(prev) = edge_curve_of.insert(ours, ec) {
-                if prev != ec {
-                    return Err(internal("edge mapped twice"));
+            let fb = recs.simple(bound, "FACE_BOUND")?;
+            if fb.len() != 3 {
+                return Err(internal("FACE_BOUND arguments"));
+            }
+            // the first bound is the outline; holes stay FACE_BOUNDs
+            if bi == 0 {
+                recs.set(bound, format!("FACE_OUTER_BOUND('', {}, {})", fb[1], fb[2]));
+            }
+            let el = recs.simple(get_ref(&fb[1])?, "EDGE_LOOP")?;
+            let oes = get_refs(el.get(1).ok_or_else(|| internal("EDGE_LOOP arguments"))?)?;
+            if oes.len() != cface.boundaries[bi].len() {
+                return Err(internal("loop length"));
+            }
+            for (oe, ce) in oes.iter().zip(&cface.boundaries[bi]) {
+                let o = recs.simple(*oe, "ORIENTED_EDGE")?;
+                let ec = get_ref(o.get(3).ok_or_else(|| internal("ORIENTED_EDGE arguments"))?)?;
+                let ours = model.shell.edges.get(ce.index).ok_or_else(|| internal("edge index"))?.curve.edge;
+                if let Some(prev) = edge_curve_of.insert(ours, ec) {
+                    if prev != ec {
+                        return Err(internal("edge mapped twice"));
+                    }
                 }
             }
         }
-        }
-        recs.set(
-            fid,
-            format!(
-                "ADVANCED_FACE('{}', {}, #{surf}, {})",
-                step_escape(faces[fi].name()),
-                a[1],
-                a[3]
-            ),
-        );
+        recs.set(fid, format!("ADVANCED_FACE('{}', {}, #{surf}, {})", step_escape(faces[fi].name()), a[1], a[3]));
     }
 
     // exact parameter-space curves of the edges of ruled faces
@@ -3507,10 +3303,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
         let ctx2 = match ctx2d {
             Some(c) => c,
             None => {
-                let c = recs.add(
-                    "( GEOMETRIC_REPRESENTATION_CONTEXT(2) PARAMETRIC_REPRESENTATION_CONTEXT() REPRESENTATION_CONTEXT('2D SPACE', '') )"
-                        .into(),
-                );
+                let c = recs.add("( GEOMETRIC_REPRESENTATION_CONTEXT(2) PARAMETRIC_REPRESENTATION_CONTEXT() REPRESENTATION_CONTEXT('2D SPACE', '') )".into());
                 ctx2d = Some(c);
                 c
             }
@@ -3544,10 +3337,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     let comps = components(faces.len(), &model.edges);
     if comps.len() > 1 {
         let mut shell_ids = vec![shell];
-        recs.set(
-            shell,
-            format!("OPEN_SHELL('', {})", refs(comps[0].iter().map(|&f| face_ids[f]))),
-        );
+        recs.set(shell, format!("OPEN_SHELL('', {})", refs(comps[0].iter().map(|&f| face_ids[f]))));
         for comp in &comps[1..] {
             shell_ids.push(recs.add(format!("OPEN_SHELL('', {})", refs(comp.iter().map(|&f| face_ids[f])))));
         }
@@ -3555,10 +3345,7 @@ fn rewrite(raw: &str, model: &Model, faces: &[StepFace], unit: LengthUnit, label
     }
 
     // checks on what is left of truck-stepio's vocabulary
-    if recs.map.values().any(|b| {
-        simple(b)
-            .is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")
-    }) {
+    if recs.map.values().any(|b| simple(b).is_some_and(|(n, _)| n == "FACE_SURFACE" || n == "ADVANCED_BREP_SHAPE_REPRESENTATION")) {
         return Err(internal("unconverted face records"));
     }
     let mut out = String::new();
@@ -3575,23 +3362,13 @@ mod tests {
 
     fn patch() -> RuledPatch {
         let poles_a: Vec<[f64; 3]> = (0..6).map(|i| [0.0, i as f64, (i as f64 * 0.7).sin()]).collect();
-        let poles_b: Vec<[f64; 3]> = (0..6)
-            .map(|i| [2.0, i as f64 * 1.1, 0.3 + (i as f64 * 0.5).cos()])
-            .collect();
-        RuledPatch {
-            degree: 3,
-            knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0],
-            poles_a,
-            poles_b,
-        }
+        let poles_b: Vec<[f64; 3]> = (0..6).map(|i| [2.0, i as f64 * 1.1, 0.3 + (i as f64 * 0.5).cos()]).collect();
+        RuledPatch { degree: 3, knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0], poles_a, poles_b }
     }
 
     fn faces() -> Vec<StepFace> {
         vec![
-            StepFace::Ruled {
-                patch: patch(),
-                name: "ruled 'A'".into(),
-            },
+            StepFace::Ruled { patch: patch(), name: "ruled 'A'".into() },
             StepFace::Planar {
                 outline: vec![[0.0, 0.0, -3.0], [4.0, 0.0, -3.0], [4.0, 5.0, -3.0], [0.0, 5.0, -3.0]],
                 holes: vec![vec![[1.0, 1.0, -3.0], [2.0, 1.0, -3.0], [2.0, 2.0, -3.0], [1.0, 2.0, -3.0]]],
@@ -3606,10 +3383,7 @@ mod tests {
     }
 
     fn names(text: &str) -> Vec<String> {
-        records(text)
-            .into_iter()
-            .filter_map(|(_, b)| simple(&b).map(|(n, _)| n.to_string()))
-            .collect()
+        records(text).into_iter().filter_map(|(_, b)| simple(&b).map(|(n, _)| n.to_string())).collect()
     }
 
     #[test]
@@ -3617,10 +3391,7 @@ mod tests {
         // what the post-processing repairs: documents truck-stepio 0.3's text
         let model = build_model(&faces()).unwrap();
         let raw = truck_text(&model).unwrap();
-        assert!(
-            raw.contains("FILE_NAME('', '', (('')), (('')), 'truck', '', '')"),
-            "{raw}"
-        );
+        assert!(raw.contains("FILE_NAME('', '', (('')), (('')), 'truck', '', '')"), "{raw}");
         assert!(raw.contains("FILE_SCHEMA(('ISO-10303-042'))"));
         assert!(raw.contains("FACE_SURFACE("));
         assert!(raw.contains("SI_UNIT(.MILLI.,.METRE.)"));
@@ -3631,10 +3402,7 @@ mod tests {
     fn header_is_clean() {
         let s = step_string_at(&faces(), LengthUnit::Millimetre, "part.step", 1_700_000_000).unwrap();
         assert!(s.starts_with("ISO-10303-21;\nHEADER;\n"));
-        assert!(
-            s.contains("FILE_NAME('part.step','2023-11-14T22:13:20Z',('torse'),('torse'),'torse "),
-            "{s}"
-        );
+        assert!(s.contains("FILE_NAME('part.step','2023-11-14T22:13:20Z',('torse'),('torse'),'torse "), "{s}");
         assert!(s.contains("FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));"));
         assert!(s.contains("'automotive_design'"));
         assert!(!s.contains("('')"));
@@ -3688,16 +3456,9 @@ mod tests {
         for unit in [LengthUnit::Millimetre, LengthUnit::Metre, LengthUnit::Inch] {
             // ruststep 0.4 cannot tokenize a doubled quote inside a string, which STEP allows
             let mut fs = faces();
-            fs[0] = StepFace::Ruled {
-                patch: patch(),
-                name: "ruled A".into(),
-            };
+            fs[0] = StepFace::Ruled { patch: patch(), name: "ruled A".into() };
             let p = patch();
-            fs.push(StepFace::RuledTrimmed {
-                patch: p,
-                boundary_st: vec![[0.1, 0.05], [0.9, 0.2], [0.6, 0.9], [0.2, 0.9]],
-                name: "trim".into(),
-            });
+            fs.push(StepFace::RuledTrimmed { patch: p, boundary_st: vec![[0.1, 0.05], [0.9, 0.2], [0.6, 0.9], [0.2, 0.9]], name: "trim".into() });
             let s = step_string_at(&fs, unit, "x", 0).unwrap();
             ruststep::parser::parse(&s).unwrap_or_else(|e| panic!("{e}\n{s}"));
             let recs = records(&s);
@@ -3721,16 +3482,7 @@ mod tests {
         let mut p = patch();
         p.poles_a[2] = [0.001_234_567_890_123_4, 1e-17, 123_456_789.123_456_78];
         p.knots = vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.400_000_000_1, 1.0, 1.0, 1.0, 1.0];
-        let s = step_string_at(
-            &[StepFace::Ruled {
-                patch: p,
-                name: "x".into(),
-            }],
-            LengthUnit::Metre,
-            "x",
-            0,
-        )
-        .unwrap();
+        let s = step_string_at(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x", 0).unwrap();
         assert!(s.contains("(0.0012345678901234, 1.0E-17, 123456789.12345678)"), "{s}");
         assert!(s.contains("(0.0, 0.4, 0.4000000001, 1.0)"));
     }
@@ -3755,11 +3507,7 @@ mod tests {
         let s = step_string_at(&[quarter_cone()], LengthUnit::Millimetre, "x", 0).unwrap();
         ruststep::parser::parse(&s).unwrap_or_else(|e| panic!("{e}\n{s}"));
         let recs = records(&s);
-        let surf: Vec<&String> = recs
-            .iter()
-            .map(|r| &r.1)
-            .filter(|b| b.contains("RATIONAL_B_SPLINE_SURFACE"))
-            .collect();
+        let surf: Vec<&String> = recs.iter().map(|r| &r.1).filter(|b| b.contains("RATIONAL_B_SPLINE_SURFACE")).collect();
         assert_eq!(surf.len(), 1, "{s}");
         let parts = complex_parts(surf[0]).unwrap();
         let part_names: Vec<&str> = parts.iter().map(|p| p.0.as_str()).collect();
@@ -3777,10 +3525,7 @@ mod tests {
         );
         assert!(parts[1].1.starts_with("1, 2, ((#"), "{}", parts[1].1);
         assert_eq!(parts[2].1, "(2, 2), (3, 3), (0.0, 1.0), (0.0, 1.0), .UNSPECIFIED.");
-        assert_eq!(
-            parts[4].1,
-            "((1.0, 0.7071067811865476, 1.0), (1.0, 0.7071067811865476, 1.0))"
-        );
+        assert_eq!(parts[4].1, "((1.0, 0.7071067811865476, 1.0), (1.0, 0.7071067811865476, 1.0))");
         // two rational arcs, two rulings (degree-1 B-splines, since they carry pcurves)
         let curves = recs.iter().filter(|r| r.1.contains("RATIONAL_B_SPLINE_CURVE")).count();
         assert_eq!(curves, 2);
@@ -3790,18 +3535,8 @@ mod tests {
         // bad weights are typed errors
         let StepFace::RationalRuled { degree, knots, poles_a, poles_b, .. } = quarter_cone() else { unreachable!() };
         for weights in [vec![1.0, 0.0, 1.0], vec![1.0, 1.0], vec![1.0, f64::NAN, 1.0]] {
-            let f = StepFace::RationalRuled {
-                degree,
-                knots: knots.clone(),
-                weights,
-                poles_a: poles_a.clone(),
-                poles_b: poles_b.clone(),
-                name: "w".into(),
-            };
-            assert!(matches!(
-                step_string(&[f], LengthUnit::Metre, "x"),
-                Err(Error::Geometry(_) | Error::NonFinite(_))
-            ));
+            let f = StepFace::RationalRuled { degree, knots: knots.clone(), weights, poles_a: poles_a.clone(), poles_b: poles_b.clone(), name: "w".into() };
+            assert!(matches!(step_string(&[f], LengthUnit::Metre, "x"), Err(Error::Geometry(_) | Error::NonFinite(_))));
         }
     }
 
@@ -3844,9 +3579,7 @@ mod tests {
             }
         }
         // the slanted segment has degree k + 1
-        assert!(segs
-            .iter()
-            .any(|s| matches!(&s.geom, EdgeGeom::Spline { degree: 4, .. })));
+        assert!(segs.iter().any(|s| matches!(&s.geom, EdgeGeom::Spline { degree: 4, .. })));
     }
 
     #[test]
@@ -3872,39 +3605,16 @@ mod tests {
         let mut q = patch();
         q.poles_a = p.poles_b.clone();
         q.poles_b = p.poles_b.iter().map(|x| [x[0] + 1.0, x[1], x[2] - 0.5]).collect();
-        let m = build_model(&[
-            StepFace::Ruled {
-                patch: p.clone(),
-                name: "a".into(),
-            },
-            StepFace::Ruled {
-                patch: q,
-                name: "b".into(),
-            },
-        ])
-        .unwrap();
+        let m = build_model(&[StepFace::Ruled { patch: p.clone(), name: "a".into() }, StepFace::Ruled { patch: q, name: "b".into() }]).unwrap();
         assert_eq!(m.edges.len(), 7);
         assert_eq!(m.edges.iter().filter(|e| e.pcurves.len() == 2).count(), 1);
         assert_eq!(m.shell.edges.len(), 7);
         // a cone: C_b is one point
         let mut c = patch();
         c.poles_b = vec![[5.0, 5.0, 5.0]; 6];
-        let m = build_model(&[StepFace::Ruled {
-            patch: c,
-            name: "cone".into(),
-        }])
-        .unwrap();
+        let m = build_model(&[StepFace::Ruled { patch: c, name: "cone".into() }]).unwrap();
         assert_eq!(m.shell.faces[0].boundaries[0].len(), 3);
-        assert!(step_string_at(
-            &[StepFace::Ruled {
-                patch: patch(),
-                name: "c".into()
-            }],
-            LengthUnit::Millimetre,
-            "x",
-            0
-        )
-        .is_ok());
+        assert!(step_string_at(&[StepFace::Ruled { patch: patch(), name: "c".into() }], LengthUnit::Millimetre, "x", 0).is_ok());
     }
 
     /// A plate 10 × 8 at z = 1 with rounded corners (radius 2, each quarter sampled
@@ -3930,10 +3640,12 @@ mod tests {
                 outline.push([a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), 1.0]);
             }
         }
-        let hole = (0..96).map(|i| {
-            let t = TAU * i as f64 / 96.0;
-            [4.0 + t.cos(), 4.0 + t.sin(), 1.0]
-        }).collect();
+        let hole = (0..96)
+            .map(|i| {
+                let t = TAU * i as f64 / 96.0;
+                [4.0 + t.cos(), 4.0 + t.sin(), 1.0]
+            })
+            .collect();
         StepFace::Planar { outline, holes: vec![hole], arcs, name: "plate".into() }
     }
 
@@ -4035,10 +3747,12 @@ mod tests {
         assert_eq!(kinds(&ring(&uv)), "C");
         // a closed smooth curve: two splines; an extremum between two samples at one
         // height does not break it
-        let uv: Vec<[f64; 2]> = (0..95).map(|i| {
-            let t = TAU * (i as f64 + 0.5) / 95.0;
-            [1.0 + 0.3 * t.cos(), 1.0 + 0.5 * t.sin()]
-        }).collect();
+        let uv: Vec<[f64; 2]> = (0..95)
+            .map(|i| {
+                let t = TAU * (i as f64 + 0.5) / 95.0;
+                [1.0 + 0.3 * t.cos(), 1.0 + 0.5 * t.sin()]
+            })
+            .collect();
         assert_eq!(kinds(&ring(&uv)), "SS");
         // a pointed cone: apex, seam, base circle, seam
         let k = circ(0.4);
@@ -4086,77 +3800,26 @@ mod tests {
     fn bad_input_is_a_typed_error() {
         let mut p = patch();
         p.knots[5] = 0.1;
-        assert!(matches!(
-            step_string(
-                &[StepFace::Ruled {
-                    patch: p,
-                    name: "x".into()
-                }],
-                LengthUnit::Metre,
-                "x"
-            ),
-            Err(Error::Geometry(_))
-        ));
+        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
         let mut p = patch();
         p.poles_a[0][1] = f64::NAN;
-        assert!(matches!(
-            step_string(
-                &[StepFace::Ruled {
-                    patch: p,
-                    name: "x".into()
-                }],
-                LengthUnit::Metre,
-                "x"
-            ),
-            Err(Error::NonFinite(_))
-        ));
-        assert!(matches!(
-            step_string(&[], LengthUnit::Metre, "x"),
-            Err(Error::Geometry(_))
-        ));
-        let bow = StepFace::RuledTrimmed {
-            patch: patch(),
-            boundary_st: vec![[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]],
-            name: "bow".into(),
-        };
-        assert!(matches!(
-            step_string(&[bow], LengthUnit::Metre, "x"),
-            Err(Error::Geometry(_))
-        ));
-        let spike = StepFace::RuledTrimmed {
-            patch: patch(),
-            boundary_st: vec![[0.1, 0.1], [0.5, 0.1], [0.3, 0.1], [0.3, 0.5]],
-            name: "spike".into(),
-        };
+        assert!(matches!(step_string(&[StepFace::Ruled { patch: p, name: "x".into() }], LengthUnit::Metre, "x"), Err(Error::NonFinite(_))));
+        assert!(matches!(step_string(&[], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        let bow = StepFace::RuledTrimmed { patch: patch(), boundary_st: vec![[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]], name: "bow".into() };
+        assert!(matches!(step_string(&[bow], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
+        let spike = StepFace::RuledTrimmed { patch: patch(), boundary_st: vec![[0.1, 0.1], [0.5, 0.1], [0.3, 0.1], [0.3, 0.5]], name: "spike".into() };
         let err = step_string(&[spike], LengthUnit::Metre, "x");
-        assert!(
-            matches!(&err, Err(Error::Geometry(m)) if m.contains("folds back")),
-            "{err:?}"
-        );
+        assert!(matches!(&err, Err(Error::Geometry(m)) if m.contains("folds back")), "{err:?}");
         // the same spike, cleaned, is the triangle it surrounds
         let cleaned = clean_trim(&patch(), &[[0.1, 0.1], [0.5, 0.1], [0.3, 0.1], [0.3, 0.1], [0.3, 0.5]]);
         assert_eq!(cleaned, vec![[0.1, 0.1], [0.3, 0.1], [0.3, 0.5]]);
         let spike = StepFace::RuledTrimmed { patch: patch(), boundary_st: cleaned, name: "cleaned".into() };
         assert!(step_string(&[spike], LengthUnit::Metre, "x").is_ok());
-        let outside = StepFace::RuledTrimmed {
-            patch: patch(),
-            boundary_st: vec![[0.1, 0.1], [1.5, 0.1], [0.3, 0.5]],
-            name: "outside".into(),
-        };
+        let outside = StepFace::RuledTrimmed { patch: patch(), boundary_st: vec![[0.1, 0.1], [1.5, 0.1], [0.3, 0.5]], name: "outside".into() };
         let err = step_string(&[outside], LengthUnit::Metre, "x");
-        assert!(
-            matches!(&err, Err(Error::Geometry(m)) if m.contains("outside")),
-            "{err:?}"
-        );
-        let off = StepFace::Planar {
-            outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]],
-            holes: Vec::new(),
-            arcs: false,
-            name: "p".into(),
-        };
-        assert!(matches!(
-            step_string(&[off], LengthUnit::Metre, "x"),
-            Err(Error::Geometry(_))
-        ));
+        assert!(matches!(&err, Err(Error::Geometry(m)) if m.contains("outside")), "{err:?}");
+        let off =
+            StepFace::Planar { outline: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.5], [0.0, 1.0, 0.0]], holes: Vec::new(), arcs: false, name: "p".into() };
+        assert!(matches!(step_string(&[off], LengthUnit::Metre, "x"), Err(Error::Geometry(_))));
     }
 }

@@ -238,14 +238,7 @@ fn contour_path(d: &mut String, contour: &crate::arcs::Contour) -> std::fmt::Res
             write!(d, "M{} {} ", num(s.a[0]), num(-s.a[1]))?;
         }
         match &s.arc {
-            Some(a) => write!(
-                d,
-                "A{r} {r} 0 0 {f} {} {} ",
-                num(s.b[0]),
-                num(-s.b[1]),
-                r = num(a.radius),
-                f = if a.sweep < 0.0 { 1 } else { 0 }
-            )?,
+            Some(a) => write!(d, "A{r} {r} 0 0 {f} {} {} ", num(s.b[0]), num(-s.b[1]), r = num(a.radius), f = if a.sweep < 0.0 { 1 } else { 0 })?,
             // the closing line is the Z
             None if i + 1 == n => {}
             None => write!(d, "L{} {} ", num(s.b[0]), num(-s.b[1]))?,
@@ -257,9 +250,8 @@ fn contour_path(d: &mut String, contour: &crate::arcs::Contour) -> std::fmt::Res
 
 fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &SvgOptions) -> std::fmt::Result {
     let unit = pattern.unit;
-    let all = pattern.pieces.iter().flat_map(|p| {
-        p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied())
-    });
+    let all =
+        pattern.pieces.iter().flat_map(|p| p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied()));
     let (mut lo, mut hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
     // texts on the pieces are sized by the pieces' extent, not by the legend's
     let piece_ext = (hi[0] - lo[0]).max(hi[1] - lo[1]);
@@ -325,11 +317,7 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
     writeln!(out, " viewBox=\"{} {} {} {}\">", num(vx), num(vy), num(vw), num(vh))?;
     writeln!(out, "<title>flat pattern ({} pieces, unit {})</title>", pattern.pieces.len(), unit.short_name())?;
 
-    writeln!(
-        out,
-        "<g id=\"pieces\" fill=\"#dbe6f2\" fill-rule=\"evenodd\" stroke=\"#000000\" stroke-width=\"{}\" stroke-linejoin=\"round\">",
-        num(stroke)
-    )?;
+    writeln!(out, "<g id=\"pieces\" fill=\"#dbe6f2\" fill-rule=\"evenodd\" stroke=\"#000000\" stroke-width=\"{}\" stroke-linejoin=\"round\">", num(stroke))?;
     for (i, piece) in pattern.pieces.iter().enumerate() {
         let mut d = String::new();
         for ring in std::iter::once(&piece.outline).chain(piece.holes.iter()) {
@@ -368,14 +356,7 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
                     out.push_str("<!-- a bend line with a non-finite coordinate is left out -->\n");
                     continue;
                 }
-                writeln!(
-                    out,
-                    "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/>",
-                    num(b[0][0]),
-                    num(-b[0][1]),
-                    num(b[1][0]),
-                    num(-b[1][1])
-                )?;
+                writeln!(out, "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/>", num(b[0][0]), num(-b[0][1]), num(b[1][0]), num(-b[1][1]))?;
             }
         }
         out.push_str("</g>\n");
@@ -390,7 +371,8 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
             (MarkingKind::BendZone, "bend-zone", "stroke=\"#909090\"".to_string()),
             (MarkingKind::Seam, "seams", format!("stroke=\"#10a0c0\" stroke-dasharray=\"{} {}\"", num(3.0 * stroke), num(3.0 * stroke))),
         ] {
-            let marks: Vec<&crate::pattern::Marking> = pattern.pieces.iter().flat_map(|p| p.markings.iter()).filter(|m| m.kind == kind && ring_finite(&m.line)).collect();
+            let marks: Vec<&crate::pattern::Marking> =
+                pattern.pieces.iter().flat_map(|p| p.markings.iter()).filter(|m| m.kind == kind && ring_finite(&m.line)).collect();
             if marks.is_empty() {
                 continue;
             }
@@ -427,23 +409,13 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
     }
 
     if opts.labels && pattern.pieces.iter().any(|p| !p.label.is_empty()) {
-        writeln!(
-            out,
-            "<g id=\"labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">"
-        )?;
+        writeln!(out, "<g id=\"labels\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"middle\" dominant-baseline=\"central\">")?;
         for piece in &pattern.pieces {
             if piece.label.is_empty() || !ring_finite(&piece.outline) {
                 continue;
             }
             if let Some((p, size)) = crate::io::dxf::piece_label_place(piece, piece_font) {
-                writeln!(
-                    out,
-                    "<text x=\"{}\" y=\"{}\" font-size=\"{}\">{}</text>",
-                    num(p[0]),
-                    num(-p[1]),
-                    num(size),
-                    xml_escape(&piece.label)
-                )?;
+                writeln!(out, "<text x=\"{}\" y=\"{}\" font-size=\"{}\">{}</text>", num(p[0]), num(-p[1]), num(size), xml_escape(&piece.label))?;
             }
         }
         out.push_str("</g>\n");
@@ -470,7 +442,11 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
         out.push_str("</g>\n");
     }
     if let (false, Some((x, top, lh))) = (legend.is_empty(), legend_at) {
-        writeln!(out, "<g id=\"legend\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"start\" dominant-baseline=\"central\" font-size=\"{}\">", num(lh))?;
+        writeln!(
+            out,
+            "<g id=\"legend\" font-family=\"sans-serif\" fill=\"#000000\" text-anchor=\"start\" dominant-baseline=\"central\" font-size=\"{}\">",
+            num(lh)
+        )?;
         for (k, line) in legend.iter().enumerate() {
             writeln!(out, "<text x=\"{}\" y=\"{}\">{}</text>", num(x), num(-(top - (k as f64 + 0.5) * 1.5 * lh)), xml_escape(line))?;
         }
@@ -486,23 +462,9 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
             u => u.short_name(),
         };
         writeln!(out, "<g id=\"scale-bar\" fill=\"#000000\" stroke=\"none\" font-family=\"sans-serif\">")?;
-        writeln!(
-            out,
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>",
-            num(x0),
-            num(bar_y - 0.5 * t),
-            num(len),
-            num(t)
-        )?;
+        writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>", num(x0), num(bar_y - 0.5 * t), num(len), num(t))?;
         for x in [x0, x0 + len] {
-            writeln!(
-                out,
-                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>",
-                num(x - 0.5 * stroke),
-                num(bar_y - 0.5 * font),
-                num(stroke),
-                num(font)
-            )?;
+            writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>", num(x - 0.5 * stroke), num(bar_y - 0.5 * font), num(stroke), num(font))?;
         }
         writeln!(
             out,
@@ -612,10 +574,13 @@ mod tests {
     fn exact_arcs_are_drawn_as_arcs() {
         use std::f64::consts::TAU;
         // a square 20 with a round hole of radius 4 sampled at 96 points
-        let hole: Vec<[f64; 2]> = (0..96).rev().map(|i| {
-            let a = TAU * i as f64 / 96.0;
-            [10.0 + 4.0 * a.cos(), 10.0 + 4.0 * a.sin()]
-        }).collect();
+        let hole: Vec<[f64; 2]> = (0..96)
+            .rev()
+            .map(|i| {
+                let a = TAU * i as f64 / 96.0;
+                [10.0 + 4.0 * a.cos(), 10.0 + 4.0 * a.sin()]
+            })
+            .collect();
         let outline: Vec<[f64; 2]> = vec![[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
         let piece = FlatPiece { outline, holes: vec![hole], exact_arcs: true, ..Default::default() };
         let p = FlatPattern { pieces: vec![piece.clone()], unit: LengthUnit::Millimetre };

@@ -160,9 +160,7 @@ impl Frame {
         for (i, (l, c)) in [(loop0, c0), (loop1, c1)].into_iter().enumerate() {
             let off = l.iter().map(|p| dot3(&sub3(p, &c), &e).abs()).fold(0.0, f64::max);
             if off > 1e-6 * size {
-                return Err(Error::Geometry(format!(
-                    "contour loop {i} is not planar or not parallel to the other (off its plane by {off:.3e})"
-                )));
+                return Err(Error::Geometry(format!("contour loop {i} is not planar or not parallel to the other (off its plane by {off:.3e})")));
             }
         }
         // x axis: the world axis least aligned with e, made orthogonal
@@ -251,9 +249,7 @@ impl ConePiece {
         let ax = [c1[0] - c0[0], c1[1] - c0[1], height];
         let la = norm3(&ax);
         let axis = ax.map(|v| v / la);
-        let scale = [r0.abs(), r1.abs(), c0[0].abs(), c0[1].abs(), c1[0].abs(), c1[1].abs(), height]
-            .into_iter()
-            .fold(0.0, f64::max);
+        let scale = [r0.abs(), r1.abs(), c0[0].abs(), c0[1].abs(), c1[0].abs(), c1[1].abs(), height].into_iter().fold(0.0, f64::max);
         let kind = if r0 == 0.0 && r1 == 0.0 {
             ConeKind::Degenerate
         } else if (r0 - r1).abs() <= 1e-12 * scale {
@@ -262,24 +258,12 @@ impl ConePiece {
             let s = r0 / (r0 - r1);
             ConeKind::Cone { apex: [(1.0 - s) * c0[0] + s * c1[0], (1.0 - s) * c0[1] + s * c1[1], s * height] }
         };
-        Self {
-            index,
-            phi: a0.phi,
-            centre0: c0,
-            radius0: r0,
-            centre1: c1,
-            radius1: r1,
-            height,
-            kind,
-            axis,
-            apex_in_slab: r0 * r1 < 0.0,
-        }
+        Self { index, phi: a0.phi, centre0: c0, radius0: r0, centre1: c1, radius1: r1, height, kind, axis, apex_in_slab: r0 * r1 < 0.0 }
     }
 
     /// `Pₖ(φ)` on the plane `z = kH`, `k ∈ {0, 1}`.
     pub fn contour_point(&self, k: usize, phi: f64) -> [f64; 3] {
-        let (c, r, z) =
-            if k == 0 { (self.centre0, self.radius0, 0.0) } else { (self.centre1, self.radius1, self.height) };
+        let (c, r, z) = if k == 0 { (self.centre0, self.radius0, 0.0) } else { (self.centre1, self.radius1, self.height) };
         [c[0] + r * phi.cos(), c[1] + r * phi.sin(), z]
     }
     /// `X(s, φ) = (1 − s)P₀(φ) + sP₁(φ)`.
@@ -289,19 +273,14 @@ impl ConePiece {
     }
     /// The horizontal section at `z = sH`: centre `(1 − s)C₀ + sC₁`, radius `(1 − s)r₀ + s r₁`.
     pub fn section(&self, s: f64) -> ([f64; 3], f64) {
-        let c = [
-            (1.0 - s) * self.centre0[0] + s * self.centre1[0],
-            (1.0 - s) * self.centre0[1] + s * self.centre1[1],
-            s * self.height,
-        ];
+        let c = [(1.0 - s) * self.centre0[0] + s * self.centre1[0], (1.0 - s) * self.centre0[1] + s * self.centre1[1], s * self.height];
         (c, (1.0 - s) * self.radius0 + s * self.radius1)
     }
     /// Area of the piece, `∫∫ |X_s × X_φ| ds dφ = ∫ |D × (n', 0)| dφ · ∫₀¹ |(1 − s)r₀ + s r₁| ds`
     /// (`D = P₁ − P₀`), by Gauss–Legendre.
     pub fn area(&self) -> f64 {
         let (r0, r1) = (self.radius0, self.radius1);
-        let radial =
-            if r0 * r1 >= 0.0 { 0.5 * (r0.abs() + r1.abs()) } else { 0.5 * (r0 * r0 + r1 * r1) / (r0 - r1).abs() };
+        let radial = if r0 * r1 >= 0.0 { 0.5 * (r0.abs() + r1.abs()) } else { 0.5 * (r0 * r0 + r1 * r1) / (r0 - r1).abs() };
         let (xg, wg) = gauss_legendre(24);
         let parts = 8;
         let mut s = 0.0;
@@ -324,13 +303,7 @@ impl ConePiece {
     /// weights in both rows make `t ↦ (S(0, t), S(1, t))` pair points of equal normal,
     /// so the patch's s-lines are the rulings.
     pub fn rational_patch(&self) -> RationalRuledPatch {
-        let mut p = RationalRuledPatch {
-            degree: 2,
-            knots: Vec::new(),
-            weights: Vec::new(),
-            poles_a: Vec::new(),
-            poles_b: Vec::new(),
-        };
+        let mut p = RationalRuledPatch { degree: 2, knots: Vec::new(), weights: Vec::new(), poles_a: Vec::new(), poles_b: Vec::new() };
         append_arcs(&mut p, self, true);
         p
     }
@@ -355,8 +328,7 @@ fn append_arcs(p: &mut RationalRuledPatch, cone: &ConePiece, first: bool) {
         let mid = 0.5 * (lo + hi);
         let w = half.cos();
         let mid_pole = |k: usize| {
-            let (c, r, z) =
-                if k == 0 { (cone.centre0, cone.radius0, 0.0) } else { (cone.centre1, cone.radius1, cone.height) };
+            let (c, r, z) = if k == 0 { (cone.centre0, cone.radius0, 0.0) } else { (cone.centre1, cone.radius1, cone.height) };
             [c[0] + r * mid.cos() / w, c[1] + r * mid.sin() / w, z]
         };
         p.weights.extend([w, 1.0]);
@@ -391,11 +363,7 @@ impl RationalRuledPatch {
     fn space(&self) -> Result<SplineSpace> {
         let sp = SplineSpace::try_new(self.degree, self.knots.clone())?;
         if sp.dim() != self.weights.len() || sp.dim() != self.poles_a.len() || sp.dim() != self.poles_b.len() {
-            return Err(Error::DimensionMismatch {
-                what: "rational patch poles",
-                expected: sp.dim(),
-                got: self.weights.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "rational patch poles", expected: sp.dim(), got: self.weights.len() });
         }
         Ok(sp)
     }
@@ -599,12 +567,7 @@ impl Development {
 ///
 /// # Errors
 /// [`Error::Singular`] (not expected), [`Error::NonFinite`].
-pub fn joint_projection(
-    space: &TrigSplineSpace,
-    f0: &dyn SupportFunction,
-    f1: &dyn SupportFunction,
-    form: DeviationForm,
-) -> Result<(TrigSpline, TrigSpline)> {
+pub fn joint_projection(space: &TrigSplineSpace, f0: &dyn SupportFunction, f1: &dyn SupportFunction, form: DeviationForm) -> Result<(TrigSpline, TrigSpline)> {
     let n = space.dim();
     let g = space.gram();
     let a = form.matrix();
@@ -633,23 +596,14 @@ pub fn joint_projection(
 
 /// The distance (17) `∫₀^{2π} q(f₀ − g₀, f₁ − g₁) dφ` (quadrature split at the
 /// breakpoints of all four functions).
-pub fn distance17(
-    f0: &dyn SupportFunction,
-    f1: &dyn SupportFunction,
-    g0: &dyn SupportFunction,
-    g1: &dyn SupportFunction,
-    form: DeviationForm,
-) -> f64 {
+pub fn distance17(f0: &dyn SupportFunction, f1: &dyn SupportFunction, g0: &dyn SupportFunction, g1: &dyn SupportFunction, form: DeviationForm) -> f64 {
     let mut br = f0.breakpoints();
     br.extend(f1.breakpoints());
     br.extend(g0.breakpoints());
     br.extend(g1.breakpoints());
     br.sort_by(f64::total_cmp);
     br.dedup();
-    quadrature(4, &br)
-        .into_iter()
-        .map(|(_, phi, w)| w * form.q(f0.support(phi) - g0.support(phi), f1.support(phi) - g1.support(phi)))
-        .sum()
+    quadrature(4, &br).into_iter().map(|(_, phi, w)| w * form.q(f0.support(phi) - g0.support(phi), f1.support(phi) - g1.support(phi))).sum()
 }
 
 /// Sampled Hausdorff distance between the contour of `original` and the arc spline of
@@ -673,10 +627,7 @@ pub fn contour_deviation(original: &dyn SupportFunction, approx: &TrigSpline) ->
 
 fn support_deviation(f: &dyn SupportFunction, g: &TrigSpline) -> f64 {
     let m = 64 * g.len();
-    (0..m)
-        .map(|i| TAU * (i as f64 + 0.5) / m as f64)
-        .map(|phi| (f.support(phi) - g.eval(phi)).abs())
-        .fold(0.0, f64::max)
+    (0..m).map(|i| TAU * (i as f64 + 0.5) / m as f64).map(|phi| (f.support(phi) - g.eval(phi)).abs()).fold(0.0, f64::max)
 }
 
 /// Approximates the developable surface between two convex contours, `contour0` on
@@ -687,12 +638,7 @@ fn support_deviation(f: &dyn SupportFunction, g: &TrigSpline) -> f64 {
 /// # Errors
 /// [`Error::Geometry`] for non-convex or degenerate contours, [`Error::InvalidSpace`]
 /// for a level outside `[2, MAX_TRIG_LEVEL]`.
-pub fn cone_spline_approximation(
-    contour0: &[[f64; 2]],
-    contour1: &[[f64; 2]],
-    level: usize,
-    form: DeviationForm,
-) -> Result<ConeSpline> {
+pub fn cone_spline_approximation(contour0: &[[f64; 2]], contour1: &[[f64; 2]], level: usize, form: DeviationForm) -> Result<ConeSpline> {
     let f0 = ConvexPolygon::new(contour0)?;
     let f1 = ConvexPolygon::new(contour1)?;
     ConeSpline::approximate(&f0, &f1, 1.0, level, form)
@@ -703,12 +649,7 @@ pub fn cone_spline_approximation(
 ///
 /// # Errors
 /// As [`Frame::from_loops`] and [`cone_spline_approximation`].
-pub fn cone_spline_between_loops(
-    loop0: &[[f64; 3]],
-    loop1: &[[f64; 3]],
-    level: usize,
-    form: DeviationForm,
-) -> Result<ConeSpline> {
+pub fn cone_spline_between_loops(loop0: &[[f64; 3]], loop1: &[[f64; 3]], level: usize, form: DeviationForm) -> Result<ConeSpline> {
     let lf = Frame::from_loops(loop0, loop1)?;
     let f0 = ConvexPolygon::new(&lf.contour0)?;
     let f1 = ConvexPolygon::new(&lf.contour1)?;
@@ -725,13 +666,7 @@ impl ConeSpline {
     /// # Errors
     /// [`Error::InvalidSpace`] for a bad level, [`Error::Geometry`] for a bad height,
     /// [`Error::NonFinite`] if a support function returns NaN.
-    pub fn approximate(
-        f0: &dyn SupportFunction,
-        f1: &dyn SupportFunction,
-        height: f64,
-        level: usize,
-        form: DeviationForm,
-    ) -> Result<Self> {
+    pub fn approximate(f0: &dyn SupportFunction, f1: &dyn SupportFunction, height: f64, level: usize, form: DeviationForm) -> Result<Self> {
         TrigSplineSpace::new(level)?;
         let mut levels = Vec::new();
         let mut last = None;
@@ -764,11 +699,7 @@ impl ConeSpline {
     /// non-positive or non-finite height.
     pub fn from_splines(bottom: TrigSpline, top: TrigSpline, height: f64, form: DeviationForm) -> Result<Self> {
         if bottom.len() != top.len() {
-            return Err(Error::DimensionMismatch {
-                what: "top arc spline pieces",
-                expected: bottom.len(),
-                got: top.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "top arc spline pieces", expected: bottom.len(), got: top.len() });
         }
         if !(height.is_finite() && height > 0.0) {
             return Err(Error::Geometry(format!("height {height} between the planes must be positive")));
@@ -792,13 +723,7 @@ impl ConeSpline {
     /// The whole closed chain as one rational patch (double knots at the breakpoints,
     /// G1 there), in world coordinates.
     pub fn chain_patch(&self) -> RationalRuledPatch {
-        let mut p = RationalRuledPatch {
-            degree: 2,
-            knots: Vec::new(),
-            weights: Vec::new(),
-            poles_a: Vec::new(),
-            poles_b: Vec::new(),
-        };
+        let mut p = RationalRuledPatch { degree: 2, knots: Vec::new(), weights: Vec::new(), poles_a: Vec::new(), poles_b: Vec::new() };
         for (i, c) in self.cones.iter().enumerate() {
             append_arcs(&mut p, c, i == 0);
         }
@@ -862,9 +787,7 @@ impl ConeSpline {
                 for (idx, f, sa) in &flats {
                     let (bot, top) = f.sample(m, &Rigid::identity());
                     let (xmin, xmax, ymin) =
-                        bot.iter().chain(&top).fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY), |b, p| {
-                            (b.0.min(p[0]), b.1.max(p[0]), b.2.min(p[1]))
-                        });
+                        bot.iter().chain(&top).fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY), |b, p| (b.0.min(p[0]), b.1.max(p[0]), b.2.min(p[1])));
                     let shift = Rigid { c: 1.0, s: 0.0, t: [cursor - xmin, -ymin] };
                     let bot: Vec<[f64; 2]> = bot.iter().map(|p| shift.apply(*p)).collect();
                     let top: Vec<[f64; 2]> = top.iter().map(|p| shift.apply(*p)).collect();
@@ -1008,23 +931,12 @@ impl ConeFlat {
 
     /// Develops `[a, b]` from the state (ψ(a), F_d(a)); splits when the interpolants
     /// have not converged. Returns the state at `b`.
-    fn build(
-        cone: &ConePiece,
-        d: usize,
-        a: f64,
-        b: f64,
-        state: (f64, [f64; 2]),
-        depth: usize,
-        out: &mut Vec<FlatSub>,
-    ) -> Result<(f64, [f64; 2])> {
+    fn build(cone: &ConePiece, d: usize, a: f64, b: f64, state: (f64, [f64; 2]), depth: usize, out: &mut Vec<FlatSub>) -> Result<(f64, [f64; 2])> {
         let nn = 33;
         let t = cheb::nodes(nn, a, b);
         let geo: Vec<_> = t.iter().map(|&phi| directrix_geometry(cone, d, phi)).collect();
         if geo.iter().any(|g| !(g.0.is_finite() && g.2.is_finite() && g.3.is_finite())) {
-            return Err(Error::Geometry(format!(
-                "cone {} cannot be developed (ruling tangent to its directrix)",
-                cone.index
-            )));
+            return Err(Error::Geometry(format!("cone {} cannot be developed (ruling tangent to its directrix)", cone.index)));
         }
         let psi_dot = Cheb::from_values(&geo.iter().map(|g| g.0).collect::<Vec<_>>(), a, b);
         let beta = Cheb::from_values(&geo.iter().map(|g| g.2).collect::<Vec<_>>(), a, b);
@@ -1037,10 +949,8 @@ impl ConeFlat {
         }
         let psi = psi_dot.antiderivative();
         let psis: Vec<f64> = t.iter().map(|&x| state.0 + psi.eval(x)).collect();
-        let vx = Cheb::from_values(&psis.iter().zip(&geo).map(|(p, g)| g.1 * p.cos()).collect::<Vec<_>>(), a, b)
-            .antiderivative();
-        let vy = Cheb::from_values(&psis.iter().zip(&geo).map(|(p, g)| g.1 * p.sin()).collect::<Vec<_>>(), a, b)
-            .antiderivative();
+        let vx = Cheb::from_values(&psis.iter().zip(&geo).map(|(p, g)| g.1 * p.cos()).collect::<Vec<_>>(), a, b).antiderivative();
+        let vy = Cheb::from_values(&psis.iter().zip(&geo).map(|(p, g)| g.1 * p.sin()).collect::<Vec<_>>(), a, b).antiderivative();
         let mut cols = [vec![0.0; nn], vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]];
         for k in 0..nn {
             let fd = [state.1[0] + vx.eval(t[k]), state.1[1] + vy.eval(t[k])];
@@ -1098,8 +1008,7 @@ impl ConeFlat {
         let (xg, wg) = gauss_legendre(48);
         let mut green = 0.0;
         for sub in &self.subs {
-            let (dx0, dy0, dx1, dy1) =
-                (sub.x0.derivative(), sub.y0.derivative(), sub.x1.derivative(), sub.y1.derivative());
+            let (dx0, dy0, dx1, dy1) = (sub.x0.derivative(), sub.y0.derivative(), sub.x1.derivative(), sub.y1.derivative());
             for (x, w) in xg.iter().zip(&wg) {
                 let phi = 0.5 * (sub.a + sub.b) + 0.5 * (sub.b - sub.a) * x;
                 let wt = w * 0.5 * (sub.b - sub.a);
@@ -1111,8 +1020,7 @@ impl ConeFlat {
         let first = &self.subs[0];
         let last = &self.subs[self.subs.len() - 1];
         let cross = |p: [f64; 2], q: [f64; 2]| 0.5 * (p[0] * q[1] - p[1] * q[0]);
-        let (pa0, pa1) =
-            ([first.x0.eval(first.a), first.y0.eval(first.a)], [first.x1.eval(first.a), first.y1.eval(first.a)]);
+        let (pa0, pa1) = ([first.x0.eval(first.a), first.y0.eval(first.a)], [first.x1.eval(first.a), first.y1.eval(first.a)]);
         let (pb0, pb1) = ([last.x0.eval(last.b), last.y0.eval(last.b)], [last.x1.eval(last.b), last.y1.eval(last.b)]);
         (green + cross(pb0, pb1) + cross(pa1, pa0)).abs()
     }

@@ -56,10 +56,7 @@ impl FilterBank {
         let gram_fine = symmetrised(&gram_fine);
         let gp = &gram_fine * &p;
         let gram_coarse = symmetrised(&(p.transpose() * &gp));
-        let chol0 = gram_coarse
-            .clone()
-            .cholesky()
-            .ok_or_else(|| Error::Singular("coarse Gram matrix PᵀGP is not positive definite".into()))?;
+        let chol0 = gram_coarse.clone().cholesky().ok_or_else(|| Error::Singular("coarse Gram matrix PᵀGP is not positive definite".into()))?;
         let a = chol0.solve(&gp.transpose());
         // Euclidean orthonormal complement of range(G P) = null(Pᵀ G)
         let qr = gp.clone().qr();
@@ -69,11 +66,8 @@ impl FilterBank {
         // G-orthonormalise: Q = Q₂ L⁻ᵀ with L Lᵀ = Q₂ᵀ G Q₂
         let s = symmetrised(&(q2.transpose() * &gram_fine * &q2));
         let q = if n1 > n0 {
-            let l =
-                s.cholesky().ok_or_else(|| Error::Singular("wavelet Gram matrix is not positive definite".into()))?.l();
-            let x = l
-                .solve_lower_triangular(&q2.transpose())
-                .ok_or_else(|| Error::Singular("wavelet Gram factor is singular".into()))?;
+            let l = s.cholesky().ok_or_else(|| Error::Singular("wavelet Gram matrix is not positive definite".into()))?.l();
+            let x = l.solve_lower_triangular(&q2.transpose()).ok_or_else(|| Error::Singular("wavelet Gram factor is singular".into()))?;
             x.transpose()
         } else {
             DMatrix::zeros(n1, 0)
@@ -134,11 +128,7 @@ impl FilterBank {
     /// [`Error::DimensionMismatch`] if `fine` has the wrong length.
     pub fn analyse(&self, fine: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         if fine.len() != self.fine_dim() {
-            return Err(Error::DimensionMismatch {
-                what: "fine coefficients",
-                expected: self.fine_dim(),
-                got: fine.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "fine coefficients", expected: self.fine_dim(), got: fine.len() });
         }
         let f = DVector::from_column_slice(fine);
         let c = &self.a * &f;
@@ -152,18 +142,10 @@ impl FilterBank {
     /// [`Error::DimensionMismatch`] if a slice has the wrong length.
     pub fn synthesise(&self, coarse: &[f64], detail: &[f64]) -> Result<Vec<f64>> {
         if coarse.len() != self.coarse_dim() {
-            return Err(Error::DimensionMismatch {
-                what: "coarse coefficients",
-                expected: self.coarse_dim(),
-                got: coarse.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "coarse coefficients", expected: self.coarse_dim(), got: coarse.len() });
         }
         if detail.len() != self.detail_dim() {
-            return Err(Error::DimensionMismatch {
-                what: "detail coefficients",
-                expected: self.detail_dim(),
-                got: detail.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "detail coefficients", expected: self.detail_dim(), got: detail.len() });
         }
         let c = DVector::from_column_slice(coarse);
         let d = DVector::from_column_slice(detail);

@@ -23,9 +23,8 @@ pub mod trig;
 pub mod wavelet;
 
 pub use cone_spline::{
-    cone_spline_approximation, cone_spline_between_loops, contour_deviation, distance17, joint_projection, ConeKind,
-    ConePiece, ConeSpline, DevelopOptions, DevelopedCone, Development, DeviationForm, FlatLayout, Frame, LevelReport,
-    LoopFrame, RationalRuledPatch,
+    cone_spline_approximation, cone_spline_between_loops, contour_deviation, distance17, joint_projection, ConeKind, ConePiece, ConeSpline, DevelopOptions,
+    DevelopedCone, Development, DeviationForm, FlatLayout, Frame, LevelReport, LoopFrame, RationalRuledPatch,
 };
 pub use filter::FilterBank;
 pub use plot::figure9_svg;

@@ -148,9 +148,7 @@ pub fn figure9_svg(f0: &dyn SupportFunction, f1: &dyn SupportFunction, approxima
         let x1 = 2.0 * PAD + PANEL_W;
         frame(&mut out, x1, y0);
         axis_labels(&mut out, x1, y0, smin, smax, "support functions");
-        let gmap = |p: f64, v: f64, lo: f64, hi: f64, xo: f64| {
-            [xo + PANEL_W * p / TAU, y0 + PANEL_H * (1.0 - (v - lo) / (hi - lo))]
-        };
+        let gmap = |p: f64, v: f64, lo: f64, hi: f64, xo: f64| [xo + PANEL_W * p / TAU, y0 + PANEL_H * (1.0 - (v - lo) / (hi - lo))];
         for (f, col) in [(f0, BOTTOM_COLOUR), (f1, TOP_COLOUR)] {
             let pts: Vec<[f64; 2]> = phis.iter().map(|&p| gmap(p, f.support(p), smin, smax, x1)).collect();
             polyline(&mut out, &pts, col, 0.8, r.steps.is_some());
@@ -166,8 +164,7 @@ pub fn figure9_svg(f0: &dyn SupportFunction, f1: &dyn SupportFunction, approxima
         frame(&mut out, x2, y0);
         axis_labels(&mut out, x2, y0, rmin, rmax, "curvature radii");
         for (f, col) in [(f0, BOTTOM_COLOUR), (f1, TOP_COLOUR)] {
-            let pts: Vec<[f64; 2]> =
-                phis.iter().map(|&p| gmap(p, f.curvature_radius(p).clamp(rmin, rmax), rmin, rmax, x2)).collect();
+            let pts: Vec<[f64; 2]> = phis.iter().map(|&p| gmap(p, f.curvature_radius(p).clamp(rmin, rmax), rmin, rmax, x2)).collect();
             polyline(&mut out, &pts, col, 0.8, r.steps.is_some());
         }
         if let Some((a, b)) = &r.steps {
@@ -226,28 +223,16 @@ impl Bounds {
 }
 
 fn frame(out: &mut String, x: f64, y: f64) {
-    let _ = writeln!(
-        out,
-        r##"<rect x="{x}" y="{y}" width="{PANEL_W}" height="{PANEL_H}" fill="none" stroke="#999" stroke-width="0.6"/>"##
-    );
+    let _ = writeln!(out, r##"<rect x="{x}" y="{y}" width="{PANEL_W}" height="{PANEL_H}" fill="none" stroke="#999" stroke-width="0.6"/>"##);
 }
 
 fn axis_labels(out: &mut String, x: f64, y: f64, lo: f64, hi: f64, name: &str) {
     let _ = writeln!(out, r#"<text x="{}" y="{}" font-size="9">{:.4}</text>"#, x + 2.0, y + 10.0, hi);
     let _ = writeln!(out, r#"<text x="{}" y="{}" font-size="9">{:.4}</text>"#, x + 2.0, y + PANEL_H - 3.0, lo);
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="{}" font-size="9" text-anchor="end">{name}, φ ∈ [0, 2π]</text>"#,
-        x + PANEL_W - 2.0,
-        y + PANEL_H + 12.0
-    );
+    let _ = writeln!(out, r#"<text x="{}" y="{}" font-size="9" text-anchor="end">{name}, φ ∈ [0, 2π]</text>"#, x + PANEL_W - 2.0, y + PANEL_H + 12.0);
     if lo < 0.0 && hi > 0.0 {
         let zy = y + PANEL_H * (1.0 - (0.0 - lo) / (hi - lo));
-        let _ = writeln!(
-            out,
-            r##"<line x1="{x}" y1="{zy:.3}" x2="{}" y2="{zy:.3}" stroke="#bbb" stroke-width="0.5"/>"##,
-            x + PANEL_W
-        );
+        let _ = writeln!(out, r##"<line x1="{x}" y1="{zy:.3}" x2="{}" y2="{zy:.3}" stroke="#bbb" stroke-width="0.5"/>"##, x + PANEL_W);
     }
 }
 
@@ -257,9 +242,5 @@ fn polyline(out: &mut String, pts: &[[f64; 2]], colour: &str, width: f64, dashed
         let _ = write!(d, "{:.3},{:.3} ", p[0], p[1]);
     }
     let dash = if dashed { r#" stroke-dasharray="4 3""# } else { "" };
-    let _ = writeln!(
-        out,
-        r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="{width}"{dash}/>"#,
-        d.trim_end()
-    );
+    let _ = writeln!(out, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="{width}"{dash}/>"#, d.trim_end());
 }

@@ -147,10 +147,7 @@ impl TrigSpline {
     /// [`Error::InvalidSpace`] for fewer than 3 pieces, [`Error::NonFinite`].
     pub fn from_local(pieces: Vec<[f64; 3]>) -> Result<Self> {
         if pieces.len() < 3 {
-            return Err(Error::InvalidSpace(format!(
-                "{} pieces are too few for a C¹ trigonometric spline",
-                pieces.len()
-            )));
+            return Err(Error::InvalidSpace(format!("{} pieces are too few for a C¹ trigonometric spline", pieces.len())));
         }
         if pieces.iter().flatten().any(|v| !v.is_finite()) {
             return Err(Error::NonFinite("trigonometric spline pieces".into()));
@@ -322,9 +319,7 @@ impl ConvexPolygon {
         let diam = poly.diameter();
         let worst = points.iter().map(|&p| poly.distance_to_contour(p)).fold(0.0, f64::max);
         if worst > 1e-6 * diam {
-            return Err(Error::Geometry(format!(
-                "contour is not convex: a point lies {worst:.3e} inside its convex hull (diameter {diam:.3e})"
-            )));
+            return Err(Error::Geometry(format!("contour is not convex: a point lies {worst:.3e} inside its convex hull (diameter {diam:.3e})")));
         }
         Ok(poly)
     }
@@ -343,13 +338,11 @@ impl ConvexPolygon {
         if p.len() < 3 {
             return Err(Error::Geometry(format!("a contour needs at least 3 distinct points, got {}", p.len())));
         }
-        let cross =
-            |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+        let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
         let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
         for pass in 0..2 {
             let start = hull.len();
-            let iter: Box<dyn Iterator<Item = &[f64; 2]>> =
-                if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+            let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
             for &q in iter {
                 while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
                     hull.pop();
@@ -379,11 +372,7 @@ impl ConvexPolygon {
             })
             .collect();
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Ok(Self {
-            vertices: hull,
-            angles: pairs.iter().map(|p| p.0).collect(),
-            owner: pairs.iter().map(|p| p.1).collect(),
-        })
+        Ok(Self { vertices: hull, angles: pairs.iter().map(|p| p.0).collect(), owner: pairs.iter().map(|p| p.1).collect() })
     }
 
     /// Hull vertices, counter-clockwise.
@@ -619,9 +608,7 @@ impl TrigSplineSpace {
     /// [`Error::InvalidSpace`] outside that range.
     pub fn new(level: usize) -> Result<Self> {
         if !(2..=MAX_TRIG_LEVEL).contains(&level) {
-            return Err(Error::InvalidSpace(format!(
-                "trigonometric spline level {level} outside [2, {MAX_TRIG_LEVEL}] (2^level pieces)"
-            )));
+            return Err(Error::InvalidSpace(format!("trigonometric spline level {level} outside [2, {MAX_TRIG_LEVEL}] (2^level pieces)")));
         }
         Ok(Self { level })
     }
@@ -660,11 +647,7 @@ impl TrigSplineSpace {
     pub fn spline(&self, x: &[f64]) -> Result<TrigSpline> {
         let n = self.dim();
         if x.len() != n {
-            return Err(Error::DimensionMismatch {
-                what: "trigonometric spline coefficients",
-                expected: n,
-                got: x.len(),
-            });
+            return Err(Error::DimensionMismatch { what: "trigonometric spline coefficients", expected: n, got: x.len() });
         }
         let b = self.basis_local();
         let pieces = (0..n)

@@ -67,8 +67,7 @@ pub fn dyadic_level(space: &SplineSpace) -> Option<usize> {
     if !n.is_power_of_two() {
         return None;
     }
-    let ok =
-        breaks.iter().enumerate().all(|(i, &(x, _))| (x - dyadic_knot(lo, hi, i + 1, n)).abs() <= 1e-12 * (hi - lo));
+    let ok = breaks.iter().enumerate().all(|(i, &(x, _))| (x - dyadic_knot(lo, hi, i + 1, n)).abs() <= 1e-12 * (hi - lo));
     ok.then(|| n.trailing_zeros() as usize)
 }
 
@@ -246,9 +245,7 @@ impl Multires {
     pub fn decompose(surface: &DevelopableType3, coarsest: usize, metric: &PlaneMetric) -> Result<Self> {
         metric.check_type3(0)?;
         let space = surface.space();
-        let j = dyadic_level(space).ok_or_else(|| {
-            Error::InvalidSpace("surface is not on dyadic knots (2^J uniform simple spans); project it first".into())
-        })?;
+        let j = dyadic_level(space).ok_or_else(|| Error::InvalidSpace("surface is not on dyadic knots (2^J uniform simple spans); project it first".into()))?;
         let mut m = Self::decompose_coordinates(
             space.degree(),
             space.domain(),
@@ -287,15 +284,7 @@ impl Multires {
         let rep = f2::approximate(surface, &target, metric, x_range)?;
         let mut m = Self::decompose(&rep.surface, coarsest, metric)?;
         m.reference = Some(surface.clone());
-        Ok((
-            m,
-            ProjectionReport {
-                projected: true,
-                level: finest,
-                objective: rep.objective,
-                max_deviation: rep.max_deviation,
-            },
-        ))
+        Ok((m, ProjectionReport { projected: true, level: finest, objective: rep.objective, max_deviation: rep.max_deviation }))
     }
 
     /// Decomposes a type-(2) surface (the dual curve in R³) on a dyadic space, with the
@@ -306,16 +295,8 @@ impl Multires {
     pub fn decompose_type2(surface: &DevelopableType2, coarsest: usize, metric: &PlaneMetric) -> Result<Self> {
         metric.check(0)?;
         let space = surface.space();
-        let j = dyadic_level(space)
-            .ok_or_else(|| Error::InvalidSpace("surface is not on dyadic knots (2^J uniform simple spans)".into()))?;
-        Self::decompose_coordinates(
-            space.degree(),
-            space.domain(),
-            j,
-            coarsest,
-            surface.coeffs().to_vec(),
-            metric.m.iter().map(|r| r.to_vec()).collect(),
-        )
+        let j = dyadic_level(space).ok_or_else(|| Error::InvalidSpace("surface is not on dyadic knots (2^J uniform simple spans)".into()))?;
+        Self::decompose_coordinates(space.degree(), space.domain(), j, coarsest, surface.coeffs().to_vec(), metric.m.iter().map(|r| r.to_vec()).collect())
     }
 
     /// Decomposes a vector spline given coordinate-wise on the dyadic space
@@ -342,11 +323,7 @@ impl Multires {
         let space = dyadic_space(degree, finest, domain.0, domain.1)?;
         for c in &coords {
             if c.len() != space.dim() {
-                return Err(Error::DimensionMismatch {
-                    what: "coordinate coefficients",
-                    expected: space.dim(),
-                    got: c.len(),
-                });
+                return Err(Error::DimensionMismatch { what: "coordinate coefficients", expected: space.dim(), got: c.len() });
             }
             if c.iter().any(|v| !v.is_finite()) {
                 return Err(Error::NonFinite("coordinate coefficients".into()));
@@ -370,16 +347,7 @@ impl Multires {
             cur = next;
         }
         details_rev.reverse();
-        Ok(Self {
-            degree,
-            domain,
-            coarse_level: coarsest,
-            coarse: cur,
-            details: details_rev,
-            metric,
-            banks,
-            reference: None,
-        })
+        Ok(Self { degree, domain, coarse_level: coarsest, coarse: cur, details: details_rev, metric, banks, reference: None })
     }
 
     /// Finest level `J = j₀ + number of detail levels`.
@@ -414,20 +382,12 @@ impl Multires {
     /// if the public fields were edited inconsistently.
     pub fn coefficients(&self, level: usize) -> Result<Vec<Vec<f64>>> {
         if level < self.coarse_level || level > self.finest_level() {
-            return Err(Error::InvalidSpace(format!(
-                "level {level} outside the decomposition's levels [{}, {}]",
-                self.coarse_level,
-                self.finest_level()
-            )));
+            return Err(Error::InvalidSpace(format!("level {level} outside the decomposition's levels [{}, {}]", self.coarse_level, self.finest_level())));
         }
         let mut cur = self.coarse.clone();
         for (bank, det) in self.banks.iter().zip(&self.details).take(level - self.coarse_level) {
             if det.len() != cur.len() {
-                return Err(Error::DimensionMismatch {
-                    what: "detail coordinates",
-                    expected: cur.len(),
-                    got: det.len(),
-                });
+                return Err(Error::DimensionMismatch { what: "detail coordinates", expected: cur.len(), got: det.len() });
             }
             cur = cur.iter().zip(det).map(|(c, d)| bank.synthesise(c, d)).collect::<Result<_>>()?;
         }
@@ -441,11 +401,7 @@ impl Multires {
     /// As [`Multires::coefficients`]; [`Error::DimensionMismatch`] if `d ≠ 2`.
     pub fn reconstruct(&self, level: usize) -> Result<DevelopableType3> {
         if self.coordinates() != 2 {
-            return Err(Error::DimensionMismatch {
-                what: "dual curve coordinates (type 3)",
-                expected: 2,
-                got: self.coordinates(),
-            });
+            return Err(Error::DimensionMismatch { what: "dual curve coordinates (type 3)", expected: 2, got: self.coordinates() });
         }
         let mut c = self.coefficients(level)?;
         let u1 = c.pop().unwrap_or_default();
@@ -459,11 +415,7 @@ impl Multires {
     /// As [`Multires::coefficients`]; [`Error::DimensionMismatch`] if `d ≠ 3`.
     pub fn reconstruct_type2(&self, level: usize) -> Result<DevelopableType2> {
         if self.coordinates() != 3 {
-            return Err(Error::DimensionMismatch {
-                what: "dual curve coordinates (type 2)",
-                expected: 3,
-                got: self.coordinates(),
-            });
+            return Err(Error::DimensionMismatch { what: "dual curve coordinates (type 2)", expected: 3, got: self.coordinates() });
         }
         let c = self.coefficients(level)?;
         DevelopableType2::try_new(self.space(level)?, c[0].clone(), c[1].clone(), c[2].clone())

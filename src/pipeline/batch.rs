@@ -239,11 +239,8 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions, threads: Option<usize>
     // (2 s of slack for file systems with coarse modification times)
     let since = started.checked_sub(std::time::Duration::from_secs(2)).unwrap_or(SystemTime::UNIX_EPOCH);
     let fresh = std::fs::metadata(&report_path).and_then(|m| m.modified()).is_ok_and(|t| t >= since);
-    let report: Option<serde_json::Value> = if fresh && code != EXIT_BAD_INPUT {
-        std::fs::read(&report_path).ok().and_then(|b| serde_json::from_slice(&b).ok())
-    } else {
-        None
-    };
+    let report: Option<serde_json::Value> =
+        if fresh && code != EXIT_BAD_INPUT { std::fs::read(&report_path).ok().and_then(|b| serde_json::from_slice(&b).ok()) } else { None };
     let r = report.as_ref();
     let num = |k: &str| r.and_then(|r| r[k].as_f64());
     BatchRow {

@@ -55,12 +55,7 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<Vec<usize>> {
     let diag = bbox_diagonal(&mesh.positions);
     let eps = if diag > 0.0 { 1e-9 * diag } else { 1e-12 };
     let mut ids: HashMap<[i64; 3], usize> = HashMap::new();
-    let weld: Vec<usize> = mesh
-        .positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| *ids.entry(p.map(|x| (x / eps).round() as i64)).or_insert(i))
-        .collect();
+    let weld: Vec<usize> = mesh.positions.iter().enumerate().map(|(i, p)| *ids.entry(p.map(|x| (x / eps).round() as i64)).or_insert(i)).collect();
     let mut count: HashMap<(usize, usize), usize> = HashMap::new();
     let mut directed = Vec::new();
     for t in &mesh.triangles {
@@ -107,9 +102,7 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<Vec<usize>> {
             }
         }
     }
-    let length = |l: &Vec<usize>| -> f64 {
-        (0..l.len()).map(|i| norm3(&sub3(&mesh.positions[l[(i + 1) % l.len()]], &mesh.positions[l[i]]))).sum()
-    };
+    let length = |l: &Vec<usize>| -> f64 { (0..l.len()).map(|i| norm3(&sub3(&mesh.positions[l[(i + 1) % l.len()]], &mesh.positions[l[i]]))).sum() };
     loops.sort_by(|a, b| length(b).total_cmp(&length(a)));
     loops
 }
@@ -151,9 +144,7 @@ fn surface_distance(cs: &ConeSpline, p: &[f64; 3]) -> f64 {
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let d = (0..=4)
-                .map(|k| ruling_distance(c, p, c.phi[0] + (c.phi[1] - c.phi[0]) * k as f64 / 4.0))
-                .fold(f64::INFINITY, f64::min);
+            let d = (0..=4).map(|k| ruling_distance(c, p, c.phi[0] + (c.phi[1] - c.phi[0]) * k as f64 / 4.0)).fold(f64::INFINITY, f64::min);
             (d, i)
         })
         .collect();
@@ -161,12 +152,7 @@ fn surface_distance(cs: &ConeSpline, p: &[f64; 3]) -> f64 {
     let bound = coarse.first().map_or(f64::INFINITY, |c| c.0);
     // a piece can only hold a nearer point if its coarse distance is within its
     // sampling error of the bound; refine the 4 best and every piece below the bound
-    coarse
-        .iter()
-        .enumerate()
-        .filter(|(rank, (d, _))| *rank < 4 || *d <= bound)
-        .map(|(_, &(_, i))| cone_distance(&cs.cones[i], p))
-        .fold(f64::INFINITY, f64::min)
+    coarse.iter().enumerate().filter(|(rank, (d, _))| *rank < 4 || *d <= bound).map(|(_, &(_, i))| cone_distance(&cs.cones[i], p)).fold(f64::INFINITY, f64::min)
 }
 
 fn level_entries(cs: &ConeSpline) -> Vec<serde_json::Value> {
@@ -212,10 +198,7 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
     let bad_input = |reason: String| Error::Input { path: input.to_path_buf(), reason };
     let loops = boundary_loops(mesh);
     if loops.len() < 2 {
-        return Err(bad_input(format!(
-            "cone splines need an open tube-like mesh with two boundary loops (the contours), found {}",
-            loops.len()
-        )));
+        return Err(bad_input(format!("cone splines need an open tube-like mesh with two boundary loops (the contours), found {}", loops.len())));
     }
     let pts = |l: &Vec<usize>| l.iter().map(|&i| mesh.positions[i]).collect::<Vec<[f64; 3]>>();
     let (loop0, loop1) = (pts(&loops[0]), pts(&loops[1]));
@@ -341,8 +324,7 @@ pub fn run_cones(input: &Path, outdir: &Path, opts: &ConesOptions) -> Result<ser
         "cone_spline": cs.report(),
         "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
     });
-    let text = serde_json::to_vec_pretty(&report)
-        .map_err(|e| Error::Output { path: report_path.clone(), reason: e.to_string() })?;
+    let text = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: report_path.clone(), reason: e.to_string() })?;
     write_atomic(&report_path, &text)?;
     set.commit()?;
     Ok(report)

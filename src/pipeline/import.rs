@@ -50,12 +50,7 @@ impl Input {
             return None;
         }
         let shown: Vec<&str> = named.iter().take(20).map(String::as_str).collect();
-        Some(format!(
-            "{} face(s) of a surface type that is never developable: {}{}",
-            named.len(),
-            shown.join(", "),
-            if named.len() > 20 { ", …" } else { "" }
-        ))
+        Some(format!("{} face(s) of a surface type that is never developable: {}{}", named.len(), shown.join(", "), if named.len() > 20 { ", …" } else { "" }))
     }
 }
 
@@ -84,11 +79,9 @@ pub fn apply_units(mut input: Input, declared: Option<LengthUnit>, output: Optio
                 ))
             }
             (None, LengthUnit::Unitless) => {}
-            (None, own) => input.notes.push(format!(
-                "the file's coordinates are read as {} (--units), not as the {} its format assumes",
-                u.short_name(),
-                own.short_name()
-            )),
+            (None, own) => {
+                input.notes.push(format!("the file's coordinates are read as {} (--units), not as the {} its format assumes", u.short_name(), own.short_name()))
+            }
         }
         input.unit = u;
     }
@@ -180,7 +173,8 @@ pub fn format_by_content(head: &[u8]) -> Option<Format> {
 /// extension names a format torse reads.
 pub fn sniff_format(path: &Path) -> Result<(Format, Option<String>)> {
     let bad = |reason: String| Error::Input { path: path.to_path_buf(), reason };
-    let meta = std::fs::metadata(path).map_err(|e| bad(if e.kind() == std::io::ErrorKind::NotFound { "no such file".into() } else { format!("cannot read: {e}") }))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| bad(if e.kind() == std::io::ErrorKind::NotFound { "no such file".into() } else { format!("cannot read: {e}") }))?;
     if meta.is_dir() {
         return Err(bad("is a folder, not a file (give the model file itself)".into()));
     }

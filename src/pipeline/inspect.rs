@@ -644,7 +644,8 @@ impl Inspection {
                     };
                     by_type.push(format!("{n} {}{}", type_words(k, n), extra.unwrap_or_default()));
                 }
-                let _ = writeln!(t, "  {}: {} face{}: {}; area {}{area_u}", p.name, p.faces.len(), plural(p.faces.len()), by_type.join(", "), round_sig(p.area, 6));
+                let _ =
+                    writeln!(t, "  {}: {} face{}: {}; area {}{area_u}", p.name, p.faces.len(), plural(p.faces.len()), by_type.join(", "), round_sig(p.area, 6));
             }
             let _ = writeln!(t, "    {}: {}", if p.developable { "developable" } else { "not developable" }, p.reason);
             if !verbose {

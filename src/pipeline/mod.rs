@@ -1,5 +1,6 @@
 //! The converter users run: import → estimate → segment → fit → export / unfold.
 pub mod batch;
+pub mod cones;
 pub mod import;
 pub mod inspect;
 pub mod run;
@@ -8,4 +9,3 @@ pub mod sheet;
 pub mod trimmed;
 pub mod usage;
 pub mod validation;
-pub mod cones;

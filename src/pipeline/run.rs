@@ -146,7 +146,21 @@ impl Outputs {
 
 impl Default for PipelineOptions {
     fn default() -> Self {
-        Self { degree: 3, tolerance: None, limits: ImportLimits::default(), step: StepReadOptions::default(), max_control_planes: 130, keep_cuspidal_edge_out: true, lod: None, partial: false, outputs: Outputs::default(), progress: false, units: None, output_units: None, sheet: None }
+        Self {
+            degree: 3,
+            tolerance: None,
+            limits: ImportLimits::default(),
+            step: StepReadOptions::default(),
+            max_control_planes: 130,
+            keep_cuspidal_edge_out: true,
+            lod: None,
+            partial: false,
+            outputs: Outputs::default(),
+            progress: false,
+            units: None,
+            output_units: None,
+            sheet: None,
+        }
     }
 }
 
@@ -426,8 +440,7 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
     let nparts = mesh.part_of_triangle.iter().copied().max().map_or(1, |m| m as usize + 1);
     let mut out = Vec::new();
     for part in 0..nparts {
-        let tris: Vec<[u32; 3]> =
-            mesh.triangles.iter().zip(&mesh.part_of_triangle).filter(|(_, p)| **p as usize == part).map(|(t, _)| *t).collect();
+        let tris: Vec<[u32; 3]> = mesh.triangles.iter().zip(&mesh.part_of_triangle).filter(|(_, p)| **p as usize == part).map(|(t, _)| *t).collect();
         if tris.is_empty() {
             continue;
         }
@@ -453,7 +466,20 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
-        out.push(SegmentSamples { name, planar, points, normals: nn, weights: w, triangles: local, boundary, source_vertex: src, circular: None, ruled: None, strip: None, apex: None });
+        out.push(SegmentSamples {
+            name,
+            planar,
+            points,
+            normals: nn,
+            weights: w,
+            triangles: local,
+            boundary,
+            source_vertex: src,
+            circular: None,
+            ruled: None,
+            strip: None,
+            apex: None,
+        });
     }
     out
 }
@@ -635,12 +661,7 @@ fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec<String>) -
             }
             for ch in &nb.chains {
                 if ch.len() >= 2 {
-                    chains.push(SharedChain {
-                        a: si,
-                        b: nb.segment,
-                        points: ch.iter().map(|&v| mesh.positions[v as usize]).collect(),
-                        vertices: ch.clone(),
-                    });
+                    chains.push(SharedChain { a: si, b: nb.segment, points: ch.iter().map(|&v| mesh.positions[v as usize]).collect(), vertices: ch.clone() });
                 }
             }
         }
@@ -920,7 +941,13 @@ const STRIP_SPLIT_ROUNDS: usize = 6;
 /// `outer`, the face's one boundary loop sampled along its edges, gives each strip
 /// its outline ([`strip_outlines`]); without it (or where it cannot be cut) the
 /// strips' outlines are their triangles'.
-fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredRuled, uvs: &[[f64; 2]], outer: Option<&[[f64; 3]]>, tol: f64) -> Option<Vec<SegmentSamples>> {
+fn twisted_face_strips(
+    seg: &SegmentSamples,
+    stored: &crate::ruled_face::StoredRuled,
+    uvs: &[[f64; 2]],
+    outer: Option<&[[f64; 3]]>,
+    tol: f64,
+) -> Option<Vec<SegmentSamples>> {
     use crate::ruled_face::RuledPatchSurface;
     let surface = RuledPatchSurface::new(stored.patch.clone(), false).ok()?;
     let (d0, d1) = stored.patch.t_domain();
@@ -946,7 +973,11 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
         .iter()
         .filter_map(|&b| {
             let i = columns.partition_point(|&c| c < b);
-            let near = [i.checked_sub(1), Some(i)].into_iter().flatten().filter_map(|j| columns.get(j).copied()).min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()))?;
+            let near = [i.checked_sub(1), Some(i)]
+                .into_iter()
+                .flatten()
+                .filter_map(|j| columns.get(j).copied())
+                .min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()))?;
             (near > lo + eps && near < hi - eps).then_some(near)
         })
         .collect();
@@ -985,7 +1016,13 @@ fn twisted_face_strips(seg: &SegmentSamples, stored: &crate::ruled_face::StoredR
             let (a, b) = (if k == 0 { lo } else { cuts[k - 1] }, if k == cuts.len() { hi } else { cuts[k] });
             let mid = 0.5 * (a + b);
             let i = columns.partition_point(|&x| x < mid);
-            if let Some(&m) = [i.checked_sub(1), Some(i)].iter().flatten().filter_map(|&j| columns.get(j)).filter(|&&x| x > a + eps && x < b - eps).min_by(|x, y| (*x - mid).abs().total_cmp(&(*y - mid).abs())) {
+            if let Some(&m) = [i.checked_sub(1), Some(i)]
+                .iter()
+                .flatten()
+                .filter_map(|&j| columns.get(j))
+                .filter(|&&x| x > a + eps && x < b - eps)
+                .min_by(|x, y| (*x - mid).abs().total_cmp(&(*y - mid).abs()))
+            {
                 more.push(m);
             }
         }
@@ -1288,7 +1325,11 @@ fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -
     let at_end = (te - hi).abs() < (te - lo).abs();
     tb.sort_by(f64::total_cmp);
     let median = tb[tb.len() / 2];
-    if at_end { median > te } else { median < te }
+    if at_end {
+        median > te
+    } else {
+        median < te
+    }
 }
 
 /// Why a fit that ends on the shared ruling of an inflection generator is not kept:
@@ -1347,7 +1388,9 @@ fn fit_trouble(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<Stri
         return None;
     }
     let to_output = coverage_distance(seg, f, tol)?;
-    (to_output > COVERAGE_SLACK * tol).then(|| format!("the trimmed surface leaves part of the input uncovered (a point of its triangles lies {} from it)", crate::figures::figure(to_output)))
+    (to_output > COVERAGE_SLACK * tol).then(|| {
+        format!("the trimmed surface leaves part of the input uncovered (a point of its triangles lies {} from it)", crate::figures::figure(to_output))
+    })
 }
 
 /// The distance a fitted piece's coverage check allows, as a multiple of the
@@ -1467,7 +1510,12 @@ fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Vec<u32>, usi
         let a = apex_of[t];
         for &u in &topo.adjacent[t] {
             let u = u as usize;
-            if u < nt && apex_of[u] == u32::MAX && !topo.degenerate[u] && !mesh.triangles[u].iter().any(|v| apexes.contains(v)) && mesh.triangles[u].iter().all(|&v| on_ruling(a, v)) {
+            if u < nt
+                && apex_of[u] == u32::MAX
+                && !topo.degenerate[u]
+                && !mesh.triangles[u].iter().any(|v| apexes.contains(v))
+                && mesh.triangles[u].iter().all(|&v| on_ruling(a, v))
+            {
                 apex_of[u] = a;
                 queue.push(u);
             }
@@ -1751,7 +1799,9 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         // against a planar face only its plane is imposed: the curved side's fit says
         // where it touches it (the chain may run a row of facets off the true line)
         // (but a cone fan's shared edge runs from its apex: it is a ruling itself)
-        let fan_edge = [sa, sb].iter().any(|s| s.apex.is_some_and(|a| c.points.iter().any(|p| norm3(&sub3(p, &a)) <= 1e-12 * norm3(&sub3(&c.points[0], &c.points[c.points.len() - 1])))));
+        let fan_edge = [sa, sb]
+            .iter()
+            .any(|s| s.apex.is_some_and(|a| c.points.iter().any(|p| norm3(&sub3(p, &a)) <= 1e-12 * norm3(&sub3(&c.points[0], &c.points[c.points.len() - 1])))));
         let plane_only = plane_side.is_some() && !fan_edge;
         out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa), plane_only }));
         out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb), plane_only }));
@@ -1874,7 +1924,11 @@ fn facet_sagitta(seg: &SegmentSamples) -> f64 {
     let mut sag: Vec<f64> = Vec::with_capacity(3 * seg.triangles.len());
     for t in &seg.triangles {
         for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            let (Some(p), Some(q), Some(n), Some(m)) = (seg.points.get(i as usize), seg.points.get(j as usize), seg.normals.get(i as usize), seg.normals.get(j as usize)) else { continue };
+            let (Some(p), Some(q), Some(n), Some(m)) =
+                (seg.points.get(i as usize), seg.points.get(j as usize), seg.normals.get(i as usize), seg.normals.get(j as usize))
+            else {
+                continue;
+            };
             let theta = dot3(n, m).abs().clamp(0.0, 1.0).acos();
             sag.push(0.5 * norm3(&sub3(q, p)) * (0.25 * theta).tan());
         }
@@ -1952,7 +2006,8 @@ fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[V
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
     // every boundary loop projected to the plane; the one enclosing the most area is
     // the outline, the others are holes (bolt holes, cut-outs)
-    let from_mesh = planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal).unwrap_or_default();
+    let from_mesh =
+        planar_loops(seg, snaps, seg.boundary.iter().map(|lp| lp.iter().map(|&i| (Some(i), seg.points[i])).collect()).collect(), c, normal).unwrap_or_default();
     // the edges' loops where they enclose what the face's triangles cover (a loop the
     // reader could not close, or a seam walked twice, encloses something else)
     let net = |l: &[PlanarLoop]| {
@@ -2034,12 +2089,20 @@ fn planar_loops(
                 };
                 let spread = j.samples.iter().filter_map(|&i| seg.points.get(i)).map(|p| off(p).1).fold(0.0f64, f64::max);
                 let eps = 2.0 * spread + 1e-9 * len2.sqrt();
-                let (lo, hi) = j.samples.iter().filter_map(|&i| seg.points.get(i)).map(|p| off(p).0).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+                let (lo, hi) = j
+                    .samples
+                    .iter()
+                    .filter_map(|&i| seg.points.get(i))
+                    .map(|p| off(p).0)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
                 let margin = eps / len2.sqrt();
-                entries.iter().map(|e| {
-                    let (t, o) = off(&e.1);
-                    o <= eps && t >= lo.min(0.0) - margin && t <= hi.max(1.0) + margin
-                }).collect()
+                entries
+                    .iter()
+                    .map(|e| {
+                        let (t, o) = off(&e.1);
+                        o <= eps && t >= lo.min(0.0) - margin && t <= hi.max(1.0) + margin
+                    })
+                    .collect()
             } else {
                 entries.iter().map(|e| e.0.is_some_and(|i| on.contains(&i))).collect()
             };
@@ -2082,7 +2145,15 @@ fn planar_loops(
 
 /// The report of a CAD face converted as it is (no fit): its kind, degree and
 /// parameter range, its samples' deviation and its area.
-fn exact_face_report(index: usize, seg: &SegmentSamples, kind: &str, degree: usize, t_range: (f64, f64), deviation: &crate::fit::DeviationStats, area_3d: f64) -> SegmentReport {
+fn exact_face_report(
+    index: usize,
+    seg: &SegmentSamples,
+    kind: &str,
+    degree: usize,
+    t_range: (f64, f64),
+    deviation: &crate::fit::DeviationStats,
+    area_3d: f64,
+) -> SegmentReport {
     SegmentReport {
         index,
         name: seg.name.clone(),
@@ -2113,10 +2184,13 @@ pub(super) fn densify_smooth_runs(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3
     let x = cross3(&normal, &seed);
     let x = x.map(|v| v / norm3(&x));
     let y = cross3(&normal, &x);
-    let local: Vec<[f64; 2]> = pts.iter().map(|p| {
-        let d = sub3(p, &c);
-        [dot3(&d, &x), dot3(&d, &y)]
-    }).collect();
+    let local: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|p| {
+            let d = sub3(p, &c);
+            [dot3(&d, &x), dot3(&d, &y)]
+        })
+        .collect();
     let mag = pts.iter().map(norm3).fold(0.0, f64::max);
     let contour = crate::arcs::recognize(&local, mag);
     let runs = crate::arcs::smooth_runs(&contour, pts.len());
@@ -2157,7 +2231,6 @@ pub(super) fn densify_smooth_runs(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3
 
 /// Most points per sample step along a planar CAD loop's smooth runs ([`densify_smooth_runs`]).
 const SMOOTH_RUN_DENSITY: usize = 16;
-
 
 /// For each segment of a CAD input, the face it covers whole (all the face's
 /// triangles and nothing else), if any: `None` throughout for a mesh.
@@ -2306,7 +2379,11 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
             let alone = SegmentFitOptions { joins: Vec::new(), ..sopts.clone() };
             let retry = fit_segment(&seg.points, &seg.normals, Some(&seg.weights), &seg.boundary, &alone);
             if retry.is_ok() {
-                notes.push(format!("{}: fitted without its joins to neighbouring segments (joined, {})", seg.name, fitted.as_ref().err().map_or(String::new(), |e| e.to_string())));
+                notes.push(format!(
+                    "{}: fitted without its joins to neighbouring segments (joined, {})",
+                    seg.name,
+                    fitted.as_ref().err().map_or(String::new(), |e| e.to_string())
+                ));
             }
             fitted = retry;
         }
@@ -2345,7 +2422,12 @@ fn fit_pass(segments: &[SegmentSamples], chains: &[SharedChain], opts: &Pipeline
                     };
                     if worse {
                         failure = Some(if dev > tol {
-                            Error::NotDevelopable { tolerance: tol, deviation: dev, location: format!("{} around {}: {why}", seg.name, place(seg, unit)), unit: unit.into() }
+                            Error::NotDevelopable {
+                                tolerance: tol,
+                                deviation: dev,
+                                location: format!("{} around {}: {why}", seg.name, place(seg, unit)),
+                                unit: unit.into(),
+                            }
                         } else {
                             Error::Folds { location: seg.name.clone(), reason: why }
                         });
@@ -2533,7 +2615,8 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         // triangles between), the rest as facets; kept if every piece fits
         // (over the curved pieces that fitted too: a fan may have been cut between
         // pieces that fitted and pieces that did not)
-        let curved: Vec<bool> = (0..mask.len()).map(|t| mask[t] || front.seg.segment_of_triangle.get(t).is_some_and(|&s| !front.seg.segments[s as usize].is_planar())).collect();
+        let curved: Vec<bool> =
+            (0..mask.len()).map(|t| mask[t] || front.seg.segment_of_triangle.get(t).is_some_and(|&s| !front.seg.segments[s as usize].is_planar())).collect();
         if let Some((apex_of, fans)) = cone_fans(&front, &curved, FAN_APEX_NEAR * tol) {
             let facets: Vec<bool> = mask.iter().zip(apex_of.iter()).map(|(&m, &a)| m && a == u32::MAX).collect();
             let by_fans = crate::segment::SegmentOptions {
@@ -2593,7 +2676,9 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
                 tol = by_noise;
                 tolerance_source = ToleranceSource::Noise;
             }
-            Err(e) if is_refusal(&e) => notes.push(format!("fitting again within {NOISE_TOLERANCE_FACTOR} times the estimated noise ({by_noise:.3e}) failed: {e}")),
+            Err(e) if is_refusal(&e) => {
+                notes.push(format!("fitting again within {NOISE_TOLERANCE_FACTOR} times the estimated noise ({by_noise:.3e}) failed: {e}"))
+            }
             Err(e) => return Err(e),
         }
     }
@@ -2603,13 +2688,12 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     let looser = match &pass.failure {
         Some(Error::NotDevelopable { deviation, .. }) if deviation.is_finite() && !pass.curved_both_ways && input.non_developable_faces().is_none() => {
             let candidate = round_up(1.2 * deviation, 2);
-            (candidate <= LOOSER_TOLERANCE_MAX_REL * diag && candidate > tol)
-                .then(|| attempt(candidate, &mut sw).ok())
-                .flatten()
-                .and_then(|(segs, _, mut p, _)| {
+            (candidate <= LOOSER_TOLERANCE_MAX_REL * diag && candidate > tol).then(|| attempt(candidate, &mut sw).ok()).flatten().and_then(
+                |(segs, _, mut p, _)| {
                     fit_planes(&input, &segs, &mut p, candidate).ok()?;
                     (p.failure.is_none() && p.refused.is_empty()).then_some(candidate)
-                })
+                },
+            )
         }
         _ => None,
     };
@@ -2628,8 +2712,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     if refused.is_empty() {
         super::trimmed::measure_to_trimmed_faces(&segments, &mut results, 4.0 * tol, input.cad.is_some());
     } else if opts.partial {
-        let kept: Vec<SegmentSamples> =
-            segments.iter().enumerate().filter(|(i, _)| !refused.iter().any(|r| r.0 == *i)).map(|(_, s)| s.clone()).collect();
+        let kept: Vec<SegmentSamples> = segments.iter().enumerate().filter(|(i, _)| !refused.iter().any(|r| r.0 == *i)).map(|(_, s)| s.clone()).collect();
         super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol, input.cad.is_some());
     }
     sw.lap("fit");
@@ -3260,7 +3343,14 @@ fn write_outputs(
         let name = format!("segment {i}: {}", seg.name);
         match r {
             SegmentResult::Planar { lifted: Some((outline, holes, offset)), origin, normal, .. } => {
-                faces.push(StepFace::TolerantPlanar { origin: *origin, normal: *normal, outline: outline.clone(), holes: holes.clone(), max_offset: *offset, name });
+                faces.push(StepFace::TolerantPlanar {
+                    origin: *origin,
+                    normal: *normal,
+                    outline: outline.clone(),
+                    holes: holes.clone(),
+                    max_offset: *offset,
+                    name,
+                });
             }
             SegmentResult::Planar { outline, holes, .. } => {
                 faces.push(StepFace::Planar { outline: outline.clone(), holes: holes.clone(), arcs: input.cad.is_some(), name });
@@ -3293,7 +3383,8 @@ fn write_outputs(
                     // consistently oriented
                     let mean_t = boundary.iter().map(|p| p[1]).sum::<f64>() / boundary.len() as f64;
                     let m = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
-                    let facing = crate::ruled_face::RuledPatchSurface::new(f.patch_world.clone(), false).ok().and_then(|sf| sf.normal(mean_t)).map(|n| dot3(&n, &m));
+                    let facing =
+                        crate::ruled_face::RuledPatchSurface::new(f.patch_world.clone(), false).ok().and_then(|sf| sf.normal(mean_t)).map(|n| dot3(&n, &m));
                     if input.cad.is_some() && facing.is_some_and(|d| d < 0.0) {
                         let mut patch = f.patch_world.clone();
                         std::mem::swap(&mut patch.poles_a, &mut patch.poles_b);
@@ -3336,7 +3427,11 @@ fn write_outputs(
             // where the strips of a twisted face meet them
             let edges = input.cad.as_ref().map_or(Vec::new(), |c| edges_cut_at_strips(&c.edges, results));
             let solids = input.cad.as_ref().map_or(Vec::new(), |c| solids_of(&input.mesh, c, segments));
-            if outputs.step { timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, &edges, &solids, unit)) } else { (Ok(()), 0.0) }
+            if outputs.step {
+                timed(&|| crate::io::step_out::write_step_with_edges(&step, &faces, &edges, &solids, unit))
+            } else {
+                (Ok(()), 0.0)
+            }
         },
     );
     // no surface file without its development
@@ -3409,8 +3504,16 @@ fn write_outputs(
             report.development = Some(dev_report);
             report.notes.extend(std::mem::take(&mut notes));
             let report_ref: &FitRunReport = report;
-            let r_dxf = if outputs.dxf { timed(&|| crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default())) } else { skip() };
-            let r_svg = if outputs.svg { timed(&|| crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default())) } else { skip() };
+            let r_dxf = if outputs.dxf {
+                timed(&|| crate::io::dxf::write_dxf_annotated(&dxf, &nested.pattern, &nested.annotations, &crate::io::dxf::DxfOptions::default()))
+            } else {
+                skip()
+            };
+            let r_svg = if outputs.svg {
+                timed(&|| crate::io::svg::write_svg_annotated(&svg, &nested.pattern, &nested.annotations, &crate::io::svg::SvgOptions::default()))
+            } else {
+                skip()
+            };
             let r_html = if outputs.html {
                 timed(&|| {
                     let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
@@ -3430,7 +3533,9 @@ fn write_outputs(
     );
     sw.lap("write");
     sw.laps.push(StageTime { stage: "develop_check".into(), seconds: t_check });
-    for (stage, (r, secs)) in [("write_step", (Ok(()), t_step)), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)] {
+    for (stage, (r, secs)) in
+        [("write_step", (Ok(()), t_step)), ("write_glb", r_glb), ("write_obj", r_obj), ("write_dxf", r_dxf), ("write_svg", r_svg), ("write_html", r_html)]
+    {
         r?;
         sw.laps.push(StageTime { stage: stage.into(), seconds: secs });
     }
@@ -3450,7 +3555,12 @@ mod tests {
     fn strip_outlines_are_the_loop_between_cuts_closed_by_lines_between_samples() {
         // the flat patch S(s, t) = (10 t, s, 0) and its boundary loop, sampled at
         // x = 0, 1, …, 10 along both sides and at the middle of both ends
-        let patch = crate::patch::RuledPatch { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], poles_a: vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]], poles_b: vec![[0.0, 1.0, 0.0], [10.0, 1.0, 0.0]] };
+        let patch = crate::patch::RuledPatch {
+            degree: 1,
+            knots: vec![0.0, 0.0, 1.0, 1.0],
+            poles_a: vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]],
+            poles_b: vec![[0.0, 1.0, 0.0], [10.0, 1.0, 0.0]],
+        };
         let surface = crate::ruled_face::RuledPatchSurface::new(patch, false).unwrap();
         let mut outer: Vec<[f64; 3]> = (0..=10).map(|i| [i as f64, 0.0, 0.0]).collect();
         outer.push([10.0, 0.5, 0.0]);

@@ -3,7 +3,9 @@
 //! map the segment's boundary onto the fitted surface (the trim).
 use crate::dual::{cross3, dot3, norm3, DevelopableType3};
 use crate::error::{Error, Result};
-use crate::fit::{fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, EndCondition, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing};
+use crate::fit::{
+    fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, EndCondition, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing,
+};
 use crate::patch::RuledPatch;
 
 /// A rigid frame: `local = R (p − origin)` with the rows of `R` the axes `ex, ey, ez`.
@@ -485,7 +487,8 @@ pub fn fit_segment(
     base.t_range = Some((lo, hi));
     let subset = (data.points.len() > opts.max_fit_samples).then(|| fit_subset(&data, boundary, opts.max_fit_samples));
     let fit_data = subset.as_ref().unwrap_or(&data);
-    let mut fit = fit_type3_adaptive(fit_data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
+    let mut fit =
+        fit_type3_adaptive(fit_data, &AdaptiveOptions { base: base.clone(), tolerance: opts.tolerance, max_control_planes: opts.max_control_planes })?;
     let mut regression = None;
     if opts.keep_cuspidal_edge_out && opts.apex.is_some() {
         // a cone's point of regression is its apex, held on the data's boundary by
@@ -585,10 +588,7 @@ pub fn fit_segment(
         // the rulings run from the apex one way: samples behind it would put the
         // apex inside the piece
         if a < -APEX_SIDE_REL * b {
-            return Err(Error::Geometry(format!(
-                "the cone's apex lies inside the piece (samples {:.3e} behind it along the rulings, {:.3e} ahead)",
-                -a, b
-            )));
+            return Err(Error::Geometry(format!("the cone's apex lies inside the piece (samples {:.3e} behind it along the rulings, {:.3e} ahead)", -a, b)));
         }
         a = 0.0;
     }
@@ -899,7 +899,16 @@ mod tests {
     fn halves_of_a_wave_joined_at_the_inflection_share_the_ruling_and_plane() {
         // z = 0.8 sin y: inflection generator on y = 0 (the slope 0.8 cos y is extreme there)
         let a = 0.8;
-        let join = RulingJoin { p: [0.0, 0.0, 0.0], q: [10.0, 0.0, 0.0], normal: { let l = (1.0f64 + a * a).sqrt(); [0.0, -a / l, 1.0 / l] }, samples: Vec::new(), plane_only: false };
+        let join = RulingJoin {
+            p: [0.0, 0.0, 0.0],
+            q: [10.0, 0.0, 0.0],
+            normal: {
+                let l = (1.0f64 + a * a).sqrt();
+                [0.0, -a / l, 1.0 / l]
+            },
+            samples: Vec::new(),
+            plane_only: false,
+        };
         let tol = 1e-4;
         let mut fits = Vec::new();
         for (y0, y1) in [(-1.4, 0.0), (0.0, 1.4)] {

@@ -144,7 +144,10 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
     super::usage::check_output_folder(outdir)?;
     if opts.outputs.glb || opts.outputs.obj {
         if opts.outputs != super::run::Outputs::default() {
-            return Err(Error::Input { path: input.to_path_buf(), reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into() });
+            return Err(Error::Input {
+                path: input.to_path_buf(),
+                reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into(),
+            });
         }
     }
     let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());

@@ -468,7 +468,12 @@ fn densified(lp: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// The largest distance from the CAD faces' boundary edges (the points the reader
 /// sampled along them) to the faces written, and where: `None` without points or
 /// faces.
-pub fn cad_boundary_deviation(cad: &crate::io::step_in::CadModel, segments: &[SegmentSamples], results: &[SegmentResult], margin: f64) -> Option<(f64, [f64; 3])> {
+pub fn cad_boundary_deviation(
+    cad: &crate::io::step_in::CadModel,
+    segments: &[SegmentSamples],
+    results: &[SegmentResult],
+    margin: f64,
+) -> Option<(f64, [f64; 3])> {
     use rayon::prelude::*;
     let written = Written::new(segments, results, margin, true);
     let points: Vec<[f64; 3]> = cad.faces.iter().flat_map(|f| f.boundary.iter().flat_map(|l| densified(l))).collect();

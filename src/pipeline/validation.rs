@@ -65,9 +65,8 @@ pub fn checks(input: &Input, segments: &[SegmentSamples], reports: &[SegmentRepo
                     Some(vec![area])
                 })
                 .flatten();
-            let relative_difference = torse_value.as_ref().map(|t| {
-                t.iter().zip(&p.value).map(|(a, b)| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)).fold(0.0, f64::max)
-            });
+            let relative_difference =
+                torse_value.as_ref().map(|t| t.iter().zip(&p.value).map(|(a, b)| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)).fold(0.0, f64::max));
             ValidationCheck {
                 property: p.property.clone(),
                 kind: p.kind.clone(),

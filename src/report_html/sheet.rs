@@ -47,7 +47,11 @@ pub fn render_sheet(report: &Value, pattern: &FlatPattern) -> String {
 fn render_into(out: &mut String, r: &Value, pattern: &FlatPattern) -> std::fmt::Result {
     let sm = &r["sheet_metal"];
     let units = r["units"].as_str().unwrap_or("");
-    writeln!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>torse sheet metal: {}</title><style>{CSS}</style></head><body>", xml_escape(&text(&r["input"])))?;
+    writeln!(
+        out,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>torse sheet metal: {}</title><style>{CSS}</style></head><body>",
+        xml_escape(&text(&r["input"]))
+    )?;
     writeln!(out, "<h1>torse fit --sheet-metal</h1>\n<table class=\"summary\">")?;
     let status = text(&r["status"]);
     writeln!(
@@ -70,12 +74,7 @@ fn render_into(out: &mut String, r: &Value, pattern: &FlatPattern) -> std::fmt::
     for (key, label, v, unit) in rows {
         let (shown, exact) = num(v);
         let unit = if unit.is_empty() || !v.is_number() { String::new() } else { format!(" {unit}{}", if key.starts_with("area") { "²" } else { "" }) };
-        writeln!(
-            out,
-            "<tr data-key=\"{key}\" data-value=\"{}\"><td class=\"k\">{label}</td><td>{}{unit}</td></tr>",
-            xml_escape(&exact),
-            xml_escape(&shown)
-        )?;
+        writeln!(out, "<tr data-key=\"{key}\" data-value=\"{}\"><td class=\"k\">{label}</td><td>{}{unit}</td></tr>", xml_escape(&exact), xml_escape(&shown))?;
     }
     writeln!(out, "</table>")?;
 

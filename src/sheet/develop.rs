@@ -1,12 +1,12 @@
 //! The development of neutral surfaces, and what is measured on it.
 use super::{add, dot, norm, scale, sub, NeutralPiece, NeutralSurface, SheetSolid};
+use crate::develop::point_in_polygon;
 use crate::develop::{connect, ConnectOptions, ConnectedPattern, DevelopOptions, Development, Join, PieceDevelopment, PlanarDevelopment, Region};
 use crate::error::Result;
+use crate::figures::{short, significant};
 use crate::io::step_in::CadModel;
 use crate::mesh::LengthUnit;
 use crate::pattern::{Marking, MarkingKind};
-use crate::develop::point_in_polygon;
-use crate::figures::{short, significant};
 
 fn seg_len(s: &[[f64; 2]; 2]) -> f64 {
     ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt()
@@ -200,15 +200,22 @@ impl SheetDevelopment {
                     short(ns.k_factor, 3)
                 );
                 let tm = 0.5 * (t0 + t1);
-                let centre_line: Vec<[[f64; 2]; 2]> =
-                    ruling_stretches(&cyl.loops, tm).into_iter().map(|(a, c)| [dev.uv_of(tm, a), dev.uv_of(tm, c)]).collect();
+                let centre_line: Vec<[[f64; 2]; 2]> = ruling_stretches(&cyl.loops, tm).into_iter().map(|(a, c)| [dev.uv_of(tm, a), dev.uv_of(tm, c)]).collect();
                 let eps = 1e-9 * (t1 - t0);
                 let mut zone: Vec<[[f64; 2]; 2]> = Vec::new();
                 // zone edges where the bend meets another piece (a free end is the outline)
                 let joined: Vec<f64> = ns
                     .joins
                     .iter()
-                    .filter_map(|j| if j.a == k { j.theta.0 } else if j.b == k { j.theta.1 } else { None })
+                    .filter_map(|j| {
+                        if j.a == k {
+                            j.theta.0
+                        } else if j.b == k {
+                            j.theta.1
+                        } else {
+                            None
+                        }
+                    })
                     .collect();
                 let at_end = |t: f64| joined.iter().any(|e| (e - t).abs() <= eps.max(1e-12));
                 for (t, inside) in [(t0, t0 + eps), (t1, t1 - eps)].into_iter().filter(|(t, _)| at_end(*t)) {

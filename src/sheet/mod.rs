@@ -339,10 +339,19 @@ fn radial(p: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> [f64; 3] {
 
 #[derive(Clone, Debug)]
 enum Geo {
-    Plane { o: [f64; 3], n: [f64; 3] },
+    Plane {
+        o: [f64; 3],
+        n: [f64; 3],
+    },
     /// circular cylinder (`alpha = 0`) or cone: radius `r + v·tan(alpha)` at the axial
     /// position `v` from `c` along `a`
-    Cyl { c: [f64; 3], a: [f64; 3], r: f64, alpha: f64, convex: bool },
+    Cyl {
+        c: [f64; 3],
+        a: [f64; 3],
+        r: f64,
+        alpha: f64,
+        convex: bool,
+    },
     /// any other surface (B-spline, extrusion, sphere, torus, ...): never a skin, at
     /// most a thickness face (a cut wall across a bend is a ruled B-spline)
     Other,
@@ -372,9 +381,7 @@ fn plane_frame(n: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
 }
 
 fn bbox2(pts: impl Iterator<Item = [f64; 2]>) -> ([f64; 2], [f64; 2]) {
-    pts.fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
-        ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-    })
+    pts.fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]))
 }
 
 /// Overlap of two intervals relative to the smaller one.
@@ -435,9 +442,7 @@ fn plane_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
 /// Opposite cylinders: coaxial, one concave (inner) and one convex (outer) of the
 /// larger radius, overlapping in angle and along the axis.
 fn cylinder_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
-    let (Geo::Cyl { c: ci, a: ai, r: ri, alpha: al_i, convex: vi }, Geo::Cyl { c: cj, a: aj, r: rj, alpha: al_j, convex: vj }) =
-        (&fi.geo, &fj.geo)
-    else {
+    let (Geo::Cyl { c: ci, a: ai, r: ri, alpha: al_i, convex: vi }, Geo::Cyl { c: cj, a: aj, r: rj, alpha: al_j, convex: vj }) = (&fi.geo, &fj.geo) else {
         return None;
     };
     if vi == vj || dot(ai, aj).abs() < PARALLEL_ANGLE_TOL.cos() {
@@ -612,8 +617,13 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         *score.entry(key).or_insert(0.0) += infos[local[&p.i]].area.min(infos[local[&p.j]].area);
     }
     let Some((&(g0, g1), _)) = score.iter().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(a.0))) else {
-        let other: Vec<String> = infos.iter().filter(|f| matches!(f.geo, Geo::Other)).map(|f| format!("{} ({} surface)", f.face.id, kind_name(&f.face.kind))).collect();
-        let unread = if other.is_empty() { String::new() } else { format!("; faces {} are of types skins are not read from (planes, cylinders, cones)", other.join(", ")) };
+        let other: Vec<String> =
+            infos.iter().filter(|f| matches!(f.geo, Geo::Other)).map(|f| format!("{} ({} surface)", f.face.id, kind_name(&f.face.kind))).collect();
+        let unread = if other.is_empty() {
+            String::new()
+        } else {
+            format!("; faces {} are of types skins are not read from (planes, cylinders, cones)", other.join(", "))
+        };
         return Err(SheetError::NoSkins { solid, unread });
     };
     // skin 0 is the larger group
@@ -694,7 +704,14 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 let width = 2.0 * f.area / f.perimeter.max(1e-300);
                 if width > thickness * (1.0 + 10.0 * tol) {
                     if matches!(f.geo, Geo::Other) {
-                        return Err(SheetError::UnsupportedFace { unit: model.unit.short_name(), solid, face: f.face.id.clone(), kind: kind_name(&f.face.kind), width, thickness });
+                        return Err(SheetError::UnsupportedFace {
+                            unit: model.unit.short_name(),
+                            solid,
+                            face: f.face.id.clone(),
+                            kind: kind_name(&f.face.kind),
+                            width,
+                            thickness,
+                        });
                     }
                     return Err(SheetError::NotAThicknessFace { unit: model.unit.short_name(), solid, face: f.face.id.clone(), width, thickness });
                 }
@@ -811,7 +828,8 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
                 continue;
             }
             let mine = faces_of(&flats[i]);
-            let from = (0..flats.len()).find(|&j| decided[j] && faces_of(&flats[j]).iter().any(|g| mine.iter().any(|f| model.faces[*f].neighbours.contains(g))));
+            let from =
+                (0..flats.len()).find(|&j| decided[j] && faces_of(&flats[j]).iter().any(|g| mine.iter().any(|f| model.faces[*f].neighbours.contains(g))));
             if let Some(j) = from {
                 flats[i].inner_skin = flats[j].inner_skin;
                 decided[i] = true;
@@ -1114,7 +1132,12 @@ impl NeutralSurface {
                     let theta = if (m - cyl.theta.0).abs() <= (m - cyl.theta.1).abs() { cyl.theta.0 } else { cyl.theta.1 };
                     // a cylinder's skins share the axial coordinate with the neutral one
                     let extent = (b.semi_angle == 0.0)
-                        .then(|| shared.iter().map(|p| dot(&sub(p, &b.axis_origin), &b.axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x))))
+                        .then(|| {
+                            shared
+                                .iter()
+                                .map(|p| dot(&sub(p, &b.axis_origin), &b.axis))
+                                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+                        })
                         .filter(|(lo, hi)| hi > lo);
                     Some((theta, extent))
                 };
@@ -1127,12 +1150,18 @@ impl NeutralSurface {
                     // two flats: joined along their shared edge where they are one plane
                     match coplanar_edge(&model.faces[f], &model.faces[g], eps) {
                         Some(edge) => joins.push(NeutralJoin { a: pa, b: pb, theta: (None, None), extent: (None, None), edge: Some(edge) }),
-                        None => notes.push(format!("solid {}: flats {} and {} meet at an angle with no bend between them; not joined", sheet.solid, model.faces[f].id, model.faces[g].id)),
+                        None => notes.push(format!(
+                            "solid {}: flats {} and {} meet at an angle with no bend between them; not joined",
+                            sheet.solid, model.faces[f].id, model.faces[g].id
+                        )),
                     }
                     continue;
                 }
                 if (bend_a && ta.is_none()) || (bend_b && tb.is_none()) {
-                    notes.push(format!("solid {}: faces {} and {} share an edge that is not a tangent line; not joined", sheet.solid, model.faces[f].id, model.faces[g].id));
+                    notes.push(format!(
+                        "solid {}: faces {} and {} share an edge that is not a tangent line; not joined",
+                        sheet.solid, model.faces[f].id, model.faces[g].id
+                    ));
                     continue;
                 }
                 joins.push(NeutralJoin { a: pa, b: pb, theta: (ta, tb), extent: (ea.and_then(|e| e.1), eb.and_then(|e| e.1)), edge: None });

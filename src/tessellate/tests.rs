@@ -60,10 +60,7 @@ fn a_planar_polygon_with_holes_triangulates_to_its_exact_area() {
     let at = |u: f64, v: f64| [3.0 + u * e1[0] + v * e2[0], -1.0 + u * e1[1] + v * e2[1], 2.0 + u * e1[2] + v * e2[2]];
     let mut outline: Vec<[f64; 3]> = (0..100).map(|k| at(10.0 * k as f64 / 100.0, 0.0)).collect();
     outline.extend([at(10.0, 0.0), at(10.0, 6.0), at(0.0, 6.0)]);
-    let holes = vec![
-        vec![at(1.0, 1.0), at(1.0, 3.0), at(3.0, 3.0), at(3.0, 1.0)],
-        vec![at(6.0, 2.0), at(7.0, 2.0), at(7.0, 3.0), at(6.0, 3.0)],
-    ];
+    let holes = vec![vec![at(1.0, 1.0), at(1.0, 3.0), at(3.0, 3.0), at(3.0, 1.0)], vec![at(6.0, 2.0), at(7.0, 2.0), at(7.0, 3.0), at(6.0, 3.0)]];
     let normal = cross3(&e1, &e2);
     let dev = PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-9).unwrap().with_normal(normal);
     let m = planar_face(&outline, &holes, normal, Some(&dev), 1e-6);
@@ -172,8 +169,7 @@ fn a_trim_with_a_hole_is_thinned_and_triangulated_around_it() {
             _ => [-0.7, 95.0 - 50.0 * (u - 3.0)],
         });
     }
-    let hole: Vec<[f64; 2]> =
-        (0..1000).map(|k| 2.0 * std::f64::consts::PI * k as f64 / 1000.0).map(|a| [0.1 + 0.15 * a.cos(), 70.0 + 8.0 * a.sin()]).collect();
+    let hole: Vec<[f64; 2]> = (0..1000).map(|k| 2.0 * std::f64::consts::PI * k as f64 / 1000.0).map(|a| [0.1 + 0.15 * a.cos(), 70.0 + 8.0 * a.sin()]).collect();
     let region = Region::polygon(outer.clone(), vec![hole.clone()]).unwrap();
     let d = Development::new(s.clone(), region, DevelopOptions::default()).unwrap();
     let face = RuledFace { surface: &s, frame: &IDENTITY, development: Some(&d), flip: true };

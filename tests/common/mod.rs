@@ -13,11 +13,7 @@ pub fn manifest() -> PathBuf {
 
 /// The venv's python (created on first use by `scripts/pyenv.sh`).
 pub fn python() -> PathBuf {
-    let out = Command::new("bash")
-        .arg(manifest().join("scripts/pyenv.sh"))
-        .current_dir(manifest())
-        .output()
-        .expect("cannot run bash scripts/pyenv.sh");
+    let out = Command::new("bash").arg(manifest().join("scripts/pyenv.sh")).current_dir(manifest()).output().expect("cannot run bash scripts/pyenv.sh");
     assert!(out.status.success(), "scripts/pyenv.sh failed:\n{}", String::from_utf8_lossy(&out.stderr));
     let py = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
     assert!(py.exists(), "scripts/pyenv.sh printed {py:?}, which does not exist");
@@ -137,9 +133,8 @@ pub fn write_grid_obj(path: &Path, nu: usize, nv: usize, f: impl Fn(f64, f64) ->
 
 /// Files in a folder (names, sorted); empty when it does not exist.
 pub fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
-        .unwrap_or_default();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
     v.sort();
     v
 }

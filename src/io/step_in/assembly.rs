@@ -37,10 +37,7 @@ impl Affine {
     /// Maps frame-local coordinates to the frame's parent coordinates; the frame's
     /// origin is scaled by `k` (unit conversion of its representation).
     pub(crate) fn from_frame(f: &Frame, k: f64) -> Affine {
-        Affine {
-            m: [[f.x[0], f.y[0], f.z[0]], [f.x[1], f.y[1], f.z[1]], [f.x[2], f.y[2], f.z[2]]],
-            t: [f.o[0] * k, f.o[1] * k, f.o[2] * k],
-        }
+        Affine { m: [[f.x[0], f.y[0], f.z[0]], [f.x[1], f.y[1], f.z[1]], [f.x[2], f.y[2], f.z[2]]], t: [f.o[0] * k, f.o[1] * k, f.o[2] * k] }
     }
     pub(crate) fn apply(&self, p: V3) -> V3 {
         let m = &self.m;
@@ -53,11 +50,7 @@ impl Affine {
     /// The linear part applied to a vector.
     pub(crate) fn apply_vec(&self, v: V3) -> V3 {
         let m = &self.m;
-        [
-            m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
-            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
-            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
-        ]
+        [m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2], m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2], m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2]]
     }
     pub(crate) fn det(&self) -> f64 {
         let m = &self.m;
@@ -85,21 +78,9 @@ impl Affine {
         }
         let m = &self.m;
         let inv = [
-            [
-                (m[1][1] * m[2][2] - m[1][2] * m[2][1]) / d,
-                (m[0][2] * m[2][1] - m[0][1] * m[2][2]) / d,
-                (m[0][1] * m[1][2] - m[0][2] * m[1][1]) / d,
-            ],
-            [
-                (m[1][2] * m[2][0] - m[1][0] * m[2][2]) / d,
-                (m[0][0] * m[2][2] - m[0][2] * m[2][0]) / d,
-                (m[0][2] * m[1][0] - m[0][0] * m[1][2]) / d,
-            ],
-            [
-                (m[1][0] * m[2][1] - m[1][1] * m[2][0]) / d,
-                (m[0][1] * m[2][0] - m[0][0] * m[2][1]) / d,
-                (m[0][0] * m[1][1] - m[0][1] * m[1][0]) / d,
-            ],
+            [(m[1][1] * m[2][2] - m[1][2] * m[2][1]) / d, (m[0][2] * m[2][1] - m[0][1] * m[2][2]) / d, (m[0][1] * m[1][2] - m[0][2] * m[1][1]) / d],
+            [(m[1][2] * m[2][0] - m[1][0] * m[2][2]) / d, (m[0][0] * m[2][2] - m[0][2] * m[2][0]) / d, (m[0][2] * m[1][0] - m[0][0] * m[1][2]) / d],
+            [(m[1][0] * m[2][1] - m[1][1] * m[2][0]) / d, (m[0][1] * m[2][0] - m[0][0] * m[2][1]) / d, (m[0][0] * m[1][1] - m[0][1] * m[1][0]) / d],
         ];
         let a = Affine { m: inv, t: [0.0; 3] };
         let t = a.apply_vec(self.t);
@@ -138,13 +119,7 @@ struct Rep {
 pub(crate) fn is_solid_item(name: &str) -> bool {
     matches!(
         name,
-        "MANIFOLD_SOLID_BREP"
-            | "BREP_WITH_VOIDS"
-            | "FACETED_BREP"
-            | "SHELL_BASED_SURFACE_MODEL"
-            | "FACE_BASED_SURFACE_MODEL"
-            | "CLOSED_SHELL"
-            | "OPEN_SHELL"
+        "MANIFOLD_SOLID_BREP" | "BREP_WITH_VOIDS" | "FACETED_BREP" | "SHELL_BASED_SURFACE_MODEL" | "FACE_BASED_SURFACE_MODEL" | "CLOSED_SHELL" | "OPEN_SHELL"
     )
 }
 
@@ -223,9 +198,11 @@ pub(crate) fn unit_factor(rd: &Reader, id: u64, from: u64) -> R<f64> {
     if let Some(cb) = rd.part(id, "CONVERSION_BASED_UNIT") {
         let m = cb.reference(1, "conversion_factor")?;
         let mw = rd.entity(m, id)?;
-        let rec = mw.records.iter().find(|r| r.name.ends_with("MEASURE_WITH_UNIT")).ok_or_else(|| {
-            format!("{}: conversion factor {} is not a MEASURE_WITH_UNIT", desc, rd.describe(m))
-        })?;
+        let rec = mw
+            .records
+            .iter()
+            .find(|r| r.name.ends_with("MEASURE_WITH_UNIT"))
+            .ok_or_else(|| format!("{}: conversion factor {} is not a MEASURE_WITH_UNIT", desc, rd.describe(m)))?;
         let value = rec.params.first().and_then(param_real).ok_or_else(|| format!("{}: conversion value is not a number", rd.describe(m)))?;
         let unit = match rec.params.get(1) {
             Some(super::parse::Param::Ref(u)) => *u,
@@ -427,9 +404,7 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
     // model unit: the most common length unit among representations holding solids
     let mut counts: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
     for (&id, rep) in &reps {
-        let holds_solid = rep.items.iter().any(|&it| {
-            rd.file.entities.get(&it).and_then(|e| e.records.first()).is_some_and(|r| is_solid_item(&r.name))
-        });
+        let holds_solid = rep.items.iter().any(|&it| rd.file.entities.get(&it).and_then(|e| e.records.first()).is_some_and(|r| is_solid_item(&r.name)));
         if holds_solid {
             if let Some(f) = rep_units.get(&id).and_then(|u| u.0) {
                 let key = f.to_bits();
@@ -453,11 +428,7 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
         notes.push(n);
     }
     if counts.len() > 1 {
-        notes.push(format!(
-            "representations use {} different length units; all were converted to {}",
-            counts.len(),
-            unit.short_name()
-        ));
+        notes.push(format!("representations use {} different length units; all were converted to {}", counts.len(), unit.short_name()));
     }
     // metres per model unit actually used for coordinates
     let model_factor = model_f.map(|f| f / unit_scale);
@@ -506,7 +477,9 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
             if let Some(mi) = rd.part(it, "MAPPED_ITEM") {
                 let src = mi.reference(1, "mapping_source")?;
                 let target = mi.reference(2, "mapping_target")?;
-                let rm = rd.part(src, "REPRESENTATION_MAP").ok_or_else(|| format!("{}: mapping source {} is not a REPRESENTATION_MAP", rd.describe(it), rd.describe(src)))?;
+                let rm = rd
+                    .part(src, "REPRESENTATION_MAP")
+                    .ok_or_else(|| format!("{}: mapping source {} is not a REPRESENTATION_MAP", rd.describe(it), rd.describe(src)))?;
                 let origin = rm.reference(0, "mapping_origin")?;
                 let mapped = rm.reference(1, "mapped_representation")?;
                 rd.entity(mapped, src)?;
@@ -630,9 +603,7 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
     let mut acc = Acc::default();
     // roots whose representations only shape aspects or properties use come last, and
     // place only the solids no product placed
-    let only_aspects = |g: &u64| {
-        groups.get(g).is_some_and(|rs| rs.iter().all(|r| aspect_reps.contains(r) && !product_reps.contains(r)))
-    };
+    let only_aspects = |g: &u64| groups.get(g).is_some_and(|rs| rs.iter().all(|r| aspect_reps.contains(r) && !product_reps.contains(r)));
     let (aspect_roots, product_roots): (Vec<u64>, Vec<u64>) = roots.iter().partition(|g| only_aspects(g));
     for (&g, aspect) in product_roots.iter().map(|g| (g, false)).chain(aspect_roots.iter().map(|g| (g, true))) {
         acc.aspect_root = aspect;
@@ -649,11 +620,7 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
     // groups never reached lie on (or below) a cycle of components
     for l in &links {
         if !visited.contains(&l.child) {
-            return Err(format!(
-                "assembly cycle: representation {} is a component of itself (via {})",
-                rd.describe(l.child),
-                rd.describe(l.via)
-            ));
+            return Err(format!("assembly cycle: representation {} is a component of itself (via {})", rd.describe(l.child), rd.describe(l.via)));
         }
     }
 
@@ -662,7 +629,10 @@ pub(crate) fn structure(rd: &Reader, target: Option<LengthUnit>) -> R<Structure>
     for &id in &ids {
         let e = &rd.file.entities[&id];
         if let Some(r) = e.records.first() {
-            if matches!(r.name.as_str(), "MANIFOLD_SOLID_BREP" | "BREP_WITH_VOIDS" | "FACETED_BREP" | "SHELL_BASED_SURFACE_MODEL" | "ORIENTED_CLOSED_SHELL" | "ORIENTED_OPEN_SHELL") {
+            if matches!(
+                r.name.as_str(),
+                "MANIFOLD_SOLID_BREP" | "BREP_WITH_VOIDS" | "FACETED_BREP" | "SHELL_BASED_SURFACE_MODEL" | "ORIENTED_CLOSED_SHELL" | "ORIENTED_OPEN_SHELL"
+            ) {
                 collect_refs(&r.params, &mut referenced_shells);
             }
         }
@@ -758,9 +728,7 @@ fn operator(rd: &Reader, op: u64, rel: u64, child_is_1: bool, k_child: f64, k_pa
             let inv = fc.inverse().ok_or_else(|| format!("{}: degenerate placement {}", a.ctx(), rd.describe(ic)))?;
             Ok(fp.then_after(&inv))
         }
-        "CARTESIAN_TRANSFORMATION_OPERATOR_3D" | "CARTESIAN_TRANSFORMATION_OPERATOR_3D_NON_UNIFORM" => {
-            placement_or_operator(rd, op, rel, k_parent)
-        }
+        "CARTESIAN_TRANSFORMATION_OPERATOR_3D" | "CARTESIAN_TRANSFORMATION_OPERATOR_3D_NON_UNIFORM" => placement_or_operator(rd, op, rel, k_parent),
         _ => Err(format!("{}: transformation operator {} is not supported", rd.describe(rel), a.ctx())),
     }
 }

@@ -249,11 +249,7 @@ impl<'a> Reader<'a> {
             return Err(format!("reference cycle {} (at {})", chain.join(" → "), self.describe(id)));
         }
         if st.len() >= self.limits.max_reference_depth {
-            return Err(format!(
-                "{}: references nested deeper than the limit of {} levels",
-                self.describe(id),
-                self.limits.max_reference_depth
-            ));
+            return Err(format!("{}: references nested deeper than the limit of {} levels", self.describe(id), self.limits.max_reference_depth));
         }
         st.push(id);
         Ok(Guard { stack: &self.stack })
@@ -390,9 +386,7 @@ impl<'a> Reader<'a> {
                 Ok(Curve::Polyline(pts))
             }
             "TRIMMED_CURVE" => self.curve(a.reference(1, "basis_curve")?, id),
-            "SURFACE_CURVE" | "SEAM_CURVE" | "INTERSECTION_CURVE" | "BOUNDED_SURFACE_CURVE" => {
-                self.curve(a.reference(1, "curve_3d")?, id)
-            }
+            "SURFACE_CURVE" | "SEAM_CURVE" | "INTERSECTION_CURVE" | "BOUNDED_SURFACE_CURVE" => self.curve(a.reference(1, "curve_3d")?, id),
             "PCURVE" => {
                 let surf = self.surface(a.reference(1, "basis_surface")?, id)?;
                 let rep = self.simple(a.reference(2, "reference_to_curve")?, id)?;
@@ -406,9 +400,7 @@ impl<'a> Reader<'a> {
     }
 
     fn is_bspline_curve_name(&self, e: &Entity) -> bool {
-        e.records
-            .iter()
-            .any(|r| matches!(r.name.as_str(), "BEZIER_CURVE" | "UNIFORM_CURVE" | "QUASI_UNIFORM_CURVE" | "B_SPLINE_CURVE"))
+        e.records.iter().any(|r| matches!(r.name.as_str(), "BEZIER_CURVE" | "UNIFORM_CURVE" | "QUASI_UNIFORM_CURVE" | "B_SPLINE_CURVE"))
     }
 
     fn bspline_curve(&self, id: u64) -> R<Curve> {
@@ -504,11 +496,7 @@ impl<'a> Reader<'a> {
             _ => return Err(format!("{desc}: B-spline without knots (unsupported subtype)")),
         };
         if knots.len() != n + p + 1 {
-            return Err(format!(
-                "{desc}: the knot multiplicities sum to {}, expected control points + degree + 1 = {}",
-                knots.len(),
-                n + p + 1
-            ));
+            return Err(format!("{desc}: the knot multiplicities sum to {}, expected control points + degree + 1 = {}", knots.len(), n + p + 1));
         }
         if knots[p] >= knots[n] {
             return Err(format!("{desc}: empty parameter range"));
@@ -586,9 +574,7 @@ impl<'a> Reader<'a> {
                 })
             }
             "RECTANGULAR_TRIMMED_SURFACE" => self.surface(a.reference(1, "basis_surface")?, id),
-            "B_SPLINE_SURFACE_WITH_KNOTS" | "BEZIER_SURFACE" | "UNIFORM_SURFACE" | "QUASI_UNIFORM_SURFACE" => {
-                self.bspline_surface(id)
-            }
+            "B_SPLINE_SURFACE_WITH_KNOTS" | "BEZIER_SURFACE" | "UNIFORM_SURFACE" | "QUASI_UNIFORM_SURFACE" => self.bspline_surface(id),
             other => Err(format!("{}: surface type {other} is not supported", a.ctx())),
         }
     }
@@ -598,9 +584,8 @@ impl<'a> Reader<'a> {
         let desc = self.describe(id);
         // b_spline_surface: u_degree, v_degree, control_points_list, surface_form, u_closed, v_closed, self_intersect
         let (base, kn, kind): (Args, Option<(Args, usize)>, &str) = if e.complex {
-            let base = self
-                .part(id, "B_SPLINE_SURFACE")
-                .ok_or_else(|| format!("{desc}: complex surface without a B_SPLINE_SURFACE record is not supported"))?;
+            let base =
+                self.part(id, "B_SPLINE_SURFACE").ok_or_else(|| format!("{desc}: complex surface without a B_SPLINE_SURFACE record is not supported"))?;
             let kind = self.knot_kind_complex(id, "SURFACE");
             (base, self.part(id, "B_SPLINE_SURFACE_WITH_KNOTS").map(|k| (k, 0)), kind)
         } else {
@@ -651,11 +636,7 @@ impl<'a> Reader<'a> {
                 return Err(format!("{desc}: {n} control points along {dir} are too few for degree {p}"));
             }
             if knots.len() != n + p + 1 {
-                return Err(format!(
-                    "{desc}: the {dir} knot multiplicities sum to {}, expected control points + degree + 1 = {}",
-                    knots.len(),
-                    n + p + 1
-                ));
+                return Err(format!("{desc}: the {dir} knot multiplicities sum to {}, expected control points + degree + 1 = {}", knots.len(), n + p + 1));
             }
             if knots[p] >= knots[n] {
                 return Err(format!("{desc}: empty {dir} parameter range"));
@@ -672,18 +653,7 @@ impl<'a> Reader<'a> {
             None => None,
         };
         let (hp, rational) = homogeneous(&desc, &poles, weights.as_deref())?;
-        let mut s = BsSurface {
-            pu,
-            pv,
-            ku,
-            kv,
-            nu,
-            nv,
-            poles: hp,
-            rational,
-            closed: [false, false],
-            seeds: OnceCell::new(),
-        };
+        let mut s = BsSurface { pu, pv, ku, kv, nu, nv, poles: hp, rational, closed: [false, false], seeds: OnceCell::new() };
         s.closed = [bspline_closed(&s, 0), bspline_closed(&s, 1)];
         Ok(Surface::BSpline(s))
     }

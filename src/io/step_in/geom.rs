@@ -473,20 +473,40 @@ pub(crate) fn ellipse_arc(f: &Frame, a: f64, b: f64, t0: f64, t1: f64) -> Option
 #[derive(Clone, Debug)]
 pub(crate) enum Curve {
     /// `p + t·d`
-    Line { p: V3, d: V3 },
+    Line {
+        p: V3,
+        d: V3,
+    },
     /// `o + r(cos t·x + sin t·y)`
-    Circle { f: Frame, r: f64 },
+    Circle {
+        f: Frame,
+        r: f64,
+    },
     /// `o + a cos t·x + b sin t·y`
-    Ellipse { f: Frame, a: f64, b: f64 },
+    Ellipse {
+        f: Frame,
+        a: f64,
+        b: f64,
+    },
     /// `o + a cosh t·x + b sinh t·y`
-    Hyperbola { f: Frame, a: f64, b: f64 },
+    Hyperbola {
+        f: Frame,
+        a: f64,
+        b: f64,
+    },
     /// `o + fl t²·x + 2 fl t·y`
-    Parabola { f: Frame, fl: f64 },
+    Parabola {
+        f: Frame,
+        fl: f64,
+    },
     BSpline(BsCurve),
     /// vertices; `t ∈ [0, n-1]`
     Polyline(Vec<V3>),
     /// a curve given in the parameter space of a surface (PCURVE)
-    OnSurface { surf: Box<Surface>, c2: Box<Curve> },
+    OnSurface {
+        surf: Box<Surface>,
+        c2: Box<Curve>,
+    },
 }
 
 impl Curve {
@@ -501,9 +521,7 @@ impl Curve {
                 let (s, c) = t.sin_cos();
                 (f.at(a * c, b * s, 0.0), axpy(scale(f.x, -a * s), b * c, f.y))
             }
-            Curve::Hyperbola { f, a, b } => {
-                (f.at(a * t.cosh(), b * t.sinh(), 0.0), axpy(scale(f.x, a * t.sinh()), b * t.cosh(), f.y))
-            }
+            Curve::Hyperbola { f, a, b } => (f.at(a * t.cosh(), b * t.sinh(), 0.0), axpy(scale(f.x, a * t.sinh()), b * t.cosh(), f.y)),
             Curve::Parabola { f, fl } => (f.at(fl * t * t, 2.0 * fl * t, 0.0), axpy(scale(f.x, 2.0 * fl * t), 2.0 * fl, f.y)),
             Curve::BSpline(b) => b.d1(t),
             Curve::Polyline(pts) => {
@@ -706,22 +724,49 @@ impl Curve {
 #[derive(Clone, Debug)]
 pub(crate) enum Surface {
     /// `o + u·x + v·y`
-    Plane { f: Frame },
+    Plane {
+        f: Frame,
+    },
     /// `o + r(cos u·x + sin u·y) + v·z`
-    Cylinder { f: Frame, r: f64 },
+    Cylinder {
+        f: Frame,
+        r: f64,
+    },
     /// `o + (r + v tanα)(cos u·x + sin u·y) + v·z`
-    Cone { f: Frame, r: f64, tan: f64, semi_angle: f64 },
+    Cone {
+        f: Frame,
+        r: f64,
+        tan: f64,
+        semi_angle: f64,
+    },
     /// `o + r cos v(cos u·x + sin u·y) + r sin v·z`
-    Sphere { f: Frame, r: f64 },
+    Sphere {
+        f: Frame,
+        r: f64,
+    },
     /// `o + (R + r cos v)(cos u·x + sin u·y) + r sin v·z`
-    Torus { f: Frame, big: f64, small: f64 },
+    Torus {
+        f: Frame,
+        big: f64,
+        small: f64,
+    },
     BSpline(BsSurface),
     /// `λ(u) + v·d`
-    Extrusion { curve: Box<Curve>, d: V3 },
+    Extrusion {
+        curve: Box<Curve>,
+        d: V3,
+    },
     /// `λ(u)` turned by the angle `v` about the axis `(o, a)`
-    Revolution { curve: Box<Curve>, o: V3, a: V3 },
+    Revolution {
+        curve: Box<Curve>,
+        o: V3,
+        a: V3,
+    },
     /// `S(u,v) + dist·N(u,v)`
-    Offset { base: Box<Surface>, dist: f64 },
+    Offset {
+        base: Box<Surface>,
+        dist: f64,
+    },
 }
 
 fn rotate(p: V3, o: V3, a: V3, ang: f64) -> V3 {
@@ -753,11 +798,7 @@ impl Surface {
                 let (sv, cv) = v.sin_cos();
                 let radial = axpy(scale(f.x, cu), su, f.y);
                 let tang = axpy(scale(f.x, -su), cu, f.y);
-                (
-                    add(f.o, add(scale(radial, r * cv), scale(f.z, r * sv))),
-                    scale(tang, r * cv),
-                    add(scale(radial, -r * sv), scale(f.z, r * cv)),
-                )
+                (add(f.o, add(scale(radial, r * cv), scale(f.z, r * sv))), scale(tang, r * cv), add(scale(radial, -r * sv), scale(f.z, r * cv)))
             }
             Surface::Torus { f, big, small } => {
                 let (su, cu) = u.sin_cos();
@@ -765,11 +806,7 @@ impl Surface {
                 let radial = axpy(scale(f.x, cu), su, f.y);
                 let tang = axpy(scale(f.x, -su), cu, f.y);
                 let rho = big + small * cv;
-                (
-                    add(f.o, add(scale(radial, rho), scale(f.z, small * sv))),
-                    scale(tang, rho),
-                    add(scale(radial, -small * sv), scale(f.z, small * cv)),
-                )
+                (add(f.o, add(scale(radial, rho), scale(f.z, small * sv))), scale(tang, rho), add(scale(radial, -small * sv), scale(f.z, small * cv)))
             }
             Surface::BSpline(b) => {
                 let [[u0, u1], [v0, v1]] = b.domain();
@@ -1097,7 +1134,6 @@ pub(crate) fn bspline_closed(b: &BsSurface, dir: usize) -> bool {
     size > 0.0 && gap <= 1e-7 * size
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1108,7 +1144,8 @@ mod tests {
 
     /// A cubic with interior knots, rational (weights not all 1).
     fn wavy() -> BsCurve {
-        let pts: [(V3, f64); 6] = [([0.0, 0.0, 0.0], 1.0), ([1.0, 2.0, 0.5], 0.7), ([2.0, -1.0, 1.0], 1.3), ([3.0, 1.5, 0.0], 0.9), ([4.0, 0.0, -1.0], 1.1), ([5.0, 1.0, 0.0], 1.0)];
+        let pts: [(V3, f64); 6] =
+            [([0.0, 0.0, 0.0], 1.0), ([1.0, 2.0, 0.5], 0.7), ([2.0, -1.0, 1.0], 1.3), ([3.0, 1.5, 0.0], 0.9), ([4.0, 0.0, -1.0], 1.1), ([5.0, 1.0, 0.0], 1.0)];
         BsCurve {
             p: 3,
             knots: vec![0.0, 0.0, 0.0, 0.0, 0.4, 0.7, 1.0, 1.0, 1.0, 1.0],
@@ -1153,7 +1190,12 @@ mod tests {
             id: "#7".into(),
             solid: 0,
             points: points.clone(),
-            curve: CadCurve::BSpline { degree: 3, knots: c.knots.clone(), poles: c.poles.iter().map(|h| [h[0] / h[3], h[1] / h[3], h[2] / h[3]]).collect(), weights: Some(c.poles.iter().map(|h| h[3]).collect()) },
+            curve: CadCurve::BSpline {
+                degree: 3,
+                knots: c.knots.clone(),
+                poles: c.poles.iter().map(|h| [h[0] / h[3], h[1] / h[3], h[2] / h[3]]).collect(),
+                weights: Some(c.poles.iter().map(|h| h[3]).collect()),
+            },
         };
         // cut at samples 9 and 30 (and at an end, which is no cut)
         let at: std::collections::HashSet<[u64; 3]> = [points[9], points[30], points[40]].iter().map(|p| p.map(f64::to_bits)).collect();
@@ -1164,7 +1206,12 @@ mod tests {
         for p in &pieces {
             let CadCurve::BSpline { degree, knots, poles, weights } = &p.curve else { panic!("{:?}", p.curve) };
             let w = weights.as_ref().unwrap();
-            let b = BsCurve { p: *degree, knots: knots.clone(), poles: poles.iter().zip(w).map(|(q, w)| [q[0] * w, q[1] * w, q[2] * w, *w]).collect(), rational: true };
+            let b = BsCurve {
+                p: *degree,
+                knots: knots.clone(),
+                poles: poles.iter().zip(w).map(|(q, w)| [q[0] * w, q[1] * w, q[2] * w, *w]).collect(),
+                rational: true,
+            };
             let (d0, d1) = b.domain();
             // from its first sample to its last, through the others
             assert!(close(b.point(d0), p.points[0], 1e-12) && close(b.point(d1), *p.points.last().unwrap(), 1e-12));

@@ -88,13 +88,7 @@ pub struct StepLimits {
 
 impl Default for StepLimits {
     fn default() -> Self {
-        StepLimits {
-            max_file_bytes: 1 << 30,
-            max_entities: 20_000_000,
-            max_nesting: 32,
-            max_reference_depth: 64,
-            max_samples: 100_000_000,
-        }
+        StepLimits { max_file_bytes: 1 << 30, max_entities: 20_000_000, max_nesting: 32, max_reference_depth: 64, max_samples: 100_000_000 }
     }
 }
 
@@ -506,13 +500,9 @@ fn kind_of(surface: &Surface, surface_type: &str, w: &Affine, normal_sign: f64) 
     match surface {
         Surface::Plane { f } => SurfaceKind::Plane { origin: w.apply(f.o), normal: dir(scale(f.z, normal_sign)) },
         Surface::Cylinder { f, r } => SurfaceKind::Cylinder { origin: w.apply(f.o), axis: dir(f.z), radius: r * s },
-        Surface::Cone { f, r, semi_angle, .. } => {
-            SurfaceKind::Cone { origin: w.apply(f.o), axis: dir(f.z), radius: r * s, semi_angle: *semi_angle }
-        }
+        Surface::Cone { f, r, semi_angle, .. } => SurfaceKind::Cone { origin: w.apply(f.o), axis: dir(f.z), radius: r * s, semi_angle: *semi_angle },
         Surface::Sphere { f, r } => SurfaceKind::Sphere { center: w.apply(f.o), radius: r * s },
-        Surface::Torus { f, big, small } => {
-            SurfaceKind::Torus { center: w.apply(f.o), axis: dir(f.z), major_radius: big * s, minor_radius: small * s }
-        }
+        Surface::Torus { f, big, small } => SurfaceKind::Torus { center: w.apply(f.o), axis: dir(f.z), major_radius: big * s, minor_radius: small * s },
         Surface::BSpline(b) => SurfaceKind::BSpline {
             degree_u: b.pu,
             degree_v: b.pv,
@@ -530,26 +520,15 @@ fn kind_of(surface: &Surface, surface_type: &str, w: &Affine, normal_sign: f64) 
         Surface::Offset { base, dist } => {
             let d = *dist;
             match base.as_ref() {
-                Surface::Plane { f } => SurfaceKind::Plane {
-                    origin: w.apply(geom::axpy(f.o, d, f.z)),
-                    normal: dir(scale(f.z, normal_sign)),
-                },
-                Surface::Cylinder { f, r } if r + d > 0.0 => {
-                    SurfaceKind::Cylinder { origin: w.apply(f.o), axis: dir(f.z), radius: (r + d) * s }
-                }
+                Surface::Plane { f } => SurfaceKind::Plane { origin: w.apply(geom::axpy(f.o, d, f.z)), normal: dir(scale(f.z, normal_sign)) },
+                Surface::Cylinder { f, r } if r + d > 0.0 => SurfaceKind::Cylinder { origin: w.apply(f.o), axis: dir(f.z), radius: (r + d) * s },
                 Surface::Sphere { f, r } if r + d > 0.0 => SurfaceKind::Sphere { center: w.apply(f.o), radius: (r + d) * s },
-                Surface::Cone { f, r, semi_angle, .. } if r + d / semi_angle.cos() >= 0.0 => SurfaceKind::Cone {
-                    origin: w.apply(f.o),
-                    axis: dir(f.z),
-                    radius: (r + d / semi_angle.cos()) * s,
-                    semi_angle: *semi_angle,
-                },
-                Surface::Torus { f, big, small } if small + d > 0.0 => SurfaceKind::Torus {
-                    center: w.apply(f.o),
-                    axis: dir(f.z),
-                    major_radius: big * s,
-                    minor_radius: (small + d) * s,
-                },
+                Surface::Cone { f, r, semi_angle, .. } if r + d / semi_angle.cos() >= 0.0 => {
+                    SurfaceKind::Cone { origin: w.apply(f.o), axis: dir(f.z), radius: (r + d / semi_angle.cos()) * s, semi_angle: *semi_angle }
+                }
+                Surface::Torus { f, big, small } if small + d > 0.0 => {
+                    SurfaceKind::Torus { center: w.apply(f.o), axis: dir(f.z), major_radius: big * s, minor_radius: (small + d) * s }
+                }
                 Surface::Extrusion { d: e, .. } => SurfaceKind::LinearExtrusion { direction: dir(*e) },
                 _ => SurfaceKind::Other(surface_type.to_string()),
             }
@@ -606,9 +585,7 @@ fn stored_ruled(surface: &Surface, w: &Affine, uv: &[[f64; 2]]) -> Option<crate:
             if !(hi > lo) {
                 return None;
             }
-            let at = |v: f64| -> Vec<[f64; 3]> {
-                c.poles.iter().map(|q| w.apply(geom::axpy([q[0] / q[3], q[1] / q[3], q[2] / q[3]], v, *d))).collect()
-            };
+            let at = |v: f64| -> Vec<[f64; 3]> { c.poles.iter().map(|q| w.apply(geom::axpy([q[0] / q[3], q[1] / q[3], q[2] / q[3]], v, *d))).collect() };
             Some(StoredRuled { patch: patch(c.p, &c.knots, at(lo), at(hi))?, t_param: 0, s_range: [lo, hi], stored_as: "linear extrusion".into() })
         }
         _ => None,

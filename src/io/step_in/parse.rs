@@ -403,11 +403,7 @@ impl<'a> Parser<'a> {
                         _ => None,
                     };
                     if base_depth + stack.len() + 1 >= self.limits.max_nesting {
-                        return Err(format!(
-                            "{}: parameters nested deeper than the limit of {} levels",
-                            at(ctx, line),
-                            self.limits.max_nesting
-                        ));
+                        return Err(format!("{}: parameters nested deeper than the limit of {} levels", at(ctx, line), self.limits.max_nesting));
                     }
                     stack.push((std::mem::take(&mut cur), typed));
                     need_sep = false;
@@ -539,12 +535,7 @@ pub(crate) fn parse(bytes: &[u8], limits: StepLimits) -> Result<StepFile, String
     match first {
         Tok::Keyword(k) if k == "ISO-10303-21" => {}
         Tok::Eof => return Err("the file is empty".to_string()),
-        other => {
-            return Err(format!(
-                "not a STEP (ISO 10303-21) file: it should start with 'ISO-10303-21;', found {} at line {line}",
-                describe(&other)
-            ))
-        }
+        other => return Err(format!("not a STEP (ISO 10303-21) file: it should start with 'ISO-10303-21;', found {} at line {line}", describe(&other))),
     }
     p.want(Tok::Semi, "file start")?;
     let mut file = StepFile::default();
@@ -615,16 +606,10 @@ mod tests {
         let e1 = &f.entities[&1];
         assert_eq!(e1.records[0].name, "CARTESIAN_POINT");
         assert_eq!(e1.records[0].params[0], Param::Str("a'b".into()));
-        assert_eq!(
-            e1.records[0].params[1],
-            Param::List(vec![Param::Real(0.0), Param::Real(15.0), Param::Int(-2)])
-        );
+        assert_eq!(e1.records[0].params[1], Param::List(vec![Param::Real(0.0), Param::Real(15.0), Param::Int(-2)]));
         assert!(f.entities[&2].complex);
         assert_eq!(f.entities[&2].records.len(), 3);
-        assert_eq!(
-            f.entities[&3].records[0].params[0],
-            Param::Typed("LENGTH_MEASURE".into(), vec![Param::Real(1e-7)])
-        );
+        assert_eq!(f.entities[&3].records[0].params[0], Param::Typed("LENGTH_MEASURE".into(), vec![Param::Real(1e-7)]));
         assert_eq!(f.entities[&2].line, 8);
     }
 

@@ -62,13 +62,7 @@ fn nearest_rep(x: f64, target: f64, p: f64) -> f64 {
 }
 
 /// The loop mapped to (u, v), with its net winding in periods along u and v.
-fn loop_uv(
-    surf: &Surface,
-    pts: &[V3],
-    periods: [Option<f64>; 2],
-    sing_tol: f64,
-    prefer_sign: Option<f64>,
-) -> Result<(Vec<[f64; 2]>, [i64; 2]), String> {
+fn loop_uv(surf: &Surface, pts: &[V3], periods: [Option<f64>; 2], sing_tol: f64, prefer_sign: Option<f64>) -> Result<(Vec<[f64; 2]>, [i64; 2]), String> {
     let n = pts.len();
     if n == 0 {
         return Ok((Vec::new(), [0, 0]));
@@ -181,20 +175,14 @@ fn loop_uv(
                 verts.push([coord[0][i], coord[1][i]]);
             } else {
                 let first = [coord[0][i], coord[1][i]];
-                let second = [
-                    if su { next_regular(0, i) } else { coord[0][i] },
-                    if sv { next_regular(1, i) } else { coord[1][i] },
-                ];
+                let second = [if su { next_regular(0, i) } else { coord[0][i] }, if sv { next_regular(1, i) } else { coord[1][i] }];
                 verts.push(first);
                 if dist2(first, second) > 0.0 {
                     verts.push(second);
                 }
             }
         }
-        let shift = [
-            periods[0].map_or(0.0, |p| wraps[0] as f64 * p),
-            periods[1].map_or(0.0, |p| wraps[1] as f64 * p),
-        ];
+        let shift = [periods[0].map_or(0.0, |p| wraps[0] as f64 * p), periods[1].map_or(0.0, |p| wraps[1] as f64 * p)];
         let area = shoelace(&verts, shift);
         if mask == 0 {
             best = Some((verts.clone(), wraps, area));
@@ -369,11 +357,7 @@ fn column_positions(t: &Trim, na: usize) -> Vec<f64> {
 }
 
 /// Sets up the classification for the loops of a face.
-fn build_trim(
-    surf: &Surface,
-    loops: &[UvLoop],
-    sense: f64,
-) -> Result<Trim, String> {
+fn build_trim(surf: &Surface, loops: &[UvLoop], sense: f64) -> Result<Trim, String> {
     let periods = surf.periods();
     let dom = surf.domain();
     let wrap_u = loops.iter().any(|l| l.1[0] != 0);
@@ -398,10 +382,8 @@ fn build_trim(
     let pb = periods[ib];
     let s_eff = if transposed { -sense } else { sense };
     // loops in (a, b), with their winding along a
-    let mut ab: Vec<(Vec<[f64; 2]>, i64, bool)> = nonempty
-        .iter()
-        .map(|(pts, w, outer)| (pts.iter().map(|p| [p[ia], p[ib]]).collect(), w[ia], *outer))
-        .collect();
+    let mut ab: Vec<(Vec<[f64; 2]>, i64, bool)> =
+        nonempty.iter().map(|(pts, w, outer)| (pts.iter().map(|p| [p[ia], p[ib]]).collect(), w[ia], *outer)).collect();
     let wrapping: Vec<usize> = (0..ab.len()).filter(|&i| ab[i].1 != 0).collect();
     let mut virt = Vec::new();
     let (mut b_lo, mut b_hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -409,9 +391,7 @@ fn build_trim(
         // bring holes into the period copy of the outer loop
         let outer = (0..ab.len())
             .find(|&i| ab[i].2)
-            .or_else(|| {
-                (0..ab.len()).max_by(|&i, &j| shoelace(&ab[i].0, [0.0, 0.0]).abs().total_cmp(&shoelace(&ab[j].0, [0.0, 0.0]).abs()))
-            })
+            .or_else(|| (0..ab.len()).max_by(|&i, &j| shoelace(&ab[i].0, [0.0, 0.0]).abs().total_cmp(&shoelace(&ab[j].0, [0.0, 0.0]).abs())))
             .unwrap_or(0);
         let centre = |pts: &[[f64; 2]], d: usize| -> f64 {
             let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[d]), h.max(p[d])));
@@ -498,11 +478,7 @@ fn build_trim(
     if !(a1 > a0 && b_hi > b_lo && a0.is_finite() && a1.is_finite() && b_lo.is_finite() && b_hi.is_finite()) {
         return Err("the trimming loops enclose no area in the surface parameters".to_string());
     }
-    let closed = if wrapping.is_empty() && virt.is_empty() {
-        nonempty_index.iter().zip(&ab).map(|(&i, l)| (i, l.0.clone())).collect()
-    } else {
-        Vec::new()
-    };
+    let closed = if wrapping.is_empty() && virt.is_empty() { nonempty_index.iter().zip(&ab).map(|(&i, l)| (i, l.0.clone())).collect() } else { Vec::new() };
     Ok(Trim { transposed, pa, segs, virt, a0, a1, b0: b_lo, b1: b_hi, closed })
 }
 
@@ -533,13 +509,7 @@ fn tri_area(a: V3, b: V3, c: V3) -> f64 {
 /// `sense` is +1 when the face normal is the surface normal (same_sense) and -1
 /// otherwise; it relates the loop orientation to the inside. `normal_sign` is the
 /// sign applied to the output normals (and triangle winding).
-pub(crate) fn sample_face(
-    surf: &Surface,
-    loops: &[LoopIn],
-    sense: f64,
-    normal_sign: f64,
-    target: usize,
-) -> Result<Sampled, String> {
+pub(crate) fn sample_face(surf: &Surface, loops: &[LoopIn], sense: f64, normal_sign: f64, target: usize) -> Result<Sampled, String> {
     let periods = surf.periods();
     // scale for singularity detection
     let mut lo = [f64::INFINITY; 3];
@@ -681,9 +651,7 @@ pub(crate) fn sample_face(
         out.sampled_area += area;
     };
     for i in 0..na {
-        let sub_cols: Vec<Vec<(f64, f64)>> = (0..sub_n)
-            .map(|m| col_at(cols[i] + (cols[i + 1] - cols[i]) * (m as f64 + 0.5) / sub_n as f64))
-            .collect();
+        let sub_cols: Vec<Vec<(f64, f64)>> = (0..sub_n).map(|m| col_at(cols[i] + (cols[i + 1] - cols[i]) * (m as f64 + 0.5) / sub_n as f64)).collect();
         for j in 0..nb {
             let c = [i * stride + j, (i + 1) * stride + j, (i + 1) * stride + j + 1, i * stride + j + 1];
             let used: Vec<bool> = c.iter().map(|&k| use_node[k]).collect();
@@ -696,8 +664,7 @@ pub(crate) fn sample_face(
                 push_tri(&mut out, [tri[0], tri[1], tri[2]]);
             }
             // trimmed area estimate on the undeformed grid
-            let cell_area = tri_area(orig_point[c[0]], orig_point[c[1]], orig_point[c[2]])
-                + tri_area(orig_point[c[0]], orig_point[c[2]], orig_point[c[3]]);
+            let cell_area = tri_area(orig_point[c[0]], orig_point[c[1]], orig_point[c[2]]) + tri_area(orig_point[c[0]], orig_point[c[2]], orig_point[c[3]]);
             if c.iter().all(|&k| inside_orig[k]) {
                 out.estimated_area += cell_area;
                 continue;
@@ -754,16 +721,7 @@ struct Conforming {
 /// fewer than four grid cells across, or all its edges lie on the grid's columns and
 /// rows; the grid's own triangles are kept then.
 #[allow(clippy::too_many_arguments)]
-fn conforming(
-    surf: &Surface,
-    loops: &[LoopIn],
-    trim: &Trim,
-    cols: &[f64],
-    rows: &[f64],
-    inside: &[bool],
-    normal_sign: f64,
-    diag: f64,
-) -> Option<Conforming> {
+fn conforming(surf: &Surface, loops: &[LoopIn], trim: &Trim, cols: &[f64], rows: &[f64], inside: &[bool], normal_sign: f64, diag: f64) -> Option<Conforming> {
     use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
     if trim.closed.is_empty() || cols.len() < 2 || rows.len() < 2 {
         return None;
@@ -1021,10 +979,13 @@ pub(crate) fn aligned_plane(f: Frame, pts: &[V3]) -> Frame {
     if pts.len() < 3 {
         return f;
     }
-    let loc: Vec<[f64; 2]> = pts.iter().map(|&p| {
-        let l = f.local(p);
-        [l[0], l[1]]
-    }).collect();
+    let loc: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|&p| {
+            let l = f.local(p);
+            [l[0], l[1]]
+        })
+        .collect();
     let n = loc.len() as f64;
     let mx = loc.iter().map(|p| p[0]).sum::<f64>() / n;
     let my = loc.iter().map(|p| p[1]).sum::<f64>() / n;

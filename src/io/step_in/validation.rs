@@ -135,11 +135,8 @@ pub(crate) fn read(rd: &Reader, st: &Structure, notes: &mut Vec<String>) -> Vec<
             if solids.is_empty() || !placed_once {
                 // the whole model below a root product (an assembly's own property, or
                 // a part placed once): every occurrence under it
-                let all: Vec<usize> = if solids.is_empty() {
-                    (0..st.instances.len()).collect()
-                } else {
-                    solids.iter().flat_map(|s| occurrences[s].iter().copied()).collect()
-                };
+                let all: Vec<usize> =
+                    if solids.is_empty() { (0..st.instances.len()).collect() } else { solids.iter().flat_map(|s| occurrences[s].iter().copied()).collect() };
                 (format!("the product {}", rd.describe(target)), all)
             } else {
                 (format!("the part {} (one occurrence)", rd.describe(target)), solids.iter().map(|s| occurrences[s][0]).collect())
@@ -167,13 +164,7 @@ pub(crate) fn read(rd: &Reader, st: &Structure, notes: &mut Vec<String>) -> Vec<
             continue;
         };
         match value(rd, rep, pdr, st) {
-            Ok(Some((kind, value))) => out.push(ValidationProperty {
-                property: format!("#{pd}"),
-                kind: kind.to_string(),
-                value,
-                target: what,
-                solids,
-            }),
+            Ok(Some((kind, value))) => out.push(ValidationProperty { property: format!("#{pd}"), kind: kind.to_string(), value, target: what, solids }),
             Ok(None) => {}
             Err(e) => notes.push(format!("validation property {}: {e}; left out", rd.describe(pd))),
         }
