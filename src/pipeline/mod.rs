@@ -1,11 +1,13 @@
 //! The converter users run: import → estimate → segment → fit → export / unfold.
 pub mod batch;
 pub mod cones;
+mod facets;
 pub mod import;
 pub mod inspect;
 pub mod run;
 pub mod segment_fit;
 pub mod sheet;
+mod strips;
 pub mod trimmed;
 pub mod usage;
 pub mod validation;

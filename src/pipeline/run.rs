@@ -1,6 +1,8 @@
 //! `torse fit`: from a file to developable patches, their development and a report.
+use super::facets::{cone_fans, flat_polyhedron_mask, with_fan_apexes, FACET_COPLANAR_REL, FAN_APEX_NEAR};
 use super::import::{read_any, Input};
 use super::segment_fit::{fit_segment, FittedSegment, LocalFrame, RulingJoin, SegmentFitOptions};
+use super::strips::twisted_face_strips;
 use crate::dual::{cross3, dot3, norm3, sub3};
 use crate::error::{Error, Result};
 use crate::io::limits::ImportLimits;
@@ -32,16 +34,16 @@ pub struct SegmentSamples {
     pub circular: Option<Box<crate::circular::CircularFace>>,
     /// a whole CAD face stored as a ruled developable patch, converted as it is (no fit)
     pub ruled: Option<Box<crate::ruled_face::RuledCadFace>>,
-    /// a strip of a twisted ruled CAD face ([`twisted_face_strips`]): planar within
+    /// a strip of a twisted ruled CAD face ([`super::strips::twisted_face_strips`]): planar within
     /// the tolerance, its outline on the face's own edges and on rulings; written
     /// through those points ([`crate::io::step_out::StepFace::TolerantPlanar`]) so that
     /// it shares its edges with its neighbours. The outline: runs of the face's loop
     /// between the cuts, joined across by straight lines between two samples
-    /// ([`strip_outlines`]); empty where the loop could not be cut so (the strip's
+    /// ([`super::strips::strip_outlines`]); empty where the loop could not be cut so (the strip's
     /// triangles then give it).
     pub strip: Option<Vec<[f64; 3]>>,
     /// the apex of a cone fan (a corner of the data that all the piece's rulings run
-    /// through, [`cone_fans`]): fitted as a cone through it
+    /// through, [`super::facets::cone_fans`]): fitted as a cone through it
     /// ([`SegmentFitOptions::apex`])
     pub apex: Option<[f64; 3]>,
 }
@@ -496,10 +498,10 @@ pub fn segments_estimated(input: &Input, notes: &mut Vec<String>) -> Result<(Vec
 
 /// What the estimation and segmentation of `torse fit` worked on: the welded mesh,
 /// its estimates and its segmentation (kept so that a region can be segmented again).
-struct Front<'a> {
-    mesh: &'a Mesh,
-    est: &'a crate::estimate::Estimates,
-    seg: crate::segment::Segmentation,
+pub(super) struct Front<'a> {
+    pub(super) mesh: &'a Mesh,
+    pub(super) est: &'a crate::estimate::Estimates,
+    pub(super) seg: crate::segment::Segmentation,
 }
 
 fn segments_estimated_timed(
@@ -909,265 +911,6 @@ fn whole_circular_faces(
     (merged, chains)
 }
 
-/// Share of the fit tolerance a strip of a twisted ruled face is cut to (its
-/// estimated distance from a developable, [`crate::ruled_face::RuledPatchSurface::strip_breaks`]):
-/// the estimate is first order, and the fit adds its own error.
-const TWISTED_STRIP_SHARE: f64 = 0.35;
-
-/// Most strips one twisted face is cut into.
-const TWISTED_MAX_STRIPS: usize = 256;
-
-/// Share of the tolerance a twisted face's strip may leave its plane by (the
-/// samples' principal plane, the planar fit's) before it is cut again
-/// ([`twisted_face_strips`]).
-const TWISTED_STRIP_PLANE_SHARE: f64 = 0.8;
-
-/// Rounds of cutting strips that leave their plane again at their middle.
-const STRIP_SPLIT_ROUNDS: usize = 6;
-
-/// A CAD face stored as a ruled patch that is not developable as stored (a cut wall
-/// of bent sheet metal: rulings across the sheet, the tangent plane turning along
-/// them like a helicoid's), cut along its rulings into strips each estimated within
-/// [`TWISTED_STRIP_SHARE`] of the tolerance from a developable, to be fitted one by
-/// one. A twisted strip of width `w` and length `L` is at best ≈ `θL/8` from a
-/// developable (`θ` the turn of the tangent plane along a ruling), so no single
-/// surface fits a long wall, and shorter strips fit in proportion.
-///
-/// The cuts run along the sampling grid's columns nearest to the estimated
-/// breaks (`t` = const: rulings), so that each strip's outline is straight there.
-/// `None` when one strip is enough, the patch is closed in `t`, or the samples'
-/// parameters are missing.
-///
-/// `outer`, the face's one boundary loop sampled along its edges, gives each strip
-/// its outline ([`strip_outlines`]); without it (or where it cannot be cut) the
-/// strips' outlines are their triangles'.
-fn twisted_face_strips(
-    seg: &SegmentSamples,
-    stored: &crate::ruled_face::StoredRuled,
-    uvs: &[[f64; 2]],
-    outer: Option<&[[f64; 3]]>,
-    tol: f64,
-) -> Option<Vec<SegmentSamples>> {
-    use crate::ruled_face::RuledPatchSurface;
-    let surface = RuledPatchSurface::new(stored.patch.clone(), false).ok()?;
-    let (d0, d1) = stored.patch.t_domain();
-    let size = stored.patch.size();
-    if norm3(&sub3(&surface.point(0.5, d0), &surface.point(0.5, d1))) <= 1e-9 * size {
-        return None;
-    }
-    let t_of: Vec<f64> = seg.source_vertex.iter().map(|&v| uvs.get(v as usize).map_or(f64::NAN, |uv| stored.st_of_uv(*uv)[1])).collect();
-    if t_of.iter().any(|t| !t.is_finite()) || seg.triangles.is_empty() {
-        return None;
-    }
-    let (lo, hi) = t_of.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| (a.min(t), b.max(t)));
-    let breaks = surface.strip_breaks(lo, hi, TWISTED_STRIP_SHARE * tol, TWISTED_MAX_STRIPS);
-    if breaks.len() <= 2 {
-        return None;
-    }
-    // each break moved to the nearest column of samples (distinct t values)
-    let mut columns = t_of.clone();
-    columns.sort_by(f64::total_cmp);
-    let eps = 1e-9 * (hi - lo);
-    columns.dedup_by(|a, b| (*a - *b).abs() <= eps);
-    let mut cuts: Vec<f64> = breaks[1..breaks.len() - 1]
-        .iter()
-        .filter_map(|&b| {
-            let i = columns.partition_point(|&c| c < b);
-            let near = [i.checked_sub(1), Some(i)]
-                .into_iter()
-                .flatten()
-                .filter_map(|j| columns.get(j).copied())
-                .min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()))?;
-            (near > lo + eps && near < hi - eps).then_some(near)
-        })
-        .collect();
-    cuts.dedup_by(|a, b| (*a - *b).abs() <= eps);
-    if cuts.is_empty() {
-        return None;
-    }
-    // a triangle goes to the strip of its centroid's t
-    let strip_triangles = |cuts: &[f64]| -> Vec<Vec<[u32; 3]>> {
-        let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); cuts.len() + 1];
-        for t in &seg.triangles {
-            let c = (t_of[t[0] as usize] + t_of[t[1] as usize] + t_of[t[2] as usize]) / 3.0;
-            tris[cuts.partition_point(|&x| x < c)].push(*t);
-        }
-        tris
-    };
-    // how far a strip's samples lie from their principal plane (the planar fit's)
-    let plane_offset = |ts: &[[u32; 3]]| {
-        let mut pts: Vec<[f64; 3]> = ts.iter().flatten().map(|&v| seg.points[v as usize]).collect();
-        pts.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
-        pts.dedup();
-        let (c, nrm) = principal_axis(&pts, false);
-        pts.iter().map(|p| dot3(&sub3(p, &c), &nrm).abs()).fold(0.0, f64::max)
-    };
-    // a strip whose samples leave their plane by more than the share of the
-    // tolerance (the wall also bends along its length: a strip of length L on a
-    // wall of normal curvature κ along it is κL²/8 off its chord's plane) is cut
-    // again at its middle column, while it has one
-    for _ in 0..STRIP_SPLIT_ROUNDS {
-        let tris = strip_triangles(&cuts);
-        let mut more = Vec::new();
-        for (k, ts) in tris.iter().enumerate() {
-            if plane_offset(ts) <= TWISTED_STRIP_PLANE_SHARE * tol {
-                continue;
-            }
-            let (a, b) = (if k == 0 { lo } else { cuts[k - 1] }, if k == cuts.len() { hi } else { cuts[k] });
-            let mid = 0.5 * (a + b);
-            let i = columns.partition_point(|&x| x < mid);
-            if let Some(&m) = [i.checked_sub(1), Some(i)]
-                .iter()
-                .flatten()
-                .filter_map(|&j| columns.get(j))
-                .filter(|&&x| x > a + eps && x < b - eps)
-                .min_by(|x, y| (*x - mid).abs().total_cmp(&(*y - mid).abs()))
-            {
-                more.push(m);
-            }
-        }
-        if more.is_empty() || cuts.len() + more.len() + 1 > TWISTED_MAX_STRIPS {
-            break;
-        }
-        cuts.extend(more);
-        cuts.sort_by(f64::total_cmp);
-    }
-    let tris = strip_triangles(&cuts);
-    let n = tris.len();
-    let outlines = outer.and_then(|l| strip_outlines(&surface, l, &cuts)).filter(|o| o.len() == n);
-    // strips the sampling cannot cut short enough (a broad twisted face, not a thin
-    // wall): the face is fitted whole, and refused with its own reason
-    if tris.iter().any(|ts| ts.is_empty() || plane_offset(ts) > tol) {
-        return None;
-    }
-    let strips = tris
-        .into_iter()
-        .enumerate()
-        .map(|(i, ts)| {
-            let mut local = vec![u32::MAX; seg.points.len()];
-            let mut out = SegmentSamples {
-                name: format!("{} strip {}/{n}", seg.name, i + 1),
-                planar: true,
-                points: Vec::new(),
-                normals: Vec::new(),
-                weights: Vec::new(),
-                triangles: Vec::with_capacity(ts.len()),
-                boundary: Vec::new(),
-                source_vertex: Vec::new(),
-                circular: None,
-                ruled: None,
-                strip: Some(outlines.as_ref().map_or_else(Vec::new, |o| o[i].clone())),
-                apex: None,
-            };
-            for t in &ts {
-                let l = t.map(|v| {
-                    let v = v as usize;
-                    if local[v] == u32::MAX {
-                        local[v] = out.points.len() as u32;
-                        out.points.push(seg.points[v]);
-                        out.normals.push(seg.normals[v]);
-                        out.weights.push(0.0);
-                        out.source_vertex.push(seg.source_vertex[v]);
-                    }
-                    local[v]
-                });
-                // vertex weights: a third of each triangle's area
-                let [a, b, c] = l.map(|v| out.points[v as usize]);
-                let area = 0.5 * norm3(&cross3(&sub3(&b, &a), &sub3(&c, &a)));
-                for v in l {
-                    out.weights[v as usize] += area / 3.0;
-                }
-                out.triangles.push(l);
-            }
-            out.boundary = boundary_loops(&out.triangles);
-            out
-        })
-        .collect();
-    Some(strips)
-}
-
-/// The outlines of a twisted face's strips between the rulings `t = cuts[j]`
-/// (increasing) from the face's boundary loop `outer` (its edges' samples): each cut
-/// meets the loop twice (once on each side curve), at the samples whose `t` is
-/// nearest; a strip is the two runs of the loop between its cuts' samples, closed by
-/// the straight lines between the two samples of each cut. The strips' outlines are
-/// then made of the edges' own samples, and two strips share the line between.
-/// `None` when a cut does not cross the loop exactly twice, or two cuts fall on one
-/// sample.
-fn strip_outlines(surface: &crate::ruled_face::RuledPatchSurface, outer: &[[f64; 3]], cuts: &[f64]) -> Option<Vec<Vec<[f64; 3]>>> {
-    let n = outer.len();
-    if n < 4 || cuts.is_empty() {
-        return None;
-    }
-    let t: Vec<f64> = outer.iter().map(|p| surface.project_global(p).0[1]).collect();
-    // the two marks (loop indices) of each cut
-    let mut marks: Vec<(usize, usize)> = Vec::with_capacity(2 * cuts.len());
-    for (j, &c) in cuts.iter().enumerate() {
-        let mut hits = Vec::new();
-        for i in 0..n {
-            let (a, b) = (t[i] - c, t[(i + 1) % n] - c);
-            // a crossing on the segment (i, i + 1), counted once where it is a sample
-            if (a < 0.0 && b >= 0.0) || (a >= 0.0 && b < 0.0) {
-                hits.push(if a.abs() <= b.abs() { i } else { (i + 1) % n });
-            }
-        }
-        if hits.len() != 2 || hits[0] == hits[1] {
-            return None;
-        }
-        marks.extend(hits.into_iter().map(|i| (i, j)));
-    }
-    marks.sort_unstable();
-    if marks.windows(2).any(|w| w[0].0 == w[1].0) || marks.len() < 2 {
-        return None;
-    }
-    // the loop's runs between consecutive marks, each from the mark of one cut to
-    // the mark of the next; strips by the pair of cuts at their ends
-    let run = |from: usize, to: usize| -> Vec<[f64; 3]> {
-        let len = (to + n - from) % n;
-        (0..=len).map(|k| outer[(from + k) % n]).collect()
-    };
-    let m = marks.len();
-    let mut by_pair: std::collections::BTreeMap<(usize, usize), Vec<Vec<[f64; 3]>>> = std::collections::BTreeMap::new();
-    for k in 0..m {
-        let ((from, ja), (to, jb)) = (marks[k], marks[(k + 1) % m]);
-        by_pair.entry((ja.min(jb), ja.max(jb))).or_default().push(run(from, to));
-    }
-    // strips in order of t: before the first cut (both ends on cut 0), between cuts
-    // j and j + 1, after the last
-    let mut out = Vec::with_capacity(cuts.len() + 1);
-    let last = cuts.len() - 1;
-    let mut keys: Vec<(usize, usize)> = vec![(0, 0)];
-    keys.extend((0..last).map(|j| (j, j + 1)));
-    keys.push((last, last));
-    if cuts.len() == 1 {
-        // both end strips are runs from cut 0's mark to the other: told apart by t
-        let runs = by_pair.remove(&(0, 0))?;
-        let [a, b] = <[Vec<[f64; 3]>; 2]>::try_from(runs).ok()?;
-        let mean = |r: &[[f64; 3]]| r.iter().map(|p| surface.project_global(p).0[1]).sum::<f64>() / r.len() as f64;
-        let (lo, hi) = if mean(&a) <= mean(&b) { (a, b) } else { (b, a) };
-        return Some(vec![lo, hi]);
-    }
-    for key in keys {
-        let runs = by_pair.remove(&key)?;
-        let outline: Vec<[f64; 3]> = match runs.len() {
-            // an end strip: the run from one mark of the cut to the other
-            1 if key.0 == key.1 => runs.into_iter().next()?,
-            // the two runs, each ending where the other starts across a cut
-            2 if key.0 != key.1 => {
-                let mut o = runs[0].clone();
-                o.extend(runs[1].iter().copied());
-                o
-            }
-            _ => return None,
-        };
-        if outline.len() < 3 {
-            return None;
-        }
-        out.push(outline);
-    }
-    by_pair.is_empty().then_some(out)
-}
-
 /// Chains shared by segments that do not share mesh vertices (separate CAD faces):
 /// maximal runs of one segment's boundary loop whose points are, bit for bit,
 /// consecutive points of another segment's boundary loop. A chain lists the mesh
@@ -1438,268 +1181,6 @@ fn triangles_area(seg: &SegmentSamples) -> f64 {
         .sum()
 }
 
-/// The cone fans among the triangles of `within` (a flat polyhedron's,
-/// [`flat_polyhedron_mask`]): per triangle, the vertex it fans out from, or
-/// `u32::MAX`. A triangle belongs to the fan of the one of its vertices that the most
-/// triangles of `within` share, when that vertex is on the mesh's boundary, strictly
-/// ahead of the other two and shared by at least [`MIN_FAN_TRIANGLES`]; each
-/// connected set of one vertex's triangles whose normals turn is a fan. A
-/// square-to-round transition's corners are such vertices, every fan triangle
-/// reaching from a corner to the circle; its planar triangles have two corners and
-/// belong to neither. A fan goes on over neighbours (of any segment) whose vertices
-/// all lie within `near` of its rulings (a fan cut along its rulings). Returns the
-/// labels and the number of fans.
-fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Vec<u32>, usize)> {
-    let (mesh, est) = (front.mesh, front.est);
-    let topo = &est.topology;
-    let nt = mesh.triangles.len();
-    if within.len() != nt {
-        return None;
-    }
-    let mut count = vec![0u32; mesh.positions.len()];
-    for (tri, _) in mesh.triangles.iter().zip(within).filter(|(_, &w)| w) {
-        for &v in tri {
-            count[v as usize] += 1;
-        }
-    }
-    let mut apex_of = vec![u32::MAX; nt];
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        if !within[t] || topo.degenerate[t] {
-            continue;
-        }
-        let c = tri.map(|v| count[v as usize]);
-        let k = (0..3).max_by_key(|&k| c[k]).unwrap_or(0);
-        let ahead = (0..3).all(|j| j == k || c[j] < c[k]);
-        if ahead && c[k] as usize >= MIN_FAN_TRIANGLES && est.on_boundary.get(tri[k] as usize).copied().unwrap_or(false) {
-            apex_of[t] = tri[k];
-        }
-    }
-    // a fan cut along its rulings (rows of slivers) goes on past the triangles at its
-    // apex, over triangles whose every vertex lies on one of its rulings (the lines
-    // from the apex through its triangles' vertices), in any segment: not over one
-    // at another apex (a planar triangle between two fans) or a planar neighbour
-    // with a vertex off the rulings
-    // (apexes of fewer triangles than a fan has are none)
-    let mut seeds: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
-    for &a in apex_of.iter().filter(|&&a| a != u32::MAX) {
-        *seeds.entry(a).or_default() += 1;
-    }
-    for a in apex_of.iter_mut() {
-        if *a != u32::MAX && seeds[a] < MIN_FAN_TRIANGLES {
-            *a = u32::MAX;
-        }
-    }
-    let apexes: std::collections::HashSet<u32> = apex_of.iter().copied().filter(|&a| a != u32::MAX).collect();
-    let p = |v: u32| mesh.positions[v as usize];
-    let mut rulings: std::collections::HashMap<u32, Vec<[f64; 3]>> = std::collections::HashMap::new();
-    for (t, &a) in apex_of.iter().enumerate() {
-        if a != u32::MAX {
-            for &v in &mesh.triangles[t] {
-                if let Some(d) = unit3(&sub3(&p(v), &p(a))) {
-                    rulings.entry(a).or_default().push(d);
-                }
-            }
-        }
-    }
-    let on_ruling = |a: u32, v: u32| {
-        let d = sub3(&p(v), &p(a));
-        rulings.get(&a).is_some_and(|rs| rs.iter().any(|r| dot3(&d, r) > 0.0 && norm3(&cross3(&d, r)) <= near))
-    };
-    let mut queue: Vec<usize> = (0..nt).filter(|&t| apex_of[t] != u32::MAX).collect();
-    while let Some(t) = queue.pop() {
-        let a = apex_of[t];
-        for &u in &topo.adjacent[t] {
-            let u = u as usize;
-            if u < nt
-                && apex_of[u] == u32::MAX
-                && !topo.degenerate[u]
-                && !mesh.triangles[u].iter().any(|v| apexes.contains(v))
-                && mesh.triangles[u].iter().all(|&v| on_ruling(a, v))
-            {
-                apex_of[u] = a;
-                queue.push(u);
-            }
-        }
-    }
-    // the connected sets; too small ones, and ones whose normals do not turn (a
-    // planar polygon triangulated from a corner), are no fans
-    let mut seen = vec![false; nt];
-    let mut fans = 0;
-    for seed in 0..nt {
-        if apex_of[seed] == u32::MAX || seen[seed] {
-            continue;
-        }
-        let mut group = vec![seed];
-        seen[seed] = true;
-        let mut head = 0;
-        while head < group.len() {
-            let t = group[head];
-            head += 1;
-            for &u in &topo.adjacent[t] {
-                let u = u as usize;
-                if u < nt && !seen[u] && apex_of[u] == apex_of[seed] {
-                    seen[u] = true;
-                    group.push(u);
-                }
-            }
-        }
-        let n0 = est.triangle_normal(seed);
-        let turns = group.iter().any(|&t| dot3(&n0, &est.triangle_normal(t)).abs() < FAN_TURN_COS);
-        if group.len() < MIN_FAN_TRIANGLES || !turns {
-            for &t in &group {
-                apex_of[t] = u32::MAX;
-            }
-        } else {
-            fans += 1;
-        }
-    }
-    (fans > 0).then_some((apex_of, fans))
-}
-
-/// `v / |v|`, or `None` for a zero or non-finite vector.
-fn unit3(v: &[f64; 3]) -> Option<[f64; 3]> {
-    let l = norm3(v);
-    (l > 0.0 && l.is_finite()).then(|| v.map(|x| x / l))
-}
-
-/// How near (relative to the fit's tolerance) a cone fan's triangles' planes and
-/// ruling edges must pass its apex ([`cone_fans`]): rounding of the coordinates.
-const FAN_APEX_NEAR: f64 = 1e-2;
-
-/// Fewest triangles of a cone fan ([`cone_fans`]).
-const MIN_FAN_TRIANGLES: usize = 4;
-
-/// A cone fan's triangle normals must turn by more than this (cosine of 1e-3 rad).
-const FAN_TURN_COS: f64 = 0.9999995;
-
-/// Marks the curved segments made of one cone fan's triangles with their apex
-/// ([`SegmentSamples::apex`]) and gives their samples the fan's own normals: at each
-/// vertex the angle-weighted mean of its fan triangles' normals (exact along a
-/// ruling between two facets of a smooth cone, to second order), and at the apex,
-/// which has every normal of the fan, the mean with no weight. Returns how many.
-fn with_fan_apexes(front: &Front, apex_of: &[u32], segments: &mut [SegmentSamples]) -> usize {
-    let mut cones = 0;
-    for (seg, sg) in segments.iter_mut().zip(&front.seg.segments) {
-        let Some(&t0) = sg.triangles.first() else { continue };
-        let apex = apex_of.get(t0 as usize).copied().unwrap_or(u32::MAX);
-        if seg.planar || apex == u32::MAX || !sg.triangles.iter().all(|&t| apex_of.get(t as usize) == Some(&apex)) {
-            continue;
-        }
-        let mut sum = vec![[0.0; 3]; seg.points.len()];
-        for t in &seg.triangles {
-            let [a, b, c] = t.map(|v| seg.points[v as usize]);
-            let Some(n) = unit3(&cross3(&sub3(&b, &a), &sub3(&c, &a))) else { continue };
-            // oriented with the estimates' normals (the fit takes either sign, the
-            // mean must not mix them)
-            let n = if dot3(&n, &seg.normals[t[0] as usize]) < 0.0 { n.map(|x| -x) } else { n };
-            for (k, &v) in t.iter().enumerate() {
-                let p = [a, b, c];
-                let (u, w) = (sub3(&p[(k + 1) % 3], &p[k]), sub3(&p[(k + 2) % 3], &p[k]));
-                let angle = norm3(&cross3(&u, &w)).atan2(dot3(&u, &w));
-                let s = &mut sum[v as usize];
-                *s = [s[0] + angle * n[0], s[1] + angle * n[1], s[2] + angle * n[2]];
-            }
-        }
-        let mut mean = [0.0; 3];
-        for (i, s) in sum.iter().enumerate() {
-            if seg.source_vertex[i] == apex {
-                continue;
-            }
-            if let Some(n) = unit3(s) {
-                seg.normals[i] = n;
-                mean = [mean[0] + n[0], mean[1] + n[1], mean[2] + n[2]];
-            }
-        }
-        let Some(at) = seg.source_vertex.iter().position(|&v| v == apex) else { continue };
-        if let Some(m) = unit3(&mean) {
-            seg.normals[at] = m;
-        }
-        seg.weights[at] = 0.0;
-        seg.apex = Some(seg.points[at]);
-        cones += 1;
-    }
-    cones
-}
-
-/// The triangles of the refused segments (curved ones no fit could take, planes
-/// beyond the tolerance) whose mesh is a flat polyhedron
-/// there: every vertex of the segment that lies inside the mesh (not on its boundary,
-/// not on a crease) has an angle defect `2π − Σθ` below [`FLAT_DEFECT`], so the
-/// triangles are the faces of a developable polyhedron and its planar facets are an
-/// exact answer where no smooth developable is within the tolerance (a coarse prism,
-/// a faceted rim). A sphere's or saddle's pieces keep their defects and stay refused.
-/// Returns the mask over the welded mesh's triangles and the number of segments.
-fn flat_polyhedron_mask(front: &Front, refused: &[(usize, f64, String)]) -> Option<(Vec<bool>, usize)> {
-    use crate::estimate::EdgeKind;
-    let (mesh, est, seg) = (&front.mesh, &front.est, &front.seg);
-    let topo = &est.topology;
-    let nt = mesh.triangles.len();
-    let on_crease = |v: u32| {
-        topo.triangles_of(v as usize).iter().any(|&t| {
-            let tri = mesh.triangles[t as usize];
-            (0..3).any(|k| (tri[k] == v || tri[(k + 1) % 3] == v) && topo.edge_kind[t as usize][k] != EdgeKind::Smooth)
-        })
-    };
-    let mut mask = vec![false; nt];
-    let mut pieces = 0;
-    // each refused segment's inner vertices with an angle defect: none (a flat
-    // polyhedron), or one apex of a real cone point (a faceted cone or pyramid: flat
-    // but for its apex, it develops with one cut through it)
-    let mut candidates: Vec<(usize, Option<u32>)> = Vec::new();
-    for &(si, _, _) in refused {
-        let Some(sg) = seg.segments.get(si) else { continue };
-        let cone_points: Vec<u32> = sg
-            .vertices
-            .iter()
-            .copied()
-            .filter(|&v| {
-                !(est.on_boundary.get(v as usize).copied().unwrap_or(true)
-                    || on_crease(v)
-                    || est.angle_defect.get(v as usize).is_some_and(|d| d.abs() <= FLAT_DEFECT))
-            })
-            .collect();
-        match cone_points[..] {
-            [] => candidates.push((si, None)),
-            [v] if est.angle_defect.get(v as usize).is_some_and(|d| d.abs() >= APEX_MIN_DEFECT) => candidates.push((si, Some(v))),
-            _ => {}
-        }
-    }
-    // a few apexes in all (a sphere cut fine enough has one in many pieces)
-    let mut apexes: Vec<u32> = candidates.iter().filter_map(|c| c.1).collect();
-    apexes.sort_unstable();
-    apexes.dedup();
-    let apexes_ok = apexes.len() <= MAX_FACETED_APEXES;
-    for (si, apex) in candidates {
-        if apex.is_none() || apexes_ok {
-            pieces += 1;
-            for &t in &seg.segments[si].triangles {
-                mask[t as usize] = true;
-            }
-        }
-    }
-    (pieces > 0).then_some((mask, pieces))
-}
-
-/// Most apexes (inner vertices with an angle defect of at least [`APEX_MIN_DEFECT`],
-/// one a piece) of the refused pieces written as their mesh's planar facets
-/// ([`flat_polyhedron_mask`]): a faceted cone or pyramid has one; a sphere's or
-/// saddle's piece has a defect at every vertex.
-const MAX_FACETED_APEXES: usize = 4;
-
-/// The smallest angle defect (radians) of a faceted cone's apex: a 32-sided cone of
-/// half-angle 26.6° has 3.48, a tessellated sphere of 10⁴ triangles 1.3e-3 at every
-/// vertex; a crumpled developable's rounding (2e-5) is no apex.
-const APEX_MIN_DEFECT: f64 = 1e-2;
-
-/// How far (relative to the diagonal) the facets of a flat polyhedron may lie from a
-/// common plane to be written as one planar face: rounding only.
-const FACET_COPLANAR_REL: f64 = 1e-9;
-
-/// The largest angle defect (radians) of a vertex of a flat polyhedron: rounding of
-/// coordinates written with 6–7 significant digits stays far below it, while a
-/// sphere tessellated with 10⁴ triangles still has ~10⁻³ at every vertex.
-const FLAT_DEFECT: f64 = 1e-5;
-
 /// The ruling joins of each segment (chain index, join): every straight chain shared
 /// by two curved segments whose normals along it agree (within
 /// [`JOIN_MAX_ANGLE_DEG`]) becomes one line and one tangent plane that both fits end
@@ -1943,7 +1424,7 @@ fn facet_sagitta(seg: &SegmentSamples) -> f64 {
 /// The centroid of `points` and the unit eigenvector of their scatter matrix with the
 /// largest (`largest`) or smallest eigenvalue: a least-squares line's direction or
 /// plane's normal.
-fn principal_axis(points: &[[f64; 3]], largest: bool) -> ([f64; 3], [f64; 3]) {
+pub(super) fn principal_axis(points: &[[f64; 3]], largest: bool) -> ([f64; 3], [f64; 3]) {
     let n = points.len().max(1) as f64;
     let c = points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
     let mut m = nalgebra::Matrix3::<f64>::zeros();
@@ -3298,7 +2779,7 @@ fn solids_of(mesh: &Mesh, cad: &crate::io::step_in::CadModel, segments: &[Segmen
 }
 
 /// The input's edges with those that strips of a twisted face run along
-/// ([`twisted_face_strips`]) cut where two strips meet on them, so that each strip's
+/// ([`super::strips::twisted_face_strips`]) cut where two strips meet on them, so that each strip's
 /// run along the edge is a whole edge of its own, shared with the neighbour face
 /// beyond (which the writer cuts at the same points).
 fn edges_cut_at_strips(edges: &[crate::io::step_in::CadEdge], results: &[SegmentResult]) -> Vec<crate::io::step_in::CadEdge> {
@@ -3545,48 +3026,4 @@ fn write_outputs(
     // the report's own writing is the last stage; its time cannot be inside it
     report.timings = sw.laps.clone();
     write_json(&rp, report)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn strip_outlines_are_the_loop_between_cuts_closed_by_lines_between_samples() {
-        // the flat patch S(s, t) = (10 t, s, 0) and its boundary loop, sampled at
-        // x = 0, 1, …, 10 along both sides and at the middle of both ends
-        let patch = crate::patch::RuledPatch {
-            degree: 1,
-            knots: vec![0.0, 0.0, 1.0, 1.0],
-            poles_a: vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]],
-            poles_b: vec![[0.0, 1.0, 0.0], [10.0, 1.0, 0.0]],
-        };
-        let surface = crate::ruled_face::RuledPatchSurface::new(patch, false).unwrap();
-        let mut outer: Vec<[f64; 3]> = (0..=10).map(|i| [i as f64, 0.0, 0.0]).collect();
-        outer.push([10.0, 0.5, 0.0]);
-        outer.extend((0..=10).rev().map(|i| [i as f64, 1.0, 0.0]));
-        outer.push([0.0, 0.5, 0.0]);
-        let strips = strip_outlines(&surface, &outer, &[0.3, 0.62]).unwrap();
-        assert_eq!(strips.len(), 3);
-        let x_range = |o: &[[f64; 3]]| o.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
-        // in order of t, each from cut to cut at the samples nearest the cuts
-        assert_eq!(x_range(&strips[0]), (0.0, 3.0));
-        assert_eq!(x_range(&strips[1]), (3.0, 6.0));
-        assert_eq!(x_range(&strips[2]), (6.0, 10.0));
-        // every sample of the loop is in a strip; neighbours share the two samples
-        // of their cut (the line between them) and nothing else
-        for p in &outer {
-            assert!(strips.iter().any(|o| o.contains(p)), "{p:?}");
-        }
-        let shared = |a: &[[f64; 3]], b: &[[f64; 3]]| a.iter().filter(|p| b.contains(p)).copied().collect::<Vec<_>>();
-        let mut cut = shared(&strips[0], &strips[1]);
-        cut.sort_by(|a, b| a[1].total_cmp(&b[1]));
-        assert_eq!(cut, [[3.0, 0.0, 0.0], [3.0, 1.0, 0.0]]);
-        assert_eq!(shared(&strips[1], &strips[2]).len(), 2);
-        assert!(shared(&strips[0], &strips[2]).is_empty());
-        // a strip runs round its area once: 8 samples for the middle one
-        assert_eq!(strips[1].len(), 8);
-        // a cut outside the face crosses the loop nowhere
-        assert!(strip_outlines(&surface, &outer, &[1.5]).is_none());
-    }
 }
