@@ -958,8 +958,10 @@ impl Development {
         self.report_with(&ReportOptions::default())
     }
 
-    /// Lengths of the parameter segment `p0 → p1` on the surface and in the plane.
-    fn segment_lengths(&self, p0: [f64; 2], p1: [f64; 2], rel_tol: f64) -> (f64, f64) {
+    /// The fractions `s ∈ [0, 1]` of the parameter segment `p0 → p1` at which it
+    /// crosses a span break of the surface (a knot in `t`), with 0 and 1, ascending:
+    /// the pieces on which an integrand along the segment is smooth.
+    fn span_cuts(&self, p0: [f64; 2], p1: [f64; 2]) -> Vec<f64> {
         let d = sub2(p1, p0);
         let mut cuts = vec![0.0];
         if d[0] != 0.0 {
@@ -969,6 +971,13 @@ impl Development {
             cuts.extend(inner);
         }
         cuts.push(1.0);
+        cuts
+    }
+
+    /// Lengths of the parameter segment `p0 → p1` on the surface and in the plane.
+    fn segment_lengths(&self, p0: [f64; 2], p1: [f64; 2], rel_tol: f64) -> (f64, f64) {
+        let d = sub2(p1, p0);
+        let cuts = self.span_cuts(p0, p1);
         let at = |s: f64| [p0[0] + s * d[0], p0[1] + s * d[1]];
         let chord = norm(&sub(&self.point(p1[0], p1[1]), &self.point(p0[0], p0[1]))).max(1e-300);
         let p3 = self.point(p0[0], p0[1]);
@@ -1053,14 +1062,7 @@ impl Development {
                 .map(|i| {
                     let (p0, p1) = (l[i], l[(i + 1) % n]);
                     let d = sub2(p1, p0);
-                    let mut cuts = vec![0.0];
-                    if d[0] != 0.0 {
-                        let (lo, hi) = (p0[0].min(p1[0]), p0[0].max(p1[0]));
-                        let mut inner: Vec<f64> = self.spans.iter().skip(1).map(|s| s.a).filter(|&t| t > lo && t < hi).map(|t| (t - p0[0]) / d[0]).collect();
-                        inner.sort_by(f64::total_cmp);
-                        cuts.extend(inner);
-                    }
-                    cuts.push(1.0);
+                    let cuts = self.span_cuts(p0, p1);
                     let mut f = |s: f64| {
                         let (pt, ft, fx) = self.eval_intrinsic(p0[0] + s * d[0], p0[1] + s * d[1]);
                         let dp = [ft[0] * d[0] + fx[0] * d[1], ft[1] * d[0] + fx[1] * d[1]];
