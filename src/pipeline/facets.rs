@@ -6,6 +6,7 @@
 //! ([`crate::segment::SegmentOptions::facet_triangles`], [`crate::segment::SegmentOptions::fan_apex`]).
 use super::run::{Front, SegmentSamples};
 use crate::dual::{cross3, dot3, norm3, sub3};
+use crate::estimate::unit;
 
 /// The cone fans among the triangles of `within` (a flat polyhedron's,
 /// [`flat_polyhedron_mask`]): per triangle, the vertex it fans out from, or
@@ -64,7 +65,7 @@ pub(super) fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Ve
     for (t, &a) in apex_of.iter().enumerate() {
         if a != u32::MAX {
             for &v in &mesh.triangles[t] {
-                if let Some(d) = unit3(&sub3(&p(v), &p(a))) {
+                if let Some(d) = unit(sub3(&p(v), &p(a))) {
                     rulings.entry(a).or_default().push(d);
                 }
             }
@@ -125,12 +126,6 @@ pub(super) fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Ve
     (fans > 0).then_some((apex_of, fans))
 }
 
-/// `v / |v|`, or `None` for a zero or non-finite vector.
-pub(super) fn unit3(v: &[f64; 3]) -> Option<[f64; 3]> {
-    let l = norm3(v);
-    (l > 0.0 && l.is_finite()).then(|| v.map(|x| x / l))
-}
-
 /// How near (relative to the fit's tolerance) a cone fan's triangles' planes and
 /// ruling edges must pass its apex ([`cone_fans`]): rounding of the coordinates.
 pub(super) const FAN_APEX_NEAR: f64 = 1e-2;
@@ -157,7 +152,7 @@ pub(super) fn with_fan_apexes(front: &Front, apex_of: &[u32], segments: &mut [Se
         let mut sum = vec![[0.0; 3]; seg.points.len()];
         for t in &seg.triangles {
             let [a, b, c] = t.map(|v| seg.points[v as usize]);
-            let Some(n) = unit3(&cross3(&sub3(&b, &a), &sub3(&c, &a))) else { continue };
+            let Some(n) = unit(cross3(&sub3(&b, &a), &sub3(&c, &a))) else { continue };
             // oriented with the estimates' normals (the fit takes either sign, the
             // mean must not mix them)
             let n = if dot3(&n, &seg.normals[t[0] as usize]) < 0.0 { n.map(|x| -x) } else { n };
@@ -174,13 +169,13 @@ pub(super) fn with_fan_apexes(front: &Front, apex_of: &[u32], segments: &mut [Se
             if seg.source_vertex[i] == apex {
                 continue;
             }
-            if let Some(n) = unit3(s) {
+            if let Some(n) = unit(*s) {
                 seg.normals[i] = n;
                 mean = [mean[0] + n[0], mean[1] + n[1], mean[2] + n[2]];
             }
         }
         let Some(at) = seg.source_vertex.iter().position(|&v| v == apex) else { continue };
-        if let Some(m) = unit3(&mean) {
+        if let Some(m) = unit(mean) {
             seg.normals[at] = m;
         }
         seg.weights[at] = 0.0;
