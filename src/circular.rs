@@ -546,7 +546,13 @@ pub struct CircularFace {
     pub u_span: f64,
 }
 
+/// A loop of a face: its points, their (angle, axial) parameters unwrapped along
+/// the loop, and its winding in parameters.
+type WindingLoop = (Vec<[f64; 3]>, Vec<[f64; 2]>, f64);
+
 /// 8-point Gauss–Legendre nodes and weights on [−1, 1].
+// the published digits, one more than an f64 holds
+#[allow(clippy::excessive_precision)]
 pub(crate) const GAUSS_8: [(f64, f64); 8] = [
     (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
     (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
@@ -594,7 +600,7 @@ impl CircularFace {
         if outer.len() < 3 {
             return Err("the outer loop has fewer than 3 points".into());
         }
-        if !(surface.radius >= 0.0) || !(surface.semi_angle >= 0.0 && surface.semi_angle < std::f64::consts::FRAC_PI_2) {
+        if !(surface.radius >= 0.0 && surface.semi_angle >= 0.0 && surface.semi_angle < std::f64::consts::FRAC_PI_2) {
             return Err(format!("radius {} or semi-angle {} out of range", surface.radius, surface.semi_angle));
         }
         if !surface.is_cone() && !(surface.radius > 0.0) {
@@ -609,7 +615,7 @@ impl CircularFace {
         // the apex: where the circle's radius vanishes (u undefined there)
         let apex_eps = 1e-9 * (1.0 + surface.radius) + tol;
         let at_apex = |uv: &[f64; 2]| surface.is_cone() && surface.radius_at(uv[1]).abs() <= apex_eps;
-        let unwrap = |l: &[[f64; 3]]| -> Result<(Vec<[f64; 3]>, Vec<[f64; 2]>, f64), String> {
+        let unwrap = |l: &[[f64; 3]]| -> Result<WindingLoop, String> {
             let raw: Vec<[f64; 2]> = l.iter().map(|p| surface.params(p)).collect();
             let n = raw.len();
             let apex: Vec<bool> = raw.iter().map(at_apex).collect();
@@ -677,7 +683,7 @@ impl CircularFace {
         // loops that wind around the axis: a face between two full circles without a
         // seam edge (two loops winding opposite ways), or a cone's face closed at its
         // apex (one loop)
-        let mut winding_loops: Vec<(Vec<[f64; 3]>, Vec<[f64; 2]>, f64)> = Vec::new();
+        let mut winding_loops: Vec<WindingLoop> = Vec::new();
         for (k, l) in loops.iter().enumerate() {
             if l.len() < 2 {
                 return Err(format!("loop {k} has fewer than 2 points"));
@@ -842,7 +848,7 @@ impl CircularFace {
                 p2.push(a);
                 let (z, c) = (l2[(i + n - 1) % n], l2[(i + 2) % n]);
                 let near_apex = s.is_cone() && [a, b].iter().any(|q| s.radius_at(q[1]).abs() <= 1e-9 * (1.0 + s.radius));
-                if !general(a, b) || near_apex || !(general(z, a) && smooth(z, a, b)) || !(general(b, c) && smooth(a, b, c)) {
+                if !(general(a, b) && !near_apex && general(z, a) && smooth(z, a, b) && general(b, c) && smooth(a, b, c)) {
                     continue;
                 }
                 let cr = |t: f64| -> [f64; 2] {

@@ -642,7 +642,7 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
         .map(|i| lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64)
         .filter(|c| {
             let k = at.partition_point(|x| *x < *c);
-            !(k < at.len() && at[k] - c <= near) && !(k > 0 && c - at[k - 1] <= near)
+            !(k < at.len() && at[k] - c <= near || k > 0 && c - at[k - 1] <= near)
         })
         .collect();
     let scale = r_max;

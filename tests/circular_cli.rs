@@ -72,7 +72,7 @@ fn cylinders_and_cones_convert_as_they_are() {
         let run = common::fit_cad_ok(&input);
         let (out, r, occ_in, occ) = (&run.out, &run.report, &run.occ_in, &run.occ);
         // every cylinder and cone face is written as one, with the input's area
-        let (fin, fout) = (faces_by_type(&occ_in), faces_by_type(&occ));
+        let (fin, fout) = (faces_by_type(occ_in), faces_by_type(occ));
         let names = |f: &[(String, Vec<f64>)]| f.iter().map(|x| (x.0.clone(), x.1.len())).collect::<Vec<_>>();
         assert_eq!(names(&fin), names(&fout), "{name}: face types in and out");
         for ((ty, a_in), (_, a_out)) in fin.iter().zip(&fout) {

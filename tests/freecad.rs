@@ -227,7 +227,7 @@ fn freecad_bracket() {
     assert_eq!(holes_out, holes_in, "holes in the planar faces");
     assert!(rel(a_pl, a_pl_in) < 2e-3, "planes: written {a_pl} vs input {a_pl_in}");
     let dxf = common::dxf_check(&run().work.join("bracket/development.dxf"));
-    assert!(dxf["n_circles"].as_f64().unwrap() >= holes_in as f64, "bolt holes as CIRCLEs: {}", dxf["entity_counts"]);
+    assert!(dxf["n_circles"].as_f64().unwrap() >= holes_in, "bolt holes as CIRCLEs: {}", dxf["entity_counts"]);
 }
 
 #[test]
@@ -628,7 +628,8 @@ fn freecad_headless_file_refusals_and_errors() {
     assert_eq!(report(&out)["status"], "not developable");
     // bad input or options: exit 2 and a message naming the file or the variable; a
     // bad option stops before torse runs
-    let cases: [(&str, PathBuf, Vec<(&str, &str)>, &str); 5] = [
+    type Case<'a> = (&'a str, PathBuf, Vec<(&'a str, &'a str)>, &'a str);
+    let cases: [Case; 5] = [
         ("missing", made.join("no-such-file.obj"), vec![], "no-such-file.obj: no such file"),
         ("bad-k", made.join("bracket.obj"), vec![("TORSE_SHEET_METAL", "1"), ("TORSE_K_FACTOR", "1.5")], "TORSE_K_FACTOR: K-factor '1.5' is outside [0, 1]"),
         ("bad-tolerance", made.join("bracket.obj"), vec![("TORSE_TOLERANCE", "0")], "TORSE_TOLERANCE: tolerance '0' is not positive"),

@@ -179,7 +179,8 @@ fn prisms_are_planar_facets_or_a_band_and_never_fold() {
         assert!((a3 - a).abs() <= 1e-9 * a, "prism {n}: area {a3} vs the mesh's {a}");
         assert_eq!(f.dxf["pieces"].as_array().unwrap().len(), 1, "prism {n}: one net");
         // a loose tolerance: still no fold, the area the input's within the sagitta
-        for tol in ["0.02"] {
+        {
+            let tol = "0.02";
             let f = fit_ok(&path, &["--tolerance", tol]);
             let a3 = num(&f.report, "area_3d");
             assert!((a3 - a).abs() <= 0.02 * a, "prism {n} at {tol}: area {a3} vs the mesh's {a}");

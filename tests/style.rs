@@ -19,3 +19,16 @@ fn sources_are_formatted_by_cargo_fmt() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `cargo clippy --all-targets -- -D warnings`, in a target folder of its own: the
+/// test binary runs inside `cargo test`, which holds the lock on the main one.
+#[test]
+fn clippy_finds_nothing_to_warn_about() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = Command::new(env!("CARGO"))
+        .args(["clippy", "--all-targets", "--quiet", "--target-dir", "target/clippy", "--", "-D", "warnings"])
+        .current_dir(root)
+        .output()
+        .expect("cannot run cargo clippy (install it: `rustup component add clippy`)");
+    assert!(out.status.success(), "cargo clippy --all-targets -- -D warnings:\n{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -1628,10 +1628,14 @@ impl PointSet {
     }
 }
 
+/// An interpolating B-spline: `(knots, poles, t)`, `t` the parameters of the points
+/// it passes through.
+pub(crate) type ChordSpline = (Vec<f64>, Vec<[f64; 3]>, Vec<f64>);
+
 /// The cubic B-spline through `pts` (at least 4) at their chord-length parameters
 /// `t ∈ [0, 1]`, with averaged knots (de Boor): `(knots, poles, t)`. `None` for
 /// fewer than 4 points, a zero length or a singular collocation matrix.
-pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<(Vec<f64>, Vec<[f64; 3]>, Vec<f64>)> {
+pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<ChordSpline> {
     if pts.len() < 4 {
         return None;
     }
@@ -1639,7 +1643,7 @@ pub(crate) fn chord_length_cubic(pts: &[[f64; 3]]) -> Option<(Vec<f64>, Vec<[f64
 }
 
 /// [`chord_length_cubic`] of degree `deg` (`1 ≤ deg < pts.len()`).
-fn chord_length_spline(pts: &[[f64; 3]], deg: usize) -> Option<(Vec<f64>, Vec<[f64; 3]>, Vec<f64>)> {
+fn chord_length_spline(pts: &[[f64; 3]], deg: usize) -> Option<ChordSpline> {
     let m = pts.len();
     if deg == 0 || m < deg + 1 {
         return None;

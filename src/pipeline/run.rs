@@ -616,10 +616,10 @@ fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec<String>) -
                 .zip(&singular)
                 .zip(&sg.vertex_areas)
                 .with_min_len(1 << 12)
-                .map(|((&s, &b), &a)| sample_normal_weight(&est, mean, s, b, a))
+                .map(|((&s, &b), &a)| sample_normal_weight(est, mean, s, b, a))
                 .unzip()
         } else {
-            sg.vertex_slots.iter().zip(&singular).zip(&sg.vertex_areas).map(|((&s, &b), &a)| sample_normal_weight(&est, mean, s, b, a)).unzip()
+            sg.vertex_slots.iter().zip(&singular).zip(&sg.vertex_areas).map(|((&s, &b), &a)| sample_normal_weight(est, mean, s, b, a)).unzip()
         };
         let triangle_of = |t: &u32| -> Option<[u32; 3]> {
             let tri = mesh.triangles.get(*t as usize)?;
@@ -1302,6 +1302,10 @@ pub struct RulingJoins {
     pub inflection: Vec<usize>,
 }
 
+/// A planar strip of a twisted face lifted onto its samples: the outline, the holes
+/// and their largest distance from the plane.
+pub type LiftedStrip = (Vec<[f64; 3]>, Vec<Vec<[f64; 3]>>, f64);
+
 /// What one segment became.
 #[derive(Clone, Debug)]
 pub enum SegmentResult {
@@ -1322,7 +1326,7 @@ pub enum SegmentResult {
         /// a strip of a twisted face ([`SegmentSamples::strip`]): the outline and
         /// holes at their samples, on the face's edges and rulings, and their largest
         /// distance from the plane
-        lifted: Option<(Vec<[f64; 3]>, Vec<Vec<[f64; 3]>>, f64)>,
+        lifted: Option<LiftedStrip>,
     },
     /// a fitted developable
     Curved(Box<FittedSegment>),
@@ -1775,6 +1779,10 @@ pub fn fit_tolerance(given: Option<f64>, diag: f64) -> (f64, ToleranceSource) {
     }
 }
 
+/// One try at a tolerance: the segments, their shared chains, their fits and the
+/// notes for the report.
+type Attempt = (Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>);
+
 /// The curved fits of one segmentation, before the planar faces are fitted.
 struct FitPass {
     joins: Vec<Vec<(usize, RulingJoin)>>,
@@ -2062,7 +2070,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     };
     // CAD faces carry no noise (their residuals measure the sampling, not the data)
     let noise = if input.exact_normals { 0.0 } else { est.summary.noise_level };
-    let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<(Vec<SegmentSamples>, Vec<SharedChain>, FitPass, Vec<String>)> {
+    let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<Attempt> {
         let mut notes = Vec::new();
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
         let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, tol, &mut notes, sw)?;

@@ -142,13 +142,11 @@ pub fn run_sheet_metal(input: &Path, outdir: &Path, opts: &SheetRunOptions) -> R
         return Err(Error::Input { path: input.to_path_buf(), reason: "sheet-metal analysis reads STEP B-rep solids (.step, .stp)".into() });
     }
     super::usage::check_output_folder(outdir)?;
-    if opts.outputs.glb || opts.outputs.obj {
-        if opts.outputs != super::run::Outputs::default() {
-            return Err(Error::Input {
-                path: input.to_path_buf(),
-                reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into(),
-            });
-        }
+    if (opts.outputs.glb || opts.outputs.obj) && opts.outputs != super::run::Outputs::default() {
+        return Err(Error::Input {
+            path: input.to_path_buf(),
+            reason: "--sheet-metal writes step, dxf, svg and html (and report.json); it makes no glb or obj tessellation".into(),
+        });
     }
     let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
     let progress = crate::progress::Progress::new(opts.progress, &format!("torse fit --sheet-metal {name}"));

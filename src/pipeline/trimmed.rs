@@ -69,7 +69,7 @@ impl PolygonTest {
 
     fn inside(&self, q: [f64; 2]) -> bool {
         let i = (q[1] - self.lo) / self.step;
-        if !(i >= 0.0) || i as usize >= self.bins.len() + 1 {
+        if !(i >= 0.0) || i as usize > self.bins.len() {
             return false;
         }
         let mut inside = false;

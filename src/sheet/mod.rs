@@ -243,6 +243,9 @@ pub struct Flat {
     pub conflicting_bends: bool,
 }
 
+/// An axial extent `(x₀, x₁)` along a bend's axis.
+pub type AxialRange = (f64, f64);
+
 /// A bend: a concave (inner) and a convex (outer) coaxial cylinder (or cone) face.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Bend {
@@ -992,7 +995,7 @@ pub struct NeutralJoin {
     /// (cylindrical bends; `None` for a flat or a cone): a bend whose end ruling meets
     /// several faces (a notch or a cut across the tangent line) joins each along its
     /// own part of that ruling
-    pub extent: (Option<(f64, f64)>, Option<(f64, f64)>),
+    pub extent: (Option<AxialRange>, Option<AxialRange>),
     /// for two coplanar flats that meet across a cut (a plate continuing a flange):
     /// the straight edge their skin faces share
     pub edge: Option<[[f64; 3]; 2]>,

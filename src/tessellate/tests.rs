@@ -85,7 +85,8 @@ fn a_planar_polygon_with_holes_triangulates_to_its_exact_area() {
         });
         let d = sub3(&c, &at(0.0, 0.0));
         let (u, v) = (dot3(&d, &e1), dot3(&d, &e2));
-        assert!(!((1.0..3.0).contains(&u) && (1.0..3.0).contains(&v)) && !((6.0..7.0).contains(&u) && (2.0..3.0).contains(&v)));
+        let in_hole = (1.0..3.0).contains(&u) && (1.0..3.0).contains(&v) || (6.0..7.0).contains(&u) && (2.0..3.0).contains(&v);
+        assert!(!in_hole);
     }
 }
 
