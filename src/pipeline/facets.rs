@@ -4,7 +4,8 @@
 //! fitted as cones through their apexes ([`super::segment_fit::SegmentFitOptions::apex`]).
 //! The pipeline segments the region again with the masks and labels made here
 //! ([`crate::segment::SegmentOptions::facet_triangles`], [`crate::segment::SegmentOptions::fan_apex`]).
-use super::run::{Front, SegmentSamples};
+use super::run::SegmentSamples;
+use super::samples::Front;
 use crate::dual::{cross3, dot3, norm3, sub3};
 use crate::estimate::unit;
 

@@ -1,7 +1,8 @@
 //! Twisted ruled CAD faces (a sheet-metal part's cut walls across a bend) cut along
 //! their rulings into strips, each planar within the tolerance, with outlines on the
 //! face's own edges ([`twisted_face_strips`], [`strip_outlines`]).
-use super::run::{boundary_loops, principal_axis, SegmentSamples};
+use super::planar::principal_axis;
+use super::run::{boundary_loops, SegmentSamples};
 use crate::dual::{cross3, dot3, norm3, sub3};
 
 /// Share of the fit tolerance a strip of a twisted ruled face is cut to (its

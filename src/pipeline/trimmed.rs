@@ -305,7 +305,7 @@ impl<'a> Written<'a> {
             let face = match r {
                 SegmentResult::Planar { origin, normal, outline, holes, .. } if exact_arcs => {
                     // as written: circles exact, smooth curves on their cubics
-                    let dense = |l: &[[f64; 3]]| super::run::densify_smooth_runs(l, *origin, *normal);
+                    let dense = |l: &[[f64; 3]]| super::planar::densify_smooth_runs(l, *origin, *normal);
                     let holes: Vec<Vec<[f64; 3]>> = holes.iter().map(|h| dense(h)).collect();
                     Face::Planar(PlanarFace::new(*origin, *normal, &dense(outline), &holes, true))
                 }
