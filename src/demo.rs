@@ -174,6 +174,36 @@ fn duct_mesh_obj(patch: &RuledPatch, around: usize, along: usize) -> String {
     s
 }
 
+/// The demo duct as a mesh: `around × along` quads of its exact (1,3) patch, each
+/// cut into two triangles (the vertices lie on the cone, the chords within 3e-3 mm
+/// of it at 64 × 16), one part named "duct", in millimetres. An input for
+/// [`crate::fit`] that needs no file.
+///
+/// # Errors
+/// As [`duct_patch`] (it does not fail for the default spec).
+pub fn duct_mesh(around: usize, along: usize) -> Result<crate::mesh::Mesh> {
+    let (_, patch) = duct_patch(&DuctSpec::default())?;
+    let (t0, t1) = patch.t_domain();
+    let mut mesh = crate::mesh::Mesh::default();
+    for j in 0..=along {
+        let u = j as f64 / along as f64;
+        for i in 0..=around {
+            mesh.positions.push(patch.eval(u, t0 + (t1 - t0) * i as f64 / around as f64));
+        }
+    }
+    let row = (around + 1) as u32;
+    for j in 0..along as u32 {
+        for i in 0..around as u32 {
+            let a = j * row + i;
+            mesh.triangles.push([a, a + 1, a + row + 1]);
+            mesh.triangles.push([a, a + row + 1, a + row]);
+        }
+    }
+    mesh.part_of_triangle = vec![0; mesh.triangles.len()];
+    mesh.part_names = vec!["duct".into()];
+    Ok(mesh)
+}
+
 /// Runs the demo: builds the duct, converts it to its (1,k) patch and checks the
 /// conversion (`duct_exact.step`), then runs the main job on a mesh of it
 /// (`duct.obj`): `torse fit` writes the whole set (surface, pattern, report) into

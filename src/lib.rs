@@ -58,4 +58,8 @@ pub mod tolerance;
 
 pub use dual::{DevelopableNurbs, DevelopableType2, DevelopableType3};
 pub use error::{Error, Result};
+pub use mesh::{LengthUnit, Mesh};
 pub use patch::RuledPatch;
+pub use pipeline::import::Input;
+pub use pipeline::model::{fit, FittedModel};
+pub use pipeline::run::PipelineOptions;

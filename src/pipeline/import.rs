@@ -24,6 +24,52 @@ pub struct Input {
 }
 
 impl Input {
+    /// Reads a mesh or CAD file (OBJ, glTF/GLB, STEP; told apart by their content)
+    /// with the default size limits and STEP options, as `torse fit` does.
+    ///
+    /// # Errors
+    /// [`Error::Input`] naming the file and the problem (missing, truncated,
+    /// malformed, over a size limit, no geometry).
+    pub fn read(path: &Path) -> Result<Input> {
+        read_any(path, &ImportLimits::default(), &StepReadOptions::default())
+    }
+
+    /// A mesh the caller already has, in `unit`, as an input to [`crate::fit`]: its
+    /// `path` is `<mesh>` (the name errors and the report give it).
+    ///
+    /// # Errors
+    /// [`Error::Input`] for a mesh with no triangles, a coordinate that is not
+    /// finite, a triangle that indexes past the vertices or repeats one, or parts
+    /// that do not match the triangles.
+    pub fn from_mesh(mut mesh: Mesh, unit: LengthUnit) -> Result<Input> {
+        let path = PathBuf::from("<mesh>");
+        let bad = |reason: String| Err(Error::Input { path: path.clone(), reason });
+        if mesh.triangles.is_empty() {
+            return bad("the mesh has no triangles".into());
+        }
+        if let Some(v) = mesh.positions.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
+            return bad(format!("vertex {v} has a coordinate that is not finite: {:?}", mesh.positions[v]));
+        }
+        let n = mesh.positions.len();
+        if let Some(t) = mesh.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= n) || t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+            return bad(format!("triangle {t} {:?} indexes past the {n} vertices or repeats one", mesh.triangles[t]));
+        }
+        if mesh.normals.as_ref().is_some_and(|v| v.len() != n) || mesh.uvs.as_ref().is_some_and(|v| v.len() != n) {
+            return bad("the normals or texture coordinates are not one per vertex".into());
+        }
+        if mesh.part_of_triangle.is_empty() {
+            mesh.part_of_triangle = vec![0; mesh.triangles.len()];
+        }
+        let parts = mesh.part_of_triangle.iter().max().map_or(0, |&p| p as usize + 1);
+        if mesh.part_of_triangle.len() != mesh.triangles.len() {
+            return bad(format!("{} part indices for {} triangles", mesh.part_of_triangle.len(), mesh.triangles.len()));
+        }
+        while mesh.part_names.len() < parts {
+            mesh.part_names.push(format!("part {}", mesh.part_names.len()));
+        }
+        Ok(Input { path, unit, mesh, exact_normals: false, cad: None, notes: Vec::new() })
+    }
+
     /// For CAD input, the faces whose surface type is never developable (spheres and
     /// tori: Gaussian curvature nowhere zero), by type and entity id: the reason a fit
     /// of the model is refused, named before anything else. `None` when there are none.

@@ -5,6 +5,7 @@ mod facets;
 pub mod import;
 pub mod inspect;
 mod joins;
+pub mod model;
 mod planar;
 mod report;
 pub mod run;

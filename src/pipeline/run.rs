@@ -1,6 +1,7 @@
 //! `torse fit`: from a file to developable patches, their development and a report.
 use super::facets::{cone_fans, flat_polyhedron_mask, with_fan_apexes, FACET_COPLANAR_REL, FAN_APEX_NEAR};
-use super::import::read_any;
+use super::import::{read_any, Input};
+use super::model::{FittedModel, Outcome};
 use super::planar::{facet_sagitta, fit_planes, gauss_image_area, plane_of, GAUSS_IMAGE_CURVED};
 use super::report::{build_report, refuse_whole, sheet_metal_hint, write_json, Stopwatch};
 use super::samples::{estimated, samples_of, segmented, Front};
@@ -602,20 +603,59 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     let step = StepReadOptions { unit: opts.output_units.or(opts.step.unit), ..opts.step };
     let input = super::import::apply_units(read_any(input_path, &opts.limits, &step)?, opts.units, opts.output_units)?;
     sw.lap("read");
+    match fit_model(&input, opts, &mut sw)? {
+        Outcome::Refused { diag, tol, notes, error } => refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, error),
+        Outcome::NotDevelopable { model, refused, error } => {
+            std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+            let FittedModel { segments, results, mut report, .. } = model;
+            report.timings = sw.laps;
+            report.validation = super::validation::checks(&input, &segments, &report.segments);
+            let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
+            let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
+            if opts.outputs.html {
+                crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
+            }
+            write_json(&outdir.join("report.json"), &report)?;
+            Err(error)
+        }
+        Outcome::Fitted(model) => {
+            std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
+            let FittedModel { diag, tolerance: tol, segments, chains, joined_lines, results, mut report, .. } = model;
+            match write_outputs(&input, outdir, &segments, &chains, &joined_lines, &results, &mut report, &mut sw, opts.outputs, opts.sheet) {
+                Ok(()) => Ok(report),
+                Err(e) if is_refusal(&e) => {
+                    // no half-written output: what was staged goes, the refusal is reported
+                    set.discard();
+                    let notes = std::mem::take(&mut report.notes);
+                    refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
+                }
+                Err(e) => Err(e),
+            }
+        }
+    }
+}
+
+/// Largest tolerance a refusal suggests, relative to the model's diagonal: beyond
+/// 1 % the "fit" is a sketch of the shape, not a conversion of it.
+const LOOSER_TOLERANCE_MAX_REL: f64 = 1e-2;
+
+/// The whole fit of an input, before anything is written: what [`fit_into`] writes and
+/// [`super::model::fit`] returns.
+pub(crate) fn fit_model<'a>(input: &'a Input, opts: &PipelineOptions, sw: &mut Stopwatch) -> Result<Outcome<'a>> {
     // a sheet-metal part fitted face by face unrolls each skin and edge face on its
     // own: the report says what --sheet-metal would do instead
-    let sheet_hint = sheet_metal_hint(&input);
+    let sheet_hint = sheet_metal_hint(input);
     let diag = input.mesh.bbox_diagonal();
     if !(diag > 0.0) || !diag.is_finite() {
-        return Err(Error::Input { path: input_path.to_path_buf(), reason: "the model has no extent".into() });
+        return Err(Error::Input { path: input.path.clone(), reason: "the model has no extent".into() });
     }
     let mut notes = input.notes.clone();
     let (mut tol, mut tolerance_source) = fit_tolerance(opts.tolerance, diag);
     // a stage that fails on the geometry (not on the file) is a refusal with its reports
-    let (mesh, est) = match estimated(&input, &mut notes, &mut sw) {
+    let (mesh, est) = match estimated(input, &mut notes, &mut *sw) {
         Ok(x) => x,
         Err(e) if is_refusal(&e) => {
-            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+            return Ok(Outcome::Refused { diag, tol, notes, error: e });
         }
         Err(e) => return Err(e),
     };
@@ -624,7 +664,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     let attempt = |tol: f64, sw: &mut Stopwatch| -> Result<Attempt> {
         let mut notes = Vec::new();
         let seg_opts = crate::segment::SegmentOptions { facet_tol: Some(tol), ..Default::default() };
-        let (front, segments, chains) = segmented(&input, &mesh, &est, &seg_opts, tol, &mut notes, sw)?;
+        let (front, segments, chains) = segmented(input, &mesh, &est, &seg_opts, tol, &mut notes, sw)?;
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         // (not for CAD faces: their sampled triangles have no angle defect because the
         // faces are developable, and facets of a cone would stand in for the cone)
@@ -667,7 +707,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
             };
             let fan_front = Front { seg: crate::segment::segment(&mesh, &est, &by_fans)?, mesh: front.mesh, est: front.est };
             let mut renotes = Vec::new();
-            let (mut fan_segments, fan_chains) = samples_of(&input, &fan_front, tol, &mut renotes);
+            let (mut fan_segments, fan_chains) = samples_of(input, &fan_front, tol, &mut renotes);
             let cones = with_fan_apexes(&fan_front, &apex_of, &mut fan_segments);
             let fan_pass = fit_pass(&fan_segments, &fan_chains, opts, tol, input.exact_normals, input.unit.short_name())?;
             if fan_pass.failure.is_none() && fan_pass.refused.is_empty() && cones > 0 {
@@ -686,7 +726,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         let again = crate::segment::SegmentOptions { facet_triangles: Some(std::sync::Arc::new(mask)), facet_tol: Some(FACET_COPLANAR_REL * diag), ..seg_opts };
         let front = Front { seg: crate::segment::segment(&mesh, &est, &again)?, ..front };
         let mut renotes = Vec::new();
-        let (segments, chains) = samples_of(&input, &front, tol, &mut renotes);
+        let (segments, chains) = samples_of(input, &front, tol, &mut renotes);
         let pass = fit_pass(&segments, &chains, opts, tol, input.exact_normals, input.unit.short_name())?;
         notes.push(format!(
             "{pieces} piece(s) that no fit could take within the tolerance without folding lie on a flat polyhedron (no angle defect at their inner vertices): written as its planar facets"
@@ -694,10 +734,10 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         notes.extend(renotes.into_iter().map(|n| format!("after splitting into facets, {n}")));
         Ok((segments, chains, pass, notes))
     };
-    let (mut segments, mut chains, mut pass, mut tried_notes) = match attempt(tol, &mut sw) {
+    let (mut segments, mut chains, mut pass, mut tried_notes) = match attempt(tol, &mut *sw) {
         Ok(x) => x,
         Err(e) if is_refusal(&e) => {
-            return refuse_whole(&input, outdir, diag, tol, notes, &[], &[], sw, e);
+            return Ok(Outcome::Refused { diag, tol, notes, error: e });
         }
         Err(e) => return Err(e),
     };
@@ -706,7 +746,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     // the shape itself (coarse facets, a crumpled sheet)
     let by_noise = NOISE_TOLERANCE_FACTOR * noise;
     if pass.failure.is_some() && tolerance_source == ToleranceSource::Diagonal && by_noise > tol && by_noise <= NOISE_TOLERANCE_MAX_REL * diag {
-        match attempt(by_noise, &mut sw) {
+        match attempt(by_noise, &mut *sw) {
             Ok(retry) => {
                 notes.push(format!(
                     "the mesh is noisy (estimated noise {noise:.3e}, the median residual of the local fits): not developable within the default tolerance {tol:.3e} ({} of the diagonal), so fitted within {NOISE_TOLERANCE_FACTOR} times the noise, {by_noise:.3e}; give --tolerance to choose another",
@@ -724,13 +764,13 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
     }
     // a refusal that a looser tolerance would pass says which one, measured: the
     // figure is fitted again, curved and planar pieces alike
-    fit_planes(&input, &segments, &mut pass, tol)?;
+    fit_planes(input, &segments, &mut pass, tol)?;
     let looser = match &pass.failure {
         Some(Error::NotDevelopable { deviation, .. }) if deviation.is_finite() && !pass.curved_both_ways && input.non_developable_faces().is_none() => {
             let candidate = round_up(1.2 * deviation, 2);
-            (candidate <= LOOSER_TOLERANCE_MAX_REL * diag && candidate > tol).then(|| attempt(candidate, &mut sw).ok()).flatten().and_then(
+            (candidate <= LOOSER_TOLERANCE_MAX_REL * diag && candidate > tol).then(|| attempt(candidate, &mut *sw).ok()).flatten().and_then(
                 |(segs, _, mut p, _)| {
-                    fit_planes(&input, &segs, &mut p, candidate).ok()?;
+                    fit_planes(input, &segs, &mut p, candidate).ok()?;
                     (p.failure.is_none() && p.refused.is_empty()).then_some(candidate)
                 },
             )
@@ -756,8 +796,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         super::trimmed::measure_to_trimmed_faces(&kept, &mut results, 4.0 * tol, input.cad.is_some());
     }
     sw.lap("fit");
-    std::fs::create_dir_all(outdir).map_err(|e| Error::Output { path: outdir.to_path_buf(), reason: e.to_string() })?;
-    let mut report = build_report(&input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
+    let mut report = build_report(input, diag, tol, &segments, &results, &refused, notes, failure.is_some());
     report.tolerance_source = tolerance_source;
     report.noise_estimate = noise;
     if let Some(h) = &sheet_hint {
@@ -818,16 +857,16 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
             segments.len(),
             refused.iter().map(|(i, d, _)| format!("{} (deviation {d:.3e})", segments[*i].name)).collect::<Vec<_>>().join(", ")
         ));
-        return match write_outputs(&input, outdir, &kept_segments, &kept_chains, &kept_lines, &results, &mut report, &mut sw, opts.outputs, opts.sheet) {
-            Ok(()) => Ok(report),
-            Err(e) if is_refusal(&e) => {
-                // no half-written output: what was staged goes, the refusal is reported
-                set.discard();
-                let notes = std::mem::take(&mut report.notes);
-                refuse_whole(&input, outdir, diag, tol, notes, &kept_segments, &results, sw, e)
-            }
-            Err(e) => Err(e),
-        };
+        return Ok(Outcome::Fitted(FittedModel {
+            input,
+            diag,
+            tolerance: tol,
+            segments: kept_segments,
+            chains: kept_chains,
+            joined_lines: kept_lines,
+            results,
+            report,
+        }));
     }
     if let Some(mut err) = failure {
         report.status = "not developable".into();
@@ -852,17 +891,10 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
                 _ => {}
             }
         }
-        report.timings = sw.laps;
-        report.validation = super::validation::checks(&input, &segments, &report.segments);
-        let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
-        let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
-        if opts.outputs.html {
-            crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
-        }
-        let p = outdir.join("report.json");
-        write_json(&p, &report)?;
-        return Err(err);
+        let model = FittedModel { input, diag, tolerance: tol, segments, chains, joined_lines: exact_lines, results, report };
+        return Ok(Outcome::NotDevelopable { model, refused, error: err });
     }
+    // CAD input: the faces' boundary edges against the faces written
     // CAD input: the faces' boundary edges against the faces written
     if let Some((d, at)) = input.cad.as_ref().and_then(|cad| super::trimmed::cad_boundary_deviation(cad, &segments, &results, 4.0 * tol)) {
         if d > report.max_deviation {
@@ -891,21 +923,8 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
         };
         report.notes.push(format!("{why}: max deviation {:e} exceeds the tolerance {tol:e}", report.max_deviation));
     }
-    match write_outputs(&input, outdir, &segments, &chains, &exact_lines, &results, &mut report, &mut sw, opts.outputs, opts.sheet) {
-        Ok(()) => Ok(report),
-        Err(e) if is_refusal(&e) => {
-            // no half-written output: what was staged goes, the refusal is reported
-            set.discard();
-            let notes = std::mem::take(&mut report.notes);
-            refuse_whole(&input, outdir, diag, tol, notes, &segments, &results, sw, e)
-        }
-        Err(e) => Err(e),
-    }
+    Ok(Outcome::Fitted(FittedModel { input, diag, tolerance: tol, segments, chains, joined_lines: exact_lines, results, report }))
 }
-
-/// Largest tolerance a refusal suggests, relative to the model's diagonal: beyond
-/// 1 % the "fit" is a sketch of the shape, not a conversion of it.
-const LOOSER_TOLERANCE_MAX_REL: f64 = 1e-2;
 
 /// `x` rounded up to `digits` significant digits (0.01274 → 0.013 at 2).
 pub(crate) fn round_up(x: f64, digits: i32) -> f64 {
