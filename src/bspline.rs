@@ -70,6 +70,18 @@ impl SplineSpace {
     /// A space with `n_coeffs` basis functions and uniformly spaced simple interior
     /// knots on `[lo, hi]`.
     ///
+    /// ```
+    /// use torse::bspline::SplineSpace;
+    /// // cubic, 7 basis functions on [0, 1]: clamped ends and 3 interior knots
+    /// let sp = SplineSpace::uniform(3, 7, 0.0, 1.0)?;
+    /// assert_eq!((sp.dim(), sp.knots().len()), (7, 11));
+    /// // the basis is a partition of unity, Σ Nᵢ(t) = 1, with k + 1 functions alive
+    /// let (_first, b) = sp.basis_ders(0.37, 0);
+    /// assert_eq!(b[0].len(), 4);
+    /// assert!((b[0].iter().sum::<f64>() - 1.0).abs() < 1e-15);
+    /// # Ok::<(), torse::Error>(())
+    /// ```
+    ///
     /// # Errors
     /// [`Error::InvalidSpace`] if `n_coeffs <= degree` or `lo >= hi`.
     pub fn uniform(degree: usize, n_coeffs: usize, lo: f64, hi: f64) -> Result<Self> {

@@ -21,6 +21,22 @@
 //! | [`tessellate`] | the fitted faces as triangles to a chord tolerance (planar: constrained Delaunay; ruled: strips between rulings) | §2 |
 //! | [`nest`] | pieces laid out for cutting: packed on a sheet, short labels, legend, quantities | – |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
+//!
+//! The front door is [`fit`] and [`FittedModel::develop`], with the options the CLI
+//! uses ([`PipelineOptions`]):
+//!
+//! ```
+//! use torse::{fit, Input, LengthUnit, PipelineOptions};
+//! let input = Input::from_mesh(torse::demo::duct_mesh(32, 8)?, LengthUnit::Millimetre)?;
+//! let model = fit(&input, &PipelineOptions::default())?;
+//! for (seg, piece) in model.report.segments.iter().zip(&model.results) {
+//!     println!("{}: {} within {:e} mm", seg.name, seg.kind, seg.max_deviation);
+//!     assert!(matches!(piece, torse::pipeline::run::SegmentResult::Curved(_)));
+//! }
+//! let pattern = model.develop()?.pattern; // the flat pattern, as development.dxf draws it
+//! assert_eq!(pattern.pieces.len(), 1);
+//! # Ok::<(), torse::Error>(())
+//! ```
 #![warn(missing_docs)]
 // Numeric kernels index several arrays with one loop variable (basis rows, moment
 // matrices); index loops read like the formulas they implement.
@@ -63,3 +79,8 @@ pub use patch::RuledPatch;
 pub use pipeline::import::Input;
 pub use pipeline::model::{fit, FittedModel};
 pub use pipeline::run::PipelineOptions;
+
+/// The README's Rust examples, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

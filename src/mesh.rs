@@ -87,6 +87,15 @@ impl LengthUnit {
 
     /// Reads a short name as `--units` takes it: mm, cm, m, in, ft (also "inch",
     /// "millimetre", … and "unitless").
+    ///
+    /// ```
+    /// use torse::LengthUnit;
+    /// let inch = LengthUnit::parse("in").unwrap();
+    /// assert_eq!(inch.factor_to(LengthUnit::Millimetre), Some(25.4));
+    /// assert_eq!(LengthUnit::parse("Feet"), Some(LengthUnit::Foot));
+    /// // a model without a unit converts to none
+    /// assert_eq!(LengthUnit::Unitless.factor_to(LengthUnit::Metre), None);
+    /// ```
     pub fn parse(name: &str) -> Option<LengthUnit> {
         match name.trim().to_ascii_lowercase().as_str() {
             "mm" | "millimetre" | "millimeter" | "millimetres" | "millimeters" => Some(LengthUnit::Millimetre),

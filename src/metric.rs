@@ -80,6 +80,16 @@ impl PlaneMetric {
     }
 
     /// Squared distance `d_μ(U, V)²` of two graph planes given by `(u₀, u₁, u₂)` (eq. 6).
+    ///
+    /// ```
+    /// use torse::metric::PlaneMetric;
+    /// // unit point masses at the corners of the unit square (eq. 8)
+    /// let mu = PlaneMetric::point_masses(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], None);
+    /// // z = 1 against z = 0: the heights differ by 1 at each of the 4 points
+    /// assert_eq!(mu.distance2([1.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 4.0);
+    /// // z = x against z = 0: by 0, 1, 0, 1
+    /// assert_eq!(mu.distance2([0.0, 1.0, 0.0], [0.0, 0.0, 0.0]), 2.0);
+    /// ```
     pub fn distance2(&self, u: [f64; 3], v: [f64; 3]) -> f64 {
         let d = [u[0] - v[0], u[1] - v[1], u[2] - v[2]];
         (0..3).map(|i| (0..3).map(|j| d[i] * self.m[i][j] * d[j]).sum::<f64>()).sum()

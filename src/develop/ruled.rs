@@ -397,6 +397,18 @@ const CONTRACT_TOL: f64 = 1e-8;
 impl Development {
     /// Develops `surface` over `region`.
     ///
+    /// ```
+    /// use torse::develop::{DevelopOptions, Development, Region};
+    /// // the demo cone between x = 40 and x = 100, over its whole t-domain
+    /// let cone = torse::demo::conical_duct(&Default::default())?;
+    /// let (t0, t1) = cone.space().domain();
+    /// let dev = Development::new(cone, Region::slab(t0, t1, 40.0, 100.0)?, DevelopOptions::default())?;
+    /// // an isometry: lengths and the area are kept to rounding, nothing folds
+    /// let r = dev.report();
+    /// assert!(!r.folds && r.area_error_rel < 1e-9 && r.max_length_error_rel < 1e-9, "{r:?}");
+    /// # Ok::<(), torse::Error>(())
+    /// ```
+    ///
     /// # Errors
     /// [`Error::Geometry`] if the region leaves the surface's t-domain, or a ruling
     /// direction vanishes; [`Error::NotDevelopable`] if the frame breaks the

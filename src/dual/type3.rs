@@ -328,6 +328,27 @@ impl DevelopableType3 {
     /// The part between the planes `x = a` and `x = b` as the degree-(1,k)
     /// tensor-product B-spline patch `S(s,t) = (1 − s) C_a(t) + s C_b(t)` (Corollary 3).
     ///
+    /// The conversion is exact (blossoming, no sampling): every point `S(s, t)` lies
+    /// on the tangent plane `U(t)` and on the generator `U(t) ∩ U'(t)` of the same `t`.
+    ///
+    /// ```
+    /// use torse::dual::PlaneCurve;
+    /// // the demo duct: a cone in type-(3) form (u₀ ≡ 0, apex at the origin)
+    /// let cone = torse::demo::conical_duct(&Default::default())?;
+    /// let patch = cone.to_patch(40.0, 100.0)?;
+    /// assert_eq!(patch.degree, 3);
+    /// for (s, t) in [(0.0, -0.9), (0.5, 0.1), (1.0, 0.8)] {
+    ///     let u = cone.tangent_plane(t);
+    ///     let p = patch.eval(s, t);
+    ///     let n = (u[1] * u[1] + u[2] * u[2] + u[3] * u[3]).sqrt();
+    ///     assert!((u[0] + u[1] * p[0] + u[2] * p[1] + u[3] * p[2]).abs() / n < 1e-12 * patch.size());
+    ///     // and at x = 40 + 60 s on the ruling of t
+    ///     let q = cone.point(t, 40.0 + 60.0 * s);
+    ///     assert!((0..3).all(|i| (p[i] - q[i]).abs() < 1e-12 * patch.size()));
+    /// }
+    /// # Ok::<(), torse::Error>(())
+    /// ```
+    ///
     /// # Errors
     /// [`Error::Geometry`] if `a == b` or not finite; [`Error::InvalidSpace`] for degree 1.
     pub fn to_patch(&self, a: f64, b: f64) -> Result<RuledPatch> {

@@ -545,6 +545,28 @@ pub fn objective(surf: &DevelopableType3, data: &FitData, sin2_weights: bool, sm
 /// Fits a type-(3) developable to planes, generators and points (F1/F3), with the
 /// requested passes of parameter correction for the points.
 ///
+/// A fit reproduces any surface of its own spline space from exact data:
+///
+/// ```
+/// use torse::bspline::SplineSpace;
+/// use torse::fit::{fit_type3, FitData, FitOptions, PointDatum, Smoothing};
+/// use torse::DevelopableType3;
+/// let space = SplineSpace::uniform(3, 6, -1.0, 1.0)?;
+/// let truth = DevelopableType3::try_new(space, vec![0.1, -0.2, 0.3, 0.0, 0.2, -0.1], vec![0.5, 0.7, 0.6, 0.8, 0.5, 0.6])?;
+/// // both ends x = ±1 of 40 rulings, at their parameters
+/// let points: Vec<PointDatum> = (0..40)
+///     .flat_map(|i| {
+///         let t = -1.0 + 2.0 * i as f64 / 39.0;
+///         [-1.0, 1.0].map(|x| PointDatum { p: truth.point(t, x), t, w_plane: 1.0, w_generator: 1.0 })
+///     })
+///     .collect();
+/// let opts = FitOptions { control_planes: 6, t_range: Some((-1.0, 1.0)), smoothing: Smoothing::Off, ..Default::default() };
+/// let fit = fit_type3(&FitData { points, ..Default::default() }, &opts)?;
+/// assert!(fit.deviation.max < 1e-9, "{}", fit.deviation.max);
+/// assert!((0..6).all(|i| (fit.surface.u1()[i] - truth.u1()[i]).abs() < 1e-9));
+/// # Ok::<(), torse::Error>(())
+/// ```
+///
 /// # Errors
 /// [`Error::NonFinite`] for NaN data, [`Error::ParameterOutOfRange`] for plane or
 /// generator parameters outside `t_range`, [`Error::Singular`] when the data do not

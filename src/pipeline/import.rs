@@ -37,6 +37,16 @@ impl Input {
     /// A mesh the caller already has, in `unit`, as an input to [`crate::fit`]: its
     /// `path` is `<mesh>` (the name errors and the report give it).
     ///
+    /// ```
+    /// use torse::{Input, LengthUnit, Mesh};
+    /// let mut mesh = Mesh::default();
+    /// assert!(Input::from_mesh(mesh.clone(), LengthUnit::Metre).is_err()); // no triangles
+    /// mesh.positions = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, f64::NAN, 0.0]];
+    /// mesh.triangles = vec![[0, 1, 2]];
+    /// let err = Input::from_mesh(mesh, LengthUnit::Metre).unwrap_err();
+    /// assert!(err.to_string().contains("vertex 2 has a coordinate that is not finite"), "{err}");
+    /// ```
+    ///
     /// # Errors
     /// [`Error::Input`] for a mesh with no triangles, a coordinate that is not
     /// finite, a triangle that indexes past the vertices or repeats one, or parts
