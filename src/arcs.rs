@@ -60,6 +60,7 @@
 //! (`o` any reference point, here the first span's start: it keeps large coordinate
 //! offsets out of the products). A whole circle has one span with `a = b`, `θ = ±2π`:
 //! `A = ±π r²`. The perimeter is `Σ_lines |b − a| + Σ_arcs r |θ|`.
+use crate::geom::{dist2, norm2};
 use std::f64::consts::TAU;
 
 /// Largest angular step between consecutive points of an arc (radians):
@@ -129,7 +130,7 @@ impl Span {
     pub fn length(&self) -> f64 {
         match &self.arc {
             Some(c) => c.length(),
-            None => dist(self.a, self.b),
+            None => dist2(self.a, self.b),
         }
     }
 }
@@ -254,7 +255,7 @@ pub fn smooth_runs(contour: &Contour, points: usize) -> Vec<Vec<usize>> {
             return false;
         }
         let (a, b) = (chord(i), chord(j));
-        let (la, lb) = (norm(a), norm(b));
+        let (la, lb) = (norm2(a), norm2(b));
         if !(la > 0.0 && lb > 0.0) || la > 4.0 * lb || lb > 4.0 * la {
             return false;
         }
@@ -294,14 +295,6 @@ pub fn loop_signed_area(points: &[[f64; 2]], exact_arcs: bool) -> f64 {
     }
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn norm(a: [f64; 2]) -> f64 {
-    a[0].hypot(a[1])
-}
-
 /// The circle through three points, `None` when they are (nearly) collinear.
 fn circumcircle(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> Option<([f64; 2], f64)> {
     let (bx, by) = (b[0] - a[0], b[1] - a[1]);
@@ -324,7 +317,7 @@ fn angle(u: [f64; 2], v: [f64; 2]) -> f64 {
 
 /// Tolerance of the residual from a circle.
 fn circle_tol(centre: [f64; 2], r: f64, mag: f64) -> f64 {
-    REL_TOL * r + POS_TOL * mag.max(norm(centre))
+    REL_TOL * r + POS_TOL * mag.max(norm2(centre))
 }
 
 /// Whether the points `pts` (in order) lie on the circle `(c, r)` with steps that pass
@@ -336,7 +329,7 @@ fn on_circle(pts: &[[f64; 2]], c: [f64; 2], r: f64, mag: f64) -> Option<f64> {
     let mut prev: Option<[f64; 2]> = None;
     for p in pts {
         let u = [p[0] - c[0], p[1] - c[1]];
-        if !((norm(u) - r).abs() <= tol) {
+        if !((norm2(u) - r).abs() <= tol) {
             return None;
         }
         if let Some(q) = prev {
@@ -405,7 +398,7 @@ fn grow_arc(q: &dyn Fn(usize) -> [f64; 2], i: usize, last: usize, mag: f64) -> O
         let p = q(j);
         let u1 = [p[0] - c[0], p[1] - c[1]];
         let d = angle(u0, u1);
-        let ok = (norm(u1) - r).abs() <= circle_tol(c, r, mag)
+        let ok = (norm2(u1) - r).abs() <= circle_tol(c, r, mag)
             && d.abs() > 1e-12
             && d.abs() <= MAX_STEP
             && d.signum() == total.signum()
@@ -447,7 +440,7 @@ fn grow_arc(q: &dyn Fn(usize) -> [f64; 2], i: usize, last: usize, mag: f64) -> O
 /// Whether `p` lies on the segment `a b` (within `tol`, strictly between its ends).
 fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
     let d = [b[0] - a[0], b[1] - a[1]];
-    let l = norm(d);
+    let l = norm2(d);
     if !(l > 0.0) {
         return false;
     }
@@ -459,7 +452,7 @@ fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
 
 /// Whether the points `pts` strictly between `a` and `b` lie on segment `a b`, in order.
 fn collinear_run(a: [f64; 2], b: [f64; 2], pts: &[[f64; 2]], mag: f64) -> bool {
-    let tol = 1e-9 * dist(a, b) + POS_TOL * mag;
+    let tol = 1e-9 * dist2(a, b) + POS_TOL * mag;
     let mut last = 0.0;
     let d = [b[0] - a[0], b[1] - a[1]];
     for p in pts {
@@ -558,7 +551,7 @@ fn merge_wrap(spans: &mut Vec<Span>, q: &[[f64; 2]], mag: f64) {
 /// consecutive points are skipped. Fewer than 3 distinct points give the polygon as
 /// it is.
 pub fn recognize(points: &[[f64; 2]], position_scale: f64) -> Contour {
-    let mag = points.iter().map(|p| norm(*p)).fold(position_scale.max(0.0), f64::max);
+    let mag = points.iter().map(|p| norm2(*p)).fold(position_scale.max(0.0), f64::max);
     if points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
         return Contour::polygon(points);
     }
@@ -566,11 +559,11 @@ pub fn recognize(points: &[[f64; 2]], position_scale: f64) -> Contour {
     let eps = 1e-15 * mag;
     let mut keep: Vec<usize> = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
-        if keep.last().is_none_or(|&j| dist(points[j], *p) > eps) {
+        if keep.last().is_none_or(|&j| dist2(points[j], *p) > eps) {
             keep.push(i);
         }
     }
-    while keep.len() > 1 && dist(points[keep[keep.len() - 1]], points[keep[0]]) <= eps {
+    while keep.len() > 1 && dist2(points[keep[keep.len() - 1]], points[keep[0]]) <= eps {
         keep.pop();
     }
     if keep.len() < 3 {
@@ -673,7 +666,7 @@ mod tests {
                 let k = recognize(&p, 0.0);
                 let circ = k.circle().unwrap_or_else(|| panic!("{c:?} {r}: {k:?}"));
                 assert!((circ.radius - r).abs() <= 1e-12 * r, "{}", circ.radius);
-                assert!(dist(circ.centre, c) <= 1e-12 * (r + norm(c)));
+                assert!(dist2(circ.centre, c) <= 1e-12 * (r + norm2(c)));
                 assert_eq!(circ.sweep > 0.0, ccw);
                 let want = PI * r * r * if ccw { 1.0 } else { -1.0 };
                 assert!((k.signed_area() - want).abs() <= 1e-12 * r * r, "{} vs {want}", k.signed_area());
@@ -745,11 +738,11 @@ mod tests {
             assert_eq!(k.spans.len(), 4, "{k:?}");
             assert_eq!(k.arc_count(), 2);
             let want = (PI * r * r + 2.0 * r * l) * if ccw { 1.0 } else { -1.0 };
-            let tol = 1e-12 * (r * r + norm(off) * r);
+            let tol = 1e-12 * (r * r + norm2(off) * r);
             assert!((k.signed_area() - want).abs() <= tol, "{} vs {want}", k.signed_area());
-            assert!((k.perimeter() - (TAU * r + 2.0 * l)).abs() <= 1e-12 * (l + norm(off)));
+            assert!((k.perimeter() - (TAU * r + 2.0 * l)).abs() <= 1e-12 * (l + norm2(off)));
             for s in k.spans.iter().filter_map(|s| s.arc) {
-                assert!((s.radius - r).abs() <= 1e-12 * (r + norm(off)));
+                assert!((s.radius - r).abs() <= 1e-12 * (r + norm2(off)));
                 assert!((s.sweep.abs() - PI).abs() <= 1e-12);
                 assert_eq!(s.sweep > 0.0, ccw);
             }
@@ -906,7 +899,7 @@ mod tests {
             let hole = circle([off[0] + 2.0, off[1] + 1.0], 3.0, false);
             let a = recognize(&outer, 0.0).signed_area() + recognize(&hole, 0.0).signed_area();
             let want = PI * (100.0 - 9.0);
-            assert!((a - want).abs() <= 1e-12 * want * (1.0 + norm(off) / 10.0), "{a} vs {want}");
+            assert!((a - want).abs() <= 1e-12 * want * (1.0 + norm2(off) / 10.0), "{a} vs {want}");
             assert!((loop_signed_area(&hole, true) + 9.0 * PI).abs() < 1e-10);
             assert!((loop_signed_area(&hole, false) + 9.0 * PI).abs() > 1e-3);
         }

@@ -22,6 +22,90 @@ pub const FAST_LEN: usize = MAX_FAST_DEGREE + 1;
 /// Basis values and first two derivatives in fixed rows: `b[d][j] = N⁽ᵈ⁾_{first + j}(t)`.
 pub type Basis2 = [[f64; FAST_LEN]; 3];
 
+/// Index `i` of the knot span `[τᵢ, τᵢ₊₁)` that holds `t`, for degree `p` and `n`
+/// coefficients on the knots `k` (`p ≤ i < n`; Piegl–Tiller A2.1). Never an empty
+/// span: at or past either end, the first or last span of positive length. One
+/// search for [`SplineSpace`] and for the STEP reader and writer, whose knot vectors
+/// come from files (repeated end knots, empty spans).
+pub fn find_span_in(k: &[f64], p: usize, n: usize, t: f64) -> usize {
+    if t >= k[n] {
+        let mut i = n - 1;
+        while i > p && k[i] >= k[i + 1] {
+            i -= 1;
+        }
+        return i;
+    }
+    if t <= k[p] {
+        let mut i = p;
+        while i + 1 < n && k[i + 1] <= k[i] {
+            i += 1;
+        }
+        return i;
+    }
+    let (mut lo, mut hi) = (p, n);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if t < k[mid] {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
+
+/// The `p + 1` basis functions `N_{span−p}, …, N_span` of degree `p` at `t`
+/// (Cox–de Boor, Piegl–Tiller A2.2); a zero denominator (a repeated knot)
+/// contributes 0.
+pub fn basis_funs(k: &[f64], p: usize, span: usize, t: f64) -> Vec<f64> {
+    let mut n = vec![0.0; p + 1];
+    let mut left = vec![0.0; p + 1];
+    let mut right = vec![0.0; p + 1];
+    n[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - k[span + 1 - j];
+        right[j] = k[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let den = right[r + 1] + left[j - r];
+            let temp = if den.abs() > 0.0 { n[r] / den } else { 0.0 };
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+    n
+}
+
+/// [`basis_funs`] and their first derivatives,
+/// `N'ᵢ,ₚ = p (Nᵢ,ₚ₋₁ / (τᵢ₊ₚ − τᵢ) − Nᵢ₊₁,ₚ₋₁ / (τᵢ₊ₚ₊₁ − τᵢ₊₁))` (Piegl–Tiller eq. 2.9).
+pub fn basis_funs_d1(k: &[f64], p: usize, span: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = basis_funs(k, p, span, t);
+    let prev = if p > 0 { basis_funs(k, p - 1, span, t) } else { Vec::new() };
+    let mut d = vec![0.0; p + 1];
+    if p > 0 {
+        let pf = p as f64;
+        for (r, dr) in d.iter_mut().enumerate() {
+            let i = span - p + r;
+            let mut v = 0.0;
+            if r >= 1 {
+                let den = k[i + p] - k[i];
+                if den > 0.0 {
+                    v += prev[r - 1] / den;
+                }
+            }
+            if r < p {
+                let den = k[i + p + 1] - k[i + 1];
+                if den > 0.0 {
+                    v -= prev[r] / den;
+                }
+            }
+            *dr = pf * v;
+        }
+    }
+    (n, d)
+}
+
 /// A spline space: degree `k` and a clamped knot vector (end knots of multiplicity
 /// `k + 1`, interior multiplicities at most `k + 1`).
 #[derive(Clone, Debug, PartialEq)]
@@ -139,34 +223,7 @@ impl SplineSpace {
     /// Index `i` of the span with `t_i <= t < t_{i+1}` (`k <= i < dim`); the last
     /// non-empty span for `t` at the right end. Parameters outside the domain are clamped.
     pub fn find_span(&self, t: f64) -> usize {
-        let k = self.degree;
-        let n = self.dim();
-        if t >= self.knots[n] {
-            // last non-empty span
-            let mut i = n - 1;
-            while i > k && self.knots[i] == self.knots[i + 1] {
-                i -= 1;
-            }
-            return i;
-        }
-        if t <= self.knots[k] {
-            let mut i = k;
-            while self.knots[i + 1] == self.knots[i] {
-                i += 1;
-            }
-            return i;
-        }
-        // binary search on t_i <= t < t_{i+1}
-        let (mut lo, mut hi) = (k, n);
-        while hi - lo > 1 {
-            let mid = (lo + hi) / 2;
-            if t < self.knots[mid] {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        lo
+        find_span_in(&self.knots, self.degree, self.dim(), t)
     }
 
     /// Checks that `t` lies in the domain (with a relative slack of 1e-12).
@@ -840,6 +897,24 @@ mod tests {
             }
         }
         d[k]
+    }
+
+    #[test]
+    fn free_basis_agrees_with_the_space_and_skips_empty_spans() {
+        // a double interior knot at 1 (an empty span between the two copies)
+        let kn = [0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 2.0];
+        let sp = super::SplineSpace::try_new(2, kn.to_vec()).unwrap();
+        for t in [0.0, 0.3, 1.0, 1.7, 2.0] {
+            let span = super::find_span_in(&kn, 2, 5, t);
+            assert!(kn[span] < kn[span + 1] && span == sp.find_span(t), "t {t}: span {span}");
+            let (n, d) = super::basis_funs_d1(&kn, 2, span, t);
+            let (first, ders) = sp.basis_ders(t, 1);
+            assert_eq!(first, span - 2);
+            for j in 0..3 {
+                assert!((n[j] - ders[0][j]).abs() < 1e-15 && (d[j] - ders[1][j]).abs() < 1e-13, "t {t}, j {j}");
+            }
+            assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        }
     }
 
     #[test]

@@ -22,6 +22,7 @@
 //! Both preserve the first fundamental form: on the cone `|S_u| = ρ sin α = |∂/∂u|`
 //! of the flat map and `|S_v| = 1 / cos α = |∂/∂v|` of it, with `S_u ⟂ S_v` on both.
 use crate::dual::{cross3, dot3, norm3, sub3};
+use crate::geom::signed_area;
 
 /// A circular cylinder (`semi_angle == 0`) or cone, in ISO 10303-42's parametrisation
 /// (see the module docs).
@@ -47,7 +48,7 @@ impl Circular {
     }
     /// `y = z × x`.
     pub fn ydir(&self) -> [f64; 3] {
-        cross3(&self.axis, &self.xdir)
+        cross3(self.axis, self.xdir)
     }
     /// The radius `r + v·tan α` of the circle at `v`.
     pub fn radius_at(&self, v: f64) -> f64 {
@@ -91,9 +92,9 @@ impl Circular {
     /// The parameters `(u, v)` of a point on (or near) the surface, `u ∈ (−π, π]`; the
     /// point's signed distance from the surface is [`Circular::distance`].
     pub fn params(&self, p: &[f64; 3]) -> [f64; 2] {
-        let d = sub3(p, &self.origin);
-        let v_axial = dot3(&d, &self.axis);
-        let (px, py) = (dot3(&d, &self.xdir), dot3(&d, &self.ydir()));
+        let d = sub3(p, self.origin);
+        let v_axial = dot3(d, self.axis);
+        let (px, py) = (dot3(d, self.xdir), dot3(d, self.ydir()));
         let u = py.atan2(px);
         if !self.is_cone() {
             return [u, v_axial];
@@ -108,9 +109,9 @@ impl Circular {
     /// The signed distance of `p` from the surface, positive on the side the natural
     /// normal points to.
     pub fn distance(&self, p: &[f64; 3]) -> f64 {
-        let d = sub3(p, &self.origin);
-        let v_axial = dot3(&d, &self.axis);
-        let radial = norm3(&sub3(&d, &self.axis.map(|a| a * v_axial)));
+        let d = sub3(p, self.origin);
+        let v_axial = dot3(d, self.axis);
+        let radial = norm3(sub3(d, self.axis.map(|a| a * v_axial)));
         if !self.is_cone() {
             return radial - self.radius;
         }
@@ -214,25 +215,25 @@ impl Circular {
             return None;
         }
         let unit = |v: [f64; 3]| {
-            let l = norm3(&v);
+            let l = norm3(v);
             v.map(|x| x / l)
         };
         let perp = |a: &[f64; 3]| {
             let seed = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-            unit(cross3(a, &seed))
+            unit(cross3(a, seed))
         };
         let candidate = if e[0].0 <= 1e-16 * nf {
             // cylinder: the axis, then a circle across it
             let a = unit(e[0].1);
             let x = perp(&a);
-            let y = cross3(&a, &x);
+            let y = cross3(a, x);
             // x² + y² = 2 cx x + 2 cy y + k, least squares (points relative to the first)
             let o = points[0];
             let mut ata = nalgebra::Matrix3::<f64>::zeros();
             let mut atb = nalgebra::Vector3::<f64>::zeros();
             for p in points {
-                let d = sub3(p, &o);
-                let (px, py) = (dot3(&d, &x), dot3(&d, &y));
+                let d = sub3(p, o);
+                let (px, py) = (dot3(d, x), dot3(d, y));
                 let row = nalgebra::Vector3::new(2.0 * px, 2.0 * py, 1.0);
                 ata += row * row.transpose();
                 atb += row * (px * px + py * py);
@@ -261,7 +262,7 @@ impl Circular {
             let mean = normals.iter().fold([0.0; 3], |s, q| [s[0] + q[0] / nf, s[1] + q[1] / nf, s[2] + q[2] / nf]);
             let mut cov = [[0.0; 3]; 3];
             for q in normals {
-                let d = sub3(q, &mean);
+                let d = sub3(q, mean);
                 for i in 0..3 {
                     for j in 0..3 {
                         cov[i][j] += d[i] * d[j];
@@ -270,17 +271,17 @@ impl Circular {
             }
             let mut a = unit(eigen3(cov)[0].1);
             // the radius grows along +a: the points lie on the +a side of the apex
-            let side: f64 = points.iter().map(|p| dot3(&sub3(p, &apex), &a)).sum();
+            let side: f64 = points.iter().map(|p| dot3(sub3(p, apex), a)).sum();
             if side < 0.0 {
                 a = a.map(|v| -v);
             }
-            let c = dot3(&mean, &a);
+            let c = dot3(mean, a);
             let alpha = c.abs().clamp(0.0, 1.0).asin();
             if !(alpha > 1e-9 && alpha < std::f64::consts::FRAC_PI_2 - 1e-9) {
                 return None;
             }
             // the placement at the samples' mean height
-            let vm = points.iter().map(|p| dot3(&sub3(p, &apex), &a)).sum::<f64>() / nf;
+            let vm = points.iter().map(|p| dot3(sub3(p, apex), a)).sum::<f64>() / nf;
             let origin = [0, 1, 2].map(|k| apex[k] + vm * a[k]);
             Circular { origin, axis: a, xdir: perp(&a), radius: vm * alpha.tan(), semi_angle: alpha }
         };
@@ -293,7 +294,7 @@ impl Circular {
             if candidate.is_cone() && candidate.radius_at(v).abs() <= tol {
                 continue;
             }
-            if !(dot3(&candidate.normal(u, v), q).abs() >= 1.0 - 1e-9) {
+            if !(dot3(candidate.normal(u, v), q).abs() >= 1.0 - 1e-9) {
                 return None;
             }
         }
@@ -307,10 +308,10 @@ mod tests {
 
     fn cone() -> Circular {
         let z = [0.3f64, -0.2, 0.9];
-        let l = norm3(&z);
+        let l = norm3(z);
         let z = z.map(|a| a / l);
-        let x0 = cross3(&z, &[1.0, 0.0, 0.0]);
-        let l = norm3(&x0);
+        let x0 = cross3(z, [1.0, 0.0, 0.0]);
+        let l = norm3(x0);
         Circular { origin: [1.0, 2.0, -3.0], axis: z, xdir: x0.map(|a| a / l), radius: 2.5, semi_angle: 0.4 }
     }
 
@@ -327,8 +328,8 @@ mod tests {
                 let off = [0, 1, 2].map(|k| p[k] + 0.01 * n[k]);
                 assert!((s.distance(&off) - 0.01).abs() < 1e-12, "{}", s.distance(&off));
                 let (su, sv) = s.tangents(u, v);
-                let nn = cross3(&su, &sv);
-                let l = norm3(&nn);
+                let nn = cross3(su, sv);
+                let l = norm3(nn);
                 assert!(nn.iter().zip(&n).all(|(a, b)| (a / l - b).abs() < 1e-12));
             }
         }
@@ -368,7 +369,7 @@ mod tests {
                 let u = u0 + (i as f64 + 0.5) * (u1 - u0) / n as f64;
                 let v = v0 + (j as f64 + 0.5) * (v1 - v0) / n as f64;
                 let (su, sv) = s.tangents(u, v);
-                a += norm3(&cross3(&su, &sv)) * (u1 - u0) * (v1 - v0) / (n * n) as f64;
+                a += norm3(cross3(su, sv)) * (u1 - u0) * (v1 - v0) / (n * n) as f64;
             }
         }
         assert!((a - s.area_of_rect(u0, u1, v0, v1)).abs() < 1e-6 * a);
@@ -413,7 +414,7 @@ mod tests {
             assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
             for (p, q) in f.loops[0].iter().zip(&f.loops_uv[0]) {
                 let back = f.surface.point(q[0], q[1]);
-                assert!(norm3(&sub3(p, &back)) < 1e-12);
+                assert!(norm3(sub3(p, back)) < 1e-12);
                 assert!(q[0] >= 0.0 && q[0] <= f.u_span);
             }
         }
@@ -469,8 +470,8 @@ mod tests {
             assert_eq!(c.is_cone(), s.is_cone(), "{what}");
             assert!((c.semi_angle - s.semi_angle).abs() < 1e-9, "{what}: {c:?}");
             // (a cylinder's axis either way)
-            assert!(dot3(&c.axis, &s.axis).abs() > 1.0 - 1e-12, "{what}: {c:?}");
-            assert!(!s.is_cone() || dot3(&c.axis, &s.axis) > 0.0, "{what}: {c:?}");
+            assert!(dot3(c.axis, s.axis).abs() > 1.0 - 1e-12, "{what}: {c:?}");
+            assert!(!s.is_cone() || dot3(c.axis, s.axis) > 0.0, "{what}: {c:?}");
             for p in &pts {
                 assert!(c.distance(p).abs() < 1e-9);
             }
@@ -505,7 +506,7 @@ mod tests {
             let exact = s.area_of_rect(0.0, TAU, 1.0, 4.0);
             assert!((f.area() - exact).abs() < 1e-12 * exact, "{} vs {exact}", f.area());
             for (p, q) in f.loops[0].iter().zip(&f.loops_uv[0]) {
-                assert!(norm3(&sub3(p, &f.surface.point(q[0], q[1]))) < 1e-12);
+                assert!(norm3(sub3(p, f.surface.point(q[0], q[1]))) < 1e-12);
             }
         }
     }
@@ -574,12 +575,6 @@ pub(crate) fn wrap_pi(a: f64) -> f64 {
         x -= TAU;
     }
     x
-}
-
-/// Signed area of a closed polygon (shoelace).
-pub(crate) fn signed_area_uv(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    (0..n).map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1]).sum::<f64>() * 0.5
 }
 
 impl CircularFace {
@@ -790,13 +785,13 @@ impl CircularFace {
             if at_apex(&[u, v]) {
                 continue;
             }
-            votes += if dot3(&surface.normal(u, v), n) >= 0.0 { 1 } else { -1 };
+            votes += if dot3(surface.normal(u, v), n) >= 0.0 { 1 } else { -1 };
         }
         if votes == 0 {
             return Err("the face's normals do not say which side it faces".into());
         }
         let same_sense = votes > 0;
-        let a = signed_area_uv(&loops_uv[0]);
+        let a = signed_area(&loops_uv[0]);
         if (a > 0.0) != same_sense {
             return Err("the outer loop runs against the face's normals".into());
         }

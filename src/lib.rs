@@ -54,6 +54,7 @@ pub mod error;
 pub mod estimate;
 pub mod figures;
 pub mod fit;
+pub mod geom;
 pub mod io;
 pub mod mesh;
 pub mod mesh_distance;

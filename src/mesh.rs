@@ -121,18 +121,10 @@ pub struct ImportedMesh {
 }
 
 impl Mesh {
-    /// Axis-aligned bounding box `(min, max)`; `None` for an empty mesh.
+    /// Axis-aligned bounding box `(min, max)` of the finite positions; `None` for an
+    /// empty mesh.
     pub fn bbox(&self) -> Option<([f64; 3], [f64; 3])> {
-        let mut it = self.positions.iter();
-        let first = *it.next()?;
-        let (mut lo, mut hi) = (first, first);
-        for p in it {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        Some((lo, hi))
+        crate::geom::bbox3(&self.positions)
     }
 
     /// Length of the bounding-box diagonal (0 for an empty mesh).
@@ -142,4 +134,24 @@ impl Mesh {
             None => 0.0,
         }
     }
+}
+
+/// The unit square `[0, 1]²` mapped by `f`, as an `nx × ny` grid of quads cut into
+/// two triangles each (for tests).
+#[cfg(test)]
+pub(crate) fn grid(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
+        }
+    }
+    let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+    for j in 0..ny {
+        for i in 0..nx {
+            m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    m
 }

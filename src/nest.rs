@@ -25,6 +25,7 @@
 //!
 //! A single piece without a sheet stays where it is.
 use crate::error::{Error, Result};
+use crate::geom::dist2;
 use crate::mesh::LengthUnit;
 use crate::pattern::{Annotations, FlatPattern, FlatPiece, LegendEntry};
 use std::path::PathBuf;
@@ -267,10 +268,6 @@ impl Motion {
     }
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (b[0] - a[0]).hypot(b[1] - a[1])
-}
-
 fn mean(p: &[[f64; 2]]) -> [f64; 2] {
     let n = p.len().max(1) as f64;
     let s = p.iter().fold([0.0, 0.0], |s, q| [s[0] + q[0], s[1] + q[1]]);
@@ -285,10 +282,10 @@ fn congruent(a: &FlatPiece, b: &FlatPiece, tol: f64) -> bool {
         return false;
     }
     let (ca, cb) = (mean(&a.outline), mean(&b.outline));
-    let e0 = dist(a.outline[0], a.outline[1]);
+    let e0 = dist2(a.outline[0], a.outline[1]);
     for shift in 0..n {
         let bj = |i: usize| b.outline[(i + shift) % n];
-        if (dist(bj(0), bj(1)) - e0).abs() > 2.0 * tol {
+        if (dist2(bj(0), bj(1)) - e0).abs() > 2.0 * tol {
             continue;
         }
         // the best rotation for this correspondence (2-D Kabsch): the angle of
@@ -305,7 +302,7 @@ fn congruent(a: &FlatPiece, b: &FlatPiece, tol: f64) -> bool {
             continue;
         }
         let m = Motion { c: sc / norm, s: ss / norm, ca, cb };
-        if (0..n).all(|i| dist(m.apply(a.outline[i]), bj(i)) <= tol) && rest_matches(a, b, &m, tol) {
+        if (0..n).all(|i| dist2(m.apply(a.outline[i]), bj(i)) <= tol) && rest_matches(a, b, &m, tol) {
             return true;
         }
     }
@@ -323,8 +320,8 @@ fn rest_matches(a: &FlatPiece, b: &FlatPiece, m: &Motion, tol: f64) -> bool {
                 return false;
             }
             // the hole's own cyclic shift: the point nearest the image of its first point
-            let Some(k) = (0..g.len()).find(|&k| dist(g[k], p0) <= tol) else { return false };
-            (0..h.len()).all(|i| dist(m.apply(h[i]), g[(i + k) % g.len()]) <= tol)
+            let Some(k) = (0..g.len()).find(|&k| dist2(g[k], p0) <= tol) else { return false };
+            (0..h.len()).all(|i| dist2(m.apply(h[i]), g[(i + k) % g.len()]) <= tol)
         });
         match found {
             Some(j) => used[j] = true,
@@ -333,7 +330,7 @@ fn rest_matches(a: &FlatPiece, b: &FlatPiece, m: &Motion, tol: f64) -> bool {
     }
     let same_line = |p: [[f64; 2]; 2], q: [[f64; 2]; 2]| {
         let (p0, p1) = (m.apply(p[0]), m.apply(p[1]));
-        (dist(p0, q[0]) <= tol && dist(p1, q[1]) <= tol) || (dist(p0, q[1]) <= tol && dist(p1, q[0]) <= tol)
+        (dist2(p0, q[0]) <= tol && dist2(p1, q[1]) <= tol) || (dist2(p0, q[1]) <= tol && dist2(p1, q[0]) <= tol)
     };
     let mut used = vec![false; b.bend_lines.len()];
     for l in &a.bend_lines {

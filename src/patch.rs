@@ -41,6 +41,7 @@ pub struct RuledPatch {
 
 use crate::bspline::{gauss_legendre, SplineSpace};
 use crate::error::Result;
+use crate::geom::{cross, dot};
 
 impl RuledPatch {
     fn space(&self) -> Result<SplineSpace> {
@@ -83,12 +84,12 @@ impl RuledPatch {
     /// `S_ss = 0`, so `K = −M²/(EG − F²)` with `M = S_st·n`.
     pub fn gaussian_curvature(&self, s: f64, t: f64) -> f64 {
         let [_, ss, st, sst, _] = self.derivatives(s, t);
-        let n = cross(&ss, &st);
-        let w2 = dot(&n, &n);
+        let n = cross(ss, st);
+        let w2 = dot(n, n);
         if w2 == 0.0 {
             return f64::NAN;
         }
-        let m = dot(&sst, &n) / w2.sqrt();
+        let m = dot(sst, n) / w2.sqrt();
         -m * m / w2
     }
     /// Largest extent of the control net (a length scale for relative tolerances).
@@ -119,8 +120,8 @@ impl RuledPatch {
                 for (xs, ws) in x.iter().zip(&w) {
                     let s = 0.5 + 0.5 * xs;
                     let d = self.derivatives(s, t);
-                    let n = cross(&d[1], &d[2]);
-                    total += wt * ws * 0.25 * (t1 - t0) * dot(&n, &n).sqrt();
+                    let n = cross(d[1], d[2]);
+                    total += wt * ws * 0.25 * (t1 - t0) * dot(n, n).sqrt();
                 }
             }
         }
@@ -159,8 +160,8 @@ impl RuledPatch {
                 let s = b[0] * p[0][0] + b[1] * p[1][0] + b[2] * p[2][0];
                 let t = b[0] * p[0][1] + b[1] * p[1][1] + b[2] * p[2][1];
                 let d = self.derivatives(s, t);
-                let n = cross(&d[1], &d[2]);
-                total += w * jac * dot(&n, &n).sqrt();
+                let n = cross(d[1], d[2]);
+                total += w * jac * dot(n, n).sqrt();
             }
         }
         total
@@ -197,11 +198,4 @@ impl RuledPatch {
             poles_b: self.poles_b.iter().map(f).collect(),
         }
     }
-}
-
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }

@@ -1,4 +1,5 @@
 //! Flat patterns: the plain data of a development, what DXF and SVG writers consume.
+use crate::geom::dist2;
 use crate::mesh::LengthUnit;
 
 /// One connected piece of a flat pattern, cut from one sheet.
@@ -130,13 +131,9 @@ impl FlatPiece {
     }
     /// Length of the outline plus the holes (the polygons' edges, as given).
     pub fn perimeter(&self) -> f64 {
-        let ring = |p: &[[f64; 2]]| (0..p.len()).map(|i| dist(p[i], p[(i + 1) % p.len()])).sum::<f64>();
+        let ring = |p: &[[f64; 2]]| (0..p.len()).map(|i| dist2(p[i], p[(i + 1) % p.len()])).sum::<f64>();
         ring(&self.outline) + self.holes.iter().map(|h| ring(h)).sum::<f64>()
     }
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (b[0] - a[0]).hypot(b[1] - a[1])
 }
 
 /// What a nested layout ([`crate::nest`]) adds to a drawing besides its pieces: a

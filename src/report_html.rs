@@ -27,6 +27,7 @@
 use crate::dual::{dot3, norm3, sub3, DevelopableType3};
 use crate::error::Result;
 use crate::fit::regression::{data_intervals, second_derivative_dim, second_derivative_points, Sign};
+use crate::geom::bbox3;
 use crate::io::svg::xml_escape;
 use crate::pattern::FlatPattern;
 use crate::pipeline::run::{FitRunReport, SegmentResult, SegmentSamples};
@@ -156,7 +157,7 @@ impl<'a> ReportInput<'a> {
             let worst = match result {
                 Some(SegmentResult::Curved(f)) if f.fit.points.len() == seg.points.len() => Some(f.deviation().worst),
                 Some(SegmentResult::Planar { origin, normal, .. }) => {
-                    seg.points.iter().map(|p| dot3(&sub3(p, origin), normal).abs()).enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k)
+                    seg.points.iter().map(|p| dot3(sub3(p, origin), normal).abs()).enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).map(|(k, _)| k)
                 }
                 _ => None,
             };
@@ -182,7 +183,7 @@ impl<'a> ReportInput<'a> {
             }
             match result {
                 Some(SegmentResult::Planar { origin, normal, deviation, .. }) => {
-                    view.deviation = view.points.iter().map(|p| dot3(&sub3(p, origin), normal).abs()).collect();
+                    view.deviation = view.points.iter().map(|p| dot3(sub3(p, origin), normal).abs()).collect();
                     view.max_deviation = deviation.0;
                 }
                 Some(SegmentResult::Curved(f)) => {
@@ -279,13 +280,13 @@ fn fill_curved(view: &mut SegmentView, f: &FittedSegment) {
     }
     if lo[0] <= hi[0] {
         let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
-        let r = 1.5 * norm3(&sub3(&hi, &lo)).max(1e-300);
+        let r = 1.5 * norm3(sub3(hi, lo)).max(1e-300);
         let mut cur: Vec<[f64; 3]> = Vec::new();
         let m = 1500;
         for q in 0..=m {
             let t = t0 + (t1 - t0) * q as f64 / m as f64;
             match surf.regression_x(t).map(|x| surf.point(t, x)) {
-                Some(p) if norm3(&sub3(&p, &c)) <= r => cur.push(f.frame.to_world(&p)),
+                Some(p) if norm3(sub3(p, c)) <= r => cur.push(f.frame.to_world(&p)),
                 _ => {
                     if cur.len() >= 2 {
                         view.regression_curve.push(std::mem::take(&mut cur));
@@ -339,12 +340,6 @@ fn polygon_runs(poly: &[[f64; 2]], t: f64) -> Vec<(f64, f64)> {
     xs.retain(|x| x.is_finite());
     xs.sort_by(f64::total_cmp);
     xs.chunks_exact(2).map(|c| (c[0], c[1])).collect()
-}
-
-fn bbox3(p: &[[f64; 3]]) -> Option<([f64; 3], [f64; 3])> {
-    let mut it = p.iter().filter(|q| q.iter().all(|v| v.is_finite()));
-    let first = *it.next()?;
-    Some(it.fold((first, first), |(lo, hi), q| ([0, 1, 2].map(|k| lo[k].min(q[k])), [0, 1, 2].map(|k| hi[k].max(q[k])))))
 }
 
 /// Writes `report.html` for `input` to `path`, atomically.

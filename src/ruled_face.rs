@@ -119,9 +119,9 @@ impl RuledPatchSurface {
         self.normal_of(&a, &b)
     }
     fn normal_of(&self, a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
-        let r = sub3(&b[0], &a[0]);
-        let (na, nb) = (cross3(&r, &a[1]), cross3(&r, &b[1]));
-        let (la, lb) = (norm3(&na), norm3(&nb));
+        let r = sub3(b[0], a[0]);
+        let (na, nb) = (cross3(r, a[1]), cross3(r, b[1]));
+        let (la, lb) = (norm3(na), norm3(nb));
         let scale = la.max(lb);
         if !(scale > 0.0) {
             return None;
@@ -137,7 +137,7 @@ impl RuledPatchSurface {
                 }
             }
         }
-        let ln = norm3(&n);
+        let ln = norm3(n);
         if !(ln > 0.0) {
             return None;
         }
@@ -155,16 +155,16 @@ impl RuledPatchSurface {
         let mut crosses = false;
         for (t, _) in self.parameters(per_span) {
             let (a, b) = self.curves(t);
-            let r = sub3(&b[0], &a[0]);
-            let (na, nb) = (cross3(&r, &a[1]), cross3(&r, &b[1]));
-            let (la, lb) = (norm3(&na), norm3(&nb));
+            let r = sub3(b[0], a[0]);
+            let (na, nb) = (cross3(r, a[1]), cross3(r, b[1]));
+            let (la, lb) = (norm3(na), norm3(nb));
             if !(la > 1e-12 * lb.max(1e-300) && lb > 1e-12 * la.max(1e-300)) {
                 continue;
             }
-            let c = dot3(&na, &nb);
-            let sn = norm3(&cross3(&na, &nb));
+            let c = dot3(na, nb);
+            let sn = norm3(cross3(na, nb));
             let angle = sn.atan2(c.abs());
-            worst = worst.max(angle * norm3(&r));
+            worst = worst.max(angle * norm3(r));
             if c < 0.0 {
                 crosses = true;
             }
@@ -182,16 +182,16 @@ impl RuledPatchSurface {
     /// estimates how far that piece is from developable (0 on a developable).
     pub fn twist_density(&self, t: f64) -> f64 {
         let (a, b) = self.curves(t);
-        let r = sub3(&b[0], &a[0]);
-        let (na, nb) = (cross3(&r, &a[1]), cross3(&r, &b[1]));
-        let (la, lb) = (norm3(&na), norm3(&nb));
+        let r = sub3(b[0], a[0]);
+        let (na, nb) = (cross3(r, a[1]), cross3(r, b[1]));
+        let (la, lb) = (norm3(na), norm3(nb));
         let mid = [0, 1, 2].map(|k| 0.5 * (a[1][k] + b[1][k]));
         if !(la > 0.0 && lb > 0.0) {
             return 0.0;
         }
         // the tangent planes' angle, whichever side each normal points to
-        let angle = norm3(&cross3(&na, &nb)).atan2(dot3(&na, &nb).abs());
-        angle * norm3(&mid)
+        let angle = norm3(cross3(na, nb)).atan2(dot3(na, nb).abs());
+        angle * norm3(mid)
     }
 
     /// Parameters `t₀ = b₀ < b₁ < … < b_n = t₁` that cut `[t₀, t₁]` into strips of
@@ -258,27 +258,27 @@ impl RuledPatchSurface {
         for _ in 0..60 {
             let (a, b) = self.curves(t);
             // the best s on this ruling, in closed form
-            let r = sub3(&b[0], &a[0]);
-            let rr = dot3(&r, &r);
-            let free = if rr > 0.0 { dot3(&sub3(p, &a[0]), &r) / rr } else { s };
+            let r = sub3(b[0], a[0]);
+            let rr = dot3(r, r);
+            let free = if rr > 0.0 { dot3(sub3(p, a[0]), r) / rr } else { s };
             s = free.clamp(0.0, 1.0);
             let x = [0, 1, 2].map(|k| (1.0 - s) * a[0][k] + s * b[0][k]);
-            let e = sub3(&x, p);
-            let d = norm3(&e);
+            let e = sub3(x, p);
+            let d = norm3(e);
             if d < best.1 {
                 best = ([s, t], d);
             }
             let xt = [0, 1, 2].map(|k| (1.0 - s) * a[1][k] + s * b[1][k]);
             let xtt = [0, 1, 2].map(|k| (1.0 - s) * a[2][k] + s * b[2][k]);
-            let rt = sub3(&b[1], &a[1]);
+            let rt = sub3(b[1], a[1]);
             // along the curve s*(t) of best points: f(t) = |e|², f'/2 = e·X_t (s
             // optimal), f''/2 ≈ X_t·X_t + e·X_tt − (r·X_t + e·r')²/|r|²
-            let g = dot3(&e, &xt);
-            let coupling = if rr > 0.0 && s == free { (dot3(&r, &xt) + dot3(&e, &rt)).powi(2) / rr } else { 0.0 };
-            let mut h = dot3(&xt, &xt) + dot3(&e, &xtt) - coupling;
-            let hmin = 1e-3 * dot3(&xt, &xt);
+            let g = dot3(e, xt);
+            let coupling = if rr > 0.0 && s == free { (dot3(r, xt) + dot3(e, rt)).powi(2) / rr } else { 0.0 };
+            let mut h = dot3(xt, xt) + dot3(e, xtt) - coupling;
+            let hmin = 1e-3 * dot3(xt, xt);
             if !(h > hmin) {
-                h = dot3(&xt, &xt).max(1e-300);
+                h = dot3(xt, xt).max(1e-300);
             }
             let step = -g / h;
             let limit = 0.25 * (t1 - t0);
@@ -291,13 +291,13 @@ impl RuledPatchSurface {
         }
         // the last iterate's s for its t
         let (a, b) = self.curves(t);
-        let r = sub3(&b[0], &a[0]);
-        let rr = dot3(&r, &r);
+        let r = sub3(b[0], a[0]);
+        let rr = dot3(r, r);
         if rr > 0.0 {
-            s = (dot3(&sub3(p, &a[0]), &r) / rr).clamp(0.0, 1.0);
+            s = (dot3(sub3(p, a[0]), r) / rr).clamp(0.0, 1.0);
         }
         let x = [0, 1, 2].map(|k| (1.0 - s) * a[0][k] + s * b[0][k]);
-        let d = norm3(&sub3(&x, p));
+        let d = norm3(sub3(x, p));
         if d <= best.1 {
             ([s, t], d)
         } else {
@@ -313,11 +313,11 @@ impl RuledPatchSurface {
         let spans = self.space.knots().windows(2).filter(|w| w[1] > w[0]).count().max(1);
         for (t, _) in self.parameters(8.max(32usize.div_ceil(spans))) {
             let (a, b) = self.curves(t);
-            let r = sub3(&b[0], &a[0]);
-            let rr = dot3(&r, &r);
-            let s = if rr > 0.0 { (dot3(&sub3(p, &a[0]), &r) / rr).clamp(0.0, 1.0) } else { 0.5 };
+            let r = sub3(b[0], a[0]);
+            let rr = dot3(r, r);
+            let s = if rr > 0.0 { (dot3(sub3(p, a[0]), r) / rr).clamp(0.0, 1.0) } else { 0.5 };
             let x = [0, 1, 2].map(|k| (1.0 - s) * a[0][k] + s * b[0][k]);
-            let d = norm3(&sub3(&x, p));
+            let d = norm3(sub3(x, p));
             if d < best {
                 best = d;
                 start = [s, t];
@@ -340,8 +340,8 @@ impl Ruled for RuledPatchSurface {
         RulingFrame {
             point: [0, 1, 2].map(|k| (1.0 - x) * a[0][k] + x * b[0][k]),
             point_dt: [0, 1, 2].map(|k| (1.0 - x) * a[1][k] + x * b[1][k]),
-            ruling: sub3(&b[0], &a[0]),
-            ruling_dt: sub3(&b[1], &a[1]),
+            ruling: sub3(b[0], a[0]),
+            ruling_dt: sub3(b[1], a[1]),
             normal,
         }
     }
@@ -401,22 +401,22 @@ impl RuledCadFace {
         for k in (0..points.len()).step_by(step) {
             let [_, t] = stored.st_of_uv(uv[k]);
             if let Some(n) = plain.normal(t) {
-                vote += dot3(&n, &normals[k]).signum();
+                vote += dot3(n, normals[k]).signum();
             }
         }
         let surface = RuledPatchSurface { flip: vote < 0.0, ..plain };
         // boundary points mapped onto the patch, each from the previous one's
         // parameters (the first from the nearest sample's)
         let (t0, t1) = surface.space.domain();
-        let closed = norm3(&sub3(&surface.point(0.0, t0), &surface.point(0.0, t1))) <= 1e-9 * size
-            && norm3(&sub3(&surface.point(1.0, t0), &surface.point(1.0, t1))) <= 1e-9 * size;
+        let closed = norm3(sub3(surface.point(0.0, t0), surface.point(0.0, t1))) <= 1e-9 * size
+            && norm3(sub3(surface.point(1.0, t0), surface.point(1.0, t1))) <= 1e-9 * size;
         let mut loops_st = Vec::with_capacity(loops.len());
         for l in loops {
             if l.len() < 3 {
                 return Err("a boundary loop has fewer than 3 points".into());
             }
             let nearest = |p: &[f64; 3]| {
-                let k = (0..points.len()).min_by(|&i, &j| norm3(&sub3(&points[i], p)).total_cmp(&norm3(&sub3(&points[j], p)))).unwrap_or(0);
+                let k = (0..points.len()).min_by(|&i, &j| norm3(sub3(points[i], p)).total_cmp(&norm3(sub3(points[j], p)))).unwrap_or(0);
                 stored.st_of_uv(uv[k])
             };
             // start where t is away from the ends (a closed patch's seam)
@@ -593,7 +593,7 @@ mod tests {
         let face = RuledCadFace::new(&stored, &[loop3], &pts, &nrm, &uv, 1e-9).unwrap();
         // arc length of the profile by Gauss–Legendre
         let (x, w) = crate::bspline::gauss_legendre(40);
-        let len: f64 = x.iter().zip(&w).map(|(xi, wi)| 0.5 * wi * norm3(&s.curves(0.5 * (xi + 1.0)).0[1])).sum();
+        let len: f64 = x.iter().zip(&w).map(|(xi, wi)| 0.5 * wi * norm3(s.curves(0.5 * (xi + 1.0)).0[1])).sum();
         let area = face.area();
         assert!((area - 2.0 * len).abs() <= 1e-10 * area, "{area} {}", 2.0 * len);
         let piece = face.development.flat_piece();

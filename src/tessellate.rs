@@ -77,7 +77,7 @@ impl FaceMesh {
 
 fn tri_area(p: &[[f64; 3]], t: &[u32; 3]) -> f64 {
     let [a, b, c] = t.map(|i| p[i as usize]);
-    0.5 * norm3(&cross3(&sub3(&b, &a), &sub3(&c, &a)))
+    0.5 * norm3(cross3(sub3(b, a), sub3(c, a)))
 }
 
 /// A fitted ruled face ready to be evaluated: the type-(3) surface in its local
@@ -110,7 +110,7 @@ impl RuledFace<'_> {
         let n = [sgn * b[0] / nl, sgn * t / nl, -sgn / nl];
         let nw = [0, 1, 2].map(|k| f.axes[0][k] * n[0] + f.axes[1][k] * n[1] + f.axes[2][k] * n[2]);
         let r = [1.0, -b[1], b[0] - t * b[1]];
-        let uv = self.development.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(&r)));
+        let uv = self.development.map_or([0.0, 0.0], |d| d.uv_of_with_ruling_length(t, x, norm3(r)));
         (p, nw, uv)
     }
 
@@ -241,9 +241,9 @@ fn thin_loop_keeping(n: usize, tol: f64, far: impl Fn(usize) -> f64, err: impl F
 /// Distance from `p` to the segment `ab` (3D).
 fn dist_point_segment3(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let d = sub3(b, a);
-    let l2 = dot3(&d, &d);
-    let s = if l2 > 0.0 { (dot3(&sub3(p, a), &d) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    norm3(&sub3(p, &[a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]]))
+    let l2 = dot3(d, d);
+    let s = if l2 > 0.0 { (dot3(sub3(p, a), d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    norm3(sub3(p, [a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]]))
 }
 
 /// A ruled face's region loops `(t, x)` (outer first), thinned to `chord_tol` on the
@@ -255,23 +255,23 @@ pub fn thin_ruled_loops(face: &RuledFace, loops: &[Vec<[f64; 2]>], chord_tol: f6
         .map(|l| {
             let mut hint = usize::MAX;
             let p: Vec<[f64; 3]> = l.iter().map(|q| face.point(q[0], q[1], &mut hint)).collect();
-            let far = |k: usize| norm3(&sub3(&p[k], &p[0]));
+            let far = |k: usize| norm3(sub3(p[k], p[0]));
             let err = |a: usize, b: usize, v: usize| {
-                let d = sub3(&p[b], &p[a]);
-                let l2 = dot3(&d, &d);
-                let s = if l2 > 0.0 { (dot3(&sub3(&p[v], &p[a]), &d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                let d = sub3(p[b], p[a]);
+                let l2 = dot3(d, d);
+                let s = if l2 > 0.0 { (dot3(sub3(p[v], p[a]), d) / l2).clamp(0.0, 1.0) } else { 0.0 };
                 let q = [l[a][0] + s * (l[b][0] - l[a][0]), l[a][1] + s * (l[b][1] - l[a][1])];
                 let mut h = usize::MAX;
-                norm3(&sub3(&p[v], &face.point(q[0], q[1], &mut h)))
+                norm3(sub3(p[v], face.point(q[0], q[1], &mut h)))
             };
             // two neighbours of the trim at one point in space (a cone's apex, where the
             // trim runs along s = 0) both stay: else an edge to the apex crosses the rulings
-            let scale = p.iter().map(|q| norm3(&sub3(q, &p[0]))).fold(0.0f64, f64::max);
+            let scale = p.iter().map(|q| norm3(sub3(q, p[0]))).fold(0.0f64, f64::max);
             let n = l.len();
             let fixed: Vec<usize> = (0..n)
                 .filter(|&k| {
                     let j = (k + 1) % n;
-                    l[k] != l[j] && norm3(&sub3(&p[k], &p[j])) <= 1e-12 * scale
+                    l[k] != l[j] && norm3(sub3(p[k], p[j])) <= 1e-12 * scale
                 })
                 .flat_map(|k| [k, (k + 1) % n])
                 .collect();
@@ -493,12 +493,12 @@ fn compact(n: usize, tris: &mut [[u32; 3]]) -> Vec<usize> {
 fn orient(mesh: &mut FaceMesh) {
     for t in &mut mesh.triangles {
         let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-        let g = cross3(&sub3(&b, &a), &sub3(&c, &a));
+        let g = cross3(sub3(b, a), sub3(c, a));
         let n = t.iter().fold([0.0; 3], |s, &i| {
             let m = mesh.normals[i as usize];
             [s[0] + m[0], s[1] + m[1], s[2] + m[2]]
         });
-        if dot3(&g, &n) < 0.0 {
+        if dot3(g, n) < 0.0 {
             t.swap(1, 2);
         }
     }
@@ -551,7 +551,7 @@ pub fn ruled_face(face: &RuledFace, loops: &[Vec<[f64; 2]>], chord_tol: f64) -> 
 /// `normal` (module docs); the vertices are the loops' own points, the normal the
 /// given one, the texture coordinates the development's flat points.
 pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 3], development: Option<&PlanarDevelopment>, chord_tol: f64) -> FaceMesh {
-    let nl = norm3(&normal);
+    let nl = norm3(normal);
     if !(nl > 0.0) || outline.len() < 3 {
         return FaceMesh::default();
     }
@@ -560,11 +560,11 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
     let k = (0..3).min_by(|&a, &b| n[a].abs().total_cmp(&n[b].abs())).unwrap_or(0);
     let mut ax = [0.0; 3];
     ax[k] = 1.0;
-    let e1 = cross3(&ax, &n);
-    let e1 = e1.map(|v| v / norm3(&e1));
-    let e2 = cross3(&n, &e1);
+    let e1 = cross3(ax, n);
+    let e1 = e1.map(|v| v / norm3(e1));
+    let e2 = cross3(n, e1);
     let thin = |l: &[[f64; 3]]| -> Vec<[f64; 3]> {
-        let far = |k: usize| norm3(&sub3(&l[k], &l[0]));
+        let far = |k: usize| norm3(sub3(l[k], l[0]));
         let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l[v], &l[a], &l[b]);
         thin_loop(l.len(), chord_tol, far, err).into_iter().map(|k| l[k]).collect()
     };
@@ -575,8 +575,8 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
         .map(|l| {
             l.iter()
                 .map(|p| {
-                    let d = sub3(p, &o);
-                    [dot3(&d, &e1), dot3(&d, &e2)]
+                    let d = sub3(p, o);
+                    [dot3(d, e1), dot3(d, e2)]
                 })
                 .collect()
         })
@@ -625,7 +625,7 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
         .iter()
         .zip(&face.loops_uv)
         .map(|(l3, l2)| {
-            let far = |k: usize| norm3(&sub3(&l3[k], &l3[0]));
+            let far = |k: usize| norm3(sub3(l3[k], l3[0]));
             let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
@@ -674,7 +674,7 @@ pub fn ruled_cad_face(face: &crate::ruled_face::RuledCadFace, development: Optio
         .iter()
         .zip(&loops_tx)
         .map(|(l3, l2)| {
-            let far = |k: usize| norm3(&sub3(&l3[k], &l3[0]));
+            let far = |k: usize| norm3(sub3(l3[k], l3[0]));
             let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
@@ -700,8 +700,8 @@ pub fn ruled_cad_face(face: &crate::ruled_face::RuledCadFace, development: Optio
         for i in 0..=8 {
             let t = a + (b - a) * i as f64 / 8.0;
             let (ca, cb) = s.curves(t);
-            bend = bend.max(norm3(&ca[2])).max(norm3(&cb[2]));
-            speeds.push(norm3(&ca[1]).max(norm3(&cb[1])));
+            bend = bend.max(norm3(ca[2])).max(norm3(cb[2]));
+            speeds.push(norm3(ca[1]).max(norm3(cb[1])));
         }
         let dt = if bend > 0.0 { (8.0 * chord_tol / bend).sqrt() } else { b - a };
         let n = ((b - a) / dt).ceil().clamp(1.0, 4096.0) as usize;
@@ -746,7 +746,7 @@ fn flipped(f: &FittedSegment, seg: &SegmentSamples) -> bool {
         hint = span;
         let nl = [b[0], t, -1.0];
         let nw = [0, 1, 2].map(|i| f.frame.axes[0][i] * nl[0] + f.frame.axes[1][i] * nl[1] + f.frame.axes[2][i] * nl[2]);
-        s += dot3(&nw, &seg.normals[k]).signum();
+        s += dot3(nw, seg.normals[k]).signum();
     }
     s < 0.0
 }

@@ -5,6 +5,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use torse::bspline::SplineSpace;
 use torse::develop::*;
 use torse::dual::DevelopableType3;
+use torse::geom::{norm, sub};
 use torse::pattern::{FlatPattern, FlatPiece};
 
 // ---------------------------------------------------------------- helpers
@@ -15,12 +16,6 @@ fn rng(seed: u64) -> impl FnMut() -> f64 {
         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     }
-}
-fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn norm3(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 fn d2(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
@@ -254,8 +249,8 @@ fn type3_cone_and_cylinder_closed_forms() {
         if i > 0 {
             // sector angle = length of the spherical curve of unit ruling directions
             let (r0, r1) = (s.ruling_direction(t - (t1 - t0) / n as f64), s.ruling_direction(t));
-            let (u, v) = (r0.map(|c| c / norm3(r0)), r1.map(|c| c / norm3(r1)));
-            turn += 2.0 * (0.5 * norm3(sub3(u, v))).asin();
+            let (u, v) = (r0.map(|c| c / norm(r0)), r1.map(|c| c / norm(r1)));
+            turn += 2.0 * (0.5 * norm(sub(u, v))).asin();
         }
     }
     let (e0, e1) = (d.flat_ruling_direction(t0), d.flat_ruling_direction(t1));
@@ -439,7 +434,7 @@ fn bracket(l1: f64, l2: f64, r: f64, angle: f64, w: f64, flip: bool) -> Connecte
     let e = |x: f64| bend.point_at(angle, x);
     let dir = [0.0, angle.cos(), angle.sin()];
     let mut leg1 = vec![[0.0, -l1, 0.0], [w, -l1, 0.0], [w, 0.0, 0.0], [0.0, 0.0, 0.0]];
-    let mut leg2 = vec![e(0.0), e(w), sub3(e(w), dir.map(|c| -l2 * c)), sub3(e(0.0), dir.map(|c| -l2 * c))];
+    let mut leg2 = vec![e(0.0), e(w), sub(e(w), dir.map(|c| -l2 * c)), sub(e(0.0), dir.map(|c| -l2 * c))];
     if flip {
         leg1.reverse();
     } else {
@@ -554,14 +549,14 @@ fn mapping_both_ways_carries_holes_and_markings() {
         let p = d.point(t, x);
         let (uv2, dist) = d.flat_of_point(&p).unwrap();
         assert!(dist < 1e-12 && d2(uv, uv2) < 1e-9);
-        assert!(norm3(sub3(d.point_of_flat(uv).unwrap(), p)) < 1e-9);
+        assert!(norm(sub(d.point_of_flat(uv).unwrap(), p)) < 1e-9);
         // the lead's foot point agrees on t
         let (tf, _) = torse::fit::foot_point(&s, &p, (t + 0.02 * (t1 - t0)).min(t1));
         assert!((tf - t).abs() < 1e-7, "{tf} vs {t}");
         // Jacobian: lengths of the parameter directions are kept
         let [ft, fx] = d.jacobian(t, x);
         let f = s.ruling_direction(t);
-        assert!(((fx[0].hypot(fx[1])) - norm3(f)).abs() < 1e-12 * norm3(f));
+        assert!(((fx[0].hypot(fx[1])) - norm(f)).abs() < 1e-12 * norm(f));
         let _ = ft;
     }
     // a circular hole in the parameter plane: its flat area is its 3D area

@@ -5,6 +5,7 @@
 use std::collections::HashSet;
 use std::f64::consts::PI;
 use torse::estimate::{estimate, weld, EstimateOptions, Estimates, RulingMethod, WELD_REL_TOL};
+use torse::geom::{cross, dot, norm, sub, unit};
 use torse::mesh::Mesh;
 use torse::segment::{point_data, segment, PointDataOptions, SegmentKind, SegmentOptions, Segmentation};
 
@@ -12,22 +13,6 @@ use torse::segment::{point_data, segment, PointDataOptions, SegmentKind, Segment
 // helpers
 // ---------------------------------------------------------------------------
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let l = norm(a);
-    [a[0] / l, a[1] / l, a[2] / l]
-}
 fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
     norm(cross(a, b)).atan2(dot(a, b)).to_degrees()
 }
@@ -118,7 +103,7 @@ fn area_weighted_normals(m: &Mesh) -> Vec<[f64; 3]> {
             }
         }
     }
-    n.into_iter().map(unit).collect()
+    n.into_iter().map(|v| unit(v).unwrap()).collect()
 }
 
 /// Checks every property a segmentation must have; returns the number of curved segments.
@@ -357,7 +342,7 @@ fn helix_tangent_surface() {
         .iter()
         .map(|p| {
             let th = PI * p[0];
-            unit([lead * th.sin(), -lead * th.cos(), 1.0])
+            unit([lead * th.sin(), -lead * th.cos(), 1.0]).unwrap()
         })
         .collect();
     let rulings: Vec<[f64; 3]> = params
@@ -389,7 +374,7 @@ fn wavy_cylinder_splits_at_inflections() {
         let y = 4.0 * PI * v;
         [5.0 * u, y, 0.3 * y.sin()]
     });
-    let normals: Vec<[f64; 3]> = m.positions.iter().map(|p| unit([0.0, -0.3 * p[1].cos(), 1.0])).collect();
+    let normals: Vec<[f64; 3]> = m.positions.iter().map(|p| unit([0.0, -0.3 * p[1].cos(), 1.0]).unwrap()).collect();
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
     let nerr = normal_errors(&est, &normals);
     let rerr = ruling_errors(&est, &vec![[1.0, 0.0, 0.0]; normals.len()]);
@@ -588,7 +573,7 @@ fn hyperbolic_paraboloid_is_reported_non_developable() {
         [x, y, x * y]
     });
     let est = estimate(&m, &EstimateOptions::default()).unwrap();
-    let normals: Vec<[f64; 3]> = m.positions.iter().map(|p| unit([-p[1], -p[0], 1.0])).collect();
+    let normals: Vec<[f64; 3]> = m.positions.iter().map(|p| unit([-p[1], -p[0], 1.0]).unwrap()).collect();
     let nerr = normal_errors(&est, &normals);
     let s = segment(&m, &est, &SegmentOptions::default()).unwrap();
     report("hypar z = xy", &est, &s, nerr, (0.0, 0.0, 0.0));

@@ -1,6 +1,7 @@
 //! Mesh import (OBJ, glTF, GLB): real third-party models, hand-made cases and
 //! hostile inputs. Fixture origins and licences: fixtures/README.md.
 use std::path::{Path, PathBuf};
+use torse::geom::{cross, dist, norm, sub};
 use torse::io::gltf::{read_gltf, read_gltf_slice};
 use torse::io::limits::ImportLimits;
 use torse::io::obj::{read_obj, read_obj_from};
@@ -54,18 +55,6 @@ fn check_consistent(m: &Mesh, what: &str) {
     }
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    norm(sub(a, b))
-}
 fn tri_area(m: &Mesh, t: [u32; 3]) -> f64 {
     let [a, b, c] = t.map(|i| m.positions[i as usize]);
     0.5 * norm(cross(sub(b, a), sub(c, a)))

@@ -7,6 +7,7 @@ mod common;
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
+use torse::geom::{cross, dot, norm, sub};
 use torse::io::step_in::{read_step, read_step_bytes, CadFace, CadModel, StepLimits, StepReadOptions, SurfaceKind};
 use torse::mesh::LengthUnit;
 use torse::Error;
@@ -49,18 +50,6 @@ fn read_err(path: &Path, opts: &StepReadOptions) -> String {
     }
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
 /// Distance of `p` from the line through `o` with unit direction `d`.
 fn axis_distance(p: [f64; 3], o: [f64; 3], d: [f64; 3]) -> f64 {
     let v = sub(p, o);

@@ -10,15 +10,9 @@ use torse::fit::regression::{
     second_derivative_points, solve_cone_qp, ConeConstraint, Region, RegressionOptions, Sign, Verdict,
 };
 use torse::fit::{add_smoothing, assemble, fit_type3, FitData, FitOptions, PlaneDatum, PointDatum};
+use torse::geom::{cross, dot};
 use torse::metric::PlaneMetric;
 use torse::{DevelopableType3, Error, RuledPatch};
-
-fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// Points of the tangent surface of the helix `(cos s, sin s, s)`,
 /// `X(s, v) = c(s) + v c'(s)`, for `t = cos s ∈ [t0, t1]` and `v ∈ [v0, v1]`. In type-(3)
@@ -58,7 +52,7 @@ fn min_normal_agreement(patch: &RuledPatch, t0: f64, t1: f64, nt: usize, ns: usi
         let normals: Vec<[f64; 3]> = (0..=ns)
             .map(|q| {
                 let d = patch.derivatives(q as f64 / ns as f64, t);
-                cross(&d[1], &d[2])
+                cross(d[1], d[2])
             })
             .collect();
         for a in &normals {

@@ -8,6 +8,7 @@ use serde_json::Value;
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 use torse::circular::Circular;
+use torse::geom::{cross, unit};
 use torse::io::step_out::{write_step, StepFace};
 use torse::mesh::LengthUnit;
 
@@ -19,23 +20,14 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    a.map(|x| x / l)
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
 fn upright(origin: [f64; 3], radius: f64, semi_angle: f64) -> Circular {
     Circular { origin, axis: [0.0, 0.0, 1.0], xdir: [1.0, 0.0, 0.0], radius, semi_angle }
 }
 
 /// A surface on the tilted axis `(0.3, −0.5, 0.8)` through a far-off origin.
 fn tilted(radius: f64, semi_angle: f64) -> Circular {
-    let axis = unit([0.3, -0.5, 0.8]);
-    let xdir = unit(cross(axis, [1.0, 0.0, 0.0]));
+    let axis = unit([0.3, -0.5, 0.8]).unwrap();
+    let xdir = unit(cross(axis, [1.0, 0.0, 0.0])).unwrap();
     Circular { origin: [1000.0, -2000.0, 500.0], axis, xdir, radius, semi_angle }
 }
 

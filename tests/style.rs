@@ -32,3 +32,33 @@ fn clippy_finds_nothing_to_warn_about() {
         .expect("cannot run cargo clippy (install it: `rustup component add clippy`)");
     assert!(out.status.success(), "cargo clippy --all-targets -- -D warnings:\n{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// No source file over 1 500 lines: a file holds one concept (a stage, a type and
+/// its methods), and one that grows past that is split into a folder of stages.
+#[test]
+fn no_source_file_is_over_1500_lines() {
+    fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                rust_files(&p, out);
+            } else if p.extension().is_some_and(|e| e == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["src", "tests", "benches", "examples", "fuzz/fuzz_targets"] {
+        rust_files(&root.join(dir), &mut files);
+    }
+    assert!(files.len() > 50, "found only {} source files under {}", files.len(), root.display());
+    let long: Vec<String> = files
+        .iter()
+        .filter_map(|p| {
+            let n = std::fs::read_to_string(p).ok()?.lines().count();
+            (n > 1500).then(|| format!("{} ({n} lines)", p.strip_prefix(root).unwrap_or(p).display()))
+        })
+        .collect();
+    assert!(long.is_empty(), "split these into stage files: {long:?}");
+}

@@ -7,6 +7,7 @@ mod common;
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use torse::geom::{cross, dot, norm, sub};
 
 fn fixture(rel: &str) -> PathBuf {
     common::manifest().join("fixtures").join(rel)
@@ -58,22 +59,9 @@ fn read_obj(path: &Path) -> Obj {
     o
 }
 
-fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: &[f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
 impl Obj {
     fn area(&self) -> f64 {
-        self.tris.iter().map(|t| 0.5 * norm(&cross(&sub(&self.v[t[1]], &self.v[t[0]]), &sub(&self.v[t[2]], &self.v[t[0]])))).sum()
+        self.tris.iter().map(|t| 0.5 * norm(cross(sub(self.v[t[1]], self.v[t[0]]), sub(self.v[t[2]], self.v[t[0]])))).sum()
     }
     fn uv_area(&self) -> f64 {
         self.tris
@@ -95,7 +83,7 @@ impl Obj {
         count.into_iter().filter(|(_, c)| *c == 1).map(|(e, _)| e).collect()
     }
     fn boundary_length(&self) -> f64 {
-        self.boundary_edges().iter().map(|&(a, b)| norm(&sub(&self.v[a], &self.v[b]))).sum()
+        self.boundary_edges().iter().map(|&(a, b)| norm(sub(self.v[a], self.v[b]))).sum()
     }
     /// Number of boundary loops of one part.
     fn loops_of(&self, part: &str) -> usize {
@@ -203,7 +191,7 @@ fn check_tessellation(what: &str, out: &Path, r: &Value, budget: usize, step_hol
     let mut worst: f64 = 0.0;
     for t in &obj.tris {
         for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            let l3 = norm(&sub(&obj.v[i], &obj.v[j]));
+            let l3 = norm(sub(obj.v[i], obj.v[j]));
             let l2 = ((obj.vt[i][0] - obj.vt[j][0]).powi(2) + (obj.vt[i][1] - obj.vt[j][1]).powi(2)).sqrt();
             assert!(l3 > 0.0, "{what}: a degenerate edge");
             let rel = (l2 - l3) / l3;
@@ -215,10 +203,10 @@ fn check_tessellation(what: &str, out: &Path, r: &Value, budget: usize, step_hol
     assert!(worst < 1e-2, "{what}: texture edges up to {worst:e} longer");
     // unit normals, the triangles counter-clockwise about them
     for (k, t) in obj.tris.iter().enumerate() {
-        let g = cross(&sub(&obj.v[t[1]], &obj.v[t[0]]), &sub(&obj.v[t[2]], &obj.v[t[0]]));
+        let g = cross(sub(obj.v[t[1]], obj.v[t[0]]), sub(obj.v[t[2]], obj.v[t[0]]));
         for &i in t {
-            assert!((norm(&obj.vn[i]) - 1.0).abs() < 1e-12, "{what}: normal {:?}", obj.vn[i]);
-            assert!(dot(&g, &obj.vn[i]) > 0.0, "{what}: triangle {k} turns against its normals");
+            assert!((norm(obj.vn[i]) - 1.0).abs() < 1e-12, "{what}: normal {:?}", obj.vn[i]);
+            assert!(dot(g, obj.vn[i]) > 0.0, "{what}: triangle {k} turns against its normals");
         }
     }
     // the GLB holds the same triangles (f32 positions, as pygltflib reads them)

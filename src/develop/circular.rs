@@ -116,7 +116,7 @@ impl CircularDevelopment {
                     let e3: [f64; 3] = [0, 1, 2].map(|k| su[k] * d[0] + sv[k] * d[1]);
                     let (fu, fv) = flat_jacobian(u, v);
                     let ef = [fu[0] * d[0] + fv[0] * d[1], fu[1] * d[0] + fv[1] * d[1]];
-                    l3 += 0.5 * w * crate::dual::norm3(&e3);
+                    l3 += 0.5 * w * crate::dual::norm3(e3);
                     lf += 0.5 * w * ef[0].hypot(ef[1]);
                 }
                 if l3 > 0.0 {
@@ -179,7 +179,7 @@ mod tests {
             let (f, dist) = d.flat_of_point(&p);
             assert!(dist < 1e-12);
             let q = d.point_of_flat(f);
-            assert!(crate::dual::norm3(&crate::dual::sub3(&p, &q)) < 1e-12);
+            assert!(crate::dual::norm3(crate::dual::sub3(p, q)) < 1e-12);
         }
     }
 

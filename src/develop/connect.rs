@@ -78,7 +78,7 @@ impl PieceDevelopment {
                 }
             }
         };
-        let l = norm(&n);
+        let l = norm(n);
         (l > 0.0 && l.is_finite()).then(|| n.map(|x| x / l))
     }
     /// The flat piece in the current placement.
@@ -612,7 +612,7 @@ fn join_ends(pieces: &[PieceDevelopment], base: &[FlatPiece], j: &Join, size: f6
     if j.a >= n || j.b >= n || j.a == j.b {
         return Err(format!("it refers to pieces {} and {} of {n}", j.a, j.b));
     }
-    let length_3d = norm(&sub(&j.q, &j.p));
+    let length_3d = norm(sub(j.q, j.p));
     if !(length_3d > 0.0) {
         return Err("its segment is degenerate".into());
     }

@@ -1,4 +1,5 @@
 //! Plane geometry: rigid motions and polygon helpers.
+pub(crate) use crate::geom::{add2, cross2, dist2, dot2, norm2, signed_area, sub2};
 use crate::pattern::FlatPiece;
 
 /// A rigid motion of the plane, `p ↦ A p + o`, `A` orthogonal (`det A = ±1`; `−1`
@@ -107,35 +108,6 @@ impl Rigid2 {
 fn mat(a: &[[f64; 2]; 2], p: [f64; 2]) -> [f64; 2] {
     [a[0][0] * p[0] + a[0][1] * p[1], a[1][0] * p[0] + a[1][1] * p[1]]
 }
-pub(crate) fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] - b[0], a[1] - b[1]]
-}
-pub(crate) fn add2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] + b[0], a[1] + b[1]]
-}
-pub(crate) fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * b[0] + a[1] * b[1]
-}
-pub(crate) fn cross2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * b[1] - a[1] * b[0]
-}
-pub(crate) fn norm2(a: [f64; 2]) -> f64 {
-    a[0].hypot(a[1])
-}
-pub(crate) fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    norm2(sub2(a, b))
-}
-
-/// Signed area of a closed polygon (positive counter-clockwise).
-pub(crate) fn signed_area(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    if n < 3 {
-        return 0.0;
-    }
-    let o = p[0];
-    (1..n - 1).map(|i| cross2(sub2(p[i], o), sub2(p[i + 1], o))).sum::<f64>() * 0.5
-}
-
 /// Even–odd point-in-polygon test.
 pub(crate) fn point_in_polygon(poly: &[[f64; 2]], q: [f64; 2]) -> bool {
     let n = poly.len();

@@ -31,10 +31,10 @@ pub(crate) fn newell(p: &[[f64; 3]]) -> [f64; 3] {
     let o = p[0];
     let mut s = [0.0; 3];
     for i in 0..n {
-        let (a, b) = (sub(&p[i], &o), sub(&p[(i + 1) % n], &o));
-        s = add(&s, &cross(&a, &b));
+        let (a, b) = (sub(p[i], o), sub(p[(i + 1) % n], o));
+        s = add(s, cross(a, b));
     }
-    scale(&s, 0.5)
+    scale(s, 0.5)
 }
 
 impl PlanarDevelopment {
@@ -53,23 +53,23 @@ impl PlanarDevelopment {
             return Err(Error::Geometry("a planar face needs at least three points".into()));
         }
         let nv = newell(&outline);
-        let area = norm(&nv);
-        let size = outline.iter().map(|p| norm(&sub(p, &outline[0]))).fold(0.0, f64::max);
+        let area = norm(nv);
+        let size = outline.iter().map(|p| norm(sub(p, outline[0]))).fold(0.0, f64::max);
         if !(area > 1e-14 * size * size) {
             return Err(Error::Geometry("planar face has zero area".into()));
         }
-        let normal = scale(&nv, 1.0 / area);
+        let normal = scale(nv, 1.0 / area);
         let origin = outline[0];
         let first = outline
             .iter()
             .skip(1)
-            .map(|p| sub(p, &origin))
-            .map(|d| axpy(&d, -dot(&d, &normal), &normal))
+            .map(|p| sub(p, origin))
+            .map(|d| axpy(d, -dot(d, normal), normal))
             .find(|d| norm(d) > 1e-9 * size)
             .ok_or_else(|| Error::Geometry("planar face has no edge".into()))?;
-        let e1 = scale(&first, 1.0 / norm(&first));
-        let e2 = cross(&normal, &e1);
-        let planarity = outline.iter().chain(holes.iter().flatten()).map(|p| dot(&sub(p, &origin), &normal).abs()).fold(0.0, f64::max);
+        let e1 = scale(first, 1.0 / norm(first));
+        let e2 = cross(normal, e1);
+        let planarity = outline.iter().chain(holes.iter().flatten()).map(|p| dot(sub(p, origin), normal).abs()).fold(0.0, f64::max);
         if planarity > rel_tol.max(0.0) * size {
             return Err(Error::Geometry(format!("face is not planar: a point is {planarity:.3e} from its plane (tolerance {:.3e})", rel_tol * size)));
         }
@@ -77,9 +77,9 @@ impl PlanarDevelopment {
     }
     /// The same face seen from the side of `n` (flips the normal if it points away).
     pub fn with_normal(mut self, n: [f64; 3]) -> Self {
-        if dot(&n, &self.normal) < 0.0 {
-            self.normal = scale(&self.normal, -1.0);
-            self.e2 = scale(&self.e2, -1.0);
+        if dot(n, self.normal) < 0.0 {
+            self.normal = scale(self.normal, -1.0);
+            self.e2 = scale(self.e2, -1.0);
         }
         self
     }
@@ -131,18 +131,18 @@ impl PlanarDevelopment {
         &self.outline
     }
     fn local(&self, p: &[f64; 3]) -> [f64; 2] {
-        let d = sub(p, &self.origin);
-        [dot(&d, &self.e1), dot(&d, &self.e2)]
+        let d = sub(p, self.origin);
+        [dot(d, self.e1), dot(d, self.e2)]
     }
     /// The flat point of a 3D point (orthogonal projection onto the plane) and the
     /// point's distance to the plane.
     pub fn flat_of_point(&self, p: &[f64; 3]) -> ([f64; 2], f64) {
-        (self.placement.apply(self.local(p)), dot(&sub(p, &self.origin), &self.normal).abs())
+        (self.placement.apply(self.local(p)), dot(sub(p, self.origin), self.normal).abs())
     }
     /// The 3D point of a flat point.
     pub fn point_of_flat(&self, uv: [f64; 2]) -> [f64; 3] {
         let [a, b] = self.placement.inverse().apply(uv);
-        axpy(&axpy(&self.origin, a, &self.e1), b, &self.e2)
+        axpy(axpy(self.origin, a, self.e1), b, self.e2)
     }
     /// The flat piece (outline counter-clockwise, holes clockwise).
     pub fn flat_piece(&self) -> FlatPiece {
@@ -162,7 +162,7 @@ impl PlanarDevelopment {
         for l in std::iter::once(&self.outline).chain(&self.holes) {
             for i in 0..l.len() {
                 let (a, b) = (l[i], l[(i + 1) % l.len()]);
-                let l3 = norm(&sub(&b, &a));
+                let l3 = norm(sub(b, a));
                 let lf = dist2(self.local(&a), self.local(&b));
                 boundary = boundary.max(rel_err(lf, l3));
             }
@@ -173,13 +173,13 @@ impl PlanarDevelopment {
             // of the face) and as placed
             let ring = |l: &[[f64; 3]]| {
                 let local: Vec<[f64; 2]> = l.iter().map(|p| self.local(p)).collect();
-                crate::arcs::recognize(&local, norm(&self.origin)).signed_area().abs()
+                crate::arcs::recognize(&local, norm(self.origin)).signed_area().abs()
             };
             let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| ring(h)).sum();
             (ring(&self.outline) - holes3, fp.area())
         } else {
-            let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| norm(&newell(h))).sum();
-            let area_3d = norm(&newell(&self.outline)) - holes3;
+            let holes3: f64 = self.holes.iter().filter(|h| h.len() >= 3).map(|h| norm(newell(h))).sum();
+            let area_3d = norm(newell(&self.outline)) - holes3;
             (area_3d, signed_area(&fp.outline).abs() - fp.holes.iter().map(|h| signed_area(h).abs()).sum::<f64>())
         };
         DevelopReport {

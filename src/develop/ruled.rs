@@ -567,8 +567,8 @@ impl Development {
         let t = self.clamp_t(t);
         let fr = self.surface.frame(t, self.x0);
         let i = self.intrinsic(t);
-        let lr = norm(&fr.ruling);
-        let dlr = dot(&fr.ruling, &fr.ruling_dt) / lr;
+        let lr = norm(fr.ruling);
+        let dlr = dot(fr.ruling, fr.ruling_dt) / lr;
         let (s, c) = i.phi.sin_cos();
         let e1 = [c, s];
         let e2 = [-s, c];
@@ -592,7 +592,7 @@ impl Development {
     /// domain the ruling is evaluated at the clamped `t`, as in `uv_of`.
     pub fn uv_of_with_ruling_length(&self, t: f64, x: f64, ruling_length: f64) -> [f64; 2] {
         let tc = self.clamp_t(t);
-        let lr = if tc == t { ruling_length } else { norm(&self.surface.ruling(tc)) };
+        let lr = if tc == t { ruling_length } else { norm(self.surface.ruling(tc)) };
         self.placement.apply(self.flat_intrinsic_with(tc, x, lr))
     }
     /// Intrinsic `F` alone: the first part of [`Development::eval_intrinsic`] with
@@ -600,7 +600,7 @@ impl Development {
     /// span (three Clenshaw sums side by side) and only the ruling of the surface.
     fn flat_intrinsic(&self, t: f64, x: f64) -> [f64; 2] {
         let t = self.clamp_t(t);
-        self.flat_intrinsic_with(t, x, norm(&self.surface.ruling(t)))
+        self.flat_intrinsic_with(t, x, norm(self.surface.ruling(t)))
     }
     /// [`Development::flat_intrinsic`] at a clamped `t` with the ruling's length `lr`.
     fn flat_intrinsic_with(&self, t: f64, x: f64, lr: f64) -> [f64; 2] {
@@ -742,7 +742,7 @@ impl Development {
         for t in self.roots(h) {
             let i = self.intrinsic(t);
             let (s, c) = i.phi.sin_cos();
-            let lr = norm(&self.surface.frame(t, self.x0).ruling);
+            let lr = norm(self.surface.frame(t, self.x0).ruling);
             let x = self.x0 + dot2(sub2(w, i.p), [c, s]) / lr;
             let tx = self.newton_flat(w, [t, x]).map(|(p, _)| p).unwrap_or([t, x]);
             let mut key = self.region.normalized_distance(tx[0], tx[1]);
@@ -769,8 +769,8 @@ impl Development {
         }
         let g = |t: f64| {
             let f = self.surface.frame(t, self.x0);
-            let e2 = cross(&f.normal, &f.ruling);
-            dot(&sub(p, &f.point), &e2) / norm(&f.ruling)
+            let e2 = cross(f.normal, f.ruling);
+            dot(sub(p, f.point), e2) / norm(f.ruling)
         };
         // the end rulings always compete: a point on an end ruling is a root there
         // that a sign test can miss by rounding, and on a 180° bend the opposite end
@@ -780,8 +780,8 @@ impl Development {
         let mut best: Option<([f64; 2], f64, f64)> = None;
         for t in cands {
             let f = self.surface.frame(t, self.x0);
-            let x = self.x0 + dot(&sub(p, &f.point), &f.ruling) / dot(&f.ruling, &f.ruling);
-            let d = norm(&sub(p, &self.surface.point_at(t, x)));
+            let x = self.x0 + dot(sub(p, f.point), f.ruling) / dot(f.ruling, f.ruling);
+            let d = norm(sub(p, self.surface.point_at(t, x)));
             let key = d + self.scale3 * self.region.normalized_distance(t, x);
             if best.is_none_or(|(_, _, k)| key < k) {
                 best = Some(([t, x], d, key));
@@ -991,9 +991,9 @@ impl Development {
         let d = sub2(p1, p0);
         let cuts = self.span_cuts(p0, p1);
         let at = |s: f64| [p0[0] + s * d[0], p0[1] + s * d[1]];
-        let chord = norm(&sub(&self.point(p1[0], p1[1]), &self.point(p0[0], p0[1]))).max(1e-300);
+        let chord = norm(sub(self.point(p1[0], p1[1]), self.point(p0[0], p0[1]))).max(1e-300);
         let p3 = self.point(p0[0], p0[1]);
-        let at_one_point = || [0.25, 0.5, 0.75].iter().all(|&s| norm(&sub(&self.point(at(s)[0], at(s)[1]), &p3)) <= 1e-12 * self.scale3);
+        let at_one_point = || [0.25, 0.5, 0.75].iter().all(|&s| norm(sub(self.point(at(s)[0], at(s)[1]), p3)) <= 1e-12 * self.scale3);
         if chord <= 1e-12 * self.scale3 && at_one_point() {
             // a segment at one point in space (a cone's apex, s = 0 of its patch; not
             // a closed curve, whose ends meet too): no length to measure a relative
@@ -1007,7 +1007,7 @@ impl Development {
             let mut s3 = |s: f64| {
                 let [t, x] = at(s);
                 let f = self.surface.frame(self.clamp_t(t), x);
-                norm(&axpy(&scale(&f.point_dt, d[0]), d[1], &f.ruling))
+                norm(axpy(scale(f.point_dt, d[0]), d[1], f.ruling))
             };
             l3 += cheb::adaptive(&mut s3, w[0], w[1], tol).0;
             let mut sf = |s: f64| {
@@ -1032,11 +1032,11 @@ impl Development {
         cuts.dedup();
         let inner = |t: f64| -> f64 {
             let f = self.surface.frame(t, self.x0);
-            let v0 = cross(&f.point_dt, &f.ruling);
-            let v1 = cross(&f.ruling_dt, &f.ruling);
-            let nv = |x: f64| norm(&axpy(&v0, x - self.x0, &v1));
-            let v11 = dot(&v1, &v1);
-            let xm = if v11 > 0.0 { self.x0 - dot(&v0, &v1) / v11 } else { f64::NAN };
+            let v0 = cross(f.point_dt, f.ruling);
+            let v1 = cross(f.ruling_dt, f.ruling);
+            let nv = |x: f64| norm(axpy(v0, x - self.x0, v1));
+            let v11 = dot(v1, v1);
+            let xm = if v11 > 0.0 { self.x0 - dot(v0, v1) / v11 } else { f64::NAN };
             let mut s = 0.0;
             for (a, b) in self.region.x_intervals(t) {
                 if xm > a && xm < b {
@@ -1123,7 +1123,7 @@ impl Development {
         let mut ruling = 0.0f64;
         for t in ts {
             for (a, b) in self.region.x_intervals(t) {
-                let l3 = norm(&sub(&self.point(t, b), &self.point(t, a)));
+                let l3 = norm(sub(self.point(t, b), self.point(t, a)));
                 let lf = dist2(self.uv_of(t, b), self.uv_of(t, a));
                 ruling = ruling.max(rel_err(lf, l3));
             }
@@ -1178,8 +1178,8 @@ fn length_scale(s: &dyn Ruled, (d0, d1): (f64, f64), x0: f64, (xa, xb): (f64, f6
     for k in 0..n {
         let t = d0 + (d1 - d0) * (k as f64 + 0.5) / n as f64;
         let f = s.frame(t, x0);
-        len += norm(&f.point_dt) * (d1 - d0) / n as f64;
-        rmax = rmax.max(norm(&f.ruling));
+        len += norm(f.point_dt) * (d1 - d0) / n as f64;
+        rmax = rmax.max(norm(f.ruling));
     }
     let s = len + rmax * ((xb - xa).abs() + (xa - x0).abs().max((xb - x0).abs()));
     if s.is_finite() && s > 0.0 {
@@ -1192,21 +1192,21 @@ fn length_scale(s: &dyn Ruled, (d0, d1): (f64, f64), x0: f64, (xa, xb): (f64, f6
 /// Integrands at `t`: turning rate `ω = det(N, r, r')/|r|²` and `P' = a e₁ + b e₂`.
 fn integrand(s: &dyn Ruled, t: f64, x0: f64, scale3: f64, width: f64) -> Result<(f64, f64, f64)> {
     let f = s.frame(t, x0);
-    let lr = norm(&f.ruling);
+    let lr = norm(f.ruling);
     let vals = [f.point, f.point_dt, f.ruling, f.ruling_dt, f.normal];
     if !(lr > 0.0) || vals.iter().flatten().any(|v| !v.is_finite()) {
         return Err(Error::Geometry(format!("ruling direction vanishes or the frame is not finite at t = {t}")));
     }
-    let e1 = scale(&f.ruling, 1.0 / lr);
-    let e2 = cross(&f.normal, &e1);
-    let omega = dot(&f.normal, &cross(&f.ruling, &f.ruling_dt)) / (lr * lr);
-    let a = dot(&f.point_dt, &e1);
-    let b = dot(&f.point_dt, &e2);
+    let e1 = scale(f.ruling, 1.0 / lr);
+    let e2 = cross(f.normal, e1);
+    let omega = dot(f.normal, cross(f.ruling, f.ruling_dt)) / (lr * lr);
+    let a = dot(f.point_dt, e1);
+    let b = dot(f.point_dt, e2);
     let defect = [
-        (norm(&f.normal) - 1.0).abs(),
-        dot(&f.normal, &e1).abs(),
-        dot(&f.normal, &f.ruling_dt).abs() / norm(&f.ruling_dt).max(lr / width),
-        dot(&f.normal, &f.point_dt).abs() / norm(&f.point_dt).max(scale3 / width),
+        (norm(f.normal) - 1.0).abs(),
+        dot(f.normal, e1).abs(),
+        dot(f.normal, f.ruling_dt).abs() / norm(f.ruling_dt).max(lr / width),
+        dot(f.normal, f.point_dt).abs() / norm(f.point_dt).max(scale3 / width),
     ]
     .into_iter()
     .fold(0.0f64, f64::max);

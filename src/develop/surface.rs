@@ -2,6 +2,7 @@
 //! implementation for type (3).
 use crate::dual::DevelopableType3;
 use crate::error::{Error, Result};
+pub(crate) use crate::geom::{add, axpy, cross, dot, norm, scale, sub};
 
 /// Everything the development needs at one point `(t, x)` of a ruled surface
 /// `X(t, x) = X(t, x₀) + (x − x₀)·r(t)`.
@@ -70,13 +71,13 @@ impl Ruled for DevelopableType3 {
         let w = [0.0, 1.0, t];
         let m = -(a[2] + x * b[2]);
         let n = [-b[0], -t, 1.0];
-        let ln = norm(&n);
+        let ln = norm(n);
         RulingFrame {
             point: [x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x],
-            point_dt: scale(&w, m),
+            point_dt: scale(w, m),
             ruling: [1.0, -b[1], b[0] - t * b[1]],
-            ruling_dt: scale(&w, -b[2]),
-            normal: scale(&n, 1.0 / ln),
+            ruling_dt: scale(w, -b[2]),
+            normal: scale(n, 1.0 / ln),
         }
     }
     fn ruling(&self, t: f64) -> [f64; 3] {
@@ -127,7 +128,7 @@ impl<S: Ruled> InFrame<S> {
                 dev = dev.max((d - if i == j { 1.0 } else { 0.0 }).abs());
             }
         }
-        let det = dot(&rotation[0], &cross(&rotation[1], &rotation[2]));
+        let det = dot(rotation[0], cross(rotation[1], rotation[2]));
         if dev > 1e-9 || det < 0.0 {
             return Err(Error::Geometry(format!("frame is not a proper rotation (orthonormality defect {dev:.2e}, det {det:.3})")));
         }
@@ -138,7 +139,7 @@ impl<S: Ruled> InFrame<S> {
         &self.surface
     }
     fn rot(&self, v: &[f64; 3]) -> [f64; 3] {
-        [0, 1, 2].map(|i| dot(&self.rotation[i], v))
+        [0, 1, 2].map(|i| dot(self.rotation[i], v))
     }
 }
 
@@ -152,7 +153,7 @@ impl<S: Ruled> Ruled for InFrame<S> {
     fn frame(&self, t: f64, x: f64) -> RulingFrame {
         let f = self.surface.frame(t, x);
         RulingFrame {
-            point: add(&self.rot(&f.point), &self.origin),
+            point: add(self.rot(&f.point), self.origin),
             point_dt: self.rot(&f.point_dt),
             ruling: self.rot(&f.ruling),
             ruling_dt: self.rot(&f.ruling_dt),
@@ -162,26 +163,4 @@ impl<S: Ruled> Ruled for InFrame<S> {
     fn ruling(&self, t: f64) -> [f64; 3] {
         self.rot(&self.surface.ruling(t))
     }
-}
-
-pub(crate) fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-pub(crate) fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-pub(crate) fn norm(a: &[f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-pub(crate) fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub(crate) fn add(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-pub(crate) fn scale(a: &[f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-pub(crate) fn axpy(a: &[f64; 3], s: f64, b: &[f64; 3]) -> [f64; 3] {
-    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
 }

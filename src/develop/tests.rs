@@ -32,17 +32,17 @@ fn type3_frame_matches_finite_differences() {
             let (fp, fm) = (s.frame(t + h, x), s.frame(t - h, x));
             let dx = [0, 1, 2].map(|k| (fp.point[k] - fm.point[k]) / (2.0 * h));
             let dr = [0, 1, 2].map(|k| (fp.ruling[k] - fm.ruling[k]) / (2.0 * h));
-            assert!(norm(&sub(&dx, &f.point_dt)) < 1e-7 * (1.0 + norm(&dx)));
-            assert!(norm(&sub(&dr, &f.ruling_dt)) < 1e-7 * (1.0 + norm(&dr)));
-            assert!(dot(&f.normal, &f.ruling).abs() < 1e-14 * norm(&f.ruling));
-            assert!(dot(&f.normal, &f.point_dt).abs() < 1e-13 * (1.0 + norm(&f.point_dt)));
+            assert!(norm(sub(dx, f.point_dt)) < 1e-7 * (1.0 + norm(dx)));
+            assert!(norm(sub(dr, f.ruling_dt)) < 1e-7 * (1.0 + norm(dr)));
+            assert!(dot(f.normal, f.ruling).abs() < 1e-14 * norm(f.ruling));
+            assert!(dot(f.normal, f.point_dt).abs() < 1e-13 * (1.0 + norm(f.point_dt)));
             // along the ruling: X(t, x + 1) = X(t, x) + r
             let q = s.point(t, x + 1.0);
-            assert!(norm(&sub(&q, &super::surface::add(&f.point, &f.ruling))) < 1e-12);
+            assert!(norm(sub(q, super::surface::add(f.point, f.ruling))) < 1e-12);
             // type-(3) identity r × w = ρ N
             let w = [0.0, 1.0, t];
-            let c = cross(&f.ruling, &w);
-            assert!(norm(&cross(&c, &f.normal)) < 1e-13 * norm(&c) && dot(&c, &f.normal) > 0.0);
+            let c = cross(f.ruling, w);
+            assert!(norm(cross(c, f.normal)) < 1e-13 * norm(c) && dot(c, f.normal) > 0.0);
         }
     }
 }
@@ -82,7 +82,7 @@ fn inverse_maps_round_trip() {
         let (uv2, _) = d.flat_of_point(&p).unwrap();
         assert!(dist2(uv, uv2) < 1e-10);
         let p2 = d.point_of_flat(uv).unwrap();
-        assert!(norm(&sub(&p, &p2)) < 1e-10);
+        assert!(norm(sub(p, p2)) < 1e-10);
     }
 }
 
@@ -101,16 +101,16 @@ fn cylinder_rulings_stay_parallel_and_width_is_the_section_length() {
     }
     // width across the rulings = length of the section by a plane normal to them
     let r = s.ruling_direction(0.0);
-    let rn = norm(&r);
+    let rn = norm(r);
     let (mut len, n) = (0.0, 20000);
     let mut prev: Option<[f64; 3]> = None;
     for i in 0..=n {
         let t = -0.8 + 1.6 * i as f64 / n as f64;
         let p = s.point(t, 1.0);
         // project onto the plane normal to r
-        let q = super::surface::axpy(&p, -dot(&p, &r) / (rn * rn), &r);
+        let q = super::surface::axpy(p, -dot(p, r) / (rn * rn), r);
         if let Some(pp) = prev {
-            len += norm(&sub(&q, &pp));
+            len += norm(sub(q, pp));
         }
         prev = Some(q);
     }
@@ -135,7 +135,7 @@ fn cone_apex_develops_to_one_point() {
     }
     // distance from the apex is preserved
     for (t, x) in [(0.1, -0.5), (0.7, 0.9)] {
-        let l3 = norm(&sub(&s.point(t, x), &s.point(t, xa)));
+        let l3 = norm(sub(s.point(t, x), s.point(t, xa)));
         assert!((dist2(d.uv_of(t, x), apex) - l3).abs() < 1e-11 * l3);
     }
 }
@@ -202,10 +202,10 @@ fn developed_directrix_has_the_geodesic_curvature() {
         let w = [0.0, 1.0, t];
         let m = -(a[2] + x0 * b[2]);
         let dm = -(a[3] + x0 * b[3]);
-        let c1 = super::surface::scale(&w, m);
-        let c2 = super::surface::axpy(&super::surface::scale(&w, dm), m, &[0.0, 0.0, 1.0]);
+        let c1 = super::surface::scale(w, m);
+        let c2 = super::surface::axpy(super::surface::scale(w, dm), m, [0.0, 0.0, 1.0]);
         let n = s.frame(t, x0).normal;
-        let kg = dot(&c2, &cross(&n, &c1)) / norm(&c1).powi(3);
+        let kg = dot(c2, cross(n, c1)) / norm(c1).powi(3);
         // flat curvature from the computed map: p' exactly, p'' by central differences
         let h = 1e-5;
         let [p1, _] = d.jacobian(t, x0);
@@ -214,12 +214,12 @@ fn developed_directrix_has_the_geodesic_curvature() {
         let p2 = [(pp[0] - pm[0]) / (2.0 * h), (pp[1] - pm[1]) / (2.0 * h)];
         let kf = (p1[0] * p2[1] - p1[1] * p2[0]) / p1[0].hypot(p1[1]).powi(3);
         assert!((kf - kg).abs() < 1e-6 * kg.abs().max(1.0), "t = {t}: {kf} vs {kg}");
-        assert!((p1[0].hypot(p1[1]) - norm(&c1)).abs() < 1e-12 * norm(&c1), "speed");
+        assert!((p1[0].hypot(p1[1]) - norm(c1)).abs() < 1e-12 * norm(c1), "speed");
         // the angle between ruling and directrix, at any x
         for x in [-0.8, 0.6] {
             let f = s.frame(t, x);
             let [ft, fx] = d.jacobian(t, x);
-            let cos3 = dot(&f.point_dt, &f.ruling) / (norm(&f.point_dt) * norm(&f.ruling));
+            let cos3 = dot(f.point_dt, f.ruling) / (norm(f.point_dt) * norm(f.ruling));
             let cosf = (ft[0] * fx[0] + ft[1] * fx[1]) / (ft[0].hypot(ft[1]) * fx[0].hypot(fx[1]));
             assert!((cos3 - cosf).abs() < 1e-12);
         }

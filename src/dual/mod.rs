@@ -13,6 +13,7 @@
 mod nurbs;
 mod type3;
 
+pub use crate::geom::{cross as cross3, dot as dot3, norm as norm3, scale as scale3, sub as sub3};
 pub use nurbs::{DevelopableNurbs, DevelopableType2};
 pub use type3::{DevelopableType3, RegressionReport, Type3Class};
 
@@ -81,28 +82,8 @@ pub trait PlaneCurve {
     }
 }
 
-/// Dot product in R³.
-pub fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-/// Cross product in R³.
-pub fn cross3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-/// Euclidean length in R³.
-pub fn norm3(a: &[f64; 3]) -> f64 {
-    dot3(a, a).sqrt()
-}
-/// Difference `a − b` in R³.
-pub fn sub3(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-/// `s·a` in R³.
-pub fn scale3(a: &[f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
 fn det3(m: [[f64; 3]; 3]) -> f64 {
-    dot3(&m[0], &cross3(&m[1], &m[2]))
+    dot3(m[0], cross3(m[1], m[2]))
 }
 
 /// Line of intersection of two planes: direction `n₁ × n₂` (normals `nᵢ = (u₁, u₂, u₃)`),
@@ -111,14 +92,14 @@ fn det3(m: [[f64; 3]; 3]) -> f64 {
 pub fn intersect_planes(p: &Plane, q: &Plane) -> Option<Line> {
     let n1 = [p[1], p[2], p[3]];
     let n2 = [q[1], q[2], q[3]];
-    let d = cross3(&n1, &n2);
-    let dd = dot3(&d, &d);
-    if dd <= 1e-28 * dot3(&n1, &n1) * dot3(&n2, &n2) {
+    let d = cross3(n1, n2);
+    let dd = dot3(d, d);
+    if dd <= 1e-28 * dot3(n1, n1) * dot3(n2, n2) {
         return None;
     }
     // point = (−p₀ (n₂ × d) − q₀ (d × n₁)) / |d|²  satisfies n₁·x = −p₀, n₂·x = −q₀, d·x = 0
-    let a = cross3(&n2, &d);
-    let b = cross3(&d, &n1);
+    let a = cross3(n2, d);
+    let b = cross3(d, n1);
     let point = [(-p[0] * a[0] - q[0] * b[0]) / dd, (-p[0] * a[1] - q[0] * b[1]) / dd, (-p[0] * a[2] - q[0] * b[2]) / dd];
     Some(Line { point, direction: d })
 }
@@ -149,10 +130,10 @@ pub fn meet3(a: &Plane, b: &Plane, c: &Plane) -> ProjectivePoint {
     }
     let dir = [x[1], x[2], x[3]];
     if x[0].abs() <= 1e-13 * size {
-        let n = norm3(&dir);
-        return ProjectivePoint::AtInfinity(scale3(&dir, 1.0 / n));
+        let n = norm3(dir);
+        return ProjectivePoint::AtInfinity(scale3(dir, 1.0 / n));
     }
-    ProjectivePoint::Finite(scale3(&dir, 1.0 / x[0]))
+    ProjectivePoint::Finite(scale3(dir, 1.0 / x[0]))
 }
 
 #[cfg(test)]
@@ -185,14 +166,14 @@ mod tests {
             match hx.regression_point(s) {
                 ProjectivePoint::Finite(p) => {
                     let c = [2.0 * s.cos(), 2.0 * s.sin(), 0.7 * s];
-                    assert!(norm3(&sub3(&p, &c)) < 1e-12, "{p:?} vs {c:?}");
+                    assert!(norm3(sub3(p, c)) < 1e-12, "{p:?} vs {c:?}");
                 }
                 other => panic!("expected a finite point, got {other:?}"),
             }
             // the generator is the helix tangent through c(s)
             let g = hx.generator(s).unwrap();
             let tangent = [-2.0 * s.sin(), 2.0 * s.cos(), 0.7];
-            assert!(norm3(&cross3(&g.direction, &tangent)) < 1e-12 * norm3(&g.direction) * norm3(&tangent));
+            assert!(norm3(cross3(g.direction, tangent)) < 1e-12 * norm3(g.direction) * norm3(tangent));
         }
     }
 

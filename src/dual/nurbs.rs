@@ -57,14 +57,14 @@ pub(crate) fn classify_samples<C: PlaneCurve + ?Sized>(c: &C, samples: usize, to
     }
     if pts.iter().all(|p| matches!(p, ProjectivePoint::AtInfinity(_))) {
         if let Some(g) = c.generator(0.5 * (t0 + t1)) {
-            let l = norm3(&g.direction);
+            let l = norm3(g.direction);
             return SurfaceClass::Cylinder { direction: [g.direction[0] / l, g.direction[1] / l, g.direction[2] / l] };
         }
     }
     let finite: Vec<[f64; 3]> = pts.iter().filter_map(|p| if let ProjectivePoint::Finite(x) = p { Some(*x) } else { None }).collect();
     if finite.len() == pts.len() {
         let a = finite[0];
-        if finite.iter().all(|p| norm3(&super::sub3(p, &a)) <= tol) {
+        if finite.iter().all(|p| norm3(super::sub3(p, a)) <= tol) {
             return SurfaceClass::Cone { apex: a };
         }
     }
@@ -160,15 +160,15 @@ mod tests {
         let u0: Vec<f64> = u1.iter().zip(&u2).map(|(a, b)| 3.0 - a - 2.0 * b).collect();
         let s = DevelopableType2::try_new(sp, u0, u1, u2).unwrap();
         match s.classify(17, 1e-9) {
-            SurfaceClass::Cone { apex } => assert!(norm3(&super::super::sub3(&apex, &[1.0, 2.0, 3.0])) < 1e-10),
+            SurfaceClass::Cone { apex } => assert!(norm3(super::super::sub3(apex, [1.0, 2.0, 3.0])) < 1e-10),
             other => panic!("{other:?}"),
         }
         let n = s.to_nurbs();
         let (a, b) = n.end_rulings();
         // both end rulings pass through the apex
         for l in [a.unwrap(), b.unwrap()] {
-            let v = super::super::sub3(&[1.0, 2.0, 3.0], &l.point);
-            assert!(norm3(&super::super::cross3(&v, &l.direction)) < 1e-10 * norm3(&l.direction));
+            let v = super::super::sub3([1.0, 2.0, 3.0], l.point);
+            assert!(norm3(super::super::cross3(v, l.direction)) < 1e-10 * norm3(l.direction));
         }
         let (p, q) = (s.tangent_plane(0.3), n.tangent_plane(0.3));
         assert!(p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-14));

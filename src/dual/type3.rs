@@ -215,7 +215,7 @@ impl DevelopableType3 {
     pub fn normal(&self, t: f64) -> [f64; 3] {
         let (_, b) = self.ders2(t);
         let n = [b[0], t, -1.0];
-        let l = super::norm3(&n);
+        let l = super::norm3(n);
         [n[0] / l, n[1] / l, n[2] / l]
     }
     /// Abscissa of the regression point, `x = −u₀''/u₁''`; `None` where `u₁'' = 0`
@@ -273,7 +273,7 @@ impl DevelopableType3 {
         if b.iter().all(|v| v.abs() <= tol) {
             let (t0, t1) = self.space.domain();
             let r = self.ruling_direction(0.5 * (t0 + t1));
-            let l = super::norm3(&r);
+            let l = super::norm3(r);
             return Type3Class::Cylinder { direction: [r[0] / l, r[1] / l, r[2] / l] };
         }
         // all (a_j, b_j) parallel to the longest one
@@ -414,7 +414,7 @@ impl DevelopableType3 {
             for s in [0.0, 0.5, 1.0] {
                 let p = patch.eval(s, t);
                 let q = surf.point(t, xa + s * (xb - xa));
-                dev = dev.max(super::norm3(&super::sub3(&p, &q)));
+                dev = dev.max(super::norm3(super::sub3(p, q)));
             }
         }
         Ok((surf, dev))
@@ -557,7 +557,7 @@ impl PlaneCurve for DevelopableType3 {
         }
         if a[2] != 0.0 {
             let r = self.ruling_direction(t);
-            let l = super::norm3(&r);
+            let l = super::norm3(r);
             return ProjectivePoint::AtInfinity([r[0] / l, r[1] / l, r[2] / l]);
         }
         ProjectivePoint::Undefined
@@ -615,32 +615,32 @@ mod tests {
             for t in params(surf.space(), 40) {
                 let g = surf.generator(t).unwrap();
                 let plane = surf.tangent_plane(t);
-                let nrm = norm3(&[plane[1], plane[2], plane[3]]);
+                let nrm = norm3([plane[1], plane[2], plane[3]]);
                 for s in [0.0, 0.3, 1.0] {
                     let p = patch.eval(s, t);
                     // on the tangent plane of the same t
                     let on_plane = (plane[0] + plane[1] * p[0] + plane[2] * p[1] + plane[3] * p[2]).abs() / nrm;
                     prop_assert!(on_plane <= 1e-12 * size, "plane residual {on_plane} (size {size})");
                     // on the generator U ∩ U' (computed by the general intersection)
-                    let v = sub3(&p, &g.point);
-                    let off = norm3(&cross3(&v, &g.direction)) / norm3(&g.direction);
+                    let v = sub3(p, g.point);
+                    let off = norm3(cross3(v, g.direction)) / norm3(g.direction);
                     prop_assert!(off <= 1e-12 * size, "generator residual {off}");
                     // equals the closed-form point of the same t and x
                     let q = surf.point(t, a + s * w);
-                    prop_assert!(norm3(&sub3(&p, &q)) <= 1e-12 * size);
+                    prop_assert!(norm3(sub3(p, q)) <= 1e-12 * size);
                 }
                 // the patch's straight line at this t is the generator
                 let d = patch.derivatives(0.5, t);
-                let ang = norm3(&cross3(&d[1], &g.direction)) / (norm3(&d[1]) * norm3(&g.direction));
+                let ang = norm3(cross3(d[1], g.direction)) / (norm3(d[1]) * norm3(g.direction));
                 prop_assert!(ang <= 1e-12, "v-line direction off by {ang}");
                 // Gaussian curvature from the patch's own derivatives: det(S_s, S_t, S_st) = 0
                 // to rounding: against the vectors, floored by the patch size (units length³)
-                let det = dot3(&d[1], &cross3(&d[2], &d[3]));
-                let bound = 1e-11 * norm3(&d[1]) * (norm3(&d[2]) + size) * (norm3(&d[3]) + size);
+                let det = dot3(d[1], cross3(d[2], d[3]));
+                let bound = 1e-11 * norm3(d[1]) * (norm3(d[2]) + size) * (norm3(d[3]) + size);
                 prop_assert!(det.abs() <= bound, "det {det} vs bound {bound}");
                 // K = −det²/W⁴ with W = |S_s × S_t|
                 let kg = patch.gaussian_curvature(0.5, t);
-                let w = norm3(&cross3(&d[1], &d[2]));
+                let w = norm3(cross3(d[1], d[2]));
                 prop_assert!(kg.abs() <= bound * bound / w.powi(4), "K = {kg}");
             }
             // knot multiplicities raised by one
@@ -699,12 +699,12 @@ mod tests {
         let u0: Vec<f64> = u1.iter().zip(&g).map(|(u, t)| -2.0 * u + 0.5 * t + 1.5).collect();
         let cone = DevelopableType3::try_new(sp.clone(), u0, u1.clone()).unwrap();
         match cone.classify(1e-10) {
-            Type3Class::Cone { apex } => assert!(norm3(&sub3(&apex, &[2.0, -0.5, 1.5])) < 1e-12),
+            Type3Class::Cone { apex } => assert!(norm3(sub3(apex, [2.0, -0.5, 1.5])) < 1e-12),
             other => panic!("{other:?}"),
         }
         for t in [-0.9, 0.0, 0.7] {
             match cone.regression_point(t) {
-                ProjectivePoint::Finite(p) => assert!(norm3(&sub3(&p, &[2.0, -0.5, 1.5])) < 1e-12),
+                ProjectivePoint::Finite(p) => assert!(norm3(sub3(p, [2.0, -0.5, 1.5])) < 1e-12),
                 other => panic!("{other:?}"),
             }
         }
@@ -716,7 +716,7 @@ mod tests {
         match cyl.classify(1e-10) {
             Type3Class::Cylinder { direction } => {
                 let r = [1.0, 0.2, 0.3];
-                assert!(norm3(&cross3(&direction, &r)) < 1e-12 * norm3(&r));
+                assert!(norm3(cross3(direction, r)) < 1e-12 * norm3(r));
             }
             other => panic!("{other:?}"),
         }
@@ -730,7 +730,7 @@ mod tests {
             let (ProjectivePoint::Finite(p), ProjectivePoint::Finite(q)) = (tan.regression_point(t), nurbs.regression_point(t)) else {
                 panic!("finite expected")
             };
-            assert!(norm3(&sub3(&p, &q)) < 1e-9 * norm3(&p).max(1.0));
+            assert!(norm3(sub3(p, q)) < 1e-9 * norm3(p).max(1.0));
         }
     }
 

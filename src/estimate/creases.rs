@@ -7,8 +7,8 @@
 use super::passes::{run_pass1, Pass1s};
 use super::slots::Slots;
 use super::topology::{EdgeKind, Topology, NO_TRIANGLE};
-use super::vec3::{norm, sub};
 use super::{median, EstimateOptions};
+use crate::geom::{norm, sub};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
 

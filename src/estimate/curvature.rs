@@ -5,8 +5,8 @@
 //! and lengths of the [`EstimateSummary`]. [`AngleSum`] adds a vertex's corner
 //! angles with one `atan2`.
 use super::topology::{map_range, EdgeKind, Topology, NO_TRIANGLE};
-use super::vec3::{cross, dot, norm, sub};
 use super::EstimateSummary;
+use crate::geom::{cross, dot, norm, sub};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
 use std::f64::consts::PI;

@@ -1,8 +1,8 @@
 //! Stage 5 (optional), exact normals: [`use_exact_normals`] takes the mesh, its
 //! [`Estimates`] and one exact normal per vertex (e.g. from CAD surfaces) and
 //! replaces the normals, and the curvatures and rulings derived from them, in place.
-use super::vec3::{add, any_orthogonal, cross, dot, norm, scale, sub, unit};
 use super::Estimates;
+use crate::geom::{add, any_orthogonal, cross, dot, norm, scale, sub, unit};
 use crate::mesh::Mesh;
 
 /// Replaces the normals of `est` by exact ones (one per mesh vertex, e.g. from CAD

@@ -5,7 +5,8 @@
 //! errors, residual). The normal equations, the Cholesky inverse and the sandwich
 //! covariance run two or four lanes at a time in SSE2 / AVX registers, each lane
 //! the same operations in the same order as the scalar code (the same bits).
-use super::vec3::{add, any_orthogonal, cross, dot, scale, sub, sym2_eigen, unit};
+use super::eigen2::sym2_eigen;
+use crate::geom::{add, any_orthogonal, cross, dot, scale, sub, unit};
 
 // ---------------------------------------------------------------------------
 // the local fits

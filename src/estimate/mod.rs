@@ -41,9 +41,10 @@
 //! `jets.rs`, with the scratch pools of `scratch.rs`), settling the creases
 //! (`creases.rs`), pass 2's rulings (`passes.rs`), the angle defects and summary
 //! figures (`curvature.rs`), and optionally [`use_exact_normals`]
-//! (`exact_normals.rs`). The small vector helpers are in `vec3.rs`.
+//! (`exact_normals.rs`). The vector helpers are [`crate::geom`]'s; `eigen2.rs` has the symmetric 2×2 eigen decomposition.
 mod creases;
 mod curvature;
+mod eigen2;
 mod exact_normals;
 mod jets;
 mod passes;
@@ -52,13 +53,12 @@ mod slots;
 #[cfg(test)]
 mod tests;
 mod topology;
-mod vec3;
 mod welding;
 
+pub(crate) use crate::geom::{add, angle_between, any_orthogonal, cross, dot, norm, scale, sub, unit};
 pub use creases::{FADING_CREASE_NOISE_REL, HULL_LIKE_OFF_CREASE_SHARE};
 pub use exact_normals::use_exact_normals;
 pub use topology::{EdgeKind, Topology, FADING_CREASE_DEFECT, FADING_CREASE_TURN_DEG, NO_TRIANGLE};
-pub(crate) use vec3::{add, angle_between, any_orthogonal, cross, dot, norm, scale, sub, unit};
 pub(crate) use welding::FastMap;
 pub use welding::{weld, WeldStats, WELD_REL_TOL};
 

@@ -4,12 +4,13 @@
 //! ([`run_pass2`]) takes those normals and returns the rulings, their signal and
 //! the normals' spread ([`Pass2s`]). Every slot is computed on its own, on rayon's
 //! threads above the parallel threshold, with the same result.
+use super::eigen2::sym2_eigen;
 use super::jets::{local_fit, pca_normal, LocalFit};
 use super::scratch::{Scratch, ScratchPool};
 use super::slots::{Rings, Slots};
 use super::topology::Topology;
-use super::vec3::{add, any_orthogonal, cross, dot, norm, scale, sub, sym2_eigen, unit};
 use super::{EstimateOptions, RulingMethod};
+use crate::geom::{add, any_orthogonal, cross, dot, norm, scale, sub, unit};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
 

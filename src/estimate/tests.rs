@@ -6,23 +6,7 @@ use super::jets::cholesky_inverse_pivot;
 use super::scratch::StampSet;
 use super::welding::{duplicate_triangles, floor_i64, has_close_pair, weld_with};
 use super::*;
-
-fn grid(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
-    let mut m = Mesh::default();
-    for j in 0..=ny {
-        for i in 0..=nx {
-            m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
-        }
-    }
-    let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
-    for j in 0..ny {
-        for i in 0..nx {
-            m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
-    m
-}
+use crate::mesh::grid;
 
 /// The sphericon of radius 1 with `n` triangles a half-cone fan (as
 /// scripts/make_mesh_classes.py writes it): rims `upper` (x = 0) and `lower`

@@ -4,7 +4,7 @@
 //! and vertex incidence. Also the crease refinements the estimates run on it:
 //! the noise-aware reclassification ([`Topology::classify_creases`]) and the
 //! continuation of fading creases ([`Topology::extend_fading_creases`]).
-use super::vec3::{angle_between, cross, dot, norm, scale, sub, unit};
+use crate::geom::{angle_between, cross, dot, norm, scale, sub, unit};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
 

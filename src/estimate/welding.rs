@@ -2,7 +2,7 @@
 //! mesh (merged vertices; invalid, degenerate, duplicate triangles and unreferenced
 //! vertices dropped) and its [`WeldStats`]. Also the crate's fast hasher for
 //! integer keys ([`FastMap`]).
-use super::vec3::{cross, dot, norm, sub};
+use crate::geom::{cross, dot, norm, sub};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
 use std::collections::HashMap;

@@ -670,18 +670,18 @@ pub fn foot_point(surf: &DevelopableType3, p: &[f64; 3], t_guess: f64) -> (f64, 
         let (a, b) = ders(t);
         let r = [1.0, -b[1], b[0] - t * b[1]];
         let nu = [b[0], t, -1.0];
-        let m = cross3(&r, &nu);
+        let m = cross3(r, nu);
         let x0 = [p[0], -(a[1] + b[1] * p[0]), (a[0] - t * a[1]) + (b[0] - t * b[1]) * p[0]];
-        let dp = sub3(p, &x0);
+        let dp = sub3(p, x0);
         let dr = [0.0, -b[2], -t * b[2]];
         let dnu = [b[1], 1.0, 0.0];
-        let (m1, m2) = (cross3(&dr, &nu), cross3(&r, &dnu));
+        let (m1, m2) = (cross3(dr, nu), cross3(r, dnu));
         let dm = [m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2]];
         let w = a[2] + b[2] * p[0];
         let dx0 = [0.0, -w, -t * w];
-        let ml = norm3(&m);
-        let f = dot3(&m, &dp) / ml;
-        let df = (dot3(&dm, &dp) - dot3(&m, &dx0)) / ml - f * dot3(&m, &dm) / (ml * ml);
+        let ml = norm3(m);
+        let f = dot3(m, dp) / ml;
+        let df = (dot3(dm, dp) - dot3(m, dx0)) / ml - f * dot3(m, dm) / (ml * ml);
         (f, df)
     };
     let dist = |t: f64| -> f64 {
@@ -744,7 +744,7 @@ fn ruling_distance(p: &[f64; 3], t: f64, a: &[f64; 3], b: &[f64; 3]) -> f64 {
     use crate::dual::{cross3, norm3, sub3};
     let r = [1.0, -b[1], b[0] - t * b[1]];
     let x0 = [0.0, -a[1], a[0] - t * a[1]];
-    norm3(&cross3(&sub3(p, &x0), &r)) / norm3(&r)
+    norm3(cross3(sub3(p, x0), r)) / norm3(r)
 }
 
 /// Foot point by a scan of the whole domain (`n` rulings) followed by Newton from the

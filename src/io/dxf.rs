@@ -49,6 +49,7 @@
 //! rewritten with full precision like the vertices; the signed areas of a piece's
 //! loops (a `CIRCLE` hole counting negative) add up to [`FlatPiece::area`].
 use crate::error::{Error, Result};
+use crate::geom::signed_area;
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{check_finite, label_anchor};
 use crate::mesh::LengthUnit;
@@ -482,17 +483,6 @@ fn add_marking_text(drawing: &mut Drawing, m: &Marking, text_height: f64) {
     }
     let Some((at, u)) = m.text_placement(height) else { return };
     add_text(drawing, at, height, u[1].atan2(u[0]).to_degrees(), &m.text);
-}
-
-fn signed_area(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (p[i], p[(i + 1) % n]);
-            a[0] * b[1] - a[1] * b[0]
-        })
-        .sum::<f64>()
-        * 0.5
 }
 
 fn pattern_bbox(pattern: &FlatPattern) -> Option<([f64; 2], [f64; 2])> {

@@ -39,6 +39,7 @@
 //! is read line by line instead, so results and messages are the same either way.
 use super::limits::ImportLimits;
 use crate::error::{Error, Result};
+use crate::geom::{cross, dot, orient2, sub, unit};
 use crate::mesh::{ImportedMesh, LengthUnit, Mesh};
 use std::collections::HashMap;
 use std::io::{BufRead, Read};
@@ -859,7 +860,7 @@ fn build_mesh(mut raw: RawObj, path: &Path) -> Result<Mesh> {
     };
     let uvs = per_vertex(&raw.corner_v, &raw.corner_vt, &raw.texcoords, &new_index, positions.len());
     let normals = per_vertex(&raw.corner_v, &raw.corner_vn, &raw.normals, &new_index, positions.len())
-        .and_then(|ns| ns.into_iter().map(normalized).collect::<Option<Vec<_>>>());
+        .and_then(|ns| ns.into_iter().map(unit).collect::<Option<Vec<_>>>());
 
     // Triangulate. Files of triangles only are copied on all threads (a triangle
     // is its own triangulation).
@@ -909,21 +910,6 @@ fn per_vertex<const N: usize>(corner_v: &[u32], corner_a: &[u32], values: &[[f64
     out.into_iter().collect()
 }
 
-fn normalized(n: [f64; 3]) -> Option<[f64; 3]> {
-    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    (len > 0.0 && len.is_finite()).then(|| [n[0] / len, n[1] / len, n[2] / len])
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
 /// Newell's normal of a polygon: twice its vector area; its direction is the
 /// best-fit plane normal, oriented by the polygon's winding.
 pub(crate) fn newell_normal(pts: &[[f64; 3]]) -> [f64; 3] {
@@ -932,16 +918,12 @@ pub(crate) fn newell_normal(pts: &[[f64; 3]]) -> [f64; 3] {
     for i in 0..pts.len() {
         let a = sub(pts[i], origin);
         let b = sub(pts[(i + 1) % pts.len()], origin);
-        let c = cross3(a, b);
+        let c = cross(a, b);
         n[0] += c[0];
         n[1] += c[1];
         n[2] += c[2];
     }
     n
-}
-
-fn cross2(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
 /// First pair of edges (edge `i` joins corners `i` and `i + 1`) that cross
@@ -961,8 +943,8 @@ fn crossing_edges(p: &[[f64; 2]], eps: f64) -> Option<(usize, usize)> {
             if c[0].max(d[0]) < lo_x || c[0].min(d[0]) > hi_x || c[1].max(d[1]) < lo_y || c[1].min(d[1]) > hi_y {
                 continue;
             }
-            let (o1, o2) = (cross2(a, b, c), cross2(a, b, d));
-            let (o3, o4) = (cross2(c, d, a), cross2(c, d, b));
+            let (o1, o2) = (orient2(a, b, c), orient2(a, b, d));
+            let (o3, o4) = (orient2(c, d, a), orient2(c, d, b));
             let opposite = |x: f64, y: f64| (x > eps && y < -eps) || (x < -eps && y > eps);
             if opposite(o1, o2) && opposite(o3, o4) {
                 return Some((i, j));
@@ -1041,10 +1023,10 @@ pub(crate) fn triangulate_polygon(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) -
     // counter-clockwise (positive area) in these coordinates.
     let nz = [normal[0] / area2, normal[1] / area2, normal[2] / area2];
     let helper = if nz[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-    let u0 = cross3(helper, nz);
+    let u0 = cross(helper, nz);
     let ul = dot(u0, u0).sqrt();
     let u = [u0[0] / ul, u0[1] / ul, u0[2] / ul];
-    let v = cross3(nz, u);
+    let v = cross(nz, u);
     let p2: Vec<[f64; 2]> = pts
         .iter()
         .map(|&p| {
@@ -1053,7 +1035,7 @@ pub(crate) fn triangulate_polygon(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) -
         })
         .collect();
     let eps = 1e-12 * extent * extent;
-    let turn = |a: usize, b: usize, c: usize| cross2(p2[a], p2[b], p2[c]);
+    let turn = |a: usize, b: usize, c: usize| orient2(p2[a], p2[b], p2[c]);
 
     // Convex (no right turn, and the boundary turns once around, which rules out
     // star polygons such as the pentagram): the fan from corner 0.
@@ -1089,7 +1071,7 @@ pub(crate) fn triangulate_polygon(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) -
                 if q == p2[a] || q == p2[b] || q == p2[c] {
                     return false;
                 }
-                cross2(p2[a], p2[b], q) >= -eps && cross2(p2[b], p2[c], q) >= -eps && cross2(p2[c], p2[a], q) >= -eps
+                orient2(p2[a], p2[b], q) >= -eps && orient2(p2[b], p2[c], q) >= -eps && orient2(p2[c], p2[a], q) >= -eps
             });
         let clip = if is_ear {
             Some(b)
@@ -1153,7 +1135,7 @@ mod tests {
     type TestResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
     fn tri_area(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
-        let n = cross3(sub(b, a), sub(c, a));
+        let n = cross(sub(b, a), sub(c, a));
         0.5 * dot(n, n).sqrt()
     }
 
@@ -1200,7 +1182,7 @@ mod tests {
                 // winding agrees with the polygon
                 let n = newell_normal(&pts);
                 for t in &out {
-                    let tn = cross3(sub(pts[t[1]], pts[t[0]]), sub(pts[t[2]], pts[t[0]]));
+                    let tn = cross(sub(pts[t[1]], pts[t[0]]), sub(pts[t[2]], pts[t[0]]));
                     assert!(dot(tn, n) > 0.0);
                 }
             }

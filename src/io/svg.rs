@@ -22,6 +22,7 @@
 //! unit) and a legend beside the layout (group `legend`: "P1 ×2: segment 2+segment 5
 //! — 120.0 × 40.0 mm"), the canvas grown to hold them.
 use crate::error::{Error, Result};
+use crate::geom::bbox2;
 use crate::io::atomic::write_atomic;
 use crate::mesh::LengthUnit;
 use crate::pattern::{Annotations, FlatPattern, FlatPiece};
@@ -174,7 +175,7 @@ pub(crate) fn xml_escape(s: &str) -> String {
 /// middle of the most central interior run at least 60 % as wide as the widest.
 /// `None` for an empty or degenerate outline.
 pub(crate) fn label_anchor(piece: &FlatPiece) -> Option<([f64; 2], f64)> {
-    let (lo, hi) = bbox(piece.outline.iter().copied())?;
+    let (lo, hi) = bbox2(piece.outline.iter().copied())?;
     let h = hi[1] - lo[1];
     if h <= 0.0 {
         return None;
@@ -205,18 +206,6 @@ pub(crate) fn label_anchor(piece: &FlatPiece) -> Option<([f64; 2], f64)> {
         return None;
     }
     runs.into_iter().find(|r| r.1 >= 0.6 * widest)
-}
-
-/// Bounding box of finite points.
-fn bbox(pts: impl Iterator<Item = [f64; 2]>) -> Option<([f64; 2], [f64; 2])> {
-    let mut r: Option<([f64; 2], [f64; 2])> = None;
-    for p in pts.filter(|p| p[0].is_finite() && p[1].is_finite()) {
-        r = Some(match r {
-            None => (p, p),
-            Some((lo, hi)) => ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
-        });
-    }
-    r
 }
 
 fn ring_path(d: &mut String, ring: &[[f64; 2]]) -> std::fmt::Result {
@@ -252,7 +241,7 @@ fn render(out: &mut String, pattern: &FlatPattern, ann: &Annotations, opts: &Svg
     let unit = pattern.unit;
     let all =
         pattern.pieces.iter().flat_map(|p| p.outline.iter().copied().chain(p.holes.iter().flatten().copied()).chain(p.bend_lines.iter().flatten().copied()));
-    let (mut lo, mut hi) = bbox(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
+    let (mut lo, mut hi) = bbox2(all).unwrap_or(([0.0, 0.0], [1.0, 1.0]));
     // texts on the pieces are sized by the pieces' extent, not by the legend's
     let piece_ext = (hi[0] - lo[0]).max(hi[1] - lo[1]);
     let piece_font = if piece_ext > 0.0 && piece_ext.is_finite() { 0.025 * piece_ext } else { 0.025 };

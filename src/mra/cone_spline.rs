@@ -99,8 +99,8 @@ impl Frame {
     }
     /// A world point in local coordinates.
     pub fn to_local(&self, p: &[f64; 3]) -> [f64; 3] {
-        let d = sub3(p, &self.origin);
-        [dot3(&d, &self.axes[0]), dot3(&d, &self.axes[1]), dot3(&d, &self.axes[2])]
+        let d = sub3(p, self.origin);
+        [dot3(d, self.axes[0]), dot3(d, self.axes[1]), dot3(d, self.axes[2])]
     }
 
     /// The frame chosen from two closed loops lying in parallel planes: z along the
@@ -140,25 +140,25 @@ impl Frame {
             c
         };
         let (n0, n1) = (newell(loop0), newell(loop1));
-        let s = if dot3(&n0, &n1) < 0.0 { -1.0 } else { 1.0 };
+        let s = if dot3(n0, n1) < 0.0 { -1.0 } else { 1.0 };
         let mut e = [n0[0] + s * n1[0], n0[1] + s * n1[1], n0[2] + s * n1[2]];
-        let le = norm3(&e);
+        let le = norm3(e);
         if le == 0.0 {
             return Err(Error::Geometry("contour loops enclose no area".into()));
         }
         e = e.map(|v| v / le);
         let (c0, c1) = (centroid(loop0), centroid(loop1));
-        let mut height = dot3(&sub3(&c1, &c0), &e);
+        let mut height = dot3(sub3(c1, c0), e);
         if height < 0.0 {
             e = e.map(|v| -v);
             height = -height;
         }
-        let size = loop0.iter().chain(loop1).map(|p| norm3(&sub3(p, &c0))).fold(0.0, f64::max).max(1e-300);
+        let size = loop0.iter().chain(loop1).map(|p| norm3(sub3(p, c0))).fold(0.0, f64::max).max(1e-300);
         if height <= 1e-9 * size {
             return Err(Error::Geometry("the contour loops lie in one plane".into()));
         }
         for (i, (l, c)) in [(loop0, c0), (loop1, c1)].into_iter().enumerate() {
-            let off = l.iter().map(|p| dot3(&sub3(p, &c), &e).abs()).fold(0.0, f64::max);
+            let off = l.iter().map(|p| dot3(sub3(p, c), e).abs()).fold(0.0, f64::max);
             if off > 1e-6 * size {
                 return Err(Error::Geometry(format!("contour loop {i} is not planar or not parallel to the other (off its plane by {off:.3e})")));
             }
@@ -167,11 +167,11 @@ impl Frame {
         let k = (0..3).min_by(|&a, &b| e[a].abs().total_cmp(&e[b].abs())).unwrap_or(0);
         let mut x = [0.0; 3];
         x[k] = 1.0;
-        let d = dot3(&x, &e);
+        let d = dot3(x, e);
         x = [x[0] - d * e[0], x[1] - d * e[1], x[2] - d * e[2]];
-        let lx = norm3(&x);
+        let lx = norm3(x);
         x = x.map(|v| v / lx);
-        let y = cross3(&e, &x);
+        let y = cross3(e, x);
         let frame = Frame { origin: c0, axes: [x, y, e] };
         let flat = |l: &[[f64; 3]]| -> Vec<[f64; 2]> {
             l.iter()
@@ -247,7 +247,7 @@ impl ConePiece {
         let (r0, r1) = (a0.radius, a1.radius);
         let (c0, c1) = (a0.centre, a1.centre);
         let ax = [c1[0] - c0[0], c1[1] - c0[1], height];
-        let la = norm3(&ax);
+        let la = norm3(ax);
         let axis = ax.map(|v| v / la);
         let scale = [r0.abs(), r1.abs(), c0[0].abs(), c0[1].abs(), c1[0].abs(), c1[1].abs(), height].into_iter().fold(0.0, f64::max);
         let kind = if r0 == 0.0 && r1 == 0.0 {
@@ -289,9 +289,9 @@ impl ConePiece {
             let b = self.phi[0] + (self.phi[1] - self.phi[0]) * (p + 1) as f64 / parts as f64;
             for (x, w) in xg.iter().zip(&wg) {
                 let phi = 0.5 * (a + b) + 0.5 * (b - a) * x;
-                let d = sub3(&self.contour_point(1, phi), &self.contour_point(0, phi));
+                let d = sub3(self.contour_point(1, phi), self.contour_point(0, phi));
                 let np = [-phi.sin(), phi.cos(), 0.0];
-                s += w * 0.5 * (b - a) * norm3(&cross3(&d, &np));
+                s += w * 0.5 * (b - a) * norm3(cross3(d, np));
             }
         }
         s * radial
@@ -435,7 +435,7 @@ impl RationalRuledPatch {
                     for (y, v) in xs.iter().zip(&ws) {
                         let s = 0.5 + 0.5 * y;
                         let [_, ss, st] = self.derivatives_with(&sp, s, t);
-                        total += w * 0.5 * (b - a) * v * 0.5 * norm3(&cross3(&ss, &st));
+                        total += w * 0.5 * (b - a) * v * 0.5 * norm3(cross3(ss, st));
                     }
                 }
             }
@@ -886,18 +886,18 @@ struct ConeFlat {
 fn directrix_geometry(cone: &ConePiece, d: usize, phi: f64) -> (f64, f64, f64, f64, [f64; 3]) {
     let rd = if d == 0 { cone.radius0 } else { cone.radius1 };
     let (c, s) = (phi.cos(), phi.sin());
-    let dvec = sub3(&cone.contour_point(1, phi), &cone.contour_point(0, phi));
-    let len = norm3(&dvec);
+    let dvec = sub3(cone.contour_point(1, phi), cone.contour_point(0, phi));
+    let len = norm3(dvec);
     let e = dvec.map(|v| v / len);
     let sg = rd.signum();
     let t = [-s * sg, c * sg, 0.0];
     let g1 = [-s * rd, c * rd, 0.0];
     let g2 = [-c * rd, -s * rd, 0.0];
-    let cr = cross3(&t, &e);
-    let sb = norm3(&cr);
-    let cb = dot3(&t, &e);
+    let cr = cross3(t, e);
+    let sb = norm3(cr);
+    let cb = dot3(t, e);
     let nrm = cr.map(|v| v / sb);
-    let psi_dot = dot3(&g2, &cross3(&nrm, &g1)) / (rd * rd);
+    let psi_dot = dot3(g2, cross3(nrm, g1)) / (rd * rd);
     (psi_dot, rd.abs(), sb.atan2(cb), len, nrm)
 }
 
@@ -917,7 +917,7 @@ impl ConeFlat {
         let g0 = cone.centre0[0] * n[0] + cone.centre0[1] * n[1] + r0;
         let g1 = cone.centre1[0] * n[0] + cone.centre1[1] * n[1] + r1;
         let outward = [n[0], n[1], -(g1 - g0) / cone.height];
-        let reflect = dot3(&nrm, &outward) < 0.0;
+        let reflect = dot3(nrm, outward) < 0.0;
         let parts = ((pb - pa) / (PI / 16.0)).ceil().max(1.0) as usize;
         let mut state = (0.0, [0.0, 0.0]);
         let mut subs = Vec::new();
@@ -1060,7 +1060,7 @@ mod tests {
         let cs = ConeSpline::from_splines(bot, top, 1.0, DeviationForm::SumOfSquares).unwrap();
         let c = &cs.cones[0];
         match c.kind {
-            ConeKind::Cone { apex } => assert!(norm3(&sub3(&apex, &[0.0, 0.0, 2.0])) < 1e-14),
+            ConeKind::Cone { apex } => assert!(norm3(sub3(apex, [0.0, 0.0, 2.0])) < 1e-14),
             other => panic!("{other:?}"),
         }
         let f = ConeFlat::new(c).unwrap().unwrap();

@@ -102,7 +102,7 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<Vec<usize>> {
             }
         }
     }
-    let length = |l: &Vec<usize>| -> f64 { (0..l.len()).map(|i| norm3(&sub3(&mesh.positions[l[(i + 1) % l.len()]], &mesh.positions[l[i]]))).sum() };
+    let length = |l: &Vec<usize>| -> f64 { (0..l.len()).map(|i| norm3(sub3(mesh.positions[l[(i + 1) % l.len()]], mesh.positions[l[i]]))).sum() };
     loops.sort_by(|a, b| length(b).total_cmp(&length(a)));
     loops
 }
@@ -119,7 +119,7 @@ fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
     if points.is_empty() {
         0.0
     } else {
-        norm3(&sub3(&hi, &lo))
+        norm3(sub3(hi, lo))
     }
 }
 

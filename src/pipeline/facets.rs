@@ -66,15 +66,15 @@ pub(super) fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Ve
     for (t, &a) in apex_of.iter().enumerate() {
         if a != u32::MAX {
             for &v in &mesh.triangles[t] {
-                if let Some(d) = unit(sub3(&p(v), &p(a))) {
+                if let Some(d) = unit(sub3(p(v), p(a))) {
                     rulings.entry(a).or_default().push(d);
                 }
             }
         }
     }
     let on_ruling = |a: u32, v: u32| {
-        let d = sub3(&p(v), &p(a));
-        rulings.get(&a).is_some_and(|rs| rs.iter().any(|r| dot3(&d, r) > 0.0 && norm3(&cross3(&d, r)) <= near))
+        let d = sub3(p(v), p(a));
+        rulings.get(&a).is_some_and(|rs| rs.iter().any(|r| dot3(d, r) > 0.0 && norm3(cross3(d, r)) <= near))
     };
     let mut queue: Vec<usize> = (0..nt).filter(|&t| apex_of[t] != u32::MAX).collect();
     while let Some(t) = queue.pop() {
@@ -115,7 +115,7 @@ pub(super) fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Ve
             }
         }
         let n0 = est.triangle_normal(seed);
-        let turns = group.iter().any(|&t| dot3(&n0, &est.triangle_normal(t)).abs() < FAN_TURN_COS);
+        let turns = group.iter().any(|&t| dot3(n0, est.triangle_normal(t)).abs() < FAN_TURN_COS);
         if group.len() < MIN_FAN_TRIANGLES || !turns {
             for &t in &group {
                 apex_of[t] = u32::MAX;
@@ -153,14 +153,14 @@ pub(super) fn with_fan_apexes(front: &Front, apex_of: &[u32], segments: &mut [Se
         let mut sum = vec![[0.0; 3]; seg.points.len()];
         for t in &seg.triangles {
             let [a, b, c] = t.map(|v| seg.points[v as usize]);
-            let Some(n) = unit(cross3(&sub3(&b, &a), &sub3(&c, &a))) else { continue };
+            let Some(n) = unit(cross3(sub3(b, a), sub3(c, a))) else { continue };
             // oriented with the estimates' normals (the fit takes either sign, the
             // mean must not mix them)
-            let n = if dot3(&n, &seg.normals[t[0] as usize]) < 0.0 { n.map(|x| -x) } else { n };
+            let n = if dot3(n, seg.normals[t[0] as usize]) < 0.0 { n.map(|x| -x) } else { n };
             for (k, &v) in t.iter().enumerate() {
                 let p = [a, b, c];
-                let (u, w) = (sub3(&p[(k + 1) % 3], &p[k]), sub3(&p[(k + 2) % 3], &p[k]));
-                let angle = norm3(&cross3(&u, &w)).atan2(dot3(&u, &w));
+                let (u, w) = (sub3(p[(k + 1) % 3], p[k]), sub3(p[(k + 2) % 3], p[k]));
+                let angle = norm3(cross3(u, w)).atan2(dot3(u, w));
                 let s = &mut sum[v as usize];
                 *s = [s[0] + angle * n[0], s[1] + angle * n[1], s[2] + angle * n[2]];
             }

@@ -146,11 +146,11 @@ pub fn angle_defects(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> (Vec<f64
         let c = t.map(|v| canon[v as usize]);
         for k in 0..3 {
             let (a, b, cc) = (t[k] as usize, t[(k + 1) % 3] as usize, t[(k + 2) % 3] as usize);
-            let u = sub3(&positions[b], &positions[a]);
-            let v = sub3(&positions[cc], &positions[a]);
-            let nu = norm3(&u) * norm3(&v);
+            let u = sub3(positions[b], positions[a]);
+            let v = sub3(positions[cc], positions[a]);
+            let nu = norm3(u) * norm3(v);
             if nu > 0.0 {
-                angle[c[k] as usize] += (dot3(&u, &v) / nu).clamp(-1.0, 1.0).acos();
+                angle[c[k] as usize] += (dot3(u, v) / nu).clamp(-1.0, 1.0).acos();
             }
             let e = (c[k].min(c[(k + 1) % 3]), c[k].max(c[(k + 1) % 3]));
             *edges.entry(e).or_insert(0) += 1;
@@ -293,7 +293,7 @@ pub fn inspect_input(input: &Input) -> Inspection {
             .iter()
             .map(|t| {
                 let q = t.map(|i| pos[i as usize]);
-                0.5 * norm3(&cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0])))
+                0.5 * norm3(cross3(sub3(q[1], q[0]), sub3(q[2], q[0])))
             })
             .sum();
         let loops = if input.cad.is_some() { 0 } else { boundary_loops(&pos, &local) };

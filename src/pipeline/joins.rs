@@ -93,20 +93,20 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
             for ((v, n), w) in s.source_vertex.iter().zip(&s.normals).zip(&s.weights) {
                 if wanted(*v) && (*w > 0.0 || !weighed) {
                     let f = *first.get_or_insert(*n);
-                    let sg = if dot3(&f, n) < 0.0 { -1.0 } else { 1.0 };
+                    let sg = if dot3(f, n) < 0.0 { -1.0 } else { 1.0 };
                     m = [m[0] + sg * n[0], m[1] + sg * n[1], m[2] + sg * n[2]];
                 }
             }
-            let l = norm3(&m);
+            let l = norm3(m);
             (l > 0.0).then(|| m.map(|v| v / l))
         };
         let side = |s: &SegmentSamples| if s.planar { plane_side.map(|p| p.1) } else { side_mean(s) };
         let (Some(na), Some(mut nb)) = (side(sa), side(sb)) else { continue };
-        if dot3(&na, &nb) < 0.0 {
+        if dot3(na, nb) < 0.0 {
             nb = nb.map(|v| -v);
         }
-        if dot3(&na, &nb) < max_angle_deg.to_radians().cos() {
-            let angle = dot3(&na, &nb).clamp(-1.0, 1.0).acos().to_degrees();
+        if dot3(na, nb) < max_angle_deg.to_radians().cos() {
+            let angle = dot3(na, nb).clamp(-1.0, 1.0).acos().to_degrees();
             not_joined.push((ci, format!("a crease: the sides' normals differ by {angle:.3}° (limit {max_angle_deg}°)")));
             continue;
         }
@@ -114,7 +114,7 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
             Some((_, n)) => n,
             None => {
                 let m = [na[0] + nb[0], na[1] + nb[1], na[2] + nb[2]];
-                let l = norm3(&m);
+                let l = norm3(m);
                 m.map(|v| v / l)
             }
         };
@@ -129,14 +129,14 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         // least-squares line: centroid and principal direction of the chain's points
         let (cen, dir) = principal_axis(&c.points, true);
         let on_line = |p: &[f64; 3]| {
-            let s = dot3(&sub3(p, &cen), &dir);
+            let s = dot3(sub3(p, cen), dir);
             [cen[0] + s * dir[0], cen[1] + s * dir[1], cen[2] + s * dir[2]]
         };
         let (mut p, mut q) = (on_line(&c.points[0]), on_line(&c.points[c.points.len() - 1]));
         if let Some((o, n)) = plane_side {
             // the line in the plane, so that the planar face holds it exactly
             for x in [&mut p, &mut q] {
-                let d = dot3(&sub3(x, &o), &n);
+                let d = dot3(sub3(*x, o), n);
                 *x = [x[0] - d * n[0], x[1] - d * n[1], x[2] - d * n[2]];
             }
         }
@@ -146,7 +146,7 @@ pub fn ruling_joins(segments: &[SegmentSamples], chains: &[SharedChain], max_ang
         // (but a cone fan's shared edge runs from its apex: it is a ruling itself)
         let fan_edge = [sa, sb]
             .iter()
-            .any(|s| s.apex.is_some_and(|a| c.points.iter().any(|p| norm3(&sub3(p, &a)) <= 1e-12 * norm3(&sub3(&c.points[0], &c.points[c.points.len() - 1])))));
+            .any(|s| s.apex.is_some_and(|a| c.points.iter().any(|p| norm3(sub3(p, a)) <= 1e-12 * norm3(sub3(c.points[0], c.points[c.points.len() - 1])))));
         let plane_only = plane_side.is_some() && !fan_edge;
         out[c.a].push((ci, RulingJoin { p, q, normal, samples: on_chain(sa), plane_only }));
         out[c.b].push((ci, RulingJoin { p, q, normal, samples: on_chain(sb), plane_only }));

@@ -29,7 +29,7 @@ pub(crate) fn gauss_image_area(seg: &SegmentSamples) -> f64 {
         .iter()
         .filter_map(|t| {
             let [a, b, c] = [seg.normals.get(t[0] as usize)?, seg.normals.get(t[1] as usize)?, seg.normals.get(t[2] as usize)?];
-            let num = dot3(a, &cross3(b, c)).abs();
+            let num = dot3(a, cross3(b, c)).abs();
             let den = 1.0 + dot3(a, b) + dot3(b, c) + dot3(c, a);
             Some(2.0 * num.atan2(den))
         })
@@ -47,7 +47,7 @@ pub(crate) fn facet_sagitta(seg: &SegmentSamples) -> f64 {
                 continue;
             };
             let theta = dot3(n, m).abs().clamp(0.0, 1.0).acos();
-            sag.push(0.5 * norm3(&sub3(q, p)) * (0.25 * theta).tan());
+            sag.push(0.5 * norm3(sub3(q, p)) * (0.25 * theta).tan());
         }
     }
     if sag.is_empty() {
@@ -84,12 +84,12 @@ pub(super) fn principal_axis(points: &[[f64; 3]], largest: bool) -> ([f64; 3], [
 pub(crate) fn plane_of(seg: &SegmentSamples) -> ([f64; 3], [f64; 3]) {
     let (c, mut normal) = principal_axis(&seg.points, false);
     let avg = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
-    if dot3(&normal, &avg) < 0.0 {
+    if dot3(normal, avg) < 0.0 {
         normal = normal.map(|x| -x);
     }
-    let worst = |n: &[f64; 3]| seg.points.iter().map(|p| dot3(&sub3(p, &c), n).abs()).fold(0.0f64, f64::max);
-    let extent = seg.points.iter().map(|p| norm3(&sub3(p, &c))).fold(0.0f64, f64::max);
-    let len = norm3(&avg);
+    let worst = |n: &[f64; 3]| seg.points.iter().map(|p| dot3(sub3(p, c), n).abs()).fold(0.0f64, f64::max);
+    let extent = seg.points.iter().map(|p| norm3(sub3(p, c))).fold(0.0f64, f64::max);
+    let len = norm3(avg);
     let off = worst(&normal);
     if len > 0.0 && len.is_finite() && off > 1e-9 * extent {
         let mean = avg.map(|x| x / len);
@@ -118,7 +118,7 @@ pub(crate) type PlanarLoop = (f64, Vec<[f64; 3]>, Vec<[f64; 3]>);
 pub(crate) fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops: Option<&[Vec<[f64; 3]>]>) -> Result<SegmentResult> {
     let n = seg.points.len() as f64;
     let (c, normal) = plane_of(seg);
-    let dists: Vec<f64> = seg.points.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).collect();
+    let dists: Vec<f64> = seg.points.iter().map(|p| dot3(sub3(p, c), normal).abs()).collect();
     let max = dists.iter().fold(0.0f64, |a, &b| a.max(b));
     let rms = (dists.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
     // every boundary loop projected to the plane; the one enclosing the most area is
@@ -154,11 +154,11 @@ pub(crate) fn fit_planar(seg: &SegmentSamples, snaps: &[&RulingJoin], cad_loops:
     // and a sample's distance to it the nearer of the plane and the edges
     let lifted = seg.strip.as_ref().map(|_| {
         let holes: Vec<Vec<[f64; 3]>> = loops.iter().map(|l| l.2.clone()).collect();
-        let off = |l: &[[f64; 3]]| l.iter().map(|p| dot3(&sub3(p, &c), &normal).abs()).fold(0.0f64, f64::max);
+        let off = |l: &[[f64; 3]]| l.iter().map(|p| dot3(sub3(p, c), normal).abs()).fold(0.0f64, f64::max);
         let offset = holes.iter().map(|l| off(l)).fold(off(&outline_raw), f64::max);
         // the face's normal (its outline's order) is the samples' side of the plane
         let mut outline_raw = outline_raw;
-        if dot3(&crate::develop::newell(&outline_raw), &normal) < 0.0 {
+        if dot3(crate::develop::newell(&outline_raw), normal) < 0.0 {
             outline_raw.reverse();
         }
         (outline_raw, holes, offset)
@@ -197,12 +197,12 @@ pub(crate) fn planar_loops(
             let inside: Vec<bool> = if entries.iter().all(|e| e.0.is_none()) {
                 // the chain's samples lie on the CAD edge; the edge's points within
                 // their spread of the line (and along its extent) are the run
-                let d = sub3(&j.q, &j.p);
-                let len2 = dot3(&d, &d).max(1e-300);
+                let d = sub3(j.q, j.p);
+                let len2 = dot3(d, d).max(1e-300);
                 let off = |p: &[f64; 3]| {
-                    let t = dot3(&sub3(p, &j.p), &d) / len2;
+                    let t = dot3(sub3(p, j.p), d) / len2;
                     let foot = [j.p[0] + t * d[0], j.p[1] + t * d[1], j.p[2] + t * d[2]];
-                    (t, norm3(&sub3(p, &foot)))
+                    (t, norm3(sub3(p, foot)))
                 };
                 let spread = j.samples.iter().filter_map(|&i| seg.points.get(i)).map(|p| off(p).1).fold(0.0f64, f64::max);
                 let eps = 2.0 * spread + 1e-9 * len2.sqrt();
@@ -234,7 +234,7 @@ pub(crate) fn planar_loops(
                 continue;
             }
             let first = entries[start].1;
-            let (pa, pb) = if norm3(&sub3(&first, &j.p)) <= norm3(&sub3(&first, &j.q)) { (j.p, j.q) } else { (j.q, j.p) };
+            let (pa, pb) = if norm3(sub3(first, j.p)) <= norm3(sub3(first, j.q)) { (j.p, j.q) } else { (j.q, j.p) };
             let k = entries.len();
             let mut next = vec![(None, pa), (None, pb)];
             next.extend((start + len..start + k).map(|m| entries[m % k]));
@@ -243,19 +243,19 @@ pub(crate) fn planar_loops(
         let pts: Vec<[f64; 3]> = entries
             .iter()
             .map(|&(_, p)| {
-                let d = dot3(&sub3(&p, &c), &normal);
+                let d = dot3(sub3(p, c), normal);
                 [p[0] - d * normal[0], p[1] - d * normal[1], p[2] - d * normal[2]]
             })
             .collect();
         let mut area_v = [0.0; 3];
         for i in 0..pts.len() {
-            let cr = cross3(&pts[i], &pts[(i + 1) % pts.len()]);
+            let cr = cross3(pts[i], pts[(i + 1) % pts.len()]);
             for k in 0..3 {
                 area_v[k] += 0.5 * cr[k];
             }
         }
         let raw = entries.into_iter().map(|(_, p)| p).collect();
-        out.push((dot3(&area_v, &normal).abs(), pts, raw));
+        out.push((dot3(area_v, normal).abs(), pts, raw));
     }
     Some(out)
 }
@@ -298,14 +298,14 @@ pub(crate) fn exact_face_report(
 /// would only grow the file). Lines and arcs are left as they are.
 pub(super) fn densify_smooth_runs(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3]) -> Vec<[f64; 3]> {
     let seed = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-    let x = cross3(&normal, &seed);
-    let x = x.map(|v| v / norm3(&x));
-    let y = cross3(&normal, &x);
+    let x = cross3(normal, seed);
+    let x = x.map(|v| v / norm3(x));
+    let y = cross3(normal, x);
     let local: Vec<[f64; 2]> = pts
         .iter()
         .map(|p| {
-            let d = sub3(p, &c);
-            [dot3(&d, &x), dot3(&d, &y)]
+            let d = sub3(p, c);
+            [dot3(d, x), dot3(d, y)]
         })
         .collect();
     let mag = pts.iter().map(norm3).fold(0.0, f64::max);
@@ -327,9 +327,9 @@ pub(super) fn densify_smooth_runs(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3
         // by the side of the chord the cubic bulges to (an S-shaped run's lobes cancel)
         let between: f64 = (0..rp.len() - 1)
             .map(|j| {
-                let chord = sub3(&rp[j + 1], &rp[j]);
-                let off = sub3(&at(0.5 * (t[j] + t[j + 1])), &rp[j]);
-                2.0 / 3.0 * dot3(&cross3(&chord, &off), &normal)
+                let chord = sub3(rp[j + 1], rp[j]);
+                let off = sub3(at(0.5 * (t[j] + t[j + 1])), rp[j]);
+                2.0 / 3.0 * dot3(cross3(chord, off), normal)
             })
             .sum::<f64>()
             .abs();

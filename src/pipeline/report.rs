@@ -402,9 +402,9 @@ pub(crate) fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 
                 db[c] += b[1][j] * pb[c];
             }
         }
-        let ss = sub3(&cb, &ca);
+        let ss = sub3(cb, ca);
         let stv = [0, 1, 2].map(|c| (1.0 - s) * da[c] + s * db[c]);
-        norm3(&cross3(&ss, &stv))
+        norm3(cross3(ss, stv))
     };
     let chunk_area = |tris: &[[u32; 3]]| -> f64 {
         let mut total = 0.0;

@@ -231,7 +231,7 @@ pub(crate) fn triangles_area(seg: &SegmentSamples) -> f64 {
         .filter_map(|t| {
             let [p, q, r] = t.map(|v| seg.points.get(v as usize).copied());
             let (p, q, r) = (p?, q?, r?);
-            Some(0.5 * norm3(&cross3(&sub3(&q, &p), &sub3(&r, &p))))
+            Some(0.5 * norm3(cross3(sub3(q, p), sub3(r, p))))
         })
         .sum()
 }
@@ -681,7 +681,7 @@ pub(crate) fn fit_model<'a>(input: &'a Input, opts: &PipelineOptions, sw: &mut S
         for (si, seg) in segments.iter().enumerate() {
             if seg.planar {
                 let (c, n) = plane_of(seg);
-                let dev = seg.points.iter().map(|p| dot3(&sub3(p, &c), &n).abs()).fold(0.0, f64::max);
+                let dev = seg.points.iter().map(|p| dot3(sub3(p, c), n).abs()).fold(0.0, f64::max);
                 if dev > tol {
                     candidates.push((si, dev, String::new()));
                 }

@@ -59,8 +59,8 @@ pub fn vertex_normals_and_areas(mesh: &Mesh) -> (Vec<[f64; 3]>, Vec<f64>) {
     let mut a = vec![0.0; mesh.positions.len()];
     for t in &mesh.triangles {
         let p = t.map(|i| mesh.positions[i as usize]);
-        let c = cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0]));
-        let area = 0.5 * norm3(&c);
+        let c = cross3(sub3(p[1], p[0]), sub3(p[2], p[0]));
+        let area = 0.5 * norm3(c);
         for &i in t {
             for k in 0..3 {
                 n[i as usize][k] += c[k];
@@ -69,7 +69,7 @@ pub fn vertex_normals_and_areas(mesh: &Mesh) -> (Vec<[f64; 3]>, Vec<f64>) {
         }
     }
     for v in n.iter_mut() {
-        let l = norm3(v);
+        let l = norm3(*v);
         if l > 0.0 {
             *v = v.map(|x| x / l);
         }
@@ -153,9 +153,9 @@ pub fn segments_by_part(input: &Input, planar_angle: f64) -> Vec<SegmentSamples>
         let nn: Vec<[f64; 3]> = src.iter().map(|&v| normals[v as usize]).collect();
         let w: Vec<f64> = src.iter().map(|&v| areas[v as usize].max(1e-300)).collect();
         let mean = nn.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
-        let ml = norm3(&mean).max(1e-300);
+        let ml = norm3(mean).max(1e-300);
         let mean = mean.map(|v| v / ml);
-        let planar = nn.iter().all(|n| dot3(n, &mean) >= planar_angle.cos());
+        let planar = nn.iter().all(|n| dot3(n, mean) >= planar_angle.cos());
         let boundary = boundary_loops(&local);
         let name = mesh.part_names.get(part).cloned().unwrap_or_else(|| format!("part {part}"));
         out.push(SegmentSamples {
@@ -298,7 +298,7 @@ pub(crate) fn samples_of(input: &Input, front: &Front, tol: f64, notes: &mut Vec
             let n = est.normals[s as usize];
             [m[0] + n[0], m[1] + n[1], m[2] + n[2]]
         });
-        let ml = norm3(&mean).max(1e-300);
+        let ml = norm3(mean).max(1e-300);
         let mean = mean.map(|v| v / ml);
         let (normals, weights): (Vec<[f64; 3]>, Vec<f64>) = if par {
             sg.vertex_slots
@@ -453,8 +453,8 @@ pub(crate) fn whole_circular_faces(
             _ => continue,
         };
         let seed = if axis[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-        let x = cross3(&axis, &seed);
-        let l = norm3(&x);
+        let x = cross3(axis, seed);
+        let l = norm3(x);
         let surface = Circular { origin, axis, xdir: x.map(|c| c / l), radius, semi_angle };
         match CircularFace::new(surface, &f.boundary, &f.samples.points, &f.samples.normals, CIRCULAR_EDGE_REL_TOL * diag) {
             Ok(face) => {
@@ -720,8 +720,8 @@ impl SharedChain {
     /// True when the chain is a straight segment: its length is its chord's to `rel`.
     pub fn is_straight(&self, rel: f64) -> bool {
         let (Some(p), Some(q)) = (self.points.first(), self.points.last()) else { return false };
-        let chord = norm3(&sub3(q, p));
-        let length: f64 = self.points.windows(2).map(|w| norm3(&sub3(&w[1], &w[0]))).sum();
+        let chord = norm3(sub3(q, p));
+        let length: f64 = self.points.windows(2).map(|w| norm3(sub3(w[1], w[0]))).sum();
         chord > 0.0 && length <= chord * (1.0 + rel)
     }
 }

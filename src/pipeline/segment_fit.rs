@@ -21,11 +21,11 @@ impl LocalFrame {
     /// World point to local coordinates.
     pub fn to_local(&self, p: &[f64; 3]) -> [f64; 3] {
         let d = [p[0] - self.origin[0], p[1] - self.origin[1], p[2] - self.origin[2]];
-        [dot3(&self.axes[0], &d), dot3(&self.axes[1], &d), dot3(&self.axes[2], &d)]
+        [dot3(self.axes[0], d), dot3(self.axes[1], d), dot3(self.axes[2], d)]
     }
     /// World direction to local.
     pub fn dir_to_local(&self, v: &[f64; 3]) -> [f64; 3] {
-        [dot3(&self.axes[0], v), dot3(&self.axes[1], v), dot3(&self.axes[2], v)]
+        [dot3(self.axes[0], v), dot3(self.axes[1], v), dot3(self.axes[2], v)]
     }
     /// Local point to world.
     pub fn to_world(&self, p: &[f64; 3]) -> [f64; 3] {
@@ -70,14 +70,14 @@ impl LocalFrame {
             || {
                 let mut c = nalgebra::Matrix3::<f64>::zeros();
                 for n in normals {
-                    let d = dot3(n, &ez);
+                    let d = dot3(n, ez);
                     let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
                     let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
                     c += v * v.transpose();
                 }
                 c
             },
-            || normals.iter().map(|n| dot3(n, &ez)).sum::<f64>(),
+            || normals.iter().map(|n| dot3(n, ez)).sum::<f64>(),
         );
         if s < 0.0 {
             ez = ez.map(|v| -v);
@@ -89,11 +89,11 @@ impl LocalFrame {
         }
         let v = ce.eigenvectors.column(jmax);
         let mut ey = [v[0], v[1], v[2]];
-        let d = dot3(&ey, &ez);
+        let d = dot3(ey, ez);
         ey = [ey[0] - d * ez[0], ey[1] - d * ez[1], ey[2] - d * ez[2]];
-        let l = norm3(&ey);
+        let l = norm3(ey);
         ey = ey.map(|x| x / l);
-        let ex = cross3(&ey, &ez);
+        let ex = cross3(ey, ez);
         Ok(LocalFrame { origin, axes: [ex, ey, ez] })
     }
 }
@@ -184,12 +184,12 @@ impl RulingJoin {
     pub fn end_condition(&self, frame: &LocalFrame, at_end: bool) -> Result<(EndCondition, f64)> {
         let (p, q) = (frame.to_local(&self.p), frame.to_local(&self.q));
         let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-        let len = norm3(&d);
+        let len = norm3(d);
         let mut n = frame.dir_to_local(&self.normal);
         // the plane contains the ruling
-        let k = dot3(&n, &d) / (len * len).max(1e-300);
+        let k = dot3(n, d) / (len * len).max(1e-300);
         n = [n[0] - k * d[0], n[1] - k * d[1], n[2] - k * d[2]];
-        let nl = norm3(&n);
+        let nl = norm3(n);
         if !(len > 0.0) || !(nl > 0.0) || (n[2] / nl).abs() < 0.1 {
             return Err(Error::Geometry("the joint's tangent plane is steep in the segment's frame".into()));
         }
@@ -659,7 +659,7 @@ pub fn fit_segment(
             let on_chain: std::collections::HashSet<usize> = j.samples.iter().copied().collect();
             // a line's end counts where it is one of the chain's samples (a cone's
             // apex ends both of its end rulings: the first join's line takes it)
-            let at_sample = |e: &[f64; 3]| j.samples.iter().any(|&i| points.get(i).is_some_and(|p| norm3(&crate::dual::sub3(p, e)) <= near));
+            let at_sample = |e: &[f64; 3]| j.samples.iter().any(|&i| points.get(i).is_some_and(|p| norm3(crate::dual::sub3(p, e)) <= near));
             for lp in loops.iter_mut() {
                 let inside: Vec<bool> = lp.iter().map(|e| e.0.map_or_else(|| e.3.as_ref().is_some_and(at_sample), |i| on_chain.contains(&i))).collect();
                 let Some((start, len)) = single_run(&inside) else { continue };
@@ -667,7 +667,7 @@ pub fn fit_segment(
                     continue;
                 }
                 let Some(first) = lp[start].0.map(|i| points[i]).or(lp[start].3) else { continue };
-                let (pa, pb) = if norm3(&crate::dual::sub3(&first, &jp)) <= norm3(&crate::dual::sub3(&first, &jq)) { (jp, jq) } else { (jq, jp) };
+                let (pa, pb) = if norm3(crate::dual::sub3(first, jp)) <= norm3(crate::dual::sub3(first, jq)) { (jp, jq) } else { (jq, jp) };
                 let n = lp.len();
                 let mut next = Vec::with_capacity(n - len + 2);
                 for end in [pa, pb] {
@@ -715,8 +715,8 @@ mod tests {
             let phi = 0.3 + 1.5 * j as f64 / m as f64;
             let c = circle(phi);
             let dc = [-1.2 * phi.sin(), 1.2 * phi.cos(), 0.0];
-            let n = cross3(&crate::dual::sub3(&c, &apex), &dc);
-            let n = n.map(|v| v / norm3(&n));
+            let n = cross3(crate::dual::sub3(c, apex), dc);
+            let n = n.map(|v| v / norm3(n));
             for i in 1..=rows {
                 let s = i as f64 / rows as f64;
                 pts.push(place([0, 1, 2].map(|k| apex[k] + s * (c[k] - apex[k]))));
@@ -725,7 +725,7 @@ mod tests {
         }
         // the apex carries the mean normal (it has them all)
         let mean = nrm.iter().skip(1).fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
-        nrm[0] = mean.map(|v| v / norm3(&mean));
+        nrm[0] = mean.map(|v| v / norm3(mean));
         let at = |j: usize, i: usize| 1 + j * rows + (i - 1);
         let mut lp = vec![0];
         lp.extend((1..=rows).map(|i| at(0, i)));
@@ -742,7 +742,7 @@ mod tests {
         assert!(seg.surface().u0().iter().all(|&v| v == 0.0), "{:?}", seg.surface().u0());
         assert_eq!(seg.slab.0, 0.0);
         for p in &seg.patch_world.poles_a {
-            assert!(norm3(&crate::dual::sub3(p, &place(apex))) < 1e-12, "{p:?}");
+            assert!(norm3(crate::dual::sub3(p, place(apex))) < 1e-12, "{p:?}");
         }
         // the trim runs up the first ruling to the apex, along s = 0 and down the
         // last: two entries at s = 0, at the t of their neighbours
@@ -824,8 +824,8 @@ mod tests {
             .map(|(p, st)| {
                 // distance to the ruling of the foot parameter (the line through the patch's ends)
                 let (q0, q1) = (sub.patch_world.eval(0.0, st[1]), sub.patch_world.eval(1.0, st[1]));
-                let r = crate::dual::sub3(&q1, &q0);
-                norm3(&cross3(&crate::dual::sub3(p, &q0), &r)) / norm3(&r)
+                let r = crate::dual::sub3(q1, q0);
+                norm3(cross3(crate::dual::sub3(p, q0), r)) / norm3(r)
             })
             .fold(0.0f64, f64::max);
         assert!((worst - sub.deviation().max).abs() <= 1e-9 * (1.0 + worst), "{worst} {:?}", sub.deviation());
@@ -845,7 +845,7 @@ mod tests {
                 let y = y0 + (y1 - y0) * j as f64 / (nj - 1) as f64;
                 pts.push([x, y, a * y.sin()]);
                 let n = [0.0, -a * y.cos(), 1.0];
-                let l = norm3(&n);
+                let l = norm3(n);
                 nrm.push(n.map(|v| v / l));
             }
         }
@@ -864,10 +864,10 @@ mod tests {
         let (a, y0) = (0.8, 0.3);
         let (pts, nrm, bd) = wave(y0, 1.4, a);
         let n = [0.0, -a * y0.cos(), 1.0];
-        let normal = n.map(|v| v / norm3(&n));
+        let normal = n.map(|v| v / norm3(n));
         let along = {
             let d = [0.0, 1.0, a * y0.cos()];
-            d.map(|v| 0.05 * v / norm3(&d))
+            d.map(|v| 0.05 * v / norm3(d))
         };
         let on = |x: f64| [x + along[0], y0 + along[1], a * y0.sin() + along[2]];
         let on_chain: Vec<usize> = (0..pts.len()).filter(|&i| pts[i][1] == y0).collect();
@@ -881,7 +881,7 @@ mod tests {
         let origin = [0.0, y0, a * y0.sin()];
         for e in [lp, lq] {
             // in the plane to rounding, on the true ruling to the fit's accuracy
-            assert!(dot3(&crate::dual::sub3(&e, &origin), &normal).abs() < 1e-9, "{e:?} off the plane");
+            assert!(dot3(crate::dual::sub3(e, origin), normal).abs() < 1e-9, "{e:?} off the plane");
             assert!((e[1] - y0).abs() < 1e-3, "{e:?} not on the ruling y = {y0}");
         }
         assert!((lp[0] - 0.0).abs() < 1e-9 && (lq[0] - 10.0).abs() < 1e-9, "{lp:?} {lq:?}");
@@ -930,8 +930,8 @@ mod tests {
             for lpt in [lp, lq] {
                 // distance from the ruling at t_e: the line through surface points at x = 0, 10
                 let (s0, s1) = (f.surface().point(te, lp[0]), f.surface().point(te, lq[0]));
-                let r = crate::dual::sub3(&s1, &s0);
-                let d = norm3(&cross3(&crate::dual::sub3(&lpt, &s0), &r)) / norm3(&r);
+                let r = crate::dual::sub3(s1, s0);
+                let d = norm3(cross3(crate::dual::sub3(lpt, s0), r)) / norm3(r);
                 assert!(d < 1e-9, "end ruling is {d} from the shared line");
             }
             // the trim runs along the shared line from one of its ends to the other
@@ -943,7 +943,7 @@ mod tests {
             // the tangent plane along it is the shared plane
             let n = f.surface().normal(te);
             let nw = [0, 1, 2].map(|k| f.frame.axes[0][k] * n[0] + f.frame.axes[1][k] * n[1] + f.frame.axes[2][k] * n[2]);
-            let c = dot3(&nw, &join.normal).abs() / norm3(&nw);
+            let c = dot3(nw, join.normal).abs() / norm3(nw);
             assert!((1.0 - c).abs() < 1e-12, "normals differ: cos = {c}");
         }
         // a join whose plane is not at an end of the slopes is skipped, with the reason
@@ -953,7 +953,7 @@ mod tests {
             q: [10.0, 0.7, a * 0.7f64.sin()],
             normal: {
                 let n = [0.0, -a * 0.7f64.cos(), 1.0];
-                n.map(|v| v / norm3(&n))
+                n.map(|v| v / norm3(n))
             },
             samples: Vec::new(),
             plane_only: false,

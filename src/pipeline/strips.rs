@@ -48,7 +48,7 @@ pub(super) fn twisted_face_strips(
     let surface = RuledPatchSurface::new(stored.patch.clone(), false).ok()?;
     let (d0, d1) = stored.patch.t_domain();
     let size = stored.patch.size();
-    if norm3(&sub3(&surface.point(0.5, d0), &surface.point(0.5, d1))) <= 1e-9 * size {
+    if norm3(sub3(surface.point(0.5, d0), surface.point(0.5, d1))) <= 1e-9 * size {
         return None;
     }
     let t_of: Vec<f64> = seg.source_vertex.iter().map(|&v| uvs.get(v as usize).map_or(f64::NAN, |uv| stored.st_of_uv(*uv)[1])).collect();
@@ -96,7 +96,7 @@ pub(super) fn twisted_face_strips(
         pts.sort_by(|a, b| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
         pts.dedup();
         let (c, nrm) = principal_axis(&pts, false);
-        pts.iter().map(|p| dot3(&sub3(p, &c), &nrm).abs()).fold(0.0, f64::max)
+        pts.iter().map(|p| dot3(sub3(p, c), nrm).abs()).fold(0.0, f64::max)
     };
     // a strip whose samples leave their plane by more than the share of the
     // tolerance (the wall also bends along its length: a strip of length L on a
@@ -169,7 +169,7 @@ pub(super) fn twisted_face_strips(
                 });
                 // vertex weights: a third of each triangle's area
                 let [a, b, c] = l.map(|v| out.points[v as usize]);
-                let area = 0.5 * norm3(&cross3(&sub3(&b, &a), &sub3(&c, &a)));
+                let area = 0.5 * norm3(cross3(sub3(b, a), sub3(c, a)));
                 for v in l {
                     out.weights[v as usize] += area / 3.0;
                 }

@@ -9,6 +9,7 @@ use super::run::{SegmentResult, SegmentSamples};
 use super::segment_fit::FittedSegment;
 use crate::dual::DevelopableType3;
 use crate::fit::{foot_point, foot_point_global, DeviationStats};
+use crate::geom::{dist, dot, sub};
 
 /// The point of the ruling at `t` with local `x`, from `(u₀, u₀', u₀'')` in `a` and
 /// the same of `u₁` in `b` (MATH.md §2).
@@ -16,23 +17,12 @@ fn ruling_point(a: &[f64; 3], b: &[f64; 3], t: f64, x: f64) -> [f64; 3] {
     [x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]
 }
 
-fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    let d = sub(a, b);
-    dot(&d, &d).sqrt()
-}
-
 /// Distance from `p` to the segment `a`–`b`.
 pub(super) fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let ab = sub(b, a);
-    let l2 = dot(&ab, &ab);
-    let s = if l2 > 0.0 { (dot(&sub(p, a), &ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    dist(p, &[a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
+    let l2 = dot(ab, ab);
+    let s = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    dist(p, [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
 }
 
 /// Distance from `p` to the chords of closed loops (first point not repeated).
@@ -118,7 +108,7 @@ impl<'a> CurvedFace<'a> {
                 let (a, b) = (face.trim[i], face.trim[(i + 1) % n]);
                 let m = face.at([0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
                 let (ca, cb) = (face.corners[i], face.corners[(i + 1) % n]);
-                dist(&m, &[0.5 * (ca[0] + cb[0]), 0.5 * (ca[1] + cb[1]), 0.5 * (ca[2] + cb[2])])
+                dist(m, [0.5 * (ca[0] + cb[0]), 0.5 * (ca[1] + cb[1]), 0.5 * (ca[2] + cb[2])])
             })
             .collect();
         face
@@ -136,7 +126,7 @@ impl<'a> CurvedFace<'a> {
         let (a, b, _) = self.f.surface().ders2_fast(t, usize::MAX);
         let r = [1.0, -b[1], b[0] - t * b[1]];
         let x0 = [0.0, -a[1], a[0] - t * a[1]];
-        let x = dot(&sub(p, &x0), &r) / dot(&r, &r);
+        let x = dot(sub(p, x0), r) / dot(r, r);
         let (lo, hi) = self.f.slab;
         self.test.inside([(x - lo) / (hi - lo), t])
     }
@@ -164,7 +154,7 @@ impl<'a> CurvedFace<'a> {
                 continue;
             }
             let (qa, qb) = (self.trim[i], self.trim[(i + 1) % n]);
-            let g = |l: f64| dist(p, &self.at([qa[0] + l * (qb[0] - qa[0]), qa[1] + l * (qb[1] - qa[1])]));
+            let g = |l: f64| dist(p, self.at([qa[0] + l * (qb[0] - qa[0]), qa[1] + l * (qb[1] - qa[1])]));
             // the best of nine, then golden sections around it
             best = best.min(crate::minimize::sampled_min(&g, 0.0, 1.0, 8).1);
         }
@@ -369,10 +359,10 @@ struct PlanarFace {
 impl PlanarFace {
     fn new(origin: [f64; 3], normal: [f64; 3], outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], exact_arcs: bool) -> Self {
         let seed = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-        let u = crate::dual::cross3(&normal, &seed);
-        let u = u.map(|c| c / crate::dual::norm3(&u));
-        let v = crate::dual::cross3(&normal, &u);
-        let flat = |l: &[[f64; 3]]| l.iter().map(|p| [dot(&sub(p, &origin), &u), dot(&sub(p, &origin), &v)]).collect::<Vec<_>>();
+        let u = crate::dual::cross3(normal, seed);
+        let u = u.map(|c| c / crate::dual::norm3(u));
+        let v = crate::dual::cross3(normal, u);
+        let flat = |l: &[[f64; 3]]| l.iter().map(|p| [dot(sub(p, origin), u), dot(sub(p, origin), v)]).collect::<Vec<_>>();
         let mut loops = vec![flat(outline)];
         loops.extend(holes.iter().map(|h| flat(h)));
         let test = PolygonTest::new(&loops.iter().map(|l| l.as_slice()).collect::<Vec<_>>());
@@ -393,9 +383,9 @@ impl PlanarFace {
     }
 
     fn distance(&self, p: &[f64; 3]) -> f64 {
-        let w = sub(p, &self.origin);
-        let h = dot(&w, &self.normal);
-        let q = [dot(&w, &self.axes[0]), dot(&w, &self.axes[1])];
+        let w = sub(p, self.origin);
+        let h = dot(w, self.normal);
+        let q = [dot(w, self.axes[0]), dot(w, self.axes[1])];
         if self.test.inside(q) {
             return h.abs();
         }
@@ -440,12 +430,12 @@ fn densified(lp: &[[f64; 3]]) -> Vec<[f64; 3]> {
     let collinear = |a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]| {
         let (u, v) = (sub(b, a), sub(c, b));
         let cr = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-        let (lu, lv) = (dot(&u, &u).sqrt(), dot(&v, &v).sqrt());
-        lu > 0.0 && lv > 0.0 && dot(&u, &v) > 0.0 && dot(&cr, &cr).sqrt() <= 1e-9 * lu * lv
+        let (lu, lv) = (dot(u, u).sqrt(), dot(v, v).sqrt());
+        lu > 0.0 && lv > 0.0 && dot(u, v) > 0.0 && dot(cr, cr).sqrt() <= 1e-9 * lu * lv
     };
     // a segment much longer than the loop's usual spacing is a line edge sampled at
     // its ends (the reader samples curves densely: 96 points a turn of a circle)
-    let mut lengths: Vec<f64> = (0..n).map(|i| dot(&sub(&lp[(i + 1) % n], &lp[i]), &sub(&lp[(i + 1) % n], &lp[i])).sqrt()).collect();
+    let mut lengths: Vec<f64> = (0..n).map(|i| dot(sub(lp[(i + 1) % n], lp[i]), sub(lp[(i + 1) % n], lp[i])).sqrt()).collect();
     let long = {
         lengths.sort_by(f64::total_cmp);
         8.0 * lengths[n / 2]

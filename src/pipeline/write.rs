@@ -217,7 +217,7 @@ pub(crate) fn write_outputs(
                     let mean_t = boundary.iter().map(|p| p[1]).sum::<f64>() / boundary.len() as f64;
                     let m = seg.normals.iter().fold([0.0; 3], |a, n| [a[0] + n[0], a[1] + n[1], a[2] + n[2]]);
                     let facing =
-                        crate::ruled_face::RuledPatchSurface::new(f.patch_world.clone(), false).ok().and_then(|sf| sf.normal(mean_t)).map(|n| dot3(&n, &m));
+                        crate::ruled_face::RuledPatchSurface::new(f.patch_world.clone(), false).ok().and_then(|sf| sf.normal(mean_t)).map(|n| dot3(n, m));
                     if input.cad.is_some() && facing.is_some_and(|d| d < 0.0) {
                         let mut patch = f.patch_world.clone();
                         std::mem::swap(&mut patch.poles_a, &mut patch.poles_b);

@@ -40,7 +40,7 @@ pub(crate) struct View3 {
 
 impl View3 {
     pub(super) fn apply(&self, p: &[f64; 3]) -> [f64; 3] {
-        [dot3(&self.r[0], p), dot3(&self.r[1], p), dot3(&self.r[2], p)]
+        [dot3(self.r[0], p), dot3(self.r[1], p), dot3(self.r[2], p)]
     }
     /// Turned by `yaw` about screen y, then `pitch` about screen x.
     pub(super) fn turned(&self, yaw: f64, pitch: f64) -> View3 {
@@ -78,8 +78,8 @@ impl Views {
             [v[0], v[1], v[2]]
         };
         let (ex, ey) = (col(idx[0]), col(idx[1]));
-        let ez = cross3(&ex, &ey);
-        let ok = [ex, ey, ez].iter().all(|v| v.iter().all(|x| x.is_finite())) && norm3(&ez) > 0.5;
+        let ez = cross3(ex, ey);
+        let ok = [ex, ey, ez].iter().all(|v| v.iter().all(|x| x.is_finite())) && norm3(ez) > 0.5;
         let top = View3 { r: if ok { [ex, ey, ez] } else { [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] } };
         let oblique = top.turned(30f64.to_radians(), 35f64.to_radians());
         let back = top.turned(210f64.to_radians(), -35f64.to_radians());
@@ -181,7 +181,7 @@ pub(crate) fn decimate(s: &SegmentView, budget: usize) -> DrawMesh {
         .iter()
         .map(|t| {
             let p = t.map(|v| s.points[v as usize]);
-            0.5 * norm3(&cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0])))
+            0.5 * norm3(cross3(sub3(p[1], p[0]), sub3(p[2], p[0])))
         })
         .sum();
     let Some((lo, _)) = bbox3(&s.points) else { return DrawMesh { points: vec![], deviation: vec![], triangles: vec![] } };
@@ -318,7 +318,7 @@ pub(crate) fn stratified_subset(
         .step_by(stride)
         .map(|t| {
             let p = t.map(|v| points[v as usize]);
-            0.5 * norm3(&cross3(&sub3(&p[1], &p[0]), &sub3(&p[2], &p[0])))
+            0.5 * norm3(cross3(sub3(p[1], p[0]), sub3(p[2], p[0])))
         })
         .filter(|a| a.is_finite())
         .sum();
@@ -447,7 +447,7 @@ pub(crate) fn sorted_triangles(segs: &[SegmentView], view: &View3, fr: &Frame2) 
     // clockwise on screen, outward for consistently oriented input) are drawn as if a
     // hundredth of the model's size nearer, so the near face wins.
     let all_pts: Vec<[f64; 3]> = segs.iter().flat_map(|s| s.points.iter().copied()).collect();
-    let bias = bbox3(&all_pts).map_or(0.0, |(lo, hi)| 0.01 * norm3(&sub3(&hi, &lo)));
+    let bias = bbox3(&all_pts).map_or(0.0, |(lo, hi)| 0.01 * norm3(sub3(hi, lo)));
     let mut all = Vec::new();
     for ((si, s), budget) in segs.iter().enumerate().zip(budgets(segs)) {
         let m = decimate(s, budget);
@@ -457,8 +457,8 @@ pub(crate) fn sorted_triangles(segs: &[SegmentView], view: &View3, fr: &Frame2) 
             if q.iter().flatten().any(|v| !v.is_finite()) {
                 continue;
             }
-            let n = cross3(&sub3(&q[1], &q[0]), &sub3(&q[2], &q[0]));
-            let l = norm3(&n);
+            let n = cross3(sub3(q[1], q[0]), sub3(q[2], q[0]));
+            let l = norm3(n);
             let nz = if l > 0.0 { (n[2] / l).abs() } else { 0.0 };
             let depth = (q[0][2] + q[1][2] + q[2][2]) / 3.0 + if n[2] > 0.0 { bias } else { 0.0 };
             let dev = t.iter().map(|&v| m.deviation[v as usize]).fold(f64::NAN, |a, d| {

@@ -5,23 +5,7 @@ use super::neighbours::chain_edges;
 use super::*;
 use crate::error::Error;
 use crate::estimate::{estimate, unit, EstimateOptions};
-
-fn strip(nx: usize, ny: usize, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
-    let mut m = Mesh::default();
-    for j in 0..=ny {
-        for i in 0..=nx {
-            m.positions.push(f(i as f64 / nx as f64, j as f64 / ny as f64));
-        }
-    }
-    let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
-    for j in 0..ny {
-        for i in 0..nx {
-            m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
-    m
-}
+use crate::mesh::grid;
 
 #[test]
 fn segment_frame_roundtrip() {
@@ -38,7 +22,7 @@ fn segment_frame_roundtrip() {
 
 #[test]
 fn segment_plane_is_one_planar_face() {
-    let m = strip(8, 8, |u, v| [u, v, 0.1 * u]);
+    let m = grid(8, 8, |u, v| [u, v, 0.1 * u]);
     let e = estimate(&m, &EstimateOptions::default()).unwrap();
     let s = segment(&m, &e, &SegmentOptions::default()).unwrap();
     assert_eq!(s.segments.len(), 1);
@@ -50,7 +34,7 @@ fn segment_plane_is_one_planar_face() {
 
 #[test]
 fn segment_cylinder_strip_is_curved_with_monotone_t() {
-    let m = strip(20, 6, |u, v| {
+    let m = grid(20, 6, |u, v| {
         let a = u * 1.5;
         [4.0 * v, a.sin(), -a.cos()]
     });
@@ -69,8 +53,8 @@ fn segment_cylinder_strip_is_curved_with_monotone_t() {
 
 #[test]
 fn segment_rejects_foreign_estimates() {
-    let m = strip(4, 4, |u, v| [u, v, 0.0]);
-    let m2 = strip(5, 4, |u, v| [u, v, 0.0]);
+    let m = grid(4, 4, |u, v| [u, v, 0.0]);
+    let m2 = grid(5, 4, |u, v| [u, v, 0.0]);
     let e = estimate(&m2, &EstimateOptions::default()).unwrap();
     assert!(matches!(segment(&m, &e, &SegmentOptions::default()), Err(Error::DimensionMismatch { .. })));
     assert!(matches!(segment(&Mesh::default(), &e, &SegmentOptions::default()), Err(Error::Geometry(_))));

@@ -132,10 +132,10 @@ impl SheetDevelopment {
             }
             for j in &ns.joins {
                 let Some(seg) = ns.join_segment(j, j.a) else { continue };
-                let (p, q) = (add(&seg[0], &tau[j.a]), add(&seg[1], &tau[j.a]));
+                let (p, q) = (add(seg[0], tau[j.a]), add(seg[1], tau[j.a]));
                 if let Some(sb) = ns.join_segment(j, j.b) {
-                    let mis = norm(&sub(&add(&sb[0], &tau[j.b]), &p)).max(norm(&sub(&add(&sb[1], &tau[j.b]), &q)));
-                    if mis > 1e-9 * norm(&sub(&q, &p)) {
+                    let mis = norm(sub(add(sb[0], tau[j.b]), p)).max(norm(sub(add(sb[1], tau[j.b]), q)));
+                    if mis > 1e-9 * norm(sub(q, p)) {
                         notes.push(format!("solid {}: a join closing a cycle misses by {mis:.3e}; left open", sheet.solid));
                         continue;
                     }
@@ -268,9 +268,9 @@ impl SheetDevelopment {
             let mut straight = Vec::new();
             for piece in &ns.pieces {
                 let NeutralPiece::Flat(_, pl) = piece else { continue };
-                let s = super::cross(&pl.normal, &axis);
-                let s = scale(&s, 1.0 / norm(&s).max(1e-300));
-                let (a, b) = pl.outline.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(dot(p, &s)), b.max(dot(p, &s))));
+                let s = super::cross(pl.normal, axis);
+                let s = scale(s, 1.0 / norm(s).max(1e-300));
+                let (a, b) = pl.outline.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(dot(p, s)), b.max(dot(p, s))));
                 straight.push(b - a);
             }
             let formula = straight.iter().sum::<f64>() + allowance_sum;

@@ -11,7 +11,8 @@
 //! a leg and the skin of its bend share the tangent line), as they would be in a
 //! solid modelled in one piece. Solids that overlap or touch along part of a face
 //! only are left as they are.
-use super::{dot, norm, sub};
+use super::{dot, sub};
+use crate::geom::dist;
 use crate::io::step_in::{CadModel, SurfaceKind};
 
 /// The faces of `model` after merging the solids that touch face to face where
@@ -34,7 +35,7 @@ pub fn merge_touching_solids(model: &CadModel, continues: impl Fn(usize, usize) 
             }
             let SurfaceKind::Plane { normal: nb, origin: ob } = &fb.kind else { continue };
             let opposite = dot(na, nb) < -1.0 + 1e-9;
-            let coplanar = dot(na, &sub(ob, oa)).abs() <= eps;
+            let coplanar = dot(na, sub(ob, oa)).abs() <= eps;
             if opposite && coplanar && same_boundary(&fa.boundary, &fb.boundary, eps) && continues(a, b) {
                 touching.push((a, b));
             }
@@ -153,14 +154,10 @@ fn loop_segments(l: &[[f64; 3]]) -> impl Iterator<Item = (&[f64; 3], &[f64; 3])>
     (0..l.len()).map(move |i| (&l[i], &l[(i + 1) % l.len()]))
 }
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    norm(&sub(a, b))
-}
-
 /// Distance from `p` to the segment `s`–`t`.
 fn point_segment(p: &[f64; 3], s: &[f64; 3], t: &[f64; 3]) -> f64 {
     let d = sub(t, s);
-    let dd = dot(&d, &d);
-    let u = if dd > 0.0 { (dot(&sub(p, s), &d) / dd).clamp(0.0, 1.0) } else { 0.0 };
-    dist(p, &[s[0] + u * d[0], s[1] + u * d[1], s[2] + u * d[2]])
+    let dd = dot(d, d);
+    let u = if dd > 0.0 { (dot(sub(p, s), d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+    dist(p, [s[0] + u * d[0], s[1] + u * d[1], s[2] + u * d[2]])
 }

@@ -48,8 +48,12 @@
 //! to STEP is the unmoved one and then has steps of `|1 − 2K|·T` there; the report
 //! says so.
 use crate::develop::{Ruled, RulingFrame};
+use crate::geom::{add, axpy, bbox2, cross, dot, norm, scale, sub, unit};
 use crate::io::step_in::{CadFace, CadModel, SurfaceKind};
 use std::collections::{BTreeMap, HashMap, VecDeque};
+
+/// The box of no points: it overlaps nothing.
+const EMPTY_BOX: ([f64; 2], [f64; 2]) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
 
 mod develop;
 mod merge;
@@ -280,7 +284,7 @@ impl Bend {
         self.theta.1 - self.theta.0
     }
     fn v(&self) -> [f64; 3] {
-        cross(&self.axis, &self.u)
+        cross(self.axis, self.u)
     }
 }
 
@@ -307,35 +311,10 @@ pub struct SheetSolid {
 
 // ---------------------------------------------------------------- vectors
 
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn scale(a: &[f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn axpy(a: &[f64; 3], s: f64, b: &[f64; 3]) -> [f64; 3] {
-    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
-}
-fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn norm(a: &[f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-fn unit(a: &[f64; 3]) -> Option<[f64; 3]> {
-    let l = norm(a);
-    (l > 0.0 && l.is_finite()).then(|| scale(a, 1.0 / l))
-}
 /// Component of `p − c` orthogonal to the unit axis `a`.
 fn radial(p: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> [f64; 3] {
     let d = sub(p, c);
-    axpy(&d, -dot(&d, a), a)
+    axpy(d, -dot(d, a), a)
 }
 
 // ---------------------------------------------------------------- face geometry
@@ -369,7 +348,7 @@ struct FaceInfo<'a> {
 }
 
 fn loop_length(l: &[[f64; 3]]) -> f64 {
-    (0..l.len()).map(|i| norm(&sub(&l[(i + 1) % l.len()], &l[i]))).sum()
+    (0..l.len()).map(|i| norm(sub(l[(i + 1) % l.len()], l[i]))).sum()
 }
 
 fn face_points(f: &CadFace) -> impl Iterator<Item = &[f64; 3]> {
@@ -379,12 +358,8 @@ fn face_points(f: &CadFace) -> impl Iterator<Item = &[f64; 3]> {
 /// An orthonormal pair spanning the plane orthogonal to the unit vector `n`.
 fn plane_frame(n: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
     let t = if n[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-    let e1 = unit(&axpy(&t, -dot(&t, n), n)).unwrap_or([0.0, 1.0, 0.0]);
-    (e1, cross(n, &e1))
-}
-
-fn bbox2(pts: impl Iterator<Item = [f64; 2]>) -> ([f64; 2], [f64; 2]) {
-    pts.fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]))
+    let e1 = unit(axpy(t, -dot(t, n), n)).unwrap_or([0.0, 1.0, 0.0]);
+    (e1, cross(n, e1))
 }
 
 /// Overlap of two intervals relative to the smaller one.
@@ -421,21 +396,21 @@ fn plane_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
     }
     let exact = c < -PARALLEL_ANGLE_TOL.cos();
     let (e1, e2) = plane_frame(ni);
-    let proj = |p: &[f64; 3]| [dot(&sub(p, oi), &e1), dot(&sub(p, oi), &e2)];
-    let (la, ha) = bbox2(face_points(fi.face).map(proj));
-    let (lb, hb) = bbox2(face_points(fj.face).map(proj));
+    let proj = |p: &[f64; 3]| [dot(sub(p, oi), e1), dot(sub(p, oi), e2)];
+    let (la, ha) = bbox2(face_points(fi.face).map(proj)).unwrap_or(EMPTY_BOX);
+    let (lb, hb) = bbox2(face_points(fj.face).map(proj)).unwrap_or(EMPTY_BOX);
     if overlap_frac((la[0], ha[0]), (lb[0], hb[0])) <= 1e-6 || overlap_frac((la[1], ha[1]), (lb[1], hb[1])) <= 1e-6 {
         return None;
     }
     let mut dmin = f64::INFINITY;
     let mut dmax = f64::NEG_INFINITY;
     for p in face_points(fj.face) {
-        let d = -dot(ni, &sub(p, oi));
+        let d = -dot(ni, sub(p, oi));
         dmin = dmin.min(d);
         dmax = dmax.max(d);
     }
     for p in face_points(fi.face) {
-        let d = -dot(nj, &sub(p, oj));
+        let d = -dot(nj, sub(p, oj));
         dmin = dmin.min(d);
         dmax = dmax.max(d);
     }
@@ -453,26 +428,26 @@ fn cylinder_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
     }
     // j's semi-angle about i's axis direction
     let al_j = if dot(ai, aj) < 0.0 { -al_j } else { *al_j };
-    if (al_i - al_j).abs() > PARALLEL_ANGLE_TOL || norm(&radial(cj, ci, ai)) > eps + 1e-9 * ri.max(*rj) {
+    if (al_i - al_j).abs() > PARALLEL_ANGLE_TOL || norm(radial(cj, ci, ai)) > eps + 1e-9 * ri.max(*rj) {
         return None;
     }
     // radii of both at i's origin; opposite cones of one family are cos(α)·Δρ apart
-    let rj0 = rj + dot(&sub(ci, cj), ai) * al_j.tan();
+    let rj0 = rj + dot(sub(ci, cj), ai) * al_j.tan();
     let (r_in, r_out) = if *vi { (rj0, *ri) } else { (*ri, rj0) };
     if !(r_out > r_in + eps) {
         return None;
     }
     let mean_dir = |f: &FaceInfo| {
-        let s = f.face.samples.points.iter().fold([0.0; 3], |s, p| add(&s, &unit(&radial(p, ci, ai)).unwrap_or([0.0; 3])));
-        unit(&s)
+        let s = f.face.samples.points.iter().fold([0.0; 3], |s, p| add(s, unit(radial(p, ci, ai)).unwrap_or([0.0; 3])));
+        unit(s)
     };
     match (mean_dir(fi), mean_dir(fj)) {
-        (Some(a), Some(b)) if dot(&a, &b) > 0.0 => {}
+        (Some(a), Some(b)) if dot(a, b) > 0.0 => {}
         _ => return None,
     }
     let axial = |f: &FaceInfo| {
         face_points(f.face).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            let x = dot(&sub(p, ci), ai);
+            let x = dot(sub(p, ci), ai);
             (lo.min(x), hi.max(x))
         })
     };
@@ -487,14 +462,14 @@ fn cylinder_pair(fi: &FaceInfo, fj: &FaceInfo, eps: f64) -> Option<Pair> {
 fn tangent(a: &Geo, b: &Geo, eps: f64) -> bool {
     let par = PARALLEL_ANGLE_TOL.cos();
     match (a, b) {
-        (Geo::Plane { o: oa, n: na }, Geo::Plane { o: ob, n: nb }) => dot(na, nb) > par && dot(na, &sub(ob, oa)).abs() < eps,
+        (Geo::Plane { o: oa, n: na }, Geo::Plane { o: ob, n: nb }) => dot(na, nb) > par && dot(na, sub(ob, oa)).abs() < eps,
         (Geo::Plane { o, n }, Geo::Cyl { c, a, r, alpha, .. }) | (Geo::Cyl { c, a, r, alpha, .. }, Geo::Plane { o, n }) => {
             if *alpha == 0.0 {
-                dot(n, a).abs() < PARALLEL_ANGLE_TOL && (dot(n, &sub(c, o)).abs() - r).abs() < eps + 1e-9 * r
+                dot(n, a).abs() < PARALLEL_ANGLE_TOL && (dot(n, sub(c, o)).abs() - r).abs() < eps + 1e-9 * r
             } else {
                 // a plane along a ruling: through the apex, at the semi-angle to the axis
                 let apex = axpy(c, -r / alpha.tan(), a);
-                (dot(n, a).abs() - alpha.sin().abs()).abs() < PARALLEL_ANGLE_TOL && dot(n, &sub(&apex, o)).abs() < eps
+                (dot(n, a).abs() - alpha.sin().abs()).abs() < PARALLEL_ANGLE_TOL && dot(n, sub(apex, o)).abs() < eps
             }
         }
         (Geo::Other, _) | (_, Geo::Other) => false,
@@ -505,10 +480,10 @@ fn tangent(a: &Geo, b: &Geo, eps: f64) -> bool {
             if *al1 != 0.0 || *al2 != 0.0 {
                 // faces of one cone
                 let al2 = if dot(a1, a2) < 0.0 { -al2 } else { *al2 };
-                let r20 = r2 + dot(&sub(c1, c2), a1) * al2.tan();
-                return (al1 - al2).abs() < PARALLEL_ANGLE_TOL && norm(&radial(c2, c1, a1)) < eps && (r20 - r1).abs() < eps;
+                let r20 = r2 + dot(sub(c1, c2), a1) * al2.tan();
+                return (al1 - al2).abs() < PARALLEL_ANGLE_TOL && norm(radial(c2, c1, a1)) < eps && (r20 - r1).abs() < eps;
             }
-            let d = norm(&radial(c2, c1, a1));
+            let d = norm(radial(c2, c1, a1));
             let tol = eps + 1e-9 * r1.max(*r2);
             (d - (r1 + r2)).abs() < tol || (d - (r1 - r2).abs()).abs() < tol
         }
@@ -564,12 +539,12 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
             SurfaceKind::Plane { origin, normal } => Geo::Plane { o: *origin, n: unit(normal).unwrap_or(*normal) },
             SurfaceKind::Cylinder { origin, axis, radius } => {
                 let a = unit(axis).unwrap_or(*axis);
-                let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, &radial(p, origin, &a))).sum();
+                let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, radial(p, origin, &a))).sum();
                 Geo::Cyl { c: *origin, a, r: *radius, alpha: 0.0, convex: s > 0.0 }
             }
             SurfaceKind::Cone { origin, axis, radius, semi_angle } => {
                 let a = unit(axis).unwrap_or(*axis);
-                let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, &radial(p, origin, &a))).sum();
+                let s: f64 = face.samples.points.iter().zip(&face.samples.normals).map(|(p, n)| dot(n, radial(p, origin, &a))).sum();
                 Geo::Cyl { c: *origin, a, r: *radius, alpha: *semi_angle, convex: s > 0.0 }
             }
             _ => Geo::Other,
@@ -583,7 +558,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
     let (lo, hi) = infos.iter().flat_map(|f| face_points(f.face)).fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(lo, hi), p| {
         ([lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])], [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])])
     });
-    let size = norm(&sub(&hi, &lo));
+    let size = norm(sub(hi, lo));
     let eps = 1e-7 * size;
     let local: HashMap<usize, usize> = infos.iter().enumerate().map(|(k, f)| (f.index, k)).collect();
     // groups of tangentially connected faces
@@ -759,18 +734,18 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
         }
         let r_out = r + nearest[&k].0 / alpha.cos();
         let fi = infos[ki].face;
-        let centroid = fi.samples.points.iter().fold([0.0; 3], |s, p| add(&s, p));
-        let u = unit(&radial(&scale(&centroid, 1.0 / fi.samples.points.len().max(1) as f64), &c, &a))
+        let centroid = fi.samples.points.iter().fold([0.0; 3], add);
+        let u = unit(radial(&scale(centroid, 1.0 / fi.samples.points.len().max(1) as f64), &c, &a))
             .ok_or_else(|| SheetError::Unsupported { solid, reason: format!("bend face {} has no samples", fi.id) })?;
-        let v = cross(&a, &u);
+        let v = cross(a, u);
         let loops: Vec<Vec<[f64; 2]>> = fi
             .boundary
             .iter()
             .map(|l| {
                 l.iter()
                     .map(|p| {
-                        let d = sub(p, &c);
-                        [dot(&d, &v).atan2(dot(&d, &u)), dot(&d, &a) / alpha.cos()]
+                        let d = sub(p, c);
+                        [dot(d, v).atan2(dot(d, u)), dot(d, a) / alpha.cos()]
                     })
                     .collect()
             })
@@ -851,7 +826,7 @@ pub fn analyse_solid(model: &CadModel, solid: usize, opts: &SheetOptions) -> Res
 /// orientation) or share no stretch of boundary.
 fn coplanar_edge(a: &CadFace, b: &CadFace, eps: f64) -> Option<[[f64; 3]; 2]> {
     let (SurfaceKind::Plane { origin: oa, normal: na }, SurfaceKind::Plane { origin: ob, normal: nb }) = (&a.kind, &b.kind) else { return None };
-    if dot(na, nb) < 1.0 - 1e-9 || dot(na, &sub(ob, oa)).abs() > eps {
+    if dot(na, nb) < 1.0 - 1e-9 || dot(na, sub(ob, oa)).abs() > eps {
         return None;
     }
     let on_b = |p: &[f64; 3]| {
@@ -859,9 +834,9 @@ fn coplanar_edge(a: &CadFace, b: &CadFace, eps: f64) -> Option<[[f64; 3]; 2]> {
             (0..l.len()).any(|i| {
                 let (s, t) = (&l[i], &l[(i + 1) % l.len()]);
                 let d = sub(t, s);
-                let dd = dot(&d, &d);
-                let u = if dd > 0.0 { (dot(&sub(p, s), &d) / dd).clamp(0.0, 1.0) } else { 0.0 };
-                norm(&sub(p, &axpy(s, u, &d))) <= eps
+                let dd = dot(d, d);
+                let u = if dd > 0.0 { (dot(sub(p, s), d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+                norm(sub(p, axpy(s, u, d))) <= eps
             })
         })
     };
@@ -870,7 +845,7 @@ fn coplanar_edge(a: &CadFace, b: &CadFace, eps: f64) -> Option<[[f64; 3]; 2]> {
     let mut best: Option<([f64; 3], [f64; 3], f64)> = None;
     for (i, p) in shared.iter().enumerate() {
         for q in &shared[i + 1..] {
-            let d = norm(&sub(q, p));
+            let d = norm(sub(q, p));
             if best.is_none_or(|b| d > b.2) {
                 best = Some((*p, *q, d));
             }
@@ -904,16 +879,16 @@ pub struct NeutralCylinder {
 
 impl NeutralCylinder {
     fn v(&self) -> [f64; 3] {
-        cross(&self.axis, &self.u)
+        cross(self.axis, self.u)
     }
     fn radial_dir(&self, t: f64) -> [f64; 3] {
         let (s, c) = t.sin_cos();
-        add(&scale(&self.u, c), &scale(&self.v(), s))
+        add(scale(self.u, c), scale(self.v(), s))
     }
     /// The point `X(θ, x)`.
     pub fn point(&self, t: f64, x: f64) -> [f64; 3] {
         let (sa, ca) = self.semi_angle.sin_cos();
-        add(&axpy(&self.origin, self.radius + x * sa, &self.radial_dir(t)), &scale(&self.axis, x * ca))
+        add(axpy(self.origin, self.radius + x * sa, self.radial_dir(t)), scale(self.axis, x * ca))
     }
     /// The axial extent of the region on the ruling `θ = t` (the region's vertices
     /// on that ruling; for an end ruling, the tangent line).
@@ -926,7 +901,7 @@ impl NeutralCylinder {
     }
     /// The same cylinder moved by `d`.
     pub fn translated(&self, d: &[f64; 3]) -> Self {
-        Self { origin: add(&self.origin, d), ..self.clone() }
+        Self { origin: add(self.origin, d), ..self.clone() }
     }
 }
 
@@ -938,14 +913,14 @@ impl Ruled for NeutralCylinder {
         let (s, c) = t.sin_cos();
         let (sa, ca) = self.semi_angle.sin_cos();
         let v = self.v();
-        let e = add(&scale(&self.u, c), &scale(&v, s));
-        let de = add(&scale(&self.u, -s), &scale(&v, c));
+        let e = add(scale(self.u, c), scale(v, s));
+        let de = add(scale(self.u, -s), scale(v, c));
         RulingFrame {
-            point: add(&axpy(&self.origin, self.radius + x * sa, &e), &scale(&self.axis, x * ca)),
-            point_dt: scale(&de, self.radius + x * sa),
-            ruling: add(&scale(&e, sa), &scale(&self.axis, ca)),
-            ruling_dt: scale(&de, sa),
-            normal: add(&scale(&e, ca), &scale(&self.axis, -sa)),
+            point: add(axpy(self.origin, self.radius + x * sa, e), scale(self.axis, x * ca)),
+            point_dt: scale(de, self.radius + x * sa),
+            ruling: add(scale(e, sa), scale(self.axis, ca)),
+            ruling_dt: scale(de, sa),
+            normal: add(scale(e, ca), scale(self.axis, -sa)),
         }
     }
 }
@@ -969,7 +944,7 @@ impl NeutralPlane {
     /// The same plane moved by `d`.
     pub fn translated(&self, d: &[f64; 3]) -> Self {
         let mv = |l: &Vec<[f64; 3]>| l.iter().map(|p| add(p, d)).collect::<Vec<_>>();
-        Self { outline: mv(&self.outline), holes: self.holes.iter().map(mv).collect(), origin: add(&self.origin, d), ..self.clone() }
+        Self { outline: mv(&self.outline), holes: self.holes.iter().map(mv).collect(), origin: add(self.origin, d), ..self.clone() }
     }
 }
 
@@ -1030,11 +1005,11 @@ pub fn neutral_depth(inner_skin: u8, k: f64, t: f64) -> f64 {
 /// the cylinder of radius `big_r`, keeping its angle and axial position.
 pub fn map_radially(p: &[f64; 3], c: &[f64; 3], a: &[f64; 3], big_r: f64) -> [f64; 3] {
     let rad = radial(p, c, a);
-    let r = norm(&rad);
+    let r = norm(rad);
     if r == 0.0 {
         return *p;
     }
-    axpy(&sub(p, &rad), big_r / r, &rad)
+    axpy(sub(p, rad), big_r / r, rad)
 }
 
 impl NeutralSurface {
@@ -1052,9 +1027,9 @@ impl NeutralSurface {
         let mut owner: HashMap<usize, usize> = HashMap::new();
         for (i, f) in sheet.flats.iter().enumerate() {
             let depth = neutral_depth(f.inner_skin, k, t);
-            let d = scale(&f.normal, -depth);
+            let d = scale(f.normal, -depth);
             let face = &model.faces[f.face];
-            let mv = |l: &Vec<[f64; 3]>| l.iter().map(|p| add(p, &d)).collect::<Vec<_>>();
+            let mv = |l: &Vec<[f64; 3]>| l.iter().map(|p| add(p, d)).collect::<Vec<_>>();
             let outline = face.boundary.first().map(mv).unwrap_or_default();
             let holes = face.boundary.iter().skip(1).map(mv).collect();
             if f.conflicting_bends && (k - 0.5).abs() > 1e-12 {
@@ -1070,7 +1045,7 @@ impl NeutralSurface {
             for p in &f.partners {
                 owner.insert(*p, pieces.len());
             }
-            pieces.push(NeutralPiece::Flat(i, NeutralPlane { outline, holes, normal: f.normal, origin: add(&f.origin, &d), depth }));
+            pieces.push(NeutralPiece::Flat(i, NeutralPlane { outline, holes, normal: f.normal, origin: add(f.origin, d), depth }));
         }
         for (i, b) in sheet.bends.iter().enumerate() {
             owner.insert(b.inner_face, pieces.len());
@@ -1090,7 +1065,7 @@ impl NeutralSurface {
             ));
         }
         // joins between pieces whose faces share an edge
-        let size = model.bbox().map(|(lo, hi)| norm(&sub(&hi, &lo))).unwrap_or(1.0);
+        let size = model.bbox().map(|(lo, hi)| norm(sub(hi, lo))).unwrap_or(1.0);
         let eps = 1e-6 * size;
         let mut joins: Vec<NeutralJoin> = Vec::new();
         let mut seen = std::collections::HashSet::new();
@@ -1107,15 +1082,15 @@ impl NeutralSurface {
                     let NeutralPiece::Bend(bi, cyl) = &pieces[piece] else { return None };
                     let b = &sheet.bends[*bi];
                     let on_other = |p: &[f64; 3]| match &model.faces[other].kind {
-                        SurfaceKind::Plane { origin, normal } => dot(normal, &sub(p, origin)).abs() < eps,
+                        SurfaceKind::Plane { origin, normal } => dot(normal, sub(p, origin)).abs() < eps,
                         SurfaceKind::Cylinder { origin, axis, radius } => {
                             let a = unit(axis).unwrap_or(*axis);
-                            (norm(&radial(p, origin, &a)) - radius).abs() < eps
+                            (norm(radial(p, origin, &a)) - radius).abs() < eps
                         }
                         SurfaceKind::Cone { origin, axis, radius, semi_angle } => {
                             let a = unit(axis).unwrap_or(*axis);
-                            let want = radius + dot(&sub(p, origin), &a) * semi_angle.tan();
-                            ((norm(&radial(p, origin, &a)) - want) * semi_angle.cos()).abs() < eps
+                            let want = radius + dot(sub(p, origin), a) * semi_angle.tan();
+                            ((norm(radial(p, origin, &a)) - want) * semi_angle.cos()).abs() < eps
                         }
                         _ => false,
                     };
@@ -1127,8 +1102,8 @@ impl NeutralSurface {
                     let th: Vec<f64> = shared
                         .iter()
                         .map(|p| {
-                            let d = sub(p, &b.axis_origin);
-                            dot(&d, &v).atan2(dot(&d, &u))
+                            let d = sub(p, b.axis_origin);
+                            dot(d, v).atan2(dot(d, u))
                         })
                         .collect();
                     let m = th.iter().sum::<f64>() / th.len() as f64;
@@ -1138,7 +1113,7 @@ impl NeutralSurface {
                         .then(|| {
                             shared
                                 .iter()
-                                .map(|p| dot(&sub(p, &b.axis_origin), &b.axis))
+                                .map(|p| dot(sub(p, b.axis_origin), b.axis))
                                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
                         })
                         .filter(|(lo, hi)| hi > lo);
@@ -1187,7 +1162,7 @@ impl NeutralSurface {
                     NeutralPiece::Flat(_, own) => own,
                     NeutralPiece::Bend(..) => pl,
                 };
-                return j.edge.map(|e| e.map(|p| axpy(&p, -dot(&pl.normal, &sub(&p, &pl.origin)), &pl.normal)));
+                return j.edge.map(|e| e.map(|p| axpy(p, -dot(pl.normal, sub(p, pl.origin)), pl.normal)));
             }
             _ => return None,
         };
@@ -1202,7 +1177,7 @@ impl NeutralSurface {
         let seg = [cyl.point(th, x0), cyl.point(th, x1)];
         match &self.pieces[on] {
             NeutralPiece::Bend(..) => Some(seg),
-            NeutralPiece::Flat(_, pl) => Some(seg.map(|p| axpy(&p, -dot(&pl.normal, &sub(&p, &pl.origin)), &pl.normal))),
+            NeutralPiece::Flat(_, pl) => Some(seg.map(|p| axpy(p, -dot(pl.normal, sub(p, pl.origin)), pl.normal))),
         }
     }
 
@@ -1231,8 +1206,8 @@ impl NeutralSurface {
                         continue;
                     }
                     let (Some(sx), Some(sy)) = (self.join_segment(j, x), self.join_segment(j, y)) else { continue };
-                    let mid = |s: &[[f64; 3]; 2]| scale(&add(&s[0], &s[1]), 0.5);
-                    tau[y] = Some(add(&tx, &sub(&mid(&sx), &mid(&sy))));
+                    let mid = |s: &[[f64; 3]; 2]| scale(add(s[0], s[1]), 0.5);
+                    tau[y] = Some(add(tx, sub(mid(&sx), mid(&sy))));
                     q.push_back(y);
                 }
             }

@@ -8,7 +8,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 /// sampled at its corners and centroid.
 fn plane_face(id: &str, corners: &[[f64; 3]], normal: [f64; 3]) -> CadFace {
     let n = corners.len();
-    let c = scale(&corners.iter().fold([0.0; 3], |s, p| add(&s, p)), 1.0 / n as f64);
+    let c = scale(corners.iter().fold([0.0; 3], add), 1.0 / n as f64);
     let mut points = corners.to_vec();
     points.push(c);
     let triangles = (0..n).map(|i| [n as u32, i as u32, ((i + 1) % n) as u32]).collect();
@@ -39,7 +39,7 @@ fn hexahedron(c: [[f64; 3]; 8]) -> CadModel {
         .iter()
         .map(|(q, id)| {
             let p: Vec<[f64; 3]> = q.iter().map(|&i| c[i]).collect();
-            let nrm = unit(&cross(&sub(&p[1], &p[0]), &sub(&p[2], &p[0]))).unwrap();
+            let nrm = unit(cross(sub(p[1], p[0]), sub(p[2], p[0]))).unwrap();
             plane_face(id, &p, nrm)
         })
         .collect();
@@ -118,33 +118,33 @@ fn neutral_plane_depth_follows_the_inner_skin() {
     let skin0 = &m.faces[s.flats[0].face];
     let SurfaceKind::Plane { origin, normal } = skin0.kind else { panic!() };
     for (p, q) in pl.outline.iter().zip(&skin0.boundary[0]) {
-        assert!((dot(&normal, &sub(p, &origin)) + 0.25).abs() < 1e-15);
+        assert!((dot(normal, sub(p, origin)) + 0.25).abs() < 1e-15);
         let d = sub(p, q);
-        assert!(norm(&axpy(&d, -dot(&d, &normal), &normal)) < 1e-15);
+        assert!(norm(axpy(d, -dot(d, normal), normal)) < 1e-15);
     }
 }
 
 #[test]
 fn radial_map_keeps_angle_and_axial_position() {
     let c = [1.0, -2.0, 0.5];
-    let a = unit(&[1.0, 1.0, 1.0]).unwrap();
+    let a = unit([1.0, 1.0, 1.0]).unwrap();
     let (u, _) = plane_frame(&a);
-    let v = cross(&a, &u);
+    let v = cross(a, u);
     for (th, x) in [(0.3, 0.0), (2.0, -1.5), (-1.2, 4.0)] {
         let (s, co) = f64::sin_cos(th);
-        let p = add(&add(&c, &scale(&add(&scale(&u, co), &scale(&v, s)), 2.0)), &scale(&a, x));
+        let p = add(add(c, scale(add(scale(u, co), scale(v, s)), 2.0)), scale(a, x));
         let q = map_radially(&p, &c, &a, 2.0 + 0.33 * 0.9);
-        let d = sub(&q, &c);
-        assert!((dot(&d, &a) - x).abs() < 1e-14);
-        assert!((dot(&d, &v).atan2(dot(&d, &u)) - th).abs() < 1e-14);
-        assert!((norm(&radial(&q, &c, &a)) - (2.0 + 0.297)).abs() < 1e-14);
+        let d = sub(q, c);
+        assert!((dot(d, a) - x).abs() < 1e-14);
+        assert!((dot(d, v).atan2(dot(d, u)) - th).abs() < 1e-14);
+        assert!((norm(radial(&q, &c, &a)) - (2.0 + 0.297)).abs() < 1e-14);
     }
 }
 
 #[test]
 fn neutral_cylinder_develops_to_its_arc_length() {
     for (r, t0, t1) in [(2.0 + 0.5 * 1.5, -FRAC_PI_2 / 2.0, FRAC_PI_2 / 2.0), (0.08 + 0.33 * 0.09, 0.1, 2.1), (5.0, -PI * 0.9, PI * 0.9)] {
-        let a = unit(&[0.0, 1.0, 0.2]).unwrap();
+        let a = unit([0.0, 1.0, 0.2]).unwrap();
         let (u, _) = plane_frame(&a);
         let cyl = NeutralCylinder {
             origin: [0.3, 0.0, -1.0],
@@ -157,7 +157,7 @@ fn neutral_cylinder_develops_to_its_arc_length() {
         };
         // the Ruled contract: the normal is orthogonal to X_t and to the ruling
         let f = cyl.frame(0.5 * (t0 + t1), 1.0);
-        assert!(dot(&f.normal, &f.point_dt).abs() < 1e-15 && dot(&f.normal, &f.ruling).abs() < 1e-15);
+        assert!(dot(f.normal, f.point_dt).abs() < 1e-15 && dot(f.normal, f.ruling).abs() < 1e-15);
         assert_eq!(cyl.ruling_extent(t0), Some((0.0, 3.0)));
         let region = Region::polygon(cyl.loops[0].clone(), vec![]).unwrap();
         let dev = Development::new(cyl.clone(), region, DevelopOptions::default()).unwrap();

@@ -46,7 +46,7 @@ fn chord_error(face: &RuledFace, m: &FaceMesh) -> f64 {
             let q = [0, 1, 2].map(|k| mix([&m.positions[a], &m.positions[b], &m.positions[c]], k));
             let uv = [0, 1].map(|k| mix([&m.params[a], &m.params[b], &m.params[c]], k));
             let (p, n, _) = face.eval(uv[0], uv[1], &mut hint);
-            worst = worst.max(dot3(&sub3(&q, &p), &n).abs());
+            worst = worst.max(dot3(sub3(q, p), n).abs());
         }
     }
     worst
@@ -61,7 +61,7 @@ fn a_planar_polygon_with_holes_triangulates_to_its_exact_area() {
     let mut outline: Vec<[f64; 3]> = (0..100).map(|k| at(10.0 * k as f64 / 100.0, 0.0)).collect();
     outline.extend([at(10.0, 0.0), at(10.0, 6.0), at(0.0, 6.0)]);
     let holes = vec![vec![at(1.0, 1.0), at(1.0, 3.0), at(3.0, 3.0), at(3.0, 1.0)], vec![at(6.0, 2.0), at(7.0, 2.0), at(7.0, 3.0), at(6.0, 3.0)]];
-    let normal = cross3(&e1, &e2);
+    let normal = cross3(e1, e2);
     let dev = PlanarDevelopment::new(outline.clone(), holes.clone(), 1e-9).unwrap().with_normal(normal);
     let m = planar_face(&outline, &holes, normal, Some(&dev), 1e-6);
     let exact = 60.0 - 4.0 - 1.0;
@@ -72,7 +72,7 @@ fn a_planar_polygon_with_holes_triangulates_to_its_exact_area() {
     // every triangle faces the normal, and the texture is the plate itself
     for t in &m.triangles {
         let [a, b, c] = t.map(|i| m.positions[i as usize]);
-        assert!(dot3(&cross3(&sub3(&b, &a), &sub3(&c, &a)), &normal) > 0.0);
+        assert!(dot3(cross3(sub3(b, a), sub3(c, a)), normal) > 0.0);
     }
     assert!(m.normals.iter().all(|n| dist(n, &normal) < 1e-15));
     let (lo, hi) = uv_length_error(&m);
@@ -83,8 +83,8 @@ fn a_planar_polygon_with_holes_triangulates_to_its_exact_area() {
             let p = m.positions[i as usize];
             [s[0] + p[0] / 3.0, s[1] + p[1] / 3.0, s[2] + p[2] / 3.0]
         });
-        let d = sub3(&c, &at(0.0, 0.0));
-        let (u, v) = (dot3(&d, &e1), dot3(&d, &e2));
+        let d = sub3(c, at(0.0, 0.0));
+        let (u, v) = (dot3(d, e1), dot3(d, e2));
         let in_hole = (1.0..3.0).contains(&u) && (1.0..3.0).contains(&v) || (6.0..7.0).contains(&u) && (2.0..3.0).contains(&v);
         assert!(!in_hole);
     }
@@ -150,8 +150,8 @@ fn a_cone_tessellates_on_the_surface_within_the_chord_tolerance_with_few_vertice
         // counter-clockwise about the normals, which are the surface's
         for t in &m.triangles {
             let [a, b, c] = t.map(|i| m.positions[i as usize]);
-            let g = cross3(&sub3(&b, &a), &sub3(&c, &a));
-            assert!(dot3(&g, &m.normals[t[0] as usize]) > 0.0);
+            let g = cross3(sub3(b, a), sub3(c, a));
+            assert!(dot3(g, m.normals[t[0] as usize]) > 0.0);
         }
     }
 }
@@ -196,11 +196,11 @@ fn a_trim_with_a_hole_is_thinned_and_triangulated_around_it() {
     assert!(lo > -1e-9 && hi <= tol / (3.0 * 40.0 * 20f64.to_radians().tan()), "UV edge length error {lo:e} .. {hi:e}");
     // flipped: the normals point to −(u₁, t, −1), the triangles follow them
     for (n, q) in m.normals.iter().zip(&m.params) {
-        assert!(dot3(n, &s.normal(q[0])) < -0.999);
+        assert!(dot3(n, s.normal(q[0])) < -0.999);
     }
     for t in &m.triangles {
         let [a, b, c] = t.map(|i| m.positions[i as usize]);
-        assert!(dot3(&cross3(&sub3(&b, &a), &sub3(&c, &a)), &m.normals[t[0] as usize]) > 0.0);
+        assert!(dot3(cross3(sub3(b, a), sub3(c, a)), m.normals[t[0] as usize]) > 0.0);
     }
 }
 

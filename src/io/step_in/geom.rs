@@ -3,41 +3,11 @@
 //! Parameterisations follow ISO 10303-42 so that `(u, v)` means what the file means.
 //! Every evaluation is a closed formula or a bounded loop; closest-point projections
 //! run a fixed number of Gauss–Newton steps from a bounded set of seeds.
+use crate::bspline::{basis_funs_d1, find_span_in};
+pub(crate) use crate::geom::{add, cross, dist, dot, norm, scale, sub, unit, V3};
 use std::cell::OnceCell;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
-pub(crate) type V3 = [f64; 3];
-
-pub(crate) fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-pub(crate) fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub(crate) fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-pub(crate) fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-pub(crate) fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-pub(crate) fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-pub(crate) fn dist(a: V3, b: V3) -> f64 {
-    norm(sub(a, b))
-}
-/// Unit vector, or `None` for a (near) zero vector.
-pub(crate) fn unit(a: V3) -> Option<V3> {
-    let n = norm(a);
-    if n > 1e-300 && n.is_finite() {
-        Some(scale(a, 1.0 / n))
-    } else {
-        None
-    }
-}
 /// `a + s·b`
 pub(crate) fn axpy(a: V3, s: f64, b: V3) -> V3 {
     [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
@@ -99,83 +69,6 @@ impl Frame {
     }
 }
 
-// ---------------------------------------------------------------------------
-// B-spline basis
-
-/// Knot span index `i` with `k[i] <= t < k[i+1]`, `p <= i < n` (n = number of poles).
-fn find_span(k: &[f64], p: usize, n: usize, t: f64) -> usize {
-    if t >= k[n] {
-        let mut i = n - 1;
-        while i > p && k[i] >= k[i + 1] {
-            i -= 1;
-        }
-        return i;
-    }
-    if t <= k[p] {
-        let mut i = p;
-        while i + 1 < n && k[i + 1] <= k[i] {
-            i += 1;
-        }
-        return i;
-    }
-    let (mut lo, mut hi) = (p, n);
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if t < k[mid] {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    lo
-}
-
-/// Values and first derivatives of the `p + 1` basis functions non-zero on `span`.
-fn basis_d1(k: &[f64], p: usize, span: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut n = vec![0.0; p + 1];
-    let mut prev = vec![0.0; p + 1]; // degree p-1 values
-    let mut left = vec![0.0; p + 1];
-    let mut right = vec![0.0; p + 1];
-    n[0] = 1.0;
-    for j in 1..=p {
-        if j == p {
-            prev[..p].copy_from_slice(&n[..p]);
-        }
-        left[j] = t - k[span + 1 - j];
-        right[j] = k[span + j] - t;
-        let mut saved = 0.0;
-        for r in 0..j {
-            let den = right[r + 1] + left[j - r];
-            let temp = if den.abs() > 0.0 { n[r] / den } else { 0.0 };
-            n[r] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        n[j] = saved;
-    }
-    let mut d = vec![0.0; p + 1];
-    if p > 0 {
-        let pf = p as f64;
-        for (r, dr) in d.iter_mut().enumerate() {
-            let i = span - p + r;
-            let mut v = 0.0;
-            if r >= 1 {
-                let den = k[i + p] - k[i];
-                if den > 0.0 {
-                    v += prev[r - 1] / den;
-                }
-            }
-            if r < p {
-                let den = k[i + p + 1] - k[i + 1];
-                if den > 0.0 {
-                    v -= prev[r] / den;
-                }
-            }
-            *dr = pf * v;
-        }
-    }
-    (n, d)
-}
-
 /// Expands STEP (multiplicities, knots) into a full knot vector of `expected` knots
 /// (`None` when the lists do not match, are not sorted, or sum to another length —
 /// checked before anything is allocated).
@@ -220,8 +113,8 @@ impl BsCurve {
         let n = self.poles.len();
         let (a, b) = self.domain();
         let t = t.clamp(a, b);
-        let span = find_span(&self.knots, self.p, n, t);
-        let (bn, bd) = basis_d1(&self.knots, self.p, span, t);
+        let span = find_span_in(&self.knots, self.p, n, t);
+        let (bn, bd) = basis_funs_d1(&self.knots, self.p, span, t);
         let mut c = [0.0; 4];
         let mut cd = [0.0; 4];
         for r in 0..=self.p {
@@ -296,7 +189,7 @@ impl BsCurve {
     /// Inserts the knot `t` once (Boehm; Piegl & Tiller, A5.1 with r = 1).
     fn insert_knot(&mut self, t: f64) {
         let (p, n) = (self.p, self.poles.len());
-        let k = find_span(&self.knots, p, n, t);
+        let k = find_span_in(&self.knots, p, n, t);
         let mut q = Vec::with_capacity(n + 1);
         for i in 0..=n {
             let pole = if i + p <= k {
@@ -395,10 +288,10 @@ impl BsSurface {
         let [[u0, u1], [v0, v1]] = self.domain();
         let u = u.clamp(u0, u1);
         let v = v.clamp(v0, v1);
-        let su = find_span(&self.ku, self.pu, self.nu, u);
-        let sv = find_span(&self.kv, self.pv, self.nv, v);
-        let (nu, du) = basis_d1(&self.ku, self.pu, su, u);
-        let (nv, dv) = basis_d1(&self.kv, self.pv, sv, v);
+        let su = find_span_in(&self.ku, self.pu, self.nu, u);
+        let sv = find_span_in(&self.kv, self.pv, self.nv, v);
+        let (nu, du) = basis_funs_d1(&self.ku, self.pu, su, u);
+        let (nv, dv) = basis_funs_d1(&self.kv, self.pv, sv, v);
         let mut a = [0.0; 4];
         let mut au = [0.0; 4];
         let mut av = [0.0; 4];

@@ -381,16 +381,7 @@ impl CadModel {
     /// Axis-aligned bounding box `(min, max)` of all sample and boundary points;
     /// `None` for a model without points.
     pub fn bbox(&self) -> Option<([f64; 3], [f64; 3])> {
-        let mut it = self.faces.iter().flat_map(|f| f.samples.points.iter().chain(f.boundary.iter().flatten()));
-        let first = *it.next()?;
-        let (mut lo, mut hi) = (first, first);
-        for p in it {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        Some((lo, hi))
+        crate::geom::bbox3(self.faces.iter().flat_map(|f| f.samples.points.iter().chain(f.boundary.iter().flatten())))
     }
 
     /// All face samples as one triangle mesh; part `i` is face `i` (named by its id

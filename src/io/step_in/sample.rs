@@ -177,7 +177,7 @@ fn loop_uv(surf: &Surface, pts: &[V3], periods: [Option<f64>; 2], sing_tol: f64,
                 let first = [coord[0][i], coord[1][i]];
                 let second = [if su { next_regular(0, i) } else { coord[0][i] }, if sv { next_regular(1, i) } else { coord[1][i] }];
                 verts.push(first);
-                if dist2(first, second) > 0.0 {
+                if dist_sq(first, second) > 0.0 {
                     verts.push(second);
                 }
             }
@@ -212,7 +212,7 @@ fn loop_uv(surf: &Surface, pts: &[V3], periods: [Option<f64>; 2], sing_tol: f64,
     Ok((default.0, default.1))
 }
 
-fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
+fn dist_sq(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 

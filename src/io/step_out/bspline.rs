@@ -5,66 +5,16 @@
 //! interpolating splines through points at chord-length parameters
 //! ([`chord_length_cubic`], banded elimination in [`interpolate_at`]).
 use super::geom::dist;
+use crate::bspline::{basis_funs, find_span_in};
 use crate::error::{Error, Result};
 use crate::patch::RuledPatch;
 
 // ---------------------------------------------------------------------------
 // B-spline helpers (t-direction of a patch)
 
-/// Index `i` with `knots[i] <= t < knots[i + 1]` among the valid spans; the last
-/// span for `t` at (or past) the end.
-fn find_span(deg: usize, knots: &[f64], t: f64) -> usize {
-    let n = knots.len() - deg - 1;
-    if t >= knots[n] {
-        let mut i = n - 1;
-        while i > deg && knots[i] == knots[n] {
-            i -= 1;
-        }
-        return i;
-    }
-    if t <= knots[deg] {
-        let mut i = deg;
-        while i + 1 < n && knots[i + 1] <= t {
-            i += 1;
-        }
-        return i;
-    }
-    let (mut lo, mut hi) = (deg, n);
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if t < knots[mid] {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    lo
-}
-
-/// The `deg + 1` non-zero basis functions on `span` at `t` (Cox–de Boor).
-fn basis(deg: usize, knots: &[f64], span: usize, t: f64) -> Vec<f64> {
-    let mut n = vec![0.0; deg + 1];
-    let mut left = vec![0.0; deg + 1];
-    let mut right = vec![0.0; deg + 1];
-    n[0] = 1.0;
-    for j in 1..=deg {
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        let mut saved = 0.0;
-        for r in 0..j {
-            let den = right[r + 1] + left[j - r];
-            let tmp = if den == 0.0 { 0.0 } else { n[r] / den };
-            n[r] = saved + right[r + 1] * tmp;
-            saved = left[j - r] * tmp;
-        }
-        n[j] = saved;
-    }
-    n
-}
-
 pub(crate) fn eval_curve(deg: usize, knots: &[f64], poles: &[[f64; 3]], t: f64) -> [f64; 3] {
-    let span = find_span(deg, knots, t);
-    let b = basis(deg, knots, span, t);
+    let span = find_span_in(knots, deg, knots.len() - deg - 1, t);
+    let b = basis_funs(knots, deg, span, t);
     let mut p = [0.0; 3];
     for (j, w) in b.iter().enumerate() {
         for (k, pk) in p.iter_mut().enumerate() {
@@ -88,8 +38,8 @@ pub(super) fn interpolate(deg: usize, knots: &[f64], f: impl Fn(f64) -> [f64; 3]
     let mut rhs = nalgebra::DMatrix::<f64>::zeros(n, 3);
     for i in 0..n {
         let xi = knots[i + 1..=i + deg].iter().sum::<f64>() / deg as f64;
-        let span = find_span(deg, knots, xi);
-        for (j, w) in basis(deg, knots, span, xi).into_iter().enumerate() {
+        let span = find_span_in(knots, deg, knots.len() - deg - 1, xi);
+        for (j, w) in basis_funs(knots, deg, span, xi).into_iter().enumerate() {
             a[(i, span - deg + j)] = w;
         }
         let v = f(xi);
@@ -152,8 +102,8 @@ pub(super) fn interpolate_at(deg: usize, knots: &[f64], t: &[f64], pts: &[[f64; 
     let mut a = vec![0.0; m * width];
     let mut rhs: Vec<[f64; 3]> = pts.to_vec();
     for i in 0..m {
-        let span = find_span(deg, knots, t[i]);
-        for (j, b) in basis(deg, knots, span, t[i]).into_iter().enumerate() {
+        let span = find_span_in(knots, deg, knots.len() - deg - 1, t[i]);
+        for (j, b) in basis_funs(knots, deg, span, t[i]).into_iter().enumerate() {
             let col = span - deg + j;
             if col + w < i || col > i + w {
                 return None;

@@ -1,6 +1,7 @@
 //! Stage helpers: plain 3-vector arithmetic on `[f64; 3]` (and the conversions to
 //! and from truck's `Point3`), and [`PointSet`], a set of points looked up within a
 //! tolerance. Takes and returns plain arrays; shared by every stage of the writer.
+pub(super) use crate::geom::{cross, dist, dot, norm, sub};
 use std::collections::HashMap;
 use truck_modeling::Point3;
 
@@ -10,26 +11,6 @@ pub(super) fn p3(p: Point3) -> [f64; 3] {
 
 pub(super) fn pt(a: [f64; 3]) -> Point3 {
     Point3::new(a[0], a[1], a[2])
-}
-
-pub(super) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub(super) fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-pub(super) fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    norm(sub(a, b))
-}
-
-pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Points of a model for exact lookups within a tolerance (a grid of cells of twice

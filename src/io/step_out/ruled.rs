@@ -9,6 +9,7 @@ use super::geom::pt;
 use super::segments::{EdgeGeom, Segment};
 use super::text::knots_mults;
 use crate::error::{Error, Result};
+use crate::geom::signed_area;
 use crate::patch::RuledPatch;
 use truck_modeling::{BSplineSurface, KnotVec, NurbsSurface, Surface};
 
@@ -59,20 +60,8 @@ pub(super) fn validate_patch(patch: &RuledPatch, name: &str) -> Result<()> {
     Ok(())
 }
 
-/// Signed area of a 2D polygon (positive counter-clockwise).
-fn signed_area(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (p[i], p[(i + 1) % n]);
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum::<f64>()
-        / 2.0
-}
-
 fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
-    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+    let orient = crate::geom::orient2;
     let on_seg = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1]);
     let (d1, d2, d3, d4) = (orient(c, d, a), orient(c, d, b), orient(a, b, c), orient(a, b, d));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
