@@ -31,7 +31,8 @@ use crate::geom::bbox3;
 use crate::io::svg::xml_escape;
 use crate::pattern::FlatPattern;
 use crate::pipeline::run::{FitRunReport, SegmentResult, SegmentSamples};
-use crate::pipeline::segment_fit::{FittedSegment, LocalFrame};
+use crate::pipeline::segment_fit::FittedSegment;
+use crate::segment::Frame;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -68,7 +69,7 @@ pub enum SegmentState {
 #[derive(Clone, Debug)]
 pub struct RegressionView {
     /// the segment's frame (local x along the rulings)
-    pub frame: LocalFrame,
+    pub frame: Frame,
     /// the fitted surface, local frame
     pub surface: DevelopableType3,
     /// the data points to draw, local frame: every k-th of them (about a thousand)
@@ -255,7 +256,7 @@ fn fill_curved(view: &mut SegmentView, f: &FittedSegment) {
             None => vec![f.slab],
         };
         for (a, b) in runs {
-            view.rulings.push([f.frame.to_world(&surf.point(t, a)), f.frame.to_world(&surf.point(t, b))]);
+            view.rulings.push([f.frame.to_world(surf.point(t, a)), f.frame.to_world(surf.point(t, b))]);
         }
     }
     // the curve of regression near the data (within three times its extent)
@@ -286,7 +287,7 @@ fn fill_curved(view: &mut SegmentView, f: &FittedSegment) {
         for q in 0..=m {
             let t = t0 + (t1 - t0) * q as f64 / m as f64;
             match surf.regression_x(t).map(|x| surf.point(t, x)) {
-                Some(p) if norm3(sub3(p, c)) <= r => cur.push(f.frame.to_world(&p)),
+                Some(p) if norm3(sub3(p, c)) <= r => cur.push(f.frame.to_world(p)),
                 _ => {
                     if cur.len() >= 2 {
                         view.regression_curve.push(std::mem::take(&mut cur));

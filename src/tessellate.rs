@@ -50,7 +50,8 @@ use crate::develop::{Development, PieceDevelopment, PlanarDevelopment};
 use crate::dual::{cross3, dot3, norm3, sub3, DevelopableType3};
 use crate::mesh::Mesh;
 use crate::pipeline::run::{SegmentResult, SegmentSamples};
-use crate::pipeline::segment_fit::{FittedSegment, LocalFrame};
+use crate::pipeline::segment_fit::FittedSegment;
+use crate::segment::Frame;
 
 /// One face's triangles: positions, unit normals, texture coordinates (the flat
 /// development) and, for a ruled face, each vertex's surface parameters `(t, x)`.
@@ -88,7 +89,7 @@ pub struct RuledFace<'a> {
     /// the surface in the local frame
     pub surface: &'a DevelopableType3,
     /// local → world
-    pub frame: &'a LocalFrame,
+    pub frame: &'a Frame,
     /// the face's development (texture coordinates), if it has one
     pub development: Option<&'a Development>,
     /// normals are `−(u₁, t, −1)/|·|` (in the frame) when true, `+` otherwise
@@ -104,7 +105,7 @@ impl RuledFace<'_> {
         let (a, b, span) = self.surface.ders2_fast(t, *hint);
         *hint = span;
         let f = self.frame;
-        let p = f.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
+        let p = f.to_world([x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]);
         let nl = (b[0] * b[0] + t * t + 1.0).sqrt();
         let sgn = if self.flip { -1.0 } else { 1.0 };
         let n = [sgn * b[0] / nl, sgn * t / nl, -sgn / nl];
@@ -118,7 +119,7 @@ impl RuledFace<'_> {
     fn point(&self, t: f64, x: f64, hint: &mut usize) -> [f64; 3] {
         let (a, b, span) = self.surface.ders2_fast(t, *hint);
         *hint = span;
-        self.frame.to_world(&[x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x])
+        self.frame.to_world([x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x])
     }
 
     /// `|u₀'' + u₁''x| / √(1 + t² + u₁²)` at `t`, largest over `x ∈ {x₀, x₁}`: the

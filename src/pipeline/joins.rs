@@ -3,8 +3,9 @@
 //! `torse fit`: from a file to developable patches, their development and a report.
 use super::planar::{plane_of, principal_axis};
 use super::samples::{SegmentSamples, SharedChain};
-use super::segment_fit::{LocalFrame, RulingJoin};
+use super::segment_fit::RulingJoin;
 use crate::dual::{dot3, norm3, sub3};
+use crate::segment::Frame;
 
 /// Largest angle between the two sides' mean normals along a shared ruling for the
 /// segments to be joined G1 (a larger one is a crease, and each side keeps its own fit).
@@ -19,9 +20,9 @@ pub const JOIN_MAX_ANGLE_CAD_DEG: f64 = 0.05;
 /// to keep its normals in one cone), false when they turn back (an inflection
 /// generator) or cannot be told.
 pub(crate) fn continues_across(a: &SegmentSamples, b: &SegmentSamples, normal: &[f64; 3]) -> bool {
-    let Ok(frame) = LocalFrame::from_normals(&a.points, &a.normals) else { return false };
+    let Ok(frame) = Frame::from_normals(&a.points, &a.normals) else { return false };
     let slope = |n: &[f64; 3]| {
-        let mut l = frame.dir_to_local(n);
+        let mut l = frame.normal_to_local(n);
         if l[2] < 0.0 {
             l = l.map(|v| -v);
         }

@@ -5,9 +5,9 @@ use super::import::Input;
 use super::planar::exact_face_report;
 use super::run::SegmentResult;
 use super::samples::SegmentSamples;
-use super::segment_fit::LocalFrame;
 use crate::dual::{cross3, norm3, sub3};
 use crate::error::{Error, Result};
+use crate::segment::Frame;
 use std::path::{Path, PathBuf};
 
 /// A segment in the report.
@@ -34,7 +34,7 @@ pub struct SegmentReport {
     /// area of the output face (model units²)
     pub area_3d: f64,
     /// the frame of the type-(3) form
-    pub frame: Option<LocalFrame>,
+    pub frame: Option<Frame>,
     /// the curve of regression against the data's region (§4.4); `None` for planar faces
     pub regression: Option<crate::fit::regression::RegressionCheck>,
     /// true if the cuspidal edge lies inside the exported part

@@ -1,102 +1,13 @@
 //! Fitting one developable segment given as world-space samples with normals:
 //! choose its frame, express the data in type-(3) form, fit to a tolerance, and
 //! map the segment's boundary onto the fitted surface (the trim).
-use crate::dual::{cross3, dot3, norm3, DevelopableType3};
+use crate::dual::{dot3, norm3, DevelopableType3};
 use crate::error::{Error, Result};
 use crate::fit::{
     fit_type3_adaptive, foot_point, AdaptiveOptions, DeviationStats, EndCondition, FitData, FitOptions, FitReport, KnotPlacement, PointDatum, Smoothing,
 };
 use crate::patch::RuledPatch;
-
-/// A rigid frame: `local = R (p − origin)` with the rows of `R` the axes `ex, ey, ez`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct LocalFrame {
-    /// origin (world)
-    pub origin: [f64; 3],
-    /// rows ex, ey, ez (orthonormal, right-handed)
-    pub axes: [[f64; 3]; 3],
-}
-
-impl LocalFrame {
-    /// World point to local coordinates.
-    pub fn to_local(&self, p: &[f64; 3]) -> [f64; 3] {
-        let d = [p[0] - self.origin[0], p[1] - self.origin[1], p[2] - self.origin[2]];
-        [dot3(self.axes[0], d), dot3(self.axes[1], d), dot3(self.axes[2], d)]
-    }
-    /// World direction to local.
-    pub fn dir_to_local(&self, v: &[f64; 3]) -> [f64; 3] {
-        [dot3(self.axes[0], v), dot3(self.axes[1], v), dot3(self.axes[2], v)]
-    }
-    /// Local point to world.
-    pub fn to_world(&self, p: &[f64; 3]) -> [f64; 3] {
-        [0, 1, 2].map(|i| self.origin[i] + self.axes[0][i] * p[0] + self.axes[1][i] * p[1] + self.axes[2][i] * p[2])
-    }
-    /// The rotation `Rᵀ` (local → world) as a matrix, for [`RuledPatch::transformed`].
-    pub fn rotation_to_world(&self) -> [[f64; 3]; 3] {
-        [0, 1, 2].map(|i| [self.axes[0][i], self.axes[1][i], self.axes[2][i]])
-    }
-
-    /// The frame of MATH.md §7 from unit normals: `ez` maximises `Σ (nᵢ·e)²`
-    /// (principal eigenvector of `Σ nᵢnᵢᵀ`), `ey` is the direction in which the
-    /// normals turn (principal direction of their components ⟂ `ez`), `ex = ey × ez`
-    /// lies along the rulings. Normals are flipped to `n·ez > 0` first.
-    ///
-    /// # Errors
-    /// [`Error::Geometry`] for no normals or normals that do not turn (a plane).
-    pub fn from_normals(points: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<LocalFrame> {
-        if normals.is_empty() {
-            return Err(Error::Geometry("no samples".into()));
-        }
-        // each sum in sample order; independent sums side by side
-        let n = points.len().max(1) as f64;
-        let (m, origin) = rayon::join(
-            || {
-                let mut m = nalgebra::Matrix3::<f64>::zeros();
-                for n in normals {
-                    let v = nalgebra::Vector3::new(n[0], n[1], n[2]);
-                    m += v * v.transpose();
-                }
-                m
-            },
-            || points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]),
-        );
-        let eig = m.symmetric_eigen();
-        let imax = (0..3).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(0);
-        let e = eig.eigenvectors.column(imax);
-        let mut ez = [e[0], e[1], e[2]];
-        // the spread of the normals' tangential parts (the same for ±ez, bit for bit),
-        // and the majority orientation of the normals, which ez then takes
-        let (c, s) = rayon::join(
-            || {
-                let mut c = nalgebra::Matrix3::<f64>::zeros();
-                for n in normals {
-                    let d = dot3(n, ez);
-                    let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
-                    let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
-                    c += v * v.transpose();
-                }
-                c
-            },
-            || normals.iter().map(|n| dot3(n, ez)).sum::<f64>(),
-        );
-        if s < 0.0 {
-            ez = ez.map(|v| -v);
-        }
-        let ce = c.symmetric_eigen();
-        let jmax = (0..3).max_by(|&a, &b| ce.eigenvalues[a].total_cmp(&ce.eigenvalues[b])).unwrap_or(0);
-        if ce.eigenvalues[jmax] <= 1e-20 * normals.len() as f64 {
-            return Err(Error::Geometry("the normals do not turn: the samples are planar".into()));
-        }
-        let v = ce.eigenvectors.column(jmax);
-        let mut ey = [v[0], v[1], v[2]];
-        let d = dot3(ey, ez);
-        ey = [ey[0] - d * ez[0], ey[1] - d * ez[1], ey[2] - d * ez[2]];
-        let l = norm3(ey);
-        ey = ey.map(|x| x / l);
-        let ex = cross3(ey, ez);
-        Ok(LocalFrame { origin, axes: [ex, ey, ez] })
-    }
-}
+use crate::segment::Frame;
 
 /// Options for fitting one segment.
 #[derive(Clone, Debug)]
@@ -181,11 +92,11 @@ impl RulingJoin {
     /// [`Error::Geometry`] when the plane is perpendicular to the frame's tangent
     /// planes (`n_z ≈ 0`) or the ruling runs across `e_x` (`|Δx| < 0.1 |q − p|`: the
     /// derivative plane is then ill-determined).
-    pub fn end_condition(&self, frame: &LocalFrame, at_end: bool) -> Result<(EndCondition, f64)> {
-        let (p, q) = (frame.to_local(&self.p), frame.to_local(&self.q));
+    pub fn end_condition(&self, frame: &Frame, at_end: bool) -> Result<(EndCondition, f64)> {
+        let (p, q) = (frame.to_local(self.p), frame.to_local(self.q));
         let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
         let len = norm3(d);
-        let mut n = frame.dir_to_local(&self.normal);
+        let mut n = frame.normal_to_local(self.normal);
         // the plane contains the ruling
         let k = dot3(n, d) / (len * len).max(1e-300);
         n = [n[0] - k * d[0], n[1] - k * d[1], n[2] - k * d[2]];
@@ -315,7 +226,7 @@ fn fit_subset(data: &FitData, boundary: &[Vec<usize>], cap: usize) -> FitData {
 #[derive(Clone, Debug)]
 pub struct FittedSegment {
     /// the segment's frame
-    pub frame: LocalFrame,
+    pub frame: Frame,
     /// the fit (surface in the local frame, deviations in model units)
     pub fit: FitReport,
     /// the slab `x ∈ [a, b]` (local) covered by the data
@@ -368,7 +279,7 @@ pub fn fit_segment(
     if points.iter().chain(normals).flatten().any(|v| !v.is_finite()) {
         return Err(Error::NonFinite("segment samples".into()));
     }
-    let mut frame = LocalFrame::from_normals(points, normals)?;
+    let mut frame = Frame::from_normals(points, normals)?;
     if let Some(apex) = opts.apex {
         if !apex.iter().all(|v| v.is_finite()) {
             return Err(Error::NonFinite("cone apex".into()));
@@ -386,7 +297,7 @@ pub fn fit_segment(
     let mean_w = weights.map_or(1.0, |w| w.iter().sum::<f64>() / w.len().max(1) as f64);
     // the sample's normal in the frame, turned to +z
     let local_normal = |n: &[f64; 3]| {
-        let nl = frame.dir_to_local(n);
+        let nl = frame.normal_to_local(n);
         if nl[2] < 0.0 {
             nl.map(|v| -v)
         } else {
@@ -415,7 +326,7 @@ pub fn fit_segment(
         // tangent plane it is longer by √(1 + t²).
         let u1 = -nl[0] / nl[2];
         let sin2 = 1.0 / (1.0 + u1 * u1 + t * t);
-        PointDatum { p: frame.to_local(&points[i]), t, w_plane: w * sin2, w_generator: opts.generator_weight * w * (1.0 + t * t) * sin2 }
+        PointDatum { p: frame.to_local(points[i]), t, w_plane: w * sin2, w_generator: opts.generator_weight * w * (1.0 + t * t) * sin2 }
     };
     let mut data = FitData { points: (0..points.len()).into_par_iter().with_min_len(1 << 12).map(datum).collect(), ..FitData::default() };
     let mut base = FitOptions {
@@ -567,7 +478,7 @@ pub fn fit_segment(
                 return (j.p, j.q);
             }
             let te = if ends[1].as_ref().is_some_and(|e| e.2 == ji) { dhi } else { dlo };
-            let on_ruling = |e: &[f64; 3]| frame.to_world(&fit.surface.point(te, frame.to_local(e)[0]));
+            let on_ruling = |e: &[f64; 3]| frame.to_world(fit.surface.point(te, frame.to_local(e)[0]));
             (on_ruling(&j.p), on_ruling(&j.q))
         })
         .collect();
@@ -577,7 +488,7 @@ pub fn fit_segment(
     // samples: the line is fitted to the chain)
     for line in &outcome.lines {
         for e in [line.0, line.1] {
-            let x = frame.to_local(&e)[0];
+            let x = frame.to_local(e)[0];
             (a, b) = (a.min(x), b.max(x));
         }
     }
@@ -671,7 +582,7 @@ pub fn fit_segment(
                 let n = lp.len();
                 let mut next = Vec::with_capacity(n - len + 2);
                 for end in [pa, pb] {
-                    let x = frame.to_local(&end)[0];
+                    let x = frame.to_local(end)[0];
                     next.push((None, [((x - a) / (b - a)).clamp(0.0, 1.0), te], [te, x], Some(end)));
                 }
                 next.extend((start + len..start + n).map(|k| lp[k % n]));
@@ -697,6 +608,7 @@ pub fn fit_segment(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dual::cross3;
 
     #[test]
     fn a_cone_fan_is_fitted_through_its_apex_and_trimmed_through_it() {
@@ -890,7 +802,7 @@ mod tests {
         let (_, te) = join.end_condition(&f.frame, false).unwrap();
         let te = if (te - t0).abs() < (te - t1).abs() { t0 } else { t1 };
         let xs: Vec<f64> = f.trim_tx[0].iter().filter(|tx| tx[0] == te).map(|tx| tx[1]).collect();
-        let want = [f.frame.to_local(&lp)[0], f.frame.to_local(&lq)[0]];
+        let want = [f.frame.to_local(lp)[0], f.frame.to_local(lq)[0]];
         assert_eq!(xs.len(), 2, "{:?}", f.trim_tx[0]);
         assert!(want.iter().all(|w| xs.iter().any(|x| (x - w).abs() < 1e-12)), "{xs:?} vs {want:?}");
     }
@@ -924,7 +836,7 @@ mod tests {
         for f in &fits {
             // the surface's end ruling is the shared line: both of its ends lie on it to rounding
             let (t0, t1) = f.surface().space().domain();
-            let (lp, lq) = (f.frame.to_local(&join.p), f.frame.to_local(&join.q));
+            let (lp, lq) = (f.frame.to_local(join.p), f.frame.to_local(join.q));
             let (_, te) = join.end_condition(&f.frame, false).unwrap();
             assert!((te - t0).abs().min((te - t1).abs()) <= 1e-12 * (1.0 + te.abs()), "{te} not an end of [{t0}, {t1}]");
             for lpt in [lp, lq] {

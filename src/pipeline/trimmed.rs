@@ -190,7 +190,7 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
                         if face.foot_inside(&pd.p, t) {
                             d
                         } else {
-                            written.distance(&f.frame.to_world(&pd.p)).min(face.to_boundary(&pd.p))
+                            written.distance(&f.frame.to_world(pd.p)).min(face.to_boundary(&pd.p))
                         }
                     })
                     .collect();
@@ -206,7 +206,7 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
                     if d[k] <= top {
                         break;
                     }
-                    d[k] = d[k].min(written.distance(&f.frame.to_world(&f.fit.points[k].p)));
+                    d[k] = d[k].min(written.distance(&f.frame.to_world(f.fit.points[k].p)));
                     top = top.max(d[k]);
                 }
                 Some((DeviationStats::of_distances(&d), d))

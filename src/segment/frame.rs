@@ -6,7 +6,8 @@
 //! [`FrameFigures`]: area, mean normal, kind, [`Frame`] and (planar faces) deviation.
 use super::build::Vertices;
 use super::{Frame, SegmentKind};
-use crate::estimate::{add, any_orthogonal, cross, dot, scale, sub, unit, Estimates};
+use crate::error::{Error, Result};
+use crate::estimate::{add, any_orthogonal, cross, dot, norm, scale, sub, unit, Estimates};
 use crate::mesh::Mesh;
 
 /// Second moments `Σ w n nᵀ` and first moments `Σ w n` of the non-singular corner
@@ -246,4 +247,72 @@ fn curved_frame(est: &Estimates, slots: &[u32], centroid: [f64; 3], nmean: [f64;
     };
     let ex = cross(ey, ez);
     Frame { origin: centroid, axes: [ex, ey, ez] }
+}
+
+impl Frame {
+    /// The rotation `Rᵀ` (local → world) as a matrix, for [`RuledPatch::transformed`].
+    pub fn rotation_to_world(&self) -> [[f64; 3]; 3] {
+        [0, 1, 2].map(|i| [self.axes[0][i], self.axes[1][i], self.axes[2][i]])
+    }
+
+    /// The frame of MATH.md §7 from unit normals: `ez` maximises `Σ (nᵢ·e)²`
+    /// (principal eigenvector of `Σ nᵢnᵢᵀ`), `ey` is the direction in which the
+    /// normals turn (principal direction of their components ⟂ `ez`), `ex = ey × ez`
+    /// lies along the rulings. Normals are flipped to `n·ez > 0` first.
+    ///
+    /// # Errors
+    /// [`Error::Geometry`] for no normals or normals that do not turn (a plane).
+    pub fn from_normals(points: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<Frame> {
+        if normals.is_empty() {
+            return Err(Error::Geometry("no samples".into()));
+        }
+        // each sum in sample order; independent sums side by side
+        let n = points.len().max(1) as f64;
+        let (m, origin) = rayon::join(
+            || {
+                let mut m = nalgebra::Matrix3::<f64>::zeros();
+                for n in normals {
+                    let v = nalgebra::Vector3::new(n[0], n[1], n[2]);
+                    m += v * v.transpose();
+                }
+                m
+            },
+            || points.iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]),
+        );
+        let eig = m.symmetric_eigen();
+        let imax = (0..3).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(0);
+        let e = eig.eigenvectors.column(imax);
+        let mut ez = [e[0], e[1], e[2]];
+        // the spread of the normals' tangential parts (the same for ±ez, bit for bit),
+        // and the majority orientation of the normals, which ez then takes
+        let (c, s) = rayon::join(
+            || {
+                let mut c = nalgebra::Matrix3::<f64>::zeros();
+                for n in normals {
+                    let d = dot(n, ez);
+                    let t = [n[0] - d * ez[0], n[1] - d * ez[1], n[2] - d * ez[2]];
+                    let v = nalgebra::Vector3::new(t[0], t[1], t[2]);
+                    c += v * v.transpose();
+                }
+                c
+            },
+            || normals.iter().map(|n| dot(n, ez)).sum::<f64>(),
+        );
+        if s < 0.0 {
+            ez = ez.map(|v| -v);
+        }
+        let ce = c.symmetric_eigen();
+        let jmax = (0..3).max_by(|&a, &b| ce.eigenvalues[a].total_cmp(&ce.eigenvalues[b])).unwrap_or(0);
+        if ce.eigenvalues[jmax] <= 1e-20 * normals.len() as f64 {
+            return Err(Error::Geometry("the normals do not turn: the samples are planar".into()));
+        }
+        let v = ce.eigenvectors.column(jmax);
+        let mut ey = [v[0], v[1], v[2]];
+        let d = dot(ey, ez);
+        ey = [ey[0] - d * ez[0], ey[1] - d * ez[1], ey[2] - d * ez[2]];
+        let l = norm(ey);
+        ey = ey.map(|x| x / l);
+        let ex = cross(ey, ez);
+        Ok(Frame { origin, axes: [ex, ey, ez] })
+    }
 }

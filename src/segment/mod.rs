@@ -143,18 +143,19 @@ pub struct Frame {
 
 impl Frame {
     /// World point → local coordinates.
-    pub fn to_local(&self, p: [f64; 3]) -> [f64; 3] {
+    pub fn to_local(&self, p: impl std::borrow::Borrow<[f64; 3]>) -> [f64; 3] {
         let d = sub(p, self.origin);
         [dot(d, self.axes[0]), dot(d, self.axes[1]), dot(d, self.axes[2])]
     }
 
     /// Local coordinates → world point.
-    pub fn to_world(&self, q: [f64; 3]) -> [f64; 3] {
-        add(self.origin, self.vector_to_world(q))
+    pub fn to_world(&self, q: impl std::borrow::Borrow<[f64; 3]>) -> [f64; 3] {
+        add(self.origin, self.vector_to_world(*q.borrow()))
     }
 
     /// World direction (or normal) → local components.
-    pub fn normal_to_local(&self, n: [f64; 3]) -> [f64; 3] {
+    pub fn normal_to_local(&self, n: impl std::borrow::Borrow<[f64; 3]>) -> [f64; 3] {
+        let n = n.borrow();
         [dot(n, self.axes[0]), dot(n, self.axes[1]), dot(n, self.axes[2])]
     }
 

@@ -3,7 +3,7 @@ use super::*;
 use crate::demo::{conical_duct, DuctSpec};
 use crate::develop::{DevelopOptions, Region};
 
-const IDENTITY: LocalFrame = LocalFrame { origin: [0.0; 3], axes: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
+const IDENTITY: Frame = Frame { origin: [0.0; 3], axes: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
 
 fn cone() -> DevelopableType3 {
     conical_duct(&DuctSpec { t_range: (-0.8, 0.8), ..DuctSpec::default() }).unwrap()
