@@ -46,6 +46,7 @@
 
 pub mod arcs;
 pub mod bspline;
+pub mod cad;
 pub mod circular;
 pub mod demo;
 pub mod develop;

@@ -13,6 +13,7 @@ mod samples;
 pub mod segment_fit;
 pub mod sheet;
 mod strips;
+pub mod tessellation;
 pub mod trimmed;
 pub mod usage;
 pub mod validation;

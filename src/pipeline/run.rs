@@ -212,7 +212,7 @@ const COVERAGE_POINTS: usize = 4096;
 pub(crate) fn coverage_distance(seg: &SegmentSamples, f: &FittedSegment, tol: f64) -> Option<f64> {
     use crate::mesh_distance::TriangleGrid;
     use rayon::prelude::*;
-    let out = crate::tessellate::fitted_surface_mesh(f, tol / 8.0);
+    let out = super::tessellation::fitted_surface_mesh(f, tol / 8.0);
     let output = TriangleGrid::new(&out.positions, &out.triangles)?;
     let centroid = |t: &[u32; 3]| {
         let [a, b, c] = t.map(|v| seg.points.get(v as usize).copied());

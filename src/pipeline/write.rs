@@ -287,7 +287,7 @@ pub(crate) fn write_outputs(
     // coordinates, the faces made on all threads (crate::tessellate)
     // (no tessellation when neither surface.glb nor surface.obj is asked for)
     let tess = if outputs.glb || outputs.obj {
-        crate::tessellate::fitted_faces(segments, results, &connected.pieces, report.tolerance / 4.0)
+        super::tessellation::fitted_faces(segments, results, &connected.pieces, report.tolerance / 4.0)
     } else {
         Mesh::default()
     };

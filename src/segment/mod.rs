@@ -148,9 +148,10 @@ impl Frame {
         [dot(d, self.axes[0]), dot(d, self.axes[1]), dot(d, self.axes[2])]
     }
 
-    /// Local coordinates → world point.
+    /// Local coordinates → world point, `o + q₀ eₓ + q₁ e_y + q₂ e_z` summed in that order.
     pub fn to_world(&self, q: impl std::borrow::Borrow<[f64; 3]>) -> [f64; 3] {
-        add(self.origin, self.vector_to_world(*q.borrow()))
+        let q = q.borrow();
+        [0, 1, 2].map(|i| self.origin[i] + self.axes[0][i] * q[0] + self.axes[1][i] * q[1] + self.axes[2][i] * q[2])
     }
 
     /// World direction (or normal) → local components.

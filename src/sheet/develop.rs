@@ -1,10 +1,10 @@
 //! The development of neutral surfaces, and what is measured on it.
 use super::{add, dot, norm, scale, sub, NeutralPiece, NeutralSurface, SheetSolid};
+use crate::cad::CadModel;
 use crate::develop::point_in_polygon;
 use crate::develop::{connect, ConnectOptions, ConnectedPattern, DevelopOptions, Development, Join, PieceDevelopment, PlanarDevelopment, Region};
 use crate::error::Result;
 use crate::figures::{short, significant};
-use crate::io::step_in::CadModel;
 use crate::mesh::LengthUnit;
 use crate::pattern::{Marking, MarkingKind};
 

@@ -12,8 +12,8 @@
 //! solid modelled in one piece. Solids that overlap or touch along part of a face
 //! only are left as they are.
 use super::{dot, sub};
+use crate::cad::{CadModel, SurfaceKind};
 use crate::geom::dist;
-use crate::io::step_in::{CadModel, SurfaceKind};
 
 /// The faces of `model` after merging the solids that touch face to face where
 /// `continues(a, b)` says the touching faces `a` and `b` (indices into

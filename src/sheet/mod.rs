@@ -47,9 +47,9 @@
 //! neighbouring pieces share their tangent lines. The 3D neutral surface written
 //! to STEP is the unmoved one and then has steps of `|1 − 2K|·T` there; the report
 //! says so.
+use crate::cad::{CadFace, CadModel, SurfaceKind};
 use crate::develop::{Ruled, RulingFrame};
 use crate::geom::{add, axpy, bbox2, cross, dot, norm, scale, sub, unit};
-use crate::io::step_in::{CadFace, CadModel, SurfaceKind};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
 /// The box of no points: it overlaps nothing.
@@ -101,123 +101,7 @@ impl SheetOptions {
     }
 }
 
-/// Why a solid is not taken as a sheet-metal part.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SheetError {
-    /// The K-factor or a tolerance is out of range.
-    #[error("K-factor {0} is outside [0, 1]")]
-    KFactor(f64),
-    /// The model has no face in this solid.
-    #[error("solid {solid} has no faces")]
-    NoSolid {
-        /// solid occurrence index
-        solid: usize,
-    },
-    /// A face of a type skins are not read from (B-spline, sphere, torus, ...) that
-    /// is too wide to be a thickness face.
-    #[error(
-        "solid {solid}: face {face} is a {kind} surface {} wide on average, wider than the thickness {}: skins are read from plane, cylinder and cone faces, other faces can only be thickness faces",
-        crate::figures::length(*.width, .unit),
-        crate::figures::length(*.thickness, .unit)
-    )]
-    UnsupportedFace {
-        /// the model's length unit
-        unit: &'static str,
-        /// solid occurrence index
-        solid: usize,
-        /// face id
-        face: String,
-        /// surface type
-        kind: String,
-        /// 2·area / perimeter of the face
-        width: f64,
-        /// thickness
-        thickness: f64,
-    },
-    /// No two faces of the solid lie opposite each other.
-    #[error("solid {solid}: no two faces lie opposite each other (parallel planes or coaxial cylinders), so there are no skins{unread}")]
-    NoSkins {
-        /// solid occurrence index
-        solid: usize,
-        /// the faces skins are not read from, as "; faces ... are ... surfaces, which
-        /// skins are not read from", or empty
-        unread: String,
-    },
-    /// The distance between the skins varies more than the tolerance.
-    #[error(
-        "solid {solid}: the thickness is not constant: opposite faces are {} to {} apart (tolerance {} relative), worst between {faces}",
-        crate::figures::length(*.min, .unit),
-        crate::figures::length(*.max, .unit),
-        crate::figures::figure(*.tol)
-    )]
-    NonConstantThickness {
-        /// the model's length unit
-        unit: &'static str,
-        /// solid occurrence index
-        solid: usize,
-        /// smallest distance found between opposite skin faces
-        min: f64,
-        /// largest distance found
-        max: f64,
-        /// the relative tolerance
-        tol: f64,
-        /// the faces where the spread is largest
-        faces: String,
-    },
-    /// The solid is as thick as it is wide.
-    #[error(
-        "solid {solid}: not a sheet: thickness {} is {} times the square root of the skin area (at most {max} allowed)",
-        crate::figures::length(*.thickness, .unit),
-        crate::figures::figure(*.ratio)
-    )]
-    NotThin {
-        /// the model's length unit
-        unit: &'static str,
-        /// solid occurrence index
-        solid: usize,
-        /// thickness estimate
-        thickness: f64,
-        /// thickness / √(skin area)
-        ratio: f64,
-        /// the limit
-        max: f64,
-    },
-    /// A skin face has no opposite face on the other skin.
-    #[error("solid {solid}: skin face {face} has no opposite face on the other skin")]
-    Unpaired {
-        /// solid occurrence index
-        solid: usize,
-        /// face id
-        face: String,
-    },
-    /// A face that is neither in a skin nor narrow enough for a thickness face.
-    #[error(
-        "solid {solid}: face {face} is neither a skin face nor a thickness face (mean width {} against thickness {})",
-        crate::figures::length(*.width, .unit),
-        crate::figures::length(*.thickness, .unit)
-    )]
-    NotAThicknessFace {
-        /// the model's length unit
-        unit: &'static str,
-        /// solid occurrence index
-        solid: usize,
-        /// face id
-        face: String,
-        /// 2·area / perimeter of the face
-        width: f64,
-        /// thickness
-        thickness: f64,
-    },
-    /// A configuration the construction does not handle.
-    #[error("solid {solid}: {reason}")]
-    Unsupported {
-        /// solid occurrence index
-        solid: usize,
-        /// what
-        reason: String,
-    },
-}
+pub use crate::error::SheetError;
 
 /// Role of a face of a sheet-metal solid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

@@ -1,6 +1,6 @@
 use super::*;
+use crate::cad::FaceSamples;
 use crate::develop::{DevelopOptions, Development, Region};
-use crate::io::step_in::FaceSamples;
 use crate::mesh::LengthUnit;
 use std::f64::consts::{FRAC_PI_2, PI};
 
