@@ -67,6 +67,7 @@ pub mod patch;
 pub mod pattern;
 pub mod pipeline;
 pub mod progress;
+pub mod report;
 pub mod report_html;
 pub mod ruled_face;
 pub mod segment;

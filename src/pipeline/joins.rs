@@ -1,6 +1,5 @@
 //! Rulings two curved segments share, and which of them their fits end on with one
 //! tangent plane (G1 joins by fixed boundary planes, §4.2).
-//! `torse fit`: from a file to developable patches, their development and a report.
 use super::planar::{plane_of, principal_axis};
 use super::samples::{SegmentSamples, SharedChain};
 use super::segment_fit::RulingJoin;

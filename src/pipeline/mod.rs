@@ -8,6 +8,7 @@ mod joins;
 pub mod model;
 mod planar;
 mod report;
+mod report_view;
 pub mod run;
 mod samples;
 pub mod segment_fit;

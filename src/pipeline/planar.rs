@@ -1,6 +1,5 @@
 //! Planar segments: their plane, outline and holes (snapped to the curved
 //! neighbours' rulings, or the CAD face's own loops), refused beyond the tolerance.
-//! `torse fit`: from a file to developable patches, their development and a report.
 use super::import::Input;
 use super::report::SegmentReport;
 use super::run::{is_refusal, place, triangles_area, FitPass, SegmentResult};

@@ -1,58 +1,13 @@
 //! What `torse fit` reports: the data of report.json (per segment, per ruling join,
 //! per stage), how it is built from the fits, and the refusal of a whole run.
-//! `torse fit`: from a file to developable patches, their development and a report.
 use super::import::Input;
 use super::planar::exact_face_report;
 use super::run::SegmentResult;
 use super::samples::SegmentSamples;
 use crate::dual::{cross3, norm3, sub3};
 use crate::error::{Error, Result};
-use crate::segment::Frame;
-use std::path::{Path, PathBuf};
-
-/// A segment in the report.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct SegmentReport {
-    /// index
-    pub index: usize,
-    /// name (source part)
-    pub name: String,
-    /// "planar", "developable", or "refused"
-    pub kind: String,
-    /// spline degree (0 for planar)
-    pub degree: usize,
-    /// number of control planes (0 for planar)
-    pub control_planes: usize,
-    /// parameter range of t (y-slopes in the segment frame)
-    pub t_range: (f64, f64),
-    /// largest point-to-surface distance of the segment's input points (model units)
-    pub max_deviation: f64,
-    /// rms distance (model units)
-    pub rms_deviation: f64,
-    /// number of input points measured
-    pub samples: usize,
-    /// area of the output face (model units²)
-    pub area_3d: f64,
-    /// the frame of the type-(3) form
-    pub frame: Option<Frame>,
-    /// the curve of regression against the data's region (§4.4); `None` for planar faces
-    pub regression: Option<crate::fit::regression::RegressionCheck>,
-    /// true if the cuspidal edge lies inside the exported part
-    pub cuspidal_edge_in_part: bool,
-    /// why no surface was fitted (kind "refused"); its `max_deviation` is the best
-    /// the fit reached, `null` when no fit could be made
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub refusal: Option<String>,
-}
-
-/// A STEP model that looks like sheet metal (see [`FitRunReport::sheet_metal`]).
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct SheetMetalHint {
-    /// the thickness of each solid (model units)
-    pub thickness: Vec<f64>,
-    /// bends over all solids
-    pub bends: usize,
-}
+pub use crate::report::{write_json, FitRunReport, RulingJoinReport, SegmentReport, SheetMetalHint, StageTime, ToleranceSource};
+use std::path::Path;
 
 /// Lengths to 4 significant digits, each distinct figure once (three solids of one
 /// thickness: "0.002286").
@@ -79,86 +34,6 @@ pub(crate) fn sheet_metal_hint(input: &Input) -> Option<SheetMetalHint> {
         hint.bends += sh.bends.len();
     }
     (hint.bends > 0).then_some(hint)
-}
-
-/// The report written as `report.json`.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct FitRunReport {
-    /// "ok", "not developable", "partial" (`--partial`), or "over tolerance" (a
-    /// `--lod` level coarser than the tolerance allows, or CAD faces whose written
-    /// trims stray beyond it: written, its deviation reported, see [`run_fit`])
-    pub status: String,
-    /// the input file
-    pub input: PathBuf,
-    /// model units of all lengths
-    pub units: String,
-    /// bounding-box diagonal of the input (model units)
-    pub bbox_diagonal: f64,
-    /// the tolerance used (model units)
-    pub tolerance: f64,
-    /// where the tolerance came from: "given", "diagonal" (the default fraction of
-    /// the diagonal) or "noise" (a multiple of `noise_estimate`, when larger)
-    pub tolerance_source: ToleranceSource,
-    /// the input's estimated noise: the median RMS residual of the local quadric fits
-    /// (model units; 0 for CAD faces)
-    pub noise_estimate: f64,
-    /// for a STEP model whose solids are all sheet-metal parts of constant
-    /// thickness: what `--sheet-metal` would develop (their neutral surface, with
-    /// bend allowances) instead of the faces fitted one by one
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub sheet_metal: Option<SheetMetalHint>,
-    /// largest point-to-surface distance over all input points (model units)
-    pub max_deviation: f64,
-    /// rms over all input points
-    pub rms_deviation: f64,
-    /// total area of the output surface
-    pub area_3d: f64,
-    /// total area of the flat pattern
-    pub area_flat: f64,
-    /// the development's isometry check (lengths and areas, 3D against flat)
-    pub development: Option<crate::develop::DevelopReport>,
-    /// per-segment results
-    pub segments: Vec<SegmentReport>,
-    /// G1 joins of curved segments along shared rulings (fixed boundary planes, §4.2)
-    pub ruling_joins: Vec<RulingJoinReport>,
-    /// files written
-    pub files: Vec<PathBuf>,
-    /// what the stages noticed
-    pub notes: Vec<String>,
-    /// the STEP file's validation properties beside torse's figures
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub validation: Vec<super::validation::ValidationCheck>,
-    /// wall-clock seconds of each stage, in order; the files are written side by side,
-    /// so `write` is their common wall time and the `write_*` entries after it (each
-    /// file's own time) overlap
-    pub timings: Vec<StageTime>,
-    /// where each piece of the development went in the nested layout of
-    /// `development.dxf` / `.svg` (sheet, rotation, offset, size, label and quantity)
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub layout: Option<crate::nest::LayoutReport>,
-}
-
-/// A ruling shared by two curved segments, and whether both fits end on it.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct RulingJoinReport {
-    /// the two segments
-    pub segments: (usize, usize),
-    /// the shared line's ends (world, model units)
-    pub line: ([f64; 3], [f64; 3]),
-    /// both fits end on this line with this tangent plane: the faces meet along it to
-    /// rounding (else each side was fitted on its own)
-    pub joined: bool,
-    /// why not joined
-    pub reason: Option<String>,
-}
-
-/// Wall-clock time of one stage of `torse fit`.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct StageTime {
-    /// stage name ("read", "weld", "estimate", "segment", "fit", "develop", "write_step", …)
-    pub stage: String,
-    /// seconds
-    pub seconds: f64,
 }
 
 /// Collects [`StageTime`]s: each `lap` closes the stage begun at the previous one.
@@ -207,19 +82,6 @@ impl Stopwatch {
     }
 }
 
-/// Where the fit's tolerance came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ToleranceSource {
-    /// given by the user
-    Given,
-    /// the default fraction of the bounding-box diagonal
-    Diagonal,
-    /// a multiple of the input's estimated noise: the diagonal default refused a
-    /// noisy input
-    Noise,
-}
-
 /// Writes the refusal of a whole run (a stage failed on the geometry):
 /// `report.json` and `report.html` with status "refused" and the reason first in
 /// the notes; returns the error to report, naming the reason.
@@ -252,7 +114,7 @@ pub(crate) fn refuse_whole(
     }
     sw.lap("report");
     report.timings = sw.laps;
-    let html = crate::report_html::ReportInput::from_pipeline(&report, segments, results, &[], None);
+    let html = super::report_view::report_input(&report, segments, results, &[], None);
     crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
     write_json(&outdir.join("report.json"), &report)?;
     Err(Error::Geometry(format!("{why} (the input was refused; report.json and report.html say why)")))
@@ -426,9 +288,4 @@ pub(crate) fn area_over_triangles(patch: &crate::patch::RuledPatch, st: &[[f64; 
     };
     let parts: Vec<f64> = triangles.par_chunks(4096).map(chunk_area).collect();
     parts.iter().sum()
-}
-
-pub(crate) fn write_json(path: &Path, report: &FitRunReport) -> Result<()> {
-    let bytes = serde_json::to_vec_pretty(report).map_err(|e| Error::Output { path: path.to_path_buf(), reason: e.to_string() })?;
-    crate::io::atomic::write_atomic(path, &bytes)
 }

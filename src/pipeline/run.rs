@@ -611,7 +611,7 @@ fn fit_into(input_path: &Path, outdir: &Path, opts: &PipelineOptions, set: &crat
             report.timings = sw.laps;
             report.validation = super::validation::checks(&input, &segments, &report.segments);
             let failed_segments: Vec<(usize, String)> = refused.iter().map(|(i, _, why)| (*i, why.clone())).collect();
-            let html = crate::report_html::ReportInput::from_pipeline(&report, &segments, &results, &failed_segments, None);
+            let html = super::report_view::report_input(&report, &segments, &results, &failed_segments, None);
             if opts.outputs.html {
                 crate::report_html::write_report_html(&outdir.join("report.html"), &html)?;
             }

@@ -1,6 +1,5 @@
 //! A mesh's segments as the fit takes them: each segment's samples (points, normals,
 //! weights, triangles, boundary) and the chains of vertices two segments share.
-//! `torse fit`: from a file to developable patches, their development and a report.
 use super::import::Input;
 use super::report::Stopwatch;
 use super::run::fit_tolerance;

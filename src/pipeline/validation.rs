@@ -2,27 +2,7 @@
 //! the same solids (`report.json`'s `validation`).
 use super::import::Input;
 use super::run::{SegmentReport, SegmentSamples};
-
-/// One validation property of the input and torse's figure for it.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct ValidationCheck {
-    /// the file's PROPERTY_DEFINITION, e.g. `"#1116"`
-    pub property: String,
-    /// `"surface area"`, `"volume"` or `"centroid"`
-    pub kind: String,
-    /// what it is of (product or shape aspect)
-    pub target: String,
-    /// the solid occurrences it covers
-    pub solids: Vec<usize>,
-    /// the value the writing system stored (model units)
-    pub file_value: Vec<f64>,
-    /// torse's figure for the same solids: for a surface area the summed area of
-    /// the output faces; `null` for volume and centroid, and when a covered segment
-    /// was refused
-    pub torse_value: Option<Vec<f64>>,
-    /// |torse − file| / |file| (largest over the components)
-    pub relative_difference: Option<f64>,
-}
+pub use crate::report::ValidationCheck;
 
 /// The checks for an input (empty for meshes and for files without properties).
 pub fn checks(input: &Input, segments: &[SegmentSamples], reports: &[SegmentReport]) -> Vec<ValidationCheck> {

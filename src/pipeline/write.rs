@@ -1,6 +1,5 @@
 //! The outputs of a fit: the development of the pieces joined along their shared
 //! rulings, surface.step, the tessellations, the DXF/SVG and the HTML report.
-//! `torse fit`: from a file to developable patches, their development and a report.
 use super::import::Input;
 use super::planar::densify_smooth_runs;
 use super::report::{write_json, FitRunReport, StageTime, Stopwatch};
@@ -349,7 +348,7 @@ pub(crate) fn write_outputs(
             };
             let r_html = if outputs.html {
                 timed(&|| {
-                    let view = crate::report_html::ReportInput::from_pipeline(report_ref, segments, results, &[], Some(pattern));
+                    let view = super::report_view::report_input(report_ref, segments, results, &[], Some(pattern));
                     crate::report_html::write_report_html(&html, &view)
                 })
             } else {

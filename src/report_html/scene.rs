@@ -1,31 +1,5 @@
 //! The 3D pictures' scene: the oblique and top views, the input decimated to what a
 //! picture shows (a stratified subset), and its triangles projected and sorted by depth.
-//! `report.html`: a self-contained visual report of a `torse fit` run.
-//!
-//! One HTML file with inline CSS and inline SVG, no scripts and no external
-//! resources, so it opens anywhere and can be archived with the other outputs:
-//!
-//! - a header with the numbers of `report.json` (status, units, tolerance, max / rms
-//!   deviation, areas, isometry check); each value is also written at full
-//!   precision in a `data-value` attribute, so tools can compare it with the JSON;
-//! - the fitted surface: every segment's rulings (generators `U ∩ U'`, clipped to the
-//!   segment's trim) coloured by segment, over the shaded input, with the input's
-//!   boundary and the curve of regression where it comes near, in an oblique and a
-//!   top orthographic view (the top view looks along the input's least principal axis);
-//! - the deviation of every input point from its segment's surface as a colour map
-//!   over the input triangles, with a legend in model units; segments that could
-//!   not be fitted (a refusal) are hatched;
-//! - the flat pattern: outlines, bend lines, overall width × height and a scale bar;
-//! - per curved segment, the curve of regression against the region kept clear of it
-//!   (paper figs. 5 and 7, MATH.md §5), in a top view of the segment's frame, and the
-//!   control polygon of `(u₀'', u₁'')` against the forbidden double wedges
-//!   `(x₀ + a x₁)(x₀ + b x₁) ≤ 0` of Lemma 5 (paper figs. 4 and 6).
-//!
-//! Large inputs are drawn from a stratified subset of their points (one per cell
-//! of a grid, the boundary and each segment's worst point; at most
-//! [`MAX_TRIANGLES`] per picture), and deviations are computed for the drawn points
-//! only; the numbers in the header and the top of the colour scale are always
-//! those of the whole input.
 use super::pictures::legend_lines;
 use super::{bbox3, SegmentView, MAX_TRIANGLES};
 use crate::dual::{cross3, dot3, norm3, sub3};

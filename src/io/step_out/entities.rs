@@ -198,15 +198,7 @@ impl DisplayByStep for FaceSurface {
                 let rows = s.control_points();
                 let (uk, um) = knots_mults(s.uknot_vec());
                 let (vk, vm) = knots_mults(s.vknot_vec());
-                let mut next = idx + 1;
-                let lists: Vec<String> = rows
-                    .iter()
-                    .map(|row| {
-                        let r = refs(next..next + row.len());
-                        next += row.len();
-                        r
-                    })
-                    .collect();
+                let lists = pole_lists(idx + 1, rows.iter().map(Vec::len));
                 let v_closed = rows.iter().all(|row| row.first() == row.last());
                 writeln!(
                     f,
@@ -235,21 +227,26 @@ impl DisplayByStep for FaceSurface {
     }
 }
 
+/// The reference lists `(#a, #a+1, …)` of a surface's rows of poles, the poles
+/// numbered from `first` row by row.
+fn pole_lists(first: usize, row_lens: impl Iterator<Item = usize>) -> Vec<String> {
+    let mut next = first;
+    row_lens
+        .map(|n| {
+            let r = refs(next..next + n);
+            next += n;
+            r
+        })
+        .collect()
+}
+
 /// A rational B-spline surface as the complex entity of `B_SPLINE_SURFACE_WITH_KNOTS`
 /// and `RATIONAL_B_SPLINE_SURFACE` (partial entities in alphabetical order).
 fn fmt_nurbs_surface(s: &NurbsSurface<Vector4>, idx: usize, f: &mut Formatter<'_>) -> fmt::Result {
     let rows: Vec<Vec<([f64; 3], f64)>> = s.control_points().iter().map(|row| row.iter().map(dehomogenize).collect()).collect();
     let (uk, um) = knots_mults(s.uknot_vec());
     let (vk, vm) = knots_mults(s.vknot_vec());
-    let mut next = idx + 1;
-    let lists: Vec<String> = rows
-        .iter()
-        .map(|row| {
-            let r = refs(next..next + row.len());
-            next += row.len();
-            r
-        })
-        .collect();
+    let lists = pole_lists(idx + 1, rows.iter().map(Vec::len));
     let wlists: Vec<String> = rows.iter().map(|row| reals(&row.iter().map(|p| p.1).collect::<Vec<_>>())).collect();
     let v_closed = rows.iter().all(|row| row.first().map(|p| p.0) == row.last().map(|p| p.0));
     let (ud, vd) = s.degrees();
