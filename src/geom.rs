@@ -78,6 +78,27 @@ pub fn unit(a: impl Borrow<V3>) -> Option<V3> {
     let l = norm(a);
     (l > 0.0 && l.is_finite()).then(|| scale(a, 1.0 / l))
 }
+/// Distance from `p` to the segment `a`–`b`: to the foot `a + s (b − a)`,
+/// `s = (p − a)·(b − a) / |b − a|²` clamped to `[0, 1]` (`s = 0` for `a = b`).
+#[inline]
+pub fn dist_to_segment(p: impl Borrow<V3>, a: impl Borrow<V3>, b: impl Borrow<V3>) -> f64 {
+    let (p, a, b) = (p.borrow(), a.borrow(), b.borrow());
+    let ab = sub(b, a);
+    let l2 = dot(ab, ab);
+    let s = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    dist(p, [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
+}
+/// Twice the vector area of a closed polygon, `Σ (pᵢ − p₀) × (pᵢ₊₁ − p₀)` (a fan
+/// from the first vertex): its direction is Newell's normal, oriented by the
+/// winding; zero for an empty polygon.
+pub fn newell_normal(pts: &[V3]) -> V3 {
+    let mut n = [0.0; 3];
+    let Some(&origin) = pts.first() else { return n };
+    for i in 0..pts.len() {
+        n = add(n, cross(sub(pts[i], origin), sub(pts[(i + 1) % pts.len()], origin)));
+    }
+    n
+}
 /// Some unit vector orthogonal to the unit vector `n`.
 #[inline]
 pub fn any_orthogonal(n: V3) -> V3 {

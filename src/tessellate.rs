@@ -48,6 +48,7 @@
 //! coordinates), exactly as the fit's own evaluation gives them.
 use crate::develop::{Development, PlanarDevelopment};
 use crate::dual::{cross3, dot3, norm3, sub3, DevelopableType3};
+use crate::geom::dist_to_segment;
 use crate::segment::Frame;
 
 /// One face's triangles: positions, unit normals, texture coordinates (the flat
@@ -234,14 +235,6 @@ fn thin_loop_keeping(n: usize, tol: f64, far: impl Fn(usize) -> f64, err: impl F
         }
     }
     (0..n).filter(|&k| keep[k]).collect()
-}
-
-/// Distance from `p` to the segment `ab` (3D).
-fn dist_point_segment3(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    let d = sub3(b, a);
-    let l2 = dot3(d, d);
-    let s = if l2 > 0.0 { (dot3(sub3(p, a), d) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    norm3(sub3(p, [a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]]))
 }
 
 /// A ruled face's region loops `(t, x)` (outer first), thinned to `chord_tol` on the
@@ -563,7 +556,7 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
     let e2 = cross3(n, e1);
     let thin = |l: &[[f64; 3]]| -> Vec<[f64; 3]> {
         let far = |k: usize| norm3(sub3(l[k], l[0]));
-        let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l[v], &l[a], &l[b]);
+        let err = |a: usize, b: usize, v: usize| dist_to_segment(&l[v], &l[a], &l[b]);
         thin_loop(l.len(), chord_tol, far, err).into_iter().map(|k| l[k]).collect()
     };
     let loops3: Vec<Vec<[f64; 3]>> = std::iter::once(outline).chain(holes.iter().map(|h| h.as_slice())).filter(|l| l.len() >= 3).map(thin).collect();
@@ -624,7 +617,7 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
         .zip(&face.loops_uv)
         .map(|(l3, l2)| {
             let far = |k: usize| norm3(sub3(l3[k], l3[0]));
-            let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
+            let err = |a: usize, b: usize, v: usize| dist_to_segment(&l3[v], &l3[a], &l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
         .collect();
@@ -673,7 +666,7 @@ pub fn ruled_cad_face(face: &crate::ruled_face::RuledCadFace, development: Optio
         .zip(&loops_tx)
         .map(|(l3, l2)| {
             let far = |k: usize| norm3(sub3(l3[k], l3[0]));
-            let err = |a: usize, b: usize, v: usize| dist_point_segment3(&l3[v], &l3[a], &l3[b]);
+            let err = |a: usize, b: usize, v: usize| dist_to_segment(&l3[v], &l3[a], &l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
         .collect();

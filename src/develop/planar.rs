@@ -1,6 +1,6 @@
 //! Planar faces: developed by a rigid motion into the plane.
 use super::geom2::{dist2, signed_area, Rigid2};
-use super::surface::{add, axpy, cross, dot, norm, scale, sub};
+use super::surface::{axpy, cross, dot, norm, scale, sub};
 use super::{rel_err, DevelopReport};
 use crate::error::{Error, Result};
 use crate::pattern::FlatPiece;
@@ -25,16 +25,9 @@ pub struct PlanarDevelopment {
     exact_arcs: bool,
 }
 
-/// Newell's normal `½ Σ pᵢ × pᵢ₊₁` (its length is the area).
+/// Newell's normal `½ Σ (pᵢ − p₀) × (pᵢ₊₁ − p₀)`: its length is the area.
 pub(crate) fn newell(p: &[[f64; 3]]) -> [f64; 3] {
-    let n = p.len();
-    let o = p[0];
-    let mut s = [0.0; 3];
-    for i in 0..n {
-        let (a, b) = (sub(p[i], o), sub(p[(i + 1) % n], o));
-        s = add(s, cross(a, b));
-    }
-    scale(s, 0.5)
+    scale(crate::geom::newell_normal(p), 0.5)
 }
 
 impl PlanarDevelopment {

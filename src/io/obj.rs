@@ -39,7 +39,7 @@
 //! is read line by line instead, so results and messages are the same either way.
 use super::limits::ImportLimits;
 use crate::error::{Error, Result};
-use crate::geom::{cross, dot, orient2, sub, unit};
+use crate::geom::{cross, dot, newell_normal, orient2, sub, unit};
 use crate::mesh::{ImportedMesh, LengthUnit, Mesh};
 use std::collections::HashMap;
 use std::io::{BufRead, Read};
@@ -908,22 +908,6 @@ fn per_vertex<const N: usize>(corner_v: &[u32], corner_a: &[u32], values: &[[f64
         }
     }
     out.into_iter().collect()
-}
-
-/// Newell's normal of a polygon: twice its vector area; its direction is the
-/// best-fit plane normal, oriented by the polygon's winding.
-pub(crate) fn newell_normal(pts: &[[f64; 3]]) -> [f64; 3] {
-    let mut n = [0.0; 3];
-    let Some(&origin) = pts.first() else { return n };
-    for i in 0..pts.len() {
-        let a = sub(pts[i], origin);
-        let b = sub(pts[(i + 1) % pts.len()], origin);
-        let c = cross(a, b);
-        n[0] += c[0];
-        n[1] += c[1];
-        n[2] += c[2];
-    }
-    n
 }
 
 /// First pair of edges (edge `i` joins corners `i` and `i + 1`) that cross

@@ -9,7 +9,7 @@ use super::run::{SegmentResult, SegmentSamples};
 use super::segment_fit::FittedSegment;
 use crate::dual::DevelopableType3;
 use crate::fit::{foot_point, foot_point_global, DeviationStats};
-use crate::geom::{dist, dot, sub};
+use crate::geom::{dist, dist_to_segment, dot, sub};
 
 /// The point of the ruling at `t` with local `x`, from `(u₀, u₀', u₀'')` in `a` and
 /// the same of `u₁` in `b` (MATH.md §2).
@@ -17,17 +17,9 @@ fn ruling_point(a: &[f64; 3], b: &[f64; 3], t: f64, x: f64) -> [f64; 3] {
     [x, -(a[1] + b[1] * x), (a[0] - t * a[1]) + (b[0] - t * b[1]) * x]
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-pub(super) fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    let ab = sub(b, a);
-    let l2 = dot(ab, ab);
-    let s = if l2 > 0.0 { (dot(sub(p, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    dist(p, [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
-}
-
 /// Distance from `p` to the chords of closed loops (first point not repeated).
 pub(super) fn loops_distance(p: &[f64; 3], loops: &[Vec<[f64; 3]>]) -> f64 {
-    loops.iter().flat_map(|l| (0..l.len()).map(move |i| segment_distance(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
+    loops.iter().flat_map(|l| (0..l.len()).map(move |i| dist_to_segment(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
 }
 
 /// Even-odd test of a point against closed polygons, edges binned by their range in
@@ -146,7 +138,7 @@ impl<'a> CurvedFace<'a> {
     /// (within twice their sagitta of the nearest), each minimised along its length.
     fn to_boundary(&self, p: &[f64; 3]) -> f64 {
         let n = self.trim.len();
-        let chord: Vec<f64> = (0..n).map(|i| segment_distance(p, &self.corners[i], &self.corners[(i + 1) % n])).collect();
+        let chord: Vec<f64> = (0..n).map(|i| dist_to_segment(p, &self.corners[i], &self.corners[(i + 1) % n])).collect();
         let bound = (0..n).map(|i| chord[i] + 2.0 * self.sag[i]).fold(f64::INFINITY, f64::min);
         let mut best = f64::INFINITY;
         for i in 0..n {
