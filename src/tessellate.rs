@@ -556,7 +556,7 @@ pub fn planar_face(outline: &[[f64; 3]], holes: &[Vec<[f64; 3]>], normal: [f64; 
     let e2 = cross3(n, e1);
     let thin = |l: &[[f64; 3]]| -> Vec<[f64; 3]> {
         let far = |k: usize| norm3(sub3(l[k], l[0]));
-        let err = |a: usize, b: usize, v: usize| dist_to_segment(&l[v], &l[a], &l[b]);
+        let err = |a: usize, b: usize, v: usize| dist_to_segment(l[v], l[a], l[b]);
         thin_loop(l.len(), chord_tol, far, err).into_iter().map(|k| l[k]).collect()
     };
     let loops3: Vec<Vec<[f64; 3]>> = std::iter::once(outline).chain(holes.iter().map(|h| h.as_slice())).filter(|l| l.len() >= 3).map(thin).collect();
@@ -617,7 +617,7 @@ pub fn circular_face(face: &crate::circular::CircularFace, development: Option<&
         .zip(&face.loops_uv)
         .map(|(l3, l2)| {
             let far = |k: usize| norm3(sub3(l3[k], l3[0]));
-            let err = |a: usize, b: usize, v: usize| dist_to_segment(&l3[v], &l3[a], &l3[b]);
+            let err = |a: usize, b: usize, v: usize| dist_to_segment(l3[v], l3[a], l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
         .collect();
@@ -666,7 +666,7 @@ pub fn ruled_cad_face(face: &crate::ruled_face::RuledCadFace, development: Optio
         .zip(&loops_tx)
         .map(|(l3, l2)| {
             let far = |k: usize| norm3(sub3(l3[k], l3[0]));
-            let err = |a: usize, b: usize, v: usize| dist_to_segment(&l3[v], &l3[a], &l3[b]);
+            let err = |a: usize, b: usize, v: usize| dist_to_segment(l3[v], l3[a], l3[b]);
             thin_loop(l3.len(), chord_tol, far, err).into_iter().map(|k| l2[k]).collect()
         })
         .collect();

@@ -125,7 +125,7 @@ fn bbox_diagonal(points: &[[f64; 3]]) -> f64 {
 
 /// Distance from the local point `p` to the ruling of `cone` at normal angle `phi`.
 fn ruling_distance(cone: &ConePiece, p: &[f64; 3], phi: f64) -> f64 {
-    crate::geom::dist_to_segment(p, &cone.contour_point(0, phi), &cone.contour_point(1, phi))
+    crate::geom::dist_to_segment(p, cone.contour_point(0, phi), cone.contour_point(1, phi))
 }
 
 /// Distance from the local point `p` to one cone piece: the ruling through the

@@ -19,7 +19,7 @@ fn ruling_point(a: &[f64; 3], b: &[f64; 3], t: f64, x: f64) -> [f64; 3] {
 
 /// Distance from `p` to the chords of closed loops (first point not repeated).
 pub(super) fn loops_distance(p: &[f64; 3], loops: &[Vec<[f64; 3]>]) -> f64 {
-    loops.iter().flat_map(|l| (0..l.len()).map(move |i| dist_to_segment(p, &l[i], &l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
+    loops.iter().flat_map(|l| (0..l.len()).map(move |i| dist_to_segment(p, l[i], l[(i + 1) % l.len()]))).fold(f64::INFINITY, f64::min)
 }
 
 /// Even-odd test of a point against closed polygons, edges binned by their range in
@@ -138,7 +138,7 @@ impl<'a> CurvedFace<'a> {
     /// (within twice their sagitta of the nearest), each minimised along its length.
     fn to_boundary(&self, p: &[f64; 3]) -> f64 {
         let n = self.trim.len();
-        let chord: Vec<f64> = (0..n).map(|i| dist_to_segment(p, &self.corners[i], &self.corners[(i + 1) % n])).collect();
+        let chord: Vec<f64> = (0..n).map(|i| dist_to_segment(p, self.corners[i], self.corners[(i + 1) % n])).collect();
         let bound = (0..n).map(|i| chord[i] + 2.0 * self.sag[i]).fold(f64::INFINITY, f64::min);
         let mut best = f64::INFINITY;
         for i in 0..n {
