@@ -177,7 +177,7 @@ fn duct_mesh_obj(patch: &RuledPatch, around: usize, along: usize) -> String {
 /// The demo duct as a mesh: `around × along` quads of its exact (1,3) patch, each
 /// cut into two triangles (the vertices lie on the cone, the chords within 3e-3 mm
 /// of it at 64 × 16), one part named "duct", in millimetres. An input for
-/// [`crate::fit`] that needs no file.
+/// [`crate::fit()`] that needs no file.
 ///
 /// # Errors
 /// As [`duct_patch`] (it does not fail for the default spec).

@@ -14,7 +14,7 @@
 //! | [`dual`] | curves of planes: general NURBS, type (2), type (3); generators, regression curve | §2, §3 |
 //! | [`patch`] | the exact degree-(1,k) tensor-product form and its inverse | Lemma 2, Cor. 3 |
 //! | [`metric`] | plane distances d_μ and moment matrices | §4.1, Lemma 4 |
-//! | [`fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
+//! | [`mod@fit`] | fits F1, F2, F3, weights, fixed planes, parameter correction | §4.2, §4.3 |
 //! | [`io`] | readers and writers (OBJ, glTF, STEP, DXF, SVG) on plain data | – |
 //! | [`circular`] | circular cylinders and cones: exact parameters and closed-form developments | – |
 //! | [`arcs`] | exact circles and arcs in sampled CAD loops, for the writers | – |
@@ -22,7 +22,7 @@
 //! | [`nest`] | pieces laid out for cutting: packed on a sheet, short labels, legend, quantities | – |
 //! | [`demo`] | the built-in example behind `torse demo` | – |
 //!
-//! The front door is [`fit`] and [`FittedModel::develop`], with the options the CLI
+//! The front door is [`fit()`] and [`FittedModel::develop`], with the options the CLI
 //! uses ([`PipelineOptions`]):
 //!
 //! ```

@@ -55,7 +55,7 @@ pub struct SheetMetalHint {
 pub struct FitRunReport {
     /// "ok", "not developable", "partial" (`--partial`), or "over tolerance" (a
     /// `--lod` level coarser than the tolerance allows, or CAD faces whose written
-    /// trims stray beyond it: written, its deviation reported, see [`run_fit`])
+    /// trims stray beyond it: written, its deviation reported, see [`run_fit`](crate::pipeline::run::run_fit))
     pub status: String,
     /// the input file
     pub input: PathBuf,

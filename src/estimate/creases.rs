@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 /// Largest noise level (the local fits' median residual), relative to the mean
 /// longest edge of the triangles, at which fading creases are continued
-/// ([`Topology::extend_fading_creases`]): a scan's noise of a few per cent of its
+/// (`Topology::extend_fading_creases`): a scan's noise of a few per cent of its
 /// edges gives every vertex an angle defect of that order.
 pub const FADING_CREASE_NOISE_REL: f64 = 0.01;
 

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 pub const NO_TRIANGLE: u32 = u32::MAX;
 
 /// Largest turn (degrees) from one edge of a fading crease to the next it is
-/// continued along ([`Topology::extend_fading_creases`]): an edge arc sampled with 36
+/// continued along (`Topology::extend_fading_creases`): an edge arc sampled with 36
 /// or more points turns by 10° or less a step, a ruling leaving it by far more.
 pub const FADING_CREASE_TURN_DEG: f64 = 30.0;
 

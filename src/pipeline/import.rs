@@ -34,7 +34,7 @@ impl Input {
         read_any(path, &ImportLimits::default(), &StepReadOptions::default())
     }
 
-    /// A mesh the caller already has, in `unit`, as an input to [`crate::fit`]: its
+    /// A mesh the caller already has, in `unit`, as an input to [`crate::fit()`]: its
     /// `path` is `<mesh>` (the name errors and the report give it).
     ///
     /// ```

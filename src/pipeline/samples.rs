@@ -31,17 +31,17 @@ pub struct SegmentSamples {
     pub circular: Option<Box<crate::circular::CircularFace>>,
     /// a whole CAD face stored as a ruled developable patch, converted as it is (no fit)
     pub ruled: Option<Box<crate::ruled_face::RuledCadFace>>,
-    /// a strip of a twisted ruled CAD face ([`super::strips::twisted_face_strips`]): planar within
+    /// a strip of a twisted ruled CAD face (`strips::twisted_face_strips`): planar within
     /// the tolerance, its outline on the face's own edges and on rulings; written
     /// through those points ([`crate::io::step_out::StepFace::TolerantPlanar`]) so that
     /// it shares its edges with its neighbours. The outline: runs of the face's loop
     /// between the cuts, joined across by straight lines between two samples
-    /// ([`super::strips::strip_outlines`]); empty where the loop could not be cut so (the strip's
+    /// (`strips::strip_outlines`); empty where the loop could not be cut so (the strip's
     /// triangles then give it).
     pub strip: Option<Vec<[f64; 3]>>,
     /// the apex of a cone fan (a corner of the data that all the piece's rulings run
-    /// through, [`super::facets::cone_fans`]): fitted as a cone through it
-    /// ([`SegmentFitOptions::apex`])
+    /// through, `facets::cone_fans`): fitted as a cone through it
+    /// ([`SegmentFitOptions::apex`](crate::pipeline::segment_fit::SegmentFitOptions::apex))
     pub apex: Option<[f64; 3]>,
 }
 

@@ -250,7 +250,7 @@ fn curved_frame(est: &Estimates, slots: &[u32], centroid: [f64; 3], nmean: [f64;
 }
 
 impl Frame {
-    /// The rotation `Rᵀ` (local → world) as a matrix, for [`RuledPatch::transformed`].
+    /// The rotation `Rᵀ` (local → world) as a matrix, for [`RuledPatch::transformed`](crate::patch::RuledPatch::transformed).
     pub fn rotation_to_world(&self) -> [[f64; 3]; 3] {
         [0, 1, 2].map(|i| [self.axes[0][i], self.axes[1][i], self.axes[2][i]])
     }

@@ -26,7 +26,7 @@
 //!
 //! # Exactness
 //! The neutral faces are analytic, so they are not fitted by the B-spline fits of
-//! [`crate::fit`] (a polynomial curve of planes only approximates a circular
+//! [`mod@crate::fit`] (a polynomial curve of planes only approximates a circular
 //! cylinder, whose dual curve is rational quadratic). A neutral bend is developed
 //! as the exact ruled surface `X(θ, x) = c + R(cos θ·u + sin θ·v) + x·a`
 //! ([`NeutralCylinder`], a [`crate::develop::Ruled`]): its turning rate is zero and

@@ -29,7 +29,7 @@
 //! `CONTEXT_DEPENDENT_SHAPE_REPRESENTATION` / `ITEM_DEFINED_TRANSFORMATION` and of
 //! `MAPPED_ITEM`s are applied, one [`CadFace`] per face per occurrence. The length
 //! unit of the representation context becomes [`CadModel::unit`]; coordinates stay
-//! in that unit (a unit without a [`LengthUnit`] variant, such as centimetres, is
+//! in that unit (a unit without a [`LengthUnit`](crate::mesh::LengthUnit) variant, such as centimetres, is
 //! converted to millimetres, with a note).
 //!
 //! # Sampling
