@@ -99,6 +99,19 @@ pub fn newell_normal(pts: &[V3]) -> V3 {
     }
     n
 }
+/// Twice the vector area of a closed polygon by Newell's formula,
+/// `Σ ((yᵢ − yᵢ₊₁)(zᵢ + zᵢ₊₁), (zᵢ − zᵢ₊₁)(xᵢ + xᵢ₊₁), (xᵢ − xᵢ₊₁)(yᵢ + yᵢ₊₁))`: the
+/// same vector as [`newell_normal`], rounded differently (its sums grow with the
+/// polygon's distance from the origin). The STEP writer's planes and the cone
+/// splines' axes are built on it.
+pub fn newell_sum(pts: &[V3]) -> V3 {
+    let mut n = [0.0; 3];
+    for i in 0..pts.len() {
+        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+        n = [n[0] + (a[1] - b[1]) * (a[2] + b[2]), n[1] + (a[2] - b[2]) * (a[0] + b[0]), n[2] + (a[0] - b[0]) * (a[1] + b[1])];
+    }
+    n
+}
 /// Some unit vector orthogonal to the unit vector `n`.
 #[inline]
 pub fn any_orthogonal(n: V3) -> V3 {

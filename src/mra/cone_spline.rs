@@ -120,16 +120,6 @@ impl Frame {
                 return Err(Error::NonFinite("contour loop".into()));
             }
         }
-        let newell = |l: &[[f64; 3]]| {
-            let mut n = [0.0; 3];
-            for i in 0..l.len() {
-                let (a, b) = (l[i], l[(i + 1) % l.len()]);
-                n[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                n[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                n[2] += (a[0] - b[0]) * (a[1] + b[1]);
-            }
-            n
-        };
         let centroid = |l: &[[f64; 3]]| {
             let mut c = [0.0; 3];
             for p in l {
@@ -139,7 +129,7 @@ impl Frame {
             }
             c
         };
-        let (n0, n1) = (newell(loop0), newell(loop1));
+        let (n0, n1) = (crate::geom::newell_sum(loop0), crate::geom::newell_sum(loop1));
         let s = if dot3(n0, n1) < 0.0 { -1.0 } else { 1.0 };
         let mut e = [n0[0] + s * n1[0], n0[1] + s * n1[1], n0[2] + s * n1[2]];
         let le = norm3(e);

@@ -45,14 +45,6 @@ pub(super) fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale
         let at = |u: f64| dist(p, eval_curve(*degree, knots, poles, u.clamp(a, b)));
         crate::minimize::sampled_min(&at, a, b, 512).1
     };
-    let newell = |pts: &[[f64; 3]]| {
-        let mut n = [0.0; 3];
-        for i in 0..pts.len() {
-            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
-            n = [n[0] + (a[1] - b[1]) * (a[2] + b[2]), n[1] + (a[2] - b[2]) * (a[0] + b[0]), n[2] + (a[0] - b[0]) * (a[1] + b[1])];
-        }
-        n
-    };
     for (fi, f) in faces.iter_mut().enumerate() {
         if !f.exact {
             continue;
@@ -82,7 +74,7 @@ pub(super) fn share_ruled_side_curves(faces: &mut [PendingFace], tol: f64, scale
                 let on = mine.iter().step_by(16).all(|&p| to_curve(p, geom) <= near)
                     && theirs.iter().step_by(16).all(|&p| lp.iter().map(|s| to_curve(p, &s.geom)).fold(f64::INFINITY, f64::min) <= near);
                 if on {
-                    let forward = dot(newell(&mine), newell(&theirs)) > 0.0;
+                    let forward = dot(crate::geom::newell_sum(&mine), crate::geom::newell_sum(&theirs)) > 0.0;
                     *lp = vec![Segment { front: *front, back: *back, geom: geom.clone(), forward, pcurve: None }];
                     break;
                 }

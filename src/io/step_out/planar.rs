@@ -36,14 +36,7 @@ pub(super) fn planar_face(
     if n < 3 {
         return bad(format!("outline needs at least 3 points, got {n}"));
     }
-    // Newell normal
-    let mut nrm = [0.0; 3];
-    for i in 0..n {
-        let (a, b) = (outline[i], outline[(i + 1) % n]);
-        nrm[0] += (a[1] - b[1]) * (a[2] + b[2]);
-        nrm[1] += (a[2] - b[2]) * (a[0] + b[0]);
-        nrm[2] += (a[0] - b[0]) * (a[1] + b[1]);
-    }
+    let nrm = crate::geom::newell_sum(outline);
     let len = norm(nrm);
     if len <= 1e-12 * scale * scale {
         return bad("outline encloses no area".into());
