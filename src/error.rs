@@ -71,6 +71,26 @@ pub enum Error {
     /// A linear system could not be solved (singular or not positive definite).
     #[error("singular system: {0}")]
     Singular(String),
+    /// Keeping the curve of regression out of the slab `x ∈ [lo, hi]` (§4.4) has no
+    /// solution in the spline space: no surface has all its constrained control
+    /// points of `(u₀'', u₁'')` in one component `K±` of the cone (Lemma 6).
+    #[error(
+        "keeping the curve of regression out of x in [{lo}, {hi}] is infeasible: no surface with {control_planes} control planes ({fixed} fixed) has all {constrained} constrained control points of (u0'', u1'') in K+ or all in K- (margin {margin:.3e}); use more control planes, fix fewer control planes, or a narrower slab"
+    )]
+    RegressionInfeasible {
+        /// the slab's start
+        lo: f64,
+        /// the slab's end
+        hi: f64,
+        /// control planes of the spline space
+        control_planes: usize,
+        /// of them fixed (boundary planes of a join)
+        fixed: usize,
+        /// control points of `(u₀'', u₁'')` constrained to the cone
+        constrained: usize,
+        /// the margin kept inside the cone
+        margin: f64,
+    },
     /// A geometric configuration that the representation cannot hold.
     #[error("unsupported geometry: {0}")]
     Geometry(String),

@@ -461,7 +461,7 @@ fn infeasible_requests_name_what_to_change() {
     pinned.fixed = (0..3).map(|i| (i, [free.surface.u0()[i], free.surface.u1()[i]])).collect();
     let err = fit_type3_clear(&data, &pinned, &RegressionOptions::slab(0.1, 0.45)).unwrap_err();
     let msg = err.to_string();
-    assert!(matches!(err, Error::Geometry(_)), "{msg}");
+    assert!(matches!(err, Error::RegressionInfeasible { control_planes: 8, fixed: 3, .. }), "{msg}");
     assert!(msg.contains("infeasible"), "{msg}");
     assert!(msg.contains("more control planes") && msg.contains("narrower slab"), "{msg}");
     // fixing one control plane leaves room: the fit is constrained and keeps it exactly

@@ -995,13 +995,7 @@ pub fn fit_type3_clear_in(data: &FitData, space: &SplineSpace, opts: &FitOptions
     let Some((sign, fit)) = best else {
         let constrained = intervals.iter().flatten().count();
         let (lo, hi) = intervals.iter().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), iv| (a.min(iv.0), b.max(iv.1)));
-        return Err(Error::Geometry(format!(
-            "keeping the curve of regression out of x in [{lo}, {hi}] is infeasible: no surface with {} control planes \
-             ({} fixed) has all {constrained} constrained control points of (u0'', u1'') in K+ or all in K- (margin {margin:.3e}); \
-             use more control planes, fix fewer control planes, or a narrower slab",
-            space.dim(),
-            opts.fixed_in(&space).len()
-        )));
+        return Err(Error::RegressionInfeasible { lo, hi, control_planes: space.dim(), fixed: opts.fixed_in(&space).len(), constrained, margin });
     };
     let mut out_check = check_intervals(&fit.surface, &intervals, ropts.samples_per_span)?;
     let deviation = point_deviations(&fit.surface, &fit.points);

@@ -418,7 +418,7 @@ pub fn fit_segment(
                 }
                 regression = Some(check);
             }
-            Err(Error::Geometry(msg)) if msg.contains("infeasible") => {}
+            Err(Error::RegressionInfeasible { .. }) => {}
             Err(Error::Singular(_)) => {}
             Err(e) => return Err(e),
         }
@@ -447,7 +447,7 @@ pub fn fit_segment(
                     }
                 }
                 // infeasible in this space, or the solver could not settle: refine
-                Err(Error::Geometry(msg)) if msg.contains("infeasible") => {}
+                Err(Error::RegressionInfeasible { .. }) => {}
                 Err(Error::Singular(_)) => {}
                 Err(e) => return Err(e),
             }
