@@ -215,6 +215,17 @@ fn bad_inputs_exit_nonzero_name_the_file_and_leave_no_files() {
     assert!(n >= 20, "only {n} bad fixtures found");
 }
 
+/// `(area, perimeter)` of the largest piece of a development as dxf_check.py reads it.
+fn largest_piece(dxf: &Value) -> (f64, f64) {
+    dxf["pieces"].as_array().unwrap().iter().map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap())).fold((0.0, 0.0), |b, x| {
+        if x.0 > b.0 {
+            x
+        } else {
+            b
+        }
+    })
+}
+
 fn dxf_of(rel: &str, extra: &[&str]) -> (Value, Value) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
@@ -374,21 +385,11 @@ fn freecad_cylinder_and_frustum_solids_unfold_to_their_closed_forms() {
     }
     // the side unrolls to one rectangle 2π·2 × 10 (area 125.66, perimeter 45.13)
     let (_, dxf) = dxf_of("step/occt-cylinder.step", &[]);
-    let side = dxf["pieces"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap()))
-        .fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let side = largest_piece(&dxf);
     assert!((side.0 - 40.0 * pi).abs() < 1e-3 * 40.0 * pi && (side.1 - 2.0 * (4.0 * pi + 10.0)).abs() < 1e-3 * side.1, "{side:?}");
     // the frustum's side unrolls to one annular sector: radii 10.198 / 20.396, angle 1.2322
     let (_, dxf) = dxf_of("step/occt-cone.step", &[]);
-    let side = dxf["pieces"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| (p["area"].as_f64().unwrap().abs(), p["perimeter"].as_f64().unwrap()))
-        .fold((0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let side = largest_piece(&dxf);
     let (r1, r2) = (104f64.sqrt(), 2.0 * 104f64.sqrt());
     let angle = 2.0 * pi * 2.0 / r1;
     let sector = 0.5 * angle * (r2 * r2 - r1 * r1);
