@@ -8,7 +8,10 @@ report.json. Each size runs `--repeat` times (default 5), each run after the pre
 one's files are on disk (`sync`); the median run is reported, and all its walls are
 kept in bench.json (`wall_runs_s`). On the peer mesh libigl's LSCM flattens the same OBJ in its own process,
 and SciPy's make_lsq_spline fits a curve problem of the fit's size (m samples, n
-coefficients, two coordinates, cubic) against torse's F3 assembly and solve.
+coefficients, two coordinates, cubic) against torse's F3 assembly and solve. Each row
+gives the bytes torse wrote (all outputs). The CAD rows run `torse fit` on shared STEP
+models (box_sides, featuretype) beside OpenCASCADE reading and meshing them
+(scripts/bench_occ.py, in the venv of scripts/pyenv.sh), `--repeat` runs each, medians.
 
 Length distortion is the relative error of triangle edge lengths, flat against 3D,
 over all edges: torse's flat coordinates are the texture coordinates of surface.glb
@@ -162,6 +165,7 @@ def torse_run(n, noise, keep):
         cmd += ["--tolerance", repr(3 * noise * float(np.linalg.norm(V.max(0) - V.min(0))))]
     wall, rss, _, rc = timed(cmd)
     row = {"vertices": n, "noise": noise, "wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
+    row["output_bytes"] = output_bytes(out) if rc == 0 else None
     rep = os.path.join(out, "report.json")
     if os.path.exists(rep):
         r = json.load(open(rep))
@@ -181,6 +185,58 @@ def torse_run(n, noise, keep):
         row["edge_error_vs_fitted"] = edge_error(UV, P, F)
         row["edge_error_vs_true"] = edge_error(UV, on_true_cone(P), F)
     return row
+
+
+def output_bytes(folder):
+    """The bytes of all files torse wrote in `folder`."""
+    return sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder) if os.path.isfile(os.path.join(folder, f)))
+
+
+CAD_MODELS = [os.path.join(ROOT, "..", "shared", "models", "trimesh", f) for f in ("box_sides.STEP", "featuretype.STEP")]
+
+
+def occ_python():
+    """The python of scripts/pyenv.sh's venv (cadquery-ocp), made on first use."""
+    return subprocess.run(["bash", os.path.join(ROOT, "scripts", "pyenv.sh")], capture_output=True, text=True, check=True).stdout.strip()
+
+
+def cad_rows(repeat):
+    """`torse fit` on each CAD model against OpenCASCADE reading and meshing it
+    (scripts/bench_occ.py), `repeat` runs each, medians."""
+    py = occ_python()
+    rows = []
+    for path in CAD_MODELS:
+        if not os.path.exists(path):
+            continue
+        name = os.path.basename(path)
+        out = os.path.join(OUT, "cad_" + os.path.splitext(name)[0])
+        t_runs, o_runs = [], []
+        for _ in range(max(1, repeat)):
+            os.sync()
+            time.sleep(0.5)
+            wall, rss, _, rc = timed([os.path.join(REL, "torse"), "fit", path, "-o", out])
+            r = {"wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
+            if rc == 0:
+                r["output_bytes"] = output_bytes(out)
+                rep = json.load(open(os.path.join(out, "report.json")))
+                r["stages"] = {x["stage"]: x["seconds"] for x in rep.get("timings", [])}
+                r["faces"] = len(rep.get("segments", []))
+            t_runs.append(r)
+            wall, rss, stdout, rc = timed([py, os.path.join(ROOT, "scripts", "bench_occ.py"), path])
+            o = {"wall_s": wall, "peak_mib": rss, "status": "ok" if rc == 0 else "exit %d" % rc}
+            if rc == 0:
+                o.update(json.loads(stdout.strip().splitlines()[-1]))
+            o_runs.append(o)
+        med = lambda runs, key: sorted(runs, key=lambda r: r.get(key) or float("inf"))[len(runs) // 2]
+        t, o = med(t_runs, "wall_s"), med(o_runs, "wall_s")
+        row = {"model": name, "input_bytes": os.path.getsize(path), "torse": t, "occ": o,
+               "torse_wall_runs_s": sorted(r["wall_s"] for r in t_runs),
+               "occ_wall_runs_s": sorted(r["wall_s"] for r in o_runs),
+               "occ_read_mesh_runs_s": sorted(r["read_mesh_s"] for r in o_runs if "read_mesh_s" in r)}
+        m = row["occ_read_mesh_runs_s"]
+        row["occ_read_mesh_median_s"] = m[len(m) // 2] if m else None
+        rows.append(row)
+    return rows
 
 
 def on_true_cone(P):
@@ -289,6 +345,8 @@ def main():
     ap.add_argument("--no-peers", action="store_true")
     ap.add_argument("--repeat", type=int, default=5, help="runs of torse per size; the median run is reported")
     ap.add_argument("--fit-sizes", default="1000,10000,100000,1000000")
+    ap.add_argument("--peer-repeat", type=int, default=0, help="runs of LSCM at the peer size (default: --repeat)")
+    ap.add_argument("--no-cad", action="store_true", help="leave out the CAD rows (OpenCASCADE side by side)")
     ap.add_argument("--lscm-child", nargs=2)
     ap.add_argument("--spline-child", nargs=2, type=int)
     a = ap.parse_args()
@@ -317,19 +375,30 @@ def main():
         res["torse"].append(row)
     if not a.no_peers:
         res["torse_noisy"] = torse_run(3844, 1e-3, keep=True)
-        res["peers"]["lscm"] = lscm_run(a.peer_size, 0.0)
+        # LSCM runs as often as torse does (its edge errors are the first run's)
+        runs = [lscm_run(a.peer_size, 0.0) for _ in range(max(1, a.peer_repeat if a.peer_repeat else a.repeat))]
+        ok = [r for r in runs if r.get("wall_s") is not None]
+        row = sorted(ok, key=lambda r: r["wall_s"])[len(ok) // 2] if ok else runs[0]
+        for k in ("edge_error_vs_input", "edge_error_vs_true"):
+            if k in runs[0]:
+                row[k] = runs[0][k]
+        row["wall_runs_s"] = sorted(r["wall_s"] for r in ok)
+        res["peers"]["lscm"] = row
         res["peers"]["lscm_noisy"] = lscm_run(3844, 1e-3)
         res["peers"]["spline_fit"] = [fit_compare(int(float(m)), 40) for m in a.fit_sizes.split(",") if m]
+    if not a.no_cad:
+        res["cad"] = cad_rows(a.repeat)
     res["machine"]["load_after"] = os.getloadavg()[0]
 
-    hdr = "%10s %8s %8s | %7s %7s %7s %7s %7s %7s | %9s %s" % (
-        "vertices", "wall s", "peak MiB", "import", "estim", "segm", "fit", "develop", "export", "max dev", "status")
+    hdr = "%10s %8s %8s %9s | %7s %7s %7s %7s %7s %7s | %9s %s" % (
+        "vertices", "wall s", "peak MiB", "out MB", "import", "estim", "segm", "fit", "develop", "export", "max dev", "status")
     print(hdr)
     print("-" * len(hdr))
     for r in res["torse"] + ([res["torse_noisy"]] if "torse_noisy" in res else []):
         st = r.get("stages", {})
-        print("%10d %8s %8s | %7s %7s %7s %7s %7s %7s | %9s %s%s" % (
-            r["vertices"], fmt(r["wall_s"]), fmt(r["peak_mib"], "%.0f"), *(fmt(st.get(k)) for k in STAGES),
+        print("%10d %8s %8s %9s | %7s %7s %7s %7s %7s %7s | %9s %s%s" % (
+            r["vertices"], fmt(r["wall_s"]), fmt(r["peak_mib"], "%.0f"),
+            fmt(r["output_bytes"] / 1e6 if r.get("output_bytes") is not None else None, "%.1f"), *(fmt(st.get(k)) for k in STAGES),
             fmt(r.get("max_deviation"), "%.2e"), r["status"], " (noise %g)" % r["noise"] if r["noise"] else ""))
     for r in res["torse"]:
         w = r.get("wall_runs_s", [])
@@ -359,6 +428,19 @@ def main():
                 r["samples"], fmt(t.get("seconds"), "%.2e"), fmt(t.get("bandwidth_bound_seconds"), "%.2e"),
                 fmt(t.get("ratio_to_bound"), "%.1f"), fmt(s.get("seconds"), "%.2e"), fmt(r.get("scipy_over_torse"), "%.1f"),
                 "%s / %s" % (fmt(t.get("peak_mib"), "%.0f"), fmt(s.get("peak_mib"), "%.0f"))))
+    if res.get("cad"):
+        print()
+        print("%-18s %8s | %8s %8s %8s | %8s %10s %8s | %8s %8s" % (
+            "CAD model", "in KB", "torse s", "peak MiB", "out KB", "OCC s", "read+mesh", "peak MiB", "vs OCC", "vs r+m"))
+        for r in res["cad"]:
+            t, o = r["torse"], r["occ"]
+            ratio = lambda d: ("%.2fx" % (t["wall_s"] / d)) if d and t.get("wall_s") else "-"
+            print("%-18s %8.0f | %8s %8s %8s | %8s %10s %8s | %8s %8s" % (
+                r["model"], r["input_bytes"] / 1e3, fmt(t.get("wall_s")), fmt(t.get("peak_mib"), "%.0f"),
+                fmt(t["output_bytes"] / 1e3 if t.get("output_bytes") else None, "%.0f"), fmt(o.get("wall_s")),
+                fmt(r.get("occ_read_mesh_median_s")), fmt(o.get("peak_mib"), "%.0f"), ratio(o.get("wall_s")), ratio(r.get("occ_read_mesh_median_s"))))
+        print("(torse: `torse fit`, all outputs; OCC s: the whole OpenCASCADE process, Python and OCP's import included;")
+        print(" read+mesh: STEPControl_Reader and BRepMesh_IncrementalMesh at 1e-3 of the diagonal, inside the process; medians)")
     print()
     m = res["machine"]
     print("machine: %s, %s cores, %.0f GiB; load %.1f before, %.1f after" % (m["cpu"], m["cores"], m["memory_gib"], m["load_before"], m["load_after"]))

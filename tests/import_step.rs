@@ -586,11 +586,21 @@ fn sampling_density_follows_the_option() {
         Ok(m) => m,
         Err(e) => panic!("{e}"),
     };
+    let mut curved = 0;
     for (a, b) in few.faces.iter().zip(&many.faces) {
         let (na, nb) = (a.samples.points.len(), b.samples.points.len());
+        if matches!(a.kind, SurfaceKind::Plane { .. }) {
+            // a plane is converted on its own edges: its grid stays small (its
+            // edges' samples come on top), whatever the option
+            assert_eq!(na, nb, "a plane's samples do not follow the option");
+            assert!(na <= 400, "{na}");
+            continue;
+        }
+        curved += 1;
         assert!((150..=600).contains(&na), "{na}");
         assert!((6000..=12000).contains(&nb), "{nb}");
     }
+    assert_eq!(curved, 1, "the cylinder's side");
     // reading is deterministic
     assert_eq!(read("occt-cylinder.step"), read("occt-cylinder.step"));
 }
@@ -883,5 +893,30 @@ fn faces_are_sampled_up_to_their_edges() {
         for (a, b) in ours.iter().zip(&occ) {
             assert!((a - b).abs() <= 2e-3 * b + 1e-6 * total, "{name}: a face sampled to {a}, OpenCASCADE's nearest is {b}");
         }
+    }
+}
+
+/// A plane gets few samples (it is converted on its own edges), and they still cover
+/// it: its triangles' area is the area of its boundary polygon, on long thin walls
+/// (occ_zigzag: one grid cell across left 10 % of a side face bare), plates with
+/// holes and assemblies; and at most a thousand grid points besides its edges'
+/// (a thin diagonal face spans a large grid: the cap counts the points inside).
+#[test]
+fn planar_faces_are_covered_by_their_few_samples() {
+    for name in ["occ_zigzag.step", "featuretype.STEP", "box_sides.STEP", "i_beam.step", "occ_plate_holes.step", "circular/pipe_oblique.step"] {
+        let m = read(name);
+        let mut planes = 0;
+        for f in &m.faces {
+            if !matches!(f.kind, SurfaceKind::Plane { .. }) {
+                continue;
+            }
+            planes += 1;
+            let polygon: f64 = f.boundary.iter().enumerate().map(|(i, l)| if i == 0 { 0.5 } else { -0.5 } * norm(torse::geom::newell_sum(l))).sum();
+            let area = f.samples.area();
+            assert!((area - polygon).abs() <= 1e-9 * polygon, "{name} {}: triangles {area} against the polygon's {polygon}", f.id);
+            let on_edges: usize = f.boundary.iter().map(Vec::len).sum();
+            assert!(f.samples.points.len() <= on_edges + 1000, "{name} {}: {} samples for {on_edges} edge points", f.id, f.samples.points.len());
+        }
+        assert!(planes > 0, "{name}");
     }
 }

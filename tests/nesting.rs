@@ -137,11 +137,13 @@ fn many_pieces_are_packed_square_with_short_labels_a_legend_and_dimensions() {
 #[test]
 fn with_a_sheet_the_pieces_fill_stock_sheets_and_a_piece_too_big_is_refused() {
     let out = std::env::temp_dir().join("torse-nesting-sheet");
-    let o = fit(&out, &["--sheet", "6x4"]);
+    // (7 in: the longest piece, three faces joined along their straight edges, is
+    // 6.25 in long)
+    let o = fit(&out, &["--sheet", "7x4"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).expect("report")).expect("json");
     let layout = &r["layout"];
-    assert_eq!(layout["sheet"], serde_json::json!([6.0, 4.0]));
+    assert_eq!(layout["sheet"], serde_json::json!([7.0, 4.0]));
     let n_sheets = layout["sheets"].as_u64().expect("sheets") as usize;
     assert!(n_sheets >= 2, "{n_sheets} sheets");
     let dxf = common::dxf_check(&out.join("development.dxf"));
@@ -151,7 +153,7 @@ fn with_a_sheet_the_pieces_fill_stock_sheets_and_a_piece_too_big_is_refused() {
     let lay = layout_of(&out.join("development.dxf"));
     let outer = boxes(&lay["outer"]);
     assert_no_overlaps(&outer);
-    // the frames: four lines each, 6 × 4
+    // the frames: four lines each, 7 × 4
     let lines = boxes(&lay["sheet_lines"]);
     assert_eq!(lines.len(), 4 * n_sheets);
     let frames: Vec<[f64; 4]> = lines
@@ -165,7 +167,7 @@ fn with_a_sheet_the_pieces_fill_stock_sheets_and_a_piece_too_big_is_refused() {
         })
         .collect();
     for f in &frames {
-        assert!((f[2] - f[0] - 6.0).abs() < 1e-9 && (f[3] - f[1] - 4.0).abs() < 1e-9, "frame {f:?}");
+        assert!((f[2] - f[0] - 7.0).abs() < 1e-9 && (f[3] - f[1] - 4.0).abs() < 1e-9, "frame {f:?}");
     }
     // every piece inside a sheet (to the arcs' rounding), every sheet used
     let eps = 1e-9;
@@ -182,7 +184,7 @@ fn with_a_sheet_the_pieces_fill_stock_sheets_and_a_piece_too_big_is_refused() {
         assert!(p["rotation_deg"] == 0.0 || p["rotation_deg"] == 90.0, "{p}");
     }
 
-    // a sheet smaller than the largest piece (5 × 2.5 in): bad input, the piece named
+    // a sheet smaller than the largest piece: bad input, the piece named
     let o = fit(&out, &["--sheet", "3x3"]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);

@@ -60,7 +60,7 @@ pub use creases::{FADING_CREASE_NOISE_REL, HULL_LIKE_OFF_CREASE_SHARE};
 pub use exact_normals::use_exact_normals;
 pub use topology::{EdgeKind, Topology, FADING_CREASE_DEFECT, FADING_CREASE_TURN_DEG, NO_TRIANGLE};
 pub(crate) use welding::FastMap;
-pub use welding::{weld, WeldStats, WELD_REL_TOL};
+pub use welding::{weld, weld_or_borrow, WeldStats, WELD_REL_TOL};
 
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
@@ -243,16 +243,31 @@ pub struct Estimates {
 }
 
 impl Estimates {
+    /// Frees the figures that [`crate::segment::segment`] and the fit do not read,
+    /// leaving them empty: [`Estimates::ruling_signal`], [`Estimates::major_directions`],
+    /// [`Estimates::normal_sigma`], [`Estimates::radius`], [`Estimates::vertex_area`] and
+    /// [`Estimates::gaussian_curvature`] (72 bytes a slot), and the topology's face
+    /// normals (24 bytes a triangle; [`Topology::face_normal`] computes them again):
+    /// 120 MB at 10⁶ vertices. The pipeline calls it; keep the estimates whole to
+    /// inspect them.
+    pub fn shed_diagnostics(&mut self) {
+        self.topology.face_normals = Vec::new();
+        for v in [&mut self.ruling_signal, &mut self.normal_sigma, &mut self.radius, &mut self.vertex_area, &mut self.gaussian_curvature] {
+            *v = Vec::new();
+        }
+        self.major_directions = Vec::new();
+    }
+
     /// Unit normal of triangle `t` from its corners' estimated normals, singular
     /// corners skipped (the face normal where nothing is left).
-    pub fn triangle_normal(&self, t: usize) -> [f64; 3] {
+    pub fn triangle_normal(&self, mesh: &Mesh, t: usize) -> [f64; 3] {
         let mut sum = [0.0; 3];
         for &s in &self.corner_slots[t] {
             if !self.singular[s as usize] {
                 sum = add(sum, self.normals[s as usize]);
             }
         }
-        unit(sum).unwrap_or(self.topology.face_normals[t])
+        unit(sum).unwrap_or_else(|| self.topology.face_normal(mesh, t))
     }
 
     /// Sum of |angle defect| over the given vertices, skipping boundary vertices.

@@ -177,7 +177,7 @@ fn estimate_weld_in_parallel_matches_the_search() {
             let (a, sa) = weld_with(m, tol, false);
             let (b, sb) = weld_with(m, tol, true);
             assert_eq!(sa, sb);
-            assert_eq!((a.positions, a.triangles), (b.positions, b.triangles));
+            assert_eq!((&a.positions, &a.triangles), (&b.positions, &b.triangles));
         }
     }
     assert_eq!(weld_with(&split, 1e-9, true).1.merged_vertices, 2);
@@ -324,4 +324,56 @@ fn estimate_cholesky_inverse() {
         }
     }
     assert!(cholesky_inverse_pivot(&[[1.0, 1.0], [1.0, 1.0]]).is_none());
+}
+
+/// A clean mesh is borrowed, not copied, whatever its vertex order; one with
+/// something to merge, drop or renumber is copied.
+#[test]
+fn weld_borrows_a_clean_mesh_and_copies_one_it_changes() {
+    let g = grid(6, 5, |x, y| [x, y, 0.1 * x * y]);
+    let (w, st) = weld_or_borrow(&g, 1e-9);
+    assert!(matches!(w, std::borrow::Cow::Borrowed(_)), "nothing to weld");
+    assert_eq!((st.vertices_out, st.triangles_out, st.merged_vertices), (g.positions.len(), g.triangles.len(), 0));
+    // the same as the copy up to the vertex numbering: the copy's positions are the
+    // mesh's in order of first appearance
+    let (c, sc) = weld(&g, 1e-9);
+    assert_eq!(st, sc);
+    let mut a: Vec<[u64; 3]> = w.positions.iter().map(|p| p.map(f64::to_bits)).collect();
+    let mut b: Vec<[u64; 3]> = c.positions.iter().map(|p| p.map(f64::to_bits)).collect();
+    a.sort_unstable();
+    b.sort_unstable();
+    assert_eq!(a, b);
+    // a split vertex: merged, so copied
+    let mut split = g.clone();
+    split.positions.push(split.positions[7]);
+    let k = split.triangles.iter().position(|t| t.contains(&7)).unwrap_or(0);
+    split.triangles[k] = split.triangles[k].map(|v| if v == 7 { split.positions.len() as u32 - 1 } else { v });
+    let (w, st) = weld_or_borrow(&split, 1e-9);
+    assert!(matches!(w, std::borrow::Cow::Owned(_)));
+    assert_eq!(st.merged_vertices, 1);
+    // an unused vertex: dropped, so copied
+    let mut spare = g.clone();
+    spare.positions.push([9.0, 9.0, 9.0]);
+    assert!(matches!(weld_or_borrow(&spare, 1e-9).0, std::borrow::Cow::Owned(_)));
+}
+
+/// The face normals computed again after they were freed are the stored ones, bit
+/// for bit, also on a mesh whose triangles had to be reoriented.
+#[test]
+fn face_normals_shed_come_back_the_same() {
+    let mut g = grid(7, 6, |x, y| [x, y, (0.3 * x).sin() + 0.2 * y * y]);
+    // reverse every third triangle: the topology flips them back
+    for t in g.triangles.iter_mut().step_by(3) {
+        t.swap(1, 2);
+    }
+    let mut est = estimate(&g, &EstimateOptions::default()).expect("estimates");
+    assert!(est.topology.flipped.iter().any(|&f| f));
+    let stored = est.topology.face_normals.clone();
+    let normals: Vec<[f64; 3]> = (0..g.triangles.len()).map(|t| est.triangle_normal(&g, t)).collect();
+    est.shed_diagnostics();
+    assert!(est.topology.face_normals.is_empty() && est.major_directions.is_empty() && est.radius.is_empty());
+    for (t, n) in stored.iter().enumerate() {
+        assert_eq!(est.topology.face_normal(&g, t), *n, "triangle {t}");
+        assert_eq!(est.triangle_normal(&g, t), normals[t], "triangle {t}");
+    }
 }

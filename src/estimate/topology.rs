@@ -76,6 +76,22 @@ pub struct Topology {
 }
 
 impl Topology {
+    /// The unit normal of triangle `t` in the consistent orientation (zero for a
+    /// degenerate or zero-area triangle): [`Topology::face_normals`]'s entry, or
+    /// computed again from `mesh` the same way where they were freed
+    /// ([`crate::estimate::Estimates::shed_diagnostics`]).
+    pub fn face_normal(&self, mesh: &Mesh, t: usize) -> [f64; 3] {
+        if let Some(n) = self.face_normals.get(t) {
+            return *n;
+        }
+        let n = face_normal_raw(mesh, self.degenerate.get(t).copied().unwrap_or(true), t).0;
+        if self.flipped.get(t).copied().unwrap_or(false) {
+            scale(n, -1.0)
+        } else {
+            n
+        }
+    }
+
     /// The (non-degenerate) triangles incident to vertex `v`.
     pub fn triangles_of(&self, v: usize) -> &[u32] {
         match (self.vertex_triangle_offsets.get(v), self.vertex_triangle_offsets.get(v + 1)) {
@@ -465,21 +481,25 @@ fn edge_adjacency(mesh: &Mesh, degenerate: &[bool], incidence: (&[usize], &[u32]
 
 /// Unit face normals (in the mesh's winding) and areas; zero for degenerate and
 /// zero-area triangles.
+/// Triangle `t`'s unit normal in the mesh's winding and its area (zero for a
+/// degenerate or zero-area triangle).
+fn face_normal_raw(mesh: &Mesh, degenerate: bool, t: usize) -> ([f64; 3], f64) {
+    let tri = mesh.triangles[t];
+    if degenerate {
+        return ([0.0; 3], 0.0);
+    }
+    let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
+    let cr = cross(sub(b, a), sub(c, a));
+    let l = norm(cr);
+    match unit(cr) {
+        Some(n) => (n, 0.5 * l),
+        None => ([0.0; 3], 0.0),
+    }
+}
+
 fn raw_face_normals(mesh: &Mesh, degenerate: &[bool], parallel: bool) -> (Vec<[f64; 3]>, Vec<f64>) {
     let nt = mesh.triangles.len();
-    let raw_of = |t: usize| {
-        let tri = mesh.triangles[t];
-        if degenerate[t] {
-            return ([0.0; 3], 0.0);
-        }
-        let [a, b, c] = [mesh.positions[tri[0] as usize], mesh.positions[tri[1] as usize], mesh.positions[tri[2] as usize]];
-        let cr = cross(sub(b, a), sub(c, a));
-        let l = norm(cr);
-        match unit(cr) {
-            Some(n) => (n, 0.5 * l),
-            None => ([0.0; 3], 0.0),
-        }
-    };
+    let raw_of = |t: usize| face_normal_raw(mesh, degenerate[t], t);
     if parallel {
         (0..nt).into_par_iter().with_min_len(4096).map(raw_of).unzip()
     } else {

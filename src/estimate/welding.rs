@@ -85,11 +85,20 @@ pub struct WeldStats {
 /// or non-finite `tol`) merges bit-identical positions only. Non-finite positions are
 /// never merged. Runs in expected linear time (spatial hash).
 pub fn weld(mesh: &Mesh, tol: f64) -> (Mesh, WeldStats) {
+    let (m, st) = weld_or_borrow(mesh, tol);
+    (m.into_owned(), st)
+}
+
+/// [`weld`], borrowing `mesh` where nothing is to be merged or dropped and every
+/// vertex is used: a large clean mesh is not copied (56 MB at 10⁶ vertices). The
+/// borrowed mesh keeps its own vertex order (a copy numbers the vertices in order
+/// of first appearance).
+pub fn weld_or_borrow(mesh: &Mesh, tol: f64) -> (std::borrow::Cow<'_, Mesh>, WeldStats) {
     weld_with(mesh, tol, mesh.positions.len() > WELD_PARALLEL_VERTICES)
 }
 
-/// [`weld`]; `large` runs the parallel parts (the result is the same).
-pub(super) fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats) {
+/// [`weld_or_borrow`]; `large` runs the parallel parts (the result is the same).
+pub(super) fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (std::borrow::Cow<'_, Mesh>, WeldStats) {
     let nv = mesh.positions.len();
     let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
     let mut stats = WeldStats { tol, vertices_in: nv, triangles_in: mesh.triangles.len(), ..Default::default() };
@@ -147,6 +156,17 @@ pub(super) fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats)
     }
     let distinct_reps = rep.iter().enumerate().filter(|(v, r)| **r as usize == *v).count();
     stats.unreferenced_vertices = distinct_reps - order.len();
+    let same = stats.merged_vertices == 0
+        && stats.triangles_in == tris.len()
+        && order.len() == nv
+        && (parts_ok || mesh.part_of_triangle.is_empty())
+        && mesh.normals.as_ref().is_none_or(|n| n.len() == nv)
+        && mesh.uvs.as_ref().is_none_or(|u| u.len() == nv);
+    if same {
+        stats.vertices_out = nv;
+        stats.triangles_out = tris.len();
+        return (std::borrow::Cow::Borrowed(mesh), stats);
+    }
     let positions: Vec<[f64; 3]> = if large {
         order.par_iter().with_min_len(4096).map(|&v| mesh.positions[v as usize]).collect()
     } else {
@@ -157,7 +177,7 @@ pub(super) fn weld_with(mesh: &Mesh, tol: f64, large: bool) -> (Mesh, WeldStats)
     stats.vertices_out = positions.len();
     stats.triangles_out = tris.len();
     let out = Mesh { positions, triangles: tris, normals, uvs, part_of_triangle: parts, part_names: mesh.part_names.clone() };
-    (out, stats)
+    (std::borrow::Cow::Owned(out), stats)
 }
 
 /// The representative of every vertex of `positions` for [`weld`]: the first

@@ -114,8 +114,8 @@ pub(super) fn cone_fans(front: &Front, within: &[bool], near: f64) -> Option<(Ve
                 }
             }
         }
-        let n0 = est.triangle_normal(seed);
-        let turns = group.iter().any(|&t| dot3(n0, est.triangle_normal(t)).abs() < FAN_TURN_COS);
+        let n0 = est.triangle_normal(mesh, seed);
+        let turns = group.iter().any(|&t| dot3(n0, est.triangle_normal(mesh, t)).abs() < FAN_TURN_COS);
         if group.len() < MIN_FAN_TRIANGLES || !turns {
             for &t in &group {
                 apex_of[t] = u32::MAX;

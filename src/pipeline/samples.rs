@@ -224,14 +224,14 @@ pub(crate) fn segmented<'a>(
 }
 
 /// The welded mesh (CAD faces stay apart) and its estimates.
-pub(crate) fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(Mesh, crate::estimate::Estimates)> {
-    use crate::estimate::{estimate, weld, EstimateOptions, WELD_REL_TOL};
+pub(crate) fn estimated<'a>(input: &'a Input, notes: &mut Vec<String>, sw: &mut Stopwatch) -> Result<(std::borrow::Cow<'a, Mesh>, crate::estimate::Estimates)> {
+    use crate::estimate::{estimate, weld_or_borrow, EstimateOptions, WELD_REL_TOL};
     let diag = input.mesh.bbox_diagonal();
     let mesh = if input.exact_normals {
         // CAD faces stay apart (their edges are where the exact normals jump)
-        input.mesh.clone()
+        std::borrow::Cow::Borrowed(&input.mesh)
     } else {
-        let (m, st) = weld(&input.mesh, WELD_REL_TOL * diag);
+        let (m, st) = weld_or_borrow(&input.mesh, WELD_REL_TOL * diag);
         if st.merged_vertices > 0 || st.degenerate_triangles > 0 || st.duplicate_triangles > 0 {
             notes.push(format!(
                 "welded {} vertices, dropped {} degenerate and {} duplicate triangles",
@@ -257,6 +257,7 @@ pub(crate) fn estimated(input: &Input, notes: &mut Vec<String>, sw: &mut Stopwat
             crate::estimate::use_exact_normals(&mesh, &mut est, n);
         }
     }
+    est.shed_diagnostics();
     sw.lap("estimate");
     Ok((mesh, est))
 }

@@ -270,6 +270,8 @@ impl<'a> CircularTrimmed<'a> {
 /// Every face written, with its box (its samples widened by the margin).
 struct Written<'a> {
     faces: Vec<([f64; 3], [f64; 3], Face<'a>)>,
+    /// the faces' boxes, for the nearest face to a point
+    boxes: BoxTree,
 }
 
 impl<'a> Written<'a> {
@@ -298,7 +300,8 @@ impl<'a> Written<'a> {
             };
             faces.push((lo, hi, face));
         }
-        Written { faces }
+        let boxes = BoxTree::new(faces.iter().map(|f| (f.0, f.1)).collect());
+        Written { faces, boxes }
     }
 
     /// Distance from a world point to the nearest written face (faces in the order of
@@ -309,30 +312,135 @@ impl<'a> Written<'a> {
 
     /// [`Written::distance`] to the faces other than face `skip`.
     fn distance_but(&self, p: &[f64; 3], skip: usize) -> f64 {
-        let gap = |lo: &[f64; 3], hi: &[f64; 3]| (0..3).map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2)).sum::<f64>().sqrt();
-        let mut order: Vec<(f64, usize)> = self.faces.iter().enumerate().map(|(i, f)| (gap(&f.0, &f.1), i)).collect();
-        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.boxes.nearest(p, skip, |i| match &self.faces[i].2 {
+            Face::Planar(pf) => pf.distance(p),
+            Face::Curved(cf) => {
+                let l = cf.f.frame.to_local(p);
+                let (t, d) = foot_point_global(cf.f.surface(), &l, 64);
+                cf.distance(&l, t, d)
+            }
+            Face::Circular(cf) => cf.distance(p),
+            Face::RuledCad(cf) => cf.distance(p),
+        })
+    }
+}
+
+/// Gap from `p` to the box `[lo, hi]` (0 inside).
+fn box_gap(p: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
+    (0..3).map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2)).sum::<f64>().sqrt()
+}
+
+/// A bounding-volume tree over the written faces' boxes, for the nearest face to a
+/// point: each node's box holds its faces' boxes; leaves hold up to
+/// [`BoxTree::LEAF`] faces. Before, every query sorted every face's box by its gap
+/// (40 % of the whole run on an assembly of 417 faces).
+struct BoxTree {
+    /// per node: its box, and its children (`Inner`) or its run of `order` (`Leaf`)
+    nodes: Vec<([f64; 3], [f64; 3], BoxNode)>,
+    /// face indices, each leaf's a contiguous run
+    order: Vec<usize>,
+    /// each face's box
+    boxes: Vec<([f64; 3], [f64; 3])>,
+}
+
+#[derive(Clone, Copy)]
+enum BoxNode {
+    Inner(usize, usize),
+    Leaf(usize, usize),
+}
+
+impl BoxTree {
+    const LEAF: usize = 4;
+
+    fn new(boxes: Vec<([f64; 3], [f64; 3])>) -> Self {
+        let mut t = BoxTree { nodes: Vec::new(), order: (0..boxes.len()).collect(), boxes };
+        if !t.order.is_empty() {
+            t.build(0, t.order.len());
+        }
+        t
+    }
+
+    /// Builds the node over `order[a..b]` (split at the median of the boxes' centres
+    /// along the widest extent of the centres) and returns its index.
+    fn build(&mut self, a: usize, b: usize) -> usize {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let (mut clo, mut chi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for &i in &self.order[a..b] {
+            let (l, h) = &self.boxes[i];
+            for k in 0..3 {
+                lo[k] = lo[k].min(l[k]);
+                hi[k] = hi[k].max(h[k]);
+                let c = 0.5 * (l[k] + h[k]);
+                clo[k] = clo[k].min(c);
+                chi[k] = chi[k].max(c);
+            }
+        }
+        let at = self.nodes.len();
+        self.nodes.push((lo, hi, BoxNode::Leaf(a, b)));
+        if b - a > Self::LEAF {
+            let axis = (0..3).max_by(|&i, &j| (chi[i] - clo[i]).total_cmp(&(chi[j] - clo[j]))).unwrap_or(0);
+            let mid = a + (b - a) / 2;
+            let boxes = &self.boxes;
+            let centre = |i: usize| boxes[i].0[axis] + boxes[i].1[axis];
+            self.order[a..b].select_nth_unstable_by(mid - a, |&i, &j| centre(i).total_cmp(&centre(j)).then(i.cmp(&j)));
+            let left = self.build(a, mid);
+            let right = self.build(mid, b);
+            self.nodes[at].2 = BoxNode::Inner(left, right);
+        }
+        at
+    }
+
+    /// The least `measure(i)` over the faces `i ≠ skip`, visiting nodes nearest box
+    /// first and stopping where no box is nearer than the least found: exact as long
+    /// as no face is nearer to `p` than its box.
+    fn nearest(&self, p: &[f64; 3], skip: usize, measure: impl Fn(usize) -> f64) -> f64 {
+        use std::cmp::Reverse;
         let mut best = f64::INFINITY;
-        for (g, i) in order {
+        let Some(root) = self.nodes.first() else { return best };
+        let mut heap = std::collections::BinaryHeap::new();
+        heap.push(Reverse(ByGap(box_gap(p, &root.0, &root.1), 0)));
+        while let Some(Reverse(ByGap(g, n))) = heap.pop() {
             if g >= best {
                 break;
             }
-            if i == skip {
-                continue;
-            }
-            let d = match &self.faces[i].2 {
-                Face::Planar(pf) => pf.distance(p),
-                Face::Curved(cf) => {
-                    let l = cf.f.frame.to_local(p);
-                    let (t, d) = foot_point_global(cf.f.surface(), &l, 64);
-                    cf.distance(&l, t, d)
+            match self.nodes[n].2 {
+                BoxNode::Inner(l, r) => {
+                    for c in [l, r] {
+                        let gc = box_gap(p, &self.nodes[c].0, &self.nodes[c].1);
+                        if gc < best {
+                            heap.push(Reverse(ByGap(gc, c)));
+                        }
+                    }
                 }
-                Face::Circular(cf) => cf.distance(p),
-                Face::RuledCad(cf) => cf.distance(p),
-            };
-            best = best.min(d);
+                BoxNode::Leaf(a, b) => {
+                    for &i in &self.order[a..b] {
+                        if i != skip && box_gap(p, &self.boxes[i].0, &self.boxes[i].1) < best {
+                            best = best.min(measure(i));
+                        }
+                    }
+                }
+            }
         }
         best
+    }
+}
+
+/// A box gap and a face's or node's index, ordered by the gap (`total_cmp`), then the index.
+#[derive(PartialEq)]
+struct ByGap(f64, usize);
+
+impl Eq for ByGap {}
+
+impl PartialOrd for ByGap {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for ByGap {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
     }
 }
 
@@ -497,4 +605,42 @@ pub fn circular_edge_gaps(segments: &[SegmentSamples], results: &[SegmentResult]
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tree's nearest face is the brute-force one, for any point, with and
+    /// without a face skipped (the measure: the distance to the box's centre, never
+    /// below the gap to the box).
+    #[test]
+    fn box_tree_finds_the_nearest_face_as_a_scan_does() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [1usize, 3, 4, 5, 17, 200] {
+            let boxes: Vec<([f64; 3], [f64; 3])> = (0..n)
+                .map(|_| {
+                    let c = [rnd() * 10.0, rnd() * 10.0, rnd() * 10.0];
+                    let h = [rnd(), rnd() * 2.0, rnd() * 0.1];
+                    ([c[0] - h[0], c[1] - h[1], c[2] - h[2]], [c[0] + h[0], c[1] + h[1], c[2] + h[2]])
+                })
+                .collect();
+            let centre = |i: usize| [0, 1, 2].map(|k| 0.5 * (boxes[i].0[k] + boxes[i].1[k]));
+            let tree = BoxTree::new(boxes.clone());
+            for _ in 0..200 {
+                let p = [rnd() * 12.0 - 1.0, rnd() * 12.0 - 1.0, rnd() * 12.0 - 1.0];
+                let skip = if rnd() < 0.5 { (rnd() * n as f64) as usize } else { usize::MAX };
+                let measure = |i: usize| crate::geom::dist(p, centre(i));
+                let scan = (0..n).filter(|&i| i != skip).map(measure).fold(f64::INFINITY, f64::min);
+                assert_eq!(tree.nearest(&p, skip, measure), scan, "{n} boxes, point {p:?}");
+            }
+        }
+        assert_eq!(BoxTree::new(Vec::new()).nearest(&[0.0; 3], usize::MAX, |_| 0.0), f64::INFINITY);
+    }
 }

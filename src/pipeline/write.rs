@@ -16,6 +16,36 @@ use std::path::Path;
 /// bend zone on `BEND_ZONE`) rather than at a fold (a bend line on `BEND`).
 pub const SEAM_MAX_ANGLE: f64 = 2.0 * std::f64::consts::PI / 180.0;
 
+/// The steps between consecutive samples of the CAD model's curved edges (circles,
+/// B-splines that are not straight), both ways, as [`step_key`]s.
+fn curved_edge_steps(cad: &crate::cad::CadModel) -> std::collections::HashSet<[u64; 6]> {
+    let mut steps = std::collections::HashSet::new();
+    for e in &cad.edges {
+        let straight = match &e.curve {
+            crate::cad::CadCurve::Circle { .. } => false,
+            crate::cad::CadCurve::BSpline { poles, .. } => {
+                poles.len() < 2
+                    || poles.iter().all(|p| {
+                        crate::geom::dist_to_segment(p, poles[0], poles[poles.len() - 1]) <= 1e-12 * crate::geom::dist(poles[0], poles[poles.len() - 1])
+                    })
+            }
+        };
+        if !straight {
+            for w in e.points.windows(2) {
+                steps.insert(step_key(w[0], w[1]));
+                steps.insert(step_key(w[1], w[0]));
+            }
+        }
+    }
+    steps
+}
+
+/// A step from `p` to `q`, bit for bit (a shared edge's samples are the same points
+/// in both faces and in the model's edges).
+fn step_key(p: [f64; 3], q: [f64; 3]) -> [u64; 6] {
+    [p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), q[0].to_bits(), q[1].to_bits(), q[2].to_bits()]
+}
+
 /// The flat development of all segments: one piece per segment, laid out by
 /// [`crate::develop::connect`].
 pub(crate) fn develop_segments(
@@ -70,6 +100,7 @@ pub(crate) fn develop_segments(
     }
     // straight shared chains (rulings, polygon edges) join pieces into one pattern
     // (a ruling both fits end on is joined along that line itself)
+    let on_curved_edge = input.cad.as_ref().map(curved_edge_steps);
     let joins: Vec<crate::develop::Join> = chains
         .iter()
         .enumerate()
@@ -78,7 +109,20 @@ pub(crate) fn develop_segments(
                 return Some(crate::develop::Join { a: c.a, b: c.b, p: *p, q: *q, marking: None });
             }
             let (p, q) = (*c.points.first()?, *c.points.last()?);
-            c.is_straight(1e-6).then_some(crate::develop::Join { a: c.a, b: c.b, p, q, marking: None })
+            // on a CAD cylinder, cone or ruled face a straight chain must be one of its
+            // rulings: two samples of a rim that a cap shares (a chord of the circle)
+            // are a straight chain too, but a line neither piece has
+            let m = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])];
+            let near = 1e-6 * crate::geom::dist(p, q);
+            let on_face = |k: usize| match results.get(k) {
+                Some(SegmentResult::Circular(r)) => r.face.surface.distance(&m).abs() <= near,
+                Some(SegmentResult::RuledCad(r)) => r.face.distance(&m) <= near,
+                _ => true,
+            };
+            // nor is a run of a CAD face's curved edge (a circle's or a spline's
+            // samples): its chord is on neither piece
+            let curved = on_curved_edge.as_ref().is_some_and(|steps| c.points.windows(2).any(|w| steps.contains(&step_key(w[0], w[1]))));
+            (c.is_straight(1e-6) && !curved && on_face(c.a) && on_face(c.b)).then_some(crate::develop::Join { a: c.a, b: c.b, p, q, marking: None })
         })
         .map(|mut j| {
             // a crease is a fold line (BEND); where the pieces meet tangentially, a

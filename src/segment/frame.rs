@@ -165,7 +165,7 @@ pub(super) fn segment_frame(
         wn += w;
     }
     centroid = scale(centroid, 1.0 / ws);
-    let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normals[t as usize]) };
+    let nmean = if wn > 0.0 { scale(nsum, 1.0 / wn) } else { tris.first().map_or([0.0, 0.0, 1.0], |&t| topo.face_normal(mesh, t as usize)) };
     // frame
     let (kind, frame, dev) = if planar {
         planar_frame(mesh, verts, centroid, nmean, weight)

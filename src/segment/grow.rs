@@ -197,7 +197,7 @@ fn component_is_planar(mesh: &Mesh, topo: &Topology, comp: &[u32], tol: f64, cos
     for &t in comp {
         let t = t as usize;
         let a = topo.areas[t];
-        nsum = add(nsum, scale(topo.face_normals[t], a));
+        nsum = add(nsum, scale(topo.face_normal(mesh, t), a));
         let [p, q, r] = mesh.triangles[t].map(|v| mesh.positions[v as usize]);
         csum = add(csum, scale(add(add(p, q), r), a / 3.0));
         asum += a;
@@ -209,7 +209,7 @@ fn component_is_planar(mesh: &Mesh, topo: &Topology, comp: &[u32], tol: f64, cos
     let c = scale(csum, 1.0 / asum);
     comp.iter().all(|&t| {
         let t = t as usize;
-        let nt = topo.face_normals[t];
+        let nt = topo.face_normal(mesh, t);
         let normal_ok = topo.areas[t] == 0.0 || nt == [0.0; 3] || dot(nt, n) >= cos_planar;
         normal_ok && mesh.triangles[t].iter().all(|&v| dot(sub(mesh.positions[v as usize], c), n).abs() <= tol)
     })

@@ -65,7 +65,7 @@ impl Grower<'_> {
     /// The normal of triangle `t` (its record's, computed afresh: the planar faces
     /// are found before the records are built).
     pub(super) fn tri_normal(&self, t: usize) -> [f64; 3] {
-        self.est.triangle_normal(t)
+        self.est.triangle_normal(self.mesh, t)
     }
 
     pub(super) fn centroid(&self, t: usize) -> [f64; 3] {
@@ -198,8 +198,8 @@ impl Grower<'_> {
                 if self.mark[u] == st || self.seg_of[u] != UNSET || !mask[u] || topo.degenerate[u] {
                     continue;
                 }
-                let (n, c) = (topo.face_normals[seed], c0);
-                let normal_ok = dot(topo.face_normals[u], n) >= cos_a;
+                let (n, c) = (topo.face_normal(self.mesh, seed), c0);
+                let normal_ok = dot(topo.face_normal(self.mesh, u), n) >= cos_a;
                 if normal_ok && self.mesh.triangles[u].iter().all(|&v| dot(sub(self.mesh.positions[v as usize], c), n).abs() <= tol) {
                     self.mark[u] = st;
                     region.push(u as u32);

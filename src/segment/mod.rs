@@ -337,7 +337,7 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     let mut faces_and_components = || grow::faces_and_components(mesh, est, opts, &p, &d, &mut seg_of, &mut made);
     // the triangles' records (wanted from the curved growing on; built while the
     // planar faces and smooth components are found)
-    let tri_of = |t: usize| records::tri_record(est, &slot_kappa, t);
+    let tri_of = |t: usize| records::tri_record(mesh, est, &slot_kappa, t);
     let (found, tri) =
         if par { rayon::join(faces_and_components, || par::per_tri(nt, par, tri_of)) } else { (faces_and_components(), par::per_tri(nt, par, tri_of)) };
     d.tri = tri;
@@ -352,6 +352,11 @@ pub fn segment(mesh: &Mesh, est: &Estimates, opts: &SegmentOptions) -> Result<Se
     //    normal; a fragment that fits nowhere stays
     let merged = merge::merge_fragments(est, opts, &p, &d, &mut seg_of, &made);
     let merged_fragments = merged.merged_fragments;
+    // the triangles' records are read no more: freed before the segments are built
+    // (64 bytes a triangle and the packed slots: 180 MB at 10⁶ vertices, the run's
+    // peak before)
+    drop(d);
+    drop((slot_flat, slot_kappa));
     // 5. compact: planar faces first, then curved pieces, in creation order
     let merge::Compacted { mut planar_of, tris_of, moments_of } = merge::compact(par, &mut seg_of, &made.kinds, merged);
     // 6. per-segment frames, kinds, loops, statistics

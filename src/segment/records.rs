@@ -10,6 +10,7 @@ use super::frame::Moments;
 use super::par::per_tri;
 use super::validate::Params;
 use crate::estimate::{add, dot, scale, unit, EdgeKind, Estimates, NO_TRIANGLE};
+use crate::mesh::Mesh;
 use rayon::prelude::*;
 
 /// What the region growing reads of a triangle, in one cache line: the growing
@@ -132,7 +133,7 @@ pub(super) fn classify_slots(est: &Estimates, p: &Params) -> (Vec<bool>, Vec<f64
 /// The record of triangle `t` (wanted from the curved growing on; built while the
 /// planar faces and smooth components are found): its normal, the sign-aligned sum
 /// of its corners' rulings, its area and the sign of its corners' `κ`.
-pub(super) fn tri_record(est: &Estimates, slot_kappa: &[f64], t: usize) -> Tri {
+pub(super) fn tri_record(mesh: &Mesh, est: &Estimates, slot_kappa: &[f64], t: usize) -> Tri {
     let area = &est.topology.areas;
     let mut rsum: Option<[f64; 3]> = None;
     for &s in &est.corner_slots[t] {
@@ -152,7 +153,7 @@ pub(super) fn tri_record(est: &Estimates, slot_kappa: &[f64], t: usize) -> Tri {
     } else {
         0
     };
-    Tri { normal: est.triangle_normal(t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
+    Tri { normal: est.triangle_normal(mesh, t), ruling: ruling.unwrap_or([0.0; 3]), area: area[t], has_ruling: ruling.is_some(), sign }
 }
 
 /// Whether every non-singular corner normal of triangle `t` lies within the cone

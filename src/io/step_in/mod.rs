@@ -97,7 +97,8 @@ impl Default for StepLimits {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepReadOptions {
     /// Target number of samples per face (the grid is sized so that about this many
-    /// grid points fall inside the trim). Default 2000.
+    /// grid points fall inside the trim). Default 2000. A plane takes at most
+    /// 100 grid points (it is converted on its own edges, whose samples come on top).
     pub samples_per_face: usize,
     /// Resource limits.
     pub limits: StepLimits,

@@ -718,8 +718,9 @@ struct Conforming {
 /// The inside is found by parity: faces of the triangulation reached from its outer
 /// face across an odd number of constraint edges. `None` when a loop winds around
 /// the period (the polygon does not close), loops cross each other, the face is
-/// fewer than four grid cells across, or all its edges lie on the grid's columns and
-/// rows; the grid's own triangles are kept then.
+/// fewer than four grid cells across or has no grid node inside (a plane is taken
+/// all the same), or all its edges lie on the grid's columns and rows; the grid's own
+/// triangles are kept then.
 #[allow(clippy::too_many_arguments)]
 fn conforming(surf: &Surface, loops: &[LoopIn], trim: &Trim, cols: &[f64], rows: &[f64], inside: &[bool], normal_sign: f64, diag: f64) -> Option<Conforming> {
     use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -727,7 +728,11 @@ fn conforming(surf: &Surface, loops: &[LoopIn], trim: &Trim, cols: &[f64], rows:
         return None;
     }
     let (na, nb) = (cols.len() - 1, rows.len() - 1);
-    if na < 4 || nb < 4 {
+    // (a plane's triangles between its edges' samples lie on it, however coarse its
+    // grid: `topo::PLANE_SAMPLES_PER_FACE` leaves a long, thin wall one or two cells
+    // across, and the grid's whole cells alone covered 90 % of one)
+    let plane = matches!(surf, Surface::Plane { .. });
+    if (na < 4 || nb < 4) && !plane {
         // a face a few cells across (a sharp edge's 0.05 mm fillet): the grid's
         // columns reach its edges and the creases between them run from edge to edge;
         // with the grid nodes near the edges left out they would stop short
@@ -885,7 +890,7 @@ fn conforming(surf: &Surface, loops: &[LoopIn], trim: &Trim, cols: &[f64], rows:
             }
         }
     }
-    if interior == 0 {
+    if interior == 0 && !plane {
         return None;
     }
     if src.len() != cdt.num_vertices() {

@@ -250,6 +250,11 @@ impl<'r, 'a> Topo<'r, 'a> {
         }
         let sense = if same_sense { 1.0 } else { -1.0 };
         let normal_sign = if flip { -sense } else { sense };
+        // a plane is converted as it is, on its own edges: its interior samples only
+        // tell the segmentation that it is flat and carry the deviation map, so a few
+        // suffice whatever the face's size (box_sides: 390 planes, 780 000 of its
+        // 889 000 samples before)
+        let target = if matches!(surface, Surface::Plane { .. }) { target.min(PLANE_SAMPLES_PER_FACE) } else { target };
         let samples = sample_face(&surface, &loops, sense, normal_sign, target).map_err(|e| format!("face {fctx} on {}: {e}", rd.describe(geom)))?;
 
         // boundary output: outer first
@@ -368,6 +373,10 @@ pub(crate) enum ExactCurve {
     /// a B-spline from the start vertex
     BSpline(BsCurve),
 }
+
+/// Grid samples a planar face gets at most (the face's edges' own samples come on
+/// top): see [`Topo::face`].
+pub(crate) const PLANE_SAMPLES_PER_FACE: usize = 100;
 
 /// Points along an edge from `ps` to `pe`.
 pub(crate) fn sample_edge(curve: &Curve, ps: V3, pe: V3, same_sense: bool) -> Vec<V3> {
