@@ -196,17 +196,17 @@ enum Command {
 /// allocates and frees arrays of tens of MB stage after stage, and each fresh
 /// mapping costs a page fault per 4 KiB page (~0.15 s of 3.7 s on a 10⁶-vertex
 /// fit). glibc serves blocks up to `M_MMAP_THRESHOLD` (32 MiB, its maximum) from
-/// its heaps and trims them only above `M_TRIM_THRESHOLD`. One heap for all
-/// threads (`M_ARENA_MAX`): with a heap per worker, each kept its own freed blocks,
-/// and the peak was ~90 MB above the live data (10⁶ vertices: 771 → 679 MiB, time
-/// unchanged).
+/// its heaps and trims them only above `M_TRIM_THRESHOLD`. Two heaps, one a core
+/// (`M_ARENA_MAX`): with a heap per worker each kept its own freed blocks, the peak
+/// ~90 MB above the live data (10⁶ vertices: 771 → 600 MiB with the round's other
+/// savings); with one, the threads queued for it (featuretype.STEP: 2.8 → 3.3 s).
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets allocator parameters; called before any thread starts
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
-        libc::mallopt(libc::M_ARENA_MAX, 1);
+        libc::mallopt(libc::M_ARENA_MAX, 2);
     }
 }
 

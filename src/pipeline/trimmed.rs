@@ -391,20 +391,27 @@ impl BoxTree {
         at
     }
 
-    /// The least `measure(i)` over the faces `i ≠ skip`, visiting nodes nearest box
-    /// first and stopping where no box is nearer than the least found: exact as long
-    /// as no face is nearer to `p` than its box.
+    /// The least `measure(i)` over the faces `i ≠ skip`: nodes and faces are taken
+    /// nearest box first from one heap (faces in the order of their boxes' gaps, as a
+    /// sort of all of them would give), stopping where no box is nearer than the least
+    /// found: exact as long as no face is nearer to `p` than its box.
     fn nearest(&self, p: &[f64; 3], skip: usize, measure: impl Fn(usize) -> f64) -> f64 {
         use std::cmp::Reverse;
         let mut best = f64::INFINITY;
         let Some(root) = self.nodes.first() else { return best };
+        // entries: a node `n` as `n`, a face `i` as `nodes + i`
+        let faces_from = self.nodes.len();
         let mut heap = std::collections::BinaryHeap::new();
         heap.push(Reverse(ByGap(box_gap(p, &root.0, &root.1), 0)));
-        while let Some(Reverse(ByGap(g, n))) = heap.pop() {
+        while let Some(Reverse(ByGap(g, e))) = heap.pop() {
             if g >= best {
                 break;
             }
-            match self.nodes[n].2 {
+            if e >= faces_from {
+                best = best.min(measure(e - faces_from));
+                continue;
+            }
+            match self.nodes[e].2 {
                 BoxNode::Inner(l, r) => {
                     for c in [l, r] {
                         let gc = box_gap(p, &self.nodes[c].0, &self.nodes[c].1);
@@ -415,8 +422,9 @@ impl BoxTree {
                 }
                 BoxNode::Leaf(a, b) => {
                     for &i in &self.order[a..b] {
-                        if i != skip && box_gap(p, &self.boxes[i].0, &self.boxes[i].1) < best {
-                            best = best.min(measure(i));
+                        let gi = box_gap(p, &self.boxes[i].0, &self.boxes[i].1);
+                        if i != skip && gi < best {
+                            heap.push(Reverse(ByGap(gi, faces_from + i)));
                         }
                     }
                 }
