@@ -59,8 +59,12 @@ fn closed_solids_come_back_as_closed_shells_of_the_input_size_and_area() {
     let mut table = Vec::new();
     for (rel, area_rel) in cases {
         let input = fixture(rel);
-        let (_dir, out, _, occ_in, occ) = fit(&input);
+        let (_dir, out, report, occ_in, occ) = fit(&input);
         let (occ_in, occ) = (&occ_in, &occ);
+        // the pattern keeps the area: joined pieces' unions too (a union thinned a
+        // face's densified smooth edge: base_interface 4.7e-7, featuretype 1.1e-7 off)
+        let (a3, af) = (report["area_3d"].as_f64().unwrap(), report["area_flat"].as_f64().unwrap());
+        assert!((af - a3).abs() <= 1e-9 * a3, "{rel}: flat {af} against {a3}");
         // the input is closed: so is the output
         assert_eq!(occ_in["free_edges"], 0, "{rel}: {occ_in}");
         assert_eq!(occ["free_edges"], 0, "{rel}: {}", occ["edge_types"]);

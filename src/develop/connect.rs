@@ -376,8 +376,18 @@ fn splice(m: &[[f64; 2]], b: &[[f64; 2]], p: [f64; 2], q: [f64; 2], tol: f64) ->
     let mut rest = Vec::new();
     walk(&b, bs, be, &mut rest);
     out.extend(&rest[1..rest.len() - 1]);
-    out.dedup_by(|x, y| dist2(*x, *y) <= tol);
-    while out.len() > 1 && dist2(out[0], out[out.len() - 1]) <= tol {
+    // repeated points go: within `tol` at the join's ends (where the two outlines
+    // meet), to rounding elsewhere; a CAD face's smooth edge densified into points
+    // closer than `tol` keeps them (featuretype: 9 600 points of a cubic edge were
+    // thinned to 450, and the union's area grew by 4e-6 of the pair's)
+    let extent = out.iter().fold(0.0f64, |m, x| m.max(x[0].abs()).max(x[1].abs()));
+    let tiny = 1e-14 * extent;
+    let repeat = |x: [f64; 2], y: [f64; 2]| {
+        let d = dist2(x, y);
+        d <= tiny || (d <= tol && (dist2(y, p) <= tol || dist2(y, q) <= tol))
+    };
+    out.dedup_by(|x, y| repeat(*x, *y));
+    while out.len() > 1 && repeat(out[out.len() - 1], out[0]) {
         out.pop();
     }
     (out.len() >= 3).then_some(out)
@@ -654,6 +664,31 @@ mod tests {
         let b2 = vec![[1.0, -1.0], [2.0, -1.0], [2.0, 2.0], [1.0, 2.0]];
         let u = splice(&a, &b2, [1.0, 0.0], [1.0, 1.0], 1e-12).unwrap();
         assert!((signed_area(&u) - 4.0).abs() < 1e-14, "{u:?}");
+    }
+
+    /// A densified smooth edge beside the join keeps its points in the union (points
+    /// closer than the join tolerance are not repeats there), and a point repeated
+    /// at the join's end goes.
+    #[test]
+    fn splice_keeps_dense_points_away_from_the_join() {
+        let a = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        // b: the unit square beside a, its far side a dense quarter-wave
+        let mut b = vec![[1.0, 0.0]];
+        let n = 400;
+        for k in 0..=n {
+            let y = k as f64 / n as f64;
+            b.push([2.0 + 0.05 * (std::f64::consts::PI * y).sin(), y]);
+        }
+        b.push([1.0, 1.0]);
+        let tol = 1e-2;
+        let u = splice(&a, &b, [1.0, 0.0], [1.0, 1.0], tol).unwrap();
+        assert_eq!(u.len(), 4 + n + 1, "{}", u.len());
+        assert!((signed_area(&u) - (signed_area(&a) + signed_area(&b))).abs() < 1e-14);
+        // b's copy of the join's end a hair off a's: one point there
+        let mut b2 = b.clone();
+        b2.insert(1, [1.0 + 1e-3, 0.0]);
+        let u2 = splice(&a, &b2, [1.0, 0.0], [1.0, 1.0], tol).unwrap();
+        assert_eq!(u2.len(), u.len(), "{:?}", &u2[..4]);
     }
 
     #[test]
