@@ -170,7 +170,7 @@ pub fn measure_to_trimmed_faces(segments: &[SegmentSamples], results: &mut [Segm
             .enumerate()
             .map(|(i, r)| {
                 let SegmentResult::Curved(f) = r else { return None };
-                let Face::Curved(face) = &written.faces[i].2 else { return None };
+                let Face::Curved(face) = &written.faces[i] else { return None };
                 let surf: &DevelopableType3 = f.surface();
                 let d: Vec<f64> = f
                     .fit
@@ -267,25 +267,20 @@ impl<'a> CircularTrimmed<'a> {
     }
 }
 
-/// Every face written, with its box (its samples widened by the margin).
+/// Every face written, and the tree of their boxes (each face's samples widened by
+/// the margin).
 struct Written<'a> {
-    faces: Vec<([f64; 3], [f64; 3], Face<'a>)>,
-    /// the faces' boxes, for the nearest face to a point
+    faces: Vec<Face<'a>>,
     boxes: BoxTree,
 }
 
 impl<'a> Written<'a> {
     fn new(segments: &[SegmentSamples], results: &'a [SegmentResult], margin: f64, exact_arcs: bool) -> Self {
-        let mut faces = Vec::new();
+        let (mut faces, mut boxes) = (Vec::new(), Vec::new());
         for (seg, r) in segments.iter().zip(results) {
-            let mut lo = [f64::INFINITY; 3];
-            let mut hi = [f64::NEG_INFINITY; 3];
-            for p in &seg.points {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(p[k] - margin);
-                    hi[k] = hi[k].max(p[k] + margin);
-                }
-            }
+            // (no samples: an empty box, never near)
+            let (lo, hi) = crate::geom::bbox3(&seg.points).unwrap_or(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]));
+            boxes.push((lo.map(|x| x - margin), hi.map(|x| x + margin)));
             let face = match r {
                 SegmentResult::Planar { origin, normal, outline, holes, .. } if exact_arcs => {
                     // as written: circles exact, smooth curves on their cubics
@@ -298,10 +293,9 @@ impl<'a> Written<'a> {
                 SegmentResult::Circular(c) => Face::Circular(CircularTrimmed::new(&c.face)),
                 SegmentResult::RuledCad(c) => Face::RuledCad(RuledCadTrimmed::new(&c.face)),
             };
-            faces.push((lo, hi, face));
+            faces.push(face);
         }
-        let boxes = BoxTree::new(faces.iter().map(|f| (f.0, f.1)).collect());
-        Written { faces, boxes }
+        Written { faces, boxes: BoxTree::new(boxes) }
     }
 
     /// Distance from a world point to the nearest written face (faces in the order of
@@ -312,7 +306,7 @@ impl<'a> Written<'a> {
 
     /// [`Written::distance`] to the faces other than face `skip`.
     fn distance_but(&self, p: &[f64; 3], skip: usize) -> f64 {
-        self.boxes.nearest(p, skip, |i| match &self.faces[i].2 {
+        self.boxes.nearest(p, skip, |i| match &self.faces[i] {
             Face::Planar(pf) => pf.distance(p),
             Face::Curved(cf) => {
                 let l = cf.f.frame.to_local(p);
